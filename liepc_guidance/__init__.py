@@ -1,0 +1,1 @@
+"""Lie-derivative nonlinear predictive guidance for fixed-wing UAVs (ROS 2 Jazzy)."""
