@@ -1,0 +1,236 @@
+"""Lu's nonlinear predictive controller with the adaptive prediction interval.
+
+The control law (METHOD.md eq. 13), for any control-affine :class:`Model`:
+
+    u = -[(Lambda W)^T Q (Lambda W) + R]^-1 (Lambda W)^T Q [e + z(x,h) - d(t,h)]
+
+``e = x - q`` with angle components wrapped to (-pi, pi]. The result is saturated to
+the model's control bounds, and the model's state bounds on relative-degree-one
+states (the flight-path angle) are enforced through the control that drives them,
+so that the state cannot leave its bound over the next control period.
+
+The adaptive time-step (METHOD.md section 2, the paper's eq. 16 and 31-32) takes one
+gradient step ``h <- h - alpha dJ/dh`` per control update, with ``alpha`` switching
+from ``alpha_initial`` to ``alpha_final`` ``switch_time`` seconds into a leg, and
+``dJ/dh`` a central difference of the whole cost (Q may depend on h).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from liepc_guidance.models import Model
+from liepc_guidance.references import RefSample
+
+
+@dataclass
+class Weights:
+    """Diagonal weights, possibly depending on h and on the error.
+
+    ``Q_ii = q_coeff_i * h^q_h_power_i / (|e_i| + eps)^q_error_power_i`` and
+    ``R = diag(r_diag)``. The paper's planar loiter weights (eq. 30) are
+    ``q_coeff=(1, 1, 0.01), q_h_power=(0, 0, 2)``; the 3D weights (eq. 51, 59) are
+    ``q_coeff=(1,)*5, q_h_power=(0, 0, 0, 2, 2), q_error_power=(0, 0, 1, 0, 0)``.
+    """
+
+    q_coeff: tuple[float, ...]
+    q_h_power: tuple[float, ...]
+    r_diag: tuple[float, ...]
+    q_error_power: tuple[float, ...] | None = None
+    eps: float = 1e-6
+
+    def __post_init__(self) -> None:
+        """Store arrays and check sizes and signs."""
+        n = len(self.q_coeff)
+        if self.q_error_power is None:
+            self.q_error_power = (0.0,) * n
+        if len(self.q_h_power) != n or len(self.q_error_power) != n:
+            raise ValueError("q_coeff, q_h_power and q_error_power must have equal lengths")
+        if any(c < 0 for c in self.q_coeff) or any(r <= 0 for r in self.r_diag):
+            raise ValueError("Q coefficients must be >= 0 and R entries > 0")
+        if self.eps <= 0:
+            raise ValueError("eps must be positive")
+        self._c = np.asarray(self.q_coeff, dtype=float)
+        self._p = np.asarray(self.q_h_power, dtype=float)
+        self._s = np.asarray(self.q_error_power, dtype=float)
+        self._has_error_terms = bool(np.any(self._s))
+        self.R = np.diag(np.asarray(self.r_diag, dtype=float))
+
+    def q_diag(self, h: float, e: np.ndarray) -> np.ndarray:
+        """Diagonal of Q at prediction interval ``h`` and error ``e``."""
+        q = self._c * h**self._p
+        if self._has_error_terms:
+            q = q / (np.abs(e) + self.eps) ** self._s
+        return q
+
+
+def paper_weights(model_name: str) -> Weights:
+    """The paper's weights for the planar loiter (eq. 30) or the 3D model (eq. 51)."""
+    if model_name == "planar":
+        return Weights(q_coeff=(1.0, 1.0, 0.01), q_h_power=(0.0, 0.0, 2.0), r_diag=(1.0,))
+    return Weights(q_coeff=(1.0,) * 5, q_h_power=(0.0, 0.0, 0.0, 2.0, 2.0),
+                   q_error_power=(0.0, 0.0, 1.0, 0.0, 0.0), r_diag=(1.0, 1.0))
+
+
+@dataclass
+class AdaptiveStep:
+    """Parameters of the adaptive prediction interval (METHOD.md section 2).
+
+    Attributes:
+        enabled: run the gradient rule; otherwise h stays fixed.
+        alpha_initial: step size for the first ``switch_time`` seconds of a leg.
+        alpha_final: step size afterwards.
+        switch_time: s.
+        h_min, h_max: bounds of h, s.
+        delta: half-width of the central difference, s.
+        max_change: largest change of h in one update, s (0 = unlimited); a reading,
+            since the raw gradient of J is in m^2/s and can be huge.
+    """
+
+    enabled: bool = False
+    alpha_initial: float = 0.01
+    alpha_final: float = 1e-4
+    switch_time: float = 20.0
+    h_min: float = 0.05
+    h_max: float = 2.0
+    delta: float = 1e-3
+    max_change: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Check that the interval and step sizes make sense."""
+        if not 0 < self.h_min <= self.h_max:
+            raise ValueError(f"need 0 < h_min <= h_max, got {self.h_min}, {self.h_max}")
+        if self.alpha_initial < 0 or self.alpha_final < 0 or self.delta <= 0:
+            raise ValueError("alpha must be >= 0 and delta > 0")
+
+
+@dataclass
+class ControlResult:
+    """What one controller update produced (model units: u = [tan phi, gamma rate])."""
+
+    u: np.ndarray
+    u_unsaturated: np.ndarray
+    h: float
+    error: np.ndarray
+    cost: float
+
+
+@dataclass
+class LiePredictiveController:
+    """Lu's predictive control law for any :class:`Model`, with optional adaptive h."""
+
+    model: Model
+    weights: Weights
+    h: float = 0.5
+    adaptive: AdaptiveStep = field(default_factory=AdaptiveStep)
+
+    def __post_init__(self) -> None:
+        """Check dimensions and cache the model's structure."""
+        if len(self.weights.q_coeff) != self.model.n or len(self.weights.r_diag) != self.model.m:
+            raise ValueError(f"weights do not match model {self.model.name!r} "
+                             f"(n={self.model.n}, m={self.model.m})")
+        if not self.h > 0:
+            raise ValueError(f"prediction interval h must be positive, got {self.h}")
+        self.h0 = self.h
+        self.leg_start = 0.0
+        r = self.model.relative_degree
+        self._r = r
+        self._fact = np.array([[math.factorial(k) for _ in r] for k in range(3)], dtype=float)
+        self._order_mask = np.array([[1.0 if 1 <= k <= ri else 0.0 for ri in r]
+                                     for k in range(3)])
+        self._angle = self.model.angle_mask
+        self._lo, self._hi = self.model.control_bounds()
+        self._bounded = self._bound_channels()
+
+    def _bound_channels(self) -> list[tuple[int, int, float]]:
+        """(state, control, bound) for state bounds enforceable through one control."""
+        channels = []
+        x_probe = np.zeros(self.model.n)
+        w = self.model.W(x_probe)
+        for i, bound in self.model.state_bounds().items():
+            nz = np.flatnonzero(w[i])
+            if self._r[i] != 1 or len(nz) != 1:
+                raise ValueError(f"state bound on {self.model.state_names[i]!r} needs a "
+                                 "relative-degree-one state driven by a single control")
+            channels.append((i, int(nz[0]), bound))
+        return channels
+
+    def reset(self, t: float, h: float | None = None) -> None:
+        """Start a new leg at time ``t`` (restarts the alpha schedule; optionally set h)."""
+        self.leg_start = t
+        if h is not None:
+            self.h = h
+
+    def error(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Tracking error e = x - q with angles wrapped to (-pi, pi]."""
+        e = x - q
+        a = self._angle
+        e[a] = (e[a] + math.pi) % (2.0 * math.pi) - math.pi
+        return e
+
+    def _solve(self, x: np.ndarray, e: np.ndarray, qd: np.ndarray,
+               h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Unsaturated optimal u at interval h and the predicted error e(t+h)."""
+        model = self.model
+        coeff = (h ** np.arange(3))[:, None] / self._fact * self._order_mask
+        d = np.einsum("ki,ki->i", coeff, qd)
+        lw = model.Lambda(h)[:, None] * model.W(x)
+        free = e + model.z(x, h) - d
+        qv = self.weights.q_diag(h, e)
+        qlw = qv[:, None] * lw
+        a = lw.T @ qlw + self.weights.R
+        b = qlw.T @ free
+        u = -np.linalg.solve(a, b) if a.shape[0] > 1 else -b / a[0]
+        return u, free + lw @ u
+
+    def cost(self, x: np.ndarray, e: np.ndarray, qd: np.ndarray, h: float) -> float:
+        """J(h) = 1/2 e(t+h)^T Q e(t+h) + 1/2 u*^T R u* with u* = u*(h) unsaturated."""
+        u, e_next = self._solve(x, e, qd, h)
+        qv = self.weights.q_diag(h, e)
+        return 0.5 * float(e_next @ (qv * e_next)) + 0.5 * float(u @ (self.weights.R @ u))
+
+    def _adapt(self, t: float, x: np.ndarray, e: np.ndarray, qd: np.ndarray) -> None:
+        ad = self.adaptive
+        dh = ad.delta
+        grad = (self.cost(x, e, qd, self.h + dh) - self.cost(x, e, qd, self.h - dh)) / (2 * dh)
+        alpha = ad.alpha_initial if t - self.leg_start < ad.switch_time else ad.alpha_final
+        step = alpha * grad
+        if ad.max_change > 0:
+            step = min(max(step, -ad.max_change), ad.max_change)
+        if math.isfinite(step):
+            self.h = min(max(self.h - step, ad.h_min), ad.h_max)
+
+    def compute(self, t: float, x: np.ndarray, ref: RefSample, dt: float) -> ControlResult:
+        """Control for state ``x`` (model coordinates) and reference ``ref`` at time ``t``.
+
+        ``dt`` is the time the command will be held (the control period), used to keep
+        bounded states inside their bounds.
+        """
+        qd = ref.derivs[:, self.model.reference_index]
+        e = self.error(x, qd[0])
+        if self.adaptive.enabled:
+            self._adapt(t, x, e, qd)
+        u_raw, e_next = self._solve(x, e, qd, self.h)
+        u = self._saturate(x, u_raw, dt)
+        qv = self.weights.q_diag(self.h, e)
+        cost = 0.5 * float(e_next @ (qv * e_next)) + 0.5 * float(u_raw @ (self.weights.R @ u_raw))
+        return ControlResult(u=u, u_unsaturated=u_raw, h=self.h, error=e, cost=cost)
+
+    def _saturate(self, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+        lo, hi = self._lo.copy(), self._hi.copy()
+        if self._bounded and dt > 0:
+            f = self.model.f(x)
+            w = self.model.W(x)
+            for i, j, bound in self._bounded:
+                gain = w[i, j] * dt
+                a = (-bound - x[i] - dt * f[i]) / gain
+                b = (bound - x[i] - dt * f[i]) / gain
+                a, b = min(a, b), max(a, b)
+                # Already outside the bound: drive back as hard as allowed.
+                lo[j] = min(max(lo[j], a), hi[j])
+                hi[j] = max(min(hi[j], b), lo[j])
+        u = np.minimum(np.maximum(u, lo), hi)
+        return np.where(np.isfinite(u), u, 0.0)

@@ -1,0 +1,322 @@
+"""Guidance: a control law, a mission sequencer, and the commands they produce.
+
+:class:`Guidance` is the ROS-free core that the offline simulator, the guidance node,
+the benchmarks and the tuner all call: ``start(mission, t, state)`` then
+``step(t, state, dt)`` once per control period, returning a :class:`GuidanceOutput`
+(bank angle and flight-path-angle rate commands plus everything needed to analyse
+the run).
+
+Legs run in order; each starts from the state and control where the previous one
+ended (the paper's cascaded phases): the aircraft state is continuous because it is
+the same aircraft, and the controller keeps its h across legs while its adaptive
+step schedule restarts.
+
+After the last leg, and whenever there is nothing to track, the output is the
+documented *hold command*: wings level (bank 0) and a flight-path-angle rate that
+returns gamma to level flight (``-gamma / level_time``, bounded).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from liepc_guidance.controller import AdaptiveStep, LiePredictiveController, Weights, paper_weights
+from liepc_guidance.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.models import ModelParams, make_model
+from liepc_guidance.references import LoiterReference, RefSample, WaypointReference
+from liepc_guidance.switching import SwitchParams, WaypointSwitcher
+
+
+@dataclass
+class AircraftState:
+    """Measured aircraft state (ENU, SI).
+
+    ``full = [x, y, z, psi, gamma]``; ``ground_velocity`` (vx, vy, vz) in the map frame
+    is optional and used for wind estimation.
+    """
+
+    full: np.ndarray
+    ground_velocity: np.ndarray | None = None
+
+    @property
+    def position(self) -> np.ndarray:
+        """Position (x, y, z), m."""
+        return self.full[:3]
+
+
+@dataclass
+class GuidanceConfig:
+    """Everything that configures the guidance (the node's parameters map onto it).
+
+    Attributes:
+        model: ``planar`` or ``3d``.
+        law: ``liepc`` (Lu's predictive control) or ``l1`` (the baseline).
+        params: aircraft speed, gravity and bounds.
+        weights: Q and R; None = the paper's for the model.
+        h: initial prediction interval, s.
+        adaptive: adaptive-h parameters; ``enabled`` is the default for legs that do not
+            say ``adaptive: true/false``.
+        switch: waypoint switching parameters (acceptance radius from the leg wins).
+        wind_estimation: estimate a constant wind from the ground velocity and use it
+            in the prediction (the model's drift term).
+        wind_filter_time: time constant of the wind estimate low-pass filter, s.
+        level_time: time constant of the hold command's return to level flight, s.
+        l1_period, l1_damping: L1 baseline parameters (PX4 defaults 20 s, 0.75).
+    """
+
+    model: str = "3d"
+    law: str = "liepc"
+    params: ModelParams = field(default_factory=ModelParams)
+    weights: Weights | None = None
+    h: float = 0.5
+    adaptive: AdaptiveStep = field(default_factory=AdaptiveStep)
+    switch: SwitchParams = field(default_factory=SwitchParams)
+    wind_estimation: bool = False
+    wind_filter_time: float = 2.0
+    level_time: float = 2.0
+    l1_period: float = 20.0
+    l1_damping: float = 0.75
+
+
+@dataclass
+class GuidanceOutput:
+    """One guidance update.
+
+    ``bank`` uses the paper's sign (positive = left turn, psi increasing); ROS
+    adapters negate it. ``reference`` is the full reference [x, y, z, psi, gamma].
+    """
+
+    bank: float
+    gamma_rate: float
+    h: float
+    reference: np.ndarray
+    point_error: float
+    cross_track: float
+    leg_index: int
+    waypoint_index: int
+    events: list[str]
+    done: bool
+    hold: bool
+
+
+class Target(Protocol):
+    """A reference the laws can track (loiter pattern, waypoint, route)."""
+
+    def sample(self, t: float, position: np.ndarray) -> RefSample:
+        """Reference state and derivatives."""
+
+    def cross_track(self, position: np.ndarray) -> float:
+        """Horizontal distance to the path, m."""
+
+
+class GuidanceLaw(Protocol):
+    """A control law: maps state and target to (tan phi, gamma rate)."""
+
+    h: float
+
+    def reset(self, t: float) -> None:
+        """A new leg starts at ``t``."""
+
+    def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
+                dt: float, adaptive: bool) -> np.ndarray:
+        """Return u = [tan phi, gamma rate] (paper sign)."""
+
+
+class LiePCLaw:
+    """Lu's predictive controller as a guidance law for either model."""
+
+    def __init__(self, config: GuidanceConfig) -> None:
+        """Build model and controller from ``config``."""
+        self.model = make_model(config.model, config.params)
+        weights = config.weights or paper_weights(config.model)
+        self.controller = LiePredictiveController(
+            self.model, weights, h=config.h, adaptive=AdaptiveStep(**vars(config.adaptive)))
+        self._adaptive_enabled = config.adaptive.enabled
+        self.level_time = config.level_time
+
+    @property
+    def h(self) -> float:
+        """Prediction interval in use, s."""
+        return self.controller.h
+
+    def reset(self, t: float) -> None:
+        """Restart the adaptive-step schedule."""
+        self.controller.reset(t)
+
+    def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
+                dt: float, adaptive: bool) -> np.ndarray:
+        """u = [tan phi, gamma rate] from the predictive law."""
+        self.controller.adaptive.enabled = adaptive
+        x = self.model.from_full(state.full)
+        result = self.controller.compute(t, x, ref, dt)
+        if self.model.m == 2:
+            return result.u
+        return np.array([result.u[0], level_rate(state.full[4], self.model.params,
+                                                 self.level_time)])
+
+
+def level_rate(gamma: float, params: ModelParams, level_time: float) -> float:
+    """Flight-path-angle rate that returns gamma to level flight, rad/s (bounded)."""
+    rate = -gamma / level_time
+    return min(max(rate, -params.gamma_rate_max), params.gamma_rate_max)
+
+
+def make_law(config: GuidanceConfig) -> GuidanceLaw:
+    """Build the configured guidance law."""
+    if config.law == "liepc":
+        return LiePCLaw(config)
+    if config.law == "l1":
+        from liepc_guidance.l1 import L1Law  # the baseline lives in its own module
+        return L1Law(config)
+    raise ValueError(f"unknown guidance law {config.law!r}; expected 'liepc' or 'l1'")
+
+
+class Guidance:
+    """Mission sequencer + guidance law. ROS-free; one instance per vehicle."""
+
+    def __init__(self, config: GuidanceConfig) -> None:
+        """Create an idle guidance (no mission: hold command)."""
+        self.config = config
+        self.law = make_law(config)
+        self.params = config.params
+        self.mission: Mission | None = None
+        self.leg_index = 0
+        self.leg_start = 0.0
+        self.done = True
+        self._target: Target | None = None
+        self._switcher: WaypointSwitcher | None = None
+        self._leg_duration: float | None = None
+        self._wind = np.zeros(2)
+        self._last_t: float | None = None
+
+    # -- mission sequencing -------------------------------------------------------------
+    def start(self, mission: Mission, t: float, state: AircraftState, leg_index: int = 0,
+              waypoint_index: int = 0) -> None:
+        """Start ``mission`` at time ``t`` (optionally resuming at a leg and waypoint)."""
+        if not 0 <= leg_index < len(mission.legs):
+            raise ValueError(f"leg index {leg_index} out of range")
+        self.mission = mission
+        self.done = False
+        self._begin_leg(leg_index, t, state, waypoint_index)
+
+    @property
+    def waypoint_index(self) -> int:
+        """Index of the active waypoint in the active waypoint leg (-1 on a loiter)."""
+        return self._switcher.index if self._switcher is not None else -1
+
+    @property
+    def leg(self) -> WaypointLeg | LoiterLeg | None:
+        """The active leg, or None."""
+        if self.mission is None or self.done:
+            return None
+        return self.mission.legs[self.leg_index]
+
+    def _begin_leg(self, index: int, t: float, state: AircraftState,
+                   waypoint_index: int = 0) -> None:
+        self.leg_index = index
+        self.leg_start = t
+        self.law.reset(t)
+        leg = self.mission.legs[index]
+        pos = state.position.copy()
+        rmin = self.params.min_turn_radius
+        if isinstance(leg, WaypointLeg):
+            sp = SwitchParams(**{**vars(self.config.switch),
+                                 "acceptance_radius": leg.acceptance_radius,
+                                 "variable_range": leg.switching == "variable_range"})
+            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp)
+            self._switcher.index = min(waypoint_index, len(leg.waypoints) - 1)
+            self._switcher._begin_waypoint()
+            self._leg_duration = None
+            self._target = self._waypoint_target(leg, state)
+        else:
+            self._switcher = None
+            ref = LoiterReference(leg.path(), leg.altitude, self.params.speed,
+                                  entry=leg.entry, phase=leg.phase)
+            ref.start(t, (pos[0], pos[1], float(state.full[3])), rmin)
+            self._target = ref
+            lap = ref.path.length / self.params.speed
+            join = max(0.0, -ref.s0) / self.params.speed if leg.entry == "dubins" else 0.0
+            self._leg_duration = (leg.duration if leg.duration is not None
+                                  else leg.turns * lap + join if leg.turns is not None
+                                  else None)
+
+    def _waypoint_target(self, leg: WaypointLeg, state: AircraftState) -> Target:
+        sw = self._switcher
+        if leg.reference == "route":
+            from liepc_guidance.route import RouteReference  # continuous route reference
+            return RouteReference.for_leg(leg, sw, state, self.params)
+        return WaypointReference(sw.active, sw.previous, self.params.gamma_max)
+
+    def _advance(self, t: float, state: AircraftState, events: list[str]) -> None:
+        leg = self.mission.legs[self.leg_index]
+        if isinstance(leg, WaypointLeg):
+            event = self._switcher.update(state.position)
+            if event is not None:
+                events.append(f"waypoint {self._switcher.index - 1} {event}")
+                if not self._switcher.done and leg.reference == "waypoint":
+                    self._target = self._waypoint_target(leg, state)
+            leg_done = self._switcher.done
+        else:
+            leg_done = self._leg_duration is not None and t - self.leg_start >= self._leg_duration
+        if not leg_done:
+            return
+        events.append(f"leg {self.leg_index} completed")
+        if self.leg_index + 1 < len(self.mission.legs):
+            self._begin_leg(self.leg_index + 1, t, state)
+        else:
+            self.done = True
+            self._target = None
+            self._switcher = None
+            events.append("mission completed")
+
+    # -- guidance step ------------------------------------------------------------------
+    def _update_wind(self, t: float, state: AircraftState) -> None:
+        if not self.config.wind_estimation or state.ground_velocity is None:
+            return
+        psi = state.full[3]
+        air = self.params.speed * math.cos(state.full[4]) * np.array([math.cos(psi),
+                                                                      math.sin(psi)])
+        measured = np.asarray(state.ground_velocity[:2], dtype=float) - air
+        dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
+        k = 1.0 if self._last_t is None else 1.0 - math.exp(-dt / self.config.wind_filter_time)
+        self._wind += k * (measured - self._wind)
+        self.params.wind = (float(self._wind[0]), float(self._wind[1]))
+
+    def hold_output(self, state: AircraftState, events: list[str] | None = None) -> GuidanceOutput:
+        """The hold command (wings level, return to level flight)."""
+        return GuidanceOutput(
+            bank=0.0, gamma_rate=level_rate(float(state.full[4]), self.params,
+                                            self.config.level_time),
+            h=self.law.h, reference=np.full(5, np.nan), point_error=math.nan,
+            cross_track=math.nan, leg_index=self.leg_index, waypoint_index=-1,
+            events=events or [], done=self.done, hold=True)
+
+    def step(self, t: float, state: AircraftState, dt: float) -> GuidanceOutput:
+        """One guidance update at time ``t`` for a command held ``dt`` seconds."""
+        self._update_wind(t, state)
+        self._last_t = t
+        events: list[str] = []
+        if self.mission is None or self.done:
+            return self.hold_output(state)
+        self._advance(t, state, events)
+        if self.done:
+            return self.hold_output(state, events)
+        leg = self.mission.legs[self.leg_index]
+        target = self._target
+        pos = state.position
+        ref = target.sample(t, pos)
+        adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
+        u = self.law.control(t, state, target, ref, dt, adaptive)
+        if isinstance(leg, WaypointLeg):
+            point_error = float(np.linalg.norm(self._switcher.active - pos))
+        else:
+            point_error = float(np.linalg.norm(ref.q[:3] - pos))
+        return GuidanceOutput(
+            bank=math.atan(float(u[0])), gamma_rate=float(u[1]), h=self.law.h,
+            reference=ref.q.copy(), point_error=point_error,
+            cross_track=target.cross_track(pos), leg_index=self.leg_index,
+            waypoint_index=self.waypoint_index, events=events, done=False, hold=False)

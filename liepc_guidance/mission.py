@@ -1,0 +1,386 @@
+"""Mission documents: schema, parsing and validation.
+
+A mission is an ordered list of legs, in YAML or JSON::
+
+    name: paper_mission            # optional
+    legs:
+      - type: waypoints
+        waypoints: [[1000, 0, 0], [1000, 1000, 1000]]   # x, y, z in m (ENU)
+        acceptance_radius: 50      # m, optional (default 50)
+        switching: variable_range  # or: acceptance
+        reference: waypoint        # or: route (continuous fillet reference)
+        adaptive: false            # adaptive prediction interval on this leg
+      - type: loiter
+        pattern: circle            # circle | racetrack | figure8
+        center: [0, 0]             # m
+        radius: 1000               # m, >= R_min
+        length: 0                  # racetrack straight / figure8 centre distance, m
+        heading_deg: 0             # orientation of the major axis
+        direction: ccw             # ccw | cw
+        altitude: 1000             # m
+        duration: 120              # s; or turns: 2; neither = until replaced
+        entry: dubins              # dubins | paper
+        phase: time                # time | path
+        adaptive: true             # omitted = the guidance's default
+
+Every problem raises :class:`MissionError` whose message names the leg and field.
+Documents are limited in size, nesting depth and waypoint count (:class:`Limits`),
+because the mission topic accepts whatever any participant on the domain publishes.
+A horizontal geofence and an altitude band (:class:`Geofence`) reject missions with
+any point or pattern outside.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import yaml
+
+from liepc_guidance.references import SegmentPath, pattern_path
+
+
+class MissionError(ValueError):
+    """A mission document is invalid; the message says where and why."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Resource limits for mission documents (hostile-input protection)."""
+
+    max_bytes: int = 256 * 1024
+    max_depth: int = 8
+    max_legs: int = 100
+    max_waypoints: int = 1000
+
+
+@dataclass(frozen=True)
+class Geofence:
+    """Horizontal fence (a circle about ``home`` or a polygon) and an altitude band.
+
+    ``radius <= 0`` and an empty ``polygon`` disable the horizontal fence.
+    """
+
+    home: tuple[float, float] = (0.0, 0.0)
+    radius: float = 0.0
+    polygon: tuple[tuple[float, float], ...] = ()
+    altitude_min: float = -math.inf
+    altitude_max: float = math.inf
+
+    def horizontal_violation(self, x: float, y: float) -> str | None:
+        """Why (x, y) is outside the horizontal fence, or None if inside."""
+        if self.radius > 0:
+            d = math.hypot(x - self.home[0], y - self.home[1])
+            if d > self.radius:
+                return f"({x:.1f}, {y:.1f}) is {d:.1f} m from home, fence radius {self.radius} m"
+        if self.polygon and not point_in_polygon(x, y, self.polygon):
+            return f"({x:.1f}, {y:.1f}) is outside the fence polygon"
+        return None
+
+    def altitude_violation(self, z: float) -> str | None:
+        """Why altitude ``z`` is outside the band, or None."""
+        if not self.altitude_min <= z <= self.altitude_max:
+            return f"altitude {z:.1f} m outside [{self.altitude_min}, {self.altitude_max}] m"
+        return None
+
+    def violation(self, x: float, y: float, z: float) -> str | None:
+        """Why the point is outside the fence or band, or None."""
+        return self.horizontal_violation(x, y) or self.altitude_violation(z)
+
+
+def point_in_polygon(x: float, y: float, polygon: tuple[tuple[float, float], ...]) -> bool:
+    """Even-odd rule point-in-polygon test."""
+    inside = False
+    n = len(polygon)
+    for i in range(n):
+        x1, y1 = polygon[i]
+        x2, y2 = polygon[(i + 1) % n]
+        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+            inside = not inside
+    return inside
+
+
+@dataclass
+class WaypointLeg:
+    """Fly through ``waypoints`` (k x 3, m) in order."""
+
+    waypoints: np.ndarray
+    acceptance_radius: float = 50.0
+    switching: str = "variable_range"
+    reference: str = "waypoint"
+    adaptive: bool | None = None
+    type: str = "waypoints"
+
+
+@dataclass
+class LoiterLeg:
+    """Fly a loiter pattern for ``duration`` s, ``turns`` laps, or until replaced."""
+
+    pattern: str
+    center: tuple[float, float]
+    radius: float
+    altitude: float
+    length: float = 0.0
+    heading_deg: float = 0.0
+    direction: str = "ccw"
+    duration: float | None = None
+    turns: float | None = None
+    entry: str = "dubins"
+    phase: str = "time"
+    adaptive: bool | None = None
+    type: str = "loiter"
+
+    def path(self) -> SegmentPath:
+        """The pattern as a closed planar path."""
+        return pattern_path(self.pattern, self.center, self.radius, self.length,
+                            math.radians(self.heading_deg), self.direction == "cw")
+
+
+Leg = WaypointLeg | LoiterLeg
+
+
+@dataclass
+class Mission:
+    """An ordered list of legs."""
+
+    legs: list[Leg]
+    name: str = ""
+    source: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """The validated document (JSON-serialisable) this mission was parsed from."""
+        return self.source
+
+
+_WAYPOINT_KEYS = {"type", "waypoints", "acceptance_radius", "switching", "reference", "adaptive"}
+_LOITER_KEYS = {"type", "pattern", "center", "radius", "length", "heading_deg", "direction",
+                "altitude", "duration", "turns", "entry", "phase", "adaptive"}
+_CHOICES = {
+    "switching": ("variable_range", "acceptance"),
+    "reference": ("waypoint", "route"),
+    "pattern": ("circle", "racetrack", "figure8"),
+    "direction": ("ccw", "cw"),
+    "entry": ("dubins", "paper"),
+    "phase": ("time", "path"),
+}
+
+
+def _depth(obj: Any, limit: int, level: int = 0) -> int:
+    if level > limit:
+        return level
+    if isinstance(obj, dict):
+        return max([_depth(v, limit, level + 1) for v in obj.values()], default=level + 1)
+    if isinstance(obj, list):
+        return max([_depth(v, limit, level + 1) for v in obj], default=level + 1)
+    return level
+
+
+def load_document(text: str | bytes, limits: Limits = Limits()) -> dict:
+    """Decode a YAML or JSON mission document into a dict, enforcing ``limits``."""
+    if isinstance(text, bytes):
+        if len(text) > limits.max_bytes:
+            raise MissionError(f"document is {len(text)} bytes, limit {limits.max_bytes}")
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise MissionError(f"document is not valid UTF-8: {exc}") from None
+    if len(text.encode("utf-8")) > limits.max_bytes:
+        raise MissionError(f"document is larger than {limits.max_bytes} bytes")
+    if not text.strip():
+        raise MissionError("document is empty")
+    try:
+        doc = json.loads(text) if text.lstrip().startswith("{") else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError, RecursionError) as exc:
+        raise MissionError(f"document is neither valid YAML nor JSON: {exc}") from None
+    if not isinstance(doc, dict):
+        raise MissionError(f"document must be a mapping with 'legs', got {type(doc).__name__}")
+    if _depth(doc, limits.max_depth) > limits.max_depth:
+        raise MissionError(f"document is nested deeper than {limits.max_depth} levels")
+    return doc
+
+
+def _number(leg: dict, key: str, where: str, *, minimum: float | None = None,
+            positive: bool = False, default: float | None = None) -> float | None:
+    if key not in leg or leg[key] is None:
+        return default
+    value = leg[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MissionError(f"{where}: field '{key}' must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise MissionError(f"{where}: field '{key}' must be finite, got {value}")
+    if positive and value <= 0:
+        raise MissionError(f"{where}: field '{key}' must be positive, got {value}")
+    if minimum is not None and value < minimum:
+        raise MissionError(f"{where}: field '{key}' must be >= {minimum:g}, got {value:g}")
+    return value
+
+
+def _choice(leg: dict, key: str, where: str, default: str) -> str:
+    value = leg.get(key, default)
+    if value not in _CHOICES[key]:
+        raise MissionError(f"{where}: field '{key}' must be one of {list(_CHOICES[key])}, "
+                           f"got {value!r}")
+    return value
+
+
+def _flag(leg: dict, key: str, where: str) -> bool | None:
+    value = leg.get(key)
+    if value is not None and not isinstance(value, bool):
+        raise MissionError(f"{where}: field '{key}' must be true or false, got {value!r}")
+    return value
+
+
+def _point(value: Any, size: int, where: str) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) != size:
+        raise MissionError(f"{where} must be a list of {size} numbers, got {value!r}")
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise MissionError(f"{where} must hold finite numbers, got {value!r}")
+        out.append(float(v))
+    return tuple(out)
+
+
+def _parse_waypoints(leg: dict, where: str, limits: Limits) -> WaypointLeg:
+    raw = leg.get("waypoints")
+    if not isinstance(raw, list) or not raw:
+        raise MissionError(f"{where}: field 'waypoints' must be a non-empty list of [x, y, z]")
+    if len(raw) > limits.max_waypoints:
+        raise MissionError(f"{where}: {len(raw)} waypoints, limit {limits.max_waypoints}")
+    pts = np.array([_point(p, 3, f"{where}: waypoint {i}") for i, p in enumerate(raw)])
+    for i in range(1, len(pts)):
+        if np.allclose(pts[i], pts[i - 1]):
+            raise MissionError(f"{where}: waypoints {i - 1} and {i} coincide (zero-length leg)")
+    return WaypointLeg(
+        waypoints=pts,
+        acceptance_radius=_number(leg, "acceptance_radius", where, positive=True, default=50.0),
+        switching=_choice(leg, "switching", where, "variable_range"),
+        reference=_choice(leg, "reference", where, "waypoint"),
+        adaptive=_flag(leg, "adaptive", where),
+    )
+
+
+def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
+    pattern = _choice(leg, "pattern", where, "circle") if "pattern" in leg else None
+    if pattern is None:
+        raise MissionError(f"{where}: field 'pattern' is required")
+    for key in ("center", "radius", "altitude"):
+        if key not in leg:
+            raise MissionError(f"{where}: field '{key}' is required")
+    radius = _number(leg, "radius", where, positive=True)
+    if radius < min_turn_radius:
+        raise MissionError(f"{where}: field 'radius' {radius:g} m is below the minimum turn "
+                           f"radius R_min = {min_turn_radius:.1f} m")
+    length = _number(leg, "length", where, minimum=0.0, default=0.0)
+    if pattern == "racetrack" and length <= 0:
+        raise MissionError(f"{where}: field 'length' must be positive for a racetrack")
+    if pattern == "figure8" and length <= 2 * radius:
+        raise MissionError(f"{where}: field 'length' must exceed 2*radius for a figure8")
+    duration = _number(leg, "duration", where, minimum=0.0)
+    turns = _number(leg, "turns", where, minimum=0.0)
+    if duration is not None and turns is not None:
+        raise MissionError(f"{where}: give 'duration' or 'turns', not both")
+    if duration == 0.0 or turns == 0.0:
+        raise MissionError(f"{where}: a loiter of zero duration or turns is a zero-length leg")
+    return LoiterLeg(
+        pattern=pattern,
+        center=_point(leg["center"], 2, f"{where}: field 'center'"),
+        radius=radius,
+        altitude=_number(leg, "altitude", where),
+        length=length,
+        heading_deg=_number(leg, "heading_deg", where, default=0.0),
+        direction=_choice(leg, "direction", where, "ccw"),
+        duration=duration,
+        turns=turns,
+        entry=_choice(leg, "entry", where, "dubins"),
+        phase=_choice(leg, "phase", where, "time"),
+        adaptive=_flag(leg, "adaptive", where),
+    )
+
+
+def _check_fence(leg: Leg, where: str, fence: Geofence) -> None:
+    if isinstance(leg, WaypointLeg):
+        for i, p in enumerate(leg.waypoints):
+            why = fence.violation(*p)
+            if why:
+                raise MissionError(f"{where}: waypoint {i} outside the geofence: {why}")
+        return
+    why = fence.altitude_violation(leg.altitude)
+    if why:
+        raise MissionError(f"{where}: loiter outside the altitude band: {why}")
+    path = leg.path()
+    for k in range(360):
+        p = path.pose(path.length * k / 360)
+        why = fence.horizontal_violation(p.x, p.y)
+        if why:
+            raise MissionError(f"{where}: loiter pattern leaves the geofence: {why}")
+
+
+def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
+                  limits: Limits = Limits(), fence: Geofence | None = None) -> Mission:
+    """Parse and validate a mission document (text or already-decoded dict).
+
+    ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
+    Raises :class:`MissionError` on any problem; never another exception type.
+    """
+    if not isinstance(doc, dict):
+        doc = load_document(doc, limits)
+    elif _depth(doc, limits.max_depth) > limits.max_depth:
+        raise MissionError(f"document is nested deeper than {limits.max_depth} levels")
+    unknown = set(doc) - {"name", "legs", "description"}
+    if unknown:
+        raise MissionError(f"mission: unknown field(s) {sorted(map(str, unknown))}")
+    name = doc.get("name", "")
+    if not isinstance(name, str):
+        raise MissionError(f"mission: field 'name' must be a string, got {name!r}")
+    legs_raw = doc.get("legs")
+    if not isinstance(legs_raw, list) or not legs_raw:
+        raise MissionError("mission: field 'legs' must be a non-empty list")
+    if len(legs_raw) > limits.max_legs:
+        raise MissionError(f"mission: {len(legs_raw)} legs, limit {limits.max_legs}")
+    total_wp = sum(len(leg.get("waypoints") or []) for leg in legs_raw
+                   if isinstance(leg, dict) and isinstance(leg.get("waypoints"), list))
+    if total_wp > limits.max_waypoints:
+        raise MissionError(f"mission: {total_wp} waypoints in all, limit {limits.max_waypoints}")
+    legs: list[Leg] = []
+    for i, raw in enumerate(legs_raw):
+        where = f"leg {i}"
+        if not isinstance(raw, dict):
+            raise MissionError(f"{where}: must be a mapping, got {type(raw).__name__}")
+        kind = raw.get("type")
+        if kind == "waypoints":
+            allowed, leg = _WAYPOINT_KEYS, None
+        elif kind == "loiter":
+            allowed, leg = _LOITER_KEYS, None
+        else:
+            raise MissionError(f"{where}: field 'type' must be 'waypoints' or 'loiter', "
+                               f"got {kind!r}")
+        unknown = set(raw) - allowed
+        if unknown:
+            raise MissionError(f"{where}: unknown field(s) {sorted(map(str, unknown))}")
+        if kind == "waypoints":
+            leg = _parse_waypoints(raw, where, limits)
+        else:
+            leg = _parse_loiter(raw, where, min_turn_radius)
+        if fence is not None:
+            _check_fence(leg, where, fence)
+        legs.append(leg)
+    try:
+        source = json.loads(json.dumps(doc))
+    except (TypeError, ValueError) as exc:
+        raise MissionError(f"mission: document is not JSON-representable: {exc}") from None
+    return Mission(legs=legs, name=name, source=source)
+
+
+def load_mission_file(path: str, min_turn_radius: float = 0.0, **kwargs: Any) -> Mission:
+    """Read and parse a mission file (YAML or JSON)."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise MissionError(f"cannot read mission file {path!r}: {exc.strerror}") from None
+    return parse_mission(data, min_turn_radius, **kwargs)

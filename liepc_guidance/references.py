@@ -1,0 +1,321 @@
+"""Reference trajectories with analytic derivatives: loiter patterns and waypoints.
+
+Every reference yields a :class:`RefSample`: the full reference vector
+``q = [x, y, z, psi, gamma]`` and its first and second time derivatives, so the
+predictive controller can form ``d(t,h) = sum_k h^k/k! q^(k)`` (METHOD.md eq. 9).
+
+Loiter patterns (STANAG 4586: circle, race-track, figure-8) are closed planar paths
+built from straight segments and circular arcs (:class:`SegmentPath`), flown at the
+aircraft speed ``V`` at constant altitude. The arc length along the pattern is
+``s(t) = s0 + V (t - t0)``; ``s0`` is the entry phase:
+
+* ``entry: paper`` -- the paper's fixed phase: the circle starts at angle 0 (the point
+  ``centre + (R, 0)``), i.e. ``x = xc + R cos(w t)``.
+* ``entry: dubins`` (default) -- the reference is placed so that it reaches the join
+  point at the moment the aircraft does, the join point being the pattern point
+  reachable by the shortest Dubins path at R_min from the aircraft's pose when the
+  leg starts. The aircraft then never chases a reference that ran away from it.
+
+With ``phase: path`` the phase is instead re-anchored every step to the point of the
+pattern nearest to the aircraft plus a lead distance, which turns the time
+parameterised reference into a path-following one (no along-track error).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from liepc_guidance.dubins import dubins_length
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to (-pi, pi]."""
+    w = math.fmod(a + math.pi, TWO_PI)
+    if w <= 0.0:
+        w += TWO_PI
+    return w - math.pi
+
+
+@dataclass
+class RefSample:
+    """Reference state and derivatives in full coordinates [x, y, z, psi, gamma].
+
+    ``derivs[k]`` is the k-th time derivative (k = 0, 1, 2).
+    """
+
+    derivs: np.ndarray
+
+    @property
+    def q(self) -> np.ndarray:
+        """Reference state [x, y, z, psi, gamma] (m, m, m, rad, rad)."""
+        return self.derivs[0]
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Planar pose on a path: position (m), heading (rad), signed curvature (1/m)."""
+
+    x: float
+    y: float
+    psi: float
+    kappa: float
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A straight segment (kappa = 0) or circular arc (kappa != 0) of a path."""
+
+    x0: float
+    y0: float
+    psi0: float
+    length: float
+    kappa: float
+
+    def pose(self, s: float) -> Pose:
+        """Pose at arc length ``s`` in [0, length] from the segment start."""
+        k = self.kappa
+        if k == 0.0:
+            c, sn = math.cos(self.psi0), math.sin(self.psi0)
+            return Pose(self.x0 + s * c, self.y0 + s * sn, self.psi0, 0.0)
+        psi = self.psi0 + k * s
+        x = self.x0 + (math.sin(psi) - math.sin(self.psi0)) / k
+        y = self.y0 - (math.cos(psi) - math.cos(self.psi0)) / k
+        return Pose(x, y, psi, k)
+
+    def nearest(self, px: float, py: float) -> tuple[float, float]:
+        """(arc length from the start, distance) of the segment point nearest to (px, py)."""
+        if self.kappa == 0.0:
+            c, sn = math.cos(self.psi0), math.sin(self.psi0)
+            s = min(max((px - self.x0) * c + (py - self.y0) * sn, 0.0), self.length)
+            return s, math.hypot(px - self.x0 - s * c, py - self.y0 - s * sn)
+        r = 1.0 / self.kappa
+        cx, cy = self.x0 - r * math.sin(self.psi0), self.y0 + r * math.cos(self.psi0)
+        # Angle swept from the start point to the projection, in the direction of travel.
+        a0 = math.atan2(self.y0 - cy, self.x0 - cx)
+        a = math.atan2(py - cy, px - cx)
+        sweep = ((a - a0) if self.kappa > 0 else (a0 - a)) % TWO_PI
+        s = sweep * abs(r)
+        if s <= self.length:
+            return s, abs(math.hypot(px - cx, py - cy) - abs(r))
+        end = self.pose(self.length)
+        d_end = math.hypot(px - end.x, py - end.y)
+        d_start = math.hypot(px - self.x0, py - self.y0)
+        return (self.length, d_end) if d_end <= d_start else (0.0, d_start)
+
+
+class SegmentPath:
+    """A planar path of straight and arc segments, optionally closed (a loop).
+
+    Built turtle-style from a start pose and a list of ``("line", length)`` or
+    ``("arc", radius, signed_sweep_rad)`` moves (positive sweep turns left, ccw).
+    """
+
+    def __init__(self, x0: float, y0: float, psi0: float,
+                 moves: list[tuple], closed: bool) -> None:
+        """Build the path; raise ValueError for a non-positive length or radius."""
+        self.segments: list[Segment] = []
+        x, y, psi = x0, y0, psi0
+        for move in moves:
+            if move[0] == "line":
+                length, kappa = float(move[1]), 0.0
+            else:
+                radius, sweep = float(move[1]), float(move[2])
+                if radius <= 0:
+                    raise ValueError(f"arc radius must be positive, got {radius}")
+                length, kappa = radius * abs(sweep), math.copysign(1.0 / radius, sweep)
+            if length <= 0:
+                raise ValueError(f"segment length must be positive, got {length}")
+            seg = Segment(x, y, psi, length, kappa)
+            self.segments.append(seg)
+            end = seg.pose(length)
+            x, y, psi = end.x, end.y, end.psi
+        self.closed = closed
+        self._starts = [0.0]
+        for seg in self.segments:
+            self._starts.append(self._starts[-1] + seg.length)
+        self.length = self._starts[-1]
+
+    def pose(self, s: float) -> Pose:
+        """Pose at arc length ``s`` (wrapped for a closed path, clamped otherwise).
+
+        The heading is continuous in ``s`` (not wrapped), plus 2*pi*turns for loops.
+        """
+        turns = 0
+        if self.closed:
+            turns, s = divmod(s, self.length)
+        else:
+            s = min(max(s, 0.0), self.length)
+        i = min(bisect.bisect_right(self._starts, s) - 1, len(self.segments) - 1)
+        p = self.segments[i].pose(s - self._starts[i])
+        if turns and self.closed:
+            heading_gain = self.segments[-1].pose(self.segments[-1].length).psi \
+                - self.segments[0].psi0
+            return Pose(p.x, p.y, p.psi + turns * heading_gain, p.kappa)
+        return p
+
+    def nearest(self, px: float, py: float) -> tuple[float, float]:
+        """(arc length, distance) of the path point nearest to (px, py)."""
+        best_s, best_d = 0.0, math.inf
+        for start, seg in zip(self._starts, self.segments, strict=False):
+            s, d = seg.nearest(px, py)
+            if d < best_d:
+                best_s, best_d = start + s, d
+        return best_s, best_d
+
+
+def pattern_path(pattern: str, center: tuple[float, float], radius: float, length: float,
+                 heading: float, clockwise: bool) -> SegmentPath:
+    """Build a STANAG 4586 loiter pattern as a closed :class:`SegmentPath`.
+
+    Args:
+        pattern: ``circle``, ``racetrack`` or ``figure8``.
+        center: pattern centre (x, y), m.
+        radius: turn radius R, m.
+        length: race-track: length of each straight; figure-8: distance between the
+            two circle centres (must exceed 2R). Ignored for a circle. m.
+        heading: orientation of the pattern's major axis from +x, rad.
+        clockwise: direction of flight seen from above (figure-8: of the first loop).
+    """
+    sgn = -1.0 if clockwise else 1.0
+    if pattern == "circle":
+        # The paper's parameterisation: start at centre + (R, 0) rotated by heading.
+        local = (radius, 0.0, sgn * math.pi / 2)
+        moves: list[tuple] = [("arc", radius, sgn * TWO_PI)]
+    elif pattern == "racetrack":
+        local = (-length / 2.0, -sgn * radius, 0.0)
+        moves = [("line", length), ("arc", radius, sgn * math.pi),
+                 ("line", length), ("arc", radius, sgn * math.pi)]
+    elif pattern == "figure8":
+        if length <= 2.0 * radius:
+            raise ValueError(f"figure8 length {length} must exceed 2*radius {2 * radius}")
+        beta = math.asin(2.0 * radius / length)
+        half = length / 2.0 * math.cos(beta)
+        # Start at the crossing point heading towards the first loop; the first loop
+        # turns in the given direction, the second in the other.
+        local = (0.0, 0.0, -sgn * beta)
+        sweep = math.pi + 2.0 * beta
+        moves = [("line", half), ("arc", radius, sgn * sweep),
+                 ("line", 2.0 * half), ("arc", radius, -sgn * sweep), ("line", half)]
+    else:
+        raise ValueError(f"unknown loiter pattern {pattern!r}")
+    c, s = math.cos(heading), math.sin(heading)
+    x0 = center[0] + c * local[0] - s * local[1]
+    y0 = center[1] + s * local[0] + c * local[1]
+    return SegmentPath(x0, y0, local[2] + heading, moves, closed=True)
+
+
+class LoiterReference:
+    """A loiter pattern flown at speed ``V`` at constant altitude.
+
+    ``q = [x, y, altitude, psi, 0]``, ``q' = [V cos psi, V sin psi, 0, V kappa, 0]``,
+    ``q'' = [-V^2 kappa sin psi, V^2 kappa cos psi, 0, 0, 0]`` (piecewise-constant
+    curvature, so psi'' = 0 inside each segment).
+    """
+
+    def __init__(self, path: SegmentPath, altitude: float, speed: float,
+                 entry: str = "dubins", phase: str = "time", lead: float = 0.0) -> None:
+        """Create the reference; call :meth:`start` when the leg begins."""
+        if entry not in ("dubins", "paper"):
+            raise ValueError(f"unknown loiter entry rule {entry!r}")
+        if phase not in ("time", "path"):
+            raise ValueError(f"unknown loiter phase mode {phase!r}")
+        self.path = path
+        self.altitude = altitude
+        self.speed = speed
+        self.entry = entry
+        self.phase = phase
+        self.lead = lead
+        self.t0 = 0.0
+        self.s0 = 0.0
+
+    def start(self, t0: float, pose: tuple[float, float, float], min_turn_radius: float) -> None:
+        """Fix the entry phase for a leg starting at ``t0`` from ``pose`` (x, y, psi)."""
+        self.t0 = t0
+        self.s0 = 0.0 if self.entry == "paper" else self.dubins_entry(pose, min_turn_radius)[0]
+
+    def dubins_entry(self, pose: tuple[float, float, float],
+                     min_turn_radius: float, samples: int = 360) -> tuple[float, float]:
+        """(s0, join path length) of the Dubins entry rule (see module docstring).
+
+        The pattern is sampled every ``length/samples`` metres; for each sample the
+        shortest Dubins path from ``pose`` to (point, tangent heading) is computed and
+        the shortest wins; ``s0 = s_join - L`` places the reference ``L`` metres
+        behind the join point, so both arrive together.
+        """
+        best_s, best_len = 0.0, math.inf
+        for i in range(samples):
+            s = self.path.length * i / samples
+            p = self.path.pose(s)
+            length = dubins_length(pose, (p.x, p.y, p.psi), min_turn_radius)
+            if length < best_len:
+                best_s, best_len = s, length
+        return best_s - best_len, best_len
+
+    def arc_length(self, t: float, position: tuple[float, float] | None = None) -> float:
+        """Arc length of the reference point at time ``t``."""
+        if self.phase == "path" and position is not None:
+            return self.path.nearest(position[0], position[1])[0] + self.lead
+        return self.s0 + self.speed * (t - self.t0)
+
+    def sample(self, t: float, position: tuple[float, float] | None = None) -> RefSample:
+        """Reference state and derivatives at time ``t`` (aircraft position for path mode)."""
+        p = self.path.pose(self.arc_length(t, position))
+        v = self.speed
+        c, s = math.cos(p.psi), math.sin(p.psi)
+        derivs = np.array([
+            [p.x, p.y, self.altitude, p.psi, 0.0],
+            [v * c, v * s, 0.0, v * p.kappa, 0.0],
+            [-v * v * p.kappa * s, v * v * p.kappa * c, 0.0, 0.0, 0.0],
+        ])
+        return RefSample(derivs)
+
+    def cross_track(self, position: np.ndarray) -> float:
+        """Horizontal distance from ``position`` to the pattern, m."""
+        return self.path.nearest(float(position[0]), float(position[1]))[1]
+
+
+class WaypointReference:
+    """A fixed waypoint: q = [x_wp, y_wp, z_wp, psi_ref, gamma_ref], constant in time.
+
+    ``psi_ref`` is the bearing from the aircraft to the waypoint and ``gamma_ref`` the
+    climb angle to it, clipped to ``+-gamma_max`` (METHOD.md section 5, a reading).
+    The leg line (from ``origin`` to the waypoint) gives the cross-track error.
+    """
+
+    def __init__(self, waypoint: np.ndarray, origin: np.ndarray, gamma_max: float) -> None:
+        """Waypoint and leg origin are 3D points (m)."""
+        self.waypoint = np.asarray(waypoint, dtype=float)
+        self.origin = np.asarray(origin, dtype=float)
+        self.gamma_max = gamma_max
+        leg = self.waypoint[:2] - self.origin[:2]
+        self.leg_length = float(np.hypot(leg[0], leg[1]))
+        self.course = math.atan2(leg[1], leg[0]) if self.leg_length > 0 else 0.0
+
+    def sample(self, t: float, position: np.ndarray) -> RefSample:
+        """Reference at the aircraft ``position`` (the bearing depends on it)."""
+        dx = self.waypoint[0] - position[0]
+        dy = self.waypoint[1] - position[1]
+        dz = self.waypoint[2] - position[2]
+        psi = math.atan2(dy, dx)
+        gamma = math.atan2(dz, math.hypot(dx, dy))
+        gamma = min(max(gamma, -self.gamma_max), self.gamma_max)
+        derivs = np.zeros((3, 5))
+        derivs[0] = (self.waypoint[0], self.waypoint[1], self.waypoint[2], psi, gamma)
+        return RefSample(derivs)
+
+    def distance(self, position: np.ndarray) -> float:
+        """Line-of-sight (3D) distance to the waypoint, m."""
+        return float(np.linalg.norm(self.waypoint - np.asarray(position[:3], dtype=float)))
+
+    def cross_track(self, position: np.ndarray) -> float:
+        """Horizontal distance from ``position`` to the leg line (infinite line), m."""
+        if self.leg_length == 0.0:
+            return float(np.hypot(*(np.asarray(position[:2]) - self.waypoint[:2])))
+        rx, ry = position[0] - self.origin[0], position[1] - self.origin[1]
+        return abs(-math.sin(self.course) * rx + math.cos(self.course) * ry)

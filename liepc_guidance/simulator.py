@@ -1,0 +1,97 @@
+"""Offline closed-loop simulator: guidance + plant, no ROS.
+
+The guidance runs at ``control_rate`` Hz; between updates the plant integrates with
+the command held (zero-order hold), ``substeps`` RK4 steps per control period. The
+result holds one row per control update (the state the guidance saw and what it
+commanded), which is exactly what the ROS lockstep mode produces.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from liepc_guidance.guidance import AircraftState, Guidance, GuidanceConfig
+from liepc_guidance.mission import Mission
+from sim_node.plant import Plant, PlantParams
+
+
+@dataclass
+class SimResult:
+    """Time series of a closed-loop run (one row per control update).
+
+    Arrays: ``t`` (s), ``state`` (k x 5: x, y, z, psi, gamma), ``reference`` (k x 5,
+    NaN while holding), ``bank`` and ``gamma_rate`` commands (paper sign, rad and
+    rad/s), ``h`` (s), ``point_error`` and ``cross_track`` (m), ``leg`` and
+    ``waypoint`` indices. ``events`` is a list of (t, text). ``completed`` is True if
+    the mission finished before ``t_max``.
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    reference: np.ndarray
+    bank: np.ndarray
+    gamma_rate: np.ndarray
+    h: np.ndarray
+    point_error: np.ndarray
+    cross_track: np.ndarray
+    leg: np.ndarray
+    waypoint: np.ndarray
+    events: list[tuple[float, str]] = field(default_factory=list)
+    completed: bool = False
+
+    def waypoints_reached(self) -> int:
+        """Number of waypoints left by being reached or switched (not passed/abandoned)."""
+        return sum(1 for _, e in self.events if e.endswith(("reached", "switched")))
+
+    def finish_time(self) -> float:
+        """Time of the 'mission completed' event, or NaN."""
+        return next((t for t, e in self.events if e == "mission completed"), math.nan)
+
+
+def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
+             t_max: float, control_rate: float = 50.0, plant: PlantParams | None = None,
+             substeps: int = 1, stop_when_done: bool = True) -> SimResult:
+    """Fly ``mission`` from ``initial`` = [x, y, z, psi, gamma] for up to ``t_max`` s."""
+    if not control_rate > 0 or not t_max > 0 or substeps < 1:
+        raise ValueError("control_rate and t_max must be positive, substeps >= 1")
+    plant_params = plant or PlantParams(speed=config.params.speed,
+                                        gravity=config.params.gravity,
+                                        bank_max=config.params.bank_max,
+                                        gamma_max=config.params.gamma_max,
+                                        gamma_rate_max=config.params.gamma_rate_max)
+    sim = Plant(plant_params, initial)
+    guidance = Guidance(config)
+    dt = 1.0 / control_rate
+    steps = int(round(t_max * control_rate))
+    rows: dict[str, list] = {k: [] for k in ("t", "state", "reference", "bank", "gamma_rate",
+                                               "h", "point_error", "cross_track", "leg",
+                                               "waypoint")}
+    events: list[tuple[float, str]] = []
+    guidance.start(mission, 0.0, AircraftState(sim.measure(), sim.ground_velocity()))
+    completed = False
+    for k in range(steps + 1):
+        t = k * dt
+        measured = sim.measure()
+        out = guidance.step(t, AircraftState(measured, sim.ground_velocity()), dt)
+        events.extend((t, e) for e in out.events)
+        rows["t"].append(t)
+        rows["state"].append(sim.state[:5].copy())
+        rows["reference"].append(out.reference)
+        rows["bank"].append(out.bank)
+        rows["gamma_rate"].append(out.gamma_rate)
+        rows["h"].append(out.h)
+        rows["point_error"].append(out.point_error)
+        rows["cross_track"].append(out.cross_track)
+        rows["leg"].append(out.leg_index)
+        rows["waypoint"].append(out.waypoint_index)
+        if out.done:
+            completed = True
+            if stop_when_done:
+                break
+        for _ in range(substeps):
+            sim.step(dt / substeps, out.bank, out.gamma_rate)
+    arrays = {k: np.asarray(v) for k, v in rows.items()}
+    return SimResult(**arrays, events=events, completed=completed)

@@ -1,0 +1,160 @@
+"""Variable-range waypoint switching (paper section III.4, METHOD.md section 6).
+
+For the active waypoint B with previous point A and next waypoint C:
+
+    chi_AB = atan2(yB - yA, xB - xA)
+    dpsi   = wrap(chi_BC - chi_AB)
+    R_din  = R_min * tan(|dpsi| / 2)
+
+and the switch to C happens once the distance to B falls below
+``max(R_din, acceptance)``. ``R_din`` is capped at ``max_switch_fraction`` of the
+length of the leg A->B (a reading: a 180 deg reversal would otherwise ask to switch
+at infinity).
+
+Pass-by rule (never orbit a waypoint forever). A waypoint that the aircraft cannot
+enter (it lies inside the turn circle, or the altitude gain needs more distance than
+the leg has) is handled by two documented rules, each reported as an event:
+
+* ``passed`` -- the horizontal distance to B reaches a local minimum that is below
+  ``pass_radius`` (default 2 R_min) while the altitude error is within
+  ``pass_vertical_tolerance``, and the aircraft is beyond the line through B normal to
+  the leg: it has flown past B as close as its turn radius allowed.
+* ``abandoned`` -- the bearing to B has wound ``max_orbits`` full turns without the
+  closest 3D approach improving by more than the acceptance radius: the aircraft is
+  orbiting with no progress (a spiral climb that gains altitude keeps improving and is
+  never abandoned).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from liepc_guidance.references import wrap_angle
+
+
+@dataclass
+class SwitchParams:
+    """Parameters of the waypoint switcher.
+
+    Attributes:
+        acceptance_radius: reached when the 3D distance is below this, m (paper: 50).
+        variable_range: use R_din (the paper's variable range) or the acceptance only.
+        max_switch_fraction: cap of R_din as a fraction of the incoming leg length.
+        pass_radius: horizontal radius for the pass-by rule, m; 0 = 2 R_min.
+        pass_vertical_tolerance: altitude error allowed for the pass-by rule, m.
+        max_orbits: full turns around a waypoint without progress before abandoning.
+    """
+
+    acceptance_radius: float = 50.0
+    variable_range: bool = True
+    max_switch_fraction: float = 0.5
+    pass_radius: float = 0.0
+    pass_vertical_tolerance: float = 50.0
+    max_orbits: float = 3.0
+
+
+def course(a: np.ndarray, b: np.ndarray) -> float:
+    """Course of the leg a -> b, rad (METHOD.md eq. 37)."""
+    return math.atan2(b[1] - a[1], b[0] - a[0])
+
+
+def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
+                    min_turn_radius: float, params: SwitchParams) -> float:
+    """Distance to B below which the switcher moves on to C, m (METHOD.md eq. 38-40)."""
+    if c is None or not params.variable_range:
+        return params.acceptance_radius
+    if math.hypot(c[0] - b[0], c[1] - b[1]) == 0.0 or math.hypot(b[0] - a[0], b[1] - a[1]) == 0:
+        return params.acceptance_radius
+    dpsi = wrap_angle(course(b, c) - course(a, b))
+    r_din = min_turn_radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
+    cap = params.max_switch_fraction * math.hypot(b[0] - a[0], b[1] - a[1])
+    return max(min(r_din, cap), params.acceptance_radius)
+
+
+class WaypointSwitcher:
+    """Tracks the active waypoint of a route and decides when to move on.
+
+    ``update(position)`` returns an event string (``reached``, ``switched``,
+    ``passed``, ``abandoned``) when the active waypoint is left, else ``None``.
+    """
+
+    def __init__(self, waypoints: np.ndarray, origin: np.ndarray, min_turn_radius: float,
+                 params: SwitchParams) -> None:
+        """Route ``waypoints`` (k x 3, m) flown from ``origin`` (3D, m)."""
+        self.waypoints = np.asarray(waypoints, dtype=float)
+        self.origin = np.asarray(origin, dtype=float)
+        self.min_turn_radius = min_turn_radius
+        self.params = params
+        self.index = 0
+        self._begin_waypoint()
+
+    @property
+    def done(self) -> bool:
+        """True once every waypoint has been left."""
+        return self.index >= len(self.waypoints)
+
+    @property
+    def previous(self) -> np.ndarray:
+        """Start of the active leg (the previous waypoint or the route origin)."""
+        return self.origin if self.index == 0 else self.waypoints[self.index - 1]
+
+    @property
+    def active(self) -> np.ndarray:
+        """The active waypoint."""
+        return self.waypoints[self.index]
+
+    def _begin_waypoint(self) -> None:
+        self._prev_hdist = math.inf
+        self._best_dist = math.inf
+        self._winding = 0.0
+        self._last_bearing: float | None = None
+        if self.done:
+            return
+        nxt = self.waypoints[self.index + 1] if self.index + 1 < len(self.waypoints) else None
+        self.radius = switch_distance(self.previous, self.active, nxt,
+                                      self.min_turn_radius, self.params)
+
+    def update(self, position: np.ndarray) -> str | None:
+        """Advance the route for the aircraft at ``position`` (x, y, z), m."""
+        if self.done:
+            return None
+        b = self.active
+        dist = float(np.linalg.norm(b - position[:3]))
+        hdist = math.hypot(b[0] - position[0], b[1] - position[1])
+        event = None
+        if dist < self.params.acceptance_radius:
+            event = "reached"
+        elif dist < self.radius:
+            event = "switched"
+        elif self._passed_by(position, hdist):
+            event = "passed"
+        elif self._orbiting(position, dist):
+            event = "abandoned"
+        self._prev_hdist = hdist
+        if event is not None:
+            self.index += 1
+            self._begin_waypoint()
+        return event
+
+    def _passed_by(self, position: np.ndarray, hdist: float) -> bool:
+        b, a = self.active, self.previous
+        pass_radius = self.params.pass_radius or 2.0 * self.min_turn_radius
+        receding = hdist > self._prev_hdist and self._prev_hdist <= pass_radius
+        level = abs(b[2] - position[2]) <= self.params.pass_vertical_tolerance
+        leg = b[:2] - a[:2]
+        beyond = float(np.dot(position[:2] - b[:2], leg)) > 0.0 if np.any(leg) else True
+        return receding and level and beyond
+
+    def _orbiting(self, position: np.ndarray, dist: float) -> bool:
+        b = self.active
+        bearing = math.atan2(b[1] - position[1], b[0] - position[0])
+        if self._last_bearing is not None:
+            self._winding += wrap_angle(bearing - self._last_bearing)
+        self._last_bearing = bearing
+        if dist < self._best_dist - self.params.acceptance_radius:
+            self._best_dist = dist
+            self._winding = 0.0
+        return abs(self._winding) >= 2.0 * math.pi * self.params.max_orbits

@@ -1,0 +1,1 @@
+"""Kinematic fixed-wing plant: the core integrator (``plant``) and its ROS node."""

@@ -1,0 +1,121 @@
+"""Kinematic fixed-wing plant, integrated with RK4 (ROS-free).
+
+State ``[x, y, z, psi, gamma, phi]`` in ENU (m, rad); inputs: bank command ``phi_c``
+(paper sign: positive = left turn, psi increasing) and flight-path-angle rate
+``gamma_rate`` (rad/s). By default the plant is the paper's small-angle model
+(METHOD.md eq. 41-45) with the bank applied instantly, so the paper's runs are
+reproducible. Options (all off by default):
+
+* ``exact``: ``x' = V cos(gamma) cos(psi)``, ``y' = V cos(gamma) sin(psi)``,
+  ``z' = V sin(gamma)`` instead of the small-angle forms;
+* ``bank_tau > 0``: first-order bank response ``phi' = (phi_c - phi) / tau``;
+* ``wind``: constant wind (wx, wy) added to the ground velocity, m/s;
+* ``noise_position``, ``noise_angle``, ``noise_seed``: Gaussian measurement noise on
+  the *measured* state (the true state is never perturbed).
+
+The bank and gamma bounds are enforced physically: ``|phi| <= bank_max`` and
+``|gamma| <= gamma_max`` (the airframe cannot exceed them whatever is commanded).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+GRAVITY = 9.80665
+
+
+@dataclass
+class PlantParams:
+    """Plant parameters (SI, radians)."""
+
+    speed: float = 150.0
+    gravity: float = GRAVITY
+    bank_max: float = math.radians(80.0)
+    gamma_max: float = math.radians(5.0)
+    gamma_rate_max: float = math.radians(30.0)
+    exact: bool = False
+    bank_tau: float = 0.0
+    wind: tuple[float, float] = (0.0, 0.0)
+    noise_position: float = 0.0
+    noise_angle: float = 0.0
+    noise_seed: int = 0
+
+    def __post_init__(self) -> None:
+        """Reject values the integrator cannot use."""
+        if not self.speed > 0 or not self.gravity > 0:
+            raise ValueError("plant speed and gravity must be positive")
+        if self.bank_tau < 0 or self.noise_position < 0 or self.noise_angle < 0:
+            raise ValueError("bank_tau and noise levels must be >= 0")
+        self.wind = (float(self.wind[0]), float(self.wind[1]))
+
+
+class Plant:
+    """RK4 integration of the kinematic model; one instance per simulated aircraft."""
+
+    def __init__(self, params: PlantParams, initial: np.ndarray) -> None:
+        """``initial`` is [x, y, z, psi, gamma] (m, rad); the bank starts at 0."""
+        self.params = params
+        self.state = np.zeros(6)
+        self.state[:5] = np.asarray(initial, dtype=float)[:5]
+        self.t = 0.0
+        self._rng = np.random.default_rng(params.noise_seed)
+
+    def _deriv(self, s: np.ndarray, phi_c: float, gamma_rate: float) -> np.ndarray:
+        p = self.params
+        _, _, _, psi, gamma, phi = s
+        bank = phi_c if p.bank_tau == 0.0 else phi
+        cg = math.cos(gamma) if p.exact else 1.0
+        climb = math.sin(gamma) if p.exact else gamma
+        return np.array([
+            p.speed * cg * math.cos(psi) + p.wind[0],
+            p.speed * cg * math.sin(psi) + p.wind[1],
+            p.speed * climb,
+            p.gravity / p.speed * math.tan(bank),
+            gamma_rate,
+            0.0 if p.bank_tau == 0.0 else (phi_c - phi) / p.bank_tau,
+        ])
+
+    def step(self, dt: float, bank_cmd: float, gamma_rate_cmd: float) -> np.ndarray:
+        """Advance ``dt`` seconds with the commands held; return the true 5-state."""
+        if not dt > 0:
+            raise ValueError(f"plant step needs dt > 0, got {dt}")
+        p = self.params
+        phi_c = min(max(bank_cmd, -p.bank_max), p.bank_max) if math.isfinite(bank_cmd) else 0.0
+        rate = gamma_rate_cmd if math.isfinite(gamma_rate_cmd) else 0.0
+        rate = min(max(rate, -p.gamma_rate_max), p.gamma_rate_max)
+        # gamma is integrated exactly (rate constant over dt), so clamp the rate to
+        # keep it inside its bound: the airframe's flight-path limit.
+        gamma = self.state[4]
+        rate = min(max(rate, (-p.gamma_max - gamma) / dt), (p.gamma_max - gamma) / dt)
+        s = self.state
+        k1 = self._deriv(s, phi_c, rate)
+        k2 = self._deriv(s + 0.5 * dt * k1, phi_c, rate)
+        k3 = self._deriv(s + 0.5 * dt * k2, phi_c, rate)
+        k4 = self._deriv(s + dt * k3, phi_c, rate)
+        self.state = s + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if p.bank_tau == 0.0:
+            self.state[5] = phi_c
+        self.t += dt
+        return self.state[:5].copy()
+
+    @property
+    def bank(self) -> float:
+        """Current bank angle, rad (paper sign)."""
+        return float(self.state[5])
+
+    def ground_velocity(self) -> np.ndarray:
+        """True ground velocity (vx, vy, vz) in the map frame, m/s."""
+        return self._deriv(self.state, self.state[5], 0.0)[:3]
+
+    def measure(self) -> np.ndarray:
+        """Measured [x, y, z, psi, gamma]: the true state plus the configured noise."""
+        p = self.params
+        out = self.state[:5].copy()
+        if p.noise_position > 0:
+            out[:3] += self._rng.normal(0.0, p.noise_position, 3)
+        if p.noise_angle > 0:
+            out[3:5] += self._rng.normal(0.0, p.noise_angle, 2)
+        return out
