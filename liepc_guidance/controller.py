@@ -136,26 +136,30 @@ class LiePredictiveController:
             raise ValueError(f"prediction interval h must be positive, got {self.h}")
         self.h0 = self.h
         self.leg_start = 0.0
-        r = self.model.relative_degree
-        self._r = r
-        self._fact = np.array([[math.factorial(k) for _ in r] for k in range(3)], dtype=float)
-        self._order_mask = np.array([[1.0 if 1 <= k <= ri else 0.0 for ri in r]
-                                     for k in range(3)])
-        self._angle = self.model.angle_mask
-        self._lo, self._hi = self.model.control_bounds()
+        model = self.model
+        self._n, self._m = model.n, model.m
+        self._r = [int(k) for k in model.relative_degree]
+        self._inv_fact = [1.0 / math.factorial(k) for k in range(max(self._r) + 1)]
+        self._angle = [bool(a) for a in model.angle_mask]
+        self._ref_index = model.reference_index
+        self._qc = [float(c) for c in self.weights.q_coeff]
+        self._qp = [float(p) for p in self.weights.q_h_power]
+        self._qs = [float(v) for v in self.weights.q_error_power]
+        self._rd = [float(v) for v in self.weights.r_diag]
+        lo, hi = model.control_bounds()
+        self._lo, self._hi = lo.tolist(), hi.tolist()
         self._bounded = self._bound_channels()
 
     def _bound_channels(self) -> list[tuple[int, int, float]]:
         """(state, control, bound) for state bounds enforceable through one control."""
         channels = []
-        x_probe = np.zeros(self.model.n)
-        w = self.model.W(x_probe)
+        w = self.model.W(np.zeros(self.model.n))
         for i, bound in self.model.state_bounds().items():
             nz = np.flatnonzero(w[i])
             if self._r[i] != 1 or len(nz) != 1:
                 raise ValueError(f"state bound on {self.model.state_names[i]!r} needs a "
                                  "relative-degree-one state driven by a single control")
-            channels.append((i, int(nz[0]), bound))
+            channels.append((i, int(nz[0]), float(bound)))
         return channels
 
     def reset(self, t: float, h: float | None = None) -> None:
@@ -166,36 +170,74 @@ class LiePredictiveController:
 
     def error(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Tracking error e = x - q with angles wrapped to (-pi, pi]."""
-        e = x - q
-        a = self._angle
-        e[a] = (e[a] + math.pi) % (2.0 * math.pi) - math.pi
+        return np.array(self._error(list(map(float, x)), list(map(float, q))))
+
+    def _error(self, x: list[float], q: list[float]) -> list[float]:
+        e = [xi - qi for xi, qi in zip(x, q, strict=True)]
+        for i, is_angle in enumerate(self._angle):
+            if is_angle:
+                e[i] = (e[i] + math.pi) % (2.0 * math.pi) - math.pi
         return e
 
-    def _solve(self, x: np.ndarray, e: np.ndarray, qd: np.ndarray,
-               h: float) -> tuple[np.ndarray, np.ndarray]:
-        """Unsaturated optimal u at interval h and the predicted error e(t+h)."""
-        model = self.model
-        coeff = (h ** np.arange(3))[:, None] / self._fact * self._order_mask
-        d = np.einsum("ki,ki->i", coeff, qd)
-        lw = model.Lambda(h)[:, None] * model.W(x)
-        free = e + model.z(x, h) - d
-        qv = self.weights.q_diag(h, e)
-        qlw = qv[:, None] * lw
-        a = lw.T @ qlw + self.weights.R
-        b = qlw.T @ free
-        u = -np.linalg.solve(a, b) if a.shape[0] > 1 else -b / a[0]
-        return u, free + lw @ u
+    # The per-step work is split so that several h can be evaluated cheaply (the
+    # adaptive step needs three): everything that does not depend on h is prepared once.
+    def _prepare(self, x: np.ndarray, e: list[float], qd: list[list[float]]) -> tuple:
+        """h-independent terms: D_k,i = L_f^k x_i - q_i^(k) (k <= r_i), W, Q base."""
+        drift = self.model.lie_drift(x)
+        d = [[(drift[k - 1][i] - qd[k][i]) if k <= r else 0.0 for i, r in enumerate(self._r)]
+             for k in range(1, max(self._r) + 1)]
+        w = self.model.W(x).tolist()
+        qbase = [c / (abs(ei) + self.weights.eps) ** s if s else c
+                 for c, s, ei in zip(self._qc, self._qs, e, strict=True)]
+        return d, w, qbase
+
+    def _evaluate(self, e: list[float], prep: tuple, h: float) -> tuple[list[float], float]:
+        """Unsaturated optimal u at interval h and the cost J(h) (METHOD.md eq. 11, 13)."""
+        d, w, qbase = prep
+        n, m = self._n, self._m
+        inv_fact, r_deg = self._inv_fact, self._r
+        hk = [h**k * inv_fact[k] for k in range(len(inv_fact))]
+        free, lam, qv = [0.0] * n, [0.0] * n, [0.0] * n
+        a = [[0.0] * m for _ in range(m)]
+        b = [0.0] * m
+        for i in range(n):
+            fi = e[i]
+            for k, row in enumerate(d, start=1):
+                fi += hk[k] * row[i]
+            li = hk[r_deg[i]]
+            qi = qbase[i] * h ** self._qp[i] if self._qp[i] else qbase[i]
+            free[i], lam[i], qv[i] = fi, li, qi
+            wi = w[i]
+            lq = li * qi
+            for j in range(m):
+                if wi[j]:
+                    b[j] += lq * fi * wi[j]
+                    llq = li * lq * wi[j]
+                    for k in range(m):
+                        a[j][k] += llq * wi[k]
+        for j in range(m):
+            a[j][j] += self._rd[j]
+        u = _solve_small(a, b)
+        cost = 0.0
+        for i in range(n):
+            en = free[i] + lam[i] * sum(w[i][j] * u[j] for j in range(m))
+            cost += qv[i] * en * en
+        cost += sum(self._rd[j] * u[j] * u[j] for j in range(m))
+        return u, 0.5 * cost
 
     def cost(self, x: np.ndarray, e: np.ndarray, qd: np.ndarray, h: float) -> float:
-        """J(h) = 1/2 e(t+h)^T Q e(t+h) + 1/2 u*^T R u* with u* = u*(h) unsaturated."""
-        u, e_next = self._solve(x, e, qd, h)
-        qv = self.weights.q_diag(h, e)
-        return 0.5 * float(e_next @ (qv * e_next)) + 0.5 * float(u @ (self.weights.R @ u))
+        """J(h) = 1/2 e(t+h)^T Q e(t+h) + 1/2 u*^T R u* with u* = u*(h) unsaturated.
 
-    def _adapt(self, t: float, x: np.ndarray, e: np.ndarray, qd: np.ndarray) -> None:
+        ``qd`` holds the reference and its derivatives in model coordinates (3 x n).
+        """
+        e_list = [float(v) for v in e]
+        return self._evaluate(e_list, self._prepare(x, e_list, np.asarray(qd).tolist()), h)[1]
+
+    def _adapt(self, t: float, e: list[float], prep: tuple) -> None:
         ad = self.adaptive
         dh = ad.delta
-        grad = (self.cost(x, e, qd, self.h + dh) - self.cost(x, e, qd, self.h - dh)) / (2 * dh)
+        grad = (self._evaluate(e, prep, self.h + dh)[1]
+                - self._evaluate(e, prep, self.h - dh)[1]) / (2 * dh)
         alpha = ad.alpha_initial if t - self.leg_start < ad.switch_time else ad.alpha_final
         step = alpha * grad
         if ad.max_change > 0:
@@ -209,28 +251,41 @@ class LiePredictiveController:
         ``dt`` is the time the command will be held (the control period), used to keep
         bounded states inside their bounds.
         """
-        qd = ref.derivs[:, self.model.reference_index]
-        e = self.error(x, qd[0])
+        qd = ref.derivs[:, self._ref_index].tolist()
+        e = self._error(x.tolist(), qd[0])
+        prep = self._prepare(x, e, qd)
         if self.adaptive.enabled:
-            self._adapt(t, x, e, qd)
-        u_raw, e_next = self._solve(x, e, qd, self.h)
+            self._adapt(t, e, prep)
+        u_raw, cost = self._evaluate(e, prep, self.h)
         u = self._saturate(x, u_raw, dt)
-        qv = self.weights.q_diag(self.h, e)
-        cost = 0.5 * float(e_next @ (qv * e_next)) + 0.5 * float(u_raw @ (self.weights.R @ u_raw))
-        return ControlResult(u=u, u_unsaturated=u_raw, h=self.h, error=e, cost=cost)
+        return ControlResult(u=np.array(u), u_unsaturated=np.array(u_raw), h=self.h,
+                             error=np.array(e), cost=cost)
 
-    def _saturate(self, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-        lo, hi = self._lo.copy(), self._hi.copy()
+    def _saturate(self, x: np.ndarray, u: list[float], dt: float) -> list[float]:
+        lo, hi = list(self._lo), list(self._hi)
         if self._bounded and dt > 0:
-            f = self.model.f(x)
+            drift = self.model.lie_drift(x)[0]
             w = self.model.W(x)
             for i, j, bound in self._bounded:
-                gain = w[i, j] * dt
-                a = (-bound - x[i] - dt * f[i]) / gain
-                b = (bound - x[i] - dt * f[i]) / gain
+                gain = float(w[i, j]) * dt
+                xi = float(x[i])
+                a = (-bound - xi - dt * drift[i]) / gain
+                b = (bound - xi - dt * drift[i]) / gain
                 a, b = min(a, b), max(a, b)
                 # Already outside the bound: drive back as hard as allowed.
                 lo[j] = min(max(lo[j], a), hi[j])
                 hi[j] = max(min(hi[j], b), lo[j])
-        u = np.minimum(np.maximum(u, lo), hi)
-        return np.where(np.isfinite(u), u, 0.0)
+        return [min(max(uj, lj), hj) if math.isfinite(uj) else 0.0
+                for uj, lj, hj in zip(u, lo, hi, strict=True)]
+
+
+def _solve_small(a: list[list[float]], b: list[float]) -> list[float]:
+    """Solve a u = -b for the (symmetric positive definite) m x m matrix ``a``."""
+    m = len(b)
+    if m == 1:
+        return [-b[0] / a[0][0]]
+    if m == 2:
+        det = a[0][0] * a[1][1] - a[0][1] * a[1][0]
+        return [-(a[1][1] * b[0] - a[0][1] * b[1]) / det,
+                -(a[0][0] * b[1] - a[1][0] * b[0]) / det]
+    return (-np.linalg.solve(np.array(a), np.array(b))).tolist()

@@ -106,9 +106,21 @@ class Model:
         """Control matrix G(x), shape (n, m)."""
         raise NotImplementedError
 
+    def lie_drift(self, x: np.ndarray) -> list[list[float]]:
+        """Lie derivatives L_f^k x_i for k = 1..max(r) (row k-1), 0 where k > r_i.
+
+        Plain nested lists: the controller evaluates them at several h per step and
+        tiny numpy arrays cost more than they save.
+        """
+        raise NotImplementedError
+
     def z(self, x: np.ndarray, h: float) -> np.ndarray:
         """Free response z(x,h) = sum_{k=1..r_i} h^k/k! L_f^k x_i."""
-        raise NotImplementedError
+        rows = self.lie_drift(x)
+        out = np.zeros(self.n)
+        for k, row in enumerate(rows, start=1):
+            out += h**k / math.factorial(k) * np.asarray(row)
+        return out
 
     def W(self, x: np.ndarray) -> np.ndarray:  # noqa: N802 - the paper's symbol
         """Matrix W(x): row i is L_G L_f^(r_i - 1) x_i, shape (n, m)."""
@@ -174,11 +186,12 @@ class PlanarModel(Model):
         """Control matrix G(x)."""
         return np.array([[0.0], [0.0], [self.params.gravity / self.params.speed]])
 
-    def z(self, x: np.ndarray, h: float) -> np.ndarray:
-        """Free response: L_f^2 x = L_f^2 y = 0, L_f psi = 0."""
+    def lie_drift(self, x: np.ndarray) -> list[list[float]]:
+        """L_f x = V cos psi + wx, L_f y = V sin psi + wy, L_f^2 = 0 (psi' = 0 under f)."""
         p = self.params
-        return np.array([h * (p.speed * math.cos(x[2]) + p.wind[0]),
-                         h * (p.speed * math.sin(x[2]) + p.wind[1]), 0.0])
+        psi = float(x[2])
+        return [[p.speed * math.cos(psi) + p.wind[0], p.speed * math.sin(psi) + p.wind[1], 0.0],
+                [0.0, 0.0, 0.0]]
 
     def W(self, x: np.ndarray) -> np.ndarray:  # noqa: N802
         """W rows: [-g sin psi], [g cos psi], [g/V]."""
@@ -226,12 +239,13 @@ class Model3D(Model):
         g[4, 1] = 1.0
         return g
 
-    def z(self, x: np.ndarray, h: float) -> np.ndarray:
-        """Free response: first-order terms only (every L_f^2 vanishes)."""
+    def lie_drift(self, x: np.ndarray) -> list[list[float]]:
+        """First-order terms only: every L_f^2 vanishes (psi' = gamma' = 0 under f)."""
         p = self.params
-        return np.array([h * (p.speed * math.cos(x[3]) + p.wind[0]),
-                         h * (p.speed * math.sin(x[3]) + p.wind[1]),
-                         h * p.speed * x[4], 0.0, 0.0])
+        psi = float(x[3])
+        return [[p.speed * math.cos(psi) + p.wind[0], p.speed * math.sin(psi) + p.wind[1],
+                 p.speed * float(x[4]), 0.0, 0.0],
+                [0.0, 0.0, 0.0, 0.0, 0.0]]
 
     def W(self, x: np.ndarray) -> np.ndarray:  # noqa: N802
         """W rows: [-g sin psi, 0], [g cos psi, 0], [0, V], [g/V, 0], [0, 1]."""
