@@ -57,7 +57,9 @@ class GuidanceConfig:
         law: ``liepc`` (Lu's predictive control) or ``l1`` (the baseline).
         params: aircraft speed, gravity and bounds.
         weights: Q and R; None = the paper's for the model.
-        h: initial prediction interval, s.
+        h: prediction interval at the start of waypoint legs, s.
+        loiter_h: prediction interval at the start of loiter legs, s (None = ``h``);
+            a leg's own ``h`` overrides both.
         adaptive: adaptive-h parameters; ``enabled`` is the default for legs that do not
             say ``adaptive: true/false``.
         switch: waypoint switching parameters (acceptance radius from the leg wins).
@@ -73,6 +75,7 @@ class GuidanceConfig:
     params: ModelParams = field(default_factory=ModelParams)
     weights: Weights | None = None
     h: float = 0.5
+    loiter_h: float | None = 1.75
     adaptive: AdaptiveStep = field(default_factory=AdaptiveStep)
     switch: SwitchParams = field(default_factory=SwitchParams)
     wind_estimation: bool = False
@@ -118,8 +121,8 @@ class GuidanceLaw(Protocol):
 
     h: float
 
-    def reset(self, t: float) -> None:
-        """A new leg starts at ``t``."""
+    def reset(self, t: float, h: float) -> None:
+        """A new leg starts at ``t`` with prediction interval ``h`` (laws without one ignore it)."""
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:
@@ -143,9 +146,9 @@ class LiePCLaw:
         """Prediction interval in use, s."""
         return self.controller.h
 
-    def reset(self, t: float) -> None:
-        """Restart the adaptive-step schedule."""
-        self.controller.reset(t)
+    def reset(self, t: float, h: float) -> None:
+        """Restart the adaptive-step schedule with prediction interval ``h``."""
+        self.controller.reset(t, h)
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:
@@ -219,8 +222,8 @@ class Guidance:
                    waypoint_index: int = 0) -> None:
         self.leg_index = index
         self.leg_start = t
-        self.law.reset(t)
         leg = self.mission.legs[index]
+        self.law.reset(t, self.leg_h(leg))
         pos = state.position.copy()
         rmin = self.params.min_turn_radius
         if isinstance(leg, WaypointLeg):
@@ -243,6 +246,14 @@ class Guidance:
             self._leg_duration = (leg.duration if leg.duration is not None
                                   else leg.turns * lap + join if leg.turns is not None
                                   else None)
+
+    def leg_h(self, leg: WaypointLeg | LoiterLeg) -> float:
+        """Prediction interval a leg starts with: its own, else the configured default."""
+        if leg.h is not None:
+            return leg.h
+        if isinstance(leg, LoiterLeg) and self.config.loiter_h is not None:
+            return self.config.loiter_h
+        return self.config.h
 
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState) -> Target:
         sw = self._switcher

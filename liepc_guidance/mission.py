@@ -10,6 +10,7 @@ A mission is an ordered list of legs, in YAML or JSON::
         switching: variable_range  # or: acceptance
         reference: waypoint        # or: route (continuous fillet reference)
         adaptive: false            # adaptive prediction interval on this leg
+        h: 0.5                     # prediction interval for this leg, s (optional)
       - type: loiter
         pattern: circle            # circle | racetrack | figure8
         center: [0, 0]             # m
@@ -20,7 +21,7 @@ A mission is an ordered list of legs, in YAML or JSON::
         altitude: 1000             # m
         duration: 120              # s; or turns: 2; neither = until replaced
         entry: dubins              # dubins | paper
-        phase: time                # time | path
+        phase: path                # path (default) | time (the paper's)
         adaptive: true             # omitted = the guidance's default
 
 Every problem raises :class:`MissionError` whose message names the leg and field.
@@ -112,6 +113,7 @@ class WaypointLeg:
     switching: str = "variable_range"
     reference: str = "waypoint"
     adaptive: bool | None = None
+    h: float | None = None
     type: str = "waypoints"
 
 
@@ -129,8 +131,9 @@ class LoiterLeg:
     duration: float | None = None
     turns: float | None = None
     entry: str = "dubins"
-    phase: str = "time"
+    phase: str = "path"
     adaptive: bool | None = None
+    h: float | None = None
     type: str = "loiter"
 
     def path(self) -> SegmentPath:
@@ -155,9 +158,10 @@ class Mission:
         return self.source
 
 
-_WAYPOINT_KEYS = {"type", "waypoints", "acceptance_radius", "switching", "reference", "adaptive"}
+_WAYPOINT_KEYS = {"type", "waypoints", "acceptance_radius", "switching", "reference", "adaptive",
+                  "h"}
 _LOITER_KEYS = {"type", "pattern", "center", "radius", "length", "heading_deg", "direction",
-                "altitude", "duration", "turns", "entry", "phase", "adaptive"}
+                "altitude", "duration", "turns", "entry", "phase", "adaptive", "h"}
 _CHOICES = {
     "switching": ("variable_range", "acceptance"),
     "reference": ("waypoint", "route"),
@@ -261,7 +265,15 @@ def _parse_waypoints(leg: dict, where: str, limits: Limits) -> WaypointLeg:
         switching=_choice(leg, "switching", where, "variable_range"),
         reference=_choice(leg, "reference", where, "waypoint"),
         adaptive=_flag(leg, "adaptive", where),
+        h=_leg_h(leg, where),
     )
+
+
+def _leg_h(leg: dict, where: str) -> float | None:
+    h = _number(leg, "h", where, positive=True)
+    if h is not None and h > 10.0:
+        raise MissionError(f"{where}: field 'h' must be at most 10 s, got {h:g}")
+    return h
 
 
 def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
@@ -297,8 +309,9 @@ def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
         duration=duration,
         turns=turns,
         entry=_choice(leg, "entry", where, "dubins"),
-        phase=_choice(leg, "phase", where, "time"),
+        phase=_choice(leg, "phase", where, "path"),
         adaptive=_flag(leg, "adaptive", where),
+        h=_leg_h(leg, where),
     )
 
 
