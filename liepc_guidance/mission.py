@@ -56,6 +56,9 @@ class Limits:
     max_depth: int = 8
     max_legs: int = 100
     max_waypoints: int = 1000
+    # Values (mappings, lists, scalars) in the decoded document: YAML aliases let a few
+    # hundred bytes expand into millions of values ("billion laughs").
+    max_nodes: int = 100_000
 
 
 @dataclass(frozen=True)
@@ -172,14 +175,25 @@ _CHOICES = {
 }
 
 
-def _depth(obj: Any, limit: int, level: int = 0) -> int:
-    if level > limit:
-        return level
-    if isinstance(obj, dict):
-        return max([_depth(v, limit, level + 1) for v in obj.values()], default=level + 1)
-    if isinstance(obj, list):
-        return max([_depth(v, limit, level + 1) for v in obj], default=level + 1)
-    return level
+def _check_shape(obj: Any, limits: Limits) -> None:
+    """Raise MissionError if ``obj`` nests deeper than max_depth or holds over max_nodes values.
+
+    Iterative with a budget, so that aliased (shared or cyclic) YAML structures cost at
+    most ``max_nodes`` visits.
+    """
+    stack, nodes = [(obj, 0)], 0
+    while stack:
+        item, level = stack.pop()
+        nodes += 1
+        if nodes > limits.max_nodes:
+            raise MissionError(f"document holds more than {limits.max_nodes} values")
+        children = item.values() if isinstance(item, dict) else item if isinstance(item, list) \
+            else None
+        if children is None:
+            continue
+        if level + 1 > limits.max_depth:
+            raise MissionError(f"document is nested deeper than {limits.max_depth} levels")
+        stack.extend((child, level + 1) for child in children)
 
 
 def load_document(text: str | bytes, limits: Limits = Limits()) -> dict:
@@ -191,19 +205,39 @@ def load_document(text: str | bytes, limits: Limits = Limits()) -> dict:
             text = text.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise MissionError(f"document is not valid UTF-8: {exc}") from None
-    if len(text.encode("utf-8")) > limits.max_bytes:
+    try:
+        size = len(text.encode("utf-8"))
+    except UnicodeEncodeError as exc:
+        raise MissionError(f"document is not encodable as UTF-8: {exc}") from None
+    if size > limits.max_bytes:
         raise MissionError(f"document is larger than {limits.max_bytes} bytes")
     if not text.strip():
         raise MissionError("document is empty")
-    try:
-        doc = json.loads(text) if text.lstrip().startswith("{") else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError, RecursionError) as exc:
-        raise MissionError(f"document is neither valid YAML nor JSON: {exc}") from None
+    doc = _decode(text)
     if not isinstance(doc, dict):
         raise MissionError(f"document must be a mapping with 'legs', got {type(doc).__name__}")
-    if _depth(doc, limits.max_depth) > limits.max_depth:
-        raise MissionError(f"document is nested deeper than {limits.max_depth} levels")
+    _check_shape(doc, limits)
     return doc
+
+
+# The decoders raise more than their own errors on hostile text: ValueError for an
+# invalid date or an integer beyond Python's digit limit, RecursionError for deep nesting,
+# even AttributeError (PyYAML 6 on an empty '!!timestamp'). Any of them means "not a
+# document we can read", so all are caught here, and only here.
+_DECODE_ERRORS = (Exception,)
+
+
+def _decode(text: str) -> Any:
+    """JSON if it parses as JSON, else YAML (a flow mapping '{a: 1}' is YAML, not bad JSON)."""
+    if text.lstrip().startswith("{"):
+        try:
+            return json.loads(text)
+        except _DECODE_ERRORS:
+            pass
+    try:
+        return yaml.safe_load(text)
+    except _DECODE_ERRORS as exc:
+        raise MissionError(f"document is neither valid YAML nor JSON: {exc}") from None
 
 
 def _number(leg: dict, key: str, where: str, *, minimum: float | None = None,
@@ -213,7 +247,10 @@ def _number(leg: dict, key: str, where: str, *, minimum: float | None = None,
     value = leg[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MissionError(f"{where}: field '{key}' must be a number, got {value!r}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond the double range is "not finite" too
+        value = math.inf
     if not math.isfinite(value):
         raise MissionError(f"{where}: field '{key}' must be finite, got {value}")
     if positive and value <= 0:
@@ -243,7 +280,8 @@ def _point(value: Any, size: int, where: str) -> tuple[float, ...]:
         raise MissionError(f"{where} must be a list of {size} numbers, got {value!r}")
     out = []
     for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if (isinstance(v, bool) or not isinstance(v, (int, float)) or abs(v) >= 2**1024
+                or not math.isfinite(v)):
             raise MissionError(f"{where} must hold finite numbers, got {value!r}")
         out.append(float(v))
     return tuple(out)
@@ -281,7 +319,7 @@ def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
     if pattern is None:
         raise MissionError(f"{where}: field 'pattern' is required")
     for key in ("center", "radius", "altitude"):
-        if key not in leg:
+        if leg.get(key) is None:  # 'radius: null' is as missing as no radius
             raise MissionError(f"{where}: field '{key}' is required")
     radius = _number(leg, "radius", where, positive=True)
     if radius < min_turn_radius:
@@ -340,10 +378,12 @@ def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
     ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
     Raises :class:`MissionError` on any problem; never another exception type.
     """
-    if not isinstance(doc, dict):
+    if isinstance(doc, (str, bytes)):
         doc = load_document(doc, limits)
-    elif _depth(doc, limits.max_depth) > limits.max_depth:
-        raise MissionError(f"document is nested deeper than {limits.max_depth} levels")
+    elif isinstance(doc, dict):
+        _check_shape(doc, limits)
+    else:
+        raise MissionError(f"document must be a mapping with 'legs', got {type(doc).__name__}")
     unknown = set(doc) - {"name", "legs", "description"}
     if unknown:
         raise MissionError(f"mission: unknown field(s) {sorted(map(str, unknown))}")
