@@ -1,0 +1,508 @@
+"""Continuous route reference: a waypoint leg as one smooth path flown at speed V.
+
+The paper's waypoint reference is a constant point (q' = 0) that jumps at every switch,
+which is why its adaptive prediction interval "could not be fully explored for
+waypoint navigation". A leg with ``reference: route`` is instead flown along one
+continuous reference with analytic q, q', q'' -- exactly like a loiter pattern -- so
+the gradient rule for h runs on routes as it does on loiters.
+
+Geometry (horizontal, a :class:`~liepc_guidance.references.SegmentPath`):
+
+* From the aircraft's pose at the start of the leg, a turn of radius ``R`` (>= R_min)
+  towards the first waypoint, then a straight to it (the shortest "turn, then
+  straight" path to a point; a point inside the turn circle is reached by turning the
+  other way).
+* At every intermediate waypoint B with next waypoint C, a *fillet*: a tangent arc of
+  radius ``R`` that leaves the inbound straight ``d = R tan(|dpsi|/2)`` before B and
+  joins the outbound straight ``d`` after it -- the turn the variable-range switch
+  anticipates (``R_din = R_min tan(|dpsi|/2)``, METHOD.md eq. 39). When the fillet does
+  not fit (a straight shorter than ``d``, a near reversal) or would not bring the
+  aircraft within the switching distance of B (see below), B is flown *over* instead:
+  straight into B, then a turn towards C.
+* After the last waypoint the route goes on straight (``extension``), so the reference
+  never stops in front of an aircraft that missed the acceptance radius; the
+  switcher's pass-by rule then ends the leg.
+
+Altitude: the profile ``z(s)`` (``s`` = horizontal arc length) meets each waypoint's
+altitude where the route is closest to it (fillet midpoint or fly-over point). Between
+those points the climb angle ``gamma = dz/ds`` is constant and bounded by
+``climb_fraction * gamma_max``; where a leg is too short for its altitude change, full
+circles of radius >= R (a helical climb or descent) are inserted at the start of its
+straight until the horizontal length suffices. At each waypoint gamma changes linearly
+in ``s`` over a ramp, so gamma is continuous and its rate is at most
+``gamma_ramp_rate`` (the ramp is symmetric about the waypoint, which keeps z exact at
+its ends and off by at most ``w |dgamma| / 4`` -- a few metres -- at the waypoint).
+The small-angle model's kinematics hold exactly: ``ds/dt = V``, ``z' = V gamma``.
+
+Reference (in full coordinates [x, y, z, psi, gamma], at arc length ``s``)::
+
+    q   = [x(s), y(s), z(s), psi(s), gamma(s)]
+    q'  = [V cos psi, V sin psi, V gamma, V kappa, V gamma_s]
+    q'' = [-V^2 kappa sin psi, V^2 kappa cos psi, V^2 gamma_s, 0, 0]
+
+with ``kappa`` the signed curvature and ``gamma_s = dgamma/ds``, both piecewise
+constant.
+
+Phase: the reference arc length advances at V, but is kept within
+``[s_near - lag, s_near + lead]`` of the aircraft's projection ``s_near`` onto the
+route (it waits when the aircraft is behind, and is pulled forward when the aircraft is
+ahead), so the tracking error stays a path error. The defaults (``lead = lag = 0``)
+make it a pure path-following reference. The projection is searched only in a window
+around the previous one and uses the 3D distance, so crossing legs and the stacked
+turns of a helical climb are never confused.
+
+Waypoint switching is unchanged: the guidance calls ``switcher.update`` every step and
+its events say which waypoint is active. The route guarantees that those events are
+``reached`` or ``switched``: when it is built, a copy of the switcher is run along the
+ideal route, and every waypoint for which the fillet would not trigger the switch
+(the closest approach must be at least ``switch_margin`` inside
+``max(R_din, acceptance)``) is flown over instead. With ``R = R_min`` a fillet's
+closest approach to its corner is ``R (sec(|dpsi|/2) - 1) < R tan(|dpsi|/2) = R_din``
+for every turn, so only the cap on R_din (a fraction of the leg length) or the margin
+ever forces a fly-over.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from liepc_guidance.models import ModelParams
+from liepc_guidance.references import RefSample, Segment, SegmentPath, wrap_angle
+from liepc_guidance.switching import SwitchParams, WaypointSwitcher, switch_distance
+
+if TYPE_CHECKING:  # only for annotations: guidance imports this module lazily
+    from liepc_guidance.guidance import AircraftState
+    from liepc_guidance.mission import WaypointLeg
+
+TWO_PI = 2.0 * math.pi
+_TINY = 1e-6  # m or rad: below this a move is dropped
+
+
+@dataclass(frozen=True)
+class RouteParams:
+    """How a waypoint leg is turned into a route.
+
+    Attributes:
+        radius_factor: fillet and turn radius as a multiple of R_min (>= 1).
+        climb_fraction: largest route climb angle as a fraction of gamma_max (0..1];
+            below 1 it leaves the controller authority to correct altitude errors.
+        gamma_ramp_rate: largest rate of change of the reference gamma, rad/s.
+        lead: how far the reference may run ahead of the aircraft's projection, m.
+        lag: how far it may stay behind the projection, m.
+        switch_margin: closest approach of a fillet must be this far inside the
+            waypoint's switching distance, m (room for tracking error).
+        extension_factor: length of the straight after the last waypoint, in R_min.
+        check_step: spacing of the samples on which the switcher is checked, m.
+        window_back, window_ahead: projection search window around the previous
+            projection, in R_min.
+    """
+
+    radius_factor: float = 1.0
+    climb_fraction: float = 0.8
+    gamma_ramp_rate: float = math.radians(2.0)
+    lead: float = 0.0
+    lag: float = 0.0
+    switch_margin: float = 10.0
+    extension_factor: float = 20.0
+    check_step: float = 5.0
+    window_back: float = 0.5
+    window_ahead: float = 3.0
+
+    def __post_init__(self) -> None:
+        """Reject values that cannot give a flyable route."""
+        if not self.radius_factor >= 1.0:
+            raise ValueError(f"radius_factor must be >= 1, got {self.radius_factor}")
+        if not 0.0 < self.climb_fraction <= 1.0:
+            raise ValueError(f"climb_fraction must be in (0, 1], got {self.climb_fraction}")
+        positive = ("gamma_ramp_rate", "extension_factor", "check_step", "window_ahead")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        for name in ("lead", "lag", "switch_margin", "window_back"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+
+class AltitudeProfile:
+    """Altitude z(s) whose slope gamma(s) = dz/ds is piecewise linear in s.
+
+    Knots ``(s_j, gamma_j)`` with gamma linear in between; z is integrated exactly.
+    Outside ``[s_0, s_last]`` the profile is clamped.
+    """
+
+    def __init__(self, z0: float, knots_s: list[float], knots_gamma: list[float]) -> None:
+        """``knots_s`` non-decreasing arc lengths (m), ``knots_gamma`` slopes (rad)."""
+        self.s = np.asarray(knots_s, dtype=float)
+        self.gamma = np.asarray(knots_gamma, dtype=float)
+        ds = np.diff(self.s)
+        if np.any(ds < 0):
+            raise ValueError("altitude profile knots must be non-decreasing")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.slope = np.where(ds > 0, np.diff(self.gamma) / np.where(ds > 0, ds, 1), 0.0)
+        self.z = z0 + np.concatenate(([0.0], np.cumsum(ds * (self.gamma[:-1]
+                                                              + self.gamma[1:]) / 2)))
+        self._s_list = self.s.tolist()
+
+    def at(self, s: float) -> tuple[float, float, float]:
+        """(z in m, gamma in rad, dgamma/ds in rad/m) at arc length ``s``."""
+        s = min(max(s, self._s_list[0]), self._s_list[-1])
+        j = min(bisect.bisect_right(self._s_list, s) - 1, len(self._s_list) - 2)
+        u = s - self._s_list[j]
+        k = float(self.slope[j])
+        g = float(self.gamma[j]) + k * u
+        return float(self.z[j]) + float(self.gamma[j]) * u + 0.5 * k * u * u, g, k
+
+
+@dataclass
+class RouteGeometry:
+    """A built route: horizontal path, altitude profile, and where the waypoints are.
+
+    Attributes:
+        path: the horizontal path (open), starting at the aircraft.
+        profile: altitude over the path's arc length.
+        waypoint_s: arc length of each waypoint's closest point, m.
+        fly_over: True where the waypoint is flown over instead of filleted.
+        loops: number of helical climb/descent circles before each waypoint.
+        radius: fillet and turn radius, m.
+    """
+
+    path: SegmentPath
+    profile: AltitudeProfile
+    waypoint_s: np.ndarray
+    fly_over: list[bool]
+    loops: list[int]
+    radius: float
+    route_length: float = field(default=0.0)
+
+
+class _Turtle:
+    """Turtle that records SegmentPath moves and tracks its pose and arc length."""
+
+    def __init__(self, x: float, y: float, psi: float) -> None:
+        self.x, self.y, self.psi = x, y, psi
+        self.s = 0.0
+        self.moves: list[tuple] = []
+
+    def _go(self, length: float, kappa: float) -> None:
+        end = Segment(self.x, self.y, self.psi, length, kappa).pose(length)
+        self.x, self.y, self.psi = end.x, end.y, end.psi
+        self.s += length
+
+    def line(self, length: float) -> None:
+        if length > _TINY:
+            self.moves.append(("line", length))
+            self._go(length, 0.0)
+
+    def arc(self, radius: float, sweep: float) -> None:
+        """Arc of signed ``sweep`` (left positive), split into pieces of at most pi/2.
+
+        Pieces keep every segment's sweep below 2 pi, which ``Segment.nearest`` needs.
+        """
+        if abs(sweep) * radius <= _TINY:
+            return
+        pieces = max(1, math.ceil(abs(sweep) / (math.pi / 2) - 1e-9))
+        for _ in range(pieces):
+            self.moves.append(("arc", radius, sweep / pieces))
+            self._go(radius * abs(sweep) / pieces, math.copysign(1.0 / radius, sweep))
+
+    def turn_toward(self, tx: float, ty: float, radius: float) -> None:
+        """Turn at ``radius`` until heading straight at (tx, ty) (no-op if already)."""
+        dx, dy = tx - self.x, ty - self.y
+        if math.hypot(dx, dy) <= _TINY:
+            return
+        cross = math.cos(self.psi) * dy - math.sin(self.psi) * dx
+        if abs(cross) <= 1e-9 * math.hypot(dx, dy) and \
+                math.cos(self.psi) * dx + math.sin(self.psi) * dy > 0:
+            return  # already heading at the target
+        side = 1.0 if cross > 0 else -1.0
+        cx = self.x - side * radius * math.sin(self.psi)
+        cy = self.y + side * radius * math.cos(self.psi)
+        if math.hypot(tx - cx, ty - cy) <= radius * (1 + 1e-9):
+            side = -side  # inside this turn circle: the other circle contains it not
+            cx = self.x - side * radius * math.sin(self.psi)
+            cy = self.y + side * radius * math.cos(self.psi)
+        dc = math.hypot(tx - cx, ty - cy)
+        theta = math.atan2(ty - cy, tx - cx) + side * math.asin(min(1.0, radius / dc))
+        sweep = ((theta - self.psi) * side) % TWO_PI
+        if sweep > TWO_PI - 1e-9:
+            sweep = 0.0
+        self.arc(radius, side * sweep)
+
+    def loop(self, radius: float, turns: int, side: float) -> None:
+        """``turns`` full circles of ``radius`` on ``side`` (+1 left), back to the pose."""
+        for _ in range(turns):
+            self.arc(radius, side * TWO_PI)
+
+
+@dataclass
+class _Plan:
+    """Inputs of one route build (everything but the fly-over and loop choices)."""
+
+    start: np.ndarray  # x, y, z, psi
+    waypoints: np.ndarray  # k x 3
+    radius: float
+    gamma_route: float
+    speed: float
+    params: RouteParams
+    extension: float
+
+
+def _horizontal(plan: _Plan, fly_over: list[bool],
+                loops: dict[int, tuple[int, float]]) -> tuple[_Turtle, list[float], list[float]]:
+    """Build the horizontal path; return (turtle, waypoint arc lengths, loop sides)."""
+    x0, y0, _, psi0 = plan.start
+    turtle = _Turtle(float(x0), float(y0), float(psi0))
+    wps = plan.waypoints
+    radius = plan.radius
+    ws, sides = [], []
+    for i, w in enumerate(wps):
+        turtle.turn_toward(w[0], w[1], radius)
+        nxt = wps[i + 1] if i + 1 < len(wps) else None
+        dpsi = 0.0
+        if nxt is not None:
+            dpsi = wrap_angle(math.atan2(nxt[1] - w[1], nxt[0] - w[0]) - turtle.psi)
+        side = 1.0 if dpsi >= 0 else -1.0
+        sides.append(side)
+        if i in loops:
+            turns, loop_radius = loops[i]
+            turtle.loop(loop_radius, turns, side)
+        dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
+        if nxt is not None and not fly_over[i]:
+            d = radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
+            out_len = math.hypot(nxt[0] - w[0], nxt[1] - w[1])
+            if abs(dpsi) < math.radians(179.0) and d <= dist and d < out_len:
+                turtle.line(dist - d)
+                ws.append(turtle.s + radius * abs(dpsi) / 2.0)
+                turtle.arc(radius, dpsi)
+                continue
+            fly_over[i] = True
+        turtle.line(dist)
+        ws.append(turtle.s)
+    turtle.line(plan.extension)
+    return turtle, ws, sides
+
+
+def _climb_loops(plan: _Plan, ws: list[float]) -> dict[int, tuple[int, float]]:
+    """Helical circles (count, radius) needed before each waypoint to respect gamma."""
+    loops = {}
+    z_prev, s_prev = float(plan.start[2]), 0.0
+    for i, (w, s) in enumerate(zip(plan.waypoints, ws, strict=True)):
+        needed = abs(float(w[2]) - z_prev) / plan.gamma_route
+        extra = needed - (s - s_prev)
+        if extra > _TINY:
+            circle = TWO_PI * plan.radius
+            turns = max(1, int(extra // circle))
+            loops[i] = (turns, max(plan.radius, extra / (TWO_PI * turns)))
+        z_prev, s_prev = float(w[2]), s
+    return loops
+
+
+def _profile(plan: _Plan, ws: list[float], total: float) -> AltitudeProfile:
+    """Altitude profile through the waypoints' altitudes at their arc lengths."""
+    s_ctrl = [0.0] + list(ws)
+    z_ctrl = [float(plan.start[2])] + [float(w[2]) for w in plan.waypoints]
+    grads = []
+    for j in range(1, len(s_ctrl)):
+        ds = s_ctrl[j] - s_ctrl[j - 1]
+        g = (z_ctrl[j] - z_ctrl[j - 1]) / ds if ds > _TINY else 0.0
+        grads.append(max(-plan.gamma_route, min(plan.gamma_route, g)))
+    grads.append(0.0)  # level flight on the extension
+    spans = [s_ctrl[j] - s_ctrl[j - 1] for j in range(1, len(s_ctrl))] + [total - ws[-1]]
+    knots_s, knots_g = [0.0], [grads[0]]
+    for i, s in enumerate(ws):
+        dg = grads[i + 1] - grads[i]
+        w = plan.speed * abs(dg) / (2.0 * plan.params.gamma_ramp_rate)
+        w = min(w, 0.45 * spans[i], 0.45 * spans[i + 1])
+        knots_s += [s - w, s + w]
+        knots_g += [grads[i], grads[i + 1]]
+    knots_s.append(max(total, knots_s[-1]))
+    knots_g.append(0.0)
+    return AltitudeProfile(z_ctrl[0], knots_s, knots_g)
+
+
+def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
+                     min_turn_radius: float, switch: SwitchParams, step: float,
+                     margin: float) -> list[int]:
+    """Waypoints that a switcher riding the ideal route would not reach or switch.
+
+    Also fails a waypoint whose closest approach is not ``margin`` inside its
+    switching distance, so a small tracking error cannot turn a switch into a miss.
+    """
+    sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch)
+    failed: set[int] = set()
+    closest = np.full(len(waypoints), np.inf)
+    end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
+    for s in np.arange(0.0, end + step, step):
+        p = geometry.path.pose(float(s))
+        pos = np.array([p.x, p.y, geometry.profile.at(float(s))[0]])
+        closest = np.minimum(closest, np.linalg.norm(waypoints - pos, axis=1))
+        index = sw.index
+        event = sw.update(pos)
+        if event is not None and event not in ("reached", "switched"):
+            failed.add(index)
+        if sw.done:
+            break
+    failed.update(range(sw.index, len(waypoints)))
+    for i in range(len(waypoints)):
+        prev = origin if i == 0 else waypoints[i - 1]
+        nxt = waypoints[i + 1] if i + 1 < len(waypoints) else None
+        radius = switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch)
+        if closest[i] > max(radius - margin, 0.5 * switch.acceptance_radius):
+            failed.add(i)
+    return sorted(failed)
+
+
+def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
+                switch: SwitchParams, origin: np.ndarray | None = None,
+                route: RouteParams | None = None) -> RouteGeometry:
+    """Build the route from ``start`` = [x, y, z, psi] through ``waypoints`` (k x 3).
+
+    ``origin`` is the point the switcher measures the first leg from (default: the
+    start position). Waypoints the fillet geometry cannot serve are flown over (see
+    the module docstring); the result always passes every waypoint's switch check
+    unless a waypoint is unreachable even when flown over.
+    """
+    route = route or RouteParams()
+    start = np.asarray(start, dtype=float)
+    wps = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    if wps.shape[1] != 3 or len(wps) == 0:
+        raise ValueError(f"waypoints must be a non-empty k x 3 array, got shape {wps.shape}")
+    rmin = params.min_turn_radius
+    origin = start[:3] if origin is None else np.asarray(origin, dtype=float)
+    plan = _Plan(start=start, waypoints=wps, radius=route.radius_factor * rmin,
+                 gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
+                 params=route, extension=route.extension_factor * rmin)
+    fly_over = [False] * len(wps)
+    geometry = None
+    for _ in range(len(wps) + 1):
+        _, ws, _ = _horizontal(plan, fly_over, {})
+        loops = _climb_loops(plan, ws)
+        turtle, ws, _ = _horizontal(plan, fly_over, loops)
+        path = SegmentPath(float(start[0]), float(start[1]), float(start[3]),
+                           turtle.moves, closed=False)
+        geometry = RouteGeometry(
+            path=path, profile=_profile(plan, ws, path.length), waypoint_s=np.array(ws),
+            fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
+            radius=plan.radius, route_length=ws[-1])
+        failed = [i for i in _switch_failures(geometry, wps, origin, rmin, switch,
+                                              route.check_step, route.switch_margin)
+                  if not fly_over[i]]
+        if not failed:
+            break
+        fly_over[failed[0]] = True  # fix the earliest problem; later ones may vanish
+    return geometry
+
+
+class RouteReference:
+    """The continuous route reference of one waypoint leg (a guidance ``Target``)."""
+
+    def __init__(self, geometry: RouteGeometry, speed: float,
+                 route: RouteParams | None = None) -> None:
+        """Fly ``geometry`` at ``speed`` (m/s)."""
+        self.geometry = geometry
+        self.speed = speed
+        self.route = route or RouteParams()
+        path = geometry.path
+        self._segments = path.segments
+        self._starts = [0.0]
+        for seg in self._segments:
+            self._starts.append(self._starts[-1] + seg.length)
+        rmin = geometry.radius / self.route.radius_factor
+        self._back = self.route.window_back * rmin
+        self._ahead = self.route.window_ahead * rmin
+        self._s_near = 0.0
+        self._s_ref: float | None = None
+        self._t_last: float | None = None
+        self._last_position: tuple[float, float, float] | None = None
+        self._last_cross = 0.0
+
+    @classmethod
+    def for_leg(cls, leg: WaypointLeg, switcher: WaypointSwitcher, state: AircraftState,
+                params: ModelParams, route: RouteParams | None = None) -> RouteReference:
+        """The route for a waypoint ``leg`` from the aircraft ``state`` at leg start.
+
+        Starts at the switcher's active waypoint (a resumed leg skips the ones before)
+        and checks switching with the switcher's own parameters.
+        """
+        full = np.asarray(state.full, dtype=float)
+        start = np.array([full[0], full[1], full[2], full[3]])
+        wps = switcher.waypoints[switcher.index:]
+        geometry = build_route(start, wps, params, switcher.params,
+                               origin=switcher.previous, route=route)
+        return cls(geometry, params.speed, route)
+
+    # -- geometry ------------------------------------------------------------------------
+    def state_at(self, s: float) -> RefSample:
+        """Reference state and time derivatives at arc length ``s`` (flown at V)."""
+        p = self.geometry.path.pose(s)
+        z, gamma, gamma_s = self.geometry.profile.at(s)
+        v = self.speed
+        c, sn = math.cos(p.psi), math.sin(p.psi)
+        derivs = np.array([
+            [p.x, p.y, z, p.psi, gamma],
+            [v * c, v * sn, v * gamma, v * p.kappa, v * gamma_s],
+            [-v * v * p.kappa * sn, v * v * p.kappa * c, v * v * gamma_s, 0.0, 0.0],
+        ])
+        return RefSample(derivs)
+
+    def project(self, position: np.ndarray) -> tuple[float, float]:
+        """(arc length, horizontal distance) of the aircraft's projection on the route.
+
+        The projection is the 3D-nearest route point within the search window around
+        the previous projection; it becomes the new window centre.
+        """
+        px, py, pz = float(position[0]), float(position[1]), float(position[2])
+        lo = max(0.0, self._s_near - self._back)
+        hi = min(self.geometry.path.length, self._s_near + self._ahead)
+        first = max(0, bisect.bisect_right(self._starts, lo) - 1)
+        best = (math.inf, self._s_near, 0.0)
+        for i in range(first, len(self._segments)):
+            start = self._starts[i]
+            if start > hi:
+                break
+            seg = self._segments[i]
+            s_loc, d = seg.nearest(px, py)
+            s = start + s_loc
+            if not lo <= s <= hi:
+                s = min(max(s, lo), hi)
+                p = seg.pose(min(max(s - start, 0.0), seg.length))
+                d = math.hypot(px - p.x, py - p.y)
+            d3 = math.hypot(d, pz - self.geometry.profile.at(s)[0])
+            if d3 < best[0]:
+                best = (d3, s, d)
+        self._s_near = best[1]
+        return best[1], best[2]
+
+    def arc_length(self, t: float, position: np.ndarray) -> float:
+        """Arc length of the reference point at time ``t`` (see the phase rule)."""
+        key = (float(position[0]), float(position[1]), float(position[2]))
+        if key != self._last_position:
+            s_near, self._last_cross = self.project(position)
+            self._last_position = key
+        else:
+            s_near = self._s_near
+        if self._s_ref is None or self._t_last is None:
+            s_ref = s_near
+        else:
+            s_ref = self._s_ref + self.speed * max(0.0, t - self._t_last)
+        s_ref = min(max(s_ref, s_near - self.route.lag), s_near + self.route.lead)
+        self._s_ref, self._t_last = s_ref, t
+        return s_ref
+
+    # -- Target protocol -----------------------------------------------------------------
+    def sample(self, t: float, position: np.ndarray) -> RefSample:
+        """Reference at time ``t`` for the aircraft at ``position`` (x, y, z), m."""
+        return self.state_at(self.arc_length(t, position))
+
+    def cross_track(self, position: np.ndarray) -> float:
+        """Horizontal distance from ``position`` to the route, m."""
+        key = (float(position[0]), float(position[1]), float(position[2]))
+        if key != self._last_position:
+            self._last_cross = self.project(position)[1]
+            self._last_position = key
+        return self._last_cross
