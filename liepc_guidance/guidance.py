@@ -230,6 +230,9 @@ class Guidance:
             sp = SwitchParams(**{**vars(self.config.switch),
                                  "acceptance_radius": leg.acceptance_radius,
                                  "variable_range": leg.switching == "variable_range"})
+            adjust = getattr(self.law, "switch_params", None)
+            if adjust is not None:  # a law may impose its own rule (L1: min(acceptance, L1))
+                sp = adjust(sp)
             self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp)
             self._switcher.index = min(waypoint_index, len(leg.waypoints) - 1)
             self._switcher._begin_waypoint()
