@@ -78,7 +78,7 @@ class GuidanceConfig:
     loiter_h: float | None = 1.75
     adaptive: AdaptiveStep = field(default_factory=AdaptiveStep)
     switch: SwitchParams = field(default_factory=SwitchParams)
-    wind_estimation: bool = False
+    wind_estimation: bool = True
     wind_filter_time: float = 2.0
     level_time: float = 2.0
     l1_period: float = 20.0
@@ -322,6 +322,8 @@ class Guidance:
         leg = self.mission.legs[self.leg_index]
         target = self._target
         pos = state.position
+        if isinstance(target, LoiterReference):
+            target.wind = self.params.wind
         ref = target.sample(t, pos)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t, state, target, ref, dt, adaptive)

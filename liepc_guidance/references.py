@@ -233,6 +233,7 @@ class LoiterReference:
         self.lead = lead
         self.t0 = 0.0
         self.s0 = 0.0
+        self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
 
     def start(self, t0: float, pose: tuple[float, float, float], min_turn_radius: float) -> None:
         """Fix the entry phase for a leg starting at ``t0`` from ``pose`` (x, y, psi)."""
@@ -264,12 +265,23 @@ class LoiterReference:
         return self.s0 + self.speed * (t - self.t0)
 
     def sample(self, t: float, position: tuple[float, float] | None = None) -> RefSample:
-        """Reference state and derivatives at time ``t`` (aircraft position for path mode)."""
+        """Reference state and derivatives at time ``t`` (aircraft position for path mode).
+
+        In path mode with a known ``wind`` the reference is the one an aircraft flying
+        the path in that wind follows: ground speed ``Vg`` along the tangent and heading
+        = course + wind-correction angle (crab), so that a perfectly tracking aircraft
+        has zero error. Without wind (or in time mode) ``Vg = V`` and no crab.
+        """
         p = self.path.pose(self.arc_length(t, position))
-        v = self.speed
         c, s = math.cos(p.psi), math.sin(p.psi)
+        v, crab = self.speed, 0.0
+        if self.phase == "path" and (self.wind[0] or self.wind[1]):
+            along = self.wind[0] * c + self.wind[1] * s
+            cross = -self.wind[0] * s + self.wind[1] * c
+            crab = -math.asin(max(-1.0, min(1.0, cross / self.speed)))
+            v = max(self.speed * math.cos(crab) + along, 0.1 * self.speed)
         derivs = np.array([
-            [p.x, p.y, self.altitude, p.psi, 0.0],
+            [p.x, p.y, self.altitude, p.psi + crab, 0.0],
             [v * c, v * s, 0.0, v * p.kappa, 0.0],
             [-v * v * p.kappa * s, v * v * p.kappa * c, 0.0, 0.0, 0.0],
         ])

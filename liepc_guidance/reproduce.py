@@ -48,7 +48,7 @@ class Run:
 def paper_config(model: str, h: float, adaptive: bool = False,
                  weights: Weights | None = None) -> GuidanceConfig:
     """The paper's controller for ``model`` with prediction interval ``h``."""
-    return GuidanceConfig(model=model, h=h, loiter_h=None,
+    return GuidanceConfig(model=model, h=h, loiter_h=None, wind_estimation=False,
                           weights=weights or paper_weights(model),
                           adaptive=AdaptiveStep(enabled=adaptive))
 
