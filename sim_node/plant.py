@@ -80,8 +80,8 @@ class Plant:
 
     def step(self, dt: float, bank_cmd: float, gamma_rate_cmd: float) -> np.ndarray:
         """Advance ``dt`` seconds with the commands held; return the true 5-state."""
-        if not dt > 0:
-            raise ValueError(f"plant step needs dt > 0, got {dt}")
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"plant step needs a finite dt > 0, got {dt}")
         p = self.params
         phi_c = min(max(bank_cmd, -p.bank_max), p.bank_max) if math.isfinite(bank_cmd) else 0.0
         rate = gamma_rate_cmd if math.isfinite(gamma_rate_cmd) else 0.0
