@@ -292,8 +292,9 @@ class Guidance:
         if not self.config.wind_estimation or state.ground_velocity is None:
             return
         psi = state.full[3]
-        air = self.params.speed * math.cos(state.full[4]) * np.array([math.cos(psi),
-                                                                      math.sin(psi)])
+        # The model's own air velocity (small-angle: no cos gamma), so the estimate also
+        # absorbs the model's horizontal-speed error when the real kinematics are exact.
+        air = self.params.speed * np.array([math.cos(psi), math.sin(psi)])
         measured = np.asarray(state.ground_velocity[:2], dtype=float) - air
         dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
         k = 1.0 if self._last_t is None else 1.0 - math.exp(-dt / self.config.wind_filter_time)
