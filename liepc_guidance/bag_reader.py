@@ -1,0 +1,385 @@
+"""Reading our bags into numpy time series (rosbags ``AnyReader``), for analysis and tests.
+
+:func:`read_bag` opens a rosbag2 bag (a directory with metadata.yaml, split or not, MCAP
+or SQLite; or a single ``.mcap``/``.db3`` file), finds one vehicle's topics (``odom`` and,
+in the same namespace, ``cmd``, ``guidance/reference``, ``guidance/error``,
+``mission/status``, ``mission/active``, ``mission``) and returns a
+:class:`RecordedFlight` whose :class:`~liepc_guidance.metrics.FlightSeries` has one row per
+control update, like the offline simulator's result.
+
+Alignment: every ``cmd`` answers one odometry message and carries its stamp, and
+``guidance/reference`` and ``guidance/error`` carry it too, so rows are joined on the
+header stamp (exactly, in ns); the state is the odometry with that stamp. Mission status
+has no stamp: its receive time (bag time) is mapped to the stamp of the last odometry
+received before it, which is the update that caused it. Time 0 is the first control
+update.
+
+Speed: a one-hour bag at 50 Hz holds about 900,000 messages. The fixed-layout messages
+(Odometry, Vector3Stamped, PoseStamped) are decoded by :func:`decode_stamped_floats`,
+which reads only the stamp and the float64 fields with ``struct`` (about 1 us per message
+instead of about 10 us for a full ``deserialize_cdr``); a test checks it against the
+``rosbags`` deserializer. Big-endian data falls back to ``deserialize_cdr``.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from tqdm import tqdm
+
+from liepc_guidance import bag_topics
+from liepc_guidance.bag_writer import jazzy_typestore
+from liepc_guidance.metrics import FlightSeries
+from liepc_guidance.mission import Mission, MissionError, parse_mission
+
+
+class BagError(RuntimeError):
+    """A bag cannot be used for analysis; the message names the bag and the problem."""
+
+
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+
+FLOAT_FIELDS = {
+    "nav_msgs/msg/Odometry": 13,              # position 3, orientation 4, (skip cov) twist
+    "geometry_msgs/msg/Vector3Stamped": 3,
+    "geometry_msgs/msg/PoseStamped": 7,
+}
+"""How many float64 values :func:`decode_stamped_floats` returns per message type."""
+
+_ODOM_TWIST_OFFSET = 7 * 8 + 36 * 8  # pose (7 doubles) + pose covariance (36 doubles)
+
+
+def _after_string(data: bytes | memoryview, offset: int) -> int:
+    """Offset just after a CDR string at ``offset`` (4-aligned length + bytes)."""
+    offset = (offset + 3) & ~3
+    return offset + 4 + _U32.unpack_from(data, 4 + offset)[0]
+
+
+def decode_stamped_floats(data: bytes | memoryview, msgtype: str) -> tuple[int, tuple]:
+    """(stamp in ns, float64 fields) of a little-endian CDR message of ``msgtype``.
+
+    Odometry: position xyz, orientation xyzw, twist linear xyz, twist angular xyz.
+    Vector3Stamped: x, y, z. PoseStamped: position xyz, orientation xyzw.
+    Offsets are relative to the 4-byte encapsulation header; doubles are 8-aligned.
+    """
+    sec, nsec = _STAMP.unpack_from(data, 4)
+    offset = _after_string(data, 8)  # header.frame_id
+    if msgtype == "nav_msgs/msg/Odometry":
+        offset = _after_string(data, offset)  # child_frame_id
+        offset = (offset + 7) & ~7
+        pose = struct.unpack_from("<7d", data, 4 + offset)
+        twist = struct.unpack_from("<6d", data, 4 + offset + _ODOM_TWIST_OFFSET)
+        return sec * 1_000_000_000 + nsec, pose + twist
+    offset = (offset + 7) & ~7
+    return sec * 1_000_000_000 + nsec, struct.unpack_from(f"<{FLOAT_FIELDS[msgtype]}d", data,
+                                                          4 + offset)
+
+
+def _decode_slow(data: bytes, msgtype: str) -> tuple[int, tuple]:
+    msg = jazzy_typestore().deserialize_cdr(data, msgtype)
+    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    if msgtype == "nav_msgs/msg/Odometry":
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        v, w = msg.twist.twist.linear, msg.twist.twist.angular
+        return stamp, (p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z)
+    if msgtype == "geometry_msgs/msg/PoseStamped":
+        p, q = msg.pose.position, msg.pose.orientation
+        return stamp, (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    return stamp, (msg.vector.x, msg.vector.y, msg.vector.z)
+
+
+def yaw_pitch_roll(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ZYX Euler angles (rad) of quaternions (n x 4, x y z w), vectorised."""
+    x, y, z, w = quat.T
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    return yaw, pitch, roll
+
+
+@dataclass
+class Stamped:
+    """Decoded fixed-layout messages of one topic: bag time and stamp (ns), float fields."""
+
+    bag_ns: np.ndarray
+    stamp_ns: np.ndarray
+    values: np.ndarray
+
+    @classmethod
+    def empty(cls, width: int) -> Stamped:
+        """No messages."""
+        return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, width)))
+
+
+@dataclass
+class StatusRecord:
+    """One ``mission/status`` message (``t`` in s on the flight's time axis)."""
+
+    t: float
+    level: int
+    message: str
+    values: dict[str, str]
+
+
+@dataclass
+class RecordedFlight:
+    """A flight read from a bag.
+
+    ``series`` is on the control-update grid; ``odom_t``/``odom_state`` hold every
+    odometry message (also before the first and after the last command), for plots.
+    """
+
+    name: str
+    path: Path
+    namespace: str
+    series: FlightSeries
+    odom_t: np.ndarray
+    odom_state: np.ndarray
+    status: list[StatusRecord]
+    mission_document: str | None
+    topic_counts: dict[str, int]
+    time_origin_ns: int
+    warnings: list[str] = field(default_factory=list)
+
+    def mission(self, min_turn_radius: float = 0.0) -> Mission | None:
+        """The recorded mission parsed by the core's parser (None if absent or invalid)."""
+        if self.mission_document is None:
+            return None
+        try:
+            return parse_mission(self.mission_document, min_turn_radius)
+        except MissionError as exc:
+            self.warnings.append(f"recorded mission does not parse: {exc}")
+            return None
+
+
+def _is_bag(path: Path) -> bool:
+    if path.is_dir():
+        return (path / "metadata.yaml").is_file()
+    return path.is_file() and path.suffix in (".mcap", ".db3")
+
+
+def _pick_namespace(reader: AnyReader, path: Path, namespace: str | None) -> str:
+    odom = bag_topics.ODOM
+    if namespace is not None:
+        want = odom.resolved(namespace)
+        if not any(c.topic == want for c in reader.connections):
+            raise BagError(f"{path}: no {want} topic in the bag")
+        return namespace.strip("/")
+    found = sorted({c.topic for c in reader.connections
+                    if c.msgtype == odom.msgtype and c.topic.endswith("/odom")})
+    if not found:
+        topics = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
+        raise BagError(f"{path}: no odometry topic (.../odom, nav_msgs/msg/Odometry) in the "
+                       f"bag; it has: {topics}")
+    if len(found) > 1:
+        raise BagError(f"{path}: several vehicles ({', '.join(found)}); choose one with "
+                       "--namespace")
+    return found[0][: -len("/odom")].strip("/")
+
+
+_ROLES = {
+    "odom": bag_topics.ODOM, "cmd": bag_topics.CMD, "reference": bag_topics.REFERENCE,
+    "error": bag_topics.ERROR, "status": bag_topics.MISSION_STATUS,
+    "mission": bag_topics.MISSION, "active": bag_topics.MISSION_ACTIVE,
+}
+
+
+def _connections(reader: AnyReader, path: Path, namespace: str) -> dict[str, list]:
+    out: dict[str, list] = {}
+    for role, spec in _ROLES.items():
+        topic = spec.resolved(namespace)
+        conns = [c for c in reader.connections if c.topic == topic]
+        wrong = [c.msgtype for c in conns if c.msgtype != spec.msgtype]
+        if wrong:
+            raise BagError(f"{path}: topic {topic} has type {wrong[0]}, expected {spec.msgtype}")
+        if conns:
+            out[role] = conns
+    return out
+
+
+def _read_messages(reader: AnyReader, path: Path, roles: dict[str, list],
+                   progress: bool) -> tuple[dict[str, Stamped], list, str | None]:
+    role_of = {c.id: role for role, conns in roles.items() for c in conns}
+    conns = [c for cs in roles.values() for c in cs]
+    raw: dict[str, list] = {r: [] for r in ("odom", "cmd", "reference", "error")}
+    status: list = []
+    missions: list[tuple[int, str, str]] = []
+    ts = jazzy_typestore()
+    total = sum(c.msgcount for c in conns)
+    bar = tqdm(total=total, unit="msg", desc=f"reading {path.name}", leave=False,
+               disable=None if progress else True)
+    try:
+        for n, (conn, bag_ns, data) in enumerate(reader.messages(connections=conns), 1):
+            role = role_of[conn.id]
+            if role in raw:
+                decoded = (decode_stamped_floats(data, conn.msgtype) if data[1] == 1
+                           else _decode_slow(bytes(data), conn.msgtype))
+                raw[role].append((bag_ns, decoded[0], decoded[1]))
+            elif role == "status":
+                status.append((bag_ns, ts.deserialize_cdr(bytes(data), conn.msgtype)))
+            else:
+                missions.append((bag_ns, role, ts.deserialize_cdr(bytes(data), conn.msgtype).data))
+            if n % 4096 == 0:
+                bar.update(4096)
+    except BagError:
+        raise
+    except Exception as exc:  # any failure inside the storage reader = unreadable data
+        raise BagError(f"{path}: cannot read messages (truncated or corrupt storage file?): "
+                       f"{type(exc).__name__}: {exc}") from None
+    finally:
+        bar.close()
+    stamped = {}
+    for role, rows in raw.items():
+        width = FLOAT_FIELDS[_ROLES[role].msgtype]
+        if not rows:
+            stamped[role] = Stamped.empty(width)
+            continue
+        stamped[role] = Stamped(np.fromiter((r[0] for r in rows), np.int64, len(rows)),
+                                np.fromiter((r[1] for r in rows), np.int64, len(rows)),
+                                np.array([r[2] for r in rows], dtype=float))
+    document = _latest_document(missions)
+    return stamped, status, document
+
+
+def _latest_document(missions: list[tuple[int, str, str]]) -> str | None:
+    """The active mission document (mission/active wins over mission), latest first."""
+    for role in ("active", "mission"):
+        docs = [d for _, r, d in sorted(missions, key=lambda m: m[0]) if r == role]
+        if docs:
+            return docs[-1]
+    return None
+
+
+def _match(grid: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index into ``stamps`` of each grid stamp, and whether it matched exactly."""
+    if stamps.size == 0:
+        return np.zeros(grid.size, int), np.zeros(grid.size, bool)
+    order = np.argsort(stamps, kind="stable")
+    pos = np.clip(np.searchsorted(stamps[order], grid), 0, stamps.size - 1)
+    idx = order[pos]
+    return idx, stamps[idx] == grid
+
+
+def _odom_state(odom: Stamped) -> np.ndarray:
+    yaw, pitch, _ = yaw_pitch_roll(odom.values[:, 3:7])
+    return np.column_stack([odom.values[:, :3], yaw, -pitch])
+
+
+def _status_records(status: list, odom: Stamped, origin: int) -> list[StatusRecord]:
+    """Status messages on the flight time axis (see the module docstring)."""
+    order = np.argsort(odom.bag_ns, kind="stable")
+    bag_sorted, stamp_sorted = odom.bag_ns[order], odom.stamp_ns[order]
+    records = []
+    for bag_ns, msg in sorted(status, key=lambda s: s[0]):
+        j = int(np.searchsorted(bag_sorted, bag_ns, side="right")) - 1
+        stamp = stamp_sorted[max(j, 0)] if stamp_sorted.size else origin
+        values = {kv.key: kv.value for kv in msg.values}
+        records.append(StatusRecord((int(stamp) - origin) / 1e9, int(msg.level), msg.message,
+                                    values))
+    return records
+
+
+def _int(value: str | None, default: int = -1) -> int:
+    try:
+        return int(value)
+    except (TypeError, ValueError):
+        return default
+
+
+def _series(name: str, stamped: dict[str, Stamped], records: list[StatusRecord],
+            origin: int) -> FlightSeries:
+    odom, cmd = stamped["odom"], stamped["cmd"]
+    grid = cmd.stamp_ns if cmd.stamp_ns.size else odom.stamp_ns
+    k = grid.size
+    state = _odom_state(odom)
+    idx, _ = _match(grid, odom.stamp_ns)
+    # a command answers the odometry with its stamp; without one, use the latest before it
+    order = np.argsort(odom.stamp_ns, kind="stable")
+    before = order[np.clip(np.searchsorted(odom.stamp_ns[order], grid, side="right") - 1, 0,
+                           None)]
+    exact = odom.stamp_ns[idx] == grid
+    state_rows = state[np.where(exact, idx, before)]
+    reference = np.full((k, 5), np.nan)
+    ref = stamped["reference"]
+    if ref.stamp_ns.size:
+        ridx, ok = _match(grid, ref.stamp_ns)
+        yaw, pitch, _ = yaw_pitch_roll(ref.values[:, 3:7])
+        full = np.column_stack([ref.values[:, :3], yaw, -pitch])
+        reference[ok] = full[ridx[ok]]
+    err = np.full((k, 3), np.nan)
+    if stamped["error"].stamp_ns.size:
+        eidx, ok = _match(grid, stamped["error"].stamp_ns)
+        err[ok] = stamped["error"].values[eidx[ok]]
+    commands = cmd.values if cmd.stamp_ns.size else np.full((k, 3), np.nan)
+    t = (grid - origin) / 1e9
+    leg = np.full(k, -1)
+    waypoint = np.full(k, -1)
+    for rec in records:
+        rows = t >= rec.t - 1e-12
+        leg[rows] = _int(rec.values.get("leg"))
+        waypoint[rows] = _int(rec.values.get("waypoint"))
+    return FlightSeries(t=t, state=state_rows, reference=reference, bank=-commands[:, 0],
+                        gamma_rate=commands[:, 1], h=err[:, 2], point_error=err[:, 0],
+                        cross_track=err[:, 1], leg=leg, waypoint=waypoint,
+                        events=_events(records), name=name)
+
+
+def _events(records: list[StatusRecord]) -> list[tuple[float, str]]:
+    """Mission events from the status stream; the status repeats its latest event."""
+    events: list[tuple[float, str]] = []
+    last = ""
+    for rec in records:
+        text = rec.values.get("event", "")
+        if text and text != last:
+            events.append((rec.t, text))
+            last = text
+    return events
+
+
+def read_bag(path: str | Path, namespace: str | None = None, progress: bool = True,
+             name: str | None = None) -> RecordedFlight:
+    """Read one vehicle's flight from a bag (see the module docstring).
+
+    Raises :class:`BagError` with a one-line message for anything that is not a readable
+    bag of this project (not a bag, missing odometry, wrong types, corrupt storage).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such file or directory")
+    if not _is_bag(path):
+        raise BagError(f"{path}: not a rosbag2 bag (expected a directory with metadata.yaml, "
+                       "or a .mcap/.db3 file)")
+    try:
+        reader = AnyReader([path], default_typestore=jazzy_typestore())
+        reader.open()
+    except Exception as exc:  # rosbags raises several types for unreadable bags
+        raise BagError(f"{path}: cannot open the bag: {type(exc).__name__}: {exc}") from None
+    try:
+        ns = _pick_namespace(reader, path, namespace)
+        roles = _connections(reader, path, ns)
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        stamped, status, document = _read_messages(reader, path, roles, progress)
+    finally:
+        reader.close()
+    odom = stamped["odom"]
+    if odom.stamp_ns.size == 0:
+        raise BagError(f"{path}: the odometry topic {bag_topics.ODOM.resolved(ns)} has no "
+                       "messages")
+    grid = stamped["cmd"].stamp_ns if stamped["cmd"].stamp_ns.size else odom.stamp_ns
+    origin = int(grid.min())
+    records = _status_records(status, odom, origin)
+    label = name or path.name
+    flight = RecordedFlight(
+        name=label, path=path, namespace=ns, series=_series(label, stamped, records, origin),
+        odom_t=(odom.stamp_ns - origin) / 1e9, odom_state=_odom_state(odom), status=records,
+        mission_document=document, topic_counts=counts, time_origin_ns=origin)
+    for role in ("cmd", "error"):
+        if stamped[role].stamp_ns.size == 0:
+            flight.warnings.append(f"no {_ROLES[role].resolved(ns)} messages: "
+                                   "the metrics that need them are undefined")
+    return flight

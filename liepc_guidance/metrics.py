@@ -1,0 +1,312 @@
+"""Flight metrics from time series, whatever the series came from (ROS-free).
+
+:class:`FlightSeries` is one row per control update, exactly like the offline simulator's
+:class:`~liepc_guidance.simulator.SimResult`; :meth:`FlightSeries.from_sim_result` wraps a
+simulation and :func:`liepc_guidance.bag_reader.read_bag` builds one from a recorded bag.
+:func:`compute_metrics` then computes the same numbers for both, which is what makes
+"the analysis of a bag agrees with the offline simulator" a meaningful check.
+
+Definitions (per leg; a leg spans the control updates whose active leg index is that leg):
+
+- *capture signal*: the distance to the reference point (``point_error``) on loiter legs,
+  the paper's measure (Fig. 24); the cross-track distance to the leg line on waypoint legs,
+  where the point error is the distance to the waypoint and only ends at the acceptance
+  radius.
+- *time to capture*: time from the leg's first update until the capture signal drops below
+  ``threshold`` (20 m by default) and stays below it until the leg ends; ``None`` when the
+  signal is above the threshold at the end of the leg. Updates while the guidance holds
+  (NaN errors) are ignored.
+- *cross-track RMS / max*: over the updates after capture (``None`` if not captured), and
+  over the whole leg (``cross_track_rms_leg``, ``cross_track_max_leg``).
+- *waypoints reached*: ``waypoint i reached`` / ``waypoint i switched`` events in the leg
+  (``passed`` and ``abandoned`` waypoints do not count).
+- *bound violations*: updates whose bank command exceeds the bank bound, whose
+  flight-path-angle rate command exceeds the rate bound, or whose flight-path angle exceeds
+  the gamma bound, by more than ``Bounds.tolerance`` (rad, rad/s). The tolerance absorbs
+  the rounding of a round trip through quaternions and CDR (about 1e-15 rad); a command
+  that is saturated *at* its bound is not a violation.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from liepc_guidance.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.models import ModelParams
+
+CAPTURE_THRESHOLD = 20.0
+"""Default capture threshold, m (the paper: "error under 20 m")."""
+
+_LEG_COMPLETED = re.compile(r"^leg (\d+) completed$")
+_WAYPOINT_LEFT = re.compile(r"^waypoint (\d+) (reached|switched)$")
+
+
+@dataclass
+class FlightSeries:
+    """Time series of a flight, one row per control update (ENU, SI, radians).
+
+    Attributes:
+        t: time, s (0 = the first update).
+        state: k x 5 aircraft state [x, y, z, psi, gamma] the guidance saw.
+        reference: k x 5 reference [x, y, z, psi, gamma]; NaN while holding.
+        bank: bank command, rad, *paper sign* (positive = left turn).
+        gamma_rate: flight-path-angle rate command, rad/s.
+        h: prediction interval in use, s (NaN if unknown).
+        point_error: distance to the reference point, m (NaN while holding).
+        cross_track: distance to the path, m (NaN while holding).
+        leg: active leg index (-1 = unknown / no mission).
+        waypoint: active waypoint index in a waypoint leg, -1 otherwise.
+        events: (t, text) mission events in time order (the core's texts, e.g.
+            ``waypoint 0 reached``, ``leg 0 completed``, ``mission completed``).
+        name: label used in plots and reports.
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    reference: np.ndarray
+    bank: np.ndarray
+    gamma_rate: np.ndarray
+    h: np.ndarray
+    point_error: np.ndarray
+    cross_track: np.ndarray
+    leg: np.ndarray
+    waypoint: np.ndarray
+    events: list[tuple[float, str]] = field(default_factory=list)
+    name: str = ""
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    @classmethod
+    def from_sim_result(cls, result: Any, name: str = "simulation") -> FlightSeries:
+        """Wrap an offline :class:`~liepc_guidance.simulator.SimResult`."""
+        return cls(t=np.asarray(result.t, float), state=np.asarray(result.state, float),
+                   reference=np.asarray(result.reference, float),
+                   bank=np.asarray(result.bank, float),
+                   gamma_rate=np.asarray(result.gamma_rate, float),
+                   h=np.asarray(result.h, float),
+                   point_error=np.asarray(result.point_error, float),
+                   cross_track=np.asarray(result.cross_track, float),
+                   leg=np.asarray(result.leg, int), waypoint=np.asarray(result.waypoint, int),
+                   events=list(result.events), name=name)
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Command and state bounds the violations are counted against (rad, rad/s)."""
+
+    bank_max: float = ModelParams().bank_max
+    gamma_max: float = ModelParams().gamma_max
+    gamma_rate_max: float = ModelParams().gamma_rate_max
+    tolerance: float = 1e-6
+
+    @classmethod
+    def from_params(cls, params: ModelParams) -> Bounds:
+        """The bounds of a model's parameters."""
+        return cls(params.bank_max, params.gamma_max, params.gamma_rate_max)
+
+
+@dataclass
+class Violations:
+    """Number of updates beyond each bound, and the largest magnitudes seen (deg, deg/s)."""
+
+    bank: int = 0
+    gamma_rate: int = 0
+    gamma: int = 0
+    max_abs_bank_deg: float = 0.0
+    max_abs_gamma_rate_deg_s: float = 0.0
+    max_abs_gamma_deg: float = 0.0
+
+    @property
+    def total(self) -> int:
+        """All violating updates (a row can count once per bound)."""
+        return self.bank + self.gamma_rate + self.gamma
+
+
+@dataclass
+class LegMetrics:
+    """Metrics of one leg (times in s from the leg's first update, distances in m)."""
+
+    leg: int
+    kind: str
+    t_start: float
+    t_end: float
+    capture_signal: str
+    time_to_capture: float | None
+    cross_track_rms: float | None
+    cross_track_max: float | None
+    cross_track_rms_leg: float | None
+    cross_track_max_leg: float | None
+    final_point_error: float | None
+    waypoints_total: int | None
+    waypoints_reached: int
+    completed: bool
+    violations: Violations
+
+    @property
+    def duration(self) -> float:
+        """Time spent on the leg, s."""
+        return self.t_end - self.t_start
+
+
+@dataclass
+class FlightMetrics:
+    """Metrics of a whole flight."""
+
+    name: str
+    updates: int
+    duration: float
+    completed: bool
+    finish_time: float | None
+    waypoints_reached: int
+    capture_threshold: float
+    legs: list[LegMetrics]
+    violations: Violations
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (None for undefined values, never NaN)."""
+        out = asdict(self)
+        out["violations"]["total"] = self.violations.total
+        for leg, src in zip(out["legs"], self.legs, strict=True):
+            leg["duration"] = src.duration
+            leg["violations"]["total"] = src.violations.total
+        return _clean(out)
+
+
+def _clean(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, np.generic):
+        return _clean(obj.item())
+    return obj
+
+
+def count_violations(series: FlightSeries, bounds: Bounds, rows: np.ndarray | slice) -> Violations:
+    """Bound violations among ``rows`` of ``series`` (see the module docstring)."""
+    bank = np.abs(series.bank[rows])
+    rate = np.abs(series.gamma_rate[rows])
+    gamma = np.abs(series.state[rows, 4])
+
+    def over(values: np.ndarray, bound: float) -> int:
+        return int(np.count_nonzero(values > bound + bounds.tolerance))
+
+    def peak(values: np.ndarray) -> float:
+        finite = values[np.isfinite(values)]
+        return math.degrees(float(finite.max())) if finite.size else 0.0
+
+    return Violations(bank=over(bank, bounds.bank_max),
+                      gamma_rate=over(rate, bounds.gamma_rate_max),
+                      gamma=over(gamma, bounds.gamma_max), max_abs_bank_deg=peak(bank),
+                      max_abs_gamma_rate_deg_s=peak(rate), max_abs_gamma_deg=peak(gamma))
+
+
+def time_to_capture(t: np.ndarray, signal: np.ndarray, threshold: float) -> float | None:
+    """Time from ``t[0]`` until ``signal`` drops below ``threshold`` for good, or None.
+
+    NaN samples (guidance holding) are ignored; an all-NaN signal is never captured.
+    """
+    ok = np.isfinite(signal)
+    if not ok.any():
+        return None
+    t, signal = t[ok], signal[ok]
+    if signal[-1] >= threshold:
+        return None
+    above = np.flatnonzero(signal >= threshold)
+    if above.size == 0:
+        return 0.0
+    return float(t[above[-1] + 1] - t[0])
+
+
+def _rms_max(values: np.ndarray) -> tuple[float | None, float | None]:
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return None, None
+    return float(np.sqrt(np.mean(values**2))), float(values.max())
+
+
+def events_by_leg(events: list[tuple[float, str]], first_leg: int = 0) -> dict[int, list[str]]:
+    """Split the event texts by the leg they belong to.
+
+    Events arrive in order; ``leg N completed`` closes leg N, so every event before it
+    (including the last waypoint of leg N, reported in the same update as the leg's
+    completion) belongs to leg N, and the events after it to leg N + 1.
+    """
+    out: dict[int, list[str]] = {}
+    leg = first_leg
+    for _, text in events:
+        done = _LEG_COMPLETED.match(text)
+        if done:
+            leg = int(done.group(1))
+        out.setdefault(leg, []).append(text)
+        if done:
+            leg += 1
+    return out
+
+
+def _leg_kind(index: int, mission: Mission | None, waypoint: np.ndarray) -> tuple[str, int | None]:
+    if mission is not None and 0 <= index < len(mission.legs):
+        leg = mission.legs[index]
+        if isinstance(leg, WaypointLeg):
+            return "waypoints", len(leg.waypoints)
+        if isinstance(leg, LoiterLeg):
+            return "loiter", None
+    return ("waypoints" if (waypoint >= 0).any() else "loiter"), None
+
+
+def leg_metrics(series: FlightSeries, index: int, rows: np.ndarray, leg_events: list[str],
+                mission: Mission | None, bounds: Bounds, threshold: float) -> LegMetrics:
+    """Metrics of leg ``index`` whose updates are ``rows`` (indices into ``series``)."""
+    kind, total = _leg_kind(index, mission, series.waypoint[rows])
+    t = series.t[rows]
+    signal_name = "cross_track" if kind == "waypoints" else "point_error"
+    signal = getattr(series, signal_name)[rows]
+    capture = time_to_capture(t, signal, threshold)
+    cross = series.cross_track[rows]
+    after = cross[t >= t[0] + capture] if capture is not None else np.array([])
+    rms, peak = _rms_max(after) if capture is not None else (None, None)
+    rms_leg, peak_leg = _rms_max(cross)
+    point = series.point_error[rows]
+    finite_point = point[np.isfinite(point)]
+    return LegMetrics(
+        leg=index, kind=kind, t_start=float(t[0]), t_end=float(t[-1]),
+        capture_signal=signal_name, time_to_capture=capture, cross_track_rms=rms,
+        cross_track_max=peak, cross_track_rms_leg=rms_leg, cross_track_max_leg=peak_leg,
+        final_point_error=float(finite_point[-1]) if finite_point.size else None,
+        waypoints_total=total,
+        waypoints_reached=sum(1 for e in leg_events if _WAYPOINT_LEFT.match(e)),
+        completed=f"leg {index} completed" in leg_events,
+        violations=count_violations(series, bounds, rows))
+
+
+def compute_metrics(series: FlightSeries, mission: Mission | None = None,
+                    bounds: Bounds | None = None,
+                    threshold: float = CAPTURE_THRESHOLD) -> FlightMetrics:
+    """Per-leg and whole-flight metrics of ``series`` (definitions in the module docstring).
+
+    ``mission`` (optional) tells waypoint legs from loiters and gives waypoint totals;
+    without it, a leg with an active waypoint index is a waypoint leg.
+    """
+    bounds = bounds or Bounds()
+    if len(series) == 0:
+        raise ValueError("the flight has no control updates")
+    legs_seen = [int(v) for v in dict.fromkeys(series.leg.tolist()) if v >= 0]
+    first_leg = legs_seen[0] if legs_seen else 0
+    by_leg = events_by_leg(series.events, first_leg)
+    legs = [leg_metrics(series, i, np.flatnonzero(series.leg == i), by_leg.get(i, []),
+                        mission, bounds, threshold) for i in sorted(legs_seen)]
+    finish = next((t for t, e in series.events if e == "mission completed"), None)
+    return FlightMetrics(
+        name=series.name, updates=len(series), duration=float(series.t[-1] - series.t[0]),
+        completed=finish is not None, finish_time=finish,
+        waypoints_reached=sum(leg.waypoints_reached for leg in legs),
+        capture_threshold=threshold, legs=legs,
+        violations=count_violations(series, bounds, slice(None)))
