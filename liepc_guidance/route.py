@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -102,7 +102,7 @@ class RouteParams:
             projection, in R_min.
     """
 
-    radius_factor: float = 1.0
+    radius_factor: float = 1.1
     climb_fraction: float = 0.8
     gamma_ramp_rate: float = math.radians(2.0)
     lead: float = 0.0
@@ -169,6 +169,8 @@ class RouteGeometry:
         fly_over: True where the waypoint is flown over instead of filleted.
         loops: number of helical climb/descent circles before each waypoint.
         radius: fillet and turn radius, m.
+        min_turn_radius: R_min of the aircraft, m.
+        route_length: arc length of the last waypoint (the extension excluded), m.
     """
 
     path: SegmentPath
@@ -177,7 +179,8 @@ class RouteGeometry:
     fly_over: list[bool]
     loops: list[int]
     radius: float
-    route_length: float = field(default=0.0)
+    min_turn_radius: float
+    route_length: float = 0.0
 
 
 class _Turtle:
@@ -359,13 +362,15 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
 
 def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                 switch: SwitchParams, origin: np.ndarray | None = None,
-                route: RouteParams | None = None) -> RouteGeometry:
+                route: RouteParams | None = None, wind_speed: float = 0.0) -> RouteGeometry:
     """Build the route from ``start`` = [x, y, z, psi] through ``waypoints`` (k x 3).
 
     ``origin`` is the point the switcher measures the first leg from (default: the
-    start position). Waypoints the fillet geometry cannot serve are flown over (see
-    the module docstring); the result always passes every waypoint's switch check
-    unless a waypoint is unreachable even when flown over.
+    start position). ``wind_speed`` (m/s) widens the turns to the ground-track radius
+    the aircraft can hold downwind, ``(V + w)^2 / (g tan phi_max)``. Waypoints the
+    fillet geometry cannot serve are flown over (see the module docstring); the result
+    always passes every waypoint's switch check unless a waypoint is unreachable even
+    when flown over.
     """
     route = route or RouteParams()
     start = np.asarray(start, dtype=float)
@@ -374,7 +379,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         raise ValueError(f"waypoints must be a non-empty k x 3 array, got shape {wps.shape}")
     rmin = params.min_turn_radius
     origin = start[:3] if origin is None else np.asarray(origin, dtype=float)
-    plan = _Plan(start=start, waypoints=wps, radius=route.radius_factor * rmin,
+    radius = route.radius_factor * rmin * ((params.speed + abs(wind_speed)) / params.speed) ** 2
+    plan = _Plan(start=start, waypoints=wps, radius=radius,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
                  params=route, extension=route.extension_factor * rmin)
     fly_over = [False] * len(wps)
@@ -388,7 +394,7 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         geometry = RouteGeometry(
             path=path, profile=_profile(plan, ws, path.length), waypoint_s=np.array(ws),
             fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
-            radius=plan.radius, route_length=ws[-1])
+            radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
         failed = [i for i in _switch_failures(geometry, wps, origin, rmin, switch,
                                               route.check_step, route.switch_margin)
                   if not fly_over[i]]
@@ -412,7 +418,7 @@ class RouteReference:
         self._starts = [0.0]
         for seg in self._segments:
             self._starts.append(self._starts[-1] + seg.length)
-        rmin = geometry.radius / self.route.radius_factor
+        rmin = geometry.min_turn_radius
         self._back = self.route.window_back * rmin
         self._ahead = self.route.window_ahead * rmin
         self._s_near = 0.0
@@ -420,6 +426,7 @@ class RouteReference:
         self._t_last: float | None = None
         self._last_position: tuple[float, float, float] | None = None
         self._last_cross = 0.0
+        self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
 
     @classmethod
     def for_leg(cls, leg: WaypointLeg, switcher: WaypointSwitcher, state: AircraftState,
@@ -433,20 +440,34 @@ class RouteReference:
         start = np.array([full[0], full[1], full[2], full[3]])
         wps = switcher.waypoints[switcher.index:]
         geometry = build_route(start, wps, params, switcher.params,
-                               origin=switcher.previous, route=route)
+                               origin=switcher.previous, route=route,
+                               wind_speed=math.hypot(*params.wind))
         return cls(geometry, params.speed, route)
 
     # -- geometry ------------------------------------------------------------------------
     def state_at(self, s: float) -> RefSample:
-        """Reference state and time derivatives at arc length ``s`` (flown at V)."""
+        """Reference state and time derivatives at arc length ``s``.
+
+        Without wind the route is flown at V. With a known ``wind`` (set by the
+        guidance from its estimate) it is the motion of an aircraft flying the route in
+        that wind, as for the loiter patterns: ground speed ``Vg`` along the tangent,
+        heading = course + wind-correction angle, and the air-relative flight-path
+        angle ``Vg gamma_path / V`` that keeps ``z' = V gamma`` on the profile.
+        """
         p = self.geometry.path.pose(s)
-        z, gamma, gamma_s = self.geometry.profile.at(s)
-        v = self.speed
+        z, slope, slope_s = self.geometry.profile.at(s)
         c, sn = math.cos(p.psi), math.sin(p.psi)
+        v, crab = self.speed, 0.0
+        if self.wind[0] or self.wind[1]:
+            along = self.wind[0] * c + self.wind[1] * sn
+            cross = -self.wind[0] * sn + self.wind[1] * c
+            crab = -math.asin(max(-1.0, min(1.0, cross / self.speed)))
+            v = max(self.speed * math.cos(crab) + along, 0.1 * self.speed)
+        gamma = v * slope / self.speed
         derivs = np.array([
-            [p.x, p.y, z, p.psi, gamma],
-            [v * c, v * sn, v * gamma, v * p.kappa, v * gamma_s],
-            [-v * v * p.kappa * sn, v * v * p.kappa * c, v * v * gamma_s, 0.0, 0.0],
+            [p.x, p.y, z, p.psi + crab, gamma],
+            [v * c, v * sn, v * slope, v * p.kappa, v * v * slope_s / self.speed],
+            [-v * v * p.kappa * sn, v * v * p.kappa * c, v * v * slope_s, 0.0, 0.0],
         ])
         return RefSample(derivs)
 
