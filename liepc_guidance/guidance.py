@@ -323,7 +323,7 @@ class Guidance:
         leg = self.mission.legs[self.leg_index]
         target = self._target
         pos = state.position
-        if isinstance(target, LoiterReference):
+        if hasattr(target, "wind"):  # loiter and route references use the wind estimate
             target.wind = self.params.wind
         ref = target.sample(t, pos)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
