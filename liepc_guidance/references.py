@@ -17,8 +17,12 @@ aircraft speed ``V`` at constant altitude. The arc length along the pattern is
   leg starts. The aircraft then never chases a reference that ran away from it.
 
 With ``phase: path`` the phase is instead re-anchored every step to the point of the
-pattern nearest to the aircraft plus a lead distance, which turns the time
-parameterised reference into a path-following one (no along-track error).
+path nearest to the aircraft, which turns the time-parameterised reference into a
+path-following one (no along-track error). With the Dubins entry the path first
+follows the shortest Dubins join path (turn radius ``join_radius_factor * R_min``,
+a margin over R_min so the aircraft is not asked to fly exactly at its bank limit)
+from the aircraft's pose to the join point, then the pattern: the aircraft is never
+asked to do what it cannot.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liepc_guidance.dubins import dubins_length
+from liepc_guidance.dubins import dubins_length, dubins_path
 
 TWO_PI = 2.0 * math.pi
 
@@ -219,7 +223,8 @@ class LoiterReference:
     """
 
     def __init__(self, path: SegmentPath, altitude: float, speed: float,
-                 entry: str = "dubins", phase: str = "time", lead: float = 0.0) -> None:
+                 entry: str = "dubins", phase: str = "time", lead: float = 0.0,
+                 join_radius_factor: float = 1.2) -> None:
         """Create the reference; call :meth:`start` when the leg begins."""
         if entry not in ("dubins", "paper"):
             raise ValueError(f"unknown loiter entry rule {entry!r}")
@@ -231,6 +236,8 @@ class LoiterReference:
         self.entry = entry
         self.phase = phase
         self.lead = lead
+        self.join_radius_factor = join_radius_factor
+        self.join: SegmentPath | None = None  # Dubins join path (path phase only)
         self.t0 = 0.0
         self.s0 = 0.0
         self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
@@ -238,7 +245,18 @@ class LoiterReference:
     def start(self, t0: float, pose: tuple[float, float, float], min_turn_radius: float) -> None:
         """Fix the entry phase for a leg starting at ``t0`` from ``pose`` (x, y, psi)."""
         self.t0 = t0
-        self.s0 = 0.0 if self.entry == "paper" else self.dubins_entry(pose, min_turn_radius)[0]
+        self.join = None
+        if self.entry == "paper":
+            self.s0 = 0.0
+            return
+        self.s0, _ = self.dubins_entry(pose, min_turn_radius)
+        if self.phase == "path":
+            rho = self.join_radius_factor * min_turn_radius
+            s0_join, join_length = self.dubins_entry(pose, rho)
+            goal = self.path.pose(s0_join + join_length)
+            moves = dubins_path(pose, (goal.x, goal.y, goal.psi), rho)
+            if moves:
+                self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
 
     def dubins_entry(self, pose: tuple[float, float, float],
                      min_turn_radius: float, samples: int = 360) -> tuple[float, float]:
@@ -264,6 +282,16 @@ class LoiterReference:
             return self.path.nearest(position[0], position[1])[0] + self.lead
         return self.s0 + self.speed * (t - self.t0)
 
+    def _join_pose(self, position: tuple[float, float] | None) -> Pose | None:
+        """Pose on the join path while the aircraft is still on it, else None."""
+        if self.join is None or position is None:
+            return None
+        s, _ = self.join.nearest(position[0], position[1])
+        if s >= self.join.length - 1e-6:
+            self.join = None  # joined: from now on the pattern itself
+            return None
+        return self.join.pose(s)
+
     def sample(self, t: float, position: tuple[float, float] | None = None) -> RefSample:
         """Reference state and derivatives at time ``t`` (aircraft position for path mode).
 
@@ -272,7 +300,7 @@ class LoiterReference:
         = course + wind-correction angle (crab), so that a perfectly tracking aircraft
         has zero error. Without wind (or in time mode) ``Vg = V`` and no crab.
         """
-        p = self.path.pose(self.arc_length(t, position))
+        p = self._join_pose(position) or self.path.pose(self.arc_length(t, position))
         c, s = math.cos(p.psi), math.sin(p.psi)
         v, crab = self.speed, 0.0
         if self.phase == "path" and (self.wind[0] or self.wind[1]):
