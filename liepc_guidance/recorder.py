@@ -1,0 +1,511 @@
+"""Recorder node: raw CDR from our topics into a rosbag2 bag (``rosbags``), split for safety.
+
+``recorder --output DIR [--storage mcap|sqlite3] [--topics T ...] [--max-bag-duration S]
+[--max-bag-size BYTES] [--ros-args ...]``
+
+- Subscribes with ``raw=True`` (the CDR bytes are written as received, never re-encoded)
+  to the topics of the interface table (:mod:`liepc_guidance.bag_topics`) with the QoS
+  their publishers use (transient_local for the latched ``mission*`` topics), resolved in
+  the node's namespace except ``/clock`` and ``/diagnostics``. A ``--topics`` name that is
+  not in the table is subscribed once it appears in the graph, with its advertised type
+  and a QoS compatible with its publishers.
+- A topic is added to the bag at its first message, with the QoS profiles its publishers
+  offer (from the ROS graph) and the Jazzy typestore's message definition.
+- Message time = receive time in the node's clock (simulated time with
+  ``use_sim_time:=true``).
+- Storage: :class:`~liepc_guidance.bag_writer.SplitBagWriter` (one bag directory; closed
+  splits are complete files and metadata.yaml is rewritten after each split), by default
+  split every 60 s of bag time so that a hard kill loses at most the last minute.
+- Writing happens on a background thread fed by a queue, so the executor only copies
+  bytes into the queue and never waits for the disk.
+- SIGINT/SIGTERM: the queue is drained, the bag closed, the message count per topic
+  printed, exit code 0. Bad arguments or an existing output directory: one-line error,
+  exit code 2.
+
+:func:`benchmark_recorder_cpu` measures the recorder's CPU use at 50 Hz on all default
+topics (published by :class:`SyntheticTraffic` from the calling process).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import queue
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from liepc_guidance import bag_topics
+from liepc_guidance.bag_writer import STORAGES, BagWriteError, SplitBagWriter
+from liepc_guidance.ros_environment import ensure_localhost_discovery
+
+DEFAULT_MAX_BAG_DURATION = 60.0
+"""Default split length, s of bag time (0 = never split)."""
+
+GRAPH_POLL_PERIOD = 0.5
+"""How often the graph is checked for topics whose type is not known yet, s."""
+
+
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    """Command-line options (ROS arguments already removed)."""
+    parser = argparse.ArgumentParser(
+        prog="recorder", description="Record the guidance and plant topics into a rosbag2 bag.")
+    parser.add_argument("--output", "-o", required=True,
+                        help="bag directory to create (must not exist, or be empty)")
+    parser.add_argument("--storage", choices=sorted(STORAGES), default="mcap",
+                        help="storage plugin (default mcap)")
+    parser.add_argument("--topics", nargs="+", metavar="T",
+                        help="topics to record (default: the interface table's topics: "
+                             + ", ".join(s.name for s in bag_topics.DEFAULT_TOPICS) + ")")
+    parser.add_argument("--max-bag-duration", type=float, default=DEFAULT_MAX_BAG_DURATION,
+                        metavar="S", help="start a new split every S seconds of bag time "
+                        f"(default {DEFAULT_MAX_BAG_DURATION:g}; 0 = one file)")
+    parser.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
+                        help="start a new split after BYTES of message data (default 0 = off)")
+    args = parser.parse_args(list(argv))
+    if args.max_bag_duration < 0 or args.max_bag_size < 0:
+        parser.error("--max-bag-duration and --max-bag-size must be >= 0")
+    return args
+
+
+def message_class(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Name``."""
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+class BagSink:
+    """The background writer: a queue drained by one thread into a :class:`SplitBagWriter`.
+
+    ``put_topic`` and ``put_message`` are called from the executor thread and only enqueue;
+    the thread owns the writer. ``close`` drains the queue, closes the bag and returns the
+    counts per topic.
+    """
+
+    def __init__(self, writer: SplitBagWriter, log: Any) -> None:
+        self.writer = writer
+        self.log = log
+        self.errors = 0
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._handles: dict[str, int] = {}
+        self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
+        self._thread.start()
+
+    def put_topic(self, topic: str, msgtype: str, qos: list) -> None:
+        """Register ``topic`` (before its first message)."""
+        self._queue.put(("topic", topic, msgtype, qos))
+
+    def put_message(self, topic: str, timestamp: int, data: bytes) -> None:
+        """Queue one raw message received at ``timestamp`` (ns)."""
+        self._queue.put(("msg", topic, timestamp, data))
+
+    @property
+    def backlog(self) -> int:
+        """Messages queued but not yet written."""
+        return self._queue.qsize()
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            try:
+                if item[0] == "msg":
+                    self.writer.write(self._handles[item[1]], item[2], item[3])
+                else:
+                    self._handles[item[1]] = self.writer.add_topic(item[1], item[2], item[3])
+            except (BagWriteError, OSError, KeyError) as exc:
+                self.errors += 1
+                if self.errors == 1 or self.errors % 1000 == 0:
+                    self.log.error(f"bag write failed ({self.errors} so far): {exc}")
+
+    def close(self) -> dict[str, int]:
+        """Write what is queued, close the bag; messages per topic."""
+        self._queue.put(None)
+        self._thread.join()
+        return self.writer.close()
+
+
+def _offered_qos(infos: list) -> list:
+    """``rosbags`` QoS profiles of the publishers in ``infos`` (TopicEndpointInfo)."""
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    def duration(d: Any) -> QosTime:
+        ns = d.nanoseconds
+        return QosTime(ns // 10**9, ns % 10**9)
+
+    out = []
+    for info in infos:
+        q = info.qos_profile
+        out.append(Qos(history=QosHistory[q.history.name], depth=q.depth,
+                       reliability=QosReliability[q.reliability.name],
+                       durability=QosDurability[q.durability.name],
+                       deadline=duration(q.deadline), lifespan=duration(q.lifespan),
+                       liveliness=QosLiveliness[q.liveliness.name],
+                       liveliness_lease_duration=duration(q.liveliness_lease_duration),
+                       avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions))
+    return out
+
+
+def make_recorder_node(args: argparse.Namespace) -> Any:
+    """Build the recorder node (rclpy must be initialised)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    def qos_of(spec: bag_topics.TopicSpec) -> QoSProfile:
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+            reliability=(ReliabilityPolicy.RELIABLE if spec.reliable
+                         else ReliabilityPolicy.BEST_EFFORT),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
+                        else DurabilityPolicy.VOLATILE))
+
+    class Recorder(Node):
+        """Subscribes raw, timestamps with the node clock, hands bytes to the sink."""
+
+        def __init__(self) -> None:
+            super().__init__("recorder")
+            writer = SplitBagWriter(args.output, args.storage,
+                                    max_duration=args.max_bag_duration,
+                                    max_bytes=args.max_bag_size)
+            writer.open()
+            self.output = Path(args.output)
+            self.sink = BagSink(writer, self.get_logger())
+            self.received: dict[str, int] = {}
+            self._subs: dict[str, Any] = {}
+            self._pending: list[str] = []
+            self._warned: set[str] = set()
+            ns = self.get_namespace()
+            names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
+            for name in names:
+                topic = self.resolve_topic_name(name) if not name.startswith("/") else name
+                spec = bag_topics.spec_for(topic, ns) or bag_topics.KNOWN_TOPICS.get(name)
+                if spec is not None:
+                    self._subscribe(topic, spec.msgtype, qos_of(spec))
+                else:
+                    self._pending.append(topic)
+            self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self._diag_types = (DiagnosticArray, DiagnosticStatus, KeyValue)
+            self.create_timer(GRAPH_POLL_PERIOD, self._poll_graph)
+            self.create_timer(1.0, self._publish_diagnostics)
+            self.get_logger().info(
+                f"recording {len(names)} topics to {self.output} ({args.storage}, split every "
+                f"{args.max_bag_duration:g} s / {args.max_bag_size or 'unlimited'} bytes)")
+
+        def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
+            self.received[topic] = 0
+            self._subs[topic] = (msgtype, self.create_subscription(
+                message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True))
+
+        def _callback(self, topic: str, msgtype: str) -> Any:
+            clock = self.get_clock()
+
+            def on_message(data: bytes) -> None:
+                stamp = clock.now().nanoseconds
+                if self.received[topic] == 0:
+                    infos = self.get_publishers_info_by_topic(topic)
+                    self.sink.put_topic(topic, msgtype, _offered_qos(infos))
+                self.received[topic] += 1
+                self.sink.put_message(topic, stamp, data)
+
+            return on_message
+
+        def _poll_graph(self) -> None:
+            graph = dict(self.get_topic_names_and_types())
+            for topic, (msgtype, _) in self._subs.items():
+                types = graph.get(topic, [])
+                if types and msgtype not in types and topic not in self._warned:
+                    self._warned.add(topic)
+                    self.get_logger().warning(f"{topic} is published as {types}, recorded "
+                                              f"as {msgtype}: those messages are not recorded")
+            for topic in list(self._pending):
+                if topic not in graph:
+                    continue
+                self._pending.remove(topic)
+                msgtype = graph[topic][0]
+                infos = self.get_publishers_info_by_topic(topic)
+                latched = bool(infos) and all(i.qos_profile.durability.name == "TRANSIENT_LOCAL"
+                                              for i in infos)
+                reliable = bool(infos) and all(i.qos_profile.reliability.name == "RELIABLE"
+                                               for i in infos)
+                spec = bag_topics.TopicSpec(topic, msgtype, reliable=reliable,
+                                            transient_local=latched)
+                try:
+                    self._subscribe(topic, msgtype, qos_of(spec))
+                except (ImportError, AttributeError, ValueError) as exc:
+                    self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
+
+        def _publish_diagnostics(self) -> None:
+            array_t, status_t, kv_t = self._diag_types
+            values = [kv_t(key=f"received {t}", value=str(n)) for t, n in self.received.items()]
+            values += [kv_t(key="write errors", value=str(self.sink.errors)),
+                       kv_t(key="queued", value=str(self.sink.backlog)),
+                       kv_t(key="splits closed", value=str(self.sink.writer.split_count))]
+            status = status_t(level=status_t.ERROR if self.sink.errors else status_t.OK,
+                              name="recorder", hardware_id=str(self.output),
+                              message=f"recording to {self.output}", values=values)
+            msg = array_t(status=[status])
+            msg.header.stamp = self.get_clock().now().to_msg()
+            self._diag.publish(msg)
+
+        def finish(self) -> dict[str, int]:
+            """Close the bag; messages written per topic."""
+            return self.sink.close()
+
+    return Recorder()
+
+
+def _report(output: str, counts: dict[str, int], errors: int) -> None:
+    total = sum(counts.values())
+    print(f"recorder: wrote {total} messages to {output}", flush=True)
+    for topic, n in sorted(counts.items()):
+        print(f"  {topic}: {n}", flush=True)
+    if errors:
+        print(f"recorder: {errors} messages could not be written", file=sys.stderr, flush=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``recorder``; returns the exit code."""
+    ensure_localhost_discovery()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        args = parse_args(remove_ros_args(argv)[1:])
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    rclpy.init(args=argv)
+    try:
+        node = make_recorder_node(args)
+    except BagWriteError as exc:
+        print(f"recorder: error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        counts = node.finish()
+        _report(args.output, counts, node.sink.errors)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# -- synthetic traffic and the CPU benchmark ----------------------------------------------
+
+
+class SyntheticTraffic:
+    """Publishes every default topic like a running flight, for tests and benchmarks.
+
+    Per :meth:`step`: odom, cmd, guidance/reference, guidance/error and /clock (stamp
+    ``k / rate``); at start: a latched mission and mission/active; mission/status every
+    ``status_every`` steps; /diagnostics once per simulated second. The published
+    messages' key fields are kept in :attr:`sent` (per topic: list of tuples) so a test
+    can compare them with what was recorded.
+    """
+
+    def __init__(self, node: Any, rate: float = 50.0, status_every: int = 50) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        from geometry_msgs.msg import PoseStamped, Vector3Stamped
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import String
+
+        self.node, self.rate, self.status_every = node, rate, status_every
+        self.types = dict(odom=Odometry, cmd=Vector3Stamped, reference=PoseStamped,
+                          error=Vector3Stamped, clock=Clock, status=DiagnosticStatus,
+                          diag=DiagnosticArray, kv=KeyValue, string=String)
+
+        def qos(spec: bag_topics.TopicSpec) -> QoSProfile:
+            return QoSProfile(depth=spec.depth, reliability=(
+                ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT),
+                durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
+                            else DurabilityPolicy.VOLATILE))
+
+        def pub(kind: Any, spec: bag_topics.TopicSpec) -> Any:
+            return node.create_publisher(kind, spec.name, qos(spec))
+
+        t = bag_topics
+        self.pubs = {"odom": pub(Odometry, t.ODOM), "cmd": pub(Vector3Stamped, t.CMD),
+                     "reference": pub(PoseStamped, t.REFERENCE),
+                     "error": pub(Vector3Stamped, t.ERROR), "clock": pub(Clock, t.CLOCK),
+                     "status": pub(DiagnosticStatus, t.MISSION_STATUS),
+                     "diag": pub(DiagnosticArray, t.DIAGNOSTICS),
+                     "mission": pub(String, t.MISSION), "active": pub(String, t.MISSION_ACTIVE)}
+        self.sent: dict[str, list] = {k: [] for k in self.pubs}
+        self.k = 0
+
+    def publish_mission(self, document: str) -> None:
+        """Publish the latched mission documents."""
+        for key in ("mission", "active"):
+            self.pubs[key].publish(self.types["string"](data=document))
+            self.sent[key].append((document,))
+
+    def step(self) -> None:
+        """Publish one control step's messages."""
+        import math
+
+        k, ty = self.k, self.types
+        ns = int(round(k * 1e9 / self.rate))
+        stamp = ty["clock"]().clock
+        stamp.sec, stamp.nanosec = ns // 10**9, ns % 10**9
+        self.pubs["clock"].publish(ty["clock"](clock=stamp))
+        self.sent["clock"].append((ns,))
+        odom = ty["odom"]()
+        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, "map", "base_link"
+        angle = 0.15 * k / self.rate
+        p = odom.pose.pose.position
+        p.x, p.y, p.z = 1000 * math.cos(angle), 1000 * math.sin(angle), 100.0 + k * 1e-3
+        q = odom.pose.pose.orientation
+        q.z, q.w = math.sin((angle + math.pi / 2) / 2), math.cos((angle + math.pi / 2) / 2)
+        odom.twist.twist.linear.x = 150.0
+        self.pubs["odom"].publish(odom)
+        self.sent["odom"].append((ns, p.x, p.y, p.z, q.z, q.w))
+        cmd = ty["cmd"]()
+        cmd.header.stamp, cmd.header.frame_id = stamp, "base_link"
+        cmd.vector.x, cmd.vector.y = -0.1 - 1e-6 * k, 0.01
+        self.pubs["cmd"].publish(cmd)
+        self.sent["cmd"].append((ns, cmd.vector.x, cmd.vector.y))
+        ref = ty["reference"]()
+        ref.header.stamp, ref.header.frame_id = stamp, "map"
+        ref.pose.position.x, ref.pose.position.y = p.x + 5.0, p.y
+        ref.pose.orientation.w = 1.0
+        self.pubs["reference"].publish(ref)
+        self.sent["reference"].append((ns,))
+        err = ty["error"]()
+        err.header.stamp, err.header.frame_id = stamp, "map"
+        err.vector.x, err.vector.y, err.vector.z = 5.0, 1.0, 0.5
+        self.pubs["error"].publish(err)
+        self.sent["error"].append((ns,))
+        if k % self.status_every == 0:
+            self._status(k)
+        if k % max(1, int(round(self.rate))) == 0:
+            self.pubs["diag"].publish(ty["diag"]())
+            self.sent["diag"].append((ns,))
+        self.k += 1
+
+    def _status(self, k: int) -> None:
+        ty = self.types
+        values = {"mission_id": "000000000000", "state": "active", "reason": "", "leg": "0",
+                  "waypoint": str(k // self.status_every), "legs_completed": "0",
+                  "waypoints_completed": str(k // self.status_every), "name": "synthetic",
+                  "event": f"waypoint {k // self.status_every - 1} reached" if k else ""}
+        msg = ty["status"](level=ty["status"].OK, name="mission", hardware_id="000000000000",
+                           message="active",
+                           values=[ty["kv"](key=a, value=b) for a, b in values.items()])
+        self.pubs["status"].publish(msg)
+        self.sent["status"].append((values["waypoint"],))
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far, s (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def start_recorder(output: Path, extra: Sequence[str] = (),
+                   ros_args: Sequence[str] = ()) -> subprocess.Popen:
+    """Start ``recorder --output OUTPUT`` as a subprocess of this Python."""
+    cmd = [sys.executable, "-m", "liepc_guidance.recorder", "--output", str(output), *extra]
+    if ros_args:
+        cmd += ["--ros-args", *ros_args]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_subscribers(node: Any, executor: Any, topics: Sequence[str],
+                         timeout: float = 15.0) -> bool:
+    """Spin until every topic in ``topics`` has a subscriber (True) or ``timeout`` s pass."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if all(node.count_subscribers(t) > 0 for t in topics):
+            return True
+        executor.spin_once(timeout_sec=0.05)
+    return False
+
+
+def stop_recorder(proc: subprocess.Popen, sig: int = signal.SIGINT,
+                  timeout: float = 20.0) -> tuple[int, str, str]:
+    """Send ``sig`` and wait; (exit code, stdout, stderr)."""
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
+                           storage: str = "mcap") -> dict:
+    """CPU use of a recorder subprocess recording all default topics at ``rate`` Hz.
+
+    Publishes :class:`SyntheticTraffic` from this process (its own rclpy context), measures
+    the recorder's user+system CPU time over ``seconds`` of steady recording, then stops
+    it with SIGINT and checks the bag. Returns ``cpu_percent`` (of one core), published
+    and recorded message counts, and the exit code.
+    """
+    ensure_localhost_discovery()
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from liepc_guidance.bag_reader import jazzy_typestore  # noqa: F401  (warm import)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "bench"
+        proc = start_recorder(bag, ["--storage", storage])
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        try:
+            node = rclpy.create_node("recorder_benchmark", context=context)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            traffic = SyntheticTraffic(node, rate)
+            if not wait_for_subscribers(node, executor, ["/odom", "/mission/status", "/clock"]):
+                proc.kill()
+                raise RuntimeError("recorder did not subscribe within 15 s")
+            traffic.publish_mission("name: bench\nlegs: []\n")
+            time.sleep(0.5)
+            cpu0, t0 = _cpu_seconds(proc.pid), time.monotonic()
+            steps = int(seconds * rate)
+            for i in range(steps):
+                traffic.step()
+                executor.spin_once(timeout_sec=0)
+                time.sleep(max(0.0, t0 + (i + 1) / rate - time.monotonic()))
+            cpu = _cpu_seconds(proc.pid) - cpu0
+            wall = time.monotonic() - t0
+            time.sleep(0.5)
+            code, out, _ = stop_recorder(proc)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            rclpy.try_shutdown(context=context)
+        from rosbags.rosbag2 import Reader
+
+        with Reader(bag) as reader:
+            recorded = {c.topic: c.msgcount for c in reader.connections}
+    published = {k: len(v) for k, v in traffic.sent.items()}
+    return {"cpu_percent": 100.0 * cpu / wall, "seconds": wall, "rate": rate,
+            "published": published, "recorded": recorded, "exit_code": code, "stdout": out}
+
+
+if __name__ == "__main__":
+    sys.exit(main())
