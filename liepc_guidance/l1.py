@@ -42,6 +42,8 @@ the next control period. The planar model holds level flight like the predictive
 
 Waypoint switching (:meth:`L1Law.switch_params`): the acceptance radius becomes
 ``min(acceptance, L1)``, ArduPlane's ``turn_distance``; no variable-range anticipation.
+With ``L1Config(l1_switching="mission")`` the law keeps the mission's own switching (the
+paper's variable range), which separates the effect of the law from that of the switch.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from liepc_guidance.guidance import GuidanceConfig
 from liepc_guidance.models import ModelParams
 from liepc_guidance.references import RefSample, SegmentPath
 from liepc_guidance.switching import SwitchParams
@@ -120,6 +123,26 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / n if n > 1e-9 else np.array([1.0, 0.0])
 
 
+@dataclass
+class L1Config(GuidanceConfig):
+    """A :class:`~liepc_guidance.guidance.GuidanceConfig` with the L1-only options.
+
+    Attributes:
+        l1_path_law: see :class:`L1Params`.
+        l1_switching: ``l1`` (switch at min(acceptance, L1)) or ``mission`` (the
+            mission's own switching rule, e.g. the variable range).
+    """
+
+    law: str = "l1"
+    l1_path_law: str = "tangent"
+    l1_switching: str = "l1"
+
+    def __post_init__(self) -> None:
+        """Check the L1-only options."""
+        if self.l1_switching not in ("l1", "mission"):
+            raise ValueError(f"unknown L1 switching {self.l1_switching!r}")
+
+
 class L1Law:
     """L1 guidance as a :class:`~liepc_guidance.guidance.GuidanceLaw` (paper sign).
 
@@ -130,13 +153,14 @@ class L1Law:
     h = math.nan
     """The L1 law has no prediction interval; the guidance reports NaN."""
 
-    def __init__(self, config, params: L1Params | None = None) -> None:
+    def __init__(self, config: GuidanceConfig, params: L1Params | None = None) -> None:
         """Read the aircraft and L1 parameters from the guidance ``config``."""
         self.model_name: str = config.model
         self.aircraft: ModelParams = config.params
         self.level_time: float = config.level_time
         self.params = params or L1Params(period=config.l1_period, damping=config.l1_damping,
                                          path_law=getattr(config, "l1_path_law", "tangent"))
+        self.switching: str = getattr(config, "l1_switching", "l1")
         self._progress: float | None = None
         self._path: SegmentPath | None = None
 
@@ -148,6 +172,8 @@ class L1Law:
 
     def switch_params(self, params: SwitchParams) -> SwitchParams:
         """ArduPlane's switching: at min(acceptance, L1), no variable range."""
+        if self.switching == "mission":
+            return params
         l1 = self.params.distance(self.aircraft.speed)
         return replace(params, variable_range=False,
                        acceptance_radius=min(params.acceptance_radius, l1))
@@ -298,10 +324,11 @@ class L1Law:
             gamma_cmd = dz / (p.speed * self.params.altitude_time_constant)
             gamma_cmd = min(max(gamma_cmd, -p.gamma_max), p.gamma_max)
             rate = (gamma_cmd - gamma) / self.params.gamma_time_constant
-        rate = min(max(rate, -p.gamma_rate_max), p.gamma_rate_max)
         if dt > 0:  # keep gamma inside its bound over the next control period
             rate = min(max(rate, (-p.gamma_max - gamma) / dt), (p.gamma_max - gamma) / dt)
-        return rate
+        # The rate bound last, so that it holds even when gamma starts outside its bound
+        # (then gamma returns as fast as allowed, not in one period).
+        return min(max(rate, -p.gamma_rate_max), p.gamma_rate_max)
 
     def _ground_velocity(self, state) -> np.ndarray:
         if state.ground_velocity is not None:

@@ -1,0 +1,248 @@
+"""The benchmark scenario set and the controllers it compares, as data.
+
+A :class:`Scenario` is a mission document, the model it is flown with, the initial state
+[x, y, z, psi, gamma] (m, rad, ENU), the plant options and a time limit. The set
+(:func:`scenarios`) reuses the paper's missions of ``config/missions/`` and adds harder
+ones: a loiter entered from outside, a tight loiter entered from its centre, a
+race-track, a figure-8, a waypoint route with sharp turns; and repeats the loiters,
+patterns, routes, climb and mission with a 10 m/s wind and a 0.5 s bank lag.
+
+A :class:`Controller` is a named way to build a
+:class:`~liepc_guidance.guidance.GuidanceConfig` for a model plus the loiter fields it
+flies with. Compared are the paper's LiePC parameters, our best LiePC defaults
+(:func:`best_config`, the one place to edit them), the L1 baseline (:func:`l1_config`,
+switching at min(acceptance, L1) like ArduPlane) and, to tell the law from the switch,
+the L1 law with the paper's variable-range switch.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from liepc_guidance.controller import AdaptiveStep, paper_weights
+from liepc_guidance.guidance import GuidanceConfig
+from liepc_guidance.l1 import L1Config
+from liepc_guidance.mission import Mission, parse_mission
+from liepc_guidance.models import ModelParams
+from sim_node.plant import PlantParams
+
+WIND = (6.0, 8.0)
+"""Wind of the wind scenarios, m/s (10 m/s towards the north-north-east)."""
+
+BANK_LAG = 0.5
+"""Bank time constant of the wind scenarios, s."""
+
+L1_PERIOD = 10.0
+"""L1 period used in the benchmark, s (chosen by ``liepc-bench --l1-sweep``)."""
+
+L1_DAMPING = 0.75
+"""L1 damping used in the benchmark (PX4/ArduPlane default)."""
+
+PAPER_LOITER_KEYS = ("entry", "phase", "h")
+"""Loiter fields a controller variant sets itself (stripped from the documents)."""
+
+
+# -- controllers ---------------------------------------------------------------------------
+def paper_config(model: str) -> GuidanceConfig:
+    """LiePC with the paper's parameters: h = 0.5 s, the paper's Q and R, fixed h, no wind."""
+    return GuidanceConfig(model=model, law="liepc", h=0.5, loiter_h=None,
+                          weights=paper_weights(model), adaptive=AdaptiveStep(enabled=False),
+                          wind_estimation=False)
+
+
+def best_config(model: str) -> GuidanceConfig:
+    """LiePC with our best defaults (the lead's ``GuidanceConfig()``; edit here to change).
+
+    Wind estimation (on by default) feeds the measured ground velocity into the
+    prediction (the model's drift term); with no wind it stays at zero.
+    """
+    return GuidanceConfig(model=model, law="liepc")
+
+
+def l1_config(model: str, period: float = L1_PERIOD, damping: float = L1_DAMPING,
+              switching: str = "l1", path_law: str = "tangent") -> GuidanceConfig:
+    """The L1 baseline with the benchmark's period and damping (switch at min(acc, L1))."""
+    return L1Config(model=model, l1_period=period, l1_damping=damping, l1_switching=switching,
+                    l1_path_law=path_law)
+
+
+def l1_variable_range_config(model: str) -> GuidanceConfig:
+    """The L1 law with the mission's own (variable-range) waypoint switching."""
+    return l1_config(model, switching="mission")
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A compared controller: how to configure it and how it flies loiter legs.
+
+    Attributes:
+        key: short name used in tables and JSON.
+        label: human-readable name.
+        config: model name -> guidance configuration.
+        loiter: loiter-leg fields set on every loiter of the mission (entry rule, phase).
+    """
+
+    key: str
+    label: str
+    config: Callable[[str], GuidanceConfig]
+    loiter: dict = field(default_factory=dict)
+
+
+CONTROLLERS = (
+    Controller("liepc_paper", "LiePC (paper parameters)", paper_config,
+               {"entry": "paper", "phase": "time"}),
+    Controller("liepc_best", "LiePC (best defaults)", best_config, {"entry": "dubins"}),
+    Controller("l1", f"L1 (T = {L1_PERIOD:g} s, zeta = {L1_DAMPING:g}), switch at "
+               "min(acceptance, L1)", l1_config, {}),
+    Controller("l1_vr", "L1 law with the paper's variable-range switch",
+               l1_variable_range_config, {}),
+)
+
+
+# -- scenarios -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Scenario:
+    """One benchmark scenario.
+
+    Attributes:
+        name: identifier (tables, JSON, ``--scenarios``).
+        description: one line for humans.
+        doc: mission document (core schema) without controller-specific loiter fields.
+        model: ``planar`` or ``3d``.
+        initial: initial state [x, y, z, psi, gamma], m and rad.
+        t_max: simulated time limit, s.
+        kind: ``loiter``, ``route``, ``climb`` or ``mission`` (which metrics apply).
+        wind: constant wind (wx, wy), m/s.
+        bank_tau: bank time constant of the plant, s (0 = instant).
+    """
+
+    name: str
+    description: str
+    doc: dict
+    model: str
+    initial: tuple[float, float, float, float, float]
+    t_max: float
+    kind: str
+    wind: tuple[float, float] = (0.0, 0.0)
+    bank_tau: float = 0.0
+
+    def mission(self, params: ModelParams, loiter: dict | None = None) -> Mission:
+        """The parsed mission, with ``loiter`` fields set on every loiter leg."""
+        doc = copy.deepcopy(self.doc)
+        for leg in doc["legs"]:
+            if leg.get("type") == "loiter":
+                leg.update(loiter or {})
+        return parse_mission(doc, params.min_turn_radius)
+
+    def plant(self, params: ModelParams) -> PlantParams:
+        """Plant parameters: the aircraft's bounds plus this scenario's wind and lag."""
+        return PlantParams(speed=params.speed, gravity=params.gravity,
+                           bank_max=params.bank_max, gamma_max=params.gamma_max,
+                           gamma_rate_max=params.gamma_rate_max, wind=self.wind,
+                           bank_tau=self.bank_tau)
+
+    def disturbed(self) -> Scenario:
+        """The same scenario with the wind and the bank lag."""
+        return Scenario(f"{self.name}_wind", f"{self.description}; wind 10 m/s, bank lag "
+                        f"{BANK_LAG:g} s", self.doc, self.model, self.initial, self.t_max,
+                        self.kind, WIND, BANK_LAG)
+
+
+def missions_dir() -> Path:
+    """``config/missions`` of the checkout, or of the installed share folder."""
+    here = Path(__file__).resolve().parent.parent / "config" / "missions"
+    if here.is_dir():
+        return here
+    return Path(sys.prefix) / "share" / "liepc_guidance" / "config" / "missions"
+
+
+def load_doc(name: str) -> dict:
+    """A mission document of ``config/missions`` without controller-specific loiter fields."""
+    path = missions_dir() / f"{name}.yaml"
+    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    for leg in doc["legs"]:
+        if leg.get("type") == "loiter":
+            for key in PAPER_LOITER_KEYS:
+                leg.pop(key, None)
+    return doc
+
+
+def _loiter(pattern: str, radius: float, duration: float, length: float = 0.0,
+            altitude: float = 0.0, heading_deg: float = 0.0) -> dict:
+    return {"name": f"{pattern}_{radius:g}", "legs": [{
+        "type": "loiter", "pattern": pattern, "center": [0, 0], "radius": radius,
+        "length": length, "heading_deg": heading_deg, "altitude": altitude,
+        "direction": "ccw", "duration": duration}]}
+
+
+SHARP_ROUTE = [[3000, 0, 0], [3000, 3000, 0], [0, 1500, 0], [4000, 1200, 0],
+               [1000, -1500, 0]]
+"""Route with turns of 90, 117, 149 (left) and 134 deg (right)."""
+
+
+def _calm() -> list[Scenario]:
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0)
+    return [
+        Scenario("loiter_paper", "circle R = 1000 m from its centre (paper scenario 1)",
+                 load_doc("loiter_circle"), "planar", zero, 120.0, "loiter"),
+        Scenario("loiter_outside", "circle R = 1000 m entered from 4.3 km outside",
+                 _loiter("circle", 1000, 150), "planar", (-4000, -1500, 0, 0, 0), 150.0,
+                 "loiter"),
+        Scenario("loiter_tight_centre", "circle R = 500 m (1.24 R_min) from its centre",
+                 _loiter("circle", 500, 120), "planar", (0, 0, 0, math.pi / 2, 0), 120.0,
+                 "loiter"),
+        Scenario("racetrack", "race-track R = 600 m, straights 3000 m, from outside",
+                 _loiter("racetrack", 600, 200, length=3000), "planar",
+                 (0, -4000, 0, math.pi / 2, 0), 200.0, "loiter"),
+        Scenario("figure8", "figure-8 R = 600 m, centres 3000 m apart, from outside",
+                 _loiter("figure8", 600, 240, length=3000), "planar",
+                 (-3000, -2000, 0, 0, 0), 240.0, "loiter"),
+        Scenario("waypoint_single", "single waypoint (500, 1000) (paper scenario 2)",
+                 load_doc("waypoint_single"), "planar", zero, 120.0, "route"),
+        Scenario("waypoints_three", "three-waypoint route (paper scenario 3)",
+                 load_doc("waypoints_three"), "planar", zero, 200.0, "route"),
+        Scenario("route_sharp", "five waypoints, turns of 90-149 deg",
+                 {"name": "route_sharp", "legs": [{"type": "waypoints",
+                                                   "waypoints": SHARP_ROUTE}]},
+                 "planar", zero, 300.0, "route"),
+        Scenario("climb_3d", "3D climb to (1000, 1000, 1000) (paper scenario 4)",
+                 load_doc("climb_3d"), "3d", zero, 300.0, "climb"),
+        Scenario("paper_mission", "climb, loiter 120 s at 1000 m, approach (paper 5)",
+                 load_doc("paper_mission"), "3d", zero, 500.0, "mission"),
+    ]
+
+
+DISTURBED = ("loiter_paper", "loiter_outside", "racetrack", "figure8", "waypoints_three",
+             "route_sharp", "climb_3d", "paper_mission")
+"""Scenarios repeated with wind and bank lag."""
+
+QUICK = ("loiter_paper", "waypoints_three", "climb_3d_wind")
+"""Scenarios of ``liepc-bench --quick``."""
+
+
+def scenarios() -> list[Scenario]:
+    """The full benchmark set: the calm scenarios, then the disturbed repeats."""
+    calm = _calm()
+    return calm + [s.disturbed() for s in calm if s.name in DISTURBED]
+
+
+def select(names: list[str] | tuple[str, ...]) -> list[Scenario]:
+    """Scenarios by name, in the given order; ValueError naming any unknown one."""
+    by_name = {s.name: s for s in scenarios()}
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ValueError(f"unknown scenario(s) {unknown}; known: {sorted(by_name)}")
+    return [by_name[n] for n in names]
+
+
+def initial_array(scenario: Scenario) -> np.ndarray:
+    """Initial state as an array."""
+    return np.asarray(scenario.initial, dtype=float)
