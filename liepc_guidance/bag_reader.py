@@ -80,6 +80,56 @@ def decode_stamped_floats(data: bytes | memoryview, msgtype: str) -> tuple[int, 
                                                           4 + offset)
 
 
+def _layout(data: bytes, msgtype: str) -> tuple[tuple[int, ...], int, int]:
+    """(offsets of the string-length fields, offset of the first float, pose->twist gap)."""
+    lengths = [12]
+    offset = _after_string(data, 8)
+    if msgtype == "nav_msgs/msg/Odometry":
+        lengths.append(4 + ((offset + 3) & ~3))
+        offset = _after_string(data, offset)
+    return tuple(lengths), 4 + ((offset + 7) & ~7), _ODOM_TWIST_OFFSET
+
+
+def decode_batch(datas: list[bytes], msgtype: str) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps in ns, n x FLOAT_FIELDS floats) of many messages of one ``msgtype``.
+
+    Messages of one topic nearly always share one layout (the same frame ids, so the same
+    length); each group of equal layout is decoded at once from a 2-D byte array. Rows
+    whose string lengths differ from the group's first row, and big-endian data, go
+    through the per-message decoders instead.
+    """
+    n, width = len(datas), FLOAT_FIELDS[msgtype]
+    stamps = np.zeros(n, np.int64)
+    values = np.zeros((n, width))
+    if n == 0:
+        return stamps, values
+    sizes = np.fromiter(map(len, datas), np.int64, n)
+    for size in np.unique(sizes):
+        rows = np.flatnonzero(sizes == size)
+        block = np.frombuffer(b"".join([datas[i] for i in rows]), np.uint8).reshape(-1, size)
+        first = datas[rows[0]]
+        fixed = first[1] == 1  # little-endian CDR
+        if fixed:
+            fields, start, gap = _layout(first, msgtype)
+            fixed = all((block[:, f:f + 4] == block[0, f:f + 4]).all() for f in fields)
+        if not fixed:
+            for i in rows:
+                decoded = (decode_stamped_floats(datas[i], msgtype) if datas[i][1] == 1
+                           else _decode_slow(datas[i], msgtype))
+                stamps[i], values[i] = decoded[0], decoded[1]
+            continue
+        sec = block[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
+        nsec = block[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
+        stamps[rows] = sec * 1_000_000_000 + nsec
+        if msgtype == "nav_msgs/msg/Odometry":
+            pose = block[:, start:start + 56].copy().view("<f8")
+            twist = block[:, start + gap:start + gap + 48].copy().view("<f8")
+            values[rows] = np.hstack([pose, twist])
+        else:
+            values[rows] = block[:, start:start + 8 * width].copy().view("<f8")
+    return stamps, values
+
+
 def _decode_slow(data: bytes, msgtype: str) -> tuple[int, tuple]:
     msg = jazzy_typestore().deserialize_cdr(data, msgtype)
     stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -217,9 +267,7 @@ def _read_messages(reader: AnyReader, path: Path, roles: dict[str, list],
         for n, (conn, bag_ns, data) in enumerate(reader.messages(connections=conns), 1):
             role = role_of[conn.id]
             if role in raw:
-                decoded = (decode_stamped_floats(data, conn.msgtype) if data[1] == 1
-                           else _decode_slow(bytes(data), conn.msgtype))
-                raw[role].append((bag_ns, decoded[0], decoded[1]))
+                raw[role].append((bag_ns, data))
             elif role == "status":
                 status.append((bag_ns, ts.deserialize_cdr(bytes(data), conn.msgtype)))
             else:
@@ -235,13 +283,13 @@ def _read_messages(reader: AnyReader, path: Path, roles: dict[str, list],
         bar.close()
     stamped = {}
     for role, rows in raw.items():
-        width = FLOAT_FIELDS[_ROLES[role].msgtype]
+        msgtype = _ROLES[role].msgtype
         if not rows:
-            stamped[role] = Stamped.empty(width)
+            stamped[role] = Stamped.empty(FLOAT_FIELDS[msgtype])
             continue
+        stamps, values = decode_batch([bytes(r[1]) for r in rows], msgtype)
         stamped[role] = Stamped(np.fromiter((r[0] for r in rows), np.int64, len(rows)),
-                                np.fromiter((r[1] for r in rows), np.int64, len(rows)),
-                                np.array([r[2] for r in rows], dtype=float))
+                                stamps, values)
     document = _latest_document(missions)
     return stamped, status, document
 
