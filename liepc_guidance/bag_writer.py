@@ -383,15 +383,19 @@ class _FlightMessages:
 
 
 def _status_rows(series: FlightSeries) -> list[tuple[int, str]]:
-    """(row, event text) of every status change: leg/waypoint changes and each event."""
-    rows: list[tuple[int, str]] = [(0, "")]
+    """(row, event) of each status the guidance node would publish, in row order.
+
+    Like the node: one status per update in which something changed (events, leg or
+    waypoint index), carrying the *latest* event of that update.
+    """
+    latest: dict[int, str] = {0: ""}
     event_rows = np.searchsorted(series.t, [t for t, _ in series.events], side="left")
     for row, (_, text) in zip(event_rows.tolist(), series.events, strict=True):
-        rows.append((min(row, len(series) - 1), text))
+        latest[min(row, len(series) - 1)] = text
     change = np.flatnonzero((np.diff(series.leg) != 0) | (np.diff(series.waypoint) != 0)) + 1
-    rows.extend((int(r), "") for r in change)
-    rows.sort(key=lambda r: r[0])
-    return rows
+    for row in change.tolist():
+        latest.setdefault(row, "")
+    return sorted(latest.items())
 
 
 def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: str,

@@ -18,8 +18,13 @@ Definitions (per leg; a leg spans the control updates whose active leg index is 
   (NaN errors) are ignored.
 - *cross-track RMS / max*: over the updates after capture (``None`` if not captured), and
   over the whole leg (``cross_track_rms_leg``, ``cross_track_max_leg``).
-- *waypoints reached*: ``waypoint i reached`` / ``waypoint i switched`` events in the leg
-  (``passed`` and ``abandoned`` waypoints do not count).
+- *completed*: a ``leg N completed`` event, or a later leg becoming active, or ``mission
+  completed`` when N is the mission's last leg (a status stream that reports only the
+  latest of several simultaneous events may drop the ``leg N completed`` itself).
+- *waypoints reached*: waypoints left in the leg (each advance of the active waypoint index,
+  plus the last waypoint when the leg completed) minus those reported ``passed`` or
+  ``abandoned``. Counting index advances, not ``reached`` events, gives the same number
+  from a simulation and from a bag whose status reports one event per update.
 - *bound violations*: updates whose bank command exceeds the bank bound, whose
   flight-path-angle rate command exceeds the rate bound, or whose flight-path angle exceeds
   the gamma bound, by more than ``Bounds.tolerance`` (rad, rad/s). The tolerance absorbs
@@ -43,7 +48,7 @@ CAPTURE_THRESHOLD = 20.0
 """Default capture threshold, m (the paper: "error under 20 m")."""
 
 _LEG_COMPLETED = re.compile(r"^leg (\d+) completed$")
-_WAYPOINT_LEFT = re.compile(r"^waypoint (\d+) (reached|switched)$")
+_WAYPOINT_MISSED = re.compile(r"^waypoint (\d+) (passed|abandoned)$")
 
 
 @dataclass
@@ -262,8 +267,16 @@ def _leg_kind(index: int, mission: Mission | None, waypoint: np.ndarray) -> tupl
     return ("waypoints" if (waypoint >= 0).any() else "loiter"), None
 
 
+def _waypoints_reached(waypoint: np.ndarray, completed: bool, leg_events: list[str]) -> int:
+    active = waypoint[waypoint >= 0]
+    advances = int(np.count_nonzero(np.diff(active) > 0)) if active.size else 0
+    left = advances + (1 if completed and active.size else 0)
+    return max(0, left - sum(1 for e in leg_events if _WAYPOINT_MISSED.match(e)))
+
+
 def leg_metrics(series: FlightSeries, index: int, rows: np.ndarray, leg_events: list[str],
-                mission: Mission | None, bounds: Bounds, threshold: float) -> LegMetrics:
+                mission: Mission | None, bounds: Bounds, threshold: float,
+                completed: bool) -> LegMetrics:
     """Metrics of leg ``index`` whose updates are ``rows`` (indices into ``series``)."""
     kind, total = _leg_kind(index, mission, series.waypoint[rows])
     t = series.t[rows]
@@ -282,8 +295,9 @@ def leg_metrics(series: FlightSeries, index: int, rows: np.ndarray, leg_events: 
         cross_track_max=peak, cross_track_rms_leg=rms_leg, cross_track_max_leg=peak_leg,
         final_point_error=float(finite_point[-1]) if finite_point.size else None,
         waypoints_total=total,
-        waypoints_reached=sum(1 for e in leg_events if _WAYPOINT_LEFT.match(e)),
-        completed=f"leg {index} completed" in leg_events,
+        waypoints_reached=(_waypoints_reached(series.waypoint[rows], completed, leg_events)
+                           if kind == "waypoints" else 0),
+        completed=completed,
         violations=count_violations(series, bounds, rows))
 
 
@@ -301,9 +315,15 @@ def compute_metrics(series: FlightSeries, mission: Mission | None = None,
     legs_seen = [int(v) for v in dict.fromkeys(series.leg.tolist()) if v >= 0]
     first_leg = legs_seen[0] if legs_seen else 0
     by_leg = events_by_leg(series.events, first_leg)
-    legs = [leg_metrics(series, i, np.flatnonzero(series.leg == i), by_leg.get(i, []),
-                        mission, bounds, threshold) for i in sorted(legs_seen)]
     finish = next((t for t, e in series.events if e == "mission completed"), None)
+    last_leg = len(mission.legs) - 1 if mission is not None else max(legs_seen, default=0)
+
+    def completed(i: int) -> bool:
+        return (f"leg {i} completed" in by_leg.get(i, []) or any(j > i for j in legs_seen)
+                or (finish is not None and i == last_leg))
+
+    legs = [leg_metrics(series, i, np.flatnonzero(series.leg == i), by_leg.get(i, []),
+                        mission, bounds, threshold, completed(i)) for i in sorted(legs_seen)]
     return FlightMetrics(
         name=series.name, updates=len(series), duration=float(series.t[-1] - series.t[0]),
         completed=finish is not None, finish_time=finish,

@@ -1,0 +1,151 @@
+"""Flight metrics: capture time, cross-track after capture, waypoints, bound violations."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from liepc_guidance.guidance import GuidanceConfig
+from liepc_guidance.metrics import (
+    Bounds,
+    FlightSeries,
+    compute_metrics,
+    count_violations,
+    events_by_leg,
+    time_to_capture,
+)
+from liepc_guidance.mission import load_mission_file, parse_mission
+from liepc_guidance.simulator import simulate
+
+DT = 0.02
+
+
+def _series(n, *, point=None, cross=None, leg=None, waypoint=None, bank=None, rate=None,
+            gamma=None, events=()):
+    t = np.arange(n) * DT
+    state = np.zeros((n, 5))
+    if gamma is not None:
+        state[:, 4] = gamma
+    def arr(v, fill):
+        return np.full(n, fill, float) if v is None else np.asarray(v, float)
+    return FlightSeries(
+        t=t, state=state, reference=np.zeros((n, 5)), bank=arr(bank, 0.0),
+        gamma_rate=arr(rate, 0.0), h=np.full(n, 0.5), point_error=arr(point, 0.0),
+        cross_track=arr(cross, 0.0),
+        leg=np.zeros(n, int) if leg is None else np.asarray(leg, int),
+        waypoint=np.full(n, -1) if waypoint is None else np.asarray(waypoint, int),
+        events=list(events), name="test")
+
+
+def test_time_to_capture_is_the_last_drop_below_the_threshold():
+    t = np.arange(10) * 1.0
+    signal = np.array([50, 30, 10, 25, 15, 12, 11, 9, 8, 7], float)
+    assert time_to_capture(t, signal, 20.0) == 4.0  # 25 m at t=3 was the last excursion
+    assert time_to_capture(t, np.full(10, 5.0), 20.0) == 0.0
+    assert time_to_capture(t, signal[::-1], 20.0) is None  # ends above the threshold
+    with_nan = signal.copy()
+    with_nan[[3, 9]] = np.nan  # holding updates are ignored, not "below"
+    assert time_to_capture(t, with_nan, 20.0) == 2.0
+    assert time_to_capture(t, np.full(10, np.nan), 20.0) is None
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0, 100), min_size=1, max_size=60), st.floats(1, 99))
+def test_time_to_capture_definition(values, threshold):
+    t = np.arange(len(values)) * DT
+    signal = np.array(values)
+    result = time_to_capture(t, signal, threshold)
+    if result is None:
+        assert signal[-1] >= threshold
+        return
+    after = t >= t[0] + result - 1e-12
+    assert (signal[after] < threshold).all()
+    if result > 0:
+        assert signal[np.flatnonzero(after)[0] - 1] >= threshold
+
+
+def test_events_before_leg_completion_belong_to_that_leg():
+    events = [(1.0, "waypoint 0 switched"), (2.0, "waypoint 1 reached"), (2.0, "leg 0 completed"),
+              (5.0, "leg 1 completed"), (7.0, "waypoint 0 passed"), (7.0, "leg 2 completed"),
+              (7.0, "mission completed")]
+    by_leg = events_by_leg(events)
+    assert by_leg[0] == ["waypoint 0 switched", "waypoint 1 reached", "leg 0 completed"]
+    assert by_leg[1] == ["leg 1 completed"]
+    assert by_leg[2] == ["waypoint 0 passed", "leg 2 completed"]
+    assert by_leg[3] == ["mission completed"]
+
+
+def test_violations_count_only_beyond_the_bound_and_tolerance():
+    b = Bounds(bank_max=1.0, gamma_max=0.1, gamma_rate_max=0.5)
+    s = _series(5, bank=[0.5, 1.0, -1.0 - 1e-9, 1.001, -1.2], rate=[0.5, -0.6, 0, 0, 0],
+                gamma=[0.1, 0.1 + 1e-12, -0.2, 0, 0])
+    v = count_violations(s, b, slice(None))
+    assert (v.bank, v.gamma_rate, v.gamma) == (2, 1, 1)
+    assert v.total == 4
+    assert v.max_abs_bank_deg == pytest.approx(math.degrees(1.2))
+    assert v.max_abs_gamma_deg == pytest.approx(math.degrees(0.2))
+
+
+MISSION = parse_mission({"name": "two legs", "legs": [
+    {"type": "waypoints", "waypoints": [[1000, 0, 0], [2000, 0, 0]]},
+    {"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 1000, "altitude": 0,
+     "duration": 60}]})
+
+
+def test_per_leg_metrics_on_a_constructed_flight():
+    n = 200
+    leg = np.r_[np.zeros(100, int), np.ones(100, int)]
+    waypoint = np.r_[np.zeros(40, int), np.ones(60, int), np.full(100, -1)]
+    cross = np.r_[np.linspace(100, 0, 50), np.full(50, 3.0), np.full(100, 40.0)]
+    point = np.r_[np.full(100, 500.0), np.linspace(60, 0, 30), np.full(70, 4.0)]
+    # the status stream reported only the latest event of update 100: no "waypoint 1 reached"
+    events = [(0.8, "waypoint 0 switched"), (2.0, "leg 0 completed"), (3.98, "mission completed")]
+    s = _series(n, point=point, cross=cross, leg=leg, waypoint=waypoint, events=events,
+                bank=np.r_[np.zeros(199), 2.0])
+    m = compute_metrics(s, MISSION)
+    wp, lo = m.legs
+    assert (wp.kind, wp.capture_signal, lo.kind, lo.capture_signal) == (
+        "waypoints", "cross_track", "loiter", "point_error")
+    below = np.flatnonzero(cross[:100] < 20)[0]  # cross-track drops below 20 m here for good
+    assert wp.time_to_capture == pytest.approx(below * DT)
+    assert wp.cross_track_max == pytest.approx(cross[below:100].max())
+    assert wp.cross_track_rms == pytest.approx(np.sqrt(np.mean(cross[below:100] ** 2)))
+    assert wp.cross_track_max_leg == pytest.approx(100.0)
+    assert (wp.waypoints_reached, wp.waypoints_total, wp.completed) == (2, 2, True)
+    first = 100 + np.flatnonzero(point[100:] < 20)[0]
+    assert lo.time_to_capture == pytest.approx((first - 100) * DT)
+    assert lo.cross_track_rms == pytest.approx(40.0)
+    assert lo.completed  # "mission completed" on the last leg
+    assert lo.violations.bank == 1 and wp.violations.bank == 0
+    assert m.completed and m.finish_time == pytest.approx(3.98)
+    assert m.waypoints_reached == 2
+    assert m.violations.total == 1
+
+
+def test_passed_waypoints_are_not_reached():
+    waypoint = np.r_[np.zeros(10, int), np.ones(10, int)]
+    s = _series(20, waypoint=waypoint, events=[(0.18, "waypoint 0 passed")])
+    m = compute_metrics(s, MISSION)
+    assert m.legs[0].waypoints_reached == 0 and not m.legs[0].completed
+
+
+def test_metrics_of_a_simulation_match_its_events(repo_root):
+    mission = load_mission_file(str(repo_root / "config/missions/waypoints_three.yaml"))
+    result = simulate(mission, GuidanceConfig(model="planar"), np.zeros(5), t_max=200)
+    m = compute_metrics(FlightSeries.from_sim_result(result), mission)
+    assert result.completed and m.completed
+    assert m.finish_time == pytest.approx(result.finish_time())
+    assert m.waypoints_reached == result.waypoints_reached() == 3
+    assert m.updates == len(result.t)
+    assert m.violations.bank == 0 and m.violations.total == 0  # the controller saturates
+    d = json.loads(json.dumps(m.to_dict(), allow_nan=False))  # NaN-free JSON
+    assert d["legs"][0]["waypoints_total"] == 3
+    assert d["legs"][0]["duration"] == pytest.approx(result.t[-1])
+
+
+def test_empty_series_is_an_error():
+    with pytest.raises(ValueError, match="no control updates"):
+        compute_metrics(_series(0))
