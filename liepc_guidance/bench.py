@@ -158,11 +158,13 @@ def sweep_timings(duration: float, values: tuple[float, ...], repeats: int) -> d
             "speedup_2": wall[-1] / statistics.median(parallel)}
 
 
-def mission_timing(repeats: int) -> dict:
+def mission_timing(repeats: int, keys: tuple[str, ...] | None = None) -> dict:
     """Wall time of the paper's mission in the offline simulator at 50 Hz."""
-    sc = next(s for s in scenarios.scenarios() if s.name == "paper_mission")
+    sc = scenarios.select(["paper_mission"])[0]
     out = {}
     for ctl in CONTROLLERS:
+        if keys is not None and ctl.key not in keys:
+            continue
         config = ctl.config(sc.model)
         mission = sc.mission(config.params, ctl.loiter)
         runs, steps = [], 0
@@ -439,7 +441,8 @@ def markdown(report: dict) -> str:
     meta = report["meta"]
     add(f"# liepc-bench ({'quick' if meta['quick'] else 'full'} run)\n")
     add(f"`{meta['command']}` on {meta['machine']}, Python {meta['python']}, "
-        f"numpy {meta['numpy']}, {meta['date']}; timings are medians over "
+        f"numpy {meta['numpy']}, {meta['date']}, load average "
+        f"{meta['load_average_1min']:.1f} at the start; timings are medians over "
         f"{meta['repeats']} repeats.\n")
     comp = report.get("compute")
     if comp:
@@ -549,23 +552,29 @@ def l1_sweep(periods: tuple[float, ...], selected: list[Scenario], progress: boo
             rows.setdefault(key, {})[name] = m
             bar.update()
     bar.close()
+    kinds = {s.name: s.kind for s in selected}
     out = {}
     for key, per in rows.items():
-        lo = [m["loiter"] for m in per.values() if "loiter" in m]
-        ov = [m["overshoot_max_m"] for n, m in per.items() if "overshoot_max_m" in m
-              and scenarios.select([n])[0].kind == "route"]
-        out[key] = {
-            "loiter_xt_rms_mean_m": _mean([x.get("xt_rms_m") for x in lo]),
-            "loiter_xt_max_mean_m": _mean([x.get("xt_max_m") for x in lo]),
-            "loiter_capture_mean_s": _mean([x.get("capture_s") for x in lo]),
-            "loiters_not_captured": sum(1 for x in lo if x.get("capture_s") is None),
-            "route_overshoot_mean_m": _mean(ov),
-            "waypoints_missed": sum(m["waypoints_total"] - m["waypoints_reached"]
-                                    for m in per.values()),
-            "finish_mean_s": _mean([m["finish_s"] for n, m in per.items()
-                                    if scenarios.select([n])[0].kind != "loiter"]),
-        }
+        calm = {n: m for n, m in per.items() if not n.endswith("_wind")}
+        windy = {n: m for n, m in per.items() if n.endswith("_wind")}
+        out[key] = {"period_s": float(key.split("_T")[1]),
+                    "calm": _sweep_aggregate(calm, kinds), "wind": _sweep_aggregate(windy, kinds)}
     return out
+
+
+def _sweep_aggregate(per: dict, kinds: dict) -> dict:
+    lo = [m["loiter"] for m in per.values() if "loiter" in m]
+    return {
+        "loiter_capture_mean_s": _mean([x.get("capture_s") for x in lo]),
+        "loiters_not_captured": sum(1 for x in lo if x.get("capture_s") is None),
+        "loiter_xt_rms_mean_m": _mean([x.get("xt_rms_m") for x in lo]),
+        "loiter_xt_rms_second_half_mean_m": _mean([x.get("xt_rms_second_half_m") for x in lo]),
+        "route_overshoot_mean_m": _mean([m.get("overshoot_max_m") for n, m in per.items()
+                                         if kinds[n] == "route"]),
+        "waypoints_missed": sum(m["waypoints_total"] - m["waypoints_reached"]
+                                for m in per.values()),
+        "finish_mean_s": _mean([m["finish_s"] for n, m in per.items() if kinds[n] != "loiter"]),
+    }
 
 
 @dataclass(frozen=True)
@@ -623,6 +632,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
         "command": " ".join(["liepc-bench", *argv]), "quick": bool(args.quick),
         "repeats": repeats, "machine": f"{platform.machine()}, {os.cpu_count()} cores",
         "python": platform.python_version(), "numpy": np.__version__,
+        "load_average_1min": os.getloadavg()[0],
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "controllers": {c.key: c.label for c in CONTROLLERS},
         "scenarios": {s.name: s.description for s in selected}}}
@@ -632,7 +642,8 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
         with tqdm(total=3, desc="compute", disable=not progress, file=sys.stderr) as bar:
             steps = step_timings(iterations, repeats)
             bar.update()
-            mission = mission_timing(1 if args.quick else repeats)
+            mission = mission_timing(1, ("liepc_best",)) if args.quick else \
+                mission_timing(repeats)
             bar.update()
             sweep_t = sweep_timings(sweep[1], sweep[0], 1 if args.quick else min(repeats, 3))
             bar.update()
@@ -645,14 +656,18 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
 
 
 def _sweep_markdown(result: dict) -> str:
-    lines = ["| period | loiter XT RMS m | loiter XT max m | capture s | not captured | "
-             "route overshoot m | waypoints missed | finish s |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|"]
-    for key, m in result.items():
-        lines.append(f"| {key} | {_fmt(m['loiter_xt_rms_mean_m'], 2)} | "
-                     f"{_fmt(m['loiter_xt_max_mean_m'])} | {_fmt(m['loiter_capture_mean_s'])} | "
-                     f"{m['loiters_not_captured']} | {_fmt(m['route_overshoot_mean_m'])} | "
-                     f"{m['waypoints_missed']} | {_fmt(m['finish_mean_s'])} |")
+    lines = ["| period s | set | loiter capture s | not captured | loiter XT RMS m | "
+             "XT RMS 2nd half m | route overshoot m | waypoints missed | finish s |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for m in result.values():
+        for part in ("calm", "wind"):
+            a = m[part]
+            lines.append(
+                f"| {m['period_s']:g} | {part} | {_fmt(a['loiter_capture_mean_s'])} | "
+                f"{a['loiters_not_captured']} | {_fmt(a['loiter_xt_rms_mean_m'], 2)} | "
+                f"{_fmt(a['loiter_xt_rms_second_half_mean_m'], 2)} | "
+                f"{_fmt(a['route_overshoot_mean_m'])} | {a['waypoints_missed']} | "
+                f"{_fmt(a['finish_mean_s'])} |")
     return "\n".join(lines) + "\n"
 
 

@@ -186,13 +186,15 @@ def loiter_time(leg: LoiterLeg, start: Pose2 | None, params: ModelParams) -> flo
 
 
 def mission_time(mission: Mission, initial: np.ndarray, params: ModelParams,
-                 switch: SwitchParams | None = None, exact: bool = False) -> Bound:
+                 switch: SwitchParams | None = None, exact: bool = False,
+                 positions: int = 16, headings: int = 24) -> Bound:
     """Lower bound on the time to complete ``mission`` from ``initial`` = [x, y, z, psi, gamma].
 
     Legs after the first start from where the previous leg ends: after a waypoint leg,
     anywhere in the last waypoint's acceptance disk, with any heading (the horizontal
     part is then the gap between disks); after a loiter, anywhere on the pattern at the
-    loiter altitude.
+    loiter altitude. ``positions`` and ``headings`` set the grid of the first leg's
+    Dubins chain (see :func:`route_length`).
     """
     x0 = np.asarray(initial, dtype=float)
     horizontal = vertical = total = 0.0
@@ -204,7 +206,8 @@ def mission_time(mission: Mission, initial: np.ndarray, params: ModelParams,
             total += t
             horizontal += t
         elif prev is None:
-            b = route_time((x0[0], x0[1], x0[2], x0[3]), leg, params, switch, exact)
+            b = route_time((x0[0], x0[1], x0[2], x0[3]), leg, params, switch, exact,
+                           positions, headings)
             total, horizontal, vertical = total + b.time, horizontal + b.horizontal, \
                 vertical + b.vertical
         else:

@@ -1,0 +1,132 @@
+"""liepc-bench: the quick run, its JSON structure, the metrics and the CLI errors."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from liepc_guidance import bench, scenarios
+from liepc_guidance.mission import parse_mission
+from liepc_guidance.models import ModelParams
+from liepc_guidance.simulator import SimResult
+
+P = ModelParams()
+
+
+@pytest.fixture(scope="module")
+def quick_report(capsys_module=None):
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = bench.main(["--quick", "--json", "--repeats", "1", "--jobs", "1",
+                           "--scenarios", "waypoint_single"])
+    assert code == 0
+    return json.loads(out.getvalue())
+
+
+def test_quick_json_has_every_section(quick_report):
+    r = quick_report
+    assert set(r) >= {"meta", "compute", "quality", "bounds", "ros", "goals"}
+    assert r["meta"]["quick"] is True
+    steps = r["compute"]["steps"]
+    assert set(steps) == {"liepc_planar", "liepc_3d", "liepc_3d_adaptive", "l1", "plant"}
+    assert all(v["median_us"] > 0 for v in steps.values())
+    sweep = r["compute"]["sweep"]
+    assert len(sweep["wall_s"]) == len(sweep["runs"]) >= 2
+    assert sweep["wall_s"] == sorted(sweep["wall_s"])  # cumulative wall time grows
+    assert r["compute"]["mission"]["liepc_best"]["updates"] > 1000
+
+
+def test_quick_quality_compares_every_controller(quick_report):
+    q = quick_report["quality"]["waypoint_single"]
+    assert set(q) == {c.key for c in scenarios.CONTROLLERS}
+    for m in q.values():
+        assert m["completed"] and m["waypoints_reached"] == m["waypoints_total"] == 1
+        assert m["violations"] == 0
+    b = quick_report["bounds"]["waypoint_single"]
+    assert b["metric"] == "finish_s" and b["bound_s"] > 0
+    # No flight can beat the physical bound.
+    assert all(ratio >= 1.0 for ratio in b["ratios"].values())
+    assert quick_report["ros"]["measured"] is False
+
+
+def test_goals_say_met_and_margin(quick_report):
+    goals = quick_report["goals"]
+    assert goals, "no goal evaluated"
+    for g in goals:
+        assert set(g) >= {"goal", "controller", "value", "target", "met", "margin"}
+        if g["value"] is not None:
+            assert g["met"] == (g["margin"] >= 0)
+
+
+def test_goal_margin_sign():
+    g = bench.Goal("x", "c", 3.0, 5.0, "<=", "m").to_dict()
+    assert g["met"] and g["margin"] == 2.0
+    g = bench.Goal("x", "c", 1.0, 2.0, ">=", "wp").to_dict()
+    assert not g["met"] and g["margin"] == -1.0
+
+
+def test_markdown_has_the_four_tables(quick_report):
+    text = bench.markdown(quick_report)
+    for heading in ("## 1. Compute", "## 2. Guidance quality", "## 3. Bounds", "## 4. ROS",
+                    "## Goals"):
+        assert heading in text
+    assert "Not measured" in text
+
+
+def _result(xy: np.ndarray, waypoint: np.ndarray) -> SimResult:
+    k = len(xy)
+    state = np.zeros((k, 5))
+    state[:, :2] = xy
+    nan = np.full(k, np.nan)
+    return SimResult(t=np.arange(k) * 0.02, state=state, reference=np.zeros((k, 5)),
+                     bank=np.zeros(k), gamma_rate=np.zeros(k), h=nan, point_error=nan,
+                     cross_track=nan, leg=np.zeros(k, int), waypoint=waypoint)
+
+
+def test_overshoot_is_the_swing_beyond_the_outgoing_leg():
+    mission = parse_mission({"legs": [{"type": "waypoints",
+                                       "waypoints": [[1000, 0, 0], [1000, 1000, 0]]}]}, 0.0)
+    # East along y = 0 to x = 900, then a swing out to x = 1030 while heading north.
+    approach = np.column_stack([np.linspace(0, 900, 50), np.zeros(50)])
+    swing = np.column_stack([1000 + 30 * np.sin(np.linspace(0, math.pi, 50)),
+                             np.linspace(0, 800, 50)])
+    xy = np.vstack([approach, swing])
+    wp = np.r_[np.zeros(50, int), np.ones(50, int)]
+    assert bench.turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [
+        pytest.approx(30.0, abs=0.1)]
+    # A turn inside the corner scores nothing.
+    inside = np.column_stack([900 + 80 * np.sin(np.linspace(0, math.pi / 2, 50)),
+                              np.linspace(0, 800, 50)])
+    xy = np.vstack([approach, inside])
+    assert bench.turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [0.0]
+
+
+def test_climbing_turns_are_not_overshoots():
+    mission = parse_mission({"legs": [{"type": "waypoints",
+                                       "waypoints": [[1000, 0, 0], [1000, 1000, 1000]]}]}, 0.0)
+    xy = np.column_stack([np.linspace(0, 2000, 20), np.zeros(20)])
+    assert bench.turn_overshoots(mission, _result(xy, np.ones(20, int)), P.gamma_max) == []
+
+
+def test_cli_rejects_bad_arguments(capsys):
+    assert bench.main(["--scenarios", "no_such_scenario", "--no-compute"]) == 2
+    assert "no_such_scenario" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        bench.main(["--repeats", "0"])
+    assert exc.value.code == 2
+
+
+def test_scenario_set_covers_the_issue():
+    names = {s.name for s in scenarios.scenarios()}
+    assert {"loiter_paper", "loiter_outside", "loiter_tight_centre", "racetrack", "figure8",
+            "waypoints_three", "route_sharp", "climb_3d", "paper_mission"} <= names
+    wind = [s for s in scenarios.scenarios() if s.name.endswith("_wind")]
+    assert wind and all(math.hypot(*s.wind) == pytest.approx(10.0) and s.bank_tau == 0.5
+                        for s in wind)
+    for s in scenarios.scenarios():  # every mission document parses for every controller
+        for c in scenarios.CONTROLLERS:
+            s.mission(c.config(s.model).params, c.loiter)
