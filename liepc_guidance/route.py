@@ -256,24 +256,25 @@ class _Plan:
 
 
 def _horizontal(plan: _Plan, fly_over: list[bool],
-                loops: dict[int, tuple[int, float]]) -> tuple[_Turtle, list[float], list[float]]:
-    """Build the horizontal path; return (turtle, waypoint arc lengths, loop sides)."""
+                loops: dict[int, tuple[int, float]]) -> tuple[_Turtle, list[float]]:
+    """Build the horizontal path; return (turtle, arc length of each waypoint).
+
+    Climb circles turn to the side of the turn that follows the waypoint (left if none).
+    """
     x0, y0, _, psi0 = plan.start
     turtle = _Turtle(float(x0), float(y0), float(psi0))
     wps = plan.waypoints
     radius = plan.radius
-    ws, sides = [], []
+    ws = []
     for i, w in enumerate(wps):
         turtle.turn_toward(w[0], w[1], radius)
         nxt = wps[i + 1] if i + 1 < len(wps) else None
         dpsi = 0.0
         if nxt is not None:
             dpsi = wrap_angle(math.atan2(nxt[1] - w[1], nxt[0] - w[0]) - turtle.psi)
-        side = 1.0 if dpsi >= 0 else -1.0
-        sides.append(side)
         if i in loops:
             turns, loop_radius = loops[i]
-            turtle.loop(loop_radius, turns, side)
+            turtle.loop(loop_radius, turns, 1.0 if dpsi >= 0 else -1.0)
         dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
         if nxt is not None and not fly_over[i]:
             d = radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
@@ -283,11 +284,11 @@ def _horizontal(plan: _Plan, fly_over: list[bool],
                 ws.append(turtle.s + radius * abs(dpsi) / 2.0)
                 turtle.arc(radius, dpsi)
                 continue
-            fly_over[i] = True
+        fly_over[i] = True  # no fillet (last waypoint, or it does not fit): fly over
         turtle.line(dist)
         ws.append(turtle.s)
     turtle.line(plan.extension)
-    return turtle, ws, sides
+    return turtle, ws
 
 
 def _climb_loops(plan: _Plan, ws: list[float]) -> dict[int, tuple[int, float]]:
@@ -345,11 +346,9 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
         pos = np.array([p.x, p.y, geometry.profile.at(float(s))[0]])
         closest = np.minimum(closest, np.linalg.norm(waypoints - pos, axis=1))
         index = sw.index
-        event = sw.update(pos)
+        event = sw.update(pos)  # None once done; sampling goes on for the closest points
         if event is not None and event not in ("reached", "switched"):
             failed.add(index)
-        if sw.done:
-            break
     failed.update(range(sw.index, len(waypoints)))
     for i in range(len(waypoints)):
         prev = origin if i == 0 else waypoints[i - 1]
@@ -386,9 +385,9 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     fly_over = [False] * len(wps)
     geometry = None
     for _ in range(len(wps) + 1):
-        _, ws, _ = _horizontal(plan, fly_over, {})
+        _, ws = _horizontal(plan, fly_over, {})
         loops = _climb_loops(plan, ws)
-        turtle, ws, _ = _horizontal(plan, fly_over, loops)
+        turtle, ws = _horizontal(plan, fly_over, loops)
         path = SegmentPath(float(start[0]), float(start[1]), float(start[3]),
                            turtle.moves, closed=False)
         geometry = RouteGeometry(

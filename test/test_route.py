@@ -1,0 +1,175 @@
+"""Route reference: geometry, derivatives, phase, switching, and a flown route."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from liepc_guidance.controller import AdaptiveStep
+from liepc_guidance.guidance import AircraftState, GuidanceConfig
+from liepc_guidance.mission import WaypointLeg, load_mission_file
+from liepc_guidance.models import ModelParams
+from liepc_guidance.route import RouteParams, RouteReference, _switch_failures, build_route
+from liepc_guidance.simulator import simulate
+from liepc_guidance.switching import SwitchParams, WaypointSwitcher
+
+PARAMS = ModelParams()
+RMIN = PARAMS.min_turn_radius
+V = PARAMS.speed
+
+PAPER_CLIMB = np.array([[1000.0, 0, 0], [1000, 1000, 1000]])
+THREE = np.array([[500.0, 1000, 0], [2500, 1000, 0], [3000, -1500, 0]])
+
+
+def route_for(waypoints, start=(0.0, 0.0, 0.0, 0.0), **kwargs):
+    geometry = build_route(np.array(start), np.asarray(waypoints, float), PARAMS, SwitchParams(),
+                           **kwargs)
+    return RouteReference(geometry, V)
+
+
+def breakpoints(ref: RouteReference) -> np.ndarray:
+    """Arc lengths where curvature or the gamma slope may jump."""
+    return np.concatenate((ref._starts, ref.geometry.profile.s))
+
+
+def check_geometry(ref: RouteReference, step: float = 2.0) -> None:
+    """Continuity of position, altitude, heading and gamma; curvature and gamma bounds."""
+    length = ref.geometry.path.length
+    s = np.arange(0.0, length, step)
+    q = np.array([ref.state_at(float(x)).q for x in s])
+    dpos = np.hypot(np.diff(q[:, 0]), np.diff(q[:, 1]))
+    assert np.all(dpos <= step + 1e-6), "horizontal position jumps"
+    assert np.all(np.abs(np.diff(q[:, 2])) <= PARAMS.gamma_max * step + 1e-6), "altitude jumps"
+    kappas = np.array([seg.kappa for seg in ref.geometry.path.segments])
+    assert np.all(np.abs(kappas) <= 1.0 / RMIN + 1e-12), "turn tighter than R_min"
+    assert np.all(np.abs(np.diff(q[:, 3])) <= step / RMIN + 1e-6), "heading jumps"
+    assert np.all(np.abs(q[:, 4]) <= PARAMS.gamma_max + 1e-12), "gamma outside its bound"
+    ramp = step * np.max(np.abs(ref.geometry.profile.slope))
+    assert np.all(np.abs(np.diff(q[:, 4])) <= ramp + 1e-9), "gamma jumps"
+
+
+@pytest.mark.parametrize("waypoints", [PAPER_CLIMB, THREE], ids=["climb", "three"])
+def test_route_is_continuous_and_within_bounds(waypoints):
+    ref = route_for(waypoints)
+    check_geometry(ref)
+    # The route starts at the aircraft with its heading.
+    q0 = ref.state_at(0.0).q
+    np.testing.assert_allclose(q0[[0, 1, 2, 3]], [0, 0, 0, 0], atol=1e-9)
+
+
+def test_climb_needs_a_helix_and_meets_the_waypoint_altitudes():
+    ref = route_for(PAPER_CLIMB)
+    geo = ref.geometry
+    assert geo.loops[1] >= 1, "1000 m at <= 4 deg needs ~14 km, the leg has 1 km"
+    for wp, s in zip(PAPER_CLIMB, geo.waypoint_s, strict=True):
+        q = ref.state_at(float(s)).q
+        assert math.hypot(q[0] - wp[0], q[1] - wp[1]) < 0.5 * RMIN
+        assert abs(q[2] - wp[2]) < 5.0
+    gammas = [ref.state_at(float(x)).q[4] for x in np.linspace(0, geo.route_length, 500)]
+    assert max(gammas) <= RouteParams().climb_fraction * PARAMS.gamma_max + 1e-12
+    assert max(gammas) > 0.5 * PARAMS.gamma_max  # it does climb
+
+
+def test_derivatives_equal_finite_differences():
+    ref = route_for(np.array([[1500.0, 800, 300], [2500, -1500, 0], [0, -2500, 200]]))
+    knots = breakpoints(ref)
+    dt = 1e-3
+    rng = np.random.default_rng(1)
+    checked = 0
+    for s in rng.uniform(0.0, ref.geometry.path.length - 100.0, 400):
+        if np.min(np.abs(knots - s)) < 2 * V * dt:
+            continue  # q'' jumps at segment and ramp ends
+        t = s / V
+        d = ref.state_at(s).derivs
+        qm, qp = ref.state_at(V * (t - dt)).derivs, ref.state_at(V * (t + dt)).derivs
+        np.testing.assert_allclose((qp[0] - qm[0]) / (2 * dt), d[1], atol=1e-4 * V)
+        np.testing.assert_allclose((qp[1] - qm[1]) / (2 * dt), d[2], atol=1e-3)
+        np.testing.assert_allclose(d[1][2], V * d[0][4], rtol=1e-12)  # z' = V gamma
+        checked += 1
+    assert checked > 300
+
+
+def test_wind_reference_keeps_climb_consistent_and_crabs():
+    ref = route_for(PAPER_CLIMB)
+    ref.wind = (0.0, 20.0)  # from the south: crosswind on the first (eastward) straight
+    d = ref.state_at(300.0).derivs
+    assert d[0][3] < 0.0  # crab into the wind (to the right of the eastward course)
+    assert d[1][2] == pytest.approx(V * d[0][4])
+
+
+waypoint_lists = st.lists(
+    st.tuples(st.floats(-4000, 4000), st.floats(-4000, 4000), st.floats(0, 600)),
+    min_size=1, max_size=4,
+).filter(lambda pts: math.hypot(*pts[0][:2]) > 100
+         and all(math.dist(pts[i][:2], pts[i + 1][:2]) > 100 for i in range(len(pts) - 1)))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(waypoint_lists, st.floats(-math.pi, math.pi))
+def test_any_route_is_flyable_and_every_waypoint_is_switched(points, heading):
+    wps = np.array(points)
+    ref = route_for(wps, start=(0.0, 0.0, 0.0, heading))
+    check_geometry(ref, step=5.0)
+    failed = _switch_failures(ref.geometry, wps, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0)
+    assert failed == []
+
+
+def test_phase_waits_for_an_aircraft_that_is_behind():
+    ref = route_for(THREE)
+    # Aircraft keeps sitting at the start: the reference must not run away.
+    for k in range(100):
+        ref.sample(0.02 * k, np.zeros(3))
+    assert ref._s_ref == pytest.approx(0.0, abs=1e-6)
+    # Aircraft on the route: the reference is at its projection.
+    p = ref.geometry.path.pose(1200.0)
+    ref.sample(3.0, np.array([p.x, p.y, ref.geometry.profile.at(1200.0)[0]]))
+    assert ref._s_ref == pytest.approx(1200.0, abs=1.0)
+
+
+def test_projection_follows_the_right_turn_of_a_helix():
+    ref = route_for(PAPER_CLIMB)
+    geo = ref.geometry
+    assert geo.loops[1] >= 3
+    # Walk the aircraft along the ideal route: the projection never jumps a turn.
+    for s in np.arange(0.0, geo.route_length, 25.0):
+        p = geo.path.pose(float(s))
+        z = geo.profile.at(float(s))[0]
+        s_near, dist = ref.project(np.array([p.x + 3.0, p.y, z + 10.0]))
+        assert abs(s_near - s) < 10.0
+        assert dist < 4.0
+
+
+def test_for_leg_resumes_at_the_active_waypoint():
+    switcher = WaypointSwitcher(THREE, np.zeros(3), RMIN, SwitchParams())
+    switcher.index = 1
+    switcher._begin_waypoint()
+    state = AircraftState(np.array([600.0, 1000, 0, 0, 0]))
+    ref = RouteReference.for_leg(WaypointLeg(THREE, reference="route"), switcher, state, PARAMS)
+    assert len(ref.geometry.waypoint_s) == 2
+    q = ref.state_at(0.0).q
+    np.testing.assert_allclose(q[:2], [600, 1000])
+
+
+def test_bad_route_parameters_are_rejected():
+    with pytest.raises(ValueError, match="radius_factor"):
+        RouteParams(radius_factor=0.9)
+    with pytest.raises(ValueError, match="climb_fraction"):
+        RouteParams(climb_fraction=0.0)
+
+
+def test_route_with_adaptive_h_reaches_every_waypoint(repo_root):
+    mission = load_mission_file(str(repo_root / "config/missions/route_adaptive.yaml"), RMIN)
+    leg = mission.legs[0]
+    assert leg.reference == "route" and leg.adaptive is True
+    config = GuidanceConfig(model="3d", adaptive=AdaptiveStep(
+        enabled=True, h_min=0.3, h_max=1.5, max_change=0.005))
+    result = simulate(mission, config, np.zeros(5), t_max=400.0)
+    assert result.completed
+    reached = [e for _, e in result.events if e.endswith(("reached", "switched"))]
+    assert len(reached) == len(leg.waypoints)
+    assert result.waypoints_reached() == len(leg.waypoints)
+    assert np.ptp(result.h) > 0.1, "h should adapt along the route"
+    tracking = np.isfinite(result.cross_track)
+    assert np.max(result.cross_track[tracking]) < 50.0
