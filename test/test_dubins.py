@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance.dubins import dubins_length
+from liepc_guidance.dubins import dubins_length, dubins_path
 
 TWO_PI = 2 * math.pi
 RHO = 404.558
@@ -230,6 +230,22 @@ def test_symmetries():
         scaled = dubins_length((2 * start[0], 2 * start[1], start[2]),
                                (2 * goal[0], 2 * goal[1], goal[2]), 2 * RHO)
         assert scaled == pytest.approx(2 * length, rel=1e-9)
+
+
+def test_dubins_path_moves_fly_to_the_goal_with_the_shortest_length():
+    rng = np.random.default_rng(24)
+    for start, goal in random_poses(rng, 25, 2500.0):
+        moves = dubins_path(start, goal, RHO)
+        assert 1 <= len(moves) <= 3
+        segments = [("S", 0, m[1]) if m[0] == "line" else ("C", int(math.copysign(1, m[2])),
+                                                           abs(m[2]))
+                    for m in moves]
+        assert all(m[1] == RHO for m in moves if m[0] == "arc")
+        end = integrate(start, segments, RHO)
+        assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 1e-6 * RHO
+        assert math.remainder(end[2] - goal[2], TWO_PI) == pytest.approx(0.0, abs=1e-6)
+        length = sum(m[1] if m[0] == "line" else RHO * abs(m[2]) for m in moves)
+        assert length == pytest.approx(dubins_length(start, goal, RHO), rel=1e-9)
 
 
 def test_bad_radius_is_rejected():

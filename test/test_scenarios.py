@@ -65,14 +65,14 @@ def predicted_lag(h: float, radius: float = 1000.0, c: float = 0.01) -> float:
     u0 = V^2 / (g R) for the aircraft to stay on it; bisection on theta.
     """
     u0 = V * V / (GRAVITY * radius)
-    b = np.array([0.0 - h * h / 2 * GRAVITY, 0.0, h * GRAVITY / V])  # Lambda W at psi = pi/2
-    b[1] = h * h / 2 * GRAVITY * math.cos(math.pi / 2)
+    # At (R, 0) heading north (psi = pi/2): Lambda W = [-h^2/2 g, 0, h g/V], z = [0, h V, 0].
+    b = np.array([-h * h / 2 * GRAVITY, 0.0, h * GRAVITY / V])
+    z = np.array([0.0, h * V, 0.0])
     q = np.array([1.0, 1.0, c * h * h])
 
     def excess(theta: float) -> float:
         psi_r = theta + math.pi / 2
         e = np.array([radius - radius * math.cos(theta), -radius * math.sin(theta), -theta])
-        z = np.array([h * V * math.cos(math.pi / 2), h * V, 0.0])
         d = (h * np.array([V * math.cos(psi_r), V * math.sin(psi_r), V / radius])
              + h * h / 2 * np.array([-V * V / radius * math.sin(psi_r),
                                      V * V / radius * math.cos(psi_r), 0.0]))
