@@ -1,0 +1,47 @@
+# Parameters of guidance_node (docs/NODES.md lists every one with its range).
+#   guidance_node --ros-args --params-file config/guidance.yaml
+# "/**" applies to the node in any namespace. Angles in degrees, everything else SI.
+/**:
+  ros__parameters:
+    model: 3d                    # planar | 3d
+    controller: liepc            # liepc | l1
+    speed: 150.0                 # m/s
+    bank_max_deg: 80.0
+    gamma_max_deg: 5.0
+    gamma_rate_max_deg: 30.0
+    h: 0.5                       # initial prediction interval, s
+    adaptive: false              # default for legs that do not say adaptive: true/false
+    alpha_initial: 0.01
+    alpha_final: 0.0001
+    adaptive_switch_time: 20.0   # s
+    h_min: 0.05                  # s
+    h_max: 2.0                   # s
+    adaptive_max_change: 0.0     # s per update, 0 = unlimited
+    # Q/R weights: leave unset for the paper's (planar eq. 30, 3D eq. 51/59). Example (3D):
+    # q_coeff: [1.0, 1.0, 1.0, 1.0, 1.0]
+    # q_h_power: [0.0, 0.0, 0.0, 2.0, 2.0]
+    # q_error_power: [0.0, 0.0, 1.0, 0.0, 0.0]
+    # r_diag: [1.0, 1.0]
+    acceptance_radius: 50.0      # m, for waypoint legs that do not give one
+    wind_estimation: false
+    level_time: 2.0              # s, hold/safe command return to level flight
+    control_mode: odom           # odom (one command per odometry) | timer (at control_rate)
+    control_rate: 50.0           # Hz; dt given to the controller
+    stale_odometry_timeout: 0.5  # s (wall clock) without valid odometry -> safe command
+    safe_command_rate: 10.0      # Hz
+    time_reset_threshold: 1.0    # s; a larger backwards stamp jump is a clock reset
+    odom_frame: map
+    resume_file: ""              # progress file for resume after a restart ("" = off)
+    # Geofence (off by default): radius about home and/or polygon, altitude band.
+    fence_home: [0.0, 0.0]
+    fence_radius: 0.0            # m, 0 = off
+    # fence_polygon: [x1, y1, x2, y2, x3, y3]
+    fence_altitude_min: -1000000.0
+    fence_altitude_max: 1000000.0
+    fence_return_radius: 0.0     # m, return loiter radius (never below 2 R_min)
+    fence_resume_delay: 2.0      # s inside again before the mission resumes
+    # Limits on mission documents (anyone on the domain can publish on mission).
+    max_mission_bytes: 262144
+    max_mission_depth: 8
+    max_mission_legs: 100
+    max_mission_waypoints: 1000

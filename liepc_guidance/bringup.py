@@ -1,0 +1,408 @@
+"""liepc-bringup: start the plant, the guidance node and the recorder, fly a mission.
+
+The entry script that stands in for a launch file. It
+
+1. validates the mission file locally (exit 2 on a bad file, nothing started);
+2. starts ``sim_node``, ``guidance_node`` and, with ``--record``, ``recorder`` as separate
+   processes (``python -m``, each in its own process group), with their parameter files,
+   ``use_sim_time`` and an optional namespace; their output is echoed line by line,
+   prefixed with the node name;
+3. publishes the mission itself on ``mission`` (latched) and keeps that publisher alive for
+   the whole run, so a guidance node restarted meanwhile gets it again;
+4. prints each mission state change and waits for ``completed`` on ``mission/status``,
+   the ``--duration`` (simulated seconds), a child dying, or SIGINT/SIGTERM;
+5. stops the children (SIGINT to the group, then SIGTERM, then SIGKILL after timeouts),
+   and with ``--report`` runs ``liepc-analyze BAGDIR --out REPORT``.
+
+Exit codes: 0 mission completed (or ``--duration`` elapsed with the mission running
+normally), 1 failure (mission rejected, a node died, startup timeout, recording or report
+failed), 2 invalid arguments or mission file, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from liepc_guidance.mission import MissionError, parse_mission
+from liepc_guidance.ros_environment import ensure_localhost_discovery
+
+EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
+STOP_TIMEOUTS = (10.0, 5.0, 5.0)
+"""Seconds to wait after SIGINT, after SIGTERM, after SIGKILL."""
+
+
+def config_dir() -> Path:
+    """The installed share/liepc_guidance/config, or the checkout's config/."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = Path(get_package_share_directory("liepc_guidance")) / "config"
+        if path.is_dir():
+            return path
+    except (ImportError, LookupError, ValueError):
+        pass
+    return Path(__file__).resolve().parent.parent / "config"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface."""
+    p = argparse.ArgumentParser(prog="liepc-bringup", description=__doc__.split("\n")[0])
+    p.add_argument("--mission", required=True, help="mission file (YAML/JSON)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="plant advances only when the guidance answered (deterministic)")
+    p.add_argument("--realtime-factor", type=float, default=None,
+                   help="sim seconds per wall second (default 1; with --lockstep: as fast "
+                        "as possible)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="stop after this many simulated seconds")
+    p.add_argument("--namespace", default="", help="vehicle namespace, e.g. uav1")
+    p.add_argument("--record", metavar="BAGDIR", help="record a bag with the recorder")
+    p.add_argument("--report", metavar="DIR", help="after the run: liepc-analyze BAGDIR")
+    p.add_argument("--controller", choices=("liepc", "l1"), default=None)
+    p.add_argument("--model", choices=("planar", "3d"), default=None)
+    p.add_argument("--guidance-params", help="guidance parameter file "
+                                             "(default: config/guidance.yaml)")
+    p.add_argument("--sim-params", help="plant parameter file (default: config/sim.yaml)")
+    p.add_argument("--startup-timeout", type=float, default=30.0,
+                   help="wall seconds for the nodes to come up (default 30)")
+    p.add_argument("--wall-timeout", type=float, default=None,
+                   help="give up after this many wall seconds (default: none)")
+    return p
+
+
+class Child:
+    """A node process in its own process group, its output echoed with a prefix."""
+
+    def __init__(self, name: str, argv: list[str]) -> None:
+        self.name = name
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
+        self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     env=env)
+        self._reader = threading.Thread(target=self._echo, daemon=True)
+        self._reader.start()
+
+    def _echo(self) -> None:
+        for raw in self.proc.stdout:
+            line = raw.decode("utf-8", "replace").rstrip()
+            print(f"[{self.name}] {line}", flush=True)
+
+    def alive(self) -> bool:
+        """True while the process runs."""
+        return self.proc.poll() is None
+
+    def signal_group(self, sig: int) -> None:
+        """Send ``sig`` to the child's process group."""
+        try:
+            os.killpg(self.proc.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def stop(self) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL to the group; return the exit code."""
+        for sig, timeout in zip((signal.SIGINT, signal.SIGTERM, signal.SIGKILL), STOP_TIMEOUTS,
+                                strict=True):
+            if self.proc.poll() is not None:
+                break
+            self.signal_group(sig)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                print(f"[bringup] {self.name} did not stop after {sig.name}", flush=True)
+        # Whatever the leader did, leave nothing of its group behind.
+        self.signal_group(signal.SIGKILL)
+        self._reader.join(timeout=2.0)
+        return self.proc.returncode
+
+
+def ros_args(params_file: str | None, namespace: str, extra: list[str],
+             sim_time: bool = True) -> list[str]:
+    """--ros-args with a params file, use_sim_time, overrides and a namespace."""
+    out = ["--ros-args"]
+    if params_file:
+        out += ["--params-file", params_file]
+    out += ["-p", f"use_sim_time:={str(sim_time).lower()}"]
+    for item in extra:
+        out += ["-p", item]
+    if namespace:
+        out += ["-r", f"__ns:=/{namespace.strip('/')}"]
+    return out
+
+
+class Monitor:
+    """In-process node: latched mission publisher, status and clock subscriber."""
+
+    def __init__(self, namespace: str) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import String
+
+        from liepc_guidance.guidance_node import LATCHED_QOS, STATUS_QOS
+        from liepc_guidance.ros_conversions import MissionStatus
+
+        self._status_cls, self._string = MissionStatus, String
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("liepc_bringup", namespace=namespace.strip("/"))
+        self.statuses: list = []
+        self.sim_time = 0.0
+        self.sim_stopped = False
+        self._sim_name = f"{self.node.get_namespace().rstrip('/')}/sim_node: counters"
+        self.node.create_subscription(DiagnosticStatus, "mission/status", self._on_status,
+                                      STATUS_QOS)
+        # Sim time comes from the plant's 1 Hz diagnostics, not /clock: a /clock
+        # subscription here would cost every lockstep step a wake-up of this process.
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        self.pub = self.node.create_publisher(String, "mission", LATCHED_QOS)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+
+    def _on_status(self, msg) -> None:
+        if msg.name == "mission":
+            self.statuses.append(self._status_cls.from_msg(msg))
+
+    def _on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            if status.name == self._sim_name:
+                values = {kv.key: kv.value for kv in status.values}
+                self.sim_time = float(values.get("sim_time", self.sim_time))
+                self.sim_stopped = values.get("stopped") == "True"
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for up to ``seconds``."""
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def ready(self, recording: bool) -> bool:
+        """Guidance and plant are up (and the recorder subscribed, if any)."""
+        n = self.node
+        guidance_up = any(s.state == "idle" or s.mission_id for s in self.statuses)
+        plant_up = n.count_publishers("odom") > 0
+        recorder_up = not recording or n.count_subscribers("odom") >= 2
+        # (the recorder is the second subscriber of odom, after the guidance node)
+        return guidance_up and plant_up and recorder_up
+
+    def close(self) -> None:
+        """Destroy the node and shut rclpy down."""
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _sim_overrides(args: argparse.Namespace) -> list[str]:
+    rtf = args.realtime_factor
+    if rtf is None:
+        rtf = 0.0 if args.lockstep else 1.0
+    out = ["sim_clock:=true", f"lockstep:={str(args.lockstep).lower()}",
+           f"realtime_factor:={float(rtf)}"]
+    if args.duration is not None:
+        out.append(f"max_sim_time:={float(args.duration)}")
+    return out
+
+
+def _guidance_overrides(args: argparse.Namespace) -> list[str]:
+    out = []
+    if args.controller:
+        out.append(f"controller:={args.controller}")
+    if args.model:
+        out.append(f"model:={args.model}")
+    return out
+
+
+def _validate(args: argparse.Namespace) -> str | None:
+    if args.realtime_factor is not None and not args.realtime_factor >= 0:
+        return "--realtime-factor must be >= 0"
+    if args.realtime_factor == 0 and not args.lockstep:
+        return "--realtime-factor 0 (as fast as possible) needs --lockstep"
+    if args.duration is not None and not args.duration > 0:
+        return "--duration must be positive"
+    if args.report and not args.record:
+        return "--report needs --record BAGDIR (the report is made from the bag)"
+    for name in ("guidance_params", "sim_params"):
+        path = getattr(args, name)
+        if path and not os.path.isfile(path):
+            return f"--{name.replace('_', '-')} {path}: no such file"
+    try:
+        with open(args.mission, "rb") as fh:
+            parse_mission(fh.read())
+    except OSError as exc:
+        return f"cannot read mission file {args.mission}: {exc.strerror}"
+    except MissionError as exc:
+        return f"invalid mission {args.mission}: {exc}"
+    return None
+
+
+class Bringup:
+    """One run: children, monitor, progress and shutdown."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.children: list[Child] = []
+        self.stop_requested = False
+        self.record_failed = False
+
+    def log(self, text: str) -> None:
+        """Print a line prefixed with [bringup]."""
+        print(f"[bringup] {text}", flush=True)
+
+    def start_children(self) -> bool:
+        """Start the nodes (and the recorder); False if none could start."""
+        a, cfg = self.args, config_dir()
+        py = [sys.executable, "-m"]
+        sim_params = a.sim_params or str(cfg / "sim.yaml")
+        guidance_params = a.guidance_params or str(cfg / "guidance.yaml")
+        plan = [("sim_node", py + ["sim_node.sim_node"]
+                 + ros_args(sim_params, a.namespace, _sim_overrides(a), sim_time=False)),
+                ("guidance_node", py + ["liepc_guidance.guidance_node"]
+                 + ros_args(guidance_params, a.namespace, _guidance_overrides(a)))]
+        if a.record:
+            if importlib.util.find_spec("liepc_guidance.recorder") is None:
+                self.log("error: --record needs liepc_guidance.recorder, which is not "
+                         "installed: flying without recording (the run will exit 1)")
+                self.record_failed = True
+            else:
+                    plan.append(("recorder", py + ["liepc_guidance.recorder", "--output", a.record]
+                             + ros_args(None, a.namespace, [])))
+        for name, argv in plan:
+            self.log(f"starting {name}: {' '.join(argv[2:])}")
+            self.children.append(Child(name, argv))
+        return True
+
+    def dead_child(self) -> Child | None:
+        """A child that has exited, or None."""
+        return next((c for c in self.children if not c.alive()), None)
+
+    def stop_children(self) -> bool:
+        """Stop all children (recorder last, so it sees the end); True if all exited 0."""
+        ok = True
+        for child in sorted(self.children, key=lambda c: c.name == "recorder"):
+            code = child.stop()
+            self.log(f"{child.name} exited with {code}")
+            ok = ok and code == 0
+        return ok
+
+    def fly(self, monitor: Monitor) -> int:
+        """Wait for the nodes, send the mission, watch it; return the exit code."""
+        a = self.args
+        deadline = time.monotonic() + a.startup_timeout
+        while not monitor.ready(bool(a.record) and not self.record_failed):
+            monitor.spin(0.1)
+            dead = self.dead_child()
+            if dead or self.stop_requested or time.monotonic() > deadline:
+                why = (f"{dead.name} exited during start-up" if dead else "interrupted"
+                       if self.stop_requested else "nodes did not come up in time")
+                self.log(f"error: {why}")
+                return EXIT_INTERRUPTED if self.stop_requested else EXIT_FAILED
+        with open(a.mission, "rb") as fh:
+            document = fh.read()
+        from liepc_guidance.ros_conversions import mission_id
+        mid = mission_id(document)
+        monitor.pub.publish(monitor._string(data=document.decode("utf-8")))
+        self.log(f"mission {mid} ({a.mission}) published")
+        return self._watch(monitor, mid)
+
+    def _watch(self, monitor: Monitor, mid: str) -> int:
+        a = self.args
+        seen = 0
+        wall_start = time.monotonic()
+        last = None
+        while True:
+            monitor.spin(0.05)
+            for st in monitor.statuses[seen:]:
+                if st.mission_id != mid:
+                    continue
+                line = (st.state, st.leg, st.waypoint, st.event, st.reason)
+                if line != last:
+                    last = line
+                    self.log(f"t~{monitor.sim_time:7.1f} s  {st.state:<15} leg {st.leg} "
+                             f"waypoint {st.waypoint}  {st.event} {st.reason}".rstrip())
+                if st.state == "rejected":
+                    self.log(f"error: mission rejected: {st.reason}")
+                    return EXIT_FAILED
+                if st.state == "completed":
+                    elapsed = time.monotonic() - wall_start
+                    self.log(f"mission completed after {elapsed:.1f} s wall")
+                    return EXIT_OK
+            seen = len(monitor.statuses)
+            if a.duration is not None and monitor.sim_stopped:
+                self.log(f"duration {a.duration} s (sim) elapsed; mission state "
+                         f"{last[0] if last else 'unknown'}")
+                return EXIT_OK if last else EXIT_FAILED
+            dead = self.dead_child()
+            if dead:
+                self.log(f"error: {dead.name} exited unexpectedly")
+                return EXIT_FAILED
+            if self.stop_requested:
+                self.log("interrupted")
+                return EXIT_INTERRUPTED
+            if a.wall_timeout is not None and time.monotonic() - wall_start > a.wall_timeout:
+                self.log(f"error: no completion within {a.wall_timeout} s wall")
+                return EXIT_FAILED
+
+    def report(self) -> bool:
+        """Run liepc-analyze on the bag; True on success."""
+        a = self.args
+        if importlib.util.find_spec("liepc_guidance.analysis") is None:
+            self.log("error: --report needs liepc_guidance.analysis, which is not installed")
+            return False
+        self.log(f"analysing {a.record} -> {a.report}")
+        code = subprocess.call([sys.executable, "-m", "liepc_guidance.analysis", a.record,
+                                "--out", a.report])
+        if code != 0:
+            self.log(f"error: liepc-analyze exited with {code}")
+            return False
+        self.log(f"report: {os.path.abspath(a.report)}")
+        return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``liepc-bringup``."""
+    args = build_parser().parse_args(argv)
+    problem = _validate(args)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return EXIT_INVALID
+    ensure_localhost_discovery()
+    run = Bringup(args)
+
+    def request_stop(*_):
+        run.stop_requested = True
+
+    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    run.log(f"plan: mission {args.mission}; {'lockstep' if args.lockstep else 'free-running'}"
+            f"; namespace '{args.namespace or '/'}'; record {args.record or 'no'}; "
+            f"report {args.report or 'no'}; domain {os.environ.get('ROS_DOMAIN_ID', '0')}")
+    monitor = None
+    code = EXIT_FAILED
+    try:
+        monitor = Monitor(args.namespace)
+        if run.start_children():
+            code = run.fly(monitor)
+        else:
+            code = EXIT_FAILED
+    finally:
+        children_ok = run.stop_children()
+        if monitor is not None:
+            monitor.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if code == EXIT_OK and not children_ok:
+        code = EXIT_FAILED
+    if code == EXIT_OK and run.record_failed:
+        code = EXIT_FAILED
+    if code == EXIT_OK and args.report and not run.report():
+        code = EXIT_FAILED
+    run.log(f"exit {code}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

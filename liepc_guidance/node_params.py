@@ -1,0 +1,251 @@
+"""ROS parameters of the guidance node and their mapping onto the core's configuration.
+
+:data:`GUIDANCE_PARAMETERS` lists every parameter with its default, unit, range and
+description; :func:`declare` turns them into ``ParameterDescriptor``s. :func:`settings_from`
+builds a :class:`NodeSettings` (``GuidanceConfig`` + ``Limits`` + ``Geofence`` + node options)
+from a ``{name: value}`` dict and raises ``ValueError`` naming the bad parameter.
+Angles are given in degrees in the parameters and converted to radians here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.parameter import Parameter
+
+from liepc_guidance.controller import AdaptiveStep, Weights
+from liepc_guidance.guidance import GuidanceConfig
+from liepc_guidance.mission import Geofence, Limits
+from liepc_guidance.models import ModelParams
+from liepc_guidance.switching import SwitchParams
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter.
+
+    ``value`` is the default; a :class:`rclpy.parameter.Parameter.Type` instead declares a
+    parameter with no default (the arrays whose absence means "the paper's weights").
+    ``bounds`` = (low, high) for numbers, ``choices`` for strings; ``read_only`` ones can
+    only be set at start-up (``--ros-args --params-file`` or ``-p``).
+    """
+
+    name: str
+    value: Any
+    description: str
+    bounds: tuple[float, float] | None = None
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+
+
+GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("model", "3d", "guidance model: planar ([x, y, psi]) or 3d ([x, y, z, psi, gamma])",
+              choices=("planar", "3d")),
+    ParamSpec("controller", "liepc", "guidance law: liepc (Lu's predictive control) or l1",
+              choices=("liepc", "l1")),
+    ParamSpec("speed", 150.0, "airspeed V, m/s", (1.0, 1000.0)),
+    ParamSpec("bank_max_deg", 80.0, "bank bound |phi|, deg", (1.0, 89.0)),
+    ParamSpec("gamma_max_deg", 5.0, "flight-path-angle bound |gamma|, deg", (0.1, 45.0)),
+    ParamSpec("gamma_rate_max_deg", 30.0, "flight-path-angle rate bound, deg/s", (0.1, 360.0)),
+    ParamSpec("h", 0.5, "initial prediction interval h, s", (0.01, 10.0)),
+    ParamSpec("adaptive", False, "adaptive h (Carloni & Bousson) on legs that do not say"),
+    ParamSpec("alpha_initial", 0.01, "adaptive-h step size in the first switch_time s of a leg",
+              (0.0, 10.0)),
+    ParamSpec("alpha_final", 1e-4, "adaptive-h step size afterwards", (0.0, 10.0)),
+    ParamSpec("adaptive_switch_time", 20.0, "time into a leg when alpha switches, s",
+              (0.0, 1e6)),
+    ParamSpec("h_min", 0.05, "lower bound of h, s", (0.001, 10.0)),
+    ParamSpec("h_max", 2.0, "upper bound of h, s", (0.001, 10.0)),
+    ParamSpec("adaptive_max_change", 0.0, "largest change of h per update, s (0 = unlimited)",
+              (0.0, 10.0)),
+    ParamSpec("q_coeff", Parameter.Type.DOUBLE_ARRAY,
+              "Q_ii coefficients (n values; unset or empty = the paper's weights)"),
+    ParamSpec("q_h_power", Parameter.Type.DOUBLE_ARRAY, "Q_ii power of h (n values)"),
+    ParamSpec("q_error_power", Parameter.Type.DOUBLE_ARRAY,
+              "Q_ii power of 1/(|e_i|+eps) (n values; unset = zeros)"),
+    ParamSpec("r_diag", Parameter.Type.DOUBLE_ARRAY, "R diagonal (m values)"),
+    ParamSpec("acceptance_radius", 50.0,
+              "waypoint acceptance radius for legs that do not give one, m", (0.1, 1e5)),
+    ParamSpec("wind_estimation", False, "estimate a constant wind from the odometry twist"),
+    ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
+              (0.05, 100.0)),
+    ParamSpec("control_mode", "odom",
+              "odom: one command per odometry message; timer: at control_rate on the latest",
+              choices=("odom", "timer"), read_only=True),
+    ParamSpec("control_rate", 50.0, "control rate, Hz (also the dt given to the controller)",
+              (0.1, 1000.0), read_only=True),
+    ParamSpec("stale_odometry_timeout", 0.5,
+              "no valid odometry for this long (wall clock) = stale: safe command, s",
+              (0.01, 60.0)),
+    ParamSpec("safe_command_rate", 10.0, "rate of the safe command while odometry is stale, Hz",
+              (0.1, 1000.0), read_only=True),
+    ParamSpec("time_reset_threshold", 1.0,
+              "a backwards stamp jump larger than this is a clock reset (else dropped), s",
+              (0.0, 1e6)),
+    ParamSpec("odom_frame", "map", "required header.frame_id of odometry", read_only=True),
+    ParamSpec("resume_file", "",
+              "file where progress is kept so a restarted node resumes (empty = off)",
+              read_only=True),
+    ParamSpec("fence_home", [0.0, 0.0], "home point (x, y) of the fence and of the return, m"),
+    ParamSpec("fence_radius", 0.0, "horizontal fence radius about home, m (0 = off)",
+              (0.0, 1e7)),
+    ParamSpec("fence_polygon", Parameter.Type.DOUBLE_ARRAY,
+              "fence polygon x1, y1, x2, y2, ... (m; unset or empty = off)"),
+    ParamSpec("fence_altitude_min", -1e6, "altitude band lower bound, m", (-1e6, 1e6)),
+    ParamSpec("fence_altitude_max", 1e6, "altitude band upper bound, m", (-1e6, 1e6)),
+    ParamSpec("fence_return_radius", 0.0,
+              "radius of the return loiter about home, m (0 = 2 R_min; never below 2 R_min)",
+              (0.0, 1e6)),
+    ParamSpec("fence_resume_delay", 2.0,
+              "time back inside the fence before the mission resumes, s", (0.0, 600.0)),
+    ParamSpec("max_mission_bytes", 256 * 1024, "largest mission document accepted, bytes",
+              (64, 16 * 1024 * 1024)),
+    ParamSpec("max_mission_depth", 8, "deepest nesting of a mission document", (2, 64)),
+    ParamSpec("max_mission_legs", 100, "most legs in a mission", (1, 100000)),
+    ParamSpec("max_mission_waypoints", 1000, "most waypoints in a mission", (1, 1000000)),
+)
+
+SPECS = {spec.name: spec for spec in GUIDANCE_PARAMETERS}
+
+
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """ParameterDescriptor with description, range and read-only flag."""
+    text = spec.description
+    if spec.choices:
+        text += f" (one of: {', '.join(spec.choices)})"
+    desc = ParameterDescriptor(description=text, read_only=spec.read_only)
+    if spec.bounds is not None and isinstance(spec.value, bool) is False:
+        low, high = spec.bounds
+        if isinstance(spec.value, int):
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                            to_value=float(high), step=0.0)]
+    return desc
+
+
+def declare(node, specs: tuple[ParamSpec, ...] = GUIDANCE_PARAMETERS) -> dict[str, Any]:
+    """Declare ``specs`` on ``node``; return the values (None where unset)."""
+    values = {}
+    for spec in specs:
+        param = node.declare_parameter(spec.name, spec.value, descriptor(spec))
+        values[spec.name] = param.value
+    return values
+
+
+@dataclass
+class NodeSettings:
+    """Everything the guidance node derives from its parameters."""
+
+    config: GuidanceConfig
+    limits: Limits
+    fence: Geofence | None
+    acceptance_radius: float
+    control_mode: str
+    control_rate: float
+    stale_timeout: float
+    safe_rate: float
+    time_reset_threshold: float
+    odom_frame: str
+    resume_file: str
+    return_radius: float
+    resume_delay: float
+    values: dict[str, Any] = field(default_factory=dict)
+
+
+def _array(values: dict[str, Any], name: str) -> tuple[float, ...] | None:
+    raw = values.get(name)
+    if raw is None or len(raw) == 0:
+        return None
+    out = tuple(float(v) for v in raw)
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError(f"parameter {name}: values must be finite")
+    return out
+
+
+def _weights(values: dict[str, Any], model: str) -> Weights | None:
+    q = _array(values, "q_coeff")
+    if q is None:
+        if any(_array(values, k) for k in ("q_h_power", "q_error_power", "r_diag")):
+            raise ValueError("q_h_power/q_error_power/r_diag given without q_coeff")
+        return None
+    n, m = (3, 1) if model == "planar" else (5, 2)
+    p = _array(values, "q_h_power") or (0.0,) * len(q)
+    s = _array(values, "q_error_power")
+    r = _array(values, "r_diag") or (1.0,) * m
+    if len(q) != n or len(r) != m:
+        raise ValueError(f"model {model!r} needs {n} Q values and {m} R values, "
+                         f"got q_coeff={len(q)} and r_diag={len(r)}")
+    try:
+        return Weights(q_coeff=q, q_h_power=p, r_diag=r, q_error_power=s)
+    except ValueError as exc:
+        raise ValueError(f"weights: {exc}") from None
+
+
+def _fence(values: dict[str, Any]) -> Geofence | None:
+    home = _array(values, "fence_home") or (0.0, 0.0)
+    if len(home) != 2:
+        raise ValueError("parameter fence_home: needs 2 values (x, y)")
+    flat = _array(values, "fence_polygon") or ()
+    if len(flat) % 2 or 0 < len(flat) < 6:
+        raise ValueError("parameter fence_polygon: needs x, y pairs of at least 3 vertices")
+    polygon = tuple((flat[i], flat[i + 1]) for i in range(0, len(flat), 2))
+    low, high = float(values["fence_altitude_min"]), float(values["fence_altitude_max"])
+    if not low < high:
+        raise ValueError("fence_altitude_min must be below fence_altitude_max")
+    radius = float(values["fence_radius"])
+    if radius <= 0 and not polygon and low <= -1e6 and high >= 1e6:
+        return None
+    return Geofence(home=home, radius=radius, polygon=polygon, altitude_min=low,
+                    altitude_max=high)
+
+
+def _choice(values: dict[str, Any], name: str) -> str:
+    value = values[name]
+    if value not in SPECS[name].choices:
+        raise ValueError(f"parameter {name}: {value!r} is not one of {SPECS[name].choices}")
+    return value
+
+
+def settings_from(values: dict[str, Any]) -> NodeSettings:
+    """Build the node settings; ``ValueError`` names the parameter that is wrong."""
+    model = _choice(values, "model")
+    law = _choice(values, "controller")
+    _choice(values, "control_mode")
+    try:
+        params = ModelParams(speed=float(values["speed"]),
+                             bank_max=math.radians(values["bank_max_deg"]),
+                             gamma_max=math.radians(values["gamma_max_deg"]),
+                             gamma_rate_max=math.radians(values["gamma_rate_max_deg"]))
+        adaptive = AdaptiveStep(enabled=bool(values["adaptive"]),
+                                alpha_initial=float(values["alpha_initial"]),
+                                alpha_final=float(values["alpha_final"]),
+                                switch_time=float(values["adaptive_switch_time"]),
+                                h_min=float(values["h_min"]), h_max=float(values["h_max"]),
+                                max_change=float(values["adaptive_max_change"]))
+    except ValueError as exc:
+        raise ValueError(f"parameters: {exc}") from None
+    if not adaptive.h_min <= values["h"] <= adaptive.h_max:
+        raise ValueError(f"parameter h={values['h']} outside [h_min, h_max]")
+    config = GuidanceConfig(
+        model=model, law=law, params=params, weights=_weights(values, model),
+        h=float(values["h"]), adaptive=adaptive,
+        switch=SwitchParams(acceptance_radius=float(values["acceptance_radius"])),
+        wind_estimation=bool(values["wind_estimation"]), level_time=float(values["level_time"]))
+    limits = Limits(max_bytes=int(values["max_mission_bytes"]),
+                    max_depth=int(values["max_mission_depth"]),
+                    max_legs=int(values["max_mission_legs"]),
+                    max_waypoints=int(values["max_mission_waypoints"]))
+    return NodeSettings(
+        config=config, limits=limits, fence=_fence(values),
+        acceptance_radius=float(values["acceptance_radius"]),
+        control_mode=values["control_mode"], control_rate=float(values["control_rate"]),
+        stale_timeout=float(values["stale_odometry_timeout"]),
+        safe_rate=float(values["safe_command_rate"]),
+        time_reset_threshold=float(values["time_reset_threshold"]),
+        odom_frame=str(values["odom_frame"]), resume_file=str(values["resume_file"]),
+        return_radius=max(2.0 * params.min_turn_radius, float(values["fence_return_radius"])),
+        resume_delay=float(values["fence_resume_delay"]), values=dict(values))

@@ -1,0 +1,205 @@
+"""Conversions between ROS messages and the core's types (message level, no nodes).
+
+Conventions (docs/NODES.md): ``odom`` is in frame ``map`` (ENU, REP-103) with child
+``base_link`` (FLU). The orientation is roll = bank with the ROS sign (positive = right wing
+down, a clockwise turn; the negative of the paper's phi), pitch = -gamma (nose up is a
+negative pitch about the left-pointing y axis), yaw = psi. The twist is in ``base_link``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry, Path
+
+from liepc_guidance.guidance import AircraftState
+
+NS_PER_S = 1_000_000_000
+
+
+class OdometryError(ValueError):
+    """An odometry message cannot be used; ``reason`` is a short counter key."""
+
+    def __init__(self, reason: str, detail: str) -> None:
+        super().__init__(f"{reason}: {detail}")
+        self.reason = reason
+
+
+# -- time --------------------------------------------------------------------------------------
+def stamp_to_ns(stamp) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def set_stamp(stamp, ns: int) -> None:
+    """Write integer nanoseconds into a builtin_interfaces/Time in place."""
+    stamp.sec, stamp.nanosec = divmod(int(ns), NS_PER_S)
+
+
+# -- quaternions -------------------------------------------------------------------------------
+def quaternion_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float,
+                                                                          float]:
+    """(x, y, z, w) of the intrinsic Z-Y-X rotation yaw, pitch, roll (rad)."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy)
+
+
+def euler_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) in rad of a unit quaternion (Z-Y-X convention)."""
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """3x3 matrix taking body (FLU) vectors into the map (ENU) frame."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+# -- odometry ----------------------------------------------------------------------------------
+def fill_odometry(msg: Odometry, stamp_ns: int, state: np.ndarray, bank_paper: float,
+                  ground_velocity: np.ndarray) -> None:
+    """Write the plant state into a preallocated Odometry (frames are set by the caller).
+
+    ``state`` = [x, y, z, psi, gamma] (m, rad), ``bank_paper`` in the paper's sign,
+    ``ground_velocity`` (vx, vy, vz) in the map frame, m/s.
+    """
+    set_stamp(msg.header.stamp, stamp_ns)
+    pose = msg.pose.pose
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in state[:3])
+    roll, pitch, yaw = -bank_paper, -float(state[4]), float(state[3])
+    q = pose.orientation
+    q.x, q.y, q.z, q.w = quaternion_from_euler(roll, pitch, yaw)
+    body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(ground_velocity, dtype=float)
+    lin = msg.twist.twist.linear
+    lin.x, lin.y, lin.z = float(body[0]), float(body[1]), float(body[2])
+
+
+def odometry_to_state(msg: Odometry, frame_id: str = "map") -> AircraftState:
+    """Validated AircraftState of an Odometry message; raises :class:`OdometryError`.
+
+    Checked: frame, finite position/orientation/velocity, non-zero quaternion norm.
+    """
+    if msg.header.frame_id != frame_id:
+        raise OdometryError("wrong_frame",
+                            f"frame_id {msg.header.frame_id!r}, expected {frame_id!r}")
+    p = msg.pose.pose.position
+    q = msg.pose.pose.orientation
+    v = msg.twist.twist.linear
+    values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z)
+    if not all(math.isfinite(a) for a in values):
+        raise OdometryError("not_finite", "NaN or infinite field")
+    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    if norm < 1e-6:
+        raise OdometryError("bad_quaternion", f"quaternion norm {norm:.3g}")
+    roll, pitch, yaw = euler_from_quaternion(q.x / norm, q.y / norm, q.z / norm, q.w / norm)
+    full = np.array([p.x, p.y, p.z, yaw, -pitch])
+    velocity = rotation_matrix(roll, pitch, yaw) @ np.array([v.x, v.y, v.z])
+    return AircraftState(full=full, ground_velocity=velocity)
+
+
+# -- missions ----------------------------------------------------------------------------------
+def mission_id(document: bytes) -> str:
+    """First 12 hex characters of the SHA-256 of the exact document bytes."""
+    return hashlib.sha256(document).hexdigest()[:12]
+
+
+def string_from_cdr(raw: bytes) -> bytes:
+    """The payload bytes of a serialized std_msgs/String, not decoded (may be non-UTF-8).
+
+    Raises ValueError when the buffer is not a CDR-encoded string.
+    """
+    if len(raw) < 8 or raw[0] != 0 or raw[1] not in (0, 1):
+        raise ValueError("not a CDR-encapsulated message")
+    size = int.from_bytes(raw[4:8], "little" if raw[1] == 1 else "big")
+    if size < 1 or 8 + size > len(raw):
+        raise ValueError(f"string length {size} does not fit the {len(raw)}-byte message")
+    return raw[8:8 + size - 1]
+
+
+def path_to_document(path: Path, frame_id: str = "map") -> bytes:
+    """A waypoint-only mission document (YAML bytes) from a nav_msgs/Path.
+
+    Raises ValueError for a wrong frame, an empty path or non-finite positions.
+    """
+    if path.header.frame_id != frame_id:
+        raise ValueError(f"path frame_id {path.header.frame_id!r}, expected {frame_id!r}")
+    if not path.poses:
+        raise ValueError("path has no poses")
+    points = [[float(ps.pose.position.x), float(ps.pose.position.y), float(ps.pose.position.z)]
+              for ps in path.poses]
+    if not all(math.isfinite(c) for p in points for c in p):
+        raise ValueError("path has a NaN or infinite position")
+    doc = {"name": "path", "legs": [{"type": "waypoints", "waypoints": points}]}
+    return yaml.safe_dump(doc, sort_keys=False).encode("utf-8")
+
+
+# -- status ------------------------------------------------------------------------------------
+STATES = ("idle", "accepted", "rejected", "active", "completed", "hold", "stale_odometry",
+          "outside_fence")
+
+
+@dataclass
+class MissionStatus:
+    """The fields of a ``mission/status`` message (docs/NODES.md)."""
+
+    mission_id: str = ""
+    state: str = "idle"
+    message: str = ""
+    reason: str = ""
+    leg: int = 0
+    waypoint: int = -1
+    legs_completed: int = 0
+    waypoints_completed: int = 0
+    name: str = ""
+    event: str = ""
+
+    @property
+    def level(self) -> bytes:
+        """OK, WARN (safe modes) or ERROR (rejected)."""
+        if self.state == "rejected":
+            return DiagnosticStatus.ERROR
+        if self.state in ("stale_odometry", "outside_fence"):
+            return DiagnosticStatus.WARN
+        return DiagnosticStatus.OK
+
+    def to_msg(self) -> DiagnosticStatus:
+        """The DiagnosticStatus message."""
+        keys = ("mission_id", "state", "reason", "leg", "waypoint", "legs_completed",
+                "waypoints_completed", "name", "event")
+        return DiagnosticStatus(
+            level=self.level, name="mission", message=self.message or self.state,
+            hardware_id=self.mission_id,
+            values=[KeyValue(key=k, value=str(getattr(self, k))) for k in keys])
+
+    @classmethod
+    def from_msg(cls, msg: DiagnosticStatus) -> MissionStatus:
+        """Parse a DiagnosticStatus published by the guidance node (unknown keys ignored)."""
+        values = {kv.key: kv.value for kv in msg.values}
+        out = cls(message=msg.message)
+        for key, default in vars(cls()).items():
+            if key in values and key != "message":
+                raw = values[key]
+                try:
+                    setattr(out, key, int(raw) if isinstance(default, int) else raw)
+                except ValueError:
+                    pass
+        return out

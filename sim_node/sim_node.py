@@ -1,0 +1,246 @@
+"""sim_node: the core's kinematic plant (:mod:`sim_node.plant`) as a ROS 2 node.
+
+Subscribes ``cmd`` (geometry_msgs/Vector3Stamped: x = bank, ROS sign; y = gamma rate),
+publishes ``odom`` (nav_msgs/Odometry, docs/NODES.md), ``/clock`` when ``sim_clock`` is on,
+and ``/diagnostics`` (1 Hz).
+
+Free-running: every ``1/rate`` simulated seconds (``1/(rate * realtime_factor)`` wall
+seconds) the plant advances one step with the latest command held, then publishes.
+Lockstep: the plant advances only when the command stamped with the last odometry stamp
+has arrived (or after ``lockstep_timeout`` wall seconds, counted, with the last command).
+It waits at the initial state, re-publishing it every ``lockstep_timeout``, until the
+first answer arrives, so the guidance sees state k and its command is held over
+[t_k, t_k+1]: the same order as :func:`liepc_guidance.simulator.simulate`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from liepc_guidance.guidance_node import run_node
+from liepc_guidance.node_params import ParamSpec, declare
+from liepc_guidance.ros_conversions import NS_PER_S, fill_odometry, set_stamp, stamp_to_ns
+from sim_node.plant import Plant, PlantParams
+
+DATA_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+
+SIM_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("initial_state", [0.0, 0.0, 0.0, 0.0, 0.0],
+              "initial [x m, y m, z m, psi deg, gamma deg] (ENU)", read_only=True),
+    ParamSpec("speed", 150.0, "airspeed V, m/s", (1.0, 1000.0), read_only=True),
+    ParamSpec("bank_max_deg", 80.0, "physical bank limit, deg", (1.0, 89.0), read_only=True),
+    ParamSpec("gamma_max_deg", 5.0, "physical flight-path-angle limit, deg", (0.1, 45.0),
+              read_only=True),
+    ParamSpec("gamma_rate_max_deg", 30.0, "flight-path-angle rate limit, deg/s", (0.1, 360.0),
+              read_only=True),
+    ParamSpec("exact", False, "exact kinematics (cos/sin gamma) instead of small-angle",
+              read_only=True),
+    ParamSpec("bank_tau", 0.0, "first-order bank lag time constant, s (0 = instant)",
+              (0.0, 10.0), read_only=True),
+    ParamSpec("wind", [0.0, 0.0], "constant wind (wx, wy), m/s", read_only=True),
+    ParamSpec("noise_position", 0.0, "measurement noise on position (1 sigma), m", (0.0, 1e3),
+              read_only=True),
+    ParamSpec("noise_angle_deg", 0.0, "measurement noise on psi and gamma (1 sigma), deg",
+              (0.0, 90.0), read_only=True),
+    ParamSpec("noise_seed", 0, "seed of the measurement noise", (0, 2**31 - 1), read_only=True),
+    ParamSpec("rate", 50.0, "odometry rate = plant step rate, Hz (sim time)", (0.1, 1000.0),
+              read_only=True),
+    ParamSpec("sim_clock", True, "publish /clock and stamp odometry with simulated time",
+              read_only=True),
+    ParamSpec("realtime_factor", 1.0,
+              "sim seconds per wall second; 0 = as fast as possible (lockstep only)",
+              (0.0, 1000.0), read_only=True),
+    ParamSpec("lockstep", False, "advance only when the command answering the last odometry "
+              "arrived", read_only=True),
+    ParamSpec("lockstep_timeout", 1.0,
+              "lockstep: wall seconds to wait for the answer before stepping anyway (counted)",
+              (0.001, 600.0), read_only=True),
+    ParamSpec("max_sim_time", 0.0, "stop advancing at this simulated time, s (0 = never)",
+              (0.0, 1e9), read_only=True),
+    ParamSpec("frame_id", "map", "odometry header.frame_id", read_only=True),
+    ParamSpec("child_frame_id", "base_link", "odometry child_frame_id", read_only=True),
+)
+
+COUNTERS = ("steps", "odom_published", "commands_received", "commands_nonfinite",
+            "commands_unmatched", "lockstep_timeouts")
+
+
+def plant_params(values: dict) -> PlantParams:
+    """PlantParams from the node's parameter values (degrees converted to radians)."""
+    wind = list(values["wind"])
+    if len(wind) != 2:
+        raise ValueError("parameter wind: needs 2 values (wx, wy)")
+    return PlantParams(
+        speed=values["speed"], bank_max=math.radians(values["bank_max_deg"]),
+        gamma_max=math.radians(values["gamma_max_deg"]),
+        gamma_rate_max=math.radians(values["gamma_rate_max_deg"]), exact=values["exact"],
+        bank_tau=values["bank_tau"], wind=(wind[0], wind[1]),
+        noise_position=values["noise_position"],
+        noise_angle=math.radians(values["noise_angle_deg"]), noise_seed=values["noise_seed"])
+
+
+def initial_state(values: dict) -> np.ndarray:
+    """[x, y, z, psi, gamma] in m and rad from ``initial_state`` (angles in degrees)."""
+    raw = [float(v) for v in values["initial_state"]]
+    if len(raw) != 5 or not all(math.isfinite(v) for v in raw):
+        raise ValueError("parameter initial_state: needs 5 finite values "
+                         "[x, y, z, psi_deg, gamma_deg]")
+    return np.array(raw[:3] + [math.radians(raw[3]), math.radians(raw[4])])
+
+
+class SimNode(Node):
+    """Kinematic plant closing the loop over ``cmd`` -> ``odom``."""
+
+    def __init__(self, **kwargs) -> None:
+        # All parameters are read-only, so no parameter services: every entity in the
+        # executor's wait set costs time on each spin, and lockstep speed is the point.
+        super().__init__("sim_node", start_parameter_services=False, parameter_overrides=[
+            Parameter("start_type_description_service", value=False)], **kwargs)
+        v = declare(self, SIM_PARAMETERS)
+        self.plant = Plant(plant_params(v), initial_state(v))
+        if v["realtime_factor"] == 0.0 and not v["lockstep"]:
+            raise ValueError("realtime_factor 0 (as fast as possible) needs lockstep: true")
+        self.dt = 1.0 / v["rate"]
+        self._dt_ns = round(NS_PER_S / v["rate"])
+        self.lockstep, self.timeout = v["lockstep"], v["lockstep_timeout"]
+        self.sim_clock, self.rtf = v["sim_clock"], v["realtime_factor"]
+        self._max_k = round(v["max_sim_time"] * NS_PER_S / self._dt_ns) or None
+        self.counters = dict.fromkeys(COUNTERS, 0)
+        self._k = 0
+        self._bank, self._gamma_rate = 0.0, 0.0      # last command, paper sign
+        self._awaiting: int | None = None             # stamp of the unanswered odometry
+        self._answered = False
+        self._started = False
+        self._stopped = False                         # max_sim_time reached
+        self._published_wall = 0.0
+        self._odom = Odometry()
+        self._odom.header.frame_id = v["frame_id"]
+        self._odom.child_frame_id = v["child_frame_id"]
+        self._clock_msg = ClockMsg()
+        # Default QoS-event handlers are wait-set entries too; kept on cmd only.
+        pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+        self._odom_pub = self.create_publisher(Odometry, "odom", DATA_QOS, **pub)
+        self._clock_pub = (self.create_publisher(ClockMsg, "/clock", 10, **pub)
+                           if self.sim_clock else None)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
+        self.create_subscription(Vector3Stamped, "cmd", self._on_cmd, DATA_QOS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        if not self.lockstep or self.rtf > 0:
+            self.create_timer(self.dt / (self.rtf or 1.0), self._on_tick, clock=steady)
+        if self.lockstep:
+            self.create_timer(min(0.05, self.timeout / 4), self._on_watchdog, clock=steady)
+        self.get_logger().info(
+            f"plant at {v['rate']} Hz, {'lockstep' if self.lockstep else 'free-running'}, "
+            f"realtime factor {self.rtf or 'max'}, initial state {v['initial_state']}")
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time of the current state, s."""
+        return self._k * self._dt_ns / NS_PER_S
+
+    def _publish(self) -> None:
+        stamp = self._k * self._dt_ns
+        if self._clock_pub is not None:
+            set_stamp(self._clock_msg.clock, stamp)
+            self._clock_pub.publish(self._clock_msg)
+        else:
+            stamp = self.get_clock().now().nanoseconds
+        p = self.plant
+        fill_odometry(self._odom, stamp, p.measure(), p.bank, p.ground_velocity())
+        self._awaiting, self._answered = stamp, False
+        self._published_wall = time.monotonic()
+        self._odom_pub.publish(self._odom)
+        self.counters["odom_published"] += 1
+
+    def _advance(self) -> None:
+        """One plant step with the last command held, then publish the new state."""
+        if self._max_k is not None and self._k >= self._max_k:
+            if not self._stopped:
+                self._stopped = True
+                self.get_logger().info(f"max_sim_time reached at t={self.sim_time:.3f} s: "
+                                       "plant stopped")
+                self._publish_diagnostics()
+            return
+        self.plant.step(self.dt, self._bank, self._gamma_rate)
+        self._k += 1
+        self.counters["steps"] += 1
+        self._publish()
+
+    def _on_cmd(self, msg: Vector3Stamped) -> None:
+        try:
+            self.counters["commands_received"] += 1
+            bank, rate = msg.vector.x, msg.vector.y
+            if not (math.isfinite(bank) and math.isfinite(rate)):
+                self.counters["commands_nonfinite"] += 1
+                self.get_logger().warning("non-finite command ignored", throttle_duration_sec=2.0)
+                return
+            self._bank, self._gamma_rate = -bank, rate     # ROS sign -> paper sign
+            if stamp_to_ns(msg.header.stamp) != self._awaiting or self._answered:
+                self.counters["commands_unmatched"] += 1
+                return
+            self._answered = self._started = True
+            if self.lockstep and self.rtf == 0.0:
+                self._advance()
+        except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
+            self.get_logger().error(f"command callback failed: {exc!r}", throttle_duration_sec=2)
+
+    def _on_tick(self) -> None:
+        """Paced stepping (free-running, or lockstep at a finite realtime factor)."""
+        if self._stopped:
+            return
+        if self._awaiting is None:
+            self._publish()
+        elif not self.lockstep or self._answered:
+            self._advance()
+
+    def _on_watchdog(self) -> None:
+        """Lockstep: re-offer the initial state until answered; step on a timeout."""
+        if self._stopped:
+            return
+        if self._awaiting is None:
+            if self.rtf == 0.0 and self._odom_pub.get_subscription_count() > 0:
+                self._publish()
+            return
+        if self._answered or time.monotonic() - self._published_wall < self.timeout:
+            return
+        if not self._started:
+            self._publish()  # nobody has answered yet: offer the same state again
+            return
+        self.counters["lockstep_timeouts"] += 1
+        self.get_logger().warning(f"lockstep: no command for {self.timeout} s, stepping with "
+                                  "the last one", throttle_duration_sec=5.0)
+        self._advance()
+
+    def _publish_diagnostics(self) -> None:
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        values = [KeyValue(key=k, value=str(n)) for k, n in self.counters.items()]
+        values.append(KeyValue(key="sim_time", value=f"{self.sim_time:.3f}"))
+        values.append(KeyValue(key="stopped", value=str(self._stopped)))
+        msg.status = [DiagnosticStatus(level=DiagnosticStatus.OK,
+                                       name=f"{self.get_fully_qualified_name()}: counters",
+                                       message="running", values=values)]
+        self._diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``sim_node`` (accepts ``--ros-args``)."""
+    return run_node(SimNode, "sim_node", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
