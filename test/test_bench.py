@@ -130,3 +130,17 @@ def test_scenario_set_covers_the_issue():
     for s in scenarios.scenarios():  # every mission document parses for every controller
         for c in scenarios.CONTROLLERS:
             s.mission(c.config(s.model).params, c.loiter)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_ros_section_measures_the_real_nodes():
+    r = bench.ros_section(True, 2.0, 10.0)
+    if not r["measured"] and r["reason"].startswith("nodes not available"):
+        pytest.skip(r["reason"])
+    assert r["measured"], r
+    v = r["values"]
+    assert v["latency_samples"] > 20
+    assert 0 < v["latency_p50_ms"] <= v["latency_p99_ms"] <= v["latency_max_ms"]
+    assert v["lockstep_simulated_s"] > 0 and v["lockstep_x_real_time"] > 0
+    assert r["discovery_range"] == "LOCALHOST"
