@@ -28,7 +28,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
 from tqdm import tqdm
 
 from liepc_guidance import bag_topics
@@ -211,6 +213,27 @@ def _is_bag(path: Path) -> bool:
     if path.is_dir():
         return (path / "metadata.yaml").is_file()
     return path.is_file() and path.suffix in (".mcap", ".db3")
+
+
+def _broken_file(path: Path) -> str | None:
+    """Which storage file of a bag directory does not open, and why (None if all do)."""
+    if not path.is_dir():
+        return None
+    try:
+        info = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+        files = info["rosbag2_bagfile_information"]["relative_file_paths"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        return f"metadata.yaml is unreadable ({exc})"
+    for name in files:
+        file = path / Path(name).name
+        if not file.exists():
+            return f"storage file {file.name} listed in metadata.yaml is missing"
+        try:
+            with Reader(file):
+                pass
+        except Exception as exc:  # any failure: name the file
+            return f"storage file {file.name} is truncated or corrupt ({exc})"
+    return None
 
 
 def _pick_namespace(reader: AnyReader, path: Path, namespace: str | None) -> str:
@@ -406,7 +429,7 @@ def read_bag(path: str | Path, namespace: str | None = None, progress: bool = Tr
         reader = AnyReader([path], default_typestore=jazzy_typestore())
         reader.open()
     except Exception as exc:  # rosbags raises several types for unreadable bags
-        raise BagError(f"{path}: cannot open the bag: {type(exc).__name__}: {exc}") from None
+        raise BagError(f"{path}: cannot open the bag: {_broken_file(path) or exc}") from None
     try:
         ns = _pick_namespace(reader, path, namespace)
         roles = _connections(reader, path, ns)
