@@ -42,6 +42,7 @@ PARAMS = ModelParams()
 RMIN = PARAMS.min_turn_radius
 TWO_PI = 2.0 * math.pi
 MODELS = ("planar", "3d")
+LAWS = ("liepc", "l1")
 # Heading weighted 100x the paper's: a heading error that is not wrapped shows up in u.
 HEADING_HEAVY = {
     "planar": Weights(q_coeff=(1.0, 1.0, 100.0), q_h_power=(0.0, 0.0, 0.0), r_diag=(1.0,)),
@@ -81,6 +82,10 @@ def waypoint_legs() -> st.SearchStrategy[dict]:
         {"type": st.just("waypoints"), "waypoints": st.lists(point3, min_size=1, max_size=5)},
         optional={"acceptance_radius": finite(1.0, 500.0),
                   "switching": st.sampled_from(["variable_range", "acceptance"]),
+                  # Building a route for long legs takes seconds (its switch check
+                  # samples the whole route), so routes are drawn less often.
+                  "reference": st.sampled_from(["waypoint"] * 3 + ["route"]),
+                  "h": finite(0.05, 2.0),
                   "adaptive": st.booleans()})
 
 
@@ -99,6 +104,7 @@ def loiter_legs() -> st.SearchStrategy[dict]:
                   "direction": st.sampled_from(["ccw", "cw"]),
                   "entry": st.sampled_from(["dubins", "paper"]),
                   "phase": st.sampled_from(["time", "path"]),
+                  "h": finite(0.05, 2.0),
                   "adaptive": st.booleans()})
     return st.builds(lambda b, e: {**b, **e}, body, end)
 
@@ -196,17 +202,19 @@ def test_whole_turns_of_heading_do_not_change_the_command(model_name, x, ref, tu
 # -- guidance --------------------------------------------------------------------------------
 
 
-def make_guidance(model_name: str, heavy: bool = False, wind: bool = False) -> Guidance:
+def make_guidance(model_name: str, heavy: bool = False, wind: bool = False,
+                  law: str = "liepc") -> Guidance:
     weights = HEADING_HEAVY[model_name] if heavy else None
-    return Guidance(GuidanceConfig(model=model_name, params=ModelParams(), weights=weights,
-                                   wind_estimation=wind))
+    return Guidance(GuidanceConfig(model=model_name, law=law, params=ModelParams(),
+                                   weights=weights, wind_estimation=wind))
 
 
 def assert_bounded(out, mission) -> None:
     assert math.isfinite(out.bank) and abs(out.bank) <= PARAMS.bank_max + 1e-12, out
     assert math.isfinite(out.gamma_rate), out
     assert abs(out.gamma_rate) <= PARAMS.gamma_rate_max + 1e-12, out
-    assert math.isfinite(out.h) and out.h > 0
+    # The L1 law has no prediction interval and reports NaN (documented in l1.py).
+    assert (math.isfinite(out.h) and out.h > 0) or math.isnan(out.h)
     assert 0 <= out.leg_index < len(mission.legs)
     if not out.hold:
         assert np.all(np.isfinite(out.reference)), out
@@ -216,14 +224,14 @@ def assert_bounded(out, mission) -> None:
 @given(doc=mission_docs, model_name=st.sampled_from(MODELS), start=states,
        visits=st.lists(st.tuples(states, st.tuples(finite(-300, 300), finite(-300, 300),
                                                    finite(-50, 50))), min_size=1, max_size=4),
-       wind=st.booleans())
-@settings(max_examples=60)
+       wind=st.booleans(), law=st.sampled_from(LAWS))
+@settings(max_examples=80)
 def test_guidance_step_is_bounded_for_any_state_and_mission(doc, model_name, start, visits,
-                                                            wind):
+                                                            wind, law):
     mission = parse(doc)
     if isinstance(mission, MissionError):
         return  # e.g. a figure-8 whose length is below 2R: rejected, nothing to fly
-    guidance = make_guidance(model_name, wind=wind)
+    guidance = make_guidance(model_name, wind=wind, law=law)
     guidance.start(mission, 0.0, AircraftState(start))
     # Arbitrary jumps between states: the step must stay sane even for nonsense input.
     for k, (state, velocity) in enumerate(visits, start=1):
@@ -232,24 +240,31 @@ def test_guidance_step_is_bounded_for_any_state_and_mission(doc, model_name, sta
 
 
 @given(doc=mission_docs, model_name=st.sampled_from(MODELS), start=states,
-       turns=st.integers(-2, 2).filter(bool), heavy=st.booleans())
-@settings(max_examples=60)
+       turns=st.integers(-2, 2).filter(bool), heavy=st.booleans(),
+       law=st.sampled_from(LAWS))
+@settings(max_examples=50)
 def test_guidance_command_is_invariant_to_whole_turns_of_heading(doc, model_name, start,
-                                                                 turns, heavy):
+                                                                 turns, heavy, law):
     mission = parse(doc)
     if isinstance(mission, MissionError):
         return
-    outputs = []
-    for shift in (0.0, turns * TWO_PI):
-        guidance = make_guidance(model_name, heavy=heavy)
-        # Same start (the loiter entry phase is chosen there), then a shifted heading.
+
+    def output(psi: float):
+        guidance = make_guidance(model_name, heavy=heavy, law=law)
+        # Same start (the loiter entry phase is chosen there), then the heading given.
         guidance.start(mission, 0.0, AircraftState(start))
         state = start.copy()
-        state[3] += shift
-        outputs.append(guidance.step(0.02, AircraftState(state), 0.02))
-    a, b = outputs
+        state[3] = psi
+        return guidance.step(0.02, AircraftState(state), 0.02)
+
+    a, b = output(start[3]), output(start[3] + turns * TWO_PI)
     assert a.leg_index == b.leg_index and a.waypoint_index == b.waypoint_index
-    assert b.bank == pytest.approx(a.bank, abs=1e-6)
+    if abs(b.bank - a.bank) > 1e-6:
+        # Only a tie may differ: the aircraft heading exactly away from the target, where
+        # the turn direction is decided by rounding and the command is discontinuous in
+        # psi itself, whichever way psi is written.
+        left, right = output(start[3] - 1e-7), output(start[3] + 1e-7)
+        assert abs(left.bank - right.bank) > 0.5 * abs(b.bank - a.bank), (a, b)
     assert b.gamma_rate == pytest.approx(a.gamma_rate, abs=1e-6)
 
 
@@ -302,14 +317,15 @@ def test_command_is_continuous_when_heading_crosses_pi(model_name, heavy, case):
 
 
 @given(doc=mission_docs, model_name=st.sampled_from(MODELS), start=states,
-       bank_tau=st.sampled_from([0.0, 0.5]), exact=st.booleans())
-@settings(max_examples=40)
-def test_missions_that_parse_can_be_flown_closed_loop(doc, model_name, start, bank_tau, exact):
+       bank_tau=st.sampled_from([0.0, 0.5]), exact=st.booleans(), law=st.sampled_from(LAWS))
+@settings(max_examples=50)
+def test_missions_that_parse_can_be_flown_closed_loop(doc, model_name, start, bank_tau, exact,
+                                                      law):
     mission = parse(doc)
     if isinstance(mission, MissionError):
         return
     plant = Plant(PlantParams(bank_tau=bank_tau, exact=exact), start)
-    guidance = make_guidance(model_name)
+    guidance = make_guidance(model_name, law=law)
     guidance.start(mission, 0.0, AircraftState(plant.measure(), plant.ground_velocity()))
     dt = 0.1
     for k in range(1, 31):
