@@ -10,8 +10,9 @@ Tolerances and why:
   (:func:`predicted_lag`) gives 21.8 m at h = 0.5 s and 8.7 m at h = 0.7 s; the closed
   loop must converge to exactly that.
 * Our default loiter (Dubins entry, path phase) cannot capture faster than the shortest
-  Dubins path to the circle allows (9.2 s from the paper's start); we allow 15 % over
-  that bound, and 1 m of cross-track error after capture (measured 0.15 m).
+  Dubins path to the pattern allows (9.2 s from the paper's start at R_min); it plans
+  its join at 1.2 R_min, and we allow 15 % over the Dubins time at that radius, then
+  1 m of cross-track error after capture (measured 0.1-0.2 m).
 * Waypoints: reached means the switcher reported reached/switched (3D distance below
   the acceptance radius or R_din); the 3D climb must also pass within 50 m of
   (1000, 1000, 1000) and respect |phi| <= 80 deg, |gamma| <= 5 deg, |u2| <= 30 deg/s.
@@ -27,6 +28,7 @@ from liepc_guidance.dubins import dubins_length
 from liepc_guidance.guidance import GuidanceConfig
 from liepc_guidance.mission import load_mission_file, parse_mission
 from liepc_guidance.models import GRAVITY, ModelParams
+from liepc_guidance.references import LoiterReference
 from liepc_guidance.simulator import SimResult, simulate
 
 V = 150.0
@@ -139,9 +141,9 @@ def test_paper_loiter_converges_to_the_predicted_lag(h):
     assert result.cross_track[-1] < 0.05
 
 
-def dubins_bound(path, pose) -> float:
-    """Shortest time to join the pattern tangentially at speed V (s)."""
-    return min(dubins_length(pose, (p.x, p.y, p.psi), RMIN)
+def dubins_bound(path, pose, rho: float = RMIN) -> float:
+    """Shortest time to join the pattern tangentially at speed V with turn radius rho (s)."""
+    return min(dubins_length(pose, (p.x, p.y, p.psi), rho)
                for p in (path.pose(path.length * k / 720) for k in range(720))) / V
 
 
@@ -150,10 +152,15 @@ def check_default_loiter(leg: dict, start: np.ndarray, model: str, t_max: float)
     result = simulate(mission, GuidanceConfig(model=model), start, t_max=t_max)
     rows = tracking(result)
     t, ct = result.t[rows], result.cross_track[rows]
-    bound = dubins_bound(mission.legs[0].path(), (start[0], start[1], start[3]))
+    path, pose = mission.legs[0].path(), (start[0], start[1], start[3])
     outside = np.flatnonzero(ct >= 5.0)
     capture = t[outside[-1] + 1] if len(outside) else 0.0
-    assert capture <= 1.15 * bound + 0.5, (capture, bound)
+    # Physics: no capture before the R_min Dubins path allows (less the time to close the
+    # last 5 m). The join path is planned at join_radius_factor * R_min (a margin below
+    # the bank limit), so that is the bound the guidance can be held to.
+    rho = LoiterReference(path, 0.0, V).join_radius_factor * RMIN
+    assert capture >= dubins_bound(path, pose) - 1.0
+    assert capture <= 1.15 * dubins_bound(path, pose, rho) + 0.5, (capture, rho)
     assert np.max(ct[t > capture + 20.0]) < 1.0
     assert_bounds(result)
 
