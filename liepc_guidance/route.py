@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -171,6 +171,10 @@ class RouteGeometry:
         radius: fillet and turn radius, m.
         min_turn_radius: R_min of the aircraft, m.
         route_length: arc length of the last waypoint (the extension excluded), m.
+        unserved: waypoints that a switcher riding the ideal route would not count as
+            reached or switched even when flown over -- in practice only a waypoint
+            inside the turn circle of the previous point (closer than about 2 R), which
+            the switcher's pass-by rule handles as documented in ``switching``.
     """
 
     path: SegmentPath
@@ -181,6 +185,7 @@ class RouteGeometry:
     radius: float
     min_turn_radius: float
     route_length: float = 0.0
+    unserved: list[int] = field(default_factory=list)
 
 
 class _Turtle:
@@ -306,10 +311,23 @@ def _climb_loops(plan: _Plan, ws: list[float]) -> dict[int, tuple[int, float]]:
     return loops
 
 
-def _profile(plan: _Plan, ws: list[float], total: float) -> AltitudeProfile:
-    """Altitude profile through the waypoints' altitudes at their arc lengths."""
-    s_ctrl = [0.0] + list(ws)
-    z_ctrl = [float(plan.start[2])] + [float(w[2]) for w in plan.waypoints]
+def _profile(plan: _Plan, ws: list[float], total: float,
+             loops: dict[int, tuple[int, float]]) -> AltitudeProfile:
+    """Altitude profile through the waypoints' altitudes at their arc lengths.
+
+    A section with climb circles climbs at the route's limit and is level before: its
+    circles can be longer than the climb needs, and a gentle climb would keep the
+    aircraft within the switcher's pass-by altitude band while a circle takes it
+    past the waypoint.
+    """
+    s_ctrl, z_ctrl = [0.0], [float(plan.start[2])]
+    for i, (w, s) in enumerate(zip(plan.waypoints, ws, strict=True)):
+        needed = abs(float(w[2]) - z_ctrl[-1]) / plan.gamma_route
+        if i in loops and s - needed > s_ctrl[-1] + _TINY:
+            s_ctrl.append(s - needed)
+            z_ctrl.append(z_ctrl[-1])
+        s_ctrl.append(s)
+        z_ctrl.append(float(w[2]))
     grads = []
     for j in range(1, len(s_ctrl)):
         ds = s_ctrl[j] - s_ctrl[j - 1]
@@ -318,7 +336,7 @@ def _profile(plan: _Plan, ws: list[float], total: float) -> AltitudeProfile:
     grads.append(0.0)  # level flight on the extension
     spans = [s_ctrl[j] - s_ctrl[j - 1] for j in range(1, len(s_ctrl))] + [total - ws[-1]]
     knots_s, knots_g = [0.0], [grads[0]]
-    for i, s in enumerate(ws):
+    for i, s in enumerate(s_ctrl[1:]):
         dg = grads[i + 1] - grads[i]
         w = plan.speed * abs(dg) / (2.0 * plan.params.gamma_ramp_rate)
         w = min(w, 0.45 * spans[i], 0.45 * spans[i + 1])
@@ -367,9 +385,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     ``origin`` is the point the switcher measures the first leg from (default: the
     start position). ``wind_speed`` (m/s) widens the turns to the ground-track radius
     the aircraft can hold downwind, ``(V + w)^2 / (g tan phi_max)``. Waypoints the
-    fillet geometry cannot serve are flown over (see the module docstring); the result
-    always passes every waypoint's switch check unless a waypoint is unreachable even
-    when flown over.
+    fillet geometry cannot serve are flown over (see the module docstring); those that
+    fail the switch check even then are listed in ``RouteGeometry.unserved``.
     """
     route = route or RouteParams()
     start = np.asarray(start, dtype=float)
@@ -391,12 +408,13 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         path = SegmentPath(float(start[0]), float(start[1]), float(start[3]),
                            turtle.moves, closed=False)
         geometry = RouteGeometry(
-            path=path, profile=_profile(plan, ws, path.length), waypoint_s=np.array(ws),
+            path=path, profile=_profile(plan, ws, path.length, loops), waypoint_s=np.array(ws),
             fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
             radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
-        failed = [i for i in _switch_failures(geometry, wps, origin, rmin, switch,
-                                              route.check_step, route.switch_margin)
-                  if not fly_over[i]]
+        failures = _switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
+                                    route.switch_margin)
+        geometry.unserved = failures
+        failed = [i for i in failures if not fly_over[i]]
         if not failed:
             break
         fly_over[failed[0]] = True  # fix the earliest problem; later ones may vanish

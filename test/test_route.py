@@ -99,11 +99,14 @@ def test_wind_reference_keeps_climb_consistent_and_crabs():
     assert d[1][2] == pytest.approx(V * d[0][4])
 
 
+# Waypoints at least 2.5 R apart: a waypoint inside the turn circle of the previous point
+# cannot be entered and is the switcher's documented pass-by case (see the next test).
+SPACING = 2.5 * 1.1 * RMIN
 waypoint_lists = st.lists(
-    st.tuples(st.floats(-4000, 4000), st.floats(-4000, 4000), st.floats(0, 600)),
+    st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(0, 600)),
     min_size=1, max_size=4,
-).filter(lambda pts: math.hypot(*pts[0][:2]) > 100
-         and all(math.dist(pts[i][:2], pts[i + 1][:2]) > 100 for i in range(len(pts) - 1)))
+).filter(lambda pts: math.hypot(*pts[0][:2]) > SPACING
+         and all(math.dist(pts[i][:2], pts[i + 1][:2]) > SPACING for i in range(len(pts) - 1)))
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -114,6 +117,13 @@ def test_any_route_is_flyable_and_every_waypoint_is_switched(points, heading):
     check_geometry(ref, step=5.0)
     failed = _switch_failures(ref.geometry, wps, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0)
     assert failed == []
+    assert ref.geometry.unserved == []
+
+
+def test_waypoint_inside_the_turn_circle_is_reported_unserved():
+    ref = route_for([[64.0, 77.0, 0.0]])
+    assert ref.geometry.unserved == [0]
+    assert route_for(THREE).geometry.unserved == []
 
 
 def test_phase_waits_for_an_aircraft_that_is_behind():
