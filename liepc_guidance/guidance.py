@@ -245,7 +245,7 @@ class Guidance:
             ref.start(t, (pos[0], pos[1], float(state.full[3])), rmin)
             self._target = ref
             lap = ref.path.length / self.params.speed
-            join = max(0.0, -ref.s0) / self.params.speed if leg.entry == "dubins" else 0.0
+            join = ref.join_length / self.params.speed  # 'turns' count laps on the pattern
             self._leg_duration = (leg.duration if leg.duration is not None
                                   else leg.turns * lap + join if leg.turns is not None
                                   else None)

@@ -246,10 +246,11 @@ class LoiterReference:
         """Fix the entry phase for a leg starting at ``t0`` from ``pose`` (x, y, psi)."""
         self.t0 = t0
         self.join = None
+        self.join_length = 0.0  # m flown before the pattern itself (Dubins entry)
         if self.entry == "paper":
             self.s0 = 0.0
             return
-        self.s0, _ = self.dubins_entry(pose, min_turn_radius)
+        self.s0, self.join_length = self.dubins_entry(pose, min_turn_radius)
         if self.phase == "path":
             rho = self.join_radius_factor * min_turn_radius
             s0_join, join_length = self.dubins_entry(pose, rho)
@@ -257,6 +258,7 @@ class LoiterReference:
             moves = dubins_path(pose, (goal.x, goal.y, goal.psi), rho)
             if moves:
                 self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
+                self.join_length = self.join.length
 
     def dubins_entry(self, pose: tuple[float, float, float],
                      min_turn_radius: float, samples: int = 360) -> tuple[float, float]:

@@ -218,6 +218,22 @@ def test_dubins_entry_brings_the_reference_to_the_join_point_with_the_aircraft(
         assert join >= math.dist(pose[:2], (q[0], q[1])) - 1e-6
 
 
+def test_join_length_is_the_distance_flown_before_the_pattern():
+    path = build("racetrack", False, 0.2)
+    pose = (-4000.0, 2500.0, -0.4)
+    timed = LoiterReference(path, altitude=0.0, speed=V, entry="dubins", phase="time")
+    timed.start(0.0, pose, RMIN)
+    assert timed.join_length == pytest.approx(timed.dubins_entry(pose, RMIN)[1])
+    assert timed.join_length > 2000.0
+    followed = LoiterReference(path, altitude=0.0, speed=V, entry="dubins", phase="path")
+    followed.start(0.0, pose, RMIN)
+    assert followed.join is not None
+    assert followed.join_length == pytest.approx(followed.join.length)
+    paper = LoiterReference(path, altitude=0.0, speed=V, entry="paper", phase="time")
+    paper.start(0.0, pose, RMIN)
+    assert paper.join_length == 0.0
+
+
 def test_dubins_entry_on_the_pattern_needs_no_join():
     path = build("circle", False, 0.0)
     p = path.pose(1234.0)

@@ -183,6 +183,23 @@ def test_default_loiter_patterns_capture_and_hold(pattern, length, direction, st
     check_default_loiter(leg, np.array(start, dtype=float), "3d", t_max=150.0)
 
 
+@pytest.mark.parametrize("start, turns", [((0, -6000, 0, math.pi / 2, 0), 1.0),
+                                          ((-5000, 0, 0, 0, 0), 2.0)])
+def test_loiter_turns_count_laps_on_the_pattern_after_joining(start, turns):
+    # 'turns' must be laps flown on the pattern, not laps of time since the leg began
+    # (the join from 6 km away takes ~34 s, most of a 41.9 s lap).
+    leg = {"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 1000,
+           "altitude": 0, "turns": turns}
+    result = simulate(parse_mission({"legs": [leg]}, RMIN), GuidanceConfig(model="3d"),
+                      np.array(start, dtype=float), t_max=400.0)
+    assert result.completed
+    rows = tracking(result)
+    ct, t = result.cross_track[rows], result.t[rows]
+    joined = t[np.flatnonzero(ct >= 5.0)[-1] + 1]
+    lap = 2 * math.pi * 1000.0 / V
+    assert (result.finish_time() - joined) / lap == pytest.approx(turns, abs=0.03)
+
+
 # -- waypoints ------------------------------------------------------------------------
 @pytest.mark.parametrize("name, model", [("waypoint_single", "planar"),
                                          ("waypoints_three", "planar"),
