@@ -242,6 +242,7 @@ def loiter_quality(mission: Mission, result: SimResult) -> dict:
                    point_error_rms_m=float(np.sqrt(np.mean(pe[after] ** 2))))
     half = t >= 0.5 * (t[0] + t[-1])
     out["xt_rms_second_half_m"] = float(np.sqrt(np.mean(xt[half] ** 2)))
+    out["xt_max_second_half_m"] = float(xt[half].max())
     return out
 
 
@@ -327,7 +328,10 @@ def bound_ratios(selected: list[Scenario], table: dict) -> dict:
             ratios[key] = value / b["bound_s"] if value is not None and b["bound_s"] > 0 \
                 else None
         b["ratios"] = ratios
-        b["below_bound"] = [k for k, r in ratios.items() if r is not None and r < 1.0]
+        # The 20 m capture band can be entered before the tangential join, so only the
+        # finish-time bounds are strict enough to call a ratio below 1 an error.
+        b["below_bound"] = [k for k, r in ratios.items()
+                            if r is not None and r < 1.0 and b["metric"] == "finish_s"]
         out[sc.name] = b
     return out
 
@@ -663,16 +667,19 @@ def markdown(report: dict) -> str:
     add(f"Cells: {labels}.\n")
     loiters = [n for n in table if any("loiter" in m for m in table[n].values())]
     if loiters:
-        add("| scenario | capture s | XT RMS m | XT max m | point err max m | "
-            "XT RMS 2nd half m | violations |")
+        add("Loiters (the first loiter leg; times from its start; XT max after capture is "
+            "below 20 m by definition, so the steady state is shown as the second half):\n")
+        add("| scenario | capture s | XT RMS after capture m | XT RMS 2nd half m | "
+            "XT max 2nd half m | point err max after capture m | violations |")
         add("|---|---|---|---|---|---|---|")
         for n in loiters:
             def lo(key: str) -> Callable[[dict], object]:
                 return lambda m: (m.get("loiter") or {}).get(key)
             add(f"| {n} | {_side(table, n, lo('capture_s'))} | "
-                f"{_side(table, n, lo('xt_rms_m'), 2)} | {_side(table, n, lo('xt_max_m'))} | "
-                f"{_side(table, n, lo('point_error_max_m'))} | "
+                f"{_side(table, n, lo('xt_rms_m'), 2)} | "
                 f"{_side(table, n, lo('xt_rms_second_half_m'), 2)} | "
+                f"{_side(table, n, lo('xt_max_second_half_m'))} | "
+                f"{_side(table, n, lo('point_error_max_m'))} | "
                 f"{_side(table, n, lambda m: m['violations'])} |")
         add("")
     routes = [n for n in table if any("overshoot_max_m" in m or m["waypoints_total"]
@@ -692,8 +699,8 @@ def markdown(report: dict) -> str:
     add("|---|---|---:|---|---|")
     for n, b in bound.items():
         ratios = " / ".join(_fmt(b["ratios"].get(c.key), 2) for c in CONTROLLERS)
-        note = b["note"] + ("; below bound: " + ", ".join(b["below_bound"])
-                            if b["below_bound"] else "")
+        note = "; ".join(x for x in (b["note"], "below bound: " + ", ".join(b["below_bound"])
+                                     if b["below_bound"] else "") if x)
         add(f"| {n} | {b['metric'].replace('_s', '')} | {b['bound_s']:.1f} | {ratios} | "
             f"{note} |")
     add("")
@@ -785,7 +792,9 @@ def _mean(values: list) -> float | None:
 # == CLI ==================================================================================
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     """Command-line arguments."""
-    p = argparse.ArgumentParser(prog="liepc-bench", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        prog="liepc-bench", description="Benchmarks: compute cost, guidance quality against "
+        "the L1 baseline and the physical bounds, ROS latency and lockstep speed.")
     p.add_argument("--quick", action="store_true",
                    help=f"short run: scenarios {', '.join(scenarios.QUICK)}, short timings")
     p.add_argument("--json", action="store_true", help="print one JSON document")
