@@ -19,7 +19,7 @@ returns gamma to level flight (``-gamma / level_time``, bounded).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -183,6 +183,9 @@ class Guidance:
 
     def __init__(self, config: GuidanceConfig) -> None:
         """Create an idle guidance (no mission: hold command)."""
+        # Own copy of the parameters: the wind estimate is written into them, and must not
+        # leak into the caller's config or into another vehicle built from the same one.
+        config = replace(config, params=replace(config.params))
         self.config = config
         self.law = make_law(config)
         self.params = config.params

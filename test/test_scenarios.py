@@ -19,6 +19,7 @@ Tolerances and why:
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -30,6 +31,7 @@ from liepc_guidance.mission import load_mission_file, parse_mission
 from liepc_guidance.models import GRAVITY, ModelParams
 from liepc_guidance.references import LoiterReference
 from liepc_guidance.simulator import SimResult, simulate
+from sim_node.plant import PlantParams
 
 V = 150.0
 RMIN = ModelParams().min_turn_radius
@@ -265,3 +267,18 @@ def test_paper_mission_completes(repo_root):
     assert np.max(np.abs(result.state[loiter, 2] - 1000.0)) < 20.0
     assert np.linalg.norm(result.state[-1, :3]) < 50.0
     assert_bounds(result)
+
+
+def test_a_run_does_not_leak_its_wind_estimate_into_the_config():
+    # The wind estimate is written into the model parameters; a second run from the same
+    # config (here without estimation) must not fly with the first run's stale 12 m/s.
+    mission = parse_mission({"legs": [{"type": "waypoints", "waypoints": [[3000, 2000, 0]]}]},
+                            RMIN)
+    config = GuidanceConfig(model="3d", wind_estimation=True)
+    simulate(mission, config, np.zeros(5), t_max=10.0, plant=PlantParams(wind=(12.0, 0.0)))
+    assert config.params.wind == (0.0, 0.0)
+    calm = replace(config, wind_estimation=False)
+    again = simulate(mission, calm, np.zeros(5), t_max=20.0)
+    fresh = simulate(mission, GuidanceConfig(model="3d", wind_estimation=False), np.zeros(5),
+                     t_max=20.0)
+    np.testing.assert_array_equal(again.bank, fresh.bank)
