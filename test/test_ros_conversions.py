@@ -1,0 +1,199 @@
+"""Message-level conversions, parameter mapping and CLI argument handling (no DDS)."""
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from nav_msgs.msg import Odometry, Path
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+
+from liepc_guidance import bringup, mission_cli, node_params
+from liepc_guidance.mission import parse_mission
+from liepc_guidance.ros_conversions import (
+    MissionStatus,
+    OdometryError,
+    euler_from_quaternion,
+    fill_odometry,
+    mission_id,
+    odometry_to_state,
+    path_to_document,
+    quaternion_from_euler,
+    rotation_matrix,
+    stamp_to_ns,
+    string_from_cdr,
+)
+
+angles = st.floats(-3.1, 3.1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(roll=angles, pitch=st.floats(-1.5, 1.5), yaw=angles)
+def test_quaternion_round_trip(roll, pitch, yaw):
+    q = quaternion_from_euler(roll, pitch, yaw)
+    assert math.isclose(sum(c * c for c in q), 1.0, rel_tol=1e-12)
+    r2, p2, y2 = euler_from_quaternion(*q)
+    assert rotation_matrix(r2, p2, y2) == pytest.approx(rotation_matrix(roll, pitch, yaw),
+                                                        abs=1e-9)
+
+
+def _odom(state, bank=0.0, velocity=(150.0, 0.0, 0.0), stamp_ns=1_500_000_000):
+    msg = Odometry()
+    msg.header.frame_id = "map"
+    fill_odometry(msg, stamp_ns, np.asarray(state, dtype=float), bank, np.asarray(velocity))
+    return msg
+
+
+@settings(max_examples=100, deadline=None)
+@given(x=st.floats(-1e5, 1e5), psi=angles, gamma=st.floats(-0.5, 0.5), bank=st.floats(-1.4, 1.4),
+       vx=st.floats(-200, 200), vy=st.floats(-200, 200), vz=st.floats(-50, 50))
+def test_odometry_round_trip(x, psi, gamma, bank, vx, vy, vz):
+    state = [x, -2 * x, 500.0, psi, gamma]
+    out = odometry_to_state(_odom(state, bank, (vx, vy, vz)))
+    assert out.full[:3] == pytest.approx(state[:3], abs=1e-9)
+    assert math.remainder(out.full[3] - psi, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    assert out.full[4] == pytest.approx(gamma, abs=1e-9)
+    assert out.ground_velocity == pytest.approx([vx, vy, vz], abs=1e-6)
+
+
+def test_orientation_signs_follow_the_interface():
+    # Paper-sign bank +0.3 (left turn) is ROS roll -0.3; gamma +0.05 (climb) is pitch -0.05.
+    msg = _odom([0, 0, 0, 0.7, 0.05], bank=0.3)
+    q = msg.pose.pose.orientation
+    roll, pitch, yaw = euler_from_quaternion(q.x, q.y, q.z, q.w)
+    assert (roll, pitch, yaw) == pytest.approx((-0.3, -0.05, 0.7), abs=1e-12)
+    assert stamp_to_ns(msg.header.stamp) == 1_500_000_000
+    # The twist is in base_link: flying along the body x axis.
+    body = _odom([0, 0, 0, 0.7, 0.0], velocity=(150 * math.cos(0.7), 150 * math.sin(0.7), 0))
+    assert body.twist.twist.linear.x == pytest.approx(150.0)
+    assert body.twist.twist.linear.y == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("mutate, reason", [
+    (lambda m: setattr(m.header, "frame_id", "odom"), "wrong_frame"),
+    (lambda m: setattr(m.pose.pose.position, "x", math.nan), "not_finite"),
+    (lambda m: setattr(m.twist.twist.linear, "z", math.inf), "not_finite"),
+    (lambda m: [setattr(m.pose.pose.orientation, k, 0.0) for k in "xyzw"], "bad_quaternion"),
+])
+def test_bad_odometry_is_refused_with_a_reason(mutate, reason):
+    msg = _odom([1, 2, 3, 0.1, 0.0])
+    mutate(msg)
+    with pytest.raises(OdometryError) as info:
+        odometry_to_state(msg)
+    assert info.value.reason == reason
+
+
+def test_string_payload_from_cdr_keeps_raw_bytes():
+    raw = serialize_message(String(data="héllo"))
+    assert string_from_cdr(raw) == "héllo".encode()
+    crafted = raw[:8] + b"\xff\xfe" + raw[10:]  # same length, not UTF-8
+    assert string_from_cdr(crafted) == b"\xff\xfe\xa9llo"
+    with pytest.raises(ValueError):
+        string_from_cdr(raw[:6])
+    with pytest.raises(ValueError):
+        string_from_cdr(raw[:4] + (1000).to_bytes(4, "little") + raw[8:])
+
+
+def test_mission_id_is_sha256_prefix_of_the_bytes():
+    assert mission_id(b"abc") == "ba7816bf8f01"
+    assert mission_id(b"abc ") != mission_id(b"abc")
+
+
+def test_path_becomes_a_waypoint_mission():
+    path = Path()
+    path.header.frame_id = "map"
+    for x, y, z in [(500, 1000, 0), (2500, 1000, 100)]:
+        ps = PoseStamped()
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = x, y, z
+        path.poses.append(ps)
+    mission = parse_mission(path_to_document(path))
+    assert mission.legs[0].waypoints.tolist() == [[500, 1000, 0], [2500, 1000, 100]]
+    path.header.frame_id = "odom"
+    with pytest.raises(ValueError, match="frame"):
+        path_to_document(path)
+    with pytest.raises(ValueError, match="no poses"):
+        path_to_document(Path(header=path.header.__class__(frame_id="map")))
+
+
+def test_status_message_round_trip_and_levels():
+    st_ = MissionStatus(mission_id="0123456789ab", state="active", leg=1, waypoint=2,
+                        legs_completed=1, waypoints_completed=2, name="m", event="e")
+    msg = st_.to_msg()
+    assert msg.name == "mission" and msg.hardware_id == "0123456789ab"
+    keys = {kv.key for kv in msg.values}
+    assert {"mission_id", "state", "reason", "leg", "waypoint", "legs_completed",
+            "waypoints_completed", "name", "event"} <= keys
+    back = MissionStatus.from_msg(msg)
+    assert (back.state, back.leg, back.waypoint, back.legs_completed) == ("active", 1, 2, 1)
+    assert MissionStatus(state="rejected").to_msg().level == MissionStatus.to_msg(
+        MissionStatus(state="rejected")).level != MissionStatus(state="active").to_msg().level
+
+
+def _defaults(**changes):
+    values = {s.name: (None if isinstance(s.value, type(node_params.SPECS["q_coeff"].value))
+                       else s.value) for s in node_params.GUIDANCE_PARAMETERS}
+    values.update(changes)
+    return values
+
+
+def test_parameter_defaults_map_to_the_core_config():
+    s = node_params.settings_from(_defaults())
+    assert s.config.model == "3d" and s.config.weights is None and s.fence is None
+    assert s.config.params.bank_max == pytest.approx(math.radians(80))
+    assert s.return_radius == pytest.approx(2 * s.config.params.min_turn_radius)
+    s = node_params.settings_from(_defaults(model="planar", q_coeff=[1, 1, 0.02],
+                                            q_h_power=[0, 0, 2], r_diag=[1.0],
+                                            fence_radius=5000.0, fence_altitude_max=3000.0))
+    assert s.config.weights.q_coeff == (1.0, 1.0, 0.02)
+    assert s.fence.radius == 5000 and s.fence.altitude_max == 3000
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"model": "4d"}, "model"),
+    ({"q_coeff": [1.0, 1.0]}, "needs 5 Q values"),
+    ({"r_diag": [1.0, 1.0]}, "without q_coeff"),
+    ({"h": 5.0}, "outside [h_min, h_max]"),
+    ({"fence_polygon": [0.0, 0.0, 1.0]}, "fence_polygon"),
+    ({"fence_altitude_min": 10.0, "fence_altitude_max": 0.0}, "fence_altitude_min"),
+    ({"h_min": 1.0, "h_max": 0.5}, "h_min"),
+])
+def test_bad_parameters_are_named(changes, words):
+    with pytest.raises(ValueError, match=words.replace("[", r"\[").replace("]", r"\]")):
+        node_params.settings_from(_defaults(**changes))
+
+
+def test_every_parameter_has_a_described_descriptor():
+    for spec in node_params.GUIDANCE_PARAMETERS:
+        d = node_params.descriptor(spec)
+        assert d.description
+        if spec.bounds and not isinstance(spec.value, bool):
+            assert d.floating_point_range or d.integer_range
+
+
+def test_cli_builds_valid_documents():
+    parser = mission_cli.build_parser()
+    args = parser.parse_args(["waypoints", "500,1000,0", "2500,1000,100", "--timeout", "1"])
+    mission = parse_mission(mission_cli.document_from_args(args))
+    assert mission.legs[0].waypoints.shape == (2, 3)
+    args = parser.parse_args(["loiter", "--pattern", "racetrack", "--center", "0", "0",
+                              "--radius", "600", "--length", "1000", "--altitude", "300",
+                              "--direction", "cw", "--turns", "2"])
+    leg = parse_mission(mission_cli.document_from_args(args), 404.0).legs[0]
+    assert (leg.pattern, leg.direction, leg.turns, leg.altitude) == ("racetrack", "cw", 2, 300)
+    with pytest.raises(SystemExit):
+        parser.parse_args(["waypoints", "1,2"])
+
+
+def test_cli_and_bringup_refuse_bad_files_before_any_ros(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("legs: [{type: loiter}]\n")
+    assert mission_cli.main(["send", str(bad)]) == 2
+    assert "invalid mission" in capsys.readouterr().err
+    assert mission_cli.main(["send", str(tmp_path / "missing.yaml")]) == 2
+    assert bringup.main(["--mission", str(bad)]) == 2
+    assert bringup.main(["--mission", str(tmp_path / "missing.yaml")]) == 2
+    assert bringup.main(["--mission", str(bad), "--realtime-factor", "0"]) == 2
+    assert "cannot read" in capsys.readouterr().err
