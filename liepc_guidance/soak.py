@@ -1,0 +1,505 @@
+"""Soak runner: the real nodes in lockstep for hours of simulated time, missions repeated.
+
+``run_soak(SoakConfig(...))`` starts ``sim_node`` (lockstep, as fast as possible) and
+``guidance_node`` as separate processes, publishes a mission, and each time it completes
+publishes it again under a new name (so it is a new mission, not a duplicate), until the
+simulated time is reached or the wall-time budget runs out. An in-process observer sees
+every odometry and every command (raw CDR, only the stamps are read) and measures:
+
+* **dropped commands**: odometry stamps that no command answered, and commands that
+  answer no odometry, once the first mission has started (before it the guidance is
+  silent by design); the two topics reach the observer in either order, so a stamp is
+  only counted once it is a simulated second older than the newest one;
+* **latency**: the lockstep loop period, i.e. the wall time between successive odometry
+  messages at the observer (plant -> guidance -> plant and the plant's step: a slower
+  guidance shows here), and, where the observer saw the odometry before the command
+  answering it, the odometry-to-command time; both summarised per ``bucket`` simulated
+  seconds, so the start of the run can be compared with its end;
+* **memory**: ``VmRSS`` and ``VmHWM`` of both node processes from ``/proc/PID/status``,
+  sampled every ``bucket`` simulated seconds after the warm-up;
+* the nodes' own counters from ``/diagnostics`` (lockstep timeouts, law errors, ...).
+
+:meth:`SoakResult.problems` turns that into a list of failures against
+:class:`SoakLimits`; the tests and ``python -m liepc_guidance.soak`` use it. All DDS
+traffic stays on loopback (``ensure_localhost_discovery``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import yaml
+from tqdm import tqdm
+
+from liepc_guidance.ros_environment import ensure_localhost_discovery
+
+ENDIAN = {0: "big", 1: "little"}
+
+
+@dataclass
+class SoakConfig:
+    """What to run.
+
+    Attributes:
+        sim_seconds: simulated time to fly, s.
+        wall_limit: stop after this many wall seconds even if ``sim_seconds`` is not
+            reached (the result says so), s.
+        mission: mission file flown again and again.
+        model, controller: guidance parameters passed to the node.
+        rate: odometry/control rate, Hz (simulated time).
+        warmup: simulated seconds ignored before the first memory/latency sample, s.
+        bucket: simulated seconds per latency/memory sample, s.
+        namespace: ROS namespace of the run (default: unique per process).
+        startup_timeout: wall seconds to wait for the nodes, s.
+        lockstep_timeout: the plant's wait for a command before it steps anyway, wall s;
+            long, so that any step it takes on its own is a real loss, not a hiccup.
+        progress: show a progress bar (simulated seconds) on stderr.
+    """
+
+    sim_seconds: float = 6 * 3600.0
+    wall_limit: float = 3600.0
+    mission: str = ""
+    model: str = "3d"
+    controller: str = "liepc"
+    rate: float = 50.0
+    warmup: float = 60.0
+    bucket: float = 60.0
+    namespace: str = ""
+    startup_timeout: float = 60.0
+    lockstep_timeout: float = 5.0
+    progress: bool = False
+
+
+@dataclass
+class SoakLimits:
+    """Pass/fail thresholds (generous: CI machines are noisy).
+
+    Attributes:
+        rss_growth_kb: largest allowed RSS growth of a node from the first sample after
+            the warm-up to the last, kB.
+        latency_growth: the median loop period of the last bucket may be at most this
+            factor times the first one's, plus ``latency_slack_ms``.
+        latency_slack_ms: absolute slack added to the latency comparison, ms.
+    """
+
+    rss_growth_kb: float = 20_000.0
+    latency_growth: float = 3.0
+    latency_slack_ms: float = 2.0
+
+
+@dataclass
+class Bucket:
+    """One sample: ``bucket`` simulated seconds of latencies and the RSS at its end.
+
+    ``period_*``: lockstep loop period (odometry to odometry), ``latency_*``: odometry to
+    the command answering it, both in wall milliseconds.
+    """
+
+    sim_time: float
+    wall_time: float
+    steps: int
+    period_ms_p50: float
+    period_ms_p95: float
+    period_ms_max: float
+    latency_ms_p50: float
+    latency_ms_p95: float
+    rss_kb: dict[str, int]
+
+
+@dataclass
+class SoakResult:
+    """What a soak run measured (see the module docstring)."""
+
+    config: dict
+    sim_seconds: float = 0.0
+    wall_seconds: float = 0.0
+    reached_sim_seconds: bool = False
+    missions_sent: int = 0
+    missions_completed: int = 0
+    missions_rejected: int = 0
+    odometry_seen: int = 0
+    commands_seen: int = 0
+    unanswered_odometry: int = 0
+    unmatched_commands: int = 0
+    buckets: list[Bucket] = field(default_factory=list)
+    rss_start_kb: dict[str, int] = field(default_factory=dict)
+    rss_end_kb: dict[str, int] = field(default_factory=dict)
+    rss_peak_kb: dict[str, int] = field(default_factory=dict)
+    node_counters: dict[str, dict[str, str]] = field(default_factory=dict)
+    exit_codes: dict[str, int | None] = field(default_factory=dict)
+    error: str = ""
+
+    @property
+    def speed(self) -> float:
+        """Simulated seconds per wall second."""
+        return self.sim_seconds / self.wall_seconds if self.wall_seconds > 0 else 0.0
+
+    def latency_start_end(self) -> tuple[float, float]:
+        """Median loop period (ms) of the first and of the last sample bucket."""
+        if not self.buckets:
+            return math.nan, math.nan
+        return self.buckets[0].period_ms_p50, self.buckets[-1].period_ms_p50
+
+    def problems(self, limits: SoakLimits | None = None) -> list[str]:
+        """Every way the run failed its limits; empty when it passed."""
+        lim = limits or SoakLimits()
+        out = [self.error] if self.error else []
+        if self.missions_completed < 1:
+            out.append("no mission completed")
+        if self.missions_rejected:
+            out.append(f"{self.missions_rejected} missions rejected")
+        if self.unanswered_odometry or self.unmatched_commands:
+            out.append(f"dropped commands: {self.unanswered_odometry} odometry unanswered, "
+                       f"{self.unmatched_commands} commands answering no odometry")
+        for node, name in (("sim_node", "lockstep_timeouts"), ("guidance_node", "law_errors"),
+                           ("guidance_node", "nonfinite_commands")):
+            value = self.node_counters.get(node, {}).get(name, "0")
+            if value != "0":
+                out.append(f"{node} {name} = {value}")
+        for node, code in self.exit_codes.items():
+            if code != 0:
+                out.append(f"{node} exited with {code}")
+        for node, start in self.rss_start_kb.items():
+            growth = self.rss_end_kb.get(node, start) - start
+            if growth > lim.rss_growth_kb:
+                out.append(f"{node} RSS grew {growth} kB ({start} -> "
+                           f"{self.rss_end_kb[node]} kB), limit {lim.rss_growth_kb:.0f} kB")
+        first, last = self.latency_start_end()
+        if math.isfinite(first) and last > lim.latency_growth * first + lim.latency_slack_ms:
+            out.append(f"latency grew: median loop period {first:.2f} ms at the start, "
+                       f"{last:.2f} ms at the end")
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable summary (buckets included)."""
+        d = asdict(self)
+        first, last = self.latency_start_end()
+        d.update(speed=self.speed, period_ms_p50_start=first, period_ms_p50_end=last,
+                 problems=self.problems())
+        return d
+
+
+def read_rss_kb(pid: int) -> tuple[int, int]:
+    """(VmRSS, VmHWM) of process ``pid`` in kB from /proc/PID/status; (0, 0) if gone."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text(encoding="ascii")
+    except OSError:
+        return 0, 0
+    values = {}
+    for line in text.splitlines():
+        key, _, rest = line.partition(":")
+        if key in ("VmRSS", "VmHWM"):
+            values[key] = int(rest.split()[0])
+    return values.get("VmRSS", 0), values.get("VmHWM", 0)
+
+
+def stamp_of(raw: bytes) -> int:
+    """header.stamp (ns) of a CDR-serialised message that starts with a std_msgs/Header."""
+    order = ENDIAN.get(raw[1], "little")
+    sec = int.from_bytes(raw[4:8], order, signed=True)
+    nsec = int.from_bytes(raw[8:12], order)
+    return sec * 1_000_000_000 + nsec
+
+
+def mission_documents(path: str):
+    """Endless documents of the mission file, each with its own name (so a new id)."""
+    with open(path, encoding="utf-8") as fh:
+        doc = yaml.safe_load(fh)
+    base = doc.get("name") or Path(path).stem
+    k = 0
+    while True:
+        k += 1
+        yield yaml.safe_dump({**doc, "name": f"{base}_soak_{k:05d}"}, sort_keys=False)
+
+
+def summarise(values: list[float]) -> tuple[float, float, float]:
+    """(median, 95th percentile, maximum) of ``values``; NaNs when empty."""
+    v = sorted(values)
+    if not v:
+        return math.nan, math.nan, math.nan
+    return statistics.median(v), v[min(len(v) - 1, int(0.95 * len(v)))], v[-1]
+
+
+class Observer:
+    """In-process node: sends missions, watches statuses, stamps odometry and commands."""
+
+    def __init__(self, namespace: str) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from geometry_msgs.msg import Vector3Stamped
+        from nav_msgs.msg import Odometry
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import String
+
+        from liepc_guidance.guidance_node import DATA_QOS, LATCHED_QOS, STATUS_QOS
+        from liepc_guidance.ros_conversions import MissionStatus
+
+        self._status_cls, self._string = MissionStatus, String
+        if not rclpy.ok():
+            rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("liepc_soak_observer", namespace=namespace)
+        self.statuses: list = []
+        self.counters: dict[str, dict[str, str]] = {}
+        self.waiting: dict[int, float] = {}    # odometry stamp -> wall time, not answered yet
+        self.early: set[int] = set()           # command stamps seen before their odometry
+        self.last_stamp = 0
+        self.last_wall: float | None = None
+        self.armed = False                     # a mission has started: every odom needs a cmd
+        self.odometry = self.commands = self.unanswered = self.unmatched = 0
+        self.periods: list[float] = []         # of the current bucket, ms
+        self.latencies: list[float] = []
+        n = self.node
+        n.create_subscription(Odometry, "odom", self._on_odom, DATA_QOS, raw=True)
+        n.create_subscription(Vector3Stamped, "cmd", self._on_cmd, DATA_QOS, raw=True)
+        n.create_subscription(DiagnosticStatus, "mission/status", self._on_status, STATUS_QOS)
+        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        self.pub = n.create_publisher(String, "mission", LATCHED_QOS)
+        self.prefix = n.get_namespace().rstrip("/")
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(n)
+
+    def _on_odom(self, raw: bytes) -> None:
+        now = time.monotonic()
+        stamp = stamp_of(raw)
+        self.odometry += 1
+        if stamp > self.last_stamp and self.last_wall is not None and self.armed:
+            self.periods.append((now - self.last_wall) * 1e3)
+        if stamp > self.last_stamp or self.last_wall is None:
+            self.last_stamp, self.last_wall = stamp, now
+        if stamp in self.early:
+            self.early.discard(stamp)
+        else:
+            self.waiting.setdefault(stamp, now)
+
+    def _on_cmd(self, raw: bytes) -> None:
+        now = time.monotonic()
+        stamp = stamp_of(raw)
+        self.commands += 1
+        self.armed = True
+        sent = self.waiting.pop(stamp, None)
+        if sent is not None:
+            self.latencies.append((now - sent) * 1e3)
+        else:
+            self.early.add(stamp)
+
+    def settle(self, margin_ns: int = 1_000_000_000) -> None:
+        """Count stamps a simulated second older than the newest as unanswered/unmatched."""
+        old = self.last_stamp - margin_ns
+        for stamp in [s for s in self.waiting if s < old]:
+            del self.waiting[stamp]
+            self.unanswered += self.armed
+        for stamp in [s for s in self.early if s < old]:
+            self.early.discard(stamp)
+            self.unmatched += 1
+
+    def _on_status(self, msg) -> None:
+        if msg.name == "mission":
+            self.statuses.append(self._status_cls.from_msg(msg))
+
+    def _on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            for node in ("sim_node", "guidance_node"):
+                if status.name == f"{self.prefix}/{node}: counters":
+                    self.counters[node] = {kv.key: kv.value for kv in status.values}
+
+    def publish(self, document: str) -> None:
+        """Publish a mission document (latched)."""
+        self.pub.publish(self._string(data=document))
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for up to ``seconds``."""
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def subscribed(self) -> bool:
+        """Both nodes are up: the plant publishes odom, the guidance subscribes mission."""
+        return (self.node.count_publishers("odom") > 0
+                and self.node.count_subscribers("mission") > 0
+                and self.node.count_publishers("cmd") > 0)
+
+    def close(self) -> None:
+        """Destroy the node (rclpy itself is shut down by the caller)."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def _start_nodes(cfg: SoakConfig, namespace: str) -> dict:
+    from liepc_guidance.bringup import Child, config_dir, ros_args
+
+    configs = config_dir()
+    py = [sys.executable, "-m"]
+    sim = ["sim_clock:=true", "lockstep:=true", "realtime_factor:=0.0",
+           f"rate:={float(cfg.rate)}", f"lockstep_timeout:={float(cfg.lockstep_timeout)}"]
+    guidance = [f"model:={cfg.model}", f"controller:={cfg.controller}",
+                f"control_rate:={float(cfg.rate)}"]
+    return {
+        "sim_node": Child("sim_node", py + ["sim_node.sim_node"] + ros_args(
+            str(configs / "sim.yaml"), namespace, sim, sim_time=False)),
+        "guidance_node": Child("guidance_node", py + ["liepc_guidance.guidance_node"] + ros_args(
+            str(configs / "guidance.yaml"), namespace, guidance)),
+    }
+
+
+def _close_bucket(obs: Observer, children: dict, result: SoakResult, sim_time: float,
+                  wall0: float) -> None:
+    obs.settle()
+    period, latency = summarise(obs.periods), summarise(obs.latencies)
+    steps = len(obs.periods)
+    obs.periods, obs.latencies = [], []
+    rss = {}
+    for name, child in children.items():
+        rss[name], hwm = read_rss_kb(child.proc.pid)
+        result.rss_peak_kb[name] = max(result.rss_peak_kb.get(name, 0), hwm)
+    if not result.rss_start_kb:
+        result.rss_start_kb = dict(rss)
+    result.rss_end_kb = dict(rss)
+    result.buckets.append(Bucket(
+        sim_time=sim_time, wall_time=time.monotonic() - wall0, steps=steps,
+        period_ms_p50=period[0], period_ms_p95=period[1], period_ms_max=period[2],
+        latency_ms_p50=latency[0], latency_ms_p95=latency[1], rss_kb=rss))
+
+
+def _fly(cfg: SoakConfig, obs: Observer, children: dict, result: SoakResult) -> None:
+    wall0 = time.monotonic()
+    deadline = wall0 + cfg.startup_timeout
+    while not obs.subscribed():
+        obs.spin(0.1)
+        dead = [n for n, c in children.items() if not c.alive()]
+        if dead or time.monotonic() > deadline:
+            result.error = (f"{dead[0]} exited during start-up" if dead
+                            else "nodes did not come up in time")
+            return
+    documents = mission_documents(cfg.mission)
+    from liepc_guidance.ros_conversions import mission_id
+
+    def send() -> str:
+        doc = next(documents)
+        obs.publish(doc)
+        result.missions_sent += 1
+        return mission_id(doc.encode("utf-8"))
+
+    current, seen = send(), 0
+    next_bucket = cfg.warmup
+    bar = tqdm(total=round(cfg.sim_seconds), unit="sim s", disable=not cfg.progress,
+               file=sys.stderr)
+    wall0 = time.monotonic()
+    sim_time = 0.0
+    while sim_time < cfg.sim_seconds:
+        obs.spin(0.05)
+        sim_time = obs.last_stamp * 1e-9
+        bar.update(max(0, round(sim_time) - bar.n))
+        for st in obs.statuses[seen:]:
+            if st.mission_id != current:
+                continue
+            if st.state == "completed":
+                result.missions_completed += 1
+                current = send()
+            elif st.state == "rejected":
+                result.missions_rejected += 1
+                result.error = f"mission rejected: {st.reason}"
+        seen = len(obs.statuses)
+        if result.error:
+            break
+        if sim_time >= next_bucket:
+            _close_bucket(obs, children, result, sim_time, wall0)
+            next_bucket += cfg.bucket
+        dead = [n for n, c in children.items() if not c.alive()]
+        if dead:
+            result.error = f"{dead[0]} exited during the run"
+            break
+        if time.monotonic() - wall0 > cfg.wall_limit:
+            break
+    bar.close()
+    # Let the last diagnostics (1 Hz) arrive so the counters are current.
+    until = time.monotonic() + 1.5
+    while time.monotonic() < until:
+        obs.spin(0.1)
+    obs.settle(margin_ns=0)
+    if obs.periods:
+        _close_bucket(obs, children, result, sim_time, wall0)
+    result.sim_seconds = sim_time
+    result.wall_seconds = time.monotonic() - wall0
+    result.reached_sim_seconds = sim_time >= cfg.sim_seconds
+
+
+def run_soak(cfg: SoakConfig) -> SoakResult:
+    """Run the soak described by ``cfg`` and return what it measured.
+
+    A failing run does not raise: the failure is in :meth:`SoakResult.problems`.
+    """
+    ensure_localhost_discovery()
+    import rclpy
+
+    from liepc_guidance.scenarios import missions_dir
+
+    if not cfg.mission:
+        cfg.mission = str(missions_dir() / "paper_mission.yaml")
+    namespace = cfg.namespace or f"liepc_soak_{os.getpid()}"
+    result = SoakResult(config=asdict(cfg))
+    owns_rclpy = not rclpy.ok()
+    obs = Observer(namespace)
+    children = _start_nodes(cfg, namespace)
+    try:
+        _fly(cfg, obs, children, result)
+    finally:
+        result.odometry_seen, result.commands_seen = obs.odometry, obs.commands
+        result.unanswered_odometry, result.unmatched_commands = obs.unanswered, obs.unmatched
+        result.node_counters = obs.counters
+        for name, child in children.items():
+            result.exit_codes[name] = child.stop()
+        obs.close()
+        if owns_rclpy:
+            rclpy.try_shutdown()
+    return result
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Command line of ``python -m liepc_guidance.soak``."""
+    p = argparse.ArgumentParser(prog="python -m liepc_guidance.soak",
+                                description="Soak the nodes in lockstep (see module doc).")
+    p.add_argument("--sim-hours", type=float, default=6.0, help="simulated hours (default 6)")
+    p.add_argument("--wall-limit", type=float, default=3600.0, help="wall seconds at most")
+    p.add_argument("--mission", default="", help="mission file (default paper_mission.yaml)")
+    p.add_argument("--model", default="3d", choices=("planar", "3d"))
+    p.add_argument("--controller", default="liepc", choices=("liepc", "l1"))
+    p.add_argument("--out", default="", help="write the result as JSON here")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run a soak from the command line; exit 0 if it passed, 1 if not, 2 on bad input."""
+    args = build_parser().parse_args(argv)
+    if not args.sim_hours > 0 or not args.wall_limit > 0:
+        print("error: --sim-hours and --wall-limit must be positive", file=sys.stderr)
+        return 2
+    if args.mission and not os.path.isfile(args.mission):
+        print(f"error: --mission {args.mission}: no such file", file=sys.stderr)
+        return 2
+    cfg = SoakConfig(sim_seconds=args.sim_hours * 3600.0, wall_limit=args.wall_limit,
+                     mission=args.mission, model=args.model, controller=args.controller,
+                     progress=True)
+    result = run_soak(cfg)
+    summary = result.to_dict()
+    if args.out:
+        Path(args.out).write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    first, last = result.latency_start_end()
+    print(f"simulated {result.sim_seconds:.0f} s in {result.wall_seconds:.0f} s wall "
+          f"({result.speed:.1f}x); missions {result.missions_completed}/{result.missions_sent}"
+          f"; commands {result.commands_seen}, unanswered {result.unanswered_odometry}; "
+          f"loop period p50 {first:.2f} -> {last:.2f} ms; RSS start {result.rss_start_kb} "
+          f"end {result.rss_end_kb} kB")
+    for problem in summary["problems"]:
+        print(f"problem: {problem}")
+    return 1 if summary["problems"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
