@@ -149,7 +149,8 @@ def dubins_bound(path, pose, rho: float = RMIN) -> float:
                for p in (path.pose(path.length * k / 720) for k in range(720))) / V
 
 
-def check_default_loiter(leg: dict, start: np.ndarray, model: str, t_max: float) -> None:
+def check_default_loiter(leg: dict, start: np.ndarray, model: str,
+                         t_max: float) -> SimResult:
     mission = parse_mission({"legs": [leg]}, RMIN)
     result = simulate(mission, GuidanceConfig(model=model), start, t_max=t_max)
     rows = tracking(result)
@@ -165,6 +166,7 @@ def check_default_loiter(leg: dict, start: np.ndarray, model: str, t_max: float)
     assert capture <= 1.15 * dubins_bound(path, pose, rho) + 0.5, (capture, rho)
     assert np.max(ct[t > capture + 20.0]) < 1.0
     assert_bounds(result)
+    return result
 
 
 def test_default_loiter_captures_near_the_dubins_bound():
@@ -182,7 +184,15 @@ def test_default_loiter_captures_near_the_dubins_bound():
 def test_default_loiter_patterns_capture_and_hold(pattern, length, direction, start):
     leg = {"type": "loiter", "pattern": pattern, "center": [0, 0], "radius": 1000,
            "length": length, "heading_deg": 20, "direction": direction, "altitude": 0}
-    check_default_loiter(leg, np.array(start, dtype=float), "3d", t_max=150.0)
+    result = check_default_loiter(leg, np.array(start, dtype=float), "3d", t_max=150.0)
+    if pattern == "figure8":
+        # Both loops are flown in turn: a path-following reference must not jump to the
+        # other branch at the crossing (that would repeat one loop, still on the path).
+        late = result.t > 40.0
+        side = result.state[late, :2] @ [math.cos(math.radians(20)), math.sin(math.radians(20))]
+        assert 0.35 < np.mean(side > 0) < 0.65
+        psi = np.unwrap(result.state[late, 3])
+        assert abs(psi[-1] - psi[0]) < 1.5 * 2 * math.pi  # loops cancel; one-way would not
 
 
 @pytest.mark.parametrize("start, turns", [((0, -6000, 0, math.pi / 2, 0), 1.0),
