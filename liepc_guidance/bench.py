@@ -855,19 +855,45 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
     return _clean(report)
 
 
+SWEEP_METRICS = ("loiter_capture_mean_s", "loiters_not_captured", "loiter_xt_rms_mean_m",
+                 "loiter_xt_rms_second_half_mean_m", "route_overshoot_mean_m",
+                 "waypoints_missed", "finish_mean_s")
+"""Aggregates ranked by the L1 sweep (lower is better for each)."""
+
+
+def sweep_rank_sums(result: dict) -> dict[str, float]:
+    """Sum over both sets and every aggregate of each period's rank (1 = best, ties shared)."""
+    sums = dict.fromkeys(result, 0.0)
+    for part in ("calm", "wind"):
+        for metric in SWEEP_METRICS:
+            values = {k: m[part][metric] for k, m in result.items()}
+            known = sorted(v for v in values.values() if v is not None)
+            for k, v in values.items():
+                if v is None:
+                    sums[k] += len(result)
+                    continue
+                first = known.index(v)
+                sums[k] += first + 1 + (known.count(v) - 1) / 2.0
+    return sums
+
+
 def _sweep_markdown(result: dict) -> str:
+    ranks = sweep_rank_sums(result)
+    best = min(ranks, key=ranks.get)
     lines = ["| period s | set | loiter capture s | not captured | loiter XT RMS m | "
-             "XT RMS 2nd half m | route overshoot m | waypoints missed | finish s |",
-             "|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
-    for m in result.values():
+             "XT RMS 2nd half m | route overshoot m | waypoints missed | finish s | rank sum |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for key, m in result.items():
         for part in ("calm", "wind"):
             a = m[part]
+            rank = (f"{ranks[key]:g}" + (" (best)" if key == best else "")) \
+                if part == "calm" else ""
             lines.append(
                 f"| {m['period_s']:g} | {part} | {_fmt(a['loiter_capture_mean_s'])} | "
                 f"{a['loiters_not_captured']} | {_fmt(a['loiter_xt_rms_mean_m'], 2)} | "
                 f"{_fmt(a['loiter_xt_rms_second_half_mean_m'], 2)} | "
                 f"{_fmt(a['route_overshoot_mean_m'])} | {a['waypoints_missed']} | "
-                f"{_fmt(a['finish_mean_s'])} |")
+                f"{_fmt(a['finish_mean_s'])} | {rank} |")
     return "\n".join(lines) + "\n"
 
 

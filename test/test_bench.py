@@ -144,3 +144,14 @@ def test_ros_section_measures_the_real_nodes():
     assert 0 < v["latency_p50_ms"] <= v["latency_p99_ms"] <= v["latency_max_ms"]
     assert v["lockstep_simulated_s"] > 0 and v["lockstep_x_real_time"] > 0
     assert r["discovery_range"] == "LOCALHOST"
+
+
+def test_sweep_rank_sums_prefer_the_better_period():
+    good = dict.fromkeys(bench.SWEEP_METRICS, 1.0)
+    bad = dict.fromkeys(bench.SWEEP_METRICS, 2.0)
+    result = {"l1_T5": {"calm": good, "wind": good}, "l1_T9": {"calm": bad, "wind": bad}}
+    sums = bench.sweep_rank_sums(result)
+    n = 2 * len(bench.SWEEP_METRICS)
+    assert sums == {"l1_T5": n * 1.0, "l1_T9": n * 2.0}
+    tie = {"l1_T5": {"calm": good, "wind": good}, "l1_T9": {"calm": good, "wind": good}}
+    assert bench.sweep_rank_sums(tie) == {"l1_T5": n * 1.5, "l1_T9": n * 1.5}
