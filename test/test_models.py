@@ -152,8 +152,15 @@ def rk4(model, x: np.ndarray, u: np.ndarray, h: float, steps: int = 400) -> np.n
 def test_one_step_prediction_error_shrinks_like_h_to_the_r_plus_one(model):
     rng = np.random.default_rng(5)
     hs = 0.02 * 2.0 ** np.arange(5)  # 0.02 .. 0.32 s
-    for x in random_states(model, rng, 3):
-        u = np.array([rng.uniform(-2.0, 2.0), rng.uniform(-0.3, 0.3)])[:model.m]
+    psi_index = model.state_names.index("psi")
+    states = [x for x in random_states(model, rng, 40)
+              # The leading error terms of x and y are V psi'^2 cos(psi) h^3/6 and
+              # V psi'^2 sin(psi) h^3/6: near a zero of either, the h^4 term competes over
+              # this range of h and a log-log fit says nothing about the order.
+              if min(abs(math.cos(x[psi_index])), abs(math.sin(x[psi_index]))) > 0.3][:6]
+    for x in states:
+        u = np.array([rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 2.0),
+                      rng.uniform(-0.3, 0.3)])[:model.m]
         errors = np.array([np.abs(rk4(model, x, u, h)
                                   - (x + model.z(x, h) + model.Lambda(h) * (model.W(x) @ u)))
                            for h in hs])
@@ -165,7 +172,7 @@ def test_one_step_prediction_error_shrinks_like_h_to_the_r_plus_one(model):
                 # the small-angle altitude): the prediction is exact.
                 continue
             slope = np.polyfit(np.log(hs), np.log(e), 1)[0]
-            assert slope == pytest.approx(r + 1, abs=0.1), (model.state_names[i], slope)
+            assert slope == pytest.approx(r + 1, abs=0.05), (model.state_names[i], slope)
             measured += 1
         # x and y are genuinely nonlinear (cos psi, sin psi): their error must be measured.
         assert measured >= 2
