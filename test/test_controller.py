@@ -16,12 +16,12 @@ from liepc_guidance.controller import (
     Weights,
     paper_weights,
 )
-from liepc_guidance.guidance import GuidanceConfig
+from liepc_guidance.guidance import AircraftState, Guidance, GuidanceConfig
 from liepc_guidance.mission import parse_mission
 from liepc_guidance.models import Model3D, ModelParams, PlanarModel
 from liepc_guidance.references import RefSample
 from liepc_guidance.simulator import simulate
-from sim_node.plant import PlantParams
+from sim_node.plant import Plant, PlantParams
 
 RMIN = ModelParams().min_turn_radius
 TAN80 = math.tan(math.radians(80.0))
@@ -214,6 +214,26 @@ def test_step_size_switches_twenty_seconds_after_the_leg_start():
     # A new leg restarts the schedule.
     assert step_at(125.0, 110.0) == pytest.approx(early, rel=1e-9)
     assert step_at(125.0, 100.0) == pytest.approx(late, rel=1e-9)
+
+
+def test_each_leg_restarts_the_step_size_schedule():
+    # Guidance level: the alpha schedule runs from the start of the active leg.
+    doc = {"legs": [{"type": "waypoints", "waypoints": [[1500, 0, 0]]},
+                    {"type": "loiter", "pattern": "circle", "center": [3000, 0], "radius": 1000,
+                     "altitude": 0, "adaptive": False, "h": 0.8}]}
+    guidance = Guidance(GuidanceConfig(model="3d"))
+    plant = Plant(PlantParams(), np.zeros(5))
+    guidance.start(parse_mission(doc, RMIN), 0.0, AircraftState(plant.measure()))
+    leg_change = None
+    for k in range(1500):
+        t = 0.02 * k
+        out = guidance.step(t, AircraftState(plant.measure(), plant.ground_velocity()), 0.02)
+        if "leg 0 completed" in out.events:
+            leg_change = t
+            assert out.h == 0.8  # and the leg's own h
+        plant.step(0.02, out.bank, out.gamma_rate)
+    assert leg_change is not None and leg_change > 5.0
+    assert guidance.law.controller.leg_start == leg_change
 
 
 def test_h_stays_within_its_bounds():
