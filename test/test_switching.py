@@ -226,6 +226,18 @@ def test_closed_loop_switches_at_the_right_distance(repo_root):
     assert result.events[-3][1] == "waypoint 2 reached"
 
 
+def test_closed_loop_3d_climb_switches_at_r_min_in_3d_distance(repo_root):
+    # (0,0,0) -> (1000,0,0) -> (1000,1000,1000): a 90 deg course change, R_din = R_min,
+    # judged on the 3D distance (waypoint 0 is at the start altitude).
+    mission, result = fly(repo_root / "config/missions/climb_3d.yaml", "3d", 300.0)
+    t, event = result.events[0]
+    assert event == "waypoint 0 switched"
+    k = int(np.flatnonzero(result.t == t)[0])
+    wp = mission.legs[0].waypoints[0]
+    assert R_MIN - 3.0 <= np.linalg.norm(result.state[k, :3] - wp) < R_MIN
+    assert np.linalg.norm(result.state[k - 1, :3] - wp) >= R_MIN
+
+
 def test_closed_loop_pass_by_does_not_orbit_forever():
     # The waypoint lies inside the aircraft's turn circle at the start.
     doc = {"legs": [{"type": "waypoints", "waypoints": [[0, 150, 0], [3000, 3000, 0]]}]}
