@@ -82,11 +82,13 @@ def message_class(msgtype: str) -> Any:
 
 
 class BagSink:
-    """The background writer: a queue drained by one thread into a :class:`SplitBagWriter`.
+    """The background writer: a queue drained by one thread that owns a :class:`SplitBagWriter`.
 
-    ``put_topic`` and ``put_message`` are called from the executor thread and only enqueue;
-    the thread owns the writer. ``close`` drains the queue, closes the bag and returns the
-    counts per topic.
+    The thread opens, writes and closes the bag (SQLite connections may only be used by
+    the thread that created them). ``put_topic`` and ``put_message`` are called from the
+    executor thread and only enqueue. The constructor returns once the bag is open and
+    re-raises the writer's :class:`BagWriteError` if it could not be opened. ``close``
+    drains the queue, closes the bag and returns the counts per topic.
     """
 
     def __init__(self, writer: SplitBagWriter, log: Any) -> None:
@@ -95,8 +97,15 @@ class BagSink:
         self.errors = 0
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._handles: dict[str, int] = {}
+        self._opened = threading.Event()
+        self._failure: BagWriteError | None = None
+        self._counts: dict[str, int] = {}
         self._thread = threading.Thread(target=self._run, name="bag-writer", daemon=True)
         self._thread.start()
+        self._opened.wait()
+        if self._failure is not None:
+            self._thread.join()
+            raise self._failure
 
     def put_topic(self, topic: str, msgtype: str, qos: list) -> None:
         """Register ``topic`` (before its first message)."""
@@ -112,10 +121,14 @@ class BagSink:
         return self._queue.qsize()
 
     def _run(self) -> None:
-        while True:
-            item = self._queue.get()
-            if item is None:
-                return
+        try:
+            self.writer.open()
+        except BagWriteError as exc:
+            self._failure = exc
+            return
+        finally:
+            self._opened.set()
+        while (item := self._queue.get()) is not None:
             try:
                 if item[0] == "msg":
                     self.writer.write(self._handles[item[1]], item[2], item[3])
@@ -125,12 +138,18 @@ class BagSink:
                 self.errors += 1
                 if self.errors == 1 or self.errors % 1000 == 0:
                     self.log.error(f"bag write failed ({self.errors} so far): {exc}")
+        try:
+            self._counts = self.writer.close()
+        except (BagWriteError, OSError) as exc:
+            self.errors += 1
+            self.log.error(f"closing the bag failed: {exc}")
+            self._counts = self.writer.counts
 
     def close(self) -> dict[str, int]:
         """Write what is queued, close the bag; messages per topic."""
         self._queue.put(None)
         self._thread.join()
-        return self.writer.close()
+        return self._counts
 
 
 def _offered_qos(infos: list) -> list:
@@ -164,6 +183,7 @@ def _offered_qos(infos: list) -> list:
 def make_recorder_node(args: argparse.Namespace) -> Any:
     """Build the recorder node (rclpy must be initialised)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -183,7 +203,6 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
             writer = SplitBagWriter(args.output, args.storage,
                                     max_duration=args.max_bag_duration,
                                     max_bytes=args.max_bag_size)
-            writer.open()
             self.output = Path(args.output)
             self.sink = BagSink(writer, self.get_logger())
             self.received: dict[str, int] = {}
@@ -201,8 +220,10 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
                     self._pending.append(topic)
             self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
             self._diag_types = (DiagnosticArray, DiagnosticStatus, KeyValue)
-            self.create_timer(GRAPH_POLL_PERIOD, self._poll_graph)
-            self.create_timer(1.0, self._publish_diagnostics)
+            # wall-clock timers: they must tick while simulated time is paused or not started
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self.create_timer(GRAPH_POLL_PERIOD, self._poll_graph, clock=steady)
+            self.create_timer(1.0, self._publish_diagnostics, clock=steady)
             self.get_logger().info(
                 f"recording {len(names)} topics to {self.output} ({args.storage}, split every "
                 f"{args.max_bag_duration:g} s / {args.max_bag_size or 'unlimited'} bytes)")
@@ -446,6 +467,41 @@ def wait_for_subscribers(node: Any, executor: Any, topics: Sequence[str],
     return False
 
 
+class RecorderProbe:
+    """Listens to the recorder's ``/diagnostics`` (1 Hz) to know what it has received.
+
+    Two uses: a first status means the recorder has discovered this participant (so
+    reliable topics published from here now reach it), and ``received <topic>`` counts let
+    a caller wait until everything it published has arrived before stopping the recorder.
+    """
+
+    def __init__(self, node: Any, executor: Any) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.node, self.executor = node, executor
+        self.values: dict[str, str] | None = None
+        qos = bag_topics.DIAGNOSTICS
+        node.create_subscription(DiagnosticArray, qos.name, self._on_diagnostics, qos.depth)
+
+    def _on_diagnostics(self, msg: Any) -> None:
+        for status in msg.status:
+            if status.name == "recorder":
+                self.values = {kv.key: kv.value for kv in status.values}
+
+    def received(self, topic: str) -> int:
+        """Messages of ``topic`` the recorder reported received (0 before any report)."""
+        return int((self.values or {}).get(f"received {topic}", 0))
+
+    def wait(self, done: Any, timeout: float) -> bool:
+        """Spin until ``done()`` is true (True) or ``timeout`` s pass (False)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if done():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return bool(done())
+
+
 def stop_recorder(proc: subprocess.Popen, sig: int = signal.SIGINT,
                   timeout: float = 20.0) -> tuple[int, str, str]:
     """Send ``sig`` and wait; (exit code, stdout, stderr)."""
@@ -479,11 +535,12 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
             traffic = SyntheticTraffic(node, rate)
-            if not wait_for_subscribers(node, executor, ["/odom", "/mission/status", "/clock"]):
+            probe = RecorderProbe(node, executor)
+            if not (wait_for_subscribers(node, executor, ["/odom", "/mission/status", "/clock"])
+                    and probe.wait(lambda: probe.values is not None, 15.0)):
                 proc.kill()
-                raise RuntimeError("recorder did not subscribe within 15 s")
+                raise RuntimeError("recorder did not come up within 30 s")
             traffic.publish_mission("name: bench\nlegs: []\n")
-            time.sleep(0.5)
             cpu0, t0 = _cpu_seconds(proc.pid), time.monotonic()
             steps = int(seconds * rate)
             for i in range(steps):
@@ -492,7 +549,7 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
                 time.sleep(max(0.0, t0 + (i + 1) / rate - time.monotonic()))
             cpu = _cpu_seconds(proc.pid) - cpu0
             wall = time.monotonic() - t0
-            time.sleep(0.5)
+            probe.wait(lambda: probe.received("/odom") >= steps, 10.0)
             code, out, _ = stop_recorder(proc)
         finally:
             if proc.poll() is None:
