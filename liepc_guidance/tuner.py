@@ -150,7 +150,8 @@ def config_for(cand: dict, model: str, wind_estimation: bool) -> GuidanceConfig:
         weights = Weights(q_coeff=(1.0, 1.0, cand["c_psi"]), q_h_power=(0.0, 0.0, 2.0),
                           r_diag=(cand["r_bank"],))
     h_min, h_max = sorted((cand["h_min"], cand["h_max"]))
-    adaptive = AdaptiveStep(alpha_initial=cand["alpha_initial"],
+    adaptive = AdaptiveStep(enabled=bool(cand.get("adaptive", False)),
+                            alpha_initial=cand["alpha_initial"],
                             alpha_final=cand["alpha_final"], h_min=h_min, h_max=h_max,
                             max_change=cand["adaptive_max_change"])
     return GuidanceConfig(model=model, law="liepc", weights=weights,
@@ -571,6 +572,83 @@ def _table(rows: list[tuple[str, list[dict], list[dict]]], scens: list[Scenario]
     return lines
 
 
+# -- evaluating a parameters file ---------------------------------------------------------
+STANDARD_POWERS = {"3d": ((0.0, 0.0, 0.0, 2.0, 2.0), (0.0, 0.0, 1.0, 0.0, 0.0)),
+                   "planar": ((0.0, 0.0, 2.0), (0.0, 0.0, 0.0))}
+
+
+def candidate_from_params(params: dict, model: str) -> dict:
+    """A candidate from ``guidance_node`` parameters (a params file's ros__parameters).
+
+    Missing values are the paper's. Raises ValueError when the weights are not of the
+    form the tuner searches (Q_xy = 1 and the paper's powers of h and |e|).
+    """
+    cand = paper_candidate(model)
+    for key in ("h", "alpha_initial", "alpha_final", "h_min", "h_max",
+                "adaptive_max_change", "loiter_h"):
+        if params.get(key) is not None:
+            cand[key] = float(params[key])
+    if "loiter_h" not in params:
+        cand["loiter_h"] = GuidanceConfig().loiter_h or cand["h"]
+    cand["adaptive"] = bool(params.get("adaptive", False))
+    q, r = params.get("q_coeff"), params.get("r_diag")
+    if q:
+        n, m = (5, 2) if model == "3d" else (3, 1)
+        powers, errors = STANDARD_POWERS[model]
+        given_p = tuple(float(v) for v in params.get("q_h_power") or powers)
+        given_e = tuple(float(v) for v in params.get("q_error_power") or (0.0,) * n)
+        if len(q) != n or len(r or [1.0] * m) != m:
+            raise ValueError(f"q_coeff/r_diag sizes do not match the {model} model")
+        if tuple(q[:2]) != (1.0, 1.0) or given_p != powers or given_e != errors:
+            raise ValueError("weights must have Q_x = Q_y = 1 and the paper's powers of h "
+                             f"and |e| ({powers}, {errors}) to be evaluated")
+        cand["c_psi"] = float(q[3] if model == "3d" else q[2])
+        if model == "3d":
+            cand["q_z"], cand["c_gamma"] = float(q[2]), float(q[4])
+        r = [float(v) for v in (r or [1.0] * m)]
+        cand["r_bank"] = r[0]
+        if model == "3d":
+            cand["r_gamma"] = r[1]
+    return cand
+
+
+def evaluate_file(args: argparse.Namespace, log: Callable[[str], None] = print) -> dict:
+    """``--evaluate FILE``: metrics of a params file on the chosen scenarios."""
+    try:
+        doc = yaml.safe_load(Path(args.evaluate).read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise UsageError(f"cannot read parameters file {args.evaluate!r}: {exc}") from None
+    try:
+        params = dict(next(iter(doc.values()))["ros__parameters"])
+    except (AttributeError, StopIteration, KeyError, TypeError):
+        raise UsageError(f"{args.evaluate!r} is not a ROS 2 parameters file "
+                         "(<node>: ros__parameters: ...)") from None
+    model = params.get("model", args.model)
+    if model not in ("3d", "planar"):
+        raise UsageError(f"{args.evaluate!r}: model must be 3d or planar, got {model!r}")
+    cand = candidate_from_params(params, model)
+    scens = select_scenarios(_names(args.scenarios, DEFAULT_TUNE[model]
+                                    + DEFAULT_HOLDOUT[model]))
+    settings = Settings(model=model, adaptive=args.adaptive,
+                        wind_estimation=bool(params.get("wind_estimation", False)),
+                        control_rate=args.control_rate)
+    _, weights, _ = _check(args)
+    with Evaluator(scens, settings, args.jobs, progress=not args.no_progress) as ev:
+        ev.start_bar(2 * len(scens), "evaluating")
+        per = [ev.map([c], [s])[0][0] for s in scens for c in ("paper", cand)]
+    base, mine = per[0::2], per[1::2]
+    rows = [{"scenario": s.name, **{k: m[k] for k in METRICS}, "missed": m["missed_waypoints"],
+             "cost": scenario_cost(m, b, weights)}
+            for s, m, b in zip(scens, mine, base, strict=True)]
+    log(f"{'scenario':24s} {'cost':>6s} {'time s':>8s} {'XT m':>8s} {'bank':>6s} "
+        f"{'rate':>6s} missed")
+    for r in rows:
+        log(f"{r['scenario']:24s} {r['cost']:6.3f} {r['time']:8.1f} {r['cross_track']:8.2f} "
+            f"{r['effort']:6.3f} {r['activity']:6.3f} {r['missed']:d}")
+    log(f"{'mean cost':24s} {mean_cost(mine, base, weights):6.3f}  (paper's parameters = 1)")
+    return {"parameters": params, "rows": rows}
+
+
 # -- command line -------------------------------------------------------------------------
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     """Command-line options."""
@@ -612,6 +690,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="params file to update (default: config/guidance.yaml if found)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--list", action="store_true", help="list scenarios and parameters")
+    p.add_argument("--evaluate", metavar="PARAMS_FILE",
+                   help="no search: print the metrics of a guidance params file on "
+                   "--scenarios (default: the tuning and held-out sets)")
     return p.parse_args(argv)
 
 
@@ -698,8 +779,7 @@ def run(args: argparse.Namespace, log: Callable[[str], None] = print) -> dict:
         grid_costs = None
         if grid != (0, 0):
             grid_costs = landscape(ev, best, base_tune, weights, *_grid_axes(grid))
-    adaptive_flag = args.adaptive == "on"
-    params = node_parameters(best, args.model, adaptive_flag, settings.wind_estimation,
+    params = node_parameters(best, args.model, args.adaptive == "on", settings.wind_estimation,
                              "loiter_h" in names)
     report = {
         "model": args.model, "weights": weights, "searched": names,
@@ -790,7 +870,10 @@ def main(argv: list[str] | None = None) -> int:
         _list()
         return 0
     try:
-        run(args)
+        if args.evaluate:
+            evaluate_file(args)
+        else:
+            run(args)
     except UsageError as exc:
         print(f"liepc-tune: error: {exc}", file=sys.stderr)
         return 2

@@ -75,3 +75,25 @@ def test_cli_refuses_bad_input_with_a_message(tmp_path, capsys):
                               "0"]) == 2
     assert tuner.main(base + ["--landscape", "big"]) == 2
     assert "--landscape" in capsys.readouterr().err
+
+
+def test_evaluate_reads_the_shipped_params_file(repo_root, capsys, tmp_path):
+    code = tuner.main(["--evaluate", str(repo_root / "config/guidance.yaml"), "--scenarios",
+                       "waypoint_single", "--jobs", "1", "--no-progress",
+                       "--control-rate", "20"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "waypoint_single" in out and "mean cost" in out
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("just: a mapping\n")
+    assert tuner.main(["--evaluate", str(bad), "--no-progress"]) == 2
+    assert "not a ROS 2 parameters file" in capsys.readouterr().err
+
+
+def test_candidate_round_trips_through_node_parameters():
+    cand = dict(tuner.paper_candidate("3d"), h=0.8, c_psi=0.3, c_gamma=2.0, r_bank=0.5,
+                r_gamma=3.0, q_z=4.0, adaptive=False)
+    params = tuner.node_parameters(cand, "3d", False, True, include_loiter_h=False)
+    back = tuner.candidate_from_params(params, "3d")
+    for key in ("h", "c_psi", "c_gamma", "r_bank", "r_gamma", "q_z"):
+        assert back[key] == cand[key]
