@@ -6,10 +6,13 @@ publishes it again under a new name (so it is a new mission, not a duplicate), u
 simulated time is reached or the wall-time budget runs out. An in-process observer sees
 every odometry and every command (raw CDR, only the stamps are read) and measures:
 
-* **dropped commands**: odometry stamps that no command answered, and commands that
-  answer no odometry, once the first mission has started (before it the guidance is
-  silent by design); the two topics reach the observer in either order, so a stamp is
-  only counted once it is a simulated second older than the newest one;
+* **dropped commands**, from the nodes' own counters: the plant's lockstep timeouts (in
+  lockstep the plant steps only on the command answering its odometry, so a timeout is
+  a lost command) and unmatched commands, and the guidance's commands published against
+  odometry accepted. The observer also matches stamps itself (the two topics reach it
+  in either order, so a stamp is judged once a simulated second old); a busy observer
+  can lose messages from a keep-last queue, so its own count only fails the run above
+  ``observer_tolerance`` of the steps;
 * **latency**: the lockstep loop period, i.e. the wall time between successive odometry
   messages at the observer (plant -> guidance -> plant and the plant's step: a slower
   guidance shows here), and, where the observer saw the odometry before the command
@@ -88,11 +91,14 @@ class SoakLimits:
         latency_growth: the median loop period of the last bucket may be at most this
             factor times the first one's, plus ``latency_slack_ms``.
         latency_slack_ms: absolute slack added to the latency comparison, ms.
+        observer_tolerance: fraction of the odometry the observer may fail to match (it
+            is a measurement, not the system: see the module docstring).
     """
 
     rss_growth_kb: float = 20_000.0
     latency_growth: float = 3.0
     latency_slack_ms: float = 2.0
+    observer_tolerance: float = 1e-3
 
 
 @dataclass
@@ -156,14 +162,12 @@ class SoakResult:
             out.append("no mission completed")
         if self.missions_rejected:
             out.append(f"{self.missions_rejected} missions rejected")
-        if self.unanswered_odometry or self.unmatched_commands:
-            out.append(f"dropped commands: {self.unanswered_odometry} odometry unanswered, "
-                       f"{self.unmatched_commands} commands answering no odometry")
-        for node, name in (("sim_node", "lockstep_timeouts"), ("guidance_node", "law_errors"),
-                           ("guidance_node", "nonfinite_commands")):
-            value = self.node_counters.get(node, {}).get(name, "0")
-            if value != "0":
-                out.append(f"{node} {name} = {value}")
+        missed = self.unanswered_odometry + self.unmatched_commands
+        if missed > lim.observer_tolerance * max(self.odometry_seen, 1):
+            out.append(f"dropped commands seen by the observer: {self.unanswered_odometry} "
+                       f"odometry unanswered, {self.unmatched_commands} commands answering "
+                       "no odometry")
+        out += self._counter_problems()
         for node, code in self.exit_codes.items():
             if code != 0:
                 out.append(f"{node} exited with {code}")
@@ -176,6 +180,22 @@ class SoakResult:
         if math.isfinite(first) and last > lim.latency_growth * first + lim.latency_slack_ms:
             out.append(f"latency grew: median loop period {first:.2f} ms at the start, "
                        f"{last:.2f} ms at the end")
+        return out
+
+    def _counter_problems(self) -> list[str]:
+        sim, guidance = (self.node_counters.get(n) for n in ("sim_node", "guidance_node"))
+        if sim is None or guidance is None:
+            return ["no counters received from the nodes' /diagnostics"]
+        out = [f"{node} {name} = {counters[name]}" for node, counters, name in (
+            ("sim_node", sim, "lockstep_timeouts"), ("sim_node", sim, "commands_unmatched"),
+            ("guidance_node", guidance, "law_errors"),
+            ("guidance_node", guidance, "nonfinite_commands"))
+            if counters.get(name, "0") != "0"]
+        dropped = sum(int(v) for k, v in guidance.items() if k.startswith("odom_dropped"))
+        accepted = int(guidance.get("odom_received", "0")) - dropped
+        published = int(guidance.get("commands_published", "0"))
+        if published != accepted:
+            out.append(f"guidance_node answered {published} of {accepted} odometry messages")
         return out
 
     def to_dict(self) -> dict:
@@ -237,10 +257,11 @@ class Observer:
         from geometry_msgs.msg import Vector3Stamped
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
-        from liepc_guidance.guidance_node import DATA_QOS, LATCHED_QOS, STATUS_QOS
+        from liepc_guidance.guidance_node import LATCHED_QOS, STATUS_QOS
         from liepc_guidance.ros_conversions import MissionStatus
 
         self._status_cls, self._string = MissionStatus, String
@@ -253,19 +274,31 @@ class Observer:
         self.early: set[int] = set()           # command stamps seen before their odometry
         self.last_stamp = 0
         self.last_wall: float | None = None
-        self.armed = False                     # a mission has started: every odom needs a cmd
+        self.armed_at: int | None = None       # stamp of the first answered odometry
         self.odometry = self.commands = self.unanswered = self.unmatched = 0
         self.periods: list[float] = []         # of the current bucket, ms
         self.latencies: list[float] = []
         n = self.node
-        n.create_subscription(Odometry, "odom", self._on_odom, DATA_QOS, raw=True)
-        n.create_subscription(Vector3Stamped, "cmd", self._on_cmd, DATA_QOS, raw=True)
+        # A deep queue: the observer must not lose what the nodes exchange when it is
+        # briefly descheduled (three processes share two cores on CI).
+        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        n.create_subscription(Odometry, "odom", self._on_odom, deep, raw=True)
+        n.create_subscription(Vector3Stamped, "cmd", self._on_cmd, deep, raw=True)
         n.create_subscription(DiagnosticStatus, "mission/status", self._on_status, STATUS_QOS)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.pub = n.create_publisher(String, "mission", LATCHED_QOS)
         self.prefix = n.get_namespace().rstrip("/")
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(n)
+
+    @property
+    def armed(self) -> bool:
+        """True once a command has answered an odometry (a mission has started)."""
+        return self.armed_at is not None
+
+    def _arm(self, stamp: int) -> None:
+        if self.armed_at is None:
+            self.armed_at = stamp
 
     def _on_odom(self, raw: bytes) -> None:
         now = time.monotonic()
@@ -277,6 +310,7 @@ class Observer:
             self.last_stamp, self.last_wall = stamp, now
         if stamp in self.early:
             self.early.discard(stamp)
+            self._arm(stamp)
         else:
             self.waiting.setdefault(stamp, now)
 
@@ -284,22 +318,27 @@ class Observer:
         now = time.monotonic()
         stamp = stamp_of(raw)
         self.commands += 1
-        self.armed = True
         sent = self.waiting.pop(stamp, None)
         if sent is not None:
             self.latencies.append((now - sent) * 1e3)
+            self._arm(stamp)
         else:
             self.early.add(stamp)
 
     def settle(self, margin_ns: int = 1_000_000_000) -> None:
-        """Count stamps a simulated second older than the newest as unanswered/unmatched."""
+        """Judge stamps a simulated second older than the newest: unanswered/unmatched.
+
+        Only stamps after the first answered one count (before it the guidance is silent
+        by design, and the observer may have joined after the plant's first message).
+        """
         old = self.last_stamp - margin_ns
+        start = self.armed_at if self.armed_at is not None else self.last_stamp
         for stamp in [s for s in self.waiting if s < old]:
             del self.waiting[stamp]
-            self.unanswered += self.armed
+            self.unanswered += stamp > start
         for stamp in [s for s in self.early if s < old]:
             self.early.discard(stamp)
-            self.unmatched += 1
+            self.unmatched += stamp > start
 
     def _on_status(self, msg) -> None:
         if msg.name == "mission":
@@ -422,7 +461,9 @@ def _fly(cfg: SoakConfig, obs: Observer, children: dict, result: SoakResult) -> 
     until = time.monotonic() + 1.5
     while time.monotonic() < until:
         obs.spin(0.1)
-    obs.settle(margin_ns=0)
+    # The plant keeps stepping until it is stopped: the newest stamps may still be in
+    # flight, so only those a simulated second old are judged (settle's default).
+    obs.settle()
     if obs.periods:
         _close_bucket(obs, children, result, sim_time, wall0)
     result.sim_seconds = sim_time

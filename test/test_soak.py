@@ -1,0 +1,142 @@
+"""Soak: the real nodes in lockstep with missions repeated, nothing dropped, nothing growing.
+
+The default run flies a few simulated minutes (a short loop mission, repeated); the slow
+one six simulated hours of the paper mission, bounded in wall time. Both go through
+:func:`liepc_guidance.soak.run_soak`, the same function the benchmark uses.
+"""
+
+import math
+import os
+
+import pytest
+import yaml
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.serialization import serialize_message
+
+from liepc_guidance.ros_conversions import mission_id, set_stamp
+from liepc_guidance.soak import (
+    Bucket,
+    SoakConfig,
+    SoakLimits,
+    SoakResult,
+    mission_documents,
+    read_rss_kb,
+    run_soak,
+    stamp_of,
+)
+
+# A closed loop of four waypoints with a climb and a descent: about a minute per lap,
+# ending where it started, so that lap after lap flies the same geometry.
+LOOP = {"name": "soak_loop", "legs": [{"type": "waypoints", "waypoints": [
+    [3000.0, 0.0, 0.0], [3000.0, 3000.0, 100.0], [0.0, 3000.0, 100.0], [0.0, 0.0, 0.0]]}]}
+
+
+# -- the runner's parts, without DDS -----------------------------------------------------------
+
+
+def test_stamp_is_read_from_raw_cdr():
+    msg = Vector3Stamped()
+    set_stamp(msg.header.stamp, 1234 * 1_000_000_000 + 567)
+    assert stamp_of(serialize_message(msg)) == 1234 * 1_000_000_000 + 567
+
+
+def test_rss_is_read_from_proc():
+    rss, hwm = read_rss_kb(os.getpid())
+    assert 0 < rss <= hwm
+    assert read_rss_kb(2**22 + 12345) == (0, 0)  # no such process
+
+
+def test_repeated_missions_are_new_missions(tmp_path):
+    path = tmp_path / "loop.yaml"
+    path.write_text(yaml.safe_dump(LOOP))
+    docs = mission_documents(str(path))
+    first, second = next(docs), next(docs)
+    assert mission_id(first.encode()) != mission_id(second.encode())
+    assert yaml.safe_load(first)["legs"] == yaml.safe_load(second)["legs"] == LOOP["legs"]
+
+
+def bucket(period: float, rss: int) -> Bucket:
+    return Bucket(sim_time=0.0, wall_time=0.0, steps=10, period_ms_p50=period,
+                  period_ms_p95=period, period_ms_max=period, latency_ms_p50=0.5,
+                  latency_ms_p95=0.5, rss_kb={"guidance_node": rss})
+
+
+def passing_result() -> SoakResult:
+    return SoakResult(config={}, missions_sent=3, missions_completed=2,
+                      buckets=[bucket(1.0, 70_000), bucket(1.2, 70_100)],
+                      rss_start_kb={"guidance_node": 70_000},
+                      rss_end_kb={"guidance_node": 70_100},
+                      odometry_seen=10_000,
+                      node_counters={"sim_node": {"lockstep_timeouts": "0"},
+                                     "guidance_node": {"odom_received": "10",
+                                                       "odom_dropped_duplicate": "2",
+                                                       "commands_published": "8"}},
+                      exit_codes={"sim_node": 0, "guidance_node": 0})
+
+
+@pytest.mark.parametrize("spoil, expected", [
+    (lambda r: setattr(r, "unanswered_odometry", 11), "dropped commands"),
+    (lambda r: setattr(r, "unmatched_commands", 12), "dropped commands"),
+    (lambda r: r.node_counters["sim_node"].update(lockstep_timeouts="3"), "lockstep_timeouts"),
+    (lambda r: r.node_counters["sim_node"].update(commands_unmatched="1"), "commands_unmatched"),
+    (lambda r: r.node_counters["guidance_node"].update(commands_published="7"), "answered 7 of 8"),
+    (lambda r: r.node_counters["guidance_node"].update(law_errors="1"), "law_errors"),
+    (lambda r: r.node_counters.clear(), "no counters"),
+    (lambda r: r.rss_end_kb.update(guidance_node=200_000), "RSS grew"),
+    (lambda r: r.buckets.append(bucket(10.0, 70_100)), "latency grew"),
+    (lambda r: setattr(r, "missions_completed", 0), "no mission completed"),
+    (lambda r: r.exit_codes.update(guidance_node=-9), "exited with -9"),
+    (lambda r: setattr(r, "error", "sim_node exited during the run"), "exited during"),
+])
+def test_each_kind_of_failure_is_reported(spoil, expected):
+    result = passing_result()
+    result.unanswered_odometry = 5  # a busy observer missing 0.05 % is not a failure
+    assert result.problems() == []
+    spoil(result)
+    problems = result.problems()
+    assert any(expected in p for p in problems), problems
+
+
+# -- over DDS ----------------------------------------------------------------------------------
+
+
+def check(result: SoakResult, cfg: SoakConfig, limits: SoakLimits) -> None:
+    summary = (f"{result.sim_seconds:.0f} sim s in {result.wall_seconds:.0f} wall s, "
+               f"missions {result.missions_completed}/{result.missions_sent}, RSS "
+               f"{result.rss_start_kb} -> {result.rss_end_kb} kB, loop period p50 "
+               f"{result.latency_start_end()} ms")
+    print(summary)
+    assert result.problems(limits) == [], summary
+    assert result.reached_sim_seconds, summary
+    assert result.commands_seen >= 0.9 * cfg.sim_seconds * cfg.rate, summary
+    guidance = result.node_counters["guidance_node"]
+    # Every odometry the node took was answered by exactly one command.
+    assert guidance["commands_published"] == guidance["odom_received"], guidance
+    assert all(guidance[k] == "0" for k in guidance if k.startswith("odom_dropped")), guidance
+    assert result.node_counters["sim_node"]["commands_unmatched"] == "0"
+    assert all(rss > 0 for rss in result.rss_start_kb.values())
+    assert all(math.isfinite(b.period_ms_p50) for b in result.buckets)
+
+
+@pytest.mark.ros
+def test_short_soak_in_lockstep(tmp_path):
+    mission = tmp_path / "loop.yaml"
+    mission.write_text(yaml.safe_dump(LOOP))
+    cfg = SoakConfig(sim_seconds=240.0, wall_limit=150.0, mission=str(mission), warmup=30.0,
+                     bucket=30.0)
+    result = run_soak(cfg)
+    check(result, cfg, SoakLimits())
+    assert result.missions_completed >= 2, "the loop mission should be flown repeatedly"
+    assert len(result.buckets) >= 5
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_six_hour_soak_in_lockstep():
+    hours = float(os.environ.get("LIEPC_SOAK_HOURS", "6"))
+    cfg = SoakConfig(sim_seconds=hours * 3600.0, wall_limit=float(
+        os.environ.get("LIEPC_SOAK_WALL_LIMIT", "4500")), warmup=120.0, bucket=300.0)
+    result = run_soak(cfg)
+    # Over hours the interpreter's RSS settles within a few MB; 20 MB would be a leak.
+    check(result, cfg, SoakLimits(rss_growth_kb=20_000.0))
+    assert result.missions_completed >= 10
