@@ -59,6 +59,10 @@ class Limits:
     # Values (mappings, lists, scalars) in the decoded document: YAML aliases let a few
     # hundred bytes expand into millions of values ("billion laughs").
     max_nodes: int = 100_000
+    # Largest |coordinate|, altitude, radius or length, m (10 000 km): far beyond any
+    # mission, and far below where squared distances overflow (1e308 m made the loiter
+    # entry fail and the distances infinite).
+    max_extent: float = 1e7
 
 
 @dataclass(frozen=True)
@@ -353,6 +357,18 @@ def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
     )
 
 
+def _check_extent(leg: Leg, where: str, limits: Limits) -> None:
+    if isinstance(leg, WaypointLeg):
+        values = {"waypoints": float(np.max(np.abs(leg.waypoints)))}
+    else:
+        values = {"center": max(abs(leg.center[0]), abs(leg.center[1])),
+                  "altitude": abs(leg.altitude), "radius": leg.radius, "length": leg.length}
+    for key, value in values.items():
+        if value > limits.max_extent:
+            raise MissionError(f"{where}: field '{key}' {value:g} m is beyond the "
+                               f"{limits.max_extent:g} m limit")
+
+
 def _check_fence(leg: Leg, where: str, fence: Geofence) -> None:
     if isinstance(leg, WaypointLeg):
         for i, p in enumerate(leg.waypoints):
@@ -419,6 +435,7 @@ def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
             leg = _parse_waypoints(raw, where, limits)
         else:
             leg = _parse_loiter(raw, where, min_turn_radius)
+        _check_extent(leg, where, limits)
         if fence is not None:
             _check_fence(leg, where, fence)
         legs.append(leg)

@@ -452,6 +452,14 @@ HOSTILE = {
     # "Billion laughs": 20^6 = 6.4e7 leaves from a few hundred bytes of aliases, inside
     # the depth limit and in a field the schema leaves free.
     "alias_expansion": alias_bomb(fanout=20, levels=6),
+    # Finite but absurd: squared distances overflow, the loiter entry finds no path.
+    "extent_waypoint": "legs: [{type: waypoints, waypoints: [[1.0e+308, 0, 0]]}]",
+    "extent_center": "legs: [{type: loiter, pattern: circle, center: [1.0e+308, 0], "
+                     "radius: 500, altitude: 0}]",
+    "extent_radius": "legs: [{type: loiter, pattern: circle, center: [0, 0], "
+                     "radius: 1.0e+300, altitude: 0}]",
+    "extent_altitude": "legs: [{type: loiter, pattern: circle, center: [0, 0], "
+                       "radius: 500, altitude: 1.7e+308}]",
     "json_not_mapping": "[1, 2, 3]",
     "empty": "   \n",
     "nan_coordinate": '{"legs": [{"type": "waypoints", "waypoints": [[NaN, 0, 0]]}]}',
