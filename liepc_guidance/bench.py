@@ -78,15 +78,22 @@ H_STUDY = (0.1, 0.3, 0.5, 0.7, 0.9, 1.1, 1.3)
 
 # == 1. compute ===========================================================================
 def time_call(fn: Callable[[], object], iterations: int, repeats: int) -> dict:
-    """Median and spread of the time of one call of ``fn``, microseconds."""
+    """CPU and wall time of one call of ``fn``, microseconds (median over repeats).
+
+    The CPU time (``time.process_time``) is the cost of the call itself; the wall time
+    also counts the time the process waited for a core, which other processes on a busy
+    machine inflate. The goals are judged on the CPU time.
+    """
     fn()  # warm-up: caches, first-call allocations
-    runs = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         for _ in range(iterations):
             fn()
-        runs.append((time.perf_counter() - t0) / iterations * 1e6)
-    return {"median_us": statistics.median(runs), "min_us": min(runs), "max_us": max(runs),
+        wall.append((time.perf_counter() - t0) / iterations * 1e6)
+        cpu.append((time.process_time() - c0) / iterations * 1e6)
+    return {"median_us": statistics.median(cpu), "min_us": min(cpu),
+            "wall_median_us": statistics.median(wall), "wall_min_us": min(wall),
             "iterations": iterations, "repeats": repeats}
 
 
@@ -128,22 +135,24 @@ def _paper_loiter(h: float, duration: float) -> tuple[Mission, GuidanceConfig]:
     return parse_mission(doc, config.params.min_turn_radius), config
 
 
-def _h_run(args: tuple[float, float]) -> float:
-    """One run of the h study; returns its wall time, s."""
+def _h_run(args: tuple[float, float]) -> tuple[float, float]:
+    """One run of the h study; returns its wall and CPU time, s."""
     h, duration = args
     mission, config = _paper_loiter(h, duration)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     simulate(mission, config, np.zeros(5), duration, CONTROL_RATE)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def sweep_timings(duration: float, values: tuple[float, ...], repeats: int) -> dict:
     """Wall time of the h study as a function of the number of runs (1 and 2 processes)."""
-    cumulative = []
+    cumulative, cumulative_cpu = [], []
     for _ in range(repeats):
         times = [_h_run((h, duration)) for h in values]
-        cumulative.append(np.cumsum(times).tolist())
+        cumulative.append(np.cumsum([w for w, _ in times]).tolist())
+        cumulative_cpu.append(np.cumsum([c for _, c in times]).tolist())
     wall = [statistics.median(c[i] for c in cumulative) for i in range(len(values))]
+    cpu = [statistics.median(c[i] for c in cumulative_cpu) for i in range(len(values))]
     n = np.arange(1, len(values) + 1)
     slope, intercept = np.polyfit(n, wall, 1) if len(values) > 1 else (wall[0], 0.0)
     parallel = []
@@ -153,30 +162,31 @@ def sweep_timings(duration: float, values: tuple[float, ...], repeats: int) -> d
             list(pool.map(_h_run, [(h, duration) for h in values]))
         parallel.append(time.perf_counter() - t0)
     return {"h_values": list(values), "duration_s": duration, "runs": n.tolist(),
-            "wall_s": wall, "per_run_s": float(slope), "fixed_s": float(intercept),
+            "wall_s": wall, "cpu_s": cpu, "per_run_s": float(slope), "fixed_s": float(intercept),
             "parallel_2_wall_s": statistics.median(parallel),
             "speedup_2": wall[-1] / statistics.median(parallel)}
 
 
-def mission_timing(repeats: int, keys: tuple[str, ...] | None = None) -> dict:
+def mission_timing(repeats: int, keys: tuple[str, ...] = ("liepc_paper", "liepc_best", "l1")
+                   ) -> dict:
     """Wall time of the paper's mission in the offline simulator at 50 Hz."""
     sc = scenarios.select(["paper_mission"])[0]
     out = {}
     for ctl in CONTROLLERS:
-        if keys is not None and ctl.key not in keys:
+        if ctl.key not in keys:
             continue
         config = ctl.config(sc.model)
-        mission = sc.mission(config.params, ctl.loiter)
-        runs, steps = [], 0
+        mission = sc.mission(config.params, ctl.loiter, ctl.waypoints)
+        runs, cpu = [], []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             result = simulate(mission, ctl.config(sc.model), scenarios.initial_array(sc),
                               sc.t_max, CONTROL_RATE)
             runs.append(time.perf_counter() - t0)
-            steps = len(result.t)
+            cpu.append(time.process_time() - c0)
         med = statistics.median(runs)
-        out[ctl.key] = {"wall_s": med, "updates": steps,
-                        "simulated_s": float(result.t[-1]),
+        out[ctl.key] = {"wall_s": med, "cpu_s": statistics.median(cpu),
+                        "updates": len(result.t), "simulated_s": float(result.t[-1]),
                         "x_real_time": float(result.t[-1]) / med}
     return out
 
@@ -185,7 +195,7 @@ def mission_timing(repeats: int, keys: tuple[str, ...] | None = None) -> dict:
 def fly(scenario: Scenario, controller: Controller) -> tuple[Mission, SimResult]:
     """Fly ``scenario`` with ``controller`` in the offline simulator."""
     config = controller.config(scenario.model)
-    mission = scenario.mission(config.params, controller.loiter)
+    mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
     result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
                       CONTROL_RATE, plant=scenario.plant(config.params))
     return mission, result
@@ -282,7 +292,7 @@ def _quality_job(args: tuple[Scenario, Controller]) -> tuple[str, str, dict]:
 
 def quality_table(selected: list[Scenario], jobs: int, progress: bool) -> dict:
     """Quality metrics of every scenario x controller."""
-    work = [(s, c) for s in selected for c in CONTROLLERS]
+    work = [(s, c) for s in selected for c in CONTROLLERS if c.flies(s)]
     out: dict = {s.name: {} for s in selected}
     bar = tqdm(total=len(work), desc="flights", unit="flight", disable=not progress,
                file=sys.stderr)
@@ -391,6 +401,13 @@ def _stop(proc) -> None:
             continue
 
 
+def _log_tail(log, lines: int = 3) -> str:
+    """The last lines a child wrote to ``log`` (a binary temporary file), one string."""
+    log.seek(0)
+    text = log.read().decode("utf-8", errors="replace").strip().splitlines()
+    return " | ".join(text[-lines:]) if text else "no output"
+
+
 def _config_file(name: str) -> str:
     return str(scenarios.missions_dir().parent / name)
 
@@ -461,7 +478,8 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
             while time.perf_counter() < deadline and (
                     state["first"] is None or time.perf_counter() - state["first"] < duration):
                 if proc.poll() is not None:
-                    raise RuntimeError(f"guidance_node exited with code {proc.returncode}")
+                    raise RuntimeError(f"guidance_node exited with code {proc.returncode}: "
+                                       f"{_log_tail(log)}")
                 executor.spin_once(timeout_sec=0.01)
             published = state["k"]
             executor.shutdown()
@@ -503,7 +521,7 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
         proc = _start([sys.executable, "-m", "liepc_guidance.bringup", "--mission",
                        str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
                        "--realtime-factor", "0", "--duration", f"{sim_seconds:g}",
-                       "--namespace", ns], log)
+                       "--namespace", ns, "--startup-timeout", f"{startup_timeout:g}"], log)
         rclpy.init()
         try:
             node = rclpy.create_node("liepc_bench_lockstep_probe", namespace=ns)
@@ -530,8 +548,10 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
             _stop(proc)
         wall_total = time.perf_counter() - t_start
         code = proc.returncode
+        tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
-        raise RuntimeError(f"no odometry seen from liepc-bringup --lockstep (exit {code})")
+        raise RuntimeError(f"no odometry seen from liepc-bringup --lockstep (exit {code}): "
+                           f"{tail}")
     sim = (last[0][1] - first[0][1]) * 1e-9
     wall = last[0][0] - first[0][0]
     return {"x_real_time": sim / wall, "simulated_s": sim, "wall_s": wall,
@@ -568,7 +588,7 @@ WIND_LOITERS = ("loiter_paper_wind", "loiter_outside_wind")
 def goals(table: dict, bound: dict, compute: dict | None) -> list[dict]:
     """The issue's goals evaluated for the LiePC controllers (where the data exists)."""
     out: list[Goal] = []
-    for key in ("liepc_best", "liepc_paper"):
+    for key in ("liepc_best", "liepc_route", "liepc_paper"):
         lo = (table.get("loiter_paper", {}).get(key) or {}).get("loiter")
         if lo is not None:
             ratio = bound["loiter_paper"]["ratios"].get(key)
@@ -641,16 +661,20 @@ def markdown(report: dict) -> str:
     comp = report.get("compute")
     if comp:
         add("## 1. Compute\n")
-        add("| step | median us | min us | max us |")
-        add("|---|---:|---:|---:|")
-        for k, v in comp["steps"].items():
-            add(f"| {k} | {v['median_us']:.1f} | {v['min_us']:.1f} | {v['max_us']:.1f} |")
-        add("")
-        add("| paper mission, offline, 50 Hz | wall s | updates | simulated s | x real time |")
+        add("One step, microseconds: CPU time of the process (the goals use it) and wall "
+            "time (inflated when other processes compete for the cores).\n")
+        add("| step | CPU median us | CPU min us | wall median us | wall min us |")
         add("|---|---:|---:|---:|---:|")
+        for k, v in comp["steps"].items():
+            add(f"| {k} | {v['median_us']:.1f} | {v['min_us']:.1f} | "
+                f"{v['wall_median_us']:.1f} | {v['wall_min_us']:.1f} |")
+        add("")
+        add("| paper mission, offline, 50 Hz | wall s | CPU s | updates | simulated s | "
+            "x real time (wall) |")
+        add("|---|---:|---:|---:|---:|---:|")
         for k, v in comp["mission"].items():
-            add(f"| {k} | {v['wall_s']:.2f} | {v['updates']} | {v['simulated_s']:.1f} | "
-                f"{v['x_real_time']:.0f} |")
+            add(f"| {k} | {v['wall_s']:.2f} | {v['cpu_s']:.2f} | {v['updates']} | "
+                f"{v['simulated_s']:.1f} | {v['x_real_time']:.0f} |")
         sw = comp["sweep"]
         add("")
         add(f"h study (planar loiter, {sw['duration_s']:g} s each, h = "
@@ -658,7 +682,8 @@ def markdown(report: dict) -> str:
         add("| runs | " + " | ".join(str(n) for n in sw["runs"]) + " |")
         add("|---|" + "---:|" * len(sw["runs"]))
         add("| wall s | " + " | ".join(f"{w:.2f}" for w in sw["wall_s"]) + " |")
-        add(f"\nCost grows linearly: {sw['per_run_s']:.3f} s per run + {sw['fixed_s']:.3f} s; "
+        add("| CPU s | " + " | ".join(f"{w:.2f}" for w in sw["cpu_s"]) + " |")
+        add(f"\nLeast-squares line: {sw['per_run_s']:.3f} s per run + {sw['fixed_s']:.3f} s; "
             f"all {len(sw['runs'])} runs on 2 processes: {sw['parallel_2_wall_s']:.2f} s "
             f"(speed-up {sw['speedup_2']:.2f}x).\n")
     table, bound = report["quality"], report["bounds"]

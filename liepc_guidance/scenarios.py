@@ -12,7 +12,8 @@ A :class:`Controller` is a named way to build a
 flies with. Compared are the paper's LiePC parameters, our best LiePC defaults
 (:func:`best_config`, the one place to edit them), the L1 baseline (:func:`l1_config`,
 switching at min(acceptance, L1) like ArduPlane) and, to tell the law from the switch,
-the L1 law with the paper's variable-range switch.
+the L1 law with the paper's variable-range switch. On waypoint scenarios the best defaults
+are also flown with the continuous route reference (``reference: route``).
 """
 
 from __future__ import annotations
@@ -88,18 +89,29 @@ class Controller:
         label: human-readable name.
         config: model name -> guidance configuration.
         loiter: loiter-leg fields set on every loiter of the mission (entry rule, phase).
+        waypoints: waypoint-leg fields set on every waypoint leg (e.g. the reference).
+        kinds: scenario kinds this controller is flown on (None = all).
     """
 
     key: str
     label: str
     config: Callable[[str], GuidanceConfig]
     loiter: dict = field(default_factory=dict)
+    waypoints: dict = field(default_factory=dict)
+    kinds: tuple[str, ...] | None = None
+
+    def flies(self, scenario: Scenario) -> bool:
+        """Whether this controller is part of ``scenario``'s comparison."""
+        return self.kinds is None or scenario.kind in self.kinds
 
 
 CONTROLLERS = (
     Controller("liepc_paper", "LiePC (paper parameters)", paper_config,
                {"entry": "paper", "phase": "time"}),
     Controller("liepc_best", "LiePC (best defaults)", best_config, {"entry": "dubins"}),
+    Controller("liepc_route", "LiePC (best defaults), waypoint legs with reference: route",
+               best_config, {"entry": "dubins"}, {"reference": "route"},
+               kinds=("route", "climb", "mission")),
     Controller("l1", f"L1 (T = {L1_PERIOD:g} s, zeta = {L1_DAMPING:g}), switch at "
                "min(acceptance, L1)", l1_config, {}),
     Controller("l1_vr", "L1 law with the paper's variable-range switch",
@@ -134,12 +146,15 @@ class Scenario:
     wind: tuple[float, float] = (0.0, 0.0)
     bank_tau: float = 0.0
 
-    def mission(self, params: ModelParams, loiter: dict | None = None) -> Mission:
-        """The parsed mission, with ``loiter`` fields set on every loiter leg."""
+    def mission(self, params: ModelParams, loiter: dict | None = None,
+                waypoints: dict | None = None) -> Mission:
+        """The parsed mission, with ``loiter`` / ``waypoints`` fields set on those legs."""
         doc = copy.deepcopy(self.doc)
         for leg in doc["legs"]:
             if leg.get("type") == "loiter":
                 leg.update(loiter or {})
+            elif leg.get("type") == "waypoints":
+                leg.update(waypoints or {})
         return parse_mission(doc, params.min_turn_radius)
 
     def plant(self, params: ModelParams) -> PlantParams:

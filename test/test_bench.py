@@ -42,7 +42,9 @@ def test_quick_json_has_every_section(quick_report):
 
 def test_quick_quality_compares_every_controller(quick_report):
     q = quick_report["quality"]["waypoint_single"]
-    assert set(q) == {c.key for c in scenarios.CONTROLLERS}
+    scenario = scenarios.select(["waypoint_single"])[0]
+    assert set(q) == {c.key for c in scenarios.CONTROLLERS if c.flies(scenario)} >= {
+        "liepc_paper", "liepc_best", "l1"}
     for m in q.values():
         assert m["completed"] and m["waypoints_reached"] == m["waypoints_total"] == 1
         assert m["violations"] == 0
@@ -129,7 +131,7 @@ def test_scenario_set_covers_the_issue():
                         for s in wind)
     for s in scenarios.scenarios():  # every mission document parses for every controller
         for c in scenarios.CONTROLLERS:
-            s.mission(c.config(s.model).params, c.loiter)
+            s.mission(c.config(s.model).params, c.loiter, c.waypoints)
 
 
 @pytest.mark.ros
