@@ -365,6 +365,10 @@ def ros_section(enabled: bool, duration: float, lockstep_sim_s: float) -> dict:
     ensure_localhost_discovery()
     # Keep off the default domain (and other runs' topics) unless the user chose one.
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
+    # The ROS wheels' ament index lives in the environment's prefix; the nodes look up
+    # their share folder through it (scripts/setup_env.sh sets it, a bare venv does not).
+    if not os.environ.get("AMENT_PREFIX_PATH"):
+        os.environ["AMENT_PREFIX_PATH"] = sys.prefix
     try:
         latency = ros_latency(duration)
         lockstep = ros_lockstep(lockstep_sim_s)
