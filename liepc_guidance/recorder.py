@@ -475,17 +475,18 @@ class RecorderProbe:
     a caller wait until everything it published has arrived before stopping the recorder.
     """
 
-    def __init__(self, node: Any, executor: Any) -> None:
+    def __init__(self, node: Any, executor: Any, output: Path | str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.node, self.executor = node, executor
+        self.output = str(output)  # the recorder's hardware_id: other recorders are ignored
         self.values: dict[str, str] | None = None
         qos = bag_topics.DIAGNOSTICS
         node.create_subscription(DiagnosticArray, qos.name, self._on_diagnostics, qos.depth)
 
     def _on_diagnostics(self, msg: Any) -> None:
         for status in msg.status:
-            if status.name == "recorder":
+            if status.name == "recorder" and status.hardware_id == self.output:
                 self.values = {kv.key: kv.value for kv in status.values}
 
     def received(self, topic: str) -> int:
@@ -527,16 +528,18 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
 
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "bench"
-        proc = start_recorder(bag, ["--storage", storage])
+        namespace = f"/bench{os.getpid()}"  # our topics only, whoever shares the domain
+        proc = start_recorder(bag, ["--storage", storage], ["-r", f"__ns:={namespace}"])
         context = rclpy.Context()
         rclpy.init(context=context)
         try:
-            node = rclpy.create_node("recorder_benchmark", context=context)
+            node = rclpy.create_node("recorder_benchmark", namespace=namespace,
+                                     context=context)
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
             traffic = SyntheticTraffic(node, rate)
-            probe = RecorderProbe(node, executor)
-            if not (wait_for_subscribers(node, executor, ["/odom", "/mission/status", "/clock"])
+            probe = RecorderProbe(node, executor, bag)
+            if not (wait_for_subscribers(node, executor, ["odom", "mission/status", "/clock"])
                     and probe.wait(lambda: probe.values is not None, 15.0)):
                 proc.kill()
                 raise RuntimeError("recorder did not come up within 30 s")
@@ -549,7 +552,7 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
                 time.sleep(max(0.0, t0 + (i + 1) / rate - time.monotonic()))
             cpu = _cpu_seconds(proc.pid) - cpu0
             wall = time.monotonic() - t0
-            probe.wait(lambda: probe.received("/odom") >= steps, 10.0)
+            probe.wait(lambda: probe.received(f"{namespace}/odom") >= steps, 10.0)
             code, out, _ = stop_recorder(proc)
         finally:
             if proc.poll() is None:

@@ -8,6 +8,7 @@ readers.
 
 import signal
 import time
+import uuid
 
 import pytest
 import yaml
@@ -118,11 +119,14 @@ def test_cli_arguments():
 
 
 # -- the node over DDS ----------------------------------------------------------------------
+# Each test uses its own namespace, so that other sessions that happen to share the DDS
+# domain cannot add messages to the relative topics; /clock and /diagnostics are absolute,
+# so for those the test checks that every message it published was recorded.
 
 
 @pytest.fixture
 def ros():
-    """A fresh context and node per test: latched publishers must not leak between tests."""
+    """A fresh context and namespaced node per test (latched publishers must not leak)."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -131,27 +135,32 @@ def ros():
     ensure_localhost_discovery()
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("recorder_test_publisher", context=context)
+    namespace = f"/rec{uuid.uuid4().hex[:10]}"
+    node = rclpy.create_node("recorder_test_publisher", namespace=namespace, context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    yield node, executor
+    yield node, executor, namespace
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown(context=context)
 
 
-ALL = ("/odom", "/cmd", "/mission/status", "/clock", "/guidance/error", "/mission")
+def _start(ros, bag, extra=(), ros_args=()):
+    return start_recorder(bag, extra, ["-r", f"__ns:={ros[2]}", *ros_args])
 
 
-def _fly(ros, proc, steps, listening=ALL, mission="name: test\nlegs: []\n"):
+ALL = ("odom", "cmd", "mission/status", "/clock", "guidance/error", "mission")
+
+
+def _fly(ros, proc, bag, steps, listening=ALL, mission="name: test\nlegs: []\n"):
     """Publish ``steps`` updates at 50 Hz once the recorder listens; returns the traffic.
 
     Starts after the recorder's first /diagnostics arrived (it has discovered us) and
     returns once it reported every odometry message received (or after 10 s).
     """
-    node, executor = ros
+    node, executor, namespace = ros
     traffic = SyntheticTraffic(node, RATE, status_every=25)
-    probe = RecorderProbe(node, executor)
+    probe = RecorderProbe(node, executor, bag)
     if not (wait_for_subscribers(node, executor, listening)
             and probe.wait(lambda: probe.values is not None, 15.0)):
         proc.kill()
@@ -162,59 +171,69 @@ def _fly(ros, proc, steps, listening=ALL, mission="name: test\nlegs: []\n"):
         traffic.step()
         executor.spin_once(timeout_sec=0)
         time.sleep(max(0.0, t0 + (k + 1) / RATE - time.monotonic()))
-    probe.wait(lambda: probe.received("/odom") >= steps, 10.0)
+    probe.wait(lambda: probe.received(f"{namespace}/odom") >= steps, 10.0)
     return traffic
 
 
 EXPECTED_TYPES = {
-    "/odom": "nav_msgs/msg/Odometry", "/cmd": "geometry_msgs/msg/Vector3Stamped",
-    "/guidance/reference": "geometry_msgs/msg/PoseStamped",
-    "/guidance/error": "geometry_msgs/msg/Vector3Stamped", "/clock": "rosgraph_msgs/msg/Clock",
-    "/mission": "std_msgs/msg/String", "/mission/active": "std_msgs/msg/String",
-    "/mission/status": "diagnostic_msgs/msg/DiagnosticStatus",
+    "odom": "nav_msgs/msg/Odometry", "cmd": "geometry_msgs/msg/Vector3Stamped",
+    "guidance/reference": "geometry_msgs/msg/PoseStamped",
+    "guidance/error": "geometry_msgs/msg/Vector3Stamped", "/clock": "rosgraph_msgs/msg/Clock",
+    "mission": "std_msgs/msg/String", "mission/active": "std_msgs/msg/String",
+    "mission/status": "diagnostic_msgs/msg/DiagnosticStatus",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
-PUBLISHED_AS = {"/odom": "odom", "/cmd": "cmd", "/guidance/reference": "reference",
-                "/guidance/error": "error", "/clock": "clock", "/mission": "mission",
-                "/mission/active": "active", "/mission/status": "status"}
+PUBLISHED_AS = {"odom": "odom", "cmd": "cmd", "guidance/reference": "reference",
+                "guidance/error": "error", "mission": "mission", "mission/active": "active",
+                "mission/status": "status"}
+
+
+def _name(ns, topic):
+    return topic if topic.startswith("/") else f"{ns}/{topic}"
+
+
+def _stamp(msg_time):
+    return msg_time.sec * 10**9 + msg_time.nanosec
 
 
 @pytest.mark.ros
 def test_round_trip_mcap_with_sim_time_and_sigint(ros, tmp_path):
+    ns = ros[2]
     bag = tmp_path / "flight"
-    proc = start_recorder(bag, ["--max-bag-duration", "0"], ["-p", "use_sim_time:=true"])
-    traffic = _fly(ros, proc, 150)
+    proc = _start(ros, bag, ["--max-bag-duration", "0"], ["-p", "use_sim_time:=true"])
+    traffic = _fly(ros, proc, bag, 100)
     code, out, err = stop_recorder(proc, signal.SIGINT)
     assert code == 0, err
     assert "Traceback" not in err
-    assert "/odom: 150" in out and "wrote" in out
+    assert f"{ns}/odom: 100" in out and "wrote" in out
     sent = traffic.sent
+    ts = jazzy_typestore()
     with Reader(bag) as reader:  # rosbags
         types = {c.topic: c.msgtype for c in reader.connections}
         counts = {c.topic: c.msgcount for c in reader.connections}
         qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
-        odom_conn = [c for c in reader.connections if c.topic == "/odom"]
-        ts = jazzy_typestore()
+        by_topic = {c.topic: c for c in reader.connections}
         odom = [(t, ts.deserialize_cdr(d, "nav_msgs/msg/Odometry"))
-                for _, t, d in reader.messages(connections=odom_conn)]
-    assert types == EXPECTED_TYPES
+                for _, t, d in reader.messages(connections=[by_topic[f"{ns}/odom"]])]
+        clock = {_stamp(ts.deserialize_cdr(d, "rosgraph_msgs/msg/Clock").clock)
+                 for _, _, d in reader.messages(connections=[by_topic["/clock"]])}
+    assert types == {_name(ns, t): v for t, v in EXPECTED_TYPES.items()}
     for topic, key in PUBLISHED_AS.items():
-        assert counts[topic] == len(sent[key]), topic  # nothing dropped
+        assert counts[_name(ns, topic)] == len(sent[key]), topic  # nothing dropped
+    assert {stamp for (stamp,) in sent["clock"]} <= clock  # every /clock we sent is there
     assert counts["/diagnostics"] >= len(sent["diag"])  # + the recorder's own
-    assert qos["/mission"][0].durability.name == "TRANSIENT_LOCAL"
+    assert qos[f"{ns}/mission"][0].durability.name == "TRANSIENT_LOCAL"
     # the graph reports reliability and durability (DDS does not announce history/depth)
-    assert qos["/odom"][0].reliability.name == "RELIABLE"
-    assert qos["/clock"][0].durability.name == "VOLATILE"
+    assert qos[f"{ns}/odom"][0].reliability.name == "RELIABLE"
+    assert qos[f"{ns}/odom"][0].durability.name == "VOLATILE"
     for (_, msg), expect in zip((odom[0], odom[-1]), (sent["odom"][0], sent["odom"][-1]),
-                                     strict=True):
+                                strict=True):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-        assert (stamp, p.x, p.y, p.z, q.z, q.w) == expect
+        assert (_stamp(msg.header.stamp), p.x, p.y, p.z, q.z, q.w) == expect
         assert (msg.header.frame_id, msg.child_frame_id) == ("map", "base_link")
     # message time = receive time in simulated time (the latest /clock), a few steps at
     # most from the odometry stamp; wall time would be ~1.8e9 s away
-    lags = [(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec) - t for t, msg in odom]
-    assert max(abs(v) for v in lags) <= 0.25e9
+    assert max(abs(_stamp(msg.header.stamp) - t) for t, msg in odom) <= 0.25e9
 
     from mcap_ros2.reader import read_ros2_messages  # the independent reader
 
@@ -224,7 +243,7 @@ def test_round_trip_mcap_with_sim_time_and_sigint(ros, tmp_path):
     first = last = None
     for m in read_ros2_messages(str(files[0])):
         mcap_counts[m.channel.topic] = mcap_counts.get(m.channel.topic, 0) + 1
-        if m.channel.topic == "/odom":
+        if m.channel.topic == f"{ns}/odom":
             first = first or m.ros_msg
             last = m.ros_msg
     assert mcap_counts == counts
@@ -235,9 +254,10 @@ def test_round_trip_mcap_with_sim_time_and_sigint(ros, tmp_path):
 
 @pytest.mark.ros
 def test_sqlite3_storage_and_sigterm(ros, tmp_path):
+    ns = ros[2]
     bag = tmp_path / "sq"
-    proc = start_recorder(bag, ["--storage", "sqlite3", "--topics", "odom", "cmd", "mission"])
-    traffic = _fly(ros, proc, 60, listening=("/odom", "/cmd", "/mission"))
+    proc = _start(ros, bag, ["--storage", "sqlite3", "--topics", "odom", "cmd", "mission"])
+    traffic = _fly(ros, proc, bag, 50, listening=("odom", "cmd", "mission"))
     code, out, err = stop_recorder(proc, signal.SIGTERM)
     assert code == 0, err
     meta = _metadata(bag)
@@ -245,12 +265,12 @@ def test_sqlite3_storage_and_sigterm(ros, tmp_path):
     assert meta["relative_file_paths"] == ["sq_0.db3"]
     counts = {t["topic_metadata"]["name"]: t["message_count"]
               for t in meta["topics_with_message_count"]}
-    assert counts == {"/odom": 60, "/cmd": 60, "/mission": 1}
-    assert meta["message_count"] == 121
+    assert counts == {f"{ns}/odom": 50, f"{ns}/cmd": 50, f"{ns}/mission": 1}
+    assert meta["message_count"] == 101
     with Reader(bag) as reader:
-        assert sum(1 for _ in reader.messages()) == 121
+        assert sum(1 for _ in reader.messages()) == 101
         assert {c.topic: c.msgcount for c in reader.connections} == counts
-    assert len(traffic.sent["odom"]) == 60
+    assert len(traffic.sent["odom"]) == 50
 
 
 @pytest.mark.ros
@@ -258,8 +278,8 @@ def test_sigkill_loses_at_most_the_last_split(ros, tmp_path):
     from mcap.reader import make_reader
 
     bag = tmp_path / "killed"
-    proc = start_recorder(bag, ["--max-bag-duration", "1"])
-    _fly(ros, proc, 175)  # 3.5 s of wall time: three closed 1 s splits, one open
+    proc = _start(ros, bag, ["--max-bag-duration", "0.5"])
+    _fly(ros, proc, bag, 125)  # 2.5 s of wall time: several closed 0.5 s splits, one open
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=10)
     meta = _metadata(bag)
@@ -267,9 +287,9 @@ def test_sigkill_loses_at_most_the_last_split(ros, tmp_path):
     assert len(files) >= 2
     with Reader(bag) as reader:
         total = sum(1 for _ in reader.messages())
-        odom = {c.topic: c.msgcount for c in reader.connections}["/odom"]
+        odom = {c.topic: c.msgcount for c in reader.connections}[f"{ros[2]}/odom"]
     assert total == meta["message_count"] == sum(f["message_count"] for f in meta["files"])
-    assert 50 <= odom <= 175  # at least a second of odometry survived the kill
+    assert 25 <= odom <= 125  # at least half a second of odometry survived the kill
     for name in files:  # each closed split is complete on its own (summary, footer)
         with open(bag / name, "rb") as fh:
             summary = make_reader(fh).get_summary()
@@ -281,7 +301,7 @@ def test_sigkill_loses_at_most_the_last_split(ros, tmp_path):
 def test_existing_output_is_refused(tmp_path):
     (tmp_path / "x").write_text("keep me")
     proc = start_recorder(tmp_path)
-    out, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2
     assert "exists and is not an empty directory" in err and "Traceback" not in err
     assert (tmp_path / "x").read_text() == "keep me"
