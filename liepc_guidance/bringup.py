@@ -84,7 +84,7 @@ class Child:
         self.name = name
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     stdin=subprocess.DEVNULL, process_group=0,
                                      env=env)
         self._reader = threading.Thread(target=self._echo, daemon=True)
         self._reader.start()

@@ -193,7 +193,8 @@ class GuidanceNode(Node):
         """Compute and publish the command answering the latest odometry."""
         if self._mission is None:
             return
-        t, state = self._last_ns * 1e-9, self._state
+        # ns / 1e9 (not ns * 1e-9): the correctly rounded k/rate, as the offline simulator.
+        t, state = self._last_ns / 1e9, self._state
         if self._pending:
             self._start(t, state)
         elif self._restart_leg:
@@ -425,7 +426,7 @@ class GuidanceNode(Node):
         # Start now from the latest odometry if it is fresh or still unanswered (a
         # lockstep plant waits for exactly that answer); otherwise at the next one.
         if self._state is not None and (not self._stale or not self._answered):
-            self._start(self._last_ns * 1e-9, self._state)
+            self._start(self._last_ns / 1e9, self._state)
             if not self._answered:
                 self._control()
 
@@ -446,7 +447,7 @@ class GuidanceNode(Node):
                 if st.state == "completed":
                     g.mission, g.done = self._mission, True
                 else:
-                    g.start(self._mission, self._last_ns * 1e-9, self._state,
+                    g.start(self._mission, self._last_ns / 1e9, self._state,
                             leg_index=st.leg, waypoint_index=max(st.waypoint, 0))
                 self._publish_status(self._progress_status("resumed from the status history"))
         except Exception as exc:  # noqa: BLE001
@@ -548,7 +549,7 @@ class GuidanceNode(Node):
         if mission is not None:
             self._mission = mission
             if flying and self._state is not None:
-                guidance.start(mission, self._last_ns * 1e-9, self._state,
+                guidance.start(mission, self._last_ns / 1e9, self._state,
                                leg_index=g.leg_index, waypoint_index=max(g.waypoint_index, 0))
             elif g.done and g.mission is not None:
                 guidance.mission, guidance.done = mission, True

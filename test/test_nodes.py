@@ -1,0 +1,501 @@
+"""The nodes over real DDS (loopback, the session's ROS_DOMAIN_ID), in separate processes.
+
+Each test uses its own namespace so that tests cannot see each other's topics. The test
+process plays the missing parts with rclpy: it publishes crafted odometry and missions,
+and reads commands, statuses and diagnostics.
+"""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from liepc_guidance.guidance import GuidanceConfig
+from liepc_guidance.mission import parse_mission
+from liepc_guidance.ros_conversions import MissionStatus, fill_odometry, mission_id
+from liepc_guidance.simulator import simulate
+from sim_node.plant import Plant, PlantParams
+
+rclpy = pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
+from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from liepc_guidance.guidance_node import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG = ROOT / "config"
+WAYPOINT_DOC = ("name: wp\nlegs:\n  - type: waypoints\n"
+                "    waypoints: [[3000, 0, 0], [3000, 3000, 0]]\n")
+
+
+# -- processes ---------------------------------------------------------------------------------
+class Proc:
+    """A node process (own process group) with its output in a file."""
+
+    def __init__(self, argv: list[str], log: Path) -> None:
+        self.log = log
+        self._fh = open(log, "wb")  # noqa: SIM115 - closed in stop()
+        self.p = subprocess.Popen(argv, stdout=self._fh, stderr=subprocess.STDOUT,
+                                  stdin=subprocess.DEVNULL, process_group=0,
+                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+    def output(self) -> str:
+        return self.log.read_text(errors="replace")
+
+    def stop(self, sig=signal.SIGINT, timeout=10.0) -> int:
+        if self.p.poll() is None:
+            os.killpg(self.p.pid, sig)
+            try:
+                self.p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.p.pid, signal.SIGKILL)
+                self.p.wait(5)
+        self._fh.close()
+        return self.p.returncode
+
+
+def node_argv(module: str, ns: str, params_file: Path, **params) -> list[str]:
+    argv = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file),
+            "-r", f"__ns:=/{ns}"]
+    for key, value in params.items():
+        value = str(value).lower() if isinstance(value, bool) else value
+        argv += ["-p", f"{key}:={value}"]
+    return argv
+
+
+@pytest.fixture
+def procs(tmp_path):
+    started: list[Proc] = []
+
+    def start(module: str, ns: str, params_file: Path, **params) -> Proc:
+        name = module.rsplit(".", 1)[-1]
+        proc = Proc(node_argv(module, ns, params_file, **params),
+                    tmp_path / f"{name}-{len(started)}.log")
+        started.append(proc)
+        return proc
+
+    yield start
+    for proc in started:
+        proc.stop()
+
+
+# -- the test's own node -----------------------------------------------------------------------
+class Harness:
+    """Publishers and collectors in one namespace."""
+
+    def __init__(self, node, executor, ns: str) -> None:
+        self.node, self.executor, self.ns = node, executor, ns
+        self.cmds: list[Vector3Stamped] = []
+        self.statuses: list[MissionStatus] = []
+        self.refs: list[PoseStamped] = []
+        self.odoms: list[Odometry] = []
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        self.active: list[str] = []
+        t = f"/{ns}/"
+        # A deep reader history: this Python observer falls behind a lockstep run at ~1 kHz.
+        deep = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
+        self._subs = [
+            node.create_subscription(Vector3Stamped, t + "cmd", self.cmds.append, deep),
+            node.create_subscription(PoseStamped, t + "guidance/reference", self.refs.append,
+                                     deep),
+            node.create_subscription(Odometry, t + "odom", self.odoms.append, deep),
+            node.create_subscription(DiagnosticStatus, t + "mission/status",
+                                     lambda m: self.statuses.append(MissionStatus.from_msg(m)),
+                                     STATUS_QOS),
+            node.create_subscription(String, t + "mission/active",
+                                     lambda m: self.active.append(m.data), LATCHED_QOS),
+            node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
+        ]
+        self.mission_pub = node.create_publisher(String, t + "mission", LATCHED_QOS)
+        self._odom_topic = t + "odom"
+        self._pubs = [self.mission_pub]
+
+    def _on_diag(self, msg) -> None:
+        for status in msg.status:
+            if status.name.startswith(f"/{self.ns}/"):
+                self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    def odometry_publisher(self):
+        pub = self.node.create_publisher(Odometry, self._odom_topic, DATA_QOS)
+        self._pubs.append(pub)
+        return pub
+
+    def spin_until(self, predicate, timeout: float, what: str = "condition") -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def status_of(self, mid: str, states=None) -> MissionStatus | None:
+        return next((s for s in reversed(self.statuses) if s.mission_id == mid
+                     and (states is None or s.state in states)), None)
+
+    def counter(self, node_name: str, key: str) -> int:
+        values = self.diagnostics.get(f"/{self.ns}/{node_name}: counters", {})
+        return int(values.get(key, -1))
+
+    def close(self) -> None:
+        for sub in self._subs:
+            self.node.destroy_subscription(sub)
+        for pub in self._pubs:
+            self.node.destroy_publisher(pub)
+
+
+@pytest.fixture(scope="module")
+def ros_node():
+    rclpy.init(args=[])
+    node = rclpy.create_node(f"test_nodes_{os.getpid()}")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    yield node, executor
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+@pytest.fixture
+def harness(ros_node):
+    ns = f"t{uuid.uuid4().hex[:8]}"
+    h = Harness(*ros_node, ns)
+    yield h
+    h.close()
+
+
+def odom_msg(t: float, state, bank=0.0) -> Odometry:
+    msg = Odometry()
+    msg.header.frame_id = "map"
+    msg.child_frame_id = "base_link"
+    s = np.asarray(state, dtype=float)
+    v = 150.0 * np.array([math.cos(s[3]), math.sin(s[3]), s[4]])
+    fill_odometry(msg, round(t * 1e9), s, bank, v)
+    return msg
+
+
+def start_guidance(procs, harness, **params) -> Proc:
+    """Start a guidance node and wait for its first status (idle, or a resumed mission)."""
+    n = len(harness.statuses)
+    proc = procs("liepc_guidance.guidance_node", harness.ns, CONFIG / "guidance.yaml", **params)
+    harness.spin_until(lambda: len(harness.statuses) > n, 20, "the guidance node's status")
+    return proc
+
+
+def send(harness, document: str) -> str:
+    harness.mission_pub.publish(String(data=document))
+    return mission_id(document.encode())
+
+
+# -- tests -------------------------------------------------------------------------------------
+def test_lockstep_run_equals_the_offline_simulator(procs, harness):
+    doc = ("name: short\nlegs:\n  - type: waypoints\n    waypoints: [[1000, 0, 0], "
+           "[1000, 1000, 200]]\n  - type: loiter\n    pattern: circle\n    center: [0, 0]\n"
+           "    radius: 1000\n    altitude: 200\n    duration: 10\n")
+    config = GuidanceConfig()
+    offline = simulate(parse_mission(doc, config.params.min_turn_radius), config,
+                       np.zeros(5), t_max=400.0)
+    assert offline.completed
+    # A long lockstep timeout: a timeout (a stall of the loaded test machine) would step
+    # the plant with a stale command and break the equality; it is checked below.
+    procs("sim_node.sim_node", harness.ns, CONFIG / "sim.yaml", lockstep=True,
+          realtime_factor=0.0, lockstep_timeout=30.0)
+    start_guidance(procs, harness)
+    # The plant re-offers t = 0 until answered: once this observer has it, it is matched.
+    harness.spin_until(lambda: harness.odoms, 10, "the plant's initial state")
+    mid = send(harness, doc)
+    harness.spin_until(lambda: harness.status_of(mid, ("completed",)) is not None, 60,
+                       "mission completion")
+    harness.spin_for(0.2)
+    # One odometry per control step, from t = 0, with no gaps or repeats once answered.
+    by_stamp = {}
+    for m in harness.odoms:
+        by_stamp.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
+    ks = sorted(s // 20_000_000 for s in by_stamp if s // 20_000_000 < len(offline.t))
+    assert ks == list(range(len(offline.t)))
+    stamps = [k * 20_000_000 for k in ks]
+    ros = np.array([[by_stamp[s].pose.pose.position.x, by_stamp[s].pose.pose.position.y,
+                     by_stamp[s].pose.pose.position.z] for s in stamps])
+    diff = np.max(np.abs(ros - offline.state[ks, :3]), axis=1)
+    first = int(np.argmax(diff > 1e-9))
+    assert diff.max() < 1e-6, (first, offline.t[first], offline.events)
+    # The commands answer those states with the offline commands (ROS sign = -paper sign).
+    cmd = {c.header.stamp.sec * 10**9 + c.header.stamp.nanosec: c for c in harness.cmds}
+    bank = np.array([-cmd[s].vector.x for s in stamps])
+    assert np.max(np.abs(bank - offline.bank[ks])) < 1e-6
+    harness.spin_until(lambda: harness.counter("sim_node", "steps") >= len(ks) - 1, 5,
+                       "plant diagnostics")
+    assert harness.counter("sim_node", "lockstep_timeouts") == 0
+
+
+def test_bringup_flies_the_paper_mission_and_leaves_no_process(tmp_path):
+    ns = f"b{uuid.uuid4().hex[:8]}"
+    out = subprocess.run(
+        [sys.executable, "-m", "liepc_guidance.bringup", "--mission",
+         str(CONFIG / "missions" / "paper_mission.yaml"), "--lockstep", "--namespace", ns,
+         "--wall-timeout", "150"],
+        capture_output=True, text=True, timeout=200)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert "mission completed" in out.stdout
+    assert "[sim_node]" in out.stdout and "[guidance_node]" in out.stdout
+    assert "Traceback" not in out.stdout + out.stderr
+    assert "sim_node exited with 0" in out.stdout
+    assert "guidance_node exited with 0" in out.stdout
+    assert _processes_mentioning(ns) == []
+
+
+def _processes_mentioning(text: str) -> list[int]:
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if text.encode() in (entry / "cmdline").read_bytes():
+                    pids.append(int(entry.name))
+            except OSError:
+                pass
+    return pids
+
+
+def _cli(harness, *args, timeout=5.0):
+    return subprocess.run([sys.executable, "-m", "liepc_guidance.mission_cli", *args,
+                           "--namespace", harness.ns, "--timeout", str(timeout)],
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_mission_cli_accepted_rejected_and_no_answer(procs, harness):
+    no_answer = _cli(harness, "waypoints", "500,1000,0", timeout=1.5)
+    assert no_answer.returncode == 3, no_answer.stderr
+    assert "no answer" in no_answer.stderr
+    start_guidance(procs, harness)
+    ok = _cli(harness, "waypoints", "500,1000,0", "2500,1000,0")
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert "accepted" in ok.stdout
+    bad = _cli(harness, "loiter", "--center", "0", "0", "--radius", "100", "--turns", "1")
+    assert bad.returncode == 1
+    assert "minimum turn radius" in bad.stderr
+    status = _cli(harness, "status")
+    assert status.returncode == 0 and "waypoints" in status.stdout
+    # The rejected one did not replace the accepted one: the latest status is about it.
+    harness.spin_until(lambda: harness.statuses and harness.statuses[-1].name == "waypoints",
+                       10, "the accepted mission's status after the rejection")
+
+
+def test_late_joining_guidance_gets_the_latched_mission(procs, harness):
+    mid = send(harness, WAYPOINT_DOC)
+    harness.spin_for(0.3)
+    start_guidance(procs, harness)
+    harness.spin_until(lambda: harness.status_of(mid, ("accepted",)) is not None, 10,
+                       "acceptance of the latched mission")
+    harness.spin_until(lambda: harness.active, 5, "mission/active")
+    assert harness.active[-1] == WAYPOINT_DOC
+
+
+def test_bad_odometry_is_dropped_counted_and_stale_odometry_gives_the_safe_command(
+        procs, harness):
+    start_guidance(procs, harness, stale_odometry_timeout=1.0)
+    pub = harness.odometry_publisher()
+    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
+    mid = send(harness, WAYPOINT_DOC)
+    harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
+    state = [0.0, 0.0, 0.0, 0.2, 0.0]
+    good = [odom_msg(0.02 * k, state) for k in range(1, 6)]
+    for m in good:
+        pub.publish(m)
+    harness.spin_until(lambda: len(harness.cmds) >= 5, 10, "5 commands")
+    last_good = harness.cmds[-1].vector.x
+    bad = {"wrong_frame": odom_msg(0.2, state), "not_finite": odom_msg(0.22, state),
+           "bad_quaternion": odom_msg(0.24, state), "duplicate": good[-1],
+           "out_of_order": odom_msg(0.05, state)}
+    bad["wrong_frame"].header.frame_id = "odom"
+    bad["not_finite"].pose.pose.position.y = math.nan
+    q = bad["bad_quaternion"].pose.pose.orientation
+    q.x = q.y = q.z = q.w = 0.0
+    for m in bad.values():
+        pub.publish(m)
+    pub.publish(odom_msg(0.26, state))  # a good one after the bad ones
+    harness.spin_until(lambda: len(harness.cmds) >= 6, 10, "the 6th command")
+    harness.spin_for(0.1)
+    assert len(harness.cmds) == 6  # no command answered a bad message
+    assert all(math.isfinite(c.vector.x) and math.isfinite(c.vector.y) for c in harness.cmds)
+    assert harness.cmds[-1].vector.x == pytest.approx(last_good, abs=0.05)
+    # Stale: the safe command (bank 0) at a fixed rate, and the status says so.
+    harness.spin_until(lambda: harness.status_of(mid, ("stale_odometry",)) is not None, 5,
+                       "stale status")
+    n = len(harness.cmds)
+    harness.spin_for(1.0)
+    safe = harness.cmds[n:]
+    assert 5 <= len(safe) <= 15  # 10 Hz
+    assert all(c.vector.x == 0.0 and c.vector.y == 0.0 for c in safe)
+    pub.publish(odom_msg(10.0, state))
+    harness.spin_until(lambda: harness.statuses[-1].state == "active", 5, "back to active")
+    # A backwards jump larger than time_reset_threshold is a clock reset, not a drop.
+    pub.publish(odom_msg(0.5, state))
+    harness.spin_for(0.2)
+    harness.spin_until(lambda: harness.counter("guidance_node", "clock_resets") == 1, 5,
+                       "diagnostics")
+    for reason in bad:
+        assert harness.counter("guidance_node", f"odom_dropped_{reason}") == 1, reason
+
+
+def test_rejected_mission_leaves_the_running_one_and_replacement_is_atomic(procs, harness):
+    start_guidance(procs, harness)
+    pub = harness.odometry_publisher()
+    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
+    first = send(harness, WAYPOINT_DOC)
+    harness.spin_until(lambda: harness.status_of(first) is not None, 10, "acceptance")
+    k = [0]
+
+    def fly(n):
+        for _ in range(n):
+            k[0] += 1
+            pub.publish(odom_msg(0.02 * k[0], [0, 0, 0, 0, 0]))
+            harness.executor.spin_once(timeout_sec=0.005)
+
+    fly(10)
+    hostile = {"invalid": "legs: [{type: loiter, radius: 5}]",
+               "huge": "name: " + "x" * 300_000 + "\nlegs: []",
+               "deep": "legs: " + "[" * 50 + "]" * 50,
+               "many": yaml.safe_dump({"legs": [{"type": "waypoints",
+                                                  "waypoints": [[i, 0, 0]
+                                                                for i in range(5000)]}]})}
+    for doc in hostile.values():
+        mid = send(harness, doc)
+        harness.spin_until(lambda mid=mid: harness.status_of(mid, ("rejected",)), 10,
+                           "rejection")
+        fly(3)
+    reasons = [harness.status_of(mission_id(d.encode())).reason for d in hostile.values()]
+    assert "limit" in reasons[1] and "deeper" in reasons[2] and "5000" in reasons[3]
+    assert harness.statuses[-1].mission_id == first
+    assert {(r.pose.position.x, r.pose.position.y) for r in harness.refs} == {(3000.0, 0.0)}
+    second = send(harness, "legs:\n  - type: waypoints\n    waypoints: [[-2000, 500, 0]]\n")
+    harness.spin_until(lambda: harness.status_of(second) is not None, 10, "second mission")
+    fly(10)
+    harness.spin_until(lambda: harness.refs[-1].pose.position.x == -2000.0, 5, "new reference")
+    targets = [(r.pose.position.x, r.pose.position.y) for r in harness.refs]
+    switch = targets.index((-2000.0, 500.0))
+    assert set(targets[:switch]) == {(3000.0, 0.0)}
+    assert set(targets[switch:]) == {(-2000.0, 500.0)}
+
+
+def _set_parameters(harness, **values):
+    client = harness.node.create_client(SetParameters, f"/{harness.ns}/guidance_node/"
+                                                       "set_parameters")
+    try:
+        assert client.wait_for_service(timeout_sec=10)
+        params = []
+        for name, value in values.items():
+            pv = (ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+                  if isinstance(value, float) else
+                  ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value))
+            params.append(ParameterMsg(name=name, value=pv))
+        future = client.call_async(SetParameters.Request(parameters=params))
+        harness.spin_until(future.done, 10, "set_parameters")
+        return future.result().results[0]
+    finally:
+        harness.node.destroy_client(client)
+
+
+def test_runtime_parameters_apply_or_are_refused(procs, harness):
+    start_guidance(procs, harness)
+    pub = harness.odometry_publisher()
+    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
+    mid = send(harness, WAYPOINT_DOC)
+    harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
+    pub.publish(odom_msg(0.02, [0, 0, 0, 0, 0]))
+    harness.spin_until(lambda: harness.status_of(mid, ("active",)), 10, "active")
+    assert _set_parameters(harness, h=0.7).successful
+    refused = _set_parameters(harness, model="planar")
+    assert not refused.successful and "during a mission" in refused.reason
+    assert not _set_parameters(harness, h=50.0).successful  # outside its range
+    assert not _set_parameters(harness, control_rate=10.0).successful  # read-only
+    narrow = _set_parameters(harness, fence_radius=1000.0)
+    assert not narrow.successful and "running mission would be rejected" in narrow.reason
+    pub.publish(odom_msg(0.04, [0, 0, 0, 0, 0]))
+    harness.spin_until(lambda: len(harness.cmds) >= 2, 10, "commands after the changes")
+    assert harness.statuses[-1].mission_id == mid
+
+
+def test_guidance_restarted_resumes_at_the_first_unfinished_waypoint(procs, harness, tmp_path):
+    resume = tmp_path / "progress.json"
+    first = start_guidance(procs, harness, resume_file=str(resume))
+    pub = harness.odometry_publisher()
+    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
+    mid = send(harness, WAYPOINT_DOC)
+    harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
+    pub.publish(odom_msg(0.02, [0, 0, 0, 0, 0]))
+    pub.publish(odom_msg(0.04, [3000, 0, 0, 0, 0]))  # at waypoint 0: reached
+    harness.spin_until(lambda: harness.status_of(mid, ("active",)) is not None
+                       and harness.status_of(mid, ("active",)).waypoint == 1, 10,
+                       "waypoint 1 active")
+    first.stop(signal.SIGKILL)
+    harness.statuses.clear()
+    start_guidance(procs, harness, resume_file=str(resume))
+    pub.publish(odom_msg(0.06, [3000, 100, 0, 1.5, 0]))
+    harness.spin_until(lambda: harness.status_of(mid, ("active",)) is not None, 10,
+                       "resumed mission")
+    status = harness.status_of(mid, ("active",))
+    assert (status.leg, status.waypoint) == (0, 1)
+    assert any("resumed" in s.event for s in harness.statuses if s.mission_id == mid)
+
+
+def test_geofence_rejects_missions_outside_and_returns_home(procs, harness):
+    start_guidance(procs, harness, fence_radius=4000.0, fence_resume_delay=0.1)
+    pub = harness.odometry_publisher()
+    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
+    outside = send(harness, "legs:\n  - type: waypoints\n    waypoints: [[5000, 0, 0]]\n")
+    harness.spin_until(lambda: harness.status_of(outside, ("rejected",)), 10, "rejection")
+    assert "geofence" in harness.status_of(outside).reason
+    mid = send(harness, "legs:\n  - type: waypoints\n    waypoints: [[2000, 0, 0]]\n")
+    harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
+    # Close the loop with the plant in this process: start outside, flying away from home.
+    plant = Plant(PlantParams(), np.array([4500.0, 0.0, 0.0, 0.0, 0.0]))
+    farthest, was_outside = 0.0, False
+    for k in range(1, 6000):
+        stamp = round(k * 0.02 * 1e9)
+        pub.publish(odom_msg(k * 0.02, plant.state[:5], plant.bank))
+        harness.spin_until(lambda stamp=stamp: harness.cmds and _ns(harness.cmds[-1]) == stamp,
+                           5, f"command {k}")
+        cmd = harness.cmds[-1].vector
+        assert math.isfinite(cmd.x) and math.isfinite(cmd.y)
+        plant.step(0.02, -cmd.x, cmd.y)
+        farthest = max(farthest, math.hypot(*plant.state[:2]))
+        was_outside = was_outside or harness.statuses[-1].state == "outside_fence"
+        if was_outside and harness.statuses[-1].state == "active":
+            break
+    assert was_outside and harness.statuses[-1].state == "active", harness.statuses[-1]
+    assert "fence radius" in harness.status_of(mid, ("outside_fence",)).reason
+    assert farthest < 4500.0 + 2 * 2 * 404.6  # it turned back instead of flying on
+
+
+def _ns(msg) -> int:
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_nodes_shut_down_cleanly_on_signals(procs, harness, sig):
+    sim = procs("sim_node.sim_node", harness.ns, CONFIG / "sim.yaml")
+    guidance = start_guidance(procs, harness)
+    harness.spin_until(lambda: len(harness.odoms) > 5, 10, "odometry from the free-running plant")
+    for proc in (sim, guidance):
+        assert proc.stop(sig) == 0
+        assert "Traceback" not in proc.output()
+        assert not Path(f"/proc/{proc.p.pid}").exists()
