@@ -73,7 +73,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
     guidance.start(mission, 0.0, AircraftState(sim.measure(), sim.ground_velocity()))
     completed = False
     for k in range(steps + 1):
-        t = k * dt
+        t = k / control_rate  # = stamp_ns / 1e9 of the ROS lockstep run, bit for bit
         measured = sim.measure()
         out = guidance.step(t, AircraftState(measured, sim.ground_velocity()), dt)
         events.extend((t, e) for e in out.events)
