@@ -463,8 +463,9 @@ class GuidanceNode(Node):
     # -- status and persistence ---------------------------------------------------------------
     def _publish_status(self, status: MissionStatus) -> None:
         self._status = status
-        self._status_pub.publish(status.to_msg())
+        # Persist first: progress that was published must survive a crash right after.
         self._write_resume_file()
+        self._status_pub.publish(status.to_msg())
 
     def _write_resume_file(self) -> None:
         path = self.settings.resume_file

@@ -1,0 +1,549 @@
+"""Faults and hostile input against the real nodes (separate processes, real DDS, loopback).
+
+Each scenario checks the same four things: the node keeps running, every command it
+publishes is finite and within the bounds, what it refused is reported (status reason or
+a diagnostics counter), and the running mission is unchanged unless a valid one replaced
+it. docs/RELIABILITY.md lists every row and the test that shows it.
+
+The test process plays the missing parts with rclpy: it publishes crafted odometry and
+missions (also raw CDR, for bytes a ``String`` cannot hold) and reads ``cmd``,
+``mission/status``, ``guidance/reference`` and ``/diagnostics``. Every test has its own
+namespace; the session has its own ROS_DOMAIN_ID (conftest.py). Timeouts are generous
+and no assertion is on timing beyond "within seconds".
+"""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from liepc_guidance.ros_conversions import MissionStatus, fill_odometry, mission_id
+
+rclpy = pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from liepc_guidance.guidance_node import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
+
+pytestmark = pytest.mark.ros
+CONFIG = Path(__file__).resolve().parent.parent / "config"
+BANK_MAX = math.radians(80.0)
+GAMMA_RATE_MAX = math.radians(30.0)
+# Far away, so that no mission here completes by accident while it is being attacked.
+FAR_DOC = "name: far\nlegs:\n  - type: waypoints\n    waypoints: [[20000, 0, 0]]\n"
+DEEP_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+# -- processes -----------------------------------------------------------------------------------
+
+
+class Proc:
+    """A node process in its own process group, its output in a log file."""
+
+    def __init__(self, module: str, ns: str, params_file: Path, log: Path, **params) -> None:
+        argv = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file),
+                "-r", f"__ns:=/{ns}"]
+        for key, value in params.items():
+            value = str(value).lower() if isinstance(value, bool) else value
+            argv += ["-p", f"{key}:={value}"]
+        self.log = log
+        self._fh = open(log, "ab")  # noqa: SIM115 - closed in stop()
+        self.p = subprocess.Popen(argv, stdout=self._fh, stderr=subprocess.STDOUT,
+                                  stdin=subprocess.DEVNULL, process_group=0,
+                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+    def alive(self) -> bool:
+        return self.p.poll() is None
+
+    def output(self) -> str:
+        return self.log.read_text(errors="replace")
+
+    def stop(self, sig=signal.SIGINT, timeout=10.0) -> int:
+        if self.p.poll() is None:
+            os.killpg(self.p.pid, sig)
+            try:
+                self.p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.p.pid, signal.SIGKILL)
+                self.p.wait(5)
+        self._fh.close()
+        return self.p.returncode
+
+
+@pytest.fixture
+def procs(tmp_path):
+    """Start node processes; all are stopped (SIGINT, then SIGKILL) at the end."""
+    started: list[Proc] = []
+
+    def start(module: str, ns: str, **params) -> Proc:
+        params_file = CONFIG / ("sim.yaml" if module.startswith("sim_node") else "guidance.yaml")
+        proc = Proc(module, ns, params_file,
+                    tmp_path / f"{module.rsplit('.', 1)[-1]}-{len(started)}.log", **params)
+        started.append(proc)
+        return proc
+
+    yield start
+    for proc in started:
+        proc.stop()
+        assert "Traceback" not in proc.output(), proc.output()[-3000:]
+
+
+# -- the test's side of the wire -----------------------------------------------------------------
+
+
+class Link:
+    """Publishers and collectors of one namespace."""
+
+    def __init__(self, node, executor, ns: str) -> None:
+        self.node, self.executor, self.ns = node, executor, ns
+        self.cmds: list[tuple[float, int, float, float]] = []   # (wall, stamp, x, y)
+        self.statuses: list[MissionStatus] = []
+        self.refs: list[tuple[float, float, float]] = []
+        self.odom_stamps: list[int] = []
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        t = f"/{ns}/"
+        self._subs = [
+            node.create_subscription(Vector3Stamped, t + "cmd", self._on_cmd, DEEP_QOS),
+            node.create_subscription(PoseStamped, t + "guidance/reference", self._on_ref,
+                                     DEEP_QOS),
+            node.create_subscription(Odometry, t + "odom", self._on_odom, DEEP_QOS),
+            node.create_subscription(DiagnosticStatus, t + "mission/status",
+                                     lambda m: self.statuses.append(MissionStatus.from_msg(m)),
+                                     STATUS_QOS),
+            node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
+        ]
+        self.mission_pub = node.create_publisher(String, t + "mission", LATCHED_QOS)
+        self._odom_topic = t + "odom"
+        self._pubs = [self.mission_pub]
+
+    def _on_cmd(self, msg) -> None:
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        self.cmds.append((time.monotonic(), stamp, msg.vector.x, msg.vector.y))
+
+    def _on_ref(self, msg) -> None:
+        p = msg.pose.position
+        self.refs.append((p.x, p.y, p.z))
+
+    def _on_odom(self, msg) -> None:
+        self.odom_stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+
+    def _on_diag(self, msg) -> None:
+        for status in msg.status:
+            if status.name.startswith(f"/{self.ns}/"):
+                self.diagnostics[status.name.split("/")[-1].split(":")[0]] = {
+                    kv.key: kv.value for kv in status.values}
+
+    def odometry_publisher(self):
+        pub = self.node.create_publisher(Odometry, self._odom_topic, DATA_QOS)
+        self._pubs.append(pub)
+        self.spin_until(lambda: pub.get_subscription_count() > 0, 20, "an odom subscriber")
+        return pub
+
+    def spin_until(self, predicate, timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def status_of(self, mid: str, states=None) -> MissionStatus | None:
+        return next((s for s in reversed(self.statuses) if s.mission_id == mid
+                     and (states is None or s.state in states)), None)
+
+    def counter(self, node: str, key: str) -> int:
+        return int(self.diagnostics.get(node, {}).get(key, "-1"))
+
+    def fresh_counters(self, node: str, timeout: float = 10.0) -> dict[str, int]:
+        """Counters from a diagnostics message published after this call."""
+        self.diagnostics.pop(node, None)
+        self.spin_until(lambda: node in self.diagnostics, timeout, f"{node} diagnostics")
+        return {k: int(v) for k, v in self.diagnostics[node].items() if v.lstrip("-").isdigit()}
+
+    def send(self, document: str) -> str:
+        self.mission_pub.publish(String(data=document))
+        return mission_id(document.encode("utf-8"))
+
+    def send_raw(self, payload: bytes) -> str:
+        """Publish a std_msgs/String whose bytes are ``payload`` exactly (may be non-UTF-8)."""
+        size = len(payload) + 1
+        cdr = b"\x00\x01\x00\x00" + size.to_bytes(4, "little") + payload + b"\x00"
+        self.mission_pub.publish(cdr + b"\x00" * (-len(cdr) % 4))
+        return mission_id(payload)
+
+    def close(self) -> None:
+        for sub in self._subs:
+            self.node.destroy_subscription(sub)
+        for pub in self._pubs:
+            self.node.destroy_publisher(pub)
+
+
+@pytest.fixture(scope="module")
+def ros_node():
+    rclpy.init(args=[])
+    node = rclpy.create_node(f"test_faults_{os.getpid()}")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    yield node, executor
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+@pytest.fixture
+def link(ros_node):
+    lk = Link(*ros_node, f"f{uuid.uuid4().hex[:8]}")
+    yield lk
+    lk.close()
+
+
+def odom(t_ns: int, state, frame: str = "map") -> Odometry:
+    msg = Odometry()
+    msg.header.frame_id = frame
+    msg.child_frame_id = "base_link"
+    s = np.asarray(state, dtype=float)
+    v = 150.0 * np.array([math.cos(s[3]), math.sin(s[3]), s[4]])
+    fill_odometry(msg, t_ns, s, 0.0, v)
+    return msg
+
+
+def straight(t_ns: int) -> list[float]:
+    """The state of an aircraft flying east at 150 m/s, level, at time t."""
+    return [150.0 * t_ns * 1e-9, 0.0, 500.0, 0.0, 0.0]
+
+
+def start_guidance(procs, link, **params) -> Proc:
+    """A guidance node; returns once its first status (idle or resumed) arrived."""
+    n = len(link.statuses)
+    proc = procs("liepc_guidance.guidance_node", link.ns, **params)
+    link.spin_until(lambda: len(link.statuses) > n, 30, "the guidance node's first status")
+    return proc
+
+
+def assert_bounded(cmds) -> None:
+    for _, _, x, y in cmds:
+        assert math.isfinite(x) and abs(x) <= BANK_MAX + 1e-9, x
+        assert math.isfinite(y) and abs(y) <= GAMMA_RATE_MAX + 1e-9, y
+
+
+def accept(link, pub, document: str, t_ns: int) -> str:
+    """Send a mission and one odometry; return its id once it is active."""
+    mid = link.send(document)
+    link.spin_until(lambda: link.status_of(mid) is not None, 15, "acceptance")
+    pub.publish(odom(t_ns, straight(t_ns)))
+    link.spin_until(lambda: link.status_of(mid, ("active",)) is not None, 15, "active")
+    return mid
+
+
+class Flight:
+    """Crafted odometry along a straight line at ``rate`` Hz, as long as asked."""
+
+    def __init__(self, link, pub, rate: float = 50.0, t0_ns: int = 10**9) -> None:
+        self.link, self.pub, self.dt, self.t = link, pub, round(1e9 / rate), t0_ns
+
+    def fly(self, seconds: float) -> None:
+        for _ in range(max(1, round(seconds * 1e9 / self.dt))):
+            self.t += self.dt
+            self.pub.publish(odom(self.t, straight(self.t)))
+            self.link.spin_for(self.dt * 1e-9)
+
+
+# -- odometry ------------------------------------------------------------------------------------
+
+
+def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
+    start_guidance(procs, link, stale_odometry_timeout=5.0)
+    pub = link.odometry_publisher()
+    accept(link, pub, FAR_DOC, 10**9)
+    before = link.fresh_counters("guidance_node")
+    sent, n0 = [], len(link.cmds)
+    t = 10**9
+    start = time.monotonic()
+    for k in range(2000):                       # 2 s of odometry at 1 kHz (1 ms stamps)
+        t += 1_000_000
+        pub.publish(odom(t, straight(t)))
+        sent.append(t)
+        while time.monotonic() < start + (k + 1) * 1e-3:
+            link.executor.spin_once(timeout_sec=0.0)
+    link.spin_for(1.0)
+    after = link.fresh_counters("guidance_node")
+    cmds = link.cmds[n0:]
+    stamps = [c[1] for c in cmds]
+    received = after["odom_received"] - before["odom_received"]
+    published = after["commands_published"] - before["commands_published"]
+    print(f"burst: {len(sent)} sent, {received} received by the node, {published} answered, "
+          f"{len(cmds)} commands seen here")
+    assert published == received >= 0.5 * len(sent)  # every message it took was answered
+    assert len(cmds) >= 0.5 * len(sent)
+    assert stamps == sorted(set(stamps)) and set(stamps) <= set(sent)
+    assert_bounded(cmds)
+    # No backlog afterwards: a new odometry is answered at once.
+    t += 20_000_000
+    pub.publish(odom(t, straight(t)))
+    link.spin_until(lambda: link.cmds[-1][1] == t, 5, "the answer after the burst")
+
+
+def nan_variants(t_ns: int) -> dict[str, Odometry]:
+    """Odometry broken in every validated field, keyed by the counter it must raise."""
+    out = {}
+    fields = {"position": lambda m: m.pose.pose.position,
+              "orientation": lambda m: m.pose.pose.orientation,
+              "twist": lambda m: m.twist.twist.linear}
+    for name, get in fields.items():
+        for axis in ("x", "y", "z", "w") if name == "orientation" else ("x", "y", "z"):
+            for value in (math.nan, math.inf, -math.inf):
+                t_ns += 20_000_000
+                msg = odom(t_ns, straight(t_ns))
+                setattr(get(msg), axis, value)
+                out[f"not_finite/{name}.{axis}={value}"] = msg
+    for norm in (0.0, 1e-9):
+        t_ns += 20_000_000
+        msg = odom(t_ns, straight(t_ns))
+        q = msg.pose.pose.orientation
+        q.x, q.y, q.z, q.w = norm, 0.0, 0.0, 0.0
+        out[f"bad_quaternion/norm={norm}"] = msg
+    t_ns += 20_000_000
+    out["wrong_frame/odom"] = odom(t_ns, straight(t_ns), frame="odom")
+    return out
+
+
+def test_hostile_odometry_is_dropped_counted_and_never_answered(procs, link):
+    start_guidance(procs, link, stale_odometry_timeout=5.0)
+    pub = link.odometry_publisher()
+    mid = accept(link, pub, FAR_DOC, 10**9)
+    before = link.fresh_counters("guidance_node")
+    n0 = len(link.cmds)
+    t, good, expected = 10**9, [], {}
+
+    def publish(msg, answered: bool) -> None:
+        pub.publish(msg)
+        if answered:
+            good.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+        link.spin_for(0.005)
+
+    for _round in range(3):
+        for _ in range(5):
+            t += 20_000_000
+            publish(odom(t, straight(t)), True)
+        previous = odom(t, straight(t))
+        publish(previous, False)                                   # duplicate stamp
+        expected["duplicate"] = expected.get("duplicate", 0) + 1
+        publish(odom(t - 30_000_000, straight(t)), False)           # 30 ms back in time
+        expected["out_of_order"] = expected.get("out_of_order", 0) + 1
+        bad = nan_variants(t)
+        for key, msg in bad.items():
+            publish(msg, False)
+            reason = key.split("/")[0]
+            expected[reason] = expected.get(reason, 0) + 1
+        t = max(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in bad.values())
+        # Fields the guidance does not use may be anything: still answered.
+        t += 20_000_000
+        ignored = odom(t, straight(t))
+        ignored.twist.twist.angular.z = math.nan
+        ignored.pose.covariance[0] = math.inf
+        publish(ignored, True)
+    # A clock reset: odometry 100 s back in time is a new time base, not an old message.
+    t -= 100 * 10**9
+    for _ in range(5):
+        t += 20_000_000
+        publish(odom(t, straight(t)), True)
+    link.spin_until(lambda: link.cmds and link.cmds[-1][1] == good[-1], 10, "the last answer")
+    link.spin_for(0.3)
+    after = link.fresh_counters("guidance_node")
+    cmds = link.cmds[n0:]
+    assert [c[1] for c in cmds] == good  # exactly the good ones, in order, once each
+    assert_bounded(cmds)
+    for reason, count in expected.items():
+        key = f"odom_dropped_{reason}"
+        assert after[key] - before[key] == count, (key, after[key] - before[key], count)
+    assert after["clock_resets"] - before["clock_resets"] == 1
+    status = link.statuses[-1]
+    assert (status.mission_id, status.state, status.leg) == (mid, "active", 0)
+
+
+# -- missions ------------------------------------------------------------------------------------
+
+
+def alias_bomb() -> str:
+    rows = ["  - &a [" + ", ".join(["1"] * 20) + "]"]
+    rows += [f"  - &{n} [" + ", ".join([f"*{p}"] * 20) + "]" for p, n in zip("abcde", "bcdef",
+                                                                            strict=True)]
+    return "legs: [{type: waypoints, waypoints: [[1, 2, 3]]}]\ndescription:\n" + "\n".join(rows)
+
+
+HOSTILE_MISSIONS = {
+    # name: (payload, a word the rejection reason must contain)
+    "huge": (("name: big\ndescription: '" + "x" * 300_000 + "'\nlegs: []\n").encode(), "bytes"),
+    "deep": (("legs: " + "[" * 60 + "]" * 60).encode(), "deeper"),
+    "thousands_of_waypoints": (yaml.safe_dump({"legs": [{"type": "waypoints", "waypoints": [
+        [float(i), 0.0, 0.0] for i in range(1, 3001)]}]}).encode(), "3000"),
+    "non_utf8": (b"name: \xff\xfe\xfd\nlegs: [{type: waypoints, waypoints: [[1, 2, 3]]}]\n",
+                 "UTF-8"),
+    "binary_garbage": (bytes(range(1, 256)) * 4, "UTF-8"),
+    "not_yaml": (b"legs: [{type: waypoints, waypoints: [[1, 2, 3]]", "neither"),
+    "not_a_mapping": (b"- just\n- a list\n", "mapping"),
+    "empty": (b"", "empty"),
+    "alias_bomb": (alias_bomb().encode(), "values"),
+    "python_tag": (b"legs: !!python/object/apply:os.system ['true']\n", "neither"),
+    "nan_waypoint": (b'{"legs": [{"type": "waypoints", "waypoints": [[NaN, 0, 0]]}]}', "finite"),
+    "too_far": (b"legs: [{type: waypoints, waypoints: [[1.0e+9, 0, 0]]}]", "limit"),
+    "loiter_too_tight": (b"legs: [{type: loiter, pattern: circle, center: [0, 0], radius: 50,"
+                         b" altitude: 0}]", "R_min"),
+    "unknown_field": (b"legs: [{type: waypoints, waypoints: [[1, 2, 3]], speed: 9000}]",
+                      "unknown"),
+}
+
+
+def test_hostile_missions_are_rejected_while_the_running_one_flies_on(procs, link):
+    start_guidance(procs, link, stale_odometry_timeout=5.0)
+    pub = link.odometry_publisher()
+    running = accept(link, pub, FAR_DOC, 10**9)
+    flight = Flight(link, pub)
+    flight.fly(0.2)
+    n0 = len(link.cmds)
+    for name, (payload, word) in HOSTILE_MISSIONS.items():
+        mid = link.send_raw(payload)
+        deadline = time.monotonic() + 15
+        while link.status_of(mid, ("rejected",)) is None:  # odometry keeps flowing meanwhile
+            assert time.monotonic() < deadline, f"{name} was not rejected"
+            flight.fly(0.05)
+        reason = link.status_of(mid, ("rejected",)).reason
+        assert word in reason, (name, reason)
+        # The latest status describes the mission still flying.
+        link.spin_until(lambda: link.statuses[-1].mission_id == running, 5, "status back")
+    flight.fly(0.5)
+    cmds = link.cmds[n0:]
+    assert_bounded(cmds)
+    gaps = np.diff([c[0] for c in cmds])
+    assert gaps.max() < 2.0, f"commands stopped for {gaps.max():.2f} s during an attack"
+    assert {r[:2] for r in link.refs} == {(20000.0, 0.0)}  # never flew anything else
+    status = link.statuses[-1]
+    assert (status.mission_id, status.state) == (running, "active")
+    counters = link.fresh_counters("guidance_node")
+    assert counters["missions_rejected"] == len(HOSTILE_MISSIONS)
+    assert counters["missions_accepted"] == 1
+
+
+ROUTE = {"name": "route", "legs": [{"type": "waypoints", "waypoints": [
+    [3000.0, 0.0, 500.0], [3000.0, 3000.0, 500.0], [0.0, 3000.0, 500.0]]}]}
+
+
+def test_missions_published_while_another_runs(procs, link):
+    start_guidance(procs, link, stale_odometry_timeout=5.0)
+    pub = link.odometry_publisher()
+    doc = yaml.safe_dump(ROUTE)
+    first = accept(link, pub, doc, 10**9)
+    # Reach waypoint 0 (the crafted aircraft jumps there): waypoint 1 becomes active.
+    t = 2 * 10**9
+    pub.publish(odom(t, [3000.0, 0.0, 500.0, 1.57, 0.0]))
+    link.spin_until(lambda: link.statuses[-1].waypoint == 1, 10, "waypoint 1 active")
+    # The same document again changes nothing: no restart from waypoint 0.
+    link.send(doc)
+    link.spin_until(lambda: link.statuses[-1].event == "mission already loaded", 10,
+                    "the duplicate noticed")
+    t += 20_000_000
+    pub.publish(odom(t, [3000.0, 100.0, 500.0, 1.57, 0.0]))
+    link.spin_until(lambda: link.cmds[-1][1] == t, 5, "a command")
+    assert (link.statuses[-1].mission_id, link.statuses[-1].waypoint) == (first, 1)
+    # A burst of valid missions: the topic keeps the latest (depth 1), so the node may
+    # skip some, but the last one is what flies, and nothing runs half-replaced.
+    ids = [link.send(f"name: b{i}\nlegs:\n  - type: waypoints\n"
+                     f"    waypoints: [[{-1000.0 * (i + 1)}, 500, 500]]\n") for i in range(5)]
+    link.spin_until(lambda: link.status_of(ids[-1]) is not None, 10, "the last of the burst")
+    t += 20_000_000
+    pub.publish(odom(t, [3000.0, 200.0, 500.0, 1.57, 0.0]))
+    link.spin_until(lambda: link.refs and link.refs[-1][:2] == (-5000.0, 500.0), 10,
+                    "the new reference")
+    assert link.status_of(ids[-1], ("active",)) is not None
+    # An invalid one then leaves the last valid one flying.
+    bad = link.send("legs: [{type: waypoints, waypoints: []}]")
+    link.spin_until(lambda: link.status_of(bad, ("rejected",)) is not None, 10, "rejection")
+    link.spin_until(lambda: link.statuses[-1].mission_id == ids[-1], 10, "status back")
+    t += 20_000_000
+    pub.publish(odom(t, [3000.0, 300.0, 500.0, 1.57, 0.0]))
+    link.spin_until(lambda: link.cmds[-1][1] == t, 5, "a command")
+    assert link.refs[-1][:2] == (-5000.0, 500.0)
+    assert link.status_of(bad, ("active", "accepted")) is None
+    assert_bounded(link.cmds)
+
+
+# -- processes killed ----------------------------------------------------------------------------
+
+
+def test_plant_killed_and_restarted_gives_the_safe_command_then_resumes(procs, link):
+    start_guidance(procs, link)                     # stale after 0.5 s, safe command at 10 Hz
+    sim = procs("sim_node.sim_node", link.ns, lockstep=True, realtime_factor=2.0)
+    mid = link.send(FAR_DOC)
+    link.spin_until(lambda: link.status_of(mid, ("active",)) is not None, 30, "active")
+    link.spin_until(lambda: len(link.cmds) > 100, 30, "100 commands")
+    sim.stop(signal.SIGKILL)
+    link.spin_until(lambda: link.statuses[-1].state == "stale_odometry", 10, "stale status")
+    stale = link.statuses[-1]
+    assert stale.mission_id == mid and stale.reason == "no valid odometry"
+    n = len(link.cmds)
+    # The safe command comes from a wall-clock timer (10 Hz), not from odometry.
+    link.spin_until(lambda: len(link.cmds) >= n + 8, 15, "8 safe commands")
+    safe = link.cmds[n:]
+    assert all(x == 0.0 for _, _, x, _ in safe)     # wings level
+    stamps = [c[1] for c in safe]
+    assert stamps == sorted(set(stamps))            # stamped forward from the last odometry
+    assert_bounded(safe)
+    # A new plant: odometry starts again from t = 0 (a clock reset) at the initial state.
+    n_odom = len(link.odom_stamps)
+    procs("sim_node.sim_node", link.ns, lockstep=True, realtime_factor=2.0)
+    link.spin_until(lambda: link.statuses[-1].state == "active", 30, "active again")
+    assert link.statuses[-1].mission_id == mid
+    assert any(s.event == "odometry back" for s in link.statuses if s.mission_id == mid)
+    link.spin_until(lambda: len(link.odom_stamps) > n_odom + 50, 30, "the new plant stepping")
+    new_odom = set(link.odom_stamps[n_odom:])
+    answered = [c for c in link.cmds[n + len(safe):] if c[1] in new_odom]
+    assert len(answered) >= 40                      # lockstep: it steps only when answered
+    assert_bounded(link.cmds)
+    counters = link.fresh_counters("guidance_node")
+    assert counters["stale_events"] >= 1 and counters["clock_resets"] >= 1
+
+
+def test_guidance_killed_and_restarted_resumes_at_the_first_unfinished_waypoint(
+        procs, link, tmp_path):
+    progress = tmp_path / "progress.json"
+    guidance = start_guidance(procs, link, resume_file=str(progress))
+    # Lockstep as fast as possible. While no guidance answers, the plant steps on its
+    # own once a second with the last command held (counted as a lockstep timeout): the
+    # aircraft flies on, and a restarted guidance gets fresh odometry.
+    procs("sim_node.sim_node", link.ns, lockstep=True, realtime_factor=0.0,
+          lockstep_timeout=1.0)
+    doc = yaml.safe_dump({"name": "resume", "legs": [
+        {"type": "waypoints", "waypoints": [[2000.0, 0.0, 0.0], [2000.0, 2000.0, 0.0]]},
+        {"type": "waypoints", "waypoints": [[0.0, 2000.0, 0.0]]}]})
+    mid = link.send(doc)
+    link.spin_until(lambda: (s := link.status_of(mid, ("active",))) is not None
+                    and s.waypoint == 1, 60, "waypoint 1 active")
+    guidance.stop(signal.SIGKILL)
+    link.statuses.clear()
+    start_guidance(procs, link, resume_file=str(progress))
+    link.spin_until(lambda: link.status_of(mid, ("active", "completed")) is not None, 30,
+                    "the mission resumed")
+    resumed = [s for s in link.statuses if s.mission_id == mid and s.state == "active"]
+    assert (resumed[0].leg, resumed[0].waypoint) == (0, 1), resumed[0]
+    assert "resumed at leg 0 waypoint 1" in resumed[0].event
+    link.spin_until(lambda: link.status_of(mid, ("completed",)) is not None, 120,
+                    "completion of the resumed mission")
+    assert not any((s.leg, s.waypoint) == (0, 0) for s in link.statuses if s.mission_id == mid)
+    # The plant stepped unanswered only while no guidance was running (a few seconds).
+    assert 1 <= link.fresh_counters("sim_node")["lockstep_timeouts"] <= 30
