@@ -1,0 +1,147 @@
+"""Benchmarks of the nodes (slow; numbers are printed, not asserted against targets).
+
+    python -m pytest test/test_nodes_perf.py -m slow -s
+    python test/test_nodes_perf.py            # same, as a script
+
+1. odometry -> command latency across processes at 50 Hz: this process is the plant (RK4
+   of the core) and times each odometry publish to the arrival of the command stamped with
+   it; the guidance node runs the paper mission in ``odom`` control mode.
+2. lockstep speed: ``liepc-bringup --lockstep`` on the paper mission, simulated seconds per
+   wall second (the plant's final sim time over the wall time of the flight).
+"""
+
+import math
+import os
+import re
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liepc_guidance.guidance import GuidanceConfig
+from liepc_guidance.mission import load_mission_file
+from liepc_guidance.ros_environment import ensure_localhost_discovery
+from liepc_guidance.simulator import simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "config" / "missions" / "paper_mission.yaml"
+
+
+def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
+    """Latencies (s) of odometry -> command for ``seconds`` at ``rate`` Hz."""
+    ensure_localhost_discovery()
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from geometry_msgs.msg import Vector3Stamped
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from liepc_guidance.guidance_node import DATA_QOS, LATCHED_QOS, STATUS_QOS
+    from liepc_guidance.ros_conversions import fill_odometry
+    from sim_node.plant import Plant, PlantParams
+
+    ns = f"perf{uuid.uuid4().hex[:6]}"
+    proc = subprocess.Popen([sys.executable, "-m", "liepc_guidance.guidance_node", "--ros-args",
+                             "--params-file", str(ROOT / "config" / "guidance.yaml"),
+                             "-r", f"__ns:=/{ns}"], process_group=0)
+    rclpy.init(args=[])
+    node = rclpy.create_node("latency_probe", namespace=ns)
+    statuses = []
+    got: dict[int, tuple[float, float, float]] = {}
+
+    def on_cmd(m):
+        got[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = (
+            time.perf_counter(), -m.vector.x, m.vector.y)
+
+    node.create_subscription(Vector3Stamped, "cmd", on_cmd, DATA_QOS)
+    node.create_subscription(DiagnosticStatus, "mission/status", statuses.append, STATUS_QOS)
+    odom_pub = node.create_publisher(Odometry, "odom", DATA_QOS)
+    mission_pub = node.create_publisher(String, "mission", LATCHED_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        deadline = time.monotonic() + 30
+        while not statuses or odom_pub.get_subscription_count() == 0:
+            ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline, "guidance node did not come up"
+        mission_pub.publish(String(data=PAPER.read_text()))
+        while len(statuses) < 2:
+            ex.spin_once(timeout_sec=0.05)
+        plant, msg = Plant(PlantParams(), np.zeros(5)), Odometry()
+        msg.header.frame_id, msg.child_frame_id = "map", "base_link"
+        dt, lat = 1.0 / rate, []
+        start = time.perf_counter()
+        for k in range(int(seconds * rate)):
+            while time.perf_counter() < start + k * dt:
+                ex.spin_once(timeout_sec=max(0.0, start + k * dt - time.perf_counter()))
+            stamp = k * round(1e9 * dt)
+            fill_odometry(msg, stamp, plant.measure(), plant.bank, plant.ground_velocity())
+            sent = time.perf_counter()
+            odom_pub.publish(msg)
+            while stamp not in got and time.perf_counter() - sent < 1.0:
+                ex.spin_once(timeout_sec=0.01)
+            if stamp in got:
+                arrived, bank, gamma_rate = got[stamp]
+                lat.append(arrived - sent)
+                plant.step(dt, bank, gamma_rate)  # held over the next step, as in lockstep
+            else:
+                plant.step(dt, plant.bank, 0.0)
+        return np.array(lat)
+    finally:
+        os.killpg(proc.pid, 2)
+        proc.wait(10)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def measure_lockstep_speed() -> tuple[float, float, str]:
+    """(sim seconds, wall seconds, bringup output) of a lockstep paper mission."""
+    ns = f"speed{uuid.uuid4().hex[:6]}"
+    started = time.monotonic()
+    out = subprocess.run([sys.executable, "-m", "liepc_guidance.bringup", "--mission",
+                          str(PAPER), "--lockstep", "--namespace", ns],
+                         capture_output=True, text=True, timeout=600)
+    total = time.monotonic() - started
+    assert out.returncode == 0, out.stdout[-2000:]
+    wall = float(re.search(r"mission completed after ([\d.]+) s wall", out.stdout).group(1))
+    config = GuidanceConfig()
+    sim = simulate(load_mission_file(str(PAPER), config.params.min_turn_radius), config,
+                   np.zeros(5), 1000.0).finish_time()
+    return sim, wall, f"(bringup total incl. start/stop {total:.1f} s)"
+
+
+def report_latency(lat: np.ndarray) -> str:
+    ms = lat * 1e3
+    return (f"odom->cmd latency over {len(ms)} steps at 50 Hz: p50 {np.percentile(ms, 50):.3f} ms,"
+            f" p90 {np.percentile(ms, 90):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms, "
+            f"max {ms.max():.3f} ms")
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_benchmark_latency():
+    lat = measure_latency(20.0)
+    print("\n" + report_latency(lat))
+    assert len(lat) > 900 and np.all(np.isfinite(lat))
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_benchmark_lockstep_speed():
+    sim, wall, note = measure_lockstep_speed()
+    print(f"\nlockstep paper mission: {sim:.1f} s sim in {wall:.1f} s wall = "
+          f"{sim / wall:.1f}x real time {note}")
+    assert math.isfinite(wall) and wall > 0
+
+
+if __name__ == "__main__":
+    print(report_latency(measure_latency(float(sys.argv[1]) if len(sys.argv) > 1 else 30.0)))
+    for _ in range(3):
+        s, w, n = measure_lockstep_speed()
+        print(f"lockstep paper mission: {s:.1f} s sim in {w:.1f} s wall = {s / w:.1f}x {n}")
