@@ -98,6 +98,7 @@ class GuidanceNode(Node):
         self._computed_ns: int | None = None
         self._stale = False
         self._restart_leg = False
+        self._hold_reason = ""         # why the law's output was replaced by the hold
         # Geofence return.
         self._outside = False
         self._return: Guidance | None = None
@@ -210,19 +211,23 @@ class GuidanceNode(Node):
             self._track_progress(out)
 
     def _step(self, guidance: Guidance, t: float, state: AircraftState) -> GuidanceOutput:
+        why = ""
         try:
             out = guidance.step(t, state, self._dt)
+            if not (math.isfinite(out.bank) and math.isfinite(out.gamma_rate)):
+                self.counters["nonfinite_commands"] += 1
+                why = "the guidance law returned a non-finite command"
         except Exception as exc:  # noqa: BLE001 - the law failing must not stop commands
             self.counters["law_errors"] += 1
-            self.get_logger().error(f"guidance law failed ({exc!r}): hold command",
-                                    throttle_duration_sec=2.0)
-            return guidance.hold_output(state)
-        if not (math.isfinite(out.bank) and math.isfinite(out.gamma_rate)):
-            self.counters["nonfinite_commands"] += 1
-            self.get_logger().error("non-finite command replaced by the hold command",
-                                    throttle_duration_sec=2.0)
-            return guidance.hold_output(state)
-        return out
+            why = f"the guidance law failed: {exc!r}"
+        if why != self._hold_reason:
+            self._hold_reason = why
+            if why:
+                self.get_logger().error(f"{why}: hold command", throttle_duration_sec=2.0)
+            if self._mission is not None:
+                self._publish_status(self._progress_status("hold command" if why else
+                                                           "guidance law back"))
+        return guidance.hold_output(state) if why else out
 
     def _publish_outputs(self, stamp: int, out: GuidanceOutput) -> None:
         cmd = self._cmd
@@ -280,13 +285,15 @@ class GuidanceNode(Node):
         done = g.done and g.mission is not None
         leg = len(m.legs) - 1 if done else g.leg_index
         state = ("stale_odometry" if self._stale else "outside_fence" if self._outside
+                 else "hold" if self._hold_reason
                  else "accepted" if self._pending else "completed" if done else "active")
         return replace(self._status, state=state, leg=leg,
                        waypoint=-1 if done else g.waypoint_index,
                        legs_completed=len(m.legs) if done else g.leg_index,
                        waypoints_completed=max(g.waypoint_index, 0) if not done else 0,
                        event=event, message=f"{m.name or 'mission'}: {state}",
-                       reason=self._status.reason if state == "outside_fence" else "")
+                       reason=(self._status.reason if state == "outside_fence"
+                               else self._hold_reason))
 
     def _track_progress(self, out: GuidanceOutput) -> None:
         s = self._status

@@ -499,3 +499,25 @@ def test_nodes_shut_down_cleanly_on_signals(procs, harness, sig):
         assert proc.stop(sig) == 0
         assert "Traceback" not in proc.output()
         assert not Path(f"/proc/{proc.p.pid}").exists()
+
+
+def test_timer_control_mode_answers_the_latest_odometry_at_its_rate(procs, harness):
+    start_guidance(procs, harness, control_mode="timer", control_rate=20.0)
+    pub = harness.odometry_publisher()
+    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
+    mid = send(harness, WAYPOINT_DOC)
+    harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
+    sent = set()
+    start = time.monotonic()
+    k = 0
+    while time.monotonic() - start < 1.0:  # odometry at ~100 Hz for 1 s
+        k += 1
+        msg = odom_msg(0.01 * k, [0, 0, 0, 0, 0])
+        sent.add(_ns(msg))
+        pub.publish(msg)
+        harness.spin_for(0.01)
+    harness.spin_for(0.2)
+    stamps = [_ns(c) for c in harness.cmds]
+    assert 8 <= len(stamps) <= 40, len(stamps)  # ~20 Hz, not one per odometry message
+    assert k > 2 * len(stamps)
+    assert set(stamps) <= sent and len(set(stamps)) == len(stamps)
