@@ -10,9 +10,12 @@ control update, like the offline simulator's result.
 Alignment: every ``cmd`` answers one odometry message and carries its stamp, and
 ``guidance/reference`` and ``guidance/error`` carry it too, so rows are joined on the
 header stamp (exactly, in ns); the state is the odometry with that stamp. Mission status
-has no stamp: its receive time (bag time) is mapped to the stamp of the last odometry
-received before it, which is the update that caused it. Time 0 is the first control
-update.
+has no stamp: the guidance node publishes it right after the command of the update that
+caused it, so a status belongs to the update of the last ``cmd`` before it in the bag's
+message order (which is the recorder's receive order; bag times under simulated time are
+too coarse to tell). Without commands, the last odometry before it. Time 0 is the first
+control update. Gaps in the odometry stamps (messages the recorder never received) are
+reported in :attr:`RecordedFlight.warnings`.
 
 Speed: a one-hour bag at 50 Hz holds about 900,000 messages. The fixed-layout messages
 (Odometry, Vector3Stamped, PoseStamped) are decoded by :func:`decode_stamped_floats`,
@@ -156,8 +159,13 @@ def yaw_pitch_roll(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 @dataclass
 class Stamped:
-    """Decoded fixed-layout messages of one topic: bag time and stamp (ns), float fields."""
+    """Decoded fixed-layout messages of one topic.
 
+    ``seq``: position in the bag's message order; ``bag_ns``: bag time; ``stamp_ns``: header
+    stamp (both ns); ``values``: the float fields (:data:`FLOAT_FIELDS`).
+    """
+
+    seq: np.ndarray
     bag_ns: np.ndarray
     stamp_ns: np.ndarray
     values: np.ndarray
@@ -165,7 +173,8 @@ class Stamped:
     @classmethod
     def empty(cls, width: int) -> Stamped:
         """No messages."""
-        return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, width)))
+        return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64),
+                   np.zeros((0, width)))
 
 
 @dataclass
@@ -290,9 +299,9 @@ def _read_messages(reader: AnyReader, path: Path, roles: dict[str, list],
         for n, (conn, bag_ns, data) in enumerate(reader.messages(connections=conns), 1):
             role = role_of[conn.id]
             if role in raw:
-                raw[role].append((bag_ns, data))
+                raw[role].append((n, bag_ns, data))
             elif role == "status":
-                status.append((bag_ns, ts.deserialize_cdr(bytes(data), conn.msgtype)))
+                status.append((n, ts.deserialize_cdr(bytes(data), conn.msgtype)))
             else:
                 missions.append((bag_ns, role, ts.deserialize_cdr(bytes(data), conn.msgtype).data))
             if n % 4096 == 0:
@@ -310,8 +319,9 @@ def _read_messages(reader: AnyReader, path: Path, roles: dict[str, list],
         if not rows:
             stamped[role] = Stamped.empty(FLOAT_FIELDS[msgtype])
             continue
-        stamps, values = decode_batch([bytes(r[1]) for r in rows], msgtype)
+        stamps, values = decode_batch([bytes(r[2]) for r in rows], msgtype)
         stamped[role] = Stamped(np.fromiter((r[0] for r in rows), np.int64, len(rows)),
+                                np.fromiter((r[1] for r in rows), np.int64, len(rows)),
                                 stamps, values)
     document = _latest_document(missions)
     return stamped, status, document
@@ -341,14 +351,16 @@ def _odom_state(odom: Stamped) -> np.ndarray:
     return np.column_stack([odom.values[:, :3], yaw, -pitch])
 
 
-def _status_records(status: list, odom: Stamped, origin: int) -> list[StatusRecord]:
-    """Status messages on the flight time axis (see the module docstring)."""
-    order = np.argsort(odom.bag_ns, kind="stable")
-    bag_sorted, stamp_sorted = odom.bag_ns[order], odom.stamp_ns[order]
+def _status_records(status: list, answers: Stamped, origin: int) -> list[StatusRecord]:
+    """Status messages on the flight time axis (see the module docstring).
+
+    Each gets the stamp of the last ``answers`` message (commands, or odometry) before it
+    in bag order.
+    """
     records = []
-    for bag_ns, msg in sorted(status, key=lambda s: s[0]):
-        j = int(np.searchsorted(bag_sorted, bag_ns, side="right")) - 1
-        stamp = stamp_sorted[max(j, 0)] if stamp_sorted.size else origin
+    for seq, msg in sorted(status, key=lambda s: s[0]):
+        j = int(np.searchsorted(answers.seq, seq)) - 1
+        stamp = answers.stamp_ns[max(j, 0)] if answers.seq.size else origin
         values = {kv.key: kv.value for kv in msg.values}
         records.append(StatusRecord((int(stamp) - origin) / 1e9, int(msg.level), msg.message,
                                     values))
@@ -412,6 +424,18 @@ def _events(records: list[StatusRecord]) -> list[tuple[float, str]]:
     return events
 
 
+def _missing_odometry(stamps: np.ndarray) -> int:
+    """Odometry messages missing from a regular stream (gaps over 1.5 median periods)."""
+    if stamps.size < 3:
+        return 0
+    steps = np.diff(np.sort(stamps))
+    period = float(np.median(steps))
+    if period <= 0:
+        return 0
+    gaps = steps[steps > 1.5 * period]
+    return int(np.sum(np.round(gaps / period) - 1))
+
+
 def read_bag(path: str | Path, namespace: str | None = None, progress: bool = True,
              name: str | None = None) -> RecordedFlight:
     """Read one vehicle's flight from a bag (see the module docstring).
@@ -443,12 +467,18 @@ def read_bag(path: str | Path, namespace: str | None = None, progress: bool = Tr
                        "messages")
     grid = stamped["cmd"].stamp_ns if stamped["cmd"].stamp_ns.size else odom.stamp_ns
     origin = int(grid.min())
-    records = _status_records(status, odom, origin)
+    records = _status_records(status, stamped["cmd"] if stamped["cmd"].seq.size else odom,
+                              origin)
     label = name or path.name
     flight = RecordedFlight(
         name=label, path=path, namespace=ns, series=_series(label, stamped, records, origin),
         odom_t=(odom.stamp_ns - origin) / 1e9, odom_state=_odom_state(odom), status=records,
         mission_document=document, topic_counts=counts, time_origin_ns=origin)
+    missing = _missing_odometry(odom.stamp_ns)
+    if missing:
+        flight.warnings.append(
+            f"{missing} odometry messages missing (gaps in the stamps): the recorder did not "
+            "receive everything that was published")
     for role in ("cmd", "error"):
         if stamped[role].stamp_ns.size == 0:
             flight.warnings.append(f"no {_ROLES[role].resolved(ns)} messages: "

@@ -8,10 +8,13 @@ simulation and :func:`liepc_guidance.bag_reader.read_bag` builds one from a reco
 
 Definitions (per leg; a leg spans the control updates whose active leg index is that leg):
 
-- *capture signal*: the distance to the reference point (``point_error``) on loiter legs,
-  the paper's measure (Fig. 24); the cross-track distance to the leg line on waypoint legs,
-  where the point error is the distance to the waypoint and only ends at the acceptance
-  radius.
+- *capture signal*: on loiter legs the larger of the distance to the reference point
+  (``point_error``, the paper's measure, Fig. 24) and the cross-track distance to the
+  pattern: with the paper's entry the reference point is on the pattern, so this is the
+  point error, while with a Dubins entry the reference first runs along the join path
+  and only the cross-track says when the aircraft is on the loiter. On waypoint legs the
+  cross-track distance to the leg line (the point error there is the distance to the
+  waypoint and only ends at the acceptance radius).
 - *time to capture*: time from the leg's first update until the capture signal drops below
   ``threshold`` (20 m by default) and stays below it until the leg ends; ``None`` when the
   signal is above the threshold at the end of the leg. Updates while the guidance holds
@@ -280,8 +283,11 @@ def leg_metrics(series: FlightSeries, index: int, rows: np.ndarray, leg_events: 
     """Metrics of leg ``index`` whose updates are ``rows`` (indices into ``series``)."""
     kind, total = _leg_kind(index, mission, series.waypoint[rows])
     t = series.t[rows]
-    signal_name = "cross_track" if kind == "waypoints" else "point_error"
-    signal = getattr(series, signal_name)[rows]
+    if kind == "waypoints":
+        signal_name, signal = "cross_track", series.cross_track[rows]
+    else:
+        signal_name = "max(point_error, cross_track)"
+        signal = np.maximum(series.point_error[rows], series.cross_track[rows])
     capture = time_to_capture(t, signal, threshold)
     cross = series.cross_track[rows]
     after = cross[t >= t[0] + capture] if capture is not None else np.array([])

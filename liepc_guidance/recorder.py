@@ -49,6 +49,9 @@ from liepc_guidance.ros_environment import ensure_localhost_discovery
 DEFAULT_MAX_BAG_DURATION = 60.0
 """Default split length, s of bag time (0 = never split)."""
 
+RECORD_DEPTH = 10_000
+"""Depth of the recorder's subscriptions (the publishers keep 50), messages."""
+
 GRAPH_POLL_PERIOD = 0.5
 """How often the graph is checked for topics whose type is not known yet, s."""
 
@@ -188,8 +191,11 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     def qos_of(spec: bag_topics.TopicSpec) -> QoSProfile:
+        # A deep reader queue: DDS keeps receiving (and acknowledging) into it while the
+        # executor is busy or descheduled, so a recorder that falls behind for a while
+        # (lockstep runs several times faster than real time) catches up without loss.
         return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
+            history=HistoryPolicy.KEEP_LAST, depth=max(spec.depth, RECORD_DEPTH),
             reliability=(ReliabilityPolicy.RELIABLE if spec.reliable
                          else ReliabilityPolicy.BEST_EFFORT),
             durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
@@ -206,6 +212,10 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
             self.output = Path(args.output)
             self.sink = BagSink(writer, self.get_logger())
             self.received: dict[str, int] = {}
+            # messages a sole publisher sent that never arrived (publication sequence gaps)
+            self.lost: dict[str, int] = {}
+            self._last_seq: dict[str, int] = {}
+            self._sole_publisher: set[str] = set()
             self._subs: dict[str, Any] = {}
             self._pending: list[str] = []
             self._warned: set[str] = set()
@@ -230,24 +240,40 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
 
         def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
             self.received[topic] = 0
+            self.lost[topic] = 0
             self._subs[topic] = (msgtype, self.create_subscription(
                 message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True))
 
         def _callback(self, topic: str, msgtype: str) -> Any:
             clock = self.get_clock()
 
-            def on_message(data: bytes) -> None:
+            def on_message(data: bytes, info: dict) -> None:
                 stamp = clock.now().nanoseconds
                 if self.received[topic] == 0:
                     infos = self.get_publishers_info_by_topic(topic)
                     self.sink.put_topic(topic, msgtype, _offered_qos(infos))
                 self.received[topic] += 1
                 self.sink.put_message(topic, stamp, data)
+                self._count_gap(topic, info.get("publication_sequence_number"))
 
             return on_message
 
+        def _count_gap(self, topic: str, seq: int | None) -> None:
+            """Count skipped publication sequence numbers (only with a single publisher).
+
+            The sequence numbers are per publisher and the message info does not say which
+            publisher sent a message, so with several publishers gaps are not counted.
+            """
+            if seq is None:
+                return
+            last = self._last_seq.get(topic)
+            self._last_seq[topic] = seq
+            if last is not None and seq > last + 1 and topic in self._sole_publisher:
+                self.lost[topic] += seq - last - 1
+
         def _poll_graph(self) -> None:
             graph = dict(self.get_topic_names_and_types())
+            self._sole_publisher = {t for t in self._subs if self.count_publishers(t) == 1}
             for topic, (msgtype, _) in self._subs.items():
                 types = graph.get(topic, [])
                 if types and msgtype not in types and topic not in self._warned:
@@ -274,10 +300,13 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
         def _publish_diagnostics(self) -> None:
             array_t, status_t, kv_t = self._diag_types
             values = [kv_t(key=f"received {t}", value=str(n)) for t, n in self.received.items()]
+            values += [kv_t(key=f"lost {t}", value=str(n)) for t, n in self.lost.items() if n]
             values += [kv_t(key="write errors", value=str(self.sink.errors)),
                        kv_t(key="queued", value=str(self.sink.backlog)),
                        kv_t(key="splits closed", value=str(self.sink.writer.split_count))]
-            status = status_t(level=status_t.ERROR if self.sink.errors else status_t.OK,
+            level = (status_t.ERROR if self.sink.errors else
+                     status_t.WARN if any(self.lost.values()) else status_t.OK)
+            status = status_t(level=level,
                               name="recorder", hardware_id=str(self.output),
                               message=f"recording to {self.output}", values=values)
             msg = array_t(status=[status])
@@ -291,11 +320,15 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
     return Recorder()
 
 
-def _report(output: str, counts: dict[str, int], errors: int) -> None:
+def _report(output: str, counts: dict[str, int], errors: int, lost: dict[str, int]) -> None:
     total = sum(counts.values())
     print(f"recorder: wrote {total} messages to {output}", flush=True)
     for topic, n in sorted(counts.items()):
-        print(f"  {topic}: {n}", flush=True)
+        gap = f" (lost {lost[topic]}: publication sequence gaps)" if lost.get(topic) else ""
+        print(f"  {topic}: {n}{gap}", flush=True)
+    if any(lost.values()):
+        print(f"recorder: warning: {sum(lost.values())} messages were published but never "
+              "received (the recorder fell behind)", file=sys.stderr, flush=True)
     if errors:
         print(f"recorder: {errors} messages could not be written", file=sys.stderr, flush=True)
 
@@ -327,7 +360,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         pass
     finally:
         counts = node.finish()
-        _report(args.output, counts, node.sink.errors)
+        _report(args.output, counts, node.sink.errors, node.lost)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

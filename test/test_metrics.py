@@ -99,7 +99,8 @@ def test_per_leg_metrics_on_a_constructed_flight():
     n = 200
     leg = np.r_[np.zeros(100, int), np.ones(100, int)]
     waypoint = np.r_[np.zeros(40, int), np.ones(60, int), np.full(100, -1)]
-    cross = np.r_[np.linspace(100, 0, 50), np.full(50, 3.0), np.full(100, 40.0)]
+    cross = np.r_[np.linspace(100, 0, 50), np.full(50, 3.0), np.linspace(300, 0, 60),
+                  np.full(40, 2.0)]
     point = np.r_[np.full(100, 500.0), np.linspace(60, 0, 30), np.full(70, 4.0)]
     # the status stream reported only the latest event of update 100: no "waypoint 1 reached"
     events = [(0.8, "waypoint 0 switched"), (2.0, "leg 0 completed"), (3.98, "mission completed")]
@@ -108,16 +109,19 @@ def test_per_leg_metrics_on_a_constructed_flight():
     m = compute_metrics(s, MISSION)
     wp, lo = m.legs
     assert (wp.kind, wp.capture_signal, lo.kind, lo.capture_signal) == (
-        "waypoints", "cross_track", "loiter", "point_error")
+        "waypoints", "cross_track", "loiter", "max(point_error, cross_track)")
     below = np.flatnonzero(cross[:100] < 20)[0]  # cross-track drops below 20 m here for good
     assert wp.time_to_capture == pytest.approx(below * DT)
     assert wp.cross_track_max == pytest.approx(cross[below:100].max())
     assert wp.cross_track_rms == pytest.approx(np.sqrt(np.mean(cross[below:100] ** 2)))
     assert wp.cross_track_max_leg == pytest.approx(100.0)
     assert (wp.waypoints_reached, wp.waypoints_total, wp.completed) == (2, 2, True)
-    first = 100 + np.flatnonzero(point[100:] < 20)[0]
+    # a loiter is captured when both the point error and the cross-track are below 20 m
+    first = 100 + np.flatnonzero(np.maximum(point, cross)[100:] < 20)[0]
+    assert first > 100 + np.flatnonzero(point[100:] < 20)[0]  # the cross-track decides here
     assert lo.time_to_capture == pytest.approx((first - 100) * DT)
-    assert lo.cross_track_rms == pytest.approx(40.0)
+    assert lo.cross_track_rms == pytest.approx(np.sqrt(np.mean(cross[first:] ** 2)))
+    assert lo.cross_track_max_leg == pytest.approx(300.0)
     assert lo.completed  # "mission completed" on the last leg
     assert lo.violations.bank == 1 and wp.violations.bank == 0
     assert m.completed and m.finish_time == pytest.approx(3.98)
