@@ -31,6 +31,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
+from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
@@ -125,8 +126,9 @@ class Link:
             node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
         ]
         self.mission_pub = node.create_publisher(String, t + "mission", LATCHED_QOS)
+        self.path_pub = node.create_publisher(PathMsg, t + "mission/path", LATCHED_QOS)
         self._odom_topic = t + "odom"
-        self._pubs = [self.mission_pub]
+        self._pubs = [self.mission_pub, self.path_pub]
 
     def _on_cmd(self, msg) -> None:
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
@@ -186,6 +188,10 @@ class Link:
         cdr = b"\x00\x01\x00\x00" + size.to_bytes(4, "little") + payload + b"\x00"
         self.mission_pub.publish(cdr + b"\x00" * (-len(cdr) % 4))
         return mission_id(payload)
+
+    def send_path(self, msg: PathMsg) -> None:
+        """Publish a mission/path (a path that yields no document has no defined id)."""
+        self.path_pub.publish(msg)
 
     def close(self) -> None:
         for sub in self._subs:
@@ -410,6 +416,21 @@ HOSTILE_MISSIONS = {
 }
 
 
+def bad_paths() -> dict[str, tuple[PathMsg, str]]:
+    """mission/path messages the node must refuse, with a word of the reason."""
+    out = {"empty": (PathMsg(), "no poses")}
+    out["empty"][0].header.frame_id = "map"
+    for name, frame, value in (("nan", "map", math.nan), ("inf", "map", math.inf),
+                               ("wrong_frame", "odom", 100.0)):
+        msg = PathMsg()
+        msg.header.frame_id = frame
+        pose = PoseStamped()
+        pose.pose.position.x, pose.pose.position.y = 1000.0, value
+        msg.poses = [pose]
+        out[name] = (msg, "NaN" if frame == "map" else "frame")
+    return out
+
+
 def test_hostile_missions_are_rejected_while_the_running_one_flies_on(procs, link):
     start_guidance(procs, link, stale_odometry_timeout=5.0)
     pub = link.odometry_publisher()
@@ -417,13 +438,23 @@ def test_hostile_missions_are_rejected_while_the_running_one_flies_on(procs, lin
     flight = Flight(link, pub)
     flight.fly(0.2)
     n0 = len(link.cmds)
-    for name, (payload, word) in HOSTILE_MISSIONS.items():
-        mid = link.send_raw(payload)
+    attacks = [(name, lambda p=payload: link.send_raw(p), word)
+               for name, (payload, word) in HOSTILE_MISSIONS.items()]
+    attacks += [(f"path_{name}", lambda m=msg: link.send_path(m), word)
+                for name, (msg, word) in bad_paths().items()]
+    for name, send, word in attacks:
+        n_status = len(link.statuses)
+        mid = send()
+
+        def rejection(mid=mid, n_status=n_status):
+            new = [s for s in link.statuses[n_status:] if s.state == "rejected"]
+            return next((s for s in new if mid is None or s.mission_id == mid), None)
+
         deadline = time.monotonic() + 15
-        while link.status_of(mid, ("rejected",)) is None:  # odometry keeps flowing meanwhile
+        while rejection() is None:  # odometry keeps flowing meanwhile
             assert time.monotonic() < deadline, f"{name} was not rejected"
             flight.fly(0.05)
-        reason = link.status_of(mid, ("rejected",)).reason
+        reason = rejection().reason
         assert word in reason, (name, reason)
         # The latest status describes the mission still flying.
         link.spin_until(lambda: link.statuses[-1].mission_id == running, 5, "status back")
@@ -436,7 +467,7 @@ def test_hostile_missions_are_rejected_while_the_running_one_flies_on(procs, lin
     status = link.statuses[-1]
     assert (status.mission_id, status.state) == (running, "active")
     counters = link.fresh_counters("guidance_node")
-    assert counters["missions_rejected"] == len(HOSTILE_MISSIONS)
+    assert counters["missions_rejected"] == len(attacks)
     assert counters["missions_accepted"] == 1
 
 
