@@ -251,8 +251,69 @@ def test_bad_options_exit_2(paper_bag, tmp_path, capsys):
     assert "bounds must be positive" in capsys.readouterr().err
 
 
-def test_bounds_options_change_the_violation_count(paper_bag, tmp_path):
-    report = analysis.analyze([paper_bag], tmp_path, progress=False,
-                              bounds=analysis.Bounds(math.radians(60), math.radians(5),
-                                                     math.radians(30)))
-    assert report["bags"][0]["metrics"]["violations"]["bank"] > 0  # it banks at 80 deg
+def test_bounds_options_change_the_violation_count(paper_run, paper_bag):
+    args = analysis.parse_args([str(paper_bag), "--out", "x", "--bank-max-deg", "60"])
+    bounds = analysis.Bounds(math.radians(args.bank_max_deg), math.radians(args.gamma_max_deg),
+                             math.radians(args.gamma_rate_max_deg))
+    flight = read_bag(paper_bag, progress=False)
+    tight = compute_metrics(flight.series, flight.mission(), bounds)
+    paper = compute_metrics(flight.series, flight.mission())
+    assert paper.violations.bank == 0
+    banked = np.count_nonzero(np.abs(paper_run[2].bank) > math.radians(60) + 1e-6)
+    assert tight.violations.bank == banked > 0  # it banks at 80 deg
+
+
+# -- a real closed loop ----------------------------------------------------------------------
+
+
+def _node_config(repo_root):
+    """The GuidanceConfig the guidance node builds from config/guidance.yaml."""
+    import yaml
+
+    from liepc_guidance.node_params import GUIDANCE_PARAMETERS, settings_from
+
+    values = {p.name: p.value for p in GUIDANCE_PARAMETERS if not hasattr(p.value, "name")}
+    params = yaml.safe_load((repo_root / "config/guidance.yaml").read_text())
+    values.update(params["/**"]["ros__parameters"])
+    return settings_from(values).config
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_closed_loop_bag_agrees_with_the_offline_simulator(repo_root, tmp_path):
+    """liepc-bringup --lockstep --record --report against simulate() with the node's config.
+
+    Lockstep is deterministic, so the flights are the same up to the mission start (the
+    node starts the mission at the first odometry after accepting it: at most a control
+    period or two later). Tolerance: times within 2 periods (0.04 s); cross-track RMS
+    within 5 % (a recorder that falls behind on a loaded machine loses a few messages,
+    which the reader reports as a warning; the samples it has are exact); counts exactly.
+    """
+    pytest.importorskip("liepc_guidance.bringup")
+    mission_file = repo_root / "config/missions/paper_mission.yaml"
+    bag, report = tmp_path / "bag", tmp_path / "report"
+    proc = subprocess.run(
+        [sys.executable, "-m", "liepc_guidance.bringup", "--mission", str(mission_file),
+         "--lockstep", "--record", str(bag), "--report", str(report), "--wall-timeout", "400"],
+        capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    for name in analysis.PLOTS:
+        assert (report / name).read_bytes().startswith(PNG)
+    recorded = json.loads((report / "metrics.json").read_text())["bags"][0]["metrics"]
+    mission = load_mission_file(str(mission_file))
+    result = simulate(mission, _node_config(repo_root), np.zeros(5), t_max=400)
+    offline = compute_metrics(FlightSeries.from_sim_result(result), mission).to_dict()
+    assert recorded["completed"] and offline["completed"]
+    assert recorded["waypoints_reached"] == offline["waypoints_reached"] == 3
+    assert recorded["finish_time"] == pytest.approx(offline["finish_time"], abs=0.041)
+    for got, want in zip(recorded["legs"], offline["legs"], strict=True):
+        assert (got["kind"], got["completed"], got["waypoints_reached"]) == (
+            want["kind"], want["completed"], want["waypoints_reached"])
+        for key in ("t_start", "time_to_capture"):
+            assert (got[key] is None) == (want[key] is None), key
+            if want[key] is not None:
+                assert got[key] == pytest.approx(want[key], abs=0.041), key
+        for key in ("cross_track_rms", "cross_track_max"):
+            if want[key] is not None:
+                assert got[key] == pytest.approx(want[key], rel=0.05), key
+        assert got["violations"]["total"] == want["violations"]["total"] == 0

@@ -305,3 +305,36 @@ def test_existing_output_is_refused(tmp_path):
     assert proc.returncode == 2
     assert "exists and is not an empty directory" in err and "Traceback" not in err
     assert (tmp_path / "x").read_text() == "keep me"
+
+
+@pytest.mark.ros
+def test_lost_messages_are_counted(ros, tmp_path):
+    """A stalled recorder reports exactly the messages it lost.
+
+    Stopped (SIGSTOP) while 50 Hz traffic goes on, it loses what the publishers' history
+    (depth 50) no longer holds; it must say so, and count exactly those.
+    """
+    node, executor, ns = ros
+    bag = tmp_path / "stalled"
+    proc = _start(ros, bag, ["--topics", "odom"])
+    traffic = SyntheticTraffic(node, RATE)
+    probe = RecorderProbe(node, executor, bag)
+    assert wait_for_subscribers(node, executor, ["odom"])
+    assert probe.wait(lambda: probe.values is not None, 15.0)
+    t0 = time.monotonic()
+    for k in range(200):  # 4 s; the recorder is stopped for 2.4 s of it
+        if k == 40:
+            proc.send_signal(signal.SIGSTOP)
+        if k == 160:
+            proc.send_signal(signal.SIGCONT)
+        traffic.step()
+        time.sleep(max(0.0, t0 + (k + 1) / RATE - time.monotonic()))
+    probe.wait(lambda: probe.received(f"{ns}/odom") + int(
+        (probe.values or {}).get(f"lost {ns}/odom", 0)) >= 200, 10.0)
+    code, out, err = stop_recorder(proc, signal.SIGINT)
+    assert code == 0, err
+    with Reader(bag) as reader:
+        recorded = {c.topic: c.msgcount for c in reader.connections}[f"{ns}/odom"]
+    lost = int(out.split(f"{ns}/odom: {recorded} (lost ")[1].split(":")[0])
+    assert recorded < 200 and recorded + lost == 200
+    assert "were published but never received" in err
