@@ -100,6 +100,8 @@ class RouteParams:
         check_step: spacing of the samples on which the switcher is checked, m.
         window_back, window_ahead: projection search window around the previous
             projection, in R_min.
+        replan_wind: rebuild the rest of the route when the wind estimate exceeds the
+            wind its turns were planned for by this much, m/s.
     """
 
     radius_factor: float = 1.1
@@ -112,6 +114,7 @@ class RouteParams:
     check_step: float = 5.0
     window_back: float = 0.5
     window_ahead: float = 3.0
+    replan_wind: float = 3.0
 
     def __post_init__(self) -> None:
         """Reject values that cannot give a flyable route."""
@@ -119,7 +122,8 @@ class RouteParams:
             raise ValueError(f"radius_factor must be >= 1, got {self.radius_factor}")
         if not 0.0 < self.climb_fraction <= 1.0:
             raise ValueError(f"climb_fraction must be in (0, 1], got {self.climb_fraction}")
-        positive = ("gamma_ramp_rate", "extension_factor", "check_step", "window_ahead")
+        positive = ("gamma_ramp_rate", "extension_factor", "check_step", "window_ahead",
+                    "replan_wind")
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
@@ -430,12 +434,19 @@ class RouteReference:
         self.geometry = geometry
         self.speed = speed
         self.route = route or RouteParams()
-        path = geometry.path
-        self._segments = path.segments
+        self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
+        self.replans = 0
+        self._replan_from: tuple[WaypointSwitcher, ModelParams] | None = None
+        self._planned_wind = 0.0
+        self._index_segments()
+
+    def _index_segments(self) -> None:
+        """Segment start table and a fresh phase state for ``self.geometry``."""
+        self._segments = self.geometry.path.segments
         self._starts = [0.0]
         for seg in self._segments:
             self._starts.append(self._starts[-1] + seg.length)
-        rmin = geometry.min_turn_radius
+        rmin = self.geometry.min_turn_radius
         self._back = self.route.window_back * rmin
         self._ahead = self.route.window_ahead * rmin
         self._s_near = 0.0
@@ -443,7 +454,6 @@ class RouteReference:
         self._t_last: float | None = None
         self._last_position: tuple[float, float, float] | None = None
         self._last_cross = 0.0
-        self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
 
     @classmethod
     def for_leg(cls, leg: WaypointLeg, switcher: WaypointSwitcher, state: AircraftState,
@@ -456,10 +466,37 @@ class RouteReference:
         full = np.asarray(state.full, dtype=float)
         start = np.array([full[0], full[1], full[2], full[3]])
         wps = switcher.waypoints[switcher.index:]
+        wind = math.hypot(*params.wind)
         geometry = build_route(start, wps, params, switcher.params,
-                               origin=switcher.previous, route=route,
-                               wind_speed=math.hypot(*params.wind))
-        return cls(geometry, params.speed, route)
+                               origin=switcher.previous, route=route, wind_speed=wind)
+        ref = cls(geometry, params.speed, route)
+        ref._replan_from = (switcher, params)
+        ref._planned_wind = wind
+        return ref
+
+    def _maybe_replan(self) -> None:
+        """Rebuild the rest of the route with wider turns when the wind estimate grew.
+
+        The estimate is zero when a first leg starts and converges within seconds; turns
+        planned for no wind cannot be held downwind. The new route starts at the current
+        reference point with its heading (the reference stays continuous) and runs
+        through the switcher's remaining waypoints.
+        """
+        wind = math.hypot(*self.wind)
+        if self._replan_from is None or wind <= self._planned_wind + self.route.replan_wind:
+            return
+        switcher, params = self._replan_from
+        if switcher.done:
+            return
+        s = self._s_near
+        p = self.geometry.path.pose(s)
+        start = np.array([p.x, p.y, self.geometry.profile.at(s)[0], p.psi])
+        self.geometry = build_route(start, switcher.waypoints[switcher.index:], params,
+                                    switcher.params, origin=switcher.previous,
+                                    route=self.route, wind_speed=wind)
+        self._planned_wind = wind
+        self._index_segments()
+        self.replans += 1
 
     # -- geometry ------------------------------------------------------------------------
     def state_at(self, s: float) -> RefSample:
@@ -535,6 +572,7 @@ class RouteReference:
     # -- Target protocol -----------------------------------------------------------------
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at time ``t`` for the aircraft at ``position`` (x, y, z), m."""
+        self._maybe_replan()
         return self.state_at(self.arc_length(t, position))
 
     def cross_track(self, position: np.ndarray) -> float:

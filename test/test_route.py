@@ -183,3 +183,21 @@ def test_route_with_adaptive_h_reaches_every_waypoint(repo_root):
     assert np.ptp(result.h) > 0.1, "h should adapt along the route"
     tracking = np.isfinite(result.cross_track)
     assert np.max(result.cross_track[tracking]) < 50.0
+
+
+def test_route_replans_wider_turns_when_the_wind_estimate_grows():
+    switcher = WaypointSwitcher(THREE, np.zeros(3), RMIN, SwitchParams())
+    params = ModelParams()
+    ref = RouteReference.for_leg(WaypointLeg(THREE, reference="route"), switcher,
+                                 AircraftState(np.zeros(5)), params)
+    radius = ref.geometry.radius
+    p = ref.geometry.path.pose(300.0)
+    pos = np.array([p.x, p.y, 0.0])
+    before = ref.sample(1.0, pos).q
+    ref.wind = (0.0, 10.0)
+    after = ref.sample(1.02, pos).q
+    assert ref.replans == 1
+    assert ref.geometry.radius == pytest.approx(radius * (160.0 / 150.0) ** 2)
+    np.testing.assert_allclose(after[:3], before[:3], atol=1e-6)  # the reference is continuous
+    ref.sample(1.04, pos)
+    assert ref.replans == 1  # no new replan while the wind stays put
