@@ -180,7 +180,23 @@ def _route_scenarios() -> list[Scenario]:
         {"name": "route_sharp_route", "legs": [{"type": "waypoints", "waypoints": SHARP_ROUTE,
                                                  "reference": "route"}]},
         "3d", zero, 300.0, "route")
-    return [route_adaptive, sharp, route_adaptive.disturbed(), sharp.disturbed()]
+    climb = Scenario("climb_3d_route", "3D climb to (1000, 1000, 1000) on the route "
+                     "reference (helical climb)", _as_route(load_doc("climb_3d")), "3d", zero,
+                     300.0, "climb")
+    mission = Scenario("paper_mission_route", "the paper's mission with route waypoint legs",
+                       _as_route(load_doc("paper_mission")), "3d", zero, 500.0, "mission")
+    return [route_adaptive, sharp, climb, mission, route_adaptive.disturbed(),
+            sharp.disturbed()]
+
+
+def _as_route(doc: dict) -> dict:
+    """The document with every waypoint leg on the continuous route reference."""
+    doc = copy.deepcopy(doc)
+    for leg in doc["legs"]:
+        if leg.get("type") == "waypoints":
+            leg["reference"] = "route"
+    doc["name"] = f"{doc.get('name', 'mission')}_route"
+    return doc
 
 
 def all_scenarios() -> dict[str, Scenario]:
