@@ -595,9 +595,12 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
 
         with Reader(bag) as reader:
             recorded = {c.topic: c.msgcount for c in reader.connections}
-    published = {k: len(v) for k, v in traffic.sent.items()}
+    published = {traffic.pubs[k].topic_name: len(v) for k, v in traffic.sent.items()}
+    # /diagnostics also holds the recorder's own status, so it is left out of "missing"
+    missing = {t: n - recorded.get(t, 0) for t, n in published.items() if t != "/diagnostics"}
     return {"cpu_percent": 100.0 * cpu / wall, "seconds": wall, "rate": rate,
-            "published": published, "recorded": recorded, "exit_code": code, "stdout": out}
+            "published": published, "recorded": recorded, "missing": missing,
+            "exit_code": code, "stdout": out}
 
 
 if __name__ == "__main__":
