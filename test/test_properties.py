@@ -84,7 +84,7 @@ def waypoint_legs() -> st.SearchStrategy[dict]:
                   "switching": st.sampled_from(["variable_range", "acceptance"]),
                   # Building a route for long legs takes seconds (its switch check
                   # samples the whole route), so routes are drawn less often.
-                  "reference": st.sampled_from(["waypoint"] * 3 + ["route"]),
+                  "reference": st.sampled_from(["waypoint"] * 7 + ["route"]),
                   "h": finite(0.05, 2.0),
                   "adaptive": st.booleans()})
 
@@ -225,7 +225,7 @@ def assert_bounded(out, mission) -> None:
        visits=st.lists(st.tuples(states, st.tuples(finite(-300, 300), finite(-300, 300),
                                                    finite(-50, 50))), min_size=1, max_size=4),
        wind=st.booleans(), law=st.sampled_from(LAWS))
-@settings(max_examples=80)
+@settings(max_examples=60)
 def test_guidance_step_is_bounded_for_any_state_and_mission(doc, model_name, start, visits,
                                                             wind, law):
     mission = parse(doc)

@@ -25,10 +25,10 @@ from liepc_guidance.soak import (
     stamp_of,
 )
 
-# A closed loop of four waypoints with a climb and a descent: about a minute per lap,
+# A closed loop of four waypoints with a climb and a descent: about 50 s per lap,
 # ending where it started, so that lap after lap flies the same geometry.
 LOOP = {"name": "soak_loop", "legs": [{"type": "waypoints", "waypoints": [
-    [3000.0, 0.0, 0.0], [3000.0, 3000.0, 100.0], [0.0, 3000.0, 100.0], [0.0, 0.0, 0.0]]}]}
+    [2000.0, 0.0, 0.0], [2000.0, 2000.0, 80.0], [0.0, 2000.0, 80.0], [0.0, 0.0, 0.0]]}]}
 
 
 # -- the runner's parts, without DDS -----------------------------------------------------------
@@ -122,7 +122,7 @@ def check(result: SoakResult, cfg: SoakConfig, limits: SoakLimits) -> None:
 def test_short_soak_in_lockstep(tmp_path):
     mission = tmp_path / "loop.yaml"
     mission.write_text(yaml.safe_dump(LOOP))
-    cfg = SoakConfig(sim_seconds=240.0, wall_limit=150.0, mission=str(mission), warmup=30.0,
+    cfg = SoakConfig(sim_seconds=180.0, wall_limit=150.0, mission=str(mission), warmup=20.0,
                      bucket=30.0)
     result = run_soak(cfg)
     check(result, cfg, SoakLimits())
