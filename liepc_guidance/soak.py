@@ -521,13 +521,21 @@ def main(argv: list[str] | None = None) -> int:
     if not args.sim_hours > 0 or not args.wall_limit > 0:
         print("error: --sim-hours and --wall-limit must be positive", file=sys.stderr)
         return 2
-    if args.mission and not os.path.isfile(args.mission):
-        print(f"error: --mission {args.mission}: no such file", file=sys.stderr)
-        return 2
+    if args.mission:
+        from liepc_guidance.mission import MissionError, load_mission_file
+        try:
+            load_mission_file(args.mission)
+        except MissionError as exc:
+            print(f"error: --mission: {exc}", file=sys.stderr)
+            return 2
     cfg = SoakConfig(sim_seconds=args.sim_hours * 3600.0, wall_limit=args.wall_limit,
                      mission=args.mission, model=args.model, controller=args.controller,
                      progress=True)
-    result = run_soak(cfg)
+    try:
+        result = run_soak(cfg)
+    except KeyboardInterrupt:
+        print("interrupted: nodes stopped", file=sys.stderr)
+        return 130
     summary = result.to_dict()
     if args.out:
         Path(args.out).write_text(json.dumps(summary, indent=2), encoding="utf-8")

@@ -140,3 +140,24 @@ def test_six_hour_soak_in_lockstep():
     # Over hours the interpreter's RSS settles within a few MB; 20 MB would be a leak.
     check(result, cfg, SoakLimits(rss_growth_kb=20_000.0))
     assert result.missions_completed >= 10
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--sim-hours", "-1"], "must be positive"),
+    (["--wall-limit", "0"], "must be positive"),
+    (["--mission", "/nonexistent/mission.yaml"], "cannot read"),
+])
+def test_cli_refuses_bad_input_before_starting_anything(argv, words, capsys):
+    from liepc_guidance.soak import main
+
+    assert main(argv) == 2
+    assert words in capsys.readouterr().err
+
+
+def test_cli_refuses_an_invalid_mission(tmp_path, capsys):
+    from liepc_guidance.soak import main
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("legs: 3\n")
+    assert main(["--mission", str(bad)]) == 2
+    assert "legs" in capsys.readouterr().err
