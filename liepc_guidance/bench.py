@@ -585,7 +585,9 @@ class Goal:
                 "margin": margin}
 
 
-CALM_ROUTES = ("waypoint_single", "waypoints_three", "route_sharp")
+ROUTES = ("waypoint_single", "waypoints_three", "route_sharp", "waypoints_three_wind",
+          "route_sharp_wind")
+"""Route scenarios the waypoint goals are judged on ("every route": calm and disturbed)."""
 WIND_LOITERS = ("loiter_paper_wind", "loiter_outside_wind")
 
 
@@ -602,7 +604,7 @@ def goals(table: dict, bound: dict, compute: dict | None) -> list[dict]:
                          "<=", "m"),
                     Goal("loiter_paper: point error after capture (max)", key,
                          lo.get("point_error_max_m"), 2.0, "<=", "m")]
-        for name in CALM_ROUTES:
+        for name in ROUTES:
             m = table.get(name, {}).get(key)
             if m is None:
                 continue
@@ -836,7 +838,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                    help="processes for the flights (default: up to 2)")
     p.add_argument("--l1-sweep", nargs="*", type=float, metavar="T",
-                   help="instead of the benchmark, sweep the L1 period (default 6..25 s)")
+                   help="instead of the benchmark, sweep the L1 period (default 5..20 s)")
     p.add_argument("--output", metavar="FILE", help="also write the report to FILE")
     args = p.parse_args(argv)
     if args.repeats is not None and args.repeats < 1:
@@ -932,7 +934,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         if args.l1_sweep is not None:
-            periods = tuple(args.l1_sweep) or (6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0)
+            periods = tuple(args.l1_sweep) or (5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)
             names = args.scenarios or [s.name for s in scenarios.scenarios()]
             result = _clean(l1_sweep(periods, scenarios.select(names), sys.stderr.isatty(),
                                      args.jobs))

@@ -41,7 +41,7 @@ WIND = (6.0, 8.0)
 BANK_LAG = 0.5
 """Bank time constant of the wind scenarios, s."""
 
-L1_PERIOD = 10.0
+L1_PERIOD = 6.0
 """L1 period used in the benchmark, s (chosen by ``liepc-bench --l1-sweep``)."""
 
 L1_DAMPING = 0.75
