@@ -111,7 +111,7 @@ class RouteParams:
     lag: float = 0.0
     switch_margin: float = 10.0
     extension_factor: float = 20.0
-    check_step: float = 5.0
+    check_step: float = 10.0
     window_back: float = 0.5
     window_ahead: float = 3.0
     replan_wind: float = 3.0
@@ -151,6 +151,13 @@ class AltitudeProfile:
         self.z = z0 + np.concatenate(([0.0], np.cumsum(ds * (self.gamma[:-1]
                                                               + self.gamma[1:]) / 2)))
         self._s_list = self.s.tolist()
+
+    def altitude(self, s: np.ndarray) -> np.ndarray:
+        """z at the arc lengths ``s`` (vectorised), m."""
+        s = np.clip(np.asarray(s, dtype=float), self.s[0], self.s[-1])
+        j = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
+        u = s - self.s[j]
+        return self.z[j] + self.gamma[j] * u + 0.5 * self.slope[j] * u * u
 
     def at(self, s: float) -> tuple[float, float, float]:
         """(z in m, gamma in rad, dgamma/ds in rad/m) at arc length ``s``."""
@@ -351,6 +358,22 @@ def _profile(plan: _Plan, ws: list[float], total: float,
     return AltitudeProfile(z_ctrl[0], knots_s, knots_g)
 
 
+def _positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
+    """Route points (x, y, z) at the arc lengths ``s`` (vectorised, m)."""
+    segs = geometry.path.segments
+    starts = np.cumsum([0.0] + [seg.length for seg in segs])
+    i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(segs) - 1)
+    x0, y0, psi0, length, kappa = (np.array([getattr(seg, k) for seg in segs])[i]
+                                   for k in ("x0", "y0", "psi0", "length", "kappa"))
+    u = np.clip(s - starts[i], 0.0, length)
+    straight = kappa == 0.0
+    k = np.where(straight, 1.0, kappa)
+    psi = psi0 + kappa * u
+    x = np.where(straight, x0 + u * np.cos(psi0), x0 + (np.sin(psi) - np.sin(psi0)) / k)
+    y = np.where(straight, y0 + u * np.sin(psi0), y0 - (np.cos(psi) - np.cos(psi0)) / k)
+    return np.column_stack((x, y, geometry.profile.altitude(s)))
+
+
 def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
                      min_turn_radius: float, switch: SwitchParams, step: float,
                      margin: float) -> list[int]:
@@ -358,25 +381,38 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
 
     Also fails a waypoint whose closest approach is not ``margin`` inside its
     switching distance, so a small tracking error cannot turn a switch into a miss.
+    If the switcher never leaves a waypoint, that one fails (the ones after it are not
+    judged). Far from the active waypoint, where only the orbit rule could fire, the
+    switcher is fed every few samples (bearing steps stay below ~0.2 rad), which keeps
+    the check linear in the route length.
     """
     sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch)
     failed: set[int] = set()
-    closest = np.full(len(waypoints), np.inf)
     end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
-    for s in np.arange(0.0, end + step, step):
-        p = geometry.path.pose(float(s))
-        pos = np.array([p.x, p.y, geometry.profile.at(float(s))[0]])
-        closest = np.minimum(closest, np.linalg.norm(waypoints - pos, axis=1))
+    s = np.arange(0.0, end + step, step)
+    pos = _positions(geometry, s)
+    pass_radius = switch.pass_radius or 2.0 * min_turn_radius
+    j = 0
+    while j < len(s) and not sw.done:
         index = sw.index
-        event = sw.update(pos)  # None once done; sampling goes on for the closest points
+        event = sw.update(pos[j])
         if event is not None and event not in ("reached", "switched"):
             failed.add(index)
-    failed.update(range(sw.index, len(waypoints)))
+        if sw.done:
+            break
+        far = float(np.linalg.norm(sw.active - pos[j])) - max(sw.radius, pass_radius)
+        j += 1 + int(max(0.0, far - 2.0 * step) * 0.2 / step)
+    if not sw.done:
+        failed.add(sw.index)
     for i in range(len(waypoints)):
         prev = origin if i == 0 else waypoints[i - 1]
         nxt = waypoints[i + 1] if i + 1 < len(waypoints) else None
         radius = switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch)
-        if closest[i] > max(radius - margin, 0.5 * switch.acceptance_radius):
+        ws = geometry.waypoint_s[i]
+        near = np.arange(max(0.0, ws - radius - 200.0), ws + 200.0, 0.5 * step)
+        closest = float(np.min(np.linalg.norm(_positions(geometry, near) - waypoints[i],
+                                              axis=1)))
+        if closest > max(radius - margin, 0.5 * switch.acceptance_radius):
             failed.add(i)
     return sorted(failed)
 
@@ -421,7 +457,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         failed = [i for i in failures if not fly_over[i]]
         if not failed:
             break
-        fly_over[failed[0]] = True  # fix the earliest problem; later ones may vanish
+        for i in failed:
+            fly_over[i] = True
     return geometry
 
 
