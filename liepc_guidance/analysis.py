@@ -431,6 +431,10 @@ def synthetic_loiter(hours: float = 1.0, rate: float = 50.0) -> tuple[FlightSeri
 def benchmark_analysis(hours: float = 1.0, rate: float = 50.0) -> dict:
     """Seconds to analyse a ``hours``-long bag at ``rate`` Hz (all plots and reports).
 
+    Reports wall time and this process's CPU time (the analysis is single-threaded, so on
+    an otherwise idle machine the two agree; on a loaded one the CPU time is the fair
+    number).
+
     The bag (odom, cmd, guidance/reference, guidance/error, /clock at ``rate``, mission and
     status) is written first with :func:`~liepc_guidance.bag_writer.write_flight_bag`, split
     every 60 s like the recorder's default; only the analysis is timed.
@@ -441,11 +445,12 @@ def benchmark_analysis(hours: float = 1.0, rate: float = 50.0) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         counts = write_flight_bag(Path(tmp) / "long", series, doc, max_duration=60.0)
-        t1 = time.perf_counter()
+        t1, cpu1 = time.perf_counter(), time.process_time()
         analyze([Path(tmp) / "long"], Path(tmp) / "report", progress=False)
-        t2 = time.perf_counter()
+        t2, cpu2 = time.perf_counter(), time.process_time()
     return {"hours": hours, "rate": rate, "messages": sum(counts.values()),
-            "odometry": counts["/odom"], "write_seconds": t1 - t0, "analysis_seconds": t2 - t1}
+            "odometry": counts["/odom"], "write_seconds": t1 - t0, "analysis_seconds": t2 - t1,
+            "analysis_cpu_seconds": cpu2 - cpu1}
 
 
 if __name__ == "__main__":
