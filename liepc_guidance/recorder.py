@@ -206,6 +206,9 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
 
         def __init__(self) -> None:
             super().__init__("recorder")
+            ns = self.get_namespace()
+            names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
+            topics = [self.resolve_topic_name(n) for n in names]
             writer = SplitBagWriter(args.output, args.storage,
                                     max_duration=args.max_bag_duration,
                                     max_bytes=args.max_bag_size)
@@ -219,10 +222,7 @@ def make_recorder_node(args: argparse.Namespace) -> Any:
             self._subs: dict[str, Any] = {}
             self._pending: list[str] = []
             self._warned: set[str] = set()
-            ns = self.get_namespace()
-            names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
-            for name in names:
-                topic = self.resolve_topic_name(name) if not name.startswith("/") else name
+            for name, topic in zip(names, topics, strict=True):
                 spec = bag_topics.spec_for(topic, ns) or bag_topics.KNOWN_TOPICS.get(name)
                 if spec is not None:
                     self._subscribe(topic, spec.msgtype, qos_of(spec))
@@ -345,6 +345,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parse_args(remove_ros_args(argv)[1:])
     except SystemExit as exc:
         return int(exc.code or 0)
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.validate_topic_name import validate_topic_name
+
+    try:
+        for name in args.topics or ():
+            validate_topic_name(name)
+    except InvalidTopicNameException as exc:
+        print(f"recorder: error: {name!r}: {str(exc).splitlines()[0].rstrip(':')}",
+              file=sys.stderr)
+        return 2
     rclpy.init(args=argv)
     try:
         node = make_recorder_node(args)

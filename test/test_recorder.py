@@ -341,3 +341,12 @@ def test_lost_messages_are_counted(ros, tmp_path):
     lost = int(line.split("(lost ")[1].split(":")[0]) if "(lost " in line else 0
     assert recorded + lost == 200, out
     assert ("were published but never received" in err) == (lost > 0)
+
+
+@pytest.mark.ros
+def test_bad_topic_name_is_refused_before_anything_is_created(tmp_path):
+    proc = start_recorder(tmp_path / "new", ["--topics", "odom", "bad topic!"])
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2
+    assert "'bad topic!': Invalid topic name" in err and "Traceback" not in err
+    assert not (tmp_path / "new").exists()
