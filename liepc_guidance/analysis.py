@@ -303,8 +303,8 @@ def summary_markdown(runs: list[Analysed]) -> str:
                 f"| {_fmt(leg.cross_track_max, digits=2)} | {wps} | {leg.violations.total} | "
                 f"{'yes' if leg.completed else 'no'} |")
         lines += ["", f"Capture: error below {m.capture_threshold:g} m until the leg ends "
-                  "(point error on loiters, cross-track on waypoint legs); cross-track RMS "
-                  "and max after capture.", ""]
+                  "(cross-track on waypoint legs; on loiters the larger of the point error and "
+                  "the cross-track); cross-track RMS and max after capture.", ""]
         lines += [f"- warning: {w}" for w in f.warnings]
         if f.warnings:
             lines.append("")
