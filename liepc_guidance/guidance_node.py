@@ -16,9 +16,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import queue
 import signal
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
 import rclpy
@@ -103,7 +105,12 @@ class GuidanceNode(Node):
         self._outside = False
         self._return: Guidance | None = None
         self._inside_since: float | None = None
+        # Documents are parsed on a worker thread (a 256 KiB YAML takes a second or more),
+        # so that commands keep flowing; results are applied in order on the executor.
+        self._parser = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mission-parser")
+        self._parsed: queue.SimpleQueue = queue.SimpleQueue()
         self._make_interfaces()
+        self._parsed_gc = self.create_guard_condition(self._on_parsed)
         self._load_resume_file()
         self._publish_status(replace(self._status, message="guidance node started"))
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -378,7 +385,7 @@ class GuidanceNode(Node):
             except ValueError as exc:
                 self._reject(mission_id(raw), f"undecodable mission message: {exc}")
                 return
-            self._accept(document, "mission")
+            self._submit(document, "mission")
         except Exception as exc:  # noqa: BLE001
             self.get_logger().error(f"mission callback failed: {exc!r}")
 
@@ -389,7 +396,7 @@ class GuidanceNode(Node):
             except ValueError as exc:
                 self._reject(mission_id(serialize_message(msg)), f"mission/path: {exc}")
                 return
-            self._accept(document, "mission/path")
+            self._submit(document, "mission/path")
         except Exception as exc:  # noqa: BLE001
             self.get_logger().error(f"mission/path callback failed: {exc!r}")
 
@@ -401,20 +408,57 @@ class GuidanceNode(Node):
         # The latest status again describes the mission that is still loaded.
         self._publish_status(replace(self._status, event=f"mission {mid} rejected"))
 
-    def _accept(self, document: bytes, source: str,
-                resume: tuple[int, int, bool] | None = None) -> None:
-        mid = mission_id(document)
+    def _is_duplicate(self, mid: str) -> bool:
         if self._mission is not None and mid == self._status.mission_id:
             self.counters["missions_duplicate"] += 1
             self._publish_status(replace(self._status, event="mission already loaded"))
-            return
+            return True
+        return False
+
+    def _parse_result(self, document: bytes,
+                      settings: node_params.NodeSettings) -> Mission | MissionError:
         try:
-            mission = self._parse(document, self.settings)
+            return self._parse(document, settings)
         except MissionError as exc:
-            self._reject(mid, str(exc))
-            return
+            return exc
         except Exception as exc:  # noqa: BLE001 - the parser promises MissionError only
-            self._reject(mid, f"internal parser error: {exc!r}")
+            return MissionError(f"internal parser error: {exc!r}")
+
+    def _submit(self, document: bytes, source: str) -> None:
+        """Parse on the worker thread; :meth:`_on_parsed` applies the result."""
+        if self._is_duplicate(mission_id(document)):
+            return
+        settings = self.settings
+
+        def work() -> None:
+            self._parsed.put((document, source, settings, self._parse_result(document,
+                                                                             settings)))
+            self._parsed_gc.trigger()
+
+        self._parser.submit(work)
+
+    def _on_parsed(self) -> None:
+        try:
+            while True:
+                try:
+                    document, source, settings, result = self._parsed.get_nowait()
+                except queue.Empty:
+                    return
+                if settings is not self.settings:  # parameters changed meanwhile
+                    result = self._parse_result(document, self.settings)
+                self._accept(document, source, result=result)
+        except Exception as exc:  # noqa: BLE001
+            self.get_logger().error(f"applying a parsed mission failed: {exc!r}")
+
+    def _accept(self, document: bytes, source: str,
+                resume: tuple[int, int, bool] | None = None,
+                result: Mission | MissionError | None = None) -> None:
+        mid = mission_id(document)
+        if self._is_duplicate(mid):
+            return
+        mission = self._parse_result(document, self.settings) if result is None else result
+        if isinstance(mission, MissionError):
+            self._reject(mid, str(mission))
             return
         self.counters["missions_accepted"] += 1
         hint = self._hints.get(mid)
@@ -518,6 +562,11 @@ class GuidanceNode(Node):
             message=self._status.state, hardware_id=self._status.mission_id,
             values=[KeyValue(key=k, value=str(v)) for k, v in self.counters.items()])]
         self._diag_pub.publish(msg)
+
+    def destroy_node(self) -> None:
+        """Stop the parser thread, then destroy the node."""
+        self._parser.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
 
     # -- run-time parameters ------------------------------------------------------------------
     def _on_set_parameters(self, params: list) -> SetParametersResult:

@@ -8,8 +8,8 @@ Free-running: every ``1/rate`` simulated seconds (``1/(rate * realtime_factor)``
 seconds) the plant advances one step with the latest command held, then publishes.
 Lockstep: the plant advances only when the command stamped with the last odometry stamp
 has arrived (or after ``lockstep_timeout`` wall seconds, counted, with the last command).
-It waits at the initial state, re-publishing it every ``lockstep_timeout``, until the
-first answer arrives, so the guidance sees state k and its command is held over
+It waits at the initial state, re-publishing it every 0.5 s (or ``lockstep_timeout`` if
+shorter), until the first answer arrives, so the guidance sees state k and its command is held over
 [t_k, t_k+1]: the same order as :func:`liepc_guidance.simulator.simulate`.
 """
 
@@ -74,6 +74,8 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("child_frame_id", "base_link", "odometry child_frame_id", read_only=True),
 )
 
+OFFER_PERIOD = 0.5
+"""Wall seconds between offers of the initial state while a lockstep plant waits to start."""
 COUNTERS = ("steps", "odom_published", "commands_received", "commands_nonfinite",
             "commands_unmatched", "lockstep_timeouts")
 
@@ -215,10 +217,12 @@ class SimNode(Node):
             if self.rtf == 0.0 and self._odom_pub.get_subscription_count() > 0:
                 self._publish()
             return
-        if self._answered or time.monotonic() - self._published_wall < self.timeout:
-            return
+        waited = time.monotonic() - self._published_wall
         if not self._started:
-            self._publish()  # nobody has answered yet: offer the same state again
+            if waited >= min(self.timeout, OFFER_PERIOD):
+                self._publish()  # nobody has answered yet: offer the same state again
+            return
+        if self._answered or waited < self.timeout:
             return
         self.counters["lockstep_timeouts"] += 1
         self.get_logger().warning(f"lockstep: no command for {self.timeout} s, stepping with "

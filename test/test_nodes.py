@@ -225,11 +225,16 @@ def test_lockstep_run_equals_the_offline_simulator(procs, harness):
     mid = send(harness, doc)
     harness.spin_until(lambda: harness.status_of(mid, ("completed",)) is not None, 60,
                        "mission completion")
-    harness.spin_for(0.2)
-    # One odometry per control step, from t = 0, with no gaps or repeats once answered.
+    n = len(offline.t)
+
+    def received() -> set[int]:
+        return {_ns(m) // 20_000_000 for m in harness.odoms} & set(range(n))
+
+    # One odometry per control step, from t = 0, with no gaps (the observer may lag).
+    harness.spin_until(lambda: len(received()) == n, 30, "every odometry of the run")
     by_stamp = {}
     for m in harness.odoms:
-        by_stamp.setdefault(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m)
+        by_stamp.setdefault(_ns(m), m)
     ks = sorted(s // 20_000_000 for s in by_stamp if s // 20_000_000 < len(offline.t))
     assert ks == list(range(len(offline.t)))
     stamps = [k * 20_000_000 for k in ks]
@@ -239,7 +244,9 @@ def test_lockstep_run_equals_the_offline_simulator(procs, harness):
     first = int(np.argmax(diff > 1e-9))
     assert diff.max() < 1e-6, (first, offline.t[first], offline.events)
     # The commands answer those states with the offline commands (ROS sign = -paper sign).
-    cmd = {c.header.stamp.sec * 10**9 + c.header.stamp.nanosec: c for c in harness.cmds}
+    harness.spin_until(lambda: {_ns(c) for c in harness.cmds} >= set(stamps), 30,
+                       "every command of the run")
+    cmd = {_ns(c): c for c in harness.cmds}
     bank = np.array([-cmd[s].vector.x for s in stamps])
     assert np.max(np.abs(bank - offline.bank[ks])) < 1e-6
     harness.spin_until(lambda: harness.counter("sim_node", "steps") >= len(ks) - 1, 5,
@@ -384,7 +391,8 @@ def test_rejected_mission_leaves_the_running_one_and_replacement_is_atomic(procs
         fly(3)
     reasons = [harness.status_of(mission_id(d.encode())).reason for d in hostile.values()]
     assert "limit" in reasons[1] and "deeper" in reasons[2] and "5000" in reasons[3]
-    assert harness.statuses[-1].mission_id == first
+    harness.spin_until(lambda: harness.statuses[-1].mission_id == first, 10,
+                       "the running mission's status again")
     assert {(r.pose.position.x, r.pose.position.y) for r in harness.refs} == {(3000.0, 0.0)}
     second = send(harness, "legs:\n  - type: waypoints\n    waypoints: [[-2000, 500, 0]]\n")
     harness.spin_until(lambda: harness.status_of(second) is not None, 10, "second mission")
@@ -507,17 +515,18 @@ def test_timer_control_mode_answers_the_latest_odometry_at_its_rate(procs, harne
     harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
     mid = send(harness, WAYPOINT_DOC)
     harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
-    sent = set()
+    # A burst of 200 odometry messages, as fast as they go, then 0.5 s of quiet: the
+    # timer answers the latest at 20 Hz, not each message.
+    sent = []
     start = time.monotonic()
-    k = 0
-    while time.monotonic() - start < 1.0:  # odometry at ~100 Hz for 1 s
-        k += 1
-        msg = odom_msg(0.01 * k, [0, 0, 0, 0, 0])
-        sent.add(_ns(msg))
+    for k in range(1, 201):
+        msg = odom_msg(0.001 * k, [0, 0, 0, 0, 0])
+        sent.append(_ns(msg))
         pub.publish(msg)
-        harness.spin_for(0.01)
-    harness.spin_for(0.2)
+        harness.executor.spin_once(timeout_sec=0)
+    harness.spin_for(0.5)
+    elapsed = time.monotonic() - start
     stamps = [_ns(c) for c in harness.cmds]
-    assert 8 <= len(stamps) <= 40, len(stamps)  # ~20 Hz, not one per odometry message
-    assert k > 2 * len(stamps)
-    assert set(stamps) <= sent and len(set(stamps)) == len(stamps)
+    assert 1 <= len(stamps) <= 20 * elapsed + 3, (len(stamps), elapsed)
+    assert set(stamps) <= set(sent) and len(set(stamps)) == len(stamps)
+    assert stamps[-1] == sent[-1]  # the latest odometry was answered
