@@ -12,7 +12,7 @@ What must hold whatever the input:
 * every mission that parses can be flown for a few steps.
 
 Example counts are kept small enough for the default run (a few seconds each); set
-``HYPOTHESIS_PROFILE=thorough`` for a long search.
+``HYPOTHESIS_PROFILE=thorough`` for a 25 times longer search.
 """
 
 import json
@@ -36,7 +36,13 @@ settings.register_profile("default", max_examples=120, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("thorough", max_examples=3000, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "default")
+settings.load_profile(PROFILE)
+
+
+def examples(n: int) -> int:
+    """Example count of a test: ``n`` by default, 25 times more with the thorough profile."""
+    return 25 * n if PROFILE == "thorough" else n
 
 PARAMS = ModelParams()
 RMIN = PARAMS.min_turn_radius
@@ -225,7 +231,7 @@ def assert_bounded(out, mission) -> None:
        visits=st.lists(st.tuples(states, st.tuples(finite(-300, 300), finite(-300, 300),
                                                    finite(-50, 50))), min_size=1, max_size=4),
        wind=st.booleans(), law=st.sampled_from(LAWS))
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 def test_guidance_step_is_bounded_for_any_state_and_mission(doc, model_name, start, visits,
                                                             wind, law):
     mission = parse(doc)
@@ -242,7 +248,7 @@ def test_guidance_step_is_bounded_for_any_state_and_mission(doc, model_name, sta
 @given(doc=mission_docs, model_name=st.sampled_from(MODELS), start=states,
        turns=st.integers(-2, 2).filter(bool), heavy=st.booleans(),
        law=st.sampled_from(LAWS))
-@settings(max_examples=50)
+@settings(max_examples=examples(50))
 def test_guidance_command_is_invariant_to_whole_turns_of_heading(doc, model_name, start,
                                                                  turns, heavy, law):
     mission = parse(doc)
@@ -318,7 +324,7 @@ def test_command_is_continuous_when_heading_crosses_pi(model_name, heavy, case):
 
 @given(doc=mission_docs, model_name=st.sampled_from(MODELS), start=states,
        bank_tau=st.sampled_from([0.0, 0.5]), exact=st.booleans(), law=st.sampled_from(LAWS))
-@settings(max_examples=50)
+@settings(max_examples=examples(50))
 def test_missions_that_parse_can_be_flown_closed_loop(doc, model_name, start, bank_tau, exact,
                                                       law):
     mission = parse(doc)
@@ -354,7 +360,7 @@ def as_yaml(value) -> str | None:
 
 
 @given(value=json_values)
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 def test_parser_accepts_or_raises_mission_error_for_any_json_value(value):
     documents = [value, as_json(value), as_yaml(value), {"legs": value},
                  {"name": "x", "legs": [value]}]
@@ -380,7 +386,7 @@ def mutated_missions(draw) -> dict:
 
 
 @given(doc=mutated_missions(), model_name=st.sampled_from(MODELS), start=states)
-@settings(max_examples=150)
+@settings(max_examples=examples(150))
 def test_mutated_missions_are_rejected_cleanly_or_flown(doc, model_name, start):
     for form in (doc, as_json(doc), as_yaml(doc)):
         if form is None:
@@ -395,7 +401,7 @@ def test_mutated_missions_are_rejected_cleanly_or_flown(doc, model_name, start):
 
 
 @given(text=st.one_of(st.text(), yaml_like_text, surrogate_text))
-@settings(max_examples=300)
+@settings(max_examples=examples(300))
 def test_parser_accepts_or_raises_mission_error_for_any_text(text):
     parse(text)
     try:
@@ -406,7 +412,7 @@ def test_parser_accepts_or_raises_mission_error_for_any_text(text):
 
 
 @given(data=st.binary(max_size=300))
-@settings(max_examples=150)
+@settings(max_examples=examples(150))
 def test_parser_accepts_or_raises_mission_error_for_any_bytes(data):
     parse(data)
 
