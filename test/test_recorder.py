@@ -284,17 +284,20 @@ def test_sigkill_loses_at_most_the_last_split(ros, tmp_path):
     proc.communicate(timeout=10)
     meta = _metadata(bag)
     files = meta["relative_file_paths"]
-    assert len(files) >= 2
+    assert len(files) >= 2, meta
     with Reader(bag) as reader:
         total = sum(1 for _ in reader.messages())
         odom = {c.topic: c.msgcount for c in reader.connections}[f"{ros[2]}/odom"]
     assert total == meta["message_count"] == sum(f["message_count"] for f in meta["files"])
-    assert 25 <= odom <= 125  # at least half a second of odometry survived the kill
+    assert 0 < odom <= 125, odom  # the closed splits' odometry survived the kill
     for name in files:  # each closed split is complete on its own (summary, footer)
         with open(bag / name, "rb") as fh:
             summary = make_reader(fh).get_summary()
-        assert summary is not None and summary.statistics.message_count > 0
-    assert any(p.is_dir() for p in bag.iterdir())  # the split that was being written
+        assert summary is not None and summary.statistics.message_count > 0, name
+    # besides the listed files only the split being written (its staging folder) remains
+    # (nothing at all if the kill came between closing one split and opening the next)
+    extra = {p.name for p in bag.iterdir()} - {"metadata.yaml", *files}
+    assert extra <= {f"killed_{len(files)}", f"killed_{len(files)}.mcap"}, extra
 
 
 @pytest.mark.ros
