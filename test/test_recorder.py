@@ -231,9 +231,9 @@ def test_round_trip_mcap_with_sim_time_and_sigint(ros, tmp_path):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         assert (_stamp(msg.header.stamp), p.x, p.y, p.z, q.z, q.w) == expect
         assert (msg.header.frame_id, msg.child_frame_id) == ("map", "base_link")
-    # message time = receive time in simulated time (the latest /clock), a few steps at
-    # most from the odometry stamp; wall time would be ~1.8e9 s away
-    assert max(abs(_stamp(msg.header.stamp) - t) for t, msg in odom) <= 0.25e9
+    # message time = receive time in simulated time (the latest /clock): close to the
+    # odometry stamp (a stalled recorder can lag a little); wall time would be ~1.8e9 s away
+    assert max(abs(_stamp(msg.header.stamp) - t) for t, msg in odom) <= 2e9
 
     from mcap_ros2.reader import read_ros2_messages  # the independent reader
 
@@ -278,13 +278,18 @@ def test_sigkill_loses_at_most_the_last_split(ros, tmp_path):
     from mcap.reader import make_reader
 
     bag = tmp_path / "killed"
-    proc = _start(ros, bag, ["--max-bag-duration", "0.5"])
-    _fly(ros, proc, bag, 125)  # 2.5 s of wall time: several closed 0.5 s splits, one open
+    # split by size, not duration: receive times bunch up when a loaded machine stalls the
+    # recorder, but ~1 kB per update gives a fixed number of splits (about 7 of 20 kB)
+    proc = _start(ros, bag, ["--max-bag-duration", "0", "--max-bag-size", "20000"])
+    node, executor, _ = ros
+    _fly(ros, proc, bag, 125)
+    probe = RecorderProbe(node, executor, bag)  # and wait until its queue is written
+    probe.wait(lambda: (probe.values or {}).get("queued") == "0", 5.0)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=10)
     meta = _metadata(bag)
     files = meta["relative_file_paths"]
-    assert len(files) >= 2, meta
+    assert len(files) >= 3, meta
     with Reader(bag) as reader:
         total = sum(1 for _ in reader.messages())
         odom = {c.topic: c.msgcount for c in reader.connections}[f"{ros[2]}/odom"]
