@@ -158,6 +158,10 @@ def plot_trajectory_3d(runs: list[Analysed], out: Path) -> None:
     for mission, start in _missions(runs):
         for line in mission_path(mission, start):
             ax.plot(line[:, 0], line[:, 1], line[:, 2], "--", color="0.45", lw=1)
+        wps = [leg.waypoints for leg in mission.legs if isinstance(leg, WaypointLeg)]
+        if wps:
+            pts = np.vstack(wps)
+            ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "kx", ms=8, mew=2)
     for run in runs:
         st = run.flight.odom_state[_stride(len(run.flight.odom_state))]
         ax.plot(st[:, 0], st[:, 1], st[:, 2], color=run.colour, lw=1.2, label=run.flight.name)
