@@ -154,7 +154,8 @@ def sweep_timings(duration: float, values: tuple[float, ...], repeats: int) -> d
     wall = [statistics.median(c[i] for c in cumulative) for i in range(len(values))]
     cpu = [statistics.median(c[i] for c in cumulative_cpu) for i in range(len(values))]
     n = np.arange(1, len(values) + 1)
-    slope, intercept = np.polyfit(n, wall, 1) if len(values) > 1 else (wall[0], 0.0)
+    # Fitted on the CPU time: the wall time of a busy machine is not a function of n.
+    slope, intercept = np.polyfit(n, cpu, 1) if len(values) > 1 else (cpu[0], 0.0)
     parallel = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -162,7 +163,8 @@ def sweep_timings(duration: float, values: tuple[float, ...], repeats: int) -> d
             list(pool.map(_h_run, [(h, duration) for h in values]))
         parallel.append(time.perf_counter() - t0)
     return {"h_values": list(values), "duration_s": duration, "runs": n.tolist(),
-            "wall_s": wall, "cpu_s": cpu, "per_run_s": float(slope), "fixed_s": float(intercept),
+            "wall_s": wall, "cpu_s": cpu, "per_run_cpu_s": float(slope),
+            "fixed_cpu_s": float(intercept),
             "parallel_2_wall_s": statistics.median(parallel),
             "speedup_2": wall[-1] / statistics.median(parallel)}
 
@@ -660,7 +662,8 @@ def markdown(report: dict) -> str:
     add = lines.append
     meta = report["meta"]
     add(f"# liepc-bench ({'quick' if meta['quick'] else 'full'} run)\n")
-    add(f"`{meta['command']}` on {meta['machine']}, Python {meta['python']}, "
+    add(f"`{meta['command']}` at commit {meta.get('commit', 'unknown')} on "
+        f"{meta['machine']}, Python {meta['python']}, "
         f"numpy {meta['numpy']}, {meta['date']}, load average "
         f"{meta['load_average_1min']:.1f} at the start; timings are medians over "
         f"{meta['repeats']} repeats.\n")
@@ -689,7 +692,8 @@ def markdown(report: dict) -> str:
         add("|---|" + "---:|" * len(sw["runs"]))
         add("| wall s | " + " | ".join(f"{w:.2f}" for w in sw["wall_s"]) + " |")
         add("| CPU s | " + " | ".join(f"{w:.2f}" for w in sw["cpu_s"]) + " |")
-        add(f"\nLeast-squares line: {sw['per_run_s']:.3f} s per run + {sw['fixed_s']:.3f} s; "
+        add(f"\nCPU time, least-squares line: {sw['per_run_cpu_s']:.3f} s per run "
+            f"{sw['fixed_cpu_s']:+.3f} s; "
             f"all {len(sw['runs'])} runs on 2 processes: {sw['parallel_2_wall_s']:.2f} s "
             f"(speed-up {sw['speedup_2']:.2f}x).\n")
     table, bound = report["quality"], report["bounds"]
@@ -851,6 +855,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+def _git_commit() -> str:
+    """Short commit of the checkout the benchmark runs from, or "unknown"."""
+    import subprocess
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=5, cwd=os.path.dirname(__file__))
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 else "unknown"
+
+
 def run(args: argparse.Namespace, argv: list[str]) -> dict:
     """Run the benchmark described by ``args``; return the report."""
     progress = sys.stderr.isatty()
@@ -862,7 +877,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
         "command": " ".join(["liepc-bench", *argv]), "quick": bool(args.quick),
         "repeats": repeats, "machine": f"{platform.machine()}, {os.cpu_count()} cores",
         "python": platform.python_version(), "numpy": np.__version__,
-        "load_average_1min": os.getloadavg()[0],
+        "load_average_1min": os.getloadavg()[0], "commit": _git_commit(),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "controllers": {c.key: c.label for c in CONTROLLERS},
         "scenarios": {s.name: s.description for s in selected}}}
