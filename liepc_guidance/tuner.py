@@ -530,7 +530,7 @@ def plot_landscape(path: Path, h_values: np.ndarray, c_values: np.ndarray, grid:
                 ax.text(c, h, f"{grid[i, j]:.2f}", ha="center", va="center", fontsize=7,
                         color="black")
     ax.set_title(title)
-    ax.legend(loc="upper right")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, frameon=False)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
