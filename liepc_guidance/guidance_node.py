@@ -208,6 +208,7 @@ class GuidanceNode(Node):
         elif self._restart_leg:
             self._restart_leg = False
             self._restart_current(t, state)
+            self._outside, self._return = False, None  # a return loiter restarts too
         self._check_fence(t, state)
         guidance = self._return if self._outside else self.guidance
         out = self._step(guidance, t, state)

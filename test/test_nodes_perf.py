@@ -116,6 +116,66 @@ def measure_lockstep_speed() -> tuple[float, float, str]:
     return sim, wall, f"(bringup total incl. start/stop {total:.1f} s)"
 
 
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def measure_lockstep_cpu() -> dict[str, float]:
+    """CPU seconds per lockstep step of each node (robust to a busy machine) and wall speed.
+
+    The plant and guidance nodes run as ``liepc-bringup --lockstep`` starts them; their
+    CPU time is read from /proc once the paper mission is completed, before they stop.
+    """
+    ensure_localhost_discovery()
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from liepc_guidance.guidance_node import LATCHED_QOS, STATUS_QOS
+
+    ns = f"cpu{uuid.uuid4().hex[:6]}"
+    cfg = ROOT / "config"
+    common = ["-r", f"__ns:=/{ns}"]
+    sim = subprocess.Popen([sys.executable, "-m", "sim_node.sim_node", "--ros-args",
+                            "--params-file", str(cfg / "sim.yaml"), "-p", "lockstep:=true",
+                            "-p", "realtime_factor:=0.0", *common], process_group=0)
+    gui = subprocess.Popen([sys.executable, "-m", "liepc_guidance.guidance_node", "--ros-args",
+                            "--params-file", str(cfg / "guidance.yaml"), "-p",
+                            "use_sim_time:=true", *common], process_group=0)
+    rclpy.init(args=[])
+    node = rclpy.create_node("cpu_probe", namespace=ns)
+    states = []
+    node.create_subscription(DiagnosticStatus, "mission/status",
+                             lambda m: states.append({k.key: k.value for k in m.values}),
+                             STATUS_QOS)
+    pub = node.create_publisher(String, "mission", LATCHED_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        while not states or node.count_publishers("odom") == 0:
+            ex.spin_once(timeout_sec=0.05)
+        time.sleep(1.0)
+        cpu0 = {p.pid: _cpu_seconds(p.pid) for p in (sim, gui)}
+        pub.publish(String(data=PAPER.read_text()))
+        start = time.monotonic()
+        while not any(s.get("state") == "completed" for s in states):
+            ex.spin_once(timeout_sec=0.05)
+        wall = time.monotonic() - start
+        cpu = {p.pid: _cpu_seconds(p.pid) - cpu0[p.pid] for p in (sim, gui)}
+    finally:
+        for p in (sim, gui):
+            os.killpg(p.pid, 2)
+            p.wait(10)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    steps = 13914  # paper mission at 50 Hz (278.26 s)
+    return {"wall": wall, "speed": 278.26 / wall, "sim_ms_per_step": cpu[sim.pid] / steps * 1e3,
+            "guidance_ms_per_step": cpu[gui.pid] / steps * 1e3}
+
+
 def report_latency(lat: np.ndarray) -> str:
     ms = lat * 1e3
     return (f"odom->cmd latency over {len(ms)} steps at 50 Hz: p50 {np.percentile(ms, 50):.3f} ms,"
@@ -140,7 +200,19 @@ def test_benchmark_lockstep_speed():
     assert math.isfinite(wall) and wall > 0
 
 
+@pytest.mark.slow
+@pytest.mark.ros
+def test_benchmark_lockstep_cpu_per_step():
+    r = measure_lockstep_cpu()
+    print(f"\nlockstep CPU per step: sim {r['sim_ms_per_step']:.3f} ms, guidance "
+          f"{r['guidance_ms_per_step']:.3f} ms; {r['speed']:.1f}x real time")
+    assert r["sim_ms_per_step"] > 0 and r["guidance_ms_per_step"] > 0
+
+
 if __name__ == "__main__":
+    r = measure_lockstep_cpu()
+    print(f"lockstep CPU per step: sim {r['sim_ms_per_step']:.3f} ms, guidance "
+          f"{r['guidance_ms_per_step']:.3f} ms; wall {r['wall']:.1f} s = {r['speed']:.1f}x")
     print(report_latency(measure_latency(float(sys.argv[1]) if len(sys.argv) > 1 else 30.0)))
     for _ in range(3):
         s, w, n = measure_lockstep_speed()
