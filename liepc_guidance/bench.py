@@ -144,7 +144,8 @@ def _h_run(args: tuple[float, float]) -> tuple[float, float]:
     return time.perf_counter() - t0, time.process_time() - c0
 
 
-def sweep_timings(duration: float, values: tuple[float, ...], repeats: int) -> dict:
+def sweep_timings(duration: float, values: tuple[float, ...], repeats: int,
+                  parallel_runs: bool = True) -> dict:
     """Wall time of the h study as a function of the number of runs (1 and 2 processes)."""
     cumulative, cumulative_cpu = [], []
     for _ in range(repeats):
@@ -156,17 +157,19 @@ def sweep_timings(duration: float, values: tuple[float, ...], repeats: int) -> d
     n = np.arange(1, len(values) + 1)
     # Fitted on the CPU time: the wall time of a busy machine is not a function of n.
     slope, intercept = np.polyfit(n, cpu, 1) if len(values) > 1 else (cpu[0], 0.0)
-    parallel = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        with ProcessPoolExecutor(max_workers=2) as pool:
-            list(pool.map(_h_run, [(h, duration) for h in values]))
-        parallel.append(time.perf_counter() - t0)
-    return {"h_values": list(values), "duration_s": duration, "runs": n.tolist(),
-            "wall_s": wall, "cpu_s": cpu, "per_run_cpu_s": float(slope),
-            "fixed_cpu_s": float(intercept),
-            "parallel_2_wall_s": statistics.median(parallel),
-            "speedup_2": wall[-1] / statistics.median(parallel)}
+    out = {"h_values": list(values), "duration_s": duration, "runs": n.tolist(),
+           "wall_s": wall, "cpu_s": cpu, "per_run_cpu_s": float(slope),
+           "fixed_cpu_s": float(intercept), "parallel_2_wall_s": None, "speedup_2": None}
+    if parallel_runs:
+        parallel = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            with ProcessPoolExecutor(max_workers=2) as pool:
+                list(pool.map(_h_run, [(h, duration) for h in values]))
+            parallel.append(time.perf_counter() - t0)
+        out["parallel_2_wall_s"] = statistics.median(parallel)
+        out["speedup_2"] = wall[-1] / out["parallel_2_wall_s"]
+    return out
 
 
 def mission_timing(repeats: int, keys: tuple[str, ...] = ("liepc_paper", "liepc_best", "l1")
@@ -692,10 +695,11 @@ def markdown(report: dict) -> str:
         add("|---|" + "---:|" * len(sw["runs"]))
         add("| wall s | " + " | ".join(f"{w:.2f}" for w in sw["wall_s"]) + " |")
         add("| CPU s | " + " | ".join(f"{w:.2f}" for w in sw["cpu_s"]) + " |")
+        par = (f"all {len(sw['runs'])} runs on 2 processes: {sw['parallel_2_wall_s']:.2f} s "
+               f"(speed-up {sw['speedup_2']:.2f}x)" if sw["parallel_2_wall_s"] is not None
+               else "2 processes not measured (quick)")
         add(f"\nCPU time, least-squares line: {sw['per_run_cpu_s']:.3f} s per run "
-            f"{sw['fixed_cpu_s']:+.3f} s; "
-            f"all {len(sw['runs'])} runs on 2 processes: {sw['parallel_2_wall_s']:.2f} s "
-            f"(speed-up {sw['speedup_2']:.2f}x).\n")
+            f"{sw['fixed_cpu_s']:+.3f} s; {par}.\n")
     table, bound = report["quality"], report["bounds"]
     labels = " / ".join(c.key for c in CONTROLLERS)
     add("## 2. Guidance quality\n")
@@ -890,7 +894,8 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
             mission = mission_timing(1, ("liepc_best",)) if args.quick else \
                 mission_timing(repeats)
             bar.update()
-            sweep_t = sweep_timings(sweep[1], sweep[0], 1 if args.quick else min(repeats, 3))
+            sweep_t = sweep_timings(sweep[1], sweep[0], 1 if args.quick else min(repeats, 3),
+                                    parallel_runs=not args.quick)
             bar.update()
         report["compute"] = {"steps": steps, "mission": mission, "sweep": sweep_t}
     report["quality"] = quality_table(selected, args.jobs, progress)
