@@ -628,17 +628,22 @@ def candidate_from_params(params: dict, model: str) -> dict:
     return cand
 
 
+def read_params_file(path: str) -> dict:
+    """The ``ros__parameters`` of the first node entry of a ROS 2 parameters file."""
+    try:
+        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise UsageError(f"cannot read parameters file {path!r}: {exc}") from None
+    try:
+        return dict(next(iter(doc.values()))["ros__parameters"])
+    except (AttributeError, StopIteration, KeyError, TypeError, ValueError):
+        raise UsageError(f"{path!r} is not a ROS 2 parameters file "
+                         "(<node>: ros__parameters: ...)") from None
+
+
 def evaluate_file(args: argparse.Namespace, log: Callable[[str], None] = print) -> dict:
     """``--evaluate FILE``: metrics of a params file on the chosen scenarios."""
-    try:
-        doc = yaml.safe_load(Path(args.evaluate).read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        raise UsageError(f"cannot read parameters file {args.evaluate!r}: {exc}") from None
-    try:
-        params = dict(next(iter(doc.values()))["ros__parameters"])
-    except (AttributeError, StopIteration, KeyError, TypeError):
-        raise UsageError(f"{args.evaluate!r} is not a ROS 2 parameters file "
-                         "(<node>: ros__parameters: ...)") from None
+    params = read_params_file(args.evaluate)
     model = params.get("model", args.model)
     if model not in ("3d", "planar"):
         raise UsageError(f"{args.evaluate!r}: model must be 3d or planar, got {model!r}")
@@ -697,8 +702,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="parallel worker processes (default: all cores)")
     p.add_argument("--control-rate", type=float, default=50.0, help="Hz (default 50)")
-    p.add_argument("--start", choices=("paper", "defaults"), default="paper",
-                   help="starting point of the search")
+    p.add_argument("--start", default="paper",
+                   help="starting point of the search: paper (default), defaults, or a "
+                   "guidance params file (e.g. an earlier guidance_tuned.yaml)")
     p.add_argument("--landscape", default="7x6",
                    help="h x c grid of the cost landscape, e.g. 7x6, or 'none'")
     p.add_argument("--out", default="tune_out", help="output folder (default tune_out)")
@@ -782,6 +788,12 @@ def run(args: argparse.Namespace, log: Callable[[str], None] = print) -> dict:
     start = dict(paper)
     if args.start == "defaults":
         start = dict(paper, h=defaults_cfg.h, loiter_h=defaults_cfg.loiter_h or defaults_cfg.h)
+    elif args.start != "paper":
+        params = read_params_file(args.start)
+        if params.get("model", args.model) != args.model:
+            raise UsageError(f"--start {args.start!r} is for model {params['model']!r}, "
+                             f"tuning {args.model!r}")
+        start = candidate_from_params(params, args.model)
     with Evaluator(tune, settings, args.jobs, progress=not args.no_progress) as ev:
         ev.start_bar(2, "references")
         base_tune, defaults_tune = ev.map(["paper", "defaults"])
