@@ -9,10 +9,14 @@ every odometry and every command (raw CDR, only the stamps are read) and measure
 * **dropped commands**, from the nodes' own counters: the plant's lockstep timeouts (in
   lockstep the plant steps only on the command answering its odometry, so a timeout is
   a lost command) and unmatched commands, and the guidance's commands published against
-  odometry accepted. The observer also matches stamps itself (the two topics reach it
-  in either order, so a stamp is judged once a simulated second old); a busy observer
-  can lose messages from a keep-last queue, so its own count only fails the run above
-  ``observer_tolerance`` of the steps;
+  odometry accepted. The guidance's stale-odometry detector runs on the wall clock: if
+  the host stalls the loop for longer than its timeout (0.5 s), the guidance sends safe
+  commands, which the plant counts as unmatched; those are reported
+  (``stale_events``), not failures, since no odometry went unanswered. The observer
+  also matches stamps itself (the two topics reach it in either order, so a stamp is
+  judged once a simulated second old); a busy observer can lose messages from a
+  keep-last queue, so its own count only fails the run above ``observer_tolerance`` of
+  the steps;
 * **latency**: the lockstep loop period, i.e. the wall time between successive odometry
   messages at the observer (plant -> guidance -> plant and the plant's step: a slower
   guidance shows here), and, where the observer saw the odometry before the command
@@ -187,10 +191,14 @@ class SoakResult:
         if sim is None or guidance is None:
             return ["no counters received from the nodes' /diagnostics"]
         out = [f"{node} {name} = {counters[name]}" for node, counters, name in (
-            ("sim_node", sim, "lockstep_timeouts"), ("sim_node", sim, "commands_unmatched"),
-            ("guidance_node", guidance, "law_errors"),
+            ("sim_node", sim, "lockstep_timeouts"), ("guidance_node", guidance, "law_errors"),
             ("guidance_node", guidance, "nonfinite_commands"))
             if counters.get(name, "0") != "0"]
+        unmatched = int(sim.get("commands_unmatched", "0"))
+        safe = int(guidance.get("safe_commands_published", "0"))
+        if unmatched > safe:
+            out.append(f"sim_node commands_unmatched = {unmatched}, of which only {safe} are "
+                       "safe commands sent during a stall")
         dropped = sum(int(v) for k, v in guidance.items() if k.startswith("odom_dropped"))
         accepted = int(guidance.get("odom_received", "0")) - dropped
         published = int(guidance.get("commands_published", "0"))
@@ -542,7 +550,8 @@ def main(argv: list[str] | None = None) -> int:
     first, last = result.latency_start_end()
     print(f"simulated {result.sim_seconds:.0f} s in {result.wall_seconds:.0f} s wall "
           f"({result.speed:.1f}x); missions {result.missions_completed}/{result.missions_sent}"
-          f"; commands {result.commands_seen}, unanswered {result.unanswered_odometry}; "
+          f"; commands {result.commands_seen}, unanswered {result.unanswered_odometry}, "
+          f"stale events {result.node_counters.get('guidance_node', {}).get('stale_events')}; "
           f"loop period p50 {first:.2f} -> {last:.2f} ms; RSS start {result.rss_start_kb} "
           f"end {result.rss_end_kb} kB")
     for problem in summary["problems"]:

@@ -67,10 +67,14 @@ def passing_result() -> SoakResult:
                       rss_start_kb={"guidance_node": 70_000},
                       rss_end_kb={"guidance_node": 70_100},
                       odometry_seen=10_000,
-                      node_counters={"sim_node": {"lockstep_timeouts": "0"},
+                      node_counters={"sim_node": {"lockstep_timeouts": "0",
+                                                  "commands_unmatched": "3"},
                                      "guidance_node": {"odom_received": "10",
                                                        "odom_dropped_duplicate": "2",
-                                                       "commands_published": "8"}},
+                                                       "commands_published": "8",
+                                                       # a host stall: 3 safe commands,
+                                                       # unmatched at the plant, no loss
+                                                       "safe_commands_published": "3"}},
                       exit_codes={"sim_node": 0, "guidance_node": 0})
 
 
@@ -78,7 +82,7 @@ def passing_result() -> SoakResult:
     (lambda r: setattr(r, "unanswered_odometry", 11), "dropped commands"),
     (lambda r: setattr(r, "unmatched_commands", 12), "dropped commands"),
     (lambda r: r.node_counters["sim_node"].update(lockstep_timeouts="3"), "lockstep_timeouts"),
-    (lambda r: r.node_counters["sim_node"].update(commands_unmatched="1"), "commands_unmatched"),
+    (lambda r: r.node_counters["sim_node"].update(commands_unmatched="4"), "commands_unmatched"),
     (lambda r: r.node_counters["guidance_node"].update(commands_published="7"), "answered 7 of 8"),
     (lambda r: r.node_counters["guidance_node"].update(law_errors="1"), "law_errors"),
     (lambda r: r.node_counters.clear(), "no counters"),
@@ -113,7 +117,9 @@ def check(result: SoakResult, cfg: SoakConfig, limits: SoakLimits) -> None:
     # Every odometry the node took was answered by exactly one command.
     assert guidance["commands_published"] == guidance["odom_received"], guidance
     assert all(guidance[k] == "0" for k in guidance if k.startswith("odom_dropped")), guidance
-    assert result.node_counters["sim_node"]["commands_unmatched"] == "0"
+    # Unmatched at the plant: only safe commands sent while a host stall paused the loop.
+    assert (int(result.node_counters["sim_node"]["commands_unmatched"])
+            <= int(guidance["safe_commands_published"]))
     assert all(rss > 0 for rss in result.rss_start_kb.values())
     assert all(math.isfinite(b.period_ms_p50) for b in result.buckets)
 
