@@ -659,13 +659,15 @@ def evaluate_file(args: argparse.Namespace, log: Callable[[str], None] = print) 
         per = [ev.map([c], [s])[0][0] for s in scens for c in ("paper", cand)]
     base, mine = per[0::2], per[1::2]
     rows = [{"scenario": s.name, **{k: m[k] for k in METRICS}, "missed": m["missed_waypoints"],
+             "h_range": (m["h_min_seen"], m["h_max_seen"]),
              "cost": scenario_cost(m, b, weights)}
             for s, m, b in zip(scens, mine, base, strict=True)]
     log(f"{'scenario':24s} {'cost':>6s} {'time s':>8s} {'XT m':>8s} {'bank':>6s} "
-        f"{'rate':>6s} missed")
+        f"{'rate':>6s} missed  h range s")
     for r in rows:
         log(f"{r['scenario']:24s} {r['cost']:6.3f} {r['time']:8.1f} {r['cross_track']:8.2f} "
-            f"{r['effort']:6.3f} {r['activity']:6.3f} {r['missed']:d}")
+            f"{r['effort']:6.3f} {r['activity']:6.3f} {r['missed']:6d}  "
+            f"{r['h_range'][0]:.2f}-{r['h_range'][1]:.2f}")
     log(f"{'mean cost':24s} {mean_cost(mine, base, weights):6.3f}  (paper's parameters = 1)")
     return {"parameters": params, "rows": rows}
 
