@@ -327,7 +327,9 @@ def evaluate(job: tuple[dict | str, list[Scenario], Settings]) -> list[dict]:
         try:
             out.append(fly(copy.deepcopy(config), scenario, settings))
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
-            out.append({k: math.inf for k in METRICS} | {"error": str(exc)})
+            out.append({k: math.inf for k in METRICS}
+                       | {"completed": False, "missed_waypoints": 0, "h_min_seen": math.nan,
+                          "h_max_seen": math.nan, "error": str(exc)})
     return out
 
 
