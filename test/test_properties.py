@@ -88,9 +88,7 @@ def waypoint_legs() -> st.SearchStrategy[dict]:
         {"type": st.just("waypoints"), "waypoints": st.lists(point3, min_size=1, max_size=5)},
         optional={"acceptance_radius": finite(1.0, 500.0),
                   "switching": st.sampled_from(["variable_range", "acceptance"]),
-                  # Building a route for long legs takes seconds (its switch check
-                  # samples the whole route), so routes are drawn less often.
-                  "reference": st.sampled_from(["waypoint"] * 7 + ["route"]),
+                  "reference": st.sampled_from(["waypoint", "route"]),
                   "h": finite(0.05, 2.0),
                   "adaptive": st.booleans()})
 
