@@ -64,6 +64,7 @@ from liepc_guidance.scenarios import (
     Scenario,
     best_config,
     load_doc,
+    missions_dir,
     paper_config,
     scenarios,
 )
@@ -858,8 +859,7 @@ def _write_outputs(out: Path, report: dict, tune: list[Scenario], holdout: list[
               + (f"held out: {', '.join(s.name for s in holdout)}; cost "
                  f"{report['holdout']['cost']:.3f}\n" if holdout else "")
               + f"cost weights: {weights}; adaptive: {args.adaptive}\n")
-    template = Path(args.template) if args.template else (
-        Path(__file__).resolve().parent.parent / "config" / "guidance.yaml")
+    template = Path(args.template) if args.template else missions_dir().parent / "guidance.yaml"
     write_params_file(out / "guidance_tuned.yaml", report["node_parameters"], header,
                       template)
     (out / "tune_report.json").write_text(json.dumps(report, indent=2, default=_json),
