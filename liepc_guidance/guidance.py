@@ -67,7 +67,8 @@ class GuidanceConfig:
             in the prediction (the model's drift term).
         wind_filter_time: time constant of the wind estimate low-pass filter, s.
         level_time: time constant of the hold command's return to level flight, s.
-        l1_period, l1_damping: L1 baseline parameters (PX4 defaults 20 s, 0.75).
+        l1_period, l1_damping: L1 baseline parameters (PX4 defaults are 20 s, 0.75, for
+            slow aircraft; 6 s won the period sweep at V = 150 m/s, see BENCHMARKS.md).
     """
 
     model: str = "3d"
@@ -81,7 +82,7 @@ class GuidanceConfig:
     wind_estimation: bool = True
     wind_filter_time: float = 2.0
     level_time: float = 2.0
-    l1_period: float = 20.0
+    l1_period: float = 6.0
     l1_damping: float = 0.75
 
 
@@ -271,7 +272,7 @@ class Guidance:
     def _advance(self, t: float, state: AircraftState, events: list[str]) -> None:
         leg = self.mission.legs[self.leg_index]
         if isinstance(leg, WaypointLeg):
-            event = self._switcher.update(state.position)
+            event = self._switcher.update(state.position, float(state.full[3]))
             if event is not None:
                 events.append(f"waypoint {self._switcher.index - 1} {event}")
                 if not self._switcher.done and leg.reference == "waypoint":

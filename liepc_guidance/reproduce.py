@@ -16,12 +16,13 @@ import argparse
 import json
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from liepc_guidance.controller import AdaptiveStep, Weights, paper_weights
+from liepc_guidance import scenarios
+from liepc_guidance.controller import AdaptiveStep, Weights
 from liepc_guidance.guidance import GuidanceConfig
 from liepc_guidance.mission import parse_mission
 from liepc_guidance.simulator import SimResult, simulate
@@ -47,10 +48,10 @@ class Run:
 
 def paper_config(model: str, h: float, adaptive: bool = False,
                  weights: Weights | None = None) -> GuidanceConfig:
-    """The paper's controller for ``model`` with prediction interval ``h``."""
-    return GuidanceConfig(model=model, h=h, loiter_h=None, wind_estimation=False,
-                          weights=weights or paper_weights(model),
-                          adaptive=AdaptiveStep(enabled=adaptive))
+    """The paper's controller for ``model`` (``scenarios.paper_config``) at interval ``h``."""
+    base = scenarios.paper_config(model)
+    return replace(base, h=h, weights=weights or base.weights,
+                   adaptive=AdaptiveStep(enabled=adaptive))
 
 
 def _fly(legs: list[dict], config: GuidanceConfig, t_max: float) -> SimResult:

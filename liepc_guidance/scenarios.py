@@ -33,6 +33,7 @@ from liepc_guidance.guidance import GuidanceConfig
 from liepc_guidance.l1 import L1Config
 from liepc_guidance.mission import Mission, parse_mission
 from liepc_guidance.models import ModelParams
+from liepc_guidance.switching import SwitchParams
 from sim_node.plant import PlantParams
 
 WIND = (6.0, 8.0)
@@ -53,10 +54,14 @@ PAPER_LOITER_KEYS = ("entry", "phase", "h")
 
 # -- controllers ---------------------------------------------------------------------------
 def paper_config(model: str) -> GuidanceConfig:
-    """LiePC with the paper's parameters: h = 0.5 s, the paper's Q and R, fixed h, no wind."""
+    """LiePC with the paper's parameters.
+
+    h = 0.5 s, the paper's Q and R, fixed h, no wind estimate, and the paper's switching
+    rule (course change from the leg course A->B).
+    """
     return GuidanceConfig(model=model, law="liepc", h=0.5, loiter_h=None,
                           weights=paper_weights(model), adaptive=AdaptiveStep(enabled=False),
-                          wind_estimation=False)
+                          wind_estimation=False, switch=SwitchParams(approach_course=False))
 
 
 def best_config(model: str) -> GuidanceConfig:

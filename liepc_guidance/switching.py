@@ -46,6 +46,13 @@ class SwitchParams:
         pass_radius: horizontal radius for the pass-by rule, m; 0 = 2 R_min.
         pass_vertical_tolerance: altitude error allowed for the pass-by rule, m.
         max_orbits: full turns around a waypoint without progress before abandoning.
+        approach_course: take the course change at B from the course the aircraft
+            actually approaches B on (its bearing to B, once its heading is within
+            ``approach_tolerance`` of that bearing) instead of the leg course A->B (the
+            paper's). They differ when the aircraft is not on the leg line, e.g. on a
+            first leg that starts at an angle to the aircraft's heading, and then the
+            paper's R_din starts the turn too late or too early.
+        approach_tolerance: rad.
     """
 
     acceptance_radius: float = 50.0
@@ -54,6 +61,8 @@ class SwitchParams:
     pass_radius: float = 0.0
     pass_vertical_tolerance: float = 50.0
     max_orbits: float = 3.0
+    approach_course: bool = True
+    approach_tolerance: float = math.radians(30.0)
 
 
 def course(a: np.ndarray, b: np.ndarray) -> float:
@@ -62,13 +71,17 @@ def course(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
-                    min_turn_radius: float, params: SwitchParams) -> float:
-    """Distance to B below which the switcher moves on to C, m (METHOD.md eq. 38-40)."""
+                    min_turn_radius: float, params: SwitchParams,
+                    approach: float | None = None) -> float:
+    """Distance to B below which the switcher moves on to C, m (METHOD.md eq. 38-40).
+
+    ``approach`` is the course on which B is approached (rad); None = the leg course A->B.
+    """
     if c is None or not params.variable_range:
         return params.acceptance_radius
     if math.hypot(c[0] - b[0], c[1] - b[1]) == 0.0 or math.hypot(b[0] - a[0], b[1] - a[1]) == 0:
         return params.acceptance_radius
-    dpsi = wrap_angle(course(b, c) - course(a, b))
+    dpsi = wrap_angle(course(b, c) - (course(a, b) if approach is None else approach))
     r_din = min_turn_radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
     cap = params.max_switch_fraction * math.hypot(b[0] - a[0], b[1] - a[1])
     return max(min(r_din, cap), params.acceptance_radius)
@@ -111,20 +124,30 @@ class WaypointSwitcher:
         self._best_dist = math.inf
         self._winding = 0.0
         self._last_bearing: float | None = None
+        self._next: np.ndarray | None = None
         if self.done:
             return
         nxt = self.waypoints[self.index + 1] if self.index + 1 < len(self.waypoints) else None
+        self._next = nxt
         self.radius = switch_distance(self.previous, self.active, nxt,
                                       self.min_turn_radius, self.params)
 
-    def update(self, position: np.ndarray) -> str | None:
-        """Advance the route for the aircraft at ``position`` (x, y, z), m."""
+    def update(self, position: np.ndarray, heading: float | None = None) -> str | None:
+        """Advance the route for the aircraft at ``position`` (x, y, z), m, heading psi (rad).
+
+        Without ``heading`` the approach course is never used (the paper's rule).
+        """
         if self.done:
             return None
         b = self.active
         dist = float(np.linalg.norm(b - position[:3]))
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
         event = None
+        if self.params.approach_course and heading is not None and self._next is not None:
+            bearing = math.atan2(b[1] - position[1], b[0] - position[0])
+            established = abs(wrap_angle(heading - bearing)) <= self.params.approach_tolerance
+            self.radius = switch_distance(self.previous, b, self._next, self.min_turn_radius,
+                                          self.params, approach=bearing if established else None)
         if dist < self.params.acceptance_radius:
             event = "reached"
         elif dist < self.radius:

@@ -132,9 +132,11 @@ def test_pass_by_rule_for_a_waypoint_inside_the_turn_circle():
     # Heading east at the origin, the waypoint 150 m to the left lies inside the left turn
     # circle (centre (0, R_min)): flown at R_min the closest approach is R_min - 254 = 150 m.
     b = np.array([0.0, 150.0, 0.0])
-    # The next waypoint is straight on, so R_din = 0 and only acceptance would switch.
+    # The next waypoint is straight on along the leg, so the paper's R_din (leg course) is 0
+    # and only acceptance would switch. (With the approach course the circling aircraft's
+    # bearing to B makes R_din large and it is 'switched' instead: see the next test.)
     sw = WaypointSwitcher(np.array([b, [0.0, 5000.0, 0.0]]), np.array([0.0, -1000.0, 0.0]),
-                          R_MIN, PARAMS)
+                          R_MIN, SwitchParams(approach_course=False))
     assert sw.radius == 50.0
     path = circle_points((0.0, R_MIN), R_MIN, -math.pi / 2, 2 * math.pi)
     events = [(k, e) for k, p in enumerate(path) if (e := sw.update(p))]
@@ -199,7 +201,9 @@ def fly(doc_or_path, model: str, t_max: float, initial=None):
     rmin = ModelParams().min_turn_radius
     mission = (load_mission_file(str(doc_or_path), rmin) if not isinstance(doc_or_path, dict)
                else parse_mission(doc_or_path, rmin))
-    config = GuidanceConfig(model=model, weights=paper_weights(model), h=0.5, loiter_h=None)
+    # The paper's switching rule (course change from the leg course A->B).
+    config = GuidanceConfig(model=model, weights=paper_weights(model), h=0.5, loiter_h=None,
+                            switch=SwitchParams(approach_course=False))
     start = np.zeros(5) if initial is None else np.asarray(initial, float)
     return mission, simulate(mission, config, start, t_max)
 
@@ -263,3 +267,20 @@ def test_closed_loop_unreachable_altitude_is_abandoned_not_orbited(model):
         assert result.events[0][0] < 120.0
     else:
         assert first in ("waypoint 0 switched", "waypoint 0 reached")
+
+
+def test_approach_course_switch_distance_uses_the_bearing_to_the_waypoint():
+    # Leg A->B runs north, but the aircraft approaches B from the south-west at 45 deg;
+    # C lies east of B. The leg course gives a 90 deg turn (R_din = R_min); the course
+    # actually flown gives a 45 deg turn (R_din = R_min tan 22.5 deg).
+    a, b, c = np.array([0.0, 0, 0]), np.array([0.0, 3000, 0]), np.array([3000.0, 3000, 0])
+    sw_leg = WaypointSwitcher(np.array([b, c]), a, R_MIN, SwitchParams(approach_course=False))
+    sw_app = WaypointSwitcher(np.array([b, c]), a, R_MIN, SwitchParams())
+    p = b - np.array([1000.0, 1000.0, 0.0])
+    heading = math.radians(45.0)  # established on the approach: flying at B
+    assert sw_leg.update(p, heading) is None and sw_app.update(p, heading) is None
+    assert sw_leg.radius == pytest.approx(R_MIN)
+    assert sw_app.radius == pytest.approx(R_MIN * math.tan(math.radians(22.5)))
+    # Not yet established (heading east, 45 deg off the bearing): the leg course is used.
+    sw_app.update(p, 0.0)
+    assert sw_app.radius == pytest.approx(R_MIN)
