@@ -244,7 +244,10 @@ class GuidanceNode(Node):
         cmd.vector.y = out.gamma_rate
         self._cmd_pub.publish(cmd)
         self.counters["commands_published"] += 1
-        if out.hold:
+        # Each publish costs ~0.1 ms of this loop even with nobody listening; the analysis
+        # topics are only built and sent to matched subscribers (a recorder, a plotter).
+        if out.hold or (self._ref_pub.get_subscription_count() == 0
+                        and self._err_pub.get_subscription_count() == 0):
             return
         ref, err = self._ref, self._err
         ref.header.stamp = cmd.header.stamp
