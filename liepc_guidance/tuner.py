@@ -30,9 +30,9 @@ coordinate pattern search from the best point (each parameter moved up and down 
 step that halves when no move improves), until the evaluation budget is spent.
 Candidates are flown in parallel (``concurrent.futures.ProcessPoolExecutor``).
 
-Outputs (``--out DIR``): ``guidance_tuned.yaml`` -- a ROS 2 parameters file for
-``guidance_node`` in the layout of ``config/guidance.yaml`` with the tuned values --,
-``landscape.png`` (cost over h and c, the coefficient of the heading weight
+Outputs (``--out DIR``, default ``runs/tune-<date>-<time>``): ``guidance_tuned.yaml``
+(a ROS 2 parameters file for ``guidance_node`` in the layout of ``config/guidance.yaml``
+with the tuned values), ``landscape.png`` (cost over h and c, the coefficient of the heading weight
 ``Q_psi = c h^2``: the paper's Fig. 24/25 study on all tuning scenarios at once),
 ``tune_report.json`` and ``tune_report.md`` (tuned and held-out costs and metrics of
 the paper's parameters, the project defaults and the tuned set).
@@ -46,6 +46,7 @@ import json
 import math
 import os
 import sys
+import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
@@ -268,7 +269,7 @@ def capture_index(signal: np.ndarray, threshold: float) -> int:
 def flight_metrics(result: SimResult, mission: Mission, t_max: float,
                    settings: Settings) -> dict:
     """The tuner's metrics of one simulated flight (definitions in the module docstring)."""
-    time, missed = 0.0, 0
+    total_time, missed = 0.0, 0
     tracked: list[np.ndarray] = []
     left = _waypoints_left(result.events, 0)
     for i, leg in enumerate(mission.legs):
@@ -279,21 +280,21 @@ def flight_metrics(result: SimResult, mission: Mission, t_max: float,
             done = f"leg {i} completed" in (e for _, e in result.events)
             t0 = result.t[rows[0]] if len(rows) else t_max
             t1 = result.t[rows[-1]] if len(rows) and done else t_max
-            time += t1 - t0
+            total_time += t1 - t0
             tracked.append(result.cross_track[rows])
         elif len(rows):
             k = capture_index(result.cross_track[rows], settings.capture_threshold)
             end = rows[k] if k < len(rows) else rows[-1]
-            time += result.t[end] - result.t[rows[0]]
+            total_time += result.t[end] - result.t[rows[0]]
             tracked.append(result.cross_track[rows[k:]] if k < len(rows)
                            else result.cross_track[rows])
         else:
-            time += t_max  # never started
-    time += settings.missed_waypoint_penalty * missed
+            total_time += t_max  # never started
+    total_time += settings.missed_waypoint_penalty * missed
     xt = np.concatenate(tracked) if tracked else np.zeros(0)
     bank = result.bank
     rate = np.diff(bank) * settings.control_rate if len(bank) > 1 else np.zeros(1)
-    return {"time": float(time),
+    return {"time": float(total_time),
             "cross_track": float(np.sqrt(np.mean(xt**2))) if len(xt) else 0.0,
             "effort": float(np.sqrt(np.mean(bank**2))),
             "activity": float(np.sqrt(np.mean(rate**2))),
@@ -712,7 +713,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    "guidance params file (e.g. an earlier guidance_tuned.yaml)")
     p.add_argument("--landscape", default="7x6",
                    help="h x c grid of the cost landscape, e.g. 7x6, or 'none'")
-    p.add_argument("--out", default="tune_out", help="output folder (default tune_out)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default runs/tune-<date>-<time>, git-ignored)")
     p.add_argument("--template", default=None,
                    help="params file to update (default: config/guidance.yaml if found)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -783,7 +785,7 @@ def run(args: argparse.Namespace, log: Callable[[str], None] = print) -> dict:
     holdout = select_scenarios(holdout_names)
     if not tune:
         raise UsageError("no tuning scenarios given")
-    out = Path(args.out)
+    out = Path(args.out or time.strftime("runs/tune-%Y%m%d-%H%M%S"))
     out.mkdir(parents=True, exist_ok=True)
     settings = Settings(model=args.model, adaptive=args.adaptive,
                         wind_estimation=not args.no_wind_estimation,
