@@ -578,3 +578,32 @@ def test_guidance_killed_and_restarted_resumes_at_the_first_unfinished_waypoint(
     assert not any((s.leg, s.waypoint) == (0, 0) for s in link.statuses if s.mission_id == mid)
     # The plant stepped unanswered only while no guidance was running (a few seconds).
     assert 1 <= link.fresh_counters("sim_node")["lockstep_timeouts"] <= 30
+
+
+def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(procs, link):
+    """No resume file: the progress comes from a latched status another participant keeps.
+
+    The dead node's own latched statuses die with it (transient-local data is held by the
+    writer), so here the test plays a ground station that re-latches the last one.
+    """
+    first = start_guidance(procs, link, stale_odometry_timeout=5.0)
+    pub = link.odometry_publisher()
+    doc = yaml.safe_dump(ROUTE)
+    mid = accept(link, pub, doc, 10**9)
+    pub.publish(odom(2 * 10**9, [3000.0, 0.0, 500.0, 1.57, 0.0]))   # waypoint 0 reached
+    link.spin_until(lambda: link.statuses[-1].waypoint == 1, 10, "waypoint 1 active")
+    relay = link.node.create_publisher(DiagnosticStatus, f"/{link.ns}/mission/status",
+                                       STATUS_QOS)
+    link._pubs.append(relay)
+    relay.publish(link.statuses[-1].to_msg())
+    first.stop(signal.SIGKILL)
+    link.statuses.clear()
+    start_guidance(procs, link, stale_odometry_timeout=5.0)
+    link.spin_until(lambda: link.status_of(mid, ("accepted",)) is not None, 15,
+                    "the latched mission accepted")
+    t = 3 * 10**9
+    pub.publish(odom(t, [3000.0, 200.0, 500.0, 1.57, 0.0]))
+    link.spin_until(lambda: link.cmds and link.cmds[-1][1] == t, 10, "a command")
+    active = link.status_of(mid, ("active",))
+    assert active is not None and (active.leg, active.waypoint) == (0, 1), link.statuses
+    assert link.refs[-1][:2] == (3000.0, 3000.0)                 # flying to waypoint 1
