@@ -177,6 +177,7 @@ class RouteGeometry:
         path: the horizontal path (open), starting at the aircraft.
         profile: altitude over the path's arc length.
         waypoint_s: arc length of each waypoint's closest point, m.
+        approach: course of the straight leading to each waypoint, rad.
         fly_over: True where the waypoint is flown over instead of filleted.
         loops: number of helical climb/descent circles before each waypoint.
         radius: fillet and turn radius, m.
@@ -191,6 +192,7 @@ class RouteGeometry:
     path: SegmentPath
     profile: AltitudeProfile
     waypoint_s: np.ndarray
+    approach: np.ndarray
     fly_over: list[bool]
     loops: list[int]
     radius: float
@@ -272,8 +274,11 @@ class _Plan:
 
 
 def _horizontal(plan: _Plan, fly_over: list[bool],
-                loops: dict[int, tuple[int, float]]) -> tuple[_Turtle, list[float]]:
-    """Build the horizontal path; return (turtle, arc length of each waypoint).
+                loops: dict[int, tuple[int, float]]
+                ) -> tuple[_Turtle, list[float], list[float]]:
+    """Build the horizontal path; return (turtle, waypoint arc lengths, approach courses).
+
+    The approach course of a waypoint is the heading of the straight that leads to it.
 
     Climb circles turn to the side of the turn that follows the waypoint (left if none).
     """
@@ -281,9 +286,10 @@ def _horizontal(plan: _Plan, fly_over: list[bool],
     turtle = _Turtle(float(x0), float(y0), float(psi0))
     wps = plan.waypoints
     radius = plan.radius
-    ws = []
+    ws, approach = [], []
     for i, w in enumerate(wps):
         turtle.turn_toward(w[0], w[1], radius)
+        approach.append(turtle.psi)
         nxt = wps[i + 1] if i + 1 < len(wps) else None
         dpsi = 0.0
         if nxt is not None:
@@ -304,7 +310,7 @@ def _horizontal(plan: _Plan, fly_over: list[bool],
         turtle.line(dist)
         ws.append(turtle.s)
     turtle.line(plan.extension)
-    return turtle, ws
+    return turtle, ws, approach
 
 
 def _climb_loops(plan: _Plan, ws: list[float]) -> dict[int, tuple[int, float]]:
@@ -359,7 +365,7 @@ def _profile(plan: _Plan, ws: list[float], total: float,
 
 
 def _positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
-    """Route points (x, y, z) at the arc lengths ``s`` (vectorised, m)."""
+    """Route points (x, y, z, psi) at the arc lengths ``s`` (vectorised; m, rad)."""
     segs = geometry.path.segments
     starts = np.cumsum([0.0] + [seg.length for seg in segs])
     i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(segs) - 1)
@@ -371,7 +377,7 @@ def _positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
     psi = psi0 + kappa * u
     x = np.where(straight, x0 + u * np.cos(psi0), x0 + (np.sin(psi) - np.sin(psi0)) / k)
     y = np.where(straight, y0 + u * np.sin(psi0), y0 - (np.cos(psi) - np.cos(psi0)) / k)
-    return np.column_stack((x, y, geometry.profile.altitude(s)))
+    return np.column_stack((x, y, geometry.profile.altitude(s), psi))
 
 
 def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
@@ -395,23 +401,26 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
     j = 0
     while j < len(s) and not sw.done:
         index = sw.index
-        event = sw.update(pos[j])
+        event = sw.update(pos[j, :3], float(pos[j, 3]))
         if event is not None and event not in ("reached", "switched"):
             failed.add(index)
         if sw.done:
             break
-        far = float(np.linalg.norm(sw.active - pos[j])) - max(sw.radius, pass_radius)
+        far = float(np.linalg.norm(sw.active - pos[j, :3])) - max(sw.radius, pass_radius)
         j += 1 + int(max(0.0, far - 2.0 * step) * 0.2 / step)
     if not sw.done:
         failed.add(sw.index)
     for i in range(len(waypoints)):
         prev = origin if i == 0 else waypoints[i - 1]
         nxt = waypoints[i + 1] if i + 1 < len(waypoints) else None
-        radius = switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch)
+        # In flight the switcher takes the course change from the approach course
+        # (SwitchParams.approach_course): on the route that is the straight's heading.
+        approach = float(geometry.approach[i]) if switch.approach_course else None
+        radius = switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch, approach)
         ws = geometry.waypoint_s[i]
         near = np.arange(max(0.0, ws - radius - 200.0), ws + 200.0, 0.5 * step)
-        closest = float(np.min(np.linalg.norm(_positions(geometry, near) - waypoints[i],
-                                              axis=1)))
+        closest = float(np.min(np.linalg.norm(_positions(geometry, near)[:, :3]
+                                              - waypoints[i], axis=1)))
         if closest > max(radius - margin, 0.5 * switch.acceptance_radius):
             failed.add(i)
     return sorted(failed)
@@ -442,13 +451,14 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     fly_over = [False] * len(wps)
     geometry = None
     for _ in range(len(wps) + 1):
-        _, ws = _horizontal(plan, fly_over, {})
+        _, ws, _ = _horizontal(plan, fly_over, {})
         loops = _climb_loops(plan, ws)
-        turtle, ws = _horizontal(plan, fly_over, loops)
+        turtle, ws, approach = _horizontal(plan, fly_over, loops)
         path = SegmentPath(float(start[0]), float(start[1]), float(start[3]),
                            turtle.moves, closed=False)
         geometry = RouteGeometry(
             path=path, profile=_profile(plan, ws, path.length, loops), waypoint_s=np.array(ws),
+            approach=np.array(approach),
             fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
             radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
         failures = _switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
