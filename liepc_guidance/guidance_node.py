@@ -322,8 +322,9 @@ class GuidanceNode(Node):
             if not self._stale:
                 self._stale = True
                 self.counters["stale_events"] += 1
+                what = "safe command" if self._mission is not None else "no mission yet"
                 self.get_logger().warning(
-                    f"no valid odometry for {self.settings.stale_timeout} s: safe command")
+                    f"no valid odometry for {self.settings.stale_timeout} s: {what}")
                 if self._mission is not None:
                     self._publish_status(replace(self._progress_status("odometry stale"),
                                                  reason="no valid odometry"))
