@@ -9,7 +9,8 @@
     bank_max_deg: 80.0
     gamma_max_deg: 5.0
     gamma_rate_max_deg: 30.0
-    h: 0.5                       # initial prediction interval, s
+    h: 0.5                       # initial prediction interval of waypoint legs, s
+    loiter_h: 1.75               # ... of loiter legs, s (0 = h); a leg's own h wins
     adaptive: false              # default for legs that do not say adaptive: true/false
     alpha_initial: 0.01
     alpha_final: 0.0001
@@ -23,7 +24,10 @@
     # q_error_power: [0.0, 0.0, 1.0, 0.0, 0.0]
     # r_diag: [1.0, 1.0]
     acceptance_radius: 50.0      # m, for waypoint legs that do not give one
-    wind_estimation: false
+    approach_course: true        # switch distance from the course flown (false = paper's)
+    wind_estimation: true        # wind from the odometry twist, in model and reference
+    l1_period: 6.0               # s, controller: l1 only (PX4's 20 s suits slow aircraft)
+    l1_damping: 0.75
     level_time: 2.0              # s, hold/safe command return to level flight
     control_mode: odom           # odom (one command per odometry) | timer (at control_rate)
     control_rate: 50.0           # Hz; dt given to the controller

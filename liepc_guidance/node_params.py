@@ -50,7 +50,9 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("bank_max_deg", 80.0, "bank bound |phi|, deg", (1.0, 89.0)),
     ParamSpec("gamma_max_deg", 5.0, "flight-path-angle bound |gamma|, deg", (0.1, 45.0)),
     ParamSpec("gamma_rate_max_deg", 30.0, "flight-path-angle rate bound, deg/s", (0.1, 360.0)),
-    ParamSpec("h", 0.5, "initial prediction interval h, s", (0.01, 10.0)),
+    ParamSpec("h", 0.5, "initial prediction interval h of waypoint legs, s", (0.01, 10.0)),
+    ParamSpec("loiter_h", 1.75, "initial prediction interval h of loiter legs, s (0 = h)",
+              (0.0, 10.0)),
     ParamSpec("adaptive", False, "adaptive h (Carloni & Bousson) on legs that do not say"),
     ParamSpec("alpha_initial", 0.01, "adaptive-h step size in the first switch_time s of a leg",
               (0.0, 10.0)),
@@ -69,7 +71,11 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("r_diag", Parameter.Type.DOUBLE_ARRAY, "R diagonal (m values)"),
     ParamSpec("acceptance_radius", 50.0,
               "waypoint acceptance radius for legs that do not give one, m", (0.1, 1e5)),
-    ParamSpec("wind_estimation", False, "estimate a constant wind from the odometry twist"),
+    ParamSpec("approach_course", True,
+              "switch distance from the course actually flown (false = the paper's leg course)"),
+    ParamSpec("wind_estimation", True, "estimate a constant wind from the odometry twist"),
+    ParamSpec("l1_period", 6.0, "L1 baseline: period T, s", (0.5, 100.0)),
+    ParamSpec("l1_damping", 0.75, "L1 baseline: damping zeta", (0.1, 2.0)),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
               (0.05, 100.0)),
     ParamSpec("control_mode", "odom",
@@ -228,13 +234,16 @@ def settings_from(values: dict[str, Any]) -> NodeSettings:
                                 max_change=float(values["adaptive_max_change"]))
     except ValueError as exc:
         raise ValueError(f"parameters: {exc}") from None
-    if not adaptive.h_min <= values["h"] <= adaptive.h_max:
-        raise ValueError(f"parameter h={values['h']} outside [h_min, h_max]")
+    for name in ("h", "loiter_h"):
+        if values[name] and not adaptive.h_min <= values[name] <= adaptive.h_max:
+            raise ValueError(f"parameter {name}={values[name]} outside [h_min, h_max]")
     config = GuidanceConfig(
         model=model, law=law, params=params, weights=_weights(values, model),
-        h=float(values["h"]), adaptive=adaptive,
-        switch=SwitchParams(acceptance_radius=float(values["acceptance_radius"])),
-        wind_estimation=bool(values["wind_estimation"]), level_time=float(values["level_time"]))
+        h=float(values["h"]), loiter_h=float(values["loiter_h"]) or None, adaptive=adaptive,
+        switch=SwitchParams(acceptance_radius=float(values["acceptance_radius"]),
+                            approach_course=bool(values["approach_course"])),
+        wind_estimation=bool(values["wind_estimation"]), level_time=float(values["level_time"]),
+        l1_period=float(values["l1_period"]), l1_damping=float(values["l1_damping"]))
     limits = Limits(max_bytes=int(values["max_mission_bytes"]),
                     max_depth=int(values["max_mission_depth"]),
                     max_legs=int(values["max_mission_legs"]),
