@@ -46,7 +46,7 @@ def config_dir() -> Path:
         path = Path(get_package_share_directory("liepc_guidance")) / "config"
         if path.is_dir():
             return path
-    except (ImportError, LookupError, ValueError):
+    except (ImportError, LookupError, ValueError, OSError):  # OSError: AMENT_PREFIX_PATH unset
         pass
     return Path(__file__).resolve().parent.parent / "config"
 

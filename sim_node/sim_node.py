@@ -36,6 +36,10 @@ from liepc_guidance.ros_conversions import NS_PER_S, fill_odometry, set_stamp, s
 from sim_node.plant import Plant, PlantParams
 
 DATA_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+# Odometry is published with a deep history: in lockstep the loop runs at about 1 kHz, and
+# a reliable reader that falls behind for a moment (the recorder on a loaded machine)
+# recovers what the writer still holds. Readers keep their own, shorter, queues.
+PUB_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("initial_state", [0.0, 0.0, 0.0, 0.0, 0.0],
@@ -134,7 +138,7 @@ class SimNode(Node):
         self._clock_msg = ClockMsg()
         # Default QoS-event handlers are wait-set entries too; kept on cmd only.
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
-        self._odom_pub = self.create_publisher(Odometry, "odom", DATA_QOS, **pub)
+        self._odom_pub = self.create_publisher(Odometry, "odom", PUB_QOS, **pub)
         self._clock_pub = (self.create_publisher(ClockMsg, "/clock", 10, **pub)
                            if self.sim_clock else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
