@@ -1,9 +1,8 @@
 # guidance_node parameters tuned by liepc-tune (3d model)
 #   guidance_node --ros-args --params-file config/guidance_tuned.yaml
-# made with: liepc-tune --out tune_out   (defaults: 80 evaluations, seed 0)
+# made with: liepc-tune --out tune_out   (the defaults: 80 evaluations, seed 0)
 # tuned on: loiter_paper, waypoints_three, climb_3d, route_adaptive; cost 0.839 (paper's parameters = 1)
-# held out: paper_mission, loiter_outside, racetrack, route_sharp_route, route_adaptive_wind, climb_3d_wind; cost 0.869
-#   (liepc-tune --evaluate; 0.948 in the tuning run, before the route reference replanned for wind)
+# held out: paper_mission, loiter_outside, racetrack, route_sharp_route, route_adaptive_wind, climb_3d_wind; cost 0.871
 # cost weights: {'time': 1.0, 'cross_track': 1.0, 'effort': 0.0, 'activity': 0.25}; adaptive: mission
 /**:
   ros__parameters:
@@ -14,6 +13,7 @@
     gamma_max_deg: 5.0
     gamma_rate_max_deg: 30.0
     h: 0.70939
+    loiter_h: 1.75
     adaptive: false
     alpha_initial: 1.67988e-05
     alpha_final: 2.16489e-08
@@ -22,7 +22,10 @@
     h_max: 1.208558
     adaptive_max_change: 0.000327804
     acceptance_radius: 50.0
+    approach_course: true
     wind_estimation: true
+    l1_period: 6.0
+    l1_damping: 0.75
     level_time: 2.0
     control_mode: odom
     control_rate: 50.0
