@@ -497,6 +497,13 @@ class GuidanceNode(Node):
             known = self._hints.get(st.mission_id)
             if known is None or _progress(st) > _progress(known):
                 self._hints[st.mission_id] = st
+            if (self._pending and st.mission_id == self._status.mission_id
+                    and self._hints[st.mission_id] is st and not self._resume[2]
+                    and (st.leg, max(st.waypoint, 0)) > self._resume[:2]):
+                # The latched mission arrived before its latched progress and waits for
+                # odometry: start it where the progress says (arrival order is arbitrary).
+                self._resume = (st.leg if st.state != "completed" else 0,
+                                max(st.waypoint, 0), st.state == "completed")
             g = self.guidance
             if (st.mission_id == self._status.mission_id and not self._pending
                     and self._state is not None and _progress(st) > _progress(self._status)):

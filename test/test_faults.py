@@ -592,6 +592,7 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     mid = accept(link, pub, doc, 10**9)
     pub.publish(odom(2 * 10**9, [3000.0, 0.0, 500.0, 1.57, 0.0]))   # waypoint 0 reached
     link.spin_until(lambda: link.statuses[-1].waypoint == 1, 10, "waypoint 1 active")
+    # The ground station has kept the latest progress latched all along.
     relay = link.node.create_publisher(DiagnosticStatus, f"/{link.ns}/mission/status",
                                        STATUS_QOS)
     link._pubs.append(relay)
@@ -601,9 +602,19 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     start_guidance(procs, link, stale_odometry_timeout=5.0)
     link.spin_until(lambda: link.status_of(mid, ("accepted",)) is not None, 15,
                     "the latched mission accepted")
+    n = len(link.statuses)
+    # Mission and progress reach the new node in either order, and before or after its
+    # first odometry: it resumes at waypoint 1 either way.
     t = 3 * 10**9
+    deadline = time.monotonic() + 4.0
+    while not any(s.mission_id == mid and s.state == "active" and s.waypoint == 1
+                  and "resumed" in s.event for s in link.statuses[n:]):  # not the relay's
+        assert time.monotonic() < deadline, link.statuses[n:]
+        t += 20_000_000
+        pub.publish(odom(t, [3000.0, 200.0, 500.0, 1.57, 0.0]))
+        link.spin_for(0.05)
+    t += 20_000_000
     pub.publish(odom(t, [3000.0, 200.0, 500.0, 1.57, 0.0]))
     link.spin_until(lambda: link.cmds and link.cmds[-1][1] == t, 10, "a command")
-    active = link.status_of(mid, ("active",))
-    assert active is not None and (active.leg, active.waypoint) == (0, 1), link.statuses
     assert link.refs[-1][:2] == (3000.0, 3000.0)                 # flying to waypoint 1
+    assert link.statuses[-1].waypoint == 1
