@@ -144,6 +144,7 @@ class SoakResult:
     rss_end_kb: dict[str, int] = field(default_factory=dict)
     rss_peak_kb: dict[str, int] = field(default_factory=dict)
     node_counters: dict[str, dict[str, str]] = field(default_factory=dict)
+    node_counters_start: dict[str, dict[str, str]] = field(default_factory=dict)
     exit_codes: dict[str, int | None] = field(default_factory=dict)
     error: str = ""
 
@@ -199,9 +200,16 @@ class SoakResult:
         if unmatched > safe:
             out.append(f"sim_node commands_unmatched = {unmatched}, of which only {safe} are "
                        "safe commands sent during a stall")
-        dropped = sum(int(v) for k, v in guidance.items() if k.startswith("odom_dropped"))
-        accepted = int(guidance.get("odom_received", "0")) - dropped
-        published = int(guidance.get("commands_published", "0"))
+        # From the first sample on (a mission is running): before the first mission the
+        # guidance rightly answers nothing, however often the plant offers its state.
+        start = self.node_counters_start.get("guidance_node", {})
+
+        def since_start(key: str) -> int:
+            return int(guidance.get(key, "0")) - int(start.get(key, "0"))
+
+        dropped = sum(since_start(k) for k in guidance if k.startswith("odom_dropped"))
+        accepted = since_start("odom_received") - dropped
+        published = since_start("commands_published")
         if published != accepted:
             out.append(f"guidance_node answered {published} of {accepted} odometry messages")
         return out
@@ -407,6 +415,8 @@ def _close_bucket(obs: Observer, children: dict, result: SoakResult, sim_time: f
         result.rss_peak_kb[name] = max(result.rss_peak_kb.get(name, 0), hwm)
     if not result.rss_start_kb:
         result.rss_start_kb = dict(rss)
+    if not result.node_counters_start and len(obs.counters) == 2:
+        result.node_counters_start = {k: dict(v) for k, v in obs.counters.items()}
     result.rss_end_kb = dict(rss)
     result.buckets.append(Bucket(
         sim_time=sim_time, wall_time=time.monotonic() - wall0, steps=steps,

@@ -63,6 +63,9 @@ def bucket(period: float, rss: int) -> Bucket:
 
 def passing_result() -> SoakResult:
     return SoakResult(config={}, missions_sent=3, missions_completed=2,
+                      # 2 odometry messages before the first mission, rightly unanswered
+                      node_counters_start={"guidance_node": {"odom_received": "2",
+                                                             "commands_published": "0"}},
                       buckets=[bucket(1.0, 70_000), bucket(1.2, 70_100)],
                       rss_start_kb={"guidance_node": 70_000},
                       rss_end_kb={"guidance_node": 70_100},
@@ -71,7 +74,7 @@ def passing_result() -> SoakResult:
                                                   "commands_unmatched": "3"},
                                      "guidance_node": {"odom_received": "10",
                                                        "odom_dropped_duplicate": "2",
-                                                       "commands_published": "8",
+                                                       "commands_published": "6",
                                                        # a host stall: 3 safe commands,
                                                        # unmatched at the plant, no loss
                                                        "safe_commands_published": "3"}},
@@ -83,7 +86,7 @@ def passing_result() -> SoakResult:
     (lambda r: setattr(r, "unmatched_commands", 12), "dropped commands"),
     (lambda r: r.node_counters["sim_node"].update(lockstep_timeouts="3"), "lockstep_timeouts"),
     (lambda r: r.node_counters["sim_node"].update(commands_unmatched="4"), "commands_unmatched"),
-    (lambda r: r.node_counters["guidance_node"].update(commands_published="7"), "answered 7 of 8"),
+    (lambda r: r.node_counters["guidance_node"].update(commands_published="5"), "answered 5 of 6"),
     (lambda r: r.node_counters["guidance_node"].update(law_errors="1"), "law_errors"),
     (lambda r: r.node_counters.clear(), "no counters"),
     (lambda r: r.rss_end_kb.update(guidance_node=200_000), "RSS grew"),
@@ -113,9 +116,11 @@ def check(result: SoakResult, cfg: SoakConfig, limits: SoakLimits) -> None:
     assert result.problems(limits) == [], summary
     assert result.reached_sim_seconds, summary
     assert result.commands_seen >= 0.9 * cfg.sim_seconds * cfg.rate, summary
-    guidance = result.node_counters["guidance_node"]
-    # Every odometry the node took was answered by exactly one command.
-    assert guidance["commands_published"] == guidance["odom_received"], guidance
+    guidance, start = (r["guidance_node"] for r in (result.node_counters,
+                                                     result.node_counters_start))
+    # Once a mission ran, every odometry the node took was answered by one command.
+    assert (int(guidance["commands_published"]) - int(start["commands_published"])
+            == int(guidance["odom_received"]) - int(start["odom_received"])), (start, guidance)
     assert all(guidance[k] == "0" for k in guidance if k.startswith("odom_dropped")), guidance
     # Unmatched at the plant: only safe commands sent while a host stall paused the loop.
     assert (int(result.node_counters["sim_node"]["commands_unmatched"])
