@@ -310,7 +310,10 @@ class GuidanceNode(Node):
         s = self._status
         if (out.events or out.leg_index != s.leg or out.waypoint_index != s.waypoint
                 or (out.done and s.state != "completed")):
-            self._publish_status(self._progress_status(out.events[-1] if out.events else ""))
+            # One status per event: a waypoint reached and its leg completed in the same
+            # update are two events an operator (and the bag analysis) must both see.
+            for event in out.events or [""]:
+                self._publish_status(self._progress_status(event))
 
     # -- safe modes ---------------------------------------------------------------------------
     def _on_stale_timer(self) -> None:
