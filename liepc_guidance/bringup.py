@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from liepc_guidance.mission import MissionError, parse_mission
+from liepc_guidance.mission_cli import MissionClient
 from liepc_guidance.ros_environment import ensure_localhost_discovery
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -136,38 +137,19 @@ def ros_args(params_file: str | None, namespace: str, extra: list[str],
     return out
 
 
-class Monitor:
-    """In-process node: latched mission publisher, status and clock subscriber."""
+class Monitor(MissionClient):
+    """In-process node: latched mission publisher, status and plant-clock subscriber."""
 
     def __init__(self, namespace: str) -> None:
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-        from std_msgs.msg import String
+        from diagnostic_msgs.msg import DiagnosticArray
 
-        from liepc_guidance.guidance_node import LATCHED_QOS, STATUS_QOS
-        from liepc_guidance.ros_conversions import MissionStatus
-
-        self._status_cls, self._string = MissionStatus, String
-        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("liepc_bringup", namespace=namespace.strip("/"))
-        self.statuses: list = []
+        super().__init__(namespace, "liepc_bringup", signal_handlers=False)
         self.sim_time = 0.0
         self.sim_stopped = False
         self._sim_name = f"{self.node.get_namespace().rstrip('/')}/sim_node: counters"
-        self.node.create_subscription(DiagnosticStatus, "mission/status", self._on_status,
-                                      STATUS_QOS)
         # Sim time comes from the plant's 1 Hz diagnostics, not /clock: a /clock
         # subscription here would cost every lockstep step a wake-up of this process.
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.pub = self.node.create_publisher(String, "mission", LATCHED_QOS)
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-
-    def _on_status(self, msg) -> None:
-        if msg.name == "mission":
-            self.statuses.append(self._status_cls.from_msg(msg))
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -188,13 +170,6 @@ class Monitor:
         recorder_up = not recording or n.count_subscribers("odom") >= 2
         # (the recorder is the second subscriber of odom, after the guidance node)
         return guidance_up and plant_up and recorder_up
-
-    def close(self) -> None:
-        """Destroy the node and shut rclpy down."""
-        import rclpy
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown()
 
 
 def _sim_overrides(args: argparse.Namespace) -> list[str]:

@@ -111,21 +111,28 @@ def format_status(status) -> str:
     return text
 
 
-class _Client:
-    """A small rclpy node: latched mission publisher and status subscriber."""
+class MissionClient:
+    """A small rclpy node: latched mission publisher and ``mission/status`` subscriber.
 
-    def __init__(self, namespace: str) -> None:
+    Used by this CLI and, with ``signal_handlers=False`` (it handles signals itself),
+    by ``liepc-bringup``.
+    """
+
+    def __init__(self, namespace: str, node_name: str = "liepc_mission",
+                 signal_handlers: bool = True) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticStatus
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
         from liepc_guidance.guidance_node import LATCHED_QOS, STATUS_QOS
         from liepc_guidance.ros_conversions import MissionStatus
 
         self._status_cls, self._string = MissionStatus, String
-        rclpy.init(args=[])
-        self.node = rclpy.create_node("liepc_mission", namespace=namespace or "")
+        options = SignalHandlerOptions.ALL if signal_handlers else SignalHandlerOptions.NO
+        rclpy.init(args=[], signal_handler_options=options)
+        self.node = rclpy.create_node(node_name, namespace=(namespace or "").strip("/"))
         self.statuses: list = []
         self.node.create_subscription(DiagnosticStatus, "mission/status", self._on_status,
                                       STATUS_QOS)
@@ -138,6 +145,7 @@ class _Client:
             self.statuses.append(self._status_cls.from_msg(msg))
 
     def spin_until(self, predicate, timeout: float) -> bool:
+        """Spin until ``predicate()`` is true or ``timeout`` s pass; return its value."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if predicate():
@@ -146,16 +154,18 @@ class _Client:
         return predicate()
 
     def publish(self, document: bytes) -> None:
+        """Publish a mission document (UTF-8) on the latched ``mission`` topic."""
         self.pub.publish(self._string(data=document.decode("utf-8")))
 
     def close(self) -> None:
+        """Destroy the node and shut rclpy down."""
         import rclpy
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown()
 
 
-def _send(client: _Client, document: bytes, timeout: float) -> int:
+def _send(client: MissionClient, document: bytes, timeout: float) -> int:
     from liepc_guidance.ros_conversions import mission_id
 
     mid = mission_id(document)
@@ -181,7 +191,7 @@ def _send(client: _Client, document: bytes, timeout: float) -> int:
     return EXIT_ACCEPTED
 
 
-def _status(client: _Client, timeout: float) -> int:
+def _status(client: MissionClient, timeout: float) -> int:
     if not client.spin_until(lambda: bool(client.statuses), timeout):
         print(f"error: no mission status within {timeout:g} s", file=sys.stderr)
         return EXIT_NO_ANSWER
@@ -207,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     ensure_localhost_discovery()
     from rclpy.executors import ExternalShutdownException
 
-    client = _Client(args.namespace)
+    client = MissionClient(args.namespace)
     try:
         if args.command == "status":
             return _status(client, args.timeout)
