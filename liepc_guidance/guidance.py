@@ -238,8 +238,7 @@ class Guidance:
             if adjust is not None:  # a law may impose its own rule (L1: min(acceptance, L1))
                 sp = adjust(sp)
             self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp)
-            self._switcher.index = min(waypoint_index, len(leg.waypoints) - 1)
-            self._switcher._begin_waypoint()
+            self._switcher.resume_at(waypoint_index)
             self._leg_duration = None
             self._target = self._waypoint_target(leg, state)
         else:

@@ -241,6 +241,8 @@ class LoiterReference:
         self.t0 = 0.0
         self.s0 = 0.0
         self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
+        self._nearest_key: tuple[float, float] | None = None
+        self._nearest_value = (0.0, math.inf)
 
     def start(self, t0: float, pose: tuple[float, float, float], min_turn_radius: float) -> None:
         """Fix the entry phase for a leg starting at ``t0`` from ``pose`` (x, y, psi)."""
@@ -281,7 +283,7 @@ class LoiterReference:
     def arc_length(self, t: float, position: tuple[float, float] | None = None) -> float:
         """Arc length of the reference point at time ``t``."""
         if self.phase == "path" and position is not None:
-            return self.path.nearest(position[0], position[1])[0] + self.lead
+            return self._nearest(position)[0] + self.lead
         return self.s0 + self.speed * (t - self.t0)
 
     def _join_pose(self, position: tuple[float, float] | None) -> Pose | None:
@@ -319,7 +321,18 @@ class LoiterReference:
 
     def cross_track(self, position: np.ndarray) -> float:
         """Horizontal distance from ``position`` to the pattern, m."""
-        return self.path.nearest(float(position[0]), float(position[1]))[1]
+        return self._nearest(position)[1]
+
+    def _nearest(self, position) -> tuple[float, float]:
+        """``path.nearest`` of the aircraft position, computed once per position.
+
+        A guidance step asks twice (the path-phase reference point, then the
+        cross-track error) for the same position.
+        """
+        key = (float(position[0]), float(position[1]))
+        if key != self._nearest_key:
+            self._nearest_key, self._nearest_value = key, self.path.nearest(*key)
+        return self._nearest_value
 
 
 class WaypointReference:

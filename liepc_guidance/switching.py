@@ -132,6 +132,11 @@ class WaypointSwitcher:
         self.radius = switch_distance(self.previous, self.active, nxt,
                                       self.min_turn_radius, self.params)
 
+    def resume_at(self, index: int) -> None:
+        """Make waypoint ``index`` (clamped to the route) the active one, e.g. after a restart."""
+        self.index = min(max(index, 0), len(self.waypoints) - 1)
+        self._begin_waypoint()
+
     def update(self, position: np.ndarray, heading: float | None = None) -> str | None:
         """Advance the route for the aircraft at ``position`` (x, y, z), m, heading psi (rad).
 
