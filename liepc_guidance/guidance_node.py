@@ -60,7 +60,7 @@ LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-HISTORY_WINDOW = 5.0
+HISTORY_WINDOW = 15.0
 """Seconds after start-up during which latched statuses may move a mission's resume point."""
 COUNTERS = ("odom_received", "odom_dropped_not_finite", "odom_dropped_wrong_frame",
             "odom_dropped_bad_quaternion", "odom_dropped_duplicate", "odom_dropped_out_of_order",

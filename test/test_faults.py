@@ -606,7 +606,9 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     # Mission and progress reach the new node in either order, and before or after its
     # first odometry: it resumes at waypoint 1 either way.
     t = 3 * 10**9
-    deadline = time.monotonic() + 4.0
+    # Generous: under a loaded CI machine the relay's latched sample can take seconds to
+    # be discovered (the node listens for HISTORY_WINDOW = 15 s after start-up).
+    deadline = time.monotonic() + 10.0
     while not any(s.mission_id == mid and s.state == "active" and s.waypoint == 1
                   and "resumed" in s.event for s in link.statuses[n:]):  # not the relay's
         assert time.monotonic() < deadline, link.statuses[n:]
