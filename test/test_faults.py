@@ -13,10 +13,7 @@ and no assertion is on timing beyond "within seconds".
 """
 
 import math
-import os
 import signal
-import subprocess
-import sys
 import time
 import uuid
 from pathlib import Path
@@ -32,7 +29,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from node_processes import Proc, node_argv, own_node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
@@ -50,39 +47,6 @@ DEEP_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 # -- processes -----------------------------------------------------------------------------------
 
 
-class Proc:
-    """A node process in its own process group, its output in a log file."""
-
-    def __init__(self, module: str, ns: str, params_file: Path, log: Path, **params) -> None:
-        argv = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file),
-                "-r", f"__ns:=/{ns}"]
-        for key, value in params.items():
-            value = str(value).lower() if isinstance(value, bool) else value
-            argv += ["-p", f"{key}:={value}"]
-        self.log = log
-        self._fh = open(log, "ab")  # noqa: SIM115 - closed in stop()
-        self.p = subprocess.Popen(argv, stdout=self._fh, stderr=subprocess.STDOUT,
-                                  stdin=subprocess.DEVNULL, process_group=0,
-                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
-
-    def alive(self) -> bool:
-        return self.p.poll() is None
-
-    def output(self) -> str:
-        return self.log.read_text(errors="replace")
-
-    def stop(self, sig=signal.SIGINT, timeout=10.0) -> int:
-        if self.p.poll() is None:
-            os.killpg(self.p.pid, sig)
-            try:
-                self.p.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.p.pid, signal.SIGKILL)
-                self.p.wait(5)
-        self._fh.close()
-        return self.p.returncode
-
-
 @pytest.fixture
 def procs(tmp_path):
     """Start node processes; all are stopped (SIGINT, then SIGKILL) at the end."""
@@ -90,8 +54,8 @@ def procs(tmp_path):
 
     def start(module: str, ns: str, **params) -> Proc:
         params_file = CONFIG / ("sim.yaml" if module.startswith("sim_node") else "guidance.yaml")
-        proc = Proc(module, ns, params_file,
-                    tmp_path / f"{module.rsplit('.', 1)[-1]}-{len(started)}.log", **params)
+        proc = Proc(node_argv(module, ns, params_file, **params),
+                    tmp_path / f"{module.rsplit('.', 1)[-1]}-{len(started)}.log")
         started.append(proc)
         return proc
 
@@ -202,14 +166,7 @@ class Link:
 
 @pytest.fixture(scope="module")
 def ros_node():
-    rclpy.init(args=[])
-    node = rclpy.create_node(f"test_faults_{os.getpid()}")
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown()
+    yield from own_node("test_faults")
 
 
 @pytest.fixture

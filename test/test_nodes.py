@@ -6,7 +6,6 @@ and reads commands, statuses and diagnostics.
 """
 
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -28,10 +27,10 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
+from node_processes import Proc, node_argv, own_node  # noqa: E402
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
@@ -45,40 +44,6 @@ WAYPOINT_DOC = ("name: wp\nlegs:\n  - type: waypoints\n"
 
 
 # -- processes ---------------------------------------------------------------------------------
-class Proc:
-    """A node process (own process group) with its output in a file."""
-
-    def __init__(self, argv: list[str], log: Path) -> None:
-        self.log = log
-        self._fh = open(log, "wb")  # noqa: SIM115 - closed in stop()
-        self.p = subprocess.Popen(argv, stdout=self._fh, stderr=subprocess.STDOUT,
-                                  stdin=subprocess.DEVNULL, process_group=0,
-                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
-
-    def output(self) -> str:
-        return self.log.read_text(errors="replace")
-
-    def stop(self, sig=signal.SIGINT, timeout=10.0) -> int:
-        if self.p.poll() is None:
-            os.killpg(self.p.pid, sig)
-            try:
-                self.p.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.p.pid, signal.SIGKILL)
-                self.p.wait(5)
-        self._fh.close()
-        return self.p.returncode
-
-
-def node_argv(module: str, ns: str, params_file: Path, **params) -> list[str]:
-    argv = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file),
-            "-r", f"__ns:=/{ns}"]
-    for key, value in params.items():
-        value = str(value).lower() if isinstance(value, bool) else value
-        argv += ["-p", f"{key}:={value}"]
-    return argv
-
-
 @pytest.fixture
 def procs(tmp_path):
     started: list[Proc] = []
@@ -165,14 +130,7 @@ class Harness:
 
 @pytest.fixture(scope="module")
 def ros_node():
-    rclpy.init(args=[])
-    node = rclpy.create_node(f"test_nodes_{os.getpid()}")
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown()
+    yield from own_node("test_nodes")
 
 
 @pytest.fixture

@@ -1,0 +1,63 @@
+"""Shared helpers of the DDS tests: node processes and the test process's own rclpy node.
+
+Imported by test_nodes.py and test_faults.py (pytest puts this folder on sys.path).
+"""
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+
+class Proc:
+    """A node process in its own process group, its output in a log file."""
+
+    def __init__(self, argv: list[str], log: Path) -> None:
+        self.log = log
+        self._fh = open(log, "ab")  # noqa: SIM115 - closed in stop()
+        self.p = subprocess.Popen(argv, stdout=self._fh, stderr=subprocess.STDOUT,
+                                  stdin=subprocess.DEVNULL, process_group=0,
+                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+    def alive(self) -> bool:
+        return self.p.poll() is None
+
+    def output(self) -> str:
+        return self.log.read_text(errors="replace")
+
+    def stop(self, sig=signal.SIGINT, timeout=10.0) -> int:
+        if self.p.poll() is None:
+            os.killpg(self.p.pid, sig)
+            try:
+                self.p.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.p.pid, signal.SIGKILL)
+                self.p.wait(5)
+        self._fh.close()
+        return self.p.returncode
+
+
+def node_argv(module: str, ns: str, params_file: Path, **params) -> list[str]:
+    """``python -m module`` with a params file, a namespace and ``-p key:=value`` overrides."""
+    argv = [sys.executable, "-m", module, "--ros-args", "--params-file", str(params_file),
+            "-r", f"__ns:=/{ns}"]
+    for key, value in params.items():
+        value = str(value).lower() if isinstance(value, bool) else value
+        argv += ["-p", f"{key}:={value}"]
+    return argv
+
+
+def own_node(name: str):
+    """Generator for a module-scoped fixture: (node, executor) of the test process."""
+    rclpy.init(args=[])
+    node = rclpy.create_node(f"{name}_{os.getpid()}")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    yield node, executor
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
