@@ -28,6 +28,7 @@
     wind_estimation: true        # wind from the odometry twist, in model and reference
     l1_period: 6.0               # s, controller: l1 only (PX4's 20 s suits slow aircraft)
     l1_damping: 0.75
+    bank_lag: 0.0                # s, the airframe's bank time constant (sim_node bank_tau)
     level_time: 2.0              # s, hold/safe command return to level flight
     control_mode: odom           # odom (one command per odometry) | timer (at control_rate)
     control_rate: 50.0           # Hz; dt given to the controller

@@ -37,6 +37,7 @@ scenario and controller; only the timings are repeated.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -200,6 +201,8 @@ def mission_timing(repeats: int, keys: tuple[str, ...] = ("liepc_paper", "liepc_
 def fly(scenario: Scenario, controller: Controller) -> tuple[Mission, SimResult]:
     """Fly ``scenario`` with ``controller`` in the offline simulator."""
     config = controller.config(scenario.model)
+    if controller.knows_lag:
+        config = dataclasses.replace(config, bank_lag=scenario.bank_tau)
     mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
     result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
                       CONTROL_RATE, plant=scenario.plant(config.params))

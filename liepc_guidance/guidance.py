@@ -67,6 +67,10 @@ class GuidanceConfig:
             in the prediction (the model's drift term).
         wind_filter_time: time constant of the wind estimate low-pass filter, s.
         level_time: time constant of the hold command's return to level flight, s.
+        bank_lag: the airframe's bank time constant tau, s (0 = the paper's instant
+            bank). Waypoint switches come ``3 tau`` of ground speed earlier (the bank
+            reaches 95 % of a step in 3 tau), so a lagging roll-in still turns inside
+            the corner.
         l1_period, l1_damping: L1 baseline parameters (PX4 defaults are 20 s, 0.75, for
             slow aircraft; 6 s won the period sweep at V = 150 m/s, see BENCHMARKS.md).
     """
@@ -82,6 +86,7 @@ class GuidanceConfig:
     wind_estimation: bool = True
     wind_filter_time: float = 2.0
     level_time: float = 2.0
+    bank_lag: float = 0.0
     l1_period: float = 6.0
     l1_damping: float = 0.75
 
@@ -304,6 +309,16 @@ class Guidance:
         self._wind += k * (measured - self._wind)
         self.params.wind = (float(self._wind[0]), float(self._wind[1]))
 
+    def _update_switcher(self, state: AircraftState) -> None:
+        """Turn radius over the ground (wind) and lag lead distance for the switcher."""
+        p = self.params
+        wind = math.hypot(*p.wind)
+        self._switcher.turn_radius = p.min_turn_radius * ((p.speed + wind) / p.speed) ** 2
+        if self.config.bank_lag > 0.0:
+            v = p.speed if state.ground_velocity is None else float(
+                math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
+            self._switcher.lead_distance = 3.0 * self.config.bank_lag * v
+
     def hold_output(self, state: AircraftState, events: list[str] | None = None) -> GuidanceOutput:
         """The hold command (wings level, return to level flight)."""
         return GuidanceOutput(
@@ -320,6 +335,8 @@ class Guidance:
         events: list[str] = []
         if self.mission is None or self.done:
             return self.hold_output(state)
+        if self._switcher is not None:
+            self._update_switcher(state)
         self._advance(t, state, events)
         if self.done:
             return self.hold_output(state, events)

@@ -76,6 +76,9 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("wind_estimation", True, "estimate a constant wind from the odometry twist"),
     ParamSpec("l1_period", 6.0, "L1 baseline: period T, s", (0.5, 100.0)),
     ParamSpec("l1_damping", 0.75, "L1 baseline: damping zeta", (0.1, 2.0)),
+    ParamSpec("bank_lag", 0.0,
+              "the airframe's bank time constant, s (0 = instant); switches come 3x earlier",
+              (0.0, 10.0)),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
               (0.05, 100.0)),
     ParamSpec("control_mode", "odom",
@@ -243,6 +246,7 @@ def settings_from(values: dict[str, Any]) -> NodeSettings:
         switch=SwitchParams(acceptance_radius=float(values["acceptance_radius"]),
                             approach_course=bool(values["approach_course"])),
         wind_estimation=bool(values["wind_estimation"]), level_time=float(values["level_time"]),
+        bank_lag=float(values["bank_lag"]),
         l1_period=float(values["l1_period"]), l1_damping=float(values["l1_damping"]))
     limits = Limits(max_bytes=int(values["max_mission_bytes"]),
                     max_depth=int(values["max_mission_depth"]),

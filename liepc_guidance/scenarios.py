@@ -96,6 +96,9 @@ class Controller:
         loiter: loiter-leg fields set on every loiter of the mission (entry rule, phase).
         waypoints: waypoint-leg fields set on every waypoint leg (e.g. the reference).
         kinds: scenario kinds this controller is flown on (None = all).
+        knows_lag: the controller is told the airframe's bank time constant
+            (``GuidanceConfig.bank_lag``), a known aircraft parameter like V or the
+            bank limit.
     """
 
     key: str
@@ -104,6 +107,7 @@ class Controller:
     loiter: dict = field(default_factory=dict)
     waypoints: dict = field(default_factory=dict)
     kinds: tuple[str, ...] | None = None
+    knows_lag: bool = False
 
     def flies(self, scenario: Scenario) -> bool:
         """Whether this controller is part of ``scenario``'s comparison."""
@@ -113,10 +117,11 @@ class Controller:
 CONTROLLERS = (
     Controller("liepc_paper", "LiePC (paper parameters)", paper_config,
                {"entry": "paper", "phase": "time"}),
-    Controller("liepc_best", "LiePC (best defaults)", best_config, {"entry": "dubins"}),
+    Controller("liepc_best", "LiePC (best defaults)", best_config, {"entry": "dubins"},
+               knows_lag=True),
     Controller("liepc_route", "LiePC (best defaults), waypoint legs with reference: route",
                best_config, {"entry": "dubins"}, {"reference": "route"},
-               kinds=("route", "climb", "mission")),
+               kinds=("route", "climb", "mission"), knows_lag=True),
     Controller("l1", f"L1 (T = {L1_PERIOD:g} s, zeta = {L1_DAMPING:g}), switch at "
                "min(acceptance, L1)", l1_config, {}),
     Controller("l1_vr", "L1 law with the paper's variable-range switch",

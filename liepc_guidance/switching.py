@@ -72,10 +72,12 @@ def course(a: np.ndarray, b: np.ndarray) -> float:
 
 def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
                     min_turn_radius: float, params: SwitchParams,
-                    approach: float | None = None) -> float:
+                    approach: float | None = None, lead: float = 0.0) -> float:
     """Distance to B below which the switcher moves on to C, m (METHOD.md eq. 38-40).
 
     ``approach`` is the course on which B is approached (rad); None = the leg course A->B.
+    ``lead`` (m) is added to R_din when there is a turn: the distance flown while a
+    lagging bank builds up.
     """
     if c is None or not params.variable_range:
         return params.acceptance_radius
@@ -84,7 +86,8 @@ def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
     dpsi = wrap_angle(course(b, c) - (course(a, b) if approach is None else approach))
     r_din = min_turn_radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
     cap = params.max_switch_fraction * math.hypot(b[0] - a[0], b[1] - a[1])
-    return max(min(r_din, cap), params.acceptance_radius)
+    # The cap guards against R_din -> infinity at a reversal; the lead is finite.
+    return max(min(r_din, cap) + (lead if r_din > 0.0 else 0.0), params.acceptance_radius)
 
 
 class WaypointSwitcher:
@@ -101,6 +104,10 @@ class WaypointSwitcher:
         self.origin = np.asarray(origin, dtype=float)
         self.min_turn_radius = min_turn_radius
         self.params = params
+        # Set by the guidance every step: the turn radius over the ground (R_min widened
+        # by the wind) and the lead distance for a lagging bank.
+        self.turn_radius = min_turn_radius
+        self.lead_distance = 0.0
         self.index = 0
         self._begin_waypoint()
 
@@ -148,11 +155,14 @@ class WaypointSwitcher:
         dist = float(np.linalg.norm(b - position[:3]))
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
         event = None
-        if self.params.approach_course and heading is not None and self._next is not None:
-            bearing = math.atan2(b[1] - position[1], b[0] - position[0])
-            established = abs(wrap_angle(heading - bearing)) <= self.params.approach_tolerance
-            self.radius = switch_distance(self.previous, b, self._next, self.min_turn_radius,
-                                          self.params, approach=bearing if established else None)
+        if self._next is not None:
+            approach = None
+            if self.params.approach_course and heading is not None:
+                bearing = math.atan2(b[1] - position[1], b[0] - position[0])
+                if abs(wrap_angle(heading - bearing)) <= self.params.approach_tolerance:
+                    approach = bearing
+            self.radius = switch_distance(self.previous, b, self._next, self.turn_radius,
+                                          self.params, approach, self.lead_distance)
         if dist < self.params.acceptance_radius:
             event = "reached"
         elif dist < self.radius:

@@ -284,3 +284,27 @@ def test_approach_course_switch_distance_uses_the_bearing_to_the_waypoint():
     # Not yet established (heading east, 45 deg off the bearing): the leg course is used.
     sw_app.update(p, 0.0)
     assert sw_app.radius == pytest.approx(R_MIN)
+
+
+def test_lead_distance_is_added_only_where_there_is_a_turn():
+    a, b = np.array([0.0, 0, 0]), np.array([3000.0, 0, 0])
+    turn, straight = np.array([3000.0, 3000, 0]), np.array([6000.0, 0, 0])
+    assert switch_distance(a, b, turn, R_MIN, PARAMS, lead=225.0) == pytest.approx(R_MIN + 225)
+    assert switch_distance(a, b, straight, R_MIN, PARAMS, lead=225.0) == PARAMS.acceptance_radius
+
+
+def test_known_bank_lag_switches_earlier_and_removes_the_overshoot(repo_root):
+    # A plant that rolls with tau = 0.5 s: told the lag, the guidance switches 3 tau of
+    # ground speed earlier and the lagging roll-in still turns inside both corners.
+    from liepc_guidance.bench import turn_overshoots
+    from sim_node.plant import PlantParams
+
+    mission = load_mission_file(str(repo_root / "config/missions/waypoints_three.yaml"), R_MIN)
+    overshoot = {}
+    for lag in (0.0, 0.5):
+        result = simulate(mission, GuidanceConfig(model="planar", bank_lag=lag), np.zeros(5),
+                          200.0, plant=PlantParams(bank_tau=0.5))
+        assert result.completed and result.waypoints_reached() == 3
+        overshoot[lag] = max(turn_overshoots(mission, result, math.radians(5.0)))
+    assert overshoot[0.0] > 100.0       # unaware of the lag: swings out by ~170 m
+    assert overshoot[0.5] < 5.0         # measured 0.0 m
