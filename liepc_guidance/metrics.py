@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -91,17 +91,10 @@ class FlightSeries:
         return int(self.t.shape[0])
 
     @classmethod
-    def from_sim_result(cls, result: Any, name: str = "simulation") -> FlightSeries:
-        """Wrap an offline :class:`~liepc_guidance.simulator.SimResult`."""
-        return cls(t=np.asarray(result.t, float), state=np.asarray(result.state, float),
-                   reference=np.asarray(result.reference, float),
-                   bank=np.asarray(result.bank, float),
-                   gamma_rate=np.asarray(result.gamma_rate, float),
-                   h=np.asarray(result.h, float),
-                   point_error=np.asarray(result.point_error, float),
-                   cross_track=np.asarray(result.cross_track, float),
-                   leg=np.asarray(result.leg, int), waypoint=np.asarray(result.waypoint, int),
-                   events=list(result.events), name=name)
+    def from_sim_result(cls, result: FlightSeries, name: str = "simulation") -> FlightSeries:
+        """The series of an offline run (a ``SimResult`` is a FlightSeries), named ``name``."""
+        return cls(**{f.name: getattr(result, f.name) for f in fields(cls) if f.name != "name"},
+                   name=name)
 
 
 @dataclass(frozen=True)

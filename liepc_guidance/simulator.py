@@ -9,37 +9,25 @@ commanded), which is exactly what the ROS lockstep mode produces.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from liepc_guidance.guidance import AircraftState, Guidance, GuidanceConfig
+from liepc_guidance.metrics import FlightSeries
 from liepc_guidance.mission import Mission
 from sim_node.plant import Plant, PlantParams
 
 
 @dataclass
-class SimResult:
-    """Time series of a closed-loop run (one row per control update).
+class SimResult(FlightSeries):
+    """Time series of a closed-loop run, with whether the mission completed.
 
-    Arrays: ``t`` (s), ``state`` (k x 5: x, y, z, psi, gamma), ``reference`` (k x 5,
-    NaN while holding), ``bank`` and ``gamma_rate`` commands (paper sign, rad and
-    rad/s), ``h`` (s), ``point_error`` and ``cross_track`` (m), ``leg`` and
-    ``waypoint`` indices. ``events`` is a list of (t, text). ``completed`` is True if
-    the mission finished before ``t_max``.
+    A :class:`FlightSeries` (one row per control update: the state the guidance saw and
+    what it commanded) plus ``completed``, True if the mission finished before ``t_max``.
     """
 
-    t: np.ndarray
-    state: np.ndarray
-    reference: np.ndarray
-    bank: np.ndarray
-    gamma_rate: np.ndarray
-    h: np.ndarray
-    point_error: np.ndarray
-    cross_track: np.ndarray
-    leg: np.ndarray
-    waypoint: np.ndarray
-    events: list[tuple[float, str]] = field(default_factory=list)
+    name: str = "simulation"
     completed: bool = False
 
     def waypoints_reached(self) -> int:
