@@ -35,15 +35,15 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "guidance_node = liepc_guidance.guidance_node:main",
+            "guidance_node = liepc_guidance.ros.guidance_node:main",
             "sim_node = sim_node.sim_node:main",
-            "recorder = liepc_guidance.recorder:main",
-            "liepc-mission = liepc_guidance.mission_cli:main",
-            "liepc-bringup = liepc_guidance.bringup:main",
-            "liepc-analyze = liepc_guidance.analysis:main",
-            "liepc-bench = liepc_guidance.bench:main",
-            "liepc-reproduce = liepc_guidance.reproduce:main",
-            "liepc-tune = liepc_guidance.tuner:main",
+            "recorder = liepc_guidance.ros.recorder:main",
+            "liepc-mission = liepc_guidance.ros.mission_cli:main",
+            "liepc-bringup = liepc_guidance.ros.bringup:main",
+            "liepc-analyze = liepc_guidance.bags.analysis:main",
+            "liepc-bench = liepc_guidance.tools.bench:main",
+            "liepc-reproduce = liepc_guidance.tools.reproduce:main",
+            "liepc-tune = liepc_guidance.tools.tuner:main",
         ],
     },
 )

@@ -10,7 +10,7 @@ Lockstep: the plant advances only when the command stamped with the last odometr
 has arrived (or after ``lockstep_timeout`` wall seconds, counted, with the last command).
 It waits at the initial state, re-publishing it every 0.5 s (or ``lockstep_timeout`` if
 shorter), until the first answer arrives, so the guidance sees state k and its command is held over
-[t_k, t_k+1]: the same order as :func:`liepc_guidance.simulator.simulate`.
+[t_k, t_k+1]: the same order as :func:`liepc_guidance.tools.simulator.simulate`.
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from liepc_guidance.guidance_node import run_node
-from liepc_guidance.node_params import ParamSpec, declare
-from liepc_guidance.ros_conversions import NS_PER_S, fill_odometry, set_stamp, stamp_to_ns
+from liepc_guidance.ros.conversions import NS_PER_S, fill_odometry, set_stamp, stamp_to_ns
+from liepc_guidance.ros.params import ParamSpec, declare
+from liepc_guidance.ros.runtime import run_node
 from sim_node.plant import Plant, PlantParams
 
 DATA_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)

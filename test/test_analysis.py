@@ -9,24 +9,24 @@ import sys
 import numpy as np
 import pytest
 
-from liepc_guidance import analysis
-from liepc_guidance.bag_reader import (
+from liepc_guidance.bags import analysis
+from liepc_guidance.bags.reader import (
     decode_batch,
     decode_stamped_floats,
     read_bag,
     yaw_pitch_roll,
 )
-from liepc_guidance.bag_writer import (
+from liepc_guidance.bags.writer import (
     SplitBagWriter,
     _FlightMessages,
     jazzy_typestore,
     quaternion_from_euler,
     write_flight_bag,
 )
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.metrics import FlightSeries, compute_metrics
-from liepc_guidance.mission import load_mission_file
-from liepc_guidance.simulator import simulate
+from liepc_guidance.core.metrics import FlightSeries, compute_metrics
+from liepc_guidance.core.mission import load_mission_file
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools.simulator import simulate
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -235,7 +235,7 @@ def test_truncated_split_is_a_clear_error_not_a_traceback(paper_bag, tmp_path):
     shutil.copytree(paper_bag, bag)
     split = bag / "paper_1.mcap"
     split.write_bytes(split.read_bytes()[: split.stat().st_size // 2])
-    proc = subprocess.run([sys.executable, "-m", "liepc_guidance.analysis", str(bag), "--out",
+    proc = subprocess.run([sys.executable, "-m", "liepc_guidance.bags.analysis", str(bag), "--out",
                            str(tmp_path / "o"), "--no-progress"], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 1
@@ -270,7 +270,7 @@ def _node_config(repo_root):
     """The GuidanceConfig the guidance node builds from config/guidance.yaml."""
     import yaml
 
-    from liepc_guidance.node_params import GUIDANCE_PARAMETERS, settings_from
+    from liepc_guidance.ros.params import GUIDANCE_PARAMETERS, settings_from
 
     values = {p.name: p.value for p in GUIDANCE_PARAMETERS if not hasattr(p.value, "name")}
     params = yaml.safe_load((repo_root / "config/guidance.yaml").read_text())
@@ -289,11 +289,11 @@ def test_closed_loop_bag_agrees_with_the_offline_simulator(repo_root, tmp_path):
     within 5 % (a recorder that falls behind on a loaded machine loses a few messages,
     which the reader reports as a warning; the samples it has are exact); counts exactly.
     """
-    pytest.importorskip("liepc_guidance.bringup")
+    pytest.importorskip("liepc_guidance.ros.bringup")
     mission_file = repo_root / "config/missions/paper_mission.yaml"
     bag, report = tmp_path / "bag", tmp_path / "report"
     proc = subprocess.run(
-        [sys.executable, "-m", "liepc_guidance.bringup", "--mission", str(mission_file),
+        [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission", str(mission_file),
          "--lockstep", "--record", str(bag), "--report", str(report), "--wall-timeout", "400"],
         capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]

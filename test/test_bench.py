@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance import bench, scenarios
-from liepc_guidance.mission import parse_mission
-from liepc_guidance.models import ModelParams
-from liepc_guidance.simulator import SimResult
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.tools import bench, scenarios
+from liepc_guidance.tools.simulator import SimResult
 
 P = ModelParams()
 

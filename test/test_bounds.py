@@ -7,12 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from liepc_guidance import bounds
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.mission import WaypointLeg, parse_mission
-from liepc_guidance.models import ModelParams
-from liepc_guidance.references import LoiterReference, pattern_path
-from liepc_guidance.simulator import simulate
+from liepc_guidance.core import bounds
+from liepc_guidance.core.mission import WaypointLeg, parse_mission
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import LoiterReference, pattern_path
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools.simulator import simulate
 
 P = ModelParams()
 CIRCLE = pattern_path("circle", (0.0, 0.0), 1000.0, 0.0, 0.0, False)

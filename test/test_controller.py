@@ -10,17 +10,17 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance.controller import (
+from liepc_guidance.core.controller import (
     AdaptiveStep,
     LiePredictiveController,
     Weights,
     paper_weights,
 )
-from liepc_guidance.guidance import AircraftState, Guidance, GuidanceConfig
-from liepc_guidance.mission import parse_mission
-from liepc_guidance.models import Model3D, ModelParams, PlanarModel
-from liepc_guidance.references import RefSample
-from liepc_guidance.simulator import simulate
+from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.models import Model3D, ModelParams, PlanarModel
+from liepc_guidance.core.references import RefSample
+from liepc_guidance.tools.simulator import simulate
 from sim_node.plant import Plant, PlantParams
 
 RMIN = ModelParams().min_turn_radius

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance.dubins import dubins_length, dubins_path
+from liepc_guidance.core.dubins import dubins_length, dubins_path
 
 TWO_PI = 2 * math.pi
 RHO = 404.558

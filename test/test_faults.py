@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 import yaml
 
-from liepc_guidance.ros_conversions import MissionStatus, fill_odometry, mission_id
+from liepc_guidance.ros.conversions import MissionStatus, fill_odometry, mission_id
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
@@ -33,7 +33,7 @@ from node_processes import Proc, node_argv, own_node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from liepc_guidance.guidance_node import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
+from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
 
 pytestmark = pytest.mark.ros
 CONFIG = Path(__file__).resolve().parent.parent / "config"
@@ -194,7 +194,7 @@ def straight(t_ns: int) -> list[float]:
 def start_guidance(procs, link, **params) -> Proc:
     """A guidance node; returns once its first status (idle or resumed) arrived."""
     n = len(link.statuses)
-    proc = procs("liepc_guidance.guidance_node", link.ns, **params)
+    proc = procs("liepc_guidance.ros.guidance_node", link.ns, **params)
     link.spin_until(lambda: len(link.statuses) > n, 30, "the guidance node's first status")
     return proc
 

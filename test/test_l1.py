@@ -5,13 +5,18 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance.guidance import AircraftState, Guidance
-from liepc_guidance.l1 import L1Config, L1Law, L1Params
-from liepc_guidance.mission import parse_mission
-from liepc_guidance.models import ModelParams
-from liepc_guidance.references import LoiterReference, RefSample, WaypointReference, pattern_path
-from liepc_guidance.simulator import simulate
-from liepc_guidance.switching import SwitchParams
+from liepc_guidance.core.guidance import AircraftState, Guidance
+from liepc_guidance.core.l1 import L1Config, L1Law, L1Params
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import (
+    LoiterReference,
+    RefSample,
+    WaypointReference,
+    pattern_path,
+)
+from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.tools.simulator import simulate
 
 V = ModelParams().speed
 

@@ -8,8 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.metrics import (
+from liepc_guidance.core.metrics import (
     Bounds,
     FlightSeries,
     compute_metrics,
@@ -17,8 +16,9 @@ from liepc_guidance.metrics import (
     events_by_leg,
     time_to_capture,
 )
-from liepc_guidance.mission import load_mission_file, parse_mission
-from liepc_guidance.simulator import simulate
+from liepc_guidance.core.mission import load_mission_file, parse_mission
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools.simulator import simulate
 
 DT = 0.02
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from liepc_guidance.mission import (
+from liepc_guidance.core.mission import (
     Geofence,
     Limits,
     LoiterLeg,
@@ -22,7 +22,7 @@ from liepc_guidance.mission import (
     parse_mission,
     point_in_polygon,
 )
-from liepc_guidance.models import ModelParams
+from liepc_guidance.core.models import ModelParams
 
 RMIN = ModelParams().min_turn_radius  # 404.56 m at V = 150 m/s, 80 deg bank
 

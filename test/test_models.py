@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from liepc_guidance.models import GRAVITY, Model3D, ModelParams, PlanarModel, make_model
+from liepc_guidance.core.models import GRAVITY, Model3D, ModelParams, PlanarModel, make_model
 
 Scalar = Callable[[np.ndarray], float]
 # Central-difference step: the perturbation has this norm whatever the field's size. The

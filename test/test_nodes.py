@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 import yaml
 
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.mission import parse_mission
-from liepc_guidance.ros_conversions import MissionStatus, fill_odometry, mission_id
-from liepc_guidance.simulator import simulate
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.ros.conversions import MissionStatus, fill_odometry, mission_id
+from liepc_guidance.tools.simulator import simulate
 from sim_node.plant import Plant, PlantParams
 
 rclpy = pytest.importorskip("rclpy")
@@ -34,7 +34,7 @@ from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from liepc_guidance.guidance_node import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
+from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parent.parent
@@ -154,7 +154,7 @@ def odom_msg(t: float, state, bank=0.0) -> Odometry:
 def start_guidance(procs, harness, **params) -> Proc:
     """Start a guidance node and wait for its first status (idle, or a resumed mission)."""
     n = len(harness.statuses)
-    proc = procs("liepc_guidance.guidance_node", harness.ns, CONFIG / "guidance.yaml", **params)
+    proc = procs("liepc_guidance.ros.guidance_node", harness.ns, CONFIG / "guidance.yaml", **params)
     harness.spin_until(lambda: len(harness.statuses) > n, 20, "the guidance node's status")
     return proc
 
@@ -215,7 +215,7 @@ def test_lockstep_run_equals_the_offline_simulator(procs, harness):
 def test_bringup_flies_the_paper_mission_and_leaves_no_process(tmp_path):
     ns = f"b{uuid.uuid4().hex[:8]}"
     out = subprocess.run(
-        [sys.executable, "-m", "liepc_guidance.bringup", "--mission",
+        [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
          str(CONFIG / "missions" / "paper_mission.yaml"), "--lockstep", "--namespace", ns,
          "--wall-timeout", "150"],
         capture_output=True, text=True, timeout=200)
@@ -241,7 +241,7 @@ def _processes_mentioning(text: str) -> list[int]:
 
 
 def _cli(harness, *args, timeout=5.0):
-    return subprocess.run([sys.executable, "-m", "liepc_guidance.mission_cli", *args,
+    return subprocess.run([sys.executable, "-m", "liepc_guidance.ros.mission_cli", *args,
                            "--namespace", harness.ns, "--timeout", str(timeout)],
                           capture_output=True, text=True, timeout=60)
 

@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.mission import load_mission_file
-from liepc_guidance.ros_environment import ensure_localhost_discovery
-from liepc_guidance.simulator import simulate
+from liepc_guidance.core.mission import load_mission_file
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.ros.environment import ensure_localhost_discovery
+from liepc_guidance.tools.simulator import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "config" / "missions" / "paper_mission.yaml"
@@ -41,12 +41,12 @@ def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from liepc_guidance.guidance_node import DATA_QOS, LATCHED_QOS, STATUS_QOS
-    from liepc_guidance.ros_conversions import fill_odometry
+    from liepc_guidance.ros.conversions import fill_odometry
+    from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS
     from sim_node.plant import Plant, PlantParams
 
     ns = f"perf{uuid.uuid4().hex[:6]}"
-    proc = subprocess.Popen([sys.executable, "-m", "liepc_guidance.guidance_node", "--ros-args",
+    proc = subprocess.Popen([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                              "--params-file", str(ROOT / "config" / "guidance.yaml"),
                              "-r", f"__ns:=/{ns}"], process_group=0)
     rclpy.init(args=[])
@@ -104,7 +104,7 @@ def measure_lockstep_speed() -> tuple[float, float, str]:
     """(sim seconds, wall seconds, bringup output) of a lockstep paper mission."""
     ns = f"speed{uuid.uuid4().hex[:6]}"
     started = time.monotonic()
-    out = subprocess.run([sys.executable, "-m", "liepc_guidance.bringup", "--mission",
+    out = subprocess.run([sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
                           str(PAPER), "--lockstep", "--namespace", ns],
                          capture_output=True, text=True, timeout=600)
     total = time.monotonic() - started
@@ -133,7 +133,7 @@ def measure_lockstep_cpu() -> dict[str, float]:
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from liepc_guidance.guidance_node import LATCHED_QOS, STATUS_QOS
+    from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS
 
     ns = f"cpu{uuid.uuid4().hex[:6]}"
     cfg = ROOT / "config"
@@ -141,7 +141,7 @@ def measure_lockstep_cpu() -> dict[str, float]:
     sim = subprocess.Popen([sys.executable, "-m", "sim_node.sim_node", "--ros-args",
                             "--params-file", str(cfg / "sim.yaml"), "-p", "lockstep:=true",
                             "-p", "realtime_factor:=0.0", *common], process_group=0)
-    gui = subprocess.Popen([sys.executable, "-m", "liepc_guidance.guidance_node", "--ros-args",
+    gui = subprocess.Popen([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                             "--params-file", str(cfg / "guidance.yaml"), "-p",
                             "use_sim_time:=true", *common], process_group=0)
     rclpy.init(args=[])

@@ -18,15 +18,15 @@ PACKAGE = "liepc_guidance"
 PYTHON_PACKAGES = ("liepc_guidance", "sim_node")
 
 CONSOLE_SCRIPTS = {
-    "guidance_node": "liepc_guidance.guidance_node:main",
+    "guidance_node": "liepc_guidance.ros.guidance_node:main",
     "sim_node": "sim_node.sim_node:main",
-    "recorder": "liepc_guidance.recorder:main",
-    "liepc-mission": "liepc_guidance.mission_cli:main",
-    "liepc-bringup": "liepc_guidance.bringup:main",
-    "liepc-analyze": "liepc_guidance.analysis:main",
-    "liepc-bench": "liepc_guidance.bench:main",
-    "liepc-reproduce": "liepc_guidance.reproduce:main",
-    "liepc-tune": "liepc_guidance.tuner:main",
+    "recorder": "liepc_guidance.ros.recorder:main",
+    "liepc-mission": "liepc_guidance.ros.mission_cli:main",
+    "liepc-bringup": "liepc_guidance.ros.bringup:main",
+    "liepc-analyze": "liepc_guidance.bags.analysis:main",
+    "liepc-bench": "liepc_guidance.tools.bench:main",
+    "liepc-reproduce": "liepc_guidance.tools.reproduce:main",
+    "liepc-tune": "liepc_guidance.tools.tuner:main",
 }
 
 REQUIRED_EXEC_DEPENDS = {
@@ -326,7 +326,7 @@ def test_requirements_are_pinned():
 
 
 def _load_ros_environment():
-    path = ROOT / PACKAGE / "ros_environment.py"
+    path = ROOT / PACKAGE / "ros" / "environment.py"
     spec = importlib.util.spec_from_file_location("_liepc_ros_environment", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

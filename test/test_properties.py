@@ -25,11 +25,16 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from liepc_guidance.controller import AdaptiveStep, LiePredictiveController, Weights, paper_weights
-from liepc_guidance.guidance import AircraftState, Guidance, GuidanceConfig
-from liepc_guidance.mission import Limits, MissionError, parse_mission
-from liepc_guidance.models import ModelParams, make_model
-from liepc_guidance.references import RefSample, wrap_angle
+from liepc_guidance.core.controller import (
+    AdaptiveStep,
+    LiePredictiveController,
+    Weights,
+    paper_weights,
+)
+from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
+from liepc_guidance.core.mission import Limits, MissionError, parse_mission
+from liepc_guidance.core.models import ModelParams, make_model
+from liepc_guidance.core.references import RefSample, wrap_angle
 from sim_node.plant import Plant, PlantParams
 
 settings.register_profile("default", max_examples=120, deadline=None,

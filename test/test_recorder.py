@@ -14,13 +14,13 @@ import pytest
 import yaml
 from rosbags.rosbag2 import Reader
 
-from liepc_guidance.bag_writer import (
+from liepc_guidance.bags.writer import (
     BagWriteError,
     SplitBagWriter,
     _FlightMessages,
     jazzy_typestore,
 )
-from liepc_guidance.recorder import (
+from liepc_guidance.ros.recorder import (
     RecorderProbe,
     SyntheticTraffic,
     parse_args,
@@ -130,7 +130,7 @@ def ros():
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from liepc_guidance.ros_environment import ensure_localhost_discovery
+    from liepc_guidance.ros.environment import ensure_localhost_discovery
 
     ensure_localhost_discovery()
     context = rclpy.Context()

@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance.dubins import dubins_length
-from liepc_guidance.models import ModelParams
-from liepc_guidance.references import (
+from liepc_guidance.core.dubins import dubins_length
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import (
     LoiterReference,
     SegmentPath,
     WaypointReference,

@@ -2,7 +2,7 @@
 
 import json
 
-from liepc_guidance import reproduce
+from liepc_guidance.tools import reproduce
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -11,9 +11,10 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from liepc_guidance import bringup, mission_cli, node_params
-from liepc_guidance.mission import parse_mission
-from liepc_guidance.ros_conversions import (
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.ros import bringup, mission_cli
+from liepc_guidance.ros import params as node_params
+from liepc_guidance.ros.conversions import (
     MissionStatus,
     OdometryError,
     euler_from_quaternion,

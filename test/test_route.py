@@ -7,13 +7,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from liepc_guidance.controller import AdaptiveStep
-from liepc_guidance.guidance import AircraftState, GuidanceConfig
-from liepc_guidance.mission import WaypointLeg, load_mission_file
-from liepc_guidance.models import ModelParams
-from liepc_guidance.route import RouteParams, RouteReference, _switch_failures, build_route
-from liepc_guidance.simulator import simulate
-from liepc_guidance.switching import SwitchParams, WaypointSwitcher
+from liepc_guidance.core.controller import AdaptiveStep
+from liepc_guidance.core.mission import WaypointLeg, load_mission_file
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.route import RouteParams, RouteReference, _switch_failures, build_route
+from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
+from liepc_guidance.core.types import AircraftState, GuidanceConfig
+from liepc_guidance.tools.simulator import simulate
 
 PARAMS = ModelParams()
 RMIN = PARAMS.min_turn_radius

@@ -24,13 +24,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from liepc_guidance.controller import paper_weights
-from liepc_guidance.dubins import dubins_length
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.mission import load_mission_file, parse_mission
-from liepc_guidance.models import GRAVITY, ModelParams
-from liepc_guidance.references import LoiterReference
-from liepc_guidance.simulator import SimResult, simulate
+from liepc_guidance.core.controller import paper_weights
+from liepc_guidance.core.dubins import dubins_length
+from liepc_guidance.core.mission import load_mission_file, parse_mission
+from liepc_guidance.core.models import GRAVITY, ModelParams
+from liepc_guidance.core.references import LoiterReference
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools.simulator import SimResult, simulate
 from sim_node.plant import PlantParams
 
 V = 150.0

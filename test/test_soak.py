@@ -2,7 +2,7 @@
 
 The default run flies a few simulated minutes (a short loop mission, repeated); the slow
 one six simulated hours of the paper mission, bounded in wall time. Both go through
-:func:`liepc_guidance.soak.run_soak`, the same function the benchmark uses.
+:func:`liepc_guidance.tools.soak.run_soak`, the same function the benchmark uses.
 """
 
 import math
@@ -13,8 +13,8 @@ import yaml
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.serialization import serialize_message
 
-from liepc_guidance.ros_conversions import mission_id, set_stamp
-from liepc_guidance.soak import (
+from liepc_guidance.ros.conversions import mission_id, set_stamp
+from liepc_guidance.tools.soak import (
     Bucket,
     SoakConfig,
     SoakLimits,
@@ -159,14 +159,14 @@ def test_six_hour_soak_in_lockstep():
     (["--mission", "/nonexistent/mission.yaml"], "cannot read"),
 ])
 def test_cli_refuses_bad_input_before_starting_anything(argv, words, capsys):
-    from liepc_guidance.soak import main
+    from liepc_guidance.tools.soak import main
 
     assert main(argv) == 2
     assert words in capsys.readouterr().err
 
 
 def test_cli_refuses_an_invalid_mission(tmp_path, capsys):
-    from liepc_guidance.soak import main
+    from liepc_guidance.tools.soak import main
 
     bad = tmp_path / "bad.yaml"
     bad.write_text("legs: 3\n")

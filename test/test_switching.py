@@ -9,12 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance.controller import paper_weights
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.mission import load_mission_file, parse_mission
-from liepc_guidance.models import ModelParams
-from liepc_guidance.simulator import simulate
-from liepc_guidance.switching import SwitchParams, WaypointSwitcher, course, switch_distance
+from liepc_guidance.core.controller import paper_weights
+from liepc_guidance.core.mission import load_mission_file, parse_mission
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher, course, switch_distance
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools.simulator import simulate
 
 R_MIN = 404.558  # m, by hand (module docstring)
 PARAMS = SwitchParams()
@@ -296,7 +296,7 @@ def test_lead_distance_is_added_only_where_there_is_a_turn():
 def test_known_bank_lag_switches_earlier_and_removes_the_overshoot(repo_root):
     # A plant that rolls with tau = 0.5 s: told the lag, the guidance switches 3 tau of
     # ground speed earlier and the lagging roll-in still turns inside both corners.
-    from liepc_guidance.bench import turn_overshoots
+    from liepc_guidance.tools.bench import turn_overshoots
     from sim_node.plant import PlantParams
 
     mission = load_mission_file(str(repo_root / "config/missions/waypoints_three.yaml"), R_MIN)

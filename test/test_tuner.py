@@ -3,9 +3,9 @@
 import yaml
 from rclpy.parameter import Parameter
 
-from liepc_guidance import tuner
-from liepc_guidance.node_params import GUIDANCE_PARAMETERS, settings_from
-from liepc_guidance.scenarios import Scenario
+from liepc_guidance.ros.params import GUIDANCE_PARAMETERS, settings_from
+from liepc_guidance.tools import tuner
+from liepc_guidance.tools.scenarios import Scenario
 
 WEIGHTS = {"time": 1.0, "cross_track": 1.0, "effort": 0.0, "activity": 0.25}
 TINY = Scenario("tiny_route", "three waypoints on the route reference",

@@ -19,120 +19,28 @@ returns gamma to level flight (``-gamma / level_time``, bounded).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
-from typing import Protocol
+from dataclasses import replace
 
 import numpy as np
 
-from liepc_guidance.controller import AdaptiveStep, LiePredictiveController, Weights, paper_weights
-from liepc_guidance.mission import LoiterLeg, Mission, WaypointLeg
-from liepc_guidance.models import ModelParams, make_model
-from liepc_guidance.references import LoiterReference, RefSample, WaypointReference
-from liepc_guidance.switching import SwitchParams, WaypointSwitcher
-
-
-@dataclass
-class AircraftState:
-    """Measured aircraft state (ENU, SI).
-
-    ``full = [x, y, z, psi, gamma]``; ``ground_velocity`` (vx, vy, vz) in the map frame
-    is optional and used for wind estimation.
-    """
-
-    full: np.ndarray
-    ground_velocity: np.ndarray | None = None
-
-    @property
-    def position(self) -> np.ndarray:
-        """Position (x, y, z), m."""
-        return self.full[:3]
-
-
-@dataclass
-class GuidanceConfig:
-    """Everything that configures the guidance (the node's parameters map onto it).
-
-    Attributes:
-        model: ``planar`` or ``3d``.
-        law: ``liepc`` (Lu's predictive control) or ``l1`` (the baseline).
-        params: aircraft speed, gravity and bounds.
-        weights: Q and R; None = the paper's for the model.
-        h: prediction interval at the start of waypoint legs, s.
-        loiter_h: prediction interval at the start of loiter legs, s (None = ``h``);
-            a leg's own ``h`` overrides both.
-        adaptive: adaptive-h parameters; ``enabled`` is the default for legs that do not
-            say ``adaptive: true/false``.
-        switch: waypoint switching parameters (acceptance radius from the leg wins).
-        wind_estimation: estimate a constant wind from the ground velocity and use it
-            in the prediction (the model's drift term).
-        wind_filter_time: time constant of the wind estimate low-pass filter, s.
-        level_time: time constant of the hold command's return to level flight, s.
-        bank_lag: the airframe's bank time constant tau, s (0 = the paper's instant
-            bank). Waypoint switches come ``3 tau`` of ground speed earlier (the bank
-            reaches 95 % of a step in 3 tau), so a lagging roll-in still turns inside
-            the corner.
-        l1_period, l1_damping: L1 baseline parameters (PX4 defaults are 20 s, 0.75, for
-            slow aircraft; 6 s won the period sweep at V = 150 m/s, see BENCHMARKS.md).
-    """
-
-    model: str = "3d"
-    law: str = "liepc"
-    params: ModelParams = field(default_factory=ModelParams)
-    weights: Weights | None = None
-    h: float = 0.5
-    loiter_h: float | None = 1.75
-    adaptive: AdaptiveStep = field(default_factory=AdaptiveStep)
-    switch: SwitchParams = field(default_factory=SwitchParams)
-    wind_estimation: bool = True
-    wind_filter_time: float = 2.0
-    level_time: float = 2.0
-    bank_lag: float = 0.0
-    l1_period: float = 6.0
-    l1_damping: float = 0.75
-
-
-@dataclass
-class GuidanceOutput:
-    """One guidance update.
-
-    ``bank`` uses the paper's sign (positive = left turn, psi increasing); ROS
-    adapters negate it. ``reference`` is the full reference [x, y, z, psi, gamma].
-    """
-
-    bank: float
-    gamma_rate: float
-    h: float
-    reference: np.ndarray
-    point_error: float
-    cross_track: float
-    leg_index: int
-    waypoint_index: int
-    events: list[str]
-    done: bool
-    hold: bool
-
-
-class Target(Protocol):
-    """A reference the laws can track (loiter pattern, waypoint, route)."""
-
-    def sample(self, t: float, position: np.ndarray) -> RefSample:
-        """Reference state and derivatives."""
-
-    def cross_track(self, position: np.ndarray) -> float:
-        """Horizontal distance to the path, m."""
-
-
-class GuidanceLaw(Protocol):
-    """A control law: maps state and target to (tan phi, gamma rate)."""
-
-    h: float
-
-    def reset(self, t: float, h: float) -> None:
-        """A new leg starts at ``t`` with prediction interval ``h`` (laws without one ignore it)."""
-
-    def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
-                dt: float, adaptive: bool) -> np.ndarray:
-        """Return u = [tan phi, gamma rate] (paper sign)."""
+from liepc_guidance.core.controller import (
+    AdaptiveStep,
+    LiePredictiveController,
+    paper_weights,
+)
+from liepc_guidance.core.l1 import L1Law
+from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.core.models import ModelParams, make_model
+from liepc_guidance.core.references import LoiterReference, RefSample, WaypointReference
+from liepc_guidance.core.route import RouteReference
+from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
+from liepc_guidance.core.types import (
+    AircraftState,
+    GuidanceConfig,
+    GuidanceLaw,
+    GuidanceOutput,
+    Target,
+)
 
 
 class LiePCLaw:
@@ -179,7 +87,6 @@ def make_law(config: GuidanceConfig) -> GuidanceLaw:
     if config.law == "liepc":
         return LiePCLaw(config)
     if config.law == "l1":
-        from liepc_guidance.l1 import L1Law  # the baseline lives in its own module
         return L1Law(config)
     raise ValueError(f"unknown guidance law {config.law!r}; expected 'liepc' or 'l1'")
 
@@ -269,7 +176,6 @@ class Guidance:
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState) -> Target:
         sw = self._switcher
         if leg.reference == "route":
-            from liepc_guidance.route import RouteReference  # continuous route reference
             return RouteReference.for_leg(leg, sw, state, self.params)
         return WaypointReference(sw.active, sw.previous, self.params.gamma_max)
 

@@ -4,7 +4,7 @@
 or SQLite; or a single ``.mcap``/``.db3`` file), finds one vehicle's topics (``odom`` and,
 in the same namespace, ``cmd``, ``guidance/reference``, ``guidance/error``,
 ``mission/status``, ``mission/active``, ``mission``) and returns a
-:class:`RecordedFlight` whose :class:`~liepc_guidance.metrics.FlightSeries` has one row per
+:class:`RecordedFlight` whose :class:`~liepc_guidance.core.metrics.FlightSeries` has one row per
 control update, like the offline simulator's result.
 
 Alignment: every ``cmd`` answers one odometry message and carries its stamp, and
@@ -36,10 +36,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from tqdm import tqdm
 
-from liepc_guidance import bag_topics
-from liepc_guidance.bag_writer import jazzy_typestore
-from liepc_guidance.metrics import FlightSeries
-from liepc_guidance.mission import Mission, MissionError, parse_mission
+from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance.bags.writer import jazzy_typestore
+from liepc_guidance.core.metrics import FlightSeries
+from liepc_guidance.core.mission import Mission, MissionError, parse_mission
 
 
 class BagError(RuntimeError):

@@ -16,11 +16,11 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.parameter import Parameter
 
-from liepc_guidance.controller import AdaptiveStep, Weights
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.mission import Geofence, Limits
-from liepc_guidance.models import ModelParams
-from liepc_guidance.switching import SwitchParams
+from liepc_guidance.core.controller import AdaptiveStep, Weights
+from liepc_guidance.core.mission import Geofence, Limits
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.core.types import GuidanceConfig
 
 
 @dataclass(frozen=True)

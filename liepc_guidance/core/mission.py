@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from liepc_guidance.references import SegmentPath, pattern_path
+from liepc_guidance.core.references import SegmentPath, pattern_path
 
 
 class MissionError(ValueError):

@@ -29,27 +29,15 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
-from liepc_guidance.mission import MissionError, parse_mission
-from liepc_guidance.mission_cli import MissionClient
-from liepc_guidance.ros_environment import ensure_localhost_discovery
+from liepc_guidance.core.mission import MissionError, parse_mission
+from liepc_guidance.ros.environment import ensure_localhost_discovery
+from liepc_guidance.ros.mission_cli import MissionClient
+from liepc_guidance.share import config_dir
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 STOP_TIMEOUTS = (10.0, 5.0, 5.0)
 """Seconds to wait after SIGINT, after SIGTERM, after SIGKILL."""
-
-
-def config_dir() -> Path:
-    """The installed share/liepc_guidance/config, or the checkout's config/."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = Path(get_package_share_directory("liepc_guidance")) / "config"
-        if path.is_dir():
-            return path
-    except (ImportError, LookupError, ValueError, OSError):  # OSError: AMENT_PREFIX_PATH unset
-        pass
-    return Path(__file__).resolve().parent.parent / "config"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -236,15 +224,16 @@ class Bringup:
         guidance_params = a.guidance_params or str(cfg / "guidance.yaml")
         plan = [("sim_node", py + ["sim_node.sim_node"]
                  + ros_args(sim_params, a.namespace, _sim_overrides(a), sim_time=False)),
-                ("guidance_node", py + ["liepc_guidance.guidance_node"]
+                ("guidance_node", py + ["liepc_guidance.ros.guidance_node"]
                  + ros_args(guidance_params, a.namespace, _guidance_overrides(a)))]
         if a.record:
-            if importlib.util.find_spec("liepc_guidance.recorder") is None:
-                self.log("error: --record needs liepc_guidance.recorder, which is not "
+            if importlib.util.find_spec("liepc_guidance.ros.recorder") is None:
+                self.log("error: --record needs liepc_guidance.ros.recorder, which is not "
                          "installed: flying without recording (the run will exit 1)")
                 self.record_failed = True
             else:
-                    plan.append(("recorder", py + ["liepc_guidance.recorder", "--output", a.record]
+                plan.append(("recorder", py + ["liepc_guidance.ros.recorder",
+                                               "--output", a.record]
                              + ros_args(None, a.namespace, [])))
         for name, argv in plan:
             self.log(f"starting {name}: {' '.join(argv[2:])}")
@@ -278,7 +267,7 @@ class Bringup:
                 return EXIT_INTERRUPTED if self.stop_requested else EXIT_FAILED
         with open(a.mission, "rb") as fh:
             document = fh.read()
-        from liepc_guidance.ros_conversions import mission_id
+        from liepc_guidance.ros.conversions import mission_id
         mid = mission_id(document)
         monitor.pub.publish(monitor._string(data=document.decode("utf-8")))
         self.log(f"mission {mid} ({a.mission}) published")
@@ -325,11 +314,11 @@ class Bringup:
     def report(self) -> bool:
         """Run liepc-analyze on the bag; True on success."""
         a = self.args
-        if importlib.util.find_spec("liepc_guidance.analysis") is None:
-            self.log("error: --report needs liepc_guidance.analysis, which is not installed")
+        if importlib.util.find_spec("liepc_guidance.bags.analysis") is None:
+            self.log("error: --report needs liepc_guidance.bags.analysis, which is not installed")
             return False
         self.log(f"analysing {a.record} -> {a.report}")
-        code = subprocess.call([sys.executable, "-m", "liepc_guidance.analysis", a.record,
+        code = subprocess.call([sys.executable, "-m", "liepc_guidance.bags.analysis", a.record,
                                 "--out", a.report])
         if code != 0:
             self.log(f"error: liepc-analyze exited with {code}")

@@ -6,7 +6,7 @@ waypoint navigation". A leg with ``reference: route`` is instead flown along one
 continuous reference with analytic q, q', q'' -- exactly like a loiter pattern -- so
 the gradient rule for h runs on routes as it does on loiters.
 
-Geometry (horizontal, a :class:`~liepc_guidance.references.SegmentPath`):
+Geometry (horizontal, a :class:`~liepc_guidance.core.references.SegmentPath`):
 
 * From the aircraft's pose at the start of the leg, a turn of radius ``R`` (>= R_min)
   towards the first waypoint, then a straight to it (the shortest "turn, then
@@ -71,13 +71,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from liepc_guidance.models import ModelParams
-from liepc_guidance.references import RefSample, Segment, SegmentPath, wrap_angle
-from liepc_guidance.switching import SwitchParams, WaypointSwitcher, switch_distance
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import RefSample, Segment, SegmentPath, wrap_angle
+from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher, switch_distance
 
 if TYPE_CHECKING:  # only for annotations: guidance imports this module lazily
-    from liepc_guidance.guidance import AircraftState
-    from liepc_guidance.mission import WaypointLeg
+    from liepc_guidance.core.mission import WaypointLeg
+    from liepc_guidance.core.types import AircraftState
 
 TWO_PI = 2.0 * math.pi
 _TINY = 1e-6  # m or rad: below this a move is dropped

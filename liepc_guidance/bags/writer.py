@@ -26,7 +26,7 @@ after the split's first message (bag time, i.e. the recorder's clock: simulated 
 under ``use_sim_time``, as in ros2 bag), or when the split's message payload reaches
 ``max_bytes``. Zero disables a limit.
 
-:func:`write_flight_bag` writes a :class:`~liepc_guidance.metrics.FlightSeries` (e.g. an
+:func:`write_flight_bag` writes a :class:`~liepc_guidance.core.metrics.FlightSeries` (e.g. an
 offline ``simulate()`` run) with the message layout of a recorded closed-loop flight,
 so ``liepc-analyze`` works on offline runs and tests can compare the two paths.
 """
@@ -49,8 +49,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from liepc_guidance import bag_topics
-from liepc_guidance.metrics import FlightSeries
+from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance.core.metrics import FlightSeries
 
 STORAGES = {"mcap": (StoragePlugin.MCAP, ".mcap"), "sqlite3": (StoragePlugin.SQLITE3, ".db3")}
 """Storage plugin and file extension per ``--storage`` choice."""

@@ -6,9 +6,9 @@ One run prints four groups of markdown tables (``--json`` prints one JSON docume
    the plant, in microseconds (median over ``--repeats`` repeats of a timed loop); the
    paper's mission in the offline simulator at 50 Hz (wall seconds); the section V h study
    (planar loiter, h = 0.1 .. 1.3 s) and how its wall time grows with the number of runs.
-2. **quality**: every scenario of :mod:`liepc_guidance.scenarios` flown by LiePC with the
+2. **quality**: every scenario of :mod:`liepc_guidance.tools.scenarios` flown by LiePC with the
    paper's parameters, LiePC with our best defaults and the L1 baseline, side by side.
-3. **bounds**: the physical lower bound of each scenario (:mod:`liepc_guidance.bounds`)
+3. **bounds**: the physical lower bound of each scenario (:mod:`liepc_guidance.core.bounds`)
    and each controller's ratio to it.
 4. **ROS**: odometry-to-command latency across processes and lockstep speed, measured on
    the real nodes started as subprocesses (``--ros``; reported as not measured otherwise).
@@ -18,7 +18,7 @@ Then the issue's goals, each with the measured value, met/missed and the margin.
 Metric definitions (all distances horizontal, m; times s from the leg start):
 
 * *capture*: first time after which the cross-track distance to the pattern stays below
-  20 m until the loiter leg ends (:func:`liepc_guidance.metrics.time_to_capture`).
+  20 m until the loiter leg ends (:func:`liepc_guidance.core.metrics.time_to_capture`).
 * *XT RMS / max*: cross-track distance after capture; *point error max*: distance to the
   reference point after capture (LiePC tracks the point; L1 only follows the path, so its
   point error is not meaningful and shown for completeness).
@@ -28,7 +28,7 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
   or any tighter cut) scores 0; a late or wide turn scores how far it swings out. Turns
   into a leg too steep to climb at gamma_max (the 3D climb's spiral) are not counted.
 * *violations*: control updates whose commands or flight-path angle exceed the bounds
-  (:func:`liepc_guidance.metrics.count_violations`).
+  (:func:`liepc_guidance.core.metrics.count_violations`).
 
 The flights are deterministic (no noise), so the quality tables come from one flight per
 scenario and controller; only the timings are repeated.
@@ -52,22 +52,23 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from liepc_guidance import bounds, scenarios
-from liepc_guidance.controller import AdaptiveStep, LiePredictiveController, paper_weights
-from liepc_guidance.guidance import AircraftState, GuidanceConfig
-from liepc_guidance.l1 import L1Law
-from liepc_guidance.metrics import (
+from liepc_guidance.core import bounds
+from liepc_guidance.core.controller import AdaptiveStep, LiePredictiveController, paper_weights
+from liepc_guidance.core.l1 import L1Law
+from liepc_guidance.core.metrics import (
     CAPTURE_THRESHOLD,
     Bounds,
     FlightSeries,
     compute_metrics,
     time_to_capture,
 )
-from liepc_guidance.mission import LoiterLeg, Mission, WaypointLeg, parse_mission
-from liepc_guidance.models import ModelParams, make_model
-from liepc_guidance.references import LoiterReference, pattern_path
-from liepc_guidance.scenarios import CONTROLLERS, Controller, Scenario
-from liepc_guidance.simulator import SimResult, simulate
+from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg, parse_mission
+from liepc_guidance.core.models import ModelParams, make_model
+from liepc_guidance.core.references import LoiterReference, pattern_path
+from liepc_guidance.core.types import AircraftState, GuidanceConfig
+from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
+from liepc_guidance.tools.simulator import SimResult, simulate
 from sim_node.plant import Plant, PlantParams
 
 CONTROL_RATE = 50.0
@@ -364,12 +365,12 @@ def ros_section(enabled: bool, duration: float, lockstep_sim_s: float) -> dict:
     if not enabled:
         return {"measured": False, "reason": "not requested (run with --ros)"}
     import importlib.util
-    missing = [m for m in ("liepc_guidance.guidance_node", "sim_node.sim_node",
-                           "liepc_guidance.bringup", "liepc_guidance.ros_conversions")
+    missing = [m for m in ("liepc_guidance.ros.guidance_node", "sim_node.sim_node",
+                           "liepc_guidance.ros.bringup", "liepc_guidance.ros.conversions")
                if importlib.util.find_spec(m) is None]
     if missing:
         return {"measured": False, "reason": f"nodes not available: {', '.join(missing)}"}
-    from liepc_guidance.ros_environment import ensure_localhost_discovery
+    from liepc_guidance.ros.environment import ensure_localhost_discovery
     ensure_localhost_discovery()
     # Keep off the default domain (and other runs' topics) unless the user chose one.
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
@@ -441,7 +442,7 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    from liepc_guidance.ros_conversions import fill_odometry, stamp_to_ns
+    from liepc_guidance.ros.conversions import fill_odometry, stamp_to_ns
 
     ns = f"liepc_bench_{os.getpid()}"
     data = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -453,7 +454,7 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
     command = [0.0, 0.0]
     state = {"k": 0, "first": None}
     with tempfile.TemporaryFile() as log:
-        proc = _start([sys.executable, "-m", "liepc_guidance.guidance_node", "--ros-args",
+        proc = _start([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                        "--params-file", _config_file("guidance.yaml"), "-r", f"__ns:=/{ns}"],
                       log)
         rclpy.init()
@@ -523,14 +524,14 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from liepc_guidance.ros_conversions import stamp_to_ns
+    from liepc_guidance.ros.conversions import stamp_to_ns
 
     ns = f"liepc_bench_lockstep_{os.getpid()}"
     first: list[tuple[float, int]] = []
     last: list[tuple[float, int]] = []
     with tempfile.TemporaryFile() as log:
         t_start = time.perf_counter()
-        proc = _start([sys.executable, "-m", "liepc_guidance.bringup", "--mission",
+        proc = _start([sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
                        str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
                        "--realtime-factor", "0", "--duration", f"{sim_seconds:g}",
                        "--namespace", ns, "--startup-timeout", f"{startup_timeout:g}"], log)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liepc_guidance.references import wrap_angle
+from liepc_guidance.core.references import wrap_angle
 
 
 @dataclass

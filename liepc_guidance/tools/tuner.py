@@ -56,11 +56,11 @@ import numpy as np
 import yaml
 from tqdm import tqdm
 
-from liepc_guidance.controller import AdaptiveStep, Weights, paper_weights
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.mission import Mission, WaypointLeg
-from liepc_guidance.models import ModelParams
-from liepc_guidance.scenarios import (
+from liepc_guidance.core.controller import AdaptiveStep, Weights, paper_weights
+from liepc_guidance.core.mission import Mission, WaypointLeg
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools.scenarios import (
     SHARP_ROUTE,
     Scenario,
     best_config,
@@ -69,7 +69,7 @@ from liepc_guidance.scenarios import (
     paper_config,
     scenarios,
 )
-from liepc_guidance.simulator import SimResult, simulate
+from liepc_guidance.tools.simulator import SimResult, simulate
 
 METRICS = ("time", "cross_track", "effort", "activity")
 FLOORS = {"time": 1.0, "cross_track": 1.0, "effort": 0.01, "activity": 0.01}

@@ -18,7 +18,7 @@ acceleration and a counter-clockwise positive loiter direction, is the same law.
 
 Targets:
 
-* waypoint leg (:class:`~liepc_guidance.references.WaypointReference`): the straight
+* waypoint leg (:class:`~liepc_guidance.core.references.WaypointReference`): the straight
   segment from the previous waypoint A to the active one B, with the flight stacks'
   capture rules: far behind A (more than L1 from A, outside the +-135 deg cone ahead of
   it) fly to A; beyond B (B more than 100 deg off the track direction seen from the
@@ -27,7 +27,7 @@ Targets:
 * circle loiter: the circle law (L1 capture towards the centre while outside and while it
   asks less turn, otherwise PD on the radial error and velocity with
   ``omega = 2 pi / T``, plus the centripetal term ``V_t^2 / max(R/2, R + e)``).
-* race-track, figure-8 and any other :class:`~liepc_guidance.references.SegmentPath`
+* race-track, figure-8 and any other :class:`~liepc_guidance.core.references.SegmentPath`
   (no native L1 law): generalised L1. ``path_law="tangent"`` applies the straight-line
   law to the tangent of the nearest path point plus the curvature feed-forward
   ``V_g^2 kappa`` (how the circle law combines PD and centripetal terms);
@@ -53,10 +53,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.models import ModelParams
-from liepc_guidance.references import RefSample, SegmentPath
-from liepc_guidance.switching import SwitchParams
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import RefSample, SegmentPath
+from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.core.types import GuidanceConfig
 
 CAPTURE_SINE = math.sqrt(0.5)
 """Largest |sin eta1| of the cross-track term: a 45 deg track capture angle."""
@@ -125,7 +125,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 @dataclass
 class L1Config(GuidanceConfig):
-    """A :class:`~liepc_guidance.guidance.GuidanceConfig` with the L1-only options.
+    """A :class:`~liepc_guidance.core.guidance.GuidanceConfig` with the L1-only options.
 
     Attributes:
         l1_path_law: see :class:`L1Params`.
@@ -144,9 +144,9 @@ class L1Config(GuidanceConfig):
 
 
 class L1Law:
-    """L1 guidance as a :class:`~liepc_guidance.guidance.GuidanceLaw` (paper sign).
+    """L1 guidance as a :class:`~liepc_guidance.core.guidance.GuidanceLaw` (paper sign).
 
-    Built from a :class:`~liepc_guidance.guidance.GuidanceConfig` (``l1_period``,
+    Built from a :class:`~liepc_guidance.core.guidance.GuidanceConfig` (``l1_period``,
     ``l1_damping`` and optional ``l1_path_law``), or from explicit ``params``.
     """
 

@@ -1,8 +1,8 @@
 """Flight metrics from time series, whatever the series came from (ROS-free).
 
 :class:`FlightSeries` is one row per control update, exactly like the offline simulator's
-:class:`~liepc_guidance.simulator.SimResult`; :meth:`FlightSeries.from_sim_result` wraps a
-simulation and :func:`liepc_guidance.bag_reader.read_bag` builds one from a recorded bag.
+:class:`~liepc_guidance.tools.simulator.SimResult`; :meth:`FlightSeries.from_sim_result` wraps a
+simulation and :func:`liepc_guidance.bags.reader.read_bag` builds one from a recorded bag.
 :func:`compute_metrics` then computes the same numbers for both, which is what makes
 "the analysis of a bag agrees with the offline simulator" a meaningful check.
 
@@ -44,8 +44,8 @@ from typing import Any
 
 import numpy as np
 
-from liepc_guidance.mission import LoiterLeg, Mission, WaypointLeg
-from liepc_guidance.models import ModelParams
+from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.core.models import ModelParams
 
 CAPTURE_THRESHOLD = 20.0
 """Default capture threshold, m (the paper: "error under 20 m")."""

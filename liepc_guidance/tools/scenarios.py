@@ -8,7 +8,7 @@ race-track, a figure-8, a waypoint route with sharp turns; and repeats the loite
 patterns, routes, climb and mission with a 10 m/s wind and a 0.5 s bank lag.
 
 A :class:`Controller` is a named way to build a
-:class:`~liepc_guidance.guidance.GuidanceConfig` for a model plus the loiter fields it
+:class:`~liepc_guidance.core.guidance.GuidanceConfig` for a model plus the loiter fields it
 flies with. Compared are the paper's LiePC parameters, our best LiePC defaults
 (:func:`best_config`, the one place to edit them), the L1 baseline (:func:`l1_config`,
 switching at min(acceptance, L1) like ArduPlane) and, to tell the law from the switch,
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import copy
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,12 +27,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from liepc_guidance.controller import AdaptiveStep, paper_weights
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.l1 import L1Config
-from liepc_guidance.mission import Mission, parse_mission
-from liepc_guidance.models import ModelParams
-from liepc_guidance.switching import SwitchParams
+from liepc_guidance.core.controller import AdaptiveStep, paper_weights
+from liepc_guidance.core.l1 import L1Config
+from liepc_guidance.core.mission import Mission, parse_mission
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.share import config_dir
 from sim_node.plant import PlantParams
 
 WIND = (6.0, 8.0)
@@ -182,11 +182,8 @@ class Scenario:
 
 
 def missions_dir() -> Path:
-    """``config/missions`` of the checkout, or of the installed share folder."""
-    here = Path(__file__).resolve().parent.parent / "config" / "missions"
-    if here.is_dir():
-        return here
-    return Path(sys.prefix) / "share" / "liepc_guidance" / "config" / "missions"
+    """The package's ``config/missions`` folder."""
+    return config_dir() / "missions"
 
 
 def load_doc(name: str) -> dict:

@@ -17,7 +17,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry, Path
 
-from liepc_guidance.guidance import AircraftState
+from liepc_guidance.core.types import AircraftState
 
 NS_PER_S = 1_000_000_000
 

@@ -17,32 +17,32 @@ import json
 import math
 import os
 import queue
-import signal
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
-from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from liepc_guidance import node_params
-from liepc_guidance.guidance import AircraftState, Guidance, GuidanceOutput, level_rate
-from liepc_guidance.mission import LoiterLeg, Mission, MissionError, load_document, parse_mission
-from liepc_guidance.ros_conversions import (
+from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceOutput, level_rate
+from liepc_guidance.core.mission import (
+    LoiterLeg,
+    Mission,
+    MissionError,
+    load_document,
+    parse_mission,
+)
+from liepc_guidance.ros import params as node_params
+from liepc_guidance.ros.conversions import (
     MissionStatus,
     OdometryError,
     mission_id,
@@ -53,13 +53,9 @@ from liepc_guidance.ros_conversions import (
     stamp_to_ns,
     string_from_cdr,
 )
-from liepc_guidance.ros_environment import ensure_localhost_discovery
+from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS
+from liepc_guidance.ros.runtime import run_node
 
-DATA_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 HISTORY_WINDOW = 15.0
 """Seconds after start-up during which latched statuses may move a mission's resume point."""
 COUNTERS = ("odom_received", "odom_dropped_not_finite", "odom_dropped_wrong_frame",
@@ -75,7 +71,7 @@ def _progress(status: MissionStatus) -> tuple[int, int]:
 
 
 class GuidanceNode(Node):
-    """Adapter between ROS topics and :class:`liepc_guidance.guidance.Guidance`."""
+    """Adapter between ROS topics and :class:`liepc_guidance.core.guidance.Guidance`."""
 
     def __init__(self, **kwargs) -> None:
         # No type-description service: one entity less in the wait set of every spin.
@@ -629,43 +625,6 @@ class GuidanceNode(Node):
         if self._outside:
             self._outside, self._return = False, None  # re-evaluated at the next step
         return ""
-
-
-def run_node(factory, name: str, args: list[str] | None = None) -> int:
-    """Initialise rclpy, build the node with ``factory()`` and spin until SIGINT/SIGTERM.
-
-    Returns the exit code: 0 after a signal, 2 if the node could not be built (bad
-    parameters; the reason is printed, no traceback). rclpy's own signal handlers are
-    replaced by ones that only set a flag, so that a signal never invalidates the context
-    in the middle of a callback; the spin loop then stops and everything is destroyed in
-    order.
-    """
-    ensure_localhost_discovery()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    previous = {sig: signal.signal(sig, lambda *_: stop.append(True))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        try:
-            node = factory()
-        except (ValueError, ImportError, ParameterException) as exc:
-            print(f"{name}: invalid parameters: {exc}", file=sys.stderr)
-            return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            while not stop:
-                executor.spin_once(timeout_sec=0.1)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            executor.shutdown()
-            node.destroy_node()
-        return 0
-    finally:
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liepc_guidance.dubins import dubins_length, dubins_path
+from liepc_guidance.core.dubins import dubins_length, dubins_path
 
 TWO_PI = 2.0 * math.pi
 

@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
 import numpy as np  # noqa: E402
 
-from liepc_guidance.simulator import SimResult  # noqa: E402
+from liepc_guidance.tools.simulator import SimResult  # noqa: E402
 
 Figure = Callable[[plt.Figure], None]
 

@@ -27,7 +27,7 @@ every odometry and every command (raw CDR, only the stamps are read) and measure
 * the nodes' own counters from ``/diagnostics`` (lockstep timeouts, law errors, ...).
 
 :meth:`SoakResult.problems` turns that into a list of failures against
-:class:`SoakLimits`; the tests and ``python -m liepc_guidance.soak`` use it. All DDS
+:class:`SoakLimits`; the tests and ``python -m liepc_guidance.tools.soak`` use it. All DDS
 traffic stays on loopback (``ensure_localhost_discovery``).
 """
 
@@ -46,7 +46,7 @@ from pathlib import Path
 import yaml
 from tqdm import tqdm
 
-from liepc_guidance.ros_environment import ensure_localhost_discovery
+from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 ENDIAN = {0: "big", 1: "little"}
 
@@ -277,8 +277,8 @@ class Observer:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
-        from liepc_guidance.guidance_node import LATCHED_QOS, STATUS_QOS
-        from liepc_guidance.ros_conversions import MissionStatus
+        from liepc_guidance.ros.conversions import MissionStatus
+        from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS
 
         self._status_cls, self._string = MissionStatus, String
         if not rclpy.ok():
@@ -387,7 +387,8 @@ class Observer:
 
 
 def _start_nodes(cfg: SoakConfig, namespace: str) -> dict:
-    from liepc_guidance.bringup import Child, config_dir, ros_args
+    from liepc_guidance.ros.bringup import Child, ros_args
+    from liepc_guidance.share import config_dir
 
     configs = config_dir()
     py = [sys.executable, "-m"]
@@ -398,8 +399,8 @@ def _start_nodes(cfg: SoakConfig, namespace: str) -> dict:
     return {
         "sim_node": Child("sim_node", py + ["sim_node.sim_node"] + ros_args(
             str(configs / "sim.yaml"), namespace, sim, sim_time=False)),
-        "guidance_node": Child("guidance_node", py + ["liepc_guidance.guidance_node"] + ros_args(
-            str(configs / "guidance.yaml"), namespace, guidance)),
+        "guidance_node": Child("guidance_node", py + ["liepc_guidance.ros.guidance_node"]
+                               + ros_args(str(configs / "guidance.yaml"), namespace, guidance)),
     }
 
 
@@ -435,7 +436,7 @@ def _fly(cfg: SoakConfig, obs: Observer, children: dict, result: SoakResult) -> 
                             else "nodes did not come up in time")
             return
     documents = mission_documents(cfg.mission)
-    from liepc_guidance.ros_conversions import mission_id
+    from liepc_guidance.ros.conversions import mission_id
 
     def send() -> str:
         doc = next(documents)
@@ -497,7 +498,7 @@ def run_soak(cfg: SoakConfig) -> SoakResult:
     ensure_localhost_discovery()
     import rclpy
 
-    from liepc_guidance.scenarios import missions_dir
+    from liepc_guidance.tools.scenarios import missions_dir
 
     if not cfg.mission:
         cfg.mission = str(missions_dir() / "paper_mission.yaml")
@@ -521,8 +522,8 @@ def run_soak(cfg: SoakConfig) -> SoakResult:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """Command line of ``python -m liepc_guidance.soak``."""
-    p = argparse.ArgumentParser(prog="python -m liepc_guidance.soak",
+    """Command line of ``python -m liepc_guidance.tools.soak``."""
+    p = argparse.ArgumentParser(prog="python -m liepc_guidance.tools.soak",
                                 description="Soak the nodes in lockstep (see module doc).")
     p.add_argument("--sim-hours", type=float, default=6.0, help="simulated hours (default 6)")
     p.add_argument("--wall-limit", type=float, default=3600.0, help="wall seconds at most")
@@ -540,7 +541,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: --sim-hours and --wall-limit must be positive", file=sys.stderr)
         return 2
     if args.mission:
-        from liepc_guidance.mission import MissionError, load_mission_file
+        from liepc_guidance.core.mission import MissionError, load_mission_file
         try:
             load_mission_file(args.mission)
         except MissionError as exc:

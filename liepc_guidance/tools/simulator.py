@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liepc_guidance.guidance import AircraftState, Guidance, GuidanceConfig
-from liepc_guidance.metrics import FlightSeries
-from liepc_guidance.mission import Mission
+from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
+from liepc_guidance.core.metrics import FlightSeries
+from liepc_guidance.core.mission import Mission
 from sim_node.plant import Plant, PlantParams
 
 

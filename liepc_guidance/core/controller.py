@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liepc_guidance.models import Model
-from liepc_guidance.references import RefSample
+from liepc_guidance.core.models import Model
+from liepc_guidance.core.references import RefSample
 
 
 @dataclass

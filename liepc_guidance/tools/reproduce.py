@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from liepc_guidance import scenarios
-from liepc_guidance.controller import AdaptiveStep, Weights
-from liepc_guidance.guidance import GuidanceConfig
-from liepc_guidance.mission import parse_mission
-from liepc_guidance.simulator import SimResult, simulate
+from liepc_guidance.core.controller import AdaptiveStep, Weights
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.simulator import SimResult, simulate
 
 CAPTURE_THRESHOLD = 20.0  # m, the paper's "error smaller than 20 m"
 CONTROL_RATE = 50.0
@@ -156,7 +156,7 @@ def run_metrics(result: SimResult) -> dict:
 
 def _figures(runs: dict[str, Run], studies: dict[str, list[Run]], out: Path) -> list[str]:
     """Write one PNG per paper figure; return the file names."""
-    from liepc_guidance import reproduce_plots  # matplotlib only when plotting
+    from liepc_guidance.tools import reproduce_plots  # matplotlib only when plotting
 
     return reproduce_plots.write_all(runs, studies, out)
 

@@ -31,11 +31,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liepc_guidance.dubins import dubins_length
-from liepc_guidance.mission import LoiterLeg, Mission, WaypointLeg
-from liepc_guidance.models import ModelParams
-from liepc_guidance.references import SegmentPath
-from liepc_guidance.switching import SwitchParams, switch_distance
+from liepc_guidance.core.dubins import dubins_length
+from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import SegmentPath
+from liepc_guidance.core.switching import SwitchParams, switch_distance
 
 Pose2 = tuple[float, float, float]
 

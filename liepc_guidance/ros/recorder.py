@@ -4,7 +4,7 @@
 [--max-bag-size BYTES] [--ros-args ...]``
 
 - Subscribes with ``raw=True`` (the CDR bytes are written as received, never re-encoded)
-  to the topics of the interface table (:mod:`liepc_guidance.bag_topics`) with the QoS
+  to the topics of the interface table (:mod:`liepc_guidance.bags.topics`) with the QoS
   their publishers use (transient_local for the latched ``mission*`` topics), resolved in
   the node's namespace except ``/clock`` and ``/diagnostics``. A ``--topics`` name that is
   not in the table is subscribed once it appears in the graph, with its advertised type
@@ -13,7 +13,7 @@
   offer (from the ROS graph) and the Jazzy typestore's message definition.
 - Message time = receive time in the node's clock (simulated time with
   ``use_sim_time:=true``).
-- Storage: :class:`~liepc_guidance.bag_writer.SplitBagWriter` (one bag directory; closed
+- Storage: :class:`~liepc_guidance.bags.writer.SplitBagWriter` (one bag directory; closed
   splits are complete files and metadata.yaml is rewritten after each split), by default
   split every 60 s of bag time so that a hard kill loses at most the last minute.
 - Writing happens on a background thread fed by a queue, so the executor only copies
@@ -42,9 +42,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from liepc_guidance import bag_topics
-from liepc_guidance.bag_writer import STORAGES, BagWriteError, SplitBagWriter
-from liepc_guidance.ros_environment import ensure_localhost_discovery
+from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance.bags.writer import STORAGES, BagWriteError, SplitBagWriter
+from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 DEFAULT_MAX_BAG_DURATION = 60.0
 """Default split length, s of bag time (0 = never split)."""
@@ -493,7 +493,7 @@ def _cpu_seconds(pid: int) -> float:
 def start_recorder(output: Path, extra: Sequence[str] = (),
                    ros_args: Sequence[str] = ()) -> subprocess.Popen:
     """Start ``recorder --output OUTPUT`` as a subprocess of this Python."""
-    cmd = [sys.executable, "-m", "liepc_guidance.recorder", "--output", str(output), *extra]
+    cmd = [sys.executable, "-m", "liepc_guidance.ros.recorder", "--output", str(output), *extra]
     if ros_args:
         cmd += ["--ros-args", *ros_args]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -567,7 +567,7 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from liepc_guidance.bag_reader import jazzy_typestore  # noqa: F401  (warm import)
+    from liepc_guidance.bags.reader import jazzy_typestore  # noqa: F401  (warm import)
 
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "bench"

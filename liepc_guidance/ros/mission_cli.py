@@ -22,8 +22,8 @@ import time
 
 import yaml
 
-from liepc_guidance.mission import MissionError, parse_mission
-from liepc_guidance.ros_environment import ensure_localhost_discovery
+from liepc_guidance.core.mission import MissionError, parse_mission
+from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 EXIT_ACCEPTED, EXIT_REJECTED, EXIT_INVALID, EXIT_NO_ANSWER = 0, 1, 2, 3
 
@@ -126,8 +126,8 @@ class MissionClient:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
-        from liepc_guidance.guidance_node import LATCHED_QOS, STATUS_QOS
-        from liepc_guidance.ros_conversions import MissionStatus
+        from liepc_guidance.ros.conversions import MissionStatus
+        from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS
 
         self._status_cls, self._string = MissionStatus, String
         options = SignalHandlerOptions.ALL if signal_handlers else SignalHandlerOptions.NO
@@ -166,7 +166,7 @@ class MissionClient:
 
 
 def _send(client: MissionClient, document: bytes, timeout: float) -> int:
-    from liepc_guidance.ros_conversions import mission_id
+    from liepc_guidance.ros.conversions import mission_id
 
     mid = mission_id(document)
     answers = ("accepted", "active", "completed", "rejected", "stale_odometry", "outside_fence")

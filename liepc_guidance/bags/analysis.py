@@ -1,7 +1,7 @@
 """``liepc-analyze BAG [BAG ...] --out DIR``: plots, metrics.json and summary.md of flights.
 
-Each bag is read by :func:`liepc_guidance.bag_reader.read_bag`, its metrics computed by
-:func:`liepc_guidance.metrics.compute_metrics` (the same function the offline simulator's
+Each bag is read by :func:`liepc_guidance.bags.reader.read_bag`, its metrics computed by
+:func:`liepc_guidance.core.metrics.compute_metrics` (the same function the offline simulator's
 results go through), and the mission is rebuilt from the recorded ``mission/active`` (or
 ``mission``) document with the core's parser. Several bags are overlaid, one colour per
 bag, the legend naming each bag (to compare parameter settings, as in the paper's
@@ -19,7 +19,7 @@ Outputs in DIR (matplotlib, Agg backend, no display needed):
 - ``prediction_interval.png``: the prediction interval h over time;
 - ``timeline.png``: active leg and waypoint over time, with the mission events;
 - ``metrics.json`` and ``summary.md``: per leg, time to capture, cross-track RMS and max,
-  waypoints reached, bound violations (definitions in :mod:`liepc_guidance.metrics`).
+  waypoints reached, bound violations (definitions in :mod:`liepc_guidance.core.metrics`).
 
 Errors (not a bag, no odometry, corrupt or truncated storage, unwritable output) print one
 line ``liepc-analyze: error: ...`` and exit with code 1; bad options exit with code 2.
@@ -44,16 +44,16 @@ matplotlib.use("Agg")  # before pyplot: files only, no display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from liepc_guidance.bag_reader import BagError, RecordedFlight, read_bag  # noqa: E402
-from liepc_guidance.metrics import (  # noqa: E402
+from liepc_guidance.bags.reader import BagError, RecordedFlight, read_bag  # noqa: E402
+from liepc_guidance.core.metrics import (  # noqa: E402
     CAPTURE_THRESHOLD,
     Bounds,
     FlightMetrics,
     FlightSeries,
     compute_metrics,
 )
-from liepc_guidance.mission import LoiterLeg, Mission, WaypointLeg  # noqa: E402
-from liepc_guidance.models import ModelParams  # noqa: E402
+from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg  # noqa: E402
+from liepc_guidance.core.models import ModelParams  # noqa: E402
 
 PLOTS = ("trajectory_top.png", "trajectory_3d.png", "altitude.png", "tracking_error.png",
          "commands.png", "prediction_interval.png", "timeline.png")
@@ -320,7 +320,7 @@ def analyze(bags: Sequence[str | Path], out: str | Path, namespace: str | None =
             progress: bool = True, params: ModelParams | None = None) -> dict:
     """Analyse ``bags`` into ``out`` (plots, metrics.json, summary.md); returns the metrics.
 
-    Raises :class:`~liepc_guidance.bag_reader.BagError` for an unusable bag and
+    Raises :class:`~liepc_guidance.bags.reader.BagError` for an unusable bag and
     ``OSError`` if ``out`` cannot be written.
     """
     params = params or ModelParams()
@@ -440,10 +440,10 @@ def benchmark_analysis(hours: float = 1.0, rate: float = 50.0) -> dict:
     number).
 
     The bag (odom, cmd, guidance/reference, guidance/error, /clock at ``rate``, mission and
-    status) is written first with :func:`~liepc_guidance.bag_writer.write_flight_bag`, split
+    status) is written first with :func:`~liepc_guidance.bags.writer.write_flight_bag`, split
     every 60 s like the recorder's default; only the analysis is timed.
     """
-    from liepc_guidance.bag_writer import write_flight_bag
+    from liepc_guidance.bags.writer import write_flight_bag
 
     series, doc = synthetic_loiter(hours, rate)
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,0 +1,124 @@
+"""Types shared by the guidance core.
+
+The measured state, the configuration, one update's output, and the protocols of targets
+and laws.
+
+They live apart from the sequencer (:mod:`liepc_guidance.core.guidance`) so that laws and
+references can use them without importing the sequencer that imports them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from liepc_guidance.core.controller import AdaptiveStep, Weights
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import RefSample
+from liepc_guidance.core.switching import SwitchParams
+
+
+@dataclass
+class AircraftState:
+    """Measured aircraft state (ENU, SI).
+
+    ``full = [x, y, z, psi, gamma]``; ``ground_velocity`` (vx, vy, vz) in the map frame
+    is optional and used for wind estimation.
+    """
+
+    full: np.ndarray
+    ground_velocity: np.ndarray | None = None
+
+    @property
+    def position(self) -> np.ndarray:
+        """Position (x, y, z), m."""
+        return self.full[:3]
+
+
+@dataclass
+class GuidanceConfig:
+    """Everything that configures the guidance (the node's parameters map onto it).
+
+    Attributes:
+        model: ``planar`` or ``3d``.
+        law: ``liepc`` (Lu's predictive control) or ``l1`` (the baseline).
+        params: aircraft speed, gravity and bounds.
+        weights: Q and R; None = the paper's for the model.
+        h: prediction interval at the start of waypoint legs, s.
+        loiter_h: prediction interval at the start of loiter legs, s (None = ``h``);
+            a leg's own ``h`` overrides both.
+        adaptive: adaptive-h parameters; ``enabled`` is the default for legs that do not
+            say ``adaptive: true/false``.
+        switch: waypoint switching parameters (acceptance radius from the leg wins).
+        wind_estimation: estimate a constant wind from the ground velocity and use it
+            in the prediction (the model's drift term).
+        wind_filter_time: time constant of the wind estimate low-pass filter, s.
+        level_time: time constant of the hold command's return to level flight, s.
+        bank_lag: the airframe's bank time constant tau, s (0 = the paper's instant
+            bank). Waypoint switches come ``3 tau`` of ground speed earlier (the bank
+            reaches 95 % of a step in 3 tau), so a lagging roll-in still turns inside
+            the corner.
+        l1_period, l1_damping: L1 baseline parameters (PX4 defaults are 20 s, 0.75, for
+            slow aircraft; 6 s won the period sweep at V = 150 m/s, see BENCHMARKS.md).
+    """
+
+    model: str = "3d"
+    law: str = "liepc"
+    params: ModelParams = field(default_factory=ModelParams)
+    weights: Weights | None = None
+    h: float = 0.5
+    loiter_h: float | None = 1.75
+    adaptive: AdaptiveStep = field(default_factory=AdaptiveStep)
+    switch: SwitchParams = field(default_factory=SwitchParams)
+    wind_estimation: bool = True
+    wind_filter_time: float = 2.0
+    level_time: float = 2.0
+    bank_lag: float = 0.0
+    l1_period: float = 6.0
+    l1_damping: float = 0.75
+
+
+@dataclass
+class GuidanceOutput:
+    """One guidance update.
+
+    ``bank`` uses the paper's sign (positive = left turn, psi increasing); ROS
+    adapters negate it. ``reference`` is the full reference [x, y, z, psi, gamma].
+    """
+
+    bank: float
+    gamma_rate: float
+    h: float
+    reference: np.ndarray
+    point_error: float
+    cross_track: float
+    leg_index: int
+    waypoint_index: int
+    events: list[str]
+    done: bool
+    hold: bool
+
+
+class Target(Protocol):
+    """A reference the laws can track (loiter pattern, waypoint, route)."""
+
+    def sample(self, t: float, position: np.ndarray) -> RefSample:
+        """Reference state and derivatives."""
+
+    def cross_track(self, position: np.ndarray) -> float:
+        """Horizontal distance to the path, m."""
+
+
+class GuidanceLaw(Protocol):
+    """A control law: maps state and target to (tan phi, gamma rate)."""
+
+    h: float
+
+    def reset(self, t: float, h: float) -> None:
+        """A new leg starts at ``t`` with prediction interval ``h`` (laws without one ignore it)."""
+
+    def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
+                dt: float, adaptive: bool) -> np.ndarray:
+        """Return u = [tan phi, gamma rate] (paper sign)."""
