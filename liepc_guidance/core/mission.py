@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from liepc_guidance.core.geodetic import GeodeticError, Origin, resolve
 from liepc_guidance.core.references import SegmentPath, pattern_path
 
 
@@ -159,6 +160,8 @@ class Mission:
     legs: list[Leg]
     name: str = ""
     source: dict = field(default_factory=dict)
+    # The map frame's geodetic origin (core/geodetic.py), None for a local-only mission.
+    origin: Origin | None = None
 
     def to_dict(self) -> dict:
         """The validated document (JSON-serialisable) this mission was parsed from."""
@@ -388,10 +391,13 @@ def _check_fence(leg: Leg, where: str, fence: Geofence) -> None:
 
 
 def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
-                  limits: Limits = Limits(), fence: Geofence | None = None) -> Mission:
+                  limits: Limits = Limits(), fence: Geofence | None = None,
+                  origin: Origin | None = None) -> Mission:
     """Parse and validate a mission document (text or already-decoded dict).
 
     ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
+    ``origin`` is the map frame's geodetic origin, if it has one (see
+    :func:`liepc_guidance.core.geodetic.resolve`: lat/lon points and a document origin).
     Raises :class:`MissionError` on any problem; never another exception type.
     """
     if isinstance(doc, (str, bytes)):
@@ -400,6 +406,11 @@ def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
         _check_shape(doc, limits)
     else:
         raise MissionError(f"document must be a mapping with 'legs', got {type(doc).__name__}")
+    original = doc
+    try:
+        doc, frame_origin = resolve(doc, origin)
+    except GeodeticError as exc:
+        raise MissionError(str(exc)) from None
     unknown = set(doc) - {"name", "legs", "description"}
     if unknown:
         raise MissionError(f"mission: unknown field(s) {sorted(map(str, unknown))}")
@@ -440,10 +451,10 @@ def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
             _check_fence(leg, where, fence)
         legs.append(leg)
     try:
-        source = json.loads(json.dumps(doc))
+        source = json.loads(json.dumps(original))
     except (TypeError, ValueError) as exc:
         raise MissionError(f"mission: document is not JSON-representable: {exc}") from None
-    return Mission(legs=legs, name=name, source=source)
+    return Mission(legs=legs, name=name, source=source, origin=frame_origin)
 
 
 def load_mission_file(path: str, min_turn_radius: float = 0.0, **kwargs: Any) -> Mission:
