@@ -1,0 +1,218 @@
+"""mavlink_bridge over real UDP on 127.0.0.1 against a pymavlink endpoint playing the autopilot.
+
+The bridge runs as its own process; this test's node speaks DDS to it (cmd in, odom out).
+"""
+
+import math
+import os
+import socket
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liepc_guidance.core.autopilot import euler_from_wxyz
+from liepc_guidance.core.geodetic import Origin
+from liepc_guidance.ros.conversions import euler_from_quaternion, rotation_matrix
+
+rclpy = pytest.importorskip("rclpy")
+os.environ.setdefault("MAVLINK20", "1")
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from node_processes import Proc, own_node  # noqa: E402
+from pymavlink import mavutil  # noqa: E402
+
+from liepc_guidance.ros.qos import DATA_QOS, STATUS_QOS  # noqa: E402
+
+pytestmark = pytest.mark.ros
+ORIGIN = Origin(47.397742, 8.545594, 488.0)
+ENU = (50.0, 100.0, 120.0)            # where the fake autopilot says it is
+ROLL, PITCH, YAW = 0.1, 0.05, 0.5     # ATTITUDE, FRD/NED
+VEL_NED = (10.0, 5.0, -1.0)           # m/s: north, east, climbing 1 m/s
+AIRSPEED = 18.0
+TRIM_DEG = 3.0
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class FakeAutopilot:
+    """ArduPlane as seen over MAVLink: sysid 1, compid 1, GUIDED and armed."""
+
+    def __init__(self, port: int) -> None:
+        self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
+                                               source_component=1)
+        self.heartbeats = True
+        self.targets: list[tuple[float, object]] = []
+        self.bridge_heartbeats: list[object] = []
+        self._next_hb = self._next_tel = 0.0
+        self._t0 = time.monotonic()
+
+    def pump(self) -> None:
+        now = time.monotonic()
+        mav = self.conn.mav
+        if self.heartbeats and now >= self._next_hb:
+            self._next_hb = now + 0.25
+            mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_FIXED_WING,
+                               mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 128 | 1, 15, 4)
+        if self.heartbeats and now >= self._next_tel:
+            self._next_tel = now + 0.04
+            ms = int((now - self._t0) * 1000)
+            mav.attitude_send(ms, ROLL, PITCH, YAW, 0.0, 0.0, 0.0)
+            lat, lon, alt = ORIGIN.to_geodetic(*ENU)
+            mav.global_position_int_send(ms, round(lat * 1e7), round(lon * 1e7),
+                                         round(alt * 1000), round(ENU[2] * 1000),
+                                         *(round(v * 100) for v in VEL_NED), 2865)
+            mav.vfr_hud_send(AIRSPEED, 11.2, 29, 50, alt, 1.0)
+        while (msg := self.conn.recv_match(blocking=False)) is not None:
+            if msg.get_type() == "SET_ATTITUDE_TARGET":
+                self.targets.append((now, msg))
+            elif msg.get_type() == "HEARTBEAT":
+                self.bridge_heartbeats.append(msg)
+
+
+@pytest.fixture(scope="module")
+def ros():
+    yield from own_node("mavlink_test")
+
+
+@pytest.fixture
+def rig(ros, tmp_path):
+    node, executor = ros
+    port = free_udp_port()
+    ns = f"mav{uuid.uuid4().hex[:6]}"
+    params = {"connection": f"udpin:127.0.0.1:{port}", "origin": list(ORIGIN.as_dict().values()),
+              "thrust_mode": "airspeed", "airspeed": 20.0, "trim_pitch_deg": TRIM_DEG,
+              "setpoint_rate": 20.0, "link_timeout": 1.0, "cmd_timeout": 0.3}
+    argv = [os.sys.executable, "-m", "liepc_guidance.ros.mavlink_bridge", "--ros-args",
+            "-r", f"__ns:=/{ns}"]
+    for k, v in params.items():
+        argv += ["-p", f"{k}:={v}"]
+    proc = Proc(argv, Path(tmp_path) / "bridge.log")
+    fake = FakeAutopilot(port)
+    odoms, statuses = [], []
+    cmd_pub = node.create_publisher(Vector3Stamped, f"/{ns}/cmd", DATA_QOS)
+    subs = [node.create_subscription(Odometry, f"/{ns}/odom", odoms.append, DATA_QOS),
+            node.create_subscription(DiagnosticStatus, f"/{ns}/mavlink/status", statuses.append,
+                                     STATUS_QOS)]
+    cmd = {"bank": 0.0, "rate": 0.0, "on": True}
+    next_cmd = [0.0]
+
+    def spin(seconds: float, until=None) -> bool:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            fake.pump()
+            now = time.monotonic()
+            if cmd["on"] and now >= next_cmd[0]:
+                next_cmd[0] = now + 0.02
+                msg = Vector3Stamped()
+                msg.vector.x, msg.vector.y = cmd["bank"], cmd["rate"]
+                cmd_pub.publish(msg)
+            executor.spin_once(timeout_sec=0.002)
+            if until is not None and until():
+                return True
+        return until is None or until()
+
+    yield fake, odoms, statuses, cmd, spin, proc
+    for sub in subs:
+        node.destroy_subscription(sub)
+    node.destroy_publisher(cmd_pub)
+    assert proc.stop() == 0, proc.output()[-2000:]
+    assert "Traceback" not in proc.output(), proc.output()[-3000:]
+    fake.conn.close()
+
+
+def _status(statuses, key):
+    return {kv.key: kv.value for kv in statuses[-1].values}[key] if statuses else None
+
+
+def test_bridge_odometry_setpoints_rates_and_link_loss(rig):
+    fake, odoms, statuses, cmd, spin, proc = rig
+    assert spin(30.0, lambda: odoms and fake.targets), proc.output()[-2000:]
+
+    # odom: ENU about the origin, the guidance's attitude contract, body twist
+    o = odoms[-1]
+    assert (o.header.frame_id, o.child_frame_id) == ("map", "base_link")
+    p = o.pose.pose.position
+    assert math.dist((p.x, p.y, p.z), ENU) < 0.02   # 1e-7 deg of lat/lon is 1.1 cm
+    q = o.pose.pose.orientation
+    roll, pitch, yaw = euler_from_quaternion(q.x, q.y, q.z, q.w)
+    gamma = math.atan2(1.0, math.hypot(10.0, 5.0))
+    assert roll == pytest.approx(ROLL, abs=1e-6)            # right wing down stays positive
+    assert yaw == pytest.approx(math.pi / 2 - YAW, abs=1e-6)
+    assert pitch == pytest.approx(-gamma, abs=1e-3)         # -gamma, not the body pitch
+    v = o.twist.twist.linear
+    world = rotation_matrix(roll, pitch, yaw) @ np.array([v.x, v.y, v.z])
+    np.testing.assert_allclose(world, [5.0, 10.0, 1.0], atol=0.02)
+
+    # SET_ATTITUDE_TARGET field by field, for a right bank and then a left bank
+    for bank in (0.3, -0.3):
+        cmd["bank"] = bank
+        start = time.monotonic()
+        spin(1.0)
+        msgs = [m for t, m in fake.targets if t > start + 0.3]
+        assert msgs
+        m = msgs[-1]
+        r, pt, y = euler_from_wxyz(*m.q)
+        assert r == pytest.approx(bank, abs=1e-5), "roll = bank, ROS sign = FRD sign"
+        assert pt == pytest.approx(gamma + math.radians(TRIM_DEG), abs=2e-3)
+        assert y == pytest.approx(YAW, abs=1e-5)
+        assert (m.target_system, m.target_component) == (1, 1)
+        assert m.type_mask == 7                          # body rates ignored, thrust sent
+        assert m.thrust == pytest.approx(0.5 + 0.05 * (20.0 - AIRSPEED) + math.sin(gamma),
+                                         abs=2e-3)
+        assert m.body_roll_rate == m.body_pitch_rate == m.body_yaw_rate == 0.0
+
+    # the rate: 20 Hz asked, >= 10 Hz required
+    start = time.monotonic()
+    spin(2.0)
+    stamps = [t for t, _ in fake.targets if t > start]
+    rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    print(f"SET_ATTITUDE_TARGET rate {rate:.2f} Hz over {len(stamps)} messages")
+    assert 15.0 <= rate <= 25.0, rate
+    assert max(np.diff(stamps)) < 0.2
+    boot = [m.time_boot_ms for t, m in fake.targets if t > start]
+    assert boot == sorted(boot)
+
+    # the gamma rate is integrated: 0.05 rad/s for 1 s raises the pitch by 0.05 rad
+    before = euler_from_wxyz(*fake.targets[-1][1].q)[1]
+    cmd["rate"] = 0.05
+    spin(1.0)
+    cmd["rate"] = 0.0
+    spin(0.3)
+    after = euler_from_wxyz(*fake.targets[-1][1].q)[1]
+    assert after - before == pytest.approx(0.05, abs=0.015)
+
+    # our heartbeat: an onboard controller
+    assert fake.bridge_heartbeats
+    hb = fake.bridge_heartbeats[-1]
+    assert hb.type == mavutil.mavlink.MAV_TYPE_ONBOARD_CONTROLLER
+    assert spin(3.0, lambda: _status(statuses, "in_control") == "true")
+    assert _status(statuses, "mode") == "GUIDED"
+
+    # link loss: the autopilot goes silent -> setpoints stop, status says lost
+    fake.heartbeats = False
+    lost_at = time.monotonic()
+    assert spin(5.0, lambda: _status(statuses, "link") == "lost")
+    assert time.monotonic() - lost_at < 2.5
+    quiet = time.monotonic()
+    spin(1.0)
+    assert not [t for t, _ in fake.targets if t > quiet], "setpoints sent over a lost link"
+    assert "link lost" in proc.output()
+    # back: heartbeats resume -> setpoints resume
+    fake.heartbeats = True
+    assert spin(5.0, lambda: [t for t, _ in fake.targets if t > quiet + 1.0])
+    assert _status(statuses, "link") == "up"
+
+    # the guidance goes silent -> setpoints stop within cmd_timeout
+    cmd["on"] = False
+    spin(0.6)
+    silent = time.monotonic()
+    spin(1.0)
+    assert not [t for t, _ in fake.targets if t > silent]
