@@ -17,6 +17,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
@@ -25,8 +26,12 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- WGS-84 <-> ENU of geodetic missions (core/geodetic.py); Debian/Ubuntu: python3-pymap3d -->
+  <exec_depend>python3-pymap3d</exec_depend>
   <!-- rosbags (bag writing/reading) has no apt package: pip install rosbags.
        rosdep key, where your rosdep sources define it: python3-rosbags-pip -->
+  <!-- pymavlink (mavlink_bridge) is pip-installed the same way: pip install pymavlink
+       (rosdep key python3-pymavlink-pip where defined; MAVROS users already have it) -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

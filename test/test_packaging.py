@@ -21,6 +21,7 @@ CONSOLE_SCRIPTS = {
     "guidance_node": "liepc_guidance.ros.guidance_node:main",
     "sim_node": "sim_node.sim_node:main",
     "recorder": "liepc_guidance.ros.recorder:main",
+    "mavlink_bridge": "liepc_guidance.ros.mavlink_bridge:main",
     "liepc-mission": "liepc_guidance.ros.mission_cli:main",
     "liepc-bringup": "liepc_guidance.ros.bringup:main",
     "liepc-analyze": "liepc_guidance.bags.analysis:main",
@@ -49,9 +50,10 @@ ROSDEP_KEYS = {
     "yaml": "python3-yaml",
     "matplotlib": "python3-matplotlib",
     "tqdm": "python3-tqdm",
+    "pymap3d": "python3-pymap3d",
 }
 # Imports with no apt package: package.xml must at least name them (in a pip-key comment).
-PIP_ONLY = {"rosbags", "mcap", "mcap_ros2"}
+PIP_ONLY = {"rosbags", "mcap", "mcap_ros2", "pymavlink"}
 
 IGNORED_WHEN_COPYING = shutil.ignore_patterns(
     ".git", ".venv", "runs", "build", "install", "log", "*.egg-info", "__pycache__",
@@ -317,7 +319,7 @@ def test_requirements_are_pinned():
     for top in (
         "ros-jazzy-rclpy", "ros-jazzy-common-interfaces", "ros-jazzy-rmw-fastrtps-cpp",
         "numpy", "pyyaml", "rosbags", "matplotlib", "pytest", "hypothesis", "mcap",
-        "mcap-ros2-support", "ruff", "tqdm",
+        "mcap-ros2-support", "ruff", "tqdm", "pymavlink", "pymap3d",
     ):
         assert top in names, f"{top} not pinned in requirements.txt"
 
