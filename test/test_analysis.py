@@ -150,7 +150,7 @@ def test_analysis_metrics_agree_with_the_offline_simulator(paper_run, report):
     for path, x, y in _numbers(expected, recorded):
         if path == ".name":
             continue
-        if isinstance(x, bool) or isinstance(x, int) or x is None or isinstance(x, str):
+        if isinstance(x, bool | int | str) or x is None:
             assert x == y, path
         else:
             assert y == pytest.approx(x, rel=1e-9, abs=1e-6), path

@@ -228,7 +228,7 @@ def test_each_leg_restarts_the_step_size_schedule():
     for k in range(1500):
         t = 0.02 * k
         out = guidance.step(t, AircraftState(plant.measure(), plant.ground_velocity()), 0.02)
-        if "leg 0 completed" in out.events:
+        if "leg 0 completed" in map(str, out.events):
             leg_change = t
             assert out.h == 0.8  # and the leg's own h
         plant.step(0.02, out.bank, out.gamma_rate)

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.metrics import (
     Bounds,
     FlightSeries,
@@ -21,6 +22,23 @@ from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools.simulator import simulate
 
 DT = 0.02
+
+
+def _waypoint_event(kind):
+    return lambda leg, waypoint: Event(kind, leg, waypoint)
+
+
+SWITCHED = _waypoint_event(EventKind.WAYPOINT_SWITCHED)
+REACHED = _waypoint_event(EventKind.WAYPOINT_REACHED)
+PASSED = _waypoint_event(EventKind.WAYPOINT_PASSED)
+
+
+def leg_done(leg):
+    return Event(EventKind.LEG_COMPLETED, leg)
+
+
+def mission_done(leg):
+    return Event(EventKind.MISSION_COMPLETED, leg)
 
 
 def _series(n, *, point=None, cross=None, leg=None, waypoint=None, bank=None, rate=None,
@@ -67,15 +85,15 @@ def test_time_to_capture_definition(values, threshold):
         assert signal[np.flatnonzero(after)[0] - 1] >= threshold
 
 
-def test_events_before_leg_completion_belong_to_that_leg():
-    events = [(1.0, "waypoint 0 switched"), (2.0, "waypoint 1 reached"), (2.0, "leg 0 completed"),
-              (5.0, "leg 1 completed"), (7.0, "waypoint 0 passed"), (7.0, "leg 2 completed"),
-              (7.0, "mission completed")]
+def test_events_are_grouped_by_their_leg():
+    events = [(1.0, SWITCHED(0, 0)), (2.0, REACHED(0, 1)), (2.0, leg_done(0)), (5.0, leg_done(1)),
+              (7.0, PASSED(2, 0)), (7.0, leg_done(2)), (7.0, mission_done(2))]
     by_leg = events_by_leg(events)
-    assert by_leg[0] == ["waypoint 0 switched", "waypoint 1 reached", "leg 0 completed"]
-    assert by_leg[1] == ["leg 1 completed"]
-    assert by_leg[2] == ["waypoint 0 passed", "leg 2 completed"]
-    assert by_leg[3] == ["mission completed"]
+    assert [str(e) for e in by_leg[0]] == ["waypoint 0 switched", "waypoint 1 reached",
+                                           "leg 0 completed"]
+    assert [str(e) for e in by_leg[1]] == ["leg 1 completed"]
+    assert [str(e) for e in by_leg[2]] == ["waypoint 0 passed", "leg 2 completed",
+                                           "mission completed"]
 
 
 def test_violations_count_only_beyond_the_bound_and_tolerance():
@@ -102,8 +120,8 @@ def test_per_leg_metrics_on_a_constructed_flight():
     cross = np.r_[np.linspace(100, 0, 50), np.full(50, 3.0), np.linspace(300, 0, 60),
                   np.full(40, 2.0)]
     point = np.r_[np.full(100, 500.0), np.linspace(60, 0, 30), np.full(70, 4.0)]
-    # the status stream reported only the latest event of update 100: no "waypoint 1 reached"
-    events = [(0.8, "waypoint 0 switched"), (2.0, "leg 0 completed"), (3.98, "mission completed")]
+    events = [(0.8, SWITCHED(0, 0)), (2.0, REACHED(0, 1)), (2.0, leg_done(0)),
+              (3.98, mission_done(1))]
     s = _series(n, point=point, cross=cross, leg=leg, waypoint=waypoint, events=events,
                 bank=np.r_[np.zeros(199), 2.0])
     m = compute_metrics(s, MISSION)
@@ -131,7 +149,7 @@ def test_per_leg_metrics_on_a_constructed_flight():
 
 def test_passed_waypoints_are_not_reached():
     waypoint = np.r_[np.zeros(10, int), np.ones(10, int)]
-    s = _series(20, waypoint=waypoint, events=[(0.18, "waypoint 0 passed")])
+    s = _series(20, waypoint=waypoint, events=[(0.18, PASSED(0, 0))])
     m = compute_metrics(s, MISSION)
     assert m.legs[0].waypoints_reached == 0 and not m.legs[0].completed
 

@@ -218,7 +218,7 @@ def test_package_xml_dependencies():
     root = _package_xml()
     exec_depends = {e.text.strip() for e in root.findall("exec_depend")}
     test_depends = {e.text.strip() for e in root.findall("test_depend")}
-    assert REQUIRED_EXEC_DEPENDS <= exec_depends, REQUIRED_EXEC_DEPENDS - exec_depends
+    assert exec_depends >= REQUIRED_EXEC_DEPENDS, REQUIRED_EXEC_DEPENDS - exec_depends
     assert {"python3-pytest", "python3-hypothesis"} <= test_depends
     assert test_depends & {"ament_flake8", "ament_ruff", "python3-ruff"}
 

@@ -177,7 +177,7 @@ def test_route_with_adaptive_h_reaches_every_waypoint(repo_root):
         enabled=True, h_min=0.3, h_max=1.5, max_change=0.005))
     result = simulate(mission, config, np.zeros(5), t_max=400.0)
     assert result.completed
-    reached = [e for _, e in result.events if e.endswith(("reached", "switched"))]
+    reached = [e for _, e in result.events if e.kind.counts_as_reached]
     assert len(reached) == len(leg.waypoints)
     assert result.waypoints_reached() == len(leg.waypoints)
     assert np.ptp(result.h) > 0.1, "h should adapt along the route"

@@ -222,7 +222,7 @@ def test_every_waypoint_of_the_paper_routes_is_reached(repo_root, name, model):
     result = simulate(mission, paper_config(model), np.zeros(5), t_max=200.0)
     assert result.completed
     assert result.waypoints_reached() == len(waypoints)
-    assert not [e for _, e in result.events if e.endswith(("passed", "abandoned"))]
+    assert not [e for _, e in result.events if e.kind.is_waypoint and not e.kind.counts_as_reached]
     for i, wp in enumerate(waypoints):
         distance = np.min(np.linalg.norm(result.state[:, :3] - wp, axis=1))
         limit = 50.0 if i == len(waypoints) - 1 else 350.0  # acceptance; R_din <= 332 m
@@ -258,9 +258,9 @@ def test_paper_mission_completes(repo_root):
     mission = mission_file(repo_root, "paper_mission")
     result = simulate(mission, GuidanceConfig(model="3d"), np.zeros(5), t_max=600.0)
     assert result.completed
-    events = [e for _, e in result.events]
+    events = [str(e) for _, e in result.events]
     assert events[-3:] == ["waypoint 0 reached", "leg 2 completed", "mission completed"]
-    times = dict((e, t) for t, e in result.events)
+    times = {str(e): t for t, e in result.events}
     order = ["leg 0 completed", "leg 1 completed", "leg 2 completed", "mission completed"]
     assert [times[e] for e in order] == sorted(times[e] for e in order)
     assert times["leg 1 completed"] - times["leg 0 completed"] == pytest.approx(120.0, abs=0.03)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from liepc_guidance.core.controller import paper_weights
+from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.mission import load_mission_file, parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher, course, switch_distance
@@ -93,7 +94,7 @@ def test_switches_at_r_din_reaches_at_acceptance_and_finishes():
             events.append((event, float(np.linalg.norm(p - waypoints[0]))))
     assert len(events) == 1
     event, distance = events[0]
-    assert event == "switched"
+    assert event is EventKind.WAYPOINT_SWITCHED
     assert R_MIN - 3.0 < distance < R_MIN  # the first sample inside R_din
     assert sw.index == 1 and sw.radius == pytest.approx(R_MIN)
     # Straight at waypoint 1 ... switched at R_min; the last waypoint needs acceptance.
@@ -103,7 +104,7 @@ def test_switches_at_r_din_reaches_at_acceptance_and_finishes():
     assert sw.index == 2 and sw.radius == 50.0
     for p in straight([2000, 2000, 0], [0, 2000, 0]):
         if (event := sw.update(p)) is not None:
-            assert event == "reached"
+            assert event is EventKind.WAYPOINT_REACHED
             assert np.linalg.norm(p - waypoints[2]) < 50.0
             break
     assert sw.done
@@ -113,8 +114,8 @@ def test_switches_at_r_din_reaches_at_acceptance_and_finishes():
 def test_acceptance_is_three_dimensional():
     sw = WaypointSwitcher(np.array([[1000.0, 0, 500.0]]), np.zeros(3), R_MIN, PARAMS)
     for p in straight([0, 0, 0], [2000, 0, 0]):
-        assert sw.update(p) in (None, "passed", "abandoned")
-        assert sw.update(p) != "reached"
+        assert sw.update(p) in (None, EventKind.WAYPOINT_PASSED, EventKind.WAYPOINT_ABANDONED)
+        assert sw.update(p) is not EventKind.WAYPOINT_REACHED
     assert not sw.done  # passing 500 m below is not reaching (and not a level pass-by)
 
 
@@ -140,7 +141,7 @@ def test_pass_by_rule_for_a_waypoint_inside_the_turn_circle():
     assert sw.radius == 50.0
     path = circle_points((0.0, R_MIN), R_MIN, -math.pi / 2, 2 * math.pi)
     events = [(k, e) for k, p in enumerate(path) if (e := sw.update(p))]
-    assert events and events[0][1] == "passed"
+    assert events and events[0][1] is EventKind.WAYPOINT_PASSED
     k = events[0][0]
     distances = [math.hypot(*(p[:2] - b[:2])) for p in path]
     closest = int(np.argmin(distances[:k + 1]))
@@ -168,7 +169,7 @@ def test_abandon_rule_for_an_orbit_without_progress():
                           R_MIN, SwitchParams(max_orbits=3.0))
     path = circle_points((0.0, 0.0), 500.0, 0.0, 2 * math.pi * 4)
     events = [(k, e) for k, p in enumerate(path) if (e := sw.update(p))]
-    assert events and events[0][1] == "abandoned"
+    assert events and events[0][1] is EventKind.WAYPOINT_ABANDONED
     turns = events[0][0] / (len(path) - 1) * 4
     assert turns == pytest.approx(3.0, abs=0.01)
     assert sw.index == 1
@@ -186,13 +187,13 @@ def test_a_climbing_spiral_is_never_abandoned():
                       500.0 * (1 - k / n) * math.sin(6 * math.pi * k / n), 1000.0 * k / n])
             for k in range(n + 1)]
     events = [e for p in path if (e := sw.update(p))]
-    assert events == ["reached"]
+    assert events == [EventKind.WAYPOINT_REACHED]
     # The same orbit without the climb and the tightening is abandoned after one turn.
     sw = WaypointSwitcher(np.array([b]), np.array([-3000.0, 0.0, 0.0]), R_MIN,
                           SwitchParams(max_orbits=1.0))
     flat = circle_points((0.0, 0.0), 500.0, 0.0, 6 * math.pi)
     events = [(k, e) for k, p in enumerate(flat) if (e := sw.update(p))]
-    assert events[0][1] == "abandoned"
+    assert events[0][1] is EventKind.WAYPOINT_ABANDONED
     assert events[0][0] / (len(flat) - 1) * 3 == pytest.approx(1.0, abs=0.01)
 
 
@@ -218,8 +219,8 @@ def test_closed_loop_switches_at_the_right_distance(repo_root):
     expected = [R_MIN * math.tan(math.atan2(1000, 500) / 2),
                 R_MIN * math.tan(math.atan2(2500, 500) / 2)]
     assert expected == pytest.approx([250.0, 331.6], abs=0.1)
-    switched = [(t, e) for t, e in result.events if e.endswith("switched")]
-    assert [e for _, e in switched] == ["waypoint 0 switched", "waypoint 1 switched"]
+    switched = [(t, e) for t, e in result.events if e.kind is EventKind.WAYPOINT_SWITCHED]
+    assert [str(e) for _, e in switched] == ["waypoint 0 switched", "waypoint 1 switched"]
     for (t, _), wp, r_din in zip(switched, wps, expected, strict=False):
         k = int(np.flatnonzero(result.t == t)[0])
         at = math.hypot(*(result.state[k, :2] - wp[:2]))
@@ -227,7 +228,7 @@ def test_closed_loop_switches_at_the_right_distance(repo_root):
         step = 150.0 / 50.0  # one control period at V
         assert r_din - step <= at < r_din
         assert before >= r_din
-    assert result.events[-3][1] == "waypoint 2 reached"
+    assert str(result.events[-3][1]) == "waypoint 2 reached"
 
 
 def test_closed_loop_3d_climb_switches_at_r_min_in_3d_distance(repo_root):
@@ -235,7 +236,7 @@ def test_closed_loop_3d_climb_switches_at_r_min_in_3d_distance(repo_root):
     # judged on the 3D distance (waypoint 0 is at the start altitude).
     mission, result = fly(repo_root / "config/missions/climb_3d.yaml", "3d", 300.0)
     t, event = result.events[0]
-    assert event == "waypoint 0 switched"
+    assert str(event) == "waypoint 0 switched"
     k = int(np.flatnonzero(result.t == t)[0])
     wp = mission.legs[0].waypoints[0]
     assert R_MIN - 3.0 <= np.linalg.norm(result.state[k, :3] - wp) < R_MIN
@@ -247,7 +248,7 @@ def test_closed_loop_pass_by_does_not_orbit_forever():
     doc = {"legs": [{"type": "waypoints", "waypoints": [[0, 150, 0], [3000, 3000, 0]]}]}
     _, result = fly(doc, "planar", 300.0)
     assert result.completed
-    events = [e for _, e in result.events]
+    events = [str(e) for _, e in result.events]
     assert events[0] == "waypoint 0 passed"
     assert "waypoint 1 reached" in events
     t_pass = result.events[0][0]
@@ -261,7 +262,7 @@ def test_closed_loop_unreachable_altitude_is_abandoned_not_orbited(model):
     doc = {"legs": [{"type": "waypoints", "waypoints": [[300, 0, 500], [3000, 3000, 0]]}]}
     _, result = fly(doc, model, 400.0)
     assert result.completed
-    first = result.events[0][1]
+    first = str(result.events[0][1])
     if model == "planar":
         assert first == "waypoint 0 abandoned"
         assert result.events[0][0] < 120.0

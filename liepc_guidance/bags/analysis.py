@@ -41,19 +41,19 @@ import matplotlib
 
 matplotlib.use("Agg")  # before pyplot: files only, no display
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from liepc_guidance.bags.reader import BagError, RecordedFlight, read_bag  # noqa: E402
-from liepc_guidance.core.metrics import (  # noqa: E402
+from liepc_guidance.bags.reader import BagError, RecordedFlight, read_bag
+from liepc_guidance.core.metrics import (
     CAPTURE_THRESHOLD,
     Bounds,
     FlightMetrics,
     FlightSeries,
     compute_metrics,
 )
-from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg  # noqa: E402
-from liepc_guidance.core.models import ModelParams  # noqa: E402
+from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.core.models import ModelParams
 
 PLOTS = ("trajectory_top.png", "trajectory_3d.png", "altitude.png", "tracking_error.png",
          "commands.png", "prediction_interval.png", "timeline.png")

@@ -38,6 +38,7 @@ from tqdm import tqdm
 
 from liepc_guidance.bags import topics as bag_topics
 from liepc_guidance.bags.writer import jazzy_typestore
+from liepc_guidance.core.events import Event
 from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.core.mission import Mission, MissionError, parse_mission
 
@@ -240,7 +241,7 @@ def _broken_file(path: Path) -> str | None:
         try:
             with Reader(file):
                 pass
-        except Exception as exc:  # any failure: name the file
+        except Exception as exc:  # noqa: BLE001 - any failure: name the file
             return f"storage file {file.name} is truncated or corrupt ({exc})"
     return None
 
@@ -308,7 +309,7 @@ def _read_messages(reader: AnyReader, path: Path, roles: dict[str, list],
                 bar.update(4096)
     except BagError:
         raise
-    except Exception as exc:  # any failure inside the storage reader = unreadable data
+    except Exception as exc:  # noqa: BLE001 - any failure inside the reader = bad data
         raise BagError(f"{path}: cannot read messages (truncated or corrupt storage file?): "
                        f"{type(exc).__name__}: {exc}") from None
     finally:
@@ -412,16 +413,10 @@ def _series(name: str, stamped: dict[str, Stamped], records: list[StatusRecord],
                         events=_events(records), name=name)
 
 
-def _events(records: list[StatusRecord]) -> list[tuple[float, str]]:
-    """Mission events from the status stream; the status repeats its latest event."""
-    events: list[tuple[float, str]] = []
-    last = ""
-    for rec in records:
-        text = rec.values.get("event", "")
-        if text and text != last:
-            events.append((rec.t, text))
-            last = text
-    return events
+def _events(records: list[StatusRecord]) -> list[tuple[float, Event]]:
+    """Mission events from the status stream: each status carries at most one, typed."""
+    return [(rec.t, event) for rec in records
+            if (event := Event.from_fields(rec.values)) is not None]
 
 
 def _missing_odometry(stamps: np.ndarray) -> int:
@@ -452,7 +447,7 @@ def read_bag(path: str | Path, namespace: str | None = None, progress: bool = Tr
     try:
         reader = AnyReader([path], default_typestore=jazzy_typestore())
         reader.open()
-    except Exception as exc:  # rosbags raises several types for unreadable bags
+    except Exception as exc:  # noqa: BLE001 - rosbags raises several types for bad bags
         raise BagError(f"{path}: cannot open the bag: {_broken_file(path) or exc}") from None
     try:
         ns = _pick_namespace(reader, path, namespace)

@@ -50,6 +50,7 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance.core.events import Event, EventKind, mission_completed
 from liepc_guidance.core.metrics import FlightSeries
 
 STORAGES = {"mcap": (StoragePlugin.MCAP, ".mcap"), "sqlite3": (StoragePlugin.SQLITE3, ".db3")}
@@ -382,20 +383,20 @@ class _FlightMessages:
         return bytes(self.ts.serialize_cdr(msg, msg.__msgtype__))
 
 
-def _status_rows(series: FlightSeries) -> list[tuple[int, str]]:
+def _status_rows(series: FlightSeries) -> list[tuple[int, Event | None]]:
     """(row, event) of each status the guidance node would publish, in row order.
 
-    Like the node: one status per update in which something changed (events, leg or
-    waypoint index), carrying the *latest* event of that update.
+    Like the node: one status per event (an update with two events publishes two), and
+    one without an event when the leg or waypoint index changed without one.
     """
-    latest: dict[int, str] = {0: ""}
+    rows: dict[int, list[Event | None]] = {0: []}
     event_rows = np.searchsorted(series.t, [t for t, _ in series.events], side="left")
-    for row, (_, text) in zip(event_rows.tolist(), series.events, strict=True):
-        latest[min(row, len(series) - 1)] = text
+    for row, (_, event) in zip(event_rows.tolist(), series.events, strict=True):
+        rows.setdefault(min(row, len(series) - 1), []).append(event)
     change = np.flatnonzero((np.diff(series.leg) != 0) | (np.diff(series.waypoint) != 0)) + 1
     for row in change.tolist():
-        latest.setdefault(row, "")
-    return sorted(latest.items())
+        rows.setdefault(row, [])
+    return [(row, event) for row in sorted(rows) for event in (rows[row] or [None])]
 
 
 def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: str,
@@ -444,11 +445,12 @@ def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: s
                     ns[k], "map", series.point_error[k], series.cross_track[k], series.h[k])))
             while s_index < len(statuses) and statuses[s_index][0] == k:
                 event = statuses[s_index][1]
-                legs_done += event.endswith("completed") and event.startswith("leg ")
+                legs_done += event is not None and event.kind is EventKind.LEG_COMPLETED
                 values = _status_values(series, k, event, ident, legs_done,
                                         mission_name=_mission_name(mission_document))
+                text = str(event) if event is not None else "tracking"
                 bag.write(h["mission/status"], ns[k], build.serialize(
-                    build.status(values, 0, f"{values['state']}: {event or 'tracking'}")))
+                    build.status(values, 0, f"{values['state']}: {text}")))
                 s_index += 1
         return bag.counts
 
@@ -469,15 +471,16 @@ def _mission_name(document: str) -> str:
     return str(doc.get("name", "")) if isinstance(doc, dict) else ""
 
 
-def _status_values(series: FlightSeries, k: int, event: str, ident: str, legs_done: int,
-                   mission_name: str) -> dict[str, str]:
+def _status_values(series: FlightSeries, k: int, event: Event | None, ident: str,
+                   legs_done: int, mission_name: str) -> dict[str, str]:
     past = [e for t, e in series.events if t <= series.t[k]]
-    completed = "mission completed" in past
+    completed = mission_completed(past)
     waypoint = int(series.waypoint[k])
     wp_done = 0  # in the active leg: counted since the last completed leg
     for e in past:
-        wp_done = 0 if e.startswith("leg ") else wp_done + e.startswith("waypoint ")
+        wp_done = 0 if e.kind is EventKind.LEG_COMPLETED else wp_done + e.kind.is_waypoint
     return {"mission_id": ident, "state": "completed" if completed else "active", "reason": "",
             "leg": str(int(series.leg[k])), "waypoint": str(waypoint),
             "legs_completed": str(legs_done), "waypoints_completed": str(wp_done),
-            "name": mission_name, "event": event}
+            "name": mission_name, "event": "" if event is None else str(event),
+            **({} if event is None else event.to_fields())}

@@ -28,6 +28,7 @@ from liepc_guidance.core.controller import (
     LiePredictiveController,
     paper_weights,
 )
+from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.l1 import L1Law
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
@@ -179,12 +180,13 @@ class Guidance:
             return RouteReference.for_leg(leg, sw, state, self.params)
         return WaypointReference(sw.active, sw.previous, self.params.gamma_max)
 
-    def _advance(self, t: float, state: AircraftState, events: list[str]) -> None:
+    def _advance(self, t: float, state: AircraftState, events: list[Event]) -> None:
         leg = self.mission.legs[self.leg_index]
         if isinstance(leg, WaypointLeg):
-            event = self._switcher.update(state.position, float(state.full[3]))
-            if event is not None:
-                events.append(f"waypoint {self._switcher.index - 1} {event}")
+            kind = self._switcher.update(state.position, float(state.full[3]))
+            if kind is not None:
+                events.append(Event(kind, self.leg_index, self._switcher.index - 1,
+                                    self._switcher.closest_left))
                 if not self._switcher.done and leg.reference == "waypoint":
                     self._target = self._waypoint_target(leg, state)
             leg_done = self._switcher.done
@@ -192,14 +194,14 @@ class Guidance:
             leg_done = self._leg_duration is not None and t - self.leg_start >= self._leg_duration
         if not leg_done:
             return
-        events.append(f"leg {self.leg_index} completed")
+        events.append(Event(EventKind.LEG_COMPLETED, self.leg_index))
         if self.leg_index + 1 < len(self.mission.legs):
             self._begin_leg(self.leg_index + 1, t, state)
         else:
             self.done = True
             self._target = None
             self._switcher = None
-            events.append("mission completed")
+            events.append(Event(EventKind.MISSION_COMPLETED, self.leg_index))
 
     # -- guidance step ------------------------------------------------------------------
     def _update_wind(self, t: float, state: AircraftState) -> None:
@@ -225,7 +227,8 @@ class Guidance:
                 math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
             self._switcher.lead_distance = 3.0 * self.config.bank_lag * v
 
-    def hold_output(self, state: AircraftState, events: list[str] | None = None) -> GuidanceOutput:
+    def hold_output(self, state: AircraftState,
+                    events: list[Event] | None = None) -> GuidanceOutput:
         """The hold command (wings level, return to level flight)."""
         return GuidanceOutput(
             bank=0.0, gamma_rate=level_rate(float(state.full[4]), self.params,
@@ -238,7 +241,7 @@ class Guidance:
         """One guidance update at time ``t`` for a command held ``dt`` seconds."""
         self._update_wind(t, state)
         self._last_t = t
-        events: list[str] = []
+        events: list[Event] = []
         if self.mission is None or self.done:
             return self.hold_output(state)
         if self._switcher is not None:

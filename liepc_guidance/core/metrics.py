@@ -21,13 +21,12 @@ Definitions (per leg; a leg spans the control updates whose active leg index is 
   (NaN errors) are ignored.
 - *cross-track RMS / max*: over the updates after capture (``None`` if not captured), and
   over the whole leg (``cross_track_rms_leg``, ``cross_track_max_leg``).
-- *completed*: a ``leg N completed`` event, or a later leg becoming active, or ``mission
-  completed`` when N is the mission's last leg (a status stream that reports only the
-  latest of several simultaneous events may drop the ``leg N completed`` itself).
-- *waypoints reached*: waypoints left in the leg (each advance of the active waypoint index,
-  plus the last waypoint when the leg completed) minus those reported ``passed`` or
-  ``abandoned``. Counting index advances, not ``reached`` events, gives the same number
-  from a simulation and from a bag whose status reports one event per update.
+- *completed*: a leg-completed event for N, or a later leg becoming active, or the
+  mission-completed event when N is the mission's last leg.
+- *waypoints reached*: :func:`liepc_guidance.core.events.waypoints_reached`, the waypoint
+  events of the leg that count as reached (reached or switched; not passed or abandoned).
+  A simulation and a bag give the same number because the node (and the offline bag
+  writer) publish one status per event with its typed fields.
 - *bound violations*: updates whose bank command exceeds the bank bound, whose
   flight-path-angle rate command exceeds the rate bound, or whose flight-path angle exceeds
   the gamma bound, by more than ``Bounds.tolerance`` (rad, rad/s). The tolerance absorbs
@@ -38,20 +37,18 @@ Definitions (per leg; a leg spans the control updates whose active leg index is 
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
+from liepc_guidance.core.events import Event, EventKind, leg_completed, waypoints_reached
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams
 
 CAPTURE_THRESHOLD = 20.0
 """Default capture threshold, m (the paper: "error under 20 m")."""
 
-_LEG_COMPLETED = re.compile(r"^leg (\d+) completed$")
-_WAYPOINT_MISSED = re.compile(r"^waypoint (\d+) (passed|abandoned)$")
 
 
 @dataclass
@@ -69,8 +66,8 @@ class FlightSeries:
         cross_track: distance to the path, m (NaN while holding).
         leg: active leg index (-1 = unknown / no mission).
         waypoint: active waypoint index in a waypoint leg, -1 otherwise.
-        events: (t, text) mission events in time order (the core's texts, e.g.
-            ``waypoint 0 reached``, ``leg 0 completed``, ``mission completed``).
+        events: (t, event) mission events in time order (typed, see
+            :mod:`liepc_guidance.core.events`).
         name: label used in plots and reports.
     """
 
@@ -84,7 +81,7 @@ class FlightSeries:
     cross_track: np.ndarray
     leg: np.ndarray
     waypoint: np.ndarray
-    events: list[tuple[float, str]] = field(default_factory=list)
+    events: list[tuple[float, Event]] = field(default_factory=list)
     name: str = ""
 
     def __len__(self) -> int:
@@ -234,22 +231,11 @@ def _rms_max(values: np.ndarray) -> tuple[float | None, float | None]:
     return float(np.sqrt(np.mean(values**2))), float(values.max())
 
 
-def events_by_leg(events: list[tuple[float, str]], first_leg: int = 0) -> dict[int, list[str]]:
-    """Split the event texts by the leg they belong to.
-
-    Events arrive in order; ``leg N completed`` closes leg N, so every event before it
-    (including the last waypoint of leg N, reported in the same update as the leg's
-    completion) belongs to leg N, and the events after it to leg N + 1.
-    """
-    out: dict[int, list[str]] = {}
-    leg = first_leg
-    for _, text in events:
-        done = _LEG_COMPLETED.match(text)
-        if done:
-            leg = int(done.group(1))
-        out.setdefault(leg, []).append(text)
-        if done:
-            leg += 1
+def events_by_leg(events: list[tuple[float, Event]]) -> dict[int, list[Event]]:
+    """The events of each leg, in time order."""
+    out: dict[int, list[Event]] = {}
+    for _, event in events:
+        out.setdefault(event.leg, []).append(event)
     return out
 
 
@@ -263,14 +249,7 @@ def _leg_kind(index: int, mission: Mission | None, waypoint: np.ndarray) -> tupl
     return ("waypoints" if (waypoint >= 0).any() else "loiter"), None
 
 
-def _waypoints_reached(waypoint: np.ndarray, completed: bool, leg_events: list[str]) -> int:
-    active = waypoint[waypoint >= 0]
-    advances = int(np.count_nonzero(np.diff(active) > 0)) if active.size else 0
-    left = advances + (1 if completed and active.size else 0)
-    return max(0, left - sum(1 for e in leg_events if _WAYPOINT_MISSED.match(e)))
-
-
-def leg_metrics(series: FlightSeries, index: int, rows: np.ndarray, leg_events: list[str],
+def leg_metrics(series: FlightSeries, index: int, rows: np.ndarray, leg_events: list[Event],
                 mission: Mission | None, bounds: Bounds, threshold: float,
                 completed: bool) -> LegMetrics:
     """Metrics of leg ``index`` whose updates are ``rows`` (indices into ``series``)."""
@@ -294,8 +273,7 @@ def leg_metrics(series: FlightSeries, index: int, rows: np.ndarray, leg_events: 
         cross_track_max=peak, cross_track_rms_leg=rms_leg, cross_track_max_leg=peak_leg,
         final_point_error=float(finite_point[-1]) if finite_point.size else None,
         waypoints_total=total,
-        waypoints_reached=(_waypoints_reached(series.waypoint[rows], completed, leg_events)
-                           if kind == "waypoints" else 0),
+        waypoints_reached=waypoints_reached(leg_events) if kind == "waypoints" else 0,
         completed=completed,
         violations=count_violations(series, bounds, rows))
 
@@ -312,13 +290,12 @@ def compute_metrics(series: FlightSeries, mission: Mission | None = None,
     if len(series) == 0:
         raise ValueError("the flight has no control updates")
     legs_seen = [int(v) for v in dict.fromkeys(series.leg.tolist()) if v >= 0]
-    first_leg = legs_seen[0] if legs_seen else 0
-    by_leg = events_by_leg(series.events, first_leg)
-    finish = next((t for t, e in series.events if e == "mission completed"), None)
+    by_leg = events_by_leg(series.events)
+    finish = next((t for t, e in series.events if e.kind is EventKind.MISSION_COMPLETED), None)
     last_leg = len(mission.legs) - 1 if mission is not None else max(legs_seen, default=0)
 
     def completed(i: int) -> bool:
-        return (f"leg {i} completed" in by_leg.get(i, []) or any(j > i for j in legs_seen)
+        return (leg_completed(by_leg.get(i, []), i) or any(j > i for j in legs_seen)
                 or (finish is not None and i == last_leg))
 
     legs = [leg_metrics(series, i, np.flatnonzero(series.leg == i), by_leg.get(i, []),

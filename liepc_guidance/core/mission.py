@@ -387,25 +387,23 @@ def _check_fence(leg: Leg, where: str, fence: Geofence) -> None:
             raise MissionError(f"{where}: loiter pattern leaves the geofence: {why}")
 
 
-def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
-                  limits: Limits = Limits(), fence: Geofence | None = None) -> Mission:
-    """Parse and validate a mission document (text or already-decoded dict).
-
-    ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
-    Raises :class:`MissionError` on any problem; never another exception type.
-    """
-    if isinstance(doc, (str, bytes)):
-        doc = load_document(doc, limits)
-    elif isinstance(doc, dict):
+def _document(doc: str | bytes | dict, limits: Limits) -> dict:
+    """The decoded, shape-checked top-level mapping of a mission document."""
+    if isinstance(doc, str | bytes):
+        return load_document(doc, limits)
+    if isinstance(doc, dict):
         _check_shape(doc, limits)
-    else:
-        raise MissionError(f"document must be a mapping with 'legs', got {type(doc).__name__}")
+        return doc
+    raise MissionError(f"document must be a mapping with 'legs', got {type(doc).__name__}")
+
+
+def _raw_legs(doc: dict, limits: Limits) -> list:
+    """The document's leg list, with the mission-level fields and counts checked."""
     unknown = set(doc) - {"name", "legs", "description"}
     if unknown:
         raise MissionError(f"mission: unknown field(s) {sorted(map(str, unknown))}")
-    name = doc.get("name", "")
-    if not isinstance(name, str):
-        raise MissionError(f"mission: field 'name' must be a string, got {name!r}")
+    if not isinstance(doc.get("name", ""), str):
+        raise MissionError(f"mission: field 'name' must be a string, got {doc['name']!r}")
     legs_raw = doc.get("legs")
     if not isinstance(legs_raw, list) or not legs_raw:
         raise MissionError("mission: field 'legs' must be a non-empty list")
@@ -415,35 +413,47 @@ def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
                    if isinstance(leg, dict) and isinstance(leg.get("waypoints"), list))
     if total_wp > limits.max_waypoints:
         raise MissionError(f"mission: {total_wp} waypoints in all, limit {limits.max_waypoints}")
-    legs: list[Leg] = []
-    for i, raw in enumerate(legs_raw):
-        where = f"leg {i}"
-        if not isinstance(raw, dict):
-            raise MissionError(f"{where}: must be a mapping, got {type(raw).__name__}")
-        kind = raw.get("type")
-        if kind == "waypoints":
-            allowed, leg = _WAYPOINT_KEYS, None
-        elif kind == "loiter":
-            allowed, leg = _LOITER_KEYS, None
-        else:
-            raise MissionError(f"{where}: field 'type' must be 'waypoints' or 'loiter', "
-                               f"got {kind!r}")
-        unknown = set(raw) - allowed
-        if unknown:
-            raise MissionError(f"{where}: unknown field(s) {sorted(map(str, unknown))}")
-        if kind == "waypoints":
-            leg = _parse_waypoints(raw, where, limits)
-        else:
-            leg = _parse_loiter(raw, where, min_turn_radius)
-        _check_extent(leg, where, limits)
-        if fence is not None:
-            _check_fence(leg, where, fence)
-        legs.append(leg)
+    return legs_raw
+
+
+_LEG_KINDS = {"waypoints": _WAYPOINT_KEYS, "loiter": _LOITER_KEYS}
+
+
+def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
+               fence: Geofence | None) -> Leg:
+    """One leg, validated (fields, extent, geofence)."""
+    if not isinstance(raw, dict):
+        raise MissionError(f"{where}: must be a mapping, got {type(raw).__name__}")
+    kind = raw.get("type")
+    if kind not in _LEG_KINDS:
+        raise MissionError(f"{where}: field 'type' must be 'waypoints' or 'loiter', "
+                           f"got {kind!r}")
+    unknown = set(raw) - _LEG_KINDS[kind]
+    if unknown:
+        raise MissionError(f"{where}: unknown field(s) {sorted(map(str, unknown))}")
+    leg = (_parse_waypoints(raw, where, limits) if kind == "waypoints"
+           else _parse_loiter(raw, where, min_turn_radius))
+    _check_extent(leg, where, limits)
+    if fence is not None:
+        _check_fence(leg, where, fence)
+    return leg
+
+
+def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
+                  limits: Limits = Limits(), fence: Geofence | None = None) -> Mission:
+    """Parse and validate a mission document (text or already-decoded dict).
+
+    ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
+    Raises :class:`MissionError` on any problem; never another exception type.
+    """
+    doc = _document(doc, limits)
+    legs = [_parse_leg(raw, f"leg {i}", min_turn_radius, limits, fence)
+            for i, raw in enumerate(_raw_legs(doc, limits))]
     try:
         source = json.loads(json.dumps(doc))
     except (TypeError, ValueError) as exc:
         raise MissionError(f"mission: document is not JSON-representable: {exc}") from None
-    return Mission(legs=legs, name=name, source=source)
+    return Mission(legs=legs, name=doc.get("name", ""), source=source)
 
 
 def load_mission_file(path: str, min_turn_radius: float = 0.0, **kwargs: Any) -> Mission:

@@ -402,7 +402,7 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
     while j < len(s) and not sw.done:
         index = sw.index
         event = sw.update(pos[j, :3], float(pos[j, 3]))
-        if event is not None and event not in ("reached", "switched"):
+        if event is not None and not event.counts_as_reached:
             failed.add(index)
         if sw.done:
             break

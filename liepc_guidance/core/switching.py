@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.references import wrap_angle
 
 
@@ -93,8 +94,9 @@ def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
 class WaypointSwitcher:
     """Tracks the active waypoint of a route and decides when to move on.
 
-    ``update(position)`` returns an event string (``reached``, ``switched``,
-    ``passed``, ``abandoned``) when the active waypoint is left, else ``None``.
+    ``update(position)`` returns the :class:`~liepc_guidance.core.events.EventKind` of how
+    the active waypoint was left (reached, switched, passed, abandoned), else ``None``;
+    ``closest_left`` is then the closest 3D approach to that waypoint, m.
     """
 
     def __init__(self, waypoints: np.ndarray, origin: np.ndarray, min_turn_radius: float,
@@ -109,6 +111,7 @@ class WaypointSwitcher:
         self.turn_radius = min_turn_radius
         self.lead_distance = 0.0
         self.index = 0
+        self.closest_left = math.nan
         self._begin_waypoint()
 
     @property
@@ -129,6 +132,7 @@ class WaypointSwitcher:
     def _begin_waypoint(self) -> None:
         self._prev_hdist = math.inf
         self._best_dist = math.inf
+        self._closest = math.inf
         self._winding = 0.0
         self._last_bearing: float | None = None
         self._next: np.ndarray | None = None
@@ -144,7 +148,7 @@ class WaypointSwitcher:
         self.index = min(max(index, 0), len(self.waypoints) - 1)
         self._begin_waypoint()
 
-    def update(self, position: np.ndarray, heading: float | None = None) -> str | None:
+    def update(self, position: np.ndarray, heading: float | None = None) -> EventKind | None:
         """Advance the route for the aircraft at ``position`` (x, y, z), m, heading psi (rad).
 
         Without ``heading`` the approach course is never used (the paper's rule).
@@ -154,6 +158,7 @@ class WaypointSwitcher:
         b = self.active
         dist = float(np.linalg.norm(b - position[:3]))
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
+        self._closest = min(self._closest, dist)
         event = None
         if self._next is not None:
             approach = None
@@ -164,15 +169,16 @@ class WaypointSwitcher:
             self.radius = switch_distance(self.previous, b, self._next, self.turn_radius,
                                           self.params, approach, self.lead_distance)
         if dist < self.params.acceptance_radius:
-            event = "reached"
+            event = EventKind.WAYPOINT_REACHED
         elif dist < self.radius:
-            event = "switched"
+            event = EventKind.WAYPOINT_SWITCHED
         elif self._passed_by(position, hdist):
-            event = "passed"
+            event = EventKind.WAYPOINT_PASSED
         elif self._orbiting(position, dist):
-            event = "abandoned"
+            event = EventKind.WAYPOINT_ABANDONED
         self._prev_hdist = hdist
         if event is not None:
+            self.closest_left = self._closest
             self.index += 1
             self._begin_waypoint()
         return event

@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights
+from liepc_guidance.core.events import Event
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import RefSample
 from liepc_guidance.core.switching import SwitchParams
@@ -96,7 +97,7 @@ class GuidanceOutput:
     cross_track: float
     leg_index: int
     waypoint_index: int
-    events: list[str]
+    events: list[Event]
     done: bool
     hold: bool
 

@@ -22,6 +22,7 @@ failed), 2 invalid arguments or mission file, 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import os
 import signal
@@ -89,10 +90,8 @@ class Child:
 
     def signal_group(self, sig: int) -> None:
         """Send ``sig`` to the child's process group."""
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(self.proc.pid, sig)
-        except ProcessLookupError:
-            pass
 
     def stop(self) -> int:
         """SIGINT, then SIGTERM, then SIGKILL to the group; return the exit code."""
@@ -273,7 +272,7 @@ class Bringup:
         self.log(f"mission {mid} ({a.mission}) published")
         return self._watch(monitor, mid)
 
-    def _watch(self, monitor: Monitor, mid: str) -> int:
+    def _watch(self, monitor: Monitor, mid: str) -> int:  # noqa: C901 - TODO(issue 11): split
         a = self.args
         seen = 0
         wall_start = time.monotonic()
@@ -348,10 +347,7 @@ def main(argv: list[str] | None = None) -> int:
     code = EXIT_FAILED
     try:
         monitor = Monitor(args.namespace)
-        if run.start_children():
-            code = run.fly(monitor)
-        else:
-            code = EXIT_FAILED
+        code = run.fly(monitor) if run.start_children() else EXIT_FAILED
     finally:
         children_ok = run.stop_children()
         if monitor is not None:

@@ -8,6 +8,7 @@ negative pitch about the left-pointing y axis), yaw = psi. The twist is in ``bas
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry, Path
 
+from liepc_guidance.core.events import Event
 from liepc_guidance.core.types import AircraftState
 
 NS_PER_S = 1_000_000_000
@@ -171,6 +173,7 @@ class MissionStatus:
     waypoints_completed: int = 0
     name: str = ""
     event: str = ""
+    mission_event: Event | None = None
 
     @property
     def level(self) -> bytes:
@@ -185,21 +188,22 @@ class MissionStatus:
         """The DiagnosticStatus message."""
         keys = ("mission_id", "state", "reason", "leg", "waypoint", "legs_completed",
                 "waypoints_completed", "name", "event")
+        values = {k: str(getattr(self, k)) for k in keys}
+        if self.mission_event is not None:
+            values.update(self.mission_event.to_fields())
         return DiagnosticStatus(
             level=self.level, name="mission", message=self.message or self.state,
             hardware_id=self.mission_id,
-            values=[KeyValue(key=k, value=str(getattr(self, k))) for k in keys])
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
 
     @classmethod
     def from_msg(cls, msg: DiagnosticStatus) -> MissionStatus:
         """Parse a DiagnosticStatus published by the guidance node (unknown keys ignored)."""
         values = {kv.key: kv.value for kv in msg.values}
-        out = cls(message=msg.message)
+        out = cls(message=msg.message, mission_event=Event.from_fields(values))
         for key, default in vars(cls()).items():
-            if key in values and key != "message":
+            if key in values and key not in ("message", "mission_event"):
                 raw = values[key]
-                try:
+                with contextlib.suppress(ValueError):  # a malformed number keeps the default
                     setattr(out, key, int(raw) if isinstance(default, int) else raw)
-                except ValueError:
-                    pass
         return out

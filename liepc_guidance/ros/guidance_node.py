@@ -33,6 +33,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
+from liepc_guidance.core.events import Event
 from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceOutput, level_rate
 from liepc_guidance.core.mission import (
     LoiterLeg,
@@ -287,7 +288,8 @@ class GuidanceNode(Node):
         g.start(self._mission, t, state, leg_index=g.leg_index,
                 waypoint_index=max(g.waypoint_index, 0))
 
-    def _progress_status(self, event: str = "") -> MissionStatus:
+    def _progress_status(self, event: Event | str = "") -> MissionStatus:
+        """The progress status; ``event`` is a mission event or a free-text note."""
         g, m = self.guidance, self._mission
         done = g.done and g.mission is not None
         leg = len(m.legs) - 1 if done else g.leg_index
@@ -298,7 +300,9 @@ class GuidanceNode(Node):
                        waypoint=-1 if done else g.waypoint_index,
                        legs_completed=len(m.legs) if done else g.leg_index,
                        waypoints_completed=max(g.waypoint_index, 0) if not done else 0,
-                       event=event, message=f"{m.name or 'mission'}: {state}",
+                       event=str(event),
+                       mission_event=event if isinstance(event, Event) else None,
+                       message=f"{m.name or 'mission'}: {state}",
                        reason=(self._status.reason if state == "outside_fence"
                                else self._hold_reason))
 
@@ -524,7 +528,9 @@ class GuidanceNode(Node):
 
     # -- status and persistence ---------------------------------------------------------------
     def _publish_status(self, status: MissionStatus) -> None:
-        self._status = status
+        # The event belongs to this one message: later statuses built from the stored one
+        # must not repeat it.
+        self._status = replace(status, mission_event=None)
         # Persist first: progress that was published must survive a crash right after.
         self._write_resume_file()
         self._status_pub.publish(status.to_msg())

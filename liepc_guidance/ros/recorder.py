@@ -183,7 +183,7 @@ def _offered_qos(infos: list) -> list:
     return out
 
 
-def make_recorder_node(args: argparse.Namespace) -> Any:
+def make_recorder_node(args: argparse.Namespace) -> Any:  # noqa: C901 - TODO(issue 11): split
     """Build the recorder node (rclpy must be initialised)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.clock import Clock, ClockType

@@ -600,7 +600,7 @@ ROUTES = ("waypoint_single", "waypoints_three", "route_sharp", "waypoints_three_
 WIND_LOITERS = ("loiter_paper_wind", "loiter_outside_wind")
 
 
-def goals(table: dict, bound: dict, compute: dict | None) -> list[dict]:
+def goals(table: dict, bound: dict, compute: dict | None) -> list[dict]:  # noqa: C901 - TODO(issue 11): split
     """The issue's goals evaluated for the LiePC controllers (where the data exists)."""
     out: list[Goal] = []
     for key in ("liepc_best", "liepc_route", "liepc_paper"):
@@ -663,7 +663,7 @@ def _side(table: dict, name: str, get: Callable[[dict], object], digits: int = 1
                       for c in CONTROLLERS)
 
 
-def markdown(report: dict) -> str:
+def markdown(report: dict) -> str:  # noqa: C901 - TODO(issue 11): split
     """The report as markdown tables."""
     lines: list[str] = []
     add = lines.append

@@ -12,10 +12,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from liepc_guidance.tools.simulator import SimResult  # noqa: E402
+from liepc_guidance.tools.simulator import SimResult
 
 Figure = Callable[[plt.Figure], None]
 

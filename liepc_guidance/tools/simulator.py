@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from liepc_guidance.core.events import Event, EventKind, waypoints_reached
 from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
 from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.core.mission import Mission
@@ -31,12 +32,13 @@ class SimResult(FlightSeries):
     completed: bool = False
 
     def waypoints_reached(self) -> int:
-        """Number of waypoints left by being reached or switched (not passed/abandoned)."""
-        return sum(1 for _, e in self.events if e.endswith(("reached", "switched")))
+        """Number of waypoints reached (:func:`liepc_guidance.core.events.waypoints_reached`)."""
+        return waypoints_reached([e for _, e in self.events])
 
     def finish_time(self) -> float:
-        """Time of the 'mission completed' event, or NaN."""
-        return next((t for t, e in self.events if e == "mission completed"), math.nan)
+        """Time of the mission-completed event, or NaN."""
+        return next((t for t, e in self.events if e.kind is EventKind.MISSION_COMPLETED),
+                    math.nan)
 
 
 def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
@@ -57,7 +59,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
     rows: dict[str, list] = {k: [] for k in ("t", "state", "reference", "bank", "gamma_rate",
                                                "h", "point_error", "cross_track", "leg",
                                                "waypoint")}
-    events: list[tuple[float, str]] = []
+    events: list[tuple[float, Event]] = []
     guidance.start(mission, 0.0, AircraftState(sim.measure(), sim.ground_velocity()))
     completed = False
     for k in range(steps + 1):

@@ -425,7 +425,7 @@ def _close_bucket(obs: Observer, children: dict, result: SoakResult, sim_time: f
         latency_ms_p50=latency[0], latency_ms_p95=latency[1], rss_kb=rss))
 
 
-def _fly(cfg: SoakConfig, obs: Observer, children: dict, result: SoakResult) -> None:
+def _fly(cfg: SoakConfig, obs: Observer, children: dict, result: SoakResult) -> None:  # noqa: C901 - TODO(issue 11): split
     wall0 = time.monotonic()
     deadline = wall0 + cfg.startup_timeout
     while not obs.subscribed():

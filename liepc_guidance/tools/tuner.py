@@ -57,6 +57,7 @@ import yaml
 from tqdm import tqdm
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights, paper_weights
+from liepc_guidance.core.events import leg_completed, waypoints_reached
 from liepc_guidance.core.mission import Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.types import GuidanceConfig
@@ -248,18 +249,6 @@ def scenario_mission(scenario: Scenario, settings: Settings):
     return forced.mission(params), forced.plant(params)
 
 
-def _waypoints_left(events: list[tuple[float, str]], first_leg: int) -> dict[int, int]:
-    """Waypoints reached or switched per leg, from the ordered event list."""
-    counts: dict[int, int] = {}
-    leg = first_leg
-    for _, text in events:
-        if text.startswith("leg ") and text.endswith(" completed"):
-            leg = int(text.split()[1]) + 1
-        elif text.startswith("waypoint ") and text.endswith(("reached", "switched")):
-            counts[leg] = counts.get(leg, 0) + 1
-    return counts
-
-
 def capture_index(signal: np.ndarray, threshold: float) -> int:
     """First index from which ``signal`` stays below ``threshold`` (len if never)."""
     above = np.flatnonzero(~(signal < threshold))
@@ -271,13 +260,13 @@ def flight_metrics(result: SimResult, mission: Mission, t_max: float,
     """The tuner's metrics of one simulated flight (definitions in the module docstring)."""
     total_time, missed = 0.0, 0
     tracked: list[np.ndarray] = []
-    left = _waypoints_left(result.events, 0)
+    events = [e for _, e in result.events]
     for i, leg in enumerate(mission.legs):
         rows = np.flatnonzero(result.leg == i)
         rows = rows[np.isfinite(result.cross_track[rows])]
         if isinstance(leg, WaypointLeg):
-            missed += len(leg.waypoints) - left.get(i, 0)
-            done = f"leg {i} completed" in (e for _, e in result.events)
+            missed += len(leg.waypoints) - waypoints_reached(events, i)
+            done = leg_completed(events, i)
             t0 = result.t[rows[0]] if len(rows) else t_max
             t1 = result.t[rows[-1]] if len(rows) and done else t_max
             total_time += t1 - t0
@@ -429,7 +418,7 @@ def latin_hypercube(n: int, d: int, rng: np.random.Generator) -> np.ndarray:
     return (perm + rng.uniform(size=(n, d))) / n
 
 
-def search(evaluator: Evaluator, start: dict, names: list[str], base: list[dict],
+def search(evaluator: Evaluator, start: dict, names: list[str], base: list[dict],  # noqa: C901
            weights: dict[str, float], samples: int = 24, budget: int = 80,
            seed: int = 0, min_step: float = 1.0 / 32.0) -> SearchResult:
     """Latin hypercube + coordinate pattern search over ``names`` from ``start``.
