@@ -60,7 +60,7 @@ def test_do_jump_is_unrolled_with_its_repeat_count_and_flown():
     assert (loiter["duration"], loiter["radius"], loiter["direction"]) == (40.0, 150.0, "cw")
     mission, result = fly(r.document)
     assert result.completed
-    assert result.waypoints_reached() + sum(e.endswith("passed") for _, e in result.events) == 9
+    assert sum(e.kind.is_waypoint for _, e in result.events) == 9  # every one left, in order
     assert result.finish_time() > 40.0
 
 

@@ -134,6 +134,25 @@ def _reexpress(leg: dict, source: Origin, target: Origin) -> None:
         leg["center"], leg["altitude"] = [e, n], u
 
 
+def _geodetic_fields(leg: dict, where: str, frame: Origin) -> None:
+    """Replace ``waypoints_lla`` / ``center_lla`` of ``leg`` by ENU fields about ``frame``."""
+    if "waypoints_lla" in leg:
+        if "waypoints" in leg:
+            raise GeodeticError(f"{where}: give 'waypoints' or 'waypoints_lla', not both")
+        raw = leg.pop("waypoints_lla")
+        if not isinstance(raw, list) or not raw:
+            raise GeodeticError(f"{where}: field 'waypoints_lla' must be a non-empty list "
+                                "of [lat, lon, alt]")
+        leg["waypoints"] = [list(frame.to_enu(*_lla(p, f"{where}: waypoint {k}")))
+                            for k, p in enumerate(raw)]
+    if "center_lla" in leg:
+        if "center" in leg or "altitude" in leg:
+            raise GeodeticError(f"{where}: 'center_lla' gives the centre and the altitude: "
+                                "drop 'center' and 'altitude'")
+        e, n, u = frame.to_enu(*_lla(leg.pop("center_lla"), f"{where}: field 'center_lla'"))
+        leg["center"], leg["altitude"] = [e, n], u
+
+
 def resolve(doc: dict, frame_origin: Origin | None = None) -> tuple[dict, Origin | None]:
     """The ENU-only document for the parser, and the origin of its map frame.
 
@@ -153,28 +172,10 @@ def resolve(doc: dict, frame_origin: Origin | None = None) -> tuple[dict, Origin
                             "origin: add 'origin: {lat, lon, alt}' or set the node's origin "
                             "parameter")
     target = frame_origin or source
-    if not isinstance(legs, list):
-        return out, target
     moved = not target.close_to(source)
-    for i, leg in enumerate(out["legs"]):
-        if not isinstance(leg, dict):
-            continue
-        where = f"leg {i}"
-        if moved:
-            _reexpress(leg, source, target)
-        if "waypoints_lla" in leg:
-            if "waypoints" in leg:
-                raise GeodeticError(f"{where}: give 'waypoints' or 'waypoints_lla', not both")
-            raw = leg.pop("waypoints_lla")
-            if not isinstance(raw, list) or not raw:
-                raise GeodeticError(f"{where}: field 'waypoints_lla' must be a non-empty list "
-                                    "of [lat, lon, alt]")
-            leg["waypoints"] = [list(target.to_enu(*_lla(p, f"{where}: waypoint {k}")))
-                                for k, p in enumerate(raw)]
-        if "center_lla" in leg:
-            if "center" in leg or "altitude" in leg:
-                raise GeodeticError(f"{where}: 'center_lla' gives the centre and the altitude: "
-                                    "drop 'center' and 'altitude'")
-            e, n, u = target.to_enu(*_lla(leg.pop("center_lla"), f"{where}: field 'center_lla'"))
-            leg["center"], leg["altitude"] = [e, n], u
+    for i, leg in enumerate(out["legs"] if isinstance(legs, list) else []):
+        if isinstance(leg, dict):
+            if moved:
+                _reexpress(leg, source, target)
+            _geodetic_fields(leg, f"leg {i}", target)
     return out, target

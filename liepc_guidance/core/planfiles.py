@@ -135,6 +135,24 @@ def _qgc_simple(raw: dict, seq: int, where: str) -> PlanItem:
                     lat=p[4], lon=p[5], alt=p[6])
 
 
+def _qgc_items(raw: Any, where: str, items: list[PlanItem]) -> None:
+    """Append the simple items of one plan item (a complex item's generated ones)."""
+    if not isinstance(raw, dict):
+        raise PlanError(f"{where}: not an object")
+    if raw.get("type") == "SimpleItem":
+        seq = raw.get("doJumpId")
+        items.append(_qgc_simple(raw, seq if isinstance(seq, int) else len(items) + 1, where))
+    elif raw.get("type") == "ComplexItem":
+        inner = (raw.get("TransectStyleComplexItem") or {}).get("Items")
+        if not isinstance(inner, list):
+            raise PlanError(f"{where}: complex item '{raw.get('complexItemType')}' without "
+                            "generated items (open and save it in QGC first)")
+        for k, sub in enumerate(inner):
+            _qgc_items(sub, f"{where} ({raw.get('complexItemType')}) item {k}", items)
+    else:
+        raise PlanError(f"{where}: unknown item type {raw.get('type')!r}")
+
+
 def read_qgc_plan(text: str) -> PlanFile:
     """Items and home of a QGroundControl ``.plan`` (JSON, mission version 2).
 
@@ -155,26 +173,8 @@ def read_qgc_plan(text: str) -> PlanFile:
     if isinstance(home, list) and len(home) == 3:
         home_t = tuple(_float(v, "plannedHomePosition") for v in home)
     items: list[PlanItem] = []
-
-    def add(raw: Any, where: str) -> None:
-        if not isinstance(raw, dict):
-            raise PlanError(f"{where}: not an object")
-        if raw.get("type") == "SimpleItem":
-            seq = raw.get("doJumpId", len(items) + 1)
-            items.append(_qgc_simple(raw, seq if isinstance(seq, int) else len(items) + 1,
-                                     where))
-        elif raw.get("type") == "ComplexItem":
-            inner = (raw.get("TransectStyleComplexItem") or {}).get("Items")
-            if not isinstance(inner, list):
-                raise PlanError(f"{where}: complex item '{raw.get('complexItemType')}' without "
-                                "generated items (open and save it in QGC first)")
-            for k, sub in enumerate(inner):
-                add(sub, f"{where} ({raw.get('complexItemType')}) item {k}")
-        else:
-            raise PlanError(f"{where}: unknown item type {raw.get('type')!r}")
-
     for i, raw in enumerate(mission["items"]):
-        add(raw, f"mission item {i}")
+        _qgc_items(raw, f"mission item {i}", items)
     return PlanFile(items=items, home=home_t, source_format="QGC plan")
 
 
@@ -369,16 +369,35 @@ def _check_flyable(legs: list[dict], origin: Origin, params: ModelParams) -> Non
         h1 = math.atan2(b[1] - a[1], b[0] - a[0])
         h2 = math.atan2(c[1] - b[1], c[0] - b[0])
         turn = abs(math.remainder(h2 - h1, 2 * math.pi))
-        if turn >= math.radians(179.0):
-            need = 2 * r_min
-        else:
-            need = r_min * math.tan(turn / 2)
+        # a reversal needs a full turn's width; a turn of angle t a fillet of R tan(t/2)
+        need = 2 * r_min if turn >= math.radians(179.0) else r_min * math.tan(turn / 2)
         if need > min(ab, bc):
             raise PlanError(
                 f"the airframe cannot fly this plan: the {math.degrees(turn):.0f} deg turn at "
                 f"{name} needs {need:.0f} m of leg on each side at R_min = {r_min:.0f} m "
                 f"(V = {params.speed:g} m/s, bank <= {math.degrees(params.bank_max):.0f} deg), "
                 f"the legs are {ab:.0f} m and {bc:.0f} m (a survey for a multicopter?)")
+
+
+def _check_legs(b: _Builder, params: ModelParams, source_format: str, strict: bool) -> None:
+    """Reject what cannot be flown to the end: strict skips, nothing flyable, tight loiters."""
+    if strict and b.skipped:
+        raise PlanError("--strict: items not flown: " + "; ".join(b.skipped))
+    if not b.legs:
+        raise PlanError(f"{source_format}: no item a guidance node flies (waypoints, "
+                        "loiters); not flown: " + ("; ".join(b.skipped) or "nothing"))
+    unlimited = [i for i, leg in enumerate(b.legs[:-1])
+                 if leg["type"] == "loiter" and "turns" not in leg and "duration" not in leg]
+    if unlimited:
+        raise PlanError(f"leg {unlimited[0]}: NAV_LOITER_UNLIM before the end of the plan: the "
+                        "items after it are never reached")
+    for i, leg in enumerate(b.legs):
+        if leg["type"] == "loiter" and leg["radius"] < params.min_turn_radius:
+            raise PlanError(f"the airframe cannot fly this plan: leg {i} loiters at radius "
+                            f"{leg['radius']:g} m, below R_min = {params.min_turn_radius:.0f} m")
+
+
+_LOITERS = (NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LOITER_TO_ALT)
 
 
 def import_plan(text: str, params: ModelParams, origin: Origin | None = None,
@@ -400,27 +419,13 @@ def import_plan(text: str, params: ModelParams, origin: Origin | None = None,
     for item in unroll(plan.items):
         if item.command == NAV_WAYPOINT:
             b.waypoint(item)
-        elif item.command in (NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME,
-                              NAV_LOITER_TO_ALT):
+        elif item.command in _LOITERS:
             b.loiter(item)
         elif item.command == DO_CHANGE_SPEED:
             b.speed(item)
         else:
             b.skipped.append(f"{item.describe()}: not flown by a guidance node")
-    if strict and b.skipped:
-        raise PlanError("--strict: items not flown: " + "; ".join(b.skipped))
-    if not b.legs:
-        raise PlanError(f"{plan.source_format}: no item a guidance node flies (waypoints, "
-                        "loiters); not flown: " + ("; ".join(b.skipped) or "nothing"))
-    unlimited = [i for i, leg in enumerate(b.legs[:-1])
-                 if leg["type"] == "loiter" and "turns" not in leg and "duration" not in leg]
-    if unlimited:
-        raise PlanError(f"leg {unlimited[0]}: NAV_LOITER_UNLIM before the end of the plan: the "
-                        "items after it are never reached")
-    for i, leg in enumerate(b.legs):
-        if leg["type"] == "loiter" and leg["radius"] < params.min_turn_radius:
-            raise PlanError(f"the airframe cannot fly this plan: leg {i} loiters at radius "
-                            f"{leg['radius']:g} m, below R_min = {params.min_turn_radius:.0f} m")
+    _check_legs(b, params, plan.source_format, strict)
     _check_flyable(b.legs, frame, params)
     doc = {"name": name or plan.source_format, "origin": frame.as_dict(), "legs": b.legs}
     return ImportResult(document=doc, origin=frame, skipped=b.skipped, notes=b.notes)
