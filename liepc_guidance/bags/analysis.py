@@ -52,8 +52,9 @@ from liepc_guidance.core.metrics import (
     FlightSeries,
     compute_metrics,
 )
-from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.core.mission import Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.plan_geometry import mission_polylines
 
 PLOTS = ("trajectory_top.png", "trajectory_3d.png", "altitude.png", "tracking_error.png",
          "commands.png", "prediction_interval.png", "timeline.png")
@@ -89,23 +90,6 @@ def _labels(paths: Sequence[Path]) -> list[str]:
     return [str(p) for p in paths]
 
 
-def mission_path(mission: Mission, start: np.ndarray) -> list[np.ndarray]:
-    """Polylines (n x 3, m) drawing the mission: waypoint legs and loiter patterns."""
-    lines, here = [], np.asarray(start[:3], float)
-    for leg in mission.legs:
-        if isinstance(leg, WaypointLeg):
-            pts = np.vstack([here, leg.waypoints])
-            lines.append(pts)
-            here = leg.waypoints[-1]
-        elif isinstance(leg, LoiterLeg):
-            path = leg.path()
-            s = np.linspace(0.0, path.length, 361)
-            xy = np.array([[path.pose(v).x, path.pose(v).y] for v in s])
-            lines.append(np.column_stack([xy, np.full(len(s), leg.altitude)]))
-            here = np.array([xy[-1, 0], xy[-1, 1], leg.altitude])
-    return lines
-
-
 def _new(rows: int = 1, height: float = 4.0, **kw: object) -> tuple:
     fig, axes = plt.subplots(rows, 1, figsize=(9, height * rows), squeeze=False, **kw)
     return fig, axes[:, 0]
@@ -132,7 +116,7 @@ def plot_trajectory_top(runs: list[Analysed], out: Path) -> None:
     """Top view (x east, y north) of every flight with the mission path and waypoints."""
     fig, (ax,) = _new(height=8)
     for i, (mission, start) in enumerate(_missions(runs)):
-        for j, line in enumerate(mission_path(mission, start)):
+        for j, line in enumerate(mission_polylines(mission, start)):
             ax.plot(line[:, 0], line[:, 1], "--", color="0.45", lw=1,
                     label="mission path" if i == j == 0 else None)
         wps = [leg.waypoints for leg in mission.legs if isinstance(leg, WaypointLeg)]
@@ -156,7 +140,7 @@ def plot_trajectory_3d(runs: list[Analysed], out: Path) -> None:
     fig = plt.figure(figsize=(9, 8))
     ax = fig.add_subplot(projection="3d")
     for mission, start in _missions(runs):
-        for line in mission_path(mission, start):
+        for line in mission_polylines(mission, start):
             ax.plot(line[:, 0], line[:, 1], line[:, 2], "--", color="0.45", lw=1)
         wps = [leg.waypoints for leg in mission.legs if isinstance(leg, WaypointLeg)]
         if wps:
@@ -212,13 +196,15 @@ def plot_tracking_error(runs: list[Analysed], out: Path, threshold: float) -> No
 def plot_commands(runs: list[Analysed], out: Path, bounds: Bounds) -> None:
     """Bank and path-rate commands and the flight-path angle, with their bounds."""
     fig, axes = _new(3, height=3.2, sharex=True)
-    rows = (("bank", bounds.bank_max, "bank command, paper sign (deg)"),
+    rows = (("bank", bounds.bank_max,
+             "bank command, ROS sign as on /cmd (deg; + = right wing down)"),
             ("gamma_rate", bounds.gamma_rate_max, "flight-path-angle rate command (deg/s)"),
             ("gamma", bounds.gamma_max, "flight-path angle gamma (deg)"))
     for run in runs:
         s = run.flight.series
         sl = _stride(len(s))
-        values = {"bank": s.bank, "gamma_rate": s.gamma_rate, "gamma": s.state[:, 4]}
+        # The series keeps the paper's sign (+ = left turn); /cmd and RViz show the ROS sign.
+        values = {"bank": -s.bank, "gamma_rate": s.gamma_rate, "gamma": s.state[:, 4]}
         for ax, (key, _, _) in zip(axes, rows, strict=True):
             ax.plot(s.t[sl], np.degrees(values[key][sl]), color=run.colour, lw=1, label=s.name)
     for ax, (_, bound, title) in zip(axes, rows, strict=True):
@@ -245,11 +231,12 @@ def plot_prediction_interval(runs: list[Analysed], out: Path) -> None:
     _save(fig, out, "prediction_interval.png")
 
 
-def _events_at_same_time(events: list[tuple[float, str]]) -> list[tuple[float, str]]:
-    """Events of one update merged into one label (they would be drawn on top of each other)."""
+def _events_at_same_time(events: list[tuple[float, str]],
+                         window: float = 1e-9) -> list[tuple[float, str]]:
+    """Events closer than ``window`` s merged into one label (else drawn over each other)."""
     merged: list[tuple[float, str]] = []
     for t, text in events:
-        if merged and abs(merged[-1][0] - t) < 1e-9:
+        if merged and abs(merged[-1][0] - t) < window:
             merged[-1] = (t, f"{merged[-1][1]}; {text}")
         else:
             merged.append((t, text))
@@ -263,7 +250,9 @@ def plot_timeline(runs: list[Analysed], out: Path) -> None:
         s = run.flight.series
         axes[0].step(s.t, s.leg, where="post", color=run.colour, label=s.name)
         axes[1].step(s.t, s.waypoint, where="post", color=run.colour, label=s.name)
-        for t, text in _events_at_same_time(s.events)[:40]:
+        # A rotated 6 pt label is ~1.2 % of a 9 in wide axis: closer events share one.
+        span = float(s.t[-1] - s.t[0]) if len(s.t) > 1 else 1.0
+        for t, text in _events_at_same_time(s.events, window=0.012 * span)[:40]:
             axes[1].axvline(t, color=run.colour, ls=":", lw=0.7)
             axes[1].annotate(text, (t, 0), xytext=(2, 2), textcoords="offset points",
                              rotation=90, fontsize=6, color=run.colour, va="bottom")
@@ -378,12 +367,35 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--gamma-rate-max-deg", type=float,
                         default=math.degrees(p.gamma_rate_max))
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--foxglove", metavar="OUT_BAG", default=None,
+                        help="also write a copy of the (single) bag with /tf, mission/plan, "
+                             "mission/markers and NavSatFix added, zstd-compressed MCAP")
+    parser.add_argument("--origin", nargs=3, type=float, metavar=("LAT", "LON", "ALT"),
+                        help="geodetic origin of the map frame for --foxglove's NavSatFix "
+                             "(default: the mission's origin)")
     args = parser.parse_args(list(argv))
     values = (args.capture_threshold, args.bank_max_deg, args.gamma_max_deg,
               args.gamma_rate_max_deg)
     if not all(math.isfinite(v) and v > 0 for v in values):
         parser.error("thresholds and bounds must be positive numbers")
+    if args.foxglove and len(args.bags) != 1:
+        parser.error("--foxglove copies one bag: give exactly one BAG")
     return args
+
+
+def _foxglove(args: argparse.Namespace) -> None:
+    """The --foxglove copy of the bag."""
+    from liepc_guidance.bags.foxglove import write_foxglove_copy
+    from liepc_guidance.core.geodetic import Origin
+
+    copy = write_foxglove_copy(args.bags[0], args.foxglove,
+                               Origin(*args.origin) if args.origin else None,
+                               math.radians(args.bank_max_deg))
+    added = ", ".join(f"{t} ({n})" for t, n in sorted(copy.added.items()))
+    print(f"liepc-analyze: Foxglove copy {copy.path} ({copy.copied} messages copied; "
+          f"added {added})")
+    for note in copy.notes:
+        print(f"liepc-analyze: note: {note}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -397,6 +409,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         analyze(args.bags, args.out, args.namespace, bounds, args.capture_threshold,
                 progress=not args.no_progress)
+        if args.foxglove:
+            _foxglove(args)
     except BagError as exc:
         print(f"liepc-analyze: error: {exc}", file=sys.stderr)
         return 1

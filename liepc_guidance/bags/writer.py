@@ -46,6 +46,7 @@ import numpy as np
 import yaml
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -55,6 +56,10 @@ from liepc_guidance.core.metrics import FlightSeries
 
 STORAGES = {"mcap": (StoragePlugin.MCAP, ".mcap"), "sqlite3": (StoragePlugin.SQLITE3, ".db3")}
 """Storage plugin and file extension per ``--storage`` choice."""
+
+COMPRESSIONS = ("none", "zstd")
+"""``--compression`` choices: zstd compresses each MCAP chunk (the MCAP standard's own
+compression, read by every MCAP reader and ``ros2 bag``); SQLite splits are never compressed."""
 
 ROSBAG2_VERSION = 9
 """metadata.yaml version written (the latest, Jazzy's)."""
@@ -98,12 +103,20 @@ class SplitBagWriter:
         max_duration: split length in bag time, s (0 = no split by duration).
         max_bytes: split size in payload bytes (0 = no split by size).
         typestore: message definitions; the Jazzy typestore by default.
+        compression: ``zstd`` (MCAP chunk compression) or ``none``.
     """
 
     def __init__(self, path: str | Path, storage: str = "mcap", max_duration: float = 0.0,
-                 max_bytes: int = 0, typestore: Typestore | None = None) -> None:
+                 max_bytes: int = 0, typestore: Typestore | None = None,
+                 compression: str = "none") -> None:
         if storage not in STORAGES:
             raise BagWriteError(f"unknown storage {storage!r}; expected one of {list(STORAGES)}")
+        if compression not in COMPRESSIONS:
+            raise BagWriteError(f"unknown compression {compression!r}; expected one of "
+                                f"{list(COMPRESSIONS)}")
+        if compression != "none" and storage != "mcap":
+            raise BagWriteError(f"compression {compression} needs the mcap storage")
+        self.compression = compression
         if max_duration < 0 or max_bytes < 0:
             raise BagWriteError("max bag duration and size must be >= 0")
         self.path = Path(path)
@@ -204,6 +217,8 @@ class SplitBagWriter:
         plugin, _ = STORAGES[self.storage]
         staging = self.path / self._split_name(self._split_index)
         self._writer = Writer(staging, version=ROSBAG2_VERSION, storage_plugin=plugin)
+        if self.compression == "zstd":
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         self._connections = [self._register(topic) for topic in self.topics]
         self._split_first = None

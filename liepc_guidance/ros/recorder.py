@@ -1,7 +1,7 @@
 """Recorder node: raw CDR from our topics into a rosbag2 bag (``rosbags``), split for safety.
 
-``recorder --output DIR [--storage mcap|sqlite3] [--topics T ...] [--max-bag-duration S]
-[--max-bag-size BYTES] [--ros-args ...]``
+``recorder --output DIR [--storage mcap|sqlite3] [--compression zstd|none] [--topics T ...]
+[--max-bag-duration S] [--max-bag-size BYTES] [--ros-args ...]``
 
 - Subscribes with ``raw=True`` (the CDR bytes are written as received, never re-encoded)
   to the topics of the interface table (:mod:`liepc_guidance.bags.topics`) with the QoS
@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from liepc_guidance.bags import topics as bag_topics
-from liepc_guidance.bags.writer import STORAGES, BagWriteError, SplitBagWriter
+from liepc_guidance.bags.writer import COMPRESSIONS, STORAGES, BagWriteError, SplitBagWriter
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 DEFAULT_MAX_BAG_DURATION = 60.0
@@ -64,6 +64,9 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                         help="bag directory to create (must not exist, or be empty)")
     parser.add_argument("--storage", choices=sorted(STORAGES), default="mcap",
                         help="storage plugin (default mcap)")
+    parser.add_argument("--compression", choices=COMPRESSIONS, default=None,
+                        help="zstd: compressed MCAP chunks (default for mcap; a paper-mission "
+                             "bag is several times smaller); none (default for sqlite3)")
     parser.add_argument("--topics", nargs="+", metavar="T",
                         help="topics to record (default: the interface table's topics: "
                              + ", ".join(s.name for s in bag_topics.DEFAULT_TOPICS) + ")")
@@ -75,6 +78,10 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     args = parser.parse_args(list(argv))
     if args.max_bag_duration < 0 or args.max_bag_size < 0:
         parser.error("--max-bag-duration and --max-bag-size must be >= 0")
+    if args.compression is None:
+        args.compression = "zstd" if args.storage == "mcap" else "none"
+    elif args.compression != "none" and args.storage != "mcap":
+        parser.error(f"--compression {args.compression} needs --storage mcap")
     return args
 
 
@@ -211,7 +218,8 @@ def make_recorder_node(args: argparse.Namespace) -> Any:  # noqa: C901 - TODO(is
             topics = [self.resolve_topic_name(n) for n in names]
             writer = SplitBagWriter(args.output, args.storage,
                                     max_duration=args.max_bag_duration,
-                                    max_bytes=args.max_bag_size)
+                                    max_bytes=args.max_bag_size,
+                                    compression=args.compression)
             self.output = Path(args.output)
             self.sink = BagSink(writer, self.get_logger())
             self.received: dict[str, int] = {}
