@@ -33,7 +33,13 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from liepc_guidance.ros.conversions import NS_PER_S, fill_odometry, set_stamp, stamp_to_ns
 from liepc_guidance.ros.params import ParamSpec, declare
 from liepc_guidance.ros.runtime import run_node
+from liepc_guidance.ros.visualization import transform_from_odometry
 from sim_node.plant import Plant, PlantParams
+
+try:  # tf2_msgs has no PyPI wheel for Jazzy: present in a colcon/apt install, absent in .venv
+    from tf2_msgs.msg import TFMessage
+except ImportError:
+    TFMessage = None
 
 DATA_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 # Odometry is published with a deep history: in lockstep the loop runs at about 1 kHz, and
@@ -76,6 +82,8 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
               (0.0, 1e9), read_only=True),
     ParamSpec("frame_id", "map", "odometry header.frame_id", read_only=True),
     ParamSpec("child_frame_id", "base_link", "odometry child_frame_id", read_only=True),
+    ParamSpec("publish_tf", True, "publish map -> base_link on /tf (needs tf2_msgs)",
+              read_only=True),
 )
 
 OFFER_PERIOD = 0.5
@@ -142,6 +150,12 @@ class SimNode(Node):
         self._clock_pub = (self.create_publisher(ClockMsg, "/clock", 10, **pub)
                            if self.sim_clock else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
+        self._tf_pub = None
+        if v["publish_tf"] and TFMessage is not None:
+            self._tf_pub = self.create_publisher(TFMessage, "/tf", 100, **pub)
+        elif v["publish_tf"]:
+            self.get_logger().info("tf2_msgs is not installed: no /tf (liepc-analyze "
+                                   "--foxglove adds it to a recorded bag)")
         self.create_subscription(Vector3Stamped, "cmd", self._on_cmd, DATA_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
@@ -171,6 +185,8 @@ class SimNode(Node):
         self._published_wall = time.monotonic()
         self._odom_pub.publish(self._odom)
         self.counters["odom_published"] += 1
+        if self._tf_pub is not None and self._tf_pub.get_subscription_count() > 0:
+            self._tf_pub.publish(TFMessage(transforms=[transform_from_odometry(self._odom)]))
 
     def _advance(self) -> None:
         """One plant step with the last command held, then publish the new state."""

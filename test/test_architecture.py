@@ -24,7 +24,8 @@ PACKAGES = ("liepc_guidance", "sim_node")
 # pymap3d: pure-Python WGS-84 conversions of geodetic missions (core/geodetic.py), ROS-free.
 CORE_THIRD_PARTY = {"numpy", "yaml", "pymap3d"}
 NODE_MODULES = {"liepc_guidance.ros.guidance_node", "liepc_guidance.ros.recorder",
-                "liepc_guidance.ros.mission_cli", "liepc_guidance.ros.bringup"}
+                "liepc_guidance.ros.mission_cli", "liepc_guidance.ros.bringup",
+                "liepc_guidance.ros.mavlink_bridge"}
 
 
 def _module_name(path: Path) -> str:

@@ -51,6 +51,8 @@ ROSDEP_KEYS = {
     "matplotlib": "python3-matplotlib",
     "tqdm": "python3-tqdm",
     "pymap3d": "python3-pymap3d",
+    # a ROS package without a PyPI wheel: imported where present (sim_node's /tf)
+    "tf2_msgs": "tf2_msgs",
 }
 # Imports with no apt package: package.xml must at least name them (in a pip-key comment).
 PIP_ONLY = {"rosbags", "mcap", "mcap_ros2", "pymavlink"}
@@ -185,6 +187,12 @@ def test_every_config_file_installed(installed_prefix):
         f"not installed under share/{PACKAGE}: {missing}; setup.py data_files installs only "
         "config/*.yaml and config/missions/*.yaml - add a data_files entry for new folders"
     )
+
+
+def test_launch_files_installed(installed_prefix):
+    launch = ROOT / "launch"
+    for path in sorted(launch.glob("*.launch.py")):
+        assert (installed_prefix / "share" / PACKAGE / "launch" / path.name).is_file(), path
 
 
 def test_python_packages_installed(installed_prefix):
