@@ -171,7 +171,8 @@ def _sim_overrides(args: argparse.Namespace) -> list[str]:
 
 
 def _guidance_overrides(args: argparse.Namespace) -> list[str]:
-    out = []
+    # Lockstep keeps odometry reliable: a lost sample would stall the plant for a timeout.
+    out = ["odom_qos:=reliable"] if args.lockstep else []
     if args.controller:
         out.append(f"controller:={args.controller}")
     if args.model:

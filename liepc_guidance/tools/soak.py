@@ -394,8 +394,9 @@ def _start_nodes(cfg: SoakConfig, namespace: str) -> dict:
     py = [sys.executable, "-m"]
     sim = ["sim_clock:=true", "lockstep:=true", "realtime_factor:=0.0",
            f"rate:={float(cfg.rate)}", f"lockstep_timeout:={float(cfg.lockstep_timeout)}"]
+    # Lockstep: an odometry sample lost to best effort would stall the plant for a timeout.
     guidance = [f"model:={cfg.model}", f"controller:={cfg.controller}",
-                f"control_rate:={float(cfg.rate)}"]
+                f"control_rate:={float(cfg.rate)}", "odom_qos:=reliable"]
     return {
         "sim_node": Child("sim_node", py + ["sim_node.sim_node"] + ros_args(
             str(configs / "sim.yaml"), namespace, sim, sim_time=False)),
