@@ -18,8 +18,8 @@ from liepc_guidance.core.geodetic import Origin
 from liepc_guidance.ros.conversions import euler_from_quaternion, rotation_matrix
 
 rclpy = pytest.importorskip("rclpy")
-os.environ.setdefault("MAVLINK20", "1")
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from fake_autopilot import FakeAutopilot  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from node_processes import Proc, own_node  # noqa: E402
@@ -42,41 +42,6 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-class FakeAutopilot:
-    """ArduPlane as seen over MAVLink: sysid 1, compid 1, GUIDED and armed."""
-
-    def __init__(self, port: int) -> None:
-        self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
-                                               source_component=1)
-        self.heartbeats = True
-        self.targets: list[tuple[float, object]] = []
-        self.bridge_heartbeats: list[object] = []
-        self._next_hb = self._next_tel = 0.0
-        self._t0 = time.monotonic()
-
-    def pump(self) -> None:
-        now = time.monotonic()
-        mav = self.conn.mav
-        if self.heartbeats and now >= self._next_hb:
-            self._next_hb = now + 0.25
-            mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_FIXED_WING,
-                               mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 128 | 1, 15, 4)
-        if self.heartbeats and now >= self._next_tel:
-            self._next_tel = now + 0.04
-            ms = int((now - self._t0) * 1000)
-            mav.attitude_send(ms, ROLL, PITCH, YAW, 0.0, 0.0, 0.0)
-            lat, lon, alt = ORIGIN.to_geodetic(*ENU)
-            mav.global_position_int_send(ms, round(lat * 1e7), round(lon * 1e7),
-                                         round(alt * 1000), round(ENU[2] * 1000),
-                                         *(round(v * 100) for v in VEL_NED), 2865)
-            mav.vfr_hud_send(AIRSPEED, 11.2, 29, 50, alt, 1.0)
-        while (msg := self.conn.recv_match(blocking=False)) is not None:
-            if msg.get_type() == "SET_ATTITUDE_TARGET":
-                self.targets.append((now, msg))
-            elif msg.get_type() == "HEARTBEAT":
-                self.bridge_heartbeats.append(msg)
-
-
 @pytest.fixture(scope="module")
 def ros():
     yield from own_node("mavlink_test")
@@ -95,7 +60,7 @@ def rig(ros, tmp_path):
     for k, v in params.items():
         argv += ["-p", f"{k}:={v}"]
     proc = Proc(argv, Path(tmp_path) / "bridge.log")
-    fake = FakeAutopilot(port)
+    fake = FakeAutopilot(port, ORIGIN, ENU, (ROLL, PITCH, YAW), VEL_NED, AIRSPEED)
     odoms, statuses = [], []
     cmd_pub = node.create_publisher(Vector3Stamped, f"/{ns}/cmd", DATA_QOS)
     subs = [node.create_subscription(Odometry, f"/{ns}/odom", odoms.append, DATA_QOS),
@@ -125,7 +90,7 @@ def rig(ros, tmp_path):
     node.destroy_publisher(cmd_pub)
     assert proc.stop() == 0, proc.output()[-2000:]
     assert "Traceback" not in proc.output(), proc.output()[-3000:]
-    fake.conn.close()
+    fake.close()
 
 
 def _status(statuses, key):
@@ -176,7 +141,8 @@ def test_bridge_odometry_setpoints_rates_and_link_loss(rig):
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     print(f"SET_ATTITUDE_TARGET rate {rate:.2f} Hz over {len(stamps)} messages")
     assert 15.0 <= rate <= 25.0, rate
-    assert max(np.diff(stamps)) < 0.2
+    # gaps include this test process's own scheduling (it timestamps on receipt)
+    assert max(np.diff(stamps)) < 0.5, max(np.diff(stamps))
     boot = [m.time_boot_ms for t, m in fake.targets if t > start]
     assert boot == sorted(boot)
 
