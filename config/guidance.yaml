@@ -36,6 +36,9 @@
     safe_command_rate: 10.0      # Hz
     time_reset_threshold: 1.0    # s; a larger backwards stamp jump is a clock reset
     odom_frame: map
+    odom_qos: sensor_data        # best effort: matches MAVROS and any publisher; reliable for lockstep
+    # origin: [47.397742, 8.545594, 488.0]   # geodetic origin of map (lat, lon, alt AMSL);
+                                             # unset = each mission's own origin
     resume_file: ""              # progress file for resume after a restart ("" = off)
     # Geofence (off by default): radius about home and/or polygon, altitude band.
     fence_home: [0.0, 0.0]

@@ -28,10 +28,11 @@ class FakeAutopilot:
     def __init__(self, port: int, origin: Origin, enu=(50.0, 100.0, 120.0),
                  attitude=(0.1, 0.05, 0.5), velocity_ned=(10.0, 5.0, -1.0),
                  airspeed: float = 18.0, fly: bool = False, trim_pitch: float = 0.0,
-                 mode: int = GUIDED) -> None:
+                 mode: int = GUIDED, ekf_origin: Origin | None = None) -> None:
         self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
                                                source_component=1)
         self.origin, self.fly, self.trim = origin, fly, trim_pitch
+        self.ekf_origin = ekf_origin      # set: LOCAL_POSITION_NED about it is sent too
         self.enu = list(enu)
         self.roll, self.pitch, self.yaw = attitude
         self.velocity_ned = velocity_ned
@@ -88,6 +89,9 @@ class FakeAutopilot:
                                          round(math.degrees(self.yaw) % 360 * 100))
             mav.vfr_hud_send(self.airspeed, 11.2, int(math.degrees(self.yaw) % 360), 50, alt,
                              -self.velocity_ned[2])
+            if self.ekf_origin is not None:
+                e, n, u = self.ekf_origin.to_enu(lat, lon, alt)
+                mav.local_position_ned_send(ms, n, e, -u, *self.velocity_ned)
         while (msg := self.conn.recv_match(blocking=False)) is not None:
             kind = msg.get_type()
             if kind == "SET_ATTITUDE_TARGET":
@@ -96,6 +100,21 @@ class FakeAutopilot:
                 self.bridge_heartbeats.append(msg)
             elif kind == "COMMAND_LONG":
                 self.commands.append(msg)
+                self._answer(msg)
+
+    def _answer(self, cmd) -> None:
+        """MAV_CMD_REQUEST_MESSAGE: HOME_POSITION (the origin), GPS_GLOBAL_ORIGIN."""
+        m, mav = mavutil.mavlink, self.conn.mav
+        if cmd.command != m.MAV_CMD_REQUEST_MESSAGE:
+            return
+        if int(cmd.param1) == m.MAVLINK_MSG_ID_HOME_POSITION:
+            o = self.origin
+            mav.home_position_send(round(o.lat * 1e7), round(o.lon * 1e7), round(o.alt * 1000),
+                                   0, 0, 0, [1, 0, 0, 0], 0, 0, 0)
+        elif int(cmd.param1) == m.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN and self.ekf_origin:
+            o = self.ekf_origin
+            mav.gps_global_origin_send(round(o.lat * 1e7), round(o.lon * 1e7),
+                                       round(o.alt * 1000))
 
     def close(self) -> None:
         self.conn.close()

@@ -54,6 +54,10 @@ def procs(tmp_path):
 
     def start(module: str, ns: str, **params) -> Proc:
         params_file = CONFIG / ("sim.yaml" if module.startswith("sim_node") else "guidance.yaml")
+        if not module.startswith("sim_node"):
+            # reliable, as these tests' plant and the lockstep runs (the node's best-effort
+            # default is tested in test_guidance_interfaces.py)
+            params.setdefault("odom_qos", "reliable")
         proc = Proc(node_argv(module, ns, params_file, **params),
                     tmp_path / f"{module.rsplit('.', 1)[-1]}-{len(started)}.log")
         started.append(proc)

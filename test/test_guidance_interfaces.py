@@ -5,6 +5,7 @@ the plan and markers are latched, the flown track is published, `liepc-mission l
 at the odometry's altitude, and a lockstep run prints no warning.
 """
 
+import json
 import math
 import subprocess
 import sys
@@ -58,9 +59,17 @@ class Rig:
             node.create_subscription(PathMsg, t + "guidance/track", self.tracks.append, 10),
             node.create_subscription(String, t + "mission/active",
                                      lambda m: self.active.append(m.data), LATCHED_QOS)]
-        # MAVROS publishes local_position/odom best effort (sensor-data QoS)
-        self.odom_pub = node.create_publisher(Odometry, t + "odom", qos_profile_sensor_data)
+        self._odom_topic = t + "odom"
+        self._odom_pub = None
         self.mission_pub = node.create_publisher(String, t + "mission", LATCHED_QOS)
+
+    @property
+    def odom_pub(self):
+        """A best-effort odometry publisher, as MAVROS's local_position/odom (made on use)."""
+        if self._odom_pub is None:
+            self._odom_pub = self.node.create_publisher(Odometry, self._odom_topic,
+                                                        qos_profile_sensor_data)
+        return self._odom_pub
 
     def spin(self, seconds: float, until=None, odom_z: float | None = None) -> bool:
         deadline, k = time.monotonic() + seconds, 0
@@ -81,7 +90,8 @@ class Rig:
     def close(self) -> None:
         for s in self.subs:
             self.node.destroy_subscription(s)
-        self.node.destroy_publisher(self.odom_pub)
+        if self._odom_pub is not None:
+            self.node.destroy_publisher(self._odom_pub)
         self.node.destroy_publisher(self.mission_pub)
 
 
@@ -137,6 +147,16 @@ def test_best_effort_odometry_drives_the_node_with_integer_parameters(rig, tmp_p
         assert "loiter altitude 123.0 m (from odom)" in out
         assert rig.spin(5.0, lambda: rig.active and "loiter" in rig.active[-1])
         assert yaml.safe_load(rig.active[-1])["legs"][0]["altitude"] == 123.0
+        # export the node's mission/active as a QGC plan
+        plan_file = tmp_path / "active.plan"
+        exported = subprocess.run(
+            [sys.executable, "-m", "liepc_guidance.ros.mission_cli", "export", "-o",
+             str(plan_file), "--origin", "47.4", "8.5", "500", "--namespace", rig.ns,
+             "--timeout", "10"], capture_output=True, text=True, timeout=60)
+        assert exported.returncode == 0, exported.stdout + exported.stderr
+        items = json.loads(plan_file.read_text())["mission"]["items"]
+        assert [(i["command"], i["params"][0], i["params"][2]) for i in items] == [
+            (18, 1.0, -1000.0)]                       # 1 turn, radius 1000 m, ccw
     finally:
         assert proc.stop() == 0
     assert "Traceback" not in proc.output()

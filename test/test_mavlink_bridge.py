@@ -47,20 +47,34 @@ def ros():
     yield from own_node("mavlink_test")
 
 
-@pytest.fixture
-def rig(ros, tmp_path):
+BRIDGE = {"thrust_mode": "airspeed", "airspeed": 20.0, "trim_pitch_deg": TRIM_DEG,
+          "setpoint_rate": 20.0, "link_timeout": 1.0, "cmd_timeout": 0.3}
+EKF_ORIGIN = Origin(*ORIGIN.to_geodetic(-150.0, 200.0, -8.0))
+
+
+@pytest.fixture(params=["global", "local"])
+def rig(request, ros, tmp_path):
+    """The bridge and a fake ArduPlane.
+
+    ``global``: origin parameter, GLOBAL_POSITION_INT. ``local``: no origin parameter
+    (HOME_POSITION is asked for), LOCAL_POSITION_NED about an EKF origin 250 m away
+    (GPS_GLOBAL_ORIGIN is asked for).
+    """
     node, executor = ros
     port = free_udp_port()
     ns = f"mav{uuid.uuid4().hex[:6]}"
-    params = {"connection": f"udpin:127.0.0.1:{port}", "origin": list(ORIGIN.as_dict().values()),
-              "thrust_mode": "airspeed", "airspeed": 20.0, "trim_pitch_deg": TRIM_DEG,
-              "setpoint_rate": 20.0, "link_timeout": 1.0, "cmd_timeout": 0.3}
+    params = {"connection": f"udpin:127.0.0.1:{port}", **BRIDGE}
+    if request.param == "global":
+        params["origin"] = list(ORIGIN.as_dict().values())
+    else:
+        params["position_source"] = "local"
     argv = [os.sys.executable, "-m", "liepc_guidance.ros.mavlink_bridge", "--ros-args",
             "-r", f"__ns:=/{ns}"]
     for k, v in params.items():
         argv += ["-p", f"{k}:={v}"]
     proc = Proc(argv, Path(tmp_path) / "bridge.log")
-    fake = FakeAutopilot(port, ORIGIN, ENU, (ROLL, PITCH, YAW), VEL_NED, AIRSPEED)
+    fake = FakeAutopilot(port, ORIGIN, ENU, (ROLL, PITCH, YAW), VEL_NED, AIRSPEED,
+                         ekf_origin=EKF_ORIGIN if request.param == "local" else None)
     odoms, statuses = [], []
     cmd_pub = node.create_publisher(Vector3Stamped, f"/{ns}/cmd", DATA_QOS)
     subs = [node.create_subscription(Odometry, f"/{ns}/odom", odoms.append, DATA_QOS),
@@ -106,6 +120,10 @@ def test_bridge_odometry_setpoints_rates_and_link_loss(rig):
     assert (o.header.frame_id, o.child_frame_id) == ("map", "base_link")
     p = o.pose.pose.position
     assert math.dist((p.x, p.y, p.z), ENU) < 0.02   # 1e-7 deg of lat/lon is 1.1 cm
+    # the telemetry was asked for: ATTITUDE, the position message, VFR_HUD at 25 Hz
+    intervals = {int(c.param1): c.param2 for c in fake.commands if c.command == 511}
+    assert {30, 74} <= set(intervals) and (33 in intervals or 32 in intervals)
+    assert set(intervals.values()) == {40000.0}
     q = o.pose.pose.orientation
     roll, pitch, yaw = euler_from_quaternion(q.x, q.y, q.z, q.w)
     gamma = math.atan2(1.0, math.hypot(10.0, 5.0))

@@ -85,3 +85,15 @@ def test_help_lists_exit_codes_and_examples(capsys):
         assert exc.value.code == 0
         out = capsys.readouterr().out
         assert "exit codes:" in out and "examples:" in out and "liepc-mission send" in out
+
+
+@pytest.mark.parametrize("module", ["liepc_guidance.ros.bringup", "liepc_guidance.bags.analysis",
+                                    "liepc_guidance.ros.recorder"])
+def test_the_other_tools_help_lists_exit_codes_and_examples(module):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "exit codes:" in out.stdout and "examples:" in out.stdout

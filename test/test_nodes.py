@@ -154,6 +154,9 @@ def odom_msg(t: float, state, bank=0.0) -> Odometry:
 def start_guidance(procs, harness, **params) -> Proc:
     """Start a guidance node and wait for its first status (idle, or a resumed mission)."""
     n = len(harness.statuses)
+    # This harness plays a reliable plant (and lockstep): the node's best-effort default is
+    # tested in test_guidance_interfaces.py.
+    params.setdefault("odom_qos", "reliable")
     proc = procs("liepc_guidance.ros.guidance_node", harness.ns, CONFIG / "guidance.yaml", **params)
     harness.spin_until(lambda: len(harness.statuses) > n, 20, "the guidance node's status")
     return proc
@@ -254,7 +257,8 @@ def test_mission_cli_accepted_rejected_and_no_answer(procs, harness):
     ok = _cli(harness, "waypoints", "500,1000,0", "2500,1000,0")
     assert ok.returncode == 0, ok.stdout + ok.stderr
     assert "accepted" in ok.stdout
-    bad = _cli(harness, "loiter", "--center", "0", "0", "--radius", "100", "--turns", "1")
+    bad = _cli(harness, "loiter", "--center", "0", "0", "--radius", "100", "--altitude", "0",
+               "--turns", "1")
     assert bad.returncode == 1
     assert "minimum turn radius" in bad.stderr
     status = _cli(harness, "status")

@@ -48,7 +48,8 @@ def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
     ns = f"perf{uuid.uuid4().hex[:6]}"
     proc = subprocess.Popen([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                              "--params-file", str(ROOT / "config" / "guidance.yaml"),
-                             "-r", f"__ns:=/{ns}"], process_group=0)
+                             "-p", "odom_qos:=reliable", "-r", f"__ns:=/{ns}"],
+                            process_group=0)
     rclpy.init(args=[])
     node = rclpy.create_node("latency_probe", namespace=ns)
     statuses = []
@@ -143,7 +144,8 @@ def measure_lockstep_cpu() -> dict[str, float]:
                             "-p", "realtime_factor:=0.0", *common], process_group=0)
     gui = subprocess.Popen([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                             "--params-file", str(cfg / "guidance.yaml"), "-p",
-                            "use_sim_time:=true", *common], process_group=0)
+                            "use_sim_time:=true", "-p", "odom_qos:=reliable", *common],
+                           process_group=0)
     rclpy.init(args=[])
     node = rclpy.create_node("cpu_probe", namespace=ns)
     states = []

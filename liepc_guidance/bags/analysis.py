@@ -354,7 +354,18 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     p = ModelParams()
     parser = argparse.ArgumentParser(
         prog="liepc-analyze",
-        description="Plots, metrics.json and summary.md of recorded flights (rosbag2 bags).")
+        description="Plots, metrics.json and summary.md of recorded flights (rosbag2 bags).",
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog="""\
+exit codes:
+  0  report written
+  1  a bag cannot be read (the reason is printed) or the output cannot be written
+  2  invalid options
+
+examples:
+  liepc-analyze runs/20261212-051000/bag --out runs/20261212-051000/report
+  liepc-analyze runs/*/bag --out runs/compare          # several bags overlaid
+  liepc-analyze runs/x/bag --out runs/x/report --foxglove runs/x/foxglove   # open in Foxglove
+""")
     parser.add_argument("bags", nargs="+", metavar="BAG",
                         help="bag directories (or .mcap/.db3 files); several are overlaid")
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")

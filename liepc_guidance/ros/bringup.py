@@ -43,7 +43,21 @@ STOP_TIMEOUTS = (10.0, 5.0, 5.0)
 
 def build_parser() -> argparse.ArgumentParser:
     """The command-line interface."""
-    p = argparse.ArgumentParser(prog="liepc-bringup", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(
+        prog="liepc-bringup", description=__doc__.split("\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog="""\
+exit codes:
+  0    the mission completed (or --duration reached with the mission loaded, no error)
+  1    failure: rejected, a node died, start-up timeout, recording or report failed
+  2    invalid arguments or mission file (nothing was started)
+  130  interrupted (SIGINT/SIGTERM)
+
+examples:
+  liepc-bringup --mission config/missions/paper_mission.yaml --lockstep
+  liepc-bringup --mission config/missions/loiter_circle.yaml --realtime-factor 5 \\
+      --record runs/loiter/bag --report runs/loiter/report
+  liepc-bringup --mission m.yaml --controller l1 --namespace uav1 --duration 120
+""")
     p.add_argument("--mission", required=True, help="mission file (YAML/JSON)")
     p.add_argument("--lockstep", action="store_true",
                    help="plant advances only when the guidance answered (deterministic)")

@@ -59,7 +59,17 @@ GRAPH_POLL_PERIOD = 0.5
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     """Command-line options (ROS arguments already removed)."""
     parser = argparse.ArgumentParser(
-        prog="recorder", description="Record the guidance and plant topics into a rosbag2 bag.")
+        prog="recorder", description="Record the guidance and plant topics into a rosbag2 bag.",
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog="""\
+exit codes:
+  0  stopped by SIGINT/SIGTERM, bag closed (counts printed)
+  2  invalid arguments, or the output directory exists and is not empty
+
+examples:
+  recorder --output runs/flight1 --ros-args -p use_sim_time:=true
+  recorder -o runs/uav1 --storage sqlite3 --ros-args -r __ns:=/uav1
+  recorder -o runs/small --topics odom cmd mission/status --max-bag-duration 0
+""")
     parser.add_argument("--output", "-o", required=True,
                         help="bag directory to create (must not exist, or be empty)")
     parser.add_argument("--storage", choices=sorted(STORAGES), default="mcap",
