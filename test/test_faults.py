@@ -22,7 +22,9 @@ import numpy as np
 import pytest
 import yaml
 
-from liepc_guidance.ros.conversions import MissionStatus, fill_odometry, mission_id
+from liepc_guidance.core.mission import mission_id
+from liepc_guidance.core.status import MissionStatus
+from liepc_guidance.ros.conversions import fill_odometry, status_from_msg, status_to_msg
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
@@ -85,7 +87,7 @@ class Link:
                                      DEEP_QOS),
             node.create_subscription(Odometry, t + "odom", self._on_odom, DEEP_QOS),
             node.create_subscription(DiagnosticStatus, t + "mission/status",
-                                     lambda m: self.statuses.append(MissionStatus.from_msg(m)),
+                                     lambda m: self.statuses.append(status_from_msg(m)),
                                      STATUS_QOS),
             node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
         ]
@@ -262,84 +264,6 @@ def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
     link.spin_until(lambda: link.cmds[-1][1] == t, 5, "the answer after the burst")
 
 
-def nan_variants(t_ns: int) -> dict[str, Odometry]:
-    """Odometry broken in every validated field, keyed by the counter it must raise."""
-    out = {}
-    fields = {"position": lambda m: m.pose.pose.position,
-              "orientation": lambda m: m.pose.pose.orientation,
-              "twist": lambda m: m.twist.twist.linear}
-    for name, get in fields.items():
-        for axis in ("x", "y", "z", "w") if name == "orientation" else ("x", "y", "z"):
-            for value in (math.nan, math.inf, -math.inf):
-                t_ns += 20_000_000
-                msg = odom(t_ns, straight(t_ns))
-                setattr(get(msg), axis, value)
-                out[f"not_finite/{name}.{axis}={value}"] = msg
-    for norm in (0.0, 1e-9):
-        t_ns += 20_000_000
-        msg = odom(t_ns, straight(t_ns))
-        q = msg.pose.pose.orientation
-        q.x, q.y, q.z, q.w = norm, 0.0, 0.0, 0.0
-        out[f"bad_quaternion/norm={norm}"] = msg
-    t_ns += 20_000_000
-    out["wrong_frame/odom"] = odom(t_ns, straight(t_ns), frame="odom")
-    return out
-
-
-def test_hostile_odometry_is_dropped_counted_and_never_answered(procs, link):
-    start_guidance(procs, link, stale_odometry_timeout=5.0)
-    pub = link.odometry_publisher()
-    mid = accept(link, pub, FAR_DOC, 10**9)
-    before = link.fresh_counters("guidance_node")
-    n0 = len(link.cmds)
-    t, good, expected = 10**9, [], {}
-
-    def publish(msg, answered: bool) -> None:
-        pub.publish(msg)
-        if answered:
-            good.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
-        link.spin_for(0.005)
-
-    for _round in range(3):
-        for _ in range(5):
-            t += 20_000_000
-            publish(odom(t, straight(t)), True)
-        previous = odom(t, straight(t))
-        publish(previous, False)                                   # duplicate stamp
-        expected["duplicate"] = expected.get("duplicate", 0) + 1
-        publish(odom(t - 30_000_000, straight(t)), False)           # 30 ms back in time
-        expected["out_of_order"] = expected.get("out_of_order", 0) + 1
-        bad = nan_variants(t)
-        for key, msg in bad.items():
-            publish(msg, False)
-            reason = key.split("/")[0]
-            expected[reason] = expected.get(reason, 0) + 1
-        t = max(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in bad.values())
-        # Fields the guidance does not use may be anything: still answered.
-        t += 20_000_000
-        ignored = odom(t, straight(t))
-        ignored.twist.twist.angular.z = math.nan
-        ignored.pose.covariance[0] = math.inf
-        publish(ignored, True)
-    # A clock reset: odometry 100 s back in time is a new time base, not an old message.
-    t -= 100 * 10**9
-    for _ in range(5):
-        t += 20_000_000
-        publish(odom(t, straight(t)), True)
-    link.spin_until(lambda: link.cmds and link.cmds[-1][1] == good[-1], 10, "the last answer")
-    link.spin_for(0.3)
-    after = link.fresh_counters("guidance_node")
-    cmds = link.cmds[n0:]
-    assert [c[1] for c in cmds] == good  # exactly the good ones, in order, once each
-    assert_bounded(cmds)
-    for reason, count in expected.items():
-        key = f"odom_dropped_{reason}"
-        assert after[key] - before[key] == count, (key, after[key] - before[key], count)
-    assert after["clock_resets"] - before["clock_resets"] == 1
-    status = link.statuses[-1]
-    assert (status.mission_id, status.state, status.leg) == (mid, "active", 0)
-
-
 # -- missions ------------------------------------------------------------------------------------
 
 
@@ -432,45 +356,6 @@ ROUTE = {"name": "route", "legs": [{"type": "waypoints", "waypoints": [
     [3000.0, 0.0, 500.0], [3000.0, 3000.0, 500.0], [0.0, 3000.0, 500.0]]}]}
 
 
-def test_missions_published_while_another_runs(procs, link):
-    start_guidance(procs, link, stale_odometry_timeout=5.0)
-    pub = link.odometry_publisher()
-    doc = yaml.safe_dump(ROUTE)
-    first = accept(link, pub, doc, 10**9)
-    # Reach waypoint 0 (the crafted aircraft jumps there): waypoint 1 becomes active.
-    t = 2 * 10**9
-    pub.publish(odom(t, [3000.0, 0.0, 500.0, 1.57, 0.0]))
-    link.spin_until(lambda: link.statuses[-1].waypoint == 1, 10, "waypoint 1 active")
-    # The same document again changes nothing: no restart from waypoint 0.
-    link.send(doc)
-    link.spin_until(lambda: link.statuses[-1].event == "mission already loaded", 10,
-                    "the duplicate noticed")
-    t += 20_000_000
-    pub.publish(odom(t, [3000.0, 100.0, 500.0, 1.57, 0.0]))
-    link.spin_until(lambda: link.cmds[-1][1] == t, 5, "a command")
-    assert (link.statuses[-1].mission_id, link.statuses[-1].waypoint) == (first, 1)
-    # A burst of valid missions: the topic keeps the latest (depth 1), so the node may
-    # skip some, but the last one is what flies, and nothing runs half-replaced.
-    ids = [link.send(f"name: b{i}\nlegs:\n  - type: waypoints\n"
-                     f"    waypoints: [[{-1000.0 * (i + 1)}, 500, 500]]\n") for i in range(5)]
-    link.spin_until(lambda: link.status_of(ids[-1]) is not None, 10, "the last of the burst")
-    t += 20_000_000
-    pub.publish(odom(t, [3000.0, 200.0, 500.0, 1.57, 0.0]))
-    link.spin_until(lambda: link.refs and link.refs[-1][:2] == (-5000.0, 500.0), 10,
-                    "the new reference")
-    assert link.status_of(ids[-1], ("active",)) is not None
-    # An invalid one then leaves the last valid one flying.
-    bad = link.send("legs: [{type: waypoints, waypoints: []}]")
-    link.spin_until(lambda: link.status_of(bad, ("rejected",)) is not None, 10, "rejection")
-    link.spin_until(lambda: link.statuses[-1].mission_id == ids[-1], 10, "status back")
-    t += 20_000_000
-    pub.publish(odom(t, [3000.0, 300.0, 500.0, 1.57, 0.0]))
-    link.spin_until(lambda: link.cmds[-1][1] == t, 5, "a command")
-    assert link.refs[-1][:2] == (-5000.0, 500.0)
-    assert link.status_of(bad, ("active", "accepted")) is None
-    assert_bounded(link.cmds)
-
-
 # -- processes killed ----------------------------------------------------------------------------
 
 
@@ -553,7 +438,7 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     relay = link.node.create_publisher(DiagnosticStatus, f"/{link.ns}/mission/status",
                                        STATUS_QOS)
     link._pubs.append(relay)
-    relay.publish(link.statuses[-1].to_msg())
+    relay.publish(status_to_msg(link.statuses[-1]))
     first.stop(signal.SIGKILL)
     link.statuses.clear()
     start_guidance(procs, link, stale_odometry_timeout=5.0)

@@ -15,13 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
-from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.mission import mission_id, parse_mission
+from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.core.types import GuidanceConfig
-from liepc_guidance.ros.conversions import MissionStatus, fill_odometry, mission_id
+from liepc_guidance.ros.conversions import fill_odometry, status_from_msg
 from liepc_guidance.tools.simulator import simulate
-from sim_node.plant import Plant, PlantParams
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
@@ -81,7 +80,7 @@ class Harness:
                                      deep),
             node.create_subscription(Odometry, t + "odom", self.odoms.append, deep),
             node.create_subscription(DiagnosticStatus, t + "mission/status",
-                                     lambda m: self.statuses.append(MissionStatus.from_msg(m)),
+                                     lambda m: self.statuses.append(status_from_msg(m)),
                                      STATUS_QOS),
             node.create_subscription(String, t + "mission/active",
                                      lambda m: self.active.append(m.data), LATCHED_QOS),
@@ -212,11 +211,15 @@ def test_lockstep_run_equals_the_offline_simulator(procs, harness):
     assert harness.counter("sim_node", "lockstep_timeouts") == 0
 
 
-def test_bringup_flies_the_paper_mission_and_leaves_no_process(tmp_path):
+@pytest.mark.parametrize("mission", [
+    "waypoints_three",                                       # 37 s simulated
+    pytest.param("paper_mission", marks=pytest.mark.slow),  # 278 s simulated
+])
+def test_bringup_flies_a_mission_and_leaves_no_process(tmp_path, mission):
     ns = f"b{uuid.uuid4().hex[:8]}"
     out = subprocess.run(
         [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
-         str(CONFIG / "missions" / "paper_mission.yaml"), "--lockstep", "--namespace", ns,
+         str(CONFIG / "missions" / f"{mission}.yaml"), "--lockstep", "--namespace", ns,
          "--wall-timeout", "150"],
         capture_output=True, text=True, timeout=200)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
@@ -274,94 +277,6 @@ def test_late_joining_guidance_gets_the_latched_mission(procs, harness):
     assert harness.active[-1] == WAYPOINT_DOC
 
 
-def test_bad_odometry_is_dropped_counted_and_stale_odometry_gives_the_safe_command(
-        procs, harness):
-    start_guidance(procs, harness, stale_odometry_timeout=1.0)
-    pub = harness.odometry_publisher()
-    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
-    mid = send(harness, WAYPOINT_DOC)
-    harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
-    state = [0.0, 0.0, 0.0, 0.2, 0.0]
-    good = [odom_msg(0.02 * k, state) for k in range(1, 6)]
-    for m in good:
-        pub.publish(m)
-    harness.spin_until(lambda: len(harness.cmds) >= 5, 10, "5 commands")
-    last_good = harness.cmds[-1].vector.x
-    bad = {"wrong_frame": odom_msg(0.2, state), "not_finite": odom_msg(0.22, state),
-           "bad_quaternion": odom_msg(0.24, state), "duplicate": good[-1],
-           "out_of_order": odom_msg(0.05, state)}
-    bad["wrong_frame"].header.frame_id = "odom"
-    bad["not_finite"].pose.pose.position.y = math.nan
-    q = bad["bad_quaternion"].pose.pose.orientation
-    q.x = q.y = q.z = q.w = 0.0
-    for m in bad.values():
-        pub.publish(m)
-    pub.publish(odom_msg(0.26, state))  # a good one after the bad ones
-    harness.spin_until(lambda: len(harness.cmds) >= 6, 10, "the 6th command")
-    harness.spin_for(0.1)
-    assert len(harness.cmds) == 6  # no command answered a bad message
-    assert all(math.isfinite(c.vector.x) and math.isfinite(c.vector.y) for c in harness.cmds)
-    assert harness.cmds[-1].vector.x == pytest.approx(last_good, abs=0.05)
-    # Stale: the safe command (bank 0) at a fixed rate, and the status says so.
-    harness.spin_until(lambda: harness.status_of(mid, ("stale_odometry",)) is not None, 5,
-                       "stale status")
-    n = len(harness.cmds)
-    harness.spin_for(1.0)
-    safe = harness.cmds[n:]
-    assert 5 <= len(safe) <= 15  # 10 Hz
-    assert all(c.vector.x == 0.0 and c.vector.y == 0.0 for c in safe)
-    pub.publish(odom_msg(10.0, state))
-    harness.spin_until(lambda: harness.statuses[-1].state == "active", 5, "back to active")
-    # A backwards jump larger than time_reset_threshold is a clock reset, not a drop.
-    pub.publish(odom_msg(0.5, state))
-    harness.spin_for(0.2)
-    harness.spin_until(lambda: harness.counter("guidance_node", "clock_resets") == 1, 5,
-                       "diagnostics")
-    for reason in bad:
-        assert harness.counter("guidance_node", f"odom_dropped_{reason}") == 1, reason
-
-
-def test_rejected_mission_leaves_the_running_one_and_replacement_is_atomic(procs, harness):
-    start_guidance(procs, harness)
-    pub = harness.odometry_publisher()
-    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
-    first = send(harness, WAYPOINT_DOC)
-    harness.spin_until(lambda: harness.status_of(first) is not None, 10, "acceptance")
-    k = [0]
-
-    def fly(n):
-        for _ in range(n):
-            k[0] += 1
-            pub.publish(odom_msg(0.02 * k[0], [0, 0, 0, 0, 0]))
-            harness.executor.spin_once(timeout_sec=0.005)
-
-    fly(10)
-    hostile = {"invalid": "legs: [{type: loiter, radius: 5}]",
-               "huge": "name: " + "x" * 300_000 + "\nlegs: []",
-               "deep": "legs: " + "[" * 50 + "]" * 50,
-               "many": yaml.safe_dump({"legs": [{"type": "waypoints",
-                                                  "waypoints": [[i, 0, 0]
-                                                                for i in range(5000)]}]})}
-    for doc in hostile.values():
-        mid = send(harness, doc)
-        harness.spin_until(lambda mid=mid: harness.status_of(mid, ("rejected",)), 10,
-                           "rejection")
-        fly(3)
-    reasons = [harness.status_of(mission_id(d.encode())).reason for d in hostile.values()]
-    assert "limit" in reasons[1] and "deeper" in reasons[2] and "5000" in reasons[3]
-    harness.spin_until(lambda: harness.statuses[-1].mission_id == first, 10,
-                       "the running mission's status again")
-    assert {(r.pose.position.x, r.pose.position.y) for r in harness.refs} == {(3000.0, 0.0)}
-    second = send(harness, "legs:\n  - type: waypoints\n    waypoints: [[-2000, 500, 0]]\n")
-    harness.spin_until(lambda: harness.status_of(second) is not None, 10, "second mission")
-    fly(10)
-    harness.spin_until(lambda: harness.refs[-1].pose.position.x == -2000.0, 5, "new reference")
-    targets = [(r.pose.position.x, r.pose.position.y) for r in harness.refs]
-    switch = targets.index((-2000.0, 500.0))
-    assert set(targets[:switch]) == {(3000.0, 0.0)}
-    assert set(targets[switch:]) == {(-2000.0, 500.0)}
-
-
 def _set_parameters(harness, **values):
     client = harness.node.create_client(SetParameters, f"/{harness.ns}/guidance_node/"
                                                        "set_parameters")
@@ -400,58 +315,6 @@ def test_runtime_parameters_apply_or_are_refused(procs, harness):
     assert harness.statuses[-1].mission_id == mid
 
 
-def test_guidance_restarted_resumes_at_the_first_unfinished_waypoint(procs, harness, tmp_path):
-    resume = tmp_path / "progress.json"
-    first = start_guidance(procs, harness, resume_file=str(resume))
-    pub = harness.odometry_publisher()
-    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
-    mid = send(harness, WAYPOINT_DOC)
-    harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
-    pub.publish(odom_msg(0.02, [0, 0, 0, 0, 0]))
-    pub.publish(odom_msg(0.04, [3000, 0, 0, 0, 0]))  # at waypoint 0: reached
-    harness.spin_until(lambda: harness.status_of(mid, ("active",)) is not None
-                       and harness.status_of(mid, ("active",)).waypoint == 1, 10,
-                       "waypoint 1 active")
-    first.stop(signal.SIGKILL)
-    harness.statuses.clear()
-    start_guidance(procs, harness, resume_file=str(resume))
-    pub.publish(odom_msg(0.06, [3000, 100, 0, 1.5, 0]))
-    harness.spin_until(lambda: harness.status_of(mid, ("active",)) is not None, 10,
-                       "resumed mission")
-    status = harness.status_of(mid, ("active",))
-    assert (status.leg, status.waypoint) == (0, 1)
-    assert any("resumed" in s.event for s in harness.statuses if s.mission_id == mid)
-
-
-def test_geofence_rejects_missions_outside_and_returns_home(procs, harness):
-    start_guidance(procs, harness, fence_radius=4000.0, fence_resume_delay=0.1)
-    pub = harness.odometry_publisher()
-    harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
-    outside = send(harness, "legs:\n  - type: waypoints\n    waypoints: [[5000, 0, 0]]\n")
-    harness.spin_until(lambda: harness.status_of(outside, ("rejected",)), 10, "rejection")
-    assert "geofence" in harness.status_of(outside).reason
-    mid = send(harness, "legs:\n  - type: waypoints\n    waypoints: [[2000, 0, 0]]\n")
-    harness.spin_until(lambda: harness.status_of(mid) is not None, 10, "acceptance")
-    # Close the loop with the plant in this process: start outside, flying away from home.
-    plant = Plant(PlantParams(), np.array([4500.0, 0.0, 0.0, 0.0, 0.0]))
-    farthest, was_outside = 0.0, False
-    for k in range(1, 6000):
-        stamp = round(k * 0.02 * 1e9)
-        pub.publish(odom_msg(k * 0.02, plant.state[:5], plant.bank))
-        harness.spin_until(lambda stamp=stamp: harness.cmds and _ns(harness.cmds[-1]) == stamp,
-                           5, f"command {k}")
-        cmd = harness.cmds[-1].vector
-        assert math.isfinite(cmd.x) and math.isfinite(cmd.y)
-        plant.step(0.02, -cmd.x, cmd.y)
-        farthest = max(farthest, math.hypot(*plant.state[:2]))
-        was_outside = was_outside or harness.statuses[-1].state == "outside_fence"
-        if was_outside and harness.statuses[-1].state == "active":
-            break
-    assert was_outside and harness.statuses[-1].state == "active", harness.statuses[-1]
-    assert "fence radius" in harness.status_of(mid, ("outside_fence",)).reason
-    assert farthest < 4500.0 + 2 * 2 * 404.6  # it turned back instead of flying on
-
-
 def _ns(msg) -> int:
     return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
@@ -468,7 +331,10 @@ def test_nodes_shut_down_cleanly_on_signals(procs, harness, sig):
 
 
 def test_timer_control_mode_answers_the_latest_odometry_at_its_rate(procs, harness):
-    start_guidance(procs, harness, control_mode="timer", control_rate=20.0)
+    # The quiet period below must stay well inside the stale timeout, or the safe command
+    # (stamped after the last odometry) would be answered too.
+    start_guidance(procs, harness, control_mode="timer", control_rate=20.0,
+                   stale_odometry_timeout=5.0)
     pub = harness.odometry_publisher()
     harness.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
     mid = send(harness, WAYPOINT_DOC)

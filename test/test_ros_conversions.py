@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -11,20 +12,21 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.mission import mission_id, parse_mission
+from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.ros import bringup, mission_cli
 from liepc_guidance.ros import params as node_params
 from liepc_guidance.ros.conversions import (
-    MissionStatus,
     OdometryError,
     euler_from_quaternion,
     fill_odometry,
-    mission_id,
     odometry_to_state,
     path_to_document,
     quaternion_from_euler,
     rotation_matrix,
     stamp_to_ns,
+    status_from_msg,
+    status_to_msg,
     string_from_cdr,
 )
 
@@ -122,15 +124,18 @@ def test_path_becomes_a_waypoint_mission():
 def test_status_message_round_trip_and_levels():
     st_ = MissionStatus(mission_id="0123456789ab", state="active", leg=1, waypoint=2,
                         legs_completed=1, waypoints_completed=2, name="m", event="e")
-    msg = st_.to_msg()
+    msg = status_to_msg(st_)
     assert msg.name == "mission" and msg.hardware_id == "0123456789ab"
     keys = {kv.key for kv in msg.values}
     assert {"mission_id", "state", "reason", "leg", "waypoint", "legs_completed",
             "waypoints_completed", "name", "event"} <= keys
-    back = MissionStatus.from_msg(msg)
+    back = status_from_msg(msg)
     assert (back.state, back.leg, back.waypoint, back.legs_completed) == ("active", 1, 2, 1)
-    assert MissionStatus(state="rejected").to_msg().level == MissionStatus.to_msg(
-        MissionStatus(state="rejected")).level != MissionStatus(state="active").to_msg().level
+    levels = {state: status_to_msg(MissionStatus(state=state)).level
+              for state in ("active", "rejected", "stale_odometry", "outside_fence", "hold")}
+    assert levels == {"active": DiagnosticStatus.OK, "rejected": DiagnosticStatus.ERROR,
+                      "stale_odometry": DiagnosticStatus.WARN,
+                      "outside_fence": DiagnosticStatus.WARN, "hold": DiagnosticStatus.OK}
 
 
 def _defaults(**changes):

@@ -33,6 +33,7 @@ any point or pattern outside.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from dataclasses import dataclass, field
@@ -46,6 +47,11 @@ from liepc_guidance.core.references import SegmentPath, pattern_path
 
 class MissionError(ValueError):
     """A mission document is invalid; the message says where and why."""
+
+
+def mission_id(document: bytes) -> str:
+    """First 12 hex characters of the SHA-256 of the exact document bytes."""
+    return hashlib.sha256(document).hexdigest()[:12]
 
 
 @dataclass(frozen=True)

@@ -9,9 +9,7 @@ negative pitch about the left-pointing y axis), yaw = psi. The twist is in ``bas
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import yaml
@@ -19,6 +17,8 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry, Path
 
 from liepc_guidance.core.events import Event
+from liepc_guidance.core.mission import mission_id as mission_id  # re-exported for the CLIs
+from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.core.types import AircraftState
 
 NS_PER_S = 1_000_000_000
@@ -119,11 +119,6 @@ def odometry_to_state(msg: Odometry, frame_id: str = "map") -> AircraftState:
 
 
 # -- missions ----------------------------------------------------------------------------------
-def mission_id(document: bytes) -> str:
-    """First 12 hex characters of the SHA-256 of the exact document bytes."""
-    return hashlib.sha256(document).hexdigest()[:12]
-
-
 def string_from_cdr(raw: bytes) -> bytes:
     """The payload bytes of a serialized std_msgs/String, not decoded (may be non-UTF-8).
 
@@ -155,55 +150,28 @@ def path_to_document(path: Path, frame_id: str = "map") -> bytes:
 
 
 # -- status ------------------------------------------------------------------------------------
-STATES = ("idle", "accepted", "rejected", "active", "completed", "hold", "stale_odometry",
-          "outside_fence")
-
-
-@dataclass
-class MissionStatus:
-    """The fields of a ``mission/status`` message (docs/NODES.md)."""
-
-    mission_id: str = ""
-    state: str = "idle"
-    message: str = ""
-    reason: str = ""
-    leg: int = 0
-    waypoint: int = -1
-    legs_completed: int = 0
-    waypoints_completed: int = 0
-    name: str = ""
-    event: str = ""
-    mission_event: Event | None = None
-
-    @property
-    def level(self) -> bytes:
-        """OK, WARN (safe modes) or ERROR (rejected)."""
-        if self.state == "rejected":
-            return DiagnosticStatus.ERROR
-        if self.state in ("stale_odometry", "outside_fence"):
-            return DiagnosticStatus.WARN
-        return DiagnosticStatus.OK
-
-    def to_msg(self) -> DiagnosticStatus:
-        """The DiagnosticStatus message."""
-        keys = ("mission_id", "state", "reason", "leg", "waypoint", "legs_completed",
+_STATUS_KEYS = ("mission_id", "state", "reason", "leg", "waypoint", "legs_completed",
                 "waypoints_completed", "name", "event")
-        values = {k: str(getattr(self, k)) for k in keys}
-        if self.mission_event is not None:
-            values.update(self.mission_event.to_fields())
-        return DiagnosticStatus(
-            level=self.level, name="mission", message=self.message or self.state,
-            hardware_id=self.mission_id,
-            values=[KeyValue(key=k, value=v) for k, v in values.items()])
 
-    @classmethod
-    def from_msg(cls, msg: DiagnosticStatus) -> MissionStatus:
-        """Parse a DiagnosticStatus published by the guidance node (unknown keys ignored)."""
-        values = {kv.key: kv.value for kv in msg.values}
-        out = cls(message=msg.message, mission_event=Event.from_fields(values))
-        for key, default in vars(cls()).items():
-            if key in values and key not in ("message", "mission_event"):
-                raw = values[key]
-                with contextlib.suppress(ValueError):  # a malformed number keeps the default
-                    setattr(out, key, int(raw) if isinstance(default, int) else raw)
-        return out
+
+def status_to_msg(status: MissionStatus) -> DiagnosticStatus:
+    """The ``mission/status`` message (name ``mission``, fields as key-values)."""
+    values = {k: str(getattr(status, k)) for k in _STATUS_KEYS}
+    if status.mission_event is not None:
+        values.update(status.mission_event.to_fields())
+    return DiagnosticStatus(
+        level=bytes([int(status.level)]), name="mission",
+        message=status.message or status.state, hardware_id=status.mission_id,
+        values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+
+def status_from_msg(msg: DiagnosticStatus) -> MissionStatus:
+    """Parse a DiagnosticStatus published by the guidance node (unknown keys ignored)."""
+    values = {kv.key: kv.value for kv in msg.values}
+    out = MissionStatus(message=msg.message, mission_event=Event.from_fields(values))
+    for key, default in vars(MissionStatus()).items():
+        if key in values and key not in ("message", "mission_event"):
+            raw = values[key]
+            with contextlib.suppress(ValueError):  # a malformed number keeps the default
+                setattr(out, key, int(raw) if isinstance(default, int) else raw)
+    return out

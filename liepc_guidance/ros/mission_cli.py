@@ -126,10 +126,10 @@ class MissionClient:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
-        from liepc_guidance.ros.conversions import MissionStatus
+        from liepc_guidance.ros.conversions import status_from_msg
         from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS
 
-        self._status_cls, self._string = MissionStatus, String
+        self._status_from_msg, self._string = status_from_msg, String
         options = SignalHandlerOptions.ALL if signal_handlers else SignalHandlerOptions.NO
         rclpy.init(args=[], signal_handler_options=options)
         self.node = rclpy.create_node(node_name, namespace=(namespace or "").strip("/"))
@@ -142,7 +142,7 @@ class MissionClient:
 
     def _on_status(self, msg) -> None:
         if msg.name == "mission":
-            self.statuses.append(self._status_cls.from_msg(msg))
+            self.statuses.append(self._status_from_msg(msg))
 
     def spin_until(self, predicate, timeout: float) -> bool:
         """Spin until ``predicate()`` is true or ``timeout`` s pass; return its value."""

@@ -2,15 +2,16 @@
 
 :data:`GUIDANCE_PARAMETERS` lists every parameter with its default, unit, range and
 description; :func:`declare` turns them into ``ParameterDescriptor``s. :func:`settings_from`
-builds a :class:`NodeSettings` (``GuidanceConfig`` + ``Limits`` + ``Geofence`` + node options)
-from a ``{name: value}`` dict and raises ``ValueError`` naming the bad parameter.
+builds a :class:`~liepc_guidance.core.supervisor.SupervisorSettings` (``GuidanceConfig`` +
+``Limits`` + ``Geofence`` + node options) from a ``{name: value}`` dict and raises
+``ValueError`` naming the bad parameter.
 Angles are given in degrees in the parameters and converted to radians here.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -19,6 +20,7 @@ from rclpy.parameter import Parameter
 from liepc_guidance.core.controller import AdaptiveStep, Weights
 from liepc_guidance.core.mission import Geofence, Limits
 from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.supervisor import SupervisorSettings
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import GuidanceConfig
 
@@ -145,26 +147,6 @@ def declare(node, specs: tuple[ParamSpec, ...] = GUIDANCE_PARAMETERS) -> dict[st
     return values
 
 
-@dataclass
-class NodeSettings:
-    """Everything the guidance node derives from its parameters."""
-
-    config: GuidanceConfig
-    limits: Limits
-    fence: Geofence | None
-    acceptance_radius: float
-    control_mode: str
-    control_rate: float
-    stale_timeout: float
-    safe_rate: float
-    time_reset_threshold: float
-    odom_frame: str
-    resume_file: str
-    return_radius: float
-    resume_delay: float
-    values: dict[str, Any] = field(default_factory=dict)
-
-
 def _array(values: dict[str, Any], name: str) -> tuple[float, ...] | None:
     raw = values.get(name)
     if raw is None or len(raw) == 0:
@@ -219,7 +201,7 @@ def _choice(values: dict[str, Any], name: str) -> str:
     return value
 
 
-def settings_from(values: dict[str, Any]) -> NodeSettings:
+def settings_from(values: dict[str, Any]) -> SupervisorSettings:
     """Build the node settings; ``ValueError`` names the parameter that is wrong."""
     model = _choice(values, "model")
     law = _choice(values, "controller")
@@ -252,7 +234,7 @@ def settings_from(values: dict[str, Any]) -> NodeSettings:
                     max_depth=int(values["max_mission_depth"]),
                     max_legs=int(values["max_mission_legs"]),
                     max_waypoints=int(values["max_mission_waypoints"]))
-    return NodeSettings(
+    return SupervisorSettings(
         config=config, limits=limits, fence=_fence(values),
         acceptance_radius=float(values["acceptance_radius"]),
         control_mode=values["control_mode"], control_rate=float(values["control_rate"]),

@@ -277,10 +277,10 @@ class Observer:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
-        from liepc_guidance.ros.conversions import MissionStatus
+        from liepc_guidance.ros.conversions import status_from_msg
         from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS
 
-        self._status_cls, self._string = MissionStatus, String
+        self._status_from_msg, self._string = status_from_msg, String
         if not rclpy.ok():
             rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("liepc_soak_observer", namespace=namespace)
@@ -358,7 +358,7 @@ class Observer:
 
     def _on_status(self, msg) -> None:
         if msg.name == "mission":
-            self.statuses.append(self._status_cls.from_msg(msg))
+            self.statuses.append(self._status_from_msg(msg))
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:

@@ -1,0 +1,601 @@
+"""Mission supervision: the guidance node's state machine, ROS-free.
+
+:class:`MissionSupervisor` owns a :class:`~liepc_guidance.core.guidance.Guidance` and decides
+what the vehicle is told to do: which mission is loaded (accept, reject, duplicate,
+re-parse when parameters change), where it starts (resume hints from latched statuses, a
+resume file), what answers each odometry (the law, the hold when the law fails, the
+return loiter outside the geofence) and what is sent when odometry stops (the safe
+command). The ROS node (:mod:`liepc_guidance.ros.guidance_node`) only decodes messages,
+calls these methods and publishes the :class:`Outputs` they return.
+
+Times: ``stamp_ns`` is the odometry stamp (integer ns, the plant's clock); ``wall`` is a
+monotonic wall clock in s (the stale-odometry timeout is measured on it).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
+
+from liepc_guidance.core.events import Event
+from liepc_guidance.core.guidance import Guidance, level_rate
+from liepc_guidance.core.mission import (
+    Geofence,
+    Limits,
+    LoiterLeg,
+    Mission,
+    MissionError,
+    load_document,
+    mission_id,
+    parse_mission,
+)
+from liepc_guidance.core.resume import FileResumeStore, ResumeStore
+from liepc_guidance.core.status import MissionStatus
+from liepc_guidance.core.types import AircraftState, GuidanceConfig, GuidanceOutput
+
+HISTORY_WINDOW = 15.0
+"""Seconds after start-up during which latched statuses may move a mission's resume point."""
+COUNTERS = ("odom_received", "odom_dropped_not_finite", "odom_dropped_wrong_frame",
+            "odom_dropped_bad_quaternion", "odom_dropped_duplicate", "odom_dropped_out_of_order",
+            "clock_resets", "commands_published", "safe_commands_published",
+            "missions_accepted", "missions_rejected", "missions_duplicate", "law_errors",
+            "nonfinite_commands", "stale_events", "fence_exits", "parameter_changes_applied",
+            "parameter_changes_refused", "resume_file_errors")
+"""The diagnostics counters, in the order they are published."""
+
+
+@dataclass
+class SupervisorSettings:
+    """Everything the supervisor (and its node) derives from the node parameters.
+
+    Attributes:
+        config: the guidance configuration.
+        limits: mission document limits.
+        fence: the geofence, or None.
+        acceptance_radius: waypoint acceptance radius for legs that do not give one, m.
+        control_mode: ``odom`` (one command per odometry) or ``timer`` (at control_rate).
+        control_rate: Hz; ``1 / control_rate`` is the dt given to the guidance.
+        stale_timeout: wall-clock time without valid odometry that is stale, s.
+        safe_rate: rate of the safe command while stale, Hz (the node's timer).
+        time_reset_threshold: a backwards stamp jump larger than this is a clock reset, s.
+        odom_frame: required frame of odometry and paths (the node's decoding).
+        resume_file: file where progress is kept ("" = off).
+        return_radius: radius of the fence-return loiter about home, m.
+        resume_delay: time back inside the fence before the mission resumes, s.
+        values: the parameter values these were built from.
+    """
+
+    config: GuidanceConfig = field(default_factory=GuidanceConfig)
+    limits: Limits = field(default_factory=Limits)
+    fence: Geofence | None = None
+    acceptance_radius: float = 50.0
+    control_mode: str = "odom"
+    control_rate: float = 50.0
+    stale_timeout: float = 0.5
+    safe_rate: float = 10.0
+    time_reset_threshold: float = 1.0
+    odom_frame: str = "map"
+    resume_file: str = ""
+    return_radius: float = 0.0
+    resume_delay: float = 2.0
+    values: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Command:
+    """One command for ``cmd``.
+
+    ``bank`` in the paper's sign (positive = left turn; ROS adapters negate it), rad;
+    ``gamma_rate`` rad/s; ``stamp_ns`` the odometry it answers (the safe command: the last
+    odometry's stamp plus the wall time since). ``output`` is the guidance update it came
+    from, None for the safe command.
+    """
+
+    stamp_ns: int
+    bank: float
+    gamma_rate: float
+    output: GuidanceOutput | None = None
+
+
+@dataclass
+class Outputs:
+    """What one supervisor call asks the node to publish, in this order."""
+
+    active: bytes | None = None
+    """A newly accepted document, for ``mission/active``."""
+    statuses: list[MissionStatus] = field(default_factory=list)
+    command: Command | None = None
+
+
+class Log(Protocol):
+    """Where the supervisor reports; ``throttle`` (s) limits messages of one ``key``."""
+
+    def __call__(self, level: int, text: str, throttle: float = 0.0, key: str = "") -> None:
+        """``level`` is a :mod:`logging` level."""
+
+
+def _no_log(level: int, text: str, throttle: float = 0.0, key: str = "") -> None:
+    """Discard (tests that do not look at the log)."""
+
+
+def parse_document(document: bytes, settings: SupervisorSettings) -> Mission:
+    """The mission of ``document`` under ``settings``; raises :class:`MissionError`."""
+    doc = load_document(document, settings.limits)
+    legs = doc.get("legs")
+    if isinstance(legs, list):
+        for leg in legs:
+            if isinstance(leg, dict) and leg.get("type") == "waypoints":
+                leg.setdefault("acceptance_radius", settings.acceptance_radius)
+    return parse_mission(doc, settings.config.params.min_turn_radius, settings.limits,
+                         settings.fence)
+
+
+def parse_result(document: bytes, settings: SupervisorSettings) -> Mission | MissionError:
+    """:func:`parse_document` that returns the error instead of raising (thread-safe)."""
+    try:
+        return parse_document(document, settings)
+    except MissionError as exc:
+        return exc
+    except Exception as exc:  # noqa: BLE001 - the parser promises MissionError only
+        return MissionError(f"internal parser error: {exc!r}")
+
+
+Resume = tuple[int, int, bool]
+"""(leg, waypoint, completed) where an accepted mission starts."""
+
+
+def _resume_of(hint: MissionStatus) -> Resume:
+    completed = hint.state == "completed"
+    return (0 if completed else hint.leg, max(hint.waypoint, 0), completed)
+
+
+class MissionSupervisor:
+    """The guidance node's mission state machine (no ROS, no threads, no clock of its own).
+
+    Call :meth:`start` once, then feed it: :meth:`on_odometry` (or :meth:`on_odometry_error`
+    for a message that could not be decoded), :meth:`on_control_tick` (timer control mode),
+    :meth:`on_wall_tick` (stale checks), :meth:`on_status` (latched history),
+    :meth:`duplicate` / :func:`parse_result` / :meth:`on_parsed` (missions; or
+    :meth:`on_document` for all three at once), :meth:`change_settings`. Each returns the
+    :class:`Outputs` to publish.
+    """
+
+    def __init__(self, settings: SupervisorSettings, log: Log = _no_log,
+                 store: ResumeStore | None = None) -> None:
+        """Idle supervisor; ``store`` defaults to the settings' resume file (if any)."""
+        self.settings = settings
+        self.log = log
+        self.store = store if store is not None else (
+            FileResumeStore(settings.resume_file) if settings.resume_file else None)
+        self.guidance = Guidance(settings.config)
+        self.counters = dict.fromkeys(COUNTERS, 0)
+        self.dt = 1.0 / settings.control_rate
+        self.status = MissionStatus()
+        self.stale = False
+        # The loaded mission: None before the first accepted one.
+        self._mission: Mission | None = None
+        self._doc = b""
+        self._pending = False          # accepted, waiting for odometry to start
+        self._resume: Resume = (0, 0, False)
+        self._hints: dict[str, MissionStatus] = {}
+        self._history_open = True
+        # The latest valid odometry.
+        self._last_ns: int | None = None
+        self._state: AircraftState | None = None
+        self._last_wall: float | None = None
+        self._answered = True
+        self._computed_ns: int | None = None
+        self._restart_leg = False
+        self._hold_reason = ""         # why the law's output was replaced by the hold
+        # Geofence return.
+        self._outside = False
+        self._return: Guidance | None = None
+        self._inside_since: float | None = None
+        self._out = Outputs()
+
+    @property
+    def mission(self) -> Mission | None:
+        """The loaded mission, or None."""
+        return self._mission
+
+    def _take(self) -> Outputs:
+        out, self._out = self._out, Outputs()
+        return out
+
+    # -- start-up -----------------------------------------------------------------------------
+    def start(self) -> Outputs:
+        """Load the resume file (if any), then the start-up status."""
+        self._load_resume()
+        self._emit(replace(self.status, message="guidance node started"))
+        return self._take()
+
+    def _load_resume(self) -> None:
+        if self.store is None:
+            return
+        try:
+            data = self.store.load()
+            if data is None:
+                return
+            document = data["document"].encode("utf-8")
+            resume = (int(data["leg"]), max(int(data["waypoint"]), 0), bool(data["completed"]))
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            self.counters["resume_file_errors"] += 1
+            self.log(logging.WARNING, f"ignoring unreadable resume file: {exc}")
+            return
+        self.log(logging.INFO, f"resume file: mission {data.get('mission_id')} "
+                               f"at leg {resume[0]} waypoint {resume[1]}")
+        self._accept(document, "resume file", parse_result(document, self.settings), resume)
+
+    def end_history(self) -> None:
+        """The start-up window is over: own statuses must not move the resume point."""
+        self._history_open = False
+
+    # -- odometry -----------------------------------------------------------------------------
+    def on_odometry_error(self, reason: str, detail: str) -> None:
+        """An odometry message that could not be decoded (``reason`` = counter suffix)."""
+        self.counters["odom_received"] += 1
+        self._drop(reason, detail)
+
+    def _drop(self, reason: str, detail: str) -> None:
+        self.counters[f"odom_dropped_{reason}"] += 1
+        self.log(logging.WARNING, f"odometry dropped ({detail})", 2.0, "odom_dropped")
+
+    def on_odometry(self, stamp_ns: int, state: AircraftState, wall: float) -> Outputs:
+        """A decoded odometry: checked for time order, then answered (``odom`` mode)."""
+        self.counters["odom_received"] += 1
+        if self._last_ns is not None and stamp_ns <= self._last_ns:
+            if stamp_ns == self._last_ns:
+                self._drop("duplicate", "duplicate stamp")
+                return self._take()
+            if self._last_ns - stamp_ns <= self.settings.time_reset_threshold * 1e9:
+                self._drop("out_of_order", "stamp went backwards")
+                return self._take()
+            self._clock_reset(stamp_ns)
+        self._last_ns, self._state, self._last_wall = stamp_ns, state, wall
+        self._answered = False
+        if self.stale:
+            self._leave_stale()
+        if self.settings.control_mode == "odom":
+            self._control()
+        return self._take()
+
+    def _clock_reset(self, stamp_ns: int) -> None:
+        self.counters["clock_resets"] += 1
+        self.log(logging.WARNING,
+                 f"odometry time jumped back {(self._last_ns - stamp_ns) * 1e-9:.3f} s: clock "
+                 "reset, restarting the current leg's timing")
+        self._computed_ns = None
+        self._restart_leg = True
+
+    def on_control_tick(self) -> Outputs:
+        """``timer`` control mode: answer the latest odometry if not answered yet."""
+        if self._last_ns is not None and self._last_ns != self._computed_ns:
+            self._control()
+        return self._take()
+
+    # -- control ------------------------------------------------------------------------------
+    def _control(self) -> None:
+        """The command answering the latest odometry (none before the first mission)."""
+        if self._mission is None:
+            return
+        # ns / 1e9 (not ns * 1e-9): the correctly rounded k/rate, as the offline simulator.
+        t, state = self._last_ns / 1e9, self._state
+        if self._pending:
+            self._start(t, state)
+        elif self._restart_leg:
+            self._restart_leg = False
+            self._restart_current(t, state)
+            self._outside, self._return = False, None  # a return loiter restarts too
+        self._check_fence(t, state)
+        guidance = self._return if self._outside else self.guidance
+        out = self._step(guidance, t, state)
+        self._computed_ns = self._last_ns
+        self._answered = True
+        self._out.command = Command(self._last_ns, out.bank, out.gamma_rate, out)
+        self.counters["commands_published"] += 1
+        if not self._outside:
+            self._track_progress(out)
+
+    def _step(self, guidance: Guidance, t: float, state: AircraftState) -> GuidanceOutput:
+        why = ""
+        try:
+            out = guidance.step(t, state, self.dt)
+            if not (math.isfinite(out.bank) and math.isfinite(out.gamma_rate)):
+                self.counters["nonfinite_commands"] += 1
+                why = "the guidance law returned a non-finite command"
+        except Exception as exc:  # noqa: BLE001 - the law failing must not stop commands
+            self.counters["law_errors"] += 1
+            why = f"the guidance law failed: {exc!r}"
+        if why != self._hold_reason:
+            self._hold_reason = why
+            if why:
+                self.log(logging.ERROR, f"{why}: hold command", 2.0, "law")
+            if self._mission is not None:
+                self._emit(self._progress_status("hold command" if why else "guidance law back"))
+        return guidance.hold_output(state) if why else out
+
+    def on_wall_tick(self, wall: float) -> Outputs:
+        """Stale check (the node calls it at the safe-command rate): the safe command."""
+        if self._last_wall is None or wall - self._last_wall <= self.settings.stale_timeout:
+            return self._take()
+        if not self.stale:
+            self.stale = True
+            self.counters["stale_events"] += 1
+            what = "safe command" if self._mission is not None else "no mission yet"
+            self.log(logging.WARNING,
+                     f"no valid odometry for {self.settings.stale_timeout} s: {what}")
+            if self._mission is not None:
+                self._emit(replace(self._progress_status("odometry stale"),
+                                   reason="no valid odometry"))
+        if self._mission is not None:
+            self._safe_command(wall - self._last_wall)
+        return self._take()
+
+    def _safe_command(self, elapsed: float) -> None:
+        """Wings level, gamma rate toward level flight, from the last known gamma."""
+        level_time = self.settings.config.level_time
+        gamma = float(self._state.full[4]) * math.exp(-elapsed / level_time)
+        self._out.command = Command(self._last_ns + int(elapsed * 1e9), 0.0,
+                                    level_rate(gamma, self.settings.config.params, level_time))
+        self.counters["safe_commands_published"] += 1
+
+    def _leave_stale(self) -> None:
+        self.stale = False
+        self.log(logging.INFO, "odometry back: resuming")
+        if self._mission is not None:
+            self._emit(self._progress_status("odometry back"))
+
+    # -- mission progress ---------------------------------------------------------------------
+    def _start(self, t: float, state: AircraftState) -> None:
+        leg, waypoint, completed = self._resume
+        self._pending = False
+        if completed:
+            self.guidance.mission, self.guidance.done = self._mission, True
+            self._emit(self._progress_status("mission already completed"))
+            return
+        self.guidance.start(self._mission, t, state, leg_index=leg, waypoint_index=waypoint)
+        note = f"resumed at leg {leg} waypoint {waypoint}" if (leg or waypoint) else "started"
+        self._emit(self._progress_status(note))
+
+    def _restart_current(self, t: float, state: AircraftState) -> None:
+        g = self.guidance
+        if g.mission is None or g.done:
+            return
+        g.start(self._mission, t, state, leg_index=g.leg_index,
+                waypoint_index=max(g.waypoint_index, 0))
+
+    def _state_name(self, done: bool) -> str:
+        if self.stale:
+            return "stale_odometry"
+        if self._outside:
+            return "outside_fence"
+        if self._hold_reason:
+            return "hold"
+        if self._pending:
+            return "accepted"
+        return "completed" if done else "active"
+
+    def _progress_status(self, event: Event | str = "") -> MissionStatus:
+        """The progress status; ``event`` is a mission event or a free-text note."""
+        g, m = self.guidance, self._mission
+        done = g.done and g.mission is not None
+        state = self._state_name(done)
+        return replace(self.status, state=state, leg=len(m.legs) - 1 if done else g.leg_index,
+                       waypoint=-1 if done else g.waypoint_index,
+                       legs_completed=len(m.legs) if done else g.leg_index,
+                       waypoints_completed=max(g.waypoint_index, 0) if not done else 0,
+                       event=str(event),
+                       mission_event=event if isinstance(event, Event) else None,
+                       message=f"{m.name or 'mission'}: {state}",
+                       reason=(self.status.reason if state == "outside_fence"
+                               else self._hold_reason))
+
+    def _track_progress(self, out: GuidanceOutput) -> None:
+        s = self.status
+        if (out.events or out.leg_index != s.leg or out.waypoint_index != s.waypoint
+                or (out.done and s.state != "completed")):
+            # One status per event: a waypoint reached and its leg completed in the same
+            # update are two events an operator (and the bag analysis) must both see.
+            for event in out.events or [""]:
+                self._emit(self._progress_status(event))
+
+    # -- geofence -----------------------------------------------------------------------------
+    def _check_fence(self, t: float, state: AircraftState) -> None:
+        fence = self.settings.fence
+        if fence is None:
+            return
+        x, y, z = (float(v) for v in state.full[:3])
+        why = (fence.horizontal_violation(x, y) if self.settings.config.model == "planar"
+               else fence.violation(x, y, z))
+        if why and not self._outside:
+            self._enter_return(t, state, fence, why)
+        elif self._outside and why:
+            self._inside_since = None
+        elif self._outside:
+            self._inside_since = self._inside_since if self._inside_since is not None else t
+            if t - self._inside_since >= self.settings.resume_delay:
+                self._outside, self._return = False, None
+                self._restart_current(t, state)
+                self._emit(self._progress_status("back inside the fence: resuming"))
+
+    def _enter_return(self, t: float, state: AircraftState, fence: Geofence, why: str) -> None:
+        self.counters["fence_exits"] += 1
+        self.log(logging.WARNING, f"outside the geofence ({why}): returning toward home")
+        z = float(state.full[2])
+        low, high = fence.altitude_min, fence.altitude_max
+        margin = min(50.0, (high - low) / 4.0)
+        altitude = min(max(z, low + margin), high - margin)
+        leg = LoiterLeg(pattern="circle", center=fence.home, radius=self.settings.return_radius,
+                        altitude=altitude)
+        self._return = Guidance(self.settings.config)
+        self._return.start(Mission(legs=[leg], name="fence_return"), t, state)
+        self._outside, self._inside_since = True, None
+        self.status = replace(self.status, reason=why)
+        self._emit(self._progress_status("outside the geofence: return to home"))
+
+    # -- missions -----------------------------------------------------------------------------
+    def reject(self, mid: str, reason: str) -> Outputs:
+        """A mission that cannot be used (undecodable message or invalid document)."""
+        self._reject(mid, reason)
+        return self._take()
+
+    def _reject(self, mid: str, reason: str) -> None:
+        self.counters["missions_rejected"] += 1
+        self.log(logging.WARNING, f"mission {mid} rejected: {reason}")
+        self._out.statuses.append(MissionStatus(mission_id=mid, state="rejected", reason=reason,
+                                                message=f"rejected: {reason}"[:200]))
+        # The latest status again describes the mission that is still loaded.
+        self._emit(replace(self.status, event=f"mission {mid} rejected"))
+
+    def duplicate(self, document: bytes) -> Outputs | None:
+        """Its status if ``document`` is the loaded mission (then nothing else to do), else None.
+
+        A new document is then parsed (:func:`parse_result`, on any thread) and the
+        result handed to :meth:`on_parsed`.
+        """
+        if not self._is_duplicate(mission_id(document)):
+            return None
+        return self._take()
+
+    def _is_duplicate(self, mid: str) -> bool:
+        if self._mission is not None and mid == self.status.mission_id:
+            self.counters["missions_duplicate"] += 1
+            self._emit(replace(self.status, event="mission already loaded"))
+            return True
+        return False
+
+    def on_parsed(self, document: bytes, source: str, settings: SupervisorSettings,
+                  result: Mission | MissionError) -> Outputs:
+        """Apply a parse result; parsed again if the settings changed meanwhile."""
+        if settings is not self.settings:
+            result = parse_result(document, self.settings)
+        self._accept(document, source, result)
+        return self._take()
+
+    def on_document(self, document: bytes, source: str) -> Outputs:
+        """Duplicate check, parse and apply in one call (on the caller's thread)."""
+        dup = self.duplicate(document)
+        if dup is not None:
+            return dup
+        return self.on_parsed(document, source, self.settings,
+                              parse_result(document, self.settings))
+
+    def _accept(self, document: bytes, source: str, mission: Mission | MissionError,
+                resume: Resume | None = None) -> None:
+        mid = mission_id(document)
+        if self._is_duplicate(mid):
+            return
+        if isinstance(mission, MissionError):
+            self._reject(mid, str(mission))
+            return
+        self.counters["missions_accepted"] += 1
+        hint = self._hints.get(mid)
+        self._resume = resume or (_resume_of(hint) if hint else (0, 0, False))
+        self._mission, self._doc, self._pending = mission, document, True
+        self._outside, self._return, self._restart_leg = False, None, False
+        self.guidance = Guidance(self.settings.config)
+        self.status = MissionStatus(mission_id=mid, name=mission.name)
+        self.log(logging.INFO, f"mission {mid} ({mission.name or 'unnamed'}, "
+                               f"{len(mission.legs)} legs) accepted from {source}")
+        self._out.active = document
+        self._emit(replace(self.status, state="accepted", event=f"from {source}",
+                           message=f"{mission.name or 'mission'}: accepted"))
+        # Start now from the latest odometry if it is fresh or still unanswered (a
+        # lockstep plant waits for exactly that answer); otherwise at the next one.
+        if self._state is not None and (not self.stale or not self._answered):
+            self._start(self._last_ns / 1e9, self._state)
+            if not self._answered:
+                self._control()
+
+    # -- status history -----------------------------------------------------------------------
+    def on_status(self, st: MissionStatus) -> Outputs:
+        """A latched ``mission`` status (an earlier run's) tells where a mission had got to."""
+        if not self._history_open or st.state in ("rejected", "idle", "accepted"):
+            return self._take()
+        known = self._hints.get(st.mission_id)
+        if known is None or st.progress > known.progress:
+            self._hints[st.mission_id] = st
+        ours = st.mission_id == self.status.mission_id
+        if (self._pending and ours and self._hints[st.mission_id] is st
+                and not self._resume[2] and (st.leg, max(st.waypoint, 0)) > self._resume[:2]):
+            # The latched mission arrived before its latched progress and waits for
+            # odometry: start it where the progress says (arrival order is arbitrary).
+            self._resume = _resume_of(st)
+        if (ours and not self._pending and self._state is not None
+                and st.progress > self.status.progress):
+            g = self.guidance
+            if st.state == "completed":
+                g.mission, g.done = self._mission, True
+            else:
+                g.start(self._mission, self._last_ns / 1e9, self._state,
+                        leg_index=st.leg, waypoint_index=max(st.waypoint, 0))
+            self._emit(self._progress_status("resumed from the status history"))
+        return self._take()
+
+    # -- status and persistence ---------------------------------------------------------------
+    def _emit(self, status: MissionStatus) -> None:
+        # The event belongs to this one message: later statuses built from the stored one
+        # must not repeat it.
+        self.status = replace(status, mission_event=None)
+        # Persist first: progress that was published must survive a crash right after.
+        self._save_progress()
+        self._out.statuses.append(status)
+
+    def _save_progress(self) -> None:
+        if self.store is None or self._mission is None:
+            return
+        s = self.status
+        record = {"mission_id": s.mission_id, "document": self._doc.decode("utf-8"),
+                  "leg": s.leg, "waypoint": s.waypoint, "legs_completed": s.legs_completed,
+                  "completed": s.state == "completed"}
+        try:
+            self.store.save(record)
+        except OSError as exc:
+            self.counters["resume_file_errors"] += 1
+            self.log(logging.WARNING, f"cannot write the resume file: {exc}", 10.0, "resume")
+
+    # -- run-time parameters ------------------------------------------------------------------
+    def change_settings(self, new: SupervisorSettings) -> str:
+        """Apply new settings; return '' or the reason they are refused (counted either way)."""
+        reason = self._apply(new)
+        self.count_parameter_change(reason)
+        return reason
+
+    def count_parameter_change(self, reason: str) -> None:
+        """Count a parameter change applied ('') or refused (also ones refused before here)."""
+        key = "parameter_changes_refused" if reason else "parameter_changes_applied"
+        self.counters[key] += 1
+        if reason:
+            self.log(logging.WARNING, f"parameter change refused: {reason}")
+
+    def _apply(self, new: SupervisorSettings) -> str:
+        g = self.guidance
+        flying = self._mission is not None and not self._pending and not g.done
+        if flying and new.config.model != self.settings.config.model:
+            return (f"model cannot change during a mission (leg {g.leg_index} active); "
+                    "change it when idle or after completion")
+        mission = None
+        if self._mission is not None:
+            try:
+                mission = parse_document(self._doc, new)
+            except MissionError as exc:
+                return f"the running mission would be rejected with the new values: {exc}"
+        try:
+            guidance = Guidance(new.config)
+        except (ValueError, ImportError) as exc:
+            return f"cannot build the guidance: {exc}"
+        self.settings, self.dt = new, 1.0 / new.control_rate
+        if mission is not None:
+            self._mission = mission
+            if flying and self._state is not None:
+                guidance.start(mission, self._last_ns / 1e9, self._state,
+                               leg_index=g.leg_index, waypoint_index=max(g.waypoint_index, 0))
+            elif g.done and g.mission is not None:
+                guidance.mission, guidance.done = mission, True
+        self.guidance = guidance
+        if self._outside:
+            self._outside, self._return = False, None  # re-evaluated at the next step
+        return ""
+
