@@ -65,6 +65,10 @@ class LiePCLaw:
         """Restart the adaptive-step schedule with prediction interval ``h``."""
         self.controller.reset(t, h)
 
+    def switch_params(self, params: SwitchParams) -> SwitchParams:
+        """The paper's switcher, as the leg configures it."""
+        return params
+
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:
         """u = [tan phi, gamma rate] from the predictive law."""
@@ -147,10 +151,9 @@ class Guidance:
             sp = SwitchParams(**{**vars(self.config.switch),
                                  "acceptance_radius": leg.acceptance_radius,
                                  "variable_range": leg.switching == "variable_range"})
-            adjust = getattr(self.law, "switch_params", None)
-            if adjust is not None:  # a law may impose its own rule (L1: min(acceptance, L1))
-                sp = adjust(sp)
-            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp)
+            # A law may impose its own rule (L1: min(acceptance, L1), no variable range).
+            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin,
+                                              self.law.switch_params(sp))
             self._switcher.resume_at(waypoint_index)
             self._leg_duration = None
             self._target = self._waypoint_target(leg, state)
@@ -252,8 +255,7 @@ class Guidance:
         leg = self.mission.legs[self.leg_index]
         target = self._target
         pos = state.position
-        if hasattr(target, "wind"):  # loiter and route references use the wind estimate
-            target.wind = self.params.wind
+        target.set_wind(self.params.wind)
         ref = target.sample(t, pos)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t, state, target, ref, dt, adaptive)

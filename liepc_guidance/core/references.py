@@ -296,6 +296,10 @@ class LoiterReference:
             return None
         return self.join.pose(s)
 
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """The guidance's wind estimate (wx, wy), m/s, used by the next samples."""
+        self.wind = (float(wind[0]), float(wind[1]))
+
     def sample(self, t: float, position: tuple[float, float] | None = None) -> RefSample:
         """Reference state and derivatives at time ``t`` (aircraft position for path mode).
 
@@ -363,6 +367,9 @@ class WaypointReference:
         derivs = np.zeros((3, 5))
         derivs[0] = (self.waypoint[0], self.waypoint[1], self.waypoint[2], psi, gamma)
         return RefSample(derivs)
+
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """Unused: the bearing to a fixed point does not depend on the wind."""
 
     def distance(self, position: np.ndarray) -> float:
         """Line-of-sight (3D) distance to the waypoint, m."""

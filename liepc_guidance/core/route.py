@@ -617,6 +617,10 @@ class RouteReference:
         return s_ref
 
     # -- Target protocol -----------------------------------------------------------------
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """The guidance's wind estimate (wx, wy), m/s, used by the next samples."""
+        self.wind = (float(wind[0]), float(wind[1]))
+
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at time ``t`` for the aircraft at ``position`` (x, y, z), m."""
         self._maybe_replan()

@@ -111,6 +111,9 @@ class Target(Protocol):
     def cross_track(self, position: np.ndarray) -> float:
         """Horizontal distance to the path, m."""
 
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """The current wind estimate (wx, wy), m/s, before each sample (may be ignored)."""
+
 
 class GuidanceLaw(Protocol):
     """A control law: maps state and target to (tan phi, gamma rate)."""
@@ -119,6 +122,9 @@ class GuidanceLaw(Protocol):
 
     def reset(self, t: float, h: float) -> None:
         """A new leg starts at ``t`` with prediction interval ``h`` (laws without one ignore it)."""
+
+    def switch_params(self, params: SwitchParams) -> SwitchParams:
+        """The waypoint switching rule this law flies with, given the leg's (often unchanged)."""
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:
