@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
-from liepc_guidance.ros.conversions import MissionStatus, fill_odometry, mission_id
+from liepc_guidance.ros.conversions import fill_odometry, mission_id, status_from_msg
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
@@ -50,7 +50,7 @@ class Rig:
         self.subs = [
             node.create_subscription(Vector3Stamped, t + "cmd", self.cmds.append, DATA_QOS),
             node.create_subscription(DiagnosticStatus, t + "mission/status",
-                                     lambda m: self.statuses.append(MissionStatus.from_msg(m)),
+                                     lambda m: self.statuses.append(status_from_msg(m)),
                                      STATUS_QOS),
             node.create_subscription(PathMsg, t + "mission/plan", self.plans.append,
                                      LATCHED_QOS),

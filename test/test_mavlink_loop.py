@@ -25,7 +25,8 @@ from fake_autopilot import FakeAutopilot  # noqa: E402
 from node_processes import Proc, own_node  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from liepc_guidance.ros.conversions import MissionStatus, mission_id  # noqa: E402
+from liepc_guidance.core.status import MissionStatus  # noqa: E402
+from liepc_guidance.ros.conversions import mission_id, status_from_msg  # noqa: E402
 from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -72,7 +73,7 @@ def loop(ros, tmp_path):
     statuses: list[MissionStatus] = []
     sub = node.create_subscription(
         DiagnosticStatus, f"/{ns}/mission/status",
-        lambda m: statuses.append(MissionStatus.from_msg(m)) if m.name == "mission" else None,
+        lambda m: statuses.append(status_from_msg(m)) if m.name == "mission" else None,
         STATUS_QOS)
     pub = node.create_publisher(String, f"/{ns}/mission", LATCHED_QOS)
 

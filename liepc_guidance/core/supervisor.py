@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from liepc_guidance.core.events import Event
+from liepc_guidance.core.geodetic import Origin
 from liepc_guidance.core.guidance import Guidance, level_rate
 from liepc_guidance.core.mission import (
     Geofence,
@@ -64,6 +65,9 @@ class SupervisorSettings:
         resume_file: file where progress is kept ("" = off).
         return_radius: radius of the fence-return loiter about home, m.
         resume_delay: time back inside the fence before the mission resumes, s.
+        odom_qos: the node's odometry subscription, ``sensor_data`` or ``reliable``.
+        origin: geodetic origin of the map frame (lat/lon mission points are converted
+            about it, documents with another origin re-expressed), None = each mission's.
         values: the parameter values these were built from.
     """
 
@@ -80,6 +84,8 @@ class SupervisorSettings:
     resume_file: str = ""
     return_radius: float = 0.0
     resume_delay: float = 2.0
+    odom_qos: str = "sensor_data"
+    origin: Origin | None = None
     values: dict[str, Any] = field(default_factory=dict)
 
 
@@ -129,7 +135,7 @@ def parse_document(document: bytes, settings: SupervisorSettings) -> Mission:
             if isinstance(leg, dict) and leg.get("type") == "waypoints":
                 leg.setdefault("acceptance_radius", settings.acceptance_radius)
     return parse_mission(doc, settings.config.params.min_turn_radius, settings.limits,
-                         settings.fence)
+                         settings.fence, origin=settings.origin)
 
 
 def parse_result(document: bytes, settings: SupervisorSettings) -> Mission | MissionError:
@@ -240,7 +246,10 @@ class MissionSupervisor:
 
     def _drop(self, reason: str, detail: str) -> None:
         self.counters[f"odom_dropped_{reason}"] += 1
-        self.log(logging.WARNING, f"odometry dropped ({detail})", 2.0, "odom_dropped")
+        # A repeated stamp is a re-delivery (a lockstep plant re-offers its initial state
+        # until it is answered): counted, not worth a warning.
+        level = logging.DEBUG if reason == "duplicate" else logging.WARNING
+        self.log(level, f"odometry dropped ({detail})", 2.0, f"odom_dropped_{reason}")
 
     def on_odometry(self, stamp_ns: int, state: AircraftState, wall: float) -> Outputs:
         """A decoded odometry: checked for time order, then answered (``odom`` mode)."""
@@ -323,8 +332,11 @@ class MissionSupervisor:
         if not self.stale:
             self.stale = True
             self.counters["stale_events"] += 1
-            what = "safe command" if self._mission is not None else "no mission yet"
-            self.log(logging.WARNING,
+            # Without a mission nothing is commanded: an odometry pause (a plant waiting for
+            # its first answer) is no cause for a warning.
+            flying = self._mission is not None
+            what = "safe command" if flying else "no mission yet"
+            self.log(logging.WARNING if flying else logging.DEBUG,
                      f"no valid odometry for {self.settings.stale_timeout} s: {what}")
             if self._mission is not None:
                 self._emit(replace(self._progress_status("odometry stale"),

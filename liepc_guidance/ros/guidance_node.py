@@ -57,8 +57,9 @@ from liepc_guidance.ros.conversions import (
     status_to_msg,
     string_from_cdr,
 )
-from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS
+from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, ODOM_QOS, STATUS_QOS
 from liepc_guidance.ros.runtime import run_node
+from liepc_guidance.ros.visualization import MissionVisualizer
 
 
 class GuidanceNode(Node):
@@ -109,7 +110,9 @@ class GuidanceNode(Node):
                                                  **pub)
         self._active_pub = self.create_publisher(String, "mission/active", LATCHED_QOS, **pub)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
-        self.create_subscription(Odometry, "odom", self._on_odom, DATA_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom,
+                                 ODOM_QOS[self.settings.odom_qos])
+        self._viz = MissionVisualizer(self, self.settings.odom_frame)
         self.create_subscription(String, "mission", self._on_mission, LATCHED_QOS, raw=True)
         self.create_subscription(Path, "mission/path", self._on_path, LATCHED_QOS, **sub)
         self._history_sub = self.create_subscription(DiagnosticStatus, "mission/status",
@@ -134,13 +137,18 @@ class GuidanceNode(Node):
             logger.error(text)
         elif level >= logging.WARNING:
             logger.warning(text)
-        else:
+        elif level >= logging.INFO:
             logger.info(text)
+        else:
+            logger.debug(text)
 
     # -- publishing ---------------------------------------------------------------------------
     def _publish(self, out: Outputs) -> None:
         if out.active is not None:
             self._active_pub.publish(String(data=out.active.decode("utf-8")))
+            if self.sup.mission is not None:
+                self._viz.on_mission(self.sup.mission, self.settings.config.params.min_turn_radius,
+                                     self.settings.config.switch)
         for status in out.statuses:
             self._status_pub.publish(status_to_msg(status))
         if out.command is not None:
@@ -198,6 +206,7 @@ class GuidanceNode(Node):
         except OdometryError as exc:
             self.sup.on_odometry_error(exc.reason, str(exc))
             return None
+        self._viz.on_position(msg.header.stamp, *(float(v) for v in state.full[:3]))
         return self.sup.on_odometry(stamp_to_ns(msg.header.stamp), state, time.monotonic())
 
     def _on_control_timer(self) -> None:

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.parameter import Parameter
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights
+from liepc_guidance.core.geodetic import GeodeticError, Origin
 from liepc_guidance.core.mission import Geofence, Limits
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.supervisor import SupervisorSettings
@@ -117,6 +118,12 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("max_mission_depth", 8, "deepest nesting of a mission document", (2, 64)),
     ParamSpec("max_mission_legs", 100, "most legs in a mission", (1, 100000)),
     ParamSpec("max_mission_waypoints", 1000, "most waypoints in a mission", (1, 1000000)),
+    ParamSpec("odom_qos", "sensor_data",
+              "odom subscription: sensor_data (best effort: MAVROS, any publisher) or reliable "
+              "(lockstep)", choices=("sensor_data", "reliable"), read_only=True),
+    ParamSpec("origin", Parameter.Type.DOUBLE_ARRAY,
+              "geodetic origin of map [lat deg, lon deg, alt m AMSL] (unset = each mission's)",
+              read_only=True),
 )
 
 SPECS = {spec.name: spec for spec in GUIDANCE_PARAMETERS}
@@ -138,8 +145,37 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return desc
 
 
+def _is_double(spec: ParamSpec) -> bool:
+    if spec.value is Parameter.Type.DOUBLE_ARRAY:
+        return True
+    values = spec.value if isinstance(spec.value, list) else [spec.value]
+    return bool(values) and all(isinstance(v, float) for v in values)
+
+
+def _accept_integers(node, specs: tuple[ParamSpec, ...]) -> None:
+    """Integer overrides of double parameters become doubles (``-p speed:=150``).
+
+    rclpy types ``150`` and ``[0, 0]`` as INTEGER(_ARRAY) and refuses them for a DOUBLE
+    parameter, so the node's overrides (command line, parameter files) are converted before
+    declaring. (A run-time ``ros2 param set speed 150`` still needs ``150.0``.)
+    """
+    overrides = getattr(node, "_parameter_overrides", None)
+    if not isinstance(overrides, dict):
+        return
+    for spec in specs:
+        given = overrides.get(spec.name)
+        if given is None or not _is_double(spec):
+            continue
+        if given.type_ == Parameter.Type.INTEGER:
+            overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE, float(given.value))
+        elif given.type_ == Parameter.Type.INTEGER_ARRAY:
+            overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE_ARRAY,
+                                             [float(v) for v in given.value])
+
+
 def declare(node, specs: tuple[ParamSpec, ...] = GUIDANCE_PARAMETERS) -> dict[str, Any]:
     """Declare ``specs`` on ``node``; return the values (None where unset)."""
+    _accept_integers(node, specs)
     values = {}
     for spec in specs:
         param = node.declare_parameter(spec.name, spec.value, descriptor(spec))
@@ -201,6 +237,18 @@ def _choice(values: dict[str, Any], name: str) -> str:
     return value
 
 
+def _origin(values: dict[str, Any]) -> Origin | None:
+    raw = _array(values, "origin")
+    if raw is None:
+        return None
+    if len(raw) != 3:
+        raise ValueError("parameter origin: needs 3 values [lat deg, lon deg, alt m]")
+    try:
+        return Origin(*raw)
+    except GeodeticError as exc:
+        raise ValueError(f"parameter {exc}") from None
+
+
 def settings_from(values: dict[str, Any]) -> SupervisorSettings:
     """Build the node settings; ``ValueError`` names the parameter that is wrong."""
     model = _choice(values, "model")
@@ -243,4 +291,5 @@ def settings_from(values: dict[str, Any]) -> SupervisorSettings:
         time_reset_threshold=float(values["time_reset_threshold"]),
         odom_frame=str(values["odom_frame"]), resume_file=str(values["resume_file"]),
         return_radius=max(2.0 * params.min_turn_radius, float(values["fence_return_radius"])),
-        resume_delay=float(values["fence_resume_delay"]), values=dict(values))
+        resume_delay=float(values["fence_resume_delay"]),
+        odom_qos=_choice(values, "odom_qos"), origin=_origin(values), values=dict(values))
