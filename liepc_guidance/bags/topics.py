@@ -79,12 +79,24 @@ ERROR = TopicSpec("guidance/error", "geometry_msgs/msg/Vector3Stamped")
 CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False)
 DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", depth=10)
 
+# Visualisation and the MAVLink bridge (issue 15): known, not recorded by default
+# (liepc-analyze --foxglove rebuilds the plan and markers from mission/active).
+MISSION_PLAN = TopicSpec("mission/plan", "nav_msgs/msg/Path", transient_local=True, depth=1)
+MISSION_MARKERS = TopicSpec("mission/markers", "visualization_msgs/msg/MarkerArray",
+                            transient_local=True, depth=1)
+TRACK = TopicSpec("guidance/track", "nav_msgs/msg/Path", depth=10)
+MAVLINK_STATUS = TopicSpec("mavlink/status", "diagnostic_msgs/msg/DiagnosticStatus",
+                           transient_local=True, depth=10)
+NAVSAT = TopicSpec("mavlink/navsat", "sensor_msgs/msg/NavSatFix")
+
 DEFAULT_TOPICS: tuple[TopicSpec, ...] = (
     ODOM, CMD, MISSION, MISSION_STATUS, MISSION_ACTIVE, REFERENCE, ERROR, CLOCK, DIAGNOSTICS,
 )
 """What ``recorder`` records when no ``--topics`` are given."""
 
-KNOWN_TOPICS: dict[str, TopicSpec] = {s.name: s for s in (*DEFAULT_TOPICS, MISSION_PATH)}
+KNOWN_TOPICS: dict[str, TopicSpec] = {
+    s.name: s for s in (*DEFAULT_TOPICS, MISSION_PATH, MISSION_PLAN, MISSION_MARKERS, TRACK,
+                        MAVLINK_STATUS, NAVSAT)}
 """Every topic of the interface table, by its (relative or absolute) name."""
 
 
