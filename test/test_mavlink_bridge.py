@@ -121,6 +121,7 @@ def test_bridge_odometry_setpoints_rates_and_link_loss(rig):
     p = o.pose.pose.position
     assert math.dist((p.x, p.y, p.z), ENU) < 0.02   # 1e-7 deg of lat/lon is 1.1 cm
     # the telemetry was asked for: ATTITUDE, the position message, VFR_HUD at 25 Hz
+    assert spin(5.0, lambda: len([c for c in fake.commands if c.command == 511]) >= 3)
     intervals = {int(c.param1): c.param2 for c in fake.commands if c.command == 511}
     assert {30, 74} <= set(intervals) and (33 in intervals or 32 in intervals)
     assert set(intervals.values()) == {40000.0}

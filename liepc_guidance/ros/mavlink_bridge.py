@@ -388,6 +388,7 @@ class MavlinkBridge(Node):
             if event is LinkEvent.CONNECTED:
                 log.info(f"link up: HEARTBEAT from {self.values['target_system']}/"
                          f"{self.values['target_component']}")
+                self._request_streams()  # at once, not at the next 2 s tick
             elif event is LinkEvent.LOST:
                 self.counters["link_losses"] += 1
                 self._streams_requested = False
@@ -396,6 +397,7 @@ class MavlinkBridge(Node):
                           "GUIDED_TIMEOUT, PX4 COM_OF_LOSS_T)")
             elif event is LinkEvent.RESTORED:
                 log.warning("link restored: setpoints resume while cmd is fresh")
+                self._request_streams()
         now = time.monotonic()
         streaming = self.link.stream_since is not None
         control = bool(streaming and self.mode and self.mode.accepts_setpoints
