@@ -5,18 +5,22 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance.core.guidance import AircraftState, Guidance
+from liepc_guidance.core.bounds import capture_time
+from liepc_guidance.core.guidance import AircraftState
 from liepc_guidance.core.l1 import L1Config, L1Law, L1Params
+from liepc_guidance.core.metrics import time_to_capture
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
+    CircleTrack,
     LoiterReference,
-    RefSample,
     WaypointReference,
     pattern_path,
 )
 from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools.simulator import simulate
+from sim_node.plant import PlantParams
 
 V = ModelParams().speed
 
@@ -110,23 +114,97 @@ def test_altitude_law_climbs_within_the_bounds():
     assert lw.control(0.0, below, target, target.sample(0.0, below.full), 0.02, False)[1] < 0
 
 
-def test_switching_is_at_min_acceptance_l1_unless_told_to_keep_the_missions():
-    sp = SwitchParams(acceptance_radius=2000.0, variable_range=True)
-    out = law(period=10.0).switch_params(sp)
-    assert out.acceptance_radius == pytest.approx(L1Params(period=10.0).distance(V))
+def test_px4_switch_is_the_navigator_acceptance_max_of_acceptance_and_l1():
+    """PX4: switch_distance(500) = min(500, L1), accepted within max(NAV_ACC_RAD, that)."""
+    l1 = L1Params(period=10.0).distance(V)
+    sp = SwitchParams(acceptance_radius=50.0, variable_range=True)
+    out = law(period=10.0).switch_params(sp, V)
+    assert out.acceptance_radius == pytest.approx(l1)
     assert out.variable_range is False
-    assert law(l1_switching="mission").switch_params(sp) == sp
+    # A larger acceptance radius wins; the L1 distance is capped at 500 m.
+    assert law(period=10.0).switch_params(replace_acc(sp, 2000.0), V).acceptance_radius \
+        == pytest.approx(2000.0)
+    assert law(period=60.0).switch_params(sp, V).acceptance_radius == pytest.approx(500.0)
+    # The L1 distance is taken at the ground speed.
+    assert law(period=10.0).switch_params(sp, 2 * V).acceptance_radius == pytest.approx(
+        min(500.0, 2 * l1))
 
 
-def test_guidance_uses_the_l1_switch():
-    mission = parse_mission({"legs": [{"type": "waypoints", "switching": "variable_range",
-                                       "waypoints": [[3000, 0, 0], [3000, 3000, 0]]}]},
-                            ModelParams().min_turn_radius)
-    g = Guidance(L1Config(model="planar"))
-    g.start(mission, 0.0, AircraftState(np.zeros(5)))
-    assert g._switcher.radius == pytest.approx(50.0)
+def replace_acc(sp, radius):
+    return SwitchParams(**{**vars(sp), "acceptance_radius": radius})
 
 
+def test_arduplane_switch_scales_the_turn_distance_with_the_turn_angle():
+    """turn_distance = min(WP_RADIUS, L1) * min(|turn|, 90 deg) / 90 deg."""
+    from liepc_guidance.core.switching import switch_distance
+
+    l1 = L1Params(period=10.0).distance(V)
+    rmin = ModelParams().min_turn_radius
+    a, b = np.zeros(3), np.array([3000.0, 0.0, 0.0])
+    for wp_radius, distance_90 in ((0.0, l1), (100.0, 100.0)):
+        sp = law(period=10.0, l1_switching="arduplane", l1_wp_radius=wp_radius).switch_params(
+            SwitchParams(), V)
+        assert sp.acceptance_radius == pytest.approx(distance_90)
+        for turn_deg in (0.0, 30.0, 60.0, 90.0, 135.0, -45.0):
+            t = math.radians(turn_deg)
+            c = b + 1000.0 * np.array([math.cos(t), math.sin(t), 0.0])
+            expected = distance_90 * min(abs(turn_deg), 90.0) / 90.0
+            assert switch_distance(a, b, c, rmin, sp) == pytest.approx(expected, abs=1e-6)
+        assert switch_distance(a, b, None, rmin, sp) == pytest.approx(distance_90)
+
+
+def test_mission_switching_is_kept_when_asked():
+    sp = SwitchParams(acceptance_radius=2000.0, variable_range=True)
+    assert law(l1_switching="mission").switch_params(sp, V) == sp
+
+
+def test_period_lower_bound_follows_the_known_bank_lag():
+    """NPFG's bound: pi tau / zeta on lines, 4 pi tau zeta on curved tracks; off = the stacks'."""
+    p = L1Params(period=6.0, damping=0.75, bank_lag=1.0)
+    assert p.effective_period(curved=True) == pytest.approx(4 * math.pi * 0.75)
+    assert p.effective_period(curved=False) == pytest.approx(6.0)  # pi/0.75 = 4.19 < 6
+    assert L1Params(period=6.0, bank_lag=2.0).effective_period(False) == pytest.approx(
+        math.pi * 2.0 / 0.75)
+    assert L1Params(period=6.0).effective_period(True) == 6.0
+    cfg = L1Config(model="planar", l1_period=6.0, bank_lag=1.0, l1_period_lb=False)
+    assert L1Law(cfg).params.effective_period(True) == 6.0
+
+
+def test_l1_acceleration_matches_the_brute_force_l1_point():
+    """a = K V^2 / L1 sin(eta), eta = angle from the velocity to the point of the line at L1.
+
+    The point is found by brute force on a fine sampling of the line; zeta = 1/sqrt 2 is
+    Park's 2 V^2 / L1 sin(eta).
+    """
+    rng = np.random.default_rng(3)
+    for damping in (math.sqrt(0.5), 0.75):
+        lw = law(period=12.0, damping=damping)
+        l1 = lw.params.distance(V)
+        line = np.column_stack((np.linspace(-2000.0, 8000.0, 400001), np.zeros(400001)))
+        for _ in range(20):
+            pos = np.array([rng.uniform(500.0, 3000.0), rng.uniform(-0.65, 0.65) * l1])
+            vel = velocity(rng.uniform(-60.0, 60.0))
+            dist = np.hypot(*(line - pos).T)
+            ahead = line[:, 0] > pos[0]
+            point = line[ahead][np.argmin(np.abs(dist[ahead] - l1))]
+            d = point - pos
+            eta = math.atan2(vel[0] * d[1] - vel[1] * d[0], vel @ d)
+            expected = 4 * damping**2 * V**2 / l1 * math.sin(max(min(eta, math.pi / 2),
+                                                                  -math.pi / 2))
+            got = lw.segment(np.zeros(2), np.array([10000.0, 0.0]), pos, vel)
+            assert got == pytest.approx(expected, rel=1e-3, abs=0.05)  # 2.5 cm sampling
+
+
+def test_lookahead_on_a_circle_is_parks_centripetal_acceleration():
+    """On the circle, aligned: the L1 chord gives eta = asin(L1 / 2R), a = K V^2 / (2R)."""
+    r = 1500.0
+    for damping in (math.sqrt(0.5), 0.75):
+        lw = law(period=10.0, damping=damping, l1_path_law="lookahead")
+        path = pattern_path("circle", (0.0, 0.0), r, 0.0, 0.0, False)
+        a = lw.along_path(path, np.array([r, 0.0]), velocity(90.0))
+        assert a == pytest.approx(4 * damping**2 * V**2 / (2 * r), rel=1e-4)
+        if damping == math.sqrt(0.5):
+            assert a == pytest.approx(V**2 / r, rel=1e-4)  # Park: exactly V^2 / R
 def test_parameters_are_validated():
     with pytest.raises(ValueError, match="period"):
         L1Params(period=0.0)
@@ -136,6 +214,12 @@ def test_parameters_are_validated():
         L1Params(path_law="magic")
     with pytest.raises(ValueError, match="switching"):
         L1Config(l1_switching="sometimes")
+    with pytest.raises(ValueError, match="bank lag"):
+        L1Params(bank_lag=-1.0)
+    with pytest.raises(ValueError, match="l1_wp_radius"):
+        L1Config(l1_wp_radius=-5.0)
+    with pytest.raises(ValueError, match="law"):
+        GuidanceConfig(law="pid")
 
 
 def _fly(doc, initial, t_max, **kw):
@@ -166,21 +250,64 @@ def test_closed_loop_follows_a_figure8_through_its_crossing(path_law):
     assert x.max() > 1500 and x.min() < -1500
 
 
-def test_unknown_target_flies_to_the_reference_point():
-    class PointOnly:
-        def cross_track(self, position):
-            return 0.0
-
-    derivs = np.zeros((3, 5))
-    derivs[0, :2] = (0.0, 3000.0)
-    a = law().lateral_acceleration(PointOnly(), RefSample(derivs), np.zeros(2), velocity(0))
-    assert a > 0  # the point is to the left (north) of an eastbound aircraft
-
-
-def test_circle_loiter_reference_is_detected():
+def test_targets_are_told_apart_by_their_typed_track():
     path = pattern_path("circle", (100.0, -50.0), 800.0, 0.0, 0.0, True)
     ref = LoiterReference(path, 0.0, V)
+    track = ref.track()
+    assert isinstance(track, CircleTrack)
+    assert track.direction == -1.0 and track.radius == pytest.approx(800.0)
     lw = law()
     on = np.array([100.0 + 800.0, -50.0])
-    a = lw.lateral_acceleration(ref, ref.sample(0.0, on), on, velocity(-90))
+    a = lw.lateral_acceleration(track, on, velocity(-90))
     assert a == pytest.approx(-V**2 / 800.0, rel=1e-6)
+    with pytest.raises(TypeError, match="cannot follow"):
+        lw.lateral_acceleration(object(), on, velocity(0))
+
+
+CIRCLE_R = 1000.0
+
+
+def _circle_doc(radius, duration):
+    return {"legs": [{"type": "loiter", "pattern": "circle", "center": [0, 0],
+                      "radius": radius, "altitude": 0, "direction": "ccw",
+                      "duration": duration}]}
+
+
+def _lagged(cfg, start, t_max, tau, radius=CIRCLE_R):
+    plant = PlantParams(speed=cfg.params.speed, bank_tau=tau)
+    return simulate(parse_mission(_circle_doc(radius, t_max), cfg.params.min_turn_radius),
+                    cfg, np.asarray(start, float), t_max, plant=plant)
+
+
+@pytest.mark.parametrize("start", [[0, 0, 0, 0, 0], [-4000, -1500, 0, 0, 0]],
+                         ids=["centre", "outside"])
+def test_circle_with_a_one_second_bank_lag_is_held(start):
+    """T = 6 s, tau = 1 s: the L1 told the lag holds the circle (the stacks' L1 does not).
+
+    L1/V = 1.4 s > tau keeps the loop locally stable (Park, Deyst & How 2007), but after
+    the capture the saturated loop cycles bank to bank; the period raised to NPFG's bound
+    4 pi tau zeta = 9.4 s removes the cycle.
+    """
+    known = L1Config(model="planar", l1_period=6.0, bank_lag=1.0)
+    held = _lagged(known, start, 150.0, 1.0)
+    late = held.t > 100.0
+    assert np.sqrt(np.nanmean(held.cross_track[late] ** 2)) < 2.0
+    stacks = _lagged(L1Config(model="planar", l1_period=6.0), start, 150.0, 1.0)
+    assert np.sqrt(np.nanmean(stacks.cross_track[stacks.t > 100.0] ** 2)) > 100.0
+
+
+def test_wrong_way_start_on_a_tight_circle_reverses_near_the_dubins_bound():
+    """On the circle (R = 1.05 R_min) heading the wrong way: captured within 2x Dubins.
+
+    The capture towards the centre used to hold it the wrong way round (5.7x the bound).
+    """
+    p = ModelParams()
+    r = 1.05 * p.min_turn_radius
+    cfg = L1Config(model="planar", l1_period=6.0)
+    start = [r, 0.0, 0.0, -math.pi / 2, 0.0]
+    result = _lagged(cfg, start, 120.0, 0.0, radius=r)
+    bound = capture_time((r, 0.0, -math.pi / 2), pattern_path("circle", (0, 0), r, 0, 0, False),
+                         p)
+    capture = time_to_capture(result.t, result.cross_track, 20.0)
+    assert capture is not None
+    assert bound < capture < 2.0 * bound

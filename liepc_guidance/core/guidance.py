@@ -31,10 +31,12 @@ from liepc_guidance.core.controller import (
 from liepc_guidance.core.l1 import L1Law
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
+from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import LoiterReference, RefSample, WaypointReference
 from liepc_guidance.core.route import RouteReference
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.types import (
+    LAWS,
     AircraftState,
     GuidanceConfig,
     GuidanceLaw,
@@ -64,6 +66,10 @@ class LiePCLaw:
         """Restart the adaptive-step schedule with prediction interval ``h``."""
         self.controller.reset(t, h)
 
+    def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:
+        """The mission's switching, unchanged."""
+        return params
+
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:
         """u = [tan phi, gamma rate] from the predictive law."""
@@ -88,7 +94,9 @@ def make_law(config: GuidanceConfig) -> GuidanceLaw:
         return LiePCLaw(config)
     if config.law == "l1":
         return L1Law(config)
-    raise ValueError(f"unknown guidance law {config.law!r}; expected 'liepc' or 'l1'")
+    if config.law == "npfg":
+        return NPFGLaw(config)
+    raise ValueError(f"unknown guidance law {config.law!r}; expected one of {LAWS}")
 
 
 class Guidance:
@@ -108,6 +116,7 @@ class Guidance:
         self.done = True
         self._target: Target | None = None
         self._switcher: WaypointSwitcher | None = None
+        self._leg_switch: SwitchParams | None = None  # the leg's own (mission) switching
         self._leg_duration: float | None = None
         self._wind = np.zeros(2)
         self._last_t: float | None = None
@@ -143,12 +152,12 @@ class Guidance:
         pos = state.position.copy()
         rmin = self.params.min_turn_radius
         if isinstance(leg, WaypointLeg):
-            sp = SwitchParams(**{**vars(self.config.switch),
-                                 "acceptance_radius": leg.acceptance_radius,
-                                 "variable_range": leg.switching == "variable_range"})
-            adjust = getattr(self.law, "switch_params", None)
-            if adjust is not None:  # a law may impose its own rule (L1: min(acceptance, L1))
-                sp = adjust(sp)
+            self._leg_switch = SwitchParams(**{**vars(self.config.switch),
+                                               "acceptance_radius": leg.acceptance_radius,
+                                               "variable_range":
+                                                   leg.switching == "variable_range"})
+            # A baseline imposes its flight stack's rule (see GuidanceLaw.switch_params).
+            sp = self.law.switch_params(self._leg_switch, self._ground_speed(state))
             self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp)
             self._switcher.resume_at(waypoint_index)
             self._leg_duration = None
@@ -215,15 +224,21 @@ class Guidance:
         self._wind += k * (measured - self._wind)
         self.params.wind = (float(self._wind[0]), float(self._wind[1]))
 
+    def _ground_speed(self, state: AircraftState) -> float:
+        """Horizontal ground speed, m/s (the airspeed when no ground velocity is given)."""
+        if state.ground_velocity is None:
+            return self.params.speed
+        return float(math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
+
     def _update_switcher(self, state: AircraftState) -> None:
-        """Turn radius over the ground (wind) and lag lead distance for the switcher."""
+        """Turn radius over the ground (wind), lag lead distance and the law's switch rule."""
         p = self.params
         wind = math.hypot(*p.wind)
+        v = self._ground_speed(state)
         self._switcher.turn_radius = p.min_turn_radius * ((p.speed + wind) / p.speed) ** 2
         if self.config.bank_lag > 0.0:
-            v = p.speed if state.ground_velocity is None else float(
-                math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
             self._switcher.lead_distance = 3.0 * self.config.bank_lag * v
+        self._switcher.params = self.law.switch_params(self._leg_switch, v)
 
     def hold_output(self, state: AircraftState, events: list[str] | None = None) -> GuidanceOutput:
         """The hold command (wings level, return to level flight)."""
@@ -249,8 +264,7 @@ class Guidance:
         leg = self.mission.legs[self.leg_index]
         target = self._target
         pos = state.position
-        if hasattr(target, "wind"):  # loiter and route references use the wind estimate
-            target.wind = self.params.wind
+        target.wind = self.params.wind  # loiter and route references fly in the wind
         ref = target.sample(t, pos)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t, state, target, ref, dt, adaptive)

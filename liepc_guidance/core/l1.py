@@ -24,26 +24,53 @@ Targets:
   it) fly to A; beyond B (B more than 100 deg off the track direction seen from the
   aircraft) fly to B; otherwise ``eta = eta1 + eta2`` with the cross-track term
   ``sin eta1 = xtrack / L1`` clamped to +-45 deg (the capture angle).
-* circle loiter: the circle law (L1 capture towards the centre while outside and while it
-  asks less turn, otherwise PD on the radial error and velocity with
-  ``omega = 2 pi / T``, plus the centripetal term ``V_t^2 / max(R/2, R + e)``).
-* race-track, figure-8 and any other :class:`~liepc_guidance.core.references.SegmentPath`
-  (no native L1 law): generalised L1. ``path_law="tangent"`` applies the straight-line
-  law to the tangent of the nearest path point plus the curvature feed-forward
-  ``V_g^2 kappa`` (how the circle law combines PD and centripetal terms);
-  ``path_law="lookahead"`` steers towards the path point at distance L1 ahead (Park's
-  original form, whose curvature term is implicit: on an arc it yields ``V^2/R``).
-  Progress along the path is tracked so a figure-8's crossing cannot make the nearest
-  point jump to the other branch.
+* circle loiter: the flight stacks' circle law (L1 capture towards the centre while
+  outside and while it asks less turn, otherwise PD on the radial error and velocity with
+  ``omega = 2 pi / T``, plus the centripetal term ``V_t^2 / max(R/2, R + e)``). Flying the
+  wrong way round (tangential velocity against the loiter direction) the PD never turns
+  towards the centre -- both stacks' rule -- and, beyond them, the capture law is not used
+  either: at ``R = 1.05 R_min`` the capture towards the centre holds the aircraft on the
+  circle going the wrong way (5.7x the Dubins capture bound); turning away from the centre
+  reverses on the shortest (Dubins) loop. The reversal starts within L1 of the circle with
+  the tangential velocity below -V/2 and lasts until it has the loiter's sign.
+* race-track, figure-8, a continuous route and any other
+  :class:`~liepc_guidance.core.references.SegmentPath` (no native L1 law): generalised L1.
+  ``path_law="tangent"`` applies the straight-line law to the tangent of the nearest path
+  point plus the curvature feed-forward ``V_g^2 kappa`` (how the circle law combines PD
+  and centripetal terms); ``path_law="lookahead"`` steers towards the path point at
+  distance L1 ahead (Park's original form, whose curvature term is implicit: on an arc it
+  yields ``V^2/R``). Progress along the path is tracked so a figure-8's crossing cannot
+  make the nearest point jump to the other branch.
+
+Targets say what they are through ``Target.track()`` (a ``LineTrack``, ``CircleTrack`` or
+``PathTrack``), not through their attributes.
+
+Bank lag (beyond PX4's and ArduPlane's L1). With a first-order bank lag ``tau`` the L1
+loop is locally stable for ``L1 / V > tau`` (Park, Deyst & How 2007), but the law asks for
+several times the available turn rate at large errors (``K V / L1`` = 1.6 rad/s at
+T = 6 s, V = 150 m/s, against 0.37 rad/s at 80 deg bank), so the saturated loop becomes a
+bank-to-bank limit cycle after a capture: at T = 6 s and tau = 1 s the circle is flown with
+hundreds of metres of error. Knowing ``tau`` (``GuidanceConfig.bank_lag``), the law raises
+its period to NPFG's lower stability bound (Stastny, thesis 2020): ``pi tau / zeta`` on
+lines, ``4 pi tau zeta`` on curved tracks (``l1_period_lb``; off, or ``tau = 0``, is the
+stacks' L1).
 
 Altitude (no TECS): ``gamma_cmd = clip(dz / (V T_z), +-gamma_max)`` and a gamma rate
 ``(gamma_cmd - gamma) / T_gamma`` bounded by the rate limit and by the gamma bound over
 the next control period. The planar model holds level flight like the predictive law.
 
-Waypoint switching (:meth:`L1Law.switch_params`): the acceptance radius becomes
-``min(acceptance, L1)``, ArduPlane's ``turn_distance``; no variable-range anticipation.
-With ``L1Config(l1_switching="mission")`` the law keeps the mission's own switching (the
-paper's variable range), which separates the effect of the law from that of the switch.
+Waypoint switching (:meth:`L1Law.switch_params`, ``l1_switching``):
+
+* ``px4``: PX4's L1 publishes ``switch_distance(500) = min(500 m, L1)`` as the position
+  controller's acceptance radius and the navigator accepts a waypoint within
+  ``max(NAV_ACC_RAD, that)``: at speed the L1 distance wins.
+* ``arduplane``: ``turn_distance(WP_RADIUS, turn_angle) = min(WP_RADIUS, L1) *
+  min(|turn|, 90 deg) / 90 deg`` with the turn angle between the legs; ``l1_wp_radius``
+  is WP_RADIUS (0 = raised to the L1 distance, as users of fast aircraft do).
+* ``mission``: the mission's own rule (the paper's variable range), which separates the
+  effect of the law from that of the switch.
+
+The L1 distance in the switch rules is taken at the current ground speed, every step.
 """
 
 from __future__ import annotations
@@ -54,9 +81,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.references import RefSample, SegmentPath
+from liepc_guidance.core.references import (
+    CircleTrack,
+    LineTrack,
+    PathProgress,
+    PathTrack,
+    RefSample,
+    SegmentPath,
+    Track,
+)
 from liepc_guidance.core.switching import SwitchParams
-from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.types import AircraftState, GuidanceConfig, Target
 
 CAPTURE_SINE = math.sqrt(0.5)
 """Largest |sin eta1| of the cross-track term: a 45 deg track capture angle."""
@@ -66,6 +101,13 @@ BEHIND_A_COS = -math.sqrt(0.5)
 
 BEYOND_B_ANGLE = math.radians(100.0)
 """Track-to-aircraft bearing seen from B below which B is behind the aircraft."""
+
+REVERSAL_SINE = 0.5
+"""A reversal starts when the tangential velocity is below -0.5 V (within 60 deg of the
+wrong tangent): aiming at the centre during a capture from outside does not count."""
+
+PX4_SWITCH_CAP = 500.0
+"""PX4 asks the controller for ``switch_distance(500 m)``: the L1 distance, at most 500 m."""
 
 
 @dataclass
@@ -79,6 +121,7 @@ class L1Params:
             ``lookahead`` (L1 point on the path) for non-circular patterns.
         altitude_time_constant: T_z of the altitude law, s.
         gamma_time_constant: T_gamma of the flight-path-angle loop, s.
+        bank_lag: known bank time constant tau, s, for the period lower bound (0 = none).
     """
 
     period: float = 20.0
@@ -86,6 +129,7 @@ class L1Params:
     path_law: str = "tangent"
     altitude_time_constant: float = 5.0
     gamma_time_constant: float = 0.5
+    bank_lag: float = 0.0
 
     def __post_init__(self) -> None:
         """Reject values the law cannot use."""
@@ -97,10 +141,18 @@ class L1Params:
             raise ValueError(f"unknown L1 path law {self.path_law!r}")
         if not (self.altitude_time_constant > 0 and self.gamma_time_constant > 0):
             raise ValueError("altitude and gamma time constants must be positive")
+        if not (self.bank_lag >= 0 and math.isfinite(self.bank_lag)):
+            raise ValueError(f"L1 bank lag must be >= 0, got {self.bank_lag}")
 
-    def distance(self, ground_speed: float) -> float:
-        """L1 = zeta T V_g / pi, m."""
-        return self.damping * self.period * ground_speed / math.pi
+    def effective_period(self, curved: bool) -> float:
+        """T raised to NPFG's stability lower bound for the bank lag, s."""
+        tau, zeta = self.bank_lag, self.damping
+        bound = 4.0 * math.pi * tau * zeta if curved else math.pi * tau / zeta
+        return max(self.period, bound)
+
+    def distance(self, ground_speed: float, curved: bool = False) -> float:
+        """L1 = zeta T V_g / pi, m (T the effective period)."""
+        return self.damping * self.effective_period(curved) * ground_speed / math.pi
 
     @property
     def gain(self) -> float:
@@ -125,29 +177,16 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 @dataclass
 class L1Config(GuidanceConfig):
-    """A :class:`~liepc_guidance.core.guidance.GuidanceConfig` with the L1-only options.
-
-    Attributes:
-        l1_path_law: see :class:`L1Params`.
-        l1_switching: ``l1`` (switch at min(acceptance, L1)) or ``mission`` (the
-            mission's own switching rule, e.g. the variable range).
-    """
+    """A :class:`~liepc_guidance.core.types.GuidanceConfig` that selects the L1 law."""
 
     law: str = "l1"
-    l1_path_law: str = "tangent"
-    l1_switching: str = "l1"
-
-    def __post_init__(self) -> None:
-        """Check the L1-only options."""
-        if self.l1_switching not in ("l1", "mission"):
-            raise ValueError(f"unknown L1 switching {self.l1_switching!r}")
 
 
 class L1Law:
-    """L1 guidance as a :class:`~liepc_guidance.core.guidance.GuidanceLaw` (paper sign).
+    """L1 guidance as a :class:`~liepc_guidance.core.types.GuidanceLaw` (paper sign).
 
-    Built from a :class:`~liepc_guidance.core.guidance.GuidanceConfig` (``l1_period``,
-    ``l1_damping`` and optional ``l1_path_law``), or from explicit ``params``.
+    Built from a :class:`~liepc_guidance.core.types.GuidanceConfig` (``l1_*`` fields and
+    ``bank_lag``), or from explicit ``params``.
     """
 
     h = math.nan
@@ -158,56 +197,60 @@ class L1Law:
         self.model_name: str = config.model
         self.aircraft: ModelParams = config.params
         self.level_time: float = config.level_time
+        lag = config.bank_lag if config.l1_period_lb else 0.0
         self.params = params or L1Params(period=config.l1_period, damping=config.l1_damping,
-                                         path_law=getattr(config, "l1_path_law", "tangent"))
-        self.switching: str = getattr(config, "l1_switching", "l1")
-        self._progress: float | None = None
-        self._path: SegmentPath | None = None
+                                         path_law=config.l1_path_law, bank_lag=lag)
+        self.switching: str = config.l1_switching
+        self.wp_radius: float = config.l1_wp_radius or math.inf
+        self._progress = PathProgress()
+        self._reversing = False
 
     # -- GuidanceLaw ---------------------------------------------------------------------
     def reset(self, t: float, h: float | None = None) -> None:
         """A new leg: forget the progress along the previous path (``h`` is unused)."""
-        self._progress = None
-        self._path = None
+        self._progress.reset()
+        self._reversing = False
 
-    def switch_params(self, params: SwitchParams) -> SwitchParams:
-        """ArduPlane's switching: at min(acceptance, L1), no variable range."""
+    def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:
+        """The configured flight stack's switch rule (module docstring)."""
         if self.switching == "mission":
             return params
-        l1 = self.params.distance(self.aircraft.speed)
-        return replace(params, variable_range=False,
-                       acceptance_radius=min(params.acceptance_radius, l1))
+        l1 = self.params.distance(max(ground_speed, 0.1))
+        if self.switching == "px4":
+            return replace(params, variable_range=False, angle_scaled=False,
+                           acceptance_radius=max(params.acceptance_radius,
+                                                 min(PX4_SWITCH_CAP, l1)))
+        # ArduPlane: the turn angle between the legs (not the approach course).
+        return replace(params, variable_range=False, angle_scaled=True, approach_course=False,
+                       acceptance_radius=min(self.wp_radius, l1))
 
-    def control(self, t: float, state, target, ref: RefSample, dt: float,
-                adaptive: bool) -> np.ndarray:
+    def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
+                dt: float, adaptive: bool) -> np.ndarray:
         """u = [tan phi, gamma rate] for the target (paper sign, rad/s)."""
         pos = np.asarray(state.full[:2], dtype=float)
-        vel = self._ground_velocity(state)
-        accel = self.lateral_acceleration(target, ref, pos, vel)
-        tan_max = math.tan(self.aircraft.bank_max)
-        tan_phi = min(max(accel / self.aircraft.gravity, -tan_max), tan_max)
-        return np.array([tan_phi, self._gamma_rate(state, ref, dt)])
+        vel = ground_velocity(state, self.aircraft)
+        accel = self.lateral_acceleration(target.track(), pos, vel)
+        return np.array([bank_tangent(accel, self.aircraft),
+                         altitude_rate(state, ref, dt, self.aircraft, self.model_name,
+                                       self.level_time, self.params.altitude_time_constant,
+                                       self.params.gamma_time_constant)])
 
     # -- lateral laws --------------------------------------------------------------------
-    def lateral_acceleration(self, target, ref: RefSample, pos: np.ndarray,
-                             vel: np.ndarray) -> float:
-        """Lateral acceleration demand for ``target``, m/s^2 (positive = left)."""
-        if hasattr(target, "waypoint") and hasattr(target, "origin"):
-            return self.segment(np.asarray(target.origin[:2], dtype=float),
-                                np.asarray(target.waypoint[:2], dtype=float), pos, vel)
-        path = getattr(target, "path", None)
-        if isinstance(path, SegmentPath):
-            circle = _as_circle(path)
-            if circle is not None:
-                return self.circle(*circle, pos, vel)
-            return self.along_path(path, pos, vel)
-        # Unknown target (e.g. a continuous route): fly to its reference point.
-        point = np.asarray(ref.q[:2], dtype=float)
-        return self.segment(pos, point, pos, vel)
+    def lateral_acceleration(self, track: Track, pos: np.ndarray, vel: np.ndarray) -> float:
+        """Lateral acceleration demand for ``track``, m/s^2 (positive = left)."""
+        if isinstance(track, LineTrack):
+            return self.segment(np.asarray(track.origin, dtype=float),
+                                np.asarray(track.waypoint, dtype=float), pos, vel)
+        if isinstance(track, CircleTrack):
+            return self.circle(np.asarray(track.center, dtype=float), track.radius,
+                               track.direction, pos, vel)
+        if isinstance(track, PathTrack):
+            return self.along_path(track.path, pos, vel)
+        raise TypeError(f"L1 cannot follow a {type(track).__name__}")
 
-    def _l1(self, vel: np.ndarray) -> tuple[float, float]:
+    def _l1(self, vel: np.ndarray, curved: bool = False) -> tuple[float, float]:
         speed = max(float(np.hypot(vel[0], vel[1])), 0.1)
-        return speed, self.params.distance(speed)
+        return speed, self.params.distance(speed, curved)
 
     def _accel(self, speed: float, l1: float, eta: float) -> float:
         eta = min(max(eta, -math.pi / 2), math.pi / 2)
@@ -248,8 +291,8 @@ class L1Law:
     def circle(self, center: np.ndarray, radius: float, direction: float,
                pos: np.ndarray, vel: np.ndarray) -> float:
         """Circle loiter law; ``direction`` +1 counter-clockwise, -1 clockwise."""
-        speed, l1 = self._l1(vel)
-        omega = 2.0 * math.pi / self.params.period
+        speed, l1 = self._l1(vel, curved=True)
+        omega = 2.0 * math.pi / self.params.effective_period(curved=True)
         kx, kv = omega * omega, 2.0 * self.params.damping * omega
         c_air = pos - center
         unit = _unit(c_air)
@@ -259,35 +302,33 @@ class L1Law:
         error = float(np.hypot(c_air[0], c_air[1])) - radius
         pd = error * kx - ltrack_vel * kv
         tangent = xtrack_vel * direction
-        if ltrack_vel < 0.0 and tangent < 0.0:
-            pd = max(pd, 0.0)                  # flying the wrong way: never turn outwards
+        if tangent < 0.0:
+            pd = max(pd, 0.0)                  # flying the wrong way: never turn inwards
+        # Reversal: on the circle (within L1) and clearly against the loiter direction,
+        # turn away from the centre until the tangential velocity has the loiter's sign;
+        # the capture towards the centre would hold the aircraft on the circle the wrong
+        # way round (module docstring).
+        if tangent < -REVERSAL_SINE * speed and abs(error) < l1:
+            self._reversing = True
+        elif tangent >= 0.0:
+            self._reversing = False
         centripetal = tangent * tangent / max(0.5 * radius, radius + error)
         on_circle = direction * (pd + centripetal)
-        if error > 0.0 and direction * capture < direction * on_circle:
+        if error > 0.0 and not self._reversing and direction * capture < direction * on_circle:
             return capture
         return on_circle
 
     def along_path(self, path: SegmentPath, pos: np.ndarray, vel: np.ndarray) -> float:
-        """Generalised L1 on a segment path (race-track, figure-8)."""
-        speed, l1 = self._l1(vel)
-        s, dist = self._nearest(path, pos)
+        """Generalised L1 on a segment path (race-track, figure-8, route)."""
+        s, dist = self._progress.nearest(path, pos)
         pose = path.pose(s)
+        speed, l1 = self._l1(vel, curved=pose.kappa != 0.0)
         tangent = np.array([math.cos(pose.psi), math.sin(pose.psi)])
         if self.params.path_law == "tangent":
             eta = self._track_eta(tangent, pos - np.array([pose.x, pose.y]), vel, l1)
             return self._accel(speed, l1, eta) + speed * speed * pose.kappa
         point = self._lookahead(path, s, dist, pos, l1)
         return self._accel(speed, l1, _angle_between(vel, point - pos))
-
-    def _nearest(self, path: SegmentPath, pos: np.ndarray) -> tuple[float, float]:
-        """Nearest path point, searched near the last one once the path is known."""
-        if self._path is not path or self._progress is None:
-            self._path = path
-            s, d = path.nearest(float(pos[0]), float(pos[1]))
-        else:
-            s, d = _local_nearest(path, pos, self._progress)
-        self._progress = s
-        return s, d
 
     @staticmethod
     def _lookahead(path: SegmentPath, s: float, dist: float, pos: np.ndarray,
@@ -313,56 +354,37 @@ class L1Law:
         p = path.pose(hi)
         return np.array([p.x, p.y])
 
-    # -- altitude ------------------------------------------------------------------------
-    def _gamma_rate(self, state, ref: RefSample, dt: float) -> float:
-        p = self.aircraft
-        gamma = float(state.full[4])
-        if self.model_name == "planar" or not math.isfinite(float(ref.q[2])):
-            rate = -gamma / self.level_time
-        else:
-            dz = float(ref.q[2]) - float(state.full[2])
-            gamma_cmd = dz / (p.speed * self.params.altitude_time_constant)
-            gamma_cmd = min(max(gamma_cmd, -p.gamma_max), p.gamma_max)
-            rate = (gamma_cmd - gamma) / self.params.gamma_time_constant
-        if dt > 0:  # keep gamma inside its bound over the next control period
-            rate = min(max(rate, (-p.gamma_max - gamma) / dt), (p.gamma_max - gamma) / dt)
-        # The rate bound last, so that it holds even when gamma starts outside its bound
-        # (then gamma returns as fast as allowed, not in one period).
-        return min(max(rate, -p.gamma_rate_max), p.gamma_rate_max)
 
-    def _ground_velocity(self, state) -> np.ndarray:
-        if state.ground_velocity is not None:
-            return np.asarray(state.ground_velocity[:2], dtype=float)
-        psi, gamma = float(state.full[3]), float(state.full[4])
-        v = self.aircraft.speed * math.cos(gamma)
-        return np.array([v * math.cos(psi), v * math.sin(psi)])
+# -- shared by the baselines (L1, NPFG) -------------------------------------------------------
+def bank_tangent(accel: float, params: ModelParams) -> float:
+    """tan(phi) for a lateral acceleration (m/s^2): ``phi = atan(a / g)`` within the bank limit."""
+    tan_max = math.tan(params.bank_max)
+    return min(max(accel / params.gravity, -tan_max), tan_max)
 
 
-def _as_circle(path: SegmentPath) -> tuple[np.ndarray, float, float] | None:
-    """(centre, radius, direction) if ``path`` is a single full-circle arc."""
-    if len(path.segments) != 1 or path.segments[0].kappa == 0.0:
-        return None
-    seg = path.segments[0]
-    r = 1.0 / seg.kappa
-    center = np.array([seg.x0 - r * math.sin(seg.psi0), seg.y0 + r * math.cos(seg.psi0)])
-    return center, abs(r), math.copysign(1.0, seg.kappa)
+def ground_velocity(state: AircraftState, params: ModelParams) -> np.ndarray:
+    """Horizontal ground velocity, m/s: measured, else the air velocity from the heading."""
+    if state.ground_velocity is not None:
+        return np.asarray(state.ground_velocity[:2], dtype=float)
+    psi, gamma = float(state.full[3]), float(state.full[4])
+    v = params.speed * math.cos(gamma)
+    return np.array([v * math.cos(psi), v * math.sin(psi)])
 
 
-def _local_nearest(path: SegmentPath, pos: np.ndarray, last: float,
-                   back: float = 100.0, ahead: float = 2000.0) -> tuple[float, float]:
-    """Nearest point among the segments within [last - back, last + ahead] of the path."""
-    best_s, best_d = last, math.inf
-    length = path.length
-    for start, seg in zip(path._starts, path.segments, strict=False):
-        s, d = seg.nearest(float(pos[0]), float(pos[1]))
-        cand = start + s
-        delta = (cand - last) % length if path.closed else cand - last
-        if path.closed and delta > length - back:
-            delta -= length
-        if -back <= delta <= ahead and d < best_d:
-            best_s, best_d = last + delta, d
-    if math.isinf(best_d):
-        return path.nearest(float(pos[0]), float(pos[1]))
-    if path.closed:
-        best_s %= length
-    return best_s, best_d
+def altitude_rate(state: AircraftState, ref: RefSample, dt: float, p: ModelParams,
+                  model_name: str, level_time: float, altitude_time_constant: float,
+                  gamma_time_constant: float) -> float:
+    """The baselines' altitude law (no TECS): gamma rate, rad/s (module docstring)."""
+    gamma = float(state.full[4])
+    if model_name == "planar" or not math.isfinite(float(ref.q[2])):
+        rate = -gamma / level_time
+    else:
+        dz = float(ref.q[2]) - float(state.full[2])
+        gamma_cmd = dz / (p.speed * altitude_time_constant)
+        gamma_cmd = min(max(gamma_cmd, -p.gamma_max), p.gamma_max)
+        rate = (gamma_cmd - gamma) / gamma_time_constant
+    if dt > 0:  # keep gamma inside its bound over the next control period
+        rate = min(max(rate, (-p.gamma_max - gamma) / dt), (p.gamma_max - gamma) / dt)
+    # The rate bound last, so that it holds even when gamma starts outside its bound
+    # (then gamma returns as fast as allowed, not in one period).
+    return min(max(rate, -p.gamma_rate_max), p.gamma_rate_max)

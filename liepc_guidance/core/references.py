@@ -173,6 +173,94 @@ class SegmentPath:
         return best_s, best_d
 
 
+@dataclass(frozen=True)
+class LineTrack:
+    """A straight waypoint leg from ``origin`` A to ``waypoint`` B (horizontal, m)."""
+
+    origin: np.ndarray
+    waypoint: np.ndarray
+
+
+@dataclass(frozen=True)
+class CircleTrack:
+    """A circle loiter: centre (m), radius (m), direction (+1 counter-clockwise, -1 clockwise)."""
+
+    center: np.ndarray
+    radius: float
+    direction: float
+
+
+@dataclass(frozen=True)
+class PathTrack:
+    """Any other planar path (race-track, figure-8, a continuous route)."""
+
+    path: SegmentPath
+
+
+Track = LineTrack | CircleTrack | PathTrack
+"""What a path-following law (L1, NPFG) follows: the typed geometry of a target."""
+
+
+def circle_of(path: SegmentPath) -> CircleTrack | None:
+    """The circle if ``path`` is one full-circle arc, else None."""
+    if len(path.segments) != 1 or path.segments[0].kappa == 0.0:
+        return None
+    seg = path.segments[0]
+    r = 1.0 / seg.kappa
+    center = np.array([seg.x0 - r * math.sin(seg.psi0), seg.y0 + r * math.cos(seg.psi0)])
+    return CircleTrack(center, abs(r), math.copysign(1.0, seg.kappa))
+
+
+def track_of(path: SegmentPath) -> Track:
+    """The typed track of a closed pattern or an open path."""
+    return circle_of(path) or PathTrack(path)
+
+
+class PathProgress:
+    """Nearest point of a path, searched near the last one once the path is known.
+
+    Progress along the path is kept so that a figure-8's crossing (or a route's stacked
+    climb circles) cannot make the nearest point jump to the other branch.
+    """
+
+    def __init__(self, back: float = 100.0, ahead: float = 2000.0) -> None:
+        """Search window around the last nearest point: ``back`` and ``ahead`` m."""
+        self.back, self.ahead = back, ahead
+        self._path: SegmentPath | None = None
+        self._s: float | None = None
+
+    def reset(self) -> None:
+        """Forget the progress (a new leg)."""
+        self._path, self._s = None, None
+
+    def nearest(self, path: SegmentPath, pos: np.ndarray) -> tuple[float, float]:
+        """(arc length, distance) of the nearest path point to ``pos`` (x, y)."""
+        if self._path is not path or self._s is None:
+            self._path = path
+            s, d = path.nearest(float(pos[0]), float(pos[1]))
+        else:
+            s, d = self._local(path, pos, self._s)
+        self._s = s
+        return s, d
+
+    def _local(self, path: SegmentPath, pos: np.ndarray, last: float) -> tuple[float, float]:
+        best_s, best_d = last, math.inf
+        length = path.length
+        for start, seg in zip(path._starts, path.segments, strict=False):
+            s, d = seg.nearest(float(pos[0]), float(pos[1]))
+            cand = start + s
+            delta = (cand - last) % length if path.closed else cand - last
+            if path.closed and delta > length - self.back:
+                delta -= length
+            if -self.back <= delta <= self.ahead and d < best_d:
+                best_s, best_d = last + delta, d
+        if math.isinf(best_d):
+            return path.nearest(float(pos[0]), float(pos[1]))
+        if path.closed:
+            best_s %= length
+        return best_s, best_d
+
+
 def pattern_path(pattern: str, center: tuple[float, float], radius: float, length: float,
                  heading: float, clockwise: bool) -> SegmentPath:
     """Build a STANAG 4586 loiter pattern as a closed :class:`SegmentPath`.
@@ -231,6 +319,7 @@ class LoiterReference:
         if phase not in ("time", "path"):
             raise ValueError(f"unknown loiter phase mode {phase!r}")
         self.path = path
+        self._track = track_of(path)
         self.altitude = altitude
         self.speed = speed
         self.entry = entry
@@ -319,6 +408,10 @@ class LoiterReference:
         ])
         return RefSample(derivs)
 
+    def track(self) -> Track:
+        """The pattern (a circle or a general path); the Dubins join is not part of it."""
+        return self._track
+
     def cross_track(self, position: np.ndarray) -> float:
         """Horizontal distance from ``position`` to the pattern, m."""
         return self._nearest(position)[1]
@@ -351,6 +444,11 @@ class WaypointReference:
         leg = self.waypoint[:2] - self.origin[:2]
         self.leg_length = float(np.hypot(leg[0], leg[1]))
         self.course = math.atan2(leg[1], leg[0]) if self.leg_length > 0 else 0.0
+        self.wind = (0.0, 0.0)  # set by the guidance; a fixed point does not use it
+
+    def track(self) -> LineTrack:
+        """The leg line from the origin to the waypoint."""
+        return LineTrack(self.origin[:2].copy(), self.waypoint[:2].copy())
 
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at the aircraft ``position`` (the bearing depends on it)."""

@@ -72,7 +72,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.references import RefSample, Segment, SegmentPath, wrap_angle
+from liepc_guidance.core.references import (
+    PathTrack,
+    RefSample,
+    Segment,
+    SegmentPath,
+    wrap_angle,
+)
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher, switch_distance
 
 if TYPE_CHECKING:  # only for annotations: guidance imports this module lazily
@@ -621,6 +627,10 @@ class RouteReference:
         """Reference at time ``t`` for the aircraft at ``position`` (x, y, z), m."""
         self._maybe_replan()
         return self.state_at(self.arc_length(t, position))
+
+    def track(self) -> PathTrack:
+        """The route's horizontal path (a new object after a replan)."""
+        return PathTrack(self.geometry.path)
 
     def cross_track(self, position: np.ndarray) -> float:
         """Horizontal distance from ``position`` to the route, m."""

@@ -53,6 +53,10 @@ class SwitchParams:
             first leg that starts at an angle to the aircraft's heading, and then the
             paper's R_din starts the turn too late or too early.
         approach_tolerance: rad.
+        angle_scaled: ArduPlane's rule (with ``variable_range`` off): an intermediate
+            waypoint is left within ``acceptance * min(|dpsi|, 90 deg) / 90 deg`` (a
+            straight-ahead waypoint is not left early); the last one within the
+            acceptance radius.
     """
 
     acceptance_radius: float = 50.0
@@ -63,6 +67,7 @@ class SwitchParams:
     max_orbits: float = 3.0
     approach_course: bool = True
     approach_tolerance: float = math.radians(30.0)
+    angle_scaled: bool = False
 
 
 def course(a: np.ndarray, b: np.ndarray) -> float:
@@ -79,11 +84,13 @@ def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
     ``lead`` (m) is added to R_din when there is a turn: the distance flown while a
     lagging bank builds up.
     """
-    if c is None or not params.variable_range:
+    if c is None or not (params.variable_range or params.angle_scaled):
         return params.acceptance_radius
     if math.hypot(c[0] - b[0], c[1] - b[1]) == 0.0 or math.hypot(b[0] - a[0], b[1] - a[1]) == 0:
         return params.acceptance_radius
     dpsi = wrap_angle(course(b, c) - (course(a, b) if approach is None else approach))
+    if not params.variable_range:  # angle-scaled (ArduPlane's turn_distance)
+        return params.acceptance_radius * min(abs(dpsi), math.pi / 2) / (math.pi / 2)
     r_din = min_turn_radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
     cap = params.max_switch_fraction * math.hypot(b[0] - a[0], b[1] - a[1])
     # The cap guards against R_din -> infinity at a reversal; the lead is finite.
@@ -163,7 +170,10 @@ class WaypointSwitcher:
                     approach = bearing
             self.radius = switch_distance(self.previous, b, self._next, self.turn_radius,
                                           self.params, approach, self.lead_distance)
-        if dist < self.params.acceptance_radius:
+        reach = self.params.acceptance_radius
+        if self.params.angle_scaled and not self.params.variable_range:
+            reach = min(reach, self.radius)  # the scaled distance is the whole rule
+        if dist < reach:
             event = "reached"
         elif dist < self.radius:
             event = "switched"

@@ -16,7 +16,7 @@ import numpy as np
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.references import RefSample
+from liepc_guidance.core.references import RefSample, Track
 from liepc_guidance.core.switching import SwitchParams
 
 
@@ -37,13 +37,20 @@ class AircraftState:
         return self.full[:3]
 
 
+LAWS = ("liepc", "l1", "npfg")
+"""Guidance law names (``GuidanceConfig.law``, the node's ``controller``)."""
+
+L1_SWITCHING = ("px4", "arduplane", "mission")
+"""L1 waypoint switch rules (``GuidanceConfig.l1_switching``)."""
+
+
 @dataclass
 class GuidanceConfig:
     """Everything that configures the guidance (the node's parameters map onto it).
 
     Attributes:
         model: ``planar`` or ``3d``.
-        law: ``liepc`` (Lu's predictive control) or ``l1`` (the baseline).
+        law: ``liepc`` (Lu's predictive control), ``l1`` or ``npfg`` (the baselines).
         params: aircraft speed, gravity and bounds.
         weights: Q and R; None = the paper's for the model.
         h: prediction interval at the start of waypoint legs, s.
@@ -62,6 +69,20 @@ class GuidanceConfig:
             the corner.
         l1_period, l1_damping: L1 baseline parameters (PX4 defaults are 20 s, 0.75, for
             slow aircraft; 6 s won the period sweep at V = 150 m/s, see BENCHMARKS.md).
+        l1_path_law: ``tangent`` or ``lookahead``, see :class:`~liepc_guidance.core.l1.L1Params`.
+        l1_switching: the L1 waypoint switch rule: ``px4`` (the navigator's acceptance
+            radius ``max(acceptance, min(500 m, L1))``), ``arduplane`` (``turn_distance``:
+            ``min(WP_RADIUS, L1)`` scaled by ``min(|turn|, 90 deg) / 90 deg``) or
+            ``mission`` (the mission's own rule, e.g. the variable range).
+        l1_wp_radius: ArduPlane's WP_RADIUS for ``arduplane`` switching, m; 0 = raised to
+            the L1 distance (what users of fast aircraft do), so ``L1`` bounds it.
+        l1_period_lb: raise the L1 period to NPFG's stability lower bound for the known
+            ``bank_lag`` (PX4's and ArduPlane's L1 have no such bound; see l1.py).
+        npfg_period, npfg_damping, npfg_lb_period, npfg_ub_period, npfg_roll_tc,
+            npfg_sw_dst_mlt, npfg_period_sf: the NPFG baseline's parameters, PX4's
+            ``NPFG_PERIOD`` (s), ``NPFG_DAMPING``, ``NPFG_LB_PERIOD``, ``NPFG_UB_PERIOD``,
+            ``NPFG_ROLL_TC`` (s), ``NPFG_SW_DST_MLT``, ``NPFG_PERIOD_SF`` with PX4's
+            defaults (see :mod:`liepc_guidance.core.npfg` and docs/GUIDANCE.md).
     """
 
     model: str = "3d"
@@ -78,6 +99,27 @@ class GuidanceConfig:
     bank_lag: float = 0.0
     l1_period: float = 6.0
     l1_damping: float = 0.75
+    l1_path_law: str = "tangent"
+    l1_switching: str = "px4"
+    l1_wp_radius: float = 0.0
+    l1_period_lb: bool = True
+    npfg_period: float = 10.0
+    npfg_damping: float = 0.7
+    npfg_lb_period: bool = True
+    npfg_ub_period: bool = True
+    npfg_roll_tc: float = 0.5
+    npfg_sw_dst_mlt: float = 0.32
+    npfg_period_sf: float = 1.5
+
+    def __post_init__(self) -> None:
+        """Reject unknown law and switch names (numbers are checked by the laws)."""
+        if self.law not in LAWS:
+            raise ValueError(f"unknown guidance law {self.law!r}; expected one of {LAWS}")
+        if self.l1_switching not in L1_SWITCHING:
+            raise ValueError(f"unknown L1 switching {self.l1_switching!r}; "
+                             f"expected one of {L1_SWITCHING}")
+        if self.l1_wp_radius < 0:
+            raise ValueError(f"l1_wp_radius must be >= 0, got {self.l1_wp_radius}")
 
 
 @dataclass
@@ -102,7 +144,17 @@ class GuidanceOutput:
 
 
 class Target(Protocol):
-    """A reference the laws can track (loiter pattern, waypoint, route)."""
+    """A reference the laws can track (loiter pattern, waypoint, route).
+
+    ``wind`` is the estimated wind (wx, wy), m/s, written by the guidance every step
+    (references that fly the path in the wind use it, a fixed waypoint ignores it).
+    :meth:`track` is the typed geometry the path-following laws (L1, NPFG) follow.
+    """
+
+    wind: tuple[float, float]
+
+    def track(self) -> Track:
+        """The line, circle or path to follow."""
 
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference state and derivatives."""
@@ -118,6 +170,13 @@ class GuidanceLaw(Protocol):
 
     def reset(self, t: float, h: float) -> None:
         """A new leg starts at ``t`` with prediction interval ``h`` (laws without one ignore it)."""
+
+    def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:
+        """The waypoint switching this law flies with (called every step on waypoint legs).
+
+        ``params`` are the leg's (mission) parameters; ``ground_speed`` in m/s. The
+        predictive law keeps them; the baselines impose their flight stack's rule.
+        """
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:

@@ -74,8 +74,8 @@ def best_config(model: str) -> GuidanceConfig:
 
 
 def l1_config(model: str, period: float = L1_PERIOD, damping: float = L1_DAMPING,
-              switching: str = "l1", path_law: str = "tangent") -> GuidanceConfig:
-    """The L1 baseline with the benchmark's period and damping (switch at min(acc, L1))."""
+              switching: str = "px4", path_law: str = "tangent") -> GuidanceConfig:
+    """The L1 baseline with the benchmark's period and damping (PX4's switch by default)."""
     return L1Config(model=model, l1_period=period, l1_damping=damping, l1_switching=switching,
                     l1_path_law=path_law)
 
@@ -122,8 +122,8 @@ CONTROLLERS = (
     Controller("liepc_route", "LiePC (best defaults), waypoint legs with reference: route",
                best_config, {"entry": "dubins"}, {"reference": "route"},
                kinds=("route", "climb", "mission"), knows_lag=True),
-    Controller("l1", f"L1 (T = {L1_PERIOD:g} s, zeta = {L1_DAMPING:g}), switch at "
-               "min(acceptance, L1)", l1_config, {}),
+    Controller("l1", f"L1 (T = {L1_PERIOD:g} s, zeta = {L1_DAMPING:g}), PX4 switch at "
+               "max(acceptance, min(500 m, L1))", l1_config, {}),
     Controller("l1_vr", "L1 law with the paper's variable-range switch",
                l1_variable_range_config, {}),
 )
