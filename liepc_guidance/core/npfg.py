@@ -41,8 +41,9 @@ Law, for the nearest path point with unit tangent ``t`` and curvature ``kappa``:
 * bank ``phi = atan(a / g)`` within the bank limit.
 
 Paths through the typed ``Target.track()``: waypoint legs (the segment A->B; before A the
-bearing to A is flown while it is shallower than the one to the line; beyond B the line
-goes on, the switcher's pass-by rule ends it), circles (PX4's ``navigateLoiter``) and
+bearing to A is flown while it is shallower than the one to the line; beyond B -- a
+waypoint missed, e.g. one that needs a climbing orbit -- the bearing back to B, as L1's
+rule does, where PX4 leaves a missed waypoint to its navigator), circles (PX4's ``navigateLoiter``) and
 every other pattern or route through its nearest point, tangent and curvature
 (``navigatePathTangent``, how PX4 flies its figure-8). Altitude: the baselines' law of
 :func:`liepc_guidance.core.l1.altitude_rate`.
@@ -403,6 +404,9 @@ class NPFGLaw:
         if float(np.hypot(ab[0], ab[1])) < EPSILON:  # one point: fly straight to it
             return self.law.evaluate(ground, air, wind, _unit(-a_air), 0.0, 0.0)
         tangent = _unit(ab)
+        b_air = pos - b
+        if float(ab @ b_air) > 0.0:  # beyond B (missed): fly back to it, as L1 does
+            return self.law.evaluate(ground, air, wind, _unit(-b_air, tangent), 0.0, 0.0)
         error = _cross(tangent, a_air)
         before = float(ab @ a_air) < 0.0
         to_a = _unit(-a_air, tangent) if before else None
