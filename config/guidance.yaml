@@ -4,7 +4,7 @@
 /**:
   ros__parameters:
     model: 3d                    # planar | 3d
-    controller: liepc            # liepc | l1
+    controller: liepc            # liepc | l1 | npfg
     speed: 150.0                 # m/s
     bank_max_deg: 80.0
     gamma_max_deg: 5.0
@@ -28,6 +28,16 @@
     wind_estimation: true        # wind from the odometry twist, in model and reference
     l1_period: 6.0               # s, controller: l1 only (PX4's 20 s suits slow aircraft)
     l1_damping: 0.75
+    l1_switching: px4            # px4 | arduplane | mission (controller: l1)
+    l1_wp_radius: 0.0            # m, ArduPlane WP_RADIUS for arduplane (0 = L1 distance)
+    l1_period_lb: true           # L1 period >= NPFG's roll-lag bound for bank_lag
+    npfg_period: 10.0            # s, controller: npfg (PX4 NPFG_PERIOD)
+    npfg_damping: 0.7            # NPFG_DAMPING
+    npfg_lb_period: true         # NPFG_LB_PERIOD
+    npfg_ub_period: true         # NPFG_UB_PERIOD
+    npfg_roll_tc: 0.5            # s, NPFG_ROLL_TC (set to the airframe's bank lag)
+    npfg_sw_dst_mlt: 0.32        # NPFG_SW_DST_MLT
+    npfg_period_sf: 1.5          # NPFG_PERIOD_SF
     bank_lag: 0.0                # s, the airframe's bank time constant (sim_node bank_tau)
     level_time: 2.0              # s, hold/safe command return to level flight
     control_mode: odom           # odom (one command per odometry) | timer (at control_rate)

@@ -43,9 +43,9 @@ Law, for the nearest path point with unit tangent ``t`` and curvature ``kappa``:
 Paths through the typed ``Target.track()``: waypoint legs (the segment A->B; before A the
 bearing to A is flown while it is shallower than the one to the line; beyond B -- a
 waypoint missed, e.g. one that needs a climbing orbit -- the bearing back to B, as L1's
-rule does, where PX4 leaves a missed waypoint to its navigator), circles (PX4's ``navigateLoiter``) and
-every other pattern or route through its nearest point, tangent and curvature
-(``navigatePathTangent``, how PX4 flies its figure-8). Altitude: the baselines' law of
+rule does, where PX4 leaves a missed waypoint to its navigator), circles (PX4's
+``navigateLoiter``) and every other pattern or route through its nearest point, tangent
+and curvature (``navigatePathTangent``, how PX4 flies its figure-8). Altitude: the baselines' law of
 :func:`liepc_guidance.core.l1.altitude_rate`.
 
 Switching (PX4's navigator): a waypoint is accepted within

@@ -31,6 +31,7 @@ import threading
 import time
 
 from liepc_guidance.core.mission import MissionError, parse_mission
+from liepc_guidance.core.types import LAWS
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.ros.mission_cli import MissionClient
 from liepc_guidance.share import config_dir
@@ -54,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--namespace", default="", help="vehicle namespace, e.g. uav1")
     p.add_argument("--record", metavar="BAGDIR", help="record a bag with the recorder")
     p.add_argument("--report", metavar="DIR", help="after the run: liepc-analyze BAGDIR")
-    p.add_argument("--controller", choices=("liepc", "l1"), default=None)
+    p.add_argument("--controller", choices=LAWS, default=None)
     p.add_argument("--model", choices=("planar", "3d"), default=None)
     p.add_argument("--guidance-params", help="guidance parameter file "
                                              "(default: config/guidance.yaml)")

@@ -20,7 +20,7 @@ from liepc_guidance.core.controller import AdaptiveStep, Weights
 from liepc_guidance.core.mission import Geofence, Limits
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams
-from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.types import L1_SWITCHING, LAWS, GuidanceConfig
 
 
 @dataclass(frozen=True)
@@ -44,8 +44,9 @@ class ParamSpec:
 GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("model", "3d", "guidance model: planar ([x, y, psi]) or 3d ([x, y, z, psi, gamma])",
               choices=("planar", "3d")),
-    ParamSpec("controller", "liepc", "guidance law: liepc (Lu's predictive control) or l1",
-              choices=("liepc", "l1")),
+    ParamSpec("controller", "liepc",
+              "guidance law: liepc (Lu's predictive control), l1 or npfg (the baselines)",
+              choices=LAWS),
     ParamSpec("speed", 150.0, "airspeed V, m/s", (1.0, 1000.0)),
     ParamSpec("bank_max_deg", 80.0, "bank bound |phi|, deg", (1.0, 89.0)),
     ParamSpec("gamma_max_deg", 5.0, "flight-path-angle bound |gamma|, deg", (0.1, 45.0)),
@@ -76,6 +77,27 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("wind_estimation", True, "estimate a constant wind from the odometry twist"),
     ParamSpec("l1_period", 6.0, "L1 baseline: period T, s", (0.5, 100.0)),
     ParamSpec("l1_damping", 0.75, "L1 baseline: damping zeta", (0.1, 2.0)),
+    ParamSpec("l1_switching", "px4",
+              "L1 waypoint switch: px4 (max(acceptance, min(500 m, L1))), arduplane "
+              "(min(WP_RADIUS, L1) x turn/90 deg) or mission (the leg's own rule)",
+              choices=L1_SWITCHING),
+    ParamSpec("l1_wp_radius", 0.0,
+              "L1 arduplane switching: ArduPlane's WP_RADIUS, m (0 = raised to the L1 distance)",
+              (0.0, 1e5)),
+    ParamSpec("l1_period_lb", True,
+              "L1: raise the period to NPFG's stability bound for the known bank_lag"),
+    ParamSpec("npfg_period", 10.0, "NPFG baseline: NPFG_PERIOD, s", (1.0, 100.0)),
+    ParamSpec("npfg_damping", 0.7, "NPFG baseline: NPFG_DAMPING", (0.1, 1.0)),
+    ParamSpec("npfg_lb_period", True,
+              "NPFG baseline: NPFG_LB_PERIOD, raise the period to the roll-lag stability bound"),
+    ParamSpec("npfg_ub_period", True,
+              "NPFG baseline: NPFG_UB_PERIOD, lower it for track keeping (needs npfg_lb_period)"),
+    ParamSpec("npfg_roll_tc", 0.5, "NPFG baseline: NPFG_ROLL_TC, roll time constant, s",
+              (0.0, 2.0)),
+    ParamSpec("npfg_sw_dst_mlt", 0.32,
+              "NPFG baseline: NPFG_SW_DST_MLT, switch distance / track error bound", (0.1, 1.0)),
+    ParamSpec("npfg_period_sf", 1.5, "NPFG baseline: NPFG_PERIOD_SF, period safety factor",
+              (1.0, 10.0)),
     ParamSpec("bank_lag", 0.0,
               "the airframe's bank time constant, s (0 = instant); switches come 3x earlier",
               (0.0, 10.0)),
@@ -223,6 +245,7 @@ def settings_from(values: dict[str, Any]) -> NodeSettings:
     """Build the node settings; ``ValueError`` names the parameter that is wrong."""
     model = _choice(values, "model")
     law = _choice(values, "controller")
+    l1_switching = _choice(values, "l1_switching")
     _choice(values, "control_mode")
     try:
         params = ModelParams(speed=float(values["speed"]),
@@ -247,7 +270,15 @@ def settings_from(values: dict[str, Any]) -> NodeSettings:
                             approach_course=bool(values["approach_course"])),
         wind_estimation=bool(values["wind_estimation"]), level_time=float(values["level_time"]),
         bank_lag=float(values["bank_lag"]),
-        l1_period=float(values["l1_period"]), l1_damping=float(values["l1_damping"]))
+        l1_period=float(values["l1_period"]), l1_damping=float(values["l1_damping"]),
+        l1_switching=l1_switching, l1_wp_radius=float(values["l1_wp_radius"]),
+        l1_period_lb=bool(values["l1_period_lb"]),
+        npfg_period=float(values["npfg_period"]), npfg_damping=float(values["npfg_damping"]),
+        npfg_lb_period=bool(values["npfg_lb_period"]),
+        npfg_ub_period=bool(values["npfg_ub_period"]),
+        npfg_roll_tc=float(values["npfg_roll_tc"]),
+        npfg_sw_dst_mlt=float(values["npfg_sw_dst_mlt"]),
+        npfg_period_sf=float(values["npfg_period_sf"]))
     limits = Limits(max_bytes=int(values["max_mission_bytes"]),
                     max_depth=int(values["max_mission_depth"]),
                     max_legs=int(values["max_mission_legs"]),
