@@ -5,6 +5,7 @@ R_min = 150^2 / (9.80665 * tan 80 deg) = 22500 / 55.6163 = 404.558 m.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -308,3 +309,16 @@ def test_known_bank_lag_switches_earlier_and_removes_the_overshoot(repo_root):
         overshoot[lag] = max(turn_overshoots(mission, result, math.radians(5.0)))
     assert overshoot[0.0] > 100.0       # unaware of the lag: swings out by ~170 m
     assert overshoot[0.5] < 5.0         # measured 0.0 m
+
+
+def test_px4_altitude_acceptance_waits_for_the_altitude():
+    """NAV_FW_ALT_RAD: horizontally inside the radius is not enough 50 m below the waypoint."""
+    wps = np.array([[1000.0, 0.0, 100.0], [1000.0, 3000.0, 100.0]])
+    params = SwitchParams(acceptance_radius=200.0, variable_range=False,
+                          altitude_acceptance=10.0)
+    sw = WaypointSwitcher(wps, np.zeros(3), 400.0, params)
+    assert sw.update(np.array([950.0, 0.0, 50.0])) is None
+    assert sw.update(np.array([960.0, 0.0, 95.0])) == "reached"
+    # The 3D rule (None) would have taken the first point: 71 m < 200 m.
+    sw3 = WaypointSwitcher(wps, np.zeros(3), 400.0, replace(params, altitude_acceptance=None))
+    assert sw3.update(np.array([950.0, 0.0, 50.0])) == "reached"

@@ -63,10 +63,16 @@ Waypoint switching (:meth:`L1Law.switch_params`, ``l1_switching``):
 
 * ``px4``: PX4's L1 publishes ``switch_distance(500) = min(500 m, L1)`` as the position
   controller's acceptance radius and the navigator accepts a waypoint within
-  ``max(NAV_ACC_RAD, that)``: at speed the L1 distance wins.
+  ``max(NAV_ACC_RAD, that)``: at speed the L1 distance wins. PX4 checks it horizontally
+  and the altitude separately (``NAV_FW_ALT_RAD``, 10 m); we keep the 3D distance
+  (``SwitchParams.altitude_acceptance`` has PX4's check, but with it a climb waypoint
+  orbited at R_min > L1 is never reached), so a waypoint counts as reached up to the
+  switch distance below its altitude.
 * ``arduplane``: ``turn_distance(WP_RADIUS, turn_angle) = min(WP_RADIUS, L1) *
   min(|turn|, 90 deg) / 90 deg`` with the turn angle between the legs; ``l1_wp_radius``
-  is WP_RADIUS (0 = raised to the L1 distance, as users of fast aircraft do).
+  is WP_RADIUS (0 = raised to the L1 distance, as users of fast aircraft do). ArduPlane
+  checks the horizontal distance only and does not wait for the altitude; we keep the 3D
+  distance, so a climb waypoint is still flown to its altitude.
 * ``mission``: the mission's own rule (the paper's variable range), which separates the
   effect of the law from that of the switch.
 

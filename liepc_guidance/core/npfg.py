@@ -49,7 +49,8 @@ and curvature (``navigatePathTangent``, how PX4 flies its figure-8). Altitude: t
 :func:`liepc_guidance.core.l1.altitude_rate`.
 
 Switching (PX4's navigator): a waypoint is accepted within
-``max(acceptance, min(500 m, NPFG_SW_DST_MLT e_b))``, no variable range.
+``max(acceptance, min(500 m, NPFG_SW_DST_MLT e_b))`` (3D, as for L1's ``px4`` rule), no
+variable range.
 
 Differences from PX4, all because the aircraft model flies at one airspeed: the airspeed
 reference is always ``V`` (no wind-excess regulation, minimum ground speed or track
@@ -68,7 +69,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from liepc_guidance.core.l1 import PX4_SWITCH_CAP, altitude_rate, bank_tangent, ground_velocity
+from liepc_guidance.core.l1 import (
+    PX4_SWITCH_CAP,
+    altitude_rate,
+    bank_tangent,
+    ground_velocity,
+)
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
     CircleTrack,

@@ -57,6 +57,9 @@ class SwitchParams:
             waypoint is left within ``acceptance * min(|dpsi|, 90 deg) / 90 deg`` (a
             straight-ahead waypoint is not left early); the last one within the
             acceptance radius.
+        altitude_acceptance: None = a waypoint is reached within the acceptance radius in
+            3D (the paper's); a number (m) = PX4's navigator: within the radius
+            horizontally and within this altitude error (``NAV_FW_ALT_RAD``, 10 m).
     """
 
     acceptance_radius: float = 50.0
@@ -68,6 +71,7 @@ class SwitchParams:
     approach_course: bool = True
     approach_tolerance: float = math.radians(30.0)
     angle_scaled: bool = False
+    altitude_acceptance: float | None = None
 
 
 def course(a: np.ndarray, b: np.ndarray) -> float:
@@ -159,8 +163,13 @@ class WaypointSwitcher:
         if self.done:
             return None
         b = self.active
-        dist = float(np.linalg.norm(b - position[:3]))
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
+        if self.params.altitude_acceptance is None:
+            dist = float(np.linalg.norm(b - position[:3]))
+        elif abs(b[2] - position[2]) <= self.params.altitude_acceptance:
+            dist = hdist
+        else:
+            dist = math.inf  # not at the waypoint's altitude yet
         event = None
         if self._next is not None:
             approach = None
