@@ -284,7 +284,7 @@ def _lagged(cfg, start, t_max, tau, radius=CIRCLE_R):
 def test_circle_with_a_one_second_bank_lag_is_held(start):
     """T = 6 s, tau = 1 s: the L1 told the lag holds the circle (the stacks' L1 does not).
 
-    L1/V = 1.4 s > tau keeps the loop locally stable (Park, Deyst & How 2007), but after
+    L1/V = 1.4 s > tau keeps the linearised loop stable (Routh), but after
     the capture the saturated loop cycles bank to bank; the period raised to NPFG's bound
     4 pi tau zeta = 9.4 s removes the cycle.
     """

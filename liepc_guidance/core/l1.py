@@ -46,7 +46,8 @@ Targets say what they are through ``Target.track()`` (a ``LineTrack``, ``CircleT
 ``PathTrack``), not through their attributes.
 
 Bank lag (beyond PX4's and ArduPlane's L1). With a first-order bank lag ``tau`` the L1
-loop is locally stable for ``L1 / V > tau`` (Park, Deyst & How 2007), but the law asks for
+loop is locally stable for ``L1 / V > tau`` (the linearised loop,
+tau s^3 + s^2 + K V/L1 s + K V^2/L1^2, by Routh), but the law asks for
 several times the available turn rate at large errors (``K V / L1`` = 1.6 rad/s at
 T = 6 s, V = 150 m/s, against 0.37 rad/s at 80 deg bank), so the saturated loop becomes a
 bank-to-bank limit cycle after a capture: at T = 6 s and tau = 1 s the circle is flown with
