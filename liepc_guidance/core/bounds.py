@@ -27,6 +27,7 @@ Times in s, lengths in m, angles in rad, ENU (REP-103).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -158,13 +159,29 @@ def vertical_time(start_z: float, waypoints: np.ndarray, radii: list[float],
     return change / climb_rate(params, exact)
 
 
-def route_time(start: tuple[float, float, float, float], leg: WaypointLeg,
-               params: ModelParams, switch: SwitchParams | None = None,
-               exact: bool = False, positions: int = 16, headings: int = 24) -> Bound:
-    """Lower bound on the time to fly a waypoint leg from ``start`` (x, y, z, psi)."""
+SwitchRule = Callable[[SwitchParams], SwitchParams]
+"""A law's own switching applied to a leg's parameters (``GuidanceLaw.switch_params``)."""
+
+
+def leg_switch(leg: WaypointLeg, switch: SwitchParams | None = None,
+               rule: SwitchRule | None = None) -> SwitchParams:
+    """The switching a waypoint leg is flown with: its own fields, then the law's rule."""
     sp = SwitchParams(**{**vars(switch or SwitchParams()),
                          "acceptance_radius": leg.acceptance_radius,
                          "variable_range": leg.switching == "variable_range"})
+    return rule(sp) if rule is not None else sp
+
+
+def route_time(start: tuple[float, float, float, float], leg: WaypointLeg,
+               params: ModelParams, switch: SwitchParams | None = None,
+               exact: bool = False, positions: int = 16, headings: int = 24,
+               rule: SwitchRule | None = None) -> Bound:
+    """Lower bound on the time to fly a waypoint leg from ``start`` (x, y, z, psi).
+
+    ``rule`` is a law's own switching (a baseline that leaves waypoints farther away has a
+    lower bound of its own).
+    """
+    sp = leg_switch(leg, switch, rule)
     rmin = params.min_turn_radius
     origin = np.array(start[:3], dtype=float)
     radii = switch_radii(leg.waypoints, origin, rmin, sp)
@@ -187,14 +204,15 @@ def loiter_time(leg: LoiterLeg, start: Pose2 | None, params: ModelParams) -> flo
 
 def mission_time(mission: Mission, initial: np.ndarray, params: ModelParams,
                  switch: SwitchParams | None = None, exact: bool = False,
-                 positions: int = 16, headings: int = 24) -> Bound:
+                 positions: int = 16, headings: int = 24,
+                 rule: SwitchRule | None = None) -> Bound:
     """Lower bound on the time to complete ``mission`` from ``initial`` = [x, y, z, psi, gamma].
 
     Legs after the first start from where the previous leg ends: after a waypoint leg,
     anywhere in the last waypoint's acceptance disk, with any heading (the horizontal
     part is then the gap between disks); after a loiter, anywhere on the pattern at the
     loiter altitude. ``positions`` and ``headings`` set the grid of the first leg's
-    Dubins chain (see :func:`route_length`).
+    Dubins chain (see :func:`route_length`); ``rule`` a law's own switching.
     """
     x0 = np.asarray(initial, dtype=float)
     horizontal = vertical = total = 0.0
@@ -207,18 +225,19 @@ def mission_time(mission: Mission, initial: np.ndarray, params: ModelParams,
             horizontal += t
         elif prev is None:
             b = route_time((x0[0], x0[1], x0[2], x0[3]), leg, params, switch, exact,
-                           positions, headings)
+                           positions, headings, rule)
             total, horizontal, vertical = total + b.time, horizontal + b.horizontal, \
                 vertical + b.vertical
         else:
-            t_h, t_v = _leg_after(prev, leg, params, switch, exact)
+            t_h, t_v = _leg_after(prev, leg, params, switch, exact, rule)
             total, horizontal, vertical = total + max(t_h, t_v), horizontal + t_h, vertical + t_v
         prev = leg
     return Bound(total, horizontal, vertical, "mission")
 
 
 def _leg_after(prev: WaypointLeg | LoiterLeg, leg: WaypointLeg, params: ModelParams,
-               switch: SwitchParams | None, exact: bool) -> tuple[float, float]:
+               switch: SwitchParams | None, exact: bool,
+               rule: SwitchRule | None = None) -> tuple[float, float]:
     """(horizontal, vertical) bounds of a waypoint leg that follows ``prev``, s.
 
     Straight-line distances between the disks (no heading constraint): looser than the
@@ -231,10 +250,9 @@ def _leg_after(prev: WaypointLeg | LoiterLeg, leg: WaypointLeg, params: ModelPar
         p = path.pose(s)
         origin, slack = np.array([p.x, p.y, prev.altitude]), 0.0
     else:
-        origin, slack = np.asarray(prev.waypoints[-1], dtype=float), prev.acceptance_radius
-    sp = SwitchParams(**{**vars(switch or SwitchParams()),
-                         "acceptance_radius": leg.acceptance_radius,
-                         "variable_range": leg.switching == "variable_range"})
+        origin = np.asarray(prev.waypoints[-1], dtype=float)
+        slack = leg_switch(prev, switch, rule).acceptance_radius
+    sp = leg_switch(leg, switch, rule)
     radii = switch_radii(pts, origin, params.min_turn_radius, sp)
     length, here, before = 0.0, origin, slack
     for wp, radius in zip(pts, radii, strict=True):

@@ -54,6 +54,7 @@ from tqdm import tqdm
 
 from liepc_guidance.core import bounds
 from liepc_guidance.core.controller import AdaptiveStep, LiePredictiveController, paper_weights
+from liepc_guidance.core.guidance import make_law
 from liepc_guidance.core.l1 import L1Law
 from liepc_guidance.core.metrics import (
     CAPTURE_THRESHOLD,
@@ -65,6 +66,7 @@ from liepc_guidance.core.metrics import (
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg, parse_mission
 from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.references import LoiterReference, pattern_path
+from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import AircraftState, GuidanceConfig
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
@@ -320,8 +322,11 @@ def quality_table(selected: list[Scenario], jobs: int, progress: bool) -> dict:
 
 
 # == 3. bounds ============================================================================
-def scenario_bound(scenario: Scenario) -> dict:
-    """The scenario's physical lower bound: loiter capture, or time to finish."""
+def scenario_bound(scenario: Scenario, rule: bounds.SwitchRule | None = None) -> dict:
+    """The scenario's physical lower bound: loiter capture, or time to finish.
+
+    ``rule`` is a law's own waypoint switching (the baselines leave waypoints farther away).
+    """
     params = ModelParams()
     mission = scenario.mission(params)
     x0 = scenarios.initial_array(scenario)
@@ -330,22 +335,42 @@ def scenario_bound(scenario: Scenario) -> dict:
         leg = mission.legs[0]
         t = bounds.capture_time((x0[0], x0[1], x0[3]), leg.path(), params)
         return {"metric": "capture_s", "bound_s": t, "note": note}
-    b = bounds.mission_time(mission, x0, params)
+    b = bounds.mission_time(mission, x0, params, rule=rule)
     return {"metric": "finish_s", "bound_s": b.time, "horizontal_s": b.horizontal,
             "vertical_s": b.vertical, "note": note}
 
 
+def _switch_rule(controller: Controller, scenario: Scenario) -> bounds.SwitchRule | None:
+    """The controller's switching if it differs from the mission's (None: the mission's)."""
+    law = make_law(controller.config(scenario.model))
+    probe = SwitchParams()
+    if law.switch_params(probe, ModelParams().speed) == probe:
+        return None
+    return lambda sp: law.switch_params(sp, ModelParams().speed)
+
+
 def bound_ratios(selected: list[Scenario], table: dict) -> dict:
-    """Bound of each scenario and each controller's ratio to it (>= 1 expected)."""
+    """Bound of each scenario and each controller's ratio to it (>= 1 expected).
+
+    A controller with its own switch rule (L1, NPFG) is compared with the bound for that
+    rule (``controller_bounds_s``).
+    """
     out = {}
+    by_key = {c.key: c for c in CONTROLLERS}
     for sc in selected:
         b = scenario_bound(sc)
-        ratios = {}
+        ratios, own = {}, {}
         for key, m in table[sc.name].items():
+            bound = b["bound_s"]
+            rule = _switch_rule(by_key[key], sc) if key in by_key and \
+                b["metric"] == "finish_s" else None
+            if rule is not None:
+                bound = own[key] = scenario_bound(sc, rule)["bound_s"]
             value = (m.get("loiter") or {}).get("capture_s") if b["metric"] == "capture_s" \
                 else m.get("finish_s")
-            ratios[key] = value / b["bound_s"] if value is not None and b["bound_s"] > 0 \
-                else None
+            ratios[key] = value / bound if value is not None and bound > 0 else None
+        if own:
+            b["controller_bounds_s"] = own
         b["ratios"] = ratios
         # The 20 m capture band can be entered before the tangential join, so only the
         # finish-time bounds are strict enough to call a ratio below 1 an error.
