@@ -289,3 +289,18 @@ def test_line_track_is_a_segment_before_its_start():
     out = law.evaluate(track, state)
     to_a = np.array([3000.0, -10.0]) / math.hypot(3000.0, 10.0)
     assert out.bearing == pytest.approx(to_a)
+
+
+def test_wrong_way_start_on_a_tight_circle_is_captured_near_the_dubins_bound():
+    """On the circle (R = 1.05 R_min) heading the wrong way: captured within 1.5x Dubins."""
+    from liepc_guidance.core.bounds import capture_time
+    from liepc_guidance.core.metrics import time_to_capture
+    from liepc_guidance.core.references import pattern_path
+
+    p = ModelParams()
+    r = 1.05 * p.min_turn_radius
+    result = _fly(_loiter("circle", r, 120), [r, 0.0, 0.0, -math.pi / 2, 0.0], 120)
+    bound = capture_time((r, 0.0, -math.pi / 2), pattern_path("circle", (0, 0), r, 0, 0, False),
+                         p)
+    capture = time_to_capture(result.t, result.cross_track, 20.0)
+    assert capture is not None and bound < capture < 1.5 * bound
