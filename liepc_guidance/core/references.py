@@ -385,6 +385,10 @@ class LoiterReference:
             return None
         return self.join.pose(s)
 
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """The guidance's wind estimate (wx, wy), m/s, used by the next samples."""
+        self.wind = (float(wind[0]), float(wind[1]))
+
     def sample(self, t: float, position: tuple[float, float] | None = None) -> RefSample:
         """Reference state and derivatives at time ``t`` (aircraft position for path mode).
 
@@ -444,7 +448,6 @@ class WaypointReference:
         leg = self.waypoint[:2] - self.origin[:2]
         self.leg_length = float(np.hypot(leg[0], leg[1]))
         self.course = math.atan2(leg[1], leg[0]) if self.leg_length > 0 else 0.0
-        self.wind = (0.0, 0.0)  # set by the guidance; a fixed point does not use it
 
     def track(self) -> LineTrack:
         """The leg line from the origin to the waypoint."""
@@ -461,6 +464,9 @@ class WaypointReference:
         derivs = np.zeros((3, 5))
         derivs[0] = (self.waypoint[0], self.waypoint[1], self.waypoint[2], psi, gamma)
         return RefSample(derivs)
+
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """Unused: the bearing to a fixed point does not depend on the wind."""
 
     def distance(self, position: np.ndarray) -> float:
         """Line-of-sight (3D) distance to the waypoint, m."""

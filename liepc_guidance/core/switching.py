@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.references import wrap_angle
 
 
@@ -104,8 +105,9 @@ def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
 class WaypointSwitcher:
     """Tracks the active waypoint of a route and decides when to move on.
 
-    ``update(position)`` returns an event string (``reached``, ``switched``,
-    ``passed``, ``abandoned``) when the active waypoint is left, else ``None``.
+    ``update(position)`` returns the :class:`~liepc_guidance.core.events.EventKind` of how
+    the active waypoint was left (reached, switched, passed, abandoned), else ``None``;
+    ``closest_left`` is then the closest 3D approach to that waypoint, m.
     """
 
     def __init__(self, waypoints: np.ndarray, origin: np.ndarray, min_turn_radius: float,
@@ -120,6 +122,7 @@ class WaypointSwitcher:
         self.turn_radius = min_turn_radius
         self.lead_distance = 0.0
         self.index = 0
+        self.closest_left = math.nan
         self._begin_waypoint()
 
     @property
@@ -140,6 +143,7 @@ class WaypointSwitcher:
     def _begin_waypoint(self) -> None:
         self._prev_hdist = math.inf
         self._best_dist = math.inf
+        self._closest = math.inf
         self._winding = 0.0
         self._last_bearing: float | None = None
         self._next: np.ndarray | None = None
@@ -155,7 +159,7 @@ class WaypointSwitcher:
         self.index = min(max(index, 0), len(self.waypoints) - 1)
         self._begin_waypoint()
 
-    def update(self, position: np.ndarray, heading: float | None = None) -> str | None:
+    def update(self, position: np.ndarray, heading: float | None = None) -> EventKind | None:
         """Advance the route for the aircraft at ``position`` (x, y, z), m, heading psi (rad).
 
         Without ``heading`` the approach course is never used (the paper's rule).
@@ -164,37 +168,48 @@ class WaypointSwitcher:
             return None
         b = self.active
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
-        if self.params.altitude_acceptance is None:
-            dist = float(np.linalg.norm(b - position[:3]))
-        elif abs(b[2] - position[2]) <= self.params.altitude_acceptance:
-            dist = hdist
-        else:
-            dist = math.inf  # not at the waypoint's altitude yet
-        event = None
+        dist3 = float(np.linalg.norm(b - position[:3]))
+        self._closest = min(self._closest, dist3)
         if self._next is not None:
-            approach = None
-            if self.params.approach_course and heading is not None:
-                bearing = math.atan2(b[1] - position[1], b[0] - position[0])
-                if abs(wrap_angle(heading - bearing)) <= self.params.approach_tolerance:
-                    approach = bearing
-            self.radius = switch_distance(self.previous, b, self._next, self.turn_radius,
-                                          self.params, approach, self.lead_distance)
+            self._update_radius(b, position, heading)
+        dist = self._reach_distance(b, position, hdist, dist3)
         reach = self.params.acceptance_radius
         if self.params.angle_scaled and not self.params.variable_range:
             reach = min(reach, self.radius)  # the scaled distance is the whole rule
+        event = None
         if dist < reach:
-            event = "reached"
+            event = EventKind.WAYPOINT_REACHED
         elif dist < self.radius:
-            event = "switched"
+            event = EventKind.WAYPOINT_SWITCHED
         elif self._passed_by(position, hdist):
-            event = "passed"
-        elif self._orbiting(position, dist):
-            event = "abandoned"
+            event = EventKind.WAYPOINT_PASSED
+        elif self._orbiting(position, dist3):
+            event = EventKind.WAYPOINT_ABANDONED
         self._prev_hdist = hdist
         if event is not None:
+            self.closest_left = self._closest
             self.index += 1
             self._begin_waypoint()
         return event
+
+    def _update_radius(self, b: np.ndarray, position: np.ndarray, heading: float | None) -> None:
+        """Switch distance for the course B is approached on (or the leg course)."""
+        approach = None
+        if self.params.approach_course and heading is not None:
+            bearing = math.atan2(b[1] - position[1], b[0] - position[0])
+            if abs(wrap_angle(heading - bearing)) <= self.params.approach_tolerance:
+                approach = bearing
+        self.radius = switch_distance(self.previous, b, self._next, self.turn_radius,
+                                      self.params, approach, self.lead_distance)
+
+    def _reach_distance(self, b: np.ndarray, position: np.ndarray, hdist: float,
+                        dist3: float) -> float:
+        """Distance compared with the radii: 3D, or horizontal once at B's altitude."""
+        if self.params.altitude_acceptance is None:
+            return dist3
+        if abs(b[2] - position[2]) <= self.params.altitude_acceptance:
+            return hdist
+        return math.inf  # not at the waypoint's altitude yet
 
     def _passed_by(self, position: np.ndarray, hdist: float) -> bool:
         b, a = self.active, self.previous

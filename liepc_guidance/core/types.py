@@ -15,6 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights
+from liepc_guidance.core.events import Event
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import RefSample, Track
 from liepc_guidance.core.switching import SwitchParams
@@ -138,7 +139,7 @@ class GuidanceOutput:
     cross_track: float
     leg_index: int
     waypoint_index: int
-    events: list[str]
+    events: list[Event]
     done: bool
     hold: bool
 
@@ -146,12 +147,8 @@ class GuidanceOutput:
 class Target(Protocol):
     """A reference the laws can track (loiter pattern, waypoint, route).
 
-    ``wind`` is the estimated wind (wx, wy), m/s, written by the guidance every step
-    (references that fly the path in the wind use it, a fixed waypoint ignores it).
     :meth:`track` is the typed geometry the path-following laws (L1, NPFG) follow.
     """
-
-    wind: tuple[float, float]
 
     def track(self) -> Track:
         """The line, circle or path to follow."""
@@ -161,6 +158,9 @@ class Target(Protocol):
 
     def cross_track(self, position: np.ndarray) -> float:
         """Horizontal distance to the path, m."""
+
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """The current wind estimate (wx, wy), m/s, before each sample (may be ignored)."""
 
 
 class GuidanceLaw(Protocol):
