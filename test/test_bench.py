@@ -9,6 +9,11 @@ import pytest
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.tools import bench, scenarios
+from liepc_guidance.tools.bench import goals as bench_goals
+from liepc_guidance.tools.bench.l1_sweep import SWEEP_METRICS, sweep_rank_sums
+from liepc_guidance.tools.bench.quality import turn_overshoots
+from liepc_guidance.tools.bench.report import markdown
+from liepc_guidance.tools.bench.ros_harness import ros_section
 from liepc_guidance.tools.simulator import SimResult
 
 P = ModelParams()
@@ -65,14 +70,14 @@ def test_goals_say_met_and_margin(quick_report):
 
 
 def test_goal_margin_sign():
-    g = bench.Goal("x", "c", 3.0, 5.0, "<=", "m").to_dict()
+    g = bench_goals.Goal("x", "c", 3.0, 5.0, "<=", "m").to_dict()
     assert g["met"] and g["margin"] == 2.0
-    g = bench.Goal("x", "c", 1.0, 2.0, ">=", "wp").to_dict()
+    g = bench_goals.Goal("x", "c", 1.0, 2.0, ">=", "wp").to_dict()
     assert not g["met"] and g["margin"] == -1.0
 
 
 def test_markdown_has_the_four_tables(quick_report):
-    text = bench.markdown(quick_report)
+    text = markdown(quick_report)
     for heading in ("## 1. Compute", "## 2. Guidance quality", "## 3. Bounds", "## 4. ROS",
                     "## Goals"):
         assert heading in text
@@ -98,20 +103,20 @@ def test_overshoot_is_the_swing_beyond_the_outgoing_leg():
                              np.linspace(0, 800, 50)])
     xy = np.vstack([approach, swing])
     wp = np.r_[np.zeros(50, int), np.ones(50, int)]
-    assert bench.turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [
+    assert turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [
         pytest.approx(30.0, abs=0.1)]
     # A turn inside the corner scores nothing.
     inside = np.column_stack([900 + 80 * np.sin(np.linspace(0, math.pi / 2, 50)),
                               np.linspace(0, 800, 50)])
     xy = np.vstack([approach, inside])
-    assert bench.turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [0.0]
+    assert turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [0.0]
 
 
 def test_climbing_turns_are_not_overshoots():
     mission = parse_mission({"legs": [{"type": "waypoints",
                                        "waypoints": [[1000, 0, 0], [1000, 1000, 1000]]}]}, 0.0)
     xy = np.column_stack([np.linspace(0, 2000, 20), np.zeros(20)])
-    assert bench.turn_overshoots(mission, _result(xy, np.ones(20, int)), P.gamma_max) == []
+    assert turn_overshoots(mission, _result(xy, np.ones(20, int)), P.gamma_max) == []
 
 
 def test_cli_rejects_bad_arguments(capsys):
@@ -137,7 +142,7 @@ def test_scenario_set_covers_the_issue():
 @pytest.mark.ros
 @pytest.mark.slow
 def test_ros_section_measures_the_real_nodes():
-    r = bench.ros_section(True, 2.0, 10.0)
+    r = ros_section(True, 2.0, 10.0)
     if not r["measured"] and r["reason"].startswith("nodes not available"):
         pytest.skip(r["reason"])
     assert r["measured"], r
@@ -149,11 +154,11 @@ def test_ros_section_measures_the_real_nodes():
 
 
 def test_sweep_rank_sums_prefer_the_better_period():
-    good = dict.fromkeys(bench.SWEEP_METRICS, 1.0)
-    bad = dict.fromkeys(bench.SWEEP_METRICS, 2.0)
+    good = dict.fromkeys(SWEEP_METRICS, 1.0)
+    bad = dict.fromkeys(SWEEP_METRICS, 2.0)
     result = {"l1_T5": {"calm": good, "wind": good}, "l1_T9": {"calm": bad, "wind": bad}}
-    sums = bench.sweep_rank_sums(result)
-    n = 2 * len(bench.SWEEP_METRICS)
+    sums = sweep_rank_sums(result)
+    n = 2 * len(SWEEP_METRICS)
     assert sums == {"l1_T5": n * 1.0, "l1_T9": n * 2.0}
     tie = {"l1_T5": {"calm": good, "wind": good}, "l1_T9": {"calm": good, "wind": good}}
-    assert bench.sweep_rank_sums(tie) == {"l1_T5": n * 1.5, "l1_T9": n * 1.5}
+    assert sweep_rank_sums(tie) == {"l1_T5": n * 1.5, "l1_T9": n * 1.5}

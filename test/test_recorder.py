@@ -20,10 +20,10 @@ from liepc_guidance.bags.writer import (
     _FlightMessages,
     jazzy_typestore,
 )
-from liepc_guidance.ros.recorder import (
+from liepc_guidance.ros.recorder import parse_args
+from liepc_guidance.tools.bench.recording import (
     RecorderProbe,
     SyntheticTraffic,
-    parse_args,
     start_recorder,
     stop_recorder,
     wait_for_subscribers,

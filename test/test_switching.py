@@ -297,7 +297,7 @@ def test_lead_distance_is_added_only_where_there_is_a_turn():
 def test_known_bank_lag_switches_earlier_and_removes_the_overshoot(repo_root):
     # A plant that rolls with tau = 0.5 s: told the lag, the guidance switches 3 tau of
     # ground speed earlier and the lagging roll-in still turns inside both corners.
-    from liepc_guidance.tools.bench import turn_overshoots
+    from liepc_guidance.tools.bench.quality import turn_overshoots
     from sim_node.plant import PlantParams
 
     mission = load_mission_file(str(repo_root / "config/missions/waypoints_three.yaml"), R_MIN)

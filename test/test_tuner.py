@@ -5,6 +5,10 @@ from rclpy.parameter import Parameter
 
 from liepc_guidance.ros.params import GUIDANCE_PARAMETERS, settings_from
 from liepc_guidance.tools import tuner
+from liepc_guidance.tools.tuner.evaluation import Evaluator
+from liepc_guidance.tools.tuner.objective import Settings, mean_cost
+from liepc_guidance.tools.tuner.search import latin_hypercube, search
+from liepc_guidance.tools.tuner.space import candidate_from_params, node_parameters, paper_candidate
 from liepc_guidance.tools.scenarios import Scenario
 
 WEIGHTS = {"time": 1.0, "cross_track": 1.0, "effort": 0.0, "activity": 0.25}
@@ -12,27 +16,27 @@ TINY = Scenario("tiny_route", "three waypoints on the route reference",
                 {"legs": [{"type": "waypoints", "reference": "route",
                            "waypoints": [[3000, 0, 0], [3000, 2500, 0], [0, 2500, 0]]}]},
                 "3d", (0.0, 0.0, 0.0, 0.0, 0.0), 60.0, "route")
-SETTINGS = tuner.Settings(model="3d", adaptive="off", control_rate=20.0)
+SETTINGS = Settings(model="3d", adaptive="off", control_rate=20.0)
 
 
 def test_search_beats_a_deliberately_bad_start():
-    with tuner.Evaluator([TINY], SETTINGS, jobs=1, progress=False) as ev:
+    with Evaluator([TINY], SETTINGS, jobs=1, progress=False) as ev:
         base = ev.map(["paper"])[0]
-        bad = dict(tuner.paper_candidate("3d"), h=0.12)  # far too short a prediction
-        result = tuner.search(ev, bad, ["h"], base, WEIGHTS, samples=3, budget=7, seed=0)
+        bad = dict(paper_candidate("3d"), h=0.12)  # far too short a prediction
+        result = search(ev, bad, ["h"], base, WEIGHTS, samples=3, budget=7, seed=0)
         paper_h = ev.map([dict(bad, h=0.5)])[0]
-    known_better = tuner.mean_cost(paper_h, base, WEIGHTS)
+    known_better = mean_cost(paper_h, base, WEIGHTS)
     assert result.start_cost > 2.0 * known_better  # the start really is bad
     assert result.best_cost <= known_better  # at least as good as the paper's h = 0.5 s
     assert result.best["h"] > 0.3
     assert result.evaluations <= 7
     # The paper's own configuration scores 1 against itself by construction.
-    assert tuner.mean_cost(base, base, WEIGHTS) == 1.0
+    assert mean_cost(base, base, WEIGHTS) == 1.0
 
 
 def test_latin_hypercube_fills_every_stratum():
     import numpy as np
-    pts = tuner.latin_hypercube(8, 3, np.random.default_rng(2))
+    pts = latin_hypercube(8, 3, np.random.default_rng(2))
     assert pts.shape == (8, 3)
     for d in range(3):
         assert sorted((pts[:, d] * 8).astype(int).tolist()) == list(range(8))
@@ -91,9 +95,9 @@ def test_evaluate_reads_the_shipped_params_file(repo_root, capsys, tmp_path):
 
 
 def test_candidate_round_trips_through_node_parameters():
-    cand = dict(tuner.paper_candidate("3d"), h=0.8, c_psi=0.3, c_gamma=2.0, r_bank=0.5,
+    cand = dict(paper_candidate("3d"), h=0.8, c_psi=0.3, c_gamma=2.0, r_bank=0.5,
                 r_gamma=3.0, q_z=4.0, adaptive=False)
-    params = tuner.node_parameters(cand, "3d", False, True, include_loiter_h=False)
-    back = tuner.candidate_from_params(params, "3d")
+    params = node_parameters(cand, "3d", False, True, include_loiter_h=False)
+    back = candidate_from_params(params, "3d")
     for key in ("h", "c_psi", "c_gamma", "r_bank", "r_gamma", "q_z"):
         assert back[key] == cand[key]

@@ -31,8 +31,6 @@ import argparse
 import json
 import math
 import sys
-import tempfile
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,7 +47,6 @@ from liepc_guidance.core.metrics import (
     CAPTURE_THRESHOLD,
     Bounds,
     FlightMetrics,
-    FlightSeries,
     compute_metrics,
 )
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
@@ -406,55 +403,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"liepc-analyze: report in {Path(args.out).resolve()} "
           f"({len(PLOTS)} plots, metrics.json, summary.md)")
     return 0
-
-
-# -- benchmark --------------------------------------------------------------------------------
-
-
-def synthetic_loiter(hours: float = 1.0, rate: float = 50.0) -> tuple[FlightSeries, str]:
-    """A long circular loiter (R = 1000 m, V = 150 m/s) as a series, and its mission."""
-    n = int(hours * 3600 * rate) + 1
-    t = np.arange(n) / rate
-    w = 150.0 / 1000.0
-    angle = w * t
-    wobble = 5.0 * np.sin(0.05 * t)
-    state = np.column_stack([(1000 + wobble) * np.cos(angle), (1000 + wobble) * np.sin(angle),
-                             np.full(n, 1000.0), angle + math.pi / 2, np.zeros(n)])
-    reference = np.column_stack([1000 * np.cos(angle), 1000 * np.sin(angle), np.full(n, 1000.0),
-                                 angle + math.pi / 2, np.zeros(n)])
-    series = FlightSeries(
-        t=t, state=state, reference=reference, bank=np.full(n, math.atan(150 * w / 9.80665)),
-        gamma_rate=np.zeros(n), h=np.full(n, 0.5), point_error=np.abs(wobble),
-        cross_track=np.abs(wobble), leg=np.zeros(n, int), waypoint=np.full(n, -1),
-        events=[], name="synthetic")
-    doc = ("name: synthetic_loiter\nlegs:\n  - type: loiter\n    pattern: circle\n"
-           "    center: [0, 0]\n    radius: 1000\n    altitude: 1000\n")
-    return series, doc
-
-
-def benchmark_analysis(hours: float = 1.0, rate: float = 50.0) -> dict:
-    """Seconds to analyse a ``hours``-long bag at ``rate`` Hz (all plots and reports).
-
-    Reports wall time and this process's CPU time (the analysis is single-threaded, so on
-    an otherwise idle machine the two agree; on a loaded one the CPU time is the fair
-    number).
-
-    The bag (odom, cmd, guidance/reference, guidance/error, /clock at ``rate``, mission and
-    status) is written first with :func:`~liepc_guidance.bags.writer.write_flight_bag`, split
-    every 60 s like the recorder's default; only the analysis is timed.
-    """
-    from liepc_guidance.bags.writer import write_flight_bag
-
-    series, doc = synthetic_loiter(hours, rate)
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        counts = write_flight_bag(Path(tmp) / "long", series, doc, max_duration=60.0)
-        t1, cpu1 = time.perf_counter(), time.process_time()
-        analyze([Path(tmp) / "long"], Path(tmp) / "report", progress=False)
-        t2, cpu2 = time.perf_counter(), time.process_time()
-    return {"hours": hours, "rate": rate, "messages": sum(counts.values()),
-            "odometry": counts["/odom"], "write_seconds": t1 - t0, "analysis_seconds": t2 - t1,
-            "analysis_cpu_seconds": cpu2 - cpu1}
 
 
 if __name__ == "__main__":

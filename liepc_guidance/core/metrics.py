@@ -207,21 +207,33 @@ def count_violations(series: FlightSeries, bounds: Bounds, rows: np.ndarray | sl
                       max_abs_gamma_rate_deg_s=peak(rate), max_abs_gamma_deg=peak(gamma))
 
 
+def capture_index(signal: np.ndarray, threshold: float) -> int | None:
+    """First index from which ``signal`` stays below ``threshold`` to its end, or None.
+
+    The one definition of capture (used by the simulator's metrics, the benchmark and the
+    tuner): "stays below", not "first drops below", so a pass through the band that leaves
+    it again does not count. A NaN sample counts as not below; callers that must ignore
+    holds drop them first (:func:`time_to_capture` does).
+    """
+    above = np.flatnonzero(~(np.asarray(signal) < threshold))
+    if above.size == 0:
+        return 0
+    k = int(above[-1]) + 1
+    return k if k < len(signal) else None
+
+
 def time_to_capture(t: np.ndarray, signal: np.ndarray, threshold: float) -> float | None:
     """Time from ``t[0]`` until ``signal`` drops below ``threshold`` for good, or None.
 
     NaN samples (guidance holding) are ignored; an all-NaN signal is never captured.
+    Capture as :func:`capture_index` defines it.
     """
     ok = np.isfinite(signal)
     if not ok.any():
         return None
     t, signal = t[ok], signal[ok]
-    if signal[-1] >= threshold:
-        return None
-    above = np.flatnonzero(signal >= threshold)
-    if above.size == 0:
-        return 0.0
-    return float(t[above[-1] + 1] - t[0])
+    k = capture_index(signal, threshold)
+    return None if k is None else float(t[k] - t[0])
 
 
 def _rms_max(values: np.ndarray) -> tuple[float | None, float | None]:

@@ -1,0 +1,73 @@
+"""Child processes that lead their own process group: one way to start and stop them.
+
+``liepc-bringup`` (the node processes), ``liepc-soak``, the benchmark's DDS harness and
+recorder harness (:mod:`liepc_guidance.tools.bench`) and the DDS tests all start node
+processes and must stop them together with whatever those spawned. Each child gets its own
+process group (``process_group=0``), so a signal sent to the group reaches every process of
+the node and none of ours, and :meth:`ProcessGroup.stop` escalates SIGINT -> SIGTERM ->
+SIGKILL with a timeout per step and then leaves nothing of the group behind.
+
+Why a top-level module of the package and not ``ros/``: it is plain ``subprocess`` and
+``signal`` (no rclpy, no ROS message types) and its users sit in three layers (ros/bringup,
+tools/, test/); ``tools`` may not be imported by ``ros``, and the core is the guidance
+method only. Like :mod:`liepc_guidance.share`, it imports only the standard library.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+from collections.abc import Callable, Sequence
+
+STOP_STEPS: tuple[tuple[signal.Signals, float], ...] = (
+    (signal.SIGINT, 10.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0))
+"""Default stop sequence: (signal to the group, seconds to wait for the leader to exit)."""
+
+
+class ProcessGroup(subprocess.Popen):
+    """A :class:`subprocess.Popen` whose child leads a new process group.
+
+    Everything of ``Popen`` works as usual (``poll``, ``communicate``, ``send_signal`` to the
+    leader only, ``pid``, ``returncode``); :meth:`signal_group` and :meth:`stop` act on the
+    whole group. ``stdin`` defaults to ``/dev/null`` (a node never reads the terminal) and
+    ``env_extra`` is added to a copy of this process's environment.
+    """
+
+    def __init__(self, argv: Sequence[str], *, env_extra: dict[str, str] | None = None,
+                 **kwargs) -> None:
+        kwargs.setdefault("stdin", subprocess.DEVNULL)
+        if env_extra:
+            kwargs["env"] = {**(kwargs.get("env") or os.environ), **env_extra}
+        super().__init__(list(argv), process_group=0, **kwargs)
+
+    def alive(self) -> bool:
+        """True while the leader runs."""
+        return self.poll() is None
+
+    def signal_group(self, sig: int) -> None:
+        """Send ``sig`` to the child's process group (no error if it is gone)."""
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.pid, sig)
+
+    def stop(self, steps: Sequence[tuple[int, float]] = STOP_STEPS,
+             on_timeout: Callable[[int], None] | None = None) -> int | None:
+        """Signal the group step by step until the leader exits; return its exit code.
+
+        ``steps`` are (signal, seconds to wait); ``on_timeout(sig)`` is called when the
+        leader outlives a step. Whatever the leader did, the group is SIGKILLed at the end
+        so no grandchild survives. The exit code is None only if even SIGKILL's wait
+        timed out.
+        """
+        for sig, timeout in steps:
+            if self.poll() is not None:
+                break
+            self.signal_group(sig)
+            try:
+                self.wait(timeout)
+            except subprocess.TimeoutExpired:
+                if on_timeout is not None:
+                    on_timeout(sig)
+        self.signal_group(signal.SIGKILL)
+        return self.poll()

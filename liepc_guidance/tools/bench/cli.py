@@ -1,0 +1,176 @@
+"""``liepc-bench``: the command line, and the campaigns it can run.
+
+A campaign is one kind of run (:data:`CAMPAIGNS`): ``benchmark`` (the default: compute,
+quality, bounds, ROS, recording, goals) and ``l1_sweep`` (``--l1-sweep``). A new campaign
+is one :class:`Campaign` entry: how to run it from the parsed arguments and how to print
+its result as markdown (``--json`` prints the result itself).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm import tqdm
+
+from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.bench import goals as bench_goals
+from liepc_guidance.tools.bench.l1_sweep import l1_sweep, sweep_markdown
+from liepc_guidance.tools.bench.quality import quality_table
+from liepc_guidance.tools.bench.ratios import bound_ratios
+from liepc_guidance.tools.bench.recording import recording_section
+from liepc_guidance.tools.bench.report import clean, markdown
+from liepc_guidance.tools.bench.ros_harness import ros_section
+from liepc_guidance.tools.bench.timing import H_STUDY, mission_timing, step_timings, sweep_timings
+from liepc_guidance.tools.scenarios import CONTROLLERS
+
+L1_SWEEP_PERIODS = (5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)
+"""Periods of ``--l1-sweep`` without values, s."""
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """Command-line arguments."""
+    p = argparse.ArgumentParser(
+        prog="liepc-bench", description="Benchmarks: compute cost, guidance quality against "
+        "the L1 baseline and the physical bounds, ROS latency and lockstep speed.")
+    p.add_argument("--quick", action="store_true",
+                   help=f"short run: scenarios {', '.join(scenarios.QUICK)}, short timings")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.add_argument("--repeats", type=int, default=None,
+                   help="timing repeats (default 5, quick 2); the median is reported")
+    p.add_argument("--scenarios", nargs="+", metavar="NAME", help="fly only these scenarios")
+    p.add_argument("--no-compute", action="store_true", help="skip the compute timings")
+    p.add_argument("--ros", action="store_true",
+                   help="also measure the ROS nodes (latency, lockstep speed)")
+    p.add_argument("--recording", action="store_true",
+                   help="also measure the recorder's CPU use and the bag analysis time")
+    p.add_argument("--goals", metavar="FILE", default=None,
+                   help="goals file (default: the package's config/bench/goals.yaml)")
+    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                   help="processes for the flights (default: up to 2)")
+    p.add_argument("--l1-sweep", nargs="*", type=float, metavar="T",
+                   help="instead of the benchmark, sweep the L1 period (default 5..20 s)")
+    p.add_argument("--output", metavar="FILE", help="also write the report to FILE")
+    args = p.parse_args(argv)
+    if args.repeats is not None and args.repeats < 1:
+        p.error("--repeats must be at least 1")
+    if args.jobs < 1:
+        p.error("--jobs must be at least 1")
+    if args.l1_sweep is not None and any(not (t > 0 and math.isfinite(t))
+                                         for t in args.l1_sweep):
+        p.error("--l1-sweep periods must be positive")
+    return args
+
+
+def _git_commit() -> str:
+    """Short commit of the checkout the benchmark runs from, or "unknown"."""
+    import subprocess
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, timeout=5, cwd=os.path.dirname(__file__))
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 else "unknown"
+
+
+def _meta(args: argparse.Namespace, argv: list[str], repeats: int,
+          selected: list[scenarios.Scenario]) -> dict:
+    return {"command": " ".join(["liepc-bench", *argv]), "quick": bool(args.quick),
+            "repeats": repeats, "machine": f"{platform.machine()}, {os.cpu_count()} cores",
+            "python": platform.python_version(), "numpy": np.__version__,
+            "load_average_1min": os.getloadavg()[0], "commit": _git_commit(),
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "controllers": {c.key: c.label for c in CONTROLLERS},
+            "scenarios": {s.name: s.description for s in selected}}
+
+
+def _compute(quick: bool, repeats: int, progress: bool) -> dict:
+    iterations = 300 if quick else 3000
+    sweep = (H_STUDY[1::3], 20.0) if quick else (H_STUDY, 120.0)
+    with tqdm(total=3, desc="compute", disable=not progress, file=sys.stderr) as bar:
+        steps = step_timings(iterations, repeats)
+        bar.update()
+        mission = mission_timing(1, ("liepc_best",)) if quick else mission_timing(repeats)
+        bar.update()
+        sweep_t = sweep_timings(sweep[1], sweep[0], 1 if quick else min(repeats, 3),
+                                parallel_runs=not quick)
+        bar.update()
+    return {"steps": steps, "mission": mission, "sweep": sweep_t}
+
+
+def run(args: argparse.Namespace, argv: list[str]) -> dict:
+    """Run the benchmark described by ``args``; return the report."""
+    book = bench_goals.load_goals(args.goals)  # a bad goals file fails before any flight
+    progress = sys.stderr.isatty()
+    names = args.scenarios or (list(scenarios.QUICK) if args.quick else
+                               [s.name for s in scenarios.scenarios()])
+    selected = scenarios.select(names)
+    repeats = args.repeats or (2 if args.quick else 5)
+    report: dict = {"meta": _meta(args, argv, repeats, selected)}
+    if not args.no_compute:
+        report["compute"] = _compute(args.quick, repeats, progress)
+    report["quality"] = quality_table(selected, args.jobs, progress)
+    report["bounds"] = bound_ratios(selected, report["quality"])
+    report["ros"] = ros_section(args.ros, 3.0 if args.quick else 20.0,
+                                20.0 if args.quick else 120.0)
+    if args.recording:
+        report["recording"] = recording_section(args.quick)
+    report["goals"] = bench_goals.evaluate(book, report["quality"], report["bounds"],
+                                           report.get("compute"))
+    return clean(report)
+
+
+def run_l1_sweep(args: argparse.Namespace, argv: list[str]) -> dict:
+    """The ``--l1-sweep`` campaign."""
+    periods = tuple(args.l1_sweep) or L1_SWEEP_PERIODS
+    names = args.scenarios or [s.name for s in scenarios.scenarios()]
+    return clean(l1_sweep(periods, scenarios.select(names), sys.stderr.isatty(), args.jobs))
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """One kind of ``liepc-bench`` run: how to run it and how to print it as markdown."""
+
+    run: Callable[[argparse.Namespace, list[str]], dict]
+    markdown: Callable[[dict], str]
+
+
+CAMPAIGNS: dict[str, Campaign] = {
+    "benchmark": Campaign(run, markdown),
+    "l1_sweep": Campaign(run_l1_sweep, sweep_markdown),
+}
+"""The campaigns by name; :func:`campaign_of` picks one from the arguments."""
+
+
+def campaign_of(args: argparse.Namespace) -> Campaign:
+    """The campaign the arguments ask for."""
+    return CAMPAIGNS["l1_sweep" if args.l1_sweep is not None else "benchmark"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``liepc-bench``."""
+    argv = sys.argv[1:] if argv is None else argv
+    args = parse_args(argv)
+    campaign = campaign_of(args)
+    try:
+        result = campaign.run(args, argv)
+        text = json.dumps(result, indent=2) if args.json else campaign.markdown(result)
+    except ValueError as exc:
+        print(f"liepc-bench: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("liepc-bench: interrupted", file=sys.stderr)
+        return 130
+    sys.stdout.write(text)
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as f:
+            f.write(text)
+    return 0

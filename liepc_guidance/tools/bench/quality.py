@@ -1,0 +1,173 @@
+"""Flight quality: every scenario flown by every compared controller, and its metrics.
+
+Metric definitions (all distances horizontal, m; times s from the leg start):
+
+* *capture*: first time after which the cross-track distance to the pattern stays below
+  20 m until the loiter leg ends (:func:`liepc_guidance.core.metrics.time_to_capture`).
+* *XT RMS / max*: cross-track distance after capture; *point error max*: distance to the
+  reference point after capture (LiePC tracks the point; L1 only follows the path, so its
+  point error is not meaningful and shown for completeness).
+* *waypoints reached*: :func:`liepc_guidance.core.events.waypoints_reached` of the flight's
+  events (the simulator's :meth:`SimResult.waypoints_reached`).
+* *overshoot* at an intermediate waypoint B of a route A -> B -> C: the largest distance by
+  which the aircraft goes beyond the line B-C on the side away from A while C is the
+  active waypoint. A turn flown inside the corner (the R_min fillet tangent to both legs,
+  or any tighter cut) scores 0; a late or wide turn scores how far it swings out. Turns
+  into a leg too steep to climb at gamma_max (the 3D climb's spiral) are not counted.
+* *violations*: control updates whose commands or flight-path angle exceed the bounds
+  (:func:`liepc_guidance.core.metrics.count_violations`).
+
+Where a flight is made: :func:`fly` is the one place a (scenario, controller) pair becomes
+a simulated flight. The controllers are the registry
+:data:`liepc_guidance.tools.scenarios.CONTROLLERS` (a new controller is one entry there);
+the plant is the scenario's (:meth:`Scenario.plant`), which the tools' plant choice
+(``--plant``) maps inside :func:`~liepc_guidance.tools.simulator.simulate`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+from tqdm import tqdm
+
+from liepc_guidance.core.metrics import (
+    CAPTURE_THRESHOLD,
+    Bounds,
+    FlightSeries,
+    compute_metrics,
+    time_to_capture,
+)
+from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
+from liepc_guidance.tools.simulator import SimResult, simulate
+
+CONTROL_RATE = 50.0
+"""Control rate of every simulated flight, Hz."""
+
+
+def fly(scenario: Scenario, controller: Controller) -> tuple[Mission, SimResult]:
+    """Fly ``scenario`` with ``controller`` in the offline simulator."""
+    config = controller.config(scenario.model)
+    if controller.knows_lag:
+        config = dataclasses.replace(config, bank_lag=scenario.bank_tau)
+    mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
+    result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
+                      CONTROL_RATE, plant=scenario.plant(config.params))
+    return mission, result
+
+
+def turn_overshoots(mission: Mission, result: SimResult, gamma_max: float) -> list[float]:
+    """Overshoot at every intermediate waypoint of every waypoint leg, m (see module doc).
+
+    Turns into a leg too steep to climb at ``gamma_max`` (rad) are skipped: the aircraft
+    must spiral there, which is not an overshoot.
+    """
+    out = []
+    for index, leg in enumerate(mission.legs):
+        rows = np.flatnonzero(result.leg == index)
+        if not isinstance(leg, WaypointLeg) or rows.size == 0:
+            continue
+        pts = np.asarray(leg.waypoints, dtype=float)[:, :2]
+        origin = result.state[rows[0], :2]
+        z = np.asarray(leg.waypoints, dtype=float)[:, 2]
+        for i in range(len(pts) - 1):
+            a = origin if i == 0 else pts[i - 1]
+            b, c = pts[i], pts[i + 1]
+            if abs(z[i + 1] - z[i]) > np.linalg.norm(c - b) * math.tan(gamma_max):
+                continue  # the climb needs a spiral: no turn to overshoot
+            window = rows[result.waypoint[rows] == i + 1]
+            if window.size == 0:
+                continue
+            bc = (c - b) / np.linalg.norm(c - b)
+            side_a = math.copysign(1.0, bc[0] * (a[1] - b[1]) - bc[1] * (a[0] - b[0]))
+            p = result.state[window, :2] - b
+            beyond = -side_a * (bc[0] * p[:, 1] - bc[1] * p[:, 0])
+            out.append(float(max(0.0, beyond.max())))
+    return out
+
+
+def _finite(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def loiter_quality(mission: Mission, result: SimResult) -> dict:
+    """Capture and tracking metrics of the first loiter leg (cross-track based)."""
+    index = next(i for i, leg in enumerate(mission.legs) if isinstance(leg, LoiterLeg))
+    rows = np.flatnonzero((result.leg == index) & np.isfinite(result.cross_track))
+    if rows.size == 0:
+        return {"capture_s": None}
+    t, xt, pe = result.t[rows], result.cross_track[rows], result.point_error[rows]
+    capture = time_to_capture(t, xt, CAPTURE_THRESHOLD)
+    out: dict = {"capture_s": capture, "leg_start_s": float(t[0])}
+    if capture is not None:
+        after = t >= t[0] + capture
+        out.update(xt_rms_m=float(np.sqrt(np.mean(xt[after] ** 2))),
+                   xt_max_m=float(xt[after].max()),
+                   point_error_max_m=float(pe[after].max()),
+                   point_error_rms_m=float(np.sqrt(np.mean(pe[after] ** 2))))
+    half = t >= 0.5 * (t[0] + t[-1])
+    out["xt_rms_second_half_m"] = float(np.sqrt(np.mean(xt[half] ** 2)))
+    out["xt_max_second_half_m"] = float(xt[half].max())
+    return out
+
+
+def quality(scenario: Scenario, controller: Controller) -> dict:
+    """All quality metrics of one flight (JSON-ready)."""
+    t0 = time.perf_counter()
+    mission, result = fly(scenario, controller)
+    wall = time.perf_counter() - t0
+    params = controller.config(scenario.model).params
+    series = FlightSeries.from_sim_result(result, name=f"{scenario.name}/{controller.key}")
+    flight = compute_metrics(series, mission, Bounds.from_params(params))
+    total_wp = sum(len(leg.waypoints) for leg in mission.legs if isinstance(leg, WaypointLeg))
+    out: dict = {
+        "completed": bool(result.completed),
+        "finish_s": _finite(result.finish_time()),
+        "waypoints_reached": result.waypoints_reached(),
+        "waypoints_total": total_wp,
+        "events": [f"{t:.2f} {e}" for t, e in result.events],
+        "violations": flight.violations.total,
+        "max_bank_deg": flight.violations.max_abs_bank_deg,
+        "max_gamma_deg": flight.violations.max_abs_gamma_deg,
+        "wall_s": wall,
+    }
+    if any(isinstance(leg, LoiterLeg) for leg in mission.legs):
+        out["loiter"] = loiter_quality(mission, result)
+    overshoots = turn_overshoots(mission, result, params.gamma_max)
+    if overshoots:
+        out["overshoot_max_m"] = max(overshoots)
+        out["overshoots_m"] = overshoots
+    return out
+
+
+def quality_job(args: tuple[Scenario, Controller]) -> tuple[str, str, dict]:
+    """(scenario name, controller key, metrics) of one flight: a picklable pool job."""
+    scenario, controller = args
+    return scenario.name, controller.key, quality(scenario, controller)
+
+
+def quality_table(selected: list[Scenario], jobs: int, progress: bool) -> dict:
+    """Quality metrics of every scenario x controller."""
+    work = [(s, c) for s in selected for c in CONTROLLERS if c.flies(s)]
+    out: dict = {s.name: {} for s in selected}
+    bar = tqdm(total=len(work), desc="flights", unit="flight", disable=not progress,
+               file=sys.stderr)
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            for name, key, metrics in pool.map(quality_job, work):
+                out[name][key] = metrics
+                bar.update()
+    else:
+        for job in work:
+            name, key, metrics = quality_job(job)
+            out[name][key] = metrics
+            bar.update()
+    bar.close()
+    return out
+
