@@ -22,6 +22,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", sorted(glob("config/*.yaml"))),
         ("share/" + package_name + "/config/missions", sorted(glob("config/missions/*.yaml"))),
+        ("share/" + package_name + "/config/bench", sorted(glob("config/bench/*.yaml"))),
     ],
     install_requires=["numpy", "pyyaml", "rosbags", "matplotlib", "tqdm"],
     python_requires=">=3.10",

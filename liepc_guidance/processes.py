@@ -19,7 +19,9 @@ import contextlib
 import os
 import signal
 import subprocess
+import threading
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 STOP_STEPS: tuple[tuple[signal.Signals, float], ...] = (
     (signal.SIGINT, 10.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0))
@@ -71,3 +73,40 @@ class ProcessGroup(subprocess.Popen):
                     on_timeout(sig)
         self.signal_group(signal.SIGKILL)
         return self.poll()
+
+
+NODE_ENV = {"PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
+"""Environment of node processes whose output is read line by line: unbuffered, no colours."""
+
+
+class EchoedProcess(ProcessGroup):
+    """A process group whose output (stdout and stderr) is echoed as ``[name] line``.
+
+    The echo runs on a daemon thread, so the caller's loop never blocks on the child's
+    output; :meth:`stop` also waits for the last lines.
+    """
+
+    def __init__(self, name: str, argv: Sequence[str]) -> None:
+        super().__init__(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         env_extra=NODE_ENV)
+        self.name = name
+        self._reader = threading.Thread(target=self._echo, daemon=True)
+        self._reader.start()
+
+    def _echo(self) -> None:
+        for raw in self.stdout:
+            line = raw.decode("utf-8", "replace").rstrip()
+            print(f"[{self.name}] {line}", flush=True)
+
+    def stop(self, steps: Sequence[tuple[int, float]] = STOP_STEPS,
+             on_timeout: Callable[[int], None] | None = None) -> int | None:
+        """:meth:`ProcessGroup.stop`, then the rest of the output."""
+        code = super().stop(steps, on_timeout)
+        self._reader.join(timeout=2.0)
+        return code
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of process ``pid`` so far, s (Linux ``/proc``)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")

@@ -12,6 +12,8 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from liepc_guidance.processes import ProcessGroup
+
 
 class Proc:
     """A node process in its own process group, its output in a log file."""
@@ -19,24 +21,18 @@ class Proc:
     def __init__(self, argv: list[str], log: Path) -> None:
         self.log = log
         self._fh = open(log, "ab")  # noqa: SIM115 - closed in stop()
-        self.p = subprocess.Popen(argv, stdout=self._fh, stderr=subprocess.STDOUT,
-                                  stdin=subprocess.DEVNULL, process_group=0,
-                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        self.p = ProcessGroup(argv, stdout=self._fh, stderr=subprocess.STDOUT,
+                              env_extra={"PYTHONUNBUFFERED": "1"})
 
     def alive(self) -> bool:
-        return self.p.poll() is None
+        return self.p.alive()
 
     def output(self) -> str:
         return self.log.read_text(errors="replace")
 
     def stop(self, sig=signal.SIGINT, timeout=10.0) -> int:
-        if self.p.poll() is None:
-            os.killpg(self.p.pid, sig)
-            try:
-                self.p.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.p.pid, signal.SIGKILL)
-                self.p.wait(5)
+        """``sig`` to the group, SIGKILL after ``timeout`` s; the exit code."""
+        self.p.stop(((sig, timeout), (signal.SIGKILL, 5.0)))
         self._fh.close()
         return self.p.returncode
 

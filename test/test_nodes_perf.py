@@ -11,8 +11,8 @@
 """
 
 import math
-import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -24,11 +24,14 @@ import pytest
 
 from liepc_guidance.core.mission import load_mission_file
 from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.processes import ProcessGroup, cpu_seconds
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.tools.simulator import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "config" / "missions" / "paper_mission.yaml"
+SIGINT_ONLY = ((signal.SIGINT, 10.0),)
+"""Stop of the measured nodes: SIGINT, 10 s, then the group is killed."""
 
 
 def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
@@ -46,9 +49,9 @@ def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
     from sim_node.plant import Plant, PlantParams
 
     ns = f"perf{uuid.uuid4().hex[:6]}"
-    proc = subprocess.Popen([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
+    proc = ProcessGroup([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                              "--params-file", str(ROOT / "config" / "guidance.yaml"),
-                             "-r", f"__ns:=/{ns}"], process_group=0)
+                             "-r", f"__ns:=/{ns}"])
     rclpy.init(args=[])
     node = rclpy.create_node("latency_probe", namespace=ns)
     statuses = []
@@ -93,8 +96,7 @@ def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
                 plant.step(dt, plant.bank, 0.0)
         return np.array(lat)
     finally:
-        os.killpg(proc.pid, 2)
-        proc.wait(10)
+        proc.stop(SIGINT_ONLY)
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
@@ -116,11 +118,6 @@ def measure_lockstep_speed() -> tuple[float, float, str]:
     return sim, wall, f"(bringup total incl. start/stop {total:.1f} s)"
 
 
-def _cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def measure_lockstep_cpu() -> dict[str, float]:
     """CPU seconds per lockstep step of each node (robust to a busy machine) and wall speed.
 
@@ -138,12 +135,12 @@ def measure_lockstep_cpu() -> dict[str, float]:
     ns = f"cpu{uuid.uuid4().hex[:6]}"
     cfg = ROOT / "config"
     common = ["-r", f"__ns:=/{ns}"]
-    sim = subprocess.Popen([sys.executable, "-m", "sim_node.sim_node", "--ros-args",
+    sim = ProcessGroup([sys.executable, "-m", "sim_node.sim_node", "--ros-args",
                             "--params-file", str(cfg / "sim.yaml"), "-p", "lockstep:=true",
-                            "-p", "realtime_factor:=0.0", *common], process_group=0)
-    gui = subprocess.Popen([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
+                            "-p", "realtime_factor:=0.0", *common])
+    gui = ProcessGroup([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                             "--params-file", str(cfg / "guidance.yaml"), "-p",
-                            "use_sim_time:=true", *common], process_group=0)
+                            "use_sim_time:=true", *common])
     rclpy.init(args=[])
     node = rclpy.create_node("cpu_probe", namespace=ns)
     states = []
@@ -157,17 +154,16 @@ def measure_lockstep_cpu() -> dict[str, float]:
         while not states or node.count_publishers("odom") == 0:
             ex.spin_once(timeout_sec=0.05)
         time.sleep(1.0)
-        cpu0 = {p.pid: _cpu_seconds(p.pid) for p in (sim, gui)}
+        cpu0 = {p.pid: cpu_seconds(p.pid) for p in (sim, gui)}
         pub.publish(String(data=PAPER.read_text()))
         start = time.monotonic()
         while not any(s.get("state") == "completed" for s in states):
             ex.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - start
-        cpu = {p.pid: _cpu_seconds(p.pid) - cpu0[p.pid] for p in (sim, gui)}
+        cpu = {p.pid: cpu_seconds(p.pid) - cpu0[p.pid] for p in (sim, gui)}
     finally:
         for p in (sim, gui):
-            os.killpg(p.pid, 2)
-            p.wait(10)
+            p.stop(SIGINT_ONLY)
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

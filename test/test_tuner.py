@@ -5,11 +5,11 @@ from rclpy.parameter import Parameter
 
 from liepc_guidance.ros.params import GUIDANCE_PARAMETERS, settings_from
 from liepc_guidance.tools import tuner
+from liepc_guidance.tools.scenarios import Scenario
 from liepc_guidance.tools.tuner.evaluation import Evaluator
 from liepc_guidance.tools.tuner.objective import Settings, mean_cost
 from liepc_guidance.tools.tuner.search import latin_hypercube, search
 from liepc_guidance.tools.tuner.space import candidate_from_params, node_parameters, paper_candidate
-from liepc_guidance.tools.scenarios import Scenario
 
 WEIGHTS = {"time": 1.0, "cross_track": 1.0, "effort": 0.0, "activity": 0.25}
 TINY = Scenario("tiny_route", "three waypoints on the route reference",

@@ -22,16 +22,15 @@ failed), 2 invalid arguments or mission file, 130 interrupted.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib.util
 import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 from liepc_guidance.core.mission import MissionError, parse_mission
+from liepc_guidance.processes import EchoedProcess
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.ros.mission_cli import MissionClient
 from liepc_guidance.share import config_dir
@@ -67,47 +66,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-class Child:
+class Child(EchoedProcess):
     """A node process in its own process group, its output echoed with a prefix."""
 
-    def __init__(self, name: str, argv: list[str]) -> None:
-        self.name = name
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
-        self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, process_group=0,
-                                     env=env)
-        self._reader = threading.Thread(target=self._echo, daemon=True)
-        self._reader.start()
-
-    def _echo(self) -> None:
-        for raw in self.proc.stdout:
-            line = raw.decode("utf-8", "replace").rstrip()
-            print(f"[{self.name}] {line}", flush=True)
-
-    def alive(self) -> bool:
-        """True while the process runs."""
-        return self.proc.poll() is None
-
-    def signal_group(self, sig: int) -> None:
-        """Send ``sig`` to the child's process group."""
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(self.proc.pid, sig)
-
-    def stop(self) -> int:
+    def stop(self, steps=None, on_timeout=None) -> int | None:
         """SIGINT, then SIGTERM, then SIGKILL to the group; return the exit code."""
-        for sig, timeout in zip((signal.SIGINT, signal.SIGTERM, signal.SIGKILL), STOP_TIMEOUTS,
-                                strict=True):
-            if self.proc.poll() is not None:
-                break
-            self.signal_group(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                print(f"[bringup] {self.name} did not stop after {sig.name}", flush=True)
-        # Whatever the leader did, leave nothing of its group behind.
-        self.signal_group(signal.SIGKILL)
-        self._reader.join(timeout=2.0)
-        return self.proc.returncode
+        steps = steps or tuple(zip((signal.SIGINT, signal.SIGTERM, signal.SIGKILL),
+                                   STOP_TIMEOUTS, strict=True))
+        return super().stop(steps, on_timeout or self._say_late)
+
+    def _say_late(self, sig: int) -> None:
+        print(f"[bringup] {self.name} did not stop after {signal.Signals(sig).name}",
+              flush=True)
 
 
 def ros_args(params_file: str | None, namespace: str, extra: list[str],

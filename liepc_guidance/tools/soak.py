@@ -412,7 +412,7 @@ def _close_bucket(obs: Observer, children: dict, result: SoakResult, sim_time: f
     obs.periods, obs.latencies = [], []
     rss = {}
     for name, child in children.items():
-        rss[name], hwm = read_rss_kb(child.proc.pid)
+        rss[name], hwm = read_rss_kb(child.pid)
         result.rss_peak_kb[name] = max(result.rss_peak_kb.get(name, 0), hwm)
     if not result.rss_start_kb:
         result.rss_start_kb = dict(rss)

@@ -26,7 +26,7 @@ import numpy as np
 from liepc_guidance.bags import topics as bag_topics
 from liepc_guidance.bags.analysis import analyze
 from liepc_guidance.core.metrics import FlightSeries
-from liepc_guidance.processes import ProcessGroup
+from liepc_guidance.processes import ProcessGroup, cpu_seconds
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 
@@ -134,12 +134,6 @@ class SyntheticTraffic:
         self.sent["status"].append((values["waypoint"],))
 
 
-def _cpu_seconds(pid: int) -> float:
-    """User + system CPU time of process ``pid`` so far, s (Linux /proc)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def start_recorder(output: Path, extra: Sequence[str] = (),
                    ros_args: Sequence[str] = ()) -> ProcessGroup:
     """Start ``recorder --output OUTPUT`` as a process group (stdout/stderr piped, text)."""
@@ -237,13 +231,13 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
                 proc.kill()
                 raise RuntimeError("recorder did not come up within 30 s")
             traffic.publish_mission("name: bench\nlegs: []\n")
-            cpu0, t0 = _cpu_seconds(proc.pid), time.monotonic()
+            cpu0, t0 = cpu_seconds(proc.pid), time.monotonic()
             steps = int(seconds * rate)
             for i in range(steps):
                 traffic.step()
                 executor.spin_once(timeout_sec=0)
                 time.sleep(max(0.0, t0 + (i + 1) / rate - time.monotonic()))
-            cpu = _cpu_seconds(proc.pid) - cpu0
+            cpu = cpu_seconds(proc.pid) - cpu0
             wall = time.monotonic() - t0
             probe.wait(lambda: probe.received(f"{namespace}/odom") >= steps, 10.0)
             code, out, _ = stop_recorder(proc)
