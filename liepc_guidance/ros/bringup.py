@@ -179,6 +179,10 @@ class Bringup:
         self.args = args
         self.children: list[Child] = []
         self.stop_requested = False
+        # progress of the watched mission (_watch): statuses read, last logged, wall start
+        self._seen = 0
+        self._last: tuple | None = None
+        self._wall_start = 0.0
         self.record_failed = False
 
     def log(self, text: str) -> None:
@@ -242,43 +246,57 @@ class Bringup:
         self.log(f"mission {mid} ({a.mission}) published")
         return self._watch(monitor, mid)
 
-    def _watch(self, monitor: Monitor, mid: str) -> int:  # noqa: C901 - TODO(issue 11): split
-        a = self.args
-        seen = 0
-        wall_start = time.monotonic()
-        last = None
+    def _watch(self, monitor: Monitor, mid: str) -> int:
+        """Log the mission's progress until it ends or the run must stop; the exit code."""
+        self._seen, self._last = 0, None
+        self._wall_start = time.monotonic()
         while True:
             monitor.spin(0.05)
-            for st in monitor.statuses[seen:]:
-                if st.mission_id != mid:
-                    continue
-                line = (st.state, st.leg, st.waypoint, st.event, st.reason)
-                if line != last:
-                    last = line
-                    self.log(f"t~{monitor.sim_time:7.1f} s  {st.state:<15} leg {st.leg} "
-                             f"waypoint {st.waypoint}  {st.event} {st.reason}".rstrip())
-                if st.state == "rejected":
-                    self.log(f"error: mission rejected: {st.reason}")
-                    return EXIT_FAILED
-                if st.state == "completed":
-                    elapsed = time.monotonic() - wall_start
-                    self.log(f"mission completed after {elapsed:.1f} s wall")
-                    return EXIT_OK
-            seen = len(monitor.statuses)
-            if a.duration is not None and monitor.sim_stopped:
-                self.log(f"duration {a.duration} s (sim) elapsed; mission state "
-                         f"{last[0] if last else 'unknown'}")
-                return EXIT_OK if last else EXIT_FAILED
-            dead = self.dead_child()
-            if dead:
-                self.log(f"error: {dead.name} exited unexpectedly")
+            code = self._follow_status(monitor, mid)
+            if code is None:
+                code = self._stop_reason(monitor)
+            if code is not None:
+                return code
+
+    def _follow_status(self, monitor: Monitor, mid: str) -> int | None:
+        """Log new statuses of mission ``mid``; the exit code once it is rejected/completed."""
+        for st in monitor.statuses[self._seen:]:
+            if st.mission_id != mid:
+                continue
+            line = (st.state, st.leg, st.waypoint, st.event, st.reason)
+            if line != self._last:
+                self._last = line
+                self.log(f"t~{monitor.sim_time:7.1f} s  {st.state:<15} leg {st.leg} "
+                         f"waypoint {st.waypoint}  {st.event} {st.reason}".rstrip())
+            if st.state == "rejected":
+                self.log(f"error: mission rejected: {st.reason}")
                 return EXIT_FAILED
-            if self.stop_requested:
-                self.log("interrupted")
-                return EXIT_INTERRUPTED
-            if a.wall_timeout is not None and time.monotonic() - wall_start > a.wall_timeout:
-                self.log(f"error: no completion within {a.wall_timeout} s wall")
-                return EXIT_FAILED
+            if st.state == "completed":
+                self.log(f"mission completed after {time.monotonic() - self._wall_start:.1f} "
+                         "s wall")
+                return EXIT_OK
+        self._seen = len(monitor.statuses)
+        return None
+
+    def _stop_reason(self, monitor: Monitor) -> int | None:
+        """The exit code if the run must end now (duration, dead child, signal, timeout)."""
+        a, last = self.args, self._last
+        if a.duration is not None and monitor.sim_stopped:
+            self.log(f"duration {a.duration} s (sim) elapsed; mission state "
+                     f"{last[0] if last else 'unknown'}")
+            return EXIT_OK if last else EXIT_FAILED
+        dead = self.dead_child()
+        if dead:
+            self.log(f"error: {dead.name} exited unexpectedly")
+            return EXIT_FAILED
+        if self.stop_requested:
+            self.log("interrupted")
+            return EXIT_INTERRUPTED
+        if (a.wall_timeout is not None
+                and time.monotonic() - self._wall_start > a.wall_timeout):
+            self.log(f"error: no completion within {a.wall_timeout} s wall")
+            return EXIT_FAILED
+        return None
 
     def report(self) -> bool:
         """Run liepc-analyze on the bag; True on success."""

@@ -37,6 +37,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
 from liepc_guidance.bags import topics as bag_topics
 from liepc_guidance.bags.writer import STORAGES, BagWriteError, SplitBagWriter
 from liepc_guidance.ros.environment import ensure_localhost_discovery
@@ -178,141 +183,144 @@ def _offered_qos(infos: list) -> list:
     return out
 
 
-def make_recorder_node(args: argparse.Namespace) -> Any:  # noqa: C901 - TODO(issue 11): split
-    """Build the recorder node (rclpy must be initialised)."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from rclpy.clock import Clock, ClockType
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+def _record_qos(spec: bag_topics.TopicSpec) -> QoSProfile:
+    """The recorder's subscription QoS for ``spec`` (matches its publishers, deep queue)."""
+    # A deep reader queue: DDS keeps receiving (and acknowledging) into it while the
+    # executor is busy or descheduled, so a recorder that falls behind for a while
+    # (lockstep runs several times faster than real time) catches up without loss.
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=max(spec.depth, RECORD_DEPTH),
+        reliability=(ReliabilityPolicy.RELIABLE if spec.reliable
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
+                    else DurabilityPolicy.VOLATILE))
 
-    def qos_of(spec: bag_topics.TopicSpec) -> QoSProfile:
-        # A deep reader queue: DDS keeps receiving (and acknowledging) into it while the
-        # executor is busy or descheduled, so a recorder that falls behind for a while
-        # (lockstep runs several times faster than real time) catches up without loss.
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=max(spec.depth, RECORD_DEPTH),
-            reliability=(ReliabilityPolicy.RELIABLE if spec.reliable
-                         else ReliabilityPolicy.BEST_EFFORT),
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
-                        else DurabilityPolicy.VOLATILE))
 
-    class Recorder(Node):
-        """Subscribes raw, timestamps with the node clock, hands bytes to the sink."""
+def _discovered_spec(topic: str, msgtype: str, infos: list) -> bag_topics.TopicSpec:
+    """A topic found in the graph: latched/reliable when all its publishers are."""
+    latched = bool(infos) and all(i.qos_profile.durability.name == "TRANSIENT_LOCAL"
+                                  for i in infos)
+    reliable = bool(infos) and all(i.qos_profile.reliability.name == "RELIABLE"
+                                   for i in infos)
+    return bag_topics.TopicSpec(topic, msgtype, reliable=reliable, transient_local=latched)
 
-        def __init__(self) -> None:
-            super().__init__("recorder")
-            ns = self.get_namespace()
-            names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
-            topics = [self.resolve_topic_name(n) for n in names]
-            writer = SplitBagWriter(args.output, args.storage,
-                                    max_duration=args.max_bag_duration,
-                                    max_bytes=args.max_bag_size)
-            self.output = Path(args.output)
-            self.sink = BagSink(writer, self.get_logger())
-            self.received: dict[str, int] = {}
-            # messages a sole publisher sent that never arrived (publication sequence gaps)
-            self.lost: dict[str, int] = {}
-            self._last_seq: dict[str, int] = {}
-            self._sole_publisher: set[str] = set()
-            self._subs: dict[str, Any] = {}
-            self._pending: list[str] = []
-            self._warned: set[str] = set()
-            for name, topic in zip(names, topics, strict=True):
-                spec = bag_topics.spec_for(topic, ns) or bag_topics.KNOWN_TOPICS.get(name)
-                if spec is not None:
-                    self._subscribe(topic, spec.msgtype, qos_of(spec))
-                else:
-                    self._pending.append(topic)
-            self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-            self._diag_types = (DiagnosticArray, DiagnosticStatus, KeyValue)
-            # wall-clock timers: they must tick while simulated time is paused or not started
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
-            self.create_timer(GRAPH_POLL_PERIOD, self._poll_graph, clock=steady)
-            self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-            self.get_logger().info(
-                f"recording {len(names)} topics to {self.output} ({args.storage}, split every "
-                f"{args.max_bag_duration:g} s / {args.max_bag_size or 'unlimited'} bytes)")
 
-        def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
-            self.received[topic] = 0
-            self.lost[topic] = 0
-            self._subs[topic] = (msgtype, self.create_subscription(
-                message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True))
+def _diagnostics_status(node: Recorder) -> DiagnosticStatus:
+    """The recorder's DiagnosticStatus: counts, losses, write errors, backlog, splits."""
+    values = [KeyValue(key=f"received {t}", value=str(n)) for t, n in node.received.items()]
+    values += [KeyValue(key=f"lost {t}", value=str(n)) for t, n in node.lost.items() if n]
+    values += [KeyValue(key="write errors", value=str(node.sink.errors)),
+               KeyValue(key="queued", value=str(node.sink.backlog)),
+               KeyValue(key="splits closed", value=str(node.sink.writer.split_count))]
+    level = (DiagnosticStatus.ERROR if node.sink.errors else
+             DiagnosticStatus.WARN if any(node.lost.values()) else DiagnosticStatus.OK)
+    return DiagnosticStatus(level=level, name="recorder", hardware_id=str(node.output),
+                            message=f"recording to {node.output}", values=values)
 
-        def _callback(self, topic: str, msgtype: str) -> Any:
-            clock = self.get_clock()
 
-            def on_message(data: bytes, info: dict) -> None:
-                stamp = clock.now().nanoseconds
-                if self.received[topic] == 0:
-                    infos = self.get_publishers_info_by_topic(topic)
-                    self.sink.put_topic(topic, msgtype, _offered_qos(infos))
-                self.received[topic] += 1
-                self.sink.put_message(topic, stamp, data)
-                self._count_gap(topic, info.get("publication_sequence_number"))
+class Recorder(Node):
+    """Subscribes raw, timestamps with the node clock, hands bytes to the sink."""
 
-            return on_message
+    def __init__(self, args: argparse.Namespace) -> None:
+        super().__init__("recorder")
+        ns = self.get_namespace()
+        names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
+        topics = [self.resolve_topic_name(n) for n in names]
+        writer = SplitBagWriter(args.output, args.storage,
+                                max_duration=args.max_bag_duration,
+                                max_bytes=args.max_bag_size)
+        self.output = Path(args.output)
+        self.sink = BagSink(writer, self.get_logger())
+        self.received: dict[str, int] = {}
+        # messages a sole publisher sent that never arrived (publication sequence gaps)
+        self.lost: dict[str, int] = {}
+        self._last_seq: dict[str, int] = {}
+        self._sole_publisher: set[str] = set()
+        self._subs: dict[str, Any] = {}
+        self._pending: list[str] = []
+        self._warned: set[str] = set()
+        for name, topic in zip(names, topics, strict=True):
+            spec = bag_topics.spec_for(topic, ns) or bag_topics.KNOWN_TOPICS.get(name)
+            if spec is not None:
+                self._subscribe(topic, spec.msgtype, _record_qos(spec))
+            else:
+                self._pending.append(topic)
+        self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # wall-clock timers: they must tick while simulated time is paused or not started
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(GRAPH_POLL_PERIOD, self._poll_graph, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self.get_logger().info(
+            f"recording {len(names)} topics to {self.output} ({args.storage}, split every "
+            f"{args.max_bag_duration:g} s / {args.max_bag_size or 'unlimited'} bytes)")
 
-        def _count_gap(self, topic: str, seq: int | None) -> None:
-            """Count skipped publication sequence numbers (only with a single publisher).
+    def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
+        self.received[topic] = 0
+        self.lost[topic] = 0
+        self._subs[topic] = (msgtype, self.create_subscription(
+            message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True))
 
-            The sequence numbers are per publisher and the message info does not say which
-            publisher sent a message, so with several publishers gaps are not counted.
-            """
-            if seq is None:
-                return
-            last = self._last_seq.get(topic)
-            self._last_seq[topic] = seq
-            if last is not None and seq > last + 1 and topic in self._sole_publisher:
-                self.lost[topic] += seq - last - 1
+    def _callback(self, topic: str, msgtype: str) -> Any:
+        clock = self.get_clock()
 
-        def _poll_graph(self) -> None:
-            graph = dict(self.get_topic_names_and_types())
-            self._sole_publisher = {t for t in self._subs if self.count_publishers(t) == 1}
-            for topic, (msgtype, _) in self._subs.items():
-                types = graph.get(topic, [])
-                if types and msgtype not in types and topic not in self._warned:
-                    self._warned.add(topic)
-                    self.get_logger().warning(f"{topic} is published as {types}, recorded "
-                                              f"as {msgtype}: those messages are not recorded")
-            for topic in list(self._pending):
-                if topic not in graph:
-                    continue
-                self._pending.remove(topic)
-                msgtype = graph[topic][0]
+        def on_message(data: bytes, info: dict) -> None:
+            stamp = clock.now().nanoseconds
+            if self.received[topic] == 0:
                 infos = self.get_publishers_info_by_topic(topic)
-                latched = bool(infos) and all(i.qos_profile.durability.name == "TRANSIENT_LOCAL"
-                                              for i in infos)
-                reliable = bool(infos) and all(i.qos_profile.reliability.name == "RELIABLE"
-                                               for i in infos)
-                spec = bag_topics.TopicSpec(topic, msgtype, reliable=reliable,
-                                            transient_local=latched)
-                try:
-                    self._subscribe(topic, msgtype, qos_of(spec))
-                except (ImportError, AttributeError, ValueError) as exc:
-                    self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
+                self.sink.put_topic(topic, msgtype, _offered_qos(infos))
+            self.received[topic] += 1
+            self.sink.put_message(topic, stamp, data)
+            self._count_gap(topic, info.get("publication_sequence_number"))
 
-        def _publish_diagnostics(self) -> None:
-            array_t, status_t, kv_t = self._diag_types
-            values = [kv_t(key=f"received {t}", value=str(n)) for t, n in self.received.items()]
-            values += [kv_t(key=f"lost {t}", value=str(n)) for t, n in self.lost.items() if n]
-            values += [kv_t(key="write errors", value=str(self.sink.errors)),
-                       kv_t(key="queued", value=str(self.sink.backlog)),
-                       kv_t(key="splits closed", value=str(self.sink.writer.split_count))]
-            level = (status_t.ERROR if self.sink.errors else
-                     status_t.WARN if any(self.lost.values()) else status_t.OK)
-            status = status_t(level=level,
-                              name="recorder", hardware_id=str(self.output),
-                              message=f"recording to {self.output}", values=values)
-            msg = array_t(status=[status])
-            msg.header.stamp = self.get_clock().now().to_msg()
-            self._diag.publish(msg)
+        return on_message
 
-        def finish(self) -> dict[str, int]:
-            """Close the bag; messages written per topic."""
-            return self.sink.close()
+    def _count_gap(self, topic: str, seq: int | None) -> None:
+        """Count skipped publication sequence numbers (only with a single publisher).
 
-    return Recorder()
+        The sequence numbers are per publisher and the message info does not say which
+        publisher sent a message, so with several publishers gaps are not counted.
+        """
+        if seq is None:
+            return
+        last = self._last_seq.get(topic)
+        self._last_seq[topic] = seq
+        if last is not None and seq > last + 1 and topic in self._sole_publisher:
+            self.lost[topic] += seq - last - 1
+
+    def _poll_graph(self) -> None:
+        graph = dict(self.get_topic_names_and_types())
+        self._sole_publisher = {t for t in self._subs if self.count_publishers(t) == 1}
+        for topic, (msgtype, _) in self._subs.items():
+            types = graph.get(topic, [])
+            if types and msgtype not in types and topic not in self._warned:
+                self._warned.add(topic)
+                self.get_logger().warning(f"{topic} is published as {types}, recorded "
+                                          f"as {msgtype}: those messages are not recorded")
+        for topic in list(self._pending):
+            if topic not in graph:
+                continue
+            self._pending.remove(topic)
+            msgtype = graph[topic][0]
+            spec = _discovered_spec(topic, msgtype,
+                                    self.get_publishers_info_by_topic(topic))
+            try:
+                self._subscribe(topic, msgtype, _record_qos(spec))
+            except (ImportError, AttributeError, ValueError) as exc:
+                self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
+
+    def _publish_diagnostics(self) -> None:
+        msg = DiagnosticArray(status=[_diagnostics_status(self)])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag.publish(msg)
+
+    def finish(self) -> dict[str, int]:
+        """Close the bag; messages written per topic."""
+        return self.sink.close()
+
+
+def make_recorder_node(args: argparse.Namespace) -> Recorder:
+    """Build the recorder node (rclpy must be initialised)."""
+    return Recorder(args)
 
 
 def _report(output: str, counts: dict[str, int], errors: int, lost: dict[str, int]) -> None:

@@ -425,57 +425,59 @@ def _close_bucket(obs: Observer, children: dict, result: SoakResult, sim_time: f
         latency_ms_p50=latency[0], latency_ms_p95=latency[1], rss_kb=rss))
 
 
-def _fly(cfg: SoakConfig, obs: Observer, children: dict, result: SoakResult) -> None:  # noqa: C901 - TODO(issue 11): split
-    wall0 = time.monotonic()
-    deadline = wall0 + cfg.startup_timeout
+def _dead(children: dict) -> str | None:
+    """Name of the first child that has exited, or None."""
+    return next((n for n, c in children.items() if not c.alive()), None)
+
+
+def _wait_for_nodes(cfg: SoakConfig, obs: Observer, children: dict,
+                    result: SoakResult) -> bool:
+    """Spin until the nodes are subscribed (True); on failure set ``result.error``."""
+    deadline = time.monotonic() + cfg.startup_timeout
     while not obs.subscribed():
         obs.spin(0.1)
-        dead = [n for n, c in children.items() if not c.alive()]
+        dead = _dead(children)
         if dead or time.monotonic() > deadline:
-            result.error = (f"{dead[0]} exited during start-up" if dead
+            result.error = (f"{dead} exited during start-up" if dead
                             else "nodes did not come up in time")
-            return
-    documents = mission_documents(cfg.mission)
-    from liepc_guidance.ros.conversions import mission_id
+            return False
+    return True
 
-    def send() -> str:
-        doc = next(documents)
-        obs.publish(doc)
-        result.missions_sent += 1
+
+class _Missions:
+    """Sends the soak's missions one after the other and follows the current one."""
+
+    def __init__(self, cfg: SoakConfig, obs: Observer, result: SoakResult) -> None:
+        self.documents = mission_documents(cfg.mission)
+        self.obs, self.result = obs, result
+        self.seen = 0
+        self.current = self.send()
+
+    def send(self) -> str:
+        """Publish the next mission; its id."""
+        from liepc_guidance.ros.conversions import mission_id
+
+        doc = next(self.documents)
+        self.obs.publish(doc)
+        self.result.missions_sent += 1
         return mission_id(doc.encode("utf-8"))
 
-    current, seen = send(), 0
-    next_bucket = cfg.warmup
-    bar = tqdm(total=round(cfg.sim_seconds), unit="sim s", disable=not cfg.progress,
-               file=sys.stderr)
-    wall0 = time.monotonic()
-    sim_time = 0.0
-    while sim_time < cfg.sim_seconds:
-        obs.spin(0.05)
-        sim_time = obs.last_stamp * 1e-9
-        bar.update(max(0, round(sim_time) - bar.n))
-        for st in obs.statuses[seen:]:
-            if st.mission_id != current:
+    def follow(self) -> None:
+        """Count new statuses of the current mission; send the next one when it completes."""
+        for st in self.obs.statuses[self.seen:]:
+            if st.mission_id != self.current:
                 continue
             if st.state == "completed":
-                result.missions_completed += 1
-                current = send()
+                self.result.missions_completed += 1
+                self.current = self.send()
             elif st.state == "rejected":
-                result.missions_rejected += 1
-                result.error = f"mission rejected: {st.reason}"
-        seen = len(obs.statuses)
-        if result.error:
-            break
-        if sim_time >= next_bucket:
-            _close_bucket(obs, children, result, sim_time, wall0)
-            next_bucket += cfg.bucket
-        dead = [n for n, c in children.items() if not c.alive()]
-        if dead:
-            result.error = f"{dead[0]} exited during the run"
-            break
-        if time.monotonic() - wall0 > cfg.wall_limit:
-            break
-    bar.close()
+                self.result.missions_rejected += 1
+                self.result.error = f"mission rejected: {st.reason}"
+        self.seen = len(self.obs.statuses)
+
+
+def _finish(obs: Observer, children: dict, result: SoakResult, sim_time: float,
+            wall0: float, cfg: SoakConfig) -> None:
     # Let the last diagnostics (1 Hz) arrive so the counters are current.
     until = time.monotonic() + 1.5
     while time.monotonic() < until:
@@ -488,6 +490,35 @@ def _fly(cfg: SoakConfig, obs: Observer, children: dict, result: SoakResult) -> 
     result.sim_seconds = sim_time
     result.wall_seconds = time.monotonic() - wall0
     result.reached_sim_seconds = sim_time >= cfg.sim_seconds
+
+
+def _fly(cfg: SoakConfig, obs: Observer, children: dict, result: SoakResult) -> None:
+    if not _wait_for_nodes(cfg, obs, children, result):
+        return
+    missions = _Missions(cfg, obs, result)
+    next_bucket = cfg.warmup
+    bar = tqdm(total=round(cfg.sim_seconds), unit="sim s", disable=not cfg.progress,
+               file=sys.stderr)
+    wall0 = time.monotonic()
+    sim_time = 0.0
+    while sim_time < cfg.sim_seconds:
+        obs.spin(0.05)
+        sim_time = obs.last_stamp * 1e-9
+        bar.update(max(0, round(sim_time) - bar.n))
+        missions.follow()
+        if result.error:
+            break
+        if sim_time >= next_bucket:
+            _close_bucket(obs, children, result, sim_time, wall0)
+            next_bucket += cfg.bucket
+        dead = _dead(children)
+        if dead:
+            result.error = f"{dead} exited during the run"
+            break
+        if time.monotonic() - wall0 > cfg.wall_limit:
+            break
+    bar.close()
+    _finish(obs, children, result, sim_time, wall0, cfg)
 
 
 def run_soak(cfg: SoakConfig) -> SoakResult:

@@ -22,7 +22,7 @@ import numpy as np
 from tqdm import tqdm
 
 from liepc_guidance.tools import scenarios
-from liepc_guidance.tools.bench import goals as bench_goals
+from liepc_guidance.tools.bench.goals import evaluate, load_goals
 from liepc_guidance.tools.bench.l1_sweep import l1_sweep, sweep_markdown
 from liepc_guidance.tools.bench.quality import quality_table
 from liepc_guidance.tools.bench.ratios import bound_ratios
@@ -108,7 +108,7 @@ def _compute(quick: bool, repeats: int, progress: bool) -> dict:
 
 def run(args: argparse.Namespace, argv: list[str]) -> dict:
     """Run the benchmark described by ``args``; return the report."""
-    book = bench_goals.load_goals(args.goals)  # a bad goals file fails before any flight
+    book = load_goals(args.goals)  # a bad goals file fails before any flight
     progress = sys.stderr.isatty()
     names = args.scenarios or (list(scenarios.QUICK) if args.quick else
                                [s.name for s in scenarios.scenarios()])
@@ -123,7 +123,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
                                 20.0 if args.quick else 120.0)
     if args.recording:
         report["recording"] = recording_section(args.quick)
-    report["goals"] = bench_goals.evaluate(book, report["quality"], report["bounds"],
+    report["goals"] = evaluate(book, report["quality"], report["bounds"],
                                            report.get("compute"))
     return clean(report)
 
