@@ -110,3 +110,17 @@ def cpu_seconds(pid: int) -> float:
     """User + system CPU time of process ``pid`` so far, s (Linux ``/proc``)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def read_rss_kb(pid: int) -> tuple[int, int]:
+    """(VmRSS, VmHWM) of process ``pid`` in kB from /proc/PID/status; (0, 0) if gone."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text(encoding="ascii")
+    except OSError:
+        return 0, 0
+    values = {}
+    for line in text.splitlines():
+        key, _, rest = line.partition(":")
+        if key in ("VmRSS", "VmHWM"):
+            values[key] = int(rest.split()[0])
+    return values.get("VmRSS", 0), values.get("VmHWM", 0)

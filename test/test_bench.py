@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -162,3 +163,73 @@ def test_sweep_rank_sums_prefer_the_better_period():
     assert sums == {"l1_T5": n * 1.0, "l1_T9": n * 2.0}
     tie = {"l1_T5": {"calm": good, "wind": good}, "l1_T9": {"calm": good, "wind": good}}
     assert sweep_rank_sums(tie) == {"l1_T5": n * 1.5, "l1_T9": n * 1.5}
+
+
+def _flight(**values):
+    return {"waypoints_total": 3, "waypoints_reached": 3, "violations": 0, **values}
+
+
+def test_goals_from_the_file_are_judged_on_a_known_table():
+    book = bench_goals.parse_goals({
+        "flights": {"controllers": ["a", "b"], "groups": [
+            {"scenarios": ["route", "missing"], "checks": [
+                {"goal": "waypoints reached", "value": "waypoints_reached",
+                 "target": "waypoints_total", "sense": ">=", "unit": "wp"},
+                {"goal": "below ref ({target:.1f} m)", "value": "overshoot_max_m",
+                 "target": {"controller": "ref", "value": "overshoot_max_m"}, "sense": "<=",
+                 "unit": "m", "optional": True}]},
+            {"scenarios": ["loiter"], "requires": "loiter", "checks": [
+                {"goal": "ratio", "value": "bound_ratio", "target": 1.1, "sense": "<=",
+                 "unit": "x"},
+                {"goal": "rms", "value": "loiter.xt_rms_m", "target": 0.5, "sense": "<=",
+                 "unit": "m"}]}]},
+        "compute": [{"goal": "step", "controller": "c", "value": "steps.x.median_us",
+                     "target": 25, "sense": "<=", "unit": "us"}]})
+    table = {"route": {"a": _flight(waypoints_reached=2, overshoot_max_m=3.0),
+                       "b": _flight(), "ref": _flight(overshoot_max_m=4.0)},
+             "loiter": {"a": _flight(loiter={"capture_s": None}), "b": _flight()}}
+    bound = {"loiter": {"ratios": {"a": 1.5}}}
+    goals = bench_goals.evaluate(book, table, bound, {"steps": {"x": {"median_us": 20.0}}})
+    got = [(g["goal"], g["controller"], g["value"], g["target"], g["met"]) for g in goals]
+    assert got == [
+        ("route: waypoints reached", "a", 2.0, 3.0, False),
+        ("route: below ref (4.0 m)", "a", 3.0, 4.0, True),
+        ("loiter: ratio", "a", 1.5, 1.1, False),
+        ("loiter: rms", "a", None, 0.5, None),  # not captured: reported, not met
+        ("route: waypoints reached", "b", 3.0, 3.0, True),  # b has no overshoot: left out
+        ("step", "c", 20.0, 25.0, True),  # b's loiter flight has no loiter section
+    ]
+
+
+@pytest.mark.parametrize(("doc", "message"), [
+    ({"flights": {"controllers": []}}, "missing 'groups'"),
+    ({"flights": {"controllers": [], "groups": [{"scenarios": [], "checks": [
+        {"goal": "g", "value": "v", "target": 1, "sense": "<", "unit": "m"}]}]}},
+     "'sense' must be one of"),
+    ({"flights": {"controllers": [], "groups": [{"scenarios": [], "checks": [
+        {"goal": "g", "value": "v", "target": 1, "sense": "<=", "unit": "m", "x": 1}]}]}},
+     "unknown key(s) ['x']"),
+    ({"flights": {"controllers": [], "groups": [{"scenarios": [], "checks": [
+        {"goal": "g", "value": "v", "target": True, "sense": "<=", "unit": "m"}]}]}},
+     "'target' must be"),
+    ({"compute": [{"goal": "g", "value": "v", "target": "path", "sense": "<=", "unit": "m",
+                   "controller": "c"}]}, "'target' must be a number"),
+    (["not", "a", "mapping"], "expected a mapping"),
+])
+def test_bad_goals_documents_are_named(doc, message):
+    with pytest.raises(bench_goals.GoalFileError, match=re.escape(message)):
+        bench_goals.parse_goals(doc, "goals.yaml")
+
+
+def test_the_installed_goals_file_loads():
+    book = bench_goals.load_goals()
+    assert "liepc_best" in book.controllers and book.groups and book.compute
+
+
+def test_cli_rejects_a_bad_goals_file_before_flying(tmp_path, capsys):
+    bad = tmp_path / "goals.yaml"
+    bad.write_text("flights: [1, 2\n")
+    assert bench.main(["--goals", str(bad), "--no-compute", "--scenarios", "loiter_paper"]) == 2
+    assert "is not YAML" in capsys.readouterr().err
+    assert bench.main(["--goals", str(tmp_path / "none.yaml"), "--no-compute"]) == 2
+    assert "cannot read goals file" in capsys.readouterr().err

@@ -12,6 +12,7 @@ from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.metrics import (
     Bounds,
     FlightSeries,
+    capture_index,
     compute_metrics,
     count_violations,
     events_by_leg,
@@ -83,6 +84,18 @@ def test_time_to_capture_definition(values, threshold):
     assert (signal[after] < threshold).all()
     if result > 0:
         assert signal[np.flatnonzero(after)[0] - 1] >= threshold
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0, 100), min_size=1, max_size=60), st.floats(1, 99))
+def test_capture_index_is_the_first_index_that_stays_below(values, threshold):
+    signal = np.array(values)
+    # brute force: the smallest k with every sample from k on below the threshold
+    brute = next((k for k in range(len(signal)) if (signal[k:] < threshold).all()), None)
+    assert capture_index(signal, threshold) == brute
+    t = np.arange(len(values)) * DT
+    expected = None if brute is None else t[brute] - t[0]
+    assert time_to_capture(t, signal, threshold) == expected
 
 
 def test_events_are_grouped_by_their_leg():

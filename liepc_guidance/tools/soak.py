@@ -46,6 +46,7 @@ from pathlib import Path
 import yaml
 from tqdm import tqdm
 
+from liepc_guidance.processes import read_rss_kb
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 ENDIAN = {0: "big", 1: "little"}
@@ -221,20 +222,6 @@ class SoakResult:
         d.update(speed=self.speed, period_ms_p50_start=first, period_ms_p50_end=last,
                  problems=self.problems())
         return d
-
-
-def read_rss_kb(pid: int) -> tuple[int, int]:
-    """(VmRSS, VmHWM) of process ``pid`` in kB from /proc/PID/status; (0, 0) if gone."""
-    try:
-        text = Path(f"/proc/{pid}/status").read_text(encoding="ascii")
-    except OSError:
-        return 0, 0
-    values = {}
-    for line in text.splitlines():
-        key, _, rest = line.partition(":")
-        if key in ("VmRSS", "VmHWM"):
-            values[key] = int(rest.split()[0])
-    return values.get("VmRSS", 0), values.get("VmHWM", 0)
 
 
 def stamp_of(raw: bytes) -> int:

@@ -130,9 +130,13 @@ def _check(raw: object, where: str, compute: bool) -> Check:
     sense = _require(raw, "sense", str, where)
     if sense not in SENSES:
         raise GoalFileError(f"{where}: 'sense' must be one of {SENSES}, got {sense!r}")
+    target = _target(raw.get("target"), where)
+    if compute and not isinstance(target, float):
+        raise GoalFileError(f"{where}: 'target' must be a number for a compute check, "
+                            f"got {target!r}")
     return Check(goal=str(_require(raw, "goal", str, where)),
                  value=str(_require(raw, "value", str, where)),
-                 target=_target(raw.get("target"), where), sense=sense,
+                 target=target, sense=sense,
                  unit=str(_require(raw, "unit", str, where)),
                  optional=bool(raw.get("optional", False)),
                  controller=(str(_require(raw, "controller", str, where)) if compute
@@ -159,7 +163,7 @@ def parse_goals(doc: object, source: str = "<goals>") -> GoalBook:
     """A goals document (parsed YAML) as a :class:`GoalBook`; GoalFileError if malformed."""
     if not isinstance(doc, dict) or set(doc) - {"flights", "compute"}:
         raise GoalFileError(f"{source}: expected a mapping with 'flights' and 'compute'")
-    flights = doc.get("flights") or {}
+    flights = doc.get("flights", {"controllers": [], "groups": []})
     if not isinstance(flights, dict):
         raise GoalFileError(f"{source}: 'flights' must be a mapping")
     controllers = _require(flights, "controllers", list, f"{source}: flights")
