@@ -322,7 +322,9 @@ def recording_section(quick: bool) -> dict:
     analysis = benchmark_analysis(0.1 if quick else 1.0)
     values = {"recorder_cpu_percent": cpu["cpu_percent"],
               "recorder_seconds": cpu["seconds"],
-              "recorder_missing_messages": sum(cpu["missing"].values()),
+              # published here but not in the bag (a negative count per topic would be
+              # messages of other publishers on the global /clock, not a recorder loss)
+              "recorder_missing_messages": sum(max(0, n) for n in cpu["missing"].values()),
               "recorder_exit_code": cpu["exit_code"],
               "analysis_hours": analysis["hours"], "analysis_messages": analysis["messages"],
               "analysis_wall_s": analysis["analysis_seconds"],
