@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights
+from liepc_guidance.core.metrics import CAPTURE_THRESHOLD, capture_index
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.simulator import SimResult, simulate
 
-CAPTURE_THRESHOLD = 20.0  # m, the paper's "error smaller than 20 m"
 CONTROL_RATE = 50.0
 
 PAPER_LOITER = {"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 1000,
@@ -119,13 +119,15 @@ def c_study(duration: float, values: tuple[float, ...]) -> list[Run]:
 
 
 def _capture_time(t: np.ndarray, err: np.ndarray) -> float:
-    """First time after which ``err`` stays below the capture threshold (NaN if never)."""
+    """Time after which ``err`` stays below the capture threshold (NaN if never).
+
+    Capture as :func:`liepc_guidance.core.metrics.capture_index` defines it, holds (NaN)
+    ignored; an absolute time (not from the first sample), as the paper's figures read.
+    """
     ok = np.isfinite(err)
     t, err = t[ok], err[ok]
-    if len(err) == 0 or err[-1] >= CAPTURE_THRESHOLD:
-        return math.nan
-    above = np.flatnonzero(err >= CAPTURE_THRESHOLD)
-    return float(t[above[-1] + 1]) if len(above) else float(t[0])
+    k = capture_index(err, CAPTURE_THRESHOLD) if len(err) else None
+    return math.nan if k is None else float(t[k])
 
 
 def run_metrics(result: SimResult) -> dict:
