@@ -21,11 +21,10 @@ measured value, met/missed and the margin; :mod:`.report` writes the markdown an
 :mod:`.cli` is the command line with its campaigns (benchmark, ``--l1-sweep``
 (:mod:`.l1_sweep`)).
 
-Where to add things: a controller is one entry of ``scenarios.CONTROLLERS``; a scenario one
-entry of the scenario set; a goal one entry of the goals file; a campaign one entry of
-:data:`.cli.CAMPAIGNS`; a plant is chosen by the tools' plant option, which
-:func:`~liepc_guidance.tools.simulator.simulate` applies to every flight of
-:func:`.quality.fly`.
+Where to add things: a controller is one entry of ``scenarios.CONTROLLERS``; a plant one
+entry of :data:`.plants.PLANTS` (``quality.fly(..., plant=NAME)``); a scenario one entry of
+the scenario set; a goal one entry of the goals file; a campaign one entry of
+:data:`.cli.CAMPAIGNS`.
 
 The flights are deterministic (no noise), so the quality tables come from one flight per
 scenario and controller; only the timings are repeated.

@@ -20,8 +20,8 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
 Where a flight is made: :func:`fly` is the one place a (scenario, controller) pair becomes
 a simulated flight. The controllers are the registry
 :data:`liepc_guidance.tools.scenarios.CONTROLLERS` (a new controller is one entry there);
-the plant is the scenario's (:meth:`Scenario.plant`), which the tools' plant choice
-(``--plant``) maps inside :func:`~liepc_guidance.tools.simulator.simulate`.
+the plants are the registry :data:`liepc_guidance.tools.bench.plants.PLANTS` (the
+scenario's kinematic plant by default).
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ from liepc_guidance.core.metrics import (
 )
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.bench.plants import DEFAULT_PLANT, plant_for
 from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
 from liepc_guidance.tools.simulator import SimResult, simulate
 
@@ -51,14 +52,15 @@ CONTROL_RATE = 50.0
 """Control rate of every simulated flight, Hz."""
 
 
-def fly(scenario: Scenario, controller: Controller) -> tuple[Mission, SimResult]:
-    """Fly ``scenario`` with ``controller`` in the offline simulator."""
+def fly(scenario: Scenario, controller: Controller,
+        plant: str = DEFAULT_PLANT) -> tuple[Mission, SimResult]:
+    """Fly ``scenario`` with ``controller`` on ``plant`` (:data:`.plants.PLANTS`) offline."""
     config = controller.config(scenario.model)
     if controller.knows_lag:
         config = dataclasses.replace(config, bank_lag=scenario.bank_tau)
     mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
     result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
-                      CONTROL_RATE, plant=scenario.plant(config.params))
+                      CONTROL_RATE, plant=plant_for(plant, scenario, config.params))
     return mission, result
 
 
