@@ -111,6 +111,12 @@ def test_sim_node_uses_no_guidance_node_module_and_no_tools(module):
     assert not bad, f"{module} imports {sorted(bad)}"
 
 
+def test_the_process_launcher_is_stdlib_only():
+    # Used by ros/bringup, tools/ and the tests, so it may import none of them (nor rclpy).
+    imports = {n.split(".")[0] for n in MODULES["liepc_guidance.processes"] if n}
+    assert imports <= set(sys.stdlib_module_names), imports
+
+
 def _cycle() -> list[str] | None:
     graph = {m: sorted(_ours(imports) - {m}) for m, imports in MODULES.items()}
     # A package's __init__ is imported by its children implicitly; only explicit edges count.
