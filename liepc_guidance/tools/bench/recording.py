@@ -5,7 +5,7 @@ Synthetic traffic, start/stop of a recorder process, and the two benchmarks of
 
 Used by the benchmark and by test/test_recorder.py. The recorder runs as its own process
 group (:class:`liepc_guidance.processes.ProcessGroup`); rclpy and the message packages are
-imported inside the functions, so importing this module needs no ROS.
+imported inside the functions, so importing this module needs no ROS (nor matplotlib).
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 
 from liepc_guidance.bags import topics as bag_topics
-from liepc_guidance.bags.analysis import analyze
 from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.processes import ProcessGroup, cpu_seconds
 from liepc_guidance.ros.environment import ensure_localhost_discovery
@@ -289,6 +288,8 @@ def benchmark_analysis(hours: float = 1.0, rate: float = 50.0) -> dict:
     status) is written first with :func:`~liepc_guidance.bags.writer.write_flight_bag`, split
     every 60 s like the recorder's default; only the analysis is timed.
     """
+    # matplotlib is imported by the analysis: only when this benchmark runs
+    from liepc_guidance.bags.analysis import analyze
     from liepc_guidance.bags.writer import write_flight_bag
 
     series, doc = synthetic_loiter(hours, rate)
