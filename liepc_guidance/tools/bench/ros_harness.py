@@ -84,15 +84,13 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
     from geometry_msgs.msg import Vector3Stamped
     from nav_msgs.msg import Odometry
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
     from liepc_guidance.ros.conversions import fill_odometry, stamp_to_ns
+    from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS
 
     ns = f"liepc_bench_{os.getpid()}"
-    data = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    data, latched = DATA_QOS, LATCHED_QOS
     plant = Plant(PlantParams(), np.zeros(5))
     sent: dict[int, int] = {}
     samples: list[float] = []
@@ -167,9 +165,9 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from liepc_guidance.ros.conversions import stamp_to_ns
+    from liepc_guidance.ros.qos import DATA_QOS
 
     ns = f"liepc_bench_lockstep_{os.getpid()}"
     first: list[tuple[float, int]] = []
@@ -191,7 +189,7 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
                 last[:] = [sample]
 
             node.create_subscription(Odometry, "odom", on_odom,
-                                     QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+                                     DATA_QOS)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             deadline = t_start + startup_timeout + 10.0 * sim_seconds
