@@ -188,8 +188,7 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
                     first.append(sample)
                 last[:] = [sample]
 
-            node.create_subscription(Odometry, "odom", on_odom,
-                                     DATA_QOS)
+            node.create_subscription(Odometry, "odom", on_odom, DATA_QOS)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             deadline = t_start + startup_timeout + 10.0 * sim_seconds
