@@ -22,25 +22,25 @@
   printed, exit code 0. Bad arguments or an existing output directory: one-line error,
   exit code 2.
 
-:func:`benchmark_recorder_cpu` measures the recorder's CPU use at 50 Hz on all default
-topics (published by :class:`SyntheticTraffic` from the calling process).
+The test and benchmark harness around this node (synthetic traffic, start/stop, the CPU
+benchmark) lives in :mod:`liepc_guidance.tools.bench.recording`.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import queue
-import signal
-import subprocess
 import sys
-import tempfile
 import threading
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from liepc_guidance.bags import topics as bag_topics
 from liepc_guidance.bags.writer import STORAGES, BagWriteError, SplitBagWriter
@@ -183,141 +183,144 @@ def _offered_qos(infos: list) -> list:
     return out
 
 
-def make_recorder_node(args: argparse.Namespace) -> Any:  # noqa: C901 - TODO(issue 11): split
-    """Build the recorder node (rclpy must be initialised)."""
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from rclpy.clock import Clock, ClockType
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+def _record_qos(spec: bag_topics.TopicSpec) -> QoSProfile:
+    """The recorder's subscription QoS for ``spec`` (matches its publishers, deep queue)."""
+    # A deep reader queue: DDS keeps receiving (and acknowledging) into it while the
+    # executor is busy or descheduled, so a recorder that falls behind for a while
+    # (lockstep runs several times faster than real time) catches up without loss.
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=max(spec.depth, RECORD_DEPTH),
+        reliability=(ReliabilityPolicy.RELIABLE if spec.reliable
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
+                    else DurabilityPolicy.VOLATILE))
 
-    def qos_of(spec: bag_topics.TopicSpec) -> QoSProfile:
-        # A deep reader queue: DDS keeps receiving (and acknowledging) into it while the
-        # executor is busy or descheduled, so a recorder that falls behind for a while
-        # (lockstep runs several times faster than real time) catches up without loss.
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=max(spec.depth, RECORD_DEPTH),
-            reliability=(ReliabilityPolicy.RELIABLE if spec.reliable
-                         else ReliabilityPolicy.BEST_EFFORT),
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
-                        else DurabilityPolicy.VOLATILE))
 
-    class Recorder(Node):
-        """Subscribes raw, timestamps with the node clock, hands bytes to the sink."""
+def _discovered_spec(topic: str, msgtype: str, infos: list) -> bag_topics.TopicSpec:
+    """A topic found in the graph: latched/reliable when all its publishers are."""
+    latched = bool(infos) and all(i.qos_profile.durability.name == "TRANSIENT_LOCAL"
+                                  for i in infos)
+    reliable = bool(infos) and all(i.qos_profile.reliability.name == "RELIABLE"
+                                   for i in infos)
+    return bag_topics.TopicSpec(topic, msgtype, reliable=reliable, transient_local=latched)
 
-        def __init__(self) -> None:
-            super().__init__("recorder")
-            ns = self.get_namespace()
-            names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
-            topics = [self.resolve_topic_name(n) for n in names]
-            writer = SplitBagWriter(args.output, args.storage,
-                                    max_duration=args.max_bag_duration,
-                                    max_bytes=args.max_bag_size)
-            self.output = Path(args.output)
-            self.sink = BagSink(writer, self.get_logger())
-            self.received: dict[str, int] = {}
-            # messages a sole publisher sent that never arrived (publication sequence gaps)
-            self.lost: dict[str, int] = {}
-            self._last_seq: dict[str, int] = {}
-            self._sole_publisher: set[str] = set()
-            self._subs: dict[str, Any] = {}
-            self._pending: list[str] = []
-            self._warned: set[str] = set()
-            for name, topic in zip(names, topics, strict=True):
-                spec = bag_topics.spec_for(topic, ns) or bag_topics.KNOWN_TOPICS.get(name)
-                if spec is not None:
-                    self._subscribe(topic, spec.msgtype, qos_of(spec))
-                else:
-                    self._pending.append(topic)
-            self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-            self._diag_types = (DiagnosticArray, DiagnosticStatus, KeyValue)
-            # wall-clock timers: they must tick while simulated time is paused or not started
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
-            self.create_timer(GRAPH_POLL_PERIOD, self._poll_graph, clock=steady)
-            self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-            self.get_logger().info(
-                f"recording {len(names)} topics to {self.output} ({args.storage}, split every "
-                f"{args.max_bag_duration:g} s / {args.max_bag_size or 'unlimited'} bytes)")
 
-        def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
-            self.received[topic] = 0
-            self.lost[topic] = 0
-            self._subs[topic] = (msgtype, self.create_subscription(
-                message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True))
+def _diagnostics_status(node: Recorder) -> DiagnosticStatus:
+    """The recorder's DiagnosticStatus: counts, losses, write errors, backlog, splits."""
+    values = [KeyValue(key=f"received {t}", value=str(n)) for t, n in node.received.items()]
+    values += [KeyValue(key=f"lost {t}", value=str(n)) for t, n in node.lost.items() if n]
+    values += [KeyValue(key="write errors", value=str(node.sink.errors)),
+               KeyValue(key="queued", value=str(node.sink.backlog)),
+               KeyValue(key="splits closed", value=str(node.sink.writer.split_count))]
+    level = (DiagnosticStatus.ERROR if node.sink.errors else
+             DiagnosticStatus.WARN if any(node.lost.values()) else DiagnosticStatus.OK)
+    return DiagnosticStatus(level=level, name="recorder", hardware_id=str(node.output),
+                            message=f"recording to {node.output}", values=values)
 
-        def _callback(self, topic: str, msgtype: str) -> Any:
-            clock = self.get_clock()
 
-            def on_message(data: bytes, info: dict) -> None:
-                stamp = clock.now().nanoseconds
-                if self.received[topic] == 0:
-                    infos = self.get_publishers_info_by_topic(topic)
-                    self.sink.put_topic(topic, msgtype, _offered_qos(infos))
-                self.received[topic] += 1
-                self.sink.put_message(topic, stamp, data)
-                self._count_gap(topic, info.get("publication_sequence_number"))
+class Recorder(Node):
+    """Subscribes raw, timestamps with the node clock, hands bytes to the sink."""
 
-            return on_message
+    def __init__(self, args: argparse.Namespace) -> None:
+        super().__init__("recorder")
+        ns = self.get_namespace()
+        names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
+        topics = [self.resolve_topic_name(n) for n in names]
+        writer = SplitBagWriter(args.output, args.storage,
+                                max_duration=args.max_bag_duration,
+                                max_bytes=args.max_bag_size)
+        self.output = Path(args.output)
+        self.sink = BagSink(writer, self.get_logger())
+        self.received: dict[str, int] = {}
+        # messages a sole publisher sent that never arrived (publication sequence gaps)
+        self.lost: dict[str, int] = {}
+        self._last_seq: dict[str, int] = {}
+        self._sole_publisher: set[str] = set()
+        self._subs: dict[str, Any] = {}
+        self._pending: list[str] = []
+        self._warned: set[str] = set()
+        for name, topic in zip(names, topics, strict=True):
+            spec = bag_topics.spec_for(topic, ns) or bag_topics.KNOWN_TOPICS.get(name)
+            if spec is not None:
+                self._subscribe(topic, spec.msgtype, _record_qos(spec))
+            else:
+                self._pending.append(topic)
+        self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # wall-clock timers: they must tick while simulated time is paused or not started
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(GRAPH_POLL_PERIOD, self._poll_graph, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self.get_logger().info(
+            f"recording {len(names)} topics to {self.output} ({args.storage}, split every "
+            f"{args.max_bag_duration:g} s / {args.max_bag_size or 'unlimited'} bytes)")
 
-        def _count_gap(self, topic: str, seq: int | None) -> None:
-            """Count skipped publication sequence numbers (only with a single publisher).
+    def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
+        self.received[topic] = 0
+        self.lost[topic] = 0
+        self._subs[topic] = (msgtype, self.create_subscription(
+            message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True))
 
-            The sequence numbers are per publisher and the message info does not say which
-            publisher sent a message, so with several publishers gaps are not counted.
-            """
-            if seq is None:
-                return
-            last = self._last_seq.get(topic)
-            self._last_seq[topic] = seq
-            if last is not None and seq > last + 1 and topic in self._sole_publisher:
-                self.lost[topic] += seq - last - 1
+    def _callback(self, topic: str, msgtype: str) -> Any:
+        clock = self.get_clock()
 
-        def _poll_graph(self) -> None:
-            graph = dict(self.get_topic_names_and_types())
-            self._sole_publisher = {t for t in self._subs if self.count_publishers(t) == 1}
-            for topic, (msgtype, _) in self._subs.items():
-                types = graph.get(topic, [])
-                if types and msgtype not in types and topic not in self._warned:
-                    self._warned.add(topic)
-                    self.get_logger().warning(f"{topic} is published as {types}, recorded "
-                                              f"as {msgtype}: those messages are not recorded")
-            for topic in list(self._pending):
-                if topic not in graph:
-                    continue
-                self._pending.remove(topic)
-                msgtype = graph[topic][0]
+        def on_message(data: bytes, info: dict) -> None:
+            stamp = clock.now().nanoseconds
+            if self.received[topic] == 0:
                 infos = self.get_publishers_info_by_topic(topic)
-                latched = bool(infos) and all(i.qos_profile.durability.name == "TRANSIENT_LOCAL"
-                                              for i in infos)
-                reliable = bool(infos) and all(i.qos_profile.reliability.name == "RELIABLE"
-                                               for i in infos)
-                spec = bag_topics.TopicSpec(topic, msgtype, reliable=reliable,
-                                            transient_local=latched)
-                try:
-                    self._subscribe(topic, msgtype, qos_of(spec))
-                except (ImportError, AttributeError, ValueError) as exc:
-                    self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
+                self.sink.put_topic(topic, msgtype, _offered_qos(infos))
+            self.received[topic] += 1
+            self.sink.put_message(topic, stamp, data)
+            self._count_gap(topic, info.get("publication_sequence_number"))
 
-        def _publish_diagnostics(self) -> None:
-            array_t, status_t, kv_t = self._diag_types
-            values = [kv_t(key=f"received {t}", value=str(n)) for t, n in self.received.items()]
-            values += [kv_t(key=f"lost {t}", value=str(n)) for t, n in self.lost.items() if n]
-            values += [kv_t(key="write errors", value=str(self.sink.errors)),
-                       kv_t(key="queued", value=str(self.sink.backlog)),
-                       kv_t(key="splits closed", value=str(self.sink.writer.split_count))]
-            level = (status_t.ERROR if self.sink.errors else
-                     status_t.WARN if any(self.lost.values()) else status_t.OK)
-            status = status_t(level=level,
-                              name="recorder", hardware_id=str(self.output),
-                              message=f"recording to {self.output}", values=values)
-            msg = array_t(status=[status])
-            msg.header.stamp = self.get_clock().now().to_msg()
-            self._diag.publish(msg)
+        return on_message
 
-        def finish(self) -> dict[str, int]:
-            """Close the bag; messages written per topic."""
-            return self.sink.close()
+    def _count_gap(self, topic: str, seq: int | None) -> None:
+        """Count skipped publication sequence numbers (only with a single publisher).
 
-    return Recorder()
+        The sequence numbers are per publisher and the message info does not say which
+        publisher sent a message, so with several publishers gaps are not counted.
+        """
+        if seq is None:
+            return
+        last = self._last_seq.get(topic)
+        self._last_seq[topic] = seq
+        if last is not None and seq > last + 1 and topic in self._sole_publisher:
+            self.lost[topic] += seq - last - 1
+
+    def _poll_graph(self) -> None:
+        graph = dict(self.get_topic_names_and_types())
+        self._sole_publisher = {t for t in self._subs if self.count_publishers(t) == 1}
+        for topic, (msgtype, _) in self._subs.items():
+            types = graph.get(topic, [])
+            if types and msgtype not in types and topic not in self._warned:
+                self._warned.add(topic)
+                self.get_logger().warning(f"{topic} is published as {types}, recorded "
+                                          f"as {msgtype}: those messages are not recorded")
+        for topic in list(self._pending):
+            if topic not in graph:
+                continue
+            self._pending.remove(topic)
+            msgtype = graph[topic][0]
+            spec = _discovered_spec(topic, msgtype,
+                                    self.get_publishers_info_by_topic(topic))
+            try:
+                self._subscribe(topic, msgtype, _record_qos(spec))
+            except (ImportError, AttributeError, ValueError) as exc:
+                self.get_logger().error(f"cannot record {topic} ({msgtype}): {exc}")
+
+    def _publish_diagnostics(self) -> None:
+        msg = DiagnosticArray(status=[_diagnostics_status(self)])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag.publish(msg)
+
+    def finish(self) -> dict[str, int]:
+        """Close the bag; messages written per topic."""
+        return self.sink.close()
+
+
+def make_recorder_node(args: argparse.Namespace) -> Recorder:
+    """Build the recorder node (rclpy must be initialised)."""
+    return Recorder(args)
 
 
 def _report(output: str, counts: dict[str, int], errors: int, lost: dict[str, int]) -> None:
@@ -375,242 +378,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
-
-
-# -- synthetic traffic and the CPU benchmark ----------------------------------------------
-
-
-class SyntheticTraffic:
-    """Publishes every default topic like a running flight, for tests and benchmarks.
-
-    Per :meth:`step`: odom, cmd, guidance/reference, guidance/error and /clock (stamp
-    ``k / rate``); at start: a latched mission and mission/active; mission/status every
-    ``status_every`` steps; /diagnostics once per simulated second. The published
-    messages' key fields are kept in :attr:`sent` (per topic: list of tuples) so a test
-    can compare them with what was recorded.
-    """
-
-    def __init__(self, node: Any, rate: float = 50.0, status_every: int = 50) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-        from geometry_msgs.msg import PoseStamped, Vector3Stamped
-        from nav_msgs.msg import Odometry
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import String
-
-        self.node, self.rate, self.status_every = node, rate, status_every
-        self.types = dict(odom=Odometry, cmd=Vector3Stamped, reference=PoseStamped,
-                          error=Vector3Stamped, clock=Clock, status=DiagnosticStatus,
-                          diag=DiagnosticArray, kv=KeyValue, string=String)
-
-        def qos(spec: bag_topics.TopicSpec) -> QoSProfile:
-            return QoSProfile(depth=spec.depth, reliability=(
-                ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
-                            else DurabilityPolicy.VOLATILE))
-
-        def pub(kind: Any, spec: bag_topics.TopicSpec) -> Any:
-            return node.create_publisher(kind, spec.name, qos(spec))
-
-        t = bag_topics
-        self.pubs = {"odom": pub(Odometry, t.ODOM), "cmd": pub(Vector3Stamped, t.CMD),
-                     "reference": pub(PoseStamped, t.REFERENCE),
-                     "error": pub(Vector3Stamped, t.ERROR), "clock": pub(Clock, t.CLOCK),
-                     "status": pub(DiagnosticStatus, t.MISSION_STATUS),
-                     "diag": pub(DiagnosticArray, t.DIAGNOSTICS),
-                     "mission": pub(String, t.MISSION), "active": pub(String, t.MISSION_ACTIVE)}
-        self.sent: dict[str, list] = {k: [] for k in self.pubs}
-        self.k = 0
-
-    def publish_mission(self, document: str) -> None:
-        """Publish the latched mission documents."""
-        for key in ("mission", "active"):
-            self.pubs[key].publish(self.types["string"](data=document))
-            self.sent[key].append((document,))
-
-    def step(self) -> None:
-        """Publish one control step's messages."""
-        import math
-
-        k, ty = self.k, self.types
-        ns = int(round(k * 1e9 / self.rate))
-        stamp = ty["clock"]().clock
-        stamp.sec, stamp.nanosec = ns // 10**9, ns % 10**9
-        self.pubs["clock"].publish(ty["clock"](clock=stamp))
-        self.sent["clock"].append((ns,))
-        odom = ty["odom"]()
-        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, "map", "base_link"
-        angle = 0.15 * k / self.rate
-        p = odom.pose.pose.position
-        p.x, p.y, p.z = 1000 * math.cos(angle), 1000 * math.sin(angle), 100.0 + k * 1e-3
-        q = odom.pose.pose.orientation
-        q.z, q.w = math.sin((angle + math.pi / 2) / 2), math.cos((angle + math.pi / 2) / 2)
-        odom.twist.twist.linear.x = 150.0
-        self.pubs["odom"].publish(odom)
-        self.sent["odom"].append((ns, p.x, p.y, p.z, q.z, q.w))
-        cmd = ty["cmd"]()
-        cmd.header.stamp, cmd.header.frame_id = stamp, "base_link"
-        cmd.vector.x, cmd.vector.y = -0.1 - 1e-6 * k, 0.01
-        self.pubs["cmd"].publish(cmd)
-        self.sent["cmd"].append((ns, cmd.vector.x, cmd.vector.y))
-        ref = ty["reference"]()
-        ref.header.stamp, ref.header.frame_id = stamp, "map"
-        ref.pose.position.x, ref.pose.position.y = p.x + 5.0, p.y
-        ref.pose.orientation.w = 1.0
-        self.pubs["reference"].publish(ref)
-        self.sent["reference"].append((ns,))
-        err = ty["error"]()
-        err.header.stamp, err.header.frame_id = stamp, "map"
-        err.vector.x, err.vector.y, err.vector.z = 5.0, 1.0, 0.5
-        self.pubs["error"].publish(err)
-        self.sent["error"].append((ns,))
-        if k % self.status_every == 0:
-            self._status(k)
-        if k % max(1, int(round(self.rate))) == 0:
-            self.pubs["diag"].publish(ty["diag"]())
-            self.sent["diag"].append((ns,))
-        self.k += 1
-
-    def _status(self, k: int) -> None:
-        ty = self.types
-        values = {"mission_id": "000000000000", "state": "active", "reason": "", "leg": "0",
-                  "waypoint": str(k // self.status_every), "legs_completed": "0",
-                  "waypoints_completed": str(k // self.status_every), "name": "synthetic",
-                  "event": f"waypoint {k // self.status_every - 1} reached" if k else ""}
-        msg = ty["status"](level=ty["status"].OK, name="mission", hardware_id="000000000000",
-                           message="active",
-                           values=[ty["kv"](key=a, value=b) for a, b in values.items()])
-        self.pubs["status"].publish(msg)
-        self.sent["status"].append((values["waypoint"],))
-
-
-def _cpu_seconds(pid: int) -> float:
-    """User + system CPU time of process ``pid`` so far, s (Linux /proc)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def start_recorder(output: Path, extra: Sequence[str] = (),
-                   ros_args: Sequence[str] = ()) -> subprocess.Popen:
-    """Start ``recorder --output OUTPUT`` as a subprocess of this Python."""
-    cmd = [sys.executable, "-m", "liepc_guidance.ros.recorder", "--output", str(output), *extra]
-    if ros_args:
-        cmd += ["--ros-args", *ros_args]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-def wait_for_subscribers(node: Any, executor: Any, topics: Sequence[str],
-                         timeout: float = 15.0) -> bool:
-    """Spin until every topic in ``topics`` has a subscriber (True) or ``timeout`` s pass."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if all(node.count_subscribers(t) > 0 for t in topics):
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return False
-
-
-class RecorderProbe:
-    """Listens to the recorder's ``/diagnostics`` (1 Hz) to know what it has received.
-
-    Two uses: a first status means the recorder has discovered this participant (so
-    reliable topics published from here now reach it), and ``received <topic>`` counts let
-    a caller wait until everything it published has arrived before stopping the recorder.
-    """
-
-    def __init__(self, node: Any, executor: Any, output: Path | str) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        self.node, self.executor = node, executor
-        self.output = str(output)  # the recorder's hardware_id: other recorders are ignored
-        self.values: dict[str, str] | None = None
-        qos = bag_topics.DIAGNOSTICS
-        node.create_subscription(DiagnosticArray, qos.name, self._on_diagnostics, qos.depth)
-
-    def _on_diagnostics(self, msg: Any) -> None:
-        for status in msg.status:
-            if status.name == "recorder" and status.hardware_id == self.output:
-                self.values = {kv.key: kv.value for kv in status.values}
-
-    def received(self, topic: str) -> int:
-        """Messages of ``topic`` the recorder reported received (0 before any report)."""
-        return int((self.values or {}).get(f"received {topic}", 0))
-
-    def wait(self, done: Any, timeout: float) -> bool:
-        """Spin until ``done()`` is true (True) or ``timeout`` s pass (False)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if done():
-                return True
-            self.executor.spin_once(timeout_sec=0.05)
-        return bool(done())
-
-
-def stop_recorder(proc: subprocess.Popen, sig: int = signal.SIGINT,
-                  timeout: float = 20.0) -> tuple[int, str, str]:
-    """Send ``sig`` and wait; (exit code, stdout, stderr)."""
-    proc.send_signal(sig)
-    out, err = proc.communicate(timeout=timeout)
-    return proc.returncode, out, err
-
-
-def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
-                           storage: str = "mcap") -> dict:
-    """CPU use of a recorder subprocess recording all default topics at ``rate`` Hz.
-
-    Publishes :class:`SyntheticTraffic` from this process (its own rclpy context), measures
-    the recorder's user+system CPU time over ``seconds`` of steady recording, then stops
-    it with SIGINT and checks the bag. Returns ``cpu_percent`` (of one core), published
-    and recorded message counts, and the exit code.
-    """
-    ensure_localhost_discovery()
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    from liepc_guidance.bags.reader import jazzy_typestore  # noqa: F401  (warm import)
-
-    with tempfile.TemporaryDirectory() as tmp:
-        bag = Path(tmp) / "bench"
-        namespace = f"/bench{os.getpid()}"  # our topics only, whoever shares the domain
-        proc = start_recorder(bag, ["--storage", storage], ["-r", f"__ns:={namespace}"])
-        context = rclpy.Context()
-        rclpy.init(context=context)
-        try:
-            node = rclpy.create_node("recorder_benchmark", namespace=namespace,
-                                     context=context)
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(node)
-            traffic = SyntheticTraffic(node, rate)
-            probe = RecorderProbe(node, executor, bag)
-            if not (wait_for_subscribers(node, executor, ["odom", "mission/status", "/clock"])
-                    and probe.wait(lambda: probe.values is not None, 15.0)):
-                proc.kill()
-                raise RuntimeError("recorder did not come up within 30 s")
-            traffic.publish_mission("name: bench\nlegs: []\n")
-            cpu0, t0 = _cpu_seconds(proc.pid), time.monotonic()
-            steps = int(seconds * rate)
-            for i in range(steps):
-                traffic.step()
-                executor.spin_once(timeout_sec=0)
-                time.sleep(max(0.0, t0 + (i + 1) / rate - time.monotonic()))
-            cpu = _cpu_seconds(proc.pid) - cpu0
-            wall = time.monotonic() - t0
-            probe.wait(lambda: probe.received(f"{namespace}/odom") >= steps, 10.0)
-            code, out, _ = stop_recorder(proc)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-            rclpy.try_shutdown(context=context)
-        from rosbags.rosbag2 import Reader
-
-        with Reader(bag) as reader:
-            recorded = {c.topic: c.msgcount for c in reader.connections}
-    published = {traffic.pubs[k].topic_name: len(v) for k, v in traffic.sent.items()}
-    # /diagnostics also holds the recorder's own status, so it is left out of "missing"
-    missing = {t: n - recorded.get(t, 0) for t, n in published.items() if t != "/diagnostics"}
-    return {"cpu_percent": 100.0 * cpu / wall, "seconds": wall, "rate": rate,
-            "published": published, "recorded": recorded, "missing": missing,
-            "exit_code": code, "stdout": out}
 
 
 if __name__ == "__main__":
