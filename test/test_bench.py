@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -9,6 +10,11 @@ import pytest
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.tools import bench, scenarios
+from liepc_guidance.tools.bench import goals as bench_goals
+from liepc_guidance.tools.bench.l1_sweep import SWEEP_METRICS, sweep_rank_sums
+from liepc_guidance.tools.bench.quality import turn_overshoots
+from liepc_guidance.tools.bench.report import markdown
+from liepc_guidance.tools.bench.ros_harness import ros_section
 from liepc_guidance.tools.simulator import SimResult
 
 P = ModelParams()
@@ -65,14 +71,14 @@ def test_goals_say_met_and_margin(quick_report):
 
 
 def test_goal_margin_sign():
-    g = bench.Goal("x", "c", 3.0, 5.0, "<=", "m").to_dict()
+    g = bench_goals.Goal("x", "c", 3.0, 5.0, "<=", "m").to_dict()
     assert g["met"] and g["margin"] == 2.0
-    g = bench.Goal("x", "c", 1.0, 2.0, ">=", "wp").to_dict()
+    g = bench_goals.Goal("x", "c", 1.0, 2.0, ">=", "wp").to_dict()
     assert not g["met"] and g["margin"] == -1.0
 
 
 def test_markdown_has_the_four_tables(quick_report):
-    text = bench.markdown(quick_report)
+    text = markdown(quick_report)
     for heading in ("## 1. Compute", "## 2. Guidance quality", "## 3. Bounds", "## 4. ROS",
                     "## Goals"):
         assert heading in text
@@ -98,20 +104,20 @@ def test_overshoot_is_the_swing_beyond_the_outgoing_leg():
                              np.linspace(0, 800, 50)])
     xy = np.vstack([approach, swing])
     wp = np.r_[np.zeros(50, int), np.ones(50, int)]
-    assert bench.turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [
+    assert turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [
         pytest.approx(30.0, abs=0.1)]
     # A turn inside the corner scores nothing.
     inside = np.column_stack([900 + 80 * np.sin(np.linspace(0, math.pi / 2, 50)),
                               np.linspace(0, 800, 50)])
     xy = np.vstack([approach, inside])
-    assert bench.turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [0.0]
+    assert turn_overshoots(mission, _result(xy, wp), P.gamma_max) == [0.0]
 
 
 def test_climbing_turns_are_not_overshoots():
     mission = parse_mission({"legs": [{"type": "waypoints",
                                        "waypoints": [[1000, 0, 0], [1000, 1000, 1000]]}]}, 0.0)
     xy = np.column_stack([np.linspace(0, 2000, 20), np.zeros(20)])
-    assert bench.turn_overshoots(mission, _result(xy, np.ones(20, int)), P.gamma_max) == []
+    assert turn_overshoots(mission, _result(xy, np.ones(20, int)), P.gamma_max) == []
 
 
 def test_cli_rejects_bad_arguments(capsys):
@@ -137,7 +143,7 @@ def test_scenario_set_covers_the_issue():
 @pytest.mark.ros
 @pytest.mark.slow
 def test_ros_section_measures_the_real_nodes():
-    r = bench.ros_section(True, 2.0, 10.0)
+    r = ros_section(True, 2.0, 10.0)
     if not r["measured"] and r["reason"].startswith("nodes not available"):
         pytest.skip(r["reason"])
     assert r["measured"], r
@@ -149,11 +155,81 @@ def test_ros_section_measures_the_real_nodes():
 
 
 def test_sweep_rank_sums_prefer_the_better_period():
-    good = dict.fromkeys(bench.SWEEP_METRICS, 1.0)
-    bad = dict.fromkeys(bench.SWEEP_METRICS, 2.0)
+    good = dict.fromkeys(SWEEP_METRICS, 1.0)
+    bad = dict.fromkeys(SWEEP_METRICS, 2.0)
     result = {"l1_T5": {"calm": good, "wind": good}, "l1_T9": {"calm": bad, "wind": bad}}
-    sums = bench.sweep_rank_sums(result)
-    n = 2 * len(bench.SWEEP_METRICS)
+    sums = sweep_rank_sums(result)
+    n = 2 * len(SWEEP_METRICS)
     assert sums == {"l1_T5": n * 1.0, "l1_T9": n * 2.0}
     tie = {"l1_T5": {"calm": good, "wind": good}, "l1_T9": {"calm": good, "wind": good}}
-    assert bench.sweep_rank_sums(tie) == {"l1_T5": n * 1.5, "l1_T9": n * 1.5}
+    assert sweep_rank_sums(tie) == {"l1_T5": n * 1.5, "l1_T9": n * 1.5}
+
+
+def _flight(**values):
+    return {"waypoints_total": 3, "waypoints_reached": 3, "violations": 0, **values}
+
+
+def test_goals_from_the_file_are_judged_on_a_known_table():
+    book = bench_goals.parse_goals({
+        "flights": {"controllers": ["a", "b"], "groups": [
+            {"scenarios": ["route", "missing"], "checks": [
+                {"goal": "waypoints reached", "value": "waypoints_reached",
+                 "target": "waypoints_total", "sense": ">=", "unit": "wp"},
+                {"goal": "below ref ({target:.1f} m)", "value": "overshoot_max_m",
+                 "target": {"controller": "ref", "value": "overshoot_max_m"}, "sense": "<=",
+                 "unit": "m", "optional": True}]},
+            {"scenarios": ["loiter"], "requires": "loiter", "checks": [
+                {"goal": "ratio", "value": "bound_ratio", "target": 1.1, "sense": "<=",
+                 "unit": "x"},
+                {"goal": "rms", "value": "loiter.xt_rms_m", "target": 0.5, "sense": "<=",
+                 "unit": "m"}]}]},
+        "compute": [{"goal": "step", "controller": "c", "value": "steps.x.median_us",
+                     "target": 25, "sense": "<=", "unit": "us"}]})
+    table = {"route": {"a": _flight(waypoints_reached=2, overshoot_max_m=3.0),
+                       "b": _flight(), "ref": _flight(overshoot_max_m=4.0)},
+             "loiter": {"a": _flight(loiter={"capture_s": None}), "b": _flight()}}
+    bound = {"loiter": {"ratios": {"a": 1.5}}}
+    goals = bench_goals.evaluate(book, table, bound, {"steps": {"x": {"median_us": 20.0}}})
+    got = [(g["goal"], g["controller"], g["value"], g["target"], g["met"]) for g in goals]
+    assert got == [
+        ("route: waypoints reached", "a", 2.0, 3.0, False),
+        ("route: below ref (4.0 m)", "a", 3.0, 4.0, True),
+        ("loiter: ratio", "a", 1.5, 1.1, False),
+        ("loiter: rms", "a", None, 0.5, None),  # not captured: reported, not met
+        ("route: waypoints reached", "b", 3.0, 3.0, True),  # b has no overshoot: left out
+        ("step", "c", 20.0, 25.0, True),  # b's loiter flight has no loiter section
+    ]
+
+
+@pytest.mark.parametrize(("doc", "message"), [
+    ({"flights": {"controllers": []}}, "missing 'groups'"),
+    ({"flights": {"controllers": [], "groups": [{"scenarios": [], "checks": [
+        {"goal": "g", "value": "v", "target": 1, "sense": "<", "unit": "m"}]}]}},
+     "'sense' must be one of"),
+    ({"flights": {"controllers": [], "groups": [{"scenarios": [], "checks": [
+        {"goal": "g", "value": "v", "target": 1, "sense": "<=", "unit": "m", "x": 1}]}]}},
+     "unknown key(s) ['x']"),
+    ({"flights": {"controllers": [], "groups": [{"scenarios": [], "checks": [
+        {"goal": "g", "value": "v", "target": True, "sense": "<=", "unit": "m"}]}]}},
+     "'target' must be"),
+    ({"compute": [{"goal": "g", "value": "v", "target": "path", "sense": "<=", "unit": "m",
+                   "controller": "c"}]}, "'target' must be a number"),
+    (["not", "a", "mapping"], "expected a mapping"),
+])
+def test_bad_goals_documents_are_named(doc, message):
+    with pytest.raises(bench_goals.GoalFileError, match=re.escape(message)):
+        bench_goals.parse_goals(doc, "goals.yaml")
+
+
+def test_the_installed_goals_file_loads():
+    book = bench_goals.load_goals()
+    assert "liepc_best" in book.controllers and book.groups and book.compute
+
+
+def test_cli_rejects_a_bad_goals_file_before_flying(tmp_path, capsys):
+    bad = tmp_path / "goals.yaml"
+    bad.write_text("flights: [1, 2\n")
+    assert bench.main(["--goals", str(bad), "--no-compute", "--scenarios", "loiter_paper"]) == 2
+    assert "is not YAML" in capsys.readouterr().err
+    assert bench.main(["--goals", str(tmp_path / "none.yaml"), "--no-compute"]) == 2
+    assert "cannot read goals file" in capsys.readouterr().err
