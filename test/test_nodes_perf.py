@@ -51,7 +51,7 @@ def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
     ns = f"perf{uuid.uuid4().hex[:6]}"
     proc = ProcessGroup([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                              "--params-file", str(ROOT / "config" / "guidance.yaml"),
-                             "-r", f"__ns:=/{ns}"])
+                             "-p", "odom_qos:=reliable", "-r", f"__ns:=/{ns}"])
     rclpy.init(args=[])
     node = rclpy.create_node("latency_probe", namespace=ns)
     statuses = []
@@ -140,7 +140,7 @@ def measure_lockstep_cpu() -> dict[str, float]:
                             "-p", "realtime_factor:=0.0", *common])
     gui = ProcessGroup([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
                             "--params-file", str(cfg / "guidance.yaml"), "-p",
-                            "use_sim_time:=true", *common])
+                            "use_sim_time:=true", "-p", "odom_qos:=reliable", *common])
     rclpy.init(args=[])
     node = rclpy.create_node("cpu_probe", namespace=ns)
     states = []
