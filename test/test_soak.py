@@ -121,7 +121,13 @@ def check(result: SoakResult, cfg: SoakConfig, limits: SoakLimits) -> None:
     # Once a mission ran, every odometry the node took was answered by one command.
     assert (int(guidance["commands_published"]) - int(start["commands_published"])
             == int(guidance["odom_received"]) - int(start["odom_received"])), (start, guidance)
-    assert all(guidance[k] == "0" for k in guidance if k.startswith("odom_dropped")), guidance
+    # A duplicate stamp is dropped by design; the only source of one is the plant offering
+    # its state again (before the first answer, or after a host stall), which it counts.
+    sim = result.node_counters["sim_node"]
+    resent = int(sim["odom_published"]) - int(sim["steps"]) - 1
+    assert int(guidance["odom_dropped_duplicate"]) <= max(resent, 0), (guidance, sim)
+    assert all(guidance[k] == "0" for k in guidance
+               if k.startswith("odom_dropped") and k != "odom_dropped_duplicate"), guidance
     # Unmatched at the plant: only safe commands sent while a host stall paused the loop.
     assert (int(result.node_counters["sim_node"]["commands_unmatched"])
             <= int(guidance["safe_commands_published"]))
