@@ -26,3 +26,17 @@ def config_dir() -> Path:
     if checkout.is_dir():
         return checkout
     return Path(sys.prefix) / "share" / PACKAGE / "config"
+
+
+def airframes_dir() -> Path:
+    """The folder of the shipped airframe files (``config/airframes``)."""
+    return config_dir() / "airframes"
+
+
+def airframe(name_or_file: str):
+    """The :class:`~liepc_guidance.core.airframe.Airframe` named (shipped) or in a file.
+
+    Raises :class:`~liepc_guidance.core.airframe.AirframeError` naming what is wrong.
+    """
+    from liepc_guidance.core.airframe import find_airframe, load_airframe
+    return load_airframe(find_airframe(name_or_file, airframes_dir()))

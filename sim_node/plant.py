@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim_node.backend import Measurement
+
 GRAVITY = 9.80665
 
 
@@ -50,6 +52,10 @@ class PlantParams:
         if self.bank_tau < 0 or self.noise_position < 0 or self.noise_angle < 0:
             raise ValueError("bank_tau and noise levels must be >= 0")
         self.wind = (float(self.wind[0]), float(self.wind[1]))
+
+    def build(self, initial: np.ndarray) -> Plant:
+        """The kinematic plant at ``initial`` = [x, y, z, psi, gamma] (sim_node.backend)."""
+        return Plant(self, initial)
 
 
 class Plant:
@@ -119,3 +125,10 @@ class Plant:
         if p.noise_angle > 0:
             out[3:5] += self._rng.normal(0.0, p.noise_angle, 2)
         return out
+
+    def measurement(self) -> Measurement:
+        """Measured state; the attitude (-bank, -gamma, psi) of it, and the true velocity."""
+        state = self.measure()
+        return Measurement(state=state, attitude=(-self.bank, -float(state[4]),
+                                                  float(state[3])),
+                           velocity=self.ground_velocity())

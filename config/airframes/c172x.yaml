@@ -1,0 +1,33 @@
+# Cessna 172 (JSBSim's c172x model) behind the inner loop of sim_node/jsbsim_plant.py.
+# The guidance section is what the guidance core agrees on with the plant (the guidance
+# node's and the tools' `aircraft` option read it); docs/PLANT.md says how each number
+# was measured and how to add an airframe.
+name: c172x
+description: Cessna 172, 160 hp piston, about 50 m/s cruise
+guidance:
+  cruise_speed: 50.0          # m/s true airspeed, held by the autothrottle
+  bank_max_deg: 45.0          # a level turn it holds at cruise_speed (R_min 255 m)
+  gamma_max_deg: 5.0          # flight-path-angle bound (needs ~95 % throttle at 5 deg)
+  gamma_rate_max_deg: 6.0     # deg/s, about 0.5 g of pull at 50 m/s
+  roll_time_constant: 0.99    # s, bank command -> turn rate as flown (docs/PLANT.md)
+  trim_altitude: 1000.0       # m above sea level at ENU z = 0
+  origin: {lat_deg: 37.6189, lon_deg: -122.3750}
+jsbsim:
+  model: c172x                # aircraft/c172x/c172x.xml in the JSBSim data root
+  rate_hz: 120.0              # lowest inner-loop rate (whole frames per guidance step)
+  piston: true                # set mixture and magnetos at start-up
+  gains:
+    k_phi: 3.0                # aileron per rad of bank error
+    ki_phi: 0.1               # aileron per rad s
+    k_p: 0.6                  # aileron per rad/s of roll rate
+    k_beta: -4.0              # rudder per rad of sideslip
+    k_r: -0.5                 # rudder per rad/s of yaw rate off the coordinated one
+    k_gamma: 2.0              # 1/s, flight-path-angle error -> gamma rate
+    k_q: 4.0                  # elevator per rad/s of pitch-rate error
+    ki_q: 2.0                 # elevator per rad
+    k_ff: 0.0                 # elevator per rad/s of pitch-rate demand
+    q_max: 0.3                # rad/s, pitch-rate demand bound
+    k_v: 0.05                 # throttle per m/s of airspeed error
+    ki_v: 0.01                # throttle per m
+    k_climb: 2.5              # throttle per unit sin(gamma_c)
+    k_turn: 0.08              # throttle per unit (1/cos(phi) - 1)

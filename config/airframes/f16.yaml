@@ -1,0 +1,31 @@
+# General Dynamics F-16 (JSBSim's f16 model) behind the inner loop of
+# sim_node/jsbsim_plant.py. docs/PLANT.md says how each number was measured.
+name: f16
+description: F-16, afterburning turbofan, 150 m/s here
+guidance:
+  cruise_speed: 150.0         # m/s true airspeed, held by the autothrottle
+  bank_max_deg: 70.0          # holds 70 deg at 150 m/s (80 deg needs 5.8 g; the elevator saturates)
+  gamma_max_deg: 5.0          # flight-path-angle bound
+  gamma_rate_max_deg: 10.0    # deg/s, about 2.7 g of pull at 150 m/s
+  roll_time_constant: 1.97    # s, bank command -> turn rate as flown (docs/PLANT.md)
+  trim_altitude: 3000.0       # m above sea level at ENU z = 0
+  origin: {lat_deg: 37.6189, lon_deg: -122.3750}
+jsbsim:
+  model: f16                  # aircraft/f16/f16.xml in the JSBSim data root
+  rate_hz: 120.0
+  piston: false
+  gains:
+    k_phi: 1.0
+    ki_phi: 0.1
+    k_p: 0.3
+    k_beta: 0.0
+    k_r: 0.0
+    k_gamma: 2.0
+    k_q: 6.0
+    ki_q: 1.0
+    k_ff: 1.5
+    q_max: 0.6
+    k_v: 0.05
+    ki_v: 0.01
+    k_climb: 0.6
+    k_turn: 0.05

@@ -1,0 +1,172 @@
+"""Airframe files (``config/airframes/<name>.yaml``): the guidance-facing part (ROS-free).
+
+An airframe file has two sections. ``guidance`` is read here: the numbers the guidance
+core must agree on with the plant (cruise airspeed, the bank it can really hold, the
+flight-path bounds, the bank-command-to-turn-rate lag as flown, and where ENU's origin is).
+``jsbsim`` (model name, inner-loop gains, trim) is kept as a raw mapping for the 6-DOF plant
+(:mod:`sim_node.jsbsim_plant`), which validates it itself. docs/PLANT.md describes both and
+how to add an airframe from JSBSim's aircraft folder.
+
+Units: metres, seconds, and degrees in the file (``*_deg``), radians in :class:`Airframe`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from liepc_guidance.core.models import GRAVITY, ModelParams
+from liepc_guidance.core.types import GuidanceConfig
+
+
+class AirframeError(ValueError):
+    """An airframe file cannot be used; the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class Airframe:
+    """The guidance-facing description of one airframe.
+
+    Attributes:
+        name: airframe name (the file's stem unless the file says otherwise).
+        cruise_speed: true airspeed the plant holds, m/s (the guidance's V).
+        bank_max: bank the airframe holds in a level turn at ``cruise_speed``, rad.
+        gamma_max: flight-path-angle bound, rad.
+        gamma_rate_max: flight-path-angle rate bound, rad/s.
+        roll_time_constant: first-order lag from the bank command to the turn rate as
+            flown, s (GuidanceConfig.bank_lag).
+        trim_altitude: altitude above mean sea level of ENU z = 0, where the plant trims, m.
+        origin_lat_deg, origin_lon_deg: geodetic latitude / longitude of ENU's origin, deg.
+        jsbsim: the raw ``jsbsim`` section (read by the plant).
+        path: the file it was read from.
+    """
+
+    name: str
+    cruise_speed: float
+    bank_max: float
+    gamma_max: float
+    gamma_rate_max: float
+    roll_time_constant: float
+    trim_altitude: float
+    origin_lat_deg: float
+    origin_lon_deg: float
+    jsbsim: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+
+    @property
+    def min_turn_radius(self) -> float:
+        """R_min = V^2 / (g tan bank_max), m."""
+        return self.model_params().min_turn_radius
+
+    def model_params(self, gravity: float = GRAVITY) -> ModelParams:
+        """The core's ModelParams: V and bounds of this airframe (no wind)."""
+        return ModelParams(speed=self.cruise_speed, gravity=gravity, bank_max=self.bank_max,
+                           gamma_max=self.gamma_max, gamma_rate_max=self.gamma_rate_max)
+
+    def configure(self, config: GuidanceConfig) -> GuidanceConfig:
+        """``config`` with this airframe's ModelParams and bank lag (the rest unchanged)."""
+        return replace(config, params=self.model_params(config.params.gravity),
+                       bank_lag=self.roll_time_constant)
+
+
+# name in the file -> (converter to SI, check, description for the error message)
+_GUIDANCE_FIELDS: dict[str, tuple[Any, Any, str]] = {
+    "cruise_speed": (float, lambda v: 1.0 <= v <= 1000.0, "m/s in [1, 1000]"),
+    "bank_max_deg": (math.radians, lambda v: 0.0 < v < math.radians(89.0), "deg in (0, 89)"),
+    "gamma_max_deg": (math.radians, lambda v: 0.0 < v < math.radians(45.0), "deg in (0, 45)"),
+    "gamma_rate_max_deg": (math.radians, lambda v: 0.0 < v <= math.radians(360.0),
+                           "deg/s in (0, 360]"),
+    "roll_time_constant": (float, lambda v: 0.0 <= v <= 10.0, "s in [0, 10]"),
+    "trim_altitude": (float, lambda v: -400.0 <= v <= 20000.0, "m in [-400, 20000]"),
+}
+_ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
+
+
+def _number(where: str, raw: Any) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(raw):
+        raise AirframeError(f"{where}: needs a finite number, got {raw!r}")
+    return float(raw)
+
+
+def _section(doc: dict, name: str, where: str) -> dict:
+    section = doc.get(name)
+    if not isinstance(section, dict):
+        raise AirframeError(f"{where}: missing section {name!r} (a mapping)")
+    return section
+
+
+def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
+    """An :class:`Airframe` from a parsed YAML document; raises :class:`AirframeError`."""
+    if not isinstance(doc, dict):
+        raise AirframeError(f"{source}: an airframe file is a mapping with sections "
+                            "'guidance' and 'jsbsim'")
+    unknown = set(doc) - {"name", "description", "guidance", "jsbsim"}
+    if unknown:
+        raise AirframeError(f"{source}: unknown top-level field(s) {sorted(unknown)}")
+    guidance = _section(doc, "guidance", source)
+    values: dict[str, float] = {}
+    for key, (convert, ok, what) in _GUIDANCE_FIELDS.items():
+        if key not in guidance:
+            raise AirframeError(f"{source}: guidance.{key} is missing ({what})")
+        value = convert(_number(f"{source}: guidance.{key}", guidance[key]))
+        if not ok(value):
+            raise AirframeError(f"{source}: guidance.{key}={guidance[key]!r} is out of range "
+                                f"({what})")
+        values[key.removesuffix("_deg")] = value
+    origin = guidance.get("origin")
+    if not isinstance(origin, dict):
+        raise AirframeError(f"{source}: guidance.origin is missing (lat_deg, lon_deg)")
+    coords = {}
+    for key, (lo, hi) in _ORIGIN_FIELDS.items():
+        if key not in origin:
+            raise AirframeError(f"{source}: guidance.origin.{key} is missing")
+        coords[key] = _number(f"{source}: guidance.origin.{key}", origin[key])
+        if not lo <= coords[key] <= hi:
+            raise AirframeError(f"{source}: guidance.origin.{key}={origin[key]!r} is out of "
+                                f"range [{lo}, {hi}]")
+    extra = set(guidance) - set(_GUIDANCE_FIELDS) - {"origin"}
+    if extra:
+        raise AirframeError(f"{source}: unknown field(s) guidance.{sorted(extra)}")
+    jsb = _section(doc, "jsbsim", source)
+    name = doc.get("name", Path(source).stem)
+    if not isinstance(name, str) or not name:
+        raise AirframeError(f"{source}: name must be a non-empty string")
+    return Airframe(name=name, cruise_speed=values["cruise_speed"],
+                    bank_max=values["bank_max"], gamma_max=values["gamma_max"],
+                    gamma_rate_max=values["gamma_rate_max"],
+                    roll_time_constant=values["roll_time_constant"],
+                    trim_altitude=values["trim_altitude"], origin_lat_deg=coords["lat_deg"],
+                    origin_lon_deg=coords["lon_deg"], jsbsim=dict(jsb))
+
+
+def load_airframe(path: str | Path) -> Airframe:
+    """Read and validate an airframe file; raises :class:`AirframeError`."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise AirframeError(f"cannot read airframe file {path}: {exc.strerror}") from exc
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise AirframeError(f"{path}: not valid YAML ({exc})") from exc
+    return replace(parse_airframe(doc, str(path)), path=path)
+
+
+def find_airframe(name_or_file: str, folder: Path) -> Path:
+    """The file of an airframe given by name (``folder/<name>.yaml``) or by path."""
+    candidate = Path(name_or_file)
+    if candidate.suffix in (".yaml", ".yml") or candidate.is_file():
+        if not candidate.is_file():
+            raise AirframeError(f"airframe file {candidate}: no such file")
+        return candidate
+    path = folder / f"{name_or_file}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in folder.glob("*.yaml"))
+        raise AirframeError(f"unknown airframe {name_or_file!r}: no {path} (shipped: "
+                            f"{', '.join(known) or 'none'})")
+    return path

@@ -1,0 +1,400 @@
+"""6-DOF plant: a JSBSim airframe flown by an inner-loop autopilot (ROS-free).
+
+The guidance command is a setpoint, not a deflection: ``step(dt, bank_cmd,
+gamma_rate_cmd)`` holds the commanded bank (paper sign: positive = left turn) and
+flight-path-angle rate for ``dt`` seconds while the inner loop below runs at the JSBSim
+rate (the airframe's ``rate_hz``, rounded up to a whole number of JSBSim frames per
+step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (docs/PLANT.md):
+
+* bank hold: ``ail = trim + k_phi e_phi + ki_phi integral(e_phi) - k_p p``;
+* yaw damper / turn coordination: ``rud = trim + k_beta beta - k_r (r - g sin(phi) / V)``;
+* flight path: ``gamma_c = integral(gamma_rate_c)`` clamped to the gamma bound;
+  ``gamma_rate_des = gamma_rate_c + k_gamma (gamma_c - gamma)``; the pitch rate that
+  gives it at the current bank
+  ``q_des = g/V (cos(gamma)/cos(phi) - cos(theta) cos(phi)) + gamma_rate_des / cos(phi)``
+  (clamped to ``q_max``); ``elev = trim - [k_q e_q + ki_q integral(e_q) + k_ff q_des]``;
+* autothrottle: ``thr = trim + k_v e_V + ki_v integral(e_V) + k_climb sin(gamma_c)
+  + k_turn (1/cos(phi) - 1)``.
+
+Integrators stop while their surface is saturated (no wind-up). JSBSim's own steady wind
+(``atmosphere/wind-*``) and MIL-F-8785C Dryden turbulence (``atmosphere/turb-type`` 3,
+``turbulence/milspec/severity``, seeded through ``atmosphere/randomseed``) are options.
+
+Frames: JSBSim flies on the WGS-84 ellipsoid; positions are converted to local ENU about
+the airframe's origin (``origin`` lat/lon at ``trim_altitude``) with ``pymap3d``
+(geodetic2enu / enu2geodetic). Velocities come from JSBSim's NED ``velocities/v-*-fps``
+(earth-relative), so ENU = (east, north, -down). The state the guidance sees,
+``[x, y, z, psi, gamma]``, has psi = course (atan2 of the ground velocity) and gamma =
+flight-path angle of the ground velocity, because the core's kinematic model is about the
+velocity, not the body axes (sideslip and angle of attack are not in the model).
+
+``jsbsim`` is imported when a plant is built, so the kinematic paths never need it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from liepc_guidance.core.airframe import Airframe, AirframeError
+from sim_node.backend import Measurement
+from sim_node.plant import GRAVITY
+
+FT = 0.3048
+"""Metres per foot."""
+KT = 1852.0 / 3600.0
+"""Metres per second per knot."""
+
+
+class PlantError(RuntimeError):
+    """The JSBSim plant cannot be built (missing model, failed trim)."""
+
+
+@dataclass(frozen=True)
+class InnerLoopGains:
+    """Gains of the inner loop (see the module docstring; SI, radians, normalized surfaces)."""
+
+    k_phi: float
+    ki_phi: float
+    k_p: float
+    k_beta: float
+    k_r: float
+    k_gamma: float
+    k_q: float
+    ki_q: float
+    k_ff: float
+    q_max: float
+    k_v: float
+    ki_v: float
+    k_climb: float
+    k_turn: float
+
+
+@dataclass(frozen=True)
+class JSBSimModel:
+    """The ``jsbsim`` section of an airframe file, validated.
+
+    Attributes:
+        model: JSBSim aircraft name (``aircraft/<model>/<model>.xml`` under ``root``).
+        root: JSBSim data root; None = the wheel's ``jsbsim.get_default_root_dir()``.
+        rate_hz: lowest inner-loop / JSBSim rate, Hz.
+        piston: piston engine (needs mixture and magnetos set at start-up).
+        gains: the inner-loop gains.
+        integral_limit: bound of each integrator state (rad s, rad, m), anti-wind-up.
+    """
+
+    model: str
+    root: Path | None
+    rate_hz: float
+    piston: bool
+    gains: InnerLoopGains
+    integral_limit: float = 0.5
+
+    @classmethod
+    def from_airframe(cls, airframe: Airframe) -> JSBSimModel:
+        """Read and check the airframe's raw ``jsbsim`` section (names the bad field)."""
+        where = f"{airframe.path or airframe.name}: jsbsim"
+        raw = airframe.jsbsim
+        model = raw.get("model")
+        if not isinstance(model, str) or not model:
+            raise AirframeError(f"{where}.model is missing (the JSBSim aircraft name)")
+        gains_raw = raw.get("gains")
+        if not isinstance(gains_raw, dict):
+            raise AirframeError(f"{where}.gains is missing (a mapping)")
+        names = list(InnerLoopGains.__dataclass_fields__)
+        missing = [n for n in names if n not in gains_raw]
+        if missing:
+            raise AirframeError(f"{where}.gains: missing {missing}")
+        extra = sorted(set(gains_raw) - set(names))
+        if extra:
+            raise AirframeError(f"{where}.gains: unknown {extra}")
+        values = {}
+        for n in names:
+            v = gains_raw[n]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise AirframeError(f"{where}.gains.{n}: needs a finite number, got {v!r}")
+            values[n] = float(v)
+        if values["q_max"] <= 0:
+            raise AirframeError(f"{where}.gains.q_max: must be > 0")
+        rate = raw.get("rate_hz", 120.0)
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 10 <= rate <= 2000:
+            raise AirframeError(f"{where}.rate_hz={rate!r}: needs a number in [10, 2000]")
+        root = raw.get("root")
+        if root is not None:
+            root = Path(root)
+            if not root.is_absolute() and airframe.path is not None:
+                root = airframe.path.parent / root
+        extra = sorted(set(raw) - {"model", "root", "rate_hz", "piston", "gains"})
+        if extra:
+            raise AirframeError(f"{where}: unknown field(s) {extra}")
+        return cls(model=model, root=root, rate_hz=float(rate), piston=bool(raw.get("piston",
+                   False)), gains=InnerLoopGains(**values))
+
+
+@dataclass
+class JSBSimParams:
+    """Everything that configures a :class:`JSBSimPlant` (SI, radians).
+
+    Attributes:
+        airframe: the airframe (guidance part and raw JSBSim part).
+        wind: steady wind (wx, wy) toward east / north, m/s (JSBSim's wind-east/-north).
+        turbulence_severity: MIL-F-8785C probability-of-exceedance index 0..7 (0 = off;
+            3 = moderate, 5 = severe, JSBSim's table).
+        turbulence_wind20: wind speed at 20 ft above ground that scales the low-altitude
+            turbulence, m/s.
+        turbulence_seed: seed of JSBSim's turbulence noise.
+        noise_position, noise_angle, noise_seed: measurement noise as in the kinematic
+            plant (position in m; course, flight-path angle and attitude in rad).
+    """
+
+    airframe: Airframe
+    wind: tuple[float, float] = (0.0, 0.0)
+    turbulence_severity: int = 0
+    turbulence_wind20: float = 7.5
+    turbulence_seed: int = 0
+    noise_position: float = 0.0
+    noise_angle: float = 0.0
+    noise_seed: int = 0
+    model: JSBSimModel = field(init=False)
+
+    def __post_init__(self) -> None:
+        """Validate; the JSBSim section is parsed here so a bad file fails early."""
+        if not 0 <= int(self.turbulence_severity) <= 7:
+            raise ValueError(f"turbulence severity {self.turbulence_severity}: needs 0..7")
+        if self.turbulence_wind20 < 0 or self.noise_position < 0 or self.noise_angle < 0:
+            raise ValueError("turbulence wind and noise levels must be >= 0")
+        self.wind = (float(self.wind[0]), float(self.wind[1]))
+        self.model = JSBSimModel.from_airframe(self.airframe)
+
+    def build(self, initial: np.ndarray) -> JSBSimPlant:
+        """A trimmed plant at ``initial`` = [x, y, z, psi, gamma] (sim_node.backend)."""
+        return JSBSimPlant(self, initial)
+
+
+class _Props:
+    """Cached JSBSim property nodes (a string look-up per access costs more than the FDM)."""
+
+    READ = {
+        "phi": "attitude/phi-rad", "theta": "attitude/theta-rad", "psi": "attitude/psi-rad",
+        "p": "velocities/p-rad_sec", "q": "velocities/q-rad_sec", "r": "velocities/r-rad_sec",
+        "beta": "aero/beta-rad", "vt": "velocities/vtrue-fps",
+        "vn": "velocities/v-north-fps", "ve": "velocities/v-east-fps",
+        "vd": "velocities/v-down-fps", "lat": "position/lat-geod-deg",
+        "lon": "position/long-gc-deg", "alt": "position/geod-alt-ft",
+    }
+    WRITE = {"ail": "fcs/aileron-cmd-norm", "elev": "fcs/elevator-cmd-norm",
+             "rud": "fcs/rudder-cmd-norm", "thr": "fcs/throttle-cmd-norm"}
+
+    def __init__(self, fdm: Any) -> None:
+        pm = fdm.get_property_manager()
+        self.get = {k: pm.get_node(v, True).get_double_value for k, v in self.READ.items()}
+        self.set = {k: pm.get_node(v, True).set_double_value for k, v in self.WRITE.items()}
+
+
+class JSBSimPlant:
+    """A trimmed JSBSim airframe behind the kinematic plant's interface (sim_node.backend).
+
+    ``state`` = [x, y, z, course, flight-path angle, bank (paper sign)] (true, ENU);
+    ``t`` simulated seconds.
+    """
+
+    def __init__(self, params: JSBSimParams, initial: np.ndarray) -> None:
+        """Load the model, place it at ``initial`` = [x, y, z, psi, gamma], trim it."""
+        import jsbsim  # lazily: only the 6-DOF plant needs the wheel
+        import pymap3d
+
+        self.params = params
+        self.airframe = a = params.airframe
+        self.model = m = params.model
+        self._map3d = pymap3d
+        initial = np.asarray(initial, dtype=float)
+        root = m.root or Path(jsbsim.get_default_root_dir())
+        xml = root / "aircraft" / m.model / f"{m.model}.xml"
+        if not xml.is_file():
+            raise PlantError(f"airframe {a.name}: JSBSim model {m.model!r} not found ({xml} "
+                             f"does not exist; models are the folders of {root / 'aircraft'})")
+        os.environ.setdefault("JSBSIM_DEBUG", "0")  # no start-up banner on stdout
+        fdm = jsbsim.FGFDMExec(str(root), None)
+        fdm.set_debug_level(0)
+        fdm.disable_output()  # c172x would otherwise write a CSV into the working folder
+        if not fdm.load_model(m.model):
+            raise PlantError(f"airframe {a.name}: JSBSim could not load model {m.model!r} "
+                             f"from {xml}")
+        self._fdm = fdm
+        self._props = _Props(fdm)
+        self._rng = np.random.default_rng(params.noise_seed)
+        self._frame_dt = 1.0 / m.rate_hz
+        fdm.set_dt(self._frame_dt)
+        self._place(initial)
+        self._trim(initial)
+        self.t = 0.0
+        self._reset_loop(initial[4])
+        self.state = np.zeros(6)
+        self._update_state()
+
+    # -- start-up -----------------------------------------------------------------------------
+    def _place(self, initial: np.ndarray) -> None:
+        a, p, fdm = self.airframe, self.params, self._fdm
+        lat, lon, alt = self._map3d.enu2geodetic(
+            float(initial[0]), float(initial[1]), float(initial[2]),
+            a.origin_lat_deg, a.origin_lon_deg, a.trim_altitude)
+        fdm["ic/lat-geod-deg"] = float(lat)
+        fdm["ic/long-gc-deg"] = float(lon)
+        fdm["ic/h-sl-ft"] = float(alt) / FT
+        fdm["ic/vt-kts"] = a.cruise_speed / KT
+        fdm["ic/psi-true-deg"] = 90.0 - math.degrees(float(initial[3]))
+        fdm["ic/gamma-deg"] = math.degrees(float(initial[4]))
+        fdm["atmosphere/wind-east-fps"] = p.wind[0] / FT
+        fdm["atmosphere/wind-north-fps"] = p.wind[1] / FT
+        if p.turbulence_severity > 0:
+            fdm["atmosphere/randomseed"] = int(p.turbulence_seed)
+            fdm["atmosphere/turb-type"] = 3  # MIL-F-8785C Dryden ("Milspec")
+            fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (
+                p.turbulence_wind20 / FT)
+            fdm["atmosphere/turbulence/milspec/severity"] = int(p.turbulence_severity)
+        if not fdm.run_ic():
+            raise PlantError(f"airframe {a.name}: JSBSim rejected the initial conditions")
+        fdm["propulsion/set-running"] = -1
+        if self.model.piston:
+            fdm["fcs/mixture-cmd-norm"] = 1.0
+            fdm["propulsion/magneto_cmd"] = 3
+
+    def _trim(self, initial: np.ndarray) -> None:
+        a, fdm = self.airframe, self._fdm
+        try:
+            fdm["simulation/do_simple_trim"] = 1
+        except Exception as exc:  # noqa: BLE001 - JSBSim raises its own TrimFailureError
+            raise PlantError(
+                f"airframe {a.name}: JSBSim trim failed at V={a.cruise_speed:g} m/s, altitude "
+                f"{a.trim_altitude + float(initial[2]):g} m, gamma "
+                f"{math.degrees(float(initial[4])):.2f} deg ({exc}); lower the cruise speed "
+                "or the altitude, or check the model") from exc
+        get = {k: fdm[v] for k, v in _Props.WRITE.items()}
+        self.trim = get
+        """Trimmed normalized commands (aileron, elevator, rudder, throttle): loop offsets."""
+
+    def _reset_loop(self, gamma0: float) -> None:
+        self._i_phi = self._i_q = self._i_v = 0.0
+        self._gamma_c = float(gamma0)
+        self._cmd = {k: v for k, v in self.trim.items()}
+
+    # -- the inner loop -----------------------------------------------------------------------
+    def _frame(self, phi_c: float, gamma_rate_c: float) -> None:
+        """One JSBSim frame of the inner loop with setpoints phi_c (JSBSim sign), gamma rate."""
+        g, k, a, h = GRAVITY, self.model.gains, self.airframe, self._frame_dt
+        get = self._props.get
+        phi, theta = get["phi"](), get["theta"]()
+        v = max(get["vt"]() * FT, 1.0)
+        vn, ve, vd = get["vn"](), get["ve"](), get["vd"]()
+        gamma = math.atan2(-vd, math.hypot(vn, ve))
+        cphi = max(math.cos(phi), 0.2)  # the loops are for |phi| < ~78 deg
+        lim = self.model.integral_limit
+        # roll: bank hold
+        e_phi = phi_c - phi
+        ail = self.trim["ail"] + k.k_phi * e_phi + k.ki_phi * self._i_phi - k.k_p * get["p"]()
+        if abs(ail) < 1.0:
+            self._i_phi = min(max(self._i_phi + e_phi * h, -lim), lim)
+        # yaw: damper about the coordinated-turn yaw rate, and sideslip
+        rud = (self.trim["rud"] + k.k_beta * get["beta"]()
+               - k.k_r * (get["r"]() - g * math.sin(phi) / v))
+        # pitch: flight-path-angle rate at the current bank, gamma bound on the command
+        self._gamma_c += gamma_rate_c * h
+        self._gamma_c = min(max(self._gamma_c, -a.gamma_max), a.gamma_max)
+        rate_ff = gamma_rate_c if abs(self._gamma_c) < a.gamma_max else 0.0
+        rate_des = rate_ff + k.k_gamma * (self._gamma_c - gamma)
+        q_des = (g / v * (math.cos(gamma) / cphi - math.cos(theta) * cphi)
+                 + rate_des / cphi)
+        q_des = min(max(q_des, -k.q_max), k.q_max)
+        e_q = q_des - get["q"]()
+        elev = self.trim["elev"] - (k.k_q * e_q + k.ki_q * self._i_q + k.k_ff * q_des)
+        if abs(elev) < 1.0:
+            self._i_q = min(max(self._i_q + e_q * h, -lim), lim)
+        # autothrottle with climb and turn feed-forward
+        e_v = a.cruise_speed - v
+        thr = (self.trim["thr"] + k.k_v * e_v + k.ki_v * self._i_v
+               + k.k_climb * math.sin(self._gamma_c) + k.k_turn * (1.0 / cphi - 1.0))
+        if 0.0 < thr < 1.0:
+            self._i_v = min(max(self._i_v + e_v * h, -100.0 * lim), 100.0 * lim)
+        out = self._props.set
+        out["ail"](min(max(ail, -1.0), 1.0))
+        out["rud"](min(max(rud, -1.0), 1.0))
+        out["elev"](min(max(elev, -1.0), 1.0))
+        out["thr"](min(max(thr, 0.0), 1.0))
+        if not self._fdm.run():
+            raise PlantError(f"airframe {a.name}: JSBSim stopped at t={self.t:.3f} s")
+
+    def step(self, dt: float, bank_cmd: float, gamma_rate_cmd: float) -> np.ndarray:
+        """Hold the setpoints for ``dt`` s (whole JSBSim frames); return the true 5-state."""
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"plant step needs a finite dt > 0, got {dt}")
+        a = self.airframe
+        n = max(1, math.ceil(dt * self.model.rate_hz - 1e-9))
+        if abs(dt / n - self._frame_dt) > 1e-12:
+            self._frame_dt = dt / n
+            self._fdm.set_dt(self._frame_dt)
+        bank = min(max(bank_cmd, -a.bank_max), a.bank_max) if math.isfinite(bank_cmd) else 0.0
+        rate = gamma_rate_cmd if math.isfinite(gamma_rate_cmd) else 0.0
+        rate = min(max(rate, -a.gamma_rate_max), a.gamma_rate_max)
+        for _ in range(n):
+            self._frame(-bank, rate)  # paper sign (left turn +) -> JSBSim phi (right wing down +)
+        self.t += dt
+        self._update_state()
+        return self.state[:5].copy()
+
+    # -- outputs ------------------------------------------------------------------------------
+    def _update_state(self) -> None:
+        a, get = self.airframe, self._props.get
+        e, n, u = self._map3d.geodetic2enu(get["lat"](), get["lon"](), get["alt"]() * FT,
+                                           a.origin_lat_deg, a.origin_lon_deg, a.trim_altitude)
+        vel = self.ground_velocity()
+        self.state[:] = (float(e), float(n), float(u), math.atan2(vel[1], vel[0]),
+                         math.atan2(vel[2], math.hypot(vel[0], vel[1])), -get["phi"]())
+
+    @property
+    def bank(self) -> float:
+        """True bank angle, rad (paper sign: positive = left wing down)."""
+        return float(self.state[5])
+
+    @property
+    def airspeed(self) -> float:
+        """True airspeed, m/s."""
+        return self._props.get["vt"]() * FT
+
+    def ground_velocity(self) -> np.ndarray:
+        """True earth-relative velocity (east, north, up), m/s."""
+        get = self._props.get
+        return np.array([get["ve"](), get["vn"](), -get["vd"]()]) * FT
+
+    def attitude(self) -> tuple[float, float, float]:
+        """True (roll, pitch, yaw) of base_link (FLU) in map (ENU), REP-103, rad."""
+        get = self._props.get
+        return get["phi"](), -get["theta"](), math.pi / 2 - get["psi"]()
+
+    def measure(self) -> np.ndarray:
+        """Measured [x, y, z, course, gamma]: the true state plus the configured noise."""
+        return self.measurement().state
+
+    def measurement(self) -> Measurement:
+        """Measured position, velocity (course and flight-path angle noisy) and attitude."""
+        p = self.params
+        pos = self.state[:3].copy()
+        vel = self.ground_velocity()
+        roll, pitch, yaw = self.attitude()
+        if p.noise_position > 0:
+            pos += self._rng.normal(0.0, p.noise_position, 3)
+        if p.noise_angle > 0:
+            d_course, d_gamma, d_roll, d_pitch, d_yaw = self._rng.normal(0.0, p.noise_angle, 5)
+            speed = float(np.linalg.norm(vel))
+            course = math.atan2(vel[1], vel[0]) + d_course
+            gamma = math.atan2(vel[2], math.hypot(vel[0], vel[1])) + d_gamma
+            vel = speed * np.array([math.cos(gamma) * math.cos(course),
+                                    math.cos(gamma) * math.sin(course), math.sin(gamma)])
+            roll, pitch, yaw = roll + d_roll, pitch + d_pitch, yaw + d_yaw
+        state = np.array([*pos, math.atan2(vel[1], vel[0]),
+                          math.atan2(vel[2], math.hypot(vel[0], vel[1]))])
+        return Measurement(state=state, attitude=(roll, pitch, yaw), velocity=vel)
