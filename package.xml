@@ -27,6 +27,9 @@
   <exec_depend>python3-tqdm</exec_depend>
   <!-- rosbags (bag writing/reading) has no apt package: pip install rosbags.
        rosdep key, where your rosdep sources define it: python3-rosbags-pip -->
+  <!-- The 6-DOF plant (sim_node plant:=jsbsim) needs jsbsim (JSBSim's wheel) and pymap3d
+       (geodetic <-> ENU), neither an apt package: pip install jsbsim==1.3.3 pymap3d.
+       rosdep keys, where defined: python3-jsbsim-pip, python3-pymap3d-pip -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -22,6 +22,8 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", sorted(glob("config/*.yaml"))),
         ("share/" + package_name + "/config/missions", sorted(glob("config/missions/*.yaml"))),
+        ("share/" + package_name + "/config/airframes",
+         sorted(glob("config/airframes/*.yaml"))),
     ],
     install_requires=["numpy", "pyyaml", "rosbags", "matplotlib", "tqdm"],
     python_requires=">=3.10",
@@ -44,6 +46,7 @@ setup(
             "liepc-bench = liepc_guidance.tools.bench:main",
             "liepc-reproduce = liepc_guidance.tools.reproduce:main",
             "liepc-tune = liepc_guidance.tools.tuner:main",
+            "liepc-step-response = sim_node.step_response:main",
         ],
     },
 )

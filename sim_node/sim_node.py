@@ -1,4 +1,11 @@
-"""sim_node: the core's kinematic plant (:mod:`sim_node.plant`) as a ROS 2 node.
+"""sim_node: a plant as a ROS 2 node: the core's kinematic plant or a JSBSim airframe.
+
+``plant: kinematic`` (default) flies :mod:`sim_node.plant`, the paper's model;
+``plant: jsbsim`` flies the airframe file named by ``aircraft`` through
+:mod:`sim_node.jsbsim_plant` (6-DOF, inner-loop autopilot; speed and bounds then come from
+the airframe file, and ``wind``, ``turbulence_*`` and the noise options act on JSBSim).
+Either way the odometry carries the attitude in the pose and the earth-relative velocity
+in the twist (rotated into ``child_frame_id``, REP-103).
 
 Subscribes ``cmd`` (geometry_msgs/Vector3Stamped: x = bank, ROS sign; y = gamma rate),
 publishes ``odom`` (nav_msgs/Odometry, docs/NODES.md), ``/clock`` when ``sim_clock`` is on,
@@ -30,10 +37,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from liepc_guidance.ros.conversions import NS_PER_S, fill_odometry, set_stamp, stamp_to_ns
+from liepc_guidance.ros.conversions import NS_PER_S, fill_odometry_pose, set_stamp, stamp_to_ns
 from liepc_guidance.ros.params import ParamSpec, declare
 from liepc_guidance.ros.runtime import run_node
-from sim_node.plant import Plant, PlantParams
+from liepc_guidance.share import airframe
+from sim_node.backend import PLANT_KINDS, PlantSpec, make_plant
+from sim_node.plant import PlantParams
 
 DATA_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 # Odometry is published with a deep history: in lockstep the loop runs at about 1 kHz, and
@@ -42,6 +51,16 @@ DATA_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 PUB_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 SIM_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("plant", "kinematic", "plant backend: kinematic (the paper's model) or jsbsim",
+              read_only=True),
+    ParamSpec("aircraft", "c172x", "plant jsbsim: airframe name (config/airframes) or file",
+              read_only=True),
+    ParamSpec("turbulence_severity", 0, "plant jsbsim: MIL-F-8785C turbulence severity "
+              "0..7 (0 = off)", (0, 7), read_only=True),
+    ParamSpec("turbulence_wind20", 7.5, "plant jsbsim: wind at 20 ft scaling the turbulence, "
+              "m/s", (0.0, 100.0), read_only=True),
+    ParamSpec("turbulence_seed", 0, "plant jsbsim: seed of the turbulence", (0, 2**31 - 1),
+              read_only=True),
     ParamSpec("initial_state", [0.0, 0.0, 0.0, 0.0, 0.0],
               "initial [x m, y m, z m, psi deg, gamma deg] (ENU)", read_only=True),
     ParamSpec("speed", 150.0, "airspeed V, m/s", (1.0, 1000.0), read_only=True),
@@ -98,6 +117,32 @@ def plant_params(values: dict) -> PlantParams:
         noise_angle=math.radians(values["noise_angle_deg"]), noise_seed=values["noise_seed"])
 
 
+def jsbsim_params(values: dict):
+    """JSBSimParams from the node's parameter values (airframe file, atmosphere, noise)."""
+    from sim_node.jsbsim_plant import JSBSimParams
+    wind = list(values["wind"])
+    if len(wind) != 2:
+        raise ValueError("parameter wind: needs 2 values (wx, wy)")
+    return JSBSimParams(
+        airframe=airframe(values["aircraft"]), wind=(wind[0], wind[1]),
+        turbulence_severity=values["turbulence_severity"],
+        turbulence_wind20=values["turbulence_wind20"],
+        turbulence_seed=values["turbulence_seed"], noise_position=values["noise_position"],
+        noise_angle=math.radians(values["noise_angle_deg"]), noise_seed=values["noise_seed"])
+
+
+PLANT_SPECS = {"kinematic": plant_params, "jsbsim": jsbsim_params}
+"""Parameter values -> plant spec, per ``plant`` backend."""
+
+
+def plant_spec(values: dict) -> PlantSpec:
+    """The plant spec the ``plant`` parameter selects."""
+    kind = values["plant"]
+    if kind not in PLANT_SPECS:
+        raise ValueError(f"parameter plant: {kind!r} is not one of {', '.join(PLANT_KINDS)}")
+    return PLANT_SPECS[kind](values)
+
+
 def initial_state(values: dict) -> np.ndarray:
     """[x, y, z, psi, gamma] in m and rad from ``initial_state`` (angles in degrees)."""
     raw = [float(v) for v in values["initial_state"]]
@@ -108,7 +153,7 @@ def initial_state(values: dict) -> np.ndarray:
 
 
 class SimNode(Node):
-    """Kinematic plant closing the loop over ``cmd`` -> ``odom``."""
+    """A plant (kinematic or JSBSim) closing the loop over ``cmd`` -> ``odom``."""
 
     def __init__(self, **kwargs) -> None:
         # All parameters are read-only, so no parameter services: every entity in the
@@ -116,7 +161,7 @@ class SimNode(Node):
         super().__init__("sim_node", start_parameter_services=False, parameter_overrides=[
             Parameter("start_type_description_service", value=False)], **kwargs)
         v = declare(self, SIM_PARAMETERS)
-        self.plant = Plant(plant_params(v), initial_state(v))
+        self.plant = make_plant(plant_spec(v), initial_state(v))
         if v["realtime_factor"] == 0.0 and not v["lockstep"]:
             raise ValueError("realtime_factor 0 (as fast as possible) needs lockstep: true")
         self.dt = 1.0 / v["rate"]
@@ -150,7 +195,9 @@ class SimNode(Node):
         if self.lockstep:
             self.create_timer(min(0.05, self.timeout / 4), self._on_watchdog, clock=steady)
         self.get_logger().info(
-            f"plant at {v['rate']} Hz, {'lockstep' if self.lockstep else 'free-running'}, "
+            f"{v['plant']} plant"
+            f"{' ' + v['aircraft'] if v['plant'] == 'jsbsim' else ''} at {v['rate']} Hz, "
+            f"{'lockstep' if self.lockstep else 'free-running'}, "
             f"realtime factor {self.rtf or 'max'}, initial state {v['initial_state']}")
 
     @property
@@ -165,8 +212,8 @@ class SimNode(Node):
             self._clock_pub.publish(self._clock_msg)
         else:
             stamp = self.get_clock().now().nanoseconds
-        p = self.plant
-        fill_odometry(self._odom, stamp, p.measure(), p.bank, p.ground_velocity())
+        m = self.plant.measurement()
+        fill_odometry_pose(self._odom, stamp, m.state, m.attitude, m.velocity)
         self._awaiting, self._answered = stamp, False
         self._published_wall = time.monotonic()
         self._odom_pub.publish(self._odom)

@@ -27,6 +27,7 @@ CONSOLE_SCRIPTS = {
     "liepc-bench": "liepc_guidance.tools.bench:main",
     "liepc-reproduce": "liepc_guidance.tools.reproduce:main",
     "liepc-tune": "liepc_guidance.tools.tuner:main",
+    "liepc-step-response": "sim_node.step_response:main",
 }
 
 REQUIRED_EXEC_DEPENDS = {
@@ -51,7 +52,7 @@ ROSDEP_KEYS = {
     "tqdm": "python3-tqdm",
 }
 # Imports with no apt package: package.xml must at least name them (in a pip-key comment).
-PIP_ONLY = {"rosbags", "mcap", "mcap_ros2"}
+PIP_ONLY = {"rosbags", "mcap", "mcap_ros2", "jsbsim", "pymap3d"}
 
 IGNORED_WHEN_COPYING = shutil.ignore_patterns(
     ".git", ".venv", "runs", "build", "install", "log", "*.egg-info", "__pycache__",

@@ -9,6 +9,7 @@ references can use them without importing the sequencer that imports them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -35,6 +36,21 @@ class AircraftState:
     def position(self) -> np.ndarray:
         """Position (x, y, z), m."""
         return self.full[:3]
+
+    def with_velocity_angles(self, min_speed: float = 1.0) -> AircraftState:
+        """This state with psi = course and gamma = flight-path angle of the velocity.
+
+        What the kinematic model's psi and gamma are on a real airframe (body yaw and
+        pitch differ from them by the sideslip and the angle of attack). Unchanged when
+        there is no velocity or its horizontal speed is below ``min_speed`` m/s.
+        """
+        v = self.ground_velocity
+        if v is None or math.hypot(v[0], v[1]) < min_speed:
+            return self
+        full = np.array(self.full, dtype=float)
+        full[3] = math.atan2(v[1], v[0])
+        full[4] = math.atan2(v[2], math.hypot(v[0], v[1]))
+        return AircraftState(full=full, ground_velocity=v)
 
 
 @dataclass

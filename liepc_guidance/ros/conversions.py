@@ -77,15 +77,28 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 # -- odometry ----------------------------------------------------------------------------------
 def fill_odometry(msg: Odometry, stamp_ns: int, state: np.ndarray, bank_paper: float,
                   ground_velocity: np.ndarray) -> None:
-    """Write the plant state into a preallocated Odometry (frames are set by the caller).
+    """Write the kinematic plant state into a preallocated Odometry (frames set by the caller).
 
     ``state`` = [x, y, z, psi, gamma] (m, rad), ``bank_paper`` in the paper's sign,
-    ``ground_velocity`` (vx, vy, vz) in the map frame, m/s.
+    ``ground_velocity`` (vx, vy, vz) in the map frame, m/s. The attitude is
+    (-bank, -gamma, psi): the kinematic model has no sideslip or angle of attack.
+    """
+    fill_odometry_pose(msg, stamp_ns, state[:3], (-bank_paper, -float(state[4]),
+                                                  float(state[3])), ground_velocity)
+
+
+def fill_odometry_pose(msg: Odometry, stamp_ns: int, position: np.ndarray,
+                       attitude: tuple[float, float, float],
+                       ground_velocity: np.ndarray) -> None:
+    """Write position, attitude and earth-relative velocity into a preallocated Odometry.
+
+    ``attitude`` = (roll, pitch, yaw) of base_link (FLU) in map (ENU), rad; the twist gets
+    the velocity (map frame, m/s) rotated into base_link, as REP-103 wants.
     """
     set_stamp(msg.header.stamp, stamp_ns)
     pose = msg.pose.pose
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in state[:3])
-    roll, pitch, yaw = -bank_paper, -float(state[4]), float(state[3])
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position[:3])
+    roll, pitch, yaw = (float(a) for a in attitude)
     q = pose.orientation
     q.x, q.y, q.z, q.w = quaternion_from_euler(roll, pitch, yaw)
     body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(ground_velocity, dtype=float)
@@ -93,10 +106,14 @@ def fill_odometry(msg: Odometry, stamp_ns: int, state: np.ndarray, bank_paper: f
     lin.x, lin.y, lin.z = float(body[0]), float(body[1]), float(body[2])
 
 
-def odometry_to_state(msg: Odometry, frame_id: str = "map") -> AircraftState:
+def odometry_to_state(msg: Odometry, frame_id: str = "map",
+                      angles_from_velocity: bool = False) -> AircraftState:
     """Validated AircraftState of an Odometry message; raises :class:`OdometryError`.
 
     Checked: frame, finite position/orientation/velocity, non-zero quaternion norm.
+    psi and gamma are yaw and -pitch of the pose, or with ``angles_from_velocity`` the
+    course and flight-path angle of the twist's earth-relative velocity (when it is not
+    near zero; :meth:`AircraftState.with_velocity_angles`).
     """
     if msg.header.frame_id != frame_id:
         raise OdometryError("wrong_frame",
@@ -113,7 +130,8 @@ def odometry_to_state(msg: Odometry, frame_id: str = "map") -> AircraftState:
     roll, pitch, yaw = euler_from_quaternion(q.x / norm, q.y / norm, q.z / norm, q.w / norm)
     full = np.array([p.x, p.y, p.z, yaw, -pitch])
     velocity = rotation_matrix(roll, pitch, yaw) @ np.array([v.x, v.y, v.z])
-    return AircraftState(full=full, ground_velocity=velocity)
+    state = AircraftState(full=full, ground_velocity=velocity)
+    return state.with_velocity_angles() if angles_from_velocity else state
 
 
 # -- missions ----------------------------------------------------------------------------------

@@ -153,7 +153,8 @@ class GuidanceNode(Node):
         try:
             self.counters["odom_received"] += 1
             try:
-                state = odometry_to_state(msg, self.settings.odom_frame)
+                state = odometry_to_state(msg, self.settings.odom_frame,
+                                          self.settings.angles_from_velocity)
             except OdometryError as exc:
                 self._drop(exc.reason, str(exc))
                 return

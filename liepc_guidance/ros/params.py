@@ -21,6 +21,7 @@ from liepc_guidance.core.mission import Geofence, Limits
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.share import airframe
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,11 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("approach_course", True,
               "switch distance from the course actually flown (false = the paper's leg course)"),
     ParamSpec("wind_estimation", True, "estimate a constant wind from the odometry twist"),
+    ParamSpec("angles_from_velocity", True, "psi, gamma = course and flight-path angle of the "
+              "odometry twist (false: yaw and -pitch of the pose)", read_only=True),
+    ParamSpec("aircraft", "", "airframe name (config/airframes) or file: its V, bounds and "
+              "bank lag replace speed, *_max_deg and bank_lag (\"\" = those parameters)",
+              read_only=True),
     ParamSpec("l1_period", 6.0, "L1 baseline: period T, s", (0.5, 100.0)),
     ParamSpec("l1_damping", 0.75, "L1 baseline: damping zeta", (0.1, 2.0)),
     ParamSpec("bank_lag", 0.0,
@@ -162,6 +168,7 @@ class NodeSettings:
     resume_file: str
     return_radius: float
     resume_delay: float
+    angles_from_velocity: bool = True
     values: dict[str, Any] = field(default_factory=dict)
 
 
@@ -248,6 +255,8 @@ def settings_from(values: dict[str, Any]) -> NodeSettings:
         wind_estimation=bool(values["wind_estimation"]), level_time=float(values["level_time"]),
         bank_lag=float(values["bank_lag"]),
         l1_period=float(values["l1_period"]), l1_damping=float(values["l1_damping"]))
+    if values["aircraft"]:
+        config = airframe(values["aircraft"]).configure(config)  # AirframeError: ValueError
     limits = Limits(max_bytes=int(values["max_mission_bytes"]),
                     max_depth=int(values["max_mission_depth"]),
                     max_legs=int(values["max_mission_legs"]),
@@ -260,5 +269,7 @@ def settings_from(values: dict[str, Any]) -> NodeSettings:
         safe_rate=float(values["safe_command_rate"]),
         time_reset_threshold=float(values["time_reset_threshold"]),
         odom_frame=str(values["odom_frame"]), resume_file=str(values["resume_file"]),
-        return_radius=max(2.0 * params.min_turn_radius, float(values["fence_return_radius"])),
-        resume_delay=float(values["fence_resume_delay"]), values=dict(values))
+        return_radius=max(2.0 * config.params.min_turn_radius,
+                          float(values["fence_return_radius"])),
+        resume_delay=float(values["fence_resume_delay"]),
+        angles_from_velocity=bool(values["angles_from_velocity"]), values=dict(values))

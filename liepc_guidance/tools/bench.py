@@ -67,6 +67,7 @@ from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.references import LoiterReference, pattern_path
 from liepc_guidance.core.types import AircraftState, GuidanceConfig
 from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
 from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
 from liepc_guidance.tools.simulator import SimResult, simulate
 from sim_node.plant import Plant, PlantParams
@@ -852,6 +853,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--l1-sweep", nargs="*", type=float, metavar="T",
                    help="instead of the benchmark, sweep the L1 period (default 5..20 s)")
     p.add_argument("--output", metavar="FILE", help="also write the report to FILE")
+    add_plant_arguments(p)
     args = p.parse_args(argv)
     if args.repeats is not None and args.repeats < 1:
         p.error("--repeats must be at least 1")
@@ -957,6 +959,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = parse_args(argv)
     try:
+        plant_from_args(args)
         if args.l1_sweep is not None:
             periods = tuple(args.l1_sweep) or (5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)
             names = args.scenarios or [s.name for s in scenarios.scenarios()]

@@ -25,6 +25,7 @@ from liepc_guidance.core.controller import AdaptiveStep, Weights
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
 from liepc_guidance.tools.simulator import SimResult, simulate
 
 CAPTURE_THRESHOLD = 20.0  # m, the paper's "error smaller than 20 m"
@@ -187,7 +188,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--loiter-duration", type=float, default=120.0,
                         help="loiter duration of scenarios 1 and 5 and the studies, s")
     parser.add_argument("--no-plots", action="store_true", help="metrics only")
+    add_plant_arguments(parser)
     args = parser.parse_args(argv)
+    try:
+        plant_from_args(args)
+    except ValueError as exc:
+        parser.error(str(exc))
     if not args.loiter_duration > 0:
         parser.error("--loiter-duration must be positive")
     try:

@@ -1,8 +1,10 @@
 """Offline closed-loop simulator: guidance + plant, no ROS.
 
 The guidance runs at ``control_rate`` Hz; between updates the plant integrates with
-the command held (zero-order hold), ``substeps`` RK4 steps per control period. The
-result holds one row per control update (the state the guidance saw and what it
+the command held (zero-order hold), ``substeps`` plant steps per control period. The plant
+is any :class:`sim_node.backend.PlantSpec`: the kinematic plant (default, built from the
+guidance's own parameters) or the JSBSim plant (:class:`sim_node.jsbsim_plant.JSBSimParams`).
+The result holds one row per control update (the state the guidance saw and what it
 commanded), which is exactly what the ROS lockstep mode produces.
 """
 
@@ -16,7 +18,9 @@ import numpy as np
 from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
 from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.core.mission import Mission
-from sim_node.plant import Plant, PlantParams
+from liepc_guidance.tools.plant_args import active_choice
+from sim_node.backend import PlantSpec, make_plant
+from sim_node.plant import PlantParams
 
 
 @dataclass
@@ -40,9 +44,14 @@ class SimResult(FlightSeries):
 
 
 def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
-             t_max: float, control_rate: float = 50.0, plant: PlantParams | None = None,
-             substeps: int = 1, stop_when_done: bool = True) -> SimResult:
-    """Fly ``mission`` from ``initial`` = [x, y, z, psi, gamma] for up to ``t_max`` s."""
+             t_max: float, control_rate: float = 50.0, plant: PlantSpec | None = None,
+             substeps: int = 1, stop_when_done: bool = True,
+             angles_from_velocity: bool = False) -> SimResult:
+    """Fly ``mission`` from ``initial`` = [x, y, z, psi, gamma] for up to ``t_max`` s.
+
+    ``angles_from_velocity``: the guidance takes psi and gamma as the course and
+    flight-path angle of the measured velocity (the guidance node's parameter of that name).
+    """
     if not control_rate > 0 or not t_max > 0 or substeps < 1:
         raise ValueError("control_rate and t_max must be positive, substeps >= 1")
     plant_params = plant or PlantParams(speed=config.params.speed,
@@ -50,7 +59,16 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
                                         bank_max=config.params.bank_max,
                                         gamma_max=config.params.gamma_max,
                                         gamma_rate_max=config.params.gamma_rate_max)
-    sim = Plant(plant_params, initial)
+    choice = active_choice()  # --plant jsbsim of the calling tool (tools/plant_args.py)
+    if choice is not None:
+        config, plant_params, angles_from_velocity = choice.apply(config, plant_params)
+    sim = make_plant(plant_params, initial)
+
+    def observe() -> AircraftState:
+        m = sim.measurement()
+        state = AircraftState(m.state, m.velocity)
+        return state.with_velocity_angles() if angles_from_velocity else state
+
     guidance = Guidance(config)
     dt = 1.0 / control_rate
     steps = int(round(t_max * control_rate))
@@ -58,12 +76,11 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
                                                "h", "point_error", "cross_track", "leg",
                                                "waypoint")}
     events: list[tuple[float, str]] = []
-    guidance.start(mission, 0.0, AircraftState(sim.measure(), sim.ground_velocity()))
+    guidance.start(mission, 0.0, observe())
     completed = False
     for k in range(steps + 1):
         t = k / control_rate  # = stamp_ns / 1e9 of the ROS lockstep run, bit for bit
-        measured = sim.measure()
-        out = guidance.step(t, AircraftState(measured, sim.ground_velocity()), dt)
+        out = guidance.step(t, observe(), dt)
         events.extend((t, e) for e in out.events)
         rows["t"].append(t)
         rows["state"].append(sim.state[:5].copy())

@@ -60,6 +60,7 @@ from liepc_guidance.core.controller import AdaptiveStep, Weights, paper_weights
 from liepc_guidance.core.mission import Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
 from liepc_guidance.tools.scenarios import (
     SHARP_ROUTE,
     Scenario,
@@ -722,6 +723,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--evaluate", metavar="PARAMS_FILE",
                    help="no search: print the metrics of a guidance params file on "
                    "--scenarios (default: the tuning and held-out sets)")
+    add_plant_arguments(p)
     return p.parse_args(argv)
 
 
@@ -904,6 +906,7 @@ def main(argv: list[str] | None = None) -> int:
         _list()
         return 0
     try:
+        plant_from_args(args)
         if args.evaluate:
             evaluate_file(args)
         else:
