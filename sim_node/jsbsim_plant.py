@@ -17,7 +17,7 @@ step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (do
   + k_turn (1/cos(phi) - 1)``.
 
 Integrators stop while their surface is saturated (no wind-up). JSBSim's own steady wind
-(``atmosphere/wind-*``) and MIL-F-8785C Dryden turbulence (``atmosphere/turb-type`` 3,
+(``atmosphere/wind-*``, switched on at t = 0 on the still-air trim) and MIL-F-8785C Dryden turbulence (``atmosphere/turb-type`` 3,
 ``turbulence/milspec/severity``, seeded through ``atmosphere/randomseed``) are options.
 
 Frames: JSBSim flies on the WGS-84 ellipsoid; positions are converted to local ENU about
@@ -245,20 +245,23 @@ class JSBSimPlant:
             a.origin_lat_deg, a.origin_lon_deg, a.trim_altitude)
         fdm["ic/lat-geod-deg"] = float(lat)
         fdm["ic/long-gc-deg"] = float(lon)
-        fdm["ic/h-sl-ft"] = float(alt) / FT
         fdm["ic/vt-kts"] = a.cruise_speed / KT
         fdm["ic/psi-true-deg"] = 90.0 - math.degrees(float(initial[3]))
         fdm["ic/gamma-deg"] = math.degrees(float(initial[4]))
-        fdm["atmosphere/wind-east-fps"] = p.wind[0] / FT
-        fdm["atmosphere/wind-north-fps"] = p.wind[1] / FT
         if p.turbulence_severity > 0:
             fdm["atmosphere/randomseed"] = int(p.turbulence_seed)
             fdm["atmosphere/turb-type"] = 3  # MIL-F-8785C Dryden ("Milspec")
             fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (
                 p.turbulence_wind20 / FT)
             fdm["atmosphere/turbulence/milspec/severity"] = int(p.turbulence_severity)
-        if not fdm.run_ic():
-            raise PlantError(f"airframe {a.name}: JSBSim rejected the initial conditions")
+        # ic/h-sl-ft is above JSBSim's sea level, not the WGS-84 ellipsoid that ENU is
+        # about: one correction from the geodetic altitude it gives (millimetres).
+        h_sl = float(alt)
+        for _ in range(2):
+            fdm["ic/h-sl-ft"] = h_sl / FT
+            if not fdm.run_ic():
+                raise PlantError(f"airframe {a.name}: JSBSim rejected the initial conditions")
+            h_sl += float(alt) - fdm["position/geod-alt-ft"] * FT
         fdm["propulsion/set-running"] = -1
         if self.model.piston:
             fdm["fcs/mixture-cmd-norm"] = 1.0
@@ -272,16 +275,19 @@ class JSBSimPlant:
             raise PlantError(
                 f"airframe {a.name}: JSBSim trim failed at V={a.cruise_speed:g} m/s, altitude "
                 f"{a.trim_altitude + float(initial[2]):g} m, gamma "
-                f"{math.degrees(float(initial[4])):.2f} deg ({exc}); lower the cruise speed "
-                "or the altitude, or check the model") from exc
-        get = {k: fdm[v] for k, v in _Props.WRITE.items()}
-        self.trim = get
+                f"{math.degrees(float(initial[4])):.2f} deg ({exc}): choose a cruise_speed and "
+                "trim_altitude the model flies level (docs/PLANT.md)") from exc
+        self.trim = {k: fdm[v] for k, v in _Props.WRITE.items()}
         """Trimmed normalized commands (aileron, elevator, rudder, throttle): loop offsets."""
+        # The steady wind starts now, on the still-air trim: JSBSim's full trim fails in a
+        # crosswind, and run_ic resets atmosphere/wind-*. The air mass then carries the
+        # aircraft along (a transient of a few seconds while it weathervanes).
+        fdm["atmosphere/wind-east-fps"] = self.params.wind[0] / FT
+        fdm["atmosphere/wind-north-fps"] = self.params.wind[1] / FT
 
     def _reset_loop(self, gamma0: float) -> None:
         self._i_phi = self._i_q = self._i_v = 0.0
         self._gamma_c = float(gamma0)
-        self._cmd = {k: v for k, v in self.trim.items()}
 
     # -- the inner loop -----------------------------------------------------------------------
     def _frame(self, phi_c: float, gamma_rate_c: float) -> None:

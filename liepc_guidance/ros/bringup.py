@@ -34,6 +34,7 @@ from liepc_guidance.core.mission import MissionError, parse_mission
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.ros.mission_cli import MissionClient
 from liepc_guidance.share import config_dir
+from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 STOP_TIMEOUTS = (10.0, 5.0, 5.0)
@@ -63,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall seconds for the nodes to come up (default 30)")
     p.add_argument("--wall-timeout", type=float, default=None,
                    help="give up after this many wall seconds (default: none)")
+    add_plant_arguments(p)
     return p
 
 
@@ -168,6 +170,10 @@ def _sim_overrides(args: argparse.Namespace) -> list[str]:
            f"realtime_factor:={float(rtf)}"]
     if args.duration is not None:
         out.append(f"max_sim_time:={float(args.duration)}")
+    if args.plant != "kinematic":
+        out += [f"plant:={args.plant}", f"aircraft:={args.aircraft}",
+                f"turbulence_severity:={args.turbulence}",
+                f"turbulence_seed:={args.turbulence_seed}"]
     return out
 
 
@@ -177,6 +183,8 @@ def _guidance_overrides(args: argparse.Namespace) -> list[str]:
         out.append(f"controller:={args.controller}")
     if args.model:
         out.append(f"model:={args.model}")
+    if args.plant != "kinematic":
+        out.append(f"aircraft:={args.aircraft}")  # V, bounds and bank lag of the airframe
     return out
 
 
@@ -189,6 +197,10 @@ def _validate(args: argparse.Namespace) -> str | None:
         return "--duration must be positive"
     if args.report and not args.record:
         return "--report needs --record BAGDIR (the report is made from the bag)"
+    try:
+        plant_from_args(args)
+    except ValueError as exc:
+        return str(exc)
     for name in ("guidance_params", "sim_params"):
         path = getattr(args, name)
         if path and not os.path.isfile(path):

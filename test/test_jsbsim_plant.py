@@ -1,0 +1,287 @@
+"""The JSBSim plant (sim_node/jsbsim_plant.py) and the airframe files, without ROS.
+
+Trim of every shipped airframe, the inner loop's step responses against the limits that
+docs/PLANT.md documents, frames and signs, determinism, atmosphere options, errors, and a
+short closed-loop flight of the guidance through the offline simulator.
+"""
+
+import dataclasses
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liepc_guidance.core.airframe import AirframeError, find_airframe, load_airframe
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.types import AircraftState, GuidanceConfig
+from liepc_guidance.share import airframe, airframes_dir
+from liepc_guidance.tools.simulator import simulate
+from sim_node import step_response
+from sim_node.backend import make_plant
+from sim_node.jsbsim_plant import JSBSimParams, PlantError
+from sim_node.plant import Plant, PlantParams
+
+pytest.importorskip("jsbsim")
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = sorted(p.stem for p in (ROOT / "config" / "airframes").glob("*.yaml"))
+
+# The step-response limits docs/PLANT.md documents (measured values there, with margin):
+# bank step t63 and t90 (s), bank overshoot (deg); gamma step t90 (s), overshoot (deg).
+DOCUMENTED = {
+    "c172x": {"bank_t63": 0.8, "bank_t90": 1.2, "bank_overshoot": 1.5, "gamma_t90": 1.2,
+              "gamma_overshoot": 1.2, "turn_t63": 1.1},
+    "f16": {"bank_t63": 1.0, "bank_t90": 1.7, "bank_overshoot": 1.5, "gamma_t90": 1.6,
+            "gamma_overshoot": 1.8, "turn_t63": 2.3},
+}
+
+
+def plant(name="c172x", initial=(0.0, 0.0, 0.0, 0.0, 0.0), **options):
+    return make_plant(JSBSimParams(airframe=airframe(name), **options), np.array(initial))
+
+
+def fly(p, seconds, bank=0.0, gamma_rate=0.0, rate=50.0):
+    rows = []
+    for _ in range(int(round(seconds * rate))):
+        p.step(1.0 / rate, bank, gamma_rate)
+        rows.append(np.concatenate([p.state, p.ground_velocity()]))
+    return np.array(rows)
+
+
+def test_every_shipped_airframe_is_documented_and_installed():
+    assert SHIPPED == sorted(DOCUMENTED) and {"c172x", "f16"} <= set(SHIPPED)
+    doc = (ROOT / "docs" / "PLANT.md").read_text(encoding="utf-8")
+    for name in SHIPPED:
+        assert f"| {name} |" in doc
+    assert airframes_dir().is_dir()
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_trim_succeeds_and_holds_level_flight(name):
+    frame = airframe(name)
+    p = plant(name)
+    assert set(p.trim) == {"ail", "elev", "rud", "thr"}
+    assert all(-1.0 <= v <= 1.0 for v in p.trim.values()) and 0.0 < p.trim["thr"] < 1.0
+    rows = fly(p, 10.0)
+    assert abs(p.airspeed - frame.cruise_speed) < 0.5
+    assert np.max(np.abs(rows[:, 2])) < 2.0          # altitude held within 2 m
+    assert np.max(np.abs(np.degrees(rows[:, 5]))) < 1.0  # wings level
+    # flying east (psi = 0 in ENU): x grows at V, y stays
+    assert rows[-1, 0] == pytest.approx(10.0 * frame.cruise_speed, rel=0.01)
+    assert abs(rows[-1, 1]) < 5.0
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_step_responses_within_documented_rise_time_and_overshoot(name):
+    res = step_response.responses(airframe(name))
+    lim = DOCUMENTED[name]
+    bank, gamma, turn = res["bank"], res["gamma"], res["turn_rate"]
+    assert 0.1 < bank.t63 <= lim["bank_t63"] and bank.t90 <= lim["bank_t90"]
+    assert bank.overshoot <= lim["bank_overshoot"]
+    assert gamma.t90 <= lim["gamma_t90"] and gamma.overshoot <= lim["gamma_overshoot"]
+    assert bank.t63 < turn.t63 <= lim["turn_t63"]  # the turn lags the bank
+    # the documented lag of the airframe file is the flown one, not the bank's t63
+    assert airframe(name).roll_time_constant >= turn.t63 * 0.9
+    # the bank settles on the command
+    settled = np.array(bank.response)[np.array(bank.t) > 6.0]
+    assert np.max(np.abs(settled - bank.step)) < 1.0
+
+
+def test_paper_sign_left_turn_and_bank_limit():
+    p = plant("c172x")
+    rows = fly(p, 6.0, bank=math.radians(80.0))  # beyond the 45 deg limit
+    assert math.degrees(p.bank) == pytest.approx(45.0, abs=1.0)
+    course = np.unwrap(rows[:, 3])
+    assert course[-1] - course[-50] > 0.1  # positive bank = left turn: psi increasing
+    # steady turn rate g tan(phi) / V, from the velocity
+    rate = (course[-1] - course[-51]) / 1.0
+    assert rate == pytest.approx(9.80665 * math.tan(p.bank) / p.airspeed, rel=0.08)
+
+
+def test_gamma_bound_is_enforced_on_the_commanded_climb():
+    frame = airframe("c172x")
+    p = plant("c172x")
+    rows = fly(p, 20.0, gamma_rate=frame.gamma_rate_max)
+    gamma = rows[:, 4]
+    assert math.degrees(gamma[-1]) == pytest.approx(math.degrees(frame.gamma_max), abs=0.3)
+    assert np.max(gamma) < frame.gamma_max + math.radians(1.0)
+    assert abs(p.airspeed - frame.cruise_speed) < 3.0  # the autothrottle holds on in the climb
+
+
+def test_initial_state_is_placed_in_enu_about_the_origin():
+    p = plant("c172x", initial=(1500.0, -700.0, 120.0, math.radians(30.0), 0.0))
+    assert p.state[:3] == pytest.approx([1500.0, -700.0, 120.0], abs=1e-3)
+    assert p.state[3] == pytest.approx(math.radians(30.0), abs=2e-3)
+    v = p.ground_velocity()
+    assert math.hypot(v[0], v[1]) == pytest.approx(50.0, abs=0.1)
+
+
+def test_measurement_has_the_true_attitude_and_velocity_angles():
+    p = plant("c172x")
+    fly(p, 4.0, bank=math.radians(30.0))
+    m = p.measurement()
+    roll, pitch, yaw = m.attitude
+    assert roll == pytest.approx(-p.bank)  # ROS sign: right wing down positive
+    v = m.velocity
+    assert m.state[3] == math.atan2(v[1], v[0])
+    assert m.state[4] == math.atan2(v[2], math.hypot(v[0], v[1]))
+    # the same as the guidance's velocity angles, bit for bit
+    seen = AircraftState(m.state, m.velocity).with_velocity_angles()
+    assert np.array_equal(seen.full, m.state)
+    # body yaw differs from the course by the sideslip/wind (small here, but not zero)
+    assert abs(math.remainder(yaw - m.state[3], 2 * math.pi)) < math.radians(5.0)
+
+
+def test_measurement_noise_is_seeded_and_leaves_the_truth_alone():
+    a = plant("c172x", noise_position=2.0, noise_angle=math.radians(1.0), noise_seed=4)
+    b = plant("c172x", noise_position=2.0, noise_angle=math.radians(1.0), noise_seed=4)
+    ms = [a.measurement() for _ in range(400)]
+    assert np.array_equal(ms[0].state, b.measurement().state)
+    err = np.array([m.state[:3] - a.state[:3] for m in ms])
+    assert np.std(err) == pytest.approx(2.0, rel=0.15)
+    course = np.array([m.state[3] - a.state[3] for m in ms])
+    assert np.degrees(np.std(course)) == pytest.approx(1.0, rel=0.15)
+    speed = [np.linalg.norm(m.velocity) for m in ms]
+    assert np.ptp(speed) < 1e-9  # noise turns the velocity, keeps its magnitude
+
+
+def test_jsbsim_is_deterministic_and_turbulence_is_seeded():
+    def run(**kw):
+        return fly(plant("c172x", **kw), 5.0, bank=math.radians(20.0))
+
+    calm = run()
+    assert np.array_equal(calm, run())
+    turb = run(turbulence_severity=4, turbulence_seed=1)
+    assert np.array_equal(turb, run(turbulence_severity=4, turbulence_seed=1))
+    other = run(turbulence_severity=4, turbulence_seed=2)
+    assert not np.array_equal(turb, other)
+    assert np.max(np.abs(turb[:, 5] - calm[:, 5])) > math.radians(0.05)
+
+
+def test_steady_wind_is_the_ground_minus_the_air_velocity():
+    p = plant("c172x", wind=(0.0, 10.0))  # 10 m/s toward the north, across the track
+    fly(p, 10.0)
+    ground = p.ground_velocity()
+    assert abs(p.airspeed - 50.0) < 1.0
+    # the air mass moves at the wind: |ground - wind| is the airspeed, |ground| is not
+    assert np.linalg.norm(ground - [0.0, 10.0, 0.0]) == pytest.approx(p.airspeed, abs=0.3)
+    assert abs(np.linalg.norm(ground) - p.airspeed) > 0.5
+    # the yaw damper points the nose into the relative wind: heading south of the course
+    _, _, yaw = p.attitude()
+    assert math.degrees(math.remainder(yaw - p.state[3], 2 * math.pi)) < -5.0
+
+
+def test_kinematic_plant_measurement_is_its_measure():
+    params = PlantParams(noise_position=1.0, noise_angle=0.01, noise_seed=3)
+    a, b = Plant(params, np.zeros(5)), Plant(params, np.zeros(5))
+    a.step(0.02, 0.3, 0.01)
+    b.step(0.02, 0.3, 0.01)
+    m = a.measurement()
+    assert np.array_equal(m.state, b.measure())
+    assert m.attitude == (-a.bank, -m.state[4], m.state[3])
+    assert np.array_equal(m.velocity, a.ground_velocity())
+
+
+def test_airframe_configures_the_guidance():
+    frame = airframe("c172x")
+    config = frame.configure(GuidanceConfig(h=1.0))
+    assert config.params.speed == 50.0 and config.h == 1.0
+    assert config.params.bank_max == pytest.approx(math.radians(45.0))
+    assert config.bank_lag == frame.roll_time_constant
+    assert frame.min_turn_radius == pytest.approx(50.0**2 / (9.80665 * 1.0), rel=1e-3)
+
+
+# -- errors ------------------------------------------------------------------------------------
+def _write(tmp_path, text):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda s: s.replace("  cruise_speed: 50.0", ""), "guidance.cruise_speed is missing"),
+    (lambda s: s.replace("bank_max_deg: 45.0", "bank_max_deg: 95.0"), "guidance.bank_max_deg"),
+    (lambda s: s.replace("gamma_max_deg: 5.0", "gamma_max_deg: fast"), "guidance.gamma_max_deg"),
+    (lambda s: s.replace("lat_deg: 37.6189", "lat_deg: 137.6"), "guidance.origin.lat_deg"),
+    (lambda s: s.replace("roll_time_constant", "roll_tau"), "guidance.roll_time_constant"),
+    (lambda s: s + "extra: 1\n", "unknown top-level field"),
+])
+def test_bad_airframe_file_names_the_field(tmp_path, edit, message):
+    text = (ROOT / "config" / "airframes" / "c172x.yaml").read_text()
+    with pytest.raises(AirframeError, match=message):
+        load_airframe(_write(tmp_path, edit(text)))
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda s: s.replace("    k_q: 4.0", ""), r"jsbsim.gains: missing \['k_q'\]"),
+    (lambda s: s.replace("k_phi: 3.0", "k_phi: .nan"), "jsbsim.gains.k_phi"),
+    (lambda s: s.replace("rate_hz: 120.0", "rate_hz: 1.0"), "jsbsim.rate_hz"),
+])
+def test_bad_jsbsim_section_names_the_field(tmp_path, edit, message):
+    text = (ROOT / "config" / "airframes" / "c172x.yaml").read_text()
+    frame = load_airframe(_write(tmp_path, edit(text)))
+    with pytest.raises(AirframeError, match=message):
+        JSBSimParams(airframe=frame)
+
+
+def test_unknown_airframe_and_unreadable_yaml(tmp_path):
+    with pytest.raises(AirframeError, match="unknown airframe 'b52'.*shipped: c172x, f16"):
+        airframe("b52")
+    with pytest.raises(AirframeError, match="no such file"):
+        find_airframe(str(tmp_path / "none.yaml"), airframes_dir())
+    with pytest.raises(AirframeError, match="not valid YAML"):
+        load_airframe(_write(tmp_path, "guidance: [unclosed\n"))
+
+
+def test_missing_jsbsim_model_is_a_clear_error(tmp_path):
+    text = (ROOT / "config" / "airframes" / "c172x.yaml").read_text()
+    frame = load_airframe(_write(tmp_path, text.replace("model: c172x", "model: c999")))
+    with pytest.raises(PlantError, match="JSBSim model 'c999' not found"):
+        JSBSimParams(airframe=frame).build(np.zeros(5))
+
+
+def test_failed_trim_is_a_clear_error():
+    slow = dataclasses.replace(airframe("c172x"), cruise_speed=15.0)  # below the stall
+    with pytest.raises(PlantError, match="trim failed at V=15 m/s"):
+        JSBSimParams(airframe=slow).build(np.zeros(5))
+
+
+def test_cli_rejects_a_bad_aircraft():
+    for module in ("liepc_guidance.tools.bench", "sim_node.step_response"):
+        out = subprocess.run([sys.executable, "-m", module, "--aircraft", "b52", "--output",
+                              "/tmp/unused-liepc", *(["--plant", "jsbsim", "--quick"]
+                                                     if module.endswith("bench") else [])],
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 2, out.stderr
+        assert "unknown airframe 'b52'" in out.stderr
+
+
+def test_kinematic_paths_do_not_import_jsbsim():
+    code = ("import sys, numpy as np\n"
+            "import sim_node.sim_node, liepc_guidance.tools.bench, liepc_guidance.ros.bringup\n"
+            "from liepc_guidance.tools.simulator import simulate\n"
+            "from liepc_guidance.core.mission import parse_mission\n"
+            "from liepc_guidance.core.types import GuidanceConfig\n"
+            "m = parse_mission({'legs': [{'type': 'waypoints', 'waypoints': [[900, 0, 0]]}]})\n"
+            "simulate(m, GuidanceConfig(), np.zeros(5), 10.0)\n"
+            "assert 'jsbsim' not in sys.modules and 'pymap3d' not in sys.modules\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+
+
+# -- closed loop, offline ----------------------------------------------------------------------
+def test_guidance_flies_a_short_c172x_loiter_offline():
+    frame = airframe("c172x")
+    config = frame.configure(GuidanceConfig())
+    doc = {"legs": [{"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 600,
+                     "altitude": 0, "duration": 60}]}
+    result = simulate(parse_mission(doc, config.params.min_turn_radius), config, np.zeros(5),
+                      200.0, plant=JSBSimParams(airframe=frame), angles_from_velocity=True)
+    assert result.completed
+    last = result.t > result.t[-1] - 20.0
+    radial = np.hypot(result.state[last, 0], result.state[last, 1]) - 600.0
+    assert np.sqrt(np.mean(radial**2)) < 5.0
+    assert np.max(np.abs(result.state[last, 2])) < 5.0
