@@ -225,6 +225,7 @@ class JSBSimPlant:
         if not fdm.load_model(m.model):
             raise PlantError(f"airframe {a.name}: JSBSim could not load model {m.model!r} "
                              f"from {xml}")
+        fdm.disable_output()  # again: the model's own <output> elements were just read
         self._fdm = fdm
         self._props = _Props(fdm)
         self._rng = np.random.default_rng(params.noise_seed)

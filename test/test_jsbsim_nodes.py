@@ -1,0 +1,129 @@
+"""The JSBSim plant over real DDS: liepc-bringup --plant jsbsim, recorded to a bag.
+
+One short c172x loiter in the default run; it is also the check that the lockstep run
+equals the offline simulator for the JSBSim plant (same commands, same states). Longer
+flights (f16 loiter, c172x route) are @slow.
+"""
+
+import math
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.share import airframe
+from liepc_guidance.tools.simulator import simulate
+from sim_node.jsbsim_plant import JSBSimParams
+
+pytest.importorskip("rclpy")
+pytest.importorskip("jsbsim")
+from liepc_guidance.bags.reader import read_bag  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+
+def _fly(tmp_path: Path, aircraft: str, doc: dict, wall_timeout: float):
+    """Fly ``doc`` with liepc-bringup in lockstep, recorded; return (flight, offline)."""
+    mission_file = tmp_path / "mission.yaml"
+    mission_file.write_text(yaml.safe_dump(doc))
+    bag = tmp_path / "bag"
+    out = subprocess.run(
+        [sys.executable, "-m", "liepc_guidance.ros.bringup", "--plant", "jsbsim",
+         "--aircraft", aircraft, "--mission", str(mission_file), "--lockstep",
+         "--record", str(bag), "--namespace", f"j{uuid.uuid4().hex[:8]}",
+         "--wall-timeout", str(wall_timeout)],
+        capture_output=True, text=True, timeout=wall_timeout + 60)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert "mission completed" in out.stdout and "Traceback" not in out.stdout + out.stderr
+    flight = read_bag(bag, progress=False)
+    frame = airframe(aircraft)
+    config = frame.configure(GuidanceConfig())
+    offline = simulate(parse_mission(doc, config.params.min_turn_radius), config, np.zeros(5),
+                       2000.0, plant=JSBSimParams(airframe=frame), angles_from_velocity=True)
+    assert offline.completed
+    return flight, offline
+
+
+def _on_grid(t: np.ndarray, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(grid indices present, index of their first row in ``t``).
+
+    Rows off the grid are ignored: a guidance node that went stale while waiting for its
+    mission publishes safe commands stamped with its own clock.
+    """
+    first: dict[int, int] = {}
+    k_rows = np.round(t * 50.0).astype(int)
+    for i, k in enumerate(k_rows):
+        if abs(t[i] * 50.0 - k) < 1e-6:
+            first.setdefault(int(k), i)
+    ks = np.round(grid * 50.0).astype(int)
+    present = np.array([i for i, k in enumerate(ks) if int(k) in first], dtype=int)
+    return present, np.array([first[int(ks[i])] for i in present], dtype=int)
+
+
+def _assert_same_flight(flight, offline, exact_until: float = math.inf) -> None:
+    """Same commands and states to a tight tolerance up to ``exact_until`` s.
+
+    After that (routes, where the law's bank command rides its limit and switches
+    bang-bang) the one-ulp rounding of the velocity through the odometry's twist grows
+    (0.8 m after 65 s on the c172x route): there the events must still coincide and the
+    tracks stay within metres.
+    """
+    s = flight.series
+    assert [e for e in s.events if e[1].startswith("waypoint")] == [
+        e for e in offline.events if e[1].startswith("waypoint")]
+    n = len(offline.t)
+    steps, rows = _on_grid(s.t, offline.t)
+    assert len(steps) == n, "a command is missing from the bag"
+    # The recorder may join the plant's odometry a moment late (DDS discovery on a busy
+    # machine): compare what it has, which must include the end of the flight.
+    seen, odom = _on_grid(flight.odom_t, offline.t)
+    assert len(seen) > 0.8 * n and seen[-1] == n - 1
+    track = np.abs(flight.odom_state[odom, :3] - offline.state[seen, :3])
+    assert np.max(track) < 5.0
+    exact = offline.t[steps] <= exact_until
+    steps, rows = steps[exact], rows[exact]
+    exact = offline.t[seen] <= exact_until
+    seen, odom = seen[exact], odom[exact]
+    # JSBSim is deterministic: the same commands give the same states. The only
+    # difference is the rounding of psi/gamma through the odometry's quaternion and twist.
+    assert np.max(np.abs(flight.odom_state[odom, :3] - offline.state[seen, :3])) < 1e-6
+    assert np.max(np.abs(s.bank[rows] - offline.bank[steps])) < 1e-9
+    assert np.max(np.abs(s.gamma_rate[rows] - offline.gamma_rate[steps])) < 1e-9
+
+
+def test_c172x_loiter_over_dds_recorded_and_equal_to_offline(tmp_path):
+    doc = {"name": "c172x loiter", "legs": [{"type": "loiter", "pattern": "circle",
+                                             "center": [0, 0], "radius": 600, "altitude": 0,
+                                             "duration": 40}]}
+    flight, offline = _fly(tmp_path, "c172x", doc, 120.0)
+    assert flight.topic_counts and not flight.warnings
+    _assert_same_flight(flight, offline)
+    # the guidance holds the loiter on the 6-DOF plant (ENU about the airframe's origin)
+    s = flight.series
+    last = s.t > offline.t[-1] - 15.0
+    radial = np.hypot(s.state[last, 0], s.state[last, 1]) - 600.0
+    assert np.sqrt(np.mean(radial**2)) < 5.0
+    assert np.max(np.abs(s.state[last, 2])) < 5.0
+
+
+@pytest.mark.slow
+def test_f16_loiter_over_dds_equals_offline(tmp_path):
+    doc = {"name": "f16 loiter", "legs": [{"type": "loiter", "pattern": "circle",
+                                           "center": [0, 0], "radius": 2000, "altitude": 0,
+                                           "duration": 120}]}
+    flight, offline = _fly(tmp_path, "f16", doc, 300.0)
+    _assert_same_flight(flight, offline)
+
+
+@pytest.mark.slow
+def test_c172x_route_over_dds_equals_offline(tmp_path):
+    doc = {"name": "c172x route", "legs": [{"type": "waypoints", "waypoints": [
+        [2000, 0, 0], [2000, 2000, 50], [0, 2000, 50], [0, 0, 0]]}]}
+    flight, offline = _fly(tmp_path, "c172x", doc, 300.0)
+    _assert_same_flight(flight, offline, exact_until=40.0)
