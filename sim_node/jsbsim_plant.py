@@ -221,11 +221,16 @@ class JSBSimPlant:
         os.environ.setdefault("JSBSIM_DEBUG", "0")  # no start-up banner on stdout
         fdm = jsbsim.FGFDMExec(str(root), None)
         fdm.set_debug_level(0)
-        fdm.disable_output()  # c172x would otherwise write a CSV into the working folder
         if not fdm.load_model(m.model):
             raise PlantError(f"airframe {a.name}: JSBSim could not load model {m.model!r} "
                              f"from {xml}")
-        fdm.disable_output()  # again: the model's own <output> elements were just read
+        # The model's own <output> elements (c172x has one) would write a CSV: point them at
+        # the null device and disable them (disabling before load_model makes JSBSim
+        # complain on stdout instead).
+        for n in range(8):
+            if not fdm.set_output_filename(n, os.devnull):
+                break
+        fdm.disable_output()
         self._fdm = fdm
         self._props = _Props(fdm)
         self._rng = np.random.default_rng(params.noise_seed)
