@@ -260,14 +260,12 @@ class JSBSimPlant:
             fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (
                 p.turbulence_wind20 / FT)
             fdm["atmosphere/turbulence/milspec/severity"] = int(p.turbulence_severity)
-        # ic/h-sl-ft is above JSBSim's sea level, not the WGS-84 ellipsoid that ENU is
-        # about: one correction from the geodetic altitude it gives (millimetres).
-        h_sl = float(alt)
-        for _ in range(2):
-            fdm["ic/h-sl-ft"] = h_sl / FT
-            if not fdm.run_ic():
-                raise PlantError(f"airframe {a.name}: JSBSim rejected the initial conditions")
-            h_sl += float(alt) - fdm["position/geod-alt-ft"] * FT
+        # ic/h-sl-ft lands ~5 mm off the WGS-84 geodetic altitude ENU is about (JSBSim's
+        # geocentric/geodetic conversion); a second run_ic to correct it would make the
+        # model's output elements complain on stdout, and 5 mm does not matter here.
+        fdm["ic/h-sl-ft"] = float(alt) / FT
+        if not fdm.run_ic():
+            raise PlantError(f"airframe {a.name}: JSBSim rejected the initial conditions")
         fdm["propulsion/set-running"] = -1
         if self.model.piston:
             fdm["fcs/mixture-cmd-norm"] = 1.0
