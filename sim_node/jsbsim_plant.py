@@ -17,8 +17,9 @@ step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (do
   + k_turn (1/cos(phi) - 1)``.
 
 Integrators stop while their surface is saturated (no wind-up). JSBSim's own steady wind
-(``atmosphere/wind-*``, switched on at t = 0 on the still-air trim) and MIL-F-8785C Dryden turbulence (``atmosphere/turb-type`` 3,
-``turbulence/milspec/severity``, seeded through ``atmosphere/randomseed``) are options.
+(``atmosphere/wind-*``, switched on at t = 0 on the still-air trim) and MIL-F-8785C
+Dryden turbulence (``atmosphere/turb-type`` 3, ``turbulence/milspec/severity``, seeded
+through ``atmosphere/randomseed``) are options.
 
 Frames: JSBSim flies on the WGS-84 ellipsoid; positions are converted to local ENU about
 the airframe's origin (``origin`` lat/lon at ``trim_altitude``) with ``pymap3d``

@@ -256,6 +256,9 @@ def test_cli_rejects_a_bad_aircraft():
                              capture_output=True, text=True, timeout=60)
         assert out.returncode == 2, out.stderr
         assert "unknown airframe 'b52'" in out.stderr
+    out = subprocess.run([sys.executable, "-m", "liepc_guidance.tools.airframe_flights",
+                          "--aircraft", "b52"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "unknown airframe 'b52'" in out.stderr
 
 
 def test_kinematic_paths_do_not_import_jsbsim():
