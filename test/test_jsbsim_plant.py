@@ -288,3 +288,64 @@ def test_guidance_flies_a_short_c172x_loiter_offline():
     radial = np.hypot(result.state[last, 0], result.state[last, 1]) - 600.0
     assert np.sqrt(np.mean(radial**2)) < 5.0
     assert np.max(np.abs(result.state[last, 2])) < 5.0
+
+
+# -- the plant choice of the tools, the guidance node's parameters, the odometry ----------------
+def test_plant_choice_of_the_tools_flies_the_airframe(monkeypatch):
+    import argparse
+
+    from liepc_guidance.tools import plant_args
+    monkeypatch.delenv(plant_args.ENV, raising=False)
+    parser = argparse.ArgumentParser()
+    plant_args.add_plant_arguments(parser)
+    assert plant_args.plant_from_args(parser.parse_args([])).kind == "kinematic"
+    assert plant_args.active_choice() is None
+    choice = plant_args.plant_from_args(parser.parse_args(["--plant", "jsbsim", "--aircraft",
+                                                           "c172x", "--turbulence", "2"]))
+    assert plant_args.active_choice() == choice
+    with pytest.raises(ValueError, match="--aircraft b52: unknown airframe"):
+        plant_args.plant_from_args(parser.parse_args(["--plant", "jsbsim", "--aircraft", "b52"]))
+    # a tool's kinematic scenario, flown on the c172x: V = 50 m/s, the scenario's wind kept
+    config, spec, from_velocity = choice.apply(GuidanceConfig(), PlantParams(wind=(3.0, 1.0)))
+    assert config.params.speed == 50.0 and from_velocity
+    assert spec.wind == (3.0, 1.0) and spec.turbulence_severity == 2
+    doc = {"legs": [{"type": "waypoints", "waypoints": [[600, 0, 0]]}]}
+    res = simulate(parse_mission(doc), GuidanceConfig(), np.zeros(5), 30.0)
+    assert res.completed and res.finish_time() == pytest.approx(600 / 50.0, rel=0.1)
+
+
+def test_guidance_node_takes_the_airframe_file():
+    pytest.importorskip("rclpy")
+    from liepc_guidance.ros.params import GUIDANCE_PARAMETERS, settings_from
+    values = {spec.name: spec.value for spec in GUIDANCE_PARAMETERS}
+    values = {k: (None if not isinstance(v, (int, float, str, bool, list)) else v)
+              for k, v in values.items()}
+    settings = settings_from({**values, "aircraft": "f16"})
+    assert settings.config.params.speed == 150.0
+    assert settings.config.params.bank_max == pytest.approx(math.radians(70.0))
+    assert settings.config.bank_lag == airframe("f16").roll_time_constant
+    assert settings.angles_from_velocity
+    with pytest.raises(ValueError, match="unknown airframe 'b52'"):
+        settings_from({**values, "aircraft": "b52"})
+
+
+def test_odometry_angles_from_the_velocity_or_the_attitude():
+    pytest.importorskip("rclpy")
+    from nav_msgs.msg import Odometry
+
+    from liepc_guidance.ros.conversions import fill_odometry_pose, odometry_to_state
+    p = plant("c172x")
+    fly(p, 3.0, bank=math.radians(30.0), gamma_rate=math.radians(3.0))
+    m = p.measurement()
+    msg = Odometry()
+    msg.header.frame_id = "map"
+    fill_odometry_pose(msg, 0, m.state, m.attitude, m.velocity)
+    by_velocity = odometry_to_state(msg, angles_from_velocity=True)
+    by_attitude = odometry_to_state(msg)
+    assert by_velocity.full == pytest.approx(m.state, abs=1e-12)
+    assert by_velocity.ground_velocity == pytest.approx(m.velocity, abs=1e-12)
+    roll, pitch, yaw = m.attitude
+    assert by_attitude.full[3] == pytest.approx(yaw, abs=1e-12)
+    assert by_attitude.full[4] == pytest.approx(-pitch, abs=1e-12)
+    # on a real airframe pitch is not the flight-path angle: the angle of attack
+    assert abs(by_attitude.full[4] - by_velocity.full[4]) > math.radians(0.5)
