@@ -206,8 +206,12 @@ class JSBSimPlant:
 
     def __init__(self, params: JSBSimParams, initial: np.ndarray) -> None:
         """Load the model, place it at ``initial`` = [x, y, z, psi, gamma], trim it."""
-        import jsbsim  # lazily: only the 6-DOF plant needs the wheel
-        import pymap3d
+        try:  # lazily: only the 6-DOF plant needs these wheels
+            import jsbsim
+            import pymap3d
+        except ImportError as exc:
+            raise PlantError(f"plant jsbsim needs the {exc.name} package (pip install "
+                             "jsbsim==1.3.3 pymap3d; versions in requirements.txt)") from exc
 
         self.params = params
         self.airframe = a = params.airframe
