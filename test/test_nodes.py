@@ -170,8 +170,10 @@ def test_lockstep_run_equals_the_offline_simulator(procs, harness):
            "[1000, 1000, 200]]\n  - type: loiter\n    pattern: circle\n    center: [0, 0]\n"
            "    radius: 1000\n    altitude: 200\n    duration: 10\n")
     config = GuidanceConfig()
+    # The guidance node takes psi and gamma from the odometry's velocity by default
+    # (angles_from_velocity): on the small-angle plant gamma is then atan(gamma).
     offline = simulate(parse_mission(doc, config.params.min_turn_radius), config,
-                       np.zeros(5), t_max=400.0)
+                       np.zeros(5), t_max=400.0, angles_from_velocity=True)
     assert offline.completed
     # A long lockstep timeout: a timeout (a stall of the loaded test machine) would step
     # the plant with a stale command and break the equality; it is checked below.
