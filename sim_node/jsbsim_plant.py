@@ -101,27 +101,12 @@ class JSBSimModel:
         """Read and check the airframe's raw ``jsbsim`` section (names the bad field)."""
         where = f"{airframe.path or airframe.name}: jsbsim"
         raw = airframe.jsbsim
+        extra = sorted(set(raw) - {"model", "root", "rate_hz", "piston", "gains"})
+        if extra:
+            raise AirframeError(f"{where}: unknown field(s) {extra}")
         model = raw.get("model")
         if not isinstance(model, str) or not model:
             raise AirframeError(f"{where}.model is missing (the JSBSim aircraft name)")
-        gains_raw = raw.get("gains")
-        if not isinstance(gains_raw, dict):
-            raise AirframeError(f"{where}.gains is missing (a mapping)")
-        names = list(InnerLoopGains.__dataclass_fields__)
-        missing = [n for n in names if n not in gains_raw]
-        if missing:
-            raise AirframeError(f"{where}.gains: missing {missing}")
-        extra = sorted(set(gains_raw) - set(names))
-        if extra:
-            raise AirframeError(f"{where}.gains: unknown {extra}")
-        values = {}
-        for n in names:
-            v = gains_raw[n]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise AirframeError(f"{where}.gains.{n}: needs a finite number, got {v!r}")
-            values[n] = float(v)
-        if values["q_max"] <= 0:
-            raise AirframeError(f"{where}.gains.q_max: must be > 0")
         rate = raw.get("rate_hz", 120.0)
         if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not 10 <= rate <= 2000:
             raise AirframeError(f"{where}.rate_hz={rate!r}: needs a number in [10, 2000]")
@@ -130,11 +115,31 @@ class JSBSimModel:
             root = Path(root)
             if not root.is_absolute() and airframe.path is not None:
                 root = airframe.path.parent / root
-        extra = sorted(set(raw) - {"model", "root", "rate_hz", "piston", "gains"})
-        if extra:
-            raise AirframeError(f"{where}: unknown field(s) {extra}")
-        return cls(model=model, root=root, rate_hz=float(rate), piston=bool(raw.get("piston",
-                   False)), gains=InnerLoopGains(**values))
+        return cls(model=model, root=root, rate_hz=float(rate),
+                   piston=bool(raw.get("piston", False)),
+                   gains=_gains(raw.get("gains"), f"{where}.gains"))
+
+
+def _gains(raw: Any, where: str) -> InnerLoopGains:
+    """The ``gains`` mapping as :class:`InnerLoopGains`; AirframeError names the bad one."""
+    if not isinstance(raw, dict):
+        raise AirframeError(f"{where} is missing (a mapping)")
+    names = list(InnerLoopGains.__dataclass_fields__)
+    missing = [n for n in names if n not in raw]
+    if missing:
+        raise AirframeError(f"{where}: missing {missing}")
+    extra = sorted(set(raw) - set(names))
+    if extra:
+        raise AirframeError(f"{where}: unknown {extra}")
+    values = {}
+    for n in names:
+        v = raw[n]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise AirframeError(f"{where}.{n}: needs a finite number, got {v!r}")
+        values[n] = float(v)
+    if values["q_max"] <= 0:
+        raise AirframeError(f"{where}.q_max: must be > 0")
+    return InnerLoopGains(**values)
 
 
 @dataclass
@@ -280,7 +285,7 @@ class JSBSimPlant:
         a, fdm = self.airframe, self._fdm
         try:
             fdm["simulation/do_simple_trim"] = 1
-        except Exception as exc:  # noqa: BLE001 - JSBSim raises its own TrimFailureError
+        except Exception as exc:
             raise PlantError(
                 f"airframe {a.name}: JSBSim trim failed at V={a.cruise_speed:g} m/s, altitude "
                 f"{a.trim_altitude + float(initial[2]):g} m, gamma "

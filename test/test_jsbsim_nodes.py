@@ -23,7 +23,7 @@ from sim_node.jsbsim_plant import JSBSimParams
 
 pytest.importorskip("rclpy")
 pytest.importorskip("jsbsim")
-from liepc_guidance.bags.reader import read_bag  # noqa: E402
+from liepc_guidance.bags.reader import read_bag
 
 pytestmark = pytest.mark.ros
 
@@ -75,8 +75,10 @@ def _assert_same_flight(flight, offline, exact_until: float = math.inf) -> None:
     tracks stay within metres.
     """
     s = flight.series
-    assert [e for e in s.events if e[1].startswith("waypoint")] == [
-        e for e in offline.events if e[1].startswith("waypoint")]
+    def waypoint_events(events):
+        return [(t, str(e)) for t, e in events if str(e).startswith("waypoint")]
+
+    assert waypoint_events(s.events) == waypoint_events(offline.events)
     n = len(offline.t)
     steps, rows = _on_grid(s.t, offline.t)
     assert len(steps) == n, "a command is missing from the bag"

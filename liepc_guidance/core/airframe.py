@@ -99,15 +99,8 @@ def _section(doc: dict, name: str, where: str) -> dict:
     return section
 
 
-def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
-    """An :class:`Airframe` from a parsed YAML document; raises :class:`AirframeError`."""
-    if not isinstance(doc, dict):
-        raise AirframeError(f"{source}: an airframe file is a mapping with sections "
-                            "'guidance' and 'jsbsim'")
-    unknown = set(doc) - {"name", "description", "guidance", "jsbsim"}
-    if unknown:
-        raise AirframeError(f"{source}: unknown top-level field(s) {sorted(unknown)}")
-    guidance = _section(doc, "guidance", source)
+def _guidance_values(guidance: dict, source: str) -> dict[str, float]:
+    """The numeric guidance fields in SI units (``*_deg`` names lose the suffix)."""
     values: dict[str, float] = {}
     for key, (convert, ok, what) in _GUIDANCE_FIELDS.items():
         if key not in guidance:
@@ -117,7 +110,14 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
             raise AirframeError(f"{source}: guidance.{key}={guidance[key]!r} is out of range "
                                 f"({what})")
         values[key.removesuffix("_deg")] = value
-    origin = guidance.get("origin")
+    extra = set(guidance) - set(_GUIDANCE_FIELDS) - {"origin"}
+    if extra:
+        raise AirframeError(f"{source}: unknown field(s) guidance.{sorted(extra)}")
+    return values
+
+
+def _origin(origin: Any, source: str) -> dict[str, float]:
+    """lat_deg / lon_deg of ``guidance.origin``, checked."""
     if not isinstance(origin, dict):
         raise AirframeError(f"{source}: guidance.origin is missing (lat_deg, lon_deg)")
     coords = {}
@@ -128,9 +128,20 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
         if not lo <= coords[key] <= hi:
             raise AirframeError(f"{source}: guidance.origin.{key}={origin[key]!r} is out of "
                                 f"range [{lo}, {hi}]")
-    extra = set(guidance) - set(_GUIDANCE_FIELDS) - {"origin"}
-    if extra:
-        raise AirframeError(f"{source}: unknown field(s) guidance.{sorted(extra)}")
+    return coords
+
+
+def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
+    """An :class:`Airframe` from a parsed YAML document; raises :class:`AirframeError`."""
+    if not isinstance(doc, dict):
+        raise AirframeError(f"{source}: an airframe file is a mapping with sections "
+                            "'guidance' and 'jsbsim'")
+    unknown = set(doc) - {"name", "description", "guidance", "jsbsim"}
+    if unknown:
+        raise AirframeError(f"{source}: unknown top-level field(s) {sorted(unknown)}")
+    guidance = _section(doc, "guidance", source)
+    values = _guidance_values(guidance, source)
+    coords = _origin(guidance.get("origin"), source)
     jsb = _section(doc, "jsbsim", source)
     name = doc.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:

@@ -402,7 +402,7 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
     while j < len(s) and not sw.done:
         index = sw.index
         event = sw.update(pos[j, :3], float(pos[j, 3]))
-        if event is not None and event not in ("reached", "switched"):
+        if event is not None and not event.counts_as_reached:
             failed.add(index)
         if sw.done:
             break
@@ -617,6 +617,10 @@ class RouteReference:
         return s_ref
 
     # -- Target protocol -----------------------------------------------------------------
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """The guidance's wind estimate (wx, wy), m/s, used by the next samples."""
+        self.wind = (float(wind[0]), float(wind[1]))
+
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at time ``t`` for the aircraft at ``position`` (x, y, z), m."""
         self._maybe_replan()

@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights
+from liepc_guidance.core.events import Event
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import RefSample
 from liepc_guidance.core.switching import SwitchParams
@@ -112,7 +113,7 @@ class GuidanceOutput:
     cross_track: float
     leg_index: int
     waypoint_index: int
-    events: list[str]
+    events: list[Event]
     done: bool
     hold: bool
 
@@ -126,6 +127,9 @@ class Target(Protocol):
     def cross_track(self, position: np.ndarray) -> float:
         """Horizontal distance to the path, m."""
 
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """The current wind estimate (wx, wy), m/s, before each sample (may be ignored)."""
+
 
 class GuidanceLaw(Protocol):
     """A control law: maps state and target to (tan phi, gamma rate)."""
@@ -134,6 +138,9 @@ class GuidanceLaw(Protocol):
 
     def reset(self, t: float, h: float) -> None:
         """A new leg starts at ``t`` with prediction interval ``h`` (laws without one ignore it)."""
+
+    def switch_params(self, params: SwitchParams) -> SwitchParams:
+        """The waypoint switching rule this law flies with, given the leg's (often unchanged)."""
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:
