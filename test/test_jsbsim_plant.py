@@ -294,8 +294,10 @@ def test_guidance_flies_a_short_c172x_loiter_offline():
 def test_plant_choice_of_the_tools_flies_the_airframe(monkeypatch):
     import argparse
 
-    from liepc_guidance.tools import plant_args
-    monkeypatch.delenv(plant_args.ENV, raising=False)
+    from sim_node import plant_args
+    # setenv (not delenv, which records nothing when the variable is unset) so that the
+    # choice activated below is undone after the test and flies no later test's simulate.
+    monkeypatch.setenv(plant_args.ENV, "")
     parser = argparse.ArgumentParser()
     plant_args.add_plant_arguments(parser)
     assert plant_args.plant_from_args(parser.parse_args([])).kind == "kinematic"

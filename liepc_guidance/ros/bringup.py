@@ -35,7 +35,7 @@ from liepc_guidance.core.mission import MissionError, parse_mission
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.ros.mission_cli import MissionClient
 from liepc_guidance.share import config_dir
-from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
+from sim_node.plant_args import add_plant_arguments, plant_from_args
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 STOP_TIMEOUTS = (10.0, 5.0, 5.0)

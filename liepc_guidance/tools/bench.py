@@ -67,10 +67,10 @@ from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.references import LoiterReference, pattern_path
 from liepc_guidance.core.types import AircraftState, GuidanceConfig
 from liepc_guidance.tools import scenarios
-from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
 from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
 from liepc_guidance.tools.simulator import SimResult, simulate
 from sim_node.plant import Plant, PlantParams
+from sim_node.plant_args import add_plant_arguments, plant_from_args
 
 CONTROL_RATE = 50.0
 """Control rate of every simulated flight, Hz."""

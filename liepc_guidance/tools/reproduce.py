@@ -25,8 +25,8 @@ from liepc_guidance.core.controller import AdaptiveStep, Weights
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
-from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
 from liepc_guidance.tools.simulator import SimResult, simulate
+from sim_node.plant_args import add_plant_arguments, plant_from_args
 
 CAPTURE_THRESHOLD = 20.0  # m, the paper's "error smaller than 20 m"
 CONTROL_RATE = 50.0

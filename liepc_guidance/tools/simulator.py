@@ -19,9 +19,9 @@ from liepc_guidance.core.events import Event, EventKind, waypoints_reached
 from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
 from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.core.mission import Mission
-from liepc_guidance.tools.plant_args import active_choice
 from sim_node.backend import PlantSpec, make_plant
 from sim_node.plant import PlantParams
+from sim_node.plant_args import active_choice
 
 
 @dataclass
@@ -61,7 +61,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
                                         bank_max=config.params.bank_max,
                                         gamma_max=config.params.gamma_max,
                                         gamma_rate_max=config.params.gamma_rate_max)
-    choice = active_choice()  # --plant jsbsim of the calling tool (tools/plant_args.py)
+    choice = active_choice()  # --plant jsbsim of the calling tool (sim_node/plant_args.py)
     if choice is not None:
         config, plant_params, angles_from_velocity = choice.apply(config, plant_params)
     sim = make_plant(plant_params, initial)

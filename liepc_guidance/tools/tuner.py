@@ -61,7 +61,6 @@ from liepc_guidance.core.events import leg_completed, waypoints_reached
 from liepc_guidance.core.mission import Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.types import GuidanceConfig
-from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
 from liepc_guidance.tools.scenarios import (
     SHARP_ROUTE,
     Scenario,
@@ -72,6 +71,7 @@ from liepc_guidance.tools.scenarios import (
     scenarios,
 )
 from liepc_guidance.tools.simulator import SimResult, simulate
+from sim_node.plant_args import add_plant_arguments, plant_from_args
 
 METRICS = ("time", "cross_track", "effort", "activity")
 FLOORS = {"time": 1.0, "cross_track": 1.0, "effort": 0.01, "activity": 0.01}
