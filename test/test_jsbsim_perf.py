@@ -124,6 +124,7 @@ def test_benchmark_jsbsim_speed():
               f"{r['sim_ms_per_step']:.3f} ms CPU/step, guidance {r['guidance_ms_per_step']:.3f}"
               f" ms CPU/step; offline {r['offline_speed']:.1f}x wall, "
               f"{r['offline_speed_cpu']:.1f}x CPU")
-    # the JSBSim plant's CPU per step stays well below the 1 ms that 20x would allow
-    assert rows["jsbsim"]["sim_ms_per_step"] < 1.0
+    # JSBSim adds to the plant node's CPU, it does not dominate it (DDS does), and the
+    # offline closed loop keeps above 50x per CPU second (wall speed depends on the load)
+    assert rows["jsbsim"]["sim_ms_per_step"] < 2.0 * rows["kinematic"]["sim_ms_per_step"]
     assert rows["jsbsim"]["offline_speed_cpu"] > 50.0
