@@ -22,17 +22,16 @@ failed), 2 invalid arguments or mission file, 130 interrupted.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib.util
 import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 from liepc_guidance.core.mission import MissionError, parse_mission
 from liepc_guidance.core.types import LAWS
+from liepc_guidance.processes import EchoedProcess
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.ros.mission_cli import MissionClient
 from liepc_guidance.share import config_dir
@@ -70,47 +69,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-class Child:
+class Child(EchoedProcess):
     """A node process in its own process group, its output echoed with a prefix."""
 
-    def __init__(self, name: str, argv: list[str]) -> None:
-        self.name = name
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_COLORIZED_OUTPUT": "0"}
-        self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, process_group=0,
-                                     env=env)
-        self._reader = threading.Thread(target=self._echo, daemon=True)
-        self._reader.start()
-
-    def _echo(self) -> None:
-        for raw in self.proc.stdout:
-            line = raw.decode("utf-8", "replace").rstrip()
-            print(f"[{self.name}] {line}", flush=True)
-
-    def alive(self) -> bool:
-        """True while the process runs."""
-        return self.proc.poll() is None
-
-    def signal_group(self, sig: int) -> None:
-        """Send ``sig`` to the child's process group."""
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(self.proc.pid, sig)
-
-    def stop(self) -> int:
+    def stop(self, steps=None, on_timeout=None) -> int | None:
         """SIGINT, then SIGTERM, then SIGKILL to the group; return the exit code."""
-        for sig, timeout in zip((signal.SIGINT, signal.SIGTERM, signal.SIGKILL), STOP_TIMEOUTS,
-                                strict=True):
-            if self.proc.poll() is not None:
-                break
-            self.signal_group(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                print(f"[bringup] {self.name} did not stop after {sig.name}", flush=True)
-        # Whatever the leader did, leave nothing of its group behind.
-        self.signal_group(signal.SIGKILL)
-        self._reader.join(timeout=2.0)
-        return self.proc.returncode
+        steps = steps or tuple(zip((signal.SIGINT, signal.SIGTERM, signal.SIGKILL),
+                                   STOP_TIMEOUTS, strict=True))
+        return super().stop(steps, on_timeout or self._say_late)
+
+    def _say_late(self, sig: int) -> None:
+        print(f"[bringup] {self.name} did not stop after {signal.Signals(sig).name}",
+              flush=True)
 
 
 def ros_args(params_file: str | None, namespace: str, extra: list[str],
@@ -222,6 +192,10 @@ class Bringup:
         self.args = args
         self.children: list[Child] = []
         self.stop_requested = False
+        # progress of the watched mission (_watch): statuses read, last logged, wall start
+        self._seen = 0
+        self._last: tuple | None = None
+        self._wall_start = 0.0
         self.record_failed = False
 
     def log(self, text: str) -> None:
@@ -285,43 +259,57 @@ class Bringup:
         self.log(f"mission {mid} ({a.mission}) published")
         return self._watch(monitor, mid)
 
-    def _watch(self, monitor: Monitor, mid: str) -> int:  # noqa: C901 - TODO(issue 11): split
-        a = self.args
-        seen = 0
-        wall_start = time.monotonic()
-        last = None
+    def _watch(self, monitor: Monitor, mid: str) -> int:
+        """Log the mission's progress until it ends or the run must stop; the exit code."""
+        self._seen, self._last = 0, None
+        self._wall_start = time.monotonic()
         while True:
             monitor.spin(0.05)
-            for st in monitor.statuses[seen:]:
-                if st.mission_id != mid:
-                    continue
-                line = (st.state, st.leg, st.waypoint, st.event, st.reason)
-                if line != last:
-                    last = line
-                    self.log(f"t~{monitor.sim_time:7.1f} s  {st.state:<15} leg {st.leg} "
-                             f"waypoint {st.waypoint}  {st.event} {st.reason}".rstrip())
-                if st.state == "rejected":
-                    self.log(f"error: mission rejected: {st.reason}")
-                    return EXIT_FAILED
-                if st.state == "completed":
-                    elapsed = time.monotonic() - wall_start
-                    self.log(f"mission completed after {elapsed:.1f} s wall")
-                    return EXIT_OK
-            seen = len(monitor.statuses)
-            if a.duration is not None and monitor.sim_stopped:
-                self.log(f"duration {a.duration} s (sim) elapsed; mission state "
-                         f"{last[0] if last else 'unknown'}")
-                return EXIT_OK if last else EXIT_FAILED
-            dead = self.dead_child()
-            if dead:
-                self.log(f"error: {dead.name} exited unexpectedly")
+            code = self._follow_status(monitor, mid)
+            if code is None:
+                code = self._stop_reason(monitor)
+            if code is not None:
+                return code
+
+    def _follow_status(self, monitor: Monitor, mid: str) -> int | None:
+        """Log new statuses of mission ``mid``; the exit code once it is rejected/completed."""
+        for st in monitor.statuses[self._seen:]:
+            if st.mission_id != mid:
+                continue
+            line = (st.state, st.leg, st.waypoint, st.event, st.reason)
+            if line != self._last:
+                self._last = line
+                self.log(f"t~{monitor.sim_time:7.1f} s  {st.state:<15} leg {st.leg} "
+                         f"waypoint {st.waypoint}  {st.event} {st.reason}".rstrip())
+            if st.state == "rejected":
+                self.log(f"error: mission rejected: {st.reason}")
                 return EXIT_FAILED
-            if self.stop_requested:
-                self.log("interrupted")
-                return EXIT_INTERRUPTED
-            if a.wall_timeout is not None and time.monotonic() - wall_start > a.wall_timeout:
-                self.log(f"error: no completion within {a.wall_timeout} s wall")
-                return EXIT_FAILED
+            if st.state == "completed":
+                self.log(f"mission completed after {time.monotonic() - self._wall_start:.1f} "
+                         "s wall")
+                return EXIT_OK
+        self._seen = len(monitor.statuses)
+        return None
+
+    def _stop_reason(self, monitor: Monitor) -> int | None:
+        """The exit code if the run must end now (duration, dead child, signal, timeout)."""
+        a, last = self.args, self._last
+        if a.duration is not None and monitor.sim_stopped:
+            self.log(f"duration {a.duration} s (sim) elapsed; mission state "
+                     f"{last[0] if last else 'unknown'}")
+            return EXIT_OK if last else EXIT_FAILED
+        dead = self.dead_child()
+        if dead:
+            self.log(f"error: {dead.name} exited unexpectedly")
+            return EXIT_FAILED
+        if self.stop_requested:
+            self.log("interrupted")
+            return EXIT_INTERRUPTED
+        if (a.wall_timeout is not None
+                and time.monotonic() - self._wall_start > a.wall_timeout):
+            self.log(f"error: no completion within {a.wall_timeout} s wall")
+            return EXIT_FAILED
+        return None
 
     def report(self) -> bool:
         """Run liepc-analyze on the bag; True on success."""
