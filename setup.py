@@ -24,6 +24,8 @@ setup(
         ("share/" + package_name + "/config/missions", sorted(glob("config/missions/*.yaml"))),
         ("share/" + package_name + "/config/bench", sorted(glob("config/bench/*.yaml"))),
         ("share/" + package_name + "/launch", sorted(glob("launch/*.launch.py"))),
+        ("share/" + package_name + "/config/airframes",
+         sorted(glob("config/airframes/*.yaml"))),
     ],
     install_requires=["numpy", "pyyaml", "rosbags", "matplotlib", "tqdm", "pymap3d", "pymavlink"],
     python_requires=">=3.10",
@@ -47,6 +49,7 @@ setup(
             "liepc-bench = liepc_guidance.tools.bench:main",
             "liepc-reproduce = liepc_guidance.tools.reproduce:main",
             "liepc-tune = liepc_guidance.tools.tuner:main",
+            "liepc-step-response = sim_node.step_response:main",
         ],
     },
 )

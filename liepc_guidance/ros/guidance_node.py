@@ -202,7 +202,8 @@ class GuidanceNode(Node):
 
     def _odometry(self, msg: Odometry) -> Outputs | None:
         try:
-            state = odometry_to_state(msg, self.settings.odom_frame)
+            state = odometry_to_state(msg, self.settings.odom_frame,
+                                      self.settings.angles_from_velocity)
         except OdometryError as exc:
             self.sup.on_odometry_error(exc.reason, str(exc))
             return None

@@ -27,6 +27,7 @@ from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.simulator import SimResult, simulate
+from sim_node.plant_args import add_plant_arguments, plant_from_args
 
 CONTROL_RATE = 50.0
 
@@ -189,7 +190,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--loiter-duration", type=float, default=120.0,
                         help="loiter duration of scenarios 1 and 5 and the studies, s")
     parser.add_argument("--no-plots", action="store_true", help="metrics only")
+    add_plant_arguments(parser)
     args = parser.parse_args(argv)
+    try:
+        plant_from_args(args)
+    except ValueError as exc:
+        parser.error(str(exc))
     if not args.loiter_duration > 0:
         parser.error("--loiter-duration must be positive")
     try:

@@ -31,6 +31,7 @@ from liepc_guidance.tools.bench.report import clean, markdown
 from liepc_guidance.tools.bench.ros_harness import ros_section
 from liepc_guidance.tools.bench.timing import H_STUDY, mission_timing, step_timings, sweep_timings
 from liepc_guidance.tools.scenarios import CONTROLLERS
+from sim_node.plant_args import add_plant_arguments, plant_from_args
 
 L1_SWEEP_PERIODS = (5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)
 """Periods of ``--l1-sweep`` without values, s."""
@@ -59,6 +60,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--l1-sweep", nargs="*", type=float, metavar="T",
                    help="instead of the benchmark, sweep the L1 period (default 5..20 s)")
     p.add_argument("--output", metavar="FILE", help="also write the report to FILE")
+    add_plant_arguments(p)
     args = p.parse_args(argv)
     if args.repeats is not None and args.repeats < 1:
         p.error("--repeats must be at least 1")
@@ -161,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     campaign = campaign_of(args)
     try:
+        plant_from_args(args)
         result = campaign.run(args, argv)
         text = json.dumps(result, indent=2) if args.json else campaign.markdown(result)
     except ValueError as exc:
