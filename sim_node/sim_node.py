@@ -27,19 +27,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from liepc_guidance import interfaces
 from liepc_guidance.ros.conversions import NS_PER_S, fill_odometry, set_stamp, stamp_to_ns
 from liepc_guidance.ros.params import ParamSpec, declare
+from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 from liepc_guidance.ros.runtime import run_node
 from sim_node.plant import Plant, PlantParams
-
-DATA_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-# Odometry is published with a deep history: in lockstep the loop runs at about 1 kHz, and
-# a reliable reader that falls behind for a moment (the recorder on a loaded machine)
-# recovers what the writer still holds. Readers keep their own, shorter, queues.
-PUB_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("initial_state", [0.0, 0.0, 0.0, 0.0, 0.0],
@@ -138,11 +133,16 @@ class SimNode(Node):
         self._clock_msg = ClockMsg()
         # Default QoS-event handlers are wait-set entries too; kept on cmd only.
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
-        self._odom_pub = self.create_publisher(Odometry, "odom", PUB_QOS, **pub)
-        self._clock_pub = (self.create_publisher(ClockMsg, "/clock", 10, **pub)
+        t = interfaces
+        self._odom_pub = self.create_publisher(Odometry, t.ODOM.name, publisher_qos(t.ODOM),
+                                               **pub)
+        self._clock_pub = (self.create_publisher(ClockMsg, t.CLOCK.name,
+                                                 publisher_qos(t.CLOCK), **pub)
                            if self.sim_clock else None)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
-        self.create_subscription(Vector3Stamped, "cmd", self._on_cmd, DATA_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, t.DIAGNOSTICS.name,
+                                               publisher_qos(t.DIAGNOSTICS), **pub)
+        self.create_subscription(Vector3Stamped, t.CMD.name, self._on_cmd,
+                                 subscription_qos(t.CMD))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if not self.lockstep or self.rtf > 0:

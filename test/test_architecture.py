@@ -143,3 +143,23 @@ def test_cycle_detector_finds_a_cycle(monkeypatch):
     fake = {"a.x": {"a.y"}, "a.y": {"a.z"}, "a.z": {"a.x"}}
     monkeypatch.setattr(sys.modules[__name__], "MODULES", fake)
     assert _cycle() == ["a.x", "a.y", "a.z", "a.x"]
+
+
+def test_the_interface_table_is_ros_free():
+    imports = MODULES["liepc_guidance.interfaces"]
+    assert all(n.split(".")[0] in sys.stdlib_module_names or n == "__future__"
+               for n in imports), imports
+
+
+def _calls(path: Path, name: str) -> int:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return sum(1 for node in ast.walk(tree) if isinstance(node, ast.Call)
+               and (getattr(node.func, "id", None) == name
+                    or getattr(node.func, "attr", None) == name))
+
+
+def test_qos_profiles_are_built_in_one_place():
+    """Every QoS comes from the interface table through ros/qos.py (tests included)."""
+    files = [p for package in (*PACKAGES, "test") for p in sorted((ROOT / package).rglob("*.py"))]
+    builders = {str(p.relative_to(ROOT)) for p in files if _calls(p, "QoSProfile")}
+    assert builders == {"liepc_guidance/ros/qos.py"}

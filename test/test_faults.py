@@ -32,10 +32,10 @@ from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from node_processes import Proc, node_argv, own_node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
+from liepc_guidance import interfaces as topics  # noqa: E402
+from liepc_guidance.ros.qos import publisher_qos, subscription_qos  # noqa: E402
 
 pytestmark = pytest.mark.ros
 CONFIG = Path(__file__).resolve().parent.parent / "config"
@@ -43,7 +43,8 @@ BANK_MAX = math.radians(80.0)
 GAMMA_RATE_MAX = math.radians(30.0)
 # Far away, so that no mission here completes by accident while it is being attacked.
 FAR_DOC = "name: far\nlegs:\n  - type: waypoints\n    waypoints: [[20000, 0, 0]]\n"
-DEEP_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+DEEP = 5000
+"""Reader history of the observed data topics: this observer must not lose commands."""
 
 
 # -- processes -----------------------------------------------------------------------------------
@@ -80,21 +81,25 @@ class Link:
         self.refs: list[tuple[float, float, float]] = []
         self.odom_stamps: list[int] = []
         self.diagnostics: dict[str, dict[str, str]] = {}
-        t = f"/{ns}/"
+        def sub(kind, spec, callback, depth=None):
+            return node.create_subscription(kind, spec.resolved(ns), callback,
+                                            subscription_qos(spec, depth))
+
         self._subs = [
-            node.create_subscription(Vector3Stamped, t + "cmd", self._on_cmd, DEEP_QOS),
-            node.create_subscription(PoseStamped, t + "guidance/reference", self._on_ref,
-                                     DEEP_QOS),
-            node.create_subscription(Odometry, t + "odom", self._on_odom, DEEP_QOS),
-            node.create_subscription(DiagnosticStatus, t + "mission/status",
-                                     lambda m: self.statuses.append(status_from_msg(m)),
-                                     STATUS_QOS),
-            node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
+            sub(Vector3Stamped, topics.CMD, self._on_cmd, DEEP),
+            sub(PoseStamped, topics.REFERENCE, self._on_ref, DEEP),
+            sub(Odometry, topics.ODOM, self._on_odom, DEEP),
+            sub(DiagnosticStatus, topics.MISSION_STATUS,
+                lambda m: self.statuses.append(status_from_msg(m))),
+            sub(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag),
         ]
-        self.mission_pub = node.create_publisher(String, t + "mission", LATCHED_QOS)
-        self.path_pub = node.create_publisher(PathMsg, t + "mission/path", LATCHED_QOS)
-        self._odom_topic = t + "odom"
+        self.mission_pub = self.publisher(String, topics.MISSION)
+        self.path_pub = self.publisher(PathMsg, topics.MISSION_PATH)
         self._pubs = [self.mission_pub, self.path_pub]
+
+    def publisher(self, kind, spec):
+        """A publisher of ``spec`` in this namespace, with the QoS the package offers."""
+        return self.node.create_publisher(kind, spec.resolved(self.ns), publisher_qos(spec))
 
     def _on_cmd(self, msg) -> None:
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
@@ -114,7 +119,7 @@ class Link:
                     kv.key: kv.value for kv in status.values}
 
     def odometry_publisher(self):
-        pub = self.node.create_publisher(Odometry, self._odom_topic, DATA_QOS)
+        pub = self.publisher(Odometry, topics.ODOM)
         self._pubs.append(pub)
         self.spin_until(lambda: pub.get_subscription_count() > 0, 20, "an odom subscriber")
         return pub
@@ -435,8 +440,7 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     pub.publish(odom(2 * 10**9, [3000.0, 0.0, 500.0, 1.57, 0.0]))   # waypoint 0 reached
     link.spin_until(lambda: link.statuses[-1].waypoint == 1, 10, "waypoint 1 active")
     # The ground station has kept the latest progress latched all along.
-    relay = link.node.create_publisher(DiagnosticStatus, f"/{link.ns}/mission/status",
-                                       STATUS_QOS)
+    relay = link.publisher(DiagnosticStatus, topics.MISSION_STATUS)
     link._pubs.append(relay)
     relay.publish(status_to_msg(link.statuses[-1]))
     first.stop(signal.SIGKILL)

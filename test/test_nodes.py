@@ -30,10 +30,10 @@ from node_processes import Proc, node_argv, own_node  # noqa: E402
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
+from liepc_guidance import interfaces as topics  # noqa: E402
+from liepc_guidance.ros.qos import publisher_qos, subscription_qos  # noqa: E402
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parent.parent
@@ -71,23 +71,23 @@ class Harness:
         self.odoms: list[Odometry] = []
         self.diagnostics: dict[str, dict[str, str]] = {}
         self.active: list[str] = []
-        t = f"/{ns}/"
+        def sub(kind, spec, callback, depth=None):
+            return node.create_subscription(kind, spec.resolved(ns), callback,
+                                            subscription_qos(spec, depth))
+
         # A deep reader history: this Python observer falls behind a lockstep run at ~1 kHz.
-        deep = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
+        deep = 20000
         self._subs = [
-            node.create_subscription(Vector3Stamped, t + "cmd", self.cmds.append, deep),
-            node.create_subscription(PoseStamped, t + "guidance/reference", self.refs.append,
-                                     deep),
-            node.create_subscription(Odometry, t + "odom", self.odoms.append, deep),
-            node.create_subscription(DiagnosticStatus, t + "mission/status",
-                                     lambda m: self.statuses.append(status_from_msg(m)),
-                                     STATUS_QOS),
-            node.create_subscription(String, t + "mission/active",
-                                     lambda m: self.active.append(m.data), LATCHED_QOS),
-            node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
+            sub(Vector3Stamped, topics.CMD, self.cmds.append, deep),
+            sub(PoseStamped, topics.REFERENCE, self.refs.append, deep),
+            sub(Odometry, topics.ODOM, self.odoms.append, deep),
+            sub(DiagnosticStatus, topics.MISSION_STATUS,
+                lambda m: self.statuses.append(status_from_msg(m))),
+            sub(String, topics.MISSION_ACTIVE, lambda m: self.active.append(m.data)),
+            sub(DiagnosticArray, topics.DIAGNOSTICS, self._on_diag),
         ]
-        self.mission_pub = node.create_publisher(String, t + "mission", LATCHED_QOS)
-        self._odom_topic = t + "odom"
+        self.mission_pub = node.create_publisher(String, topics.MISSION.resolved(ns),
+                                                 publisher_qos(topics.MISSION))
         self._pubs = [self.mission_pub]
 
     def _on_diag(self, msg) -> None:
@@ -96,7 +96,8 @@ class Harness:
                 self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
 
     def odometry_publisher(self):
-        pub = self.node.create_publisher(Odometry, self._odom_topic, DATA_QOS)
+        pub = self.node.create_publisher(Odometry, topics.ODOM.resolved(self.ns),
+                                         publisher_qos(topics.ODOM))
         self._pubs.append(pub)
         return pub
 

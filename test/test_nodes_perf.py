@@ -41,8 +41,9 @@ def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
+    from liepc_guidance import interfaces as t
     from liepc_guidance.ros.conversions import fill_odometry
-    from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS
+    from liepc_guidance.ros.qos import publisher_qos, subscription_qos
     from sim_node.plant import Plant, PlantParams
 
     ns = f"perf{uuid.uuid4().hex[:6]}"
@@ -58,10 +59,11 @@ def measure_latency(seconds: float = 30.0, rate: float = 50.0) -> np.ndarray:
         got[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = (
             time.perf_counter(), -m.vector.x, m.vector.y)
 
-    node.create_subscription(Vector3Stamped, "cmd", on_cmd, DATA_QOS)
-    node.create_subscription(DiagnosticStatus, "mission/status", statuses.append, STATUS_QOS)
-    odom_pub = node.create_publisher(Odometry, "odom", DATA_QOS)
-    mission_pub = node.create_publisher(String, "mission", LATCHED_QOS)
+    node.create_subscription(Vector3Stamped, t.CMD.name, on_cmd, subscription_qos(t.CMD))
+    node.create_subscription(DiagnosticStatus, t.MISSION_STATUS.name, statuses.append,
+                             subscription_qos(t.MISSION_STATUS))
+    odom_pub = node.create_publisher(Odometry, t.ODOM.name, publisher_qos(t.ODOM))
+    mission_pub = node.create_publisher(String, t.MISSION.name, publisher_qos(t.MISSION))
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
@@ -133,7 +135,8 @@ def measure_lockstep_cpu() -> dict[str, float]:
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS
+    from liepc_guidance import interfaces as t
+    from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 
     ns = f"cpu{uuid.uuid4().hex[:6]}"
     cfg = ROOT / "config"
@@ -147,14 +150,14 @@ def measure_lockstep_cpu() -> dict[str, float]:
     rclpy.init(args=[])
     node = rclpy.create_node("cpu_probe", namespace=ns)
     states = []
-    node.create_subscription(DiagnosticStatus, "mission/status",
+    node.create_subscription(DiagnosticStatus, t.MISSION_STATUS.name,
                              lambda m: states.append({k.key: k.value for k in m.values}),
-                             STATUS_QOS)
-    pub = node.create_publisher(String, "mission", LATCHED_QOS)
+                             subscription_qos(t.MISSION_STATUS))
+    pub = node.create_publisher(String, t.MISSION.name, publisher_qos(t.MISSION))
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
-        while not states or node.count_publishers("odom") == 0:
+        while not states or node.count_publishers(t.ODOM.name) == 0:
             ex.spin_once(timeout_sec=0.05)
         time.sleep(1.0)
         cpu0 = {p.pid: _cpu_seconds(p.pid) for p in (sim, gui)}

@@ -36,7 +36,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from tqdm import tqdm
 
-from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance import interfaces
 from liepc_guidance.bags.writer import jazzy_typestore
 from liepc_guidance.core.events import Event
 from liepc_guidance.core.metrics import FlightSeries
@@ -247,7 +247,7 @@ def _broken_file(path: Path) -> str | None:
 
 
 def _pick_namespace(reader: AnyReader, path: Path, namespace: str | None) -> str:
-    odom = bag_topics.ODOM
+    odom = interfaces.ODOM
     if namespace is not None:
         want = odom.resolved(namespace)
         if not any(c.topic == want for c in reader.connections):
@@ -266,9 +266,9 @@ def _pick_namespace(reader: AnyReader, path: Path, namespace: str | None) -> str
 
 
 _ROLES = {
-    "odom": bag_topics.ODOM, "cmd": bag_topics.CMD, "reference": bag_topics.REFERENCE,
-    "error": bag_topics.ERROR, "status": bag_topics.MISSION_STATUS,
-    "mission": bag_topics.MISSION, "active": bag_topics.MISSION_ACTIVE,
+    "odom": interfaces.ODOM, "cmd": interfaces.CMD, "reference": interfaces.REFERENCE,
+    "error": interfaces.ERROR, "status": interfaces.MISSION_STATUS,
+    "mission": interfaces.MISSION, "active": interfaces.MISSION_ACTIVE,
 }
 
 
@@ -458,7 +458,7 @@ def read_bag(path: str | Path, namespace: str | None = None, progress: bool = Tr
         reader.close()
     odom = stamped["odom"]
     if odom.stamp_ns.size == 0:
-        raise BagError(f"{path}: the odometry topic {bag_topics.ODOM.resolved(ns)} has no "
+        raise BagError(f"{path}: the odometry topic {interfaces.ODOM.resolved(ns)} has no "
                        "messages")
     grid = stamped["cmd"].stamp_ns if stamped["cmd"].stamp_ns.size else odom.stamp_ns
     origin = int(grid.min())

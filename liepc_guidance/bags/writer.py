@@ -49,7 +49,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance import interfaces
+from liepc_guidance.bags.qos import rosbags_qos
 from liepc_guidance.core.events import Event, EventKind, mission_completed
 from liepc_guidance.core.metrics import FlightSeries
 
@@ -412,11 +413,11 @@ def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: s
     """
     ts = jazzy_typestore()
     build = _FlightMessages(ts)
-    spec = {s.name: s for s in bag_topics.DEFAULT_TOPICS}
+    spec = {s.name: s for s in interfaces.DEFAULT_TOPICS}
     doc_bytes = mission_document.encode("utf-8")
     ident = mission_id(doc_bytes)
     with SplitBagWriter(path, storage, max_duration=max_duration) as bag:
-        h = {name: bag.add_topic(s.resolved(namespace), s.msgtype, [s.rosbags_qos()])
+        h = {name: bag.add_topic(s.resolved(namespace), s.msgtype, [rosbags_qos(s)])
              for name, s in spec.items() if name != "/diagnostics"}
         ns = (np.round(series.t * 1e9).astype(np.int64) + start_ns).tolist()
         bag.write(h["mission"], ns[0], build.serialize(build.string(mission_document)))

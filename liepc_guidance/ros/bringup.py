@@ -31,6 +31,7 @@ import sys
 import threading
 import time
 
+from liepc_guidance import interfaces
 from liepc_guidance.core.mission import MissionError, parse_mission
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.ros.mission_cli import MissionClient
@@ -130,13 +131,17 @@ class Monitor(MissionClient):
     def __init__(self, namespace: str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
 
+        from liepc_guidance.ros.qos import subscription_qos
+
         super().__init__(namespace, "liepc_bringup", signal_handlers=False)
         self.sim_time = 0.0
         self.sim_stopped = False
         self._sim_name = f"{self.node.get_namespace().rstrip('/')}/sim_node: counters"
         # Sim time comes from the plant's 1 Hz diagnostics, not /clock: a /clock
         # subscription here would cost every lockstep step a wake-up of this process.
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        spec = interfaces.DIAGNOSTICS
+        self.node.create_subscription(DiagnosticArray, spec.name, self._on_diagnostics,
+                                      subscription_qos(spec))
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -153,8 +158,9 @@ class Monitor(MissionClient):
         """Guidance and plant are up (and the recorder subscribed, if any)."""
         n = self.node
         guidance_up = any(s.state == "idle" or s.mission_id for s in self.statuses)
-        plant_up = n.count_publishers("odom") > 0
-        recorder_up = not recording or n.count_subscribers("odom") >= 2
+        odom = interfaces.ODOM.name
+        plant_up = n.count_publishers(odom) > 0
+        recorder_up = not recording or n.count_subscribers(odom) >= 2
         # (the recorder is the second subscriber of odom, after the guidance node)
         return guidance_up and plant_up and recorder_up
 

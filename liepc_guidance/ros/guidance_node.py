@@ -36,6 +36,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
+from liepc_guidance import interfaces
 from liepc_guidance.core.mission import mission_id
 from liepc_guidance.core.supervisor import (
     HISTORY_WINDOW,
@@ -57,7 +58,7 @@ from liepc_guidance.ros.conversions import (
     status_to_msg,
     string_from_cdr,
 )
-from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS
+from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 from liepc_guidance.ros.runtime import run_node
 
 
@@ -101,25 +102,30 @@ class GuidanceNode(Node):
         # silently cut the node off (odom in, mission in).
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
         sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
-        self._cmd_pub = self.create_publisher(Vector3Stamped, "cmd", DATA_QOS, **pub)
-        self._ref_pub = self.create_publisher(PoseStamped, "guidance/reference", DATA_QOS,
-                                              **pub)
-        self._err_pub = self.create_publisher(Vector3Stamped, "guidance/error", DATA_QOS, **pub)
-        self._status_pub = self.create_publisher(DiagnosticStatus, "mission/status", STATUS_QOS,
-                                                 **pub)
-        self._active_pub = self.create_publisher(String, "mission/active", LATCHED_QOS, **pub)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
-        self.create_subscription(Odometry, "odom", self._on_odom, DATA_QOS)
-        self.create_subscription(String, "mission", self._on_mission, LATCHED_QOS, raw=True)
-        self.create_subscription(Path, "mission/path", self._on_path, LATCHED_QOS, **sub)
-        self._history_sub = self.create_subscription(DiagnosticStatus, "mission/status",
-                                                     self._on_status_history, STATUS_QOS, **sub)
+        t = interfaces
+        self._cmd_pub = self._publisher(Vector3Stamped, t.CMD, pub)
+        self._ref_pub = self._publisher(PoseStamped, t.REFERENCE, pub)
+        self._err_pub = self._publisher(Vector3Stamped, t.ERROR, pub)
+        self._status_pub = self._publisher(DiagnosticStatus, t.MISSION_STATUS, pub)
+        self._active_pub = self._publisher(String, t.MISSION_ACTIVE, pub)
+        self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS, pub)
+        self.create_subscription(Odometry, t.ODOM.name, self._on_odom, subscription_qos(t.ODOM))
+        self.create_subscription(String, t.MISSION.name, self._on_mission,
+                                 subscription_qos(t.MISSION), raw=True)
+        self.create_subscription(Path, t.MISSION_PATH.name, self._on_path,
+                                 subscription_qos(t.MISSION_PATH), **sub)
+        self._history_sub = self.create_subscription(
+            DiagnosticStatus, t.MISSION_STATUS.name, self._on_status_history,
+            subscription_qos(t.MISSION_STATUS), **sub)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._history_timer = self.create_timer(HISTORY_WINDOW, self._end_history, clock=steady)
         self.create_timer(1.0 / self.settings.safe_rate, self._on_stale_timer, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if self.settings.control_mode == "timer":
             self.create_timer(1.0 / self.settings.control_rate, self._on_control_timer)
+
+    def _publisher(self, kind, spec: interfaces.TopicSpec, options: dict):
+        return self.create_publisher(kind, spec.name, publisher_qos(spec), **options)
 
     def _log(self, level: int, text: str, throttle: float = 0.0, key: str = "") -> None:
         """The supervisor's log, throttled per ``key`` (rclpy throttles per call site)."""

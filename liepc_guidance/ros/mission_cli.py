@@ -126,17 +126,18 @@ class MissionClient:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
+        from liepc_guidance import interfaces as t
         from liepc_guidance.ros.conversions import status_from_msg
-        from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS
+        from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 
         self._status_from_msg, self._string = status_from_msg, String
         options = SignalHandlerOptions.ALL if signal_handlers else SignalHandlerOptions.NO
         rclpy.init(args=[], signal_handler_options=options)
         self.node = rclpy.create_node(node_name, namespace=(namespace or "").strip("/"))
         self.statuses: list = []
-        self.node.create_subscription(DiagnosticStatus, "mission/status", self._on_status,
-                                      STATUS_QOS)
-        self.pub = self.node.create_publisher(String, "mission", LATCHED_QOS)
+        self.node.create_subscription(DiagnosticStatus, t.MISSION_STATUS.name, self._on_status,
+                                      subscription_qos(t.MISSION_STATUS))
+        self.pub = self.node.create_publisher(String, t.MISSION.name, publisher_qos(t.MISSION))
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
 

@@ -42,7 +42,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance import interfaces
 from liepc_guidance.bags.writer import STORAGES, BagWriteError, SplitBagWriter
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
@@ -66,7 +66,7 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                         help="storage plugin (default mcap)")
     parser.add_argument("--topics", nargs="+", metavar="T",
                         help="topics to record (default: the interface table's topics: "
-                             + ", ".join(s.name for s in bag_topics.DEFAULT_TOPICS) + ")")
+                             + ", ".join(s.name for s in interfaces.DEFAULT_TOPICS) + ")")
     parser.add_argument("--max-bag-duration", type=float, default=DEFAULT_MAX_BAG_DURATION,
                         metavar="S", help="start a new split every S seconds of bag time "
                         f"(default {DEFAULT_MAX_BAG_DURATION:g}; 0 = one file)")
@@ -188,18 +188,15 @@ def make_recorder_node(args: argparse.Namespace) -> Any:  # noqa: C901 - TODO(is
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import QoSProfile
 
-    def qos_of(spec: bag_topics.TopicSpec) -> QoSProfile:
+    from liepc_guidance.ros.qos import publisher_qos, subscription_qos
+
+    def qos_of(spec: interfaces.TopicSpec) -> QoSProfile:
         # A deep reader queue: DDS keeps receiving (and acknowledging) into it while the
         # executor is busy or descheduled, so a recorder that falls behind for a while
         # (lockstep runs several times faster than real time) catches up without loss.
-        return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=max(spec.depth, RECORD_DEPTH),
-            reliability=(ReliabilityPolicy.RELIABLE if spec.reliable
-                         else ReliabilityPolicy.BEST_EFFORT),
-            durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
-                        else DurabilityPolicy.VOLATILE))
+        return subscription_qos(spec, depth=max(spec.depth, RECORD_DEPTH))
 
     class Recorder(Node):
         """Subscribes raw, timestamps with the node clock, hands bytes to the sink."""
@@ -207,7 +204,7 @@ def make_recorder_node(args: argparse.Namespace) -> Any:  # noqa: C901 - TODO(is
         def __init__(self) -> None:
             super().__init__("recorder")
             ns = self.get_namespace()
-            names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
+            names = args.topics or [s.name for s in interfaces.DEFAULT_TOPICS]
             topics = [self.resolve_topic_name(n) for n in names]
             writer = SplitBagWriter(args.output, args.storage,
                                     max_duration=args.max_bag_duration,
@@ -223,12 +220,13 @@ def make_recorder_node(args: argparse.Namespace) -> Any:  # noqa: C901 - TODO(is
             self._pending: list[str] = []
             self._warned: set[str] = set()
             for name, topic in zip(names, topics, strict=True):
-                spec = bag_topics.spec_for(topic, ns) or bag_topics.KNOWN_TOPICS.get(name)
+                spec = interfaces.spec_for(topic, ns) or interfaces.KNOWN_TOPICS.get(name)
                 if spec is not None:
                     self._subscribe(topic, spec.msgtype, qos_of(spec))
                 else:
                     self._pending.append(topic)
-            self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self._diag = self.create_publisher(DiagnosticArray, interfaces.DIAGNOSTICS.name,
+                                               publisher_qos(interfaces.DIAGNOSTICS))
             self._diag_types = (DiagnosticArray, DiagnosticStatus, KeyValue)
             # wall-clock timers: they must tick while simulated time is paused or not started
             steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -290,7 +288,7 @@ def make_recorder_node(args: argparse.Namespace) -> Any:  # noqa: C901 - TODO(is
                                               for i in infos)
                 reliable = bool(infos) and all(i.qos_profile.reliability.name == "RELIABLE"
                                                for i in infos)
-                spec = bag_topics.TopicSpec(topic, msgtype, reliable=reliable,
+                spec = interfaces.TopicSpec(topic, msgtype, reliable=reliable,
                                             transient_local=latched)
                 try:
                     self._subscribe(topic, msgtype, qos_of(spec))
@@ -394,7 +392,6 @@ class SyntheticTraffic:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
         from geometry_msgs.msg import PoseStamped, Vector3Stamped
         from nav_msgs.msg import Odometry
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
 
@@ -403,16 +400,13 @@ class SyntheticTraffic:
                           error=Vector3Stamped, clock=Clock, status=DiagnosticStatus,
                           diag=DiagnosticArray, kv=KeyValue, string=String)
 
-        def qos(spec: bag_topics.TopicSpec) -> QoSProfile:
-            return QoSProfile(depth=spec.depth, reliability=(
-                ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
-                            else DurabilityPolicy.VOLATILE))
+        from liepc_guidance.ros.qos import profile
 
-        def pub(kind: Any, spec: bag_topics.TopicSpec) -> Any:
-            return node.create_publisher(kind, spec.name, qos(spec))
+        def pub(kind: Any, spec: interfaces.TopicSpec) -> Any:
+            # The bag's QoS (the readers'), so that what is sent is what gets recorded.
+            return node.create_publisher(kind, spec.name, profile(spec.qos))
 
-        t = bag_topics
+        t = interfaces
         self.pubs = {"odom": pub(Odometry, t.ODOM), "cmd": pub(Vector3Stamped, t.CMD),
                      "reference": pub(PoseStamped, t.REFERENCE),
                      "error": pub(Vector3Stamped, t.ERROR), "clock": pub(Clock, t.CLOCK),
@@ -524,8 +518,11 @@ class RecorderProbe:
         self.node, self.executor = node, executor
         self.output = str(output)  # the recorder's hardware_id: other recorders are ignored
         self.values: dict[str, str] | None = None
-        qos = bag_topics.DIAGNOSTICS
-        node.create_subscription(DiagnosticArray, qos.name, self._on_diagnostics, qos.depth)
+        from liepc_guidance.ros.qos import subscription_qos
+
+        spec = interfaces.DIAGNOSTICS
+        node.create_subscription(DiagnosticArray, spec.name, self._on_diagnostics,
+                                 subscription_qos(spec))
 
     def _on_diagnostics(self, msg: Any) -> None:
         for status in msg.status:
@@ -582,7 +579,9 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
             executor.add_node(node)
             traffic = SyntheticTraffic(node, rate)
             probe = RecorderProbe(node, executor, bag)
-            if not (wait_for_subscribers(node, executor, ["odom", "mission/status", "/clock"])
+            listened = [s.name for s in (interfaces.ODOM, interfaces.MISSION_STATUS,
+                                         interfaces.CLOCK)]
+            if not (wait_for_subscribers(node, executor, listened)
                     and probe.wait(lambda: probe.values is not None, 15.0)):
                 proc.kill()
                 raise RuntimeError("recorder did not come up within 30 s")
@@ -607,7 +606,8 @@ def benchmark_recorder_cpu(seconds: float = 10.0, rate: float = 50.0,
             recorded = {c.topic: c.msgcount for c in reader.connections}
     published = {traffic.pubs[k].topic_name: len(v) for k, v in traffic.sent.items()}
     # /diagnostics also holds the recorder's own status, so it is left out of "missing"
-    missing = {t: n - recorded.get(t, 0) for t, n in published.items() if t != "/diagnostics"}
+    missing = {t: n - recorded.get(t, 0) for t, n in published.items()
+               if t != interfaces.DIAGNOSTICS.name}
     return {"cpu_percent": 100.0 * cpu / wall, "seconds": wall, "rate": rate,
             "published": published, "recorded": recorded, "missing": missing,
             "exit_code": code, "stdout": out}

@@ -439,15 +439,13 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
     from geometry_msgs.msg import Vector3Stamped
     from nav_msgs.msg import Odometry
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
+    from liepc_guidance import interfaces as t
     from liepc_guidance.ros.conversions import fill_odometry, stamp_to_ns
+    from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 
     ns = f"liepc_bench_{os.getpid()}"
-    data = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
     plant = Plant(PlantParams(), np.zeros(5))
     sent: dict[int, int] = {}
     samples: list[float] = []
@@ -460,8 +458,8 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
         rclpy.init()
         try:
             node = rclpy.create_node("liepc_bench_plant", namespace=ns)
-            odom_pub = node.create_publisher(Odometry, "odom", data)
-            mission_pub = node.create_publisher(String, "mission", latched)
+            odom_pub = node.create_publisher(Odometry, t.ODOM.name, publisher_qos(t.ODOM))
+            mission_pub = node.create_publisher(String, t.MISSION.name, publisher_qos(t.MISSION))
             mission_pub.publish(String(data=(scenarios.missions_dir()
                                              / "paper_mission.yaml").read_text()))
             msg = Odometry()
@@ -483,7 +481,7 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
                 state["k"] += 1
                 plant.step(1.0 / ROS_RATE, command[0], command[1])
 
-            node.create_subscription(Vector3Stamped, "cmd", on_cmd, data)
+            node.create_subscription(Vector3Stamped, t.CMD.name, on_cmd, subscription_qos(t.CMD))
             node.create_timer(1.0 / ROS_RATE, tick)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
@@ -522,9 +520,10 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+    from liepc_guidance import interfaces
     from liepc_guidance.ros.conversions import stamp_to_ns
+    from liepc_guidance.ros.qos import subscription_qos
 
     ns = f"liepc_bench_lockstep_{os.getpid()}"
     first: list[tuple[float, int]] = []
@@ -545,8 +544,8 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
                     first.append(sample)
                 last[:] = [sample]
 
-            node.create_subscription(Odometry, "odom", on_odom,
-                                     QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+            node.create_subscription(Odometry, interfaces.ODOM.name, on_odom,
+                                     subscription_qos(interfaces.ODOM))
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             deadline = t_start + startup_timeout + 10.0 * sim_seconds

@@ -46,6 +46,7 @@ from pathlib import Path
 import yaml
 from tqdm import tqdm
 
+from liepc_guidance import interfaces
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 ENDIAN = {0: "big", 1: "little"}
@@ -273,12 +274,11 @@ class Observer:
         from geometry_msgs.msg import Vector3Stamped
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
         from liepc_guidance.ros.conversions import status_from_msg
-        from liepc_guidance.ros.qos import LATCHED_QOS, STATUS_QOS
+        from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 
         self._status_from_msg, self._string = status_from_msg, String
         if not rclpy.ok():
@@ -294,15 +294,18 @@ class Observer:
         self.odometry = self.commands = self.unanswered = self.unmatched = 0
         self.periods: list[float] = []         # of the current bucket, ms
         self.latencies: list[float] = []
-        n = self.node
+        n, t = self.node, interfaces
         # A deep queue: the observer must not lose what the nodes exchange when it is
         # briefly descheduled (three processes share two cores on CI).
-        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        n.create_subscription(Odometry, "odom", self._on_odom, deep, raw=True)
-        n.create_subscription(Vector3Stamped, "cmd", self._on_cmd, deep, raw=True)
-        n.create_subscription(DiagnosticStatus, "mission/status", self._on_status, STATUS_QOS)
-        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.pub = n.create_publisher(String, "mission", LATCHED_QOS)
+        n.create_subscription(Odometry, t.ODOM.name, self._on_odom,
+                              subscription_qos(t.ODOM, depth=1000), raw=True)
+        n.create_subscription(Vector3Stamped, t.CMD.name, self._on_cmd,
+                              subscription_qos(t.CMD, depth=1000), raw=True)
+        n.create_subscription(DiagnosticStatus, t.MISSION_STATUS.name, self._on_status,
+                              subscription_qos(t.MISSION_STATUS))
+        n.create_subscription(DiagnosticArray, t.DIAGNOSTICS.name, self._on_diagnostics,
+                              subscription_qos(t.DIAGNOSTICS))
+        self.pub = n.create_publisher(String, t.MISSION.name, publisher_qos(t.MISSION))
         self.prefix = n.get_namespace().rstrip("/")
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(n)
@@ -376,9 +379,10 @@ class Observer:
 
     def subscribed(self) -> bool:
         """Both nodes are up: the plant publishes odom, the guidance subscribes mission."""
-        return (self.node.count_publishers("odom") > 0
-                and self.node.count_subscribers("mission") > 0
-                and self.node.count_publishers("cmd") > 0)
+        t = interfaces
+        return (self.node.count_publishers(t.ODOM.name) > 0
+                and self.node.count_subscribers(t.MISSION.name) > 0
+                and self.node.count_publishers(t.CMD.name) > 0)
 
     def close(self) -> None:
         """Destroy the node (rclpy itself is shut down by the caller)."""

@@ -1,30 +1,33 @@
-"""The topics our bags hold: names, message types and the QoS their publishers offer.
+"""The interface table: every topic of the package, its message type and its QoS, as data.
 
-One table (:data:`KNOWN_TOPICS`) shared by the recorder (what to subscribe to, with which
-QoS), the offline bag writer (what an offline run writes, so that it looks like a recorded
-flight) and the bag reader (which topic is which). ROS-free: QoS is described by
-:class:`TopicSpec` and converted to ``rosbags`` QoS here; the recorder converts it to
-``rclpy`` QoS itself.
+One table, ROS-free, used by every node (guidance_node, sim_node, recorder), the mission
+CLI, soak, bench's DDS harness, the bag writer/reader and the tests. QoS is described by
+:class:`QosSpec`; :mod:`liepc_guidance.ros.qos` turns it into ``rclpy`` profiles and
+:mod:`liepc_guidance.bags.qos` into ``rosbags`` metadata. No other module spells a topic
+name or builds a QoS profile.
 
 Names are relative (resolved in the node's namespace) except ``/clock`` and
-``/diagnostics``, as in the team's interface table.
+``/diagnostics``, as in the team's interface table (docs/NODES.md).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rosbags.interfaces import (
-    Qos,
-    QosDurability,
-    QosHistory,
-    QosLiveliness,
-    QosReliability,
-    QosTime,
-)
 
-INFINITE = QosTime(sec=9223372036, nsec=854775807)
-"""How rosbag2 writes an unset (infinite) QoS duration in metadata.yaml."""
+@dataclass(frozen=True)
+class QosSpec:
+    """A keep-last QoS profile.
+
+    Attributes:
+        depth: keep-last history depth.
+        reliable: reliable (True) or best effort (False).
+        transient_local: latched (the last ``depth`` messages reach late joiners).
+    """
+
+    depth: int = 50
+    reliable: bool = True
+    transient_local: bool = False
 
 
 @dataclass(frozen=True)
@@ -34,9 +37,10 @@ class TopicSpec:
     Attributes:
         name: topic name, relative unless it starts with ``/``.
         msgtype: ROS 2 type name, e.g. ``nav_msgs/msg/Odometry``.
-        reliable: reliable (True) or best effort (False).
-        transient_local: latched topics (the last ``depth`` messages reach late joiners).
-        depth: keep-last history depth.
+        reliable, transient_local, depth: the QoS subscribers ask for, and that bags
+            record (see :attr:`qos`).
+        publisher: the QoS the package's publisher offers where it differs (a deeper
+            history, or reliable where readers may be best effort); None = :attr:`qos`.
     """
 
     name: str
@@ -44,28 +48,28 @@ class TopicSpec:
     reliable: bool = True
     transient_local: bool = False
     depth: int = 50
+    publisher: QosSpec | None = None
+
+    @property
+    def qos(self) -> QosSpec:
+        """The subscribers' (and the bags') QoS."""
+        return QosSpec(self.depth, self.reliable, self.transient_local)
+
+    @property
+    def publisher_qos(self) -> QosSpec:
+        """The QoS the package's publisher of this topic offers."""
+        return self.publisher or self.qos
 
     def resolved(self, namespace: str = "") -> str:
         """Absolute topic name in ``namespace`` (``/`` or ``""`` = the root)."""
         return resolve_topic(self.name, namespace)
 
-    def rosbags_qos(self) -> Qos:
-        """The QoS profile the publisher offers, in ``rosbags`` form (for metadata.yaml)."""
-        return Qos(
-            history=QosHistory.KEEP_LAST,
-            depth=self.depth,
-            reliability=QosReliability.RELIABLE if self.reliable else QosReliability.BEST_EFFORT,
-            durability=(QosDurability.TRANSIENT_LOCAL if self.transient_local
-                        else QosDurability.VOLATILE),
-            deadline=INFINITE,
-            lifespan=INFINITE,
-            liveliness=QosLiveliness.AUTOMATIC,
-            liveliness_lease_duration=INFINITE,
-            avoid_ros_namespace_conventions=False,
-        )
 
-
-ODOM = TopicSpec("odom", "nav_msgs/msg/Odometry")
+ODOM = TopicSpec("odom", "nav_msgs/msg/Odometry",
+                 # A deep writer history: in lockstep the loop runs at about 1 kHz, and a
+                 # reliable reader that falls behind for a moment (the recorder on a loaded
+                 # machine) recovers what the writer still holds. Readers keep 50.
+                 publisher=QosSpec(depth=1000))
 CMD = TopicSpec("cmd", "geometry_msgs/msg/Vector3Stamped")
 MISSION = TopicSpec("mission", "std_msgs/msg/String", transient_local=True, depth=1)
 MISSION_PATH = TopicSpec("mission/path", "nav_msgs/msg/Path", transient_local=True, depth=1)
@@ -76,7 +80,9 @@ MISSION_ACTIVE = TopicSpec("mission/active", "std_msgs/msg/String", transient_lo
 REFERENCE = TopicSpec("guidance/reference", "geometry_msgs/msg/PoseStamped")
 ERROR = TopicSpec("guidance/error", "geometry_msgs/msg/Vector3Stamped")
 # /clock is subscribed best effort: that matches a reliable and a best-effort publisher.
-CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False)
+# The plant publishes it reliable (as rclpy's default profile).
+CLOCK = TopicSpec("/clock", "rosgraph_msgs/msg/Clock", reliable=False,
+                  publisher=QosSpec(depth=10))
 DIAGNOSTICS = TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", depth=10)
 
 DEFAULT_TOPICS: tuple[TopicSpec, ...] = (
