@@ -24,18 +24,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-GRAVITY = 9.80665
+from liepc_guidance.core.models import GRAVITY, ModelParams
 
 
 @dataclass
 class PlantParams:
     """Plant parameters (SI, radians)."""
 
-    speed: float = 150.0
+    # The aircraft the guidance assumes, by default (one home: core.models.ModelParams).
+    speed: float = ModelParams.speed
     gravity: float = GRAVITY
-    bank_max: float = math.radians(80.0)
-    gamma_max: float = math.radians(5.0)
-    gamma_rate_max: float = math.radians(30.0)
+    bank_max: float = ModelParams.bank_max
+    gamma_max: float = ModelParams.gamma_max
+    gamma_rate_max: float = ModelParams.gamma_rate_max
     exact: bool = False
     bank_tau: float = 0.0
     wind: tuple[float, float] = (0.0, 0.0)

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from sim_node.plant import GRAVITY, Plant, PlantParams
+from liepc_guidance.core.models import GRAVITY
+from sim_node.plant import Plant, PlantParams
 
 V = 150.0
 

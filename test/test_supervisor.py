@@ -401,7 +401,8 @@ def test_parameter_changes_apply_re_parse_or_are_refused():
     base = f.sup.settings
     assert f.sup.mission.legs[0].acceptance_radius == 50.0
     # The running mission is parsed again: legs without their own radius take the new one.
-    wider = replace(base, acceptance_radius=120.0)
+    wider = replace(base, config=replace(base.config, switch=replace(base.config.switch,
+                                                                     acceptance_radius=120.0)))
     assert f.sup.change_settings(wider) == ""
     assert f.sup.mission.legs[0].acceptance_radius == 120.0
     assert f.sup.guidance.mission is f.sup.mission and f.sup.guidance.leg_index == 0
@@ -419,7 +420,8 @@ def test_a_document_parsed_under_old_settings_is_parsed_again():
     f = Flight()
     old = f.sup.settings
     result = parse_result(DOC, old)                     # the worker thread's result
-    f.sup.change_settings(replace(old, acceptance_radius=200.0))
+    f.sup.change_settings(replace(old, config=replace(
+        old.config, switch=replace(old.config.switch, acceptance_radius=200.0))))
     f.sup.on_parsed(DOC, "mission", old, result)
     assert f.sup.mission.legs[0].acceptance_radius == 200.0
 

@@ -6,7 +6,7 @@ A mission is an ordered list of legs, in YAML or JSON::
     legs:
       - type: waypoints
         waypoints: [[1000, 0, 0], [1000, 1000, 1000]]   # x, y, z in m (ENU)
-        acceptance_radius: 50      # m, optional (default 50)
+        acceptance_radius: 50      # m, optional (default: the guidance's SwitchParams)
         switching: variable_range  # or: acceptance
         reference: waypoint        # or: route (continuous fillet reference)
         adaptive: false            # adaptive prediction interval on this leg
@@ -43,6 +43,7 @@ import numpy as np
 import yaml
 
 from liepc_guidance.core.references import SegmentPath, pattern_path
+from liepc_guidance.core.switching import SwitchParams
 
 
 class MissionError(ValueError):
@@ -122,7 +123,7 @@ class WaypointLeg:
     """Fly through ``waypoints`` (k x 3, m) in order."""
 
     waypoints: np.ndarray
-    acceptance_radius: float = 50.0
+    acceptance_radius: float = SwitchParams.acceptance_radius
     switching: str = "variable_range"
     reference: str = "waypoint"
     adaptive: bool | None = None
@@ -297,7 +298,8 @@ def _point(value: Any, size: int, where: str) -> tuple[float, ...]:
     return tuple(out)
 
 
-def _parse_waypoints(leg: dict, where: str, limits: Limits) -> WaypointLeg:
+def _parse_waypoints(leg: dict, where: str, limits: Limits,
+                     acceptance_radius: float) -> WaypointLeg:
     raw = leg.get("waypoints")
     if not isinstance(raw, list) or not raw:
         raise MissionError(f"{where}: field 'waypoints' must be a non-empty list of [x, y, z]")
@@ -309,7 +311,8 @@ def _parse_waypoints(leg: dict, where: str, limits: Limits) -> WaypointLeg:
             raise MissionError(f"{where}: waypoints {i - 1} and {i} coincide (zero-length leg)")
     return WaypointLeg(
         waypoints=pts,
-        acceptance_radius=_number(leg, "acceptance_radius", where, positive=True, default=50.0),
+        acceptance_radius=_number(leg, "acceptance_radius", where, positive=True,
+                                  default=acceptance_radius),
         switching=_choice(leg, "switching", where, "variable_range"),
         reference=_choice(leg, "reference", where, "waypoint"),
         adaptive=_flag(leg, "adaptive", where),
@@ -426,7 +429,7 @@ _LEG_KINDS = {"waypoints": _WAYPOINT_KEYS, "loiter": _LOITER_KEYS}
 
 
 def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
-               fence: Geofence | None) -> Leg:
+               fence: Geofence | None, acceptance_radius: float) -> Leg:
     """One leg, validated (fields, extent, geofence)."""
     if not isinstance(raw, dict):
         raise MissionError(f"{where}: must be a mapping, got {type(raw).__name__}")
@@ -437,7 +440,7 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
     unknown = set(raw) - _LEG_KINDS[kind]
     if unknown:
         raise MissionError(f"{where}: unknown field(s) {sorted(map(str, unknown))}")
-    leg = (_parse_waypoints(raw, where, limits) if kind == "waypoints"
+    leg = (_parse_waypoints(raw, where, limits, acceptance_radius) if kind == "waypoints"
            else _parse_loiter(raw, where, min_turn_radius))
     _check_extent(leg, where, limits)
     if fence is not None:
@@ -446,14 +449,17 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
 
 
 def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
-                  limits: Limits = Limits(), fence: Geofence | None = None) -> Mission:
+                  limits: Limits = Limits(), fence: Geofence | None = None,
+                  acceptance_radius: float = SwitchParams.acceptance_radius) -> Mission:
     """Parse and validate a mission document (text or already-decoded dict).
 
     ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
+    ``acceptance_radius`` (m) is given to waypoint legs that do not set their own: the
+    guidance's ``SwitchParams.acceptance_radius`` (the node's ``acceptance_radius``).
     Raises :class:`MissionError` on any problem; never another exception type.
     """
     doc = _document(doc, limits)
-    legs = [_parse_leg(raw, f"leg {i}", min_turn_radius, limits, fence)
+    legs = [_parse_leg(raw, f"leg {i}", min_turn_radius, limits, fence, acceptance_radius)
             for i, raw in enumerate(_raw_legs(doc, limits))]
     try:
         source = json.loads(json.dumps(doc))

@@ -54,7 +54,6 @@ class SupervisorSettings:
         config: the guidance configuration.
         limits: mission document limits.
         fence: the geofence, or None.
-        acceptance_radius: waypoint acceptance radius for legs that do not give one, m.
         control_mode: ``odom`` (one command per odometry) or ``timer`` (at control_rate).
         control_rate: Hz; ``1 / control_rate`` is the dt given to the guidance.
         stale_timeout: wall-clock time without valid odometry that is stale, s.
@@ -70,7 +69,6 @@ class SupervisorSettings:
     config: GuidanceConfig = field(default_factory=GuidanceConfig)
     limits: Limits = field(default_factory=Limits)
     fence: Geofence | None = None
-    acceptance_radius: float = 50.0
     control_mode: str = "odom"
     control_rate: float = 50.0
     stale_timeout: float = 0.5
@@ -122,14 +120,10 @@ def _no_log(level: int, text: str, throttle: float = 0.0, key: str = "") -> None
 
 def parse_document(document: bytes, settings: SupervisorSettings) -> Mission:
     """The mission of ``document`` under ``settings``; raises :class:`MissionError`."""
-    doc = load_document(document, settings.limits)
-    legs = doc.get("legs")
-    if isinstance(legs, list):
-        for leg in legs:
-            if isinstance(leg, dict) and leg.get("type") == "waypoints":
-                leg.setdefault("acceptance_radius", settings.acceptance_radius)
-    return parse_mission(doc, settings.config.params.min_turn_radius, settings.limits,
-                         settings.fence)
+    # Legs without their own acceptance radius get the guidance's (the node parameter).
+    return parse_mission(load_document(document, settings.limits),
+                         settings.config.params.min_turn_radius, settings.limits,
+                         settings.fence, settings.config.switch.acceptance_radius)
 
 
 def parse_result(document: bytes, settings: SupervisorSettings) -> Mission | MissionError:

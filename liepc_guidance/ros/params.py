@@ -236,7 +236,6 @@ def settings_from(values: dict[str, Any]) -> SupervisorSettings:
                     max_waypoints=int(values["max_mission_waypoints"]))
     return SupervisorSettings(
         config=config, limits=limits, fence=_fence(values),
-        acceptance_radius=float(values["acceptance_radius"]),
         control_mode=values["control_mode"], control_rate=float(values["control_rate"]),
         stale_timeout=float(values["stale_odometry_timeout"]),
         safe_rate=float(values["safe_command_rate"]),
