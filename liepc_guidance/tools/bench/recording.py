@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance import interfaces
 from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.processes import ProcessGroup, cpu_seconds
 from liepc_guidance.ros.environment import ensure_localhost_discovery
@@ -43,7 +43,6 @@ class SyntheticTraffic:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
         from geometry_msgs.msg import PoseStamped, Vector3Stamped
         from nav_msgs.msg import Odometry
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import String
 
@@ -52,16 +51,13 @@ class SyntheticTraffic:
                           error=Vector3Stamped, clock=Clock, status=DiagnosticStatus,
                           diag=DiagnosticArray, kv=KeyValue, string=String)
 
-        def qos(spec: bag_topics.TopicSpec) -> QoSProfile:
-            return QoSProfile(depth=spec.depth, reliability=(
-                ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT),
-                durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
-                            else DurabilityPolicy.VOLATILE))
+        from liepc_guidance.ros.qos import profile
 
-        def pub(kind: Any, spec: bag_topics.TopicSpec) -> Any:
-            return node.create_publisher(kind, spec.name, qos(spec))
+        def pub(kind: Any, spec: interfaces.TopicSpec) -> Any:
+            # The bag's QoS (the readers'), so that what is sent is what gets recorded.
+            return node.create_publisher(kind, spec.name, profile(spec.qos))
 
-        t = bag_topics
+        t = interfaces
         self.pubs = {"odom": pub(Odometry, t.ODOM), "cmd": pub(Vector3Stamped, t.CMD),
                      "reference": pub(PoseStamped, t.REFERENCE),
                      "error": pub(Vector3Stamped, t.ERROR), "clock": pub(Clock, t.CLOCK),
@@ -167,8 +163,11 @@ class RecorderProbe:
         self.node, self.executor = node, executor
         self.output = str(output)  # the recorder's hardware_id: other recorders are ignored
         self.values: dict[str, str] | None = None
-        qos = bag_topics.DIAGNOSTICS
-        node.create_subscription(DiagnosticArray, qos.name, self._on_diagnostics, qos.depth)
+        from liepc_guidance.ros.qos import subscription_qos
+
+        spec = interfaces.DIAGNOSTICS
+        node.create_subscription(DiagnosticArray, spec.name, self._on_diagnostics,
+                                 subscription_qos(spec))
 
     def _on_diagnostics(self, msg: Any) -> None:
         for status in msg.status:
