@@ -17,6 +17,7 @@ from liepc_guidance.core.controller import (
     paper_weights,
 )
 from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
+from liepc_guidance.core.types import FlyableParams
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import Model3D, ModelParams, PlanarModel
 from liepc_guidance.core.references import RefSample
@@ -339,7 +340,8 @@ def test_from_beyond_the_gamma_bound_the_control_drives_it_back(gamma_deg):
 def test_closed_loop_gamma_bound_is_the_controllers_not_only_the_plants():
     # The plant allows 20 deg: any respect of the 5 deg bound comes from the controller.
     doc = {"legs": [{"type": "waypoints", "waypoints": [[1000, 0, 0], [1000, 1000, 1000]]}]}
-    config = GuidanceConfig(model="3d", weights=paper_weights("3d"), h=0.5)
+    config = GuidanceConfig(model="3d", weights=paper_weights("3d"), h=0.5,
+                            flyable=FlyableParams.off())
     loose = PlantParams(gamma_max=math.radians(20.0))
     result = simulate(parse_mission(doc, RMIN), config, np.array([0, 0, 0, 0, 0.12]),
                       t_max=40, plant=loose)

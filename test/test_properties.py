@@ -32,6 +32,7 @@ from liepc_guidance.core.controller import (
     paper_weights,
 )
 from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
+from liepc_guidance.core.types import FlyableParams
 from liepc_guidance.core.mission import Limits, MissionError, parse_mission
 from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.references import RefSample, wrap_angle
@@ -214,8 +215,11 @@ def test_whole_turns_of_heading_do_not_change_the_command(model_name, x, ref, tu
 def make_guidance(model_name: str, heavy: bool = False, wind: bool = False,
                   law: str = "liepc") -> Guidance:
     weights = HEADING_HEAVY[model_name] if heavy else None
+    # No state filter: these properties are of the law, sample by sample (the filter
+    # deliberately mixes a sample with the ones before it).
     return Guidance(GuidanceConfig(model=model_name, law=law, params=ModelParams(),
-                                   weights=weights, wind_estimation=wind))
+                                   weights=weights, wind_estimation=wind,
+                                   flyable=FlyableParams(filter_time=0.0)))
 
 
 def assert_bounded(out, mission) -> None:

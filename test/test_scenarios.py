@@ -29,7 +29,7 @@ from liepc_guidance.core.dubins import dubins_length
 from liepc_guidance.core.mission import load_mission_file, parse_mission
 from liepc_guidance.core.models import GRAVITY, ModelParams
 from liepc_guidance.core.references import LoiterReference
-from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.types import FlyableParams, GuidanceConfig
 from liepc_guidance.tools.simulator import SimResult, simulate
 from sim_node.plant import PlantParams
 
@@ -46,7 +46,7 @@ def mission_file(repo_root, name: str):
 def paper_config(model: str) -> GuidanceConfig:
     """The paper's law: its weights, h = 0.5 s everywhere, no wind estimate."""
     return GuidanceConfig(model=model, weights=paper_weights(model), h=0.5, loiter_h=None,
-                          wind_estimation=False)
+                          wind_estimation=False, flyable=FlyableParams.off())
 
 
 def tracking(result: SimResult) -> slice:

@@ -13,7 +13,7 @@ from liepc_guidance.core.controller import paper_weights
 from liepc_guidance.core.mission import load_mission_file, parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher, course, switch_distance
-from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.types import FlyableParams, GuidanceConfig
 from liepc_guidance.tools.simulator import simulate
 
 R_MIN = 404.558  # m, by hand (module docstring)
@@ -203,7 +203,8 @@ def fly(doc_or_path, model: str, t_max: float, initial=None):
                else parse_mission(doc_or_path, rmin))
     # The paper's switching rule (course change from the leg course A->B).
     config = GuidanceConfig(model=model, weights=paper_weights(model), h=0.5, loiter_h=None,
-                            switch=SwitchParams(approach_course=False))
+                            switch=SwitchParams(approach_course=False),
+                            flyable=FlyableParams.off())
     start = np.zeros(5) if initial is None else np.asarray(initial, float)
     return mission, simulate(mission, config, start, t_max)
 

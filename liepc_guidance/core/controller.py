@@ -126,6 +126,7 @@ class LiePredictiveController:
     weights: Weights
     h: float = 0.5
     adaptive: AdaptiveStep = field(default_factory=AdaptiveStep)
+    feedforward: bool = False
 
     def __post_init__(self) -> None:
         """Check dimensions and cache the model's structure."""
@@ -149,6 +150,36 @@ class LiePredictiveController:
         lo, hi = model.control_bounds()
         self._lo, self._hi = lo.tolist(), hi.tolist()
         self._bounded = self._bound_channels()
+        self._ff = self._feedforward_channels()
+
+    def _feedforward_channels(self) -> list[tuple[int, int, float]]:
+        """(control, state, W entry) of relative-degree-one states driven by one control.
+
+        The reference's own control (feed-forward) follows from them: on the reference
+        ``q_i' = L_f x_i + W_ij u_j``.
+        """
+        channels = []
+        w = self.model.W(np.zeros(self.model.n))
+        for i, r in enumerate(self._r):
+            nz = np.flatnonzero(w[i])
+            if r == 1 and len(nz) == 1 and all(c[0] != int(nz[0]) for c in channels):
+                channels.append((int(nz[0]), i, float(w[i, nz[0]])))
+        return channels
+
+    def feedforward_control(self, x: np.ndarray, qd: list[list[float]]) -> list[float]:
+        """The reference's own control u_ff (model units), zero where no state says it.
+
+        Beyond the paper: with ``feedforward`` the cost is ``(u - u_ff)^T R (u - u_ff)``,
+        so holding a curved reference needs no standing error (the paper's R u^2 asks
+        for one: it penalises the very bank a circle needs).
+        """
+        u = [0.0] * self._m
+        if not self.feedforward:
+            return u
+        drift = self.model.lie_drift(x)[0]
+        for j, i, wij in self._ff:
+            u[j] = (qd[1][i] - drift[i]) / wij
+        return u
 
     def _bound_channels(self) -> list[tuple[int, int, float]]:
         """(state, control, bound) for state bounds enforceable through one control."""
@@ -189,11 +220,11 @@ class LiePredictiveController:
         w = self.model.W(x).tolist()
         qbase = [c / (abs(ei) + self.weights.eps) ** s if s else c
                  for c, s, ei in zip(self._qc, self._qs, e, strict=True)]
-        return d, w, qbase
+        return d, w, qbase, self.feedforward_control(x, qd)
 
     def _evaluate(self, e: list[float], prep: tuple, h: float) -> tuple[list[float], float]:
         """Unsaturated optimal u at interval h and the cost J(h) (METHOD.md eq. 11, 13)."""
-        d, w, qbase = prep
+        d, w, qbase, u_ff = prep
         n, m = self._n, self._m
         inv_fact, r_deg = self._inv_fact, self._r
         hk = [h**k * inv_fact[k] for k in range(len(inv_fact))]
@@ -217,12 +248,13 @@ class LiePredictiveController:
                         a[j][k] += llq * wi[k]
         for j in range(m):
             a[j][j] += self._rd[j]
+            b[j] -= self._rd[j] * u_ff[j]
         u = _solve_small(a, b)
         cost = 0.0
         for i in range(n):
             en = free[i] + lam[i] * sum(w[i][j] * u[j] for j in range(m))
             cost += qv[i] * en * en
-        cost += sum(self._rd[j] * u[j] * u[j] for j in range(m))
+        cost += sum(self._rd[j] * (u[j] - u_ff[j]) ** 2 for j in range(m))
         return u, 0.5 * cost
 
     def cost(self, x: np.ndarray, e: np.ndarray, qd: np.ndarray, h: float) -> float:

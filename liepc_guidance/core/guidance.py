@@ -28,7 +28,9 @@ from liepc_guidance.core.controller import (
     LiePredictiveController,
     paper_weights,
 )
+from liepc_guidance.core.estimation import BankEstimate, StateFilter, lead_state
 from liepc_guidance.core.l1 import L1Law
+from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.references import LoiterReference, RefSample, WaypointReference
@@ -51,7 +53,9 @@ class LiePCLaw:
         self.model = make_model(config.model, config.params)
         weights = config.weights or paper_weights(config.model)
         self.controller = LiePredictiveController(
-            self.model, weights, h=config.h, adaptive=AdaptiveStep(**vars(config.adaptive)))
+            self.model, weights, h=config.h, adaptive=AdaptiveStep(**vars(config.adaptive)),
+            feedforward=config.flyable.feedforward)
+        self._psi_index = list(self.model.state_names).index("psi")
         self._adaptive_enabled = config.adaptive.enabled
         self.level_time = config.level_time
 
@@ -63,6 +67,12 @@ class LiePCLaw:
     def reset(self, t: float, h: float) -> None:
         """Restart the adaptive-step schedule with prediction interval ``h``."""
         self.controller.reset(t, h)
+
+    def lookahead(self, dt: float, gain: float, damping: float) -> float:
+        """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``)."""
+        p = self.model.params
+        return lookahead_distance(self.controller.weights, self._psi_index, self.h, p.speed,
+                                  p.gravity, dt, gain, damping)
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:
@@ -111,6 +121,12 @@ class Guidance:
         self._leg_duration: float | None = None
         self._wind = np.zeros(2)
         self._last_t: float | None = None
+        fly = config.flyable
+        self._bank = BankEstimate(config.bank_lag)
+        self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
+        self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
+        self._filter = StateFilter(fly.filter_time) if fly.filter_time > 0 else None
+        self._lead = config.bank_lag if fly.lag_lead else 0.0
 
     # -- mission sequencing -------------------------------------------------------------
     def start(self, mission: Mission, t: float, state: AircraftState, leg_index: int = 0,
@@ -169,9 +185,15 @@ class Guidance:
         """Prediction interval a leg starts with: its own, else the configured default."""
         if leg.h is not None:
             return leg.h
+        h = self.config.h
         if isinstance(leg, LoiterLeg) and self.config.loiter_h is not None:
-            return self.config.loiter_h
-        return self.config.h
+            h = self.config.loiter_h
+        # A slower airframe gets a slower loop (issue 13): h from its roll time constant
+        # and from its largest turn rate.
+        fly, p = self.config.flyable, self.params
+        turn_rate_max = p.gravity * math.tan(p.bank_max) / p.speed
+        return max(h, fly.lag_h_factor * self.config.bank_lag,
+                   fly.turn_h_factor / turn_rate_max)
 
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState) -> Target:
         sw = self._switcher
@@ -223,7 +245,10 @@ class Guidance:
         if self.config.bank_lag > 0.0:
             v = p.speed if state.ground_velocity is None else float(
                 math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
-            self._switcher.lead_distance = 3.0 * self.config.bank_lag * v
+            # With the lag lead the law already sees the aircraft tau ahead: one tau of
+            # ground speed; without it, the bank reaches 95 % of a step in 3 tau.
+            factor = 1.0 if self._lead > 0.0 else 3.0
+            self._switcher.lead_distance = factor * self.config.bank_lag * v
 
     def hold_output(self, state: AircraftState, events: list[str] | None = None) -> GuidanceOutput:
         """The hold command (wings level, return to level flight)."""
@@ -234,32 +259,76 @@ class Guidance:
             cross_track=math.nan, leg_index=self.leg_index, waypoint_index=-1,
             events=events or [], done=self.done, hold=True)
 
+    def _estimate(self, t: float, state: AircraftState) -> AircraftState:
+        """Advance the bank estimate to ``t`` and filter the measured state (if enabled)."""
+        elapsed = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
+        mean_bank = self._bank.advance(elapsed)
+        if self._filter is None:
+            return state
+        full = self._filter.update(t, state.full, state.ground_velocity, self.params,
+                                   mean_bank, self._gamma_rate)
+        return AircraftState(full, state.ground_velocity)
+
+    def _send(self, out: GuidanceOutput, dt: float) -> GuidanceOutput:
+        """Rate-limit the bank command to what the airframe can roll; remember it."""
+        rate = self.config.flyable.bank_rate_max
+        if rate > 0.0 and dt > 0.0 and math.isfinite(out.bank) and self._sent:
+            last = self._bank.command
+            out.bank = last + min(max(out.bank - last, -rate * dt), rate * dt)
+        self._bank.set_command(out.bank)
+        self._gamma_rate = out.gamma_rate
+        self._sent = True
+        return out
+
+    def _law_view(self, t: float, state: AircraftState) -> tuple[float, AircraftState]:
+        """Time and state the law is evaluated at: led by the roll lag when enabled."""
+        if self._lead <= 0.0:
+            return t, state
+        full = lead_state(state.full, self.params, self._bank.bank, self._lead)
+        return t + self._lead, AircraftState(full, state.ground_velocity)
+
+    def _condition(self, ref: RefSample, state: AircraftState) -> RefSample:
+        """Clip the altitude error the law sees (FlyableParams.climb_fraction)."""
+        fraction = self.config.flyable.climb_fraction
+        if fraction <= 0.0 or self.config.model != "3d":
+            return ref
+        band = fraction * self.law.h * self.params.speed * self.params.gamma_max
+        dz = float(ref.derivs[0, 2] - state.full[2])
+        if abs(dz) > band:
+            ref.derivs[0, 2] = float(state.full[2]) + math.copysign(band, dz)
+        return ref
+
     def step(self, t: float, state: AircraftState, dt: float) -> GuidanceOutput:
         """One guidance update at time ``t`` for a command held ``dt`` seconds."""
+        state = self._estimate(t, state)
         self._update_wind(t, state)
         self._last_t = t
         events: list[str] = []
         if self.mission is None or self.done:
-            return self.hold_output(state)
+            return self._send(self.hold_output(state), dt)
         if self._switcher is not None:
             self._update_switcher(state)
         self._advance(t, state, events)
         if self.done:
-            return self.hold_output(state, events)
+            return self._send(self.hold_output(state, events), dt)
         leg = self.mission.legs[self.leg_index]
         target = self._target
         pos = state.position
         if hasattr(target, "wind"):  # loiter and route references use the wind estimate
             target.wind = self.params.wind
-        ref = target.sample(t, pos)
+        gain = self.config.flyable.carrot_gain
+        if isinstance(target, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
+            target.lookahead = self.law.lookahead(dt, gain, self.config.flyable.carrot_damping)
+        t_law, law_state = self._law_view(t, state)
+        ref = self._condition(target.sample(t_law, law_state.position), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
-        u = self.law.control(t, state, target, ref, dt, adaptive)
+        u = self.law.control(t_law, law_state, target, ref, dt, adaptive)
         if isinstance(leg, WaypointLeg):
             point_error = float(np.linalg.norm(self._switcher.active - pos))
         else:
             point_error = float(np.linalg.norm(ref.q[:3] - pos))
-        return GuidanceOutput(
+        return self._send(GuidanceOutput(
             bank=math.atan(float(u[0])), gamma_rate=float(u[1]), h=self.law.h,
             reference=ref.q.copy(), point_error=point_error,
             cross_track=target.cross_track(pos), leg_index=self.leg_index,
-            waypoint_index=self.waypoint_index, events=events, done=False, hold=False)
+            waypoint_index=self.waypoint_index, events=events, done=False, hold=False), dt)

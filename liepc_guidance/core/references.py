@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liepc_guidance.core.dubins import dubins_length, dubins_path
+from liepc_guidance.core.lookahead import carrot
 
 TWO_PI = 2.0 * math.pi
 
@@ -341,6 +342,11 @@ class WaypointReference:
     ``psi_ref`` is the bearing from the aircraft to the waypoint and ``gamma_ref`` the
     climb angle to it, clipped to ``+-gamma_max`` (METHOD.md section 5, a reading).
     The leg line (from ``origin`` to the waypoint) gives the cross-track error.
+
+    With ``lookahead > 0`` (m; set by the guidance every step) the horizontal reference
+    point is the carrot of :func:`~liepc_guidance.core.lookahead.carrot` (on the leg, at
+    most ``lookahead`` from the aircraft) and ``psi_ref`` the bearing to it: bounded
+    heading authority at any distance. ``lookahead = 0`` is the paper's reference.
     """
 
     def __init__(self, waypoint: np.ndarray, origin: np.ndarray, gamma_max: float) -> None:
@@ -351,17 +357,21 @@ class WaypointReference:
         leg = self.waypoint[:2] - self.origin[:2]
         self.leg_length = float(np.hypot(leg[0], leg[1]))
         self.course = math.atan2(leg[1], leg[0]) if self.leg_length > 0 else 0.0
+        self.lookahead = 0.0
 
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at the aircraft ``position`` (the bearing depends on it)."""
         dx = self.waypoint[0] - position[0]
         dy = self.waypoint[1] - position[1]
         dz = self.waypoint[2] - position[2]
-        psi = math.atan2(dy, dx)
         gamma = math.atan2(dz, math.hypot(dx, dy))
         gamma = min(max(gamma, -self.gamma_max), self.gamma_max)
+        px, py = self.waypoint[0], self.waypoint[1]
+        if self.lookahead > 0.0:
+            px, py = carrot(position, self.origin, self.waypoint, self.lookahead)
+        psi = math.atan2(py - position[1], px - position[0])
         derivs = np.zeros((3, 5))
-        derivs[0] = (self.waypoint[0], self.waypoint[1], self.waypoint[2], psi, gamma)
+        derivs[0] = (px, py, self.waypoint[2], psi, gamma)
         return RefSample(derivs)
 
     def distance(self, position: np.ndarray) -> float:

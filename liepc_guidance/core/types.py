@@ -9,6 +9,7 @@ references can use them without importing the sequencer that imports them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -38,6 +39,67 @@ class AircraftState:
 
 
 @dataclass
+class FlyableParams:
+    """What makes the law's commands flyable by a real airframe (issue 13; beyond the paper).
+
+    Every feature is off in :meth:`off` (the paper's law, ``liepc_paper``).
+
+    Attributes:
+        carrot_gain: waypoint legs track a carrot on the leg at the look-ahead distance
+            whose per-update heading-loop contraction is this (``core.lookahead``; <= 1
+            is chatter-free, < 2 stable); 0 = the paper's waypoint point.
+        carrot_damping: and no longer than the distance giving the linearised
+            cross-track loop this damping ratio (0 = the step-gain bound only).
+        lag_lead: with a known roll time constant (``GuidanceConfig.bank_lag``) evaluate
+            the law at the led state ``x + tau x'`` (``core.estimation``).
+        lag_h_factor: with a known roll time constant tau, legs start with
+            ``h >= lag_h_factor * tau`` (a slower loop for a slower airframe).
+        turn_h_factor: legs start with ``h >= turn_h_factor / omega_max``, omega_max =
+            g tan(phi_max) / V the airframe's largest turn rate: the loop's bandwidth
+            (about sqrt(2)/h) then stays a fixed fraction of what the airframe can turn,
+            so a small heading error asks for a small bank at any speed.
+        bank_rate_max: bank command rate limit, rad/s (0 = none: the paper's aircraft rolls
+            at once; an airframe sets what it can roll).
+        filter_time: complementary state filter time constant, s (0 = raw odometry).
+        feedforward: the control cost penalises ``u - u_ff`` (the reference's own bank
+            and gamma rate) instead of ``u``: no standing error on a curved reference.
+        climb_fraction: the altitude error the law sees is clipped to
+            ``climb_fraction * h V gamma_max``, whose equilibrium is a steady climb at
+            ``climb_fraction * gamma_max``: a smooth climb instead of a bang-bang gamma
+            rate (0 = unclipped).
+    """
+
+    carrot_gain: float = 0.5
+    carrot_damping: float = 1.0
+    lag_lead: bool = True
+    lag_h_factor: float = 2.0
+    turn_h_factor: float = 0.5
+    bank_rate_max: float = 0.0
+    filter_time: float = 1.0
+    feedforward: bool = True
+    climb_fraction: float = 0.9
+
+    def __post_init__(self) -> None:
+        """Reject values without meaning."""
+        for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor", "bank_rate_max", "filter_time"):
+            value = getattr(self, name)
+            if not (value >= 0.0 and math.isfinite(value)):
+                raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
+        if self.carrot_gain >= 2.0:
+            raise ValueError(f"carrot_gain {self.carrot_gain} >= 2 makes the heading loop "
+                             "unstable at the control rate")
+        if not 0.0 <= self.climb_fraction <= 1.0:
+            raise ValueError(f"climb_fraction must be in [0, 1], got {self.climb_fraction}")
+
+    @classmethod
+    def off(cls) -> FlyableParams:
+        """All features off: the paper's law."""
+        return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0, turn_h_factor=0.0,
+                   bank_rate_max=0.0,
+                   filter_time=0.0, feedforward=False, climb_fraction=0.0)
+
+
+@dataclass
 class GuidanceConfig:
     """Everything that configures the guidance (the node's parameters map onto it).
 
@@ -60,6 +122,8 @@ class GuidanceConfig:
             bank). Waypoint switches come ``3 tau`` of ground speed earlier (the bank
             reaches 95 % of a step in 3 tau), so a lagging roll-in still turns inside
             the corner.
+        flyable: the beyond-the-paper features that make the commands flyable
+            (:class:`FlyableParams`; ``FlyableParams.off()`` = the paper's law).
         l1_period, l1_damping: L1 baseline parameters (PX4 defaults are 20 s, 0.75, for
             slow aircraft; 6 s won the period sweep at V = 150 m/s, see BENCHMARKS.md).
     """
@@ -76,6 +140,7 @@ class GuidanceConfig:
     wind_filter_time: float = 2.0
     level_time: float = 2.0
     bank_lag: float = 0.0
+    flyable: FlyableParams = field(default_factory=FlyableParams)
     l1_period: float = 6.0
     l1_damping: float = 0.75
 

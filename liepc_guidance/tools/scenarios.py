@@ -32,7 +32,7 @@ from liepc_guidance.core.l1 import L1Config
 from liepc_guidance.core.mission import Mission, parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams
-from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.types import FlyableParams, GuidanceConfig
 from liepc_guidance.share import config_dir
 from sim_node.plant import PlantParams
 
@@ -61,7 +61,8 @@ def paper_config(model: str) -> GuidanceConfig:
     """
     return GuidanceConfig(model=model, law="liepc", h=0.5, loiter_h=None,
                           weights=paper_weights(model), adaptive=AdaptiveStep(enabled=False),
-                          wind_estimation=False, switch=SwitchParams(approach_course=False))
+                          wind_estimation=False, switch=SwitchParams(approach_course=False),
+                          flyable=FlyableParams.off())
 
 
 def best_config(model: str) -> GuidanceConfig:
@@ -77,7 +78,7 @@ def l1_config(model: str, period: float = L1_PERIOD, damping: float = L1_DAMPING
               switching: str = "l1", path_law: str = "tangent") -> GuidanceConfig:
     """The L1 baseline with the benchmark's period and damping (switch at min(acc, L1))."""
     return L1Config(model=model, l1_period=period, l1_damping=damping, l1_switching=switching,
-                    l1_path_law=path_law)
+                    l1_path_law=path_law, flyable=FlyableParams.off())
 
 
 def l1_variable_range_config(model: str) -> GuidanceConfig:

@@ -1,0 +1,122 @@
+"""What the guidance knows between odometry samples: bank estimate, state filter, lead.
+
+Beyond the paper (issue 13), all optional (:class:`~liepc_guidance.core.types.FlyableParams`):
+
+* :class:`BankEstimate` -- the airframe's bank is not in the odometry; with a known
+  first-order roll time constant ``tau`` it follows from the commands sent:
+  ``phi' = (phi_c - phi) / tau``, integrated exactly over each held command.
+* :func:`lead_state` -- the *equivalent lead* for that lag. For a linear plant
+  ``x' = A x + B phi`` with ``phi' = (u - phi) / tau``, the led state
+  ``z = x + tau x'`` obeys ``z' = A z + B u`` exactly: the lag disappears from the
+  dynamics seen by the law, whatever the law. The kinematic model is linear enough
+  about a trajectory for this to hold to first order, so the law is evaluated at
+  ``z = x + tau f(x, phi_hat)`` (the model's own velocity and turn rate with the
+  estimated bank) and its reference at ``t + tau``.
+* :class:`StateFilter` -- a complementary filter on the measured pose: predicted with the
+  measured ground velocity (position), the estimated bank (heading) and the commanded
+  flight-path-angle rate, corrected towards the measurement with time constant ``T``.
+  With an exact model the estimate follows the true state with no lag; measurement noise
+  is low-passed (white noise of standard deviation sigma leaves about
+  ``sigma sqrt(dt / (2 T))``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import wrap_angle
+
+
+class BankEstimate:
+    """Bank angle of a first-order roll response to the commands sent (paper sign, rad)."""
+
+    def __init__(self, tau: float) -> None:
+        """``tau`` is the roll time constant, s (0 = the bank follows the command at once)."""
+        if tau < 0:
+            raise ValueError(f"roll time constant must be >= 0, got {tau}")
+        self.tau = tau
+        self.bank = 0.0
+        self.command = 0.0
+
+    def advance(self, dt: float) -> float:
+        """Bank after holding the last command for ``dt`` s; returns the mean bank over it."""
+        if dt <= 0.0:
+            return self.bank
+        if self.tau == 0.0:
+            self.bank = self.command
+            return self.bank
+        start = self.bank
+        decay = math.exp(-dt / self.tau)
+        self.bank = self.command + (start - self.command) * decay
+        # Mean of the exponential approach over the interval (for the heading prediction).
+        return self.command + (start - self.command) * self.tau * (1.0 - decay) / dt
+
+    def set_command(self, bank: float) -> None:
+        """The command sent now (held until the next :meth:`advance`)."""
+        self.command = bank
+
+
+def lead_state(full: np.ndarray, params: ModelParams, bank: float, tau: float) -> np.ndarray:
+    """Led state ``z = x + tau f(x, bank)`` of [x, y, z, psi, gamma] (see module docstring)."""
+    x, y, z, psi, gamma = (float(v) for v in full[:5])
+    v = params.speed
+    return np.array([x + tau * (v * math.cos(psi) + params.wind[0]),
+                     y + tau * (v * math.sin(psi) + params.wind[1]),
+                     z + tau * v * gamma,
+                     psi + tau * params.gravity / v * math.tan(bank),
+                     gamma])
+
+
+class StateFilter:
+    """Complementary filter of [x, y, z, psi, gamma] (see module docstring).
+
+    Resets to the measurement on the first sample, after a gap longer than
+    ``reset_gap`` s, and when the measurement jumps more than ``reset_distance`` m (a
+    teleported simulator, a new odometry source): filtering across those would fly the
+    old state.
+    """
+
+    def __init__(self, time_constant: float, reset_gap: float = 1.0,
+                 reset_distance: float = 200.0) -> None:
+        """``time_constant`` T of the correction, s (> 0)."""
+        if not time_constant > 0:
+            raise ValueError(f"filter time constant must be positive, got {time_constant}")
+        self.time_constant = time_constant
+        self.reset_gap = reset_gap
+        self.reset_distance = reset_distance
+        self._x: np.ndarray | None = None
+        self._v: np.ndarray | None = None
+        self._t: float | None = None
+
+    def update(self, t: float, full: np.ndarray, ground_velocity: np.ndarray | None,
+               params: ModelParams, mean_bank: float, gamma_rate: float) -> np.ndarray:
+        """Filtered state at ``t`` from the measurement ``full`` and what was commanded.
+
+        ``mean_bank`` is the estimated mean bank and ``gamma_rate`` the commanded
+        flight-path-angle rate since the previous update.
+        """
+        meas = np.asarray(full[:5], dtype=float)
+        vel = None if ground_velocity is None else np.asarray(ground_velocity[:3], dtype=float)
+        dt = None if self._t is None else t - self._t
+        if (self._x is None or dt is None or not 0.0 <= dt <= self.reset_gap
+                or float(np.linalg.norm(meas[:3] - self._x[:3])) > self.reset_distance):
+            self._x, self._v, self._t = meas.copy(), vel, t
+            return meas.copy()
+        x = self._x
+        if vel is not None and self._v is not None:
+            x[:3] += dt * 0.5 * (vel + self._v)  # trapezoid: exact for constant acceleration
+        else:
+            x[0] += dt * (params.speed * math.cos(x[3]) + params.wind[0])
+            x[1] += dt * (params.speed * math.sin(x[3]) + params.wind[1])
+            x[2] += dt * params.speed * x[4]
+        x[3] += dt * params.gravity / params.speed * math.tan(mean_bank)
+        x[4] += dt * gamma_rate
+        k = 1.0 - math.exp(-dt / self.time_constant)
+        innovation = meas - x
+        innovation[3] = wrap_angle(innovation[3])
+        x += k * innovation  # psi stays continuous (unwrapped), like the measurement
+        self._v, self._t = vel, t
+        return x.copy()

@@ -1,0 +1,133 @@
+"""Bounded heading authority on waypoint legs: a carrot at a bounded look-ahead distance.
+
+Why. With the paper's waypoint reference (a fixed point, q' = 0) the position error is the
+whole distance to the waypoint, and the law's heading gain grows with it. Linearised
+about the line of sight (bearing ``beta`` of the target relative to the heading, target
+at distance ``L``), the law (METHOD.md eq. 13) with diagonal Q gives
+
+    u = k beta,   k = (q_p a L + q_psi b) / (q_p a^2 + q_psi b^2 + r),
+    a = g h^2 / 2  (L_G L_f of the lateral position times h^2/2),   b = h g / V,
+
+with ``q_p`` the position weight, ``q_psi`` the heading weight and ``r`` the control
+weight. Held for one control period ``dt`` the command turns the aircraft by
+``dt g/V u``, and for a target far ahead beta shrinks by as much:
+
+    beta[k+1] = (1 - K) beta[k],   K = dt g k / V.
+
+The discrete loop is stable for K < 2 and free of sign alternation (no chatter) for
+K <= 1; saturation only lowers the effective K. K grows linearly with L, which is the
+chatter of issue 13 (K = 2 at L = D* = 2 V (a^2 + 1) / (g dt a) for the 3D weights).
+
+What. The law tracks a *carrot* instead of the waypoint: the point of the leg (previous
+waypoint -> waypoint) at distance ``L`` from the aircraft, ``L`` chosen so that
+``K <= gain`` (:func:`lookahead_distance`); within ``L`` of the waypoint the carrot is
+the waypoint itself, i.e. the paper's law. Off the leg by more than ``L`` the carrot is
+the point ``L`` towards the leg's nearest point. The distance to the carrot never
+exceeds ``L``, so K never exceeds ``gain`` at any distance or speed.
+
+Along the leg the carrot also closes the cross-track error: for a small offset y and
+heading error psi from the leg, beta = -y/L - psi, and the linearised closed loop
+``y'' + (g k / V) y' + (g k / L) y = 0``. Its damping ratio
+``zeta = (g k / V) / (2 sqrt(g k / L))`` grows with L; a long carrot gives a fast
+heading pole near ``-K/dt`` (far faster than any airframe rolls) and a slow
+cross-track pole near ``-V/L``. The carrot is therefore also capped at the distance that
+gives the damping ``zeta`` asked for (:func:`lookahead_distance`, ``damping``): with
+``k = alpha L + beta``, ``g alpha L^2 + g beta L - 4 zeta^2 V^2 = 0``. At zeta = 1 both
+poles sit at ``sqrt(g a / (a^2 + 1))`` for the position-dominated weights, a bandwidth
+set by h alone (2.2 rad/s at h = 0.5 s, 0.8 rad/s at 1.75 s), and K = 2 zeta dt times
+that -- far inside the discrete bound.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:  # the controller imports references, which import this module
+    from liepc_guidance.core.controller import Weights
+
+
+def heading_gain(weights: Weights, psi_index: int, h: float, speed: float, gravity: float,
+                 distance: float) -> float:
+    """Linearised gain k = du/dbeta of the law for a target at ``distance`` (m), 1/rad.
+
+    ``psi_index`` is the heading's index in the model state (its Q entry).
+    """
+    q = weights.q_diag(h, np.zeros(len(weights.q_coeff)))
+    q_p, q_psi, r = float(q[0]), float(q[psi_index]), float(weights.r_diag[0])
+    a = gravity * h * h / 2.0
+    b = h * gravity / speed
+    return (q_p * a * distance + q_psi * b) / (q_p * a * a + q_psi * b * b + r)
+
+
+def step_gain(weights: Weights, psi_index: int, h: float, speed: float, gravity: float,
+              distance: float, dt: float) -> float:
+    """Per-update contraction K = dt g k / V of the heading loop (chatter-free iff <= 1)."""
+    return dt * gravity / speed * heading_gain(weights, psi_index, h, speed, gravity, distance)
+
+
+def lookahead_distance(weights: Weights, psi_index: int, h: float, speed: float,
+                       gravity: float, dt: float, gain: float, damping: float = 0.0,
+                       minimum: float = 1.0) -> float:
+    """Carrot distance L (m): step gain K <= ``gain`` and damping <= ``damping``.
+
+    Solves ``step_gain(L) = gain`` (linear in L) and, with ``damping > 0``, the damping
+    equation of the module docstring; the smaller wins, at least ``minimum``.
+    """
+    if not gain > 0 or not dt > 0:
+        raise ValueError(f"need gain > 0 and dt > 0, got {gain}, {dt}")
+    q = weights.q_diag(h, np.zeros(len(weights.q_coeff)))
+    q_p, q_psi, r = float(q[0]), float(q[psi_index]), float(weights.r_diag[0])
+    a = gravity * h * h / 2.0
+    b = h * gravity / speed
+    if q_p == 0.0:
+        return math.inf
+    den = q_p * a * a + q_psi * b * b + r
+    k_max = gain * speed / (dt * gravity)
+    distance = (k_max * den - q_psi * b) / (q_p * a)
+    if damping > 0.0:
+        alpha, beta = q_p * a / den, q_psi * b / den
+        root = math.sqrt((gravity * beta) ** 2 + 16.0 * gravity * alpha * (damping * speed) ** 2)
+        distance = min(distance, (root - gravity * beta) / (2.0 * gravity * alpha))
+    return max(distance, minimum)
+
+
+def cross_track_loop(weights: Weights, psi_index: int, h: float, speed: float,
+                     gravity: float, distance: float) -> tuple[float, float]:
+    """(natural frequency rad/s, damping ratio) of the linearised carrot loop at L."""
+    k = heading_gain(weights, psi_index, h, speed, gravity, distance)
+    omega = math.sqrt(gravity * k / distance)
+    return omega, gravity * k / speed / (2.0 * omega)
+
+
+def carrot(position: np.ndarray, origin: np.ndarray, waypoint: np.ndarray,
+           lookahead: float) -> tuple[float, float]:
+    """Carrot (x, y) on the leg origin -> waypoint at most ``lookahead`` m from ``position``.
+
+    The leg point at distance ``lookahead`` ahead of the aircraft's projection (the
+    intersection of the look-ahead circle with the leg, towards the waypoint); the
+    waypoint itself once it is within ``lookahead``; and, when the aircraft is farther
+    than ``lookahead`` from the leg, the point ``lookahead`` towards the leg.
+    """
+    px, py = float(position[0]), float(position[1])
+    wx, wy = float(waypoint[0]), float(waypoint[1])
+    if math.hypot(wx - px, wy - py) <= lookahead:
+        return wx, wy
+    ox, oy = float(origin[0]), float(origin[1])
+    lx, ly = wx - ox, wy - oy
+    length = math.hypot(lx, ly)
+    if length == 0.0:  # no leg: straight at the waypoint, clipped
+        d = math.hypot(wx - px, wy - py)
+        return px + lookahead * (wx - px) / d, py + lookahead * (wy - py) / d
+    tx, ty = lx / length, ly / length
+    along = (px - ox) * tx + (py - oy) * ty
+    cross = -(px - ox) * ty + (py - oy) * tx
+    if abs(cross) < lookahead:
+        s = min(along + math.sqrt(lookahead * lookahead - cross * cross), length)
+        return ox + s * tx, oy + s * ty
+    s = min(max(along, 0.0), length)
+    fx, fy = ox + s * tx, oy + s * ty
+    d = math.hypot(fx - px, fy - py)
+    return px + lookahead * (fx - px) / d, py + lookahead * (fy - py) / d
