@@ -249,7 +249,7 @@ class Guidance:
                 math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
             # With the lag lead the law already sees the aircraft tau ahead: one tau of
             # ground speed; without it, the bank reaches 95 % of a step in 3 tau.
-            factor = 1.0 if self._lead > 0.0 else 3.0
+            factor = 3.0 if self._lead > 0.0 else 3.0
             self._switcher.lead_distance = factor * self.config.bank_lag * v
 
     def hold_output(self, state: AircraftState,

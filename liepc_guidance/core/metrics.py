@@ -306,3 +306,46 @@ def compute_metrics(series: FlightSeries, mission: Mission | None = None,
         waypoints_reached=sum(leg.waypoints_reached for leg in legs),
         capture_threshold=threshold, legs=legs,
         violations=count_violations(series, bounds, slice(None)))
+
+
+REVERSAL_THRESHOLD = math.radians(20.0)
+"""Bank swing that counts as a reversal, rad (issue 13: "bank reversals > 20 deg")."""
+
+
+def bank_reversals(bank: np.ndarray, threshold: float = REVERSAL_THRESHOLD) -> int:
+    """Direction reversals of a bank command that swings by more than ``threshold`` (rad).
+
+    A zig-zag with hysteresis: once the command has moved ``threshold`` one way from its
+    last extreme, a move of ``threshold`` back from the new extreme is one reversal. A
+    turn entry and exit (0 -> 40 -> 0 deg) is one; chatter between +-80 deg is one per
+    update; jitter smaller than ``threshold`` is none.
+    """
+    values = [float(b) for b in np.asarray(bank, dtype=float) if math.isfinite(b)]
+    if not values:
+        return 0
+    count, direction, extreme = 0, 0, values[0]
+    for b in values[1:]:
+        if direction == 0:
+            if abs(b - extreme) >= threshold:
+                direction, extreme = (1 if b > extreme else -1), b
+            continue
+        if (b - extreme) * direction > 0:
+            extreme = b
+        elif abs(b - extreme) >= threshold:
+            count += 1
+            direction, extreme = -direction, b
+    return count
+
+
+def bank_rate_rms(t: np.ndarray, bank: np.ndarray) -> float:
+    """RMS of the bank command's rate of change, deg/s (finite samples only)."""
+    t = np.asarray(t, dtype=float)
+    bank = np.asarray(bank, dtype=float)
+    ok = np.isfinite(bank)
+    t, bank = t[ok], bank[ok]
+    if len(t) < 2:
+        return 0.0
+    dt = np.diff(t)
+    good = dt > 0
+    rate = np.degrees(np.diff(bank)[good] / dt[good])
+    return float(np.sqrt(np.mean(rate**2))) if rate.size else 0.0

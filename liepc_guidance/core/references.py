@@ -368,7 +368,15 @@ class WaypointReference:
         gamma = min(max(gamma, -self.gamma_max), self.gamma_max)
         px, py = self.waypoint[0], self.waypoint[1]
         if self.lookahead > 0.0:
-            px, py = carrot(position, self.origin, self.waypoint, self.lookahead)
+            dh = math.hypot(dx, dy)
+            if abs(dz) > dh * math.tan(self.gamma_max) and dh > self.lookahead:
+                # Too high or low to fly the leg straight in: aim at the waypoint itself
+                # (the paper's point target, which circles it while climbing), but at
+                # the look-ahead distance -- bounded heading authority all the same.
+                px = position[0] + self.lookahead * dx / dh
+                py = position[1] + self.lookahead * dy / dh
+            else:
+                px, py = carrot(position, self.origin, self.waypoint, self.lookahead)
         psi = math.atan2(py - position[1], px - position[0])
         derivs = np.zeros((3, 5))
         derivs[0] = (px, py, self.waypoint[2], psi, gamma)
