@@ -17,10 +17,10 @@ from liepc_guidance.core.controller import (
     paper_weights,
 )
 from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
-from liepc_guidance.core.types import FlyableParams
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import Model3D, ModelParams, PlanarModel
 from liepc_guidance.core.references import RefSample
+from liepc_guidance.core.types import FlyableParams
 from liepc_guidance.tools.simulator import simulate
 from sim_node.plant import Plant, PlantParams
 

@@ -32,10 +32,10 @@ from liepc_guidance.core.controller import (
     paper_weights,
 )
 from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
-from liepc_guidance.core.types import FlyableParams
 from liepc_guidance.core.mission import Limits, MissionError, parse_mission
 from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.references import RefSample, wrap_angle
+from liepc_guidance.core.types import FlyableParams
 from sim_node.plant import Plant, PlantParams
 
 settings.register_profile("default", max_examples=120, deadline=None,

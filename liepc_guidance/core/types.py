@@ -82,7 +82,8 @@ class FlyableParams:
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
-        for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor", "bank_rate_max", "filter_time"):
+        for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
+                     "bank_rate_max", "filter_time"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
@@ -95,9 +96,9 @@ class FlyableParams:
     @classmethod
     def off(cls) -> FlyableParams:
         """All features off: the paper's law."""
-        return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0, turn_h_factor=0.0,
-                   bank_rate_max=0.0,
-                   filter_time=0.0, feedforward=False, climb_fraction=0.0)
+        return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0,
+                   turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0, feedforward=False,
+                   climb_fraction=0.0)
 
 
 @dataclass

@@ -37,7 +37,6 @@ scenario and controller; only the timings are repeated.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import os
@@ -59,6 +58,8 @@ from liepc_guidance.core.metrics import (
     CAPTURE_THRESHOLD,
     Bounds,
     FlightSeries,
+    bank_rate_rms,
+    bank_reversals,
     compute_metrics,
     time_to_capture,
 )
@@ -201,9 +202,7 @@ def mission_timing(repeats: int, keys: tuple[str, ...] = ("liepc_paper", "liepc_
 # == 2. quality ===========================================================================
 def fly(scenario: Scenario, controller: Controller) -> tuple[Mission, SimResult]:
     """Fly ``scenario`` with ``controller`` in the offline simulator."""
-    config = controller.config(scenario.model)
-    if controller.knows_lag:
-        config = dataclasses.replace(config, bank_lag=scenario.bank_tau)
+    config = scenario.configure(controller.config(scenario.model), controller.knows_lag)
     mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
     result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
                       CONTROL_RATE, plant=scenario.plant(config.params))
@@ -270,7 +269,7 @@ def quality(scenario: Scenario, controller: Controller) -> dict:
     t0 = time.perf_counter()
     mission, result = fly(scenario, controller)
     wall = time.perf_counter() - t0
-    params = controller.config(scenario.model).params
+    params = scenario.configure(controller.config(scenario.model), False).params
     series = FlightSeries.from_sim_result(result, name=f"{scenario.name}/{controller.key}")
     flight = compute_metrics(series, mission, Bounds.from_params(params))
     total_wp = sum(len(leg.waypoints) for leg in mission.legs if isinstance(leg, WaypointLeg))
@@ -283,6 +282,10 @@ def quality(scenario: Scenario, controller: Controller) -> dict:
         "violations": flight.violations.total,
         "max_bank_deg": flight.violations.max_abs_bank_deg,
         "max_gamma_deg": flight.violations.max_abs_gamma_deg,
+        "bank_reversals_20deg": bank_reversals(result.bank),
+        "bank_rate_rms_deg_s": bank_rate_rms(result.t, result.bank),
+        "closest_approach_m": [e.closest_approach for _, e in result.events
+                               if e.kind.is_waypoint],
         "wall_s": wall,
     }
     if any(isinstance(leg, LoiterLeg) for leg in mission.legs):

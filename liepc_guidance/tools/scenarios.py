@@ -21,7 +21,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +47,30 @@ L1_PERIOD = 6.0
 
 L1_DAMPING = 0.75
 """L1 damping used in the benchmark (PX4/ArduPlane default)."""
+
+@dataclass(frozen=True)
+class Airframe:
+    """A kinematic stand-in for a real airframe (issue 13), until the 6-DOF airframe files.
+
+    Attributes: cruise ``speed`` m/s, ``bank_max`` rad, flown ``roll_tau`` (the bank-
+    command-to-turn-rate lag fitted to JSBSim flights, JSBSIM.md) s, ``roll_rate`` rad/s.
+    """
+
+    speed: float
+    bank_max: float
+    roll_tau: float
+    roll_rate: float
+
+
+AIRFRAMES = {
+    "c172x": Airframe(50.0, math.radians(45.0), 1.0, math.radians(60.0)),
+    "f16": Airframe(150.0, math.radians(70.0), 2.0, math.radians(75.0)),
+    "slow25": Airframe(25.0, math.radians(45.0), 0.5, math.radians(60.0)),
+}
+"""Kinematic airframe proxies: JSBSim c172x and f16 figures, and a slow 25 m/s aircraft."""
+
+NOISE = (3.0, math.radians(0.5))
+"""Odometry noise of the noise scenarios (position m, angle rad)."""
 
 PAPER_LOITER_KEYS = ("entry", "phase", "h")
 """Loiter fields a controller variant sets itself (stripped from the documents)."""
@@ -145,6 +169,9 @@ class Scenario:
         kind: ``loiter``, ``route``, ``climb`` or ``mission`` (which metrics apply).
         wind: constant wind (wx, wy), m/s.
         bank_tau: bank time constant of the plant, s (0 = instant).
+        noise: odometry noise (position m, angle rad) of the plant.
+        airframe: key of :data:`AIRFRAMES` (speed, bank limit, roll lag, roll rate) or
+            None for the paper's aircraft; its roll lag replaces ``bank_tau``.
     """
 
     name: str
@@ -156,6 +183,30 @@ class Scenario:
     kind: str
     wind: tuple[float, float] = (0.0, 0.0)
     bank_tau: float = 0.0
+    noise: tuple[float, float] = (0.0, 0.0)
+    airframe: str | None = None
+
+    @property
+    def lag(self) -> float:
+        """Roll time constant of the plant, s."""
+        return AIRFRAMES[self.airframe].roll_tau if self.airframe else self.bank_tau
+
+    def configure(self, config: GuidanceConfig, knows_lag: bool) -> GuidanceConfig:
+        """``config`` for this scenario's airframe (and its roll lag when the law knows it).
+
+        A law that knows the airframe also gets its roll-rate limit, when its
+        flyable features are on (``FlyableParams.off()`` stays off: the paper's law).
+        """
+        if self.airframe is not None:
+            frame = AIRFRAMES[self.airframe]
+            params = replace(config.params, speed=frame.speed, bank_max=frame.bank_max)
+            config = replace(config, params=params)
+            if knows_lag and config.flyable != FlyableParams.off():
+                config = replace(config, flyable=replace(config.flyable,
+                                                         bank_rate_max=frame.roll_rate))
+        if knows_lag:
+            config = replace(config, bank_lag=self.lag)
+        return config
 
     def mission(self, params: ModelParams, loiter: dict | None = None,
                 waypoints: dict | None = None) -> Mission:
@@ -173,13 +224,14 @@ class Scenario:
         return PlantParams(speed=params.speed, gravity=params.gravity,
                            bank_max=params.bank_max, gamma_max=params.gamma_max,
                            gamma_rate_max=params.gamma_rate_max, wind=self.wind,
-                           bank_tau=self.bank_tau)
+                           bank_tau=self.lag, noise_position=self.noise[0],
+                           noise_angle=self.noise[1], noise_seed=1)
 
     def disturbed(self) -> Scenario:
         """The same scenario with the wind and the bank lag."""
         return Scenario(f"{self.name}_wind", f"{self.description}; wind 10 m/s, bank lag "
                         f"{BANK_LAG:g} s", self.doc, self.model, self.initial, self.t_max,
-                        self.kind, WIND, BANK_LAG)
+                        self.kind, WIND, BANK_LAG, self.noise, self.airframe)
 
 
 def missions_dir() -> Path:
@@ -243,6 +295,76 @@ def _calm() -> list[Scenario]:
     ]
 
 
+def _route(name: str, waypoints: list, **leg) -> dict:
+    return {"name": name, "legs": [{"type": "waypoints", "waypoints": waypoints, **leg}]}
+
+
+def _far(distance: float) -> list:
+    off = math.radians(2.0)  # a straight approach, 2 deg off the line of sight
+    return [[distance * math.cos(off), distance * math.sin(off), 0.0]]
+
+
+def _hairpin() -> list:
+    turn = math.radians(175.0)
+    return [[5000, 0, 0], [5000 + 5000 * math.cos(turn), 5000 * math.sin(turn), 0],
+            [5000 + 5000 * math.cos(turn) + 3000, 5000 * math.sin(turn), 0]]
+
+
+SHORT_LEGS = [[600, 0, 0], [600, 600, 0], [1200, 600, 0], [1200, 1200, 0], [1800, 1200, 0],
+              [1800, 1800, 0], [2400, 1800, 0]]
+"""Seven waypoints 600 m apart (legs shorter than 2 R_min = 808 m), 90 deg turns."""
+
+
+def _flyable() -> list[Scenario]:
+    """Issue 13's scenarios: far waypoints, hairpins, short legs, noise, airframe proxies."""
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0)
+    tail = (15.0, 0.0)  # a 15 m/s wind from the west: a tail wind on eastbound legs
+    loiter = _loiter("circle", 1000, 300)
+    return [
+        Scenario("far_waypoint_20km", "single waypoint 20 km ahead, 2 deg off the nose",
+                 _route("far", _far(20000.0)), "3d", zero, 150.0, "route"),
+        Scenario("far_waypoint_slow25", "25 m/s airframe, waypoint 10 km ahead",
+                 _route("far_slow", _far(10000.0)), "3d", zero, 150.0, "route",
+                 airframe="slow25"),
+        Scenario("hairpin_175", "175 deg turn between 5 km legs",
+                 _route("hairpin", _hairpin()), "planar", zero, 140.0, "route"),
+        Scenario("reversal_180", "180 deg reversal between 5 km legs",
+                 _route("reversal", [[5000, 0, 0], [0, 0, 0], [0, 3000, 0]]), "planar",
+                 zero, 150.0, "route"),
+        Scenario("short_legs", "seven waypoints 600 m apart (< 2 R_min)",
+                 _route("short", SHORT_LEGS), "planar", zero, 200.0, "route"),
+        Scenario("abeam_waypoint", "waypoint 250 m abeam (inside the turn circle), then on",
+                 _route("abeam", [[0, 250, 0], [3000, 250, 0]]), "planar", zero, 120.0,
+                 "route"),
+        Scenario("loiter_noise", "circle R = 1000 m, 3 m / 0.5 deg odometry noise, 300 s",
+                 loiter, "planar", zero, 300.0, "loiter", noise=NOISE),
+        Scenario("route_tailwind", "five waypoints, 90-149 deg turns, 15 m/s wind",
+                 _route("route_sharp", SHARP_ROUTE), "planar", zero, 300.0, "route",
+                 wind=tail),
+        Scenario("racetrack_tight_lag", "race-track R = 500 m (1.24 R_min), 0.5 s bank lag",
+                 _loiter("racetrack", 500, 200, length=3000), "planar",
+                 (0, -4000, 0, math.pi / 2, 0), 200.0, "loiter", bank_tau=BANK_LAG),
+        Scenario("c172x_loiter", "c172x proxy (50 m/s, 45 deg, 1 s roll lag), circle R = 400 m",
+                 _loiter("circle", 400, 200), "3d", zero, 200.0, "loiter", airframe="c172x"),
+        Scenario("c172x_route", "c172x proxy, 90 and 150 deg turns between 2 km legs",
+                 _route("c172x_route", [[2000, 0, 0], [2000, 2000, 0],
+                                        [2000 - 2000 * math.cos(math.radians(30)),
+                                         2000 - 2000 * math.sin(math.radians(30)), 0]]),
+                 "3d", zero, 200.0, "route", airframe="c172x"),
+        Scenario("f16_route", "f16 proxy (150 m/s, 70 deg, 2 s roll lag), 90 / 150 deg turns",
+                 _route("f16_route", [[5000, 0, 0], [5000, 5000, 0],
+                                      [5000 - 5000 * math.cos(math.radians(30)),
+                                       5000 - 5000 * math.sin(math.radians(30)), 0],
+                                      [0, 0, 0]]), "3d", zero, 300.0, "route",
+                 airframe="f16"),
+        Scenario("f16_loiter", "f16 proxy, circle R = 1500 m from its centre",
+                 _loiter("circle", 1500, 240), "3d", zero, 240.0, "loiter", airframe="f16"),
+    ]
+
+
+FLYABLE = tuple(s.name for s in _flyable())
+"""Names of issue 13's scenarios."""
+
 DISTURBED = ("loiter_paper", "loiter_outside", "racetrack", "figure8", "waypoints_three",
              "route_sharp", "climb_3d", "paper_mission")
 """Scenarios repeated with wind and bank lag."""
@@ -254,7 +376,7 @@ QUICK = ("loiter_paper", "waypoints_three", "climb_3d_wind")
 def scenarios() -> list[Scenario]:
     """The full benchmark set: the calm scenarios, then the disturbed repeats."""
     calm = _calm()
-    return calm + [s.disturbed() for s in calm if s.name in DISTURBED]
+    return calm + [s.disturbed() for s in calm if s.name in DISTURBED] + _flyable()
 
 
 def select(names: list[str] | tuple[str, ...]) -> list[Scenario]:
