@@ -125,9 +125,12 @@ def carrot(position: np.ndarray, origin: np.ndarray, waypoint: np.ndarray,
     along = (px - ox) * tx + (py - oy) * ty
     cross = -(px - ox) * ty + (py - oy) * tx
     if abs(cross) < lookahead:
-        s = min(along + math.sqrt(lookahead * lookahead - cross * cross), length)
-        return ox + s * tx, oy + s * ty
-    s = min(max(along, 0.0), length)
-    fx, fy = ox + s * tx, oy + s * ty
+        s = along + math.sqrt(lookahead * lookahead - cross * cross)
+        if s <= length:
+            return ox + s * tx, oy + s * ty
+        fx, fy = wx, wy  # past the waypoint along the leg: back towards it
+    else:
+        s = min(max(along, 0.0), length)
+        fx, fy = ox + s * tx, oy + s * ty
     d = math.hypot(fx - px, fy - py)
     return px + lookahead * (fx - px) / d, py + lookahead * (fy - py) / d

@@ -1,0 +1,274 @@
+"""Flyable guidance (issue 13): the math of each feature, then closed loops with thresholds.
+
+* The carrot's linearised heading gain is the law's own (finite differences of the real
+  controller), the look-ahead distance solves the step-gain and damping equations, and
+  a closed loop at step gain K <= 1 never alternates sign.
+* The bank estimate integrates a first-order roll exactly; the lead state obeys the
+  lag-free dynamics (finite differences along a lagging plant's trajectory).
+* The state filter follows a noise-free flight with no error and cuts 3 m noise ~10x.
+* Closed loops: no bank reversal > 20 deg on straight approaches 100 m - 50 km at
+  20-250 m/s (the paper's law chatters on the same sweep); a zero standing error on an
+  ideal circle; the noisy loiter against L1; a spiral climb still reaches its waypoint.
+"""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from liepc_guidance.core.controller import LiePredictiveController, paper_weights
+from liepc_guidance.core.estimation import BankEstimate, StateFilter, lead_state
+from liepc_guidance.core.lookahead import (
+    carrot,
+    cross_track_loop,
+    heading_gain,
+    lookahead_distance,
+    step_gain,
+)
+from liepc_guidance.core.metrics import bank_rate_rms, bank_reversals
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.models import GRAVITY, ModelParams, make_model
+from liepc_guidance.core.references import RefSample
+from liepc_guidance.core.types import FlyableParams, GuidanceConfig
+from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.simulator import simulate
+from sim_node.plant import Plant, PlantParams
+
+DT = 0.02
+
+
+# -- carrot math -----------------------------------------------------------------------------
+@pytest.mark.parametrize("model_name, psi_index", [("planar", 2), ("3d", 3)])
+@pytest.mark.parametrize("h, speed, distance", [(0.5, 150.0, 3000.0), (1.75, 50.0, 400.0),
+                                                 (1.0, 25.0, 120.0)])
+def test_heading_gain_is_the_laws_own_derivative(model_name, psi_index, h, speed, distance):
+    params = ModelParams(speed=speed)
+    model = make_model(model_name, params)
+    weights = paper_weights(model_name)
+    ctrl = LiePredictiveController(model, weights, h=h)
+
+    def u_at(beta: float) -> float:
+        # Aircraft at the origin heading +x, a constant target at bearing beta, distance L.
+        full = np.zeros(5)
+        derivs = np.zeros((3, 5))
+        derivs[0] = (distance * math.cos(beta), distance * math.sin(beta), 0.0, beta, 0.0)
+        return float(ctrl.compute(0.0, model.from_full(full), RefSample(derivs), 0.0)
+                     .u_unsaturated[0])
+
+    eps = 1e-6
+    numeric = (u_at(eps) - u_at(-eps)) / (2 * eps)
+    assert numeric == pytest.approx(heading_gain(weights, psi_index, h, speed, GRAVITY,
+                                                 distance), rel=1e-6)
+
+
+@pytest.mark.parametrize("speed", [20.0, 50.0, 150.0, 250.0])
+@pytest.mark.parametrize("h", [0.5, 1.75])
+def test_lookahead_solves_the_gain_and_damping_equations(speed, h):
+    w = paper_weights("3d")
+    by_gain = lookahead_distance(w, 3, h, speed, GRAVITY, DT, gain=0.5)
+    assert step_gain(w, 3, h, speed, GRAVITY, by_gain, DT) == pytest.approx(0.5, rel=1e-9)
+    by_damping = lookahead_distance(w, 3, h, speed, GRAVITY, DT, gain=1.9, damping=1.0)
+    assert cross_track_loop(w, 3, h, speed, GRAVITY, by_damping)[1] == pytest.approx(1.0,
+                                                                                     rel=1e-9)
+    both = lookahead_distance(w, 3, h, speed, GRAVITY, DT, gain=0.5, damping=1.0)
+    assert both == pytest.approx(min(by_gain, by_damping))
+
+
+def test_paper_chatter_distance_is_where_the_step_gain_reaches_two():
+    # The issue's D* = 2V(a^2+1)/(g dt a) for h = 0.5 s (3.1 km at 150 m/s): K(D*) ~ 2.
+    w, h, v = paper_weights("3d"), 0.5, 150.0
+    a = GRAVITY * h * h / 2
+    d_star = 2 * v * (a * a + 1) / (GRAVITY * DT * a)
+    assert 3000 < d_star < 3200
+    assert step_gain(w, 3, h, v, GRAVITY, d_star, DT) == pytest.approx(2.0, rel=0.02)
+
+
+def test_discrete_heading_loop_never_alternates_at_step_gain_below_one():
+    # beta[k+1] = beta[k] - dt g/V sat(k beta[k]): monotone for K <= 1, sign flips for K > 1.
+    w, h, v = paper_weights("3d"), 0.5, 150.0
+    umax = math.tan(math.radians(80))
+    for gain, alternates in ((0.5, False), (1.0, False), (1.5, True)):
+        k = heading_gain(w, 3, h, v, GRAVITY, lookahead_distance(w, 3, h, v, GRAVITY, DT, gain))
+        beta, signs = math.radians(30.0), []
+        for _ in range(2000):
+            beta -= DT * GRAVITY / v * min(max(k * beta, -umax), umax)
+            signs.append(math.copysign(1.0, beta) if abs(beta) > 1e-12 else 0.0)
+        flips = sum(1 for a, b in zip(signs, signs[1:], strict=False) if a * b < 0)
+        assert (flips > 0) == alternates, (gain, flips)
+
+
+def test_carrot_is_on_the_leg_and_never_farther_than_the_lookahead():
+    rng = np.random.default_rng(3)
+    origin, wp = np.array([0.0, 0.0, 0.0]), np.array([10000.0, 2000.0, 0.0])
+    for _ in range(500):
+        p = rng.uniform(-3000, 12000, 2)
+        look = rng.uniform(50, 2000)
+        cx, cy = carrot(p, origin, wp, look)
+        assert math.hypot(cx - p[0], cy - p[1]) <= look + 1e-6
+        to_wp = math.hypot(wp[0] - p[0], wp[1] - p[1])
+        if to_wp <= look:
+            assert (cx, cy) == (wp[0], wp[1])
+        leg = math.hypot(10000, 2000)
+        cross = abs(-(p[0]) * 2000 + p[1] * 10000) / leg
+        along = (p[0] * 10000 + p[1] * 2000) / leg
+        ahead = along + math.sqrt(max(look * look - cross * cross, 0.0))
+        if cross < look and to_wp > look and ahead <= leg:  # on the leg, ahead of the aircraft
+            assert abs(-cx * 2000 + cy * 10000) / math.hypot(10000, 2000) < 1e-6
+            assert math.hypot(cx - p[0], cy - p[1]) == pytest.approx(look)
+
+
+# -- bank estimate, lead, filter -------------------------------------------------------------
+def test_bank_estimate_matches_a_lagging_plant():
+    tau = 0.7
+    plant = Plant(PlantParams(bank_tau=tau), np.zeros(5))
+    est = BankEstimate(tau)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        cmd = float(rng.uniform(-1.0, 1.0))
+        est.set_command(cmd)
+        plant.step(DT, cmd, 0.0)
+        est.advance(DT)
+        assert est.bank == pytest.approx(plant.bank, abs=1e-9)
+
+
+def test_lead_state_obeys_the_lag_free_dynamics():
+    # z = x + tau x' along a lagging plant: z' = f(z) + G(z) u (lag-free), to first order.
+    tau, v = 0.8, 150.0
+    params = ModelParams(speed=v)
+    plant = Plant(PlantParams(speed=v, bank_tau=tau), np.zeros(5))
+    plant.state[5] = 0.03  # small banks: the lead is exact for the linearised kinematics
+    cmd = -0.02
+    dt = 1e-3
+    z0 = lead_state(plant.state[:5], params, plant.bank, tau)
+    plant.step(dt, cmd, 0.0)
+    z1 = lead_state(plant.state[:5], params, plant.bank, tau)
+    dz = (z1 - z0) / dt
+    # Lag-free model at z with the command itself: psi' = g/V tan(u) to first order in u.
+    assert dz[3] == pytest.approx(GRAVITY / v * cmd, rel=0.01)
+    assert dz[0] == pytest.approx(v * math.cos(z0[3]), rel=1e-3)
+    assert dz[1] == pytest.approx(v * math.sin(z0[3]), rel=2e-2)
+
+
+def _circle_flight(noise: float, angle_noise: float, seconds: float = 60.0):
+    plant = Plant(PlantParams(noise_position=noise, noise_angle=angle_noise, noise_seed=2),
+                  np.zeros(5))
+    params = ModelParams()
+    filt, est = StateFilter(1.0), BankEstimate(0.0)
+    bank = math.atan(150.0**2 / (GRAVITY * 1000.0))
+    errors = []
+    for k in range(int(seconds / DT)):
+        out = filt.update(k * DT, plant.measure(), plant.ground_velocity(), params,
+                          est.advance(DT if k else 0.0), 0.0)
+        errors.append(out - plant.state[:5])
+        est.set_command(bank)
+        plant.step(DT, bank, 0.0)
+    return np.array(errors)
+
+
+def test_filter_follows_a_noise_free_turn_without_error():
+    err = _circle_flight(0.0, 0.0)
+    # Trapezoid against the plant's RK4 over a 60 s turn: 0.1 mm.
+    assert np.max(np.abs(err[:, :3])) < 1e-3 and np.max(np.abs(err[:, 3])) < 1e-9
+
+
+def test_filter_cuts_position_and_heading_noise_tenfold():
+    err = _circle_flight(3.0, math.radians(0.5))[500:]
+    assert np.std(err[:, 0]) < 0.3 and np.std(err[:, 1]) < 0.3
+    assert np.std(err[:, 3]) < math.radians(0.06)  # sqrt(dt / 2T) of 0.5 deg: 0.05 deg
+
+
+def test_filter_resets_on_a_jump():
+    filt = StateFilter(1.0)
+    params = ModelParams()
+    filt.update(0.0, np.zeros(5), np.array([150.0, 0, 0]), params, 0.0, 0.0)
+    out = filt.update(DT, np.array([5000.0, 0, 0, 0, 0]), np.array([150.0, 0, 0]), params,
+                      0.0, 0.0)
+    assert out[0] == 5000.0
+
+
+def test_flyable_params_reject_an_unstable_carrot_gain():
+    with pytest.raises(ValueError, match="unstable"):
+        FlyableParams(carrot_gain=2.0)
+    with pytest.raises(ValueError, match="filter_time"):
+        FlyableParams(filter_time=-1.0)
+
+
+# -- closed loops ----------------------------------------------------------------------------
+def _approach(config: GuidanceConfig, speed: float, distance: float, offset_deg: float,
+              seconds: float = 40.0):
+    bank_max = math.radians(45.0 if speed < 100 else 70.0)
+    config = replace(config, params=replace(config.params, speed=speed, bank_max=bank_max))
+    off = math.radians(offset_deg)
+    doc = {"legs": [{"type": "waypoints",
+                     "waypoints": [[distance * math.cos(off), distance * math.sin(off), 0]]}]}
+    mission = parse_mission(doc, config.params.min_turn_radius)
+    t_max = min(seconds, 0.9 * distance / speed + 5.0)
+    return simulate(mission, config, np.zeros(5), t_max,
+                    plant=PlantParams(speed=speed, bank_max=bank_max))
+
+
+SPEEDS = (20.0, 50.0, 150.0, 250.0)
+DISTANCES = (100.0, 1000.0, 3000.0, 10000.0, 50000.0)
+
+
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_no_bank_reversals_on_straight_approaches_at_any_distance(speed):
+    for distance in DISTANCES:
+        result = _approach(scenarios.best_config("3d"), speed, distance, 0.1)
+        assert bank_reversals(result.bank) == 0, (speed, distance)
+        # A 5 deg heading error is corrected with at most the one roll-in/roll-out.
+        result = _approach(scenarios.best_config("3d"), speed, distance, 5.0)
+        assert bank_reversals(result.bank) <= 1, (speed, distance)
+
+
+def test_the_paper_law_chatters_on_the_same_sweep():
+    # The same check fails the paper's law beyond D* (so the test above can fail).
+    result = _approach(scenarios.paper_config("3d"), 150.0, 10000.0, 0.1)
+    assert bank_reversals(result.bank) > 100
+
+
+def test_ideal_circle_has_no_standing_cross_track_error():
+    leg = {"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 500,
+           "altitude": 0, "duration": 150}
+    config = scenarios.best_config("3d")
+    result = simulate(parse_mission({"legs": [leg]}, config.params.min_turn_radius), config,
+                      np.array([0, 0, 0, math.pi / 2, 0]), 150.0)
+    late = result.t > 100.0
+    true_ct = np.abs(np.hypot(result.state[late, 0], result.state[late, 1]) - 500.0)
+    assert np.max(true_ct) <= 0.02  # issue 13 goal; with R u^2 (feedforward off) ~0.3 m
+    off = replace(config, flyable=replace(config.flyable, feedforward=False))
+    result = simulate(parse_mission({"legs": [leg]}, off.params.min_turn_radius), off,
+                      np.array([0, 0, 0, math.pi / 2, 0]), 150.0)
+    late = result.t > 100.0
+    assert np.max(np.abs(np.hypot(result.state[late, 0], result.state[late, 1]) - 500)) > 0.05
+
+
+def _noisy_loiter(config: GuidanceConfig, seconds: float):
+    leg = {"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 1000,
+           "altitude": 0, "duration": seconds}
+    plant = PlantParams(noise_position=3.0, noise_angle=math.radians(0.5), noise_seed=1)
+    return simulate(parse_mission({"legs": [leg]}, config.params.min_turn_radius), config,
+                    np.zeros(5), seconds, plant=plant)
+
+
+def test_noisy_loiter_is_at_least_as_quiet_as_l1():
+    best = _noisy_loiter(scenarios.best_config("planar"), 120.0)
+    l1 = _noisy_loiter(scenarios.l1_config("planar"), 120.0)
+    assert bank_reversals(best.bank) <= max(2 * bank_reversals(l1.bank), 2)
+    assert bank_rate_rms(best.t, best.bank) <= bank_rate_rms(l1.t, l1.bank)
+    late = best.t > 60.0
+    true_ct = np.abs(np.hypot(best.state[late, 0], best.state[late, 1]) - 1000.0)
+    assert np.sqrt(np.mean(true_ct**2)) < 3.0
+
+
+def test_climb_to_a_waypoint_above_the_gamma_bound_spirals_and_reaches_it():
+    doc = {"legs": [{"type": "waypoints", "waypoints": [[1000, 0, 0], [1000, 1000, 1000]]}]}
+    config = scenarios.best_config("3d")
+    result = simulate(parse_mission(doc, config.params.min_turn_radius), config, np.zeros(5),
+                      300.0)
+    assert result.completed and result.waypoints_reached() == 2
+    assert np.max(np.abs(result.state[:, 4])) <= config.params.gamma_max + 1e-9
+    # Smooth altitude: the gamma-rate command is not bang-bang between its limits.
+    at_limit = np.abs(result.gamma_rate) >= 0.99 * config.params.gamma_rate_max
+    assert np.mean(at_limit) < 0.02
