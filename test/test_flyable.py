@@ -272,3 +272,31 @@ def test_climb_to_a_waypoint_above_the_gamma_bound_spirals_and_reaches_it():
     # Smooth altitude: the gamma-rate command is not bang-bang between its limits.
     at_limit = np.abs(result.gamma_rate) >= 0.99 * config.params.gamma_rate_max
     assert np.mean(at_limit) < 0.02
+
+
+# -- fly-over waypoints ----------------------------------------------------------------------
+def test_fly_over_schema_and_errors():
+    from liepc_guidance.core.mission import MissionError
+
+    base = {"type": "waypoints", "waypoints": [[1000, 0, 0], [1000, 1000, 0], [0, 1000, 0]]}
+    assert parse_mission({"legs": [base]}).legs[0].fly_over == (False, False, False)
+    assert parse_mission({"legs": [{**base, "fly_over": True}]}).legs[0].fly_over == (True,) * 3
+    assert parse_mission({"legs": [{**base, "fly_over": [1]}]}).legs[0].fly_over == (
+        False, True, False)
+    for bad, why in (([3], "0..2"), ([1, 1], "twice"), ("yes", "list of waypoint")):
+        with pytest.raises(MissionError, match=why):
+            parse_mission({"legs": [{**base, "fly_over": bad}]})
+
+
+@pytest.mark.parametrize("reference", ["waypoint", "route"])
+def test_fly_over_waypoints_are_reached_within_the_acceptance_radius(reference):
+    # Short legs (600 m < 2 R_min): fly-by "passes" some; fly-over comes back for each.
+    doc = {"legs": [{"type": "waypoints", "waypoints": scenarios.SHORT_LEGS,
+                     "fly_over": True, "reference": reference}]}
+    config = scenarios.best_config("planar")
+    result = simulate(parse_mission(doc, config.params.min_turn_radius), config, np.zeros(5),
+                      400.0)
+    left = [e for _, e in result.events if e.kind.is_waypoint]
+    assert result.completed and len(left) == len(scenarios.SHORT_LEGS)
+    assert all(e.kind.counts_as_reached for e in left), [str(e) for e in left]
+    assert max(e.closest_approach for e in left) < 50.0

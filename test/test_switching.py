@@ -304,8 +304,11 @@ def test_known_bank_lag_switches_earlier_and_removes_the_overshoot(repo_root):
     mission = load_mission_file(str(repo_root / "config/missions/waypoints_three.yaml"), R_MIN)
     overshoot = {}
     for lag in (0.0, 0.5):
-        result = simulate(mission, GuidanceConfig(model="planar", bank_lag=lag), np.zeros(5),
-                          200.0, plant=PlantParams(bank_tau=0.5))
+        # The switching rule itself, with the law of main before issue 13 (flyable off):
+        # the flyable defaults overshoot this paper route by ~180 m with the lag (see
+        # docs/GUIDANCE.md, "where we lose").
+        config = GuidanceConfig(model="planar", bank_lag=lag, flyable=FlyableParams.off())
+        result = simulate(mission, config, np.zeros(5), 200.0, plant=PlantParams(bank_tau=0.5))
         assert result.completed and result.waypoints_reached() == 3
         overshoot[lag] = max(turn_overshoots(mission, result, math.radians(5.0)))
     assert overshoot[0.0] > 100.0       # unaware of the lag: swings out by ~170 m

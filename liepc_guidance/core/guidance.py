@@ -45,6 +45,9 @@ from liepc_guidance.core.types import (
     Target,
 )
 
+TEARDROP_MARGIN = 1.3
+"""Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
+
 
 class LiePCLaw:
     """Lu's predictive controller as a guidance law for either model."""
@@ -166,7 +169,7 @@ class Guidance:
             adjust = getattr(self.law, "switch_params", None)
             if adjust is not None:  # a law may impose its own rule (L1: min(acceptance, L1))
                 sp = adjust(sp)
-            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp)
+            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, leg.fly_over)
             self._switcher.resume_at(waypoint_index)
             self._leg_duration = None
             self._target = self._waypoint_target(leg, state)
@@ -323,6 +326,10 @@ class Guidance:
         if isinstance(target, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
             target.lookahead = self.law.lookahead(dt, gain, self.config.flyable.carrot_damping)
         t_law, law_state = self._law_view(t, state)
+        if isinstance(target, WaypointReference) and target.lookahead > 0.0:
+            # Teardrop rule, with a margin: the law flies its turns a little wider.
+            target.turn_radius = TEARDROP_MARGIN * self._switcher.turn_radius
+            target.heading = float(law_state.full[3])
         ref = self._condition(target.sample(t_law, law_state.position), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t_law, law_state, target, ref, dt, adaptive)

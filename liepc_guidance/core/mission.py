@@ -9,6 +9,8 @@ A mission is an ordered list of legs, in YAML or JSON::
         acceptance_radius: 50      # m, optional (default 50)
         switching: variable_range  # or: acceptance
         reference: waypoint        # or: route (continuous fillet reference)
+        fly_over: [1]              # fly-over waypoints: true (all), false (none, default:
+                                   # fly-by) or a list of waypoint indices
         adaptive: false            # adaptive prediction interval on this leg
         h: 0.5                     # prediction interval for this leg, s (optional)
       - type: loiter
@@ -121,7 +123,13 @@ class WaypointLeg:
     reference: str = "waypoint"
     adaptive: bool | None = None
     h: float | None = None
+    fly_over: tuple[bool, ...] = ()
     type: str = "waypoints"
+
+    def __post_init__(self) -> None:
+        """Default: every waypoint fly-by (the paper's variable-range switch)."""
+        if not self.fly_over:
+            self.fly_over = (False,) * len(self.waypoints)
 
 
 @dataclass
@@ -166,7 +174,7 @@ class Mission:
 
 
 _WAYPOINT_KEYS = {"type", "waypoints", "acceptance_radius", "switching", "reference", "adaptive",
-                  "h"}
+                  "h", "fly_over"}
 _LOITER_KEYS = {"type", "pattern", "center", "radius", "length", "heading_deg", "direction",
                 "altitude", "duration", "turns", "entry", "phase", "adaptive", "h"}
 _CHOICES = {
@@ -308,7 +316,26 @@ def _parse_waypoints(leg: dict, where: str, limits: Limits) -> WaypointLeg:
         reference=_choice(leg, "reference", where, "waypoint"),
         adaptive=_flag(leg, "adaptive", where),
         h=_leg_h(leg, where),
+        fly_over=_fly_over(leg, where, len(pts)),
     )
+
+
+def _fly_over(leg: dict, where: str, count: int) -> tuple[bool, ...]:
+    """Per-waypoint fly-over flags from ``fly_over``: a bool or a list of indices."""
+    raw = leg.get("fly_over", False)
+    if isinstance(raw, bool):
+        return (raw,) * count
+    if not isinstance(raw, list) or not all(isinstance(i, int) and not isinstance(i, bool)
+                                            for i in raw):
+        raise MissionError(f"{where}: field 'fly_over' must be true, false or a list of "
+                           f"waypoint indices, got {raw!r}")
+    bad = [i for i in raw if not 0 <= i < count]
+    if bad:
+        raise MissionError(f"{where}: field 'fly_over' names waypoint(s) {bad}, the leg has "
+                           f"waypoints 0..{count - 1}")
+    if len(set(raw)) != len(raw):
+        raise MissionError(f"{where}: field 'fly_over' lists a waypoint twice: {raw}")
+    return tuple(i in raw for i in range(count))
 
 
 def _leg_h(leg: dict, where: str) -> float | None:

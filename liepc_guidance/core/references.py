@@ -347,6 +347,11 @@ class WaypointReference:
     point is the carrot of :func:`~liepc_guidance.core.lookahead.carrot` (on the leg, at
     most ``lookahead`` from the aircraft) and ``psi_ref`` the bearing to it: bounded
     heading authority at any distance. ``lookahead = 0`` is the paper's reference.
+
+    With ``turn_radius > 0`` (m, set by the guidance with the aircraft's ``heading``) a
+    waypoint inside the aircraft's turn circle on its side -- which no turn can reach,
+    and which a point-seeking law would orbit -- is first flown away from straight
+    ahead until it lies outside, then turned to: a teardrop loop back to it.
     """
 
     def __init__(self, waypoint: np.ndarray, origin: np.ndarray, gamma_max: float) -> None:
@@ -358,6 +363,17 @@ class WaypointReference:
         self.leg_length = float(np.hypot(leg[0], leg[1]))
         self.course = math.atan2(leg[1], leg[0]) if self.leg_length > 0 else 0.0
         self.lookahead = 0.0
+        self.turn_radius = 0.0
+        self.heading = 0.0
+
+    def _inside_turn(self, position: np.ndarray) -> bool:
+        """True if the waypoint is inside the turn circle on its side of the aircraft."""
+        c, sn = math.cos(self.heading), math.sin(self.heading)
+        dx, dy = self.waypoint[0] - position[0], self.waypoint[1] - position[1]
+        side = 1.0 if c * dy - sn * dx >= 0.0 else -1.0
+        r = side * self.turn_radius
+        cx, cy = position[0] - r * sn, position[1] + r * c
+        return math.hypot(self.waypoint[0] - cx, self.waypoint[1] - cy) < self.turn_radius
 
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at the aircraft ``position`` (the bearing depends on it)."""
@@ -377,6 +393,9 @@ class WaypointReference:
                 py = position[1] + self.lookahead * dy / dh
             else:
                 px, py = carrot(position, self.origin, self.waypoint, self.lookahead)
+        if self.turn_radius > 0.0 and self._inside_turn(position):
+            px = position[0] + self.lookahead * math.cos(self.heading)
+            py = position[1] + self.lookahead * math.sin(self.heading)
         psi = math.atan2(py - position[1], px - position[0])
         derivs = np.zeros((3, 5))
         derivs[0] = (px, py, self.waypoint[2], psi, gamma)

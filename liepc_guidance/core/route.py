@@ -382,7 +382,7 @@ def _positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
 
 def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
                      min_turn_radius: float, switch: SwitchParams, step: float,
-                     margin: float) -> list[int]:
+                     margin: float, required: tuple[bool, ...] | None = None) -> list[int]:
     """Waypoints that a switcher riding the ideal route would not reach or switch.
 
     Also fails a waypoint whose closest approach is not ``margin`` inside its
@@ -392,7 +392,7 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
     switcher is fed every few samples (bearing steps stay below ~0.2 rad), which keeps
     the check linear in the route length.
     """
-    sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch)
+    sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch, required)
     failed: set[int] = set()
     end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
     s = np.arange(0.0, end + step, step)
@@ -416,7 +416,8 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
         # In flight the switcher takes the course change from the approach course
         # (SwitchParams.approach_course): on the route that is the straight's heading.
         approach = float(geometry.approach[i]) if switch.approach_course else None
-        radius = switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch, approach)
+        radius = (switch.acceptance_radius if required and required[i] else
+                  switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch, approach))
         ws = geometry.waypoint_s[i]
         near = np.arange(max(0.0, ws - radius - 200.0), ws + 200.0, 0.5 * step)
         closest = float(np.min(np.linalg.norm(_positions(geometry, near)[:, :3]
@@ -428,7 +429,8 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
 
 def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                 switch: SwitchParams, origin: np.ndarray | None = None,
-                route: RouteParams | None = None, wind_speed: float = 0.0) -> RouteGeometry:
+                route: RouteParams | None = None, wind_speed: float = 0.0,
+                required: tuple[bool, ...] | None = None) -> RouteGeometry:
     """Build the route from ``start`` = [x, y, z, psi] through ``waypoints`` (k x 3).
 
     ``origin`` is the point the switcher measures the first leg from (default: the
@@ -436,6 +438,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     the aircraft can hold downwind, ``(V + w)^2 / (g tan phi_max)``. Waypoints the
     fillet geometry cannot serve are flown over (see the module docstring); those that
     fail the switch check even then are listed in ``RouteGeometry.unserved``.
+    ``required`` marks the mission's fly-over waypoints (flown over, switched only within
+    the acceptance radius).
     """
     route = route or RouteParams()
     start = np.asarray(start, dtype=float)
@@ -448,7 +452,7 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     plan = _Plan(start=start, waypoints=wps, radius=radius,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
                  params=route, extension=route.extension_factor * rmin)
-    fly_over = [False] * len(wps)
+    fly_over = list(required) if required else [False] * len(wps)
     geometry = None
     for _ in range(len(wps) + 1):
         _, ws, _ = _horizontal(plan, fly_over, {})
@@ -462,7 +466,7 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
             fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
             radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
         failures = _switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
-                                    route.switch_margin)
+                                    route.switch_margin, required)
         geometry.unserved = failures
         failed = [i for i in failures if not fly_over[i]]
         if not failed:
@@ -515,7 +519,8 @@ class RouteReference:
         wps = switcher.waypoints[switcher.index:]
         wind = math.hypot(*params.wind)
         geometry = build_route(start, wps, params, switcher.params,
-                               origin=switcher.previous, route=route, wind_speed=wind)
+                               origin=switcher.previous, route=route, wind_speed=wind,
+                               required=switcher.fly_over[switcher.index:])
         ref = cls(geometry, params.speed, route)
         ref._replan_from = (switcher, params)
         ref._planned_wind = wind
@@ -540,7 +545,8 @@ class RouteReference:
         start = np.array([p.x, p.y, self.geometry.profile.at(s)[0], p.psi])
         self.geometry = build_route(start, switcher.waypoints[switcher.index:], params,
                                     switcher.params, origin=switcher.previous,
-                                    route=self.route, wind_speed=wind)
+                                    route=self.route, wind_speed=wind,
+                                    required=switcher.fly_over[switcher.index:])
         self._planned_wind = wind
         self._index_segments()
         self.replans += 1

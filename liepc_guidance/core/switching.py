@@ -100,9 +100,18 @@ class WaypointSwitcher:
     """
 
     def __init__(self, waypoints: np.ndarray, origin: np.ndarray, min_turn_radius: float,
-                 params: SwitchParams) -> None:
-        """Route ``waypoints`` (k x 3, m) flown from ``origin`` (3D, m)."""
+                 params: SwitchParams, fly_over: tuple[bool, ...] | None = None) -> None:
+        """Route ``waypoints`` (k x 3, m) flown from ``origin`` (3D, m).
+
+        A *fly-over* waypoint (``fly_over[i]``) is left only once reached within the
+        acceptance radius: no variable-range switch and no pass-by rule (the aircraft
+        comes back for it); only the orbit rule can still give it up, reported as
+        ``abandoned``.
+        """
         self.waypoints = np.asarray(waypoints, dtype=float)
+        self.fly_over = tuple(fly_over) if fly_over else (False,) * len(self.waypoints)
+        if len(self.fly_over) != len(self.waypoints):
+            raise ValueError("fly_over needs one flag per waypoint")
         self.origin = np.asarray(origin, dtype=float)
         self.min_turn_radius = min_turn_radius
         self.params = params
@@ -140,8 +149,10 @@ class WaypointSwitcher:
             return
         nxt = self.waypoints[self.index + 1] if self.index + 1 < len(self.waypoints) else None
         self._next = nxt
-        self.radius = switch_distance(self.previous, self.active, nxt,
-                                      self.min_turn_radius, self.params)
+        self._fly_over = self.fly_over[self.index]
+        self.radius = (self.params.acceptance_radius if self._fly_over else
+                       switch_distance(self.previous, self.active, nxt, self.min_turn_radius,
+                                       self.params))
 
     def resume_at(self, index: int) -> None:
         """Make waypoint ``index`` (clamped to the route) the active one, e.g. after a restart."""
@@ -160,7 +171,7 @@ class WaypointSwitcher:
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
         self._closest = min(self._closest, dist)
         event = None
-        if self._next is not None:
+        if self._next is not None and not self._fly_over:
             approach = None
             if self.params.approach_course and heading is not None:
                 bearing = math.atan2(b[1] - position[1], b[0] - position[0])
@@ -172,7 +183,7 @@ class WaypointSwitcher:
             event = EventKind.WAYPOINT_REACHED
         elif dist < self.radius:
             event = EventKind.WAYPOINT_SWITCHED
-        elif self._passed_by(position, hdist):
+        elif not self._fly_over and self._passed_by(position, hdist):
             event = EventKind.WAYPOINT_PASSED
         elif self._orbiting(position, dist):
             event = EventKind.WAYPOINT_ABANDONED

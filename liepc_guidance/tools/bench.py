@@ -325,7 +325,7 @@ def quality_table(selected: list[Scenario], jobs: int, progress: bool) -> dict:
 # == 3. bounds ============================================================================
 def scenario_bound(scenario: Scenario) -> dict:
     """The scenario's physical lower bound: loiter capture, or time to finish."""
-    params = ModelParams()
+    params = scenario.configure(GuidanceConfig(), False).params  # its airframe's
     mission = scenario.mission(params)
     x0 = scenarios.initial_array(scenario)
     note = "ignores the wind" if any(scenario.wind) else ""
