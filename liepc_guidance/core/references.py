@@ -365,15 +365,34 @@ class WaypointReference:
         self.lookahead = 0.0
         self.turn_radius = 0.0
         self.heading = 0.0
+        self._teardrop = False  # flying straight away from a waypoint inside the turn
+        self._committed = False  # turning back to it: no new teardrop until aligned
 
-    def _inside_turn(self, position: np.ndarray) -> bool:
+    def _teardrop_phase(self, position: np.ndarray) -> bool:
+        """Teardrop state machine (with hysteresis, so the reference cannot toggle).
+
+        Straight on while the waypoint is inside the turn circle; once it is outside a
+        10 % wider circle, turn back to it and do not start another teardrop until the
+        heading is within 45 deg of the bearing to the waypoint.
+        """
+        bearing = math.atan2(self.waypoint[1] - position[1], self.waypoint[0] - position[0])
+        if self._committed and abs(wrap_angle(bearing - self.heading)) < math.radians(45.0):
+            self._committed = False
+        if self._teardrop:
+            if not self._inside_turn(position, 1.1):
+                self._teardrop, self._committed = False, True
+        elif not self._committed and self._inside_turn(position):
+            self._teardrop = True
+        return self._teardrop
+
+    def _inside_turn(self, position: np.ndarray, scale: float = 1.0) -> bool:
         """True if the waypoint is inside the turn circle on its side of the aircraft."""
         c, sn = math.cos(self.heading), math.sin(self.heading)
         dx, dy = self.waypoint[0] - position[0], self.waypoint[1] - position[1]
         side = 1.0 if c * dy - sn * dx >= 0.0 else -1.0
         r = side * self.turn_radius
         cx, cy = position[0] - r * sn, position[1] + r * c
-        return math.hypot(self.waypoint[0] - cx, self.waypoint[1] - cy) < self.turn_radius
+        return math.hypot(self.waypoint[0] - cx, self.waypoint[1] - cy) < scale * self.turn_radius
 
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at the aircraft ``position`` (the bearing depends on it)."""
@@ -393,7 +412,7 @@ class WaypointReference:
                 py = position[1] + self.lookahead * dy / dh
             else:
                 px, py = carrot(position, self.origin, self.waypoint, self.lookahead)
-        if self.turn_radius > 0.0 and self._inside_turn(position):
+        if self.turn_radius > 0.0 and self._teardrop_phase(position):
             px = position[0] + self.lookahead * math.cos(self.heading)
             py = position[1] + self.lookahead * math.sin(self.heading)
         psi = math.atan2(py - position[1], px - position[0])
