@@ -132,22 +132,39 @@ def test_bank_estimate_matches_a_lagging_plant():
         assert est.bank == pytest.approx(plant.bank, abs=1e-9)
 
 
-def test_lead_state_obeys_the_lag_free_dynamics():
-    # z = x + tau x' along a lagging plant: z' = f(z) + G(z) u (lag-free), to first order.
+def test_lead_state_is_the_state_tau_ahead_on_a_steady_turn_and_x_plus_tau_xdot_straight():
     tau, v = 0.8, 150.0
     params = ModelParams(speed=v)
-    plant = Plant(PlantParams(speed=v, bank_tau=tau), np.zeros(5))
-    plant.state[5] = 0.03  # small banks: the lead is exact for the linearised kinematics
-    cmd = -0.02
-    dt = 1e-3
-    z0 = lead_state(plant.state[:5], params, plant.bank, tau)
-    plant.step(dt, cmd, 0.0)
-    z1 = lead_state(plant.state[:5], params, plant.bank, tau)
-    dz = (z1 - z0) / dt
-    # Lag-free model at z with the command itself: psi' = g/V tan(u) to first order in u.
-    assert dz[3] == pytest.approx(GRAVITY / v * cmd, rel=0.01)
-    assert dz[0] == pytest.approx(v * math.cos(z0[3]), rel=1e-3)
-    assert dz[1] == pytest.approx(v * math.sin(z0[3]), rel=2e-2)
+    bank = 0.5
+    plant = Plant(PlantParams(speed=v), np.array([100.0, -50.0, 10.0, 0.3, 0.0]))
+    z = lead_state(plant.state[:5], params, bank, tau)
+    for _ in range(80):  # fly tau = 0.8 s at that bank
+        plant.step(0.01, bank, 0.0)
+    np.testing.assert_allclose(z, plant.state[:5], atol=1e-6)
+    # Straight flight: exactly x + tau x'.
+    z = lead_state(np.array([0.0, 0.0, 0.0, 0.4, 0.02]), params, 0.0, tau)
+    np.testing.assert_allclose(z, [tau * v * math.cos(0.4), tau * v * math.sin(0.4),
+                                   tau * v * 0.02, 0.4, 0.02], atol=1e-12)
+
+
+def test_lead_cancels_the_roll_lag_in_a_heading_loop():
+    # psi' = g/V tan(phi), phi' = (u - phi)/tau, u = -k psi_led: with the lead the loop
+    # has the lag-free pole -k g/V and the lag's own pole -1/tau (no oscillation);
+    # without it the same gain oscillates.
+    tau, v, k = 1.0, 50.0, 20.0
+    params = ModelParams(speed=v)
+    for lead, oscillates in ((True, False), (False, True)):
+        plant = Plant(PlantParams(speed=v, bank_tau=tau, bank_max=1.5), np.array(
+            [0.0, 0.0, 0.0, 0.2, 0.0]))
+        psis = []
+        for _ in range(1500):
+            psi = (lead_state(plant.state[:5], params, plant.bank, tau)[3] if lead
+                   else plant.state[3])
+            plant.step(DT, float(np.clip(math.atan(-k * psi), -1.5, 1.5)), 0.0)
+            psis.append(plant.state[3])
+        crossings = int(np.sum(np.diff(np.sign(psis)) != 0))
+        assert (crossings > 2) == oscillates, (lead, crossings)
+        assert abs(psis[-1]) < 1e-3
 
 
 def _circle_flight(noise: float, angle_noise: float, seconds: float = 60.0):

@@ -71,7 +71,7 @@ class FlyableParams:
     """
 
     carrot_gain: float = 0.5
-    carrot_damping: float = 1.0
+    carrot_damping: float = 2.0
     lag_lead: bool = True
     lag_h_factor: float = 2.0
     turn_h_factor: float = 0.5
