@@ -78,6 +78,10 @@ class LiePCLaw:
         return lookahead_distance(self.controller.weights, self._psi_index, self.h, p.speed,
                                   p.gravity, dt, gain, damping)
 
+    def switch_params(self, params: SwitchParams) -> SwitchParams:
+        """The paper's switcher, as the leg configures it."""
+        return params
+
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
                 dt: float, adaptive: bool) -> np.ndarray:
         """u = [tan phi, gamma rate] from the predictive law."""
@@ -166,10 +170,9 @@ class Guidance:
             sp = SwitchParams(**{**vars(self.config.switch),
                                  "acceptance_radius": leg.acceptance_radius,
                                  "variable_range": leg.switching == "variable_range"})
-            adjust = getattr(self.law, "switch_params", None)
-            if adjust is not None:  # a law may impose its own rule (L1: min(acceptance, L1))
-                sp = adjust(sp)
-            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, leg.fly_over)
+            # A law may impose its own rule (L1: min(acceptance, L1), no variable range).
+            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin,
+                                              self.law.switch_params(sp), leg.fly_over)
             self._switcher.resume_at(waypoint_index)
             self._leg_duration = None
             self._target = self._waypoint_target(leg, state)
@@ -320,8 +323,7 @@ class Guidance:
         leg = self.mission.legs[self.leg_index]
         target = self._target
         pos = state.position
-        if hasattr(target, "wind"):  # loiter and route references use the wind estimate
-            target.wind = self.params.wind
+        target.set_wind(self.params.wind)
         gain = self.config.flyable.carrot_gain
         if isinstance(target, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
             target.lookahead = self.law.lookahead(dt, gain, self.config.flyable.carrot_damping)
