@@ -20,7 +20,6 @@ import pytest
 from liepc_guidance.core.controller import LiePredictiveController, paper_weights
 from liepc_guidance.core.estimation import BankEstimate, StateFilter, lead_state
 from liepc_guidance.core.lookahead import (
-    carrot,
     cross_track_loop,
     heading_gain,
     lookahead_distance,
@@ -29,7 +28,7 @@ from liepc_guidance.core.lookahead import (
 from liepc_guidance.core.metrics import bank_rate_rms, bank_reversals
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import GRAVITY, ModelParams, make_model
-from liepc_guidance.core.references import RefSample
+from liepc_guidance.core.references import RefSample, carrot
 from liepc_guidance.core.types import FlyableParams, GuidanceConfig
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.simulator import simulate

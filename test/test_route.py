@@ -12,7 +12,7 @@ from liepc_guidance.core.mission import WaypointLeg, load_mission_file
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.route import RouteParams, RouteReference, _switch_failures, build_route
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
-from liepc_guidance.core.types import AircraftState, GuidanceConfig
+from liepc_guidance.core.types import AircraftState, FlyableParams, GuidanceConfig
 from liepc_guidance.tools.simulator import simulate
 
 PARAMS = ModelParams()
@@ -173,8 +173,11 @@ def test_route_with_adaptive_h_reaches_every_waypoint(repo_root):
     mission = load_mission_file(str(repo_root / "config/missions/route_adaptive.yaml"), RMIN)
     leg = mission.legs[0]
     assert leg.reference == "route" and leg.adaptive is True
+    # Start at the configured h (0.5 s), not at the airframe's h (turn_h_factor), so
+    # that the adaptive rule has room to move.
     config = GuidanceConfig(model="3d", adaptive=AdaptiveStep(
-        enabled=True, h_min=0.3, h_max=1.5, max_change=0.005))
+        enabled=True, h_min=0.3, h_max=1.5, max_change=0.005),
+        flyable=FlyableParams(turn_h_factor=0.0))
     result = simulate(mission, config, np.zeros(5), t_max=400.0)
     assert result.completed
     reached = [e for _, e in result.events if e.kind.counts_as_reached]

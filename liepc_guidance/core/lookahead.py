@@ -20,7 +20,8 @@ chatter of issue 13 (K = 2 at L = D* = 2 V (a^2 + 1) / (g dt a) for the 3D weigh
 
 What. The law tracks a *carrot* instead of the waypoint: the point of the leg (previous
 waypoint -> waypoint) at distance ``L`` from the aircraft, ``L`` chosen so that
-``K <= gain`` (:func:`lookahead_distance`); within ``L`` of the waypoint the carrot is
+``K <= gain`` (:func:`lookahead_distance`; the point itself:
+:func:`liepc_guidance.core.references.carrot`); within ``L`` of the waypoint the carrot is
 the waypoint itself, i.e. the paper's law. Off the leg by more than ``L`` the carrot is
 the point ``L`` towards the leg's nearest point. The distance to the carrot never
 exceeds ``L``, so K never exceeds ``gain`` at any distance or speed.
@@ -41,12 +42,10 @@ that -- far inside the discrete bound.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:  # the controller imports references, which import this module
-    from liepc_guidance.core.controller import Weights
+from liepc_guidance.core.controller import Weights
 
 
 def heading_gain(weights: Weights, psi_index: int, h: float, speed: float, gravity: float,
@@ -100,37 +99,3 @@ def cross_track_loop(weights: Weights, psi_index: int, h: float, speed: float,
     k = heading_gain(weights, psi_index, h, speed, gravity, distance)
     omega = math.sqrt(gravity * k / distance)
     return omega, gravity * k / speed / (2.0 * omega)
-
-
-def carrot(position: np.ndarray, origin: np.ndarray, waypoint: np.ndarray,
-           lookahead: float) -> tuple[float, float]:
-    """Carrot (x, y) on the leg origin -> waypoint at most ``lookahead`` m from ``position``.
-
-    The leg point at distance ``lookahead`` ahead of the aircraft's projection (the
-    intersection of the look-ahead circle with the leg, towards the waypoint); the
-    waypoint itself once it is within ``lookahead``; and, when the aircraft is farther
-    than ``lookahead`` from the leg, the point ``lookahead`` towards the leg.
-    """
-    px, py = float(position[0]), float(position[1])
-    wx, wy = float(waypoint[0]), float(waypoint[1])
-    if math.hypot(wx - px, wy - py) <= lookahead:
-        return wx, wy
-    ox, oy = float(origin[0]), float(origin[1])
-    lx, ly = wx - ox, wy - oy
-    length = math.hypot(lx, ly)
-    if length == 0.0:  # no leg: straight at the waypoint, clipped
-        d = math.hypot(wx - px, wy - py)
-        return px + lookahead * (wx - px) / d, py + lookahead * (wy - py) / d
-    tx, ty = lx / length, ly / length
-    along = (px - ox) * tx + (py - oy) * ty
-    cross = -(px - ox) * ty + (py - oy) * tx
-    if abs(cross) < lookahead:
-        s = along + math.sqrt(lookahead * lookahead - cross * cross)
-        if s <= length:
-            return ox + s * tx, oy + s * ty
-        fx, fy = wx, wy  # past the waypoint along the leg: back towards it
-    else:
-        s = min(max(along, 0.0), length)
-        fx, fy = ox + s * tx, oy + s * ty
-    d = math.hypot(fx - px, fy - py)
-    return px + lookahead * (fx - px) / d, py + lookahead * (fy - py) / d

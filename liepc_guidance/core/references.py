@@ -34,7 +34,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from liepc_guidance.core.dubins import dubins_length, dubins_path
-from liepc_guidance.core.lookahead import carrot
 
 TWO_PI = 2.0 * math.pi
 
@@ -340,6 +339,40 @@ class LoiterReference:
         return self._nearest_value
 
 
+def carrot(position: np.ndarray, origin: np.ndarray, waypoint: np.ndarray,
+           lookahead: float) -> tuple[float, float]:
+    """Carrot (x, y) on the leg origin -> waypoint at most ``lookahead`` m from ``position``.
+
+    The leg point at distance ``lookahead`` ahead of the aircraft's projection (the
+    intersection of the look-ahead circle with the leg, towards the waypoint); the
+    waypoint itself once it is within ``lookahead``; and, when the aircraft is farther
+    than ``lookahead`` from the leg, the point ``lookahead`` towards the leg.
+    """
+    px, py = float(position[0]), float(position[1])
+    wx, wy = float(waypoint[0]), float(waypoint[1])
+    if math.hypot(wx - px, wy - py) <= lookahead:
+        return wx, wy
+    ox, oy = float(origin[0]), float(origin[1])
+    lx, ly = wx - ox, wy - oy
+    length = math.hypot(lx, ly)
+    if length == 0.0:  # no leg: straight at the waypoint, clipped
+        d = math.hypot(wx - px, wy - py)
+        return px + lookahead * (wx - px) / d, py + lookahead * (wy - py) / d
+    tx, ty = lx / length, ly / length
+    along = (px - ox) * tx + (py - oy) * ty
+    cross = -(px - ox) * ty + (py - oy) * tx
+    if abs(cross) < lookahead:
+        s = along + math.sqrt(lookahead * lookahead - cross * cross)
+        if s <= length:
+            return ox + s * tx, oy + s * ty
+        fx, fy = wx, wy  # past the waypoint along the leg: back towards it
+    else:
+        s = min(max(along, 0.0), length)
+        fx, fy = ox + s * tx, oy + s * ty
+    d = math.hypot(fx - px, fy - py)
+    return px + lookahead * (fx - px) / d, py + lookahead * (fy - py) / d
+
+
 class WaypointReference:
     """A fixed waypoint: q = [x_wp, y_wp, z_wp, psi_ref, gamma_ref], constant in time.
 
@@ -348,7 +381,7 @@ class WaypointReference:
     The leg line (from ``origin`` to the waypoint) gives the cross-track error.
 
     With ``lookahead > 0`` (m; set by the guidance every step) the horizontal reference
-    point is the carrot of :func:`~liepc_guidance.core.lookahead.carrot` (on the leg, at
+    point is the carrot of :func:`carrot` (on the leg, at
     most ``lookahead`` from the aircraft) and ``psi_ref`` the bearing to it: bounded
     heading authority at any distance. ``lookahead = 0`` is the paper's reference.
 

@@ -210,7 +210,13 @@ class Scenario:
 
     def mission(self, params: ModelParams, loiter: dict | None = None,
                 waypoints: dict | None = None) -> Mission:
-        """The parsed mission, with ``loiter`` / ``waypoints`` fields set on those legs."""
+        """The parsed mission, with ``loiter`` / ``waypoints`` fields set on those legs.
+
+        Validated against this scenario's airframe (its R_min), whatever ``params`` say.
+        """
+        if self.airframe is not None:
+            frame = AIRFRAMES[self.airframe]
+            params = replace(params, speed=frame.speed, bank_max=frame.bank_max)
         doc = copy.deepcopy(self.doc)
         for leg in doc["legs"]:
             if leg.get("type") == "loiter":

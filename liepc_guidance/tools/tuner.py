@@ -60,7 +60,7 @@ from liepc_guidance.core.controller import AdaptiveStep, Weights, paper_weights
 from liepc_guidance.core.events import leg_completed, waypoints_reached
 from liepc_guidance.core.mission import Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.types import FlyableParams, GuidanceConfig
 from liepc_guidance.tools.scenarios import (
     SHARP_ROUTE,
     Scenario,
@@ -160,7 +160,10 @@ def config_for(cand: dict, model: str, wind_estimation: bool) -> GuidanceConfig:
     return GuidanceConfig(model=model, law="liepc", weights=weights,
                           h=min(max(cand["h"], h_min), h_max),
                           loiter_h=min(max(cand["loiter_h"], h_min), h_max),
-                          adaptive=adaptive, wind_estimation=wind_estimation)
+                          adaptive=adaptive, wind_estimation=wind_estimation,
+                          # The tuner searches the law's own parameters (TUNING.md was
+                          # measured so); issue 13's flyable features stay off here.
+                          flyable=FlyableParams.off())
 
 
 def normalise(cand: dict) -> dict:
