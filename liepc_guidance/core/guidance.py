@@ -34,10 +34,12 @@ from liepc_guidance.core.l1 import L1Law
 from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
+from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import LoiterReference, RefSample, WaypointReference
 from liepc_guidance.core.route import RouteReference
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.types import (
+    LAWS,
     AircraftState,
     GuidanceConfig,
     GuidanceLaw,
@@ -78,8 +80,8 @@ class LiePCLaw:
         return lookahead_distance(self.controller.weights, self._psi_index, self.h, p.speed,
                                   p.gravity, dt, gain, damping)
 
-    def switch_params(self, params: SwitchParams) -> SwitchParams:
-        """The paper's switcher, as the leg configures it."""
+    def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:
+        """The mission's switching, unchanged."""
         return params
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
@@ -106,7 +108,9 @@ def make_law(config: GuidanceConfig) -> GuidanceLaw:
         return LiePCLaw(config)
     if config.law == "l1":
         return L1Law(config)
-    raise ValueError(f"unknown guidance law {config.law!r}; expected 'liepc' or 'l1'")
+    if config.law == "npfg":
+        return NPFGLaw(config)
+    raise ValueError(f"unknown guidance law {config.law!r}; expected one of {LAWS}")
 
 
 class Guidance:
@@ -126,6 +130,7 @@ class Guidance:
         self.done = True
         self._target: Target | None = None
         self._switcher: WaypointSwitcher | None = None
+        self._leg_switch: SwitchParams | None = None  # the leg's own (mission) switching
         self._leg_duration: float | None = None
         self._wind = np.zeros(2)
         self._last_t: float | None = None
@@ -167,12 +172,13 @@ class Guidance:
         pos = state.position.copy()
         rmin = self.params.min_turn_radius
         if isinstance(leg, WaypointLeg):
-            sp = SwitchParams(**{**vars(self.config.switch),
-                                 "acceptance_radius": leg.acceptance_radius,
-                                 "variable_range": leg.switching == "variable_range"})
-            # A law may impose its own rule (L1: min(acceptance, L1), no variable range).
-            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin,
-                                              self.law.switch_params(sp), leg.fly_over)
+            self._leg_switch = SwitchParams(**{**vars(self.config.switch),
+                                               "acceptance_radius": leg.acceptance_radius,
+                                               "variable_range":
+                                                   leg.switching == "variable_range"})
+            # A baseline imposes its flight stack's rule (see GuidanceLaw.switch_params).
+            sp = self.law.switch_params(self._leg_switch, self._ground_speed(state))
+            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, leg.fly_over)
             self._switcher.resume_at(waypoint_index)
             self._leg_duration = None
             self._target = self._waypoint_target(leg, state)
@@ -245,18 +251,23 @@ class Guidance:
         self._wind += k * (measured - self._wind)
         self.params.wind = (float(self._wind[0]), float(self._wind[1]))
 
+    def _ground_speed(self, state: AircraftState) -> float:
+        """Horizontal ground speed, m/s (the airspeed when no ground velocity is given)."""
+        if state.ground_velocity is None:
+            return self.params.speed
+        return float(math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
+
     def _update_switcher(self, state: AircraftState) -> None:
-        """Turn radius over the ground (wind) and lag lead distance for the switcher."""
+        """Turn radius over the ground (wind), lag lead distance and the law's switch rule."""
         p = self.params
         wind = math.hypot(*p.wind)
+        v = self._ground_speed(state)
         self._switcher.turn_radius = p.min_turn_radius * ((p.speed + wind) / p.speed) ** 2
         if self.config.bank_lag > 0.0:
-            v = p.speed if state.ground_velocity is None else float(
-                math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
-            # With the lag lead the law already sees the aircraft tau ahead: one tau of
-            # ground speed; without it, the bank reaches 95 % of a step in 3 tau.
-            factor = 3.0 if self._lead > 0.0 else 3.0
-            self._switcher.lead_distance = factor * self.config.bank_lag * v
+            # 3 tau of ground speed: the bank reaches 95 % of a step in 3 tau (with the
+            # lag lead too: measured, 1 or 2 tau overshoot more).
+            self._switcher.lead_distance = 3.0 * self.config.bank_lag * v
+        self._switcher.params = self.law.switch_params(self._leg_switch, v)
 
     def hold_output(self, state: AircraftState,
                     events: list[Event] | None = None) -> GuidanceOutput:
