@@ -173,11 +173,12 @@ def test_route_with_adaptive_h_reaches_every_waypoint(repo_root):
     mission = load_mission_file(str(repo_root / "config/missions/route_adaptive.yaml"), RMIN)
     leg = mission.legs[0]
     assert leg.reference == "route" and leg.adaptive is True
-    # Start at the configured h (0.5 s), not at the airframe's h (turn_h_factor), so
-    # that the adaptive rule has room to move.
+    # The adaptive rule of the paper's law (flyable features off: with them h starts at
+    # the airframe's 1.35 s, and the feed-forward cost leaves almost no gradient -- h
+    # moves by 0.016 s on this route).
     config = GuidanceConfig(model="3d", adaptive=AdaptiveStep(
         enabled=True, h_min=0.3, h_max=1.5, max_change=0.005),
-        flyable=FlyableParams(turn_h_factor=0.0))
+        flyable=FlyableParams.off())
     result = simulate(mission, config, np.zeros(5), t_max=400.0)
     assert result.completed
     reached = [e for _, e in result.events if e.kind.counts_as_reached]

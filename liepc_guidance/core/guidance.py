@@ -41,6 +41,7 @@ from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.types import (
     LAWS,
     AircraftState,
+    FlyableParams,
     GuidanceConfig,
     GuidanceLaw,
     GuidanceOutput,
@@ -134,7 +135,9 @@ class Guidance:
         self._leg_duration: float | None = None
         self._wind = np.zeros(2)
         self._last_t: float | None = None
-        fly = config.flyable
+        # The flyable features are the predictive law's (a baseline stays the baseline).
+        fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
+        self._fly = fly
         self._bank = BankEstimate(config.bank_lag)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
         self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
@@ -203,7 +206,7 @@ class Guidance:
             h = self.config.loiter_h
         # A slower airframe gets a slower loop (issue 13): h from its roll time constant
         # and from its largest turn rate.
-        fly, p = self.config.flyable, self.params
+        fly, p = self._fly, self.params
         turn_rate_max = p.gravity * math.tan(p.bank_max) / p.speed
         return max(h, fly.lag_h_factor * self.config.bank_lag,
                    fly.turn_h_factor / turn_rate_max)
@@ -291,7 +294,7 @@ class Guidance:
 
     def _send(self, out: GuidanceOutput, dt: float) -> GuidanceOutput:
         """Rate-limit the bank command to what the airframe can roll; remember it."""
-        rate = self.config.flyable.bank_rate_max
+        rate = self._fly.bank_rate_max
         if rate > 0.0 and dt > 0.0 and math.isfinite(out.bank) and self._sent:
             last = self._bank.command
             out.bank = last + min(max(out.bank - last, -rate * dt), rate * dt)
@@ -309,7 +312,7 @@ class Guidance:
 
     def _condition(self, ref: RefSample, state: AircraftState) -> RefSample:
         """Clip the altitude error the law sees (FlyableParams.climb_fraction)."""
-        fraction = self.config.flyable.climb_fraction
+        fraction = self._fly.climb_fraction
         if fraction <= 0.0 or self.config.model != "3d":
             return ref
         band = fraction * self.law.h * self.params.speed * self.params.gamma_max
@@ -335,9 +338,9 @@ class Guidance:
         target = self._target
         pos = state.position
         target.set_wind(self.params.wind)
-        gain = self.config.flyable.carrot_gain
+        gain = self._fly.carrot_gain
         if isinstance(target, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
-            target.lookahead = self.law.lookahead(dt, gain, self.config.flyable.carrot_damping)
+            target.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
         t_law, law_state = self._law_view(t, state)
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
             # Teardrop rule, with a margin: the law flies its turns a little wider.
