@@ -98,8 +98,8 @@ class StateFilter:
         self.time_constant = time_constant
         self.reset_gap = reset_gap
         self.reset_distance = reset_distance
-        self._x: np.ndarray | None = None
-        self._v: np.ndarray | None = None
+        self._x: list[float] | None = None
+        self._v: list[float] | None = None
         self._t: float | None = None
 
     def update(self, t: float, full: np.ndarray, ground_velocity: np.ndarray | None,
@@ -109,16 +109,18 @@ class StateFilter:
         ``mean_bank`` is the estimated mean bank and ``gamma_rate`` the commanded
         flight-path-angle rate since the previous update.
         """
-        meas = np.asarray(full[:5], dtype=float)
-        vel = None if ground_velocity is None else np.asarray(ground_velocity[:3], dtype=float)
+        # Plain floats: a handful of scalars costs less than tiny numpy arrays.
+        meas = [float(v) for v in full[:5]]
+        vel = None if ground_velocity is None else [float(v) for v in ground_velocity[:3]]
         dt = None if self._t is None else t - self._t
-        if (self._x is None or dt is None or not 0.0 <= dt <= self.reset_gap
-                or float(np.linalg.norm(meas[:3] - self._x[:3])) > self.reset_distance):
-            self._x, self._v, self._t = meas.copy(), vel, t
-            return meas.copy()
         x = self._x
+        if (x is None or dt is None or not 0.0 <= dt <= self.reset_gap
+                or math.dist(meas[:3], x[:3]) > self.reset_distance):
+            self._x, self._v, self._t = list(meas), vel, t
+            return np.array(meas)
         if vel is not None and self._v is not None:
-            x[:3] += dt * 0.5 * (vel + self._v)  # trapezoid: exact for constant acceleration
+            for i in range(3):  # trapezoid: exact for constant acceleration
+                x[i] += dt * 0.5 * (vel[i] + self._v[i])
         else:
             x[0] += dt * (params.speed * math.cos(x[3]) + params.wind[0])
             x[1] += dt * (params.speed * math.sin(x[3]) + params.wind[1])
@@ -126,8 +128,8 @@ class StateFilter:
         x[3] += dt * params.gravity / params.speed * math.tan(mean_bank)
         x[4] += dt * gamma_rate
         k = 1.0 - math.exp(-dt / self.time_constant)
-        innovation = meas - x
-        innovation[3] = wrap_angle(innovation[3])
-        x += k * innovation  # psi stays continuous (unwrapped), like the measurement
+        for i in range(5):
+            innovation = wrap_angle(meas[i] - x[i]) if i == 3 else meas[i] - x[i]
+            x[i] += k * innovation  # psi stays continuous (unwrapped), like the measurement
         self._v, self._t = vel, t
-        return x.copy()
+        return np.array(x)

@@ -63,6 +63,8 @@ class LiePCLaw:
             self.model, weights, h=config.h, adaptive=AdaptiveStep(**vars(config.adaptive)),
             feedforward=config.flyable.feedforward)
         self._psi_index = list(self.model.state_names).index("psi")
+        self._lookahead_key: tuple | None = None
+        self._lookahead = 0.0
         self._adaptive_enabled = config.adaptive.enabled
         self.level_time = config.level_time
 
@@ -78,8 +80,12 @@ class LiePCLaw:
     def lookahead(self, dt: float, gain: float, damping: float) -> float:
         """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``)."""
         p = self.model.params
-        return lookahead_distance(self.controller.weights, self._psi_index, self.h, p.speed,
-                                  p.gravity, dt, gain, damping)
+        key = (self.h, dt, gain, damping, p.speed, p.gravity)
+        if key != self._lookahead_key:  # the same every step unless h adapts
+            self._lookahead_key = key
+            self._lookahead = lookahead_distance(self.controller.weights, self._psi_index,
+                                                 self.h, p.speed, p.gravity, dt, gain, damping)
+        return self._lookahead
 
     def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:
         """The mission's switching, unchanged."""
