@@ -344,7 +344,9 @@ def test_hostile_missions_are_rejected_while_the_running_one_flies_on(procs, lin
     assert_bounded(cmds)
     gaps = np.diff([c[0] for c in cmds])
     assert gaps.max() < 2.0, f"commands stopped for {gaps.max():.2f} s during an attack"
-    assert {r[:2] for r in link.refs} == {(20000.0, 0.0)}  # never flew anything else
+    # Never flew anything else: every reference is the leg's carrot, on the leg towards
+    # (20000, 0) (issue 13: the law tracks a carrot at a bounded look-ahead distance).
+    assert all(abs(r[1]) < 1e-6 and 0.0 <= r[0] <= 20000.0 for r in link.refs), link.refs[:3]
     status = link.statuses[-1]
     assert (status.mission_id, status.state) == (running, "active")
     counters = link.fresh_counters("guidance_node")
@@ -460,5 +462,7 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     t += 20_000_000
     pub.publish(odom(t, [3000.0, 200.0, 500.0, 1.57, 0.0]))
     link.spin_until(lambda: link.cmds and link.cmds[-1][1] == t, 10, "a command")
-    assert link.refs[-1][:2] == (3000.0, 3000.0)                 # flying to waypoint 1
+    # Flying to waypoint 1: the reference is the carrot on the leg (3000, 0) -> (3000, 3000).
+    x, y = link.refs[-1][:2]
+    assert x == pytest.approx(3000.0) and 200.0 < y <= 3000.0
     assert link.statuses[-1].waypoint == 1
