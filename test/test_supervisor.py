@@ -31,6 +31,17 @@ MID = mission_id(DOC)
 STEP = 20_000_000  # 50 Hz, ns
 
 
+def assert_heads_for(reference: np.ndarray, waypoint: tuple[float, float]) -> None:
+    """The reference point is on the way from the aircraft (near the origin) to ``waypoint``.
+
+    On a waypoint leg the law tracks a carrot on the leg at a bounded look-ahead distance
+    (issue 13), so the reference is not the waypoint itself but lies towards it.
+    """
+    bearing = math.atan2(reference[1], reference[0])
+    assert abs(bearing - math.atan2(waypoint[1], waypoint[0])) < math.radians(2.0), reference
+    assert math.hypot(reference[0], reference[1]) <= math.hypot(*waypoint) + 1e-9
+
+
 def state(x=0.0, y=0.0, z=0.0, psi=0.0, gamma=0.0) -> AircraftState:
     """An aircraft at (x, y, z) flying at 150 m/s along psi."""
     full = np.array([x, y, z, psi, gamma])
@@ -128,7 +139,7 @@ def test_a_new_mission_replaces_the_running_one_at_once():
     other = b"legs:\n  - type: waypoints\n    waypoints: [[-2000, 500, 0]]\n"
     f.send(other)
     out = f.odom(state())
-    assert out.command.output.reference[:2].tolist() == [-2000.0, 500.0]
+    assert_heads_for(out.command.output.reference[:2], (-2000.0, 500.0))
     assert f.last.mission_id == mission_id(other)
 
 
@@ -141,7 +152,7 @@ def test_a_burst_of_missions_ends_with_the_last():
     for doc in docs:
         f.send(doc)
     out = f.odom(state())
-    assert out.command.output.reference[:2].tolist() == [-5000.0, 500.0]
+    assert_heads_for(out.command.output.reference[:2], (-5000.0, 500.0))
     assert (f.last.mission_id, f.last.name) == (mission_id(docs[-1]), "b4")
     assert f.sup.counters["missions_accepted"] == 6
 
@@ -228,7 +239,7 @@ def test_a_mission_accepted_while_stale_starts_at_the_next_odometry():
     assert out.command is None and f.last.state == "accepted"
     f.wall += 1.0
     out = f.odom(state())
-    assert out.command.output.reference[:2].tolist() == [-2000.0, 500.0]
+    assert_heads_for(out.command.output.reference[:2], (-2000.0, 500.0))
     assert [(s.state, s.event) for s in out.statuses] == [("accepted", "odometry back"),
                                                           ("active", "started")]
 
