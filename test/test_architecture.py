@@ -1,6 +1,7 @@
 """The layer rules of docs/ARCHITECTURE.md, checked over the AST of every module.
 
-- ``liepc_guidance.core`` is ROS-free: it imports the standard library, numpy and yaml,
+- ``liepc_guidance.core`` is ROS-free: it imports the standard library, numpy, yaml and
+  pymap3d (geodetic missions),
   and nothing of ours outside the core (no ros/, bags/, tools/, sim_node).
 - ``liepc_guidance.bags`` reads and writes bags without rclpy and without the nodes.
 - ``liepc_guidance.ros`` never imports the developer tools.
@@ -20,9 +21,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("liepc_guidance", "sim_node")
-CORE_THIRD_PARTY = {"numpy", "yaml"}
+# pymap3d: pure-Python WGS-84 conversions of geodetic missions (core/geodetic.py), ROS-free.
+CORE_THIRD_PARTY = {"numpy", "yaml", "pymap3d"}
 NODE_MODULES = {"liepc_guidance.ros.guidance_node", "liepc_guidance.ros.recorder",
-                "liepc_guidance.ros.mission_cli", "liepc_guidance.ros.bringup"}
+                "liepc_guidance.ros.mission_cli", "liepc_guidance.ros.bringup",
+                "liepc_guidance.ros.mavlink_bridge"}
 
 
 def _module_name(path: Path) -> str:
@@ -109,6 +112,12 @@ def test_sim_node_uses_no_guidance_node_module_and_no_tools(module):
     bad = {n for n in _ours(MODULES[module])
            if any(_in(n, node) for node in NODE_MODULES) or _in(n, "liepc_guidance.tools")}
     assert not bad, f"{module} imports {sorted(bad)}"
+
+
+def test_the_process_launcher_is_stdlib_only():
+    # Used by ros/bringup, tools/ and the tests, so it may import none of them (nor rclpy).
+    imports = {n.split(".")[0] for n in MODULES["liepc_guidance.processes"] if n}
+    assert imports <= set(sys.stdlib_module_names), imports
 
 
 def _cycle() -> list[str] | None:

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from liepc_guidance.core.geodetic import GeodeticError, Origin, resolve
 from liepc_guidance.core.references import SegmentPath, pattern_path
 
 
@@ -173,6 +174,8 @@ class Mission:
     legs: list[Leg]
     name: str = ""
     source: dict = field(default_factory=dict)
+    # The map frame's geodetic origin (core/geodetic.py), None for a local-only mission.
+    origin: Origin | None = None
 
     def to_dict(self) -> dict:
         """The validated document (JSON-serialisable) this mission was parsed from."""
@@ -473,20 +476,27 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
 
 
 def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
-                  limits: Limits = Limits(), fence: Geofence | None = None) -> Mission:
+                  limits: Limits = Limits(), fence: Geofence | None = None,
+                  origin: Origin | None = None) -> Mission:
     """Parse and validate a mission document (text or already-decoded dict).
 
     ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
+    ``origin`` is the map frame's geodetic origin, if it has one (see
+    :func:`liepc_guidance.core.geodetic.resolve`: lat/lon points and a document origin).
     Raises :class:`MissionError` on any problem; never another exception type.
     """
-    doc = _document(doc, limits)
+    original = _document(doc, limits)
+    try:
+        doc, frame_origin = resolve(original, origin)
+    except GeodeticError as exc:
+        raise MissionError(str(exc)) from None
     legs = [_parse_leg(raw, f"leg {i}", min_turn_radius, limits, fence)
             for i, raw in enumerate(_raw_legs(doc, limits))]
     try:
-        source = json.loads(json.dumps(doc))
+        source = json.loads(json.dumps(original))
     except (TypeError, ValueError) as exc:
         raise MissionError(f"mission: document is not JSON-representable: {exc}") from None
-    return Mission(legs=legs, name=doc.get("name", ""), source=source)
+    return Mission(legs=legs, name=doc.get("name", ""), source=source, origin=frame_origin)
 
 
 def load_mission_file(path: str, min_turn_radius: float = 0.0, **kwargs: Any) -> Mission:
