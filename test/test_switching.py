@@ -15,7 +15,7 @@ from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.mission import load_mission_file, parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher, course, switch_distance
-from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.types import FlyableParams, GuidanceConfig
 from liepc_guidance.tools.simulator import simulate
 
 R_MIN = 404.558  # m, by hand (module docstring)
@@ -205,7 +205,8 @@ def fly(doc_or_path, model: str, t_max: float, initial=None):
                else parse_mission(doc_or_path, rmin))
     # The paper's switching rule (course change from the leg course A->B).
     config = GuidanceConfig(model=model, weights=paper_weights(model), h=0.5, loiter_h=None,
-                            switch=SwitchParams(approach_course=False))
+                            switch=SwitchParams(approach_course=False),
+                            flyable=FlyableParams.off())
     start = np.zeros(5) if initial is None else np.asarray(initial, float)
     return mission, simulate(mission, config, start, t_max)
 
@@ -304,8 +305,11 @@ def test_known_bank_lag_switches_earlier_and_removes_the_overshoot(repo_root):
     mission = load_mission_file(str(repo_root / "config/missions/waypoints_three.yaml"), R_MIN)
     overshoot = {}
     for lag in (0.0, 0.5):
-        result = simulate(mission, GuidanceConfig(model="planar", bank_lag=lag), np.zeros(5),
-                          200.0, plant=PlantParams(bank_tau=0.5))
+        # The switching rule itself, with the law of main before issue 13 (flyable off):
+        # the flyable defaults overshoot this paper route by ~180 m with the lag (see
+        # docs/GUIDANCE.md, "where we lose").
+        config = GuidanceConfig(model="planar", bank_lag=lag, flyable=FlyableParams.off())
+        result = simulate(mission, config, np.zeros(5), 200.0, plant=PlantParams(bank_tau=0.5))
         assert result.completed and result.waypoints_reached() == 3
         overshoot[lag] = max(turn_overshoots(mission, result, math.radians(5.0)))
     assert overshoot[0.0] > 100.0       # unaware of the lag: swings out by ~170 m

@@ -10,6 +10,7 @@ from liepc_guidance.core import bounds
 from liepc_guidance.core.guidance import make_law
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
 
@@ -19,7 +20,7 @@ def scenario_bound(scenario: Scenario, rule: bounds.SwitchRule | None = None) ->
 
     ``rule`` is a law's own waypoint switching (the baselines leave waypoints farther away).
     """
-    params = ModelParams()
+    params = scenario.configure(GuidanceConfig(), False).params  # its airframe's
     mission = scenario.mission(params)
     x0 = scenarios.initial_array(scenario)
     note = "ignores the wind" if any(scenario.wind) else ""
