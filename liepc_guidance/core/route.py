@@ -199,6 +199,8 @@ class RouteGeometry:
     min_turn_radius: float
     route_length: float = 0.0
     unserved: list[int] = field(default_factory=list)
+    table: tuple | None = field(default=None, repr=False, compare=False)
+    """Segment arrays for vectorised sampling (filled on first use)."""
 
 
 class _Turtle:
@@ -364,13 +366,26 @@ def _profile(plan: _Plan, ws: list[float], total: float,
     return AltitudeProfile(z_ctrl[0], knots_s, knots_g)
 
 
+def _segment_table(geometry: RouteGeometry) -> tuple[np.ndarray, ...]:
+    """(starts, x0, y0, psi0, length, kappa) of the route's segments as arrays, built once.
+
+    Building them from the segment objects on every sampling call made the route check
+    quadratic in the number of waypoints (12.8 s for 1000).
+    """
+    if geometry.table is None:
+        segs = geometry.path.segments
+        starts = np.cumsum([0.0] + [seg.length for seg in segs])
+        cols = tuple(np.array([getattr(seg, k) for seg in segs])
+                     for k in ("x0", "y0", "psi0", "length", "kappa"))
+        geometry.table = (starts, *cols)
+    return geometry.table
+
+
 def _positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
     """Route points (x, y, z, psi) at the arc lengths ``s`` (vectorised; m, rad)."""
-    segs = geometry.path.segments
-    starts = np.cumsum([0.0] + [seg.length for seg in segs])
-    i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(segs) - 1)
-    x0, y0, psi0, length, kappa = (np.array([getattr(seg, k) for seg in segs])[i]
-                                   for k in ("x0", "y0", "psi0", "length", "kappa"))
+    starts, *cols = _segment_table(geometry)
+    i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(cols[0]) - 1)
+    x0, y0, psi0, length, kappa = (c[i] for c in cols)
     u = np.clip(s - starts[i], 0.0, length)
     straight = kappa == 0.0
     k = np.where(straight, 1.0, kappa)
@@ -378,6 +393,10 @@ def _positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
     x = np.where(straight, x0 + u * np.cos(psi0), x0 + (np.sin(psi) - np.sin(psi0)) / k)
     y = np.where(straight, y0 + u * np.sin(psi0), y0 - (np.cos(psi) - np.cos(psi0)) / k)
     return np.column_stack((x, y, geometry.profile.altitude(s), psi))
+
+
+_CHUNK = 512
+"""Samples per lazily evaluated chunk of the route check."""
 
 
 def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
@@ -395,21 +414,36 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
     sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch)
     failed: set[int] = set()
     end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
-    s = np.arange(0.0, end + step, step)
-    pos = _positions(geometry, s)
+    count = int(np.arange(0.0, end + step, step).size)
+    chunks: dict[int, np.ndarray] = {}
+
+    def sample(j: int) -> np.ndarray:
+        # Evaluated in chunks as the walk reaches them: the walk skips most of a long
+        # route, and sampling all of it (10^6 points for 1000 waypoints) cost more than
+        # the walk itself.
+        c = j // _CHUNK
+        if c not in chunks:
+            chunks[c] = _positions(geometry, step * np.arange(c * _CHUNK,
+                                                              min((c + 1) * _CHUNK, count)))
+        return chunks[c][j - c * _CHUNK]
+
     pass_radius = switch.pass_radius or 2.0 * min_turn_radius
     j = 0
-    while j < len(s) and not sw.done:
+    while j < count and not sw.done:
         index = sw.index
-        event = sw.update(pos[j, :3], float(pos[j, 3]))
+        p = sample(j)
+        event = sw.update(p[:3], float(p[3]))
         if event is not None and not event.counts_as_reached:
             failed.add(index)
         if sw.done:
             break
-        far = float(np.linalg.norm(sw.active - pos[j, :3])) - max(sw.radius, pass_radius)
+        far = float(np.linalg.norm(sw.active - p[:3])) - max(sw.radius, pass_radius)
         j += 1 + int(max(0.0, far - 2.0 * step) * 0.2 / step)
     if not sw.done:
         failed.add(sw.index)
+    # Closest approach to each waypoint, from samples in a window about its arc length:
+    # all windows in one vectorised evaluation (one per waypoint was most of the time).
+    windows, owner = [], []
     for i in range(len(waypoints)):
         prev = origin if i == 0 else waypoints[i - 1]
         nxt = waypoints[i + 1] if i + 1 < len(waypoints) else None
@@ -419,9 +453,14 @@ def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.
         radius = switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch, approach)
         ws = geometry.waypoint_s[i]
         near = np.arange(max(0.0, ws - radius - 200.0), ws + 200.0, 0.5 * step)
-        closest = float(np.min(np.linalg.norm(_positions(geometry, near)[:, :3]
-                                              - waypoints[i], axis=1)))
-        if closest > max(radius - margin, 0.5 * switch.acceptance_radius):
+        windows.append((near, radius))
+        owner.append(np.full(len(near), i))
+    pos = _positions(geometry, np.concatenate([w for w, _ in windows]))
+    dist = np.linalg.norm(pos[:, :3] - waypoints[np.concatenate(owner)], axis=1)
+    bounds = np.cumsum([0] + [len(w) for w, _ in windows[:-1]])
+    closest = np.minimum.reduceat(dist, bounds)
+    for i, (_, radius) in enumerate(windows):
+        if closest[i] > max(radius - margin, 0.5 * switch.acceptance_radius):
             failed.add(i)
     return sorted(failed)
 
