@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -231,6 +232,49 @@ def load_document(text: str | bytes, limits: Limits = Limits()) -> dict:
 _DECODE_ERRORS = (Exception,)
 
 
+class Yaml12Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with the YAML 1.2 core schema's implicit types only.
+
+    PyYAML implements YAML 1.1, where ``12:30:45`` is the sexagesimal integer 45045,
+    ``1_000`` is 1000, ``yes``/``no``/``on``/``off`` are booleans and ``2001-01-01`` a
+    date. Here those stay strings (so a number field holding one is rejected by name);
+    only ``true``/``false``, ``null``/``~``, decimal/0o/0x integers and decimal floats
+    with ``.inf``/``.nan`` are typed, as in the YAML 1.2 core schema. No merge keys.
+    """
+
+    yaml_implicit_resolvers: dict = {}
+
+
+for _tag, _pattern, _first in (
+        ("bool", r"^(?:true|True|TRUE|false|False|FALSE)$", "tTfF"),
+        ("null", r"^(?:~|null|Null|NULL|)$", ["~", "n", "N", ""]),
+        ("int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", "-+0123456789"),
+        ("float", r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+                  r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$", "-+0123456789.")):
+    Yaml12Loader.add_implicit_resolver(f"tag:yaml.org,2002:{_tag}", re.compile(_pattern),
+                                       list(_first))
+
+
+def _construct_int12(loader: yaml.SafeLoader, node: yaml.Node) -> int:
+    value = loader.construct_scalar(node)
+    if value.startswith("0o"):
+        return int(value[2:], 8)
+    return int(value, 16) if value.startswith("0x") else int(value, 10)
+
+
+def _construct_bool12(loader: yaml.SafeLoader, node: yaml.Node) -> bool:
+    return loader.construct_scalar(node).lower() == "true"
+
+
+Yaml12Loader.add_constructor("tag:yaml.org,2002:int", _construct_int12)
+Yaml12Loader.add_constructor("tag:yaml.org,2002:bool", _construct_bool12)
+
+
+def load_yaml12(text: str) -> Any:
+    """Decode YAML text with the 1.2 core schema (:class:`Yaml12Loader`)."""
+    return yaml.load(text, Loader=Yaml12Loader)  # a SafeLoader subclass: no object tags
+
+
 def _decode(text: str) -> Any:
     """JSON if it parses as JSON, else YAML (a flow mapping '{a: 1}' is YAML, not bad JSON)."""
     if text.lstrip().startswith("{"):
@@ -239,13 +283,24 @@ def _decode(text: str) -> Any:
         except _DECODE_ERRORS:
             pass
     try:
-        return yaml.safe_load(text)
+        return load_yaml12(text)
     except _DECODE_ERRORS as exc:
         raise MissionError(f"document is neither valid YAML nor JSON: {exc}") from None
 
 
+MAX_ACCEPTANCE_RADIUS = 10_000.0
+"""Largest ``acceptance_radius``, m: beyond it every waypoint counts as reached at once."""
+MAX_HEADING_DEG = 360.0
+"""Largest ``|heading_deg|`` of a loiter pattern, deg."""
+MAX_TURNS = 10_000.0
+"""Most ``turns`` of a loiter."""
+MAX_DURATION = 1e6
+"""Longest loiter ``duration``, s (11.6 days)."""
+
+
 def _number(leg: dict, key: str, where: str, *, minimum: float | None = None,
-            positive: bool = False, default: float | None = None) -> float | None:
+            positive: bool = False, default: float | None = None,
+            maximum: float | None = None) -> float | None:
     if key not in leg or leg[key] is None:
         return default
     value = leg[key]
@@ -261,6 +316,9 @@ def _number(leg: dict, key: str, where: str, *, minimum: float | None = None,
         raise MissionError(f"{where}: field '{key}' must be positive, got {value}")
     if minimum is not None and value < minimum:
         raise MissionError(f"{where}: field '{key}' must be >= {minimum:g}, got {value:g}")
+    if maximum is not None and abs(value) > maximum:
+        raise MissionError(f"{where}: field '{key}' must be at most {maximum:g} in magnitude, "
+                           f"got {value:g}")
     return value
 
 
@@ -303,7 +361,8 @@ def _parse_waypoints(leg: dict, where: str, limits: Limits) -> WaypointLeg:
             raise MissionError(f"{where}: waypoints {i - 1} and {i} coincide (zero-length leg)")
     return WaypointLeg(
         waypoints=pts,
-        acceptance_radius=_number(leg, "acceptance_radius", where, positive=True, default=50.0),
+        acceptance_radius=_number(leg, "acceptance_radius", where, positive=True, default=50.0,
+                                  maximum=MAX_ACCEPTANCE_RADIUS),
         switching=_choice(leg, "switching", where, "variable_range"),
         reference=_choice(leg, "reference", where, "waypoint"),
         adaptive=_flag(leg, "adaptive", where),
@@ -334,8 +393,8 @@ def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
         raise MissionError(f"{where}: field 'length' must be positive for a racetrack")
     if pattern == "figure8" and length <= 2 * radius:
         raise MissionError(f"{where}: field 'length' must exceed 2*radius for a figure8")
-    duration = _number(leg, "duration", where, minimum=0.0)
-    turns = _number(leg, "turns", where, minimum=0.0)
+    duration = _number(leg, "duration", where, minimum=0.0, maximum=MAX_DURATION)
+    turns = _number(leg, "turns", where, minimum=0.0, maximum=MAX_TURNS)
     if duration is not None and turns is not None:
         raise MissionError(f"{where}: give 'duration' or 'turns', not both")
     if duration == 0.0 or turns == 0.0:
@@ -346,7 +405,7 @@ def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
         radius=radius,
         altitude=_number(leg, "altitude", where),
         length=length,
-        heading_deg=_number(leg, "heading_deg", where, default=0.0),
+        heading_deg=_number(leg, "heading_deg", where, default=0.0, maximum=MAX_HEADING_DEG),
         direction=_choice(leg, "direction", where, "ccw"),
         duration=duration,
         turns=turns,
@@ -425,7 +484,7 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
     if not isinstance(raw, dict):
         raise MissionError(f"{where}: must be a mapping, got {type(raw).__name__}")
     kind = raw.get("type")
-    if kind not in _LEG_KINDS:
+    if not isinstance(kind, str) or kind not in _LEG_KINDS:
         raise MissionError(f"{where}: field 'type' must be 'waypoints' or 'loiter', "
                            f"got {kind!r}")
     unknown = set(raw) - _LEG_KINDS[kind]

@@ -17,7 +17,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.parameter import Parameter
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights
-from liepc_guidance.core.mission import Geofence, Limits
+from liepc_guidance.core.mission import MAX_ACCEPTANCE_RADIUS, Geofence, Limits
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import GuidanceConfig
@@ -70,7 +70,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "Q_ii power of 1/(|e_i|+eps) (n values; unset = zeros)"),
     ParamSpec("r_diag", Parameter.Type.DOUBLE_ARRAY, "R diagonal (m values)"),
     ParamSpec("acceptance_radius", 50.0,
-              "waypoint acceptance radius for legs that do not give one, m", (0.1, 1e5)),
+              "waypoint acceptance radius for legs that do not give one, m",
+              (0.1, MAX_ACCEPTANCE_RADIUS)),
     ParamSpec("approach_course", True,
               "switch distance from the course actually flown (false = the paper's leg course)"),
     ParamSpec("wind_estimation", True, "estimate a constant wind from the odometry twist"),
