@@ -1,0 +1,270 @@
+"""Odometry integrity gate: which odometry samples the guidance may believe (issue 16).
+
+Anyone on the DDS domain can publish on ``odom``. Without DDS-Security (docs/RELIABILITY.md,
+"Authentication") the guidance cannot know who sent a sample, but it can refuse samples
+that a real aircraft cannot produce, and refuse to let a second stream displace the one it
+is following:
+
+* **Plausibility** against the last accepted sample, ``dt`` seconds earlier by the stamps:
+  position within ``(max_speed) dt + position_margin``; heading change within the turn rate
+  the bank limit allows (``g tan(bank_max) / V``, times ``turn_factor``) plus
+  ``angle_margin``; gamma change within ``gamma_rate_max dt + angle_margin``; the reported
+  ground speed below the largest plausible one, its change within the turn's acceleration
+  plus ``velocity_tolerance``, and the position change agrees with it (trapezoid) within
+  ``velocity_tolerance dt + position_margin``.
+* **Time**: a stamp equal to the last is a duplicate; a little behind (up to
+  ``reset_threshold``) is out of order; a stamp ahead of the node's own clock by more than
+  ``max_future`` (only when the node's clock is the simulation clock) is refused.
+* **A new time base** (a stamp far behind, or more than ``max_step`` ahead) or an
+  implausible jump is never taken from one sample. It is taken when the clock source agrees
+  (the node's ``/clock`` went back with it), or when ``confirmations`` consecutive samples
+  of one publisher agree with each other (a re-offer of the same sample counts, as a
+  lockstep plant waiting for its first answer repeats it) **and** the followed stream has
+  been silent (or refused) for ``quiet`` seconds. A second publisher interleaving its stream
+  with the real one therefore never wins, however fast or consistent it is; a restarted plant (new
+  clock from 0, new position) is taken once the old stream is gone.
+* **Publisher pinning** (optional): ``pin="first"`` follows only the publisher of the
+  first accepted sample (re-pinned after a new time base is taken), or ``pin=<gid hex>``
+  only that one.
+
+The gate is pure bookkeeping: the node feeds it (stamp, state, wall time, publisher id,
+node clock) and counts the returned :class:`Rejection`.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from liepc_guidance.core.references import wrap_angle
+from liepc_guidance.core.types import AircraftState
+
+GRAVITY = 9.80665
+
+
+class Rejection(enum.Enum):
+    """Why a sample was refused; the value is the counter suffix ``odom_dropped_<value>``."""
+
+    DUPLICATE = "duplicate"
+    OUT_OF_ORDER = "out_of_order"
+    FUTURE_STAMP = "future_stamp"
+    TIME_JUMP = "time_jump"
+    POSITION_JUMP = "position_jump"
+    TURN_RATE = "turn_rate"
+    CLIMB_RATE = "climb_rate"
+    VELOCITY_MISMATCH = "velocity_mismatch"
+    PUBLISHER = "publisher"
+
+
+@dataclass(frozen=True)
+class GateParams:
+    """Limits of the gate (SI units; the node maps its ``odom_*`` parameters onto them).
+
+    Attributes:
+        speed: airspeed V of the aircraft, m/s.
+        bank_max: bank limit, rad (sets the largest plausible turn rate).
+        gamma_rate_max: flight-path-angle rate limit, rad/s.
+        max_wind: wind added to the largest ground speed, m/s.
+        speed_factor: the largest plausible airspeed as a multiple of ``speed``.
+        turn_factor: the largest plausible turn rate as a multiple of g tan(bank_max) / V.
+        position_margin: measurement noise allowance on positions, m.
+        angle_margin: measurement noise allowance on psi and gamma, rad.
+        velocity_tolerance: noise allowance on the reported velocity, m/s (its change
+            between samples, and its disagreement with the position change); the reported
+            ground speed must stay below ``speed * speed_factor + max_wind``.
+        reset_threshold: a stamp further behind than this is a new time base, s.
+        max_step: a stamp further ahead than this is a new time base, s.
+        max_future: allowed lead of a stamp over the node's clock, s (only checked when
+            the node's clock is the simulation clock).
+        confirmations: consecutive agreeing samples that make a new time base.
+        quiet: the followed stream must have been silent this long (wall s) before a new
+            time base is taken without the clock's agreement.
+        pin: "" (any publisher), "first", or the publisher GID as hex.
+    """
+
+    speed: float = 150.0
+    bank_max: float = math.radians(80.0)
+    gamma_rate_max: float = math.radians(30.0)
+    max_wind: float = 50.0
+    speed_factor: float = 1.5
+    turn_factor: float = 2.0
+    position_margin: float = 10.0
+    angle_margin: float = math.radians(10.0)
+    velocity_tolerance: float = 20.0
+    reset_threshold: float = 1.0
+    max_step: float = 0.5
+    max_future: float = 0.2
+    confirmations: int = 3
+    quiet: float = 0.5
+    pin: str = ""
+
+    def __post_init__(self) -> None:
+        """Reject limits that would make the gate meaningless."""
+        for name in ("speed", "max_step", "reset_threshold", "speed_factor", "turn_factor"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"odometry gate: {name} must be positive and finite")
+        for name in ("max_wind", "position_margin", "angle_margin", "velocity_tolerance",
+                     "max_future", "quiet"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"odometry gate: {name} must be >= 0 and finite")
+        if not 0.0 < self.bank_max < math.pi / 2:
+            raise ValueError("odometry gate: bank_max must be in (0, pi/2)")
+        if self.confirmations < 1:
+            raise ValueError("odometry gate: confirmations must be >= 1")
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One odometry sample as the gate sees it."""
+
+    stamp_ns: int
+    state: AircraftState
+    wall: float
+    publisher: str = ""
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The gate's answer: accepted (``rejection is None``) or why not.
+
+    ``new_base`` is True when the sample starts a new time base (a clock reset or a
+    re-acquired stream): the node restarts the current leg's timing.
+    """
+
+    rejection: Rejection | None
+    detail: str = ""
+    new_base: bool = False
+
+    @property
+    def accepted(self) -> bool:
+        """True if the sample may be used."""
+        return self.rejection is None
+
+
+
+class OdometryGate:
+    """Stateful plausibility gate over an odometry stream (see the module docstring)."""
+
+    def __init__(self, params: GateParams) -> None:
+        """Empty gate: the first sample is accepted (and pins its publisher with ``first``)."""
+        self.params = params
+        self.last: Sample | None = None
+        self.pinned = "" if params.pin in ("", "first") else params.pin.lower()
+        self._chains: dict[str, list[Sample]] = {}
+
+    @property
+    def turn_rate_max(self) -> float:
+        """Largest plausible heading rate, rad/s."""
+        p = self.params
+        return p.turn_factor * GRAVITY * math.tan(p.bank_max) / p.speed
+
+    @property
+    def accel_max(self) -> float:
+        """Largest plausible change of the ground velocity, m/s^2 (the turn's, times the factor)."""
+        p = self.params
+        return p.turn_factor * GRAVITY * math.tan(p.bank_max)
+
+    def check(self, sample: Sample, clock_ns: int | None = None) -> Verdict:
+        """Accept or refuse ``sample``; ``clock_ns`` is the node's sim clock (None = wall).
+
+        Accepted samples become the reference for the next ones.
+        """
+        p = self.params
+        if self.pinned and sample.publisher.lower() != self.pinned:
+            refusal = Verdict(Rejection.PUBLISHER, f"publisher {sample.publisher[:16]} is not "
+                              f"the pinned {self.pinned[:16]}")
+            # Pinned to the first publisher: a restarted one (new GID) is taken like a new
+            # time base, once the pinned stream is silent. A configured GID is final.
+            return self._candidate(sample, refusal) if p.pin == "first" else refusal
+        if clock_ns is not None and sample.stamp_ns > clock_ns + p.max_future * 1e9:
+            lead = (sample.stamp_ns - clock_ns) * 1e-9
+            return Verdict(Rejection.FUTURE_STAMP, f"stamp {lead:.3f} s ahead of the node's clock")
+        last = self.last
+        if last is None:
+            return self._take(sample, new_base=False)
+        step = (sample.stamp_ns - last.stamp_ns) * 1e-9
+        if step == 0.0:
+            return Verdict(Rejection.DUPLICATE, "duplicate stamp")
+        if -p.reset_threshold <= step < 0.0:
+            return Verdict(Rejection.OUT_OF_ORDER, f"stamp {-step:.3f} s behind the last")
+        if step < 0.0 or step > p.max_step:
+            if (step < 0.0 and clock_ns is not None
+                    and clock_ns < last.stamp_ns - p.reset_threshold * 1e9):
+                return self._take(sample, new_base=True)  # the clock source went back too
+            return self._candidate(sample, Verdict(
+                Rejection.TIME_JUMP, f"stamp jumped {step:+.3f} s: a new time base needs "
+                f"{p.confirmations} agreeing samples after {p.quiet} s without the old stream"))
+        why = self.implausible(last, sample)
+        if why is not None:
+            return self._candidate(sample, why)
+        return self._take(sample, new_base=False)
+
+    def implausible(self, a: Sample, b: Sample) -> Verdict | None:
+        """Why ``b`` cannot follow ``a`` (stamps increasing), or None."""
+        p = self.params
+        dt = (b.stamp_ns - a.stamp_ns) * 1e-9
+        pa, pb = a.state.full, b.state.full
+        jump = float(np.linalg.norm(pb[:3] - pa[:3]))
+        reach = (p.speed * p.speed_factor + p.max_wind) * dt + p.position_margin
+        if not jump <= reach:
+            return Verdict(Rejection.POSITION_JUMP,
+                           f"moved {jump:.1f} m in {dt:.3f} s (at most {reach:.1f} m)")
+        dpsi = abs(wrap_angle(float(pb[3] - pa[3])))
+        if dpsi > self.turn_rate_max * dt + p.angle_margin:
+            return Verdict(Rejection.TURN_RATE, f"heading changed {math.degrees(dpsi):.1f} deg "
+                           f"in {dt:.3f} s")
+        if len(pa) > 4 and len(pb) > 4:
+            dgamma = abs(float(pb[4] - pa[4]))
+            if dgamma > p.gamma_rate_max * dt + p.angle_margin:
+                return Verdict(Rejection.CLIMB_RATE, f"gamma changed "
+                               f"{math.degrees(dgamma):.1f} deg in {dt:.3f} s")
+        va, vb = a.state.ground_velocity, b.state.ground_velocity
+        if va is not None and vb is not None:
+            va, vb = np.asarray(va, dtype=float), np.asarray(vb, dtype=float)
+            top = p.speed * p.speed_factor + p.max_wind
+            if float(np.linalg.norm(vb)) > top:
+                return Verdict(Rejection.VELOCITY_MISMATCH, f"ground speed "
+                               f"{float(np.linalg.norm(vb)):.1f} m/s above {top:.1f} m/s")
+            accel = float(np.linalg.norm(vb - va))
+            if accel > self.accel_max * dt + p.velocity_tolerance:
+                return Verdict(Rejection.VELOCITY_MISMATCH, f"velocity changed {accel:.1f} m/s"
+                               f" in {dt:.3f} s")
+            predicted = 0.5 * (va + vb) * dt
+            miss = float(np.linalg.norm(pb[:3] - pa[:3] - predicted))
+            if miss > p.velocity_tolerance * dt + p.position_margin:
+                return Verdict(Rejection.VELOCITY_MISMATCH, f"position change disagrees with "
+                               f"the reported velocity by {miss:.1f} m over {dt:.3f} s")
+        return None
+
+    # -- internals ----------------------------------------------------------------------------
+    def _take(self, sample: Sample, new_base: bool) -> Verdict:
+        self.last = sample
+        self._chains.clear()
+        if self.params.pin == "first" and (new_base or not self.pinned):
+            self.pinned = sample.publisher.lower()
+        return Verdict(None, "new time base" if new_base else "", new_base)
+
+    def _candidate(self, sample: Sample, refusal: Verdict) -> Verdict:
+        """Extend (or restart) the chain of samples proposing a new time base."""
+        # One chain per publisher: a second stream interleaved with a re-appearing real
+        # one must not keep breaking the real one's chain.
+        chain = self._chains.setdefault(sample.publisher, [])
+        if len(self._chains) > 16:  # a flood of fake publisher ids: keep this one only
+            self._chains = {sample.publisher: chain}
+        prev = chain[-1] if chain else None
+        agrees = prev is not None and (
+            (sample.stamp_ns == prev.stamp_ns
+             and np.array_equal(sample.state.full, prev.state.full))
+            or (0 < (sample.stamp_ns - prev.stamp_ns) * 1e-9 <= self.params.max_step
+                and self.implausible(prev, sample) is None))
+        if agrees:
+            chain.append(sample)
+        else:
+            chain[:] = [sample]
+        quiet = sample.wall - self.last.wall >= self.params.quiet
+        if len(chain) >= self.params.confirmations and quiet:
+            return self._take(sample, new_base=True)
+        return refusal
