@@ -18,5 +18,6 @@
     realtime_factor: 1.0         # 0 = as fast as possible (lockstep only)
     lockstep: false
     lockstep_timeout: 1.0        # s (wall)
+    command_timeout: 1.0         # s (wall or sim): failsafe wings level, gamma held (0 = off)
     frame_id: map
     child_frame_id: base_link

@@ -72,6 +72,10 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("lockstep_timeout", 1.0,
               "lockstep: wall seconds to wait for the answer before stepping anyway (counted)",
               (0.001, 600.0), read_only=True),
+    ParamSpec("command_timeout", 1.0,
+              "failsafe: no command for this long (wall or sim s, whichever first) = wings "
+              "level, gamma held, like an autopilot's offboard-loss timeout (0 = off)",
+              (0.0, 60.0), read_only=True),
     ParamSpec("max_sim_time", 0.0, "stop advancing at this simulated time, s (0 = never)",
               (0.0, 1e9), read_only=True),
     ParamSpec("frame_id", "map", "odometry header.frame_id", read_only=True),
@@ -81,7 +85,7 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
 OFFER_PERIOD = 0.5
 """Wall seconds between offers of the initial state while a lockstep plant waits to start."""
 COUNTERS = ("steps", "odom_published", "commands_received", "commands_nonfinite",
-            "commands_unmatched", "lockstep_timeouts")
+            "commands_unmatched", "lockstep_timeouts", "command_timeouts")
 
 
 def plant_params(values: dict) -> PlantParams:
@@ -132,6 +136,11 @@ class SimNode(Node):
         self._started = False
         self._stopped = False                         # max_sim_time reached
         self._published_wall = 0.0
+        # Command-loss failsafe: when the last command arrived (wall s, plant step).
+        self.command_timeout = v["command_timeout"]
+        self._cmd_wall: float | None = None
+        self._cmd_k = 0
+        self.failsafe = False
         self._odom = Odometry()
         self._odom.header.frame_id = v["frame_id"]
         self._odom.child_frame_id = v["child_frame_id"]
@@ -181,10 +190,29 @@ class SimNode(Node):
                                        "plant stopped")
                 self._publish_diagnostics()
             return
-        self.plant.step(self.dt, self._bank, self._gamma_rate)
+        bank, rate = self._command()
+        self.plant.step(self.dt, bank, rate)
         self._k += 1
         self.counters["steps"] += 1
         self._publish()
+
+    def _command(self) -> tuple[float, float]:
+        """The command to hold over the next step: the last one, or the failsafe's.
+
+        Failsafe (like PX4's offboard-loss COM_OF_LOSS_T): no command for
+        ``command_timeout`` wall or simulated seconds -> wings level, gamma held (rate 0),
+        until the next command arrives.
+        """
+        if self.command_timeout > 0.0 and self._cmd_wall is not None:
+            since = max(time.monotonic() - self._cmd_wall, (self._k - self._cmd_k) * self.dt)
+            if since >= self.command_timeout:
+                if not self.failsafe:
+                    self.failsafe = True
+                    self.counters["command_timeouts"] += 1
+                    self.get_logger().warning(
+                        f"no command for {since:.2f} s: failsafe, wings level, gamma held")
+                return 0.0, 0.0
+        return self._bank, self._gamma_rate
 
     def _on_cmd(self, msg: Vector3Stamped) -> None:
         try:
@@ -195,6 +223,10 @@ class SimNode(Node):
                 self.get_logger().warning("non-finite command ignored", throttle_duration_sec=2.0)
                 return
             self._bank, self._gamma_rate = -bank, rate     # ROS sign -> paper sign
+            self._cmd_wall, self._cmd_k = time.monotonic(), self._k
+            if self.failsafe:
+                self.failsafe = False
+                self.get_logger().info("commands back: failsafe off")
             if stamp_to_ns(msg.header.stamp) != self._awaiting or self._answered:
                 self.counters["commands_unmatched"] += 1
                 return
@@ -239,9 +271,12 @@ class SimNode(Node):
         values = [KeyValue(key=k, value=str(n)) for k, n in self.counters.items()]
         values.append(KeyValue(key="sim_time", value=f"{self.sim_time:.3f}"))
         values.append(KeyValue(key="stopped", value=str(self._stopped)))
-        msg.status = [DiagnosticStatus(level=DiagnosticStatus.OK,
-                                       name=f"{self.get_fully_qualified_name()}: counters",
-                                       message="running", values=values)]
+        values.append(KeyValue(key="failsafe", value=str(self.failsafe)))
+        msg.status = [DiagnosticStatus(
+            level=DiagnosticStatus.WARN if self.failsafe else DiagnosticStatus.OK,
+            name=f"{self.get_fully_qualified_name()}: counters",
+            message="failsafe: no command, wings level" if self.failsafe else "running",
+            values=values)]
         self._diag_pub.publish(msg)
 
 

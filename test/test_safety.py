@@ -1,0 +1,165 @@
+"""Issue 16 over real DDS: stale setpoints, hostile input, odometry takeover, restarts.
+
+Stale setpoints time out, hostile input never stalls the loop, odometry takeover attempts
+do not move the aircraft, restarted nodes resume or hold.
+
+Nodes run as separate processes (test/node_processes.py); the test process plays the
+ground station and the attacker with rclpy. Gaps between commands are measured from the
+DDS source timestamps of the ``cmd`` samples (message_info), with the plant's own odometry
+gaps, measured the same way, as the control for stalls of the machine itself.
+"""
+
+import math
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+from liepc_guidance.ros.conversions import euler_from_quaternion, stamp_to_ns
+
+rclpy = pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from node_processes import Proc, node_argv, own_node  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from liepc_guidance.ros.conversions import MissionStatus  # noqa: E402
+from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
+
+pytestmark = pytest.mark.ros
+CONFIG = Path(__file__).resolve().parent.parent / "config"
+DEEP_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@pytest.fixture
+def procs(tmp_path):
+    """Start node processes; all are stopped (SIGINT, then SIGKILL) at the end."""
+    started: list[Proc] = []
+
+    def start(module: str, ns: str, **params) -> Proc:
+        params_file = CONFIG / ("sim.yaml" if module.startswith("sim_node") else "guidance.yaml")
+        proc = Proc(node_argv(module, ns, params_file, **params),
+                    tmp_path / f"{module.rsplit('.', 1)[-1]}-{len(started)}.log")
+        started.append(proc)
+        return proc
+
+    yield start
+    for proc in started:
+        proc.stop()
+        assert "Traceback" not in proc.output(), proc.output()[-3000:]
+
+
+class Station:
+    """The test's side of one namespace: what it hears (with source timestamps) and says."""
+
+    def __init__(self, node, executor, ns: str) -> None:
+        self.node, self.executor, self.ns = node, executor, ns
+        self.cmds: list[tuple[int, int, float, float]] = []   # (source ns, stamp, x, y)
+        self.odom: list[tuple[int, int, float, tuple]] = []   # (source ns, stamp, roll, xyz)
+        self.statuses: list[MissionStatus] = []
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        t = f"/{ns}/"
+        self._subs = [
+            node.create_subscription(Vector3Stamped, t + "cmd", self._on_cmd, DEEP_QOS),
+            node.create_subscription(Odometry, t + "odom", self._on_odom, DEEP_QOS),
+            node.create_subscription(DiagnosticStatus, t + "mission/status",
+                                     lambda m: self.statuses.append(MissionStatus.from_msg(m)),
+                                     STATUS_QOS),
+            node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
+        ]
+        self.cmd_pub = node.create_publisher(Vector3Stamped, t + "cmd", DATA_QOS)
+        self.mission_pub = node.create_publisher(String, t + "mission", LATCHED_QOS)
+        self._pubs = [self.cmd_pub, self.mission_pub]
+
+    def _on_cmd(self, msg, info) -> None:
+        self.cmds.append((info["source_timestamp"], stamp_to_ns(msg.header.stamp),
+                          msg.vector.x, msg.vector.y))
+
+    def _on_odom(self, msg, info) -> None:
+        q, p = msg.pose.pose.orientation, msg.pose.pose.position
+        roll = euler_from_quaternion(q.x, q.y, q.z, q.w)[0]
+        self.odom.append((info["source_timestamp"], stamp_to_ns(msg.header.stamp), roll,
+                          (p.x, p.y, p.z)))
+
+    def _on_diag(self, msg) -> None:
+        for status in msg.status:
+            if status.name.startswith(f"/{self.ns}/"):
+                values = {kv.key: kv.value for kv in status.values}
+                self.diagnostics[status.name.split("/")[-1].split(":")[0]] = values
+
+    def spin_until(self, predicate, timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def fresh_diagnostics(self, node: str, timeout: float = 10.0) -> dict[str, str]:
+        self.diagnostics.pop(node, None)
+        self.spin_until(lambda: node in self.diagnostics, timeout, f"{node} diagnostics")
+        return self.diagnostics[node]
+
+    def close(self) -> None:
+        for sub in self._subs:
+            self.node.destroy_subscription(sub)
+        for pub in self._pubs:
+            self.node.destroy_publisher(pub)
+
+
+@pytest.fixture(scope="module")
+def ros_node():
+    yield from own_node("test_safety")
+
+
+@pytest.fixture
+def station(ros_node):
+    st = Station(*ros_node, f"s{uuid.uuid4().hex[:8]}")
+    yield st
+    st.close()
+
+
+def worst_gap_ms(source_ns: list[int]) -> float:
+    """Largest gap between consecutive source timestamps, ms."""
+    return max((b - a) * 1e-6 for a, b in zip(source_ns, source_ns[1:], strict=False))
+
+
+# -- stale setpoints: the plant's failsafe -------------------------------------------------------
+
+
+def test_plant_levels_the_wings_when_commands_stop(procs, station):
+    """One 80 deg bank command, then silence: wings level within command_timeout."""
+    timeout, rtf = 0.5, 2.0
+    procs("sim_node.sim_node", station.ns, realtime_factor=rtf, command_timeout=timeout,
+          initial_state="[0.0, 0.0, 500.0, 0.0, 0.0]")
+    station.spin_until(lambda: len(station.odom) > 5, 30, "odometry")
+    cmd = Vector3Stamped()
+    cmd.vector.x = -math.radians(80.0)              # ROS sign: left wing down
+    for _ in range(10):
+        station.cmd_pub.publish(cmd)
+        station.spin_for(0.02)
+    station.spin_until(lambda: any(abs(o[2]) > math.radians(79) for o in station.odom), 10,
+                       "the commanded bank")
+    last_cmd_stamp = station.odom[-1][1]          # the plant's time when the last one was sent
+    station.spin_for(timeout / rtf + 1.0)
+    banked = [o for o in station.odom if abs(o[2]) > math.radians(1.0)]
+    level = [o for o in station.odom if o[1] > banked[-1][1]]
+    held = (banked[-1][1] - last_cmd_stamp) * 1e-9
+    print(f"bank held {held:.3f} s (sim) after the last command, timeout {timeout} s")
+    assert level and all(abs(o[2]) < 1e-6 for o in level)
+    assert held <= timeout + 0.1                   # + delivery of the last command
+    diag = station.fresh_diagnostics("sim_node")
+    assert diag["failsafe"] == "True" and diag["command_timeouts"] == "1"
+    station.diagnostics.pop("sim_node", None)
+    deadline = time.monotonic() + 10.0             # fresh commands end the failsafe
+    while station.diagnostics.get("sim_node", {}).get("failsafe") != "False":
+        assert time.monotonic() < deadline, "failsafe still on with fresh commands"
+        station.cmd_pub.publish(cmd)
+        station.spin_for(0.05)
