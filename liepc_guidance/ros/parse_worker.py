@@ -1,0 +1,273 @@
+"""Mission and path parsing in a persistent worker process (issue 16).
+
+Parsing a mission can take seconds (a 256 KiB flow-list YAML, a 1000-pose ``nav_msgs/Path``
+deserialised and converted). On a worker *thread* it still stalled the node's executor
+through the GIL (commands late by up to 260 ms). Here it runs in a separate process
+(``spawn`` start method: no fork of a process with DDS threads), so the control loop only
+ever copies bytes into a pipe.
+
+* One job at a time; a **latest-wins queue of depth 1**: a job submitted while one is being
+  parsed replaces the waiting one (counted by the caller as superseded), so 20 heavy
+  documents delay the operator's real mission by at most one parse, not twenty.
+* A job that takes longer than ``timeout`` seconds kills the worker; the job is answered
+  with an error and a fresh worker takes the next one. A worker that dies is restarted.
+* Results come back as plain data (:class:`ParseResult`) on a reader thread, which hands
+  them to ``on_result`` (the node puts them in a queue and triggers a guard condition).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+from liepc_guidance.core.mission import Geofence, Limits, Mission, MissionError, load_document
+from liepc_guidance.core.mission import parse_mission as _parse_mission
+from liepc_guidance.ros.conversions import mission_id, path_to_document
+
+STARTUP_TIMEOUT = 60.0
+"""Wall seconds a starting worker may take to import its modules."""
+READY = "ready"
+"""The worker's first message: imports done, the timeout of a job starts at its send."""
+KINDS = ("mission", "path")
+"""Job kinds: a mission document (bytes), a serialized nav_msgs/Path (CDR bytes)."""
+
+
+@dataclass(frozen=True)
+class ParseSettings:
+    """What parsing needs from the node's parameters (picklable)."""
+
+    limits: Limits
+    fence: Geofence | None
+    min_turn_radius: float
+    acceptance_radius: float
+    odom_frame: str
+
+    @classmethod
+    def from_node(cls, settings) -> ParseSettings:
+        """From :class:`liepc_guidance.ros.params.NodeSettings`."""
+        return cls(settings.limits, settings.fence, settings.config.params.min_turn_radius,
+                   settings.acceptance_radius, settings.odom_frame)
+
+
+@dataclass(frozen=True)
+class ParseJob:
+    """One document to parse; ``seq`` is the caller's number for it."""
+
+    seq: int
+    kind: str
+    payload: bytes
+    settings: ParseSettings
+    source: str
+
+
+@dataclass(frozen=True)
+class ParseResult:
+    """The outcome: ``mission`` or ``error``; ``document`` is what ``mid`` identifies."""
+
+    seq: int
+    source: str
+    settings: ParseSettings
+    document: bytes
+    mid: str
+    mission: Mission | None
+    error: str
+    seconds: float
+
+
+def parse_document(document: bytes, settings: ParseSettings) -> Mission:
+    """Parse a mission document with the node's defaults; raises MissionError."""
+    doc = load_document(document, settings.limits)
+    legs = doc.get("legs")
+    if isinstance(legs, list):
+        for leg in legs:
+            if isinstance(leg, dict) and leg.get("type") == "waypoints":
+                leg.setdefault("acceptance_radius", settings.acceptance_radius)
+    return _parse_mission(doc, settings.min_turn_radius, settings.limits, settings.fence)
+
+
+def _path_document(raw: bytes, settings: ParseSettings) -> bytes:
+    from nav_msgs.msg import Path
+    from rclpy.serialization import deserialize_message
+
+    try:
+        msg = deserialize_message(raw, Path)
+    except Exception as exc:  # noqa: BLE001 - any failure is "not a Path"
+        raise ValueError(f"not a serialized nav_msgs/Path: {exc}") from None
+    if len(msg.poses) > settings.limits.max_waypoints:
+        raise ValueError(f"{len(msg.poses)} poses, limit {settings.limits.max_waypoints}")
+    return path_to_document(msg, settings.odom_frame)
+
+
+def run_job(job: ParseJob) -> ParseResult:
+    """Parse one job; never raises (errors are in the result)."""
+    start = time.monotonic()
+    document, error, mission = job.payload, "", None
+    try:
+        if job.kind == "path":
+            try:
+                document = _path_document(job.payload, job.settings)
+            except ValueError as exc:
+                raise MissionError(f"mission/path: {exc}") from None
+        mission = parse_document(document, job.settings)
+    except MissionError as exc:
+        error = str(exc)
+    except Exception as exc:  # noqa: BLE001 - the parser promises MissionError only
+        error = f"internal parser error: {exc!r}"
+    return ParseResult(job.seq, job.source, job.settings, document, mission_id(document),
+                       mission, error, time.monotonic() - start)
+
+
+def _serve(conn) -> None:
+    """The worker process: answer jobs until the pipe closes."""
+    try:
+        conn.send(READY)
+        while True:
+            job = conn.recv()
+            conn.send(run_job(job))
+    except (EOFError, OSError, KeyboardInterrupt):
+        pass
+
+
+class ParseWorker:
+    """A persistent parse process with a latest-wins queue of depth 1.
+
+    ``submit`` never blocks on parsing; ``on_result`` is called on the reader thread.
+    """
+
+    def __init__(self, on_result: Callable[[ParseResult], None], timeout: float = 30.0) -> None:
+        """Start the worker process and the reader thread."""
+        self._on_result = on_result
+        self.timeout = timeout
+        self._ctx = multiprocessing.get_context("spawn")
+        self._lock = threading.Lock()
+        self._busy: ParseJob | None = None
+        self._busy_since = 0.0
+        self._pending: ParseJob | None = None
+        self._closed = False
+        self._wake = threading.Event()
+        self.restarts = 0
+        self._start_process()
+        self._reader = threading.Thread(target=self._read_loop, name="parse-reader",
+                                        daemon=True)
+        self._reader.start()
+
+    def _start_process(self) -> None:
+        self._conn, child = self._ctx.Pipe()
+        self._proc = self._ctx.Process(target=_serve, args=(child,), name="liepc-parse",
+                                       daemon=True)
+        self._proc.start()
+        child.close()
+
+    def submit(self, job: ParseJob) -> ParseJob | None:
+        """Queue ``job``; returns the waiting job it superseded, if any.
+
+        Never blocks: the reader thread writes the job into the pipe (a 256 KiB job does
+        not fit the pipe buffer, and the worker may still be starting).
+        """
+        with self._lock:
+            superseded, self._pending = self._pending, job
+        self._wake.set()
+        return superseded
+
+    @property
+    def busy(self) -> bool:
+        """True while a job is being parsed or waits."""
+        return self._busy is not None or self._pending is not None
+
+    def _next_job(self) -> ParseJob | None:
+        with self._lock:
+            if self._busy is not None or self._pending is None:
+                return None
+            self._busy, self._pending = self._pending, None
+            self._busy_since = time.monotonic()
+            return self._busy
+
+    def _await_ready(self) -> bool:
+        """Wait for the worker's start-up (imports take a second or more)."""
+        deadline = time.monotonic() + STARTUP_TIMEOUT
+        while not self._closed and time.monotonic() < deadline:
+            try:
+                if self._conn.poll(0.2):
+                    return self._conn.recv() == READY
+            except (OSError, EOFError):
+                return False
+        return False
+
+    def _read_loop(self) -> None:
+        started = self._await_ready()
+        while not self._closed:
+            if not started:
+                self._proc.kill()
+                self._proc.join(5)
+                self.restarts += 1
+                self._start_process()
+                started = self._await_ready()
+                continue
+            job = self._next_job()
+            if job is not None:
+                try:
+                    self._conn.send(job)
+                except (OSError, ValueError):
+                    pass  # a dead worker: noticed below, the job answered with an error
+            if self._busy is None:
+                self._wake.wait(0.5)
+                self._wake.clear()
+                continue
+            try:
+                answered = self._conn.poll(0.2)
+            except (OSError, EOFError):
+                answered = False
+            if answered:
+                try:
+                    result = self._conn.recv()
+                except (EOFError, OSError):
+                    result = None
+                if result is not None:
+                    self._finish(result)
+                    continue
+            elif self._proc.is_alive() and time.monotonic() - self._busy_since < self.timeout:
+                continue
+            if self._closed:
+                return
+            self._fail_busy()
+
+    def _fail_busy(self) -> None:
+        """The worker died or took too long: answer the job with an error, restart."""
+        job = self._busy
+        took = time.monotonic() - self._busy_since
+        why = (f"parsing took longer than {self.timeout:g} s" if self._proc.is_alive()
+               else "the parse worker died")
+        self._proc.kill()
+        self._proc.join(5)
+        self._conn.close()
+        self.restarts += 1
+        self._start_process()
+        if not self._await_ready():
+            self._proc.kill()
+        document = job.payload if job.kind == "mission" else b""
+        self._finish(ParseResult(job.seq, job.source, job.settings, document,
+                                 mission_id(job.payload), None, why, took))
+
+    def _finish(self, result: ParseResult) -> None:
+        with self._lock:
+            self._busy = None
+        self._on_result(result)
+
+    def close(self) -> None:
+        """Stop the reader and the worker process."""
+        self._closed = True
+        self._wake.set()
+        try:
+            self._conn.close()
+        except OSError:
+            pass
+        self._proc.kill()
+        self._proc.join(5)
+
+
+def resubmitted(job: ParseJob, settings: ParseSettings) -> ParseJob:
+    """The same job with new settings (parameters changed while it was parsed)."""
+    return replace(job, settings=settings)

@@ -1,0 +1,126 @@
+"""The parse worker process: results, latest-wins depth-1 queue, timeout, no GIL stall.
+
+No DDS here: the worker is driven directly. The stall check runs a 50 Hz loop in this
+process while the worker parses a heavy document, and compares its worst period with the
+same loop while nothing parses (the machine's own jitter) and with the parse on a thread
+(what the node did before, through the GIL).
+"""
+
+import queue
+import threading
+import time
+
+import pytest
+
+from liepc_guidance.core.mission import Limits
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.ros.conversions import mission_id
+from liepc_guidance.ros.parse_worker import ParseJob, ParseSettings, ParseWorker, run_job
+
+SETTINGS = ParseSettings(Limits(), None, ModelParams().min_turn_radius, 50.0, "map")
+GOOD = b"name: real\nlegs:\n  - type: waypoints\n    waypoints: [[1000, 0, 0]]\n"
+
+
+def heavy_document(size: int = 32 * 1024) -> bytes:
+    """A flow-list mission just under the size limit: seconds of pure-Python YAML."""
+    head = b"{legs: [{type: waypoints, waypoints: [[1000, 0, 0]]}], description: ["
+    body = b"0, " * ((size - len(head) - 2) // 3)
+    return head + body[:-2] + b"]}"
+
+
+@pytest.fixture
+def worker():
+    results: queue.SimpleQueue = queue.SimpleQueue()
+    w = ParseWorker(results.put, timeout=30.0)
+    yield w, results
+    w.close()
+
+
+def job(seq: int, payload: bytes, kind: str = "mission") -> ParseJob:
+    return ParseJob(seq, kind, payload, SETTINGS, "test")
+
+
+def test_a_valid_mission_comes_back_parsed(worker):
+    w, results = worker
+    w.submit(job(1, GOOD))
+    r = results.get(timeout=60)
+    assert (r.seq, r.error, r.mid) == (1, "", mission_id(GOOD))
+    assert r.mission.name == "real" and r.mission.legs[0].waypoints.shape == (1, 3)
+
+
+def test_a_bad_mission_comes_back_with_the_reason(worker):
+    w, results = worker
+    w.submit(job(1, b"legs: [{type: loiter, pattern: circle, center: [0, 0], radius: 1e308,"
+                    b" altitude: 0}]"))
+    r = results.get(timeout=60)
+    assert r.mission is None and "radius" in r.error
+
+
+def test_the_heavy_document_is_a_valid_mission():
+    r = run_job(job(1, heavy_document()))
+    assert r.error == "" and r.mission is not None
+
+
+def test_latest_wins_twenty_heavy_documents_delay_the_real_one_by_one_parse(worker):
+    w, results = worker
+    heavy = heavy_document()
+    superseded = 0
+    start = time.monotonic()
+    for k in range(20):
+        superseded += w.submit(job(k, heavy + b" " * k)) is not None
+    superseded += w.submit(job(99, GOOD)) is not None
+    seen = []
+    while not seen or seen[-1].seq != 99:
+        seen.append(results.get(timeout=120))
+    took = time.monotonic() - start
+    heavy_parse = run_job(job(0, heavy)).seconds
+    print(f"real mission answered {took:.2f} s after 20 heavy ones (one heavy parse "
+          f"{heavy_parse:.2f} s); parsed {len(seen) - 1} heavy, {superseded} superseded")
+    assert seen[-1].error == "" and seen[-1].mission.name == "real"
+    assert len(seen) - 1 <= 2 and superseded >= 18
+    assert took < 3 * heavy_parse + 15.0  # worker start-up (spawn) included
+
+
+def test_a_parse_that_takes_too_long_is_killed_and_the_worker_restarted():
+    results: queue.SimpleQueue = queue.SimpleQueue()
+    w = ParseWorker(results.put, timeout=0.3)
+    try:
+        w.submit(job(1, GOOD))                      # waits for the start-up of the worker
+        assert results.get(timeout=60).error == ""
+        w.submit(job(2, heavy_document()))
+        r = results.get(timeout=60)
+        assert r.seq == 2 and "longer than 0.3 s" in r.error
+        w.timeout = 30.0
+        w.submit(job(3, GOOD))
+        assert results.get(timeout=60).error == "" and w.restarts == 1
+    finally:
+        w.close()
+
+
+def worst_period(seconds: float) -> float:
+    """Worst period of a 50 Hz sleep loop in this thread, s."""
+    last, worst = time.perf_counter(), 0.0
+    end = last + seconds
+    while last < end:
+        time.sleep(0.02)
+        now = time.perf_counter()
+        worst, last = max(worst, now - last), now
+    return worst
+
+
+def test_parsing_in_the_worker_does_not_stall_this_process(worker):
+    w, results = worker
+    w.submit(job(0, GOOD))
+    results.get(timeout=60)                          # started
+    heavy = heavy_document(128 * 1024)
+    control = worst_period(1.5)
+    w.submit(job(1, heavy))
+    with_process = worst_period(1.5)
+    results.get(timeout=60)
+    thread = threading.Thread(target=run_job, args=(job(2, heavy),))
+    thread.start()
+    with_thread = worst_period(1.5)
+    thread.join()
+    print(f"worst 50 Hz period: idle {control * 1e3:.1f} ms, parse in the worker process "
+          f"{with_process * 1e3:.1f} ms, parse on a thread {with_thread * 1e3:.1f} ms")
+    assert with_process <= max(0.05, control + 0.02)
