@@ -17,6 +17,7 @@ ever copies bytes into a pipe.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import threading
 import time
@@ -208,31 +209,29 @@ class ParseWorker:
                 continue
             job = self._next_job()
             if job is not None:
-                try:
-                    self._conn.send(job)
-                except (OSError, ValueError):
-                    pass  # a dead worker: noticed below, the job answered with an error
+                with contextlib.suppress(OSError, ValueError):
+                    self._conn.send(job)  # a dead worker is noticed by _wait_result
             if self._busy is None:
                 self._wake.wait(0.5)
                 self._wake.clear()
                 continue
-            try:
-                answered = self._conn.poll(0.2)
-            except (OSError, EOFError):
-                answered = False
-            if answered:
-                try:
-                    result = self._conn.recv()
-                except (EOFError, OSError):
-                    result = None
-                if result is not None:
-                    self._finish(result)
-                    continue
-            elif self._proc.is_alive() and time.monotonic() - self._busy_since < self.timeout:
-                continue
-            if self._closed:
-                return
-            self._fail_busy()
+            result = self._wait_result()
+            if result is not None:
+                self._finish(result)
+            elif not self._closed and not self._in_time():
+                self._fail_busy()
+
+    def _in_time(self) -> bool:
+        return self._proc.is_alive() and time.monotonic() - self._busy_since < self.timeout
+
+    def _wait_result(self) -> ParseResult | None:
+        """The result if it arrives within 0.2 s, else None."""
+        try:
+            if self._conn.poll(0.2):
+                return self._conn.recv()
+        except (OSError, EOFError):
+            pass
+        return None
 
     def _fail_busy(self) -> None:
         """The worker died or took too long: answer the job with an error, restart."""
@@ -260,10 +259,8 @@ class ParseWorker:
         """Stop the reader and the worker process."""
         self._closed = True
         self._wake.set()
-        try:
+        with contextlib.suppress(OSError):
             self._conn.close()
-        except OSError:
-            pass
         self._proc.kill()
         self._proc.join(5)
 
