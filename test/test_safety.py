@@ -10,6 +10,9 @@ gaps, measured the same way, as the control for stalls of the machine itself.
 """
 
 import math
+import os
+import subprocess
+import sys
 import time
 import uuid
 from pathlib import Path
@@ -163,3 +166,30 @@ def test_plant_levels_the_wings_when_commands_stop(procs, station):
         assert time.monotonic() < deadline, "failsafe still on with fresh commands"
         station.cmd_pub.publish(cmd)
         station.spin_for(0.05)
+
+
+# -- authentication: DDS-Security with these wheels ----------------------------------------------
+
+SECURITY_FILES = ("identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem",
+                  "governance.p7s", "permissions.p7s")
+
+
+def test_the_wheels_fast_dds_has_no_security_plugins(tmp_path):
+    """SROS2 needs Fast DDS built with -DSECURITY=ON; the PyPI wheels here are not.
+
+    With ROS_SECURITY_ENABLE=true and Enforce, rmw_fastrtps refuses to create the node
+    (it never falls back to an unsecured participant). If this test fails, the wheels
+    gained the plugins: add the secured setup of docs/RELIABILITY.md ("Authentication").
+    """
+    enclave = tmp_path / "keystore" / "enclaves" / "probe"
+    enclave.mkdir(parents=True)
+    for name in SECURITY_FILES:
+        (enclave / name).write_text("")
+    code = ("import rclpy\nrclpy.init(args=['--ros-args', '--enclave', '/probe'])\n"
+            "rclpy.create_node('probe')\nprint('NODE CREATED')\n")
+    env = {**os.environ, "ROS_SECURITY_KEYSTORE": str(tmp_path / "keystore"),
+           "ROS_SECURITY_ENABLE": "true", "ROS_SECURITY_STRATEGY": "Enforce"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=60)
+    assert "NODE CREATED" not in out.stdout
+    assert "doesn't have the security libraries" in out.stderr, out.stderr[-2000:]
