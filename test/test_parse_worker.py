@@ -124,3 +124,28 @@ def test_parsing_in_the_worker_does_not_stall_this_process(worker):
     print(f"worst 50 Hz period: idle {control * 1e3:.1f} ms, parse in the worker process "
           f"{with_process * 1e3:.1f} ms, parse on a thread {with_thread * 1e3:.1f} ms")
     assert with_process <= max(0.05, control + 0.02)
+
+
+def test_a_route_mission_is_started_in_the_worker_and_commands_identically(worker):
+    import numpy as np
+
+    from liepc_guidance.core.guidance import Guidance
+    from liepc_guidance.core.mission import parse_mission
+    from liepc_guidance.core.types import AircraftState, GuidanceConfig
+    from liepc_guidance.ros.parse_worker import StartJob
+
+    w, results = worker
+    config = GuidanceConfig()
+    wps = [[2000.0 * i, 3000.0 * (i % 2), 500.0] for i in range(1, 30)]
+    mission = parse_mission({"legs": [{"type": "waypoints", "reference": "route",
+                                       "waypoints": wps}]}, config.params.min_turn_radius)
+    state = AircraftState(np.array([0.0, 0.0, 500.0, 0.0, 0.0]))
+    w.submit(StartJob(7, config, mission, 0.0, state))
+    r = results.get(timeout=120)
+    assert r.seq == 7 and r.error == ""
+    local = Guidance(config)
+    local.start(mission, 0.0, state)
+    for k in range(1, 50):
+        s = AircraftState(np.array([150.0 * 0.02 * k, 0.0, 500.0, 0.0, 0.0]))
+        a, b = r.guidance.step(0.02 * k, s, 0.02), local.step(0.02 * k, s, 0.02)
+        assert (a.bank, a.gamma_rate) == (b.bank, b.gamma_rate)

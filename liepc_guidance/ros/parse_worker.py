@@ -11,6 +11,10 @@ ever copies bytes into a pipe.
   documents delay the operator's real mission by at most one parse, not twenty.
 * A job that takes longer than ``timeout`` seconds kills the worker; the job is answered
   with an error and a fresh worker takes the next one. A worker that dies is restarted.
+* Starting a mission whose first leg is a ``reference: route`` leg (building the route
+  takes seconds for 1000 waypoints) is a :class:`StartJob`: the started
+  :class:`~liepc_guidance.core.guidance.Guidance` comes back pickled (it commands
+  identically) while the node holds.
 * Results come back as plain data (:class:`ParseResult`) on a reader thread, which hands
   them to ``on_result`` (the node puts them in a queue and triggers a guard condition).
 """
@@ -24,8 +28,10 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
+from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.mission import Geofence, Limits, Mission, MissionError, load_document
 from liepc_guidance.core.mission import parse_mission as _parse_mission
+from liepc_guidance.core.types import AircraftState, GuidanceConfig
 from liepc_guidance.ros.conversions import mission_id, path_to_document
 
 STARTUP_TIMEOUT = 60.0
@@ -78,6 +84,42 @@ class ParseResult:
     seconds: float
 
 
+@dataclass(frozen=True)
+class StartJob:
+    """Start a mission whose first leg builds a route (seconds for 1000 waypoints)."""
+
+    seq: int
+    config: GuidanceConfig
+    mission: Mission
+    t: float
+    state: AircraftState
+    leg: int = 0
+    waypoint: int = 0
+
+
+@dataclass(frozen=True)
+class StartResult:
+    """The started guidance (pickled across; identical commands), or the error."""
+
+    seq: int
+    guidance: Guidance | None
+    error: str
+    seconds: float
+
+
+def run_start(job: StartJob) -> StartResult:
+    """Build and start the guidance for ``job``; never raises."""
+    begin = time.monotonic()
+    try:
+        guidance = Guidance(job.config)
+        guidance.start(job.mission, job.t, job.state, leg_index=job.leg,
+                       waypoint_index=job.waypoint)
+        return StartResult(job.seq, guidance, "", time.monotonic() - begin)
+    except Exception as exc:  # noqa: BLE001 - reported, the node holds
+        return StartResult(job.seq, None, f"cannot start the mission: {exc!r}",
+                           time.monotonic() - begin)
+
+
 def parse_document(document: bytes, settings: ParseSettings) -> Mission:
     """Parse a mission document with the node's defaults; raises MissionError."""
     doc = load_document(document, settings.limits)
@@ -127,7 +169,7 @@ def _serve(conn) -> None:
         conn.send(READY)
         while True:
             job = conn.recv()
-            conn.send(run_job(job))
+            conn.send(run_start(job) if isinstance(job, StartJob) else run_job(job))
     except (EOFError, OSError, KeyboardInterrupt):
         pass
 
@@ -138,7 +180,8 @@ class ParseWorker:
     ``submit`` never blocks on parsing; ``on_result`` is called on the reader thread.
     """
 
-    def __init__(self, on_result: Callable[[ParseResult], None], timeout: float = 30.0) -> None:
+    def __init__(self, on_result: Callable[[ParseResult | StartResult], None],
+                 timeout: float = 30.0) -> None:
         """Start the worker process and the reader thread."""
         self._on_result = on_result
         self.timeout = timeout
@@ -147,6 +190,7 @@ class ParseWorker:
         self._busy: ParseJob | None = None
         self._busy_since = 0.0
         self._pending: ParseJob | None = None
+        self._pending_start: StartJob | None = None
         self._closed = False
         self._wake = threading.Event()
         self.restarts = 0
@@ -162,27 +206,38 @@ class ParseWorker:
         self._proc.start()
         child.close()
 
-    def submit(self, job: ParseJob) -> ParseJob | None:
-        """Queue ``job``; returns the waiting job it superseded, if any.
+    def submit(self, job: ParseJob | StartJob) -> ParseJob | StartJob | None:
+        """Queue ``job``; returns the waiting job of its kind it superseded, if any.
 
-        Never blocks: the reader thread writes the job into the pipe (a 256 KiB job does
-        not fit the pipe buffer, and the worker may still be starting).
+        Parse jobs and start jobs have one waiting slot each; a waiting start job goes
+        first (it is the mission about to fly). Never blocks: the reader thread writes
+        the job into the pipe (a 256 KiB job does not fit the pipe buffer, and the worker
+        may still be starting).
         """
         with self._lock:
-            superseded, self._pending = self._pending, job
+            if isinstance(job, StartJob):
+                superseded, self._pending_start = self._pending_start, job
+            else:
+                superseded, self._pending = self._pending, job
         self._wake.set()
         return superseded
 
     @property
     def busy(self) -> bool:
         """True while a job is being parsed or waits."""
-        return self._busy is not None or self._pending is not None
+        return (self._busy is not None or self._pending is not None
+                or self._pending_start is not None)
 
-    def _next_job(self) -> ParseJob | None:
+    def _next_job(self) -> ParseJob | StartJob | None:
         with self._lock:
-            if self._busy is not None or self._pending is None:
+            if self._busy is not None:
                 return None
-            self._busy, self._pending = self._pending, None
+            if self._pending_start is not None:
+                self._busy, self._pending_start = self._pending_start, None
+            elif self._pending is not None:
+                self._busy, self._pending = self._pending, None
+            else:
+                return None
             self._busy_since = time.monotonic()
             return self._busy
 
@@ -224,7 +279,7 @@ class ParseWorker:
     def _in_time(self) -> bool:
         return self._proc.is_alive() and time.monotonic() - self._busy_since < self.timeout
 
-    def _wait_result(self) -> ParseResult | None:
+    def _wait_result(self) -> ParseResult | StartResult | None:
         """The result if it arrives within 0.2 s, else None."""
         try:
             if self._conn.poll(0.2):
@@ -246,11 +301,14 @@ class ParseWorker:
         self._start_process()
         if not self._await_ready():
             self._proc.kill()
+        if isinstance(job, StartJob):
+            self._finish(StartResult(job.seq, None, why, took))
+            return
         document = job.payload if job.kind == "mission" else b""
         self._finish(ParseResult(job.seq, job.source, job.settings, document,
                                  mission_id(job.payload), None, why, took))
 
-    def _finish(self, result: ParseResult) -> None:
+    def _finish(self, result: ParseResult | StartResult) -> None:
         with self._lock:
             self._busy = None
         self._on_result(result)
