@@ -193,3 +193,136 @@ def test_the_wheels_fast_dds_has_no_security_plugins(tmp_path):
                          text=True, timeout=60)
     assert "NODE CREATED" not in out.stdout
     assert "doesn't have the security libraries" in out.stderr, out.stderr[-2000:]
+
+
+# -- hostile input never stalls the control loop -------------------------------------------------
+
+LOITER_DOC = ("name: circle\nlegs:\n  - type: loiter\n    pattern: circle\n"
+              "    center: [0, 3000]\n    radius: 2000\n    altitude: 500\n")
+SIM_FREE = dict(realtime_factor=1.0, initial_state="[0.0, 0.0, 500.0, 0.0, 0.0]")
+
+
+def flying(procs, station, **guidance):
+    """A free-running 50 Hz plant and a guidance node flying LOITER_DOC, commands flowing."""
+    procs("sim_node.sim_node", station.ns, **SIM_FREE)
+    procs("liepc_guidance.ros.guidance_node", station.ns, **guidance)
+    station.spin_until(lambda: station.mission_pub.get_subscription_count() > 0, 30,
+                       "the guidance node")
+    station.mission_pub.publish(String(data=LOITER_DOC))
+    station.spin_until(lambda: len(station.cmds) > 100, 60, "commands")
+
+
+def raw_string(payload: bytes) -> bytes:
+    """A serialized std_msgs/String holding exactly ``payload``."""
+    cdr = b"\x00\x01\x00\x00" + (len(payload) + 1).to_bytes(4, "little") + payload + b"\x00"
+    return cdr + b"\x00" * (-len(cdr) % 4)
+
+
+def heavy_mission(size: int) -> bytes:
+    """A valid flow-list mission of ``size`` bytes: seconds of pure-Python YAML at 256 KiB."""
+    head = b"{legs: [{type: loiter, pattern: circle, center: [0, 3000], radius: 2000, " \
+           b"altitude: 500}], description: ["
+    body = b"0, " * ((size - len(head) - 2) // 3)
+    return head + body[:-2] + b"]}"
+
+
+def big_path(n: int):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path as PathMsg
+
+    msg = PathMsg()
+    msg.header.frame_id = "map"
+    poses = []
+    for i in range(n):
+        ps = PoseStamped()
+        ps.header.frame_id = "map"
+        ps.pose.position.x = 1000.0 + i
+        poses.append(ps)
+    msg.poses = poses
+    return msg
+
+
+def measure_gaps(station, attack, seconds: float) -> tuple[float, float]:
+    """Worst command gap and worst odometry gap (ms, source timestamps) around ``attack``."""
+    station.spin_for(0.5)
+    t0 = time.time_ns() - 200_000_000
+    attack()
+    station.spin_for(seconds)
+    t1 = time.time_ns()
+    cmds = [c[0] for c in station.cmds if t0 <= c[0] <= t1]
+    odom = [o[0] for o in station.odom if t0 <= o[0] <= t1]
+    return worst_gap_ms(cmds), worst_gap_ms(odom)
+
+
+def path_attack(n: int):
+    from nav_msgs.msg import Path as PathMsg
+
+    def attack(station):
+        msg = big_path(n)
+        pub = station.node.create_publisher(PathMsg, f"/{station.ns}/mission/path", LATCHED_QOS)
+        station._pubs.append(pub)
+        station.spin_until(lambda: pub.get_subscription_count() > 0, 10, "path subscriber")
+        return lambda: pub.publish(msg)
+    return attack
+
+
+def mission_attack(payload_of, count: int = 1):
+    def attack(station):
+        raws = [raw_string(payload_of(k)) for k in range(count)]
+
+        def go():
+            for raw in raws:
+                station.mission_pub.publish(raw)
+        return go
+    return attack
+
+
+def route_attack(n: int):
+    import numpy as np
+    import yaml
+
+    rng = np.random.default_rng(5)
+    wps = np.column_stack((rng.uniform(-20000, 20000, (n, 2)), rng.uniform(400, 600, n)))
+    doc = yaml.safe_dump({"name": f"route{n}", "legs": [{"type": "waypoints",
+                          "reference": "route", "waypoints": wps.tolist()}]}).encode()
+    return mission_attack(lambda k: doc)
+
+
+ATTACKS = {
+    # name: (attack factory, seconds observed after it)
+    "path_20k_poses": (path_attack(20_000), 4.0),
+    "flow_list_32KiB": (mission_attack(lambda k: heavy_mission(32 * 1024)), 4.0),
+    "heavy_x20_then_real": (mission_attack(lambda k: heavy_mission(16 * 1024) + b" " * k, 20),
+                            4.0),
+    "document_8MB": (mission_attack(lambda k: b"x" * (8 << 20)), 3.0),
+    "route_100_waypoints": (route_attack(100), 5.0),
+}
+SLOW_ATTACKS = {
+    "path_100k_poses": (path_attack(100_000), 10.0),
+    "flow_list_256KiB": (mission_attack(lambda k: heavy_mission(256 * 1024 - 64)), 15.0),
+    "heavy_256KiB_x20": (mission_attack(lambda k: heavy_mission(256 * 1024 - 64) + b" " * k,
+                                        20), 15.0),
+    "document_100MB": (mission_attack(lambda k: b"x" * (100 << 20)), 8.0),
+    "route_1000_waypoints": (route_attack(1000), 20.0),
+}
+
+
+def run_gap_attack(procs, station, name, factory, seconds):
+    flying(procs, station)
+    go = factory(station)
+    cmd_gap, odom_gap = measure_gaps(station, go, seconds)
+    print(f"GAP {name}: worst command gap {cmd_gap:.1f} ms, worst odometry gap {odom_gap:.1f} ms"
+          f" (load {os.getloadavg()[0]:.1f})")
+    # The goal is 50 ms; a stall of the machine itself shows as an odometry gap too.
+    assert cmd_gap <= max(50.0, odom_gap + 20.0), (cmd_gap, odom_gap)
+
+
+@pytest.mark.parametrize("name", list(ATTACKS))
+def test_hostile_input_does_not_stall_the_commands(procs, station, name):
+    run_gap_attack(procs, station, name, *ATTACKS[name])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(SLOW_ATTACKS))
+def test_hostile_input_does_not_stall_the_commands_full_size(procs, station, name):
+    run_gap_attack(procs, station, name, *SLOW_ATTACKS[name])
