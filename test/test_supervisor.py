@@ -16,6 +16,7 @@ import yaml
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.guidance import Guidance, level_rate
 from liepc_guidance.core.mission import Geofence, mission_id, parse_mission
+from liepc_guidance.core.odometry_gate import GateParams
 from liepc_guidance.core.resume import FileResumeStore
 from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.core.supervisor import (
@@ -29,6 +30,9 @@ from sim_node.plant import Plant, PlantParams
 DOC = b"name: wp\nlegs:\n  - type: waypoints\n    waypoints: [[3000, 0, 0], [3000, 3000, 0]]\n"
 MID = mission_id(DOC)
 STEP = 20_000_000  # 50 Hz, ns
+# The aircraft jumps to crafted positions here: the odometry gate's kinematic checks are
+# off (test_odometry_gate.py tests them), its time rules stay.
+TELEPORT = GateParams(plausibility=False)
 
 
 def state(x=0.0, y=0.0, z=0.0, psi=0.0, gamma=0.0) -> AircraftState:
@@ -43,7 +47,10 @@ class Flight:
 
     def __init__(self, settings: SupervisorSettings | None = None, store=None) -> None:
         self.log: list[tuple[int, str]] = []
-        self.sup = MissionSupervisor(settings or SupervisorSettings(),
+        settings = settings or SupervisorSettings()
+        if settings.gate == GateParams():
+            settings = replace(settings, gate=TELEPORT)
+        self.sup = MissionSupervisor(settings,
                                      log=lambda level, text, *_: self.log.append((level, text)),
                                      store=store)
         self.stamp, self.wall = 0, 0.0
@@ -174,19 +181,48 @@ def test_duplicate_out_of_order_and_clock_reset_stamps():
     c = f.sup.counters
     assert (c["odom_dropped_duplicate"], c["odom_dropped_out_of_order"],
             c["odom_dropped_not_finite"], c["odom_received"]) == (1, 1, 1, 4)
-    assert f.odom(state(), dt_ns=-5 * 10**9).command is not None     # a new time base
+    # 5 s back: one sample is not a new time base (a second publisher could send it)...
+    t = f.stamp - 5 * 10**9
+    assert f.sup.on_odometry(t, state(), f.wall + 0.02).command is None
+    assert c["odom_dropped_time_jump"] == 1 and c["clock_resets"] == 0
+    # ... three agreeing ones after 0.5 s without the old stream are (a restarted plant).
+    outs = [f.sup.on_odometry(t + k * STEP, state(), f.wall + 0.6 + 0.02 * k) for k in (1, 2)]
+    assert [o.command is not None for o in outs] == [False, True]
     assert c["clock_resets"] == 1
-    assert any("clock reset" in text for _, text in f.log)
+    assert any("new time base" in text for _, text in f.log)
 
 
 def test_timer_mode_answers_the_latest_odometry_once():
     f = Flight(SupervisorSettings(control_mode="timer"))
     f.send(DOC)
-    for _ in range(5):
-        assert f.odom(state()).command is None
-    first = f.sup.on_control_tick().command
+    assert f.odom(state()).command is None
+    first = f.sup.on_control_tick(f.wall).command
     assert first.stamp_ns == f.stamp
-    assert f.sup.on_control_tick().command is None                    # nothing new
+    assert f.sup.on_control_tick(f.wall).command is None              # nothing new
+    # Faster odometry than the control rate: the latest, at most once per period.
+    for _ in range(5):
+        assert f.odom(state(), dt_ns=1_000_000).command is None
+    assert f.sup.on_control_tick(f.wall).command.stamp_ns == f.stamp
+
+
+def test_timer_mode_answers_every_odometry_at_the_control_rate():
+    """Odometry at the control rate beats with the timer: a late tick must not skip one."""
+    f = Flight(SupervisorSettings(control_mode="timer"))
+    f.send(DOC)
+    answered = []
+    for k in range(50):
+        before = f.stamp
+        out = f.odom(state(150.0 * 0.02 * k))             # 50 Hz, the timer's period
+        if out.command is not None:
+            answered.append(out.command.stamp_ns)
+            assert out.command.stamp_ns == before         # the previous one, late
+        if k % 5 != 4:                                    # every fifth tick comes late
+            tick = f.sup.on_control_tick(f.wall).command
+            if tick is not None:
+                answered.append(tick.stamp_ns)
+    answered.append(f.sup.on_control_tick(f.wall).command.stamp_ns)   # the last one
+    assert answered == sorted(set(answered))
+    assert len(answered) == 50
 
 
 # -- stale odometry -------------------------------------------------------------------------------
@@ -199,8 +235,8 @@ def test_stale_odometry_gives_the_safe_command_then_recovers():
     assert f.sup.on_wall_tick(last_wall + 0.5).command is None
     out = f.sup.on_wall_tick(last_wall + 0.6)
     (stale,) = out.statuses
-    assert (stale.state, stale.reason, stale.event) == ("stale_odometry", "no valid odometry",
-                                                        "odometry stale")
+    assert (stale.state, stale.reason, stale.event) == (
+        "stale_odometry", "no valid odometry for 0.5 s", "odometry stale")
     cmd = out.command
     level_time = GuidanceConfig().level_time
     assert cmd.bank == 0.0 and cmd.output is None
@@ -268,8 +304,21 @@ def progress(leg=0, waypoint=1, state_name="active", mid=MID) -> MissionStatus:
                          legs_completed=leg, waypoints_completed=waypoint)
 
 
-def test_history_before_the_mission_sets_where_it_starts():
+HISTORY = SupervisorSettings(resume_from_status=True)
+
+
+def test_history_is_ignored_unless_the_user_named_it():
+    """A forged latched status cannot skip waypoints or complete a mission by default."""
     f = Flight()
+    f.sup.on_status(progress(waypoint=1))
+    f.sup.on_status(replace(progress(waypoint=1), state="completed"))
+    f.send(DOC)
+    f.odom(state())
+    assert (f.last.event, f.last.waypoint, f.last.state) == ("started", 0, "active")
+
+
+def test_history_before_the_mission_sets_where_it_starts():
+    f = Flight(HISTORY)
     f.sup.on_status(progress(waypoint=1))
     f.sup.on_status(progress(waypoint=0))               # less progress: ignored
     f.sup.on_status(progress(state_name="rejected"))    # not progress at all
@@ -280,12 +329,12 @@ def test_history_before_the_mission_sets_where_it_starts():
 
 
 def test_history_arriving_while_the_mission_waits_or_runs_moves_it_on():
-    f = Flight()
+    f = Flight(HISTORY)
     f.send(DOC)
     f.sup.on_status(progress(waypoint=1))               # pending: the start point moves
     f.odom(state(3000.0, 100.0, 0.0, 1.57))
     assert f.last.event == "resumed at leg 0 waypoint 1"
-    g = Flight()
+    g = Flight(HISTORY)
     g.send(DOC)
     g.odom(state())
     out = g.sup.on_status(progress(waypoint=1))         # running behind: jumps ahead
@@ -297,7 +346,7 @@ def test_history_arriving_while_the_mission_waits_or_runs_moves_it_on():
 
 
 def test_history_after_the_window_is_ignored():
-    f = Flight()
+    f = Flight(HISTORY)
     f.sup.end_history()
     f.sup.on_status(progress(waypoint=1))
     f.send(DOC)
@@ -441,3 +490,60 @@ def test_the_supervised_flight_equals_the_bare_guidance():
         ref = bare.step(f.stamp / 1e9, s, 0.02)
         assert (cmd.bank, cmd.gamma_rate) == (ref.bank, ref.gamma_rate)
         plant.step(0.02, cmd.bank, cmd.gamma_rate)
+
+
+# -- issue 16: hold without a mission, the gate in the loop, a route started elsewhere ---------
+def test_a_flying_aircraft_without_a_mission_gets_a_hold_loiter():
+    f = Flight()
+    assert f.odom(state(500.0, 0.0, 800.0)).command is None    # one sample: time not moving
+    out = f.odom(state(503.0, 0.0, 800.0))
+    assert out.command is not None and abs(out.command.bank) > 0.1   # entering the circle
+    (hold,) = out.statuses
+    assert hold.state == "hold" and "no mission" in hold.reason
+    assert f.sup.counters["idle_holds"] == 1
+    for k in range(2, 20):
+        assert f.odom(state(500.0 + 3.0 * k, 0.0, 800.0)).command is not None
+    f.send(DOC)                                                # a mission ends the hold
+    assert f.last.state == "active" and f.sup.counters["idle_holds"] == 1
+
+
+def test_a_parked_aircraft_or_a_waiting_lockstep_plant_gets_no_hold():
+    f = Flight()
+    parked = AircraftState(np.zeros(5), np.zeros(3))
+    for _ in range(5):
+        assert f.odom(parked).command is None
+    g = Flight()                                  # a lockstep plant re-offering its state
+    for k in range(5):
+        assert g.sup.on_odometry(STEP, state(), 0.5 * k).command is None
+
+
+def test_odometry_refused_by_the_gate_is_never_answered_and_named_in_the_stale_reason():
+    f = Flight(SupervisorSettings())                             # the real gate
+    f.sup = MissionSupervisor(SupervisorSettings(), log=lambda *a: None)
+    f.sup.start()
+    f.send(DOC)
+    f.odom(state())
+    assert f.odom(state(20_000.0), dt_ns=1_000_000).command is None   # 20 km in 1 ms
+    assert f.sup.counters["odom_dropped_position_jump"] == 1
+    out = f.sup.on_wall_tick(f.wall + 0.6)
+    assert "moved 20000" in out.statuses[0].reason
+
+
+def test_a_route_mission_is_started_by_the_starter_while_the_aircraft_holds():
+    requests = []
+    sup = MissionSupervisor(replace(SupervisorSettings(), gate=TELEPORT),
+                            starter=requests.append)
+    sup.start()
+    doc = (b"legs:\n  - type: waypoints\n    reference: route\n"
+           b"    waypoints: [[3000, 0, 0], [3000, 3000, 0]]\n")
+    sup.on_document(doc, "mission")
+    out = sup.on_odometry(STEP, state(), 0.02)
+    (req,) = requests
+    assert out.command is not None and out.statuses[-1].event == "building the route"
+    assert sup.status.state == "hold"
+    assert sup.on_odometry(2 * STEP, state(3.0), 0.04).command is not None   # holding
+    guidance = Guidance(req.config)
+    guidance.start(req.mission, req.t, req.state)
+    out = sup.on_started(req.seq, guidance, "")
+    assert out.statuses[-1].event == "started (route built)" and sup.guidance is guidance
+    assert sup.on_odometry(3 * STEP, state(6.0), 0.06).command.output.hold is False

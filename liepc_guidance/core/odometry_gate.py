@@ -83,6 +83,8 @@ class GateParams:
         quiet: the followed stream must have been silent this long (wall s) before a new
             time base is taken without the clock's agreement.
         pin: "" (any publisher), "first", or the publisher GID as hex.
+        plausibility: check the kinematics (off: only the time and publisher rules, for
+            tests that teleport the aircraft on purpose).
     """
 
     speed: float = 150.0
@@ -100,6 +102,7 @@ class GateParams:
     confirmations: int = 3
     quiet: float = 0.5
     pin: str = ""
+    plausibility: bool = True
 
     def __post_init__(self) -> None:
         """Reject limits that would make the gate meaningless."""
@@ -197,7 +200,7 @@ class OdometryGate:
             return self._candidate(sample, Verdict(
                 Rejection.TIME_JUMP, f"stamp jumped {step:+.3f} s: a new time base needs "
                 f"{p.confirmations} agreeing samples after {p.quiet} s without the old stream"))
-        why = self.implausible(last, sample)
+        why = self.implausible(last, sample) if p.plausibility else None
         if why is not None:
             return self._candidate(sample, why)
         return self._take(sample, new_base=False)

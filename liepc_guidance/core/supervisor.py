@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
@@ -27,10 +28,12 @@ from liepc_guidance.core.mission import (
     LoiterLeg,
     Mission,
     MissionError,
+    WaypointLeg,
     load_document,
     mission_id,
     parse_mission,
 )
+from liepc_guidance.core.odometry_gate import GateParams, OdometryGate, Sample
 from liepc_guidance.core.resume import FileResumeStore, ResumeStore
 from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.core.types import AircraftState, GuidanceConfig, GuidanceOutput
@@ -39,6 +42,9 @@ HISTORY_WINDOW = 15.0
 """Seconds after start-up during which latched statuses may move a mission's resume point."""
 COUNTERS = ("odom_received", "odom_dropped_not_finite", "odom_dropped_wrong_frame",
             "odom_dropped_bad_quaternion", "odom_dropped_duplicate", "odom_dropped_out_of_order",
+            "odom_dropped_future_stamp", "odom_dropped_time_jump", "odom_dropped_position_jump",
+            "odom_dropped_turn_rate", "odom_dropped_climb_rate", "odom_dropped_velocity_mismatch",
+            "odom_dropped_publisher", "missions_superseded", "idle_holds",
             "clock_resets", "commands_published", "safe_commands_published",
             "missions_accepted", "missions_rejected", "missions_duplicate", "law_errors",
             "nonfinite_commands", "stale_events", "fence_exits", "parameter_changes_applied",
@@ -64,6 +70,15 @@ class SupervisorSettings:
         resume_file: file where progress is kept ("" = off).
         return_radius: radius of the fence-return loiter about home, m.
         resume_delay: time back inside the fence before the mission resumes, s.
+        gate: the odometry integrity gate's limits
+            (:mod:`liepc_guidance.core.odometry_gate`).
+        resume_from_status: take resume hints from latched ``mission/status`` messages
+            of other participants (a ground station the user named). Off by default: a
+            forged latched status must not skip waypoints or complete a mission; the
+            node's own progress comes from its resume store.
+        idle_hold: with no mission but odometry of a flying aircraft, loiter about the
+            position where it was first seen (state ``hold``).
+        hold_radius: radius of that loiter, m (never below 2 R_min; 0 = 2 R_min).
         values: the parameter values these were built from.
     """
 
@@ -80,6 +95,10 @@ class SupervisorSettings:
     resume_file: str = ""
     return_radius: float = 0.0
     resume_delay: float = 2.0
+    gate: GateParams = field(default_factory=GateParams)
+    resume_from_status: bool = False
+    idle_hold: bool = True
+    hold_radius: float = 0.0
     values: dict[str, Any] = field(default_factory=dict)
 
 
@@ -97,6 +116,19 @@ class Command:
     bank: float
     gamma_rate: float
     output: GuidanceOutput | None = None
+
+
+@dataclass(frozen=True)
+class StartRequest:
+    """Start ``mission`` at (``t``, ``state``) from ``leg``/``waypoint`` elsewhere (a route)."""
+
+    seq: int
+    config: GuidanceConfig
+    mission: Mission
+    t: float
+    state: AircraftState
+    leg: int = 0
+    waypoint: int = 0
 
 
 @dataclass
@@ -163,13 +195,21 @@ class MissionSupervisor:
     """
 
     def __init__(self, settings: SupervisorSettings, log: Log = _no_log,
-                 store: ResumeStore | None = None) -> None:
-        """Idle supervisor; ``store`` defaults to the settings' resume file (if any)."""
+                 store: ResumeStore | None = None,
+                 starter: Callable[[StartRequest], None] | None = None) -> None:
+        """Idle supervisor; ``store`` defaults to the settings' resume file (if any).
+
+        ``starter`` (optional) starts missions whose first leg builds a route elsewhere
+        (the node: in its worker process); the answer comes back via :meth:`on_started`,
+        and the aircraft holds meanwhile.
+        """
         self.settings = settings
         self.log = log
         self.store = store if store is not None else (
             FileResumeStore(settings.resume_file) if settings.resume_file else None)
         self.guidance = Guidance(settings.config)
+        self.gate = OdometryGate(settings.gate)
+        self.starter = starter
         self.counters = dict.fromkeys(COUNTERS, 0)
         self.dt = 1.0 / settings.control_rate
         self.status = MissionStatus()
@@ -189,6 +229,14 @@ class MissionSupervisor:
         self._computed_ns: int | None = None
         self._restart_leg = False
         self._hold_reason = ""         # why the law's output was replaced by the hold
+        self._last_rejection = ""      # the gate's latest refusal (for the stale reason)
+        self._computed_wall = -math.inf
+        # Hold (loiter about where the aircraft was) with no mission, or while a route is
+        # being built elsewhere (then _building is the request's number).
+        self._hold: Guidance | None = None
+        self._building: int | None = None
+        self._requests = 0
+        self._first_ns: int | None = None
         # Geofence return.
         self._outside = False
         self._return: Guidance | None = None
@@ -242,48 +290,61 @@ class MissionSupervisor:
         self.counters[f"odom_dropped_{reason}"] += 1
         self.log(logging.WARNING, f"odometry dropped ({detail})", 2.0, "odom_dropped")
 
-    def on_odometry(self, stamp_ns: int, state: AircraftState, wall: float) -> Outputs:
-        """A decoded odometry: checked for time order, then answered (``odom`` mode)."""
+    def on_odometry(self, stamp_ns: int, state: AircraftState, wall: float,
+                    publisher: str = "", clock_ns: int | None = None) -> Outputs:
+        """A decoded odometry: through the integrity gate, then answered (``odom`` mode).
+
+        ``publisher`` identifies the sender (GID hex, "" if unknown); ``clock_ns`` is the
+        node's clock when it is the simulation clock (None otherwise).
+        """
         self.counters["odom_received"] += 1
-        if self._last_ns is not None and stamp_ns <= self._last_ns:
-            if stamp_ns == self._last_ns:
-                self._drop("duplicate", "duplicate stamp")
-                return self._take()
-            if self._last_ns - stamp_ns <= self.settings.time_reset_threshold * 1e9:
-                self._drop("out_of_order", "stamp went backwards")
-                return self._take()
+        verdict = self.gate.check(Sample(stamp_ns, state, wall, publisher), clock_ns)
+        if not verdict.accepted:
+            self._last_rejection = verdict.detail
+            self._drop(verdict.rejection.value, verdict.detail)
+            return self._take()
+        if verdict.new_base and self._last_ns is not None:
             self._clock_reset(stamp_ns)
+        if (self.settings.control_mode == "timer" and not self._answered
+                and wall - self._computed_wall >= 0.9 * self.dt):
+            self._control(wall)  # the timer was late: answer the previous one first
         self._last_ns, self._state, self._last_wall = stamp_ns, state, wall
+        self._first_ns = stamp_ns if self._first_ns is None else self._first_ns
         self._answered = False
         if self.stale:
             self._leave_stale()
         if self.settings.control_mode == "odom":
-            self._control()
+            self._control(wall)
         return self._take()
 
     def _clock_reset(self, stamp_ns: int) -> None:
         self.counters["clock_resets"] += 1
         self.log(logging.WARNING,
-                 f"odometry time jumped back {(self._last_ns - stamp_ns) * 1e-9:.3f} s: clock "
-                 "reset, restarting the current leg's timing")
+                 f"odometry time jumped {(stamp_ns - self._last_ns) * 1e-9:+.3f} s and the "
+                 "gate confirmed a new time base: restarting the current leg's timing")
         self._computed_ns = None
         self._restart_leg = True
 
-    def on_control_tick(self) -> Outputs:
+    def on_control_tick(self, wall: float = math.inf) -> Outputs:
         """``timer`` control mode: answer the latest odometry if not answered yet."""
         if self._last_ns is not None and self._last_ns != self._computed_ns:
-            self._control()
+            self._control(wall)
         return self._take()
 
     # -- control ------------------------------------------------------------------------------
-    def _control(self) -> None:
-        """The command answering the latest odometry (none before the first mission)."""
-        if self._mission is None:
-            return
+    def _control(self, wall: float = math.inf) -> None:
+        """The command answering the latest odometry (before the first mission: the hold)."""
+        self._computed_wall = wall
         # ns / 1e9 (not ns * 1e-9): the correctly rounded k/rate, as the offline simulator.
         t, state = self._last_ns / 1e9, self._state
+        if self._mission is None or self._building is not None:
+            self._hold_step(t, state)
+            return
         if self._pending:
             self._start(t, state)
+            if self._building is not None:
+                self._hold_step(t, state)
+                return
         elif self._restart_leg:
             self._restart_leg = False
             self._restart_current(t, state)
@@ -316,6 +377,60 @@ class MissionSupervisor:
                 self._emit(self._progress_status("hold command" if why else "guidance law back"))
         return guidance.hold_output(state) if why else out
 
+    def _airborne(self, state: AircraftState) -> bool:
+        """Flying: time moves on and the twist says at least half the airspeed.
+
+        Time must move: a lockstep plant offering its initial state again and again waits
+        for a mission, and answering it with a hold would start it before the mission.
+        """
+        if self._first_ns is None or self._last_ns == self._first_ns:
+            return False
+        v = state.ground_velocity
+        speed = self.settings.config.params.speed
+        return v is not None and float(math.hypot(v[0], v[1])) >= 0.5 * speed
+
+    def _hold_step(self, t: float, state: AircraftState) -> None:
+        """Loiter about where the aircraft was (no mission, or a route being built)."""
+        if self._hold is None:
+            if not (self._building is not None or (self.settings.idle_hold
+                                                   and self._airborne(state))):
+                return
+            radius = max(self.settings.hold_radius,
+                         2.0 * self.settings.config.params.min_turn_radius)
+            x, y, z = (float(v) for v in state.full[:3])
+            leg = LoiterLeg(pattern="circle", center=(x, y), radius=radius, altitude=z)
+            self._hold = Guidance(self.settings.config)
+            self._hold.start(Mission(legs=[leg], name="hold"), t, state)
+            why = ("building the route" if self._building is not None
+                   else "no mission: loiter about the current position")
+            if self._building is None:
+                self.counters["idle_holds"] += 1
+                self.log(logging.WARNING, f"{why} ({x:.0f}, {y:.0f}) m, radius {radius:.0f} m")
+                self._out.statuses.append(MissionStatus(
+                    state="hold", reason=why, message=f"hold: {why}"))
+        out = self._step(self._hold, t, state)
+        self._computed_ns = self._last_ns
+        self._answered = True
+        self._out.command = Command(self._last_ns, out.bank, out.gamma_rate, out)
+        self.counters["commands_published"] += 1
+
+    def on_started(self, seq: int, guidance: Guidance | None, error: str) -> Outputs:
+        """The answer to a :class:`StartRequest`: fly the started guidance, or keep holding."""
+        if seq != self._building:
+            return self._take()  # superseded by another mission meanwhile
+        self._building = None
+        if guidance is None:
+            self._hold_reason = error
+            self._building = -1  # keep holding; a new mission replaces this one
+            self.log(logging.ERROR, f"{error}: holding")
+            self._emit(self._progress_status("cannot start: holding"))
+            return self._take()
+        self.guidance, self._hold = guidance, None
+        leg, waypoint, _ = self._resume
+        note = f"resumed at leg {leg} waypoint {waypoint}" if (leg or waypoint) else "started"
+        self._emit(self._progress_status(f"{note} (route built)"))
+        return self._take()
+
     def on_wall_tick(self, wall: float) -> Outputs:
         """Stale check (the node calls it at the safe-command rate): the safe command."""
         if self._last_wall is None or wall - self._last_wall <= self.settings.stale_timeout:
@@ -327,8 +442,7 @@ class MissionSupervisor:
             self.log(logging.WARNING,
                      f"no valid odometry for {self.settings.stale_timeout} s: {what}")
             if self._mission is not None:
-                self._emit(replace(self._progress_status("odometry stale"),
-                                   reason="no valid odometry"))
+                self._emit(self._progress_status("odometry stale"))
         if self._mission is not None:
             self._safe_command(wall - self._last_wall)
         return self._take()
@@ -355,6 +469,16 @@ class MissionSupervisor:
             self.guidance.mission, self.guidance.done = self._mission, True
             self._emit(self._progress_status("mission already completed"))
             return
+        first = self._mission.legs[leg]
+        if (self.starter is not None and isinstance(first, WaypointLeg)
+                and first.reference == "route"):
+            # Building the route takes seconds for 1000 waypoints: elsewhere, holding.
+            self._requests += 1
+            self._building = self._requests
+            self.starter(StartRequest(self._building, self.settings.config, self._mission, t,
+                                      state, leg, waypoint))
+            self._emit(self._progress_status("building the route"))
+            return
         self.guidance.start(self._mission, t, state, leg_index=leg, waypoint_index=waypoint)
         note = f"resumed at leg {leg} waypoint {waypoint}" if (leg or waypoint) else "started"
         self._emit(self._progress_status(note))
@@ -371,7 +495,7 @@ class MissionSupervisor:
             return "stale_odometry"
         if self._outside:
             return "outside_fence"
-        if self._hold_reason:
+        if self._hold_reason or self._building is not None:
             return "hold"
         if self._pending:
             return "accepted"
@@ -390,7 +514,13 @@ class MissionSupervisor:
                        mission_event=event if isinstance(event, Event) else None,
                        message=f"{m.name or 'mission'}: {state}",
                        reason=(self.status.reason if state == "outside_fence"
+                               else self._stale_reason() if state == "stale_odometry"
                                else self._hold_reason))
+
+    def _stale_reason(self) -> str:
+        """Why odometry is stale: always says so, and names the gate's latest refusal."""
+        why = f"no valid odometry for {self.settings.stale_timeout:g} s"
+        return f"{why} (last refused: {self._last_rejection})" if self._last_rejection else why
 
     def _track_progress(self, out: GuidanceOutput) -> None:
         s = self.status
@@ -495,6 +625,7 @@ class MissionSupervisor:
         self._resume = resume or (_resume_of(hint) if hint else (0, 0, False))
         self._mission, self._doc, self._pending = mission, document, True
         self._outside, self._return, self._restart_leg = False, None, False
+        self._hold, self._building, self._hold_reason = None, None, ""
         self.guidance = Guidance(self.settings.config)
         self.status = MissionStatus(mission_id=mid, name=mission.name)
         self.log(logging.INFO, f"mission {mid} ({mission.name or 'unnamed'}, "
@@ -512,7 +643,8 @@ class MissionSupervisor:
     # -- status history -----------------------------------------------------------------------
     def on_status(self, st: MissionStatus) -> Outputs:
         """A latched ``mission`` status (an earlier run's) tells where a mission had got to."""
-        if not self._history_open or st.state in ("rejected", "idle", "accepted"):
+        if (not self.settings.resume_from_status or not self._history_open
+                or st.state in ("rejected", "idle", "accepted")):
             return self._take()
         known = self._hints.get(st.mission_id)
         if known is None or st.progress > known.progress:
