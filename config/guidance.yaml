@@ -34,9 +34,22 @@
     control_rate: 50.0           # Hz; dt given to the controller
     stale_odometry_timeout: 0.5  # s (wall clock) without valid odometry -> safe command
     safe_command_rate: 10.0      # Hz
-    time_reset_threshold: 1.0    # s; a larger backwards stamp jump is a clock reset
+    time_reset_threshold: 1.0    # s; a larger backwards stamp jump is a new time base
     odom_frame: map
-    resume_file: ""              # progress file for resume after a restart ("" = off)
+    # Odometry integrity gate (docs/RELIABILITY.md, "Odometry integrity").
+    odom_plausibility: true      # position/turn/climb/velocity vs the last accepted sample
+    odom_max_wind: 50.0          # m/s added to 1.5 V
+    odom_position_margin: 10.0   # m, noise allowance
+    odom_angle_margin_deg: 10.0  # deg, noise allowance on psi and gamma
+    odom_velocity_tolerance: 20.0  # m/s
+    odom_max_step: 0.5           # s; a stamp further ahead is a new time base
+    odom_reset_confirmations: 3  # agreeing samples that make a new time base ...
+    odom_reset_quiet: 0.5        # ... after this long (wall s) without the followed stream
+    resume_file: auto            # accepted mission + progress: auto = $LIEPC_STATE_DIR or
+                                 # ~/.ros/liepc_guidance/<ns.node>.json; "" = off
+    resume_from_status_history: false  # true: resume hints from a relaying ground station
+    idle_hold: true              # no mission, aircraft flying: loiter about it
+    hold_radius: 0.0             # m, 0 = 2 R_min
     # Geofence (off by default): radius about home and/or polygon, altitude band.
     fence_home: [0.0, 0.0]
     fence_radius: 0.0            # m, 0 = off

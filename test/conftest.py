@@ -7,9 +7,12 @@ in ``os.environ`` so that nodes started as subprocesses inherit them.
 - ``ROS_DOMAIN_ID`` is chosen afresh for every test session (``1 + pid % 100``), so two
   runs on one machine, or a run next to ``./scripts/fly``, do not see each other's topics.
   Set ``LIEPC_TEST_DOMAIN_ID`` to force a particular domain.
+- ``LIEPC_STATE_DIR`` (the guidance nodes' automatic resume files) is a fresh temporary
+  folder of the session unless set.
 """
 
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -18,6 +21,9 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 if not os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = os.environ.get("LIEPC_TEST_DOMAIN_ID") or str(1 + os.getpid() % 100)
+# Guidance nodes persist their mission by default (resume_file: auto): into a folder of this
+# session, never into ~/.ros, and never shared with another session.
+os.environ.setdefault("LIEPC_STATE_DIR", tempfile.mkdtemp(prefix="liepc-state-"))
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 

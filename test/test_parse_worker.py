@@ -12,12 +12,11 @@ import time
 
 import pytest
 
-from liepc_guidance.core.mission import Limits
-from liepc_guidance.core.models import ModelParams
-from liepc_guidance.ros.conversions import mission_id
-from liepc_guidance.ros.parse_worker import ParseJob, ParseSettings, ParseWorker, run_job
+from liepc_guidance.core.mission import mission_id
+from liepc_guidance.core.supervisor import StartRequest, SupervisorSettings
+from liepc_guidance.ros.parse_worker import ParseJob, ParseWorker, run_job
 
-SETTINGS = ParseSettings(Limits(), None, ModelParams().min_turn_radius, 50.0, "map")
+SETTINGS = SupervisorSettings()
 GOOD = b"name: real\nlegs:\n  - type: waypoints\n    waypoints: [[1000, 0, 0]]\n"
 
 
@@ -132,7 +131,6 @@ def test_a_route_mission_is_started_in_the_worker_and_commands_identically(worke
     from liepc_guidance.core.guidance import Guidance
     from liepc_guidance.core.mission import parse_mission
     from liepc_guidance.core.types import AircraftState, GuidanceConfig
-    from liepc_guidance.ros.parse_worker import StartJob
 
     w, results = worker
     config = GuidanceConfig()
@@ -140,7 +138,7 @@ def test_a_route_mission_is_started_in_the_worker_and_commands_identically(worke
     mission = parse_mission({"legs": [{"type": "waypoints", "reference": "route",
                                        "waypoints": wps}]}, config.params.min_turn_radius)
     state = AircraftState(np.array([0.0, 0.0, 500.0, 0.0, 0.0]))
-    w.submit(StartJob(7, config, mission, 0.0, state))
+    w.submit(StartRequest(7, config, mission, 0.0, state))
     r = results.get(timeout=120)
     assert r.seq == 7 and r.error == ""
     local = Guidance(config)

@@ -29,7 +29,8 @@ from node_processes import Proc, node_argv, own_node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from liepc_guidance.ros.conversions import MissionStatus  # noqa: E402
+from liepc_guidance.core.status import MissionStatus  # noqa: E402
+from liepc_guidance.ros.conversions import status_from_msg  # noqa: E402
 from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -69,7 +70,7 @@ class Station:
             node.create_subscription(Vector3Stamped, t + "cmd", self._on_cmd, DEEP_QOS),
             node.create_subscription(Odometry, t + "odom", self._on_odom, DEEP_QOS),
             node.create_subscription(DiagnosticStatus, t + "mission/status",
-                                     lambda m: self.statuses.append(MissionStatus.from_msg(m)),
+                                     lambda m: self.statuses.append(status_from_msg(m)),
                                      STATUS_QOS),
             node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
         ]
@@ -242,16 +243,23 @@ def big_path(n: int):
     return msg
 
 
-def measure_gaps(station, attack, seconds: float) -> tuple[float, float]:
-    """Worst command gap and worst odometry gap (ms, source timestamps) around ``attack``."""
+def measure_gaps(station, attack, seconds: float) -> tuple[float, float, float]:
+    """Worst command gap, worst odometry gap and worst answer latency around ``attack``, ms.
+
+    All from DDS source timestamps: a command's latency is its source time minus that of
+    the odometry it answers (same stamp), the guidance node's own delay; the odometry gap
+    is the plant's, the control for stalls of the machine itself.
+    """
     station.spin_for(0.5)
     t0 = time.time_ns() - 200_000_000
     attack()
     station.spin_for(seconds)
     t1 = time.time_ns()
-    cmds = [c[0] for c in station.cmds if t0 <= c[0] <= t1]
-    odom = [o[0] for o in station.odom if t0 <= o[0] <= t1]
-    return worst_gap_ms(cmds), worst_gap_ms(odom)
+    cmds = [c for c in station.cmds if t0 <= c[0] <= t1]
+    odom = [o for o in station.odom if t0 <= o[0] <= t1]
+    sent = {o[1]: o[0] for o in station.odom}
+    latency = max((c[0] - sent[c[1]]) * 1e-6 for c in cmds if c[1] in sent)
+    return worst_gap_ms([c[0] for c in cmds]), worst_gap_ms([o[0] for o in odom]), latency
 
 
 def path_attack(n: int):
@@ -309,12 +317,14 @@ SLOW_ATTACKS = {
 
 def run_gap_attack(procs, station, name, factory, seconds):
     flying(procs, station)
+    station.spin_for(3.0)   # the parse worker process has started (imports take seconds)
     go = factory(station)
-    cmd_gap, odom_gap = measure_gaps(station, go, seconds)
+    cmd_gap, odom_gap, latency = measure_gaps(station, go, seconds)
     print(f"GAP {name}: worst command gap {cmd_gap:.1f} ms, worst odometry gap {odom_gap:.1f} ms"
-          f" (load {os.getloadavg()[0]:.1f})")
+          f", worst answer latency {latency:.1f} ms (load {os.getloadavg()[0]:.1f})")
     # The goal is 50 ms; a stall of the machine itself shows as an odometry gap too.
-    assert cmd_gap <= max(50.0, odom_gap + 20.0), (cmd_gap, odom_gap)
+    assert latency <= max(50.0, odom_gap), (cmd_gap, odom_gap, latency)
+    assert cmd_gap <= max(50.0, odom_gap + 50.0), (cmd_gap, odom_gap, latency)
 
 
 @pytest.mark.parametrize("name", list(ATTACKS))

@@ -6,9 +6,13 @@ crashed on), ``mission/path``; publishes ``cmd``, ``guidance/reference``,
 
 Every decision (which mission, which command, which status) is made by
 :class:`liepc_guidance.core.supervisor.MissionSupervisor`; this node decodes messages,
-calls it, and publishes what it returns. Mission documents are parsed on a worker thread
-(a 256 KiB YAML takes a second or more) so that commands keep flowing; the results are
-applied in order on the executor thread.
+calls it, and publishes what it returns. ``mission`` and ``mission/path`` arrive as raw
+bytes, are size-checked before anything is decoded, and are parsed in a separate worker
+process (:mod:`liepc_guidance.ros.parse_worker`, latest wins, depth 1), as is the start of
+a mission whose first leg builds a route (the aircraft holds meanwhile): the executor never
+waits on input handling (issue 16). The accepted mission and its progress are kept in the
+resume file (``resume_file: auto`` by default) so a restarted node resumes without the
+sender.
 
 Command policy: before any mission nothing is published on ``cmd``; while a mission runs,
 one command per control step answering the odometry it was computed from; after the
@@ -20,10 +24,10 @@ geofence a return loiter about home.
 from __future__ import annotations
 
 import logging
+import os
 import queue
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
@@ -33,23 +37,21 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from liepc_guidance.core.mission import mission_id
+from liepc_guidance.core.mission import MissionError, mission_id
 from liepc_guidance.core.supervisor import (
     HISTORY_WINDOW,
     Command,
     MissionSupervisor,
     Outputs,
+    StartRequest,
     SupervisorSettings,
-    parse_result,
 )
 from liepc_guidance.ros import params as node_params
 from liepc_guidance.ros.conversions import (
     OdometryError,
     odometry_to_state,
-    path_to_document,
     quaternion_from_euler,
     set_stamp,
     stamp_to_ns,
@@ -57,8 +59,14 @@ from liepc_guidance.ros.conversions import (
     status_to_msg,
     string_from_cdr,
 )
+from liepc_guidance.ros.parse_worker import ParseJob, ParseResult, ParseWorker, StartResult
 from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS
 from liepc_guidance.ros.runtime import run_node
+
+CDR_OVERHEAD = 12
+"""Bytes of a serialized std_msgs/String beyond its text (header, length, NUL, padding)."""
+ID_PREFIX = 4096
+"""An oversized message is identified by the hash of its first bytes only (no full copy)."""
 
 
 class GuidanceNode(Node):
@@ -69,14 +77,31 @@ class GuidanceNode(Node):
         super().__init__("guidance_node", parameter_overrides=[
             Parameter("start_type_description_service", value=False)], **kwargs)
         self._throttled: dict[str, float] = {}
-        self.sup = MissionSupervisor(node_params.settings_from(node_params.declare(self)),
-                                     log=self._log)
-        self._parser = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mission-parser")
+        values = node_params.declare(self)
+        if values["resume_file"] == "auto":
+            values["resume_file"] = self._state_file()
+        self.sup = MissionSupervisor(node_params.settings_from(values), log=self._log,
+                                     starter=self._start_elsewhere)
+        self._sim_clock = bool(self.get_parameter("use_sim_time").value)
         self._parsed: queue.SimpleQueue = queue.SimpleQueue()
+        self._jobs: dict[int, tuple[str, SupervisorSettings]] = {}
+        self._seq = 0
         self._make_interfaces()
         self._parsed_gc = self.create_guard_condition(self._on_parsed)
+        self._parser = ParseWorker(self._from_worker)
         self._publish(self.sup.start())
         self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _state_file(self) -> str:
+        """The automatic resume file (its folder created), or '' if it cannot be."""
+        path = node_params.state_file(self.get_fully_qualified_name())
+        try:
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+        except OSError as exc:
+            self.get_logger().warning(f"no resume file ({path}: {exc}): progress not kept")
+            return ""
+        self.get_logger().info(f"resume file {path}")
+        return path
 
     @property
     def settings(self) -> SupervisorSettings:
@@ -111,11 +136,15 @@ class GuidanceNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
         self.create_subscription(Odometry, "odom", self._on_odom, DATA_QOS)
         self.create_subscription(String, "mission", self._on_mission, LATCHED_QOS, raw=True)
-        self.create_subscription(Path, "mission/path", self._on_path, LATCHED_QOS, **sub)
-        self._history_sub = self.create_subscription(DiagnosticStatus, "mission/status",
-                                                     self._on_status_history, STATUS_QOS, **sub)
+        self.create_subscription(Path, "mission/path", self._on_path, LATCHED_QOS, raw=True,
+                                 **sub)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._history_timer = self.create_timer(HISTORY_WINDOW, self._end_history, clock=steady)
+        self._history_sub = None
+        if self.settings.resume_from_status:   # only when the user named that source
+            self._history_sub = self.create_subscription(
+                DiagnosticStatus, "mission/status", self._on_status_history, STATUS_QOS, **sub)
+            self._history_timer = self.create_timer(HISTORY_WINDOW, self._end_history,
+                                                    clock=steady)
         self.create_timer(1.0 / self.settings.safe_rate, self._on_stale_timer, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if self.settings.control_mode == "timer":
@@ -173,11 +202,16 @@ class GuidanceNode(Node):
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         status = self.sup.status
+        publishers = self.count_publishers(self.resolve_topic_name("odom"))
+        values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+        values.append(KeyValue(key="odom_publishers", value=str(publishers)))
+        warn = self.sup.stale or publishers > 1   # a second odom publisher: a takeover try?
         msg.status = [DiagnosticStatus(
-            level=DiagnosticStatus.WARN if self.sup.stale else DiagnosticStatus.OK,
+            level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
             name=f"{self.get_fully_qualified_name()}: counters",
-            message=status.state, hardware_id=status.mission_id,
-            values=[KeyValue(key=k, value=str(v)) for k, v in self.counters.items()])]
+            message=status.state if publishers <= 1 else
+            f"{status.state}; {publishers} publishers on odom",
+            hardware_id=status.mission_id, values=values)]
         self._diag_pub.publish(msg)
 
     # -- callbacks (a callback must never take the node down: errors are logged) -------------
@@ -198,10 +232,14 @@ class GuidanceNode(Node):
         except OdometryError as exc:
             self.sup.on_odometry_error(exc.reason, str(exc))
             return None
-        return self.sup.on_odometry(stamp_to_ns(msg.header.stamp), state, time.monotonic())
+        # rclpy's message info carries no publisher GID (7.1.6): publisher pinning is the
+        # gate's, not available here; the number of odom publishers is on /diagnostics.
+        clock = self.get_clock().now().nanoseconds if self._sim_clock else None
+        return self.sup.on_odometry(stamp_to_ns(msg.header.stamp), state, time.monotonic(),
+                                    clock_ns=clock)
 
     def _on_control_timer(self) -> None:
-        self._guarded("control timer", self.sup.on_control_tick)
+        self._guarded("control timer", lambda: self.sup.on_control_tick(time.monotonic()))
 
     def _on_stale_timer(self) -> None:
         self._guarded("stale timer", lambda: self.sup.on_wall_tick(time.monotonic()))
@@ -222,48 +260,83 @@ class GuidanceNode(Node):
     def _on_mission(self, raw: bytes) -> None:
         self._guarded("mission callback", self._mission_message, raw)
 
+    def _oversized(self, raw: bytes, limit: int, what: str) -> Outputs | None:
+        """Reject a message larger than ``limit`` before anything is decoded or hashed."""
+        if len(raw) <= limit:
+            return None
+        return self.sup.reject(mission_id(raw[:ID_PREFIX]),
+                               f"{what} message is {len(raw)} bytes, limit {limit} "
+                               "(not decoded)")
+
     def _mission_message(self, raw: bytes) -> Outputs | None:
+        limit = self.settings.limits.max_bytes
+        too_big = self._oversized(raw, limit + CDR_OVERHEAD, "mission")
+        if too_big is not None:
+            return too_big
         try:
             document = string_from_cdr(raw)
         except ValueError as exc:
             return self.sup.reject(mission_id(raw), f"undecodable mission message: {exc}")
-        return self._submit(document, "mission")
-
-    def _on_path(self, msg: Path) -> None:
-        self._guarded("mission/path callback", self._path_message, msg)
-
-    def _path_message(self, msg: Path) -> Outputs | None:
-        try:
-            document = path_to_document(msg, self.settings.odom_frame)
-        except ValueError as exc:
-            return self.sup.reject(mission_id(serialize_message(msg)), f"mission/path: {exc}")
-        return self._submit(document, "mission/path")
-
-    def _submit(self, document: bytes, source: str) -> Outputs | None:
-        """Parse on the worker thread; :meth:`_on_parsed` applies the result."""
         duplicate = self.sup.duplicate(document)
         if duplicate is not None:
             return duplicate
+        return self._submit("mission", document, "mission")
+
+    def _on_path(self, raw: bytes) -> None:
+        self._guarded("mission/path callback", self._path_message, raw)
+
+    def _path_message(self, raw: bytes) -> Outputs | None:
+        # The same byte limit as a mission document (1000 poses are about 80 KB).
+        too_big = self._oversized(raw, self.settings.limits.max_bytes, "mission/path")
+        if too_big is not None:
+            return too_big
+        return self._submit("path", raw, "mission/path")
+
+    def _submit(self, kind: str, payload: bytes, source: str) -> None:
+        """Hand to the worker process; :meth:`_on_parsed` applies the result."""
+        self._seq += 1
         settings = self.settings
-
-        def work() -> None:
-            self._parsed.put((document, source, settings, parse_result(document, settings)))
-            self._parsed_gc.trigger()
-
-        self._parser.submit(work)
+        self._jobs[self._seq] = (source, settings)
+        superseded = self._parser.submit(ParseJob(self._seq, kind, payload, settings, source))
+        if superseded is not None:
+            self._jobs.pop(superseded.seq, None)
+            self.counters["missions_superseded"] += 1
         return None
+
+    def _start_elsewhere(self, request: StartRequest) -> None:
+        """The supervisor's starter: build the route in the worker process."""
+        self._parser.submit(request)
+
+    def _from_worker(self, result: ParseResult | StartResult) -> None:
+        """On the worker's reader thread: queue for the executor, wake it."""
+        self._parsed.put(result)
+        self._parsed_gc.trigger()
 
     def _on_parsed(self) -> None:
         while True:
             try:
-                item = self._parsed.get_nowait()
+                result = self._parsed.get_nowait()
             except queue.Empty:
                 return
-            self._guarded("applying a parsed mission", self.sup.on_parsed, *item)
+            if isinstance(result, StartResult):
+                self._guarded("starting a route mission", self.sup.on_started, result.seq,
+                              result.guidance, result.error)
+            else:
+                self._guarded("applying a parsed mission", self._apply_parsed, result)
+
+    def _apply_parsed(self, result: ParseResult) -> Outputs | None:
+        source, settings = self._jobs.pop(result.seq, (result.source, None))
+        outcome = result.mission if result.mission is not None else MissionError(result.error)
+        if settings is not self.settings:
+            if result.mission is None and source == "mission/path":
+                return self.sup.reject(result.mid, result.error)   # not even a document
+            # Parameters changed meanwhile: the document again, under the new ones.
+            return self._submit("mission", result.document, source)
+        return self.sup.on_parsed(result.document, source, settings, outcome)
 
     def destroy_node(self) -> None:
-        """Stop the parser thread, then destroy the node."""
-        self._parser.shutdown(wait=False, cancel_futures=True)
+        """Stop the parse worker, then destroy the node."""
+        self._parser.close()
         super().destroy_node()
 
     # -- run-time parameters ------------------------------------------------------------------

@@ -11,6 +11,7 @@ Angles are given in degrees in the parameters and converted to radians here.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,6 +21,7 @@ from rclpy.parameter import Parameter
 from liepc_guidance.core.controller import AdaptiveStep, Weights
 from liepc_guidance.core.mission import MAX_ACCEPTANCE_RADIUS, Geofence, Limits
 from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.odometry_gate import GateParams
 from liepc_guidance.core.supervisor import SupervisorSettings
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import GuidanceConfig
@@ -95,12 +97,36 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("safe_command_rate", 10.0, "rate of the safe command while odometry is stale, Hz",
               (0.1, 1000.0), read_only=True),
     ParamSpec("time_reset_threshold", 1.0,
-              "a backwards stamp jump larger than this is a clock reset (else dropped), s",
-              (0.0, 1e6)),
+              "a backwards stamp jump larger than this is a new time base (taken when /clock "
+              "agrees or the odometry gate confirms it; smaller: dropped as out of order), s",
+              (0.001, 1e6)),
     ParamSpec("odom_frame", "map", "required header.frame_id of odometry", read_only=True),
-    ParamSpec("resume_file", "",
-              "file where progress is kept so a restarted node resumes (empty = off)",
+    ParamSpec("odom_plausibility", True, "odometry gate: check position, turn, climb and "
+              "velocity against the last accepted sample (docs/RELIABILITY.md)"),
+    ParamSpec("odom_max_wind", 50.0, "odometry gate: wind added to 1.5 V, m/s", (0.0, 200.0)),
+    ParamSpec("odom_position_margin", 10.0, "odometry gate: position noise allowance, m",
+              (0.0, 1e4)),
+    ParamSpec("odom_angle_margin_deg", 10.0, "odometry gate: psi/gamma noise allowance, deg",
+              (0.0, 180.0)),
+    ParamSpec("odom_velocity_tolerance", 20.0, "odometry gate: velocity noise allowance, m/s",
+              (0.0, 1000.0)),
+    ParamSpec("odom_max_step", 0.5, "odometry gate: a stamp further ahead is a new time base, s",
+              (0.001, 60.0)),
+    ParamSpec("odom_reset_confirmations", 3,
+              "odometry gate: agreeing samples that make a new time base", (1, 1000)),
+    ParamSpec("odom_reset_quiet", 0.5, "odometry gate: silence of the followed stream before a "
+              "new time base is taken without /clock agreeing, s (wall)", (0.0, 60.0)),
+    ParamSpec("resume_file", "auto",
+              "file where the accepted mission and progress are kept so a restarted node "
+              "resumes ('auto' = $LIEPC_STATE_DIR or ~/.ros/liepc_guidance/<node>.json, "
+              "'' = off)", read_only=True),
+    ParamSpec("resume_from_status_history", False,
+              "take resume hints from latched mission/status of other participants (a "
+              "ground station relaying it); off: a forged status cannot skip waypoints",
               read_only=True),
+    ParamSpec("idle_hold", True, "no mission but a flying aircraft: loiter about it (hold)"),
+    ParamSpec("hold_radius", 0.0, "radius of that loiter, m (0 = 2 R_min; never below)",
+              (0.0, 1e5)),
     ParamSpec("fence_home", [0.0, 0.0], "home point (x, y) of the fence and of the return, m"),
     ParamSpec("fence_radius", 0.0, "horizontal fence radius about home, m (0 = off)",
               (0.0, 1e7)),
@@ -244,4 +270,41 @@ def settings_from(values: dict[str, Any]) -> SupervisorSettings:
         time_reset_threshold=float(values["time_reset_threshold"]),
         odom_frame=str(values["odom_frame"]), resume_file=str(values["resume_file"]),
         return_radius=max(2.0 * params.min_turn_radius, float(values["fence_return_radius"])),
-        resume_delay=float(values["fence_resume_delay"]), values=dict(values))
+        resume_delay=float(values["fence_resume_delay"]), gate=_gate(values, params),
+        resume_from_status=bool(values["resume_from_status_history"]),
+        idle_hold=bool(values["idle_hold"]), hold_radius=float(values["hold_radius"]),
+        values=dict(values))
+
+
+def _gate(values: dict[str, Any], params: ModelParams) -> GateParams:
+    try:
+        return GateParams(
+            speed=params.speed, bank_max=params.bank_max, gamma_rate_max=params.gamma_rate_max,
+            max_wind=float(values["odom_max_wind"]),
+            position_margin=float(values["odom_position_margin"]),
+            angle_margin=math.radians(values["odom_angle_margin_deg"]),
+            velocity_tolerance=float(values["odom_velocity_tolerance"]),
+            reset_threshold=float(values["time_reset_threshold"]),
+            max_step=float(values["odom_max_step"]),
+            confirmations=int(values["odom_reset_confirmations"]),
+            quiet=float(values["odom_reset_quiet"]),
+            plausibility=bool(values["odom_plausibility"]))
+    except ValueError as exc:
+        raise ValueError(f"parameters: {exc}") from None
+
+
+STATE_DIR_ENV = "LIEPC_STATE_DIR"
+"""Environment variable naming the folder of the automatic resume files."""
+
+
+def state_file(node_name: str) -> str:
+    """The automatic resume file of the node ``node_name`` (fully qualified).
+
+    ``$LIEPC_STATE_DIR/<ns.node>.json``, else ``$ROS_HOME/liepc_guidance/...``, else
+    ``~/.ros/liepc_guidance/...``; one file per node name, so vehicles in their own
+    namespaces never share one.
+    """
+    folder = os.environ.get(STATE_DIR_ENV) or os.path.join(
+        os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"), ".ros"),
+        "liepc_guidance")
+    return os.path.join(folder, node_name.strip("/").replace("/", ".") + ".json")

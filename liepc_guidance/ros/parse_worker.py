@@ -12,7 +12,7 @@ ever copies bytes into a pipe.
 * A job that takes longer than ``timeout`` seconds kills the worker; the job is answered
   with an error and a fresh worker takes the next one. A worker that dies is restarted.
 * Starting a mission whose first leg is a ``reference: route`` leg (building the route
-  takes seconds for 1000 waypoints) is a :class:`StartJob`: the started
+  takes seconds for 1000 waypoints) is a :class:`StartRequest`: the started
   :class:`~liepc_guidance.core.guidance.Guidance` comes back pickled (it commands
   identically) while the node holds.
 * Results come back as plain data (:class:`ParseResult`) on a reader thread, which hands
@@ -23,17 +23,19 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import os
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from liepc_guidance.core.guidance import Guidance
-from liepc_guidance.core.mission import Geofence, Limits, Mission, MissionError, load_document
-from liepc_guidance.core.mission import parse_mission as _parse_mission
-from liepc_guidance.core.types import AircraftState, GuidanceConfig
-from liepc_guidance.ros.conversions import mission_id, path_to_document
+from liepc_guidance.core.mission import Mission, MissionError, mission_id
+from liepc_guidance.core.supervisor import StartRequest, SupervisorSettings, parse_document
+from liepc_guidance.ros.conversions import path_to_document
 
+WORKER_NICENESS = 15
+"""Added niceness of the worker process (lower CPU priority than the node)."""
 STARTUP_TIMEOUT = 60.0
 """Wall seconds a starting worker may take to import its modules."""
 READY = "ready"
@@ -43,30 +45,13 @@ KINDS = ("mission", "path")
 
 
 @dataclass(frozen=True)
-class ParseSettings:
-    """What parsing needs from the node's parameters (picklable)."""
-
-    limits: Limits
-    fence: Geofence | None
-    min_turn_radius: float
-    acceptance_radius: float
-    odom_frame: str
-
-    @classmethod
-    def from_node(cls, settings) -> ParseSettings:
-        """From :class:`liepc_guidance.ros.params.NodeSettings`."""
-        return cls(settings.limits, settings.fence, settings.config.params.min_turn_radius,
-                   settings.acceptance_radius, settings.odom_frame)
-
-
-@dataclass(frozen=True)
 class ParseJob:
     """One document to parse; ``seq`` is the caller's number for it."""
 
     seq: int
     kind: str
     payload: bytes
-    settings: ParseSettings
+    settings: SupervisorSettings
     source: str
 
 
@@ -76,25 +61,12 @@ class ParseResult:
 
     seq: int
     source: str
-    settings: ParseSettings
+    settings: SupervisorSettings
     document: bytes
     mid: str
     mission: Mission | None
     error: str
     seconds: float
-
-
-@dataclass(frozen=True)
-class StartJob:
-    """Start a mission whose first leg builds a route (seconds for 1000 waypoints)."""
-
-    seq: int
-    config: GuidanceConfig
-    mission: Mission
-    t: float
-    state: AircraftState
-    leg: int = 0
-    waypoint: int = 0
 
 
 @dataclass(frozen=True)
@@ -107,7 +79,7 @@ class StartResult:
     seconds: float
 
 
-def run_start(job: StartJob) -> StartResult:
+def run_start(job: StartRequest) -> StartResult:
     """Build and start the guidance for ``job``; never raises."""
     begin = time.monotonic()
     try:
@@ -120,18 +92,7 @@ def run_start(job: StartJob) -> StartResult:
                            time.monotonic() - begin)
 
 
-def parse_document(document: bytes, settings: ParseSettings) -> Mission:
-    """Parse a mission document with the node's defaults; raises MissionError."""
-    doc = load_document(document, settings.limits)
-    legs = doc.get("legs")
-    if isinstance(legs, list):
-        for leg in legs:
-            if isinstance(leg, dict) and leg.get("type") == "waypoints":
-                leg.setdefault("acceptance_radius", settings.acceptance_radius)
-    return _parse_mission(doc, settings.min_turn_radius, settings.limits, settings.fence)
-
-
-def _path_document(raw: bytes, settings: ParseSettings) -> bytes:
+def _path_document(raw: bytes, settings: SupervisorSettings) -> bytes:
     from nav_msgs.msg import Path
     from rclpy.serialization import deserialize_message
 
@@ -165,11 +126,15 @@ def run_job(job: ParseJob) -> ParseResult:
 
 def _serve(conn) -> None:
     """The worker process: answer jobs until the pipe closes."""
+    # Parsing is background work: on a small machine the node and the plant must win the
+    # CPU over it (at equal priority a parse on the second core still delayed the loop).
+    with contextlib.suppress(OSError):
+        os.nice(WORKER_NICENESS)
     try:
         conn.send(READY)
         while True:
             job = conn.recv()
-            conn.send(run_start(job) if isinstance(job, StartJob) else run_job(job))
+            conn.send(run_start(job) if isinstance(job, StartRequest) else run_job(job))
     except (EOFError, OSError, KeyboardInterrupt):
         pass
 
@@ -190,7 +155,7 @@ class ParseWorker:
         self._busy: ParseJob | None = None
         self._busy_since = 0.0
         self._pending: ParseJob | None = None
-        self._pending_start: StartJob | None = None
+        self._pending_start: StartRequest | None = None
         self._closed = False
         self._wake = threading.Event()
         self.restarts = 0
@@ -206,7 +171,7 @@ class ParseWorker:
         self._proc.start()
         child.close()
 
-    def submit(self, job: ParseJob | StartJob) -> ParseJob | StartJob | None:
+    def submit(self, job: ParseJob | StartRequest) -> ParseJob | StartRequest | None:
         """Queue ``job``; returns the waiting job of its kind it superseded, if any.
 
         Parse jobs and start jobs have one waiting slot each; a waiting start job goes
@@ -215,7 +180,7 @@ class ParseWorker:
         may still be starting).
         """
         with self._lock:
-            if isinstance(job, StartJob):
+            if isinstance(job, StartRequest):
                 superseded, self._pending_start = self._pending_start, job
             else:
                 superseded, self._pending = self._pending, job
@@ -228,7 +193,7 @@ class ParseWorker:
         return (self._busy is not None or self._pending is not None
                 or self._pending_start is not None)
 
-    def _next_job(self) -> ParseJob | StartJob | None:
+    def _next_job(self) -> ParseJob | StartRequest | None:
         with self._lock:
             if self._busy is not None:
                 return None
@@ -301,7 +266,7 @@ class ParseWorker:
         self._start_process()
         if not self._await_ready():
             self._proc.kill()
-        if isinstance(job, StartJob):
+        if isinstance(job, StartRequest):
             self._finish(StartResult(job.seq, None, why, took))
             return
         document = job.payload if job.kind == "mission" else b""
@@ -323,6 +288,6 @@ class ParseWorker:
         self._proc.join(5)
 
 
-def resubmitted(job: ParseJob, settings: ParseSettings) -> ParseJob:
+def resubmitted(job: ParseJob, settings: SupervisorSettings) -> ParseJob:
     """The same job with new settings (parameters changed while it was parsed)."""
     return replace(job, settings=settings)
