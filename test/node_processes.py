@@ -47,6 +47,7 @@ def node_argv(module: str, ns: str, params_file: Path, **params) -> list[str]:
             "-r", f"__ns:=/{ns}"]
     for key, value in params.items():
         value = str(value).lower() if isinstance(value, bool) else value
+        value = "''" if value == "" else value   # rcl cannot parse "key:=" (empty)
         argv += ["-p", f"{key}:={value}"]
     return argv
 

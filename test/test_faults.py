@@ -368,7 +368,7 @@ def test_plant_killed_and_restarted_gives_the_safe_command_then_resumes(procs, l
     sim.stop(signal.SIGKILL)
     link.spin_until(lambda: link.statuses[-1].state == "stale_odometry", 10, "stale status")
     stale = link.statuses[-1]
-    assert stale.mission_id == mid and stale.reason == "no valid odometry"
+    assert stale.mission_id == mid and stale.reason.startswith("no valid odometry for 0.5 s")
     n = len(link.cmds)
     # The safe command comes from a wall-clock timer (10 Hz), not from odometry.
     link.spin_until(lambda: len(link.cmds) >= n + 8, 15, "8 safe commands")
@@ -428,7 +428,10 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     The dead node's own latched statuses die with it (transient-local data is held by the
     writer), so here the test plays a ground station that re-latches the last one.
     """
-    first = start_guidance(procs, link, stale_odometry_timeout=5.0)
+    # The user names the relaying ground station as a resume source (off by default: a
+    # forged latched status must not skip waypoints); no resume file of its own.
+    relayed = {"resume_file": "", "resume_from_status_history": True}
+    first = start_guidance(procs, link, stale_odometry_timeout=5.0, **relayed)
     pub = link.odometry_publisher()
     doc = yaml.safe_dump(ROUTE)
     mid = accept(link, pub, doc, 10**9)
@@ -441,7 +444,7 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     relay.publish(status_to_msg(link.statuses[-1]))
     first.stop(signal.SIGKILL)
     link.statuses.clear()
-    start_guidance(procs, link, stale_odometry_timeout=5.0)
+    start_guidance(procs, link, stale_odometry_timeout=5.0, **relayed)
     link.spin_until(lambda: link.status_of(mid, ("accepted",)) is not None, 15,
                     "the latched mission accepted")
     n = len(link.statuses)

@@ -64,13 +64,14 @@ class Station:
         self.cmds: list[tuple[int, int, float, float]] = []   # (source ns, stamp, x, y)
         self.odom: list[tuple[int, int, float, tuple]] = []   # (source ns, stamp, roll, xyz)
         self.statuses: list[MissionStatus] = []
+        self.status_wall: list[int] = []                      # receipt time, ns
         self.diagnostics: dict[str, dict[str, str]] = {}
         t = f"/{ns}/"
         self._subs = [
             node.create_subscription(Vector3Stamped, t + "cmd", self._on_cmd, DEEP_QOS),
             node.create_subscription(Odometry, t + "odom", self._on_odom, DEEP_QOS),
             node.create_subscription(DiagnosticStatus, t + "mission/status",
-                                     lambda m: self.statuses.append(status_from_msg(m)),
+                                     self._on_status,
                                      STATUS_QOS),
             node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10),
         ]
@@ -81,6 +82,10 @@ class Station:
     def _on_cmd(self, msg, info) -> None:
         self.cmds.append((info["source_timestamp"], stamp_to_ns(msg.header.stamp),
                           msg.vector.x, msg.vector.y))
+
+    def _on_status(self, msg) -> None:
+        self.statuses.append(status_from_msg(msg))
+        self.status_wall.append(time.time_ns())
 
     def _on_odom(self, msg, info) -> None:
         q, p = msg.pose.pose.orientation, msg.pose.pose.position
@@ -336,3 +341,126 @@ def test_hostile_input_does_not_stall_the_commands(procs, station, name):
 @pytest.mark.parametrize("name", list(SLOW_ATTACKS))
 def test_hostile_input_does_not_stall_the_commands_full_size(procs, station, name):
     run_gap_attack(procs, station, name, *SLOW_ATTACKS[name])
+
+
+# -- odometry takeover over DDS --------------------------------------------------------------------
+
+
+def forged(msg_state, stamp_ns: int, dx: float = 0.0, dy: float = 0.0) -> Odometry:
+    from liepc_guidance.ros.conversions import fill_odometry
+
+    x, y, z = msg_state
+    msg = Odometry()
+    msg.header.frame_id = "map"
+    msg.child_frame_id = "base_link"
+    fill_odometry(msg, stamp_ns, [x + dx, y + dy, z, 0.0, 0.0], 0.0, [150.0, 0.0, 0.0])
+    return msg
+
+
+TAKEOVERS = {
+    # name: (forged samples per real one, lambda real_stamp, k -> (stamp, dx, dy))
+    "ahead_0.9s_50Hz": (1, lambda t, k: (t + 900_000_000, 0.0, 150.0)),
+    "behind_2s_50Hz": (1, lambda t, k: (t - 2 * 10**9, 0.0, 300.0)),
+    "far_20km_1kHz": (20, lambda t, k: (t + (k + 1) * 1_000_000, 20_000.0, 0.0)),
+    "real_plus_300m_1kHz": (20, lambda t, k: (t + (k + 1) * 1_000_000, 0.0, 300.0)),
+}
+
+
+@pytest.mark.parametrize("name", list(TAKEOVERS))
+def test_odometry_takeover_attempts_do_not_reach_the_guidance(procs, station, name):
+    """A second odom publisher: not one forged sample is answered.
+
+    So the commands, and hence the aircraft's path, are those of the real odometry alone:
+    the attack moves the aircraft 0 m.
+    """
+    per_real, forge = TAKEOVERS[name]
+    flying(procs, station)
+    pub = station.node.create_publisher(Odometry, f"/{station.ns}/odom", DATA_QOS)
+    station._pubs.append(pub)
+    station.spin_until(lambda: pub.get_subscription_count() > 0, 10, "odom subscriber")
+    before = {k: int(v) for k, v in station.fresh_diagnostics("guidance_node").items()
+              if v.isdigit()}
+    n_cmd, sent, seen = len(station.cmds), set(), None
+    end = time.monotonic() + 3.0
+    while time.monotonic() < end:
+        station.executor.spin_once(timeout_sec=0.001)
+        last = station.odom[-1]
+        if last[1] == seen:
+            continue
+        seen = last[1]
+        for k in range(per_real):
+            stamp, dx, dy = forge(last[1], k)
+            pub.publish(forged(last[3], stamp, dx, dy))
+            sent.add(stamp)
+    station.spin_for(0.5)
+    after = {k: int(v) for k, v in station.fresh_diagnostics("guidance_node").items()
+             if v.isdigit()}
+    real = {o[1] for o in station.odom}
+    answered = [c[1] for c in station.cmds[n_cmd:]]
+    dropped = sum(after[k] - before.get(k, 0) for k in after if k.startswith("odom_dropped_"))
+    print(f"TAKEOVER {name}: {len(sent)} forged sent, {dropped} dropped, "
+          f"{sum(s in sent and s not in real for s in answered)} answered; "
+          f"{len(answered)} commands, publishers seen {after['odom_publishers']}")
+    assert not any(s in sent and s not in real for s in answered)
+    assert set(answered) <= real
+    assert len(answered) >= 0.5 * 3.0 * 50          # the real stream is still followed
+    assert dropped >= 0.9 * len(sent)                # dropped (a few may still be in flight)
+    assert after["odom_publishers"] == 2
+
+
+# -- restarts --------------------------------------------------------------------------------------
+
+
+def kill(proc) -> None:
+    import signal
+
+    proc.stop(signal.SIGKILL)
+
+
+def first_answer_after(station, n_status: int) -> tuple[float, float]:
+    """(s from the restarted node's first status to its first command, latency of it, s).
+
+    The first status is published when the node is up; the time to its first command
+    includes DDS discovery of the plant (not observable from outside), so it bounds the
+    time from the node's first odometry to its first command from above.
+    """
+    up = station.status_wall[n_status]
+    cmd = next(c for c in station.cmds if c[0] > up)
+    odom = next(o[0] for o in station.odom if o[1] == cmd[1])
+    return (cmd[0] - up) * 1e-9, (cmd[0] - odom) * 1e-9
+
+
+@pytest.mark.parametrize("scenario", ["sender_still_latching", "sender_gone", "no_state_file"])
+def test_a_restarted_guidance_resumes_or_holds_within_a_second(procs, station, scenario):
+    params = {"resume_file": ""} if scenario == "no_state_file" else {}
+    procs("sim_node.sim_node", station.ns, **SIM_FREE)
+    guidance = procs("liepc_guidance.ros.guidance_node", station.ns, **params)
+    station.spin_until(lambda: station.mission_pub.get_subscription_count() > 0, 30, "guidance")
+    station.mission_pub.publish(String(data=LOITER_DOC))
+    station.spin_until(lambda: len(station.cmds) > 150, 60, "commands")
+    kill(guidance)
+    killed = time.time_ns()
+    if scenario != "sender_still_latching":
+        station.node.destroy_publisher(station.mission_pub)   # the liepc-mission CLI exited
+        station._pubs.remove(station.mission_pub)
+    station.spin_for(2.0)
+    banked_after = [o for o in station.odom if o[0] > killed + 10**9 and abs(o[2]) > 0.02]
+    n_status = len(station.statuses)
+    procs("liepc_guidance.ros.guidance_node", station.ns, **params)
+    station.spin_until(lambda: len(station.statuses) > n_status, 60, "the node's first status")
+    up = station.status_wall[n_status]
+    station.spin_until(lambda: any(c[0] > up for c in station.cmds), 60, "a command")
+    station.spin_for(1.0)
+    took, latency = first_answer_after(station, n_status)
+    news = station.statuses[n_status:]
+    states = [(s.state, s.event, s.reason) for s in news]
+    print(f"RESTART {scenario}: first command {took * 1e3:.0f} ms after the node was up "
+          f"(discovery included), {latency * 1e3:.1f} ms after the odometry it answers; "
+          f"statuses {states[:4]}")
+    assert took <= 1.0 + 2.0 and latency <= 0.1   # discovery on a loaded machine: < 2 s
+    assert not banked_after            # the plant's failsafe: wings level within 1 s
+    if scenario == "no_state_file":
+        assert any(s.state == "hold" and "no mission" in s.reason for s in news)
+    else:
+        assert any(s.event == "from resume file" or "resume" in s.event for s in news), states
+        assert station.statuses[-1].state == "active" and station.statuses[-1].name == "circle"

@@ -206,40 +206,53 @@ class OdometryGate:
         return self._take(sample, new_base=False)
 
     def implausible(self, a: Sample, b: Sample) -> Verdict | None:
-        """Why ``b`` cannot follow ``a`` (stamps increasing), or None."""
+        """Why ``b`` cannot follow ``a`` (stamps increasing), or None.
+
+        Plain floats, not numpy: this runs for every odometry message (1 kHz bursts).
+        """
         p = self.params
         dt = (b.stamp_ns - a.stamp_ns) * 1e-9
-        pa, pb = a.state.full, b.state.full
-        jump = float(np.linalg.norm(pb[:3] - pa[:3]))
+        pa, pb = a.state.full.tolist(), b.state.full.tolist()
+        dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
+        jump = math.sqrt(dx * dx + dy * dy + dz * dz)
         reach = (p.speed * p.speed_factor + p.max_wind) * dt + p.position_margin
         if not jump <= reach:
             return Verdict(Rejection.POSITION_JUMP,
                            f"moved {jump:.1f} m in {dt:.3f} s (at most {reach:.1f} m)")
-        dpsi = abs(wrap_angle(float(pb[3] - pa[3])))
+        dpsi = abs(wrap_angle(pb[3] - pa[3]))
         if dpsi > self.turn_rate_max * dt + p.angle_margin:
             return Verdict(Rejection.TURN_RATE, f"heading changed {math.degrees(dpsi):.1f} deg "
                            f"in {dt:.3f} s")
         if len(pa) > 4 and len(pb) > 4:
-            dgamma = abs(float(pb[4] - pa[4]))
+            dgamma = abs(pb[4] - pa[4])
             if dgamma > p.gamma_rate_max * dt + p.angle_margin:
                 return Verdict(Rejection.CLIMB_RATE, f"gamma changed "
                                f"{math.degrees(dgamma):.1f} deg in {dt:.3f} s")
-        va, vb = a.state.ground_velocity, b.state.ground_velocity
-        if va is not None and vb is not None:
-            va, vb = np.asarray(va, dtype=float), np.asarray(vb, dtype=float)
-            top = p.speed * p.speed_factor + p.max_wind
-            if float(np.linalg.norm(vb)) > top:
-                return Verdict(Rejection.VELOCITY_MISMATCH, f"ground speed "
-                               f"{float(np.linalg.norm(vb)):.1f} m/s above {top:.1f} m/s")
-            accel = float(np.linalg.norm(vb - va))
-            if accel > self.accel_max * dt + p.velocity_tolerance:
-                return Verdict(Rejection.VELOCITY_MISMATCH, f"velocity changed {accel:.1f} m/s"
-                               f" in {dt:.3f} s")
-            predicted = 0.5 * (va + vb) * dt
-            miss = float(np.linalg.norm(pb[:3] - pa[:3] - predicted))
-            if miss > p.velocity_tolerance * dt + p.position_margin:
-                return Verdict(Rejection.VELOCITY_MISMATCH, f"position change disagrees with "
-                               f"the reported velocity by {miss:.1f} m over {dt:.3f} s")
+        if a.state.ground_velocity is None or b.state.ground_velocity is None:
+            return None
+        return self._velocity_check(a.state.ground_velocity, b.state.ground_velocity,
+                                    (dx, dy, dz), dt)
+
+    def _velocity_check(self, va, vb, moved: tuple[float, float, float],
+                        dt: float) -> Verdict | None:
+        p = self.params
+        ax, ay, az = (float(v) for v in va[:3])
+        bx, by, bz = (float(v) for v in vb[:3])
+        top = p.speed * p.speed_factor + p.max_wind
+        speed = math.sqrt(bx * bx + by * by + bz * bz)
+        if speed > top:
+            return Verdict(Rejection.VELOCITY_MISMATCH,
+                           f"ground speed {speed:.1f} m/s above {top:.1f} m/s")
+        accel = math.sqrt((bx - ax) ** 2 + (by - ay) ** 2 + (bz - az) ** 2)
+        if accel > self.accel_max * dt + p.velocity_tolerance:
+            return Verdict(Rejection.VELOCITY_MISMATCH,
+                           f"velocity changed {accel:.1f} m/s in {dt:.3f} s")
+        h = 0.5 * dt
+        miss = math.sqrt((moved[0] - h * (ax + bx)) ** 2 + (moved[1] - h * (ay + by)) ** 2
+                         + (moved[2] - h * (az + bz)) ** 2)
+        if miss > p.velocity_tolerance * dt + p.position_margin:
+            return Verdict(Rejection.VELOCITY_MISMATCH, f"position change disagrees with "
+                           f"the reported velocity by {miss:.1f} m over {dt:.3f} s")
         return None
 
     # -- internals ----------------------------------------------------------------------------

@@ -66,7 +66,9 @@ from liepc_guidance.ros.runtime import run_node
 CDR_OVERHEAD = 12
 """Bytes of a serialized std_msgs/String beyond its text (header, length, NUL, padding)."""
 ID_PREFIX = 4096
-"""An oversized message is identified by the hash of its first bytes only (no full copy)."""
+"""A very large message is identified by the hash of its first bytes only (no full copy)."""
+HASH_FACTOR = 16
+"""Up to this multiple of the size limit an oversized message is hashed whole."""
 
 
 class GuidanceNode(Node):
@@ -261,12 +263,23 @@ class GuidanceNode(Node):
         self._guarded("mission callback", self._mission_message, raw)
 
     def _oversized(self, raw: bytes, limit: int, what: str) -> Outputs | None:
-        """Reject a message larger than ``limit`` before anything is decoded or hashed."""
+        """Reject a message larger than ``limit`` before anything is decoded.
+
+        Identified like any document up to ``HASH_FACTOR`` times the limit (hashing 4 MB
+        takes a few ms); beyond, by the hash of its first ``ID_PREFIX`` bytes only (a
+        100 MB document must not be copied or hashed on the control loop's thread).
+        """
         if len(raw) <= limit:
             return None
-        return self.sup.reject(mission_id(raw[:ID_PREFIX]),
-                               f"{what} message is {len(raw)} bytes, limit {limit} "
-                               "(not decoded)")
+        if len(raw) <= HASH_FACTOR * limit:
+            try:
+                mid = mission_id(string_from_cdr(raw) if what == "mission" else raw)
+            except ValueError:
+                mid = mission_id(raw)
+        else:
+            mid = mission_id(raw[:ID_PREFIX])
+        return self.sup.reject(mid, f"{what} message is {len(raw)} bytes, limit {limit} "
+                                    "(not decoded)")
 
     def _mission_message(self, raw: bytes) -> Outputs | None:
         limit = self.settings.limits.max_bytes
