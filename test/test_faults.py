@@ -430,7 +430,9 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     """
     # The user names the relaying ground station as a resume source (off by default: a
     # forged latched status must not skip waypoints); no resume file of its own.
-    relayed = {"resume_file": "", "resume_from_status_history": True}
+    # The crafted odometry teleports to the waypoint: the gate's kinematic checks are off.
+    relayed = {"resume_file": "", "resume_from_status_history": True,
+               "odom_plausibility": False}
     first = start_guidance(procs, link, stale_odometry_timeout=5.0, **relayed)
     pub = link.odometry_publisher()
     doc = yaml.safe_dump(ROUTE)

@@ -35,7 +35,9 @@ from liepc_guidance.core.supervisor import StartRequest, SupervisorSettings, par
 from liepc_guidance.ros.conversions import path_to_document
 
 WORKER_NICENESS = 15
-"""Added niceness of the worker process (lower CPU priority than the node)."""
+"""Added niceness of the worker process: on a small machine the node and the plant must
+win the CPU over parsing (at equal priority a parse on the other core still delayed the
+loop)."""
 STARTUP_TIMEOUT = 60.0
 """Wall seconds a starting worker may take to import its modules."""
 READY = "ready"
@@ -126,10 +128,6 @@ def run_job(job: ParseJob) -> ParseResult:
 
 def _serve(conn) -> None:
     """The worker process: answer jobs until the pipe closes."""
-    # Parsing is background work: on a small machine the node and the plant must win the
-    # CPU over it (at equal priority a parse on the second core still delayed the loop).
-    with contextlib.suppress(OSError):
-        os.nice(WORKER_NICENESS)
     try:
         conn.send(READY)
         while True:
@@ -159,16 +157,30 @@ class ParseWorker:
         self._closed = False
         self._wake = threading.Event()
         self.restarts = 0
-        self._start_process()
-        self._reader = threading.Thread(target=self._read_loop, name="parse-reader",
-                                        daemon=True)
-        self._reader.start()
+        self._reader: threading.Thread | None = None
+
+    def _ensure_started(self) -> None:
+        """Start the process and the reader on the first job.
+
+        A restarted node that only resumes its own mission never needs them, and its
+        start-up is not slowed by the worker's imports.
+        """
+        if self._reader is None:
+            self._start_process()
+            self._reader = threading.Thread(target=self._read_loop, name="parse-reader",
+                                            daemon=True)
+            self._reader.start()
 
     def _start_process(self) -> None:
         self._conn, child = self._ctx.Pipe()
         self._proc = self._ctx.Process(target=_serve, args=(child,), name="liepc-parse",
                                        daemon=True)
         self._proc.start()
+        # At once, not only in _serve: the child's imports (a second or more of CPU) must
+        # not compete with the node either.
+        with contextlib.suppress(OSError):
+            os.setpriority(os.PRIO_PROCESS, self._proc.pid,
+                           os.getpriority(os.PRIO_PROCESS, 0) + WORKER_NICENESS)
         child.close()
 
     def submit(self, job: ParseJob | StartRequest) -> ParseJob | StartRequest | None:
@@ -179,6 +191,7 @@ class ParseWorker:
         the job into the pipe (a 256 KiB job does not fit the pipe buffer, and the worker
         may still be starting).
         """
+        self._ensure_started()
         with self._lock:
             if isinstance(job, StartRequest):
                 superseded, self._pending_start = self._pending_start, job
@@ -282,6 +295,8 @@ class ParseWorker:
         """Stop the reader and the worker process."""
         self._closed = True
         self._wake.set()
+        if self._reader is None:
+            return
         with contextlib.suppress(OSError):
             self._conn.close()
         self._proc.kill()
