@@ -254,7 +254,9 @@ def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
     published = after["commands_published"] - before["commands_published"]
     print(f"burst: {len(sent)} sent, {received} received by the node, {published} answered, "
           f"{len(cmds)} commands seen here")
-    assert published == received >= 0.5 * len(sent)  # every message it took was answered
+    # Every message it took was answered (a backlog older than odom_max_age is not taken).
+    late = after["odom_dropped_late"] - before["odom_dropped_late"]
+    assert published == received - late >= 0.5 * len(sent) - late
     assert len(cmds) >= 0.5 * len(sent)
     assert stamps == sorted(set(stamps)) and set(stamps) <= set(sent)
     assert_bounded(cmds)
@@ -430,9 +432,10 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     """
     # The user names the relaying ground station as a resume source (off by default: a
     # forged latched status must not skip waypoints); no resume file of its own.
-    # The crafted odometry teleports to the waypoint: the gate's kinematic checks are off.
+    # The crafted odometry teleports to the waypoint 1 s later: the gate's kinematic
+    # checks are off and a 1 s step is no new time base here.
     relayed = {"resume_file": "", "resume_from_status_history": True,
-               "odom_plausibility": False}
+               "odom_plausibility": False, "odom_max_step": 10.0}
     first = start_guidance(procs, link, stale_odometry_timeout=5.0, **relayed)
     pub = link.odometry_publisher()
     doc = yaml.safe_dump(ROUTE)

@@ -44,7 +44,7 @@ COUNTERS = ("odom_received", "odom_dropped_not_finite", "odom_dropped_wrong_fram
             "odom_dropped_bad_quaternion", "odom_dropped_duplicate", "odom_dropped_out_of_order",
             "odom_dropped_future_stamp", "odom_dropped_time_jump", "odom_dropped_position_jump",
             "odom_dropped_turn_rate", "odom_dropped_climb_rate", "odom_dropped_velocity_mismatch",
-            "odom_dropped_publisher", "missions_superseded", "idle_holds",
+            "odom_dropped_publisher", "odom_dropped_late", "missions_superseded", "idle_holds",
             "clock_resets", "commands_published", "safe_commands_published",
             "missions_accepted", "missions_rejected", "missions_duplicate", "law_errors",
             "nonfinite_commands", "stale_events", "fence_exits", "parameter_changes_applied",

@@ -225,10 +225,18 @@ class GuidanceNode(Node):
         except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
             self._log(logging.ERROR, f"{what} failed: {exc!r}", 2.0, what)
 
-    def _on_odom(self, msg: Odometry) -> None:
-        self._guarded("odometry callback", self._odometry, msg)
+    def _on_odom(self, msg: Odometry, info: dict) -> None:
+        self._guarded("odometry callback", self._odometry, msg, info)
 
-    def _odometry(self, msg: Odometry) -> Outputs | None:
+    def _odometry(self, msg: Odometry, info: dict) -> Outputs | None:
+        max_age = self.settings.values.get("odom_max_age", 0.0)
+        source = info.get("source_timestamp") or 0
+        if max_age > 0.0 and source > 0 and time.time_ns() - source > max_age * 1e9:
+            # A backlog (DDS queued it while the node started or stalled): a position that
+            # old is no base for a command; the fresh ones behind it are.
+            self.sup.on_odometry_error("late", f"sample {(time.time_ns() - source) * 1e-9:.2f}"
+                                               " s old (source timestamp)")
+            return None
         try:
             state = odometry_to_state(msg, self.settings.odom_frame)
         except OdometryError as exc:
