@@ -37,8 +37,8 @@
     time_reset_threshold: 1.0    # s; a larger backwards stamp jump is a new time base
     odom_frame: map
     # Odometry integrity gate (docs/RELIABILITY.md, "Odometry integrity").
-    odom_max_age: 0.5            # s, drop backlog older than this (source timestamp; needs
-                                 # synchronised clocks across hosts; 0 = off)
+    odom_max_age: 0.0            # s, drop backlog older than this (source timestamp; needs
+                                 # synchronised clocks; not for lockstep; 0 = off)
     odom_plausibility: true      # position/turn/climb/velocity vs the last accepted sample
     odom_max_wind: 50.0          # m/s added to 1.5 V
     odom_position_margin: 10.0   # m, noise allowance

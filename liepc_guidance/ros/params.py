@@ -101,9 +101,10 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "agrees or the odometry gate confirms it; smaller: dropped as out of order), s",
               (0.001, 1e6)),
     ParamSpec("odom_frame", "map", "required header.frame_id of odometry", read_only=True),
-    ParamSpec("odom_max_age", 0.5, "drop odometry whose DDS source timestamp is older than "
+    ParamSpec("odom_max_age", 0.0, "drop odometry whose DDS source timestamp is older than "
               "this, s (a start-up backlog; needs the plant's clock synchronised to this "
-              "host's, 0 = off)", (0.0, 60.0)),
+              "host's; never in lockstep, where the plant waits for that answer; 0 = off)",
+              (0.0, 60.0)),
     ParamSpec("odom_plausibility", True, "odometry gate: check position, turn, climb and "
               "velocity against the last accepted sample (docs/RELIABILITY.md)"),
     ParamSpec("odom_max_wind", 50.0, "odometry gate: wind added to 1.5 V, m/s", (0.0, 200.0)),
