@@ -434,7 +434,11 @@ def first_answer_after(station, n_status: int) -> tuple[float, float]:
 
 @pytest.mark.parametrize("scenario", ["sender_still_latching", "sender_gone", "no_state_file"])
 def test_a_restarted_guidance_resumes_or_holds_within_a_second(procs, station, scenario):
-    params = {"resume_file": ""} if scenario == "no_state_file" else {}
+    # A free-running plant on this host: a start-up backlog older than 0.5 s is dropped
+    # (odom_max_age), so the first answer is to fresh odometry.
+    params = {"odom_max_age": 0.5}
+    if scenario == "no_state_file":
+        params["resume_file"] = ""
     procs("sim_node.sim_node", station.ns, **SIM_FREE)
     guidance = procs("liepc_guidance.ros.guidance_node", station.ns, **params)
     station.spin_until(lambda: station.mission_pub.get_subscription_count() > 0, 30, "guidance")
