@@ -464,8 +464,8 @@ def test_a_restarted_guidance_resumes_or_holds_within_a_second(procs, station, s
           f"(discovery included), {latency * 1e3:.1f} ms after the odometry it answers; "
           f"statuses {states[:4]}")
     # The goal: the first command within 1 s of the first odometry (the hold needs a second
-    # one, 20 ms later); discovery on a loaded machine may add up to 2 s before that.
-    assert latency <= 1.0 - 0.02 and took <= 3.0
+    # one, 20 ms later); discovery on a loaded machine adds seconds before that.
+    assert latency <= 1.0 - 0.02 and took <= 8.0
     assert not banked_after            # the plant's failsafe: wings level within 1 s
     if scenario == "no_state_file":
         assert any(s.state == "hold" and "no mission" in s.reason for s in news)

@@ -121,7 +121,8 @@ def check(result: SoakResult, cfg: SoakConfig, limits: SoakLimits) -> None:
     # Once a mission ran, every odometry the node took was answered by one command.
     assert (int(guidance["commands_published"]) - int(start["commands_published"])
             == int(guidance["odom_received"]) - int(start["odom_received"])), (start, guidance)
-    assert all(guidance[k] == "0" for k in guidance if k.startswith("odom_dropped")), guidance
+    dropped = {k: v for k, v in guidance.items() if k.startswith("odom_dropped") and v != "0"}
+    assert not dropped, dropped
     # Unmatched at the plant: only safe commands sent while a host stall paused the loop.
     assert (int(result.node_counters["sim_node"]["commands_unmatched"])
             <= int(guidance["safe_commands_published"]))

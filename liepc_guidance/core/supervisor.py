@@ -33,7 +33,7 @@ from liepc_guidance.core.mission import (
     mission_id,
     parse_mission,
 )
-from liepc_guidance.core.odometry_gate import GateParams, OdometryGate, Sample
+from liepc_guidance.core.odometry_gate import GateParams, OdometryGate, Rejection, Sample
 from liepc_guidance.core.resume import FileResumeStore, ResumeStore
 from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.core.types import AircraftState, GuidanceConfig, GuidanceOutput
@@ -300,6 +300,9 @@ class MissionSupervisor:
         self.counters["odom_received"] += 1
         verdict = self.gate.check(Sample(stamp_ns, state, wall, publisher), clock_ns)
         if not verdict.accepted:
+            if (verdict.rejection is Rejection.DUPLICATE and not self._answered
+                    and stamp_ns == self._last_ns):
+                return self._take()  # a lockstep plant offering its waiting sample again
             self._last_rejection = verdict.detail
             self._drop(verdict.rejection.value, verdict.detail)
             return self._take()

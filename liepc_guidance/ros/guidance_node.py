@@ -91,6 +91,7 @@ class GuidanceNode(Node):
         self._make_interfaces()
         self._parsed_gc = self.create_guard_condition(self._on_parsed)
         self._parser = ParseWorker(self._from_worker)
+        self._parser.start()   # now, at low priority: the first mission must not wait for it
         self._publish(self.sup.start())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 

@@ -159,6 +159,10 @@ class ParseWorker:
         self.restarts = 0
         self._reader: threading.Thread | None = None
 
+    def start(self) -> None:
+        """Start the worker process now (else on the first job)."""
+        self._ensure_started()
+
     def _ensure_started(self) -> None:
         """Start the process and the reader on the first job.
 
