@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable
@@ -179,7 +180,16 @@ class ParseWorker:
         self._conn, child = self._ctx.Pipe()
         self._proc = self._ctx.Process(target=_serve, args=(child,), name="liepc-parse",
                                        daemon=True)
-        self._proc.start()
+        # The child shares the node's process group: a SIGINT to the group (Ctrl-C, a
+        # launcher) must stop the node, which then kills the child, not interrupt the
+        # child's imports with a traceback. An ignored signal stays ignored across exec.
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            self._proc.start()
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, previous)
         # At once, not only in _serve: the child's imports (a second or more of CPU) must
         # not compete with the node either.
         with contextlib.suppress(OSError):
