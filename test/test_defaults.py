@@ -31,8 +31,11 @@ def test_guidance_parameter_defaults_are_the_dataclass_defaults():
     assert settings.fence is None
     bare = SupervisorSettings()
     for field in ("control_mode", "control_rate", "stale_timeout", "safe_rate",
-                  "time_reset_threshold", "odom_frame", "resume_file", "resume_delay"):
+                  "time_reset_threshold", "odom_frame", "resume_delay"):
         assert getattr(settings, field) == getattr(bare, field), field
+    # The node persists its mission by default ("auto": a state file per node name, chosen
+    # by the node); the bare supervisor, a library, keeps nothing unless asked.
+    assert settings.resume_file == "auto" and bare.resume_file == ""
     assert settings.return_radius == 2 * ModelParams().min_turn_radius
 
 

@@ -263,7 +263,9 @@ def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
     published = after["commands_published"] - before["commands_published"]
     print(f"burst: {len(sent)} sent, {received} received by the node, {published} answered, "
           f"{len(cmds)} commands seen here")
-    assert published == received >= 0.5 * len(sent)  # every message it took was answered
+    # Every message it took was answered (a backlog older than odom_max_age is not taken).
+    late = after["odom_dropped_late"] - before["odom_dropped_late"]
+    assert published == received - late >= 0.5 * len(sent) - late
     assert len(cmds) >= 0.5 * len(sent)
     assert stamps == sorted(set(stamps)) and set(stamps) <= set(sent)
     assert_bounded(cmds)
@@ -379,7 +381,7 @@ def test_plant_killed_and_restarted_gives_the_safe_command_then_resumes(procs, l
     sim.stop(signal.SIGKILL)
     link.spin_until(lambda: link.statuses[-1].state == "stale_odometry", 10, "stale status")
     stale = link.statuses[-1]
-    assert stale.mission_id == mid and stale.reason == "no valid odometry"
+    assert stale.mission_id == mid and stale.reason.startswith("no valid odometry for 0.5 s")
     n = len(link.cmds)
     # The safe command comes from a wall-clock timer (10 Hz), not from odometry.
     link.spin_until(lambda: len(link.cmds) >= n + 8, 15, "8 safe commands")
@@ -439,7 +441,13 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     The dead node's own latched statuses die with it (transient-local data is held by the
     writer), so here the test plays a ground station that re-latches the last one.
     """
-    first = start_guidance(procs, link, stale_odometry_timeout=5.0)
+    # The user names the relaying ground station as a resume source (off by default: a
+    # forged latched status must not skip waypoints); no resume file of its own.
+    # The crafted odometry teleports to the waypoint 1 s later: the gate's kinematic
+    # checks are off and a 1 s step is no new time base here.
+    relayed = {"resume_file": "", "resume_from_status_history": True,
+               "odom_plausibility": False, "odom_max_step": 10.0}
+    first = start_guidance(procs, link, stale_odometry_timeout=5.0, **relayed)
     pub = link.odometry_publisher()
     doc = yaml.safe_dump(ROUTE)
     mid = accept(link, pub, doc, 10**9)
@@ -451,7 +459,7 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     relay.publish(status_to_msg(link.statuses[-1]))
     first.stop(signal.SIGKILL)
     link.statuses.clear()
-    start_guidance(procs, link, stale_odometry_timeout=5.0)
+    start_guidance(procs, link, stale_odometry_timeout=5.0, **relayed)
     link.spin_until(lambda: link.status_of(mid, ("accepted",)) is not None, 15,
                     "the latched mission accepted")
     n = len(link.statuses)
