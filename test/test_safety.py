@@ -26,16 +26,16 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from node_processes import Proc, node_argv, own_node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from liepc_guidance.core.status import MissionStatus  # noqa: E402
+from liepc_guidance.interfaces import QosSpec  # noqa: E402
 from liepc_guidance.ros.conversions import status_from_msg  # noqa: E402
-from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS  # noqa: E402
+from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS, profile  # noqa: E402
 
 pytestmark = pytest.mark.ros
 CONFIG = Path(__file__).resolve().parent.parent / "config"
-DEEP_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+DEEP_QOS = profile(QosSpec(depth=5000))  # an observer that must not drop any sample
 
 
 @pytest.fixture
