@@ -65,7 +65,10 @@ def loop(ros, tmp_path):
     guidance = Proc([sys.executable, "-m", "liepc_guidance.ros.guidance_node", *common,
                      "--params-file", str(ROOT / "config" / "guidance.yaml"),
                      "-p", f"speed:={SPEED}", "-p", f"bank_max_deg:={BANK_DEG}",
-                     "-p", "control_rate:=25.0", "-p", "gamma_max_deg:=5.0"],
+                     "-p", "control_rate:=25.0", "-p", "gamma_max_deg:=5.0",
+                     # these tests judge the first turn after the mission from a straight
+                     # start: no hold loiter while the mission is on its way
+                     "-p", "idle_hold:=false"],
                     tmp_path / "guidance.log")
     fake = FakeAutopilot(port, HOME, enu=(0.0, 0.0, 100.0), attitude=(0.0, TRIM, 0.0),
                          velocity_ned=(SPEED, 0.0, 0.0), airspeed=SPEED, fly=True,
