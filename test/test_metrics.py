@@ -10,9 +10,12 @@ from hypothesis import strategies as st
 
 from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.metrics import (
+    REVERSAL_THRESHOLD,
     Bounds,
     FlightSeries,
+    command_smoothness,
     compute_metrics,
+    count_reversals,
     count_violations,
     events_by_leg,
     time_to_capture,
@@ -171,3 +174,61 @@ def test_metrics_of_a_simulation_match_its_events(repo_root):
 def test_empty_series_is_an_error():
     with pytest.raises(ValueError, match="no control updates"):
         compute_metrics(_series(0))
+
+
+# -- command smoothness --------------------------------------------------------------------
+def test_reversals_of_a_flip_every_update_and_of_a_sine():
+    flips = np.radians(np.tile([80.0, -80.0], 50))
+    assert count_reversals(flips) == 98  # the first swing is a move, each later one turns back
+    t = np.linspace(0.0, 3.0, 3001)  # three periods of 1 s
+    assert count_reversals(np.radians(30.0 * np.sin(2 * np.pi * t))) == 6  # every extreme
+    assert count_reversals(np.radians(9.9 * np.sin(2 * np.pi * t))) == 0  # swings < 20 deg
+    assert count_reversals(np.array([0.0, np.nan, 1.0, np.nan, 0.0])) == 1  # NaN skipped
+    assert count_reversals(np.array([0.3])) == 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1.5, 1.5), min_size=0, max_size=80), st.floats(-1, 1))
+def test_reversals_are_symmetric_and_bounded_by_the_extremes(values, offset):
+    v = np.array(values)
+    n = count_reversals(v)
+    assert n == count_reversals(-v) == count_reversals(v + offset)
+    strict = v[np.r_[True, np.diff(v) != 0]] if v.size else v
+    turning = int(np.count_nonzero(np.diff(np.sign(np.diff(strict))) != 0)) if strict.size > 2 \
+        else 0
+    assert n <= turning  # a reversal needs a turning point
+    if v.size and np.ptp(v) <= REVERSAL_THRESHOLD:
+        assert n == 0  # no swing can exceed the threshold
+
+
+def test_smoothness_of_a_ramp_a_steady_turn_and_a_saturated_command():
+    t = np.arange(0.0, 10.0 + DT / 2, DT)
+    ramp = np.radians(3.0) * t  # 3 deg/s for 10 s
+    s = command_smoothness(t, ramp, math.radians(80.0))
+    assert s.bank_tv_deg_s == pytest.approx(3.0)
+    assert s.bank_rate_rms_deg_s == pytest.approx(3.0)
+    assert s.bank_reversals == 0 and s.bank_at_limit_fraction == 0.0
+    steady = command_smoothness(t, np.full(t.size, 0.4), math.radians(80.0))
+    assert steady.bank_tv_deg_s == 0.0 and steady.bank_rate_rms_deg_s == 0.0
+    limit = np.where(t < 5.0, math.radians(45.0), -math.radians(45.0))
+    s = command_smoothness(t, limit, math.radians(45.0))
+    assert s.bank_at_limit_fraction == 1.0
+    assert s.bank_tv_deg_s == pytest.approx(90.0 / 10.0)
+    half = np.where(t < 5.0, math.radians(45.0), 0.0)
+    assert command_smoothness(t, half, math.radians(45.0)).bank_at_limit_fraction == \
+        pytest.approx(np.mean(t < 5.0))
+    rng = np.random.default_rng(1)
+    noisy = rng.normal(0.0, 0.3, t.size)
+    s = command_smoothness(t, noisy, math.radians(80.0))
+    assert s.bank_rate_rms_deg_s == pytest.approx(
+        math.degrees(math.sqrt(np.mean((np.diff(noisy) / DT) ** 2))))
+    assert s.bank_tv_deg_s == pytest.approx(math.degrees(np.abs(np.diff(noisy)).sum() / 10.0))
+
+
+def test_flight_metrics_carry_the_smoothness_of_the_bank_command(repo_root):
+    m = load_mission_file(str(repo_root / "config/missions/loiter_circle.yaml"))
+    result = simulate(m, GuidanceConfig(model="planar"), np.zeros(5), 30.0)
+    flight = compute_metrics(FlightSeries.from_sim_result(result), m)
+    direct = command_smoothness(result.t, result.bank, Bounds().bank_max)
+    assert flight.smoothness == direct
+    assert flight.to_dict()["smoothness"]["bank_reversals"] == direct.bank_reversals

@@ -32,6 +32,20 @@ Definitions (per leg; a leg spans the control updates whose active leg index is 
   the gamma bound, by more than ``Bounds.tolerance`` (rad, rad/s). The tolerance absorbs
   the rounding of a round trip through quaternions and CDR (about 1e-15 rad); a command
   that is saturated *at* its bound is not a violation.
+
+Command smoothness (whole flight, :func:`command_smoothness`; the bank command is the
+series' ``bank``, finite updates only, in degrees):
+
+- *bank total variation per second*: sum of |bank[k+1] - bank[k]| over the flight, divided
+  by its duration, deg/s. A steady turn scores 0; a +-80 deg flip every other update at
+  50 Hz scores 4000 deg/s.
+- *bank reversals*: how often the command turns back by more than ``REVERSAL_THRESHOLD``
+  (20 deg) from its last extreme (peak-valley hysteresis: the first swing away from the
+  start is a move, not a reversal; wiggles smaller than the threshold never count).
+- *time at the bank limit*: fraction of the updates whose |bank| is within
+  ``LIMIT_TOLERANCE`` (0.1 deg) of the bank bound.
+- *bank-rate RMS*: RMS of the command's finite-difference rate (bank[k+1] - bank[k]) /
+  (t[k+1] - t[k]), deg/s.
 """
 
 from __future__ import annotations
@@ -48,6 +62,12 @@ from liepc_guidance.core.models import ModelParams
 
 CAPTURE_THRESHOLD = 20.0
 """Default capture threshold, m (the paper: "error under 20 m")."""
+
+REVERSAL_THRESHOLD = math.radians(20.0)
+"""Swing of the bank command back from its last extreme that counts as a reversal, rad."""
+
+LIMIT_TOLERANCE = math.radians(0.1)
+"""A bank command within this of the bank bound is "at the limit", rad."""
 
 
 
@@ -127,6 +147,67 @@ class Violations:
 
 
 @dataclass
+class Smoothness:
+    """How smooth the bank command is (definitions in the module docstring).
+
+    Attributes:
+        bank_tv_deg_s: total variation of the bank command per second, deg/s.
+        bank_reversals: reversals of the bank command by more than 20 deg.
+        bank_at_limit_fraction: fraction of the updates at the bank bound, 0..1.
+        bank_rate_rms_deg_s: RMS of the bank command's rate, deg/s.
+    """
+
+    bank_tv_deg_s: float = 0.0
+    bank_reversals: int = 0
+    bank_at_limit_fraction: float = 0.0
+    bank_rate_rms_deg_s: float = 0.0
+
+
+def count_reversals(values: np.ndarray, threshold: float = REVERSAL_THRESHOLD) -> int:
+    """Times ``values`` turn back by more than ``threshold`` from their last extreme.
+
+    Peak-valley hysteresis: the first swing of more than ``threshold`` away from the first
+    value sets the direction (not a reversal); afterwards the running extreme follows the
+    values in that direction, and a retreat of more than ``threshold`` from it is one
+    reversal and flips the direction. NaN values are skipped.
+    """
+    values = values[np.isfinite(values)]
+    if values.size < 2:
+        return 0
+    count, direction, extreme = 0, 0, float(values[0])
+    for v in values[1:].tolist():
+        if direction == 0:
+            if abs(v - extreme) > threshold:
+                direction, extreme = (1 if v > extreme else -1), v
+        elif (v - extreme) * direction > 0:
+            extreme = v
+        elif (extreme - v) * direction > threshold:
+            count, direction, extreme = count + 1, -direction, v
+    return count
+
+
+def command_smoothness(t: np.ndarray, bank: np.ndarray, bank_max: float) -> Smoothness:
+    """Smoothness of the bank command ``bank`` (rad) sampled at times ``t`` (s).
+
+    ``bank_max`` is the bank bound, rad. Non-finite commands (holding) are dropped first.
+    """
+    ok = np.isfinite(bank) & np.isfinite(t)
+    t, bank = t[ok], bank[ok]
+    if bank.size < 2 or not t[-1] > t[0]:
+        return Smoothness(bank_at_limit_fraction=float(
+            np.mean(np.abs(bank) >= bank_max - LIMIT_TOLERANCE)) if bank.size else 0.0)
+    step = np.diff(bank)
+    dt = np.diff(t)
+    rate = step[dt > 0] / dt[dt > 0]
+    return Smoothness(
+        bank_tv_deg_s=math.degrees(float(np.abs(step).sum()) / float(t[-1] - t[0])),
+        bank_reversals=count_reversals(bank),
+        bank_at_limit_fraction=float(np.mean(np.abs(bank) >= bank_max - LIMIT_TOLERANCE)),
+        bank_rate_rms_deg_s=math.degrees(float(np.sqrt(np.mean(rate**2)))) if rate.size
+        else 0.0)
+
+
+@dataclass
 class LegMetrics:
     """Metrics of one leg (times in s from the leg's first update, distances in m)."""
 
@@ -165,6 +246,7 @@ class FlightMetrics:
     capture_threshold: float
     legs: list[LegMetrics]
     violations: Violations
+    smoothness: Smoothness = field(default_factory=Smoothness)
 
     def to_dict(self) -> dict:
         """JSON-ready dict (None for undefined values, never NaN)."""
@@ -305,4 +387,5 @@ def compute_metrics(series: FlightSeries, mission: Mission | None = None,
         completed=finish is not None, finish_time=finish,
         waypoints_reached=sum(leg.waypoints_reached for leg in legs),
         capture_threshold=threshold, legs=legs,
-        violations=count_violations(series, bounds, slice(None)))
+        violations=count_violations(series, bounds, slice(None)),
+        smoothness=command_smoothness(series.t, series.bank, bounds.bank_max))
