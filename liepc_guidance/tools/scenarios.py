@@ -19,6 +19,7 @@ are also flown with the continuous route reference (``reference: route``).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -144,6 +145,12 @@ class Scenario:
         kind: ``loiter``, ``route``, ``climb`` or ``mission`` (which metrics apply).
         wind: constant wind (wx, wy), m/s.
         bank_tau: bank time constant of the plant, s (0 = instant).
+        nominal_bank_tau: the bank time constant a controller that knows the lag is told,
+            s; None = ``bank_tau`` (a Monte Carlo draw disperses the plant's lag within its
+            uncertainty while the controller keeps the nominal value).
+        noise_position: standard deviation of the measured position, m.
+        noise_angle: standard deviation of the measured psi and gamma, rad.
+        noise_seed: seed of the measurement noise.
     """
 
     name: str
@@ -155,6 +162,15 @@ class Scenario:
     kind: str
     wind: tuple[float, float] = (0.0, 0.0)
     bank_tau: float = 0.0
+    nominal_bank_tau: float | None = None
+    noise_position: float = 0.0
+    noise_angle: float = 0.0
+    noise_seed: int = 0
+
+    @property
+    def told_bank_tau(self) -> float:
+        """The bank time constant a controller that knows the lag is told, s."""
+        return self.bank_tau if self.nominal_bank_tau is None else self.nominal_bank_tau
 
     def mission(self, params: ModelParams, loiter: dict | None = None,
                 waypoints: dict | None = None) -> Mission:
@@ -172,13 +188,15 @@ class Scenario:
         return PlantParams(speed=params.speed, gravity=params.gravity,
                            bank_max=params.bank_max, gamma_max=params.gamma_max,
                            gamma_rate_max=params.gamma_rate_max, wind=self.wind,
-                           bank_tau=self.bank_tau)
+                           bank_tau=self.bank_tau, noise_position=self.noise_position,
+                           noise_angle=self.noise_angle, noise_seed=self.noise_seed)
 
     def disturbed(self) -> Scenario:
         """The same scenario with the wind and the bank lag."""
-        return Scenario(f"{self.name}_wind", f"{self.description}; wind 10 m/s, bank lag "
-                        f"{BANK_LAG:g} s", self.doc, self.model, self.initial, self.t_max,
-                        self.kind, WIND, BANK_LAG)
+        return dataclasses.replace(
+            self, name=f"{self.name}_wind",
+            description=f"{self.description}; wind 10 m/s, bank lag {BANK_LAG:g} s",
+            wind=WIND, bank_tau=BANK_LAG)
 
 
 def missions_dir() -> Path:
