@@ -264,6 +264,11 @@ DISTURBED = ("loiter_paper", "loiter_outside", "racetrack", "figure8", "waypoint
              "route_sharp", "climb_3d", "paper_mission")
 """Scenarios repeated with wind and bank lag."""
 
+MONTE_CARLO = ("loiter_outside", "loiter_tight_centre", "racetrack", "figure8",
+               "waypoints_three", "route_sharp", "climb_3d")
+"""Default scenarios of ``liepc-bench --monte-carlo`` (calm versions: the campaign's
+dispersion adds the wind and the bank lag)."""
+
 QUICK = ("loiter_paper", "waypoints_three", "climb_3d_wind")
 """Scenarios of ``liepc-bench --quick``."""
 

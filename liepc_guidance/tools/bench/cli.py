@@ -17,12 +17,14 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench import goals as bench_goals
+from liepc_guidance.tools.bench import monte_carlo
 from liepc_guidance.tools.bench.l1_sweep import l1_sweep, sweep_markdown
 from liepc_guidance.tools.bench.quality import quality_table
 from liepc_guidance.tools.bench.ratios import bound_ratios
@@ -59,6 +61,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--l1-sweep", nargs="*", type=float, metavar="T",
                    help="instead of the benchmark, sweep the L1 period (default 5..20 s)")
     p.add_argument("--output", metavar="FILE", help="also write the report to FILE")
+    mc = p.add_argument_group("Monte Carlo")
+    mc.add_argument("--monte-carlo", type=int, metavar="N", default=None,
+                    help="instead of the benchmark, fly N dispersed runs per scenario and "
+                         f"controller (default scenarios: {', '.join(scenarios.MONTE_CARLO)})")
+    mc.add_argument("--seed", type=int, default=1,
+                    help="seed of the Monte Carlo dispersions (default 1)")
+    mc.add_argument("--mc-output", metavar="DIR", default="bench_monte_carlo",
+                    help="folder for the CDF plots (default ./bench_monte_carlo)")
+    mc.add_argument("--mc-scaling", action="store_true",
+                    help="also fly the campaign serial and on 2 processes and compare")
     args = p.parse_args(argv)
     if args.repeats is not None and args.repeats < 1:
         p.error("--repeats must be at least 1")
@@ -67,6 +79,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if args.l1_sweep is not None and any(not (t > 0 and math.isfinite(t))
                                          for t in args.l1_sweep):
         p.error("--l1-sweep periods must be positive")
+    if args.monte_carlo is not None and args.monte_carlo < 1:
+        p.error("--monte-carlo needs at least 1 run")
+    if args.seed < 0:
+        p.error("--seed must be >= 0")
     return args
 
 
@@ -135,6 +151,17 @@ def run_l1_sweep(args: argparse.Namespace, argv: list[str]) -> dict:
     return clean(l1_sweep(periods, scenarios.select(names), sys.stderr.isatty(), args.jobs))
 
 
+def run_monte_carlo(args: argparse.Namespace, argv: list[str]) -> dict:
+    """The ``--monte-carlo N`` campaign (:mod:`.monte_carlo`)."""
+    names = args.scenarios or list(scenarios.MONTE_CARLO)
+    result = monte_carlo.campaign(scenarios.select(names), CONTROLLERS, args.monte_carlo,
+                                  args.seed, args.jobs, sys.stderr.isatty(),
+                                  Path(args.mc_output), measure_scaling=args.mc_scaling)
+    result["meta"].update(command=" ".join(["liepc-bench", *argv]), commit=_git_commit(),
+                          date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+    return clean(result)
+
+
 @dataclass(frozen=True)
 class Campaign:
     """One kind of ``liepc-bench`` run: how to run it and how to print it as markdown."""
@@ -146,12 +173,15 @@ class Campaign:
 CAMPAIGNS: dict[str, Campaign] = {
     "benchmark": Campaign(run, markdown),
     "l1_sweep": Campaign(run_l1_sweep, sweep_markdown),
+    "monte_carlo": Campaign(run_monte_carlo, monte_carlo.markdown),
 }
 """The campaigns by name; :func:`campaign_of` picks one from the arguments."""
 
 
 def campaign_of(args: argparse.Namespace) -> Campaign:
     """The campaign the arguments ask for."""
+    if args.monte_carlo is not None:
+        return CAMPAIGNS["monte_carlo"]
     return CAMPAIGNS["l1_sweep" if args.l1_sweep is not None else "benchmark"]
 
 

@@ -16,6 +16,9 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
   into a leg too steep to climb at gamma_max (the 3D climb's spiral) are not counted.
 * *violations*: control updates whose commands or flight-path angle exceed the bounds
   (:func:`liepc_guidance.core.metrics.count_violations`).
+* *smoothness*: bank-command total variation per second, reversals > 20 deg, fraction of
+  the time at the bank limit and bank-rate RMS of the whole flight
+  (:func:`liepc_guidance.core.metrics.command_smoothness`).
 
 Where a flight is made: :func:`fly` is the one place a (scenario, controller) pair becomes
 a simulated flight. The controllers are the registry
@@ -55,7 +58,7 @@ def fly(scenario: Scenario, controller: Controller) -> tuple[Mission, SimResult]
     """Fly ``scenario`` with ``controller`` in the offline simulator."""
     config = controller.config(scenario.model)
     if controller.knows_lag:
-        config = dataclasses.replace(config, bank_lag=scenario.bank_tau)
+        config = dataclasses.replace(config, bank_lag=scenario.told_bank_tau)
     mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
     result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
                       CONTROL_RATE, plant=scenario.plant(config.params))
@@ -135,6 +138,7 @@ def quality(scenario: Scenario, controller: Controller) -> dict:
         "violations": flight.violations.total,
         "max_bank_deg": flight.violations.max_abs_bank_deg,
         "max_gamma_deg": flight.violations.max_abs_gamma_deg,
+        "smoothness": dataclasses.asdict(flight.smoothness),
         "wall_s": wall,
     }
     if any(isinstance(leg, LoiterLeg) for leg in mission.legs):
