@@ -136,7 +136,8 @@ def test_scenario_set_covers_the_issue():
                         for s in wind)
     for s in scenarios.scenarios():  # every mission document parses for every controller
         for c in scenarios.CONTROLLERS:
-            s.mission(c.config(s.model).params, c.loiter, c.waypoints)
+            s.mission(s.configure(c.config(s.model), c.knows_lag).params, c.loiter,
+                      c.waypoints)
 
 
 @pytest.mark.ros

@@ -13,9 +13,9 @@ from liepc_guidance.core.metrics import (
     REVERSAL_THRESHOLD,
     Bounds,
     FlightSeries,
+    bank_reversals,
     command_smoothness,
     compute_metrics,
-    count_reversals,
     count_violations,
     events_by_leg,
     time_to_capture,
@@ -179,20 +179,20 @@ def test_empty_series_is_an_error():
 # -- command smoothness --------------------------------------------------------------------
 def test_reversals_of_a_flip_every_update_and_of_a_sine():
     flips = np.radians(np.tile([80.0, -80.0], 50))
-    assert count_reversals(flips) == 98  # the first swing is a move, each later one turns back
+    assert bank_reversals(flips) == 98  # the first swing is a move, each later one turns back
     t = np.linspace(0.0, 3.0, 3001)  # three periods of 1 s
-    assert count_reversals(np.radians(30.0 * np.sin(2 * np.pi * t))) == 6  # every extreme
-    assert count_reversals(np.radians(9.9 * np.sin(2 * np.pi * t))) == 0  # swings < 20 deg
-    assert count_reversals(np.array([0.0, np.nan, 1.0, np.nan, 0.0])) == 1  # NaN skipped
-    assert count_reversals(np.array([0.3])) == 0
+    assert bank_reversals(np.radians(30.0 * np.sin(2 * np.pi * t))) == 6  # every extreme
+    assert bank_reversals(np.radians(9.9 * np.sin(2 * np.pi * t))) == 0  # swings < 20 deg
+    assert bank_reversals(np.array([0.0, np.nan, 1.0, np.nan, 0.0])) == 1  # NaN skipped
+    assert bank_reversals(np.array([0.3])) == 0
 
 
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.floats(-1.5, 1.5), min_size=0, max_size=80), st.floats(-1, 1))
 def test_reversals_are_symmetric_and_bounded_by_the_extremes(values, offset):
     v = np.array(values)
-    n = count_reversals(v)
-    assert n == count_reversals(-v) == count_reversals(v + offset)
+    n = bank_reversals(v)
+    assert n == bank_reversals(-v) == bank_reversals(v + offset)
     strict = v[np.r_[True, np.diff(v) != 0]] if v.size else v
     turning = int(np.count_nonzero(np.diff(np.sign(np.diff(strict))) != 0)) if strict.size > 2 \
         else 0

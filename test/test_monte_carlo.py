@@ -44,14 +44,16 @@ def test_a_draw_disperses_the_plant_but_tells_the_controller_the_nominal_lag():
     base = scenarios.select(["route_sharp_wind"])[0]
     d = draw(SPEC, 1, base.name, 0)
     s = d.apply(base, SPEC)
-    assert s.told_bank_tau == base.bank_tau == scenarios.BANK_LAG
-    assert s.bank_tau == pytest.approx(scenarios.BANK_LAG * d.lag_factor)
+    assert s.nominal_lag == base.bank_tau == scenarios.BANK_LAG
+    assert s.lag == pytest.approx(scenarios.BANK_LAG * d.lag_factor)
     assert s.wind == d.wind and s.noise_seed == d.noise_seed
     assert s.initial[0] == base.initial[0] + d.offset[0]
     plant = s.plant(scenarios.best_config(s.model).params)
-    assert plant.bank_tau == s.bank_tau and plant.noise_position == SPEC.noise_position
+    assert plant.bank_tau == s.lag and plant.noise_position == SPEC.noise_position
+    config = s.configure(scenarios.best_config(s.model), knows_lag=True)
+    assert config.bank_lag == scenarios.BANK_LAG  # told the nominal lag, not the drawn one
     calm = scenarios.select(["route_sharp"])[0]  # no lag of its own: the benchmark's nominal
-    assert d.apply(calm, SPEC).told_bank_tau == scenarios.BANK_LAG
+    assert d.apply(calm, SPEC).nominal_lag == scenarios.BANK_LAG
 
 
 def test_bad_spreads_are_rejected():

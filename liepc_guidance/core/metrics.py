@@ -163,14 +163,16 @@ class Smoothness:
     bank_rate_rms_deg_s: float = 0.0
 
 
-def count_reversals(values: np.ndarray, threshold: float = REVERSAL_THRESHOLD) -> int:
-    """Times ``values`` turn back by more than ``threshold`` from their last extreme.
+def bank_reversals(values: np.ndarray, threshold: float = REVERSAL_THRESHOLD) -> int:
+    """Times ``values`` (a bank command, rad) turn back by more than ``threshold``.
 
     Peak-valley hysteresis: the first swing of more than ``threshold`` away from the first
     value sets the direction (not a reversal); afterwards the running extreme follows the
     values in that direction, and a retreat of more than ``threshold`` from it is one
-    reversal and flips the direction. NaN values are skipped.
+    reversal and flips the direction. A turn entry and exit (0 -> 40 -> 0 deg) is one
+    reversal; chatter between +-80 deg one per update. NaN values are skipped.
     """
+    values = np.asarray(values, dtype=float)
     values = values[np.isfinite(values)]
     if values.size < 2:
         return 0
@@ -197,14 +199,24 @@ def command_smoothness(t: np.ndarray, bank: np.ndarray, bank_max: float) -> Smoo
         return Smoothness(bank_at_limit_fraction=float(
             np.mean(np.abs(bank) >= bank_max - LIMIT_TOLERANCE)) if bank.size else 0.0)
     step = np.diff(bank)
-    dt = np.diff(t)
-    rate = step[dt > 0] / dt[dt > 0]
     return Smoothness(
         bank_tv_deg_s=math.degrees(float(np.abs(step).sum()) / float(t[-1] - t[0])),
-        bank_reversals=count_reversals(bank),
+        bank_reversals=bank_reversals(bank),
         bank_at_limit_fraction=float(np.mean(np.abs(bank) >= bank_max - LIMIT_TOLERANCE)),
-        bank_rate_rms_deg_s=math.degrees(float(np.sqrt(np.mean(rate**2)))) if rate.size
-        else 0.0)
+        bank_rate_rms_deg_s=bank_rate_rms(t, bank))
+
+
+def bank_rate_rms(t: np.ndarray, bank: np.ndarray) -> float:
+    """RMS of the rate of the bank command ``bank`` (rad) at times ``t`` (s), deg/s.
+
+    The rate is the finite difference between successive finite commands; 0 for fewer
+    than two.
+    """
+    t, bank = np.asarray(t, dtype=float), np.asarray(bank, dtype=float)
+    ok = np.isfinite(bank) & np.isfinite(t)
+    dt, step = np.diff(t[ok]), np.diff(bank[ok])
+    rate = step[dt > 0] / dt[dt > 0]
+    return math.degrees(float(np.sqrt(np.mean(rate**2)))) if rate.size else 0.0
 
 
 @dataclass

@@ -84,12 +84,12 @@ class Draw:
         """``scenario`` with this draw's wind, start, noise and bank lag."""
         x, y, z, psi, gamma = scenario.initial
         dx, dy, dpsi = self.offset
-        nominal = scenario.told_bank_tau if scenario.told_bank_tau > 0 else BANK_LAG
         heading = math.remainder(psi + dpsi, 2 * math.pi)
+        lagged = scenario if scenario.nominal_lag > 0 else dataclasses.replace(
+            scenario, bank_tau=BANK_LAG)
         return dataclasses.replace(
-            scenario, initial=(x + dx, y + dy, z, heading, gamma), wind=self.wind,
-            bank_tau=nominal * self.lag_factor, nominal_bank_tau=nominal,
-            noise_position=spec.noise_position, noise_angle=spec.noise_angle,
+            lagged, initial=(x + dx, y + dy, z, heading, gamma), wind=self.wind,
+            lag_factor=self.lag_factor, noise=(spec.noise_position, spec.noise_angle),
             noise_seed=self.noise_seed)
 
 

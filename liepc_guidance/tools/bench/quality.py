@@ -56,9 +56,7 @@ CONTROL_RATE = 50.0
 
 def fly(scenario: Scenario, controller: Controller) -> tuple[Mission, SimResult]:
     """Fly ``scenario`` with ``controller`` in the offline simulator."""
-    config = controller.config(scenario.model)
-    if controller.knows_lag:
-        config = dataclasses.replace(config, bank_lag=scenario.told_bank_tau)
+    config = scenario.configure(controller.config(scenario.model), controller.knows_lag)
     mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
     result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
                       CONTROL_RATE, plant=scenario.plant(config.params))
@@ -125,7 +123,7 @@ def quality(scenario: Scenario, controller: Controller) -> dict:
     t0 = time.perf_counter()
     mission, result = fly(scenario, controller)
     wall = time.perf_counter() - t0
-    params = controller.config(scenario.model).params
+    params = scenario.configure(controller.config(scenario.model), False).params
     series = FlightSeries.from_sim_result(result, name=f"{scenario.name}/{controller.key}")
     flight = compute_metrics(series, mission, Bounds.from_params(params))
     total_wp = sum(len(leg.waypoints) for leg in mission.legs if isinstance(leg, WaypointLeg))
@@ -139,6 +137,8 @@ def quality(scenario: Scenario, controller: Controller) -> dict:
         "max_bank_deg": flight.violations.max_abs_bank_deg,
         "max_gamma_deg": flight.violations.max_abs_gamma_deg,
         "smoothness": dataclasses.asdict(flight.smoothness),
+        "closest_approach_m": [e.closest_approach for _, e in result.events
+                               if e.kind.is_waypoint],
         "wall_s": wall,
     }
     if any(isinstance(leg, LoiterLeg) for leg in mission.legs):

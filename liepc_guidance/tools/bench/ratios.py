@@ -7,14 +7,16 @@ time below its bound is an error.
 from __future__ import annotations
 
 from liepc_guidance.core import bounds
-from liepc_guidance.core.models import ModelParams
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.scenarios import Scenario
 
 
 def scenario_bound(scenario: Scenario) -> dict:
-    """The scenario's physical lower bound: loiter capture, or time to finish."""
-    params = ModelParams()
+    """The scenario's physical lower bound: loiter capture, or time to finish.
+
+    The aircraft is the scenario's (its airframe's speed and bank limit, if it has one).
+    """
+    params = scenario.configure(scenarios.best_config(scenario.model), False).params
     mission = scenario.mission(params)
     x0 = scenarios.initial_array(scenario)
     note = "ignores the wind" if any(scenario.wind) else ""
