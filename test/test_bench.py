@@ -83,6 +83,13 @@ def test_markdown_has_the_four_tables(quick_report):
                     "## Goals"):
         assert heading in text
     assert "Not measured" in text
+    assert "| scenario | bank TV deg/s | reversals > 20 deg |" in text
+    q = quick_report["quality"]["waypoint_single"]["liepc_best"]["smoothness"]
+    smooth = text[text.index("| scenario | bank TV deg/s"):]
+    row = next(line for line in smooth.splitlines() if line.startswith("| waypoint_single |"))
+    keys = [c.key for c in scenarios.CONTROLLERS]
+    cells = row.split("|")[3].split("/")
+    assert cells[keys.index("liepc_best")].strip() == str(q["bank_reversals"])
 
 
 def _result(xy: np.ndarray, waypoint: np.ndarray) -> SimResult:

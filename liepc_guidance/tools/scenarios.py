@@ -373,6 +373,43 @@ def _flyable() -> list[Scenario]:
     ]
 
 
+def _hidden() -> list[Scenario]:
+    """Issue 14's hidden-case classes not already in :func:`_flyable`.
+
+    Far waypoints at both ends of 5-50 km, starts inside a pattern and on a pattern heading
+    the wrong way (the circle at 1.05 R_min of issue 14's L1 finding), tail winds of 5 and
+    20 m/s (15 m/s is ``route_tailwind``) and odometry noise on a route.
+    """
+    r_wrong = 1.05 * ModelParams().min_turn_radius
+    sharp = _route("route_sharp", SHARP_ROUTE)
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0)
+    return [
+        Scenario("far_waypoint_5km", "single waypoint 5 km ahead, 2 deg off the nose",
+                 _route("far5", _far(5000.0)), "3d", zero, 60.0, "route"),
+        Scenario("far_waypoint_50km", "single waypoint 50 km ahead, 2 deg off the nose",
+                 _route("far50", _far(50000.0)), "3d", zero, 360.0, "route"),
+        Scenario("loiter_inside", "circle R = 1000 m, start 600 m south of its centre",
+                 _loiter("circle", 1000, 150), "planar", (0, -600, 0, 0, 0), 150.0,
+                 "loiter"),
+        Scenario("loiter_wrong_way", f"circle R = {r_wrong:.0f} m (1.05 R_min), start on it "
+                 "heading the wrong way", _loiter("circle", round(r_wrong), 150), "planar",
+                 (round(r_wrong), 0, 0, -math.pi / 2, 0), 150.0, "loiter"),
+        Scenario("racetrack_wrong_way", "race-track R = 600 m, straights 3000 m, start on "
+                 "its first straight heading the wrong way",
+                 _loiter("racetrack", 600, 200, length=3000), "planar",
+                 (0, -600, 0, math.pi, 0), 200.0, "loiter"),
+        Scenario("route_tailwind_5", "five waypoints, 90-149 deg turns, 5 m/s wind from the "
+                 "west", sharp, "planar", zero, 300.0, "route", wind=(5.0, 0.0)),
+        Scenario("route_tailwind_20", "five waypoints, 90-149 deg turns, 20 m/s wind from the "
+                 "west", sharp, "planar", zero, 300.0, "route", wind=(20.0, 0.0)),
+        Scenario("route_noise", "five waypoints, 90-149 deg turns, 3 m / 0.5 deg odometry "
+                 "noise", sharp, "planar", zero, 300.0, "route", noise=NOISE),
+    ]
+
+
+HIDDEN = tuple(s.name for s in _hidden())
+"""Names of issue 14's added hidden-case scenarios."""
+
 FLYABLE = tuple(s.name for s in _flyable())
 """Names of issue 13's scenarios."""
 
@@ -392,7 +429,7 @@ QUICK = ("loiter_paper", "waypoints_three", "climb_3d_wind")
 def scenarios() -> list[Scenario]:
     """The full benchmark set: the calm scenarios, then the disturbed repeats."""
     calm = _calm()
-    return calm + [s.disturbed() for s in calm if s.name in DISTURBED] + _flyable()
+    return calm + [s.disturbed() for s in calm if s.name in DISTURBED] + _flyable() + _hidden()
 
 
 def select(names: list[str] | tuple[str, ...]) -> list[Scenario]:

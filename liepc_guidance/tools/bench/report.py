@@ -109,9 +109,32 @@ def _route_table(table: dict) -> list[str]:
     return [*lines, ""]
 
 
+def _smooth_cell(key: str, scale: float = 1.0) -> Callable[[dict], object]:
+    def get(m: dict) -> object:
+        value = (m.get("smoothness") or {}).get(key)
+        return value * scale if isinstance(value, float) else value
+    return get
+
+
+def _smoothness_table(table: dict) -> list[str]:
+    names = [n for n in table if any("smoothness" in m for m in table[n].values())]
+    if not names:
+        return []
+    lines = ["Command smoothness of the whole flight (bank command; "
+             "`command_smoothness` in core/metrics.py):\n",
+             "| scenario | bank TV deg/s | reversals > 20 deg | time at bank limit % | "
+             "bank-rate RMS deg/s |", "|---|---|---|---|---|"]
+    for n in names:
+        lines.append(f"| {n} | {_side(table, n, _smooth_cell('bank_tv_deg_s'))} | "
+                     f"{_side(table, n, _smooth_cell('bank_reversals'))} | "
+                     f"{_side(table, n, _smooth_cell('bank_at_limit_fraction', 100.0), 0)} | "
+                     f"{_side(table, n, _smooth_cell('bank_rate_rms_deg_s'), 0)} |")
+    return [*lines, ""]
+
+
 def _quality_section(table: dict, labels: str) -> list[str]:
     return ["## 2. Guidance quality\n", f"Cells: {labels}.\n",
-            *_loiter_table(table), *_route_table(table)]
+            *_loiter_table(table), *_route_table(table), *_smoothness_table(table)]
 
 
 def _bounds_section(bound: dict, labels: str) -> list[str]:
