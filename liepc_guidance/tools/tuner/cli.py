@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from liepc_guidance.tools.plant_args import add_plant_arguments, plant_from_args
 from liepc_guidance.tools.scenarios import (
     best_config,
 )
@@ -117,6 +118,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--evaluate", metavar="PARAMS_FILE",
                    help="no search: print the metrics of a guidance params file on "
                    "--scenarios (default: the tuning and held-out sets)")
+    add_plant_arguments(p)
     return p.parse_args(argv)
 
 
@@ -247,6 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         _list()
         return 0
     try:
+        plant_from_args(args)
         if args.evaluate:
             evaluate_file(args)
         else:
