@@ -97,7 +97,7 @@ class JSBSimModel:
     integral_limit: float = 0.5
 
     @classmethod
-    def from_airframe(cls, airframe: Airframe) -> JSBSimModel:
+    def from_airframe(cls, airframe: Airframe) -> JSBSimModel:  # noqa: C901 - jsbsim branch: field checks, to split
         """Read and check the airframe's raw ``jsbsim`` section (names the bad field)."""
         where = f"{airframe.path or airframe.name}: jsbsim"
         raw = airframe.jsbsim
@@ -280,7 +280,7 @@ class JSBSimPlant:
         a, fdm = self.airframe, self._fdm
         try:
             fdm["simulation/do_simple_trim"] = 1
-        except Exception as exc:  # noqa: BLE001 - JSBSim raises its own TrimFailureError
+        except Exception as exc:
             raise PlantError(
                 f"airframe {a.name}: JSBSim trim failed at V={a.cruise_speed:g} m/s, altitude "
                 f"{a.trim_altitude + float(initial[2]):g} m, gamma "

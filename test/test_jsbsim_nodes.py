@@ -23,7 +23,7 @@ from sim_node.jsbsim_plant import JSBSimParams
 
 pytest.importorskip("rclpy")
 pytest.importorskip("jsbsim")
-from liepc_guidance.bags.reader import read_bag  # noqa: E402
+from liepc_guidance.bags.reader import read_bag
 
 pytestmark = pytest.mark.ros
 

@@ -51,7 +51,7 @@ def fly(p, seconds, bank=0.0, gamma_rate=0.0, rate=50.0):
 
 
 def test_every_shipped_airframe_is_documented_and_installed():
-    assert SHIPPED == sorted(DOCUMENTED) and {"c172x", "f16"} <= set(SHIPPED)
+    assert sorted(DOCUMENTED) == SHIPPED and {"c172x", "f16"} <= set(SHIPPED)
     doc = (ROOT / "docs" / "PLANT.md").read_text(encoding="utf-8")
     for name in SHIPPED:
         assert f"| {name} |" in doc

@@ -99,7 +99,7 @@ def _section(doc: dict, name: str, where: str) -> dict:
     return section
 
 
-def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
+def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:  # noqa: C901 - jsbsim branch: field checks, to split
     """An :class:`Airframe` from a parsed YAML document; raises :class:`AirframeError`."""
     if not isinstance(doc, dict):
         raise AirframeError(f"{source}: an airframe file is a mapping with sections "
