@@ -119,14 +119,15 @@ def test_summary_markdown_and_plots(serial, tmp_path):
     assert cell["max"] == max(finishes) and cell["p50"] == pytest.approx(np.mean(finishes))
     assert "capture_s" not in summary["waypoint_single"]  # not a loiter
     paths = mc.plot_cdfs(serial["runs"], tmp_path)
-    assert [p.name for p in paths] == ["mc_waypoint_single.png", "mc_loiter_tight_centre.png"]
+    assert [p.name for p in paths] == ["mc_kinematic_waypoint_single.png",
+                                       "mc_kinematic_loiter_tight_centre.png"]
     assert all(p.stat().st_size > 1000 for p in paths)
     result = {"meta": {"runs": 2, "seed": 3, "jobs": 1, "wall_s": 1.0, "cpu_s": 1.0,
                        "load_average_1min": 0.0, "dispersion": vars(SPEC) | {},
                        "controllers": {"liepc_best": "", "l1": ""}, "scenarios": {}},
-              "summary": summary}
+              "plants": {"kinematic": {"summary": summary}}}
     text = mc.markdown(result)
-    assert "## waypoint_single" in text and "| finish s |" in text
+    assert "### waypoint_single" in text and "| finish s |" in text
 
 
 def test_cli_rejects_a_campaign_without_runs(capsys):

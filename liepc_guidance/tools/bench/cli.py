@@ -26,12 +26,19 @@ from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench import monte_carlo
 from liepc_guidance.tools.bench.goals import evaluate, load_goals
 from liepc_guidance.tools.bench.l1_sweep import l1_sweep, sweep_markdown
+from liepc_guidance.tools.bench.plants import (
+    AIRFRAME_COLUMNS,
+    DEFAULT_PLANT,
+    JSBSIM_PREFIX,
+    choice_of,
+)
 from liepc_guidance.tools.bench.quality import quality_table
 from liepc_guidance.tools.bench.ratios import bound_ratios
 from liepc_guidance.tools.bench.recording import recording_section
 from liepc_guidance.tools.bench.report import clean, markdown
 from liepc_guidance.tools.bench.ros_harness import ros_section
 from liepc_guidance.tools.bench.timing import H_STUDY, mission_timing, step_timings, sweep_timings
+from liepc_guidance.tools.plant_args import add_plant_arguments
 from liepc_guidance.tools.scenarios import CONTROLLERS
 
 L1_SWEEP_PERIODS = (5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)
@@ -62,6 +69,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="instead of the benchmark, sweep the L1 period (default 5..20 s)")
     p.add_argument("--output", metavar="FILE", help="also write the report to FILE")
     mc = p.add_argument_group("Monte Carlo")
+    p.add_argument("--plants", nargs="+", metavar="PLANT",
+                   help="fly the quality tables (or the campaign) on these plants: kinematic, "
+                        "jsbsim:<airframe> (e.g. jsbsim:c172x jsbsim:f16), or all = "
+                        f"{' '.join(AIRFRAME_COLUMNS)} (default: --plant, i.e. kinematic)")
+    add_plant_arguments(p)
     mc.add_argument("--monte-carlo", type=int, metavar="N", default=None,
                     help="instead of the benchmark, fly N dispersed runs per scenario and "
                          f"controller (default scenarios: {', '.join(scenarios.MONTE_CARLO)})")
@@ -84,6 +96,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if args.seed < 0:
         p.error("--seed must be >= 0")
     return args
+
+
+def plants_of(args: argparse.Namespace) -> list[str]:
+    """The plant names the arguments ask for (``--plants``, else ``--plant/--aircraft``).
+
+    ValueError naming a bad plant or airframe (checked before any flight).
+    """
+    if args.plants:
+        names = list(AIRFRAME_COLUMNS) if args.plants == ["all"] else list(args.plants)
+    else:
+        names = [f"{JSBSIM_PREFIX}{args.aircraft}" if args.plant == "jsbsim" else DEFAULT_PLANT]
+    if not 0 <= args.turbulence <= 7:
+        raise ValueError(f"--turbulence {args.turbulence}: needs 0..7")
+    for name in names:
+        choice_of(name)
+    return list(dict.fromkeys(names))
 
 
 def _git_commit() -> str:
@@ -133,8 +161,18 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
     report: dict = {"meta": _meta(args, argv, repeats, selected)}
     if not args.no_compute:
         report["compute"] = _compute(args.quick, repeats, progress)
-    report["quality"] = quality_table(selected, args.jobs, progress)
-    report["bounds"] = bound_ratios(selected, report["quality"])
+    plants = plants_of(args)
+    report["meta"]["plants"] = plants
+    report["plants"], report["skipped"] = {}, {}
+    for plant in plants:
+        skipped: dict = {}
+        report["plants"][plant] = quality_table(selected, args.jobs, progress, plant, skipped,
+                                                (args.turbulence, args.turbulence_seed))
+        report["skipped"][plant] = skipped
+    # Bounds and goals are about the scenarios' own (kinematic) aircraft.
+    report["quality"] = report["plants"].get(DEFAULT_PLANT, {})
+    report["bounds"] = bound_ratios([s for s in selected if s.name in report["quality"]],
+                                    report["quality"])
     report["ros"] = ros_section(args.ros, 3.0 if args.quick else 20.0,
                                 20.0 if args.quick else 120.0)
     if args.recording:
@@ -156,7 +194,8 @@ def run_monte_carlo(args: argparse.Namespace, argv: list[str]) -> dict:
     names = args.scenarios or list(scenarios.MONTE_CARLO)
     result = monte_carlo.campaign(scenarios.select(names), CONTROLLERS, args.monte_carlo,
                                   args.seed, args.jobs, sys.stderr.isatty(),
-                                  Path(args.mc_output), measure_scaling=args.mc_scaling)
+                                  Path(args.mc_output), measure_scaling=args.mc_scaling,
+                                  plants=plants_of(args))
     result["meta"].update(command=" ".join(["liepc-bench", *argv]), commit=_git_commit(),
                           date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
     return clean(result)

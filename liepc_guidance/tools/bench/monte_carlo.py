@@ -31,9 +31,10 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from liepc_guidance.tools.bench.plants import DEFAULT_PLANT, flies
 from liepc_guidance.tools.bench.quality import quality
 from liepc_guidance.tools.dispersion import Dispersion, draw
-from liepc_guidance.tools.scenarios import Controller, Scenario
+from liepc_guidance.tools.scenarios import BANK_LAG, Controller, Scenario
 
 FAILED = math.inf
 """Value of a metric whose run failed (not captured, not finished)."""
@@ -144,38 +145,40 @@ class Job:
     seed: int
     run: int
     spec: Dispersion
+    plant: str = DEFAULT_PLANT
 
 
 def fly_job(job: Job) -> tuple[str, str, int, dict[str, float], float, int]:
     """(scenario, controller, run, flattened metrics, CPU s, worker pid) of one flight."""
     c0 = time.process_time()
-    dispersed = draw(job.spec, job.seed, job.scenario.name, job.run).apply(job.scenario,
-                                                                           job.spec)
-    metrics = flatten(quality(dispersed, job.controller))
+    d = draw(job.spec, job.seed, job.scenario.name, job.run)
+    metrics = flatten(quality(d.apply(job.scenario, job.spec), job.controller, job.plant,
+                              (d.turbulence_severity, d.turbulence_seed)))
     return (job.scenario.name, job.controller.key, job.run, metrics,
             time.process_time() - c0, os.getpid())
 
 
 def jobs_of(selected: Sequence[Scenario], controllers: Sequence[Controller], runs: int,
-            seed: int, spec: Dispersion) -> list[Job]:
+            seed: int, spec: Dispersion, plant: str = DEFAULT_PLANT) -> list[Job]:
     """Every (scenario, controller, run) of the campaign, run-major (mixes long and short)."""
     if runs < 1:
         raise ValueError(f"--monte-carlo {runs}: needs at least 1 run")
-    return [Job(s, c, seed, i, spec) for i in range(runs) for s in selected
-            for c in controllers if c.flies(s)]
+    return [Job(s, c, seed, i, spec, plant) for i in range(runs) for s in selected
+            if flies(plant, s) for c in controllers if c.flies(s)]
 
 
 def run_campaign(selected: Sequence[Scenario], controllers: Sequence[Controller], runs: int,
-                 seed: int, spec: Dispersion, jobs: int, progress: bool) -> dict:
-    """Fly the campaign on ``jobs`` processes; the raw runs and the wall/CPU time.
+                 seed: int, spec: Dispersion, jobs: int, progress: bool,
+                 plant: str = DEFAULT_PLANT) -> dict:
+    """Fly the campaign on ``plant`` on ``jobs`` processes; the raw runs, wall/CPU time.
 
     Returns ``{"runs": {scenario: {controller: [metrics of run 0, 1, ...]}}, "wall_s",
     "cpu_s", "cpu_per_process_s"}``; the runs are ordered by index whatever order they
     finished in.
     """
-    work = jobs_of(selected, controllers, runs, seed, spec)
+    work = jobs_of(selected, controllers, runs, seed, spec, plant)
     table: dict = {s.name: {c.key: [None] * runs for c in controllers if c.flies(s)}
-                   for s in selected}
+                   for s in selected if flies(plant, s)}
     per_process: dict[int, float] = {}
 
     def record(name: str, key: str, i: int, metrics: dict, cpu: float, pid: int) -> None:
@@ -183,7 +186,7 @@ def run_campaign(selected: Sequence[Scenario], controllers: Sequence[Controller]
         per_process[pid] = per_process.get(pid, 0.0) + cpu
         bar.update()
 
-    bar = tqdm(total=len(work), desc=f"Monte Carlo x{runs}", unit="flight",
+    bar = tqdm(total=len(work), desc=f"Monte Carlo x{runs} ({plant})", unit="flight",
                disable=not progress, file=sys.stderr)
     t0 = time.perf_counter()
     if jobs > 1:
@@ -238,25 +241,34 @@ def scaling(selected: Sequence[Scenario], controllers: Sequence[Controller], run
 
 def campaign(selected: Sequence[Scenario], controllers: Sequence[Controller], runs: int,
              seed: int, jobs: int, progress: bool, output: Path | None,
-             spec: Dispersion | None = None, measure_scaling: bool = False) -> dict:
-    """A whole campaign: runs, summary, optional scaling, CDF plots into ``output``."""
+             spec: Dispersion | None = None, measure_scaling: bool = False,
+             plants: Sequence[str] = (DEFAULT_PLANT,)) -> dict:
+    """A whole campaign on every plant: runs, summaries, CDF plots into ``output``.
+
+    ``measure_scaling`` also flies the kinematic campaign serial and on 2 processes.
+    """
     spec = spec or Dispersion()
-    result = run_campaign(selected, controllers, runs, seed, spec, jobs, progress)
-    out = {"meta": {"runs": runs, "seed": seed, "jobs": jobs, "dispersion": asdict(spec),
-                    "wall_s": result["wall_s"], "cpu_s": result["cpu_s"],
-                    "controllers": {c.key: c.label for c in controllers},
-                    "scenarios": {s.name: s.description for s in selected},
-                    "load_average_1min": os.getloadavg()[0]},
-           "summary": summary_table(result["runs"]), "runs": result["runs"]}
+    out: dict = {"meta": {"runs": runs, "seed": seed, "jobs": jobs, "dispersion": asdict(spec),
+                          "plants": list(plants), "wall_s": 0.0, "cpu_s": 0.0,
+                          "controllers": {c.key: c.label for c in controllers},
+                          "scenarios": {s.name: s.description for s in selected}},
+                 "plants": {}, "plots": []}
+    for plant in plants:
+        result = run_campaign(selected, controllers, runs, seed, spec, jobs, progress, plant)
+        out["meta"]["wall_s"] += result["wall_s"]
+        out["meta"]["cpu_s"] += result["cpu_s"]
+        out["plants"][plant] = {"summary": summary_table(result["runs"]),
+                                "runs": result["runs"]}
+        if output is not None:
+            out["plots"] += [str(p) for p in plot_cdfs(result["runs"], output, plant)]
+    out["meta"]["load_average_1min"] = os.getloadavg()[0]
     if measure_scaling:
         out["scaling"] = scaling(selected, controllers, runs, seed, spec, progress)
-    if output is not None:
-        out["plots"] = [str(p) for p in plot_cdfs(result["runs"], output)]
     return out
 
 
 # -- output ----------------------------------------------------------------------------------
-def plot_cdfs(runs: dict, folder: Path) -> list[Path]:
+def plot_cdfs(runs: dict, folder: Path, plant: str = DEFAULT_PLANT) -> list[Path]:
     """One PNG per scenario: the empirical CDF of each metric, one line per controller.
 
     A failed run (+inf) never arrives, so a CDF that stops below 1 shows the failures.
@@ -289,9 +301,9 @@ def plot_cdfs(runs: dict, folder: Path) -> list[Path]:
             ax.legend(fontsize=6)
         for ax in list(axes.flat)[len(metrics):]:
             ax.set_visible(False)
-        fig.suptitle(f"{name}: {len(next(iter(per.values())))} dispersed runs")
+        fig.suptitle(f"{name} ({plant}): {len(next(iter(per.values())))} dispersed runs")
         fig.tight_layout()
-        path = folder / f"mc_{name}.png"
+        path = folder / f"mc_{plant.replace(':', '_')}_{name}.png"
         fig.savefig(path, dpi=80)
         plt.close(fig)
         paths.append(path)
@@ -310,35 +322,45 @@ DIGITS = {"bank_reversals": 0, "waypoints_missed": 0, "violations": 0, "xt_rms_m
 """Decimals per metric in the markdown (1 otherwise)."""
 
 
-def markdown(result: dict) -> str:
-    """The campaign as markdown: one table per scenario, p50 / p95 / max per controller."""
-    meta = result["meta"]
-    keys = list(meta["controllers"])
-    d = meta["dispersion"]
-    lines = [f"# Monte Carlo campaign: {meta['runs']} runs per scenario and controller, "
-             f"seed {meta['seed']}\n",
-             f"{meta.get('command', '')} on {meta['jobs']} process(es): "
-             f"{meta['wall_s']:.0f} s wall, {meta['cpu_s']:.0f} s CPU, load average "
-             f"{meta['load_average_1min']:.1f} at the end.\n",
-             f"Dispersion: wind 0-{d['wind_max']:g} m/s from any direction, start offset "
-             f"sigma {d['position_sigma']:g} m / {math.degrees(d['heading_sigma']):g} deg, "
-             f"noise {d['noise_position']:g} m / {math.degrees(d['noise_angle']):g} deg, "
-             f"bank lag nominal x U(1 -+ {d['lag_uncertainty']:g}) (controllers are told the "
-             f"nominal lag). Cells: p50 / p95 / max; fail = beyond the last "
-             f"successful run (not captured / not finished).\n"]
-    for name, per in result["summary"].items():
-        lines += [f"## {name}\n", f"{meta['scenarios'].get(name, '')}\n",
-                  "| metric | " + " | ".join(k for k in keys if k in next(iter(per.values())))
-                  + " |", "|---|" + "---|" * sum(1 for k in keys
-                                                   if k in next(iter(per.values())))]
+def _plant_tables(plant: str, summary: dict, meta: dict, keys: list[str]) -> list[str]:
+    """One table per scenario of ``plant``: metric rows, controller columns."""
+    lines = [f"## Plant {plant}\n"]
+    for name, per in summary.items():
+        flown = [k for k in keys if any(k in cells for cells in per.values())]
+        lines += [f"### {name}\n", f"{meta['scenarios'].get(name, '')}\n",
+                  "| metric | " + " | ".join(flown) + " |", "|---|" + "---|" * len(flown)]
         for metric in METRICS:
             cells = per.get(metric.key)
             if cells is None:
                 continue
             unit = f" {metric.unit}" if metric.unit else ""
             lines.append(f"| {metric.label}{unit} | " + " | ".join(
-                _cell(cells[k], DIGITS.get(metric.key, 1)) for k in keys if k in cells) + " |")
+                _cell(cells[k], DIGITS.get(metric.key, 1)) if k in cells else "-"
+                for k in flown) + " |")
         lines.append("")
+    return lines
+
+
+def markdown(result: dict) -> str:
+    """The campaign as markdown: per plant and scenario, p50 / p95 / max per controller."""
+    meta = result["meta"]
+    keys = list(meta["controllers"])
+    d = meta["dispersion"]
+    lines = [f"# Monte Carlo campaign: {meta['runs']} runs per scenario and controller, "
+             f"seed {meta['seed']}\n",
+             f"`{meta.get('command', '')}` at commit {meta.get('commit', 'unknown')}, "
+             f"{meta.get('date', '')}, on {meta['jobs']} process(es): "
+             f"{meta['wall_s']:.0f} s wall, {meta['cpu_s']:.0f} s CPU, load average "
+             f"{meta['load_average_1min']:.1f} at the end.\n",
+             f"Dispersion: wind 0-{d['wind_max']:g} m/s from any direction, start offset "
+             f"sigma {d['position_sigma']:g} m / {math.degrees(d['heading_sigma']):g} deg, "
+             f"noise {d['noise_position']:g} m / {math.degrees(d['noise_angle']):g} deg, "
+             f"bank lag nominal x U(1 -+ {d['lag_uncertainty']:g}) (controllers are told the "
+             f"nominal lag; scenarios without a lag get {BANK_LAG:g} s), JSBSim turbulence "
+             f"severity from {list(d['turbulence_severities'])}. Cells: p50 / p95 / max; "
+             "fail = beyond the last successful run (not captured / not finished).\n"]
+    for plant, part in result["plants"].items():
+        lines += _plant_tables(plant, part["summary"], meta, keys)
     sc = result.get("scaling")
     if sc:
         lines += ["## Scaling\n",
@@ -346,8 +368,7 @@ def markdown(result: dict) -> str:
                   f"on 2 processes: {sc['parallel_2_wall_s']:.1f} s, ratio "
                   f"{sc['ratio']:.2f} (target <= {sc['target_ratio']:g}); busiest worker's CPU "
                   f"/ serial CPU {sc['cpu_ratio']:.2f} (the ratio on 2 free cores); results "
-                  "identical: "
-                  f"{'yes' if sc['identical'] else '**no**'}; load average "
+                  f"identical: {'yes' if sc['identical'] else '**no**'}; load average "
                   f"{sc['load_average_1min_before']:.1f} before, "
                   f"{sc['load_average_1min_after']:.1f} after.\n"]
     if result.get("plots"):

@@ -1,41 +1,89 @@
 """The plants the benchmark can fly its scenarios on, by name.
 
-A plant factory turns a scenario and the guidance's aircraft parameters into the plant
-specification :func:`~liepc_guidance.tools.simulator.simulate` flies (the scenario's wind,
-bank lag and bounds). The benchmark flies ``DEFAULT_PLANT``; a campaign that compares
-plants (e.g. 6-DOF airframes) adds a factory here and passes its name to
-:func:`liepc_guidance.tools.bench.quality.fly`. Factories are module-level functions, so
-the flights stay picklable for the worker processes.
+``kinematic`` is the paper's kinematic plant with the scenario's wind, bank lag and noise
+(the default). ``jsbsim:<airframe>`` (e.g. ``jsbsim:c172x``, ``jsbsim:f16``; an airframe of
+``config/airframes`` or a file) is the 6-DOF JSBSim plant: the scenario's wind and noise,
+JSBSim's turbulence when asked for, and the guidance flies the airframe's V, bounds and
+limits (:meth:`~liepc_guidance.core.airframe.Airframe.configure`) with psi and gamma from
+the velocity, as the guidance node takes them. A controller that is not told the lag
+(``Controller.knows_lag``) keeps its own ``bank_lag`` there too.
+
+:func:`plant_for` is the one place a (plant name, scenario, configuration) becomes what
+:func:`~liepc_guidance.tools.simulator.simulate` flies. Names are plain strings, so the
+flights stay picklable for the worker processes.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from dataclasses import dataclass
+from functools import lru_cache
 
-from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.tools.plant_args import PlantChoice
 from liepc_guidance.tools.scenarios import Scenario
-from sim_node.plant import PlantParams
-
-PlantFactory = Callable[[Scenario, ModelParams], PlantParams]
-"""(scenario, guidance aircraft parameters) -> plant specification."""
-
-
-def kinematic(scenario: Scenario, params: ModelParams) -> PlantParams:
-    """The paper's kinematic plant with the scenario's wind and bank lag."""
-    return scenario.plant(params)
-
-
-PLANTS: dict[str, PlantFactory] = {"kinematic": kinematic}
-"""The registry of plants, by name."""
+from sim_node.backend import PlantSpec
 
 DEFAULT_PLANT = "kinematic"
 """The plant of the benchmark's quality tables."""
 
+JSBSIM_PREFIX = "jsbsim:"
+"""Prefix of a JSBSim plant name (``jsbsim:<airframe>``)."""
 
-def plant_for(name: str, scenario: Scenario, params: ModelParams) -> PlantParams:
-    """The plant ``name`` for ``scenario``; ValueError naming the known plants."""
-    try:
-        factory = PLANTS[name]
-    except KeyError:
-        raise ValueError(f"unknown plant {name!r}; known: {sorted(PLANTS)}") from None
-    return factory(scenario, params)
+AIRFRAME_COLUMNS = ("kinematic", "jsbsim:c172x", "jsbsim:f16")
+"""The plants of ``liepc-bench --plants all``: the kinematic plant and both airframes."""
+
+
+@dataclass(frozen=True)
+class PlantFlight:
+    """What one flight flies: the guidance configuration, the plant, the angle source."""
+
+    config: GuidanceConfig
+    spec: PlantSpec
+    angles_from_velocity: bool
+
+
+@lru_cache(maxsize=16)
+def choice_of(name: str) -> PlantChoice:
+    """The :class:`PlantChoice` of a plant name; ValueError naming a bad one."""
+    if name == "kinematic":
+        return PlantChoice()
+    if name.startswith(JSBSIM_PREFIX) and len(name) > len(JSBSIM_PREFIX):
+        aircraft = name[len(JSBSIM_PREFIX):]
+        from liepc_guidance.share import airframe
+        from sim_node.jsbsim_plant import JSBSimParams
+        try:
+            JSBSimParams(airframe=airframe(aircraft))
+        except ValueError as exc:
+            raise ValueError(f"plant {name!r}: {exc}") from None
+        return PlantChoice("jsbsim", aircraft)
+    raise ValueError(f"unknown plant {name!r}; known: kinematic, jsbsim:<airframe> "
+                     "(e.g. jsbsim:c172x, jsbsim:f16)")
+
+
+def flies(name: str, scenario: Scenario) -> bool:
+    """Whether ``scenario`` is part of plant ``name``'s comparison.
+
+    The kinematic airframe proxies (``Scenario.airframe``) stand in for the real airframes,
+    so on a JSBSim plant they are not flown again.
+    """
+    return name == "kinematic" or scenario.airframe is None
+
+
+def plant_for(name: str, scenario: Scenario, config: GuidanceConfig, knows_lag: bool,
+              turbulence: tuple[int, int] = (0, 0)) -> PlantFlight:
+    """The flight of ``scenario`` on plant ``name`` with ``config`` (scenario-configured).
+
+    ``turbulence`` = (MIL-F-8785C severity, seed) of a JSBSim plant (ignored by the
+    kinematic plant, which has none).
+    """
+    choice = choice_of(name)
+    plant = scenario.plant(config.params)
+    if choice.kind == "kinematic":
+        return PlantFlight(config, plant, False)
+    choice = dataclasses.replace(choice, turbulence_severity=turbulence[0],
+                                 turbulence_seed=turbulence[1])
+    flown, spec, angles = choice.apply(config, plant)
+    if not knows_lag:
+        flown = dataclasses.replace(flown, bank_lag=config.bank_lag)
+    return PlantFlight(flown, spec, angles)

@@ -23,8 +23,8 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
 Where a flight is made: :func:`fly` is the one place a (scenario, controller) pair becomes
 a simulated flight. The controllers are the registry
 :data:`liepc_guidance.tools.scenarios.CONTROLLERS` (a new controller is one entry there);
-the plants are the registry :data:`liepc_guidance.tools.bench.plants.PLANTS` (the
-scenario's kinematic plant by default).
+the plants are named (:mod:`liepc_guidance.tools.bench.plants`: ``kinematic``, the
+scenario's kinematic plant, by default, or ``jsbsim:<airframe>``).
 """
 
 from __future__ import annotations
@@ -45,9 +45,10 @@ from liepc_guidance.core.metrics import (
     compute_metrics,
     time_to_capture,
 )
-from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.core.mission import LoiterLeg, Mission, MissionError, WaypointLeg
+from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
-from liepc_guidance.tools.bench.plants import DEFAULT_PLANT, plant_for
+from liepc_guidance.tools.bench.plants import DEFAULT_PLANT, flies, plant_for
 from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
 from liepc_guidance.tools.simulator import SimResult, simulate
 
@@ -55,14 +56,20 @@ CONTROL_RATE = 50.0
 """Control rate of every simulated flight, Hz."""
 
 
-def fly(scenario: Scenario, controller: Controller,
-        plant: str = DEFAULT_PLANT) -> tuple[Mission, SimResult]:
-    """Fly ``scenario`` with ``controller`` on ``plant`` (:data:`.plants.PLANTS`) offline."""
+def fly(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLANT,
+        turbulence: tuple[int, int] = (0, 0)) -> tuple[Mission, SimResult, GuidanceConfig]:
+    """Fly ``scenario`` with ``controller`` on ``plant`` (:mod:`.plants`) offline.
+
+    Returns the mission, the flight and the configuration flown (the plant's aircraft).
+    ``turbulence`` = (severity, seed) of a JSBSim plant.
+    """
     config = scenario.configure(controller.config(scenario.model), controller.knows_lag)
-    mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
-    result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
-                      CONTROL_RATE, plant=plant_for(plant, scenario, config.params))
-    return mission, result
+    flight = plant_for(plant, scenario, config, controller.knows_lag, turbulence)
+    mission = scenario.mission(flight.config.params, controller.loiter, controller.waypoints)
+    result = simulate(mission, flight.config, scenarios.initial_array(scenario),
+                      scenario.t_max, CONTROL_RATE, plant=flight.spec,
+                      angles_from_velocity=flight.angles_from_velocity)
+    return mission, result, flight.config
 
 
 def turn_overshoots(mission: Mission, result: SimResult, gamma_max: float) -> list[float]:
@@ -120,12 +127,13 @@ def loiter_quality(mission: Mission, result: SimResult) -> dict:
     return out
 
 
-def quality(scenario: Scenario, controller: Controller) -> dict:
-    """All quality metrics of one flight (JSON-ready)."""
+def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLANT,
+            turbulence: tuple[int, int] = (0, 0)) -> dict:
+    """All quality metrics of one flight on ``plant`` (JSON-ready)."""
     t0 = time.perf_counter()
-    mission, result = fly(scenario, controller)
+    mission, result, flown = fly(scenario, controller, plant, turbulence)
     wall = time.perf_counter() - t0
-    params = scenario.configure(controller.config(scenario.model), False).params
+    params = flown.params
     series = FlightSeries.from_sim_result(result, name=f"{scenario.name}/{controller.key}")
     flight = compute_metrics(series, mission, Bounds.from_params(params))
     total_wp = sum(len(leg.waypoints) for leg in mission.legs if isinstance(leg, WaypointLeg))
@@ -152,28 +160,50 @@ def quality(scenario: Scenario, controller: Controller) -> dict:
     return out
 
 
-def quality_job(args: tuple[Scenario, Controller]) -> tuple[str, str, dict]:
-    """(scenario name, controller key, metrics) of one flight: a picklable pool job."""
-    scenario, controller = args
-    return scenario.name, controller.key, quality(scenario, controller)
+def quality_job(args: tuple) -> tuple[str, str, dict]:
+    """(scenario name, controller key, metrics) of one flight: a picklable pool job.
+
+    ``args`` = (scenario, controller[, plant name[, turbulence]]). A mission
+    the plant's aircraft cannot fly (e.g. a loiter radius below its R_min) gives
+    ``{"skipped": reason}``.
+    """
+    scenario, controller, *plant = args
+    try:
+        metrics = quality(scenario, controller, *plant)
+    except MissionError as exc:
+        metrics = {"skipped": str(exc)}
+    return scenario.name, controller.key, metrics
 
 
-def quality_table(selected: list[Scenario], jobs: int, progress: bool) -> dict:
-    """Quality metrics of every scenario x controller."""
-    work = [(s, c) for s in selected for c in CONTROLLERS if c.flies(s)]
-    out: dict = {s.name: {} for s in selected}
-    bar = tqdm(total=len(work), desc="flights", unit="flight", disable=not progress,
+def quality_table(selected: list[Scenario], jobs: int, progress: bool,
+                  plant: str = DEFAULT_PLANT, skipped: dict | None = None,
+                  turbulence: tuple[int, int] = (0, 0)) -> dict:
+    """Quality metrics of every scenario x controller on ``plant``.
+
+    A flight the plant's aircraft cannot fly is left out of the table; its reason goes
+    into ``skipped`` (``{"scenario/controller": reason}``) when given. ``turbulence`` =
+    (severity, seed) of a JSBSim plant.
+    """
+    work = [(s, c, plant, turbulence) for s in selected if flies(plant, s) for c in CONTROLLERS
+            if c.flies(s)]
+    out: dict = {s.name: {} for s in selected if flies(plant, s)}
+    bar = tqdm(total=len(work), desc=f"flights ({plant})", unit="flight", disable=not progress,
                file=sys.stderr)
+
+    def record(name: str, key: str, metrics: dict) -> None:
+        if "skipped" in metrics:
+            if skipped is not None:
+                skipped[f"{name}/{key}"] = metrics["skipped"]
+        else:
+            out[name][key] = metrics
+        bar.update()
+
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for name, key, metrics in pool.map(quality_job, work):
-                out[name][key] = metrics
-                bar.update()
+            for result in pool.map(quality_job, work):
+                record(*result)
     else:
         for job in work:
-            name, key, metrics = quality_job(job)
-            out[name][key] = metrics
-            bar.update()
+            record(*quality_job(job))
     bar.close()
     return out
-
