@@ -56,8 +56,11 @@ def test_quick_quality_compares_every_controller(quick_report):
         assert m["violations"] == 0
     b = quick_report["bounds"]["waypoint_single"]
     assert b["metric"] == "finish_s" and b["bound_s"] > 0
-    # No flight can beat the physical bound.
-    assert all(ratio >= 1.0 for ratio in b["ratios"].values())
+    # No flight can beat the physical bound (a law's own-switch bound is an estimate).
+    own = b.get("controller_bounds_s", {})
+    assert all(ratio >= 1.0 for key, ratio in b["ratios"].items() if key not in own)
+    assert all(b["ratios"][key] >= 0.97 for key in own)
+    assert b["below_bound"] == []
     assert quick_report["ros"]["measured"] is False
 
 

@@ -54,6 +54,13 @@ class SwitchParams:
             first leg that starts at an angle to the aircraft's heading, and then the
             paper's R_din starts the turn too late or too early.
         approach_tolerance: rad.
+        angle_scaled: ArduPlane's rule (with ``variable_range`` off): an intermediate
+            waypoint is left within ``acceptance * min(|dpsi|, 90 deg) / 90 deg`` (a
+            straight-ahead waypoint is not left early); the last one within the
+            acceptance radius.
+        altitude_acceptance: None = a waypoint is reached within the acceptance radius in
+            3D (the paper's); a number (m) = PX4's navigator: within the radius
+            horizontally and within this altitude error (``NAV_FW_ALT_RAD``, 10 m).
     """
 
     acceptance_radius: float = 50.0
@@ -64,6 +71,8 @@ class SwitchParams:
     max_orbits: float = 3.0
     approach_course: bool = True
     approach_tolerance: float = math.radians(30.0)
+    angle_scaled: bool = False
+    altitude_acceptance: float | None = None
 
 
 def course(a: np.ndarray, b: np.ndarray) -> float:
@@ -80,11 +89,13 @@ def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
     ``lead`` (m) is added to R_din when there is a turn: the distance flown while a
     lagging bank builds up.
     """
-    if c is None or not params.variable_range:
+    if c is None or not (params.variable_range or params.angle_scaled):
         return params.acceptance_radius
     if math.hypot(c[0] - b[0], c[1] - b[1]) == 0.0 or math.hypot(b[0] - a[0], b[1] - a[1]) == 0:
         return params.acceptance_radius
     dpsi = wrap_angle(course(b, c) - (course(a, b) if approach is None else approach))
+    if not params.variable_range:  # angle-scaled (ArduPlane's turn_distance)
+        return params.acceptance_radius * min(abs(dpsi), math.pi / 2) / (math.pi / 2)
     r_din = min_turn_radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
     cap = params.max_switch_fraction * math.hypot(b[0] - a[0], b[1] - a[1])
     # The cap guards against R_din -> infinity at a reversal; the lead is finite.
@@ -148,7 +159,7 @@ class WaypointSwitcher:
         self.index = min(max(index, 0), len(self.waypoints) - 1)
         self._begin_waypoint()
 
-    def update(self, position: np.ndarray, heading: float | None = None) -> EventKind | None:
+    def update(self, position: np.ndarray, heading: float | None = None) -> EventKind | None:  # noqa: C901 - merge of flyable and baselines rules; to split
         """Advance the route for the aircraft at ``position`` (x, y, z), m, heading psi (rad).
 
         Without ``heading`` the approach course is never used (the paper's rule).
@@ -156,9 +167,14 @@ class WaypointSwitcher:
         if self.done:
             return None
         b = self.active
-        dist = float(np.linalg.norm(b - position[:3]))
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
-        self._closest = min(self._closest, dist)
+        self._closest = min(self._closest, float(np.linalg.norm(b - position[:3])))
+        if self.params.altitude_acceptance is None:
+            dist = float(np.linalg.norm(b - position[:3]))
+        elif abs(b[2] - position[2]) <= self.params.altitude_acceptance:
+            dist = hdist
+        else:
+            dist = math.inf  # not at the waypoint's altitude yet
         event = None
         if self._next is not None:
             approach = None
@@ -168,7 +184,10 @@ class WaypointSwitcher:
                     approach = bearing
             self.radius = switch_distance(self.previous, b, self._next, self.turn_radius,
                                           self.params, approach, self.lead_distance)
-        if dist < self.params.acceptance_radius:
+        reach = self.params.acceptance_radius
+        if self.params.angle_scaled and not self.params.variable_range:
+            reach = min(reach, self.radius)  # the scaled distance is the whole rule
+        if dist < reach:
             event = EventKind.WAYPOINT_REACHED
         elif dist < self.radius:
             event = EventKind.WAYPOINT_SWITCHED

@@ -99,8 +99,8 @@ def best_config(model: str) -> GuidanceConfig:
 
 
 def l1_config(model: str, period: float = L1_PERIOD, damping: float = L1_DAMPING,
-              switching: str = "l1", path_law: str = "tangent") -> GuidanceConfig:
-    """The L1 baseline with the benchmark's period and damping (switch at min(acc, L1))."""
+              switching: str = "px4", path_law: str = "tangent") -> GuidanceConfig:
+    """The L1 baseline with the benchmark's period and damping (PX4's switch by default)."""
     return L1Config(model=model, l1_period=period, l1_damping=damping, l1_switching=switching,
                     l1_path_law=path_law, flyable=FlyableParams.off())
 
@@ -108,6 +108,20 @@ def l1_config(model: str, period: float = L1_PERIOD, damping: float = L1_DAMPING
 def l1_variable_range_config(model: str) -> GuidanceConfig:
     """The L1 law with the mission's own (variable-range) waypoint switching."""
     return l1_config(model, switching="mission")
+
+
+def npfg_config(model: str) -> GuidanceConfig:
+    """The NPFG baseline with PX4's defaults (its own switch distance, no flyable extras)."""
+    return GuidanceConfig(model=model, law="npfg", flyable=FlyableParams.off())
+
+
+def tell_lag(config: GuidanceConfig, lag: float) -> GuidanceConfig:
+    """``config`` told the airframe's roll time constant ``lag`` (s).
+
+    One aircraft fact, two names: LiePC and L1 read it as ``bank_lag``, NPFG as PX4's
+    ``NPFG_ROLL_TC`` (``npfg_roll_tc``).
+    """
+    return replace(config, bank_lag=lag, npfg_roll_tc=lag)
 
 
 @dataclass(frozen=True)
@@ -140,17 +154,21 @@ class Controller:
 
 
 CONTROLLERS = (
-    Controller("liepc_paper", "LiePC (paper parameters)", paper_config,
+    Controller("liepc_paper", "LiePC (paper settings)", paper_config,
                {"entry": "paper", "phase": "time"}),
-    Controller("liepc_best", "LiePC (best defaults)", best_config, {"entry": "dubins"},
+    Controller("liepc_best", "LiePC (our defaults)", best_config, {"entry": "dubins"},
                knows_lag=True),
-    Controller("liepc_route", "LiePC (best defaults), waypoint legs with reference: route",
+    Controller("liepc_route", "LiePC (our defaults), waypoint legs with reference: route",
                best_config, {"entry": "dubins"}, {"reference": "route"},
                kinds=("route", "climb", "mission"), knows_lag=True),
-    Controller("l1", f"L1 (T = {L1_PERIOD:g} s, zeta = {L1_DAMPING:g}), switch at "
-               "min(acceptance, L1)", l1_config, {}),
+    Controller("npfg", "NPFG (PX4 defaults: period 10 s, damping 0.7, its own switch "
+               "distance), told the roll time constant (NPFG_ROLL_TC)", npfg_config, {},
+               knows_lag=True),
+    Controller("l1", f"L1 (T = {L1_PERIOD:g} s, zeta = {L1_DAMPING:g}), PX4 switch at "
+               "max(acceptance, min(500 m, L1)), told the bank lag (period lower bound)",
+               l1_config, {}, knows_lag=True),
     Controller("l1_vr", "L1 law with the paper's variable-range switch",
-               l1_variable_range_config, {}),
+               l1_variable_range_config, {}, knows_lag=True),
 )
 
 
@@ -216,7 +234,7 @@ class Scenario:
                 config = replace(config, flyable=replace(config.flyable,
                                                          bank_rate_max=frame.roll_rate))
         if knows_lag:
-            config = replace(config, bank_lag=self.nominal_lag)
+            config = tell_lag(config, self.nominal_lag)
         return config
 
     def mission(self, params: ModelParams, loiter: dict | None = None,

@@ -21,7 +21,7 @@ from functools import lru_cache
 
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools.plant_args import PlantChoice
-from liepc_guidance.tools.scenarios import Scenario
+from liepc_guidance.tools.scenarios import Scenario, tell_lag
 from sim_node.backend import PlantSpec
 
 DEFAULT_PLANT = "kinematic"
@@ -84,6 +84,6 @@ def plant_for(name: str, scenario: Scenario, config: GuidanceConfig, knows_lag: 
     choice = dataclasses.replace(choice, turbulence_severity=turbulence[0],
                                  turbulence_seed=turbulence[1])
     flown, spec, angles = choice.apply(config, plant)
-    if not knows_lag:
-        flown = dataclasses.replace(flown, bank_lag=config.bank_lag)
+    flown = tell_lag(flown, flown.bank_lag) if knows_lag else dataclasses.replace(
+        flown, bank_lag=config.bank_lag)
     return PlantFlight(flown, spec, angles)

@@ -142,8 +142,10 @@ def _bounds_section(bound: dict, labels: str) -> list[str]:
              "|---|---|---:|---|---|"]
     for n, b in bound.items():
         ratios = " / ".join(fmt(b["ratios"].get(c.key), 2) for c in CONTROLLERS)
-        note = "; ".join(x for x in (b["note"], "below bound: " + ", ".join(b["below_bound"])
-                                     if b["below_bound"] else "") if x)
+        own = b.get("below_own_estimate") or []
+        note = "; ".join(x for x in (
+            b["note"], "below bound: " + ", ".join(b["below_bound"]) if b["below_bound"] else "",
+            "below its own-switch estimate: " + ", ".join(own) if own else "") if x)
         lines.append(f"| {n} | {b['metric'].replace('_s', '')} | {b['bound_s']:.1f} | "
                      f"{ratios} | {note} |")
     return [*lines, ""]
