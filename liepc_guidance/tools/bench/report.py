@@ -26,7 +26,8 @@ def fmt(v, digits: int = 1) -> str:
 
 
 def _side(table: dict, name: str, get: Callable[[dict], object], digits: int = 1) -> str:
-    return " / ".join(fmt(get(table[name][c.key]) if c.key in table[name] else None, digits)
+    row = table.get(name, {})
+    return " / ".join(fmt(get(row[c.key]) if c.key in row else None, digits)
                       for c in CONTROLLERS)
 
 
@@ -132,9 +133,56 @@ def _smoothness_table(table: dict) -> list[str]:
     return [*lines, ""]
 
 
-def _quality_section(table: dict, labels: str) -> list[str]:
-    return ["## 2. Guidance quality\n", f"Cells: {labels}.\n",
-            *_loiter_table(table), *_route_table(table), *_smoothness_table(table)]
+def _quality_section(table: dict, labels: str, plant: str = "kinematic",
+                     skipped: dict | None = None) -> list[str]:
+    lines = [f"## 2. Guidance quality, plant `{plant}`\n", f"Cells: {labels}.\n",
+             *_loiter_table(table), *_route_table(table), *_smoothness_table(table)]
+    if skipped:
+        by_scenario: dict[str, list[str]] = {}
+        reasons: dict[str, str] = {}
+        for k, v in skipped.items():
+            name, key = k.split("/", 1)
+            by_scenario.setdefault(name, []).append(key)
+            reasons[name] = v
+        lines += ["Not flown (the airframe cannot fly the mission):\n",
+                  *[f"- `{n}` ({', '.join(sorted(keys))}): {reasons[n]}"
+                    for n, keys in by_scenario.items()], ""]
+    return lines
+
+
+AIRFRAME_ROWS: tuple[tuple[str, str, Callable[[dict], object], int], ...] = (
+    ("loiter XT RMS 2nd half m", "loiter", _loiter_cell("xt_rms_second_half_m"), 1),
+    ("loiter capture s", "loiter", _loiter_cell("capture_s"), 0),
+    ("route overshoot max m", "route", lambda m: m.get("overshoot_max_m"), 0),
+    ("waypoints missed", "route", lambda m: m["waypoints_total"] - m["waypoints_reached"], 0),
+    ("reversals > 20 deg", "any", _smooth_cell("bank_reversals"), 0),
+)
+"""Rows of the airframes table: label, scenario kind it applies to, cell, decimals."""
+
+
+def _airframes_section(plants: dict) -> list[str]:
+    """Every scenario flown on more than one plant, the plants as columns."""
+    names = [n for n in next(iter(plants.values())) if sum(
+        1 for t in plants.values() if t.get(n)) > 1]
+    if not names:
+        return []
+    cols = list(plants)
+    lines = ["## 2b. Airframes side by side\n",
+             f"Cells: {' / '.join(c.key for c in CONTROLLERS)} ('-' = not flown or not "
+             "defined); columns: the plants.\n",
+             "| scenario | metric | " + " | ".join(f"`{c}`" for c in cols) + " |",
+             "|---|---|" + "---|" * len(cols)]
+    for n in names:
+        flights = [m for t in plants.values() for m in t.get(n, {}).values()]
+        loiter = any("loiter" in m for m in flights)
+        route = any(m["waypoints_total"] for m in flights)
+        for label, kind, get, digits in AIRFRAME_ROWS:
+            if (kind == "loiter" and not loiter) or (kind == "route" and not route):
+                continue
+            cells = [_side(plants[c], n, get, digits) if plants[c].get(n) else "-"
+                     for c in cols]
+            lines.append(f"| {n} | {label} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def _bounds_section(bound: dict, labels: str) -> list[str]:
@@ -175,7 +223,11 @@ def markdown(report: dict) -> str:
     lines = _header(report["meta"])
     if report.get("compute"):
         lines += _compute_section(report["compute"])
-    lines += _quality_section(report["quality"], labels)
+    plants = report.get("plants") or {"kinematic": report["quality"]}
+    for plant, table in plants.items():
+        lines += _quality_section(table, labels, plant, (report.get("skipped") or {}).get(plant))
+    if len(plants) > 1:
+        lines += _airframes_section(plants)
     lines += _bounds_section(report["bounds"], labels)
     lines += _values_section("## 4. ROS\n", report["ros"])
     if "recording" in report:
