@@ -244,3 +244,36 @@ def test_cli_rejects_a_bad_goals_file_before_flying(tmp_path, capsys):
     assert "is not YAML" in capsys.readouterr().err
     assert bench.main(["--goals", str(tmp_path / "none.yaml"), "--no-compute"]) == 2
     assert "cannot read goals file" in capsys.readouterr().err
+
+
+def test_plant_names_are_checked_before_any_flight(capsys):
+    from liepc_guidance.tools.bench.plants import choice_of
+    assert choice_of("kinematic").kind == "kinematic"
+    assert choice_of("jsbsim:c172x").aircraft == "c172x"
+    for bad in ("jsbsim", "jsbsim:", "jsbsim:no_such_airframe", "x-plane"):
+        with pytest.raises(ValueError, match="plant"):
+            choice_of(bad)
+    assert bench.main(["--no-compute", "--plants", "jsbsim:no_such_airframe"]) == 2
+    assert "no_such_airframe" in capsys.readouterr().err
+
+
+def test_jsbsim_plant_flies_the_airframe_and_skips_what_it_cannot_fly():
+    from liepc_guidance.tools.bench.plants import plant_for
+    from liepc_guidance.tools.bench.quality import quality_table
+    from sim_node.jsbsim_plant import JSBSimParams
+
+    single, tight = scenarios.select(["waypoint_single", "loiter_tight_centre"])
+    best = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
+    flight = plant_for("jsbsim:f16", single, single.configure(best.config("planar"), True),
+                       True, (3, 9))
+    assert isinstance(flight.spec, JSBSimParams) and flight.angles_from_velocity
+    assert flight.spec.turbulence_severity == 3 and flight.spec.turbulence_seed == 9
+    assert flight.config.params.speed == pytest.approx(150.0)  # the f16's cruise speed
+    assert flight.config.npfg_roll_tc == flight.config.bank_lag > 0  # told its roll lag
+    paper = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_paper")
+    untold = plant_for("jsbsim:f16", single, paper.config("planar"), False)
+    assert untold.config.bank_lag == 0.0  # the paper's law is not told the lag
+    skipped: dict = {}
+    table = quality_table([tight], 1, False, "jsbsim:f16", skipped)
+    assert table == {"loiter_tight_centre": {}}  # R = 500 m < the f16's R_min
+    assert all("minimum turn radius" in why for why in skipped.values()) and skipped
