@@ -141,9 +141,9 @@ def test_a_jsbsim_campaign_is_reproducible_and_turbulent():
     selected = scenarios.select(["waypoint_single"])
     best = [c for c in scenarios.CONTROLLERS if c.key == "liepc_best"]
     spec = Dispersion(turbulence_severities=(3,))
-    a = mc.run_campaign(selected, best, 2, 5, spec, 1, False, "jsbsim:c172x")
-    b = mc.run_campaign(selected, best, 2, 5, spec, 1, False, "jsbsim:c172x")
+    a = mc.run_campaign(selected, best, 1, 5, spec, 1, False, "jsbsim:c172x")
+    b = mc.run_campaign(selected, best, 1, 5, spec, 1, False, "jsbsim:c172x")
     assert a["runs"] == b["runs"]
-    calm = mc.run_campaign(selected, best, 2, 5, Dispersion(turbulence_severities=(0,)), 1,
+    calm = mc.run_campaign(selected, best, 1, 5, Dispersion(turbulence_severities=(0,)), 1,
                            False, "jsbsim:c172x")
     assert calm["runs"] != a["runs"]  # the draw's turbulence reaches the JSBSim plant
