@@ -277,3 +277,13 @@ def test_jsbsim_plant_flies_the_airframe_and_skips_what_it_cannot_fly():
     table = quality_table([tight], 1, False, "jsbsim:f16", skipped)
     assert table == {"loiter_tight_centre": {}}  # R = 500 m < the f16's R_min
     assert all("minimum turn radius" in why for why in skipped.values()) and skipped
+
+
+def test_render_prints_the_markdown_of_a_saved_report(quick_report, tmp_path, capsys):
+    saved = tmp_path / "bench.json"
+    saved.write_text(json.dumps(quick_report))
+    assert bench.main(["--render", str(saved)]) == 0
+    assert capsys.readouterr().out == markdown(quick_report)
+    (tmp_path / "bad.json").write_text("[1, 2]")
+    assert bench.main(["--render", str(tmp_path / "bad.json")]) == 2
+    assert "not a liepc-bench JSON report" in capsys.readouterr().err

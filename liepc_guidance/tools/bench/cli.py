@@ -68,6 +68,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--l1-sweep", nargs="*", type=float, metavar="T",
                    help="instead of the benchmark, sweep the L1 period (default 5..20 s)")
     p.add_argument("--output", metavar="FILE", help="also write the report to FILE")
+    p.add_argument("--render", metavar="JSON",
+                   help="fly nothing: print the markdown of a saved --json report "
+                        "(benchmark, --l1-sweep or --monte-carlo)")
     mc = p.add_argument_group("Monte Carlo")
     p.add_argument("--plants", nargs="+", metavar="PLANT",
                    help="fly the quality tables (or the campaign) on these plants: kinematic, "
@@ -224,10 +227,30 @@ def campaign_of(args: argparse.Namespace) -> Campaign:
     return CAMPAIGNS["l1_sweep" if args.l1_sweep is not None else "benchmark"]
 
 
+def render(path: str) -> int:
+    """Print the markdown of a saved JSON report; exit 2 if it is not one."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            result = json.load(f)
+        kind = ("monte_carlo" if isinstance(result, dict) and "plants" in result
+                and "summary" in next(iter(result["plants"].values()), {})
+                else "benchmark" if isinstance(result, dict) and "quality" in result
+                else "l1_sweep")
+        text = CAMPAIGNS[kind].markdown(result)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, StopIteration) as exc:
+        print(f"liepc-bench: error: --render {path}: not a liepc-bench JSON report ({exc!r})",
+              file=sys.stderr)
+        return 2
+    sys.stdout.write(text)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``liepc-bench``."""
     argv = sys.argv[1:] if argv is None else argv
     args = parse_args(argv)
+    if args.render:
+        return render(args.render)
     campaign = campaign_of(args)
     try:
         result = campaign.run(args, argv)
