@@ -295,7 +295,9 @@ def test_plant_choice_of_the_tools_flies_the_airframe(monkeypatch):
     import argparse
 
     from liepc_guidance.tools import plant_args
-    monkeypatch.delenv(plant_args.ENV, raising=False)
+    # setenv (not delenv of an unset name) so the undo also removes what plant_from_args
+    # sets: otherwise every later simulate() in this process flies the c172x.
+    monkeypatch.setenv(plant_args.ENV, "")
     parser = argparse.ArgumentParser()
     plant_args.add_plant_arguments(parser)
     assert plant_args.plant_from_args(parser.parse_args([])).kind == "kinematic"
