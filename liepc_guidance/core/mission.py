@@ -425,7 +425,7 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
     if not isinstance(raw, dict):
         raise MissionError(f"{where}: must be a mapping, got {type(raw).__name__}")
     kind = raw.get("type")
-    if kind not in _LEG_KINDS:
+    if not isinstance(kind, str) or kind not in _LEG_KINDS:  # a list is unhashable
         raise MissionError(f"{where}: field 'type' must be 'waypoints' or 'loiter', "
                            f"got {kind!r}")
     unknown = set(raw) - _LEG_KINDS[kind]
