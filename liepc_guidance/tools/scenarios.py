@@ -110,6 +110,20 @@ def l1_variable_range_config(model: str) -> GuidanceConfig:
     return l1_config(model, switching="mission")
 
 
+def npfg_config(model: str) -> GuidanceConfig:
+    """The NPFG baseline with PX4's defaults (its own switch distance, no flyable extras)."""
+    return GuidanceConfig(model=model, law="npfg", flyable=FlyableParams.off())
+
+
+def tell_lag(config: GuidanceConfig, lag: float) -> GuidanceConfig:
+    """``config`` told the airframe's roll time constant ``lag`` (s).
+
+    One aircraft fact, two names: LiePC and L1 read it as ``bank_lag``, NPFG as PX4's
+    ``NPFG_ROLL_TC`` (``npfg_roll_tc``).
+    """
+    return replace(config, bank_lag=lag, npfg_roll_tc=lag)
+
+
 @dataclass(frozen=True)
 class Controller:
     """A compared controller: how to configure it and how it flies loiter legs.
@@ -140,17 +154,21 @@ class Controller:
 
 
 CONTROLLERS = (
-    Controller("liepc_paper", "LiePC (paper parameters)", paper_config,
+    Controller("liepc_paper", "LiePC (paper settings)", paper_config,
                {"entry": "paper", "phase": "time"}),
-    Controller("liepc_best", "LiePC (best defaults)", best_config, {"entry": "dubins"},
+    Controller("liepc_best", "LiePC (our defaults)", best_config, {"entry": "dubins"},
                knows_lag=True),
-    Controller("liepc_route", "LiePC (best defaults), waypoint legs with reference: route",
+    Controller("liepc_route", "LiePC (our defaults), waypoint legs with reference: route",
                best_config, {"entry": "dubins"}, {"reference": "route"},
                kinds=("route", "climb", "mission"), knows_lag=True),
+    Controller("npfg", "NPFG (PX4 defaults: period 10 s, damping 0.7, its own switch "
+               "distance), told the roll time constant (NPFG_ROLL_TC)", npfg_config, {},
+               knows_lag=True),
     Controller("l1", f"L1 (T = {L1_PERIOD:g} s, zeta = {L1_DAMPING:g}), PX4 switch at "
-               "max(acceptance, min(500 m, L1))", l1_config, {}),
+               "max(acceptance, min(500 m, L1)), told the bank lag (period lower bound)",
+               l1_config, {}, knows_lag=True),
     Controller("l1_vr", "L1 law with the paper's variable-range switch",
-               l1_variable_range_config, {}),
+               l1_variable_range_config, {}, knows_lag=True),
 )
 
 
@@ -170,8 +188,12 @@ class Scenario:
         wind: constant wind (wx, wy), m/s.
         bank_tau: bank time constant of the plant, s (0 = instant).
         noise: odometry noise (position m, angle rad) of the plant.
+        noise_seed: seed of the odometry noise.
         airframe: key of :data:`AIRFRAMES` (speed, bank limit, roll lag, roll rate) or
             None for the paper's aircraft; its roll lag replaces ``bank_tau``.
+        lag_factor: the plant's bank time constant over the nominal one (a Monte Carlo
+            draw disperses the lag within its uncertainty; a controller that knows the
+            lag is told the nominal value, :attr:`nominal_lag`).
     """
 
     name: str
@@ -184,15 +206,22 @@ class Scenario:
     wind: tuple[float, float] = (0.0, 0.0)
     bank_tau: float = 0.0
     noise: tuple[float, float] = (0.0, 0.0)
+    noise_seed: int = 1
     airframe: str | None = None
+    lag_factor: float = 1.0
+
+    @property
+    def nominal_lag(self) -> float:
+        """Nominal roll time constant (the airframe's, else ``bank_tau``), s."""
+        return AIRFRAMES[self.airframe].roll_tau if self.airframe else self.bank_tau
 
     @property
     def lag(self) -> float:
-        """Roll time constant of the plant, s."""
-        return AIRFRAMES[self.airframe].roll_tau if self.airframe else self.bank_tau
+        """Roll time constant of the plant, s (the nominal one times ``lag_factor``)."""
+        return self.nominal_lag * self.lag_factor
 
     def configure(self, config: GuidanceConfig, knows_lag: bool) -> GuidanceConfig:
-        """``config`` for this scenario's airframe (and its roll lag when the law knows it).
+        """``config`` for this scenario's airframe (and its nominal lag if the law knows it).
 
         A law that knows the airframe also gets its roll-rate limit, when its
         flyable features are on (``FlyableParams.off()`` stays off: the paper's law).
@@ -205,7 +234,7 @@ class Scenario:
                 config = replace(config, flyable=replace(config.flyable,
                                                          bank_rate_max=frame.roll_rate))
         if knows_lag:
-            config = replace(config, bank_lag=self.lag)
+            config = tell_lag(config, self.nominal_lag)
         return config
 
     def mission(self, params: ModelParams, loiter: dict | None = None,
@@ -231,13 +260,13 @@ class Scenario:
                            bank_max=params.bank_max, gamma_max=params.gamma_max,
                            gamma_rate_max=params.gamma_rate_max, wind=self.wind,
                            bank_tau=self.lag, noise_position=self.noise[0],
-                           noise_angle=self.noise[1], noise_seed=1)
+                           noise_angle=self.noise[1], noise_seed=self.noise_seed)
 
     def disturbed(self) -> Scenario:
         """The same scenario with the wind and the bank lag."""
-        return Scenario(f"{self.name}_wind", f"{self.description}; wind 10 m/s, bank lag "
-                        f"{BANK_LAG:g} s", self.doc, self.model, self.initial, self.t_max,
-                        self.kind, WIND, BANK_LAG, self.noise, self.airframe)
+        return replace(self, name=f"{self.name}_wind",
+                       description=f"{self.description}; wind 10 m/s, bank lag {BANK_LAG:g} s",
+                       wind=WIND, bank_tau=BANK_LAG)
 
 
 def missions_dir() -> Path:
@@ -368,12 +397,54 @@ def _flyable() -> list[Scenario]:
     ]
 
 
+def _hidden() -> list[Scenario]:
+    """Issue 14's hidden-case classes not already in :func:`_flyable`.
+
+    Far waypoints at both ends of 5-50 km, starts inside a pattern and on a pattern heading
+    the wrong way (the circle at 1.05 R_min of issue 14's L1 finding), tail winds of 5 and
+    20 m/s (15 m/s is ``route_tailwind``) and odometry noise on a route.
+    """
+    r_wrong = 1.05 * ModelParams().min_turn_radius
+    sharp = _route("route_sharp", SHARP_ROUTE)
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0)
+    return [
+        Scenario("far_waypoint_5km", "single waypoint 5 km ahead, 2 deg off the nose",
+                 _route("far5", _far(5000.0)), "3d", zero, 60.0, "route"),
+        Scenario("far_waypoint_50km", "single waypoint 50 km ahead, 2 deg off the nose",
+                 _route("far50", _far(50000.0)), "3d", zero, 360.0, "route"),
+        Scenario("loiter_inside", "circle R = 1000 m, start 600 m south of its centre",
+                 _loiter("circle", 1000, 150), "planar", (0, -600, 0, 0, 0), 150.0,
+                 "loiter"),
+        Scenario("loiter_wrong_way", f"circle R = {r_wrong:.0f} m (1.05 R_min), start on it "
+                 "heading the wrong way", _loiter("circle", round(r_wrong), 150), "planar",
+                 (round(r_wrong), 0, 0, -math.pi / 2, 0), 150.0, "loiter"),
+        Scenario("racetrack_wrong_way", "race-track R = 600 m, straights 3000 m, start on "
+                 "its first straight heading the wrong way",
+                 _loiter("racetrack", 600, 200, length=3000), "planar",
+                 (0, -600, 0, math.pi, 0), 200.0, "loiter"),
+        Scenario("route_tailwind_5", "five waypoints, 90-149 deg turns, 5 m/s wind from the "
+                 "west", sharp, "planar", zero, 300.0, "route", wind=(5.0, 0.0)),
+        Scenario("route_tailwind_20", "five waypoints, 90-149 deg turns, 20 m/s wind from the "
+                 "west", sharp, "planar", zero, 300.0, "route", wind=(20.0, 0.0)),
+        Scenario("route_noise", "five waypoints, 90-149 deg turns, 3 m / 0.5 deg odometry "
+                 "noise", sharp, "planar", zero, 300.0, "route", noise=NOISE),
+    ]
+
+
+HIDDEN = tuple(s.name for s in _hidden())
+"""Names of issue 14's added hidden-case scenarios."""
+
 FLYABLE = tuple(s.name for s in _flyable())
 """Names of issue 13's scenarios."""
 
 DISTURBED = ("loiter_paper", "loiter_outside", "racetrack", "figure8", "waypoints_three",
              "route_sharp", "climb_3d", "paper_mission")
 """Scenarios repeated with wind and bank lag."""
+
+MONTE_CARLO = ("loiter_outside", "loiter_tight_centre", "racetrack", "figure8",
+               "waypoints_three", "route_sharp", "climb_3d")
+"""Default scenarios of ``liepc-bench --monte-carlo`` (calm versions: the campaign's
+dispersion adds the wind and the bank lag)."""
 
 QUICK = ("loiter_paper", "waypoints_three", "climb_3d_wind")
 """Scenarios of ``liepc-bench --quick``."""
@@ -382,7 +453,7 @@ QUICK = ("loiter_paper", "waypoints_three", "climb_3d_wind")
 def scenarios() -> list[Scenario]:
     """The full benchmark set: the calm scenarios, then the disturbed repeats."""
     calm = _calm()
-    return calm + [s.disturbed() for s in calm if s.name in DISTURBED] + _flyable()
+    return calm + [s.disturbed() for s in calm if s.name in DISTURBED] + _flyable() + _hidden()
 
 
 def select(names: list[str] | tuple[str, ...]) -> list[Scenario]:
