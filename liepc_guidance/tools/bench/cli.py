@@ -17,13 +17,21 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+import liepc_guidance.tools.bench.monte_carlo as monte_carlo
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench.goals import evaluate, load_goals
 from liepc_guidance.tools.bench.l1_sweep import l1_sweep, sweep_markdown
+from liepc_guidance.tools.bench.plants import (
+    AIRFRAME_COLUMNS,
+    DEFAULT_PLANT,
+    JSBSIM_PREFIX,
+    choice_of,
+)
 from liepc_guidance.tools.bench.quality import quality_table
 from liepc_guidance.tools.bench.ratios import bound_ratios
 from liepc_guidance.tools.bench.recording import recording_section
@@ -60,7 +68,24 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--l1-sweep", nargs="*", type=float, metavar="T",
                    help="instead of the benchmark, sweep the L1 period (default 5..20 s)")
     p.add_argument("--output", metavar="FILE", help="also write the report to FILE")
+    p.add_argument("--render", metavar="JSON",
+                   help="fly nothing: print the markdown of a saved --json report "
+                        "(benchmark, --l1-sweep or --monte-carlo)")
+    mc = p.add_argument_group("Monte Carlo")
+    p.add_argument("--plants", nargs="+", metavar="PLANT",
+                   help="fly the quality tables (or the campaign) on these plants: kinematic, "
+                        "jsbsim:<airframe> (e.g. jsbsim:c172x jsbsim:f16), or all = "
+                        f"{' '.join(AIRFRAME_COLUMNS)} (default: --plant, i.e. kinematic)")
     add_plant_arguments(p)
+    mc.add_argument("--monte-carlo", type=int, metavar="N", default=None,
+                    help="instead of the benchmark, fly N dispersed runs per scenario and "
+                         f"controller (default scenarios: {', '.join(scenarios.MONTE_CARLO)})")
+    mc.add_argument("--seed", type=int, default=1,
+                    help="seed of the Monte Carlo dispersions (default 1)")
+    mc.add_argument("--mc-output", metavar="DIR", default="bench_monte_carlo",
+                    help="folder for the CDF plots (default ./bench_monte_carlo)")
+    mc.add_argument("--mc-scaling", action="store_true",
+                    help="also fly the campaign serial and on 2 processes and compare")
     args = p.parse_args(argv)
     if args.repeats is not None and args.repeats < 1:
         p.error("--repeats must be at least 1")
@@ -69,7 +94,27 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if args.l1_sweep is not None and any(not (t > 0 and math.isfinite(t))
                                          for t in args.l1_sweep):
         p.error("--l1-sweep periods must be positive")
+    if args.monte_carlo is not None and args.monte_carlo < 1:
+        p.error("--monte-carlo needs at least 1 run")
+    if args.seed < 0:
+        p.error("--seed must be >= 0")
     return args
+
+
+def plants_of(args: argparse.Namespace) -> list[str]:
+    """The plant names the arguments ask for (``--plants``, else ``--plant/--aircraft``).
+
+    ValueError naming a bad plant or airframe (checked before any flight).
+    """
+    if args.plants:
+        names = list(AIRFRAME_COLUMNS) if args.plants == ["all"] else list(args.plants)
+    else:
+        names = [f"{JSBSIM_PREFIX}{args.aircraft}" if args.plant == "jsbsim" else DEFAULT_PLANT]
+    if not 0 <= args.turbulence <= 7:
+        raise ValueError(f"--turbulence {args.turbulence}: needs 0..7")
+    for name in names:
+        choice_of(name)
+    return list(dict.fromkeys(names))
 
 
 def _git_commit() -> str:
@@ -119,8 +164,18 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
     report: dict = {"meta": _meta(args, argv, repeats, selected)}
     if not args.no_compute:
         report["compute"] = _compute(args.quick, repeats, progress)
-    report["quality"] = quality_table(selected, args.jobs, progress)
-    report["bounds"] = bound_ratios(selected, report["quality"])
+    plants = plants_of(args)
+    report["meta"]["plants"] = plants
+    report["plants"], report["skipped"] = {}, {}
+    for plant in plants:
+        skipped: dict = {}
+        report["plants"][plant] = quality_table(selected, args.jobs, progress, plant, skipped,
+                                                (args.turbulence, args.turbulence_seed))
+        report["skipped"][plant] = skipped
+    # Bounds and goals are about the scenarios' own (kinematic) aircraft.
+    report["quality"] = report["plants"].get(DEFAULT_PLANT, {})
+    report["bounds"] = bound_ratios([s for s in selected if s.name in report["quality"]],
+                                    report["quality"])
     report["ros"] = ros_section(args.ros, 3.0 if args.quick else 20.0,
                                 20.0 if args.quick else 120.0)
     if args.recording:
@@ -137,6 +192,18 @@ def run_l1_sweep(args: argparse.Namespace, argv: list[str]) -> dict:
     return clean(l1_sweep(periods, scenarios.select(names), sys.stderr.isatty(), args.jobs))
 
 
+def run_monte_carlo(args: argparse.Namespace, argv: list[str]) -> dict:
+    """The ``--monte-carlo N`` campaign (:mod:`.monte_carlo`)."""
+    names = args.scenarios or list(scenarios.MONTE_CARLO)
+    result = monte_carlo.campaign(scenarios.select(names), CONTROLLERS, args.monte_carlo,
+                                  args.seed, args.jobs, sys.stderr.isatty(),
+                                  Path(args.mc_output), measure_scaling=args.mc_scaling,
+                                  plants=plants_of(args))
+    result["meta"].update(command=" ".join(["liepc-bench", *argv]), commit=_git_commit(),
+                          date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+    return clean(result)
+
+
 @dataclass(frozen=True)
 class Campaign:
     """One kind of ``liepc-bench`` run: how to run it and how to print it as markdown."""
@@ -148,19 +215,42 @@ class Campaign:
 CAMPAIGNS: dict[str, Campaign] = {
     "benchmark": Campaign(run, markdown),
     "l1_sweep": Campaign(run_l1_sweep, sweep_markdown),
+    "monte_carlo": Campaign(run_monte_carlo, monte_carlo.markdown),
 }
 """The campaigns by name; :func:`campaign_of` picks one from the arguments."""
 
 
 def campaign_of(args: argparse.Namespace) -> Campaign:
     """The campaign the arguments ask for."""
+    if args.monte_carlo is not None:
+        return CAMPAIGNS["monte_carlo"]
     return CAMPAIGNS["l1_sweep" if args.l1_sweep is not None else "benchmark"]
+
+
+def render(path: str) -> int:
+    """Print the markdown of a saved JSON report; exit 2 if it is not one."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            result = json.load(f)
+        kind = ("monte_carlo" if isinstance(result, dict) and "plants" in result
+                and "summary" in next(iter(result["plants"].values()), {})
+                else "benchmark" if isinstance(result, dict) and "quality" in result
+                else "l1_sweep")
+        text = CAMPAIGNS[kind].markdown(result)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, StopIteration) as exc:
+        print(f"liepc-bench: error: --render {path}: not a liepc-bench JSON report ({exc!r})",
+              file=sys.stderr)
+        return 2
+    sys.stdout.write(text)
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``liepc-bench``."""
     argv = sys.argv[1:] if argv is None else argv
     args = parse_args(argv)
+    if args.render:
+        return render(args.render)
     campaign = campaign_of(args)
     try:
         plant_from_args(args)

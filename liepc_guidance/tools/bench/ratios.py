@@ -8,9 +8,7 @@ from __future__ import annotations
 
 from liepc_guidance.core import bounds
 from liepc_guidance.core.guidance import make_law
-from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams
-from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
 
@@ -18,9 +16,10 @@ from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
 def scenario_bound(scenario: Scenario, rule: bounds.SwitchRule | None = None) -> dict:
     """The scenario's physical lower bound: loiter capture, or time to finish.
 
+    The aircraft is the scenario's (its airframe's speed and bank limit, if it has one).
     ``rule`` is a law's own waypoint switching (the baselines leave waypoints farther away).
     """
-    params = scenario.configure(GuidanceConfig(), False).params  # its airframe's
+    params = scenario.configure(scenarios.best_config(scenario.model), False).params
     mission = scenario.mission(params)
     x0 = scenarios.initial_array(scenario)
     note = "ignores the wind" if any(scenario.wind) else ""
@@ -35,18 +34,13 @@ def scenario_bound(scenario: Scenario, rule: bounds.SwitchRule | None = None) ->
 
 def _switch_rule(controller: Controller, scenario: Scenario) -> bounds.SwitchRule | None:
     """The controller's switching if it differs from the mission's (None: the mission's)."""
-    law = make_law(controller.config(scenario.model))
+    config = scenario.configure(controller.config(scenario.model), False)
+    law = make_law(config)
     probe = SwitchParams()
-    speed = ModelParams().speed
+    speed = config.params.speed
     if law.switch_params(probe, speed) == probe:
         return None
     return lambda sp: law.switch_params(sp, speed)
-
-
-def _ratio(b: dict, m: dict, bound: float) -> float | None:
-    value = (m.get("loiter") or {}).get("capture_s") if b["metric"] == "capture_s" \
-        else m.get("finish_s")
-    return value / bound if value is not None and bound > 0 else None
 
 
 def bound_ratios(selected: list[Scenario], table: dict) -> dict:
@@ -62,17 +56,23 @@ def bound_ratios(selected: list[Scenario], table: dict) -> dict:
         ratios, own = {}, {}
         for key, m in table[sc.name].items():
             bound = b["bound_s"]
-            rule = (_switch_rule(by_key[key], sc)
-                    if key in by_key and b["metric"] == "finish_s" else None)
+            rule = _switch_rule(by_key[key], sc) if key in by_key and \
+                b["metric"] == "finish_s" else None
             if rule is not None:
                 bound = own[key] = scenario_bound(sc, rule)["bound_s"]
-            ratios[key] = _ratio(b, m, bound)
+            value = (m.get("loiter") or {}).get("capture_s") if b["metric"] == "capture_s" \
+                else m.get("finish_s")
+            ratios[key] = value / bound if value is not None and bound > 0 else None
         if own:
             b["controller_bounds_s"] = own
         b["ratios"] = ratios
         # The 20 m capture band can be entered before the tangential join, so only the
-        # finish-time bounds are strict enough to call a ratio below 1 an error.
-        b["below_bound"] = [k for k, r in ratios.items()
-                            if r is not None and r < 1.0 and b["metric"] == "finish_s"]
+        # finish-time bounds are strict enough to call a ratio below 1 an error. A law's
+        # own switch distance is taken at its nominal value (NPFG's grows with its track
+        # error bound in flight), so those bounds are estimates: reported, not errors.
+        below = [k for k, r in ratios.items()
+                 if r is not None and r < 1.0 and b["metric"] == "finish_s"]
+        b["below_bound"] = [k for k in below if k not in own]
+        b["below_own_estimate"] = [k for k in below if k in own]
         out[sc.name] = b
     return out
