@@ -1,8 +1,10 @@
 """sim_node: the core's kinematic plant (:mod:`sim_node.plant`) as a ROS 2 node.
 
 Subscribes ``cmd`` (geometry_msgs/Vector3Stamped: x = bank, ROS sign; y = gamma rate),
-publishes ``odom`` (nav_msgs/Odometry, docs/NODES.md), ``/clock`` when ``sim_clock`` is on,
-and ``/diagnostics`` (1 Hz).
+publishes ``odom`` (nav_msgs/Odometry, docs/NODES.md), ``/clock`` when ``sim_clock`` is on
+(every step, or every ``clock_period`` simulated seconds), and ``/diagnostics`` (1 Hz).
+Both ``cmd`` and ``odom`` go as raw CDR through :mod:`liepc_guidance.cdr`: no message
+objects on the loop.
 
 Free-running: every ``1/rate`` simulated seconds (``1/(rate * realtime_factor)`` wall
 seconds) the plant advances one step with the latest command held, then publishes.
@@ -30,7 +32,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from liepc_guidance.ros.conversions import NS_PER_S, fill_odometry, set_stamp, stamp_to_ns
+from liepc_guidance.cdr import CdrError, OdometryEncoder, decode_vector3_stamped
+from liepc_guidance.ros.conversions import NS_PER_S, odometry_fields, set_stamp
 from liepc_guidance.ros.params import ParamSpec, declare
 from liepc_guidance.ros.runtime import run_node
 from sim_node.plant import Plant, PlantParams
@@ -74,6 +77,10 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
               (0.001, 600.0), read_only=True),
     ParamSpec("max_sim_time", 0.0, "stop advancing at this simulated time, s (0 = never)",
               (0.0, 1e9), read_only=True),
+    ParamSpec("clock_period", 0.0,
+              "simulated s between /clock messages (0 = every step); odometry stamps carry "
+              "the exact time, /clock only drives timers and receive times", (0.0, 60.0),
+              read_only=True),
     ParamSpec("frame_id", "map", "odometry header.frame_id", read_only=True),
     ParamSpec("child_frame_id", "base_link", "odometry child_frame_id", read_only=True),
 )
@@ -81,7 +88,7 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
 OFFER_PERIOD = 0.5
 """Wall seconds between offers of the initial state while a lockstep plant waits to start."""
 COUNTERS = ("steps", "odom_published", "commands_received", "commands_nonfinite",
-            "commands_unmatched", "lockstep_timeouts")
+            "commands_unmatched", "commands_undecodable", "lockstep_timeouts")
 
 
 def plant_params(values: dict) -> PlantParams:
@@ -132,17 +139,16 @@ class SimNode(Node):
         self._started = False
         self._stopped = False                         # max_sim_time reached
         self._published_wall = 0.0
-        self._odom = Odometry()
-        self._odom.header.frame_id = v["frame_id"]
-        self._odom.child_frame_id = v["child_frame_id"]
+        self._odom = OdometryEncoder(v["frame_id"], v["child_frame_id"])
         self._clock_msg = ClockMsg()
+        self._clock_every = max(1, round(v["clock_period"] * NS_PER_S / self._dt_ns))
         # Default QoS-event handlers are wait-set entries too; kept on cmd only.
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
         self._odom_pub = self.create_publisher(Odometry, "odom", PUB_QOS, **pub)
         self._clock_pub = (self.create_publisher(ClockMsg, "/clock", 10, **pub)
                            if self.sim_clock else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
-        self.create_subscription(Vector3Stamped, "cmd", self._on_cmd, DATA_QOS)
+        self.create_subscription(Vector3Stamped, "cmd", self._on_cmd, DATA_QOS, raw=True)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if not self.lockstep or self.rtf > 0:
@@ -161,16 +167,21 @@ class SimNode(Node):
     def _publish(self) -> None:
         stamp = self._k * self._dt_ns
         if self._clock_pub is not None:
-            set_stamp(self._clock_msg.clock, stamp)
-            self._clock_pub.publish(self._clock_msg)
+            if self._k % self._clock_every == 0 or self._stopping():
+                set_stamp(self._clock_msg.clock, stamp)
+                self._clock_pub.publish(self._clock_msg)
         else:
             stamp = self.get_clock().now().nanoseconds
         p = self.plant
-        fill_odometry(self._odom, stamp, p.measure(), p.bank, p.ground_velocity())
+        pose, twist = odometry_fields(p.measure(), p.bank, p.ground_velocity())
         self._awaiting, self._answered = stamp, False
         self._published_wall = time.monotonic()
-        self._odom_pub.publish(self._odom)
+        self._odom_pub.publish(self._odom.encode(stamp, pose, twist))
         self.counters["odom_published"] += 1
+
+    def _stopping(self) -> bool:
+        """Whether the state just reached is the last one (max_sim_time)."""
+        return self._max_k is not None and self._k >= self._max_k
 
     def _advance(self) -> None:
         """One plant step with the last command held, then publish the new state."""
@@ -186,16 +197,22 @@ class SimNode(Node):
         self.counters["steps"] += 1
         self._publish()
 
-    def _on_cmd(self, msg: Vector3Stamped) -> None:
+    def _on_cmd(self, raw: bytes) -> None:
         try:
             self.counters["commands_received"] += 1
-            bank, rate = msg.vector.x, msg.vector.y
+            try:
+                stamp, _, (bank, rate, _) = decode_vector3_stamped(raw)
+            except CdrError as exc:
+                self.counters["commands_undecodable"] += 1
+                self.get_logger().warning(f"undecodable command ignored: {exc}",
+                                          throttle_duration_sec=2.0)
+                return
             if not (math.isfinite(bank) and math.isfinite(rate)):
                 self.counters["commands_nonfinite"] += 1
                 self.get_logger().warning("non-finite command ignored", throttle_duration_sec=2.0)
                 return
             self._bank, self._gamma_rate = -bank, rate     # ROS sign -> paper sign
-            if stamp_to_ns(msg.header.stamp) != self._awaiting or self._answered:
+            if stamp != self._awaiting or self._answered:
                 self.counters["commands_unmatched"] += 1
                 return
             self._answered = self._started = True

@@ -19,8 +19,9 @@ reported in :attr:`RecordedFlight.warnings`.
 
 Speed: a one-hour bag at 50 Hz holds about 900,000 messages. The fixed-layout messages
 (Odometry, Vector3Stamped, PoseStamped) are decoded by :func:`decode_stamped_floats`,
-which reads only the stamp and the float64 fields with ``struct`` (about 1 us per message
-instead of about 10 us for a full ``deserialize_cdr``); a test checks it against the
+which reads only the stamp and the float64 fields with ``struct`` (the codec
+:mod:`liepc_guidance.cdr` the nodes share; about 1 us per message instead of about 10 us
+for a full ``deserialize_cdr``); a test checks it against the
 ``rosbags`` deserializer. Big-endian data falls back to ``deserialize_cdr``.
 """
 
@@ -36,6 +37,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from tqdm import tqdm
 
+from liepc_guidance import cdr
 from liepc_guidance.bags import topics as bag_topics
 from liepc_guidance.bags.writer import jazzy_typestore
 from liepc_guidance.core.events import Event
@@ -47,43 +49,32 @@ class BagError(RuntimeError):
     """A bag cannot be used for analysis; the message names the bag and the problem."""
 
 
-_U32 = struct.Struct("<I")
-_STAMP = struct.Struct("<iI")
-
 FLOAT_FIELDS = {
-    "nav_msgs/msg/Odometry": 13,              # position 3, orientation 4, (skip cov) twist
+    "nav_msgs/msg/Odometry": cdr.ODOMETRY_FLOATS,   # position 3, orientation 4, twist 6
     "geometry_msgs/msg/Vector3Stamped": 3,
     "geometry_msgs/msg/PoseStamped": 7,
 }
 """How many float64 values :func:`decode_stamped_floats` returns per message type."""
 
-_ODOM_TWIST_OFFSET = 7 * 8 + 36 * 8  # pose (7 doubles) + pose covariance (36 doubles)
-
-
-def _after_string(data: bytes | memoryview, offset: int) -> int:
-    """Offset just after a CDR string at ``offset`` (4-aligned length + bytes)."""
-    offset = (offset + 3) & ~3
-    return offset + 4 + _U32.unpack_from(data, 4 + offset)[0]
+_ODOM_TWIST_OFFSET = cdr.ODOM_TWIST_OFFSET
+_after_string = cdr.string_end
 
 
 def decode_stamped_floats(data: bytes | memoryview, msgtype: str) -> tuple[int, tuple]:
     """(stamp in ns, float64 fields) of a little-endian CDR message of ``msgtype``.
 
-    Odometry: position xyz, orientation xyzw, twist linear xyz, twist angular xyz.
-    Vector3Stamped: x, y, z. PoseStamped: position xyz, orientation xyzw.
-    Offsets are relative to the 4-byte encapsulation header; doubles are 8-aligned.
+    Odometry: position xyz, orientation xyzw, twist linear xyz, twist angular xyz
+    (:func:`liepc_guidance.cdr.decode_odometry`). Vector3Stamped: x, y, z. PoseStamped:
+    position xyz, orientation xyzw.
     """
-    sec, nsec = _STAMP.unpack_from(data, 4)
-    offset = _after_string(data, 8)  # header.frame_id
     if msgtype == "nav_msgs/msg/Odometry":
-        offset = _after_string(data, offset)  # child_frame_id
-        offset = (offset + 7) & ~7
-        pose = struct.unpack_from("<7d", data, 4 + offset)
-        twist = struct.unpack_from("<6d", data, 4 + offset + _ODOM_TWIST_OFFSET)
-        return sec * 1_000_000_000 + nsec, pose + twist
-    offset = (offset + 7) & ~7
-    return sec * 1_000_000_000 + nsec, struct.unpack_from(f"<{FLOAT_FIELDS[msgtype]}d", data,
-                                                          4 + offset)
+        stamp, _, _, values = cdr.decode_odometry(data)
+        return stamp, values
+    if msgtype == "geometry_msgs/msg/Vector3Stamped":
+        stamp, _, values = cdr.decode_vector3_stamped(data)
+        return stamp, values
+    offset = (_after_string(data, 8) + 7) & ~7
+    return cdr.stamp_ns(data), struct.unpack_from("<7d", data, 4 + offset)
 
 
 def _layout(data: bytes, msgtype: str) -> tuple[tuple[int, ...], int, int]:

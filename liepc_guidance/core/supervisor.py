@@ -38,6 +38,7 @@ from liepc_guidance.core.types import AircraftState, GuidanceConfig, GuidanceOut
 HISTORY_WINDOW = 15.0
 """Seconds after start-up during which latched statuses may move a mission's resume point."""
 COUNTERS = ("odom_received", "odom_dropped_not_finite", "odom_dropped_wrong_frame",
+            "odom_dropped_undecodable",
             "odom_dropped_bad_quaternion", "odom_dropped_duplicate", "odom_dropped_out_of_order",
             "clock_resets", "commands_published", "safe_commands_published",
             "missions_accepted", "missions_rejected", "missions_duplicate", "law_errors",

@@ -130,6 +130,10 @@ class Monitor(MissionClient):
         return guidance_up and plant_up and recorder_up
 
 
+LOCKSTEP_CLOCK_PERIOD = 0.1
+"""Simulated seconds between /clock messages of a lockstep plant (bag receive times, timers)."""
+
+
 def _sim_overrides(args: argparse.Namespace) -> list[str]:
     rtf = args.realtime_factor
     if rtf is None:
@@ -138,6 +142,10 @@ def _sim_overrides(args: argparse.Namespace) -> list[str]:
            f"realtime_factor:={float(rtf)}"]
     if args.duration is not None:
         out.append(f"max_sim_time:={float(args.duration)}")
+    if args.lockstep:
+        # Odometry stamps carry the exact time; /clock at every step would wake every
+        # sim-time node (guidance, recorder) once more per step.
+        out.append(f"clock_period:={LOCKSTEP_CLOCK_PERIOD}")
     return out
 
 

@@ -77,44 +77,63 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 
 # -- odometry ----------------------------------------------------------------------------------
+def odometry_fields(state: np.ndarray, bank_paper: float, ground_velocity: np.ndarray
+                    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(pose, twist) floats of the plant state as the Odometry carries them.
+
+    ``state`` = [x, y, z, psi, gamma] (m, rad), ``bank_paper`` in the paper's sign,
+    ``ground_velocity`` (vx, vy, vz) in the map frame, m/s. ``pose`` = position xyz +
+    orientation xyzw; ``twist`` = body (FLU) linear xyz + angular xyz (zero).
+    """
+    roll, pitch, yaw = -bank_paper, -float(state[4]), float(state[3])
+    body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(ground_velocity, dtype=float)
+    pose = (float(state[0]), float(state[1]), float(state[2]),
+            *quaternion_from_euler(roll, pitch, yaw))
+    return pose, (float(body[0]), float(body[1]), float(body[2]), 0.0, 0.0, 0.0)
+
+
 def fill_odometry(msg: Odometry, stamp_ns: int, state: np.ndarray, bank_paper: float,
                   ground_velocity: np.ndarray) -> None:
     """Write the plant state into a preallocated Odometry (frames are set by the caller).
 
-    ``state`` = [x, y, z, psi, gamma] (m, rad), ``bank_paper`` in the paper's sign,
-    ``ground_velocity`` (vx, vy, vz) in the map frame, m/s.
+    Arguments as :func:`odometry_fields`; the angular twist is left as it is.
     """
     set_stamp(msg.header.stamp, stamp_ns)
-    pose = msg.pose.pose
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in state[:3])
-    roll, pitch, yaw = -bank_paper, -float(state[4]), float(state[3])
-    q = pose.orientation
-    q.x, q.y, q.z, q.w = quaternion_from_euler(roll, pitch, yaw)
-    body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(ground_velocity, dtype=float)
+    pose, twist = odometry_fields(state, bank_paper, ground_velocity)
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = pose
     lin = msg.twist.twist.linear
-    lin.x, lin.y, lin.z = float(body[0]), float(body[1]), float(body[2])
+    lin.x, lin.y, lin.z = twist[:3]
 
 
 def odometry_to_state(msg: Odometry, frame_id: str = "map") -> AircraftState:
-    """Validated AircraftState of an Odometry message; raises :class:`OdometryError`.
-
-    Checked: frame, finite position/orientation/velocity, non-zero quaternion norm.
-    """
-    if msg.header.frame_id != frame_id:
-        raise OdometryError("wrong_frame",
-                            f"frame_id {msg.header.frame_id!r}, expected {frame_id!r}")
+    """Validated AircraftState of an Odometry message; raises :class:`OdometryError`."""
     p = msg.pose.pose.position
     q = msg.pose.pose.orientation
     v = msg.twist.twist.linear
-    values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z)
-    if not all(math.isfinite(a) for a in values):
+    return state_from_odometry(msg.header.frame_id,
+                               (p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z), frame_id)
+
+
+def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "map"
+                        ) -> AircraftState:
+    """Validated AircraftState of decoded Odometry fields; raises :class:`OdometryError`.
+
+    ``values`` starts with position xyz, orientation xyzw, body linear velocity xyz (the
+    order of :func:`liepc_guidance.cdr.decode_odometry`; further values are ignored).
+    Checked: frame, finite position/orientation/velocity, non-zero quaternion norm.
+    """
+    if frame != frame_id:
+        raise OdometryError("wrong_frame", f"frame_id {frame!r}, expected {frame_id!r}")
+    px, py, pz, qx, qy, qz, qw, vx, vy, vz = values[:10]
+    if not all(math.isfinite(a) for a in values[:10]):
         raise OdometryError("not_finite", "NaN or infinite field")
-    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if norm < 1e-6:
         raise OdometryError("bad_quaternion", f"quaternion norm {norm:.3g}")
-    roll, pitch, yaw = euler_from_quaternion(q.x / norm, q.y / norm, q.z / norm, q.w / norm)
-    full = np.array([p.x, p.y, p.z, yaw, -pitch])
-    velocity = rotation_matrix(roll, pitch, yaw) @ np.array([v.x, v.y, v.z])
+    roll, pitch, yaw = euler_from_quaternion(qx / norm, qy / norm, qz / norm, qw / norm)
+    full = np.array([px, py, pz, yaw, -pitch])
+    velocity = rotation_matrix(roll, pitch, yaw) @ np.array([vx, vy, vz])
     return AircraftState(full=full, ground_velocity=velocity)
 
 

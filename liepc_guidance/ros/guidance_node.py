@@ -1,8 +1,11 @@
 """guidance_node: the core's mission supervisor as a ROS 2 node (docs/NODES.md).
 
-Subscribes ``odom``, ``mission`` (raw CDR, so non-UTF-8 documents are rejected, not
-crashed on), ``mission/path``; publishes ``cmd``, ``guidance/reference``,
-``guidance/error``, ``mission/status``, ``mission/active`` and ``/diagnostics``.
+Subscribes ``odom`` (raw CDR, decoded by :mod:`liepc_guidance.cdr` straight into the
+core's state: no message objects on the control path), ``mission`` (raw CDR, so non-UTF-8
+documents are rejected, not crashed on), ``mission/path``; publishes ``cmd`` (encoded
+directly), ``guidance/reference`` and ``guidance/error`` (only while someone listens),
+``mission/status``, ``mission/active`` and ``/diagnostics`` (1 Hz, only while someone
+listens).
 
 Every decision (which mission, which command, which status) is made by
 :class:`liepc_guidance.core.supervisor.MissionSupervisor`; this node decodes messages,
@@ -36,6 +39,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
+from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
 from liepc_guidance.core.mission import mission_id
 from liepc_guidance.core.supervisor import (
     HISTORY_WINDOW,
@@ -48,11 +52,10 @@ from liepc_guidance.core.supervisor import (
 from liepc_guidance.ros import params as node_params
 from liepc_guidance.ros.conversions import (
     OdometryError,
-    odometry_to_state,
     path_to_document,
     quaternion_from_euler,
     set_stamp,
-    stamp_to_ns,
+    state_from_odometry,
     status_from_msg,
     status_to_msg,
     string_from_cdr,
@@ -90,8 +93,7 @@ class GuidanceNode(Node):
 
     # -- set-up -------------------------------------------------------------------------------
     def _make_interfaces(self) -> None:
-        self._cmd = Vector3Stamped()
-        self._cmd.header.frame_id = "base_link"
+        self._cmd = Vector3StampedEncoder("base_link")
         self._ref = PoseStamped()
         self._ref.header.frame_id = "map"
         self._err = Vector3Stamped()
@@ -109,7 +111,7 @@ class GuidanceNode(Node):
                                                  **pub)
         self._active_pub = self.create_publisher(String, "mission/active", LATCHED_QOS, **pub)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
-        self.create_subscription(Odometry, "odom", self._on_odom, DATA_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, DATA_QOS, raw=True)
         self.create_subscription(String, "mission", self._on_mission, LATCHED_QOS, raw=True)
         self.create_subscription(Path, "mission/path", self._on_path, LATCHED_QOS, **sub)
         self._history_sub = self.create_subscription(DiagnosticStatus, "mission/status",
@@ -147,11 +149,9 @@ class GuidanceNode(Node):
             self._publish_command(out.command)
 
     def _publish_command(self, command: Command) -> None:
-        cmd = self._cmd
-        set_stamp(cmd.header.stamp, command.stamp_ns)
-        cmd.vector.x = -command.bank          # ROS sign: positive = right wing down
-        cmd.vector.y = command.gamma_rate
-        self._cmd_pub.publish(cmd)
+        # ROS sign: positive x = right wing down. Bytes: rclpy publishes them as they are.
+        self._cmd_pub.publish(self._cmd.encode(command.stamp_ns, -command.bank,
+                                               command.gamma_rate, 0.0))
         out = command.output
         # Each publish costs ~0.1 ms of this loop even with nobody listening; the analysis
         # topics are only built and sent to matched subscribers (a recorder, a plotter).
@@ -159,17 +159,19 @@ class GuidanceNode(Node):
                                        and self._err_pub.get_subscription_count() == 0):
             return
         ref, err = self._ref, self._err
-        ref.header.stamp = cmd.header.stamp
+        set_stamp(ref.header.stamp, command.stamp_ns)
         r = out.reference
         p, q = ref.pose.position, ref.pose.orientation
         p.x, p.y, p.z = float(r[0]), float(r[1]), float(r[2])
         q.x, q.y, q.z, q.w = quaternion_from_euler(0.0, -float(r[4]), float(r[3]))
         self._ref_pub.publish(ref)
-        err.header.stamp = cmd.header.stamp
+        err.header.stamp = ref.header.stamp
         err.vector.x, err.vector.y, err.vector.z = out.point_error, out.cross_track, out.h
         self._err_pub.publish(err)
 
     def _publish_diagnostics(self) -> None:
+        if self._diag_pub.get_subscription_count() == 0:
+            return  # nobody listens: the counters are not lost, the next listener sees them
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         status = self.sup.status
@@ -189,16 +191,20 @@ class GuidanceNode(Node):
         except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
             self._log(logging.ERROR, f"{what} failed: {exc!r}", 2.0, what)
 
-    def _on_odom(self, msg: Odometry) -> None:
-        self._guarded("odometry callback", self._odometry, msg)
+    def _on_odom(self, raw: bytes) -> None:
+        self._guarded("odometry callback", self._odometry, raw)
 
-    def _odometry(self, msg: Odometry) -> Outputs | None:
+    def _odometry(self, raw: bytes) -> Outputs | None:
         try:
-            state = odometry_to_state(msg, self.settings.odom_frame)
+            stamp, frame, _, values = decode_odometry(raw)
+            state = state_from_odometry(frame, values, self.settings.odom_frame)
         except OdometryError as exc:
             self.sup.on_odometry_error(exc.reason, str(exc))
             return None
-        return self.sup.on_odometry(stamp_to_ns(msg.header.stamp), state, time.monotonic())
+        except CdrError as exc:
+            self.sup.on_odometry_error("undecodable", str(exc))
+            return None
+        return self.sup.on_odometry(stamp, state, time.monotonic())
 
     def _on_control_timer(self) -> None:
         self._guarded("control timer", self.sup.on_control_tick)
