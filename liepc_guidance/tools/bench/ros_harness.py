@@ -70,13 +70,92 @@ def _config_file(name: str) -> str:
     return str(scenarios.missions_dir().parent / name)
 
 
-def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
-    """Odometry -> command latency of a guidance_node process, ms.
+LATENCY_NODES = {
+    "guidance": ["-m", "liepc_guidance.ros.guidance_node"],
+    "echo": ["-m", "liepc_guidance.tools.bench.echo_node"],
+    "echo_raw": ["-m", "liepc_guidance.tools.bench.echo_node", "--raw"],
+}
+"""The nodes timed side by side: the guidance node and the two echo floors."""
+WARMUP_S = 1.0
+"""Seconds after every node first answered before samples count (caches, JIT-free warm-up)."""
 
-    This process plays the plant: it publishes ``odom`` at 50 Hz from a
-    :class:`~sim_node.plant.Plant` flying the commands it receives, and times each
-    ``cmd`` from the publication of the odometry it answers (same stamp) to its arrival:
-    two DDS hops plus the guidance step.
+
+def _percentiles(samples: list[float]) -> dict:
+    lat = np.asarray(samples)
+    return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
+            "max_ms": float(lat.max()), "samples": int(lat.size)}
+
+
+class _LatencyProbe:
+    """The plant side of :func:`ros_latency`: odometry out in turn, answers timed."""
+
+    def __init__(self, names: list[str]) -> None:
+        from liepc_guidance.cdr import OdometryEncoder
+        self.names = names
+        self.plant = Plant(PlantParams(), np.zeros(5))
+        self.encoder = OdometryEncoder("map", "base_link")
+        self.sent: dict[str, dict[int, int]] = {n: {} for n in names}
+        self.samples: dict[str, list[float]] = {n: [] for n in names}
+        self.answered: dict[str, bool] = dict.fromkeys(names, False)
+        self.command = (0.0, 0.0)
+        self.ticks, self.k, self.stamp, self.raw = 0, 0, 0, b""
+        self.since: float | None = None    # perf_counter from which samples count
+        self.pubs: dict = {}
+
+    def on_cmd(self, name: str, raw: bytes) -> None:
+        from liepc_guidance.cdr import decode_vector3_stamped
+        t = time.perf_counter_ns()
+        stamp, _, (bank, rate, _) = decode_vector3_stamped(raw)
+        t_sent = self.sent[name].pop(stamp, None)
+        if t_sent is None:
+            return
+        self.answered[name] = True
+        if self.since is None and all(self.answered.values()):
+            self.since = time.perf_counter() + WARMUP_S
+        if self.since is not None and time.perf_counter() >= self.since:
+            self.samples[name].append((t - t_sent) * 1e-6)
+        if name == "guidance":
+            self.command = (-bank, rate)  # ROS -> paper sign
+
+    def tick(self) -> None:
+        from liepc_guidance.ros.conversions import odometry_fields
+        name = self.names[self.ticks % len(self.names)]
+        self.ticks += 1
+        if name == "guidance":   # a new plant state, then the others get the same bytes
+            self.stamp = int(self.k * 1e9 / ROS_RATE)
+            p = self.plant
+            pose, twist = odometry_fields(p.state[:5], p.bank, p.ground_velocity())
+            self.raw = self.encoder.encode(self.stamp, pose, twist)
+            self.k += 1
+            p.step(1.0 / ROS_RATE, *self.command)
+        if self.raw:
+            self.sent[name][self.stamp] = time.perf_counter_ns()
+            self.pubs[name].publish(self.raw)
+
+    def running(self, duration: float, deadline: float) -> bool:
+        now = time.perf_counter()
+        return now < deadline if self.since is None else now - self.since < duration
+
+    def result(self) -> dict:
+        out = {"load_average_1min": os.getloadavg()[0]}
+        for n in self.names:
+            out.update({f"{n}_{k}": v for k, v in _percentiles(self.samples[n]).items()})
+        for floor in ("echo", "echo_raw"):
+            for q in ("p50", "p99"):
+                out[f"ratio_{q}_vs_{floor}"] = out[f"guidance_{q}_ms"] / out[f"{floor}_{q}_ms"]
+        return out
+
+
+def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
+    """Odometry -> command latency of the guidance node and of the echo floors, ms.
+
+    This process plays the plant: a :class:`~sim_node.plant.Plant` flies the guidance
+    node's commands. One timer at 50 Hz x the number of nodes publishes the current
+    odometry to each node in turn (so every node gets 50 Hz, at its own phase, and no two
+    answers compete for this process's executor) and times each ``cmd`` from the publish
+    of the odometry it answers (same stamp) to its arrival: two DDS hops plus the node's
+    work. The nodes run side by side in the same run, under the same load; the ratios
+    guidance/echo at p50 and p99 are the figure of merit (the issue-17 goal is <= 1.05).
     """
     import tempfile
 
@@ -86,88 +165,68 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from std_msgs.msg import String
 
-    from liepc_guidance.ros.conversions import fill_odometry, stamp_to_ns
     from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS
 
-    ns = f"liepc_bench_{os.getpid()}"
-    data, latched = DATA_QOS, LATCHED_QOS
-    plant = Plant(PlantParams(), np.zeros(5))
-    sent: dict[int, int] = {}
-    samples: list[float] = []
-    command = [0.0, 0.0]
-    state = {"k": 0, "first": None}
+    base = f"liepc_bench_{os.getpid()}"
+    probe = _LatencyProbe(list(LATENCY_NODES))
     with tempfile.TemporaryFile() as log:
-        proc = _start([sys.executable, "-m", "liepc_guidance.ros.guidance_node", "--ros-args",
-                       "--params-file", _config_file("guidance.yaml"), "-r", f"__ns:=/{ns}"],
-                      log)
+        procs = {n: _start([sys.executable, *cmd, "--ros-args", "--params-file",
+                            _config_file("guidance.yaml"), "-r", f"__ns:=/{base}_{n}"], log)
+                 for n, cmd in LATENCY_NODES.items()}
         rclpy.init()
         try:
-            node = rclpy.create_node("liepc_bench_plant", namespace=ns)
-            odom_pub = node.create_publisher(Odometry, "odom", data)
-            mission_pub = node.create_publisher(String, "mission", latched)
+            node = rclpy.create_node("liepc_bench_plant", namespace=base)
+            probe.pubs = {n: node.create_publisher(Odometry, f"/{base}_{n}/odom", DATA_QOS)
+                          for n in probe.names}
+            mission_pub = node.create_publisher(String, f"/{base}_guidance/mission",
+                                                LATCHED_QOS)
             mission_pub.publish(String(data=(scenarios.missions_dir()
                                              / "paper_mission.yaml").read_text()))
-            msg = Odometry()
-            msg.header.frame_id, msg.child_frame_id = "map", "base_link"
-
-            def on_cmd(cmd: Vector3Stamped) -> None:
-                t_sent = sent.pop(stamp_to_ns(cmd.header.stamp), None)
-                if t_sent is not None:
-                    if state["first"] is None:
-                        state["first"] = time.perf_counter()
-                    samples.append((time.perf_counter_ns() - t_sent) * 1e-6)
-                command[0], command[1] = -cmd.vector.x, cmd.vector.y  # ROS -> paper sign
-
-            def tick() -> None:
-                stamp = int(state["k"] * 1e9 / ROS_RATE)
-                fill_odometry(msg, stamp, plant.state[:5], plant.bank, plant.ground_velocity())
-                sent[stamp] = time.perf_counter_ns()
-                odom_pub.publish(msg)
-                state["k"] += 1
-                plant.step(1.0 / ROS_RATE, command[0], command[1])
-
-            node.create_subscription(Vector3Stamped, "cmd", on_cmd, data)
-            node.create_timer(1.0 / ROS_RATE, tick)
+            for n in probe.names:
+                node.create_subscription(Vector3Stamped, f"/{base}_{n}/cmd",
+                                         lambda raw, n=n: probe.on_cmd(n, raw), DATA_QOS,
+                                         raw=True)
+            node.create_timer(1.0 / (ROS_RATE * len(probe.names)), probe.tick)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             deadline = time.perf_counter() + startup_timeout
-            while time.perf_counter() < deadline and (
-                    state["first"] is None or time.perf_counter() - state["first"] < duration):
-                if proc.poll() is not None:
-                    raise RuntimeError(f"guidance_node exited with code {proc.returncode}: "
-                                       f"{_log_tail(log)}")
+            while probe.running(duration, deadline):
+                for n, proc in procs.items():
+                    if proc.poll() is not None:
+                        raise RuntimeError(f"{n} node exited with code {proc.returncode}: "
+                                           f"{_log_tail(log)}")
                 executor.spin_once(timeout_sec=0.01)
-            published = state["k"]
             executor.shutdown()
             node.destroy_node()
         except ExternalShutdownException:
             raise KeyboardInterrupt from None
         finally:
             rclpy.try_shutdown()
-            proc.stop()
-    if state["first"] is None:
-        raise RuntimeError(f"guidance_node answered no odometry within {startup_timeout:g} s")
-    lat = np.asarray(samples)
-    return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
-            "max_ms": float(lat.max()), "samples": int(lat.size),
-            "odometry_published": int(published)}
+            for proc in procs.values():
+                proc.stop()
+    if probe.since is None or not all(probe.samples.values()):
+        silent = [n for n in probe.names if not probe.answered[n]]
+        raise RuntimeError(f"no answer from {', '.join(silent) or 'some node'} within "
+                           f"{startup_timeout:g} s")
+    return probe.result()
 
 
 def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
     """Speed of ``liepc-bringup --lockstep --realtime-factor 0`` (simulated s per wall s).
 
     The paper's mission is flown for ``sim_seconds`` simulated seconds; the speed is taken
-    from the odometry stamps against the wall clock between the first and the last
-    odometry this process receives (start-up excluded).
+    from the plant's ``/clock`` (every 0.1 s simulated in lockstep) against the wall clock
+    between the first and the last message this process receives (start-up excluded). Not
+    from ``odom``: a subscriber of every step would add a wake-up per step to the loop it
+    measures.
     """
     import tempfile
 
     import rclpy
-    from nav_msgs.msg import Odometry
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rosgraph_msgs.msg import Clock
 
     from liepc_guidance.ros.conversions import stamp_to_ns
-    from liepc_guidance.ros.qos import DATA_QOS
 
     ns = f"liepc_bench_lockstep_{os.getpid()}"
     first: list[tuple[float, int]] = []
@@ -182,13 +241,13 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
         try:
             node = rclpy.create_node("liepc_bench_lockstep_probe", namespace=ns)
 
-            def on_odom(msg: Odometry) -> None:
-                sample = (time.perf_counter(), stamp_to_ns(msg.header.stamp))
+            def on_clock(msg: Clock) -> None:
+                sample = (time.perf_counter(), stamp_to_ns(msg.clock))
                 if not first:
                     first.append(sample)
                 last[:] = [sample]
 
-            node.create_subscription(Odometry, "odom", on_odom, DATA_QOS)
+            node.create_subscription(Clock, "/clock", on_clock, 10)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             deadline = t_start + startup_timeout + 10.0 * sim_seconds
@@ -205,10 +264,11 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
         code = proc.returncode
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
-        raise RuntimeError(f"no odometry seen from liepc-bringup --lockstep (exit {code}): "
+        raise RuntimeError(f"no /clock seen from liepc-bringup --lockstep (exit {code}): "
                            f"{tail}")
     sim = (last[0][1] - first[0][1]) * 1e-9
     wall = last[0][0] - first[0][0]
-    return {"x_real_time": sim / wall, "simulated_s": sim, "wall_s": wall,
-            "wall_total_s": wall_total, "bringup_exit": code}
+    return {"x_real_time": sim / wall, "load_average_1min": os.getloadavg()[0],
+            "simulated_s": sim, "wall_s": wall, "wall_total_s": wall_total,
+            "bringup_exit": code}
 
