@@ -264,6 +264,33 @@ def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
     link.spin_until(lambda: link.cmds[-1][1] == t, 5, "the answer after the burst")
 
 
+def test_undecodable_and_bad_odometry_bytes_are_counted_and_the_next_one_answered(procs, link):
+    # The node takes odometry as raw CDR (liepc_guidance.cdr): bytes that are no Odometry
+    # (truncated, garbage), a wrong frame or a NaN must be dropped with their reason and
+    # cost no answer to the valid message after them.
+    from rclpy.serialization import serialize_message
+    start_guidance(procs, link, stale_odometry_timeout=5.0)
+    pub = link.odometry_publisher()
+    t = 10**9
+    accept(link, pub, FAR_DOC, t)
+    before = link.fresh_counters("guidance_node")
+    good = serialize_message(odom(t + 20_000_000, straight(t + 20_000_000)))
+    nan_state = straight(t + 40_000_000)
+    nan_state[1] = math.nan
+    for raw in (good[:100], b"\x00\x01\x00\x00" + bytes(range(256)),
+                serialize_message(odom(t + 30_000_000, straight(t + 30_000_000), "odom")),
+                serialize_message(odom(t + 40_000_000, nan_state))):
+        pub.publish(raw)
+    t += 60_000_000
+    pub.publish(odom(t, straight(t)))
+    link.spin_until(lambda: link.cmds and link.cmds[-1][1] == t, 10, "the answer after them")
+    after = link.fresh_counters("guidance_node")
+    assert after["odom_dropped_undecodable"] - before["odom_dropped_undecodable"] == 2
+    assert after["odom_dropped_wrong_frame"] - before["odom_dropped_wrong_frame"] == 1
+    assert after["odom_dropped_not_finite"] - before["odom_dropped_not_finite"] == 1
+    assert all(math.isfinite(c[2]) and math.isfinite(c[3]) for c in link.cmds)
+
+
 # -- missions ------------------------------------------------------------------------------------
 
 

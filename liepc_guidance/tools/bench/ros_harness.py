@@ -212,13 +212,38 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
 
 
 def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
-    """Speed of ``liepc-bringup --lockstep --realtime-factor 0`` (simulated s per wall s).
+    """Lockstep speed (simulated s per wall s) of our loop and of its floor, back to back.
 
-    The paper's mission is flown for ``sim_seconds`` simulated seconds; the speed is taken
-    from the plant's ``/clock`` (every 0.1 s simulated in lockstep) against the wall clock
-    between the first and the last message this process receives (start-up excluded). Not
-    from ``odom``: a subscriber of every step would add a wake-up per step to the loop it
-    measures.
+    ``x_real_time``: ``liepc-bringup --lockstep --realtime-factor 0`` flying the paper
+    mission for ``sim_seconds`` simulated seconds. ``floor_x_real_time``: the same
+    ``sim_node`` in lockstep answered by the raw echo node (no guidance at all), so
+    ``of_floor`` says how much of the speed our guidance costs under the load of the moment.
+    """
+    real = _lockstep_speed([[sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
+                             str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
+                             "--realtime-factor", "0", "--duration", f"{sim_seconds:g}",
+                             "--namespace", "{ns}", "--startup-timeout",
+                             f"{startup_timeout:g}"]], sim_seconds, startup_timeout)
+    sim_args = ["--ros-args", "--params-file", _config_file("sim.yaml"), "-r", "__ns:=/{ns}",
+                "-p", "lockstep:=true", "-p", "realtime_factor:=0.0", "-p",
+                f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1"]
+    floor = _lockstep_speed([[sys.executable, "-m", "sim_node.sim_node", *sim_args],
+                             [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
+                              "__ns:=/{ns}"]], sim_seconds, startup_timeout)
+    return {**real, "floor_x_real_time": floor["x_real_time"],
+            "floor_load_average_1min": floor["load_average_1min"],
+            "of_floor": real["x_real_time"] / floor["x_real_time"]}
+
+
+def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
+                    startup_timeout: float) -> dict:
+    """Simulated s per wall s of a lockstep run of ``commands`` (``{ns}``: a namespace).
+
+    The speed is taken from the plant's ``/clock`` (every 0.1 s simulated in lockstep)
+    against the wall clock between the first and the last message this process receives
+    (start-up excluded); not from ``odom``: a subscriber of every step would add a wake-up
+    per step to the loop it measures. The run ends when the first command exits or the
+    clock reaches ``sim_seconds``.
     """
     import tempfile
 
@@ -228,15 +253,13 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
 
     from liepc_guidance.ros.conversions import stamp_to_ns
 
-    ns = f"liepc_bench_lockstep_{os.getpid()}"
+    ns = f"liepc_bench_lockstep_{os.getpid()}_{time.monotonic_ns() % 10**6}"
     first: list[tuple[float, int]] = []
     last: list[tuple[float, int]] = []
+    end_ns = round(sim_seconds * 1e9) - 1
     with tempfile.TemporaryFile() as log:
         t_start = time.perf_counter()
-        proc = _start([sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
-                       str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
-                       "--realtime-factor", "0", "--duration", f"{sim_seconds:g}",
-                       "--namespace", ns, "--startup-timeout", f"{startup_timeout:g}"], log)
+        procs = [_start([a.replace("{ns}", ns) for a in cmd], log) for cmd in commands]
         rclpy.init()
         try:
             node = rclpy.create_node("liepc_bench_lockstep_probe", namespace=ns)
@@ -251,7 +274,8 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             deadline = t_start + startup_timeout + 10.0 * sim_seconds
-            while proc.poll() is None and time.perf_counter() < deadline:
+            while (procs[0].poll() is None and time.perf_counter() < deadline
+                   and not (last and last[0][1] >= end_ns)):
                 executor.spin_once(timeout_sec=0.05)
             executor.shutdown()
             node.destroy_node()
@@ -259,16 +283,15 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
             raise KeyboardInterrupt from None
         finally:
             rclpy.try_shutdown()
-            proc.stop()
+            for proc in procs:
+                proc.stop()
         wall_total = time.perf_counter() - t_start
-        code = proc.returncode
+        code = procs[0].returncode
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
-        raise RuntimeError(f"no /clock seen from liepc-bringup --lockstep (exit {code}): "
-                           f"{tail}")
+        raise RuntimeError(f"no /clock seen from {commands[0][2]} (exit {code}): {tail}")
     sim = (last[0][1] - first[0][1]) * 1e-9
     wall = last[0][0] - first[0][0]
     return {"x_real_time": sim / wall, "load_average_1min": os.getloadavg()[0],
             "simulated_s": sim, "wall_s": wall, "wall_total_s": wall_total,
-            "bringup_exit": code}
-
+            "exit": code}
