@@ -1,7 +1,7 @@
 """Recorder node: raw CDR from our topics into a rosbag2 bag (``rosbags``), split for safety.
 
-``recorder --output DIR [--storage mcap|sqlite3] [--topics T ...] [--max-bag-duration S]
-[--max-bag-size BYTES] [--ros-args ...]``
+``recorder --output DIR [--storage mcap|sqlite3] [--compression zstd|none] [--topics T ...]
+[--max-bag-duration S] [--max-bag-size BYTES] [--ros-args ...]``
 
 - Subscribes with ``raw=True`` (the CDR bytes are written as received, never re-encoded)
   to the topics of the interface table (:mod:`liepc_guidance.bags.topics`) with the QoS
@@ -43,7 +43,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from liepc_guidance.bags import topics as bag_topics
-from liepc_guidance.bags.writer import STORAGES, BagWriteError, SplitBagWriter
+from liepc_guidance.bags.writer import COMPRESSIONS, STORAGES, BagWriteError, SplitBagWriter
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 DEFAULT_MAX_BAG_DURATION = 60.0
@@ -59,11 +59,24 @@ GRAPH_POLL_PERIOD = 0.5
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     """Command-line options (ROS arguments already removed)."""
     parser = argparse.ArgumentParser(
-        prog="recorder", description="Record the guidance and plant topics into a rosbag2 bag.")
+        prog="recorder", description="Record the guidance and plant topics into a rosbag2 bag.",
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog="""\
+exit codes:
+  0  stopped by SIGINT/SIGTERM, bag closed (counts printed)
+  2  invalid arguments, or the output directory exists and is not empty
+
+examples:
+  recorder --output runs/flight1 --ros-args -p use_sim_time:=true
+  recorder -o runs/uav1 --storage sqlite3 --ros-args -r __ns:=/uav1
+  recorder -o runs/small --topics odom cmd mission/status --max-bag-duration 0
+""")
     parser.add_argument("--output", "-o", required=True,
                         help="bag directory to create (must not exist, or be empty)")
     parser.add_argument("--storage", choices=sorted(STORAGES), default="mcap",
                         help="storage plugin (default mcap)")
+    parser.add_argument("--compression", choices=COMPRESSIONS, default=None,
+                        help="zstd: compressed MCAP chunks (default for mcap; a paper-mission "
+                             "bag is several times smaller); none (default for sqlite3)")
     parser.add_argument("--topics", nargs="+", metavar="T",
                         help="topics to record (default: the interface table's topics: "
                              + ", ".join(s.name for s in bag_topics.DEFAULT_TOPICS) + ")")
@@ -75,6 +88,10 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     args = parser.parse_args(list(argv))
     if args.max_bag_duration < 0 or args.max_bag_size < 0:
         parser.error("--max-bag-duration and --max-bag-size must be >= 0")
+    if args.compression is None:
+        args.compression = "zstd" if args.storage == "mcap" else "none"
+    elif args.compression != "none" and args.storage != "mcap":
+        parser.error(f"--compression {args.compression} needs --storage mcap")
     return args
 
 
@@ -228,7 +245,8 @@ class Recorder(Node):
         topics = [self.resolve_topic_name(n) for n in names]
         writer = SplitBagWriter(args.output, args.storage,
                                 max_duration=args.max_bag_duration,
-                                max_bytes=args.max_bag_size)
+                                max_bytes=args.max_bag_size,
+                                compression=args.compression)
         self.output = Path(args.output)
         self.sink = BagSink(writer, self.get_logger())
         self.received: dict[str, int] = {}
