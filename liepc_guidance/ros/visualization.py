@@ -20,6 +20,7 @@ import math
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from visualization_msgs.msg import Marker, MarkerArray
 
 from liepc_guidance.core.mission import Mission
@@ -105,9 +106,13 @@ class MissionVisualizer:
 
     def __init__(self, node, frame_id: str = "map") -> None:
         self.node, self.frame_id = node, frame_id
-        self._plan_pub = node.create_publisher(Path, "mission/plan", LATCHED_QOS)
-        self._markers_pub = node.create_publisher(MarkerArray, "mission/markers", LATCHED_QOS)
-        self._track_pub = node.create_publisher(Path, "guidance/track", 10)
+        # No default QoS-event handlers: each is two entries more in the wait set the
+        # node's executor rebuilds for every odometry message.
+        pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+        self._plan_pub = node.create_publisher(Path, "mission/plan", LATCHED_QOS, **pub)
+        self._markers_pub = node.create_publisher(MarkerArray, "mission/markers", LATCHED_QOS,
+                                                  **pub)
+        self._track_pub = node.create_publisher(Path, "guidance/track", 10, **pub)
         self._track = Path()
         self._track.header.frame_id = frame_id
         self._last: tuple[float, float, float] | None = None
