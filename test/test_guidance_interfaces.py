@@ -191,3 +191,18 @@ def test_a_lockstep_run_prints_no_warning(rig, tmp_path):
     for log in (proc.output(), sim.output()):
         warnings = [line for line in log.splitlines() if "WARN" in line or "ERROR" in line]
         assert not warnings, warnings
+
+
+def test_an_incompatible_odometry_publisher_is_named_in_a_warning(rig, tmp_path):
+    # The odom subscription has no per-spin QoS-event handlers (issue 17: they are wait-set
+    # entries on every odometry): the node's 1 Hz graph poll must still say why a
+    # best-effort publisher cannot reach a reliable subscription.
+    proc = _guidance(rig, tmp_path, odom_qos="reliable")
+    try:
+        assert rig.spin(20.0, lambda: rig.statuses), proc.output()[-2000:]
+        assert rig.odom_pub is not None
+        assert rig.spin(10.0, lambda: "incompatible qos" in proc.output().lower()), \
+            proc.output()[-2000:]
+        assert f"/{rig.ns}/odom" in proc.output()
+    finally:
+        proc.stop()

@@ -61,6 +61,7 @@ from liepc_guidance.ros.conversions import (
     string_from_cdr,
 )
 from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, ODOM_QOS, STATUS_QOS
+from liepc_guidance.ros.qos_watch import QosWatch
 from liepc_guidance.ros.runtime import run_node
 from liepc_guidance.ros.visualization import MissionVisualizer
 
@@ -100,8 +101,8 @@ class GuidanceNode(Node):
         self._err = Vector3Stamped()
         self._err.header.frame_id = "map"
         # Each publisher/subscription's default QoS-event handlers are two more entries in
-        # the executor's wait set, rebuilt on every spin: kept only where a mismatch would
-        # silently cut the node off (odom in, mission in).
+        # the executor's wait set, rebuilt on every spin (every odometry message): none here;
+        # an incompatible odom/mission publisher is reported by the 1 Hz graph poll instead.
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
         sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
         self._cmd_pub = self.create_publisher(Vector3Stamped, "cmd", DATA_QOS, **pub)
@@ -112,10 +113,12 @@ class GuidanceNode(Node):
                                                  **pub)
         self._active_pub = self.create_publisher(String, "mission/active", LATCHED_QOS, **pub)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
-        self.create_subscription(Odometry, "odom", self._on_odom,
-                                 ODOM_QOS[self.settings.odom_qos], raw=True)
+        odom_qos = ODOM_QOS[self.settings.odom_qos]
+        self.create_subscription(Odometry, "odom", self._on_odom, odom_qos, raw=True, **sub)
         self._viz = MissionVisualizer(self, self.settings.odom_frame)
-        self.create_subscription(String, "mission", self._on_mission, LATCHED_QOS, raw=True)
+        self.create_subscription(String, "mission", self._on_mission, LATCHED_QOS, raw=True,
+                                 **sub)
+        self._qos_watch = QosWatch(self, [("odom", odom_qos), ("mission", LATCHED_QOS)])
         self.create_subscription(Path, "mission/path", self._on_path, LATCHED_QOS, **sub)
         self._history_sub = self.create_subscription(DiagnosticStatus, "mission/status",
                                                      self._on_status_history, STATUS_QOS, **sub)
@@ -178,6 +181,7 @@ class GuidanceNode(Node):
         self._err_pub.publish(err)
 
     def _publish_diagnostics(self) -> None:
+        self._qos_watch.check()
         if self._diag_pub.get_subscription_count() == 0:
             return  # nobody listens: the counters are not lost, the next listener sees them
         msg = DiagnosticArray()
