@@ -28,6 +28,7 @@ CONSOLE_SCRIPTS = {
     "liepc-bench": "liepc_guidance.tools.bench:main",
     "liepc-reproduce": "liepc_guidance.tools.reproduce:main",
     "liepc-tune": "liepc_guidance.tools.tuner:main",
+    "liepc-step-response": "sim_node.step_response:main",
 }
 
 REQUIRED_EXEC_DEPENDS = {
@@ -55,7 +56,7 @@ ROSDEP_KEYS = {
     "tf2_msgs": "tf2_msgs",
 }
 # Imports with no apt package: package.xml must at least name them (in a pip-key comment).
-PIP_ONLY = {"rosbags", "mcap", "mcap_ros2", "pymavlink"}
+PIP_ONLY = {"rosbags", "mcap", "mcap_ros2", "pymavlink", "jsbsim", "pymap3d"}
 
 IGNORED_WHEN_COPYING = shutil.ignore_patterns(
     ".git", ".venv", "runs", "build", "install", "log", "*.egg-info", "__pycache__",

@@ -69,6 +69,8 @@ class SupervisorSettings:
         odom_qos: the node's odometry subscription, ``sensor_data`` or ``reliable``.
         origin: geodetic origin of the map frame (lat/lon mission points are converted
             about it, documents with another origin re-expressed), None = each mission's.
+        angles_from_velocity: psi and gamma from the odometry's velocity (course and
+            flight-path angle), not its attitude (the node's decoding).
         values: the parameter values these were built from.
     """
 
@@ -87,6 +89,7 @@ class SupervisorSettings:
     resume_delay: float = 2.0
     odom_qos: str = "sensor_data"
     origin: Origin | None = None
+    angles_from_velocity: bool = True
     values: dict[str, Any] = field(default_factory=dict)
 
 

@@ -209,7 +209,8 @@ class GuidanceNode(Node):
     def _odometry(self, raw: bytes) -> Outputs | None:
         try:
             stamp, frame, _, values = decode_odometry(raw)
-            state = state_from_odometry(frame, values, self.settings.odom_frame)
+            state = state_from_odometry(frame, values, self.settings.odom_frame,
+                                        self.settings.angles_from_velocity)
         except OdometryError as exc:
             self.sup.on_odometry_error(exc.reason, str(exc))
             return None

@@ -39,6 +39,7 @@ from liepc_guidance.tools.tuner.space import (
     node_parameters,
     paper_candidate,
 )
+from sim_node.plant_args import add_plant_arguments, plant_from_args
 
 
 def evaluate_file(args: argparse.Namespace, log: Callable[[str], None] = print) -> dict:
@@ -117,6 +118,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--evaluate", metavar="PARAMS_FILE",
                    help="no search: print the metrics of a guidance params file on "
                    "--scenarios (default: the tuning and held-out sets)")
+    add_plant_arguments(p)
     return p.parse_args(argv)
 
 
@@ -247,6 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         _list()
         return 0
     try:
+        plant_from_args(args)
         if args.evaluate:
             evaluate_file(args)
         else:
