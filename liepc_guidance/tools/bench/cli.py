@@ -122,7 +122,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
     report["quality"] = quality_table(selected, args.jobs, progress)
     report["bounds"] = bound_ratios(selected, report["quality"])
     report["ros"] = ros_section(args.ros, 3.0 if args.quick else 20.0,
-                                20.0 if args.quick else 120.0)
+                                20.0 if args.quick else 120.0, args.plant, args.aircraft)
     if args.recording:
         report["recording"] = recording_section(args.quick)
     report["goals"] = evaluate(book, report["quality"], report["bounds"],

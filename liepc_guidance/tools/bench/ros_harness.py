@@ -24,8 +24,13 @@ ROS_RATE = 50.0
 """Odometry rate of the latency measurement, Hz (the plant's rate)."""
 
 
-def ros_section(enabled: bool, duration: float, lockstep_sim_s: float) -> dict:
-    """Latency and lockstep speed of the real nodes, or why they were not measured."""
+def ros_section(enabled: bool, duration: float, lockstep_sim_s: float,
+                plant: str = "kinematic", aircraft: str = "c172x") -> dict:
+    """Latency and lockstep speed of the real nodes, or why they were not measured.
+
+    ``plant``/``aircraft``: the lockstep runs' plant (``--plant jsbsim --aircraft c172x``);
+    the latency is measured against this process's kinematic plant either way.
+    """
     if not enabled:
         return {"measured": False, "reason": "not requested (run with --ros)"}
     import importlib.util
@@ -44,7 +49,7 @@ def ros_section(enabled: bool, duration: float, lockstep_sim_s: float) -> dict:
         os.environ["AMENT_PREFIX_PATH"] = sys.prefix
     try:
         latency = ros_latency(duration)
-        lockstep = ros_lockstep(lockstep_sim_s)
+        lockstep = ros_lockstep(lockstep_sim_s, plant=plant, aircraft=aircraft)
     except RuntimeError as exc:
         return {"measured": False, "reason": str(exc)}
     values = {**{f"latency_{k}": v for k, v in latency.items()},
@@ -211,26 +216,33 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
     return probe.result()
 
 
-def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0) -> dict:
+def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
+                 plant: str = "kinematic", aircraft: str = "c172x") -> dict:
     """Lockstep speed (simulated s per wall s) of our loop and of its floor, back to back.
 
     ``x_real_time``: ``liepc-bringup --lockstep --realtime-factor 0`` flying the paper
     mission for ``sim_seconds`` simulated seconds. ``floor_x_real_time``: the same
     ``sim_node`` in lockstep answered by the raw echo node (no guidance at all), so
     ``of_floor`` says how much of the speed our guidance costs under the load of the moment.
+    ``plant``: kinematic or jsbsim (then ``aircraft``), for both runs.
     """
+    plant_opts = [] if plant == "kinematic" else ["--plant", plant, "--aircraft", aircraft]
+    plant_params = [] if plant == "kinematic" else ["-p", f"plant:={plant}", "-p",
+                                                    f"aircraft:={aircraft}"]
     real = _lockstep_speed([[sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
                              str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
                              "--realtime-factor", "0", "--duration", f"{sim_seconds:g}",
                              "--namespace", "{ns}", "--startup-timeout",
-                             f"{startup_timeout:g}"]], sim_seconds, startup_timeout)
+                             f"{startup_timeout:g}", *plant_opts]], sim_seconds,
+                           startup_timeout)
     sim_args = ["--ros-args", "--params-file", _config_file("sim.yaml"), "-r", "__ns:=/{ns}",
                 "-p", "lockstep:=true", "-p", "realtime_factor:=0.0", "-p",
-                f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1"]
+                f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1", *plant_params]
     floor = _lockstep_speed([[sys.executable, "-m", "sim_node.sim_node", *sim_args],
                              [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
                               "__ns:=/{ns}"]], sim_seconds, startup_timeout)
-    return {**real, "floor_x_real_time": floor["x_real_time"],
+    return {**real, "plant": plant if plant == "kinematic" else f"{plant} {aircraft}",
+            "floor_x_real_time": floor["x_real_time"],
             "floor_load_average_1min": floor["load_average_1min"],
             "of_floor": real["x_real_time"] / floor["x_real_time"]}
 
