@@ -22,6 +22,8 @@ def fmt(v, digits: int = 1) -> str:
         return "yes" if v else "no"
     if isinstance(v, int):
         return str(v)
+    if isinstance(v, str):
+        return v.replace("|", "/")
     return f"{v:.{digits}f}"
 
 

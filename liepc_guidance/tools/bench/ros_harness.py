@@ -304,6 +304,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         raise RuntimeError(f"no /clock seen from {commands[0][2]} (exit {code}): {tail}")
     sim = (last[0][1] - first[0][1]) * 1e-9
     wall = last[0][0] - first[0][0]
-    return {"x_real_time": sim / wall, "load_average_1min": os.getloadavg()[0],
-            "simulated_s": sim, "wall_s": wall, "wall_total_s": wall_total,
-            "exit": code}
+    out = {"x_real_time": sim / wall, "load_average_1min": os.getloadavg()[0],
+           "simulated_s": sim, "wall_s": wall, "wall_total_s": wall_total, "exit": code}
+    if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
+        out["stopped_early"] = tail
+    return out
