@@ -1,0 +1,49 @@
+"""A/B of the ROS hot path in one run: another tree's nodes against this checkout's.
+
+    git archive main | tar -x -C /tmp/ref          # the reference tree (any commit)
+    cp liepc_guidance/cdr.py /tmp/ref/liepc_guidance/                  # the echo floor needs
+    cp liepc_guidance/tools/bench/echo_node.py /tmp/ref/liepc_guidance/tools/bench/
+    python scripts/bench_ros_ab.py /tmp/ref [ROUNDS]
+
+Each round measures the reference's nodes, then this checkout's, with this checkout's
+harness (liepc_guidance.tools.bench.ros_harness: latency against the echo floor, lockstep
+against its floor), so both sides see nearly the same load. The reference's node processes
+get it first on PYTHONPATH; the working directory is moved out of the checkout, because
+``python -m`` puts it before PYTHONPATH. One JSON line per measurement.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+
+from liepc_guidance.tools.bench import ros_harness
+
+
+def main(argv: list[str]) -> int:
+    """Run the A/B rounds; 2 on bad arguments."""
+    if not argv or not os.path.isdir(os.path.join(argv[0], "liepc_guidance")):
+        print("usage: bench_ros_ab.py REFERENCE_TREE [ROUNDS]", file=sys.stderr)
+        return 2
+    ref, rounds = os.path.abspath(argv[0]), int(argv[1]) if len(argv) > 1 else 1
+    os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.chdir(tempfile.gettempdir())
+    for _ in range(rounds):
+        for label, path in (("reference", ref), ("this", None)):
+            if path:
+                os.environ["PYTHONPATH"] = path
+            else:
+                os.environ.pop("PYTHONPATH", None)
+            lat = ros_harness.ros_latency(15.0)
+            lock = ros_harness.ros_lockstep(120.0)
+            print(json.dumps({"nodes": label, **{k: round(v, 3) for k, v in lat.items()},
+                              **{f"lockstep_{k}": (round(v, 3) if isinstance(v, float) else v)
+                                 for k, v in lock.items()}}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
