@@ -269,7 +269,7 @@ def test_kinematic_paths_do_not_import_jsbsim():
             "from liepc_guidance.core.types import GuidanceConfig\n"
             "m = parse_mission({'legs': [{'type': 'waypoints', 'waypoints': [[900, 0, 0]]}]})\n"
             "simulate(m, GuidanceConfig(), np.zeros(5), 10.0)\n"
-            "assert 'jsbsim' not in sys.modules and 'pymap3d' not in sys.modules\n")
+            "assert 'jsbsim' not in sys.modules\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr

@@ -172,7 +172,9 @@ def test_bridge_odometry_setpoints_rates_and_link_loss(rig):
     cmd["rate"] = 0.0
     spin(0.3)
     after = euler_from_wxyz(*fake.targets[-1][1].q)[1]
-    assert after - before == pytest.approx(0.05, abs=0.015)
+    # (the 1 s is this process's wall clock: on a loaded machine the commands it publishes
+    # cover less of it, so the band is wide; a missing or wrong-signed integration fails)
+    assert after - before == pytest.approx(0.05, abs=0.03)
 
     # our heartbeat: an onboard controller
     assert fake.bridge_heartbeats

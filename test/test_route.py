@@ -12,7 +12,7 @@ from liepc_guidance.core.mission import WaypointLeg, load_mission_file
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.route import RouteParams, RouteReference, _switch_failures, build_route
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
-from liepc_guidance.core.types import AircraftState, GuidanceConfig
+from liepc_guidance.core.types import AircraftState, FlyableParams, GuidanceConfig
 from liepc_guidance.tools.simulator import simulate
 
 PARAMS = ModelParams()
@@ -173,8 +173,12 @@ def test_route_with_adaptive_h_reaches_every_waypoint(repo_root):
     mission = load_mission_file(str(repo_root / "config/missions/route_adaptive.yaml"), RMIN)
     leg = mission.legs[0]
     assert leg.reference == "route" and leg.adaptive is True
+    # The adaptive rule of the paper's law (flyable features off: with them h starts at
+    # the airframe's 1.35 s, and the feed-forward cost leaves almost no gradient -- h
+    # moves by 0.016 s on this route).
     config = GuidanceConfig(model="3d", adaptive=AdaptiveStep(
-        enabled=True, h_min=0.3, h_max=1.5, max_change=0.005))
+        enabled=True, h_min=0.3, h_max=1.5, max_change=0.005),
+        flyable=FlyableParams.off())
     result = simulate(mission, config, np.zeros(5), t_max=400.0)
     assert result.completed
     reached = [e for _, e in result.events if e.kind.counts_as_reached]

@@ -6,9 +6,11 @@ A mission is an ordered list of legs, in YAML or JSON::
     legs:
       - type: waypoints
         waypoints: [[1000, 0, 0], [1000, 1000, 1000]]   # x, y, z in m (ENU)
-        acceptance_radius: 50      # m, optional (default 50)
+        acceptance_radius: 50      # m, optional (default: the guidance's SwitchParams)
         switching: variable_range  # or: acceptance
         reference: waypoint        # or: route (continuous fillet reference)
+        fly_over: [1]              # fly-over waypoints: true (all), false (none, default:
+                                   # fly-by) or a list of waypoint indices
         adaptive: false            # adaptive prediction interval on this leg
         h: 0.5                     # prediction interval for this leg, s (optional)
       - type: loiter
@@ -44,6 +46,7 @@ import yaml
 
 from liepc_guidance.core.geodetic import GeodeticError, Origin, resolve
 from liepc_guidance.core.references import SegmentPath, pattern_path
+from liepc_guidance.core.switching import SwitchParams
 
 
 class MissionError(ValueError):
@@ -123,12 +126,18 @@ class WaypointLeg:
     """Fly through ``waypoints`` (k x 3, m) in order."""
 
     waypoints: np.ndarray
-    acceptance_radius: float = 50.0
+    acceptance_radius: float = SwitchParams.acceptance_radius
     switching: str = "variable_range"
     reference: str = "waypoint"
     adaptive: bool | None = None
     h: float | None = None
+    fly_over: tuple[bool, ...] = ()
     type: str = "waypoints"
+
+    def __post_init__(self) -> None:
+        """Default: every waypoint fly-by (the paper's variable-range switch)."""
+        if not self.fly_over:
+            self.fly_over = (False,) * len(self.waypoints)
 
 
 @dataclass
@@ -175,7 +184,7 @@ class Mission:
 
 
 _WAYPOINT_KEYS = {"type", "waypoints", "acceptance_radius", "switching", "reference", "adaptive",
-                  "h"}
+                  "h", "fly_over"}
 _LOITER_KEYS = {"type", "pattern", "center", "radius", "length", "heading_deg", "direction",
                 "altitude", "duration", "turns", "entry", "phase", "adaptive", "h"}
 _CHOICES = {
@@ -300,7 +309,8 @@ def _point(value: Any, size: int, where: str) -> tuple[float, ...]:
     return tuple(out)
 
 
-def _parse_waypoints(leg: dict, where: str, limits: Limits) -> WaypointLeg:
+def _parse_waypoints(leg: dict, where: str, limits: Limits,
+                     acceptance_radius: float) -> WaypointLeg:
     raw = leg.get("waypoints")
     if not isinstance(raw, list) or not raw:
         raise MissionError(f"{where}: field 'waypoints' must be a non-empty list of [x, y, z]")
@@ -312,12 +322,32 @@ def _parse_waypoints(leg: dict, where: str, limits: Limits) -> WaypointLeg:
             raise MissionError(f"{where}: waypoints {i - 1} and {i} coincide (zero-length leg)")
     return WaypointLeg(
         waypoints=pts,
-        acceptance_radius=_number(leg, "acceptance_radius", where, positive=True, default=50.0),
+        acceptance_radius=_number(leg, "acceptance_radius", where, positive=True,
+                                  default=acceptance_radius),
         switching=_choice(leg, "switching", where, "variable_range"),
         reference=_choice(leg, "reference", where, "waypoint"),
         adaptive=_flag(leg, "adaptive", where),
         h=_leg_h(leg, where),
+        fly_over=_fly_over(leg, where, len(pts)),
     )
+
+
+def _fly_over(leg: dict, where: str, count: int) -> tuple[bool, ...]:
+    """Per-waypoint fly-over flags from ``fly_over``: a bool or a list of indices."""
+    raw = leg.get("fly_over", False)
+    if isinstance(raw, bool):
+        return (raw,) * count
+    if not isinstance(raw, list) or not all(isinstance(i, int) and not isinstance(i, bool)
+                                            for i in raw):
+        raise MissionError(f"{where}: field 'fly_over' must be true, false or a list of "
+                           f"waypoint indices, got {raw!r}")
+    bad = [i for i in raw if not 0 <= i < count]
+    if bad:
+        raise MissionError(f"{where}: field 'fly_over' names waypoint(s) {bad}, the leg has "
+                           f"waypoints 0..{count - 1}")
+    if len(set(raw)) != len(raw):
+        raise MissionError(f"{where}: field 'fly_over' lists a waypoint twice: {raw}")
+    return tuple(i in raw for i in range(count))
 
 
 def _leg_h(leg: dict, where: str) -> float | None:
@@ -429,7 +459,7 @@ _LEG_KINDS = {"waypoints": _WAYPOINT_KEYS, "loiter": _LOITER_KEYS}
 
 
 def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
-               fence: Geofence | None) -> Leg:
+               fence: Geofence | None, acceptance_radius: float) -> Leg:
     """One leg, validated (fields, extent, geofence)."""
     if not isinstance(raw, dict):
         raise MissionError(f"{where}: must be a mapping, got {type(raw).__name__}")
@@ -440,7 +470,7 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
     unknown = set(raw) - _LEG_KINDS[kind]
     if unknown:
         raise MissionError(f"{where}: unknown field(s) {sorted(map(str, unknown))}")
-    leg = (_parse_waypoints(raw, where, limits) if kind == "waypoints"
+    leg = (_parse_waypoints(raw, where, limits, acceptance_radius) if kind == "waypoints"
            else _parse_loiter(raw, where, min_turn_radius))
     _check_extent(leg, where, limits)
     if fence is not None:
@@ -450,12 +480,15 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
 
 def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
                   limits: Limits = Limits(), fence: Geofence | None = None,
-                  origin: Origin | None = None) -> Mission:
+                  origin: Origin | None = None,
+                  acceptance_radius: float = SwitchParams.acceptance_radius) -> Mission:
     """Parse and validate a mission document (text or already-decoded dict).
 
     ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
     ``origin`` is the map frame's geodetic origin, if it has one (see
     :func:`liepc_guidance.core.geodetic.resolve`: lat/lon points and a document origin).
+    ``acceptance_radius`` (m) is given to waypoint legs that do not set their own: the
+    guidance's ``SwitchParams.acceptance_radius`` (the node's ``acceptance_radius``).
     Raises :class:`MissionError` on any problem; never another exception type.
     """
     original = _document(doc, limits)
@@ -463,7 +496,7 @@ def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
         doc, frame_origin = resolve(original, origin)
     except GeodeticError as exc:
         raise MissionError(str(exc)) from None
-    legs = [_parse_leg(raw, f"leg {i}", min_turn_radius, limits, fence)
+    legs = [_parse_leg(raw, f"leg {i}", min_turn_radius, limits, fence, acceptance_radius)
             for i, raw in enumerate(_raw_legs(doc, limits))]
     try:
         source = json.loads(json.dumps(original))

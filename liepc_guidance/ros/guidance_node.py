@@ -39,6 +39,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
+from liepc_guidance import interfaces
 from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
 from liepc_guidance.core.mission import mission_id
 from liepc_guidance.core.supervisor import (
@@ -60,7 +61,7 @@ from liepc_guidance.ros.conversions import (
     status_to_msg,
     string_from_cdr,
 )
-from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, ODOM_QOS, STATUS_QOS
+from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos, subscription_qos
 from liepc_guidance.ros.qos_watch import QosWatch
 from liepc_guidance.ros.runtime import run_node
 from liepc_guidance.ros.visualization import MissionVisualizer
@@ -105,29 +106,36 @@ class GuidanceNode(Node):
         # an incompatible odom/mission publisher is reported by the 1 Hz graph poll instead.
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
         sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
-        self._cmd_pub = self.create_publisher(Vector3Stamped, "cmd", DATA_QOS, **pub)
-        self._ref_pub = self.create_publisher(PoseStamped, "guidance/reference", DATA_QOS,
-                                              **pub)
-        self._err_pub = self.create_publisher(Vector3Stamped, "guidance/error", DATA_QOS, **pub)
-        self._status_pub = self.create_publisher(DiagnosticStatus, "mission/status", STATUS_QOS,
-                                                 **pub)
-        self._active_pub = self.create_publisher(String, "mission/active", LATCHED_QOS, **pub)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10, **pub)
+        t = interfaces
+        self._cmd_pub = self._publisher(Vector3Stamped, t.CMD, pub)
+        self._ref_pub = self._publisher(PoseStamped, t.REFERENCE, pub)
+        self._err_pub = self._publisher(Vector3Stamped, t.ERROR, pub)
+        self._status_pub = self._publisher(DiagnosticStatus, t.MISSION_STATUS, pub)
+        self._active_pub = self._publisher(String, t.MISSION_ACTIVE, pub)
+        self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS, pub)
         odom_qos = ODOM_QOS[self.settings.odom_qos]
-        self.create_subscription(Odometry, "odom", self._on_odom, odom_qos, raw=True, **sub)
-        self._viz = MissionVisualizer(self, self.settings.odom_frame)
-        self.create_subscription(String, "mission", self._on_mission, LATCHED_QOS, raw=True,
+        self.create_subscription(Odometry, t.ODOM.name, self._on_odom, odom_qos, raw=True,
                                  **sub)
-        self._qos_watch = QosWatch(self, [("odom", odom_qos), ("mission", LATCHED_QOS)])
-        self.create_subscription(Path, "mission/path", self._on_path, LATCHED_QOS, **sub)
-        self._history_sub = self.create_subscription(DiagnosticStatus, "mission/status",
-                                                     self._on_status_history, STATUS_QOS, **sub)
+        self._viz = MissionVisualizer(self, self.settings.odom_frame)
+        mission_qos = subscription_qos(t.MISSION)
+        self.create_subscription(String, t.MISSION.name, self._on_mission, mission_qos,
+                                 raw=True, **sub)
+        self._qos_watch = QosWatch(self, [(t.ODOM.name, odom_qos),
+                                          (t.MISSION.name, mission_qos)])
+        self.create_subscription(Path, t.MISSION_PATH.name, self._on_path,
+                                 subscription_qos(t.MISSION_PATH), **sub)
+        self._history_sub = self.create_subscription(
+            DiagnosticStatus, t.MISSION_STATUS.name, self._on_status_history,
+            subscription_qos(t.MISSION_STATUS), **sub)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._history_timer = self.create_timer(HISTORY_WINDOW, self._end_history, clock=steady)
         self.create_timer(1.0 / self.settings.safe_rate, self._on_stale_timer, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if self.settings.control_mode == "timer":
             self.create_timer(1.0 / self.settings.control_rate, self._on_control_timer)
+
+    def _publisher(self, kind, spec: interfaces.TopicSpec, options: dict):
+        return self.create_publisher(kind, spec.name, publisher_qos(spec), **options)
 
     def _log(self, level: int, text: str, throttle: float = 0.0, key: str = "") -> None:
         """The supervisor's log, throttled per ``key`` (rclpy throttles per call site)."""

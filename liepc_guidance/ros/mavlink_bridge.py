@@ -31,7 +31,6 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import NavSatFix, NavSatStatus
 from std_msgs.msg import String
 
@@ -50,11 +49,11 @@ from liepc_guidance.core.autopilot import (
 from liepc_guidance.core.geodetic import GeodeticError, Origin, parse_origin
 from liepc_guidance.ros.conversions import fill_odometry
 from liepc_guidance.ros.params import ParamSpec, declare
-from liepc_guidance.ros.qos import DATA_QOS, LATCHED_QOS, STATUS_QOS
+from liepc_guidance.ros.qos import CMD_LATEST_QOS, DATA_QOS, LATCHED_QOS, STATUS_QOS
 from liepc_guidance.ros.runtime import run_node
 
 # A control stream wants the newest command, not a backlog: best effort, shallow.
-CMD_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+CMD_QOS = CMD_LATEST_QOS
 
 BRIDGE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("connection", "udpin:127.0.0.1:14550",

@@ -4,7 +4,7 @@
 [--max-bag-duration S] [--max-bag-size BYTES] [--ros-args ...]``
 
 - Subscribes with ``raw=True`` (the CDR bytes are written as received, never re-encoded)
-  to the topics of the interface table (:mod:`liepc_guidance.bags.topics`) with the QoS
+  to the topics of the interface table (:mod:`liepc_guidance.interfaces`) with the QoS
   their publishers use (transient_local for the latched ``mission*`` topics), resolved in
   the node's namespace except ``/clock`` and ``/diagnostics``. A ``--topics`` name that is
   not in the table is subscribed once it appears in the graph, with its advertised type
@@ -40,11 +40,12 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
-from liepc_guidance.bags import topics as bag_topics
+from liepc_guidance import interfaces
 from liepc_guidance.bags.writer import COMPRESSIONS, STORAGES, BagWriteError, SplitBagWriter
 from liepc_guidance.ros.environment import ensure_localhost_discovery
+from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 
 DEFAULT_MAX_BAG_DURATION = 60.0
 """Default split length, s of bag time (0 = never split)."""
@@ -79,7 +80,7 @@ examples:
                              "bag is several times smaller); none (default for sqlite3)")
     parser.add_argument("--topics", nargs="+", metavar="T",
                         help="topics to record (default: the interface table's topics: "
-                             + ", ".join(s.name for s in bag_topics.DEFAULT_TOPICS) + ")")
+                             + ", ".join(s.name for s in interfaces.DEFAULT_TOPICS) + ")")
     parser.add_argument("--max-bag-duration", type=float, default=DEFAULT_MAX_BAG_DURATION,
                         metavar="S", help="start a new split every S seconds of bag time "
                         f"(default {DEFAULT_MAX_BAG_DURATION:g}; 0 = one file)")
@@ -200,26 +201,21 @@ def _offered_qos(infos: list) -> list:
     return out
 
 
-def _record_qos(spec: bag_topics.TopicSpec) -> QoSProfile:
+def _record_qos(spec: interfaces.TopicSpec) -> QoSProfile:
     """The recorder's subscription QoS for ``spec`` (matches its publishers, deep queue)."""
     # A deep reader queue: DDS keeps receiving (and acknowledging) into it while the
     # executor is busy or descheduled, so a recorder that falls behind for a while
     # (lockstep runs several times faster than real time) catches up without loss.
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=max(spec.depth, RECORD_DEPTH),
-        reliability=(ReliabilityPolicy.RELIABLE if spec.reliable
-                     else ReliabilityPolicy.BEST_EFFORT),
-        durability=(DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
-                    else DurabilityPolicy.VOLATILE))
+    return subscription_qos(spec, depth=max(spec.depth, RECORD_DEPTH))
 
 
-def _discovered_spec(topic: str, msgtype: str, infos: list) -> bag_topics.TopicSpec:
+def _discovered_spec(topic: str, msgtype: str, infos: list) -> interfaces.TopicSpec:
     """A topic found in the graph: latched/reliable when all its publishers are."""
     latched = bool(infos) and all(i.qos_profile.durability.name == "TRANSIENT_LOCAL"
                                   for i in infos)
     reliable = bool(infos) and all(i.qos_profile.reliability.name == "RELIABLE"
                                    for i in infos)
-    return bag_topics.TopicSpec(topic, msgtype, reliable=reliable, transient_local=latched)
+    return interfaces.TopicSpec(topic, msgtype, reliable=reliable, transient_local=latched)
 
 
 def _diagnostics_status(node: Recorder) -> DiagnosticStatus:
@@ -241,7 +237,7 @@ class Recorder(Node):
     def __init__(self, args: argparse.Namespace) -> None:
         super().__init__("recorder")
         ns = self.get_namespace()
-        names = args.topics or [s.name for s in bag_topics.DEFAULT_TOPICS]
+        names = args.topics or [s.name for s in interfaces.DEFAULT_TOPICS]
         topics = [self.resolve_topic_name(n) for n in names]
         writer = SplitBagWriter(args.output, args.storage,
                                 max_duration=args.max_bag_duration,
@@ -258,12 +254,13 @@ class Recorder(Node):
         self._pending: list[str] = []
         self._warned: set[str] = set()
         for name, topic in zip(names, topics, strict=True):
-            spec = bag_topics.spec_for(topic, ns) or bag_topics.KNOWN_TOPICS.get(name)
+            spec = interfaces.spec_for(topic, ns) or interfaces.KNOWN_TOPICS.get(name)
             if spec is not None:
                 self._subscribe(topic, spec.msgtype, _record_qos(spec))
             else:
                 self._pending.append(topic)
-        self._diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diag = self.create_publisher(DiagnosticArray, interfaces.DIAGNOSTICS.name,
+                                           publisher_qos(interfaces.DIAGNOSTICS))
         # wall-clock timers: they must tick while simulated time is paused or not started
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(GRAPH_POLL_PERIOD, self._poll_graph, clock=steady)

@@ -26,7 +26,6 @@ scenario's kinematic plant by default).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 import time
@@ -39,6 +38,8 @@ from liepc_guidance.core.metrics import (
     CAPTURE_THRESHOLD,
     Bounds,
     FlightSeries,
+    bank_rate_rms,
+    bank_reversals,
     compute_metrics,
     time_to_capture,
 )
@@ -55,9 +56,7 @@ CONTROL_RATE = 50.0
 def fly(scenario: Scenario, controller: Controller,
         plant: str = DEFAULT_PLANT) -> tuple[Mission, SimResult]:
     """Fly ``scenario`` with ``controller`` on ``plant`` (:data:`.plants.PLANTS`) offline."""
-    config = controller.config(scenario.model)
-    if controller.knows_lag:
-        config = dataclasses.replace(config, bank_lag=scenario.bank_tau)
+    config = scenario.configure(controller.config(scenario.model), controller.knows_lag)
     mission = scenario.mission(config.params, controller.loiter, controller.waypoints)
     result = simulate(mission, config, scenarios.initial_array(scenario), scenario.t_max,
                       CONTROL_RATE, plant=plant_for(plant, scenario, config.params))
@@ -124,7 +123,7 @@ def quality(scenario: Scenario, controller: Controller) -> dict:
     t0 = time.perf_counter()
     mission, result = fly(scenario, controller)
     wall = time.perf_counter() - t0
-    params = controller.config(scenario.model).params
+    params = scenario.configure(controller.config(scenario.model), False).params
     series = FlightSeries.from_sim_result(result, name=f"{scenario.name}/{controller.key}")
     flight = compute_metrics(series, mission, Bounds.from_params(params))
     total_wp = sum(len(leg.waypoints) for leg in mission.legs if isinstance(leg, WaypointLeg))
@@ -137,6 +136,10 @@ def quality(scenario: Scenario, controller: Controller) -> dict:
         "violations": flight.violations.total,
         "max_bank_deg": flight.violations.max_abs_bank_deg,
         "max_gamma_deg": flight.violations.max_abs_gamma_deg,
+        "bank_reversals_20deg": bank_reversals(result.bank),
+        "bank_rate_rms_deg_s": bank_rate_rms(result.t, result.bank),
+        "closest_approach_m": [e.closest_approach for _, e in result.events
+                               if e.kind.is_waypoint],
         "wall_s": wall,
     }
     if any(isinstance(leg, LoiterLeg) for leg in mission.legs):
