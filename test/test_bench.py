@@ -56,8 +56,11 @@ def test_quick_quality_compares_every_controller(quick_report):
         assert m["violations"] == 0
     b = quick_report["bounds"]["waypoint_single"]
     assert b["metric"] == "finish_s" and b["bound_s"] > 0
-    # No flight can beat the physical bound.
-    assert all(ratio >= 1.0 for ratio in b["ratios"].values())
+    # No flight can beat the physical bound (a law's own-switch bound is an estimate).
+    own = b.get("controller_bounds_s", {})
+    assert all(ratio >= 1.0 for key, ratio in b["ratios"].items() if key not in own)
+    assert all(b["ratios"][key] >= 0.97 for key in own)
+    assert b["below_bound"] == []
     assert quick_report["ros"]["measured"] is False
 
 
@@ -83,6 +86,13 @@ def test_markdown_has_the_four_tables(quick_report):
                     "## Goals"):
         assert heading in text
     assert "Not measured" in text
+    assert "| scenario | bank TV deg/s | reversals > 20 deg |" in text
+    q = quick_report["quality"]["waypoint_single"]["liepc_best"]["smoothness"]
+    smooth = text[text.index("| scenario | bank TV deg/s"):]
+    row = next(line for line in smooth.splitlines() if line.startswith("| waypoint_single |"))
+    keys = [c.key for c in scenarios.CONTROLLERS]
+    cells = row.split("|")[3].split("/")
+    assert cells[keys.index("liepc_best")].strip() == str(q["bank_reversals"])
 
 
 def _result(xy: np.ndarray, waypoint: np.ndarray) -> SimResult:
@@ -137,7 +147,8 @@ def test_scenario_set_covers_the_issue():
                         for s in wind)
     for s in scenarios.scenarios():  # every mission document parses for every controller
         for c in scenarios.CONTROLLERS:
-            s.mission(c.config(s.model).params, c.loiter, c.waypoints)
+            s.mission(s.configure(c.config(s.model), c.knows_lag).params, c.loiter,
+                      c.waypoints)
 
 
 @pytest.mark.ros
@@ -233,3 +244,46 @@ def test_cli_rejects_a_bad_goals_file_before_flying(tmp_path, capsys):
     assert "is not YAML" in capsys.readouterr().err
     assert bench.main(["--goals", str(tmp_path / "none.yaml"), "--no-compute"]) == 2
     assert "cannot read goals file" in capsys.readouterr().err
+
+
+def test_plant_names_are_checked_before_any_flight(capsys):
+    from liepc_guidance.tools.bench.plants import choice_of
+    assert choice_of("kinematic").kind == "kinematic"
+    assert choice_of("jsbsim:c172x").aircraft == "c172x"
+    for bad in ("jsbsim", "jsbsim:", "jsbsim:no_such_airframe", "x-plane"):
+        with pytest.raises(ValueError, match="plant"):
+            choice_of(bad)
+    assert bench.main(["--no-compute", "--plants", "jsbsim:no_such_airframe"]) == 2
+    assert "no_such_airframe" in capsys.readouterr().err
+
+
+def test_jsbsim_plant_flies_the_airframe_and_skips_what_it_cannot_fly():
+    from liepc_guidance.tools.bench.plants import plant_for
+    from liepc_guidance.tools.bench.quality import quality_table
+    from sim_node.jsbsim_plant import JSBSimParams
+
+    single, tight = scenarios.select(["waypoint_single", "loiter_tight_centre"])
+    best = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
+    flight = plant_for("jsbsim:f16", single, single.configure(best.config("planar"), True),
+                       True, (3, 9))
+    assert isinstance(flight.spec, JSBSimParams) and flight.angles_from_velocity
+    assert flight.spec.turbulence_severity == 3 and flight.spec.turbulence_seed == 9
+    assert flight.config.params.speed == pytest.approx(150.0)  # the f16's cruise speed
+    assert flight.config.npfg_roll_tc == flight.config.bank_lag > 0  # told its roll lag
+    paper = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_paper")
+    untold = plant_for("jsbsim:f16", single, paper.config("planar"), False)
+    assert untold.config.bank_lag == 0.0  # the paper's law is not told the lag
+    skipped: dict = {}
+    table = quality_table([tight], 1, False, "jsbsim:f16", skipped)
+    assert table == {"loiter_tight_centre": {}}  # R = 500 m < the f16's R_min
+    assert all("minimum turn radius" in why for why in skipped.values()) and skipped
+
+
+def test_render_prints_the_markdown_of_a_saved_report(quick_report, tmp_path, capsys):
+    saved = tmp_path / "bench.json"
+    saved.write_text(json.dumps(quick_report))
+    assert bench.main(["--render", str(saved)]) == 0
+    assert capsys.readouterr().out == markdown(quick_report)
+    (tmp_path / "bad.json").write_text("[1, 2]")
+    assert bench.main(["--render", str(tmp_path / "bad.json")]) == 2
+    assert "not a liepc-bench JSON report" in capsys.readouterr().err

@@ -128,6 +128,10 @@ class Guidance:
         # Own copy of the parameters: the wind estimate is written into them, and must not
         # leak into the caller's config or into another vehicle built from the same one.
         config = replace(config, params=replace(config.params))
+        if config.law != "liepc":
+            # The flyable extras (lag lead, state filter, carrot, rate limit) are LiePC's;
+            # the baselines fly their published law as is.
+            config = replace(config, flyable=FlyableParams.off())
         self.config = config
         self.law = make_law(config)
         self.params = config.params
