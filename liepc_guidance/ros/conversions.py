@@ -77,13 +77,39 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 
 # -- odometry ----------------------------------------------------------------------------------
-def fill_odometry(msg: Odometry, stamp_ns: int, state: np.ndarray, bank_paper: float,
-                  ground_velocity: np.ndarray) -> None:
-    """Write the kinematic plant state into a preallocated Odometry (frames set by the caller).
+def odometry_fields(state: np.ndarray, bank_paper: float, ground_velocity: np.ndarray
+                    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(pose, twist) floats of the kinematic plant state as the Odometry carries them.
 
     ``state`` = [x, y, z, psi, gamma] (m, rad), ``bank_paper`` in the paper's sign,
     ``ground_velocity`` (vx, vy, vz) in the map frame, m/s. The attitude is
     (-bank, -gamma, psi): the kinematic model has no sideslip or angle of attack.
+    """
+    return odometry_pose_fields(state[:3], (-bank_paper, -float(state[4]), float(state[3])),
+                                ground_velocity)
+
+
+def odometry_pose_fields(position: np.ndarray, attitude: tuple[float, float, float],
+                         ground_velocity: np.ndarray
+                         ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(pose, twist) floats of position, attitude and earth-relative velocity.
+
+    ``attitude`` = (roll, pitch, yaw) of base_link (FLU) in map (ENU), rad. ``pose`` =
+    position xyz + orientation xyzw; ``twist`` = the velocity (map frame, m/s) rotated into
+    base_link, as REP-103 wants, + angular xyz (zero). The order of
+    :class:`liepc_guidance.cdr.OdometryEncoder`.
+    """
+    roll, pitch, yaw = (float(a) for a in attitude)
+    body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(ground_velocity, dtype=float)
+    pose = (*(float(v) for v in position[:3]), *quaternion_from_euler(roll, pitch, yaw))
+    return pose, (float(body[0]), float(body[1]), float(body[2]), 0.0, 0.0, 0.0)
+
+
+def fill_odometry(msg: Odometry, stamp_ns: int, state: np.ndarray, bank_paper: float,
+                  ground_velocity: np.ndarray) -> None:
+    """Write the kinematic plant state into a preallocated Odometry (frames set by the caller).
+
+    Arguments as :func:`odometry_fields`.
     """
     fill_odometry_pose(msg, stamp_ns, state[:3], (-bank_paper, -float(state[4]),
                                                   float(state[3])), ground_velocity)
@@ -94,44 +120,52 @@ def fill_odometry_pose(msg: Odometry, stamp_ns: int, position: np.ndarray,
                        ground_velocity: np.ndarray) -> None:
     """Write position, attitude and earth-relative velocity into a preallocated Odometry.
 
-    ``attitude`` = (roll, pitch, yaw) of base_link (FLU) in map (ENU), rad; the twist gets
-    the velocity (map frame, m/s) rotated into base_link, as REP-103 wants.
+    Arguments as :func:`odometry_pose_fields`; the angular twist is left as it is.
     """
     set_stamp(msg.header.stamp, stamp_ns)
-    pose = msg.pose.pose
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position[:3])
-    roll, pitch, yaw = (float(a) for a in attitude)
-    q = pose.orientation
-    q.x, q.y, q.z, q.w = quaternion_from_euler(roll, pitch, yaw)
-    body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(ground_velocity, dtype=float)
+    pose, twist = odometry_pose_fields(position, attitude, ground_velocity)
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = pose
     lin = msg.twist.twist.linear
-    lin.x, lin.y, lin.z = float(body[0]), float(body[1]), float(body[2])
+    lin.x, lin.y, lin.z = twist[:3]
 
 
 def odometry_to_state(msg: Odometry, frame_id: str = "map",
                       angles_from_velocity: bool = False) -> AircraftState:
     """Validated AircraftState of an Odometry message; raises :class:`OdometryError`.
 
+    As :func:`state_from_odometry`, from the message's fields.
+    """
+    p = msg.pose.pose.position
+    q = msg.pose.pose.orientation
+    v = msg.twist.twist.linear
+    return state_from_odometry(msg.header.frame_id,
+                               (p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z), frame_id,
+                               angles_from_velocity)
+
+
+def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "map",
+                        angles_from_velocity: bool = False) -> AircraftState:
+    """Validated AircraftState of decoded Odometry fields; raises :class:`OdometryError`.
+
+    ``values`` starts with position xyz, orientation xyzw, body linear velocity xyz (the
+    order of :func:`liepc_guidance.cdr.decode_odometry`; further values are ignored).
     Checked: frame, finite position/orientation/velocity, non-zero quaternion norm.
     psi and gamma are yaw and -pitch of the pose, or with ``angles_from_velocity`` the
     course and flight-path angle of the twist's earth-relative velocity (when it is not
     near zero; :meth:`AircraftState.with_velocity_angles`).
     """
-    if msg.header.frame_id != frame_id:
-        raise OdometryError("wrong_frame",
-                            f"frame_id {msg.header.frame_id!r}, expected {frame_id!r}")
-    p = msg.pose.pose.position
-    q = msg.pose.pose.orientation
-    v = msg.twist.twist.linear
-    values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z)
-    if not all(math.isfinite(a) for a in values):
+    if frame != frame_id:
+        raise OdometryError("wrong_frame", f"frame_id {frame!r}, expected {frame_id!r}")
+    px, py, pz, qx, qy, qz, qw, vx, vy, vz = values[:10]
+    if not all(math.isfinite(a) for a in values[:10]):
         raise OdometryError("not_finite", "NaN or infinite field")
-    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if norm < 1e-6:
         raise OdometryError("bad_quaternion", f"quaternion norm {norm:.3g}")
-    roll, pitch, yaw = euler_from_quaternion(q.x / norm, q.y / norm, q.z / norm, q.w / norm)
-    full = np.array([p.x, p.y, p.z, yaw, -pitch])
-    velocity = rotation_matrix(roll, pitch, yaw) @ np.array([v.x, v.y, v.z])
+    roll, pitch, yaw = euler_from_quaternion(qx / norm, qy / norm, qz / norm, qw / norm)
+    full = np.array([px, py, pz, yaw, -pitch])
+    velocity = rotation_matrix(roll, pitch, yaw) @ np.array([vx, vy, vz])
     state = AircraftState(full=full, ground_velocity=velocity)
     return state.with_velocity_angles() if angles_from_velocity else state
 

@@ -1,8 +1,11 @@
 """guidance_node: the core's mission supervisor as a ROS 2 node (docs/NODES.md).
 
-Subscribes ``odom``, ``mission`` (raw CDR, so non-UTF-8 documents are rejected, not
-crashed on), ``mission/path``; publishes ``cmd``, ``guidance/reference``,
-``guidance/error``, ``mission/status``, ``mission/active`` and ``/diagnostics``.
+Subscribes ``odom`` (raw CDR, decoded by :mod:`liepc_guidance.cdr` straight into the
+core's state: no message objects on the control path), ``mission`` (raw CDR, so non-UTF-8
+documents are rejected, not crashed on), ``mission/path``; publishes ``cmd`` (encoded
+directly), ``guidance/reference`` and ``guidance/error`` (only while someone listens),
+``mission/status``, ``mission/active`` and ``/diagnostics`` (1 Hz, only while someone
+listens).
 
 Every decision (which mission, which command, which status) is made by
 :class:`liepc_guidance.core.supervisor.MissionSupervisor`; this node decodes messages,
@@ -40,6 +43,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from liepc_guidance import interfaces
+from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
 from liepc_guidance.core.mission import MissionError, mission_id
 from liepc_guidance.core.supervisor import (
     HISTORY_WINDOW,
@@ -52,16 +56,16 @@ from liepc_guidance.core.supervisor import (
 from liepc_guidance.ros import params as node_params
 from liepc_guidance.ros.conversions import (
     OdometryError,
-    odometry_to_state,
     quaternion_from_euler,
     set_stamp,
-    stamp_to_ns,
+    state_from_odometry,
     status_from_msg,
     status_to_msg,
     string_from_cdr,
 )
 from liepc_guidance.ros.parse_worker import ParseJob, ParseResult, ParseWorker, StartResult
 from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos, subscription_qos
+from liepc_guidance.ros.qos_watch import QosWatch
 from liepc_guidance.ros.runtime import run_node
 from liepc_guidance.ros.visualization import MissionVisualizer
 
@@ -120,15 +124,14 @@ class GuidanceNode(Node):
 
     # -- set-up -------------------------------------------------------------------------------
     def _make_interfaces(self) -> None:
-        self._cmd = Vector3Stamped()
-        self._cmd.header.frame_id = "base_link"
+        self._cmd = Vector3StampedEncoder("base_link")
         self._ref = PoseStamped()
         self._ref.header.frame_id = "map"
         self._err = Vector3Stamped()
         self._err.header.frame_id = "map"
         # Each publisher/subscription's default QoS-event handlers are two more entries in
-        # the executor's wait set, rebuilt on every spin: kept only where a mismatch would
-        # silently cut the node off (odom in, mission in).
+        # the executor's wait set, rebuilt on every spin (every odometry message): none here;
+        # an incompatible odom/mission publisher is reported by the 1 Hz graph poll instead.
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
         sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
         t = interfaces
@@ -138,11 +141,15 @@ class GuidanceNode(Node):
         self._status_pub = self._publisher(DiagnosticStatus, t.MISSION_STATUS, pub)
         self._active_pub = self._publisher(String, t.MISSION_ACTIVE, pub)
         self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS, pub)
-        self.create_subscription(Odometry, t.ODOM.name, self._on_odom,
-                                 ODOM_QOS[self.settings.odom_qos])
+        odom_qos = ODOM_QOS[self.settings.odom_qos]
+        self.create_subscription(Odometry, t.ODOM.name, self._on_odom, odom_qos, raw=True,
+                                 **sub)
         self._viz = MissionVisualizer(self, self.settings.odom_frame)
-        self.create_subscription(String, t.MISSION.name, self._on_mission,
-                                 subscription_qos(t.MISSION), raw=True)
+        mission_qos = subscription_qos(t.MISSION)
+        self.create_subscription(String, t.MISSION.name, self._on_mission, mission_qos,
+                                 raw=True, **sub)
+        self._qos_watch = QosWatch(self, [(t.ODOM.name, odom_qos),
+                                          (t.MISSION.name, mission_qos)])
         self.create_subscription(Path, t.MISSION_PATH.name, self._on_path,
                                  subscription_qos(t.MISSION_PATH), raw=True, **sub)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -192,11 +199,9 @@ class GuidanceNode(Node):
             self._publish_command(out.command)
 
     def _publish_command(self, command: Command) -> None:
-        cmd = self._cmd
-        set_stamp(cmd.header.stamp, command.stamp_ns)
-        cmd.vector.x = -command.bank          # ROS sign: positive = right wing down
-        cmd.vector.y = command.gamma_rate
-        self._cmd_pub.publish(cmd)
+        # ROS sign: positive x = right wing down. Bytes: rclpy publishes them as they are.
+        self._cmd_pub.publish(self._cmd.encode(command.stamp_ns, -command.bank,
+                                               command.gamma_rate, 0.0))
         out = command.output
         # Each publish costs ~0.1 ms of this loop even with nobody listening; the analysis
         # topics are only built and sent to matched subscribers (a recorder, a plotter).
@@ -204,17 +209,20 @@ class GuidanceNode(Node):
                                        and self._err_pub.get_subscription_count() == 0):
             return
         ref, err = self._ref, self._err
-        ref.header.stamp = cmd.header.stamp
+        set_stamp(ref.header.stamp, command.stamp_ns)
         r = out.reference
         p, q = ref.pose.position, ref.pose.orientation
         p.x, p.y, p.z = float(r[0]), float(r[1]), float(r[2])
         q.x, q.y, q.z, q.w = quaternion_from_euler(0.0, -float(r[4]), float(r[3]))
         self._ref_pub.publish(ref)
-        err.header.stamp = cmd.header.stamp
+        err.header.stamp = ref.header.stamp
         err.vector.x, err.vector.y, err.vector.z = out.point_error, out.cross_track, out.h
         self._err_pub.publish(err)
 
     def _publish_diagnostics(self) -> None:
+        self._qos_watch.check()
+        if self._diag_pub.get_subscription_count() == 0:
+            return  # nobody listens: the counters are not lost, the next listener sees them
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         status = self.sup.status
@@ -239,10 +247,10 @@ class GuidanceNode(Node):
         except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
             self._log(logging.ERROR, f"{what} failed: {exc!r}", 2.0, what)
 
-    def _on_odom(self, msg: Odometry, info: dict) -> None:
-        self._guarded("odometry callback", self._odometry, msg, info)
+    def _on_odom(self, raw: bytes, info: dict) -> None:
+        self._guarded("odometry callback", self._odometry, raw, info)
 
-    def _odometry(self, msg: Odometry, info: dict) -> Outputs | None:
+    def _odometry(self, raw: bytes, info: dict) -> Outputs | None:
         max_age = self.settings.values.get("odom_max_age", 0.0)
         source = info.get("source_timestamp") or 0
         if max_age > 0.0 and source > 0 and time.time_ns() - source > max_age * 1e9:
@@ -252,17 +260,20 @@ class GuidanceNode(Node):
                                                " s old (source timestamp)")
             return None
         try:
-            state = odometry_to_state(msg, self.settings.odom_frame,
-                                      self.settings.angles_from_velocity)
+            stamp, frame, _, values = decode_odometry(raw)
+            state = state_from_odometry(frame, values, self.settings.odom_frame,
+                                        self.settings.angles_from_velocity)
         except OdometryError as exc:
             self.sup.on_odometry_error(exc.reason, str(exc))
             return None
-        self._viz.on_position(msg.header.stamp, *(float(v) for v in state.full[:3]))
+        except CdrError as exc:
+            self.sup.on_odometry_error("undecodable", str(exc))
+            return None
+        self._viz.on_position(stamp, *values[:3])
         # rclpy's message info carries no publisher GID (7.1.6): publisher pinning is the
         # gate's, not available here; the number of odom publishers is on /diagnostics.
         clock = self.get_clock().now().nanoseconds if self._sim_clock else None
-        return self.sup.on_odometry(stamp_to_ns(msg.header.stamp), state, time.monotonic(),
-                                    clock_ns=clock)
+        return self.sup.on_odometry(stamp, state, time.monotonic(), clock_ns=clock)
 
     def _on_control_timer(self) -> None:
         self._guarded("control timer", lambda: self.sup.on_control_tick(time.monotonic()))

@@ -20,11 +20,13 @@ import math
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from visualization_msgs.msg import Marker, MarkerArray
 
 from liepc_guidance.core.mission import Mission
 from liepc_guidance.core.plan_geometry import Shape, ShapeKind, plan_points, plan_shapes
 from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.ros.conversions import set_stamp
 from liepc_guidance.ros.qos import LATCHED_QOS
 
 TRACK_SPACING = 5.0
@@ -76,6 +78,17 @@ def plan_markers(mission: Mission, min_turn_radius: float, switch: SwitchParams,
                                                                switch)])
 
 
+def transform_from_pose(stamp_ns: int, frame_id: str, child_frame_id: str,
+                        pose: tuple[float, ...]) -> TransformStamped:
+    """frame_id -> child_frame_id at ``pose`` (position xyz, orientation xyzw) for /tf."""
+    t = TransformStamped()
+    set_stamp(t.header.stamp, stamp_ns)
+    t.header.frame_id, t.child_frame_id = frame_id, child_frame_id
+    tr, q = t.transform.translation, t.transform.rotation
+    tr.x, tr.y, tr.z, q.x, q.y, q.z, q.w = pose
+    return t
+
+
 def transform_from_odometry(odom: Odometry) -> TransformStamped:
     """map -> base_link of an odometry message (for /tf)."""
     t = TransformStamped()
@@ -93,9 +106,13 @@ class MissionVisualizer:
 
     def __init__(self, node, frame_id: str = "map") -> None:
         self.node, self.frame_id = node, frame_id
-        self._plan_pub = node.create_publisher(Path, "mission/plan", LATCHED_QOS)
-        self._markers_pub = node.create_publisher(MarkerArray, "mission/markers", LATCHED_QOS)
-        self._track_pub = node.create_publisher(Path, "guidance/track", 10)
+        # No default QoS-event handlers: each is two entries more in the wait set the
+        # node's executor rebuilds for every odometry message.
+        pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+        self._plan_pub = node.create_publisher(Path, "mission/plan", LATCHED_QOS, **pub)
+        self._markers_pub = node.create_publisher(MarkerArray, "mission/markers", LATCHED_QOS,
+                                                  **pub)
+        self._track_pub = node.create_publisher(Path, "guidance/track", 10, **pub)
         self._track = Path()
         self._track.header.frame_id = frame_id
         self._last: tuple[float, float, float] | None = None
@@ -113,13 +130,14 @@ class MissionVisualizer:
         self._track.poses.clear()
         self._last = None
 
-    def on_position(self, stamp, x: float, y: float, z: float) -> None:
-        """Odometry position (m): appended to the track every ``TRACK_SPACING`` m."""
+    def on_position(self, stamp_ns: int, x: float, y: float, z: float) -> None:
+        """Odometry position (m) stamped ``stamp_ns``: appended every ``TRACK_SPACING`` m."""
         if self._last is not None and math.dist(self._last, (x, y, z)) < TRACK_SPACING:
             return
         self._last = (x, y, z)
         pose = PoseStamped()
-        pose.header.frame_id, pose.header.stamp = self.frame_id, stamp
+        pose.header.frame_id = self.frame_id
+        set_stamp(pose.header.stamp, stamp_ns)
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
         pose.pose.orientation.w = 1.0
         self._track.poses.append(pose)

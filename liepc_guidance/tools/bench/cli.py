@@ -177,7 +177,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
     report["bounds"] = bound_ratios([s for s in selected if s.name in report["quality"]],
                                     report["quality"])
     report["ros"] = ros_section(args.ros, 3.0 if args.quick else 20.0,
-                                20.0 if args.quick else 120.0)
+                                20.0 if args.quick else 120.0, args.plant, args.aircraft)
     if args.recording:
         report["recording"] = recording_section(args.quick)
     report["goals"] = evaluate(book, report["quality"], report["bounds"],
