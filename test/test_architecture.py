@@ -172,3 +172,14 @@ def test_qos_profiles_are_built_in_one_place():
     files = [p for package in (*PACKAGES, "test") for p in sorted((ROOT / package).rglob("*.py"))]
     builders = {str(p.relative_to(ROOT)) for p in files if _calls(p, "QoSProfile")}
     assert builders == {"liepc_guidance/ros/qos.py"}
+
+
+MAX_MODULE_LINES = 620
+"""Issue 11's "no product module over ~600 lines": a module that grows past it is split."""
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_no_product_module_is_too_long(package):
+    long = {str(p.relative_to(ROOT)): n for p in sorted((ROOT / package).rglob("*.py"))
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES}
+    assert not long, long

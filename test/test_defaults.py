@@ -12,7 +12,7 @@ from rclpy.parameter import Parameter
 
 from liepc_guidance.core.mission import Limits, parse_mission
 from liepc_guidance.core.models import GRAVITY, ModelParams
-from liepc_guidance.core.supervisor import SupervisorSettings
+from liepc_guidance.core.supervisor_io import SupervisorSettings
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.ros import params as node_params

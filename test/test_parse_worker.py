@@ -13,7 +13,7 @@ import time
 import pytest
 
 from liepc_guidance.core.mission import mission_id
-from liepc_guidance.core.supervisor import StartRequest, SupervisorSettings
+from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings
 from liepc_guidance.ros.parse_worker import ParseJob, ParseWorker, run_job
 
 SETTINGS = SupervisorSettings()

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from liepc_guidance.core.controller import AdaptiveStep
 from liepc_guidance.core.mission import WaypointLeg, load_mission_file
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.route import RouteParams, RouteReference, _switch_failures, build_route
+from liepc_guidance.core.route import RouteReference
+from liepc_guidance.core.route_geometry import RouteParams, _switch_failures, build_route
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.types import AircraftState, FlyableParams, GuidanceConfig
 from liepc_guidance.tools.simulator import simulate

@@ -19,11 +19,8 @@ from liepc_guidance.core.mission import Geofence, mission_id, parse_mission
 from liepc_guidance.core.odometry_gate import GateParams
 from liepc_guidance.core.resume import FileResumeStore
 from liepc_guidance.core.status import MissionStatus
-from liepc_guidance.core.supervisor import (
-    MissionSupervisor,
-    SupervisorSettings,
-    parse_result,
-)
+from liepc_guidance.core.supervisor import MissionSupervisor
+from liepc_guidance.core.supervisor_io import SupervisorSettings, parse_result
 from liepc_guidance.core.types import AircraftState, GuidanceConfig
 from sim_node.plant import Plant, PlantParams
 

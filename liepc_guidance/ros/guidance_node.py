@@ -45,10 +45,10 @@ from std_msgs.msg import String
 from liepc_guidance import interfaces
 from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
 from liepc_guidance.core.mission import MissionError, mission_id
-from liepc_guidance.core.supervisor import (
+from liepc_guidance.core.supervisor import MissionSupervisor
+from liepc_guidance.core.supervisor_io import (
     HISTORY_WINDOW,
     Command,
-    MissionSupervisor,
     Outputs,
     StartRequest,
     SupervisorSettings,

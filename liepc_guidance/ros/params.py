@@ -2,7 +2,7 @@
 
 :data:`GUIDANCE_PARAMETERS` lists every parameter with its default, unit, range and
 description; :func:`declare` turns them into ``ParameterDescriptor``s. :func:`settings_from`
-builds a :class:`~liepc_guidance.core.supervisor.SupervisorSettings` (``GuidanceConfig`` +
+builds a :class:`~liepc_guidance.core.supervisor_io.SupervisorSettings` (``GuidanceConfig`` +
 ``Limits`` + ``Geofence`` + node options) from a ``{name: value}`` dict and raises
 ``ValueError`` naming the bad parameter.
 Angles are given in degrees in the parameters and converted to radians here.
@@ -23,7 +23,7 @@ from liepc_guidance.core.geodetic import GeodeticError, Origin
 from liepc_guidance.core.mission import MAX_ACCEPTANCE_RADIUS, Geofence, Limits
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.odometry_gate import GateParams
-from liepc_guidance.core.supervisor import SupervisorSettings
+from liepc_guidance.core.supervisor_io import SupervisorSettings
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import L1_SWITCHING, LAWS, GuidanceConfig
 from liepc_guidance.share import airframe

@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 
 from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.mission import Mission, MissionError, mission_id
-from liepc_guidance.core.supervisor import StartRequest, SupervisorSettings, parse_document
+from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings, parse_document
 from liepc_guidance.ros.conversions import path_to_document
 
 WORKER_NICENESS = 15

@@ -1,0 +1,462 @@
+"""Route geometry: the flyable path through a waypoint leg, built once per leg.
+
+The fillet / loop / climb construction, the altitude profile, the segment tables and the
+check that the switcher, run along the built path, switches every waypoint. The route
+reference that flies it is :class:`liepc_guidance.core.route.RouteReference`; the design
+is described in :mod:`liepc_guidance.core.route`.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import (
+    Segment,
+    SegmentPath,
+    wrap_angle,
+)
+from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher, switch_distance
+
+if TYPE_CHECKING:  # only for annotations: guidance imports this module lazily
+    pass
+
+TWO_PI = 2.0 * math.pi
+_TINY = 1e-6  # m or rad: below this a move is dropped
+
+
+@dataclass(frozen=True)
+class RouteParams:
+    """How a waypoint leg is turned into a route.
+
+    Attributes:
+        radius_factor: fillet and turn radius as a multiple of R_min (>= 1).
+        climb_fraction: largest route climb angle as a fraction of gamma_max (0..1];
+            below 1 it leaves the controller authority to correct altitude errors.
+        gamma_ramp_rate: largest rate of change of the reference gamma, rad/s.
+        lead: how far the reference may run ahead of the aircraft's projection, m.
+        lag: how far it may stay behind the projection, m.
+        switch_margin: closest approach of a fillet must be this far inside the
+            waypoint's switching distance, m (room for tracking error).
+        extension_factor: length of the straight after the last waypoint, in R_min.
+        check_step: spacing of the samples on which the switcher is checked, m.
+        window_back, window_ahead: projection search window around the previous
+            projection, in R_min.
+        replan_wind: rebuild the rest of the route when the wind estimate exceeds the
+            wind its turns were planned for by this much, m/s.
+    """
+
+    radius_factor: float = 1.1
+    climb_fraction: float = 0.8
+    gamma_ramp_rate: float = math.radians(2.0)
+    lead: float = 0.0
+    lag: float = 0.0
+    switch_margin: float = 10.0
+    extension_factor: float = 20.0
+    check_step: float = 10.0
+    window_back: float = 0.5
+    window_ahead: float = 3.0
+    replan_wind: float = 3.0
+
+    def __post_init__(self) -> None:
+        """Reject values that cannot give a flyable route."""
+        if not self.radius_factor >= 1.0:
+            raise ValueError(f"radius_factor must be >= 1, got {self.radius_factor}")
+        if not 0.0 < self.climb_fraction <= 1.0:
+            raise ValueError(f"climb_fraction must be in (0, 1], got {self.climb_fraction}")
+        positive = ("gamma_ramp_rate", "extension_factor", "check_step", "window_ahead",
+                    "replan_wind")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        for name in ("lead", "lag", "switch_margin", "window_back"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+
+
+class AltitudeProfile:
+    """Altitude z(s) whose slope gamma(s) = dz/ds is piecewise linear in s.
+
+    Knots ``(s_j, gamma_j)`` with gamma linear in between; z is integrated exactly.
+    Outside ``[s_0, s_last]`` the profile is clamped.
+    """
+
+    def __init__(self, z0: float, knots_s: list[float], knots_gamma: list[float]) -> None:
+        """``knots_s`` non-decreasing arc lengths (m), ``knots_gamma`` slopes (rad)."""
+        self.s = np.asarray(knots_s, dtype=float)
+        self.gamma = np.asarray(knots_gamma, dtype=float)
+        ds = np.diff(self.s)
+        if np.any(ds < 0):
+            raise ValueError("altitude profile knots must be non-decreasing")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.slope = np.where(ds > 0, np.diff(self.gamma) / np.where(ds > 0, ds, 1), 0.0)
+        self.z = z0 + np.concatenate(([0.0], np.cumsum(ds * (self.gamma[:-1]
+                                                              + self.gamma[1:]) / 2)))
+        self._s_list = self.s.tolist()
+
+    def altitude(self, s: np.ndarray) -> np.ndarray:
+        """z at the arc lengths ``s`` (vectorised), m."""
+        s = np.clip(np.asarray(s, dtype=float), self.s[0], self.s[-1])
+        j = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
+        u = s - self.s[j]
+        return self.z[j] + self.gamma[j] * u + 0.5 * self.slope[j] * u * u
+
+    def at(self, s: float) -> tuple[float, float, float]:
+        """(z in m, gamma in rad, dgamma/ds in rad/m) at arc length ``s``."""
+        s = min(max(s, self._s_list[0]), self._s_list[-1])
+        j = min(bisect.bisect_right(self._s_list, s) - 1, len(self._s_list) - 2)
+        u = s - self._s_list[j]
+        k = float(self.slope[j])
+        g = float(self.gamma[j]) + k * u
+        return float(self.z[j]) + float(self.gamma[j]) * u + 0.5 * k * u * u, g, k
+
+
+@dataclass
+class RouteGeometry:
+    """A built route: horizontal path, altitude profile, and where the waypoints are.
+
+    Attributes:
+        path: the horizontal path (open), starting at the aircraft.
+        profile: altitude over the path's arc length.
+        waypoint_s: arc length of each waypoint's closest point, m.
+        approach: course of the straight leading to each waypoint, rad.
+        fly_over: True where the waypoint is flown over instead of filleted.
+        loops: number of helical climb/descent circles before each waypoint.
+        radius: fillet and turn radius, m.
+        min_turn_radius: R_min of the aircraft, m.
+        route_length: arc length of the last waypoint (the extension excluded), m.
+        unserved: waypoints that a switcher riding the ideal route would not count as
+            reached or switched even when flown over -- in practice only a waypoint
+            inside the turn circle of the previous point (closer than about 2 R), which
+            the switcher's pass-by rule handles as documented in ``switching``.
+    """
+
+    path: SegmentPath
+    profile: AltitudeProfile
+    waypoint_s: np.ndarray
+    approach: np.ndarray
+    fly_over: list[bool]
+    loops: list[int]
+    radius: float
+    min_turn_radius: float
+    route_length: float = 0.0
+    unserved: list[int] = field(default_factory=list)
+    table: tuple | None = field(default=None, repr=False, compare=False)
+    """Segment arrays for vectorised sampling (filled on first use)."""
+
+
+class _Turtle:
+    """Turtle that records SegmentPath moves and tracks its pose and arc length."""
+
+    def __init__(self, x: float, y: float, psi: float) -> None:
+        self.x, self.y, self.psi = x, y, psi
+        self.s = 0.0
+        self.moves: list[tuple] = []
+
+    def _go(self, length: float, kappa: float) -> None:
+        end = Segment(self.x, self.y, self.psi, length, kappa).pose(length)
+        self.x, self.y, self.psi = end.x, end.y, end.psi
+        self.s += length
+
+    def line(self, length: float) -> None:
+        if length > _TINY:
+            self.moves.append(("line", length))
+            self._go(length, 0.0)
+
+    def arc(self, radius: float, sweep: float) -> None:
+        """Arc of signed ``sweep`` (left positive), split into pieces of at most pi/2.
+
+        Pieces keep every segment's sweep below 2 pi, which ``Segment.nearest`` needs.
+        """
+        if abs(sweep) * radius <= _TINY:
+            return
+        pieces = max(1, math.ceil(abs(sweep) / (math.pi / 2) - 1e-9))
+        for _ in range(pieces):
+            self.moves.append(("arc", radius, sweep / pieces))
+            self._go(radius * abs(sweep) / pieces, math.copysign(1.0 / radius, sweep))
+
+    def turn_toward(self, tx: float, ty: float, radius: float) -> None:
+        """Turn at ``radius`` until heading straight at (tx, ty) (no-op if already)."""
+        dx, dy = tx - self.x, ty - self.y
+        if math.hypot(dx, dy) <= _TINY:
+            return
+        cross = math.cos(self.psi) * dy - math.sin(self.psi) * dx
+        if abs(cross) <= 1e-9 * math.hypot(dx, dy) and \
+                math.cos(self.psi) * dx + math.sin(self.psi) * dy > 0:
+            return  # already heading at the target
+        side = 1.0 if cross > 0 else -1.0
+        cx = self.x - side * radius * math.sin(self.psi)
+        cy = self.y + side * radius * math.cos(self.psi)
+        if math.hypot(tx - cx, ty - cy) <= radius * (1 + 1e-9):
+            side = -side  # inside this turn circle: the other circle contains it not
+            cx = self.x - side * radius * math.sin(self.psi)
+            cy = self.y + side * radius * math.cos(self.psi)
+        dc = math.hypot(tx - cx, ty - cy)
+        theta = math.atan2(ty - cy, tx - cx) + side * math.asin(min(1.0, radius / dc))
+        sweep = ((theta - self.psi) * side) % TWO_PI
+        if sweep > TWO_PI - 1e-9:
+            sweep = 0.0
+        self.arc(radius, side * sweep)
+
+    def loop(self, radius: float, turns: int, side: float) -> None:
+        """``turns`` full circles of ``radius`` on ``side`` (+1 left), back to the pose."""
+        for _ in range(turns):
+            self.arc(radius, side * TWO_PI)
+
+
+@dataclass
+class _Plan:
+    """Inputs of one route build (everything but the fly-over and loop choices)."""
+
+    start: np.ndarray  # x, y, z, psi
+    waypoints: np.ndarray  # k x 3
+    radius: float
+    gamma_route: float
+    speed: float
+    params: RouteParams
+    extension: float
+
+
+def _horizontal(plan: _Plan, fly_over: list[bool],
+                loops: dict[int, tuple[int, float]]
+                ) -> tuple[_Turtle, list[float], list[float]]:
+    """Build the horizontal path; return (turtle, waypoint arc lengths, approach courses).
+
+    The approach course of a waypoint is the heading of the straight that leads to it.
+
+    Climb circles turn to the side of the turn that follows the waypoint (left if none).
+    """
+    x0, y0, _, psi0 = plan.start
+    turtle = _Turtle(float(x0), float(y0), float(psi0))
+    wps = plan.waypoints
+    radius = plan.radius
+    ws, approach = [], []
+    for i, w in enumerate(wps):
+        turtle.turn_toward(w[0], w[1], radius)
+        approach.append(turtle.psi)
+        nxt = wps[i + 1] if i + 1 < len(wps) else None
+        dpsi = 0.0
+        if nxt is not None:
+            dpsi = wrap_angle(math.atan2(nxt[1] - w[1], nxt[0] - w[0]) - turtle.psi)
+        if i in loops:
+            turns, loop_radius = loops[i]
+            turtle.loop(loop_radius, turns, 1.0 if dpsi >= 0 else -1.0)
+        dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
+        if nxt is not None and not fly_over[i]:
+            d = radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
+            out_len = math.hypot(nxt[0] - w[0], nxt[1] - w[1])
+            if abs(dpsi) < math.radians(179.0) and d <= dist and d < out_len:
+                turtle.line(dist - d)
+                ws.append(turtle.s + radius * abs(dpsi) / 2.0)
+                turtle.arc(radius, dpsi)
+                continue
+        fly_over[i] = True  # no fillet (last waypoint, or it does not fit): fly over
+        turtle.line(dist)
+        ws.append(turtle.s)
+    turtle.line(plan.extension)
+    return turtle, ws, approach
+
+
+def _climb_loops(plan: _Plan, ws: list[float]) -> dict[int, tuple[int, float]]:
+    """Helical circles (count, radius) needed before each waypoint to respect gamma."""
+    loops = {}
+    z_prev, s_prev = float(plan.start[2]), 0.0
+    for i, (w, s) in enumerate(zip(plan.waypoints, ws, strict=True)):
+        needed = abs(float(w[2]) - z_prev) / plan.gamma_route
+        extra = needed - (s - s_prev)
+        if extra > _TINY:
+            circle = TWO_PI * plan.radius
+            turns = max(1, int(extra // circle))
+            loops[i] = (turns, max(plan.radius, extra / (TWO_PI * turns)))
+        z_prev, s_prev = float(w[2]), s
+    return loops
+
+
+def _profile(plan: _Plan, ws: list[float], total: float,
+             loops: dict[int, tuple[int, float]]) -> AltitudeProfile:
+    """Altitude profile through the waypoints' altitudes at their arc lengths.
+
+    A section with climb circles climbs at the route's limit and is level before: its
+    circles can be longer than the climb needs, and a gentle climb would keep the
+    aircraft within the switcher's pass-by altitude band while a circle takes it
+    past the waypoint.
+    """
+    s_ctrl, z_ctrl = [0.0], [float(plan.start[2])]
+    for i, (w, s) in enumerate(zip(plan.waypoints, ws, strict=True)):
+        needed = abs(float(w[2]) - z_ctrl[-1]) / plan.gamma_route
+        if i in loops and s - needed > s_ctrl[-1] + _TINY:
+            s_ctrl.append(s - needed)
+            z_ctrl.append(z_ctrl[-1])
+        s_ctrl.append(s)
+        z_ctrl.append(float(w[2]))
+    grads = []
+    for j in range(1, len(s_ctrl)):
+        ds = s_ctrl[j] - s_ctrl[j - 1]
+        g = (z_ctrl[j] - z_ctrl[j - 1]) / ds if ds > _TINY else 0.0
+        grads.append(max(-plan.gamma_route, min(plan.gamma_route, g)))
+    grads.append(0.0)  # level flight on the extension
+    spans = [s_ctrl[j] - s_ctrl[j - 1] for j in range(1, len(s_ctrl))] + [total - ws[-1]]
+    knots_s, knots_g = [0.0], [grads[0]]
+    for i, s in enumerate(s_ctrl[1:]):
+        dg = grads[i + 1] - grads[i]
+        w = plan.speed * abs(dg) / (2.0 * plan.params.gamma_ramp_rate)
+        w = min(w, 0.45 * spans[i], 0.45 * spans[i + 1])
+        knots_s += [s - w, s + w]
+        knots_g += [grads[i], grads[i + 1]]
+    knots_s.append(max(total, knots_s[-1]))
+    knots_g.append(0.0)
+    return AltitudeProfile(z_ctrl[0], knots_s, knots_g)
+
+
+def _segment_table(geometry: RouteGeometry) -> tuple[np.ndarray, ...]:
+    """(starts, x0, y0, psi0, length, kappa) of the route's segments as arrays, built once.
+
+    Building them from the segment objects on every sampling call made the route check
+    quadratic in the number of waypoints (12.8 s for 1000).
+    """
+    if geometry.table is None:
+        segs = geometry.path.segments
+        starts = np.cumsum([0.0] + [seg.length for seg in segs])
+        cols = tuple(np.array([getattr(seg, k) for seg in segs])
+                     for k in ("x0", "y0", "psi0", "length", "kappa"))
+        geometry.table = (starts, *cols)
+    return geometry.table
+
+
+def _positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
+    """Route points (x, y, z, psi) at the arc lengths ``s`` (vectorised; m, rad)."""
+    starts, *cols = _segment_table(geometry)
+    i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(cols[0]) - 1)
+    x0, y0, psi0, length, kappa = (c[i] for c in cols)
+    u = np.clip(s - starts[i], 0.0, length)
+    straight = kappa == 0.0
+    k = np.where(straight, 1.0, kappa)
+    psi = psi0 + kappa * u
+    x = np.where(straight, x0 + u * np.cos(psi0), x0 + (np.sin(psi) - np.sin(psi0)) / k)
+    y = np.where(straight, y0 + u * np.sin(psi0), y0 - (np.cos(psi) - np.cos(psi0)) / k)
+    return np.column_stack((x, y, geometry.profile.altitude(s), psi))
+
+
+_CHUNK = 512
+"""Samples per lazily evaluated chunk of the route check."""
+
+
+def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
+                     min_turn_radius: float, switch: SwitchParams, step: float,
+                     margin: float, required: tuple[bool, ...] | None = None) -> list[int]:
+    """Waypoints that a switcher riding the ideal route would not reach or switch.
+
+    Also fails a waypoint whose closest approach is not ``margin`` inside its
+    switching distance, so a small tracking error cannot turn a switch into a miss.
+    If the switcher never leaves a waypoint, that one fails (the ones after it are not
+    judged). Far from the active waypoint, where only the orbit rule could fire, the
+    switcher is fed every few samples (bearing steps stay below ~0.2 rad), which keeps
+    the check linear in the route length.
+    """
+    sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch, required)
+    failed: set[int] = set()
+    end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
+    count = int(np.arange(0.0, end + step, step).size)
+    chunks: dict[int, np.ndarray] = {}
+
+    def sample(j: int) -> np.ndarray:
+        # Evaluated in chunks as the walk reaches them: the walk skips most of a long
+        # route, and sampling all of it (10^6 points for 1000 waypoints) cost more than
+        # the walk itself.
+        c = j // _CHUNK
+        if c not in chunks:
+            chunks[c] = _positions(geometry, step * np.arange(c * _CHUNK,
+                                                              min((c + 1) * _CHUNK, count)))
+        return chunks[c][j - c * _CHUNK]
+
+    pass_radius = switch.pass_radius or 2.0 * min_turn_radius
+    j = 0
+    while j < count and not sw.done:
+        index = sw.index
+        p = sample(j)
+        event = sw.update(p[:3], float(p[3]))
+        if event is not None and not event.counts_as_reached:
+            failed.add(index)
+        if sw.done:
+            break
+        far = float(np.linalg.norm(sw.active - p[:3])) - max(sw.radius, pass_radius)
+        j += 1 + int(max(0.0, far - 2.0 * step) * 0.2 / step)
+    if not sw.done:
+        failed.add(sw.index)
+    # Closest approach to each waypoint, from samples in a window about its arc length:
+    # all windows in one vectorised evaluation (one per waypoint was most of the time).
+    windows, owner = [], []
+    for i in range(len(waypoints)):
+        prev = origin if i == 0 else waypoints[i - 1]
+        nxt = waypoints[i + 1] if i + 1 < len(waypoints) else None
+        # In flight the switcher takes the course change from the approach course
+        # (SwitchParams.approach_course): on the route that is the straight's heading.
+        approach = float(geometry.approach[i]) if switch.approach_course else None
+        radius = (switch.acceptance_radius if required and required[i] else
+                  switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch, approach))
+        ws = geometry.waypoint_s[i]
+        near = np.arange(max(0.0, ws - radius - 200.0), ws + 200.0, 0.5 * step)
+        windows.append((near, radius))
+        owner.append(np.full(len(near), i))
+    pos = _positions(geometry, np.concatenate([w for w, _ in windows]))
+    dist = np.linalg.norm(pos[:, :3] - waypoints[np.concatenate(owner)], axis=1)
+    bounds = np.cumsum([0] + [len(w) for w, _ in windows[:-1]])
+    closest = np.minimum.reduceat(dist, bounds)
+    for i, (_, radius) in enumerate(windows):
+        if closest[i] > max(radius - margin, 0.5 * switch.acceptance_radius):
+            failed.add(i)
+    return sorted(failed)
+
+
+def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
+                switch: SwitchParams, origin: np.ndarray | None = None,
+                route: RouteParams | None = None, wind_speed: float = 0.0,
+                required: tuple[bool, ...] | None = None) -> RouteGeometry:
+    """Build the route from ``start`` = [x, y, z, psi] through ``waypoints`` (k x 3).
+
+    ``origin`` is the point the switcher measures the first leg from (default: the
+    start position). ``wind_speed`` (m/s) widens the turns to the ground-track radius
+    the aircraft can hold downwind, ``(V + w)^2 / (g tan phi_max)``. Waypoints the
+    fillet geometry cannot serve are flown over (see the module docstring); those that
+    fail the switch check even then are listed in ``RouteGeometry.unserved``.
+    ``required`` marks the mission's fly-over waypoints (flown over, switched only within
+    the acceptance radius).
+    """
+    route = route or RouteParams()
+    start = np.asarray(start, dtype=float)
+    wps = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    if wps.shape[1] != 3 or len(wps) == 0:
+        raise ValueError(f"waypoints must be a non-empty k x 3 array, got shape {wps.shape}")
+    rmin = params.min_turn_radius
+    origin = start[:3] if origin is None else np.asarray(origin, dtype=float)
+    radius = route.radius_factor * rmin * ((params.speed + abs(wind_speed)) / params.speed) ** 2
+    plan = _Plan(start=start, waypoints=wps, radius=radius,
+                 gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
+                 params=route, extension=route.extension_factor * rmin)
+    fly_over = list(required) if required else [False] * len(wps)
+    geometry = None
+    for _ in range(len(wps) + 1):
+        _, ws, _ = _horizontal(plan, fly_over, {})
+        loops = _climb_loops(plan, ws)
+        turtle, ws, approach = _horizontal(plan, fly_over, loops)
+        path = SegmentPath(float(start[0]), float(start[1]), float(start[3]),
+                           turtle.moves, closed=False)
+        geometry = RouteGeometry(
+            path=path, profile=_profile(plan, ws, path.length, loops), waypoint_s=np.array(ws),
+            approach=np.array(approach),
+            fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
+            radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
+        failures = _switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
+                                    route.switch_margin, required)
+        geometry.unserved = failures
+        failed = [i for i in failures if not fly_over[i]]
+        if not failed:
+            break
+        for i in failed:
+            fly_over[i] = True
+    return geometry
