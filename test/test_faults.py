@@ -83,6 +83,7 @@ class Link:
         self.cmds: list[tuple[float, int, float, float]] = []   # (wall, stamp, x, y)
         self.statuses: list[MissionStatus] = []
         self.refs: list[tuple[float, float, float]] = []
+        self.ref_stamps: list[int] = []
         self.odom_stamps: list[int] = []
         self.diagnostics: dict[str, dict[str, str]] = {}
         def sub(kind, spec, callback, depth=None):
@@ -112,6 +113,7 @@ class Link:
     def _on_ref(self, msg) -> None:
         p = msg.pose.position
         self.refs.append((p.x, p.y, p.z))
+        self.ref_stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
 
     def _on_odom(self, msg) -> None:
         self.odom_stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
@@ -505,7 +507,9 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     t += 20_000_000
     pub.publish(odom(t, [3000.0, 200.0, 500.0, 1.57, 0.0]))
     link.spin_until(lambda: link.cmds and link.cmds[-1][1] == t, 10, "a command")
+    # The reference of that same step (its own topic: it may arrive after the command).
+    link.spin_until(lambda: t in link.ref_stamps, 10, "the reference of that step")
     # Flying to waypoint 1: the reference is the carrot on the leg (3000, 0) -> (3000, 3000).
-    x, y = link.refs[-1][:2]
+    x, y = link.refs[link.ref_stamps.index(t)][:2]
     assert x == pytest.approx(3000.0) and 200.0 < y <= 3000.0
     assert link.statuses[-1].waypoint == 1
