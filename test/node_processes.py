@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import rclpy
@@ -46,6 +47,37 @@ def node_argv(module: str, ns: str, params_file: Path, **params) -> list[str]:
         value = "''" if value == "" else value   # rcl cannot parse "key:=" (empty)
         argv += ["-p", f"{key}:={value}"]
     return argv
+
+
+class NodeClient:
+    """The test process's endpoints on its shared node: spin helpers and clean-up.
+
+    Subclasses set ``node``, ``executor`` and the lists ``_subs`` and ``_pubs`` of what
+    they created, so that :meth:`close` leaves the shared node as it found it.
+    """
+
+    node: object
+    executor: SingleThreadedExecutor
+    _subs: list
+    _pubs: list
+
+    def spin_until(self, predicate, timeout: float, what: str = "condition") -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self) -> None:
+        for sub in self._subs:
+            self.node.destroy_subscription(sub)
+        for pub in self._pubs:
+            self.node.destroy_publisher(pub)
 
 
 def own_node(name: str):

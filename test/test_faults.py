@@ -31,7 +31,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
-from node_processes import Proc, node_argv, own_node  # noqa: E402
+from node_processes import NodeClient, Proc, node_argv, own_node  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from liepc_guidance import interfaces as topics  # noqa: E402
@@ -75,7 +75,7 @@ def procs(tmp_path):
 # -- the test's side of the wire -----------------------------------------------------------------
 
 
-class Link:
+class Link(NodeClient):
     """Publishers and collectors of one namespace."""
 
     def __init__(self, node, executor, ns: str) -> None:
@@ -130,18 +130,6 @@ class Link:
         self.spin_until(lambda: pub.get_subscription_count() > 0, 20, "an odom subscriber")
         return pub
 
-    def spin_until(self, predicate, timeout: float, what: str) -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-
     def status_of(self, mid: str, states=None) -> MissionStatus | None:
         return next((s for s in reversed(self.statuses) if s.mission_id == mid
                      and (states is None or s.state in states)), None)
@@ -170,11 +158,6 @@ class Link:
         """Publish a mission/path (a path that yields no document has no defined id)."""
         self.path_pub.publish(msg)
 
-    def close(self) -> None:
-        for sub in self._subs:
-            self.node.destroy_subscription(sub)
-        for pub in self._pubs:
-            self.node.destroy_publisher(pub)
 
 
 @pytest.fixture(scope="module")

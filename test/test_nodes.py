@@ -26,7 +26,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from node_processes import Proc, node_argv, own_node  # noqa: E402
+from node_processes import NodeClient, Proc, node_argv, own_node  # noqa: E402
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
@@ -60,7 +60,7 @@ def procs(tmp_path):
 
 
 # -- the test's own node -----------------------------------------------------------------------
-class Harness:
+class Harness(NodeClient):
     """Publishers and collectors in one namespace."""
 
     def __init__(self, node, executor, ns: str) -> None:
@@ -101,18 +101,6 @@ class Harness:
         self._pubs.append(pub)
         return pub
 
-    def spin_until(self, predicate, timeout: float, what: str = "condition") -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-
     def status_of(self, mid: str, states=None) -> MissionStatus | None:
         return next((s for s in reversed(self.statuses) if s.mission_id == mid
                      and (states is None or s.state in states)), None)
@@ -121,11 +109,6 @@ class Harness:
         values = self.diagnostics.get(f"/{self.ns}/{node_name}: counters", {})
         return int(values.get(key, -1))
 
-    def close(self) -> None:
-        for sub in self._subs:
-            self.node.destroy_subscription(sub)
-        for pub in self._pubs:
-            self.node.destroy_publisher(pub)
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from node_processes import Proc, node_argv, own_node  # noqa: E402
+from node_processes import NodeClient, Proc, node_argv, own_node  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from liepc_guidance.core.status import MissionStatus  # noqa: E402
@@ -56,7 +56,7 @@ def procs(tmp_path):
         assert "Traceback" not in proc.output(), proc.output()[-3000:]
 
 
-class Station:
+class Station(NodeClient):
     """The test's side of one namespace: what it hears (with source timestamps) and says."""
 
     def __init__(self, node, executor, ns: str) -> None:
@@ -99,28 +99,11 @@ class Station:
                 values = {kv.key: kv.value for kv in status.values}
                 self.diagnostics[status.name.split("/")[-1].split(":")[0]] = values
 
-    def spin_until(self, predicate, timeout: float, what: str) -> None:
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def spin_for(self, seconds: float) -> None:
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.02)
-
     def fresh_diagnostics(self, node: str, timeout: float = 10.0) -> dict[str, str]:
         self.diagnostics.pop(node, None)
         self.spin_until(lambda: node in self.diagnostics, timeout, f"{node} diagnostics")
         return self.diagnostics[node]
 
-    def close(self) -> None:
-        for sub in self._subs:
-            self.node.destroy_subscription(sub)
-        for pub in self._pubs:
-            self.node.destroy_publisher(pub)
 
 
 @pytest.fixture(scope="module")
