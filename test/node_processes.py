@@ -80,6 +80,31 @@ class NodeClient:
             self.node.destroy_publisher(pub)
 
 
+def node_processes(tmp_path: Path, config: Path, guidance_defaults: dict | None = None):
+    """Generator for a fixture: ``start(module, ns, **params) -> Proc``.
+
+    sim_node gets ``config/sim.yaml``, the guidance node ``config/guidance.yaml`` plus
+    ``guidance_defaults`` (overridable per call); every process is stopped at the end and
+    its log must hold no traceback.
+    """
+    started: list[Proc] = []
+
+    def start(module: str, ns: str, **params) -> Proc:
+        sim = module.startswith("sim_node")
+        params_file = config / ("sim.yaml" if sim else "guidance.yaml")
+        if not sim:
+            params = {**(guidance_defaults or {}), **params}
+        proc = Proc(node_argv(module, ns, params_file, **params),
+                    tmp_path / f"{module.rsplit('.', 1)[-1]}-{len(started)}.log")
+        started.append(proc)
+        return proc
+
+    yield start
+    for proc in started:
+        proc.stop()
+        assert "Traceback" not in proc.output(), proc.output()[-3000:]
+
+
 def own_node(name: str):
     """Generator for a module-scoped fixture: (node, executor) of the test process."""
     rclpy.init(args=[])

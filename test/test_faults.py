@@ -31,7 +31,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
-from node_processes import NodeClient, Proc, node_argv, own_node  # noqa: E402
+from node_processes import NodeClient, Proc, node_processes, own_node  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from liepc_guidance import interfaces as topics  # noqa: E402
@@ -53,23 +53,9 @@ DEEP = 5000
 @pytest.fixture
 def procs(tmp_path):
     """Start node processes; all are stopped (SIGINT, then SIGKILL) at the end."""
-    started: list[Proc] = []
-
-    def start(module: str, ns: str, **params) -> Proc:
-        params_file = CONFIG / ("sim.yaml" if module.startswith("sim_node") else "guidance.yaml")
-        if not module.startswith("sim_node"):
-            # reliable, as these tests' plant and the lockstep runs (the node's best-effort
-            # default is tested in test_guidance_interfaces.py)
-            params.setdefault("odom_qos", "reliable")
-        proc = Proc(node_argv(module, ns, params_file, **params),
-                    tmp_path / f"{module.rsplit('.', 1)[-1]}-{len(started)}.log")
-        started.append(proc)
-        return proc
-
-    yield start
-    for proc in started:
-        proc.stop()
-        assert "Traceback" not in proc.output(), proc.output()[-3000:]
+    # reliable odometry, as these tests' plant and the lockstep runs (the node's best-effort
+    # default is tested in test_guidance_interfaces.py)
+    yield from node_processes(tmp_path, CONFIG, {"odom_qos": "reliable"})
 
 
 # -- the test's side of the wire -----------------------------------------------------------------

@@ -25,7 +25,7 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from node_processes import NodeClient, Proc, node_argv, own_node  # noqa: E402
+from node_processes import NodeClient, node_processes, own_node  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from liepc_guidance.core.status import MissionStatus  # noqa: E402
@@ -41,19 +41,7 @@ DEEP_QOS = profile(QosSpec(depth=5000))  # an observer that must not drop any sa
 @pytest.fixture
 def procs(tmp_path):
     """Start node processes; all are stopped (SIGINT, then SIGKILL) at the end."""
-    started: list[Proc] = []
-
-    def start(module: str, ns: str, **params) -> Proc:
-        params_file = CONFIG / ("sim.yaml" if module.startswith("sim_node") else "guidance.yaml")
-        proc = Proc(node_argv(module, ns, params_file, **params),
-                    tmp_path / f"{module.rsplit('.', 1)[-1]}-{len(started)}.log")
-        started.append(proc)
-        return proc
-
-    yield start
-    for proc in started:
-        proc.stop()
-        assert "Traceback" not in proc.output(), proc.output()[-3000:]
+    yield from node_processes(tmp_path, CONFIG)
 
 
 class Station(NodeClient):
