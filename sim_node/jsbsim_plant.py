@@ -100,6 +100,9 @@ class JSBSimModel:
     def from_airframe(cls, airframe: Airframe) -> JSBSimModel:
         """Read and check the airframe's raw ``jsbsim`` section (names the bad field)."""
         where = f"{airframe.path or airframe.name}: jsbsim"
+        if airframe.kinematic_only:
+            raise AirframeError(f"{airframe.path or airframe.name}: airframe {airframe.name!r} "
+                                "has no jsbsim section (kinematic plant only)")
         raw = airframe.jsbsim
         extra = sorted(set(raw) - {"model", "root", "rate_hz", "piston", "gains"})
         if extra:

@@ -2,29 +2,24 @@
 
 :func:`add_plant_arguments` adds ``--plant kinematic|jsbsim``, ``--aircraft NAME|FILE``
 and the JSBSim atmosphere options to a parser; :func:`plant_from_args` turns them into a
-:class:`PlantChoice` and makes it the plant of every simulate() call of the run
-(:func:`liepc_guidance.tools.simulator.simulate`) that does not name its own JSBSim plant:
-the tools' scenarios keep passing their kinematic ``PlantParams`` and the choice maps them
-onto the airframe (the scenario's wind becomes JSBSim's wind, the guidance gets the
-airframe's V, bounds and bank lag, and psi and gamma come from the velocity as the guidance
-node takes them).
+checked :class:`PlantChoice`, which a tool passes explicitly to
+:func:`liepc_guidance.tools.simulator.simulate` (``choice=``): the tools' scenarios keep
+passing their kinematic ``PlantParams`` and the choice maps them onto the airframe (the
+scenario's wind becomes JSBSim's wind, the guidance gets the airframe's V, bounds, bank lag
+and flyable defaults, and psi and gamma come from the velocity as the guidance node takes
+them).
 
-The choice travels in the environment variable ``LIEPC_SIM_PLANT`` (JSON), so the
-tools' worker processes fly the same plant whatever their start method.
+A choice is a small frozen dataclass, so it travels to the tools' worker processes as an
+argument of their jobs (picklable under any start method); nothing is global.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from liepc_guidance.core.types import GuidanceConfig
 from sim_node.backend import PLANT_KINDS, PlantSpec
-
-ENV = "LIEPC_SIM_PLANT"
-"""Environment variable carrying the active :class:`PlantChoice` (JSON)."""
 
 
 @dataclass(frozen=True)
@@ -54,23 +49,6 @@ class PlantChoice:
                             noise_seed=plant.noise_seed)
         return frame.configure(config), spec, True
 
-    def activate(self) -> PlantChoice:
-        """Make this the plant of this process's (and its children's) simulate calls."""
-        os.environ[ENV] = json.dumps(asdict(self))
-        return self
-
-
-def active_choice() -> PlantChoice | None:
-    """The choice :meth:`PlantChoice.activate` made, or None (fly what the caller gives)."""
-    raw = os.environ.get(ENV)
-    if not raw:
-        return None
-    try:
-        choice = PlantChoice(**json.loads(raw))
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"environment {ENV}={raw!r} is not a plant choice: {exc}") from None
-    return None if choice.kind == "kinematic" else choice
-
 
 def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
     """Add --plant, --aircraft, --turbulence and --turbulence-seed to ``parser``."""
@@ -86,7 +64,7 @@ def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def plant_from_args(args: argparse.Namespace) -> PlantChoice:
-    """The parsed plant options as a checked, active :class:`PlantChoice`.
+    """The parsed plant options as a checked :class:`PlantChoice`.
 
     Raises ValueError (naming the option) for a bad airframe or a missing JSBSim model.
     """
@@ -100,4 +78,4 @@ def plant_from_args(args: argparse.Namespace) -> PlantChoice:
             JSBSimParams(airframe=airframe(args.aircraft))
         except ValueError as exc:
             raise ValueError(f"--aircraft {args.aircraft}: {exc}") from None
-    return choice.activate()
+    return choice

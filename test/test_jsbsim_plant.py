@@ -16,7 +16,7 @@ import pytest
 
 from liepc_guidance.core.airframe import AirframeError, find_airframe, load_airframe
 from liepc_guidance.core.mission import parse_mission
-from liepc_guidance.core.types import AircraftState, GuidanceConfig
+from liepc_guidance.core.types import AircraftState, FlyableParams, GuidanceConfig
 from liepc_guidance.share import airframe, airframes_dir
 from liepc_guidance.tools.simulator import simulate
 from sim_node import step_response
@@ -26,7 +26,9 @@ from sim_node.plant import Plant, PlantParams
 
 pytest.importorskip("jsbsim")
 ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = sorted(p.stem for p in (ROOT / "config" / "airframes").glob("*.yaml"))
+ALL_FILES = sorted(p.stem for p in (ROOT / "config" / "airframes").glob("*.yaml"))
+SHIPPED = [name for name in ALL_FILES if not airframe(name).kinematic_only]
+"""The shipped airframes with a JSBSim model (slow25 is kinematic only)."""
 
 # The step-response limits docs/PLANT.md documents (measured values there, with margin):
 # bank step t63 and t90 (s), bank overshoot (deg); gamma step t90 (s), overshoot (deg).
@@ -53,7 +55,7 @@ def fly(p, seconds, bank=0.0, gamma_rate=0.0, rate=50.0):
 def test_every_shipped_airframe_is_documented_and_installed():
     assert sorted(DOCUMENTED) == SHIPPED and {"c172x", "f16"} <= set(SHIPPED)
     doc = (ROOT / "docs" / "PLANT.md").read_text(encoding="utf-8")
-    for name in SHIPPED:
+    for name in ALL_FILES:
         assert f"| {name} |" in doc
     assert airframes_dir().is_dir()
 
@@ -190,7 +192,52 @@ def test_airframe_configures_the_guidance():
     assert config.params.speed == 50.0 and config.h == 1.0
     assert config.params.bank_max == pytest.approx(math.radians(45.0))
     assert config.bank_lag == frame.roll_time_constant
-    assert frame.min_turn_radius == pytest.approx(50.0**2 / (9.80665 * 1.0), rel=1e-3)
+    # the model's g is the turn it really flies: R_min grows by 1 / turn_rate_factor
+    assert config.params.gravity == pytest.approx(9.80665 * frame.turn_rate_factor)
+    assert frame.min_turn_radius == pytest.approx(
+        50.0**2 / (9.80665 * frame.turn_rate_factor * 1.0), rel=1e-3)
+    # the flyable defaults come from the file; the paper's law (off) stays off
+    assert config.flyable.bank_rate_max == pytest.approx(math.radians(60.0))
+    assert frame.configure(GuidanceConfig(flyable=FlyableParams.off())).flyable == \
+        FlyableParams.off()
+
+
+def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
+    text = (ROOT / "config" / "airframes" / "c172x.yaml").read_text()
+    text = text.replace("  bank_rate_max_deg: 60.0", "  bank_rate_max_deg: 40.0\n"
+                        "  lag_h_factor: 3.0\n  turn_h_factor: 0.7")
+    frame = load_airframe(_write(tmp_path, text))
+    fly = frame.configure(GuidanceConfig()).flyable
+    assert (fly.lag_h_factor, fly.turn_h_factor) == (3.0, 0.7)
+    assert fly.bank_rate_max == pytest.approx(math.radians(40.0))
+    # unset: the guidance defaults
+    assert airframe("f16").configure(GuidanceConfig()).flyable.lag_h_factor == \
+        FlyableParams().lag_h_factor
+    for bad, field in (("turn_rate_factor: 0.98", "turn_rate_factor: 2.0"),
+                       ("bank_rate_max_deg: 60.0", "bank_rate_max_deg: -1.0")):
+        broken = (ROOT / "config" / "airframes" / "c172x.yaml").read_text().replace(bad, field)
+        with pytest.raises(AirframeError, match=f"guidance.{field.split(':')[0]}"):
+            load_airframe(_write(tmp_path, broken))
+
+
+def test_kinematic_only_airframe_is_refused_by_the_jsbsim_plant():
+    frame = airframe("slow25")
+    assert frame.kinematic_only and frame.cruise_speed == 25.0
+    with pytest.raises(AirframeError, match="no jsbsim section"):
+        JSBSimParams(airframe=frame)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_turn_rate_factor_is_the_flown_one(name):
+    """The file's turn_rate_factor is the steady turn rate over g tan(bank) / V, within 2 %."""
+    frame = airframe(name)
+    p = plant(name)
+    bank = 0.6 * frame.bank_max
+    rows = fly(p, 25.0, bank=bank)
+    last = rows[-500:]  # the last 10 s: a steady turn
+    rate = (np.unwrap(last[:, 3])[-1] - np.unwrap(last[:, 3])[0]) / (len(last) / 50.0)
+    model = 9.80665 * math.tan(np.mean(last[:, 5])) / p.airspeed
+    assert rate / model == pytest.approx(frame.turn_rate_factor, abs=0.02)
 
 
 # -- errors ------------------------------------------------------------------------------------
@@ -227,7 +274,7 @@ def test_bad_jsbsim_section_names_the_field(tmp_path, edit, message):
 
 
 def test_unknown_airframe_and_unreadable_yaml(tmp_path):
-    with pytest.raises(AirframeError, match="unknown airframe 'b52'.*shipped: c172x, f16"):
+    with pytest.raises(AirframeError, match="unknown airframe 'b52'.*shipped: c172x, f16, slow25"):
         airframe("b52")
     with pytest.raises(AirframeError, match="no such file"):
         find_airframe(str(tmp_path / "none.yaml"), airframes_dir())
@@ -291,29 +338,36 @@ def test_guidance_flies_a_short_c172x_loiter_offline():
 
 
 # -- the plant choice of the tools, the guidance node's parameters, the odometry ----------------
-def test_plant_choice_of_the_tools_flies_the_airframe(monkeypatch):
+def test_plant_choice_of_the_tools_flies_the_airframe():
     import argparse
+    import pickle
 
+    from liepc_guidance.tools.tuner.objective import Settings
     from sim_node import plant_args
-    # setenv (not delenv, which records nothing when the variable is unset) so that the
-    # choice activated below is undone after the test and flies no later test's simulate.
-    monkeypatch.setenv(plant_args.ENV, "")
     parser = argparse.ArgumentParser()
     plant_args.add_plant_arguments(parser)
     assert plant_args.plant_from_args(parser.parse_args([])).kind == "kinematic"
-    assert plant_args.active_choice() is None
     choice = plant_args.plant_from_args(parser.parse_args(["--plant", "jsbsim", "--aircraft",
                                                            "c172x", "--turbulence", "2"]))
-    assert plant_args.active_choice() == choice
     with pytest.raises(ValueError, match="--aircraft b52: unknown airframe"):
         plant_args.plant_from_args(parser.parse_args(["--plant", "jsbsim", "--aircraft", "b52"]))
+    with pytest.raises(ValueError, match="no jsbsim section"):
+        plant_args.plant_from_args(parser.parse_args(["--plant", "jsbsim", "--aircraft",
+                                                      "slow25"]))
     # a tool's kinematic scenario, flown on the c172x: V = 50 m/s, the scenario's wind kept
     config, spec, from_velocity = choice.apply(GuidanceConfig(), PlantParams(wind=(3.0, 1.0)))
     assert config.params.speed == 50.0 and from_velocity
     assert spec.wind == (3.0, 1.0) and spec.turbulence_severity == 2
     doc = {"legs": [{"type": "waypoints", "waypoints": [[600, 0, 0]]}]}
-    res = simulate(parse_mission(doc), GuidanceConfig(), np.zeros(5), 30.0)
+    res = simulate(parse_mission(doc), GuidanceConfig(), np.zeros(5), 30.0,
+                   choice=dataclasses.replace(choice, turbulence_severity=0))
     assert res.completed and res.finish_time() == pytest.approx(600 / 50.0, rel=0.1)
+    # the choice is an argument, not a global: the same call without it flies at 150 m/s
+    res = simulate(parse_mission(doc), GuidanceConfig(), np.zeros(5), 30.0)
+    assert res.completed and res.finish_time() == pytest.approx(600 / 150.0, rel=0.1)
+    # worker processes get it with their job (pickled): the tuner's settings carry it
+    settings = pickle.loads(pickle.dumps(Settings(plant=choice)))
+    assert settings.plant == choice
 
 
 def test_guidance_node_takes_the_airframe_file():

@@ -10,6 +10,8 @@ guidance:
   gamma_max_deg: 5.0          # flight-path-angle bound (needs ~95 % throttle at 5 deg)
   gamma_rate_max_deg: 6.0     # deg/s, about 0.5 g of pull at 50 m/s
   roll_time_constant: 0.99    # s, bank command -> turn rate as flown (docs/PLANT.md)
+  bank_rate_max_deg: 60.0     # deg/s, bank command rate limit (full aileron rolls 90 deg/s)
+  turn_rate_factor: 0.98      # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
   trim_altitude: 1000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

@@ -8,6 +8,8 @@ guidance:
   gamma_max_deg: 5.0          # flight-path-angle bound
   gamma_rate_max_deg: 10.0    # deg/s, about 2.7 g of pull at 150 m/s
   roll_time_constant: 1.97    # s, bank command -> turn rate as flown (docs/PLANT.md)
+  bank_rate_max_deg: 30.0     # deg/s: faster rolls at high bank lose the flight path (docs/PLANT.md)
+  turn_rate_factor: 0.845     # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

@@ -2,10 +2,16 @@
 
 An airframe file has two sections. ``guidance`` is read here: the numbers the guidance
 core must agree on with the plant (cruise airspeed, the bank it can really hold, the
-flight-path bounds, the bank-command-to-turn-rate lag as flown, and where ENU's origin is).
-``jsbsim`` (model name, inner-loop gains, trim) is kept as a raw mapping for the 6-DOF plant
-(:mod:`sim_node.jsbsim_plant`), which validates it itself. docs/PLANT.md describes both and
-how to add an airframe from JSBSim's aircraft folder.
+flight-path bounds, the bank-command-to-turn-rate lag as flown, how fast it can be asked
+to roll, how much of ``g tan(bank) / V`` it really turns, and where ENU's origin is), plus
+optional per-airframe guidance defaults (``lag_h_factor``, ``turn_h_factor``: the
+:class:`~liepc_guidance.core.types.FlyableParams` that choose h from the airframe). One
+airframe file is what a user picks instead of the gains (issue 13): :meth:`Airframe.configure`
+turns it into the guidance configuration. ``jsbsim`` (model name, inner-loop gains, trim)
+is kept as a raw mapping for the 6-DOF plant (:mod:`sim_node.jsbsim_plant`), which
+validates it itself; an airframe without it is a kinematic-only airframe (flown by the
+kinematic plant with its V, bounds and roll lag). docs/PLANT.md describes both and how to
+add an airframe from JSBSim's aircraft folder.
 
 Units: metres, seconds, and degrees in the file (``*_deg``), radians in :class:`Airframe`.
 """
@@ -20,7 +26,7 @@ from typing import Any
 import yaml
 
 from liepc_guidance.core.models import GRAVITY, ModelParams
-from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.types import FlyableParams, GuidanceConfig
 
 
 class AirframeError(ValueError):
@@ -41,8 +47,17 @@ class Airframe:
             flown, s (GuidanceConfig.bank_lag).
         trim_altitude: altitude above mean sea level of ENU z = 0, where the plant trims, m.
         origin_lat_deg, origin_lon_deg: geodetic latitude / longitude of ENU's origin, deg.
-        jsbsim: the raw ``jsbsim`` section (read by the plant).
+        jsbsim: the raw ``jsbsim`` section (read by the plant; empty = kinematic only).
         path: the file it was read from.
+        bank_rate_max: bank command rate the airframe can follow, rad/s
+            (``FlyableParams.bank_rate_max``; 0 = no limit). Not the full-aileron roll rate:
+            the rate at which the inner loop still holds the flight path while rolling.
+        turn_rate_factor: measured steady turn rate over ``g tan(bank) / V`` (1 = the
+            kinematic model; the f16 turns 0.845 of it at every bank, docs/PLANT.md). The
+            guidance's model uses ``g * turn_rate_factor`` as its g, which is the only place
+            g enters the model (psi' = g tan(phi) / V), so R_min is the one flown.
+        lag_h_factor, turn_h_factor: the airframe's ``FlyableParams`` of those names (None =
+            the guidance default).
     """
 
     name: str
@@ -56,6 +71,10 @@ class Airframe:
     origin_lon_deg: float
     jsbsim: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
+    bank_rate_max: float = 0.0
+    turn_rate_factor: float = 1.0
+    lag_h_factor: float | None = None
+    turn_h_factor: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -63,14 +82,35 @@ class Airframe:
         return self.model_params().min_turn_radius
 
     def model_params(self, gravity: float = GRAVITY) -> ModelParams:
-        """The core's ModelParams: V and bounds of this airframe (no wind)."""
-        return ModelParams(speed=self.cruise_speed, gravity=gravity, bank_max=self.bank_max,
-                           gamma_max=self.gamma_max, gamma_rate_max=self.gamma_rate_max)
+        """The core's ModelParams: V and bounds of this airframe (no wind).
+
+        The model's g is ``gravity * turn_rate_factor`` (see the class docstring).
+        """
+        return ModelParams(speed=self.cruise_speed, gravity=gravity * self.turn_rate_factor,
+                           bank_max=self.bank_max, gamma_max=self.gamma_max,
+                           gamma_rate_max=self.gamma_rate_max)
+
+    def flyable(self, flyable: FlyableParams) -> FlyableParams:
+        """``flyable`` with this airframe's defaults; ``FlyableParams.off()`` stays off."""
+        if flyable == FlyableParams.off():
+            return flyable  # the paper's law (and the baselines) fly without them
+        given = {"lag_h_factor": self.lag_h_factor, "turn_h_factor": self.turn_h_factor}
+        return replace(flyable, bank_rate_max=self.bank_rate_max,
+                       **{k: v for k, v in given.items() if v is not None})
 
     def configure(self, config: GuidanceConfig) -> GuidanceConfig:
-        """``config`` with this airframe's ModelParams and bank lag (the rest unchanged)."""
-        return replace(config, params=self.model_params(config.params.gravity),
-                       bank_lag=self.roll_time_constant)
+        """``config`` for this airframe: its ModelParams, bank lag and flyable defaults.
+
+        The rest (law, weights, h, switching) is unchanged. ``config.params.gravity`` is
+        the physical g (the airframe scales it by ``turn_rate_factor``).
+        """
+        return replace(config, params=self.model_params(GRAVITY),
+                       bank_lag=self.roll_time_constant, flyable=self.flyable(config.flyable))
+
+    @property
+    def kinematic_only(self) -> bool:
+        """No ``jsbsim`` section: only the kinematic plant can fly it."""
+        return not self.jsbsim
 
 
 # name in the file -> (converter to SI, check, description for the error message)
@@ -82,6 +122,14 @@ _GUIDANCE_FIELDS: dict[str, tuple[Any, Any, str]] = {
                            "deg/s in (0, 360]"),
     "roll_time_constant": (float, lambda v: 0.0 <= v <= 10.0, "s in [0, 10]"),
     "trim_altitude": (float, lambda v: -400.0 <= v <= 20000.0, "m in [-400, 20000]"),
+}
+# optional fields: name in the file -> (converter, check, description, default)
+_OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
+    "bank_rate_max_deg": (math.radians, lambda v: 0.0 <= v <= math.radians(720.0),
+                          "deg/s in [0, 720], 0 = no limit", 0.0),
+    "turn_rate_factor": (float, lambda v: 0.3 <= v <= 1.5, "in [0.3, 1.5]", 1.0),
+    "lag_h_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
+    "turn_h_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -99,18 +147,26 @@ def _section(doc: dict, name: str, where: str) -> dict:
     return section
 
 
-def _guidance_values(guidance: dict, source: str) -> dict[str, float]:
+def _field(guidance: dict, key: str, convert: Any, ok: Any, what: str, source: str) -> float:
+    """One numeric guidance field in SI units, checked."""
+    value = convert(_number(f"{source}: guidance.{key}", guidance[key]))
+    if not ok(value):
+        raise AirframeError(f"{source}: guidance.{key}={guidance[key]!r} is out of range "
+                            f"({what})")
+    return value
+
+
+def _guidance_values(guidance: dict, source: str) -> dict[str, float | None]:
     """The numeric guidance fields in SI units (``*_deg`` names lose the suffix)."""
-    values: dict[str, float] = {}
+    values: dict[str, float | None] = {}
     for key, (convert, ok, what) in _GUIDANCE_FIELDS.items():
         if key not in guidance:
             raise AirframeError(f"{source}: guidance.{key} is missing ({what})")
-        value = convert(_number(f"{source}: guidance.{key}", guidance[key]))
-        if not ok(value):
-            raise AirframeError(f"{source}: guidance.{key}={guidance[key]!r} is out of range "
-                                f"({what})")
-        values[key.removesuffix("_deg")] = value
-    extra = set(guidance) - set(_GUIDANCE_FIELDS) - {"origin"}
+        values[key.removesuffix("_deg")] = _field(guidance, key, convert, ok, what, source)
+    for key, (convert, ok, what, default) in _OPTIONAL_FIELDS.items():
+        values[key.removesuffix("_deg")] = (
+            _field(guidance, key, convert, ok, what, source) if key in guidance else default)
+    extra = set(guidance) - set(_GUIDANCE_FIELDS) - set(_OPTIONAL_FIELDS) - {"origin"}
     if extra:
         raise AirframeError(f"{source}: unknown field(s) guidance.{sorted(extra)}")
     return values
@@ -142,7 +198,7 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
     guidance = _section(doc, "guidance", source)
     values = _guidance_values(guidance, source)
     coords = _origin(guidance.get("origin"), source)
-    jsb = _section(doc, "jsbsim", source)
+    jsb = _section(doc, "jsbsim", source) if "jsbsim" in doc else {}
     name = doc.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:
         raise AirframeError(f"{source}: name must be a non-empty string")
@@ -151,7 +207,10 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     gamma_rate_max=values["gamma_rate_max"],
                     roll_time_constant=values["roll_time_constant"],
                     trim_altitude=values["trim_altitude"], origin_lat_deg=coords["lat_deg"],
-                    origin_lon_deg=coords["lon_deg"], jsbsim=dict(jsb))
+                    origin_lon_deg=coords["lon_deg"], jsbsim=dict(jsb),
+                    bank_rate_max=values["bank_rate_max"],
+                    turn_rate_factor=values["turn_rate_factor"],
+                    lag_h_factor=values["lag_h_factor"], turn_h_factor=values["turn_h_factor"])
 
 
 def load_airframe(path: str | Path) -> Airframe:

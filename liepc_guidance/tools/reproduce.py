@@ -27,7 +27,7 @@ from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.simulator import SimResult, simulate
-from sim_node.plant_args import add_plant_arguments, plant_from_args
+from sim_node.plant_args import PlantChoice, add_plant_arguments, plant_from_args
 
 CONTROL_RATE = 50.0
 
@@ -55,66 +55,70 @@ def paper_config(model: str, h: float, adaptive: bool = False,
                    adaptive=AdaptiveStep(enabled=adaptive))
 
 
-def _fly(legs: list[dict], config: GuidanceConfig, t_max: float) -> SimResult:
+def _fly(legs: list[dict], config: GuidanceConfig, t_max: float,
+         choice: PlantChoice | None) -> SimResult:
     mission = parse_mission({"legs": legs}, config.params.min_turn_radius)
-    return simulate(mission, config, np.zeros(5), t_max, CONTROL_RATE)
+    return simulate(mission, config, np.zeros(5), t_max, CONTROL_RATE, choice=choice)
 
 
-def loiter_runs(duration: float) -> list[Run]:
+def loiter_runs(duration: float, choice: PlantChoice | None = None) -> list[Run]:
     """Scenario 1: planar circular loiter, constant h (controller II) vs adaptive (I)."""
     leg = {**PAPER_LOITER, "altitude": 0, "duration": duration}
     return [Run(f"loiter_{name}", f"Planar loiter, {label}",
                 _fly([{**leg, "adaptive": adaptive}], paper_config("planar", 0.5, adaptive),
-                     duration),
+                     duration, choice),
                 {"h0": 0.5, "adaptive": adaptive})
             for name, label, adaptive in (("constant_h", "constant h = 0.5 s (controller II)",
                                            False),
                                           ("adaptive_h", "adaptive h (controller I)", True))]
 
 
-def waypoint_runs() -> list[Run]:
+def waypoint_runs(choice: PlantChoice | None = None) -> list[Run]:
     """Scenarios 2-4: single waypoint for several h, the route, the 3D climb."""
     runs = [Run(f"waypoint_h{h:g}", f"Single waypoint (500, 1000), h = {h:g} s",
                 _fly([{"type": "waypoints", "waypoints": [[500, 1000, 0]]}],
-                     paper_config("planar", h), 120), {"h": h})
+                     paper_config("planar", h), 120, choice), {"h": h})
             for h in (0.1, 0.5, 1.0)]
     for switching, label in (("acceptance", "fixed 50 m range"),
                              ("variable_range", "variable range")):
         runs.append(Run(f"route_{switching}", f"Three-waypoint route, {label}",
                         _fly([{"type": "waypoints", "waypoints": ROUTE_WAYPOINTS,
-                               "switching": switching}], paper_config("planar", 0.5), 300),
+                               "switching": switching}], paper_config("planar", 0.5), 300,
+                             choice),
                         {"h": 0.5, "switching": switching}))
     runs.append(Run("climb_3d", "3D climb to (1000, 1000, 1000)",
                     _fly([{"type": "waypoints", "waypoints": CLIMB_WAYPOINTS}],
-                         paper_config("3d", 0.5), 600), {"h": 0.5}))
+                         paper_config("3d", 0.5), 600, choice), {"h": 0.5}))
     return runs
 
 
-def mission_run(loiter_duration: float) -> Run:
+def mission_run(loiter_duration: float, choice: PlantChoice | None = None) -> Run:
     """Scenario 5: climb -> circular loiter at 1000 m -> approach to the origin."""
     legs = [{"type": "waypoints", "waypoints": CLIMB_WAYPOINTS},
             {**PAPER_LOITER, "altitude": 1000, "duration": loiter_duration},
             {"type": "waypoints", "waypoints": [[0, 0, 0]]}]
     return Run("mission", "Mission: climb, loiter, approach",
-               _fly(legs, paper_config("3d", 0.5), 1200), {"h": 0.5})
+               _fly(legs, paper_config("3d", 0.5), 1200, choice), {"h": 0.5})
 
 
-def h_study(duration: float, values: tuple[float, ...]) -> list[Run]:
+def h_study(duration: float, values: tuple[float, ...],
+            choice: PlantChoice | None = None) -> list[Run]:
     """Section V, Fig. 24: the planar loiter for several h (Q = diag(1, 1, 0.01 h^2))."""
     leg = {**PAPER_LOITER, "altitude": 0, "duration": duration}
     return [Run(f"h_study_{h:g}", f"h = {h:g} s",
-                _fly([leg], paper_config("planar", h), duration), {"h": h})
+                _fly([leg], paper_config("planar", h), duration, choice), {"h": h})
             for h in values]
 
 
-def c_study(duration: float, values: tuple[float, ...]) -> list[Run]:
+def c_study(duration: float, values: tuple[float, ...],
+            choice: PlantChoice | None = None) -> list[Run]:
     """Section V, Fig. 25: Q = diag(1, 1, c h^2) for several c at h = 0.5 s."""
     leg = {**PAPER_LOITER, "altitude": 0, "duration": duration}
     runs = []
     for c in values:
         w = Weights(q_coeff=(1.0, 1.0, c), q_h_power=(0.0, 0.0, 2.0), r_diag=(1.0,))
         runs.append(Run(f"c_study_{c:g}", f"c = {c:g}",
-                        _fly([leg], paper_config("planar", 0.5, weights=w), duration),
+                        _fly([leg], paper_config("planar", 0.5, weights=w), duration, choice),
                         {"h": 0.5, "c": c}))
     return runs
 
@@ -193,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     add_plant_arguments(parser)
     args = parser.parse_args(argv)
     try:
-        plant_from_args(args)
+        choice = plant_from_args(args)
     except ValueError as exc:
         parser.error(str(exc))
     if not args.loiter_duration > 0:
@@ -204,12 +208,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"liepc-reproduce: cannot create {args.out}: {exc.strerror}", file=sys.stderr)
         return 1
     print("==> flying the paper's scenarios", flush=True)
-    scenario_runs = [*loiter_runs(args.loiter_duration), *waypoint_runs(),
-                     mission_run(args.loiter_duration)]
+    scenario_runs = [*loiter_runs(args.loiter_duration, choice), *waypoint_runs(choice),
+                     mission_run(args.loiter_duration, choice)]
     print("==> h study (Fig. 24) and Q study (Fig. 25)", flush=True)
-    studies = {"h": h_study(args.loiter_duration, (0.1, 0.3, 0.5, 0.7, 0.9, 1.1, 1.3)),
+    studies = {"h": h_study(args.loiter_duration, (0.1, 0.3, 0.5, 0.7, 0.9, 1.1, 1.3), choice),
                "c": c_study(args.loiter_duration,
-                            (0.01, 0.012, 0.014, 0.016, 0.018, 0.02, 0.022, 0.024))}
+                            (0.01, 0.012, 0.014, 0.016, 0.018, 0.02, 0.022, 0.024), choice)}
     runs = {r.key: r for r in scenario_runs}
     every = [*scenario_runs, *studies["h"], *studies["c"]]
     metrics = {r.key: {**run_metrics(r.result), "params": r.params} for r in every}

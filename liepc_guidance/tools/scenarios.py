@@ -22,18 +22,20 @@ import copy
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from liepc_guidance.core.airframe import Airframe
 from liepc_guidance.core.controller import AdaptiveStep, paper_weights
 from liepc_guidance.core.l1 import L1Config
 from liepc_guidance.core.mission import Mission, parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import FlyableParams, GuidanceConfig
-from liepc_guidance.share import config_dir
+from liepc_guidance.share import airframe, config_dir
 from sim_node.plant import PlantParams
 
 WIND = (6.0, 8.0)
@@ -48,26 +50,17 @@ L1_PERIOD = 6.0
 L1_DAMPING = 0.75
 """L1 damping used in the benchmark (PX4/ArduPlane default)."""
 
-@dataclass(frozen=True)
-class Airframe:
-    """A kinematic stand-in for a real airframe (issue 13), until the 6-DOF airframe files.
-
-    Attributes: cruise ``speed`` m/s, ``bank_max`` rad, flown ``roll_tau`` (the bank-
-    command-to-turn-rate lag fitted to JSBSim flights, JSBSIM.md) s, ``roll_rate`` rad/s.
-    """
-
-    speed: float
-    bank_max: float
-    roll_tau: float
-    roll_rate: float
+AIRFRAMES = ("c172x", "f16", "slow25")
+"""Airframe files (``config/airframes``) the scenarios fly: on the kinematic plant as a
+stand-in (the file's V, bounds, turn-rate factor and roll time constant as a first-order
+lag), on ``jsbsim:<name>`` the 6-DOF airframe itself (slow25 is kinematic only)."""
 
 
-AIRFRAMES = {
-    "c172x": Airframe(50.0, math.radians(45.0), 1.0, math.radians(60.0)),
-    "f16": Airframe(150.0, math.radians(70.0), 2.0, math.radians(75.0)),
-    "slow25": Airframe(25.0, math.radians(45.0), 0.5, math.radians(60.0)),
-}
-"""Kinematic airframe proxies: JSBSim c172x and f16 figures, and a slow 25 m/s aircraft."""
+@cache
+def airframe_of(name: str) -> Airframe:
+    """The airframe file ``name`` (read once per process)."""
+    return airframe(name)
+
 
 NOISE = (3.0, math.radians(0.5))
 """Odometry noise of the noise scenarios (position m, angle rad)."""
@@ -189,8 +182,9 @@ class Scenario:
         bank_tau: bank time constant of the plant, s (0 = instant).
         noise: odometry noise (position m, angle rad) of the plant.
         noise_seed: seed of the odometry noise.
-        airframe: key of :data:`AIRFRAMES` (speed, bank limit, roll lag, roll rate) or
-            None for the paper's aircraft; its roll lag replaces ``bank_tau``.
+        airframe: an airframe file of :data:`AIRFRAMES` (V, limits, roll lag, guidance
+            defaults: :meth:`~liepc_guidance.core.airframe.Airframe.configure`) or None
+            for the paper's aircraft; its roll time constant replaces ``bank_tau``.
         lag_factor: the plant's bank time constant over the nominal one (a Monte Carlo
             draw disperses the lag within its uncertainty; a controller that knows the
             lag is told the nominal value, :attr:`nominal_lag`).
@@ -213,7 +207,8 @@ class Scenario:
     @property
     def nominal_lag(self) -> float:
         """Nominal roll time constant (the airframe's, else ``bank_tau``), s."""
-        return AIRFRAMES[self.airframe].roll_tau if self.airframe else self.bank_tau
+        return (airframe_of(self.airframe).roll_time_constant if self.airframe
+                else self.bank_tau)
 
     @property
     def lag(self) -> float:
@@ -223,16 +218,13 @@ class Scenario:
     def configure(self, config: GuidanceConfig, knows_lag: bool) -> GuidanceConfig:
         """``config`` for this scenario's airframe (and its nominal lag if the law knows it).
 
-        A law that knows the airframe also gets its roll-rate limit, when its
-        flyable features are on (``FlyableParams.off()`` stays off: the paper's law).
+        The airframe file configures V, bounds and the flyable defaults (bank-rate limit,
+        h factors; ``FlyableParams.off()`` stays off: the paper's law); a law that is not
+        told the lag keeps its own ``bank_lag``.
         """
         if self.airframe is not None:
-            frame = AIRFRAMES[self.airframe]
-            params = replace(config.params, speed=frame.speed, bank_max=frame.bank_max)
-            config = replace(config, params=params)
-            if knows_lag and config.flyable != FlyableParams.off():
-                config = replace(config, flyable=replace(config.flyable,
-                                                         bank_rate_max=frame.roll_rate))
+            config = replace(airframe_of(self.airframe).configure(config),
+                             bank_lag=config.bank_lag)
         if knows_lag:
             config = tell_lag(config, self.nominal_lag)
         return config
@@ -244,8 +236,7 @@ class Scenario:
         Validated against this scenario's airframe (its R_min), whatever ``params`` say.
         """
         if self.airframe is not None:
-            frame = AIRFRAMES[self.airframe]
-            params = replace(params, speed=frame.speed, bank_max=frame.bank_max)
+            params = airframe_of(self.airframe).model_params()
         doc = copy.deepcopy(self.doc)
         for leg in doc["legs"]:
             if leg.get("type") == "loiter":

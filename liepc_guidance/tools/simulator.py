@@ -21,7 +21,7 @@ from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.core.mission import Mission
 from sim_node.backend import PlantSpec, make_plant
 from sim_node.plant import PlantParams
-from sim_node.plant_args import active_choice
+from sim_node.plant_args import PlantChoice
 
 
 @dataclass
@@ -48,11 +48,16 @@ class SimResult(FlightSeries):
 def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
              t_max: float, control_rate: float = 50.0, plant: PlantSpec | None = None,
              substeps: int = 1, stop_when_done: bool = True,
-             angles_from_velocity: bool = False) -> SimResult:
+             angles_from_velocity: bool = False,
+             choice: PlantChoice | None = None) -> SimResult:
     """Fly ``mission`` from ``initial`` = [x, y, z, psi, gamma] for up to ``t_max`` s.
 
     ``angles_from_velocity``: the guidance takes psi and gamma as the course and
     flight-path angle of the measured velocity (the guidance node's parameter of that name).
+    ``choice``: a tool's ``--plant/--aircraft`` (:class:`sim_node.plant_args.PlantChoice`);
+    a JSBSim choice maps ``plant`` (kinematic PlantParams: wind, noise) onto its airframe
+    and ``config`` onto the airframe's V, bounds and defaults, and takes psi and gamma from
+    the velocity. None or kinematic: fly ``plant`` and ``config`` as given.
     """
     if not control_rate > 0 or not t_max > 0 or substeps < 1:
         raise ValueError("control_rate and t_max must be positive, substeps >= 1")
@@ -61,8 +66,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
                                         bank_max=config.params.bank_max,
                                         gamma_max=config.params.gamma_max,
                                         gamma_rate_max=config.params.gamma_rate_max)
-    choice = active_choice()  # --plant jsbsim of the calling tool (sim_node/plant_args.py)
-    if choice is not None:
+    if choice is not None and choice.kind != "kinematic":
         config, plant_params, angles_from_velocity = choice.apply(config, plant_params)
     sim = make_plant(plant_params, initial)
 

@@ -189,7 +189,9 @@ def run_l1_sweep(args: argparse.Namespace, argv: list[str]) -> dict:
     """The ``--l1-sweep`` campaign."""
     periods = tuple(args.l1_sweep) or L1_SWEEP_PERIODS
     names = args.scenarios or [s.name for s in scenarios.scenarios()]
-    return clean(l1_sweep(periods, scenarios.select(names), sys.stderr.isatty(), args.jobs))
+    plant = plants_of(args)[0]  # the sweep is for one airframe
+    return clean(l1_sweep(periods, scenarios.select(names), sys.stderr.isatty(), args.jobs,
+                          plant))
 
 
 def run_monte_carlo(args: argparse.Namespace, argv: list[str]) -> dict:

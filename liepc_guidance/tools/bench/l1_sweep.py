@@ -15,16 +15,17 @@ from tqdm import tqdm
 
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.bench.plants import DEFAULT_PLANT, flies
 from liepc_guidance.tools.bench.quality import quality_job
 from liepc_guidance.tools.bench.report import fmt
 from liepc_guidance.tools.scenarios import Controller, Scenario
 
 
 def l1_sweep(periods: tuple[float, ...], selected: list[Scenario], progress: bool,
-             jobs: int) -> dict:
-    """Fly the L1 baseline with several periods; aggregate the quality per period."""
-    work = [(s, Controller(f"l1_T{p:g}", f"L1 T={p:g}",
-                           _L1Config(p), {})) for p in periods for s in selected]
+             jobs: int, plant: str = DEFAULT_PLANT) -> dict:
+    """Fly the L1 baseline with several periods on ``plant``; aggregate per period."""
+    work = [(s, Controller(f"l1_T{p:g}", f"L1 T={p:g}", _L1Config(p), {}), plant)
+            for p in periods for s in selected if flies(plant, s)]
     rows: dict = {}
     bar = tqdm(total=len(work), desc="L1 sweep", disable=not progress, file=sys.stderr)
     with ProcessPoolExecutor(max_workers=jobs) as pool:

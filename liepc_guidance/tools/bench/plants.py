@@ -64,10 +64,13 @@ def choice_of(name: str) -> PlantChoice:
 def flies(name: str, scenario: Scenario) -> bool:
     """Whether ``scenario`` is part of plant ``name``'s comparison.
 
-    The kinematic airframe proxies (``Scenario.airframe``) stand in for the real airframes,
-    so on a JSBSim plant they are not flown again.
+    A scenario of an airframe (``Scenario.airframe``) is flown on the kinematic plant (as
+    the airframe's kinematic stand-in) and on that airframe's JSBSim plant, not on another
+    airframe's; a scenario of the paper's aircraft on every plant.
     """
-    return name == "kinematic" or scenario.airframe is None
+    if name == "kinematic" or scenario.airframe is None:
+        return True
+    return name == f"{JSBSIM_PREFIX}{scenario.airframe}"
 
 
 def plant_for(name: str, scenario: Scenario, config: GuidanceConfig, knows_lag: bool,

@@ -53,7 +53,7 @@ def evaluate_file(args: argparse.Namespace, log: Callable[[str], None] = print) 
                                     + DEFAULT_HOLDOUT[model]))
     settings = Settings(model=model, adaptive=args.adaptive,
                         wind_estimation=bool(params.get("wind_estimation", False)),
-                        control_rate=args.control_rate)
+                        control_rate=args.control_rate, plant=plant_from_args(args))
     _, weights, _ = _check(args)
     with Evaluator(scens, settings, args.jobs, progress=not args.no_progress) as ev:
         ev.start_bar(2 * len(scens), "evaluating")
@@ -186,7 +186,7 @@ def run(args: argparse.Namespace, log: Callable[[str], None] = print) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     settings = Settings(model=args.model, adaptive=args.adaptive,
                         wind_estimation=not args.no_wind_estimation,
-                        control_rate=args.control_rate)
+                        control_rate=args.control_rate, plant=plant_from_args(args))
     paper = paper_candidate(args.model)
     defaults_cfg = best_config(args.model)
     start = dict(paper)

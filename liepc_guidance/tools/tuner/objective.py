@@ -22,6 +22,7 @@ from liepc_guidance.tools.scenarios import (
     Scenario,
 )
 from liepc_guidance.tools.simulator import SimResult, simulate
+from sim_node.plant_args import PlantChoice
 
 METRICS = ("time", "cross_track", "effort", "activity")
 FLOORS = {"time": 1.0, "cross_track": 1.0, "effort": 0.01, "activity": 0.01}
@@ -37,6 +38,7 @@ class Settings:
     control_rate: float = 50.0
     missed_waypoint_penalty: float = 60.0
     capture_threshold: float = CAPTURE_THRESHOLD
+    plant: PlantChoice | None = None  # --plant/--aircraft (None = the kinematic plant)
 
 
 def scenario_mission(scenario: Scenario, settings: Settings):
@@ -90,7 +92,7 @@ def fly(config: GuidanceConfig, scenario: Scenario, settings: Settings) -> dict:
     """Fly one scenario; return its metrics (``METRICS``) plus bookkeeping."""
     mission, plant = scenario_mission(scenario, settings)
     result = simulate(mission, config, np.asarray(scenario.initial, float), scenario.t_max,
-                      control_rate=settings.control_rate, plant=plant)
+                      control_rate=settings.control_rate, plant=plant, choice=settings.plant)
     return flight_metrics(result, mission, scenario.t_max, settings)
 
 
