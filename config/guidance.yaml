@@ -26,6 +26,8 @@
     acceptance_radius: 50.0      # m, for waypoint legs that do not give one
     approach_course: true        # switch distance from the course flown (false = paper's)
     wind_estimation: true        # wind from the odometry twist, in model and reference
+    aircraft: ""                 # airframe file (config/airframes: c172x, f16, slow25): its V,
+                                 # bounds, lag and flyable defaults replace those below
     l1_period: 6.0               # s, controller: l1 only (PX4's 20 s suits slow aircraft)
     l1_damping: 0.75
     l1_switching: px4            # px4 | arduplane | mission (controller: l1)
@@ -39,6 +41,18 @@
     npfg_sw_dst_mlt: 0.32        # NPFG_SW_DST_MLT
     npfg_period_sf: 1.5          # NPFG_PERIOD_SF
     bank_lag: 0.0                # s, the airframe's bank time constant (sim_node bank_tau)
+    # Flyable extras of the predictive law (issue 13, docs/GUIDANCE.md "Flyable commands");
+    # an `aircraft` file sets bank_rate_max_deg (and h factors it gives) itself.
+    flyable: true                # false = the paper's law (the extras below are ignored)
+    carrot_gain: 0.5             # waypoint legs: carrot step gain (<= 1 chatter-free, < 2)
+    carrot_damping: 2.0          # ... and cross-track damping ratio bound (0 = off)
+    lag_lead: true               # roll lag (bank_lag) in the prediction
+    lag_h_factor: 2.0            # h >= lag_h_factor * bank_lag
+    turn_h_factor: 0.5           # h >= turn_h_factor / (g tan(bank_max) / V)
+    bank_rate_max_deg: 0.0       # deg/s bank command rate limit (0 = none)
+    filter_time: 1.0             # s, odometry complementary filter (0 = raw)
+    feedforward: true            # cost on u - u_ff instead of u
+    climb_fraction: 0.9          # steady climb at this fraction of gamma_max (0 = off)
     level_time: 2.0              # s, hold/safe command return to level flight
     control_mode: odom           # odom (one command per odometry) | timer (at control_rate)
     control_rate: 50.0           # Hz; dt given to the controller

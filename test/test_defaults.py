@@ -73,3 +73,28 @@ def test_acceptance_radius_flows_from_the_config_to_legs_without_one():
     assert [leg.acceptance_radius for leg in mission.legs] == [120.0, 30.0]
     values = {**_spec_defaults(node_params.GUIDANCE_PARAMETERS), "acceptance_radius": 80.0}
     assert node_params.settings_from(values).config.switch.acceptance_radius == 80.0
+
+
+def test_flyable_parameters_are_the_flyable_defaults_and_reach_the_config():
+    import math
+    from dataclasses import fields
+
+    from liepc_guidance.core.types import FlyableParams
+    defaults = _spec_defaults(node_params.GUIDANCE_PARAMETERS)
+    # every FlyableParams field is a node parameter (angles in degrees)
+    names = {f.name if f.name != "bank_rate_max" else "bank_rate_max_deg"
+             for f in fields(FlyableParams)}
+    assert names <= set(defaults), names - set(defaults)
+    assert node_params.settings_from(defaults).config.flyable == FlyableParams()
+    off = node_params.settings_from({**defaults, "flyable": False}).config.flyable
+    assert off == FlyableParams.off()
+    tuned = node_params.settings_from({**defaults, "carrot_gain": 0.8, "lag_lead": False,
+                                       "bank_rate_max_deg": 45.0}).config.flyable
+    assert (tuned.carrot_gain, tuned.lag_lead) == (0.8, False)
+    assert tuned.bank_rate_max == pytest.approx(math.radians(45.0))
+    with pytest.raises(ValueError, match="carrot_gain"):
+        node_params.settings_from({**defaults, "carrot_gain": 2.5})
+    # an airframe file sets its own bank-rate limit (and keeps the other extras)
+    f16 = node_params.settings_from({**defaults, "aircraft": "f16", "carrot_gain": 0.8})
+    assert f16.config.flyable.bank_rate_max == pytest.approx(math.radians(30.0))
+    assert f16.config.flyable.carrot_gain == 0.8

@@ -25,7 +25,7 @@ from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.odometry_gate import GateParams
 from liepc_guidance.core.supervisor_io import SupervisorSettings
 from liepc_guidance.core.switching import SwitchParams
-from liepc_guidance.core.types import L1_SWITCHING, LAWS, GuidanceConfig
+from liepc_guidance.core.types import L1_SWITCHING, LAWS, FlyableParams, GuidanceConfig
 from liepc_guidance.share import airframe
 
 
@@ -84,8 +84,9 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("wind_estimation", True, "estimate a constant wind from the odometry twist"),
     ParamSpec("angles_from_velocity", True, "psi, gamma = course and flight-path angle of the "
               "odometry twist (false: yaw and -pitch of the pose)", read_only=True),
-    ParamSpec("aircraft", "", "airframe name (config/airframes) or file: its V, bounds and "
-              "bank lag replace speed, *_max_deg and bank_lag (\"\" = those parameters)",
+    ParamSpec("aircraft", "", "airframe name (config/airframes) or file: its V, bounds, bank "
+              "lag and flyable defaults replace speed, *_max_deg, bank_lag, "
+              "bank_rate_max_deg (and the h factors the file sets) (\"\" = those parameters)",
               read_only=True),
     ParamSpec("l1_period", 6.0, "L1 baseline: period T, s", (0.5, 100.0)),
     ParamSpec("l1_damping", 0.75, "L1 baseline: damping zeta", (0.1, 2.0)),
@@ -113,6 +114,26 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("bank_lag", 0.0,
               "the airframe's bank time constant, s (0 = instant); switches come 3x earlier",
               (0.0, 10.0)),
+    ParamSpec("flyable", True, "the flyable extras of the predictive law (issue 13; false = the "
+              "paper's law, FlyableParams.off(); the parameters below are then ignored)"),
+    ParamSpec("carrot_gain", 0.5, "waypoint legs: per-update heading-loop contraction of the "
+              "look-ahead carrot (<= 1 chatter-free, < 2 stable; 0 = the waypoint itself)",
+              (0.0, 1.99)),
+    ParamSpec("carrot_damping", 2.0, "waypoint legs: carrot no farther than gives the "
+              "cross-track loop this damping ratio (0 = step-gain bound only)", (0.0, 10.0)),
+    ParamSpec("lag_lead", True, "evaluate the law at the state led by bank_lag (roll lag in "
+              "the prediction)"),
+    ParamSpec("lag_h_factor", 2.0, "legs start with h >= lag_h_factor * bank_lag", (0.0, 10.0)),
+    ParamSpec("turn_h_factor", 0.5, "legs start with h >= turn_h_factor / largest turn rate "
+              "(g tan(bank_max) / V)", (0.0, 10.0)),
+    ParamSpec("bank_rate_max_deg", 0.0, "bank command rate limit, deg/s (0 = none)",
+              (0.0, 720.0)),
+    ParamSpec("filter_time", 1.0, "complementary odometry filter time constant, s (0 = raw)",
+              (0.0, 60.0)),
+    ParamSpec("feedforward", True, "control cost on u - u_ff (the reference's own bank and "
+              "gamma rate) instead of u"),
+    ParamSpec("climb_fraction", 0.9, "altitude error clipped to climb_fraction h V gamma_max: a "
+              "steady climb at that fraction of gamma_max (0 = unclipped)", (0.0, 1.0)),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
               (0.05, 100.0)),
     ParamSpec("control_mode", "odom",
@@ -345,7 +366,7 @@ def settings_from(values: dict[str, Any]) -> SupervisorSettings:
         npfg_ub_period=bool(values["npfg_ub_period"]),
         npfg_roll_tc=float(values["npfg_roll_tc"]),
         npfg_sw_dst_mlt=float(values["npfg_sw_dst_mlt"]),
-        npfg_period_sf=float(values["npfg_period_sf"]))
+        npfg_period_sf=float(values["npfg_period_sf"]), flyable=_flyable(values))
     if values["aircraft"]:
         config = airframe(values["aircraft"]).configure(config)  # AirframeError: ValueError
     limits = Limits(max_bytes=int(values["max_mission_bytes"]),
@@ -367,6 +388,23 @@ def settings_from(values: dict[str, Any]) -> SupervisorSettings:
         resume_from_status=bool(values["resume_from_status_history"]),
         idle_hold=bool(values["idle_hold"]), hold_radius=float(values["hold_radius"]),
         values=dict(values))
+
+
+def _flyable(values: dict[str, Any]) -> FlyableParams:
+    """The flyable extras (``flyable: false`` = the paper's law); ValueError names the bad one."""
+    if not values["flyable"]:
+        return FlyableParams.off()
+    try:
+        return FlyableParams(
+            carrot_gain=float(values["carrot_gain"]),
+            carrot_damping=float(values["carrot_damping"]), lag_lead=bool(values["lag_lead"]),
+            lag_h_factor=float(values["lag_h_factor"]),
+            turn_h_factor=float(values["turn_h_factor"]),
+            bank_rate_max=math.radians(values["bank_rate_max_deg"]),
+            filter_time=float(values["filter_time"]), feedforward=bool(values["feedforward"]),
+            climb_fraction=float(values["climb_fraction"]))
+    except ValueError as exc:
+        raise ValueError(f"parameters: {exc}") from None
 
 
 def _gate(values: dict[str, Any], params: ModelParams) -> GateParams:
