@@ -317,3 +317,48 @@ def test_closed_loop_bag_agrees_with_the_offline_simulator(repo_root, tmp_path):
             if want[key] is not None:
                 assert got[key] == pytest.approx(want[key], rel=0.05), key
         assert got["violations"]["total"] == want["violations"]["total"] == 0
+
+
+def test_gamma_of_a_jsbsim_bag_is_the_flight_path_angle_not_the_pitch(tmp_path):
+    """The reader's gamma of a JSBSim bag is the flight-path angle, not the pitch.
+
+    The pose carries the true attitude (pitch = theta, with the angle of attack); the
+    reader takes gamma from the twist, the earth-relative velocity.
+    """
+    pytest.importorskip("jsbsim")
+    from liepc_guidance.core.metrics import Bounds
+    from liepc_guidance.share import airframe
+    from sim_node.backend import make_plant
+    from sim_node.jsbsim_plant import JSBSimParams
+    frame = airframe("c172x")
+    plant = make_plant(JSBSimParams(airframe=frame), np.zeros(5))
+    rows, attitude, velocity = [], [], []
+    for k in range(50 * 20):  # 4 s level, then a gentle climb at 4.5 deg
+        rate = math.radians(1.5) if 200 <= k < 350 else 0.0
+        m = plant.measurement()
+        rows.append((k / 50.0, *plant.state[:5], rate))
+        attitude.append(m.attitude)
+        velocity.append(m.velocity)
+        plant.step(0.02, 0.0, rate)
+    rows = np.array(rows)
+    n = len(rows)
+    nan = np.full(n, np.nan)
+    series = FlightSeries(t=rows[:, 0], state=rows[:, 1:6], reference=np.full((n, 5), np.nan),
+                          bank=np.zeros(n), gamma_rate=rows[:, 6], h=nan, point_error=nan,
+                          cross_track=nan, leg=np.zeros(n, int), waypoint=np.zeros(n, int),
+                          events=[], name="jsbsim")
+    bag = tmp_path / "jsbsim"
+    doc = "legs:\n  - type: waypoints\n    waypoints: [[2000, 0, 100]]\n"
+    write_flight_bag(bag, series, doc, attitude=np.array(attitude), velocity=np.array(velocity))
+    flight = read_bag(bag).series
+    true_gamma = rows[:, 5]
+    assert np.max(np.abs(flight.state[:, 4] - true_gamma)) < 1e-9
+    # the pose's -pitch is not gamma: it is several degrees off (angle of attack) ...
+    pitch = -np.array(attitude)[:, 1]
+    assert np.max(np.abs(pitch - true_gamma)) > math.radians(1.0)
+    # ... and would have counted violations of the 5 deg bound the real gamma never left
+    bounds = Bounds(frame.bank_max, frame.gamma_max, frame.gamma_rate_max)
+    assert np.max(np.abs(true_gamma)) < frame.gamma_max + math.radians(0.5)
+    assert np.count_nonzero(np.abs(pitch) > bounds.gamma_max) > 0
+    assert np.count_nonzero(np.abs(flight.state[:, 4]) > bounds.gamma_max
+                            + math.radians(0.5)) == 0

@@ -337,9 +337,26 @@ def _match(grid: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return idx, stamps[idx] == grid
 
 
-def _odom_state(odom: Stamped) -> np.ndarray:
+def map_velocity(quat: np.ndarray, body: np.ndarray) -> np.ndarray:
+    """Body-frame (FLU) velocities (n x 3) rotated into map (ENU) by quaternions (x y z w)."""
+    q, w = quat[:, :3], quat[:, 3:4]
+    t = 2.0 * np.cross(q, body)
+    return body + w * t + np.cross(q, t)
+
+
+def _odom_state(odom: Stamped, min_speed: float = 1.0) -> np.ndarray:
+    """[x, y, z, psi, gamma]: psi = yaw of the pose; gamma = flight-path angle of the twist.
+
+    The twist is the earth-relative velocity (in base_link): its flight-path angle is the
+    model's gamma, which the guidance bounds. The pose's pitch is not: on a real airframe
+    it includes the angle of attack (JSBSim bags read -pitch as gamma showed false gamma
+    violations). Where the twist is (nearly) zero, -pitch is used.
+    """
     yaw, pitch, _ = yaw_pitch_roll(odom.values[:, 3:7])
-    return np.column_stack([odom.values[:, :3], yaw, -pitch])
+    v = map_velocity(odom.values[:, 3:7], odom.values[:, 7:10])
+    horizontal = np.hypot(v[:, 0], v[:, 1])
+    gamma = np.where(horizontal >= min_speed, np.arctan2(v[:, 2], horizontal), -pitch)
+    return np.column_stack([odom.values[:, :3], yaw, gamma])
 
 
 def _status_records(status: list, answers: Stamped, origin: int) -> list[StatusRecord]:

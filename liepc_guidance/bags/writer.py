@@ -417,7 +417,8 @@ def _status_rows(series: FlightSeries) -> list[tuple[int, Event | None]]:
 
 def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: str,
                      storage: str = "mcap", namespace: str = "", max_duration: float = 0.0,
-                     start_ns: int = 0) -> dict[str, int]:
+                     start_ns: int = 0, attitude: np.ndarray | None = None,
+                     velocity: np.ndarray | None = None) -> dict[str, int]:
     """Write ``series`` as a recorded flight: odom, cmd, guidance/*, mission, status, /clock.
 
     Message layout as the team's interfaces: odometry at each update (roll = the bank in
@@ -425,6 +426,11 @@ def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: s
     bank sign, ``guidance/reference`` and ``guidance/error`` while tracking, ``mission``
     and ``mission/active`` once, ``mission/status`` on every change. Bag time = the
     update time (+ ``start_ns``). Returns messages per topic.
+
+    ``attitude`` (n x 3: roll, pitch, yaw of base_link in map, REP-103) and ``velocity``
+    (n x 3, earth-relative ENU, m/s) replace the pose's attitude and the twist by what a
+    6-DOF plant reports (sim_node with JSBSim: the true attitude, pitch including the
+    angle of attack).
     """
     ts = jazzy_typestore()
     build = _FlightMessages(ts)
@@ -440,7 +446,9 @@ def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: s
         statuses = _status_rows(series)
         bank_in_effect = np.concatenate([[0.0], series.bank[:-1]])
         roll = -bank_in_effect  # ROS sign
-        quat = quaternion_from_euler(roll, -series.state[:, 4], series.state[:, 3])
+        att = (np.column_stack([roll, -series.state[:, 4], series.state[:, 3]])
+               if attitude is None else np.asarray(attitude, dtype=float))
+        quat = quaternion_from_euler(att[:, 0], att[:, 1], att[:, 2])
         ref = series.reference
         ref_quat = quaternion_from_euler(np.zeros(len(series)), -ref[:, 4], ref[:, 3])
         speed = _speed_estimate(series)
@@ -448,10 +456,12 @@ def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: s
         s_index = 0
         for k in range(len(series)):
             x = series.state[k]
-            v_map = speed * np.array([math.cos(x[3]), math.sin(x[3]), x[4]])
+            # the twist's flight-path angle is the state's gamma (the reader takes it there)
+            v_map = (speed * np.array([math.cos(x[3]), math.sin(x[3]), math.tan(x[4])])
+                     if velocity is None else np.asarray(velocity[k], dtype=float))
             bag.write(h["/clock"], ns[k], build.serialize(build.clock(ns[k])))
             bag.write(h["odom"], ns[k], build.serialize(build.odometry(
-                ns[k], x[:3], quat[k], body_velocity(roll[k], -x[4], x[3], v_map))))
+                ns[k], x[:3], quat[k], body_velocity(*att[k], v_map))))
             bag.write(h["cmd"], ns[k], build.serialize(build.vector3_stamped(
                 ns[k], "base_link", -series.bank[k], series.gamma_rate[k], 0.0)))
             if np.isfinite(ref[k]).all():
