@@ -51,6 +51,10 @@ class PlantBackend(Protocol):
     def bank(self) -> float:
         """True bank angle, rad (paper sign)."""
 
+    @property
+    def airspeed(self) -> float:
+        """True airspeed, m/s."""
+
     def ground_velocity(self) -> np.ndarray:
         """True earth-relative velocity (east, north, up), m/s."""
 

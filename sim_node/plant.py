@@ -112,6 +112,11 @@ class Plant:
         """Current bank angle, rad (paper sign)."""
         return float(self.state[5])
 
+    @property
+    def airspeed(self) -> float:
+        """True airspeed, m/s (the kinematic model's constant V)."""
+        return self.params.speed
+
     def ground_velocity(self) -> np.ndarray:
         """True ground velocity (vx, vy, vz) in the map frame, m/s."""
         return self._deriv(self.state, self.state[5], 0.0)[:3]

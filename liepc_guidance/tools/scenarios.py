@@ -188,6 +188,9 @@ class Scenario:
         lag_factor: the plant's bank time constant over the nominal one (a Monte Carlo
             draw disperses the lag within its uncertainty; a controller that knows the
             lag is told the nominal value, :attr:`nominal_lag`).
+        turbulence: MIL-F-8785C turbulence severity of a JSBSim plant (0 = calm; seeded
+            with ``noise_seed``). A scenario with turbulence is flown on JSBSim plants
+            only (the kinematic plant has none).
     """
 
     name: str
@@ -203,6 +206,7 @@ class Scenario:
     noise_seed: int = 1
     airframe: str | None = None
     lag_factor: float = 1.0
+    turbulence: int = 0
 
     @property
     def nominal_lag(self) -> float:
@@ -370,21 +374,49 @@ def _flyable() -> list[Scenario]:
         Scenario("racetrack_tight_lag", "race-track R = 500 m (1.24 R_min), 0.5 s bank lag",
                  _loiter("racetrack", 500, 200, length=3000), "planar",
                  (0, -4000, 0, math.pi / 2, 0), 200.0, "loiter", bank_tau=BANK_LAG),
-        Scenario("c172x_loiter", "c172x proxy (50 m/s, 45 deg, 1 s roll lag), circle R = 400 m",
+        Scenario("c172x_loiter", "c172x (50 m/s, 45 deg, 0.99 s roll lag), circle R = 400 m",
                  _loiter("circle", 400, 200), "3d", zero, 200.0, "loiter", airframe="c172x"),
-        Scenario("c172x_route", "c172x proxy, 90 and 150 deg turns between 2 km legs",
+        Scenario("c172x_route", "c172x, 90 and 150 deg turns between 2 km legs",
                  _route("c172x_route", [[2000, 0, 0], [2000, 2000, 0],
                                         [2000 - 2000 * math.cos(math.radians(30)),
                                          2000 - 2000 * math.sin(math.radians(30)), 0]]),
                  "3d", zero, 200.0, "route", airframe="c172x"),
-        Scenario("f16_route", "f16 proxy (150 m/s, 70 deg, 2 s roll lag), 90 / 150 deg turns",
+        Scenario("f16_route", "f16 (150 m/s, 70 deg, 1.97 s roll lag), 90 / 150 deg turns",
                  _route("f16_route", [[5000, 0, 0], [5000, 5000, 0],
                                       [5000 - 5000 * math.cos(math.radians(30)),
                                        5000 - 5000 * math.sin(math.radians(30)), 0],
                                       [0, 0, 0]]), "3d", zero, 300.0, "route",
                  airframe="f16"),
-        Scenario("f16_loiter", "f16 proxy, circle R = 1500 m from its centre",
+        Scenario("f16_loiter", "f16, circle R = 1500 m from its centre",
                  _loiter("circle", 1500, 240), "3d", zero, 240.0, "loiter", airframe="f16"),
+        *_airframe_goals(),
+    ]
+
+
+MODERATE_TURBULENCE = 3
+"""MIL-F-8785C severity of the turbulence scenarios (JSBSim's table: 3 = moderate)."""
+
+
+def _airframe_goals() -> list[Scenario]:
+    """Issue 13's per-airframe goal scenarios (JSBSim c172x and f16; kinematic stand-ins).
+
+    A straight leg (bank RMS), climbs and descents to the gamma bound (real gamma,
+    airspeed), and the c172x loiter in moderate turbulence (JSBSim only).
+    """
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0)
+    return [
+        Scenario("c172x_straight", "c172x, waypoint 5 km ahead, 2 deg off the nose",
+                 _route("c172x_straight", _far(5000.0)), "3d", zero, 120.0, "route",
+                 airframe="c172x"),
+        Scenario("c172x_climb", "c172x, climb 200 m over 3 km, then down again over 3 km",
+                 _route("c172x_climb", [[3000, 0, 200], [6000, 0, 0]]), "3d", zero, 150.0,
+                 "climb", airframe="c172x"),
+        Scenario("c172x_loiter_turb", "c172x, circle R = 400 m, moderate turbulence",
+                 _loiter("circle", 400, 200), "3d", zero, 200.0, "loiter", airframe="c172x",
+                 turbulence=MODERATE_TURBULENCE),
+        Scenario("f16_climb", "f16, climb 400 m over 8 km, then down again over 8 km",
+                 _route("f16_climb", [[8000, 0, 400], [16000, 0, 0]]), "3d", zero, 130.0,
+                 "climb", airframe="f16"),
     ]
 
 
@@ -427,6 +459,11 @@ HIDDEN = tuple(s.name for s in _hidden())
 
 FLYABLE = tuple(s.name for s in _flyable())
 """Names of issue 13's scenarios."""
+
+AIRFRAME_GOALS = ("c172x_loiter", "c172x_loiter_turb", "c172x_route", "c172x_straight",
+                  "c172x_climb", "f16_loiter", "f16_route", "f16_climb")
+"""Issue 13's JSBSim goal scenarios (``liepc-bench --plants jsbsim:c172x jsbsim:f16
+--scenarios ...``; config/bench/goals.yaml judges them per plant)."""
 
 DISTURBED = ("loiter_paper", "loiter_outside", "racetrack", "figure8", "waypoints_three",
              "route_sharp", "climb_3d", "paper_mission")

@@ -11,7 +11,7 @@ commanded), which is exactly what the ROS lockstep mode produces.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,11 +29,14 @@ class SimResult(FlightSeries):
     """Time series of a closed-loop run, with whether the mission completed.
 
     A :class:`FlightSeries` (one row per control update: the state the guidance saw and
-    what it commanded) plus ``completed``, True if the mission finished before ``t_max``.
+    what it commanded) plus ``completed``, True if the mission finished before ``t_max``,
+    and the plant's true ``airspeed`` (m/s) at each update (JSBSim: it drops in a climb;
+    the kinematic plant's is V).
     """
 
     name: str = "simulation"
     completed: bool = False
+    airspeed: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def waypoints_reached(self) -> int:
         """Number of waypoints reached (:func:`liepc_guidance.core.events.waypoints_reached`)."""
@@ -80,7 +83,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
     steps = int(round(t_max * control_rate))
     rows: dict[str, list] = {k: [] for k in ("t", "state", "reference", "bank", "gamma_rate",
                                                "h", "point_error", "cross_track", "leg",
-                                               "waypoint")}
+                                               "waypoint", "airspeed")}
     events: list[tuple[float, Event]] = []
     guidance.start(mission, 0.0, observe())
     completed = False
@@ -98,6 +101,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
         rows["cross_track"].append(out.cross_track)
         rows["leg"].append(out.leg_index)
         rows["waypoint"].append(out.waypoint_index)
+        rows["airspeed"].append(sim.airspeed)
         if out.done:
             completed = True
             if stop_when_done:

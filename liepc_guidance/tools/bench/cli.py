@@ -172,16 +172,21 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict:
         report["plants"][plant] = quality_table(selected, args.jobs, progress, plant, skipped,
                                                 (args.turbulence, args.turbulence_seed))
         report["skipped"][plant] = skipped
-    # Bounds and goals are about the scenarios' own (kinematic) aircraft.
+    # The quality and bounds sections are the kinematic plant's; each other plant's bounds
+    # (its airframe's aircraft) are in plant_bounds, and the goals judge every plant.
     report["quality"] = report["plants"].get(DEFAULT_PLANT, {})
     report["bounds"] = bound_ratios([s for s in selected if s.name in report["quality"]],
                                     report["quality"])
+    report["plant_bounds"] = {
+        plant: bound_ratios([s for s in selected if table.get(s.name)], table,
+                            plant.removeprefix(JSBSIM_PREFIX))
+        for plant, table in report["plants"].items() if plant != DEFAULT_PLANT}
     report["ros"] = ros_section(args.ros, 3.0 if args.quick else 20.0,
                                 20.0 if args.quick else 120.0, args.plant, args.aircraft)
     if args.recording:
         report["recording"] = recording_section(args.quick)
     report["goals"] = evaluate(book, report["quality"], report["bounds"],
-                                           report.get("compute"))
+                               report.get("compute"), report["plants"], report["plant_bounds"])
     return clean(report)
 
 

@@ -54,11 +54,17 @@ class Check:
 
 @dataclass(frozen=True)
 class Group:
-    """Checks judged on each of ``scenarios`` (where the flight exists)."""
+    """Checks judged on each of ``scenarios`` (where the flight exists).
+
+    ``plant``: the plant whose quality table is judged (``kinematic``, ``jsbsim:c172x``,
+    ...); ``controllers``: the controllers judged here (None = the book's).
+    """
 
     scenarios: tuple[str, ...]
     checks: tuple[Check, ...]
     requires_loiter: bool = False
+    plant: str = "kinematic"
+    controllers: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -146,9 +152,16 @@ def _check(raw: object, where: str, compute: bool) -> Check:
 def _group(raw: object, where: str) -> Group:
     if not isinstance(raw, dict):
         raise GoalFileError(f"{where}: a group must be a mapping, got {raw!r}")
-    unknown = sorted(set(raw) - {"scenarios", "checks", "requires"})
+    unknown = sorted(set(raw) - {"scenarios", "checks", "requires", "plant", "controllers"})
     if unknown:
         raise GoalFileError(f"{where}: unknown key(s) {unknown}")
+    plant = raw.get("plant", "kinematic")
+    if not isinstance(plant, str) or not plant:
+        raise GoalFileError(f"{where}: 'plant' must be a plant name, got {plant!r}")
+    keys = raw.get("controllers")
+    if keys is not None and not (isinstance(keys, list) and all(isinstance(k, str)
+                                                                for k in keys)):
+        raise GoalFileError(f"{where}: 'controllers' must be a list of names, got {keys!r}")
     requires = raw.get("requires")
     if requires not in (None, "loiter"):
         raise GoalFileError(f"{where}: 'requires' can only be 'loiter', got {requires!r}")
@@ -156,7 +169,8 @@ def _group(raw: object, where: str) -> Group:
     checks = _require(raw, "checks", list, where)
     return Group(tuple(str(n) for n in names),
                  tuple(_check(c, f"{where} check {i + 1}", False) for i, c in enumerate(checks)),
-                 requires_loiter=requires == "loiter")
+                 requires_loiter=requires == "loiter", plant=plant,
+                 controllers=None if keys is None else tuple(keys))
 
 
 def parse_goals(doc: object, source: str = "<goals>") -> GoalBook:
@@ -211,7 +225,7 @@ def _view(table: dict, bound: dict, scenario: str, key: str) -> dict:
 
 
 def _flight_goal(check: Check, table: dict, bound: dict, scenario: str,
-                 key: str) -> Goal | None:
+                 key: str, plant: str = "kinematic") -> Goal | None:
     view = _view(table, bound, scenario, key)
     value = _number(_path(view, check.value))
     if isinstance(check.target, OtherFlight):
@@ -226,20 +240,38 @@ def _flight_goal(check: Check, table: dict, bound: dict, scenario: str,
     if target is None:
         raise ValueError(f"goal {scenario}: {check.goal}: target {check.target!r} "
                          "is not in the report")
-    return Goal(f"{scenario}: {check.goal.format(target=target)}", key, value, target,
+    where = scenario if plant == "kinematic" else f"{plant} {scenario}"
+    return Goal(f"{where}: {check.goal.format(target=target)}", key, value, target,
                 check.sense, check.unit)
 
 
-def _flight_goals(book: GoalBook, table: dict, bound: dict) -> list[Goal]:
+def _group_goals(group: Group, keys: tuple[str, ...], table: dict, bound: dict) -> list[Goal]:
+    out: list[Goal] = []
+    for key in keys:
+        for scenario in group.scenarios:
+            flight = table.get(scenario, {}).get(key)
+            if flight is None or (group.requires_loiter and flight.get("loiter") is None):
+                continue
+            goals = (_flight_goal(c, table, bound, scenario, key, group.plant)
+                     for c in group.checks)
+            out += [g for g in goals if g is not None]
+    return out
+
+
+def _flight_goals(book: GoalBook, tables: dict, bounds: dict) -> list[Goal]:
+    """Goals of every group, controller by controller (the book's order), on its plant."""
     out: list[Goal] = []
     for key in book.controllers:
         for group in book.groups:
-            for scenario in group.scenarios:
-                flight = table.get(scenario, {}).get(key)
-                if flight is None or (group.requires_loiter and flight.get("loiter") is None):
-                    continue
-                goals = (_flight_goal(c, table, bound, scenario, key) for c in group.checks)
-                out += [g for g in goals if g is not None]
+            keys = group.controllers if group.controllers is not None else book.controllers
+            if key in keys:
+                out += _group_goals(group, (key,), tables.get(group.plant, {}),
+                                    bounds.get(group.plant, {}))
+    # controllers judged only by groups of their own (not in the book's list)
+    for group in book.groups:
+        extra = tuple(k for k in group.controllers or () if k not in book.controllers)
+        out += _group_goals(group, extra, tables.get(group.plant, {}),
+                            bounds.get(group.plant, {}))
     return out
 
 
@@ -254,9 +286,17 @@ def _compute_goals(book: GoalBook, compute: dict) -> list[Goal]:
     return out
 
 
-def evaluate(book: GoalBook, table: dict, bound: dict, compute: dict | None) -> list[dict]:
-    """The goals judged on a report's quality table, bounds and compute section (if any)."""
-    goals = _flight_goals(book, table, bound)
+def evaluate(book: GoalBook, table: dict, bound: dict, compute: dict | None,
+             plant_tables: dict | None = None, plant_bounds: dict | None = None) -> list[dict]:
+    """The goals judged on a report's quality table, bounds and compute section (if any).
+
+    ``table`` / ``bound`` are the kinematic plant's; ``plant_tables`` / ``plant_bounds``
+    (``{plant: table}``) the other plants' for groups with a ``plant`` (a group whose plant
+    was not flown gives no goals).
+    """
+    tables = {**(plant_tables or {}), "kinematic": table}
+    bounds = {**(plant_bounds or {}), "kinematic": bound}
+    goals = _flight_goals(book, tables, bounds)
     if compute:
         goals += _compute_goals(book, compute)
     return [g.to_dict() for g in goals]

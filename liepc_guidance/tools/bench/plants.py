@@ -68,9 +68,9 @@ def flies(name: str, scenario: Scenario) -> bool:
     the airframe's kinematic stand-in) and on that airframe's JSBSim plant, not on another
     airframe's; a scenario of the paper's aircraft on every plant.
     """
-    if name == "kinematic" or scenario.airframe is None:
-        return True
-    return name == f"{JSBSIM_PREFIX}{scenario.airframe}"
+    if name == "kinematic":
+        return scenario.turbulence == 0  # no turbulence on the kinematic plant
+    return scenario.airframe is None or name == f"{JSBSIM_PREFIX}{scenario.airframe}"
 
 
 def plant_for(name: str, scenario: Scenario, config: GuidanceConfig, knows_lag: bool,
@@ -78,12 +78,15 @@ def plant_for(name: str, scenario: Scenario, config: GuidanceConfig, knows_lag: 
     """The flight of ``scenario`` on plant ``name`` with ``config`` (scenario-configured).
 
     ``turbulence`` = (MIL-F-8785C severity, seed) of a JSBSim plant (ignored by the
-    kinematic plant, which has none).
+    kinematic plant, which has none); severity 0 = the scenario's own (``turbulence``,
+    seeded with its ``noise_seed``).
     """
     choice = choice_of(name)
     plant = scenario.plant(config.params)
     if choice.kind == "kinematic":
         return PlantFlight(config, plant, False)
+    if turbulence[0] == 0 and scenario.turbulence:
+        turbulence = (scenario.turbulence, scenario.noise_seed)
     choice = dataclasses.replace(choice, turbulence_severity=turbulence[0],
                                  turbulence_seed=turbulence[1])
     flown, spec, angles = choice.apply(config, plant)

@@ -15,7 +15,15 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
   or any tighter cut) scores 0; a late or wide turn scores how far it swings out. Turns
   into a leg too steep to climb at gamma_max (the 3D climb's spiral) are not counted.
 * *violations*: control updates whose commands or flight-path angle exceed the bounds
-  (:func:`liepc_guidance.core.metrics.count_violations`).
+  (:func:`liepc_guidance.core.metrics.count_violations`); *command violations* only the
+  commands (bank, gamma rate): on JSBSim the real flight-path angle is judged by its peak
+  (``max_gamma_deg``) against the bound + 0.5 deg instead.
+* *altitude error* (loiters): the largest ``|z - leg altitude|`` after capture.
+* *straight-leg bank RMS*: RMS of the bank command on waypoint legs where the aircraft is
+  farther than :data:`STRAIGHT_MARGIN` R_min from both ends of its leg (the start position
+  for the first), after the first :data:`STRAIGHT_SETTLE` s of the flight.
+* *airspeed*: the plant's true airspeed, lowest value and largest drop below V (JSBSim:
+  what a climb costs; the kinematic plant's is V).
 * *smoothness*: bank-command total variation per second, reversals > 20 deg, fraction of
   the time at the bank limit and bank-rate RMS of the whole flight
   (:func:`liepc_guidance.core.metrics.command_smoothness`).
@@ -54,6 +62,12 @@ from liepc_guidance.tools.simulator import SimResult, simulate
 
 CONTROL_RATE = 50.0
 """Control rate of every simulated flight, Hz."""
+
+STRAIGHT_MARGIN = 3.0
+"""Straight-leg rows are farther than this many R_min from both ends of the leg."""
+
+STRAIGHT_SETTLE = 20.0
+"""Straight-leg rows start this long after the flight start, s (the initial turn-in)."""
 
 
 def fly(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLANT,
@@ -106,6 +120,28 @@ def _finite(x: float | None) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
 
 
+def straight_bank_rms(mission: Mission, result: SimResult, min_turn_radius: float) -> float | None:
+    """Bank-command RMS on the straight parts of waypoint legs, deg (see module doc)."""
+    keep = np.zeros(len(result.t), bool)
+    margin = STRAIGHT_MARGIN * min_turn_radius
+    for index, leg in enumerate(mission.legs):
+        rows = np.flatnonzero((result.leg == index) & (result.waypoint >= 0))
+        if not isinstance(leg, WaypointLeg) or rows.size == 0:
+            continue
+        pts = np.asarray(leg.waypoints, dtype=float)[:, :2]
+        start = result.state[rows[0], :2]
+        ends = np.vstack([start, pts])
+        wp = np.clip(result.waypoint[rows], 0, len(pts) - 1)
+        pos = result.state[rows, :2]
+        far = ((np.linalg.norm(pos - ends[wp + 1], axis=1) > margin)
+               & (np.linalg.norm(pos - ends[wp], axis=1) > margin))
+        keep[rows[far]] = True
+    keep &= result.t >= result.t[0] + STRAIGHT_SETTLE
+    if not keep.any():
+        return None
+    return float(np.degrees(np.sqrt(np.mean(result.bank[keep] ** 2))))
+
+
 def loiter_quality(mission: Mission, result: SimResult) -> dict:
     """Capture and tracking metrics of the first loiter leg (cross-track based)."""
     index = next(i for i, leg in enumerate(mission.legs) if isinstance(leg, LoiterLeg))
@@ -113,6 +149,7 @@ def loiter_quality(mission: Mission, result: SimResult) -> dict:
     if rows.size == 0:
         return {"capture_s": None}
     t, xt, pe = result.t[rows], result.cross_track[rows], result.point_error[rows]
+    dz = np.abs(result.state[rows, 2] - mission.legs[index].altitude)
     capture = time_to_capture(t, xt, CAPTURE_THRESHOLD)
     out: dict = {"capture_s": capture, "leg_start_s": float(t[0])}
     if capture is not None:
@@ -120,7 +157,8 @@ def loiter_quality(mission: Mission, result: SimResult) -> dict:
         out.update(xt_rms_m=float(np.sqrt(np.mean(xt[after] ** 2))),
                    xt_max_m=float(xt[after].max()),
                    point_error_max_m=float(pe[after].max()),
-                   point_error_rms_m=float(np.sqrt(np.mean(pe[after] ** 2))))
+                   point_error_rms_m=float(np.sqrt(np.mean(pe[after] ** 2))),
+                   altitude_error_max_m=float(dz[after].max()))
     half = t >= 0.5 * (t[0] + t[-1])
     out["xt_rms_second_half_m"] = float(np.sqrt(np.mean(xt[half] ** 2)))
     out["xt_max_second_half_m"] = float(xt[half].max())
@@ -144,13 +182,20 @@ def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLA
         "waypoints_total": total_wp,
         "events": [f"{t:.2f} {e}" for t, e in result.events],
         "violations": flight.violations.total,
+        "command_violations": flight.violations.bank + flight.violations.gamma_rate,
+        "gamma_max_deg": math.degrees(params.gamma_max),
         "max_bank_deg": flight.violations.max_abs_bank_deg,
         "max_gamma_deg": flight.violations.max_abs_gamma_deg,
         "smoothness": dataclasses.asdict(flight.smoothness),
         "closest_approach_m": [e.closest_approach for _, e in result.events
                                if e.kind.is_waypoint],
         "wall_s": wall,
+        "straight_bank_rms_deg": straight_bank_rms(mission, result, params.min_turn_radius),
     }
+    if result.airspeed.size:
+        out["airspeed_min_mps"] = float(result.airspeed.min())
+        out["airspeed_drop_mps"] = float(max(0.0, params.speed - result.airspeed.min()))
+    out["gamma_excess_deg"] = out["max_gamma_deg"] - out["gamma_max_deg"]
     if any(isinstance(leg, LoiterLeg) for leg in mission.legs):
         out["loiter"] = loiter_quality(mission, result)
     overshoots = turn_overshoots(mission, result, params.gamma_max)

@@ -6,6 +6,8 @@ time below its bound is an error.
 
 from __future__ import annotations
 
+import dataclasses
+
 from liepc_guidance.core import bounds
 from liepc_guidance.core.guidance import make_law
 from liepc_guidance.core.switching import SwitchParams
@@ -43,15 +45,18 @@ def _switch_rule(controller: Controller, scenario: Scenario) -> bounds.SwitchRul
     return lambda sp: law.switch_params(sp, speed)
 
 
-def bound_ratios(selected: list[Scenario], table: dict) -> dict:
+def bound_ratios(selected: list[Scenario], table: dict, aircraft: str | None = None) -> dict:
     """Bound of each scenario and each controller's ratio to it (>= 1 expected).
 
     A controller with its own switch rule (L1, NPFG) is compared with the bound for that
-    rule (``controller_bounds_s``).
+    rule (``controller_bounds_s``). ``aircraft``: the airframe file the flights were flown
+    with (a JSBSim plant's), for the scenarios of the paper's aircraft.
     """
     out = {}
     by_key = {c.key: c for c in CONTROLLERS}
     for sc in selected:
+        if aircraft is not None and sc.airframe is None:
+            sc = dataclasses.replace(sc, airframe=aircraft)
         b = scenario_bound(sc)
         ratios, own = {}, {}
         for key, m in table[sc.name].items():
