@@ -95,6 +95,8 @@ def test_flyable_parameters_are_the_flyable_defaults_and_reach_the_config():
     with pytest.raises(ValueError, match="carrot_gain"):
         node_params.settings_from({**defaults, "carrot_gain": 2.5})
     # an airframe file sets its own bank-rate limit (and keeps the other extras)
+    from liepc_guidance.share import airframe
     f16 = node_params.settings_from({**defaults, "aircraft": "f16", "carrot_gain": 0.8})
-    assert f16.config.flyable.bank_rate_max == pytest.approx(math.radians(30.0))
+    assert f16.config.flyable.bank_rate_max == airframe("f16").bank_rate_max > 0.0
+    assert f16.config.flyable.lag_h_factor == airframe("f16").lag_h_factor
     assert f16.config.flyable.carrot_gain == 0.8

@@ -11,6 +11,9 @@
 #   section. `optional: true`: the check is left out when its value or target is missing
 #   (otherwise a missing value is reported as not measured). `{target:.1f}` in a goal is
 #   replaced by the target.
+#   `plant: jsbsim:c172x` judges the group on that plant's quality table (and its bounds,
+#   the airframe's); default kinematic. `controllers: [...]` judges only those controllers
+#   in the group (default: the list above).
 # compute: checks on the compute section (value: a dotted path into it).
 # sense: "<=" (value must not exceed the target) or ">=".
 flights:
@@ -47,6 +50,130 @@ flights:
       checks:
         - {goal: XT RMS after capture, value: loiter.xt_rms_m, target: 3.0, sense: "<=",
            unit: m}
+    # -- issue 13, per airframe on JSBSim (liepc-bench --plants jsbsim:c172x jsbsim:f16
+    #    --scenarios c172x_loiter c172x_loiter_turb c172x_route c172x_straight c172x_climb
+    #    f16_loiter f16_route f16_climb); each also against NPFG and L1 on the same plant
+    - scenarios: [c172x_loiter]
+      plant: jsbsim:c172x
+      controllers: [liepc_best]
+      requires: loiter
+      checks:
+        - {goal: "capture within 1.2x Dubins bound", value: bound_ratio, target: 1.2,
+           sense: "<=", unit: x bound}
+        - {goal: "capture no later than NPFG ({target:.1f} s)", value: loiter.capture_s,
+           target: {controller: npfg, value: loiter.capture_s}, sense: "<=", unit: s,
+           optional: true}
+        - {goal: "capture no later than L1 ({target:.1f} s)", value: loiter.capture_s,
+           target: {controller: l1, value: loiter.capture_s}, sense: "<=", unit: s,
+           optional: true}
+        - {goal: steady XT RMS (2nd half), value: loiter.xt_rms_second_half_m, target: 0.5,
+           sense: "<=", unit: m}
+        - {goal: "steady XT RMS below NPFG's ({target:.2f} m)",
+           value: loiter.xt_rms_second_half_m,
+           target: {controller: npfg, value: loiter.xt_rms_second_half_m}, sense: "<=",
+           unit: m}
+        - {goal: "steady XT RMS below L1's ({target:.2f} m)",
+           value: loiter.xt_rms_second_half_m,
+           target: {controller: l1, value: loiter.xt_rms_second_half_m}, sense: "<=",
+           unit: m}
+        - {goal: loiter altitude error after capture (max), value: loiter.altitude_error_max_m,
+           target: 5.0, sense: "<=", unit: m}
+    - scenarios: [c172x_loiter_turb]
+      plant: jsbsim:c172x
+      controllers: [liepc_best]
+      requires: loiter
+      checks:
+        - {goal: steady XT RMS in moderate turbulence, value: loiter.xt_rms_second_half_m,
+           target: 2.0, sense: "<=", unit: m}
+        - {goal: "... below NPFG's ({target:.2f} m)", value: loiter.xt_rms_second_half_m,
+           target: {controller: npfg, value: loiter.xt_rms_second_half_m}, sense: "<=",
+           unit: m}
+        - {goal: "... below L1's ({target:.2f} m)", value: loiter.xt_rms_second_half_m,
+           target: {controller: l1, value: loiter.xt_rms_second_half_m}, sense: "<=",
+           unit: m}
+    - scenarios: [c172x_route]
+      plant: jsbsim:c172x
+      controllers: [liepc_best]
+      checks:
+        - {goal: waypoints reached, value: waypoints_reached, target: waypoints_total,
+           sense: ">=", unit: wp}
+        - {goal: 90 / 150 deg turn overshoot, value: overshoot_max_m, target: 10.0,
+           sense: "<=", unit: m}
+        - {goal: "overshoot below NPFG's ({target:.1f} m)", value: overshoot_max_m,
+           target: {controller: npfg, value: overshoot_max_m}, sense: "<=", unit: m}
+        - {goal: "overshoot below L1's ({target:.1f} m)", value: overshoot_max_m,
+           target: {controller: l1, value: overshoot_max_m}, sense: "<=", unit: m}
+    - scenarios: [c172x_route, c172x_straight]
+      plant: jsbsim:c172x
+      controllers: [liepc_best]
+      checks:
+        - {goal: straight-leg bank RMS, value: straight_bank_rms_deg, target: 2.0,
+           sense: "<=", unit: deg}
+        - {goal: "straight-leg bank RMS below NPFG's ({target:.2f} deg)",
+           value: straight_bank_rms_deg,
+           target: {controller: npfg, value: straight_bank_rms_deg}, sense: "<=", unit: deg}
+        - {goal: "straight-leg bank RMS below L1's ({target:.2f} deg)",
+           value: straight_bank_rms_deg,
+           target: {controller: l1, value: straight_bank_rms_deg}, sense: "<=", unit: deg}
+    - scenarios: [c172x_climb]
+      plant: jsbsim:c172x
+      controllers: [liepc_best]
+      checks:
+        - {goal: waypoints reached, value: waypoints_reached, target: waypoints_total,
+           sense: ">=", unit: wp}
+        - {goal: "airspeed drop in the climb (10 % of V)", value: airspeed_drop_mps,
+           target: 5.0, sense: "<=", unit: m/s}
+    - scenarios: [c172x_loiter, c172x_loiter_turb, c172x_route, c172x_straight, c172x_climb]
+      plant: jsbsim:c172x
+      controllers: [liepc_best]
+      checks:
+        - {goal: real gamma beyond its bound, value: gamma_excess_deg, target: 0.5,
+           sense: "<=", unit: deg}
+        - {goal: command bound violations, value: command_violations, target: 0.0,
+           sense: "<=", unit: updates}
+    - scenarios: [f16_loiter]
+      plant: jsbsim:f16
+      controllers: [liepc_best]
+      requires: loiter
+      checks:
+        - {goal: "capture within 1.5x Dubins bound", value: bound_ratio, target: 1.5,
+           sense: "<=", unit: x bound}
+        - {goal: "capture no later than NPFG ({target:.1f} s)", value: loiter.capture_s,
+           target: {controller: npfg, value: loiter.capture_s}, sense: "<=", unit: s,
+           optional: true}
+        - {goal: "capture no later than L1 ({target:.1f} s)", value: loiter.capture_s,
+           target: {controller: l1, value: loiter.capture_s}, sense: "<=", unit: s,
+           optional: true}
+        - {goal: XT RMS after capture, value: loiter.xt_rms_m, target: 3.0, sense: "<=",
+           unit: m}
+    - scenarios: [f16_route]
+      plant: jsbsim:f16
+      controllers: [liepc_best]
+      checks:
+        - {goal: every waypoint, value: waypoints_reached, target: waypoints_total,
+           sense: ">=", unit: wp}
+        - {goal: 90 / 150 deg turn overshoot, value: overshoot_max_m, target: 50.0,
+           sense: "<=", unit: m}
+        - {goal: "overshoot below NPFG's ({target:.1f} m)", value: overshoot_max_m,
+           target: {controller: npfg, value: overshoot_max_m}, sense: "<=", unit: m}
+        - {goal: "overshoot below L1's ({target:.1f} m)", value: overshoot_max_m,
+           target: {controller: l1, value: overshoot_max_m}, sense: "<=", unit: m}
+    - scenarios: [f16_climb]
+      plant: jsbsim:f16
+      controllers: [liepc_best]
+      checks:
+        - {goal: waypoints reached, value: waypoints_reached, target: waypoints_total,
+           sense: ">=", unit: wp}
+        - {goal: "airspeed drop in the climb (10 % of V)", value: airspeed_drop_mps,
+           target: 15.0, sense: "<=", unit: m/s}
+    - scenarios: [f16_loiter, f16_route, f16_climb]
+      plant: jsbsim:f16
+      controllers: [liepc_best]
+      checks:
+        - {goal: real gamma beyond its bound, value: gamma_excess_deg, target: 0.5,
+           sense: "<=", unit: deg}
+        - {goal: command bound violations, value: command_violations, target: 0.0,
+           sense: "<=", unit: updates}
 compute:
   - {goal: 3D controller step, controller: liepc, value: steps.liepc_3d.median_us,
      target: 25.0, sense: "<=", unit: us}

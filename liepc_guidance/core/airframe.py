@@ -5,7 +5,8 @@ core must agree on with the plant (cruise airspeed, the bank it can really hold,
 flight-path bounds, the bank-command-to-turn-rate lag as flown, how fast it can be asked
 to roll, how much of ``g tan(bank) / V`` it really turns, and where ENU's origin is), plus
 optional per-airframe guidance defaults (``lag_h_factor``, ``turn_h_factor``: the
-:class:`~liepc_guidance.core.types.FlyableParams` that choose h from the airframe). One
+:class:`~liepc_guidance.core.types.FlyableParams` that choose h from the airframe;
+``climb_fraction``: the steady climb it sustains). One
 airframe file is what a user picks instead of the gains (issue 13): :meth:`Airframe.configure`
 turns it into the guidance configuration. ``jsbsim`` (model name, inner-loop gains, trim)
 is kept as a raw mapping for the 6-DOF plant (:mod:`sim_node.jsbsim_plant`), which
@@ -58,6 +59,17 @@ class Airframe:
             g enters the model (psi' = g tan(phi) / V), so R_min is the one flown.
         lag_h_factor, turn_h_factor: the airframe's ``FlyableParams`` of those names (None =
             the guidance default).
+        climb_fraction: the steady climb as a fraction of ``gamma_max``
+            (``FlyableParams.climb_fraction``; None = the guidance default): an airframe
+            that cannot sustain its gamma bound at cruise speed with full throttle sets
+            what it can, so the airspeed does not decay in a long climb.
+        join_radius_factor: the loiter entry's Dubins join radius in R_min
+            (``FlyableParams.join_radius_factor``; None = the guidance default).
+        wind_filter_time: time constant of the guidance's wind estimate, s
+            (``GuidanceConfig.wind_filter_time``, for every law: the baselines use the same
+            estimate; None = the guidance default). The estimate is also what rejects
+            gusts: the model assumes a constant airspeed, so a gust's airspeed change
+            shows up as wind.
     """
 
     name: str
@@ -75,6 +87,9 @@ class Airframe:
     turn_rate_factor: float = 1.0
     lag_h_factor: float | None = None
     turn_h_factor: float | None = None
+    climb_fraction: float | None = None
+    join_radius_factor: float | None = None
+    wind_filter_time: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -94,7 +109,9 @@ class Airframe:
         """``flyable`` with this airframe's defaults; ``FlyableParams.off()`` stays off."""
         if flyable == FlyableParams.off():
             return flyable  # the paper's law (and the baselines) fly without them
-        given = {"lag_h_factor": self.lag_h_factor, "turn_h_factor": self.turn_h_factor}
+        given = {"lag_h_factor": self.lag_h_factor, "turn_h_factor": self.turn_h_factor,
+                 "climb_fraction": self.climb_fraction,
+                 "join_radius_factor": self.join_radius_factor}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -104,8 +121,11 @@ class Airframe:
         The rest (law, weights, h, switching) is unchanged. ``config.params.gravity`` is
         the physical g (the airframe scales it by ``turn_rate_factor``).
         """
+        wind_time = (config.wind_filter_time if self.wind_filter_time is None
+                     else self.wind_filter_time)
         return replace(config, params=self.model_params(GRAVITY),
-                       bank_lag=self.roll_time_constant, flyable=self.flyable(config.flyable))
+                       bank_lag=self.roll_time_constant, flyable=self.flyable(config.flyable),
+                       wind_filter_time=wind_time)
 
     @property
     def kinematic_only(self) -> bool:
@@ -130,6 +150,9 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "turn_rate_factor": (float, lambda v: 0.3 <= v <= 1.5, "in [0.3, 1.5]", 1.0),
     "lag_h_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
     "turn_h_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
+    "climb_fraction": (float, lambda v: 0.0 < v <= 1.0, "in (0, 1]", None),
+    "join_radius_factor": (float, lambda v: 1.0 <= v <= 10.0, "in [1, 10]", None),
+    "wind_filter_time": (float, lambda v: 0.05 <= v <= 60.0, "s in [0.05, 60]", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -210,7 +233,10 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     origin_lon_deg=coords["lon_deg"], jsbsim=dict(jsb),
                     bank_rate_max=values["bank_rate_max"],
                     turn_rate_factor=values["turn_rate_factor"],
-                    lag_h_factor=values["lag_h_factor"], turn_h_factor=values["turn_h_factor"])
+                    lag_h_factor=values["lag_h_factor"], turn_h_factor=values["turn_h_factor"],
+                    climb_fraction=values["climb_fraction"],
+                    join_radius_factor=values["join_radius_factor"],
+                    wind_filter_time=values["wind_filter_time"])
 
 
 def load_airframe(path: str | Path) -> Airframe:

@@ -198,7 +198,8 @@ class Guidance:
         else:
             self._switcher = None
             ref = LoiterReference(leg.path(), leg.altitude, self.params.speed,
-                                  entry=leg.entry, phase=leg.phase)
+                                  entry=leg.entry, phase=leg.phase,
+                                  join_radius_factor=self.config.flyable.join_radius_factor)
             ref.start(t, (pos[0], pos[1], float(state.full[3])), rmin)
             self._target = ref
             lap = ref.path.length / self.params.speed

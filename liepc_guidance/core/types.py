@@ -90,6 +90,9 @@ class FlyableParams:
             ``climb_fraction * h V gamma_max``, whose equilibrium is a steady climb at
             ``climb_fraction * gamma_max``: a smooth climb instead of a bang-bang gamma
             rate (0 = unclipped).
+        join_radius_factor: loiter entries (path phase) follow a Dubins join planned at
+            this many R_min (a bank margin for the law's corrections; an airframe file can
+            set less, e.g. the c172x's 1.1).
     """
 
     carrot_gain: float = 0.5
@@ -101,6 +104,7 @@ class FlyableParams:
     filter_time: float = 1.0
     feedforward: bool = True
     climb_fraction: float = 0.9
+    join_radius_factor: float = 1.2
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
@@ -114,6 +118,9 @@ class FlyableParams:
                              "unstable at the control rate")
         if not 0.0 <= self.climb_fraction <= 1.0:
             raise ValueError(f"climb_fraction must be in [0, 1], got {self.climb_fraction}")
+        if not 1.0 <= self.join_radius_factor <= 10.0:
+            raise ValueError(f"join_radius_factor must be in [1, 10], got "
+                             f"{self.join_radius_factor}")
 
     @classmethod
     def off(cls) -> FlyableParams:

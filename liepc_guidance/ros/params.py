@@ -86,7 +86,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "odometry twist (false: yaw and -pitch of the pose)", read_only=True),
     ParamSpec("aircraft", "", "airframe name (config/airframes) or file: its V, bounds, bank "
               "lag and flyable defaults replace speed, *_max_deg, bank_lag, "
-              "bank_rate_max_deg (and the h factors the file sets) (\"\" = those parameters)",
+              "bank_rate_max_deg (and the h factors, climb_fraction, join_radius_factor the "
+              "file sets) (\"\" = those parameters)",
               read_only=True),
     ParamSpec("l1_period", 6.0, "L1 baseline: period T, s", (0.5, 100.0)),
     ParamSpec("l1_damping", 0.75, "L1 baseline: damping zeta", (0.1, 2.0)),
@@ -134,6 +135,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "gamma rate) instead of u"),
     ParamSpec("climb_fraction", 0.9, "altitude error clipped to climb_fraction h V gamma_max: a "
               "steady climb at that fraction of gamma_max (0 = unclipped)", (0.0, 1.0)),
+    ParamSpec("join_radius_factor", 1.2, "loiter entry: Dubins join planned at this many R_min",
+              (1.0, 10.0)),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
               (0.05, 100.0)),
     ParamSpec("control_mode", "odom",
@@ -402,7 +405,8 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             turn_h_factor=float(values["turn_h_factor"]),
             bank_rate_max=math.radians(values["bank_rate_max_deg"]),
             filter_time=float(values["filter_time"]), feedforward=bool(values["feedforward"]),
-            climb_fraction=float(values["climb_fraction"]))
+            climb_fraction=float(values["climb_fraction"]),
+            join_radius_factor=float(values["join_radius_factor"]))
     except ValueError as exc:
         raise ValueError(f"parameters: {exc}") from None
 
