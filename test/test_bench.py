@@ -212,6 +212,35 @@ def test_goals_from_the_file_are_judged_on_a_known_table():
     ]
 
 
+def test_goals_of_a_plant_group_judge_that_plant_only():
+    book = bench_goals.parse_goals({"flights": {"controllers": ["a", "b"], "groups": [
+        {"scenarios": ["loiter"], "plant": "jsbsim:c172x", "controllers": ["b", "c"],
+         "checks": [
+             {"goal": "ratio", "value": "bound_ratio", "target": 1.2, "sense": "<=",
+              "unit": "x"},
+             {"goal": "xt below npfg ({target:.1f} m)", "value": "xt",
+              "target": {"controller": "npfg", "value": "xt"}, "sense": "<=",
+              "unit": "m"}]}]}})
+    assert book.groups[0].plant == "jsbsim:c172x"
+    kinematic = {"loiter": {"b": _flight(xt=0.1), "npfg": _flight(xt=9.0)}}
+    jsbsim = {"loiter": {"a": _flight(xt=0.1), "b": _flight(xt=2.0), "c": _flight(xt=0.5),
+                         "npfg": _flight(xt=1.0)}}
+    bounds = {"jsbsim:c172x": {"loiter": {"ratios": {"b": 1.1, "c": 1.3}}}}
+    goals = bench_goals.evaluate(book, kinematic, {}, None, {"jsbsim:c172x": jsbsim}, bounds)
+    got = [(g["goal"], g["controller"], g["value"], g["target"], g["met"]) for g in goals]
+    assert got == [  # a is not judged by this group; c only here; the kinematic table unused
+        ("jsbsim:c172x loiter: ratio", "b", 1.1, 1.2, True),
+        ("jsbsim:c172x loiter: xt below npfg (1.0 m)", "b", 2.0, 1.0, False),
+        ("jsbsim:c172x loiter: ratio", "c", 1.3, 1.2, False),
+        ("jsbsim:c172x loiter: xt below npfg (1.0 m)", "c", 0.5, 1.0, True),
+    ]
+    # a plant that was not flown gives no goals
+    assert bench_goals.evaluate(book, kinematic, {}, None) == []
+    with pytest.raises(bench_goals.GoalFileError, match="'controllers' must be a list"):
+        bench_goals.parse_goals({"flights": {"controllers": [], "groups": [
+            {"scenarios": [], "checks": [], "controllers": "b"}]}})
+
+
 @pytest.mark.parametrize(("doc", "message"), [
     ({"flights": {"controllers": []}}, "missing 'groups'"),
     ({"flights": {"controllers": [], "groups": [{"scenarios": [], "checks": [
@@ -235,6 +264,12 @@ def test_bad_goals_documents_are_named(doc, message):
 def test_the_installed_goals_file_loads():
     book = bench_goals.load_goals()
     assert "liepc_best" in book.controllers and book.groups and book.compute
+    # issue 13's airframe goals: every one of its JSBSim scenarios is judged on its plant
+    from liepc_guidance.tools import scenarios
+    judged = {(g.plant, name) for g in book.groups for name in g.scenarios}
+    for name in scenarios.AIRFRAME_GOALS:
+        frame = scenarios.select([name])[0].airframe
+        assert (f"jsbsim:{frame}", name) in judged, name
 
 
 def test_cli_rejects_a_bad_goals_file_before_flying(tmp_path, capsys):

@@ -1,0 +1,87 @@
+"""Issue 13's per-airframe goals on the JSBSim plant, flown as the benchmark flies them.
+
+The airframe files (config/airframes) drive V, limits, lag and the guidance defaults; these
+tests fly the benchmark's airframe scenarios (``scenarios.AIRFRAME_GOALS``) with LiePC's
+defaults on ``jsbsim:<airframe>`` and hold them to the goals they meet (the benchmark's
+goal table, config/bench/goals.yaml, has the issue's targets, also those not met). The
+c172x route is in the default run; the longer flights are marked slow.
+"""
+
+import math
+
+import pytest
+
+from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.bench.quality import quality
+from liepc_guidance.tools.bench.ratios import scenario_bound
+
+pytest.importorskip("jsbsim")
+BEST = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
+NPFG = next(c for c in scenarios.CONTROLLERS if c.key == "npfg")
+
+
+def _fly(name: str, controller=BEST) -> dict:
+    scenario = scenarios.select([name])[0]
+    return quality(scenario, controller, f"jsbsim:{scenario.airframe}")
+
+
+def _within_bounds(m: dict) -> None:
+    assert m["command_violations"] == 0
+    assert m["gamma_excess_deg"] <= 0.5  # the real flight-path angle, bound + 0.5 deg
+
+
+def test_c172x_route_turns_without_overshoot_and_flies_quiet_straight_legs():
+    m = _fly("c172x_route")
+    assert m["waypoints_reached"] == m["waypoints_total"] == 3
+    assert m["overshoot_max_m"] <= 10.0  # 90 and 150 deg turns
+    assert m["straight_bank_rms_deg"] <= 2.0
+    _within_bounds(m)
+
+
+@pytest.mark.slow
+def test_c172x_loiter_capture_steady_track_and_altitude():
+    m = _fly("c172x_loiter")
+    bound = scenario_bound(scenarios.select(["c172x_loiter"])[0])["bound_s"]
+    loiter = m["loiter"]
+    assert loiter["capture_s"] <= 1.2 * bound
+    assert loiter["xt_rms_second_half_m"] <= 0.5
+    assert loiter["altitude_error_max_m"] <= 5.0
+    _within_bounds(m)
+
+
+@pytest.mark.slow
+def test_c172x_loiter_in_moderate_turbulence_holds_two_metres():
+    m = _fly("c172x_loiter_turb")
+    assert m["loiter"]["xt_rms_second_half_m"] <= 2.0
+    _within_bounds(m)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name, drop", [("c172x_climb", 5.0), ("f16_climb", 15.0)])
+def test_climbs_keep_gamma_in_its_bound_and_the_airspeed(name, drop):
+    m = _fly(name)
+    assert m["waypoints_reached"] == m["waypoints_total"]
+    assert m["airspeed_drop_mps"] <= drop  # 10 % of V
+    _within_bounds(m)
+
+
+@pytest.mark.slow
+def test_f16_route_every_waypoint_small_overshoot():
+    m = _fly("f16_route")
+    assert m["waypoints_reached"] == m["waypoints_total"] == 4
+    assert m["overshoot_max_m"] <= 50.0
+    _within_bounds(m)
+
+
+@pytest.mark.slow
+def test_f16_loiter_is_captured_and_held_where_npfg_is_not():
+    """Captured within 2x the Dubins bound (the issue's 1.5x is not met: docs/GUIDANCE.md)."""
+    m = _fly("f16_loiter")
+    bound = scenario_bound(scenarios.select(["f16_loiter"])[0])["bound_s"]
+    loiter = m["loiter"]
+    assert loiter["capture_s"] <= 2.0 * bound
+    assert loiter["xt_rms_m"] <= 3.0
+    _within_bounds(m)
+    npfg = _fly("f16_loiter", NPFG)["loiter"]
+    assert npfg["capture_s"] is None or npfg["capture_s"] > 2.0 * loiter["capture_s"]
+    assert math.isfinite(loiter["xt_rms_second_half_m"])
