@@ -54,6 +54,7 @@
     feedforward: true            # cost on u - u_ff instead of u
     climb_fraction: 0.9          # steady climb at this fraction of gamma_max (0 = off)
     join_radius_factor: 1.2      # loiter entry: Dubins join at this many R_min
+    online_lag: false            # roll time constant estimated online (prior: bank_lag)
     level_time: 2.0              # s, hold/safe command return to level flight
     control_mode: odom           # odom (one command per odometry) | timer (at control_rate)
     control_rate: 50.0           # Hz; dt given to the controller

@@ -12,6 +12,12 @@ Beyond the paper (issue 13), all optional (:class:`~liepc_guidance.core.types.Fl
   about a trajectory for this to hold to first order, so the law is evaluated at
   ``z = x + tau f(x, phi_hat)`` (the model's own velocity and turn rate with the
   estimated bank) and its reference at ``t + tau``.
+* :class:`RollLagEstimator` -- the roll time constant itself, online, from the odometry:
+  a bank of first-order roll models (one per candidate tau) is driven by the commands
+  sent; each predicts the heading through ``psi' = g tan(phi) / V`` and is pulled towards
+  the measured heading with time constant ``correction_time``; the candidate whose
+  prediction errors are smallest (exponentially forgotten over ``memory`` s) is the
+  estimate, once the commands have excited the roll response enough.
 * :class:`StateFilter` -- a complementary filter on the measured pose: predicted with the
   measured ground velocity (position), the estimated bank (heading) and the commanded
   flight-path-angle rate, corrected towards the measurement with time constant ``T``.
@@ -79,6 +85,75 @@ def lead_state(full: np.ndarray, params: ModelParams, bank: float, tau: float) -
                      z + tau * v * gamma,
                      psi + turn,
                      gamma])
+
+
+ROLL_LAG_CANDIDATES = tuple(round(0.25 * 1.15 ** k, 3) for k in range(20))
+"""Candidate roll time constants of :class:`RollLagEstimator`, s (0.25 .. 3.5, +15 %)."""
+
+
+class RollLagEstimator:
+    """Roll time constant (bank command -> turn rate) estimated online (module docstring).
+
+    ``estimate`` is the prior (the airframe file's value) until the bank commands have
+    changed by ``min_excitation`` rad in total and the best candidate's error is below
+    ``margin`` times the prior's; then the best candidate.
+    """
+
+    def __init__(self, prior: float, candidates: tuple[float, ...] = ROLL_LAG_CANDIDATES,
+                 correction_time: float = 3.0, memory: float = 60.0,
+                 min_excitation: float = 1.0, margin: float = 0.8) -> None:
+        """``prior`` s (>= 0) is included among the candidates."""
+        if prior < 0 or correction_time <= 0 or memory <= 0:
+            raise ValueError("roll lag estimator: prior >= 0, times > 0")
+        self.taus = tuple(sorted({float(prior), *candidates}))
+        self.prior = float(prior)
+        self._prior_index = self.taus.index(self.prior)
+        self.correction_time = correction_time
+        self.memory = memory
+        self.min_excitation = min_excitation
+        self.margin = margin
+        self.estimate = self.prior
+        self.excitation = 0.0
+        self._banks = [0.0] * len(self.taus)
+        self._psi: list[float] | None = None
+        self._err = [0.0] * len(self.taus)
+        self._command = 0.0
+        self._t: float | None = None
+
+    def set_command(self, bank: float) -> None:
+        """The bank command sent now (rad, paper sign), held until the next update."""
+        if math.isfinite(bank):
+            self.excitation += abs(bank - self._command)
+            self._command = bank
+
+    def update(self, t: float, psi: float, params: ModelParams) -> float:
+        """Take the measured heading ``psi`` (rad) at ``t`` (s); return the estimate, s."""
+        dt = None if self._t is None else t - self._t
+        self._t = t
+        if self._psi is None or dt is None or not 0.0 < dt <= 1.0:
+            self._psi = [psi] * len(self.taus)  # (re)start: a gap breaks the prediction
+            return self.estimate
+        gain = params.gravity / params.speed
+        k = 1.0 - math.exp(-dt / self.correction_time)
+        forget = math.exp(-dt / self.memory)
+        u = self._command
+        for i, tau in enumerate(self.taus):
+            start = self._banks[i]
+            if tau == 0.0:
+                mean = self._banks[i] = u
+            else:
+                decay = math.exp(-dt / tau)
+                self._banks[i] = u + (start - u) * decay
+                mean = u + (start - u) * tau * (1.0 - decay) / dt
+            predicted = self._psi[i] + dt * gain * math.tan(mean)
+            error = wrap_angle(psi - predicted)
+            self._psi[i] = predicted + k * error
+            self._err[i] = forget * self._err[i] + (1.0 - forget) * error * error
+        best = min(range(len(self.taus)), key=self._err.__getitem__)
+        if (self.excitation >= self.min_excitation
+                and self._err[best] < self.margin * self._err[self._prior_index]):
+            self.estimate = self.taus[best]
+        return self.estimate
 
 
 class StateFilter:

@@ -28,7 +28,12 @@ from liepc_guidance.core.controller import (
     LiePredictiveController,
     paper_weights,
 )
-from liepc_guidance.core.estimation import BankEstimate, StateFilter, lead_state
+from liepc_guidance.core.estimation import (
+    BankEstimate,
+    RollLagEstimator,
+    StateFilter,
+    lead_state,
+)
 from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.l1 import L1Law
 from liepc_guidance.core.lookahead import lookahead_distance
@@ -153,6 +158,7 @@ class Guidance:
         self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
         self._filter = StateFilter(fly.filter_time) if fly.filter_time > 0 else None
         self._lead = config.bank_lag if fly.lag_lead else 0.0
+        self._lag_estimator = RollLagEstimator(config.bank_lag) if fly.online_lag else None
 
     # -- mission sequencing -------------------------------------------------------------
     def start(self, mission: Mission, t: float, state: AircraftState, leg_index: int = 0,
@@ -293,8 +299,22 @@ class Guidance:
             cross_track=math.nan, leg_index=self.leg_index, waypoint_index=-1,
             events=events or [], done=self.done, hold=True)
 
+    @property
+    def roll_lag(self) -> float:
+        """The roll time constant in use, s (the online estimate when enabled)."""
+        return self._bank.tau
+
+    def _estimate_lag(self, t: float, state: AircraftState) -> None:
+        """Online roll time constant (FlyableParams.online_lag): bank estimate and lead."""
+        tau = self._lag_estimator.update(t, float(state.full[3]), self.params)
+        if tau != self._bank.tau:
+            self._bank.tau = tau
+            self._lead = tau if self._fly.lag_lead else 0.0
+
     def _estimate(self, t: float, state: AircraftState) -> AircraftState:
         """Advance the bank estimate to ``t`` and filter the measured state (if enabled)."""
+        if self._lag_estimator is not None:
+            self._estimate_lag(t, state)
         elapsed = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
         mean_bank = self._bank.advance(elapsed)
         if self._filter is None:
@@ -310,6 +330,8 @@ class Guidance:
             last = self._bank.command
             out.bank = last + min(max(out.bank - last, -rate * dt), rate * dt)
         self._bank.set_command(out.bank)
+        if self._lag_estimator is not None:
+            self._lag_estimator.set_command(out.bank)
         self._gamma_rate = out.gamma_rate
         self._sent = True
         return out

@@ -93,6 +93,10 @@ class FlyableParams:
         join_radius_factor: loiter entries (path phase) follow a Dubins join planned at
             this many R_min (a bank margin for the law's corrections; an airframe file can
             set less, e.g. the c172x's 1.1).
+        online_lag: estimate the roll time constant online from the odometry
+            (``core.estimation.RollLagEstimator``, prior = ``GuidanceConfig.bank_lag``) and
+            use it in the bank estimate and the lag lead (off by default: see
+            docs/GUIDANCE.md for what it gains).
     """
 
     carrot_gain: float = 0.5
@@ -105,6 +109,7 @@ class FlyableParams:
     feedforward: bool = True
     climb_fraction: float = 0.9
     join_radius_factor: float = 1.2
+    online_lag: bool = False
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""

@@ -137,6 +137,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "steady climb at that fraction of gamma_max (0 = unclipped)", (0.0, 1.0)),
     ParamSpec("join_radius_factor", 1.2, "loiter entry: Dubins join planned at this many R_min",
               (1.0, 10.0)),
+    ParamSpec("online_lag", False, "estimate the roll time constant online from the odometry "
+              "(prior: bank_lag) for the bank estimate and the lag lead"),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
               (0.05, 100.0)),
     ParamSpec("control_mode", "odom",
@@ -406,7 +408,8 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             bank_rate_max=math.radians(values["bank_rate_max_deg"]),
             filter_time=float(values["filter_time"]), feedforward=bool(values["feedforward"]),
             climb_fraction=float(values["climb_fraction"]),
-            join_radius_factor=float(values["join_radius_factor"]))
+            join_radius_factor=float(values["join_radius_factor"]),
+            online_lag=bool(values["online_lag"]))
     except ValueError as exc:
         raise ValueError(f"parameters: {exc}") from None
 
