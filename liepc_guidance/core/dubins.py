@@ -66,6 +66,19 @@ def _normalised(start: tuple[float, float, float], goal: tuple[float, float, flo
     return _mod2pi(start[2] - theta), _mod2pi(goal[2] - theta), d
 
 
+def _moves(word: str, lengths: tuple[float, float, float], rho: float) -> list[tuple]:
+    """Turtle moves of one Dubins word with normalised segment ``lengths``."""
+    moves: list[tuple] = []
+    for letter, length in zip(word, lengths, strict=True):
+        if length <= 1e-9:
+            continue
+        if letter == "S":
+            moves.append(("line", length * rho))
+        else:
+            moves.append(("arc", rho, length if letter == "L" else -length))
+    return moves
+
+
 def dubins_path(start: tuple[float, float, float], goal: tuple[float, float, float],
                 rho: float) -> list[tuple]:
     """The shortest Dubins path as turtle moves for :class:`references.SegmentPath`.
@@ -74,15 +87,18 @@ def dubins_path(start: tuple[float, float, float], goal: tuple[float, float, flo
     zero-length pieces are left out.
     """
     word, t, p, q = min(_words(*_normalised(start, goal, rho)), key=lambda w: sum(w[1:]))
-    moves: list[tuple] = []
-    for letter, length in zip(word, (t, p, q), strict=True):
-        if length <= 1e-9:
-            continue
-        if letter == "S":
-            moves.append(("line", length * rho))
-        else:
-            moves.append(("arc", rho, length if letter == "L" else -length))
-    return moves
+    return _moves(word, (t, p, q), rho)
+
+
+def dubins_paths(start: tuple[float, float, float], goal: tuple[float, float, float],
+                 rho: float) -> list[tuple[str, float, list[tuple]]]:
+    """Every feasible Dubins word from ``start`` to ``goal``: (word, length m, moves).
+
+    Not only the shortest: a turn planner that also cares where the path goes (which side
+    of a line it stays on) chooses among them.
+    """
+    return [(w[0], sum(w[1:]) * rho, _moves(w[0], w[1:], rho))
+            for w in _words(*_normalised(start, goal, rho))]
 
 
 def dubins_length(start: tuple[float, float, float], goal: tuple[float, float, float],

@@ -35,9 +35,21 @@ from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.npfg import NPFGLaw
-from liepc_guidance.core.references import LoiterReference, RefSample, WaypointReference
+from liepc_guidance.core.references import (
+    LoiterReference,
+    RefSample,
+    WaypointReference,
+    wrap_angle,
+)
 from liepc_guidance.core.route import RouteReference
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
+from liepc_guidance.core.turnaround import (
+    TURN_RADIUS_FACTOR,
+    PlannedTurn,
+    TurnGeometry,
+    fly_over_flags,
+    plan_turn,
+)
 from liepc_guidance.core.types import (
     LAWS,
     AircraftState,
@@ -103,6 +115,16 @@ class LiePCLaw:
                                                  self.level_time)])
 
 
+def _inside_turn(state: AircraftState, point: np.ndarray, radius: float) -> bool:
+    """True if ``point`` is inside the aircraft's turn circle (``radius``) on its side."""
+    x, y, psi = float(state.full[0]), float(state.full[1]), float(state.full[3])
+    c, sn = math.cos(psi), math.sin(psi)
+    dx, dy = float(point[0]) - x, float(point[1]) - y
+    side = 1.0 if c * dy - sn * dx >= 0.0 else -1.0
+    cx, cy = x - side * radius * sn, y + side * radius * c
+    return math.hypot(float(point[0]) - cx, float(point[1]) - cy) < radius
+
+
 def level_rate(gamma: float, params: ModelParams, level_time: float) -> float:
     """Flight-path-angle rate that returns gamma to level flight, rad/s (bounded)."""
     rate = -gamma / level_time
@@ -162,6 +184,10 @@ class Guidance:
             raise ValueError(f"leg index {leg_index} out of range")
         self.mission = mission
         self.done = False
+        if self._last_t is None:
+            # The first sample sets the wind estimate (as the first step would), so the
+            # first leg's turns are planned for the wind.
+            self._update_wind(t, state)
         self._begin_leg(leg_index, t, state, waypoint_index)
 
     @property
@@ -191,10 +217,15 @@ class Guidance:
                                                    leg.switching == "variable_range"})
             # A baseline imposes its flight stack's rule (see GuidanceLaw.switch_params).
             sp = self.law.switch_params(self._leg_switch, self._ground_speed(state))
-            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, leg.fly_over)
+            fly_over = leg.fly_over
+            if self._plans_turns(leg):
+                fly_over = fly_over_flags(pos, leg.waypoints, self._ground_turn_radius(),
+                                          sp.max_switch_fraction, self._fly.max_fly_by_turn,
+                                          leg.fly_over)
+            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, fly_over)
             self._switcher.resume_at(waypoint_index)
             self._leg_duration = None
-            self._target = self._waypoint_target(leg, state)
+            self._target = self._waypoint_target(leg, state, start=True)
         else:
             self._switcher = None
             ref = LoiterReference(leg.path(), leg.altitude, self.params.speed,
@@ -221,11 +252,63 @@ class Guidance:
         return max(h, fly.lag_h_factor * self.config.bank_lag,
                    fly.turn_h_factor / turn_rate_max)
 
-    def _waypoint_target(self, leg: WaypointLeg, state: AircraftState) -> Target:
+    def _plans_turns(self, leg: WaypointLeg) -> bool:
+        """Fly-over and turn-around planning on this leg (FlyableParams.turn_planning)."""
+        return self._fly.turn_planning and leg.reference == "waypoint"
+
+    def _ground_turn_radius(self) -> float:
+        """R_min over the ground in the estimated wind (downwind, the widest), m."""
+        p = self.params
+        return p.min_turn_radius * ((p.speed + math.hypot(*p.wind)) / p.speed) ** 2
+
+    def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
+                         start: bool = False) -> Target:
         sw = self._switcher
         if leg.reference == "route":
             return RouteReference.for_leg(leg, sw, state, self.params)
-        return WaypointReference(sw.active, sw.previous, self.params.gamma_max)
+        ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max)
+        if not self._plans_turns(leg):
+            return ref
+        geo = self._turn_geometry(state, start)
+        if geo is None:
+            return ref
+        full = state.full
+        course = float(full[3])
+        v = state.ground_velocity
+        if v is not None and math.hypot(v[0], v[1]) > 1.0:
+            course = math.atan2(v[1], v[0])  # the plan is a ground track
+        plan = plan_turn((float(full[0]), float(full[1]), course), geo,
+                         TURN_RADIUS_FACTOR * self._ground_turn_radius())
+        return ref if plan is None else PlannedTurn(plan, ref, self.params.speed)
+
+    def _turn_geometry(self, state: AircraftState, start: bool) -> TurnGeometry | None:
+        """The waypoints around the turn to plan now, or None when none is needed.
+
+        After a fly-over waypoint: always. At the start of a leg: when the first waypoint
+        is flown over or lies inside the turn circle (no turn reaches it).
+        """
+        sw = self._switcher
+        i = sw.index
+        wps = sw.waypoints
+        after = wps[i + 1] if i + 1 < len(wps) else None
+        radius = self._ground_turn_radius()
+        if start:
+            pos = state.position
+            if not (sw.fly_over[i] or _inside_turn(state, sw.active, radius)):
+                return None
+            return TurnGeometry(sw.active, None, None, after, pos.copy(), sw.fly_over[i])
+        if i == 0 or not sw.fly_over[i - 1]:
+            return None
+        previous = wps[i - 1]
+        side_ref = sw.origin if i == 1 else wps[i - 2]
+        anticipation = 0.0
+        if after is not None and not sw.fly_over[i]:
+            turn = abs(wrap_angle(math.atan2(after[1] - sw.active[1], after[0] - sw.active[0])
+                                  - math.atan2(sw.active[1] - previous[1],
+                                               sw.active[0] - previous[0])))
+            anticipation = radius * math.tan(min(turn, math.radians(179.0)) / 2.0)
+        return TurnGeometry(sw.active, previous, side_ref, after, previous, sw.fly_over[i],
+                            anticipation)
 
     def _advance(self, t: float, state: AircraftState, events: list[Event]) -> None:
         leg = self.mission.legs[self.leg_index]
@@ -349,10 +432,12 @@ class Guidance:
         pos = state.position
         target.set_wind(self.params.wind)
         gain = self._fly.carrot_gain
-        if isinstance(target, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
-            target.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
+        leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
+        if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
+            leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
         t_law, law_state = self._law_view(t, state)
-        if isinstance(target, WaypointReference) and target.lookahead > 0.0:
+        if isinstance(target, WaypointReference) and target.lookahead > 0.0 \
+                and not self._fly.turn_planning:
             # Teardrop rule, with a margin: the law flies its turns a little wider.
             target.turn_radius = TEARDROP_MARGIN * self._switcher.turn_radius
             target.heading = float(law_state.full[3])

@@ -90,6 +90,12 @@ class FlyableParams:
             ``climb_fraction * h V gamma_max``, whose equilibrium is a steady climb at
             ``climb_fraction * gamma_max``: a smooth climb instead of a bang-bang gamma
             rate (0 = unclipped).
+        turn_planning: on waypoint legs (``reference: waypoint``) fly over the waypoints
+            whose turn cannot be flown by (``core.turnaround.fly_over_flags``) and, after
+            every fly-over waypoint, fly a planned Dubins turn-around instead of turning
+            straight at the next leg's carrot (``core.turnaround.plan_turn``).
+        max_fly_by_turn: largest course change flown by, rad (US RNAV criteria: 120 deg);
+            larger turns are flown over (with ``turn_planning``).
     """
 
     carrot_gain: float = 0.5
@@ -101,6 +107,8 @@ class FlyableParams:
     filter_time: float = 1.0
     feedforward: bool = True
     climb_fraction: float = 0.9
+    turn_planning: bool = True
+    max_fly_by_turn: float = math.radians(120.0)
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
@@ -114,13 +122,15 @@ class FlyableParams:
                              "unstable at the control rate")
         if not 0.0 <= self.climb_fraction <= 1.0:
             raise ValueError(f"climb_fraction must be in [0, 1], got {self.climb_fraction}")
+        if not 0.0 < self.max_fly_by_turn <= math.pi:
+            raise ValueError(f"max_fly_by_turn must be in (0, pi] rad, got {self.max_fly_by_turn}")
 
     @classmethod
     def off(cls) -> FlyableParams:
         """All features off: the paper's law."""
         return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0,
                    turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0, feedforward=False,
-                   climb_fraction=0.0)
+                   climb_fraction=0.0, turn_planning=False)
 
 
 @dataclass

@@ -1,0 +1,351 @@
+"""Planned turns on waypoint legs: fly-over where fly-by cannot be flown, and turn-arounds.
+
+Fly-by and fly-over (ICAO PANS-OPS, ARINC 424). A *fly-by* waypoint B between legs A->B
+and B->C is turned inside its corner: the turn of radius R starts ``R tan(|dpsi|/2)`` before
+B (the turn anticipation -- the variable-range switch's R_din, METHOD.md eq. 39) and the
+aircraft never passes over B. That only works when the anticipation fits: at most
+``max_switch_fraction`` of the leg in (the switcher's cap on R_din) and half of the leg out
+(the turn at C needs the other half), and for a turn of at most ``max_fly_by_turn`` (120 deg,
+the largest course change US RNAV criteria allow at a fly-by waypoint). Otherwise
+(:func:`fly_over_flags`) the waypoint is flown *over*, as RNAV codes such turns: a 175 deg
+hairpin between 5 km legs would need 9.3 km of anticipation; with the paper's cap the
+switch came 2.5 km before B and the mission reported B "switched" though the aircraft never
+came within 2.5 km of it. A fly-over waypoint is left only within its acceptance radius.
+
+Turn-around. After a fly-over waypoint the carrot of the next leg would have the law turn
+straight at it, which swings the aircraft ``~2R`` beyond the new leg on a reversal (the
+590-811 m of issue 13). Instead :func:`plan_turn` plans a Dubins path (radius
+``TURN_RADIUS_FACTOR`` ground turn radii) from the aircraft's pose and the law follows it
+(:class:`PlannedTurn`, a path-phase reference like the loiter join) until it ends; then the
+carrot of the leg takes over. The planned path ends either
+
+* on the next leg B->C, with the leg's course, at one of a few stations along it (a
+  *join*: the aviation teardrop / procedure turn that intercepts the new leg from the
+  inside), or
+* at C itself with a chosen heading, when C is flown over too (legs shorter than the turn:
+  every waypoint is passed over, on a path the aircraft can fly).
+
+Among every Dubins word to every candidate end the planner takes the least
+``length + OVERSHOOT_WEIGHT * overshoot``, where overshoot is how far the path goes beyond
+the line B->C on the side away from A (the benchmark's definition, tools/bench/quality.py),
+plus, for a path ending at C, the same cost of the turn that follows there (turn towards
+the waypoint after C, then straight). An exact reversal has no inside; the side of A is
+then taken as the left of B->C (the same tie-break as the benchmark's).
+
+The same planner serves the first waypoint of a leg when it is flown over (e.g. a waypoint
+abeam, inside the turn circle, which no turn can reach): a Dubins path from the start pose
+to the waypoint, arriving with the heading best for the next leg.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from liepc_guidance.core.dubins import dubins_paths
+from liepc_guidance.core.references import (
+    LineTrack,
+    PathProgress,
+    PathTrack,
+    RefSample,
+    SegmentPath,
+    WaypointReference,
+    wrap_angle,
+)
+
+TWO_PI = 2.0 * math.pi
+
+TURN_RADIUS_FACTOR = 1.2
+"""Radius of planned turns, in ground turn radii (a margin below the bank limit, as the
+loiter join's ``join_radius_factor``)."""
+
+OVERSHOOT_WEIGHT = 4.0
+"""Metres of path the planner pays for one metre of overshoot beyond the next leg."""
+
+HEADING_SAMPLES = 24
+"""Arrival headings tried at a fly-over waypoint (plus the legs' courses and bisector)."""
+
+JOIN_STATIONS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
+"""Where a plan may join the next leg: distances from its start, in plan radii."""
+
+_ARC_STEP = math.radians(10.0)
+"""Sampling of arcs when measuring how far a path goes (rad)."""
+
+
+Pose = tuple[float, float, float]
+"""Planar pose (x m, y m, course rad)."""
+
+
+def _course(a: np.ndarray, b: np.ndarray) -> float:
+    return math.atan2(float(b[1] - a[1]), float(b[0] - a[0]))
+
+
+def fly_over_flags(origin: np.ndarray, waypoints: np.ndarray, radius: float,
+                   cap_fraction: float, max_turn: float,
+                   required: tuple[bool, ...] = ()) -> tuple[bool, ...]:
+    """Which waypoints must be flown over (see the module docstring).
+
+    ``origin`` is where the leg starts (the first leg's A), ``radius`` the ground turn
+    radius (m), ``cap_fraction`` the switcher's cap on R_din as a fraction of the leg in,
+    ``max_turn`` the largest fly-by course change (rad), ``required`` the mission's own
+    fly-over flags (kept). The last waypoint is never changed (it has no turn).
+    """
+    wps = np.asarray(waypoints, dtype=float)
+    flags = list(required) if required else [False] * len(wps)
+    for i in range(len(wps) - 1):
+        a = np.asarray(origin, dtype=float) if i == 0 else wps[i - 1]
+        b, c = wps[i], wps[i + 1]
+        leg_in = math.hypot(*(b[:2] - a[:2]))
+        leg_out = math.hypot(*(c[:2] - b[:2]))
+        if flags[i] or leg_in == 0.0 or leg_out == 0.0:
+            continue
+        turn = abs(wrap_angle(_course(b, c) - _course(a, b)))
+        if turn > max_turn or turn >= math.radians(179.0):
+            flags[i] = True
+            continue
+        anticipation = radius * math.tan(turn / 2.0)
+        flags[i] = anticipation > cap_fraction * leg_in or anticipation > 0.5 * leg_out
+    return tuple(flags)
+
+
+# -- geometry of candidate paths --------------------------------------------------------
+def _walk(pose: Pose, moves: list[tuple]) -> tuple[list[tuple[float, float]], Pose]:
+    """Points where a path can go farthest from a line (line ends, arc samples); end pose."""
+    x, y, psi = pose
+    points = [(x, y)]
+    for move in moves:
+        if move[0] == "line":
+            x += move[1] * math.cos(psi)
+            y += move[1] * math.sin(psi)
+            points.append((x, y))
+            continue
+        rho, sweep = move[1], move[2]
+        side = 1.0 if sweep > 0 else -1.0
+        cx, cy = x - side * rho * math.sin(psi), y + side * rho * math.cos(psi)
+        n = max(1, math.ceil(abs(sweep) / _ARC_STEP))
+        for k in range(1, n + 1):
+            h = psi + sweep * k / n
+            points.append((cx + side * rho * math.sin(h), cy - side * rho * math.cos(h)))
+        psi += sweep
+        x, y = points[-1]
+    return points, (x, y, psi)
+
+
+def _beyond(points: list[tuple[float, float]], b: np.ndarray, c: np.ndarray,
+            side: float) -> float:
+    """Largest distance of ``points`` beyond the line b->c on the side ``-side``, m."""
+    ux, uy = float(c[0] - b[0]), float(c[1] - b[1])
+    norm = math.hypot(ux, uy)
+    if norm == 0.0:
+        return 0.0
+    ux, uy = ux / norm, uy / norm
+    bx, by = float(b[0]), float(b[1])
+    worst = max(-side * (ux * (py - by) - uy * (px - bx)) for px, py in points)
+    return max(0.0, worst)
+
+
+def _side(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    """Side of ``a`` relative to the line b->c: +1 left, -1 right (+1 on the line)."""
+    cross = (c[0] - b[0]) * (a[1] - b[1]) - (c[1] - b[1]) * (a[0] - b[0])
+    return math.copysign(1.0, float(cross))
+
+
+def turn_toward(pose: Pose, target: np.ndarray, rho: float) -> list[tuple]:
+    """Moves of the turn (radius ``rho``) that heads at ``target``, then the straight to it.
+
+    A target inside the turn circle on its side is reached by turning the other way.
+    """
+    x, y, psi = pose
+    dx, dy = float(target[0]) - x, float(target[1]) - y
+    dist = math.hypot(dx, dy)
+    if dist <= 1e-6:
+        return []
+    cross = math.cos(psi) * dy - math.sin(psi) * dx
+    side = 1.0 if cross >= 0 else -1.0
+    for _ in range(2):
+        cx, cy = x - side * rho * math.sin(psi), y + side * rho * math.cos(psi)
+        dc = math.hypot(float(target[0]) - cx, float(target[1]) - cy)
+        if dc > rho * (1 + 1e-9):
+            break
+        side = -side
+    else:
+        return []  # inside both circles (cannot happen for a point): nothing to plan
+    theta = math.atan2(float(target[1]) - cy, float(target[0]) - cx) \
+        + side * math.asin(min(1.0, rho / dc))
+    sweep = ((theta - psi) * side) % TWO_PI
+    if sweep > TWO_PI - 1e-9:
+        sweep = 0.0
+    moves: list[tuple] = [("arc", rho, side * sweep)] if sweep * rho > 1e-6 else []
+    straight = math.sqrt(max(dc * dc - rho * rho, 0.0))
+    if straight > 1e-6:
+        moves.append(("line", straight))
+    return moves
+
+
+def _length(moves: list[tuple]) -> float:
+    return sum(m[1] if m[0] == "line" else m[1] * abs(m[2]) for m in moves)
+
+
+@dataclass(frozen=True)
+class TurnGeometry:
+    """The waypoints around a planned turn (horizontal, m; see :func:`plan_turn`).
+
+    Attributes:
+        target: the active waypoint W the plan leads to.
+        previous: the waypoint just left (P), or None at the start of a leg.
+        side_ref: the point before P (its turn's inside), unused without ``previous``.
+        after: the waypoint after W, or None.
+        origin: the point W's own turn is judged from (P, or the leg start).
+        target_fly_over: W is flown over (the plan may end at W); else the plan only joins
+            the leg P->W, ``anticipation`` m before W at the latest.
+        anticipation: W's turn anticipation when it is flown by, m.
+    """
+
+    target: np.ndarray
+    previous: np.ndarray | None
+    side_ref: np.ndarray | None
+    after: np.ndarray | None
+    origin: np.ndarray
+    target_fly_over: bool
+    anticipation: float = 0.0
+
+
+def _headings(geo: TurnGeometry) -> list[float]:
+    """Arrival headings tried at a flown-over target."""
+    out = [TWO_PI * k / HEADING_SAMPLES for k in range(HEADING_SAMPLES)]
+    inbound = _course(geo.origin, geo.target)
+    out.append(inbound)
+    if geo.after is not None:
+        outbound = _course(geo.target, geo.after)
+        out += [outbound, inbound + wrap_angle(outbound - inbound) / 2.0]
+    return out
+
+
+def _next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
+    """Cost of the turn after a flown-over target: turn to the next waypoint, straight."""
+    if geo.after is None:
+        return 0.0
+    pose = (float(geo.target[0]), float(geo.target[1]), heading)
+    moves = turn_toward(pose, geo.after, rho)
+    points, _ = _walk(pose, moves)
+    side = _side(geo.origin, geo.target, geo.after)
+    return _length(moves) + OVERSHOOT_WEIGHT * _beyond(points, geo.target, geo.after, side)
+
+
+def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float]]:
+    """Candidate plan ends: (pose, straight length after it to W, cost after W)."""
+    ends = []
+    w = geo.target
+    if geo.previous is not None:
+        p = geo.previous
+        leg = math.hypot(*(w[:2] - p[:2]))
+        course = _course(p, w)
+        last = leg - (0.0 if geo.target_fly_over else geo.anticipation) - rho
+        tail = _next_cost(geo, course, rho) if geo.target_fly_over else 0.0
+        for station in JOIN_STATIONS:
+            s = station * rho
+            if s > last:
+                break
+            j = p[:2] + (w[:2] - p[:2]) * (s / leg)
+            ends.append(((float(j[0]), float(j[1]), course), leg - s, tail))
+    if geo.target_fly_over or geo.previous is None:
+        for heading in _headings(geo):
+            ends.append(((float(w[0]), float(w[1]), heading), 0.0,
+                         _next_cost(geo, heading, rho)))
+    return ends
+
+
+def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
+    """The least-cost Dubins path (radius ``rho``, m) from ``pose`` (module docstring).
+
+    None when there is nothing to plan (no candidate end).
+    """
+    side = (_side(geo.side_ref, geo.previous, geo.target)
+            if geo.previous is not None and geo.side_ref is not None else 0.0)
+    best: tuple[float, list[tuple]] | None = None
+    for end, straight, tail in _ends(geo, rho):
+        for _, length, moves in dubins_paths(pose, end, rho):
+            if not moves:
+                continue
+            cost = length + straight + tail
+            if best is not None and cost >= best[0]:
+                continue  # the overshoot only adds: no need to measure it
+            if side:
+                points, _ = _walk(pose, moves)
+                cost += OVERSHOOT_WEIGHT * _beyond(points, geo.previous, geo.target, side)
+            if best is None or cost < best[0]:
+                best = (cost, moves)
+    if best is None:
+        return None
+    return SegmentPath(pose[0], pose[1], pose[2], best[1], closed=False)
+
+
+# -- the reference that flies a plan ----------------------------------------------------
+class PlannedTurn:
+    """A guidance ``Target``: a planned path, then the leg's waypoint reference.
+
+    On the plan the reference is the path point nearest to the aircraft (path phase, as
+    the loiter's Dubins join): pose, ground speed along the tangent and the
+    wind-correction angle, with the waypoint reference's altitude and climb angle. Once
+    the aircraft's nearest point is the plan's end, ``waypoint`` (the carrot of the leg)
+    is the reference for good.
+    """
+
+    def __init__(self, plan: SegmentPath, waypoint: WaypointReference, speed: float) -> None:
+        """Fly ``plan`` at airspeed ``speed`` (m/s), then ``waypoint``."""
+        self.plan = plan
+        self.waypoint = waypoint
+        self.speed = speed
+        self.wind = (0.0, 0.0)
+        self.finished = False
+        self._progress = PathProgress(back=100.0, ahead=2.0 * plan.length)
+        self._near = (0.0, 0.0)
+        self._near_key: tuple[float, float] | None = None
+
+    def _nearest(self, position: np.ndarray) -> tuple[float, float]:
+        key = (float(position[0]), float(position[1]))
+        if key != self._near_key:
+            self._near_key = key
+            self._near = self._progress.nearest(self.plan, position)
+        return self._near
+
+    def set_wind(self, wind: tuple[float, float]) -> None:
+        """The guidance's wind estimate (wx, wy), m/s."""
+        self.wind = (float(wind[0]), float(wind[1]))
+        self.waypoint.set_wind(wind)
+
+    def sample(self, t: float, position: np.ndarray) -> RefSample:
+        """Reference for the aircraft at ``position`` (x, y, z), m."""
+        ref = self.waypoint.sample(t, position)
+        if self.finished:
+            return ref
+        s, _ = self._nearest(position)
+        if s >= self.plan.length - 1e-3:
+            self.finished = True
+            return ref
+        p = self.plan.pose(s)
+        c, sn = math.cos(p.psi), math.sin(p.psi)
+        v, crab = self.speed, 0.0
+        if self.wind[0] or self.wind[1]:
+            along = self.wind[0] * c + self.wind[1] * sn
+            cross = -self.wind[0] * sn + self.wind[1] * c
+            crab = -math.asin(max(-1.0, min(1.0, cross / self.speed)))
+            v = max(self.speed * math.cos(crab) + along, 0.1 * self.speed)
+        z, gamma = float(ref.derivs[0, 2]), float(ref.derivs[0, 4])
+        return RefSample(np.array([
+            [p.x, p.y, z, p.psi + crab, gamma],
+            [v * c, v * sn, 0.0, v * p.kappa, 0.0],
+            [-v * v * p.kappa * sn, v * v * p.kappa * c, 0.0, 0.0, 0.0],
+        ]))
+
+    def track(self) -> PathTrack | LineTrack:
+        """The plan while it is flown, then the leg."""
+        return self.waypoint.track() if self.finished else PathTrack(self.plan)
+
+    def cross_track(self, position: np.ndarray) -> float:
+        """Distance to the plan while it is flown, then to the leg line, m."""
+        if self.finished:
+            return self.waypoint.cross_track(position)
+        return self._nearest(position)[1]
