@@ -60,6 +60,10 @@ from liepc_guidance.core.types import (
     Target,
 )
 
+APPROACH_RADII = 3.0
+"""A fly-over waypoint is approached on a planned path from this many plan radii
+(core.turnaround; :meth:`Guidance._plan_approach`)."""
+
 TEARDROP_MARGIN = 1.3
 """Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
 
@@ -164,6 +168,7 @@ class Guidance:
         self._target: Target | None = None
         self._switcher: WaypointSwitcher | None = None
         self._leg_switch: SwitchParams | None = None  # the leg's own (mission) switching
+        self._approach_planned = -1  # waypoint whose approach was planned (this leg)
         self._leg_duration: float | None = None
         self._wind = np.zeros(2)
         self._last_t: float | None = None
@@ -224,6 +229,7 @@ class Guidance:
                                           leg.fly_over)
             self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, fly_over)
             self._switcher.resume_at(waypoint_index)
+            self._approach_planned = -1
             self._leg_duration = None
             self._target = self._waypoint_target(leg, state, start=True)
         else:
@@ -270,22 +276,14 @@ class Guidance:
         if not self._plans_turns(leg):
             return ref
         geo = self._turn_geometry(state, start)
-        if geo is None:
-            return ref
-        full = state.full
-        course = float(full[3])
-        v = state.ground_velocity
-        if v is not None and math.hypot(v[0], v[1]) > 1.0:
-            course = math.atan2(v[1], v[0])  # the plan is a ground track
-        plan = plan_turn((float(full[0]), float(full[1]), course), geo,
-                         TURN_RADIUS_FACTOR * self._ground_turn_radius())
-        return ref if plan is None else PlannedTurn(plan, ref, self.params.speed)
+        return ref if geo is None else self._planned(ref, state, geo)
 
     def _turn_geometry(self, state: AircraftState, start: bool) -> TurnGeometry | None:
         """The waypoints around the turn to plan now, or None when none is needed.
 
         After a fly-over waypoint: always. At the start of a leg: when the first waypoint
-        is flown over or lies inside the turn circle (no turn reaches it).
+        lies inside the turn circle (no turn reaches it); a near fly-over one is planned
+        for on the approach (:meth:`_plan_approach`).
         """
         sw = self._switcher
         i = sw.index
@@ -293,10 +291,10 @@ class Guidance:
         after = wps[i + 1] if i + 1 < len(wps) else None
         radius = self._ground_turn_radius()
         if start:
-            pos = state.position
-            if not (sw.fly_over[i] or _inside_turn(state, sw.active, radius)):
+            if not _inside_turn(state, sw.active, radius):
                 return None
-            return TurnGeometry(sw.active, None, None, after, pos.copy(), sw.fly_over[i])
+            return TurnGeometry(sw.active, None, None, after, state.position.copy(),
+                                sw.fly_over[i], join=False)
         if i == 0 or not sw.fly_over[i - 1]:
             return None
         previous = wps[i - 1]
@@ -309,6 +307,47 @@ class Guidance:
             anticipation = radius * math.tan(min(turn, math.radians(179.0)) / 2.0)
         return TurnGeometry(sw.active, previous, side_ref, after, previous, sw.fly_over[i],
                             anticipation)
+
+    def _plan_approach(self, leg: WaypointLeg, state: AircraftState) -> None:
+        """Plan the arrival at a near fly-over waypoint (once per waypoint).
+
+        Within ``APPROACH_RADII`` plan radii of a fly-over waypoint with a turn after it,
+        and not on a plan, the aircraft flies a Dubins path to the waypoint arriving with
+        the heading that is best for the turn after it (core.turnaround), instead of
+        arriving on the leg's course and swinging wide.
+        """
+        sw = self._switcher
+        i = sw.index
+        if (not self._plans_turns(leg) or sw.done or self._approach_planned == i
+                or not sw.fly_over[i] or i + 1 >= len(sw.waypoints)):
+            return
+        target = self._target
+        if isinstance(target, PlannedTurn) and not target.finished:
+            return
+        rho = TURN_RADIUS_FACTOR * self._ground_turn_radius()
+        if math.hypot(*(sw.active[:2] - state.position[:2])) > APPROACH_RADII * rho:
+            return
+        self._approach_planned = i
+        side_ref = None if i == 0 else sw.origin if i == 1 else sw.waypoints[i - 2]
+        geo = TurnGeometry(sw.active, sw.previous.copy(), side_ref, sw.waypoints[i + 1],
+                           sw.previous.copy(), True, join=False)
+        leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
+        self._target = self._planned(leg_ref, state, geo)
+
+    def _planned(self, ref: WaypointReference, state: AircraftState,
+                 geo: TurnGeometry) -> Target:
+        """``ref`` after the plan for ``geo`` from the aircraft's (led) pose, if any."""
+        full = state.full
+        if self._lead > 0.0:
+            # From where the aircraft will be once a new bank takes effect (the law flies
+            # the led state too): a lagging roll then starts on the plan, not behind it.
+            full = lead_state(full, self.params, self._bank.bank, self._lead)
+        p = self.params
+        course = math.atan2(p.speed * math.sin(full[3]) + p.wind[1],
+                            p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
+        plan = plan_turn((float(full[0]), float(full[1]), course), geo,
+                         TURN_RADIUS_FACTOR * self._ground_turn_radius())
+        return ref if plan is None else PlannedTurn(plan, ref, p.speed)
 
     def _advance(self, t: float, state: AircraftState, events: list[Event]) -> None:
         leg = self.mission.legs[self.leg_index]
@@ -428,6 +467,8 @@ class Guidance:
         if self.done:
             return self._send(self.hold_output(state, events), dt)
         leg = self.mission.legs[self.leg_index]
+        if isinstance(leg, WaypointLeg):
+            self._plan_approach(leg, state)
         target = self._target
         pos = state.position
         target.set_wind(self.params.wind)

@@ -25,12 +25,13 @@ carrot of the leg takes over. The planned path ends either
 * at C itself with a chosen heading, when C is flown over too (legs shorter than the turn:
   every waypoint is passed over, on a path the aircraft can fly).
 
-Among every Dubins word to every candidate end the planner takes the least
-``length + OVERSHOOT_WEIGHT * overshoot``, where overshoot is how far the path goes beyond
-the line B->C on the side away from A (the benchmark's definition, tools/bench/quality.py),
-plus, for a path ending at C, the same cost of the turn that follows there (turn towards
-the waypoint after C, then straight). An exact reversal has no inside; the side of A is
-then taken as the left of B->C (the same tie-break as the benchmark's).
+Among every Dubins word to every candidate end the planner takes the least cost
+``OFF_LEG_WEIGHT * planned length + length flown on the leg + OVERSHOOT_WEIGHT *
+overshoot``. The overshoot is how far the path goes beyond the line B->C on the side away
+from A (the benchmark's definition, tools/bench/quality.py). A path ending at C adds the
+cost of going on from there to the waypoint after C (the cheaper of the plain turn towards
+it and a turn-around joining the leg beyond C). An exact reversal has no inside; the side
+of A is then taken as the left of B->C (the same tie-break as the benchmark's).
 
 The same planner serves the first waypoint of a leg when it is flown over (e.g. a waypoint
 abeam, inside the turn circle, which no turn can reach): a Dubins path from the start pose
@@ -61,8 +62,12 @@ TURN_RADIUS_FACTOR = 1.2
 """Radius of planned turns, in ground turn radii (a margin below the bank limit, as the
 loiter join's ``join_radius_factor``)."""
 
-OVERSHOOT_WEIGHT = 4.0
+OVERSHOOT_WEIGHT = 20.0
 """Metres of path the planner pays for one metre of overshoot beyond the next leg."""
+
+OFF_LEG_WEIGHT = 1.5
+"""Cost of a metre of planned path (off the legs) against a metre flown on a leg: the plan
+joins the next leg early rather than cutting across to a point far along it."""
 
 HEADING_SAMPLES = 24
 """Arrival headings tried at a fly-over waypoint (plus the legs' courses and bisector)."""
@@ -201,6 +206,8 @@ class TurnGeometry:
         target_fly_over: W is flown over (the plan may end at W); else the plan only joins
             the leg P->W, ``anticipation`` m before W at the latest.
         anticipation: W's turn anticipation when it is flown by, m.
+        join: the plan may end on the leg P->W (after leaving P); False = only at W
+            (the approach to W), and the path must not cross the leg after W either.
     """
 
     target: np.ndarray
@@ -210,6 +217,7 @@ class TurnGeometry:
     origin: np.ndarray
     target_fly_over: bool
     anticipation: float = 0.0
+    join: bool = True
 
 
 def _headings(geo: TurnGeometry) -> list[float]:
@@ -224,21 +232,43 @@ def _headings(geo: TurnGeometry) -> list[float]:
 
 
 def _next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
-    """Cost of the turn after a flown-over target: turn to the next waypoint, straight."""
+    """Cost of going on from a flown-over target W with ``heading`` to the waypoint after.
+
+    The cheaper of the plain turn (turn towards it, then straight: what the carrot does)
+    and a turn-around that joins the leg beyond W at one of the join stations (what the
+    next plan can do), each with its overshoot beyond that leg.
+    """
     if geo.after is None:
         return 0.0
-    pose = (float(geo.target[0]), float(geo.target[1]), heading)
-    moves = turn_toward(pose, geo.after, rho)
+    w, n = geo.target, geo.after
+    pose = (float(w[0]), float(w[1]), heading)
+    side = _side(geo.origin, w, n)
+    moves = turn_toward(pose, n, rho)
     points, _ = _walk(pose, moves)
-    side = _side(geo.origin, geo.target, geo.after)
-    return _length(moves) + OVERSHOOT_WEIGHT * _beyond(points, geo.target, geo.after, side)
+    arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
+    best = OFF_LEG_WEIGHT * arc + (_length(moves) - arc) \
+        + OVERSHOOT_WEIGHT * _beyond(points, w, n, side)
+    leg = math.hypot(*(n[:2] - w[:2]))
+    course = _course(w, n)
+    for station in JOIN_STATIONS:
+        s = station * rho
+        if s > leg - rho:
+            break
+        j = w[:2] + (n[:2] - w[:2]) * (s / leg)
+        for _, length, path in dubins_paths(pose, (float(j[0]), float(j[1]), course), rho):
+            cost = OFF_LEG_WEIGHT * length + leg - s
+            if cost >= best:
+                continue
+            points, _ = _walk(pose, path)
+            best = min(best, cost + OVERSHOOT_WEIGHT * _beyond(points, w, n, side))
+    return best
 
 
 def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float]]:
     """Candidate plan ends: (pose, straight length after it to W, cost after W)."""
     ends = []
     w = geo.target
-    if geo.previous is not None:
+    if geo.previous is not None and geo.join:
         p = geo.previous
         leg = math.hypot(*(w[:2] - p[:2]))
         course = _course(p, w)
@@ -250,7 +280,7 @@ def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float]]:
                 break
             j = p[:2] + (w[:2] - p[:2]) * (s / leg)
             ends.append(((float(j[0]), float(j[1]), course), leg - s, tail))
-    if geo.target_fly_over or geo.previous is None:
+    if geo.target_fly_over or geo.previous is None or not geo.join:
         for heading in _headings(geo):
             ends.append(((float(w[0]), float(w[1]), heading), 0.0,
                          _next_cost(geo, heading, rho)))
@@ -262,19 +292,24 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
 
     None when there is nothing to plan (no candidate end).
     """
-    side = (_side(geo.side_ref, geo.previous, geo.target)
-            if geo.previous is not None and geo.side_ref is not None else 0.0)
+    # The lines the path must not cross: the leg it flies into (beyond the waypoint just
+    # left) and the leg after its target.
+    lines = []
+    if geo.previous is not None and geo.side_ref is not None:
+        lines.append((geo.previous, geo.target, _side(geo.side_ref, geo.previous, geo.target)))
+    if geo.after is not None and not geo.join:
+        lines.append((geo.target, geo.after, _side(geo.origin, geo.target, geo.after)))
     best: tuple[float, list[tuple]] | None = None
     for end, straight, tail in _ends(geo, rho):
         for _, length, moves in dubins_paths(pose, end, rho):
             if not moves:
                 continue
-            cost = length + straight + tail
+            cost = OFF_LEG_WEIGHT * length + straight + tail
             if best is not None and cost >= best[0]:
                 continue  # the overshoot only adds: no need to measure it
-            if side:
+            if lines:
                 points, _ = _walk(pose, moves)
-                cost += OVERSHOOT_WEIGHT * _beyond(points, geo.previous, geo.target, side)
+                cost += OVERSHOOT_WEIGHT * sum(_beyond(points, *line) for line in lines)
             if best is None or cost < best[0]:
                 best = (cost, moves)
     if best is None:
