@@ -38,6 +38,7 @@ from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import (
     LoiterReference,
     RefSample,
+    SegmentPath,
     WaypointReference,
     wrap_angle,
 )
@@ -234,7 +235,7 @@ class Guidance:
             self._target = self._waypoint_target(leg, state, start=True)
         else:
             self._switcher = None
-            ref = LoiterReference(leg.path(), leg.altitude, self.params.speed,
+            ref = LoiterReference(self._pattern(leg), leg.altitude, self.params.speed,
                                   entry=leg.entry, phase=leg.phase)
             ref.start(t, (pos[0], pos[1], float(state.full[3])), rmin)
             self._target = ref
@@ -243,6 +244,16 @@ class Guidance:
             self._leg_duration = (leg.duration if leg.duration is not None
                                   else leg.turns * lap + join if leg.turns is not None
                                   else None)
+
+    def _pattern(self, leg: LoiterLeg) -> SegmentPath:
+        """The loiter pattern flown: with curvature ramps for a lagging bank (if on)."""
+        ramp = self._fly.ramp_lag_factor * self.config.bank_lag * self.params.speed
+        if ramp > 0.0 and leg.pattern != "circle":
+            try:
+                return leg.path(ramp)
+            except ValueError:
+                pass  # straights too short for the ramps: the nominal pattern
+        return leg.path()
 
     def leg_h(self, leg: WaypointLeg | LoiterLeg) -> float:
         """Prediction interval a leg starts with: its own, else the configured default."""

@@ -160,10 +160,11 @@ class LoiterLeg:
     h: float | None = None
     type: str = "loiter"
 
-    def path(self) -> SegmentPath:
-        """The pattern as a closed planar path."""
+    def path(self, transition: float = 0.0) -> SegmentPath:
+        """The pattern as a closed planar path (``transition``: curvature ramps, m)."""
         return pattern_path(self.pattern, self.center, self.radius, self.length,
-                            math.radians(self.heading_deg), self.direction == "cw")
+                            math.radians(self.heading_deg), self.direction == "cw",
+                            transition)
 
 
 Leg = WaypointLeg | LoiterLeg

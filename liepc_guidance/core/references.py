@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from liepc_guidance.core.clothoid import transition_offsets, turn_moves
 from liepc_guidance.core.dubins import dubins_length, dubins_path
 
 TWO_PI = 2.0 * math.pi
@@ -262,7 +263,7 @@ class PathProgress:
 
 
 def pattern_path(pattern: str, center: tuple[float, float], radius: float, length: float,
-                 heading: float, clockwise: bool) -> SegmentPath:
+                 heading: float, clockwise: bool, transition: float = 0.0) -> SegmentPath:
     """Build a STANAG 4586 loiter pattern as a closed :class:`SegmentPath`.
 
     Args:
@@ -273,27 +274,41 @@ def pattern_path(pattern: str, center: tuple[float, float], radius: float, lengt
             two circle centres (must exceed 2R). Ignored for a circle. m.
         heading: orientation of the pattern's major axis from +x, rad.
         clockwise: direction of flight seen from above (figure-8: of the first loop).
+        transition: race-track and figure-8: length of the curvature ramps (m) between
+            the straights and the turns (0 = none, the nominal pattern). The turn circles
+            keep their centres and radius; the straights move out by the ramp's shift
+            (``transition_offsets``) and the ramps take the place of their ends.
     """
     sgn = -1.0 if clockwise else 1.0
+    along, across, _ = (transition_offsets(radius, transition) if transition > 0.0
+                        else (0.0, radius, 0.0))
     if pattern == "circle":
         # The paper's parameterisation: start at centre + (R, 0) rotated by heading.
         local = (radius, 0.0, sgn * math.pi / 2)
         moves: list[tuple] = [("arc", radius, sgn * TWO_PI)]
     elif pattern == "racetrack":
-        local = (-length / 2.0, -sgn * radius, 0.0)
-        moves = [("line", length), ("arc", radius, sgn * math.pi),
-                 ("line", length), ("arc", radius, sgn * math.pi)]
+        straight = length - 2.0 * along
+        if straight <= 0.0:
+            raise ValueError(f"racetrack straights {length} too short for {transition} m ramps")
+        local = (-length / 2.0 + along, -sgn * across, 0.0)
+        half = [("line", straight)] + turn_moves(radius, sgn * math.pi, transition)
+        moves = half + half
     elif pattern == "figure8":
         if length <= 2.0 * radius:
             raise ValueError(f"figure8 length {length} must exceed 2*radius {2 * radius}")
-        beta = math.asin(2.0 * radius / length)
-        half = length / 2.0 * math.cos(beta)
+        if length <= 2.0 * across:
+            raise ValueError(f"figure8 length {length} too short for {transition} m ramps")
+        beta = math.asin(2.0 * across / length)
+        half = length / 2.0 * math.cos(beta) - along
+        if half <= 0.0:
+            raise ValueError(f"figure8 length {length} too short for {transition} m ramps")
         # Start at the crossing point heading towards the first loop; the first loop
         # turns in the given direction, the second in the other.
         local = (0.0, 0.0, -sgn * beta)
         sweep = math.pi + 2.0 * beta
-        moves = [("line", half), ("arc", radius, sgn * sweep),
-                 ("line", 2.0 * half), ("arc", radius, -sgn * sweep), ("line", half)]
+        moves = ([("line", half)] + turn_moves(radius, sgn * sweep, transition)
+                 + [("line", 2.0 * half)] + turn_moves(radius, -sgn * sweep, transition)
+                 + [("line", half)])
     else:
         raise ValueError(f"unknown loiter pattern {pattern!r}")
     c, s = math.cos(heading), math.sin(heading)

@@ -96,6 +96,9 @@ class FlyableParams:
             straight at the next leg's carrot (``core.turnaround.plan_turn``).
         max_fly_by_turn: largest course change flown by, rad (US RNAV criteria: 120 deg);
             larger turns are flown over (with ``turn_planning``).
+        ramp_lag_factor: with a known roll time constant tau, race-track and figure-8
+            junctions become curvature ramps flown in ``ramp_lag_factor * tau`` seconds
+            (``core.clothoid``); 0 = the nominal patterns' curvature steps.
     """
 
     carrot_gain: float = 0.5
@@ -109,11 +112,12 @@ class FlyableParams:
     climb_fraction: float = 0.9
     turn_planning: bool = True
     max_fly_by_turn: float = math.radians(120.0)
+    ramp_lag_factor: float = 4.0
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
-                     "bank_rate_max", "filter_time"):
+                     "bank_rate_max", "filter_time", "ramp_lag_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
@@ -130,7 +134,8 @@ class FlyableParams:
         """All features off: the paper's law."""
         return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0,
                    turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0, feedforward=False,
-                   climb_fraction=0.0, turn_planning=False)
+                   climb_fraction=0.0, turn_planning=False,
+                   ramp_lag_factor=0.0)
 
 
 @dataclass
