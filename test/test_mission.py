@@ -315,3 +315,25 @@ def test_paper_mission_is_the_papers_scenario(repo_root):
     assert (hold.pattern, hold.center, hold.radius, hold.altitude) == ("circle", (0, 0), 1000,
                                                                        1000)
     np.testing.assert_array_equal(approach.waypoints, [[0, 0, 0]])
+
+
+def test_loiters_the_wind_makes_unflyable_are_refused_naming_leg_and_field():
+    from liepc_guidance.core.mission import TurnLimit
+    from liepc_guidance.core.models import ModelParams
+
+    p = ModelParams()
+    rmin = p.min_turn_radius
+    doc = {"legs": [{"type": "waypoints", "waypoints": [[1000, 0, 0]]},
+                    {"type": "loiter", "pattern": "racetrack", "center": [0, 0],
+                     "radius": 1.1 * rmin, "length": 2000, "altitude": 0, "duration": 60}]}
+    # Calm (or no wind given): flyable.
+    parse_mission(doc, rmin, airspeed=p.speed)
+    # 15 m/s: downwind the ground-track radius must be R_min (165/150)^2 = 1.21 R_min.
+    limit = TurnLimit(rmin, p.speed, 15.0)
+    assert limit.ground_radius == pytest.approx(rmin * (165.0 / 150.0) ** 2)
+    with pytest.raises(MissionError, match=r"leg 1: field 'radius'.*15.0 m/s wind.*"
+                                           rf"{limit.ground_radius:.1f} m"):
+        parse_mission(doc, rmin, airspeed=p.speed, wind_speed=15.0)
+    # Wide enough for the wind: accepted.
+    doc["legs"][1]["radius"] = 1.25 * rmin
+    parse_mission(doc, rmin, airspeed=p.speed, wind_speed=15.0)

@@ -416,7 +416,41 @@ def _leg_h(leg: dict, where: str) -> float | None:
     return h
 
 
-def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
+@dataclass(frozen=True)
+class TurnLimit:
+    """The tightest ground-track radius the aircraft can fly, for the loiter check.
+
+    ``min_turn_radius`` R_min (m) at ``airspeed`` V (m/s) in a wind of ``wind_speed``
+    (m/s): downwind the ground speed is V + w, and a circle over the ground of radius R
+    needs ``tan(phi) = (V + w)^2 / (g R)``, so only ``R >= R_min ((V + w) / V)^2`` is
+    flyable all the way round.
+    """
+
+    min_turn_radius: float = 0.0
+    airspeed: float = 0.0
+    wind_speed: float = 0.0
+
+    @property
+    def ground_radius(self) -> float:
+        """Smallest flyable ground-track radius, m."""
+        if self.wind_speed <= 0.0 or self.airspeed <= 0.0:
+            return self.min_turn_radius
+        return self.min_turn_radius * ((self.airspeed + self.wind_speed) / self.airspeed) ** 2
+
+    def check(self, radius: float, where: str) -> None:
+        """MissionError naming the leg and field if ``radius`` (m) cannot be flown."""
+        if radius < self.min_turn_radius:
+            raise MissionError(f"{where}: field 'radius' {radius:g} m is below the minimum "
+                               f"turn radius R_min = {self.min_turn_radius:.1f} m")
+        if radius < self.ground_radius:
+            raise MissionError(
+                f"{where}: field 'radius' {radius:g} m cannot be flown in the "
+                f"{self.wind_speed:.1f} m/s wind: downwind (ground speed "
+                f"{self.airspeed + self.wind_speed:.1f} m/s) the bank limit holds no "
+                f"ground-track radius below {self.ground_radius:.1f} m")
+
+
+def _parse_loiter(leg: dict, where: str, turn: TurnLimit) -> LoiterLeg:
     pattern = _choice(leg, "pattern", where, "circle") if "pattern" in leg else None
     if pattern is None:
         raise MissionError(f"{where}: field 'pattern' is required")
@@ -424,9 +458,7 @@ def _parse_loiter(leg: dict, where: str, min_turn_radius: float) -> LoiterLeg:
         if leg.get(key) is None:  # 'radius: null' is as missing as no radius
             raise MissionError(f"{where}: field '{key}' is required")
     radius = _number(leg, "radius", where, positive=True)
-    if radius < min_turn_radius:
-        raise MissionError(f"{where}: field 'radius' {radius:g} m is below the minimum turn "
-                           f"radius R_min = {min_turn_radius:.1f} m")
+    turn.check(radius, where)
     length = _number(leg, "length", where, minimum=0.0, default=0.0)
     if pattern == "racetrack" and length <= 0:
         raise MissionError(f"{where}: field 'length' must be positive for a racetrack")
@@ -517,7 +549,7 @@ def _raw_legs(doc: dict, limits: Limits) -> list:
 _LEG_KINDS = {"waypoints": _WAYPOINT_KEYS, "loiter": _LOITER_KEYS}
 
 
-def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
+def _parse_leg(raw: object, where: str, turn: TurnLimit, limits: Limits,
                fence: Geofence | None, acceptance_radius: float) -> Leg:
     """One leg, validated (fields, extent, geofence)."""
     if not isinstance(raw, dict):
@@ -530,7 +562,7 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
     if unknown:
         raise MissionError(f"{where}: unknown field(s) {sorted(map(str, unknown))}")
     leg = (_parse_waypoints(raw, where, limits, acceptance_radius) if kind == "waypoints"
-           else _parse_loiter(raw, where, min_turn_radius))
+           else _parse_loiter(raw, where, turn))
     _check_extent(leg, where, limits)
     if fence is not None:
         _check_fence(leg, where, fence)
@@ -540,10 +572,13 @@ def _parse_leg(raw: object, where: str, min_turn_radius: float, limits: Limits,
 def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
                   limits: Limits = Limits(), fence: Geofence | None = None,
                   origin: Origin | None = None,
-                  acceptance_radius: float = SwitchParams.acceptance_radius) -> Mission:
+                  acceptance_radius: float = SwitchParams.acceptance_radius,
+                  airspeed: float = 0.0, wind_speed: float = 0.0) -> Mission:
     """Parse and validate a mission document (text or already-decoded dict).
 
-    ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected).
+    ``min_turn_radius`` is R_min of the aircraft (loiter radii below it are rejected);
+    with the ``airspeed`` (m/s) and a known ``wind_speed`` (m/s) also the radii below the
+    ground-track radius the bank limit can hold downwind (:class:`TurnLimit`).
     ``origin`` is the map frame's geodetic origin, if it has one (see
     :func:`liepc_guidance.core.geodetic.resolve`: lat/lon points and a document origin).
     ``acceptance_radius`` (m) is given to waypoint legs that do not set their own: the
@@ -555,7 +590,8 @@ def parse_mission(doc: str | bytes | dict, min_turn_radius: float = 0.0,
         doc, frame_origin = resolve(original, origin)
     except GeodeticError as exc:
         raise MissionError(str(exc)) from None
-    legs = [_parse_leg(raw, f"leg {i}", min_turn_radius, limits, fence, acceptance_radius)
+    turn = TurnLimit(min_turn_radius, airspeed, wind_speed)
+    legs = [_parse_leg(raw, f"leg {i}", turn, limits, fence, acceptance_radius)
             for i, raw in enumerate(_raw_legs(doc, limits))]
     try:
         source = json.loads(json.dumps(original))

@@ -7,6 +7,7 @@ needs the settings and the parser but not the state machine).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -146,11 +147,14 @@ def _no_log(level: int, text: str, throttle: float = 0.0, key: str = "") -> None
 
 def parse_document(document: bytes, settings: SupervisorSettings) -> Mission:
     """The mission of ``document`` under ``settings``; raises :class:`MissionError`."""
-    # Legs without their own acceptance radius get the guidance's (the node parameter).
+    # Legs without their own acceptance radius get the guidance's (the node parameter);
+    # loiter radii are checked against the configured wind (ModelParams.wind).
+    params = settings.config.params
     return parse_mission(load_document(document, settings.limits),
-                         settings.config.params.min_turn_radius, settings.limits,
+                         params.min_turn_radius, settings.limits,
                          settings.fence, origin=settings.origin,
-                         acceptance_radius=settings.config.switch.acceptance_radius)
+                         acceptance_radius=settings.config.switch.acceptance_radius,
+                         airspeed=params.speed, wind_speed=math.hypot(*params.wind))
 
 
 def parse_result(document: bytes, settings: SupervisorSettings) -> Mission | MissionError:
