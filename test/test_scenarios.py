@@ -11,7 +11,7 @@ Tolerances and why:
   loop must converge to exactly that.
 * Our default loiter (Dubins entry, path phase) cannot capture faster than the shortest
   Dubins path to the pattern allows (9.2 s from the paper's start at R_min); it plans
-  its join at 1.2 R_min, and we allow 15 % over the Dubins time at that radius, then
+  its join at 1.1 R_min, and we allow 15 % over the Dubins time at that radius, then
   1 m of cross-track error after capture (measured 0.1-0.2 m).
 * Waypoints: reached means the switcher reported reached/switched (3D distance below
   the acceptance radius or R_din); the 3D climb must also pass within 50 m of

@@ -19,8 +19,9 @@ aircraft speed ``V`` at constant altitude. The arc length along the pattern is
 With ``phase: path`` the phase is instead re-anchored every step to the point of the
 path nearest to the aircraft, which turns the time-parameterised reference into a
 path-following one (no along-track error). With the Dubins entry the path first
-follows the shortest Dubins join path (turn radius ``join_radius_factor * R_min``,
-a margin over R_min so the aircraft is not asked to fly exactly at its bank limit)
+follows the shortest Dubins join path (turn radius ``join_radius_factor * R_min``, 1.1:
+a 10 % margin over R_min so the aircraft is not asked to fly at its bank limit; 1.2
+from the centre of a 1.24 R_min circle took 1.21x the Dubins bound, 1.1 takes 1.08x)
 from the aircraft's pose to the join point, then the pattern: the aircraft is never
 asked to do what it cannot.
 """
@@ -327,7 +328,7 @@ class LoiterReference:
 
     def __init__(self, path: SegmentPath, altitude: float, speed: float,
                  entry: str = "dubins", phase: str = "time", lead: float = 0.0,
-                 join_radius_factor: float = 1.2) -> None:
+                 join_radius_factor: float = 1.1) -> None:
         """Create the reference; call :meth:`start` when the leg begins."""
         if entry not in ("dubins", "paper"):
             raise ValueError(f"unknown loiter entry rule {entry!r}")
