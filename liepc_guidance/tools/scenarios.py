@@ -431,6 +431,37 @@ def _hidden() -> list[Scenario]:
     ]
 
 
+def _turns() -> list[Scenario]:
+    """Turn-geometry scenarios at the c172x's scale (JSBSim) and a hairpin in a tail wind.
+
+    The paper-scale turns (5 km legs at 150 m/s) are too long for the c172x's 50 m/s: these
+    keep the ratios (legs in R_min) for its R_min of 255 m.
+    """
+    turn = math.radians(175.0)
+    hairpin = [[2000, 0, 0], [2000 + 2000 * math.cos(turn), 2000 * math.sin(turn), 0],
+               [2000 + 2000 * math.cos(turn) + 1500, 2000 * math.sin(turn), 0]]
+    short = [[w[0] / 2, w[1] / 2, 0.0] for w in SHORT_LEGS]  # 300 m legs
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0)
+    return [
+        Scenario("hairpin_tailwind", "175 deg turn between 5 km legs, 15 m/s tail wind on "
+                 "the first leg", _route("hairpin", _hairpin()), "planar", zero, 160.0,
+                 "route", wind=(15.0, 0.0)),
+        Scenario("c172x_hairpin", "c172x proxy, 175 deg turn between 2 km legs",
+                 _route("c172x_hairpin", hairpin), "3d", zero, 400.0, "route",
+                 airframe="c172x"),
+        Scenario("c172x_reversal", "c172x proxy, 180 deg reversal between 2 km legs, "
+                 "then 90 deg", _route("c172x_reversal", [[2000, 0, 0], [0, 0, 0],
+                                                          [0, 1500, 0]]),
+                 "3d", zero, 400.0, "route", airframe="c172x"),
+        Scenario("c172x_short_legs", "c172x proxy, seven waypoints 300 m apart (< 2 R_min)",
+                 _route("c172x_short", short), "3d", zero, 400.0, "route",
+                 airframe="c172x"),
+    ]
+
+
+TURNS = tuple(s.name for s in _turns())
+"""Names of the turn-geometry scenarios (issue 13, turn planning)."""
+
 HIDDEN = tuple(s.name for s in _hidden())
 """Names of issue 14's added hidden-case scenarios."""
 
@@ -453,7 +484,8 @@ QUICK = ("loiter_paper", "waypoints_three", "climb_3d_wind")
 def scenarios() -> list[Scenario]:
     """The full benchmark set: the calm scenarios, then the disturbed repeats."""
     calm = _calm()
-    return calm + [s.disturbed() for s in calm if s.name in DISTURBED] + _flyable() + _hidden()
+    return (calm + [s.disturbed() for s in calm if s.name in DISTURBED] + _flyable()
+            + _hidden() + _turns())
 
 
 def select(names: list[str] | tuple[str, ...]) -> list[Scenario]:
