@@ -432,10 +432,12 @@ def _hidden() -> list[Scenario]:
 
 
 def _turns() -> list[Scenario]:
-    """Turn-geometry scenarios at the c172x's scale (JSBSim) and a hairpin in a tail wind.
+    """Turn-geometry scenarios at a small aircraft's scale, and a hairpin in a tail wind.
 
-    The paper-scale turns (5 km legs at 150 m/s) are too long for the c172x's 50 m/s: these
-    keep the ratios (legs in R_min) for its R_min of 255 m.
+    The paper-scale turns (5 km legs at 150 m/s) are too long for a c172x's 50 m/s: these
+    keep its legs at the same multiples of its R_min (255 m on JSBSim c172x) and are flown
+    on every plant (no kinematic proxy: on the kinematic plant the paper's aircraft flies
+    them, with legs of 2.5-5 R_min and, for ``short_legs_300``, 0.74 R_min).
     """
     turn = math.radians(175.0)
     hairpin = [[2000, 0, 0], [2000 + 2000 * math.cos(turn), 2000 * math.sin(turn), 0],
@@ -446,16 +448,13 @@ def _turns() -> list[Scenario]:
         Scenario("hairpin_tailwind", "175 deg turn between 5 km legs, 15 m/s tail wind on "
                  "the first leg", _route("hairpin", _hairpin()), "planar", zero, 160.0,
                  "route", wind=(15.0, 0.0)),
-        Scenario("c172x_hairpin", "c172x proxy, 175 deg turn between 2 km legs",
-                 _route("c172x_hairpin", hairpin), "3d", zero, 400.0, "route",
-                 airframe="c172x"),
-        Scenario("c172x_reversal", "c172x proxy, 180 deg reversal between 2 km legs, "
-                 "then 90 deg", _route("c172x_reversal", [[2000, 0, 0], [0, 0, 0],
-                                                          [0, 1500, 0]]),
-                 "3d", zero, 400.0, "route", airframe="c172x"),
-        Scenario("c172x_short_legs", "c172x proxy, seven waypoints 300 m apart (< 2 R_min)",
-                 _route("c172x_short", short), "3d", zero, 400.0, "route",
-                 airframe="c172x"),
+        Scenario("hairpin_2km", "175 deg turn between 2 km legs",
+                 _route("hairpin_2km", hairpin), "3d", zero, 400.0, "route"),
+        Scenario("reversal_2km", "180 deg reversal between 2 km legs, then 90 deg",
+                 _route("reversal_2km", [[2000, 0, 0], [0, 0, 0], [0, 1500, 0]]),
+                 "3d", zero, 400.0, "route"),
+        Scenario("short_legs_300", "seven waypoints 300 m apart, 90 deg turns",
+                 _route("short_300", short), "3d", zero, 400.0, "route"),
     ]
 
 
