@@ -237,7 +237,10 @@ class Guidance:
             self._switcher = None
             ref = LoiterReference(self._pattern(leg), leg.altitude, self.params.speed,
                                   entry=leg.entry, phase=leg.phase)
-            ref.start(t, (pos[0], pos[1], float(state.full[3])), rmin)
+            # The join is planned at the ground turn radius in the estimated wind (with
+            # turn planning): at 1.1 R_min a 10 m/s wind (1.14 R_min) made it unflyable.
+            join = self._ground_turn_radius() if self._fly.turn_planning else rmin
+            ref.start(t, (pos[0], pos[1], float(state.full[3])), join)
             self._target = ref
             lap = ref.path.length / self.params.speed
             join = ref.join_length / self.params.speed  # 'turns' count laps on the pattern
@@ -488,10 +491,16 @@ class Guidance:
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
             leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
         t_law, law_state = self._law_view(t, state)
-        if isinstance(target, WaypointReference) and target.lookahead > 0.0 \
-                and not self._fly.turn_planning:
-            # Teardrop rule, with a margin: the law flies its turns a little wider.
-            target.turn_radius = TEARDROP_MARGIN * self._switcher.turn_radius
+        if isinstance(target, WaypointReference) and target.lookahead > 0.0:
+            # Teardrop rule, with a margin: the law flies its turns a little wider. With
+            # turn planning the plans handle the turns, and the rule is left at the
+            # ground turn radius itself (so a reachable waypoint is never looped, as
+            # waypoints_three_wind's first one was) except for a leg's last waypoint
+            # (the top or bottom of a climb spiral, which the margin brings within the
+            # acceptance radius).
+            last = self._switcher.index == len(self._switcher.waypoints) - 1
+            margin = TEARDROP_MARGIN if not self._fly.turn_planning or last else 1.0
+            target.turn_radius = margin * self._switcher.turn_radius
             target.heading = float(law_state.full[3])
         ref = self._condition(target.sample(t_law, law_state.position), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
