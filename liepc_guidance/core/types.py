@@ -99,6 +99,14 @@ class FlyableParams:
         ramp_lag_factor: with a known roll time constant tau, race-track and figure-8
             junctions become curvature ramps flown in ``ramp_lag_factor * tau`` seconds
             (``core.clothoid``); 0 = the nominal patterns' curvature steps.
+        join_radius_factor: loiter entries (path phase) follow a Dubins join planned at
+            this many ground turn radii (R_min in the estimated wind, with turn planning;
+            a bank margin for the law's corrections; 1.1: from the centre of a 1.24 R_min
+            circle 1.2 took 1.21x the Dubins bound, 1.1 takes 1.08x).
+        online_lag: estimate the roll time constant online from the odometry
+            (``core.estimation.RollLagEstimator``, prior = ``GuidanceConfig.bank_lag``) and
+            use it in the bank estimate and the lag lead (off by default: see
+            docs/GUIDANCE.md for what it gains).
     """
 
     carrot_gain: float = 0.5
@@ -113,6 +121,8 @@ class FlyableParams:
     turn_planning: bool = True
     max_fly_by_turn: float = math.radians(120.0)
     ramp_lag_factor: float = 4.0
+    join_radius_factor: float = 1.1
+    online_lag: bool = False
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
@@ -128,6 +138,9 @@ class FlyableParams:
             raise ValueError(f"climb_fraction must be in [0, 1], got {self.climb_fraction}")
         if not 0.0 < self.max_fly_by_turn <= math.pi:
             raise ValueError(f"max_fly_by_turn must be in (0, pi] rad, got {self.max_fly_by_turn}")
+        if not 1.0 <= self.join_radius_factor <= 10.0:
+            raise ValueError(f"join_radius_factor must be in [1, 10], got "
+                             f"{self.join_radius_factor}")
 
     @classmethod
     def off(cls) -> FlyableParams:
