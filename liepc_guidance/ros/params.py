@@ -135,7 +135,7 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "gamma rate) instead of u"),
     ParamSpec("climb_fraction", 0.9, "altitude error clipped to climb_fraction h V gamma_max: a "
               "steady climb at that fraction of gamma_max (0 = unclipped)", (0.0, 1.0)),
-    ParamSpec("join_radius_factor", 1.2, "loiter entry: Dubins join planned at this many R_min",
+    ParamSpec("join_radius_factor", 1.1, "loiter entry: Dubins join planned at this many R_min",
               (1.0, 10.0)),
     ParamSpec("online_lag", False, "estimate the roll time constant online from the odometry "
               "(prior: bank_lag) for the bank estimate and the lag lead"),
