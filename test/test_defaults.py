@@ -82,16 +82,18 @@ def test_flyable_parameters_are_the_flyable_defaults_and_reach_the_config():
     from liepc_guidance.core.types import FlyableParams
     defaults = _spec_defaults(node_params.GUIDANCE_PARAMETERS)
     # every FlyableParams field is a node parameter (angles in degrees)
-    names = {f.name if f.name != "bank_rate_max" else "bank_rate_max_deg"
-             for f in fields(FlyableParams)}
+    angles = {"bank_rate_max", "max_fly_by_turn"}  # degrees in the parameters
+    names = {f"{f.name}_deg" if f.name in angles else f.name for f in fields(FlyableParams)}
     assert names <= set(defaults), names - set(defaults)
     assert node_params.settings_from(defaults).config.flyable == FlyableParams()
     off = node_params.settings_from({**defaults, "flyable": False}).config.flyable
     assert off == FlyableParams.off()
     tuned = node_params.settings_from({**defaults, "carrot_gain": 0.8, "lag_lead": False,
-                                       "bank_rate_max_deg": 45.0}).config.flyable
-    assert (tuned.carrot_gain, tuned.lag_lead) == (0.8, False)
+                                       "bank_rate_max_deg": 45.0, "max_fly_by_turn_deg": 90.0,
+                                       "turn_planning": False}).config.flyable
+    assert (tuned.carrot_gain, tuned.lag_lead, tuned.turn_planning) == (0.8, False, False)
     assert tuned.bank_rate_max == pytest.approx(math.radians(45.0))
+    assert tuned.max_fly_by_turn == pytest.approx(math.radians(90.0))
     with pytest.raises(ValueError, match="carrot_gain"):
         node_params.settings_from({**defaults, "carrot_gain": 2.5})
     # an airframe file sets its own bank-rate limit (and keeps the other extras)

@@ -204,16 +204,18 @@ def test_airframe_configures_the_guidance():
 
 def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     text = (ROOT / "config" / "airframes" / "c172x.yaml").read_text()
-    assert "lag_h_factor" not in text and "climb_fraction" not in text
+    for unset in ("lag_h_factor", "climb_fraction", "join_radius_factor"):
+        assert unset not in text
     text = text.replace("  bank_rate_max_deg: 60.0", "  bank_rate_max_deg: 40.0\n"
-                        "  lag_h_factor: 3.0\n  climb_fraction: 0.8")
+                        "  lag_h_factor: 3.0\n  climb_fraction: 0.8\n"
+                        "  join_radius_factor: 1.3")
     text = text.replace("turn_h_factor: 0.3", "turn_h_factor: 0.7")
     frame = load_airframe(_write(tmp_path, text))
     config = frame.configure(GuidanceConfig())
     fly = config.flyable
     assert (fly.lag_h_factor, fly.turn_h_factor, fly.climb_fraction) == (3.0, 0.7, 0.8)
     assert fly.bank_rate_max == pytest.approx(math.radians(40.0))
-    assert fly.join_radius_factor == frame.join_radius_factor == 1.1
+    assert fly.join_radius_factor == frame.join_radius_factor == 1.3
     assert config.wind_filter_time == frame.wind_filter_time == 0.2
     # unset: the guidance defaults (the c172x file sets no lag_h_factor)
     shipped = airframe("c172x").configure(GuidanceConfig())
@@ -224,7 +226,7 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     for bad, field in (("turn_rate_factor: 0.98", "turn_rate_factor: 2.0"),
                        ("bank_rate_max_deg: 60.0", "bank_rate_max_deg: -1.0"),
                        ("wind_filter_time: 0.2", "wind_filter_time: 0.0"),
-                       ("join_radius_factor: 1.1", "join_radius_factor: 0.9")):
+                       ("turn_h_factor: 0.3", "join_radius_factor: 0.9")):
         broken = (ROOT / "config" / "airframes" / "c172x.yaml").read_text().replace(bad, field)
         with pytest.raises(AirframeError, match=f"guidance.{field.split(':')[0]}"):
             load_airframe(_write(tmp_path, broken))

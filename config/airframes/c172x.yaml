@@ -12,7 +12,6 @@ guidance:
   roll_time_constant: 0.99    # s, bank command -> turn rate as flown (docs/PLANT.md)
   bank_rate_max_deg: 60.0     # deg/s, bank command rate limit (full aileron rolls 90 deg/s)
   turn_rate_factor: 0.98      # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
-  join_radius_factor: 1.1     # loiter entry join at 1.1 R_min (1.2: capture 1.24x the bound)
   turn_h_factor: 0.3          # h >= 0.3 / omega_max = 1.6 s (0.5: 2.6 s, slow roll-outs)
   wind_filter_time: 0.2       # s, the wind estimate rejects gusts (2 s: 3 m XT in turbulence)
   trim_altitude: 1000.0       # m above sea level at ENU z = 0

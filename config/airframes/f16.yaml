@@ -9,7 +9,6 @@ guidance:
   gamma_rate_max_deg: 10.0    # deg/s, about 2.7 g of pull at 150 m/s
   roll_time_constant: 1.97    # s, bank command -> turn rate as flown (docs/PLANT.md)
   bank_rate_max_deg: 25.0     # deg/s: faster rolls at high bank lose the flight path (docs/PLANT.md)
-  join_radius_factor: 1.1     # loiter entry join at 1.1 R_min (docs/PLANT.md)
   turn_rate_factor: 0.845     # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
   lag_h_factor: 2.5           # h >= 2.5 tau = 4.9 s (2.0: the loiter oscillates, docs/PLANT.md)
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
