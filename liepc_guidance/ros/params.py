@@ -137,6 +137,12 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "steady climb at that fraction of gamma_max (0 = unclipped)", (0.0, 1.0)),
     ParamSpec("join_radius_factor", 1.1, "loiter entry: Dubins join planned at this many R_min",
               (1.0, 10.0)),
+    ParamSpec("turn_planning", True, "waypoint legs: fly over waypoints whose turn cannot be "
+              "flown by and fly planned Dubins turn-arounds after fly-over waypoints"),
+    ParamSpec("max_fly_by_turn_deg", 120.0, "largest course change flown by, deg (larger: "
+              "fly-over, with turn_planning)", (1.0, 180.0)),
+    ParamSpec("ramp_lag_factor", 4.0, "race-track / figure-8 junctions as curvature ramps "
+              "flown in this many bank_lag (0 = curvature steps)", (0.0, 100.0)),
     ParamSpec("online_lag", False, "estimate the roll time constant online from the odometry "
               "(prior: bank_lag) for the bank estimate and the lag lead"),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
@@ -409,6 +415,9 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             filter_time=float(values["filter_time"]), feedforward=bool(values["feedforward"]),
             climb_fraction=float(values["climb_fraction"]),
             join_radius_factor=float(values["join_radius_factor"]),
+            turn_planning=bool(values["turn_planning"]),
+            max_fly_by_turn=math.radians(values["max_fly_by_turn_deg"]),
+            ramp_lag_factor=float(values["ramp_lag_factor"]),
             online_lag=bool(values["online_lag"]))
     except ValueError as exc:
         raise ValueError(f"parameters: {exc}") from None
