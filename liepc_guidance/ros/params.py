@@ -137,12 +137,12 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "steady climb at that fraction of gamma_max (0 = unclipped)", (0.0, 1.0)),
     ParamSpec("join_radius_factor", 1.1, "loiter entry: Dubins join planned at this many R_min",
               (1.0, 10.0)),
-    ParamSpec("turn_planning", True, "waypoint legs: fly over turns that cannot be flown by and "
-              "fly a planned Dubins turn-around after a fly-over waypoint"),
+    ParamSpec("turn_planning", True, "waypoint legs: fly over waypoints whose turn cannot be "
+              "flown by and fly planned Dubins turn-arounds after fly-over waypoints"),
     ParamSpec("max_fly_by_turn_deg", 120.0, "largest course change flown by, deg (larger: "
-              "flown over, with turn_planning)", (1.0, 180.0)),
+              "fly-over, with turn_planning)", (1.0, 180.0)),
     ParamSpec("ramp_lag_factor", 4.0, "race-track / figure-8 junctions as curvature ramps "
-              "flown in ramp_lag_factor * bank_lag s (0 = curvature steps)", (0.0, 20.0)),
+              "flown in this many bank_lag (0 = curvature steps)", (0.0, 100.0)),
     ParamSpec("online_lag", False, "estimate the roll time constant online from the odometry "
               "(prior: bank_lag) for the bank estimate and the lag lead"),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
