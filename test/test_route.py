@@ -11,7 +11,8 @@ from liepc_guidance.core.controller import AdaptiveStep
 from liepc_guidance.core.mission import WaypointLeg, load_mission_file
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.route import RouteReference
-from liepc_guidance.core.route_geometry import RouteParams, _switch_failures, build_route
+from liepc_guidance.core.route_check import switch_failures
+from liepc_guidance.core.route_geometry import RouteParams, build_route
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.types import AircraftState, FlyableParams, GuidanceConfig
 from liepc_guidance.tools.simulator import simulate
@@ -116,7 +117,7 @@ def test_any_route_is_flyable_and_every_waypoint_is_switched(points, heading):
     wps = np.array(points)
     ref = route_for(wps, start=(0.0, 0.0, 0.0, heading))
     check_geometry(ref, step=5.0)
-    failed = _switch_failures(ref.geometry, wps, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0)
+    failed = switch_failures(ref.geometry, wps, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0)
     assert failed == []
     assert ref.geometry.unserved == []
 

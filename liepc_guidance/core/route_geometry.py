@@ -11,7 +11,6 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,10 +20,8 @@ from liepc_guidance.core.references import (
     SegmentPath,
     wrap_angle,
 )
-from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher, switch_distance
-
-if TYPE_CHECKING:  # only for annotations: guidance imports this module lazily
-    pass
+from liepc_guidance.core.route_check import switch_failures
+from liepc_guidance.core.switching import SwitchParams
 
 TWO_PI = 2.0 * math.pi
 _TINY = 1e-6  # m or rad: below this a move is dropped
@@ -313,106 +310,6 @@ def _profile(plan: _Plan, ws: list[float], total: float,
     return AltitudeProfile(z_ctrl[0], knots_s, knots_g)
 
 
-def _segment_table(geometry: RouteGeometry) -> tuple[np.ndarray, ...]:
-    """(starts, x0, y0, psi0, length, kappa) of the route's segments as arrays, built once.
-
-    Building them from the segment objects on every sampling call made the route check
-    quadratic in the number of waypoints (12.8 s for 1000).
-    """
-    if geometry.table is None:
-        segs = geometry.path.segments
-        starts = np.cumsum([0.0] + [seg.length for seg in segs])
-        cols = tuple(np.array([getattr(seg, k) for seg in segs])
-                     for k in ("x0", "y0", "psi0", "length", "kappa"))
-        geometry.table = (starts, *cols)
-    return geometry.table
-
-
-def _positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
-    """Route points (x, y, z, psi) at the arc lengths ``s`` (vectorised; m, rad)."""
-    starts, *cols = _segment_table(geometry)
-    i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(cols[0]) - 1)
-    x0, y0, psi0, length, kappa = (c[i] for c in cols)
-    u = np.clip(s - starts[i], 0.0, length)
-    straight = kappa == 0.0
-    k = np.where(straight, 1.0, kappa)
-    psi = psi0 + kappa * u
-    x = np.where(straight, x0 + u * np.cos(psi0), x0 + (np.sin(psi) - np.sin(psi0)) / k)
-    y = np.where(straight, y0 + u * np.sin(psi0), y0 - (np.cos(psi) - np.cos(psi0)) / k)
-    return np.column_stack((x, y, geometry.profile.altitude(s), psi))
-
-
-_CHUNK = 512
-"""Samples per lazily evaluated chunk of the route check."""
-
-
-def _switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
-                     min_turn_radius: float, switch: SwitchParams, step: float,
-                     margin: float, required: tuple[bool, ...] | None = None) -> list[int]:
-    """Waypoints that a switcher riding the ideal route would not reach or switch.
-
-    Also fails a waypoint whose closest approach is not ``margin`` inside its
-    switching distance, so a small tracking error cannot turn a switch into a miss.
-    If the switcher never leaves a waypoint, that one fails (the ones after it are not
-    judged). Far from the active waypoint, where only the orbit rule could fire, the
-    switcher is fed every few samples (bearing steps stay below ~0.2 rad), which keeps
-    the check linear in the route length.
-    """
-    sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch, required)
-    failed: set[int] = set()
-    end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
-    count = int(np.arange(0.0, end + step, step).size)
-    chunks: dict[int, np.ndarray] = {}
-
-    def sample(j: int) -> np.ndarray:
-        # Evaluated in chunks as the walk reaches them: the walk skips most of a long
-        # route, and sampling all of it (10^6 points for 1000 waypoints) cost more than
-        # the walk itself.
-        c = j // _CHUNK
-        if c not in chunks:
-            chunks[c] = _positions(geometry, step * np.arange(c * _CHUNK,
-                                                              min((c + 1) * _CHUNK, count)))
-        return chunks[c][j - c * _CHUNK]
-
-    pass_radius = switch.pass_radius or 2.0 * min_turn_radius
-    j = 0
-    while j < count and not sw.done:
-        index = sw.index
-        p = sample(j)
-        event = sw.update(p[:3], float(p[3]))
-        if event is not None and not event.counts_as_reached:
-            failed.add(index)
-        if sw.done:
-            break
-        far = float(np.linalg.norm(sw.active - p[:3])) - max(sw.radius, pass_radius)
-        j += 1 + int(max(0.0, far - 2.0 * step) * 0.2 / step)
-    if not sw.done:
-        failed.add(sw.index)
-    # Closest approach to each waypoint, from samples in a window about its arc length:
-    # all windows in one vectorised evaluation (one per waypoint was most of the time).
-    windows, owner = [], []
-    for i in range(len(waypoints)):
-        prev = origin if i == 0 else waypoints[i - 1]
-        nxt = waypoints[i + 1] if i + 1 < len(waypoints) else None
-        # In flight the switcher takes the course change from the approach course
-        # (SwitchParams.approach_course): on the route that is the straight's heading.
-        approach = float(geometry.approach[i]) if switch.approach_course else None
-        radius = (switch.acceptance_radius if required and required[i] else
-                  switch_distance(prev, waypoints[i], nxt, min_turn_radius, switch, approach))
-        ws = geometry.waypoint_s[i]
-        near = np.arange(max(0.0, ws - radius - 200.0), ws + 200.0, 0.5 * step)
-        windows.append((near, radius))
-        owner.append(np.full(len(near), i))
-    pos = _positions(geometry, np.concatenate([w for w, _ in windows]))
-    dist = np.linalg.norm(pos[:, :3] - waypoints[np.concatenate(owner)], axis=1)
-    bounds = np.cumsum([0] + [len(w) for w, _ in windows[:-1]])
-    closest = np.minimum.reduceat(dist, bounds)
-    for i, (_, radius) in enumerate(windows):
-        if closest[i] > max(radius - margin, 0.5 * switch.acceptance_radius):
-            failed.add(i)
-    return sorted(failed)
-
-
 def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                 switch: SwitchParams, origin: np.ndarray | None = None,
                 route: RouteParams | None = None, wind_speed: float = 0.0,
@@ -451,8 +348,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
             approach=np.array(approach),
             fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
             radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
-        failures = _switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
-                                    route.switch_margin, required)
+        failures = switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
+                                   route.switch_margin, required)
         geometry.unserved = failures
         failed = [i for i in failures if not fly_over[i]]
         if not failed:

@@ -241,3 +241,32 @@ class WaypointSwitcher:
             self._best_dist = dist
             self._winding = 0.0
         return abs(self._winding) >= 2.0 * math.pi * self.params.max_orbits
+
+
+def switch_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, min_turn_radius: float,
+                     params: SwitchParams, approach: np.ndarray,
+                     lead: float = 0.0) -> np.ndarray:
+    """:func:`switch_distance` for many waypoints and approach courses at once, m.
+
+    ``a``, ``b``, ``c`` are points (..., >= 2) broadcast against ``approach`` (rad); ``c``
+    is a real next waypoint (without one the distance is the acceptance radius). The
+    same formula, vectorised for the route check (``core.route_check``); a test holds
+    the two equal.
+    """
+    a, b, c = (np.asarray(v, dtype=float) for v in (a, b, c))
+    approach = np.asarray(approach, dtype=float)
+    acc = params.acceptance_radius
+    shape = np.broadcast_shapes(approach.shape, a.shape[:-1], b.shape[:-1], c.shape[:-1])
+    if not (params.variable_range or params.angle_scaled):
+        return np.full(shape, acc)
+    bx, by = c[..., 0] - b[..., 0], c[..., 1] - b[..., 1]
+    ab = np.hypot(b[..., 0] - a[..., 0], b[..., 1] - a[..., 1])
+    w = np.fmod(np.arctan2(by, bx) - approach + math.pi, 2.0 * math.pi)
+    dpsi = np.abs(np.where(w <= 0.0, w + 2.0 * math.pi, w) - math.pi)
+    if not params.variable_range:
+        r = acc * np.minimum(dpsi, math.pi / 2) / (math.pi / 2)
+    else:
+        r_din = min_turn_radius * np.tan(np.minimum(dpsi, math.radians(179.0)) / 2.0)
+        cap = params.max_switch_fraction * ab
+        r = np.maximum(np.minimum(r_din, cap) + np.where(r_din > 0.0, lead, 0.0), acc)
+    return np.broadcast_to(np.where((np.hypot(bx, by) == 0.0) | (ab == 0.0), acc, r), shape)

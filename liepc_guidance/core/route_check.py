@@ -1,0 +1,627 @@
+"""The route check: does the switcher, riding a built route, switch every waypoint?
+
+:func:`switch_failures` answers for :func:`liepc_guidance.core.route_geometry.build_route`
+what a :class:`~liepc_guidance.core.switching.WaypointSwitcher` fed every sample of the
+ideal route (``step`` apart in arc length, position and heading) would do, without
+feeding it most samples (issue 16: 1000 waypoints took 13.8 s with ~40 ``update`` calls
+per waypoint):
+
+* A waypoint can only be left where the route comes within ``near`` of it horizontally
+  (``near`` = the largest switching distance any approach course gives, or the pass-by
+  radius): reached and switched need the distance below the switching distance, passed
+  needs the previous sample within the pass-by radius. Per segment that is analytic (a
+  straight: the chord of the circle of radius ``near``; an arc: its nearest point), so
+  far stretches are skipped whole.
+* On the near samples the switcher's rules are evaluated at once (numpy), in its order
+  (reached, switched, passed), with its per-sample switching distance
+  (:func:`~liepc_guidance.core.switching.switch_distances`); the first sample where one
+  fires is where the waypoint is left, and the next waypoint is active from the sample
+  after it, as in the switcher.
+* The orbit rule (abandoned after ``max_orbits`` turns of the bearing without progress)
+  needs the bearing's winding: it is bounded per segment (a straight winds at most pi, an
+  arc at most its length over its distance), and only a waypoint whose bound reaches the
+  rule is walked with the real switcher, sample by sample.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from liepc_guidance.core.events import EventKind
+from liepc_guidance.core.switching import (
+    SwitchParams,
+    WaypointSwitcher,
+    switch_distances,
+)
+
+if TYPE_CHECKING:  # annotations only: route_geometry imports this module
+    from liepc_guidance.core.route_geometry import RouteGeometry
+
+_TV_GUARD = 0.05
+"""rad added to each segment's winding bound (sampling, boundaries)."""
+
+
+def segment_table(geometry: RouteGeometry) -> tuple[np.ndarray, ...]:
+    """(starts, x0, y0, psi0, length, kappa) of the route's segments as arrays, built once.
+
+    Building them from the segment objects on every sampling call made the route check
+    quadratic in the number of waypoints (12.8 s for 1000).
+    """
+    if geometry.table is None:
+        segs = geometry.path.segments
+        starts = np.cumsum([0.0] + [seg.length for seg in segs])
+        cols = tuple(np.array([getattr(seg, k) for seg in segs])
+                     for k in ("x0", "y0", "psi0", "length", "kappa"))
+        geometry.table = (starts, *cols)
+    return geometry.table
+
+
+def positions(geometry: RouteGeometry, s: np.ndarray) -> np.ndarray:
+    """Route points (x, y, z, psi) at the arc lengths ``s`` (vectorised; m, rad)."""
+    starts, *cols = segment_table(geometry)
+    i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(cols[0]) - 1)
+    x0, y0, psi0, length, kappa = (c[i] for c in cols)
+    u = np.clip(s - starts[i], 0.0, length)
+    straight = kappa == 0.0
+    k = np.where(straight, 1.0, kappa)
+    psi = psi0 + kappa * u
+    x = np.where(straight, x0 + u * np.cos(psi0), x0 + (np.sin(psi) - np.sin(psi0)) / k)
+    y = np.where(straight, y0 + u * np.sin(psi0), y0 - (np.cos(psi) - np.cos(psi0)) / k)
+    return np.column_stack((x, y, geometry.profile.altitude(s), psi))
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    """``references.wrap_angle`` on arrays: to (-pi, pi]."""
+    w = np.fmod(a + math.pi, 2.0 * math.pi)
+    return np.where(w <= 0.0, w + 2.0 * math.pi, w) - math.pi
+
+
+class _Walk:
+    """The switcher's walk along one route (see the module docstring)."""
+
+    def __init__(self, geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
+                 min_turn_radius: float, switch: SwitchParams, step: float,
+                 required: tuple[bool, ...] | None) -> None:
+        self.geometry, self.waypoints, self.origin = geometry, waypoints, origin
+        self.rmin, self.switch, self.step, self.required = min_turn_radius, switch, step, required
+        end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
+        self.count = int(np.arange(0.0, end + step, step).size)
+        self.segments = geometry.path.segments
+        self.table = segment_table(geometry)
+        self.starts = self.table[0]
+        self.pass_radius = switch.pass_radius or 2.0 * min_turn_radius
+        self.limit = 2.0 * math.pi * switch.max_orbits
+        n = len(waypoints)
+        self.prev = np.vstack((origin[None, :3], waypoints[:-1]))
+        self.next = np.vstack((waypoints[1:], waypoints[-1:]))
+        self.has_next = np.arange(n) < n - 1
+        self.fly_over = np.array(required, dtype=bool) if required else np.zeros(n, bool)
+        self.leg_course = np.arctan2(waypoints[:, 1] - self.prev[:, 1],
+                                     waypoints[:, 0] - self.prev[:, 0])
+        # The largest switching distance any approach course gives (a 179+ deg change).
+        worst = np.arctan2(self.next[:, 1] - waypoints[:, 1],
+                           self.next[:, 0] - waypoints[:, 0]) - math.pi
+        upper = switch_distances(self.prev, waypoints, self.next, min_turn_radius, switch,
+                                 worst)
+        upper = np.where(self.has_next & ~self.fly_over, upper, switch.acceptance_radius)
+        self.near = np.maximum(np.maximum(upper, switch.acceptance_radius), self.pass_radius)
+        self._switcher: WaypointSwitcher | None = None
+
+    # -- geometry: where the route comes near a waypoint ------------------------------------
+    def near_windows(self, owner: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, ...]:
+        """For pairs (waypoint ``owner``, segment ``k``): near?, first, last sample, bound, d.
+
+        Samples of segment k outside [first, last] are farther than ``near`` from the
+        waypoint horizontally; ``bound`` bounds the turn of the bearing to it along the
+        segment (a far straight: the angle it subtends; a far arc: length over distance;
+        a near arc: 0, its samples count instead); ``d`` is the segment's horizontal
+        distance to the waypoint.
+        """
+        starts, x0, y0, psi0, length, kappa = (c[k] for c in self.table)
+        bx, by = self.waypoints[owner, 0], self.waypoints[owner, 1]
+        step = self.step
+        c, sn = np.cos(psi0), np.sin(psi0)
+        u = (bx - x0) * c + (by - y0) * sn                       # along a straight
+        perp = np.abs(-(bx - x0) * sn + (by - y0) * c)
+        d_line = np.hypot(bx - x0 - np.clip(u, 0.0, length) * c,
+                          by - y0 - np.clip(u, 0.0, length) * sn)
+        straight = kappa == 0.0
+        kk = np.where(straight, 1.0, kappa)
+        r = 1.0 / kk
+        cx, cy = x0 - r * sn, y0 + r * c
+        a0 = np.arctan2(y0 - cy, x0 - cx)
+        ab = np.arctan2(by - cy, bx - cx)
+        sweep = np.mod(np.where(kk > 0, ab - a0, a0 - ab), 2.0 * math.pi)
+        ex = np.where(straight, x0 + length * c, x0 + (np.sin(psi0 + kappa * length) - sn) / kk)
+        ey = np.where(straight, y0 + length * sn, y0 - (np.cos(psi0 + kappa * length) - c) / kk)
+        d_ends = np.minimum(np.hypot(bx - x0, by - y0), np.hypot(bx - ex, by - ey))
+        d_arc = np.where(sweep * np.abs(r) <= length,
+                         np.abs(np.hypot(bx - cx, by - cy) - np.abs(r)), d_ends)
+        d = np.where(straight, d_line, d_arc)
+        # A straight: switched or reached within its largest switching distance of B;
+        # passed only where the distance grows again (beyond B's projection, from one
+        # sample before it) while the previous sample was within the pass-by radius.
+        reach = self._near_straight(owner, x0, y0, psi0, ex, ey, perp, u, length)
+        half = np.sqrt(np.maximum(reach * reach - perp * perp, 0.0))
+        half_pass = np.sqrt(np.maximum(self.pass_radius ** 2 - perp * perp, 0.0))
+        by_reach = d <= reach
+        by_pass = ((perp <= self.pass_radius) & (u + half_pass + step >= 0.0)
+                   & (u - step <= length))
+        lo_line = np.minimum(np.where(by_reach, u - half, np.inf),
+                             np.where(by_pass, u - step, np.inf))
+        hi_line = np.maximum(np.where(by_reach, u + half, -np.inf),
+                             np.where(by_pass, u + half_pass + step, -np.inf))
+        is_near = np.where(straight, by_reach | by_pass,
+                           d <= self._near_arc(owner, psi0, kappa * length))
+        lo = np.where(straight & is_near, np.maximum(lo_line, 0.0), 0.0)
+        hi = np.where(straight & is_near, np.minimum(hi_line, length), length)
+        first = np.ceil((starts + lo) / step).astype(int) - 1
+        last = np.floor((starts + hi) / step).astype(int) + 1
+        subtended = np.abs(_wrap(np.arctan2(ey - by, ex - bx) - np.arctan2(y0 - by, x0 - bx)))
+        bound = np.where(straight, np.where(d <= 1e-9, math.pi, subtended),
+                         np.where(is_near, 0.0, (length + step) / np.maximum(d - step, 1e-9)))
+        return is_near, first, last, bound + _TV_GUARD, d
+
+    def _near_straight(self, owner: np.ndarray, x0: np.ndarray, y0: np.ndarray,
+                       psi0: np.ndarray, ex: np.ndarray, ey: np.ndarray,
+                       perp: np.ndarray, u: np.ndarray, length: np.ndarray) -> np.ndarray:
+        """On a straight from (x0, y0) to (ex, ey): its largest switching distance.
+
+        ``perp`` and ``u`` are B's distance from the straight's line and along it.
+
+        Along a straight the bearing to B sweeps the arc between its ends' bearings (all
+        of them if B is on it), and the switcher takes the bearing as the approach course
+        only within ``approach_tolerance`` of the heading ``psi0`` (else the leg course).
+        The switching distance grows with the course change, so its largest value is at
+        an end of the intersection of those two arcs, or at the reversal if it holds it.
+        """
+        b, nxt, prev, sw = self.waypoints[owner], self.next[owner], self.prev[owner], self.switch
+        radius = switch_distances(prev, b, nxt, self.rmin, sw, self.leg_course[owner])
+        if sw.approach_course:
+            t0 = np.arctan2(b[:, 1] - y0, b[:, 0] - x0)
+            sweep = _wrap(np.arctan2(b[:, 1] - ey, b[:, 0] - ex) - t0)
+            worst = np.arctan2(nxt[:, 1] - b[:, 1], nxt[:, 0] - b[:, 0]) - math.pi
+            tol = sw.approach_tolerance
+            through = (perp <= 1e-6) & (u >= -1e-6) & (u <= length + 1e-6)   # B on it
+            for theta in (t0, t0 + sweep, psi0 - tol, psi0 + tol, worst):
+                off = _wrap(theta - t0)
+                on_sweep = through | ((off * sweep >= 0.0)
+                                             & (np.abs(off) <= np.abs(sweep) + 1e-12))
+                on_heading = np.abs(_wrap(theta - psi0)) <= tol + 1e-12
+                radius = np.maximum(radius, np.where(
+                    on_sweep & on_heading,
+                    switch_distances(prev, b, nxt, self.rmin, sw, theta), 0.0))
+        variable = self.has_next[owner] & ~self.fly_over[owner]
+        radius = np.where(variable, radius, sw.acceptance_radius)
+        return np.maximum(np.maximum(radius, sw.acceptance_radius), 2.0 * self.step)
+
+    def _near_arc(self, owner: np.ndarray, psi0: np.ndarray, sweep: np.ndarray) -> np.ndarray:
+        """``near`` on an arc whose heading turns from ``psi0`` by ``sweep`` (<= pi/2).
+
+        The switcher takes the bearing as the approach course only within
+        ``approach_tolerance`` of the heading: on the arc, within the heading range
+        widened by the tolerance (else the leg course); the largest switching distance
+        is at an end of that range, or at the reversal if it holds it.
+        """
+        b, nxt, prev, sw = self.waypoints[owner], self.next[owner], self.prev[owner], self.switch
+        radius = switch_distances(prev, b, nxt, self.rmin, sw, self.leg_course[owner])
+        if sw.approach_course:
+            tol = sw.approach_tolerance
+            low = psi0 + np.minimum(sweep, 0.0) - tol
+            width = np.abs(sweep) + 2.0 * tol
+            worst = np.arctan2(nxt[:, 1] - b[:, 1], nxt[:, 0] - b[:, 0]) - math.pi
+            holds = np.mod(worst - low, 2.0 * math.pi) <= width
+            for theta, on in ((low, True), (low + width, True), (worst, holds)):
+                radius = np.maximum(radius, np.where(
+                    on, switch_distances(prev, b, nxt, self.rmin, sw, theta), 0.0))
+        variable = self.has_next[owner] & ~self.fly_over[owner]
+        radius = np.where(variable, radius, sw.acceptance_radius)
+        return np.maximum(np.maximum(radius, sw.acceptance_radius), self.pass_radius)
+
+    # -- the switcher's rules on many samples at once ----------------------------------------
+    def rules(self, owner: np.ndarray, j: np.ndarray, start: np.ndarray,
+              before0: float = math.inf) -> tuple[np.ndarray, ...]:
+        """Event code per sample (0 none, 1 reached, 2 switched, 3 passed), bearing turn.
+
+        Samples ``j`` of waypoint ``owner`` in runs; ``start`` marks the first sample of
+        a run (its previous sample is far: the pass-by rule cannot fire there);
+        ``before0`` is the horizontal distance at the sample before the first one. The
+        turn is that of the bearing from the previous sample (0 at a run's start, and
+        where both samples are on a straight: the straight's bound counts those). Also
+        returns the 3D distances and the bearings (for the orbit rule).
+        """
+        sw = self.switch
+        p = positions(self.geometry, self.step * j)
+        b, a = self.waypoints[owner], self.prev[owner]
+        dx, dy, dz = b[:, 0] - p[:, 0], b[:, 1] - p[:, 1], b[:, 2] - p[:, 2]
+        hd = np.hypot(dx, dy)
+        d3 = np.sqrt(dx * dx + dy * dy + dz * dz)
+        bearing = np.arctan2(dy, dx)
+        approach = self.leg_course[owner]
+        if sw.approach_course:
+            on = np.abs(_wrap(p[:, 3] - bearing)) <= sw.approach_tolerance
+            approach = np.where(on, bearing, approach)
+        variable = self.has_next[owner] & ~self.fly_over[owner]
+        radius = np.where(variable, switch_distances(a, b, self.next[owner], self.rmin, sw,
+                                                     approach), sw.acceptance_radius)
+        dist = d3 if sw.altitude_acceptance is None else np.where(
+            np.abs(dz) <= sw.altitude_acceptance, hd, np.inf)
+        reach = (np.minimum(sw.acceptance_radius, radius)
+                 if sw.angle_scaled and not sw.variable_range else sw.acceptance_radius)
+        before = np.concatenate(([before0], hd[:-1]))
+        before[start] = math.inf
+        lx, ly = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+        beyond = ((p[:, 0] - b[:, 0]) * lx + (p[:, 1] - b[:, 1]) * ly > 0.0) | (
+            (lx == 0.0) & (ly == 0.0))
+        passed = (~self.fly_over[owner] & (hd > before) & (before <= self.pass_radius)
+                  & (np.abs(dz) <= sw.pass_vertical_tolerance) & beyond)
+        code = np.where(dist < reach, 1, np.where(dist < radius, 2, np.where(passed, 3, 0)))
+        on_arc = self.table[5][np.clip(np.searchsorted(self.starts, self.step * j,
+                                                       side="right") - 1,
+                                       0, len(self.segments) - 1)] != 0.0
+        turn = np.abs(_wrap(np.diff(bearing, prepend=bearing[:1])))
+        turn[start | ~(on_arc | np.concatenate(([False], on_arc[:-1])))] = 0.0
+        return code, turn, d3, bearing
+
+
+    # -- runs of near samples ---------------------------------------------------------------
+    @staticmethod
+    def merge(owner: np.ndarray, first: np.ndarray, last: np.ndarray
+              ) -> list[tuple[int, int, int]]:
+        """(owner, first, last) runs: windows of one waypoint that touch are one run."""
+        runs: list[list[int]] = []
+        for i, lo, hi in zip(owner.tolist(), first.tolist(), last.tolist(), strict=True):
+            if lo > hi:
+                continue
+            if runs and runs[-1][0] == i and lo <= runs[-1][2] + 1:
+                runs[-1][2] = max(runs[-1][2], hi)
+            else:
+                runs.append([i, lo, hi])
+        return [tuple(r) for r in runs]
+
+    def evaluate(self, runs: list[tuple[int, int, int]]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The samples of ``runs`` (owner, sample, event code, bearing turn, bearing)."""
+        owner, lo, hi = (np.array(c, dtype=int) for c in zip(*runs, strict=True))
+        sizes = hi - lo + 1
+        offsets = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+        j = np.repeat(lo - offsets, sizes) + np.arange(int(sizes.sum()))
+        start = np.zeros(len(j), dtype=bool)
+        start[offsets] = True
+        owner = np.repeat(owner, sizes)
+        code, turn, _, bearing = self.rules(owner, j, start)
+        return owner, j, code, turn, bearing
+
+    def segment_of(self, sample: int) -> int:
+        """Index of the segment holding sample ``sample``."""
+        return max(0, min(int(np.searchsorted(self.starts, sample * self.step, side="right"))
+                          - 1, len(self.segments) - 1))
+
+    # -- one waypoint, from any sample --------------------------------------------------------
+    def leave(self, i: int, first: int, chunk: int = 64) -> tuple[int, EventKind] | None:
+        """(sample, event) where waypoint ``i``, active from sample ``first``, is left.
+
+        Scans the segments from ``first`` on, ``chunk`` at a time; a run of near samples
+        that goes on into the next chunk is left, with its segments, to that chunk (so a
+        run's samples are evaluated together). The orbit rule is bounded by
+        :class:`_Winding`.
+        """
+        winding = _Winding(self, i, first)
+        k = self.segment_of(first)
+        while k < len(self.segments):
+            ks = np.arange(k, min(k + chunk, len(self.segments)))
+            is_near, lo, hi, _, _ = self.near_windows(np.full(len(ks), i), ks)
+            lo, hi = np.maximum(lo, first), np.minimum(hi, self.count - 1)
+            runs = self.merge(np.full(int(is_near.sum()), i), lo[is_near], hi[is_near])
+            after = int(ks[-1]) + 1
+            if after < len(self.segments) and runs and runs[-1][2] >= self.segment_end(after):
+                begins = max(self.segment_of(runs[-1][1]), k)
+                if begins == k:
+                    chunk *= 2   # one run over the whole chunk: take more segments
+                    continue
+                runs.pop()
+                ks, after = ks[:begins - k], begins
+            k = after
+            found, j, bearing = None, np.zeros(0, int), np.zeros(0)
+            if runs:
+                _, j, code, _, bearing = self.evaluate(runs)
+                fired = np.flatnonzero(code)
+                if fired.size:
+                    n = int(fired[0])
+                    found = int(j[n]), _KINDS[int(code[n])]
+                    ks = ks[:self.segment_of(int(j[n])) - int(ks[0]) + 1]
+                    j, bearing = j[:n + 1], bearing[:n + 1]
+            if not winding.add(ks, j, bearing):
+                return self._walk_skipping(i, first)
+            if found is not None:
+                return found
+            if self.segment_end(k) > self.count:
+                break
+        return None
+
+    def segment_end(self, k: int) -> int:
+        """The first sample at or after the start of segment ``k`` (minus one)."""
+        return math.ceil(float(self.starts[min(k, len(self.starts) - 1)]) / self.step) - 1
+
+    def _walk_skipping(self, i: int, first: int, chunk: int = 4096
+                       ) -> tuple[int, EventKind] | None:
+        """Every sample from ``first`` on, with the orbit rule (its winding bound was hit).
+
+        The switcher's rules on chunks of samples, and its orbit rule: the bearing's
+        winding since the last time the 3D distance improved on its best by more than the
+        acceptance radius (then the winding restarts) reaching ``max_orbits`` turns.
+        """
+        acc = self.switch.acceptance_radius
+        best, winding, last_bearing, before = math.inf, 0.0, None, math.inf
+        for lo in range(first, self.count, chunk):
+            j = np.arange(lo, min(lo + chunk, self.count))
+            start = np.zeros(len(j), dtype=bool)
+            start[0] = lo == first
+            code, _, d3, bearing = self.rules(np.full(len(j), i), j, start, before)
+            step = _wrap(np.diff(bearing, prepend=bearing[:1] if last_bearing is None
+                                 else [last_bearing]))
+            cum = np.cumsum(step)
+            abandon, pos, base = len(j), 0, 0.0   # winding(n) = winding + cum[n] - base
+            while pos < len(j):
+                ahead = np.flatnonzero(d3[pos:] < best - acc)
+                reset = pos + int(ahead[0]) if ahead.size else len(j)
+                over = np.flatnonzero(np.abs(winding + cum[pos:reset] - base) >= self.limit)
+                if over.size:
+                    abandon = pos + int(over[0])
+                    break
+                if reset < len(j):
+                    best, winding, base = float(d3[reset]), 0.0, float(cum[reset])
+                pos = reset + 1
+            winding += float(cum[-1]) - base
+            fired = np.flatnonzero(code[:abandon + 1])
+            if fired.size:
+                n = int(fired[0])
+                return int(j[n]), _KINDS[int(code[n])]
+            if abandon < len(j):
+                return int(j[abandon]), EventKind.WAYPOINT_ABANDONED
+            last_bearing = float(bearing[-1])
+            before = float(np.hypot(*(self.waypoints[i, :2] - positions(
+                self.geometry, np.array([self.step * j[-1]]))[0, :2])))
+        return None
+
+
+class _Winding:
+    """A bound on the orbit rule's winding while one waypoint is active.
+
+    The rule winds the bearing to B, sample to sample, from the last time the 3D distance
+    improved on its best by more than the acceptance radius: the change of the unwrapped
+    bearing U since then, at most the range of U since the last such restart that is
+    certain. U is followed through the evaluated samples as the rule does (wrapped
+    differences), and between them along the route from segment end to segment end
+    (there every sample is farther than ``near``: a piece turns U by less than pi, a
+    straight monotonically, a far arc within its bound). A restart is certain at the
+    last sample of a far straight that is closer, by more than the acceptance radius,
+    than any earlier sample can have been.
+    """
+
+    def __init__(self, walk: _Walk, i: int, first: int) -> None:
+        self.walk, self.i, self.first = walk, i, first
+        self.u: float | None = None    # U at the last point followed
+        self.at = 0.0                  # bearing at that point
+        self.sample = -2               # its sample index (-2: a segment end)
+        self.high = self.low = 0.0
+        self.lowest = math.inf         # no sample since ``first`` was closer than this
+
+    def _to(self, bearing: float, sample: int = -2, margin: float = 0.0) -> None:
+        """Follow U to a point with ``bearing`` (within ``margin`` on the way)."""
+        if self.u is None:
+            self.u = self.high = self.low = bearing
+        else:
+            u0 = self.u
+            self.u = u0 + float(_wrap(bearing - self.at))
+            self.high = max(self.high, self.u + margin, u0 + margin)
+            self.low = min(self.low, self.u - margin, u0 - margin)
+        self.at, self.sample = bearing, sample
+
+    def add(self, ks: np.ndarray, j: np.ndarray, bearing: np.ndarray) -> bool:
+        """Segments ``ks`` in order, with the evaluated samples ``j`` (bearings) on them.
+
+        False once the rule could fire.
+        """
+        w, b = self.walk, self.walk.waypoints[self.i]
+        starts, x0, y0, psi0, length, kappa = (c[ks] for c in w.table)
+        _, _, _, tv, d = w.near_windows(np.full(len(ks), self.i), ks)
+        kk = np.where(kappa == 0.0, 1.0, kappa)
+        c, sn = np.cos(psi0), np.sin(psi0)
+        ex = np.where(kappa == 0.0, x0 + length * c, x0 + (np.sin(psi0 + kappa * length) - sn) / kk)
+        ey = np.where(kappa == 0.0, y0 + length * sn, y0 - (np.cos(psi0 + kappa * length) - c) / kk)
+        t_start = np.arctan2(y0 - b[1], x0 - b[0])
+        t_end = np.arctan2(ey - b[1], ex - b[0])
+        last = np.minimum(np.floor((starts + length) / w.step).astype(int), w.count - 1)
+        p = positions(w.geometry, w.step * last)
+        at_last = np.linalg.norm(p[:, :3] - b, axis=1)
+        t_last = np.arctan2(p[:, 1] - b[1], p[:, 0] - b[0])
+        upto = (last - 1) * w.step - starts
+        u = np.clip((b[0] - x0) * c + (b[1] - y0) * sn, 0.0, np.maximum(upto, 0.0))
+        earlier = np.where(upto >= 0.0, np.hypot(b[0] - x0 - u * c, b[1] - y0 - u * sn),
+                           math.inf)
+        on = np.searchsorted(starts, w.step * j, side="right") - 1
+        acc = w.switch.acceptance_radius
+        for n in range(len(ks)):
+            mine = np.flatnonzero(on == n)
+            if self.sample >= 0 and (mine.size == 0 or j[mine[0]] != self.sample + 1):
+                self._to(float(t_start[n]))   # on from the last sample: a far piece
+            elif self.u is None and mine.size == 0:
+                self._to(float(t_start[n]))
+            for m in mine:
+                self._to(float(bearing[m]), int(j[m]))
+            if mine.size:
+                pass
+            elif kappa[n] != 0.0:
+                self._to(float(t_end[n]), margin=float(tv[n]))
+            else:
+                u0 = self.u
+                self._to(float(t_end[n]))
+                if (last[n] >= self.first and last[n] * w.step >= starts[n]
+                        and at_last[n] < min(self.lowest, earlier[n]) - acc):
+                    self.high = self.low = u0 + float(_wrap(t_last[n] - t_start[n]))
+                    self.high, self.low = max(self.high, self.u), min(self.low, self.u)
+            self.lowest = min(self.lowest, float(d[n]))
+            if self.high - self.low >= w.limit - _TV_GUARD:
+                return False
+        return True
+
+
+_KINDS = {1: EventKind.WAYPOINT_REACHED, 2: EventKind.WAYPOINT_SWITCHED,
+          3: EventKind.WAYPOINT_PASSED}
+
+
+class _Batch:
+    """Every waypoint's near samples about where the route serves it, evaluated at once.
+
+    For waypoint i: the segments from ``near`` before the previous waypoint's closest
+    point to ``near`` after its own. The walk takes an event from here when the waypoint
+    became active inside that range, else it asks :meth:`_Walk.leave`.
+    """
+
+    def __init__(self, walk: _Walk) -> None:
+        self.walk = walk
+        ws, step, n = walk.geometry.waypoint_s, walk.step, len(walk.waypoints)
+        # Where the walk usually is: from where the previous waypoint can be passed to where
+        # this one can (a switch farther out is found by _Walk.leave).
+        reach = 2.0 * walk.pass_radius + 2.0 * step
+        begin = np.concatenate(([0.0], ws[:-1] - reach))
+        seg = len(walk.segments) - 1
+        self.klo = np.clip(np.searchsorted(walk.starts, begin, side="right") - 1, 0, seg)
+        khi = np.clip(np.searchsorted(walk.starts, ws + reach, side="right") - 1,
+                      0, seg)
+        counts = khi - self.klo + 1
+        self.pair0 = np.concatenate(([0], np.cumsum(counts)[:-1]))
+        owner = np.repeat(np.arange(n), counts)
+        k = self.klo[owner] + np.arange(int(counts.sum())) - self.pair0[owner]
+        is_near, lo, hi, bound, _ = walk.near_windows(owner, k)
+        self.bounds = np.concatenate(([0.0], np.cumsum(bound)))
+        lo, hi = np.maximum(lo, 0), np.minimum(hi, walk.count - 1)
+        runs = walk.merge(owner[is_near], lo[is_near], hi[is_near])
+        self.owner, self.j, self.code, turn, _ = (walk.evaluate(runs) if runs else
+                                                  (np.zeros(0, int),) * 5)
+        self.turns = np.concatenate(([0.0], np.cumsum(turn)))
+        self.block = np.searchsorted(self.owner, np.arange(n + 1))
+        self.fired = np.flatnonzero(self.code)
+
+    def event(self, i: int, first: int) -> tuple[int, EventKind] | None:
+        """The event of waypoint ``i`` active from ``first``, if it is in the batch."""
+        walk = self.walk
+        k_first = walk.segment_of(first)
+        if k_first < self.klo[i]:
+            return None
+        lo, end = int(self.block[i]), int(self.block[i + 1])
+        p = lo + int(np.searchsorted(self.j[lo:end], first))
+        q = int(np.searchsorted(self.fired, p))
+        if q < len(self.fired) and self.fired[q] == p and self.j[p] == first \
+                and self.code[p] == 3:
+            q += 1   # passed at the first sample: the switcher had no previous one there
+        if q >= len(self.fired) or self.fired[q] >= end:
+            return None
+        n = int(self.fired[q])
+        k_event = walk.segment_of(int(self.j[n]))
+        pairs = int(self.pair0[i]) - int(self.klo[i])
+        winding = (self.bounds[pairs + k_event + 1] - self.bounds[pairs + k_first]
+                   + self.turns[n + 1] - self.turns[min(p + 1, n + 1)])
+        if winding >= walk.limit:
+            return None
+        return int(self.j[n]), _KINDS[int(self.code[n])]
+
+
+def switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
+                    min_turn_radius: float, switch: SwitchParams, step: float,
+                    margin: float, required: tuple[bool, ...] | None = None) -> list[int]:
+    """Waypoints that a switcher riding the ideal route would not reach or switch.
+
+    The switcher is fed every ``step`` metres of the route (see the module for how most
+    samples are skipped with the same answer). Also fails a waypoint whose closest
+    approach is not ``margin`` inside its switching distance, so a small tracking error
+    cannot turn a switch into a miss. If the switcher never leaves a waypoint, that one
+    fails (the ones after it are not judged).
+    """
+    waypoints = np.asarray(waypoints, dtype=float)
+    walk = _Walk(geometry, waypoints, np.asarray(origin, dtype=float), min_turn_radius,
+                 switch, step, required)
+    batch = _Batch(walk)
+    failed: set[int] = set()
+    first = 0
+    for i in range(len(waypoints)):
+        left = None
+        if first < walk.count:
+            left = batch.event(i, first) or walk.leave(i, first)
+        if left is None:
+            failed.add(i)
+            break
+        if not left[1].counts_as_reached:
+            failed.add(i)
+        first = left[0] + 1
+    failed.update(_margin_failures(geometry, waypoints, origin, min_turn_radius, switch, step,
+                                   margin, required))
+    return sorted(failed)
+
+
+def _margin_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
+                     min_turn_radius: float, switch: SwitchParams, step: float,
+                     margin: float, required: tuple[bool, ...] | None) -> list[int]:
+    """Waypoints whose closest approach is not ``margin`` inside the switching distance.
+
+    From samples (half a step apart) in a window about each waypoint's arc length, all
+    windows in one vectorised evaluation.
+    """
+    n = len(waypoints)
+    prev = np.vstack((np.asarray(origin, dtype=float)[None, :3], waypoints[:-1]))
+    nxt = np.vstack((waypoints[1:], waypoints[-1:]))
+    # In flight the switcher takes the course change from the approach course
+    # (SwitchParams.approach_course): on the route that is the straight's heading.
+    approach = (geometry.approach if switch.approach_course else
+                np.arctan2(waypoints[:, 1] - prev[:, 1], waypoints[:, 0] - prev[:, 0]))
+    radius = switch_distances(prev, waypoints, nxt, min_turn_radius, switch, approach)
+    last = np.arange(n) == n - 1
+    if required:
+        last |= np.array(required, dtype=bool)
+    radius = np.where(last, switch.acceptance_radius, radius)
+    ws = geometry.waypoint_s
+    lo = np.maximum(0.0, ws - radius - 200.0)
+    half_step = 0.5 * step
+    sizes = np.ceil((ws + 200.0 - lo) / half_step).astype(int)
+    threshold = np.maximum(radius - margin, 0.5 * switch.acceptance_radius)
+    # Only samples that can be within the threshold are evaluated: those of the window's
+    # segments whose horizontal distance can be (on a straight, the chord of the circle).
+    table = segment_table(geometry)
+    starts = table[0]
+    last_seg = len(starts) - 2
+    k_lo = np.clip(np.searchsorted(starts, lo, side="right") - 1, 0, last_seg)
+    k_hi = np.clip(np.searchsorted(starts, lo + sizes * half_step, side="right") - 1, 0,
+                   last_seg)
+    counts = k_hi - k_lo + 1
+    owner = np.repeat(np.arange(n), counts)
+    k = k_lo[owner] + np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts,
+                                                               counts)
+    s0, x0, y0, psi0, length, kappa = (c[k] for c in table)
+    bx, by, r = waypoints[owner, 0], waypoints[owner, 1], threshold[owner]
+    c, sn = np.cos(psi0), np.sin(psi0)
+    u = (bx - x0) * c + (by - y0) * sn
+    perp = np.abs(-(bx - x0) * sn + (by - y0) * c)
+    half = np.sqrt(np.maximum(r * r - perp * perp, 0.0))
+    straight = kappa == 0.0
+    seg_lo = s0 + np.where(straight, np.clip(u - half, 0.0, length), 0.0)
+    seg_hi = s0 + np.where(straight, np.clip(u + half, 0.0, length), length)
+    keep = np.where(straight, perp <= r, True)
+    m_lo = np.maximum(np.ceil((seg_lo - lo[owner]) / half_step).astype(int) - 1, 0)
+    m_hi = np.minimum(np.floor((seg_hi - lo[owner]) / half_step).astype(int) + 1,
+                      sizes[owner] - 1)
+    keep &= m_lo <= m_hi
+    owner, m_lo, m_hi = owner[keep], m_lo[keep], m_hi[keep]
+    within = np.zeros(n, dtype=bool)
+    if owner.size:
+        span = m_hi - m_lo + 1
+        first = np.repeat(np.cumsum(span) - span, span)
+        who = np.repeat(owner, span)
+        m = np.repeat(m_lo, span) + np.arange(int(span.sum())) - first
+        pos = positions(geometry, lo[who] + half_step * m)
+        dist = np.linalg.norm(pos[:, :3] - waypoints[who], axis=1)
+        np.logical_or.at(within, who, dist <= threshold[who])
+    return [int(i) for i in np.flatnonzero(~within)]
