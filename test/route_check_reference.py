@@ -6,7 +6,7 @@ of the ideal route would answer; this is that walk, slow and plain.
 
 import numpy as np
 
-from liepc_guidance.core.route_check import positions
+from liepc_guidance.core.route_samples import positions
 from liepc_guidance.core.switching import WaypointSwitcher
 
 

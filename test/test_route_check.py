@@ -8,8 +8,9 @@ import pytest
 from route_check_reference import dense_walk_failures, margin_failures_by_windows
 
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.route_check import _margin_failures, switch_failures
+from liepc_guidance.core.route_check import switch_failures
 from liepc_guidance.core.route_geometry import build_route
+from liepc_guidance.core.route_samples import margin_failures
 from liepc_guidance.core.switching import SwitchParams, switch_distance, switch_distances
 
 PARAMS = ModelParams()
@@ -56,7 +57,7 @@ def test_the_margin_check_answers_as_every_half_step_of_its_windows(seed):
     for _ in range(15):
         geometry, wps, origin, check, required = random_case(rng)
         step, margin = float(rng.choice([5.0, 10.0])), float(rng.uniform(-20.0, 60.0))
-        fast = _margin_failures(geometry, wps, origin, RMIN, check, step, margin, required)
+        fast = margin_failures(geometry, wps, origin, RMIN, check, step, margin, required)
         assert fast == margin_failures_by_windows(geometry, wps, origin, RMIN, check, step,
                                                   margin, required)
         failing += bool(fast)

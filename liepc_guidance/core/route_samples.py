@@ -1,0 +1,119 @@
+"""Samples of a built route: positions at arc lengths, and the closest-approach margin.
+
+Used by the route check (:mod:`liepc_guidance.core.route_check`) on the geometry that
+:func:`liepc_guidance.core.route_geometry.build_route` builds (which imports both, so
+the geometry is described here by the attributes they read).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from liepc_guidance.core.references import SegmentPath
+from liepc_guidance.core.switching import SwitchParams, switch_distances
+
+
+class Geometry(Protocol):
+    """What the check reads of a ``route_geometry.RouteGeometry``."""
+
+    path: SegmentPath
+    profile: object   # AltitudeProfile: altitude(s) -> z
+    waypoint_s: np.ndarray
+    approach: np.ndarray
+    table: tuple | None
+
+
+def segment_table(geometry: Geometry) -> tuple[np.ndarray, ...]:
+    """(starts, x0, y0, psi0, length, kappa) of the route's segments as arrays, built once.
+
+    Building them from the segment objects on every sampling call made the route check
+    quadratic in the number of waypoints (12.8 s for 1000).
+    """
+    if geometry.table is None:
+        segs = geometry.path.segments
+        starts = np.cumsum([0.0] + [seg.length for seg in segs])
+        cols = tuple(np.array([getattr(seg, k) for seg in segs])
+                     for k in ("x0", "y0", "psi0", "length", "kappa"))
+        geometry.table = (starts, *cols)
+    return geometry.table
+
+
+def positions(geometry: Geometry, s: np.ndarray) -> np.ndarray:
+    """Route points (x, y, z, psi) at the arc lengths ``s`` (vectorised; m, rad)."""
+    starts, *cols = segment_table(geometry)
+    i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(cols[0]) - 1)
+    x0, y0, psi0, length, kappa = (c[i] for c in cols)
+    u = np.clip(s - starts[i], 0.0, length)
+    straight = kappa == 0.0
+    k = np.where(straight, 1.0, kappa)
+    psi = psi0 + kappa * u
+    x = np.where(straight, x0 + u * np.cos(psi0), x0 + (np.sin(psi) - np.sin(psi0)) / k)
+    y = np.where(straight, y0 + u * np.sin(psi0), y0 - (np.cos(psi) - np.cos(psi0)) / k)
+    return np.column_stack((x, y, geometry.profile.altitude(s), psi))
+
+
+
+def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarray,
+                    min_turn_radius: float, switch: SwitchParams, step: float,
+                    margin: float, required: tuple[bool, ...] | None) -> list[int]:
+    """Waypoints whose closest approach is not ``margin`` inside the switching distance.
+
+    From samples (half a step apart) in a window about each waypoint's arc length, all
+    windows in one vectorised evaluation.
+    """
+    n = len(waypoints)
+    prev = np.vstack((np.asarray(origin, dtype=float)[None, :3], waypoints[:-1]))
+    nxt = np.vstack((waypoints[1:], waypoints[-1:]))
+    # In flight the switcher takes the course change from the approach course
+    # (SwitchParams.approach_course): on the route that is the straight's heading.
+    approach = (geometry.approach if switch.approach_course else
+                np.arctan2(waypoints[:, 1] - prev[:, 1], waypoints[:, 0] - prev[:, 0]))
+    radius = switch_distances(prev, waypoints, nxt, min_turn_radius, switch, approach)
+    last = np.arange(n) == n - 1
+    if required:
+        last |= np.array(required, dtype=bool)
+    radius = np.where(last, switch.acceptance_radius, radius)
+    ws = geometry.waypoint_s
+    lo = np.maximum(0.0, ws - radius - 200.0)
+    half_step = 0.5 * step
+    sizes = np.ceil((ws + 200.0 - lo) / half_step).astype(int)
+    threshold = np.maximum(radius - margin, 0.5 * switch.acceptance_radius)
+    # Only samples that can be within the threshold are evaluated: those of the window's
+    # segments whose horizontal distance can be (on a straight, the chord of the circle).
+    table = segment_table(geometry)
+    starts = table[0]
+    last_seg = len(starts) - 2
+    k_lo = np.clip(np.searchsorted(starts, lo, side="right") - 1, 0, last_seg)
+    k_hi = np.clip(np.searchsorted(starts, lo + sizes * half_step, side="right") - 1, 0,
+                   last_seg)
+    counts = k_hi - k_lo + 1
+    owner = np.repeat(np.arange(n), counts)
+    k = k_lo[owner] + np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts,
+                                                               counts)
+    s0, x0, y0, psi0, length, kappa = (c[k] for c in table)
+    bx, by, r = waypoints[owner, 0], waypoints[owner, 1], threshold[owner]
+    c, sn = np.cos(psi0), np.sin(psi0)
+    u = (bx - x0) * c + (by - y0) * sn
+    perp = np.abs(-(bx - x0) * sn + (by - y0) * c)
+    half = np.sqrt(np.maximum(r * r - perp * perp, 0.0))
+    straight = kappa == 0.0
+    seg_lo = s0 + np.where(straight, np.clip(u - half, 0.0, length), 0.0)
+    seg_hi = s0 + np.where(straight, np.clip(u + half, 0.0, length), length)
+    keep = np.where(straight, perp <= r, True)
+    m_lo = np.maximum(np.ceil((seg_lo - lo[owner]) / half_step).astype(int) - 1, 0)
+    m_hi = np.minimum(np.floor((seg_hi - lo[owner]) / half_step).astype(int) + 1,
+                      sizes[owner] - 1)
+    keep &= m_lo <= m_hi
+    owner, m_lo, m_hi = owner[keep], m_lo[keep], m_hi[keep]
+    within = np.zeros(n, dtype=bool)
+    if owner.size:
+        span = m_hi - m_lo + 1
+        first = np.repeat(np.cumsum(span) - span, span)
+        who = np.repeat(owner, span)
+        m = np.repeat(m_lo, span) + np.arange(int(span.sum())) - first
+        pos = positions(geometry, lo[who] + half_step * m)
+        dist = np.linalg.norm(pos[:, :3] - waypoints[who], axis=1)
+        np.logical_or.at(within, who, dist <= threshold[who])
+    return [int(i) for i in np.flatnonzero(~within)]
