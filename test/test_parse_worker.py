@@ -14,7 +14,8 @@ import pytest
 
 from liepc_guidance.core.mission import mission_id
 from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings
-from liepc_guidance.ros.parse_worker import ParseJob, ParseWorker, run_job
+from liepc_guidance.ros.parse_jobs import ParseJob, run_job
+from liepc_guidance.ros.parse_worker import ParseWorker
 
 SETTINGS = SupervisorSettings()
 GOOD = b"name: real\nlegs:\n  - type: waypoints\n    waypoints: [[1000, 0, 0]]\n"

@@ -1,17 +1,19 @@
 """guidance_node: the core's mission supervisor as a ROS 2 node (docs/NODES.md).
 
 Subscribes ``odom`` (raw CDR, decoded by :mod:`liepc_guidance.cdr` straight into the
-core's state: no message objects on the control path), ``mission`` (raw CDR, so non-UTF-8
-documents are rejected, not crashed on), ``mission/path``; publishes ``cmd`` (encoded
+core's state: no message objects on the control path); ``mission`` and ``mission/path``
+are taken by its parse worker process (:mod:`liepc_guidance.ros.mission_intake`, raw, so
+non-UTF-8 documents are rejected, not crashed on, and a huge sample never enters this
+process); publishes ``cmd`` (encoded
 directly), ``guidance/reference`` and ``guidance/error`` (only while someone listens),
 ``mission/status``, ``mission/active`` and ``/diagnostics`` (1 Hz, only while someone
 listens).
 
 Every decision (which mission, which command, which status) is made by
 :class:`liepc_guidance.core.supervisor.MissionSupervisor`; this node decodes messages,
-calls it, and publishes what it returns. ``mission`` and ``mission/path`` arrive as raw
-bytes, are size-checked before anything is decoded, and are parsed in a separate worker
-process (:mod:`liepc_guidance.ros.parse_worker`, latest wins, depth 1), as is the start of
+calls it, and publishes what it returns. ``mission`` and ``mission/path`` are received,
+size-checked before anything is decoded, and parsed in a separate worker process
+(:mod:`liepc_guidance.ros.parse_worker`, latest wins, depth 1), as is the start of
 a mission whose first leg builds a route (the aircraft holds meanwhile): the executor never
 waits on input handling (issue 16). The accepted mission and its progress are kept in the
 resume file (``resume_file: auto`` by default) so a restarted node resumes without the
@@ -34,7 +36,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -44,7 +46,7 @@ from std_msgs.msg import String
 
 from liepc_guidance import interfaces
 from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
-from liepc_guidance.core.mission import MissionError, mission_id
+from liepc_guidance.core.mission import MissionError
 from liepc_guidance.core.supervisor import MissionSupervisor
 from liepc_guidance.core.supervisor_io import (
     HISTORY_WINDOW,
@@ -61,20 +63,19 @@ from liepc_guidance.ros.conversions import (
     state_from_odometry,
     status_from_msg,
     status_to_msg,
-    string_from_cdr,
 )
-from liepc_guidance.ros.parse_worker import ParseJob, ParseResult, ParseWorker, StartResult
+from liepc_guidance.ros.mission_intake import (
+    IntakeRejected,
+    IntakeResult,
+    IntakeSettings,
+    IntakeSpec,
+)
+from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, StartResult
+from liepc_guidance.ros.parse_worker import ParseWorker
 from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos, subscription_qos
 from liepc_guidance.ros.qos_watch import QosWatch
 from liepc_guidance.ros.runtime import run_node
 from liepc_guidance.ros.visualization import MissionVisualizer
-
-CDR_OVERHEAD = 12
-"""Bytes of a serialized std_msgs/String beyond its text (header, length, NUL, padding)."""
-ID_PREFIX = 4096
-"""A very large message is identified by the hash of its first bytes only (no full copy)."""
-HASH_FACTOR = 16
-"""Up to this multiple of the size limit an oversized message is hashed whole."""
 
 
 class GuidanceNode(Node):
@@ -96,7 +97,8 @@ class GuidanceNode(Node):
         self._seq = 0
         self._make_interfaces()
         self._parsed_gc = self.create_guard_condition(self._on_parsed)
-        self._parser = ParseWorker(self._from_worker)
+        self._intake_version = 0
+        self._parser = ParseWorker(self._from_worker, intake=self._intake_spec())
         self._parser.start()   # now, at low priority: the first mission must not wait for it
         self._publish(self.sup.start())
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -145,13 +147,9 @@ class GuidanceNode(Node):
         self.create_subscription(Odometry, t.ODOM.name, self._on_odom, odom_qos, raw=True,
                                  **sub)
         self._viz = MissionVisualizer(self, self.settings.odom_frame)
-        mission_qos = subscription_qos(t.MISSION)
-        self.create_subscription(String, t.MISSION.name, self._on_mission, mission_qos,
-                                 raw=True, **sub)
+        # mission and mission/path: subscribed by the parse worker (_intake_spec).
         self._qos_watch = QosWatch(self, [(t.ODOM.name, odom_qos),
-                                          (t.MISSION.name, mission_qos)])
-        self.create_subscription(Path, t.MISSION_PATH.name, self._on_path,
-                                 subscription_qos(t.MISSION_PATH), raw=True, **sub)
+                                          (t.MISSION.name, subscription_qos(t.MISSION))])
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._history_sub = None
         if self.settings.resume_from_status:   # only when the user named that source
@@ -294,51 +292,13 @@ class GuidanceNode(Node):
             self._history_sub = None
 
     # -- missions -----------------------------------------------------------------------------
-    def _on_mission(self, raw: bytes) -> None:
-        self._guarded("mission callback", self._mission_message, raw)
-
-    def _oversized(self, raw: bytes, limit: int, what: str) -> Outputs | None:
-        """Reject a message larger than ``limit`` before anything is decoded.
-
-        Identified like any document up to ``HASH_FACTOR`` times the limit (hashing 4 MB
-        takes a few ms); beyond, by the hash of its first ``ID_PREFIX`` bytes only (a
-        100 MB document must not be copied or hashed on the control loop's thread).
-        """
-        if len(raw) <= limit:
-            return None
-        if len(raw) <= HASH_FACTOR * limit:
-            try:
-                mid = mission_id(string_from_cdr(raw) if what == "mission" else raw)
-            except ValueError:
-                mid = mission_id(raw)
-        else:
-            mid = mission_id(raw[:ID_PREFIX])
-        return self.sup.reject(mid, f"{what} message is {len(raw)} bytes, limit {limit} "
-                                    "(not decoded)")
-
-    def _mission_message(self, raw: bytes) -> Outputs | None:
-        limit = self.settings.limits.max_bytes
-        too_big = self._oversized(raw, limit + CDR_OVERHEAD, "mission")
-        if too_big is not None:
-            return too_big
-        try:
-            document = string_from_cdr(raw)
-        except ValueError as exc:
-            return self.sup.reject(mission_id(raw), f"undecodable mission message: {exc}")
-        duplicate = self.sup.duplicate(document)
-        if duplicate is not None:
-            return duplicate
-        return self._submit("mission", document, "mission")
-
-    def _on_path(self, raw: bytes) -> None:
-        self._guarded("mission/path callback", self._path_message, raw)
-
-    def _path_message(self, raw: bytes) -> Outputs | None:
-        # The same byte limit as a mission document (1000 poses are about 80 KB).
-        too_big = self._oversized(raw, self.settings.limits.max_bytes, "mission/path")
-        if too_big is not None:
-            return too_big
-        return self._submit("path", raw, "mission/path")
+    def _intake_spec(self) -> IntakeSpec:
+        """Where the worker's intake subscribes: this node's resolved topics (remaps)."""
+        t = interfaces
+        return IntakeSpec(f"{self.get_name()}_intake", self.get_namespace(),
+                          self.resolve_topic_name(t.MISSION.name),
+                          self.resolve_topic_name(t.MISSION_PATH.name),
+                          IntakeSettings(self._intake_version, self.settings))
 
     def _submit(self, kind: str, payload: bytes, source: str) -> None:
         """Hand to the worker process; :meth:`_on_parsed` applies the result."""
@@ -355,7 +315,8 @@ class GuidanceNode(Node):
         """The supervisor's starter: build the route in the worker process."""
         self._parser.submit(request)
 
-    def _from_worker(self, result: ParseResult | StartResult) -> None:
+    def _from_worker(self, result: ParseResult | StartResult | IntakeResult | IntakeRejected
+                     ) -> None:
         """On the worker's reader thread: queue for the executor, wake it."""
         self._parsed.put(result)
         self._parsed_gc.trigger()
@@ -369,6 +330,8 @@ class GuidanceNode(Node):
             if isinstance(result, StartResult):
                 self._guarded("starting a route mission", self.sup.on_started, result.seq,
                               result.guidance, result.error)
+            elif isinstance(result, IntakeResult | IntakeRejected):
+                self._guarded("applying a received mission", self._apply_intake, result)
             else:
                 self._guarded("applying a parsed mission", self._apply_parsed, result)
 
@@ -381,6 +344,19 @@ class GuidanceNode(Node):
             # Parameters changed meanwhile: the document again, under the new ones.
             return self._submit("mission", result.document, source)
         return self.sup.on_parsed(result.document, source, settings, outcome)
+
+    def _apply_intake(self, message: IntakeResult | IntakeRejected) -> Outputs | None:
+        """A mission or path the worker received: parsed with the settings in force?"""
+        self.counters["missions_superseded"] += message.superseded
+        if isinstance(message, IntakeRejected):
+            return self.sup.reject(message.mid, message.reason)
+        result = message.result
+        if message.version != self._intake_version:
+            if result.mission is None and result.source == "mission/path":
+                return self.sup.reject(result.mid, result.error)   # not even a document
+            return self._submit("mission", result.document, result.source)
+        outcome = result.mission if result.mission is not None else MissionError(result.error)
+        return self.sup.on_parsed(result.document, result.source, self.settings, outcome)
 
     def destroy_node(self) -> None:
         """Stop the parse worker, then destroy the node."""
@@ -398,6 +374,8 @@ class GuidanceNode(Node):
         except Exception as exc:  # noqa: BLE001 - refuse rather than crash
             reason = f"internal error: {exc!r}"
             self.sup.count_parameter_change(reason)
+        if not reason:   # the worker's intake parses with them from now on
+            self._intake_version = self._parser.update_intake(self.settings)
         return SetParametersResult(successful=not reason, reason=reason)
 
 

@@ -15,8 +15,13 @@ ever copies bytes into a pipe.
   takes seconds for 1000 waypoints) is a :class:`StartRequest`: the started
   :class:`~liepc_guidance.core.guidance.Guidance` comes back pickled (it commands
   identically) while the node holds.
-* Results come back as plain data (:class:`ParseResult`) on a reader thread, which hands
-  them to ``on_result`` (the node puts them in a queue and triggers a guard condition).
+* With an :class:`~liepc_guidance.ros.mission_intake.IntakeSpec` the worker also takes
+  ``mission`` and ``mission/path`` from DDS itself (:mod:`liepc_guidance.ros.mission_intake`):
+  a huge sample is reassembled and copied in this process, never in the node's. Its
+  parses have the same timeout (the worker is restarted, the document skipped after).
+* Results come back as plain data (:class:`ParseResult`, the intake's messages) on a
+  reader thread, which hands them to ``on_result`` (the node puts them in a queue and
+  triggers a guard condition).
 """
 
 from __future__ import annotations
@@ -24,16 +29,24 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import queue
 import signal
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
-from liepc_guidance.core.guidance import Guidance
-from liepc_guidance.core.mission import Mission, MissionError, mission_id
-from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings, parse_document
-from liepc_guidance.ros.conversions import path_to_document
+from liepc_guidance.core.mission import mission_id
+from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings
+from liepc_guidance.ros.mission_intake import (
+    IntakeBusy,
+    IntakeRejected,
+    IntakeResult,
+    IntakeSettings,
+    IntakeSpec,
+    MissionIntake,
+)
+from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, StartResult, run_job, run_start
 
 WORKER_NICENESS = 15
 """Added niceness of the worker process: on a small machine the node and the plant must
@@ -43,97 +56,43 @@ STARTUP_TIMEOUT = 60.0
 """Wall seconds a starting worker may take to import its modules."""
 READY = "ready"
 """The worker's first message: imports done, the timeout of a job starts at its send."""
-KINDS = ("mission", "path")
-"""Job kinds: a mission document (bytes), a serialized nav_msgs/Path (CDR bytes)."""
+
+Message = ParseResult | StartResult | IntakeResult | IntakeRejected | IntakeBusy
+"""What ``on_result`` receives."""
 
 
-@dataclass(frozen=True)
-class ParseJob:
-    """One document to parse; ``seq`` is the caller's number for it."""
+def _serve(conn, intake: IntakeSpec | None = None) -> None:
+    """The worker process: answer jobs until the pipe closes (then exit at once)."""
+    send_lock = threading.Lock()
 
-    seq: int
-    kind: str
-    payload: bytes
-    settings: SupervisorSettings
-    source: str
+    def send(message: object) -> None:
+        with send_lock:
+            conn.send(message)
 
+    jobs: queue.SimpleQueue = queue.SimpleQueue()
+    taker = MissionIntake(intake, send) if intake is not None else None
 
-@dataclass(frozen=True)
-class ParseResult:
-    """The outcome: ``mission`` or ``error``; ``document`` is what ``mid`` identifies."""
-
-    seq: int
-    source: str
-    settings: SupervisorSettings
-    document: bytes
-    mid: str
-    mission: Mission | None
-    error: str
-    seconds: float
-
-
-@dataclass(frozen=True)
-class StartResult:
-    """The started guidance (pickled across; identical commands), or the error."""
-
-    seq: int
-    guidance: Guidance | None
-    error: str
-    seconds: float
-
-
-def run_start(job: StartRequest) -> StartResult:
-    """Build and start the guidance for ``job``; never raises."""
-    begin = time.monotonic()
-    try:
-        guidance = Guidance(job.config)
-        guidance.start(job.mission, job.t, job.state, leg_index=job.leg,
-                       waypoint_index=job.waypoint)
-        return StartResult(job.seq, guidance, "", time.monotonic() - begin)
-    except Exception as exc:  # noqa: BLE001 - reported, the node holds
-        return StartResult(job.seq, None, f"cannot start the mission: {exc!r}",
-                           time.monotonic() - begin)
-
-
-def _path_document(raw: bytes, settings: SupervisorSettings) -> bytes:
-    from nav_msgs.msg import Path
-    from rclpy.serialization import deserialize_message
+    def receive() -> None:   # settings at once, even while a job runs
+        try:
+            while True:
+                message = conn.recv()
+                if isinstance(message, IntakeSettings):
+                    if taker is not None:
+                        taker.update(message)
+                else:
+                    jobs.put(message)
+        except (EOFError, OSError):
+            pass
+        os._exit(0)   # the node is gone (even SIGKILLed): so is its intake
 
     try:
-        msg = deserialize_message(raw, Path)
-    except Exception as exc:  # noqa: BLE001 - any failure is "not a Path"
-        raise ValueError(f"not a serialized nav_msgs/Path: {exc}") from None
-    if len(msg.poses) > settings.limits.max_waypoints:
-        raise ValueError(f"{len(msg.poses)} poses, limit {settings.limits.max_waypoints}")
-    return path_to_document(msg, settings.odom_frame)
-
-
-def run_job(job: ParseJob) -> ParseResult:
-    """Parse one job; never raises (errors are in the result)."""
-    start = time.monotonic()
-    document, error, mission = job.payload, "", None
-    try:
-        if job.kind == "path":
-            try:
-                document = _path_document(job.payload, job.settings)
-            except ValueError as exc:
-                raise MissionError(f"mission/path: {exc}") from None
-        mission = parse_document(document, job.settings)
-    except MissionError as exc:
-        error = str(exc)
-    except Exception as exc:  # noqa: BLE001 - the parser promises MissionError only
-        error = f"internal parser error: {exc!r}"
-    return ParseResult(job.seq, job.source, job.settings, document, mission_id(document),
-                       mission, error, time.monotonic() - start)
-
-
-def _serve(conn) -> None:
-    """The worker process: answer jobs until the pipe closes."""
-    try:
-        conn.send(READY)
+        threading.Thread(target=receive, name="worker-receive", daemon=True).start()
+        if taker is not None:
+            taker.start()
+        send(READY)
         while True:
-            job = conn.recv()
-            conn.send(run_start(job) if isinstance(job, StartRequest) else run_job(job))
+            job = jobs.get()
+            send(run_start(job) if isinstance(job, StartRequest) else run_job(job))
     except (EOFError, OSError, KeyboardInterrupt):
         pass
 
@@ -142,21 +101,24 @@ class ParseWorker:
     """A persistent parse process with a latest-wins queue of depth 1.
 
     ``submit`` never blocks on parsing; ``on_result`` is called on the reader thread.
+    ``intake`` (optional): the worker also subscribes the mission topics (see module).
     """
 
-    def __init__(self, on_result: Callable[[ParseResult | StartResult], None],
-                 timeout: float = 30.0) -> None:
+    def __init__(self, on_result: Callable[[Message], None], timeout: float = 30.0,
+                 intake: IntakeSpec | None = None) -> None:
         """Start the worker process and the reader thread."""
         self._on_result = on_result
         self.timeout = timeout
+        self._intake = intake
+        self._intake_busy: IntakeBusy | None = None
+        self._intake_update: IntakeSettings | None = None
         self._ctx = multiprocessing.get_context("spawn")
         self._lock = threading.Lock()
-        self._busy: ParseJob | None = None
+        self._busy: ParseJob | StartRequest | None = None
         self._busy_since = 0.0
         self._pending: ParseJob | None = None
         self._pending_start: StartRequest | None = None
         self._closed = False
-        self._wake = threading.Event()
         self.restarts = 0
         self._reader: threading.Thread | None = None
 
@@ -178,8 +140,9 @@ class ParseWorker:
 
     def _start_process(self) -> None:
         self._conn, child = self._ctx.Pipe()
-        self._proc = self._ctx.Process(target=_serve, args=(child,), name="liepc-parse",
-                                       daemon=True)
+        self._intake_busy = None
+        self._proc = self._ctx.Process(target=_serve, args=(child, self._intake),
+                                       name="liepc-parse", daemon=True)
         # The child shares the node's process group: a SIGINT to the group (Ctrl-C, a
         # launcher) must stop the node, which then kills the child, not interrupt the
         # child's imports with a traceback. An ignored signal stays ignored across exec.
@@ -191,7 +154,7 @@ class ParseWorker:
             if main:
                 signal.signal(signal.SIGINT, previous)
         # At once, not only in _serve: the child's imports (a second or more of CPU) must
-        # not compete with the node either.
+        # not compete with the node either; its DDS threads inherit it.
         with contextlib.suppress(OSError):
             os.setpriority(os.PRIO_PROCESS, self._proc.pid,
                            os.getpriority(os.PRIO_PROCESS, 0) + WORKER_NICENESS)
@@ -211,8 +174,18 @@ class ParseWorker:
                 superseded, self._pending_start = self._pending_start, job
             else:
                 superseded, self._pending = self._pending, job
-        self._wake.set()
         return superseded
+
+    def update_intake(self, settings: SupervisorSettings) -> int:
+        """New settings for the intake's parses; returns their version number."""
+        if self._intake is None:
+            return 0
+        with self._lock:
+            old = self._intake.settings
+            new = IntakeSettings(old.version + 1, settings, old.skip)
+            self._intake = replace(self._intake, settings=new)
+            self._intake_update = new
+        return new.version
 
     @property
     def busy(self) -> bool:
@@ -220,8 +193,11 @@ class ParseWorker:
         return (self._busy is not None or self._pending is not None
                 or self._pending_start is not None)
 
-    def _next_job(self) -> ParseJob | StartRequest | None:
+    def _next_job(self) -> ParseJob | StartRequest | IntakeSettings | None:
         with self._lock:
+            if self._intake_update is not None:
+                update, self._intake_update = self._intake_update, None
+                return update
             if self._busy is not None:
                 return None
             if self._pending_start is not None:
@@ -255,26 +231,36 @@ class ParseWorker:
                 started = self._await_ready()
                 continue
             job = self._next_job()
-            if job is not None:
+            while job is not None:
                 with contextlib.suppress(OSError, ValueError):
-                    self._conn.send(job)  # a dead worker is noticed by _wait_result
-            if self._busy is None:
-                self._wake.wait(0.5)
-                self._wake.clear()
-                continue
-            result = self._wait_result()
-            if result is not None:
-                self._finish(result)
+                    self._conn.send(job)  # a dead worker is noticed below
+                job = self._next_job()
+            message = self._wait_message()
+            if message is not None:
+                self._dispatch(message)
             elif not self._closed and not self._in_time():
                 self._fail_busy()
 
-    def _in_time(self) -> bool:
-        return self._proc.is_alive() and time.monotonic() - self._busy_since < self.timeout
+    def _dispatch(self, message: Message) -> None:
+        if isinstance(message, IntakeBusy):
+            self._intake_busy = message if message.mid else None
+        elif isinstance(message, IntakeResult | IntakeRejected):
+            self._on_result(message)
+        else:
+            self._finish(message)
 
-    def _wait_result(self) -> ParseResult | StartResult | None:
-        """The result if it arrives within 0.2 s, else None."""
+    def _in_time(self) -> bool:
+        now = time.monotonic()
+        if not self._proc.is_alive():
+            return self._busy is None and self._intake_busy is None and self._intake is None
+        return ((self._busy is None or now - self._busy_since < self.timeout)
+                and (self._intake_busy is None
+                     or now - self._intake_busy.since < self.timeout))
+
+    def _wait_message(self) -> Message | None:
+        """A message if one arrives within 0.05 s, else None (a job waits that long)."""
         try:
-            if self._conn.poll(0.2):
+            if self._conn.poll(0.05):
                 return self._conn.recv()
         except (OSError, EOFError):
             pass
@@ -282,7 +268,7 @@ class ParseWorker:
 
     def _fail_busy(self) -> None:
         """The worker died or took too long: answer the job with an error, restart."""
-        job = self._busy
+        job, intake_job = self._busy, self._intake_busy
         took = time.monotonic() - self._busy_since
         why = (f"parsing took longer than {self.timeout:g} s" if self._proc.is_alive()
                else "the parse worker died")
@@ -290,9 +276,17 @@ class ParseWorker:
         self._proc.join(5)
         self._conn.close()
         self.restarts += 1
+        if intake_job is not None and self._intake is not None:
+            old = self._intake.settings
+            self._intake = replace(self._intake, settings=IntakeSettings(
+                old.version, old.settings, old.skip | {intake_job.mid}))
         self._start_process()
         if not self._await_ready():
             self._proc.kill()
+        if intake_job is not None:
+            self._on_result(IntakeRejected(intake_job.mid, f"{intake_job.source}: {why}"))
+        if job is None:
+            return
         if isinstance(job, StartRequest):
             self._finish(StartResult(job.seq, None, why, took))
             return
@@ -308,15 +302,9 @@ class ParseWorker:
     def close(self) -> None:
         """Stop the reader and the worker process."""
         self._closed = True
-        self._wake.set()
         if self._reader is None:
             return
         with contextlib.suppress(OSError):
             self._conn.close()
         self._proc.kill()
         self._proc.join(5)
-
-
-def resubmitted(job: ParseJob, settings: SupervisorSettings) -> ParseJob:
-    """The same job with new settings (parameters changed while it was parsed)."""
-    return replace(job, settings=settings)
