@@ -98,6 +98,7 @@ class GuidanceNode(Node):
         self._make_interfaces()
         self._parsed_gc = self.create_guard_condition(self._on_parsed)
         self._intake_version = 0
+        self._visuals: tuple[str, tuple[bytes, bytes] | None] = ("", None)
         self._parser = ParseWorker(self._from_worker, intake=self._intake_spec())
         self._parser.start()   # now, at low priority: the first mission must not wait for it
         self._publish(self.sup.start())
@@ -189,8 +190,10 @@ class GuidanceNode(Node):
         if out.active is not None:
             self._active_pub.publish(String(data=out.active.decode("utf-8")))
             if self.sup.mission is not None:
+                mid, visuals = self._visuals
                 self._viz.on_mission(self.sup.mission, self.settings.config.params.min_turn_radius,
-                                     self.settings.config.switch)
+                                     self.settings.config.switch,
+                                     visuals if mid == self.sup.status.mission_id else None)
         for status in out.statuses:
             self._status_pub.publish(status_to_msg(status))
         if out.command is not None:
@@ -343,6 +346,7 @@ class GuidanceNode(Node):
                 return self.sup.reject(result.mid, result.error)   # not even a document
             # Parameters changed meanwhile: the document again, under the new ones.
             return self._submit("mission", result.document, source)
+        self._visuals = (result.mid, result.visuals)
         return self.sup.on_parsed(result.document, source, settings, outcome)
 
     def _apply_intake(self, message: IntakeResult | IntakeRejected) -> Outputs | None:
@@ -356,6 +360,7 @@ class GuidanceNode(Node):
                 return self.sup.reject(result.mid, result.error)   # not even a document
             return self._submit("mission", result.document, result.source)
         outcome = result.mission if result.mission is not None else MissionError(result.error)
+        self._visuals = (result.mid, result.visuals)
         return self.sup.on_parsed(result.document, result.source, self.settings, outcome)
 
     def destroy_node(self) -> None:

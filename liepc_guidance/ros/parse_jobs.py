@@ -7,6 +7,7 @@ intake there (:mod:`liepc_guidance.ros.mission_intake`) for documents it receive
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 
@@ -14,6 +15,7 @@ from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.mission import Mission, MissionError, mission_id
 from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings, parse_document
 from liepc_guidance.ros.conversions import path_to_document
+from liepc_guidance.ros.visualization import serialized_visuals
 
 KINDS = ("mission", "path")
 """Job kinds: a mission document (bytes), a serialized nav_msgs/Path (CDR bytes)."""
@@ -42,6 +44,8 @@ class ParseResult:
     mission: Mission | None
     error: str
     seconds: float
+    visuals: tuple[bytes, bytes] | None = None
+    """The mission's plan and markers messages, serialized (see ``visualization``)."""
 
 
 @dataclass(frozen=True)
@@ -95,5 +99,11 @@ def run_job(job: ParseJob) -> ParseResult:
         error = str(exc)
     except Exception as exc:  # noqa: BLE001 - the parser promises MissionError only
         error = f"internal parser error: {exc!r}"
+    visuals = None
+    if mission is not None:
+        with contextlib.suppress(Exception):   # then the node builds them itself
+            config = job.settings.config
+            visuals = serialized_visuals(mission, config.params.min_turn_radius,
+                                         config.switch, job.settings.odom_frame)
     return ParseResult(job.seq, job.source, job.settings, document, mission_id(document),
-                       mission, error, time.monotonic() - start)
+                       mission, error, time.monotonic() - start, visuals)

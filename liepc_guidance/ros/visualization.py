@@ -78,6 +78,21 @@ def plan_markers(mission: Mission, min_turn_radius: float, switch: SwitchParams,
                                                                switch)])
 
 
+def serialized_visuals(mission: Mission, min_turn_radius: float, switch: SwitchParams,
+                       frame_id: str) -> tuple[bytes, bytes]:
+    """``mission/plan`` and ``mission/markers`` of ``mission``, serialized, stamp 0.
+
+    Built in the parse worker process so the node only copies bytes; stamp 0 (no time
+    there to stamp with) makes a viewer use the latest transform.
+    """
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
+
+    return (serialize_message(plan_path(mission, frame_id, Time())),
+            serialize_message(plan_markers(mission, min_turn_radius, switch, frame_id,
+                                           Time())))
+
+
 def transform_from_pose(stamp_ns: int, frame_id: str, child_frame_id: str,
                         pose: tuple[float, ...]) -> TransformStamped:
     """frame_id -> child_frame_id at ``pose`` (position xyz, orientation xyzw) for /tf."""
@@ -121,12 +136,20 @@ class MissionVisualizer:
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def on_mission(self, mission: Mission, min_turn_radius: float,
-                   switch: SwitchParams) -> None:
-        """A mission was accepted: publish its plan and markers; restart the track."""
-        stamp = self.node.get_clock().now().to_msg()
-        self._plan_pub.publish(plan_path(mission, self.frame_id, stamp))
-        self._markers_pub.publish(plan_markers(mission, min_turn_radius, switch,
-                                               self.frame_id, stamp))
+                   switch: SwitchParams, visuals: tuple[bytes, bytes] | None = None) -> None:
+        """A mission was accepted: publish its plan and markers; restart the track.
+
+        ``visuals``: the two messages already built and serialized elsewhere
+        (:func:`serialized_visuals`, in the parse worker: 50 ms for 100 waypoints).
+        """
+        if visuals is not None:
+            self._plan_pub.publish(visuals[0])
+            self._markers_pub.publish(visuals[1])
+        else:
+            stamp = self.node.get_clock().now().to_msg()
+            self._plan_pub.publish(plan_path(mission, self.frame_id, stamp))
+            self._markers_pub.publish(plan_markers(mission, min_turn_radius, switch,
+                                                   self.frame_id, stamp))
         self._track.poses.clear()
         self._last = None
 
