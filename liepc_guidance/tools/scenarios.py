@@ -22,18 +22,20 @@ import copy
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 import yaml
 
+from liepc_guidance.core.airframe import Airframe
 from liepc_guidance.core.controller import AdaptiveStep, paper_weights
 from liepc_guidance.core.l1 import L1Config
 from liepc_guidance.core.mission import Mission, parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import FlyableParams, GuidanceConfig
-from liepc_guidance.share import config_dir
+from liepc_guidance.share import airframe, config_dir
 from sim_node.plant import PlantParams
 
 WIND = (6.0, 8.0)
@@ -48,26 +50,17 @@ L1_PERIOD = 6.0
 L1_DAMPING = 0.75
 """L1 damping used in the benchmark (PX4/ArduPlane default)."""
 
-@dataclass(frozen=True)
-class Airframe:
-    """A kinematic stand-in for a real airframe (issue 13), until the 6-DOF airframe files.
-
-    Attributes: cruise ``speed`` m/s, ``bank_max`` rad, flown ``roll_tau`` (the bank-
-    command-to-turn-rate lag fitted to JSBSim flights, JSBSIM.md) s, ``roll_rate`` rad/s.
-    """
-
-    speed: float
-    bank_max: float
-    roll_tau: float
-    roll_rate: float
+AIRFRAMES = ("c172x", "f16", "slow25")
+"""Airframe files (``config/airframes``) the scenarios fly: on the kinematic plant as a
+stand-in (the file's V, bounds, turn-rate factor and roll time constant as a first-order
+lag), on ``jsbsim:<name>`` the 6-DOF airframe itself (slow25 is kinematic only)."""
 
 
-AIRFRAMES = {
-    "c172x": Airframe(50.0, math.radians(45.0), 1.0, math.radians(60.0)),
-    "f16": Airframe(150.0, math.radians(70.0), 2.0, math.radians(75.0)),
-    "slow25": Airframe(25.0, math.radians(45.0), 0.5, math.radians(60.0)),
-}
-"""Kinematic airframe proxies: JSBSim c172x and f16 figures, and a slow 25 m/s aircraft."""
+@cache
+def airframe_of(name: str) -> Airframe:
+    """The airframe file ``name`` (read once per process)."""
+    return airframe(name)
+
 
 NOISE = (3.0, math.radians(0.5))
 """Odometry noise of the noise scenarios (position m, angle rad)."""
@@ -189,11 +182,15 @@ class Scenario:
         bank_tau: bank time constant of the plant, s (0 = instant).
         noise: odometry noise (position m, angle rad) of the plant.
         noise_seed: seed of the odometry noise.
-        airframe: key of :data:`AIRFRAMES` (speed, bank limit, roll lag, roll rate) or
-            None for the paper's aircraft; its roll lag replaces ``bank_tau``.
+        airframe: an airframe file of :data:`AIRFRAMES` (V, limits, roll lag, guidance
+            defaults: :meth:`~liepc_guidance.core.airframe.Airframe.configure`) or None
+            for the paper's aircraft; its roll time constant replaces ``bank_tau``.
         lag_factor: the plant's bank time constant over the nominal one (a Monte Carlo
             draw disperses the lag within its uncertainty; a controller that knows the
             lag is told the nominal value, :attr:`nominal_lag`).
+        turbulence: MIL-F-8785C turbulence severity of a JSBSim plant (0 = calm; seeded
+            with ``noise_seed``). A scenario with turbulence is flown on JSBSim plants
+            only (the kinematic plant has none).
     """
 
     name: str
@@ -209,11 +206,13 @@ class Scenario:
     noise_seed: int = 1
     airframe: str | None = None
     lag_factor: float = 1.0
+    turbulence: int = 0
 
     @property
     def nominal_lag(self) -> float:
         """Nominal roll time constant (the airframe's, else ``bank_tau``), s."""
-        return AIRFRAMES[self.airframe].roll_tau if self.airframe else self.bank_tau
+        return (airframe_of(self.airframe).roll_time_constant if self.airframe
+                else self.bank_tau)
 
     @property
     def lag(self) -> float:
@@ -223,16 +222,13 @@ class Scenario:
     def configure(self, config: GuidanceConfig, knows_lag: bool) -> GuidanceConfig:
         """``config`` for this scenario's airframe (and its nominal lag if the law knows it).
 
-        A law that knows the airframe also gets its roll-rate limit, when its
-        flyable features are on (``FlyableParams.off()`` stays off: the paper's law).
+        The airframe file configures V, bounds and the flyable defaults (bank-rate limit,
+        h factors; ``FlyableParams.off()`` stays off: the paper's law); a law that is not
+        told the lag keeps its own ``bank_lag``.
         """
         if self.airframe is not None:
-            frame = AIRFRAMES[self.airframe]
-            params = replace(config.params, speed=frame.speed, bank_max=frame.bank_max)
-            config = replace(config, params=params)
-            if knows_lag and config.flyable != FlyableParams.off():
-                config = replace(config, flyable=replace(config.flyable,
-                                                         bank_rate_max=frame.roll_rate))
+            config = replace(airframe_of(self.airframe).configure(config),
+                             bank_lag=config.bank_lag)
         if knows_lag:
             config = tell_lag(config, self.nominal_lag)
         return config
@@ -244,8 +240,7 @@ class Scenario:
         Validated against this scenario's airframe (its R_min), whatever ``params`` say.
         """
         if self.airframe is not None:
-            frame = AIRFRAMES[self.airframe]
-            params = replace(params, speed=frame.speed, bank_max=frame.bank_max)
+            params = airframe_of(self.airframe).model_params()
         doc = copy.deepcopy(self.doc)
         for leg in doc["legs"]:
             if leg.get("type") == "loiter":
@@ -379,21 +374,49 @@ def _flyable() -> list[Scenario]:
         Scenario("racetrack_tight_lag", "race-track R = 500 m (1.24 R_min), 0.5 s bank lag",
                  _loiter("racetrack", 500, 200, length=3000), "planar",
                  (0, -4000, 0, math.pi / 2, 0), 200.0, "loiter", bank_tau=BANK_LAG),
-        Scenario("c172x_loiter", "c172x proxy (50 m/s, 45 deg, 1 s roll lag), circle R = 400 m",
+        Scenario("c172x_loiter", "c172x (50 m/s, 45 deg, 0.99 s roll lag), circle R = 400 m",
                  _loiter("circle", 400, 200), "3d", zero, 200.0, "loiter", airframe="c172x"),
-        Scenario("c172x_route", "c172x proxy, 90 and 150 deg turns between 2 km legs",
+        Scenario("c172x_route", "c172x, 90 and 150 deg turns between 2 km legs",
                  _route("c172x_route", [[2000, 0, 0], [2000, 2000, 0],
                                         [2000 - 2000 * math.cos(math.radians(30)),
                                          2000 - 2000 * math.sin(math.radians(30)), 0]]),
                  "3d", zero, 200.0, "route", airframe="c172x"),
-        Scenario("f16_route", "f16 proxy (150 m/s, 70 deg, 2 s roll lag), 90 / 150 deg turns",
+        Scenario("f16_route", "f16 (150 m/s, 70 deg, 1.97 s roll lag), 90 / 150 deg turns",
                  _route("f16_route", [[5000, 0, 0], [5000, 5000, 0],
                                       [5000 - 5000 * math.cos(math.radians(30)),
                                        5000 - 5000 * math.sin(math.radians(30)), 0],
                                       [0, 0, 0]]), "3d", zero, 300.0, "route",
                  airframe="f16"),
-        Scenario("f16_loiter", "f16 proxy, circle R = 1500 m from its centre",
+        Scenario("f16_loiter", "f16, circle R = 1500 m from its centre",
                  _loiter("circle", 1500, 240), "3d", zero, 240.0, "loiter", airframe="f16"),
+        *_airframe_goals(),
+    ]
+
+
+MODERATE_TURBULENCE = 3
+"""MIL-F-8785C severity of the turbulence scenarios (JSBSim's table: 3 = moderate)."""
+
+
+def _airframe_goals() -> list[Scenario]:
+    """Issue 13's per-airframe goal scenarios (JSBSim c172x and f16; kinematic stand-ins).
+
+    A straight leg (bank RMS), climbs and descents to the gamma bound (real gamma,
+    airspeed), and the c172x loiter in moderate turbulence (JSBSim only).
+    """
+    zero = (0.0, 0.0, 0.0, 0.0, 0.0)
+    return [
+        Scenario("c172x_straight", "c172x, waypoint 5 km ahead, 2 deg off the nose",
+                 _route("c172x_straight", _far(5000.0)), "3d", zero, 120.0, "route",
+                 airframe="c172x"),
+        Scenario("c172x_climb", "c172x, climb 200 m over 3 km, then down again over 3 km",
+                 _route("c172x_climb", [[3000, 0, 200], [6000, 0, 0]]), "3d", zero, 150.0,
+                 "climb", airframe="c172x"),
+        Scenario("c172x_loiter_turb", "c172x, circle R = 400 m, moderate turbulence",
+                 _loiter("circle", 400, 200), "3d", zero, 200.0, "loiter", airframe="c172x",
+                 turbulence=MODERATE_TURBULENCE),
+        Scenario("f16_climb", "f16, climb 400 m over 8 km, then down again over 8 km",
+                 _route("f16_climb", [[8000, 0, 400], [16000, 0, 0]]), "3d", zero, 130.0,
+                 "climb", airframe="f16"),
     ]
 
 
@@ -436,6 +459,11 @@ HIDDEN = tuple(s.name for s in _hidden())
 
 FLYABLE = tuple(s.name for s in _flyable())
 """Names of issue 13's scenarios."""
+
+AIRFRAME_GOALS = ("c172x_loiter", "c172x_loiter_turb", "c172x_route", "c172x_straight",
+                  "c172x_climb", "f16_loiter", "f16_route", "f16_climb")
+"""Issue 13's JSBSim goal scenarios (``liepc-bench --plants jsbsim:c172x jsbsim:f16
+--scenarios ...``; config/bench/goals.yaml judges them per plant)."""
 
 DISTURBED = ("loiter_paper", "loiter_outside", "racetrack", "figure8", "waypoints_three",
              "route_sharp", "climb_3d", "paper_mission")

@@ -11,7 +11,7 @@ commanded), which is exactly what the ROS lockstep mode produces.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.core.mission import Mission
 from sim_node.backend import PlantSpec, make_plant
 from sim_node.plant import PlantParams
-from sim_node.plant_args import active_choice
+from sim_node.plant_args import PlantChoice
 
 
 @dataclass
@@ -29,11 +29,14 @@ class SimResult(FlightSeries):
     """Time series of a closed-loop run, with whether the mission completed.
 
     A :class:`FlightSeries` (one row per control update: the state the guidance saw and
-    what it commanded) plus ``completed``, True if the mission finished before ``t_max``.
+    what it commanded) plus ``completed``, True if the mission finished before ``t_max``,
+    and the plant's true ``airspeed`` (m/s) at each update (JSBSim: it drops in a climb;
+    the kinematic plant's is V).
     """
 
     name: str = "simulation"
     completed: bool = False
+    airspeed: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def waypoints_reached(self) -> int:
         """Number of waypoints reached (:func:`liepc_guidance.core.events.waypoints_reached`)."""
@@ -48,11 +51,16 @@ class SimResult(FlightSeries):
 def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
              t_max: float, control_rate: float = 50.0, plant: PlantSpec | None = None,
              substeps: int = 1, stop_when_done: bool = True,
-             angles_from_velocity: bool = False) -> SimResult:
+             angles_from_velocity: bool = False,
+             choice: PlantChoice | None = None) -> SimResult:
     """Fly ``mission`` from ``initial`` = [x, y, z, psi, gamma] for up to ``t_max`` s.
 
     ``angles_from_velocity``: the guidance takes psi and gamma as the course and
     flight-path angle of the measured velocity (the guidance node's parameter of that name).
+    ``choice``: a tool's ``--plant/--aircraft`` (:class:`sim_node.plant_args.PlantChoice`);
+    a JSBSim choice maps ``plant`` (kinematic PlantParams: wind, noise) onto its airframe
+    and ``config`` onto the airframe's V, bounds and defaults, and takes psi and gamma from
+    the velocity. None or kinematic: fly ``plant`` and ``config`` as given.
     """
     if not control_rate > 0 or not t_max > 0 or substeps < 1:
         raise ValueError("control_rate and t_max must be positive, substeps >= 1")
@@ -61,8 +69,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
                                         bank_max=config.params.bank_max,
                                         gamma_max=config.params.gamma_max,
                                         gamma_rate_max=config.params.gamma_rate_max)
-    choice = active_choice()  # --plant jsbsim of the calling tool (sim_node/plant_args.py)
-    if choice is not None:
+    if choice is not None and choice.kind != "kinematic":
         config, plant_params, angles_from_velocity = choice.apply(config, plant_params)
     sim = make_plant(plant_params, initial)
 
@@ -76,7 +83,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
     steps = int(round(t_max * control_rate))
     rows: dict[str, list] = {k: [] for k in ("t", "state", "reference", "bank", "gamma_rate",
                                                "h", "point_error", "cross_track", "leg",
-                                               "waypoint")}
+                                               "waypoint", "airspeed")}
     events: list[tuple[float, Event]] = []
     guidance.start(mission, 0.0, observe())
     completed = False
@@ -94,6 +101,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
         rows["cross_track"].append(out.cross_track)
         rows["leg"].append(out.leg_index)
         rows["waypoint"].append(out.waypoint_index)
+        rows["airspeed"].append(sim.airspeed)
         if out.done:
             completed = True
             if stop_when_done:
