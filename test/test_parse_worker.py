@@ -13,7 +13,7 @@ import time
 import pytest
 
 from liepc_guidance.core.mission import mission_id
-from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings
+from liepc_guidance.core.supervisor_io import SupervisorSettings
 from liepc_guidance.ros.parse_jobs import ParseJob, run_job
 from liepc_guidance.ros.parse_worker import ParseWorker
 
@@ -126,25 +126,24 @@ def test_parsing_in_the_worker_does_not_stall_this_process(worker):
     assert with_process <= max(0.05, control + 0.02)
 
 
-def test_a_route_mission_is_started_in_the_worker_and_commands_identically(worker):
+def test_a_route_is_built_in_the_worker_as_it_is_here(worker):
     import numpy as np
 
-    from liepc_guidance.core.guidance import Guidance
-    from liepc_guidance.core.mission import parse_mission
-    from liepc_guidance.core.types import AircraftState, GuidanceConfig
+    from liepc_guidance.core.models import ModelParams
+    from liepc_guidance.core.route import RouteReference
+    from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
+    from liepc_guidance.core.types import AircraftState
 
     w, results = worker
-    config = GuidanceConfig()
-    wps = [[2000.0 * i, 3000.0 * (i % 2), 500.0] for i in range(1, 30)]
-    mission = parse_mission({"legs": [{"type": "waypoints", "reference": "route",
-                                       "waypoints": wps}]}, config.params.min_turn_radius)
+    wps = np.array([[2000.0 * i, 3000.0 * (i % 2), 500.0] for i in range(1, 30)])
+    params = ModelParams()
+    switcher = WaypointSwitcher(wps, np.zeros(3), params.min_turn_radius, SwitchParams())
     state = AircraftState(np.array([0.0, 0.0, 500.0, 0.0, 0.0]))
-    w.submit(StartRequest(7, config, mission, 0.0, state))
+    request = RouteReference.request_for_leg(switcher, state, params, token=7)
+    w.submit(request)
     r = results.get(timeout=120)
-    assert r.seq == 7 and r.error == ""
-    local = Guidance(config)
-    local.start(mission, 0.0, state)
-    for k in range(1, 50):
-        s = AircraftState(np.array([150.0 * 0.02 * k, 0.0, 500.0, 0.0, 0.0]))
-        a, b = r.guidance.step(0.02 * k, s, 0.02), local.step(0.02 * k, s, 0.02)
-        assert (a.bank, a.gamma_rate) == (b.bank, b.gamma_rate)
+    assert r.token == 7 and r.error == ""
+    local = request.build()
+    np.testing.assert_array_equal(r.geometry.waypoint_s, local.waypoint_s)
+    assert r.geometry.fly_over == local.fly_over and r.geometry.unserved == local.unserved
+    assert r.geometry.path.segments == local.path.segments

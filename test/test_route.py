@@ -207,3 +207,22 @@ def test_route_replans_wider_turns_when_the_wind_estimate_grows():
     np.testing.assert_allclose(after[:3], before[:3], atol=1e-6)  # the reference is continuous
     ref.sample(1.04, pos)
     assert ref.replans == 1  # no new replan while the wind stays put
+
+
+def test_a_replan_in_wind_is_built_elsewhere_while_the_old_route_flies():
+    switcher = WaypointSwitcher(THREE, np.zeros(3), RMIN, SwitchParams())
+    ref = RouteReference.for_leg(WaypointLeg(THREE, reference="route"), switcher,
+                                 AircraftState(np.zeros(5)), ModelParams())
+    requests = []
+    ref.builder = requests.append
+    radius, old = ref.geometry.radius, ref.geometry
+    p = ref.geometry.path.pose(300.0)
+    pos = np.array([p.x, p.y, 0.0])
+    ref.sample(1.0, pos)
+    ref.wind = (0.0, 10.0)
+    ref.sample(1.02, pos)
+    ref.sample(1.04, pos)
+    assert ref.geometry is old and ref.replans == 0 and len(requests) == 1   # asked once
+    ref.install_replan(requests[0].build())
+    assert ref.replans == 1
+    assert ref.geometry.radius == pytest.approx(radius * (160.0 / 150.0) ** 2)

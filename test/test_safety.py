@@ -272,6 +272,20 @@ def route_attack(n: int):
     return mission_attack(lambda k: doc)
 
 
+def second_leg_route_attack(n: int):
+    """A short loiter about the aircraft, then a route of ``n`` waypoints (built mid-flight)."""
+    import numpy as np
+    import yaml
+
+    rng = np.random.default_rng(6)
+    wps = np.column_stack((rng.uniform(-20000, 20000, (n, 2)), rng.uniform(400, 600, n)))
+    doc = yaml.safe_dump({"name": f"second_leg_route{n}", "legs": [
+        {"type": "loiter", "pattern": "circle", "center": [0, 3000], "radius": 2000,
+         "altitude": 500, "duration": 1.0},
+        {"type": "waypoints", "reference": "route", "waypoints": wps.tolist()}]}).encode()
+    return mission_attack(lambda k: doc)
+
+
 ATTACKS = {
     # name: (attack factory, seconds observed after it)
     "path_20k_poses": (path_attack(20_000), 4.0),
@@ -280,6 +294,7 @@ ATTACKS = {
                             4.0),
     "document_8MB": (mission_attack(lambda k: b"x" * (8 << 20)), 3.0),
     "route_100_waypoints": (route_attack(100), 5.0),
+    "route_1000_as_second_leg": (second_leg_route_attack(1000), 8.0),
 }
 SLOW_ATTACKS = {
     "path_100k_poses": (path_attack(100_000), 10.0),
@@ -313,6 +328,9 @@ def run_gap_attack(procs, station, name, factory, seconds, bound=50.0):
 @pytest.mark.parametrize("name", list(ATTACKS))
 def test_hostile_input_does_not_stall_the_commands(procs, station, name):
     run_gap_attack(procs, station, name, *ATTACKS[name], bound=DEFAULT_RUN_BOUND_MS)
+    if name == "route_1000_as_second_leg":   # the route was built, mid-flight, and flown
+        events = [(s.state, s.event) for s in station.statuses if s.name.startswith("second")]
+        assert ("hold", "building the route") in events and ("active", "route built") in events
 
 
 @pytest.mark.slow

@@ -7,6 +7,7 @@ in this process; the wall clock is a number the test advances.
 import json
 import logging
 import math
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -539,10 +540,10 @@ def test_odometry_refused_by_the_gate_is_never_answered_and_named_in_the_stale_r
     assert "moved 20000" in out.statuses[0].reason
 
 
-def test_a_route_mission_is_started_by_the_starter_while_the_aircraft_holds():
+def test_a_route_mission_is_started_by_the_route_builder_while_the_aircraft_holds():
     requests = []
     sup = MissionSupervisor(replace(SupervisorSettings(), gate=TELEPORT),
-                            starter=requests.append)
+                            route_builder=requests.append)
     sup.start()
     doc = (b"legs:\n  - type: waypoints\n    reference: route\n"
            b"    waypoints: [[3000, 0, 0], [3000, 3000, 0]]\n")
@@ -552,8 +553,77 @@ def test_a_route_mission_is_started_by_the_starter_while_the_aircraft_holds():
     assert out.command is not None and out.statuses[-1].event == "building the route"
     assert sup.status.state == "hold"
     assert sup.on_odometry(2 * STEP, state(3.0), 0.04).command is not None   # holding
-    guidance = Guidance(req.config)
-    guidance.start(req.mission, req.t, req.state)
-    out = sup.on_started(req.seq, guidance, "")
-    assert out.statuses[-1].event == "started (route built)" and sup.guidance is guidance
+    out = sup.on_route_built(req.token, req.build(), "")
+    assert out.statuses[-1].event == "started (route built)" and not sup.guidance.awaiting_route
     assert sup.on_odometry(3 * STEP, state(6.0), 0.06).command.output.hold is False
+
+
+def _route_doc(n: int, first: dict) -> bytes:
+    rng = np.random.default_rng(5)
+    wps = np.column_stack((rng.uniform(-20000, 20000, (n, 2)), rng.uniform(0, 100, n)))
+    return yaml.safe_dump({"name": "two legs", "legs": [first, {
+        "type": "waypoints", "reference": "route", "waypoints": wps.tolist()}]}).encode()
+
+
+def test_a_1000_waypoint_route_as_the_second_leg_never_stalls_the_commands():
+    """Issue 16: the leg change asks for the route and holds; no call builds it (seconds)."""
+    requests = []
+    sup = MissionSupervisor(replace(SupervisorSettings(), gate=TELEPORT),
+                            route_builder=requests.append)
+    sup.start()
+    short = {"type": "loiter", "pattern": "circle", "center": [0, 3000], "radius": 3000,
+             "altitude": 0, "duration": 0.5}
+    sup.on_document(_route_doc(1000, short), "mission")
+    worst, k, holds = 0.0, 0, 0
+    while k < 100:
+        k += 1
+        s = state(150.0 * 0.02 * k)
+        begin = time.perf_counter()
+        out = sup.on_odometry(k * STEP, s, 0.02 * k)
+        worst = max(worst, time.perf_counter() - begin)
+        assert out.command is not None and math.isfinite(out.command.bank)
+        holds += bool(requests)
+    (req,) = requests
+    assert len(req.waypoints) == 1000 and sup.guidance.leg_index == 1
+    assert sup.status.state == "hold" and holds > 50
+    print(f"worst supervisor call over the leg change {worst * 1e3:.1f} ms")
+    assert worst < 0.5       # building the route here took seconds (13.8 s before issue 16)
+    sup.on_route_built(req.token, req.build(), "")
+    assert sup.status.event == "route built"
+    out = sup.on_odometry((k + 1) * STEP, state(150.0 * 0.02 * (k + 1)), 0.02 * (k + 1))
+    assert out.command.output.hold is False and out.command.output.leg_index == 1
+
+
+def test_a_route_leg_restarted_by_a_clock_reset_is_rebuilt_elsewhere():
+    requests = []
+    sup = MissionSupervisor(replace(SupervisorSettings(), gate=TELEPORT),
+                            route_builder=requests.append)
+    sup.start()
+    sup.on_document(DOC.replace(b"waypoints\n", b"waypoints\n    reference: route\n"),
+                    "mission")
+    sup.on_odometry(STEP, state(), 0.02)
+    sup.on_route_built(requests[0].token, requests[0].build(), "")
+    assert sup.on_odometry(2 * STEP, state(3.0), 0.04).command.output.hold is False
+    sup._clock_reset(STEP)          # the gate confirmed a new time base
+    out = sup.on_odometry(3 * STEP, state(6.0), 0.06)
+    assert len(requests) == 2 and out.command is not None and sup.status.state == "hold"
+    sup.on_route_built(requests[0].token, requests[0].build(), "")   # stale: ignored
+    assert sup.guidance.awaiting_route
+    sup.on_route_built(requests[1].token, requests[1].build(), "")
+    assert sup.on_odometry(4 * STEP, state(9.0), 0.08).command.output.hold is False
+
+
+def test_a_parameter_change_validates_the_running_mission_without_decoding_it(monkeypatch):
+    import liepc_guidance.core.supervisor_io as io
+
+    f = Flight()
+    f.send(DOC)
+    f.odom(state())
+    monkeypatch.setattr(io, "load_document", lambda *a: pytest.fail("decoded again"))
+    base = f.sup.settings
+    wider = replace(base, config=replace(base.config, switch=replace(base.config.switch,
+                                                                     acceptance_radius=120.0)))
+    assert f.sup.change_settings(wider) == ""
+    assert f.sup.mission.legs[0].acceptance_radius == 120.0
+    small = replace(wider, limits=replace(wider.limits, max_bytes=20))
+    assert "limit 20" in f.sup.change_settings(small)

@@ -19,6 +19,7 @@ returns gamma to level flight (``-gamma / level_time``, bounded).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -41,7 +42,7 @@ from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import LoiterReference, RefSample, WaypointReference
-from liepc_guidance.core.route import RouteReference
+from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.types import (
     LAWS,
@@ -158,6 +159,11 @@ class Guidance:
         self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
         self._filter = StateFilter(fly.filter_time) if fly.filter_time > 0 else None
         self._lead = config.bank_lag if fly.lag_lead else 0.0
+        # Routes built elsewhere (issue 16): set by the guidance node's supervisor.
+        self.route_builder: Callable[[RouteRequest], None] | None = None
+        self._route_token = 0
+        self._awaiting: RouteRequest | None = None   # the active leg's route, being built
+        self._replanning = 0                         # token of the replan being built
         self._lag_estimator = RollLagEstimator(config.bank_lag) if fly.online_lag else None
 
     # -- mission sequencing -------------------------------------------------------------
@@ -186,6 +192,7 @@ class Guidance:
                    waypoint_index: int = 0) -> None:
         self.leg_index = index
         self.leg_start = t
+        self._awaiting = None
         leg = self.mission.legs[index]
         self.law.reset(t, self.leg_h(leg))
         pos = state.position.copy()
@@ -228,11 +235,43 @@ class Guidance:
         return max(h, fly.lag_h_factor * self.config.bank_lag,
                    fly.turn_h_factor / turn_rate_max)
 
-    def _waypoint_target(self, leg: WaypointLeg, state: AircraftState) -> Target:
+    def _waypoint_target(self, leg: WaypointLeg, state: AircraftState) -> Target | None:
         sw = self._switcher
+        if leg.reference == "route" and self.route_builder is not None:
+            # Seconds for 1000 waypoints: built elsewhere, None (the hold) until then.
+            self._route_token += 1
+            self._awaiting = RouteReference.request_for_leg(sw, state, self.params,
+                                                            token=self._route_token)
+            self.route_builder(self._awaiting)
+            return None
         if leg.reference == "route":
             return RouteReference.for_leg(leg, sw, state, self.params)
         return WaypointReference(sw.active, sw.previous, self.params.gamma_max)
+
+    @property
+    def awaiting_route(self) -> bool:
+        """True while the active leg's route is being built elsewhere (the hold flies)."""
+        return self._awaiting is not None
+
+    def install_route(self, token: int, geometry: RouteGeometry) -> bool:
+        """A route built elsewhere: the awaited leg's (True), or a replan of the one flown.
+
+        A stale token (a leg or replan superseded since) is ignored.
+        """
+        if self._awaiting is not None and token == self._awaiting.token:
+            self._target = RouteReference.from_request(self._awaiting, geometry,
+                                                       self._switcher, self.params)
+            self._target.builder = self._replan_elsewhere
+            self._awaiting = None
+            return True
+        if token == self._replanning and isinstance(self._target, RouteReference):
+            self._target.install_replan(geometry)
+        return False
+
+    def _replan_elsewhere(self, request: RouteRequest) -> None:
+        self._route_token += 1
+        self._replanning = self._route_token
+        self.route_builder(replace(request, token=self._route_token))
 
     def _advance(self, t: float, state: AircraftState, events: list[Event]) -> None:
         leg = self.mission.legs[self.leg_index]
@@ -364,8 +403,9 @@ class Guidance:
             return self._send(self.hold_output(state), dt)
         if self._switcher is not None:
             self._update_switcher(state)
-        self._advance(t, state, events)
-        if self.done:
+        if self._awaiting is None:
+            self._advance(t, state, events)
+        if self.done or self._awaiting is not None:
             return self._send(self.hold_output(state, events), dt)
         leg = self.mission.legs[self.leg_index]
         target = self._target

@@ -66,6 +66,8 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -75,12 +77,46 @@ from liepc_guidance.core.references import (
     PathTrack,
     RefSample,
 )
-from liepc_guidance.core.switching import WaypointSwitcher
+from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 
 if TYPE_CHECKING:  # only for annotations: guidance imports this module lazily
     from liepc_guidance.core.mission import WaypointLeg
     from liepc_guidance.core.types import AircraftState
 from liepc_guidance.core.route_geometry import RouteGeometry, RouteParams, build_route
+
+
+@dataclass(frozen=True)
+class RouteRequest:
+    """The inputs of one route build, numbered ``token``, to build elsewhere (issue 16).
+
+    Building the route of 1000 waypoints takes a second or more: the guidance node has it
+    built in its worker process (:meth:`build`) and installs the geometry when it comes
+    back (:meth:`~liepc_guidance.core.guidance.Guidance.install_route`).
+    """
+
+    token: int
+    start: np.ndarray          # x, y, z, psi
+    waypoints: np.ndarray      # k x 3
+    params: ModelParams        # a copy: the guidance writes its wind estimate into its own
+    switch: SwitchParams
+    origin: np.ndarray
+    route: RouteParams | None
+    wind_speed: float
+    required: tuple[bool, ...]
+
+    def build(self) -> RouteGeometry:
+        """The route geometry (:func:`~liepc_guidance.core.route_geometry.build_route`)."""
+        return build_route(self.start, self.waypoints, self.params, self.switch,
+                           origin=self.origin, route=self.route, wind_speed=self.wind_speed,
+                           required=self.required)
+
+
+def _request(start: np.ndarray, switcher: WaypointSwitcher, params: ModelParams,
+             route: RouteParams | None, wind: float, token: int = 0) -> RouteRequest:
+    """The build of the route from ``start`` through the switcher's remaining waypoints."""
+    return RouteRequest(token, start, switcher.waypoints[switcher.index:], replace(params),
+                        switcher.params, switcher.previous, route, wind,
+                        switcher.fly_over[switcher.index:])
 
 
 class RouteReference:
@@ -94,6 +130,8 @@ class RouteReference:
         self.route = route or RouteParams()
         self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
         self.replans = 0
+        self.builder: Callable[[RouteRequest], None] | None = None
+        """Set: replans are built elsewhere (:meth:`install_replan` takes the result)."""
         self._replan_from: tuple[WaypointSwitcher, ModelParams] | None = None
         self._planned_wind = 0.0
         self._index_segments()
@@ -121,17 +159,34 @@ class RouteReference:
         Starts at the switcher's active waypoint (a resumed leg skips the ones before)
         and checks switching with the switcher's own parameters.
         """
+        request = cls.request_for_leg(switcher, state, params, route)
+        return cls.from_request(request, request.build(), switcher, params)
+
+    @staticmethod
+    def request_for_leg(switcher: WaypointSwitcher, state: AircraftState, params: ModelParams,
+                        route: RouteParams | None = None, token: int = 0) -> RouteRequest:
+        """The build :meth:`for_leg` does, as a request (to build elsewhere)."""
         full = np.asarray(state.full, dtype=float)
         start = np.array([full[0], full[1], full[2], full[3]])
-        wps = switcher.waypoints[switcher.index:]
-        wind = math.hypot(*params.wind)
-        geometry = build_route(start, wps, params, switcher.params,
-                               origin=switcher.previous, route=route, wind_speed=wind,
-                               required=switcher.fly_over[switcher.index:])
-        ref = cls(geometry, params.speed, route)
+        return _request(start, switcher, params, route, math.hypot(*params.wind), token)
+
+    @classmethod
+    def from_request(cls, request: RouteRequest, geometry: RouteGeometry,
+                     switcher: WaypointSwitcher, params: ModelParams) -> RouteReference:
+        """The reference flying ``geometry`` built for ``request``.
+
+        Its replans start from the live ``switcher`` and ``params``.
+        """
+        ref = cls(geometry, params.speed, request.route)
         ref._replan_from = (switcher, params)
-        ref._planned_wind = wind
+        ref._planned_wind = request.wind_speed
         return ref
+
+    def install_replan(self, geometry: RouteGeometry) -> None:
+        """A replan built elsewhere: fly it from now on."""
+        self.geometry = geometry
+        self._index_segments()
+        self.replans += 1
 
     def _maybe_replan(self) -> None:
         """Rebuild the rest of the route with wider turns when the wind estimate grew.
@@ -150,13 +205,12 @@ class RouteReference:
         s = self._s_near
         p = self.geometry.path.pose(s)
         start = np.array([p.x, p.y, self.geometry.profile.at(s)[0], p.psi])
-        self.geometry = build_route(start, switcher.waypoints[switcher.index:], params,
-                                    switcher.params, origin=switcher.previous,
-                                    route=self.route, wind_speed=wind,
-                                    required=switcher.fly_over[switcher.index:])
+        request = _request(start, switcher, params, self.route, wind)
         self._planned_wind = wind
-        self._index_segments()
-        self.replans += 1
+        if self.builder is not None:   # built elsewhere; the current route flies meanwhile
+            self.builder(request)
+            return
+        self.install_replan(request.build())
 
     # -- geometry ------------------------------------------------------------------------
     def state_at(self, s: float) -> RefSample:

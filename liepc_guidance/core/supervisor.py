@@ -26,24 +26,23 @@ from liepc_guidance.core.mission import (
     LoiterLeg,
     Mission,
     MissionError,
-    WaypointLeg,
     mission_id,
 )
 from liepc_guidance.core.odometry_gate import OdometryGate, Rejection, Sample
 from liepc_guidance.core.resume import FileResumeStore, ResumeStore
+from liepc_guidance.core.route import RouteGeometry, RouteRequest
 from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.core.supervisor_io import (
     COUNTERS,
     Command,
     Log,
     Outputs,
-    StartRequest,
     SupervisorSettings,
     _no_log,
     parse_document,
     parse_result,
 )
-from liepc_guidance.core.types import AircraftState, GuidanceOutput
+from liepc_guidance.core.types import AircraftState, GuidanceConfig, GuidanceOutput
 
 Resume = tuple[int, int, bool]
 """(leg, waypoint, completed) where an accepted mission starts."""
@@ -67,20 +66,20 @@ class MissionSupervisor:
 
     def __init__(self, settings: SupervisorSettings, log: Log = _no_log,
                  store: ResumeStore | None = None,
-                 starter: Callable[[StartRequest], None] | None = None) -> None:
+                 route_builder: Callable[[RouteRequest], None] | None = None) -> None:
         """Idle supervisor; ``store`` defaults to the settings' resume file (if any).
 
-        ``starter`` (optional) starts missions whose first leg builds a route elsewhere
-        (the node: in its worker process); the answer comes back via :meth:`on_started`,
-        and the aircraft holds meanwhile.
+        ``route_builder`` (optional) builds routes elsewhere (the node: in its worker
+        process): a route leg's start, restart or replan; the geometry comes back via
+        :meth:`on_route_built`, and the aircraft holds (or flies the old route) meanwhile.
         """
         self.settings = settings
         self.log = log
         self.store = store if store is not None else (
             FileResumeStore(settings.resume_file) if settings.resume_file else None)
-        self.guidance = Guidance(settings.config)
+        self.route_builder = route_builder
+        self.guidance = self._new_guidance(settings.config)
         self.gate = OdometryGate(settings.gate)
-        self.starter = starter
         self.counters = dict.fromkeys(COUNTERS, 0)
         self.dt = 1.0 / settings.control_rate
         self.status = MissionStatus()
@@ -103,10 +102,9 @@ class MissionSupervisor:
         self._last_rejection = ""      # the gate's latest refusal (for the stale reason)
         self._computed_wall = -math.inf
         # Hold (loiter about where the aircraft was) with no mission, or while a route is
-        # being built elsewhere (then _building is the request's number).
+        # being built elsewhere (the guidance awaits it; _starting: the mission's start).
         self._hold: Guidance | None = None
-        self._building: int | None = None
-        self._requests = 0
+        self._starting = False
         self._first_ns: int | None = None
         # Geofence return.
         self._outside = False
@@ -118,6 +116,18 @@ class MissionSupervisor:
     def mission(self) -> Mission | None:
         """The loaded mission, or None."""
         return self._mission
+
+    def _new_guidance(self, config: GuidanceConfig) -> Guidance:
+        guidance = Guidance(config)
+        if self.route_builder is not None:
+            guidance.route_builder = self._build_route
+        return guidance
+
+    def _build_route(self, request: RouteRequest) -> None:
+        """The guidance asks for a route (a replan of the flown one while it awaits none)."""
+        self.route_builder(request)
+        if self.guidance.awaiting_route:
+            self._emit(self._progress_status("building the route"))
 
     def _take(self) -> Outputs:
         out, self._out = self._out, Outputs()
@@ -214,21 +224,23 @@ class MissionSupervisor:
         self._computed_wall = wall
         # ns / 1e9 (not ns * 1e-9): the correctly rounded k/rate, as the offline simulator.
         t, state = self._last_ns / 1e9, self._state
-        if self._mission is None or self._building is not None:
+        if self._mission is None:
             self._hold_step(t, state)
             return
         if self._pending:
             self._start(t, state)
-            if self._building is not None:
-                self._hold_step(t, state)
-                return
         elif self._restart_leg:
             self._restart_leg = False
             self._restart_current(t, state)
             self._outside, self._return = False, None  # a return loiter restarts too
         self._check_fence(t, state)
         guidance = self._return if self._outside else self.guidance
-        out = self._step(guidance, t, state)
+        out = None if guidance.awaiting_route else self._step(guidance, t, state)
+        if guidance.awaiting_route:   # its route is being built elsewhere: hold
+            if out is not None:       # this step began that leg
+                self._track_progress(out)
+            self._hold_step(t, state)
+            return
         self._computed_ns = self._last_ns
         self._answered = True
         self._out.command = Command(self._last_ns, out.bank, out.gamma_rate, out)
@@ -269,8 +281,8 @@ class MissionSupervisor:
     def _hold_step(self, t: float, state: AircraftState) -> None:
         """Loiter about where the aircraft was (no mission, or a route being built)."""
         if self._hold is None:
-            if not (self._building is not None or (self.settings.idle_hold
-                                                   and self._airborne(state))):
+            building = self.guidance.awaiting_route
+            if not (building or (self.settings.idle_hold and self._airborne(state))):
                 return
             radius = max(self.settings.hold_radius,
                          2.0 * self.settings.config.params.min_turn_radius)
@@ -278,9 +290,9 @@ class MissionSupervisor:
             leg = LoiterLeg(pattern="circle", center=(x, y), radius=radius, altitude=z)
             self._hold = Guidance(self.settings.config)
             self._hold.start(Mission(legs=[leg], name="hold"), t, state)
-            why = ("building the route" if self._building is not None
+            why = ("building the route" if building
                    else "no mission: loiter about the current position")
-            if self._building is None:
+            if not building:
                 self.counters["idle_holds"] += 1
                 self.log(logging.WARNING, f"{why} ({x:.0f}, {y:.0f}) m, radius {radius:.0f} m")
                 self._out.statuses.append(MissionStatus(
@@ -291,21 +303,22 @@ class MissionSupervisor:
         self._out.command = Command(self._last_ns, out.bank, out.gamma_rate, out)
         self.counters["commands_published"] += 1
 
-    def on_started(self, seq: int, guidance: Guidance | None, error: str) -> Outputs:
-        """The answer to a :class:`StartRequest`: fly the started guidance, or keep holding."""
-        if seq != self._building:
-            return self._take()  # superseded by another mission meanwhile
-        self._building = None
-        if guidance is None:
-            self._hold_reason = error
-            self._building = -1  # keep holding; a new mission replaces this one
-            self.log(logging.ERROR, f"{error}: holding")
-            self._emit(self._progress_status("cannot start: holding"))
+    def on_route_built(self, token: int, geometry: RouteGeometry | None,
+                       error: str) -> Outputs:
+        """A route built elsewhere (``token`` of its request): fly it, or keep holding."""
+        if geometry is None:
+            if self.guidance.awaiting_route:
+                self._hold_reason = f"cannot build the route: {error}"
+                self.log(logging.ERROR, f"{self._hold_reason}: holding")
+                self._emit(self._progress_status("cannot build the route: holding"))
             return self._take()
-        self.guidance, self._hold = guidance, None
-        leg, waypoint, _ = self._resume
-        note = f"resumed at leg {leg} waypoint {waypoint}" if (leg or waypoint) else "started"
-        self._emit(self._progress_status(f"{note} (route built)"))
+        if self.guidance.install_route(token, geometry):
+            leg, waypoint, _ = self._resume
+            note = ("route built" if not self._starting else "started (route built)"
+                    if not (leg or waypoint) else f"resumed at leg {leg} waypoint {waypoint} "
+                    "(route built)")
+            self._hold, self._starting = None, False
+            self._emit(self._progress_status(note))
         return self._take()
 
     def on_wall_tick(self, wall: float) -> Outputs:
@@ -349,17 +362,10 @@ class MissionSupervisor:
             self.guidance.mission, self.guidance.done = self._mission, True
             self._emit(self._progress_status("mission already completed"))
             return
-        first = self._mission.legs[leg]
-        if (self.starter is not None and isinstance(first, WaypointLeg)
-                and first.reference == "route"):
-            # Building the route takes seconds for 1000 waypoints: elsewhere, holding.
-            self._requests += 1
-            self._building = self._requests
-            self.starter(StartRequest(self._building, self.settings.config, self._mission, t,
-                                      state, leg, waypoint))
-            self._emit(self._progress_status("building the route"))
-            return
         self.guidance.start(self._mission, t, state, leg_index=leg, waypoint_index=waypoint)
+        if self.guidance.awaiting_route:   # "building the route"; started once it is built
+            self._starting = True
+            return
         note = f"resumed at leg {leg} waypoint {waypoint}" if (leg or waypoint) else "started"
         self._emit(self._progress_status(note))
 
@@ -375,7 +381,7 @@ class MissionSupervisor:
             return "stale_odometry"
         if self._outside:
             return "outside_fence"
-        if self._hold_reason or self._building is not None:
+        if self._hold_reason or self.guidance.awaiting_route:
             return "hold"
         if self._pending:
             return "accepted"
@@ -505,8 +511,8 @@ class MissionSupervisor:
         self._resume = resume or (_resume_of(hint) if hint else (0, 0, False))
         self._mission, self._doc, self._pending = mission, document, True
         self._outside, self._return, self._restart_leg = False, None, False
-        self._hold, self._building, self._hold_reason = None, None, ""
-        self.guidance = Guidance(self.settings.config)
+        self._hold, self._starting, self._hold_reason = None, False, ""
+        self.guidance = self._new_guidance(self.settings.config)
         self.status = MissionStatus(mission_id=mid, name=mission.name)
         self.log(logging.INFO, f"mission {mid} ({mission.name or 'unnamed'}, "
                                f"{len(mission.legs)} legs) accepted from {source}")
@@ -590,12 +596,12 @@ class MissionSupervisor:
                     "change it when idle or after completion")
         mission = None
         if self._mission is not None:
-            try:
-                mission = parse_document(self._doc, new)
+            try:   # from its decoded tree: no YAML on this thread (a 256 KiB list: 3 s)
+                mission = parse_document(self._doc, new, tree=self._mission.source)
             except MissionError as exc:
                 return f"the running mission would be rejected with the new values: {exc}"
         try:
-            guidance = Guidance(new.config)
+            guidance = self._new_guidance(new.config)
         except (ValueError, ImportError) as exc:
             return f"cannot build the guidance: {exc}"
         self.settings, self.dt = new, 1.0 / new.control_rate

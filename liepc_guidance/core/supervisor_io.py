@@ -21,7 +21,7 @@ from liepc_guidance.core.mission import (
 )
 from liepc_guidance.core.odometry_gate import GateParams
 from liepc_guidance.core.status import MissionStatus
-from liepc_guidance.core.types import AircraftState, GuidanceConfig, GuidanceOutput
+from liepc_guidance.core.types import GuidanceConfig, GuidanceOutput
 
 HISTORY_WINDOW = 15.0
 """Seconds after start-up during which latched statuses may move a mission's resume point."""
@@ -110,19 +110,6 @@ class Command:
     output: GuidanceOutput | None = None
 
 
-@dataclass(frozen=True)
-class StartRequest:
-    """Start ``mission`` at (``t``, ``state``) from ``leg``/``waypoint`` elsewhere (a route)."""
-
-    seq: int
-    config: GuidanceConfig
-    mission: Mission
-    t: float
-    state: AircraftState
-    leg: int = 0
-    waypoint: int = 0
-
-
 @dataclass
 class Outputs:
     """What one supervisor call asks the node to publish, in this order."""
@@ -144,10 +131,18 @@ def _no_log(level: int, text: str, throttle: float = 0.0, key: str = "") -> None
     """Discard (tests that do not look at the log)."""
 
 
-def parse_document(document: bytes, settings: SupervisorSettings) -> Mission:
-    """The mission of ``document`` under ``settings``; raises :class:`MissionError`."""
+def parse_document(document: bytes, settings: SupervisorSettings,
+                   tree: dict | None = None) -> Mission:
+    """The mission of ``document`` under ``settings``; raises :class:`MissionError`.
+
+    ``tree``: the document already decoded (an accepted mission's ``source``), so only
+    its size is checked against the limits again, not its text decoded (seconds of YAML).
+    """
+    if tree is not None and len(document) > settings.limits.max_bytes:
+        raise MissionError(f"document is {len(document)} bytes, limit "
+                           f"{settings.limits.max_bytes}")
     # Legs without their own acceptance radius get the guidance's (the node parameter).
-    return parse_mission(load_document(document, settings.limits),
+    return parse_mission(load_document(document, settings.limits) if tree is None else tree,
                          settings.config.params.min_turn_radius, settings.limits,
                          settings.fence, origin=settings.origin,
                          acceptance_radius=settings.config.switch.acceptance_radius)

@@ -47,12 +47,12 @@ from std_msgs.msg import String
 from liepc_guidance import interfaces
 from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
 from liepc_guidance.core.mission import MissionError
+from liepc_guidance.core.route import RouteRequest
 from liepc_guidance.core.supervisor import MissionSupervisor
 from liepc_guidance.core.supervisor_io import (
     HISTORY_WINDOW,
     Command,
     Outputs,
-    StartRequest,
     SupervisorSettings,
 )
 from liepc_guidance.ros import params as node_params
@@ -70,7 +70,7 @@ from liepc_guidance.ros.mission_intake import (
     IntakeSettings,
     IntakeSpec,
 )
-from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, StartResult
+from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, RouteResult
 from liepc_guidance.ros.parse_worker import ParseWorker
 from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos, subscription_qos
 from liepc_guidance.ros.qos_watch import QosWatch
@@ -90,7 +90,7 @@ class GuidanceNode(Node):
         if values["resume_file"] == "auto":
             values["resume_file"] = self._state_file()
         self.sup = MissionSupervisor(node_params.settings_from(values), log=self._log,
-                                     starter=self._start_elsewhere)
+                                     route_builder=self._build_elsewhere)
         self._sim_clock = bool(self.get_parameter("use_sim_time").value)
         self._parsed: queue.SimpleQueue = queue.SimpleQueue()
         self._jobs: dict[int, tuple[str, SupervisorSettings]] = {}
@@ -314,11 +314,11 @@ class GuidanceNode(Node):
             self.counters["missions_superseded"] += 1
         return None
 
-    def _start_elsewhere(self, request: StartRequest) -> None:
-        """The supervisor's starter: build the route in the worker process."""
+    def _build_elsewhere(self, request: RouteRequest) -> None:
+        """The supervisor's route builder: build the route in the worker process."""
         self._parser.submit(request)
 
-    def _from_worker(self, result: ParseResult | StartResult | IntakeResult | IntakeRejected
+    def _from_worker(self, result: ParseResult | RouteResult | IntakeResult | IntakeRejected
                      ) -> None:
         """On the worker's reader thread: queue for the executor, wake it."""
         self._parsed.put(result)
@@ -330,9 +330,9 @@ class GuidanceNode(Node):
                 result = self._parsed.get_nowait()
             except queue.Empty:
                 return
-            if isinstance(result, StartResult):
-                self._guarded("starting a route mission", self.sup.on_started, result.seq,
-                              result.guidance, result.error)
+            if isinstance(result, RouteResult):
+                self._guarded("installing a built route", self.sup.on_route_built,
+                              result.token, result.geometry, result.error)
             elif isinstance(result, IntakeResult | IntakeRejected):
                 self._guarded("applying a received mission", self._apply_intake, result)
             else:

@@ -11,9 +11,9 @@ import contextlib
 import time
 from dataclasses import dataclass
 
-from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.mission import Mission, MissionError, mission_id
-from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings, parse_document
+from liepc_guidance.core.route import RouteGeometry, RouteRequest
+from liepc_guidance.core.supervisor_io import SupervisorSettings, parse_document
 from liepc_guidance.ros.conversions import path_to_document
 from liepc_guidance.ros.visualization import serialized_visuals
 
@@ -49,26 +49,22 @@ class ParseResult:
 
 
 @dataclass(frozen=True)
-class StartResult:
-    """The started guidance (pickled across; identical commands), or the error."""
+class RouteResult:
+    """The route built for the request ``token``, or the error."""
 
-    seq: int
-    guidance: Guidance | None
+    token: int
+    geometry: RouteGeometry | None
     error: str
     seconds: float
 
 
-def run_start(job: StartRequest) -> StartResult:
-    """Build and start the guidance for ``job``; never raises."""
+def run_route(job: RouteRequest) -> RouteResult:
+    """Build the route of ``job``; never raises."""
     begin = time.monotonic()
     try:
-        guidance = Guidance(job.config)
-        guidance.start(job.mission, job.t, job.state, leg_index=job.leg,
-                       waypoint_index=job.waypoint)
-        return StartResult(job.seq, guidance, "", time.monotonic() - begin)
+        return RouteResult(job.token, job.build(), "", time.monotonic() - begin)
     except Exception as exc:  # noqa: BLE001 - reported, the node holds
-        return StartResult(job.seq, None, f"cannot start the mission: {exc!r}",
-                           time.monotonic() - begin)
+        return RouteResult(job.token, None, repr(exc), time.monotonic() - begin)
 
 
 def _path_document(raw: bytes, settings: SupervisorSettings) -> bytes:

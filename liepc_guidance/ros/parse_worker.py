@@ -11,10 +11,10 @@ ever copies bytes into a pipe.
   documents delay the operator's real mission by at most one parse, not twenty.
 * A job that takes longer than ``timeout`` seconds kills the worker; the job is answered
   with an error and a fresh worker takes the next one. A worker that dies is restarted.
-* Starting a mission whose first leg is a ``reference: route`` leg (building the route
-  takes seconds for 1000 waypoints) is a :class:`StartRequest`: the started
-  :class:`~liepc_guidance.core.guidance.Guidance` comes back pickled (it commands
-  identically) while the node holds.
+* Building a route (a ``reference: route`` leg starting or restarting, a replan in wind:
+  seconds for 1000 waypoints) is a :class:`~liepc_guidance.core.route.RouteRequest`;
+  the geometry comes back (:class:`~liepc_guidance.ros.parse_jobs.RouteResult`) while the
+  node holds, or flies the old route.
 * With an :class:`~liepc_guidance.ros.mission_intake.IntakeSpec` the worker also takes
   ``mission`` and ``mission/path`` from DDS itself (:mod:`liepc_guidance.ros.mission_intake`):
   a huge sample is reassembled and copied in this process, never in the node's. Its
@@ -37,7 +37,8 @@ from collections.abc import Callable
 from dataclasses import replace
 
 from liepc_guidance.core.mission import mission_id
-from liepc_guidance.core.supervisor_io import StartRequest, SupervisorSettings
+from liepc_guidance.core.route import RouteRequest
+from liepc_guidance.core.supervisor_io import SupervisorSettings
 from liepc_guidance.ros.mission_intake import (
     IntakeBusy,
     IntakeRejected,
@@ -46,7 +47,7 @@ from liepc_guidance.ros.mission_intake import (
     IntakeSpec,
     MissionIntake,
 )
-from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, StartResult, run_job, run_start
+from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, RouteResult, run_job, run_route
 
 WORKER_NICENESS = 15
 """Added niceness of the worker process: on a small machine the node and the plant must
@@ -57,7 +58,7 @@ STARTUP_TIMEOUT = 60.0
 READY = "ready"
 """The worker's first message: imports done, the timeout of a job starts at its send."""
 
-Message = ParseResult | StartResult | IntakeResult | IntakeRejected | IntakeBusy
+Message = ParseResult | RouteResult | IntakeResult | IntakeRejected | IntakeBusy
 """What ``on_result`` receives."""
 
 
@@ -92,7 +93,7 @@ def _serve(conn, intake: IntakeSpec | None = None) -> None:
         send(READY)
         while True:
             job = jobs.get()
-            send(run_start(job) if isinstance(job, StartRequest) else run_job(job))
+            send(run_route(job) if isinstance(job, RouteRequest) else run_job(job))
     except (EOFError, OSError, KeyboardInterrupt):
         pass
 
@@ -114,10 +115,10 @@ class ParseWorker:
         self._intake_update: IntakeSettings | None = None
         self._ctx = multiprocessing.get_context("spawn")
         self._lock = threading.Lock()
-        self._busy: ParseJob | StartRequest | None = None
+        self._busy: ParseJob | RouteRequest | None = None
         self._busy_since = 0.0
         self._pending: ParseJob | None = None
-        self._pending_start: StartRequest | None = None
+        self._pending_start: RouteRequest | None = None
         self._closed = False
         self.restarts = 0
         self._reader: threading.Thread | None = None
@@ -160,17 +161,17 @@ class ParseWorker:
                            os.getpriority(os.PRIO_PROCESS, 0) + WORKER_NICENESS)
         child.close()
 
-    def submit(self, job: ParseJob | StartRequest) -> ParseJob | StartRequest | None:
+    def submit(self, job: ParseJob | RouteRequest) -> ParseJob | RouteRequest | None:
         """Queue ``job``; returns the waiting job of its kind it superseded, if any.
 
-        Parse jobs and start jobs have one waiting slot each; a waiting start job goes
-        first (it is the mission about to fly). Never blocks: the reader thread writes
+        Parse jobs and route builds have one waiting slot each; a waiting route goes
+        first (the aircraft holds for it). Never blocks: the reader thread writes
         the job into the pipe (a 256 KiB job does not fit the pipe buffer, and the worker
         may still be starting).
         """
         self._ensure_started()
         with self._lock:
-            if isinstance(job, StartRequest):
+            if isinstance(job, RouteRequest):
                 superseded, self._pending_start = self._pending_start, job
             else:
                 superseded, self._pending = self._pending, job
@@ -193,7 +194,7 @@ class ParseWorker:
         return (self._busy is not None or self._pending is not None
                 or self._pending_start is not None)
 
-    def _next_job(self) -> ParseJob | StartRequest | IntakeSettings | None:
+    def _next_job(self) -> ParseJob | RouteRequest | IntakeSettings | None:
         with self._lock:
             if self._intake_update is not None:
                 update, self._intake_update = self._intake_update, None
@@ -287,14 +288,14 @@ class ParseWorker:
             self._on_result(IntakeRejected(intake_job.mid, f"{intake_job.source}: {why}"))
         if job is None:
             return
-        if isinstance(job, StartRequest):
-            self._finish(StartResult(job.seq, None, why, took))
+        if isinstance(job, RouteRequest):
+            self._finish(RouteResult(job.token, None, why, took))
             return
         document = job.payload if job.kind == "mission" else b""
         self._finish(ParseResult(job.seq, job.source, job.settings, document,
                                  mission_id(job.payload), None, why, took))
 
-    def _finish(self, result: ParseResult | StartResult) -> None:
+    def _finish(self, result: ParseResult | RouteResult) -> None:
         with self._lock:
             self._busy = None
         self._on_result(result)
