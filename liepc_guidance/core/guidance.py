@@ -41,9 +41,22 @@ from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.npfg import NPFGLaw
-from liepc_guidance.core.references import LoiterReference, RefSample, WaypointReference
+from liepc_guidance.core.references import (
+    LoiterReference,
+    RefSample,
+    SegmentPath,
+    WaypointReference,
+    wrap_angle,
+)
 from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
+from liepc_guidance.core.turnaround import (
+    TURN_RADIUS_FACTOR,
+    PlannedTurn,
+    TurnGeometry,
+    fly_over_flags,
+    plan_turn,
+)
 from liepc_guidance.core.types import (
     LAWS,
     AircraftState,
@@ -53,6 +66,10 @@ from liepc_guidance.core.types import (
     GuidanceOutput,
     Target,
 )
+
+APPROACH_RADII = 3.0
+"""A fly-over waypoint is approached on a planned path from this many plan radii
+(core.turnaround; :meth:`Guidance._plan_approach`)."""
 
 TEARDROP_MARGIN = 1.3
 """Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
@@ -109,6 +126,16 @@ class LiePCLaw:
                                                  self.level_time)])
 
 
+def _inside_turn(state: AircraftState, point: np.ndarray, radius: float) -> bool:
+    """True if ``point`` is inside the aircraft's turn circle (``radius``) on its side."""
+    x, y, psi = float(state.full[0]), float(state.full[1]), float(state.full[3])
+    c, sn = math.cos(psi), math.sin(psi)
+    dx, dy = float(point[0]) - x, float(point[1]) - y
+    side = 1.0 if c * dy - sn * dx >= 0.0 else -1.0
+    cx, cy = x - side * radius * sn, y + side * radius * c
+    return math.hypot(float(point[0]) - cx, float(point[1]) - cy) < radius
+
+
 def level_rate(gamma: float, params: ModelParams, level_time: float) -> float:
     """Flight-path-angle rate that returns gamma to level flight, rad/s (bounded)."""
     rate = -gamma / level_time
@@ -148,6 +175,7 @@ class Guidance:
         self._target: Target | None = None
         self._switcher: WaypointSwitcher | None = None
         self._leg_switch: SwitchParams | None = None  # the leg's own (mission) switching
+        self._approach_planned = -1  # waypoint whose approach was planned (this leg)
         self._leg_duration: float | None = None
         self._wind = np.zeros(2)
         self._last_t: float | None = None
@@ -174,6 +202,10 @@ class Guidance:
             raise ValueError(f"leg index {leg_index} out of range")
         self.mission = mission
         self.done = False
+        if self._last_t is None:
+            # The first sample sets the wind estimate (as the first step would), so the
+            # first leg's turns are planned for the wind.
+            self._update_wind(t, state)
         self._begin_leg(leg_index, t, state, waypoint_index)
 
     @property
@@ -204,22 +236,41 @@ class Guidance:
                                                    leg.switching == "variable_range"})
             # A baseline imposes its flight stack's rule (see GuidanceLaw.switch_params).
             sp = self.law.switch_params(self._leg_switch, self._ground_speed(state))
-            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, leg.fly_over)
+            fly_over = leg.fly_over
+            if self._plans_turns(leg):
+                fly_over = fly_over_flags(pos, leg.waypoints, self._ground_turn_radius(),
+                                          sp.max_switch_fraction, self._fly.max_fly_by_turn,
+                                          leg.fly_over)
+            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, fly_over)
             self._switcher.resume_at(waypoint_index)
+            self._approach_planned = -1
             self._leg_duration = None
-            self._target = self._waypoint_target(leg, state)
+            self._target = self._waypoint_target(leg, state, start=True)
         else:
             self._switcher = None
-            ref = LoiterReference(leg.path(), leg.altitude, self.params.speed,
+            ref = LoiterReference(self._pattern(leg), leg.altitude, self.params.speed,
                                   entry=leg.entry, phase=leg.phase,
                                   join_radius_factor=self.config.flyable.join_radius_factor)
-            ref.start(t, (pos[0], pos[1], float(state.full[3])), rmin)
+            # The join is planned at the ground turn radius in the estimated wind (with
+            # turn planning): at 1.1 R_min a 10 m/s wind (1.14 R_min) made it unflyable.
+            join = self._ground_turn_radius() if self._fly.turn_planning else rmin
+            ref.start(t, (pos[0], pos[1], float(state.full[3])), join)
             self._target = ref
             lap = ref.path.length / self.params.speed
             join = ref.join_length / self.params.speed  # 'turns' count laps on the pattern
             self._leg_duration = (leg.duration if leg.duration is not None
                                   else leg.turns * lap + join if leg.turns is not None
                                   else None)
+
+    def _pattern(self, leg: LoiterLeg) -> SegmentPath:
+        """The loiter pattern flown: with curvature ramps for a lagging bank (if on)."""
+        ramp = self._fly.ramp_lag_factor * self.config.bank_lag * self.params.speed
+        if ramp > 0.0 and leg.pattern != "circle":
+            try:
+                return leg.path(ramp)
+            except ValueError:
+                pass  # straights too short for the ramps: the nominal pattern
+        return leg.path()
 
     def leg_h(self, leg: WaypointLeg | LoiterLeg) -> float:
         """Prediction interval a leg starts with: its own, else the configured default."""
@@ -235,7 +286,17 @@ class Guidance:
         return max(h, fly.lag_h_factor * self.config.bank_lag,
                    fly.turn_h_factor / turn_rate_max)
 
-    def _waypoint_target(self, leg: WaypointLeg, state: AircraftState) -> Target | None:
+    def _plans_turns(self, leg: WaypointLeg) -> bool:
+        """Fly-over and turn-around planning on this leg (FlyableParams.turn_planning)."""
+        return self._fly.turn_planning and leg.reference == "waypoint"
+
+    def _ground_turn_radius(self) -> float:
+        """R_min over the ground in the estimated wind (downwind, the widest), m."""
+        p = self.params
+        return p.min_turn_radius * ((p.speed + math.hypot(*p.wind)) / p.speed) ** 2
+
+    def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
+                         start: bool = False) -> Target | None:
         sw = self._switcher
         if leg.reference == "route" and self.route_builder is not None:
             # Seconds for 1000 waypoints: built elsewhere, None (the hold) until then.
@@ -246,7 +307,82 @@ class Guidance:
             return None
         if leg.reference == "route":
             return RouteReference.for_leg(leg, sw, state, self.params)
-        return WaypointReference(sw.active, sw.previous, self.params.gamma_max)
+        ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max)
+        if not self._plans_turns(leg):
+            return ref
+        geo = self._turn_geometry(state, start)
+        return ref if geo is None else self._planned(ref, state, geo)
+
+    def _turn_geometry(self, state: AircraftState, start: bool) -> TurnGeometry | None:
+        """The waypoints around the turn to plan now, or None when none is needed.
+
+        After a fly-over waypoint: always. At the start of a leg: when the first waypoint
+        lies inside the turn circle (no turn reaches it); a near fly-over one is planned
+        for on the approach (:meth:`_plan_approach`).
+        """
+        sw = self._switcher
+        i = sw.index
+        wps = sw.waypoints
+        after = wps[i + 1] if i + 1 < len(wps) else None
+        radius = self._ground_turn_radius()
+        if start:
+            if not _inside_turn(state, sw.active, radius):
+                return None
+            return TurnGeometry(sw.active, None, None, after, state.position.copy(),
+                                sw.fly_over[i], join=False)
+        if i == 0 or not sw.fly_over[i - 1]:
+            return None
+        previous = wps[i - 1]
+        side_ref = sw.origin if i == 1 else wps[i - 2]
+        anticipation = 0.0
+        if after is not None and not sw.fly_over[i]:
+            turn = abs(wrap_angle(math.atan2(after[1] - sw.active[1], after[0] - sw.active[0])
+                                  - math.atan2(sw.active[1] - previous[1],
+                                               sw.active[0] - previous[0])))
+            anticipation = radius * math.tan(min(turn, math.radians(179.0)) / 2.0)
+        return TurnGeometry(sw.active, previous, side_ref, after, previous, sw.fly_over[i],
+                            anticipation)
+
+    def _plan_approach(self, leg: WaypointLeg, state: AircraftState) -> None:
+        """Plan the arrival at a near fly-over waypoint (once per waypoint).
+
+        Within ``APPROACH_RADII`` plan radii of a fly-over waypoint with a turn after it,
+        and not on a plan, the aircraft flies a Dubins path to the waypoint arriving with
+        the heading that is best for the turn after it (core.turnaround), instead of
+        arriving on the leg's course and swinging wide.
+        """
+        sw = self._switcher
+        i = sw.index
+        if (not self._plans_turns(leg) or sw.done or self._approach_planned == i
+                or not sw.fly_over[i] or i + 1 >= len(sw.waypoints)):
+            return
+        target = self._target
+        if isinstance(target, PlannedTurn) and not target.finished:
+            return
+        rho = TURN_RADIUS_FACTOR * self._ground_turn_radius()
+        if math.hypot(*(sw.active[:2] - state.position[:2])) > APPROACH_RADII * rho:
+            return
+        self._approach_planned = i
+        side_ref = None if i == 0 else sw.origin if i == 1 else sw.waypoints[i - 2]
+        geo = TurnGeometry(sw.active, sw.previous.copy(), side_ref, sw.waypoints[i + 1],
+                           sw.previous.copy(), True, join=False)
+        leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
+        self._target = self._planned(leg_ref, state, geo)
+
+    def _planned(self, ref: WaypointReference, state: AircraftState,
+                 geo: TurnGeometry) -> Target:
+        """``ref`` after the plan for ``geo`` from the aircraft's (led) pose, if any."""
+        full = state.full
+        if self._lead > 0.0:
+            # From where the aircraft will be once a new bank takes effect (the law flies
+            # the led state too): a lagging roll then starts on the plan, not behind it.
+            full = lead_state(full, self.params, self._bank.bank, self._lead)
+        p = self.params
+        course = math.atan2(p.speed * math.sin(full[3]) + p.wind[1],
+                            p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
+        plan = plan_turn((float(full[0]), float(full[1]), course), geo,
+                         TURN_RADIUS_FACTOR * self._ground_turn_radius())
+        return ref if plan is None else PlannedTurn(plan, ref, p.speed)
 
     @property
     def awaiting_route(self) -> bool:
@@ -408,16 +544,26 @@ class Guidance:
         if self.done or self._awaiting is not None:
             return self._send(self.hold_output(state, events), dt)
         leg = self.mission.legs[self.leg_index]
+        if isinstance(leg, WaypointLeg):
+            self._plan_approach(leg, state)
         target = self._target
         pos = state.position
         target.set_wind(self.params.wind)
         gain = self._fly.carrot_gain
-        if isinstance(target, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
-            target.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
+        leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
+        if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
+            leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
         t_law, law_state = self._law_view(t, state)
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
-            # Teardrop rule, with a margin: the law flies its turns a little wider.
-            target.turn_radius = TEARDROP_MARGIN * self._switcher.turn_radius
+            # Teardrop rule, with a margin: the law flies its turns a little wider. With
+            # turn planning the plans handle the turns, and the rule is left at the
+            # ground turn radius itself (so a reachable waypoint is never looped, as
+            # waypoints_three_wind's first one was) except for a leg's last waypoint
+            # (the top or bottom of a climb spiral, which the margin brings within the
+            # acceptance radius).
+            last = self._switcher.index == len(self._switcher.waypoints) - 1
+            margin = TEARDROP_MARGIN if not self._fly.turn_planning or last else 1.0
+            target.turn_radius = margin * self._switcher.turn_radius
             target.heading = float(law_state.full[3])
         ref = self._condition(target.sample(t_law, law_state.position), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
