@@ -131,6 +131,8 @@ def test_status_message_round_trip_and_levels():
             "waypoints_completed", "name", "event"} <= keys
     back = status_from_msg(msg)
     assert (back.state, back.leg, back.waypoint, back.legs_completed) == ("active", 1, 2, 1)
+    assert status_from_msg(status_to_msg(MissionStatus(stamp_ns=1_234_567_890_123))).stamp_ns \
+        == 1_234_567_890_123
     levels = {state: status_to_msg(MissionStatus(state=state)).level
               for state in ("active", "rejected", "stale_odometry", "outside_fence", "hold")}
     assert levels == {"active": DiagnosticStatus.OK, "rejected": DiagnosticStatus.ERROR,
@@ -203,3 +205,28 @@ def test_cli_and_bringup_refuse_bad_files_before_any_ros(tmp_path, capsys):
     assert bringup.main(["--mission", str(tmp_path / "missing.yaml")]) == 2
     assert bringup.main(["--mission", str(bad), "--realtime-factor", "0"]) == 2
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_bag_reader_puts_a_status_on_its_own_update_whatever_the_receive_order():
+    """A status recorded before its command still belongs to its own update.
+
+    Status and command are two publishers with no order between them at a recorder; a
+    status without a stamp (an older bag) falls back to the bag order.
+    """
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from liepc_guidance.bags.reader import Stamped, _status_records
+    origin = 10_000_000_000
+    cmds = Stamped(seq=np.array([1, 3, 5]), bag_ns=np.zeros(3, np.int64),
+                   stamp_ns=origin + np.array([0, 20, 40]) * 1_000_000,
+                   values=np.zeros((3, 3)))
+    def as_read(status):   # as rosbags deserialises it (level an int, not bytes)
+        msg = status_to_msg(status)
+        return SimpleNamespace(level=msg.level[0], message=msg.message, values=msg.values)
+
+    early = as_read(MissionStatus(state="active", stamp_ns=origin + 40_000_000))
+    old = as_read(MissionStatus(state="active"))   # no stamp: an older bag
+    records = _status_records([(4, early), (4, old)], cmds, origin)
+    assert [round(r.t, 3) for r in records] == [0.04, 0.02]

@@ -99,6 +99,17 @@ def test_no_command_before_a_mission_then_accepted_started_and_answered():
     assert f.sup.counters["commands_published"] == 2
 
 
+def test_statuses_carry_the_stamp_of_their_update():
+    f = Flight()
+    assert f.last.stamp_ns == 0                      # start-up: no update yet
+    f.odom(state())
+    f.send(DOC)
+    assert [s.stamp_ns for s in f.statuses[-2:]] == [f.stamp, f.stamp]
+    out = f.odom(state(3000.0, 0.0, 0.0, 1.57))      # waypoint 0 reached in this update
+    assert out.statuses and all(s.stamp_ns == f.stamp == out.command.stamp_ns
+                                for s in out.statuses)
+
+
 def test_a_mission_accepted_without_odometry_starts_at_the_first():
     f = Flight()
     out = f.send(DOC)

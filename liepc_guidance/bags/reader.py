@@ -10,10 +10,11 @@ control update, like the offline simulator's result.
 Alignment: every ``cmd`` answers one odometry message and carries its stamp, and
 ``guidance/reference`` and ``guidance/error`` carry it too, so rows are joined on the
 header stamp (exactly, in ns); the state is the odometry with that stamp. Mission status
-has no stamp: the guidance node publishes it right after the command of the update that
-caused it, so a status belongs to the update of the last ``cmd`` before it in the bag's
-message order (which is the recorder's receive order; bag times under simulated time are
-too coarse to tell). Without commands, the last odometry before it. Time 0 is the first
+(a DiagnosticStatus, no header) carries the odometry stamp of its update as the key-value
+``stamp_ns``: the status is put there, whatever order the recorder received it in. A
+status without one (older bags) belongs to the update of the last ``cmd`` before it in the
+bag's message order (the recorder's receive order; bag times under simulated time are too
+coarse to tell), without commands to the last odometry before it. Time 0 is the first
 control update. Gaps in the odometry stamps (messages the recorder never received) are
 reported in :attr:`RecordedFlight.warnings`.
 
@@ -362,14 +363,16 @@ def _odom_state(odom: Stamped, min_speed: float = 1.0) -> np.ndarray:
 def _status_records(status: list, answers: Stamped, origin: int) -> list[StatusRecord]:
     """Status messages on the flight time axis (see the module docstring).
 
-    Each gets the stamp of the last ``answers`` message (commands, or odometry) before it
-    in bag order.
+    Each gets its own ``stamp_ns`` key-value, or (without one) the stamp of the last
+    ``answers`` message (commands, or odometry) before it in bag order.
     """
     records = []
     for seq, msg in sorted(status, key=lambda s: s[0]):
-        j = int(np.searchsorted(answers.seq, seq)) - 1
-        stamp = answers.stamp_ns[max(j, 0)] if answers.seq.size else origin
         values = {kv.key: kv.value for kv in msg.values}
+        stamp = _int(values.get("stamp_ns"), 0)
+        if stamp <= 0:
+            j = int(np.searchsorted(answers.seq, seq)) - 1
+            stamp = answers.stamp_ns[max(j, 0)] if answers.seq.size else origin
         records.append(StatusRecord((int(stamp) - origin) / 1e9, int(msg.level), msg.message,
                                     values))
     return records

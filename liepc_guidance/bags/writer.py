@@ -472,8 +472,9 @@ def write_flight_bag(path: str | Path, series: FlightSeries, mission_document: s
             while s_index < len(statuses) and statuses[s_index][0] == k:
                 event = statuses[s_index][1]
                 legs_done += event is not None and event.kind is EventKind.LEG_COMPLETED
-                values = _status_values(series, k, event, ident, legs_done,
-                                        mission_name=_mission_name(mission_document))
+                values = {**_status_values(series, k, event, ident, legs_done,
+                                           mission_name=_mission_name(mission_document)),
+                          "stamp_ns": str(ns[k])}
                 text = str(event) if event is not None else "tracking"
                 bag.write(h["mission/status"], ns[k], build.serialize(
                     build.status(values, 0, f"{values['state']}: {text}")))

@@ -40,6 +40,10 @@ class MissionStatus:
         name: the mission's name.
         event: the text of what happened (an :class:`Event` or a note), for people.
         mission_event: the typed event, when the status reports one.
+        stamp_ns: odometry stamp (ns, the plant's clock) of the last control update before
+            the status, i.e. of the command it goes with (0 = none yet). DiagnosticStatus
+            has no header, and the status may reach a recorder before or after its
+            command: with this a bag puts every event on its own update.
     """
 
     mission_id: str = ""
@@ -53,6 +57,7 @@ class MissionStatus:
     name: str = ""
     event: str = ""
     mission_event: Event | None = None
+    stamp_ns: int = 0
 
     @property
     def level(self) -> Level:

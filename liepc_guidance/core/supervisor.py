@@ -131,6 +131,8 @@ class MissionSupervisor:
 
     def _take(self) -> Outputs:
         out, self._out = self._out, Outputs()
+        stamp = self._last_ns or 0   # the update these statuses come from (or the last one)
+        out.statuses = [replace(s, stamp_ns=stamp) for s in out.statuses]
         return out
 
     # -- start-up -----------------------------------------------------------------------------
