@@ -11,6 +11,9 @@ Shkel & Lumelsky (2001), "Classification of the Dubins set".
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+
+from liepc_guidance.core.clothoid import transition_moves
 
 TWO_PI = 2.0 * math.pi
 
@@ -105,3 +108,107 @@ def dubins_length(start: tuple[float, float, float], goal: tuple[float, float, f
                   rho: float) -> float:
     """Length (m) of the shortest Dubins path from ``start`` to ``goal`` with radius ``rho``."""
     return min(sum(w[1:]) for w in _words(*_normalised(start, goal, rho))) * rho
+
+
+NEGLIGIBLE_MOVE = 0.02
+"""A join move shorter than this many join radii is not a bank change (RollLimits)."""
+
+
+@dataclass(frozen=True)
+class RollLimits:
+    """How fast an airframe changes its turn: the cost of a join's curvature changes.
+
+    The Dubins bound assumes instant curvature changes; an airframe whose bank lags its
+    command (time constant ``bank_lag``, s) and rolls at most ``bank_rate_max`` (rad/s,
+    0 = no limit) needs time for each one, and a short arc between two reversals is not
+    flown at all (the f16 from the centre of its loiter: the shortest join's 3 s of right
+    arc between two left turns cost 20 s more than its length).
+    """
+
+    speed: float          # m/s, the airspeed the bank is computed at
+    gravity: float        # m/s^2, the model's g (turn-rate factor included)
+    bank_max: float       # rad, the bank limit (scales the lag's share)
+    bank_lag: float       # s, first-order roll time constant
+    bank_rate_max: float  # rad/s, 0 = none
+    ramp: float = 0.0     # m, curvature ramp from a straight onto a curved pattern (0 = none)
+
+    def roll_time(self, moves: list[tuple], start_kappa: float, end_kappa: float,
+                  rho: float) -> float:
+        """Seconds the curvature changes of ``moves`` cost beyond their flight time.
+
+        The bank sequence runs from ``start_kappa`` through the moves' curvatures to
+        ``end_kappa`` (1/m, positive = left). A move shorter than ``NEGLIGIBLE_MOVE``
+        of the join radius (an arc of less than ~1 deg) is left out: it moves the path by
+        centimetres and is not flown as a bank change. A change of bank
+        ``d`` costs ``d / bank_rate_max + bank_lag * d / bank_max``: the roll at the rate
+        limit plus the lag, a full tau for a change as large as the bank limit.
+        """
+        per_rad = (1.0 / self.bank_rate_max if self.bank_rate_max > 0 else 0.0) \
+            + self.bank_lag / self.bank_max
+        bank, cost = self._bank(start_kappa), 0.0
+        for move in moves:
+            if move[0] == "line":
+                length, kappa = move[1], 0.0
+            else:
+                length, kappa = abs(move[1] * move[2]), math.copysign(1.0 / move[1], move[2])
+            if length < NEGLIGIBLE_MOVE * rho:
+                continue
+            roll = per_rad * abs(self._bank(kappa) - bank)
+            # A move flown in less than the roll into it is never flown at its curvature:
+            # the aircraft cuts it and must be brought back (counted once more).
+            cost += roll + max(0.0, roll - length / self.speed)
+            bank = self._bank(kappa)
+        return cost + per_rad * abs(self._bank(end_kappa) - bank)
+
+    def _bank(self, kappa: float) -> float:
+        return math.atan(self.speed * self.speed * kappa / self.gravity)
+
+
+def _end_pose(moves: list[tuple]) -> tuple[float, float, float]:
+    """Pose (x, y, psi) after the turtle ``moves`` from (0, 0, 0)."""
+    x = y = psi = 0.0
+    for move in moves:
+        if move[0] == "line":
+            x, y = x + move[1] * math.cos(psi), y + move[1] * math.sin(psi)
+            continue
+        r, sweep = move[1], move[2]
+        side = math.copysign(r, sweep)
+        x += side * (math.sin(psi + sweep) - math.sin(psi))
+        y -= side * (math.cos(psi + sweep) - math.cos(psi))
+        psi += sweep
+    return x, y, psi
+
+
+def ramp_start(goal: tuple[float, float, float], ramp: list[tuple]) -> tuple[float, float, float]:
+    """The pose from which the turtle moves ``ramp`` end at ``goal`` (x, y, psi)."""
+    ex, ey, epsi = _end_pose(ramp)
+    psi = goal[2] - epsi
+    c, s = math.cos(psi), math.sin(psi)
+    return goal[0] - (c * ex - s * ey), goal[1] - (s * ex + c * ey), psi
+
+
+def flyable_join(start: tuple[float, float, float], path, rho: float, roll: RollLimits,
+                 samples: int = 360) -> list[tuple]:
+    """The join onto ``path`` (a closed ``SegmentPath``) the airframe flies soonest.
+
+    Every Dubins word to every sampled pattern pose (``samples`` along its length) is
+    costed as its flight time at ``roll.speed`` plus :meth:`RollLimits.roll_time` from
+    wings level to the pattern's curvature there; the cheapest one's moves. Where the
+    pattern is curved and ``roll.ramp`` > 0, the Dubins path ends at the start of a
+    curvature ramp (``clothoid.transition_moves``) that lands on the pattern, so the last
+    bank change is one the lagging bank can follow (its roll is not costed). With no lag,
+    no rate limit and no ramp this is the shortest join (the plain Dubins entry).
+    """
+    best: list[tuple] = []
+    best_cost = math.inf
+    for i in range(samples):
+        p = path.pose(path.length * i / samples)
+        goal, ramp, kappa = (p.x, p.y, p.psi), [], p.kappa
+        if roll.ramp > 0 and abs(p.kappa) > 0:
+            ramp = transition_moves(1.0 / abs(p.kappa), roll.ramp, math.copysign(1.0, p.kappa))
+            goal, kappa = ramp_start(goal, ramp), 0.0
+        for _, length, moves in dubins_paths(start, goal, rho):
+            cost = length / roll.speed + roll.roll_time(moves, 0.0, kappa, rho)
+            if cost < best_cost:
+                best, best_cost = moves + ramp, cost
+    return best

@@ -29,6 +29,7 @@ from liepc_guidance.core.controller import (
     LiePredictiveController,
     paper_weights,
 )
+from liepc_guidance.core.dubins import RollLimits
 from liepc_guidance.core.estimation import (
     BankEstimate,
     RollLagEstimator,
@@ -250,7 +251,8 @@ class Guidance:
             self._switcher = None
             ref = LoiterReference(self._pattern(leg), leg.altitude, self.params.speed,
                                   entry=leg.entry, phase=leg.phase,
-                                  join_radius_factor=self.config.flyable.join_radius_factor)
+                                  join_radius_factor=self.config.flyable.join_radius_factor,
+                                  roll=self._join_roll_limits())
             # The join is planned at the ground turn radius in the estimated wind (with
             # turn planning): at 1.1 R_min a 10 m/s wind (1.14 R_min) made it unflyable.
             join = self._ground_turn_radius() if self._fly.turn_planning else rmin
@@ -261,6 +263,15 @@ class Guidance:
             self._leg_duration = (leg.duration if leg.duration is not None
                                   else leg.turns * lap + join if leg.turns is not None
                                   else None)
+
+    def _join_roll_limits(self) -> RollLimits | None:
+        """The airframe's roll limits for the loiter join (turn planning, a lag or a rate)."""
+        fly, p = self._fly, self.params
+        if not fly.turn_planning or (self.config.bank_lag <= 0 and fly.bank_rate_max <= 0):
+            return None
+        return RollLimits(p.speed, p.gravity, p.bank_max, self.config.bank_lag,
+                          fly.bank_rate_max,
+                          ramp=fly.ramp_lag_factor * self.config.bank_lag * p.speed)
 
     def _pattern(self, leg: LoiterLeg) -> SegmentPath:
         """The loiter pattern flown: with curvature ramps for a lagging bank (if on)."""

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liepc_guidance.core.clothoid import transition_offsets, turn_moves
-from liepc_guidance.core.dubins import dubins_length, dubins_path
+from liepc_guidance.core.dubins import RollLimits, dubins_length, dubins_path, flyable_join
 
 TWO_PI = 2.0 * math.pi
 
@@ -328,8 +328,12 @@ class LoiterReference:
 
     def __init__(self, path: SegmentPath, altitude: float, speed: float,
                  entry: str = "dubins", phase: str = "time", lead: float = 0.0,
-                 join_radius_factor: float = 1.1) -> None:
-        """Create the reference; call :meth:`start` when the leg begins."""
+                 join_radius_factor: float = 1.1, roll: RollLimits | None = None) -> None:
+        """Create the reference; call :meth:`start` when the leg begins.
+
+        ``roll``: the airframe's roll limits; the path-phase join is then the one it flies
+        soonest (``dubins.flyable_join``), not the shortest.
+        """
         if entry not in ("dubins", "paper"):
             raise ValueError(f"unknown loiter entry rule {entry!r}")
         if phase not in ("time", "path"):
@@ -342,6 +346,7 @@ class LoiterReference:
         self.phase = phase
         self.lead = lead
         self.join_radius_factor = join_radius_factor
+        self.roll = roll
         self.join: SegmentPath | None = None  # Dubins join path (path phase only)
         self.t0 = 0.0
         self.s0 = 0.0
@@ -360,9 +365,12 @@ class LoiterReference:
         self.s0, self.join_length = self.dubins_entry(pose, min_turn_radius)
         if self.phase == "path":
             rho = self.join_radius_factor * min_turn_radius
-            s0_join, join_length = self.dubins_entry(pose, rho)
-            goal = self.path.pose(s0_join + join_length)
-            moves = dubins_path(pose, (goal.x, goal.y, goal.psi), rho)
+            if self.roll is not None:
+                moves = flyable_join(pose, self.path, rho, self.roll)
+            else:
+                s0_join, join_length = self.dubins_entry(pose, rho)
+                goal = self.path.pose(s0_join + join_length)
+                moves = dubins_path(pose, (goal.x, goal.y, goal.psi), rho)
             if moves:
                 self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
                 self.join_length = self.join.length
