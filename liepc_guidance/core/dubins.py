@@ -13,8 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from liepc_guidance.core.clothoid import transition_moves
-
 TWO_PI = 2.0 * math.pi
 
 
@@ -118,19 +116,18 @@ NEGLIGIBLE_MOVE = 0.02
 class RollLimits:
     """How fast an airframe changes its turn: the cost of a join's curvature changes.
 
-    The Dubins bound assumes instant curvature changes; an airframe whose bank lags its
-    command (time constant ``bank_lag``, s) and rolls at most ``bank_rate_max`` (rad/s,
-    0 = no limit) needs time for each one, and a short arc between two reversals is not
-    flown at all (the f16 from the centre of its loiter: the shortest join's 3 s of right
-    arc between two left turns cost 20 s more than its length).
+    The Dubins bound assumes instant curvature changes; an airframe that rolls at most
+    ``bank_rate_max`` (rad/s, 0 = no limit) needs time for each one, and a short arc
+    between two reversals is not flown at all (the f16 from the centre of its loiter: the
+    shortest join's 3 s of right arc between two left turns cost 20 s more than its
+    length). The roll lag is not costed: the law's lag lead takes it (with a lag share of
+    ``tau`` per full-bank change the c172x on JSBSim left its shortest join, RLR, for LSL
+    and captured 0.9 s later).
     """
 
     speed: float          # m/s, the airspeed the bank is computed at
     gravity: float        # m/s^2, the model's g (turn-rate factor included)
-    bank_max: float       # rad, the bank limit (scales the lag's share)
-    bank_lag: float       # s, first-order roll time constant
     bank_rate_max: float  # rad/s, 0 = none
-    ramp: float = 0.0     # m, curvature ramp from a straight onto a curved pattern (0 = none)
 
     def roll_time(self, moves: list[tuple], start_kappa: float, end_kappa: float,
                   rho: float) -> float:
@@ -140,11 +137,10 @@ class RollLimits:
         ``end_kappa`` (1/m, positive = left). A move shorter than ``NEGLIGIBLE_MOVE``
         of the join radius (an arc of less than ~1 deg) is left out: it moves the path by
         centimetres and is not flown as a bank change. A change of bank
-        ``d`` costs ``d / bank_rate_max + bank_lag * d / bank_max``: the roll at the rate
-        limit plus the lag, a full tau for a change as large as the bank limit.
+        ``d`` costs the roll at the rate limit, ``d / bank_rate_max``, and once more what
+        of it the move after it is too short to fly.
         """
-        per_rad = (1.0 / self.bank_rate_max if self.bank_rate_max > 0 else 0.0) \
-            + self.bank_lag / self.bank_max
+        per_rad = 1.0 / self.bank_rate_max if self.bank_rate_max > 0 else 0.0
         bank, cost = self._bank(start_kappa), 0.0
         for move in moves:
             if move[0] == "line":
@@ -164,51 +160,21 @@ class RollLimits:
         return math.atan(self.speed * self.speed * kappa / self.gravity)
 
 
-def _end_pose(moves: list[tuple]) -> tuple[float, float, float]:
-    """Pose (x, y, psi) after the turtle ``moves`` from (0, 0, 0)."""
-    x = y = psi = 0.0
-    for move in moves:
-        if move[0] == "line":
-            x, y = x + move[1] * math.cos(psi), y + move[1] * math.sin(psi)
-            continue
-        r, sweep = move[1], move[2]
-        side = math.copysign(r, sweep)
-        x += side * (math.sin(psi + sweep) - math.sin(psi))
-        y -= side * (math.cos(psi + sweep) - math.cos(psi))
-        psi += sweep
-    return x, y, psi
-
-
-def ramp_start(goal: tuple[float, float, float], ramp: list[tuple]) -> tuple[float, float, float]:
-    """The pose from which the turtle moves ``ramp`` end at ``goal`` (x, y, psi)."""
-    ex, ey, epsi = _end_pose(ramp)
-    psi = goal[2] - epsi
-    c, s = math.cos(psi), math.sin(psi)
-    return goal[0] - (c * ex - s * ey), goal[1] - (s * ex + c * ey), psi
-
-
 def flyable_join(start: tuple[float, float, float], path, rho: float, roll: RollLimits,
                  samples: int = 360) -> list[tuple]:
     """The join onto ``path`` (a closed ``SegmentPath``) the airframe flies soonest.
 
     Every Dubins word to every sampled pattern pose (``samples`` along its length) is
     costed as its flight time at ``roll.speed`` plus :meth:`RollLimits.roll_time` from
-    wings level to the pattern's curvature there; the cheapest one's moves. Where the
-    pattern is curved and ``roll.ramp`` > 0, the Dubins path ends at the start of a
-    curvature ramp (``clothoid.transition_moves``) that lands on the pattern, so the last
-    bank change is one the lagging bank can follow (its roll is not costed). With no lag,
-    no rate limit and no ramp this is the shortest join (the plain Dubins entry).
+    wings level to the pattern's curvature there; the cheapest one's moves. Without a
+    bank-rate limit this is the shortest join (the plain Dubins entry).
     """
     best: list[tuple] = []
     best_cost = math.inf
     for i in range(samples):
         p = path.pose(path.length * i / samples)
-        goal, ramp, kappa = (p.x, p.y, p.psi), [], p.kappa
-        if roll.ramp > 0 and abs(p.kappa) > 0:
-            ramp = transition_moves(1.0 / abs(p.kappa), roll.ramp, math.copysign(1.0, p.kappa))
-            goal, kappa = ramp_start(goal, ramp), 0.0
-        for _, length, moves in dubins_paths(start, goal, rho):
-            cost = length / roll.speed + roll.roll_time(moves, 0.0, kappa, rho)
+        for _, length, moves in dubins_paths(start, (p.x, p.y, p.psi), rho):
+            cost = length / roll.speed + roll.roll_time(moves, 0.0, p.kappa, rho)
             if cost < best_cost:
-                best, best_cost = moves + ramp, cost
+                best, best_cost = moves, cost
     return best

@@ -265,13 +265,11 @@ class Guidance:
                                   else None)
 
     def _join_roll_limits(self) -> RollLimits | None:
-        """The airframe's roll limits for the loiter join (turn planning, a lag or a rate)."""
+        """The airframe's roll limits for the loiter join (turn planning and a rate limit)."""
         fly, p = self._fly, self.params
-        if not fly.turn_planning or (self.config.bank_lag <= 0 and fly.bank_rate_max <= 0):
+        if not fly.turn_planning or fly.bank_rate_max <= 0:
             return None
-        return RollLimits(p.speed, p.gravity, p.bank_max, self.config.bank_lag,
-                          fly.bank_rate_max,
-                          ramp=fly.ramp_lag_factor * self.config.bank_lag * p.speed)
+        return RollLimits(p.speed, p.gravity, fly.bank_rate_max)
 
     def _pattern(self, leg: LoiterLeg) -> SegmentPath:
         """The loiter pattern flown: with curvature ramps for a lagging bank (if on)."""

@@ -1,0 +1,128 @@
+"""The loiter join planned for the airframe that flies it (dubins.flyable_join, RollLimits).
+
+Geometry against the plain Dubins entry and hand-computed roll times; a short closed loop on
+the f16's kinematic stand-in; the JSBSim f16 flight (slow).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from liepc_guidance.core.dubins import (
+    NEGLIGIBLE_MOVE,
+    RollLimits,
+    dubins_path,
+    dubins_paths,
+    flyable_join,
+)
+from liepc_guidance.core.guidance import Guidance
+from liepc_guidance.core.metrics import CAPTURE_THRESHOLD, time_to_capture
+from liepc_guidance.core.references import LoiterReference, SegmentPath, pattern_path
+
+G = 9.81 * 0.845                 # the f16's model g (turn-rate factor)
+F16 = RollLimits(150.0, G, math.radians(25.0))
+F16_RHO = 1.1 * 988.0            # join radius: 1.1 R_min
+
+
+def banks_of(moves: list[tuple], rho: float) -> list[float]:
+    """Signed curvature of every move that is not negligible (1/m)."""
+    out = []
+    for m in moves:
+        length = m[1] if m[0] == "line" else abs(m[1] * m[2])
+        if length >= NEGLIGIBLE_MOVE * rho:
+            out.append(0.0 if m[0] == "line" else math.copysign(1.0 / m[1], m[2]))
+    return out
+
+
+def end_pose(start, moves):
+    path = SegmentPath(*start, moves, closed=False)
+    return path.pose(path.length), path.length
+
+
+@pytest.mark.parametrize("pattern", ["circle", "racetrack"])
+def test_without_a_rate_limit_it_is_the_plain_shortest_join(pattern):
+    rng = np.random.default_rng(3)
+    path = pattern_path(pattern, (0.0, 0.0), 600.0, 2000.0, 0.3, False)
+    free = RollLimits(150.0, 9.81, 0.0)
+    for _ in range(6):
+        pose = (float(rng.uniform(-3000, 3000)), float(rng.uniform(-3000, 3000)),
+                float(rng.uniform(-math.pi, math.pi)))
+        ref = LoiterReference(path, 0.0, 150.0)
+        s0, length = ref.dubins_entry(pose, 550.0)
+        goal = path.pose(s0 + length)
+        plain = dubins_path(pose, (goal.x, goal.y, goal.psi), 550.0)
+        assert flyable_join(pose, path, 550.0, free) == plain
+
+
+def test_roll_time_by_hand():
+    # Left arc at 1.1 R_min, a straight, onto the circle of 1500 m: roll in, out, in.
+    rho, kappa_end = F16_RHO, 1.0 / 1500.0
+    bank = math.atan(150.0**2 / (G * rho))
+    bank_end = math.atan(150.0**2 * kappa_end / G)
+    rate = math.radians(25.0)
+    long_line = [("arc", rho, 2.0), ("line", 1000.0)]
+    assert F16.roll_time(long_line, 0.0, kappa_end, rho) == pytest.approx(
+        (2 * bank + bank_end) / rate)
+    # A straight flown in less than the roll out of the arc counts the shortfall again.
+    short_line = [("arc", rho, 2.0), ("line", 150.0)]
+    assert F16.roll_time(short_line, 0.0, kappa_end, rho) == pytest.approx(
+        (2 * bank + bank_end) / rate + (bank / rate - 1.0))
+    # A negligible arc is no bank change.
+    tiny = [("arc", rho, 2.0), ("arc", rho, -0.5 * NEGLIGIBLE_MOVE), ("line", 1000.0)]
+    assert F16.roll_time(tiny, 0.0, kappa_end, rho) == pytest.approx(
+        F16.roll_time(long_line, 0.0, kappa_end, rho))
+
+
+def test_f16_from_the_centre_takes_the_join_without_reversals():
+    path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
+    ref = LoiterReference(path, 0.0, 150.0)
+    s0, _ = ref.dubins_entry((0.0, 0.0, 0.0), F16_RHO)
+    goal = path.pose(s0 + ref.dubins_entry((0.0, 0.0, 0.0), F16_RHO)[1])
+    shortest = dubins_path((0.0, 0.0, 0.0), (goal.x, goal.y, goal.psi), F16_RHO)
+    join = flyable_join((0.0, 0.0, 0.0), path, F16_RHO, F16)
+    signs = [math.copysign(1, k) for k in banks_of(shortest, F16_RHO) if k]
+    assert signs.count(-1) >= 1 and signs.count(1) >= 1   # shortest: RLR, two reversals
+    assert all(k >= 0 for k in banks_of(join, F16_RHO))   # chosen: left and straight only
+    end, length = end_pose((0.0, 0.0, 0.0), join)
+    assert math.hypot(end.x, end.y) == pytest.approx(1500.0, abs=1e-6)
+    assert math.cos(end.psi - (math.atan2(end.y, end.x) + math.pi / 2)) == pytest.approx(1.0)
+    short_len = end_pose((0.0, 0.0, 0.0), shortest)[1]
+    assert short_len < length < 1.1 * short_len
+    # and it is the cheapest of every word to every sampled pattern pose (brute force).
+    cost = length / 150.0 + F16.roll_time(join, 0.0, 1.0 / 1500.0, F16_RHO)
+    for i in range(0, 720):
+        p = path.pose(path.length * i / 720)
+        for _, words_len, moves in dubins_paths((0.0, 0.0, 0.0), (p.x, p.y, p.psi), F16_RHO):
+            other = words_len / 150.0 + F16.roll_time(moves, 0.0, p.kappa, F16_RHO)
+            assert other > cost - 0.05   # 720 samples against the planner's 360
+
+
+def _f16_loiter_capture(plant: str, plain: bool, monkeypatch) -> float:
+    from liepc_guidance.tools import scenarios
+    from liepc_guidance.tools.bench.quality import fly
+    if plain:
+        monkeypatch.setattr(Guidance, "_join_roll_limits", lambda self: None)
+    scenario = scenarios.select(["f16_loiter"])[0]
+    controller = {c.key: c for c in scenarios.CONTROLLERS}["liepc_best"]
+    mission, result, _ = fly(scenario, controller, plant)
+    xt = np.abs(np.hypot(result.state[:, 0], result.state[:, 1]) - mission.legs[0].radius)
+    return time_to_capture(result.t, xt, CAPTURE_THRESHOLD)
+
+
+def test_f16_stand_in_captures_sooner_on_the_flyable_join(monkeypatch):
+    # Kinematic stand-in (first-order 1.97 s lag, 25 deg/s): 58.98 s against 64.7 s.
+    flyable = _f16_loiter_capture("kinematic", False, monkeypatch)
+    plain = _f16_loiter_capture("kinematic", True, monkeypatch)
+    assert flyable < plain - 3.0
+
+
+@pytest.mark.slow
+def test_jsbsim_f16_captures_sooner_on_the_flyable_join(monkeypatch):
+    pytest.importorskip("jsbsim")
+    # JSBSim f16: 54.7 s against 56.4 s.
+    flyable = _f16_loiter_capture("jsbsim:f16", False, monkeypatch)
+    plain = _f16_loiter_capture("jsbsim:f16", True, monkeypatch)
+    assert flyable < plain - 1.0
