@@ -194,6 +194,24 @@ def test_filter_cuts_position_and_heading_noise_tenfold():
     assert np.std(err[:, 3]) < math.radians(0.06)  # sqrt(dt / 2T) of 0.5 deg: 0.05 deg
 
 
+def test_gamma_filter_factor_sets_the_flight_path_angle_correction():
+    # A pitch loop that does not follow the commanded gamma rate: gamma is measured at
+    # 1 deg, the filter is told it climbs at 2 deg/s. Factor 1 (the default): the estimate
+    # runs ahead (about 2 deg/s x T = 2 deg); 0: it is the measurement.
+    params = ModelParams()
+    gamma = math.radians(1.0)
+    meas = np.array([0.0, 0.0, 0.0, 0.0, gamma])
+    for factor, expected in ((1.0, gamma + math.radians(2.0)), (0.0, gamma)):
+        filt = StateFilter(1.0, gamma_factor=factor)
+        for k in range(int(20.0 / DT)):
+            out = filt.update(k * DT, meas, np.array([150.0, 0.0, 0.0]), params, 0.0,
+                              math.radians(2.0))
+        assert out[4] == pytest.approx(expected, abs=math.radians(0.05)), factor
+        assert out[0] == pytest.approx(150.0 * 1.0, rel=0.02)  # position: T, factor or not
+    with pytest.raises(ValueError, match="gamma filter factor"):
+        StateFilter(1.0, gamma_factor=-0.5)
+
+
 def test_filter_resets_on_a_jump():
     filt = StateFilter(1.0)
     params = ModelParams()

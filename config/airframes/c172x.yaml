@@ -14,6 +14,8 @@ guidance:
   turn_rate_factor: 0.98      # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
   turn_h_factor: 0.3          # h >= 0.3 / omega_max = 1.6 s (0.5: 2.6 s, slow roll-outs)
   wind_filter_time: 0.2       # s, the wind estimate rejects gusts (2 s: 3 m XT in turbulence)
+  gamma_filter_factor: 0.0    # the state filter takes the measured gamma (1: the filtered one
+                              #   led the pitch loop's, loiter XT 0.30 m; 0: 0.18 m)
   trim_altitude: 1000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

@@ -166,11 +166,17 @@ class StateFilter:
     """
 
     def __init__(self, time_constant: float, reset_gap: float = 1.0,
-                 reset_distance: float = 200.0) -> None:
-        """``time_constant`` T of the correction, s (> 0)."""
+                 reset_distance: float = 200.0, gamma_factor: float = 1.0) -> None:
+        """``time_constant`` T of the correction, s (> 0).
+
+        The flight-path angle's is ``gamma_factor * T`` (0 = the measured one).
+        """
         if not time_constant > 0:
             raise ValueError(f"filter time constant must be positive, got {time_constant}")
+        if not gamma_factor >= 0:
+            raise ValueError(f"gamma filter factor must be >= 0, got {gamma_factor}")
         self.time_constant = time_constant
+        self.gamma_factor = gamma_factor
         self.reset_gap = reset_gap
         self.reset_distance = reset_distance
         self._x: list[float] | None = None
@@ -203,8 +209,11 @@ class StateFilter:
         x[3] += dt * params.gravity / params.speed * math.tan(mean_bank)
         x[4] += dt * gamma_rate
         k = 1.0 - math.exp(-dt / self.time_constant)
+        k_gamma = (1.0 if self.gamma_factor == 0.0
+                   else 1.0 - math.exp(-dt / (self.gamma_factor * self.time_constant)))
         for i in range(5):
             innovation = wrap_angle(meas[i] - x[i]) if i == 3 else meas[i] - x[i]
-            x[i] += k * innovation  # psi stays continuous (unwrapped), like the measurement
+            # psi stays continuous (unwrapped), like the measurement
+            x[i] += (k_gamma if i == 4 else k) * innovation
         self._v, self._t = vel, t
         return np.array(x)

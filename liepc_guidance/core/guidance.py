@@ -186,7 +186,8 @@ class Guidance:
         self._bank = BankEstimate(config.bank_lag)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
         self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
-        self._filter = StateFilter(fly.filter_time) if fly.filter_time > 0 else None
+        self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
+                        if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
         # Routes built elsewhere (issue 16): set by the guidance node's supervisor.
         self.route_builder: Callable[[RouteRequest], None] | None = None

@@ -84,6 +84,12 @@ class FlyableParams:
         bank_rate_max: bank command rate limit, rad/s (0 = none: the paper's aircraft rolls
             at once; an airframe sets what it can roll).
         filter_time: complementary state filter time constant, s (0 = raw odometry).
+        gamma_filter_factor: the filter's time constant for the flight-path angle, as a
+            fraction of ``filter_time`` (1 = the same, 0 = the measured flight-path angle).
+            The filter predicts gamma with the commanded gamma rate, which a real pitch
+            loop follows late: on JSBSim the c172x's filtered gamma then led the real one
+            and the altitude loop swung at 4.2 s, taking the loiter's cross-track with it
+            (0.30 m; 0.18 m with 0, its airframe file's value).
         feedforward: the control cost penalises ``u - u_ff`` (the reference's own bank
             and gamma rate) instead of ``u``: no standing error on a curved reference.
         climb_fraction: the altitude error the law sees is clipped to
@@ -116,6 +122,7 @@ class FlyableParams:
     turn_h_factor: float = 0.5
     bank_rate_max: float = 0.0
     filter_time: float = 1.0
+    gamma_filter_factor: float = 1.0
     feedforward: bool = True
     climb_fraction: float = 0.9
     turn_planning: bool = True
@@ -127,7 +134,8 @@ class FlyableParams:
     def __post_init__(self) -> None:
         """Reject values without meaning."""
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
-                     "bank_rate_max", "filter_time", "ramp_lag_factor"):
+                     "bank_rate_max", "filter_time", "ramp_lag_factor",
+                     "gamma_filter_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
