@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from liepc_guidance.core.events import EventKind
+from liepc_guidance.core.references import wrap_angle
 from liepc_guidance.core.route_samples import Geometry as RouteGeometry
 from liepc_guidance.core.route_samples import margin_failures, positions, segment_table
 from liepc_guidance.core.switching import (
@@ -385,7 +386,7 @@ class _Winding:
             self.u = self.high = self.low = bearing
         else:
             u0 = self.u
-            self.u = u0 + float(_wrap(bearing - self.at))
+            self.u = u0 + wrap_angle(bearing - self.at)
             self.high = max(self.high, self.u + margin, u0 + margin)
             self.low = min(self.low, self.u - margin, u0 - margin)
         self.at, self.sample = bearing, sample
@@ -431,7 +432,7 @@ class _Winding:
                 self._to(float(t_end[n]))
                 if (last[n] >= self.first and last[n] * w.step >= starts[n]
                         and at_last[n] < min(self.lowest, earlier[n]) - acc):
-                    self.high = self.low = u0 + float(_wrap(t_last[n] - t_start[n]))
+                    self.high = self.low = u0 + wrap_angle(float(t_last[n] - t_start[n]))
                     self.high, self.low = max(self.high, self.u), min(self.low, self.u)
             self.lowest = min(self.lowest, float(d[n]))
             if self.high - self.low >= w.limit - _TV_GUARD:
