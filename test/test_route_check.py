@@ -78,8 +78,8 @@ def test_vectorised_switch_distances_equal_the_switcher_s():
                                    expected, rtol=1e-12, atol=1e-9)
 
 
-def test_a_thousand_waypoint_route_builds_in_well_under_a_second():
-    """Issue 16: 13.8 s before (load 7); printed, asserted with room for a loaded machine."""
+def test_a_thousand_waypoint_route_is_built_in_under_3_s_of_cpu():
+    """Issue 16: 13.8 s before (load 7); the goal, well under 1 s, is not met (RELIABILITY)."""
     rng = np.random.default_rng(5)
     wps = np.column_stack((rng.uniform(-20000, 20000, (1000, 2)), rng.uniform(400, 600, 1000)))
     begin = time.process_time()
