@@ -147,3 +147,52 @@ def test_a_route_is_built_in_the_worker_as_it_is_here(worker):
     np.testing.assert_array_equal(r.geometry.waypoint_s, local.waypoint_s)
     assert r.geometry.fly_over == local.fly_over and r.geometry.unserved == local.unserved
     assert r.geometry.path.segments == local.path.segments
+
+
+def _cdr_string(payload: bytes) -> bytes:
+    cdr = b"\x00\x01\x00\x00" + (len(payload) + 1).to_bytes(4, "little") + payload + b"\x00"
+    return cdr + b"\x00" * (-len(cdr) % 4)
+
+
+def test_the_intake_rejects_before_decoding_with_the_reasons_of_before():
+    from liepc_guidance.ros.mission_intake import IntakeRejected, screen
+
+    limit = SETTINGS.limits.max_bytes
+    raw = _cdr_string(b"x" * (limit + 100))
+    big = screen("mission", raw, SETTINGS)
+    assert isinstance(big, IntakeRejected)
+    assert big.reason == f"mission message is {len(raw)} bytes, limit {limit + 12} " \
+                         "(not decoded)"
+    assert big.mid == mission_id(b"x" * (limit + 100))      # hashed whole below 16x
+    huge = screen("mission", _cdr_string(b"x" * (17 * limit)), SETTINGS)
+    assert huge.mid == mission_id(_cdr_string(b"x" * (17 * limit))[:4096])   # its prefix
+    assert "undecodable mission message" in screen("mission", b"\x01\x02", SETTINGS).reason
+    path = screen("path", b"\x00" * (limit + 1), SETTINGS)
+    assert path.reason.startswith("mission/path message is")
+    assert screen("mission", _cdr_string(GOOD), SETTINGS) == GOOD
+
+
+def test_the_intake_parses_the_latest_sample_and_skips_a_timed_out_one():
+    from liepc_guidance.ros.mission_intake import (
+        IntakeResult,
+        IntakeSettings,
+        IntakeSpec,
+        MissionIntake,
+    )
+
+    sent: queue.SimpleQueue = queue.SimpleQueue()
+    skip = frozenset({mission_id(b"name: slow\n" + GOOD)})
+    intake = MissionIntake(IntakeSpec("n_intake", "/", "/mission", "/mission/path",
+                                      IntakeSettings(3, SETTINGS, skip)), sent.put)
+    for k in range(3):
+        intake._on_sample("mission", _cdr_string(GOOD + b"# %d\n" % k))
+    threading.Thread(target=intake._parse_loop, daemon=True).start()
+    results = [m for m in (sent.get(timeout=30) for _ in range(3))
+               if isinstance(m, IntakeResult)]
+    (r,) = results
+    assert r.version == 3 and r.superseded == 2 and r.result.document == GOOD + b"# 2\n"
+    assert r.result.mission.name == "real" and r.result.visuals is not None
+    intake._on_sample("mission", _cdr_string(b"name: slow\n" + GOOD))   # skipped
+    intake._on_sample("mission", _cdr_string(GOOD))
+    assert [m for m in (sent.get(timeout=30) for _ in range(3))
+            if isinstance(m, IntakeResult)][0].result.document == GOOD

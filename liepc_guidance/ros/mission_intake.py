@@ -205,7 +205,7 @@ class MissionIntake:
                 self._seq += 1
                 seq = self._seq
             mid = mission_id(payload)
-            if kind == "mission" and mid in settings.skip:
+            if mid in settings.skip:
                 continue   # its parse timed out before: the node rejected it then
             self._send(IntakeBusy(mid, source[kind], time.monotonic()))
             result = run_job(ParseJob(seq, kind, payload, settings.settings, source[kind]))
