@@ -81,6 +81,8 @@ LATENCY_NODES = {
     "echo_raw": ["-m", "liepc_guidance.tools.bench.echo_node", "--raw"],
 }
 """The nodes timed side by side: the guidance node and the two echo floors."""
+CLOCK_STALL_S = 5.0
+"""A lockstep run whose /clock stood still this long (wall s) has stopped: measured so far."""
 WARMUP_S = 1.0
 """Seconds after every node first answered before samples count (caches, JIT-free warm-up)."""
 
@@ -254,8 +256,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     The speed is taken from the plant's ``/clock`` (every 0.1 s simulated in lockstep)
     against the wall clock between the first and the last message this process receives
     (start-up excluded); not from ``odom``: a subscriber of every step would add a wake-up
-    per step to the loop it measures. The run ends when the first command exits or the
-    clock reaches ``sim_seconds``.
+    per step to the loop it measures. The run ends when the first command exits, the
+    clock reaches ``sim_seconds`` or stands still for ``CLOCK_STALL_S``.
     """
     import tempfile
 
@@ -269,9 +271,9 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     first: list[tuple[float, int]] = []
     last: list[tuple[float, int]] = []
     end_ns = round(sim_seconds * 1e9) - 1
+    procs: list[ProcessGroup] = []
     with tempfile.TemporaryFile() as log:
         t_start = time.perf_counter()
-        procs = [_start([a.replace("{ns}", ns) for a in cmd], log) for cmd in commands]
         rclpy.init()
         try:
             node = rclpy.create_node("liepc_bench_lockstep_probe", namespace=ns)
@@ -282,12 +284,21 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                     first.append(sample)
                 last[:] = [sample]
 
-            node.create_subscription(Clock, "/clock", on_clock, 10)
+            sub = node.create_subscription(Clock, "/clock", on_clock, 10)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
-            deadline = t_start + startup_timeout + 10.0 * sim_seconds
+            procs.append(_start([a.replace("{ns}", ns) for a in commands[0]], log))
+            # /clock is best effort: the others (the echo that starts the run) only once the
+            # plant's /clock writer is matched here (else a fast run can end unseen).
+            deadline = t_start + startup_timeout
+            while (len(commands) > 1 and sub.get_publisher_count() == 0
+                   and procs[0].poll() is None and time.perf_counter() < deadline):
+                executor.spin_once(timeout_sec=0.05)
+            procs += [_start([a.replace("{ns}", ns) for a in cmd], log) for cmd in commands[1:]]
+            deadline += 10.0 * sim_seconds
             while (procs[0].poll() is None and time.perf_counter() < deadline
-                   and not (last and last[0][1] >= end_ns)):
+                   and not (last and last[0][1] >= end_ns)
+                   and not (last and time.perf_counter() - last[0][0] > CLOCK_STALL_S)):
                 executor.spin_once(timeout_sec=0.05)
             executor.shutdown()
             node.destroy_node()
