@@ -30,43 +30,34 @@ import logging
 import os
 import queue
 import sys
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Vector3Stamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from liepc_guidance import interfaces
-from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
 from liepc_guidance.core.mission import MissionError, mission_id
 from liepc_guidance.core.supervisor import MissionSupervisor
 from liepc_guidance.core.supervisor_io import (
     HISTORY_WINDOW,
-    Command,
     Outputs,
     StartRequest,
     SupervisorSettings,
 )
 from liepc_guidance.ros import params as node_params
-from liepc_guidance.ros.conversions import (
-    OdometryError,
-    quaternion_from_euler,
-    set_stamp,
-    state_from_odometry,
-    status_from_msg,
-    status_to_msg,
-    string_from_cdr,
-)
+from liepc_guidance.ros.control_path import ControlPath
+from liepc_guidance.ros.conversions import status_from_msg, status_to_msg, string_from_cdr
 from liepc_guidance.ros.parse_worker import ParseJob, ParseResult, ParseWorker, StartResult
 from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos, subscription_qos
 from liepc_guidance.ros.qos_watch import QosWatch
-from liepc_guidance.ros.runtime import run_node
+from liepc_guidance.ros.runtime import NO_PUBLISHER_EVENTS, run_node
 from liepc_guidance.ros.visualization import MissionVisualizer
 
 CDR_OVERHEAD = 12
@@ -91,14 +82,23 @@ class GuidanceNode(Node):
         self.sup = MissionSupervisor(node_params.settings_from(values), log=self._log,
                                      starter=self._start_elsewhere)
         self._sim_clock = bool(self.get_parameter("use_sim_time").value)
+        # The supervisor is called from this node's thread and the control path's: one
+        # call at a time (control_path.py says why that never waits long).
+        self.lock = threading.Lock()
+        self._handed: queue.SimpleQueue = queue.SimpleQueue()   # control path -> here
         self._parsed: queue.SimpleQueue = queue.SimpleQueue()
         self._jobs: dict[int, tuple[str, SupervisorSettings]] = {}
         self._seq = 0
         self._make_interfaces()
+        self._handed_gc = self.create_guard_condition(self._publish_handed)
         self._parsed_gc = self.create_guard_condition(self._on_parsed)
         self._parser = ParseWorker(self._from_worker)
         self._parser.start()   # now, at low priority: the first mission must not wait for it
-        self._publish(self.sup.start())
+        out = self.sup.start()   # no other thread runs yet
+        if out.command is not None:
+            self.control.publish_command(out.command)
+        self._handed.put(out)
+        self._publish_handed()
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _state_file(self) -> str:
@@ -124,27 +124,22 @@ class GuidanceNode(Node):
 
     # -- set-up -------------------------------------------------------------------------------
     def _make_interfaces(self) -> None:
-        self._cmd = Vector3StampedEncoder("base_link")
-        self._ref = PoseStamped()
-        self._ref.header.frame_id = "map"
-        self._err = Vector3Stamped()
-        self._err.header.frame_id = "map"
         # Each publisher/subscription's default QoS-event handlers are two more entries in
-        # the executor's wait set, rebuilt on every spin (every odometry message): none here;
-        # an incompatible odom/mission publisher is reported by the 1 Hz graph poll instead.
-        pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+        # the executor's wait set, rebuilt on every spin: none here; an incompatible
+        # odom/mission publisher is reported by the 1 Hz graph poll instead.
+        pub = NO_PUBLISHER_EVENTS
         sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
         t = interfaces
-        self._cmd_pub = self._publisher(Vector3Stamped, t.CMD, pub)
-        self._ref_pub = self._publisher(PoseStamped, t.REFERENCE, pub)
-        self._err_pub = self._publisher(Vector3Stamped, t.ERROR, pub)
         self._status_pub = self._publisher(DiagnosticStatus, t.MISSION_STATUS, pub)
         self._active_pub = self._publisher(String, t.MISSION_ACTIVE, pub)
         self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS, pub)
         odom_qos = ODOM_QOS[self.settings.odom_qos]
-        self.create_subscription(Odometry, t.ODOM.name, self._on_odom, odom_qos, raw=True,
-                                 **sub)
-        self._viz = MissionVisualizer(self, self.settings.odom_frame)
+        self._viz = MissionVisualizer(self, self.settings.odom_frame, lock=self.lock)
+        # odom -> cmd in a node and thread of its own (control_path.py).
+        self.control = ControlPath(
+            self.get_name(), self.sup, self.lock,
+            clock_ns=(lambda: self.get_clock().now().nanoseconds) if self._sim_clock else None,
+            on_position=self._viz.on_position, hand_off=self._hand_off, log=self._log)
         mission_qos = subscription_qos(t.MISSION)
         self.create_subscription(String, t.MISSION.name, self._on_mission, mission_qos,
                                  raw=True, **sub)
@@ -187,37 +182,25 @@ class GuidanceNode(Node):
             logger.debug(text)
 
     # -- publishing ---------------------------------------------------------------------------
-    def _publish(self, out: Outputs) -> None:
-        if out.active is not None:
-            self._active_pub.publish(String(data=out.active.decode("utf-8")))
-            if self.sup.mission is not None:
-                self._viz.on_mission(self.sup.mission, self.settings.config.params.min_turn_radius,
-                                     self.settings.config.switch)
-        for status in out.statuses:
-            self._status_pub.publish(status_to_msg(status))
-        if out.command is not None:
-            self._publish_command(out.command)
+    def _hand_off(self, out: Outputs) -> None:
+        """On the control path's thread: statuses and the active mission, for this thread."""
+        self._handed.put(out)
+        self._handed_gc.trigger()
 
-    def _publish_command(self, command: Command) -> None:
-        # ROS sign: positive x = right wing down. Bytes: rclpy publishes them as they are.
-        self._cmd_pub.publish(self._cmd.encode(command.stamp_ns, -command.bank,
-                                               command.gamma_rate, 0.0))
-        out = command.output
-        # Each publish costs ~0.1 ms of this loop even with nobody listening; the analysis
-        # topics are only built and sent to matched subscribers (a recorder, a plotter).
-        if out is None or out.hold or (self._ref_pub.get_subscription_count() == 0
-                                       and self._err_pub.get_subscription_count() == 0):
-            return
-        ref, err = self._ref, self._err
-        set_stamp(ref.header.stamp, command.stamp_ns)
-        r = out.reference
-        p, q = ref.pose.position, ref.pose.orientation
-        p.x, p.y, p.z = float(r[0]), float(r[1]), float(r[2])
-        q.x, q.y, q.z, q.w = quaternion_from_euler(0.0, -float(r[4]), float(r[3]))
-        self._ref_pub.publish(ref)
-        err.header.stamp = ref.header.stamp
-        err.vector.x, err.vector.y, err.vector.z = out.point_error, out.cross_track, out.h
-        self._err_pub.publish(err)
+    def _publish_handed(self) -> None:
+        while True:
+            try:
+                out = self._handed.get_nowait()
+            except queue.Empty:
+                return
+            if out.active is not None:
+                self._active_pub.publish(String(data=out.active.decode("utf-8")))
+                mission = self.sup.mission
+                if mission is not None:
+                    self._viz.on_mission(mission, self.settings.config.params.min_turn_radius,
+                                         self.settings.config.switch)
+            for status in out.statuses:
+                self._status_pub.publish(status_to_msg(status))
 
     def _publish_diagnostics(self) -> None:
         self._qos_watch.check()
@@ -225,11 +208,12 @@ class GuidanceNode(Node):
             return  # nobody listens: the counters are not lost, the next listener sees them
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        status = self.sup.status
+        with self.lock:
+            status, counters, stale = self.sup.status, dict(self.counters), self.sup.stale
         publishers = self.count_publishers(self.resolve_topic_name("odom"))
-        values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+        values = [KeyValue(key=k, value=str(v)) for k, v in counters.items()]
         values.append(KeyValue(key="odom_publishers", value=str(publishers)))
-        warn = self.sup.stale or publishers > 1   # a second odom publisher: a takeover try?
+        warn = stale or publishers > 1   # a second odom publisher: a takeover try?
         msg.status = [DiagnosticStatus(
             level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
             name=f"{self.get_fully_qualified_name()}: counters",
@@ -240,40 +224,17 @@ class GuidanceNode(Node):
 
     # -- callbacks (a callback must never take the node down: errors are logged) -------------
     def _guarded(self, what: str, call, *args) -> None:
+        """``call(*args)`` on the supervisor (under the lock), then publish what it returns."""
         try:
-            out = call(*args)
+            with self.lock:
+                out = call(*args)
+                if out is not None and out.command is not None:
+                    self.control.publish_command(out.command)   # in order with the control path
             if out is not None:
-                self._publish(out)
+                self._handed.put(out)   # after the control path's earlier outputs: in order
+                self._publish_handed()
         except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
             self._log(logging.ERROR, f"{what} failed: {exc!r}", 2.0, what)
-
-    def _on_odom(self, raw: bytes, info: dict) -> None:
-        self._guarded("odometry callback", self._odometry, raw, info)
-
-    def _odometry(self, raw: bytes, info: dict) -> Outputs | None:
-        max_age = self.settings.values.get("odom_max_age", 0.0)
-        source = info.get("source_timestamp") or 0
-        if max_age > 0.0 and source > 0 and time.time_ns() - source > max_age * 1e9:
-            # A backlog (DDS queued it while the node started or stalled): a position that
-            # old is no base for a command; the fresh ones behind it are.
-            self.sup.on_odometry_error("late", f"sample {(time.time_ns() - source) * 1e-9:.2f}"
-                                               " s old (source timestamp)")
-            return None
-        try:
-            stamp, frame, _, values = decode_odometry(raw)
-            state = state_from_odometry(frame, values, self.settings.odom_frame,
-                                        self.settings.angles_from_velocity)
-        except OdometryError as exc:
-            self.sup.on_odometry_error(exc.reason, str(exc))
-            return None
-        except CdrError as exc:
-            self.sup.on_odometry_error("undecodable", str(exc))
-            return None
-        self._viz.on_position(stamp, *values[:3])
-        # rclpy's message info carries no publisher GID (7.1.6): publisher pinning is the
-        # gate's, not available here; the number of odom publishers is on /diagnostics.
-        clock = self.get_clock().now().nanoseconds if self._sim_clock else None
-        return self.sup.on_odometry(stamp, state, time.monotonic(), clock_ns=clock)
 
     def _on_control_timer(self) -> None:
         self._guarded("control timer", lambda: self.sup.on_control_tick(time.monotonic()))
@@ -287,7 +248,8 @@ class GuidanceNode(Node):
             self._guarded("status history callback", self.sup.on_status, status_from_msg(msg))
 
     def _end_history(self) -> None:
-        self.sup.end_history()
+        with self.lock:
+            self.sup.end_history()
         self.destroy_timer(self._history_timer)
         if self._history_sub is not None:
             self.destroy_subscription(self._history_sub)
@@ -390,20 +352,21 @@ class GuidanceNode(Node):
     # -- run-time parameters ------------------------------------------------------------------
     def _on_set_parameters(self, params: list) -> SetParametersResult:
         values = {**self.settings.values, **{p.name: p.value for p in params}}
-        try:
-            reason = self.sup.change_settings(node_params.settings_from(values))
-        except ValueError as exc:
-            reason = str(exc)
-            self.sup.count_parameter_change(reason)
-        except Exception as exc:  # noqa: BLE001 - refuse rather than crash
-            reason = f"internal error: {exc!r}"
-            self.sup.count_parameter_change(reason)
+        with self.lock:
+            try:
+                reason = self.sup.change_settings(node_params.settings_from(values))
+            except ValueError as exc:
+                reason = str(exc)
+                self.sup.count_parameter_change(reason)
+            except Exception as exc:  # noqa: BLE001 - refuse rather than crash
+                reason = f"internal error: {exc!r}"
+                self.sup.count_parameter_change(reason)
         return SetParametersResult(successful=not reason, reason=reason)
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``guidance_node`` (accepts ``--ros-args``)."""
-    return run_node(GuidanceNode, "guidance_node", args)
+    return run_node(GuidanceNode, "guidance_node", args, parts=lambda n: [n, n.control])
 
 
 if __name__ == "__main__":

@@ -1,31 +1,118 @@
-"""The spin loop every node of this package runs: rclpy init, signals, clean shutdown."""
+"""The spin loop every node of this package runs: rclpy init, signals, clean shutdown.
+
+A node process may consist of several rclpy nodes (``parts``): the guidance node and the
+plant keep their control path in a lean node of its own (:class:`LeanNode`: one
+subscription, its publishers, no parameter services, no rosout, no /clock), so that the
+wait set rclpy's executor rebuilds on every message holds ~3 entities instead of ~20.
+Each part is spun by its own :class:`~rclpy.executors.SingleThreadedExecutor` in its own
+thread; rcl_wait releases the GIL, so the part that is not busy costs the other nothing.
+The main thread only waits for SIGINT/SIGTERM (or a spin thread that failed), then stops
+the executors and destroys the nodes in order.
+"""
 
 from __future__ import annotations
 
 import signal
 import sys
+import threading
+from collections.abc import Callable
 
 import rclpy
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
+NO_PUBLISHER_EVENTS = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+"""``create_publisher`` options: no default QoS-event handlers (two wait-set entries each)."""
+NO_SUBSCRIPTION_EVENTS = {
+    "event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
+"""``create_subscription`` options: no default QoS-event handlers."""
+JOIN_TIMEOUT = 5.0
+"""Seconds to wait for a spin thread to return after it was told to stop."""
 
-def run_node(factory, name: str, args: list[str] | None = None) -> int:
+
+class LeanNode(Node):
+    """A node whose wait set holds only what its owner creates.
+
+    No parameter services, no type-description service, no rosout publisher, no /clock
+    subscription (``use_sim_time`` is forced off: a part that needs the simulated time reads
+    its owner's clock) and no QoS-event handlers on the /parameter_events publisher rclpy
+    creates itself. Create its publishers and subscriptions with
+    :data:`NO_PUBLISHER_EVENTS` / :data:`NO_SUBSCRIPTION_EVENTS`.
+    """
+
+    def __init__(self, name: str, **kwargs) -> None:
+        super().__init__(name, start_parameter_services=False, enable_rosout=False,
+                         parameter_overrides=[
+                             Parameter("use_sim_time", value=False),
+                             Parameter("start_type_description_service", value=False)],
+                         **kwargs)
+        events = self._parameter_event_publisher
+        for handler in events.event_handlers:
+            self.remove_waitable(handler)
+            handler.destroy()
+        events.event_handlers = []   # destroy_publisher removes them from the node again
+
+
+def single(node: Node) -> list[Node]:
+    """The parts of a one-node process: the node itself."""
+    return [node]
+
+
+class _Spinner(threading.Thread):
+    """One part's executor in its own thread, until :meth:`stop`."""
+
+    def __init__(self, node: Node, done: threading.Event) -> None:
+        super().__init__(name=f"spin {node.get_name()}", daemon=True)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(node)
+        self.done = done
+        self.error: BaseException | None = None
+        self._stopping = False
+        # One guard condition to end a blocking spin_once (a spin_once with a timeout
+        # builds an rcl timer per call; spin_until_future_complete adds a done callback
+        # to its future per call).
+        self._stop_gc = node.create_guard_condition(lambda: None)
+
+    def run(self) -> None:
+        try:
+            while not self._stopping:
+                self.executor.spin_once()
+        except ExternalShutdownException:
+            pass
+        except BaseException as exc:  # noqa: BLE001 - re-raised by run_node's thread
+            self.error = exc
+        finally:
+            self.done.set()   # wakes the main thread either way
+
+    def stop(self) -> None:
+        """Make :meth:`run` return after the callback in progress (any thread)."""
+        self._stopping = True
+        self._stop_gc.trigger()
+
+
+def run_node(factory, name: str, args: list[str] | None = None,
+             parts: Callable[[Node], list[Node]] = single) -> int:
     """Initialise rclpy, build the node with ``factory()`` and spin until SIGINT/SIGTERM.
+
+    ``parts(node)``: the rclpy nodes of the process, each spun in its own thread; the
+    first is destroyed last (the owner: it holds what the others need).
 
     Returns the exit code: 0 after a signal, 2 if the node could not be built (bad
     parameters; the reason is printed, no traceback). rclpy's own signal handlers are
     replaced by ones that only set a flag, so that a signal never invalidates the context
-    in the middle of a callback; the spin loop then stops and everything is destroyed in
-    order.
+    in the middle of a callback; the spin threads then stop and everything is destroyed in
+    order. An exception that escapes an executor is raised here after the clean-up.
     """
     ensure_localhost_discovery()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    previous = {sig: signal.signal(sig, lambda *_: stop.append(True))
+    wake = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: wake.set())
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         try:
@@ -33,18 +120,32 @@ def run_node(factory, name: str, args: list[str] | None = None) -> int:
         except (ValueError, ImportError, ParameterException) as exc:
             print(f"{name}: invalid parameters: {exc}", file=sys.stderr)
             return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            while not stop:
-                executor.spin_once(timeout_sec=0.1)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            executor.shutdown()
-            node.destroy_node()
+        _spin(parts(node), wake)
         return 0
     finally:
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+def _spin(nodes: list[Node], wake: threading.Event) -> None:
+    """Spin ``nodes`` in threads until ``wake`` (a signal, a failed thread); clean up."""
+    spinners = [_Spinner(n, wake) for n in nodes]
+    try:
+        for s in spinners:
+            s.start()
+        while not wake.wait(0.5):   # a timed wait: signal handlers run in between
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for s in spinners:
+            s.stop()
+        for s in spinners:
+            s.join(JOIN_TIMEOUT)
+            s.executor.shutdown(0.0)
+        for n in reversed(nodes):
+            n.destroy_node()
+    errors = [s.error for s in spinners if s.error is not None]
+    if errors:
+        raise errors[0]

@@ -15,6 +15,7 @@ panel shows the same; ``liepc-analyze --foxglove`` writes them into a bag copy.
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
@@ -104,8 +105,11 @@ def transform_from_odometry(odom: Odometry) -> TransformStamped:
 class MissionVisualizer:
     """Publishes ``mission/plan``, ``mission/markers`` and ``guidance/track`` for ``node``."""
 
-    def __init__(self, node, frame_id: str = "map") -> None:
+    def __init__(self, node, frame_id: str = "map", lock=None) -> None:
+        # ``lock``: held by the caller of on_position (the guidance node's control path runs
+        # in another thread), taken here wherever the track is read or reset.
         self.node, self.frame_id = node, frame_id
+        self._lock = lock if lock is not None else contextlib.nullcontext()
         # No default QoS-event handlers: each is two entries more in the wait set the
         # node's executor rebuilds for every odometry message.
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
@@ -127,8 +131,9 @@ class MissionVisualizer:
         self._plan_pub.publish(plan_path(mission, self.frame_id, stamp))
         self._markers_pub.publish(plan_markers(mission, min_turn_radius, switch,
                                                self.frame_id, stamp))
-        self._track.poses.clear()
-        self._last = None
+        with self._lock:
+            self._track.poses.clear()
+            self._last = None
 
     def on_position(self, stamp_ns: int, x: float, y: float, z: float) -> None:
         """Odometry position (m) stamped ``stamp_ns``: appended every ``TRACK_SPACING`` m."""
@@ -148,6 +153,9 @@ class MissionVisualizer:
     def _publish_track(self) -> None:
         if not self._dirty or self._track_pub.get_subscription_count() == 0:
             return
-        self._dirty = False
-        self._track.header.stamp = self._track.poses[-1].header.stamp
-        self._track_pub.publish(self._track)
+        with self._lock:
+            self._dirty = False
+            if not self._track.poses:
+                return
+            self._track.header.stamp = self._track.poses[-1].header.stamp
+            self._track_pub.publish(self._track)

@@ -1,0 +1,147 @@
+"""The guidance node's control path, odometry -> command, as a lean node of its own (issue 17).
+
+rclpy's SingleThreadedExecutor rebuilds its wait set for every message: for the whole
+guidance node (parameter services, mission subscriptions, timers, guard conditions, the
+/clock subscription...) that cost about twice the guidance step. :class:`ControlPath` is a
+:class:`~liepc_guidance.ros.runtime.LeanNode` with one subscription (``odom``, raw CDR) and
+the per-step publishers (``cmd`` raw CDR, ``guidance/reference`` and ``guidance/error``
+only while someone listens); :func:`~liepc_guidance.ros.runtime.run_node` spins it in a
+thread of its own, next to the guidance node proper (parameters, missions, status,
+diagnostics, timers) in another.
+
+Hand-offs, both ways without waiting on the other executor:
+
+* the :class:`~liepc_guidance.core.supervisor.MissionSupervisor` is one state machine that
+  both threads call: every call holds ``lock`` (the node's calls are short and rare:
+  timers, missions, parameter changes; under the GIL the two threads never run Python at
+  the same time anyway, so the lock adds no waiting the single-threaded node did not have);
+* what a step returns besides the command (mission status, the active mission) is handed to
+  the guidance node's thread by ``hand_off`` (a queue and a guard condition): building and
+  publishing those messages is off the control path.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
+
+from liepc_guidance import interfaces
+from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
+from liepc_guidance.core.supervisor import MissionSupervisor
+from liepc_guidance.core.supervisor_io import Command, Outputs
+from liepc_guidance.ros.conversions import (
+    OdometryError,
+    quaternion_from_euler,
+    set_stamp,
+    state_from_odometry,
+)
+from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos
+from liepc_guidance.ros.runtime import NO_PUBLISHER_EVENTS, NO_SUBSCRIPTION_EVENTS, LeanNode
+
+CONTROL_SUFFIX = "_control"
+"""The control path's node name is the guidance node's name with this suffix."""
+
+
+class ControlPath(LeanNode):
+    """``odom`` -> :meth:`MissionSupervisor.on_odometry` -> ``cmd``, nothing else.
+
+    ``clock_ns``: the simulated time now (ns), read from the guidance node's clock (its
+    /clock subscription), or None on wall time. ``on_position(stamp_ns, x, y, z)``: every
+    decoded odometry position (the track), called under ``lock``. ``hand_off(outputs)``: a
+    step's outputs other than the command, for the guidance node's thread. ``log`` is the
+    guidance node's throttled log (level, text, throttle s, key).
+    """
+
+    def __init__(self, name: str, sup: MissionSupervisor, lock: threading.Lock, *,
+                 clock_ns: Callable[[], int] | None, on_position: Callable[..., None],
+                 hand_off: Callable[[Outputs], None], log: Callable[..., None]) -> None:
+        super().__init__(name + CONTROL_SUFFIX)
+        self.sup, self.lock = sup, lock
+        self._clock_ns, self._on_position = clock_ns, on_position
+        self._hand_off, self._log = hand_off, log
+        t = interfaces
+        self._cmd = Vector3StampedEncoder("base_link")
+        self._cmd_pub = self.create_publisher(Vector3Stamped, t.CMD.name,
+                                              publisher_qos(t.CMD), **NO_PUBLISHER_EVENTS)
+        self._ref = PoseStamped()
+        self._ref.header.frame_id = "map"
+        self._err = Vector3Stamped()
+        self._err.header.frame_id = "map"
+        self._ref_pub = self.create_publisher(PoseStamped, t.REFERENCE.name,
+                                              publisher_qos(t.REFERENCE), **NO_PUBLISHER_EVENTS)
+        self._err_pub = self.create_publisher(Vector3Stamped, t.ERROR.name,
+                                              publisher_qos(t.ERROR), **NO_PUBLISHER_EVENTS)
+        self.create_subscription(Odometry, t.ODOM.name, self._on_odom,
+                                 ODOM_QOS[sup.settings.odom_qos], raw=True,
+                                 **NO_SUBSCRIPTION_EVENTS)
+
+    def _on_odom(self, raw: bytes, info: dict) -> None:
+        try:
+            with self.lock:
+                out = self._odometry(raw, info)
+                if out is not None and out.command is not None:
+                    # Under the lock: in order with a safe command of the node's stale timer.
+                    self.publish_command(out.command)
+        except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
+            self._log(logging.ERROR, f"odometry callback failed: {exc!r}", 2.0,
+                      "odometry callback")
+            return
+        if out is not None and (out.active is not None or out.statuses):
+            self._hand_off(out)
+
+    def _odometry(self, raw: bytes, info: dict) -> Outputs | None:
+        sup = self.sup
+        settings = sup.settings
+        max_age = settings.values.get("odom_max_age", 0.0)
+        source = info.get("source_timestamp") or 0
+        if max_age > 0.0 and source > 0 and time.time_ns() - source > max_age * 1e9:
+            # A backlog (DDS queued it while the node started or stalled): a position that
+            # old is no base for a command; the fresh ones behind it are.
+            sup.on_odometry_error("late", f"sample {(time.time_ns() - source) * 1e-9:.2f}"
+                                          " s old (source timestamp)")
+            return None
+        try:
+            stamp, frame, _, values = decode_odometry(raw)
+            state = state_from_odometry(frame, values, settings.odom_frame,
+                                        settings.angles_from_velocity)
+        except OdometryError as exc:
+            sup.on_odometry_error(exc.reason, str(exc))
+            return None
+        except CdrError as exc:
+            sup.on_odometry_error("undecodable", str(exc))
+            return None
+        self._on_position(stamp, *values[:3])
+        # rclpy's message info carries no publisher GID (7.1.6): publisher pinning is the
+        # gate's, not available here; the number of odom publishers is on /diagnostics.
+        clock = self._clock_ns() if self._clock_ns is not None else None
+        return sup.on_odometry(stamp, state, time.monotonic(), clock_ns=clock)
+
+    def publish_command(self, command: Command) -> None:
+        """Publish ``command`` on ``cmd`` (and the analysis topics if anyone listens).
+
+        Call with ``lock`` held (either thread).
+        """
+        # ROS sign: positive x = right wing down. Bytes: rclpy publishes them as they are.
+        self._cmd_pub.publish(self._cmd.encode(command.stamp_ns, -command.bank,
+                                               command.gamma_rate, 0.0))
+        out = command.output
+        # Each publish costs ~0.1 ms of this loop even with nobody listening; the analysis
+        # topics are only built and sent to matched subscribers (a recorder, a plotter).
+        if out is None or out.hold or (self._ref_pub.get_subscription_count() == 0
+                                       and self._err_pub.get_subscription_count() == 0):
+            return
+        ref, err = self._ref, self._err
+        set_stamp(ref.header.stamp, command.stamp_ns)
+        r = out.reference
+        p, q = ref.pose.position, ref.pose.orientation
+        p.x, p.y, p.z = float(r[0]), float(r[1]), float(r[2])
+        q.x, q.y, q.z, q.w = quaternion_from_euler(0.0, -float(r[4]), float(r[3]))
+        self._ref_pub.publish(ref)
+        err.header.stamp = ref.header.stamp
+        err.vector.x, err.vector.y, err.vector.z = out.point_error, out.cross_track, out.h
+        self._err_pub.publish(err)
