@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 
 import numpy as np
@@ -33,7 +34,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -43,7 +43,12 @@ from liepc_guidance.cdr import CdrError, OdometryEncoder, decode_vector3_stamped
 from liepc_guidance.ros.conversions import NS_PER_S, odometry_pose_fields, set_stamp
 from liepc_guidance.ros.params import ParamSpec, declare
 from liepc_guidance.ros.qos import publisher_qos, subscription_qos
-from liepc_guidance.ros.runtime import run_node
+from liepc_guidance.ros.runtime import (
+    NO_PUBLISHER_EVENTS,
+    NO_SUBSCRIPTION_EVENTS,
+    LeanNode,
+    run_node,
+)
 from liepc_guidance.ros.visualization import transform_from_pose
 from liepc_guidance.share import airframe
 from sim_node.backend import PLANT_KINDS, PlantSpec, make_plant
@@ -201,13 +206,17 @@ class SimNode(Node):
         self._odom = OdometryEncoder(*self._frames)
         self._clock_msg = ClockMsg()
         self._clock_every = max(1, round(v["clock_period"] * NS_PER_S / self._dt_ns))
-        # Default QoS-event handlers are wait-set entries too; kept on cmd only.
-        pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+        # The loop (cmd in, odom and /clock out, the stepping timer) in a lean node of its
+        # own, spun in its own thread (runtime.LeanNode: the wait set rclpy rebuilds on
+        # every message holds ~3 entities); this node keeps parameters, diagnostics and
+        # the watchdog. Plant state is shared: every callback holds the lock.
+        self.lock = threading.RLock()
+        self.io = LeanNode(self.get_name() + "_io")
+        io, pub = self.io, NO_PUBLISHER_EVENTS
         t = interfaces
-        self._odom_pub = self.create_publisher(Odometry, t.ODOM.name, publisher_qos(t.ODOM),
-                                               **pub)
-        self._clock_pub = (self.create_publisher(ClockMsg, t.CLOCK.name,
-                                                 publisher_qos(t.CLOCK), **pub)
+        self._odom_pub = io.create_publisher(Odometry, t.ODOM.name, publisher_qos(t.ODOM), **pub)
+        self._clock_pub = (io.create_publisher(ClockMsg, t.CLOCK.name,
+                                               publisher_qos(t.CLOCK), **pub)
                            if self.sim_clock else None)
         self._diag_pub = self.create_publisher(DiagnosticArray, t.DIAGNOSTICS.name,
                                                publisher_qos(t.DIAGNOSTICS), **pub)
@@ -217,12 +226,12 @@ class SimNode(Node):
         elif v["publish_tf"]:
             self.get_logger().info("tf2_msgs is not installed: no /tf (liepc-analyze "
                                    "--foxglove adds it to a recorded bag)")
-        self.create_subscription(Vector3Stamped, t.CMD.name, self._on_cmd,
-                                 subscription_qos(t.CMD), raw=True)
+        io.create_subscription(Vector3Stamped, t.CMD.name, self._on_cmd,
+                               subscription_qos(t.CMD), raw=True, **NO_SUBSCRIPTION_EVENTS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if not self.lockstep or self.rtf > 0:
-            self.create_timer(self.dt / (self.rtf or 1.0), self._on_tick, clock=steady)
+            io.create_timer(self.dt / (self.rtf or 1.0), self._on_tick, clock=steady)
         if self.lockstep:
             self.create_timer(min(0.05, self.timeout / 4), self._on_watchdog, clock=steady)
         self.get_logger().info(
@@ -292,6 +301,10 @@ class SimNode(Node):
         return self._bank, self._gamma_rate
 
     def _on_cmd(self, raw: bytes) -> None:
+        with self.lock:
+            self._command_message(raw)
+
+    def _command_message(self, raw: bytes) -> None:
         try:
             self.counters["commands_received"] += 1
             try:
@@ -321,6 +334,10 @@ class SimNode(Node):
 
     def _on_tick(self) -> None:
         """Paced stepping (free-running, or lockstep at a finite realtime factor)."""
+        with self.lock:
+            self._tick()
+
+    def _tick(self) -> None:
         if self._stopped:
             return
         if self._awaiting is None:
@@ -330,6 +347,10 @@ class SimNode(Node):
 
     def _on_watchdog(self) -> None:
         """Lockstep: re-offer the initial state until answered; step on a timeout."""
+        with self.lock:
+            self._watchdog()
+
+    def _watchdog(self) -> None:
         if self._stopped:
             return
         if self._awaiting is None:
@@ -351,7 +372,9 @@ class SimNode(Node):
     def _publish_diagnostics(self) -> None:
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
-        values = [KeyValue(key=k, value=str(n)) for k, n in self.counters.items()]
+        with self.lock:
+            counters = dict(self.counters)
+        values = [KeyValue(key=k, value=str(n)) for k, n in counters.items()]
         values.append(KeyValue(key="sim_time", value=f"{self.sim_time:.3f}"))
         values.append(KeyValue(key="stopped", value=str(self._stopped)))
         values.append(KeyValue(key="failsafe", value=str(self.failsafe)))
@@ -365,7 +388,7 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``sim_node`` (accepts ``--ros-args``)."""
-    return run_node(SimNode, "sim_node", args)
+    return run_node(SimNode, "sim_node", args, parts=lambda n: [n, n.io])
 
 
 if __name__ == "__main__":
