@@ -211,7 +211,7 @@ class SimNode(Node):
         # every message holds ~3 entities); this node keeps parameters, diagnostics and
         # the watchdog. Plant state is shared: every callback holds the lock.
         self.lock = threading.RLock()
-        self.io = LeanNode(self.get_name() + "_io")
+        self.io = LeanNode(self.get_name() + "_io", context=self.context)
         io, pub = self.io, NO_PUBLISHER_EVENTS
         t = interfaces
         self._odom_pub = io.create_publisher(Odometry, t.ODOM.name, publisher_qos(t.ODOM), **pub)

@@ -54,13 +54,15 @@ class ControlPath(LeanNode):
     /clock subscription), or None on wall time. ``on_position(stamp_ns, x, y, z)``: every
     decoded odometry position (the track), called under ``lock``. ``hand_off(outputs)``: a
     step's outputs other than the command, for the guidance node's thread. ``log`` is the
-    guidance node's throttled log (level, text, throttle s, key).
+    guidance node's throttled log (level, text, throttle s, key). ``kwargs`` go to the
+    node (``context``).
     """
 
     def __init__(self, name: str, sup: MissionSupervisor, lock: threading.Lock, *,
                  clock_ns: Callable[[], int] | None, on_position: Callable[..., None],
-                 hand_off: Callable[[Outputs], None], log: Callable[..., None]) -> None:
-        super().__init__(name + CONTROL_SUFFIX)
+                 hand_off: Callable[[Outputs], None], log: Callable[..., None],
+                 **kwargs) -> None:
+        super().__init__(name + CONTROL_SUFFIX, **kwargs)
         self.sup, self.lock = sup, lock
         self._clock_ns, self._on_position = clock_ns, on_position
         self._hand_off, self._log = hand_off, log

@@ -139,7 +139,8 @@ class GuidanceNode(Node):
         self.control = ControlPath(
             self.get_name(), self.sup, self.lock,
             clock_ns=(lambda: self.get_clock().now().nanoseconds) if self._sim_clock else None,
-            on_position=self._viz.on_position, hand_off=self._hand_off, log=self._log)
+            on_position=self._viz.on_position, hand_off=self._hand_off, log=self._log,
+            context=self.context)
         mission_qos = subscription_qos(t.MISSION)
         self.create_subscription(String, t.MISSION.name, self._on_mission, mission_qos,
                                  raw=True, **sub)

@@ -69,7 +69,7 @@ class _Spinner(threading.Thread):
 
     def __init__(self, node: Node, done: threading.Event) -> None:
         super().__init__(name=f"spin {node.get_name()}", daemon=True)
-        self.executor = SingleThreadedExecutor()
+        self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(node)
         self.done = done
         self.error: BaseException | None = None

@@ -1,0 +1,172 @@
+"""The control paths in lean nodes of their own (issue 17): structure, spin loop, threads.
+
+In-process parts use a context of their own (global arguments as a node process would get
+them); the DDS part runs the nodes as processes like test_nodes.py.
+"""
+
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.clock import Clock, ClockType  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+from liepc_guidance.ros import runtime  # noqa: E402
+from liepc_guidance.ros.control_path import CONTROL_SUFFIX  # noqa: E402
+from liepc_guidance.ros.runtime import LeanNode  # noqa: E402
+
+pytestmark = pytest.mark.ros
+CONFIG = Path(__file__).resolve().parent.parent / "config"
+STEADY = Clock(clock_type=ClockType.STEADY_TIME)   # the contexts run on sim time
+
+
+def _context(*args: str) -> Context:
+    """A context initialised like a node process's, in a namespace of its own."""
+    ctx = Context()
+    rclpy.init(context=ctx, args=["--ros-args", *args, "-r",
+                                  f"__ns:=/t{uuid.uuid4().hex[:8]}"])
+    return ctx
+
+
+@pytest.fixture
+def context():
+    """A guidance node process's context: its parameters, sim time, no resume file."""
+    ctx = _context("--params-file", str(CONFIG / "guidance.yaml"), "-p", "use_sim_time:=true",
+                   "-p", "resume_file:=''")
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def lockstep_context():
+    """A lockstep plant process's context."""
+    ctx = _context("--params-file", str(CONFIG / "sim.yaml"), "-p", "lockstep:=true",
+                   "-p", "realtime_factor:=0.0")
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def _entities(node: Node) -> dict[str, int]:
+    """What the node puts into an executor's wait set, by kind."""
+    return {"subscriptions": len(list(node.subscriptions)), "timers": len(list(node.timers)),
+            "services": len(list(node.services)), "clients": len(list(node.clients)),
+            "guards": len(list(node.guards)), "waitables": len(list(node.waitables))}
+
+
+def test_a_lean_node_waits_on_nothing_but_what_it_creates(context):
+    node = LeanNode("lean", context=context)
+    try:
+        assert _entities(node) == dict.fromkeys(
+            ("subscriptions", "timers", "services", "clients", "guards", "waitables"), 0)
+        # the process asked for sim time, the lean node does not subscribe /clock for it
+        assert node.get_parameter("use_sim_time").value is False
+        assert node.get_namespace() != "/"     # remaps still apply
+    finally:
+        node.destroy_node()     # the removed /parameter_events handlers are not removed twice
+
+
+def test_the_guidance_control_path_waits_on_odometry_only(context):
+    from liepc_guidance.ros.guidance_node import GuidanceNode
+
+    node = GuidanceNode(context=context)
+    try:
+        control = node.control
+        assert control.get_name() == node.get_name() + CONTROL_SUFFIX
+        assert _entities(control) == {"subscriptions": 1, "timers": 0, "services": 0,
+                                      "clients": 0, "guards": 0, "waitables": 0}
+        assert [s.topic_name for s in control.subscriptions] == [
+            node.get_namespace() + "/odom"]
+        assert {p.topic_name.rsplit("/", 1)[-1] for p in control.publishers} >= {"cmd"}
+        # everything else stays with the node: parameters, missions, /clock, timers
+        mine = _entities(node)
+        assert mine["services"] >= 6 and mine["timers"] >= 2
+        assert "/clock" in {s.topic_name for s in node.subscriptions}
+        assert not [p for p in node.publishers if p.topic_name.endswith("/cmd")]
+    finally:
+        node.control.destroy_node()
+        node.destroy_node()
+
+
+def test_the_plant_loop_waits_on_commands_only(lockstep_context):
+    from sim_node.sim_node import SimNode
+
+    node = SimNode(context=lockstep_context)
+    try:
+        assert _entities(node.io) == {"subscriptions": 1, "timers": 0, "services": 0,
+                                      "clients": 0, "guards": 0, "waitables": 0}
+        assert len(list(node.timers)) == 2     # diagnostics and the lockstep watchdog
+    finally:
+        node.io.destroy_node()
+        node.destroy_node()
+
+
+# -- the spin loop ----------------------------------------------------------------------------
+def _run_spin(nodes, wake) -> threading.Thread:
+    errors: list[BaseException] = []
+
+    def target():
+        try:
+            runtime._spin(nodes, wake)
+        except BaseException as exc:  # noqa: BLE001 - the test reads it
+            errors.append(exc)
+
+    thread = threading.Thread(target=target)
+    thread.errors = errors
+    thread.start()
+    return thread
+
+
+def test_each_part_is_served_by_its_own_thread_and_all_stop_together(context):
+    a, b = Node("part_a", context=context), Node("part_b", context=context)
+    seen: dict[str, set[str]] = {"a": set(), "b": set()}
+    a.create_timer(0.01, lambda: seen["a"].add(threading.current_thread().name), clock=STEADY)
+    b.create_timer(0.01, lambda: seen["b"].add(threading.current_thread().name), clock=STEADY)
+    wake = threading.Event()
+    thread = _run_spin([a, b], wake)
+    deadline = time.monotonic() + 10.0
+    while not (seen["a"] and seen["b"]) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    wake.set()
+    thread.join(10.0)
+    assert not thread.is_alive() and not thread.errors
+    assert seen["a"] and seen["b"] and seen["a"].isdisjoint(seen["b"])
+    assert a.handle is None or not list(a.timers)   # destroyed by the loop
+    assert context.ok()    # rclpy's shutdown is run_node's, after the loop
+
+
+def test_an_exception_that_escapes_a_part_stops_the_process_and_is_raised(context):
+    a, b = Node("part_ok", context=context), Node("part_bad", context=context)
+
+    def boom():
+        raise RuntimeError("escaped")
+
+    b.create_timer(0.01, boom, clock=STEADY)
+    thread = _run_spin([a, b], threading.Event())
+    thread.join(10.0)
+    assert not thread.is_alive()
+    assert len(thread.errors) == 1 and "escaped" in str(thread.errors[0])
+
+
+def test_a_blocking_spin_builds_no_timer_per_call(context):
+    # spin_once() without a timeout: no rcl timer per call (spin_once(0.1) made one each).
+    node = Node("blocking", context=context)
+    spinner = runtime._Spinner(node, threading.Event())
+    calls: list[float] = []
+    original = spinner.executor.spin_once
+    spinner.executor.spin_once = lambda *a, **k: (calls.append(a[0] if a else
+                                                               k.get("timeout_sec")),
+                                                  original(*a, **k))
+    spinner.start()
+    time.sleep(0.2)
+    spinner.stop()
+    spinner.join(5.0)
+    assert not spinner.is_alive() and calls and all(c is None for c in calls)
+    spinner.executor.shutdown(0.0)
+    node.destroy_node()
+    assert isinstance(spinner.executor, SingleThreadedExecutor)
