@@ -71,23 +71,31 @@ def test_a_lean_node_waits_on_nothing_but_what_it_creates(context):
         node.destroy_node()     # the removed /parameter_events handlers are not removed twice
 
 
-def test_the_guidance_control_path_waits_on_odometry_only(context):
+def test_the_guidance_control_path_waits_on_odometry_and_the_clock_only(context):
     from liepc_guidance.ros.guidance_node import GuidanceNode
 
     node = GuidanceNode(context=context)
     try:
         control = node.control
         assert control.get_name() == node.get_name() + CONTROL_SUFFIX
-        assert _entities(control) == {"subscriptions": 1, "timers": 0, "services": 0,
+        assert _entities(control) == {"subscriptions": 2, "timers": 0, "services": 0,
                                       "clients": 0, "guards": 0, "waitables": 0}
-        assert [s.topic_name for s in control.subscriptions] == [
-            node.get_namespace() + "/odom"]
+        assert {s.topic_name for s in control.subscriptions} == {
+            node.get_namespace() + "/odom", "/clock"}
         assert {p.topic_name.rsplit("/", 1)[-1] for p in control.publishers} >= {"cmd"}
-        # everything else stays with the node: parameters, missions, /clock, timers
+        # everything else stays with the node: parameters, missions, timers
         mine = _entities(node)
         assert mine["services"] >= 6 and mine["timers"] >= 2
-        assert "/clock" in {s.topic_name for s in node.subscriptions}
+        assert "/clock" not in {s.topic_name for s in node.subscriptions}
         assert not [p for p in node.publishers if p.topic_name.endswith("/cmd")]
+        # the node's clock still runs on sim time, set by the control path's /clock
+        assert node.get_clock().ros_time_is_active
+        from rosgraph_msgs.msg import Clock as ClockMsg
+        clock_sub = next(s for s in control.subscriptions if s.topic_name == "/clock")
+        msg = ClockMsg()
+        msg.clock.sec = 42
+        clock_sub.callback(msg)
+        assert node.get_clock().now().nanoseconds == 42 * 10**9
     finally:
         node.control.destroy_node()
         node.destroy_node()

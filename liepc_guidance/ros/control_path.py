@@ -29,6 +29,8 @@ from collections.abc import Callable
 
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from liepc_guidance import interfaces
 from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
@@ -54,14 +56,15 @@ class ControlPath(LeanNode):
     /clock subscription), or None on wall time. ``on_position(stamp_ns, x, y, z)``: every
     decoded odometry position (the track), called under ``lock``. ``hand_off(outputs)``: a
     step's outputs other than the command, for the guidance node's thread. ``log`` is the
-    guidance node's throttled log (level, text, throttle s, key). ``kwargs`` go to the
-    node (``context``).
+    guidance node's throttled log (level, text, throttle s, key). ``on_clock``: the
+    guidance node's time source callback, when it runs on sim time: ``/clock`` is then
+    subscribed here (and not by the guidance node). ``kwargs`` go to the node (``context``).
     """
 
     def __init__(self, name: str, sup: MissionSupervisor, lock: threading.Lock, *,
                  clock_ns: Callable[[], int] | None, on_position: Callable[..., None],
                  hand_off: Callable[[Outputs], None], log: Callable[..., None],
-                 **kwargs) -> None:
+                 on_clock: Callable[[ClockMsg], None] | None = None, **kwargs) -> None:
         super().__init__(name + CONTROL_SUFFIX, **kwargs)
         self.sup, self.lock = sup, lock
         self._clock_ns, self._on_position = clock_ns, on_position
@@ -81,6 +84,12 @@ class ControlPath(LeanNode):
         self.create_subscription(Odometry, t.ODOM.name, self._on_odom,
                                  ODOM_QOS[sup.settings.odom_qos], raw=True,
                                  **NO_SUBSCRIPTION_EVENTS)
+        if on_clock is not None:
+            # rclpy's TimeSource QoS; on this thread, so a /clock message never makes the
+            # control path wait for the GIL while the other thread handles it.
+            self.create_subscription(ClockMsg, t.CLOCK.name, on_clock,
+                                     QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+                                     **NO_SUBSCRIPTION_EVENTS)
 
     def _on_odom(self, raw: bytes, info: dict) -> None:
         try:

@@ -135,12 +135,19 @@ class GuidanceNode(Node):
         self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS, pub)
         odom_qos = ODOM_QOS[self.settings.odom_qos]
         self._viz = MissionVisualizer(self, self.settings.odom_frame, lock=self.lock)
-        # odom -> cmd in a node and thread of its own (control_path.py).
+        # odom -> cmd in a node and thread of its own (control_path.py). On sim time its
+        # thread also takes /clock for this node's clock (the gate reads it every step): no
+        # /clock wake-up of this thread every 0.1 s simulated in lockstep.
+        on_clock = None
+        if self._sim_clock:
+            source = self._time_source   # rclpy keeps it private; no public way to move it
+            source.detach_node()         # its /clock subscription goes; the clock stays ROS
+            on_clock = source.clock_callback
         self.control = ControlPath(
             self.get_name(), self.sup, self.lock,
             clock_ns=(lambda: self.get_clock().now().nanoseconds) if self._sim_clock else None,
             on_position=self._viz.on_position, hand_off=self._hand_off, log=self._log,
-            context=self.context)
+            on_clock=on_clock, context=self.context)
         mission_qos = subscription_qos(t.MISSION)
         self.create_subscription(String, t.MISSION.name, self._on_mission, mission_qos,
                                  raw=True, **sub)
