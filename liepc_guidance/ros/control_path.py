@@ -54,7 +54,7 @@ class ControlPath(LeanNode):
 
     ``clock_ns``: the simulated time now (ns), read from the guidance node's clock (its
     /clock subscription), or None on wall time. ``on_position(stamp_ns, x, y, z)``: every
-    decoded odometry position (the track), called under ``lock``. ``hand_off(outputs)``: a
+    decoded odometry position (the track). ``hand_off(outputs)``: a
     step's outputs other than the command, for the guidance node's thread. ``log`` is the
     guidance node's throttled log (level, text, throttle s, key). ``on_clock``: the
     guidance node's time source callback, when it runs on sim time: ``/clock`` is then

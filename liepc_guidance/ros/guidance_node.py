@@ -134,7 +134,7 @@ class GuidanceNode(Node):
         self._active_pub = self._publisher(String, t.MISSION_ACTIVE, pub)
         self._diag_pub = self._publisher(DiagnosticArray, t.DIAGNOSTICS, pub)
         odom_qos = ODOM_QOS[self.settings.odom_qos]
-        self._viz = MissionVisualizer(self, self.settings.odom_frame, lock=self.lock)
+        self._viz = MissionVisualizer(self, self.settings.odom_frame)
         # odom -> cmd in a node and thread of its own (control_path.py). On sim time its
         # thread also takes /clock for this node's clock (the gate reads it every step): no
         # /clock wake-up of this thread every 0.1 s simulated in lockstep.

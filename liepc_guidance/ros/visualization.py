@@ -15,7 +15,7 @@ panel shows the same; ``liepc-analyze --foxglove`` writes them into a bag copy.
 
 from __future__ import annotations
 
-import contextlib
+import collections
 import math
 
 from geometry_msgs.msg import Point, PoseStamped, TransformStamped
@@ -103,15 +103,18 @@ def transform_from_odometry(odom: Odometry) -> TransformStamped:
 
 
 class MissionVisualizer:
-    """Publishes ``mission/plan``, ``mission/markers`` and ``guidance/track`` for ``node``."""
+    """Publishes ``mission/plan``, ``mission/markers`` and ``guidance/track`` for ``node``.
 
-    def __init__(self, node, frame_id: str = "map", lock=None) -> None:
-        # ``lock``: held by the caller of on_position (the guidance node's control path runs
-        # in another thread), taken here wherever the track is read or reset.
+    :meth:`on_position` may be called from another thread than the node's (the guidance
+    node's control path): it only appends a tuple to a bounded deque (atomic in CPython);
+    the track's messages are built from it at 1 Hz on the node's thread, and only while
+    someone listens.
+    """
+
+    def __init__(self, node, frame_id: str = "map") -> None:
         self.node, self.frame_id = node, frame_id
-        self._lock = lock if lock is not None else contextlib.nullcontext()
         # No default QoS-event handlers: each is two entries more in the wait set the
-        # node's executor rebuilds for every odometry message.
+        # node's executor rebuilds for every message.
         pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
         self._plan_pub = node.create_publisher(Path, "mission/plan", LATCHED_QOS, **pub)
         self._markers_pub = node.create_publisher(MarkerArray, "mission/markers", LATCHED_QOS,
@@ -120,7 +123,8 @@ class MissionVisualizer:
         self._track = Path()
         self._track.header.frame_id = frame_id
         self._last: tuple[float, float, float] | None = None
-        self._dirty = False
+        # (stamp ns, x, y, z) not yet in the track message
+        self._pending: collections.deque = collections.deque(maxlen=TRACK_POSES)
         node.create_timer(1.0, self._publish_track,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -131,31 +135,30 @@ class MissionVisualizer:
         self._plan_pub.publish(plan_path(mission, self.frame_id, stamp))
         self._markers_pub.publish(plan_markers(mission, min_turn_radius, switch,
                                                self.frame_id, stamp))
-        with self._lock:
-            self._track.poses.clear()
-            self._last = None
+        self._pending.clear()
+        self._track.poses.clear()
+        self._last = None
 
     def on_position(self, stamp_ns: int, x: float, y: float, z: float) -> None:
-        """Odometry position (m) stamped ``stamp_ns``: appended every ``TRACK_SPACING`` m."""
+        """Odometry position (m) stamped ``stamp_ns``: kept every ``TRACK_SPACING`` m."""
         if self._last is not None and math.dist(self._last, (x, y, z)) < TRACK_SPACING:
             return
         self._last = (x, y, z)
-        pose = PoseStamped()
-        pose.header.frame_id = self.frame_id
-        set_stamp(pose.header.stamp, stamp_ns)
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
-        pose.pose.orientation.w = 1.0
-        self._track.poses.append(pose)
-        if len(self._track.poses) > TRACK_POSES:
-            del self._track.poses[: len(self._track.poses) - TRACK_POSES]
-        self._dirty = True
+        self._pending.append((stamp_ns, x, y, z))
 
     def _publish_track(self) -> None:
-        if not self._dirty or self._track_pub.get_subscription_count() == 0:
+        if not self._pending or self._track_pub.get_subscription_count() == 0:
             return
-        with self._lock:
-            self._dirty = False
-            if not self._track.poses:
-                return
-            self._track.header.stamp = self._track.poses[-1].header.stamp
-            self._track_pub.publish(self._track)
+        poses = self._track.poses
+        while self._pending:
+            stamp_ns, x, y, z = self._pending.popleft()
+            pose = PoseStamped()
+            pose.header.frame_id = self.frame_id
+            set_stamp(pose.header.stamp, stamp_ns)
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
+            pose.pose.orientation.w = 1.0
+            poses.append(pose)
+        if len(poses) > TRACK_POSES:
+            del poses[: len(poses) - TRACK_POSES]
+        self._track.header.stamp = poses[-1].header.stamp
+        self._track_pub.publish(self._track)

@@ -87,6 +87,38 @@ WARMUP_S = 1.0
 """Seconds after every node first answered before samples count (caches, JIT-free warm-up)."""
 
 
+def tree_cpu_s(pids) -> dict[int, float]:
+    """CPU seconds (user + system) used so far by each process and its live descendants.
+
+    Linux ``/proc`` (bringup's nodes are its children, the guidance node's parse worker is
+    its child). CPU per message or per simulated second is what our code costs, whatever
+    else runs on the machine; wall-clock speed on a loaded machine is mostly the scheduler's.
+    """
+    tick = os.sysconf("SC_CLK_TCK")
+    parent: dict[int, int] = {}
+    used: dict[int, float] = {}
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry.name}/stat", "rb") as fh:
+                stat = fh.read()
+        except OSError:
+            continue   # exited meanwhile
+        fields = stat[stat.rindex(b")") + 2:].split()   # after "pid (comm) "
+        pid = int(entry.name)
+        parent[pid] = int(fields[1])
+        used[pid] = (int(fields[11]) + int(fields[12])) / tick   # utime + stime
+    out = dict.fromkeys(pids, 0.0)
+    for pid, cpu in used.items():
+        p = pid
+        while p > 1 and p not in out:
+            p = parent.get(p, 0)
+        if p in out:
+            out[p] += cpu
+    return out
+
+
 def _percentiles(samples: list[float]) -> dict:
     lat = np.asarray(samples)
     return {"p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
@@ -108,6 +140,8 @@ class _LatencyProbe:
         self.ticks, self.k, self.stamp, self.raw = 0, 0, 0, b""
         self.since: float | None = None    # perf_counter from which samples count
         self.pubs: dict = {}
+        self.groups: dict[str, int] = {}   # node name -> its process id
+        self.cpu: list[dict[int, float]] = []   # at the first sample, at the end
 
     def on_cmd(self, name: str, raw: bytes) -> None:
         from liepc_guidance.cdr import decode_vector3_stamped
@@ -120,6 +154,8 @@ class _LatencyProbe:
         if self.since is None and all(self.answered.values()):
             self.since = time.perf_counter() + WARMUP_S
         if self.since is not None and time.perf_counter() >= self.since:
+            if not self.cpu:
+                self.cpu.append(tree_cpu_s(self.groups.values()))
             self.samples[name].append((t - t_sent) * 1e-6)
         if name == "guidance":
             self.command = (-bank, rate)  # ROS -> paper sign
@@ -147,9 +183,16 @@ class _LatencyProbe:
         out = {"load_average_1min": os.getloadavg()[0]}
         for n in self.names:
             out.update({f"{n}_{k}": v for k, v in _percentiles(self.samples[n]).items()})
+            if len(self.cpu) == 2 and self.samples[n]:   # CPU per answered odometry
+                g = self.groups[n]
+                out[f"{n}_cpu_us_per_msg"] = ((self.cpu[1][g] - self.cpu[0][g]) * 1e6
+                                              / len(self.samples[n]))
         for floor in ("echo", "echo_raw"):
             for q in ("p50", "p99"):
                 out[f"ratio_{q}_vs_{floor}"] = out[f"guidance_{q}_ms"] / out[f"{floor}_{q}_ms"]
+            if f"{floor}_cpu_us_per_msg" in out and "guidance_cpu_us_per_msg" in out:
+                out[f"cpu_ratio_vs_{floor}"] = (out["guidance_cpu_us_per_msg"]
+                                                / out[f"{floor}_cpu_us_per_msg"])
         return out
 
 
@@ -180,6 +223,7 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
         procs = {n: _start([sys.executable, *cmd, "--ros-args", "--params-file",
                             _config_file("guidance.yaml"), "-r", f"__ns:=/{base}_{n}"], log)
                  for n, cmd in LATENCY_NODES.items()}
+        probe.groups = {n: p.pid for n, p in procs.items()}
         rclpy.init()
         try:
             node = rclpy.create_node("liepc_bench_plant", namespace=base)
@@ -203,6 +247,8 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
                         raise RuntimeError(f"{n} node exited with code {proc.returncode}: "
                                            f"{_log_tail(log)}")
                 executor.spin_once(timeout_sec=0.01)
+            if probe.cpu:
+                probe.cpu.append(tree_cpu_s(probe.groups.values()))
             executor.shutdown()
             node.destroy_node()
         except ExternalShutdownException:
@@ -243,8 +289,10 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     floor = _lockstep_speed([[sys.executable, "-m", "sim_node.sim_node", *sim_args],
                              [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
                               "__ns:=/{ns}"]], sim_seconds, startup_timeout)
+    extra = ({"floor_cpu_s_per_sim_s": floor["cpu_s_per_sim_s"]}
+             if "cpu_s_per_sim_s" in floor else {})
     return {**real, "plant": plant if plant == "kinematic" else f"{plant} {aircraft}",
-            "floor_x_real_time": floor["x_real_time"],
+            **extra, "floor_x_real_time": floor["x_real_time"],
             "floor_load_average_1min": floor["load_average_1min"],
             "of_floor": real["x_real_time"] / floor["x_real_time"]}
 
@@ -272,6 +320,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     last: list[tuple[float, int]] = []
     end_ns = round(sim_seconds * 1e9) - 1
     procs: list[ProcessGroup] = []
+    cpu: list[float] = []   # CPU s of all the run's processes at the first and last /clock
     with tempfile.TemporaryFile() as log:
         t_start = time.perf_counter()
         rclpy.init()
@@ -282,6 +331,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                 sample = (time.perf_counter(), stamp_to_ns(msg.clock))
                 if not first:
                     first.append(sample)
+                    cpu.append(sum(tree_cpu_s(p.pid for p in procs).values()))
                 last[:] = [sample]
 
             sub = node.create_subscription(Clock, "/clock", on_clock, 10)
@@ -300,6 +350,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                    and not (last and last[0][1] >= end_ns)
                    and not (last and time.perf_counter() - last[0][0] > CLOCK_STALL_S)):
                 executor.spin_once(timeout_sec=0.05)
+            if cpu:
+                cpu.append(sum(tree_cpu_s(p.pid for p in procs).values()))
             executor.shutdown()
             node.destroy_node()
         except ExternalShutdownException:
@@ -313,10 +365,19 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
         raise RuntimeError(f"no /clock seen from {commands[0][2]} (exit {code}): {tail}")
-    sim = (last[0][1] - first[0][1]) * 1e-9
-    wall = last[0][0] - first[0][0]
-    out = {"x_real_time": sim / wall, "load_average_1min": os.getloadavg()[0],
-           "simulated_s": sim, "wall_s": wall, "wall_total_s": wall_total, "exit": code}
+    out = _speed(first[0], last[0], cpu)
+    out.update({"wall_total_s": wall_total, "exit": code})
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
         out["stopped_early"] = tail
+    return out
+
+
+def _speed(first: tuple[float, int], last: tuple[float, int], cpu: list[float]) -> dict:
+    """Speed between two (wall s, sim ns) /clock samples; CPU per simulated s if known."""
+    sim = (last[1] - first[1]) * 1e-9
+    wall = last[0] - first[0]
+    out = {"x_real_time": sim / wall, "load_average_1min": os.getloadavg()[0],
+           "simulated_s": sim, "wall_s": wall}
+    if len(cpu) == 2 and sim > 0:   # the last sample was taken a moment after the last /clock
+        out["cpu_s_per_sim_s"] = (cpu[1] - cpu[0]) / sim
     return out
