@@ -90,6 +90,23 @@ class FlyableParams:
             ``climb_fraction * h V gamma_max``, whose equilibrium is a steady climb at
             ``climb_fraction * gamma_max``: a smooth climb instead of a bang-bang gamma
             rate (0 = unclipped).
+        turn_planning: on waypoint legs (``reference: waypoint``) fly over the waypoints
+            whose turn cannot be flown by (``core.turnaround.fly_over_flags``) and, after
+            every fly-over waypoint, fly a planned Dubins turn-around instead of turning
+            straight at the next leg's carrot (``core.turnaround.plan_turn``).
+        max_fly_by_turn: largest course change flown by, rad (US RNAV criteria: 120 deg);
+            larger turns are flown over (with ``turn_planning``).
+        ramp_lag_factor: with a known roll time constant tau, race-track and figure-8
+            junctions become curvature ramps flown in ``ramp_lag_factor * tau`` seconds
+            (``core.clothoid``); 0 = the nominal patterns' curvature steps.
+        join_radius_factor: loiter entries (path phase) follow a Dubins join planned at
+            this many ground turn radii (R_min in the estimated wind, with turn planning;
+            a bank margin for the law's corrections; 1.1: from the centre of a 1.24 R_min
+            circle 1.2 took 1.21x the Dubins bound, 1.1 takes 1.08x).
+        online_lag: estimate the roll time constant online from the odometry
+            (``core.estimation.RollLagEstimator``, prior = ``GuidanceConfig.bank_lag``) and
+            use it in the bank estimate and the lag lead (off by default: see
+            docs/GUIDANCE.md for what it gains).
     """
 
     carrot_gain: float = 0.5
@@ -101,11 +118,16 @@ class FlyableParams:
     filter_time: float = 1.0
     feedforward: bool = True
     climb_fraction: float = 0.9
+    turn_planning: bool = True
+    max_fly_by_turn: float = math.radians(120.0)
+    ramp_lag_factor: float = 4.0
+    join_radius_factor: float = 1.1
+    online_lag: bool = False
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
-                     "bank_rate_max", "filter_time"):
+                     "bank_rate_max", "filter_time", "ramp_lag_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
@@ -114,13 +136,19 @@ class FlyableParams:
                              "unstable at the control rate")
         if not 0.0 <= self.climb_fraction <= 1.0:
             raise ValueError(f"climb_fraction must be in [0, 1], got {self.climb_fraction}")
+        if not 0.0 < self.max_fly_by_turn <= math.pi:
+            raise ValueError(f"max_fly_by_turn must be in (0, pi] rad, got {self.max_fly_by_turn}")
+        if not 1.0 <= self.join_radius_factor <= 10.0:
+            raise ValueError(f"join_radius_factor must be in [1, 10], got "
+                             f"{self.join_radius_factor}")
 
     @classmethod
     def off(cls) -> FlyableParams:
         """All features off: the paper's law."""
         return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0,
                    turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0, feedforward=False,
-                   climb_fraction=0.0)
+                   climb_fraction=0.0, turn_planning=False,
+                   ramp_lag_factor=0.0)
 
 
 @dataclass

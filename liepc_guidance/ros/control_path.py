@@ -29,7 +29,6 @@ from collections.abc import Callable
 
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from liepc_guidance import interfaces
@@ -42,7 +41,7 @@ from liepc_guidance.ros.conversions import (
     set_stamp,
     state_from_odometry,
 )
-from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos
+from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos, subscription_qos
 from liepc_guidance.ros.runtime import NO_PUBLISHER_EVENTS, NO_SUBSCRIPTION_EVENTS, LeanNode
 
 CONTROL_SUFFIX = "_control"
@@ -85,11 +84,10 @@ class ControlPath(LeanNode):
                                  ODOM_QOS[sup.settings.odom_qos], raw=True,
                                  **NO_SUBSCRIPTION_EVENTS)
         if on_clock is not None:
-            # rclpy's TimeSource QoS; on this thread, so a /clock message never makes the
-            # control path wait for the GIL while the other thread handles it.
+            # On this thread, so a /clock message never makes the control path wait for the
+            # GIL while the other thread handles it (best effort, like rclpy's TimeSource).
             self.create_subscription(ClockMsg, t.CLOCK.name, on_clock,
-                                     QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
-                                     **NO_SUBSCRIPTION_EVENTS)
+                                     subscription_qos(t.CLOCK), **NO_SUBSCRIPTION_EVENTS)
 
     def _on_odom(self, raw: bytes, info: dict) -> None:
         try:

@@ -1,17 +1,19 @@
 """guidance_node: the core's mission supervisor as a ROS 2 node (docs/NODES.md).
 
 Subscribes ``odom`` (raw CDR, decoded by :mod:`liepc_guidance.cdr` straight into the
-core's state: no message objects on the control path), ``mission`` (raw CDR, so non-UTF-8
-documents are rejected, not crashed on), ``mission/path``; publishes ``cmd`` (encoded
+core's state: no message objects on the control path); ``mission`` and ``mission/path``
+are taken by its parse worker process (:mod:`liepc_guidance.ros.mission_intake`, raw, so
+non-UTF-8 documents are rejected, not crashed on, and a huge sample never enters this
+process); publishes ``cmd`` (encoded
 directly), ``guidance/reference`` and ``guidance/error`` (only while someone listens),
 ``mission/status``, ``mission/active`` and ``/diagnostics`` (1 Hz, only while someone
 listens).
 
 Every decision (which mission, which command, which status) is made by
 :class:`liepc_guidance.core.supervisor.MissionSupervisor`; this node decodes messages,
-calls it, and publishes what it returns. ``mission`` and ``mission/path`` arrive as raw
-bytes, are size-checked before anything is decoded, and are parsed in a separate worker
-process (:mod:`liepc_guidance.ros.parse_worker`, latest wins, depth 1), as is the start of
+calls it, and publishes what it returns. ``mission`` and ``mission/path`` are received,
+size-checked before anything is decoded, and parsed in a separate worker process
+(:mod:`liepc_guidance.ros.parse_worker`, latest wins, depth 1), as is the start of
 a mission whose first leg builds a route (the aircraft holds meanwhile): the executor never
 waits on input handling (issue 16). The accepted mission and its progress are kept in the
 resume file (``resume_file: auto`` by default) so a restarted node resumes without the
@@ -34,7 +36,6 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from nav_msgs.msg import Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -43,29 +44,29 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from liepc_guidance import interfaces
-from liepc_guidance.core.mission import MissionError, mission_id
+from liepc_guidance.core.mission import MissionError
+from liepc_guidance.core.route import RouteRequest
 from liepc_guidance.core.supervisor import MissionSupervisor
 from liepc_guidance.core.supervisor_io import (
     HISTORY_WINDOW,
     Outputs,
-    StartRequest,
     SupervisorSettings,
 )
 from liepc_guidance.ros import params as node_params
 from liepc_guidance.ros.control_path import ControlPath
-from liepc_guidance.ros.conversions import status_from_msg, status_to_msg, string_from_cdr
-from liepc_guidance.ros.parse_worker import ParseJob, ParseResult, ParseWorker, StartResult
+from liepc_guidance.ros.conversions import status_from_msg, status_to_msg
+from liepc_guidance.ros.mission_intake import (
+    IntakeRejected,
+    IntakeResult,
+    IntakeSettings,
+    IntakeSpec,
+)
+from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, RouteResult
+from liepc_guidance.ros.parse_worker import ParseWorker
 from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos, subscription_qos
 from liepc_guidance.ros.qos_watch import QosWatch
 from liepc_guidance.ros.runtime import NO_PUBLISHER_EVENTS, run_node
 from liepc_guidance.ros.visualization import MissionVisualizer
-
-CDR_OVERHEAD = 12
-"""Bytes of a serialized std_msgs/String beyond its text (header, length, NUL, padding)."""
-ID_PREFIX = 4096
-"""A very large message is identified by the hash of its first bytes only (no full copy)."""
-HASH_FACTOR = 16
-"""Up to this multiple of the size limit an oversized message is hashed whole."""
 
 
 class GuidanceNode(Node):
@@ -80,7 +81,7 @@ class GuidanceNode(Node):
         if values["resume_file"] == "auto":
             values["resume_file"] = self._state_file()
         self.sup = MissionSupervisor(node_params.settings_from(values), log=self._log,
-                                     starter=self._start_elsewhere)
+                                     route_builder=self._build_elsewhere)
         self._sim_clock = bool(self.get_parameter("use_sim_time").value)
         # The supervisor is called from this node's thread and the control path's: one
         # call at a time (control_path.py says why that never waits long).
@@ -89,10 +90,12 @@ class GuidanceNode(Node):
         self._parsed: queue.SimpleQueue = queue.SimpleQueue()
         self._jobs: dict[int, tuple[str, SupervisorSettings]] = {}
         self._seq = 0
+        self._visuals: tuple[str, tuple[bytes, bytes] | None] = ("", None)
         self._make_interfaces()
         self._handed_gc = self.create_guard_condition(self._publish_handed)
         self._parsed_gc = self.create_guard_condition(self._on_parsed)
-        self._parser = ParseWorker(self._from_worker)
+        self._intake_version = 0
+        self._parser = ParseWorker(self._from_worker, intake=self._intake_spec())
         self._parser.start()   # now, at low priority: the first mission must not wait for it
         out = self.sup.start()   # no other thread runs yet
         if out.command is not None:
@@ -148,13 +151,9 @@ class GuidanceNode(Node):
             clock_ns=(lambda: self.get_clock().now().nanoseconds) if self._sim_clock else None,
             on_position=self._viz.on_position, hand_off=self._hand_off, log=self._log,
             on_clock=on_clock, context=self.context)
-        mission_qos = subscription_qos(t.MISSION)
-        self.create_subscription(String, t.MISSION.name, self._on_mission, mission_qos,
-                                 raw=True, **sub)
+        # mission and mission/path: subscribed by the parse worker (_intake_spec).
         self._qos_watch = QosWatch(self, [(t.ODOM.name, odom_qos),
-                                          (t.MISSION.name, mission_qos)])
-        self.create_subscription(Path, t.MISSION_PATH.name, self._on_path,
-                                 subscription_qos(t.MISSION_PATH), raw=True, **sub)
+                                          (t.MISSION.name, subscription_qos(t.MISSION))])
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._history_sub = None
         if self.settings.resume_from_status:   # only when the user named that source
@@ -196,6 +195,7 @@ class GuidanceNode(Node):
         self._handed_gc.trigger()
 
     def _publish_handed(self) -> None:
+        """Publish the outputs other than commands, in the order they were made."""
         while True:
             try:
                 out = self._handed.get_nowait()
@@ -205,8 +205,10 @@ class GuidanceNode(Node):
                 self._active_pub.publish(String(data=out.active.decode("utf-8")))
                 mission = self.sup.mission
                 if mission is not None:
+                    mid, visuals = self._visuals
                     self._viz.on_mission(mission, self.settings.config.params.min_turn_radius,
-                                         self.settings.config.switch)
+                                         self.settings.config.switch,
+                                         visuals if mid == self.sup.status.mission_id else None)
             for status in out.statuses:
                 self._status_pub.publish(status_to_msg(status))
 
@@ -264,51 +266,13 @@ class GuidanceNode(Node):
             self._history_sub = None
 
     # -- missions -----------------------------------------------------------------------------
-    def _on_mission(self, raw: bytes) -> None:
-        self._guarded("mission callback", self._mission_message, raw)
-
-    def _oversized(self, raw: bytes, limit: int, what: str) -> Outputs | None:
-        """Reject a message larger than ``limit`` before anything is decoded.
-
-        Identified like any document up to ``HASH_FACTOR`` times the limit (hashing 4 MB
-        takes a few ms); beyond, by the hash of its first ``ID_PREFIX`` bytes only (a
-        100 MB document must not be copied or hashed on the control loop's thread).
-        """
-        if len(raw) <= limit:
-            return None
-        if len(raw) <= HASH_FACTOR * limit:
-            try:
-                mid = mission_id(string_from_cdr(raw) if what == "mission" else raw)
-            except ValueError:
-                mid = mission_id(raw)
-        else:
-            mid = mission_id(raw[:ID_PREFIX])
-        return self.sup.reject(mid, f"{what} message is {len(raw)} bytes, limit {limit} "
-                                    "(not decoded)")
-
-    def _mission_message(self, raw: bytes) -> Outputs | None:
-        limit = self.settings.limits.max_bytes
-        too_big = self._oversized(raw, limit + CDR_OVERHEAD, "mission")
-        if too_big is not None:
-            return too_big
-        try:
-            document = string_from_cdr(raw)
-        except ValueError as exc:
-            return self.sup.reject(mission_id(raw), f"undecodable mission message: {exc}")
-        duplicate = self.sup.duplicate(document)
-        if duplicate is not None:
-            return duplicate
-        return self._submit("mission", document, "mission")
-
-    def _on_path(self, raw: bytes) -> None:
-        self._guarded("mission/path callback", self._path_message, raw)
-
-    def _path_message(self, raw: bytes) -> Outputs | None:
-        # The same byte limit as a mission document (1000 poses are about 80 KB).
-        too_big = self._oversized(raw, self.settings.limits.max_bytes, "mission/path")
-        if too_big is not None:
-            return too_big
-        return self._submit("path", raw, "mission/path")
+    def _intake_spec(self) -> IntakeSpec:
+        """Where the worker's intake subscribes: this node's resolved topics (remaps)."""
+        t = interfaces
+        return IntakeSpec(f"{self.get_name()}_intake", self.get_namespace(),
+                          self.resolve_topic_name(t.MISSION.name),
+                          self.resolve_topic_name(t.MISSION_PATH.name),
+                          IntakeSettings(self._intake_version, self.settings))
 
     def _submit(self, kind: str, payload: bytes, source: str) -> None:
         """Hand to the worker process; :meth:`_on_parsed` applies the result."""
@@ -321,11 +285,12 @@ class GuidanceNode(Node):
             self.counters["missions_superseded"] += 1
         return None
 
-    def _start_elsewhere(self, request: StartRequest) -> None:
-        """The supervisor's starter: build the route in the worker process."""
+    def _build_elsewhere(self, request: RouteRequest) -> None:
+        """The supervisor's route builder: build the route in the worker process."""
         self._parser.submit(request)
 
-    def _from_worker(self, result: ParseResult | StartResult) -> None:
+    def _from_worker(self, result: ParseResult | RouteResult | IntakeResult | IntakeRejected
+                     ) -> None:
         """On the worker's reader thread: queue for the executor, wake it."""
         self._parsed.put(result)
         self._parsed_gc.trigger()
@@ -336,9 +301,11 @@ class GuidanceNode(Node):
                 result = self._parsed.get_nowait()
             except queue.Empty:
                 return
-            if isinstance(result, StartResult):
-                self._guarded("starting a route mission", self.sup.on_started, result.seq,
-                              result.guidance, result.error)
+            if isinstance(result, RouteResult):
+                self._guarded("installing a built route", self.sup.on_route_built,
+                              result.token, result.geometry, result.error)
+            elif isinstance(result, IntakeResult | IntakeRejected):
+                self._guarded("applying a received mission", self._apply_intake, result)
             else:
                 self._guarded("applying a parsed mission", self._apply_parsed, result)
 
@@ -350,7 +317,22 @@ class GuidanceNode(Node):
                 return self.sup.reject(result.mid, result.error)   # not even a document
             # Parameters changed meanwhile: the document again, under the new ones.
             return self._submit("mission", result.document, source)
+        self._visuals = (result.mid, result.visuals)
         return self.sup.on_parsed(result.document, source, settings, outcome)
+
+    def _apply_intake(self, message: IntakeResult | IntakeRejected) -> Outputs | None:
+        """A mission or path the worker received: parsed with the settings in force?"""
+        self.counters["missions_superseded"] += message.superseded
+        if isinstance(message, IntakeRejected):
+            return self.sup.reject(message.mid, message.reason)
+        result = message.result
+        if message.version != self._intake_version:
+            if result.mission is None and result.source == "mission/path":
+                return self.sup.reject(result.mid, result.error)   # not even a document
+            return self._submit("mission", result.document, result.source)
+        outcome = result.mission if result.mission is not None else MissionError(result.error)
+        self._visuals = (result.mid, result.visuals)
+        return self.sup.on_parsed(result.document, result.source, self.settings, outcome)
 
     def destroy_node(self) -> None:
         """Stop the parse worker, then destroy the node."""
@@ -369,6 +351,8 @@ class GuidanceNode(Node):
             except Exception as exc:  # noqa: BLE001 - refuse rather than crash
                 reason = f"internal error: {exc!r}"
                 self.sup.count_parameter_change(reason)
+        if not reason:   # the worker's intake parses with them from now on
+            self._intake_version = self._parser.update_intake(self.settings)
         return SetParametersResult(successful=not reason, reason=reason)
 
 

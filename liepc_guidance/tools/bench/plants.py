@@ -64,10 +64,13 @@ def choice_of(name: str) -> PlantChoice:
 def flies(name: str, scenario: Scenario) -> bool:
     """Whether ``scenario`` is part of plant ``name``'s comparison.
 
-    The kinematic airframe proxies (``Scenario.airframe``) stand in for the real airframes,
-    so on a JSBSim plant they are not flown again.
+    A scenario of an airframe (``Scenario.airframe``) is flown on the kinematic plant (as
+    the airframe's kinematic stand-in) and on that airframe's JSBSim plant, not on another
+    airframe's; a scenario of the paper's aircraft on every plant.
     """
-    return name == "kinematic" or scenario.airframe is None
+    if name == "kinematic":
+        return scenario.turbulence == 0  # no turbulence on the kinematic plant
+    return scenario.airframe is None or name == f"{JSBSIM_PREFIX}{scenario.airframe}"
 
 
 def plant_for(name: str, scenario: Scenario, config: GuidanceConfig, knows_lag: bool,
@@ -75,12 +78,15 @@ def plant_for(name: str, scenario: Scenario, config: GuidanceConfig, knows_lag: 
     """The flight of ``scenario`` on plant ``name`` with ``config`` (scenario-configured).
 
     ``turbulence`` = (MIL-F-8785C severity, seed) of a JSBSim plant (ignored by the
-    kinematic plant, which has none).
+    kinematic plant, which has none); severity 0 = the scenario's own (``turbulence``,
+    seeded with its ``noise_seed``).
     """
     choice = choice_of(name)
     plant = scenario.plant(config.params)
     if choice.kind == "kinematic":
         return PlantFlight(config, plant, False)
+    if turbulence[0] == 0 and scenario.turbulence:
+        turbulence = (scenario.turbulence, scenario.noise_seed)
     choice = dataclasses.replace(choice, turbulence_severity=turbulence[0],
                                  turbulence_seed=turbulence[1])
     flown, spec, angles = choice.apply(config, plant)
