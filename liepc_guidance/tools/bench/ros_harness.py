@@ -289,8 +289,8 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     floor = _lockstep_speed([[sys.executable, "-m", "sim_node.sim_node", *sim_args],
                              [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
                               "__ns:=/{ns}"]], sim_seconds, startup_timeout)
-    extra = ({"floor_cpu_s_per_sim_s": floor["cpu_s_per_sim_s"]}
-             if "cpu_s_per_sim_s" in floor else {})
+    extra = ({"floor_cpu_ms_per_sim_s": floor["cpu_ms_per_sim_s"]}
+             if "cpu_ms_per_sim_s" in floor else {})
     return {**real, "plant": plant if plant == "kinematic" else f"{plant} {aircraft}",
             **extra, "floor_x_real_time": floor["x_real_time"],
             "floor_load_average_1min": floor["load_average_1min"],
@@ -379,5 +379,5 @@ def _speed(first: tuple[float, int], last: tuple[float, int], cpu: list[float]) 
     out = {"x_real_time": sim / wall, "load_average_1min": os.getloadavg()[0],
            "simulated_s": sim, "wall_s": wall}
     if len(cpu) == 2 and sim > 0:   # the last sample was taken a moment after the last /clock
-        out["cpu_s_per_sim_s"] = (cpu[1] - cpu[0]) / sim
+        out["cpu_ms_per_sim_s"] = (cpu[1] - cpu[0]) * 1e3 / sim
     return out
