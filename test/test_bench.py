@@ -159,10 +159,38 @@ def test_ros_section_measures_the_real_nodes():
         pytest.skip(r["reason"])
     assert r["measured"], r
     v = r["values"]
-    assert v["latency_samples"] > 20
-    assert 0 < v["latency_p50_ms"] <= v["latency_p99_ms"] <= v["latency_max_ms"]
+    for node in ("guidance", "echo", "echo_raw"):
+        assert v[f"latency_{node}_samples"] > 20
+        assert (0 < v[f"latency_{node}_p50_ms"] <= v[f"latency_{node}_p99_ms"]
+                <= v[f"latency_{node}_max_ms"])
+        assert v[f"latency_{node}_cpu_us_per_msg"] > 0
     assert v["lockstep_simulated_s"] > 0 and v["lockstep_x_real_time"] > 0
+    assert v["lockstep_cpu_ms_per_sim_s"] > 0 and v["lockstep_floor_cpu_ms_per_sim_s"] > 0
     assert r["discovery_range"] == "LOCALHOST"
+
+
+def test_tree_cpu_counts_a_process_and_its_descendants():
+    import subprocess
+    import sys
+
+    from liepc_guidance.tools.bench.ros_harness import tree_cpu_s
+
+    # a child that starts a CPU-burning grandchild, then sleeps
+    burn = "import time\nt = time.process_time()\nwhile time.process_time() - t < 0.3: pass\n" \
+           "print('done', flush=True)\ntime.sleep(60)"
+    child = subprocess.Popen(
+        [sys.executable, "-c", "import subprocess, sys, time\n"
+         f"g = subprocess.Popen([sys.executable, '-c', {burn!r}], stdout=sys.stdout)\n"
+         "time.sleep(60)"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "done"   # the grandchild burnt 0.3 s
+        cpu = tree_cpu_s([child.pid, 1 << 30])
+        assert cpu[child.pid] >= 0.29      # its own CPU is ~0: the grandchild's counts
+        assert cpu[1 << 30] == 0.0         # no such process
+    finally:
+        subprocess.run(["pkill", "-KILL", "-P", str(child.pid)], check=False)
+        child.kill()
+        child.wait()
 
 
 def test_sweep_rank_sums_prefer_the_better_period():
