@@ -130,9 +130,8 @@ class MissionSupervisor:
             self._emit(self._progress_status("building the route"))
 
     def _take(self) -> Outputs:
-        out, self._out = self._out, Outputs()
-        stamp = self._last_ns or 0   # the update these statuses come from (or the last one)
-        out.statuses = [replace(s, stamp_ns=stamp) for s in out.statuses]
+        out, self._out = self._out, Outputs()   # statuses stamped with their (last) update:
+        out.statuses = [replace(s, stamp_ns=self._last_ns or 0) for s in out.statuses]
         return out
 
     # -- start-up -----------------------------------------------------------------------------
