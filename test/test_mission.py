@@ -337,3 +337,20 @@ def test_loiters_the_wind_makes_unflyable_are_refused_naming_leg_and_field():
     # Wide enough for the wind: accepted.
     doc["legs"][1]["radius"] = 1.25 * rmin
     parse_mission(doc, rmin, airspeed=p.speed, wind_speed=15.0)
+
+
+def test_the_supervisor_checks_loiters_against_the_configured_wind():
+    from dataclasses import replace
+
+    from liepc_guidance.core.supervisor_io import SupervisorSettings, parse_document
+
+    calm = SupervisorSettings()
+    rmin = calm.config.params.min_turn_radius
+    doc = yaml.safe_dump({"legs": [{"type": "loiter", "pattern": "circle", "center": [0, 0],
+                                    "radius": round(1.1 * rmin), "altitude": 0,
+                                    "duration": 60}]}).encode()
+    assert parse_document(doc, calm).legs[0].radius == round(1.1 * rmin)
+    windy = replace(calm, config=replace(calm.config,
+                                         params=replace(calm.config.params, wind=(15.0, 0.0))))
+    with pytest.raises(MissionError, match="leg 0: field 'radius'.*15.0 m/s wind"):
+        parse_document(doc, windy)
