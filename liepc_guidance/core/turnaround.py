@@ -255,6 +255,8 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
         if s > leg - rho:
             break
         j = w[:2] + (n[:2] - w[:2]) * (s / leg)
+        if OFF_LEG_WEIGHT * s + leg - s >= best:
+            continue  # no path to j is shorter than the straight line (s from W)
         for _, length, path in dubins_paths(pose, (float(j[0]), float(j[1]), course), rho):
             cost = OFF_LEG_WEIGHT * length + leg - s
             if cost >= best:
@@ -301,6 +303,9 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
         lines.append((geo.target, geo.after, _side(geo.origin, geo.target, geo.after)))
     best: tuple[float, list[tuple]] | None = None
     for end, straight, tail in _ends(geo, rho):
+        floor = OFF_LEG_WEIGHT * math.hypot(end[0] - pose[0], end[1] - pose[1])
+        if best is not None and floor + straight + tail >= best[0]:
+            continue  # no path to this end is shorter than the straight line
         for _, length, moves in dubins_paths(pose, end, rho):
             if not moves:
                 continue
