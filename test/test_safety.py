@@ -186,7 +186,13 @@ def flying(procs, station, **guidance):
     station.spin_until(lambda: station.mission_pub.get_subscription_count() > 0, 30,
                        "the guidance node")
     station.mission_pub.publish(String(data=LOITER_DOC))
+    # The node holds (and commands) before its worker's intake has the mission: wait for it.
+    station.spin_until(lambda: mission_flying(station), 60, "the mission flying")
     station.spin_until(lambda: len(station.cmds) > 100, 60, "commands")
+
+
+def mission_flying(station) -> bool:
+    return any(s.state == "active" and s.name == "circle" for s in station.statuses)
 
 
 def raw_string(payload: bytes) -> bytes:
@@ -439,7 +445,9 @@ def test_a_restarted_guidance_resumes_or_holds_within_a_second(procs, station, s
     guidance = procs("liepc_guidance.ros.guidance_node", station.ns, **params)
     station.spin_until(lambda: station.mission_pub.get_subscription_count() > 0, 30, "guidance")
     station.mission_pub.publish(String(data=LOITER_DOC))
-    station.spin_until(lambda: len(station.cmds) > 150, 60, "commands")
+    station.spin_until(lambda: mission_flying(station), 60, "the mission flying")
+    n_cmds = len(station.cmds)
+    station.spin_until(lambda: len(station.cmds) > n_cmds + 150, 60, "commands")
     kill(guidance)
     killed = time.time_ns()
     if scenario != "sender_still_latching":
