@@ -119,8 +119,7 @@ class MissionSupervisor:
 
     def _new_guidance(self, config: GuidanceConfig) -> Guidance:
         guidance = Guidance(config)
-        if self.route_builder is not None:
-            guidance.route_builder = self._build_route
+        guidance.route_builder = self._build_route if self.route_builder else None
         return guidance
 
     def _build_route(self, request: RouteRequest) -> None:
@@ -308,11 +307,11 @@ class MissionSupervisor:
     def on_route_built(self, token: int, geometry: RouteGeometry | None,
                        error: str) -> Outputs:
         """A route built elsewhere (``token`` of its request): fly it, or keep holding."""
+        if geometry is None and self.guidance.awaiting_route:
+            self._hold_reason = f"cannot build the route: {error}"
+            self.log(logging.ERROR, f"{self._hold_reason}: holding")
+            self._emit(self._progress_status("cannot build the route: holding"))
         if geometry is None:
-            if self.guidance.awaiting_route:
-                self._hold_reason = f"cannot build the route: {error}"
-                self.log(logging.ERROR, f"{self._hold_reason}: holding")
-                self._emit(self._progress_status("cannot build the route: holding"))
             return self._take()
         if self.guidance.install_route(token, geometry):
             leg, waypoint, _ = self._resume
