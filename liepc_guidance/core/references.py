@@ -48,6 +48,21 @@ def wrap_angle(a: float) -> float:
     return w - math.pi
 
 
+def wind_track(speed: float, c: float, s: float, wind: tuple[float, float]) -> tuple[float, float]:
+    """Ground speed (m/s) and wind-correction angle (rad) along the course (cos c, sin s).
+
+    An aircraft at airspeed ``speed`` holding the course in ``wind`` (wx, wy), m/s, crabs
+    by ``-asin(cross wind / speed)``; the ground speed is kept above 10 % of the airspeed
+    (a head wind stronger than the aircraft leaves no track to follow).
+    """
+    if not (wind[0] or wind[1]):
+        return speed, 0.0
+    along = wind[0] * c + wind[1] * s
+    cross = -wind[0] * s + wind[1] * c
+    crab = -math.asin(max(-1.0, min(1.0, cross / speed)))
+    return max(speed * math.cos(crab) + along, 0.1 * speed), crab
+
+
 @dataclass
 class RefSample:
     """Reference state and derivatives in full coordinates [x, y, z, psi, gamma].
@@ -415,12 +430,8 @@ class LoiterReference:
         """
         p = self._join_pose(position) or self.path.pose(self.arc_length(t, position))
         c, s = math.cos(p.psi), math.sin(p.psi)
-        v, crab = self.speed, 0.0
-        if self.phase == "path" and (self.wind[0] or self.wind[1]):
-            along = self.wind[0] * c + self.wind[1] * s
-            cross = -self.wind[0] * s + self.wind[1] * c
-            crab = -math.asin(max(-1.0, min(1.0, cross / self.speed)))
-            v = max(self.speed * math.cos(crab) + along, 0.1 * self.speed)
+        v, crab = (wind_track(self.speed, c, s, self.wind) if self.phase == "path"
+                   else (self.speed, 0.0))
         derivs = np.array([
             [p.x, p.y, self.altitude, p.psi + crab, 0.0],
             [v * c, v * s, 0.0, v * p.kappa, 0.0],

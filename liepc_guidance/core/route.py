@@ -76,6 +76,7 @@ from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
     PathTrack,
     RefSample,
+    wind_track,
 )
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 
@@ -225,12 +226,7 @@ class RouteReference:
         p = self.geometry.path.pose(s)
         z, slope, slope_s = self.geometry.profile.at(s)
         c, sn = math.cos(p.psi), math.sin(p.psi)
-        v, crab = self.speed, 0.0
-        if self.wind[0] or self.wind[1]:
-            along = self.wind[0] * c + self.wind[1] * sn
-            cross = -self.wind[0] * sn + self.wind[1] * c
-            crab = -math.asin(max(-1.0, min(1.0, cross / self.speed)))
-            v = max(self.speed * math.cos(crab) + along, 0.1 * self.speed)
+        v, crab = wind_track(self.speed, c, sn, self.wind)
         gamma = v * slope / self.speed
         derivs = np.array([
             [p.x, p.y, z, p.psi + crab, gamma],

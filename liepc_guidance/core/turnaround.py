@@ -53,6 +53,7 @@ from liepc_guidance.core.references import (
     RefSample,
     SegmentPath,
     WaypointReference,
+    wind_track,
     wrap_angle,
 )
 
@@ -289,18 +290,25 @@ def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float]]:
     return ends
 
 
-def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
-    """The least-cost Dubins path (radius ``rho``, m) from ``pose`` (module docstring).
+def _forbidden_lines(geo: TurnGeometry) -> list[tuple]:
+    """The lines a plan must not cross, with the side it must stay on.
 
-    None when there is nothing to plan (no candidate end).
+    The leg it flies into (beyond the waypoint just left) and the leg after its target.
     """
-    # The lines the path must not cross: the leg it flies into (beyond the waypoint just
-    # left) and the leg after its target.
     lines = []
     if geo.previous is not None and geo.side_ref is not None:
         lines.append((geo.previous, geo.target, _side(geo.side_ref, geo.previous, geo.target)))
     if geo.after is not None and not geo.join:
         lines.append((geo.target, geo.after, _side(geo.origin, geo.target, geo.after)))
+    return lines
+
+
+def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
+    """The least-cost Dubins path (radius ``rho``, m) from ``pose`` (module docstring).
+
+    None when there is nothing to plan (no candidate end).
+    """
+    lines = _forbidden_lines(geo)
     best: tuple[float, list[tuple]] | None = None
     for end, straight, tail in _ends(geo, rho):
         floor = OFF_LEG_WEIGHT * math.hypot(end[0] - pose[0], end[1] - pose[1])
@@ -367,12 +375,7 @@ class PlannedTurn:
             return ref
         p = self.plan.pose(s)
         c, sn = math.cos(p.psi), math.sin(p.psi)
-        v, crab = self.speed, 0.0
-        if self.wind[0] or self.wind[1]:
-            along = self.wind[0] * c + self.wind[1] * sn
-            cross = -self.wind[0] * sn + self.wind[1] * c
-            crab = -math.asin(max(-1.0, min(1.0, cross / self.speed)))
-            v = max(self.speed * math.cos(crab) + along, 0.1 * self.speed)
+        v, crab = wind_track(self.speed, c, sn, self.wind)
         z, gamma = float(ref.derivs[0, 2]), float(ref.derivs[0, 4])
         return RefSample(np.array([
             [p.x, p.y, z, p.psi + crab, gamma],
