@@ -154,7 +154,13 @@ def test_scenario_set_covers_the_issue():
 @pytest.mark.ros
 @pytest.mark.slow
 def test_ros_section_measures_the_real_nodes():
+    import os
+    from pathlib import Path
+    state = Path(os.environ["LIEPC_STATE_DIR"])    # the session's (conftest)
+    files = set(state.iterdir())
     r = ros_section(True, 2.0, 10.0)
+    # its guidance nodes kept their resume files in a folder of their own, now removed
+    assert os.environ["LIEPC_STATE_DIR"] == str(state) and set(state.iterdir()) == files
     if not r["measured"] and r["reason"].startswith("nodes not available"):
         pytest.skip(r["reason"])
     assert r["measured"], r

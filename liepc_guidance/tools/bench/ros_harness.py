@@ -10,9 +10,12 @@ the benchmark run without ROS.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -48,8 +51,9 @@ def ros_section(enabled: bool, duration: float, lockstep_sim_s: float,
     if not os.environ.get("AMENT_PREFIX_PATH"):
         os.environ["AMENT_PREFIX_PATH"] = sys.prefix
     try:
-        latency = ros_latency(duration)
-        lockstep = ros_lockstep(lockstep_sim_s, plant=plant, aircraft=aircraft)
+        with _state_dir():
+            latency = ros_latency(duration)
+            lockstep = ros_lockstep(lockstep_sim_s, plant=plant, aircraft=aircraft)
     except RuntimeError as exc:
         return {"measured": False, "reason": str(exc)}
     values = {**{f"latency_{k}": v for k, v in latency.items()},
@@ -57,6 +61,26 @@ def ros_section(enabled: bool, duration: float, lockstep_sim_s: float,
     return {"measured": True, "values": values,
             "domain_id": os.environ["ROS_DOMAIN_ID"],
             "discovery_range": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")}
+
+
+@contextlib.contextmanager
+def _state_dir() -> Iterator[None]:
+    """The measured guidance nodes keep their resume files in a folder removed afterwards.
+
+    A guidance node persists its mission by default (``resume_file: auto``); the
+    benchmark's nodes must not leave files in ~/.ros, nor resume each other's missions.
+    """
+    from liepc_guidance.ros.params import STATE_DIR_ENV
+    before = os.environ.get(STATE_DIR_ENV)
+    with tempfile.TemporaryDirectory(prefix="liepc-bench-state-") as folder:
+        os.environ[STATE_DIR_ENV] = folder
+        try:
+            yield
+        finally:
+            if before is None:
+                os.environ.pop(STATE_DIR_ENV, None)
+            else:
+                os.environ[STATE_DIR_ENV] = before
 
 
 def _start(cmd: list[str], log) -> ProcessGroup:
