@@ -356,3 +356,29 @@ def test_render_prints_the_markdown_of_a_saved_report(quick_report, tmp_path, ca
     (tmp_path / "bad.json").write_text("[1, 2]")
     assert bench.main(["--render", str(tmp_path / "bad.json")]) == 2
     assert "not a liepc-bench JSON report" in capsys.readouterr().err
+
+
+def test_compare_tells_a_changed_flight_from_a_new_run(quick_report, tmp_path, capsys):
+    """Wall times and meta data differ between any two runs; a flight result must not."""
+    import copy
+    rerun = copy.deepcopy(quick_report)
+    rerun["meta"]["date"] = "another day"
+    for row in rerun["quality"]["waypoint_single"].values():
+        row["wall_s"] = row.get("wall_s", 0.0) + 1.0
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps(quick_report))
+    b.write_text(json.dumps(rerun))
+    assert bench.main(["--compare", str(a), str(b)]) == 0
+    assert "flight results identical" in capsys.readouterr().out
+    # one metric of one controller moves by 1e-9 relative: a difference, unless tolerated
+    row = rerun["quality"]["waypoint_single"]["liepc_best"]
+    key = next(k for k, v in row.items() if isinstance(v, float) and v and k != "wall_s")
+    row[key] *= 1.0 + 1e-9
+    b.write_text(json.dumps(rerun))
+    assert bench.main(["--compare", str(a), str(b)]) == 1
+    assert f"quality/waypoint_single/liepc_best/{key}" in capsys.readouterr().out
+    assert bench.main(["--compare", str(a), str(b), "--tolerance", "1e-6"]) == 0
+    capsys.readouterr()
+    (tmp_path / "bad.json").write_text("{}")
+    assert bench.main(["--compare", str(a), str(tmp_path / "bad.json")]) == 2
+    assert "not a liepc-bench --json benchmark report" in capsys.readouterr().err

@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 import liepc_guidance.tools.bench.monte_carlo as monte_carlo
 from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.bench.compare import compare_files
 from liepc_guidance.tools.bench.goals import evaluate, load_goals
 from liepc_guidance.tools.bench.l1_sweep import l1_sweep, sweep_markdown
 from liepc_guidance.tools.bench.plants import (
@@ -71,6 +72,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--render", metavar="JSON",
                    help="fly nothing: print the markdown of a saved --json report "
                         "(benchmark, --l1-sweep or --monte-carlo)")
+    p.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"),
+                   help="fly nothing: list the flight results that differ between two saved "
+                        "--json reports (exit 0 = identical, 1 = differ); wall times ignored")
+    p.add_argument("--tolerance", type=float, default=0.0, metavar="REL",
+                   help="with --compare: relative tolerance of numbers (default 0 = exact)")
     mc = p.add_argument_group("Monte Carlo")
     p.add_argument("--plants", nargs="+", metavar="PLANT",
                    help="fly the quality tables (or the campaign) on these plants: kinematic, "
@@ -91,6 +97,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         p.error("--repeats must be at least 1")
     if args.jobs < 1:
         p.error("--jobs must be at least 1")
+    if not 0.0 <= args.tolerance < 1.0:
+        p.error("--tolerance must be in [0, 1)")
     if args.l1_sweep is not None and any(not (t > 0 and math.isfinite(t))
                                          for t in args.l1_sweep):
         p.error("--l1-sweep periods must be positive")
@@ -258,6 +266,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if args.render:
         return render(args.render)
+    if args.compare:
+        try:
+            return compare_files(*args.compare, rel=args.tolerance)
+        except ValueError as exc:
+            print(f"liepc-bench: error: {exc}", file=sys.stderr)
+            return 2
     campaign = campaign_of(args)
     try:
         plant_from_args(args)
