@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from liepc_guidance.tools.bench import head_to_head
 from liepc_guidance.tools.scenarios import CONTROLLERS
 
 
@@ -230,6 +231,8 @@ def markdown(report: dict) -> str:
         lines += _quality_section(table, labels, plant, (report.get("skipped") or {}).get(plant))
     if len(plants) > 1:
         lines += _airframes_section(plants)
+    for plant, table in plants.items():
+        lines += head_to_head.markdown_lines(table, plant)
     lines += _bounds_section(report["bounds"], labels)
     lines += _values_section("## 4. ROS\n", report["ros"])
     if "recording" in report:
