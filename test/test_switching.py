@@ -327,3 +327,31 @@ def test_px4_altitude_acceptance_waits_for_the_altitude():
     # The 3D rule (None) would have taken the first point: 71 m < 200 m.
     sw3 = WaypointSwitcher(wps, np.zeros(3), 400.0, replace(params, altitude_acceptance=None))
     assert sw3.update(np.array([950.0, 0.0, 50.0])) == EventKind.WAYPOINT_REACHED
+
+
+def test_a_fly_by_waypoint_flown_over_counts_within_the_roll_tolerance():
+    """A fly-by waypoint flown over counts within one roll time constant of flight.
+
+    The mission's own fly-over waypoints need the acceptance radius; a fly-by one that the
+    guidance flies over (its turn cannot be flown by) counts within ``fly_by_tolerance``.
+    """
+    b = np.array([3000.0, 0.0, 0.0])
+    route = np.array([b, [0.0, 300.0, 0.0]])
+    # a straight pass 120 m abeam of B, heading east
+    path = [np.array([x, 120.0, 0.0]) for x in np.arange(0.0, 6000.0, 10.0)]
+
+    def first_event(strict):
+        sw = WaypointSwitcher(route, np.zeros(3), R_MIN, PARAMS, fly_over=(True, False),
+                              strict=strict)
+        sw.fly_by_tolerance = 300.0   # an f16: 150 m/s x 2 s
+        return next(((k, e) for k, p in enumerate(path) if (e := sw.update(p))), None)
+
+    k, event = first_event(strict=(False, False))
+    assert event is EventKind.WAYPOINT_REACHED
+    assert math.hypot(*(path[k][:2] - b[:2])) < 300.0
+    # strict (the mission said fly-over): 120 m is a miss, and it is not passed by either
+    assert first_event(strict=(True, False)) is None
+    # the default: every fly-over waypoint is strict
+    sw = WaypointSwitcher(route, np.zeros(3), R_MIN, PARAMS, fly_over=(True, False))
+    sw.fly_by_tolerance = 300.0
+    assert not any(sw.update(p) for p in path)

@@ -243,7 +243,9 @@ class Guidance:
                 fly_over = fly_over_flags(pos, leg.waypoints, self._ground_turn_radius(),
                                           sp.max_switch_fraction, self._fly.max_fly_by_turn,
                                           leg.fly_over)
-            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, fly_over)
+            # The mission's own fly-over waypoints are strict (reached within acceptance).
+            self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, fly_over,
+                                              strict=tuple(leg.fly_over) or None)
             self._switcher.resume_at(waypoint_index)
             self._approach_planned = -1
             self._leg_duration = None
@@ -472,6 +474,8 @@ class Guidance:
             # 3 tau of ground speed: the bank reaches 95 % of a step in 3 tau (with the
             # lag lead too: measured, 1 or 2 tau overshoot more).
             self._switcher.lead_distance = 3.0 * self.config.bank_lag * v
+            # A fly-by waypoint flown over counts within one roll time constant of flight.
+            self._switcher.fly_by_tolerance = self.config.bank_lag * v
         self._switcher.params = self.law.switch_params(self._leg_switch, v)
 
     def hold_output(self, state: AircraftState,

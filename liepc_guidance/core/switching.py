@@ -111,18 +111,27 @@ class WaypointSwitcher:
     """
 
     def __init__(self, waypoints: np.ndarray, origin: np.ndarray, min_turn_radius: float,
-                 params: SwitchParams, fly_over: tuple[bool, ...] | None = None) -> None:
+                 params: SwitchParams, fly_over: tuple[bool, ...] | None = None,
+                 strict: tuple[bool, ...] | None = None) -> None:
         """Route ``waypoints`` (k x 3, m) flown from ``origin`` (3D, m).
 
-        A *fly-over* waypoint (``fly_over[i]``) is left only once reached within the
-        acceptance radius: no variable-range switch and no pass-by rule (the aircraft
-        comes back for it); only the orbit rule can still give it up, reported as
-        ``abandoned``.
+        A *fly-over* waypoint (``fly_over[i]``) is left only once reached: no
+        variable-range switch and no pass-by rule (the aircraft comes back for it); only
+        the orbit rule can still give it up, reported as ``abandoned``. A *strict* one
+        (``strict[i]``, default: every fly-over one; the mission's own fly-over
+        waypoints) is reached within the acceptance radius. One that is not strict is a
+        fly-by waypoint of the mission that the guidance flies over because its turn
+        cannot be flown by; it is reached within ``max(acceptance radius,
+        fly_by_tolerance)``, set by the guidance to the distance the aircraft flies in
+        one roll time constant: an airframe that cannot put its track within 50 m of a
+        point at once (an f16 rolling with a 2 s lag at 150 m/s) would otherwise loop
+        for a waypoint the mission only asked to be flown by.
         """
         self.waypoints = np.asarray(waypoints, dtype=float)
         self.fly_over = tuple(fly_over) if fly_over else (False,) * len(self.waypoints)
-        if len(self.fly_over) != len(self.waypoints):
-            raise ValueError("fly_over needs one flag per waypoint")
+        self.strict = tuple(strict) if strict else self.fly_over
+        if len(self.fly_over) != len(self.waypoints) or len(self.strict) != len(self.waypoints):
+            raise ValueError("fly_over and strict need one flag per waypoint")
         self.origin = np.asarray(origin, dtype=float)
         self.min_turn_radius = min_turn_radius
         self.params = params
@@ -130,6 +139,7 @@ class WaypointSwitcher:
         # by the wind) and the lead distance for a lagging bank.
         self.turn_radius = min_turn_radius
         self.lead_distance = 0.0
+        self.fly_by_tolerance = 0.0
         self.index = 0
         self.closest_left = math.nan
         self._begin_waypoint()
@@ -161,6 +171,7 @@ class WaypointSwitcher:
         nxt = self.waypoints[self.index + 1] if self.index + 1 < len(self.waypoints) else None
         self._next = nxt
         self._fly_over = self.fly_over[self.index]
+        self._strict = self.strict[self.index]
         self.radius = (self.params.acceptance_radius if self._fly_over else
                        switch_distance(self.previous, self.active, nxt, self.min_turn_radius,
                                        self.params))
@@ -185,6 +196,8 @@ class WaypointSwitcher:
             self._update_radius(b, position, heading)
         dist = self._reach_distance(b, position, hdist, dist3)
         reach = self.params.acceptance_radius
+        if self._fly_over and not self._strict:
+            reach = max(reach, self.fly_by_tolerance)
         if self.params.angle_scaled and not self.params.variable_range:
             reach = min(reach, self.radius)  # the scaled distance is the whole rule
         event = None
