@@ -11,7 +11,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from liepc_guidance.tools.bench import head_to_head
+from liepc_guidance.tools.bench.head_to_head import markdown_lines as head_to_head_lines
 from liepc_guidance.tools.scenarios import CONTROLLERS
 
 
@@ -232,7 +232,7 @@ def markdown(report: dict) -> str:
     if len(plants) > 1:
         lines += _airframes_section(plants)
     for plant, table in plants.items():
-        lines += head_to_head.markdown_lines(table, plant)
+        lines += head_to_head_lines(table, plant)
     lines += _bounds_section(report["bounds"], labels)
     lines += _values_section("## 4. ROS\n", report["ros"])
     if "recording" in report:
