@@ -33,7 +33,7 @@ import yaml
 
 from liepc_guidance.cdr import OdometryEncoder, Vector3StampedEncoder, decode_odometry
 from liepc_guidance.core.supervisor import MissionSupervisor
-from liepc_guidance.core.supervisor_io import SupervisorSettings
+from liepc_guidance.core.supervisor_io import Command, SupervisorSettings
 from liepc_guidance.ros.conversions import odometry_fields, state_from_odometry
 from liepc_guidance.ros.params import GUIDANCE_PARAMETERS, settings_from
 from liepc_guidance.share import config_dir
@@ -69,10 +69,7 @@ def node_settings() -> SupervisorSettings:
 
 
 class ControlStep:
-    """``ControlPath._odometry`` + the command encode, without rclpy.
-
-    ``__call__(raw)`` returns the command bytes and the command (None: no command).
-    """
+    """``ControlPath._odometry`` + the command encode, without rclpy."""
 
     def __init__(self, settings: SupervisorSettings) -> None:
         self.sup = MissionSupervisor(settings)
@@ -80,7 +77,8 @@ class ControlStep:
         self.settings = settings
         self.encoder = Vector3StampedEncoder("base_link")
 
-    def __call__(self, raw: bytes):
+    def __call__(self, raw: bytes) -> tuple[bytes | None, Command | None]:
+        """The command bytes and the command answering odometry bytes ``raw`` (or None)."""
         stamp, frame, _, values = decode_odometry(raw)
         s = self.settings
         state = state_from_odometry(frame, values, s.odom_frame, s.angles_from_velocity)
