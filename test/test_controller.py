@@ -254,6 +254,23 @@ def test_h_stays_within_its_bounds():
     assert min(seen) == 0.2 and max(seen) == 1.2  # both bounds were pressed
 
 
+def test_the_control_step_command_is_compute_s_control():
+    # command() (the guidance step's) skips J and the result object, nothing else: the
+    # same u, bit for bit, fixed or adaptive h, feed-forward or not, saturated or not.
+    rng = np.random.default_rng(21)
+    for model in (PlanarModel(), Model3D()):
+        for adaptive, ff in ((False, False), (True, True), (False, True)):
+            kw = {"h": 0.6, "adaptive": AdaptiveStep(enabled=adaptive), "feedforward": ff}
+            a = LiePredictiveController(model, paper_weights(model.name), **kw)
+            b = LiePredictiveController(model, paper_weights(model.name), **kw)
+            for k in range(30):
+                x, ref = random_case(model, rng)
+                x[0] += rng.uniform(-3000, 3000) if k % 3 == 0 else 0.0
+                u = a.compute(0.02 * k, x, ref, dt=0.02).u
+                assert b.command(0.02 * k, x.tolist(), ref, dt=0.02) == u.tolist()
+                assert a.h == b.h
+
+
 def test_fixed_h_does_not_move():
     model = Model3D()
     ctrl = LiePredictiveController(model, paper_weights("3d"), h=0.7)

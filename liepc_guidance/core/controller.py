@@ -142,7 +142,9 @@ class LiePredictiveController:
         self._r = [int(k) for k in model.relative_degree]
         self._inv_fact = [1.0 / math.factorial(k) for k in range(max(self._r) + 1)]
         self._angle = [bool(a) for a in model.angle_mask]
-        self._ref_index = model.reference_index
+        index = [int(i) for i in model.reference_index]
+        # None: the model's states are the full [x, y, z, psi, gamma] (no selection).
+        self._ref_index = None if index == list(range(5)) else index
         self._qc = [float(c) for c in self.weights.q_coeff]
         self._qp = [float(p) for p in self.weights.q_h_power]
         self._qs = [float(v) for v in self.weights.q_error_power]
@@ -173,10 +175,13 @@ class LiePredictiveController:
         so holding a curved reference needs no standing error (the paper's R u^2 asks
         for one: it penalises the very bank a circle needs).
         """
+        return self._feedforward(self.model.lie_drift(x)[0], qd)
+
+    def _feedforward(self, drift: list[float], qd: list[list[float]]) -> list[float]:
+        """:meth:`feedforward_control` from the first-order drift ``L_f x``."""
         u = [0.0] * self._m
         if not self.feedforward:
             return u
-        drift = self.model.lie_drift(x)[0]
         for j, i, wij in self._ff:
             u[j] = (qd[1][i] - drift[i]) / wij
         return u
@@ -212,50 +217,66 @@ class LiePredictiveController:
 
     # The per-step work is split so that several h can be evaluated cheaply (the
     # adaptive step needs three): everything that does not depend on h is prepared once.
-    def _prepare(self, x: np.ndarray, e: list[float], qd: list[list[float]]) -> tuple:
-        """h-independent terms: D_k,i = L_f^k x_i - q_i^(k) (k <= r_i), W, Q base."""
+    def _prepare(self, x: np.ndarray | list[float], e: list[float],
+                 qd: list[list[float]]) -> tuple:
+        """h-independent terms: D_k,i = L_f^k x_i - q_i^(k) (k <= r_i), W, Q base, u_ff, L_f x."""
         drift = self.model.lie_drift(x)
         d = [[(drift[k - 1][i] - qd[k][i]) if k <= r else 0.0 for i, r in enumerate(self._r)]
-             for k in range(1, max(self._r) + 1)]
-        w = self.model.W(x).tolist()
-        qbase = [c / (abs(ei) + self.weights.eps) ** s if s else c
+             for k in range(1, len(self._inv_fact))]
+        eps = self.weights.eps
+        qbase = [c / (abs(ei) + eps) ** s if s else c
                  for c, s, ei in zip(self._qc, self._qs, e, strict=True)]
-        return d, w, qbase, self.feedforward_control(x, qd)
+        return d, self.model.w_rows(x), qbase, self._feedforward(drift[0], qd), drift[0]
 
-    def _evaluate(self, e: list[float], prep: tuple, h: float) -> tuple[list[float], float]:
-        """Unsaturated optimal u at interval h and the cost J(h) (METHOD.md eq. 11, 13)."""
-        d, w, qbase, u_ff = prep
-        n, m = self._n, self._m
-        inv_fact, r_deg = self._inv_fact, self._r
+    def _evaluate(self, e: list[float], prep: tuple, h: float,
+                  with_cost: bool = True) -> tuple[list[float], float]:
+        """Unsaturated optimal u at interval h and the cost J(h) (METHOD.md eq. 11, 13).
+
+        ``with_cost=False``: the cost is not computed (NaN); u alone is the command.
+        """
+        d, w, qbase, u_ff, _ = prep
+        m = self._m
+        inv_fact, qp = self._inv_fact, self._qp
         hk = [h**k * inv_fact[k] for k in range(len(inv_fact))]
-        free, lam, qv = [0.0] * n, [0.0] * n, [0.0] * n
+        lam = [hk[r] for r in self._r]
+        free, qv = [], []
         a = [[0.0] * m for _ in range(m)]
         b = [0.0] * m
-        for i in range(n):
-            fi = e[i]
+        for i, (fi, li, wi) in enumerate(zip(e, lam, w, strict=True)):
             for k, row in enumerate(d, start=1):
                 fi += hk[k] * row[i]
-            li = hk[r_deg[i]]
-            qi = qbase[i] * h ** self._qp[i] if self._qp[i] else qbase[i]
-            free[i], lam[i], qv[i] = fi, li, qi
-            wi = w[i]
+            qi = qbase[i] * h ** qp[i] if qp[i] else qbase[i]
+            free.append(fi)
+            qv.append(qi)
             lq = li * qi
-            for j in range(m):
-                if wi[j]:
-                    b[j] += lq * fi * wi[j]
-                    llq = li * lq * wi[j]
-                    for k in range(m):
-                        a[j][k] += llq * wi[k]
+            for j, wij in enumerate(wi):
+                if wij:
+                    b[j] += lq * fi * wij
+                    llq = li * lq * wij
+                    aj = a[j]
+                    for k, wik in enumerate(wi):
+                        aj[k] += llq * wik
+        rd = self._rd
         for j in range(m):
-            a[j][j] += self._rd[j]
-            b[j] -= self._rd[j] * u_ff[j]
+            a[j][j] += rd[j]
+            b[j] -= rd[j] * u_ff[j]
         u = _solve_small(a, b)
+        return u, self._cost(free, lam, qv, w, u, u_ff) if with_cost else math.nan
+
+    def _cost(self, free: list[float], lam: list[float], qv: list[float],
+              w: list[list[float]], u: list[float], u_ff: list[float]) -> float:
+        """J = 1/2 sum_i Q_i (free_i + lam_i W_i u)^2 + 1/2 sum_j R_j (u_j - u_ff,j)^2."""
         cost = 0.0
-        for i in range(n):
-            en = free[i] + lam[i] * sum(w[i][j] * u[j] for j in range(m))
-            cost += qv[i] * en * en
-        cost += sum(self._rd[j] * (u[j] - u_ff[j]) ** 2 for j in range(m))
-        return u, 0.5 * cost
+        for fi, li, qi, wi in zip(free, lam, qv, w, strict=True):
+            wu = 0
+            for wij, uj in zip(wi, u, strict=True):
+                wu += wij * uj
+            en = fi + li * wu
+            cost += qi * en * en
+        ru = 0
+        for rj, uj, fj in zip(self._rd, u, u_ff, strict=True):
+            ru += rj * (uj - fj) ** 2
+        return 0.5 * (cost + ru)
 
     def cost(self, x: np.ndarray, e: np.ndarray, qd: np.ndarray, h: float) -> float:
         """J(h) = 1/2 e(t+h)^T Q e(t+h) + 1/2 u*^T R u* with u* = u*(h) unsaturated.
@@ -283,24 +304,38 @@ class LiePredictiveController:
         ``dt`` is the time the command will be held (the control period), used to keep
         bounded states inside their bounds.
         """
-        qd = ref.derivs[:, self._ref_index].tolist()
-        e = self._error(x.tolist(), qd[0])
-        prep = self._prepare(x, e, qd)
-        if self.adaptive.enabled:
-            self._adapt(t, e, prep)
-        u_raw, cost = self._evaluate(e, prep, self.h)
-        u = self._saturate(x, u_raw, dt)
+        u, u_raw, e, cost = self._solve(t, [float(v) for v in x], ref, dt, True)
         return ControlResult(u=np.array(u), u_unsaturated=np.array(u_raw), h=self.h,
                              error=np.array(e), cost=cost)
 
-    def _saturate(self, x: np.ndarray, u: list[float], dt: float) -> list[float]:
+    def command(self, t: float, x: list[float], ref: RefSample, dt: float) -> list[float]:
+        """The saturated control of :meth:`compute` alone (model units), for the control step.
+
+        ``x`` as plain floats; no :class:`ControlResult`, no cost J (a third of the work).
+        """
+        return self._solve(t, x, ref, dt, False)[0]
+
+    def _solve(self, t: float, x: list[float], ref: RefSample, dt: float,
+               with_cost: bool) -> tuple[list[float], list[float], list[float], float]:
+        """(u, u unsaturated, e, J) for the model state ``x`` (see :meth:`compute`)."""
+        derivs = ref.derivs.tolist()
+        index = self._ref_index
+        qd = derivs if index is None else [[row[i] for i in index] for row in derivs]
+        e = self._error(x, qd[0])
+        prep = self._prepare(x, e, qd)
+        if self.adaptive.enabled:
+            self._adapt(t, e, prep)
+        u_raw, cost = self._evaluate(e, prep, self.h, with_cost)
+        return self._saturate(x, u_raw, dt, prep), u_raw, e, cost
+
+    def _saturate(self, x: list[float], u: list[float], dt: float,
+                  prep: tuple) -> list[float]:
         lo, hi = list(self._lo), list(self._hi)
         if self._bounded and dt > 0:
-            drift = self.model.lie_drift(x)[0]
-            w = self.model.W(x)
+            w, drift = prep[1], prep[4]
             for i, j, bound in self._bounded:
-                gain = float(w[i, j]) * dt
-                xi = float(x[i])
+                gain = w[i][j] * dt
+                xi = x[i]
                 a = (-bound - xi - dt * drift[i]) / gain
                 b = (bound - xi - dt * drift[i]) / gain
                 a, b = min(a, b), max(a, b)

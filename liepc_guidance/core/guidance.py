@@ -86,6 +86,8 @@ class LiePCLaw:
             self.model, weights, h=config.h, adaptive=AdaptiveStep(**vars(config.adaptive)),
             feedforward=config.flyable.feedforward)
         self._psi_index = list(self.model.state_names).index("psi")
+        index = [int(i) for i in self.model.reference_index]
+        self._index = None if index == list(range(5)) else index  # None: all of full
         self._lookahead_key: tuple | None = None
         self._lookahead = 0.0
         self._adaptive_enabled = config.adaptive.enabled
@@ -115,15 +117,15 @@ class LiePCLaw:
         return params
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
-                dt: float, adaptive: bool) -> np.ndarray:
+                dt: float, adaptive: bool) -> list[float]:
         """u = [tan phi, gamma rate] from the predictive law."""
         self.controller.adaptive.enabled = adaptive
-        x = self.model.from_full(state.full)
-        result = self.controller.compute(t, x, ref, dt)
+        full = state.full.tolist()
+        x = full if self._index is None else [full[i] for i in self._index]
+        u = self.controller.command(t, x, ref, dt)
         if self.model.m == 2:
-            return result.u
-        return np.array([result.u[0], level_rate(state.full[4], self.model.params,
-                                                 self.level_time)])
+            return u
+        return [u[0], level_rate(full[4], self.model.params, self.level_time)]
 
 
 def _inside_turn(state: AircraftState, point: np.ndarray, radius: float) -> bool:

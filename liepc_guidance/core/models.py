@@ -124,6 +124,10 @@ class Model:
 
     def W(self, x: np.ndarray) -> np.ndarray:  # noqa: N802 - the paper's symbol
         """Matrix W(x): row i is L_G L_f^(r_i - 1) x_i, shape (n, m)."""
+        return np.array(self.w_rows(x))
+
+    def w_rows(self, x: np.ndarray | list[float]) -> list[list[float]]:
+        """W(x) as plain nested lists, row i = L_G L_f^(r_i - 1) x_i (the controller's)."""
         raise NotImplementedError
 
     def Lambda(self, h: float) -> np.ndarray:  # noqa: N802 - the paper's symbol
@@ -193,10 +197,10 @@ class PlanarModel(Model):
         return [[p.speed * math.cos(psi) + p.wind[0], p.speed * math.sin(psi) + p.wind[1], 0.0],
                 [0.0, 0.0, 0.0]]
 
-    def W(self, x: np.ndarray) -> np.ndarray:  # noqa: N802
+    def w_rows(self, x: np.ndarray | list[float]) -> list[list[float]]:
         """W rows: [-g sin psi], [g cos psi], [g/V]."""
         g = self.params.gravity
-        return np.array([[-g * math.sin(x[2])], [g * math.cos(x[2])], [g / self.params.speed]])
+        return [[-g * math.sin(x[2])], [g * math.cos(x[2])], [g / self.params.speed]]
 
     def control_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """|tan phi| <= tan phi_max."""
@@ -247,16 +251,12 @@ class Model3D(Model):
                  p.speed * float(x[4]), 0.0, 0.0],
                 [0.0, 0.0, 0.0, 0.0, 0.0]]
 
-    def W(self, x: np.ndarray) -> np.ndarray:  # noqa: N802
+    def w_rows(self, x: np.ndarray | list[float]) -> list[list[float]]:
         """W rows: [-g sin psi, 0], [g cos psi, 0], [0, V], [g/V, 0], [0, 1]."""
         p = self.params
-        w = np.zeros((5, 2))
-        w[0, 0] = -p.gravity * math.sin(x[3])
-        w[1, 0] = p.gravity * math.cos(x[3])
-        w[2, 1] = p.speed
-        w[3, 0] = p.gravity / p.speed
-        w[4, 1] = 1.0
-        return w
+        psi = x[3]
+        return [[-p.gravity * math.sin(psi), 0.0], [p.gravity * math.cos(psi), 0.0],
+                [0.0, p.speed], [p.gravity / p.speed, 0.0], [0.0, 1.0]]
 
     def control_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """|tan phi| <= tan phi_max, |u2| <= gamma_rate_max."""

@@ -288,5 +288,5 @@ class GuidanceLaw(Protocol):
         """
 
     def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
-                dt: float, adaptive: bool) -> np.ndarray:
+                dt: float, adaptive: bool) -> np.ndarray | list[float]:
         """Return u = [tan phi, gamma rate] (paper sign)."""
