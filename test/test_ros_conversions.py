@@ -14,6 +14,7 @@ from std_msgs.msg import String
 
 from liepc_guidance.core.mission import mission_id, parse_mission
 from liepc_guidance.core.status import MissionStatus
+from liepc_guidance.core.types import AircraftState
 from liepc_guidance.ros import bringup, mission_cli
 from liepc_guidance.ros import params as node_params
 from liepc_guidance.ros.conversions import (
@@ -60,6 +61,29 @@ def test_odometry_round_trip(x, psi, gamma, bank, vx, vy, vz):
     assert math.remainder(out.full[3] - psi, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
     assert out.full[4] == pytest.approx(gamma, abs=1e-9)
     assert out.ground_velocity == pytest.approx([vx, vy, vz], abs=1e-6)
+
+
+@settings(max_examples=100, deadline=None)
+@given(psi=angles, gamma=st.floats(-0.5, 0.5), bank=st.floats(-1.4, 1.4),
+       vx=st.floats(-200, 200), vy=st.floats(-200, 200), vz=st.floats(-50, 50),
+       slow=st.booleans())
+def test_the_plain_float_state_is_the_matrix_one(psi, gamma, bank, vx, vy, vz, slow):
+    # The odometry path rotates with floats; the matrix product and with_velocity_angles
+    # are the reference (a slow aircraft, < 1 m/s horizontal, keeps its attitude angles).
+    v = (vx * 1e-3, vy * 1e-3, vz) if slow else (vx, vy, vz)
+    msg = _odom([10.0, -20.0, 500.0, psi, gamma], bank, v)
+    q, t = msg.pose.pose.orientation, msg.twist.twist.linear
+    roll, pitch, yaw = euler_from_quaternion(q.x, q.y, q.z, q.w)
+    world = rotation_matrix(roll, pitch, yaw) @ np.array([t.x, t.y, t.z])
+    reference = AircraftState(np.array([10.0, -20.0, 500.0, yaw, -pitch]), world)
+    for from_velocity in (False, True):
+        out = odometry_to_state(msg, angles_from_velocity=from_velocity)
+        ref = reference.with_velocity_angles() if from_velocity else reference
+        assert out.ground_velocity == pytest.approx(world, rel=1e-12, abs=1e-9)
+        keep = [0, 1, 2, 4]   # psi modulo 2 pi: atan2(-0.0, -1) is -pi, atan2(0.0, -1) pi
+        assert out.full[keep] == pytest.approx(ref.full[keep], rel=1e-12, abs=1e-9)
+        assert math.remainder(out.full[3] - ref.full[3], 2 * math.pi) == pytest.approx(
+            0.0, abs=1e-9)
 
 
 def test_orientation_signs_follow_the_interface():

@@ -45,13 +45,26 @@ class AircraftState:
         pitch differ from them by the sideslip and the angle of attack). Unchanged when
         there is no velocity or its horizontal speed is below ``min_speed`` m/s.
         """
-        v = self.ground_velocity
-        if v is None or math.hypot(v[0], v[1]) < min_speed:
+        if self.ground_velocity is None:
             return self
-        full = np.array(self.full, dtype=float)
-        full[3] = math.atan2(v[1], v[0])
-        full[4] = math.atan2(v[2], math.hypot(v[0], v[1]))
-        return AircraftState(full=full, ground_velocity=v)
+        angles = velocity_angles(*self.ground_velocity.tolist()[:3], min_speed)
+        if angles is None:
+            return self
+        x, y, z = self.full.tolist()[:3]
+        return AircraftState(full=np.array([x, y, z, *angles]),
+                             ground_velocity=self.ground_velocity)
+
+
+def velocity_angles(vx: float, vy: float, vz: float,
+                    min_speed: float = 1.0) -> tuple[float, float] | None:
+    """(course, flight-path angle) of a velocity (m/s), rad; None below ``min_speed`` m/s.
+
+    The horizontal speed decides: below ``min_speed`` the course is noise.
+    """
+    horizontal = math.hypot(vx, vy)
+    if horizontal < min_speed:
+        return None
+    return math.atan2(vy, vx), math.atan2(vz, horizontal)
 
 
 LAWS = ("liepc", "l1", "npfg")

@@ -19,7 +19,7 @@ from nav_msgs.msg import Odometry, Path
 from liepc_guidance.core.events import Event
 from liepc_guidance.core.mission import mission_id as mission_id  # re-exported for the CLIs
 from liepc_guidance.core.status import MissionStatus
-from liepc_guidance.core.types import AircraftState
+from liepc_guidance.core.types import AircraftState, velocity_angles
 
 NS_PER_S = 1_000_000_000
 
@@ -66,14 +66,17 @@ def euler_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float
 
 def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """3x3 matrix taking body (FLU) vectors into the map (ENU) frame."""
+    return np.array(rotation_rows(roll, pitch, yaw))
+
+
+def rotation_rows(roll: float, pitch: float, yaw: float) -> tuple[tuple[float, ...], ...]:
+    """The rows of :func:`rotation_matrix` as plain floats (the odometry path's)."""
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
+    return ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+            (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+            (-sp, cp * sr, cp * cr))
 
 
 # -- odometry ----------------------------------------------------------------------------------
@@ -153,7 +156,7 @@ def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "
     Checked: frame, finite position/orientation/velocity, non-zero quaternion norm.
     psi and gamma are yaw and -pitch of the pose, or with ``angles_from_velocity`` the
     course and flight-path angle of the twist's earth-relative velocity (when it is not
-    near zero; :meth:`AircraftState.with_velocity_angles`).
+    near zero; :func:`liepc_guidance.core.types.velocity_angles`).
     """
     if frame != frame_id:
         raise OdometryError("wrong_frame", f"frame_id {frame!r}, expected {frame_id!r}")
@@ -164,10 +167,12 @@ def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "
     if norm < 1e-6:
         raise OdometryError("bad_quaternion", f"quaternion norm {norm:.3g}")
     roll, pitch, yaw = euler_from_quaternion(qx / norm, qy / norm, qz / norm, qw / norm)
-    full = np.array([px, py, pz, yaw, -pitch])
-    velocity = rotation_matrix(roll, pitch, yaw) @ np.array([vx, vy, vz])
-    state = AircraftState(full=full, ground_velocity=velocity)
-    return state.with_velocity_angles() if angles_from_velocity else state
+    # Plain floats: a 3x3 numpy product and its arrays cost more than the sums.
+    velocity = [r0 * vx + r1 * vy + r2 * vz for r0, r1, r2 in rotation_rows(roll, pitch, yaw)]
+    angles = velocity_angles(*velocity) if angles_from_velocity else None
+    psi, gamma = (yaw, -pitch) if angles is None else angles
+    return AircraftState(full=np.array([px, py, pz, psi, gamma]),
+                         ground_velocity=np.array(velocity))
 
 
 # -- missions ----------------------------------------------------------------------------------
