@@ -147,6 +147,9 @@ class Verdict:
         return self.rejection is None
 
 
+_ACCEPTED = Verdict(None)
+"""The verdict of an accepted sample on the same time base (one object for all of them)."""
+
 
 class OdometryGate:
     """Stateful plausibility gate over an odometry stream (see the module docstring)."""
@@ -157,18 +160,12 @@ class OdometryGate:
         self.last: Sample | None = None
         self.pinned = "" if params.pin in ("", "first") else params.pin.lower()
         self._chains: dict[str, list[Sample]] = {}
-
-    @property
-    def turn_rate_max(self) -> float:
-        """Largest plausible heading rate, rad/s."""
-        p = self.params
-        return p.turn_factor * GRAVITY * math.tan(p.bank_max) / p.speed
-
-    @property
-    def accel_max(self) -> float:
+        # Limits derived once (GateParams is frozen): every sample uses them.
+        self.accel_max = params.turn_factor * GRAVITY * math.tan(params.bank_max)
         """Largest plausible change of the ground velocity, m/s^2 (the turn's, times the factor)."""
-        p = self.params
-        return p.turn_factor * GRAVITY * math.tan(p.bank_max)
+        self.turn_rate_max = self.accel_max / params.speed
+        """Largest plausible heading rate, rad/s."""
+        self._reach_speed = params.speed * params.speed_factor + params.max_wind
 
     def check(self, sample: Sample, clock_ns: int | None = None) -> Verdict:
         """Accept or refuse ``sample``; ``clock_ns`` is the node's sim clock (None = wall).
@@ -215,7 +212,7 @@ class OdometryGate:
         pa, pb = a.state.full.tolist(), b.state.full.tolist()
         dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
         jump = math.sqrt(dx * dx + dy * dy + dz * dz)
-        reach = (p.speed * p.speed_factor + p.max_wind) * dt + p.position_margin
+        reach = self._reach_speed * dt + p.position_margin
         if not jump <= reach:
             return Verdict(Rejection.POSITION_JUMP,
                            f"moved {jump:.1f} m in {dt:.3f} s (at most {reach:.1f} m)")
@@ -236,9 +233,9 @@ class OdometryGate:
     def _velocity_check(self, va, vb, moved: tuple[float, float, float],
                         dt: float) -> Verdict | None:
         p = self.params
-        ax, ay, az = (float(v) for v in va[:3])
-        bx, by, bz = (float(v) for v in vb[:3])
-        top = p.speed * p.speed_factor + p.max_wind
+        ax, ay, az = np.asarray(va, dtype=float).tolist()[:3]
+        bx, by, bz = np.asarray(vb, dtype=float).tolist()[:3]
+        top = self._reach_speed
         speed = math.sqrt(bx * bx + by * by + bz * bz)
         if speed > top:
             return Verdict(Rejection.VELOCITY_MISMATCH,
@@ -258,10 +255,11 @@ class OdometryGate:
     # -- internals ----------------------------------------------------------------------------
     def _take(self, sample: Sample, new_base: bool) -> Verdict:
         self.last = sample
-        self._chains.clear()
+        if self._chains:
+            self._chains.clear()
         if self.params.pin == "first" and (new_base or not self.pinned):
             self.pinned = sample.publisher.lower()
-        return Verdict(None, "new time base" if new_base else "", new_base)
+        return Verdict(None, "new time base", True) if new_base else _ACCEPTED
 
     def _candidate(self, sample: Sample, refusal: Verdict) -> Verdict:
         """Extend (or restart) the chain of samples proposing a new time base."""
