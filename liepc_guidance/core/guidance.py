@@ -179,7 +179,7 @@ class Guidance:
         self._leg_switch: SwitchParams | None = None  # the leg's own (mission) switching
         self._approach_planned = -1  # waypoint whose approach was planned (this leg)
         self._leg_duration: float | None = None
-        self._wind = np.zeros(2)
+        self._wind = (0.0, 0.0)   # the wind estimate (wx, wy), m/s
         self._last_t: float | None = None
         # The flyable features are the predictive law's (a baseline stays the baseline).
         fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
@@ -438,15 +438,18 @@ class Guidance:
     def _update_wind(self, t: float, state: AircraftState) -> None:
         if not self.config.wind_estimation or state.ground_velocity is None:
             return
-        psi = state.full[3]
+        psi = float(state.full[3])
         # The model's own air velocity (small-angle: no cos gamma), so the estimate also
         # absorbs the model's horizontal-speed error when the real kinematics are exact.
-        air = self.params.speed * np.array([math.cos(psi), math.sin(psi)])
-        measured = np.asarray(state.ground_velocity[:2], dtype=float) - air
+        # Plain floats (the same arithmetic as on 2-element arrays, a fifth of the time).
+        speed = self.params.speed
+        vx, vy = (float(v) for v in state.ground_velocity[:2])
+        mx, my = vx - speed * math.cos(psi), vy - speed * math.sin(psi)
         dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
         k = 1.0 if self._last_t is None else 1.0 - math.exp(-dt / self.config.wind_filter_time)
-        self._wind += k * (measured - self._wind)
-        self.params.wind = (float(self._wind[0]), float(self._wind[1]))
+        wx, wy = self._wind
+        self._wind = (wx + k * (mx - wx), wy + k * (my - wy))
+        self.params.wind = self._wind
 
     def _ground_speed(self, state: AircraftState) -> float:
         """Horizontal ground speed, m/s (the airspeed when no ground velocity is given)."""
@@ -570,10 +573,8 @@ class Guidance:
         ref = self._condition(target.sample(t_law, law_state.position), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t_law, law_state, target, ref, dt, adaptive)
-        if isinstance(leg, WaypointLeg):
-            point_error = float(np.linalg.norm(self._switcher.active - pos))
-        else:
-            point_error = float(np.linalg.norm(ref.q[:3] - pos))
+        point = self._switcher.active if isinstance(leg, WaypointLeg) else ref.q
+        point_error = math.dist(point[:3].tolist(), pos.tolist())
         return self._send(GuidanceOutput(
             bank=math.atan(float(u[0])), gamma_rate=float(u[1]), h=self.law.h,
             reference=ref.q.copy(), point_error=point_error,

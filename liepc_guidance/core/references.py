@@ -546,12 +546,15 @@ class WaypointReference:
 
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at the aircraft ``position`` (the bearing depends on it)."""
-        dx = self.waypoint[0] - position[0]
-        dy = self.waypoint[1] - position[1]
-        dz = self.waypoint[2] - position[2]
+        # Plain floats: numpy scalars make every operation below several times dearer.
+        position = [float(v) for v in position[:3]]
+        wx, wy, wz = self.waypoint.tolist()[:3]
+        dx = wx - position[0]
+        dy = wy - position[1]
+        dz = wz - position[2]
         gamma = math.atan2(dz, math.hypot(dx, dy))
         gamma = min(max(gamma, -self.gamma_max), self.gamma_max)
-        px, py = self.waypoint[0], self.waypoint[1]
+        px, py = wx, wy
         if self.lookahead > 0.0:
             dh = math.hypot(dx, dy)
             if abs(dz) > dh * math.tan(self.gamma_max) and dh > self.lookahead:
@@ -566,9 +569,8 @@ class WaypointReference:
             px = position[0] + self.lookahead * math.cos(self.heading)
             py = position[1] + self.lookahead * math.sin(self.heading)
         psi = math.atan2(py - position[1], px - position[0])
-        derivs = np.zeros((3, 5))
-        derivs[0] = (px, py, self.waypoint[2], psi, gamma)
-        return RefSample(derivs)
+        zero = [0.0] * 5
+        return RefSample(np.array([[px, py, wz, psi, gamma], zero, zero]))
 
     def set_wind(self, wind: tuple[float, float]) -> None:
         """Unused: the bearing to a fixed point does not depend on the wind."""
