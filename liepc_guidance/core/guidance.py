@@ -29,6 +29,7 @@ from liepc_guidance.core.controller import (
     LiePredictiveController,
     paper_weights,
 )
+from liepc_guidance.core.dubins import RollLimits
 from liepc_guidance.core.estimation import (
     BankEstimate,
     RollLagEstimator,
@@ -187,7 +188,8 @@ class Guidance:
         self._bank = BankEstimate(config.bank_lag)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
         self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
-        self._filter = StateFilter(fly.filter_time) if fly.filter_time > 0 else None
+        self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
+                        if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
         # Routes built elsewhere (issue 16): set by the guidance node's supervisor.
         self.route_builder: Callable[[RouteRequest], None] | None = None
@@ -252,7 +254,8 @@ class Guidance:
             self._switcher = None
             ref = LoiterReference(self._pattern(leg), leg.altitude, self.params.speed,
                                   entry=leg.entry, phase=leg.phase,
-                                  join_radius_factor=self.config.flyable.join_radius_factor)
+                                  join_radius_factor=self.config.flyable.join_radius_factor,
+                                  roll=self._join_roll_limits())
             # The join is planned at the ground turn radius in the estimated wind (with
             # turn planning): at 1.1 R_min a 10 m/s wind (1.14 R_min) made it unflyable.
             join = self._ground_turn_radius() if self._fly.turn_planning else rmin
@@ -263,6 +266,13 @@ class Guidance:
             self._leg_duration = (leg.duration if leg.duration is not None
                                   else leg.turns * lap + join if leg.turns is not None
                                   else None)
+
+    def _join_roll_limits(self) -> RollLimits | None:
+        """The airframe's roll limits for the loiter join (turn planning and a rate limit)."""
+        fly, p = self._fly, self.params
+        if not fly.turn_planning or fly.bank_rate_max <= 0:
+            return None
+        return RollLimits(p.speed, p.gravity, fly.bank_rate_max)
 
     def _pattern(self, leg: LoiterLeg) -> SegmentPath:
         """The loiter pattern flown: with curvature ramps for a lagging bank (if on)."""

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liepc_guidance.core.clothoid import transition_offsets, turn_moves
-from liepc_guidance.core.dubins import dubins_length, dubins_path
+from liepc_guidance.core.dubins import RollLimits, dubins_length, dubins_path, flyable_join
 
 TWO_PI = 2.0 * math.pi
 
@@ -46,6 +46,21 @@ def wrap_angle(a: float) -> float:
     if w <= 0.0:
         w += TWO_PI
     return w - math.pi
+
+
+def wind_track(speed: float, c: float, s: float, wind: tuple[float, float]) -> tuple[float, float]:
+    """Ground speed (m/s) and wind-correction angle (rad) along the course (cos c, sin s).
+
+    An aircraft at airspeed ``speed`` holding the course in ``wind`` (wx, wy), m/s, crabs
+    by ``-asin(cross wind / speed)``; the ground speed is kept above 10 % of the airspeed
+    (a head wind stronger than the aircraft leaves no track to follow).
+    """
+    if not (wind[0] or wind[1]):
+        return speed, 0.0
+    along = wind[0] * c + wind[1] * s
+    cross = -wind[0] * s + wind[1] * c
+    crab = -math.asin(max(-1.0, min(1.0, cross / speed)))
+    return max(speed * math.cos(crab) + along, 0.1 * speed), crab
 
 
 @dataclass
@@ -328,8 +343,12 @@ class LoiterReference:
 
     def __init__(self, path: SegmentPath, altitude: float, speed: float,
                  entry: str = "dubins", phase: str = "time", lead: float = 0.0,
-                 join_radius_factor: float = 1.1) -> None:
-        """Create the reference; call :meth:`start` when the leg begins."""
+                 join_radius_factor: float = 1.1, roll: RollLimits | None = None) -> None:
+        """Create the reference; call :meth:`start` when the leg begins.
+
+        ``roll``: the airframe's roll limits; the path-phase join is then the one it flies
+        soonest (``dubins.flyable_join``), not the shortest.
+        """
         if entry not in ("dubins", "paper"):
             raise ValueError(f"unknown loiter entry rule {entry!r}")
         if phase not in ("time", "path"):
@@ -342,6 +361,7 @@ class LoiterReference:
         self.phase = phase
         self.lead = lead
         self.join_radius_factor = join_radius_factor
+        self.roll = roll
         self.join: SegmentPath | None = None  # Dubins join path (path phase only)
         self.t0 = 0.0
         self.s0 = 0.0
@@ -360,9 +380,12 @@ class LoiterReference:
         self.s0, self.join_length = self.dubins_entry(pose, min_turn_radius)
         if self.phase == "path":
             rho = self.join_radius_factor * min_turn_radius
-            s0_join, join_length = self.dubins_entry(pose, rho)
-            goal = self.path.pose(s0_join + join_length)
-            moves = dubins_path(pose, (goal.x, goal.y, goal.psi), rho)
+            if self.roll is not None:
+                moves = flyable_join(pose, self.path, rho, self.roll)
+            else:
+                s0_join, join_length = self.dubins_entry(pose, rho)
+                goal = self.path.pose(s0_join + join_length)
+                moves = dubins_path(pose, (goal.x, goal.y, goal.psi), rho)
             if moves:
                 self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
                 self.join_length = self.join.length
@@ -415,12 +438,8 @@ class LoiterReference:
         """
         p = self._join_pose(position) or self.path.pose(self.arc_length(t, position))
         c, s = math.cos(p.psi), math.sin(p.psi)
-        v, crab = self.speed, 0.0
-        if self.phase == "path" and (self.wind[0] or self.wind[1]):
-            along = self.wind[0] * c + self.wind[1] * s
-            cross = -self.wind[0] * s + self.wind[1] * c
-            crab = -math.asin(max(-1.0, min(1.0, cross / self.speed)))
-            v = max(self.speed * math.cos(crab) + along, 0.1 * self.speed)
+        v, crab = (wind_track(self.speed, c, s, self.wind) if self.phase == "path"
+                   else (self.speed, 0.0))
         derivs = np.array([
             [p.x, p.y, self.altitude, p.psi + crab, 0.0],
             [v * c, v * s, 0.0, v * p.kappa, 0.0],
