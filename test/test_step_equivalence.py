@@ -1,7 +1,7 @@
 """The lean control step flies as the step did before it was made lean (issue 17).
 
 The commands of five flights were recorded from the tree before the control step was
-optimised (branch ``step``, from main bc4391e): three benchmark scenarios offline
+optimised (main bc4391e; main a62b049 flies them the same): three benchmark scenarios offline
 (``tools.bench.quality.fly``: a Dubins loiter entry and a waypoint route in wind with a
 roll lag, a 3D climb in wind) and the two flights of the control-step micro-benchmark
 (``tools.bench.control_step``: bytes -> supervisor -> bytes with the node's defaults, 3D).
