@@ -177,9 +177,11 @@ class WaypointSwitcher:
         """
         if self.done:
             return None
-        b = self.active
+        # Plain floats: numpy scalars make each operation of the rules several times dearer.
+        b = self.active.tolist()
+        position = [float(v) for v in position[:3]]
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
-        dist3 = float(np.linalg.norm(b - position[:3]))
+        dist3 = math.dist(b, position)
         self._closest = min(self._closest, dist3)
         if self._next is not None and not self._fly_over:
             self._update_radius(b, position, heading)
@@ -222,17 +224,18 @@ class WaypointSwitcher:
             return hdist
         return math.inf  # not at the waypoint's altitude yet
 
-    def _passed_by(self, position: np.ndarray, hdist: float) -> bool:
-        b, a = self.active, self.previous
+    def _passed_by(self, position: list[float], hdist: float) -> bool:
+        (bx, by, bz), (ax, ay) = self.active.tolist(), self.previous.tolist()[:2]
         pass_radius = self.params.pass_radius or 2.0 * self.min_turn_radius
         receding = hdist > self._prev_hdist and self._prev_hdist <= pass_radius
-        level = abs(b[2] - position[2]) <= self.params.pass_vertical_tolerance
-        leg = b[:2] - a[:2]
-        beyond = float(np.dot(position[:2] - b[:2], leg)) > 0.0 if np.any(leg) else True
+        level = abs(bz - position[2]) <= self.params.pass_vertical_tolerance
+        lx, ly = bx - ax, by - ay
+        beyond = ((position[0] - bx) * lx + (position[1] - by) * ly > 0.0
+                  if lx or ly else True)
         return receding and level and beyond
 
-    def _orbiting(self, position: np.ndarray, dist: float) -> bool:
-        b = self.active
+    def _orbiting(self, position: list[float], dist: float) -> bool:
+        b = self.active.tolist()
         bearing = math.atan2(b[1] - position[1], b[0] - position[0])
         if self._last_bearing is not None:
             self._winding += wrap_angle(bearing - self._last_bearing)
