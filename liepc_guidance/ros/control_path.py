@@ -68,6 +68,7 @@ class ControlPath(LeanNode):
         self.sup, self.lock = sup, lock
         self._clock_ns, self._on_position = clock_ns, on_position
         self._hand_off, self._log = hand_off, log
+        self._position: tuple[int, float, float, float] | None = None   # for on_position
         t = interfaces
         self._cmd = Vector3StampedEncoder("base_link")
         self._cmd_pub = self.create_publisher(Vector3Stamped, t.CMD.name,
@@ -92,10 +93,13 @@ class ControlPath(LeanNode):
     def _on_odom(self, raw: bytes, info: dict) -> None:
         try:
             with self.lock:
+                self._position = None
                 out = self._odometry(raw, info)
                 if out is not None and out.command is not None:
                     # Under the lock: in order with a safe command of the node's stale timer.
                     self.publish_command(out.command)
+                if self._position is not None:   # the track: after the command, it can wait
+                    self._on_position(*self._position)
         except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
             self._log(logging.ERROR, f"odometry callback failed: {exc!r}", 2.0,
                       "odometry callback")
@@ -124,7 +128,7 @@ class ControlPath(LeanNode):
         except CdrError as exc:
             sup.on_odometry_error("undecodable", str(exc))
             return None
-        self._on_position(stamp, *values[:3])
+        self._position = (stamp, *values[:3])
         # rclpy's message info carries no publisher GID (7.1.6): publisher pinning is the
         # gate's, not available here; the number of odom publishers is on /diagnostics.
         clock = self._clock_ns() if self._clock_ns is not None else None
