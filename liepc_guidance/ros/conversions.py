@@ -161,7 +161,7 @@ def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "
     if frame != frame_id:
         raise OdometryError("wrong_frame", f"frame_id {frame!r}, expected {frame_id!r}")
     px, py, pz, qx, qy, qz, qw, vx, vy, vz = values[:10]
-    if not all(math.isfinite(a) for a in values[:10]):
+    if not all(map(math.isfinite, values[:10])):
         raise OdometryError("not_finite", "NaN or infinite field")
     norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if norm < 1e-6:
