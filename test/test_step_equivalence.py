@@ -14,6 +14,7 @@ A change that is meant to change flights re-records the file and says so in its 
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -64,6 +65,13 @@ def test_the_control_step_commands_what_it_commanded_before(name):
     assert diff.max() < 1e-9, (first * EVERY, now[first], reference[first])
     # The flight turns and climbs: a recording of straight, level flight checks little.
     assert np.abs(reference[:, 0]).max() > 0.3
+
+
+def test_the_micro_benchmark_reports_each_mission(capsys):
+    assert control_step.main(["--missions", "loiter"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["mission"] == "loiter" and report["steps"] == 60 * 50 - 50
+    assert 0.0 < report["median_us"] <= report["p99_us"]
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--record"]:
