@@ -188,6 +188,10 @@ def test_bridge_odometry_setpoints_rates_and_link_loss(rig):
     lost_at = time.monotonic()
     assert spin(5.0, lambda: _status(statuses, "link") == "lost")
     assert time.monotonic() - lost_at < 2.5
+    # The fake stamps a setpoint when its reader thread takes it from the socket: one the
+    # bridge sent just before the loss can be stamped a moment after we saw the status
+    # (seen once in CI, at load 2-3). Drain 0.5 s, then nothing may arrive for 1 s.
+    spin(0.5)
     quiet = time.monotonic()
     spin(1.0)
     assert not [t for t, _ in fake.targets if t > quiet], "setpoints sent over a lost link"
