@@ -587,8 +587,13 @@ class Guidance:
         ref = self._condition(target.sample(t_law, law_state.position), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t_law, law_state, target, ref, dt, adaptive)
-        point = self._switcher.active if isinstance(leg, WaypointLeg) else ref.q
-        point_error = math.dist(point[:3].tolist(), pos.tolist())
+        # A waypoint's distance is the aircraft's; a reference point was sampled for the
+        # law's (led) state, so its error is that state's (else a lagging airframe's loiter
+        # shows a standing V*tau "error", 50 m on the c172x, and is never "captured").
+        if isinstance(leg, WaypointLeg):
+            point_error = math.dist(self._switcher.active[:3].tolist(), pos.tolist())
+        else:
+            point_error = math.dist(ref.q[:3].tolist(), law_state.position.tolist())
         return self._send(GuidanceOutput(
             bank=math.atan(float(u[0])), gamma_rate=float(u[1]), h=self.law.h,
             reference=ref.q.copy(), point_error=point_error,
