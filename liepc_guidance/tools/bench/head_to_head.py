@@ -29,6 +29,8 @@ class Metric:
     unit: str
     tie: float
     get: Callable[[dict], float | None]
+    missing_is_failure: bool = False
+    """No value on a flown loiter means never reached (a capture that never came)."""
 
 
 def _loiter(key: str) -> Callable[[dict], float | None]:
@@ -50,7 +52,7 @@ def _finish(row: dict) -> float | None:
 
 
 METRICS = (
-    Metric("loiter capture", "s", 1.0, _loiter("capture_s")),
+    Metric("loiter capture", "s", 1.0, _loiter("capture_s"), missing_is_failure=True),
     Metric("loiter XT RMS 2nd half", "m", 0.05, _loiter("xt_rms_second_half_m")),
     Metric("route overshoot max", "m", 2.0, lambda row: row.get("overshoot_max_m")),
     Metric("waypoints missed", "", 0.5, _missed),
@@ -86,11 +88,10 @@ class Outcome:
 
 def _value(metric: Metric, row: dict) -> float | None:
     """The metric of a flown row; a loiter never captured counts as failed."""
-    if metric.name == "loiter capture" and row.get("loiter") is not None:
-        value = metric.get(row)
-        return FAILED if value is None else float(value)
     value = metric.get(row)
-    return None if value is None else float(value)
+    if value is None:
+        return FAILED if metric.missing_is_failure and row.get("loiter") is not None else None
+    return float(value)
 
 
 def outcomes(table: dict, peer: str, ours: str = OURS) -> list[Outcome]:
