@@ -97,6 +97,61 @@ def test_a_parse_that_takes_too_long_is_killed_and_the_worker_restarted():
         w.close()
 
 
+def test_the_timeout_counts_the_workers_cpu_not_a_stall_of_the_machine():
+    """A job whose worker gets no CPU for 3x the timeout still finishes (SIGSTOP = starved)."""
+    import os
+    import signal
+
+    results: queue.SimpleQueue = queue.SimpleQueue()
+    w = ParseWorker(results.put, timeout=0.5)
+    try:
+        w.submit(job(1, GOOD))
+        assert results.get(timeout=60).error == ""
+        os.kill(w._proc.pid, signal.SIGSTOP)      # no CPU at all, as under SCHED_IDLE on a
+        w.submit(job(2, GOOD + b"# 2\n"))         # busy machine
+        time.sleep(1.5)                           # 3x the timeout, within 4x (wall limit)
+        os.kill(w._proc.pid, signal.SIGCONT)
+        r = results.get(timeout=60)
+        assert (r.seq, r.error) == (2, "") and w.restarts == 0, r
+        os.kill(w._proc.pid, signal.SIGSTOP)      # starved beyond the wall limit: ended
+        w.submit(job(3, GOOD + b"# 3\n"))
+        r = results.get(timeout=60)
+        assert r.seq == 3 and "no CPU for it" in r.error and w.restarts == 1, r
+    finally:
+        w.close()
+
+
+def test_the_worker_is_idle_class_and_escalated_while_a_job_runs_long():
+    import os
+
+    from liepc_guidance.ros.worker_priority import LADDER, WORKER_NICENESS, WorkerPriority
+
+    results: queue.SimpleQueue = queue.SimpleQueue()
+    w = ParseWorker(results.put)
+    try:
+        w.submit(job(1, GOOD))
+        assert results.get(timeout=60).error == ""
+        pids = [int(t) for t in os.listdir(f"/proc/{w._proc.pid}/task")]
+        assert len(pids) > 1                      # the DDS-free worker still has threads
+        if not w.priority.idle:
+            pytest.skip("no right to leave SCHED_IDLE here: the worker runs at nice +15")
+        assert {os.sched_getscheduler(t) for t in pids} == {os.SCHED_IDLE}
+        p = w.priority
+        assert [p.for_age(a) for a in (None, 0.0, LADDER[1][0], LADDER[2][0] + 1)] == \
+            [None, None, WORKER_NICENESS, 0]
+        p.update(LADDER[1][0])                    # a job running long: normal class, +15
+        assert {os.sched_getscheduler(t) for t in pids} == {os.SCHED_OTHER}
+        assert {os.getpriority(os.PRIO_PROCESS, t) for t in pids} == {
+            min(19, p.base + WORKER_NICENESS)}
+        p.update(None)                            # done: idle again
+        assert {os.sched_getscheduler(t) for t in pids} == {os.SCHED_IDLE}
+        fixed = WorkerPriority(w._proc.pid, idle=False)   # LIEPC_WORKER_IDLE=0
+        assert fixed.for_age(None) == fixed.for_age(100.0) == WORKER_NICENESS
+        assert {os.sched_getscheduler(t) for t in pids} == {os.SCHED_OTHER}
+    finally:
+        w.close()
+
+
 def worst_period(seconds: float) -> float:
     """Worst period of a 50 Hz sleep loop in this thread, s."""
     last, worst = time.perf_counter(), 0.0

@@ -9,8 +9,11 @@ ever copies bytes into a pipe.
 * One job at a time; a **latest-wins queue of depth 1**: a job submitted while one is being
   parsed replaces the waiting one (counted by the caller as superseded), so 20 heavy
   documents delay the operator's real mission by at most one parse, not twenty.
-* A job that takes longer than ``timeout`` seconds kills the worker; the job is answered
-  with an error and a fresh worker takes the next one. A worker that dies is restarted.
+* The worker runs ``SCHED_IDLE``, lifted while a job runs long
+  (:mod:`liepc_guidance.ros.worker_priority`). A job that takes more than ``timeout``
+  seconds of the worker's CPU (or ``WALL_FACTOR`` times that in wall seconds) kills the
+  worker; the job is answered with an error and a fresh worker takes the next one. A
+  worker that dies is restarted.
 * Building a route (a ``reference: route`` leg starting or restarting, a replan in wind:
   seconds for 1000 waypoints) is a :class:`~liepc_guidance.core.route.RouteRequest`;
   the geometry comes back (:class:`~liepc_guidance.ros.parse_jobs.RouteResult`) while the
@@ -48,11 +51,10 @@ from liepc_guidance.ros.mission_intake import (
     MissionIntake,
 )
 from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, RouteResult, run_job, run_route
+from liepc_guidance.ros.worker_priority import WALL_FACTOR, WorkerPriority
 
-WORKER_NICENESS = 15
-"""Added niceness of the worker process: on a small machine the node and the plant must
-win the CPU over parsing (at equal priority a parse on the other core still delayed the
-loop)."""
+IDLE_ENV = "LIEPC_WORKER_IDLE"
+"""``0`` keeps the worker at the fixed niceness +15 instead of ``SCHED_IDLE`` (A/B runs)."""
 STARTUP_TIMEOUT = 60.0
 """Wall seconds a starting worker may take to import its modules."""
 READY = "ready"
@@ -117,6 +119,10 @@ class ParseWorker:
         self._lock = threading.Lock()
         self._busy: ParseJob | RouteRequest | None = None
         self._busy_since = 0.0
+        self._busy_cpu = 0.0
+        self._intake_cpu = 0.0
+        self._idle = None if os.environ.get(IDLE_ENV, "") != "0" else False
+        self.priority: WorkerPriority | None = None
         self._pending: ParseJob | None = None
         self._pending_start: RouteRequest | None = None
         self._closed = False
@@ -156,9 +162,8 @@ class ParseWorker:
                 signal.signal(signal.SIGINT, previous)
         # At once, not only in _serve: the child's imports (a second or more of CPU) must
         # not compete with the node either; its DDS threads inherit it.
-        with contextlib.suppress(OSError):
-            os.setpriority(os.PRIO_PROCESS, self._proc.pid,
-                           os.getpriority(os.PRIO_PROCESS, 0) + WORKER_NICENESS)
+        self.priority = WorkerPriority(self._proc.pid, self._idle)
+        self._started_at = time.monotonic()
         child.close()
 
     def submit(self, job: ParseJob | RouteRequest) -> ParseJob | RouteRequest | None:
@@ -208,17 +213,24 @@ class ParseWorker:
             else:
                 return None
             self._busy_since = time.monotonic()
+            self._busy_cpu = self.priority.cpu()
             return self._busy
 
     def _await_ready(self) -> bool:
-        """Wait for the worker's start-up (imports take a second or more)."""
+        """Wait for the worker's start-up (imports take a second or more).
+
+        Escalated like a job: an idle-class start-up on a busy machine must still end.
+        """
         deadline = time.monotonic() + STARTUP_TIMEOUT
         while not self._closed and time.monotonic() < deadline:
             try:
                 if self._conn.poll(0.2):
-                    return self._conn.recv() == READY
+                    ready = self._conn.recv() == READY
+                    self.priority.update(None)
+                    return ready
             except (OSError, EOFError):
                 return False
+            self.priority.update(time.monotonic() - self._started_at)
         return False
 
     def _read_loop(self) -> None:
@@ -241,22 +253,42 @@ class ParseWorker:
                 self._dispatch(message)
             elif not self._closed and not self._in_time():
                 self._fail_busy()
+            self.priority.update(self._job_age())
+
+    def _job_age(self) -> float | None:
+        """Wall seconds the oldest running job (node's or intake's) has run, None if none."""
+        now = time.monotonic()
+        ages = [now - self._busy_since] if self._busy is not None else []
+        if self._intake_busy is not None:
+            ages.append(now - self._intake_busy.since)
+        return max(ages) if ages else None
 
     def _dispatch(self, message: Message) -> None:
         if isinstance(message, IntakeBusy):
             self._intake_busy = message if message.mid else None
+            self._intake_cpu = self.priority.cpu()
         elif isinstance(message, IntakeResult | IntakeRejected):
             self._on_result(message)
         else:
             self._finish(message)
 
     def _in_time(self) -> bool:
-        now = time.monotonic()
+        """False if the worker died, or a job used ``timeout`` CPU s (or the wall limit)."""
         if not self._proc.is_alive():
             return self._busy is None and self._intake_busy is None and self._intake is None
-        return ((self._busy is None or now - self._busy_since < self.timeout)
-                and (self._intake_busy is None
-                     or now - self._intake_busy.since < self.timeout))
+        now, cpu = time.monotonic(), None
+        for running, since, cpu_since in (
+                (self._busy, self._busy_since, self._busy_cpu),
+                (self._intake_busy, self._intake_busy and self._intake_busy.since,
+                 self._intake_cpu)):
+            if running is None:
+                continue
+            if now - since >= WALL_FACTOR * self.timeout:
+                return False
+            cpu = self.priority.cpu() if cpu is None else cpu
+            if cpu - cpu_since >= self.timeout:
+                return False
+        return True
 
     def _wait_message(self) -> Message | None:
         """A message if one arrives within 0.05 s, else None (a job waits that long)."""
@@ -271,8 +303,12 @@ class ParseWorker:
         """The worker died or took too long: answer the job with an error, restart."""
         job, intake_job = self._busy, self._intake_busy
         took = time.monotonic() - self._busy_since
-        why = (f"parsing took longer than {self.timeout:g} s" if self._proc.is_alive()
-               else "the parse worker died")
+        if not self._proc.is_alive():
+            why = "the parse worker died"
+        elif (self._job_age() or 0.0) >= WALL_FACTOR * self.timeout:
+            why = f"parsing took longer than {WALL_FACTOR * self.timeout:g} s (no CPU for it)"
+        else:
+            why = f"parsing took longer than {self.timeout:g} s of CPU"
         self._proc.kill()
         self._proc.join(5)
         self._conn.close()
