@@ -7,6 +7,7 @@ plant) must be taken within a few samples once the old stream is silent.
 """
 
 import math
+from collections import deque
 
 import numpy as np
 import pytest
@@ -63,6 +64,12 @@ def run_attack(forge, rate_factor: int = 1, seconds: float = 6.0, **params):
 
 
 N_REAL = 300  # 6 s at 50 Hz
+
+
+def node_running(gate: OdometryGate, start: float, end: float) -> None:
+    """The node's 10 Hz stale timer between ``start`` and ``end`` (wall s): it is running."""
+    for k in range(round((end - start) / 0.1) + 1):
+        gate.observe(min(end, start + 0.1 * k))
 
 
 def test_every_real_sample_of_a_noisy_hard_turning_flight_is_accepted():
@@ -131,6 +138,7 @@ def test_a_restarted_plant_is_a_new_time_base_once_the_old_stream_is_silent():
     for k, (t, s) in enumerate(flight):
         assert gate.check(Sample(t, s, k * 0.02)).accepted
     wall = len(flight) * 0.02 + 0.6          # 0.6 s of silence (quiet = 0.5 s)
+    node_running(gate, (len(flight) - 1) * 0.02, wall)
     restarted = real_flight(1.0, noise=0.0, t0_ns=0)   # clock from 0, back at the origin
     verdicts = [gate.check(Sample(t, shifted(s, dx=5000.0), wall + k * 0.02))
                 for k, (t, s) in enumerate(restarted)]
@@ -154,6 +162,7 @@ def test_a_lockstep_plant_re_offering_its_initial_state_is_taken():
     gate = OdometryGate(GateParams())
     s = AircraftState(np.array([0.0, 0.0, 500.0, 0.0, 0.0]))
     gate.check(Sample(40 * 10**9, shifted(s, dx=6000.0), 0.0))
+    node_running(gate, 0.0, 1.0)
     offers = [gate.check(Sample(0, s, 1.0 + 0.5 * k)) for k in range(3)]
     assert [v.accepted for v in offers] == [False, False, True] and offers[2].new_base
 
@@ -183,6 +192,7 @@ def test_pinning_the_first_publisher_refuses_even_plausible_samples_of_another()
         assert v.rejection is Rejection.PUBLISHER
     # The pinned publisher went silent (a restarted plant has a new GID): re-pinned.
     wall = 1.0 + 0.6
+    node_running(gate, 0.98, wall)
     later = real_flight(0.2, noise=0.0, t0_ns=flight[-1][0] + DT_NS)
     verdicts = [gate.check(Sample(t, s, wall + k * 0.02, FORGER)) for k, (t, s) in
                 enumerate(later)]
@@ -203,3 +213,84 @@ def test_a_configured_publisher_is_final():
 def test_bad_gate_parameters_are_refused(bad):
     with pytest.raises(ValueError, match="odometry gate"):
         GateParams(**bad)
+
+
+# -- a stalled node (issue 16: 62 forged samples of far_20km_1kHz got in on a loaded machine) ----
+
+
+def stalled_node(forge, rate: int, stalls, seconds: float = 6.0, depth: int = 50, **params):
+    """The gate in a node whose process stalls, fed through a keep-last DDS queue.
+
+    The real plant sends at 50 Hz, the forger ``rate`` samples after each real one (1 ms
+    apart); both go into the node's queue of ``depth`` samples (the oldest dropped when
+    full, as DDS keep-last does). While the node runs (every ms outside ``stalls``, a list
+    of (start, end) wall s) it checks everything queued, and its stale timer observes at
+    10 Hz; while stalled it does nothing. Returns (real samples checked, real accepted,
+    forged accepted).
+    """
+    gate = OdometryGate(GateParams(**params))
+    sent = []   # (send wall, stamp, state, forged)
+    for i, (stamp, state) in enumerate(real_flight(seconds)):
+        wall = (i + 1) * 0.02
+        sent.append((wall, stamp, state, False))
+        for j in range(rate):
+            stamp_f, state_f = forge(i, j, stamp, state)
+            sent.append((wall + 1e-3 * (j + 1), stamp_f, state_f, True))
+    sent.sort(key=lambda e: e[0])
+    queue: deque = deque(maxlen=depth)
+    real_checked = real_ok = forged_ok = 0
+    k = 0
+    for ms in range(1, round(seconds * 1000) + 200):
+        now = ms * 1e-3
+        while k < len(sent) and sent[k][0] <= now - 5e-4:   # 0.5 ms of delivery
+            queue.append(sent[k])
+            k += 1
+        if any(a <= now < b for a, b in stalls):
+            continue
+        if ms % 100 == 0:
+            gate.observe(now)
+        wall = now
+        while queue:
+            _, stamp, state, is_forged = queue.popleft()
+            wall += 2e-5                                   # 20 us per sample
+            verdict = gate.check(Sample(stamp, state, wall, ""))   # no publisher GID (rclpy)
+            if is_forged:
+                forged_ok += verdict.accepted
+            else:
+                real_checked += 1
+                real_ok += verdict.accepted
+    return real_checked, real_ok, forged_ok
+
+
+STALLS = [(1.0, 1.6), (2.0, 3.2), (3.5, 4.1), (4.12, 4.7), (4.72, 5.3)]
+"""Stalls of 0.6-1.2 s, the last three back to back with 20 ms of running between."""
+
+
+@pytest.mark.parametrize("name", ["20km_away_1kHz", "real_plus_300m_1kHz", "ahead_0.9s_50Hz",
+                                  "behind_2s_consistent_1kHz"])
+def test_a_stalled_node_keeps_the_real_stream_and_refuses_the_forger(name):
+    forge, rate = ATTACKS[name]
+    checked, real_ok, forged_ok = stalled_node(forge, min(rate, 19), STALLS)  # 19: no stamp
+    # of the forger's equal to the next real one's
+    print(f"{name} with stalls: {real_ok}/{checked} real accepted, {forged_ok} forged")
+    assert forged_ok == 0
+    assert real_ok == checked > 100      # every real sample that reached it, after each stall
+
+
+def test_the_stall_simulation_reproduces_the_incident_with_wall_silence():
+    """Control: silence taken from the wall clock alone (the old rule) lets the forger in."""
+    forge, rate = ATTACKS["20km_away_1kHz"]
+    _, _, forged_ok = stalled_node(forge, min(rate, 19), STALLS, observed_gap=1e9)
+    assert forged_ok > 0
+
+
+def test_samples_lost_in_a_stall_are_not_a_new_time_base_unless_the_stamps_run_ahead():
+    gate = OdometryGate(GateParams())
+    flight = real_flight(3.0, noise=0.0)
+    for k, (t, s) in enumerate(flight[:50]):
+        assert gate.check(Sample(t, s, 0.02 * (k + 1) + 1e-3)).accepted
+    t, s = flight[99]                        # 1 s of samples lost, received 1 s later
+    later = gate.check(Sample(t, s, 0.02 * 100 + 1e-3))
+    assert later.accepted and not later.new_base and gate.lead(Sample(t, s, 2.001)) <= 0.0
+    t, s = flight[149]                       # stamped 0.9 s ahead of the stream's clock
+    assert gate.check(Sample(t, s, 0.02 * 105 + 1e-3)).rejection is Rejection.TIME_JUMP

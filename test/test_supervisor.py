@@ -205,7 +205,10 @@ def test_duplicate_out_of_order_and_clock_reset_stamps():
     t = f.stamp - 5 * 10**9
     assert f.sup.on_odometry(t, state(), f.wall + 0.02).command is None
     assert c["odom_dropped_time_jump"] == 1 and c["clock_resets"] == 0
-    # ... three agreeing ones after 0.5 s without the old stream are (a restarted plant).
+    # ... three agreeing ones after 0.5 s without the old stream are (a restarted plant),
+    # silence the node observed running (its stale timer ticks at 10 Hz meanwhile).
+    for k in range(1, 7):
+        f.sup.on_wall_tick(f.wall + 0.1 * k)
     outs = [f.sup.on_odometry(t + k * STEP, state(), f.wall + 0.6 + 0.02 * k) for k in (1, 2)]
     assert [o.command is not None for o in outs] == [False, True]
     assert c["clock_resets"] == 1

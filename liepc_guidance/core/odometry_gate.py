@@ -23,6 +23,17 @@ is following:
   been silent (or refused) for ``quiet`` seconds. A second publisher interleaving its stream
   with the real one therefore never wins, however fast or consistent it is; a restarted plant (new
   clock from 0, new position) is taken once the old stream is gone.
+* **Silence is observed, not assumed** (a stalled machine once let a forged stream in):
+  the quiet time counts only wall time the node was seen running, by the samples it
+  checked and by :meth:`OdometryGate.observe` (the node's 10 Hz stale timer); each
+  interval counts at most ``observed_gap``. A process stalled for seconds has observed
+  nothing in them: after the stall its queue holds mostly the 1 kHz forger's samples, and
+  they are not taken until the real stream has been absent ``quiet`` s of running time.
+* **A gap is not a new time base**: a sample more than ``max_step`` after the last
+  accepted one (the samples between lost while the node stalled) is still the followed
+  stream when its stamp is at most ``max_lead`` ahead of that stream's clock as the node
+  has seen it (the wall time minus the smallest latency of its last 0.5-1 s: stamps that
+  run at the wall clock's rate) and the kinematics agree; a forger stamping ahead is not.
 * **Publisher pinning** (optional): ``pin="first"`` follows only the publisher of the
   first accepted sample (re-pinned after a new time base is taken), or ``pin=<gid hex>``
   only that one.
@@ -80,8 +91,12 @@ class GateParams:
         max_future: allowed lead of a stamp over the node's clock, s (only checked when
             the node's clock is the simulation clock).
         confirmations: consecutive agreeing samples that make a new time base.
-        quiet: the followed stream must have been silent this long (wall s) before a new
-            time base is taken without the clock's agreement.
+        quiet: the followed stream must have been silent this long (wall s, observed)
+            before a new time base is taken without the clock's agreement.
+        observed_gap: an interval between two observations of the node running (samples,
+            :meth:`OdometryGate.observe`) counts at most this much silence, s.
+        max_lead: a sample after a gap beyond ``max_step`` continues the followed stream
+            if its stamp leads that stream's observed clock by at most this much, s.
         pin: "" (any publisher), "first", or the publisher GID as hex.
         plausibility: check the kinematics (off: only the time and publisher rules, for
             tests that teleport the aircraft on purpose).
@@ -101,16 +116,19 @@ class GateParams:
     max_future: float = 0.2
     confirmations: int = 3
     quiet: float = 0.5
+    observed_gap: float = 0.15
+    max_lead: float = 0.2
     pin: str = ""
     plausibility: bool = True
 
     def __post_init__(self) -> None:
         """Reject limits that would make the gate meaningless."""
-        for name in ("speed", "max_step", "reset_threshold", "speed_factor", "turn_factor"):
+        for name in ("speed", "max_step", "reset_threshold", "speed_factor", "turn_factor",
+                     "observed_gap"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f"odometry gate: {name} must be positive and finite")
         for name in ("max_wind", "position_margin", "angle_margin", "velocity_tolerance",
-                     "max_future", "quiet"):
+                     "max_future", "quiet", "max_lead"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"odometry gate: {name} must be >= 0 and finite")
         if not 0.0 < self.bank_max < math.pi / 2:
@@ -149,6 +167,8 @@ class Verdict:
 
 _ACCEPTED = Verdict(None)
 """The verdict of an accepted sample on the same time base (one object for all of them)."""
+OFFSET_WINDOW = 0.5
+"""Wall seconds per bucket of the stream-clock estimate (two buckets: its last 0.5-1 s)."""
 
 
 class OdometryGate:
@@ -166,6 +186,24 @@ class OdometryGate:
         self.turn_rate_max = self.accel_max / params.speed
         """Largest plausible heading rate, rad/s."""
         self._reach_speed = params.speed * params.speed_factor + params.max_wind
+        self.silence = 0.0
+        """Observed wall seconds since the last accepted sample (see the module)."""
+        self._seen: float | None = None
+        # Smallest (wall - stamp) of accepted samples, in two buckets of OFFSET_WINDOW s.
+        self._offsets = [math.inf, math.inf]
+        self._bucket_wall = -math.inf
+
+    def observe(self, wall: float) -> None:
+        """The node is running at ``wall`` (s): silence since the last observation counts.
+
+        Called for every checked sample and by the node's timer; an interval longer than
+        ``observed_gap`` (the process was stalled, it observed nothing) counts that much.
+        """
+        seen = self._seen
+        if seen is None or wall > seen:
+            if seen is not None:
+                self.silence += min(wall - seen, self.params.observed_gap)
+            self._seen = wall
 
     def check(self, sample: Sample, clock_ns: int | None = None) -> Verdict:
         """Accept or refuse ``sample``; ``clock_ns`` is the node's sim clock (None = wall).
@@ -173,6 +211,7 @@ class OdometryGate:
         Accepted samples become the reference for the next ones.
         """
         p = self.params
+        self.observe(sample.wall)
         if self.pinned and sample.publisher.lower() != self.pinned:
             refusal = Verdict(Rejection.PUBLISHER, f"publisher {sample.publisher[:16]} is not "
                               f"the pinned {self.pinned[:16]}")
@@ -190,7 +229,8 @@ class OdometryGate:
             return Verdict(Rejection.DUPLICATE, "duplicate stamp")
         if -p.reset_threshold <= step < 0.0:
             return Verdict(Rejection.OUT_OF_ORDER, f"stamp {-step:.3f} s behind the last")
-        if step < 0.0 or step > p.max_step:
+        # Beyond max_step: samples lost in a stall if the stream's own clock agrees.
+        if step < 0.0 or (step > p.max_step and self.lead(sample) > p.max_lead):
             if (step < 0.0 and clock_ns is not None
                     and clock_ns < last.stamp_ns - p.reset_threshold * 1e9):
                 return self._take(sample, new_base=True)  # the clock source went back too
@@ -252,9 +292,27 @@ class OdometryGate:
                            f"the reported velocity by {miss:.1f} m over {dt:.3f} s")
         return None
 
+    def lead(self, sample: Sample) -> float:
+        """How far ``sample``'s stamp is ahead of the followed stream's clock, s.
+
+        That clock is the wall time minus the smallest latency (wall - stamp) of the
+        accepted samples of the last 0.5-1 s (inf before any).
+        """
+        return sample.stamp_ns * 1e-9 - sample.wall + min(self._offsets)
+
     # -- internals ----------------------------------------------------------------------------
     def _take(self, sample: Sample, new_base: bool) -> Verdict:
         self.last = sample
+        self.silence = 0.0
+        offset = sample.wall - sample.stamp_ns * 1e-9
+        if new_base:
+            self._offsets = [offset, offset]
+            self._bucket_wall = sample.wall
+        elif sample.wall - self._bucket_wall >= OFFSET_WINDOW:
+            self._offsets = [self._offsets[1], offset]
+            self._bucket_wall = sample.wall
+        elif offset < self._offsets[1]:
+            self._offsets[1] = offset
         if self._chains:
             self._chains.clear()
         if self.params.pin == "first" and (new_base or not self.pinned):
@@ -278,7 +336,6 @@ class OdometryGate:
             chain.append(sample)
         else:
             chain[:] = [sample]
-        quiet = sample.wall - self.last.wall >= self.params.quiet
-        if len(chain) >= self.params.confirmations and quiet:
+        if len(chain) >= self.params.confirmations and self.silence >= self.params.quiet:
             return self._take(sample, new_base=True)
         return refusal

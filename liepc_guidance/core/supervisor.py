@@ -323,6 +323,7 @@ class MissionSupervisor:
 
     def on_wall_tick(self, wall: float) -> Outputs:
         """Stale check (the node calls it at the safe-command rate): the safe command."""
+        self.gate.observe(wall)   # the node runs: odometry silence counts (odometry_gate)
         if self._last_wall is None or wall - self._last_wall <= self.settings.stale_timeout:
             return self._take()
         if not self.stale:
