@@ -345,6 +345,41 @@ def test_hostile_input_does_not_stall_the_commands_full_size(procs, station, nam
     run_gap_attack(procs, station, name, *SLOW_ATTACKS[name])
 
 
+# -- a volatile mission at the node's start (the worker's intake is not up yet) -----------------
+
+
+def test_a_mission_sent_before_the_intake_is_up_is_taken_once(procs, station):
+    """A sender that publishes at the node's start and leaves before the worker is up.
+
+    The node takes the mission topics itself until its worker's intake is up
+    (ros/early_intake.py); before, such a mission was missed (the intake subscribes 1-3 s
+    after the start and the sender's latched sample was gone with it).
+    """
+    procs("sim_node.sim_node", station.ns, **SIM_FREE)
+    procs("liepc_guidance.ros.guidance_node", station.ns)
+    pub = station.node.create_publisher(String, f"/{station.ns}/mission", LATCHED_QOS)
+    station._pubs.append(pub)
+
+    def intake_up() -> bool:
+        return ("guidance_node_intake", f"/{station.ns}") in \
+            station.node.get_node_names_and_namespaces()
+    station.spin_until(lambda: pub.get_subscription_count() > 0, 30, "a mission subscriber")
+    before = not intake_up()
+    pub.publish(String(data=LOITER_DOC))
+    station.spin_for(0.3)
+    station.node.destroy_publisher(pub)          # the sender is gone
+    station._pubs.remove(pub)
+    station.spin_until(lambda: mission_flying(station), 60, "the mission flying")
+    station.spin_until(intake_up, 30, "the worker's intake")
+    station.spin_for(3.0)                        # past the overlap of the two subscriptions
+    events = [s.event for s in station.statuses if s.name == "circle"]
+    print(f"EARLY: sent before the intake was up: {before}; events {events}")
+    assert before                                # what this test is about
+    assert not any("already loaded" in e for e in events)
+    assert not [s for s in station.statuses if s.state == "rejected"]
+    assert station.mission_pub.get_subscription_count() == 1   # the intake's alone now
+
+
 # -- odometry takeover over DDS --------------------------------------------------------------------
 
 

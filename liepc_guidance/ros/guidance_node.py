@@ -55,11 +55,13 @@ from liepc_guidance.core.supervisor_io import (
 from liepc_guidance.ros import params as node_params
 from liepc_guidance.ros.control_path import ControlPath
 from liepc_guidance.ros.conversions import status_from_msg, status_to_msg
+from liepc_guidance.ros.early_intake import EarlyIntake
 from liepc_guidance.ros.mission_intake import (
     IntakeRejected,
     IntakeResult,
     IntakeSettings,
     IntakeSpec,
+    IntakeUp,
 )
 from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, RouteResult
 from liepc_guidance.ros.parse_worker import ParseWorker
@@ -95,6 +97,11 @@ class GuidanceNode(Node):
         self._handed_gc = self.create_guard_condition(self._publish_handed)
         self._parsed_gc = self.create_guard_condition(self._on_parsed)
         self._intake_version = 0
+        # Until the worker's intake is up, the node takes the mission topics itself.
+        self._early = EarlyIntake(self, lambda: self.settings, self._submit_early,
+                                  lambda m: self._guarded("rejecting a received mission",
+                                                          self.sup.reject, m.mid, m.reason))
+        self._early_seqs: set[int] = set()
         self._parser = ParseWorker(self._from_worker, intake=self._intake_spec())
         self._parser.start()   # now, at low priority: the first mission must not wait for it
         out = self.sup.start()   # no other thread runs yet
@@ -282,15 +289,22 @@ class GuidanceNode(Node):
         superseded = self._parser.submit(ParseJob(self._seq, kind, payload, settings, source))
         if superseded is not None:
             self._jobs.pop(superseded.seq, None)
+            self._early_seqs.discard(superseded.seq)
             self.counters["missions_superseded"] += 1
         return None
+
+    def _submit_early(self, kind: str, payload: bytes, source: str) -> None:
+        """A sample the node's early subscriptions took: parsed as a job of the node."""
+        with self.lock:
+            self._submit(kind, payload, source)
+            self._early_seqs.add(self._seq)
 
     def _build_elsewhere(self, request: RouteRequest) -> None:
         """The supervisor's route builder: build the route in the worker process."""
         self._parser.submit(request)
 
     def _from_worker(self, result: ParseResult | RouteResult | IntakeResult | IntakeRejected
-                     ) -> None:
+                     | IntakeUp) -> None:
         """On the worker's reader thread: queue for the executor, wake it."""
         self._parsed.put(result)
         self._parsed_gc.trigger()
@@ -306,10 +320,17 @@ class GuidanceNode(Node):
                               result.token, result.geometry, result.error)
             elif isinstance(result, IntakeResult | IntakeRejected):
                 self._guarded("applying a received mission", self._apply_intake, result)
+            elif isinstance(result, IntakeUp):
+                self._early.intake_up()
             else:
                 self._guarded("applying a parsed mission", self._apply_parsed, result)
 
     def _apply_parsed(self, result: ParseResult) -> Outputs | None:
+        if result.seq in self._early_seqs:
+            self._early_seqs.discard(result.seq)
+            if not self._early.first("early", result.mid):
+                self._jobs.pop(result.seq, None)
+                return None   # the intake delivered this document already
         source, settings = self._jobs.pop(result.seq, (result.source, None))
         outcome = result.mission if result.mission is not None else MissionError(result.error)
         if settings is not self.settings:
@@ -323,6 +344,9 @@ class GuidanceNode(Node):
     def _apply_intake(self, message: IntakeResult | IntakeRejected) -> Outputs | None:
         """A mission or path the worker received: parsed with the settings in force?"""
         self.counters["missions_superseded"] += message.superseded
+        mid = message.mid if isinstance(message, IntakeRejected) else message.result.mid
+        if not self._early.first("intake", mid):
+            return None   # the node's early subscription delivered this document already
         if isinstance(message, IntakeRejected):
             return self.sup.reject(message.mid, message.reason)
         result = message.result

@@ -86,6 +86,11 @@ class IntakeRejected:
 
 
 @dataclass(frozen=True)
+class IntakeUp:
+    """The intake's subscriptions exist (the node may drop its own early ones)."""
+
+
+@dataclass(frozen=True)
 class IntakeBusy:
     """The intake started parsing ``mid`` at ``since`` (time.monotonic), or ended ("")."""
 
@@ -175,6 +180,7 @@ class MissionIntake:
                                  subscription_qos(interfaces.MISSION_PATH), raw=True, **quiet)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
+        self._send(IntakeUp())
         while context.ok():
             executor.spin_once(timeout_sec=0.5)
 

@@ -48,6 +48,7 @@ from liepc_guidance.ros.mission_intake import (
     IntakeResult,
     IntakeSettings,
     IntakeSpec,
+    IntakeUp,
     MissionIntake,
 )
 from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, RouteResult, run_job, run_route
@@ -60,7 +61,7 @@ STARTUP_TIMEOUT = 60.0
 READY = "ready"
 """The worker's first message: imports done, the timeout of a job starts at its send."""
 
-Message = ParseResult | RouteResult | IntakeResult | IntakeRejected | IntakeBusy
+Message = ParseResult | RouteResult | IntakeResult | IntakeRejected | IntakeBusy | IntakeUp
 """What ``on_result`` receives."""
 
 
@@ -267,7 +268,7 @@ class ParseWorker:
         if isinstance(message, IntakeBusy):
             self._intake_busy = message if message.mid else None
             self._intake_cpu = self.priority.cpu()
-        elif isinstance(message, IntakeResult | IntakeRejected):
+        elif isinstance(message, IntakeResult | IntakeRejected | IntakeUp):
             self._on_result(message)
         else:
             self._finish(message)
