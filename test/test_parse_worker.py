@@ -89,7 +89,7 @@ def test_a_parse_that_takes_too_long_is_killed_and_the_worker_restarted():
         assert results.get(timeout=60).error == ""
         w.submit(job(2, heavy_document(128 * 1024)))
         r = results.get(timeout=60)
-        assert r.seq == 2 and "longer than 0.3 s" in r.error, r
+        assert r.seq == 2 and "parsing took longer than" in r.error, r   # CPU or wall
         w.timeout = 30.0
         w.submit(job(3, GOOD))
         assert results.get(timeout=60).error == "" and w.restarts == 1

@@ -32,11 +32,18 @@ import numpy as np
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.references import wrap_angle
 from liepc_guidance.core.route_samples import Geometry as RouteGeometry
-from liepc_guidance.core.route_samples import margin_failures, positions, segment_table
+from liepc_guidance.core.route_samples import (
+    margin_failures,
+    positions,
+    sample_points,
+    segment_table,
+)
 from liepc_guidance.core.switching import (
     SwitchParams,
     WaypointSwitcher,
+    leg_terms,
     switch_distances,
+    switch_distances_of,
 )
 
 _TV_GUARD = 0.05
@@ -78,6 +85,12 @@ class _Walk:
                                  worst)
         upper = np.where(self.has_next & ~self.fly_over, upper, switch.acceptance_radius)
         self.near = np.maximum(np.maximum(upper, switch.acceptance_radius), self.pass_radius)
+        # Per waypoint, for rules(): gathered per sample, not recomputed.
+        self.legs = leg_terms(self.prev, waypoints, self.next)
+        self.variable = self.has_next & ~self.fly_over
+        self.columns = tuple(np.ascontiguousarray(waypoints[:, k]) for k in range(3))
+        self.leg_x = waypoints[:, 0] - self.prev[:, 0]
+        self.leg_y = waypoints[:, 1] - self.prev[:, 1]
         self._switcher: WaypointSwitcher | None = None
 
     # -- geometry: where the route comes near a waypoint ------------------------------------
@@ -90,7 +103,7 @@ class _Walk:
         a near arc: 0, its samples count instead); ``d`` is the segment's horizontal
         distance to the waypoint.
         """
-        starts, x0, y0, psi0, length, kappa = (c[k] for c in self.table)
+        starts, x0, y0, psi0, length, kappa = (c[k] for c in self.table[:6])
         bx, by = self.waypoints[owner, 0], self.waypoints[owner, 1]
         step = self.step
         c, sn = np.cos(psi0), np.sin(psi0)
@@ -204,34 +217,31 @@ class _Walk:
         returns the 3D distances and the bearings (for the orbit rule).
         """
         sw = self.switch
-        p = positions(self.geometry, self.step * j)
-        b, a = self.waypoints[owner], self.prev[owner]
-        dx, dy, dz = b[:, 0] - p[:, 0], b[:, 1] - p[:, 1], b[:, 2] - p[:, 2]
+        seg, px, py, pz, ppsi = sample_points(self.geometry, self.step * j)
+        bx, by, bz = (col[owner] for col in self.columns)
+        dx, dy, dz = bx - px, by - py, bz - pz
         hd = np.hypot(dx, dy)
         d3 = np.sqrt(dx * dx + dy * dy + dz * dz)
         bearing = np.arctan2(dy, dx)
         approach = self.leg_course[owner]
         if sw.approach_course:
-            on = np.abs(_wrap(p[:, 3] - bearing)) <= sw.approach_tolerance
+            on = np.abs(_wrap(ppsi - bearing)) <= sw.approach_tolerance
             approach = np.where(on, bearing, approach)
-        variable = self.has_next[owner] & ~self.fly_over[owner]
-        radius = np.where(variable, switch_distances(a, b, self.next[owner], self.rmin, sw,
-                                                     approach), sw.acceptance_radius)
+        variable = self.variable[owner]
+        radius = np.where(variable, switch_distances_of(
+            *(t[owner] for t in self.legs), self.rmin, sw, approach), sw.acceptance_radius)
         dist = d3 if sw.altitude_acceptance is None else np.where(
             np.abs(dz) <= sw.altitude_acceptance, hd, np.inf)
         reach = (np.minimum(sw.acceptance_radius, radius)
                  if sw.angle_scaled and not sw.variable_range else sw.acceptance_radius)
         before = np.concatenate(([before0], hd[:-1]))
         before[start] = math.inf
-        lx, ly = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
-        beyond = ((p[:, 0] - b[:, 0]) * lx + (p[:, 1] - b[:, 1]) * ly > 0.0) | (
-            (lx == 0.0) & (ly == 0.0))
+        lx, ly = self.leg_x[owner], self.leg_y[owner]
+        beyond = ((px - bx) * lx + (py - by) * ly > 0.0) | ((lx == 0.0) & (ly == 0.0))
         passed = (~self.fly_over[owner] & (hd > before) & (before <= self.pass_radius)
                   & (np.abs(dz) <= sw.pass_vertical_tolerance) & beyond)
         code = np.where(dist < reach, 1, np.where(dist < radius, 2, np.where(passed, 3, 0)))
-        on_arc = self.table[5][np.clip(np.searchsorted(self.starts, self.step * j,
-                                                       side="right") - 1,
-                                       0, len(self.segments) - 1)] != 0.0
+        on_arc = self.table[5][seg] != 0.0
         turn = np.abs(_wrap(np.diff(bearing, prepend=bearing[:1])))
         turn[start | ~(on_arc | np.concatenate(([False], on_arc[:-1])))] = 0.0
         return code, turn, d3, bearing
@@ -397,7 +407,7 @@ class _Winding:
         False once the rule could fire.
         """
         w, b = self.walk, self.walk.waypoints[self.i]
-        starts, x0, y0, psi0, length, kappa = (c[ks] for c in w.table)
+        starts, x0, y0, psi0, length, kappa = (c[ks] for c in w.table[:6])
         _, _, _, tv, d = w.near_windows(np.full(len(ks), self.i), ks)
         kk = np.where(kappa == 0.0, 1.0, kappa)
         c, sn = np.cos(psi0), np.sin(psi0)

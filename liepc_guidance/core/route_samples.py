@@ -26,33 +26,46 @@ class Geometry(Protocol):
 
 
 def segment_table(geometry: Geometry) -> tuple[np.ndarray, ...]:
-    """(starts, x0, y0, psi0, length, kappa) of the route's segments as arrays, built once.
+    """(starts, x0, y0, psi0, length, kappa, cos psi0, sin psi0) of the route's segments.
 
-    Building them from the segment objects on every sampling call made the route check
-    quadratic in the number of waypoints (12.8 s for 1000).
+    Arrays, built once: building them from the segment objects on every sampling call
+    made the route check quadratic in the number of waypoints (12.8 s for 1000).
     """
     if geometry.table is None:
         segs = geometry.path.segments
         starts = np.cumsum([0.0] + [seg.length for seg in segs])
         cols = tuple(np.array([getattr(seg, k) for seg in segs])
                      for k in ("x0", "y0", "psi0", "length", "kappa"))
-        geometry.table = (starts, *cols)
+        geometry.table = (starts, *cols, np.cos(cols[2]), np.sin(cols[2]))
     return geometry.table
+
+
+def sample_points(geometry: Geometry, s: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(segment index, x, y, z, psi) of the route at the arc lengths ``s`` (m, rad).
+
+    The hot loop of the route check (~1e6 samples per 1000-waypoint build): the trig of
+    each segment's start heading comes from the table, and the sine and cosine of the
+    heading are taken on arc samples only (on a straight psi is psi0 exactly).
+    """
+    starts, x0, y0, psi0, length, kappa, cos0, sin0 = segment_table(geometry)
+    i = np.searchsorted(starts, s, side="right") - 1
+    np.clip(i, 0, len(x0) - 1, out=i)
+    kappa_i, c0, s0 = kappa[i], cos0[i], sin0[i]
+    u = np.clip(s - starts[i], 0.0, length[i])
+    psi = psi0[i] + kappa_i * u
+    arc = np.flatnonzero(kappa_i != 0.0)
+    x = x0[i] + u * c0
+    y = y0[i] + u * s0
+    if arc.size:
+        pa, ka = psi[arc], kappa_i[arc]
+        x[arc] = x0[i[arc]] + (np.sin(pa) - s0[arc]) / ka
+        y[arc] = y0[i[arc]] - (np.cos(pa) - c0[arc]) / ka
+    return i, x, y, geometry.profile.altitude(s), psi
 
 
 def positions(geometry: Geometry, s: np.ndarray) -> np.ndarray:
     """Route points (x, y, z, psi) at the arc lengths ``s`` (vectorised; m, rad)."""
-    starts, *cols = segment_table(geometry)
-    i = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(cols[0]) - 1)
-    x0, y0, psi0, length, kappa = (c[i] for c in cols)
-    u = np.clip(s - starts[i], 0.0, length)
-    straight = kappa == 0.0
-    k = np.where(straight, 1.0, kappa)
-    psi = psi0 + kappa * u
-    x = np.where(straight, x0 + u * np.cos(psi0), x0 + (np.sin(psi) - np.sin(psi0)) / k)
-    y = np.where(straight, y0 + u * np.sin(psi0), y0 - (np.cos(psi) - np.cos(psi0)) / k)
-    return np.column_stack((x, y, geometry.profile.altitude(s), psi))
-
+    return np.column_stack(sample_points(geometry, s)[1:])
 
 
 def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarray,
@@ -92,7 +105,7 @@ def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarra
     owner = np.repeat(np.arange(n), counts)
     k = k_lo[owner] + np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts,
                                                                counts)
-    s0, x0, y0, psi0, length, kappa = (c[k] for c in table)
+    s0, x0, y0, psi0, length, kappa = (c[k] for c in table[:6])
     bx, by, r = waypoints[owner, 0], waypoints[owner, 1], threshold[owner]
     c, sn = np.cos(psi0), np.sin(psi0)
     u = (bx - x0) * c + (by - y0) * sn

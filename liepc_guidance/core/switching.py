@@ -271,13 +271,34 @@ def switch_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, min_turn_radiu
     """
     a, b, c = (np.asarray(v, dtype=float) for v in (a, b, c))
     approach = np.asarray(approach, dtype=float)
-    acc = params.acceptance_radius
     shape = np.broadcast_shapes(approach.shape, a.shape[:-1], b.shape[:-1], c.shape[:-1])
     if not (params.variable_range or params.angle_scaled):
-        return np.full(shape, acc)
+        return np.full(shape, params.acceptance_radius)
+    return np.broadcast_to(switch_distances_of(*leg_terms(a, b, c), min_turn_radius, params,
+                                               approach, lead), shape)
+
+
+def leg_terms(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What :func:`switch_distances` needs of the legs a -> b -> c.
+
+    (course b -> c in rad, |ab| in m, degenerate: a leg of zero length).
+    """
     bx, by = c[..., 0] - b[..., 0], c[..., 1] - b[..., 1]
     ab = np.hypot(b[..., 0] - a[..., 0], b[..., 1] - a[..., 1])
-    w = np.fmod(np.arctan2(by, bx) - approach + math.pi, 2.0 * math.pi)
+    return np.arctan2(by, bx), ab, (np.hypot(bx, by) == 0.0) | (ab == 0.0)
+
+
+def switch_distances_of(course_out: np.ndarray, ab: np.ndarray, degenerate: np.ndarray,
+                        min_turn_radius: float, params: SwitchParams, approach: np.ndarray,
+                        lead: float = 0.0) -> np.ndarray:
+    """:func:`switch_distances` from the :func:`leg_terms`, m.
+
+    The route check gathers the terms per waypoint instead of recomputing them per sample.
+    """
+    acc = params.acceptance_radius
+    if not (params.variable_range or params.angle_scaled):
+        return np.full(np.broadcast(course_out, approach).shape, acc)
+    w = np.fmod(course_out - approach + math.pi, 2.0 * math.pi)
     dpsi = np.abs(np.where(w <= 0.0, w + 2.0 * math.pi, w) - math.pi)
     if not params.variable_range:
         r = acc * np.minimum(dpsi, math.pi / 2) / (math.pi / 2)
@@ -285,4 +306,4 @@ def switch_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, min_turn_radiu
         r_din = min_turn_radius * np.tan(np.minimum(dpsi, math.radians(179.0)) / 2.0)
         cap = params.max_switch_fraction * ab
         r = np.maximum(np.minimum(r_din, cap) + np.where(r_din > 0.0, lead, 0.0), acc)
-    return np.broadcast_to(np.where((np.hypot(bx, by) == 0.0) | (ab == 0.0), acc, r), shape)
+    return np.where(degenerate, acc, r)
