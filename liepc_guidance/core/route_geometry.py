@@ -16,7 +16,6 @@ import numpy as np
 
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
-    Segment,
     SegmentPath,
     wrap_angle,
 )
@@ -156,8 +155,15 @@ class _Turtle:
         self.moves: list[tuple] = []
 
     def _go(self, length: float, kappa: float) -> None:
-        end = Segment(self.x, self.y, self.psi, length, kappa).pose(length)
-        self.x, self.y, self.psi = end.x, end.y, end.psi
+        # Segment(x, y, psi, length, kappa).pose(length), inlined (6000 moves per build).
+        x, y, psi = self.x, self.y, self.psi
+        if kappa == 0.0:
+            self.x, self.y = x + length * math.cos(psi), y + length * math.sin(psi)
+        else:
+            end = psi + kappa * length
+            self.x = x + (math.sin(end) - math.sin(psi)) / kappa
+            self.y = y - (math.cos(end) - math.cos(psi)) / kappa
+            self.psi = end
         self.s += length
 
     def line(self, length: float) -> None:

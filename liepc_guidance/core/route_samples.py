@@ -126,7 +126,8 @@ def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarra
         first = np.repeat(np.cumsum(span) - span, span)
         who = np.repeat(owner, span)
         m = np.repeat(m_lo, span) + np.arange(int(span.sum())) - first
-        pos = positions(geometry, lo[who] + half_step * m)
-        dist = np.linalg.norm(pos[:, :3] - waypoints[who], axis=1)
+        _, x, y, z, _ = sample_points(geometry, lo[who] + half_step * m)
+        dx, dy, dz = x - waypoints[who, 0], y - waypoints[who, 1], z - waypoints[who, 2]
+        dist = np.sqrt(dx * dx + dy * dy + dz * dz)
         np.logical_or.at(within, who, dist <= threshold[who])
     return [int(i) for i in np.flatnonzero(~within)]
