@@ -293,7 +293,7 @@ class _Walk:
         k = self.segment_of(first)
         while k < len(self.segments):
             ks = np.arange(k, min(k + chunk, len(self.segments)))
-            is_near, lo, hi, _, _ = self.near_windows(np.full(len(ks), i), ks)
+            is_near, lo, hi, bound, dist = self.near_windows(np.full(len(ks), i), ks)
             lo, hi = np.maximum(lo, first), np.minimum(hi, self.count - 1)
             runs = self.merge(np.full(int(is_near.sum()), i), lo[is_near], hi[is_near])
             after = int(ks[-1]) + 1
@@ -314,7 +314,8 @@ class _Walk:
                     found = int(j[n]), _KINDS[int(code[n])]
                     ks = ks[:self.segment_of(int(j[n])) - int(ks[0]) + 1]
                     j, bearing = j[:n + 1], bearing[:n + 1]
-            if not winding.add(ks, j, bearing):
+            # Per segment: the prefix of the chunk that was kept is that of its windows.
+            if not winding.add(ks, j, bearing, bound[:len(ks)], dist[:len(ks)]):
                 return self._walk_densely(i, first)
             if found is not None:
                 return found
@@ -401,14 +402,15 @@ class _Winding:
             self.low = min(self.low, self.u - margin, u0 - margin)
         self.at, self.sample = bearing, sample
 
-    def add(self, ks: np.ndarray, j: np.ndarray, bearing: np.ndarray) -> bool:
+    def add(self, ks: np.ndarray, j: np.ndarray, bearing: np.ndarray, tv: np.ndarray,
+            d: np.ndarray) -> bool:
         """Segments ``ks`` in order, with the evaluated samples ``j`` (bearings) on them.
 
+        ``tv`` and ``d``: the segments' winding bounds and distances (``near_windows``).
         False once the rule could fire.
         """
         w, b = self.walk, self.walk.waypoints[self.i]
         starts, x0, y0, psi0, length, kappa = (c[ks] for c in w.table[:6])
-        _, _, _, tv, d = w.near_windows(np.full(len(ks), self.i), ks)
         kk = np.where(kappa == 0.0, 1.0, kappa)
         c, sn = np.cos(psi0), np.sin(psi0)
         ex = np.where(kappa == 0.0, x0 + length * c, x0 + (np.sin(psi0 + kappa * length) - sn) / kk)
