@@ -79,7 +79,10 @@ def test_vectorised_switch_distances_equal_the_switcher_s():
 
 
 def test_a_thousand_waypoint_route_is_built_in_under_3_s_of_cpu():
-    """Issue 16: 13.8 s before (load 7); the goal, well under 1 s, is not met (RELIABILITY)."""
+    """Issue 16: 13.8 s before (load 7), then 0.81-0.87 s, now 0.51 s (docs/RELIABILITY.md).
+
+    The bound leaves room for a loaded machine (process time still counts cache misses).
+    """
     rng = np.random.default_rng(5)
     wps = np.column_stack((rng.uniform(-20000, 20000, (1000, 2)), rng.uniform(400, 600, 1000)))
     begin = time.process_time()
