@@ -4,7 +4,8 @@ Subscribes ``odom`` (raw CDR, decoded by :mod:`liepc_guidance.cdr` straight into
 core's state: no message objects on the control path); ``mission`` and ``mission/path``
 are taken by its parse worker process (:mod:`liepc_guidance.ros.mission_intake`, raw, so
 non-UTF-8 documents are rejected, not crashed on, and a huge sample never enters this
-process); publishes ``cmd`` (encoded
+process; until that intake is up the node takes them itself, raw and size-checked only:
+:mod:`liepc_guidance.ros.early_intake`); publishes ``cmd`` (encoded
 directly), ``guidance/reference`` and ``guidance/error`` (only while someone listens),
 ``mission/status``, ``mission/active`` and ``/diagnostics`` (1 Hz, only while someone
 listens).

@@ -3,7 +3,7 @@
 Issue 16: a 100 MB ``mission`` sample stalled the guidance node for ~3 s, because Fast DDS
 reassembles and rclpy copies the whole sample into the subscribing process before any
 Python code sees its size. So the guidance node does not subscribe these topics at all:
-the parse worker process (:mod:`liepc_guidance.ros.parse_worker`, niceness +15) runs
+the parse worker process (:mod:`liepc_guidance.ros.parse_worker`, ``SCHED_IDLE``) runs
 its own rclpy node, ``<guidance node>_intake`` in the same namespace, subscribed to the
 topic names the guidance node resolved (its remaps included), with the same QoS, raw.
 There each sample is
