@@ -98,18 +98,22 @@ def test_a_parse_that_takes_too_long_is_killed_and_the_worker_restarted():
 
 
 def test_the_timeout_counts_the_workers_cpu_not_a_stall_of_the_machine():
-    """A job whose worker gets no CPU for 3x the timeout still finishes (SIGSTOP = starved)."""
+    """A job whose worker gets no CPU for 1.5x the timeout still finishes (SIGSTOP = starved).
+
+    Beyond the wall limit (4x) it is ended. The stop also makes the job "starved", so the
+    worker is lifted out of SCHED_IDLE and finishes on a loaded machine too.
+    """
     import os
     import signal
 
     results: queue.SimpleQueue = queue.SimpleQueue()
-    w = ParseWorker(results.put, timeout=0.5)
+    w = ParseWorker(results.put, timeout=2.0)
     try:
         w.submit(job(1, GOOD))
         assert results.get(timeout=60).error == ""
         os.kill(w._proc.pid, signal.SIGSTOP)      # no CPU at all, as under SCHED_IDLE on a
         w.submit(job(2, GOOD + b"# 2\n"))         # busy machine
-        time.sleep(1.5)                           # 3x the timeout, within 4x (wall limit)
+        time.sleep(3.0)
         os.kill(w._proc.pid, signal.SIGCONT)
         r = results.get(timeout=60)
         assert (r.seq, r.error) == (2, "") and w.restarts == 0, r

@@ -9,7 +9,7 @@ ever copies bytes into a pipe.
 * One job at a time; a **latest-wins queue of depth 1**: a job submitted while one is being
   parsed replaces the waiting one (counted by the caller as superseded), so 20 heavy
   documents delay the operator's real mission by at most one parse, not twenty.
-* The worker runs ``SCHED_IDLE``, lifted while a job runs long
+* The worker runs ``SCHED_IDLE``, lifted while a job is starved of CPU
   (:mod:`liepc_guidance.ros.worker_priority`). A job that takes more than ``timeout``
   seconds of the worker's CPU (or ``WALL_FACTOR`` times that in wall seconds) kills the
   worker; the job is answered with an error and a fresh worker takes the next one. A
@@ -220,7 +220,8 @@ class ParseWorker:
     def _await_ready(self) -> bool:
         """Wait for the worker's start-up (imports take a second or more).
 
-        Escalated like a job: an idle-class start-up on a busy machine must still end.
+        Escalated like a job (by wall time: its CPU is not counted): an idle-class
+        start-up on a busy machine must still end.
         """
         deadline = time.monotonic() + STARTUP_TIMEOUT
         while not self._closed and time.monotonic() < deadline:
@@ -254,7 +255,7 @@ class ParseWorker:
                 self._dispatch(message)
             elif not self._closed and not self._in_time():
                 self._fail_busy()
-            self.priority.update(self._job_age())
+            self.priority.update(self._job_wait())
 
     def _job_age(self) -> float | None:
         """Wall seconds the oldest running job (node's or intake's) has run, None if none."""
@@ -263,6 +264,22 @@ class ParseWorker:
         if self._intake_busy is not None:
             ages.append(now - self._intake_busy.since)
         return max(ages) if ages else None
+
+    def _job_wait(self) -> float | None:
+        """Wall seconds a running job went without the worker's CPU (None: no job).
+
+        Its age minus the worker's CPU seconds since it began: a job on an otherwise idle
+        core stays at 0 (and idle-class), a starved one grows with the wall clock.
+        """
+        now, cpu, waits = time.monotonic(), None, []
+        for running, since, cpu_since in (
+                (self._busy, self._busy_since, self._busy_cpu),
+                (self._intake_busy, self._intake_busy and self._intake_busy.since,
+                 self._intake_cpu)):
+            if running is not None:
+                cpu = self.priority.cpu() if cpu is None else cpu
+                waits.append(max(0.0, now - since - (cpu - cpu_since)))
+        return max(waits) if waits else None
 
     def _dispatch(self, message: Message) -> None:
         if isinstance(message, IntakeBusy):

@@ -6,10 +6,11 @@ At niceness +15 the worker still took enough of a 2-core machine, while it parse
 answer latency was 15-19 ms against 82-96 ms side by side. But an idle-class task gets
 no CPU at all while the machine is busy, so a parse could starve for ever. Hence:
 
-* the worker runs ``SCHED_IDLE`` while it waits and for the first ``LADDER[1]`` seconds of
-  a job (or of its start-up);
-* a job that runs longer is lifted to ``SCHED_OTHER`` at the node's niceness + 15 (the old
-  setting), then + 0 (the node's own share): a starved parse still finishes;
+* the worker runs ``SCHED_IDLE`` while it waits, and while a job gets CPU (an idle core);
+* a job that has waited ``LADDER[1]`` wall seconds for CPU (its age minus the worker's CPU
+  seconds since it began; for the start-up its age) is lifted to ``SCHED_OTHER`` at the
+  node's niceness + 15 (the old setting), after ``LADDER[2]`` to + 0 (the node's own
+  share): a starved parse still finishes;
 * the job timeout counts the worker's **CPU** seconds (``/proc/<pid>/stat``), not wall
   seconds, so a parse slowed by a loaded machine is not rejected as "too long"; a hard
   wall limit (``WALL_FACTOR`` times the timeout) still ends a job that gets no CPU.
@@ -30,7 +31,7 @@ WORKER_NICENESS = 15
 first escalation step."""
 LADDER: tuple[tuple[float, int | None], ...] = ((0.0, None), (3.0, WORKER_NICENESS),
                                                 (15.0, 0))
-"""(wall seconds a job has run, added niceness; None = ``SCHED_IDLE``), in order."""
+"""(wall seconds a job waited for CPU, added niceness; None = ``SCHED_IDLE``), in order."""
 WALL_FACTOR = 4.0
 """A job is ended after this many times its CPU timeout in wall seconds, CPU or not."""
 _TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
@@ -72,7 +73,7 @@ class WorkerPriority:
         self.apply(None if self.idle else WORKER_NICENESS)
 
     def for_age(self, seconds: float | None) -> int | None:
-        """The level for a job running ``seconds`` (None: no job)."""
+        """The level for a job that waited ``seconds`` for CPU (None: no job)."""
         if not self.idle:
             return WORKER_NICENESS
         level = LADDER[0][1]
@@ -82,7 +83,7 @@ class WorkerPriority:
         return level
 
     def update(self, seconds: float | None) -> None:
-        """Apply the level of a job that has run ``seconds`` of wall time (None: idle)."""
+        """Apply the level of a job that waited ``seconds`` for CPU (None: no job)."""
         level = self.for_age(seconds)
         if level != self.level:
             self.apply(level)
