@@ -259,11 +259,8 @@ class ParseWorker:
 
     def _job_age(self) -> float | None:
         """Wall seconds the oldest running job (node's or intake's) has run, None if none."""
-        now = time.monotonic()
-        ages = [now - self._busy_since] if self._busy is not None else []
-        if self._intake_busy is not None:
-            ages.append(now - self._intake_busy.since)
-        return max(ages) if ages else None
+        running = self._running()
+        return time.monotonic() - min(since for since, _ in running) if running else None
 
     def _job_wait(self) -> float | None:
         """Wall seconds a running job went without the worker's CPU (None: no job).
@@ -271,15 +268,18 @@ class ParseWorker:
         Its age minus the worker's CPU seconds since it began: a job on an otherwise idle
         core stays at 0 (and idle-class), a starved one grows with the wall clock.
         """
-        now, cpu, waits = time.monotonic(), None, []
-        for running, since, cpu_since in (
-                (self._busy, self._busy_since, self._busy_cpu),
-                (self._intake_busy, self._intake_busy and self._intake_busy.since,
-                 self._intake_cpu)):
-            if running is not None:
-                cpu = self.priority.cpu() if cpu is None else cpu
-                waits.append(max(0.0, now - since - (cpu - cpu_since)))
-        return max(waits) if waits else None
+        running = self._running()
+        if not running:
+            return None
+        now, cpu = time.monotonic(), self.priority.cpu()
+        return max(max(0.0, now - since - (cpu - cpu_since)) for since, cpu_since in running)
+
+    def _running(self) -> list[tuple[float, float]]:
+        """(wall start, worker CPU at the start) of the node's and the intake's job."""
+        running = [(self._busy_since, self._busy_cpu)] if self._busy is not None else []
+        if self._intake_busy is not None:
+            running.append((self._intake_busy.since, self._intake_cpu))
+        return running
 
     def _dispatch(self, message: Message) -> None:
         if isinstance(message, IntakeBusy):
@@ -294,19 +294,12 @@ class ParseWorker:
         """False if the worker died, or a job used ``timeout`` CPU s (or the wall limit)."""
         if not self._proc.is_alive():
             return self._busy is None and self._intake_busy is None and self._intake is None
-        now, cpu = time.monotonic(), None
-        for running, since, cpu_since in (
-                (self._busy, self._busy_since, self._busy_cpu),
-                (self._intake_busy, self._intake_busy and self._intake_busy.since,
-                 self._intake_cpu)):
-            if running is None:
-                continue
-            if now - since >= WALL_FACTOR * self.timeout:
-                return False
-            cpu = self.priority.cpu() if cpu is None else cpu
-            if cpu - cpu_since >= self.timeout:
-                return False
-        return True
+        running = self._running()
+        if not running:
+            return True
+        now, cpu = time.monotonic(), self.priority.cpu()
+        return all(now - since < WALL_FACTOR * self.timeout and cpu - cpu_since < self.timeout
+                   for since, cpu_since in running)
 
     def _wait_message(self) -> Message | None:
         """A message if one arrives within 0.05 s, else None (a job waits that long)."""
