@@ -59,30 +59,39 @@ class PlantParams:
 
 
 class Plant:
-    """RK4 integration of the kinematic model; one instance per simulated aircraft."""
+    """RK4 integration of the kinematic model; one instance per simulated aircraft.
+
+    The state is kept as plain floats and integrated with ``math``: the same operations
+    in the same order as the numpy form (elementwise, so bit for bit the same numbers), at
+    a fraction of its cost per step (small arrays cost more to build than to compute with;
+    the lockstep loop steps this plant once per message, issue 17).
+    """
 
     def __init__(self, params: PlantParams, initial: np.ndarray) -> None:
         """``initial`` is [x, y, z, psi, gamma] (m, rad); the bank starts at 0."""
         self.params = params
-        self.state = np.zeros(6)
-        self.state[:5] = np.asarray(initial, dtype=float)[:5]
+        self._s = [float(v) for v in np.asarray(initial, dtype=float)[:5]] + [0.0]
         self.t = 0.0
         self._rng = np.random.default_rng(params.noise_seed)
 
-    def _deriv(self, s: np.ndarray, phi_c: float, gamma_rate: float) -> np.ndarray:
+    @property
+    def state(self) -> np.ndarray:
+        """The true state [x, y, z, psi, gamma, phi] (m, rad), a new array."""
+        return np.array(self._s)
+
+    def _rates(self, psi: float, gamma: float, phi: float, phi_c: float,
+               gamma_rate: float) -> tuple[float, float, float, float, float, float]:
+        """d/dt of [x, y, z, psi, gamma, phi] at (psi, gamma, phi)."""
         p = self.params
-        _, _, _, psi, gamma, phi = s
         bank = phi_c if p.bank_tau == 0.0 else phi
         cg = math.cos(gamma) if p.exact else 1.0
         climb = math.sin(gamma) if p.exact else gamma
-        return np.array([
-            p.speed * cg * math.cos(psi) + p.wind[0],
-            p.speed * cg * math.sin(psi) + p.wind[1],
-            p.speed * climb,
-            p.gravity / p.speed * math.tan(bank),
-            gamma_rate,
-            0.0 if p.bank_tau == 0.0 else (phi_c - phi) / p.bank_tau,
-        ])
+        return (p.speed * cg * math.cos(psi) + p.wind[0],
+                p.speed * cg * math.sin(psi) + p.wind[1],
+                p.speed * climb,
+                p.gravity / p.speed * math.tan(bank),
+                gamma_rate,
+                0.0 if p.bank_tau == 0.0 else (phi_c - phi) / p.bank_tau)
 
     def step(self, dt: float, bank_cmd: float, gamma_rate_cmd: float) -> np.ndarray:
         """Advance ``dt`` seconds with the commands held; return the true 5-state."""
@@ -92,25 +101,29 @@ class Plant:
         phi_c = min(max(bank_cmd, -p.bank_max), p.bank_max) if math.isfinite(bank_cmd) else 0.0
         rate = gamma_rate_cmd if math.isfinite(gamma_rate_cmd) else 0.0
         rate = min(max(rate, -p.gamma_rate_max), p.gamma_rate_max)
+        s = self._s
         # gamma is integrated exactly (rate constant over dt), so clamp the rate to
         # keep it inside its bound: the airframe's flight-path limit.
-        gamma = self.state[4]
-        rate = min(max(rate, (-p.gamma_max - gamma) / dt), (p.gamma_max - gamma) / dt)
-        s = self.state
-        k1 = self._deriv(s, phi_c, rate)
-        k2 = self._deriv(s + 0.5 * dt * k1, phi_c, rate)
-        k3 = self._deriv(s + 0.5 * dt * k2, phi_c, rate)
-        k4 = self._deriv(s + dt * k3, phi_c, rate)
-        self.state = s + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        rate = min(max(rate, (-p.gamma_max - s[4]) / dt), (p.gamma_max - s[4]) / dt)
+        # The rates depend on psi, gamma, phi only: the stages need just those three.
+        half = 0.5 * dt
+        k1 = self._rates(s[3], s[4], s[5], phi_c, rate)
+        k2 = self._rates(s[3] + half * k1[3], s[4] + half * k1[4], s[5] + half * k1[5],
+                         phi_c, rate)
+        k3 = self._rates(s[3] + half * k2[3], s[4] + half * k2[4], s[5] + half * k2[5],
+                         phi_c, rate)
+        k4 = self._rates(s[3] + dt * k3[3], s[4] + dt * k3[4], s[5] + dt * k3[5], phi_c, rate)
+        w = dt / 6.0
+        self._s = [s[i] + w * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]) for i in range(6)]
         if p.bank_tau == 0.0:
-            self.state[5] = phi_c
+            self._s[5] = phi_c
         self.t += dt
-        return self.state[:5].copy()
+        return np.array(self._s[:5])
 
     @property
     def bank(self) -> float:
         """Current bank angle, rad (paper sign)."""
-        return float(self.state[5])
+        return self._s[5]
 
     @property
     def airspeed(self) -> float:
@@ -119,12 +132,17 @@ class Plant:
 
     def ground_velocity(self) -> np.ndarray:
         """True ground velocity (vx, vy, vz) in the map frame, m/s."""
-        return self._deriv(self.state, self.state[5], 0.0)[:3]
+        return np.array(self.ground_velocity_floats())
+
+    def ground_velocity_floats(self) -> tuple[float, float, float]:
+        """:meth:`ground_velocity` as plain floats."""
+        s = self._s
+        return self._rates(s[3], s[4], s[5], s[5], 0.0)[:3]
 
     def measure(self) -> np.ndarray:
         """Measured [x, y, z, psi, gamma]: the true state plus the configured noise."""
         p = self.params
-        out = self.state[:5].copy()
+        out = np.array(self._s[:5])
         if p.noise_position > 0:
             out[:3] += self._rng.normal(0.0, p.noise_position, 3)
         if p.noise_angle > 0:

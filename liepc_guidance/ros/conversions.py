@@ -103,9 +103,13 @@ def odometry_pose_fields(position: np.ndarray, attitude: tuple[float, float, flo
     :class:`liepc_guidance.cdr.OdometryEncoder`.
     """
     roll, pitch, yaw = (float(a) for a in attitude)
-    body = rotation_matrix(roll, pitch, yaw).T @ np.asarray(ground_velocity, dtype=float)
-    pose = (*(float(v) for v in position[:3]), *quaternion_from_euler(roll, pitch, yaw))
-    return pose, (float(body[0]), float(body[1]), float(body[2]), 0.0, 0.0, 0.0)
+    # R^T v in plain floats (the plant's loop: 3x3 arrays cost more to build than to use).
+    r0, r1, r2 = rotation_rows(roll, pitch, yaw)
+    vx, vy, vz = (float(v) for v in ground_velocity[:3])
+    pose = (float(position[0]), float(position[1]), float(position[2]),
+            *quaternion_from_euler(roll, pitch, yaw))
+    return pose, (r0[0] * vx + r1[0] * vy + r2[0] * vz, r0[1] * vx + r1[1] * vy + r2[1] * vz,
+                  r0[2] * vx + r1[2] * vy + r2[2] * vz, 0.0, 0.0, 0.0)
 
 
 def fill_odometry(msg: Odometry, stamp_ns: int, state: np.ndarray, bank_paper: float,

@@ -21,6 +21,7 @@ import numpy as np
 
 from liepc_guidance.processes import ProcessGroup
 from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.bench import proc_stats
 from sim_node.plant import Plant, PlantParams
 
 ROS_RATE = 50.0
@@ -32,7 +33,9 @@ def ros_section(enabled: bool, duration: float, lockstep_sim_s: float,
     """Latency and lockstep speed of the real nodes, or why they were not measured.
 
     ``plant``/``aircraft``: the lockstep runs' plant (``--plant jsbsim --aircraft c172x``);
-    the latency is measured against this process's kinematic plant either way.
+    with the kinematic plant, the lockstep of JSBSim ``aircraft`` is measured too
+    (``lockstep_jsbsim_*``, if jsbsim is installed). The latency is measured against this
+    process's kinematic plant either way.
     """
     if not enabled:
         return {"measured": False, "reason": "not requested (run with --ros)"}
@@ -54,10 +57,14 @@ def ros_section(enabled: bool, duration: float, lockstep_sim_s: float,
         with _state_dir():
             latency = ros_latency(duration)
             lockstep = ros_lockstep(lockstep_sim_s, plant=plant, aircraft=aircraft)
+            jsbsim = ({} if plant != "kinematic" or importlib.util.find_spec("jsbsim") is None
+                      else ros_lockstep(lockstep_sim_s, plant="jsbsim", aircraft=aircraft,
+                                        pingpong=False))
     except RuntimeError as exc:
         return {"measured": False, "reason": str(exc)}
     values = {**{f"latency_{k}": v for k, v in latency.items()},
-              **{f"lockstep_{k}": v for k, v in lockstep.items()}}
+              **{f"lockstep_{k}": v for k, v in lockstep.items()},
+              **{f"lockstep_jsbsim_{k}": v for k, v in jsbsim.items()}}
     return {"measured": True, "values": values,
             "domain_id": os.environ["ROS_DOMAIN_ID"],
             "discovery_range": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")}
@@ -105,6 +112,8 @@ LATENCY_NODES = {
     "echo_raw": ["-m", "liepc_guidance.tools.bench.echo_node", "--raw"],
 }
 """The nodes timed side by side: the guidance node and the two echo floors."""
+STEP_RATE = 50.0
+"""Steps per simulated second of the lockstep runs (config/sim.yaml's rate), Hz."""
 CLOCK_STALL_S = 5.0
 """A lockstep run whose /clock stood still this long (wall s) has stopped: measured so far."""
 WARMUP_S = 1.0
@@ -289,14 +298,18 @@ def ros_latency(duration: float, startup_timeout: float = 30.0) -> dict:
 
 
 def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
-                 plant: str = "kinematic", aircraft: str = "c172x") -> dict:
-    """Lockstep speed (simulated s per wall s) of our loop and of its floor, back to back.
+                 plant: str = "kinematic", aircraft: str = "c172x",
+                 pingpong: bool = True) -> dict:
+    """Lockstep speed (simulated s per wall s) of our loop and of its floors, back to back.
 
     ``x_real_time``: ``liepc-bringup --lockstep --realtime-factor 0`` flying the paper
     mission for ``sim_seconds`` simulated seconds. ``floor_x_real_time``: the same
     ``sim_node`` in lockstep answered by the raw echo node (no guidance at all), so
     ``of_floor`` says how much of the speed our guidance costs under the load of the moment.
-    ``plant``: kinematic or jsbsim (then ``aircraft``), for both runs.
+    ``pingpong_x_real_time`` (if ``pingpong``): two trivial lean processes exchanging the
+    same messages (:mod:`.pingpong`: no plant, no guidance), the ceiling of any lockstep
+    pair here. ``plant``: kinematic or jsbsim (then ``aircraft``), for the first two.
+    Per process and step: ``<run>_<process>_cpu_us``, ``_wakeups``, ``_preempted``.
     """
     plant_opts = [] if plant == "kinematic" else ["--plant", plant, "--aircraft", aircraft]
     plant_params = [] if plant == "kinematic" else ["-p", f"plant:={plant}", "-p",
@@ -310,15 +323,39 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     sim_args = ["--ros-args", "--params-file", _config_file("sim.yaml"), "-r", "__ns:=/{ns}",
                 "-p", "lockstep:=true", "-p", "realtime_factor:=0.0", "-p",
                 f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1", *plant_params]
-    floor = _lockstep_speed([[sys.executable, "-m", "sim_node.sim_node", *sim_args],
-                             [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
-                              "__ns:=/{ns}"]], sim_seconds, startup_timeout)
-    extra = ({"floor_cpu_ms_per_sim_s": floor["cpu_ms_per_sim_s"]}
-             if "cpu_ms_per_sim_s" in floor else {})
-    return {**real, "plant": plant if plant == "kinematic" else f"{plant} {aircraft}",
-            **extra, "floor_x_real_time": floor["x_real_time"],
-            "floor_load_average_1min": floor["load_average_1min"],
-            "of_floor": real["x_real_time"] / floor["x_real_time"]}
+    runs = {"floor": [[sys.executable, "-m", "sim_node.sim_node", *sim_args],
+                      [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
+                       "__ns:=/{ns}"]]}
+    if pingpong:
+        ping = [sys.executable, "-m", "liepc_guidance.tools.bench.pingpong"]
+        runs["pingpong"] = [[*ping, "ping", "--ros-args", "-r", "__ns:=/{ns}", "-p",
+                             f"max_sim_time:={float(sim_seconds)}"],
+                            [*ping, "pong", "--ros-args", "-r", "__ns:=/{ns}"]]
+    out = {**_flat(real), "plant": plant if plant == "kinematic" else f"{plant} {aircraft}"}
+    for name, commands in runs.items():
+        floor = _lockstep_speed(commands, sim_seconds, startup_timeout)
+        out.update({f"{name}_{k}": v for k, v in _flat(floor).items()
+                    if k in PER_RUN or k.startswith("per_step_")})
+        out[f"of_{name}"] = real["x_real_time"] / floor["x_real_time"]
+    return out
+
+
+PER_RUN = ("x_real_time", "load_average_1min", "cpu_ms_per_sim_s")
+"""What :func:`ros_lockstep` reports of each floor run besides its processes."""
+
+
+def _flat(run: dict) -> dict:
+    """A lockstep result with ``per_step`` flattened: ``per_step_<process>_<quantity>``.
+
+    Processes that did nothing measurable during the run (bringup's helpers) are left out.
+    """
+    out = {k: v for k, v in run.items() if k != "per_step"}
+    for proc, values in run.get("per_step", {}).items():
+        if values["cpu_us"] < 1.0 and values["wakeups"] < 0.01:
+            continue
+        key = proc.replace(" #", "_").replace(" ", "_")
+        out.update({f"per_step_{key}_{q}": v for q, v in values.items()})
+    return out
 
 
 def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
@@ -344,7 +381,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     last: list[tuple[float, int]] = []
     end_ns = round(sim_seconds * 1e9) - 1
     procs: list[ProcessGroup] = []
-    cpu: list[float] = []   # CPU s of all the run's processes at the first and last /clock
+    snaps: list[dict] = []  # the run's processes at the first and last /clock (proc_stats)
     with tempfile.TemporaryFile() as log:
         t_start = time.perf_counter()
         rclpy.init()
@@ -355,7 +392,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                 sample = (time.perf_counter(), stamp_to_ns(msg.clock))
                 if not first:
                     first.append(sample)
-                    cpu.append(sum(tree_cpu_s(p.pid for p in procs).values()))
+                    snaps.append(proc_stats.snapshot(p.pid for p in procs))
                 last[:] = [sample]
 
             sub = node.create_subscription(Clock, "/clock", on_clock, 10)
@@ -374,8 +411,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                    and not (last and last[0][1] >= end_ns)
                    and not (last and time.perf_counter() - last[0][0] > CLOCK_STALL_S)):
                 executor.spin_once(timeout_sec=0.05)
-            if cpu:
-                cpu.append(sum(tree_cpu_s(p.pid for p in procs).values()))
+            if snaps:
+                snaps.append(proc_stats.snapshot(p.pid for p in procs))
             executor.shutdown()
             node.destroy_node()
         except ExternalShutdownException:
@@ -389,19 +426,26 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
         raise RuntimeError(f"no /clock seen from {commands[0][2]} (exit {code}): {tail}")
-    out = _speed(first[0], last[0], cpu)
+    out = _speed(first[0], last[0], snaps)
     out.update({"wall_total_s": wall_total, "exit": code})
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
         out["stopped_early"] = tail
     return out
 
 
-def _speed(first: tuple[float, int], last: tuple[float, int], cpu: list[float]) -> dict:
-    """Speed between two (wall s, sim ns) /clock samples; CPU per simulated s if known."""
+def _speed(first: tuple[float, int], last: tuple[float, int], snaps: list[dict]) -> dict:
+    """Speed between two (wall s, sim ns) /clock samples; CPU if ``snaps`` has both ends.
+
+    ``snaps``: :func:`proc_stats.snapshot` of the run's processes at the two samples (the
+    last taken a moment after the last /clock): CPU per simulated s of all of them, and
+    ``per_step`` (CPU us, wake-ups and preemptions per step of each process).
+    """
     sim = (last[1] - first[1]) * 1e-9
     wall = last[0] - first[0]
     out = {"x_real_time": sim / wall, "load_average_1min": os.getloadavg()[0],
            "simulated_s": sim, "wall_s": wall}
-    if len(cpu) == 2 and sim > 0:   # the last sample was taken a moment after the last /clock
+    if len(snaps) == 2 and sim > 0:
+        cpu = [sum(p.cpu_s for p in s.values()) for s in snaps]
         out["cpu_ms_per_sim_s"] = (cpu[1] - cpu[0]) * 1e3 / sim
+        out["per_step"] = proc_stats.per_step(snaps[0], snaps[1], round(sim * STEP_RATE))
     return out
