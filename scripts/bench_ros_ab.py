@@ -3,13 +3,15 @@
     git archive main | tar -x -C /tmp/ref          # the reference tree (any commit)
     cp liepc_guidance/cdr.py /tmp/ref/liepc_guidance/                  # the echo floor needs
     cp liepc_guidance/tools/bench/echo_node.py /tmp/ref/liepc_guidance/tools/bench/
-    python scripts/bench_ros_ab.py /tmp/ref [ROUNDS]
+    cp liepc_guidance/tools/bench/pingpong.py /tmp/ref/liepc_guidance/tools/bench/
+    python scripts/bench_ros_ab.py /tmp/ref [ROUNDS] [--jsbsim]
 
 Each round measures the reference's nodes, then this checkout's, with this checkout's
 harness (liepc_guidance.tools.bench.ros_harness: latency against the echo floor, lockstep
-against its floor), so both sides see nearly the same load. The reference's node processes
-get it first on PYTHONPATH; the working directory is moved out of the checkout, because
-``python -m`` puts it before PYTHONPATH. One JSON line per measurement.
+against its floors: sim_node + raw echo, and the two-process ping-pong), so both sides
+see nearly the same load; ``--jsbsim`` adds the lockstep of JSBSim c172x (no ping-pong).
+The reference's node processes get it first on PYTHONPATH; the working directory is moved
+out of the checkout, because ``python -m`` puts it before PYTHONPATH. One JSON line per measurement.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ def main(argv: list[str]) -> int:
     if not argv or not os.path.isdir(os.path.join(argv[0], "liepc_guidance")):
         print("usage: bench_ros_ab.py REFERENCE_TREE [ROUNDS]", file=sys.stderr)
         return 2
+    jsbsim = "--jsbsim" in argv
+    argv = [a for a in argv if a != "--jsbsim"]
     ref, rounds = os.path.abspath(argv[0]), int(argv[1]) if len(argv) > 1 else 1
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -39,9 +43,12 @@ def main(argv: list[str]) -> int:
                 os.environ.pop("PYTHONPATH", None)
             lat = ros_harness.ros_latency(15.0)
             lock = ros_harness.ros_lockstep(120.0)
-            print(json.dumps({"nodes": label, **{k: round(v, 3) for k, v in lat.items()},
-                              **{f"lockstep_{k}": (round(v, 3) if isinstance(v, float) else v)
-                                 for k, v in lock.items()}}), flush=True)
+            row = {"nodes": label, **lat, **{f"lockstep_{k}": v for k, v in lock.items()}}
+            if jsbsim:
+                row.update({f"jsbsim_{k}": v for k, v in ros_harness.ros_lockstep(
+                    120.0, plant="jsbsim", aircraft="c172x", pingpong=False).items()})
+            print(json.dumps({k: round(v, 3) if isinstance(v, float) else v
+                              for k, v in row.items()}), flush=True)
     return 0
 
 

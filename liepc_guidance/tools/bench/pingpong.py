@@ -16,6 +16,7 @@ it from ``/clock`` like the other lockstep runs (``ros_harness.ros_lockstep``).
 
 from __future__ import annotations
 
+import os
 import sys
 
 from geometry_msgs.msg import Vector3Stamped
@@ -38,8 +39,18 @@ RATE = 50.0
 """Simulated steps per simulated second (sim_node's default rate), Hz."""
 CLOCK_EVERY = 5
 """Steps between /clock messages (0.1 s simulated at 50 Hz, as bringup's lockstep plant)."""
+EXPERIMENT_QOS_ENV = "LIEPC_PINGPONG_BEST_EFFORT"
+"""Set to 1: odom and cmd best effort (an experiment: what reliability costs per step)."""
 _POSE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
 _TWIST = (150.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def _qos(profile):
+    """``profile``, or its best-effort twin under :data:`EXPERIMENT_QOS_ENV`."""
+    if os.environ.get(EXPERIMENT_QOS_ENV) == "1":
+        from rclpy.qos import ReliabilityPolicy
+        profile.reliability = ReliabilityPolicy.BEST_EFFORT
+    return profile
 
 
 class Ping(LeanNode):
@@ -53,18 +64,19 @@ class Ping(LeanNode):
         self._k = 0
         self._encoder = OdometryEncoder("map", "base_link")
         self._clock = ClockMsg()
-        self._odom_pub = self.create_publisher(Odometry, t.ODOM.name, publisher_qos(t.ODOM),
+        self._odom_pub = self.create_publisher(Odometry, t.ODOM.name, _qos(publisher_qos(t.ODOM)),
                                                **NO_PUBLISHER_EVENTS)
         self._clock_pub = self.create_publisher(ClockMsg, t.CLOCK.name, publisher_qos(t.CLOCK),
                                                 **NO_PUBLISHER_EVENTS)
         self.create_subscription(Vector3Stamped, t.CMD.name, self._on_cmd,
-                                 subscription_qos(t.CMD), raw=True, **NO_SUBSCRIPTION_EVENTS)
-        self._started = False
+                                 _qos(subscription_qos(t.CMD)), raw=True, **NO_SUBSCRIPTION_EVENTS)
+        self.started = False
         # Offer the first state until someone answers (the pong may start later).
-        self._offer = self.create_timer(0.2, self._publish,
+        self._offer = self.create_timer(0.2, self.publish_state,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _publish(self) -> None:
+    def publish_state(self) -> None:
+        """Publish the current step's odometry (and /clock every CLOCK_EVERY steps)."""
         stamp = self._k * self._dt_ns
         if self._k % CLOCK_EVERY == 0 or self._k >= self._last_k:
             set_stamp(self._clock.clock, stamp)
@@ -74,11 +86,11 @@ class Ping(LeanNode):
     def _on_cmd(self, raw: bytes) -> None:
         if stamp_ns(raw) != self._k * self._dt_ns or self._k >= self._last_k:
             return
-        if not self._started:
-            self._started = True
+        if not self.started:
+            self.started = True
             self._offer.cancel()
         self._k += 1
-        self._publish()
+        self.publish_state()
 
 
 class Pong(LeanNode):
@@ -88,13 +100,40 @@ class Pong(LeanNode):
         super().__init__("liepc_pong")
         t = interfaces
         self._encoder = Vector3StampedEncoder("base_link")
-        self._pub = self.create_publisher(Vector3Stamped, t.CMD.name, publisher_qos(t.CMD),
+        self._pub = self.create_publisher(Vector3Stamped, t.CMD.name, _qos(publisher_qos(t.CMD)),
                                           **NO_PUBLISHER_EVENTS)
         self.create_subscription(Odometry, t.ODOM.name, self._on_odom,
-                                 subscription_qos(t.ODOM), raw=True, **NO_SUBSCRIPTION_EVENTS)
+                                 _qos(subscription_qos(t.ODOM)), raw=True, **NO_SUBSCRIPTION_EVENTS)
 
     def _on_odom(self, raw: bytes) -> None:
         self._pub.publish(self._encoder.encode(stamp_ns(raw), 0.0, 0.0, 0.0))
+
+
+def spin_wait_set(node: Ping | Pong) -> None:
+    """An experiment outside the house rule (SingleThreadedExecutor): a hand-made wait set.
+
+    One rcl wait set built once, waited on, the sample taken and handed to the callback:
+    what rclpy's executor costs per message is the difference to the executor's run.
+    ``ping`` re-offers its first state every 0.2 s until answered, as with the executor.
+    """
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    sub = next(iter(node.subscriptions))
+    callback = sub.callback
+    wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+    offer = isinstance(node, Ping)
+    while node.context.ok():
+        wait_set.clear_entities()
+        wait_set.add_subscription(sub.handle)
+        wait_set.wait(200_000_000)
+        if not wait_set.get_ready_entities("subscription"):
+            if offer and not node.started:
+                node.publish_state()
+            continue
+        taken = sub.handle.take_message(sub.msg_type, True)
+        if taken is not None:
+            callback(taken[0])
+    rclpy.try_shutdown()
 
 
 def _max_sim_time(args: list[str]) -> tuple[float, list[str]]:
@@ -114,13 +153,33 @@ def main(args: list[str] | None = None) -> int:
     if not args or args[0] not in ("ping", "pong"):
         print("usage: pingpong.py ping|pong [--ros-args ...]", file=sys.stderr)
         return 2
-    role, rest = args[0], args[1:]
+    role, rest = args[0], [a for a in args[1:] if a != "--wait-set"]
+    if "--wait-set" in args:
+        return _run_wait_set(role, rest)
     if role == "ping":
         duration, rest = _max_sim_time(rest)
         factory = lambda: Ping(duration)   # noqa: E731
     else:
         factory = Pong
     return run_node(factory, f"liepc_{role}", rest)
+
+
+def _run_wait_set(role: str, rest: list[str]) -> int:
+    """``--wait-set``: the node spun by :func:`spin_wait_set` instead of the executor."""
+    import rclpy
+
+    from liepc_guidance.ros.environment import ensure_localhost_discovery
+    ensure_localhost_discovery()
+    duration, rest = _max_sim_time(rest)
+    rclpy.init(args=["x", *rest])
+    node = Ping(duration) if role == "ping" else Pong()
+    try:
+        spin_wait_set(node)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == "__main__":
