@@ -181,3 +181,52 @@ def test_time_advances_by_the_steps_taken():
     plant = Plant(PlantParams(), np.zeros(5))
     fly(plant, 1.0, 0.0, dt=0.01)
     assert plant.t == pytest.approx(1.0)
+
+
+def _rk4_arrays(p: PlantParams, s: np.ndarray, dt: float, bank: float, rate: float
+                ) -> np.ndarray:
+    """One step of the plant's model written with numpy arrays (the plant's former form)."""
+    phi_c = min(max(bank, -p.bank_max), p.bank_max)
+    rate = min(max(rate, -p.gamma_rate_max), p.gamma_rate_max)
+    rate = min(max(rate, (-p.gamma_max - s[4]) / dt), (p.gamma_max - s[4]) / dt)
+
+    def f(x):
+        b = phi_c if p.bank_tau == 0.0 else x[5]
+        cg = math.cos(x[4]) if p.exact else 1.0
+        climb = math.sin(x[4]) if p.exact else x[4]
+        return np.array([p.speed * cg * math.cos(x[3]) + p.wind[0],
+                         p.speed * cg * math.sin(x[3]) + p.wind[1], p.speed * climb,
+                         p.gravity / p.speed * math.tan(b), rate,
+                         0.0 if p.bank_tau == 0.0 else (phi_c - x[5]) / p.bank_tau])
+
+    k1 = f(s)
+    k2 = f(s + 0.5 * dt * k1)
+    k3 = f(s + 0.5 * dt * k2)
+    k4 = f(s + dt * k3)
+    out = s + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    if p.bank_tau == 0.0:
+        out[5] = phi_c
+    return out
+
+
+@pytest.mark.parametrize("options", [{}, {"exact": True, "bank_tau": 0.4, "wind": (4.0, -3.0)}])
+def test_the_float_integration_is_the_array_form_bit_for_bit(options):
+    # The plant integrates in plain floats for speed (issue 17); every flight must stay the
+    # same number for number, so it must equal the elementwise array form exactly.
+    p = PlantParams(**options)
+    plant = Plant(p, np.array([10.0, -20.0, 100.0, 0.3, 0.02]))
+    s = plant.state
+    rng = np.random.default_rng(4)
+    for _ in range(500):
+        bank, rate = rng.uniform(-2.0, 2.0), rng.uniform(-1.0, 1.0)
+        plant.step(0.02, bank, rate)
+        s = _rk4_arrays(p, s, 0.02, bank, rate)
+        assert np.array_equal(plant.state, s)
+    assert np.array_equal(plant.ground_velocity(), _ground_velocity(p, s))
+
+
+def _ground_velocity(p: PlantParams, s: np.ndarray) -> np.ndarray:
+    cg = math.cos(s[4]) if p.exact else 1.0
+    return np.array([p.speed * cg * math.cos(s[3]) + p.wind[0],
+                     p.speed * cg * math.sin(s[3]) + p.wind[1],
+                     p.speed * (math.sin(s[4]) if p.exact else s[4])])
