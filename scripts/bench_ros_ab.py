@@ -41,12 +41,13 @@ def main(argv: list[str]) -> int:
                 os.environ["PYTHONPATH"] = path
             else:
                 os.environ.pop("PYTHONPATH", None)
-            lat = ros_harness.ros_latency(15.0)
-            lock = ros_harness.ros_lockstep(120.0)
-            row = {"nodes": label, **lat, **{f"lockstep_{k}": v for k, v in lock.items()}}
-            if jsbsim:
-                row.update({f"jsbsim_{k}": v for k, v in ros_harness.ros_lockstep(
-                    120.0, plant="jsbsim", aircraft="c172x", pingpong=False).items()})
+            with ros_harness._state_dir():   # no guidance node resumes another's mission
+                lat = ros_harness.ros_latency(15.0)
+                lock = ros_harness.ros_lockstep(120.0)
+                row = {"nodes": label, **lat, **{f"lockstep_{k}": v for k, v in lock.items()}}
+                if jsbsim:
+                    row.update({f"jsbsim_{k}": v for k, v in ros_harness.ros_lockstep(
+                        120.0, plant="jsbsim", aircraft="c172x", pingpong=False).items()})
             print(json.dumps({k: round(v, 3) if isinstance(v, float) else v
                               for k, v in row.items()}), flush=True)
     return 0
