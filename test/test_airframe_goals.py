@@ -49,6 +49,26 @@ def test_c172x_loiter_capture_steady_track_and_altitude():
     _within_bounds(m)
 
 
+def test_c172x_loiter_holds_its_circle_closer_than_npfg_with_its_own_altitude_interval(
+        monkeypatch):
+    """The altitude channel's own prediction interval (airframe ``altitude_h``) is what holds it.
+
+    At the loiter's h of 2 s the altitude loop swung at about 3 s with the c172x's pitch
+    loop and the lift's tilt took the circle with it (0.18 m, NPFG 0.11 m).
+    """
+    ours = _fly("c172x_loiter")["loiter"]["xt_rms_second_half_m"]
+    npfg = _fly("c172x_loiter", NPFG)["loiter"]["xt_rms_second_half_m"]
+    assert ours <= min(0.1, npfg)
+    import liepc_guidance.core.guidance as guidance
+    shared = guidance.LiePredictiveController
+
+    def one_interval(*args, **kwargs):
+        return shared(*args, **{**kwargs, "altitude_h": 0.0})
+
+    monkeypatch.setattr(guidance, "LiePredictiveController", one_interval)
+    assert _fly("c172x_loiter")["loiter"]["xt_rms_second_half_m"] > 1.5 * max(ours, npfg)
+
+
 @pytest.mark.slow
 def test_c172x_loiter_in_moderate_turbulence_holds_two_metres():
     m = _fly("c172x_loiter_turb")

@@ -136,6 +136,40 @@ def test_law_equals_a_brute_force_minimiser_of_j(model_name):
             assert result.cost == pytest.approx(float(cost(result.u_unsaturated)), rel=1e-9)
 
 
+def altitude_row_cost(model, x, ref: RefSample, h: float, h_alt: float) -> Cost:
+    """J with the altitude rows (z, gamma) predicted over ``h_alt``, the others over h.
+
+    Each row of eq. 11 written out for its own interval: the rows of the two costs built
+    with h and with ``h_alt``, Q's h-dependent entries included.
+    """
+    cost, alt = (Cost(model, x, ref, hh, paper_q, (1.0, 1.0)) for hh in (h, h_alt))
+    rows = [2, 4]
+    cost.free[rows], cost.lw[rows], cost.q[rows] = alt.free[rows], alt.lw[rows], alt.q[rows]
+    return cost
+
+
+def test_altitude_rows_with_their_own_interval_are_a_minimiser_of_their_j():
+    model = Model3D()
+    rng = np.random.default_rng(5)
+    for h, h_alt in ((2.0, 0.4), (0.5, 1.5)):
+        ctrl = LiePredictiveController(model, paper_weights("3d"), h=h, altitude_h=h_alt)
+        plain = LiePredictiveController(model, paper_weights("3d"), h=h)
+        for _ in range(4):
+            x, ref = random_case(model, rng)
+            u = ctrl.compute(0.0, x, ref, dt=0.0).u_unsaturated
+            assert_is_the_minimiser(u, altitude_row_cost(model, x, ref, h, h_alt), model.m)
+            assert not np.allclose(u, plain.compute(0.0, x, ref, dt=0.0).u_unsaturated)
+    # altitude_h = h is the paper's law, bit for bit
+    same = LiePredictiveController(model, paper_weights("3d"), h=0.7, altitude_h=0.7)
+    x, ref = random_case(model, rng)
+    np.testing.assert_array_equal(
+        same.compute(0.0, x, ref, dt=0.0).u_unsaturated,
+        LiePredictiveController(model, paper_weights("3d"), h=0.7).compute(
+            0.0, x, ref, dt=0.0).u_unsaturated)
+    with pytest.raises(ValueError, match="altitude_h"):
+        LiePredictiveController(model, paper_weights("3d"), altitude_h=-1.0)
+
+
 def test_error_dependent_q_changes_the_command():
     # With Q_z = 1/(|e_z| + eps) the altitude weight grows as the error shrinks. Level at
     # psi = 0 below the reference by dz, only the z and gamma rows involve u2:

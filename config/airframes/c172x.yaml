@@ -16,6 +16,9 @@ guidance:
   wind_filter_time: 0.2       # s, the wind estimate rejects gusts (2 s: 3 m XT in turbulence)
   gamma_filter_factor: 0.0    # the state filter takes the measured gamma (1: the filtered one
                               #   led the pitch loop's, loiter XT 0.30 m; 0: 0.18 m)
+  altitude_h: 0.4             # s, the altitude channel's prediction interval (its pitch loop
+                              #   follows gamma in ~0.5 s; at the loiter h of 2 s the altitude
+                              #   loop swung at 3 s with it: loiter XT 0.18 m, 0.4 s: 0.065 m)
   trim_altitude: 1000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

@@ -73,6 +73,8 @@ class Airframe:
             estimate; None = the guidance default). The estimate is also what rejects
             gusts: the model assumes a constant airspeed, so a gust's airspeed change
             shows up as wind.
+        altitude_h: prediction interval of the altitude channel, s
+            (``FlyableParams.altitude_h``; None = the guidance default, the law's h).
     """
 
     name: str
@@ -94,6 +96,7 @@ class Airframe:
     join_radius_factor: float | None = None
     gamma_filter_factor: float | None = None
     wind_filter_time: float | None = None
+    altitude_h: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -116,7 +119,8 @@ class Airframe:
         given = {"lag_h_factor": self.lag_h_factor, "turn_h_factor": self.turn_h_factor,
                  "climb_fraction": self.climb_fraction,
                  "join_radius_factor": self.join_radius_factor,
-                 "gamma_filter_factor": self.gamma_filter_factor}
+                 "gamma_filter_factor": self.gamma_filter_factor,
+                 "altitude_h": self.altitude_h}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -159,6 +163,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "join_radius_factor": (float, lambda v: 1.0 <= v <= 10.0, "in [1, 10]", None),
     "gamma_filter_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
     "wind_filter_time": (float, lambda v: 0.05 <= v <= 60.0, "s in [0.05, 60]", None),
+    "altitude_h": (float, lambda v: 0.0 <= v <= 10.0, "s in [0, 10], 0 = the law's h", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -243,7 +248,8 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     climb_fraction=values["climb_fraction"],
                     join_radius_factor=values["join_radius_factor"],
                     gamma_filter_factor=values["gamma_filter_factor"],
-                    wind_filter_time=values["wind_filter_time"])
+                    wind_filter_time=values["wind_filter_time"],
+                    altitude_h=values["altitude_h"])
 
 
 def load_airframe(path: str | Path) -> Airframe:

@@ -118,15 +118,28 @@ class ControlResult:
     cost: float
 
 
+ALTITUDE_STATES = ("z", "gamma")
+"""States of the altitude channel (``LiePredictiveController.altitude_h``)."""
+
+
 @dataclass
 class LiePredictiveController:
-    """Lu's predictive control law for any :class:`Model`, with optional adaptive h."""
+    """Lu's predictive control law for any :class:`Model`, with optional adaptive h.
+
+    ``altitude_h`` > 0 (s, beyond the paper): the altitude channel's states (z, gamma) are
+    predicted over this fixed interval instead of h, each row of eq. 13 with its own
+    ``Lambda_i`` and ``d_i``. One h couples the loops' speeds: a loiter's h of 2 s asks an
+    altitude loop with a 1 s flight-path-angle time constant, which on JSBSim's c172x
+    swings at 3 s with its pitch loop and tilts the lift, 0.24 m of cross-track with it
+    (docs/GUIDANCE.md).
+    """
 
     model: Model
     weights: Weights
     h: float = 0.5
     adaptive: AdaptiveStep = field(default_factory=AdaptiveStep)
     feedforward: bool = False
+    altitude_h: float = 0.0
 
     def __post_init__(self) -> None:
         """Check dimensions and cache the model's structure."""
@@ -153,6 +166,13 @@ class LiePredictiveController:
         self._lo, self._hi = lo.tolist(), hi.tolist()
         self._bounded = self._bound_channels()
         self._ff = self._feedforward_channels()
+        if not (self.altitude_h >= 0.0 and math.isfinite(self.altitude_h)):
+            raise ValueError(f"altitude_h must be >= 0, got {self.altitude_h}")
+        # Rows predicted over their own fixed interval (None: the law's h, adaptive or not).
+        self._row_h: list[float | None] = [
+            self.altitude_h if self.altitude_h > 0.0 and name in ALTITUDE_STATES else None
+            for name in model.state_names]
+        self._own_h = any(v is not None for v in self._row_h)
 
     def _feedforward_channels(self) -> list[tuple[int, int, float]]:
         """(control, state, W entry) of relative-degree-one states driven by one control.
@@ -238,14 +258,19 @@ class LiePredictiveController:
         m = self._m
         inv_fact, qp = self._inv_fact, self._qp
         hk = [h**k * inv_fact[k] for k in range(len(inv_fact))]
-        lam = [hk[r] for r in self._r]
+        rows_h = [hk] * self._n
+        if self._own_h:
+            rows_h = [hk if hi is None else [hi**k * inv_fact[k] for k in range(len(inv_fact))]
+                      for hi in self._row_h]
+        lam = [rows_h[i][r] for i, r in enumerate(self._r)]
         free, qv = [], []
         a = [[0.0] * m for _ in range(m)]
         b = [0.0] * m
         for i, (fi, li, wi) in enumerate(zip(e, lam, w, strict=True)):
+            hi = rows_h[i]
             for k, row in enumerate(d, start=1):
-                fi += hk[k] * row[i]
-            qi = qbase[i] * h ** qp[i] if qp[i] else qbase[i]
+                fi += hi[k] * row[i]
+            qi = qbase[i] * hi[1] ** qp[i] if qp[i] else qbase[i]
             free.append(fi)
             qv.append(qi)
             lq = li * qi

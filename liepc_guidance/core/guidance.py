@@ -85,7 +85,7 @@ class LiePCLaw:
         weights = config.weights or paper_weights(config.model)
         self.controller = LiePredictiveController(
             self.model, weights, h=config.h, adaptive=AdaptiveStep(**vars(config.adaptive)),
-            feedforward=config.flyable.feedforward)
+            feedforward=config.flyable.feedforward, altitude_h=config.flyable.altitude_h)
         self._psi_index = list(self.model.state_names).index("psi")
         index = [int(i) for i in self.model.reference_index]
         self._index = None if index == list(range(5)) else index  # None: all of full
@@ -98,6 +98,11 @@ class LiePCLaw:
     def h(self) -> float:
         """Prediction interval in use, s."""
         return self.controller.h
+
+    @property
+    def altitude_h(self) -> float:
+        """Prediction interval of the altitude channel, s (``FlyableParams.altitude_h``)."""
+        return self.controller.altitude_h or self.controller.h
 
     def reset(self, t: float, h: float) -> None:
         """Restart the adaptive-step schedule with prediction interval ``h``."""
@@ -542,7 +547,9 @@ class Guidance:
         fraction = self._fly.climb_fraction
         if fraction <= 0.0 or self.config.model != "3d":
             return ref
-        band = fraction * self.law.h * self.params.speed * self.params.gamma_max
+        # The clipped error's equilibrium is a climb at fraction * gamma_max over the
+        # altitude channel's own interval.
+        band = fraction * self.law.altitude_h * self.params.speed * self.params.gamma_max
         dz = float(ref.derivs[0, 2] - state.full[2])
         if abs(dz) > band:
             ref.derivs[0, 2] = float(state.full[2]) + math.copysign(band, dz)

@@ -122,6 +122,11 @@ class FlyableParams:
             this many ground turn radii (R_min in the estimated wind, with turn planning;
             a bank margin for the law's corrections; 1.1: from the centre of a 1.24 R_min
             circle 1.2 took 1.21x the Dubins bound, 1.1 takes 1.08x).
+        altitude_h: the altitude channel (z, gamma) is predicted over this fixed interval,
+            s, the lateral one over h (``LiePredictiveController.altitude_h``; 0 = h for
+            both, the paper's law). An airframe property: how fast its pitch loop follows
+            a flight-path-angle rate (c172x: 0.5 s; at its loiter h of 2 s the altitude
+            loop swung with the pitch loop, 0.18 m of loiter cross-track, 0.06 m at 0.5 s).
         online_lag: estimate the roll time constant online from the odometry
             (``core.estimation.RollLagEstimator``, prior = ``GuidanceConfig.bank_lag``) and
             use it in the bank estimate and the lag lead (off by default: see
@@ -143,12 +148,13 @@ class FlyableParams:
     ramp_lag_factor: float = 4.0
     join_radius_factor: float = 1.1
     online_lag: bool = False
+    altitude_h: float = 0.0
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
-                     "gamma_filter_factor"):
+                     "gamma_filter_factor", "altitude_h"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
