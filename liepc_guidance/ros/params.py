@@ -133,6 +133,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               (0.0, 60.0)),
     ParamSpec("gamma_filter_factor", 1.0, "the filter's flight-path-angle time constant as a "
               "fraction of filter_time (0 = the measured flight-path angle)", (0.0, 10.0)),
+    ParamSpec("altitude_h", 0.0, "the altitude channel's (z, gamma) own prediction interval, s "
+              "(0 = the law's h)", (0.0, 10.0)),
     ParamSpec("feedforward", True, "control cost on u - u_ff (the reference's own bank and "
               "gamma rate) instead of u"),
     ParamSpec("climb_fraction", 0.9, "altitude error clipped to climb_fraction h V gamma_max: a "
@@ -416,6 +418,7 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             bank_rate_max=math.radians(values["bank_rate_max_deg"]),
             filter_time=float(values["filter_time"]), feedforward=bool(values["feedforward"]),
             gamma_filter_factor=float(values["gamma_filter_factor"]),
+            altitude_h=float(values["altitude_h"]),
             climb_fraction=float(values["climb_fraction"]),
             join_radius_factor=float(values["join_radius_factor"]),
             turn_planning=bool(values["turn_planning"]),
