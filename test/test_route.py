@@ -8,7 +8,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from liepc_guidance.core.controller import AdaptiveStep
-from liepc_guidance.core.mission import WaypointLeg, load_mission_file
+from liepc_guidance.core.events import EventKind
+from liepc_guidance.core.mission import Mission, WaypointLeg, load_mission_file
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.route import RouteReference
 from liepc_guidance.core.route_check import switch_failures
@@ -117,9 +118,33 @@ def test_any_route_is_flyable_and_every_waypoint_is_switched(points, heading):
     wps = np.array(points)
     ref = route_for(wps, start=(0.0, 0.0, 0.0, heading))
     check_geometry(ref, step=5.0)
-    failed = switch_failures(ref.geometry, wps, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0)
+    # The flying switcher adopts the route's fly-over decisions (RouteReference.from_request).
+    failed = switch_failures(ref.geometry, wps, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0,
+                             tuple(ref.geometry.fly_over))
     assert failed == []
     assert ref.geometry.unserved == []
+
+
+# Found by the property test above: the route climbs in a loop towards waypoint 1 and
+# flies over every waypoint; a switcher that ignored that switched 1 and 2 about 560 m
+# early and "passed" 3 (above waypoint 1) at 46 s, with 8 km of the route still unflown.
+RETURN_CLIMB = np.array([(1186.0, 1.0, 0.0), (0.0, 0.0, 336.0), (975.0, 536.0, 257.0),
+                         (0.0, 0.0, 381.0)])
+
+
+def test_the_switcher_flies_over_what_the_route_flies_over():
+    result = simulate(Mission([WaypointLeg(RETURN_CLIMB, reference="route")]),
+                      GuidanceConfig(), np.zeros(5), 300.0)
+    waypoint_events = [e for _, e in result.events if e.waypoint >= 0]
+    assert [e.waypoint for e in waypoint_events] == [0, 1, 2, 3]
+    assert all(e.kind == EventKind.WAYPOINT_REACHED for e in waypoint_events)
+    assert max(e.closest_approach for e in waypoint_events) <= 50.0
+    done = [t for t, e in result.events if e.kind == EventKind.MISSION_COMPLETED]
+    route = RouteReference.for_leg(WaypointLeg(RETURN_CLIMB, reference="route"),
+                                   WaypointSwitcher(RETURN_CLIMB, np.zeros(3), RMIN,
+                                                    SwitchParams()),
+                                   AircraftState(np.zeros(5)), PARAMS)
+    assert done and done[0] >= 0.95 * route.geometry.route_length / V
 
 
 def test_waypoint_inside_the_turn_circle_is_reported_unserved():

@@ -181,11 +181,14 @@ class RouteReference:
         ref = cls(geometry, params.speed, request.route)
         ref._replan_from = (switcher, params)
         ref._planned_wind = request.wind_speed
+        switcher.adopt_fly_over(geometry.fly_over)
         return ref
 
     def install_replan(self, geometry: RouteGeometry) -> None:
         """A replan built elsewhere: fly it from now on."""
         self.geometry = geometry
+        if self._replan_from is not None:   # the switcher waits where the route flies over
+            self._replan_from[0].adopt_fly_over(geometry.fly_over)
         self._index_segments()
         self.replans += 1
 

@@ -176,6 +176,24 @@ class WaypointSwitcher:
                        switch_distance(self.previous, self.active, nxt, self.min_turn_radius,
                                        self.params))
 
+    def adopt_fly_over(self, flags: tuple[bool, ...] | list[bool]) -> None:
+        """Fly over the last ``len(flags)`` waypoints where ``flags`` says so.
+
+        A built route (``RouteGeometry.fly_over``, over the waypoints it was built
+        through: the switcher's last ones) flies over the waypoints its fillets cannot
+        serve fly-by; the switcher must then wait for them too, or it switches them early
+        and "passes" the next while the route still climbs towards it. Such a waypoint is
+        not strict (reached within ``fly_by_tolerance``); the mission's own stay strict.
+        """
+        start = len(self.waypoints) - len(flags)
+        merged = list(self.fly_over)
+        for i, flag in enumerate(flags):
+            merged[start + i] = merged[start + i] or bool(flag)
+        self.fly_over = tuple(merged)
+        if not self.done and self.fly_over[self.index] and not self._fly_over:
+            self._fly_over = True
+            self.radius = self.params.acceptance_radius
+
     def resume_at(self, index: int) -> None:
         """Make waypoint ``index`` (clamped to the route) the active one, e.g. after a restart."""
         self.index = min(max(index, 0), len(self.waypoints) - 1)
