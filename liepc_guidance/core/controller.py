@@ -258,11 +258,13 @@ class LiePredictiveController:
         m = self._m
         inv_fact, qp = self._inv_fact, self._qp
         hk = [h**k * inv_fact[k] for k in range(len(inv_fact))]
-        rows_h = [hk] * self._n
         if self._own_h:
             rows_h = [hk if hi is None else [hi**k * inv_fact[k] for k in range(len(inv_fact))]
                       for hi in self._row_h]
-        lam = [rows_h[i][r] for i, r in enumerate(self._r)]
+            lam = [rows_h[i][r] for i, r in enumerate(self._r)]
+        else:
+            rows_h = [hk] * self._n
+            lam = [hk[r] for r in self._r]
         free, qv = [], []
         a = [[0.0] * m for _ in range(m)]
         b = [0.0] * m
