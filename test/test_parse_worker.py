@@ -97,7 +97,7 @@ def test_a_parse_that_takes_too_long_is_killed_and_the_worker_restarted():
         w.close()
 
 
-def test_the_timeout_counts_the_workers_cpu_not_a_stall_of_the_machine():
+def test_the_timeout_counts_the_workers_cpu_not_a_stall_of_the_machine(monkeypatch):
     """A job whose worker gets no CPU for 1.5x the timeout still finishes (SIGSTOP = starved).
 
     Beyond the wall limit (4x) it is ended. The stop also makes the job "starved", so the
@@ -106,6 +106,11 @@ def test_the_timeout_counts_the_workers_cpu_not_a_stall_of_the_machine():
     import os
     import signal
 
+    from liepc_guidance.ros import worker_priority
+
+    # Lifted sooner than in the node, so that a loaded machine cannot starve the stopped
+    # job's end past the wall limit.
+    monkeypatch.setattr(worker_priority, "LADDER", ((0.0, None), (1.0, 15), (3.0, 0)))
     results: queue.SimpleQueue = queue.SimpleQueue()
     w = ParseWorker(results.put, timeout=2.0)
     try:

@@ -29,9 +29,13 @@ import resource
 WORKER_NICENESS = 15
 """Added niceness of the worker when it cannot use (or leave) ``SCHED_IDLE``, and the
 first escalation step."""
-LADDER: tuple[tuple[float, int | None], ...] = ((0.0, None), (3.0, WORKER_NICENESS),
-                                                (15.0, 0))
-"""(wall seconds a job waited for CPU, added niceness; None = ``SCHED_IDLE``), in order."""
+LADDER: tuple[tuple[float, int | None], ...] = ((0.0, None), (10.0, WORKER_NICENESS),
+                                                (30.0, 0))
+"""(wall seconds a job waited for CPU, added niceness; None = ``SCHED_IDLE``), in order.
+
+Lifted after 3 s, a 256 KiB parse (2-3 s of CPU) ran at +15 for most of its time on a
+machine at load 7-9: commands come first, a mission may wait (the aircraft flies the old
+one, or holds)."""
 WALL_FACTOR = 4.0
 """A job is ended after this many times its CPU timeout in wall seconds, CPU or not."""
 _TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
