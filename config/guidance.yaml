@@ -47,6 +47,7 @@
     carrot_gain: 0.5             # waypoint legs: carrot step gain (<= 1 chatter-free, < 2)
     carrot_damping: 2.0          # ... and cross-track damping ratio bound (0 = off)
     lag_lead: true               # roll lag (bank_lag) in the prediction
+    altitude_lead_factor: 1.0    # the altitude is led by this many bank_lag (with lag_lead)
     lag_h_factor: 2.0            # h >= lag_h_factor * bank_lag
     turn_h_factor: 0.5           # h >= turn_h_factor / (g tan(bank_max) / V)
     bank_rate_max_deg: 0.0       # deg/s bank command rate limit (0 = none)

@@ -38,6 +38,15 @@ def test_c172x_route_turns_without_overshoot_and_flies_quiet_straight_legs():
     _within_bounds(m)
 
 
+def test_c172x_straight_leg_bank_is_quieter_than_npfgs():
+    """The altitude lead damps the pitch loop's limit cycle that shook the course."""
+    m = _fly("c172x_straight")
+    assert m["waypoints_reached"] == 1
+    assert m["straight_bank_rms_deg"] <= 0.9 * _fly("c172x_straight", NPFG)[
+        "straight_bank_rms_deg"]
+    _within_bounds(m)
+
+
 @pytest.mark.slow
 def test_c172x_loiter_capture_steady_track_and_altitude():
     m = _fly("c172x_loiter")

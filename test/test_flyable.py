@@ -146,6 +146,44 @@ def test_lead_state_is_the_state_tau_ahead_on_a_steady_turn_and_x_plus_tau_xdot_
                                    tau * v * 0.02, 0.4, 0.02], atol=1e-12)
 
 
+def test_altitude_lead_moves_only_the_altitude():
+    params, tau = ModelParams(speed=50.0), 0.99
+    full = np.array([10.0, 20.0, 5.0, 0.3, 0.04])
+    plain = lead_state(full, params, 0.2, tau)
+    led = lead_state(full, params, 0.2, tau, 10.0 * tau)
+    np.testing.assert_array_equal(np.delete(led, 2), np.delete(plain, 2))
+    assert plain[2] == pytest.approx(5.0 + tau * 50.0 * 0.04, abs=1e-12)
+    assert led[2] == pytest.approx(5.0 + 10.0 * tau * 50.0 * 0.04, abs=1e-12)
+    np.testing.assert_array_equal(lead_state(full, params, 0.2, tau, None), plain)
+
+
+@pytest.mark.parametrize("factor", [1.0, 10.0])
+@pytest.mark.parametrize("dz", [0.5, -2.0])
+def test_altitude_lead_sets_the_laws_flight_path_damping(factor, dz):
+    # Near its altitude the 3D law nulls the predicted altitude error (the paper's
+    # 1/|e_z| weight dominates): u2 = -2 (e_z + (h + L) V gamma) / (h^2 V) for the
+    # altitude led by L, i.e. the gamma feedback 2 (h + L) / h^2 (finite differences of
+    # the real controller at the led state); the altitude feedback does not change.
+    h, v, tau = 1.98, 50.0, 0.99
+    params = ModelParams(speed=v)
+    model = make_model("3d", params)
+    ctrl = LiePredictiveController(model, paper_weights("3d"), h=h, feedforward=True)
+
+    def u2(z: float, gamma: float) -> float:
+        full = lead_state(np.array([0.0, 0.0, z, 0.0, gamma]), params, 0.0, tau,
+                          factor * tau)
+        derivs = np.zeros((3, 5))
+        derivs[0] = (2000.0, 0.0, 0.0, 0.0, 0.0)
+        return float(ctrl.compute(0.0, model.from_full(full), RefSample(derivs), 0.0)
+                     .u_unsaturated[1])
+
+    eps = 1e-6
+    k_gamma = -(u2(dz, eps) - u2(dz, -eps)) / (2 * eps)
+    k_z = -(u2(dz + 1e-4, 0.0) - u2(dz - 1e-4, 0.0)) / 2e-4
+    assert k_gamma == pytest.approx(2 * (h + factor * tau) / h**2, rel=0.01)
+    assert k_z == pytest.approx(2 / (h**2 * v), rel=0.01)
+
+
 def test_lead_cancels_the_roll_lag_in_a_heading_loop():
     # psi' = g/V tan(phi), phi' = (u - phi)/tau, u = -k psi_led: with the lead the loop
     # has the lag-free pole -k g/V and the lag's own pole -1/tau (no oscillation);

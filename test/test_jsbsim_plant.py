@@ -219,6 +219,10 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     assert config.wind_filter_time == frame.wind_filter_time == 0.2
     # the c172x takes the measured flight-path angle (its pitch loop follows late)
     assert fly.gamma_filter_factor == frame.gamma_filter_factor == 0.0
+    # ... and leads its altitude by 10 roll time constants (its pitch loop limit-cycles)
+    assert fly.altitude_lead_factor == frame.altitude_lead_factor == 10.0
+    assert airframe("f16").configure(GuidanceConfig()).flyable.altitude_lead_factor == \
+        FlyableParams().altitude_lead_factor == 1.0
     assert airframe("f16").configure(GuidanceConfig()).flyable.gamma_filter_factor == \
         FlyableParams().gamma_filter_factor == 1.0
     # unset: the guidance defaults (the c172x file sets no lag_h_factor)
@@ -231,7 +235,8 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
                        ("bank_rate_max_deg: 60.0", "bank_rate_max_deg: -1.0"),
                        ("wind_filter_time: 0.2", "wind_filter_time: 0.0"),
                        ("turn_h_factor: 0.3", "join_radius_factor: 0.9"),
-                       ("gamma_filter_factor: 0.0", "gamma_filter_factor: -1.0")):
+                       ("gamma_filter_factor: 0.0", "gamma_filter_factor: -1.0"),
+                       ("altitude_lead_factor: 10.0", "altitude_lead_factor: 31.0")):
         broken = (ROOT / "config" / "airframes" / "c172x.yaml").read_text().replace(bad, field)
         with pytest.raises(AirframeError, match=f"guidance.{field.split(':')[0]}"):
             load_airframe(_write(tmp_path, broken))

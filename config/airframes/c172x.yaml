@@ -16,6 +16,9 @@ guidance:
   wind_filter_time: 0.2       # s, the wind estimate rejects gusts (2 s: 3 m XT in turbulence)
   gamma_filter_factor: 0.0    # the state filter takes the measured gamma (1: the filtered one
                               #   led the pitch loop's, loiter XT 0.30 m; 0: 0.18 m)
+  altitude_lead_factor: 10.0  # altitude led by 10 tau (9.9 s) of climb rate: the elevator's
+                              #   backlash limit-cycles a stiff altitude loop, the cycle
+                              #   shakes the course (straight-leg bank RMS 0.25 -> 0.18 deg)
   trim_altitude: 1000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

@@ -68,6 +68,9 @@ class Airframe:
         gamma_filter_factor: the state filter's flight-path-angle time constant as a
             fraction of its own (``FlyableParams.gamma_filter_factor``; None = the guidance
             default): an airframe whose pitch loop follows the gamma-rate command late.
+        altitude_lead_factor: the altitude's lead in roll time constants
+            (``FlyableParams.altitude_lead_factor``; None = the guidance default): an
+            airframe whose pitch loop limit-cycles under a stiff altitude loop.
         wind_filter_time: time constant of the guidance's wind estimate, s
             (``GuidanceConfig.wind_filter_time``, for every law: the baselines use the same
             estimate; None = the guidance default). The estimate is also what rejects
@@ -93,6 +96,7 @@ class Airframe:
     climb_fraction: float | None = None
     join_radius_factor: float | None = None
     gamma_filter_factor: float | None = None
+    altitude_lead_factor: float | None = None
     wind_filter_time: float | None = None
 
     @property
@@ -116,7 +120,8 @@ class Airframe:
         given = {"lag_h_factor": self.lag_h_factor, "turn_h_factor": self.turn_h_factor,
                  "climb_fraction": self.climb_fraction,
                  "join_radius_factor": self.join_radius_factor,
-                 "gamma_filter_factor": self.gamma_filter_factor}
+                 "gamma_filter_factor": self.gamma_filter_factor,
+                 "altitude_lead_factor": self.altitude_lead_factor}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -158,6 +163,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "climb_fraction": (float, lambda v: 0.0 < v <= 1.0, "in (0, 1]", None),
     "join_radius_factor": (float, lambda v: 1.0 <= v <= 10.0, "in [1, 10]", None),
     "gamma_filter_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
+    "altitude_lead_factor": (float, lambda v: 0.0 <= v <= 30.0, "in [0, 30]", None),
     "wind_filter_time": (float, lambda v: 0.05 <= v <= 60.0, "s in [0.05, 60]", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
@@ -243,6 +249,7 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     climb_fraction=values["climb_fraction"],
                     join_radius_factor=values["join_radius_factor"],
                     gamma_filter_factor=values["gamma_filter_factor"],
+                    altitude_lead_factor=values["altitude_lead_factor"],
                     wind_filter_time=values["wind_filter_time"])
 
 

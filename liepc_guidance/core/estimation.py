@@ -65,24 +65,27 @@ class BankEstimate:
         self.command = bank
 
 
-def lead_state(full: np.ndarray, params: ModelParams, bank: float, tau: float) -> np.ndarray:
+def lead_state(full: np.ndarray, params: ModelParams, bank: float, tau: float,
+               altitude_tau: float | None = None) -> np.ndarray:
     """Led state of [x, y, z, psi, gamma]: ``x + tau f(x, bank)`` along the turn.
 
     To first order in tau this is ``z = x + tau x'`` (see module docstring); the
     horizontal position follows the arc flown at the estimated bank instead of its
     tangent, so that on a steady turn the led state stays on the turn circle (the
     tangent would put it ``(V tau)^2 / 2R`` outside: 3 m for a c172x on R = 400 m,
-    30 m for an f16 on R = 1500 m, a standing error).
+    30 m for an f16 on R = 1500 m, a standing error). The altitude is led by
+    ``altitude_tau`` s instead when given (``FlyableParams.altitude_lead_factor``).
     """
     x, y, z, psi, gamma = (float(v) for v in full[:5])
     v = params.speed
+    up = tau if altitude_tau is None else altitude_tau
     turn = tau * params.gravity / v * math.tan(bank)  # heading change over tau, rad
     # Mean direction of the arc and its chord factor sin(d/2)/(d/2) (1 for a straight).
     chord = 1.0 if abs(turn) < 1e-9 else math.sin(turn / 2.0) / (turn / 2.0)
     mean = psi + turn / 2.0
     return np.array([x + tau * (v * chord * math.cos(mean) + params.wind[0]),
                      y + tau * (v * chord * math.sin(mean) + params.wind[1]),
-                     z + tau * v * gamma,
+                     z + up * v * gamma,
                      psi + turn,
                      gamma])
 

@@ -534,7 +534,8 @@ class Guidance:
         """Time and state the law is evaluated at: led by the roll lag when enabled."""
         if self._lead <= 0.0:
             return t, state
-        full = lead_state(state.full, self.params, self._bank.bank, self._lead)
+        full = lead_state(state.full, self.params, self._bank.bank, self._lead,
+                          self._fly.altitude_lead_factor * self._lead)
         return t + self._lead, AircraftState(full, state.ground_velocity)
 
     def _condition(self, ref: RefSample, state: AircraftState) -> RefSample:

@@ -88,6 +88,11 @@ class FlyableParams:
             cross-track loop this damping ratio (0 = the step-gain bound only).
         lag_lead: with a known roll time constant (``GuidanceConfig.bank_lag``) evaluate
             the law at the led state ``x + tau x'`` (``core.estimation``).
+        altitude_lead_factor: with the lag lead, the altitude is led by this many roll
+            time constants, ``z + factor tau V gamma`` (1 = the same lead as the horizontal
+            state). The vertical channel's gamma feedback is then ``2 (h + factor tau) /
+            h^2``: more damping for an airframe whose pitch loop swings (the JSBSim c172x's
+            elevator backlash limit-cycles its flight path; its file sets 10).
         lag_h_factor: with a known roll time constant tau, legs start with
             ``h >= lag_h_factor * tau`` (a slower loop for a slower airframe).
         turn_h_factor: legs start with ``h >= turn_h_factor / omega_max``, omega_max =
@@ -131,6 +136,7 @@ class FlyableParams:
     carrot_gain: float = 0.5
     carrot_damping: float = 2.0
     lag_lead: bool = True
+    altitude_lead_factor: float = 1.0
     lag_h_factor: float = 2.0
     turn_h_factor: float = 0.5
     bank_rate_max: float = 0.0
@@ -148,7 +154,7 @@ class FlyableParams:
         """Reject values without meaning."""
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
-                     "gamma_filter_factor"):
+                     "gamma_filter_factor", "altitude_lead_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")

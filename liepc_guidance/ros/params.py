@@ -124,6 +124,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "cross-track loop this damping ratio (0 = step-gain bound only)", (0.0, 10.0)),
     ParamSpec("lag_lead", True, "evaluate the law at the state led by bank_lag (roll lag in "
               "the prediction)"),
+    ParamSpec("altitude_lead_factor", 1.0, "with lag_lead: the altitude is led by this many "
+              "bank_lag (1 = as the horizontal state)", (0.0, 30.0)),
     ParamSpec("lag_h_factor", 2.0, "legs start with h >= lag_h_factor * bank_lag", (0.0, 10.0)),
     ParamSpec("turn_h_factor", 0.5, "legs start with h >= turn_h_factor / largest turn rate "
               "(g tan(bank_max) / V)", (0.0, 10.0)),
@@ -411,6 +413,7 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
         return FlyableParams(
             carrot_gain=float(values["carrot_gain"]),
             carrot_damping=float(values["carrot_damping"]), lag_lead=bool(values["lag_lead"]),
+            altitude_lead_factor=float(values["altitude_lead_factor"]),
             lag_h_factor=float(values["lag_h_factor"]),
             turn_h_factor=float(values["turn_h_factor"]),
             bank_rate_max=math.radians(values["bank_rate_max_deg"]),
