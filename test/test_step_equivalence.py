@@ -3,8 +3,10 @@
 The commands of five flights were recorded from the tree before the control step was
 optimised (main bc4391e; main a62b049 flies them the same): three benchmark scenarios offline
 (``tools.bench.quality.fly``: a Dubins loiter entry and a waypoint route in wind with a
-roll lag, a 3D climb in wind) and the two flights of the control-step micro-benchmark
-(``tools.bench.control_step``: bytes -> supervisor -> bytes with the node's defaults, 3D).
+roll lag, a 3D climb in wind) and the flights of the control-step micro-benchmark
+(``tools.bench.control_step``: bytes -> supervisor -> bytes with the node's defaults, 3D;
+its ``turnarounds`` flight was recorded with main 234ba3e's turn planner, before the
+planner was pruned).
 Every 4th command must be the same to 1e-9 (rad, rad/s): the optimisations change the
 arithmetic's order, never the law.
 

@@ -16,8 +16,16 @@ from liepc_guidance.core.dubins import dubins_length, dubins_paths
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.references import SegmentPath
 from liepc_guidance.core.turnaround import (
+    JOIN_STATIONS,
+    OFF_LEG_WEIGHT,
+    OVERSHOOT_WEIGHT,
     TurnGeometry,
     _beyond,
+    _ends,
+    _forbidden_lines,
+    _length,
+    _overshoot,
+    _side,
     _walk,
     fly_over_flags,
     plan_turn,
@@ -131,6 +139,97 @@ def test_a_reversal_is_planned_as_a_turn_around_that_joins_the_leg_from_the_insi
             if _dense(pose, moves, 5.0)[:, 1].max() < 1.0:
                 best = min(best, length + x)  # + the leg flown from the join to C
     assert plan.length + end.x <= best * 1.15
+
+
+def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
+    """_next_cost with every candidate measured (no bound, no order)."""
+    if geo.after is None:
+        return 0.0
+    w, n = geo.target, geo.after
+    pose = (float(w[0]), float(w[1]), heading)
+    side = _side(geo.origin, w, n)
+    moves = turn_toward(pose, n, rho)
+    arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
+    costs = [OFF_LEG_WEIGHT * arc + (_length(moves) - arc)
+             + OVERSHOOT_WEIGHT * _beyond(_walk(pose, moves)[0], w, n, side)]
+    leg = math.hypot(*(n[:2] - w[:2]))
+    course = math.atan2(n[1] - w[1], n[0] - w[0])
+    for station in JOIN_STATIONS:
+        s = station * rho
+        if s > leg - rho:
+            break
+        j = w[:2] + (n[:2] - w[:2]) * (s / leg)
+        for _, length, path in dubins_paths(pose, (float(j[0]), float(j[1]), course), rho):
+            costs.append(OFF_LEG_WEIGHT * length + leg - s
+                         + OVERSHOOT_WEIGHT * _beyond(_walk(pose, path)[0], w, n, side))
+    return min(costs)
+
+
+def _exhaustive_plan(pose, geo: TurnGeometry, rho: float) -> list[tuple] | None:
+    """The first least-cost candidate, every candidate's cost measured in full."""
+    lines = _forbidden_lines(geo)
+    best = None
+    for end, straight, heading in _ends(geo, rho):
+        tail = 0.0 if heading is None else _exhaustive_next_cost(geo, heading, rho)
+        for _, length, moves in dubins_paths(pose, end, rho):
+            if not moves:
+                continue
+            cost = OFF_LEG_WEIGHT * length + straight + tail
+            if lines:
+                points, _ = _walk(pose, moves)
+                cost += OVERSHOOT_WEIGHT * sum(_beyond(points, *line) for line in lines)
+            if best is None or cost < best[0]:
+                best = (cost, moves)
+    return None if best is None else best[1]
+
+
+def _random_geometries(count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        wps = rng.uniform(-3000.0, 3000.0, (4, 3)) * [1, 1, 0]
+        previous, target, after = wps[0], wps[1], wps[2]
+        kind = rng.integers(3)
+        if kind == 0:    # turn-around after a fly-over waypoint, target flown by
+            geo = TurnGeometry(target, previous, wps[3], after, previous, False,
+                               anticipation=float(rng.uniform(0.0, 600.0)))
+        elif kind == 1:  # ... target flown over too (short legs)
+            geo = TurnGeometry(target, previous, wps[3], after, previous, True)
+        else:            # the approach to a fly-over waypoint
+            geo = TurnGeometry(target, previous, wps[3], after, previous, True, join=False)
+        heading = float(rng.uniform(-math.pi, math.pi))
+        start = previous[:2] + rng.uniform(-300.0, 300.0, 2)
+        yield (float(start[0]), float(start[1]), heading), geo
+
+
+def test_pruned_planner_is_the_exhaustive_search():
+    # The planner takes candidates cheapest first and measures the cost after W and the
+    # overshoot only where they can still win: the same plan as measuring them all.
+    for pose, geo in _random_geometries(25, seed=3):
+        plan = plan_turn(pose, geo, RHO)
+        moves = _exhaustive_plan(pose, geo, RHO)
+        assert (plan is None) == (moves is None)
+        if plan is not None:
+            reference = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
+            assert [vars(s) for s in plan.segments] == [vars(s) for s in reference.segments]
+
+
+def test_overshoot_walk_is_the_sampled_overshoot_and_stops_at_its_limit():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        pose = (0.0, 0.0, float(rng.uniform(-math.pi, math.pi)))
+        goal = (*rng.uniform(-2000.0, 2000.0, 2), float(rng.uniform(-math.pi, math.pi)))
+        lines = [(np.zeros(3), np.array([1000.0, 500.0, 0.0]), 1.0),
+                 (np.array([0.0, 300.0, 0.0]), np.array([-800.0, 900.0, 0.0]), -1.0)]
+        for _, _, moves in dubins_paths(pose, goal, RHO):
+            points, _ = _walk(pose, moves)
+            full = sum(_beyond(points, *line) for line in lines)
+            assert _overshoot(pose, moves, lines) == full  # the same floats
+            if full > 0.0:
+                assert _overshoot(pose, moves, lines, 10.0, 10.0 + OVERSHOOT_WEIGHT * full) \
+                    == math.inf
+                assert _overshoot(pose, moves, lines, 10.0,
+                                  math.nextafter(10.0 + OVERSHOOT_WEIGHT * full, math.inf)) \
+                    == full
 
 
 def test_a_plain_turn_to_the_next_leg_would_overshoot_by_the_turn_diameter():

@@ -152,6 +152,38 @@ def _beyond(points: list[tuple[float, float]], b: np.ndarray, c: np.ndarray,
     return max(0.0, worst)
 
 
+def _overshoot(pose: Pose, moves: list[tuple], lines: list[tuple], base: float = 0.0,
+               limit: float = math.inf) -> float:
+    """``sum(_beyond(_walk(pose, moves)[0], *line) for line in lines)``, the same floats.
+
+    Walked move by move; ``math.inf`` as soon as ``base + OVERSHOOT_WEIGHT * partial``
+    (partial: the overshoot of the moves walked so far, a lower bound of the total)
+    reaches ``limit``: the caller drops a candidate costing that much anyway.
+    """
+    units = []
+    for b, c, side in lines:
+        ux, uy = float(c[0] - b[0]), float(c[1] - b[1])
+        norm = math.hypot(ux, uy)
+        units.append(None if norm == 0.0 else
+                     (ux / norm, uy / norm, float(b[0]), float(b[1]), side))
+    worst = [-math.inf] * len(units)
+    x, y, psi = pose
+    points = [(x, y)]
+    for move in (*moves, None):
+        for i, u in enumerate(units):
+            if u is not None:
+                ux, uy, bx, by, side = u
+                far = max(-side * (ux * (py - by) - uy * (px - bx)) for px, py in points)
+                worst[i] = max(worst[i], far)
+        total = sum(0.0 if u is None else max(0.0, w) for u, w in zip(units, worst, strict=True))
+        if base + OVERSHOOT_WEIGHT * total >= limit:
+            return math.inf
+        if move is None:
+            return total
+        points, (x, y, psi) = _walk((x, y, psi), [move])
+        points = points[1:]
+
+
 def _side(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     """Side of ``a`` relative to the line b->c: +1 left, -1 right (+1 on the line)."""
     cross = (c[0] - b[0]) * (a[1] - b[1]) - (c[1] - b[1]) * (a[0] - b[0])
@@ -251,6 +283,7 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
         + OVERSHOOT_WEIGHT * _beyond(points, w, n, side)
     leg = math.hypot(*(n[:2] - w[:2]))
     course = _course(w, n)
+    joins = []
     for station in JOIN_STATIONS:
         s = station * rho
         if s > leg - rho:
@@ -259,24 +292,32 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
         if OFF_LEG_WEIGHT * s + leg - s >= best:
             continue  # no path to j is shorter than the straight line (s from W)
         for _, length, path in dubins_paths(pose, (float(j[0]), float(j[1]), course), rho):
-            cost = OFF_LEG_WEIGHT * length + leg - s
-            if cost >= best:
-                continue
-            points, _ = _walk(pose, path)
-            best = min(best, cost + OVERSHOOT_WEIGHT * _beyond(points, w, n, side))
+            joins.append((OFF_LEG_WEIGHT * length + leg - s, path))
+    # Cheapest first: the overshoot only adds, so the first join costing at least the
+    # best so far ends the search (the result is a minimum: the order does not change it).
+    joins.sort(key=lambda join: join[0])
+    for cost, path in joins:
+        if cost >= best:
+            break
+        best = min(best, cost + OVERSHOOT_WEIGHT * _overshoot(pose, path, [(w, n, side)],
+                                                             cost, best))
     return best
 
 
-def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float]]:
-    """Candidate plan ends: (pose, straight length after it to W, cost after W)."""
-    ends = []
+def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float | None]]:
+    """Candidate plan ends: (pose, straight length after it to W, heading at W).
+
+    The cost after W is :func:`_next_cost` of that heading (None: nothing after W is
+    costed, a join onto a fly-by target's leg).
+    """
+    ends: list[tuple[Pose, float, float | None]] = []
     w = geo.target
     if geo.previous is not None and geo.join:
         p = geo.previous
         leg = math.hypot(*(w[:2] - p[:2]))
         course = _course(p, w)
         last = leg - (0.0 if geo.target_fly_over else geo.anticipation) - rho
-        tail = _next_cost(geo, course, rho) if geo.target_fly_over else 0.0
+        tail = course if geo.target_fly_over else None
         for station in JOIN_STATIONS:
             s = station * rho
             if s > last:
@@ -285,9 +326,28 @@ def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float]]:
             ends.append(((float(j[0]), float(j[1]), course), leg - s, tail))
     if geo.target_fly_over or geo.previous is None or not geo.join:
         for heading in _headings(geo):
-            ends.append(((float(w[0]), float(w[1]), heading), 0.0,
-                         _next_cost(geo, heading, rho)))
+            ends.append(((float(w[0]), float(w[1]), heading), 0.0, heading))
     return ends
+
+
+def _next_cost_floor(geo: TurnGeometry, heading: float, rho: float) -> float:
+    """A lower bound of :func:`_next_cost` for ``heading``, m (cheap: no search).
+
+    The plain turn costs at least its cost without the overshoot. A join at station s
+    is a path of length >= max(s, rho |d|) (it must turn by the heading change d onto the
+    leg), so it costs >= ``1.5 max(s, rho |d|) + leg - s >= leg + 0.5 rho |d|``. Less a
+    relative 1e-9 for rounding.
+    """
+    if geo.after is None:
+        return 0.0
+    w, n = geo.target, geo.after
+    moves = turn_toward((float(w[0]), float(w[1]), heading), n, rho)
+    arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
+    plain = OFF_LEG_WEIGHT * arc + (_length(moves) - arc)
+    leg = math.hypot(*(n[:2] - w[:2]))
+    turn = abs(wrap_angle(_course(w, n) - heading))
+    join = leg + (OFF_LEG_WEIGHT - 1.0) * rho * turn
+    return min(plain, join) * (1.0 - 1e-9)
 
 
 def _forbidden_lines(geo: TurnGeometry) -> list[tuple]:
@@ -303,31 +363,59 @@ def _forbidden_lines(geo: TurnGeometry) -> list[tuple]:
     return lines
 
 
+def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float) -> list[tuple]:
+    """Every (bound, end index, word index, length, moves), by bound then order.
+
+    The bound is the candidate's cost without its overshoot, with
+    :func:`_next_cost_floor` for the cost after W.
+    """
+    floors: dict[float, float] = {}
+    out = []
+    for i, (end, straight, heading) in enumerate(ends):
+        if heading is not None and heading not in floors:
+            floors[heading] = _next_cost_floor(geo, heading, rho)
+        tail_floor = 0.0 if heading is None else floors[heading]
+        for k, (_, length, moves) in enumerate(dubins_paths(pose, end, rho)):
+            if moves:
+                out.append((OFF_LEG_WEIGHT * length + straight + tail_floor, i, k, length,
+                            moves))
+    out.sort(key=lambda c: c[:3])
+    return out
+
+
 def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
     """The least-cost Dubins path (radius ``rho``, m) from ``pose`` (module docstring).
 
-    None when there is nothing to plan (no candidate end).
+    None when there is nothing to plan (no candidate end). Of equal costs the first
+    candidate (ends in :func:`_ends` order, words in ``dubins_paths`` order) wins.
+
+    Candidates are taken cheapest first by a lower bound of their cost
+    (:func:`_candidates`); the cost after W (a search of its own, once per heading) and
+    the overshoot (sampling the path, stopped once it costs too much) are computed only
+    for candidates that can still win. The result is that of measuring every candidate
+    in full (``test_turnaround.py`` checks it against that exhaustive search).
     """
     lines = _forbidden_lines(geo)
-    best: tuple[float, list[tuple]] | None = None
-    for end, straight, tail in _ends(geo, rho):
-        floor = OFF_LEG_WEIGHT * math.hypot(end[0] - pose[0], end[1] - pose[1])
-        if best is not None and floor + straight + tail >= best[0]:
-            continue  # no path to this end is shorter than the straight line
-        for _, length, moves in dubins_paths(pose, end, rho):
-            if not moves:
-                continue
-            cost = OFF_LEG_WEIGHT * length + straight + tail
-            if best is not None and cost >= best[0]:
-                continue  # the overshoot only adds: no need to measure it
-            if lines:
-                points, _ = _walk(pose, moves)
-                cost += OVERSHOOT_WEIGHT * sum(_beyond(points, *line) for line in lines)
-            if best is None or cost < best[0]:
-                best = (cost, moves)
-    if best is None:
+    ends = _ends(geo, rho)
+    tails: dict[float | None, float] = {None: 0.0}  # the cost after W, per heading at W
+    best_cost, best_key, best_moves = math.inf, (math.inf, math.inf), None
+    for bound, i, k, length, moves in _candidates(pose, geo, ends, rho):
+        if (bound, (i, k)) >= (best_cost, best_key):
+            break  # every later candidate costs at least as much
+        _, straight, heading = ends[i]
+        if heading not in tails:
+            tails[heading] = _next_cost(geo, heading, rho)
+        cost = OFF_LEG_WEIGHT * length + straight + tails[heading]
+        if (cost, (i, k)) >= (best_cost, best_key):
+            continue  # the overshoot only adds: no need to measure it
+        if lines:
+            limit = math.nextafter(best_cost, math.inf)  # a tie may still win on order
+            cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, limit)
+        if (cost, (i, k)) < (best_cost, best_key):
+            best_cost, best_key, best_moves = cost, (i, k), moves
+    if best_moves is None:
         return None
-    return SegmentPath(pose[0], pose[1], pose[2], best[1], closed=False)
+    return SegmentPath(pose[0], pose[1], pose[2], best_moves, closed=False)
 
 
 # -- the reference that flies a plan ----------------------------------------------------

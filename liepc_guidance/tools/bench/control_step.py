@@ -13,7 +13,7 @@ A kinematic plant flies the commands at 50 Hz; only the step is timed (perf_coun
 
 ``--paced`` sleeps between steps as the node does at 50 Hz: caches go cold and the step
 costs several times its tight-loop time on a loaded machine. Prints one JSON line per
-mission: microseconds per step (median, p99), steps, and the load average.
+mission: microseconds per step (median, p99, max), steps, and the load average.
 """
 
 from __future__ import annotations
@@ -51,6 +51,10 @@ MISSIONS = {
     "waypoints": ("name: waypoints\nlegs:\n  - type: waypoints\n    waypoints: "
                   "[[2000, 0, 0], [2000, 2000, 100], [-1000, 1500, 50], [-1000, -1500, 0]]\n"
                   "    switching: variable_range\n", 60.0),
+    # Hairpins between 3 km legs: fly-over waypoints, each approach and turn-around a
+    # planned Dubins path (core.turnaround.plan_turn) made in the step at the switch.
+    "turnarounds": ("name: turnarounds\nlegs:\n  - type: waypoints\n    waypoints: "
+                    "[[3000, 0, 0], [0, 400, 0], [3000, 800, 0], [0, 1200, 0]]\n", 90.0),
 }
 """Mission document and simulated seconds flown, per benchmark mission."""
 
@@ -128,10 +132,14 @@ def fly(document: str, seconds: float, paced: bool = False,
 
 
 def summary(name: str, flight: Flight, skip: int = 50) -> dict:
-    """Median / p99 / mean us per step (the first ``skip`` steps, warm-up, left out)."""
+    """Median / p99 / max / mean us per step (the first ``skip`` steps, warm-up, left out).
+
+    The max is the worst step (a waypoint switch that plans a turn, or the machine).
+    """
     us = np.asarray(flight.step_us[skip:])
     return {"mission": name, "median_us": round(float(np.median(us)), 1),
             "p99_us": round(float(np.percentile(us, 99)), 1),
+            "max_us": round(float(us.max()), 1),
             "mean_us": round(float(us.mean()), 1), "steps": int(us.size),
             "load_average_1min": round(os.getloadavg()[0], 2)}
 
