@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from liepc_guidance.core.dubins import dubins_length, dubins_paths
+from liepc_guidance.core.dubins import dubins_length, dubins_paths, dubins_words, word_moves
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.references import SegmentPath
 from liepc_guidance.core.turnaround import (
@@ -65,6 +65,16 @@ def test_every_dubins_word_ends_at_the_goal_and_the_shortest_is_dubins_length(go
         assert abs(math.remainder(end.psi - goal[2], 2 * math.pi)) < 1e-9
         assert path.length == pytest.approx(length, rel=1e-9)
     assert min(w[1] for w in words) == pytest.approx(dubins_length(start, goal, RHO))
+
+
+def test_dubins_words_are_the_paths_with_their_moves_made_later():
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        start = (*rng.uniform(-1000.0, 1000.0, 2), float(rng.uniform(-math.pi, math.pi)))
+        goal = (*rng.uniform(-1000.0, 1000.0, 2), float(rng.uniform(-math.pi, math.pi)))
+        words = [(w, length, word_moves(w, lengths, RHO))
+                 for w, length, lengths in dubins_words(start, goal, RHO)]
+        assert words == dubins_paths(start, goal, RHO)
 
 
 def test_sampled_overshoot_matches_a_dense_brute_force():

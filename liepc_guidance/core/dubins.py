@@ -102,6 +102,20 @@ def dubins_paths(start: tuple[float, float, float], goal: tuple[float, float, fl
             for w in _words(*_normalised(start, goal, rho))]
 
 
+def dubins_words(start: tuple[float, float, float], goal: tuple[float, float, float],
+                 rho: float) -> list[tuple[str, float, tuple[float, float, float]]]:
+    """:func:`dubins_paths` without the moves: (word, length m, normalised lengths).
+
+    :func:`word_moves` makes a word's moves when they are needed (the same moves).
+    """
+    return [(w[0], sum(w[1:]) * rho, w[1:]) for w in _words(*_normalised(start, goal, rho))]
+
+
+def word_moves(word: str, lengths: tuple[float, float, float], rho: float) -> list[tuple]:
+    """The turtle moves of a word of :func:`dubins_words` (zero-length pieces left out)."""
+    return _moves(word, lengths, rho)
+
+
 def dubins_length(start: tuple[float, float, float], goal: tuple[float, float, float],
                   rho: float) -> float:
     """Length (m) of the shortest Dubins path from ``start`` to ``goal`` with radius ``rho``."""

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liepc_guidance.core.dubins import dubins_paths
+from liepc_guidance.core.dubins import dubins_words, word_moves
 from liepc_guidance.core.references import (
     LineTrack,
     PathProgress,
@@ -291,14 +291,16 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
         j = w[:2] + (n[:2] - w[:2]) * (s / leg)
         if OFF_LEG_WEIGHT * s + leg - s >= best:
             continue  # no path to j is shorter than the straight line (s from W)
-        for _, length, path in dubins_paths(pose, (float(j[0]), float(j[1]), course), rho):
-            joins.append((OFF_LEG_WEIGHT * length + leg - s, path))
+        for word, length, lengths in dubins_words(pose, (float(j[0]), float(j[1]), course),
+                                                  rho):
+            joins.append((OFF_LEG_WEIGHT * length + leg - s, word, lengths))
     # Cheapest first: the overshoot only adds, so the first join costing at least the
     # best so far ends the search (the result is a minimum: the order does not change it).
     joins.sort(key=lambda join: join[0])
-    for cost, path in joins:
+    for cost, word, lengths in joins:
         if cost >= best:
             break
+        path = word_moves(word, lengths, rho)
         best = min(best, cost + OVERSHOOT_WEIGHT * _overshoot(pose, path, [(w, n, side)],
                                                              cost, best))
     return best
@@ -364,7 +366,7 @@ def _forbidden_lines(geo: TurnGeometry) -> list[tuple]:
 
 
 def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float) -> list[tuple]:
-    """Every (bound, end index, word index, length, moves), by bound then order.
+    """Every (bound, end index, word index, length, (word, lengths)), by bound then order.
 
     The bound is the candidate's cost without its overshoot, with
     :func:`_next_cost_floor` for the cost after W.
@@ -375,10 +377,10 @@ def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float) -> list[t
         if heading is not None and heading not in floors:
             floors[heading] = _next_cost_floor(geo, heading, rho)
         tail_floor = 0.0 if heading is None else floors[heading]
-        for k, (_, length, moves) in enumerate(dubins_paths(pose, end, rho)):
-            if moves:
+        for k, (word, length, lengths) in enumerate(dubins_words(pose, end, rho)):
+            if max(lengths) > 1e-9:  # else no moves (word_moves leaves them all out)
                 out.append((OFF_LEG_WEIGHT * length + straight + tail_floor, i, k, length,
-                            moves))
+                            (word, lengths)))
     out.sort(key=lambda c: c[:3])
     return out
 
@@ -387,7 +389,7 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
     """The least-cost Dubins path (radius ``rho``, m) from ``pose`` (module docstring).
 
     None when there is nothing to plan (no candidate end). Of equal costs the first
-    candidate (ends in :func:`_ends` order, words in ``dubins_paths`` order) wins.
+    candidate (ends in :func:`_ends` order, words in ``dubins_words`` order) wins.
 
     Candidates are taken cheapest first by a lower bound of their cost
     (:func:`_candidates`); the cost after W (a search of its own, once per heading) and
@@ -399,7 +401,7 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
     ends = _ends(geo, rho)
     tails: dict[float | None, float] = {None: 0.0}  # the cost after W, per heading at W
     best_cost, best_key, best_moves = math.inf, (math.inf, math.inf), None
-    for bound, i, k, length, moves in _candidates(pose, geo, ends, rho):
+    for bound, i, k, length, word in _candidates(pose, geo, ends, rho):
         if (bound, (i, k)) >= (best_cost, best_key):
             break  # every later candidate costs at least as much
         _, straight, heading = ends[i]
@@ -408,6 +410,7 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
         cost = OFF_LEG_WEIGHT * length + straight + tails[heading]
         if (cost, (i, k)) >= (best_cost, best_key):
             continue  # the overshoot only adds: no need to measure it
+        moves = word_moves(*word, rho)
         if lines:
             limit = math.nextafter(best_cost, math.inf)  # a tie may still win on order
             cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, limit)
