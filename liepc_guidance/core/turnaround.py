@@ -180,8 +180,53 @@ def _overshoot(pose: Pose, moves: list[tuple], lines: list[tuple], base: float =
             return math.inf
         if move is None:
             return total
+        if move[0] == "arc" and _arc_below(x, y, psi, move, units, worst):
+            points, (x, y, psi) = _arc_end(x, y, psi, move)
+            continue
         points, (x, y, psi) = _walk((x, y, psi), [move])
         points = points[1:]
+
+
+_ARC_MARGIN = 1e-6
+"""m (and rad): the margins of :func:`_arc_below` against rounding."""
+
+
+def _arc_below(x: float, y: float, psi: float, move: tuple, units: list,
+               worst: list[float]) -> bool:
+    """True if only the last sample of the arc ``move`` from (x, y, psi) can matter.
+
+    A point of the arc at heading h is ``d(centre) + side_line side_arc rho cos(h -
+    course of the line)`` beyond a line. Where that peaks outside the arc (by more than a
+    margin), the arc's samples lie below its ends by far more than rounding: the start is
+    counted already and the last sample is taken. Where it peaks inside, the samples are
+    needed unless even the peak, ``d(centre) + rho``, is below ``max(0, worst)``.
+    """
+    rho, sweep = move[1], move[2]
+    side = 1.0 if sweep > 0 else -1.0
+    cx, cy = x - side * rho * math.sin(psi), y + side * rho * math.cos(psi)
+    for u, w in zip(units, worst, strict=True):
+        if u is None:
+            continue
+        ux, uy, bx, by, line_side = u
+        peak = math.atan2(uy, ux) + (0.0 if line_side * side > 0 else math.pi)
+        along = ((peak - psi) * side) % TWO_PI  # from the start, in the arc's direction
+        inside = along <= abs(sweep) + _ARC_MARGIN or along >= TWO_PI - _ARC_MARGIN
+        far = -line_side * (ux * (cy - by) - uy * (cx - bx)) + rho
+        if inside and far >= max(0.0, w) - _ARC_MARGIN:
+            return False
+    return True
+
+
+def _arc_end(x: float, y: float, psi: float,
+             move: tuple) -> tuple[list[tuple[float, float]], Pose]:
+    """The last sample of the arc ``move`` and the pose there, as :func:`_walk` makes them."""
+    rho, sweep = move[1], move[2]
+    side = 1.0 if sweep > 0 else -1.0
+    cx, cy = x - side * rho * math.sin(psi), y + side * rho * math.cos(psi)
+    n = max(1, math.ceil(abs(sweep) / _ARC_STEP))
+    h = psi + sweep * n / n
+    end = (cx + side * rho * math.sin(h), cy - side * rho * math.cos(h))
+    return [end], (end[0], end[1], psi + sweep)
 
 
 def _side(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
