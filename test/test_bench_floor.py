@@ -47,3 +47,11 @@ def test_flattened_lockstep_results_name_each_process():
     flat = ros_harness._flat(run)
     assert flat == {"x_real_time": 20.0, "per_step_sim_node_cpu_us": 300.0,
                     "per_step_sim_node_wakeups": 4.0, "per_step_sim_node_preempted": 1.0}
+
+
+def test_a_clock_going_backwards_is_not_a_sample():
+    first, last = [], []
+    assert ros_harness._clock_sample((1.0, 0), first, last)            # the first
+    assert not ros_harness._clock_sample((2.0, 10**9), first, last)
+    assert not ros_harness._clock_sample((3.0, 0), first, last)       # another plant's
+    assert first == [(1.0, 0)] and last == [(2.0, 10**9)]

@@ -390,10 +390,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
 
             def on_clock(msg: Clock) -> None:
                 sample = (time.perf_counter(), stamp_to_ns(msg.clock))
-                if not first:
-                    first.append(sample)
+                if _clock_sample(sample, first, last):
                     snaps.append(proc_stats.snapshot(p.pid for p in procs))
-                last[:] = [sample]
 
             sub = node.create_subscription(Clock, "/clock", on_clock, 10)
             executor = SingleThreadedExecutor()
@@ -431,6 +429,21 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
         out["stopped_early"] = tail
     return out
+
+
+def _clock_sample(sample: tuple[float, int], first: list, last: list) -> bool:
+    """Keep a (wall s, sim ns) /clock sample as the first and/or last; True if the first.
+
+    A sample older than the last is ignored: /clock is global, another run's plant in the
+    same domain (a stale process) must neither start nor prolong the measurement.
+    """
+    if last and sample[1] < last[0][1]:
+        return False
+    last[:] = [sample]
+    if first:
+        return False
+    first.append(sample)
+    return True
 
 
 def _speed(first: tuple[float, int], last: tuple[float, int], snaps: list[dict]) -> dict:
