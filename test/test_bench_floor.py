@@ -49,9 +49,10 @@ def test_flattened_lockstep_results_name_each_process():
                     "per_step_sim_node_wakeups": 4.0, "per_step_sim_node_preempted": 1.0}
 
 
-def test_a_clock_going_backwards_is_not_a_sample():
+def test_start_up_and_a_clock_going_backwards_are_not_samples():
     first, last = [], []
-    assert ros_harness._clock_sample((1.0, 0), first, last)            # the first
+    assert not ros_harness._clock_sample((0.5, 0), first, last)       # start-up: t=0
+    assert ros_harness._clock_sample((1.0, 10**8), first, last)       # the first step
     assert not ros_harness._clock_sample((2.0, 10**9), first, last)
-    assert not ros_harness._clock_sample((3.0, 0), first, last)       # another plant's
-    assert first == [(1.0, 0)] and last == [(2.0, 10**9)]
+    assert not ros_harness._clock_sample((3.0, 5 * 10**8), first, last)   # another plant's
+    assert first == [(1.0, 10**8)] and last == [(2.0, 10**9)]

@@ -363,10 +363,11 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     """Simulated s per wall s of a lockstep run of ``commands`` (``{ns}``: a namespace).
 
     The speed is taken from the plant's ``/clock`` (every 0.1 s simulated in lockstep)
-    against the wall clock between the first and the last message this process receives
-    (start-up excluded); not from ``odom``: a subscriber of every step would add a wake-up
-    per step to the loop it measures. The run ends when the first command exits, the
-    clock reaches ``sim_seconds`` or stands still for ``CLOCK_STALL_S``.
+    against the wall clock between the first message after t=0 and the last this process
+    receives (start-up excluded: :func:`_clock_sample`); not from ``odom``: a subscriber
+    of every step would add a wake-up per step to the loop it measures. The run ends when
+    the first command exits, the clock reaches ``sim_seconds`` or stands still for
+    ``CLOCK_STALL_S``.
     """
     import tempfile
 
@@ -423,7 +424,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         code = procs[0].returncode
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
-        raise RuntimeError(f"no /clock seen from {commands[0][2]} (exit {code}): {tail}")
+        raise RuntimeError(f"no /clock past t=0 seen from {commands[0][2]} (exit {code}): "
+                           f"{tail}")
     out = _speed(first[0], last[0], snaps)
     out.update({"wall_total_s": wall_total, "exit": code})
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
@@ -434,10 +436,13 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
 def _clock_sample(sample: tuple[float, int], first: list, last: list) -> bool:
     """Keep a (wall s, sim ns) /clock sample as the first and/or last; True if the first.
 
-    A sample older than the last is ignored: /clock is global, another run's plant in the
-    same domain (a stale process) must neither start nor prolong the measurement.
+    Ignored: a sample at simulated time 0 (a lockstep plant offers its initial state, with
+    a /clock, again and again until the first answer: that is start-up, the node's
+    imports and mission intake, not stepping), and a sample older than the last (/clock
+    is global: another run's plant in the same domain, a stale process, must neither
+    start nor prolong the measurement).
     """
-    if last and sample[1] < last[0][1]:
+    if sample[1] <= 0 or (last and sample[1] < last[0][1]):
         return False
     last[:] = [sample]
     if first:
