@@ -2,7 +2,7 @@
 
     python scripts/bench_floors.py [SIM_SECONDS] [RUN,RUN,...]
 
-Runs (default ``pingpong,pingpong_wait_set,pingpong_best_effort,sim_echo,bringup``), each
+Runs (default: all below), each
 ``SIM_SECONDS`` (default 60) simulated seconds, measured as ``liepc-bench --ros`` measures
 its lockstep runs (``ros_harness._lockstep_speed``: from the first ``/clock`` after t=0):
 
@@ -10,7 +10,8 @@ its lockstep runs (``ros_harness._lockstep_speed``: from the first ``/clock`` af
 * ``pingpong_wait_set``: the same with a hand-made rcl wait set instead of the executor
   (an experiment outside the house rule: what rclpy's executor costs per message);
 * ``pingpong_best_effort``: the same pair with odom and cmd best effort;
-* ``sim_echo``: sim_node (kinematic) answered by the raw echo node;
+* ``sim_pong``: sim_node (kinematic) answered by the pong (its cost above the ping's);
+* ``sim_echo``: sim_node answered by the raw echo node (``liepc-bench``'s floor);
 * ``bringup``: ``liepc-bringup --lockstep`` on the paper mission.
 
 One line per run (speed, load, CPU per simulated second), then one per process.
@@ -42,6 +43,7 @@ def runs(sim_s: float) -> dict[str, tuple[list[list[str]], bool]]:
         "pingpong_wait_set": ([[*pp, "ping", "--wait-set", *ping[4:]],
                                [*pp, "pong", "--wait-set", *pong[4:]]], False),
         "pingpong_best_effort": ([ping, pong], True),
+        "sim_pong": ([sim, pong], False),
         "sim_echo": ([sim, [py, *ros_harness.LATENCY_NODES["echo_raw"], *ns]], False),
         "bringup": ([[py, "-m", "liepc_guidance.ros.bringup", "--mission",
                       str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
