@@ -21,7 +21,7 @@ import numpy as np
 
 from liepc_guidance.processes import ProcessGroup
 from liepc_guidance.tools import scenarios
-from liepc_guidance.tools.bench import proc_stats
+from liepc_guidance.tools.bench.proc_stats import per_step, snapshot
 from sim_node.plant import Plant, PlantParams
 
 ROS_RATE = 50.0
@@ -390,13 +390,15 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
             node = rclpy.create_node("liepc_bench_lockstep_probe", namespace=ns)
 
             def on_clock(msg: Clock) -> None:
+                # (before the run's plant started: another's, see _await_no_clock)
                 sample = (time.perf_counter(), stamp_to_ns(msg.clock))
-                if _clock_sample(sample, first, last):
-                    snaps.append(proc_stats.snapshot(p.pid for p in procs))
+                if procs and _clock_sample(sample, first, last):
+                    snaps.append(snapshot(p.pid for p in procs))
 
             sub = node.create_subscription(Clock, "/clock", on_clock, 10)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
+            _await_no_clock(executor, sub)
             procs.append(_start([a.replace("{ns}", ns) for a in commands[0]], log))
             # /clock is best effort: the others (the echo that starts the run) only once the
             # plant's /clock writer is matched here (else a fast run can end unseen).
@@ -411,7 +413,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                    and not (last and time.perf_counter() - last[0][0] > CLOCK_STALL_S)):
                 executor.spin_once(timeout_sec=0.05)
             if snaps:
-                snaps.append(proc_stats.snapshot(p.pid for p in procs))
+                snaps.append(snapshot(p.pid for p in procs))
             executor.shutdown()
             node.destroy_node()
         except ExternalShutdownException:
@@ -431,6 +433,27 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
         out["stopped_early"] = tail
     return out
+
+
+FOREIGN_CLOCK_WAIT_S = 10.0
+"""Wall s a lockstep run waits for another /clock publisher in the domain to go away."""
+
+
+def _await_no_clock(executor, sub) -> None:
+    """Wait until no other process publishes /clock (a previous run shutting down).
+
+    /clock is global: a plant of another run in the domain would be measured instead.
+    Discovery first (0.5 s), then up to :data:`FOREIGN_CLOCK_WAIT_S`; RuntimeError if one
+    stays.
+    """
+    start = time.perf_counter()
+    while time.perf_counter() - start < 0.5 or (
+            sub.get_publisher_count() > 0
+            and time.perf_counter() - start < FOREIGN_CLOCK_WAIT_S):
+        executor.spin_once(timeout_sec=0.05)
+    if sub.get_publisher_count() > 0:
+        raise RuntimeError(f"another process publishes /clock in ROS domain "
+                           f"{os.environ.get('ROS_DOMAIN_ID', '0')}: lockstep not measured")
 
 
 def _clock_sample(sample: tuple[float, int], first: list, last: list) -> bool:
@@ -465,5 +488,5 @@ def _speed(first: tuple[float, int], last: tuple[float, int], snaps: list[dict])
     if len(snaps) == 2 and sim > 0:
         cpu = [sum(p.cpu_s for p in s.values()) for s in snaps]
         out["cpu_ms_per_sim_s"] = (cpu[1] - cpu[0]) * 1e3 / sim
-        out["per_step"] = proc_stats.per_step(snaps[0], snaps[1], round(sim * STEP_RATE))
+        out["per_step"] = per_step(snaps[0], snaps[1], round(sim * STEP_RATE))
     return out
