@@ -172,6 +172,15 @@ def test_ros_section_measures_the_real_nodes():
         assert v[f"latency_{node}_cpu_us_per_msg"] > 0
     assert v["lockstep_simulated_s"] > 0 and v["lockstep_x_real_time"] > 0
     assert v["lockstep_cpu_ms_per_sim_s"] > 0 and v["lockstep_floor_cpu_ms_per_sim_s"] > 0
+    # the true floor, and what each process costs per step
+    assert v["lockstep_pingpong_x_real_time"] > 0
+    for key in ("lockstep_per_step_sim_node_cpu_us", "lockstep_per_step_guidance_node_cpu_us",
+                "lockstep_pingpong_per_step_pingpong_ping_cpu_us"):
+        assert v[key] > 0, key
+    import importlib.util
+    if importlib.util.find_spec("jsbsim") is not None:   # both plants in one run
+        assert v["lockstep_jsbsim_plant"] == "jsbsim c172x"
+        assert v["lockstep_jsbsim_x_real_time"] > 0 and v["lockstep_jsbsim_floor_x_real_time"] > 0
     assert r["discovery_range"] == "LOCALHOST"
 
 
