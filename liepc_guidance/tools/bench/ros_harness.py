@@ -21,7 +21,7 @@ import numpy as np
 
 from liepc_guidance.processes import ProcessGroup
 from liepc_guidance.tools import scenarios
-from liepc_guidance.tools.bench import proc_stats
+from liepc_guidance.tools.bench.proc_stats import per_step, snapshot
 from sim_node.plant import Plant, PlantParams
 
 ROS_RATE = 50.0
@@ -363,10 +363,11 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     """Simulated s per wall s of a lockstep run of ``commands`` (``{ns}``: a namespace).
 
     The speed is taken from the plant's ``/clock`` (every 0.1 s simulated in lockstep)
-    against the wall clock between the first and the last message this process receives
-    (start-up excluded); not from ``odom``: a subscriber of every step would add a wake-up
-    per step to the loop it measures. The run ends when the first command exits, the
-    clock reaches ``sim_seconds`` or stands still for ``CLOCK_STALL_S``.
+    against the wall clock between the first message after t=0 and the last this process
+    receives (start-up excluded: :func:`_clock_sample`); not from ``odom``: a subscriber
+    of every step would add a wake-up per step to the loop it measures. The run ends when
+    the first command exits, the clock reaches ``sim_seconds`` or stands still for
+    ``CLOCK_STALL_S``.
     """
     import tempfile
 
@@ -389,15 +390,15 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
             node = rclpy.create_node("liepc_bench_lockstep_probe", namespace=ns)
 
             def on_clock(msg: Clock) -> None:
+                # (before the run's plant started: another's, see _await_no_clock)
                 sample = (time.perf_counter(), stamp_to_ns(msg.clock))
-                if not first:
-                    first.append(sample)
-                    snaps.append(proc_stats.snapshot(p.pid for p in procs))
-                last[:] = [sample]
+                if procs and _clock_sample(sample, first, last):
+                    snaps.append(snapshot(p.pid for p in procs))
 
             sub = node.create_subscription(Clock, "/clock", on_clock, 10)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
+            _await_no_clock(executor, sub)
             procs.append(_start([a.replace("{ns}", ns) for a in commands[0]], log))
             # /clock is best effort: the others (the echo that starts the run) only once the
             # plant's /clock writer is matched here (else a fast run can end unseen).
@@ -412,7 +413,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                    and not (last and time.perf_counter() - last[0][0] > CLOCK_STALL_S)):
                 executor.spin_once(timeout_sec=0.05)
             if snaps:
-                snaps.append(proc_stats.snapshot(p.pid for p in procs))
+                snaps.append(snapshot(p.pid for p in procs))
             executor.shutdown()
             node.destroy_node()
         except ExternalShutdownException:
@@ -425,12 +426,52 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         code = procs[0].returncode
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
-        raise RuntimeError(f"no /clock seen from {commands[0][2]} (exit {code}): {tail}")
+        raise RuntimeError(f"no /clock past t=0 seen from {commands[0][2]} (exit {code}): "
+                           f"{tail}")
     out = _speed(first[0], last[0], snaps)
     out.update({"wall_total_s": wall_total, "exit": code})
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
         out["stopped_early"] = tail
     return out
+
+
+FOREIGN_CLOCK_WAIT_S = 10.0
+"""Wall s a lockstep run waits for another /clock publisher in the domain to go away."""
+
+
+def _await_no_clock(executor, sub) -> None:
+    """Wait until no other process publishes /clock (a previous run shutting down).
+
+    /clock is global: a plant of another run in the domain would be measured instead.
+    Discovery first (0.5 s), then up to :data:`FOREIGN_CLOCK_WAIT_S`; RuntimeError if one
+    stays.
+    """
+    start = time.perf_counter()
+    while time.perf_counter() - start < 0.5 or (
+            sub.get_publisher_count() > 0
+            and time.perf_counter() - start < FOREIGN_CLOCK_WAIT_S):
+        executor.spin_once(timeout_sec=0.05)
+    if sub.get_publisher_count() > 0:
+        raise RuntimeError(f"another process publishes /clock in ROS domain "
+                           f"{os.environ.get('ROS_DOMAIN_ID', '0')}: lockstep not measured")
+
+
+def _clock_sample(sample: tuple[float, int], first: list, last: list) -> bool:
+    """Keep a (wall s, sim ns) /clock sample as the first and/or last; True if the first.
+
+    Ignored: a sample at simulated time 0 (a lockstep plant offers its initial state, with
+    a /clock, again and again until the first answer: that is start-up, the node's
+    imports and mission intake, not stepping), and a sample older than the last (/clock
+    is global: another run's plant in the same domain, a stale process, must neither
+    start nor prolong the measurement).
+    """
+    if sample[1] <= 0 or (last and sample[1] < last[0][1]):
+        return False
+    last[:] = [sample]
+    if first:
+        return False
+    first.append(sample)
+    return True
 
 
 def _speed(first: tuple[float, int], last: tuple[float, int], snaps: list[dict]) -> dict:
@@ -447,5 +488,5 @@ def _speed(first: tuple[float, int], last: tuple[float, int], snaps: list[dict])
     if len(snaps) == 2 and sim > 0:
         cpu = [sum(p.cpu_s for p in s.values()) for s in snaps]
         out["cpu_ms_per_sim_s"] = (cpu[1] - cpu[0]) * 1e3 / sim
-        out["per_step"] = proc_stats.per_step(snaps[0], snaps[1], round(sim * STEP_RATE))
+        out["per_step"] = per_step(snaps[0], snaps[1], round(sim * STEP_RATE))
     return out
