@@ -12,6 +12,33 @@ import json
 import os
 from typing import Protocol
 
+from liepc_guidance.core.status import MissionStatus
+
+Resume = tuple[int, int, bool]
+"""(leg, waypoint, completed) where an accepted mission starts."""
+
+
+def resume_of(hint: MissionStatus) -> Resume:
+    """Where a mission starts after a status (a latched one) that reports its progress."""
+    completed = hint.state == "completed"
+    return (0 if completed else hint.leg, max(hint.waypoint, 0), completed)
+
+
+def progress_record(status: MissionStatus, document: bytes) -> dict:
+    """The record saved after ``status`` of the mission ``document`` (JSON-able)."""
+    return {"mission_id": status.mission_id, "document": document.decode("utf-8"),
+            "leg": status.leg, "waypoint": status.waypoint,
+            "legs_completed": status.legs_completed, "completed": status.state == "completed"}
+
+
+def read_record(data: dict) -> tuple[bytes, Resume]:
+    """The document and resume point of a loaded record.
+
+    Raises KeyError, ValueError, TypeError or AttributeError when it is not a record.
+    """
+    document = data["document"].encode("utf-8")
+    return document, (int(data["leg"]), max(int(data["waypoint"]), 0), bool(data["completed"]))
+
 
 class ResumeStore(Protocol):
     """Persistence of the progress (a file in the node)."""

@@ -20,16 +20,25 @@ from collections.abc import Callable
 from dataclasses import replace
 
 from liepc_guidance.core.events import Event
-from liepc_guidance.core.guidance import Guidance, level_rate
-from liepc_guidance.core.mission import (
-    Geofence,
-    LoiterLeg,
-    Mission,
-    MissionError,
-    mission_id,
+from liepc_guidance.core.failsafe import (
+    FenceChange,
+    FenceReturn,
+    airborne,
+    hold_guidance,
+    safe_command,
 )
+from liepc_guidance.core.guidance import Guidance
+from liepc_guidance.core.mission import Mission, MissionError, mission_id
 from liepc_guidance.core.odometry_gate import OdometryGate, Rejection, Sample
-from liepc_guidance.core.resume import FileResumeStore, ResumeStore
+from liepc_guidance.core.progress import Mode, progress_status, reports_progress, stale_reason
+from liepc_guidance.core.resume import (
+    FileResumeStore,
+    Resume,
+    ResumeStore,
+    progress_record,
+    read_record,
+    resume_of,
+)
 from liepc_guidance.core.route import RouteGeometry, RouteRequest
 from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.core.supervisor_io import (
@@ -43,14 +52,6 @@ from liepc_guidance.core.supervisor_io import (
     parse_result,
 )
 from liepc_guidance.core.types import AircraftState, GuidanceConfig, GuidanceOutput
-
-Resume = tuple[int, int, bool]
-"""(leg, waypoint, completed) where an accepted mission starts."""
-
-
-def _resume_of(hint: MissionStatus) -> Resume:
-    completed = hint.state == "completed"
-    return (0 if completed else hint.leg, max(hint.waypoint, 0), completed)
 
 
 class MissionSupervisor:
@@ -106,10 +107,7 @@ class MissionSupervisor:
         self._hold: Guidance | None = None
         self._starting = False
         self._first_ns: int | None = None
-        # Geofence return.
-        self._outside = False
-        self._return: Guidance | None = None
-        self._inside_since: float | None = None
+        self.fence = FenceReturn()
         self._out = Outputs()
 
     @property
@@ -147,8 +145,7 @@ class MissionSupervisor:
             data = self.store.load()
             if data is None:
                 return
-            document = data["document"].encode("utf-8")
-            resume = (int(data["leg"]), max(int(data["waypoint"]), 0), bool(data["completed"]))
+            document, resume = read_record(data)
         except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
             self.counters["resume_file_errors"] += 1
             self.log(logging.WARNING, f"ignoring unreadable resume file: {exc}")
@@ -232,9 +229,9 @@ class MissionSupervisor:
         elif self._restart_leg:
             self._restart_leg = False
             self._restart_current(t, state)
-            self._outside, self._return = False, None  # a return loiter restarts too
+            self.fence.clear()   # a return loiter restarts too
         self._check_fence(t, state)
-        guidance = self._return if self._outside else self.guidance
+        guidance = self.fence.guidance if self.fence.outside else self.guidance
         out = None if guidance.awaiting_route else self._step(guidance, t, state)
         if guidance.awaiting_route:   # its route is being built elsewhere: hold
             if out is not None:       # this step began that leg
@@ -245,7 +242,7 @@ class MissionSupervisor:
         self._answered = True
         self._out.command = Command(self._last_ns, out.bank, out.gamma_rate, out)
         self.counters["commands_published"] += 1
-        if not self._outside:
+        if not self.fence.outside:
             self._track_progress(out)
 
     def _step(self, guidance: Guidance, t: float, state: AircraftState) -> GuidanceOutput:
@@ -266,33 +263,19 @@ class MissionSupervisor:
                 self._emit(self._progress_status("hold command" if why else "guidance law back"))
         return guidance.hold_output(state) if why else out
 
-    def _airborne(self, state: AircraftState) -> bool:
-        """Flying: time moves on and the twist says at least half the airspeed.
-
-        Time must move: a lockstep plant offering its initial state again and again waits
-        for a mission, and answering it with a hold would start it before the mission.
-        """
-        if self._first_ns is None or self._last_ns == self._first_ns:
-            return False
-        v = state.ground_velocity
-        speed = self.settings.config.params.speed
-        return v is not None and float(math.hypot(v[0], v[1])) >= 0.5 * speed
-
     def _hold_step(self, t: float, state: AircraftState) -> None:
         """Loiter about where the aircraft was (no mission, or a route being built)."""
         if self._hold is None:
             building = self.guidance.awaiting_route
-            if not (building or (self.settings.idle_hold and self._airborne(state))):
+            flying = airborne(state, self.settings.config.params.speed, self._first_ns,
+                              self._last_ns)
+            if not (building or (self.settings.idle_hold and flying)):
                 return
-            radius = max(self.settings.hold_radius,
-                         2.0 * self.settings.config.params.min_turn_radius)
-            x, y, z = (float(v) for v in state.full[:3])
-            leg = LoiterLeg(pattern="circle", center=(x, y), radius=radius, altitude=z)
-            self._hold = Guidance(self.settings.config)
-            self._hold.start(Mission(legs=[leg], name="hold"), t, state)
+            self._hold, radius = hold_guidance(self.settings, t, state)
             why = ("building the route" if building
                    else "no mission: loiter about the current position")
             if not building:
+                x, y = (float(v) for v in state.full[:2])
                 self.counters["idle_holds"] += 1
                 self.log(logging.WARNING, f"{why} ({x:.0f}, {y:.0f}) m, radius {radius:.0f} m")
                 self._out.statuses.append(MissionStatus(
@@ -342,11 +325,8 @@ class MissionSupervisor:
         return self._take()
 
     def _safe_command(self, elapsed: float) -> None:
-        """Wings level, gamma rate toward level flight, from the last known gamma."""
-        level_time = self.settings.config.level_time
-        gamma = float(self._state.full[4]) * math.exp(-elapsed / level_time)
-        self._out.command = Command(self._last_ns + int(elapsed * 1e9), 0.0,
-                                    level_rate(gamma, self.settings.config.params, level_time))
+        self._out.command = safe_command(self.settings.config, self._state, self._last_ns,
+                                         elapsed)
         self.counters["safe_commands_published"] += 1
 
     def _leave_stale(self) -> None:
@@ -377,42 +357,17 @@ class MissionSupervisor:
         g.start(self._mission, t, state, leg_index=g.leg_index,
                 waypoint_index=max(g.waypoint_index, 0))
 
-    def _state_name(self, done: bool) -> str:
-        if self.stale:
-            return "stale_odometry"
-        if self._outside:
-            return "outside_fence"
-        if self._hold_reason or self.guidance.awaiting_route:
-            return "hold"
-        if self._pending:
-            return "accepted"
-        return "completed" if done else "active"
-
     def _progress_status(self, event: Event | str = "") -> MissionStatus:
         """The progress status; ``event`` is a mission event or a free-text note."""
-        g, m = self.guidance, self._mission
-        done = g.done and g.mission is not None
-        state = self._state_name(done)
-        return replace(self.status, state=state, leg=len(m.legs) - 1 if done else g.leg_index,
-                       waypoint=-1 if done else g.waypoint_index,
-                       legs_completed=len(m.legs) if done else g.leg_index,
-                       waypoints_completed=max(g.waypoint_index, 0) if not done else 0,
-                       event=str(event),
-                       mission_event=event if isinstance(event, Event) else None,
-                       message=f"{m.name or 'mission'}: {state}",
-                       reason=(self.status.reason if state == "outside_fence"
-                               else self._stale_reason() if state == "stale_odometry"
-                               else self._hold_reason))
-
-    def _stale_reason(self) -> str:
-        """Why odometry is stale: always says so, and names the gate's latest refusal."""
-        why = f"no valid odometry for {self.settings.stale_timeout:g} s"
-        return f"{why} (last refused: {self._last_rejection})" if self._last_rejection else why
+        mode = Mode(stale=self.stale, outside=self.fence.outside,
+                    hold=bool(self._hold_reason) or self.guidance.awaiting_route,
+                    pending=self._pending, fence_reason=self.status.reason,
+                    stale_reason=stale_reason(self.settings.stale_timeout, self._last_rejection),
+                    hold_reason=self._hold_reason)
+        return progress_status(self.status, self.guidance, self._mission, mode, event)
 
     def _track_progress(self, out: GuidanceOutput) -> None:
-        s = self.status
-        if (out.events or out.leg_index != s.leg or out.waypoint_index != s.waypoint
-                or (out.done and s.state != "completed")):
+        if reports_progress(out, self.status):
             # One status per event: a waypoint reached and its leg completed in the same
             # update are two events an operator (and the bag analysis) must both see.
             for event in out.events or [""]:
@@ -420,37 +375,15 @@ class MissionSupervisor:
 
     # -- geofence -----------------------------------------------------------------------------
     def _check_fence(self, t: float, state: AircraftState) -> None:
-        fence = self.settings.fence
-        if fence is None:
-            return
-        x, y, z = (float(v) for v in state.full[:3])
-        why = (fence.horizontal_violation(x, y) if self.settings.config.model == "planar"
-               else fence.violation(x, y, z))
-        if why and not self._outside:
-            self._enter_return(t, state, fence, why)
-        elif self._outside and why:
-            self._inside_since = None
-        elif self._outside:
-            self._inside_since = self._inside_since if self._inside_since is not None else t
-            if t - self._inside_since >= self.settings.resume_delay:
-                self._outside, self._return = False, None
-                self._restart_current(t, state)
-                self._emit(self._progress_status("back inside the fence: resuming"))
-
-    def _enter_return(self, t: float, state: AircraftState, fence: Geofence, why: str) -> None:
-        self.counters["fence_exits"] += 1
-        self.log(logging.WARNING, f"outside the geofence ({why}): returning toward home")
-        z = float(state.full[2])
-        low, high = fence.altitude_min, fence.altitude_max
-        margin = min(50.0, (high - low) / 4.0)
-        altitude = min(max(z, low + margin), high - margin)
-        leg = LoiterLeg(pattern="circle", center=fence.home, radius=self.settings.return_radius,
-                        altitude=altitude)
-        self._return = Guidance(self.settings.config)
-        self._return.start(Mission(legs=[leg], name="fence_return"), t, state)
-        self._outside, self._inside_since = True, None
-        self.status = replace(self.status, reason=why)
-        self._emit(self._progress_status("outside the geofence: return to home"))
+        change, why = self.fence.update(self.settings, t, state)
+        if change is FenceChange.EXITED:
+            self.counters["fence_exits"] += 1
+            self.log(logging.WARNING, f"outside the geofence ({why}): returning toward home")
+            self.status = replace(self.status, reason=why)
+            self._emit(self._progress_status("outside the geofence: return to home"))
+        elif change is FenceChange.BACK_INSIDE:
+            self._restart_current(t, state)
+            self._emit(self._progress_status("back inside the fence: resuming"))
 
     # -- missions -----------------------------------------------------------------------------
     def reject(self, mid: str, reason: str) -> Outputs:
@@ -509,9 +442,10 @@ class MissionSupervisor:
             return
         self.counters["missions_accepted"] += 1
         hint = self._hints.get(mid)
-        self._resume = resume or (_resume_of(hint) if hint else (0, 0, False))
+        self._resume = resume or (resume_of(hint) if hint else (0, 0, False))
         self._mission, self._doc, self._pending = mission, document, True
-        self._outside, self._return, self._restart_leg = False, None, False
+        self.fence.clear()
+        self._restart_leg = False
         self._hold, self._starting, self._hold_reason = None, False, ""
         self.guidance = self._new_guidance(self.settings.config)
         self.status = MissionStatus(mission_id=mid, name=mission.name)
@@ -541,7 +475,7 @@ class MissionSupervisor:
                 and not self._resume[2] and (st.leg, max(st.waypoint, 0)) > self._resume[:2]):
             # The latched mission arrived before its latched progress and waits for
             # odometry: start it where the progress says (arrival order is arbitrary).
-            self._resume = _resume_of(st)
+            self._resume = resume_of(st)
         if (ours and not self._pending and self._state is not None
                 and st.progress > self.status.progress):
             g = self.guidance
@@ -565,12 +499,8 @@ class MissionSupervisor:
     def _save_progress(self) -> None:
         if self.store is None or self._mission is None:
             return
-        s = self.status
-        record = {"mission_id": s.mission_id, "document": self._doc.decode("utf-8"),
-                  "leg": s.leg, "waypoint": s.waypoint, "legs_completed": s.legs_completed,
-                  "completed": s.state == "completed"}
         try:
-            self.store.save(record)
+            self.store.save(progress_record(self.status, self._doc))
         except OSError as exc:
             self.counters["resume_file_errors"] += 1
             self.log(logging.WARNING, f"cannot write the resume file: {exc}", 10.0, "resume")
@@ -614,7 +544,6 @@ class MissionSupervisor:
             elif g.done and g.mission is not None:
                 guidance.mission, guidance.done = mission, True
         self.guidance = guidance
-        if self._outside:
-            self._outside, self._return = False, None  # re-evaluated at the next step
+        self.fence.clear()   # outside or not: re-evaluated at the next step
         return ""
 
