@@ -383,10 +383,11 @@ def test_resume_file_round_trip_and_completed_mission(tmp_path):
     first.send(DOC)
     first.odom(state())
     first.odom(state(3000.0, 0.0, 0.0, 1.57))           # waypoint 0 reached
-    saved = json.loads(path.read_text())
+    saved = json.loads(path.read_text())                # the progress: no document
     assert (saved["mission_id"], saved["leg"], saved["waypoint"], saved["completed"]) == (
-        MID, 0, 1, False)
-    assert saved["document"].encode() == DOC
+        MID, 0, 1, False) and "document" not in saved
+    mission = json.loads((tmp_path / "progress.mission.json").read_text())
+    assert mission["document"].encode() == DOC and mission["mission_id"] == MID
     second = Flight(SupervisorSettings(resume_file=str(path)))   # a restarted node
     assert [s.state for s in second.statuses] == ["accepted", "accepted"]
     assert second.statuses[0].event == "from resume file"
@@ -417,7 +418,10 @@ def test_a_resume_store_that_cannot_write_is_counted_and_commands_go_on():
         def load(self):
             return None
 
-        def save(self, record):
+        def save_mission(self, mid, document):
+            raise OSError("disk full")
+
+        def save_progress(self, record):
             raise OSError("disk full")
 
     f = Flight(store=Broken())
@@ -429,10 +433,13 @@ def test_a_resume_store_that_cannot_write_is_counted_and_commands_go_on():
 def test_file_store_replaces_atomically(tmp_path):
     store = FileResumeStore(str(tmp_path / "p.json"))
     assert store.load() is None
-    store.save({"a": 1})
-    store.save({"a": 2})
-    assert store.load() == {"a": 2}
+    store.save_mission(MID, DOC)
+    store.save_progress({"mission_id": MID, "leg": 0, "waypoint": 1, "completed": False})
+    store.save_progress({"mission_id": MID, "leg": 0, "waypoint": 2, "completed": False})
+    assert store.load() == {"mission_id": MID, "leg": 0, "waypoint": 2, "completed": False,
+                            "document": DOC.decode()}
     assert not (tmp_path / "p.json.tmp").exists()
+    assert not (tmp_path / "p.mission.json.tmp").exists()
 
 
 # -- geofence ------------------------------------------------------------------------------------

@@ -35,6 +35,7 @@ from liepc_guidance.core.resume import (
     FileResumeStore,
     Resume,
     ResumeStore,
+    ResumeWrite,
     progress_record,
     read_record,
     resume_of,
@@ -67,8 +68,13 @@ class MissionSupervisor:
 
     def __init__(self, settings: SupervisorSettings, log: Log = _no_log,
                  store: ResumeStore | None = None,
-                 route_builder: Callable[[RouteRequest], None] | None = None) -> None:
+                 route_builder: Callable[[RouteRequest], None] | None = None,
+                 deferred_writes: bool = False) -> None:
         """Idle supervisor; ``store`` defaults to the settings' resume file (if any).
+
+        ``deferred_writes``: each call returns what to persist (:attr:`Outputs.saves`) and
+        the caller hands it to :meth:`write` after releasing its lock (the node); without,
+        the call writes it itself before it returns.
 
         ``route_builder`` (optional) builds routes elsewhere (the node: in its worker
         process): a route leg's start, restart or replan; the geometry comes back via
@@ -79,6 +85,7 @@ class MissionSupervisor:
         self.store = store if store is not None else (
             FileResumeStore(settings.resume_file) if settings.resume_file else None)
         self.route_builder = route_builder
+        self.deferred_writes = deferred_writes
         self.guidance = self._new_guidance(settings.config)
         self.gate = OdometryGate(settings.gate)
         self.counters = dict.fromkeys(COUNTERS, 0)
@@ -129,6 +136,8 @@ class MissionSupervisor:
     def _take(self) -> Outputs:
         out, self._out = self._out, Outputs()   # statuses stamped with their (last) update:
         out.statuses = [replace(s, stamp_ns=self._last_ns or 0) for s in out.statuses]
+        if not self.deferred_writes:
+            self.write(out.saves)
         return out
 
     # -- start-up -----------------------------------------------------------------------------
@@ -452,6 +461,8 @@ class MissionSupervisor:
         self.log(logging.INFO, f"mission {mid} ({mission.name or 'unnamed'}, "
                                f"{len(mission.legs)} legs) accepted from {source}")
         self._out.active = document
+        if self.store is not None:   # before its first progress (resume.py: the pair)
+            self._out.saves = ResumeWrite(mission=(mid, document))
         self._emit(replace(self.status, state="accepted", event=f"from {source}",
                            message=f"{mission.name or 'mission'}: accepted"))
         # Start now from the latest odometry if it is fresh or still unanswered (a
@@ -492,16 +503,33 @@ class MissionSupervisor:
         # The event belongs to this one message: later statuses built from the stored one
         # must not repeat it.
         self.status = replace(status, mission_event=None)
-        # Persist first: progress that was published must survive a crash right after.
+        # Persisted before it is published (Outputs.saves): progress that was published
+        # must survive a crash right after.
         self._save_progress()
         self._out.statuses.append(status)
 
     def _save_progress(self) -> None:
         if self.store is None or self._mission is None:
             return
+        if self._out.saves is None:
+            self._out.saves = ResumeWrite()
+        self._out.saves.progress = progress_record(self.status)   # the call's latest wins
+
+    def write(self, saves: ResumeWrite | None) -> None:
+        """Persist what a call asked to (its :attr:`Outputs.saves`), in call order.
+
+        With ``deferred_writes`` the caller's job, on one thread, outside its lock and
+        before it publishes that call's statuses. Touches only the store, the log and the
+        ``resume_file_errors`` counter (no other call changes those after :meth:`start`).
+        """
+        if saves is None or self.store is None:
+            return
         try:
-            self.store.save(progress_record(self.status, self._doc))
-        except OSError as exc:
+            if saves.mission is not None:
+                self.store.save_mission(*saves.mission)
+            if saves.progress is not None:
+                self.store.save_progress(saves.progress)
+        except OSError as exc:   # a progress without its mission would be ignored anyway
             self.counters["resume_file_errors"] += 1
             self.log(logging.WARNING, f"cannot write the resume file: {exc}", 10.0, "resume")
 

@@ -21,6 +21,7 @@ from liepc_guidance.core.mission import (
     parse_mission,
 )
 from liepc_guidance.core.odometry_gate import GateParams
+from liepc_guidance.core.resume import ResumeWrite
 from liepc_guidance.core.status import MissionStatus
 from liepc_guidance.core.types import GuidanceConfig, GuidanceOutput
 
@@ -119,6 +120,8 @@ class Outputs:
     """A newly accepted document, for ``mission/active``."""
     statuses: list[MissionStatus] = field(default_factory=list)
     command: Command | None = None
+    saves: ResumeWrite | None = None
+    """What to persist (the resume file), before the statuses are published."""
 
 
 class Log(Protocol):

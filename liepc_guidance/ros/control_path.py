@@ -16,8 +16,9 @@ Hand-offs, both ways without waiting on the other executor:
   timers, missions, parameter changes; under the GIL the two threads never run Python at
   the same time anyway, so the lock adds no waiting the single-threaded node did not have);
 * what a step returns besides the command (mission status, the active mission) is handed to
-  the guidance node's thread by ``hand_off`` (a queue and a guard condition): building and
-  publishing those messages is off the control path.
+  the guidance node's thread by ``hand_off`` (a queue and a guard condition, filled under
+  ``lock`` so in call order): building and publishing those messages, and writing the
+  resume file (``Outputs.saves``), is off the control path.
 """
 
 from __future__ import annotations
@@ -100,12 +101,13 @@ class ControlPath(LeanNode):
                     self.publish_command(out.command)
                 if self._position is not None:   # the track: after the command, it can wait
                     self._on_position(*self._position)
+                if out is not None and (out.active is not None or out.statuses):
+                    # Under the lock (a queue put): in call order with the node's own calls,
+                    # so their resume file writes are too (the latest progress wins).
+                    self._hand_off(out)
         except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
             self._log(logging.ERROR, f"odometry callback failed: {exc!r}", 2.0,
                       "odometry callback")
-            return
-        if out is not None and (out.active is not None or out.statuses):
-            self._hand_off(out)
 
     def _odometry(self, raw: bytes, info: dict) -> Outputs | None:
         sup = self.sup

@@ -83,8 +83,9 @@ class GuidanceNode(Node):
         values = node_params.declare(self)
         if values["resume_file"] == "auto":
             values["resume_file"] = self._state_file()
+        # The resume file is written on this node's thread, off the lock (_publish_handed).
         self.sup = MissionSupervisor(node_params.settings_from(values), log=self._log,
-                                     route_builder=self._build_elsewhere)
+                                     route_builder=self._build_elsewhere, deferred_writes=True)
         self._sim_clock = bool(self.get_parameter("use_sim_time").value)
         # The supervisor is called from this node's thread and the control path's: one
         # call at a time (control_path.py says why that never waits long).
@@ -203,12 +204,15 @@ class GuidanceNode(Node):
         self._handed_gc.trigger()
 
     def _publish_handed(self) -> None:
-        """Publish the outputs other than commands, in the order they were made."""
+        """Persist, then publish the outputs other than commands, in the order they were made."""
         while True:
             try:
                 out = self._handed.get_nowait()
             except queue.Empty:
                 return
+            # The resume file, off the supervisor's lock (the control path never waits for
+            # it) and before the statuses: a published progress survives a crash right after.
+            self.sup.write(out.saves)
             if out.active is not None:
                 self._active_pub.publish(String(data=out.active.decode("utf-8")))
                 mission = self.sup.mission
@@ -248,8 +252,9 @@ class GuidanceNode(Node):
                 out = call(*args)
                 if out is not None and out.command is not None:
                     self.control.publish_command(out.command)   # in order with the control path
+                if out is not None:   # in call order with the control path's (the resume file)
+                    self._handed.put(out)
             if out is not None:
-                self._handed.put(out)   # after the control path's earlier outputs: in order
                 self._publish_handed()
         except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
             self._log(logging.ERROR, f"{what} failed: {exc!r}", 2.0, what)
