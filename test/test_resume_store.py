@@ -197,3 +197,27 @@ def test_a_mission_file_that_does_not_match_its_id_is_refused(tmp_path):
     assert any(level == logging.WARNING and "does not match" in text for level, text in f.log)
     assert mission_path("/x/node.json") == "/x/node.mission.json"
     assert mission_path("/x/node") == "/x/node.mission.json"
+
+
+def test_a_mission_write_that_failed_is_retried_and_no_progress_written_meanwhile(tmp_path):
+    class Flaky(FileResumeStore):
+        fail = True
+
+        def save_mission(self, mid, document):
+            if self.fail:
+                raise OSError("disk full")
+            super().save_mission(mid, document)
+
+    path = tmp_path / "p.json"
+    store = Flaky(str(path))
+    f = Flight(store=store)
+    f.send(DOC)
+    f.odom(state())
+    f.odom(state(3000.0, 0.0, 0.0, 1.57))               # waypoint 1: progress not written
+    assert not path.exists() and f.sup.counters["resume_file_errors"] == 3
+    store.fail = False
+    f.odom(state(3000.0, 100.0, 0.0, 1.57))             # no status: nothing written yet
+    assert not path.exists()
+    f.sup.on_wall_tick(f.wall + 1.0)                    # a status: the mission, its progress
+    assert store.load()["mission_id"] == MID and store.load()["waypoint"] == 1
+    assert f.sup.counters["resume_file_errors"] == 3

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -78,6 +79,34 @@ class ResumeStore(Protocol):
 
     def save_progress(self, record: dict) -> None:
         """Replace the saved progress (atomically); OSError on failure."""
+
+
+class ResumeWriter:
+    """Writes :class:`ResumeWrite` values to a store in order, on one thread.
+
+    A mission that could not be written is tried again before every later write, and no
+    progress is written meanwhile: the records on disk stay the last consistent pair (the
+    earlier mission and its progress) rather than a progress the mission file does not
+    have. ``on_error`` gets every OSError (the write of that call is then over).
+    """
+
+    def __init__(self, store: ResumeStore, on_error: Callable[[OSError], None]) -> None:
+        """Write to ``store``; report failures to ``on_error``."""
+        self.store, self.on_error = store, on_error
+        self._unsaved: tuple[str, bytes] | None = None   # a mission still to write
+
+    def write(self, saves: ResumeWrite) -> None:
+        """The call's mission (if any, or one still unsaved), then its progress."""
+        if saves.mission is not None:
+            self._unsaved = saves.mission
+        try:
+            if self._unsaved is not None:
+                self.store.save_mission(*self._unsaved)
+                self._unsaved = None
+            if saves.progress is not None:
+                self.store.save_progress(saves.progress)
+        except OSError as exc:
+            self.on_error(exc)
 
 
 def mission_path(path: str) -> str:

@@ -36,6 +36,7 @@ from liepc_guidance.core.resume import (
     Resume,
     ResumeStore,
     ResumeWrite,
+    ResumeWriter,
     progress_record,
     read_record,
     resume_of,
@@ -86,6 +87,7 @@ class MissionSupervisor:
             FileResumeStore(settings.resume_file) if settings.resume_file else None)
         self.route_builder = route_builder
         self.deferred_writes = deferred_writes
+        self._writer = ResumeWriter(self.store, self._write_failed) if self.store else None
         self.guidance = self._new_guidance(settings.config)
         self.gate = OdometryGate(settings.gate)
         self.counters = dict.fromkeys(COUNTERS, 0)
@@ -522,16 +524,12 @@ class MissionSupervisor:
         before it publishes that call's statuses. Touches only the store, the log and the
         ``resume_file_errors`` counter (no other call changes those after :meth:`start`).
         """
-        if saves is None or self.store is None:
-            return
-        try:
-            if saves.mission is not None:
-                self.store.save_mission(*saves.mission)
-            if saves.progress is not None:
-                self.store.save_progress(saves.progress)
-        except OSError as exc:   # a progress without its mission would be ignored anyway
-            self.counters["resume_file_errors"] += 1
-            self.log(logging.WARNING, f"cannot write the resume file: {exc}", 10.0, "resume")
+        if saves is not None and self._writer is not None:
+            self._writer.write(saves)
+
+    def _write_failed(self, exc: OSError) -> None:
+        self.counters["resume_file_errors"] += 1
+        self.log(logging.WARNING, f"cannot write the resume file: {exc}", 10.0, "resume")
 
     # -- run-time parameters ------------------------------------------------------------------
     def change_settings(self, new: SupervisorSettings) -> str:
