@@ -64,7 +64,8 @@ class MissionSupervisor:
     :meth:`on_wall_tick` (stale checks), :meth:`on_status` (latched history),
     :meth:`duplicate` / :func:`parse_result` / :meth:`on_parsed` (missions; or
     :meth:`on_document` for all three at once), :meth:`change_settings`. Each returns the
-    :class:`Outputs` to publish.
+    :class:`Outputs` to publish (with ``deferred_writes``: hand its ``saves`` to
+    :meth:`write` first).
     """
 
     def __init__(self, settings: SupervisorSettings, log: Log = _no_log,
@@ -87,7 +88,8 @@ class MissionSupervisor:
             FileResumeStore(settings.resume_file) if settings.resume_file else None)
         self.route_builder = route_builder
         self.deferred_writes = deferred_writes
-        self._writer = ResumeWriter(self.store, self._write_failed) if self.store else None
+        self._writer = (ResumeWriter(self.store, self._write_failed)
+                        if self.store is not None else None)
         self.guidance = self._new_guidance(settings.config)
         self.gate = OdometryGate(settings.gate)
         self.counters = dict.fromkeys(COUNTERS, 0)
