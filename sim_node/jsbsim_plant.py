@@ -74,6 +74,10 @@ class InnerLoopGains:
     ki_v: float
     k_climb: float
     k_turn: float
+    k_n: float = 0.0
+    """Load-factor feed-forward, rad of pitch per g (about the angle of attack one more g
+    needs): ``q_des += k_n d(cos(gamma)/cos(phi))/dt``, so a roll-in builds its load factor
+    with the roll instead of after the flight path has sagged. Optional (0 = off)."""
 
 
 @dataclass(frozen=True)
@@ -123,12 +127,16 @@ class JSBSimModel:
                    gains=_gains(raw.get("gains"), f"{where}.gains"))
 
 
+_OPTIONAL_GAINS = {"k_n": 0.0}
+"""Gains an airframe file may leave out, with their defaults."""
+
+
 def _gains(raw: Any, where: str) -> InnerLoopGains:
     """The ``gains`` mapping as :class:`InnerLoopGains`; AirframeError names the bad one."""
     if not isinstance(raw, dict):
         raise AirframeError(f"{where} is missing (a mapping)")
     names = list(InnerLoopGains.__dataclass_fields__)
-    missing = [n for n in names if n not in raw]
+    missing = [n for n in names if n not in raw and n not in _OPTIONAL_GAINS]
     if missing:
         raise AirframeError(f"{where}: missing {missing}")
     extra = sorted(set(raw) - set(names))
@@ -136,7 +144,7 @@ def _gains(raw: Any, where: str) -> InnerLoopGains:
         raise AirframeError(f"{where}: unknown {extra}")
     values = {}
     for n in names:
-        v = raw[n]
+        v = raw.get(n, _OPTIONAL_GAINS.get(n))
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise AirframeError(f"{where}.{n}: needs a finite number, got {v!r}")
         values[n] = float(v)
@@ -331,7 +339,7 @@ class JSBSimPlant:
         rate_ff = gamma_rate_c if abs(self._gamma_c) < a.gamma_max else 0.0
         rate_des = rate_ff + k.k_gamma * (self._gamma_c - gamma)
         q_des = (g / v * (math.cos(gamma) / cphi - math.cos(theta) * cphi)
-                 + rate_des / cphi)
+                 + rate_des / cphi + k.k_n * self._load_factor_rate(phi, theta, gamma, cphi))
         q_des = min(max(q_des, -k.q_max), k.q_max)
         e_q = q_des - get["q"]()
         elev = self.trim["elev"] - (k.k_q * e_q + k.ki_q * self._i_q + k.k_ff * q_des)
@@ -350,6 +358,19 @@ class JSBSimPlant:
         out["thr"](min(max(thr, 0.0), 1.0))
         if not self._fdm.run():
             raise PlantError(f"airframe {a.name}: JSBSim stopped at t={self.t:.3f} s")
+
+    def _load_factor_rate(self, phi: float, theta: float, gamma: float, cphi: float) -> float:
+        """d/dt of the level-turn load factor cos(gamma)/cos(phi) from the Euler roll rate, 1/s.
+
+        The angle of attack a load factor needs is built by pitching faster than the flight
+        path turns; this is that extra pitch rate per rad-per-g (gain ``k_n``).
+        """
+        if self.model.gains.k_n == 0.0:
+            return 0.0
+        get = self._props.get
+        phi_dot = get["p"]() + math.tan(theta) * (get["q"]() * math.sin(phi)
+                                                   + get["r"]() * math.cos(phi))
+        return math.cos(gamma) * math.sin(phi) / (cphi * cphi) * phi_dot
 
     def step(self, dt: float, bank_cmd: float, gamma_rate_cmd: float) -> np.ndarray:
         """Hold the setpoints for ``dt`` s (whole JSBSim frames); return the true 5-state."""
