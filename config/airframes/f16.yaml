@@ -32,4 +32,4 @@ jsbsim:
     ki_v: 0.01
     k_climb: 0.6
     k_turn: 0.05
-    k_n: 0.15
+    k_n: 0.2
