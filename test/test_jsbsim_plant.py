@@ -427,3 +427,48 @@ def test_odometry_angles_from_the_velocity_or_the_attitude():
     assert by_attitude.full[4] == pytest.approx(-pitch, abs=1e-12)
     # on a real airframe pitch is not the flight-path angle: the angle of attack
     assert abs(by_attitude.full[4] - by_velocity.full[4]) > math.radians(0.5)
+
+
+def test_load_factor_feed_forward_is_optional_and_validated(tmp_path):
+    assert JSBSimParams(airframe=airframe("c172x")).model.gains.k_n == 0.0  # not in its file
+    assert JSBSimParams(airframe=airframe("f16")).model.gains.k_n > 0.0
+    text = (ROOT / "config" / "airframes" / "c172x.yaml").read_text()
+    text = text.replace("    k_q: 4.0", "    k_q: 4.0\n    k_n: x")
+    frame = load_airframe(_write(tmp_path, text))
+    with pytest.raises(AirframeError, match="jsbsim.gains.k_n"):
+        JSBSimParams(airframe=frame)
+
+
+def _roll_in(k_n, bank_deg=61.0, rate_deg=25.0, rate=50.0):
+    """The f16 rolled from wings level into its loiter bank at the bank-rate limit.
+
+    Returns t, gamma, the course rate and g tan(true bank) / V with the turn-rate factor
+    (s, rad, rad/s).
+    """
+    params = JSBSimParams(airframe=airframe("f16"))
+    gains = dataclasses.replace(params.model.gains, k_n=k_n)
+    params.model = dataclasses.replace(params.model, gains=gains)
+    p = make_plant(params, np.zeros(5))
+    rows, bank = [], 0.0
+    for k in range(int(16.0 * rate)):
+        if k >= 2.0 * rate:
+            bank = min(bank + math.radians(rate_deg) / rate, math.radians(bank_deg))
+        p.step(1.0 / rate, bank, 0.0)
+        rows.append((p.t, p.state[3], p.state[4], p.state[5]))
+    t, course, gamma, true_bank = np.array(rows).T
+    frame = airframe("f16")
+    return t, gamma, np.gradient(np.unwrap(course), t), \
+        9.80665 * frame.turn_rate_factor * np.tan(true_bank) / frame.cruise_speed
+
+
+def test_load_factor_feed_forward_builds_the_turn_with_the_roll():
+    # Without it the f16's pitch loop builds the 2 g late in a roll-in: the flight path sags
+    # (-1.1 deg) and the turn rate overshoots g tan(bank)/V by ~20 % (docs/PLANT.md).
+    k_n = JSBSimParams(airframe=airframe("f16")).model.gains.k_n
+    for gain, sag, overshoot in ((0.0, (-2.0, -0.8), (1.15, 1.5)), (k_n, (-0.5, 0.5), (0.9, 1.1))):
+        t, gamma, turn, ideal = _roll_in(gain)
+        after = (t > 4.0) & (t < 14.0)
+        steady = turn[t > 13.0].mean()
+        assert sag[0] < math.degrees(gamma[after].min()) < sag[1], gain
+        assert overshoot[0] < turn[after].max() / steady < overshoot[1], gain
+        assert steady == pytest.approx(ideal[t > 13.0].mean(), rel=0.03)

@@ -10,6 +10,7 @@ guidance:
   roll_time_constant: 1.97    # s, bank command -> turn rate as flown (docs/PLANT.md)
   bank_rate_max_deg: 25.0     # deg/s: faster rolls at high bank lose the flight path (docs/PLANT.md)
   turn_rate_factor: 0.845     # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
+  join_radius_factor: 1.0     # loiter join at R_min: capture 47.0 -> 44.4 s with k_n (docs/PLANT.md)
   lag_h_factor: 2.5           # h >= 2.5 tau = 4.9 s (2.0: the loiter oscillates, docs/PLANT.md)
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
@@ -32,4 +33,4 @@ jsbsim:
     ki_v: 0.01
     k_climb: 0.6
     k_turn: 0.05
-    k_n: 0.2
+    k_n: 0.2                  # load-factor feed-forward, rad/g (docs/PLANT.md)
