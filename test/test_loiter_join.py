@@ -113,16 +113,18 @@ def _f16_loiter_capture(plant: str, plain: bool, monkeypatch) -> float:
 
 
 def test_f16_stand_in_captures_sooner_on_the_flyable_join(monkeypatch):
-    # Kinematic stand-in (first-order 1.97 s lag, 25 deg/s): 58.98 s against 64.7 s.
+    # Kinematic stand-in (first-order 1.97 s lag, 25 deg/s), the file's join at R_min:
+    # 58.14 s against 60.7 s (at 1.1 R_min, before f16cap5: 58.98 s against 64.7 s).
     flyable = _f16_loiter_capture("kinematic", False, monkeypatch)
     plain = _f16_loiter_capture("kinematic", True, monkeypatch)
-    assert flyable < plain - 3.0
+    assert flyable < plain - 2.0
 
 
 @pytest.mark.slow
 def test_jsbsim_f16_captures_sooner_on_the_flyable_join(monkeypatch):
     pytest.importorskip("jsbsim")
-    # JSBSim f16: 54.7 s against 56.4 s.
+    # JSBSim f16 (load-factor feed-forward, join at R_min): 44.4 s against 51.5 s
+    # (before f16cap5: 54.7 s against 56.4 s).
     flyable = _f16_loiter_capture("jsbsim:f16", False, monkeypatch)
     plain = _f16_loiter_capture("jsbsim:f16", True, monkeypatch)
     assert flyable < plain - 1.0
