@@ -39,8 +39,10 @@ def test_c172x_route_turns_without_overshoot_and_flies_quiet_straight_legs():
 
 
 def test_c172x_straight_leg_bank_is_quieter_than_npfgs():
-    """The altitude channel's own interval (altitude_h) stops the pitch loop's limit cycle
-    (elevator backlash) from shaking the course."""
+    """The altitude channel's own interval stops the pitch loop's limit cycle.
+
+    (altitude_h; the cycle is the elevator backlash, and it shook the course.)
+    """
     m = _fly("c172x_straight")
     assert m["waypoints_reached"] == 1
     assert m["straight_bank_rms_deg"] <= 0.9 * _fly("c172x_straight", NPFG)[
@@ -104,14 +106,18 @@ def test_f16_route_every_waypoint_small_overshoot():
 
 
 @pytest.mark.slow
-def test_f16_loiter_is_captured_and_held_where_npfg_is_not():
-    """Captured within 2x the Dubins bound (the issue's 1.5x is not met: docs/GUIDANCE.md)."""
+def test_f16_loiter_is_captured_within_the_goal_and_held():
+    """Captured within the issue's 1.5x the Dubins bound, held <= 3 m (docs/GUIDANCE.md).
+
+    Since the plant's load-factor feed-forward (f16 ``k_n``) NPFG captures too (1.21x,
+    sooner than ours); without it NPFG never did.
+    """
     m = _fly("f16_loiter")
     bound = scenario_bound(scenarios.select(["f16_loiter"])[0])["bound_s"]
     loiter = m["loiter"]
-    assert loiter["capture_s"] <= 2.0 * bound
+    assert loiter["capture_s"] <= 1.5 * bound
     assert loiter["xt_rms_m"] <= 3.0
     _within_bounds(m)
     npfg = _fly("f16_loiter", NPFG)["loiter"]
-    assert npfg["capture_s"] is None or npfg["capture_s"] > 2.0 * loiter["capture_s"]
+    assert npfg["capture_s"] is not None and npfg["capture_s"] <= 1.5 * bound
     assert math.isfinite(loiter["xt_rms_second_half_m"])
