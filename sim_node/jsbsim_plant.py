@@ -11,8 +11,9 @@ step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (do
 * flight path: ``gamma_c = integral(gamma_rate_c)`` clamped to the gamma bound;
   ``gamma_rate_des = gamma_rate_c + k_gamma (gamma_c - gamma)``; the pitch rate that
   gives it at the current bank
-  ``q_des = g/V (cos(gamma)/cos(phi) - cos(theta) cos(phi)) + gamma_rate_des / cos(phi)``
-  (clamped to ``q_max``); ``elev = trim - [k_q e_q + ki_q integral(e_q) + k_ff q_des]``;
+  ``q_des = g/V (cos(gamma)/cos(phi) - cos(theta) cos(phi)) + gamma_rate_des / cos(phi)
+  + k_n d/dt(cos(gamma)/cos(phi))`` (the last term builds a roll-in's load factor with
+  the roll; ``k_n`` optional, 0 = off) (clamped to ``q_max``); ``elev = trim - [k_q e_q + ki_q integral(e_q) + k_ff q_des]``;
 * autothrottle: ``thr = trim + k_v e_V + ki_v integral(e_V) + k_climb sin(gamma_c)
   + k_turn (1/cos(phi) - 1)``.
 
