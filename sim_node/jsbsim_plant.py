@@ -13,7 +13,8 @@ step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (do
   gives it at the current bank
   ``q_des = g/V (cos(gamma)/cos(phi) - cos(theta) cos(phi)) + gamma_rate_des / cos(phi)
   + k_n d/dt(cos(gamma)/cos(phi))`` (the last term builds a roll-in's load factor with
-  the roll; ``k_n`` optional, 0 = off) (clamped to ``q_max``); ``elev = trim - [k_q e_q + ki_q integral(e_q) + k_ff q_des]``;
+  the roll; ``k_n`` optional, 0 = off) (clamped to ``q_max``);
+  ``elev = trim - [k_q e_q + ki_q integral(e_q) + k_ff q_des]``;
 * autothrottle: ``thr = trim + k_v e_V + ki_v integral(e_V) + k_climb sin(gamma_c)
   + k_turn (1/cos(phi) - 1)``.
 
