@@ -6,6 +6,7 @@ and reads commands, statuses and diagnostics.
 """
 
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -33,6 +34,7 @@ from rcl_interfaces.srv import SetParameters  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from liepc_guidance import interfaces as topics  # noqa: E402
+from liepc_guidance.ros.params import STATE_DIR_ENV  # noqa: E402
 from liepc_guidance.ros.qos import publisher_qos, subscription_qos  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -206,12 +208,19 @@ def test_lockstep_run_equals_the_offline_simulator(procs, harness):
 ])
 def test_bringup_flies_a_mission_and_leaves_no_process(tmp_path, mission):
     ns = f"b{uuid.uuid4().hex[:8]}"
-    out = subprocess.run(
-        [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
-         str(CONFIG / "missions" / f"{mission}.yaml"), "--lockstep", "--namespace", ns,
-         "--wall-timeout", "150"],
-        capture_output=True, text=True, timeout=200)
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    # One state folder for every run, as ~/.ros is for a user: each run is a new flight.
+    env = {**os.environ, STATE_DIR_ENV: str(tmp_path / "state")}
+    runs = 2 if mission == "waypoints_three" else 1
+    for _ in range(runs):
+        out = subprocess.run(
+            [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
+             str(CONFIG / "missions" / f"{mission}.yaml"), "--lockstep", "--namespace", ns,
+             "--wall-timeout", "150"],
+            capture_output=True, text=True, timeout=200, env=env)
+        assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+        # Flown, not resumed as "already completed" from the run before.
+        assert "from resume file" not in out.stdout, out.stdout[-3000:]
+        assert "already completed" not in out.stdout, out.stdout[-3000:]
     assert "mission completed" in out.stdout
     assert "[sim_node]" in out.stdout and "[guidance_node]" in out.stdout
     assert "Traceback" not in out.stdout + out.stderr

@@ -6,7 +6,9 @@ The entry script that stands in for a launch file. It
 2. starts ``sim_node``, ``guidance_node`` and, with ``--record``, ``recorder`` as separate
    processes (``python -m``, each in its own process group), with their parameter files,
    ``use_sim_time`` and an optional namespace; their output is echoed line by line,
-   prefixed with the node name;
+   prefixed with the node name; the guidance node's resume file is in ``--state-dir``
+   (default: a temporary folder of this run: a run is a new flight, it never resumes what
+   an earlier run left in ``~/.ros``);
 3. publishes the mission itself on ``mission`` (latched) and keeps that publisher alive for
    the whole run, so a guidance node restarted meanwhile gets it again;
 4. prints each mission state change and waits for ``completed`` on ``mission/status``,
@@ -27,6 +29,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 from liepc_guidance import interfaces
@@ -76,6 +79,10 @@ examples:
     p.add_argument("--guidance-params", help="guidance parameter file "
                                              "(default: config/guidance.yaml)")
     p.add_argument("--sim-params", help="plant parameter file (default: config/sim.yaml)")
+    p.add_argument("--state-dir", metavar="DIR", default=None,
+                   help="folder of the guidance node's resume file (default: a new temporary "
+                        "folder per run, removed after it: every run is a new flight; a "
+                        "folder of your own keeps the mission and progress across runs)")
     p.add_argument("--startup-timeout", type=float, default=30.0,
                    help="wall seconds for the nodes to come up (default 30)")
     p.add_argument("--wall-timeout", type=float, default=None,
@@ -152,6 +159,8 @@ class Monitor(MissionClient):
         return guidance_up and plant_up and recorder_up
 
 
+RESUME_FILE = "guidance_node.json"
+"""The guidance node's resume file in ``--state-dir``."""
 LOCKSTEP_CLOCK_PERIOD = 0.1
 """Simulated seconds between /clock messages of a lockstep plant (bag receive times, timers)."""
 
@@ -184,6 +193,8 @@ def _guidance_overrides(args: argparse.Namespace) -> list[str]:
         out.append(f"model:={args.model}")
     if args.plant != "kinematic":
         out.append(f"aircraft:={args.aircraft}")  # V, bounds and bank lag of the airframe
+    if args.state_dir:
+        out.append(f"resume_file:={os.path.join(args.state_dir, RESUME_FILE)}")
     return out
 
 
@@ -364,6 +375,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {problem}", file=sys.stderr)
         return EXIT_INVALID
     ensure_localhost_discovery()
+    # A new flight from the plant's initial state: the guidance node must not resume the
+    # mission and progress an earlier run left in its default state file (the second run
+    # of the same mission was "already completed" at t = 0).
+    scratch = None
+    if args.state_dir is None:
+        scratch = tempfile.TemporaryDirectory(prefix="liepc_bringup_state_")
+        args.state_dir = scratch.name
     run = Bringup(args)
 
     def request_stop(*_):
@@ -390,6 +408,8 @@ def main(argv: list[str] | None = None) -> int:
         code = EXIT_FAILED
     if code == EXIT_OK and args.report and not run.report():
         code = EXIT_FAILED
+    if scratch is not None:
+        scratch.cleanup()
     run.log(f"exit {code}")
     return code
 
