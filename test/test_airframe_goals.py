@@ -39,8 +39,10 @@ def test_c172x_route_turns_without_overshoot_and_flies_quiet_straight_legs():
 
 
 def test_c172x_straight_leg_bank_is_quieter_than_npfgs():
-    """The altitude channel's own interval (altitude_h) stops the pitch loop's limit cycle
-    (elevator backlash) from shaking the course."""
+    """The altitude channel's own interval (altitude_h) quiets the straight leg.
+
+    It stops the pitch loop's limit cycle (elevator backlash) from shaking the course.
+    """
     m = _fly("c172x_straight")
     assert m["waypoints_reached"] == 1
     assert m["straight_bank_rms_deg"] <= 0.9 * _fly("c172x_straight", NPFG)[

@@ -19,6 +19,8 @@ guidance:
   altitude_h: 0.4             # s, the altitude channel's prediction interval (its pitch loop
                               #   follows gamma in ~0.5 s; at the loiter h of 2 s the altitude
                               #   loop swung at 3 s with it: loiter XT 0.18 m, 0.4 s: 0.065 m)
+  loiter_trim_time: 20.0      # s, loiter cross-track integral (core/loiter_trim.py); with
+  loiter_trim_gain: 3.0       #   its proportional share, turbulence XT 0.89 -> 0.43 m (4 seeds)
   trim_altitude: 1000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

@@ -75,6 +75,9 @@ class Airframe:
             shows up as wind.
         altitude_h: prediction interval of the altitude channel, s
             (``FlyableParams.altitude_h``; None = the guidance default, the law's h).
+        loiter_trim_time: integral time of the loiter's cross-track trim, s
+            (``FlyableParams.loiter_trim_time``; None = the guidance default, none).
+        loiter_trim_gain: the trim's proportional share (``FlyableParams.loiter_trim_gain``).
     """
 
     name: str
@@ -97,6 +100,8 @@ class Airframe:
     gamma_filter_factor: float | None = None
     wind_filter_time: float | None = None
     altitude_h: float | None = None
+    loiter_trim_time: float | None = None
+    loiter_trim_gain: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -120,7 +125,8 @@ class Airframe:
                  "climb_fraction": self.climb_fraction,
                  "join_radius_factor": self.join_radius_factor,
                  "gamma_filter_factor": self.gamma_filter_factor,
-                 "altitude_h": self.altitude_h}
+                 "altitude_h": self.altitude_h, "loiter_trim_time": self.loiter_trim_time,
+                 "loiter_trim_gain": self.loiter_trim_gain}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -164,6 +170,8 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "gamma_filter_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
     "wind_filter_time": (float, lambda v: 0.05 <= v <= 60.0, "s in [0.05, 60]", None),
     "altitude_h": (float, lambda v: 0.0 <= v <= 10.0, "s in [0, 10], 0 = the law's h", None),
+    "loiter_trim_time": (float, lambda v: 0.0 <= v <= 600.0, "s in [0, 600], 0 = none", None),
+    "loiter_trim_gain": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -249,7 +257,9 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     join_radius_factor=values["join_radius_factor"],
                     gamma_filter_factor=values["gamma_filter_factor"],
                     wind_filter_time=values["wind_filter_time"],
-                    altitude_h=values["altitude_h"])
+                    altitude_h=values["altitude_h"],
+                    loiter_trim_time=values["loiter_trim_time"],
+                    loiter_trim_gain=values["loiter_trim_gain"])
 
 
 def load_airframe(path: str | Path) -> Airframe:

@@ -38,6 +38,7 @@ from liepc_guidance.core.estimation import (
 )
 from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.l1 import L1Law
+from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
 from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
@@ -196,6 +197,8 @@ class Guidance:
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
                         if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
+        self._trim = (LoiterTrim(fly.loiter_trim_time, gain=fly.loiter_trim_gain)
+                      if fly.loiter_trim_time > 0 else None)
         # Routes built elsewhere (issue 16): set by the guidance node's supervisor.
         self.route_builder: Callable[[RouteRequest], None] | None = None
         self._route_token = 0
@@ -268,6 +271,8 @@ class Guidance:
             join = self._ground_turn_radius() if self._fly.turn_planning else rmin
             ref.start(t, (pos[0], pos[1], float(state.full[3])), join)
             self._target = ref
+            if self._trim is not None:
+                self._trim.reset()
             lap = ref.path.length / self.params.speed
             join = ref.join_length / self.params.speed  # 'turns' count laps on the pattern
             self._leg_duration = (leg.duration if leg.duration is not None
@@ -575,6 +580,10 @@ class Guidance:
         target = self._target
         pos = state.position
         target.set_wind(self.params.wind)
+        if (self._trim is not None and isinstance(target, LoiterReference)
+                and target.join is None):
+            error = signed_cross_track(target.path, float(pos[0]), float(pos[1]))
+            target.offset = self._trim.update(dt, error)
         gain = self._fly.carrot_gain
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:

@@ -366,6 +366,7 @@ class LoiterReference:
         self.t0 = 0.0
         self.s0 = 0.0
         self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
+        self.offset = 0.0  # m, reference point shifted left of the path (core.loiter_trim)
         self._nearest_key: tuple[float, float] | None = None
         self._nearest_value = (0.0, math.inf)
 
@@ -441,7 +442,7 @@ class LoiterReference:
         v, crab = (wind_track(self.speed, c, s, self.wind) if self.phase == "path"
                    else (self.speed, 0.0))
         derivs = np.array([
-            [p.x, p.y, self.altitude, p.psi + crab, 0.0],
+            [p.x - self.offset * s, p.y + self.offset * c, self.altitude, p.psi + crab, 0.0],
             [v * c, v * s, 0.0, v * p.kappa, 0.0],
             [-v * v * p.kappa * s, v * v * p.kappa * c, 0.0, 0.0, 0.0],
         ])

@@ -127,6 +127,10 @@ class FlyableParams:
             both, the paper's law). An airframe property: how fast its pitch loop follows
             a flight-path-angle rate (c172x: 0.5 s; at its loiter h of 2 s the altitude
             loop swung with the pitch loop, 0.18 m of loiter cross-track, 0.06 m at 0.5 s).
+        loiter_trim_time: integral time of the loiter's cross-track trim, s
+            (``core.loiter_trim``; 0 = none, the paper's law has no integral).
+        loiter_trim_gain: and the trim's proportional share, m of reference shift per m
+            of (0.2 s low-passed) error (``core.loiter_trim``; needs a trim time > 0).
         online_lag: estimate the roll time constant online from the odometry
             (``core.estimation.RollLagEstimator``, prior = ``GuidanceConfig.bank_lag``) and
             use it in the bank estimate and the lag lead (off by default: see
@@ -149,12 +153,15 @@ class FlyableParams:
     join_radius_factor: float = 1.1
     online_lag: bool = False
     altitude_h: float = 0.0
+    loiter_trim_time: float = 0.0
+    loiter_trim_gain: float = 0.0
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
-                     "gamma_filter_factor", "altitude_h"):
+                     "gamma_filter_factor", "altitude_h", "loiter_trim_time",
+                     "loiter_trim_gain"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")

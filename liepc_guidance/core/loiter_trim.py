@@ -1,0 +1,79 @@
+"""Integral trim of a loiter's cross-track error (beyond the paper).
+
+Lu's law has no integral: a turn the airframe flies differently from its model (in
+turbulence the c172x turns ~4 % faster than ``g tan(bank) / V`` at its true bank, its
+airspeed sagging in the gusts) needs a standing cross-track error to ask for the bank it
+really needs. :class:`LoiterTrim` integrates the aircraft's signed lateral error from the
+pattern once it is captured and moves the law's reference point sideways against it by
+``-(1/T) integral e dt``: the law's own error then carries the standing part, and the
+aircraft's mean error goes to zero. A proportional share ``-gain * e`` (0.2 s low-passed)
+stiffens the cross-track loop at the 20-50 s periods where turbulence left most of the
+c172x's error (docs/GUIDANCE.md). The reference's curvature and feed-forward bank are
+unchanged (the shift is a few metres on a circle of hundreds).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from liepc_guidance.core.references import SegmentPath
+
+
+def signed_cross_track(path: SegmentPath, x: float, y: float) -> float:
+    """Lateral distance of (x, y) from ``path``, m, positive to the left of its direction."""
+    s, _ = path.nearest(x, y)
+    p = path.pose(s)
+    return (y - p.y) * math.cos(p.psi) - (x - p.x) * math.sin(p.psi)
+
+
+@dataclass
+class LoiterTrim:
+    """Integral of the loiter's lateral error as a sideways shift of the reference, m.
+
+    Attributes:
+        time: integral time T, s (offset = -(1/T) integral e dt); 0 = off.
+        gain: proportional share, m of shift per m of low-passed error (a stiffer
+            cross-track loop than the law's own, without a stiffer heading loop).
+        lowpass: time constant of the error in the proportional share, s.
+        band: the error is integrated only while it is within this band, m (after
+            capture; a join's or a gust's large error must not wind the trim up).
+        limit: largest shift, m.
+        offset: the current shift of the reference to the left of the path, m.
+    """
+
+    time: float
+    band: float = 20.0
+    limit: float = 10.0
+    gain: float = 0.0
+    lowpass: float = 0.2
+    offset: float = 0.0
+    integral: float = 0.0
+    filtered: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Reject values without meaning."""
+        for name in ("time", "band", "limit", "gain"):
+            value = getattr(self, name)
+            if not (value >= 0.0 and math.isfinite(value)):
+                raise ValueError(f"loiter trim {name}={value!r} must be >= 0")
+        if not (self.lowpass > 0.0 and math.isfinite(self.lowpass)):
+            raise ValueError(f"loiter trim lowpass={self.lowpass!r} must be > 0")
+
+    def reset(self) -> None:
+        """A new leg: no trim."""
+        self.offset = self.integral = self.filtered = 0.0
+
+    def update(self, dt: float, error: float) -> float:
+        """The new shift after ``dt`` s at lateral ``error`` (m, left positive).
+
+        ``-(1/T) integral e dt - gain * e_lowpassed``, each bounded by ``limit``.
+        """
+        if self.time > 0.0 and dt > 0.0 and abs(error) <= self.band:
+            self.integral = min(max(self.integral - error * dt / self.time, -self.limit),
+                                self.limit)
+            k = 1.0 - math.exp(-dt / self.lowpass)
+            self.filtered += k * (error - self.filtered)
+            offset = self.integral - self.gain * self.filtered
+            self.offset = min(max(offset, -self.limit), self.limit)
+        return self.offset
