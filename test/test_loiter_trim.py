@@ -1,0 +1,85 @@
+"""The loiter's cross-track trim (core/loiter_trim.py): geometry, integrator, closed loop."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.models import GRAVITY
+from liepc_guidance.core.references import SegmentPath
+from liepc_guidance.share import airframe
+from liepc_guidance.tools import scenarios
+from liepc_guidance.tools.simulator import simulate
+from sim_node.plant import PlantParams
+
+
+def test_signed_cross_track_is_positive_left_of_the_path():
+    # A ccw circle of R = 300 m about the origin, started at (300, 0) heading north: its
+    # left is the centre. Brute force: the signed distance is R - |p| for any point.
+    circle = SegmentPath(300.0, 0.0, math.pi / 2, [("arc", 300.0, 2 * math.pi)], closed=True)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        a, r = rng.uniform(-math.pi, math.pi), rng.uniform(250.0, 350.0)
+        e = signed_cross_track(circle, r * math.cos(a), r * math.sin(a))
+        assert e == pytest.approx(300.0 - r, abs=1e-6)
+    line = SegmentPath(0.0, 0.0, 0.0, [("line", 100.0)], closed=False)
+    assert signed_cross_track(line, 50.0, 2.0) == pytest.approx(2.0)
+    assert signed_cross_track(line, 50.0, -3.0) == pytest.approx(-3.0)
+
+
+def test_trim_integrates_within_its_band_and_stays_bounded():
+    trim = LoiterTrim(time=20.0, band=5.0, limit=4.0)
+    for _ in range(100):                      # 1 s at 1 m left of the path
+        trim.update(0.01, 1.0)
+    assert trim.offset == pytest.approx(-1.0 / 20.0, rel=1e-9)
+    trim.update(0.01, 6.0)                    # outside the band: not integrated
+    assert trim.offset == pytest.approx(-1.0 / 20.0, rel=1e-9)
+    for _ in range(20000):
+        trim.update(0.01, -2.0)
+    assert trim.offset == pytest.approx(4.0)  # the limit
+    trim.reset()
+    assert trim.offset == 0.0
+
+
+def test_proportional_share_follows_the_low_passed_error():
+    trim = LoiterTrim(time=1e6, gain=3.0, lowpass=0.2)
+    trim.update(0.2, 1.0)                     # one low-pass time constant
+    assert trim.offset == pytest.approx(-3.0 * (1.0 - math.exp(-1.0)) - 0.2e-6, rel=1e-9)
+    with pytest.raises(ValueError, match="lowpass"):
+        LoiterTrim(time=1.0, lowpass=0.0)
+    with pytest.raises(ValueError, match="gain"):
+        LoiterTrim(time=1.0, gain=-1.0)
+
+
+def _loiter(flyable, seconds=150.0):
+    # The aircraft turns 4 % faster than the model's g tan(bank) / V (the c172x in
+    # turbulence turned 3.9 % faster): the law alone needs a standing error for it.
+    leg = {"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 500,
+           "altitude": 0, "duration": seconds}
+    config = scenarios.best_config("3d")
+    config = replace(config, flyable=flyable(config.flyable))
+    result = simulate(parse_mission({"legs": [leg]}, config.params.min_turn_radius), config,
+                      np.array([0, 0, 0, math.pi / 2, 0]), seconds,
+                      plant=PlantParams(gravity=1.04 * GRAVITY))
+    late = result.t > 100.0
+    return np.hypot(result.state[late, 0], result.state[late, 1]) - 500.0
+
+
+def test_trim_removes_the_standing_error_of_a_model_mismatch():
+    plain = _loiter(lambda f: f)
+    trimmed = _loiter(lambda f: replace(f, loiter_trim_time=20.0, loiter_trim_gain=3.0))
+    assert abs(np.mean(plain)) > 0.05          # the law alone: a standing error
+    assert abs(np.mean(trimmed)) < 0.2 * abs(np.mean(plain))
+
+
+def test_the_c172x_file_turns_the_trim_on():
+    frame = airframe("c172x")
+    assert frame.loiter_trim_time == 20.0 and frame.loiter_trim_gain == 3.0
+    config = frame.configure(scenarios.best_config("3d"))
+    assert config.flyable.loiter_trim_time == 20.0 and config.flyable.loiter_trim_gain == 3.0
+    assert airframe("f16").loiter_trim_time is None
