@@ -18,6 +18,7 @@ from liepc_guidance.tools.bench.ratios import scenario_bound
 pytest.importorskip("jsbsim")
 BEST = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
 NPFG = next(c for c in scenarios.CONTROLLERS if c.key == "npfg")
+L1 = next(c for c in scenarios.CONTROLLERS if c.key == "l1")
 
 
 def _fly(name: str, controller=BEST) -> dict:
@@ -82,9 +83,13 @@ def test_c172x_loiter_holds_its_circle_closer_than_npfg_with_its_own_altitude_in
 
 
 @pytest.mark.slow
-def test_c172x_loiter_in_moderate_turbulence_holds_two_metres():
+def test_c172x_loiter_in_moderate_turbulence_holds_two_metres_and_beats_l1():
     m = _fly("c172x_loiter_turb")
     assert m["loiter"]["xt_rms_second_half_m"] <= 2.0
+    # The loiter trim (airframe loiter_trim_time / _gain) is what beats L1 here (without
+    # it 0.79 m against L1's 0.42 m).
+    l1 = _fly("c172x_loiter_turb", L1)["loiter"]["xt_rms_second_half_m"]
+    assert m["loiter"]["xt_rms_second_half_m"] <= l1
     _within_bounds(m)
 
 
