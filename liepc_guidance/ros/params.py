@@ -135,6 +135,10 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "fraction of filter_time (0 = the measured flight-path angle)", (0.0, 10.0)),
     ParamSpec("altitude_h", 0.0, "the altitude channel's (z, gamma) own prediction interval, s "
               "(0 = the law's h)", (0.0, 10.0)),
+    ParamSpec("loiter_trim_time", 0.0, "integral time of the loiter's cross-track trim, s "
+              "(0 = none)", (0.0, 600.0)),
+    ParamSpec("loiter_trim_gain", 0.0, "the loiter trim's proportional share, m of reference "
+              "shift per m of cross-track", (0.0, 10.0)),
     ParamSpec("feedforward", True, "control cost on u - u_ff (the reference's own bank and "
               "gamma rate) instead of u"),
     ParamSpec("climb_fraction", 0.9, "altitude error clipped to climb_fraction h V gamma_max: a "
@@ -419,6 +423,8 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             filter_time=float(values["filter_time"]), feedforward=bool(values["feedforward"]),
             gamma_filter_factor=float(values["gamma_filter_factor"]),
             altitude_h=float(values["altitude_h"]),
+            loiter_trim_time=float(values["loiter_trim_time"]),
+            loiter_trim_gain=float(values["loiter_trim_gain"]),
             climb_fraction=float(values["climb_fraction"]),
             join_radius_factor=float(values["join_radius_factor"]),
             turn_planning=bool(values["turn_planning"]),
