@@ -18,6 +18,7 @@ from liepc_guidance.tools.bench.ratios import scenario_bound
 pytest.importorskip("jsbsim")
 BEST = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
 NPFG = next(c for c in scenarios.CONTROLLERS if c.key == "npfg")
+L1 = next(c for c in scenarios.CONTROLLERS if c.key == "l1")
 
 
 def _fly(name: str, controller=BEST) -> dict:
@@ -39,7 +40,10 @@ def test_c172x_route_turns_without_overshoot_and_flies_quiet_straight_legs():
 
 
 def test_c172x_straight_leg_bank_is_quieter_than_npfgs():
-    """The altitude channel's own interval stops the elevator backlash's cycle rocking it."""
+    """The altitude channel's own interval (altitude_h) quiets the straight leg.
+
+    It stops the pitch loop's limit cycle (elevator backlash) from shaking the course.
+    """
     m = _fly("c172x_straight")
     assert m["waypoints_reached"] == 1
     assert m["straight_bank_rms_deg"] <= 0.9 * _fly("c172x_straight", NPFG)[
@@ -79,9 +83,13 @@ def test_c172x_loiter_holds_its_circle_closer_than_npfg_with_its_own_altitude_in
 
 
 @pytest.mark.slow
-def test_c172x_loiter_in_moderate_turbulence_holds_two_metres():
+def test_c172x_loiter_in_moderate_turbulence_holds_two_metres_and_beats_l1():
     m = _fly("c172x_loiter_turb")
     assert m["loiter"]["xt_rms_second_half_m"] <= 2.0
+    # The loiter trim (airframe loiter_trim_time / _gain) is what beats L1 here (without
+    # it 0.79 m against L1's 0.42 m).
+    l1 = _fly("c172x_loiter_turb", L1)["loiter"]["xt_rms_second_half_m"]
+    assert m["loiter"]["xt_rms_second_half_m"] <= l1
     _within_bounds(m)
 
 
