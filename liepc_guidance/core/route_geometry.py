@@ -354,8 +354,10 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
             approach=np.array(approach),
             fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
             radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
+        # Checked as the flying switcher rides it: over the waypoints flown over so far
+        # (RouteReference makes the switcher adopt them), so ``unserved`` is what it misses.
         failures = switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
-                                   route.switch_margin, required)
+                                   route.switch_margin, tuple(fly_over))
         geometry.unserved = failures
         failed = [i for i in failures if not fly_over[i]]
         if not failed:
