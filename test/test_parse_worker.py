@@ -130,11 +130,13 @@ def test_the_timeout_counts_the_workers_cpu_not_a_stall_of_the_machine(monkeypat
         w.close()
 
 
-def test_the_worker_is_idle_class_and_escalated_while_a_job_runs_long():
+def test_the_worker_is_idle_class_and_escalated_while_a_job_runs_long(monkeypatch):
     import os
 
+    from liepc_guidance.ros.parse_worker import IDLE_ENV
     from liepc_guidance.ros.worker_priority import LADDER, WORKER_NICENESS, WorkerPriority
 
+    monkeypatch.setenv(IDLE_ENV, "1")   # opt-in (the default is the fixed +15)
     results: queue.SimpleQueue = queue.SimpleQueue()
     w = ParseWorker(results.put)
     try:
@@ -154,7 +156,7 @@ def test_the_worker_is_idle_class_and_escalated_while_a_job_runs_long():
             min(19, p.base + WORKER_NICENESS)}
         p.update(None)                            # done: idle again
         assert {os.sched_getscheduler(t) for t in pids} == {os.SCHED_IDLE}
-        fixed = WorkerPriority(w._proc.pid, idle=False)   # LIEPC_WORKER_IDLE=0
+        fixed = WorkerPriority(w._proc.pid, idle=False)   # the default
         assert fixed.for_age(None) == fixed.for_age(100.0) == WORKER_NICENESS
         assert {os.sched_getscheduler(t) for t in pids} == {os.SCHED_OTHER}
     finally:

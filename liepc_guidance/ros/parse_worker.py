@@ -9,8 +9,8 @@ ever copies bytes into a pipe.
 * One job at a time; a **latest-wins queue of depth 1**: a job submitted while one is being
   parsed replaces the waiting one (counted by the caller as superseded), so 20 heavy
   documents delay the operator's real mission by at most one parse, not twenty.
-* The worker runs ``SCHED_IDLE``, lifted while a job is starved of CPU
-  (:mod:`liepc_guidance.ros.worker_priority`). A job that takes more than ``timeout``
+* The worker runs at niceness +15 (``SCHED_IDLE``, lifted while a job is starved of CPU,
+  with ``LIEPC_WORKER_IDLE=1``: :mod:`liepc_guidance.ros.worker_priority`). A job that takes more than ``timeout``
   seconds of the worker's CPU (or ``WALL_FACTOR`` times that in wall seconds) kills the
   worker; the job is answered with an error and a fresh worker takes the next one. A
   worker that dies is restarted.
@@ -55,7 +55,11 @@ from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, RouteResult, ru
 from liepc_guidance.ros.worker_priority import WALL_FACTOR, WorkerPriority
 
 IDLE_ENV = "LIEPC_WORKER_IDLE"
-"""``0`` keeps the worker at the fixed niceness +15 instead of ``SCHED_IDLE`` (A/B runs)."""
+"""``1`` runs the worker ``SCHED_IDLE`` (escalated while starved) instead of the default
+fixed niceness +15. Not the default: on a busy 2-core machine (a 1 kHz odometry burst, a
+test suite next to a benchmark) an idle-class worker got no CPU for its first mission
+and the node answered it after its senders' 5-15 s timeouts, while it helped the command
+gaps only above load 11 (docs/RELIABILITY.md)."""
 STARTUP_TIMEOUT = 60.0
 """Wall seconds a starting worker may take to import its modules."""
 READY = "ready"
@@ -122,7 +126,7 @@ class ParseWorker:
         self._busy_since = 0.0
         self._busy_cpu = 0.0
         self._intake_cpu = 0.0
-        self._idle = None if os.environ.get(IDLE_ENV, "") != "0" else False
+        self._idle = None if os.environ.get(IDLE_ENV, "") == "1" else False
         self.priority: WorkerPriority | None = None
         self._pending: ParseJob | None = None
         self._pending_start: RouteRequest | None = None
