@@ -10,8 +10,8 @@ ever copies bytes into a pipe.
   parsed replaces the waiting one (counted by the caller as superseded), so 20 heavy
   documents delay the operator's real mission by at most one parse, not twenty.
 * The worker runs at niceness +15 (``SCHED_IDLE``, lifted while a job is starved of CPU,
-  with ``LIEPC_WORKER_IDLE=1``: :mod:`liepc_guidance.ros.worker_priority`). A job that takes more than ``timeout``
-  seconds of the worker's CPU (or ``WALL_FACTOR`` times that in wall seconds) kills the
+  with ``LIEPC_WORKER_IDLE=1``: :mod:`liepc_guidance.ros.worker_priority`). A job that
+  takes more than ``timeout`` seconds of the worker's CPU (or ``WALL_FACTOR`` times that in wall seconds) kills the
   worker; the job is answered with an error and a fresh worker takes the next one. A
   worker that dies is restarted.
 * Building a route (a ``reference: route`` leg starting or restarting, a replan in wind:
