@@ -11,9 +11,9 @@ ever copies bytes into a pipe.
   documents delay the operator's real mission by at most one parse, not twenty.
 * The worker runs at niceness +15 (``SCHED_IDLE``, lifted while a job is starved of CPU,
   with ``LIEPC_WORKER_IDLE=1``: :mod:`liepc_guidance.ros.worker_priority`). A job that
-  takes more than ``timeout`` seconds of the worker's CPU (or ``WALL_FACTOR`` times that in wall seconds) kills the
-  worker; the job is answered with an error and a fresh worker takes the next one. A
-  worker that dies is restarted.
+  takes more than ``timeout`` seconds of the worker's CPU (or ``WALL_FACTOR`` times that
+  in wall seconds) kills the worker; the job is answered with an error and a fresh worker
+  takes the next one. A worker that dies is restarted.
 * Building a route (a ``reference: route`` leg starting or restarting, a replan in wind:
   seconds for 1000 waypoints) is a :class:`~liepc_guidance.core.route.RouteRequest`;
   the geometry comes back (:class:`~liepc_guidance.ros.parse_jobs.RouteResult`) while the
