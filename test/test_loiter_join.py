@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from liepc_guidance.core import loiter_entry
 from liepc_guidance.core.dubins import (
     NEGLIGIBLE_MOVE,
     RollLimits,
@@ -18,7 +19,6 @@ from liepc_guidance.core.dubins import (
     dubins_paths,
     flyable_join,
 )
-from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.metrics import CAPTURE_THRESHOLD, time_to_capture
 from liepc_guidance.core.references import LoiterReference, SegmentPath, pattern_path
 
@@ -104,7 +104,7 @@ def _f16_loiter_capture(plant: str, plain: bool, monkeypatch) -> float:
     from liepc_guidance.tools import scenarios
     from liepc_guidance.tools.bench.quality import fly
     if plain:
-        monkeypatch.setattr(Guidance, "_join_roll_limits", lambda self: None)
+        monkeypatch.setattr(loiter_entry, "join_roll_limits", lambda fly, params: None)
     scenario = scenarios.select(["f16_loiter"])[0]
     controller = {c.key: c for c in scenarios.CONTROLLERS}["liepc_best"]
     mission, result, _ = fly(scenario, controller, plant)

@@ -13,6 +13,8 @@ guidance:
   bank_rate_max_deg: 60.0     # deg/s, bank command rate limit (full aileron rolls 90 deg/s)
   turn_rate_factor: 0.98      # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
   turn_h_factor: 0.3          # h >= 0.3 / omega_max = 1.6 s (0.5: 2.6 s, slow roll-outs)
+  join_radius_factor: 1.0     # loiter join at R_min, planned from the led pose (tau ahead):
+  join_lead_factor: 1.0       #   capture from the centre 27.3 -> 24.2 s (docs/GUIDANCE.md)
   wind_filter_time: 0.2       # s, the wind estimate rejects gusts (2 s: 3 m XT in turbulence)
   gamma_filter_factor: 0.0    # the state filter takes the measured gamma (1: the filtered one
                               #   led the pitch loop's, loiter XT 0.30 m; 0: 0.18 m)

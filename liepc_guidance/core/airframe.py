@@ -65,6 +65,9 @@ class Airframe:
             what it can, so the airspeed does not decay in a long climb.
         join_radius_factor: the loiter entry's Dubins join radius in R_min
             (``FlyableParams.join_radius_factor``; None = the guidance default).
+        join_lead_factor: the loiter join is planned from the pose this many roll time
+            constants ahead (``FlyableParams.join_lead_factor``; None = the guidance
+            default, the aircraft's own pose).
         gamma_filter_factor: the state filter's flight-path-angle time constant as a
             fraction of its own (``FlyableParams.gamma_filter_factor``; None = the guidance
             default): an airframe whose pitch loop follows the gamma-rate command late.
@@ -97,6 +100,7 @@ class Airframe:
     turn_h_factor: float | None = None
     climb_fraction: float | None = None
     join_radius_factor: float | None = None
+    join_lead_factor: float | None = None
     gamma_filter_factor: float | None = None
     wind_filter_time: float | None = None
     altitude_h: float | None = None
@@ -124,6 +128,7 @@ class Airframe:
         given = {"lag_h_factor": self.lag_h_factor, "turn_h_factor": self.turn_h_factor,
                  "climb_fraction": self.climb_fraction,
                  "join_radius_factor": self.join_radius_factor,
+                 "join_lead_factor": self.join_lead_factor,
                  "gamma_filter_factor": self.gamma_filter_factor,
                  "altitude_h": self.altitude_h, "loiter_trim_time": self.loiter_trim_time,
                  "loiter_trim_gain": self.loiter_trim_gain}
@@ -167,6 +172,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "turn_h_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
     "climb_fraction": (float, lambda v: 0.0 < v <= 1.0, "in (0, 1]", None),
     "join_radius_factor": (float, lambda v: 1.0 <= v <= 10.0, "in [1, 10]", None),
+    "join_lead_factor": (float, lambda v: 0.0 <= v <= 5.0, "in [0, 5]", None),
     "gamma_filter_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
     "wind_filter_time": (float, lambda v: 0.05 <= v <= 60.0, "s in [0.05, 60]", None),
     "altitude_h": (float, lambda v: 0.0 <= v <= 10.0, "s in [0, 10], 0 = the law's h", None),
@@ -255,6 +261,7 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     lag_h_factor=values["lag_h_factor"], turn_h_factor=values["turn_h_factor"],
                     climb_fraction=values["climb_fraction"],
                     join_radius_factor=values["join_radius_factor"],
+                    join_lead_factor=values["join_lead_factor"],
                     gamma_filter_factor=values["gamma_filter_factor"],
                     wind_filter_time=values["wind_filter_time"],
                     altitude_h=values["altitude_h"],

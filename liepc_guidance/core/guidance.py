@@ -29,7 +29,6 @@ from liepc_guidance.core.controller import (
     LiePredictiveController,
     paper_weights,
 )
-from liepc_guidance.core.dubins import RollLimits
 from liepc_guidance.core.estimation import (
     BankEstimate,
     RollLagEstimator,
@@ -38,6 +37,7 @@ from liepc_guidance.core.estimation import (
 )
 from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.l1 import L1Law
+from liepc_guidance.core.loiter_entry import join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
 from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
@@ -46,7 +46,6 @@ from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import (
     LoiterReference,
     RefSample,
-    SegmentPath,
     WaypointReference,
     wrap_angle,
 )
@@ -262,14 +261,9 @@ class Guidance:
             self._target = self._waypoint_target(leg, state, start=True)
         else:
             self._switcher = None
-            ref = LoiterReference(self._pattern(leg), leg.altitude, self.params.speed,
-                                  entry=leg.entry, phase=leg.phase,
-                                  join_radius_factor=self.config.flyable.join_radius_factor,
-                                  roll=self._join_roll_limits())
-            # The join is planned at the ground turn radius in the estimated wind (with
-            # turn planning): at 1.1 R_min a 10 m/s wind (1.14 R_min) made it unflyable.
-            join = self._ground_turn_radius() if self._fly.turn_planning else rmin
-            ref.start(t, (pos[0], pos[1], float(state.full[3])), join)
+            pose = join_pose(state, self._fly, self.params, self._bank.bank, self._lead)
+            ref = start_loiter(leg, t, pose, self._fly, self.params, self.config.bank_lag,
+                               self._ground_turn_radius())
             self._target = ref
             if self._trim is not None:
                 self._trim.reset()
@@ -278,23 +272,6 @@ class Guidance:
             self._leg_duration = (leg.duration if leg.duration is not None
                                   else leg.turns * lap + join if leg.turns is not None
                                   else None)
-
-    def _join_roll_limits(self) -> RollLimits | None:
-        """The airframe's roll limits for the loiter join (turn planning and a rate limit)."""
-        fly, p = self._fly, self.params
-        if not fly.turn_planning or fly.bank_rate_max <= 0:
-            return None
-        return RollLimits(p.speed, p.gravity, fly.bank_rate_max)
-
-    def _pattern(self, leg: LoiterLeg) -> SegmentPath:
-        """The loiter pattern flown: with curvature ramps for a lagging bank (if on)."""
-        ramp = self._fly.ramp_lag_factor * self.config.bank_lag * self.params.speed
-        if ramp > 0.0 and leg.pattern != "circle":
-            try:
-                return leg.path(ramp)
-            except ValueError:
-                pass  # straights too short for the ramps: the nominal pattern
-        return leg.path()
 
     def leg_h(self, leg: WaypointLeg | LoiterLeg) -> float:
         """Prediction interval a leg starts with: its own, else the configured default."""

@@ -122,6 +122,9 @@ class FlyableParams:
             this many ground turn radii (R_min in the estimated wind, with turn planning;
             a bank margin for the law's corrections; 1.1: from the centre of a 1.24 R_min
             circle 1.2 took 1.21x the Dubins bound, 1.1 takes 1.08x).
+        join_lead_factor: with a lag lead, the loiter join is planned from the pose
+            ``join_lead_factor * tau`` ahead on the estimated bank (the law's led state at
+            the leg start) instead of the aircraft's (0; ``core.loiter_entry``).
         altitude_h: the altitude channel (z, gamma) is predicted over this fixed interval,
             s, the lateral one over h (``LiePredictiveController.altitude_h``; 0 = h for
             both, the paper's law). An airframe property: how fast its pitch loop follows
@@ -151,6 +154,7 @@ class FlyableParams:
     max_fly_by_turn: float = math.radians(120.0)
     ramp_lag_factor: float = 4.0
     join_radius_factor: float = 1.1
+    join_lead_factor: float = 0.0
     online_lag: bool = False
     altitude_h: float = 0.0
     loiter_trim_time: float = 0.0
@@ -161,7 +165,7 @@ class FlyableParams:
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
                      "gamma_filter_factor", "altitude_h", "loiter_trim_time",
-                     "loiter_trim_gain"):
+                     "loiter_trim_gain", "join_lead_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")

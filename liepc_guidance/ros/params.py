@@ -145,6 +145,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "steady climb at that fraction of gamma_max (0 = unclipped)", (0.0, 1.0)),
     ParamSpec("join_radius_factor", 1.1, "loiter entry: Dubins join planned at this many R_min",
               (1.0, 10.0)),
+    ParamSpec("join_lead_factor", 0.0, "loiter entry: the join planned from the pose this many "
+              "bank_lag ahead on the estimated bank (0 = the aircraft's pose)", (0.0, 5.0)),
     ParamSpec("turn_planning", True, "waypoint legs: fly over waypoints whose turn cannot be "
               "flown by and fly planned Dubins turn-arounds after fly-over waypoints"),
     ParamSpec("max_fly_by_turn_deg", 120.0, "largest course change flown by, deg (larger: "
@@ -427,6 +429,7 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             loiter_trim_gain=float(values["loiter_trim_gain"]),
             climb_fraction=float(values["climb_fraction"]),
             join_radius_factor=float(values["join_radius_factor"]),
+            join_lead_factor=float(values["join_lead_factor"]),
             turn_planning=bool(values["turn_planning"]),
             max_fly_by_turn=math.radians(values["max_fly_by_turn_deg"]),
             ramp_lag_factor=float(values["ramp_lag_factor"]),

@@ -1,0 +1,73 @@
+"""How a loiter leg is entered: the pattern flown, the join's radius, roll limits and start.
+
+:func:`start_loiter` builds a leg's :class:`~liepc_guidance.core.references.LoiterReference`
+and plans its entry (``LoiterReference.start``): the pattern with its curvature ramps for a
+lagging bank, the Dubins join at ``join_radius_factor`` ground turn radii (R_min widened by
+the estimated wind, with turn planning), costed with the airframe's roll rate
+(``dubins.flyable_join``), and planned from where the aircraft is or, with
+``join_lead_factor`` > 0, from its led pose: the pose after ``join_lead_factor * tau`` of
+flight on the estimated bank (``estimation.lead_state``), where the law's led state is when
+the leg starts. The law flies that led state, so a join planned from the aircraft's own
+pose has its first curvature step ``V tau`` behind the led state, which then starts off the
+join (the c172x on JSBSim: 25.3 s to capture its loiter from the centre at R_min, 24.2 s
+from the led pose; docs/GUIDANCE.md).
+"""
+
+from __future__ import annotations
+
+from liepc_guidance.core.dubins import RollLimits
+from liepc_guidance.core.estimation import lead_state
+from liepc_guidance.core.mission import LoiterLeg
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import LoiterReference, SegmentPath
+from liepc_guidance.core.types import AircraftState, FlyableParams
+
+
+def loiter_pattern(leg: LoiterLeg, fly: FlyableParams, bank_lag: float,
+                   speed: float) -> SegmentPath:
+    """The loiter pattern flown: with curvature ramps for a lagging bank (if on)."""
+    ramp = fly.ramp_lag_factor * bank_lag * speed
+    if ramp > 0.0 and leg.pattern != "circle":
+        try:
+            return leg.path(ramp)
+        except ValueError:
+            pass  # straights too short for the ramps: the nominal pattern
+    return leg.path()
+
+
+def join_roll_limits(fly: FlyableParams, params: ModelParams) -> RollLimits | None:
+    """The airframe's roll limits for the loiter join (turn planning and a rate limit)."""
+    if not fly.turn_planning or fly.bank_rate_max <= 0:
+        return None
+    return RollLimits(params.speed, params.gravity, fly.bank_rate_max)
+
+
+def join_pose(state: AircraftState, fly: FlyableParams, params: ModelParams, bank: float,
+              lead: float) -> tuple[float, float, float]:
+    """(x, y, psi) the join is planned from: the aircraft's, or its led pose.
+
+    ``bank``: the estimated bank, rad; ``lead``: the law's lag lead, s (0 = none: the
+    aircraft's own pose whatever ``join_lead_factor``).
+    """
+    full = state.full
+    if fly.join_lead_factor > 0.0 and lead > 0.0:
+        full = lead_state(full, params, bank, fly.join_lead_factor * lead)
+    return float(full[0]), float(full[1]), float(full[3])
+
+
+def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
+                 fly: FlyableParams, params: ModelParams, bank_lag: float,
+                 ground_turn_radius: float) -> LoiterReference:
+    """The leg's reference, its entry planned at ``t`` from ``pose`` (:func:`join_pose`).
+
+    ``ground_turn_radius``: R_min in the estimated wind, m (the join's radius with turn
+    planning; at 1.1 R_min a 10 m/s wind, 1.14 R_min, made the plain R_min join
+    unflyable).
+    """
+    ref = LoiterReference(loiter_pattern(leg, fly, bank_lag, params.speed), leg.altitude,
+                          params.speed, entry=leg.entry, phase=leg.phase,
+                          join_radius_factor=fly.join_radius_factor,
+                          roll=join_roll_limits(fly, params))
+    join = ground_turn_radius if fly.turn_planning else params.min_turn_radius
+    ref.start(t, pose, join)
+    return ref
