@@ -204,11 +204,11 @@ def test_airframe_configures_the_guidance():
 
 def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     text = (ROOT / "config" / "airframes" / "c172x.yaml").read_text()
-    for unset in ("lag_h_factor", "climb_fraction", "join_radius_factor"):
+    for unset in ("lag_h_factor", "climb_fraction"):
         assert unset not in text
     text = text.replace("  bank_rate_max_deg: 60.0", "  bank_rate_max_deg: 40.0\n"
-                        "  lag_h_factor: 3.0\n  climb_fraction: 0.8\n"
-                        "  join_radius_factor: 1.3")
+                        "  lag_h_factor: 3.0\n  climb_fraction: 0.8")
+    text = text.replace("join_radius_factor: 1.0", "join_radius_factor: 1.3")
     text = text.replace("turn_h_factor: 0.3", "turn_h_factor: 0.7")
     frame = load_airframe(_write(tmp_path, text))
     config = frame.configure(GuidanceConfig())
@@ -216,6 +216,10 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     assert (fly.lag_h_factor, fly.turn_h_factor, fly.climb_fraction) == (3.0, 0.7, 0.8)
     assert fly.bank_rate_max == pytest.approx(math.radians(40.0))
     assert fly.join_radius_factor == frame.join_radius_factor == 1.3
+    # the c172x plans its loiter join from the led pose, the f16 from its own
+    assert fly.join_lead_factor == frame.join_lead_factor == 1.0
+    assert airframe("f16").configure(GuidanceConfig()).flyable.join_lead_factor == \
+        FlyableParams().join_lead_factor == 0.0
     assert config.wind_filter_time == frame.wind_filter_time == 0.2
     # the c172x takes the measured flight-path angle (its pitch loop follows late)
     assert fly.gamma_filter_factor == frame.gamma_filter_factor == 0.0
@@ -234,7 +238,8 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     for bad, field in (("turn_rate_factor: 0.98", "turn_rate_factor: 2.0"),
                        ("bank_rate_max_deg: 60.0", "bank_rate_max_deg: -1.0"),
                        ("wind_filter_time: 0.2", "wind_filter_time: 0.0"),
-                       ("turn_h_factor: 0.3", "join_radius_factor: 0.9"),
+                       ("join_radius_factor: 1.0", "join_radius_factor: 0.9"),
+                       ("join_lead_factor: 1.0", "join_lead_factor: 6.0"),
                        ("gamma_filter_factor: 0.0", "gamma_filter_factor: -1.0"),
                        ("altitude_h: 0.4", "altitude_h: 11.0")):
         broken = (ROOT / "config" / "airframes" / "c172x.yaml").read_text().replace(bad, field)

@@ -128,3 +128,53 @@ def test_jsbsim_f16_captures_sooner_on_the_flyable_join(monkeypatch):
     flyable = _f16_loiter_capture("jsbsim:f16", False, monkeypatch)
     plain = _f16_loiter_capture("jsbsim:f16", True, monkeypatch)
     assert flyable < plain - 1.0
+
+
+def test_join_pose_is_the_led_pose_with_a_lead_factor():
+    # From the centre, wings level, heading east: the led pose is V tau straight ahead;
+    # turning at the estimated bank it lies on that turn's arc (estimation.lead_state).
+    from liepc_guidance.core.models import ModelParams
+    from liepc_guidance.core.types import AircraftState, FlyableParams
+    params = ModelParams(speed=50.0)
+    state = AircraftState(np.array([10.0, 20.0, 0.0, 0.3, 0.0]))
+    own = loiter_entry.join_pose(state, FlyableParams(), params, 0.0, 0.99)
+    assert own == (10.0, 20.0, 0.3)
+    led = loiter_entry.join_pose(state, FlyableParams(join_lead_factor=1.0), params, 0.0, 0.99)
+    assert led == pytest.approx((10.0 + 49.5 * math.cos(0.3), 20.0 + 49.5 * math.sin(0.3), 0.3))
+    bank = math.radians(30.0)
+    turn = params.gravity * math.tan(bank) / 50.0 * 0.99
+    led = loiter_entry.join_pose(state, FlyableParams(join_lead_factor=1.0), params, bank, 0.99)
+    assert led[2] == pytest.approx(0.3 + turn)
+    radius = 50.0**2 / (params.gravity * math.tan(bank))
+    centre = (10.0 - radius * math.sin(0.3), 20.0 + radius * math.cos(0.3))
+    assert math.dist(led[:2], centre) == pytest.approx(radius)   # on the turn circle
+    # no lag lead: the aircraft's own pose whatever the factor
+    assert loiter_entry.join_pose(state, FlyableParams(join_lead_factor=1.0), params,
+                                  bank, 0.0) == own
+
+
+def _c172x_loiter_capture(controller: str, lead_factor: float | None, monkeypatch) -> float:
+    from dataclasses import replace
+
+    from liepc_guidance.tools import scenarios
+    from liepc_guidance.tools.bench.quality import fly
+    if lead_factor is not None:
+        from liepc_guidance.core import guidance
+        plain = loiter_entry.join_pose
+        monkeypatch.setattr(guidance, "join_pose", lambda state, fly, *args: plain(
+            state, replace(fly, join_lead_factor=lead_factor), *args))
+    scenario = scenarios.select(["c172x_loiter"])[0]
+    mission, result, flown = fly(scenario, {c.key: c for c in scenarios.CONTROLLERS}[controller])
+    xt = np.abs(np.hypot(result.state[:, 0], result.state[:, 1]) - mission.legs[0].radius)
+    return time_to_capture(result.t, xt, CAPTURE_THRESHOLD)
+
+
+def test_c172x_stand_in_captures_no_later_than_npfg_from_the_led_pose(monkeypatch):
+    # Kinematic stand-in of the c172x (first-order 0.99 s lag, 60 deg/s), its file's join at
+    # R_min from the led pose: 24.06 s; from the aircraft's pose 25.84 s, NPFG 25.70 s
+    # (JSBSim: 24.24 / 25.30 s, NPFG 24.78 s).
+    led = _c172x_loiter_capture("liepc_best", None, monkeypatch)
+    npfg = _c172x_loiter_capture("npfg", None, monkeypatch)
+    own = _c172x_loiter_capture("liepc_best", 0.0, monkeypatch)
+    assert led <= npfg
+    assert led < own - 1.0
