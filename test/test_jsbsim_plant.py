@@ -216,10 +216,10 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     assert (fly.lag_h_factor, fly.turn_h_factor, fly.climb_fraction) == (3.0, 0.7, 0.8)
     assert fly.bank_rate_max == pytest.approx(math.radians(40.0))
     assert fly.join_radius_factor == frame.join_radius_factor == 1.3
-    # the c172x plans its loiter join from the led pose, the f16 from its own
+    # both airframes plan their loiter join from the led pose (the default: their own)
     assert fly.join_lead_factor == frame.join_lead_factor == 1.0
-    assert airframe("f16").configure(GuidanceConfig()).flyable.join_lead_factor == \
-        FlyableParams().join_lead_factor == 0.0
+    assert airframe("f16").configure(GuidanceConfig()).flyable.join_lead_factor == 1.0
+    assert FlyableParams().join_lead_factor == 0.0
     assert config.wind_filter_time == frame.wind_filter_time == 0.2
     # the c172x takes the measured flight-path angle (its pitch loop follows late)
     assert fly.gamma_filter_factor == frame.gamma_filter_factor == 0.0

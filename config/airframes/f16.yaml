@@ -11,6 +11,9 @@ guidance:
   bank_rate_max_deg: 25.0     # deg/s: faster rolls at high bank lose the flight path (docs/PLANT.md)
   turn_rate_factor: 0.845     # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
   join_radius_factor: 1.0     # loiter join at R_min: capture 47.0 -> 44.4 s with k_n (docs/PLANT.md)
+  join_lead_factor: 1.0       # planned from the led pose: 44.4 -> 41.7 s, with the trim (docs/GUIDANCE.md)
+  loiter_trim_time: 20.0      # s, loiter cross-track trim (core/loiter_trim.py): with the led
+  loiter_trim_gain: 3.0       #   join XT after capture 3.11 -> 2.50 m, 2nd half 1.51 -> 0.33 m
   lag_h_factor: 2.5           # h >= 2.5 tau = 4.9 s (2.0: the loiter oscillates, docs/PLANT.md)
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
