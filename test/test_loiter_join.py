@@ -113,8 +113,9 @@ def _f16_loiter_capture(plant: str, plain: bool, monkeypatch) -> float:
 
 
 def test_f16_stand_in_captures_sooner_on_the_flyable_join(monkeypatch):
-    # Kinematic stand-in (first-order 1.97 s lag, 25 deg/s), the file's join at R_min:
-    # 58.14 s against 60.7 s (at 1.1 R_min, before f16cap5: 58.98 s against 64.7 s).
+    # Kinematic stand-in (first-order 1.97 s lag, 25 deg/s), the file's join at R_min from
+    # the led pose: 56.34 s against 68.66 s (from the aircraft's pose, before capture6:
+    # 58.14 s against 60.7 s; at 1.1 R_min, before f16cap5: 58.98 s against 64.7 s).
     flyable = _f16_loiter_capture("kinematic", False, monkeypatch)
     plain = _f16_loiter_capture("kinematic", True, monkeypatch)
     assert flyable < plain - 2.0
@@ -123,8 +124,9 @@ def test_f16_stand_in_captures_sooner_on_the_flyable_join(monkeypatch):
 @pytest.mark.slow
 def test_jsbsim_f16_captures_sooner_on_the_flyable_join(monkeypatch):
     pytest.importorskip("jsbsim")
-    # JSBSim f16 (load-factor feed-forward, join at R_min): 44.4 s against 51.5 s
-    # (before f16cap5: 54.7 s against 56.4 s).
+    # JSBSim f16 (load-factor feed-forward, join at R_min from the led pose): 41.68 s
+    # against 56.22 s (from the aircraft's pose 44.4 s against 51.5 s; before f16cap5:
+    # 54.7 s against 56.4 s).
     flyable = _f16_loiter_capture("jsbsim:f16", False, monkeypatch)
     plain = _f16_loiter_capture("jsbsim:f16", True, monkeypatch)
     assert flyable < plain - 1.0
@@ -153,7 +155,8 @@ def test_join_pose_is_the_led_pose_with_a_lead_factor():
                                   bank, 0.0) == own
 
 
-def _c172x_loiter_capture(controller: str, lead_factor: float | None, monkeypatch) -> float:
+def _c172x_loiter_capture(controller: str, lead_factor: float | None, monkeypatch,
+                          plant: str = "kinematic") -> float:
     from dataclasses import replace
 
     from liepc_guidance.tools import scenarios
@@ -164,7 +167,8 @@ def _c172x_loiter_capture(controller: str, lead_factor: float | None, monkeypatc
         monkeypatch.setattr(guidance, "join_pose", lambda state, fly, *args: plain(
             state, replace(fly, join_lead_factor=lead_factor), *args))
     scenario = scenarios.select(["c172x_loiter"])[0]
-    mission, result, flown = fly(scenario, {c.key: c for c in scenarios.CONTROLLERS}[controller])
+    mission, result, _ = fly(scenario, {c.key: c for c in scenarios.CONTROLLERS}[controller],
+                             plant)
     xt = np.abs(np.hypot(result.state[:, 0], result.state[:, 1]) - mission.legs[0].radius)
     return time_to_capture(result.t, xt, CAPTURE_THRESHOLD)
 
@@ -178,3 +182,14 @@ def test_c172x_stand_in_captures_no_later_than_npfg_from_the_led_pose(monkeypatc
     own = _c172x_loiter_capture("liepc_best", 0.0, monkeypatch)
     assert led <= npfg
     assert led < own - 1.0
+
+
+@pytest.mark.slow
+def test_jsbsim_c172x_captures_no_later_than_npfg_from_the_led_pose(monkeypatch):
+    pytest.importorskip("jsbsim")
+    # JSBSim c172x, its file's join at R_min: from the led pose 24.24 s, from the
+    # aircraft's pose 25.30 s, NPFG 24.78 s.
+    led = _c172x_loiter_capture("liepc_best", None, monkeypatch, "jsbsim:c172x")
+    npfg = _c172x_loiter_capture("npfg", None, monkeypatch, "jsbsim:c172x")
+    own = _c172x_loiter_capture("liepc_best", 0.0, monkeypatch, "jsbsim:c172x")
+    assert led <= npfg < own
