@@ -77,9 +77,12 @@ def test_trim_removes_the_standing_error_of_a_model_mismatch():
     assert abs(np.mean(trimmed)) < 0.2 * abs(np.mean(plain))
 
 
-def test_the_c172x_file_turns_the_trim_on():
-    frame = airframe("c172x")
-    assert frame.loiter_trim_time == 20.0 and frame.loiter_trim_gain == 3.0
-    config = frame.configure(scenarios.best_config("3d"))
-    assert config.flyable.loiter_trim_time == 20.0 and config.flyable.loiter_trim_gain == 3.0
-    assert airframe("f16").loiter_trim_time is None
+def test_the_airframe_files_turn_the_trim_on():
+    # the c172x's since branch turb5, the f16's since capture6 (its led-pose loiter join)
+    for name in ("c172x", "f16"):
+        frame = airframe(name)
+        assert frame.loiter_trim_time == 20.0 and frame.loiter_trim_gain == 3.0
+        config = frame.configure(scenarios.best_config("3d"))
+        assert config.flyable.loiter_trim_time == 20.0
+        assert config.flyable.loiter_trim_gain == 3.0
+    assert scenarios.best_config("3d").flyable.loiter_trim_time == 0.0   # off by default
