@@ -331,7 +331,7 @@ class Guidance:
             return None
         if leg.reference == "route":
             return RouteReference.for_leg(leg, sw, state, self.params)
-        ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max)
+        ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max, self.params.speed)
         if not self._plans_turns(leg):
             return ref
         geo = self._turn_geometry(state, start)
@@ -586,9 +586,10 @@ class Guidance:
             target.offset = self._trim.update(dt, error)
         gain = self._fly.carrot_gain
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
+        t_law, law_state = self._law_view(t, state)
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
             leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
-        t_law, law_state = self._law_view(t, state)
+            leg_ref.heading, leg_ref.horizon = float(law_state.full[3]), self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
             # Teardrop rule, with a margin: the law flies its turns a little wider. With
             # turn planning the plans handle the turns, and the rule is left at the

@@ -518,13 +518,31 @@ class WaypointReference:
     waypoint inside the aircraft's turn circle on its side -- which no turn can reach,
     and which a point-seeking law would orbit -- is first flown away from straight
     ahead until it lies outside, then turned to: a teardrop loop back to it.
+
+    Wind: with an airspeed ``speed``, a known wind (:meth:`set_wind`, the guidance's
+    estimate) and the law's ``horizon`` h (s) and ``heading`` (set by the guidance), the
+    carrot is aimed in the air frame. The law drives the predicted error e(t+h) = carrot -
+    (p + h v_ground) with a lateral acceleration normal to the *heading*; on the leg in a
+    cross wind the heading is the course plus the wind-correction angle, so the
+    along-track part of e (the carrot ``L - h Vg`` ahead) has a component normal to the
+    heading, and the law settles where that is cancelled: ``(L - h Vg) tan(crab)``
+    downwind of the leg (47 m at 20 m/s cross wind, 15.6 m at the end of
+    waypoints_three_wind's second leg; issue 13). The carrot is therefore rotated by the
+    wind-correction angle about the predicted point p + h v_ground: on the leg e is then
+    along the heading (no turn), and off it the law closes the error as in calm air.
+    ``psi_ref`` is the heading that holds the bearing over the ground (bearing + crab).
+    No wind: the reference is unchanged.
     """
 
-    def __init__(self, waypoint: np.ndarray, origin: np.ndarray, gamma_max: float) -> None:
-        """Waypoint and leg origin are 3D points (m)."""
+    def __init__(self, waypoint: np.ndarray, origin: np.ndarray, gamma_max: float,
+                 speed: float = 0.0) -> None:
+        """Waypoint and leg origin are 3D points (m); ``speed`` the airspeed, m/s."""
         self.waypoint = np.asarray(waypoint, dtype=float)
         self.origin = np.asarray(origin, dtype=float)
         self.gamma_max = gamma_max
+        self.speed = speed
+        self.wind = (0.0, 0.0)
+        self.horizon = 0.0
         leg = self.waypoint[:2] - self.origin[:2]
         self.leg_length = float(np.hypot(leg[0], leg[1]))
         self.course = math.atan2(leg[1], leg[0]) if self.leg_length > 0 else 0.0
@@ -589,11 +607,25 @@ class WaypointReference:
             px = position[0] + self.lookahead * math.cos(self.heading)
             py = position[1] + self.lookahead * math.sin(self.heading)
         psi = math.atan2(py - position[1], px - position[0])
+        if self.horizon > 0.0 and (self.wind[0] or self.wind[1]):
+            px, py, psi = self._air_aimed(position, px, py, psi)
         zero = [0.0] * 5
         return RefSample(np.array([[px, py, wz, psi, gamma], zero, zero]))
 
+    def _air_aimed(self, position: list[float], px: float, py: float,
+                   bearing: float) -> tuple[float, float, float]:
+        """The carrot (px, py) rotated by the crab about p + h v_ground; psi_ref (class doc)."""
+        crab = wind_track(self.speed, math.cos(bearing), math.sin(bearing), self.wind)[1]
+        h = self.horizon
+        gx = position[0] + h * (self.speed * math.cos(self.heading) + self.wind[0])
+        gy = position[1] + h * (self.speed * math.sin(self.heading) + self.wind[1])
+        c, sn = math.cos(crab), math.sin(crab)
+        ex, ey = px - gx, py - gy
+        return gx + c * ex - sn * ey, gy + sn * ex + c * ey, bearing + crab
+
     def set_wind(self, wind: tuple[float, float]) -> None:
-        """Unused: the bearing to a fixed point does not depend on the wind."""
+        """The wind estimate (wx, wy), m/s (see the class doc)."""
+        self.wind = (float(wind[0]), float(wind[1]))
 
     def distance(self, position: np.ndarray) -> float:
         """Line-of-sight (3D) distance to the waypoint, m."""

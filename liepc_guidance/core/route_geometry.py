@@ -219,6 +219,7 @@ class _Plan:
     start: np.ndarray  # x, y, z, psi
     waypoints: np.ndarray  # k x 3
     radius: float
+    floor: float  # the smallest fillet radius: R_min over the ground (downwind), m
     gamma_route: float
     speed: float
     params: RouteParams
@@ -250,19 +251,37 @@ def _horizontal(plan: _Plan, fly_over: list[bool],
             turns, loop_radius = loops[i]
             turtle.loop(loop_radius, turns, 1.0 if dpsi >= 0 else -1.0)
         dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
-        if nxt is not None and not fly_over[i]:
-            d = radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
-            out_len = math.hypot(nxt[0] - w[0], nxt[1] - w[1])
-            if abs(dpsi) < math.radians(179.0) and d <= dist and d < out_len:
-                turtle.line(dist - d)
-                ws.append(turtle.s + radius * abs(dpsi) / 2.0)
-                turtle.arc(radius, dpsi)
+        if nxt is not None and not fly_over[i] and abs(dpsi) < math.radians(179.0):
+            r = _fillet_radius(plan, dist, math.hypot(nxt[0] - w[0], nxt[1] - w[1]), dpsi)
+            if r is not None:
+                turtle.line(dist - r * math.tan(abs(dpsi) / 2.0))
+                ws.append(turtle.s + r * abs(dpsi) / 2.0)
+                turtle.arc(r, dpsi)
                 continue
         fly_over[i] = True  # no fillet (last waypoint, or it does not fit): fly over
         turtle.line(dist)
         ws.append(turtle.s)
     turtle.line(plan.extension)
     return turtle, ws, approach
+
+
+def _fillet_radius(plan: _Plan, straight_in: float, leg_out: float,
+                   dpsi: float) -> float | None:
+    """Radius of the fillet of a turn ``dpsi`` (rad), or None when none fits.
+
+    The route's radius, else the largest that fits the ``straight_in`` m left before the
+    waypoint and the ``leg_out`` m after it, down to ``plan.floor`` (R_min over the
+    ground in the planned wind, what the bank limit holds downwind): a turn planned a
+    little tighter than the margin asks beats flying the waypoint over (a 90 deg turn
+    then swings ~R beyond the next leg: waypoints_three_wind's 543 m, issue 13).
+    """
+    tan_half = math.tan(abs(dpsi) / 2.0)
+    if tan_half <= 0.0:
+        return plan.radius
+    fits = min(straight_in, leg_out * (1.0 - 1e-9)) / tan_half
+    if fits >= plan.radius:
+        return plan.radius
+    return fits if fits >= plan.floor else None
 
 
 def _climb_loops(plan: _Plan, ws: list[float]) -> dict[int, tuple[int, float]]:
@@ -337,8 +356,10 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         raise ValueError(f"waypoints must be a non-empty k x 3 array, got shape {wps.shape}")
     rmin = params.min_turn_radius
     origin = start[:3] if origin is None else np.asarray(origin, dtype=float)
-    radius = route.radius_factor * rmin * ((params.speed + abs(wind_speed)) / params.speed) ** 2
-    plan = _Plan(start=start, waypoints=wps, radius=radius,
+    # R_min over the ground downwind: the flying switcher's R_din radius in this wind.
+    ground = rmin * ((params.speed + abs(wind_speed)) / params.speed) ** 2
+    radius = route.radius_factor * ground
+    plan = _Plan(start=start, waypoints=wps, radius=radius, floor=ground,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
                  params=route, extension=route.extension_factor * rmin)
     fly_over = list(required) if required else [False] * len(wps)
@@ -357,7 +378,7 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         # Checked as the flying switcher rides it: over the waypoints flown over so far
         # (RouteReference makes the switcher adopt them), so ``unserved`` is what it misses.
         failures = switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
-                                   route.switch_margin, tuple(fly_over))
+                                   route.switch_margin, tuple(fly_over), turn_radius=ground)
         geometry.unserved = failures
         failed = [i for i in failures if not fly_over[i]]
         if not failed:
