@@ -11,9 +11,14 @@ from liepc_guidance.core.switching import WaypointSwitcher
 
 
 def dense_walk_failures(geometry, waypoints, origin, min_turn_radius, switch, step,
-                        required=None) -> list[int]:
-    """Waypoints not reached or switched by the switcher fed every ``step`` m of the route."""
+                        required=None, turn_radius=None) -> list[int]:
+    """Waypoints not reached or switched by the switcher fed every ``step`` m of the route.
+
+    ``turn_radius``: the switcher's R_din radius, as the guidance sets it in wind.
+    """
     sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch, required)
+    if turn_radius is not None:
+        sw.turn_radius = turn_radius
     end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
     failed = set()
     for p in positions(geometry, np.arange(0.0, end + step, step)):

@@ -51,6 +51,34 @@ def test_the_check_answers_as_the_switcher_fed_every_sample(seed):
 
 
 @pytest.mark.parametrize("seed", range(2))
+def test_the_check_in_wind_answers_as_the_switcher_with_the_ground_turn_radius(seed):
+    # In wind the guidance sets the switcher's R_din radius to R_min over the ground; the
+    # route check (build_route: turn_radius) must answer as that switcher (issue 13).
+    rng = np.random.default_rng(200 + seed)
+    for _ in range(10):
+        geometry, wps, origin, check, required = random_case(rng)
+        ground = RMIN * float(rng.choice([1.07, 1.21, 1.28]))
+        fast = switch_failures(geometry, wps, origin, RMIN, check, 5.0, NO_MARGIN, required,
+                               turn_radius=ground)
+        assert fast == dense_walk_failures(geometry, wps, origin, RMIN, check, 5.0, required,
+                                           turn_radius=ground)
+        margin = float(rng.uniform(0.0, 60.0))
+        windy = margin_failures(geometry, wps, origin, ground, check, 5.0, margin, required)
+        assert windy == margin_failures_by_windows(geometry, wps, origin, ground, check, 5.0,
+                                                   margin, required)
+    # The radius does change answers: the sharp route's 149 deg fillet, planned for a
+    # 15 m/s wind, passes 1475 m from its corner, outside the still-air R_din (1447 m).
+    sharp = np.array([[3000.0, 0, 0], [3000, 3000, 0], [0, 1500, 0], [4000, 1200, 0],
+                      [1000, -1500, 0]])
+    ground = RMIN * (165.0 / 150.0) ** 2
+    geometry = build_route(np.zeros(4), sharp, PARAMS, SwitchParams(), wind_speed=15.0)
+    assert margin_failures(geometry, sharp, np.zeros(3), RMIN, SwitchParams(), 5.0, 10.0,
+                           None) == [2]
+    assert margin_failures(geometry, sharp, np.zeros(3), ground, SwitchParams(), 5.0, 10.0,
+                           None) == []
+
+
+@pytest.mark.parametrize("seed", range(2))
 def test_the_margin_check_answers_as_every_half_step_of_its_windows(seed):
     rng = np.random.default_rng(100 + seed)
     failing = 0
