@@ -28,8 +28,9 @@ from liepc_guidance.core.lookahead import (
 from liepc_guidance.core.metrics import bank_rate_rms, bank_reversals
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import GRAVITY, ModelParams, make_model
-from liepc_guidance.core.references import RefSample, carrot
+from liepc_guidance.core.references import RefSample
 from liepc_guidance.core.types import FlyableParams, GuidanceConfig
+from liepc_guidance.core.waypoint_reference import carrot
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.simulator import simulate
 from sim_node.plant import Plant, PlantParams

@@ -14,11 +14,11 @@ from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
     CircleTrack,
     LoiterReference,
-    WaypointReference,
     pattern_path,
 )
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.types import GuidanceConfig
+from liepc_guidance.core.waypoint_reference import WaypointReference
 from liepc_guidance.tools.simulator import simulate
 from sim_node.plant import PlantParams
 

@@ -18,10 +18,10 @@ from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
     LoiterReference,
     SegmentPath,
-    WaypointReference,
     pattern_path,
     wrap_angle,
 )
+from liepc_guidance.core.waypoint_reference import WaypointReference
 
 V = 150.0
 RMIN = ModelParams().min_turn_radius

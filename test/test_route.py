@@ -158,18 +158,19 @@ def test_waypoint_inside_the_turn_circle_is_flown_over_by_a_loop():
     assert route_for(THREE).geometry.unserved == []
 
 
-# Found by the property test: waypoint 2 comes 1.1 km after a turn-around at waypoint 1 and
-# the fillets cannot serve it even flown over. The builder must say so (a known limit:
-# docs/GUIDANCE.md); the waypoints around it are served.
+# Found by the property test: waypoint 2 comes 1.1 km after a turn-around at waypoint 1.
+# Turned straight at it after flying waypoint 1 over, the route could not serve it even
+# flown over (``unserved == [2]``); with the planned turn-around onto the leg (issue 13)
+# every waypoint is served, as the switcher riding the route confirms.
 UNSERVED = np.array([(0.0, -1332.0, 0.0), (26.0, 160.0, 0.0), (-1075.0, 0.0, 0.0),
                      (0.0, 287.0, 0.0)])
 
 
-def test_a_waypoint_the_route_cannot_serve_is_reported_unserved():
+def test_a_turn_around_serves_the_waypoint_after_it():
     geometry = route_for(UNSERVED).geometry
-    assert geometry.unserved == [2]
+    assert geometry.unserved == []
     assert switch_failures(geometry, UNSERVED, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0,
-                           tuple(geometry.fly_over)) == [2]
+                           tuple(geometry.fly_over)) == []
 
 
 def test_phase_waits_for_an_aircraft_that_is_behind():

@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.references import WaypointReference, wind_track
+from liepc_guidance.core.references import wind_track
 from liepc_guidance.core.route_geometry import build_route
 from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.core.waypoint_reference import WaypointReference
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench.quality import fly, turn_overshoots
 

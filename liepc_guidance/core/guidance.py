@@ -47,7 +47,6 @@ from liepc_guidance.core.references import (
     LoiterReference,
     RefSample,
     SegmentPath,
-    WaypointReference,
     wrap_angle,
 )
 from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
@@ -68,6 +67,7 @@ from liepc_guidance.core.types import (
     GuidanceOutput,
     Target,
 )
+from liepc_guidance.core.waypoint_reference import WaypointReference
 
 APPROACH_RADII = 3.0
 """A fly-over waypoint is approached on a planned path from this many plan radii

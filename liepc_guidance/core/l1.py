@@ -18,7 +18,7 @@ acceleration and a counter-clockwise positive loiter direction, is the same law.
 
 Targets:
 
-* waypoint leg (:class:`~liepc_guidance.core.references.WaypointReference`): the straight
+* waypoint leg (:class:`~liepc_guidance.core.waypoint_reference.WaypointReference`): the straight
   segment from the previous waypoint A to the active one B, with the flight stacks'
   capture rules: far behind A (more than L1 from A, outside the +-135 deg cone ahead of
   it) fly to A; beyond B (B more than 100 deg off the track direction seen from the

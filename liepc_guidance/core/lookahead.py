@@ -21,7 +21,7 @@ chatter of issue 13 (K = 2 at L = D* = 2 V (a^2 + 1) / (g dt a) for the 3D weigh
 What. The law tracks a *carrot* instead of the waypoint: the point of the leg (previous
 waypoint -> waypoint) at distance ``L`` from the aircraft, ``L`` chosen so that
 ``K <= gain`` (:func:`lookahead_distance`; the point itself:
-:func:`liepc_guidance.core.references.carrot`); within ``L`` of the waypoint the carrot is
+:func:`liepc_guidance.core.waypoint_reference.carrot`); within ``L`` of the waypoint the carrot is
 the waypoint itself, i.e. the paper's law. Off the leg by more than ``L`` the carrot is
 the point ``L`` towards the leg's nearest point. The distance to the carrot never
 exceeds ``L``, so K never exceeds ``gain`` at any distance or speed.

@@ -21,6 +21,7 @@ from liepc_guidance.core.references import (
 )
 from liepc_guidance.core.route_check import switch_failures
 from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.core.turnaround import TurnGeometry, plan_turn
 
 TWO_PI = 2.0 * math.pi
 _TINY = 1e-6  # m or rad: below this a move is dropped
@@ -261,8 +262,39 @@ def _horizontal(plan: _Plan, fly_over: list[bool],
         fly_over[i] = True  # no fillet (last waypoint, or it does not fit): fly over
         turtle.line(dist)
         ws.append(turtle.s)
+        if nxt is not None:
+            _turn_around(turtle, plan, i, fly_over)
     turtle.line(plan.extension)
     return turtle, ws, approach
+
+
+def _turn_around(turtle: _Turtle, plan: _Plan, i: int, fly_over: list[bool]) -> None:
+    """After flying over waypoint ``i``: the planned turn that joins the next leg.
+
+    The turnaround planner's least-cost Dubins path (:func:`core.turnaround.plan_turn`,
+    the one the waypoint legs fly after a fly-over) onto the leg to the next waypoint,
+    from the side of the leg before (no swing beyond it), ending before the next
+    waypoint's own turn anticipation. Without it the next iteration turns straight at the
+    next waypoint, which swings ~2R beyond the new leg on a hairpin (888 m on
+    hairpin_175, 1075 m in a 15 m/s tail wind; issue 13). Nothing to plan: that turn.
+    """
+    wps = plan.waypoints
+    w, nxt = wps[i], wps[i + 1]
+    side_ref = wps[i - 1] if i > 0 else plan.start[:3]
+    after = wps[i + 2] if i + 2 < len(wps) else None
+    anticipation = 0.0
+    if after is not None and not fly_over[i + 1]:
+        turn = abs(wrap_angle(math.atan2(after[1] - nxt[1], after[0] - nxt[0])
+                              - math.atan2(nxt[1] - w[1], nxt[0] - w[0])))
+        anticipation = plan.radius * math.tan(min(turn, math.radians(179.0)) / 2.0)
+    geo = TurnGeometry(nxt, w, side_ref, after, w, False, anticipation)
+    path = plan_turn((turtle.x, turtle.y, turtle.psi), geo, plan.radius)
+    for seg in [] if path is None else path.segments:
+        if seg.kappa == 0.0:
+            turtle.line(seg.length)
+        else:
+            turtle.arc(1.0 / abs(seg.kappa), math.copysign(seg.length * abs(seg.kappa),
+                                                           seg.kappa))
 
 
 def _fillet_radius(plan: _Plan, straight_in: float, leg_out: float,

@@ -52,10 +52,10 @@ from liepc_guidance.core.references import (
     PathTrack,
     RefSample,
     SegmentPath,
-    WaypointReference,
     wind_track,
     wrap_angle,
 )
+from liepc_guidance.core.waypoint_reference import WaypointReference
 
 TWO_PI = 2.0 * math.pi
 
