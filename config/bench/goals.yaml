@@ -39,6 +39,18 @@ flights:
         - {goal: "overshoot below L1's ({target:.1f} m)", value: overshoot_max_m,
            target: {controller: l1, value: overshoot_max_m}, sense: "<=", unit: m,
            optional: true}
+    # -- issue 13, turns in 5-20 m/s tail winds (docs/GUIDANCE.md "Turns in wind")
+    - scenarios: [route_tailwind_5, route_tailwind, route_tailwind_20, hairpin_tailwind]
+      controllers: [liepc_best, liepc_route]
+      checks:
+        - {goal: waypoints reached, value: waypoints_reached, target: waypoints_total,
+           sense: ">=", unit: wp}
+        - {goal: tail-wind turn overshoot, value: overshoot_max_m, target: 10.0, sense: "<=",
+           unit: m}
+        - {goal: "overshoot below NPFG's ({target:.1f} m)", value: overshoot_max_m,
+           target: {controller: npfg, value: overshoot_max_m}, sense: "<=", unit: m}
+        - {goal: "overshoot below L1's ({target:.1f} m)", value: overshoot_max_m,
+           target: {controller: l1, value: overshoot_max_m}, sense: "<=", unit: m}
     - scenarios: [climb_3d]
       checks:
         - {goal: finish within 1.2x climb bound, value: bound_ratio, target: 1.2,
