@@ -15,10 +15,12 @@ Geometry (horizontal, a :class:`~liepc_guidance.core.references.SegmentPath`):
 * At every intermediate waypoint B with next waypoint C, a *fillet*: a tangent arc of
   radius ``R`` that leaves the inbound straight ``d = R tan(|dpsi|/2)`` before B and
   joins the outbound straight ``d`` after it -- the turn the variable-range switch
-  anticipates (``R_din = R_min tan(|dpsi|/2)``, METHOD.md eq. 39). When the fillet does
-  not fit (a straight shorter than ``d``, a near reversal) or would not bring the
-  aircraft within the switching distance of B (see below), B is flown *over* instead:
-  straight into B, then a turn towards C.
+  anticipates (``R_din = R_min tan(|dpsi|/2)``, METHOD.md eq. 39). A fillet that does
+  not fit shrinks to fit, down to R_min over the ground in the planned wind. When even
+  that does not fit (a straight shorter than ``d``, a near reversal) or the fillet would
+  not bring the aircraft within the switching distance of B (see below), B is flown
+  *over* instead: straight into B, then the turnaround planner's Dubins path onto the
+  leg B -> C (``core.turnaround.plan_turn``; a plain turn towards C if it has none).
 * After the last waypoint the route goes on straight (``extension``), so the reference
   never stops in front of an aircraft that missed the acceptance radius; the
   switcher's pass-by rule then ends the leg.
