@@ -8,7 +8,9 @@ Three mechanisms, each failing without its fix:
 * a fillet that does not fit at the route's radius shrinks to fit, down to R_min over the
   ground, before the waypoint is flown over (waypoints_three_wind's first waypoint: 543 m);
 * the waypoint carrot is rotated by the wind-correction angle about the predicted point,
-  so a cross wind leaves no standing offset downwind of the leg (47.5 m at 20 m/s).
+  so a cross wind leaves no standing offset downwind of the leg (47.5 m at 20 m/s);
+* after a fly-over the route flies the planned turn-around onto the next leg (a hairpin in
+  a 15 m/s tail wind: 1075 m beyond the next leg before).
 """
 
 import math
@@ -120,6 +122,11 @@ def test_20_mps_tail_and_cross_winds_liepc_overshoots_at_most_10_m():
 def test_20_mps_route_reference_fillets_every_turn():
     # Before: 1062 and 1067 m (the 149 / 134 deg turns flown over).
     assert max(_overshoots("route_tailwind_20", "liepc_route")) <= 15.0
+
+
+def test_the_route_flies_a_hairpin_in_a_tail_wind_as_a_turn_around():
+    # Before: 1075 m (flown over, then turned straight at the next waypoint).
+    assert max(_overshoots("hairpin_tailwind", "liepc_route")) <= 10.0
 
 
 @pytest.mark.slow
