@@ -46,7 +46,6 @@ from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import (
     LoiterReference,
     RefSample,
-    WaypointReference,
     wrap_angle,
 )
 from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
@@ -67,6 +66,7 @@ from liepc_guidance.core.types import (
     GuidanceOutput,
     Target,
 )
+from liepc_guidance.core.waypoint_reference import WaypointReference
 
 APPROACH_RADII = 3.0
 """A fly-over waypoint is approached on a planned path from this many plan radii
@@ -308,7 +308,7 @@ class Guidance:
             return None
         if leg.reference == "route":
             return RouteReference.for_leg(leg, sw, state, self.params)
-        ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max)
+        ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max, self.params.speed)
         if not self._plans_turns(leg):
             return ref
         geo = self._turn_geometry(state, start)
@@ -563,9 +563,10 @@ class Guidance:
             target.offset = self._trim.update(dt, error)
         gain = self._fly.carrot_gain
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
+        t_law, law_state = self._law_view(t, state)
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
             leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
-        t_law, law_state = self._law_view(t, state)
+            leg_ref.heading, leg_ref.horizon = float(law_state.full[3]), self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
             # Teardrop rule, with a margin: the law flies its turns a little wider. With
             # turn planning the plans handle the turns, and the rule is left at the
