@@ -1,0 +1,137 @@
+"""The route builder builds what it built before it was made faster (issue 16).
+
+Routes of random waypoints (fixed seeds; 1 to 60 waypoints in boxes of 0.8-15 km, climbs,
+mission fly-over flags, random switching rules, check steps, margins and wind; plus routes
+of 300 and 1000 waypoints in a 40 km box) were built with main 75a0d6f's ``build_route``
+and stored: every segment (x0, y0, psi0, length, kappa), the altitude profile's knots,
+``waypoint_s``, ``approach``, ``fly_over``, ``loops``, ``unserved``, radius and length.
+The builder must give every one of them again, bit for bit.
+
+A change that is meant to change routes re-records the file and says so in its commit:
+    python test/test_route_identity.py --record
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.route_geometry import RouteParams, build_route
+from liepc_guidance.core.switching import SwitchParams
+
+REFERENCE = Path(__file__).parent / "data" / "route_reference.json"
+SMALL = 120
+"""Random small routes (seeded 0 .. SMALL-1)."""
+LARGE = {"large300": (300, 11), "large1000": (1000, 5)}
+"""Large routes: (waypoints, seed) in a 40 km box, default parameters."""
+
+
+def small_case(seed: int) -> dict:
+    """The build inputs of small route ``seed``."""
+    rng = np.random.default_rng(1000 + seed)
+    n = int(rng.integers(1, 61))
+    box = float(rng.choice([800.0, 2000.0, 5000.0, 15000.0]))
+    climb = float(rng.choice([0.0, 300.0, 1500.0]))
+    wps = np.column_stack((rng.uniform(-box / 2, box / 2, (n, 2)),
+                           rng.uniform(0, 1 + climb, n)))
+    start = np.array([rng.uniform(-200, 200), rng.uniform(-200, 200),
+                      rng.uniform(0, 1 + climb), rng.uniform(-math.pi, math.pi)])
+    required = tuple(bool(f) for f in rng.random(n) < rng.choice([0.0, 0.2, 0.5]))
+    switch = SwitchParams(acceptance_radius=float(rng.choice([30.0, 50.0, 150.0])),
+                          approach_course=bool(rng.random() < 0.7),
+                          altitude_acceptance=None if rng.random() < 0.7 else 10.0,
+                          variable_range=bool(rng.random() < 0.85),
+                          angle_scaled=bool(rng.random() < 0.3),
+                          max_orbits=float(rng.choice([0.5, 3.0])))
+    route = RouteParams(check_step=float(rng.choice([5.0, 10.0])),
+                        switch_margin=float(rng.choice([0.0, 10.0, 40.0])))
+    params = ModelParams(speed=float(rng.choice([25.0, 60.0, 150.0])))
+    wind = float(rng.choice([0.0, 0.0, 8.0]))
+    return {"start": start, "waypoints": wps, "params": params, "switch": switch,
+            "route": route, "wind_speed": wind,
+            "required": required if any(required) else None}
+
+
+def large_case(n: int, seed: int) -> dict:
+    """The build inputs of a large route (the CPU test's kind)."""
+    rng = np.random.default_rng(seed)
+    wps = np.column_stack((rng.uniform(-20000, 20000, (n, 2)), rng.uniform(400, 600, n)))
+    return {"start": np.array([0.0, 0.0, 500.0, 0.0]), "waypoints": wps,
+            "params": ModelParams(), "switch": SwitchParams(), "route": None,
+            "wind_speed": 0.0, "required": None}
+
+
+def cases() -> dict[str, dict]:
+    """Every stored case by name."""
+    out = {f"small{seed}": small_case(seed) for seed in range(SMALL)}
+    out.update({name: large_case(*spec) for name, spec in LARGE.items()})
+    return out
+
+
+def digest(value: np.ndarray) -> str:
+    """SHA-256 of an array's dtype, shape and bytes (equal digests: equal arrays, exactly)."""
+    value = np.ascontiguousarray(value)
+    head = f"{value.dtype.str}{value.shape}".encode()
+    return hashlib.sha256(head + value.tobytes()).hexdigest()
+
+
+def record(case: dict) -> dict:
+    """What is stored of a case: every array's digest, and the flags in plain sight."""
+    arrays = built(case)
+    return {"digests": {key: digest(value) for key, value in arrays.items()},
+            "fly_over": [int(i) for i in np.flatnonzero(arrays["fly_over"])],
+            "unserved": arrays["unserved"].tolist(),
+            "loops": int(arrays["loops"].sum())}
+
+
+def built(case: dict) -> dict[str, np.ndarray]:
+    """Everything a built route is made of, as arrays."""
+    g = build_route(case["start"], case["waypoints"], case["params"], case["switch"],
+                    route=case["route"], wind_speed=case["wind_speed"],
+                    required=case["required"])
+    segments = np.array([[s.x0, s.y0, s.psi0, s.length, s.kappa] for s in g.path.segments])
+    return {"segments": segments, "profile": np.vstack((g.profile.s, g.profile.gamma,
+                                                        g.profile.z)),
+            "waypoint_s": np.asarray(g.waypoint_s), "approach": np.asarray(g.approach),
+            "fly_over": np.array(g.fly_over, dtype=bool), "loops": np.array(g.loops),
+            "unserved": np.array(g.unserved, dtype=int),
+            "scalars": np.array([g.radius, g.min_turn_radius, g.route_length,
+                                 g.path.length])}
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return json.loads(REFERENCE.read_text())
+
+
+@pytest.mark.parametrize("name", list(cases()))
+def test_the_route_is_built_as_before_bit_for_bit(name, reference):
+    stored, now = reference[name], record(cases()[name])
+    assert now["fly_over"] == stored["fly_over"]
+    assert now["unserved"] == stored["unserved"]
+    for key, value in now["digests"].items():
+        assert value == stored["digests"][key], f"{name}: {key} differs"
+
+
+def test_the_reference_routes_exercise_the_checks(reference):
+    """The stored cases hold fly-overs forced by the check, loops and unserved waypoints."""
+    small = [reference[f"small{seed}"] for seed in range(SMALL)]
+    assert sum(bool(case["unserved"]) for case in small) >= 5
+    assert sum(case["loops"] > 0 for case in small) >= 20
+    assert sum(len(case["fly_over"]) > 1 for case in small) >= 20
+    assert len(reference["large1000"]["fly_over"]) == 126
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] != ["--record"]:
+        sys.exit("usage: python test/test_route_identity.py --record")
+    REFERENCE.write_text(json.dumps({name: record(case) for name, case in cases().items()},
+                                    indent=0, sort_keys=True) + "\n")
+    print(f"recorded {len(cases())} routes in {REFERENCE}")
