@@ -66,8 +66,8 @@ class _Walk:
         self.rmin, self.switch, self.step, self.required = min_turn_radius, switch, step, required
         end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
         self.count = int(np.arange(0.0, end + step, step).size)
-        self.segments = geometry.path.segments
         self.table = segment_table(geometry)
+        self.n_segments = len(self.table[1])
         self.starts = self.table[0]
         self.pass_radius = switch.pass_radius or 2.0 * min_turn_radius
         self.limit = 2.0 * math.pi * switch.max_orbits
@@ -252,33 +252,49 @@ class _Walk:
     def merge(owner: np.ndarray, first: np.ndarray, last: np.ndarray
               ) -> list[tuple[int, int, int]]:
         """(owner, first, last) runs: windows of one waypoint that touch are one run."""
-        runs: list[list[int]] = []
-        for i, lo, hi in zip(owner.tolist(), first.tolist(), last.tolist(), strict=True):
-            if lo > hi:
-                continue
-            if runs and runs[-1][0] == i and lo <= runs[-1][2] + 1:
-                runs[-1][2] = max(runs[-1][2], hi)
-            else:
-                runs.append([i, lo, hi])
-        return [tuple(r) for r in runs]
+        return list(zip(*(c.tolist() for c in _Walk.merged(owner, first, last)),
+                        strict=True))
 
-    def evaluate(self, runs: list[tuple[int, int, int]]
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The samples of ``runs`` (owner, sample, event code, bearing turn, bearing)."""
-        owner, lo, hi = (np.array(c, dtype=int) for c in zip(*runs, strict=True))
+    @staticmethod
+    def merged(owner: np.ndarray, first: np.ndarray, last: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`merge` as arrays (owner, first, last): windows in order, by owner."""
+        keep = first <= last
+        owner, first, last = owner[keep], first[keep], last[keep]
+        if owner.size == 0:
+            return owner, first, last
+        # A window opens a run unless it touches the run before (same owner, and at most
+        # one sample after the largest last so far): a per-owner running maximum.
+        key = owner.astype(np.int64) * (int(last.max()) + 2) + last
+        reach = np.maximum.accumulate(key) - owner.astype(np.int64) * (int(last.max()) + 2)
+        opens = np.ones(owner.size, dtype=bool)
+        opens[1:] = (owner[1:] != owner[:-1]) | (first[1:] > reach[:-1] + 1)
+        heads = np.flatnonzero(opens)
+        ends = np.append(heads[1:], owner.size) - 1
+        return owner[heads], first[heads], reach[ends]
+
+    def samples(self, runs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+        """(owner, sample, run start?) of every sample of the ``runs`` arrays."""
+        owner, lo, hi = runs
         sizes = hi - lo + 1
         offsets = np.concatenate(([0], np.cumsum(sizes)[:-1]))
         j = np.repeat(lo - offsets, sizes) + np.arange(int(sizes.sum()))
         start = np.zeros(len(j), dtype=bool)
         start[offsets] = True
-        owner = np.repeat(owner, sizes)
+        return np.repeat(owner, sizes), j, start
+
+    def evaluate(self, runs: list[tuple[int, int, int]]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The samples of ``runs`` (owner, sample, event code, bearing turn, bearing)."""
+        owner, j, start = self.samples(tuple(np.array(c, dtype=int)
+                                             for c in zip(*runs, strict=True)))
         code, turn, _, bearing = self.rules(owner, j, start)
         return owner, j, code, turn, bearing
 
     def segment_of(self, sample: int) -> int:
         """Index of the segment holding sample ``sample``."""
         return max(0, min(int(np.searchsorted(self.starts, sample * self.step, side="right"))
-                          - 1, len(self.segments) - 1))
+                          - 1, self.n_segments - 1))
 
     # -- one waypoint, from any sample --------------------------------------------------------
     def leave(self, i: int, first: int, chunk: int = 64) -> tuple[int, EventKind] | None:
@@ -291,13 +307,13 @@ class _Walk:
         """
         winding = _Winding(self, i, first)
         k = self.segment_of(first)
-        while k < len(self.segments):
-            ks = np.arange(k, min(k + chunk, len(self.segments)))
+        while k < self.n_segments:
+            ks = np.arange(k, min(k + chunk, self.n_segments))
             is_near, lo, hi, bound, dist = self.near_windows(np.full(len(ks), i), ks)
             lo, hi = np.maximum(lo, first), np.minimum(hi, self.count - 1)
             runs = self.merge(np.full(int(is_near.sum()), i), lo[is_near], hi[is_near])
             after = int(ks[-1]) + 1
-            if after < len(self.segments) and runs and runs[-1][2] >= self.segment_end(after):
+            if after < self.n_segments and runs and runs[-1][2] >= self.segment_end(after):
                 begins = max(self.segment_of(runs[-1][1]), k)
                 if begins == k:
                     chunk *= 2   # one run over the whole chunk: take more segments
@@ -425,28 +441,35 @@ class _Winding:
         u = np.clip((b[0] - x0) * c + (b[1] - y0) * sn, 0.0, np.maximum(upto, 0.0))
         earlier = np.where(upto >= 0.0, np.hypot(b[0] - x0 - u * c, b[1] - y0 - u * sn),
                            math.inf)
+        # Samples are in order: those of segment n are cut[n]:cut[n + 1] (Python lists from
+        # here on: this loop runs per segment, numpy scalars cost more than the arithmetic).
         on = np.searchsorted(starts, w.step * j, side="right") - 1
+        cut = np.searchsorted(on, np.arange(len(ks) + 1)).tolist()
+        j_l, bearing_l, tv_l, d_l = j.tolist(), bearing.tolist(), tv.tolist(), d.tolist()
+        t_start_l, t_end_l, kappa_l = t_start.tolist(), t_end.tolist(), kappa.tolist()
+        turn_l = (t_last - t_start).tolist()
+        at_last_l, earlier_l, last_ok = at_last.tolist(), earlier.tolist(), (
+            (last >= self.first) & (last * w.step >= starts)).tolist()
         acc = w.switch.acceptance_radius
         for n in range(len(ks)):
-            mine = np.flatnonzero(on == n)
-            if self.sample >= 0 and (mine.size == 0 or j[mine[0]] != self.sample + 1):
-                self._to(float(t_start[n]))   # on from the last sample: a far piece
-            elif self.u is None and mine.size == 0:
-                self._to(float(t_start[n]))
-            for m in mine:
-                self._to(float(bearing[m]), int(j[m]))
-            if mine.size:
+            a, z = cut[n], cut[n + 1]
+            if self.sample >= 0 and (a == z or j_l[a] != self.sample + 1):
+                self._to(t_start_l[n])   # on from the last sample: a far piece
+            elif self.u is None and a == z:
+                self._to(t_start_l[n])
+            for m in range(a, z):
+                self._to(bearing_l[m], j_l[m])
+            if a < z:
                 pass
-            elif kappa[n] != 0.0:
-                self._to(float(t_end[n]), margin=float(tv[n]))
+            elif kappa_l[n] != 0.0:
+                self._to(t_end_l[n], margin=tv_l[n])
             else:
                 u0 = self.u
-                self._to(float(t_end[n]))
-                if (last[n] >= self.first and last[n] * w.step >= starts[n]
-                        and at_last[n] < min(self.lowest, earlier[n]) - acc):
-                    self.high = self.low = u0 + wrap_angle(float(t_last[n] - t_start[n]))
+                self._to(t_end_l[n])
+                if last_ok[n] and at_last_l[n] < min(self.lowest, earlier_l[n]) - acc:
+                    self.high = self.low = u0 + wrap_angle(turn_l[n])
                     self.high, self.low = max(self.high, self.u), min(self.low, self.u)
-            self.lowest = min(self.lowest, float(d[n]))
+            self.lowest = min(self.lowest, d_l[n])
             if self.high - self.low >= w.limit - _TV_GUARD:
                 return False
         return True
@@ -471,7 +494,7 @@ class _Batch:
         # this one can (a switch farther out is found by _Walk.leave).
         reach = 2.0 * walk.pass_radius + 2.0 * step
         begin = np.concatenate(([0.0], ws[:-1] - reach))
-        seg = len(walk.segments) - 1
+        seg = walk.n_segments - 1
         self.klo = np.clip(np.searchsorted(walk.starts, begin, side="right") - 1, 0, seg)
         khi = np.clip(np.searchsorted(walk.starts, ws + reach, side="right") - 1,
                       0, seg)
@@ -482,12 +505,48 @@ class _Batch:
         is_near, lo, hi, bound, _ = walk.near_windows(owner, k)
         self.bounds = np.concatenate(([0.0], np.cumsum(bound)))
         lo, hi = np.maximum(lo, 0), np.minimum(hi, walk.count - 1)
-        runs = walk.merge(owner[is_near], lo[is_near], hi[is_near])
-        self.owner, self.j, self.code, turn, _ = (walk.evaluate(runs) if runs else
-                                                  (np.zeros(0, int),) * 5)
+        owner, j, start = walk.samples(walk.merged(owner[is_near], lo[is_near], hi[is_near]))
+        self.owner, self.j, self.code, turn = self._evaluate(owner, j, start)
         self.turns = np.concatenate(([0.0], np.cumsum(turn)))
         self.block = np.searchsorted(self.owner, np.arange(n + 1))
         self.fired = np.flatnonzero(self.code)
+
+    def _evaluate(self, owner: np.ndarray, j: np.ndarray, start: np.ndarray
+                  ) -> tuple[np.ndarray, ...]:
+        """The rules on the samples (by owner, in order) that an event can need.
+
+        Four in five samples come after their waypoint's event: first the samples up to
+        two steps beyond each waypoint's closest point (where it is switched or reached,
+        as a rule), then the rest only of the waypoints with no event there. A waypoint
+        evaluated in part keeps the part: :meth:`event` answers from its samples only when
+        the walk comes to it before its event there (else :meth:`_Walk.leave` does).
+        Each sample's rules need only the sample before it (``before``, the turn), which
+        is evaluated again with the rest, so every code and turn is that of evaluating
+        all of them at once.
+        """
+        walk = self.walk
+        if j.size == 0:
+            return owner, j, np.zeros(0, int), np.zeros(0)
+        ahead = walk.step * j <= walk.geometry.waypoint_s[owner] + 2.0 * walk.step
+        head = np.flatnonzero(ahead)
+        code = np.zeros(j.size, dtype=int)
+        turn = np.zeros(j.size)
+        code[head], turn[head], _, _ = walk.rules(owner[head], j[head], start[head])
+        fired = np.zeros(len(walk.waypoints), dtype=bool)
+        fired[owner[head][code[head] != 0]] = True
+        rest = np.flatnonzero(~ahead & ~fired[owner])
+        if rest.size:
+            # With the sample before each piece of the rest (its own code is not kept).
+            lead = rest[(rest > 0) & ~start[rest]] - 1
+            lead = lead[~np.isin(lead, rest)]
+            both = np.union1d(rest, lead)
+            first = start[both].copy()
+            first[np.isin(both, lead)] = True
+            c, t, _, _ = walk.rules(owner[both], j[both], first)
+            mine = ~np.isin(both, lead)
+            code[both[mine]], turn[both[mine]] = c[mine], t[mine]
+        keep = ahead | ~fired[owner]
+        return owner[keep], j[keep], code[keep], turn[keep]
 
     def event(self, i: int, first: int) -> tuple[int, EventKind] | None:
         """The event of waypoint ``i`` active from ``first``, if it is in the batch."""

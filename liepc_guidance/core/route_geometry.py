@@ -20,6 +20,7 @@ from liepc_guidance.core.references import (
     wrap_angle,
 )
 from liepc_guidance.core.route_check import switch_failures
+from liepc_guidance.core.route_samples import Trial, table_of_moves
 from liepc_guidance.core.switching import SwitchParams
 
 TWO_PI = 2.0 * math.pi
@@ -342,26 +343,28 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
                  params=route, extension=route.extension_factor * rmin)
     fly_over = list(required) if required else [False] * len(wps)
-    geometry = None
     for _ in range(len(wps) + 1):
-        _, ws, _ = _horizontal(plan, fly_over, {})
+        turtle, ws, approach = _horizontal(plan, fly_over, {})
         loops = _climb_loops(plan, ws)
-        turtle, ws, approach = _horizontal(plan, fly_over, loops)
-        path = SegmentPath(float(start[0]), float(start[1]), float(start[3]),
-                           turtle.moves, closed=False)
-        geometry = RouteGeometry(
-            path=path, profile=_profile(plan, ws, path.length, loops), waypoint_s=np.array(ws),
-            approach=np.array(approach),
-            fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
-            radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
+        if loops:   # else the same build again (its fly-over flags are set already)
+            turtle, ws, approach = _horizontal(plan, fly_over, loops)
+        table = table_of_moves(float(start[0]), float(start[1]), float(start[3]), turtle.moves)
+        total = float(table[0][-1])
+        trial = Trial(profile=_profile(plan, ws, total, loops), waypoint_s=np.array(ws),
+                      approach=np.array(approach), table=table)
         # Checked as the flying switcher rides it: over the waypoints flown over so far
         # (RouteReference makes the switcher adopt them), so ``unserved`` is what it misses.
-        failures = switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
+        failures = switch_failures(trial, wps, origin, rmin, switch, route.check_step,
                                    route.switch_margin, tuple(fly_over))
-        geometry.unserved = failures
         failed = [i for i in failures if not fly_over[i]]
         if not failed:
             break
         for i in failed:
             fly_over[i] = True
-    return geometry
+    path = SegmentPath(float(start[0]), float(start[1]), float(start[3]), turtle.moves,
+                       closed=False)
+    return RouteGeometry(
+        path=path, profile=trial.profile, waypoint_s=trial.waypoint_s,
+        approach=trial.approach, fly_over=list(fly_over),
+        loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))], radius=plan.radius,
+        min_turn_radius=rmin, route_length=ws[-1], unserved=failures, table=table)

@@ -7,22 +7,29 @@ the geometry is described here by the attributes they read).
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-from liepc_guidance.core.references import SegmentPath
 from liepc_guidance.core.switching import SwitchParams, switch_distances
 
 
 class Geometry(Protocol):
-    """What the check reads of a ``route_geometry.RouteGeometry``."""
+    """What the check reads of a ``route_geometry.RouteGeometry`` (or a :class:`Trial`).
 
-    path: SegmentPath
+    Its ``path`` (a ``SegmentPath``) is read only while ``table`` is None.
+    """
+
     profile: object   # AltitudeProfile: altitude(s) -> z
     waypoint_s: np.ndarray
     approach: np.ndarray
     table: tuple | None
+
+
+def _columns(starts: list[float], cols: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    return (np.array(starts), *cols, np.cos(cols[2]), np.sin(cols[2]))
 
 
 def segment_table(geometry: Geometry) -> tuple[np.ndarray, ...]:
@@ -33,11 +40,48 @@ def segment_table(geometry: Geometry) -> tuple[np.ndarray, ...]:
     """
     if geometry.table is None:
         segs = geometry.path.segments
-        starts = np.cumsum([0.0] + [seg.length for seg in segs])
-        cols = tuple(np.array([getattr(seg, k) for seg in segs])
-                     for k in ("x0", "y0", "psi0", "length", "kappa"))
-        geometry.table = (starts, *cols, np.cos(cols[2]), np.sin(cols[2]))
+        starts = [0.0]
+        for seg in segs:
+            starts.append(starts[-1] + seg.length)
+        geometry.table = _columns(starts, tuple(np.array([getattr(seg, k) for seg in segs])
+                                                for k in ("x0", "y0", "psi0", "length",
+                                                          "kappa")))
     return geometry.table
+
+
+def table_of_moves(x: float, y: float, psi: float, moves: list[tuple]) -> tuple[np.ndarray, ...]:
+    """:func:`segment_table` of ``SegmentPath(x, y, psi, moves)``, without building it.
+
+    The same float operations as ``SegmentPath`` and ``Segment.pose`` (bit for bit; a test
+    holds them equal), without a ``Segment`` and a ``Pose`` per move: the route builder
+    checks two or three trial routes per build and keeps only the last (issue 16).
+    """
+    rows, starts = [], [0.0]
+    sin, cos, copysign = math.sin, math.cos, math.copysign
+    for move in moves:
+        if move[0] == "line":
+            length = float(move[1])
+            rows.append((x, y, psi, length, 0.0))
+            x, y = x + length * cos(psi), y + length * sin(psi)
+        else:
+            radius, sweep = float(move[1]), float(move[2])
+            length, kappa = radius * abs(sweep), copysign(1.0 / radius, sweep)
+            rows.append((x, y, psi, length, kappa))
+            end = psi + kappa * length
+            x, y = x + (sin(end) - sin(psi)) / kappa, y - (cos(end) - cos(psi)) / kappa
+            psi = end
+        starts.append(starts[-1] + length)
+    return _columns(starts, tuple(np.array(c) for c in zip(*rows, strict=True)))
+
+
+@dataclass
+class Trial:
+    """A route built for the check only (its ``path`` is never made)."""
+
+    profile: object
+    waypoint_s: np.ndarray
+    approach: np.ndarray
+    table: tuple
 
 
 def sample_points(geometry: Geometry, s: np.ndarray) -> tuple[np.ndarray, ...]:
