@@ -300,9 +300,9 @@ class _Walk:
     def leave(self, i: int, first: int, chunk: int = 64) -> tuple[int, EventKind] | None:
         """(sample, event) where waypoint ``i``, active from sample ``first``, is left.
 
-        Scans the segments from ``first`` on, ``chunk`` at a time; a run of near samples
-        that goes on into the next chunk is left, with its segments, to that chunk (so a
-        run's samples are evaluated together). The orbit rule is bounded by
+        Scans the segments from ``first`` on, ``chunk`` at a time (doubled every time); a
+        run of near samples that goes on into the next chunk is left, with its segments, to
+        that chunk (so a run's samples are evaluated together). The orbit rule is bounded by
         :class:`_Winding`.
         """
         winding = _Winding(self, i, first)
@@ -321,6 +321,7 @@ class _Walk:
                 runs.pop()
                 ks, after = ks[:begins - k], begins
             k = after
+            chunk *= 2   # a waypoint left far on: a chunk costs its calls, not its segments
             found, j, bearing = None, np.zeros(0, int), np.zeros(0)
             if runs:
                 _, j, code, _, bearing = self.evaluate(runs)

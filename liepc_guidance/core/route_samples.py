@@ -118,7 +118,9 @@ def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarra
     """Waypoints whose closest approach is not ``margin`` inside the switching distance.
 
     From samples (half a step apart) in a window about each waypoint's arc length, all
-    windows in one vectorised evaluation.
+    windows in one vectorised evaluation: a waypoint is within once any of them is, so the
+    samples that can be are evaluated only for the waypoints not within at the five about
+    their own arc length.
     """
     n = len(waypoints)
     prev = np.vstack((np.asarray(origin, dtype=float)[None, :3], waypoints[:-1]))
@@ -137,18 +139,27 @@ def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarra
     half_step = 0.5 * step
     sizes = np.ceil((ws + 200.0 - lo) / half_step).astype(int)
     threshold = np.maximum(radius - margin, 0.5 * switch.acceptance_radius)
-    # Only samples that can be within the threshold are evaluated: those of the window's
-    # segments whose horizontal distance can be (on a straight, the chord of the circle).
+    # First the five samples about each waypoint's arc length (the route's closest point
+    # to it, by construction): most waypoints are within the threshold there.
+    centre = np.rint((ws - lo) / half_step).astype(int)
+    m = np.clip(centre[:, None] + np.arange(-2, 3), 0, sizes[:, None] - 1).ravel()
+    who = np.repeat(np.arange(n), 5)
+    within = np.zeros(n, dtype=bool)
+    within[who[_distances(geometry, waypoints, who, lo[who] + half_step * m)
+               <= threshold[who]]] = True
+    # Then, for the others, only samples that can be within the threshold: those of the
+    # window's segments whose horizontal distance can be (a straight: the circle's chord).
+    rest = np.flatnonzero(~within)
     table = segment_table(geometry)
     starts = table[0]
     last_seg = len(starts) - 2
-    k_lo = np.clip(np.searchsorted(starts, lo, side="right") - 1, 0, last_seg)
-    k_hi = np.clip(np.searchsorted(starts, lo + sizes * half_step, side="right") - 1, 0,
-                   last_seg)
+    k_lo = np.clip(np.searchsorted(starts, lo[rest], side="right") - 1, 0, last_seg)
+    k_hi = np.clip(np.searchsorted(starts, lo[rest] + sizes[rest] * half_step,
+                                   side="right") - 1, 0, last_seg)
     counts = k_hi - k_lo + 1
-    owner = np.repeat(np.arange(n), counts)
-    k = k_lo[owner] + np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts,
-                                                               counts)
+    owner = np.repeat(rest, counts)
+    k = np.repeat(k_lo, counts) + np.arange(int(counts.sum())) - np.repeat(
+        np.cumsum(counts) - counts, counts)
     s0, x0, y0, psi0, length, kappa = (c[k] for c in table[:6])
     bx, by, r = waypoints[owner, 0], waypoints[owner, 1], threshold[owner]
     c, sn = np.cos(psi0), np.sin(psi0)
@@ -164,14 +175,19 @@ def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarra
                       sizes[owner] - 1)
     keep &= m_lo <= m_hi
     owner, m_lo, m_hi = owner[keep], m_lo[keep], m_hi[keep]
-    within = np.zeros(n, dtype=bool)
     if owner.size:
         span = m_hi - m_lo + 1
         first = np.repeat(np.cumsum(span) - span, span)
         who = np.repeat(owner, span)
         m = np.repeat(m_lo, span) + np.arange(int(span.sum())) - first
-        _, x, y, z, _ = sample_points(geometry, lo[who] + half_step * m)
-        dx, dy, dz = x - waypoints[who, 0], y - waypoints[who, 1], z - waypoints[who, 2]
-        dist = np.sqrt(dx * dx + dy * dy + dz * dz)
-        np.logical_or.at(within, who, dist <= threshold[who])
+        within[who[_distances(geometry, waypoints, who, lo[who] + half_step * m)
+                   <= threshold[who]]] = True
     return [int(i) for i in np.flatnonzero(~within)]
+
+
+def _distances(geometry: Geometry, waypoints: np.ndarray, who: np.ndarray,
+               s: np.ndarray) -> np.ndarray:
+    """3D distances of the route points at arc lengths ``s`` to the waypoints ``who``, m."""
+    _, x, y, z, _ = sample_points(geometry, s)
+    dx, dy, dz = x - waypoints[who, 0], y - waypoints[who, 1], z - waypoints[who, 2]
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
