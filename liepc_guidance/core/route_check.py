@@ -25,6 +25,7 @@ per waypoint):
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -65,9 +66,10 @@ class _Walk:
         self.geometry, self.waypoints, self.origin = geometry, waypoints, origin
         self.rmin, self.switch, self.step, self.required = min_turn_radius, switch, step, required
         end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
-        self.count = int(np.arange(0.0, end + step, step).size)
+        self.count = max(0, math.ceil((end + step) / step))   # np.arange(0, end + step, step).size
         self.table = segment_table(geometry)
         self.n_segments = len(self.table[1])
+        self.starts_list = self.table[0].tolist()
         self.starts = self.table[0]
         self.pass_radius = switch.pass_radius or 2.0 * min_turn_radius
         self.limit = 2.0 * math.pi * switch.max_orbits
@@ -293,8 +295,8 @@ class _Walk:
 
     def segment_of(self, sample: int) -> int:
         """Index of the segment holding sample ``sample``."""
-        return max(0, min(int(np.searchsorted(self.starts, sample * self.step, side="right"))
-                          - 1, self.n_segments - 1))
+        return max(0, min(bisect.bisect_right(self.starts_list, sample * self.step) - 1,
+                          self.n_segments - 1))
 
     # -- one waypoint, from any sample --------------------------------------------------------
     def leave(self, i: int, first: int, chunk: int = 64) -> tuple[int, EventKind] | None:
@@ -511,6 +513,7 @@ class _Batch:
         self.turns = np.concatenate(([0.0], np.cumsum(turn)))
         self.block = np.searchsorted(self.owner, np.arange(n + 1))
         self.fired = np.flatnonzero(self.code)
+        self._lists: tuple[list, ...] | None = None
 
     def _evaluate(self, owner: np.ndarray, j: np.ndarray, start: np.ndarray
                   ) -> tuple[np.ndarray, ...]:
@@ -552,25 +555,28 @@ class _Batch:
     def event(self, i: int, first: int) -> tuple[int, EventKind] | None:
         """The event of waypoint ``i`` active from ``first``, if it is in the batch."""
         walk = self.walk
+        if self._lists is None:   # bisect on lists: a numpy call per waypoint costs more
+            self._lists = (self.j.tolist(), self.fired.tolist(), self.code.tolist(),
+                           self.block.tolist(), self.klo.tolist(), self.pair0.tolist())
+        j, fired, code, block, klo, pair0 = self._lists
         k_first = walk.segment_of(first)
-        if k_first < self.klo[i]:
+        if k_first < klo[i]:
             return None
-        lo, end = int(self.block[i]), int(self.block[i + 1])
-        p = lo + int(np.searchsorted(self.j[lo:end], first))
-        q = int(np.searchsorted(self.fired, p))
-        if q < len(self.fired) and self.fired[q] == p and self.j[p] == first \
-                and self.code[p] == 3:
+        lo, end = block[i], block[i + 1]
+        p = bisect.bisect_left(j, first, lo, end)
+        q = bisect.bisect_left(fired, p)
+        if q < len(fired) and fired[q] == p and j[p] == first and code[p] == 3:
             q += 1   # passed at the first sample: the switcher had no previous one there
-        if q >= len(self.fired) or self.fired[q] >= end:
+        if q >= len(fired) or fired[q] >= end:
             return None
-        n = int(self.fired[q])
-        k_event = walk.segment_of(int(self.j[n]))
-        pairs = int(self.pair0[i]) - int(self.klo[i])
+        n = fired[q]
+        k_event = walk.segment_of(j[n])
+        pairs = pair0[i] - klo[i]
         winding = (self.bounds[pairs + k_event + 1] - self.bounds[pairs + k_first]
                    + self.turns[n + 1] - self.turns[min(p + 1, n + 1)])
         if winding >= walk.limit:
             return None
-        return int(self.j[n]), _KINDS[int(self.code[n])]
+        return j[n], _KINDS[code[n]]
 
 
 def switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
