@@ -226,21 +226,44 @@ class _Plan:
     extension: float
 
 
-def _horizontal(plan: _Plan, fly_over: list[bool],
-                loops: dict[int, tuple[int, float]]
-                ) -> tuple[_Turtle, list[float], list[float]]:
-    """Build the horizontal path; return (turtle, waypoint arc lengths, approach courses).
+@dataclass
+class _Pass:
+    """One horizontal build: the turtle, waypoint arc lengths and approach courses.
+
+    ``marks[i]``: the turtle's (x, y, psi, s, number of moves) before waypoint i, where a
+    later build with the same choices before i resumes (:func:`_horizontal`).
+    """
+
+    turtle: _Turtle
+    ws: list[float]
+    approach: list[float]
+    marks: list[tuple[float, float, float, float, int]]
+
+
+def _horizontal(plan: _Plan, fly_over: list[bool], loops: dict[int, tuple[int, float]],
+                resume: _Pass | None = None, at: int = 0) -> _Pass:
+    """Build the horizontal path.
 
     The approach course of a waypoint is the heading of the straight that leads to it.
-
     Climb circles turn to the side of the turn that follows the waypoint (left if none).
+    With ``resume``, a build whose fly-over flags and circles before waypoint ``at`` were
+    these: its moves before ``at`` are taken as they are (the same floats), the rest built.
     """
-    x0, y0, _, psi0 = plan.start
-    turtle = _Turtle(float(x0), float(y0), float(psi0))
-    wps = plan.waypoints
+    if resume is None or at == 0:
+        x0, y0, _, psi0 = plan.start
+        turtle = _Turtle(float(x0), float(y0), float(psi0))
+        ws, approach, marks = [], [], []
+        at = 0
+    else:
+        x, y, psi, s, count = resume.marks[at]
+        turtle = _Turtle(x, y, psi)
+        turtle.s, turtle.moves = s, resume.turtle.moves[:count]
+        ws, approach, marks = resume.ws[:at], resume.approach[:at], resume.marks[:at]
+    wps = plan.waypoints.tolist()   # Python floats: the same arithmetic, without numpy scalars
     radius = plan.radius
-    ws, approach = [], []
-    for i, w in enumerate(wps):
+    for i in range(at, len(wps)):
+        w = wps[i]
+        marks.append((turtle.x, turtle.y, turtle.psi, turtle.s, len(turtle.moves)))
         turtle.turn_toward(w[0], w[1], radius)
         approach.append(turtle.psi)
         nxt = wps[i + 1] if i + 1 < len(wps) else None
@@ -263,7 +286,7 @@ def _horizontal(plan: _Plan, fly_over: list[bool],
         turtle.line(dist)
         ws.append(turtle.s)
     turtle.line(plan.extension)
-    return turtle, ws, approach
+    return _Pass(turtle, ws, approach, marks)
 
 
 def _climb_loops(plan: _Plan, ws: list[float]) -> dict[int, tuple[int, float]]:
@@ -343,11 +366,14 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
                  params=route, extension=route.extension_factor * rmin)
     fly_over = list(required) if required else [False] * len(wps)
+    level, changed = None, 0
     for _ in range(len(wps) + 1):
-        turtle, ws, approach = _horizontal(plan, fly_over, {})
-        loops = _climb_loops(plan, ws)
-        if loops:   # else the same build again (its fly-over flags are set already)
-            turtle, ws, approach = _horizontal(plan, fly_over, loops)
+        # Without circles first (they depend on its arc lengths), then with them; each
+        # resumes where its inputs first differ from the build it resumes.
+        level = _horizontal(plan, fly_over, {}, level, changed)
+        loops = _climb_loops(plan, level.ws)
+        built = _horizontal(plan, fly_over, loops, level, min(loops)) if loops else level
+        turtle, ws, approach = built.turtle, built.ws, built.approach
         table = table_of_moves(float(start[0]), float(start[1]), float(start[3]), turtle.moves)
         total = float(table[0][-1])
         trial = Trial(profile=_profile(plan, ws, total, loops), waypoint_s=np.array(ws),
@@ -361,6 +387,7 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
             break
         for i in failed:
             fly_over[i] = True
+        changed = min(failed)
     path = SegmentPath(float(start[0]), float(start[1]), float(start[3]), turtle.moves,
                        closed=False)
     return RouteGeometry(
