@@ -421,6 +421,20 @@ class _Winding:
             self.low = min(self.low, self.u - margin, u0 - margin)
         self.at, self.sample = bearing, sample
 
+    def _through(self, bearing: np.ndarray, sample: int) -> None:
+        """:meth:`_to` every one of ``bearing`` in order, the last at ``sample``, at once.
+
+        The same floats: the wrapped differences summed one after another (``cumsum``).
+        """
+        if self.u is None:
+            self._to(float(bearing[0]), sample)
+            bearing = bearing[1:]
+            if bearing.size == 0:
+                return
+        u = np.cumsum(np.concatenate(([self.u], _wrap(np.diff(bearing, prepend=self.at)))))
+        self.high, self.low = max(self.high, float(u.max())), min(self.low, float(u.min()))
+        self.u, self.at, self.sample = float(u[-1]), float(bearing[-1]), sample
+
     def add(self, ks: np.ndarray, j: np.ndarray, bearing: np.ndarray, tv: np.ndarray,
             d: np.ndarray) -> bool:
         """Segments ``ks`` in order, with the evaluated samples ``j`` (bearings) on them.
@@ -460,8 +474,11 @@ class _Winding:
                 self._to(t_start_l[n])   # on from the last sample: a far piece
             elif self.u is None and a == z:
                 self._to(t_start_l[n])
-            for m in range(a, z):
-                self._to(bearing_l[m], j_l[m])
+            if z - a > 8:
+                self._through(bearing[a:z], j_l[z - 1])
+            else:
+                for m in range(a, z):
+                    self._to(bearing_l[m], j_l[m])
             if a < z:
                 pass
             elif kappa_l[n] != 0.0:
