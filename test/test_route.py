@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from route_check_reference import dense_walk_failures
 
 from liepc_guidance.core.controller import AdaptiveStep
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.mission import Mission, WaypointLeg, load_mission_file
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.route import RouteReference
+from liepc_guidance.core.route import RouteReference, RouteRequest, UnservableRouteError
 from liepc_guidance.core.route_check import switch_failures
 from liepc_guidance.core.route_geometry import RouteParams, build_route
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
@@ -158,18 +159,55 @@ def test_waypoint_inside_the_turn_circle_is_flown_over_by_a_loop():
     assert route_for(THREE).geometry.unserved == []
 
 
-# Found by the property test: waypoint 2 comes 1.1 km after a turn-around at waypoint 1 and
-# the fillets cannot serve it even flown over. The builder must say so (a known limit:
-# docs/GUIDANCE.md); the waypoints around it are served.
+# Found by the property test: waypoint 2 comes 1.1 km after a turn-around at waypoint 1.
+# The 135 deg fillet at 1 comes no closer than 734 m to it (its switching distance, capped
+# at half the 1.5 km leg, is 746 m: the margin check passes it), and the switcher riding
+# the route, whose approach course leaves the leg's on the fillet, does not switch there:
+# it switched 1 only when the route came back 735 m from it, 2 km after flying over 2, and
+# then waited at 2 forever. The builder now flies the waypoint before a missed one over.
 UNSERVED = np.array([(0.0, -1332.0, 0.0), (26.0, 160.0, 0.0), (-1075.0, 0.0, 0.0),
                      (0.0, 287.0, 0.0)])
 
 
-def test_a_waypoint_the_route_cannot_serve_is_reported_unserved():
+def test_a_waypoint_missed_after_a_late_switch_is_served_by_flying_the_one_before_over():
     geometry = route_for(UNSERVED).geometry
-    assert geometry.unserved == [2]
-    assert switch_failures(geometry, UNSERVED, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0,
-                           tuple(geometry.fly_over)) == [2]
+    assert geometry.unserved == [] and geometry.fly_over[1]
+    assert dense_walk_failures(geometry, UNSERVED, np.zeros(3), RMIN, SwitchParams(), 5.0,
+                               tuple(geometry.fly_over)) == []
+
+
+def test_the_route_once_unserved_is_flown_to_every_waypoint():
+    result = simulate(Mission([WaypointLeg(UNSERVED, reference="route")]), GuidanceConfig(),
+                      np.zeros(5), 200.0)
+    waypoint_events = [e for _, e in result.events if e.waypoint >= 0]
+    assert [e.waypoint for e in waypoint_events] == [0, 1, 2, 3]
+    assert all(e.kind.counts_as_reached for e in waypoint_events)
+    assert result.completed
+
+
+# A waypoint 229 m above and 137 m ahead needs climbing circles about it; a switcher that
+# abandons after half a turn without getting 150 m closer gives it up on them.
+CLIMB_ABOUT = np.array([(37.0, 132.0, 229.0), (-208.0, 128.0, 204.0), (-343.0, -85.0, 288.0)])
+IMPATIENT = SwitchParams(acceptance_radius=150.0, max_orbits=0.5)
+
+
+def _climb_about_request(first: int = 0) -> RouteRequest:
+    start = np.array([0.0, 0.0, 0.0, -2.15])
+    return RouteRequest(1, start, CLIMB_ABOUT, PARAMS, IMPATIENT, start[:3], None, 0.0,
+                        (False,) * 3, first)
+
+
+def test_a_route_that_cannot_serve_a_waypoint_is_refused_with_the_waypoint_and_why():
+    request = _climb_about_request(first=4)
+    geometry = build_route(request.start, CLIMB_ABOUT, PARAMS, IMPATIENT)
+    assert geometry.unserved == [0] and all(geometry.fly_over)
+    with pytest.raises(UnservableRouteError, match="waypoint 4 cannot be served") as err:
+        request.build()
+    assert err.value.index == 4 and "orbit rule: 0.5 turns" in str(err.value)
+    with pytest.raises(UnservableRouteError):   # the leg does not start
+        RouteReference.for_leg(WaypointLeg(CLIMB_ABOUT, reference="route"),
+                               WaypointSwitcher(CLIMB_ABOUT, np.zeros(3), RMIN, IMPATIENT),
+                               AircraftState(request.start.tolist() + [0.0]), PARAMS)
 
 
 def test_phase_waits_for_an_aircraft_that_is_behind():

@@ -5,7 +5,10 @@ mission fly-over flags, random switching rules, check steps, margins and wind; p
 of 300 and 1000 waypoints in a 40 km box) were built with main 75a0d6f's ``build_route``
 and stored: every segment (x0, y0, psi0, length, kappa), the altitude profile's knots,
 ``waypoint_s``, ``approach``, ``fly_over``, ``loops``, ``unserved``, radius and length.
-The builder must give every one of them again, bit for bit.
+The builder must give every one of them again, bit for bit. Re-recorded once on purpose
+(issue 13, branch route6): the four routes that had unserved waypoints (small8, small37,
+small43, small92) now fly the fly-by waypoint before a missed one over; the other 118 are
+main 75a0d6f's, bit for bit.
 
 A change that is meant to change routes re-records the file and says so in its commit:
     python test/test_route_identity.py --record
@@ -123,7 +126,7 @@ def test_the_route_is_built_as_before_bit_for_bit(name, reference):
 def test_the_reference_routes_exercise_the_checks(reference):
     """The stored cases hold fly-overs forced by the check, loops and unserved waypoints."""
     small = [reference[f"small{seed}"] for seed in range(SMALL)]
-    assert sum(bool(case["unserved"]) for case in small) >= 5
+    assert sum(bool(case["unserved"]) for case in small) >= 3   # refused routes (issue 13)
     assert sum(case["loops"] > 0 for case in small) >= 20
     assert sum(len(case["fly_over"]) > 1 for case in small) >= 20
     assert len(reference["large1000"]["fly_over"]) == 126

@@ -648,3 +648,32 @@ def test_a_parameter_change_validates_the_running_mission_without_decoding_it(mo
     assert f.sup.mission.legs[0].acceptance_radius == 120.0
     small = replace(wider, limits=replace(wider.limits, max_bytes=20))
     assert "limit 20" in f.sup.change_settings(small)
+
+
+def test_a_route_leg_that_cannot_serve_a_waypoint_holds_and_says_which_and_why():
+    """Issue 13: never flown (the switcher would wait at the waypoint forever), reported."""
+    from liepc_guidance.core.route import UnservableRouteError
+    from liepc_guidance.core.switching import SwitchParams
+
+    requests = []
+    config = replace(GuidanceConfig(), switch=SwitchParams(max_orbits=0.5))
+    sup = MissionSupervisor(replace(SupervisorSettings(), gate=TELEPORT, config=config),
+                            route_builder=requests.append)
+    sup.start()
+    # Waypoint 0 is 229 m above and 137 m ahead: climbing circles about it, on which a
+    # switcher that gives up after half a turn abandons it.
+    doc = (b"legs:\n  - type: waypoints\n    reference: route\n    acceptance_radius: 150\n"
+           b"    waypoints: [[37, 132, 229], [-208, 128, 204], [-343, -85, 288]]\n")
+    sup.on_document(doc, "mission")
+    sup.on_odometry(STEP, state(psi=-2.15), 0.02)
+    (req,) = requests
+    with pytest.raises(UnservableRouteError) as err:
+        req.build()
+    out = sup.on_route_built(req.token, None, str(err.value))
+    assert sup.status.state == "hold" and sup.guidance.awaiting_route
+    assert "cannot build the route: waypoint 0 cannot be served" in sup.status.reason
+    assert "orbit rule" in sup.status.reason
+    assert out.statuses[-1].event == "cannot build the route: holding"
+    out = sup.on_odometry(2 * STEP, state(3.0, psi=-2.15), 0.04)   # the hold flies on
+    assert out.command is not None and math.isfinite(out.command.bank)
+    assert sup.status.state == "hold" and sup.guidance.awaiting_route

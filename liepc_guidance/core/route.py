@@ -65,6 +65,7 @@ ever forces a fly-over.
 from __future__ import annotations
 
 import bisect
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -84,6 +85,7 @@ if TYPE_CHECKING:  # only for annotations: guidance imports this module lazily
     from liepc_guidance.core.mission import WaypointLeg
     from liepc_guidance.core.types import AircraftState
 from liepc_guidance.core.route_geometry import RouteGeometry, RouteParams, build_route
+from liepc_guidance.core.route_samples import unserved_reason
 
 
 @dataclass(frozen=True)
@@ -104,12 +106,34 @@ class RouteRequest:
     route: RouteParams | None
     wind_speed: float
     required: tuple[bool, ...]
+    first: int = 0
+    """The mission index of ``waypoints[0]`` (the switcher's active waypoint)."""
 
     def build(self) -> RouteGeometry:
-        """The route geometry (:func:`~liepc_guidance.core.route_geometry.build_route`)."""
-        return build_route(self.start, self.waypoints, self.params, self.switch,
-                           origin=self.origin, route=self.route, wind_speed=self.wind_speed,
-                           required=self.required)
+        """The route geometry (:func:`~liepc_guidance.core.route_geometry.build_route`).
+
+        Raises :class:`UnservableRouteError` when a waypoint cannot be served even flown over:
+        such a route is never flown (the switcher would wait at that waypoint forever).
+        """
+        geometry = build_route(self.start, self.waypoints, self.params, self.switch,
+                               origin=self.origin, route=self.route,
+                               wind_speed=self.wind_speed, required=self.required)
+        if geometry.unserved:
+            raise UnservableRouteError(self.first + geometry.unserved[0], unserved_reason(
+                geometry, self.waypoints, self.switch, geometry.unserved[0]))
+        return geometry
+
+
+class UnservableRouteError(ValueError):
+    """A waypoint the route cannot serve, even flown over (issue 13): the leg is refused.
+
+    ``index`` is the waypoint's index in the mission's leg, ``reason`` says why.
+    """
+
+    def __init__(self, index: int, reason: str) -> None:
+        super().__init__(f"waypoint {index} cannot be served by the route, even flown over: "
+                         f"{reason}")
+        self.index, self.reason = index, reason
 
 
 def _request(start: np.ndarray, switcher: WaypointSwitcher, params: ModelParams,
@@ -117,7 +141,7 @@ def _request(start: np.ndarray, switcher: WaypointSwitcher, params: ModelParams,
     """The build of the route from ``start`` through the switcher's remaining waypoints."""
     return RouteRequest(token, start, switcher.waypoints[switcher.index:], replace(params),
                         switcher.params, switcher.previous, route, wind,
-                        switcher.fly_over[switcher.index:])
+                        switcher.fly_over[switcher.index:], switcher.index)
 
 
 class RouteReference:
@@ -214,7 +238,9 @@ class RouteReference:
         if self.builder is not None:   # built elsewhere; the current route flies meanwhile
             self.builder(request)
             return
-        self.install_replan(request.build())
+        # A replan that cannot serve a waypoint is not taken: the route flown serves them all.
+        with contextlib.suppress(UnservableRouteError):
+            self.install_replan(request.build())
 
     # -- geometry ------------------------------------------------------------------------
     def state_at(self, s: float) -> RefSample:

@@ -340,6 +340,11 @@ def _profile(plan: _Plan, ws: list[float], total: float,
     return AltitudeProfile(z_ctrl[0], knots_s, knots_g)
 
 
+def _last_fly_by(fly_over: list[bool], index: int) -> int | None:
+    """The last waypoint before ``index`` that is flown by (None: none is)."""
+    return next((i for i in range(index - 1, -1, -1) if not fly_over[i]), None)
+
+
 def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                 switch: SwitchParams, origin: np.ndarray | None = None,
                 route: RouteParams | None = None, wind_speed: float = 0.0,
@@ -383,6 +388,12 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         failures = switch_failures(trial, wps, origin, rmin, switch, route.check_step,
                                    route.switch_margin, tuple(fly_over))
         failed = [i for i in failures if not fly_over[i]]
+        if not failed:
+            # Missed though flown over: the switcher was still on an earlier waypoint
+            # when the route passed it (a fillet that did not switch where it turned, and
+            # the switch came when the route happened to come back): fly that one over.
+            failed = sorted({late for i in failures
+                             if (late := _last_fly_by(fly_over, i)) is not None})
         if not failed:
             break
         for i in failed:

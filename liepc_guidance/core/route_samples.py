@@ -191,3 +191,32 @@ def _distances(geometry: Geometry, waypoints: np.ndarray, who: np.ndarray,
     _, x, y, z, _ = sample_points(geometry, s)
     dx, dy, dz = x - waypoints[who, 0], y - waypoints[who, 1], z - waypoints[who, 2]
     return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+def unserved_reason(geometry: Geometry, waypoints: np.ndarray, switch: SwitchParams,
+                    index: int) -> str:
+    """Why the switcher riding the route does not count waypoint ``index`` as reached.
+
+    From the route's closest approach to it (1 m samples within 2 km of its arc length).
+    """
+    ws = float(geometry.waypoint_s[index])
+    s = np.arange(max(0.0, ws - 2000.0), ws + 2000.0, 1.0)
+    _, x, y, z, _ = sample_points(geometry, s)
+    b = waypoints[index]
+    flat, dz = np.hypot(x - b[0], y - b[1]), np.abs(z - b[2])
+    acc, alt = switch.acceptance_radius, switch.altitude_acceptance
+    if alt is None:
+        close = np.hypot(flat, dz) < acc
+        closest = f"{float(np.hypot(flat, dz).min()):.0f} m"
+        limit = f"the acceptance radius {acc:g} m"
+    else:
+        close = (flat < acc) & (dz <= alt)
+        k = int(np.argmin(flat))
+        closest = f"{float(flat[k]):.0f} m horizontally, {float(dz[k]):.1f} m in altitude"
+        limit = f"{acc:g} m horizontally and {alt:g} m in altitude"
+    if not close.any():
+        return f"the route never comes within {limit} of it (closest: {closest})"
+    return (f"the route comes within {limit} of it, but a switcher riding it does not count "
+            f"it reached: it gives it up before (orbit rule: {switch.max_orbits:g} turns of "
+            f"the bearing without getting {acc:g} m closer, e.g. on climbing circles about "
+            f"it), or is not on it yet when the route passes it")

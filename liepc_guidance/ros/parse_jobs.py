@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass
 
 from liepc_guidance.core.mission import Mission, MissionError, mission_id
-from liepc_guidance.core.route import RouteGeometry, RouteRequest
+from liepc_guidance.core.route import RouteGeometry, RouteRequest, UnservableRouteError
 from liepc_guidance.core.supervisor_io import SupervisorSettings, parse_document
 from liepc_guidance.ros.conversions import path_to_document
 from liepc_guidance.ros.visualization import serialized_visuals
@@ -64,7 +64,8 @@ def run_route(job: RouteRequest) -> RouteResult:
     try:
         return RouteResult(job.token, job.build(), "", time.monotonic() - begin)
     except Exception as exc:  # noqa: BLE001 - reported, the node holds
-        return RouteResult(job.token, None, repr(exc), time.monotonic() - begin)
+        error = str(exc) if isinstance(exc, UnservableRouteError) else repr(exc)
+        return RouteResult(job.token, None, error, time.monotonic() - begin)
 
 
 def _path_document(raw: bytes, settings: SupervisorSettings) -> bytes:
