@@ -218,13 +218,30 @@ class _Walk:
         where both samples are on a straight: the straight's bound counts those). Also
         returns the 3D distances and the bearings (for the orbit rule).
         """
-        sw = self.switch
+        seg, px, py, ppsi, dz, hd, d3, bearing = self._points(owner, j)
+        before = np.concatenate(([before0], hd[:-1]))
+        before[start] = math.inf
+        code = self._codes(owner, px, py, ppsi, dz, hd, d3, bearing, before)
+        on_arc = self.table[5][seg] != 0.0
+        turn = np.abs(_wrap(np.diff(bearing, prepend=bearing[:1])))
+        turn[start | ~(on_arc | np.concatenate(([False], on_arc[:-1])))] = 0.0
+        return code, turn, d3, bearing
+
+    def _points(self, owner: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(segment, x, y, psi, altitude error, horizontal and 3D distance, bearing) to B."""
         seg, px, py, pz, ppsi = sample_points(self.geometry, self.step * j)
         bx, by, bz = (col[owner] for col in self.columns)
         dx, dy, dz = bx - px, by - py, bz - pz
         hd = np.hypot(dx, dy)
         d3 = np.sqrt(dx * dx + dy * dy + dz * dz)
-        bearing = np.arctan2(dy, dx)
+        return seg, px, py, ppsi, dz, hd, d3, np.arctan2(dy, dx)
+
+    def _codes(self, owner: np.ndarray, px: np.ndarray, py: np.ndarray, ppsi: np.ndarray,
+               dz: np.ndarray, hd: np.ndarray, d3: np.ndarray, bearing: np.ndarray,
+               before: np.ndarray) -> np.ndarray:
+        """The rules' event codes from :meth:`_points` (``before``: the previous ``hd``)."""
+        sw = self.switch
+        bx, by = self.columns[0][owner], self.columns[1][owner]
         approach = self.leg_course[owner]
         if sw.approach_course:
             on = np.abs(_wrap(ppsi - bearing)) <= sw.approach_tolerance
@@ -236,17 +253,11 @@ class _Walk:
             np.abs(dz) <= sw.altitude_acceptance, hd, np.inf)
         reach = (np.minimum(sw.acceptance_radius, radius)
                  if sw.angle_scaled and not sw.variable_range else sw.acceptance_radius)
-        before = np.concatenate(([before0], hd[:-1]))
-        before[start] = math.inf
         lx, ly = self.leg_x[owner], self.leg_y[owner]
         beyond = ((px - bx) * lx + (py - by) * ly > 0.0) | ((lx == 0.0) & (ly == 0.0))
         passed = (~self.fly_over[owner] & (hd > before) & (before <= self.pass_radius)
                   & (np.abs(dz) <= sw.pass_vertical_tolerance) & beyond)
-        code = np.where(dist < reach, 1, np.where(dist < radius, 2, np.where(passed, 3, 0)))
-        on_arc = self.table[5][seg] != 0.0
-        turn = np.abs(_wrap(np.diff(bearing, prepend=bearing[:1])))
-        turn[start | ~(on_arc | np.concatenate(([False], on_arc[:-1])))] = 0.0
-        return code, turn, d3, bearing
+        return np.where(dist < reach, 1, np.where(dist < radius, 2, np.where(passed, 3, 0)))
 
 
     # -- runs of near samples ---------------------------------------------------------------
@@ -360,7 +371,16 @@ class _Walk:
             j = np.arange(lo, min(lo + chunk, self.count))
             start = np.zeros(len(j), dtype=bool)
             start[0] = lo == first
-            code, _, d3, bearing = self.rules(np.full(len(j), i), j, start, before)
+            owner = np.full(len(j), i)
+            _, px, py, ppsi, dz, hd, d3, bearing = self._points(owner, j)
+            prev = np.concatenate(([before], hd[:-1]))
+            prev[start] = math.inf
+            # Only where the route is within ``near`` (switched, reached) or was within the
+            # pass-by radius at the sample before (passed) can a rule fire.
+            near = np.flatnonzero((hd < self.near[i]) | (prev <= self.pass_radius))
+            code = np.zeros(len(j), dtype=int)
+            code[near] = self._codes(owner[near], px[near], py[near], ppsi[near], dz[near],
+                                     hd[near], d3[near], bearing[near], prev[near])
             step = _wrap(np.diff(bearing, prepend=bearing[:1] if last_bearing is None
                                  else [last_bearing]))
             cum = np.cumsum(step)
@@ -383,8 +403,7 @@ class _Walk:
             if abandon < len(j):
                 return int(j[abandon]), EventKind.WAYPOINT_ABANDONED
             last_bearing = float(bearing[-1])
-            before = float(np.hypot(*(self.waypoints[i, :2] - positions(
-                self.geometry, np.array([self.step * j[-1]]))[0, :2])))
+            before = float(hd[-1])
         return None
 
 
