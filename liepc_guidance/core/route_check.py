@@ -31,14 +31,13 @@ import math
 import numpy as np
 
 from liepc_guidance.core.events import EventKind
-from liepc_guidance.core.references import wrap_angle
 from liepc_guidance.core.route_samples import Geometry as RouteGeometry
 from liepc_guidance.core.route_samples import (
     margin_failures,
-    positions,
     sample_points,
     segment_table,
 )
+from liepc_guidance.core.route_winding import TV_GUARD, Winding, wrap_array
 from liepc_guidance.core.switching import (
     SwitchParams,
     WaypointSwitcher,
@@ -46,15 +45,6 @@ from liepc_guidance.core.switching import (
     switch_distances,
     switch_distances_of,
 )
-
-_TV_GUARD = 0.05
-"""rad added to each segment's winding bound (sampling, boundaries)."""
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    """``references.wrap_angle`` on arrays: to (-pi, pi]."""
-    w = np.fmod(a + math.pi, 2.0 * math.pi)
-    return np.where(w <= 0.0, w + 2.0 * math.pi, w) - math.pi
 
 
 class _Walk:
@@ -145,10 +135,10 @@ class _Walk:
         hi = np.where(straight & is_near, np.minimum(hi_line, length), length)
         first = np.ceil((starts + lo) / step).astype(int) - 1
         last = np.floor((starts + hi) / step).astype(int) + 1
-        subtended = np.abs(_wrap(np.arctan2(ey - by, ex - bx) - np.arctan2(y0 - by, x0 - bx)))
+        subtended = np.abs(wrap_array(np.arctan2(ey - by, ex - bx) - np.arctan2(y0 - by, x0 - bx)))
         bound = np.where(straight, np.where(d <= 1e-9, math.pi, subtended),
                          np.where(is_near, 0.0, (length + step) / np.maximum(d - step, 1e-9)))
-        return is_near, first, last, bound + _TV_GUARD, d
+        return is_near, first, last, bound + TV_GUARD, d
 
     def _near_straight(self, owner: np.ndarray, x0: np.ndarray, y0: np.ndarray,
                        psi0: np.ndarray, ex: np.ndarray, ey: np.ndarray,
@@ -167,15 +157,15 @@ class _Walk:
         radius = switch_distances(prev, b, nxt, self.rmin, sw, self.leg_course[owner])
         if sw.approach_course:
             t0 = np.arctan2(b[:, 1] - y0, b[:, 0] - x0)
-            sweep = _wrap(np.arctan2(b[:, 1] - ey, b[:, 0] - ex) - t0)
+            sweep = wrap_array(np.arctan2(b[:, 1] - ey, b[:, 0] - ex) - t0)
             worst = np.arctan2(nxt[:, 1] - b[:, 1], nxt[:, 0] - b[:, 0]) - math.pi
             tol = sw.approach_tolerance
             through = (perp <= 1e-6) & (u >= -1e-6) & (u <= length + 1e-6)   # B on it
             for theta in (t0, t0 + sweep, psi0 - tol, psi0 + tol, worst):
-                off = _wrap(theta - t0)
+                off = wrap_array(theta - t0)
                 on_sweep = through | ((off * sweep >= 0.0)
                                              & (np.abs(off) <= np.abs(sweep) + 1e-12))
-                on_heading = np.abs(_wrap(theta - psi0)) <= tol + 1e-12
+                on_heading = np.abs(wrap_array(theta - psi0)) <= tol + 1e-12
                 radius = np.maximum(radius, np.where(
                     on_sweep & on_heading,
                     switch_distances(prev, b, nxt, self.rmin, sw, theta), 0.0))
@@ -223,7 +213,7 @@ class _Walk:
         before[start] = math.inf
         code = self._codes(owner, px, py, ppsi, dz, hd, d3, bearing, before)
         on_arc = self.table[5][seg] != 0.0
-        turn = np.abs(_wrap(np.diff(bearing, prepend=bearing[:1])))
+        turn = np.abs(wrap_array(np.diff(bearing, prepend=bearing[:1])))
         turn[start | ~(on_arc | np.concatenate(([False], on_arc[:-1])))] = 0.0
         return code, turn, d3, bearing
 
@@ -244,7 +234,7 @@ class _Walk:
         bx, by = self.columns[0][owner], self.columns[1][owner]
         approach = self.leg_course[owner]
         if sw.approach_course:
-            on = np.abs(_wrap(ppsi - bearing)) <= sw.approach_tolerance
+            on = np.abs(wrap_array(ppsi - bearing)) <= sw.approach_tolerance
             approach = np.where(on, bearing, approach)
         variable = self.variable[owner]
         radius = np.where(variable, switch_distances_of(
@@ -316,9 +306,9 @@ class _Walk:
         Scans the segments from ``first`` on, ``chunk`` at a time (doubled every time); a
         run of near samples that goes on into the next chunk is left, with its segments, to
         that chunk (so a run's samples are evaluated together). The orbit rule is bounded by
-        :class:`_Winding`.
+        :class:`~liepc_guidance.core.route_winding.Winding`.
         """
-        winding = _Winding(self, i, first)
+        winding = Winding(self, i, first)
         k = self.segment_of(first)
         while k < self.n_segments:
             ks = np.arange(k, min(k + chunk, self.n_segments))
@@ -381,7 +371,7 @@ class _Walk:
             code = np.zeros(len(j), dtype=int)
             code[near] = self._codes(owner[near], px[near], py[near], ppsi[near], dz[near],
                                      hd[near], d3[near], bearing[near], prev[near])
-            step = _wrap(np.diff(bearing, prepend=bearing[:1] if last_bearing is None
+            step = wrap_array(np.diff(bearing, prepend=bearing[:1] if last_bearing is None
                                  else [last_bearing]))
             cum = np.cumsum(step)
             abandon, pos, base = len(j), 0, 0.0   # winding(n) = winding + cum[n] - base
@@ -405,113 +395,6 @@ class _Walk:
             last_bearing = float(bearing[-1])
             before = float(hd[-1])
         return None
-
-
-class _Winding:
-    """A bound on the orbit rule's winding while one waypoint is active.
-
-    The rule winds the bearing to B, sample to sample, from the last time the 3D distance
-    improved on its best by more than the acceptance radius: the change of the unwrapped
-    bearing U since then, at most the range of U since the last such restart that is
-    certain. U is followed through the evaluated samples as the rule does (wrapped
-    differences), and between them along the route from segment end to segment end
-    (there every sample is farther than ``near``: a piece turns U by less than pi, a
-    straight monotonically, a far arc within its bound). A restart is certain at the
-    last sample of a far straight that is closer, by more than the acceptance radius,
-    than any earlier sample can have been.
-    """
-
-    def __init__(self, walk: _Walk, i: int, first: int) -> None:
-        self.walk, self.i, self.first = walk, i, first
-        self.u: float | None = None    # U at the last point followed
-        self.at = 0.0                  # bearing at that point
-        self.sample = -2               # its sample index (-2: a segment end)
-        self.high = self.low = 0.0
-        self.lowest = math.inf         # no sample since ``first`` was closer than this
-
-    def _to(self, bearing: float, sample: int = -2, margin: float = 0.0) -> None:
-        """Follow U to a point with ``bearing`` (within ``margin`` on the way)."""
-        if self.u is None:
-            self.u = self.high = self.low = bearing
-        else:
-            u0 = self.u
-            self.u = u0 + wrap_angle(bearing - self.at)
-            self.high = max(self.high, self.u + margin, u0 + margin)
-            self.low = min(self.low, self.u - margin, u0 - margin)
-        self.at, self.sample = bearing, sample
-
-    def _through(self, bearing: np.ndarray, sample: int) -> None:
-        """:meth:`_to` every one of ``bearing`` in order, the last at ``sample``, at once.
-
-        The same floats: the wrapped differences summed one after another (``cumsum``).
-        """
-        if self.u is None:
-            self._to(float(bearing[0]), sample)
-            bearing = bearing[1:]
-            if bearing.size == 0:
-                return
-        u = np.cumsum(np.concatenate(([self.u], _wrap(np.diff(bearing, prepend=self.at)))))
-        self.high, self.low = max(self.high, float(u.max())), min(self.low, float(u.min()))
-        self.u, self.at, self.sample = float(u[-1]), float(bearing[-1]), sample
-
-    def add(self, ks: np.ndarray, j: np.ndarray, bearing: np.ndarray, tv: np.ndarray,
-            d: np.ndarray) -> bool:
-        """Segments ``ks`` in order, with the evaluated samples ``j`` (bearings) on them.
-
-        ``tv`` and ``d``: the segments' winding bounds and distances (``near_windows``).
-        False once the rule could fire.
-        """
-        w, b = self.walk, self.walk.waypoints[self.i]
-        starts, x0, y0, psi0, length, kappa = (c[ks] for c in w.table[:6])
-        kk = np.where(kappa == 0.0, 1.0, kappa)
-        c, sn = np.cos(psi0), np.sin(psi0)
-        ex = np.where(kappa == 0.0, x0 + length * c, x0 + (np.sin(psi0 + kappa * length) - sn) / kk)
-        ey = np.where(kappa == 0.0, y0 + length * sn, y0 - (np.cos(psi0 + kappa * length) - c) / kk)
-        t_start = np.arctan2(y0 - b[1], x0 - b[0])
-        t_end = np.arctan2(ey - b[1], ex - b[0])
-        last = np.minimum(np.floor((starts + length) / w.step).astype(int), w.count - 1)
-        p = positions(w.geometry, w.step * last)
-        at_last = np.linalg.norm(p[:, :3] - b, axis=1)
-        t_last = np.arctan2(p[:, 1] - b[1], p[:, 0] - b[0])
-        upto = (last - 1) * w.step - starts
-        u = np.clip((b[0] - x0) * c + (b[1] - y0) * sn, 0.0, np.maximum(upto, 0.0))
-        earlier = np.where(upto >= 0.0, np.hypot(b[0] - x0 - u * c, b[1] - y0 - u * sn),
-                           math.inf)
-        # Samples are in order: those of segment n are cut[n]:cut[n + 1] (Python lists from
-        # here on: this loop runs per segment, numpy scalars cost more than the arithmetic).
-        on = np.searchsorted(starts, w.step * j, side="right") - 1
-        cut = np.searchsorted(on, np.arange(len(ks) + 1)).tolist()
-        j_l, bearing_l, tv_l, d_l = j.tolist(), bearing.tolist(), tv.tolist(), d.tolist()
-        t_start_l, t_end_l, kappa_l = t_start.tolist(), t_end.tolist(), kappa.tolist()
-        turn_l = (t_last - t_start).tolist()
-        at_last_l, earlier_l, last_ok = at_last.tolist(), earlier.tolist(), (
-            (last >= self.first) & (last * w.step >= starts)).tolist()
-        acc = w.switch.acceptance_radius
-        for n in range(len(ks)):
-            a, z = cut[n], cut[n + 1]
-            if self.sample >= 0 and (a == z or j_l[a] != self.sample + 1):
-                self._to(t_start_l[n])   # on from the last sample: a far piece
-            elif self.u is None and a == z:
-                self._to(t_start_l[n])
-            if z - a > 8:
-                self._through(bearing[a:z], j_l[z - 1])
-            else:
-                for m in range(a, z):
-                    self._to(bearing_l[m], j_l[m])
-            if a < z:
-                pass
-            elif kappa_l[n] != 0.0:
-                self._to(t_end_l[n], margin=tv_l[n])
-            else:
-                u0 = self.u
-                self._to(t_end_l[n])
-                if last_ok[n] and at_last_l[n] < min(self.lowest, earlier_l[n]) - acc:
-                    self.high = self.low = u0 + wrap_angle(turn_l[n])
-                    self.high, self.low = max(self.high, self.u), min(self.low, self.u)
-            self.lowest = min(self.lowest, d_l[n])
-            if self.high - self.low >= w.limit - _TV_GUARD:
-                return False
-        return True
 
 
 _KINDS = {1: EventKind.WAYPOINT_REACHED, 2: EventKind.WAYPOINT_SWITCHED,

@@ -128,9 +128,10 @@ class RouteGeometry:
         min_turn_radius: R_min of the aircraft, m.
         route_length: arc length of the last waypoint (the extension excluded), m.
         unserved: waypoints that a switcher riding the ideal route would not count as
-            reached or switched even when flown over -- in practice only a waypoint
-            inside the turn circle of the previous point (closer than about 2 R), which
-            the switcher's pass-by rule handles as documented in ``switching``.
+            reached or switched even when flown over, and with the fly-by waypoint before
+            them flown over too (e.g. one the orbit rule gives up on the climbing circles
+            about it). Such a route is never flown: ``RouteRequest.build`` refuses it
+            (``route.UnservableRouteError``, issue 13).
     """
 
     path: SegmentPath
@@ -354,8 +355,10 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     ``origin`` is the point the switcher measures the first leg from (default: the
     start position). ``wind_speed`` (m/s) widens the turns to the ground-track radius
     the aircraft can hold downwind, ``(V + w)^2 / (g tan phi_max)``. Waypoints the
-    fillet geometry cannot serve are flown over (see the module docstring); those that
-    fail the switch check even then are listed in ``RouteGeometry.unserved``.
+    fillet geometry cannot serve are flown over (see the module docstring), and so is the
+    fly-by waypoint before one missed though flown over (the switcher was still on it when
+    the route passed); those that fail the switch check even then are listed in
+    ``RouteGeometry.unserved``.
     ``required`` marks the mission's fly-over waypoints (flown over, switched only within
     the acceptance radius).
     """
