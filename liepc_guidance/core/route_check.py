@@ -438,38 +438,54 @@ class _Batch:
                   ) -> tuple[np.ndarray, ...]:
         """The rules on the samples (by owner, in order) that an event can need.
 
-        Four in five samples come after their waypoint's event: first the samples up to
-        two steps beyond each waypoint's closest point (where it is switched or reached,
-        as a rule), then the rest only of the waypoints with no event there. A waypoint
-        evaluated in part keeps the part: :meth:`event` answers from its samples only when
-        the walk comes to it before its event there (else :meth:`_Walk.leave` does).
-        Each sample's rules need only the sample before it (``before``, the turn), which
-        is evaluated again with the rest, so every code and turn is that of evaluating
-        all of them at once.
+        Four in five samples come after their waypoint's event, so they are evaluated in
+        stages (:meth:`_stages`), each only for the waypoints with no event in the stages
+        before. A waypoint evaluated in part keeps the part: :meth:`event` answers from its
+        samples only when the walk comes to it before its event there (else
+        :meth:`_Walk.leave` does). Each sample's rules need only the sample before it
+        (``before``, the turn), which is evaluated again with the next stage, so every code
+        and turn is that of evaluating all of them at once.
         """
         walk = self.walk
-        if j.size == 0:
-            return owner, j, np.zeros(0, int), np.zeros(0)
-        ahead = walk.step * j <= walk.geometry.waypoint_s[owner] + 2.0 * walk.step
-        head = np.flatnonzero(ahead)
-        code = np.zeros(j.size, dtype=int)
-        turn = np.zeros(j.size)
-        code[head], turn[head], _, _ = walk.rules(owner[head], j[head], start[head])
+        code, turn = np.zeros(j.size, dtype=int), np.zeros(j.size)
+        taken = np.zeros(j.size, dtype=bool)
         fired = np.zeros(len(walk.waypoints), dtype=bool)
-        fired[owner[head][code[head] != 0]] = True
-        rest = np.flatnonzero(~ahead & ~fired[owner])
-        if rest.size:
-            # With the sample before each piece of the rest (its own code is not kept).
-            lead = rest[(rest > 0) & ~start[rest]] - 1
-            lead = lead[~np.isin(lead, rest)]
-            both = np.union1d(rest, lead)
-            first = start[both].copy()
-            first[np.isin(both, lead)] = True
+        s = walk.step * j
+        for limit in self._stages():
+            now = np.flatnonzero((s <= limit[owner]) & ~taken & ~fired[owner])
+            if now.size == 0:
+                continue
+            # With the sample before each piece (its own code is not kept).
+            lead = now[(now > 0) & ~start[now]] - 1
+            lead = lead[taken[lead]]   # of an earlier stage (else it is in this one)
+            taken[now] = True
+            both = np.concatenate((now, lead))
+            first = np.concatenate((start[now], np.ones(lead.size, dtype=bool)))
+            order = np.argsort(both, kind="stable")
+            both, first = both[order], first[order]
+            mine = order < now.size
             c, t, _, _ = walk.rules(owner[both], j[both], first)
-            mine = ~np.isin(both, lead)
             code[both[mine]], turn[both[mine]] = c[mine], t[mine]
-        keep = ahead | ~fired[owner]
-        return owner[keep], j[keep], code[keep], turn[keep]
+            fired[owner[both[mine]][c[mine] != 0]] = True
+        return owner[taken], j[taken], code[taken], turn[taken]
+
+    def _stages(self) -> list[np.ndarray]:
+        """Per waypoint, the arc lengths up to which each stage evaluates (m).
+
+        A fly-by waypoint is switched on its fillet, a little after the arc starts (0.1-0.3
+        of the half arc on 1000 random waypoints): first up to 0.4 of the way to its
+        middle; then, as a fly-over one is reached, up to two steps past its closest
+        point; then the rest.
+        """
+        walk = self.walk
+        ws = walk.geometry.waypoint_s
+        radius = getattr(walk.geometry, "radius", None)
+        past = ws + 2.0 * walk.step
+        if radius is None:
+            return [past, np.full(len(ws), np.inf)]
+        half = radius * np.abs(wrap_array(walk.legs[0] - walk.geometry.approach)) / 2.0
+        turn = np.where(walk.variable, ws - 0.6 * half + 2.0 * walk.step, past)
+        return [np.minimum(turn, past), past, np.full(len(ws), np.inf)]
 
     def event(self, i: int, first: int) -> tuple[int, EventKind] | None:
         """The event of waypoint ``i`` active from ``first``, if it is in the batch."""

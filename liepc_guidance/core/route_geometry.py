@@ -385,7 +385,7 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         table = table_of_moves(float(start[0]), float(start[1]), float(start[3]), turtle.moves)
         total = float(table[0][-1])
         trial = Trial(profile=_profile(plan, ws, total, loops), waypoint_s=np.array(ws),
-                      approach=np.array(approach), table=table)
+                      approach=np.array(approach), table=table, radius=plan.radius)
         # Checked as the flying switcher rides it: over the waypoints flown over so far
         # (RouteReference makes the switcher adopt them), so ``unserved`` is what it misses.
         failures = switch_failures(trial, wps, origin, rmin, switch, route.check_step,

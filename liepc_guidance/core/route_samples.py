@@ -82,6 +82,8 @@ class Trial:
     waypoint_s: np.ndarray
     approach: np.ndarray
     table: tuple
+    radius: float | None = None
+    """Fillet radius, m (the check evaluates its samples in stages about the fillets)."""
 
 
 def sample_points(geometry: Geometry, s: np.ndarray) -> tuple[np.ndarray, ...]:
