@@ -79,7 +79,7 @@ def test_vectorised_switch_distances_equal_the_switcher_s():
 
 
 def test_a_thousand_waypoint_route_is_built_in_under_3_s_of_cpu():
-    """Issue 16: 13.8 s before (load 7), 0.81-0.87 s, 0.51 s, now ~0.2 s (docs/RELIABILITY.md).
+    """Issue 16: 13.8 s before (load 7), 0.81-0.87 s, 0.51 s, now 0.19-0.31 s (RELIABILITY.md).
 
     The bound leaves room for a loaded machine (process time still counts cache misses).
     """
