@@ -59,7 +59,10 @@ ideal route, and every waypoint for which the fillet would not trigger the switc
 ``max(R_din, acceptance)``) is flown over instead. With ``R = R_min`` a fillet's
 closest approach to its corner is ``R (sec(|dpsi|/2) - 1) < R tan(|dpsi|/2) = R_din``
 for every turn, so only the cap on R_din (a fraction of the leg length) or the margin
-ever forces a fly-over.
+ever forces a fly-over. A waypoint missed though flown over (the switcher still on the
+fly-by one before it) has that one flown over too; a route that still misses one is
+refused (:class:`UnservableRouteError`, issue 13): never flown, the node holds and says
+which waypoint and why.
 """
 
 from __future__ import annotations
