@@ -7,11 +7,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from liepc_guidance.core import route_geometry
 from liepc_guidance.core.controller import AdaptiveStep
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.mission import Mission, WaypointLeg, load_mission_file
 from liepc_guidance.core.models import ModelParams
-from liepc_guidance.core.route import RouteReference
+from liepc_guidance.core.route import RouteReference, RouteRequest, UnservableRouteError
 from liepc_guidance.core.route_check import switch_failures
 from liepc_guidance.core.route_geometry import RouteParams, build_route
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
@@ -159,9 +160,12 @@ def test_waypoint_inside_the_turn_circle_is_flown_over_by_a_loop():
 
 
 # Found by the property test: waypoint 2 comes 1.1 km after a turn-around at waypoint 1.
-# Turned straight at it after flying waypoint 1 over, the route could not serve it even
-# flown over (``unserved == [2]``); with the planned turn-around onto the leg (issue 13)
-# every waypoint is served, as the switcher riding the route confirms.
+# The 135 deg fillet at 1 comes no closer than 734 m to it (its switching distance, capped
+# at half the 1.5 km leg, is 746 m: the margin check passes it), and the switcher riding
+# the route, whose approach course leaves the leg's on the fillet, does not switch there:
+# it switched 1 only when the route came back 735 m from it, 2 km after flying over 2, and
+# then waited at 2 forever. The builder now flies the waypoint before a missed one over,
+# and after a flown-over waypoint the planned turn-around joins the next leg (issue 13).
 UNSERVED = np.array([(0.0, -1332.0, 0.0), (26.0, 160.0, 0.0), (-1075.0, 0.0, 0.0),
                      (0.0, 287.0, 0.0)])
 
@@ -171,6 +175,72 @@ def test_a_turn_around_serves_the_waypoint_after_it():
     assert geometry.unserved == []
     assert switch_failures(geometry, UNSERVED, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0,
                            tuple(geometry.fly_over)) == []
+
+
+SHARP_TURNS = np.array([[3000.0, 0, 0], [3000, 3000, 0], [0, 1500, 0], [4000, 1200, 0]])
+
+
+def _missed_once(real, waypoint: int):
+    """A route check whose first answer: ``waypoint`` missed though flown over."""
+    calls = []
+
+    def check(trial, wps, *args, **kwargs):
+        calls.append(args[5])   # the fly-over flags the check was given
+        return [waypoint] if len(calls) == 1 else real(trial, wps, *args, **kwargs)
+    return check, calls
+
+
+def test_a_waypoint_missed_though_flown_over_makes_the_fly_by_one_before_it_flown_over(
+        monkeypatch):
+    # The switcher misses a flown-over waypoint when it is still on the fly-by one before
+    # it as the route passes (UNSERVED did so until the turn-around served it): the builder
+    # flies that one over too and checks again.
+    check, calls = _missed_once(switch_failures, 2)
+    monkeypatch.setattr(route_geometry, "switch_failures", check)
+    required = (False, False, True, False)
+    geometry = build_route(np.zeros(4), SHARP_TURNS, PARAMS, SwitchParams(),
+                           required=required)
+    assert calls[0][:3] == required[:3] and geometry.fly_over[:3] == [False, True, True]
+    assert geometry.unserved == [] and len(calls) == 2
+    monkeypatch.setattr(route_geometry, "_last_fly_by", lambda fly_over, index: None)
+    check, calls = _missed_once(switch_failures, 2)
+    monkeypatch.setattr(route_geometry, "switch_failures", check)
+    assert build_route(np.zeros(4), SHARP_TURNS, PARAMS, SwitchParams(),
+                       required=required).unserved == [2]   # without it: missed, flown
+
+
+def test_the_route_once_unserved_is_flown_to_every_waypoint():
+    result = simulate(Mission([WaypointLeg(UNSERVED, reference="route")]), GuidanceConfig(),
+                      np.zeros(5), 200.0)
+    waypoint_events = [e for _, e in result.events if e.waypoint >= 0]
+    assert [e.waypoint for e in waypoint_events] == [0, 1, 2, 3]
+    assert all(e.kind.counts_as_reached for e in waypoint_events)
+    assert result.completed
+
+
+# A waypoint 229 m above and 137 m ahead needs climbing circles about it; a switcher that
+# abandons after half a turn without getting 150 m closer gives it up on them.
+CLIMB_ABOUT = np.array([(37.0, 132.0, 229.0), (-208.0, 128.0, 204.0), (-343.0, -85.0, 288.0)])
+IMPATIENT = SwitchParams(acceptance_radius=150.0, max_orbits=0.5)
+
+
+def _climb_about_request(first: int = 0) -> RouteRequest:
+    start = np.array([0.0, 0.0, 0.0, -2.15])
+    return RouteRequest(1, start, CLIMB_ABOUT, PARAMS, IMPATIENT, start[:3], None, 0.0,
+                        (False,) * 3, first)
+
+
+def test_a_route_that_cannot_serve_a_waypoint_is_refused_with_the_waypoint_and_why():
+    request = _climb_about_request(first=4)
+    geometry = build_route(request.start, CLIMB_ABOUT, PARAMS, IMPATIENT)
+    assert geometry.unserved == [0] and all(geometry.fly_over)
+    with pytest.raises(UnservableRouteError, match="waypoint 4 cannot be served") as err:
+        request.build()
+    assert err.value.index == 4 and "orbit rule: 0.5 turns" in str(err.value)
+    with pytest.raises(UnservableRouteError):   # the leg does not start
+        RouteReference.for_leg(WaypointLeg(CLIMB_ABOUT, reference="route"),
+                               WaypointSwitcher(CLIMB_ABOUT, np.zeros(3), RMIN, IMPATIENT),
+                               AircraftState(request.start.tolist() + [0.0]), PARAMS)
 
 
 def test_phase_waits_for_an_aircraft_that_is_behind():

@@ -82,7 +82,7 @@ def test_the_check_in_wind_answers_as_the_switcher_with_the_ground_turn_radius(s
 def test_the_margin_check_answers_as_every_half_step_of_its_windows(seed):
     rng = np.random.default_rng(100 + seed)
     failing = 0
-    for _ in range(15):
+    for _ in range(25):   # 15 left seed 0 without a failing route once fillets shrink to fit
         geometry, wps, origin, check, required = random_case(rng)
         step, margin = float(rng.choice([5.0, 10.0])), float(rng.uniform(-20.0, 60.0))
         fast = margin_failures(geometry, wps, origin, RMIN, check, step, margin, required)
@@ -107,7 +107,7 @@ def test_vectorised_switch_distances_equal_the_switcher_s():
 
 
 def test_a_thousand_waypoint_route_is_built_in_under_3_s_of_cpu():
-    """Issue 16: 13.8 s before (load 7), then 0.81-0.87 s, now 0.51 s (docs/RELIABILITY.md).
+    """Issue 16: 13.8 s before (load 7), 0.81-0.87 s, 0.51 s, now 0.19-0.31 s (RELIABILITY.md).
 
     The bound leaves room for a loaded machine (process time still counts cache misses).
     """

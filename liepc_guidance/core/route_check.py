@@ -25,19 +25,19 @@ per waypoint):
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
 
 from liepc_guidance.core.events import EventKind
-from liepc_guidance.core.references import wrap_angle
 from liepc_guidance.core.route_samples import Geometry as RouteGeometry
 from liepc_guidance.core.route_samples import (
     margin_failures,
-    positions,
     sample_points,
     segment_table,
 )
+from liepc_guidance.core.route_winding import TV_GUARD, Winding, wrap_array
 from liepc_guidance.core.switching import (
     SwitchParams,
     WaypointSwitcher,
@@ -45,15 +45,6 @@ from liepc_guidance.core.switching import (
     switch_distances,
     switch_distances_of,
 )
-
-_TV_GUARD = 0.05
-"""rad added to each segment's winding bound (sampling, boundaries)."""
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    """``references.wrap_angle`` on arrays: to (-pi, pi]."""
-    w = np.fmod(a + math.pi, 2.0 * math.pi)
-    return np.where(w <= 0.0, w + 2.0 * math.pi, w) - math.pi
 
 
 class _Walk:
@@ -68,9 +59,10 @@ class _Walk:
         # the wind the route was planned for); the pass-by radius stays 2 R_min, as there.
         self.turn = min_turn_radius if turn_radius is None else turn_radius
         end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
-        self.count = int(np.arange(0.0, end + step, step).size)
-        self.segments = geometry.path.segments
+        self.count = max(0, math.ceil((end + step) / step))   # np.arange(0, end + step, step).size
         self.table = segment_table(geometry)
+        self.n_segments = len(self.table[1])
+        self.starts_list = self.table[0].tolist()
         self.starts = self.table[0]
         self.pass_radius = switch.pass_radius or 2.0 * min_turn_radius
         self.limit = 2.0 * math.pi * switch.max_orbits
@@ -145,10 +137,10 @@ class _Walk:
         hi = np.where(straight & is_near, np.minimum(hi_line, length), length)
         first = np.ceil((starts + lo) / step).astype(int) - 1
         last = np.floor((starts + hi) / step).astype(int) + 1
-        subtended = np.abs(_wrap(np.arctan2(ey - by, ex - bx) - np.arctan2(y0 - by, x0 - bx)))
+        subtended = np.abs(wrap_array(np.arctan2(ey - by, ex - bx) - np.arctan2(y0 - by, x0 - bx)))
         bound = np.where(straight, np.where(d <= 1e-9, math.pi, subtended),
                          np.where(is_near, 0.0, (length + step) / np.maximum(d - step, 1e-9)))
-        return is_near, first, last, bound + _TV_GUARD, d
+        return is_near, first, last, bound + TV_GUARD, d
 
     def _near_straight(self, owner: np.ndarray, x0: np.ndarray, y0: np.ndarray,
                        psi0: np.ndarray, ex: np.ndarray, ey: np.ndarray,
@@ -167,15 +159,15 @@ class _Walk:
         radius = switch_distances(prev, b, nxt, self.turn, sw, self.leg_course[owner])
         if sw.approach_course:
             t0 = np.arctan2(b[:, 1] - y0, b[:, 0] - x0)
-            sweep = _wrap(np.arctan2(b[:, 1] - ey, b[:, 0] - ex) - t0)
+            sweep = wrap_array(np.arctan2(b[:, 1] - ey, b[:, 0] - ex) - t0)
             worst = np.arctan2(nxt[:, 1] - b[:, 1], nxt[:, 0] - b[:, 0]) - math.pi
             tol = sw.approach_tolerance
             through = (perp <= 1e-6) & (u >= -1e-6) & (u <= length + 1e-6)   # B on it
             for theta in (t0, t0 + sweep, psi0 - tol, psi0 + tol, worst):
-                off = _wrap(theta - t0)
+                off = wrap_array(theta - t0)
                 on_sweep = through | ((off * sweep >= 0.0)
                                              & (np.abs(off) <= np.abs(sweep) + 1e-12))
-                on_heading = np.abs(_wrap(theta - psi0)) <= tol + 1e-12
+                on_heading = np.abs(wrap_array(theta - psi0)) <= tol + 1e-12
                 radius = np.maximum(radius, np.where(
                     on_sweep & on_heading,
                     switch_distances(prev, b, nxt, self.turn, sw, theta), 0.0))
@@ -218,16 +210,33 @@ class _Walk:
         where both samples are on a straight: the straight's bound counts those). Also
         returns the 3D distances and the bearings (for the orbit rule).
         """
-        sw = self.switch
+        seg, px, py, ppsi, dz, hd, d3, bearing = self._points(owner, j)
+        before = np.concatenate(([before0], hd[:-1]))
+        before[start] = math.inf
+        code = self._codes(owner, px, py, ppsi, dz, hd, d3, bearing, before)
+        on_arc = self.table[5][seg] != 0.0
+        turn = np.abs(wrap_array(np.diff(bearing, prepend=bearing[:1])))
+        turn[start | ~(on_arc | np.concatenate(([False], on_arc[:-1])))] = 0.0
+        return code, turn, d3, bearing
+
+    def _points(self, owner: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(segment, x, y, psi, altitude error, horizontal and 3D distance, bearing) to B."""
         seg, px, py, pz, ppsi = sample_points(self.geometry, self.step * j)
         bx, by, bz = (col[owner] for col in self.columns)
         dx, dy, dz = bx - px, by - py, bz - pz
         hd = np.hypot(dx, dy)
         d3 = np.sqrt(dx * dx + dy * dy + dz * dz)
-        bearing = np.arctan2(dy, dx)
+        return seg, px, py, ppsi, dz, hd, d3, np.arctan2(dy, dx)
+
+    def _codes(self, owner: np.ndarray, px: np.ndarray, py: np.ndarray, ppsi: np.ndarray,
+               dz: np.ndarray, hd: np.ndarray, d3: np.ndarray, bearing: np.ndarray,
+               before: np.ndarray) -> np.ndarray:
+        """The rules' event codes from :meth:`_points` (``before``: the previous ``hd``)."""
+        sw = self.switch
+        bx, by = self.columns[0][owner], self.columns[1][owner]
         approach = self.leg_course[owner]
         if sw.approach_course:
-            on = np.abs(_wrap(ppsi - bearing)) <= sw.approach_tolerance
+            on = np.abs(wrap_array(ppsi - bearing)) <= sw.approach_tolerance
             approach = np.where(on, bearing, approach)
         variable = self.variable[owner]
         radius = np.where(variable, switch_distances_of(
@@ -236,17 +245,11 @@ class _Walk:
             np.abs(dz) <= sw.altitude_acceptance, hd, np.inf)
         reach = (np.minimum(sw.acceptance_radius, radius)
                  if sw.angle_scaled and not sw.variable_range else sw.acceptance_radius)
-        before = np.concatenate(([before0], hd[:-1]))
-        before[start] = math.inf
         lx, ly = self.leg_x[owner], self.leg_y[owner]
         beyond = ((px - bx) * lx + (py - by) * ly > 0.0) | ((lx == 0.0) & (ly == 0.0))
         passed = (~self.fly_over[owner] & (hd > before) & (before <= self.pass_radius)
                   & (np.abs(dz) <= sw.pass_vertical_tolerance) & beyond)
-        code = np.where(dist < reach, 1, np.where(dist < radius, 2, np.where(passed, 3, 0)))
-        on_arc = self.table[5][seg] != 0.0
-        turn = np.abs(_wrap(np.diff(bearing, prepend=bearing[:1])))
-        turn[start | ~(on_arc | np.concatenate(([False], on_arc[:-1])))] = 0.0
-        return code, turn, d3, bearing
+        return np.where(dist < reach, 1, np.where(dist < radius, 2, np.where(passed, 3, 0)))
 
 
     # -- runs of near samples ---------------------------------------------------------------
@@ -254,52 +257,68 @@ class _Walk:
     def merge(owner: np.ndarray, first: np.ndarray, last: np.ndarray
               ) -> list[tuple[int, int, int]]:
         """(owner, first, last) runs: windows of one waypoint that touch are one run."""
-        runs: list[list[int]] = []
-        for i, lo, hi in zip(owner.tolist(), first.tolist(), last.tolist(), strict=True):
-            if lo > hi:
-                continue
-            if runs and runs[-1][0] == i and lo <= runs[-1][2] + 1:
-                runs[-1][2] = max(runs[-1][2], hi)
-            else:
-                runs.append([i, lo, hi])
-        return [tuple(r) for r in runs]
+        return list(zip(*(c.tolist() for c in _Walk.merged(owner, first, last)),
+                        strict=True))
 
-    def evaluate(self, runs: list[tuple[int, int, int]]
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The samples of ``runs`` (owner, sample, event code, bearing turn, bearing)."""
-        owner, lo, hi = (np.array(c, dtype=int) for c in zip(*runs, strict=True))
+    @staticmethod
+    def merged(owner: np.ndarray, first: np.ndarray, last: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`merge` as arrays (owner, first, last): windows in order, by owner."""
+        keep = first <= last
+        owner, first, last = owner[keep], first[keep], last[keep]
+        if owner.size == 0:
+            return owner, first, last
+        # A window opens a run unless it touches the run before (same owner, and at most
+        # one sample after the largest last so far): a per-owner running maximum.
+        key = owner.astype(np.int64) * (int(last.max()) + 2) + last
+        reach = np.maximum.accumulate(key) - owner.astype(np.int64) * (int(last.max()) + 2)
+        opens = np.ones(owner.size, dtype=bool)
+        opens[1:] = (owner[1:] != owner[:-1]) | (first[1:] > reach[:-1] + 1)
+        heads = np.flatnonzero(opens)
+        ends = np.append(heads[1:], owner.size) - 1
+        return owner[heads], first[heads], reach[ends]
+
+    def samples(self, runs: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+        """(owner, sample, run start?) of every sample of the ``runs`` arrays."""
+        owner, lo, hi = runs
         sizes = hi - lo + 1
         offsets = np.concatenate(([0], np.cumsum(sizes)[:-1]))
         j = np.repeat(lo - offsets, sizes) + np.arange(int(sizes.sum()))
         start = np.zeros(len(j), dtype=bool)
         start[offsets] = True
-        owner = np.repeat(owner, sizes)
+        return np.repeat(owner, sizes), j, start
+
+    def evaluate(self, runs: list[tuple[int, int, int]]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The samples of ``runs`` (owner, sample, event code, bearing turn, bearing)."""
+        owner, j, start = self.samples(tuple(np.array(c, dtype=int)
+                                             for c in zip(*runs, strict=True)))
         code, turn, _, bearing = self.rules(owner, j, start)
         return owner, j, code, turn, bearing
 
     def segment_of(self, sample: int) -> int:
         """Index of the segment holding sample ``sample``."""
-        return max(0, min(int(np.searchsorted(self.starts, sample * self.step, side="right"))
-                          - 1, len(self.segments) - 1))
+        return max(0, min(bisect.bisect_right(self.starts_list, sample * self.step) - 1,
+                          self.n_segments - 1))
 
     # -- one waypoint, from any sample --------------------------------------------------------
     def leave(self, i: int, first: int, chunk: int = 64) -> tuple[int, EventKind] | None:
         """(sample, event) where waypoint ``i``, active from sample ``first``, is left.
 
-        Scans the segments from ``first`` on, ``chunk`` at a time; a run of near samples
-        that goes on into the next chunk is left, with its segments, to that chunk (so a
-        run's samples are evaluated together). The orbit rule is bounded by
-        :class:`_Winding`.
+        Scans the segments from ``first`` on, ``chunk`` at a time (doubled every time); a
+        run of near samples that goes on into the next chunk is left, with its segments, to
+        that chunk (so a run's samples are evaluated together). The orbit rule is bounded by
+        :class:`~liepc_guidance.core.route_winding.Winding`.
         """
-        winding = _Winding(self, i, first)
+        winding = Winding(self, i, first)
         k = self.segment_of(first)
-        while k < len(self.segments):
-            ks = np.arange(k, min(k + chunk, len(self.segments)))
+        while k < self.n_segments:
+            ks = np.arange(k, min(k + chunk, self.n_segments))
             is_near, lo, hi, bound, dist = self.near_windows(np.full(len(ks), i), ks)
             lo, hi = np.maximum(lo, first), np.minimum(hi, self.count - 1)
             runs = self.merge(np.full(int(is_near.sum()), i), lo[is_near], hi[is_near])
             after = int(ks[-1]) + 1
-            if after < len(self.segments) and runs and runs[-1][2] >= self.segment_end(after):
+            if after < self.n_segments and runs and runs[-1][2] >= self.segment_end(after):
                 begins = max(self.segment_of(runs[-1][1]), k)
                 if begins == k:
                     chunk *= 2   # one run over the whole chunk: take more segments
@@ -307,6 +326,7 @@ class _Walk:
                 runs.pop()
                 ks, after = ks[:begins - k], begins
             k = after
+            chunk *= 2   # a waypoint left far on: a chunk costs its calls, not its segments
             found, j, bearing = None, np.zeros(0, int), np.zeros(0)
             if runs:
                 _, j, code, _, bearing = self.evaluate(runs)
@@ -343,8 +363,17 @@ class _Walk:
             j = np.arange(lo, min(lo + chunk, self.count))
             start = np.zeros(len(j), dtype=bool)
             start[0] = lo == first
-            code, _, d3, bearing = self.rules(np.full(len(j), i), j, start, before)
-            step = _wrap(np.diff(bearing, prepend=bearing[:1] if last_bearing is None
+            owner = np.full(len(j), i)
+            _, px, py, ppsi, dz, hd, d3, bearing = self._points(owner, j)
+            prev = np.concatenate(([before], hd[:-1]))
+            prev[start] = math.inf
+            # Only where the route is within ``near`` (switched, reached) or was within the
+            # pass-by radius at the sample before (passed) can a rule fire.
+            near = np.flatnonzero((hd < self.near[i]) | (prev <= self.pass_radius))
+            code = np.zeros(len(j), dtype=int)
+            code[near] = self._codes(owner[near], px[near], py[near], ppsi[near], dz[near],
+                                     hd[near], d3[near], bearing[near], prev[near])
+            step = wrap_array(np.diff(bearing, prepend=bearing[:1] if last_bearing is None
                                  else [last_bearing]))
             cum = np.cumsum(step)
             abandon, pos, base = len(j), 0, 0.0   # winding(n) = winding + cum[n] - base
@@ -366,92 +395,8 @@ class _Walk:
             if abandon < len(j):
                 return int(j[abandon]), EventKind.WAYPOINT_ABANDONED
             last_bearing = float(bearing[-1])
-            before = float(np.hypot(*(self.waypoints[i, :2] - positions(
-                self.geometry, np.array([self.step * j[-1]]))[0, :2])))
+            before = float(hd[-1])
         return None
-
-
-class _Winding:
-    """A bound on the orbit rule's winding while one waypoint is active.
-
-    The rule winds the bearing to B, sample to sample, from the last time the 3D distance
-    improved on its best by more than the acceptance radius: the change of the unwrapped
-    bearing U since then, at most the range of U since the last such restart that is
-    certain. U is followed through the evaluated samples as the rule does (wrapped
-    differences), and between them along the route from segment end to segment end
-    (there every sample is farther than ``near``: a piece turns U by less than pi, a
-    straight monotonically, a far arc within its bound). A restart is certain at the
-    last sample of a far straight that is closer, by more than the acceptance radius,
-    than any earlier sample can have been.
-    """
-
-    def __init__(self, walk: _Walk, i: int, first: int) -> None:
-        self.walk, self.i, self.first = walk, i, first
-        self.u: float | None = None    # U at the last point followed
-        self.at = 0.0                  # bearing at that point
-        self.sample = -2               # its sample index (-2: a segment end)
-        self.high = self.low = 0.0
-        self.lowest = math.inf         # no sample since ``first`` was closer than this
-
-    def _to(self, bearing: float, sample: int = -2, margin: float = 0.0) -> None:
-        """Follow U to a point with ``bearing`` (within ``margin`` on the way)."""
-        if self.u is None:
-            self.u = self.high = self.low = bearing
-        else:
-            u0 = self.u
-            self.u = u0 + wrap_angle(bearing - self.at)
-            self.high = max(self.high, self.u + margin, u0 + margin)
-            self.low = min(self.low, self.u - margin, u0 - margin)
-        self.at, self.sample = bearing, sample
-
-    def add(self, ks: np.ndarray, j: np.ndarray, bearing: np.ndarray, tv: np.ndarray,
-            d: np.ndarray) -> bool:
-        """Segments ``ks`` in order, with the evaluated samples ``j`` (bearings) on them.
-
-        ``tv`` and ``d``: the segments' winding bounds and distances (``near_windows``).
-        False once the rule could fire.
-        """
-        w, b = self.walk, self.walk.waypoints[self.i]
-        starts, x0, y0, psi0, length, kappa = (c[ks] for c in w.table[:6])
-        kk = np.where(kappa == 0.0, 1.0, kappa)
-        c, sn = np.cos(psi0), np.sin(psi0)
-        ex = np.where(kappa == 0.0, x0 + length * c, x0 + (np.sin(psi0 + kappa * length) - sn) / kk)
-        ey = np.where(kappa == 0.0, y0 + length * sn, y0 - (np.cos(psi0 + kappa * length) - c) / kk)
-        t_start = np.arctan2(y0 - b[1], x0 - b[0])
-        t_end = np.arctan2(ey - b[1], ex - b[0])
-        last = np.minimum(np.floor((starts + length) / w.step).astype(int), w.count - 1)
-        p = positions(w.geometry, w.step * last)
-        at_last = np.linalg.norm(p[:, :3] - b, axis=1)
-        t_last = np.arctan2(p[:, 1] - b[1], p[:, 0] - b[0])
-        upto = (last - 1) * w.step - starts
-        u = np.clip((b[0] - x0) * c + (b[1] - y0) * sn, 0.0, np.maximum(upto, 0.0))
-        earlier = np.where(upto >= 0.0, np.hypot(b[0] - x0 - u * c, b[1] - y0 - u * sn),
-                           math.inf)
-        on = np.searchsorted(starts, w.step * j, side="right") - 1
-        acc = w.switch.acceptance_radius
-        for n in range(len(ks)):
-            mine = np.flatnonzero(on == n)
-            if self.sample >= 0 and (mine.size == 0 or j[mine[0]] != self.sample + 1):
-                self._to(float(t_start[n]))   # on from the last sample: a far piece
-            elif self.u is None and mine.size == 0:
-                self._to(float(t_start[n]))
-            for m in mine:
-                self._to(float(bearing[m]), int(j[m]))
-            if mine.size:
-                pass
-            elif kappa[n] != 0.0:
-                self._to(float(t_end[n]), margin=float(tv[n]))
-            else:
-                u0 = self.u
-                self._to(float(t_end[n]))
-                if (last[n] >= self.first and last[n] * w.step >= starts[n]
-                        and at_last[n] < min(self.lowest, earlier[n]) - acc):
-                    self.high = self.low = u0 + wrap_angle(float(t_last[n] - t_start[n]))
-                    self.high, self.low = max(self.high, self.u), min(self.low, self.u)
-            self.lowest = min(self.lowest, float(d[n]))
-            if self.high - self.low >= w.limit - _TV_GUARD:
-                return False
-        return True
 
 
 _KINDS = {1: EventKind.WAYPOINT_REACHED, 2: EventKind.WAYPOINT_SWITCHED,
@@ -473,7 +418,7 @@ class _Batch:
         # this one can (a switch farther out is found by _Walk.leave).
         reach = 2.0 * walk.pass_radius + 2.0 * step
         begin = np.concatenate(([0.0], ws[:-1] - reach))
-        seg = len(walk.segments) - 1
+        seg = walk.n_segments - 1
         self.klo = np.clip(np.searchsorted(walk.starts, begin, side="right") - 1, 0, seg)
         khi = np.clip(np.searchsorted(walk.starts, ws + reach, side="right") - 1,
                       0, seg)
@@ -484,35 +429,91 @@ class _Batch:
         is_near, lo, hi, bound, _ = walk.near_windows(owner, k)
         self.bounds = np.concatenate(([0.0], np.cumsum(bound)))
         lo, hi = np.maximum(lo, 0), np.minimum(hi, walk.count - 1)
-        runs = walk.merge(owner[is_near], lo[is_near], hi[is_near])
-        self.owner, self.j, self.code, turn, _ = (walk.evaluate(runs) if runs else
-                                                  (np.zeros(0, int),) * 5)
+        owner, j, start = walk.samples(walk.merged(owner[is_near], lo[is_near], hi[is_near]))
+        self.owner, self.j, self.code, turn = self._evaluate(owner, j, start)
         self.turns = np.concatenate(([0.0], np.cumsum(turn)))
         self.block = np.searchsorted(self.owner, np.arange(n + 1))
         self.fired = np.flatnonzero(self.code)
+        self._lists: tuple[list, ...] | None = None
+
+    def _evaluate(self, owner: np.ndarray, j: np.ndarray, start: np.ndarray
+                  ) -> tuple[np.ndarray, ...]:
+        """The rules on the samples (by owner, in order) that an event can need.
+
+        Four in five samples come after their waypoint's event, so they are evaluated in
+        stages (:meth:`_stages`), each only for the waypoints with no event in the stages
+        before. A waypoint evaluated in part keeps the part: :meth:`event` answers from its
+        samples only when the walk comes to it before its event there (else
+        :meth:`_Walk.leave` does). Each sample's rules need only the sample before it
+        (``before``, the turn), which is evaluated again with the next stage, so every code
+        and turn is that of evaluating all of them at once.
+        """
+        walk = self.walk
+        code, turn = np.zeros(j.size, dtype=int), np.zeros(j.size)
+        taken = np.zeros(j.size, dtype=bool)
+        fired = np.zeros(len(walk.waypoints), dtype=bool)
+        s = walk.step * j
+        for limit in self._stages():
+            now = np.flatnonzero((s <= limit[owner]) & ~taken & ~fired[owner])
+            if now.size == 0:
+                continue
+            # With the sample before each piece (its own code is not kept).
+            lead = now[(now > 0) & ~start[now]] - 1
+            lead = lead[taken[lead]]   # of an earlier stage (else it is in this one)
+            taken[now] = True
+            both = np.concatenate((now, lead))
+            first = np.concatenate((start[now], np.ones(lead.size, dtype=bool)))
+            order = np.argsort(both, kind="stable")
+            both, first = both[order], first[order]
+            mine = order < now.size
+            c, t, _, _ = walk.rules(owner[both], j[both], first)
+            code[both[mine]], turn[both[mine]] = c[mine], t[mine]
+            fired[owner[both[mine]][c[mine] != 0]] = True
+        return owner[taken], j[taken], code[taken], turn[taken]
+
+    def _stages(self) -> list[np.ndarray]:
+        """Per waypoint, the arc lengths up to which each stage evaluates (m).
+
+        A fly-by waypoint is switched on its fillet, a little after the arc starts (0.1-0.3
+        of the half arc on 1000 random waypoints): first up to 0.4 of the way to its
+        middle; then, as a fly-over one is reached, up to two steps past its closest
+        point; then the rest.
+        """
+        walk = self.walk
+        ws = walk.geometry.waypoint_s
+        radius = getattr(walk.geometry, "radius", None)
+        past = ws + 2.0 * walk.step
+        if radius is None:
+            return [past, np.full(len(ws), np.inf)]
+        half = radius * np.abs(wrap_array(walk.legs[0] - walk.geometry.approach)) / 2.0
+        turn = np.where(walk.variable, ws - 0.6 * half + 2.0 * walk.step, past)
+        return [np.minimum(turn, past), past, np.full(len(ws), np.inf)]
 
     def event(self, i: int, first: int) -> tuple[int, EventKind] | None:
         """The event of waypoint ``i`` active from ``first``, if it is in the batch."""
         walk = self.walk
+        if self._lists is None:   # bisect on lists: a numpy call per waypoint costs more
+            self._lists = (self.j.tolist(), self.fired.tolist(), self.code.tolist(),
+                           self.block.tolist(), self.klo.tolist(), self.pair0.tolist())
+        j, fired, code, block, klo, pair0 = self._lists
         k_first = walk.segment_of(first)
-        if k_first < self.klo[i]:
+        if k_first < klo[i]:
             return None
-        lo, end = int(self.block[i]), int(self.block[i + 1])
-        p = lo + int(np.searchsorted(self.j[lo:end], first))
-        q = int(np.searchsorted(self.fired, p))
-        if q < len(self.fired) and self.fired[q] == p and self.j[p] == first \
-                and self.code[p] == 3:
+        lo, end = block[i], block[i + 1]
+        p = bisect.bisect_left(j, first, lo, end)
+        q = bisect.bisect_left(fired, p)
+        if q < len(fired) and fired[q] == p and j[p] == first and code[p] == 3:
             q += 1   # passed at the first sample: the switcher had no previous one there
-        if q >= len(self.fired) or self.fired[q] >= end:
+        if q >= len(fired) or fired[q] >= end:
             return None
-        n = int(self.fired[q])
-        k_event = walk.segment_of(int(self.j[n]))
-        pairs = int(self.pair0[i]) - int(self.klo[i])
+        n = fired[q]
+        k_event = walk.segment_of(j[n])
+        pairs = pair0[i] - klo[i]
         winding = (self.bounds[pairs + k_event + 1] - self.bounds[pairs + k_first]
                    + self.turns[n + 1] - self.turns[min(p + 1, n + 1)])
         if winding >= walk.limit:
             return None
-        return int(self.j[n]), _KINDS[int(self.code[n])]
+        return j[n], _KINDS[code[n]]
 
 
 def switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,

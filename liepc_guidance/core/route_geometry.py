@@ -20,6 +20,7 @@ from liepc_guidance.core.references import (
     wrap_angle,
 )
 from liepc_guidance.core.route_check import switch_failures
+from liepc_guidance.core.route_samples import Trial, table_of_moves
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.turnaround import TurnGeometry, plan_turn
 
@@ -128,9 +129,10 @@ class RouteGeometry:
         min_turn_radius: R_min of the aircraft, m.
         route_length: arc length of the last waypoint (the extension excluded), m.
         unserved: waypoints that a switcher riding the ideal route would not count as
-            reached or switched even when flown over -- in practice only a waypoint
-            inside the turn circle of the previous point (closer than about 2 R), which
-            the switcher's pass-by rule handles as documented in ``switching``.
+            reached or switched even when flown over, and with the fly-by waypoint before
+            them flown over too (e.g. one the orbit rule gives up on the climbing circles
+            about it). Such a route is never flown: ``RouteRequest.build`` refuses it
+            (``route.UnservableRouteError``, issue 13).
     """
 
     path: SegmentPath
@@ -227,21 +229,44 @@ class _Plan:
     extension: float
 
 
-def _horizontal(plan: _Plan, fly_over: list[bool],
-                loops: dict[int, tuple[int, float]]
-                ) -> tuple[_Turtle, list[float], list[float]]:
-    """Build the horizontal path; return (turtle, waypoint arc lengths, approach courses).
+@dataclass
+class _Pass:
+    """One horizontal build: the turtle, waypoint arc lengths and approach courses.
+
+    ``marks[i]``: the turtle's (x, y, psi, s, number of moves) before waypoint i, where a
+    later build with the same choices before i resumes (:func:`_horizontal`).
+    """
+
+    turtle: _Turtle
+    ws: list[float]
+    approach: list[float]
+    marks: list[tuple[float, float, float, float, int]]
+
+
+def _horizontal(plan: _Plan, fly_over: list[bool], loops: dict[int, tuple[int, float]],
+                resume: _Pass | None = None, at: int = 0) -> _Pass:
+    """Build the horizontal path.
 
     The approach course of a waypoint is the heading of the straight that leads to it.
-
     Climb circles turn to the side of the turn that follows the waypoint (left if none).
+    With ``resume``, a build whose fly-over flags and circles before waypoint ``at`` were
+    these: its moves before ``at`` are taken as they are (the same floats), the rest built.
     """
-    x0, y0, _, psi0 = plan.start
-    turtle = _Turtle(float(x0), float(y0), float(psi0))
-    wps = plan.waypoints
+    if resume is None or at == 0:
+        x0, y0, _, psi0 = plan.start
+        turtle = _Turtle(float(x0), float(y0), float(psi0))
+        ws, approach, marks = [], [], []
+        at = 0
+    else:
+        x, y, psi, s, count = resume.marks[at]
+        turtle = _Turtle(x, y, psi)
+        turtle.s, turtle.moves = s, resume.turtle.moves[:count]
+        ws, approach, marks = resume.ws[:at], resume.approach[:at], resume.marks[:at]
+    wps = plan.waypoints.tolist()   # Python floats: the same arithmetic, without numpy scalars
     radius = plan.radius
-    ws, approach = [], []
-    for i, w in enumerate(wps):
+    for i in range(at, len(wps)):
+        w = wps[i]
+        marks.append((turtle.x, turtle.y, turtle.psi, turtle.s, len(turtle.moves)))
         turtle.turn_toward(w[0], w[1], radius)
         approach.append(turtle.psi)
         nxt = wps[i + 1] if i + 1 < len(wps) else None
@@ -265,7 +290,7 @@ def _horizontal(plan: _Plan, fly_over: list[bool],
         if nxt is not None:
             _turn_around(turtle, plan, i, fly_over)
     turtle.line(plan.extension)
-    return turtle, ws, approach
+    return _Pass(turtle, ws, approach, marks)
 
 
 def _turn_around(turtle: _Turtle, plan: _Plan, i: int, fly_over: list[bool]) -> None:
@@ -295,6 +320,33 @@ def _turn_around(turtle: _Turtle, plan: _Plan, i: int, fly_over: list[bool]) -> 
         else:
             turtle.arc(1.0 / abs(seg.kappa), math.copysign(seg.length * abs(seg.kappa),
                                                            seg.kappa))
+
+
+def _settled(plan: _Plan, fly_over: list[bool], loops: dict[int, tuple[int, float]],
+             resume: _Pass | None, at: int) -> _Pass:
+    """:func:`_horizontal`, again from where the flags the pass set itself change moves.
+
+    A pass flies over a waypoint whose fillet does not fit only when it gets there, after
+    it planned the turn-around before it with that waypoint's old flag: it is built again
+    from there until no flag changes (flags only go to True: at most one pass per flag).
+    """
+    while True:
+        flags = list(fly_over)
+        resume = _horizontal(plan, fly_over, loops, resume, at)
+        at = _resume_at(flags, fly_over)
+        if at >= len(fly_over):
+            return resume
+
+
+def _resume_at(before: list[bool], after: list[bool]) -> int:
+    """The waypoint a pass resumes at after the fly-over flags went from ``before``.
+
+    One before the first flag that changed (also the ones a pass set itself, when no
+    fillet fit): the turn-around after a flown-over waypoint i is planned with waypoint
+    i + 1's flag (its turn anticipation), so a flag changed at j changes j - 1's moves.
+    """
+    changed = [j for j, (b, a) in enumerate(zip(before, after, strict=True)) if b != a]
+    return max(0, changed[0] - 1) if changed else len(after)
 
 
 def _fillet_radius(plan: _Plan, straight_in: float, leg_out: float,
@@ -367,6 +419,11 @@ def _profile(plan: _Plan, ws: list[float], total: float,
     return AltitudeProfile(z_ctrl[0], knots_s, knots_g)
 
 
+def _last_fly_by(fly_over: list[bool], index: int) -> int | None:
+    """The last waypoint before ``index`` that is flown by (None: none is)."""
+    return next((i for i in range(index - 1, -1, -1) if not fly_over[i]), None)
+
+
 def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                 switch: SwitchParams, origin: np.ndarray | None = None,
                 route: RouteParams | None = None, wind_speed: float = 0.0,
@@ -376,8 +433,10 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     ``origin`` is the point the switcher measures the first leg from (default: the
     start position). ``wind_speed`` (m/s) widens the turns to the ground-track radius
     the aircraft can hold downwind, ``(V + w)^2 / (g tan phi_max)``. Waypoints the
-    fillet geometry cannot serve are flown over (see the module docstring); those that
-    fail the switch check even then are listed in ``RouteGeometry.unserved``.
+    fillet geometry cannot serve are flown over (see the module docstring), and so is the
+    fly-by waypoint before one missed though flown over (the switcher was still on it when
+    the route passed); those that fail the switch check even then are listed in
+    ``RouteGeometry.unserved``.
     ``required`` marks the mission's fly-over waypoints (flown over, switched only within
     the acceptance radius).
     """
@@ -395,26 +454,39 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
                  params=route, extension=route.extension_factor * rmin)
     fly_over = list(required) if required else [False] * len(wps)
-    geometry = None
+    level, changed = None, 0
     for _ in range(len(wps) + 1):
-        _, ws, _ = _horizontal(plan, fly_over, {})
-        loops = _climb_loops(plan, ws)
-        turtle, ws, approach = _horizontal(plan, fly_over, loops)
-        path = SegmentPath(float(start[0]), float(start[1]), float(start[3]),
-                           turtle.moves, closed=False)
-        geometry = RouteGeometry(
-            path=path, profile=_profile(plan, ws, path.length, loops), waypoint_s=np.array(ws),
-            approach=np.array(approach),
-            fly_over=list(fly_over), loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))],
-            radius=plan.radius, min_turn_radius=rmin, route_length=ws[-1])
+        # Without circles first (they depend on its arc lengths), then with them; each
+        # resumes where its inputs first differ from the build it resumes.
+        flags = list(fly_over)
+        level = _settled(plan, fly_over, {}, level, changed)
+        loops = _climb_loops(plan, level.ws)
+        built = _settled(plan, fly_over, loops, level, min(loops)) if loops else level
+        turtle, ws, approach = built.turtle, built.ws, built.approach
+        table = table_of_moves(float(start[0]), float(start[1]), float(start[3]), turtle.moves)
+        total = float(table[0][-1])
+        trial = Trial(profile=_profile(plan, ws, total, loops), waypoint_s=np.array(ws),
+                      approach=np.array(approach), table=table, radius=plan.radius)
         # Checked as the flying switcher rides it: over the waypoints flown over so far
         # (RouteReference makes the switcher adopt them), so ``unserved`` is what it misses.
-        failures = switch_failures(geometry, wps, origin, rmin, switch, route.check_step,
+        failures = switch_failures(trial, wps, origin, rmin, switch, route.check_step,
                                    route.switch_margin, tuple(fly_over), turn_radius=ground)
-        geometry.unserved = failures
         failed = [i for i in failures if not fly_over[i]]
+        if not failed:
+            # Missed though flown over: the switcher was still on an earlier waypoint
+            # when the route passed it (a fillet that did not switch where it turned, and
+            # the switch came when the route happened to come back): fly that one over.
+            failed = sorted({late for i in failures
+                             if (late := _last_fly_by(fly_over, i)) is not None})
         if not failed:
             break
         for i in failed:
             fly_over[i] = True
-    return geometry
+        changed = _resume_at(flags, fly_over)
+    path = SegmentPath(float(start[0]), float(start[1]), float(start[3]), turtle.moves,
+                       closed=False)
+    return RouteGeometry(
+        path=path, profile=trial.profile, waypoint_s=trial.waypoint_s,
+        approach=trial.approach, fly_over=list(fly_over),
+        loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))], radius=plan.radius,
+        min_turn_radius=rmin, route_length=ws[-1], unserved=failures, table=table)
