@@ -354,7 +354,15 @@ def test_a_mission_sent_before_the_intake_is_up_is_taken_once(procs, station):
     The node takes the mission topics itself until its worker's intake is up
     (ros/early_intake.py); before, such a mission was missed (the intake subscribes 1-3 s
     after the start and the sender's latched sample was gone with it).
+
+    The sender leaves once its sample is acknowledged, not after a fixed time: a
+    subscription count above 0 says this *writer* matched a reader, while the reader
+    receives only once it has matched the writer, which took more than 1 s after the
+    publish in some runs (with 0.3 s the sample was never acknowledged and lost to every
+    subscriber: 4 of 22 runs; docs/RELIABILITY.md "The early intake's hand-over").
     """
+    from rclpy.duration import Duration
+
     procs("sim_node.sim_node", station.ns, **SIM_FREE)
     procs("liepc_guidance.ros.guidance_node", station.ns)
     pub = station.node.create_publisher(String, f"/{station.ns}/mission", LATCHED_QOS)
@@ -366,14 +374,17 @@ def test_a_mission_sent_before_the_intake_is_up_is_taken_once(procs, station):
     station.spin_until(lambda: pub.get_subscription_count() > 0, 30, "a mission subscriber")
     before = not intake_up()
     pub.publish(String(data=LOITER_DOC))
-    station.spin_for(0.3)
+    acked = pub.wait_for_all_acked(Duration(seconds=10))
     station.node.destroy_publisher(pub)          # the sender is gone
     station._pubs.remove(pub)
+    assert acked, "the mission was not acknowledged within 10 s (DDS discovery)"
     station.spin_until(lambda: mission_flying(station), 60, "the mission flying")
     station.spin_until(intake_up, 30, "the worker's intake")
     station.spin_for(3.0)                        # past the overlap of the two subscriptions
     events = [s.event for s in station.statuses if s.name == "circle"]
-    print(f"EARLY: sent before the intake was up: {before}; events {events}")
+    early = station.fresh_diagnostics("guidance_node")["missions_taken_early"]
+    print(f"EARLY: sent before the intake was up: {before}; taken early: {early}; "
+          f"events {events}")
     assert before                                # what this test is about
     assert not any("already loaded" in e for e in events)
     assert not [s for s in station.statuses if s.state == "rejected"]

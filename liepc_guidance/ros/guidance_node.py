@@ -58,6 +58,7 @@ from liepc_guidance.ros.control_path import ControlPath
 from liepc_guidance.ros.conversions import status_from_msg, status_to_msg
 from liepc_guidance.ros.early_intake import EarlyIntake
 from liepc_guidance.ros.mission_intake import (
+    IntakeMatched,
     IntakeRejected,
     IntakeResult,
     IntakeSettings,
@@ -103,7 +104,7 @@ class GuidanceNode(Node):
         self._early = EarlyIntake(self, lambda: self.settings, self._submit_early,
                                   lambda m: self._guarded("rejecting a received mission",
                                                           self.sup.reject, m.mid, m.reason))
-        self._early_seqs: set[int] = set()
+        self._early_seqs: dict[int, int] = {}   # node job -> the source stamp of its sample
         self._parser = ParseWorker(self._from_worker, intake=self._intake_spec())
         self._parser.start()   # now, at low priority: the first mission must not wait for it
         out = self.sup.start()   # no other thread runs yet
@@ -235,6 +236,7 @@ class GuidanceNode(Node):
         publishers = self.count_publishers(self.resolve_topic_name("odom"))
         values = [KeyValue(key=k, value=str(v)) for k, v in counters.items()]
         values.append(KeyValue(key="odom_publishers", value=str(publishers)))
+        values.append(KeyValue(key="missions_taken_early", value=str(self._early.taken)))
         warn = stale or publishers > 1   # a second odom publisher: a takeover try?
         msg.status = [DiagnosticStatus(
             level=DiagnosticStatus.WARN if warn else DiagnosticStatus.OK,
@@ -295,22 +297,22 @@ class GuidanceNode(Node):
         superseded = self._parser.submit(ParseJob(self._seq, kind, payload, settings, source))
         if superseded is not None:
             self._jobs.pop(superseded.seq, None)
-            self._early_seqs.discard(superseded.seq)
+            self._early_seqs.pop(superseded.seq, None)
             self.counters["missions_superseded"] += 1
         return None
 
-    def _submit_early(self, kind: str, payload: bytes, source: str) -> None:
+    def _submit_early(self, kind: str, payload: bytes, source: str, stamp: int) -> None:
         """A sample the node's early subscriptions took: parsed as a job of the node."""
         with self.lock:
             self._submit(kind, payload, source)
-            self._early_seqs.add(self._seq)
+            self._early_seqs[self._seq] = stamp
 
     def _build_elsewhere(self, request: RouteRequest) -> None:
         """The supervisor's route builder: build the route in the worker process."""
         self._parser.submit(request)
 
     def _from_worker(self, result: ParseResult | RouteResult | IntakeResult | IntakeRejected
-                     | IntakeUp) -> None:
+                     | IntakeUp | IntakeMatched) -> None:
         """On the worker's reader thread: queue for the executor, wake it."""
         self._parsed.put(result)
         self._parsed_gc.trigger()
@@ -328,15 +330,16 @@ class GuidanceNode(Node):
                 self._guarded("applying a received mission", self._apply_intake, result)
             elif isinstance(result, IntakeUp):
                 self._early.intake_up()
+            elif isinstance(result, IntakeMatched):
+                self._early.intake_matched(result.kind, result.count)
             else:
                 self._guarded("applying a parsed mission", self._apply_parsed, result)
 
     def _apply_parsed(self, result: ParseResult) -> Outputs | None:
-        if result.seq in self._early_seqs:
-            self._early_seqs.discard(result.seq)
-            if not self._early.first("early", result.mid):
-                self._jobs.pop(result.seq, None)
-                return None   # the intake delivered this document already
+        stamp = self._early_seqs.pop(result.seq, None)
+        if stamp is not None and not self._early.first("early", result.mid, stamp):
+            self._jobs.pop(result.seq, None)
+            return None   # the intake delivered this sample already
         source, settings = self._jobs.pop(result.seq, (result.source, None))
         outcome = result.mission if result.mission is not None else MissionError(result.error)
         if settings is not self.settings:
@@ -351,8 +354,8 @@ class GuidanceNode(Node):
         """A mission or path the worker received: parsed with the settings in force?"""
         self.counters["missions_superseded"] += message.superseded
         mid = message.mid if isinstance(message, IntakeRejected) else message.result.mid
-        if not self._early.first("intake", mid):
-            return None   # the node's early subscription delivered this document already
+        if not self._early.first("intake", mid, message.stamp):
+            return None   # the node's early subscription delivered this sample already
         if isinstance(message, IntakeRejected):
             return self.sup.reject(message.mid, message.reason)
         result = message.result

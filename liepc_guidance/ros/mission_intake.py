@@ -18,9 +18,12 @@ There each sample is
 
 The node gets typed results over the worker's pipe: :class:`IntakeResult` (the parse, with
 the settings version it was parsed with), :class:`IntakeRejected` (a sample rejected
-before parsing) and :class:`IntakeBusy` (a parse started or ended, for the node's parse
-timeout). The statuses the supervisor publishes for them are those of before (the same
-rejection reasons, ``mission already loaded`` for the latched mission after a restart).
+before parsing), :class:`IntakeBusy` (a parse started or ended, for the node's parse
+timeout), and for the hand-over from the node's early subscriptions
+(:mod:`liepc_guidance.ros.early_intake`) :class:`IntakeUp` and :class:`IntakeMatched`.
+Results carry the sample's DDS source timestamp (:func:`sample_stamp`). The statuses the
+supervisor publishes for them are those of before (the same rejection reasons,
+``mission already loaded`` for the latched mission after a restart).
 """
 
 from __future__ import annotations
@@ -74,6 +77,8 @@ class IntakeResult:
     version: int
     result: ParseResult
     superseded: int
+    stamp: int = 0
+    """The sample's DDS source timestamp, ns (:func:`sample_stamp`)."""
 
 
 @dataclass(frozen=True)
@@ -83,11 +88,21 @@ class IntakeRejected:
     mid: str
     reason: str
     superseded: int = 0
+    stamp: int = 0
+    """The sample's DDS source timestamp, ns (0: not a sample's, e.g. a parse timeout)."""
 
 
 @dataclass(frozen=True)
 class IntakeUp:
     """The intake's subscriptions exist (the node may drop its own early ones)."""
+
+
+@dataclass(frozen=True)
+class IntakeMatched:
+    """The intake's ``kind`` ("mission"/"path") reader has matched ``count`` writers."""
+
+    kind: str
+    count: int
 
 
 @dataclass(frozen=True)
@@ -97,6 +112,17 @@ class IntakeBusy:
     mid: str
     source: str
     since: float
+
+
+def sample_stamp(info: dict) -> int:
+    """The DDS source timestamp (ns) of a sample, from rclpy's message info.
+
+    Set by the writer, so the same sample taken by two subscriptions (the node's early
+    ones and the intake's) has the same stamp, and a document sent again has a new one:
+    with the document id it tells a second copy from a new sample
+    (:meth:`~liepc_guidance.ros.early_intake.EarlyIntake.first`).
+    """
+    return int(info.get("source_timestamp", 0))
 
 
 def oversized(raw: bytes, limit: int, what: str) -> IntakeRejected | None:
@@ -142,7 +168,7 @@ class MissionIntake:
         self.spec, self._send = spec, send
         self._settings = spec.settings
         self._lock = threading.Condition()
-        self._waiting: tuple[str, bytes] | None = None
+        self._waiting: tuple[str, bytes, int] | None = None
         self._superseded = 0
         self._seq = SEQ_BASE
 
@@ -171,32 +197,37 @@ class MissionIntake:
         rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
         node = rclpy.create_node(self.spec.node_name, namespace=self.spec.namespace,
                                  context=context, start_parameter_services=False)
-        quiet = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
-        node.create_subscription(String, self.spec.mission_topic,
-                                 lambda raw: self._on_sample("mission", raw),
-                                 subscription_qos(interfaces.MISSION), raw=True, **quiet)
-        node.create_subscription(Path, self.spec.path_topic,
-                                 lambda raw: self._on_sample("path", raw),
-                                 subscription_qos(interfaces.MISSION_PATH), raw=True, **quiet)
+
+        def subscribe(kind: str, msg_type, topic: str, spec: interfaces.TopicSpec) -> None:
+            # The matched counts tell the node when its own subscriptions may close.
+            events = SubscriptionEventCallbacks(
+                use_default_callbacks=False,
+                matched=lambda e: self._send(IntakeMatched(kind, e.current_count)))
+            node.create_subscription(msg_type, topic,
+                                     lambda raw, info: self._on_sample(kind, raw, info),
+                                     subscription_qos(spec), raw=True, event_callbacks=events)
+
+        subscribe("mission", String, self.spec.mission_topic, interfaces.MISSION)
+        subscribe("path", Path, self.spec.path_topic, interfaces.MISSION_PATH)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         self._send(IntakeUp())
         while context.ok():
             executor.spin_once(timeout_sec=0.5)
 
-    def _on_sample(self, kind: str, raw: bytes) -> None:
+    def _on_sample(self, kind: str, raw: bytes, info: dict) -> None:
         with self._lock:
             settings = self._settings
-        screened = screen(kind, raw, settings.settings)
+        screened, stamp = screen(kind, raw, settings.settings), sample_stamp(info)
         if isinstance(screened, IntakeRejected):
             with self._lock:
                 superseded, self._superseded = self._superseded, 0
-            self._send(IntakeRejected(screened.mid, screened.reason, superseded))
+            self._send(IntakeRejected(screened.mid, screened.reason, superseded, stamp))
             return
         with self._lock:
             if self._waiting is not None:
                 self._superseded += 1
-            self._waiting = (kind, screened)
+            self._waiting = (kind, screened, stamp)
             self._lock.notify()
 
     # -- parsing ---------------------------------------------------------------------------------
@@ -206,7 +237,7 @@ class MissionIntake:
             with self._lock:
                 while self._waiting is None:
                     self._lock.wait()
-                (kind, payload), self._waiting = self._waiting, None
+                (kind, payload, stamp), self._waiting = self._waiting, None
                 settings, superseded, self._superseded = self._settings, self._superseded, 0
                 self._seq += 1
                 seq = self._seq
@@ -215,5 +246,5 @@ class MissionIntake:
                 continue   # its parse timed out before: the node rejected it then
             self._send(IntakeBusy(mid, source[kind], time.monotonic()))
             result = run_job(ParseJob(seq, kind, payload, settings.settings, source[kind]))
-            self._send(IntakeResult(settings.version, result, superseded))
+            self._send(IntakeResult(settings.version, result, superseded, stamp))
             self._send(IntakeBusy("", "", time.monotonic()))

@@ -44,6 +44,7 @@ from liepc_guidance.core.route import RouteRequest
 from liepc_guidance.core.supervisor_io import SupervisorSettings
 from liepc_guidance.ros.mission_intake import (
     IntakeBusy,
+    IntakeMatched,
     IntakeRejected,
     IntakeResult,
     IntakeSettings,
@@ -65,7 +66,8 @@ STARTUP_TIMEOUT = 60.0
 READY = "ready"
 """The worker's first message: imports done, the timeout of a job starts at its send."""
 
-Message = ParseResult | RouteResult | IntakeResult | IntakeRejected | IntakeBusy | IntakeUp
+Message = (ParseResult | RouteResult | IntakeResult | IntakeRejected | IntakeBusy | IntakeUp
+           | IntakeMatched)
 """What ``on_result`` receives."""
 
 
@@ -231,9 +233,14 @@ class ParseWorker:
         while not self._closed and time.monotonic() < deadline:
             try:
                 if self._conn.poll(0.2):
-                    ready = self._conn.recv() == READY
+                    message = self._conn.recv()
+                    if message != READY:
+                        # The intake's threads start before READY is sent: its first
+                        # messages (IntakeUp, IntakeMatched) may come first. Not a failure.
+                        self._dispatch(message)
+                        continue
                     self.priority.update(None)
-                    return ready
+                    return True
             except (OSError, EOFError):
                 return False
             self.priority.update(time.monotonic() - self._started_at)
@@ -289,7 +296,7 @@ class ParseWorker:
         if isinstance(message, IntakeBusy):
             self._intake_busy = message if message.mid else None
             self._intake_cpu = self.priority.cpu()
-        elif isinstance(message, IntakeResult | IntakeRejected | IntakeUp):
+        elif isinstance(message, IntakeResult | IntakeRejected | IntakeUp | IntakeMatched):
             self._on_result(message)
         else:
             self._finish(message)
