@@ -157,9 +157,9 @@ def test_the_worker_is_idle_class_and_escalated_while_a_job_runs_long(monkeypatc
         p.update(None)                            # done: idle again
         assert {os.sched_getscheduler(t) for t in pids} == {os.SCHED_IDLE}
         fixed = WorkerPriority(w._proc.pid, idle=False)   # the default
-        assert fixed.for_age(None) == fixed.for_age(LADDER[1][0]) == WORKER_NICENESS
-        # Starved for 30 s (a start-up under load took 57 s at +15): the node's own share.
-        assert fixed.for_age(LADDER[2][0] + 1) == 0
+        assert fixed.for_age(None) == fixed.for_age(LADDER[1][0] - 0.1) == WORKER_NICENESS
+        # Starved for 10 s (a start-up under load took 57 s at +15): the node's own share.
+        assert fixed.for_age(LADDER[1][0]) == 0
         assert {os.sched_getscheduler(t) for t in pids} == {os.SCHED_OTHER}
     finally:
         w.close()

@@ -15,9 +15,10 @@ no CPU at all while the machine is busy, so a parse could starve for ever. Hence
   seconds, so a parse slowed by a loaded machine is not rejected as "too long"; a hard
   wall limit (``WALL_FACTOR`` times the timeout) still ends a job that gets no CPU.
 
-The default is not ``SCHED_IDLE`` but the fixed niceness +15 (``parse_worker.IDLE_ENV``);
-it too is lifted to + 0 after ``LADDER[-1]`` s starved (a start-up with a mission waiting
-took 57 s at +15 next to two busy processes, test_safety's early-intake test).
+The default is not ``SCHED_IDLE`` but the fixed niceness +15 (``parse_worker.IDLE_ENV``),
+the ladder's second rung: it is lifted to + 0 after ``LADDER[1]`` s starved (a start-up
+with a mission waiting took 57 s at +15 next to two busy processes, and was killed at
+60 s and started again at +15 in another run: test_safety's early-intake test).
 
 Leaving ``SCHED_IDLE`` (and lowering the niceness again) needs ``CAP_SYS_NICE`` or an
 ``RLIMIT_NICE`` that allows it; without, the worker keeps the old fixed niceness +15.
@@ -82,8 +83,8 @@ class WorkerPriority:
 
     def for_age(self, seconds: float | None) -> int | None:
         """The level for a job that waited ``seconds`` for CPU (None: no job)."""
-        if not self.idle:   # the fixed +15: a start-up or job starved that long still ends
-            starved = seconds is not None and seconds >= LADDER[-1][0]
+        if not self.idle:   # the fixed +15 is the ladder's second rung: the next after 10 s
+            starved = seconds is not None and seconds >= LADDER[1][0]
             return LADDER[-1][1] if starved else WORKER_NICENESS
         level = LADDER[0][1]
         for after, niceness in LADDER:
