@@ -253,14 +253,16 @@ def test_the_intake_parses_the_latest_sample_and_skips_a_timed_out_one():
     intake = MissionIntake(IntakeSpec("n_intake", "/", "/mission", "/mission/path",
                                       IntakeSettings(3, SETTINGS, skip)), sent.put)
     for k in range(3):
-        intake._on_sample("mission", _cdr_string(GOOD + b"# %d\n" % k))
+        intake._on_sample("mission", _cdr_string(GOOD + b"# %d\n" % k),
+                          {"source_timestamp": 100 + k})
     threading.Thread(target=intake._parse_loop, daemon=True).start()
     results = [m for m in (sent.get(timeout=30) for _ in range(3))
                if isinstance(m, IntakeResult)]
     (r,) = results
     assert r.version == 3 and r.superseded == 2 and r.result.document == GOOD + b"# 2\n"
+    assert r.stamp == 102                       # the parsed sample's source timestamp
     assert r.result.mission.name == "real" and r.result.visuals is not None
-    intake._on_sample("mission", _cdr_string(b"name: slow\n" + GOOD))   # skipped
-    intake._on_sample("mission", _cdr_string(GOOD))
+    intake._on_sample("mission", _cdr_string(b"name: slow\n" + GOOD), {})   # skipped
+    intake._on_sample("mission", _cdr_string(GOOD), {})
     assert [m for m in (sent.get(timeout=30) for _ in range(3))
             if isinstance(m, IntakeResult)][0].result.document == GOOD
