@@ -4,14 +4,22 @@ A node process may consist of several rclpy nodes (``parts``): the guidance node
 plant keep their control path in a lean node of its own (:class:`LeanNode`: one
 subscription, its publishers, no parameter services, no rosout, no /clock), so that the
 wait set rclpy's executor rebuilds on every message holds ~3 entities instead of ~20.
-Each part is spun by its own :class:`~rclpy.executors.SingleThreadedExecutor` in its own
-thread; rcl_wait releases the GIL, so the part that is not busy costs the other nothing.
-The main thread only waits for SIGINT/SIGTERM (or a spin thread that failed), then stops
-the executors and destroys the nodes in order.
+Each part is spun by an executor of its own in its own thread; waiting releases the GIL,
+so the part that is not busy costs the other nothing. The main thread only waits for
+SIGINT/SIGTERM (or a spin thread that failed), then stops the executors and destroys the
+nodes in order.
+
+Which executor: a node proper (parameter services, guard conditions, waitables) gets a
+:class:`~rclpy.executors.SingleThreadedExecutor`. A :class:`LeanNode` (subscriptions,
+publishers and timers only, no guard condition) gets rclpy's own
+:func:`rclpy.experimental.EventsExecutor` (C++: no wait set rebuilt per message, no task
+per callback) unless ``LIEPC_LEAN_EXECUTOR=single`` selects the SingleThreadedExecutor
+for it too (issue 17; docs/NODES.md "Threads and shutdown").
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -21,9 +29,11 @@ import rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
@@ -34,6 +44,27 @@ NO_SUBSCRIPTION_EVENTS = {
 """``create_subscription`` options: no default QoS-event handlers."""
 JOIN_TIMEOUT = 5.0
 """Seconds to wait for a spin thread to return after it was told to stop."""
+LEAN_EXECUTOR_ENV = "LIEPC_LEAN_EXECUTOR"
+"""Environment variable choosing the executor of the lean parts: ``events`` or ``single``."""
+LEAN_EXECUTORS = ("events", "single")
+"""The choices of :data:`LEAN_EXECUTOR_ENV`, the default first (measured faster, issue 17)."""
+EVENTS_SPIN_PERIOD = 0.5
+"""Seconds per EventsExecutor spin call. rclpy 7.1.6's ``spin()`` and
+``spin_until_future_complete(f)`` without a timeout busy-wait holding the GIL (measured:
+the process's other threads stall and ``shutdown`` never returns); with a timeout they
+block properly, so the spin loop calls it with one (a call per period, not per message)."""
+
+
+def lean_executor() -> str:
+    """The executor kind of the lean parts, from :data:`LEAN_EXECUTOR_ENV` (default events).
+
+    Raises ValueError naming the variable and the choices for any other value.
+    """
+    kind = os.environ.get(LEAN_EXECUTOR_ENV, "").strip().lower() or LEAN_EXECUTORS[0]
+    if kind not in LEAN_EXECUTORS:
+        raise ValueError(f"{LEAN_EXECUTOR_ENV}={kind!r}: expected one of "
+                         f"{', '.join(LEAN_EXECUTORS)}")
+    return kind
 
 
 class LeanNode(Node):
@@ -65,24 +96,33 @@ def single(node: Node) -> list[Node]:
 
 
 class _Spinner(threading.Thread):
-    """One part's executor in its own thread, until :meth:`stop`."""
+    """One part's SingleThreadedExecutor in its own thread, until :meth:`stop`."""
 
     def __init__(self, node: Node, done: threading.Event) -> None:
         super().__init__(name=f"spin {node.get_name()}", daemon=True)
-        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor = self._executor(node)
         self.executor.add_node(node)
         self.done = done
         self.error: BaseException | None = None
         self._stopping = False
+        self._wake = self._waker(node)
+
+    def _executor(self, node: Node):
+        return SingleThreadedExecutor(context=node.context)
+
+    def _waker(self, node: Node) -> Callable[[], None]:
         # One guard condition to end a blocking spin_once (a spin_once with a timeout
         # builds an rcl timer per call; spin_until_future_complete adds a done callback
         # to its future per call).
-        self._stop_gc = node.create_guard_condition(lambda: None)
+        return node.create_guard_condition(lambda: None).trigger
+
+    def _spin(self) -> None:
+        self.executor.spin_once()
 
     def run(self) -> None:
         try:
             while not self._stopping:
-                self.executor.spin_once()
+                self._spin()
         except ExternalShutdownException:
             pass
         except BaseException as exc:  # noqa: BLE001 - re-raised by run_node's thread
@@ -93,7 +133,35 @@ class _Spinner(threading.Thread):
     def stop(self) -> None:
         """Make :meth:`run` return after the callback in progress (any thread)."""
         self._stopping = True
-        self._stop_gc.trigger()
+        self._wake()
+
+
+class _EventsSpinner(_Spinner):
+    """One lean part's EventsExecutor in its own thread, until :meth:`stop`.
+
+    The EventsExecutor takes no guard condition ("Guard conditions not supported"): the
+    spin is ended by a future instead, completed by :meth:`stop` (its done callback stops
+    the executor's event queue from the calling thread).
+    """
+
+    def _executor(self, node: Node):
+        if list(node.guards):
+            raise ValueError(f"node {node.get_name()!r} has guard conditions: the "
+                             f"EventsExecutor cannot spin it ({LEAN_EXECUTOR_ENV}=single)")
+        return EventsExecutor(context=node.context)
+
+    def _waker(self, node: Node) -> Callable[[], None]:
+        self._stopped = Future()
+        return lambda: self._stopped.done() or self._stopped.set_result(None)
+
+    def _spin(self) -> None:
+        self.executor.spin_until_future_complete(self._stopped, EVENTS_SPIN_PERIOD)
+
+
+def _spinner(node: Node, done: threading.Event, lean: str) -> _Spinner:
+    """The spin thread of ``node``: a lean part on the ``lean`` executor, others single."""
+    events = lean == "events" and isinstance(node, LeanNode)
+    return (_EventsSpinner if events else _Spinner)(node, done)
 
 
 def run_node(factory, name: str, args: list[str] | None = None,
@@ -110,6 +178,11 @@ def run_node(factory, name: str, args: list[str] | None = None,
     order. An exception that escapes an executor is raised here after the clean-up.
     """
     ensure_localhost_discovery()
+    try:
+        lean = lean_executor()
+    except ValueError as exc:
+        print(f"{name}: {exc}", file=sys.stderr)
+        return 2
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     wake = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: wake.set())
@@ -120,7 +193,7 @@ def run_node(factory, name: str, args: list[str] | None = None,
         except (ValueError, ImportError, ParameterException) as exc:
             print(f"{name}: invalid parameters: {exc}", file=sys.stderr)
             return 2
-        _spin(parts(node), wake)
+        _spin(parts(node), wake, lean)
         return 0
     finally:
         rclpy.try_shutdown()
@@ -128,9 +201,12 @@ def run_node(factory, name: str, args: list[str] | None = None,
             signal.signal(sig, handler)
 
 
-def _spin(nodes: list[Node], wake: threading.Event) -> None:
-    """Spin ``nodes`` in threads until ``wake`` (a signal, a failed thread); clean up."""
-    spinners = [_Spinner(n, wake) for n in nodes]
+def _spin(nodes: list[Node], wake: threading.Event, lean: str = LEAN_EXECUTORS[0]) -> None:
+    """Spin ``nodes`` in threads until ``wake`` (a signal, a failed thread); clean up.
+
+    ``lean``: the executor kind of the :class:`LeanNode` parts (:func:`lean_executor`).
+    """
+    spinners = [_spinner(n, wake, lean) for n in nodes]
     try:
         for s in spinners:
             s.start()
