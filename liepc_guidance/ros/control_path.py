@@ -82,9 +82,9 @@ class ControlPath(LeanNode):
                                               publisher_qos(t.REFERENCE), **NO_PUBLISHER_EVENTS)
         self._err_pub = self.create_publisher(Vector3Stamped, t.ERROR.name,
                                               publisher_qos(t.ERROR), **NO_PUBLISHER_EVENTS)
-        self.create_subscription(Odometry, t.ODOM.name, self._on_odom,
-                                 ODOM_QOS[sup.settings.odom_qos], raw=True,
-                                 **NO_SUBSCRIPTION_EVENTS)
+        self.create_info_subscription(Odometry, t.ODOM.name, self._on_odom,
+                                      ODOM_QOS[sup.settings.odom_qos], raw=True,
+                                      **NO_SUBSCRIPTION_EVENTS)
         if on_clock is not None:
             # On this thread, so a /clock message never makes the control path wait for the
             # GIL while the other thread handles it (best effort, like rclpy's TimeSource).

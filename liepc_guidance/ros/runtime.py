@@ -33,6 +33,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from rclpy.task import Future
 
 from liepc_guidance.ros.environment import ensure_localhost_discovery
@@ -74,10 +75,15 @@ class LeanNode(Node):
     subscription (``use_sim_time`` is forced off: a part that needs the simulated time reads
     its owner's clock) and no QoS-event handlers on the /parameter_events publisher rclpy
     creates itself. Create its publishers and subscriptions with
-    :data:`NO_PUBLISHER_EVENTS` / :data:`NO_SUBSCRIPTION_EVENTS`.
+    :data:`NO_PUBLISHER_EVENTS` / :data:`NO_SUBSCRIPTION_EVENTS`, a subscription whose
+    callback takes the message info with :meth:`create_info_subscription`.
+
+    ``spin_kind``: the executor :func:`run_node` spins it with, :func:`lean_executor` at
+    construction ("events" or "single").
     """
 
     def __init__(self, name: str, **kwargs) -> None:
+        self.spin_kind = lean_executor()
         super().__init__(name, start_parameter_services=False, enable_rosout=False,
                          parameter_overrides=[
                              Parameter("use_sim_time", value=False),
@@ -88,6 +94,26 @@ class LeanNode(Node):
             self.remove_waitable(handler)
             handler.destroy()
         events.event_handlers = []   # destroy_publisher removes them from the node again
+
+    def create_info_subscription(self, msg_type, topic: str,
+                                 callback: Callable[[object, dict], None], qos,
+                                 **kwargs) -> Subscription:
+        """``create_subscription`` of a ``callback(message, info)`` on either executor.
+
+        rclpy 7.1.6's EventsExecutor calls a message-info callback with one argument, the
+        (message, info) pair (measured; a two-argument callback raises a TypeError that
+        its error path turns into "SystemError: null argument to internal routine"), where
+        the SingleThreadedExecutor unpacks the pair. On the events executor the callback
+        is therefore wrapped to unpack it, and the subscription marked as taking the info
+        (the type the executor reads; a one-argument callback would be given the message
+        alone).
+        """
+        if self.spin_kind != "events":
+            return self.create_subscription(msg_type, topic, callback, qos, **kwargs)
+        sub = self.create_subscription(msg_type, topic, lambda pair: callback(*pair), qos,
+                                       **kwargs)
+        sub._callback_type = Subscription.CallbackType.WithMessageInfo
+        return sub
 
 
 def single(node: Node) -> list[Node]:
@@ -158,9 +184,9 @@ class _EventsSpinner(_Spinner):
         self.executor.spin_until_future_complete(self._stopped, EVENTS_SPIN_PERIOD)
 
 
-def _spinner(node: Node, done: threading.Event, lean: str) -> _Spinner:
-    """The spin thread of ``node``: a lean part on the ``lean`` executor, others single."""
-    events = lean == "events" and isinstance(node, LeanNode)
+def _spinner(node: Node, done: threading.Event) -> _Spinner:
+    """The spin thread of ``node``: a lean part on its ``spin_kind``, the others single."""
+    events = isinstance(node, LeanNode) and node.spin_kind == "events"
     return (_EventsSpinner if events else _Spinner)(node, done)
 
 
@@ -179,7 +205,7 @@ def run_node(factory, name: str, args: list[str] | None = None,
     """
     ensure_localhost_discovery()
     try:
-        lean = lean_executor()
+        lean_executor()     # a bad choice is an invalid parameter, before anything starts
     except ValueError as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         return 2
@@ -193,7 +219,7 @@ def run_node(factory, name: str, args: list[str] | None = None,
         except (ValueError, ImportError, ParameterException) as exc:
             print(f"{name}: invalid parameters: {exc}", file=sys.stderr)
             return 2
-        _spin(parts(node), wake, lean)
+        _spin(parts(node), wake)
         return 0
     finally:
         rclpy.try_shutdown()
@@ -201,12 +227,9 @@ def run_node(factory, name: str, args: list[str] | None = None,
             signal.signal(sig, handler)
 
 
-def _spin(nodes: list[Node], wake: threading.Event, lean: str = LEAN_EXECUTORS[0]) -> None:
-    """Spin ``nodes`` in threads until ``wake`` (a signal, a failed thread); clean up.
-
-    ``lean``: the executor kind of the :class:`LeanNode` parts (:func:`lean_executor`).
-    """
-    spinners = [_spinner(n, wake, lean) for n in nodes]
+def _spin(nodes: list[Node], wake: threading.Event) -> None:
+    """Spin ``nodes`` in threads until ``wake`` (a signal, a failed thread); clean up."""
+    spinners = [_spinner(n, wake) for n in nodes]
     try:
         for s in spinners:
             s.start()
