@@ -178,3 +178,96 @@ def test_a_blocking_spin_builds_no_timer_per_call(context):
     spinner.executor.shutdown(0.0)
     node.destroy_node()
     assert isinstance(spinner.executor, SingleThreadedExecutor)
+
+
+# -- the lean parts' executor (EventsExecutor by default, LIEPC_LEAN_EXECUTOR) -----------------
+def test_lean_parts_get_the_events_executor_unless_single_is_chosen(context, monkeypatch):
+    from rclpy.experimental import EventsExecutor
+
+    monkeypatch.delenv(runtime.LEAN_EXECUTOR_ENV, raising=False)
+    lean, proper = LeanNode("lean_ev", context=context), Node("proper_ev", context=context)
+    events_type = type(EventsExecutor(context=context))
+    spinners = [runtime._spinner(n, threading.Event()) for n in (lean, proper)]
+    assert isinstance(spinners[0].executor, events_type)
+    assert isinstance(spinners[1].executor, SingleThreadedExecutor)   # guard conditions etc.
+    monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, "single")
+    single = LeanNode("lean_single", context=context)
+    spinners.append(runtime._spinner(single, threading.Event()))
+    assert single.spin_kind == "single"
+    assert isinstance(spinners[2].executor, SingleThreadedExecutor)
+    for s, n in zip(spinners, (lean, proper, single), strict=True):
+        s.executor.shutdown(0.0)
+        n.destroy_node()
+
+
+def test_a_bad_lean_executor_choice_is_named_and_exits_2(monkeypatch, capsys):
+    monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, "multi")
+    with pytest.raises(ValueError, match="LIEPC_LEAN_EXECUTOR='multi'.*events, single"):
+        runtime.lean_executor()
+    assert runtime.run_node(lambda: pytest.fail("built"), "x", []) == 2
+    assert "LIEPC_LEAN_EXECUTOR" in capsys.readouterr().err
+
+
+def test_the_events_executor_refuses_a_lean_node_with_a_guard_condition(context, monkeypatch):
+    monkeypatch.delenv(runtime.LEAN_EXECUTOR_ENV, raising=False)
+    node = LeanNode("lean_gc", context=context)
+    node.create_guard_condition(lambda: None)
+    with pytest.raises(ValueError, match="guard conditions.*LIEPC_LEAN_EXECUTOR=single"):
+        runtime._spinner(node, threading.Event())
+    node.destroy_node()
+
+
+@pytest.mark.parametrize("kind", runtime.LEAN_EXECUTORS)
+def test_a_lean_part_gets_messages_with_their_info_and_stops_at_once(context, monkeypatch,
+                                                                     kind):
+    from std_msgs.msg import Int32
+
+    monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, kind)
+    node, talker = LeanNode("lean_info", context=context), Node("talker", context=context)
+    got: list[tuple] = []
+    node.create_info_subscription(Int32, "info_t", lambda m, i: got.append((m, i)), 10,
+                                  raw=True)
+    ticks: list[float] = []
+    node.create_timer(0.02, lambda: ticks.append(time.monotonic()), clock=STEADY)
+    pub = talker.create_publisher(Int32, "info_t", 10)
+    spinner = runtime._spinner(node, threading.Event())
+    spinner.start()
+    deadline = time.monotonic() + 10.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    for k in range(5):
+        pub.publish(Int32(data=k))
+    while len(got) < 5 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.3)
+    t0 = time.monotonic()
+    spinner.stop()
+    spinner.join(5.0)
+    stopped = time.monotonic() - t0
+    assert not spinner.is_alive() and spinner.error is None
+    assert stopped < 0.2            # not a spin period (runtime.EVENTS_SPIN_PERIOD) later
+    assert [m[-4:] for m, _ in got] == [   # CDR: the int32 last, little endian
+        k.to_bytes(4, "little") for k in range(5)]
+    assert all(i["source_timestamp"] > 0 for _, i in got)
+    # the 50 Hz timer kept its rate (first tick after ~20 ms, then every 20 ms)
+    assert len(ticks) >= 10 and 45.0 < (len(ticks) - 1) / (ticks[-1] - ticks[0]) < 55.0
+    spinner.executor.shutdown(0.0)
+    node.destroy_node()
+    talker.destroy_node()
+
+
+@pytest.mark.parametrize("kind", runtime.LEAN_EXECUTORS)
+def test_a_lean_part_ends_on_an_external_shutdown(monkeypatch, kind):
+    monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, kind)
+    ctx = _context()
+    node = LeanNode("lean_shutdown", context=ctx)
+    done = threading.Event()
+    spinner = runtime._spinner(node, done)
+    spinner.start()
+    time.sleep(0.2)
+    rclpy.shutdown(context=ctx)       # ExternalShutdownException in the spin: a clean end
+    assert done.wait(2.0)
+    spinner.join(5.0)
+    assert not spinner.is_alive() and spinner.error is None
+    spinner.executor.shutdown(0.0)
+    node.destroy_node()
