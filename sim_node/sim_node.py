@@ -207,8 +207,8 @@ class SimNode(Node):
         self._clock_msg = ClockMsg()
         self._clock_every = max(1, round(v["clock_period"] * NS_PER_S / self._dt_ns))
         # The loop (cmd in, odom and /clock out, the stepping timer) in a lean node of its
-        # own, spun in its own thread (runtime.LeanNode: the wait set rclpy rebuilds on
-        # every message holds ~3 entities); this node keeps parameters, diagnostics and
+        # own, spun in its own thread by rclpy's EventsExecutor (runtime.LeanNode: no guard
+        # condition, no services); this node keeps parameters, diagnostics and
         # the watchdog. Plant state is shared: every callback holds the lock.
         self.lock = threading.RLock()
         self.io = LeanNode(self.get_name() + "_io", context=self.context)

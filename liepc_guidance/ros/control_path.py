@@ -6,8 +6,8 @@ guidance node (parameter services, mission subscriptions, timers, guard conditio
 :class:`~liepc_guidance.ros.runtime.LeanNode` with one subscription (``odom``, raw CDR) and
 the per-step publishers (``cmd`` raw CDR, ``guidance/reference`` and ``guidance/error``
 only while someone listens); :func:`~liepc_guidance.ros.runtime.run_node` spins it in a
-thread of its own, next to the guidance node proper (parameters, missions, status,
-diagnostics, timers) in another.
+thread of its own (rclpy's EventsExecutor, a lean part's default), next to the guidance
+node proper (parameters, missions, status, diagnostics, timers) in another.
 
 Hand-offs, both ways without waiting on the other executor:
 

@@ -1,6 +1,10 @@
 """Experiment, not part of the package: the lean node parts spun by a hand-made wait set.
 
-    PYTHONPATH=scripts/wait_set_experiment python scripts/bench_floors.py 120 bringup
+    LIEPC_LEAN_EXECUTOR=single PYTHONPATH=scripts/wait_set_experiment \
+        python scripts/bench_floors.py 120 bringup
+
+(``single``: it replaces the SingleThreadedExecutor's loop and stops on the part's guard
+condition; the EventsExecutor's parts have none.)
 
 Every process started with this folder on ``PYTHONPATH`` imports it first (Python's
 ``sitecustomize``); it patches :class:`liepc_guidance.ros.runtime._Spinner` so that a
@@ -9,8 +13,8 @@ control path, a lockstep ``sim_node_io``, the ping-pong floor) is spun by one rc
 of its subscriptions and guard conditions, waited on, the ready samples taken and handed
 to their callbacks, instead of rclpy's SingleThreadedExecutor (which rebuilds its wait set
 and runs a task per callback). Every other part keeps the executor. It measures what the
-executor costs per step (docs/BENCHMARKS.md, issue 17); the house rule stays
-SingleThreadedExecutor.
+executor costs per step (docs/BENCHMARKS.md, issue 17); the lean parts now use rclpy's
+EventsExecutor instead (docs/NODES.md "Threads and shutdown").
 """
 
 from __future__ import annotations

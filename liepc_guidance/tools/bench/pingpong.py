@@ -8,7 +8,8 @@ QoS of ``sim_node``'s) stamped with the next step, and a ``/clock`` every 0.1 s 
 (as a lockstep ``sim_node``), each time the ``cmd`` answering the last stamp arrives;
 ``pong`` answers each ``odom`` with a ``cmd`` of the same stamp. Both are
 :class:`~liepc_guidance.ros.runtime.LeanNode` parts spun by
-:func:`~liepc_guidance.ros.runtime.run_node` (one SingleThreadedExecutor each), so their
+:func:`~liepc_guidance.ros.runtime.run_node` (on the lean parts' executor, as the nodes'
+control paths: rclpy's EventsExecutor, or ``LIEPC_LEAN_EXECUTOR=single``), so their
 speed is what two Python processes exchanging these messages over DDS can reach here:
 the ceiling of ``sim_node`` + ``guidance_node`` in lockstep. ``liepc-bench --ros`` reads
 it from ``/clock`` like the other lockstep runs (``ros_harness.ros_lockstep``).
