@@ -101,12 +101,12 @@ class LeanNode(Node):
         """``create_subscription`` of a ``callback(message, info)`` on either executor.
 
         rclpy 7.1.6's EventsExecutor calls a message-info callback with one argument, the
-        (message, info) pair (measured; a two-argument callback raises a TypeError that
-        its error path turns into "SystemError: null argument to internal routine"), where
-        the SingleThreadedExecutor unpacks the pair. On the events executor the callback
-        is therefore wrapped to unpack it, and the subscription marked as taking the info
-        (the type the executor reads; a one-argument callback would be given the message
-        alone).
+        (message, info) pair (measured: a two-argument callback fails with "SystemError:
+        null argument to internal routine", a one-argument one marked as below gets the
+        pair), where the SingleThreadedExecutor unpacks the pair. On the events executor
+        the callback is therefore wrapped to unpack it, and the subscription marked as
+        taking the info (the type the executor reads; a one-argument callback would be
+        given the message alone).
         """
         if self.spin_kind != "events":
             return self.create_subscription(msg_type, topic, callback, qos, **kwargs)
