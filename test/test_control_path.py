@@ -182,11 +182,11 @@ def test_a_blocking_spin_builds_no_timer_per_call(context):
 
 # -- the lean parts' executor (EventsExecutor by default, LIEPC_LEAN_EXECUTOR) -----------------
 def test_lean_parts_get_the_events_executor_unless_single_is_chosen(context, monkeypatch):
-    from rclpy.experimental import EventsExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation
 
     monkeypatch.delenv(runtime.LEAN_EXECUTOR_ENV, raising=False)
     lean, proper = LeanNode("lean_ev", context=context), Node("proper_ev", context=context)
-    events_type = type(EventsExecutor(context=context))
+    events_type = rclpy_implementation.EventsExecutor   # what rclpy.experimental returns
     spinners = [runtime._spinner(n, threading.Event()) for n in (lean, proper)]
     assert isinstance(spinners[0].executor, events_type)
     assert isinstance(spinners[1].executor, SingleThreadedExecutor)   # guard conditions etc.
