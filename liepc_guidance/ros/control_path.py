@@ -6,8 +6,8 @@ guidance node (parameter services, mission subscriptions, timers, guard conditio
 :class:`~liepc_guidance.ros.runtime.LeanNode` with one subscription (``odom``, raw CDR) and
 the per-step publishers (``cmd`` raw CDR, ``guidance/reference`` and ``guidance/error``
 only while someone listens); :func:`~liepc_guidance.ros.runtime.run_node` spins it in a
-thread of its own, next to the guidance node proper (parameters, missions, status,
-diagnostics, timers) in another.
+thread of its own (rclpy's EventsExecutor, a lean part's default), next to the guidance
+node proper (parameters, missions, status, diagnostics, timers) in another.
 
 Hand-offs, both ways without waiting on the other executor:
 
@@ -82,9 +82,9 @@ class ControlPath(LeanNode):
                                               publisher_qos(t.REFERENCE), **NO_PUBLISHER_EVENTS)
         self._err_pub = self.create_publisher(Vector3Stamped, t.ERROR.name,
                                               publisher_qos(t.ERROR), **NO_PUBLISHER_EVENTS)
-        self.create_subscription(Odometry, t.ODOM.name, self._on_odom,
-                                 ODOM_QOS[sup.settings.odom_qos], raw=True,
-                                 **NO_SUBSCRIPTION_EVENTS)
+        self.create_info_subscription(Odometry, t.ODOM.name, self._on_odom,
+                                      ODOM_QOS[sup.settings.odom_qos], raw=True,
+                                      **NO_SUBSCRIPTION_EVENTS)
         if on_clock is not None:
             # On this thread, so a /clock message never makes the control path wait for the
             # GIL while the other thread handles it (best effort, like rclpy's TimeSource).
