@@ -14,9 +14,10 @@ every odometry and every command (raw CDR, only the stamps are read) and measure
   commands, which the plant counts as unmatched; those are reported
   (``stale_events``), not failures, since no odometry went unanswered. The observer
   also matches stamps itself (the two topics reach it in either order, so a stamp is
-  judged once a simulated second old); a busy observer can lose messages from a
-  keep-last queue, so its own count only fails the run above ``observer_tolerance`` of
-  the steps;
+  judged once a simulated second old); a busy observer can lose messages (the writers
+  are reliable keep-last: ``cmd`` keeps 50 samples, so a reader descheduled for more
+  than 50 steps, ~55 ms at 900 steps/s, loses what it had not taken), so its own count
+  only fails the run above ``observer_tolerance`` of the steps;
 * **latency**: the lockstep loop period, i.e. the wall time between successive odometry
   messages at the observer (plant -> guidance -> plant and the plant's step: a slower
   guidance shows here), and, where the observer saw the odometry before the command
@@ -104,7 +105,10 @@ class SoakLimits:
     rss_growth_kb: float = 20_000.0
     latency_growth: float = 3.0
     latency_slack_ms: float = 2.0
-    observer_tolerance: float = 1e-3
+    # 117 of ~9000 steps (1.3 %) lost by the observer in one full-suite run (2026-12-16,
+    # lean nodes on the EventsExecutor, lockstep ~18x) with 0 lockstep timeouts and 0
+    # unmatched commands: the observer's own loss, not a dropped command.
+    observer_tolerance: float = 0.02
 
 
 @dataclass
