@@ -193,7 +193,7 @@ def test_lean_parts_get_the_events_executor_unless_single_is_chosen(context, mon
     monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, "single")
     single = LeanNode("lean_single", context=context)
     spinners.append(runtime._spinner(single, threading.Event()))
-    assert single.spin_kind == "single"
+    assert single.spin_kind is runtime.LeanExecutor.SINGLE
     assert isinstance(spinners[2].executor, SingleThreadedExecutor)
     for s, n in zip(spinners, (lean, proper, single), strict=True):
         s.executor.shutdown(0.0)
@@ -222,7 +222,7 @@ def test_a_lean_part_gets_messages_with_their_info_and_stops_at_once(context, mo
                                                                      kind):
     from std_msgs.msg import Int32
 
-    monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, kind)
+    monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, kind.value)
     node, talker = LeanNode("lean_info", context=context), Node("talker", context=context)
     got: list[tuple] = []
     node.create_info_subscription(Int32, "info_t", lambda m, i: got.append((m, i)), 10,
@@ -258,7 +258,7 @@ def test_a_lean_part_gets_messages_with_their_info_and_stops_at_once(context, mo
 
 @pytest.mark.parametrize("kind", runtime.LEAN_EXECUTORS)
 def test_a_lean_part_ends_on_an_external_shutdown(monkeypatch, kind):
-    monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, kind)
+    monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, kind.value)
     ctx = _context()
     node = LeanNode("lean_shutdown", context=ctx)
     done = threading.Event()

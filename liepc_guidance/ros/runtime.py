@@ -24,6 +24,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable
+from enum import Enum
 
 import rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -47,7 +48,16 @@ JOIN_TIMEOUT = 5.0
 """Seconds to wait for a spin thread to return after it was told to stop."""
 LEAN_EXECUTOR_ENV = "LIEPC_LEAN_EXECUTOR"
 """Environment variable choosing the executor of the lean parts: ``events`` or ``single``."""
-LEAN_EXECUTORS = ("events", "single")
+
+
+class LeanExecutor(Enum):
+    """The executor that spins the lean parts (the value: its :data:`LEAN_EXECUTOR_ENV`)."""
+
+    EVENTS = "events"   # rclpy.experimental.EventsExecutor: the default, measured faster
+    SINGLE = "single"   # rclpy's SingleThreadedExecutor
+
+
+LEAN_EXECUTORS = tuple(LeanExecutor)
 """The choices of :data:`LEAN_EXECUTOR_ENV`, the default first (measured faster, issue 17)."""
 EVENTS_SPIN_PERIOD = 0.5
 """Seconds per EventsExecutor spin call. rclpy 7.1.6's ``spin()`` and
@@ -56,16 +66,19 @@ the process's other threads stall and ``shutdown`` never returns); with a timeou
 block properly, so the spin loop calls it with one (a call per period, not per message)."""
 
 
-def lean_executor() -> str:
+def lean_executor() -> LeanExecutor:
     """The executor kind of the lean parts, from :data:`LEAN_EXECUTOR_ENV` (default events).
 
     Raises ValueError naming the variable and the choices for any other value.
     """
-    kind = os.environ.get(LEAN_EXECUTOR_ENV, "").strip().lower() or LEAN_EXECUTORS[0]
-    if kind not in LEAN_EXECUTORS:
+    kind = os.environ.get(LEAN_EXECUTOR_ENV, "").strip().lower()
+    if not kind:
+        return LEAN_EXECUTORS[0]
+    try:
+        return LeanExecutor(kind)
+    except ValueError:
         raise ValueError(f"{LEAN_EXECUTOR_ENV}={kind!r}: expected one of "
-                         f"{', '.join(LEAN_EXECUTORS)}")
-    return kind
+                         f"{', '.join(e.value for e in LEAN_EXECUTORS)}") from None
 
 
 class LeanNode(Node):
@@ -79,7 +92,7 @@ class LeanNode(Node):
     callback takes the message info with :meth:`create_info_subscription`.
 
     ``spin_kind``: the executor :func:`run_node` spins it with, :func:`lean_executor` at
-    construction ("events" or "single").
+    construction.
     """
 
     def __init__(self, name: str, **kwargs) -> None:
@@ -108,7 +121,7 @@ class LeanNode(Node):
         taking the info (the type the executor reads; a one-argument callback would be
         given the message alone).
         """
-        if self.spin_kind != "events":
+        if self.spin_kind is not LeanExecutor.EVENTS:
             return self.create_subscription(msg_type, topic, callback, qos, **kwargs)
         sub = self.create_subscription(msg_type, topic, lambda pair: callback(*pair), qos,
                                        **kwargs)
@@ -186,7 +199,7 @@ class _EventsSpinner(_Spinner):
 
 def _spinner(node: Node, done: threading.Event) -> _Spinner:
     """The spin thread of ``node``: a lean part on its ``spin_kind``, the others single."""
-    events = isinstance(node, LeanNode) and node.spin_kind == "events"
+    events = isinstance(node, LeanNode) and node.spin_kind is LeanExecutor.EVENTS
     return (_EventsSpinner if events else _Spinner)(node, done)
 
 
