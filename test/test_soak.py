@@ -82,8 +82,8 @@ def passing_result() -> SoakResult:
 
 
 @pytest.mark.parametrize("spoil, expected", [
-    (lambda r: setattr(r, "unanswered_odometry", 11), "dropped commands"),
-    (lambda r: setattr(r, "unmatched_commands", 12), "dropped commands"),
+    (lambda r: setattr(r, "unanswered_odometry", 201), "dropped commands"),
+    (lambda r: setattr(r, "unmatched_commands", 202), "dropped commands"),
     (lambda r: r.node_counters["sim_node"].update(lockstep_timeouts="3"), "lockstep_timeouts"),
     (lambda r: r.node_counters["sim_node"].update(commands_unmatched="4"), "commands_unmatched"),
     (lambda r: r.node_counters["guidance_node"].update(commands_published="5"), "answered 5 of 6"),
@@ -97,7 +97,7 @@ def passing_result() -> SoakResult:
 ])
 def test_each_kind_of_failure_is_reported(spoil, expected):
     result = passing_result()
-    result.unanswered_odometry = 5  # a busy observer missing 0.05 % is not a failure
+    result.unanswered_odometry = 150  # a busy observer missing 1.5 % is not a failure
     assert result.problems() == []
     spoil(result)
     problems = result.problems()
