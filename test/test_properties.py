@@ -15,6 +15,7 @@ Example counts are kept small enough for the default run (a few seconds each); s
 ``HYPOTHESIS_PROFILE=thorough`` for a 25 times longer search.
 """
 
+import contextlib
 import json
 import math
 import os
@@ -35,6 +36,7 @@ from liepc_guidance.core.guidance import AircraftState, Guidance, GuidanceConfig
 from liepc_guidance.core.mission import Limits, MissionError, parse_mission
 from liepc_guidance.core.models import ModelParams, make_model
 from liepc_guidance.core.references import RefSample, wrap_angle
+from liepc_guidance.core.route import UnservableRouteError
 from liepc_guidance.core.types import FlyableParams
 from sim_node.plant import Plant, PlantParams
 
@@ -234,6 +236,20 @@ def assert_bounded(out, mission) -> None:
         assert math.isfinite(out.point_error) and math.isfinite(out.cross_track)
 
 
+@contextlib.contextmanager
+def refused_routes_end_the_flight():
+    """A ``reference: route`` leg that cannot serve a waypoint is refused, not flown.
+
+    Issue 13: nothing is silently skipped. The node holds and reports it; offline,
+    ``Guidance.start`` / ``step`` raise ``UnservableRouteError`` naming the waypoint (found:
+    one waypoint 1 m above the start with a 1 m acceptance radius). The flight ends there.
+    """
+    try:
+        yield
+    except UnservableRouteError as err:
+        assert "cannot be served" in str(err) and err.index >= 0
+
+
 @given(doc=mission_docs, model_name=st.sampled_from(MODELS), start=states,
        visits=st.lists(st.tuples(states, st.tuples(finite(-300, 300), finite(-300, 300),
                                                    finite(-50, 50))), min_size=1, max_size=4),
@@ -244,12 +260,13 @@ def test_guidance_step_is_bounded_for_any_state_and_mission(doc, model_name, sta
     mission = parse(doc)
     if isinstance(mission, MissionError):
         return  # e.g. a figure-8 whose length is below 2R: rejected, nothing to fly
-    guidance = make_guidance(model_name, wind=wind, law=law)
-    guidance.start(mission, 0.0, AircraftState(start))
-    # Arbitrary jumps between states: the step must stay sane even for nonsense input.
-    for k, (state, velocity) in enumerate(visits, start=1):
-        out = guidance.step(0.02 * k, AircraftState(state, np.array(velocity)), 0.02)
-        assert_bounded(out, mission)
+    with refused_routes_end_the_flight():
+        guidance = make_guidance(model_name, wind=wind, law=law)
+        guidance.start(mission, 0.0, AircraftState(start))
+        # Arbitrary jumps between states: the step must stay sane even for nonsense input.
+        for k, (state, velocity) in enumerate(visits, start=1):
+            out = guidance.step(0.02 * k, AircraftState(state, np.array(velocity)), 0.02)
+            assert_bounded(out, mission)
 
 
 @given(doc=mission_docs, model_name=st.sampled_from(MODELS), start=states,
@@ -270,7 +287,12 @@ def test_guidance_command_is_invariant_to_whole_turns_of_heading(doc, model_name
         state[3] = psi
         return guidance.step(0.02, AircraftState(state), 0.02)
 
-    a, b = output(start[3]), output(start[3] + turns * TWO_PI)
+    refused = True
+    with refused_routes_end_the_flight():   # the same start: both refused, or neither
+        a, b = output(start[3]), output(start[3] + turns * TWO_PI)
+        refused = False
+    if refused:
+        return
     assert a.leg_index == b.leg_index and a.waypoint_index == b.waypoint_index
     if abs(b.bank - a.bank) > 1e-6:
         # Only a tie may differ: the aircraft heading exactly away from the target, where
@@ -339,14 +361,16 @@ def test_missions_that_parse_can_be_flown_closed_loop(doc, model_name, start, ba
         return
     plant = Plant(PlantParams(bank_tau=bank_tau, exact=exact), start)
     guidance = make_guidance(model_name, law=law)
-    guidance.start(mission, 0.0, AircraftState(plant.measure(), plant.ground_velocity()))
     dt = 0.1
-    for k in range(1, 31):
-        out = guidance.step(k * dt, AircraftState(plant.measure(), plant.ground_velocity()), dt)
-        assert_bounded(out, mission)
-        plant.step(dt, out.bank, out.gamma_rate)
-        assert np.all(np.isfinite(plant.state))
-        assert abs(plant.state[4]) <= max(abs(start[4]), PARAMS.gamma_max) + 1e-9
+    with refused_routes_end_the_flight():
+        guidance.start(mission, 0.0, AircraftState(plant.measure(), plant.ground_velocity()))
+        for k in range(1, 31):
+            out = guidance.step(k * dt, AircraftState(plant.measure(), plant.ground_velocity()),
+                                dt)
+            assert_bounded(out, mission)
+            plant.step(dt, out.bank, out.gamma_rate)
+            assert np.all(np.isfinite(plant.state))
+            assert abs(plant.state[4]) <= max(abs(start[4]), PARAMS.gamma_max) + 1e-9
 
 
 # -- mission parser --------------------------------------------------------------------------
@@ -402,9 +426,10 @@ def test_mutated_missions_are_rejected_cleanly_or_flown(doc, model_name, start):
         if isinstance(mission, MissionError):
             continue
         guidance = make_guidance(model_name)
-        guidance.start(mission, 0.0, AircraftState(start))
-        for k in range(1, 4):
-            assert_bounded(guidance.step(0.02 * k, AircraftState(start), 0.02), mission)
+        with refused_routes_end_the_flight():
+            guidance.start(mission, 0.0, AircraftState(start))
+            for k in range(1, 4):
+                assert_bounded(guidance.step(0.02 * k, AircraftState(start), 0.02), mission)
 
 
 @given(text=st.one_of(st.text(), yaml_like_text, surrogate_text))
