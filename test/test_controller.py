@@ -305,6 +305,33 @@ def test_the_control_step_command_is_compute_s_control():
                 assert a.h == b.h
 
 
+def test_the_two_control_path_is_the_general_one_bit_for_bit():
+    # _evaluate_two (the 3D law's, unrolled) against the any-m loop and its 2 x 2 solve on
+    # the same terms: u, the free responses and Q exactly equal, with a fixed altitude
+    # interval or not, feed-forward or not, at several h (the cached powers too); W has
+    # zero entries (skipped by both) and non-zero ones.
+    rng = np.random.default_rng(33)
+    model = Model3D(ModelParams(wind=(3.0, -2.0)))
+    for altitude_h, ff in ((0.0, False), (0.0, True), (1.3, True)):
+        ctrl = LiePredictiveController(model, paper_weights("3d"), h=0.5,
+                                       feedforward=ff, altitude_h=altitude_h)
+        for k in range(40):
+            x, ref = random_case(model, rng)
+            x_list = x.tolist()
+            qd = ref.derivs.tolist()
+            e = ctrl._error(x_list, qd[0])
+            prep = ctrl._prepare(x_list, e, qd)
+            d, w, qbase, u_ff, _ = prep
+            for h in (0.5, 0.5 + 1e-3 * (k % 3), 2.0):
+                rows_h, lam = ctrl._powers(h)
+                two = ctrl._evaluate_two(e, d, w, qbase, u_ff, rows_h, lam)
+                assert two == ctrl._evaluate_any(e, d, w, qbase, u_ff, rows_h, lam)
+                assert ctrl._powers(h) == LiePredictiveController(
+                    model, paper_weights("3d"), altitude_h=altitude_h)._powers(h)
+            flat = [v for row in w for v in row]
+            assert 0.0 in flat and any(flat)
+
+
 def test_fixed_h_does_not_move():
     model = Model3D()
     ctrl = LiePredictiveController(model, paper_weights("3d"), h=0.7)

@@ -173,6 +173,7 @@ class LiePredictiveController:
             self.altitude_h if self.altitude_h > 0.0 and name in ALTITUDE_STATES else None
             for name in model.state_names]
         self._own_h = any(v is not None for v in self._row_h)
+        self._powers_h, self._powers_value = math.nan, ([], [])   # _powers' last h (none)
 
     def _feedforward_channels(self) -> list[tuple[int, int, float]]:
         """(control, state, W entry) of relative-degree-one states driven by one control.
@@ -255,16 +256,16 @@ class LiePredictiveController:
         ``with_cost=False``: the cost is not computed (NaN); u alone is the command.
         """
         d, w, qbase, u_ff, _ = prep
-        m = self._m
-        inv_fact, qp = self._inv_fact, self._qp
-        hk = [h**k * inv_fact[k] for k in range(len(inv_fact))]
-        if self._own_h:
-            rows_h = [hk if hi is None else [hi**k * inv_fact[k] for k in range(len(inv_fact))]
-                      for hi in self._row_h]
-            lam = [rows_h[i][r] for i, r in enumerate(self._r)]
-        else:
-            rows_h = [hk] * self._n
-            lam = [hk[r] for r in self._r]
+        rows_h, lam = self._powers(h)
+        solve = self._evaluate_two if self._m == 2 else self._evaluate_any
+        u, free, qv = solve(e, d, w, qbase, u_ff, rows_h, lam)
+        return u, self._cost(free, lam, qv, w, u, u_ff) if with_cost else math.nan
+
+    def _evaluate_any(self, e: list[float], d: list[list[float]], w: list[list[float]],
+                      qbase: list[float], u_ff: list[float], rows_h: list[list[float]],
+                      lam: list[float]) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`_evaluate`'s normal equations for any number of controls (u, free, Q)."""
+        m, qp = self._m, self._qp
         free, qv = [], []
         a = [[0.0] * m for _ in range(m)]
         b = [0.0] * m
@@ -287,8 +288,67 @@ class LiePredictiveController:
         for j in range(m):
             a[j][j] += rd[j]
             b[j] -= rd[j] * u_ff[j]
-        u = _solve_small(a, b)
-        return u, self._cost(free, lam, qv, w, u, u_ff) if with_cost else math.nan
+        return _solve_small(a, b), free, qv
+
+    def _powers(self, h: float) -> tuple[list[list[float]], list[float]]:
+        """Per row, h_i^k / k! (k = 0..max r), and Lambda_i = h_i^r_i / r_i! at interval h.
+
+        Kept for the last h (the same every step unless h adapts; the adaptive step asks
+        for three): the same numbers as computing them again.
+        """
+        if h != self._powers_h:
+            inv_fact = self._inv_fact
+            hk = [h**k * inv_fact[k] for k in range(len(inv_fact))]
+            if self._own_h:
+                rows_h = [hk if hi is None else [hi**k * inv_fact[k]
+                                                 for k in range(len(inv_fact))]
+                          for hi in self._row_h]
+                lam = [rows_h[i][r] for i, r in enumerate(self._r)]
+            else:
+                rows_h = [hk] * self._n
+                lam = [hk[r] for r in self._r]
+            self._powers_h, self._powers_value = h, (rows_h, lam)
+        return self._powers_value
+
+    def _evaluate_two(self, e: list[float], d: list[list[float]], w: list[list[float]],
+                      qbase: list[float], u_ff: list[float], rows_h: list[list[float]],
+                      lam: list[float]) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`_evaluate`'s normal equations for two controls, unrolled (u, free, Q).
+
+        The same products and sums in the same order as :meth:`_evaluate_any` and its
+        2 x 2 solve (bit for bit,
+        ``test_the_two_control_path_is_the_general_one_bit_for_bit``), without its inner
+        Python loops: the 3D law's step evaluates this every control period.
+        """
+        qp = self._qp
+        free, qv = [], []
+        a00 = a01 = a10 = a11 = b0 = b1 = 0.0
+        for i, (fi, li, wi) in enumerate(zip(e, lam, w, strict=True)):
+            hi = rows_h[i]
+            for k, row in enumerate(d, start=1):
+                fi += hi[k] * row[i]
+            qi = qbase[i] * hi[1] ** qp[i] if qp[i] else qbase[i]
+            free.append(fi)
+            qv.append(qi)
+            lq = li * qi
+            w0, w1 = wi
+            if w0:
+                b0 += lq * fi * w0
+                llq = li * lq * w0
+                a00 += llq * w0
+                a01 += llq * w1
+            if w1:
+                b1 += lq * fi * w1
+                llq = li * lq * w1
+                a10 += llq * w0
+                a11 += llq * w1
+        rd = self._rd
+        a00 += rd[0]
+        b0 -= rd[0] * u_ff[0]
+        a11 += rd[1]
+        b1 -= rd[1] * u_ff[1]
+        det = a00 * a11 - a01 * a10
+        return [-(a11 * b0 - a01 * b1) / det, -(a00 * b1 - a10 * b0) / det], free, qv
 
     def _cost(self, free: list[float], lam: list[float], qv: list[float],
               w: list[list[float]], u: list[float], u_ff: list[float]) -> float:

@@ -161,6 +161,10 @@ class SegmentPath:
         for seg in self.segments:
             self._starts.append(self._starts[-1] + seg.length)
         self.length = self._starts[-1]
+        # A closed path's heading gain per lap (rad), for pose(): a constant of the path.
+        last = self.segments[-1] if self.segments else None
+        self._heading_gain = (last.pose(last.length).psi - self.segments[0].psi0
+                              if last is not None else 0.0)
 
     def pose(self, s: float) -> Pose:
         """Pose at arc length ``s`` (wrapped for a closed path, clamped otherwise).
@@ -175,9 +179,7 @@ class SegmentPath:
         i = min(bisect.bisect_right(self._starts, s) - 1, len(self.segments) - 1)
         p = self.segments[i].pose(s - self._starts[i])
         if turns and self.closed:
-            heading_gain = self.segments[-1].pose(self.segments[-1].length).psi \
-                - self.segments[0].psi0
-            return Pose(p.x, p.y, p.psi + turns * heading_gain, p.kappa)
+            return Pose(p.x, p.y, p.psi + turns * self._heading_gain, p.kappa)
         return p
 
     def nearest(self, px: float, py: float) -> tuple[float, float]:
