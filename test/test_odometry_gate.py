@@ -18,7 +18,7 @@ from liepc_guidance.core.odometry_gate import (
     Rejection,
     Sample,
 )
-from liepc_guidance.core.types import AircraftState
+from liepc_guidance.core.types import AircraftState, as_floats
 from sim_node.plant import Plant, PlantParams
 
 DT_NS = 20_000_000
@@ -294,3 +294,18 @@ def test_samples_lost_in_a_stall_are_not_a_new_time_base_unless_the_stamps_run_a
     assert later.accepted and not later.new_base and gate.lead(Sample(t, s, 2.001)) <= 0.0
     t, s = flight[149]                       # stamped 0.9 s ahead of the stream's clock
     assert gate.check(Sample(t, s, 0.02 * 105 + 1e-3)).rejection is Rejection.TIME_JUMP
+
+
+def test_state_vectors_become_the_same_python_floats_whatever_their_container():
+    # as_floats (the gate's, the filter's and the wind estimate's conversion): the floats
+    # of float(v[i]) exactly, Python floats, for the state's float64 arrays and for any
+    # other array or sequence (float32 values, integers, a tuple).
+    rng = np.random.default_rng(4)
+    vectors = [rng.normal(size=5) * 1e3, rng.normal(size=3).astype(np.float32),
+               np.arange(5), [1, 2, 3.5], (0.1, -0.0, 7e300, 2.0)]
+    for v in vectors:
+        for n in (2, 3):
+            out = as_floats(v, n)
+            assert out == [float(x) for x in v[:n]]
+            assert all(type(x) is float for x in out)
+    assert math.copysign(1.0, as_floats(np.array([-0.0]), 1)[0]) == -1.0

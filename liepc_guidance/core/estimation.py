@@ -34,6 +34,7 @@ import numpy as np
 
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import wrap_angle
+from liepc_guidance.core.types import as_floats
 
 
 class BankEstimate:
@@ -191,8 +192,8 @@ class StateFilter:
         flight-path-angle rate since the previous update.
         """
         # Plain floats: a handful of scalars costs less than tiny numpy arrays.
-        meas = [float(v) for v in full[:5]]
-        vel = None if ground_velocity is None else [float(v) for v in ground_velocity[:3]]
+        meas = as_floats(full, 5)
+        vel = None if ground_velocity is None else as_floats(ground_velocity, 3)
         dt = None if self._t is None else t - self._t
         x = self._x
         if (x is None or dt is None or not 0.0 <= dt <= self.reset_gap

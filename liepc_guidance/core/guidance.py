@@ -65,6 +65,7 @@ from liepc_guidance.core.types import (
     GuidanceLaw,
     GuidanceOutput,
     Target,
+    as_floats,
 )
 from liepc_guidance.core.waypoint_reference import WaypointReference
 
@@ -442,7 +443,7 @@ class Guidance:
         # absorbs the model's horizontal-speed error when the real kinematics are exact.
         # Plain floats (the same arithmetic as on 2-element arrays, a fifth of the time).
         speed = self.params.speed
-        vx, vy = (float(v) for v in state.ground_velocity[:2])
+        vx, vy = as_floats(state.ground_velocity, 2)
         mx, my = vx - speed * math.cos(psi), vy - speed * math.sin(psi)
         dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
         k = 1.0 if self._last_t is None else 1.0 - math.exp(-dt / self.config.wind_filter_time)

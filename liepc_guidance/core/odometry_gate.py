@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liepc_guidance.core.references import wrap_angle
-from liepc_guidance.core.types import AircraftState
+from liepc_guidance.core.types import AircraftState, as_floats
 
 GRAVITY = 9.80665
 
@@ -273,8 +273,8 @@ class OdometryGate:
     def _velocity_check(self, va, vb, moved: tuple[float, float, float],
                         dt: float) -> Verdict | None:
         p = self.params
-        ax, ay, az = _floats3(va)
-        bx, by, bz = _floats3(vb)
+        ax, ay, az = as_floats(va, 3)
+        bx, by, bz = as_floats(vb, 3)
         top = self._reach_speed
         speed = math.sqrt(bx * bx + by * by + bz * bz)
         if speed > top:
@@ -339,10 +339,3 @@ class OdometryGate:
         if len(chain) >= self.params.confirmations and self.silence >= self.params.quiet:
             return self._take(sample, new_base=True)
         return refusal
-
-
-def _floats3(v) -> list[float]:
-    """The first three entries of a velocity (array or sequence) as Python floats."""
-    if type(v) is np.ndarray and v.dtype == np.float64:
-        return v.tolist()[:3]   # the state's own arrays: no conversion to make
-    return np.asarray(v, dtype=float).tolist()[:3]

@@ -55,6 +55,17 @@ class AircraftState:
                              ground_velocity=self.ground_velocity)
 
 
+def as_floats(v, n: int) -> list[float]:
+    """The first ``n`` entries of a state vector (array or sequence) as Python floats.
+
+    The state's own float64 arrays convert in one call (``tolist``: the same floats as
+    ``float(v[i])`` each, at a tenth of the cost; the control step does this every period).
+    """
+    if type(v) is np.ndarray and v.dtype == np.float64:
+        return v.tolist()[:n]
+    return [float(x) for x in v[:n]]
+
+
 def velocity_angles(vx: float, vy: float, vz: float,
                     min_speed: float = 1.0) -> tuple[float, float] | None:
     """(course, flight-path angle) of a velocity (m/s), rad; None below ``min_speed`` m/s.
