@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liepc_guidance.core.references import wrap_angle
-from liepc_guidance.core.types import AircraftState
+from liepc_guidance.core.types import AircraftState, as_floats
 
 GRAVITY = 9.80665
 
@@ -273,8 +273,8 @@ class OdometryGate:
     def _velocity_check(self, va, vb, moved: tuple[float, float, float],
                         dt: float) -> Verdict | None:
         p = self.params
-        ax, ay, az = np.asarray(va, dtype=float).tolist()[:3]
-        bx, by, bz = np.asarray(vb, dtype=float).tolist()[:3]
+        ax, ay, az = as_floats(va, 3)
+        bx, by, bz = as_floats(vb, 3)
         top = self._reach_speed
         speed = math.sqrt(bx * bx + by * by + bz * bz)
         if speed > top:
