@@ -13,6 +13,7 @@ segment paths (the laws, L1/NPFG, the bench) flies it unchanged.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 TRANSITION_STEPS = 8
 """Arcs of the curvature staircase that stands for a clothoid (:func:`transition_moves`)."""
@@ -32,6 +33,7 @@ def transition_moves(radius: float, length: float, sign: float) -> list[tuple]:
             for k in range(n)]
 
 
+@lru_cache(maxsize=256)   # a route asks for the same (radius, ramp) at every fillet
 def transition_offsets(radius: float, length: float) -> tuple[float, float, float]:
     """(along, across, turn) of a left ramp into a circle of ``radius``, from its start.
 
@@ -59,3 +61,23 @@ def turn_moves(radius: float, sweep: float, transition: float) -> list[tuple]:
     return ramp + [("arc", radius, sweep - 2.0 * sign * turn)] + exit_ramp
 
 
+
+
+def fillet_moves(radius: float, sweep: float, transition: float) -> tuple[list[tuple], float]:
+    """A route fillet of signed ``sweep`` between two straights: (moves, tangent length).
+
+    ``tangent``: the distance from where the fillet leaves the straight in to the
+    straights' intersection (m; ``radius tan(|sweep| / 2)`` without ramps). With ramps of
+    ``transition`` m the circle moves ``across - radius`` off both straights and the
+    fillet starts ``along`` earlier (:func:`transition_offsets`). A turn too small for two
+    ramps and an arc (``transition > radius |sweep|``) keeps the ramps' curvature rate
+    and peaks below ``1 / radius``: two ramps of ``sqrt(|sweep| radius transition)`` m.
+    """
+    half = abs(sweep) / 2.0
+    if transition <= 0.0:
+        return [("arc", radius, sweep)], radius * math.tan(half)
+    if transition > radius * abs(sweep):
+        length = math.sqrt(abs(sweep) * radius * transition)
+        radius, transition = radius * transition / length, length
+    along, across, _ = transition_offsets(radius, transition)
+    return turn_moves(radius, sweep, transition), along + across * math.tan(half)

@@ -49,6 +49,7 @@ from liepc_guidance.core.references import (
     wrap_angle,
 )
 from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
+from liepc_guidance.core.route_geometry import RouteParams
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.turnaround import (
     TURN_RADIUS_FACTOR,
@@ -296,6 +297,11 @@ class Guidance:
         p = self.params
         return p.min_turn_radius * ((p.speed + math.hypot(*p.wind)) / p.speed) ** 2
 
+    def _route(self) -> RouteParams:
+        """Route legs' parameters: fillets ramped over ``ramp_lag_factor`` tau (issue 13)."""
+        ramp = self._fly.ramp_lag_factor * self.config.bank_lag * self.params.speed
+        return RouteParams(transition=ramp)
+
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
                          start: bool = False) -> Target | None:
         sw = self._switcher
@@ -303,11 +309,11 @@ class Guidance:
             # Seconds for 1000 waypoints: built elsewhere, None (the hold) until then.
             self._route_token += 1
             self._awaiting = RouteReference.request_for_leg(sw, state, self.params,
-                                                            token=self._route_token)
+                                                            self._route(), self._route_token)
             self.route_builder(self._awaiting)
             return None
         if leg.reference == "route":
-            return RouteReference.for_leg(leg, sw, state, self.params)
+            return RouteReference.for_leg(leg, sw, state, self.params, self._route())
         ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max, self.params.speed)
         if not self._plans_turns(leg):
             return ref

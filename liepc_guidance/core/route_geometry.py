@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from liepc_guidance.core.clothoid import fillet_moves, transition_offsets, turn_moves
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
     SegmentPath,
@@ -47,6 +48,11 @@ class RouteParams:
             projection, in R_min.
         replan_wind: rebuild the rest of the route when the wind estimate exceeds the
             wind its turns were planned for by this much, m/s.
+        transition: length of the curvature ramps (clothoid staircases,
+            ``core.clothoid``) into and out of every fillet, m: a lagging bank follows a
+            ramp where it swings out of a curvature step (issue 13). 0 = the fillets'
+            curvature steps (the route of an aircraft that rolls at once); the guidance
+            sets ``FlyableParams.ramp_lag_factor * tau * V``.
     """
 
     radius_factor: float = 1.1
@@ -60,6 +66,7 @@ class RouteParams:
     window_back: float = 0.5
     window_ahead: float = 3.0
     replan_wind: float = 3.0
+    transition: float = 0.0
 
     def __post_init__(self) -> None:
         """Reject values that cannot give a flyable route."""
@@ -72,7 +79,7 @@ class RouteParams:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        for name in ("lead", "lag", "switch_margin", "window_back"):
+        for name in ("lead", "lag", "switch_margin", "window_back", "transition"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -156,6 +163,7 @@ class _Turtle:
         self.x, self.y, self.psi = x, y, psi
         self.s = 0.0
         self.moves: list[tuple] = []
+        self.approach = psi   # course of the straight to the waypoint being built, rad
 
     def _go(self, length: float, kappa: float) -> None:
         # Segment(x, y, psi, length, kappa).pose(length), inlined (6000 moves per build).
@@ -186,8 +194,22 @@ class _Turtle:
             self.moves.append(("arc", radius, sweep / pieces))
             self._go(radius * abs(sweep) / pieces, math.copysign(1.0 / radius, sweep))
 
-    def turn_toward(self, tx: float, ty: float, radius: float) -> None:
-        """Turn at ``radius`` until heading straight at (tx, ty) (no-op if already)."""
+    def arcs(self, moves: list[tuple]) -> None:
+        """``("arc", radius, sweep)`` moves (a ramped turn): :meth:`arc` of each."""
+        for _, radius, sweep in moves:
+            if abs(sweep) <= math.pi / 2:   # one piece: arc()'s split, without its ceil
+                if abs(sweep) * radius > _TINY:
+                    self.moves.append(("arc", radius, sweep))
+                    self._go(radius * abs(sweep), math.copysign(1.0 / radius, sweep))
+            else:
+                self.arc(radius, sweep)
+
+    def turn_toward(self, tx: float, ty: float, radius: float, ramp: float = 0.0) -> None:
+        """Turn at ``radius`` until heading straight at (tx, ty) (no-op if already).
+
+        ``ramp`` > 0: ramped in and out over ``ramp`` m (:meth:`_ramped_toward`) where the
+        turn is long enough for both ramps, else the plain arc.
+        """
         dx, dy = tx - self.x, ty - self.y
         if math.hypot(dx, dy) <= _TINY:
             return
@@ -202,12 +224,38 @@ class _Turtle:
             side = -side  # inside this turn circle: the other circle contains it not
             cx = self.x - side * radius * math.sin(self.psi)
             cy = self.y + side * radius * math.cos(self.psi)
+        if ramp > 0.0 and self._ramped_toward(tx, ty, radius, side, ramp):
+            return
         dc = math.hypot(tx - cx, ty - cy)
         theta = math.atan2(ty - cy, tx - cx) + side * math.asin(min(1.0, radius / dc))
         sweep = ((theta - self.psi) * side) % TWO_PI
         if sweep > TWO_PI - 1e-9:
             sweep = 0.0
         self.arc(radius, side * sweep)
+
+    def _ramped_toward(self, tx: float, ty: float, radius: float, side: float,
+                       ramp: float) -> bool:
+        """:meth:`turn_toward` as ramp in, arc, ramp out (``core.clothoid.turn_moves``).
+
+        The ramp in puts the circle's centre at (along, side across) from the pose
+        (``transition_offsets``); the ramp out, its mirror, ends on a line ``across``
+        from the centre, ``along`` past its foot: the line to the target is the tangent
+        to the circle of radius ``across``. False (nothing flown) when the turn is
+        shorter than its two ramps or the target is too close for the ramp out.
+        """
+        along, across, turn = transition_offsets(radius, ramp)
+        c, s = math.cos(self.psi), math.sin(self.psi)
+        cx = self.x + along * c - side * across * s
+        cy = self.y + along * s + side * across * c
+        dc = math.hypot(tx - cx, ty - cy)
+        if dc <= across * (1 + 1e-9) or math.sqrt(dc * dc - across * across) <= along:
+            return False
+        theta = math.atan2(ty - cy, tx - cx) + side * math.asin(across / dc)
+        sweep = ((theta - self.psi) * side) % TWO_PI
+        if sweep < 2.0 * turn or sweep > TWO_PI - 1e-9:
+            return False
+        self.arcs(turn_moves(radius, side * sweep, ramp))
+        return True
 
     def loop(self, radius: float, turns: int, side: float) -> None:
         """``turns`` full circles of ``radius`` on ``side`` (+1 left), back to the pose."""
@@ -227,6 +275,13 @@ class _Plan:
     speed: float
     params: RouteParams
     extension: float
+    plain: list[bool] = field(default_factory=list)
+    """Waypoints turned without curvature ramps (their ramped fillet failed the check)."""
+
+    def __post_init__(self) -> None:
+        # Python floats: the same arithmetic, without numpy scalars.
+        self.waypoints_list = self.waypoints.tolist()
+        self.plain = self.plain or [False] * len(self.waypoints)
 
 
 @dataclass
@@ -262,28 +317,15 @@ def _horizontal(plan: _Plan, fly_over: list[bool], loops: dict[int, tuple[int, f
         turtle = _Turtle(x, y, psi)
         turtle.s, turtle.moves = s, resume.turtle.moves[:count]
         ws, approach, marks = resume.ws[:at], resume.approach[:at], resume.marks[:at]
-    wps = plan.waypoints.tolist()   # Python floats: the same arithmetic, without numpy scalars
-    radius = plan.radius
+    wps = plan.waypoints_list
     for i in range(at, len(wps)):
-        w = wps[i]
         marks.append((turtle.x, turtle.y, turtle.psi, turtle.s, len(turtle.moves)))
-        turtle.turn_toward(w[0], w[1], radius)
-        approach.append(turtle.psi)
         nxt = wps[i + 1] if i + 1 < len(wps) else None
-        dpsi = 0.0
-        if nxt is not None:
-            dpsi = wrap_angle(math.atan2(nxt[1] - w[1], nxt[0] - w[0]) - turtle.psi)
-        if i in loops:
-            turns, loop_radius = loops[i]
-            turtle.loop(loop_radius, turns, 1.0 if dpsi >= 0 else -1.0)
-        dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
-        if nxt is not None and not fly_over[i] and abs(dpsi) < math.radians(179.0):
-            r = _fillet_radius(plan, dist, math.hypot(nxt[0] - w[0], nxt[1] - w[1]), dpsi)
-            if r is not None:
-                turtle.line(dist - r * math.tan(abs(dpsi) / 2.0))
-                ws.append(turtle.s + r * abs(dpsi) / 2.0)
-                turtle.arc(r, dpsi)
-                continue
+        dist, fillet = _to_waypoint(turtle, plan, i, nxt, loops.get(i), fly_over[i])
+        approach.append(turtle.approach)
+        if fillet is not None:
+            _fly_fillet(turtle, dist, ws, *fillet)
+            continue
         fly_over[i] = True  # no fillet (last waypoint, or it does not fit): fly over
         turtle.line(dist)
         ws.append(turtle.s)
@@ -291,6 +333,42 @@ def _horizontal(plan: _Plan, fly_over: list[bool], loops: dict[int, tuple[int, f
             _turn_around(turtle, plan, i, fly_over)
     turtle.line(plan.extension)
     return _Pass(turtle, ws, approach, marks)
+
+
+def _to_waypoint(turtle: _Turtle, plan: _Plan, i: int, nxt: list[float] | None,
+                 loop: tuple[int, float] | None,
+                 fly_over: bool) -> tuple[float, tuple | None]:
+    """Turn toward waypoint ``i``, fly its climb circles: (distance left, its fillet).
+
+    The fillet is :func:`_fillet`'s (None: flown over). With curvature ramps the turn
+    toward ``w`` and the fillet after it take more room than the plain arcs (about a
+    ramp's length): where the ramped fillet does not fit, the two are built again with
+    half, then a quarter of the ramp, then none (the plain arcs, which fitted before
+    ramps existed; waypoints_three_wind's S-turn onto its first waypoint, issue 13).
+    ``turtle.approach`` is the course of the straight to ``w``. A waypoint in
+    ``plan.plain`` (its ramped fillet failed the switch check) is turned without ramps.
+    """
+    w = plan.waypoints_list[i]
+    ramp = 0.0 if plan.plain[i] else plan.params.transition
+    mark = (turtle.x, turtle.y, turtle.psi, turtle.s, len(turtle.moves))
+    for scale in (1.0, 0.5, 0.25, 0.0) if ramp > 0.0 else (0.0,):
+        turtle.x, turtle.y, turtle.psi, turtle.s = mark[:4]
+        del turtle.moves[mark[4]:]
+        turtle.turn_toward(w[0], w[1], plan.radius, scale * ramp)
+        turtle.approach = turtle.psi
+        dpsi = 0.0
+        if nxt is not None:
+            dpsi = wrap_angle(math.atan2(nxt[1] - w[1], nxt[0] - w[0]) - turtle.psi)
+        if loop is not None:
+            turtle.loop(loop[1], loop[0], 1.0 if dpsi >= 0 else -1.0)
+        dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
+        if nxt is None or fly_over or abs(dpsi) >= math.radians(179.0):
+            return dist, None
+        fillet = _fillet(plan, dist, math.hypot(nxt[0] - w[0], nxt[1] - w[1]), dpsi,
+                         scale * ramp)
+        if fillet is not None:
+            return dist, fillet
+    return dist, None
 
 
 def _turn_around(turtle: _Turtle, plan: _Plan, i: int, fly_over: list[bool]) -> None:
@@ -347,6 +425,63 @@ def _resume_at(before: list[bool], after: list[bool]) -> int:
     """
     changed = [j for j, (b, a) in enumerate(zip(before, after, strict=True)) if b != a]
     return max(0, changed[0] - 1) if changed else len(after)
+
+
+def _fly_fillet(turtle: _Turtle, dist: float, ws: list[float], r: float, dpsi: float,
+                moves: list[tuple] | None, tangent: float) -> None:
+    """The straight to a fillet of ``dpsi`` at ``r`` and the fillet; its waypoint's s.
+
+    ``moves``/``tangent``: the ramped fillet (:func:`core.clothoid.fillet_moves`), None:
+    the plain arc (the same floats as before ramps existed). The waypoint's arc length
+    is the fillet's middle (symmetric: its closest point to the waypoint).
+    """
+    if moves is None:
+        turtle.line(dist - r * math.tan(abs(dpsi) / 2.0))
+        ws.append(turtle.s + r * abs(dpsi) / 2.0)
+        turtle.arc(r, dpsi)
+        return
+    turtle.line(dist - tangent)
+    length = sum(rr * abs(a) for _, rr, a in moves)
+    ws.append(turtle.s + 0.5 * length)
+    # Symmetric: it ends ``tangent`` past the straights' intersection on the leg out
+    # (the pose in closed form: 17 arcs per fillet, 1000-waypoint routes).
+    psi, end = turtle.psi, turtle.psi + sum(a for _, _, a in moves)
+    turtle.x += tangent * (math.cos(psi) + math.cos(end))
+    turtle.y += tangent * (math.sin(psi) + math.sin(end))
+    turtle.psi, turtle.s = end, turtle.s + length
+    turtle.moves.extend(m for m in moves if abs(m[2]) * m[1] > _TINY)   # no empty arc
+
+
+def _fillet(plan: _Plan, straight_in: float, leg_out: float, dpsi: float,
+            ramp: float) -> tuple[float, float, list[tuple] | None, float] | None:
+    """(radius, dpsi, ramped moves or None, tangent length) of a fillet, None: none fits.
+
+    Without ramps (``RouteParams.transition`` 0) :func:`_fillet_radius`'s plain arc. With
+    them the ramped fillet at the route's radius if it fits the straights, else the
+    radius it fits at (the tangent length is about ``L / 2 + (r + L^2 / 24 r) tan``,
+    solved for r and checked exactly) down to ``plan.floor``, else the plain arc as
+    without ramps (a curvature step beats a fly-over).
+    """
+    r = _fillet_radius(plan, straight_in, leg_out, dpsi)
+    if ramp <= 0.0 or r is None:
+        return None if r is None else (r, dpsi, None, 0.0)
+    room = min(straight_in, leg_out * (1.0 - 1e-9))
+    moves, tangent = fillet_moves(plan.radius, dpsi, ramp)
+    if tangent <= room:
+        return plan.radius, dpsi, moves, tangent
+    tan_half = math.tan(abs(dpsi) / 2.0)
+    free = room - 0.5 * ramp
+    disc = free * free - tan_half * tan_half * ramp * ramp / 6.0
+    if free > 0.0 and disc >= 0.0:
+        fit = (free + math.sqrt(disc)) / (2.0 * tan_half)
+        for _ in range(4):   # the estimate leaves out the staircase's small terms
+            if fit < plan.floor:
+                break
+            moves, tangent = fillet_moves(fit, dpsi, ramp)
+            if tangent <= room:
+                return fit, dpsi, moves, tangent
+            fit *= 1.0 - 2.0 * (tangent - room) / max(room, _TINY)
+    return None
 
 
 def _fillet_radius(plan: _Plan, straight_in: float, leg_out: float,
@@ -455,10 +590,10 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                  params=route, extension=route.extension_factor * rmin)
     fly_over = list(required) if required else [False] * len(wps)
     level, changed = None, 0
-    for _ in range(len(wps) + 1):
+    for _ in range(2 * len(wps) + 1):
         # Without circles first (they depend on its arc lengths), then with them; each
         # resumes where its inputs first differ from the build it resumes.
-        flags = list(fly_over)
+        flags, plain = list(fly_over), list(plan.plain)
         level = _settled(plan, fly_over, {}, level, changed)
         loops = _climb_loops(plan, level.ws)
         built = _settled(plan, fly_over, loops, level, min(loops)) if loops else level
@@ -480,9 +615,12 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                              if (late := _last_fly_by(fly_over, i)) is not None})
         if not failed:
             break
-        for i in failed:
-            fly_over[i] = True
-        changed = _resume_at(flags, fly_over)
+        for i in failed:   # a ramped turn first becomes a plain one, then a fly-over
+            if route.transition > 0.0 and not plan.plain[i]:
+                plan.plain[i] = True
+            else:
+                fly_over[i] = True
+        changed = min(_resume_at(flags, fly_over), _resume_at(plain, plan.plain))
     path = SegmentPath(float(start[0]), float(start[1]), float(start[3]), turtle.moves,
                        closed=False)
     return RouteGeometry(
