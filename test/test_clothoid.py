@@ -7,10 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from liepc_guidance.core.clothoid import TRANSITION_STEPS, transition_moves, transition_offsets
+from liepc_guidance.core.clothoid import (
+    TRANSITION_STEPS,
+    fillet_moves,
+    transition_moves,
+    transition_offsets,
+)
 from liepc_guidance.core.references import SegmentPath, pattern_path
 from liepc_guidance.tools import scenarios
-from liepc_guidance.tools.bench.quality import fly, loiter_quality
+from liepc_guidance.tools.bench.quality import fly, loiter_quality, quality
 
 R = 500.0
 
@@ -71,3 +76,34 @@ def test_a_tight_race_track_with_bank_lag_holds_its_path():
     mission, result, _ = fly(scenario, best)
     q = loiter_quality(mission, result)
     assert q["xt_max_second_half_m"] <= 20.0
+
+
+@pytest.mark.parametrize("sweep", [0.1, -0.5, 1.6, -2.6])
+@pytest.mark.parametrize("ramp", [0.0, 150.0, 300.0])
+def test_a_fillet_ends_on_the_leg_out_at_its_tangent_length(sweep, ramp):
+    # Route fillets (core/route_geometry.py): from (0, 0) heading +x, the straights meet at
+    # (T, 0); a symmetric fillet ends T along the leg out, on its course.
+    moves, tangent = fillet_moves(R, sweep, ramp)
+    path = SegmentPath(0.0, 0.0, 0.0, [m for m in moves if abs(m[2]) > 0.0], closed=False)
+    end = path.pose(path.length)
+    assert end.psi == pytest.approx(sweep, abs=1e-12)
+    assert (end.x, end.y) == pytest.approx(
+        (tangent * (1.0 + math.cos(sweep)), tangent * math.sin(sweep)), abs=1e-6)
+    kappas = np.array([0.0] + [seg.kappa for seg in path.segments] + [0.0])
+    assert np.all(np.abs(kappas) <= 1.0 / R + 1e-15)   # never tighter than the radius
+    if ramp == 0.0:
+        assert tangent == pytest.approx(R * math.tan(abs(sweep) / 2))
+    else:   # the curvature steps by at most an eighth of the turn's, also at both ends
+        assert np.max(np.abs(np.diff(kappas))) <= 1.0 / (TRANSITION_STEPS * R) + 1e-12
+        # a turn too short for two ramps and an arc keeps the ramps' curvature rate
+        rate = (1.0 / R) / ramp
+        assert np.max(np.abs(np.diff(kappas)) / (ramp / TRANSITION_STEPS)) <= rate * (1 + 1e-9)
+
+
+def test_a_route_with_bank_lag_holds_the_leg_after_each_turn():
+    # route_sharp_wind (8 + 6 m/s wind, 0.5 s lag) on reference: route: the fillets'
+    # curvature steps swung 49.2 m beyond the next leg; ramped fillets 5.2 m (GUIDANCE.md).
+    route = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_route")
+    q = quality(scenarios.select(["route_sharp_wind"])[0], route)
+    assert q["waypoints_reached"] == q["waypoints_total"]
+    assert q["overshoot_max_m"] <= 10.0

@@ -341,3 +341,75 @@ def test_a_replan_in_wind_is_built_elsewhere_while_the_old_route_flies():
     ref.install_replan(requests[0].build())
     assert ref.replans == 1
     assert ref.geometry.radius == pytest.approx(radius * (160.0 / 150.0) ** 2)
+
+
+RAMP = 4.0 * 0.5 * V   # the guidance's ramp: ramp_lag_factor * tau * V, 0.5 s lag
+
+
+def _curvature_steps(geometry) -> np.ndarray:
+    kappas = np.array([0.0] + [seg.kappa for seg in geometry.path.segments] + [0.0])
+    return np.abs(np.diff(kappas))
+
+
+def test_ramped_fillets_step_the_curvature_by_an_eighth_and_keep_the_waypoints():
+    # route_sharp (turns of 90-149 deg) from a start heading at its first waypoint.
+    from liepc_guidance.tools.scenarios import SHARP_ROUTE
+    wps = np.array(SHARP_ROUTE, dtype=float)
+    plain = route_for(wps)
+    ramped = route_for(wps, route=RouteParams(transition=RAMP))
+    assert ramped.geometry.fly_over == plain.geometry.fly_over
+    radius = ramped.geometry.radius
+    # Without ramps every fillet steps 0 <-> 1/R; with them by 1/(8 R) at most.
+    assert _curvature_steps(plain.geometry).max() == pytest.approx(1.0 / radius)
+    assert _curvature_steps(ramped.geometry).max() <= 1.0 / (8.0 * radius) + 1e-12
+    check_geometry(ramped, step=5.0)
+    # Each waypoint's arc length is still the route's closest point to it, about the
+    # clothoid shift L^2 / 24 R / cos(half turn) farther than the plain fillet's.
+    for ref in (plain, ramped):
+        for w, s in zip(wps[:-1, :2], ref.geometry.waypoint_s[:-1], strict=True):
+            grid = np.arange(s - 300.0, s + 300.0, 1.0)
+            poses = [ref.geometry.path.pose(float(x)) for x in grid]
+            d = [math.dist(w, (q.x, q.y)) for q in poses]
+            assert abs(grid[int(np.argmin(d))] - s) <= 1.0
+    assert switch_failures(ramped.geometry, wps, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0,
+                           tuple(ramped.geometry.fly_over)) == []
+
+
+def test_a_turn_onto_the_first_waypoint_is_ramped_in_and_out():
+    wps = np.array([[0.0, 4000.0, 0.0], [0.0, 8000.0, 0.0]])   # 90 deg left off the nose
+    ref = route_for(wps, route=RouteParams(transition=RAMP))
+    assert _curvature_steps(ref.geometry).max() <= 1.0 / (8.0 * ref.geometry.radius) + 1e-12
+    # the turn done (17 arcs: ramp, arc, ramp), the straight heads at the waypoint
+    segments = ref.geometry.path.segments
+    assert all(seg.kappa > 0 for seg in segments[:17])
+    seg = segments[17]
+    assert seg.kappa == 0.0 and seg.psi0 == pytest.approx(ref.geometry.approach[0])
+    assert math.atan2(4000.0 - seg.y0, -seg.x0) == pytest.approx(seg.psi0, abs=1e-9)
+
+
+def test_a_ramp_that_does_not_fit_falls_back_to_the_plain_turns():
+    # waypoints_three in a 10 m/s wind: the turn onto the first waypoint and its widened
+    # fillet leave no straight between them; ramps there would fly the waypoint over.
+    wps = THREE
+    plain = route_for(wps, wind_speed=10.0)
+    ramped = route_for(wps, wind_speed=10.0, route=RouteParams(transition=RAMP))
+    assert ramped.geometry.fly_over == plain.geometry.fly_over == [False, False, True]
+    n = 4   # the plain S-turn onto waypoint 0: its moves are kept as they were
+    assert [(s.length, s.kappa) for s in ramped.geometry.path.segments[:n]] == \
+        [(s.length, s.kappa) for s in plain.geometry.path.segments[:n]]
+    assert ramped.geometry.unserved == []
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          derandomize=True, database=None)
+@given(waypoint_lists, st.floats(-math.pi, math.pi))
+def test_any_ramped_route_is_flyable_and_every_waypoint_is_switched(points, heading):
+    wps = np.array(points)
+    ref = route_for(wps, start=(0.0, 0.0, 0.0, heading), route=RouteParams(transition=RAMP))
+    check_geometry(ref, step=5.0)
+    failed = switch_failures(ref.geometry, wps, np.zeros(3), RMIN, SwitchParams(), 5.0, 0.0,
+                             tuple(ref.geometry.fly_over))
+    assert failed == [] and ref.geometry.unserved == []
+    # never more fly-overs than the plain route
+    plain = route_for(wps, start=(0.0, 0.0, 0.0, heading))
+    assert sum(ref.geometry.fly_over) <= sum(plain.geometry.fly_over)

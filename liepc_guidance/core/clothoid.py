@@ -76,8 +76,12 @@ def fillet_moves(radius: float, sweep: float, transition: float) -> tuple[list[t
     half = abs(sweep) / 2.0
     if transition <= 0.0:
         return [("arc", radius, sweep)], radius * math.tan(half)
-    if transition > radius * abs(sweep):
+    if transition < radius * abs(sweep):
+        moves = turn_moves(radius, sweep, transition)
+    else:   # no arc between the ramps (turn_moves' would be empty, its sign rounding's)
         length = math.sqrt(abs(sweep) * radius * transition)
         radius, transition = radius * transition / length, length
+        ramp = transition_moves(radius, transition, 1.0 if sweep > 0 else -1.0)
+        moves = ramp + ramp[::-1]
     along, across, _ = transition_offsets(radius, transition)
-    return turn_moves(radius, sweep, transition), along + across * math.tan(half)
+    return moves, along + across * math.tan(half)
