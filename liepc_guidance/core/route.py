@@ -113,6 +113,8 @@ class RouteRequest:
     required: tuple[bool, ...]
     first: int = 0
     """The mission index of ``waypoints[0]`` (the switcher's active waypoint)."""
+    start_kappa: float = 0.0
+    """Curvature at the start, 1/m (a replan's: the replaced route's there)."""
 
     def build(self) -> RouteGeometry:
         """The route geometry (:func:`~liepc_guidance.core.route_geometry.build_route`).
@@ -122,7 +124,8 @@ class RouteRequest:
         """
         geometry = build_route(self.start, self.waypoints, self.params, self.switch,
                                origin=self.origin, route=self.route,
-                               wind_speed=self.wind_speed, required=self.required)
+                               wind_speed=self.wind_speed, required=self.required,
+                               start_kappa=self.start_kappa)
         if geometry.unserved:
             raise UnservableRouteError(self.first + geometry.unserved[0], unserved_reason(
                 geometry, self.waypoints, self.switch, geometry.unserved[0]))
@@ -238,7 +241,8 @@ class RouteReference:
         s = self._s_near
         p = self.geometry.path.pose(s)
         start = np.array([p.x, p.y, self.geometry.profile.at(s)[0], p.psi])
-        request = _request(start, switcher, params, self.route, wind)
+        request = replace(_request(start, switcher, params, self.route, wind),
+                          start_kappa=p.kappa)
         self._planned_wind = wind
         if self.builder is not None:   # built elsewhere; the current route flies meanwhile
             self.builder(request)

@@ -14,7 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liepc_guidance.core.clothoid import fillet_moves, transition_offsets, turn_moves
+from liepc_guidance.core.clothoid import (
+    fillet_moves,
+    transition_moves,
+    transition_offsets,
+    turn_moves,
+)
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
     SegmentPath,
@@ -204,11 +209,12 @@ class _Turtle:
             else:
                 self.arc(radius, sweep)
 
-    def turn_toward(self, tx: float, ty: float, radius: float, ramp: float = 0.0) -> None:
+    def turn_toward(self, tx: float, ty: float, radius: float, ramp: float = 0.0,
+                    ramp_in: bool = True) -> None:
         """Turn at ``radius`` until heading straight at (tx, ty) (no-op if already).
 
-        ``ramp`` > 0: ramped in and out over ``ramp`` m (:meth:`_ramped_toward`) where the
-        turn is long enough for both ramps, else the plain arc.
+        ``ramp`` > 0: ramped in (unless not ``ramp_in``) and out over ``ramp`` m
+        (:meth:`_ramped_toward`) where the turn is long enough, else the plain arc.
         """
         dx, dy = tx - self.x, ty - self.y
         if math.hypot(dx, dy) <= _TINY:
@@ -224,7 +230,7 @@ class _Turtle:
             side = -side  # inside this turn circle: the other circle contains it not
             cx = self.x - side * radius * math.sin(self.psi)
             cy = self.y + side * radius * math.cos(self.psi)
-        if ramp > 0.0 and self._ramped_toward(tx, ty, radius, side, ramp):
+        if ramp > 0.0 and self._ramped_toward(tx, ty, radius, side, ramp, ramp_in):
             return
         dc = math.hypot(tx - cx, ty - cy)
         theta = math.atan2(ty - cy, tx - cx) + side * math.asin(min(1.0, radius / dc))
@@ -234,27 +240,36 @@ class _Turtle:
         self.arc(radius, side * sweep)
 
     def _ramped_toward(self, tx: float, ty: float, radius: float, side: float,
-                       ramp: float) -> bool:
+                       ramp: float, ramp_in: bool) -> bool:
         """:meth:`turn_toward` as ramp in, arc, ramp out (``core.clothoid.turn_moves``).
 
         The ramp in puts the circle's centre at (along, side across) from the pose
         (``transition_offsets``); the ramp out, its mirror, ends on a line ``across``
         from the centre, ``along`` past its foot: the line to the target is the tangent
-        to the circle of radius ``across``. False (nothing flown) when the turn is
-        shorter than its two ramps or the target is too close for the ramp out.
+        to the circle of radius ``across``. Without ``ramp_in`` (a replan starts on a
+        curve of the route it replaces: a ramp from straight flight there would turn
+        late, 554 m beyond f16_route's first leg on JSBSim) the arc starts at once,
+        ramped out only. False (nothing flown) when the turn is shorter than its ramps
+        or the target is too close for the ramp out.
         """
         along, across, turn = transition_offsets(radius, ramp)
         c, s = math.cos(self.psi), math.sin(self.psi)
-        cx = self.x + along * c - side * across * s
-        cy = self.y + along * s + side * across * c
+        ahead, off = (along, across) if ramp_in else (0.0, radius)
+        cx = self.x + ahead * c - side * off * s
+        cy = self.y + ahead * s + side * off * c
         dc = math.hypot(tx - cx, ty - cy)
         if dc <= across * (1 + 1e-9) or math.sqrt(dc * dc - across * across) <= along:
             return False
         theta = math.atan2(ty - cy, tx - cx) + side * math.asin(across / dc)
         sweep = ((theta - self.psi) * side) % TWO_PI
-        if sweep < 2.0 * turn or sweep > TWO_PI - 1e-9:
+        ramps = 2.0 if ramp_in else 1.0
+        if sweep < ramps * turn or sweep > TWO_PI - 1e-9:
             return False
-        self.arcs(turn_moves(radius, side * sweep, ramp))
+        if ramp_in:
+            self.arcs(turn_moves(radius, side * sweep, ramp))
+        else:
+            out = transition_moves(radius, ramp, side)[::-1]
+            self.arcs([("arc", radius, side * (sweep - turn))] + out)
         return True
 
     def loop(self, radius: float, turns: int, side: float) -> None:
@@ -275,6 +290,7 @@ class _Plan:
     speed: float
     params: RouteParams
     extension: float
+    ramp_in: bool = True  # the turn from the start pose ramps in (it is flown straight)
     plain: list[bool] = field(default_factory=list)
     """Waypoints turned without curvature ramps (their ramped fillet failed the check)."""
 
@@ -354,7 +370,8 @@ def _to_waypoint(turtle: _Turtle, plan: _Plan, i: int, nxt: list[float] | None,
     for scale in (1.0, 0.5, 0.25, 0.0) if ramp > 0.0 else (0.0,):
         turtle.x, turtle.y, turtle.psi, turtle.s = mark[:4]
         del turtle.moves[mark[4]:]
-        turtle.turn_toward(w[0], w[1], plan.radius, scale * ramp)
+        turtle.turn_toward(w[0], w[1], plan.radius, scale * ramp,
+                           ramp_in=plan.ramp_in or bool(turtle.moves))
         turtle.approach = turtle.psi
         dpsi = 0.0
         if nxt is not None:
@@ -562,7 +579,8 @@ def _last_fly_by(fly_over: list[bool], index: int) -> int | None:
 def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                 switch: SwitchParams, origin: np.ndarray | None = None,
                 route: RouteParams | None = None, wind_speed: float = 0.0,
-                required: tuple[bool, ...] | None = None) -> RouteGeometry:
+                required: tuple[bool, ...] | None = None,
+                start_kappa: float = 0.0) -> RouteGeometry:
     """Build the route from ``start`` = [x, y, z, psi] through ``waypoints`` (k x 3).
 
     ``origin`` is the point the switcher measures the first leg from (default: the
@@ -573,7 +591,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     the route passed); those that fail the switch check even then are listed in
     ``RouteGeometry.unserved``.
     ``required`` marks the mission's fly-over waypoints (flown over, switched only within
-    the acceptance radius).
+    the acceptance radius). ``start_kappa`` (1/m): the curvature flown at the start; not
+    0 (a replan on a curve), the first turn is not ramped in (``RouteParams.transition``).
     """
     route = route or RouteParams()
     start = np.asarray(start, dtype=float)
@@ -587,7 +606,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     radius = route.radius_factor * ground
     plan = _Plan(start=start, waypoints=wps, radius=radius, floor=ground,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
-                 params=route, extension=route.extension_factor * rmin)
+                 params=route, extension=route.extension_factor * rmin,
+                 ramp_in=start_kappa == 0.0)
     fly_over = list(required) if required else [False] * len(wps)
     level, changed = None, 0
     for _ in range(2 * len(wps) + 1):
