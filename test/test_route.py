@@ -413,3 +413,20 @@ def test_any_ramped_route_is_flyable_and_every_waypoint_is_switched(points, head
     # never more fly-overs than the plain route
     plain = route_for(wps, start=(0.0, 0.0, 0.0, heading))
     assert sum(ref.geometry.fly_over) <= sum(plain.geometry.fly_over)
+
+
+def test_a_replan_on_a_curve_turns_at_once_and_ramps_out_only():
+    # A replan starts on the replaced route's curve (RouteRequest.start_kappa): ramping in
+    # from straight flight there turned late (f16_route on JSBSim: 554 m beyond its leg).
+    wps = np.array([[0.0, 4000.0, 0.0], [0.0, 8000.0, 0.0]])
+    ramped = build_route(np.zeros(4), wps, PARAMS, SwitchParams(),
+                         route=RouteParams(transition=RAMP), start_kappa=0.5 / RMIN)
+    segments = ramped.path.segments
+    radius = ramped.radius
+    assert segments[0].kappa == pytest.approx(1.0 / radius)   # no ramp in
+    turn = next(i for i, seg in enumerate(segments) if seg.kappa == 0.0)
+    assert turn == 1 + 8   # the arc, then the eight arcs of the ramp out
+    steps = np.abs(np.diff([seg.kappa for seg in segments[:turn + 1]]))
+    assert steps.max() <= 1.0 / (8.0 * radius) + 1e-12
+    seg = segments[turn]
+    assert math.atan2(4000.0 - seg.y0, -seg.x0) == pytest.approx(seg.psi0, abs=1e-9)
