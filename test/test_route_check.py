@@ -9,7 +9,7 @@ from route_check_reference import dense_walk_failures, margin_failures_by_window
 
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.route_check import switch_failures
-from liepc_guidance.core.route_geometry import build_route
+from liepc_guidance.core.route_geometry import RouteParams, build_route
 from liepc_guidance.core.route_samples import margin_failures
 from liepc_guidance.core.switching import SwitchParams, switch_distance, switch_distances
 
@@ -119,3 +119,13 @@ def test_a_thousand_waypoint_route_is_built_in_under_3_s_of_cpu():
     print(f"1000 waypoints: route built in {took:.2f} s of CPU, {sum(geometry.fly_over)} "
           f"flown over, unserved {geometry.unserved}")
     assert geometry.unserved == [] and took < 3.0
+    # With curvature ramps at every fillet (0.5 s lag at 150 m/s: 300 m; 5x the segments)
+    # 0.80-0.82 s against 0.23 s without, in one process (load 3.7; docs/GUIDANCE.md).
+    begin = time.process_time()
+    ramped = build_route(np.array([0.0, 0.0, 500.0, 0.0]), wps, PARAMS, SwitchParams(),
+                         route=RouteParams(transition=300.0))
+    took = time.process_time() - begin
+    print(f"1000 waypoints, ramped fillets: {took:.2f} s of CPU, {sum(ramped.fly_over)} "
+          f"flown over, unserved {ramped.unserved}")
+    assert ramped.unserved == [] and sum(ramped.fly_over) <= sum(geometry.fly_over)
+    assert took < 5.0
