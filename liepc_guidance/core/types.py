@@ -116,8 +116,9 @@ class FlyableParams:
         max_fly_by_turn: largest course change flown by, rad (US RNAV criteria: 120 deg);
             larger turns are flown over (with ``turn_planning``).
         ramp_lag_factor: with a known roll time constant tau, race-track and figure-8
-            junctions become curvature ramps flown in ``ramp_lag_factor * tau`` seconds
-            (``core.clothoid``); 0 = the nominal patterns' curvature steps.
+            junctions and the fillets of ``reference: route`` legs
+            (``RouteParams.transition``) become curvature ramps flown in
+            ``ramp_lag_factor * tau`` seconds (``core.clothoid``); 0 = curvature steps.
         join_radius_factor: loiter entries (path phase) follow a Dubins join planned at
             this many ground turn radii (R_min in the estimated wind, with turn planning;
             a bank margin for the law's corrections; 1.1: from the centre of a 1.24 R_min

@@ -151,8 +151,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "flown by and fly planned Dubins turn-arounds after fly-over waypoints"),
     ParamSpec("max_fly_by_turn_deg", 120.0, "largest course change flown by, deg (larger: "
               "fly-over, with turn_planning)", (1.0, 180.0)),
-    ParamSpec("ramp_lag_factor", 4.0, "race-track / figure-8 junctions as curvature ramps "
-              "flown in this many bank_lag (0 = curvature steps)", (0.0, 100.0)),
+    ParamSpec("ramp_lag_factor", 4.0, "race-track / figure-8 junctions and route fillets as "
+              "curvature ramps flown in this many bank_lag (0 = curvature steps)", (0.0, 100.0)),
     ParamSpec("online_lag", False, "estimate the roll time constant online from the odometry "
               "(prior: bank_lag) for the bank estimate and the lag lead"),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
