@@ -20,6 +20,7 @@ import hashlib
 import json
 import math
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -133,6 +134,50 @@ def test_a_resumed_pass_builds_what_a_whole_pass_builds(name, monkeypatch):
     whole, resumed = built_without_resuming(case, monkeypatch), built(case)
     for key, value in resumed.items():
         assert np.array_equal(value, whole[key]), f"{name}: {key} differs"
+
+
+@pytest.mark.parametrize("name", [f"small{seed}" for seed in range(0, SMALL, 3)])
+def test_a_resumed_ramped_pass_builds_what_a_whole_pass_builds(name, monkeypatch):
+    """The same with curvature ramps (0.5 s at the case's speed): the plain-turn flags.
+
+    A ramped fillet that fails the check is rebuilt plain before it is flown over; the
+    resume must see those flags change as it sees the fly-over ones.
+    """
+    case = dict(cases()[name])
+    case["route"] = replace(case["route"], transition=2.0 * case["params"].speed)
+    whole, resumed = built_without_resuming(case, monkeypatch), built(case)
+    for key, value in resumed.items():
+        assert np.array_equal(value, whole[key]), f"{name}: {key} differs"
+
+
+def _fly_over_counts(seeds) -> tuple[int, int]:
+    """(routes with more, with fewer fly-overs) ramped (0.5 s) than plain; none refused."""
+    more = fewer = 0
+    for name in (f"small{seed}" for seed in seeds):
+        case = cases()[name]
+        kwargs = {"wind_speed": case["wind_speed"], "required": case["required"]}
+        plain = build_route(case["start"], case["waypoints"], case["params"], case["switch"],
+                            route=case["route"], **kwargs)
+        ramped = build_route(case["start"], case["waypoints"], case["params"], case["switch"],
+                             route=replace(case["route"], transition=2.0 * case["params"].speed),
+                             **kwargs)
+        assert len(ramped.unserved) <= len(plain.unserved), name
+        more += sum(ramped.fly_over) > sum(plain.fly_over)
+        fewer += sum(ramped.fly_over) < sum(plain.fly_over)
+    return more, fewer
+
+
+def test_ramped_routes_serve_every_waypoint_the_plain_ones_serve():
+    """Curvature ramps never refuse a route the plain turns serve (every 8th case)."""
+    more, fewer = _fly_over_counts(range(0, SMALL, 8))
+    assert more <= fewer
+
+
+@pytest.mark.slow
+def test_ramped_routes_fly_over_no_more_than_the_plain_ones_overall():
+    """All small cases: 5 routes with more fly-overs, 10 with fewer (docs/GUIDANCE.md)."""
+    more, fewer = _fly_over_counts(range(SMALL))
+    assert more <= fewer
 
 
 @pytest.fixture(scope="module")
