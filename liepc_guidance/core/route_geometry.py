@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import bisect
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from liepc_guidance.core.clothoid import fillet_moves
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
     SegmentPath,
@@ -21,11 +22,10 @@ from liepc_guidance.core.references import (
 )
 from liepc_guidance.core.route_check import switch_failures
 from liepc_guidance.core.route_samples import Trial, table_of_moves
+from liepc_guidance.core.route_turtle import TINY as _TINY
+from liepc_guidance.core.route_turtle import TWO_PI, Turtle
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.core.turnaround import TurnGeometry, plan_turn
-
-TWO_PI = 2.0 * math.pi
-_TINY = 1e-6  # m or rad: below this a move is dropped
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,11 @@ class RouteParams:
             projection, in R_min.
         replan_wind: rebuild the rest of the route when the wind estimate exceeds the
             wind its turns were planned for by this much, m/s.
+        transition: length of the curvature ramps (clothoid staircases,
+            ``core.clothoid``) into and out of every fillet, m: a lagging bank follows a
+            ramp where it swings out of a curvature step (issue 13). 0 = the fillets'
+            curvature steps (the route of an aircraft that rolls at once); the guidance
+            sets ``FlyableParams.ramp_lag_factor * tau * V``.
     """
 
     radius_factor: float = 1.1
@@ -60,6 +65,7 @@ class RouteParams:
     window_back: float = 0.5
     window_ahead: float = 3.0
     replan_wind: float = 3.0
+    transition: float = 0.0
 
     def __post_init__(self) -> None:
         """Reject values that cannot give a flyable route."""
@@ -72,7 +78,7 @@ class RouteParams:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        for name in ("lead", "lag", "switch_margin", "window_back"):
+        for name in ("lead", "lag", "switch_margin", "window_back", "transition"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -149,72 +155,6 @@ class RouteGeometry:
     """Segment arrays for vectorised sampling (filled on first use)."""
 
 
-class _Turtle:
-    """Turtle that records SegmentPath moves and tracks its pose and arc length."""
-
-    def __init__(self, x: float, y: float, psi: float) -> None:
-        self.x, self.y, self.psi = x, y, psi
-        self.s = 0.0
-        self.moves: list[tuple] = []
-
-    def _go(self, length: float, kappa: float) -> None:
-        # Segment(x, y, psi, length, kappa).pose(length), inlined (6000 moves per build).
-        x, y, psi = self.x, self.y, self.psi
-        if kappa == 0.0:
-            self.x, self.y = x + length * math.cos(psi), y + length * math.sin(psi)
-        else:
-            end = psi + kappa * length
-            self.x = x + (math.sin(end) - math.sin(psi)) / kappa
-            self.y = y - (math.cos(end) - math.cos(psi)) / kappa
-            self.psi = end
-        self.s += length
-
-    def line(self, length: float) -> None:
-        if length > _TINY:
-            self.moves.append(("line", length))
-            self._go(length, 0.0)
-
-    def arc(self, radius: float, sweep: float) -> None:
-        """Arc of signed ``sweep`` (left positive), split into pieces of at most pi/2.
-
-        Pieces keep every segment's sweep below 2 pi, which ``Segment.nearest`` needs.
-        """
-        if abs(sweep) * radius <= _TINY:
-            return
-        pieces = max(1, math.ceil(abs(sweep) / (math.pi / 2) - 1e-9))
-        for _ in range(pieces):
-            self.moves.append(("arc", radius, sweep / pieces))
-            self._go(radius * abs(sweep) / pieces, math.copysign(1.0 / radius, sweep))
-
-    def turn_toward(self, tx: float, ty: float, radius: float) -> None:
-        """Turn at ``radius`` until heading straight at (tx, ty) (no-op if already)."""
-        dx, dy = tx - self.x, ty - self.y
-        if math.hypot(dx, dy) <= _TINY:
-            return
-        cross = math.cos(self.psi) * dy - math.sin(self.psi) * dx
-        if abs(cross) <= 1e-9 * math.hypot(dx, dy) and \
-                math.cos(self.psi) * dx + math.sin(self.psi) * dy > 0:
-            return  # already heading at the target
-        side = 1.0 if cross > 0 else -1.0
-        cx = self.x - side * radius * math.sin(self.psi)
-        cy = self.y + side * radius * math.cos(self.psi)
-        if math.hypot(tx - cx, ty - cy) <= radius * (1 + 1e-9):
-            side = -side  # inside this turn circle: the other circle contains it not
-            cx = self.x - side * radius * math.sin(self.psi)
-            cy = self.y + side * radius * math.cos(self.psi)
-        dc = math.hypot(tx - cx, ty - cy)
-        theta = math.atan2(ty - cy, tx - cx) + side * math.asin(min(1.0, radius / dc))
-        sweep = ((theta - self.psi) * side) % TWO_PI
-        if sweep > TWO_PI - 1e-9:
-            sweep = 0.0
-        self.arc(radius, side * sweep)
-
-    def loop(self, radius: float, turns: int, side: float) -> None:
-        """``turns`` full circles of ``radius`` on ``side`` (+1 left), back to the pose."""
-        for _ in range(turns):
-            self.arc(radius, side * TWO_PI)
-
-
 @dataclass
 class _Plan:
     """Inputs of one route build (everything but the fly-over and loop choices)."""
@@ -227,6 +167,14 @@ class _Plan:
     speed: float
     params: RouteParams
     extension: float
+    ramp_in: bool = True  # the turn from the start pose ramps in (it is flown straight)
+    plain: list[bool] = field(default_factory=list)
+    """Waypoints turned without curvature ramps (their ramped fillet failed the check)."""
+
+    def __post_init__(self) -> None:
+        # Python floats: the same arithmetic, without numpy scalars.
+        self.waypoints_list = self.waypoints.tolist()
+        self.plain = self.plain or [False] * len(self.waypoints)
 
 
 @dataclass
@@ -237,7 +185,7 @@ class _Pass:
     later build with the same choices before i resumes (:func:`_horizontal`).
     """
 
-    turtle: _Turtle
+    turtle: Turtle
     ws: list[float]
     approach: list[float]
     marks: list[tuple[float, float, float, float, int]]
@@ -254,37 +202,25 @@ def _horizontal(plan: _Plan, fly_over: list[bool], loops: dict[int, tuple[int, f
     """
     if resume is None or at == 0:
         x0, y0, _, psi0 = plan.start
-        turtle = _Turtle(float(x0), float(y0), float(psi0))
+        turtle = Turtle(float(x0), float(y0), float(psi0))
         ws, approach, marks = [], [], []
         at = 0
     else:
         x, y, psi, s, count = resume.marks[at]
-        turtle = _Turtle(x, y, psi)
+        turtle = Turtle(x, y, psi)
         turtle.s, turtle.moves = s, resume.turtle.moves[:count]
         ws, approach, marks = resume.ws[:at], resume.approach[:at], resume.marks[:at]
-    wps = plan.waypoints.tolist()   # Python floats: the same arithmetic, without numpy scalars
-    radius = plan.radius
+    wps = plan.waypoints_list
     for i in range(at, len(wps)):
-        w = wps[i]
         marks.append((turtle.x, turtle.y, turtle.psi, turtle.s, len(turtle.moves)))
-        turtle.turn_toward(w[0], w[1], radius)
-        approach.append(turtle.psi)
         nxt = wps[i + 1] if i + 1 < len(wps) else None
-        dpsi = 0.0
-        if nxt is not None:
-            dpsi = wrap_angle(math.atan2(nxt[1] - w[1], nxt[0] - w[0]) - turtle.psi)
-        if i in loops:
-            turns, loop_radius = loops[i]
-            turtle.loop(loop_radius, turns, 1.0 if dpsi >= 0 else -1.0)
-        dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
-        if nxt is not None and not fly_over[i] and abs(dpsi) < math.radians(179.0):
-            r = _fillet_radius(plan, dist, math.hypot(nxt[0] - w[0], nxt[1] - w[1]), dpsi)
-            if r is not None:
-                turtle.line(dist - r * math.tan(abs(dpsi) / 2.0))
-                ws.append(turtle.s + r * abs(dpsi) / 2.0)
-                turtle.arc(r, dpsi)
-                continue
-        fly_over[i] = True  # no fillet (last waypoint, or it does not fit): fly over
+        dist, fillet = _to_waypoint(turtle, plan, i, nxt, loops.get(i), fly_over[i])
+        approach.append(turtle.approach)
+        if fillet is not None:
+            _fly_fillet(turtle, dist, ws, *fillet)
+            continue
+        if not _room_taken(plan, i, nxt, fly_over):
+            fly_over[i] = True  # no fillet (last waypoint, or it does not fit): fly over
         turtle.line(dist)
         ws.append(turtle.s)
         if nxt is not None:
@@ -293,7 +229,59 @@ def _horizontal(plan: _Plan, fly_over: list[bool], loops: dict[int, tuple[int, f
     return _Pass(turtle, ws, approach, marks)
 
 
-def _turn_around(turtle: _Turtle, plan: _Plan, i: int, fly_over: list[bool]) -> None:
+def _to_waypoint(turtle: Turtle, plan: _Plan, i: int, nxt: list[float] | None,
+                 loop: tuple[int, float] | None,
+                 fly_over: bool) -> tuple[float, tuple | None]:
+    """Turn toward waypoint ``i``, fly its climb circles: (distance left, its fillet).
+
+    The fillet is :func:`_fillet`'s (None: flown over). With curvature ramps the turn
+    toward ``w`` and the fillet after it take more room than the plain arcs (about a
+    ramp's length): where the ramped fillet does not fit, the two are built again with
+    half, then a quarter of the ramp, then none (the plain arcs, which fitted before
+    ramps existed; waypoints_three_wind's S-turn onto its first waypoint, issue 13).
+    ``turtle.approach`` is the course of the straight to ``w``. A waypoint in
+    ``plan.plain`` (its ramped fillet failed the switch check) is turned without ramps.
+    """
+    w = plan.waypoints_list[i]
+    ramp = 0.0 if plan.plain[i] else plan.params.transition
+    mark = (turtle.x, turtle.y, turtle.psi, turtle.s, len(turtle.moves))
+    for scale in (1.0, 0.5, 0.25, 0.0) if ramp > 0.0 else (0.0,):
+        turtle.x, turtle.y, turtle.psi, turtle.s = mark[:4]
+        del turtle.moves[mark[4]:]
+        turtle.turn_toward(w[0], w[1], plan.radius, scale * ramp,
+                           ramp_in=plan.ramp_in or bool(turtle.moves))
+        turtle.approach = turtle.psi
+        dpsi = 0.0
+        if nxt is not None:
+            dpsi = wrap_angle(math.atan2(nxt[1] - w[1], nxt[0] - w[0]) - turtle.psi)
+        if loop is not None:
+            turtle.loop(loop[1], loop[0], 1.0 if dpsi >= 0 else -1.0)
+        dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
+        if nxt is None or fly_over or abs(dpsi) >= math.radians(179.0):
+            return dist, None
+        fillet = _fillet(plan, dist, math.hypot(nxt[0] - w[0], nxt[1] - w[1]), dpsi,
+                         scale * ramp)
+        if fillet is not None:
+            return dist, fillet
+    return dist, None
+
+
+def _room_taken(plan: _Plan, i: int, nxt: list[float] | None, fly_over: list[bool]) -> bool:
+    """Whether waypoint ``i``'s fillet may fit once the one before is plain (then it is).
+
+    A ramped fillet ends farther along the leg than a plain one: the next fillet may
+    lack the room it had without ramps. Then the one before is made plain
+    (``plan.plain``) instead of flying ``i`` over; :func:`_settled` rebuilds from there
+    (random routes: 18 of 120 had more fly-overs and 4 more unserved waypoints without).
+    """
+    if (plan.params.transition <= 0.0 or nxt is None or fly_over[i] or i == 0
+            or fly_over[i - 1] or plan.plain[i - 1]):
+        return False
+    plan.plain[i - 1] = True
+    return True
+
+
+def _turn_around(turtle: Turtle, plan: _Plan, i: int, fly_over: list[bool]) -> None:
     """After flying over waypoint ``i``: the planned turn that joins the next leg.
 
     The turnaround planner's least-cost Dubins path (:func:`core.turnaround.plan_turn`,
@@ -331,9 +319,9 @@ def _settled(plan: _Plan, fly_over: list[bool], loops: dict[int, tuple[int, floa
     from there until no flag changes (flags only go to True: at most one pass per flag).
     """
     while True:
-        flags = list(fly_over)
+        flags, plain = list(fly_over), list(plan.plain)
         resume = _horizontal(plan, fly_over, loops, resume, at)
-        at = _resume_at(flags, fly_over)
+        at = min(_resume_at(flags, fly_over), _resume_at(plain, plan.plain))
         if at >= len(fly_over):
             return resume
 
@@ -347,6 +335,63 @@ def _resume_at(before: list[bool], after: list[bool]) -> int:
     """
     changed = [j for j, (b, a) in enumerate(zip(before, after, strict=True)) if b != a]
     return max(0, changed[0] - 1) if changed else len(after)
+
+
+def _fly_fillet(turtle: Turtle, dist: float, ws: list[float], r: float, dpsi: float,
+                moves: list[tuple] | None, tangent: float) -> None:
+    """The straight to a fillet of ``dpsi`` at ``r`` and the fillet; its waypoint's s.
+
+    ``moves``/``tangent``: the ramped fillet (:func:`core.clothoid.fillet_moves`), None:
+    the plain arc (the same floats as before ramps existed). The waypoint's arc length
+    is the fillet's middle (symmetric: its closest point to the waypoint).
+    """
+    if moves is None:
+        turtle.line(dist - r * math.tan(abs(dpsi) / 2.0))
+        ws.append(turtle.s + r * abs(dpsi) / 2.0)
+        turtle.arc(r, dpsi)
+        return
+    turtle.line(dist - tangent)
+    length = sum(rr * abs(a) for _, rr, a in moves)
+    ws.append(turtle.s + 0.5 * length)
+    # Symmetric: it ends ``tangent`` past the straights' intersection on the leg out
+    # (the pose in closed form: 17 arcs per fillet, 1000-waypoint routes).
+    psi, end = turtle.psi, turtle.psi + sum(a for _, _, a in moves)
+    turtle.x += tangent * (math.cos(psi) + math.cos(end))
+    turtle.y += tangent * (math.sin(psi) + math.sin(end))
+    turtle.psi, turtle.s = end, turtle.s + length
+    turtle.moves.extend(m for m in moves if abs(m[2]) * m[1] > _TINY)   # no empty arc
+
+
+def _fillet(plan: _Plan, straight_in: float, leg_out: float, dpsi: float,
+            ramp: float) -> tuple[float, float, list[tuple] | None, float] | None:
+    """(radius, dpsi, ramped moves or None, tangent length) of a fillet, None: none fits.
+
+    Without ramps (``RouteParams.transition`` 0) :func:`_fillet_radius`'s plain arc. With
+    them the ramped fillet at the route's radius if it fits the straights, else the
+    radius it fits at (the tangent length is about ``L / 2 + (r + L^2 / 24 r) tan``,
+    solved for r and checked exactly) down to ``plan.floor``, else the plain arc as
+    without ramps (a curvature step beats a fly-over).
+    """
+    r = _fillet_radius(plan, straight_in, leg_out, dpsi)
+    if ramp <= 0.0 or r is None:
+        return None if r is None else (r, dpsi, None, 0.0)
+    room = min(straight_in, leg_out * (1.0 - 1e-9))
+    moves, tangent = fillet_moves(plan.radius, dpsi, ramp)
+    if tangent <= room:
+        return plan.radius, dpsi, moves, tangent
+    tan_half = math.tan(abs(dpsi) / 2.0)
+    free = room - 0.5 * ramp
+    disc = free * free - tan_half * tan_half * ramp * ramp / 6.0
+    if free > 0.0 and disc >= 0.0:
+        fit = (free + math.sqrt(disc)) / (2.0 * tan_half)
+        for _ in range(4):   # the estimate leaves out the staircase's small terms
+            if fit < plan.floor:
+                break
+            moves, tangent = fillet_moves(fit, dpsi, ramp)
+            if tangent <= room:
+                return fit, dpsi, moves, tangent
+            fit *= 1.0 - 2.0 * (tangent - room) / max(room, _TINY)
+    return None
 
 
 def _fillet_radius(plan: _Plan, straight_in: float, leg_out: float,
@@ -427,7 +472,8 @@ def _last_fly_by(fly_over: list[bool], index: int) -> int | None:
 def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                 switch: SwitchParams, origin: np.ndarray | None = None,
                 route: RouteParams | None = None, wind_speed: float = 0.0,
-                required: tuple[bool, ...] | None = None) -> RouteGeometry:
+                required: tuple[bool, ...] | None = None,
+                start_kappa: float = 0.0) -> RouteGeometry:
     """Build the route from ``start`` = [x, y, z, psi] through ``waypoints`` (k x 3).
 
     ``origin`` is the point the switcher measures the first leg from (default: the
@@ -438,7 +484,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     the route passed); those that fail the switch check even then are listed in
     ``RouteGeometry.unserved``.
     ``required`` marks the mission's fly-over waypoints (flown over, switched only within
-    the acceptance radius).
+    the acceptance radius). ``start_kappa`` (1/m): the curvature flown at the start; not
+    0 (a replan on a curve), the first turn is not ramped in (``RouteParams.transition``).
     """
     route = route or RouteParams()
     start = np.asarray(start, dtype=float)
@@ -452,13 +499,14 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     radius = route.radius_factor * ground
     plan = _Plan(start=start, waypoints=wps, radius=radius, floor=ground,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
-                 params=route, extension=route.extension_factor * rmin)
+                 params=route, extension=route.extension_factor * rmin,
+                 ramp_in=start_kappa == 0.0)
     fly_over = list(required) if required else [False] * len(wps)
     level, changed = None, 0
-    for _ in range(len(wps) + 1):
+    for _ in range(2 * len(wps) + 1):
         # Without circles first (they depend on its arc lengths), then with them; each
         # resumes where its inputs first differ from the build it resumes.
-        flags = list(fly_over)
+        flags, plain = list(fly_over), list(plan.plain)
         level = _settled(plan, fly_over, {}, level, changed)
         loops = _climb_loops(plan, level.ws)
         built = _settled(plan, fly_over, loops, level, min(loops)) if loops else level
@@ -480,13 +528,24 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                              if (late := _last_fly_by(fly_over, i)) is not None})
         if not failed:
             break
-        for i in failed:
-            fly_over[i] = True
-        changed = _resume_at(flags, fly_over)
+        for i in failed:   # a ramped turn first becomes a plain one, then a fly-over
+            if route.transition > 0.0 and not plan.plain[i]:
+                plan.plain[i] = True
+            else:
+                fly_over[i] = True
+        changed = min(_resume_at(flags, fly_over), _resume_at(plain, plan.plain))
     path = SegmentPath(float(start[0]), float(start[1]), float(start[3]), turtle.moves,
                        closed=False)
-    return RouteGeometry(
+    geometry = RouteGeometry(
         path=path, profile=trial.profile, waypoint_s=trial.waypoint_s,
         approach=trial.approach, fly_over=list(fly_over),
         loops=[loops.get(i, (0, 0.0))[0] for i in range(len(wps))], radius=plan.radius,
         min_turn_radius=rmin, route_length=ws[-1], unserved=failures, table=table)
+    if geometry.unserved and route.transition > 0.0:
+        # Ramps never make a route unservable that the plain turns serve (random routes:
+        # 1 of 120 would have been refused, 3 more with more unserved waypoints).
+        plain = build_route(start, wps, params, switch, origin, replace(route, transition=0.0),
+                            wind_speed, required, start_kappa)
+        if len(plain.unserved) < len(geometry.unserved):
+            return plain
+    return geometry
