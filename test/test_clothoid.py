@@ -13,7 +13,10 @@ from liepc_guidance.core.clothoid import (
     transition_moves,
     transition_offsets,
 )
+from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import SegmentPath, pattern_path
+from liepc_guidance.core.route_geometry import RouteParams, build_route
+from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench.quality import fly, loiter_quality, quality
 
@@ -98,6 +101,21 @@ def test_a_fillet_ends_on_the_leg_out_at_its_tangent_length(sweep, ramp):
         # a turn too short for two ramps and an arc keeps the ramps' curvature rate
         rate = (1.0 / R) / ramp
         assert np.max(np.abs(np.diff(kappas)) / (ramp / TRANSITION_STEPS)) <= rate * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("ramp", [0.0, 300.0])
+def test_a_fillet_without_a_turn_is_nothing(ramp):
+    # Collinear waypoints: no turn, so no ramp either (the ramped branch divided by the
+    # turn's ramp length, 0: liepc-bench's kinematic run raised ZeroDivisionError).
+    moves, tangent = fillet_moves(R, 0.0, ramp)
+    assert tangent == 0.0 and all(m[2] == 0.0 for m in moves)
+
+
+def test_a_route_through_collinear_waypoints_with_bank_lag_is_built():
+    wps = np.array([[1000.0, 0.0, 0.0], [2000.0, 0.0, 0.0], [2000.0, 1500.0, 0.0]])
+    geometry = build_route(np.zeros(4), wps, ModelParams(), SwitchParams(),
+                           route=RouteParams(transition=300.0))
+    assert geometry.unserved == [] and geometry.path.length > 3500.0
 
 
 def test_a_route_with_bank_lag_holds_the_leg_after_each_turn():

@@ -74,7 +74,7 @@ def fillet_moves(radius: float, sweep: float, transition: float) -> tuple[list[t
     and peaks below ``1 / radius``: two ramps of ``sqrt(|sweep| radius transition)`` m.
     """
     half = abs(sweep) / 2.0
-    if transition <= 0.0:
+    if transition <= 0.0 or sweep == 0.0:   # no ramp, or no turn (collinear waypoints)
         return [("arc", radius, sweep)], radius * math.tan(half)
     if transition < radius * abs(sweep):
         moves = turn_moves(radius, sweep, transition)
