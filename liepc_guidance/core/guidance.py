@@ -46,7 +46,6 @@ from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import (
     LoiterReference,
     RefSample,
-    wrap_angle,
 )
 from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
 from liepc_guidance.core.route_geometry import RouteParams
@@ -57,6 +56,7 @@ from liepc_guidance.core.turnaround import (
     TurnGeometry,
     fly_over_flags,
     plan_turn,
+    turn_anticipation,
 )
 from liepc_guidance.core.types import (
     LAWS,
@@ -344,10 +344,7 @@ class Guidance:
         side_ref = sw.origin if i == 1 else wps[i - 2]
         anticipation = 0.0
         if after is not None and not sw.fly_over[i]:
-            turn = abs(wrap_angle(math.atan2(after[1] - sw.active[1], after[0] - sw.active[0])
-                                  - math.atan2(sw.active[1] - previous[1],
-                                               sw.active[0] - previous[0])))
-            anticipation = radius * math.tan(min(turn, math.radians(179.0)) / 2.0)
+            anticipation = turn_anticipation(previous, sw.active, after, radius)
         return TurnGeometry(sw.active, previous, side_ref, after, previous, sw.fly_over[i],
                             anticipation)
 

@@ -25,7 +25,7 @@ from liepc_guidance.core.route_samples import Trial, table_of_moves
 from liepc_guidance.core.route_turtle import TINY as _TINY
 from liepc_guidance.core.route_turtle import TWO_PI, Turtle
 from liepc_guidance.core.switching import SwitchParams
-from liepc_guidance.core.turnaround import TurnGeometry, plan_turn
+from liepc_guidance.core.turnaround import TurnGeometry, plan_turn, turn_anticipation
 
 
 @dataclass(frozen=True)
@@ -297,9 +297,7 @@ def _turn_around(turtle: Turtle, plan: _Plan, i: int, fly_over: list[bool]) -> N
     after = wps[i + 2] if i + 2 < len(wps) else None
     anticipation = 0.0
     if after is not None and not fly_over[i + 1]:
-        turn = abs(wrap_angle(math.atan2(after[1] - nxt[1], after[0] - nxt[0])
-                              - math.atan2(nxt[1] - w[1], nxt[0] - w[0])))
-        anticipation = plan.radius * math.tan(min(turn, math.radians(179.0)) / 2.0)
+        anticipation = turn_anticipation(w, nxt, after, plan.radius)
     geo = TurnGeometry(nxt, w, side_ref, after, w, False, anticipation)
     path = plan_turn((turtle.x, turtle.y, turtle.psi), geo, plan.radius)
     for seg in [] if path is None else path.segments:

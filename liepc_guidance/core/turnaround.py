@@ -298,6 +298,18 @@ class TurnGeometry:
     join: bool = True
 
 
+def turn_anticipation(previous: np.ndarray, target: np.ndarray, after: np.ndarray,
+                      radius: float) -> float:
+    """W's turn anticipation when it is flown by (``TurnGeometry.anticipation``), m.
+
+    R_din of the turn at ``target`` between the legs from ``previous`` and to ``after``
+    at turn ``radius`` (m; METHOD.md eq. 39), the turn capped at 179 deg as the switcher
+    caps it. The waypoint legs' plans and the route's turn-arounds both end before it.
+    """
+    turn = abs(wrap_angle(_course(target, after) - _course(previous, target)))
+    return radius * math.tan(min(turn, math.radians(179.0)) / 2.0)
+
+
 def _headings(geo: TurnGeometry) -> list[float]:
     """Arrival headings tried at a flown-over target."""
     out = [TWO_PI * k / HEADING_SAMPLES for k in range(HEADING_SAMPLES)]
