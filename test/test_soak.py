@@ -22,8 +22,8 @@ from liepc_guidance.tools.soak import (
     mission_documents,
     read_rss_kb,
     run_soak,
-    stamp_of,
 )
+from liepc_guidance.tools.soak_observer import SequenceGaps, stamp_of
 
 # A closed loop of four waypoints with a climb and a descent: about 50 s per lap,
 # ending where it started, so that lap after lap flies the same geometry.
@@ -38,6 +38,18 @@ def test_stamp_is_read_from_raw_cdr():
     msg = Vector3Stamped()
     set_stamp(msg.header.stamp, 1234 * 1_000_000_000 + 567)
     assert stamp_of(serialize_message(msg)) == 1234 * 1_000_000_000 + 567
+
+
+def test_the_observer_counts_the_samples_it_missed():
+    gaps = SequenceGaps()
+    for seq in (1, 2, 5):          # before a mission: followed, not counted
+        gaps.take(seq, counting=False)
+    for seq in (6, 9, 10, None):   # 7 and 8 missed; a sample without a number counts nothing
+        gaps.take(seq, counting=True)
+    assert gaps.missed == 2
+    gaps.take(1, counting=True)    # a new writer starts over
+    gaps.take(3, counting=True)
+    assert gaps.missed == 3
 
 
 def test_rss_is_read_from_proc():
@@ -82,8 +94,10 @@ def passing_result() -> SoakResult:
 
 
 @pytest.mark.parametrize("spoil, expected", [
-    (lambda r: setattr(r, "unanswered_odometry", 201), "dropped commands"),
-    (lambda r: setattr(r, "unmatched_commands", 202), "dropped commands"),
+    (lambda r: setattr(r, "unanswered_odometry", 171), "dropped commands"),
+    (lambda r: setattr(r, "unmatched_commands", 21), "dropped commands"),
+    # what the observer missed itself is forgiven, and only that
+    (lambda r: setattr(r, "observer_lost_commands", 120), "dropped commands"),
     (lambda r: r.node_counters["sim_node"].update(lockstep_timeouts="3"), "lockstep_timeouts"),
     (lambda r: r.node_counters["sim_node"].update(commands_unmatched="4"), "commands_unmatched"),
     (lambda r: r.node_counters["guidance_node"].update(commands_published="5"), "answered 5 of 6"),
@@ -97,7 +111,9 @@ def passing_result() -> SoakResult:
 ])
 def test_each_kind_of_failure_is_reported(spoil, expected):
     result = passing_result()
-    result.unanswered_odometry = 150  # a busy observer missing 1.5 % is not a failure
+    # 150 unanswered at a busy observer that missed 140 commands itself: 10 left, within
+    # the tolerance (0.2 % of 10000 steps)
+    result.unanswered_odometry, result.observer_lost_commands = 150, 140
     assert result.problems() == []
     spoil(result)
     problems = result.problems()

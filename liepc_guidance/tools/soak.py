@@ -16,8 +16,10 @@ every odometry and every command (raw CDR, only the stamps are read) and measure
   also matches stamps itself (the two topics reach it in either order, so a stamp is
   judged once a simulated second old); a busy observer can lose messages (the writers
   are reliable keep-last: ``cmd`` keeps 50 samples, so a reader descheduled for more
-  than 50 steps, ~55 ms at 900 steps/s, loses what it had not taken), so its own count
-  only fails the run above ``observer_tolerance`` of the steps;
+  than 50 steps, ~55 ms at 900 steps/s, loses what it had not taken). It counts its own
+  loss from the writers' sequence numbers (:mod:`.soak_observer`): an unanswered
+  odometry is a dropped command only beyond the commands the observer itself missed,
+  and the rest fails the run above ``observer_tolerance`` of the steps;
 * **latency**: the lockstep loop period, i.e. the wall time between successive odometry
   messages at the observer (plant -> guidance -> plant and the plant's step: a slower
   guidance shows here), and, where the observer saw the odometry before the command
@@ -47,11 +49,9 @@ from pathlib import Path
 import yaml
 from tqdm import tqdm
 
-from liepc_guidance import interfaces
 from liepc_guidance.processes import read_rss_kb
 from liepc_guidance.ros.environment import ensure_localhost_discovery
-
-ENDIAN = {0: "big", 1: "little"}
+from liepc_guidance.tools.soak_observer import Observer
 
 
 @dataclass
@@ -98,17 +98,17 @@ class SoakLimits:
         latency_growth: the median loop period of the last bucket may be at most this
             factor times the first one's, plus ``latency_slack_ms``.
         latency_slack_ms: absolute slack added to the latency comparison, ms.
-        observer_tolerance: fraction of the odometry the observer may fail to match (it
-            is a measurement, not the system: see the module docstring).
+        observer_tolerance: fraction of the odometry the observer may fail to match
+            beyond the samples it measured itself missing (see the module docstring).
     """
 
     rss_growth_kb: float = 20_000.0
     latency_growth: float = 3.0
     latency_slack_ms: float = 2.0
-    # 117 of ~9000 steps (1.3 %) lost by the observer in one full-suite run (2026-12-16,
-    # lean nodes on the EventsExecutor, lockstep ~18x) with 0 lockstep timeouts and 0
-    # unmatched commands: the observer's own loss, not a dropped command.
-    observer_tolerance: float = 0.02
+    # The observer's own loss is subtracted (it was 117 and 345 of ~9000 steps in two
+    # full-suite runs, 2026-12-16, with 0 lockstep timeouts and 0 unmatched commands at
+    # the plant); what remains are stamps judged at the edges of a mission.
+    observer_tolerance: float = 0.002
 
 
 @dataclass
@@ -145,6 +145,8 @@ class SoakResult:
     commands_seen: int = 0
     unanswered_odometry: int = 0
     unmatched_commands: int = 0
+    observer_lost_odometry: int = 0
+    observer_lost_commands: int = 0
     buckets: list[Bucket] = field(default_factory=list)
     rss_start_kb: dict[str, int] = field(default_factory=dict)
     rss_end_kb: dict[str, int] = field(default_factory=dict)
@@ -173,11 +175,15 @@ class SoakResult:
             out.append("no mission completed")
         if self.missions_rejected:
             out.append(f"{self.missions_rejected} missions rejected")
-        missed = self.unanswered_odometry + self.unmatched_commands
+        # A command the observer missed leaves its odometry unanswered there; an odometry
+        # it missed leaves its command unmatched.
+        missed = (max(self.unanswered_odometry - self.observer_lost_commands, 0)
+                  + max(self.unmatched_commands - self.observer_lost_odometry, 0))
         if missed > lim.observer_tolerance * max(self.odometry_seen, 1):
             out.append(f"dropped commands seen by the observer: {self.unanswered_odometry} "
                        f"odometry unanswered, {self.unmatched_commands} commands answering "
-                       "no odometry")
+                       f"no odometry, with {self.observer_lost_commands} commands and "
+                       f"{self.observer_lost_odometry} odometry the observer itself missed")
         out += self._counter_problems()
         for node, code in self.exit_codes.items():
             if code != 0:
@@ -229,14 +235,6 @@ class SoakResult:
         return d
 
 
-def stamp_of(raw: bytes) -> int:
-    """header.stamp (ns) of a CDR-serialised message that starts with a std_msgs/Header."""
-    order = ENDIAN.get(raw[1], "little")
-    sec = int.from_bytes(raw[4:8], order, signed=True)
-    nsec = int.from_bytes(raw[8:12], order)
-    return sec * 1_000_000_000 + nsec
-
-
 def mission_documents(path: str):
     """Endless documents of the mission file, each with its own name (so a new id)."""
     with open(path, encoding="utf-8") as fh:
@@ -254,131 +252,6 @@ def summarise(values: list[float]) -> tuple[float, float, float]:
     if not v:
         return math.nan, math.nan, math.nan
     return statistics.median(v), v[min(len(v) - 1, int(0.95 * len(v)))], v[-1]
-
-
-class Observer:
-    """In-process node: sends missions, watches statuses, stamps odometry and commands."""
-
-    def __init__(self, namespace: str) -> None:
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-        from geometry_msgs.msg import Vector3Stamped
-        from nav_msgs.msg import Odometry
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-        from std_msgs.msg import String
-
-        from liepc_guidance.ros.conversions import status_from_msg
-        from liepc_guidance.ros.qos import publisher_qos, subscription_qos
-
-        self._status_from_msg, self._string = status_from_msg, String
-        if not rclpy.ok():
-            rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("liepc_soak_observer", namespace=namespace)
-        self.statuses: list = []
-        self.counters: dict[str, dict[str, str]] = {}
-        self.waiting: dict[int, float] = {}    # odometry stamp -> wall time, not answered yet
-        self.early: set[int] = set()           # command stamps seen before their odometry
-        self.last_stamp = 0
-        self.last_wall: float | None = None
-        self.armed_at: int | None = None       # stamp of the first answered odometry
-        self.odometry = self.commands = self.unanswered = self.unmatched = 0
-        self.periods: list[float] = []         # of the current bucket, ms
-        self.latencies: list[float] = []
-        n, t = self.node, interfaces
-        # A deep queue: the observer must not lose what the nodes exchange when it is
-        # briefly descheduled (three processes share two cores on CI).
-        n.create_subscription(Odometry, t.ODOM.name, self._on_odom,
-                              subscription_qos(t.ODOM, depth=1000), raw=True)
-        n.create_subscription(Vector3Stamped, t.CMD.name, self._on_cmd,
-                              subscription_qos(t.CMD, depth=1000), raw=True)
-        n.create_subscription(DiagnosticStatus, t.MISSION_STATUS.name, self._on_status,
-                              subscription_qos(t.MISSION_STATUS))
-        n.create_subscription(DiagnosticArray, t.DIAGNOSTICS.name, self._on_diagnostics,
-                              subscription_qos(t.DIAGNOSTICS))
-        self.pub = n.create_publisher(String, t.MISSION.name, publisher_qos(t.MISSION))
-        self.prefix = n.get_namespace().rstrip("/")
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(n)
-
-    @property
-    def armed(self) -> bool:
-        """True once a command has answered an odometry (a mission has started)."""
-        return self.armed_at is not None
-
-    def _arm(self, stamp: int) -> None:
-        if self.armed_at is None:
-            self.armed_at = stamp
-
-    def _on_odom(self, raw: bytes) -> None:
-        now = time.monotonic()
-        stamp = stamp_of(raw)
-        self.odometry += 1
-        if stamp > self.last_stamp and self.last_wall is not None and self.armed:
-            self.periods.append((now - self.last_wall) * 1e3)
-        if stamp > self.last_stamp or self.last_wall is None:
-            self.last_stamp, self.last_wall = stamp, now
-        if stamp in self.early:
-            self.early.discard(stamp)
-            self._arm(stamp)
-        else:
-            self.waiting.setdefault(stamp, now)
-
-    def _on_cmd(self, raw: bytes) -> None:
-        now = time.monotonic()
-        stamp = stamp_of(raw)
-        self.commands += 1
-        sent = self.waiting.pop(stamp, None)
-        if sent is not None:
-            self.latencies.append((now - sent) * 1e3)
-            self._arm(stamp)
-        else:
-            self.early.add(stamp)
-
-    def settle(self, margin_ns: int = 1_000_000_000) -> None:
-        """Judge stamps a simulated second older than the newest: unanswered/unmatched.
-
-        Only stamps after the first answered one count (before it the guidance is silent
-        by design, and the observer may have joined after the plant's first message).
-        """
-        old = self.last_stamp - margin_ns
-        start = self.armed_at if self.armed_at is not None else self.last_stamp
-        for stamp in [s for s in self.waiting if s < old]:
-            del self.waiting[stamp]
-            self.unanswered += stamp > start
-        for stamp in [s for s in self.early if s < old]:
-            self.early.discard(stamp)
-            self.unmatched += stamp > start
-
-    def _on_status(self, msg) -> None:
-        if msg.name == "mission":
-            self.statuses.append(self._status_from_msg(msg))
-
-    def _on_diagnostics(self, msg) -> None:
-        for status in msg.status:
-            for node in ("sim_node", "guidance_node"):
-                if status.name == f"{self.prefix}/{node}: counters":
-                    self.counters[node] = {kv.key: kv.value for kv in status.values}
-
-    def publish(self, document: str) -> None:
-        """Publish a mission document (latched)."""
-        self.pub.publish(self._string(data=document))
-
-    def spin(self, seconds: float) -> None:
-        """Process callbacks for up to ``seconds``."""
-        self.executor.spin_once(timeout_sec=seconds)
-
-    def subscribed(self) -> bool:
-        """Both nodes are up: the plant publishes odom, the guidance subscribes mission."""
-        t = interfaces
-        return (self.node.count_publishers(t.ODOM.name) > 0
-                and self.node.count_subscribers(t.MISSION.name) > 0
-                and self.node.count_publishers(t.CMD.name) > 0)
-
-    def close(self) -> None:
-        """Destroy the node (rclpy itself is shut down by the caller)."""
-        self.executor.shutdown()
-        self.node.destroy_node()
 
 
 def _start_nodes(cfg: SoakConfig, namespace: str) -> dict:
@@ -539,6 +412,8 @@ def run_soak(cfg: SoakConfig) -> SoakResult:
     finally:
         result.odometry_seen, result.commands_seen = obs.odometry, obs.commands
         result.unanswered_odometry, result.unmatched_commands = obs.unanswered, obs.unmatched
+        result.observer_lost_odometry = obs.odometry_gaps.missed
+        result.observer_lost_commands = obs.command_gaps.missed
         result.node_counters = obs.counters
         for name, child in children.items():
             result.exit_codes[name] = child.stop()
@@ -588,7 +463,8 @@ def main(argv: list[str] | None = None) -> int:
     first, last = result.latency_start_end()
     print(f"simulated {result.sim_seconds:.0f} s in {result.wall_seconds:.0f} s wall "
           f"({result.speed:.1f}x); missions {result.missions_completed}/{result.missions_sent}"
-          f"; commands {result.commands_seen}, unanswered {result.unanswered_odometry}, "
+          f"; commands {result.commands_seen}, unanswered {result.unanswered_odometry} "
+          f"(observer missed {result.observer_lost_commands}), "
           f"stale events {result.node_counters.get('guidance_node', {}).get('stale_events')}; "
           f"loop period p50 {first:.2f} -> {last:.2f} ms; RSS start {result.rss_start_kb} "
           f"end {result.rss_end_kb} kB")
