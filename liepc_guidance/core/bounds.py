@@ -7,6 +7,14 @@ at most at ``V gamma_max`` (the small-angle plant's ``z' = V gamma``) or ``V sin
 * **Loiter capture**: the pattern can be joined no sooner than along the shortest Dubins
   path at ``R_min`` from the start pose to a point of the pattern with the pattern's
   tangent heading: ``t >= min_s L_Dubins(start, pose(s)) / V``.
+* **Cross-track after capture** (circles): capture is the cross-track error dropping
+  below a threshold for good, so whatever of the approach lies within the threshold is
+  counted after it. A tangential arrival cannot close that band faster than along the
+  tightest arc tangent to the circle at the join point (from inside: the closing rate at
+  gap ``e`` is at most ``sqrt(2 a e)``, ``a = V^2 (1/R_min - 1/R)``, or the aircraft could
+  not stop on the circle; from outside ``a = V^2 (1/R_min + 1/R)``), so the time spent
+  above any gap, and with it ``integral e^2 dt``, is at least that arc's
+  (:func:`capture_tail`).
 * **Climb**: ``t >= (|dz| - r) / climb_rate``, ``r`` the radius within which the waypoint
   counts as reached (3D distance).
 * **Waypoint route**: the waypoints are left when the aircraft enters their switch disk
@@ -89,6 +97,63 @@ def capture_length(start: Pose2, path: SegmentPath, rmin: float,
 def capture_time(start: Pose2, path: SegmentPath, params: ModelParams) -> float:
     """Least time to join a loiter pattern from ``start`` (x, y, psi), s."""
     return capture_length(start, path, params.min_turn_radius)[0] / params.speed
+
+
+@dataclass(frozen=True)
+class CaptureTail:
+    """The least cross-track an arrival on a circle carries into the flight after capture.
+
+    Attributes:
+        integral: least ``integral xt^2 dt`` from the capture instant on, m^2 s.
+        duration: how long the tightest arrival stays within the threshold before it is
+            on the circle, s.
+    """
+
+    integral: float
+    duration: float
+
+    def rms(self, after: float) -> float:
+        """Least cross-track RMS over ``after`` seconds from the capture instant, m."""
+        return math.sqrt(self.integral / after) if after > 0.0 else math.inf
+
+
+def capture_tail(radius: float, rmin: float, speed: float, threshold: float,
+                 inside: bool = True, period: float = 0.0,
+                 steps: int = 4000) -> CaptureTail:
+    """The tightest arrival's cross-track within ``threshold`` of a circle (module doc).
+
+    The arc of radius ``rmin`` tangent to the circle of ``radius`` at the join point, on
+    its inside (internally tangent; ``inside``) or outside, is integrated backwards from
+    the join point until its distance to the circle reaches ``threshold`` (trapezoid
+    rule, ``steps`` pieces). ``period``: the metric's sample interval, s; its first
+    sample below the threshold may come up to one interval after the crossing, so that
+    interval is left out (a bound on the sampled sum, ``sum xt^2 period``). Lengths in
+    m, ``speed`` in m/s.
+    """
+    if not 0.0 < rmin < radius or threshold <= 0.0 or speed <= 0.0:
+        raise ValueError(f"need 0 < rmin < radius, threshold > 0, speed > 0; got rmin "
+                         f"{rmin}, radius {radius}, threshold {threshold}, speed {speed}")
+    # Centre of the arc at distance d from the circle's, on the join point's line.
+    d = radius - rmin if inside else radius + rmin
+
+    def gap(phi: float) -> float:
+        r = math.sqrt(d * d + rmin * rmin + (2.0 if inside else -2.0) * d * rmin
+                      * math.cos(phi))
+        return abs(radius - r)
+
+    lo, hi = 0.0, math.pi   # the angle along the arc at which the gap reaches threshold
+    if gap(hi) < threshold:
+        raise ValueError(f"the arc never leaves a {threshold} m band of the circle")
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if gap(mid) < threshold else (lo, mid)
+    duration = lo * rmin / speed
+    end = max(0.0, lo - period * speed / rmin)   # the arc's angle one period later
+    phis = np.linspace(0.0, end, steps + 1)
+    values = np.array([gap(float(p)) for p in phis]) ** 2
+    dt = end * rmin / speed / steps
+    integral = float(dt * (values.sum() - 0.5 * (values[0] + values[-1])))
+    return CaptureTail(integral, duration)
 
 
 def _disk_states(center: np.ndarray, radius: float, positions: int,

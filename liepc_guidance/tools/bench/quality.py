@@ -6,7 +6,10 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
   20 m until the loiter leg ends (:func:`liepc_guidance.core.metrics.time_to_capture`).
 * *XT RMS / max*: cross-track distance after capture; *point error max*: distance to the
   reference point after capture (LiePC tracks the point; L1 only follows the path, so its
-  point error is not meaningful and shown for completeness).
+  point error is not meaningful and shown for completeness). *XT RMS floor* (circles):
+  the least XT RMS after capture any arrival from that side could have over the same
+  time, the approach within 20 m counting after capture
+  (:func:`liepc_guidance.core.bounds.capture_tail`).
 * *waypoints reached*: :func:`liepc_guidance.core.events.waypoints_reached` of the flight's
   events (the simulator's :meth:`SimResult.waypoints_reached`).
 * *overshoot* at an intermediate waypoint B of a route A -> B -> C: the largest distance by
@@ -46,6 +49,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from tqdm import tqdm
 
+from liepc_guidance.core.bounds import capture_tail
 from liepc_guidance.core.metrics import (
     CAPTURE_THRESHOLD,
     Bounds,
@@ -54,6 +58,8 @@ from liepc_guidance.core.metrics import (
     time_to_capture,
 )
 from liepc_guidance.core.mission import LoiterLeg, Mission, MissionError, WaypointLeg
+from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.references import circle_of
 from liepc_guidance.core.types import GuidanceConfig
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench.plants import DEFAULT_PLANT, flies, plant_for
@@ -142,8 +148,29 @@ def straight_bank_rms(mission: Mission, result: SimResult, min_turn_radius: floa
     return float(np.degrees(np.sqrt(np.mean(result.bank[keep] ** 2))))
 
 
-def loiter_quality(mission: Mission, result: SimResult) -> dict:
-    """Capture and tracking metrics of the first loiter leg (cross-track based)."""
+def _xt_floor(leg: LoiterLeg, at_capture: np.ndarray, params: ModelParams | None,
+              after: float, period: float) -> float | None:
+    """Least XT RMS after capture on a circle leg (None: not a circle, or no params).
+
+    ``after``: from the capture sample to the last, s; ``period``: the sample interval.
+    """
+    circle = circle_of(leg.path())
+    if params is None or circle is None or circle.radius <= params.min_turn_radius:
+        return None
+    inside = math.dist(at_capture[:2].tolist(), circle.center.tolist()) < circle.radius
+    tail = capture_tail(circle.radius, params.min_turn_radius, params.speed,
+                        CAPTURE_THRESHOLD, inside, period)
+    return tail.rms(after + period)   # the mean over the samples: one period each
+
+
+def loiter_quality(mission: Mission, result: SimResult,
+                   params: ModelParams | None = None) -> dict:
+    """Capture and tracking metrics of the first loiter leg (cross-track based).
+
+    With ``params`` (the aircraft's speed and R_min) a circle's ``xt_rms_floor_m`` too:
+    the least XT RMS after capture of an arrival from the side the aircraft came from
+    (``bounds.capture_tail``) over the same time after capture.
+    """
     index = next(i for i, leg in enumerate(mission.legs) if isinstance(leg, LoiterLeg))
     rows = np.flatnonzero((result.leg == index) & np.isfinite(result.cross_track))
     if rows.size == 0:
@@ -159,6 +186,10 @@ def loiter_quality(mission: Mission, result: SimResult) -> dict:
                    point_error_max_m=float(pe[after].max()),
                    point_error_rms_m=float(np.sqrt(np.mean(pe[after] ** 2))),
                    altitude_error_max_m=float(dz[after].max()))
+        floor = _xt_floor(mission.legs[index], result.state[rows[after][0]], params,
+                          float(t[-1] - t[after][0]), float(np.median(np.diff(t))))
+        if floor is not None:
+            out["xt_rms_floor_m"] = floor
     half = t >= 0.5 * (t[0] + t[-1])
     out["xt_rms_second_half_m"] = float(np.sqrt(np.mean(xt[half] ** 2)))
     out["xt_max_second_half_m"] = float(xt[half].max())
@@ -197,7 +228,7 @@ def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLA
         out["airspeed_drop_mps"] = float(max(0.0, params.speed - result.airspeed.min()))
     out["gamma_excess_deg"] = out["max_gamma_deg"] - out["gamma_max_deg"]
     if any(isinstance(leg, LoiterLeg) for leg in mission.legs):
-        out["loiter"] = loiter_quality(mission, result)
+        out["loiter"] = loiter_quality(mission, result, params)
     overshoots = turn_overshoots(mission, result, params.gamma_max)
     if overshoots:
         out["overshoot_max_m"] = max(overshoots)
