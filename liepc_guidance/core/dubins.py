@@ -174,21 +174,64 @@ class RollLimits:
         return math.atan(self.speed * self.speed * kappa / self.gravity)
 
 
+def two_arc_join(start: tuple[float, float, float], goal: tuple[float, float, float],
+                 rho: float, side: float) -> tuple[float, list[tuple]] | None:
+    """An arc of radius ``rho`` from ``start``, then a wider one onto ``goal``: (m, moves).
+
+    Both arcs turn the same way (``side`` +1 left, -1 right); the second is internally
+    tangent to the first (it contains it) and ends at ``goal`` with its heading: the
+    spiral-like arrival of a path-following law (NPFG's on the f16 from the centre of its
+    loiter: 70 deg, then about 40 deg onto a circle flown at 61 deg). None when no wider
+    second arc exists.
+    """
+    x0, y0, p0 = start
+    x1, y1, p1 = goal
+    c1 = (x0 - side * rho * math.sin(p0), y0 + side * rho * math.cos(p0))
+    n = (-side * math.sin(p1), side * math.cos(p1))     # from goal towards the 2nd centre
+    w = (x1 - c1[0], y1 - c1[1])
+    # |goal + r2 n - c1| = r2 - rho (internal tangency), solved for r2.
+    den = 2.0 * (w[0] * n[0] + w[1] * n[1] + rho)
+    if abs(den) < 1e-9:
+        return None
+    r2 = (rho * rho - w[0] ** 2 - w[1] ** 2) / den
+    if not r2 > rho * (1.0 + 1e-6):
+        return None
+    c2 = (x1 + r2 * n[0], y1 + r2 * n[1])
+    dx, dy = c1[0] - c2[0], c1[1] - c2[1]
+    dd = math.hypot(dx, dy)
+    if dd < 1e-9:
+        return None
+    tx, ty = c2[0] + r2 * dx / dd, c2[1] + r2 * dy / dd   # where the arcs touch
+    psi_t = math.atan2(ty - c1[1], tx - c1[0]) + side * math.pi / 2.0
+    s1 = side * _mod2pi(side * (psi_t - p0))
+    s2 = side * _mod2pi(side * (p1 - psi_t))
+    moves = [("arc", rho, s1)] if abs(s1) > 1e-9 else []
+    if abs(s2) > 1e-9:
+        moves.append(("arc", r2, s2))
+    return abs(s1) * rho + abs(s2) * r2, moves
+
+
 def flyable_join(start: tuple[float, float, float], path, rho: float, roll: RollLimits,
-                 samples: int = 360) -> list[tuple]:
+                 samples: int = 360, start_kappa: float = 0.0) -> list[tuple]:
     """The join onto ``path`` (a closed ``SegmentPath``) the airframe flies soonest.
 
-    Every Dubins word to every sampled pattern pose (``samples`` along its length) is
-    costed as its flight time at ``roll.speed`` plus :meth:`RollLimits.roll_time` from
-    wings level to the pattern's curvature there; the cheapest one's moves. Without a
-    bank-rate limit this is the shortest join (the plain Dubins entry).
+    Every Dubins word and both :func:`two_arc_join` arrivals to every sampled pattern
+    pose (``samples`` along its length) are costed as their flight time at ``roll.speed``
+    plus :meth:`RollLimits.roll_time` from ``start_kappa`` (1/m, 0 = wings level) to the
+    pattern's curvature there; the cheapest one's moves. Without a bank-rate limit this
+    is the shortest join (the plain Dubins entry; the two-arc joins are left out).
     """
     best: list[tuple] = []
     best_cost = math.inf
     for i in range(samples):
         p = path.pose(path.length * i / samples)
-        for _, length, moves in dubins_paths(start, (p.x, p.y, p.psi), rho):
-            cost = length / roll.speed + roll.roll_time(moves, 0.0, p.kappa, rho)
+        goal = (p.x, p.y, p.psi)
+        candidates = [(length, moves) for _, length, moves in dubins_paths(start, goal, rho)]
+        if roll.bank_rate_max > 0:
+            candidates += [j for j in (two_arc_join(start, goal, rho, side)
+                                       for side in (1.0, -1.0)) if j is not None]
+        for length, moves in candidates:
+            cost = length / roll.speed + roll.roll_time(moves, start_kappa, p.kappa, rho)
             if cost < best_cost:
                 best, best_cost = moves, cost
     return best

@@ -37,8 +37,8 @@ from liepc_guidance.core.estimation import (
 )
 from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.l1 import L1Law
-from liepc_guidance.core.loiter_entry import join_pose, start_loiter
-from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
+from liepc_guidance.core.loiter_entry import follow_loiter, join_pose, start_loiter
+from liepc_guidance.core.loiter_trim import LoiterTrim
 from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.models import ModelParams, make_model
@@ -561,10 +561,9 @@ class Guidance:
         target = self._target
         pos = state.position
         target.set_wind(self.params.wind)
-        if (self._trim is not None and isinstance(target, LoiterReference)
-                and target.join is None):
-            error = signed_cross_track(target.path, float(pos[0]), float(pos[1]))
-            target.offset = self._trim.update(dt, error)
+        if isinstance(target, LoiterReference):
+            follow_loiter(target, self._trim, state, dt, self._fly, self.params,
+                          self._bank.bank, self._lead, self._ground_turn_radius())
         gain = self._fly.carrot_gain
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         t_law, law_state = self._law_view(t, state)

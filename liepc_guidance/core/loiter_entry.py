@@ -11,12 +11,21 @@ the leg starts. The law flies that led state, so a join planned from the aircraf
 pose has its first curvature step ``V tau`` behind the led state, which then starts off the
 join (the c172x on JSBSim: 25.3 s to capture its loiter from the centre at R_min, 24.2 s
 from the led pose; docs/GUIDANCE.md).
+
+:func:`follow_loiter` runs every step of the leg: once the join's first turn is flown it
+plans the rest of the join again from the led pose (the airframe leaves the plan there:
+its roll-in and its turn at the bank limit are not what the plan assumed; the f16 was
+80 m outside its join after the first arc), and after the join it trims the cross-track
+(``core.loiter_trim``).
 """
 
 from __future__ import annotations
 
+import math
+
 from liepc_guidance.core.dubins import RollLimits
 from liepc_guidance.core.estimation import lead_state
+from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
 from liepc_guidance.core.mission import LoiterLeg
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import LoiterReference, SegmentPath
@@ -71,3 +80,22 @@ def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
     join = ground_turn_radius if fly.turn_planning else params.min_turn_radius
     ref.start(t, pose, join)
     return ref
+
+
+def follow_loiter(ref: LoiterReference, trim: LoiterTrim | None, state: AircraftState,
+                  dt: float, fly: FlyableParams, params: ModelParams, bank: float,
+                  lead: float, ground_turn_radius: float) -> None:
+    """One step of a loiter leg: the join replanned once, then the trim (module doc).
+
+    ``bank``: the estimated bank, rad; ``lead``: the law's lag lead, s;
+    ``ground_turn_radius``: R_min in the estimated wind, m (as :func:`start_loiter`).
+    """
+    x, y = float(state.position[0]), float(state.position[1])
+    if ref.join is not None:
+        if ref.roll is not None and not ref.replanned and ref.first_turn_flown((x, y)):
+            kappa = params.gravity * math.tan(bank) / (params.speed * params.speed)
+            radius = ground_turn_radius if fly.turn_planning else params.min_turn_radius
+            ref.replan_join(join_pose(state, fly, params, bank, lead), radius, kappa)
+        return
+    if trim is not None:
+        ref.offset = trim.update(dt, signed_cross_track(ref.path, x, y))

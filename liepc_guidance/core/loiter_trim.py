@@ -38,6 +38,9 @@ class LoiterTrim:
         lowpass: time constant of the error in the proportional share, s.
         band: the error is integrated only while it is within this band, m (after
             capture; a join's or a gust's large error must not wind the trim up).
+        arm: the trim starts once the error has first come within this, m: an arrival
+            from 20 m out is not pushed on by the proportional share (the f16 from
+            outside: 10 m of shift towards the centre, 21 m of undershoot).
         limit: largest shift, m.
         offset: the current shift of the reference to the left of the path, m.
     """
@@ -47,13 +50,15 @@ class LoiterTrim:
     limit: float = 10.0
     gain: float = 0.0
     lowpass: float = 0.2
+    arm: float = 5.0
     offset: float = 0.0
     integral: float = 0.0
     filtered: float = 0.0
+    armed: bool = False
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
-        for name in ("time", "band", "limit", "gain"):
+        for name in ("time", "band", "limit", "gain", "arm"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"loiter trim {name}={value!r} must be >= 0")
@@ -63,12 +68,17 @@ class LoiterTrim:
     def reset(self) -> None:
         """A new leg: no trim."""
         self.offset = self.integral = self.filtered = 0.0
+        self.armed = False
 
     def update(self, dt: float, error: float) -> float:
         """The new shift after ``dt`` s at lateral ``error`` (m, left positive).
 
-        ``-(1/T) integral e dt - gain * e_lowpassed``, each bounded by ``limit``.
+        ``-(1/T) integral e dt - gain * e_lowpassed``, each bounded by ``limit``; 0
+        until the error has come within ``arm``.
         """
+        self.armed = self.armed or abs(error) < self.arm
+        if not self.armed:
+            return self.offset
         if self.time > 0.0 and dt > 0.0 and abs(error) <= self.band:
             self.integral = min(max(self.integral - error * dt / self.time, -self.limit),
                                 self.limit)

@@ -365,6 +365,7 @@ class LoiterReference:
         self.join_radius_factor = join_radius_factor
         self.roll = roll
         self.join: SegmentPath | None = None  # Dubins join path (path phase only)
+        self.replanned = False  # the join was planned again once its first turn was flown
         self.t0 = 0.0
         self.s0 = 0.0
         self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
@@ -376,6 +377,7 @@ class LoiterReference:
         """Fix the entry phase for a leg starting at ``t0`` from ``pose`` (x, y, psi)."""
         self.t0 = t0
         self.join = None
+        self.replanned = False
         self.join_length = 0.0  # m flown before the pattern itself (Dubins entry)
         if self.entry == "paper":
             self.s0 = 0.0
@@ -392,6 +394,27 @@ class LoiterReference:
             if moves:
                 self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
                 self.join_length = self.join.length
+
+    def first_turn_flown(self, position: tuple[float, float]) -> bool:
+        """Whether the aircraft at ``position`` (x, y) is past the join's first move."""
+        if self.join is None or not self.join.segments:
+            return False
+        return self.join.nearest(position[0], position[1])[0] > self.join.segments[0].length
+
+    def replan_join(self, pose: tuple[float, float, float], min_turn_radius: float,
+                    start_kappa: float) -> None:
+        """Plan the rest of the join again from ``pose`` (path phase with roll limits).
+
+        ``start_kappa``: the curvature the aircraft turns at now, 1/m (the cost of the
+        first bank change starts there). No join left when the new one is empty.
+        """
+        if self.join is None or self.roll is None or self.phase != "path":
+            return
+        rho = self.join_radius_factor * min_turn_radius
+        moves = flyable_join(pose, self.path, rho, self.roll, start_kappa=start_kappa)
+        self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False) if moves \
+            else None
+        self.replanned = True
 
     def dubins_entry(self, pose: tuple[float, float, float],
                      min_turn_radius: float, samples: int = 360) -> tuple[float, float]:
