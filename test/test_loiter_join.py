@@ -18,6 +18,7 @@ from liepc_guidance.core.dubins import (
     dubins_path,
     dubins_paths,
     flyable_join,
+    two_arc_join,
 )
 from liepc_guidance.core.metrics import CAPTURE_THRESHOLD, time_to_capture
 from liepc_guidance.core.references import LoiterReference, SegmentPath, pattern_path
@@ -76,7 +77,44 @@ def test_roll_time_by_hand():
         F16.roll_time(long_line, 0.0, kappa_end, rho))
 
 
-def test_f16_from_the_centre_takes_the_join_without_reversals():
+def test_two_arc_join_ends_on_the_goal_on_a_wider_internally_tangent_arc():
+    rng = np.random.default_rng(5)
+    found = 0
+    for _ in range(200):
+        start = (float(rng.uniform(-2000, 2000)), float(rng.uniform(-2000, 2000)),
+                 float(rng.uniform(-math.pi, math.pi)))
+        goal = (float(rng.uniform(-2000, 2000)), float(rng.uniform(-2000, 2000)),
+                float(rng.uniform(-math.pi, math.pi)))
+        for side in (1.0, -1.0):
+            join = two_arc_join(start, goal, 500.0, side)
+            if join is None:
+                continue
+            found += 1
+            length, moves = join
+            end, flown = end_pose(start, moves)
+            assert (end.x, end.y) == pytest.approx(goal[:2], abs=1e-6)
+            assert math.cos(end.psi - goal[2]) == pytest.approx(1.0, abs=1e-9)
+            assert flown == pytest.approx(length)
+            assert all(m[0] == "arc" and math.copysign(1.0, m[2]) == side for m in moves)
+            wide = moves[-1][1]
+            assert wide > 500.0
+            # internally tangent: the centres are r2 - rho apart
+            c1 = (start[0] - side * 500.0 * math.sin(start[2]),
+                  start[1] + side * 500.0 * math.cos(start[2]))
+            c2 = (goal[0] - side * wide * math.sin(goal[2]),
+                  goal[1] + side * wide * math.cos(goal[2]))
+            assert math.dist(c1, c2) == pytest.approx(wide - 500.0, abs=1e-6)
+            # never shorter than the shortest Dubins path
+            assert length >= min(w[1] for w in dubins_paths(start, goal, 500.0)) - 1e-6
+    assert found > 50
+
+
+def _cost(moves: list[tuple], kappa_end: float) -> float:
+    length = sum(m[1] if m[0] == "line" else abs(m[1] * m[2]) for m in moves)
+    return length / 150.0 + F16.roll_time(moves, 0.0, kappa_end, F16_RHO)
+
+
+def test_f16_from_the_centre_spirals_in_on_the_cheapest_join():
     path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
     ref = LoiterReference(path, 0.0, 150.0)
     s0, _ = ref.dubins_entry((0.0, 0.0, 0.0), F16_RHO)
@@ -85,19 +123,89 @@ def test_f16_from_the_centre_takes_the_join_without_reversals():
     join = flyable_join((0.0, 0.0, 0.0), path, F16_RHO, F16)
     signs = [math.copysign(1, k) for k in banks_of(shortest, F16_RHO) if k]
     assert signs.count(-1) >= 1 and signs.count(1) >= 1   # shortest: RLR, two reversals
-    assert all(k >= 0 for k in banks_of(join, F16_RHO))   # chosen: left and straight only
+    # chosen: the arc at the join radius, then a wider left arc onto the circle (NPFG's
+    # spiral): 70 -> about 40 -> 61 deg of bank, no roll-out to wings level.
+    assert [m[0] for m in join] == ["arc", "arc"]
+    assert all(m[2] > 0 for m in join) and join[0][1] == F16_RHO and join[1][1] > 1500.0
     end, length = end_pose((0.0, 0.0, 0.0), join)
     assert math.hypot(end.x, end.y) == pytest.approx(1500.0, abs=1e-6)
     assert math.cos(end.psi - (math.atan2(end.y, end.x) + math.pi / 2)) == pytest.approx(1.0)
     short_len = end_pose((0.0, 0.0, 0.0), shortest)[1]
-    assert short_len < length < 1.1 * short_len
-    # and it is the cheapest of every word to every sampled pattern pose (brute force).
-    cost = length / 150.0 + F16.roll_time(join, 0.0, 1.0 / 1500.0, F16_RHO)
+    assert short_len < length < 1.2 * short_len
+    # and it is the cheapest of every word and two-arc join to every sampled pattern pose
+    # (brute force, 720 samples against the planner's 360).
+    cost = _cost(join, 1.0 / 1500.0)
     for i in range(0, 720):
         p = path.pose(path.length * i / 720)
-        for _, words_len, moves in dubins_paths((0.0, 0.0, 0.0), (p.x, p.y, p.psi), F16_RHO):
-            other = words_len / 150.0 + F16.roll_time(moves, 0.0, p.kappa, F16_RHO)
-            assert other > cost - 0.05   # 720 samples against the planner's 360
+        goal = (p.x, p.y, p.psi)
+        others = [m for _, _, m in dubins_paths((0.0, 0.0, 0.0), goal, F16_RHO)]
+        others += [j[1] for j in (two_arc_join((0.0, 0.0, 0.0), goal, F16_RHO, side)
+                                  for side in (1.0, -1.0)) if j is not None]
+        for moves in others:
+            assert _cost(moves, p.kappa) > cost - 0.05
+
+
+def test_the_join_is_replanned_once_its_first_turn_is_flown():
+    path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
+    ref = LoiterReference(path, 0.0, 150.0, phase="path", join_radius_factor=1.0, roll=F16)
+    ref.start(0.0, (0.0, 0.0, 0.0), F16_RHO)
+    first = ref.join.segments[0]
+    inside = first.pose(0.5 * first.length)
+    assert not ref.first_turn_flown((inside.x, inside.y))
+    # 100 m outside the plan after its first turn (the f16 on JSBSim was 80 m out).
+    past = ref.join.pose(first.length + 50.0)
+    off = (past.x + 100.0 * math.sin(past.psi), past.y - 100.0 * math.cos(past.psi))
+    assert ref.first_turn_flown(off)
+    old = ref.join
+    ref.replan_join((off[0], off[1], past.psi), F16_RHO, first.kappa)
+    assert ref.replanned and ref.join is not old
+    assert (ref.join.segments[0].x0, ref.join.segments[0].y0) == pytest.approx(off)
+    end = ref.join.pose(ref.join.length)
+    assert math.hypot(end.x, end.y) == pytest.approx(1500.0, abs=1e-6)
+    assert math.cos(end.psi - (math.atan2(end.y, end.x) + math.pi / 2)) == pytest.approx(1.0)
+    # its first bank change starts at the arc's bank: the cheapest from there (brute force
+    # over the planner's own candidates at 720 samples)
+    moves = [("arc", 1 / abs(g.kappa), g.kappa * g.length) if g.kappa else ("line", g.length)
+             for g in ref.join.segments]
+    cost = ref.join.length / 150.0 + F16.roll_time(moves, first.kappa, 1.0 / 1500.0, F16_RHO)
+    pose = (off[0], off[1], past.psi)
+    for i in range(0, 720):
+        p = path.pose(path.length * i / 720)
+        goal = (p.x, p.y, p.psi)
+        others = [(w[1], w[2]) for w in dubins_paths(pose, goal, F16_RHO)]
+        others += [j for j in (two_arc_join(pose, goal, F16_RHO, side) for side in (1, -1))
+                   if j is not None]
+        for length, moves in others:
+            other = length / 150.0 + F16.roll_time(moves, first.kappa, p.kappa, F16_RHO)
+            assert other > cost - 0.05
+
+
+def test_follow_loiter_replans_on_the_f16_stand_in():
+    from liepc_guidance.tools import scenarios
+    from liepc_guidance.tools.bench.quality import fly
+
+    replans = []
+    plain = LoiterReference.replan_join
+
+    def counted(self, *args):
+        replans.append(args)
+        plain(self, *args)
+
+    LoiterReference.replan_join = counted
+    try:
+        scenario = scenarios.select(["f16_loiter"])[0]
+        mission, result, flown = fly(scenario, {c.key: c for c in scenarios.CONTROLLERS}[
+            "liepc_best"], "kinematic")
+    finally:
+        LoiterReference.replan_join = plain
+    assert len(replans) == 1
+    from liepc_guidance.core import bounds
+    xt = np.abs(np.hypot(result.state[:, 0], result.state[:, 1]) - mission.legs[0].radius)
+    capture = time_to_capture(result.t, xt, CAPTURE_THRESHOLD)
+    bound = bounds.capture_time((0.0, 0.0, 0.0), mission.legs[0].path(), flown.params)
+    # 51.3 s against the bound's 31.3 s (1.64x; before the two-arc joins and the replan
+    # 56.34 s, 1.80x)
+    assert capture < 1.7 * bound
 
 
 def _f16_loiter_capture(plant: str, plain: bool, monkeypatch) -> float:
@@ -114,8 +222,9 @@ def _f16_loiter_capture(plant: str, plain: bool, monkeypatch) -> float:
 
 def test_f16_stand_in_captures_sooner_on_the_flyable_join(monkeypatch):
     # Kinematic stand-in (first-order 1.97 s lag, 25 deg/s), the file's join at R_min from
-    # the led pose: 56.34 s against 68.66 s (from the aircraft's pose, before capture6:
-    # 58.14 s against 60.7 s; at 1.1 R_min, before f16cap5: 58.98 s against 64.7 s).
+    # the led pose: 51.3 s against 68.66 s (before capture8 56.34 s; from the aircraft's
+    # pose, before capture6: 58.14 s against 60.7 s; at 1.1 R_min, before f16cap5: 58.98 s
+    # against 64.7 s).
     flyable = _f16_loiter_capture("kinematic", False, monkeypatch)
     plain = _f16_loiter_capture("kinematic", True, monkeypatch)
     assert flyable < plain - 2.0
@@ -124,9 +233,10 @@ def test_f16_stand_in_captures_sooner_on_the_flyable_join(monkeypatch):
 @pytest.mark.slow
 def test_jsbsim_f16_captures_sooner_on_the_flyable_join(monkeypatch):
     pytest.importorskip("jsbsim")
-    # JSBSim f16 (load-factor feed-forward, join at R_min from the led pose): 41.68 s
-    # against 56.22 s (from the aircraft's pose 44.4 s against 51.5 s; before f16cap5:
-    # 54.7 s against 56.4 s).
+    # JSBSim f16 (load-factor feed-forward, join at R_min from the led pose, two-arc
+    # joins, replanned after the first turn): 38.52 s against 56.22 s (before capture8
+    # 41.68 s; from the aircraft's pose 44.4 s against 51.5 s; before f16cap5: 54.7 s
+    # against 56.4 s).
     flyable = _f16_loiter_capture("jsbsim:f16", False, monkeypatch)
     plain = _f16_loiter_capture("jsbsim:f16", True, monkeypatch)
     assert flyable < plain - 1.0

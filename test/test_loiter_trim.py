@@ -46,6 +46,23 @@ def test_trim_integrates_within_its_band_and_stays_bounded():
     assert trim.offset == 0.0
 
 
+def test_trim_starts_once_the_error_came_within_its_arm():
+    # An arrival from 15 m outside is not pushed on (the f16's undershoot); once within
+    # 5 m the trim runs, also when the error grows again.
+    trim = LoiterTrim(time=20.0, gain=3.0, arm=5.0)
+    for _ in range(50):
+        assert trim.update(0.02, -15.0) == 0.0
+    assert not trim.armed
+    trim.update(0.02, -4.0)
+    assert trim.armed and trim.offset > 0.0
+    trim.update(0.02, -15.0)
+    assert trim.offset > 0.0
+    trim.reset()
+    assert not trim.armed and trim.update(0.02, -15.0) == 0.0
+    with pytest.raises(ValueError, match="arm"):
+        LoiterTrim(time=1.0, arm=-1.0)
+
+
 def test_proportional_share_follows_the_low_passed_error():
     trim = LoiterTrim(time=1e6, gain=3.0, lowpass=0.2)
     trim.update(0.2, 1.0)                     # one low-pass time constant
