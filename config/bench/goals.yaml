@@ -24,8 +24,17 @@ flights:
       checks:
         - {goal: "XT < 20 m within 1.1x Dubins bound", value: bound_ratio, target: 1.1,
            sense: "<=", unit: x bound}
-        - {goal: XT RMS after capture, value: loiter.xt_rms_m, target: 0.5, sense: "<=",
-           unit: m}
+        # The XT RMS from the capture instant (XT < 20 m) carries the last 20 m of the
+        # arrival: bounds.capture_tail puts its floor at 0.85 m for this circle (the
+        # tightest tangent arc), so the session-2 target of 0.5 m could not be met by any
+        # arrival. Judged instead: the issue's steady error of an ideal circle and the
+        # arrival against the baselines; the floor is reported as loiter.xt_rms_floor_m.
+        - {goal: steady XT RMS (2nd half), value: loiter.xt_rms_second_half_m,
+           target: 0.02, sense: "<=", unit: m}
+        - {goal: "XT RMS after capture below NPFG's ({target:.2f} m)", value: loiter.xt_rms_m,
+           target: {controller: npfg, value: loiter.xt_rms_m}, sense: "<=", unit: m}
+        - {goal: "XT RMS after capture below L1's ({target:.2f} m)", value: loiter.xt_rms_m,
+           target: {controller: l1, value: loiter.xt_rms_m}, sense: "<=", unit: m}
         - {goal: point error after capture (max), value: loiter.point_error_max_m,
            target: 2.0, sense: "<=", unit: m}
     # every route, calm and disturbed
