@@ -83,12 +83,13 @@ class EchoedProcess(ProcessGroup):
     """A process group whose output (stdout and stderr) is echoed as ``[name] line``.
 
     The echo runs on a daemon thread, so the caller's loop never blocks on the child's
-    output; :meth:`stop` also waits for the last lines.
+    output; :meth:`stop` also waits for the last lines. ``env``: more environment.
     """
 
-    def __init__(self, name: str, argv: Sequence[str]) -> None:
+    def __init__(self, name: str, argv: Sequence[str],
+                 env: dict[str, str] | None = None) -> None:
         super().__init__(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                         env_extra=NODE_ENV)
+                         env_extra={**NODE_ENV, **(env or {})})
         self.name = name
         self._reader = threading.Thread(target=self._echo, daemon=True)
         self._reader.start()
@@ -124,3 +125,53 @@ def read_rss_kb(pid: int) -> tuple[int, int]:
         if key in ("VmRSS", "VmHWM"):
             values[key] = int(rest.split()[0])
     return values.get("VmRSS", 0), values.get("VmHWM", 0)
+
+
+# -- CPU affinity of node processes (issue 17) ----------------------------------------------
+CPU_AFFINITY_ENV = "LIEPC_CPU_AFFINITY"
+"""Environment variable: the CPUs (ids, comma-separated) a node process runs on; unset or
+empty = wherever the scheduler puts it. :func:`liepc_guidance.ros.runtime.run_node` applies
+it to every thread of the process before rclpy starts, so the DDS threads and the spin
+threads, and any process the node starts later, inherit it."""
+
+
+def cpu_affinity(value: str | None = None) -> set[int] | None:
+    """The CPUs of :data:`CPU_AFFINITY_ENV` (or ``value``); None when unset or empty.
+
+    Raises ValueError naming the variable for anything but CPU ids this process may use.
+    """
+    raw = (os.environ.get(CPU_AFFINITY_ENV, "") if value is None else value).strip()
+    if not raw:
+        return None
+    try:
+        cpus = {int(c) for c in raw.split(",") if c.strip()}
+    except ValueError:
+        raise ValueError(f"{CPU_AFFINITY_ENV}={raw!r}: expected CPU ids separated by "
+                         "commas, e.g. 0 or 0,1") from None
+    allowed = os.sched_getaffinity(0)
+    if not cpus or not cpus <= allowed:
+        raise ValueError(f"{CPU_AFFINITY_ENV}={raw!r}: CPU(s) {sorted(cpus - allowed)} not "
+                         f"available (this process may run on {sorted(allowed)})")
+    return cpus
+
+
+def pin_process(cpus: set[int]) -> None:
+    """Restrict every thread of this process (and what it starts later) to ``cpus``."""
+    try:
+        tasks = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:   # no /proc: the calling thread (new threads inherit it)
+        tasks = [0]
+    for tid in tasks:
+        with contextlib.suppress(ProcessLookupError):   # a thread that just ended
+            os.sched_setaffinity(tid, cpus)
+
+
+def lockstep_cpus() -> tuple[str, str] | None:
+    """Two different CPUs for the two processes of a lockstep pair, or None (< 2 CPUs).
+
+    A lockstep step is a chain (plant, then guidance, then plant): the two processes never
+    compute at the same time, and each on a CPU of its own keeps its caches warm instead of
+    the scheduler waking one on the other's CPU (measured, docs/BENCHMARKS.md issue 17).
+    """
+    cpus = sorted(os.sched_getaffinity(0))
+    return (str(cpus[0]), str(cpus[1])) if len(cpus) >= 2 else None

@@ -208,6 +208,12 @@ def test_a_bad_lean_executor_choice_is_named_and_exits_2(monkeypatch, capsys):
     assert "LIEPC_LEAN_EXECUTOR" in capsys.readouterr().err
 
 
+def test_a_bad_cpu_affinity_is_named_and_exits_2(monkeypatch, capsys):
+    monkeypatch.setenv("LIEPC_CPU_AFFINITY", "4096")
+    assert runtime.run_node(lambda: pytest.fail("built"), "x", []) == 2
+    assert "LIEPC_CPU_AFFINITY='4096'" in capsys.readouterr().err
+
+
 def test_the_events_executor_refuses_a_lean_node_with_a_guard_condition(context, monkeypatch):
     monkeypatch.delenv(runtime.LEAN_EXECUTOR_ENV, raising=False)
     node = LeanNode("lean_gc", context=context)

@@ -8,7 +8,15 @@ import time
 
 import pytest
 
-from liepc_guidance.processes import EchoedProcess, ProcessGroup, cpu_seconds, read_rss_kb
+from liepc_guidance.processes import (
+    CPU_AFFINITY_ENV,
+    EchoedProcess,
+    ProcessGroup,
+    cpu_affinity,
+    cpu_seconds,
+    lockstep_cpus,
+    read_rss_kb,
+)
 
 # A leader that ignores SIGINT and starts a grandchild that ignores SIGINT and SIGTERM,
 # then prints the grandchild's pid.
@@ -74,3 +82,60 @@ def test_proc_readings_of_this_process():
 def test_a_missing_program_raises(argv):
     with pytest.raises(FileNotFoundError):
         ProcessGroup(argv)
+
+
+# -- CPU affinity of node processes (issue 17: a lockstep pair on a CPU each) ---------------
+def test_the_cpu_affinity_variable_is_parsed_and_a_bad_value_is_named(monkeypatch):
+    monkeypatch.delenv(CPU_AFFINITY_ENV, raising=False)
+    assert cpu_affinity() is None
+    assert cpu_affinity(" ") is None
+    cpu = min(os.sched_getaffinity(0))
+    assert cpu_affinity(f"{cpu}") == {cpu}
+    monkeypatch.setenv(CPU_AFFINITY_ENV, f" {cpu}, ")
+    assert cpu_affinity() == {cpu}
+    with pytest.raises(ValueError, match="LIEPC_CPU_AFFINITY='zero'.*CPU ids"):
+        cpu_affinity("zero")
+    with pytest.raises(ValueError, match=r"LIEPC_CPU_AFFINITY='4096'.*\[4096\] not available"):
+        cpu_affinity("4096")
+    with pytest.raises(ValueError, match="LIEPC_CPU_AFFINITY=','"):
+        cpu_affinity(",")
+
+
+PIN_CHILD = """
+import os, subprocess, sys, threading, time
+from liepc_guidance.processes import pin_process
+stop = threading.Event()
+early = threading.Thread(target=stop.wait)       # a thread that exists before the pin
+early.start()
+pin_process({CPU_ID})
+late = threading.Thread(target=stop.wait)        # and one started after it
+late.start()
+tasks = sorted(os.sched_getaffinity(int(t)) == {CPU_ID} for t in os.listdir("/proc/self/task"))
+child = subprocess.run([sys.executable, "-c", "import os; print(sorted(os.sched_getaffinity(0)))"],
+                       capture_output=True, text=True, check=True).stdout.strip()
+stop.set()
+print(len(tasks), all(tasks), child)
+"""
+
+
+def test_pin_process_pins_every_thread_and_what_the_process_starts():
+    cpu = max(os.sched_getaffinity(0))
+    out = subprocess.run([sys.executable, "-c", PIN_CHILD.replace("CPU_ID", str(cpu))],
+                         capture_output=True, text=True, check=True, timeout=60).stdout.split()
+    assert int(out[0]) >= 3 and out[1] == "True"     # main + early + late, all pinned
+    assert out[2] == f"[{cpu}]"
+
+
+def test_lockstep_cpus_are_two_different_cpus_or_none():
+    allowed = os.sched_getaffinity(0)
+    pair = lockstep_cpus()
+    if len(allowed) < 2:
+        assert pair is None
+    else:
+        assert pair is not None and pair[0] != pair[1]
+        assert {int(c) for c in pair} <= allowed
+    one = subprocess.run(
+        [sys.executable, "-c", "import os; os.sched_setaffinity(0, {min(os.sched_getaffinity(0))});"
+         " from liepc_guidance.processes import lockstep_cpus; print(lockstep_cpus())"],
+        capture_output=True, text=True, check=True, timeout=60).stdout.strip()
+    assert one == "None"

@@ -35,7 +35,7 @@ import time
 from liepc_guidance import interfaces
 from liepc_guidance.core.mission import MissionError, parse_mission
 from liepc_guidance.core.types import LAWS
-from liepc_guidance.processes import EchoedProcess
+from liepc_guidance.processes import CPU_AFFINITY_ENV, EchoedProcess, lockstep_cpus
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.ros.mission_cli import MissionClient
 from liepc_guidance.share import config_dir
@@ -66,6 +66,9 @@ examples:
     p.add_argument("--mission", required=True, help="mission file (YAML/JSON)")
     p.add_argument("--lockstep", action="store_true",
                    help="plant advances only when the guidance answered (deterministic)")
+    p.add_argument("--no-pin", action="store_true",
+                   help="lockstep: leave the plant's and the guidance's CPUs to the scheduler "
+                        "(default: each on a CPU of its own, when there are two)")
     p.add_argument("--realtime-factor", type=float, default=None,
                    help="sim seconds per wall second (default 1; with --lockstep: as fast "
                         "as possible)")
@@ -261,10 +264,19 @@ class Bringup:
                 plan.append(("recorder", py + ["liepc_guidance.ros.recorder",
                                                "--output", a.record]
                              + ros_args(None, a.namespace, [])))
+        pins = self._pins()
         for name, argv in plan:
-            self.log(f"starting {name}: {' '.join(argv[2:])}")
-            self.children.append(Child(name, argv))
+            self.log(f"starting {name}: {' '.join(argv[2:])}"
+                     + (f" (CPU {pins[name]})" if name in pins else ""))
+            env = {CPU_AFFINITY_ENV: pins[name]} if name in pins else None
+            self.children.append(Child(name, argv, env))
         return True
+
+    def _pins(self) -> dict[str, str]:
+        """Lockstep: the CPU of the plant and of the guidance node (none with --no-pin)."""
+        cpus = lockstep_cpus() if self.args.lockstep and not self.args.no_pin else None
+        return {} if cpus is None else dict(zip(("sim_node", "guidance_node"), cpus,
+                                                strict=True))
 
     def dead_child(self) -> Child | None:
         """A child that has exited, or None."""

@@ -37,6 +37,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 
+from liepc_guidance.processes import cpu_affinity, pin_process
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 
 NO_PUBLISHER_EVENTS = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
@@ -215,13 +216,18 @@ def run_node(factory, name: str, args: list[str] | None = None,
     replaced by ones that only set a flag, so that a signal never invalidates the context
     in the middle of a callback; the spin threads then stop and everything is destroyed in
     order. An exception that escapes an executor is raised here after the clean-up.
+    ``LIEPC_CPU_AFFINITY`` (:data:`liepc_guidance.processes.CPU_AFFINITY_ENV`) pins the
+    process first (a bad value: exit 2).
     """
     ensure_localhost_discovery()
     try:
         lean_executor()     # a bad choice is an invalid parameter, before anything starts
+        cpus = cpu_affinity()
     except ValueError as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         return 2
+    if cpus is not None:
+        pin_process(cpus)   # before rclpy.init: the DDS threads inherit it
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     wake = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: wake.set())

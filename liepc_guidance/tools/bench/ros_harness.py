@@ -19,7 +19,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from liepc_guidance.processes import ProcessGroup
+from liepc_guidance.processes import CPU_AFFINITY_ENV, ProcessGroup, lockstep_cpus
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench.proc_stats import per_step, snapshot
 from sim_node.plant import Plant, PlantParams
@@ -90,9 +90,13 @@ def _state_dir() -> Iterator[None]:
                 os.environ[STATE_DIR_ENV] = before
 
 
-def _start(cmd: list[str], log) -> ProcessGroup:
-    """Start a node as its own process group (so it can be stopped with its children)."""
-    return ProcessGroup(cmd, stdout=log, stderr=log)
+def _start(cmd: list[str], log, cpu: str | None = None) -> ProcessGroup:
+    """Start a node as its own process group (so it can be stopped with its children).
+
+    ``cpu``: the CPU it runs on (:data:`~liepc_guidance.processes.CPU_AFFINITY_ENV`).
+    """
+    env = {CPU_AFFINITY_ENV: cpu} if cpu is not None else None
+    return ProcessGroup(cmd, stdout=log, stderr=log, env_extra=env)
 
 
 def _log_tail(log, lines: int = 3) -> str:
@@ -367,7 +371,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     receives (start-up excluded: :func:`_clock_sample`); not from ``odom``: a subscriber
     of every step would add a wake-up per step to the loop it measures. The run ends when
     the first command exits, the clock reaches ``sim_seconds`` or stands still for
-    ``CLOCK_STALL_S``.
+    ``CLOCK_STALL_S``. A pair of commands (a floor) runs pinned like bringup's lockstep
+    pair: a CPU each (:func:`~liepc_guidance.processes.lockstep_cpus`).
     """
     import tempfile
 
@@ -399,14 +404,17 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             _await_no_clock(executor, sub)
-            procs.append(_start([a.replace("{ns}", ns) for a in commands[0]], log))
+            pins = lockstep_cpus() if len(commands) == 2 else None
+            procs.append(_start([a.replace("{ns}", ns) for a in commands[0]], log,
+                                pins and pins[0]))
             # /clock is best effort: the others (the echo that starts the run) only once the
             # plant's /clock writer is matched here (else a fast run can end unseen).
             deadline = t_start + startup_timeout
             while (len(commands) > 1 and sub.get_publisher_count() == 0
                    and procs[0].poll() is None and time.perf_counter() < deadline):
                 executor.spin_once(timeout_sec=0.05)
-            procs += [_start([a.replace("{ns}", ns) for a in cmd], log) for cmd in commands[1:]]
+            procs += [_start([a.replace("{ns}", ns) for a in cmd], log, pins and pins[i])
+                      for i, cmd in enumerate(commands[1:], 1)]
             deadline += 10.0 * sim_seconds
             while (procs[0].poll() is None and time.perf_counter() < deadline
                    and not (last and last[0][1] >= end_ns)
