@@ -195,6 +195,35 @@ class JSBSimParams:
         return JSBSimPlant(self, initial)
 
 
+class EnuFrame:
+    """Geodetic -> local ENU about a fixed origin: ``pymap3d.geodetic2enu``, origin kept.
+
+    ``geodetic2enu`` converts the origin to ECEF, builds the WGS-84 ellipsoid twice and
+    takes the origin's sines and cosines again on every call; here they are computed once
+    with the same pymap3d/numpy functions and the rest is the same arithmetic in the same
+    order, so the result is the same floats (``test_the_enu_frame_is_geodetic2enu_bit_for_bit``).
+    """
+
+    def __init__(self, pymap3d: Any, lat0: float, lon0: float, h0: float) -> None:
+        self._ell = pymap3d.Ellipsoid.from_name("wgs84")
+        self._ecef = pymap3d.ecef.geodetic2ecef
+        self._x0, self._y0, self._z0 = self._ecef(lat0, lon0, h0, self._ell)
+        lat, lon = np.radians(lat0), np.radians(lon0)
+        self._clat, self._slat = np.cos(lat), np.sin(lat)
+        self._clon, self._slon = np.cos(lon), np.sin(lon)
+
+    def from_geodetic(self, lat: float, lon: float, h: float) -> tuple[float, float, float]:
+        """(east, north, up) of ``lat``/``lon`` (deg) and ``h`` (m above the ellipsoid), m."""
+        x, y, z = self._ecef(lat, lon, h, self._ell)
+        u, v, w = x - self._x0, y - self._y0, z - self._z0
+        # pymap3d.ecef.uvw2enu, term by term
+        t = self._clon * u + self._slon * v
+        east = -self._slon * u + self._clon * v
+        up = self._clat * t + self._slat * w
+        north = -self._slat * t + self._clat * w
+        return east, north, up
+
+
 class _Props:
     """Cached JSBSim property nodes (a string look-up per access costs more than the FDM)."""
 
@@ -234,6 +263,7 @@ class JSBSimPlant:
         self.params = params
         self.airframe = a = params.airframe
         self.model = m = params.model
+        self._enu = EnuFrame(pymap3d, a.origin_lat_deg, a.origin_lon_deg, a.trim_altitude)
         self._map3d = pymap3d
         initial = np.asarray(initial, dtype=float)
         root = m.root or Path(jsbsim.get_default_root_dir())
@@ -318,9 +348,14 @@ class JSBSimPlant:
 
     # -- the inner loop -----------------------------------------------------------------------
     def _frame(self, phi_c: float, gamma_rate_c: float) -> None:
-        """One JSBSim frame of the inner loop with setpoints phi_c (JSBSim sign), gamma rate."""
+        """One JSBSim frame of the inner loop with setpoints phi_c (JSBSim sign), gamma rate.
+
+        The hot loop of the plant (three frames per 50 Hz step): gains, trims and property
+        getters are bound to locals once per call; the arithmetic is the documented loop's,
+        term for term in the same order (the same floats).
+        """
         g, k, a, h = GRAVITY, self.model.gains, self.airframe, self._frame_dt
-        get = self._props.get
+        get, trim = self._props.get, self.trim
         phi, theta = get["phi"](), get["theta"]()
         v = max(get["vt"]() * FT, 1.0)
         vn, ve, vd = get["vn"](), get["ve"](), get["vd"]()
@@ -329,28 +364,29 @@ class JSBSimPlant:
         lim = self.model.integral_limit
         # roll: bank hold
         e_phi = phi_c - phi
-        ail = self.trim["ail"] + k.k_phi * e_phi + k.ki_phi * self._i_phi - k.k_p * get["p"]()
+        ail = trim["ail"] + k.k_phi * e_phi + k.ki_phi * self._i_phi - k.k_p * get["p"]()
         if abs(ail) < 1.0:
             self._i_phi = min(max(self._i_phi + e_phi * h, -lim), lim)
         # yaw: damper about the coordinated-turn yaw rate, and sideslip
-        rud = (self.trim["rud"] + k.k_beta * get["beta"]()
+        rud = (trim["rud"] + k.k_beta * get["beta"]()
                - k.k_r * (get["r"]() - g * math.sin(phi) / v))
         # pitch: flight-path-angle rate at the current bank, gamma bound on the command
-        self._gamma_c += gamma_rate_c * h
-        self._gamma_c = min(max(self._gamma_c, -a.gamma_max), a.gamma_max)
-        rate_ff = gamma_rate_c if abs(self._gamma_c) < a.gamma_max else 0.0
-        rate_des = rate_ff + k.k_gamma * (self._gamma_c - gamma)
-        q_des = (g / v * (math.cos(gamma) / cphi - math.cos(theta) * cphi)
-                 + rate_des / cphi + k.k_n * self._load_factor_rate(phi, theta, gamma, cphi))
+        gamma_max = a.gamma_max
+        gamma_c = min(max(self._gamma_c + gamma_rate_c * h, -gamma_max), gamma_max)
+        self._gamma_c = gamma_c
+        rate_ff = gamma_rate_c if abs(gamma_c) < gamma_max else 0.0
+        rate_des = rate_ff + k.k_gamma * (gamma_c - gamma)
+        q_des = (g / v * (math.cos(gamma) / cphi - math.cos(theta) * cphi) + rate_des / cphi
+                 + (k.k_n * self._load_factor_rate(phi, theta, gamma, cphi) if k.k_n else 0.0))
         q_des = min(max(q_des, -k.q_max), k.q_max)
         e_q = q_des - get["q"]()
-        elev = self.trim["elev"] - (k.k_q * e_q + k.ki_q * self._i_q + k.k_ff * q_des)
+        elev = trim["elev"] - (k.k_q * e_q + k.ki_q * self._i_q + k.k_ff * q_des)
         if abs(elev) < 1.0:
             self._i_q = min(max(self._i_q + e_q * h, -lim), lim)
         # autothrottle with climb and turn feed-forward
         e_v = a.cruise_speed - v
-        thr = (self.trim["thr"] + k.k_v * e_v + k.ki_v * self._i_v
-               + k.k_climb * math.sin(self._gamma_c) + k.k_turn * (1.0 / cphi - 1.0))
+        thr = (trim["thr"] + k.k_v * e_v + k.ki_v * self._i_v
+               + k.k_climb * math.sin(gamma_c) + k.k_turn * (1.0 / cphi - 1.0))
         if 0.0 < thr < 1.0:
             self._i_v = min(max(self._i_v + e_v * h, -100.0 * lim), 100.0 * lim)
         out = self._props.set
@@ -394,10 +430,9 @@ class JSBSimPlant:
 
     # -- outputs ------------------------------------------------------------------------------
     def _update_state(self) -> None:
-        a, get = self.airframe, self._props.get
-        e, n, u = self._map3d.geodetic2enu(get["lat"](), get["lon"](), get["alt"]() * FT,
-                                           a.origin_lat_deg, a.origin_lon_deg, a.trim_altitude)
-        vel = self.ground_velocity()
+        get = self._props.get
+        e, n, u = self._enu.from_geodetic(get["lat"](), get["lon"](), get["alt"]() * FT)
+        self._velocity = vel = np.array([get["ve"](), get["vn"](), -get["vd"]()]) * FT
         self.state[:] = (float(e), float(n), float(u), math.atan2(vel[1], vel[0]),
                          math.atan2(vel[2], math.hypot(vel[0], vel[1])), -get["phi"]())
 
@@ -412,9 +447,8 @@ class JSBSimPlant:
         return self._props.get["vt"]() * FT
 
     def ground_velocity(self) -> np.ndarray:
-        """True earth-relative velocity (east, north, up), m/s."""
-        get = self._props.get
-        return np.array([get["ve"](), get["vn"](), -get["vd"]()]) * FT
+        """True earth-relative velocity (east, north, up), m/s (of the last frame run)."""
+        return self._velocity.copy()
 
     def attitude(self) -> tuple[float, float, float]:
         """True (roll, pitch, yaw) of base_link (FLU) in map (ENU), REP-103, rad."""

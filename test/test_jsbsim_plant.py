@@ -477,3 +477,21 @@ def test_load_factor_feed_forward_builds_the_turn_with_the_roll():
         assert sag[0] < math.degrees(gamma[after].min()) < sag[1], gain
         assert overshoot[0] < turn[after].max() / steady < overshoot[1], gain
         assert steady == pytest.approx(ideal[t > 13.0].mean(), rel=0.03)
+
+
+def test_the_enu_frame_is_geodetic2enu_bit_for_bit():
+    """The plant's ENU conversion (origin kept) returns pymap3d.geodetic2enu's floats."""
+    import pymap3d
+
+    from sim_node.jsbsim_plant import EnuFrame
+
+    rng = np.random.default_rng(7)
+    for lat0, lon0, h0 in ((47.3977, 8.5456, 500.0), (-33.9, 151.2, 10.0), (0.0, -179.9, 0.0)):
+        frame = EnuFrame(pymap3d, lat0, lon0, h0)
+        for _ in range(500):
+            lat = lat0 + rng.normal(0.0, 0.05)
+            lon = lon0 + rng.normal(0.0, 0.05)
+            h = h0 + rng.normal(0.0, 300.0)
+            want = pymap3d.geodetic2enu(lat, lon, h, lat0, lon0, h0)
+            got = frame.from_geodetic(lat, lon, h)
+            assert [float(v) for v in got] == [float(v) for v in want]
