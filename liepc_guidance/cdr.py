@@ -1,10 +1,11 @@
 """Fixed-layout CDR codec of the control-path messages (ROS-free, stdlib only).
 
-One home for the byte layout of ``nav_msgs/msg/Odometry`` and
-``geometry_msgs/msg/Vector3Stamped`` as the rmw serializes them (XCDR1 plain CDR with its
-4-byte encapsulation header): the bag reader decodes recorded messages with it, the guidance
-node decodes ``odom`` and encodes ``cmd`` with it (``raw=True`` subscriptions, bytes given to
-``publish``), the plant node does the reverse. A test checks every function against rclpy's
+One home for the byte layout of ``nav_msgs/msg/Odometry``,
+``geometry_msgs/msg/Vector3Stamped`` and ``rosgraph_msgs/msg/Clock`` as the rmw serializes
+them (XCDR1 plain CDR with its 4-byte encapsulation header): the bag reader decodes
+recorded messages with it, the guidance node decodes ``odom`` and encodes ``cmd`` with it
+(``raw=True`` subscriptions, bytes given to ``publish``), the plant node does the reverse
+(and encodes ``/clock``). A test checks every function against rclpy's
 ``serialize_message``/``deserialize_message`` for random messages.
 
 Why: a full Odometry as Python objects (``deserialize_message``, then attribute access, 85
@@ -15,7 +16,7 @@ Layout (offsets after the encapsulation header, alignment relative to it): heade
 (int32 sec, uint32 nanosec), header.frame_id (uint32 length incl. NUL, bytes), for Odometry
 child_frame_id (4-aligned), then float64 fields 8-aligned: Odometry pose position xyz,
 orientation xyzw, 36 covariance, twist linear xyz, angular xyz, 36 covariance;
-Vector3Stamped x y z.
+Vector3Stamped x y z. Clock: the stamp alone (int32 sec, uint32 nanosec).
 """
 
 from __future__ import annotations
@@ -136,3 +137,9 @@ class OdometryEncoder:
         return b"".join((_HEADER[1], _STAMP[1].pack(sec, nsec), self._frames,
                          _POSE[1].pack(*pose), _ZERO_COVARIANCE, _TWIST[1].pack(*twist),
                          _ZERO_COVARIANCE))
+
+
+def encode_clock(stamp: int) -> bytes:
+    """The bytes of a rosgraph_msgs/Clock at ``stamp`` ns (the plant's ``/clock``)."""
+    sec, nsec = divmod(int(stamp), NS_PER_S)
+    return _HEADER[1] + _STAMP[1].pack(sec, nsec)

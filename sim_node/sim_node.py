@@ -10,8 +10,8 @@ in the twist (rotated into ``child_frame_id``, REP-103).
 Subscribes ``cmd`` (geometry_msgs/Vector3Stamped: x = bank, ROS sign; y = gamma rate),
 publishes ``odom`` (nav_msgs/Odometry, docs/NODES.md), ``/clock`` when ``sim_clock`` is on
 (every step, or every ``clock_period`` simulated seconds), and ``/diagnostics`` (1 Hz).
-Both ``cmd`` and ``odom`` go as raw CDR through :mod:`liepc_guidance.cdr`: no message
-objects on the loop.
+``cmd``, ``odom`` and ``/clock`` go as raw CDR through :mod:`liepc_guidance.cdr`: no
+message objects on the loop.
 
 Free-running: every ``1/rate`` simulated seconds (``1/(rate * realtime_factor)`` wall
 seconds) the plant advances one step with the latest command held, then publishes.
@@ -39,8 +39,8 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from liepc_guidance import interfaces
-from liepc_guidance.cdr import CdrError, OdometryEncoder, decode_vector3_stamped
-from liepc_guidance.ros.conversions import NS_PER_S, odometry_pose_fields, set_stamp
+from liepc_guidance.cdr import CdrError, OdometryEncoder, decode_vector3_stamped, encode_clock
+from liepc_guidance.ros.conversions import NS_PER_S, odometry_pose_fields
 from liepc_guidance.ros.params import ParamSpec, declare
 from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 from liepc_guidance.ros.runtime import (
@@ -204,7 +204,6 @@ class SimNode(Node):
         self.failsafe = False
         self._frames = (v["frame_id"], v["child_frame_id"])
         self._odom = OdometryEncoder(*self._frames)
-        self._clock_msg = ClockMsg()
         self._clock_every = max(1, round(v["clock_period"] * NS_PER_S / self._dt_ns))
         # The loop (cmd in, odom and /clock out, the stepping timer) in a lean node of its
         # own, spun in its own thread by rclpy's EventsExecutor (runtime.LeanNode: no guard
@@ -249,8 +248,7 @@ class SimNode(Node):
         stamp = self._k * self._dt_ns
         if self._clock_pub is not None:
             if self._k % self._clock_every == 0 or self._stopping():
-                set_stamp(self._clock_msg.clock, stamp)
-                self._clock_pub.publish(self._clock_msg)
+                self._clock_pub.publish(encode_clock(stamp))   # raw CDR, like odom
         else:
             stamp = self.get_clock().now().nanoseconds
         m = self.plant.measurement()

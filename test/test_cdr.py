@@ -14,6 +14,7 @@ from liepc_guidance import cdr
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 serialize_message = rclpy_serialization.serialize_message
 deserialize_message = rclpy_serialization.deserialize_message
@@ -90,6 +91,17 @@ def test_vector3_stamped_codec_matches_rclpy(stamp, frame, x, y, z):
     got_ns, got_frame, got = cdr.decode_vector3_stamped(serialize_message(msg))
     assert (got_ns, got_frame) == (ns, frame)
     assert all(_same(a, b) for a, b in zip(got, (x, y, z), strict=True))
+
+
+@settings(max_examples=100, deadline=None)
+@given(stamps)
+def test_the_clock_encoder_matches_rclpy(stamp):
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = stamp
+    raw = cdr.encode_clock(stamp[0] * 1_000_000_000 + stamp[1])
+    assert raw == serialize_message(msg)
+    back = deserialize_message(raw, Clock)
+    assert (back.clock.sec, back.clock.nanosec) == stamp
 
 
 def test_big_endian_odometry_is_decoded():

@@ -16,6 +16,7 @@ from rclpy.clock import Clock, ClockType  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 
 from liepc_guidance.ros import runtime  # noqa: E402
 from liepc_guidance.ros.control_path import CONTROL_SUFFIX  # noqa: E402
@@ -92,10 +93,19 @@ def test_the_guidance_control_path_waits_on_odometry_and_the_clock_only(context)
         assert node.get_clock().ros_time_is_active
         from rosgraph_msgs.msg import Clock as ClockMsg
         clock_sub = next(s for s in control.subscriptions if s.topic_name == "/clock")
+        assert control.sim_now_ns() == 0 == node.get_clock().now().nanoseconds
         msg = ClockMsg()
-        msg.clock.sec = 42
+        msg.clock.sec, msg.clock.nanosec = 42, 123_456_789
         clock_sub.callback(msg)
-        assert node.get_clock().now().nanoseconds == 42 * 10**9
+        assert node.get_clock().now().nanoseconds == 42_123_456_789
+        # the gate's clock: the same integer as the node's clock, kept from the /clock
+        assert control.sim_now_ns() == 42_123_456_789
+        msg.clock.sec = 43
+        clock_sub.callback(msg)
+        assert control.sim_now_ns() == node.get_clock().now().nanoseconds == 43_123_456_789
+        node.set_parameters([Parameter("use_sim_time", value=False)])   # wall time again
+        assert not node.get_clock().ros_time_is_active
+        assert abs(control.sim_now_ns() - time.time_ns()) < 5e9
     finally:
         node.control.destroy_node()
         node.destroy_node()

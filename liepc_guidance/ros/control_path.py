@@ -30,6 +30,7 @@ from collections.abc import Callable
 
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from liepc_guidance import interfaces
@@ -37,6 +38,7 @@ from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
 from liepc_guidance.core.supervisor import MissionSupervisor
 from liepc_guidance.core.supervisor_io import Command, Outputs
 from liepc_guidance.ros.conversions import (
+    NS_PER_S,
     OdometryError,
     quaternion_from_euler,
     set_stamp,
@@ -52,8 +54,8 @@ CONTROL_SUFFIX = "_control"
 class ControlPath(LeanNode):
     """``odom`` -> :meth:`MissionSupervisor.on_odometry` -> ``cmd``, nothing else.
 
-    ``clock_ns``: the simulated time now (ns), read from the guidance node's clock (its
-    /clock subscription), or None on wall time. ``on_position(stamp_ns, x, y, z)``: every
+    ``clock``: the guidance node's clock when it runs on sim time (the gate reads the
+    simulated time now every step), else None. ``on_position(stamp_ns, x, y, z)``: every
     decoded odometry position (the track). ``hand_off(outputs)``: a
     step's outputs other than the command, for the guidance node's thread. ``log`` is the
     guidance node's throttled log (level, text, throttle s, key). ``on_clock``: the
@@ -62,12 +64,14 @@ class ControlPath(LeanNode):
     """
 
     def __init__(self, name: str, sup: MissionSupervisor, lock: threading.Lock, *,
-                 clock_ns: Callable[[], int] | None, on_position: Callable[..., None],
+                 clock: Clock | None, on_position: Callable[..., None],
                  hand_off: Callable[[Outputs], None], log: Callable[..., None],
                  on_clock: Callable[[ClockMsg], None] | None = None, **kwargs) -> None:
         super().__init__(name + CONTROL_SUFFIX, **kwargs)
         self.sup, self.lock = sup, lock
-        self._clock_ns, self._on_position = clock_ns, on_position
+        self._clock, self._on_position = clock, on_position
+        self._time_source_callback = on_clock
+        self._clock_seen: int | None = None   # the last /clock handed to the time source, ns
         self._hand_off, self._log = hand_off, log
         self._position: tuple[int, float, float, float] | None = None   # for on_position
         t = interfaces
@@ -88,8 +92,27 @@ class ControlPath(LeanNode):
         if on_clock is not None:
             # On this thread, so a /clock message never makes the control path wait for the
             # GIL while the other thread handles it (best effort, like rclpy's TimeSource).
-            self.create_subscription(ClockMsg, t.CLOCK.name, on_clock,
+            self.create_subscription(ClockMsg, t.CLOCK.name, self._on_clock,
                                      subscription_qos(t.CLOCK), **NO_SUBSCRIPTION_EVENTS)
+
+    def _on_clock(self, msg: ClockMsg) -> None:
+        self._clock_seen = msg.clock.sec * NS_PER_S + msg.clock.nanosec
+        self._time_source_callback(msg)   # the clock's ROS time override: the same value
+
+    def sim_now_ns(self) -> int | None:
+        """The guidance node's clock now, ns, on sim time (None on wall time).
+
+        While its ROS time override is active the clock reads the last ``/clock`` this
+        thread handed to the time source, kept here: the same integer without
+        ``Clock.now()`` (~5 us per step against ~1 us for the activity flag). Before the
+        first ``/clock``, or if ``use_sim_time`` was switched off since, the clock itself.
+        """
+        clock = self._clock
+        if clock is None:
+            return None
+        if self._clock_seen is not None and clock.ros_time_is_active:
+            return self._clock_seen
+        return clock.now().nanoseconds
 
     def _on_odom(self, raw: bytes, info: dict) -> None:
         try:
@@ -133,8 +156,7 @@ class ControlPath(LeanNode):
         self._position = (stamp, *values[:3])
         # rclpy's message info carries no publisher GID (7.1.6): publisher pinning is the
         # gate's, not available here; the number of odom publishers is on /diagnostics.
-        clock = self._clock_ns() if self._clock_ns is not None else None
-        return sup.on_odometry(stamp, state, time.monotonic(), clock_ns=clock)
+        return sup.on_odometry(stamp, state, time.monotonic(), clock_ns=self.sim_now_ns())
 
     def publish_command(self, command: Command) -> None:
         """Publish ``command`` on ``cmd`` (and the analysis topics if anyone listens).

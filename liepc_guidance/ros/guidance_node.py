@@ -158,7 +158,7 @@ class GuidanceNode(Node):
             on_clock = source.clock_callback
         self.control = ControlPath(
             self.get_name(), self.sup, self.lock,
-            clock_ns=(lambda: self.get_clock().now().nanoseconds) if self._sim_clock else None,
+            clock=self.get_clock() if self._sim_clock else None,
             on_position=self._viz.on_position, hand_off=self._hand_off, log=self._log,
             on_clock=on_clock, context=self.context)
         # mission and mission/path: subscribed by the parse worker (_intake_spec).
