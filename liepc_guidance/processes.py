@@ -171,7 +171,8 @@ def lockstep_cpus() -> tuple[str, str] | None:
 
     A lockstep step is a chain (plant, then guidance, then plant): the two processes never
     compute at the same time, and each on a CPU of its own keeps its caches warm instead of
-    the scheduler waking one on the other's CPU (measured, docs/BENCHMARKS.md issue 17).
+    the scheduler waking one on the other's CPU (``liepc-bringup --lockstep --pin``; on a
+    loaded machine it measured no faster, docs/BENCHMARKS.md issue 17, so it is an option).
     """
     cpus = sorted(os.sched_getaffinity(0))
     return (str(cpus[0]), str(cpus[1])) if len(cpus) >= 2 else None

@@ -174,6 +174,9 @@ def test_ros_section_measures_the_real_nodes():
     assert v["lockstep_cpu_ms_per_sim_s"] > 0 and v["lockstep_floor_cpu_ms_per_sim_s"] > 0
     # the true floor, and what each process costs per step
     assert v["lockstep_pingpong_x_real_time"] > 0
+    if len(os.sched_getaffinity(0)) >= 2:   # bringup --pin next to it (a CPU each)
+        assert v["lockstep_pinned_x_real_time"] > 0 and "lockstep_pinned_error" not in v
+        assert v["lockstep_pinned_per_step_sim_node_cpu_us"] > 0
     for key in ("lockstep_per_step_sim_node_cpu_us", "lockstep_per_step_guidance_node_cpu_us",
                 "lockstep_pingpong_per_step_pingpong_ping_cpu_us"):
         assert v[key] > 0, key

@@ -256,15 +256,15 @@ def test_bag_reader_puts_a_status_on_its_own_update_whatever_the_receive_order()
     assert [round(r.t, 3) for r in records] == [0.04, 0.02]
 
 
-def test_bringup_pins_a_lockstep_pair_to_a_cpu_each_unless_told_not_to(monkeypatch):
+def test_bringup_pins_a_lockstep_pair_to_a_cpu_each_when_told(monkeypatch):
     from liepc_guidance import processes
     monkeypatch.setattr(bringup, "lockstep_cpus", lambda: ("0", "1"))
     parse = bringup.build_parser().parse_args
     args = ["--mission", "m.yaml"]
-    assert bringup.Bringup(parse([*args, "--lockstep"]))._pins() == {
+    assert bringup.Bringup(parse([*args, "--lockstep", "--pin"]))._pins() == {
         "sim_node": "0", "guidance_node": "1"}
-    assert bringup.Bringup(parse([*args, "--lockstep", "--no-pin"]))._pins() == {}
-    assert bringup.Bringup(parse(args))._pins() == {}          # free-running: not pinned
+    assert bringup.Bringup(parse([*args, "--lockstep"]))._pins() == {}   # the default
+    assert bringup.Bringup(parse([*args, "--pin"]))._pins() == {}   # free-running: not pinned
     monkeypatch.setattr(bringup, "lockstep_cpus", lambda: None)   # one CPU
-    assert bringup.Bringup(parse([*args, "--lockstep"]))._pins() == {}
+    assert bringup.Bringup(parse([*args, "--lockstep", "--pin"]))._pins() == {}
     assert processes.CPU_AFFINITY_ENV == bringup.CPU_AFFINITY_ENV

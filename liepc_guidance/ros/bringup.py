@@ -66,9 +66,9 @@ examples:
     p.add_argument("--mission", required=True, help="mission file (YAML/JSON)")
     p.add_argument("--lockstep", action="store_true",
                    help="plant advances only when the guidance answered (deterministic)")
-    p.add_argument("--no-pin", action="store_true",
-                   help="lockstep: leave the plant's and the guidance's CPUs to the scheduler "
-                        "(default: each on a CPU of its own, when there are two)")
+    p.add_argument("--pin", action="store_true",
+                   help="with --lockstep: the plant and the guidance on a CPU each (when "
+                        "there are two; default: the scheduler places them)")
     p.add_argument("--realtime-factor", type=float, default=None,
                    help="sim seconds per wall second (default 1; with --lockstep: as fast "
                         "as possible)")
@@ -273,8 +273,8 @@ class Bringup:
         return True
 
     def _pins(self) -> dict[str, str]:
-        """Lockstep: the CPU of the plant and of the guidance node (none with --no-pin)."""
-        cpus = lockstep_cpus() if self.args.lockstep and not self.args.no_pin else None
+        """--lockstep --pin: the CPU of the plant and of the guidance node (else none)."""
+        cpus = lockstep_cpus() if self.args.lockstep and self.args.pin else None
         return {} if cpus is None else dict(zip(("sim_node", "guidance_node"), cpus,
                                                 strict=True))
 

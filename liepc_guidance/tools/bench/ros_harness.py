@@ -19,7 +19,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from liepc_guidance.processes import CPU_AFFINITY_ENV, ProcessGroup, lockstep_cpus
+from liepc_guidance.processes import ProcessGroup, lockstep_cpus
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench.proc_stats import per_step, snapshot
 from sim_node.plant import Plant, PlantParams
@@ -90,13 +90,9 @@ def _state_dir() -> Iterator[None]:
                 os.environ[STATE_DIR_ENV] = before
 
 
-def _start(cmd: list[str], log, cpu: str | None = None) -> ProcessGroup:
-    """Start a node as its own process group (so it can be stopped with its children).
-
-    ``cpu``: the CPU it runs on (:data:`~liepc_guidance.processes.CPU_AFFINITY_ENV`).
-    """
-    env = {CPU_AFFINITY_ENV: cpu} if cpu is not None else None
-    return ProcessGroup(cmd, stdout=log, stderr=log, env_extra=env)
+def _start(cmd: list[str], log) -> ProcessGroup:
+    """Start a node as its own process group (so it can be stopped with its children)."""
+    return ProcessGroup(cmd, stdout=log, stderr=log)
 
 
 def _log_tail(log, lines: int = 3) -> str:
@@ -312,24 +308,27 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     ``of_floor`` says how much of the speed our guidance costs under the load of the moment.
     ``pingpong_x_real_time`` (if ``pingpong``): two trivial lean processes exchanging the
     same messages (:mod:`.pingpong`: no plant, no guidance), the ceiling of any lockstep
-    pair here. ``plant``: kinematic or jsbsim (then ``aircraft``), for the first two.
+    pair here. ``pinned_x_real_time`` (two CPUs or more): bringup again with ``--pin``,
+    the plant and the guidance on a CPU each, right after the unpinned run (``of_pinned``
+    = unpinned / pinned; a bringup without the option reports ``pinned_error``).
+    ``plant``: kinematic or jsbsim (then ``aircraft``), for the first three.
     Per process and step: ``<run>_<process>_cpu_us``, ``_wakeups``, ``_preempted``.
     """
     plant_opts = [] if plant == "kinematic" else ["--plant", plant, "--aircraft", aircraft]
     plant_params = [] if plant == "kinematic" else ["-p", f"plant:={plant}", "-p",
                                                     f"aircraft:={aircraft}"]
-    real = _lockstep_speed([[sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
-                             str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
-                             "--realtime-factor", "0", "--duration", f"{sim_seconds:g}",
-                             "--namespace", "{ns}", "--startup-timeout",
-                             f"{startup_timeout:g}", *plant_opts]], sim_seconds,
-                           startup_timeout)
+    bringup = [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
+               str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
+               "--realtime-factor", "0", "--duration", f"{sim_seconds:g}", "--namespace",
+               "{ns}", "--startup-timeout", f"{startup_timeout:g}", *plant_opts]
+    real = _lockstep_speed([bringup], sim_seconds, startup_timeout)
     sim_args = ["--ros-args", "--params-file", _config_file("sim.yaml"), "-r", "__ns:=/{ns}",
                 "-p", "lockstep:=true", "-p", "realtime_factor:=0.0", "-p",
                 f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1", *plant_params]
-    runs = {"floor": [[sys.executable, "-m", "sim_node.sim_node", *sim_args],
-                      [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
-                       "__ns:=/{ns}"]]}
+    runs = {"pinned": [[*bringup, "--pin"]]} if lockstep_cpus() is not None else {}
+    runs["floor"] = [[sys.executable, "-m", "sim_node.sim_node", *sim_args],
+                     [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
+                      "__ns:=/{ns}"]]
     if pingpong:
         ping = [sys.executable, "-m", "liepc_guidance.tools.bench.pingpong"]
         runs["pingpong"] = [[*ping, "ping", "--ros-args", "-r", "__ns:=/{ns}", "-p",
@@ -337,7 +336,13 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
                             [*ping, "pong", "--ros-args", "-r", "__ns:=/{ns}"]]
     out = {**_flat(real), "plant": plant if plant == "kinematic" else f"{plant} {aircraft}"}
     for name, commands in runs.items():
-        floor = _lockstep_speed(commands, sim_seconds, startup_timeout)
+        try:
+            floor = _lockstep_speed(commands, sim_seconds, startup_timeout)
+        except RuntimeError as exc:
+            if name != "pinned":
+                raise
+            out["pinned_error"] = str(exc)   # a tree whose bringup has no --pin (A/B)
+            continue
         out.update({f"{name}_{k}": v for k, v in _flat(floor).items()
                     if k in PER_RUN or k.startswith("per_step_")})
         out[f"of_{name}"] = real["x_real_time"] / floor["x_real_time"]
@@ -371,8 +376,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     receives (start-up excluded: :func:`_clock_sample`); not from ``odom``: a subscriber
     of every step would add a wake-up per step to the loop it measures. The run ends when
     the first command exits, the clock reaches ``sim_seconds`` or stands still for
-    ``CLOCK_STALL_S``. A pair of commands (a floor) runs pinned like bringup's lockstep
-    pair: a CPU each (:func:`~liepc_guidance.processes.lockstep_cpus`).
+    ``CLOCK_STALL_S``.
     """
     import tempfile
 
@@ -404,17 +408,14 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             _await_no_clock(executor, sub)
-            pins = lockstep_cpus() if len(commands) == 2 else None
-            procs.append(_start([a.replace("{ns}", ns) for a in commands[0]], log,
-                                pins and pins[0]))
+            procs.append(_start([a.replace("{ns}", ns) for a in commands[0]], log))
             # /clock is best effort: the others (the echo that starts the run) only once the
             # plant's /clock writer is matched here (else a fast run can end unseen).
             deadline = t_start + startup_timeout
             while (len(commands) > 1 and sub.get_publisher_count() == 0
                    and procs[0].poll() is None and time.perf_counter() < deadline):
                 executor.spin_once(timeout_sec=0.05)
-            procs += [_start([a.replace("{ns}", ns) for a in cmd], log, pins and pins[i])
-                      for i, cmd in enumerate(commands[1:], 1)]
+            procs += [_start([a.replace("{ns}", ns) for a in cmd], log) for cmd in commands[1:]]
             deadline += 10.0 * sim_seconds
             while (procs[0].poll() is None and time.perf_counter() < deadline
                    and not (last and last[0][1] >= end_ns)
