@@ -19,7 +19,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from liepc_guidance.processes import ProcessGroup
+from liepc_guidance.processes import ProcessGroup, lockstep_cpus
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench.proc_stats import per_step, snapshot
 from sim_node.plant import Plant, PlantParams
@@ -308,24 +308,27 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     ``of_floor`` says how much of the speed our guidance costs under the load of the moment.
     ``pingpong_x_real_time`` (if ``pingpong``): two trivial lean processes exchanging the
     same messages (:mod:`.pingpong`: no plant, no guidance), the ceiling of any lockstep
-    pair here. ``plant``: kinematic or jsbsim (then ``aircraft``), for the first two.
+    pair here. ``pinned_x_real_time`` (two CPUs or more): bringup again with ``--pin``,
+    the plant and the guidance on a CPU each, right after the unpinned run (``of_pinned``
+    = unpinned / pinned; a bringup without the option reports ``pinned_error``).
+    ``plant``: kinematic or jsbsim (then ``aircraft``), for the first three.
     Per process and step: ``<run>_<process>_cpu_us``, ``_wakeups``, ``_preempted``.
     """
     plant_opts = [] if plant == "kinematic" else ["--plant", plant, "--aircraft", aircraft]
     plant_params = [] if plant == "kinematic" else ["-p", f"plant:={plant}", "-p",
                                                     f"aircraft:={aircraft}"]
-    real = _lockstep_speed([[sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
-                             str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
-                             "--realtime-factor", "0", "--duration", f"{sim_seconds:g}",
-                             "--namespace", "{ns}", "--startup-timeout",
-                             f"{startup_timeout:g}", *plant_opts]], sim_seconds,
-                           startup_timeout)
+    bringup = [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
+               str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
+               "--realtime-factor", "0", "--duration", f"{sim_seconds:g}", "--namespace",
+               "{ns}", "--startup-timeout", f"{startup_timeout:g}", *plant_opts]
+    real = _lockstep_speed([bringup], sim_seconds, startup_timeout)
     sim_args = ["--ros-args", "--params-file", _config_file("sim.yaml"), "-r", "__ns:=/{ns}",
                 "-p", "lockstep:=true", "-p", "realtime_factor:=0.0", "-p",
                 f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1", *plant_params]
-    runs = {"floor": [[sys.executable, "-m", "sim_node.sim_node", *sim_args],
-                      [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
-                       "__ns:=/{ns}"]]}
+    runs = {"pinned": [[*bringup, "--pin"]]} if lockstep_cpus() is not None else {}
+    runs["floor"] = [[sys.executable, "-m", "sim_node.sim_node", *sim_args],
+                     [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
+                      "__ns:=/{ns}"]]
     if pingpong:
         ping = [sys.executable, "-m", "liepc_guidance.tools.bench.pingpong"]
         runs["pingpong"] = [[*ping, "ping", "--ros-args", "-r", "__ns:=/{ns}", "-p",
@@ -333,7 +336,13 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
                             [*ping, "pong", "--ros-args", "-r", "__ns:=/{ns}"]]
     out = {**_flat(real), "plant": plant if plant == "kinematic" else f"{plant} {aircraft}"}
     for name, commands in runs.items():
-        floor = _lockstep_speed(commands, sim_seconds, startup_timeout)
+        try:
+            floor = _lockstep_speed(commands, sim_seconds, startup_timeout)
+        except RuntimeError as exc:
+            if name != "pinned":
+                raise
+            out["pinned_error"] = str(exc)   # a tree whose bringup has no --pin (A/B)
+            continue
         out.update({f"{name}_{k}": v for k, v in _flat(floor).items()
                     if k in PER_RUN or k.startswith("per_step_")})
         out[f"of_{name}"] = real["x_real_time"] / floor["x_real_time"]
