@@ -21,6 +21,7 @@ from liepc_guidance.core.references import (
     wrap_angle,
 )
 from liepc_guidance.core.route_check import switch_failures
+from liepc_guidance.core.route_s_turn import SPair, fly_s_turn
 from liepc_guidance.core.route_samples import Trial, table_of_moves
 from liepc_guidance.core.route_turtle import TINY as _TINY
 from liepc_guidance.core.route_turtle import TWO_PI, Turtle
@@ -168,6 +169,7 @@ class _Plan:
     params: RouteParams
     extension: float
     ramp_in: bool = True  # the turn from the start pose ramps in (it is flown straight)
+    switch: SwitchParams = field(default_factory=SwitchParams)   # the switcher's rules
     plain: list[bool] = field(default_factory=list)
     """Waypoints turned without curvature ramps (their ramped fillet failed the check)."""
 
@@ -241,6 +243,8 @@ def _to_waypoint(turtle: Turtle, plan: _Plan, i: int, nxt: list[float] | None,
     ramps existed; waypoints_three_wind's S-turn onto its first waypoint, issue 13).
     ``turtle.approach`` is the course of the straight to ``w``. A waypoint in
     ``plan.plain`` (its ramped fillet failed the switch check) is turned without ramps.
+    Where the ramped fillet does not fit because the turn toward ``w`` turns the other
+    way (an S-turn), the two are planned together first (``core.route_s_turn``).
     """
     w = plan.waypoints_list[i]
     ramp = 0.0 if plan.plain[i] else plan.params.transition
@@ -259,10 +263,18 @@ def _to_waypoint(turtle: Turtle, plan: _Plan, i: int, nxt: list[float] | None,
         dist = math.hypot(w[0] - turtle.x, w[1] - turtle.y)
         if nxt is None or fly_over or abs(dpsi) >= math.radians(179.0):
             return dist, None
-        fillet = _fillet(plan, dist, math.hypot(nxt[0] - w[0], nxt[1] - w[1]), dpsi,
-                         scale * ramp)
+        leg_out = math.hypot(nxt[0] - w[0], nxt[1] - w[1])
+        fillet = _fillet(plan, dist, leg_out, dpsi, scale * ramp)
         if fillet is not None:
             return dist, fillet
+        if scale == 1.0 and loop is None and plan.ramp_in:
+            prev = plan.start[:3] if i == 0 else plan.waypoints[i - 1]
+            pair = SPair(prev, plan.waypoints[i], plan.waypoints[i + 1], plan.radius,
+                         plan.floor, plan.switch, plan.params.switch_margin)
+            s_turn = fly_s_turn(turtle, mark, pair, ramp)
+            if s_turn is not None:
+                turtle.approach = turtle.psi
+                return s_turn
     return dist, None
 
 
@@ -498,7 +510,7 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
     plan = _Plan(start=start, waypoints=wps, radius=radius, floor=ground,
                  gamma_route=route.climb_fraction * params.gamma_max, speed=params.speed,
                  params=route, extension=route.extension_factor * rmin,
-                 ramp_in=start_kappa == 0.0)
+                 ramp_in=start_kappa == 0.0, switch=switch)
     fly_over = list(required) if required else [False] * len(wps)
     level, changed = None, 0
     for _ in range(2 * len(wps) + 1):
