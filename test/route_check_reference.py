@@ -11,14 +11,16 @@ from liepc_guidance.core.switching import WaypointSwitcher
 
 
 def dense_walk_failures(geometry, waypoints, origin, min_turn_radius, switch, step,
-                        required=None, turn_radius=None) -> list[int]:
+                        required=None, turn_radius=None, lead=0.0) -> list[int]:
     """Waypoints not reached or switched by the switcher fed every ``step`` m of the route.
 
-    ``turn_radius``: the switcher's R_din radius, as the guidance sets it in wind.
+    ``turn_radius``: the switcher's R_din radius, as the guidance sets it in wind;
+    ``lead``: its lag lead (``WaypointSwitcher.lead_distance``), m.
     """
     sw = WaypointSwitcher(waypoints, origin, min_turn_radius, switch, required)
     if turn_radius is not None:
         sw.turn_radius = turn_radius
+    sw.lead_distance = lead
     end = geometry.waypoint_s[-1] + 2.0 * min_turn_radius
     failed = set()
     for p in positions(geometry, np.arange(0.0, end + step, step)):

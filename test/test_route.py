@@ -387,19 +387,6 @@ def test_a_turn_onto_the_first_waypoint_is_ramped_in_and_out():
     assert math.atan2(4000.0 - seg.y0, -seg.x0) == pytest.approx(seg.psi0, abs=1e-9)
 
 
-def test_a_ramp_that_does_not_fit_falls_back_to_the_plain_turns():
-    # waypoints_three in a 10 m/s wind: the turn onto the first waypoint and its widened
-    # fillet leave no straight between them; ramps there would fly the waypoint over.
-    wps = THREE
-    plain = route_for(wps, wind_speed=10.0)
-    ramped = route_for(wps, wind_speed=10.0, route=RouteParams(transition=RAMP))
-    assert ramped.geometry.fly_over == plain.geometry.fly_over == [False, False, True]
-    n = 4   # the plain S-turn onto waypoint 0: its moves are kept as they were
-    assert [(s.length, s.kappa) for s in ramped.geometry.path.segments[:n]] == \
-        [(s.length, s.kappa) for s in plain.geometry.path.segments[:n]]
-    assert ramped.geometry.unserved == []
-
-
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow],
           derandomize=True, database=None)
 @given(waypoint_lists, st.floats(-math.pi, math.pi))

@@ -8,7 +8,10 @@ and stored: every segment (x0, y0, psi0, length, kappa), the altitude profile's 
 The builder must give every one of them again, bit for bit. Re-recorded once on purpose
 (issue 13, branch route6): the four routes that had unserved waypoints (small8, small37,
 small43, small92) now fly the fly-by waypoint before a missed one over; the other 118 are
-main 75a0d6f's, bit for bit.
+main 75a0d6f's, bit for bit. Re-recorded again on purpose (issue 13, branch turns8): the
+check takes R_din at the route's own radius, as the flying switcher does on routes now
+(it switches where a fillet starts), so 48 of the 122 routes fly fewer waypoints over
+(2359 -> 2065 fly-overs in all, large1000 124 -> 61; unserved waypoints 32 -> 32).
 
 A change that is meant to change routes re-records the file and says so in its commit:
     python test/test_route_identity.py --record
@@ -200,7 +203,9 @@ def test_the_reference_routes_exercise_the_checks(reference):
     assert sum(bool(case["unserved"]) for case in small) >= 3   # refused routes (issue 13)
     assert sum(case["loops"] > 0 for case in small) >= 20
     assert sum(len(case["fly_over"]) > 1 for case in small) >= 20
-    assert len(reference["large1000"]["fly_over"]) == 124
+    # 124 before the check took R_din at the route's radius, as the flying switcher does
+    # on routes since (issue 13, branch turns8).
+    assert len(reference["large1000"]["fly_over"]) == 61
 
 
 if __name__ == "__main__":

@@ -77,6 +77,10 @@ APPROACH_RADII = 3.0
 TEARDROP_MARGIN = 1.3
 """Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
 
+SWITCH_LEAD_TAUS = 3.0
+"""The switcher's lag lead, in roll time constants of ground speed (the bank reaches 95 %
+of a step in 3 tau; measured: 1 or 2 tau overshoot more); the route check's too."""
+
 
 class LiePCLaw:
     """Lu's predictive controller as a guidance law for either model."""
@@ -300,8 +304,11 @@ class Guidance:
 
     def _route(self) -> RouteParams:
         """Route legs' parameters: fillets ramped over ``ramp_lag_factor`` tau (issue 13)."""
-        ramp = self._fly.ramp_lag_factor * self.config.bank_lag * self.params.speed
-        return RouteParams(transition=ramp)
+        p = self.params
+        ramp = self._fly.ramp_lag_factor * self.config.bank_lag * p.speed
+        slowest = max(p.speed - math.hypot(*p.wind), 0.0)   # the lead at the lowest ground speed
+        return RouteParams(transition=ramp,
+                           switch_lead=SWITCH_LEAD_TAUS * self.config.bank_lag * slowest)
 
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
                          start: bool = False) -> Target | None:
@@ -462,14 +469,16 @@ class Guidance:
 
     def _update_switcher(self, state: AircraftState) -> None:
         """Turn radius over the ground (wind), lag lead distance and the law's switch rule."""
-        p = self.params
-        wind = math.hypot(*p.wind)
         v = self._ground_speed(state)
-        self._switcher.turn_radius = p.min_turn_radius * ((p.speed + wind) / p.speed) ** 2
+        # R_din's radius: R_min over the ground; on a route its fillets' radius, so the
+        # switch comes where the route starts turning (route_sharp: 7.5 m of the next
+        # fillet counted as overshoot while the switcher waited at R_min tan).
+        leg = self.mission.legs[self.leg_index]
+        route = isinstance(leg, WaypointLeg) and leg.reference == "route"
+        self._switcher.turn_radius = self._ground_turn_radius() * (
+            self._route().radius_factor if route else 1.0)
         if self.config.bank_lag > 0.0:
-            # 3 tau of ground speed: the bank reaches 95 % of a step in 3 tau (with the
-            # lag lead too: measured, 1 or 2 tau overshoot more).
-            self._switcher.lead_distance = 3.0 * self.config.bank_lag * v
+            self._switcher.lead_distance = SWITCH_LEAD_TAUS * self.config.bank_lag * v
             # A fly-by waypoint flown over counts within one roll time constant of flight.
             self._switcher.fly_by_tolerance = self.config.bank_lag * v
         self._switcher.params = self.law.switch_params(self._leg_switch, v)

@@ -52,8 +52,10 @@ class _Walk:
 
     def __init__(self, geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
                  min_turn_radius: float, switch: SwitchParams, step: float,
-                 required: tuple[bool, ...] | None, turn_radius: float | None = None) -> None:
+                 required: tuple[bool, ...] | None, turn_radius: float | None = None,
+                 lead: float = 0.0) -> None:
         self.geometry, self.waypoints, self.origin = geometry, waypoints, origin
+        self.lead = lead   # the flying switcher's lag lead (WaypointSwitcher.lead_distance)
         self.rmin, self.switch, self.step, self.required = min_turn_radius, switch, step, required
         # R_din's radius: the flying switcher's ``turn_radius`` (R_min over the ground in
         # the wind the route was planned for); the pass-by radius stays 2 R_min, as there.
@@ -76,7 +78,8 @@ class _Walk:
         # The largest switching distance any approach course gives (a 179+ deg change).
         worst = np.arctan2(self.next[:, 1] - waypoints[:, 1],
                            self.next[:, 0] - waypoints[:, 0]) - math.pi
-        upper = switch_distances(self.prev, waypoints, self.next, self.turn, switch, worst)
+        upper = switch_distances(self.prev, waypoints, self.next, self.turn, switch, worst,
+                                 self.lead)
         upper = np.where(self.has_next & ~self.fly_over, upper, switch.acceptance_radius)
         self.near = np.maximum(np.maximum(upper, switch.acceptance_radius), self.pass_radius)
         # Per waypoint, for rules(): gathered per sample, not recomputed.
@@ -156,7 +159,8 @@ class _Walk:
         an end of the intersection of those two arcs, or at the reversal if it holds it.
         """
         b, nxt, prev, sw = self.waypoints[owner], self.next[owner], self.prev[owner], self.switch
-        radius = switch_distances(prev, b, nxt, self.turn, sw, self.leg_course[owner])
+        radius = switch_distances(prev, b, nxt, self.turn, sw, self.leg_course[owner],
+                                  self.lead)
         if sw.approach_course:
             t0 = np.arctan2(b[:, 1] - y0, b[:, 0] - x0)
             sweep = wrap_array(np.arctan2(b[:, 1] - ey, b[:, 0] - ex) - t0)
@@ -170,7 +174,7 @@ class _Walk:
                 on_heading = np.abs(wrap_array(theta - psi0)) <= tol + 1e-12
                 radius = np.maximum(radius, np.where(
                     on_sweep & on_heading,
-                    switch_distances(prev, b, nxt, self.turn, sw, theta), 0.0))
+                    switch_distances(prev, b, nxt, self.turn, sw, theta, self.lead), 0.0))
         variable = self.has_next[owner] & ~self.fly_over[owner]
         radius = np.where(variable, radius, sw.acceptance_radius)
         return np.maximum(np.maximum(radius, sw.acceptance_radius), 2.0 * self.step)
@@ -184,7 +188,8 @@ class _Walk:
         is at an end of that range, or at the reversal if it holds it.
         """
         b, nxt, prev, sw = self.waypoints[owner], self.next[owner], self.prev[owner], self.switch
-        radius = switch_distances(prev, b, nxt, self.turn, sw, self.leg_course[owner])
+        radius = switch_distances(prev, b, nxt, self.turn, sw, self.leg_course[owner],
+                                  self.lead)
         if sw.approach_course:
             tol = sw.approach_tolerance
             low = psi0 + np.minimum(sweep, 0.0) - tol
@@ -193,7 +198,7 @@ class _Walk:
             holds = np.mod(worst - low, 2.0 * math.pi) <= width
             for theta, on in ((low, True), (low + width, True), (worst, holds)):
                 radius = np.maximum(radius, np.where(
-                    on, switch_distances(prev, b, nxt, self.turn, sw, theta), 0.0))
+                    on, switch_distances(prev, b, nxt, self.turn, sw, theta, self.lead), 0.0))
         variable = self.has_next[owner] & ~self.fly_over[owner]
         radius = np.where(variable, radius, sw.acceptance_radius)
         return np.maximum(np.maximum(radius, sw.acceptance_radius), self.pass_radius)
@@ -240,7 +245,8 @@ class _Walk:
             approach = np.where(on, bearing, approach)
         variable = self.variable[owner]
         radius = np.where(variable, switch_distances_of(
-            *(t[owner] for t in self.legs), self.turn, sw, approach), sw.acceptance_radius)
+            *(t[owner] for t in self.legs), self.turn, sw, approach, self.lead),
+            sw.acceptance_radius)
         dist = d3 if sw.altitude_acceptance is None else np.where(
             np.abs(dz) <= sw.altitude_acceptance, hd, np.inf)
         reach = (np.minimum(sw.acceptance_radius, radius)
@@ -519,7 +525,7 @@ class _Batch:
 def switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.ndarray,
                     min_turn_radius: float, switch: SwitchParams, step: float,
                     margin: float, required: tuple[bool, ...] | None = None,
-                    turn_radius: float | None = None) -> list[int]:
+                    turn_radius: float | None = None, lead: float = 0.0) -> list[int]:
     """Waypoints that a switcher riding the ideal route would not reach or switch.
 
     The switcher is fed every ``step`` metres of the route (see the module for how most
@@ -528,11 +534,12 @@ def switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.n
     cannot turn a switch into a miss. If the switcher never leaves a waypoint, that one
     fails (the ones after it are not judged). ``turn_radius`` (m, default R_min) is the
     radius of the switcher's R_din, as the guidance sets it in flight (R_min over the
-    ground in the wind estimate, ``WaypointSwitcher.turn_radius``).
+    ground in the wind estimate, ``WaypointSwitcher.turn_radius``); ``lead`` (m) its lag
+    lead (``WaypointSwitcher.lead_distance``: added to R_din where there is a turn).
     """
     waypoints = np.asarray(waypoints, dtype=float)
     walk = _Walk(geometry, waypoints, np.asarray(origin, dtype=float), min_turn_radius,
-                 switch, step, required, turn_radius)
+                 switch, step, required, turn_radius, lead)
     batch = _Batch(walk)
     failed: set[int] = set()
     first = 0
@@ -547,5 +554,5 @@ def switch_failures(geometry: RouteGeometry, waypoints: np.ndarray, origin: np.n
             failed.add(i)
         first = left[0] + 1
     failed.update(margin_failures(geometry, waypoints, origin,
-                                  walk.turn, switch, step, margin, required))
+                                  walk.turn, switch, step, margin, required, lead))
     return sorted(failed)

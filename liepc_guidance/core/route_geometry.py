@@ -53,6 +53,10 @@ class RouteParams:
             ramp where it swings out of a curvature step (issue 13). 0 = the fillets'
             curvature steps (the route of an aircraft that rolls at once); the guidance
             sets ``FlyableParams.ramp_lag_factor * tau * V``.
+        switch_lead: the flying switcher's lag lead (``WaypointSwitcher.lead_distance``,
+            added to R_din at a turn) the route check rides the route with, m; the
+            guidance sets it for the slowest ground speed in the planned wind. 0 = the
+            switcher of an aircraft that rolls at once.
     """
 
     radius_factor: float = 1.1
@@ -67,6 +71,7 @@ class RouteParams:
     window_ahead: float = 3.0
     replan_wind: float = 3.0
     transition: float = 0.0
+    switch_lead: float = 0.0
 
     def __post_init__(self) -> None:
         """Reject values that cannot give a flyable route."""
@@ -79,7 +84,8 @@ class RouteParams:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        for name in ("lead", "lag", "switch_margin", "window_back", "transition"):
+        for name in ("lead", "lag", "switch_margin", "window_back", "transition",
+                     "switch_lead"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
@@ -270,7 +276,8 @@ def _to_waypoint(turtle: Turtle, plan: _Plan, i: int, nxt: list[float] | None,
         if scale == 1.0 and loop is None and plan.ramp_in:
             prev = plan.start[:3] if i == 0 else plan.waypoints[i - 1]
             pair = SPair(prev, plan.waypoints[i], plan.waypoints[i + 1], plan.radius,
-                         plan.floor, plan.switch, plan.params.switch_margin)
+                         plan.radius, plan.switch, plan.params.switch_margin,
+                         plan.params.switch_lead)
             s_turn = fly_s_turn(turtle, mark, pair, ramp)
             if s_turn is not None:
                 turtle.approach = turtle.psi
@@ -528,7 +535,8 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         # Checked as the flying switcher rides it: over the waypoints flown over so far
         # (RouteReference makes the switcher adopt them), so ``unserved`` is what it misses.
         failures = switch_failures(trial, wps, origin, rmin, switch, route.check_step,
-                                   route.switch_margin, tuple(fly_over), turn_radius=ground)
+                                   route.switch_margin, tuple(fly_over), turn_radius=radius,
+                                   lead=route.switch_lead)
         failed = [i for i in failures if not fly_over[i]]
         if not failed:
             # Missed though flown over: the switcher was still on an earlier waypoint

@@ -60,9 +60,10 @@ class SPair:
         target: W, m.
         after: the waypoint after W, m.
         radius: the route's radius, m (the narrowest S tried).
-        turn_radius: the switcher's R_din radius (R_min over the ground), m.
+        turn_radius: the switcher's R_din radius on routes (the route's radius), m.
         switch: the switcher's rules.
         margin: how far inside its switching distance the pair must pass W, m.
+        lead: the switcher's lag lead, m (``RouteParams.switch_lead``).
     """
 
     previous: np.ndarray
@@ -72,6 +73,7 @@ class SPair:
     turn_radius: float
     switch: SwitchParams
     margin: float
+    lead: float = 0.0
 
     @property
     def course(self) -> float:
@@ -171,14 +173,20 @@ def closest(pose: Pose, moves: list[tuple], w: np.ndarray) -> float:
 
 
 def _passing(pose: Pose, pair: SPair, radius: float, ramp: float) -> tuple | None:
-    """:func:`s_turn_onto` if the pair passes within the switching distance, else None."""
+    """:func:`s_turn_onto` if it passes within the switching distance, else None.
+
+    Within it less the margin on both approach courses the switcher may take (the
+    pair's, and the leg's when its heading never comes near the bearing to W): a pair at
+    the edge of the bearing's tolerance fails the route check on its coarser samples.
+    """
     got = s_turn_onto(pose, pair, radius, ramp)
     if got is None:
         return None
     end = _walk(pose, got[0])
-    reach = switch_distance(pair.previous, pair.target, pair.after, pair.turn_radius,
-                            pair.switch, end[2]) - pair.margin
-    return got if closest(end, got[3], pair.target) <= reach else None
+    reach = min(switch_distance(pair.previous, pair.target, pair.after, pair.turn_radius,
+                                pair.switch, course, pair.lead)
+                for course in (end[2], None))
+    return got if closest(end, got[3], pair.target) <= reach - pair.margin else None
 
 
 def widest(pose: Pose, pair: SPair, ramp: float) -> tuple[float, float] | None:

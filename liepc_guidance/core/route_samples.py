@@ -116,11 +116,12 @@ def positions(geometry: Geometry, s: np.ndarray) -> np.ndarray:
 
 def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarray,
                     turn_radius: float, switch: SwitchParams, step: float,
-                    margin: float, required: tuple[bool, ...] | None) -> list[int]:
+                    margin: float, required: tuple[bool, ...] | None,
+                    lead: float = 0.0) -> list[int]:
     """Waypoints whose closest approach is not ``margin`` inside the switching distance.
 
     ``turn_radius`` is the radius of the switcher's R_din (R_min, or R_min over the
-    ground in the wind the route is planned for), m.
+    ground in the wind the route is planned for), m; ``lead`` the switcher's lag lead, m.
 
     From samples (half a step apart) in a window about each waypoint's arc length, all
     windows in one vectorised evaluation: a waypoint is within once any of them is, so the
@@ -134,7 +135,7 @@ def margin_failures(geometry: Geometry, waypoints: np.ndarray, origin: np.ndarra
     # (SwitchParams.approach_course): on the route that is the straight's heading.
     approach = (geometry.approach if switch.approach_course else
                 np.arctan2(waypoints[:, 1] - prev[:, 1], waypoints[:, 0] - prev[:, 0]))
-    radius = switch_distances(prev, waypoints, nxt, turn_radius, switch, approach)
+    radius = switch_distances(prev, waypoints, nxt, turn_radius, switch, approach, lead)
     last = np.arange(n) == n - 1
     if required:
         last |= np.array(required, dtype=bool)
