@@ -303,12 +303,14 @@ class Guidance:
         return p.min_turn_radius * ((p.speed + math.hypot(*p.wind)) / p.speed) ** 2
 
     def _route(self) -> RouteParams:
-        """Route legs' parameters: fillets ramped over ``ramp_lag_factor`` tau (issue 13)."""
-        p = self.params
-        ramp = self._fly.ramp_lag_factor * self.config.bank_lag * p.speed
+        """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""
+        p, lag = self.params, self.config.bank_lag
+        ramp = self._fly.ramp_lag_factor * lag * p.speed
         slowest = max(p.speed - math.hypot(*p.wind), 0.0)   # the lead at the lowest ground speed
-        return RouteParams(transition=ramp,
-                           switch_lead=SWITCH_LEAD_TAUS * self.config.bank_lag * slowest)
+        wide = lag > 0.0 and self._fly.lag_radius_factor > 0.0
+        return RouteParams(radius_factor=self._fly.lag_radius_factor if wide else
+                           RouteParams.radius_factor, transition=ramp,
+                           switch_lead=SWITCH_LEAD_TAUS * lag * slowest)
 
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
                          start: bool = False) -> Target | None:

@@ -73,6 +73,13 @@ joins the next leg early rather than cutting across to a point far along it."""
 HEADING_SAMPLES = 24
 """Arrival headings tried at a fly-over waypoint (plus the legs' courses and bisector)."""
 
+REVERSED_OFFSETS = tuple(math.radians(d) for d in (-10.0, -5.0, 0.0, 5.0, 10.0))
+"""Arrival headings tried about the reverse of the leg after a fly-over waypoint, rad.
+
+Near that reverse lies the cheapest arrival that stays inside the next leg: on
+route_sharp's 149 deg turn the 15 deg grid's best, 165 deg, came in 6.75 m beyond the
+next leg within the acceptance radius; 170 deg costs less and stays 1.9 m beyond it."""
+
 JOIN_STATIONS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
 """Where a plan may join the next leg: distances from its start, in plan radii."""
 
@@ -311,13 +318,14 @@ def turn_anticipation(previous: np.ndarray, target: np.ndarray, after: np.ndarra
 
 
 def _headings(geo: TurnGeometry) -> list[float]:
-    """Arrival headings tried at a flown-over target."""
+    """Arrival headings tried at a flown-over target (``REVERSED_OFFSETS`` too)."""
     out = [TWO_PI * k / HEADING_SAMPLES for k in range(HEADING_SAMPLES)]
     inbound = _course(geo.origin, geo.target)
     out.append(inbound)
     if geo.after is not None:
         outbound = _course(geo.target, geo.after)
         out += [outbound, inbound + wrap_angle(outbound - inbound) / 2.0]
+        out += [outbound + math.pi + offset for offset in REVERSED_OFFSETS]
     return out
 
 

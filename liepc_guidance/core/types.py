@@ -150,6 +150,11 @@ class FlyableParams:
             (``core.estimation.RollLagEstimator``, prior = ``GuidanceConfig.bank_lag``) and
             use it in the bank estimate and the lag lead (off by default: see
             docs/GUIDANCE.md for what it gains).
+        lag_radius_factor: with a known roll time constant, the fillet and turn radius of
+            ``reference: route`` legs in ground turn radii (``RouteParams.radius_factor``,
+            1.1 without a lag): the turn-rate margin a lagging bank needs to catch up
+            (near an 80 deg bank limit 1.1 leaves 1 deg of bank; route_sharp_wind's first
+            turn swung 5.2 m beyond the next leg, 4.8 m at 1.2); 0 = the route's own.
     """
 
     carrot_gain: float = 0.5
@@ -171,6 +176,7 @@ class FlyableParams:
     altitude_h: float = 0.0
     loiter_trim_time: float = 0.0
     loiter_trim_gain: float = 0.0
+    lag_radius_factor: float = 1.2
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
@@ -188,6 +194,9 @@ class FlyableParams:
             raise ValueError(f"climb_fraction must be in [0, 1], got {self.climb_fraction}")
         if not 0.0 < self.max_fly_by_turn <= math.pi:
             raise ValueError(f"max_fly_by_turn must be in (0, pi] rad, got {self.max_fly_by_turn}")
+        if not (self.lag_radius_factor == 0.0 or 1.0 <= self.lag_radius_factor <= 10.0):
+            raise ValueError(f"lag_radius_factor must be 0 or in [1, 10], got "
+                             f"{self.lag_radius_factor}")
         if not 1.0 <= self.join_radius_factor <= 10.0:
             raise ValueError(f"join_radius_factor must be in [1, 10], got "
                              f"{self.join_radius_factor}")
@@ -198,7 +207,7 @@ class FlyableParams:
         return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0,
                    turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0, feedforward=False,
                    climb_fraction=0.0, turn_planning=False,
-                   ramp_lag_factor=0.0)
+                   ramp_lag_factor=0.0, lag_radius_factor=0.0)
 
 
 @dataclass

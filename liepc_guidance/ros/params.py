@@ -153,6 +153,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "fly-over, with turn_planning)", (1.0, 180.0)),
     ParamSpec("ramp_lag_factor", 4.0, "race-track / figure-8 junctions and route fillets as "
               "curvature ramps flown in this many bank_lag (0 = curvature steps)", (0.0, 100.0)),
+    ParamSpec("lag_radius_factor", 1.2, "route legs with a bank_lag: fillet and turn radius in "
+              "ground turn radii (0 = the route's own 1.1)", (0.0, 10.0)),
     ParamSpec("online_lag", False, "estimate the roll time constant online from the odometry "
               "(prior: bank_lag) for the bank estimate and the lag lead"),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
@@ -433,6 +435,7 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             turn_planning=bool(values["turn_planning"]),
             max_fly_by_turn=math.radians(values["max_fly_by_turn_deg"]),
             ramp_lag_factor=float(values["ramp_lag_factor"]),
+            lag_radius_factor=float(values["lag_radius_factor"]),
             online_lag=bool(values["online_lag"]))
     except ValueError as exc:
         raise ValueError(f"parameters: {exc}") from None
