@@ -11,7 +11,6 @@
   the flying switcher's lag lead (``RouteParams.switch_lead``).
 """
 
-
 import numpy as np
 import pytest
 from route_check_reference import dense_walk_failures

@@ -16,9 +16,12 @@ takes the widest that passes within the switching distance the route check will 
 for (R_din on the pair's approach course, less ``RouteParams.switch_margin``), up to
 ``MAX_GROWTH`` route radii, with the longest of ``RAMPS`` at that width. Width first:
 near the bank limit a radius's margin is what leaves the law authority to correct a
-lag. Measured on waypoints_three_wind (overshoot beyond the leg out of W): ramps of
-225 m at the route's 506 m 53 m, 150 m at 560 m 20 m, 75 m at 600 m 11 m, plain arcs
-at 650 m 6.6 m (the widest that passes; the old plain arcs at 506 / 481 m: 204 m).
+lag. Measured on waypoints_three_wind (overshoot beyond the leg out of W, offline,
+route radius 1.1 ground turn radii, no switch lead in the check): ramps of 225 m at the
+route's 506 m 53 m, 150 m at 560 m 20 m, 75 m at 600 m 11 m, plain arcs at 650 m 6.6 m
+(the old plain arcs at 506 / 481 m: 204 m). With the switcher's lead in the check
+(``RouteParams.switch_lead``) and the lagged radius (``FlyableParams.lag_radius_factor``)
+the S is wider still: 3.8 m (docs/GUIDANCE.md).
 """
 
 from __future__ import annotations
