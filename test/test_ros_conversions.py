@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry, Path
 from rclpy.serialization import serialize_message
@@ -75,6 +75,9 @@ def test_the_plain_float_state_is_the_matrix_one(psi, gamma, bank, vx, vy, vz, s
     q, t = msg.pose.pose.orientation, msg.twist.twist.linear
     roll, pitch, yaw = euler_from_quaternion(q.x, q.y, q.z, q.w)
     world = rotation_matrix(roll, pitch, yaw) @ np.array([t.x, t.y, t.z])
+    # At the course threshold (1 m/s horizontal) the two rotations' last bits decide which
+    # side a speed falls on, and either answer is right (hypothesis found vx = 1, level).
+    assume(abs(math.hypot(world[0], world[1]) - 1.0) > 1e-9)
     reference = AircraftState(np.array([10.0, -20.0, 500.0, yaw, -pitch]), world)
     for from_velocity in (False, True):
         out = odometry_to_state(msg, angles_from_velocity=from_velocity)
