@@ -24,6 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from liepc_guidance.core.altitude import ClimbArrival, climb_band, clip_climb, level_rate
 from liepc_guidance.core.controller import (
     AdaptiveStep,
     LiePredictiveController,
@@ -41,7 +42,7 @@ from liepc_guidance.core.loiter_entry import join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
 from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
-from liepc_guidance.core.models import ModelParams, make_model
+from liepc_guidance.core.models import make_model
 from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import (
     LoiterReference,
@@ -144,12 +145,6 @@ def _inside_turn(state: AircraftState, point: np.ndarray, radius: float) -> bool
     side = 1.0 if c * dy - sn * dx >= 0.0 else -1.0
     cx, cy = x - side * radius * sn, y + side * radius * c
     return math.hypot(float(point[0]) - cx, float(point[1]) - cy) < radius
-
-
-def level_rate(gamma: float, params: ModelParams, level_time: float) -> float:
-    """Flight-path-angle rate that returns gamma to level flight, rad/s (bounded)."""
-    rate = -gamma / level_time
-    return min(max(rate, -params.gamma_rate_max), params.gamma_rate_max)
 
 
 def make_law(config: GuidanceConfig) -> GuidanceLaw:
@@ -301,7 +296,9 @@ class Guidance:
     def _route(self) -> RouteParams:
         """Route legs' parameters: fillets ramped over ``ramp_lag_factor`` tau (issue 13)."""
         ramp = self._fly.ramp_lag_factor * self.config.bank_lag * self.params.speed
-        return RouteParams(transition=ramp)
+        # The route climbs as steeply as the law does (the airframe's climb fraction).
+        fraction = self._fly.climb_fraction or RouteParams.climb_fraction
+        return RouteParams(transition=ramp, climb_fraction=fraction)
 
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
                          start: bool = False) -> Target | None:
@@ -316,6 +313,9 @@ class Guidance:
         if leg.reference == "route":
             return RouteReference.for_leg(leg, sw, state, self.params, self._route())
         ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max, self.params.speed)
+        if self.config.model == "3d":
+            ref.arrival = ClimbArrival.for_waypoint(self.params, self._fly.climb_fraction,
+                                                    leg.acceptance_radius)
         if not self._plans_turns(leg):
             return ref
         geo = self._turn_geometry(state, start)
@@ -533,13 +533,24 @@ class Guidance:
         fraction = self._fly.climb_fraction
         if fraction <= 0.0 or self.config.model != "3d":
             return ref
-        # The clipped error's equilibrium is a climb at fraction * gamma_max over the
-        # altitude channel's own interval.
-        band = fraction * self.law.altitude_h * self.params.speed * self.params.gamma_max
-        dz = float(ref.derivs[0, 2] - state.full[2])
-        if abs(dz) > band:
-            ref.derivs[0, 2] = float(state.full[2]) + math.copysign(band, dz)
-        return ref
+        band = climb_band(fraction, self.law.altitude_h, self.params)
+        return clip_climb(ref, float(state.full[2]), band)
+
+    def _teardrop(self, target: WaypointReference, law_state: AircraftState) -> None:
+        """The teardrop rule's circle and heading, and the climb arrival's turn radius."""
+        # Teardrop rule, with a margin: the law flies its turns a little wider. With
+        # turn planning the plans handle the turns, and the rule is left at the
+        # ground turn radius itself (so a reachable waypoint is never looped, as
+        # waypoints_three_wind's first one was) except for a leg's last waypoint
+        # (the top or bottom of a climb spiral, which the margin brings within the
+        # acceptance radius).
+        last = self._switcher.index == len(self._switcher.waypoints) - 1
+        margin = TEARDROP_MARGIN if not self._fly.turn_planning or last else 1.0
+        target.turn_radius = margin * self._switcher.turn_radius
+        target.heading = float(law_state.full[3])
+        if target.arrival is not None:
+            target.arrival.turn_radius = self.params.min_turn_radius
+            target.arrival.wind = self.params.wind
 
     def step(self, t: float, state: AircraftState, dt: float) -> GuidanceOutput:
         """One guidance update at time ``t`` for a command held ``dt`` seconds."""
@@ -572,16 +583,7 @@ class Guidance:
             leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
             leg_ref.heading, leg_ref.horizon = float(law_state.full[3]), self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
-            # Teardrop rule, with a margin: the law flies its turns a little wider. With
-            # turn planning the plans handle the turns, and the rule is left at the
-            # ground turn radius itself (so a reachable waypoint is never looped, as
-            # waypoints_three_wind's first one was) except for a leg's last waypoint
-            # (the top or bottom of a climb spiral, which the margin brings within the
-            # acceptance radius).
-            last = self._switcher.index == len(self._switcher.waypoints) - 1
-            margin = TEARDROP_MARGIN if not self._fly.turn_planning or last else 1.0
-            target.turn_radius = margin * self._switcher.turn_radius
-            target.heading = float(law_state.full[3])
+            self._teardrop(target, law_state)
         ref = self._condition(target.sample(t_law, law_state.position), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t_law, law_state, target, ref, dt, adaptive)

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from liepc_guidance.core.altitude import ClimbArrival
 from liepc_guidance.core.references import LineTrack, RefSample, wind_track, wrap_angle
 
 
@@ -65,7 +66,10 @@ class WaypointReference:
     With ``turn_radius > 0`` (m, set by the guidance with the aircraft's ``heading``) a
     waypoint inside the aircraft's turn circle on its side -- which no turn can reach,
     and which a point-seeking law would orbit -- is first flown away from straight
-    ahead until it lies outside, then turned to: a teardrop loop back to it.
+    ahead until it lies outside, then turned to: a teardrop loop back to it. With an
+    ``arrival`` (:class:`~liepc_guidance.core.altitude.ClimbArrival`, set by the guidance)
+    a waypoint passed below (or above) its altitude is flown past straight on until the
+    way back takes as long as the climb needs (the last loop of a climb spiral).
 
     Wind: with an airspeed ``speed``, a known wind (:meth:`set_wind`, the guidance's
     estimate) and the law's ``horizon`` h (s) and ``heading`` (set by the guidance), the
@@ -99,6 +103,7 @@ class WaypointReference:
         self.heading = 0.0
         self._teardrop = False  # flying straight away from a waypoint inside the turn
         self._committed = False  # turning back to it: no new teardrop until aligned
+        self.arrival: ClimbArrival | None = None
 
     def _teardrop_phase(self, position: np.ndarray) -> bool:
         """Teardrop state machine (with hysteresis, so the reference cannot toggle).
@@ -113,9 +118,13 @@ class WaypointReference:
         if self._teardrop:
             if not self._inside_turn(position, 1.1):
                 self._teardrop, self._committed = False, True
-        elif not self._committed and self._inside_turn(position):
+        elif not self._committed and not self._inbound() and self._inside_turn(position):
             self._teardrop = True
         return self._teardrop
+
+    def _inbound(self) -> bool:
+        """On a climb arrival's way back (no teardrop there, ``ClimbArrival.inbound``)."""
+        return self.arrival is not None and self.arrival.inbound
 
     def _inside_turn(self, position: np.ndarray, scale: float = 1.0) -> bool:
         """True if the waypoint is inside the turn circle on its side of the aircraft."""
@@ -152,6 +161,10 @@ class WaypointReference:
             else:
                 px, py = carrot(position, self.origin, self.waypoint, self.lookahead)
         if self.turn_radius > 0.0 and self._teardrop_phase(position):
+            px = position[0] + self.lookahead * math.cos(self.heading)
+            py = position[1] + self.lookahead * math.sin(self.heading)
+        if self.arrival is not None and self.arrival.hold(t, position, self.heading,
+                                                          (wx, wy, wz)):
             px = position[0] + self.lookahead * math.cos(self.heading)
             py = position[1] + self.lookahead * math.sin(self.heading)
         psi = math.atan2(py - position[1], px - position[0])
