@@ -220,7 +220,7 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     assert fly.join_lead_factor == frame.join_lead_factor == 1.0
     assert airframe("f16").configure(GuidanceConfig()).flyable.join_lead_factor == 1.0
     assert FlyableParams().join_lead_factor == 0.0
-    assert config.wind_filter_time == frame.wind_filter_time == 0.2
+    assert config.wind_filter_time == frame.wind_filter_time == 0.05
     # the c172x takes the measured flight-path angle (its pitch loop follows late)
     assert fly.gamma_filter_factor == frame.gamma_filter_factor == 0.0
     assert airframe("f16").configure(GuidanceConfig()).flyable.gamma_filter_factor == \
@@ -234,10 +234,10 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     assert shipped.flyable.lag_h_factor == FlyableParams().lag_h_factor
     assert shipped.flyable.climb_fraction == FlyableParams().climb_fraction
     # the baselines get the airframe's wind filter too (it is the guidance's estimate)
-    assert airframe("c172x").configure(GuidanceConfig(law="npfg")).wind_filter_time == 0.2
+    assert airframe("c172x").configure(GuidanceConfig(law="npfg")).wind_filter_time == 0.05
     for bad, field in (("turn_rate_factor: 0.98", "turn_rate_factor: 2.0"),
                        ("bank_rate_max_deg: 60.0", "bank_rate_max_deg: -1.0"),
-                       ("wind_filter_time: 0.2", "wind_filter_time: 0.0"),
+                       ("wind_filter_time: 0.05", "wind_filter_time: 0.0"),
                        ("join_radius_factor: 1.0", "join_radius_factor: 0.9"),
                        ("join_lead_factor: 1.0", "join_lead_factor: 6.0"),
                        ("gamma_filter_factor: 0.0", "gamma_filter_factor: -1.0"),
