@@ -21,6 +21,7 @@ from liepc_guidance.core.altitude import (
     return_length,
     return_time,
 )
+from liepc_guidance.core.guidance import REFERENCE_WIND_TIME, Guidance
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import RefSample
 from liepc_guidance.tools import scenarios
@@ -168,8 +169,8 @@ def test_the_papers_law_has_no_climb_arrival():
 def test_the_c172x_holds_its_loiter_in_turbulence_better_than_l1():
     """c172x_loiter_turb on JSBSim, the bench's seed: ours below L1's XT.
 
-    0.454 m against L1's 0.420 m with the 0.2 s wind filter, 0.388 m with the file's
-    0.05 s (7 seeds: 0.469 -> 0.438 m).
+    0.454 m against L1's 0.420 m with the 0.2 s wind filter, 0.401 m with the file's
+    0.05 s and the references' 1 s (7 seeds: 0.469 -> 0.458 m).
     """
     pytest.importorskip("jsbsim")
     scenario = next(s for s in scenarios.scenarios() if s.name == "c172x_loiter_turb")
@@ -177,3 +178,32 @@ def test_the_c172x_holds_its_loiter_in_turbulence_better_than_l1():
     xt = [quality(scenario, c, "jsbsim:c172x")["loiter"]["xt_rms_second_half_m"]
           for c in (ours, l1)]
     assert xt[0] < xt[1]
+
+
+def _drift_flight(wind_filter_time: float) -> tuple[Guidance, list[float]]:
+    """0.2 s of flight east with a 5 m/s along-track drift appearing at t = 0."""
+    from liepc_guidance.core.mission import parse_mission
+    from liepc_guidance.core.types import AircraftState, GuidanceConfig
+
+    config = GuidanceConfig(wind_filter_time=wind_filter_time)
+    guidance = Guidance(config)
+    speed = config.params.speed
+    mission = parse_mission({"legs": [{"type": "waypoints",
+                                       "waypoints": [[20000.0, 0.0, 0.0]]}]},
+                            config.params.min_turn_radius)
+    def state(t: float, drift: float) -> AircraftState:
+        v = speed + drift
+        return AircraftState(np.array([v * t, 0.0, 0.0, 0.0, 0.0]), np.array([v, 0.0, 0.0]))
+    guidance.start(mission, 0.0, state(0.0, 0.0))
+    guidance.step(0.0, state(0.0, 0.0), 0.02)
+    for i in range(1, 11):
+        guidance.step(0.02 * i, state(0.02 * i, 5.0), 0.02)
+    return guidance, [guidance.params.wind[0], guidance._target.wind[0]]
+
+
+def test_the_prediction_takes_the_fast_drift_and_the_references_a_slow_wind():
+    _, (drift, seen) = _drift_flight(0.05)  # the c172x's wind filter
+    assert drift == pytest.approx(5.0 * (1.0 - math.exp(-0.2 / 0.05)), rel=1e-6)
+    assert seen == pytest.approx(5.0 * (1.0 - math.exp(-0.2 / REFERENCE_WIND_TIME)), rel=1e-6)
+    _, (drift, seen) = _drift_flight(2.0)  # the default: one estimate for both
+    assert seen == drift == pytest.approx(5.0 * (1.0 - math.exp(-0.2 / 2.0)), rel=1e-6)

@@ -16,7 +16,7 @@ guidance:
   join_radius_factor: 1.0     # loiter join at R_min, planned from the led pose (tau ahead):
   join_lead_factor: 1.0       #   capture from the centre 27.3 -> 24.2 s (docs/GUIDANCE.md)
   wind_filter_time: 0.05      # s, the drift the prediction uses follows gusts (2 s: 3 m XT in
-                              #   turbulence; 0.2 s: 0.469 m, 0.05 s: 0.438 m, 7 seeds, GUIDANCE.md)
+                              #   turbulence; 0.2 s: 0.469 m, 0.05 s: 0.458 m, 7 seeds, GUIDANCE.md)
   gamma_filter_factor: 0.0    # the state filter takes the measured gamma (1: the filtered one
                               #   led the pitch loop's, loiter XT 0.30 m; 0: 0.18 m)
   altitude_h: 0.4             # s, the altitude channel's prediction interval (its pitch loop

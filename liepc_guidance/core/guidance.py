@@ -75,6 +75,11 @@ APPROACH_RADII = 3.0
 """A fly-over waypoint is approached on a planned path from this many plan radii
 (core.turnaround; :meth:`Guidance._plan_approach`)."""
 
+REFERENCE_WIND_TIME = 1.0
+"""The references (carrot aim, ground tracks) see the wind low-passed at least this
+long, s; the prediction's drift takes the airframe's ``wind_filter_time`` (docs/GUIDANCE.md,
+gust rejection: the c172x's 0.05 s drift with a 0.05 s carrot aim shook its straight leg)."""
+
 TEARDROP_MARGIN = 1.3
 """Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
 
@@ -183,6 +188,7 @@ class Guidance:
         self._approach_planned = -1  # waypoint whose approach was planned (this leg)
         self._leg_duration: float | None = None
         self._wind = (0.0, 0.0)   # the wind estimate (wx, wy), m/s
+        self._ref_wind: tuple[float, float] | None = None  # the references' (None: _wind)
         self._last_t: float | None = None
         # The flyable features are the predictive law's (a baseline stays the baseline).
         fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
@@ -453,6 +459,11 @@ class Guidance:
         wx, wy = self._wind
         self._wind = (wx + k * (mx - wx), wy + k * (my - wy))
         self.params.wind = self._wind
+        slow = max(self.config.wind_filter_time, REFERENCE_WIND_TIME)
+        if slow > self.config.wind_filter_time:  # else the same filter: no second copy
+            k = 1.0 if self._last_t is None else 1.0 - math.exp(-dt / slow)
+            sx, sy = self._ref_wind or (mx, my)
+            self._ref_wind = (sx + k * (mx - sx), sy + k * (my - sy))
 
     def _ground_speed(self, state: AircraftState) -> float:
         """Horizontal ground speed, m/s (the airspeed when no ground velocity is given)."""
@@ -571,7 +582,7 @@ class Guidance:
             self._plan_approach(leg, state)
         target = self._target
         pos = state.position
-        target.set_wind(self.params.wind)
+        target.set_wind(self._ref_wind or self.params.wind)
         if (self._trim is not None and isinstance(target, LoiterReference)
                 and target.join is None):
             error = signed_cross_track(target.path, float(pos[0]), float(pos[1]))

@@ -163,8 +163,8 @@ class WaypointReference:
         if self.turn_radius > 0.0 and self._teardrop_phase(position):
             px = position[0] + self.lookahead * math.cos(self.heading)
             py = position[1] + self.lookahead * math.sin(self.heading)
-        if self.arrival is not None and self.arrival.hold(t, position, self.heading,
-                                                          (wx, wy, wz)):
+        if (self.arrival is not None and self.turn_radius > 0.0  # the heading is set
+                and self.arrival.hold(t, position, self.heading, (wx, wy, wz))):
             px = position[0] + self.lookahead * math.cos(self.heading)
             py = position[1] + self.lookahead * math.sin(self.heading)
         psi = math.atan2(py - position[1], px - position[0])
