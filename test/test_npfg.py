@@ -6,7 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from liepc_guidance.core.guidance import AircraftState, Guidance, make_law
+from liepc_guidance.core.guidance import AircraftState, Guidance
+from liepc_guidance.core.laws import make_law
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.npfg import NPFG, NPFGLaw, NPFGParams

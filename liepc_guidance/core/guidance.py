@@ -24,11 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from liepc_guidance.core.controller import (
-    AdaptiveStep,
-    LiePredictiveController,
-    paper_weights,
-)
+from liepc_guidance.core.altitude import ClimbArrival, climb_band, clip_climb, level_rate
 from liepc_guidance.core.estimation import (
     BankEstimate,
     RollLagEstimator,
@@ -36,13 +32,10 @@ from liepc_guidance.core.estimation import (
     lead_state,
 )
 from liepc_guidance.core.events import Event, EventKind
-from liepc_guidance.core.l1 import L1Law
+from liepc_guidance.core.laws import LiePCLaw, make_law
 from liepc_guidance.core.loiter_entry import follow_loiter, join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim
-from liepc_guidance.core.lookahead import lookahead_distance
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
-from liepc_guidance.core.models import ModelParams, make_model
-from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import (
     LoiterReference,
     RefSample,
@@ -59,11 +52,9 @@ from liepc_guidance.core.turnaround import (
     turn_anticipation,
 )
 from liepc_guidance.core.types import (
-    LAWS,
     AircraftState,
     FlyableParams,
     GuidanceConfig,
-    GuidanceLaw,
     GuidanceOutput,
     Target,
     as_floats,
@@ -74,70 +65,17 @@ APPROACH_RADII = 3.0
 """A fly-over waypoint is approached on a planned path from this many plan radii
 (core.turnaround; :meth:`Guidance._plan_approach`)."""
 
+REFERENCE_WIND_TIME = 1.0
+"""The references (carrot aim, ground tracks) see the wind low-passed at least this
+long, s; the prediction's drift takes the airframe's ``wind_filter_time`` (docs/GUIDANCE.md,
+gust rejection: the c172x's 0.05 s drift with a 0.05 s carrot aim shook its straight leg)."""
+
 TEARDROP_MARGIN = 1.3
 """Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
 
 SWITCH_LEAD_TAUS = 3.0
 """The switcher's lag lead, in roll time constants of ground speed (the bank reaches 95 %
 of a step in 3 tau; measured: 1 or 2 tau overshoot more); the route check's too."""
-
-
-class LiePCLaw:
-    """Lu's predictive controller as a guidance law for either model."""
-
-    def __init__(self, config: GuidanceConfig) -> None:
-        """Build model and controller from ``config``."""
-        self.model = make_model(config.model, config.params)
-        weights = config.weights or paper_weights(config.model)
-        self.controller = LiePredictiveController(
-            self.model, weights, h=config.h, adaptive=AdaptiveStep(**vars(config.adaptive)),
-            feedforward=config.flyable.feedforward, altitude_h=config.flyable.altitude_h)
-        self._psi_index = list(self.model.state_names).index("psi")
-        index = [int(i) for i in self.model.reference_index]
-        self._index = None if index == list(range(5)) else index  # None: all of full
-        self._lookahead_key: tuple | None = None
-        self._lookahead = 0.0
-        self._adaptive_enabled = config.adaptive.enabled
-        self.level_time = config.level_time
-
-    @property
-    def h(self) -> float:
-        """Prediction interval in use, s."""
-        return self.controller.h
-
-    @property
-    def altitude_h(self) -> float:
-        """Prediction interval of the altitude channel, s (``FlyableParams.altitude_h``)."""
-        return self.controller.altitude_h or self.controller.h
-
-    def reset(self, t: float, h: float) -> None:
-        """Restart the adaptive-step schedule with prediction interval ``h``."""
-        self.controller.reset(t, h)
-
-    def lookahead(self, dt: float, gain: float, damping: float) -> float:
-        """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``)."""
-        p = self.model.params
-        key = (self.h, dt, gain, damping, p.speed, p.gravity)
-        if key != self._lookahead_key:  # the same every step unless h adapts
-            self._lookahead_key = key
-            self._lookahead = lookahead_distance(self.controller.weights, self._psi_index,
-                                                 self.h, p.speed, p.gravity, dt, gain, damping)
-        return self._lookahead
-
-    def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:
-        """The mission's switching, unchanged."""
-        return params
-
-    def control(self, t: float, state: AircraftState, target: Target, ref: RefSample,
-                dt: float, adaptive: bool) -> list[float]:
-        """u = [tan phi, gamma rate] from the predictive law."""
-        self.controller.adaptive.enabled = adaptive
-        full = state.full.tolist()
-        x = full if self._index is None else [full[i] for i in self._index]
-        u = self.controller.command(t, x, ref, dt)
-        if self.model.m == 2:
-            return u
-        return [u[0], level_rate(full[4], self.model.params, self.level_time)]
 
 
 def _inside_turn(state: AircraftState, point: np.ndarray, radius: float) -> bool:
@@ -148,23 +86,6 @@ def _inside_turn(state: AircraftState, point: np.ndarray, radius: float) -> bool
     side = 1.0 if c * dy - sn * dx >= 0.0 else -1.0
     cx, cy = x - side * radius * sn, y + side * radius * c
     return math.hypot(float(point[0]) - cx, float(point[1]) - cy) < radius
-
-
-def level_rate(gamma: float, params: ModelParams, level_time: float) -> float:
-    """Flight-path-angle rate that returns gamma to level flight, rad/s (bounded)."""
-    rate = -gamma / level_time
-    return min(max(rate, -params.gamma_rate_max), params.gamma_rate_max)
-
-
-def make_law(config: GuidanceConfig) -> GuidanceLaw:
-    """Build the configured guidance law."""
-    if config.law == "liepc":
-        return LiePCLaw(config)
-    if config.law == "l1":
-        return L1Law(config)
-    if config.law == "npfg":
-        return NPFGLaw(config)
-    raise ValueError(f"unknown guidance law {config.law!r}; expected one of {LAWS}")
 
 
 class Guidance:
@@ -192,6 +113,7 @@ class Guidance:
         self._approach_planned = -1  # waypoint whose approach was planned (this leg)
         self._leg_duration: float | None = None
         self._wind = (0.0, 0.0)   # the wind estimate (wx, wy), m/s
+        self._ref_wind: tuple[float, float] | None = None  # the references' (None: _wind)
         self._last_t: float | None = None
         # The flyable features are the predictive law's (a baseline stays the baseline).
         fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
@@ -308,9 +230,12 @@ class Guidance:
         ramp = self._fly.ramp_lag_factor * lag * p.speed
         slowest = max(p.speed - math.hypot(*p.wind), 0.0)   # the lead at the lowest ground speed
         wide = lag > 0.0 and self._fly.lag_radius_factor > 0.0
+        # The route climbs as steeply as the law does (the airframe's climb fraction).
+        fraction = self._fly.climb_fraction or RouteParams.climb_fraction
         return RouteParams(radius_factor=self._fly.lag_radius_factor if wide else
                            RouteParams.radius_factor, transition=ramp,
-                           switch_lead=SWITCH_LEAD_TAUS * lag * slowest)
+                           switch_lead=SWITCH_LEAD_TAUS * lag * slowest,
+                           climb_fraction=fraction)
 
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
                          start: bool = False) -> Target | None:
@@ -325,6 +250,9 @@ class Guidance:
         if leg.reference == "route":
             return RouteReference.for_leg(leg, sw, state, self.params, self._route())
         ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max, self.params.speed)
+        if self.config.model == "3d":
+            ref.arrival = ClimbArrival.for_waypoint(self.params, self._fly.climb_fraction,
+                                                    leg.acceptance_radius)
         if not self._plans_turns(leg):
             return ref
         geo = self._turn_geometry(state, start)
@@ -462,6 +390,11 @@ class Guidance:
         wx, wy = self._wind
         self._wind = (wx + k * (mx - wx), wy + k * (my - wy))
         self.params.wind = self._wind
+        slow = max(self.config.wind_filter_time, REFERENCE_WIND_TIME)
+        if slow > self.config.wind_filter_time:  # else the same filter: no second copy
+            k = 1.0 if self._last_t is None else 1.0 - math.exp(-dt / slow)
+            sx, sy = self._ref_wind or (mx, my)
+            self._ref_wind = (sx + k * (mx - sx), sy + k * (my - sy))
 
     def _ground_speed(self, state: AircraftState) -> float:
         """Horizontal ground speed, m/s (the airspeed when no ground velocity is given)."""
@@ -544,13 +477,24 @@ class Guidance:
         fraction = self._fly.climb_fraction
         if fraction <= 0.0 or self.config.model != "3d":
             return ref
-        # The clipped error's equilibrium is a climb at fraction * gamma_max over the
-        # altitude channel's own interval.
-        band = fraction * self.law.altitude_h * self.params.speed * self.params.gamma_max
-        dz = float(ref.derivs[0, 2] - state.full[2])
-        if abs(dz) > band:
-            ref.derivs[0, 2] = float(state.full[2]) + math.copysign(band, dz)
-        return ref
+        band = climb_band(fraction, self.law.altitude_h, self.params)
+        return clip_climb(ref, float(state.full[2]), band)
+
+    def _teardrop(self, target: WaypointReference, law_state: AircraftState) -> None:
+        """The teardrop rule's circle and heading, and the climb arrival's turn radius."""
+        # Teardrop rule, with a margin: the law flies its turns a little wider. With
+        # turn planning the plans handle the turns, and the rule is left at the
+        # ground turn radius itself (so a reachable waypoint is never looped, as
+        # waypoints_three_wind's first one was) except for a leg's last waypoint
+        # (the top or bottom of a climb spiral, which the margin brings within the
+        # acceptance radius).
+        last = self._switcher.index == len(self._switcher.waypoints) - 1
+        margin = TEARDROP_MARGIN if not self._fly.turn_planning or last else 1.0
+        target.turn_radius = margin * self._switcher.turn_radius
+        target.heading = float(law_state.full[3])
+        if target.arrival is not None:
+            target.arrival.turn_radius = self.params.min_turn_radius
+            target.arrival.wind = self.params.wind
 
     def step(self, t: float, state: AircraftState, dt: float) -> GuidanceOutput:
         """One guidance update at time ``t`` for a command held ``dt`` seconds."""
@@ -571,7 +515,7 @@ class Guidance:
             self._plan_approach(leg, state)
         target = self._target
         pos = state.position
-        target.set_wind(self.params.wind)
+        target.set_wind(self._ref_wind or self.params.wind)
         if isinstance(target, LoiterReference):
             follow_loiter(target, self._trim, state, dt, self._fly, self.params,
                           self._bank.bank, self._lead, self._ground_turn_radius())
@@ -582,16 +526,7 @@ class Guidance:
             leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
             leg_ref.heading, leg_ref.horizon = float(law_state.full[3]), self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
-            # Teardrop rule, with a margin: the law flies its turns a little wider. With
-            # turn planning the plans handle the turns, and the rule is left at the
-            # ground turn radius itself (so a reachable waypoint is never looped, as
-            # waypoints_three_wind's first one was) except for a leg's last waypoint
-            # (the top or bottom of a climb spiral, which the margin brings within the
-            # acceptance radius).
-            last = self._switcher.index == len(self._switcher.waypoints) - 1
-            margin = TEARDROP_MARGIN if not self._fly.turn_planning or last else 1.0
-            target.turn_radius = margin * self._switcher.turn_radius
-            target.heading = float(law_state.full[3])
+            self._teardrop(target, law_state)
         ref = self._condition(target.sample(t_law, law_state.position), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t_law, law_state, target, ref, dt, adaptive)

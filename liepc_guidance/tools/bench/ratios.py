@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 
 from liepc_guidance.core import bounds
-from liepc_guidance.core.guidance import make_law
+from liepc_guidance.core.laws import make_law
 from liepc_guidance.core.switching import SwitchParams
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.scenarios import CONTROLLERS, Controller, Scenario
