@@ -23,6 +23,7 @@ setup(
         ("share/" + package_name + "/config", sorted(glob("config/*.yaml"))),
         ("share/" + package_name + "/config/missions", sorted(glob("config/missions/*.yaml"))),
         ("share/" + package_name + "/config/bench", sorted(glob("config/bench/*.yaml"))),
+        ("share/" + package_name + "/config/dds", sorted(glob("config/dds/*.xml"))),
         ("share/" + package_name + "/launch", sorted(glob("launch/*.launch.py"))),
         ("share/" + package_name + "/config/airframes",
          sorted(glob("config/airframes/*.yaml"))),

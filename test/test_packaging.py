@@ -345,12 +345,55 @@ def _load_ros_environment():
 
 
 def test_ensure_localhost_discovery_sets_default(monkeypatch):
+    # With LIEPC_DDS_TRANSPORT=shm the range stays rmw's LOCALHOST (shared memory + UDP).
+    monkeypatch.setenv("LIEPC_DDS_TRANSPORT", "shm")
     monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
     _load_ros_environment().ensure_localhost_discovery()
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "")
     _load_ros_environment().ensure_localhost_discovery()
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+
+
+def test_localhost_discovery_uses_the_loopback_udp_profile_by_default(monkeypatch):
+    for name in ("LIEPC_DDS_TRANSPORT", "FASTRTPS_DEFAULT_PROFILES_FILE",
+                 "FASTDDS_DEFAULT_PROFILES_FILE", "RMW_IMPLEMENTATION",
+                 "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        monkeypatch.delenv(name, raising=False)
+    _load_ros_environment().ensure_localhost_discovery()
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    profile = Path(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"])
+    # The checkout's config/ or an installed share/ (share.config_dir): the same file.
+    text = profile.read_text()
+    assert text == (ROOT / "config" / "dds" / "fastdds_udp_loopback.xml").read_text()
+    assert "<address>127.0.0.1</address>" in text and "SHM" not in text.split("-->")[-1]
+    assert "Multicast" not in text.split("-->")[-1]     # no multicast locator at all
+    # A second entry point in a child process keeps what the first chose.
+    _load_ros_environment().ensure_localhost_discovery()
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+
+
+@pytest.mark.parametrize("env", [
+    {"LIEPC_DDS_TRANSPORT": "shm"},
+    {"FASTRTPS_DEFAULT_PROFILES_FILE": "/somewhere/mine.xml"},
+    {"FASTDDS_DEFAULT_PROFILES_FILE": "/somewhere/mine.xml"},
+    {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"},
+    {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"},
+])
+def test_the_udp_profile_leaves_other_choices_alone(env):
+    environ = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", **env}
+    before = dict(environ)
+    assert not _load_ros_environment().use_loopback_udp_transport(environ)
+    assert environ == before
+
+
+def test_no_system_default_range_without_the_profile(tmp_path):
+    environ = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = _load_ros_environment()
+    assert not env.use_loopback_udp_transport(environ, profile=tmp_path / "missing.xml")
+    assert environ == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    with pytest.raises(ValueError, match="LIEPC_DDS_TRANSPORT='tcp'"):
+        env.use_loopback_udp_transport({**environ, "LIEPC_DDS_TRANSPORT": "tcp"})
 
 
 def test_ensure_localhost_discovery_keeps_user_choice(monkeypatch):
