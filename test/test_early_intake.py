@@ -167,6 +167,28 @@ def test_a_document_sent_again_the_other_way_after_another_is_applied():
     assert not early.first("intake", a, 10)  # the intake's late copy of the first A
 
 
+def test_an_older_sample_is_not_applied_after_a_newer_one():
+    """A taken here waits for the worker's start; B, sent later, comes back first.
+
+    Applied in arrival order (before), A replaced B. Now A is dropped as superseded
+    while the samples of the hand-over window are compared (their source stamps); after
+    the window every result applies.
+    """
+    node, clock, early, _, _ = make()
+    a, b = mission_id(GOOD), mission_id(OTHER)
+    assert early.first("intake", b, 20) and early.in_order(20)   # B applied first
+    assert early.first("early", a, 10)                           # not a copy of B...
+    assert not early.in_order(10)                                # ...but sent before it
+    assert early.in_order(30) and early.in_order(0)              # newer; no stamp
+    early.intake_up()
+    (_, check), = node.timers
+    clock.now += early_intake.OVERLAP
+    check()                                                      # subscriptions closed
+    assert not early.in_order(25)                                # still in the window
+    clock.now += early_intake.DEDUPE + 1.0
+    assert early.in_order(5)                                     # after it: one way only
+
+
 def test_intake_messages_before_ready_are_not_a_failed_start():
     """The intake's threads start before the worker sends READY: IntakeUp may come first.
 

@@ -100,6 +100,7 @@ class EarlyIntake:
         self._up = float("inf")        # when the intake reported its subscriptions
         self._until = float("inf")     # clock() until which samples are matched up
         self._seen: dict[tuple[str, int], str] = {}   # (document id, stamp) -> first way
+        self._newest = 0               # source stamp of the newest sample applied, ns
         self.taken = 0
         """Samples taken here (counted for the tests and diagnostics)."""
 
@@ -161,6 +162,22 @@ class EarlyIntake:
             self._node.destroy_timer(self._timer)
             self._timer = None
         self._until = self._clock() + DEDUPE
+
+    def in_order(self, stamp: int) -> bool:
+        """False if a sample sent after this one (a later source ``stamp``) was applied.
+
+        A sample taken here waits for the worker's start while the intake may parse a
+        newer one: applied in arrival order, the older document would replace the newer.
+        Call for a parsed sample about to be applied (after :meth:`first`); True records
+        it as the newest. Only while the subscriptions exist and ``DEDUPE`` s after (one
+        host's clock: the samples of that window); stamp 0 (none) always passes.
+        """
+        if stamp <= 0 or self._clock() > self._until:
+            return True
+        if stamp < self._newest:
+            return False
+        self._newest = stamp
+        return True
 
     def first(self, way: str, mid: str, stamp: int) -> bool:
         """False if this sample (document ``mid``, source ``stamp``) came the other way.

@@ -340,6 +340,10 @@ class GuidanceNode(Node):
         if stamp is not None and not self._early.first("early", result.mid, stamp):
             self._jobs.pop(result.seq, None)
             return None   # the intake delivered this sample already
+        if stamp is not None and not self._early.in_order(stamp):
+            self._jobs.pop(result.seq, None)
+            self.counters["missions_superseded"] += 1
+            return None   # a sample sent after it was applied meanwhile
         source, settings = self._jobs.pop(result.seq, (result.source, None))
         outcome = result.mission if result.mission is not None else MissionError(result.error)
         if settings is not self.settings:
@@ -358,6 +362,9 @@ class GuidanceNode(Node):
             return None   # the node's early subscription delivered this sample already
         if isinstance(message, IntakeRejected):
             return self.sup.reject(message.mid, message.reason)
+        if not self._early.in_order(message.stamp):
+            self.counters["missions_superseded"] += 1
+            return None   # a sample sent after it (taken early) was applied meanwhile
         result = message.result
         if message.version != self._intake_version:
             if result.mission is None and result.source == "mission/path":
