@@ -19,6 +19,7 @@ from liepc_guidance.core.dubins import (
     dubins_paths,
     flyable_join,
     two_arc_join,
+    without_slivers,
 )
 from liepc_guidance.core.metrics import CAPTURE_THRESHOLD, time_to_capture
 from liepc_guidance.core.references import LoiterReference, SegmentPath, pattern_path
@@ -107,6 +108,48 @@ def test_two_arc_join_ends_on_the_goal_on_a_wider_internally_tangent_arc():
             # never shorter than the shortest Dubins path
             assert length >= min(w[1] for w in dubins_paths(start, goal, 500.0)) - 1e-6
     assert found > 50
+
+
+def _reversing_slivers(moves: list[tuple], rho: float, kappa: float) -> list[tuple]:
+    """Arcs shorter than NEGLIGIBLE_MOVE * rho that turn against the move before them."""
+    out = []
+    for m in moves:
+        if m[0] == "arc" and abs(m[1] * m[2]) < NEGLIGIBLE_MOVE * rho and kappa * m[2] <= 0:
+            out.append(m)
+        kappa = 0.0 if m[0] == "line" else math.copysign(1.0 / m[1], m[2])
+    return out
+
+
+def test_a_sliver_against_the_bank_before_it_is_flown_at_that_bank():
+    rho = 988.0
+    sliver = ("arc", rho, -0.0035)                    # 3.5 m right: under 0.02 rho
+    # from wings level: straight, merged with the straight after it
+    assert without_slivers([sliver, ("line", 400.0), ("arc", rho, 2.0)], rho) == [
+        ("line", 400.0 + rho * 0.0035), ("arc", rho, 2.0)]
+    # at a left bank: flown at that bank (same length); a sliver the same way is kept
+    out = without_slivers([sliver, ("arc", 3000.0, 0.3)], rho, 1.0 / 1500.0)
+    assert out[0] == ("arc", 1500.0, pytest.approx(rho * 0.0035 / 1500.0))
+    same = [("arc", rho, 0.01), ("arc", 3000.0, 0.3)]
+    assert without_slivers(same, rho, 1.0 / 1500.0) == same
+    # the end moves by about the sliver's heading change times the rest's length
+    before = end_pose((0.0, 0.0, 0.0), [sliver, ("line", 400.0)])[0]
+    after = end_pose((0.0, 0.0, 0.0), without_slivers([sliver, ("line", 400.0)], rho))[0]
+    assert math.hypot(after.x - before.x, after.y - before.y) < 0.0035 * 410.0
+
+
+def test_f16_inside_its_circle_along_it_starts_straight_not_at_a_sliver_of_bank():
+    # JSBSim f16 from (0, -700) heading east, planned from its led pose (295, -700): the
+    # sampled pattern pose made the join's first move a 0.2 deg right arc at R_min,
+    # flown at -70 deg of bank (capture 43.6 s; straight 34.1 s, NPFG 29.9 s).
+    path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
+    for pose in [(0.0, -700.0, 0.0), (295.0, -700.0, 0.0), (500.0, 0.0, math.pi / 2)]:
+        join = flyable_join(pose, path, 988.0, F16)
+        assert join[0][0] == "line"
+        assert _reversing_slivers(join, 988.0, 0.0) == []
+        # its end is off the circle by at most the sliver's heading change (< 0.02 rad)
+        # times the join's length (replanned once the straight is flown)
+        end, length = end_pose(pose, join)
+        assert math.hypot(end.x, end.y) == pytest.approx(1500.0, abs=0.02 * length)
 
 
 def _cost(moves: list[tuple], kappa_end: float) -> float:
