@@ -120,7 +120,7 @@ def _reversing_slivers(moves: list[tuple], rho: float, kappa: float) -> list[tup
     return out
 
 
-def test_a_sliver_against_the_bank_before_it_is_flown_at_that_bank():
+def test_a_leading_sliver_against_the_bank_is_flown_at_that_bank():
     rho = 988.0
     sliver = ("arc", rho, -0.0035)                    # 3.5 m right: under 0.02 rho
     # from wings level: straight, merged with the straight after it
@@ -131,6 +131,8 @@ def test_a_sliver_against_the_bank_before_it_is_flown_at_that_bank():
     assert out[0] == ("arc", 1500.0, pytest.approx(rho * 0.0035 / 1500.0))
     same = [("arc", rho, 0.01), ("arc", 3000.0, 0.3)]
     assert without_slivers(same, rho, 1.0 / 1500.0) == same
+    later = [("arc", rho, 2.0), ("line", 200.0), sliver]      # not the first move: kept
+    assert without_slivers(later, rho) == later
     # the end moves by about the sliver's heading change times the rest's length
     before = end_pose((0.0, 0.0, 0.0), [sliver, ("line", 400.0)])[0]
     after = end_pose((0.0, 0.0, 0.0), without_slivers([sliver, ("line", 400.0)], rho))[0]

@@ -212,33 +212,31 @@ def two_arc_join(start: tuple[float, float, float], goal: tuple[float, float, fl
 
 
 def without_slivers(moves: list[tuple], rho: float, start_kappa: float = 0.0) -> list[tuple]:
-    """``moves`` with each sliver against the bank before it flown at that bank.
+    """``moves`` with a leading sliver against the bank flown at that bank.
 
-    A sliver: an arc shorter than ``NEGLIGIBLE_MOVE * rho`` turning against the move
-    before it (the first against ``start_kappa``, 1/m: any arc from wings level, which is
-    then flown straight).
-
-    Such a sliver (the sampled pattern pose a few metres from the exact tangent: an arc of
-    0.2 deg before a straight) is not costed as a bank change (:class:`RollLimits`), but a
-    law that feeds the reference's curvature forward flies it at full bank: the f16 on
-    JSBSim, 700 m inside its loiter heading along it, rolled to -70 deg for a 3 m right
-    arc and needed 5.6 s to reach its left turn (capture 43.6 s, NPFG 29.9 s). Flown at
-    the bank before it, the join's end moves by at most the sliver's change of heading
-    (< 2.3 deg) times the rest's length; the join is replanned once its first turn is flown.
+    A sliver: a first arc shorter than ``NEGLIGIBLE_MOVE * rho`` turning against
+    ``start_kappa`` (1/m; any arc from wings level, then flown straight). Such a sliver
+    (the sampled pattern pose a few metres from the exact tangent: an arc of 0.2 deg before
+    a straight) is not costed as a bank change (:class:`RollLimits`), but a law that feeds
+    the reference's curvature forward commands it at once at full bank: the f16 on JSBSim,
+    700 m inside its loiter heading along it, rolled to -70 deg for a 3 m right arc and
+    needed 5.6 s to reach its left turn (capture 43.6 s, NPFG 29.9 s). Flown at the bank
+    it starts at, the join's end moves by at most the sliver's change of heading (< 2.3
+    deg) times the rest's length; the join is replanned once its first turn is flown.
+    Slivers further on are left (the prediction smooths them; the c172x's last one, flown
+    straight, moved its turbulent loiter's steady XT 0.38 -> 0.43 m).
     """
-    out: list[tuple] = []
-    kappa = start_kappa
-    for move in moves:
-        length = move[1] if move[0] == "line" else abs(move[1] * move[2])
-        if move[0] == "arc" and length < NEGLIGIBLE_MOVE * rho and kappa * move[2] <= 0.0:
-            move = ("line", length) if abs(kappa) < 1e-9 else \
-                ("arc", 1.0 / abs(kappa), length * kappa)
-        if move[0] == "line" and out and out[-1][0] == "line":
-            out[-1] = ("line", out[-1][1] + move[1])
-        else:
-            out.append(move)
-        kappa = 0.0 if move[0] == "line" else math.copysign(1.0 / move[1], move[2])
-    return out
+    if not moves or moves[0][0] != "arc":
+        return moves
+    length = abs(moves[0][1] * moves[0][2])
+    if length >= NEGLIGIBLE_MOVE * rho or start_kappa * moves[0][2] > 0.0:
+        return moves
+    rest = moves[1:]
+    if abs(start_kappa) >= 1e-9:
+        return [("arc", 1.0 / abs(start_kappa), length * start_kappa), *rest]
+    if rest and rest[0][0] == "line":
+        return [("line", length + rest[0][1]), *rest[1:]]
+    return [("line", length), *rest]
 
 
 def flyable_join(start: tuple[float, float, float], path, rho: float, roll: RollLimits,
