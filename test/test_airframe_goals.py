@@ -72,13 +72,13 @@ def test_c172x_loiter_holds_its_circle_closer_than_npfg_with_its_own_altitude_in
     ours = _fly("c172x_loiter")["loiter"]["xt_rms_second_half_m"]
     npfg = _fly("c172x_loiter", NPFG)["loiter"]["xt_rms_second_half_m"]
     assert ours <= min(0.1, npfg)
-    import liepc_guidance.core.guidance as guidance
-    shared = guidance.LiePredictiveController
+    import liepc_guidance.core.laws as laws
+    shared = laws.LiePredictiveController
 
     def one_interval(*args, **kwargs):
         return shared(*args, **{**kwargs, "altitude_h": 0.0})
 
-    monkeypatch.setattr(guidance, "LiePredictiveController", one_interval)
+    monkeypatch.setattr(laws, "LiePredictiveController", one_interval)
     assert _fly("c172x_loiter")["loiter"]["xt_rms_second_half_m"] > 1.5 * max(ours, npfg)
 
 
