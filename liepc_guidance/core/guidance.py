@@ -224,6 +224,18 @@ class Guidance:
         p = self.params
         return p.min_turn_radius * ((p.speed + math.hypot(*p.wind)) / p.speed) ** 2
 
+    def _turn_radius(self) -> float:
+        """Radius of planned turns (turn-arounds, approach arcs), m.
+
+        With a roll lag ``TURN_RADIUS_FACTOR`` ground turn radii widened by the route
+        fillets' lag margin (``lag_radius_factor`` against the route's own 1.1): the
+        lagging bank needs that turn-rate margin to follow the arc (issue 13).
+        """
+        factor = TURN_RADIUS_FACTOR
+        if self.config.bank_lag > 0.0 and self._fly.lag_radius_factor > 0.0:
+            factor *= self._fly.lag_radius_factor / RouteParams.radius_factor
+        return factor * self._ground_turn_radius()
+
     def _route(self) -> RouteParams:
         """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""
         p, lag = self.params, self.config.bank_lag
@@ -301,7 +313,7 @@ class Guidance:
         target = self._target
         if isinstance(target, PlannedTurn) and not target.finished:
             return
-        rho = TURN_RADIUS_FACTOR * self._ground_turn_radius()
+        rho = self._turn_radius()
         if math.hypot(*(sw.active[:2] - state.position[:2])) > APPROACH_RADII * rho:
             return
         self._approach_planned = i
@@ -322,8 +334,7 @@ class Guidance:
         p = self.params
         course = math.atan2(p.speed * math.sin(full[3]) + p.wind[1],
                             p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
-        plan = plan_turn((float(full[0]), float(full[1]), course), geo,
-                         TURN_RADIUS_FACTOR * self._ground_turn_radius())
+        plan = plan_turn((float(full[0]), float(full[1]), course), geo, self._turn_radius())
         return ref if plan is None else PlannedTurn(plan, ref, p.speed)
 
     @property
