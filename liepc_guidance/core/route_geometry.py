@@ -25,7 +25,7 @@ from liepc_guidance.core.route_s_turn import SPair, fly_s_turn
 from liepc_guidance.core.route_samples import Trial, table_of_moves
 from liepc_guidance.core.route_turtle import TINY as _TINY
 from liepc_guidance.core.route_turtle import TWO_PI, Turtle
-from liepc_guidance.core.switching import SwitchParams
+from liepc_guidance.core.switching import SwitchParams, switch_distance
 from liepc_guidance.core.turnaround import TurnGeometry, plan_turn, turn_anticipation
 
 
@@ -178,11 +178,14 @@ class _Plan:
     switch: SwitchParams = field(default_factory=SwitchParams)   # the switcher's rules
     plain: list[bool] = field(default_factory=list)
     """Waypoints turned without curvature ramps (their ramped fillet failed the check)."""
+    on_altitude: list[bool] = field(default_factory=list)
+    """Waypoints passed at their own altitude (an early climb past them failed the check)."""
 
     def __post_init__(self) -> None:
         # Python floats: the same arithmetic, without numpy scalars.
         self.waypoints_list = self.waypoints.tolist()
         self.plain = self.plain or [False] * len(self.waypoints)
+        self.on_altitude = self.on_altitude or [False] * len(self.waypoints)
 
 
 @dataclass
@@ -430,38 +433,74 @@ def _fillet_radius(plan: _Plan, straight_in: float, leg_out: float,
     return fits if fits >= plan.floor else None
 
 
-def _climb_loops(plan: _Plan, ws: list[float]) -> dict[int, tuple[int, float]]:
+def _early_climb(plan: _Plan, ws: list[float], fly_over: list[bool]) -> list[float]:
+    """Altitude offsets (m) at which the profile passes each waypoint.
+
+    Like an FMS whose next waypoint is higher than its leg can climb to, the route
+    starts that climb on the leg before (from the start position on the first one): it
+    passes the fly-by waypoint before it up to half its switching distance above (below,
+    for a descent), as far as ``gamma_route`` allows. Fly-over waypoints, and those
+    whose early climb failed the switch check (``_Plan.on_altitude``), are met exactly.
+    """
+    pts = plan.waypoints_list
+    offsets = [0.0] * len(pts)
+    z_prev, s_prev, prev = float(plan.start[2]), 0.0, plan.start[:3].tolist()
+    for i in range(len(pts) - 1):
+        z, dz_next = pts[i][2], pts[i + 1][2] - pts[i][2]
+        if (not fly_over[i] and not plan.on_altitude[i]
+                and abs(dz_next) / plan.gamma_route > ws[i + 1] - ws[i] + _TINY):
+            d = math.copysign(1.0, dz_next)
+            allow = 0.5 * switch_distance(np.array(prev), np.array(pts[i]),
+                                          np.array(pts[i + 1]), plan.radius, plan.switch)
+            # From the start: less the altitude the ramp-in from level flight costs.
+            ramp = _start_ramp(plan) if i == 0 else 0.0
+            room = plan.gamma_route * (ws[i] - s_prev - ramp) - d * (z - z_prev)
+            if ws[i] - s_prev < 5.0 * ramp:   # room for both ramps of the section
+                room = 0.0
+            offsets[i] = d * min(max(room, 0.0), allow, abs(dz_next))
+        z_prev, s_prev, prev = z + offsets[i], ws[i], pts[i]
+    return offsets
+
+
+def _start_ramp(plan: _Plan) -> float:
+    """Half the ramp (m) from level flight to ``gamma_route`` at ``gamma_ramp_rate``."""
+    return plan.speed * plan.gamma_route / (2.0 * plan.params.gamma_ramp_rate)
+
+
+def _climb_loops(plan: _Plan, ws: list[float],
+                 offsets: list[float]) -> dict[int, tuple[int, float]]:
     """Helical circles (count, radius) needed before each waypoint to respect gamma."""
     loops = {}
     z_prev, s_prev = float(plan.start[2]), 0.0
     for i, (w, s) in enumerate(zip(plan.waypoints, ws, strict=True)):
-        needed = abs(float(w[2]) - z_prev) / plan.gamma_route
+        needed = abs(float(w[2]) + offsets[i] - z_prev) / plan.gamma_route
         extra = needed - (s - s_prev)
         if extra > _TINY:
             circle = TWO_PI * plan.radius
             turns = max(1, int(extra // circle))
             loops[i] = (turns, max(plan.radius, extra / (TWO_PI * turns)))
-        z_prev, s_prev = float(w[2]), s
+        z_prev, s_prev = float(w[2]) + offsets[i], s
     return loops
 
 
 def _profile(plan: _Plan, ws: list[float], total: float,
-             loops: dict[int, tuple[int, float]]) -> AltitudeProfile:
+             loops: dict[int, tuple[int, float]], offsets: list[float]) -> AltitudeProfile:
     """Altitude profile through the waypoints' altitudes at their arc lengths.
 
     A section with climb circles climbs at the route's limit and is level before: its
     circles can be longer than the climb needs, and a gentle climb would keep the
     aircraft within the switcher's pass-by altitude band while a circle takes it
-    past the waypoint.
+    past the waypoint. ``offsets``: :func:`_early_climb`'s.
     """
     s_ctrl, z_ctrl = [0.0], [float(plan.start[2])]
     for i, (w, s) in enumerate(zip(plan.waypoints, ws, strict=True)):
-        needed = abs(float(w[2]) - z_ctrl[-1]) / plan.gamma_route
+        z = float(w[2]) + offsets[i]
+        needed = abs(z - z_ctrl[-1]) / plan.gamma_route
         if i in loops and s - needed > s_ctrl[-1] + _TINY:
             s_ctrl.append(s - needed)
             z_ctrl.append(z_ctrl[-1])
         s_ctrl.append(s)
-        z_ctrl.append(float(w[2]))
+        z_ctrl.append(z)
     grads = []
     for j in range(1, len(s_ctrl)):
         ds = s_ctrl[j] - s_ctrl[j - 1]
@@ -470,6 +509,12 @@ def _profile(plan: _Plan, ws: list[float], total: float,
     grads.append(0.0)  # level flight on the extension
     spans = [s_ctrl[j] - s_ctrl[j - 1] for j in range(1, len(s_ctrl))] + [total - ws[-1]]
     knots_s, knots_g = [0.0], [grads[0]]
+    if offsets[0] != 0.0:
+        # An early climb from the start ramps in from level flight over 2 w and keeps
+        # z exact at the first waypoint: gamma' (span - w) = dz (room: _early_climb).
+        w = _start_ramp(plan)
+        grads[0] = (z_ctrl[1] - z_ctrl[0]) / (s_ctrl[1] - w)
+        knots_s, knots_g = [0.0, 2.0 * w], [0.0, grads[0]]
     for i, s in enumerate(s_ctrl[1:]):
         dg = grads[i + 1] - grads[i]
         w = plan.speed * abs(dg) / (2.0 * plan.params.gamma_ramp_rate)
@@ -525,12 +570,13 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
         # resumes where its inputs first differ from the build it resumes.
         flags, plain = list(fly_over), list(plan.plain)
         level = _settled(plan, fly_over, {}, level, changed)
-        loops = _climb_loops(plan, level.ws)
+        offsets = _early_climb(plan, level.ws, fly_over)
+        loops = _climb_loops(plan, level.ws, offsets)
         built = _settled(plan, fly_over, loops, level, min(loops)) if loops else level
         turtle, ws, approach = built.turtle, built.ws, built.approach
         table = table_of_moves(float(start[0]), float(start[1]), float(start[3]), turtle.moves)
         total = float(table[0][-1])
-        trial = Trial(profile=_profile(plan, ws, total, loops), waypoint_s=np.array(ws),
+        trial = Trial(profile=_profile(plan, ws, total, loops, offsets), waypoint_s=np.array(ws),
                       approach=np.array(approach), table=table, radius=plan.radius)
         # Checked as the flying switcher rides it: over the waypoints flown over so far
         # (RouteReference makes the switcher adopt them), so ``unserved`` is what it misses.
@@ -546,8 +592,10 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                              if (late := _last_fly_by(fly_over, i)) is not None})
         if not failed:
             break
-        for i in failed:   # a ramped turn first becomes a plain one, then a fly-over
-            if route.transition > 0.0 and not plan.plain[i]:
+        for i in failed:   # passed at its altitude, a plain turn, then a fly-over
+            if offsets[i] != 0.0:
+                plan.on_altitude[i] = True
+            elif route.transition > 0.0 and not plan.plain[i]:
                 plan.plain[i] = True
             else:
                 fly_over[i] = True
