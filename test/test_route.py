@@ -67,10 +67,13 @@ def test_climb_needs_a_helix_and_meets_the_waypoint_altitudes():
     ref = route_for(PAPER_CLIMB)
     geo = ref.geometry
     assert geo.loops[1] >= 1, "1000 m at <= 4 deg needs ~14 km, the leg has 1 km"
-    for wp, s in zip(PAPER_CLIMB, geo.waypoint_s, strict=True):
+    for i, (wp, s) in enumerate(zip(PAPER_CLIMB, geo.waypoint_s, strict=True)):
         q = ref.state_at(float(s)).q
         assert math.hypot(q[0] - wp[0], q[1] - wp[1]) < 0.5 * RMIN
-        assert abs(q[2] - wp[2]) < 5.0
+        if i == 0:   # the climb starts at once: passed higher, within half its switch (90 deg)
+            assert 0.0 < q[2] - wp[2] <= 0.5 * geo.radius
+        else:
+            assert abs(q[2] - wp[2]) < 5.0
     gammas = [ref.state_at(float(x)).q[4] for x in np.linspace(0, geo.route_length, 500)]
     assert max(gammas) <= RouteParams().climb_fraction * PARAMS.gamma_max + 1e-12
     assert max(gammas) > 0.5 * PARAMS.gamma_max  # it does climb

@@ -8,12 +8,12 @@ is described in :mod:`liepc_guidance.core.route`.
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from liepc_guidance.core.altitude_profile import AltitudeProfile
 from liepc_guidance.core.clothoid import fillet_moves
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
@@ -90,43 +90,6 @@ class RouteParams:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
 
-class AltitudeProfile:
-    """Altitude z(s) whose slope gamma(s) = dz/ds is piecewise linear in s.
-
-    Knots ``(s_j, gamma_j)`` with gamma linear in between; z is integrated exactly.
-    Outside ``[s_0, s_last]`` the profile is clamped.
-    """
-
-    def __init__(self, z0: float, knots_s: list[float], knots_gamma: list[float]) -> None:
-        """``knots_s`` non-decreasing arc lengths (m), ``knots_gamma`` slopes (rad)."""
-        self.s = np.asarray(knots_s, dtype=float)
-        self.gamma = np.asarray(knots_gamma, dtype=float)
-        ds = np.diff(self.s)
-        if np.any(ds < 0):
-            raise ValueError("altitude profile knots must be non-decreasing")
-        with np.errstate(divide="ignore", invalid="ignore"):
-            self.slope = np.where(ds > 0, np.diff(self.gamma) / np.where(ds > 0, ds, 1), 0.0)
-        self.z = z0 + np.concatenate(([0.0], np.cumsum(ds * (self.gamma[:-1]
-                                                              + self.gamma[1:]) / 2)))
-        self._s_list = self.s.tolist()
-
-    def altitude(self, s: np.ndarray) -> np.ndarray:
-        """z at the arc lengths ``s`` (vectorised), m."""
-        s = np.clip(np.asarray(s, dtype=float), self.s[0], self.s[-1])
-        j = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.s) - 2)
-        u = s - self.s[j]
-        return self.z[j] + self.gamma[j] * u + 0.5 * self.slope[j] * u * u
-
-    def at(self, s: float) -> tuple[float, float, float]:
-        """(z in m, gamma in rad, dgamma/ds in rad/m) at arc length ``s``."""
-        s = min(max(s, self._s_list[0]), self._s_list[-1])
-        j = min(bisect.bisect_right(self._s_list, s) - 1, len(self._s_list) - 2)
-        u = s - self._s_list[j]
-        k = float(self.slope[j])
-        g = float(self.gamma[j]) + k * u
-        return float(self.z[j]) + float(self.gamma[j]) * u + 0.5 * k * u * u, g, k
-
-
 @dataclass
 class RouteGeometry:
     """A built route: horizontal path, altitude profile, and where the waypoints are.
@@ -179,7 +142,8 @@ class _Plan:
     plain: list[bool] = field(default_factory=list)
     """Waypoints turned without curvature ramps (their ramped fillet failed the check)."""
     on_altitude: list[bool] = field(default_factory=list)
-    """Waypoints passed at their own altitude (an early climb past them failed the check)."""
+    """Waypoints passed at their own altitude (all, once the route failed the check with
+    early climbs: :func:`_early_climb`)."""
 
     def __post_init__(self) -> None:
         # Python floats: the same arithmetic, without numpy scalars.
@@ -440,7 +404,8 @@ def _early_climb(plan: _Plan, ws: list[float], fly_over: list[bool]) -> list[flo
     starts that climb on the leg before (from the start position on the first one): it
     passes the fly-by waypoint before it up to half its switching distance above (below,
     for a descent), as far as ``gamma_route`` allows. Fly-over waypoints, and those
-    whose early climb failed the switch check (``_Plan.on_altitude``), are met exactly.
+    of a route that failed the switch check with early climbs (``_Plan.on_altitude``),
+    are met exactly.
     """
     pts = plan.waypoints_list
     offsets = [0.0] * len(pts)
@@ -526,6 +491,15 @@ def _profile(plan: _Plan, ws: list[float], total: float,
     return AltitudeProfile(z_ctrl[0], knots_s, knots_g)
 
 
+def _demote(plan: _Plan, route: RouteParams, failed: list[int], fly_over: list[bool]) -> None:
+    """Failed waypoints: a ramped turn first becomes a plain one, then a fly-over."""
+    for i in failed:
+        if route.transition > 0.0 and not plan.plain[i]:
+            plan.plain[i] = True
+        else:
+            fly_over[i] = True
+
+
 def _last_fly_by(fly_over: list[bool], index: int) -> int | None:
     """The last waypoint before ``index`` that is flown by (None: none is)."""
     return next((i for i in range(index - 1, -1, -1) if not fly_over[i]), None)
@@ -565,11 +539,12 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                  ramp_in=start_kappa == 0.0, switch=switch)
     fly_over = list(required) if required else [False] * len(wps)
     level, changed = None, 0
-    for _ in range(2 * len(wps) + 1):
+    for _ in range(2 * len(wps) + 2):   # + 1: the early climbs given up
         # Without circles first (they depend on its arc lengths), then with them; each
         # resumes where its inputs first differ from the build it resumes.
         flags, plain = list(fly_over), list(plan.plain)
-        level = _settled(plan, fly_over, {}, level, changed)
+        if changed < len(wps):   # else only the early climbs changed (0 the first time)
+            level = _settled(plan, fly_over, {}, level, changed)
         offsets = _early_climb(plan, level.ws, fly_over)
         loops = _climb_loops(plan, level.ws, offsets)
         built = _settled(plan, fly_over, loops, level, min(loops)) if loops else level
@@ -592,13 +567,13 @@ def build_route(start: np.ndarray, waypoints: np.ndarray, params: ModelParams,
                              if (late := _last_fly_by(fly_over, i)) is not None})
         if not failed:
             break
-        for i in failed:   # passed at its altitude, a plain turn, then a fly-over
-            if offsets[i] != 0.0:
-                plan.on_altitude[i] = True
-            elif route.transition > 0.0 and not plan.plain[i]:
-                plan.plain[i] = True
-            else:
-                fly_over[i] = True
+        if any(offsets):
+            # A route that fails with early climbs is built without them (their changed
+            # circles move every waypoint after them), then as before: never worse.
+            plan.on_altitude = [True] * len(wps)
+            changed = len(wps)
+            continue
+        _demote(plan, route, failed, fly_over)
         changed = min(_resume_at(flags, fly_over), _resume_at(plain, plan.plain))
     path = SegmentPath(float(start[0]), float(start[1]), float(start[3]), turtle.moves,
                        closed=False)
