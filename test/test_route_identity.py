@@ -12,6 +12,9 @@ main 75a0d6f's, bit for bit. Re-recorded again on purpose (issue 13, branch turn
 check takes R_din at the route's own radius, as the flying switcher does on routes now
 (it switches where a fillet starts), so 48 of the 122 routes fly fewer waypoints over
 (2359 -> 2065 fly-overs in all, large1000 124 -> 61; unserved waypoints 32 -> 32).
+Re-recorded again on purpose (issue 13, branch climb9): a climb too long for its leg
+starts on the leg before (the early climb), so 7 of the 122 routes climb sooner and fly
+fewer helix circles (48234 -> 47714 in all); fly-overs 2065 -> 2065, unserved 32 -> 32.
 
 A change that is meant to change routes re-records the file and says so in its commit:
     python test/test_route_identity.py --record

@@ -30,7 +30,9 @@ altitude where the route is closest to it (fillet midpoint or fly-over point). B
 those points the climb angle ``gamma = dz/ds`` is constant and bounded by
 ``climb_fraction * gamma_max``; where a leg is too short for its altitude change, full
 circles of radius >= R (a helical climb or descent) are inserted at the start of its
-straight until the horizontal length suffices. At each waypoint gamma changes linearly
+straight until the horizontal length suffices; that climb starts on the leg before
+(the early climb: the waypoint before it is passed up to half its switching distance
+higher, see ``route_geometry._early_climb``). At each waypoint gamma changes linearly
 in ``s`` over a ramp, so gamma is continuous and its rate is at most
 ``gamma_ramp_rate`` (the ramp is symmetric about the waypoint, which keeps z exact at
 its ends and off by at most ``w |dgamma| / 4`` -- a few metres -- at the waypoint).
