@@ -661,9 +661,10 @@ def test_a_route_leg_that_cannot_serve_a_waypoint_holds_and_says_which_and_why()
                             route_builder=requests.append)
     sup.start()
     # Waypoint 0 is 229 m above and 137 m ahead: climbing circles about it, on which a
-    # switcher that gives up after half a turn abandons it.
+    # switcher that gives up after half a turn abandons it. Waypoint 1 is level with it
+    # (a descent to it would start early since branch climb9, and serve waypoint 0).
     doc = (b"legs:\n  - type: waypoints\n    reference: route\n    acceptance_radius: 150\n"
-           b"    waypoints: [[37, 132, 229], [-208, 128, 204], [-343, -85, 288]]\n")
+           b"    waypoints: [[37, 132, 229], [-208, 128, 229], [-343, -85, 288]]\n")
     sup.on_document(doc, "mission")
     sup.on_odometry(STEP, state(psi=-2.15), 0.02)
     (req,) = requests
