@@ -265,17 +265,11 @@ class LiePredictiveController:
                       qbase: list[float], u_ff: list[float], rows_h: list[list[float]],
                       lam: list[float]) -> tuple[list[float], list[float], list[float]]:
         """:meth:`_evaluate`'s normal equations for any number of controls (u, free, Q)."""
-        m, qp = self._m, self._qp
-        free, qv = [], []
+        m = self._m
+        free, qv = self._free_response(e, d, qbase, rows_h)
         a = [[0.0] * m for _ in range(m)]
         b = [0.0] * m
-        for i, (fi, li, wi) in enumerate(zip(e, lam, w, strict=True)):
-            hi = rows_h[i]
-            for k, row in enumerate(d, start=1):
-                fi += hi[k] * row[i]
-            qi = qbase[i] * hi[1] ** qp[i] if qp[i] else qbase[i]
-            free.append(fi)
-            qv.append(qi)
+        for fi, qi, li, wi in zip(free, qv, lam, w, strict=True):
             lq = li * qi
             for j, wij in enumerate(wi):
                 if wij:
@@ -289,6 +283,23 @@ class LiePredictiveController:
             a[j][j] += rd[j]
             b[j] -= rd[j] * u_ff[j]
         return _solve_small(a, b), free, qv
+
+    def _free_response(self, e: list[float], d: list[list[float]], qbase: list[float],
+                       rows_h: list[list[float]]) -> tuple[list[float], list[float]]:
+        """Per row, the error predicted at h without control, and its weight Q_i.
+
+        free_i = e_i + sum_k h_i^k / k! d_k,i; Q_i is scaled by h_i^qp_i where the weights
+        ask for it. Both solvers take these (the same floats in the same order).
+        """
+        qp = self._qp
+        free, qv = [], []
+        for i, fi in enumerate(e):
+            hi = rows_h[i]
+            for k, row in enumerate(d, start=1):
+                fi += hi[k] * row[i]
+            free.append(fi)
+            qv.append(qbase[i] * hi[1] ** qp[i] if qp[i] else qbase[i])
+        return free, qv
 
     def _powers(self, h: float) -> tuple[list[list[float]], list[float]]:
         """Per row, h_i^k / k! (k = 0..max r), and Lambda_i = h_i^r_i / r_i! at interval h.
@@ -320,16 +331,9 @@ class LiePredictiveController:
         ``test_the_two_control_path_is_the_general_one_bit_for_bit``), without its inner
         Python loops: the 3D law's step evaluates this every control period.
         """
-        qp = self._qp
-        free, qv = [], []
+        free, qv = self._free_response(e, d, qbase, rows_h)
         a00 = a01 = a10 = a11 = b0 = b1 = 0.0
-        for i, (fi, li, wi) in enumerate(zip(e, lam, w, strict=True)):
-            hi = rows_h[i]
-            for k, row in enumerate(d, start=1):
-                fi += hi[k] * row[i]
-            qi = qbase[i] * hi[1] ** qp[i] if qp[i] else qbase[i]
-            free.append(fi)
-            qv.append(qi)
+        for fi, qi, li, wi in zip(free, qv, lam, w, strict=True):
             lq = li * qi
             w0, w1 = wi
             if w0:

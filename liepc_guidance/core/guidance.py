@@ -232,18 +232,22 @@ class Guidance:
         lagging bank needs that turn-rate margin to follow the arc (issue 13).
         """
         factor = TURN_RADIUS_FACTOR
-        if self.config.bank_lag > 0.0 and self._fly.lag_radius_factor > 0.0:
+        if self._lag_widens_turns():
             factor *= self._fly.lag_radius_factor / RouteParams.radius_factor
         return factor * self._ground_turn_radius()
+
+    def _lag_widens_turns(self) -> bool:
+        """True if a roll lag widens route fillets and planned turns (lag_radius_factor)."""
+        return self.config.bank_lag > 0.0 and self._fly.lag_radius_factor > 0.0
 
     def _route(self) -> RouteParams:
         """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""
         p, lag = self.params, self.config.bank_lag
         ramp = self._fly.ramp_lag_factor * lag * p.speed
         slowest = max(p.speed - math.hypot(*p.wind), 0.0)   # the lead at the lowest ground speed
-        wide = lag > 0.0 and self._fly.lag_radius_factor > 0.0
         # The route climbs as steeply as the law does (the airframe's climb fraction).
         fraction = self._fly.climb_fraction or RouteParams.climb_fraction
+        wide = self._lag_widens_turns()
         return RouteParams(radius_factor=self._fly.lag_radius_factor if wide else
                            RouteParams.radius_factor, transition=ramp,
                            switch_lead=SWITCH_LEAD_TAUS * lag * slowest,
