@@ -51,6 +51,7 @@ from liepc_guidance.core.turnaround import (
     plan_turn,
     turn_anticipation,
 )
+from liepc_guidance.core.turnaround_ramps import Ramps
 from liepc_guidance.core.types import (
     AircraftState,
     FlyableParams,
@@ -338,8 +339,27 @@ class Guidance:
         p = self.params
         course = math.atan2(p.speed * math.sin(full[3]) + p.wind[1],
                             p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
-        plan = plan_turn((float(full[0]), float(full[1]), course), geo, self._turn_radius())
+        pose = (float(full[0]), float(full[1]), course)
+        rho = self._turn_radius()
+        ramps = self._plan_ramps(rho)
+        plan = plan_turn(pose, geo, rho, ramps) if ramps is not None else None
+        if plan is None:  # no lag, or no word that can be ramped: curvature steps
+            plan = plan_turn(pose, geo, rho)
         return ref if plan is None else PlannedTurn(plan, ref, p.speed)
+
+    def _plan_ramps(self, rho: float) -> Ramps | None:
+        """Curvature ramps of planned turns with a roll lag (as the route fillets'), or None.
+
+        The plan starts in a turn (its entry ramp counted as flown) when the bank estimate
+        asks for at least half the plan's curvature, else wings level.
+        """
+        p, lag = self.params, self.config.bank_lag
+        ramp = self._fly.ramp_lag_factor * lag * p.speed
+        if ramp <= 0.0:
+            return None
+        share = p.gravity * math.tan(self._bank.bank) * rho / (p.speed * p.speed)
+        side = math.copysign(1.0, share) if abs(share) >= 0.5 else 0.0
+        return Ramps(rho, ramp, side)
 
     @property
     def awaiting_route(self) -> bool:

@@ -41,7 +41,7 @@ to the waypoint, arriving with the heading best for the next leg.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -55,6 +55,7 @@ from liepc_guidance.core.references import (
     wind_track,
     wrap_angle,
 )
+from liepc_guidance.core.turnaround_ramps import Ramps
 from liepc_guidance.core.waypoint_reference import WaypointReference
 
 TWO_PI = 2.0 * math.pi
@@ -329,19 +330,37 @@ def _headings(geo: TurnGeometry) -> list[float]:
     return out
 
 
-def _next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
+def _toward(pose: Pose, target: np.ndarray, rho: float, ramps: Ramps | None) -> list[tuple]:
+    """:func:`turn_toward`, with ``ramps`` its turn ramped (the plain one if it cannot be)."""
+    if ramps is None:
+        return turn_toward(pose, target, rho)
+    plain = turn_toward(ramps.virtual_start(pose), target, ramps.plan_radius)
+    sweep = sum(m[2] for m in plain if m[0] == "arc")
+    line = sum(m[1] for m in plain if m[0] == "line")
+    letter = "L" if sweep > 0 else "R"
+    moves = ramps.moves(f"{letter}S{letter}", (abs(sweep), line / ramps.plan_radius, 0.0))
+    if moves is None:
+        return turn_toward(pose, target, rho)
+    if len(moves) >= 2 and moves[-1][0] == moves[-2][0] == "line":
+        moves.pop()  # the straight beyond the target (the word's end shift): not flown
+    return moves
+
+
+def _next_cost(geo: TurnGeometry, heading: float, rho: float,
+               ramps: Ramps | None = None) -> float:
     """Cost of going on from a flown-over target W with ``heading`` to the waypoint after.
 
     The cheaper of the plain turn (turn towards it, then straight: what the carrot does)
     and a turn-around that joins the leg beyond W at one of the join stations (what the
-    next plan can do), each with its overshoot beyond that leg.
+    next plan can do), each with its overshoot beyond that leg; with ``ramps`` both
+    ramped (a small correction ramped flies farther on before it turns).
     """
     if geo.after is None:
         return 0.0
     w, n = geo.target, geo.after
     pose = (float(w[0]), float(w[1]), heading)
     side = _side(geo.origin, w, n)
-    moves = turn_toward(pose, n, rho)
+    moves = _toward(pose, n, rho, ramps)
     points, _ = _walk(pose, moves)
     arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
     best = OFF_LEG_WEIGHT * arc + (_length(moves) - arc) \
@@ -356,16 +375,15 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
         j = w[:2] + (n[:2] - w[:2]) * (s / leg)
         if OFF_LEG_WEIGHT * s + leg - s >= best:
             continue  # no path to j is shorter than the straight line (s from W)
-        for word, length, lengths in dubins_words(pose, (float(j[0]), float(j[1]), course),
-                                                  rho):
-            joins.append((OFF_LEG_WEIGHT * length + leg - s, word, lengths))
+        for length, path in _words(pose, (float(j[0]), float(j[1]), course), rho, ramps):
+            joins.append((OFF_LEG_WEIGHT * length + leg - s, path))
     # Cheapest first: the overshoot only adds, so the first join costing at least the
     # best so far ends the search (the result is a minimum: the order does not change it).
     joins.sort(key=lambda join: join[0])
-    for cost, word, lengths in joins:
+    for cost, path in joins:
         if cost >= best:
             break
-        path = word_moves(word, lengths, rho)
+        path = path if ramps is not None else word_moves(*path, rho)
         best = min(best, cost + OVERSHOOT_WEIGHT * _overshoot(pose, path, [(w, n, side)],
                                                              cost, best))
     return best
@@ -397,21 +415,26 @@ def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float | None
     return ends
 
 
-def _next_cost_floor(geo: TurnGeometry, heading: float, rho: float) -> float:
+def _next_cost_floor(geo: TurnGeometry, heading: float, rho: float,
+                     ramped: bool = False) -> float:
     """A lower bound of :func:`_next_cost` for ``heading``, m (cheap: no search).
 
     The plain turn costs at least its cost without the overshoot. A join at station s
     is a path of length >= max(s, rho |d|) (it must turn by the heading change d onto the
     leg), so it costs >= ``1.5 max(s, rho |d|) + leg - s >= leg + 0.5 rho |d|``. Less a
-    relative 1e-9 for rounding.
+    relative 1e-9 for rounding. ``ramped``: the turn is ramped, and bounded by its
+    straight distance (the leg) only.
     """
     if geo.after is None:
         return 0.0
     w, n = geo.target, geo.after
-    moves = turn_toward((float(w[0]), float(w[1]), heading), n, rho)
-    arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
-    plain = OFF_LEG_WEIGHT * arc + (_length(moves) - arc)
     leg = math.hypot(*(n[:2] - w[:2]))
+    if ramped:
+        plain = leg
+    else:
+        moves = turn_toward((float(w[0]), float(w[1]), heading), n, rho)
+        arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
+        plain = OFF_LEG_WEIGHT * arc + (_length(moves) - arc)
     turn = abs(wrap_angle(_course(w, n) - heading))
     join = leg + (OFF_LEG_WEIGHT - 1.0) * rho * turn
     return min(plain, join) * (1.0 - 1e-9)
@@ -430,30 +453,54 @@ def _forbidden_lines(geo: TurnGeometry) -> list[tuple]:
     return lines
 
 
-def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float) -> list[tuple]:
-    """Every (bound, end index, word index, length, (word, lengths)), by bound then order.
+def _words(pose: Pose, end: Pose, rho: float, ramps: Ramps | None) -> list[tuple]:
+    """(length m, path) of every candidate Dubins word from ``pose`` to ``end``.
+
+    ``path``: (word, normalised lengths) of a plain word (its moves made when needed,
+    ``word_moves``), or with ``ramps`` the ramped moves themselves (words that cannot be
+    ramped left out; core.turnaround_ramps).
+    """
+    if ramps is None:
+        return [(length, (word, lengths)) for word, length, lengths
+                in dubins_words(pose, end, rho) if max(lengths) > 1e-9]
+    out = []
+    for word, _, lengths in dubins_words(ramps.virtual_start(pose), ramps.virtual_end(end),
+                                         ramps.plan_radius):
+        moves = ramps.moves(word, lengths)
+        if moves:
+            out.append((_length(moves), moves))
+    return out
+
+
+def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float,
+                ramps: Ramps | None = None) -> list[tuple]:
+    """Every (bound, end index, word index, length, path), by bound then order.
 
     The bound is the candidate's cost without its overshoot, with
-    :func:`_next_cost_floor` for the cost after W.
+    :func:`_next_cost_floor` for the cost after W; ``path`` as :func:`_words` makes it.
     """
     floors: dict[float, float] = {}
     out = []
     for i, (end, straight, heading) in enumerate(ends):
         if heading is not None and heading not in floors:
-            floors[heading] = _next_cost_floor(geo, heading, rho)
+            floors[heading] = _next_cost_floor(geo, heading, rho, ramps is not None)
         tail_floor = 0.0 if heading is None else floors[heading]
-        for k, (word, length, lengths) in enumerate(dubins_words(pose, end, rho)):
-            if max(lengths) > 1e-9:  # else no moves (word_moves leaves them all out)
-                out.append((OFF_LEG_WEIGHT * length + straight + tail_floor, i, k, length,
-                            (word, lengths)))
+        for k, (length, path) in enumerate(_words(pose, end, rho, ramps)):
+            out.append((OFF_LEG_WEIGHT * length + straight + tail_floor, i, k, length, path))
     out.sort(key=lambda c: c[:3])
     return out
 
 
-def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
+def plan_turn(pose: Pose, geo: TurnGeometry, rho: float,
+              ramps: Ramps | None = None) -> SegmentPath | None:
     """The least-cost Dubins path (radius ``rho``, m) from ``pose`` (module docstring).
 
-    None when there is nothing to plan (no candidate end). Of equal costs the first
+    With ``ramps`` (their ``rho`` the same) every turn ramps its curvature in and out
+    (core.turnaround_ramps: a lagging bank cannot fly the steps); the costs are those of
+    the ramped paths.
+
+    None when there is nothing to plan (no candidate end, or with ``ramps`` no word that
+    can be ramped). Of equal costs the first
     candidate (ends in :func:`_ends` order, words in ``dubins_words`` order) wins.
 
     Candidates are taken cheapest first by a lower bound of their cost
@@ -465,17 +512,19 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float) -> SegmentPath | None:
     lines = _forbidden_lines(geo)
     ends = _ends(geo, rho)
     tails: dict[float | None, float] = {None: 0.0}  # the cost after W, per heading at W
+    # The plan after W starts there wings level (this one's last ramp ends at W).
+    tail_ramps = None if ramps is None else replace(ramps, start_side=0.0)
     best_cost, best_key, best_moves = math.inf, (math.inf, math.inf), None
-    for bound, i, k, length, word in _candidates(pose, geo, ends, rho):
+    for bound, i, k, length, path in _candidates(pose, geo, ends, rho, ramps):
         if (bound, (i, k)) >= (best_cost, best_key):
             break  # every later candidate costs at least as much
         _, straight, heading = ends[i]
         if heading not in tails:
-            tails[heading] = _next_cost(geo, heading, rho)
+            tails[heading] = _next_cost(geo, heading, rho, tail_ramps)
         cost = OFF_LEG_WEIGHT * length + straight + tails[heading]
         if (cost, (i, k)) >= (best_cost, best_key):
             continue  # the overshoot only adds: no need to measure it
-        moves = word_moves(*word, rho)
+        moves = path if ramps is not None else word_moves(*path, rho)
         if lines:
             limit = math.nextafter(best_cost, math.inf)  # a tie may still win on order
             cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, limit)
