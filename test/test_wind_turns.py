@@ -150,8 +150,9 @@ def test_waypoints_three_in_wind_meets_the_5_m_goal():
     assert max(_overshoots("waypoints_three_wind", "liepc_best")) <= 5.0
 
 
-def test_with_a_roll_lag_the_approach_arc_is_planned_wider():
+def test_with_a_roll_lag_the_approach_arc_is_ramped_and_meets_the_5_m_goal():
     # The 149 deg fly-over's approach arc at 1.2 ground R_min was flown at the 80 deg bank
     # limit with the 0.5 s roll lag: 11.46 m beyond the next leg; at 1.2 * 1.2 / 1.1
-    # (the route fillets' lag margin) 8.91 m. The 5 m goal is not met yet.
-    assert max(_overshoots("route_sharp_wind", "liepc_best")) <= 10.0
+    # (the route fillets' lag margin) 8.91 m; with curvature ramps on the planned turns
+    # (core/turnaround_ramps.py) 3.73 m.
+    assert max(_overshoots("route_sharp_wind", "liepc_best")) <= 5.0
