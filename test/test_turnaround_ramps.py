@@ -57,6 +57,7 @@ def test_ramped_words_end_at_the_goal_with_small_curvature_steps(side):
             if moves is None:
                 continue
             count += 1
+            assert ramps.length(word, lengths) == pytest.approx(_length(moves), rel=1e-9)
             _, end = _walk(start, moves)
             assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 1e-6
             assert abs(math.remainder(end[2] - goal[2], 2.0 * math.pi)) < 1e-9
@@ -109,7 +110,13 @@ def test_ramped_turn_toward_ends_on_the_target():
 def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float,
                           ramps: Ramps) -> float:
     """_next_cost with ramps, every candidate measured (the same candidates)."""
-    from liepc_guidance.core.turnaround import JOIN_STATIONS, _course, _side, _words
+    from liepc_guidance.core.turnaround import (
+        JOIN_STATIONS,
+        _course,
+        _path_moves,
+        _side,
+        _words,
+    )
     w, n = geo.target, geo.after
     if n is None:
         return 0.0
@@ -125,8 +132,10 @@ def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float,
         if s > leg - rho:
             break
         j = w[:2] + (n[:2] - w[:2]) * (s / leg)
-        for length, path in _words(pose, (float(j[0]), float(j[1]), _course(w, n)), rho,
+        for length, word in _words(pose, (float(j[0]), float(j[1]), _course(w, n)), rho,
                                    ramps):
+            path = _path_moves(word, rho, ramps)
+            assert length == pytest.approx(_length(path), rel=1e-9)
             costs.append(OFF_LEG_WEIGHT * length + leg - s
                          + OVERSHOOT_WEIGHT * _beyond(_walk(pose, path)[0], w, n, side))
     return min(costs)
@@ -159,7 +168,7 @@ def test_ramped_next_cost_is_its_exhaustive_search():
 
 @pytest.mark.parametrize("side", [0.0, -1.0])
 def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
-    from liepc_guidance.core.turnaround import _words
+    from liepc_guidance.core.turnaround import _path_moves, _words
     ramps = Ramps(RHO, RAMP, side)
     tail = Ramps(RHO, RAMP)
     for pose, geo in _random_geometries(8, seed=9):
@@ -168,7 +177,9 @@ def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
         best = None
         for end, straight, heading in _ends(geo, RHO):
             after = 0.0 if heading is None else _exhaustive_next_cost(geo, heading, RHO, tail)
-            for length, moves in _words(pose, end, RHO, ramps):
+            for length, word in _words(pose, end, RHO, ramps):
+                moves = _path_moves(word, RHO, ramps)
+                assert length == pytest.approx(_length(moves), rel=1e-9)
                 cost = OFF_LEG_WEIGHT * length + straight + after
                 if lines:
                     points, _ = _walk(pose, moves)

@@ -383,7 +383,7 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float,
     for cost, path in joins:
         if cost >= best:
             break
-        path = path if ramps is not None else word_moves(*path, rho)
+        path = _path_moves(path, rho, ramps)
         best = min(best, cost + OVERSHOOT_WEIGHT * _overshoot(pose, path, [(w, n, side)],
                                                              cost, best))
     return best
@@ -454,11 +454,11 @@ def _forbidden_lines(geo: TurnGeometry) -> list[tuple]:
 
 
 def _words(pose: Pose, end: Pose, rho: float, ramps: Ramps | None) -> list[tuple]:
-    """(length m, path) of every candidate Dubins word from ``pose`` to ``end``.
+    """(length m, (word, normalised lengths)) of every candidate Dubins word, pose to end.
 
-    ``path``: (word, normalised lengths) of a plain word (its moves made when needed,
-    ``word_moves``), or with ``ramps`` the ramped moves themselves (words that cannot be
-    ramped left out; core.turnaround_ramps).
+    With ``ramps`` the words are planned between its virtual poses and lengths are those
+    of the ramped paths (words that cannot be ramped left out; core.turnaround_ramps).
+    The moves are made when needed (:func:`_path_moves`).
     """
     if ramps is None:
         return [(length, (word, lengths)) for word, length, lengths
@@ -466,10 +466,15 @@ def _words(pose: Pose, end: Pose, rho: float, ramps: Ramps | None) -> list[tuple
     out = []
     for word, _, lengths in dubins_words(ramps.virtual_start(pose), ramps.virtual_end(end),
                                          ramps.plan_radius):
-        moves = ramps.moves(word, lengths)
-        if moves:
-            out.append((_length(moves), moves))
+        length = ramps.length(word, lengths)
+        if length is not None and length > 1e-9:
+            out.append((length, (word, lengths)))
     return out
+
+
+def _path_moves(path: tuple, rho: float, ramps: Ramps | None) -> list[tuple]:
+    """The moves of a word of :func:`_words`."""
+    return word_moves(*path, rho) if ramps is None else ramps.moves(*path)
 
 
 def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float,
@@ -524,7 +529,7 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float,
         cost = OFF_LEG_WEIGHT * length + straight + tails[heading]
         if (cost, (i, k)) >= (best_cost, best_key):
             continue  # the overshoot only adds: no need to measure it
-        moves = path if ramps is not None else word_moves(*path, rho)
+        moves = _path_moves(path, rho, ramps)
         if lines:
             limit = math.nextafter(best_cost, math.inf)  # a tie may still win on order
             cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, limit)

@@ -87,6 +87,14 @@ class Ramps:
         x, y, psi = pose
         return (x - along * math.cos(psi), y - along * math.sin(psi), psi)
 
+    def length(self, word: str, lengths: tuple[float, float, float]) -> float | None:
+        """Length of :meth:`moves` (m), or None when the word cannot be ramped (cheap)."""
+        shape = self._shape(word, lengths)
+        if shape is None:
+            return None
+        lines, turns = shape
+        return sum(lines) + sum(length for _, length, _ in turns)
+
     def moves(self, word: str, lengths: tuple[float, float, float]) -> list[tuple] | None:
         """The ramped moves of a Dubins word planned at :attr:`plan_radius`, or None.
 
@@ -94,43 +102,65 @@ class Ramps:
         ramps of its turns, or (starting in a turn) a first turn not in the bank's
         direction or too small to have flown a full entry ramp.
         """
+        shape = self._shape(word, lengths)
+        if shape is None:
+            return None
+        lines, turns = shape
+        out: list[tuple] = []
+        for k, line in enumerate(lines):
+            if line > _EPS:
+                out.append(("line", line))
+            if k < 2 and turns[k][0] != 0.0:
+                moves = fillet_moves(self.rho, turns[k][0], self.transition)[0]
+                if k == 0 and self.start_side != 0.0:
+                    moves = moves[TRANSITION_STEPS:]  # its entry ramp is the one flown
+                out.extend(moves)
+        return out
+
+    def _shape(self, word: str, lengths: tuple[float, float, float]) -> tuple | None:
+        """(straights, turns) of the ramped word, or None (see :meth:`moves`).
+
+        ``straights``: the three straights' lengths (before, between and after the
+        turns), m; ``turns``: (signed sweep rad, length m, full ramps) of each turn.
+        """
         if word[1] != "S":
             return None
         along, across, _ = self.offsets
-        turns = []
+        turns, eaten = [], []
         for letter, length in ((word[0], lengths[0]), (word[2], lengths[2])):
             sweep = 0.0 if length <= _EPS else (length if letter == "L" else -length)
-            turns.append(self._turn(sweep, along, across))
-        (first, e1, full1), (last, e2, _) = turns
+            turn, side = self._turn(sweep, along, across)
+            turns.append(turn)
+            eaten.append(side)
         if self.start_side != 0.0:
-            if not full1 or math.copysign(1.0, _sweep_of(word[0])) != self.start_side:
+            sweep, length, full = turns[0]
+            if not full or math.copysign(1.0, sweep) != self.start_side:
                 return None
-            first = first[TRANSITION_STEPS:]  # its entry ramp is the one flown already
-        lines = (along - e1, lengths[1] * across - e1 - e2, along - e2)
+            turns[0] = (sweep, length - self.transition, full)  # its entry ramp is flown
+        lines = (along - eaten[0], lengths[1] * across - eaten[0] - eaten[1],
+                 along - eaten[1])
         if min(lines) < -_EPS:
             return None
-        out: list[tuple] = []
-        for line, turn in zip(lines, (first, last, None), strict=True):
-            if line > _EPS:
-                out.append(("line", line))
-            if turn:
-                out.extend(turn)
-        return out
+        return tuple(max(line, 0.0) for line in lines), turns
 
     def _turn(self, sweep: float, along: float,
-              across: float) -> tuple[list[tuple], float, bool]:
-        """(moves, straight eaten on each side, full ramps) of one turn of ``sweep`` rad.
+              across: float) -> tuple[tuple[float, float, bool], float]:
+        """((sweep, length m, full ramps), straight eaten on each side m) of one turn.
 
         The straight eaten is measured from the tangent points of the plain arc of radius
-        ``across``: ``along`` for a turn with full ramps, the route fillet's tangent length
-        less the plain arc's for a smaller one.
+        ``across``: ``along`` for a turn with full ramps (ramp, arc, ramp: ``L + rho
+        |sweep|`` long), the route fillet's tangent length less the plain arc's for a
+        smaller one (two ramps of ``sqrt(|sweep| rho L)``, ``fillet_moves``).
         """
         if sweep == 0.0:
-            return [], 0.0, False
-        moves, tangent = fillet_moves(self.rho, sweep, self.transition)
+            return (0.0, 0.0, False), 0.0
         if self.transition < self.rho * abs(sweep):
-            return moves, along, True
-        return moves, tangent - across * math.tan(abs(sweep) / 2.0), False
+            return (sweep, self.transition + self.rho * abs(sweep), True), along
+        ramp = math.sqrt(abs(sweep) * self.rho * self.transition)
+        radius = self.rho * self.transition / ramp
+        a, c, _ = transition_offsets(radius, ramp)
+        half = abs(sweep) / 2.0
+        return (sweep, 2.0 * ramp, False), a + c * math.tan(half) - across * math.tan(half)
 
 
 def _sweep_of(letter: str) -> float:
