@@ -48,7 +48,7 @@ from liepc_guidance.core.turnaround import (
     PlannedTurn,
     TurnGeometry,
     fly_over_flags,
-    plan_turn,
+    scored_plan,
     turn_anticipation,
 )
 from liepc_guidance.core.turnaround_ramps import Ramps
@@ -73,6 +73,11 @@ gust rejection: the c172x's 0.05 s drift with a 0.05 s carrot aim shook its stra
 
 TEARDROP_MARGIN = 1.3
 """Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
+
+RAMP_COST_ALLOWANCE = 4.0
+"""A ramped planned turn is flown if it costs at most this many ramp lengths more than the
+plain one (core.turnaround costs; route_sharp_wind's teardrop: 2.9, its approach 1.9; where
+the ramps do not fit, short_legs with a 0.5 s lag: 12-19, and 247 m loops instead of 34 m)."""
 
 SWITCH_LEAD_TAUS = 3.0
 """The switcher's lag lead, in roll time constants of ground speed (the bank reaches 95 %
@@ -341,10 +346,13 @@ class Guidance:
                             p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
         pose = (float(full[0]), float(full[1]), course)
         rho = self._turn_radius()
+        cost, plan = scored_plan(pose, geo, rho)
         ramps = self._plan_ramps(rho)
-        plan = plan_turn(pose, geo, rho, ramps) if ramps is not None else None
-        if plan is None:  # no lag, or no word that can be ramped: curvature steps
-            plan = plan_turn(pose, geo, rho)
+        if ramps is not None and plan is not None:
+            # Ramped unless the ramps do not fit (short legs: loops, thousands of metres).
+            ramped_cost, ramped = scored_plan(pose, geo, rho, ramps)
+            if ramped_cost <= cost + RAMP_COST_ALLOWANCE * ramps.transition:
+                plan = ramped
         return ref if plan is None else PlannedTurn(plan, ref, p.speed)
 
     def _plan_ramps(self, rho: float) -> Ramps | None:

@@ -498,15 +498,21 @@ def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float,
 
 def plan_turn(pose: Pose, geo: TurnGeometry, rho: float,
               ramps: Ramps | None = None) -> SegmentPath | None:
-    """The least-cost Dubins path (radius ``rho``, m) from ``pose`` (module docstring).
+    """:func:`scored_plan`'s path."""
+    return scored_plan(pose, geo, rho, ramps)[1]
+
+
+def scored_plan(pose: Pose, geo: TurnGeometry, rho: float,
+                ramps: Ramps | None = None) -> tuple[float, SegmentPath | None]:
+    """(cost m, the least-cost Dubins path (radius ``rho``, m) from ``pose``) (module doc).
 
     With ``ramps`` (their ``rho`` the same) every turn ramps its curvature in and out
     (core.turnaround_ramps: a lagging bank cannot fly the steps); the costs are those of
     the ramped paths.
 
-    None when there is nothing to plan (no candidate end, or with ``ramps`` no word that
-    can be ramped). Of equal costs the first
-    candidate (ends in :func:`_ends` order, words in ``dubins_words`` order) wins.
+    (inf, None) when there is nothing to plan (no candidate end, or with ``ramps`` no word
+    that can be ramped). Of equal costs the first candidate (ends in :func:`_ends` order,
+    words in ``dubins_words`` order) wins.
 
     Candidates are taken cheapest first by a lower bound of their cost
     (:func:`_candidates`); the cost after W (a search of its own, once per heading) and
@@ -536,8 +542,8 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float,
         if (cost, (i, k)) < (best_cost, best_key):
             best_cost, best_key, best_moves = cost, (i, k), moves
     if best_moves is None:
-        return None
-    return SegmentPath(pose[0], pose[1], pose[2], best_moves, closed=False)
+        return math.inf, None
+    return best_cost, SegmentPath(pose[0], pose[1], pose[2], best_moves, closed=False)
 
 
 # -- the reference that flies a plan ----------------------------------------------------
