@@ -27,6 +27,7 @@ from liepc_guidance.core.turnaround import (
     _toward,
     _walk,
     plan_turn,
+    scored_plan,
 )
 from liepc_guidance.core.turnaround_ramps import Ramps
 
@@ -172,7 +173,10 @@ def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
     ramps = Ramps(RHO, RAMP, side)
     tail = Ramps(RHO, RAMP)
     for pose, geo in _random_geometries(8, seed=9):
-        plan = plan_turn(pose, geo, RHO, ramps)
+        planned, plan = scored_plan(pose, geo, RHO, ramps)
+        path = plan_turn(pose, geo, RHO, ramps)
+        assert (path is None) == (plan is None)
+        assert path is None or path.length == plan.length
         lines = _forbidden_lines(geo)
         best = None
         for end, straight, heading in _ends(geo, RHO):
@@ -188,6 +192,7 @@ def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
                     best = (cost, moves)
         assert (plan is None) == (best is None)
         if plan is not None:
+            assert planned == pytest.approx(best[0], rel=1e-9)
             reference = SegmentPath(pose[0], pose[1], pose[2], best[1], closed=False)
             assert plan.length == pytest.approx(reference.length, rel=1e-9)
             end, ref_end = plan.pose(plan.length), reference.pose(reference.length)
