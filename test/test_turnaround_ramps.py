@@ -197,3 +197,13 @@ def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
             assert plan.length == pytest.approx(reference.length, rel=1e-9)
             end, ref_end = plan.pose(plan.length), reference.pose(reference.length)
             assert (end.x, end.y) == pytest.approx((ref_end.x, ref_end.y), abs=1e-6)
+
+
+def test_a_limit_keeps_only_plans_that_cost_at_most_it():
+    ramps = Ramps(RHO, RAMP)
+    for pose, geo in _random_geometries(6, seed=2):
+        cost, plan = scored_plan(pose, geo, RHO, ramps)
+        if plan is None:
+            continue
+        assert scored_plan(pose, geo, RHO, ramps, cost)[0] == cost
+        assert scored_plan(pose, geo, RHO, ramps, math.nextafter(cost, 0.0)) == (math.inf, None)

@@ -77,7 +77,7 @@ TEARDROP_MARGIN = 1.3
 RAMP_COST_ALLOWANCE = 4.0
 """A ramped planned turn is flown if it costs at most this many ramp lengths more than the
 plain one (core.turnaround costs; route_sharp_wind's teardrop: 2.9, its approach 1.9; where
-the ramps do not fit, short_legs with a 0.5 s lag: 12-19, and 247 m loops instead of 34 m)."""
+the ramps do not fit, short_legs with a 0.5 s lag: 5-19, and 247 m loops instead of 34 m)."""
 
 SWITCH_LEAD_TAUS = 3.0
 """The switcher's lag lead, in roll time constants of ground speed (the bank reaches 95 %
@@ -350,9 +350,9 @@ class Guidance:
         ramps = self._plan_ramps(rho)
         if ramps is not None and plan is not None:
             # Ramped unless the ramps do not fit (short legs: loops, thousands of metres).
-            ramped_cost, ramped = scored_plan(pose, geo, rho, ramps)
-            if ramped_cost <= cost + RAMP_COST_ALLOWANCE * ramps.transition:
-                plan = ramped
+            limit = cost + RAMP_COST_ALLOWANCE * ramps.transition
+            ramped = scored_plan(pose, geo, rho, ramps, limit)[1]
+            plan = plan if ramped is None else ramped
         return ref if plan is None else PlannedTurn(plan, ref, p.speed)
 
     def _plan_ramps(self, rho: float) -> Ramps | None:

@@ -502,8 +502,8 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float,
     return scored_plan(pose, geo, rho, ramps)[1]
 
 
-def scored_plan(pose: Pose, geo: TurnGeometry, rho: float,
-                ramps: Ramps | None = None) -> tuple[float, SegmentPath | None]:
+def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None = None,
+                limit: float = math.inf) -> tuple[float, SegmentPath | None]:
     """(cost m, the least-cost Dubins path (radius ``rho``, m) from ``pose``) (module doc).
 
     With ``ramps`` (their ``rho`` the same) every turn ramps its curvature in and out
@@ -511,8 +511,9 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float,
     the ramped paths.
 
     (inf, None) when there is nothing to plan (no candidate end, or with ``ramps`` no word
-    that can be ramped). Of equal costs the first candidate (ends in :func:`_ends` order,
-    words in ``dubins_words`` order) wins.
+    that can be ramped) or nothing costs at most ``limit`` (the search stops there: a
+    plan that would not be flown is not searched for). Of equal costs the first candidate
+    (ends in :func:`_ends` order, words in ``dubins_words`` order) wins.
 
     Candidates are taken cheapest first by a lower bound of their cost
     (:func:`_candidates`); the cost after W (a search of its own, once per heading) and
@@ -525,7 +526,7 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float,
     tails: dict[float | None, float] = {None: 0.0}  # the cost after W, per heading at W
     # The plan after W starts there wings level (this one's last ramp ends at W).
     tail_ramps = None if ramps is None else replace(ramps, start_side=0.0)
-    best_cost, best_key, best_moves = math.inf, (math.inf, math.inf), None
+    best_cost, best_key, best_moves = limit, (math.inf, math.inf), None
     for bound, i, k, length, path in _candidates(pose, geo, ends, rho, ramps):
         if (bound, (i, k)) >= (best_cost, best_key):
             break  # every later candidate costs at least as much
@@ -537,8 +538,8 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float,
             continue  # the overshoot only adds: no need to measure it
         moves = _path_moves(path, rho, ramps)
         if lines:
-            limit = math.nextafter(best_cost, math.inf)  # a tie may still win on order
-            cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, limit)
+            stop = math.nextafter(best_cost, math.inf)  # a tie may still win on order
+            cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, stop)
         if (cost, (i, k)) < (best_cost, best_key):
             best_cost, best_key, best_moves = cost, (i, k), moves
     if best_moves is None:
