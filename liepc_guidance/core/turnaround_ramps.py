@@ -162,7 +162,3 @@ class Ramps:
         half = abs(sweep) / 2.0
         return (sweep, 2.0 * ramp, False), a + c * math.tan(half) - across * math.tan(half)
 
-
-def _sweep_of(letter: str) -> float:
-    """+1 for a left (L) turn, -1 for a right (R) one."""
-    return 1.0 if letter == "L" else -1.0
