@@ -15,9 +15,10 @@ came within 2.5 km of it. A fly-over waypoint is left only within its acceptance
 Turn-around. After a fly-over waypoint the carrot of the next leg would have the law turn
 straight at it, which swings the aircraft ``~2R`` beyond the new leg on a reversal (the
 590-811 m of issue 13). Instead :func:`plan_turn` plans a Dubins path (radius
-``TURN_RADIUS_FACTOR`` ground turn radii) from the aircraft's pose and the law follows it
-(:class:`PlannedTurn`, a path-phase reference like the loiter join) until it ends; then the
-carrot of the leg takes over. The planned path ends either
+``TURN_RADIUS_FACTOR`` ground turn radii; with a roll lag its turns ramped,
+core.turnaround_ramps) from the aircraft's pose and the law follows it (:class:`PlannedTurn`,
+a path-phase reference like the loiter join) until it ends; then the carrot of the leg
+takes over. The planned path ends either
 
 * on the next leg B->C, with the leg's course, at one of a few stations along it (a
   *join*: the aviation teardrop / procedure turn that intercepts the new leg from the
