@@ -48,9 +48,10 @@ from liepc_guidance.core.turnaround import (
     PlannedTurn,
     TurnGeometry,
     fly_over_flags,
-    plan_turn,
+    scored_plan,
     turn_anticipation,
 )
+from liepc_guidance.core.turnaround_ramps import Ramps
 from liepc_guidance.core.types import (
     AircraftState,
     FlyableParams,
@@ -72,6 +73,11 @@ gust rejection: the c172x's 0.05 s drift with a 0.05 s carrot aim shook its stra
 
 TEARDROP_MARGIN = 1.3
 """Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
+
+RAMP_COST_ALLOWANCE = 4.0
+"""A ramped planned turn is flown if it costs at most this many ramp lengths more than the
+plain one (core.turnaround costs; route_sharp_wind's teardrop: 2.9, its approach 1.9; where
+the ramps do not fit, short_legs with a 0.5 s lag: 5-19, and 247 m loops instead of 34 m)."""
 
 SWITCH_LEAD_TAUS = 3.0
 """The switcher's lag lead, in roll time constants of ground speed (the bank reaches 95 %
@@ -338,8 +344,30 @@ class Guidance:
         p = self.params
         course = math.atan2(p.speed * math.sin(full[3]) + p.wind[1],
                             p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
-        plan = plan_turn((float(full[0]), float(full[1]), course), geo, self._turn_radius())
+        pose = (float(full[0]), float(full[1]), course)
+        rho = self._turn_radius()
+        cost, plan = scored_plan(pose, geo, rho)
+        ramps = self._plan_ramps(rho)
+        if ramps is not None and plan is not None:
+            # Ramped unless the ramps do not fit (short legs: loops, thousands of metres).
+            limit = cost + RAMP_COST_ALLOWANCE * ramps.transition
+            ramped = scored_plan(pose, geo, rho, ramps, limit)[1]
+            plan = plan if ramped is None else ramped
         return ref if plan is None else PlannedTurn(plan, ref, p.speed)
+
+    def _plan_ramps(self, rho: float) -> Ramps | None:
+        """Curvature ramps of planned turns with a roll lag (as the route fillets'), or None.
+
+        The plan starts in a turn (its entry ramp counted as flown) when the bank estimate
+        asks for at least half the plan's curvature, else wings level.
+        """
+        p, lag = self.params, self.config.bank_lag
+        ramp = self._fly.ramp_lag_factor * lag * p.speed
+        if ramp <= 0.0:
+            return None
+        share = p.gravity * math.tan(self._bank.bank) * rho / (p.speed * p.speed)
+        side = math.copysign(1.0, share) if abs(share) >= 0.5 else 0.0
+        return Ramps(rho, ramp, side)
 
     @property
     def awaiting_route(self) -> bool:
