@@ -233,7 +233,7 @@ def test_follow_loiter_replans_on_the_f16_stand_in():
     plain = LoiterReference.replan_join
 
     def counted(self, *args):
-        replans.append(args)
+        replans.append((self.replanned, self.since_replan))
         plain(self, *args)
 
     LoiterReference.replan_join = counted
@@ -243,14 +243,40 @@ def test_follow_loiter_replans_on_the_f16_stand_in():
             "liepc_best"], "kinematic")
     finally:
         LoiterReference.replan_join = plain
-    assert len(replans) == 1
+    # once after the first turn, then every roll time constant (1.97 s) while as much
+    # of the join is left
+    assert len(replans) >= 2 and not replans[0][0]
+    tau = flown.bank_lag * loiter_entry.JOIN_REPLAN_LAGS
+    assert all(done and since >= tau - 1e-9 for done, since in replans[1:])
     from liepc_guidance.core import bounds
     xt = np.abs(np.hypot(result.state[:, 0], result.state[:, 1]) - mission.legs[0].radius)
     capture = time_to_capture(result.t, xt, CAPTURE_THRESHOLD)
     bound = bounds.capture_time((0.0, 0.0, 0.0), mission.legs[0].path(), flown.params)
-    # 51.3 s against the bound's 31.3 s (1.64x; before the two-arc joins and the replan
-    # 56.34 s, 1.80x)
-    assert capture < 1.7 * bound
+    # 35.76 s against the bound's 31.3 s (1.14x; replanned once: 51.3 s, 1.64x; before the
+    # two-arc joins and the replan 56.34 s, 1.80x)
+    assert capture < 1.2 * bound
+
+
+def test_the_join_is_replanned_every_interval_while_that_much_is_left():
+    path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
+    ref = LoiterReference(path, 0.0, 150.0, phase="path", join_radius_factor=1.0, roll=F16)
+    ref.start(0.0, (0.0, 0.0, 0.0), F16_RHO)
+    first = ref.join.segments[0]
+    on_first = first.pose(0.5 * first.length)
+    assert not ref.replan_due((on_first.x, on_first.y), 10.0, 2.0)   # first turn not flown
+    past = ref.join.pose(first.length + 50.0)
+    assert ref.replan_due((past.x, past.y), 0.02, 2.0)     # the first replan: at once
+    ref.replan_join((past.x, past.y, past.psi), F16_RHO, first.kappa)
+    start = ref.join.pose(0.0)
+    assert not ref.replan_due((start.x, start.y), 1.98, 2.0)   # 1.98 s < 2 s
+    assert ref.replan_due((start.x, start.y), 0.02, 2.0)       # 2 s since the replan
+    assert not ref.replan_due((start.x, start.y), 5.0, 0.0)    # interval 0: once only
+    # less than 2 s (300 m at 150 m/s) of join left: no more replans
+    near_end = ref.join.pose(ref.join.length - 290.0)
+    ref.since_replan = 0.0
+    assert not ref.replan_due((near_end.x, near_end.y), 3.0, 2.0)
+    well_before = ref.join.pose(ref.join.length - 310.0)
+    assert ref.replan_due((well_before.x, well_before.y), 0.0, 2.0)
 
 
 def _f16_loiter_capture(plant: str, plain: bool, monkeypatch) -> float:
@@ -279,7 +305,8 @@ def test_f16_stand_in_captures_sooner_on_the_flyable_join(monkeypatch):
 def test_jsbsim_f16_captures_sooner_on_the_flyable_join(monkeypatch):
     pytest.importorskip("jsbsim")
     # JSBSim f16 (load-factor feed-forward, join at R_min from the led pose, two-arc
-    # joins, replanned after the first turn): 38.52 s against 56.22 s (before capture8
+    # joins, replanned after the first turn, then every roll time constant): 37.78 s;
+    # replanned once 38.52 s against 56.22 s (before capture8
     # 41.68 s; from the aircraft's pose 44.4 s against 51.5 s; before f16cap5: 54.7 s
     # against 56.4 s).
     flyable = _f16_loiter_capture("jsbsim:f16", False, monkeypatch)

@@ -15,8 +15,9 @@ from the led pose; docs/GUIDANCE.md).
 :func:`follow_loiter` runs every step of the leg: once the join's first turn is flown it
 plans the rest of the join again from the led pose (the airframe leaves the plan there:
 its roll-in and its turn at the bank limit are not what the plan assumed; the f16 was
-80 m outside its join after the first arc), and after the join it trims the cross-track
-(``core.loiter_trim``).
+80 m outside its join after the first arc), then every roll time constant while enough
+of the join is left (``JOIN_REPLAN_LAGS``: its roll-out is not what the plan assumed
+either), and after the join it trims the cross-track (``core.loiter_trim``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,14 @@ from liepc_guidance.core.mission import LoiterLeg
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import LoiterReference, SegmentPath
 from liepc_guidance.core.types import AircraftState, FlyableParams
+
+JOIN_REPLAN_LAGS = 1.0
+"""After its first replan the rest of the join is planned again every this many roll time
+constants (the law's lag lead; none without one) while that much of it is left. The f16 on
+JSBSim rolls out of its 70 deg first turn below its command (31 deg flown at 44 deg
+commanded) and drifted 29 m outside the wide arc it was replanned onto: capture from the
+centre 38.52 -> 37.78 s, from 1000 m outside heading along the circle 33.34 -> 22.90 s
+(docs/GUIDANCE.md)."""
 
 
 def loiter_pattern(leg: LoiterLeg, fly: FlyableParams, bank_lag: float,
@@ -85,14 +94,14 @@ def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
 def follow_loiter(ref: LoiterReference, trim: LoiterTrim | None, state: AircraftState,
                   dt: float, fly: FlyableParams, params: ModelParams, bank: float,
                   lead: float, ground_turn_radius: float) -> None:
-    """One step of a loiter leg: the join replanned once, then the trim (module doc).
+    """One step of a loiter leg: the join replanned, then the trim (module doc).
 
     ``bank``: the estimated bank, rad; ``lead``: the law's lag lead, s;
     ``ground_turn_radius``: R_min in the estimated wind, m (as :func:`start_loiter`).
     """
     x, y = float(state.position[0]), float(state.position[1])
     if ref.join is not None:
-        if ref.roll is not None and not ref.replanned and ref.first_turn_flown((x, y)):
+        if ref.replan_due((x, y), dt, JOIN_REPLAN_LAGS * lead):
             kappa = params.gravity * math.tan(bank) / (params.speed * params.speed)
             radius = ground_turn_radius if fly.turn_planning else params.min_turn_radius
             ref.replan_join(join_pose(state, fly, params, bank, lead), radius, kappa)

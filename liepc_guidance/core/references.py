@@ -366,6 +366,7 @@ class LoiterReference:
         self.roll = roll
         self.join: SegmentPath | None = None  # Dubins join path (path phase only)
         self.replanned = False  # the join was planned again once its first turn was flown
+        self.since_replan = 0.0  # s flown since the join was last planned again
         self.t0 = 0.0
         self.s0 = 0.0
         self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
@@ -378,6 +379,7 @@ class LoiterReference:
         self.t0 = t0
         self.join = None
         self.replanned = False
+        self.since_replan = 0.0
         self.join_length = 0.0  # m flown before the pattern itself (Dubins entry)
         if self.entry == "paper":
             self.s0 = 0.0
@@ -401,6 +403,23 @@ class LoiterReference:
             return False
         return self.join.nearest(position[0], position[1])[0] > self.join.segments[0].length
 
+    def replan_due(self, position: tuple[float, float], dt: float, interval: float) -> bool:
+        """Whether to plan the rest of the join again now (``dt`` s since the last ask).
+
+        The first time once the first turn is flown; then, with ``interval`` > 0 s, every
+        ``interval`` s while at least ``interval`` s of join (at V) are left: an airframe
+        whose real roll-out differs from the plan's leaves every plan again.
+        """
+        if self.join is None or self.roll is None:
+            return False
+        if not self.replanned:
+            return self.first_turn_flown(position)
+        self.since_replan += dt
+        if interval <= 0.0 or self.since_replan < interval:
+            return False
+        left = self.join.length - self.join.nearest(position[0], position[1])[0]
+        return left >= self.speed * interval
+
     def replan_join(self, pose: tuple[float, float, float], min_turn_radius: float,
                     start_kappa: float) -> None:
         """Plan the rest of the join again from ``pose`` (path phase with roll limits).
@@ -415,6 +434,7 @@ class LoiterReference:
         self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False) if moves \
             else None
         self.replanned = True
+        self.since_replan = 0.0
 
     def dubins_entry(self, pose: tuple[float, float, float],
                      min_turn_radius: float, samples: int = 360) -> tuple[float, float]:
