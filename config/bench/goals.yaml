@@ -73,7 +73,8 @@ flights:
            unit: m}
     # -- issue 13, per airframe on JSBSim (liepc-bench --plants jsbsim:c172x jsbsim:f16
     #    --scenarios c172x_loiter c172x_loiter_turb c172x_route c172x_straight c172x_climb
-    #    f16_loiter f16_route f16_climb); each also against NPFG and L1 on the same plant
+    #    f16_loiter f16_loiter_outside f16_route f16_climb); each also against NPFG and L1
+    #    on the same plant
     - scenarios: [c172x_loiter]
       plant: jsbsim:c172x
       controllers: [liepc_best]
@@ -152,7 +153,7 @@ flights:
            sense: "<=", unit: deg}
         - {goal: command bound violations, value: command_violations, target: 0.0,
            sense: "<=", unit: updates}
-    - scenarios: [f16_loiter]
+    - scenarios: [f16_loiter, f16_loiter_outside]
       plant: jsbsim:f16
       controllers: [liepc_best]
       requires: loiter
@@ -187,7 +188,7 @@ flights:
            sense: ">=", unit: wp}
         - {goal: "airspeed drop in the climb (10 % of V)", value: airspeed_drop_mps,
            target: 15.0, sense: "<=", unit: m/s}
-    - scenarios: [f16_loiter, f16_route, f16_climb]
+    - scenarios: [f16_loiter, f16_loiter_outside, f16_route, f16_climb]
       plant: jsbsim:f16
       controllers: [liepc_best]
       checks:
