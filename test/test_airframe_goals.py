@@ -115,7 +115,8 @@ def test_f16_loiter_is_captured_within_the_goal_and_held():
     """Captured within the issue's 1.5x the Dubins bound, held <= 3 m (docs/GUIDANCE.md).
 
     Since the plant's load-factor feed-forward (f16 ``k_n``) NPFG captures too (1.21x,
-    sooner than ours); without it NPFG never did.
+    37.82 s; ours 37.78 s with the join replanned every tau, 38.52 s replanned once);
+    without it NPFG never did.
     """
     m = _fly("f16_loiter")
     bound = scenario_bound(scenarios.select(["f16_loiter"])[0])["bound_s"]
