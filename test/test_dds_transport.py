@@ -3,7 +3,7 @@
 ``ensure_localhost_discovery`` (every entry point) gives rmw_fastrtps the loopback UDP
 profile instead of its LOCALHOST transports (shared memory + UDP). A participant created
 that way must have no shared-memory transport, bind only 127.0.0.1 and no multicast
-group, run its timed-events thread as SCHED_BATCH (issue 17), and still talk to a peer in rmw's own LOCALHOST mode (the test process here, as a
+group, and still talk to a peer in rmw's own LOCALHOST mode (the test process here, as a
 ``ros2`` CLI would be).
 """
 
@@ -29,8 +29,6 @@ pub = node.create_publisher(String, "/transport_probe", 10)
 time.sleep(1.0)
 threads = sorted(open(f"/proc/self/task/{t}/comm").read().strip()
                  for t in os.listdir("/proc/self/task"))
-policies = sorted((open(f"/proc/self/task/{t}/comm").read().strip(),
-                   os.sched_getscheduler(int(t))) for t in os.listdir("/proc/self/task"))
 inodes = set()
 for fd in os.listdir("/proc/self/fd"):
     try:
@@ -45,7 +43,7 @@ for line in open("/proc/self/net/udp").read().splitlines()[1:]:
     if f[9] in inodes:
         ip, port = f[1].split(":")
         bound.append(socket.inet_ntoa(bytes.fromhex(ip)[::-1]) + ":" + str(int(port, 16)))
-print(json.dumps({"threads": threads, "policies": policies, "bound": bound,
+print(json.dumps({"threads": threads, "bound": bound,
                   "range": os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"],
                   "profile": os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")}), flush=True)
 deadline = time.monotonic() + 30.0
@@ -73,13 +71,6 @@ def test_nodes_talk_udp_on_loopback_without_shared_memory():
         assert info["profile"].endswith("fastdds_udp_loopback.xml")
         assert not [t for t in info["threads"] if t.startswith("dds.shm")], info["threads"]
         assert info["bound"] and all(b.startswith("127.0.0.1:") for b in info["bound"]), info
-        # The timed-events thread never preempts on wake-up (SCHED_BATCH); the reception
-        # threads, on the control path, keep the normal policy.
-        policies = {name: policy for name, policy in info["policies"]}
-        events = [n for n in policies if n.startswith("dds.ev")]
-        receive = [n for n in policies if n.startswith("dds.udp")]
-        assert events and all(policies[n] == os.SCHED_BATCH for n in events), policies
-        assert receive and all(policies[n] == os.SCHED_OTHER for n in receive), policies
         # The test process is a LOCALHOST peer with shared memory: it hears the probe.
         context = rclpy.Context()
         rclpy.init(context=context)

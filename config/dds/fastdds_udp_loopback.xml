@@ -48,19 +48,6 @@
           </locator>
         </initialPeersList>
       </builtin>
-      <!--
-        Fast DDS's timed-events thread (dds.ev.*: heartbeats, acknowledgement and discovery
-        timers) as SCHED_BATCH (policy 3): it keeps its share of the CPU but a wake-up of it
-        never preempts the running thread. A reliable writer wakes it on every write, from
-        the writing thread, and it then waits for the writer's locks: as SCHED_OTHER it took
-        the CPU from the publishing control thread (plant or guidance) up to ~4 times per
-        lockstep step, each preemption a context switch on the control path (issue 17,
-        docs/BENCHMARKS.md "Lockstep: the DDS event thread"). Its timers run seconds apart;
-        a tick's delay (a few ms) changes nothing.
-      -->
-      <timed_events_thread>
-        <scheduling_policy>3</scheduling_policy>
-      </timed_events_thread>
     </rtps>
   </participant>
 </profiles>
