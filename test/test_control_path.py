@@ -111,6 +111,35 @@ def test_the_guidance_control_path_waits_on_odometry_and_the_clock_only(context)
         node.destroy_node()
 
 
+def test_the_analysis_topics_follow_their_listeners_within_the_recheck_period(context):
+    from geometry_msgs.msg import PoseStamped
+
+    from liepc_guidance.ros.control_path import LISTENERS_RECHECK_S
+    from liepc_guidance.ros.guidance_node import GuidanceNode
+
+    node = GuidanceNode(context=context)
+    listener = Node("analysis_listener", context=context)
+    try:
+        control = node.control
+        assert control._analysis_listened() is False
+        listener.create_subscription(PoseStamped, node.get_namespace() + "/guidance/reference",
+                                     lambda _: None, 10)
+        deadline = time.monotonic() + 10.0
+        while control._ref_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert control._ref_pub.get_subscription_count() == 1
+        asked = control._listened_at
+        if time.monotonic() - asked < LISTENERS_RECHECK_S:   # within the period: reused
+            assert control._analysis_listened() is False
+        time.sleep(LISTENERS_RECHECK_S)
+        assert control._analysis_listened() is True         # asked again after it
+        assert control._listened_at > asked
+    finally:
+        listener.destroy_node()
+        node.control.destroy_node()
+        node.destroy_node()
+
+
 def test_the_plant_loop_waits_on_commands_only(lockstep_context):
     from sim_node.sim_node import SimNode
 
@@ -222,6 +251,33 @@ def test_a_bad_cpu_affinity_is_named_and_exits_2(monkeypatch, capsys):
     monkeypatch.setenv("LIEPC_CPU_AFFINITY", "4096")
     assert runtime.run_node(lambda: pytest.fail("built"), "x", []) == 2
     assert "LIEPC_CPU_AFFINITY='4096'" in capsys.readouterr().err
+
+
+def test_the_start_up_objects_are_frozen_out_of_the_collections_before_spinning(monkeypatch):
+    import gc
+    import weakref
+
+    class Cycle:
+        pass
+
+    made = [[i] for i in range(1000)]          # tracked objects of the "start-up"
+    garbage = Cycle()
+    garbage.me = garbage                        # a reference cycle: only the collector frees it
+    gone = weakref.ref(garbage)
+    del garbage
+    frozen_when_spun = []
+    monkeypatch.setattr(runtime, "_spin",
+                        lambda nodes, wake: frozen_when_spun.append(gc.get_freeze_count()))
+    try:
+        assert runtime.run_node(lambda: object(), "x", []) == 0
+        assert frozen_when_spun and frozen_when_spun[0] >= len(made)
+        assert gone() is None                   # collected first, not frozen
+        tracked = {id(o) for o in gc.get_objects()}
+        assert not any(id(m) in tracked for m in made)   # skipped by every collection
+        later = [[1]]
+        assert any(o is later for o in gc.get_objects())  # what comes after is collected
+    finally:
+        gc.unfreeze()
 
 
 def test_the_events_executor_refuses_a_lean_node_with_a_guard_condition(context, monkeypatch):

@@ -49,6 +49,9 @@ from liepc_guidance.ros.runtime import NO_PUBLISHER_EVENTS, NO_SUBSCRIPTION_EVEN
 
 CONTROL_SUFFIX = "_control"
 """The control path's node name is the guidance node's name with this suffix."""
+LISTENERS_RECHECK_S = 0.05
+"""Wall seconds the analysis topics' subscriber counts are reused before they are asked again
+(two middleware calls per step otherwise; a listener that joins waits at most this long)."""
 
 
 class ControlPath(LeanNode):
@@ -86,6 +89,8 @@ class ControlPath(LeanNode):
                                               publisher_qos(t.REFERENCE), **NO_PUBLISHER_EVENTS)
         self._err_pub = self.create_publisher(Vector3Stamped, t.ERROR.name,
                                               publisher_qos(t.ERROR), **NO_PUBLISHER_EVENTS)
+        self._listened = False                 # someone subscribes reference or error
+        self._listened_at = -LISTENERS_RECHECK_S   # monotonic s of that answer
         self.create_info_subscription(Odometry, t.ODOM.name, self._on_odom,
                                       ODOM_QOS[sup.settings.odom_qos], raw=True,
                                       **NO_SUBSCRIPTION_EVENTS)
@@ -169,8 +174,7 @@ class ControlPath(LeanNode):
         out = command.output
         # Each publish costs ~0.1 ms of this loop even with nobody listening; the analysis
         # topics are only built and sent to matched subscribers (a recorder, a plotter).
-        if out is None or out.hold or (self._ref_pub.get_subscription_count() == 0
-                                       and self._err_pub.get_subscription_count() == 0):
+        if out is None or out.hold or not self._analysis_listened():
             return
         ref, err = self._ref, self._err
         set_stamp(ref.header.stamp, command.stamp_ns)
@@ -182,3 +186,17 @@ class ControlPath(LeanNode):
         err.header.stamp = ref.header.stamp
         err.vector.x, err.vector.y, err.vector.z = out.point_error, out.cross_track, out.h
         self._err_pub.publish(err)
+
+    def _analysis_listened(self) -> bool:
+        """Whether ``guidance/reference`` or ``guidance/error`` has a subscriber.
+
+        The counts are asked at most every :data:`LISTENERS_RECHECK_S` wall seconds: at
+        lockstep rates (~2000 steps per wall s) that is one pair of middleware calls per
+        ~100 steps instead of every step.
+        """
+        now = time.monotonic()
+        if now - self._listened_at >= LISTENERS_RECHECK_S:
+            self._listened_at = now
+            self._listened = (self._ref_pub.get_subscription_count() > 0
+                              or self._err_pub.get_subscription_count() > 0)
+        return self._listened

@@ -19,6 +19,7 @@ for it too (issue 17; docs/NODES.md "Threads and shutdown").
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -217,7 +218,8 @@ def run_node(factory, name: str, args: list[str] | None = None,
     in the middle of a callback; the spin threads then stop and everything is destroyed in
     order. An exception that escapes an executor is raised here after the clean-up.
     ``LIEPC_CPU_AFFINITY`` (:data:`liepc_guidance.processes.CPU_AFFINITY_ENV`) pins the
-    process first (a bad value: exit 2).
+    process first (a bad value: exit 2). The objects of the start-up are frozen out of the
+    garbage collector's scans before spinning (:func:`freeze_startup_objects`).
     """
     ensure_localhost_discovery()
     try:
@@ -238,12 +240,30 @@ def run_node(factory, name: str, args: list[str] | None = None,
         except (ValueError, ImportError, ParameterException) as exc:
             print(f"{name}: invalid parameters: {exc}", file=sys.stderr)
             return 2
+        freeze_startup_objects()
         _spin(parts(node), wake)
         return 0
     finally:
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+def freeze_startup_objects() -> None:
+    """Collect once, then keep what the start-up made out of the garbage collector's scans.
+
+    A node's imports and construction (rclpy, numpy, the message packages, the node's
+    entities) leave ~35-45 thousand GC-tracked objects that live as long as the process.
+    Until the collector has promoted them to its oldest generation, every generation-1
+    collection walks them (1.5-3 ms each, measured: ~9 per 6000 lockstep steps), and a
+    full collection walks them all (~40 ms): each a stall of the spin thread in the middle
+    of a step, so of the whole lockstep chain (issue 17). ``gc.freeze`` moves them to the
+    permanent generation, which collections skip; what the node makes afterwards (missions,
+    routes, per-step garbage) is collected as before. The collection first keeps garbage
+    cycles of the start-up from being frozen with them.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def _spin(nodes: list[Node], wake: threading.Event) -> None:
