@@ -19,6 +19,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from liepc_guidance import interfaces
+from liepc_guidance.cdr import stamp_ns
 from liepc_guidance.processes import ProcessGroup, lockstep_cpus
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench.proc_stats import per_step, snapshot
@@ -381,10 +383,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     import tempfile
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock
-
-    from liepc_guidance.ros.conversions import stamp_to_ns
+    from rclpy.executors import ExternalShutdownException
 
     ns = f"liepc_bench_lockstep_{os.getpid()}_{time.monotonic_ns() % 10**6}"
     first: list[tuple[float, int]] = []
@@ -396,17 +395,13 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         t_start = time.perf_counter()
         rclpy.init()
         try:
-            node = rclpy.create_node("liepc_bench_lockstep_probe", namespace=ns)
-
-            def on_clock(msg: Clock) -> None:
+            def on_clock(raw: bytes) -> None:
                 # (before the run's plant started: another's, see _await_no_clock)
-                sample = (time.perf_counter(), stamp_to_ns(msg.clock))
+                sample = (time.perf_counter(), stamp_ns(raw))
                 if procs and _clock_sample(sample, first, last):
                     snaps.append(snapshot(p.pid for p in procs))
 
-            sub = node.create_subscription(Clock, "/clock", on_clock, 10)
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
+            node, sub, executor = _clock_probe(ns, on_clock)
             _await_no_clock(executor, sub)
             procs.append(_start([a.replace("{ns}", ns) for a in commands[0]], log))
             # /clock is best effort: the others (the echo that starts the run) only once the
@@ -442,6 +437,34 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
         out["stopped_early"] = tail
     return out
+
+
+def _clock_probe(ns: str, on_clock):
+    """The lockstep probe: a lean node with one raw ``/clock`` subscription, its executor.
+
+    The probe runs on the same CPUs as the loop it measures and is woken by every
+    ``/clock`` (every 0.1 s simulated: every 5th step): as a full rclpy node (parameter
+    services, rosout, its wait set rebuilt by a SingleThreadedExecutor per message) it used
+    60-70 us of CPU per lockstep step, as much as a fifth of the plant's and the guidance's
+    together. A :class:`~liepc_guidance.ros.runtime.LeanNode` spun by rclpy's
+    EventsExecutor, the ``/clock`` taken as raw CDR: the same samples at a fraction of that.
+    Returns (node, subscription, executor).
+    """
+    from rclpy.experimental import EventsExecutor
+    from rosgraph_msgs.msg import Clock
+
+    from liepc_guidance.ros.qos import publisher_qos
+    from liepc_guidance.ros.runtime import NO_SUBSCRIPTION_EVENTS, LeanNode
+
+    node = LeanNode("liepc_bench_lockstep_probe", namespace=ns)
+    # Reliable, as the plant offers it (and as before): the last /clock, which ends the
+    # measurement, is not lost.
+    sub = node.create_subscription(Clock, "/clock", on_clock,
+                                   publisher_qos(interfaces.CLOCK), raw=True,
+                                   **NO_SUBSCRIPTION_EVENTS)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    return node, sub, executor
 
 
 FOREIGN_CLOCK_WAIT_S = 10.0
