@@ -253,14 +253,15 @@ def freeze_startup_objects() -> None:
     """Collect once, then keep what the start-up made out of the garbage collector's scans.
 
     A node's imports and construction (rclpy, numpy, the message packages, the node's
-    entities) leave ~35-45 thousand GC-tracked objects that live as long as the process.
-    Until the collector has promoted them to its oldest generation, every generation-1
-    collection walks them (1.5-3 ms each, measured: ~9 per 6000 lockstep steps), and a
-    full collection walks them all (~40 ms): each a stall of the spin thread in the middle
-    of a step, so of the whole lockstep chain (issue 17). ``gc.freeze`` moves them to the
-    permanent generation, which collections skip; what the node makes afterwards (missions,
-    routes, per-step garbage) is collected as before. The collection first keeps garbage
-    cycles of the start-up from being frozen with them.
+    entities) leave ~35-45 thousand GC-tracked objects that live as long as the process. A
+    full collection walks them all: ~40 ms measured (rclpy and the messages imported;
+    0.001 ms after ``gc.freeze``), a stall of the spin thread in the middle of a step, i.e.
+    of the whole lockstep chain or of a real-time command (issue 17). None happened within
+    a 120 s lockstep run; a long one (soak, Monte Carlo, a flight) meets them. ``gc.freeze``
+    moves the objects to the permanent generation, which collections skip; what the node
+    makes afterwards (missions, routes, per-step garbage) is collected as before (the young
+    generations' collections, ~100 gen-0 and ~9 gen-1 per 6000 lockstep steps, cost the
+    same). The collection first keeps garbage cycles of the start-up from being frozen.
     """
     gc.collect()
     gc.freeze()
