@@ -162,6 +162,11 @@ class Monitor(MissionClient):
         return guidance_up and plant_up and recorder_up
 
 
+WATCH_PERIOD = 0.25
+"""Wall seconds of a watch-loop spin while the mission flies. A status or diagnostics message
+ends the spin at once; the period only bounds the reaction to a node's exit or a stop
+request. The monitor is a full node on the machine's CPUs: at 0.05 s its idle spins cost
+~10 us per lockstep step of CPU next to the loop (liepc-bench --ros, issue 17)."""
 RESUME_FILE = "guidance_node.json"
 """The guidance node's resume file in ``--state-dir``."""
 LOCKSTEP_CLOCK_PERIOD = 0.1
@@ -316,7 +321,7 @@ class Bringup:
         self._seen, self._last = 0, None
         self._wall_start = time.monotonic()
         while True:
-            monitor.spin(0.05)
+            monitor.spin(WATCH_PERIOD)
             code = self._follow_status(monitor, mid)
             if code is None:
                 code = self._stop_reason(monitor)
