@@ -184,7 +184,11 @@ def test_ros_section_measures_the_real_nodes():
     if importlib.util.find_spec("jsbsim") is not None:   # both plants in one run
         assert v["lockstep_jsbsim_plant"] == "jsbsim c172x"
         assert v["lockstep_jsbsim_x_real_time"] > 0 and v["lockstep_jsbsim_floor_x_real_time"] > 0
-    assert r["discovery_range"] == "LOCALHOST"
+    # this machine only: LOCALHOST, or (the default since the loopback UDP transport)
+    # SYSTEM_DEFAULT with the package's loopback profile (ros/environment.py)
+    assert r["discovery_range"] == "LOCALHOST" or (
+        r["discovery_range"] == "SYSTEM_DEFAULT"
+        and os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"].endswith("fastdds_udp_loopback.xml"))
 
 
 def test_tree_cpu_counts_a_process_and_its_descendants():
