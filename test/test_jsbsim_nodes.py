@@ -81,7 +81,9 @@ def _assert_same_flight(flight, offline, exact_until: float = math.inf) -> None:
     assert waypoint_events(s.events) == waypoint_events(offline.events)
     n = len(offline.t)
     steps, rows = _on_grid(s.t, offline.t)
-    assert len(steps) == n, "a command is missing from the bag"
+    assert len(steps) == n, (f"{n - len(steps)} commands missing from the bag; the recorder "
+                             f"counted lost {flight.recorder_lost}, before its first "
+                             f"{flight.recorder_before_first}")
     # The recorder may join the plant's odometry a moment late (DDS discovery on a busy
     # machine): compare what it has, which must include the end of the flight.
     seen, odom = _on_grid(flight.odom_t, offline.t)
@@ -105,6 +107,10 @@ def test_c172x_loiter_over_dds_recorded_and_equal_to_offline(tmp_path):
                                              "duration": 40}]}
     flight, offline = _fly(tmp_path, "c172x", doc, 120.0)
     assert flight.topic_counts and not flight.warnings
+    # The recorder counts what it lost (publication sequence gaps) into the bag: nothing,
+    # and the bag itself must agree (every command of the flight is in it).
+    assert flight.recorder_lost is not None and not any(flight.recorder_lost.values()), \
+        flight.recorder_lost
     _assert_same_flight(flight, offline)
     # the guidance holds the loiter on the 6-DOF plant (ENU about the airframe's origin)
     s = flight.series

@@ -14,6 +14,7 @@ import pytest
 import yaml
 from rosbags.rosbag2 import Reader
 
+from liepc_guidance.bags.reader import recorder_losses
 from liepc_guidance.bags.writer import (
     BagWriteError,
     SplitBagWriter,
@@ -349,6 +350,8 @@ def test_lost_messages_are_counted(ros, tmp_path):
     lost = int(line.split("(lost ")[1].split(":")[0]) if "(lost " in line else 0
     assert recorded + lost == 200, out
     assert ("were published but never received" in err) == (lost > 0)
+    # the bag itself says so too (metadata.yaml custom_data), whatever reads it later
+    assert recorder_losses(bag) == {f"{ns}/odom": lost}
 
 
 @pytest.mark.ros

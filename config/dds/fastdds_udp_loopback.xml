@@ -23,6 +23,12 @@
         <address>127.0.0.1</address>
       </interfaceWhiteList>
       <maxInitialPeersRange>32</maxInitialPeersRange>
+      <!-- 4 MiB socket receive buffers (the kernel caps them at net.core.rmem_max; the
+           default, rmem_default, is 208 KiB: about 100 datagrams, a tenth of a second of
+           lockstep traffic). A reader descheduled for longer (the recorder on a loaded
+           machine) lost datagrams there; a writer whose history had moved on could not
+           resend them (docs/RELIABILITY.md "Recording under load"). -->
+      <receiveBufferSize>4194304</receiveBufferSize>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="liepc_udp_loopback" is_default_profile="true">

@@ -28,6 +28,7 @@ for a full ``deserialize_cdr``); a test checks it against the
 
 from __future__ import annotations
 
+import json
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,7 +40,7 @@ from rosbags.rosbag2 import Reader
 from tqdm import tqdm
 
 from liepc_guidance import cdr, interfaces
-from liepc_guidance.bags.writer import jazzy_typestore
+from liepc_guidance.bags.writer import BEFORE_FIRST_KEY, LOSS_KEY, jazzy_typestore
 from liepc_guidance.core.events import Event
 from liepc_guidance.core.metrics import FlightSeries
 from liepc_guidance.core.mission import Mission, MissionError, parse_mission
@@ -185,6 +186,8 @@ class RecordedFlight:
 
     ``series`` is on the control-update grid; ``odom_t``/``odom_state`` hold every
     odometry message (also before the first and after the last command), for plots.
+    ``recorder_lost`` / ``recorder_before_first``: the recorder's own counts per topic
+    (metadata.yaml ``custom_data``; None for bags that do not carry them).
     """
 
     name: str
@@ -198,6 +201,8 @@ class RecordedFlight:
     topic_counts: dict[str, int]
     time_origin_ns: int
     warnings: list[str] = field(default_factory=list)
+    recorder_lost: dict[str, int] | None = None
+    recorder_before_first: dict[str, int] | None = None
 
     def mission(self, min_turn_radius: float = 0.0) -> Mission | None:
         """The recorded mission parsed by the core's parser (None if absent or invalid)."""
@@ -441,6 +446,27 @@ def _missing_odometry(stamps: np.ndarray) -> int:
     return int(np.sum(np.round(gaps / period) - 1))
 
 
+def recorder_losses(path: str | Path, key: str = LOSS_KEY) -> dict[str, int] | None:
+    """Messages per topic the recorder counted as lost (metadata.yaml ``custom_data``).
+
+    ``key``: :data:`LOSS_KEY` (published, never received) or :data:`BEFORE_FIRST_KEY`
+    (published before the first message received). None when the bag does not say (a
+    single storage file, or not written by our recorder).
+    """
+    meta = Path(path) / "metadata.yaml"
+    if not meta.is_file():
+        return None
+    info = yaml.safe_load(meta.read_text(encoding="utf-8")).get("rosbag2_bagfile_information")
+    text = ((info or {}).get("custom_data") or {}).get(key)
+    if text is None:
+        return None
+    try:
+        return {str(t): int(n) for t, n in json.loads(text).items()}
+    except (ValueError, AttributeError, TypeError) as exc:
+        raise BagError(f"{meta}: custom_data {key} is not a JSON map of counts: "
+                       f"{exc}") from None
+
+
 def read_bag(path: str | Path, namespace: str | None = None, progress: bool = True,
              name: str | None = None) -> RecordedFlight:
     """Read one vehicle's flight from a bag (see the module docstring).
@@ -479,6 +505,13 @@ def read_bag(path: str | Path, namespace: str | None = None, progress: bool = Tr
         name=label, path=path, namespace=ns, series=_series(label, stamped, records, origin),
         odom_t=(odom.stamp_ns - origin) / 1e9, odom_state=_odom_state(odom), status=records,
         mission_document=document, topic_counts=counts, time_origin_ns=origin)
+    flight.recorder_lost = recorder_losses(path)
+    flight.recorder_before_first = recorder_losses(path, BEFORE_FIRST_KEY)
+    lost = {t: n for t, n in (flight.recorder_lost or {}).items() if n}
+    if lost:
+        flight.warnings.append(
+            f"the recorder lost {sum(lost.values())} messages (published, never received): "
+            + ", ".join(f"{t} {n}" for t, n in sorted(lost.items())))
     missing = _missing_odometry(odom.stamp_ns)
     if missing:
         flight.warnings.append(

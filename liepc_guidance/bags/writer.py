@@ -65,6 +65,14 @@ compression, read by every MCAP reader and ``ros2 bag``); SQLite splits are neve
 ROSBAG2_VERSION = 9
 """metadata.yaml version written (the latest, Jazzy's)."""
 
+LOSS_KEY = "liepc.recorder.lost"
+"""metadata.yaml ``custom_data`` key where the recorder writes its losses: JSON
+``{topic: messages published but never received}`` for every recorded topic."""
+
+BEFORE_FIRST_KEY = "liepc.recorder.before_first"
+"""metadata.yaml ``custom_data`` key: JSON ``{topic: messages its sole publisher sent before
+the first one the recorder received}`` (topics where that is known and not zero)."""
+
 MESSAGE_OVERHEAD = 31
 """Bytes an MCAP message record adds to a payload (counted towards ``max_bytes``)."""
 
@@ -134,6 +142,7 @@ class SplitBagWriter:
         self._split_first: int | None = None
         self._split_bytes = 0
         self._split_messages = 0
+        self.custom_data: dict[str, str] = {}
 
     # -- lifecycle ---------------------------------------------------------------------
     def open(self) -> None:
@@ -154,9 +163,21 @@ class SplitBagWriter:
         if self._writer is not None:
             if self._split_messages == 0 and self.files:
                 self._discard_split()  # an empty trailing split adds nothing
+                if self._merged is not None and self.custom_data:
+                    self._merged["custom_data"] = dict(self.custom_data)
+                    self._write_metadata(self._merged)
             else:
                 self._close_split()
         return self.counts
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Set a ``custom_data`` entry of metadata.yaml (rosbag2's string map).
+
+        Written at the next split close and at :meth:`close` (the recorder's loss counts).
+        """
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise BagWriteError(f"custom_data takes strings, not {key!r}: {value!r}")
+        self.custom_data[key] = value
 
     def __enter__(self) -> SplitBagWriter:
         self.open()
@@ -292,6 +313,7 @@ class SplitBagWriter:
         end = max((s + d for s, d in spans), default=0)
         merged["starting_time"] = {"nanoseconds_since_epoch": start}
         merged["duration"] = {"nanoseconds": end - start}
+        merged["custom_data"] = dict(self.custom_data) or None
         self._merged = merged
         self.files = merged["files"]
         self._write_metadata(merged)

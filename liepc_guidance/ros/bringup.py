@@ -125,7 +125,7 @@ def ros_args(params_file: str | None, namespace: str, extra: list[str],
 class Monitor(MissionClient):
     """In-process node: latched mission publisher, status and plant-clock subscriber."""
 
-    def __init__(self, namespace: str) -> None:
+    def __init__(self, namespace: str, record: str | None = None) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
 
         from liepc_guidance.ros.qos import subscription_qos
@@ -133,6 +133,8 @@ class Monitor(MissionClient):
         super().__init__(namespace, "liepc_bringup", signal_handlers=False)
         self.sim_time = 0.0
         self.sim_stopped = False
+        self._record = record           # the recorder's hardware_id (its --output)
+        self.recorder: dict[str, str] = {}  # the recorder's last diagnostics values
         self._sim_name = f"{self.node.get_namespace().rstrip('/')}/sim_node: counters"
         # Sim time comes from the plant's 1 Hz diagnostics, not /clock: a /clock
         # subscription here would cost every lockstep step a wake-up of this process.
@@ -146,6 +148,19 @@ class Monitor(MissionClient):
                 values = {kv.key: kv.value for kv in status.values}
                 self.sim_time = float(values.get("sim_time", self.sim_time))
                 self.sim_stopped = values.get("stopped") == "True"
+            elif status.name == "recorder" and status.hardware_id == self._record:
+                self.recorder = {kv.key: kv.value for kv in status.values}
+
+    def recorder_matched(self) -> bool:
+        """The recorder has matched the writers of odom and cmd (its 1 Hz diagnostics).
+
+        Seeing its subscriptions in the graph is not enough: a writer sends only to the
+        readers it has matched, and on a loaded machine the recorder matched the guidance
+        node's cmd writer up to seconds later, after the first commands.
+        """
+        ns = self.node.get_namespace()
+        return all(int(self.recorder.get(f"matched {t.resolved(ns)}", 0)) > 0
+                   for t in (interfaces.ODOM, interfaces.CMD))
 
     def spin(self, seconds: float) -> None:
         """Process callbacks for up to ``seconds``."""
@@ -157,7 +172,8 @@ class Monitor(MissionClient):
         guidance_up = any(s.state == "idle" or s.mission_id for s in self.statuses)
         odom = interfaces.ODOM.name
         plant_up = n.count_publishers(odom) > 0
-        recorder_up = not recording or n.count_subscribers(odom) >= 2
+        recorder_up = not recording or (n.count_subscribers(odom) >= 2
+                                        and self.recorder_matched())
         # (the recorder is the second subscriber of odom, after the guidance node)
         return guidance_up and plant_up and recorder_up
 
@@ -283,9 +299,16 @@ class Bringup:
         return next((c for c in self.children if not c.alive()), None)
 
     def stop_children(self) -> bool:
-        """Stop all children (recorder last, so it sees the end); True if all exited 0."""
+        """Stop all children, the recorder first; True if all exited 0.
+
+        The recorder first, while the nodes still publish: stopped, it keeps taking until
+        it has a message published after the stop on every live topic (recorder.drain), so
+        what it fell behind on is received from the writers' histories or counted as lost.
+        Stopped last, the writers would be gone and a tail it had not received yet would
+        be lost without a trace.
+        """
         ok = True
-        for child in sorted(self.children, key=lambda c: c.name == "recorder"):
+        for child in sorted(self.children, key=lambda c: c.name != "recorder"):
             code = child.stop()
             self.log(f"{child.name} exited with {code}")
             ok = ok and code == 0
@@ -406,7 +429,7 @@ def main(argv: list[str] | None = None) -> int:
     monitor = None
     code = EXIT_FAILED
     try:
-        monitor = Monitor(args.namespace)
+        monitor = Monitor(args.namespace, args.record)
         code = run.fly(monitor) if run.start_children() else EXIT_FAILED
     finally:
         children_ok = run.stop_children()

@@ -18,9 +18,16 @@
   split every 60 s of bag time so that a hard kill loses at most the last minute.
 - Writing happens on a background thread fed by a queue, so the executor only copies
   bytes into the queue and never waits for the disk.
-- SIGINT/SIGTERM: the queue is drained, the bag closed, the message count per topic
-  printed, exit code 0. Bad arguments or an existing output directory: one-line error,
-  exit code 2.
+- Losses are counted, never hidden: a gap in a publisher's publication sequence numbers
+  is a message published but never received (lost to a full socket buffer and a writer
+  history that moved on while the recorder was descheduled, or to a full reader queue).
+  The counts per topic go into metadata.yaml's ``custom_data`` under :data:`LOSS_KEY`
+  (JSON, every recorded topic, zeros included), the diagnostics and the exit report.
+  What a sole publisher sent before the first message received (the recorder matched it
+  late, or started late) goes under :data:`BEFORE_FIRST_KEY`: not recorded, not lost.
+- SIGINT/SIGTERM: the recorder first takes what is still on its way (:meth:`Recorder.drain`),
+  then the queue is written, the bag closed, the message count per topic printed, exit
+  code 0. Bad arguments or an existing output directory: one-line error, exit code 2.
 
 The test and benchmark harness around this node (synthetic traffic, start/stop, the CPU
 benchmark) lives in :mod:`liepc_guidance.tools.bench.recording`.
@@ -30,9 +37,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import queue
+import signal
 import sys
 import threading
+import time
+from collections import deque
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -43,7 +54,14 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from liepc_guidance import interfaces
-from liepc_guidance.bags.writer import COMPRESSIONS, STORAGES, BagWriteError, SplitBagWriter
+from liepc_guidance.bags.writer import (
+    BEFORE_FIRST_KEY,
+    COMPRESSIONS,
+    LOSS_KEY,
+    STORAGES,
+    BagWriteError,
+    SplitBagWriter,
+)
 from liepc_guidance.ros.environment import ensure_localhost_discovery
 from liepc_guidance.ros.qos import publisher_qos, subscription_qos
 
@@ -55,6 +73,21 @@ RECORD_DEPTH = 10_000
 
 GRAPH_POLL_PERIOD = 0.5
 """How often the graph is checked for topics whose type is not known yet, s."""
+
+TAKE_BATCH = 500
+"""Most further messages taken from one topic's queue per executor wake-up (the topics
+take turns; a batch shares the receive time of its first message)."""
+
+DRAIN_TIMEOUT = 5.0
+"""Longest wait for messages still on their way after a stop request, s (the bringup
+escalates to SIGTERM after 10 s)."""
+
+DRAIN_QUIET = 0.5
+"""A drain ends when nothing arrived for this long (the publishers are gone), s."""
+
+LIVE_RATE = 10
+"""A topic is live at a stop request if its last LIVE_RATE messages were published within
+the second before it (>= 10 Hz: the per-step topics, not statuses or diagnostics)."""
 
 
 def parse_args(argv: Sequence[str]) -> argparse.Namespace:
@@ -136,6 +169,10 @@ class BagSink:
         """Queue one raw message received at ``timestamp`` (ns)."""
         self._queue.put(("msg", topic, timestamp, data))
 
+    def put_custom_data(self, key: str, value: str) -> None:
+        """Queue a metadata.yaml ``custom_data`` entry (written when the bag is closed)."""
+        self._queue.put(("custom", key, value))
+
     @property
     def backlog(self) -> int:
         """Messages queued but not yet written."""
@@ -153,6 +190,8 @@ class BagSink:
             try:
                 if item[0] == "msg":
                     self.writer.write(self._handles[item[1]], item[2], item[3])
+                elif item[0] == "custom":
+                    self.writer.set_custom_data(item[1], item[2])
                 else:
                     self._handles[item[1]] = self.writer.add_topic(item[1], item[2], item[3])
             except (BagWriteError, OSError, KeyError) as exc:
@@ -222,6 +261,10 @@ def _diagnostics_status(node: Recorder) -> DiagnosticStatus:
     """The recorder's DiagnosticStatus: counts, losses, write errors, backlog, splits."""
     values = [KeyValue(key=f"received {t}", value=str(n)) for t, n in node.received.items()]
     values += [KeyValue(key=f"lost {t}", value=str(n)) for t, n in node.lost.items() if n]
+    # publishers matched per subscription: liepc-bringup sends the mission only once the
+    # recorder has matched the writers of odom and cmd (a later match misses the start)
+    values += [KeyValue(key=f"matched {t}", value=str(sub.get_publisher_count()))
+               for t, (_, sub) in node._subs.items()]
     values += [KeyValue(key="write errors", value=str(node.sink.errors)),
                KeyValue(key="queued", value=str(node.sink.backlog)),
                KeyValue(key="splits closed", value=str(node.sink.writer.split_count))]
@@ -248,8 +291,15 @@ class Recorder(Node):
         self.received: dict[str, int] = {}
         # messages a sole publisher sent that never arrived (publication sequence gaps)
         self.lost: dict[str, int] = {}
+        # messages a sole publisher sent before the first one received here
+        self.before_first: dict[str, int] = {}
         self._last_seq: dict[str, int] = {}
         self._sole_publisher: set[str] = set()
+        # source timestamps (ns, system clock) of the last LIVE_RATE messages per topic
+        self._sources: dict[str, deque[int]] = {}
+        self._taken_at: dict[str, float] = {}  # time.monotonic() of the last take per topic
+        self._stop_ns: int | None = None  # time.time_ns() of the stop request (drain)
+        self.taken = 0
         self._subs: dict[str, Any] = {}
         self._pending: list[str] = []
         self._warned: set[str] = set()
@@ -272,6 +322,7 @@ class Recorder(Node):
     def _subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
         self.received[topic] = 0
         self.lost[topic] = 0
+        self._sources[topic] = deque(maxlen=LIVE_RATE)
         self._subs[topic] = (msgtype, self.create_subscription(
             message_class(msgtype), topic, self._callback(topic, msgtype), qos, raw=True))
 
@@ -283,11 +334,37 @@ class Recorder(Node):
             if self.received[topic] == 0:
                 infos = self.get_publishers_info_by_topic(topic)
                 self.sink.put_topic(topic, msgtype, _offered_qos(infos))
-            self.received[topic] += 1
-            self.sink.put_message(topic, stamp, data)
-            self._count_gap(topic, info.get("publication_sequence_number"))
+                if len(infos) == 1:  # count gaps from the first message on, not the first poll
+                    self._sole_publisher.add(topic)
+            self._take(topic, stamp, data, info)
+            # The rest of this topic's queue in the same wake-up: an executor round per
+            # message costs several times the message itself, and in lockstep the nodes
+            # publish a few thousand messages per second.
+            sub = self._subs[topic][1]
+            for _ in range(TAKE_BATCH):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                self._take(topic, stamp, *taken)
 
         return on_message
+
+    def _take(self, topic: str, stamp: int, data: bytes, info: dict) -> None:
+        """One message taken at ``stamp`` (ns, node clock): count it, queue it for the bag.
+
+        While draining, a message published after the stop request only confirms that
+        the topic has caught up: the bag ends at the stop, as asked.
+        """
+        source = info.get("source_timestamp", 0)
+        self._sources[topic].append(source)
+        self._taken_at[topic] = time.monotonic()
+        self.taken += 1
+        self._count_gap(topic, info.get("publication_sequence_number"))
+        if self._stop_ns is not None and source >= self._stop_ns:
+            return
+        self.received[topic] += 1
+        self.sink.put_message(topic, stamp, data)
 
     def _count_gap(self, topic: str, seq: int | None) -> None:
         """Count skipped publication sequence numbers (only with a single publisher).
@@ -299,6 +376,9 @@ class Recorder(Node):
             return
         last = self._last_seq.get(topic)
         self._last_seq[topic] = seq
+        if last is None and seq > 1 and topic in self._sole_publisher:
+            # published before the recorder matched its writer: not recorded, not lost
+            self.before_first[topic] = seq - 1
         if last is not None and seq > last + 1 and topic in self._sole_publisher:
             self.lost[topic] += seq - last - 1
 
@@ -328,8 +408,40 @@ class Recorder(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diag.publish(msg)
 
+    def drain(self, executor: Any, timeout: float = DRAIN_TIMEOUT) -> float:
+        """Take the messages still on their way at a stop request; returns the seconds spent.
+
+        A recorder on a loaded machine is behind when it is stopped: messages wait in its
+        reader queues and socket buffers, and writers still hold some to resend. Stopped
+        while its publishers run, it takes until every topic that was live at the stop
+        (:data:`LIVE_RATE` messages published in the second before it) has delivered one
+        published after it: a reliable reader delivers in publication order, so everything
+        published before the stop has then been received or counted as a sequence gap.
+        (The rare topics of the same publishers arrive on the same sockets, in between.)
+        A topic on which nothing arrived for :data:`DRAIN_QUIET` s is done too (its
+        publisher stopped publishing, e.g. guidance/* after the mission, or is gone).
+        At most ``timeout`` s. Messages published after the stop are taken, not written:
+        the bag ends at the stop request.
+        """
+        start = time.monotonic()
+        self._stop_ns = stop_ns = time.time_ns()
+        live = {t for t, ns in self._sources.items()
+                if len(ns) == LIVE_RATE and ns[0] > stop_ns - 1_000_000_000}
+        while (now := time.monotonic()) - start < timeout:
+            # done with a topic once it delivered a message published after the stop, or
+            # nothing arrived on it for DRAIN_QUIET s (its publisher stopped or is gone)
+            live = {t for t in live if self._sources[t][-1] < stop_ns
+                    and now - self._taken_at[t] < DRAIN_QUIET}
+            if not live:
+                break
+            executor.spin_once(timeout_sec=0.02)
+        return time.monotonic() - start
+
     def finish(self) -> dict[str, int]:
-        """Close the bag; messages written per topic."""
+        """Write the loss counts into the bag's metadata, close it; messages per topic."""
+        self.sink.put_custom_data(LOSS_KEY, json.dumps(self.lost, sort_keys=True))
+        self.sink.put_custom_data(BEFORE_FIRST_KEY,
+                                  json.dumps(self.before_first, sort_keys=True))
         return self.sink.close()
 
 
@@ -338,12 +450,15 @@ def make_recorder_node(args: argparse.Namespace) -> Recorder:
     return Recorder(args)
 
 
-def _report(output: str, counts: dict[str, int], errors: int, lost: dict[str, int]) -> None:
+def _report(output: str, counts: dict[str, int], errors: int, lost: dict[str, int],
+            before: dict[str, int]) -> None:
     total = sum(counts.values())
     print(f"recorder: wrote {total} messages to {output}", flush=True)
     for topic, n in sorted(counts.items()):
         gap = f" (lost {lost[topic]}: publication sequence gaps)" if lost.get(topic) else ""
-        print(f"  {topic}: {n}{gap}", flush=True)
+        late = (f" ({before[topic]} published before the first received)"
+                if before.get(topic) else "")
+        print(f"  {topic}: {n}{gap}{late}", flush=True)
     if any(lost.values()):
         print(f"recorder: warning: {sum(lost.values())} messages were published but never "
               "received (the recorder fell behind)", file=sys.stderr, flush=True)
@@ -356,6 +471,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ensure_localhost_discovery()
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if argv is None else argv)
@@ -373,7 +489,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"recorder: error: {name!r}: {str(exc).splitlines()[0].rstrip(':')}",
               file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
+    # Our own signal handlers (rclpy's would shut the context down at once): a stop
+    # request ends the spin, then the recorder drains what is still on its way.
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         node = make_recorder_node(args)
     except BagWriteError as exc:
@@ -383,12 +504,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
+        before = node.taken
+        spent = node.drain(executor)
+        print(f"recorder: stop requested: took {node.taken - before} more messages in "
+              f"{spent:.2f} s", flush=True)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         counts = node.finish()
-        _report(args.output, counts, node.sink.errors, node.lost)
+        _report(args.output, counts, node.sink.errors, node.lost, node.before_first)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
