@@ -225,17 +225,25 @@ def big_path(n: int):
     return msg
 
 
-def measure_gaps(station, attack, seconds: float) -> tuple[float, float, float]:
+def measure_gaps(station, attack, seconds: float,
+                 until=None) -> tuple[float, float, float]:
     """Worst command gap, worst odometry gap and worst answer latency around ``attack``, ms.
 
     All from DDS source timestamps: a command's latency is its source time minus that of
     the odometry it answers (same stamp), the guidance node's own delay; the odometry gap
-    is the plant's, the control for stalls of the machine itself.
+    is the plant's, the control for stalls of the machine itself. Observed for
+    ``seconds``, and with ``until`` (a predicate: the attack's work is done, e.g. a
+    route built in the worker) on until it holds (at most ``UNTIL_TIMEOUT_S``) and one
+    second more, so that the moment the work lands in the loop is measured too, however
+    slow the machine.
     """
     station.spin_for(0.5)
     t0 = time.time_ns() - 200_000_000
     attack()
     station.spin_for(seconds)
+    if until is not None:
+        station.spin_until(until, UNTIL_TIMEOUT_S, "the attack's work to be done")
+        station.spin_for(1.0)
     t1 = time.time_ns()
     cmds = [c for c in station.cmds if t0 <= c[0] <= t1]
     odom = [o for o in station.odom if t0 <= o[0] <= t1]
@@ -319,11 +327,23 @@ SLOW_ATTACKS = {
 DEFAULT_RUN_BOUND_MS = 150.0
 
 
-def run_gap_attack(procs, station, name, factory, seconds, bound=50.0):
+UNTIL_TIMEOUT_S = 120.0
+"""Longest wait for an attack's work (a 1000-waypoint route: seconds of the worker's CPU,
+several times that when the machine is shared), s."""
+
+
+def route_built(station) -> bool:
+    """The second-leg route was built and is flown (the node said so)."""
+    return any(s.name.startswith("second") and (s.state, s.event) == ("active", "route built")
+               for s in station.statuses)
+
+
+def run_gap_attack(procs, station, name, factory, seconds, bound=50.0, until=None):
     flying(procs, station)
     station.spin_for(3.0)   # the parse worker process has started (imports take seconds)
     go = factory(station)
-    cmd_gap, odom_gap, latency = measure_gaps(station, go, seconds)
+    cmd_gap, odom_gap, latency = measure_gaps(
+        station, go, seconds, None if until is None else lambda: until(station))
     print(f"GAP {name}: worst command gap {cmd_gap:.1f} ms, worst odometry gap {odom_gap:.1f} ms"
           f", worst answer latency {latency:.1f} ms (load {os.getloadavg()[0]:.1f})")
     # A stall of the machine itself shows as an odometry gap too.
@@ -333,7 +353,11 @@ def run_gap_attack(procs, station, name, factory, seconds, bound=50.0):
 
 @pytest.mark.parametrize("name", list(ATTACKS))
 def test_hostile_input_does_not_stall_the_commands(procs, station, name):
-    run_gap_attack(procs, station, name, *ATTACKS[name], bound=DEFAULT_RUN_BOUND_MS)
+    # the route of the second leg is built in the worker, seconds under load: measured
+    # until it is flown (it failed at 8 s with four CPU hogs on the two cores)
+    until = route_built if name == "route_1000_as_second_leg" else None
+    run_gap_attack(procs, station, name, *ATTACKS[name], bound=DEFAULT_RUN_BOUND_MS,
+                   until=until)
     if name == "route_1000_as_second_leg":   # the route was built, mid-flight, and flown
         events = [(s.state, s.event) for s in station.statuses if s.name.startswith("second")]
         assert ("hold", "building the route") in events and ("active", "route built") in events
