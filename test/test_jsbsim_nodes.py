@@ -6,8 +6,12 @@ flights (f16 loiter, c172x route) are @slow.
 """
 
 import math
+import os
+import signal
 import subprocess
 import sys
+import threading
+import time
 import uuid
 from pathlib import Path
 
@@ -28,17 +32,79 @@ from liepc_guidance.bags.reader import read_bag
 pytestmark = pytest.mark.ros
 
 
-def _fly(tmp_path: Path, aircraft: str, doc: dict, wall_timeout: float):
-    """Fly ``doc`` with liepc-bringup in lockstep, recorded; return (flight, offline)."""
+def _recorder_pid(bag: Path) -> int | None:
+    """The pid of the recorder writing ``bag`` (from /proc), or None."""
+    for entry in Path("/proc").iterdir():
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"liepc_guidance.ros.recorder" in argv and str(bag).encode() in argv:
+            return int(entry.name)
+    return None
+
+
+def _stall(proc: subprocess.Popen, bag: Path, stop_s: float, period_s: float) -> tuple:
+    """SIGSTOP the recorder ``stop_s`` of every ``period_s``; (stops, stdout, stderr).
+
+    From the mission's publish until ``proc`` (liepc-bringup) ends.
+    """
+    lines: list[str] = []
+    published = threading.Event()
+
+    def read() -> None:
+        for line in proc.stdout:
+            lines.append(line)
+            if "published" in line:
+                published.set()
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    stderr = threading.Thread(target=lambda: lines_err.append(proc.stderr.read()), daemon=True)
+    lines_err: list[str] = []
+    stderr.start()
+    published.wait(120.0)
+    pid = _recorder_pid(bag)
+    stops = 0
+    while pid is not None and proc.poll() is None:
+        time.sleep(period_s - stop_s)
+        try:
+            os.kill(pid, signal.SIGSTOP)
+            time.sleep(stop_s)
+            os.kill(pid, signal.SIGCONT)
+        except ProcessLookupError:
+            break
+        stops += 1
+    proc.wait()
+    reader.join(10.0)
+    stderr.join(10.0)
+    return stops, "".join(lines), "".join(lines_err)
+
+
+def _fly(tmp_path: Path, aircraft: str, doc: dict, wall_timeout: float,
+         stall: tuple[float, float] | None = None):
+    """Fly ``doc`` with liepc-bringup in lockstep, recorded; return (flight, offline).
+
+    ``stall`` = (stop, period) s: the recorder is stopped (SIGSTOP) that long that often
+    for the whole run, a recorder descheduled on a loaded machine made repeatable.
+    """
     mission_file = tmp_path / "mission.yaml"
     mission_file.write_text(yaml.safe_dump(doc))
     bag = tmp_path / "bag"
-    out = subprocess.run(
+    proc = subprocess.Popen(
         [sys.executable, "-m", "liepc_guidance.ros.bringup", "--plant", "jsbsim",
          "--aircraft", aircraft, "--mission", str(mission_file), "--lockstep",
          "--record", str(bag), "--namespace", f"j{uuid.uuid4().hex[:8]}",
          "--wall-timeout", str(wall_timeout)],
-        capture_output=True, text=True, timeout=wall_timeout + 60)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        if stall:
+            stops, stdout, stderr = _stall(proc, bag, *stall)
+        else:
+            stops, (stdout, stderr) = 0, proc.communicate(timeout=wall_timeout + 60)
+    finally:
+        proc.kill()
+    out = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+    assert not stall or stops > 0
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
     assert "mission completed" in out.stdout and "Traceback" not in out.stdout + out.stderr
     flight = read_bag(bag, progress=False)
@@ -118,6 +184,32 @@ def test_c172x_loiter_over_dds_recorded_and_equal_to_offline(tmp_path):
     radial = np.hypot(s.state[last, 0], s.state[last, 1]) - 600.0
     assert np.sqrt(np.mean(radial**2)) < 5.0
     assert np.max(np.abs(s.state[last, 2])) < 5.0
+
+
+def test_a_stalled_recorder_records_every_command_or_counts_the_loss(tmp_path):
+    """The recorder stopped 0.15 s of every 0.4 s (a 25x lockstep: 190 steps per stop).
+
+    Before the fix (main d6259e2) it lost 46 commands (counted only on stdout) and the
+    last ~170 odometry messages without a trace, and its sockets dropped ~3900 datagrams.
+    Now the bag holds every command, or metadata.yaml counts exactly what is missing.
+    """
+    doc = {"name": "c172x loiter", "legs": [{"type": "loiter", "pattern": "circle",
+                                             "center": [0, 0], "radius": 600, "altitude": 0,
+                                             "duration": 10}]}
+    flight, offline = _fly(tmp_path, "c172x", doc, 120.0, stall=(0.15, 0.4))
+    lost = flight.recorder_lost
+    assert lost is not None
+    n = len(offline.t)
+    steps, _ = _on_grid(flight.series.t, offline.t)
+    cmd = next(t for t in lost if t.endswith("/cmd"))
+    before = (flight.recorder_before_first or {}).get(cmd, 0)
+    # every command of the flight is in the bag, or counted: lost in between, or before
+    # the first one received (a late match; liepc-bringup waits for it, so none here)
+    assert n - len(steps) == lost[cmd] + before, (lost, flight.recorder_before_first)
+    assert before == 0
+    seen, _ = _on_grid(flight.odom_t, offline.t)
+    assert seen[-1] == n - 1       # the tail: the odometry up to the end of the mission
+    assert not any(lost.values()), lost   # with 4 MiB socket buffers: nothing lost at all
 
 
 @pytest.mark.slow
