@@ -56,3 +56,11 @@ def test_start_up_and_a_clock_going_backwards_are_not_samples():
     assert not ros_harness._clock_sample((2.0, 10**9), first, last)
     assert not ros_harness._clock_sample((3.0, 5 * 10**8), first, last)   # another plant's
     assert first == [(1.0, 10**8)] and last == [(2.0, 10**9)]
+    # a first sample the probe took late (descheduled) would pair a late CPU snapshot
+    # with the steps since the sample: it does not start the measurement
+    first, last = [], []
+    assert not ros_harness._clock_sample((1.0, 10**8), first, last, lag=0.5)
+    assert first == [] and last == []
+    assert ros_harness._clock_sample((1.1, 2 * 10**8), first, last, lag=0.001)
+    assert not ros_harness._clock_sample((1.5, 3 * 10**8), first, last, lag=0.5)
+    assert first == [(1.1, 2 * 10**8)] and last == [(1.5, 3 * 10**8)]

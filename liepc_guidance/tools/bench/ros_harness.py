@@ -114,6 +114,10 @@ LATENCY_NODES = {
 """The nodes timed side by side: the guidance node and the two echo floors."""
 STEP_RATE = 50.0
 """Steps per simulated second of the lockstep runs (config/sim.yaml's rate), Hz."""
+MAX_FIRST_LAG_S = 0.02
+"""A /clock taken this long after its publish does not start a lockstep measurement: the
+CPU snapshot taken with it would leave out the steps run in between (a probe lagging a
+whole run measured 0 us per step for both processes of the ping-pong pair), s."""
 CLOCK_STALL_S = 5.0
 """A lockstep run whose /clock stood still this long (wall s) has stopped: measured so far."""
 WARMUP_S = 1.0
@@ -398,10 +402,13 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         try:
             node = rclpy.create_node("liepc_bench_lockstep_probe", namespace=ns)
 
-            def on_clock(msg: Clock) -> None:
+            def on_clock(msg: Clock, info: dict) -> None:
                 # (before the run's plant started: another's, see _await_no_clock)
-                sample = (time.perf_counter(), stamp_to_ns(msg.clock))
-                if procs and _clock_sample(sample, first, last):
+                # Wall time = when the plant published it (DDS source timestamp), not when
+                # this probe took it: on a loaded machine the probe lags by seconds.
+                lag = max(0.0, (time.time_ns() - info["source_timestamp"]) * 1e-9)
+                sample = (time.perf_counter() - lag, stamp_to_ns(msg.clock))
+                if procs and _clock_sample(sample, first, last, lag):
                     snaps.append(snapshot(p.pid for p in procs))
 
             sub = node.create_subscription(Clock, "/clock", on_clock, 10)
@@ -465,16 +472,20 @@ def _await_no_clock(executor, sub) -> None:
                            f"{os.environ.get('ROS_DOMAIN_ID', '0')}: lockstep not measured")
 
 
-def _clock_sample(sample: tuple[float, int], first: list, last: list) -> bool:
+def _clock_sample(sample: tuple[float, int], first: list, last: list,
+                  lag: float = 0.0) -> bool:
     """Keep a (wall s, sim ns) /clock sample as the first and/or last; True if the first.
 
     Ignored: a sample at simulated time 0 (a lockstep plant offers its initial state, with
     a /clock, again and again until the first answer: that is start-up, the node's
     imports and mission intake, not stepping), and a sample older than the last (/clock
     is global: another run's plant in the same domain, a stale process, must neither
-    start nor prolong the measurement).
+    start nor prolong the measurement), and as the first, a sample taken ``lag`` s after
+    its publish beyond :data:`MAX_FIRST_LAG_S`.
     """
     if sample[1] <= 0 or (last and sample[1] < last[0][1]):
+        return False
+    if not first and lag > MAX_FIRST_LAG_S:
         return False
     last[:] = [sample]
     if first:
