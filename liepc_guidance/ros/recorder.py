@@ -337,9 +337,10 @@ class Recorder(Node):
                 if len(infos) == 1:  # count gaps from the first message on, not the first poll
                     self._sole_publisher.add(topic)
             self._take(topic, stamp, data, info)
-            # The rest of this topic's queue in the same wake-up: an executor round per
-            # message costs several times the message itself, and in lockstep the nodes
-            # publish a few thousand messages per second.
+            # The rest of this topic's queue in the same wake-up, not one executor round
+            # (wait set, ready scan) per message: in lockstep the nodes publish a few
+            # thousand messages per second, and a recorder that was descheduled has
+            # that many queued.
             sub = self._subs[topic][1]
             for _ in range(TAKE_BATCH):
                 with sub.handle:
