@@ -17,7 +17,7 @@ class ProcSample:
     """One process at one moment: its name and counters summed over its threads."""
 
     name: str
-    cpu_s: float          # user + system, s
+    cpu_s: float          # on CPU, s: its live threads' schedstat (ns; else stat ticks)
     wakeups: int          # voluntary context switches (blocked, then woken)
     preempted: int        # involuntary context switches (the scheduler took the CPU)
 
@@ -49,8 +49,13 @@ def _sample(pid: int) -> ProcSample | None:
     fields = stat[stat.rindex(b")") + 2:].split()
     cpu = (int(fields[11]) + int(fields[12])) / tick
     voluntary = involuntary = 0
+    on_cpu_ns = 0
     for task in tasks:
         try:
+            # the threads' time on CPU in ns: /proc/PID/stat counts 10 ms ticks, and a
+            # ping-pong step of ~50 us over a 200-step run is about one tick (it read 0)
+            with open(f"/proc/{pid}/task/{task}/schedstat", "rb") as fh:
+                on_cpu_ns += int(fh.read().split()[0])
             with open(f"/proc/{pid}/task/{task}/status", "rb") as fh:
                 for line in fh:
                     if line.startswith(b"voluntary_ctxt_switches"):
@@ -59,6 +64,8 @@ def _sample(pid: int) -> ProcSample | None:
                         involuntary += int(line.split()[1])
         except OSError:
             continue   # the thread ended meanwhile
+    if on_cpu_ns:
+        cpu = on_cpu_ns * 1e-9
     return ProcSample(_name(pid), cpu, voluntary, involuntary)
 
 
