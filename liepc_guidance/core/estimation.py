@@ -38,15 +38,21 @@ from liepc_guidance.core.types import as_floats
 
 
 class BankEstimate:
-    """Bank angle of a first-order roll response to the commands sent (paper sign, rad)."""
+    """Bank angle of a first-order roll response to the commands sent (paper sign, rad).
 
-    def __init__(self, tau: float) -> None:
+    ``tan_space``: the lag acts on tan(bank), the turn rate's own variable (the virtual
+    lag of :attr:`FlyableParams.command_lag`: then the heading the model predicts with
+    :func:`lead_state` follows the led law exactly, whatever the bank).
+    """
+
+    def __init__(self, tau: float, tan_space: bool = False) -> None:
         """``tau`` is the roll time constant, s (0 = the bank follows the command at once)."""
         if tau < 0:
             raise ValueError(f"roll time constant must be >= 0, got {tau}")
         self.tau = tau
         self.bank = 0.0
         self.command = 0.0
+        self._to, self._from = (math.tan, math.atan) if tan_space else (_same, _same)
 
     def advance(self, dt: float) -> float:
         """Bank after holding the last command for ``dt`` s; returns the mean bank over it."""
@@ -55,15 +61,27 @@ class BankEstimate:
         if self.tau == 0.0:
             self.bank = self.command
             return self.bank
-        start = self.bank
+        start, command = self._to(self.bank), self._to(self.command)
         decay = math.exp(-dt / self.tau)
-        self.bank = self.command + (start - self.command) * decay
+        self.bank = self._from(command + (start - command) * decay)
         # Mean of the exponential approach over the interval (for the heading prediction).
-        return self.command + (start - self.command) * self.tau * (1.0 - decay) / dt
+        return self._from(command + (start - command) * self.tau * (1.0 - decay) / dt)
+
+    def mean(self, dt: float) -> float:
+        """Mean bank over the next ``dt`` s under the command set (the state unchanged)."""
+        if dt <= 0.0 or self.tau == 0.0:
+            return self.command
+        start, command = self._to(self.bank), self._to(self.command)
+        decay = math.exp(-dt / self.tau)
+        return self._from(command + (start - command) * self.tau * (1.0 - decay) / dt)
 
     def set_command(self, bank: float) -> None:
         """The command sent now (held until the next :meth:`advance`)."""
         self.command = bank
+
+
+def _same(value: float) -> float:
+    return value
 
 
 def lead_state(full: np.ndarray, params: ModelParams, bank: float, tau: float) -> np.ndarray:
@@ -120,6 +138,13 @@ class RollLagEstimator:
         self._err = [0.0] * len(self.taus)
         self._command = 0.0
         self._t: float | None = None
+
+    def mean(self, dt: float) -> float:
+        """Mean bank over the next ``dt`` s under the command set (state unchanged)."""
+        if dt <= 0.0 or self.tau == 0.0:
+            return self.command
+        decay = math.exp(-dt / self.tau)
+        return self.command + (self.bank - self.command) * self.tau * (1.0 - decay) / dt
 
     def set_command(self, bank: float) -> None:
         """The bank command sent now (rad, paper sign), held until the next update."""

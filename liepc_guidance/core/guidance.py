@@ -96,6 +96,13 @@ class Guidance:
         # Own copy of the parameters: the wind estimate is written into them, and must not
         # leak into the caller's config or into another vehicle built from the same one.
         config = replace(config, params=replace(config.params))
+        # An instant-roll aircraft is given a virtual roll lag (FlyableParams.command_lag):
+        # the law's bank passes a first-order filter, and the guidance flies the filter as
+        # the airframe's known lag (lead, switch lead, ramps).
+        self._shaping = (config.law == "liepc" and config.bank_lag == 0.0
+                         and config.flyable.command_lag > 0.0)
+        if self._shaping:
+            config = replace(config, bank_lag=config.flyable.command_lag)
         if config.law != "liepc":
             # The flyable extras (lag lead, state filter, carrot, rate limit) are LiePC's;
             # the baselines fly their published law as is.
@@ -118,7 +125,7 @@ class Guidance:
         # The flyable features are the predictive law's (a baseline stays the baseline).
         fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
         self._fly = fly
-        self._bank = BankEstimate(config.bank_lag)
+        self._bank = BankEstimate(config.bank_lag, tan_space=self._shaping and fly.command_tan)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
         self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
@@ -469,16 +476,39 @@ class Guidance:
 
     def _send(self, out: GuidanceOutput, dt: float) -> GuidanceOutput:
         """Rate-limit the bank command to what the airframe can roll; remember it."""
-        rate = self._fly.bank_rate_max
-        if rate > 0.0 and dt > 0.0 and math.isfinite(out.bank) and self._sent:
-            last = self._bank.command
-            out.bank = last + min(max(out.bank - last, -rate * dt), rate * dt)
-        self._bank.set_command(out.bank)
+        if self._shaping and math.isfinite(out.bank):
+            out.bank = self._shape(out.bank, dt)
+        else:
+            rate = self._fly.bank_rate_max
+            if rate > 0.0 and dt > 0.0 and math.isfinite(out.bank) and self._sent:
+                last = self._bank.command
+                out.bank = last + min(max(out.bank - last, -rate * dt), rate * dt)
+            self._bank.set_command(out.bank)
         if self._lag_estimator is not None:
             self._lag_estimator.set_command(out.bank)
         self._gamma_rate = out.gamma_rate
         self._sent = True
         return out
+
+    def _shape(self, bank: float, dt: float) -> float:
+        """The bank sent for the law's ``bank``: the virtual lag's mean over ``dt`` s.
+
+        The bank estimate is the filter (the plant rolls at once); the first command
+        starts it. A rate limit on top clips what is sent, and the filter restarts there.
+        """
+        self._bank.set_command(bank)
+        if not self._sent:
+            self._bank.bank = bank
+            self._last_sent = bank
+        sent = self._bank.mean(dt)
+        rate = self._fly.command_rate_max
+        if rate > 0.0 and dt > 0.0:
+            step = min(max(sent - self._last_sent, -rate * dt), rate * dt)
+            if self._last_sent + step != sent:
+                sent = self._last_sent + step
+                self._bank.bank = sent
+        self._last_sent = sent
+        return sent
 
     def _law_view(self, t: float, state: AircraftState) -> tuple[float, AircraftState]:
         """Time and state the law is evaluated at: led by the roll lag when enabled."""

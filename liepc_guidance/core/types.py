@@ -177,6 +177,9 @@ class FlyableParams:
     loiter_trim_time: float = 0.0
     loiter_trim_gain: float = 0.0
     lag_radius_factor: float = 1.2
+    command_lag: float = 0.15
+    command_tan: bool = True
+    command_rate_max: float = 4.0
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
@@ -207,7 +210,8 @@ class FlyableParams:
         return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0,
                    turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0, feedforward=False,
                    climb_fraction=0.0, turn_planning=False,
-                   ramp_lag_factor=0.0, lag_radius_factor=0.0)
+                   ramp_lag_factor=0.0, lag_radius_factor=0.0, command_lag=0.0,
+                   command_rate_max=0.0)
 
 
 @dataclass
