@@ -125,9 +125,10 @@ class Guidance:
         # The flyable features are the predictive law's (a baseline stays the baseline).
         fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
         self._fly = fly
-        self._bank = BankEstimate(config.bank_lag, tan_space=self._shaping and fly.command_tan)
+        self._bank = BankEstimate(config.bank_lag, tan_space=self._shaping)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
         self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
+        self._last_sent = 0.0  # the virtual lag's last bank sent (FlyableParams.command_lag)
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
                         if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
@@ -244,8 +245,13 @@ class Guidance:
         return factor * self._ground_turn_radius()
 
     def _lag_widens_turns(self) -> bool:
-        """True if a roll lag widens route fillets and planned turns (lag_radius_factor)."""
-        return self.config.bank_lag > 0.0 and self._fly.lag_radius_factor > 0.0
+        """True if a roll lag widens route fillets and planned turns (lag_radius_factor).
+
+        Not the virtual lag (``command_lag``): its lead is exact, and the bank it sends
+        reaches the bank limit (wider turns only finished 1-20 s later).
+        """
+        return (self.config.bank_lag > 0.0 and not self._shaping
+                and self._fly.lag_radius_factor > 0.0)
 
     def _route(self) -> RouteParams:
         """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""

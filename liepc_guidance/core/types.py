@@ -155,6 +155,16 @@ class FlyableParams:
             1.1 without a lag): the turn-rate margin a lagging bank needs to catch up
             (near an 80 deg bank limit 1.1 leaves 1 deg of bank; route_sharp_wind's first
             turn swung 5.2 m beyond the next leg, 4.8 m at 1.2); 0 = the route's own.
+        command_lag: an instant-roll aircraft (``GuidanceConfig.bank_lag`` 0, the paper's)
+            gets a virtual roll lag of this time constant, s: the law's tan(bank) passes a
+            first-order lag before it is sent, and the guidance flies that lag as the
+            airframe's known one (the lead, the switch lead, the ramps of patterns and
+            fillets), so the planned paths' curvature steps are no longer bank steps in
+            one update (docs/GUIDANCE.md "Smooth commands on an instant-roll aircraft");
+            0 = the law's bank as is. In tan(bank), the turn rate's own variable, the lead
+            cancels the lag exactly (in the bank angle, 4x the race-track's steady error).
+        command_rate_max: and what is sent changes by at most this rate, rad/s (0 = no
+            limit; the virtual airframe's roll rate: 4 rad/s made captures 2-8 s late).
     """
 
     carrot_gain: float = 0.5
@@ -178,15 +188,15 @@ class FlyableParams:
     loiter_trim_gain: float = 0.0
     lag_radius_factor: float = 1.2
     command_lag: float = 0.15
-    command_tan: bool = True
-    command_rate_max: float = 4.0
+    command_rate_max: float = 8.0
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
                      "gamma_filter_factor", "altitude_h", "loiter_trim_time",
-                     "loiter_trim_gain", "join_lead_factor"):
+                     "loiter_trim_gain", "join_lead_factor", "command_lag",
+                     "command_rate_max"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")

@@ -129,6 +129,11 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "(g tan(bank_max) / V)", (0.0, 10.0)),
     ParamSpec("bank_rate_max_deg", 0.0, "bank command rate limit, deg/s (0 = none)",
               (0.0, 720.0)),
+    ParamSpec("command_lag", 0.15, "instant-roll aircraft (bank_lag 0): virtual roll lag of "
+              "the bank command, s (first-order in tan(bank), flown as the known lag; 0 = none)",
+              (0.0, 2.0)),
+    ParamSpec("command_rate_max_deg", math.degrees(8.0), "with command_lag: rate limit of the "
+              "bank sent, deg/s (0 = none)", (0.0, 2000.0)),
     ParamSpec("filter_time", 1.0, "complementary odometry filter time constant, s (0 = raw)",
               (0.0, 60.0)),
     ParamSpec("gamma_filter_factor", 1.0, "the filter's flight-path-angle time constant as a "
@@ -424,6 +429,8 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             lag_h_factor=float(values["lag_h_factor"]),
             turn_h_factor=float(values["turn_h_factor"]),
             bank_rate_max=math.radians(values["bank_rate_max_deg"]),
+            command_lag=float(values["command_lag"]),
+            command_rate_max=math.radians(values["command_rate_max_deg"]),
             filter_time=float(values["filter_time"]), feedforward=bool(values["feedforward"]),
             gamma_filter_factor=float(values["gamma_filter_factor"]),
             altitude_h=float(values["altitude_h"]),
