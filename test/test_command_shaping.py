@@ -35,11 +35,13 @@ def test_tan_space_estimate_is_the_exponential_of_tan_bank():
         cmd = float(rng.uniform(-1.3, 1.3))
         est.set_command(cmd)
         mean_next = est.mean(DT)
-        start = u
-        for _ in range(1000):
-            u += (math.tan(cmd) - u) * (DT / 1000) / tau
+        start, euler = u, u
+        for _ in range(1000):   # d tan(bank)/dt = (tan(cmd) - tan(bank)) / tau
+            euler += (math.tan(cmd) - euler) * (DT / 1000) / tau
+        u = math.tan(cmd) + (start - math.tan(cmd)) * math.exp(-DT / tau)
+        assert euler == pytest.approx(u, abs=1e-4)
         mean = est.advance(DT)
-        assert est.bank == pytest.approx(math.atan(u), abs=1e-6)
+        assert est.bank == pytest.approx(math.atan(u), abs=1e-12)
         assert mean == pytest.approx(mean_next, abs=1e-15)   # mean() predicts advance()
         # The mean is the mean of tan(bank) over the interval: the heading change.
         exact = math.tan(cmd) + (start - math.tan(cmd)) * tau * (1 - math.exp(-DT / tau)) / DT

@@ -162,7 +162,7 @@ class FlyableParams:
             fillets), so the planned paths' curvature steps are no longer bank steps in
             one update (docs/GUIDANCE.md "Smooth commands on an instant-roll aircraft");
             0 = the law's bank as is. In tan(bank), the turn rate's own variable, the lead
-            cancels the lag exactly (in the bank angle, 4x the race-track's steady error).
+            cancels the lag exactly (in the bank angle: race-track steady XT 0.37 m, not 0.06).
         command_rate_max: and what is sent changes by at most this rate, rad/s (0 = no
             limit; the virtual airframe's roll rate: 4 rad/s made captures 2-8 s late).
     """
