@@ -6,7 +6,8 @@ optimised (main bc4391e; main a62b049 flies them the same): three benchmark scen
 roll lag, a 3D climb in wind) and the flights of the control-step micro-benchmark
 (``tools.bench.control_step``: bytes -> supervisor -> bytes with the node's defaults, 3D;
 its ``turnarounds`` flight was recorded with main 234ba3e's turn planner, before the
-planner was pruned).
+planner was pruned; all of the micro-benchmark's flights re-recorded on branch smooth10,
+whose virtual roll lag ``command_lag`` changes the default aircraft's commands on purpose).
 Every 4th command must be the same to 1e-9 (rad, rad/s): the optimisations change the
 arithmetic's order, never the law.
 
