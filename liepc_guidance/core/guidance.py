@@ -253,6 +253,15 @@ class Guidance:
         return (self.config.bank_lag > 0.0 and not self._shaping
                 and self._fly.lag_radius_factor > 0.0)
 
+    def _switch_lead_taus(self) -> float:
+        """Roll time constants of the route's switch lead: none for the virtual lag.
+
+        (``command_lag``: its lead cancels it exactly.) With it RETURN_CLIMB's route
+        (test_route) was switched 623 m from waypoint 2, as it is with a real lag of
+        0.15 or 0.5 s: a route-geometry matter, left to it.
+        """
+        return 0.0 if self._shaping else SWITCH_LEAD_TAUS
+
     def _route(self) -> RouteParams:
         """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""
         p, lag = self.params, self.config.bank_lag
@@ -263,7 +272,7 @@ class Guidance:
         wide = self._lag_widens_turns()
         return RouteParams(radius_factor=self._fly.lag_radius_factor if wide else
                            RouteParams.radius_factor, transition=ramp,
-                           switch_lead=SWITCH_LEAD_TAUS * lag * slowest,
+                           switch_lead=self._switch_lead_taus() * lag * slowest,
                            climb_fraction=fraction)
 
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
