@@ -343,10 +343,12 @@ def test_command_is_continuous_when_heading_crosses_pi(model_name, heavy, case):
     # Continuity at the crossing itself: the jump between psi = pi - eps and the wrapped
     # psi = -pi + eps vanishes with eps (far from a waypoint the law is high-gain, about
     # 4000 rad of bank per rad of heading, so only a vanishing step shows continuity).
+    # Each side is the first command of its own guidance: the command sent after it also
+    # depends on the history (the virtual roll lag, FlyableParams.command_lag).
     jumps = []
     for eps in (1e-6, 1e-9):
-        a, b = bank_at(model_name, doc, heavy, t0, [np.array([x, y, z, math.pi - eps, 0.0]),
-                                                    np.array([x, y, z, -math.pi + eps, 0.0])])
+        a, b = (bank_at(model_name, doc, heavy, t0, [np.array([x, y, z, psi, 0.0])])[0]
+                for psi in (math.pi - eps, -math.pi + eps))
         jumps.append(abs(b - a))
     assert jumps[1] < 1e-4 and jumps[1] <= jumps[0] + 1e-12, jumps
 
