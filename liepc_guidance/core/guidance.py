@@ -265,7 +265,9 @@ class Guidance:
     def _route(self) -> RouteParams:
         """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""
         p, lag = self.params, self.config.bank_lag
-        ramp = self._fly.ramp_lag_factor * lag * p.speed
+        # Not for the virtual lag: its fillets' ramps made a 1000-waypoint route build 2.7x
+        # slower (21 s; test_safety's mid-flight build), and its commands are shaped anyway.
+        ramp = 0.0 if self._shaping else self._fly.ramp_lag_factor * lag * p.speed
         slowest = max(p.speed - math.hypot(*p.wind), 0.0)   # the lead at the lowest ground speed
         # The route climbs as steeply as the law does (the airframe's climb fraction).
         fraction = self._fly.climb_fraction or RouteParams.climb_fraction
