@@ -102,6 +102,13 @@ class Guidance:
         # Own copy of the parameters: the wind estimate is written into them, and must not
         # leak into the caller's config or into another vehicle built from the same one.
         config = replace(config, params=replace(config.params))
+        # An instant-roll aircraft is given a virtual roll lag (FlyableParams.command_lag):
+        # the law's bank passes a first-order filter, and the guidance flies the filter as
+        # the airframe's known lag (lead, switch lead, ramps).
+        self._shaping = (config.law == "liepc" and config.bank_lag == 0.0
+                         and config.flyable.command_lag > 0.0)
+        if self._shaping:
+            config = replace(config, bank_lag=config.flyable.command_lag)
         if config.law != "liepc":
             # The flyable extras (lag lead, state filter, carrot, rate limit) are LiePC's;
             # the baselines fly their published law as is.
@@ -124,9 +131,10 @@ class Guidance:
         # The flyable features are the predictive law's (a baseline stays the baseline).
         fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
         self._fly = fly
-        self._bank = BankEstimate(config.bank_lag)
+        self._bank = BankEstimate(config.bank_lag, tan_space=self._shaping)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
         self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
+        self._last_sent = 0.0  # the virtual lag's last bank sent (FlyableParams.command_lag)
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
                         if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
@@ -243,20 +251,36 @@ class Guidance:
         return factor * self._ground_turn_radius()
 
     def _lag_widens_turns(self) -> bool:
-        """True if a roll lag widens route fillets and planned turns (lag_radius_factor)."""
-        return self.config.bank_lag > 0.0 and self._fly.lag_radius_factor > 0.0
+        """True if a roll lag widens route fillets and planned turns (lag_radius_factor).
+
+        Not the virtual lag (``command_lag``): its lead is exact, and the bank it sends
+        reaches the bank limit (wider turns only finished 1-20 s later).
+        """
+        return (self.config.bank_lag > 0.0 and not self._shaping
+                and self._fly.lag_radius_factor > 0.0)
+
+    def _switch_lead_taus(self) -> float:
+        """Roll time constants of the route's switch lead: none for the virtual lag.
+
+        (``command_lag``: its lead cancels it exactly.) With it RETURN_CLIMB's route
+        (test_route) was switched 623 m from waypoint 2, as it is with a real lag of
+        0.15 or 0.5 s: a route-geometry matter, left to it.
+        """
+        return 0.0 if self._shaping else SWITCH_LEAD_TAUS
 
     def _route(self) -> RouteParams:
         """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""
         p, lag = self.params, self.config.bank_lag
-        ramp = self._fly.ramp_lag_factor * lag * p.speed
+        # Not for the virtual lag: its fillets' ramps made a 1000-waypoint route build 2.7x
+        # slower (21 s; test_safety's mid-flight build), and its commands are shaped anyway.
+        ramp = 0.0 if self._shaping else self._fly.ramp_lag_factor * lag * p.speed
         slowest = max(p.speed - math.hypot(*p.wind), 0.0)   # the lead at the lowest ground speed
         # The route climbs as steeply as the law does (the airframe's climb fraction).
         fraction = self._fly.climb_fraction or RouteParams.climb_fraction
         wide = self._lag_widens_turns()
         return RouteParams(radius_factor=self._fly.lag_radius_factor if wide else
                            RouteParams.radius_factor, transition=ramp,
-                           switch_lead=SWITCH_LEAD_TAUS * lag * slowest,
+                           switch_lead=self._switch_lead_taus() * lag * slowest,
                            climb_fraction=fraction)
 
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
@@ -497,16 +521,39 @@ class Guidance:
 
     def _send(self, out: GuidanceOutput, dt: float) -> GuidanceOutput:
         """Rate-limit the bank command to what the airframe can roll; remember it."""
-        rate = self._fly.bank_rate_max
-        if rate > 0.0 and dt > 0.0 and math.isfinite(out.bank) and self._sent:
-            last = self._bank.command
-            out.bank = last + min(max(out.bank - last, -rate * dt), rate * dt)
-        self._bank.set_command(out.bank)
+        if self._shaping and math.isfinite(out.bank):
+            out.bank = self._shape(out.bank, dt)
+        else:
+            rate = self._fly.bank_rate_max
+            if rate > 0.0 and dt > 0.0 and math.isfinite(out.bank) and self._sent:
+                last = self._bank.command
+                out.bank = last + min(max(out.bank - last, -rate * dt), rate * dt)
+            self._bank.set_command(out.bank)
         if self._lag_estimator is not None:
             self._lag_estimator.set_command(out.bank)
         self._gamma_rate = out.gamma_rate
         self._sent = True
         return out
+
+    def _shape(self, bank: float, dt: float) -> float:
+        """The bank sent for the law's ``bank``: the virtual lag's mean over ``dt`` s.
+
+        The bank estimate is the filter (the plant rolls at once); the first command
+        starts it. A rate limit on top clips what is sent, and the filter restarts there.
+        """
+        self._bank.set_command(bank)
+        if not self._sent:
+            self._bank.bank = bank
+            self._last_sent = bank
+        sent = self._bank.mean(dt)
+        rate = self._fly.command_rate_max
+        if rate > 0.0 and dt > 0.0:
+            step = min(max(sent - self._last_sent, -rate * dt), rate * dt)
+            if self._last_sent + step != sent:
+                sent = self._last_sent + step
+                self._bank.bank = sent
+        self._last_sent = sent
+        return sent
 
     def _law_view(self, t: float, state: AircraftState) -> tuple[float, AircraftState]:
         """Time and state the law is evaluated at: led by the roll lag when enabled."""
