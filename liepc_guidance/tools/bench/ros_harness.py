@@ -461,14 +461,15 @@ def _clock_probe(ns: str, on_clock):
     from rosgraph_msgs.msg import Clock
 
     from liepc_guidance.ros.qos import publisher_qos
-    from liepc_guidance.ros.runtime import NO_SUBSCRIPTION_EVENTS, LeanNode
+    from liepc_guidance.ros.runtime import NO_SUBSCRIPTION_EVENTS, LeanExecutor, LeanNode
 
     node = LeanNode("liepc_bench_lockstep_probe", namespace=ns)
+    node.spin_kind = LeanExecutor.EVENTS
     # Reliable, as the plant offers it (and as before): the last /clock, which ends the
-    # measurement, is not lost.
-    sub = node.create_subscription(Clock, "/clock", on_clock,
-                                   publisher_qos(interfaces.CLOCK), raw=True,
-                                   **NO_SUBSCRIPTION_EVENTS)
+    # measurement, is not lost. With the message info: its source timestamp.
+    sub = node.create_info_subscription(Clock, "/clock", on_clock,
+                                        publisher_qos(interfaces.CLOCK), raw=True,
+                                        **NO_SUBSCRIPTION_EVENTS)
     executor = EventsExecutor()
     executor.add_node(node)
     return node, sub, executor
