@@ -244,7 +244,7 @@ def test_follow_loiter_replans_on_the_f16_stand_in():
     finally:
         LoiterReference.replan_join = plain
     # once after the first turn, then every roll time constant (1.97 s) while as much
-    # of the join is left
+    # of the join is left and the aircraft is off it
     assert len(replans) >= 2 and not replans[0][0]
     tau = flown.bank_lag * loiter_entry.JOIN_REPLAN_LAGS
     assert all(done and since >= tau - 1e-9 for done, since in replans[1:])
@@ -252,9 +252,11 @@ def test_follow_loiter_replans_on_the_f16_stand_in():
     xt = np.abs(np.hypot(result.state[:, 0], result.state[:, 1]) - mission.legs[0].radius)
     capture = time_to_capture(result.t, xt, CAPTURE_THRESHOLD)
     bound = bounds.capture_time((0.0, 0.0, 0.0), mission.legs[0].path(), flown.params)
-    # 35.76 s against the bound's 31.3 s (1.14x; replanned once: 51.3 s, 1.64x; before the
-    # two-arc joins and the replan 56.34 s, 1.80x)
-    assert capture < 1.2 * bound
+    # 46.62 s against the bound's 31.3 s (1.49x: the f16 bound 1.5x). Replanned
+    # every tau whatever the distance to the join: 35.76 s (1.14x), but the c172x in
+    # turbulence lost its goal against L1 (loiter_entry.JOIN_REPLAN_OFF_M); replanned once:
+    # 51.3 s, 1.64x; before the two-arc joins and the replan 56.34 s, 1.80x
+    assert capture < 1.5 * bound
 
 
 def test_the_join_is_replanned_every_interval_while_that_much_is_left():
@@ -277,6 +279,12 @@ def test_the_join_is_replanned_every_interval_while_that_much_is_left():
     assert not ref.replan_due((near_end.x, near_end.y), 3.0, 2.0)
     well_before = ref.join.pose(ref.join.length - 310.0)
     assert ref.replan_due((well_before.x, well_before.y), 0.0, 2.0)
+    # on the join: kept; beyond off_plan m from it: planned again
+    ref.since_replan = 0.0
+    assert not ref.replan_due((well_before.x, well_before.y), 3.0, 2.0, off_plan=10.0)
+    side = (well_before.x - 10.5 * math.sin(well_before.psi),
+            well_before.y + 10.5 * math.cos(well_before.psi))
+    assert ref.replan_due(side, 0.0, 2.0, off_plan=10.0)
 
 
 def _f16_loiter_capture(plant: str, plain: bool, monkeypatch) -> float:

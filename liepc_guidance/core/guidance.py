@@ -25,6 +25,7 @@ from dataclasses import replace
 import numpy as np
 
 from liepc_guidance.core.altitude import ClimbArrival, climb_band, clip_climb, level_rate
+from liepc_guidance.core.bank_command import BankCommand
 from liepc_guidance.core.estimation import (
     BankEstimate,
     RollLagEstimator,
@@ -133,8 +134,8 @@ class Guidance:
         self._fly = fly
         self._bank = BankEstimate(config.bank_lag, tan_space=self._shaping)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
-        self._sent = False  # no command yet: the first one is not rate-limited (bank unknown)
-        self._last_sent = 0.0  # the virtual lag's last bank sent (FlyableParams.command_lag)
+        self._command = BankCommand(self._bank, fly.bank_rate_max, self._shaping,
+                                    fly.command_rate_max)
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
                         if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
@@ -386,7 +387,8 @@ class Guidance:
         asks for at least half the plan's curvature, else wings level.
         """
         p, lag = self.params, self.config.bank_lag
-        ramp = self._fly.ramp_lag_factor * lag * p.speed
+        # Not for the virtual lag (as its route fillets): its commands are shaped anyway.
+        ramp = 0.0 if self._shaping else self._fly.ramp_lag_factor * lag * p.speed
         if ramp <= 0.0:
             return None
         share = p.gravity * math.tan(self._bank.bank) * rho / (p.speed * p.speed)
@@ -520,40 +522,12 @@ class Guidance:
         return AircraftState(full, state.ground_velocity)
 
     def _send(self, out: GuidanceOutput, dt: float) -> GuidanceOutput:
-        """Rate-limit the bank command to what the airframe can roll; remember it."""
-        if self._shaping and math.isfinite(out.bank):
-            out.bank = self._shape(out.bank, dt)
-        else:
-            rate = self._fly.bank_rate_max
-            if rate > 0.0 and dt > 0.0 and math.isfinite(out.bank) and self._sent:
-                last = self._bank.command
-                out.bank = last + min(max(out.bank - last, -rate * dt), rate * dt)
-            self._bank.set_command(out.bank)
+        """Send the bank as the airframe can roll it (core.bank_command); remember it."""
+        out.bank = self._command.send(out.bank, dt)
         if self._lag_estimator is not None:
             self._lag_estimator.set_command(out.bank)
         self._gamma_rate = out.gamma_rate
-        self._sent = True
         return out
-
-    def _shape(self, bank: float, dt: float) -> float:
-        """The bank sent for the law's ``bank``: the virtual lag's mean over ``dt`` s.
-
-        The bank estimate is the filter (the plant rolls at once); the first command
-        starts it. A rate limit on top clips what is sent, and the filter restarts there.
-        """
-        self._bank.set_command(bank)
-        if not self._sent:
-            self._bank.bank = bank
-            self._last_sent = bank
-        sent = self._bank.mean(dt)
-        rate = self._fly.command_rate_max
-        if rate > 0.0 and dt > 0.0:
-            step = min(max(sent - self._last_sent, -rate * dt), rate * dt)
-            if self._last_sent + step != sent:
-                sent = self._last_sent + step
-                self._bank.bank = sent
-        self._last_sent = sent
-        return sent
 
     def _law_view(self, t: float, state: AircraftState) -> tuple[float, AircraftState]:
         """Time and state the law is evaluated at: led by the roll lag when enabled."""

@@ -40,6 +40,13 @@ commanded) and drifted 29 m outside the wide arc it was replanned onto: capture 
 centre 38.52 -> 37.78 s, from 1000 m outside heading along the circle 33.34 -> 22.90 s
 (docs/GUIDANCE.md)."""
 
+JOIN_REPLAN_OFF_M = 10.0
+"""The later replans only when the aircraft is more than this far from the join, m (half
+the bench's 20 m capture band): an airframe that follows its plan keeps it. Replanned
+whatever the distance, the c172x (every 0.99 s) gained nothing, and its turbulence loiter's
+steady XT went 0.380 -> 0.446 m (L1: 0.420); at 10 m it keeps 0.380 m and the f16 its
+37.78 s (JSBSim goals at 0 / 2 / 5 / 8 / 10 / 15 m: docs/GUIDANCE.md)."""
+
 
 def loiter_pattern(leg: LoiterLeg, fly: FlyableParams, bank_lag: float,
                    speed: float) -> SegmentPath:
@@ -101,7 +108,7 @@ def follow_loiter(ref: LoiterReference, trim: LoiterTrim | None, state: Aircraft
     """
     x, y = float(state.position[0]), float(state.position[1])
     if ref.join is not None:
-        if ref.replan_due((x, y), dt, JOIN_REPLAN_LAGS * lead):
+        if ref.replan_due((x, y), dt, JOIN_REPLAN_LAGS * lead, JOIN_REPLAN_OFF_M):
             kappa = params.gravity * math.tan(bank) / (params.speed * params.speed)
             radius = ground_turn_radius if fly.turn_planning else params.min_turn_radius
             ref.replan_join(join_pose(state, fly, params, bank, lead), radius, kappa)

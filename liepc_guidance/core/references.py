@@ -403,12 +403,15 @@ class LoiterReference:
             return False
         return self.join.nearest(position[0], position[1])[0] > self.join.segments[0].length
 
-    def replan_due(self, position: tuple[float, float], dt: float, interval: float) -> bool:
+    def replan_due(self, position: tuple[float, float], dt: float, interval: float,
+                   off_plan: float = 0.0) -> bool:
         """Whether to plan the rest of the join again now (``dt`` s since the last ask).
 
         The first time once the first turn is flown; then, with ``interval`` > 0 s, every
-        ``interval`` s while at least ``interval`` s of join (at V) are left: an airframe
-        whose real roll-out differs from the plan's leaves every plan again.
+        ``interval`` s while at least ``interval`` s of join (at V) are left and the
+        aircraft is more than ``off_plan`` m from the join: an airframe whose real
+        roll-out differs from the plan's leaves every plan again, one that follows its
+        plan keeps it.
         """
         if self.join is None or self.roll is None:
             return False
@@ -417,8 +420,8 @@ class LoiterReference:
         self.since_replan += dt
         if interval <= 0.0 or self.since_replan < interval:
             return False
-        left = self.join.length - self.join.nearest(position[0], position[1])[0]
-        return left >= self.speed * interval
+        along, off = self.join.nearest(position[0], position[1])
+        return self.join.length - along >= self.speed * interval and off >= off_plan
 
     def replan_join(self, pose: tuple[float, float, float], min_turn_radius: float,
                     start_kappa: float) -> None:

@@ -1,0 +1,69 @@
+"""The bank that is sent for the law's bank command (beyond the paper, issue 13).
+
+Either the airframe's roll-rate limit (``FlyableParams.bank_rate_max``: no more than the
+airframe can roll), or, on an aircraft that rolls at once, the virtual roll lag
+(``FlyableParams.command_lag``): the law's bank passes a first-order lag of tan(bank), the
+mean of the lag over the update is sent, and ``command_rate_max`` clips what is sent. The
+guidance flies that lag as the airframe's known roll lag (its lead cancels it exactly in
+the heading), so the bank steps at the curvature steps of planned paths are sent as a
+smooth roll. Angles in rad, times in s.
+"""
+
+from __future__ import annotations
+
+import math
+
+from liepc_guidance.core.estimation import BankEstimate
+
+
+class BankCommand:
+    """The bank sent, rad, and the bank estimate it keeps in step with what was sent."""
+
+    def __init__(self, estimate: BankEstimate, rate_max: float, shaping: bool,
+                 shaped_rate_max: float) -> None:
+        """Send through ``estimate``, the guidance's bank estimate.
+
+        ``estimate`` is the virtual lag's filter when ``shaping``; ``rate_max``: the
+        airframe's roll-rate limit, rad/s (0: none); ``shaped_rate_max``: the virtual
+        lag's rate limit, rad/s (0: none).
+        """
+        self.estimate = estimate
+        self.rate_max = rate_max
+        self.shaping = shaping
+        self.shaped_rate_max = shaped_rate_max
+        self.sent = False  # no command yet: the first one is not rate-limited (bank unknown)
+        self._last = 0.0   # the virtual lag's last bank sent
+
+    def send(self, bank: float, dt: float) -> float:
+        """The bank to send for the law's ``bank``, ``dt`` s after the last command."""
+        if self.shaping and math.isfinite(bank):
+            bank = self._shape(bank, dt)
+        else:
+            rate = self.rate_max
+            if rate > 0.0 and dt > 0.0 and math.isfinite(bank) and self.sent:
+                last = self.estimate.command
+                bank = last + min(max(bank - last, -rate * dt), rate * dt)
+            self.estimate.set_command(bank)
+        self.sent = True
+        return bank
+
+    def _shape(self, bank: float, dt: float) -> float:
+        """The virtual lag's mean over ``dt`` s for the law's ``bank``.
+
+        The bank estimate is the filter (the plant rolls at once); the first command
+        starts it. A rate limit on top clips what is sent, and the filter restarts there.
+        """
+        est = self.estimate
+        est.set_command(bank)
+        if not self.sent:
+            est.bank = bank
+            self._last = bank
+        sent = est.mean(dt)
+        rate = self.shaped_rate_max
+        if rate > 0.0 and dt > 0.0:
+            step = min(max(sent - self._last, -rate * dt), rate * dt)
+            if self._last + step != sent:
+                sent = self._last + step
+                est.bank = sent
+        self._last = sent
+        return sent
