@@ -26,6 +26,34 @@ def test_per_step_counts_the_cpu_and_wakeups_of_a_process():
     assert proc_stats.per_step(before, after, steps=0) == {}
 
 
+def test_a_thread_that_ends_between_two_samples_keeps_its_cpu():
+    import subprocess
+
+    # A child whose thread spins 1 s of CPU and ends while the main thread sleeps (a
+    # child process: in this one the GIL would hold the sampling up until the thread ends).
+    child = subprocess.Popen([sys.executable, "-c", (
+        "import threading, time\n"
+        "def spin():\n"
+        "    end = time.thread_time() + 1.0\n"
+        "    while time.thread_time() < end:\n"
+        "        pass\n"
+        "t = threading.Thread(target=spin); t.start(); t.join()\n"
+        "print('done', flush=True); time.sleep(5)\n")], stdout=subprocess.PIPE, text=True)
+    try:
+        time.sleep(0.5)   # the interpreter started (~0.1-0.2 s), the thread spinning
+        before = proc_stats.snapshot([child.pid])
+        assert child.stdout.readline() == "done\n"   # the thread has ended
+        after = proc_stats.snapshot([child.pid])
+    finally:
+        child.kill()
+        child.wait()
+    assert len(before[child.pid].name) > 0
+    # Its CPU stays in the process's (the live threads' alone lost it: -0.3 s, a negative
+    # CPU per step): the thread spent >= 0.5 s after the first sample (started < 0.5 s
+    # in), less 10 ms of ticks for the ended thread's ns.
+    assert after[child.pid].cpu_s - before[child.pid].cpu_s >= 0.3
+
+
 def test_the_ping_pong_floor_runs_in_lockstep():
     py = [sys.executable, "-m", "liepc_guidance.tools.bench.pingpong"]
     run = ros_harness._lockstep_speed(

@@ -50,12 +50,17 @@ def _sample(pid: int) -> ProcSample | None:
     cpu = (int(fields[11]) + int(fields[12])) / tick
     voluntary = involuntary = 0
     on_cpu_ns = 0
+    live_ticks = 0
     for task in tasks:
         try:
             # the threads' time on CPU in ns: /proc/PID/stat counts 10 ms ticks, and a
             # ping-pong step of ~50 us over a 200-step run is about one tick (it read 0)
             with open(f"/proc/{pid}/task/{task}/schedstat", "rb") as fh:
                 on_cpu_ns += int(fh.read().split()[0])
+            with open(f"/proc/{pid}/task/{task}/stat", "rb") as fh:
+                t_stat = fh.read()
+            t_fields = t_stat[t_stat.rindex(b")") + 2:].split()
+            live_ticks += int(t_fields[11]) + int(t_fields[12])
             with open(f"/proc/{pid}/task/{task}/status", "rb") as fh:
                 for line in fh:
                     if line.startswith(b"voluntary_ctxt_switches"):
@@ -65,7 +70,11 @@ def _sample(pid: int) -> ProcSample | None:
         except OSError:
             continue   # the thread ended meanwhile
     if on_cpu_ns:
-        cpu = on_cpu_ns * 1e-9
+        # The live threads in ns, plus the threads that ended (the process's ticks count
+        # them, no live thread's schedstat does) in ticks: with the live threads alone a
+        # thread ending between two samples made a process's CPU per step negative
+        # (sim_node -76 us in one liepc-bench --ros run).
+        cpu = on_cpu_ns * 1e-9 + max(0.0, cpu - live_ticks / tick)
     return ProcSample(_name(pid), cpu, voluntary, involuntary)
 
 
