@@ -56,6 +56,22 @@ def test_a_bad_mission_comes_back_with_the_reason(worker):
     assert r.mission is None and "radius" in r.error
 
 
+def test_close_stops_the_reader_before_it_closes_the_pipe(monkeypatch):
+    import threading
+
+    failures = []
+    monkeypatch.setattr(threading, "excepthook", failures.append)
+    results: queue.SimpleQueue = queue.SimpleQueue()
+    for _ in range(3):
+        w = ParseWorker(results.put, timeout=30.0)
+        w.submit(job(1, GOOD))         # the reader busy with an answer, or waiting for one
+        time.sleep(0.05)
+        w.close()
+        # joined, not left in recv() on a pipe closed under it (a TypeError in its thread)
+        assert not w._reader.is_alive()
+    assert failures == []
+
+
 def test_the_heavy_document_is_a_valid_mission():
     r = run_job(job(1, heavy_document()))
     assert r.error == "" and r.mission is not None

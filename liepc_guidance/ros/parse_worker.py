@@ -359,11 +359,22 @@ class ParseWorker:
         self._on_result(result)
 
     def close(self) -> None:
-        """Stop the reader and the worker process."""
+        """Stop the reader and the worker process.
+
+        The worker first (its end wakes the reader from ``recv``, or its next 0.05 s poll
+        sees ``_closed``), then the reader is joined, then the pipe closed: a pipe closed
+        under a reader blocked in ``recv`` raised a TypeError in its thread
+        (multiprocessing sets the handle to None; test_faults, once in a clean CI run).
+        """
         self._closed = True
         if self._reader is None:
             return
-        with contextlib.suppress(OSError):
-            self._conn.close()
         self._proc.kill()
         self._proc.join(5)
+        if self._reader is not threading.current_thread():
+            self._reader.join(5)
+        if self._proc.is_alive():   # restarted by the reader in the meantime
+            self._proc.kill()
+            self._proc.join(5)
+        with contextlib.suppress(OSError):
+            self._conn.close()
