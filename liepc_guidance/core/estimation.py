@@ -139,13 +139,6 @@ class RollLagEstimator:
         self._command = 0.0
         self._t: float | None = None
 
-    def mean(self, dt: float) -> float:
-        """Mean bank over the next ``dt`` s under the command set (state unchanged)."""
-        if dt <= 0.0 or self.tau == 0.0:
-            return self.command
-        decay = math.exp(-dt / self.tau)
-        return self.command + (self.bank - self.command) * self.tau * (1.0 - decay) / dt
-
     def set_command(self, bank: float) -> None:
         """The bank command sent now (rad, paper sign), held until the next update."""
         if math.isfinite(bank):
