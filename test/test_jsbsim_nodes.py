@@ -164,10 +164,10 @@ def _assert_same_flight(flight, offline, exact_until: float = math.inf) -> None:
     # difference is the rounding of psi/gamma through the odometry's quaternion and twist.
     assert np.max(np.abs(flight.odom_state[odom, :3] - offline.state[seen, :3])) < 1e-6
     assert np.max(np.abs(s.bank[rows] - offline.bank[steps])) < 1e-9
-    # The loiter join is replanned every roll time constant from the led pose
-    # (loiter_entry.JOIN_REPLAN_LAGS), each time from the odometry's rounded psi: the
-    # c172x loiter's gamma-rate commands then part by up to 1.7e-9 rad/s (1e-16 at first).
-    assert np.max(np.abs(s.gamma_rate[rows] - offline.gamma_rate[steps])) < 1e-8
+    # (1e-9 again: the join's later replans, each from the odometry's rounded psi, parted
+    # the c172x's gamma-rate commands by 1.7e-9 rad/s; since JOIN_REPLAN_OFF_M it keeps
+    # its plan, and the f16's replans stay within 1e-9 here)
+    assert np.max(np.abs(s.gamma_rate[rows] - offline.gamma_rate[steps])) < 1e-9
 
 
 def test_c172x_loiter_over_dds_recorded_and_equal_to_offline(tmp_path):
