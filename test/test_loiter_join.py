@@ -190,10 +190,16 @@ def test_f16_from_the_centre_spirals_in_on_the_cheapest_join():
             assert _cost(moves, p.kappa) > cost - 0.05
 
 
-def test_the_join_is_replanned_once_its_first_turn_is_flown():
+def _f16_join_from_the_centre() -> LoiterReference:
+    """The f16's join onto a 1500 m circle from its centre (path phase, roll limits)."""
     path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
     ref = LoiterReference(path, 0.0, 150.0, phase="path", join_radius_factor=1.0, roll=F16)
     ref.start(0.0, (0.0, 0.0, 0.0), F16_RHO)
+    return ref
+
+
+def test_the_join_is_replanned_once_its_first_turn_is_flown():
+    ref = _f16_join_from_the_centre()
     first = ref.join.segments[0]
     inside = first.pose(0.5 * first.length)
     assert not ref.first_turn_flown((inside.x, inside.y))
@@ -215,7 +221,7 @@ def test_the_join_is_replanned_once_its_first_turn_is_flown():
     cost = ref.join.length / 150.0 + F16.roll_time(moves, first.kappa, 1.0 / 1500.0, F16_RHO)
     pose = (off[0], off[1], past.psi)
     for i in range(0, 720):
-        p = path.pose(path.length * i / 720)
+        p = ref.path.pose(ref.path.length * i / 720)
         goal = (p.x, p.y, p.psi)
         others = [(w[1], w[2]) for w in dubins_paths(pose, goal, F16_RHO)]
         others += [j for j in (two_arc_join(pose, goal, F16_RHO, side) for side in (1, -1))
@@ -260,9 +266,7 @@ def test_follow_loiter_replans_on_the_f16_stand_in():
 
 
 def test_the_join_is_replanned_every_interval_while_that_much_is_left():
-    path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
-    ref = LoiterReference(path, 0.0, 150.0, phase="path", join_radius_factor=1.0, roll=F16)
-    ref.start(0.0, (0.0, 0.0, 0.0), F16_RHO)
+    ref = _f16_join_from_the_centre()
     first = ref.join.segments[0]
     on_first = first.pose(0.5 * first.length)
     assert not ref.replan_due((on_first.x, on_first.y), 10.0, 2.0)   # first turn not flown

@@ -269,12 +269,20 @@ class Guidance:
         """
         return 0.0 if self._shaping else SWITCH_LEAD_TAUS
 
+    def _ramp_length(self) -> float:
+        """Curvature ramp of route fillets and planned turns with a roll lag, m (0: none).
+
+        Not for the virtual lag: its fillets' ramps made a 1000-waypoint route build 2.7x
+        slower (21 s; test_safety's mid-flight build), and its commands are shaped anyway.
+        """
+        if self._shaping:
+            return 0.0
+        return self._fly.ramp_lag_factor * self.config.bank_lag * self.params.speed
+
     def _route(self) -> RouteParams:
         """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""
         p, lag = self.params, self.config.bank_lag
-        # Not for the virtual lag: its fillets' ramps made a 1000-waypoint route build 2.7x
-        # slower (21 s; test_safety's mid-flight build), and its commands are shaped anyway.
-        ramp = 0.0 if self._shaping else self._fly.ramp_lag_factor * lag * p.speed
+        ramp = self._ramp_length()
         slowest = max(p.speed - math.hypot(*p.wind), 0.0)   # the lead at the lowest ground speed
         # The route climbs as steeply as the law does (the airframe's climb fraction).
         fraction = self._fly.climb_fraction or RouteParams.climb_fraction
@@ -386,9 +394,7 @@ class Guidance:
         The plan starts in a turn (its entry ramp counted as flown) when the bank estimate
         asks for at least half the plan's curvature, else wings level.
         """
-        p, lag = self.params, self.config.bank_lag
-        # Not for the virtual lag (as its route fillets): its commands are shaped anyway.
-        ramp = 0.0 if self._shaping else self._fly.ramp_lag_factor * lag * p.speed
+        p, ramp = self.params, self._ramp_length()
         if ramp <= 0.0:
             return None
         share = p.gravity * math.tan(self._bank.bank) * rho / (p.speed * p.speed)
