@@ -453,11 +453,21 @@ def recorder_losses(path: str | Path, key: str = LOSS_KEY) -> dict[str, int] | N
     (published before the first message received). None when the bag does not say (a
     single storage file, or not written by our recorder).
     """
+    return _counts(*_custom_data(path), key)
+
+
+def _custom_data(path: str | Path) -> tuple[Path, dict]:
+    """The bag's metadata.yaml and its ``custom_data`` ({} without either)."""
     meta = Path(path) / "metadata.yaml"
     if not meta.is_file():
-        return None
+        return meta, {}
     info = yaml.safe_load(meta.read_text(encoding="utf-8")).get("rosbag2_bagfile_information")
-    text = ((info or {}).get("custom_data") or {}).get(key)
+    return meta, (info or {}).get("custom_data") or {}
+
+
+def _counts(meta: Path, custom: dict, key: str) -> dict[str, int] | None:
+    """The JSON map of counts under ``key`` in ``custom`` (read from ``meta``), or None."""
+    text = custom.get(key)
     if text is None:
         return None
     try:
@@ -505,8 +515,9 @@ def read_bag(path: str | Path, namespace: str | None = None, progress: bool = Tr
         name=label, path=path, namespace=ns, series=_series(label, stamped, records, origin),
         odom_t=(odom.stamp_ns - origin) / 1e9, odom_state=_odom_state(odom), status=records,
         mission_document=document, topic_counts=counts, time_origin_ns=origin)
-    flight.recorder_lost = recorder_losses(path)
-    flight.recorder_before_first = recorder_losses(path, BEFORE_FIRST_KEY)
+    meta, custom = _custom_data(path)   # metadata.yaml read once for both counts
+    flight.recorder_lost = _counts(meta, custom, LOSS_KEY)
+    flight.recorder_before_first = _counts(meta, custom, BEFORE_FIRST_KEY)
     lost = {t: n for t, n in (flight.recorder_lost or {}).items() if n}
     if lost:
         flight.warnings.append(
