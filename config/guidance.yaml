@@ -52,6 +52,7 @@
     bank_rate_max_deg: 0.0       # deg/s bank command rate limit (0 = none)
     command_lag: 0.15            # s, bank_lag 0: virtual roll lag (tan(bank)) of the command (0 = none)
     command_rate_max_deg: 458.366236  # deg/s (8 rad/s), with command_lag: rate limit of the bank sent
+    lag_rate_factor: 3.0         # bank_lag > 0, bank_rate_max_deg 0: rate limit factor * bank_max / bank_lag
     filter_time: 1.0             # s, odometry complementary filter (0 = raw)
     gamma_filter_factor: 1.0     # its flight-path-angle time constant / filter_time (0 = measured)
     altitude_h: 0.0              # s, the altitude channel's own prediction interval (0 = h)

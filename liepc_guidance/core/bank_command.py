@@ -1,12 +1,16 @@
 """The bank that is sent for the law's bank command (beyond the paper, issue 13).
 
 Either the airframe's roll-rate limit (``FlyableParams.bank_rate_max``: no more than the
-airframe can roll), or, on an aircraft that rolls at once, the virtual roll lag
-(``FlyableParams.command_lag``): the law's bank passes a first-order lag of tan(bank), the
-mean of the lag over the update is sent, and ``command_rate_max`` clips what is sent. The
-guidance flies that lag as the airframe's known roll lag (its lead cancels it exactly in
-the heading), so the bank steps at the curvature steps of planned paths are sent as a
-smooth roll. Angles in rad, times in s.
+airframe can roll), or, without one, the roll rate of the airframe's known roll lag
+(``FlyableParams.lag_rate_factor``: ``bank_max / tau``, the rate at which a lagging
+airframe starts rolling from level for a full-bank command), or, on an aircraft that
+rolls at once, the virtual roll lag (``FlyableParams.command_lag``): the law's bank
+passes a first-order lag of tan(bank), the mean of the lag over the update is sent, and
+``command_rate_max`` clips what is sent. The guidance flies that lag as the airframe's
+known roll lag (its lead cancels it exactly in the heading), so the bank steps at the
+curvature steps of planned paths are sent as a smooth roll. The bank estimate is always
+fed what was sent (the prediction's lead starts from the bank the airframe was asked
+for). Angles in rad, times in s.
 """
 
 from __future__ import annotations
@@ -14,32 +18,48 @@ from __future__ import annotations
 import math
 
 from liepc_guidance.core.estimation import BankEstimate
+from liepc_guidance.core.types import FlyableParams
 
 
 class BankCommand:
     """The bank sent, rad, and the bank estimate it keeps in step with what was sent."""
 
-    def __init__(self, estimate: BankEstimate, rate_max: float, shaping: bool,
-                 shaped_rate_max: float) -> None:
-        """Send through ``estimate``, the guidance's bank estimate.
+    def __init__(self, estimate: BankEstimate, fly: FlyableParams, shaping: bool,
+                 bank_max: float) -> None:
+        """Send through ``estimate``, the guidance's bank estimate, as ``fly`` says.
 
-        ``estimate`` is the virtual lag's filter when ``shaping``; ``rate_max``: the
-        airframe's roll-rate limit, rad/s (0: none); ``shaped_rate_max``: the virtual
-        lag's rate limit, rad/s (0: none).
+        ``estimate`` is the virtual lag's filter when ``shaping``. ``fly.bank_rate_max``:
+        the airframe's roll-rate limit, rad/s (0: none); ``fly.command_rate_max``: the
+        virtual lag's; without an airframe limit and with a real roll lag
+        (``estimate.tau`` > 0, not the virtual one) the limit is
+        ``fly.lag_rate_factor * bank_max / estimate.tau`` (``bank_max`` in rad).
         """
         self.estimate = estimate
-        self.rate_max = rate_max
+        self.rate_max = fly.bank_rate_max
         self.shaping = shaping
-        self.shaped_rate_max = shaped_rate_max
+        self.shaped_rate_max = fly.command_rate_max
+        self.lag_rate = 0.0 if shaping else fly.lag_rate_factor * bank_max  # rad
         self.sent = False  # no command yet: the first one is not rate-limited (bank unknown)
         self._last = 0.0   # the virtual lag's last bank sent
+
+    @property
+    def rate(self) -> float:
+        """The bank command rate limit in use, rad/s (0: none; the virtual lag's apart).
+
+        The airframe's own limit, else the roll lag's (the current ``estimate.tau``: an
+        online estimate of the lag moves it).
+        """
+        if self.rate_max > 0.0:
+            return self.rate_max
+        tau = self.estimate.tau
+        return self.lag_rate / tau if self.lag_rate > 0.0 and tau > 0.0 else 0.0
 
     def send(self, bank: float, dt: float) -> float:
         """The bank to send for the law's ``bank``, ``dt`` s after the last command."""
         if self.shaping and math.isfinite(bank):
             bank = self._shape(bank, dt)
         else:
-            rate = self.rate_max
+            rate = self.rate
             if rate > 0.0 and dt > 0.0 and math.isfinite(bank) and self.sent:
                 last = self.estimate.command
                 bank = last + min(max(bank - last, -rate * dt), rate * dt)

@@ -134,8 +134,7 @@ class Guidance:
         self._fly = fly
         self._bank = BankEstimate(config.bank_lag, tan_space=self._shaping)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
-        self._command = BankCommand(self._bank, fly.bank_rate_max, self._shaping,
-                                    fly.command_rate_max)
+        self._command = BankCommand(self._bank, fly, self._shaping, self.params.bank_max)
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
                         if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0

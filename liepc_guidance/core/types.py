@@ -165,6 +165,16 @@ class FlyableParams:
             cancels the lag exactly (in the bank angle: race-track steady XT 0.37 m, not 0.06).
         command_rate_max: and what is sent changes by at most this rate, rad/s (0 = no
             limit; the virtual airframe's roll rate: 4 rad/s made captures 2-8 s late).
+        lag_rate_factor: with a real roll lag tau (``GuidanceConfig.bank_lag``) and no
+            ``bank_rate_max``, the bank command changes by at most
+            ``lag_rate_factor * bank_max / tau`` (1 would be the rate at which the lagging
+            airframe starts to roll from level for a full-bank command; 3: 480 deg/s at
+            80 deg and 0.5 s, a full reversal in 2/3 tau): the single-update bank steps at
+            reference switches (join replans, join-to-pattern, waypoint switches, the
+            mission end) become rolls. Lower factors roll into turns flown at the bank
+            limit late (route_sharp_wind's first turn beyond the next leg: 0 m unlimited,
+            2.6 m at 3, 7.0 at 2; waypoints_three_wind's first 42.9 m at 1; docs/GUIDANCE.md
+            "Bank-command rate with a real roll lag"); 0 = no limit.
     """
 
     carrot_gain: float = 0.5
@@ -189,6 +199,7 @@ class FlyableParams:
     lag_radius_factor: float = 1.2
     command_lag: float = 0.15
     command_rate_max: float = 8.0
+    lag_rate_factor: float = 3.0
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
@@ -196,7 +207,7 @@ class FlyableParams:
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
                      "gamma_filter_factor", "altitude_h", "loiter_trim_time",
                      "loiter_trim_gain", "join_lead_factor", "command_lag",
-                     "command_rate_max"):
+                     "command_rate_max", "lag_rate_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
@@ -221,7 +232,7 @@ class FlyableParams:
                    turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0, feedforward=False,
                    climb_fraction=0.0, turn_planning=False,
                    ramp_lag_factor=0.0, lag_radius_factor=0.0, command_lag=0.0,
-                   command_rate_max=0.0)
+                   command_rate_max=0.0, lag_rate_factor=0.0)
 
 
 @dataclass

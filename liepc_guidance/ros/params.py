@@ -134,6 +134,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               (0.0, 2.0)),
     ParamSpec("command_rate_max_deg", math.degrees(8.0), "with command_lag: rate limit of the "
               "bank sent, deg/s (0 = none)", (0.0, 2000.0)),
+    ParamSpec("lag_rate_factor", 3.0, "bank_lag > 0 and no bank_rate_max_deg: the bank command "
+              "rate limit is lag_rate_factor * bank_max / bank_lag (0 = none)", (0.0, 10.0)),
     ParamSpec("filter_time", 1.0, "complementary odometry filter time constant, s (0 = raw)",
               (0.0, 60.0)),
     ParamSpec("gamma_filter_factor", 1.0, "the filter's flight-path-angle time constant as a "
@@ -431,6 +433,7 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             bank_rate_max=math.radians(values["bank_rate_max_deg"]),
             command_lag=float(values["command_lag"]),
             command_rate_max=math.radians(values["command_rate_max_deg"]),
+            lag_rate_factor=float(values["lag_rate_factor"]),
             filter_time=float(values["filter_time"]), feedforward=bool(values["feedforward"]),
             gamma_filter_factor=float(values["gamma_filter_factor"]),
             altitude_h=float(values["altitude_h"]),
