@@ -4,8 +4,9 @@ With a known roll lag tau and no airframe rate limit, the bank command changes b
 ``lag_rate_factor * bank_max / tau`` (FlyableParams.lag_rate_factor, core/bank_command.py).
 Checked: the arithmetic of the limit (steps, what the bank estimate is told, the online
 lag, which limit wins), and the closed loops in wind where the bank-rate RMS came from a
-few single-update steps at reference switches (a loiter join's replan flipping the bank
-+-76 deg for 0.3 s, the join-to-circle switch, waypoint switches, the mission end).
+few single-update steps at reference switches (a loiter join's reference flipping its
+turn, the bank +-76 deg for 0.3 s; the join-to-circle switch, waypoint switches, the
+mission end).
 """
 
 from __future__ import annotations
@@ -97,8 +98,9 @@ def _flight(name: str, key: str = "liepc_best", **fly_changes):
 
 
 def test_loiter_join_in_wind_rolls_instead_of_flipping_and_captures_as_fast():
-    # Before: two single-update steps of -153 / +144 deg (a join replan, 0.32 s apart) and
-    # the mission-end step carried all of the 142 deg/s (0.8 deg/s without them).
+    # Before: two single-update steps of -153 / +144 deg (the join reference's turn
+    # flipping for 0.32 s) and the mission-end step carried all of the 142 deg/s (0.8
+    # deg/s without them).
     _, limited, config = _flight("loiter_paper_wind")
     _, unlimited, _ = _flight("loiter_paper_wind", lag_rate_factor=0.0)
     _, npfg, _ = _flight("loiter_paper_wind", "npfg")
