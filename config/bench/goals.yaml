@@ -71,6 +71,20 @@ flights:
       checks:
         - {goal: XT RMS after capture, value: loiter.xt_rms_m, target: 3.0, sense: "<=",
            unit: m}
+    # -- issue 13, bank-command rate where the aircraft has a real roll lag (the 0.5 s of
+    #    the *_wind scenarios; docs/GUIDANCE.md "Bank-command rate with a real roll lag")
+    - scenarios: [waypoints_three_wind, loiter_paper_wind, loiter_outside_wind,
+                  route_sharp_wind, racetrack_wind, figure8_wind, racetrack_tight_lag]
+      controllers: [liepc_best]
+      checks:
+        - {goal: "bank-rate RMS below NPFG's ({target:.1f} deg/s)",
+           value: smoothness.bank_rate_rms_deg_s,
+           target: {controller: npfg, value: smoothness.bank_rate_rms_deg_s}, sense: "<=",
+           unit: deg/s}
+        - {goal: "bank-rate RMS below L1's ({target:.1f} deg/s)",
+           value: smoothness.bank_rate_rms_deg_s,
+           target: {controller: l1, value: smoothness.bank_rate_rms_deg_s}, sense: "<=",
+           unit: deg/s}
     # -- issue 13, per airframe on JSBSim (liepc-bench --plants jsbsim:c172x jsbsim:f16
     #    --scenarios c172x_loiter c172x_loiter_turb c172x_route c172x_straight c172x_climb
     #    f16_loiter f16_loiter_outside f16_route f16_climb); each also against NPFG and L1
