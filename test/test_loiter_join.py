@@ -13,6 +13,8 @@ import pytest
 
 from liepc_guidance.core import loiter_entry
 from liepc_guidance.core.dubins import (
+    ARRIVAL_BAND,
+    ARRIVAL_DRIFT_SHARE,
     NEGLIGIBLE_MOVE,
     RollLimits,
     dubins_path,
@@ -76,6 +78,66 @@ def test_roll_time_by_hand():
     tiny = [("arc", rho, 2.0), ("arc", rho, -0.5 * NEGLIGIBLE_MOVE), ("line", 1000.0)]
     assert F16.roll_time(tiny, 0.0, kappa_end, rho) == pytest.approx(
         F16.roll_time(long_line, 0.0, kappa_end, rho))
+
+
+def test_arrival_drift_and_its_cost_by_hand():
+    # A right arc at R_min onto the left circle of 1500 m: 70 + 61 deg to roll at 25 deg/s.
+    rho, kappa_end = 988.0, 1.0 / 1500.0
+    b1, b2 = math.atan(150.0**2 / (G * rho)), math.atan(150.0**2 * kappa_end / G)
+    roll = (b1 + b2) / math.radians(25.0)
+    drift = (1.0 / rho + kappa_end) * (150.0 * roll) ** 2 / ARRIVAL_DRIFT_SHARE
+    assert F16.arrival_drift(-1.0 / rho, kappa_end) == pytest.approx(drift)
+    assert 150.0 < drift < 190.0                  # what the f16 flew on JSBSim
+    # a left arc the same way (70 -> 61 deg) or a straight (0 -> 61) stays in the band
+    assert F16.arrival_drift(1.0 / rho, kappa_end) < 1.0
+    assert F16.arrival_drift(0.0, kappa_end) < ARRIVAL_BAND
+    assert F16.come_back_time(ARRIVAL_BAND, rho) == 0.0
+    assert F16.come_back_time(drift, rho) == pytest.approx(
+        4.0 * math.sqrt(rho * (drift - ARRIVAL_BAND)) / 150.0)
+    # roll_time adds it to the rolls of a join that arrives on that right arc
+    moves = [("line", 1000.0), ("arc", rho, -1.0)]
+    assert F16.roll_time(moves, 0.0, kappa_end, rho) == pytest.approx(
+        (2 * b1 + b2) / math.radians(25.0) + F16.come_back_time(drift, rho))
+    # no rate limit: no drift
+    assert RollLimits(150.0, G, 0.0).arrival_drift(-1.0 / rho, kappa_end) == 0.0
+
+
+def _last_kappa(moves: list[tuple], rho: float) -> float:
+    return banks_of(moves, rho)[-1]
+
+
+@pytest.mark.parametrize("pose", [(2500.0, 0.0, 0.0), (2795.0, 0.0, 0.0),
+                                  (1500.0, -295.0, -math.pi / 2)])
+def test_f16_heading_away_does_not_arrive_on_a_turn_against_the_circle(pose, monkeypatch):
+    # 1000 m outside heading away (and its led pose), on the circle the wrong way: the
+    # cheapest join by roll time alone arrives on a right arc onto the left circle.
+    path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
+    join = flyable_join(pose, path, 988.0, F16)
+    kappa_end = 1.0 / 1500.0
+    assert F16.arrival_drift(_last_kappa(join, 988.0), kappa_end) <= ARRIVAL_BAND
+    end, length = end_pose(pose, join)
+    assert math.hypot(end.x, end.y) == pytest.approx(1500.0, abs=0.02 * length)
+
+    def cost(moves, kappa_end):
+        flown = sum(m[1] if m[0] == "line" else abs(m[1] * m[2]) for m in moves)
+        return flown / 150.0 + F16.roll_time(moves, 0.0, kappa_end, 988.0)
+
+    # the cheapest of every word and two-arc join to 720 sampled poses (brute force; the
+    # planner samples 360, so a pose between two of its samples may be a little cheaper)
+    best = cost(join, 1.0 / 1500.0)
+    for i in range(720):
+        p = path.pose(path.length * i / 720)
+        goal = (p.x, p.y, p.psi)
+        others = [m for _, _, m in dubins_paths(pose, goal, 988.0)]
+        others += [j[1] for j in (two_arc_join(pose, goal, 988.0, side)
+                                  for side in (1.0, -1.0)) if j is not None]
+        assert min(cost(m, p.kappa) for m in others) > best - 0.2
+    # without the come-back cost the choice is a right arc at R_min or 1.2-1.4 R_min onto
+    # the left circle, which drifts 150-190 m
+    monkeypatch.setattr(RollLimits, "come_back_time", lambda self, drift, rho: 0.0)
+    old = _last_kappa(flyable_join(pose, path, 988.0, F16), 988.0)
+    assert old < -1.0 / (1.5 * 988.0)
+    assert F16.arrival_drift(old, kappa_end) > 5 * ARRIVAL_BAND
 
 
 def test_two_arc_join_ends_on_the_goal_on_a_wider_internally_tangent_arc():

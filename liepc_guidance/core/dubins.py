@@ -125,6 +125,17 @@ def dubins_length(start: tuple[float, float, float], goal: tuple[float, float, f
 NEGLIGIBLE_MOVE = 0.02
 """A join move shorter than this many join radii is not a bank change (RollLimits)."""
 
+ARRIVAL_BAND = 20.0
+"""m: the drift off the pattern while rolling onto it that costs nothing (the pattern's
+tracking takes it inside the bench's 20 m capture band); beyond it the aircraft must come
+back (:meth:`RollLimits.arrival_drift`)."""
+
+ARRIVAL_DRIFT_SHARE = 6.0
+"""The arrival drift is |d kappa| V^2 T^2 / this (T: the roll at the rate limit). A
+curvature ramp started where the join ends drifts by / 3 at its end, one centred on the
+junction by / 24; / 6 is what the f16 on JSBSim flew (a right arc onto its left circle,
+131 deg of bank, T = 5.2 s: 173 m by it, 150-190 m flown; docs/GUIDANCE.md)."""
+
 
 @dataclass(frozen=True)
 class RollLimits:
@@ -152,10 +163,14 @@ class RollLimits:
         of the join radius (an arc of less than ~1 deg) is left out: it moves the path by
         centimetres and is not flown as a bank change. A change of bank
         ``d`` costs the roll at the rate limit, ``d / bank_rate_max``, and once more what
-        of it the move after it is too short to fly.
+        of it the move after it is too short to fly. The roll onto the pattern also costs
+        coming back from its drift (:meth:`arrival_drift`) where that leaves the
+        ``ARRIVAL_BAND`` (:meth:`come_back_time`): costed as roll time only, the f16's
+        cheapest joins from outside heading away arrived on a right arc onto its left
+        circle and left it by 150-190 m while rolling over.
         """
         per_rad = 1.0 / self.bank_rate_max if self.bank_rate_max > 0 else 0.0
-        bank, cost = self._bank(start_kappa), 0.0
+        last, cost = start_kappa, 0.0
         for move in moves:
             if move[0] == "line":
                 length, kappa = move[1], 0.0
@@ -163,12 +178,38 @@ class RollLimits:
                 length, kappa = abs(move[1] * move[2]), math.copysign(1.0 / move[1], move[2])
             if length < NEGLIGIBLE_MOVE * rho:
                 continue
-            roll = per_rad * abs(self._bank(kappa) - bank)
+            roll = per_rad * abs(self._bank(kappa) - self._bank(last))
             # A move flown in less than the roll into it is never flown at its curvature:
             # the aircraft cuts it and must be brought back (counted once more).
             cost += roll + max(0.0, roll - length / self.speed)
-            bank = self._bank(kappa)
-        return cost + per_rad * abs(self._bank(end_kappa) - bank)
+            last = kappa
+        cost += per_rad * abs(self._bank(end_kappa) - self._bank(last))
+        return cost + self.come_back_time(self.arrival_drift(last, end_kappa), rho)
+
+    def arrival_drift(self, kappa: float, end_kappa: float) -> float:
+        """How far the aircraft drifts off the pattern while it rolls onto it, m.
+
+        ``kappa``: the join's last curvature, ``end_kappa``: the pattern's there (1/m).
+        The law leads the roll lag, so the flown curvature ramps over the roll at the
+        rate limit, T = |bank change| / ``bank_rate_max``, from about where the join
+        ends: ``|end_kappa - kappa| V^2 T^2 / ARRIVAL_DRIFT_SHARE``. Arriving on a turn
+        against the pattern's (a right arc onto a left circle) drifts far (the f16:
+        173 m); from a straight or a wide arc the same way a few metres.
+        """
+        if self.bank_rate_max <= 0:
+            return 0.0
+        roll = abs(self._bank(end_kappa) - self._bank(kappa)) / self.bank_rate_max
+        return abs(end_kappa - kappa) * (self.speed * roll) ** 2 / ARRIVAL_DRIFT_SHARE
+
+    def come_back_time(self, drift: float, rho: float) -> float:
+        """Seconds lost bringing back a ``drift`` (m) beyond ``ARRIVAL_BAND``, 0 within.
+
+        Twice the flight time of the smallest S-turn at ``rho`` that comes back by the
+        excess y (``2 sqrt(rho y)`` for y << rho): the S-turn and the rolls into its two
+        arcs (each about as long as the arc at the f16's bank and roll rate).
+        """
+        excess = drift - ARRIVAL_BAND
+        return 4.0 * math.sqrt(rho * excess) / self.speed if excess > 0.0 else 0.0
 
     def _bank(self, kappa: float) -> float:
         return math.atan(self.speed * self.speed * kappa / self.gravity)
