@@ -73,7 +73,8 @@ flights:
            unit: m}
     # -- issue 13, per airframe on JSBSim (liepc-bench --plants jsbsim:c172x jsbsim:f16
     #    --scenarios c172x_loiter c172x_loiter_turb c172x_route c172x_straight c172x_climb
-    #    f16_loiter f16_loiter_outside f16_route f16_climb); each also against NPFG and L1
+    #    f16_loiter f16_loiter_outside f16_loiter_away f16_route f16_climb); each also
+    #    against NPFG and L1
     #    on the same plant
     - scenarios: [c172x_loiter]
       plant: jsbsim:c172x
@@ -153,7 +154,7 @@ flights:
            sense: "<=", unit: deg}
         - {goal: command bound violations, value: command_violations, target: 0.0,
            sense: "<=", unit: updates}
-    - scenarios: [f16_loiter, f16_loiter_outside]
+    - scenarios: [f16_loiter, f16_loiter_outside, f16_loiter_away]
       plant: jsbsim:f16
       controllers: [liepc_best]
       requires: loiter
@@ -188,7 +189,7 @@ flights:
            sense: ">=", unit: wp}
         - {goal: "airspeed drop in the climb (10 % of V)", value: airspeed_drop_mps,
            target: 15.0, sense: "<=", unit: m/s}
-    - scenarios: [f16_loiter, f16_loiter_outside, f16_route, f16_climb]
+    - scenarios: [f16_loiter, f16_loiter_outside, f16_loiter_away, f16_route, f16_climb]
       plant: jsbsim:f16
       controllers: [liepc_best]
       checks:

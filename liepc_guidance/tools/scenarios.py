@@ -392,6 +392,9 @@ def _flyable() -> list[Scenario]:
         Scenario("f16_loiter_outside", "f16, circle R = 1500 m from 1000 m outside, heading "
                  "along it", _loiter("circle", 1500, 240), "3d", (2500, 0, 0, math.pi / 2, 0),
                  240.0, "loiter", airframe="f16"),
+        Scenario("f16_loiter_away", "f16, circle R = 1500 m from 1000 m outside, heading "
+                 "away from it", _loiter("circle", 1500, 240), "3d", (2500, 0, 0, 0, 0),
+                 240.0, "loiter", airframe="f16"),
         *_airframe_goals(),
     ]
 
@@ -494,7 +497,8 @@ FLYABLE = tuple(s.name for s in _flyable())
 """Names of issue 13's scenarios."""
 
 AIRFRAME_GOALS = ("c172x_loiter", "c172x_loiter_turb", "c172x_route", "c172x_straight",
-                  "c172x_climb", "f16_loiter", "f16_loiter_outside", "f16_route", "f16_climb")
+                  "c172x_climb", "f16_loiter", "f16_loiter_outside", "f16_loiter_away",
+                  "f16_route", "f16_climb")
 """Issue 13's JSBSim goal scenarios (``liepc-bench --plants jsbsim:c172x jsbsim:f16
 --scenarios ...``; config/bench/goals.yaml judges them per plant)."""
 
