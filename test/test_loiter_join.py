@@ -449,3 +449,45 @@ def test_jsbsim_c172x_captures_no_later_than_npfg_from_the_led_pose(monkeypatch)
     npfg = _c172x_loiter_capture("npfg", None, monkeypatch, "jsbsim:c172x")
     own = _c172x_loiter_capture("liepc_best", 0.0, monkeypatch, "jsbsim:c172x")
     assert led <= npfg < own
+
+
+def _f16_away_swing(plant: str, costed: bool, monkeypatch, start=None) -> float:
+    """How far outside its circle the f16 swings after it first comes within 20 m, m.
+
+    ``f16_loiter_away`` (1000 m outside heading away) or ``start`` (x, y, heading rad);
+    ``costed`` False: the arrival drift not costed (``come_back_time`` 0).
+    """
+    from dataclasses import replace
+
+    from liepc_guidance.tools import scenarios
+    from liepc_guidance.tools.bench.quality import fly
+    if not costed:
+        monkeypatch.setattr(RollLimits, "come_back_time", lambda self, drift, rho: 0.0)
+    scenario = scenarios.select(["f16_loiter_away"])[0]
+    if start is not None:
+        scenario = replace(scenario, initial=(start[0], start[1], 0.0, start[2], 0.0))
+    best = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
+    mission, result, _ = fly(scenario, best, plant)
+    out = np.hypot(result.state[:, 0], result.state[:, 1]) - mission.legs[0].radius
+    first = int(np.argmax(np.abs(out) < CAPTURE_THRESHOLD))
+    assert first > 0
+    return float(out[first:].max())
+
+
+def test_f16_stand_in_heading_away_stays_near_the_circle_once_there(monkeypatch):
+    # Kinematic f16 stand-in 1000 m outside heading away: arriving on a right arc onto its
+    # left circle it swung 457 m outside after first coming within 20 m; arriving the
+    # circle's way 69 m.
+    assert _f16_away_swing("kinematic", True, monkeypatch) < 150.0
+    assert _f16_away_swing("kinematic", False, monkeypatch) > 300.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("start", [None, (2000.0, 0.0, -math.pi / 2)])
+def test_jsbsim_f16_from_outside_stays_in_the_band_once_there(start, monkeypatch):
+    pytest.importorskip("jsbsim")
+    # JSBSim f16, 1000 m out heading away / 500 m out against the circle: 19.9 / 19.6 m
+    # outside at most after first coming within 20 m (capture 61.06 / 51.00 s); with the
+    # drift not costed 144 / 261 m (65.82 / 79.08 s; NPFG 49.40 / 70.82 s).
+    assert _f16_away_swing("jsbsim:f16", True, monkeypatch, start) < 25.0
+    assert _f16_away_swing("jsbsim:f16", False, monkeypatch, start) > 100.0
