@@ -170,7 +170,7 @@ class RollLimits:
         circle and left it by 150-190 m while rolling over.
         """
         per_rad = 1.0 / self.bank_rate_max if self.bank_rate_max > 0 else 0.0
-        last, cost = start_kappa, 0.0
+        last, bank, cost = start_kappa, self._bank(start_kappa), 0.0
         for move in moves:
             if move[0] == "line":
                 length, kappa = move[1], 0.0
@@ -178,12 +178,12 @@ class RollLimits:
                 length, kappa = abs(move[1] * move[2]), math.copysign(1.0 / move[1], move[2])
             if length < NEGLIGIBLE_MOVE * rho:
                 continue
-            roll = per_rad * abs(self._bank(kappa) - self._bank(last))
+            roll = per_rad * abs(self._bank(kappa) - bank)
             # A move flown in less than the roll into it is never flown at its curvature:
             # the aircraft cuts it and must be brought back (counted once more).
             cost += roll + max(0.0, roll - length / self.speed)
-            last = kappa
-        cost += per_rad * abs(self._bank(end_kappa) - self._bank(last))
+            last, bank = kappa, self._bank(kappa)
+        cost += per_rad * abs(self._bank(end_kappa) - bank)
         return cost + self.come_back_time(self.arrival_drift(last, end_kappa), rho)
 
     def arrival_drift(self, kappa: float, end_kappa: float) -> float:
