@@ -15,6 +15,9 @@
   bring the aircraft over the waypoint before its altitude is in reach and another
   minimal loop would end later than needed, it keeps flying out until the way back
   takes as long as the rest of the climb.
+* With a :class:`~liepc_guidance.core.climb_helix.ClimbHelix` (the default) only the
+  first pass below the waypoint is timed this way: from it the rest of the climb is one
+  circle through the waypoint whose whole loops end as the altitude comes in reach.
 
 Lengths in m, times in s, angles in rad, ENU.
 """
@@ -24,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from liepc_guidance.core.climb_helix import ClimbHelix
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import RefSample, wrap_angle
 
@@ -117,6 +121,8 @@ class ClimbArrival:
         wind: the wind estimate (wx, wy), m/s (the guidance sets it).
         pass_radius: a waypoint that goes behind within this horizontal distance is
             passed, m (twice the acceptance radius).
+        helix: the circle the rest of the climb is flown on from the first pass below
+            the waypoint (None: every loop a teardrop, stretched as above).
     """
 
     climb_rate: float
@@ -125,6 +131,7 @@ class ClimbArrival:
     turn_radius: float = 0.0
     wind: tuple[float, float] = (0.0, 0.0)
     pass_radius: float = 100.0
+    helix: ClimbHelix | None = None
     _behind: bool = field(default=False, repr=False)
     _keep: float | None = field(default=None, repr=False)  # climb time kept for later
     _turned: tuple[float, float] | None = field(default=None, repr=False)
@@ -132,17 +139,31 @@ class ClimbArrival:
     _climbing: bool = field(default=False, repr=False)
 
     @classmethod
-    def for_waypoint(cls, params: ModelParams, fraction: float,
-                     acceptance: float) -> ClimbArrival | None:
+    def for_waypoint(cls, params: ModelParams, fraction: float, acceptance: float,
+                     helix: bool = True) -> ClimbArrival | None:
         """The timing for a waypoint with ``acceptance`` m, climbs at ``fraction``.
 
-        None without a steady climb (``fraction`` 0: the paper's law).
+        None without a steady climb (``fraction`` 0: the paper's law). ``helix``: fly
+        the climb's loops on one circle (:class:`ClimbHelix`), else as teardrops.
         """
         if fraction <= 0.0:
             return None
         rate = fraction * params.speed * params.gamma_max
         return cls(rate, REACH_FRACTION * acceptance, params.speed,
-                   pass_radius=2.0 * acceptance)
+                   pass_radius=2.0 * acceptance,
+                   helix=ClimbHelix(2.0 * acceptance) if helix else None)
+
+    def on_helix(self, position: list[float], heading: float,
+                 waypoint: tuple[float, float, float]) -> bool:
+        """Is the climb flown on its helix now (planned at a pass below the waypoint)?
+
+        ``position`` and ``waypoint`` are (x, y, z), m; ``heading`` rad.
+        """
+        if self.helix is None:
+            return False
+        return self.helix.update(position, heading, waypoint,
+                                 self.climb_time(position[2], waypoint[2]), self.speed,
+                                 self.turn_radius, self.wind)
 
     def climb_time(self, z: float, waypoint_z: float) -> float:
         """Time until the altitude is in reach, s (0 when it is)."""

@@ -69,7 +69,9 @@ class WaypointReference:
     ahead until it lies outside, then turned to: a teardrop loop back to it. With an
     ``arrival`` (:class:`~liepc_guidance.core.altitude.ClimbArrival`, set by the guidance)
     a waypoint passed below (or above) its altitude is flown past straight on until the
-    way back takes as long as the climb needs (the last loop of a climb spiral).
+    way back takes as long as the climb needs (the last loop of a climb spiral), or
+    from its first such pass on flown on the arrival's helix
+    (:class:`~liepc_guidance.core.climb_helix.ClimbHelix`).
 
     Wind: with an airspeed ``speed``, a known wind (:meth:`set_wind`, the guidance's
     estimate) and the law's ``horizon`` h (s) and ``heading`` (set by the guidance), the
@@ -149,6 +151,9 @@ class WaypointReference:
         dz = wz - position[2]
         gamma = math.atan2(dz, math.hypot(dx, dy))
         gamma = min(max(gamma, -self.gamma_max), self.gamma_max)
+        if (self.arrival is not None and self.turn_radius > 0.0  # the heading is set
+                and self.arrival.on_helix(position, self.heading, (wx, wy, wz))):
+            return self.arrival.helix.sample(position, wz, gamma, self.speed, self.wind)
         px, py = wx, wy
         if self.lookahead > 0.0:
             dh = math.hypot(dx, dy)
