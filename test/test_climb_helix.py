@@ -156,3 +156,18 @@ def test_climb_3d_spirals_on_one_circle_to_the_waypoint_at_its_altitude(name):
     if name == "climb_3d":
         assert np.ptp(bank) < math.radians(1.0)
     assert result.finish_time() < 87.0  # the teardrops: 85.3 / 83.6 s
+
+
+def test_the_reach_altitude_error_shows_who_left_the_climb_waypoint_below():
+    from liepc_guidance.tools.bench.quality import quality
+    scenario = next(s for s in scenarios.scenarios() if s.name == "climb_3d")
+    rows = {c.key: quality(scenario, c) for c in scenarios.CONTROLLERS
+            if c.key in ("liepc_best", "npfg")}
+    for row in rows.values():
+        assert len(row["reach_altitude_error_m"]) == 2
+        assert row["reach_altitude_error_m"][0] < 1.0  # the level first waypoint
+    assert rows["liepc_best"]["reach_altitude_error_max_m"] < 50.0  # in 3D acceptance
+    assert rows["npfg"]["reach_altitude_error_max_m"] > 200.0  # its wide switch distance
+    # the climb to within 50 m at gamma_max takes longer than NPFG's "finish"
+    climb = (1000.0 - 50.0) / (150.0 * math.sin(math.radians(5.0)))
+    assert rows["npfg"]["finish_s"] < climb < rows["liepc_best"]["finish_s"]

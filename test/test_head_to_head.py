@@ -45,3 +45,20 @@ def test_a_failed_flight_of_ours_is_a_loss_and_the_margin_says_so():
     assert capture.ours == h2h.FAILED and capture.margin == h2h.FAILED
     assert "| tight | loiter capture s | fail | 40 |" in "\n".join(
         h2h.markdown_lines(table, "kinematic", peers=("l1",)))
+
+
+def test_a_finish_lost_to_a_peer_that_left_the_climb_waypoint_below_is_named():
+    ours = {**_route(2, 2, 85.0, 0.0), "reach_altitude_error_max_m": 39.0}
+    peer = {**_route(2, 2, 62.0, 0.0), "reach_altitude_error_max_m": 253.0}
+    honest = {**_route(2, 2, 80.0, 0.0), "reach_altitude_error_max_m": 41.0}
+    table = {"climb": {"liepc_best": ours, "npfg": peer, "l1": honest}}
+    wins, losses = h2h.tally(table, "npfg")
+    assert {(o.metric.name, o.ours, o.peer) for o in losses} == {("finish", 85.0, 62.0)}
+    assert [(o.metric.name, o.ours, o.peer) for o in wins] == [
+        ("altitude error at reach", 39.0, 253.0)]
+    text = "\n".join(h2h.markdown_lines(table, "kinematic"))
+    assert "climb: npfg left a waypoint 253 m off its altitude (liepc_best: 39 m)" in text
+    # a peer at the altitude (within the tie band) is a plain finish loss, no note
+    _, l1_losses = h2h.tally(table, "l1")
+    assert h2h.finish_notes(table, l1_losses, "l1") == []
+    assert "l1 left" not in text

@@ -7,7 +7,10 @@ failed (never captured, waypoints missed) loses to one that did not; finish time
 compared only between flights that reached every waypoint ("reached" includes a fly-by
 switch, so a controller that switches far out finishes sooner: short_legs_300's NPFG
 "reaches" its waypoints 300-336 m away in 8 s where LiePC flies each within 50 m in
-159 s; the closest approaches are in the JSON report). The counts and the
+159 s; the closest approaches are in the JSON report), and one that leaves a climb
+waypoint far below its altitude finishes sooner than the climb takes: the altitude error
+at reach is compared too, and every finish loss to a peer that left a waypoint farther
+off its altitude is named under the table (:func:`finish_notes`). The counts and the
 largest losses are printed in the report, so the "where we win and where we lose" text of
 docs/BENCHMARKS.md is a number anyone can regenerate.
 """
@@ -57,6 +60,8 @@ METRICS = (
     Metric("route overshoot max", "m", 2.0, lambda row: row.get("overshoot_max_m")),
     Metric("waypoints missed", "", 0.5, _missed),
     Metric("finish", "s", 1.0, _finish),
+    Metric("altitude error at reach", "m", 5.0,
+           lambda row: row.get("reach_altitude_error_max_m")),
     Metric("reversals > 20 deg", "", 0.5, _smooth("bank_reversals")),
     Metric("bank-rate RMS", "deg/s", 5.0, _smooth("bank_rate_rms_deg_s")),
     Metric("violations", "", 0.5, lambda row: row.get("violations")),
@@ -117,6 +122,22 @@ def tally(table: dict, peer: str, ours: str = OURS) -> tuple[list[Outcome], list
     return wins, losses
 
 
+def finish_notes(table: dict, losses: list[Outcome], peer: str,
+                 ours: str = OURS) -> list[str]:
+    """Finish losses where ``peer`` left a waypoint farther off its altitude than ours."""
+    tie = next(m.tie for m in METRICS if m.name == "altitude error at reach")
+    notes = []
+    for o in losses:
+        if o.metric.name != "finish":
+            continue
+        mine = table[o.scenario][ours].get("reach_altitude_error_max_m")
+        theirs = table[o.scenario][peer].get("reach_altitude_error_max_m")
+        if mine is not None and theirs is not None and theirs > mine + tie:
+            notes.append(f"{o.scenario}: {peer} left a waypoint {theirs:.0f} m off its "
+                         f"altitude ({OURS}: {mine:.0f} m)")
+    return notes
+
+
 def _fmt(value: float) -> str:
     return "fail" if value == FAILED else f"{value:.4g}"
 
@@ -138,4 +159,8 @@ def markdown_lines(table: dict, plant: str, peers: tuple[str, ...] = PEERS) -> l
             lines += [f"| {o.scenario} | {o.metric.name} {o.metric.unit} | {_fmt(o.ours)} | "
                       f"{_fmt(o.peer)} |".replace("  |", " |") for o in losses]
             lines.append("")
+            notes = finish_notes(table, losses, peer)
+            if notes:
+                lines += ["Finish losses to a flight that did not reach the altitude: "
+                          + "; ".join(notes) + ".", ""]
     return lines

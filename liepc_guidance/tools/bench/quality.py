@@ -22,6 +22,12 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
   commands (bank, gamma rate): on JSBSim the real flight-path angle is judged by its peak
   (``max_gamma_deg``) against the bound + 0.5 deg instead.
 * *altitude error* (loiters): the largest ``|z - leg altitude|`` after capture.
+* *altitude error at reach*: ``|z - z_wp|`` when each waypoint is left (reached,
+  switched, passed or abandoned), and its largest value. A controller whose switch
+  distance is large (NPFG's ``max(acceptance, min(500 m, 0.32 e_b))``, L1's PX4 rule)
+  leaves a climb waypoint while still far below it and so "finishes" a climb sooner than
+  the climb itself takes (climb_3d: NPFG 253 m below at 62 s; the climb at gamma_max to
+  within 50 m takes 72.6 s): a finish time is only comparable with this error beside it.
 * *straight-leg bank RMS*: RMS of the bank command on waypoint legs where the aircraft is
   farther than :data:`STRAIGHT_MARGIN` R_min from both ends of its leg (the start position
   for the first), after the first :data:`STRAIGHT_SETTLE` s of the flight.
@@ -119,6 +125,18 @@ def turn_overshoots(mission: Mission, result: SimResult, gamma_max: float) -> li
             p = result.state[window, :2] - b
             beyond = -side_a * (bc[0] * p[:, 1] - bc[1] * p[:, 0])
             out.append(float(max(0.0, beyond.max())))
+    return out
+
+
+def reach_altitude_errors(mission: Mission, result: SimResult) -> list[float]:
+    """``|z - z_wp|`` at every waypoint event of the flight, m (module doc)."""
+    out = []
+    for t, event in result.events:
+        leg = mission.legs[event.leg] if event.kind.is_waypoint else None
+        if not isinstance(leg, WaypointLeg) or not 0 <= event.waypoint < len(leg.waypoints):
+            continue
+        k = min(int(np.searchsorted(result.t, t)), len(result.t) - 1)
+        out.append(abs(float(result.state[k, 2]) - float(leg.waypoints[event.waypoint][2])))
     return out
 
 
@@ -220,6 +238,7 @@ def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLA
         "smoothness": dataclasses.asdict(flight.smoothness),
         "closest_approach_m": [e.closest_approach for _, e in result.events
                                if e.kind.is_waypoint],
+        "reach_altitude_error_m": reach_altitude_errors(mission, result),
         "wall_s": wall,
         "straight_bank_rms_deg": straight_bank_rms(mission, result, params.min_turn_radius),
     }
@@ -227,6 +246,7 @@ def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLA
         out["airspeed_min_mps"] = float(result.airspeed.min())
         out["airspeed_drop_mps"] = float(max(0.0, params.speed - result.airspeed.min()))
     out["gamma_excess_deg"] = out["max_gamma_deg"] - out["gamma_max_deg"]
+    out["reach_altitude_error_max_m"] = max(out["reach_altitude_error_m"], default=None)
     if any(isinstance(leg, LoiterLeg) for leg in mission.legs):
         out["loiter"] = loiter_quality(mission, result, params)
     overshoots = turn_overshoots(mission, result, params.gamma_max)
