@@ -7,11 +7,14 @@ import pytest
 
 from liepc_guidance.core.altitude import ClimbArrival
 from liepc_guidance.core.climb_helix import (
+    ENTRY_RADII,
     HELIX_MARGIN,
     TIMING_MARGIN,
     ClimbHelix,
+    entry_circle,
     helix_radius,
     loop_time_per_m,
+    smallest_radius,
 )
 from liepc_guidance.core.metrics import REVERSAL_THRESHOLD
 from liepc_guidance.core.models import ModelParams
@@ -54,6 +57,24 @@ def test_whole_loops_of_the_tightest_allowed_circle_end_just_after_the_climb(win
     # one more loop would need a circle tighter than allowed
     assert (climb + TIMING_MARGIN) / ((round(loops) + 1) * loop_time_per_m(SPEED, wind)) \
         < smallest
+
+
+def test_the_entry_circle_leaves_along_the_heading_and_passes_over_the_waypoint():
+    waypoint = (1000.0, 1000.0, 1000.0)
+    x, y, heading = 528.0, 0.0, 0.0  # climb_3d at the switch of its first waypoint
+    cx, cy, radius, sense = entry_circle(x, y, heading, waypoint, 80.0, SPEED, R_MIN, (0, 0))
+    assert sense == 1.0  # the waypoint is on the left
+    assert math.hypot(x - cx, y - cy) == pytest.approx(radius)
+    assert math.hypot(waypoint[0] - cx, waypoint[1] - cy) == pytest.approx(radius)
+    # tangent to the heading at the aircraft: the radius is normal to it
+    assert (x - cx) * math.cos(heading) + (y - cy) * math.sin(heading) == pytest.approx(0.0)
+    assert radius >= smallest_radius(SPEED, R_MIN, (0.0, 0.0))
+    # none when the climb is done before the arc, the circle too tight, or too far
+    assert entry_circle(x, y, heading, waypoint, 5.0, SPEED, R_MIN, (0, 0)) is None
+    assert entry_circle(1000.0, 700.0, 0.0, waypoint, 80.0, SPEED, R_MIN, (0, 0)) is None
+    far = ENTRY_RADII * smallest_radius(SPEED, R_MIN, (0.0, 0.0)) + 10.0
+    assert entry_circle(1000.0 - far, 1000.0, 0.3, waypoint, 500.0, SPEED, R_MIN,
+                        (0, 0)) is None
 
 
 def test_a_pass_below_the_waypoint_plans_the_circle_through_it_and_a_level_one_does_not():

@@ -39,6 +39,10 @@ close the cross-track (the teardrop rule's circle is 1.3 R_min; a loiter join 1.
 TIMING_MARGIN = 0.3
 """The loops end this long after the altitude comes in reach, s."""
 
+ENTRY_RADII = 4.0
+"""The entry circle (:func:`entry_circle`) is flown within this many of its smallest
+radii of the waypoint (farther out the leg is flown to it first)."""
+
 LOOP_SAMPLES = 72
 """Courses sampled for :func:`loop_time_per_m` (5 deg)."""
 
@@ -65,13 +69,46 @@ def helix_radius(climb_time: float, speed: float, turn_radius: float,
     ``turn_radius``: R_min in still air, m. The tightest circle allowed (module doc) when
     the climb is shorter than one loop of it.
     """
-    gust = (speed + math.hypot(*wind)) / speed
-    smallest = HELIX_MARGIN * turn_radius * gust * gust
+    smallest = smallest_radius(speed, turn_radius, wind)
     per_m = loop_time_per_m(speed, wind)
     loops = math.floor((climb_time + TIMING_MARGIN) / (smallest * per_m))
     if loops < 1:
         return smallest
     return (climb_time + TIMING_MARGIN) / (loops * per_m)
+
+
+def smallest_radius(speed: float, turn_radius: float, wind: tuple[float, float]) -> float:
+    """The tightest helix circle: ``HELIX_MARGIN`` ground turn radii, m (module doc)."""
+    gust = (speed + math.hypot(*wind)) / speed
+    return HELIX_MARGIN * turn_radius * gust * gust
+
+
+def entry_circle(x: float, y: float, heading: float, waypoint: tuple[float, ...],
+                 climb_time: float, speed: float, turn_radius: float,
+                 wind: tuple[float, float]) -> tuple[float, float, float, float] | None:
+    """The circle from the aircraft (tangent to its heading) through the waypoint, or None.
+
+    Flown once the aircraft would come over the waypoint out of reach in altitude anyway
+    (the climb takes longer than the arc), is within ``ENTRY_RADII`` helix radii of it
+    and the circle is not tighter than the helix's (asked every update until then: the
+    turn towards the waypoint widens it): the climb's first loop then starts in the
+    turn the aircraft is in, instead of a turn to the waypoint, a straight to it and the
+    roll into the helix (two reversals). ``x``, ``y``, ``waypoint`` in m, ``heading``
+    rad, ``climb_time`` s, ``speed`` m/s, ``turn_radius`` R_min (m), ``wind`` m/s.
+    """
+    dx, dy = waypoint[0] - x, waypoint[1] - y
+    chord = math.hypot(dx, dy)
+    alpha = wrap_angle(math.atan2(dy, dx) - heading)  # > 0: the waypoint is on the left
+    smallest = smallest_radius(speed, turn_radius, wind)
+    if chord == 0.0 or chord > ENTRY_RADII * smallest or abs(math.sin(alpha)) < 1e-9:
+        return None
+    radius = chord / (2.0 * abs(math.sin(alpha)))
+    arc_time = 2.0 * abs(alpha) * radius / (speed + math.hypot(*wind))  # a lower bound
+    if radius < smallest or climb_time <= arc_time:
+        return None
+    sense = math.copysign(1.0, alpha)
+    return (x - sense * radius * math.sin(heading), y + sense * radius * math.cos(heading),
+            radius, sense)
 
 
 @dataclass
@@ -106,6 +143,9 @@ class ClimbHelix:
         passed = (behind and not self._behind
                   and math.hypot(waypoint[0] - x, waypoint[1] - y) < self.pass_radius)
         self._behind = behind
+        if self.circle is None and not self.passes:  # until a circle is flown
+            self.circle = entry_circle(x, y, heading, waypoint, climb_time, speed,
+                                       turn_radius, wind)
         if passed and climb_time > 0.0:
             self.circle = self.plan(waypoint, heading, climb_time, speed, turn_radius, wind,
                                     self._sense(heading))
@@ -113,7 +153,7 @@ class ClimbHelix:
         return self.circle is not None
 
     def _sense(self, heading: float) -> float:
-        """Keep the turn direction of the circle flown so far (left on the first)."""
+        """Keep the turn direction of the circle flown so far (left without one)."""
         return 1.0 if self.circle is None else self.circle[3]
 
     @staticmethod
