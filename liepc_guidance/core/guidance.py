@@ -37,6 +37,7 @@ from liepc_guidance.core.laws import LiePCLaw, make_law
 from liepc_guidance.core.loiter_entry import follow_loiter, join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.core.planned_turn import PlannedTurn
 from liepc_guidance.core.references import (
     LoiterReference,
     RefSample,
@@ -46,7 +47,6 @@ from liepc_guidance.core.route_geometry import RouteParams
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.turnaround import (
     TURN_RADIUS_FACTOR,
-    PlannedTurn,
     TurnGeometry,
     fly_over_flags,
     scored_plan,
