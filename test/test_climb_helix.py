@@ -192,3 +192,20 @@ def test_the_reach_altitude_error_shows_who_left_the_climb_waypoint_below():
     # the climb to within 50 m at gamma_max takes longer than NPFG's "finish"
     climb = (1000.0 - 50.0) / (150.0 * math.sin(math.radians(5.0)))
     assert rows["npfg"]["finish_s"] < climb < rows["liepc_best"]["finish_s"]
+
+
+@pytest.mark.parametrize("wind", [(0.0, 0.0), (6.0, 8.0)])
+def test_a_descent_to_a_waypoint_below_is_one_circle_and_reached_in_3d(wind):
+    # 700 m down to a waypoint 670 m away: a spiral, entered at once (the entry circle).
+    # The teardrops reached it calm with 4 reversals and passed it 59 m off in this wind.
+    import dataclasses
+    base = next(s for s in scenarios.scenarios() if s.name == "climb_3d")
+    doc = {"name": "descend_near", "legs": [{"type": "waypoints", "acceptance_radius": 50,
+                                             "waypoints": [[600, 300, -700]]}]}
+    scenario = dataclasses.replace(base, name="descend_near", doc=doc, t_max=200.0, wind=wind)
+    best = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
+    _, result, flown = fly(scenario, best)
+    assert result.completed and result.waypoints_reached() == 1
+    assert math.dist(result.state[-1, :3].tolist(), [600.0, 300.0, -700.0]) < 50.0
+    assert _bank_swings(result.bank) == 0
+    assert np.max(np.abs(result.state[:, 4])) <= flown.params.gamma_max + 1e-9
