@@ -209,3 +209,22 @@ def test_a_descent_to_a_waypoint_below_is_one_circle_and_reached_in_3d(wind):
     assert math.dist(result.state[-1, :3].tolist(), [600.0, 300.0, -700.0]) < 50.0
     assert _bank_swings(result.bank) == 0
     assert np.max(np.abs(result.state[:, 4])) <= flown.params.gamma_max + 1e-9
+
+
+@pytest.mark.parametrize("wind", [(0.0, 0.0), (6.0, 8.0)])
+def test_a_climb_waypoint_between_legs_is_reached_at_its_altitude(wind):
+    # Its fly-by switch (3D, R_din ~500 m) left it 359 m below, 566 m away; flown over
+    # now, by the helix (no approach plan replaces the spiral: waypoint_reference.spirals).
+    import dataclasses
+    base = next(s for s in scenarios.scenarios() if s.name == "climb_3d")
+    wps = [[1000, 0, 0], [1000, 1000, 1000], [3000, 1000, 1000]]
+    doc = {"name": "mid_climb", "legs": [{"type": "waypoints", "acceptance_radius": 50,
+                                          "waypoints": wps}]}
+    scenario = dataclasses.replace(base, name="mid_climb", doc=doc, t_max=300.0, wind=wind)
+    best = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
+    mission, result, flown = fly(scenario, best)
+    assert result.completed and result.waypoints_reached() == 3
+    top = [e for _, e in result.events if e.kind.is_waypoint][1]
+    assert top.kind.value == "reached" and top.closest_approach < 50.0
+    assert _bank_swings(result.bank) <= 3
+    assert np.max(np.abs(result.state[:, 4])) <= flown.params.gamma_max + 1e-9

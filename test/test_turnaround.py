@@ -122,6 +122,22 @@ def test_fly_over_flags_mark_turns_that_cannot_be_flown_by():
     assert fly_over_flags(np.zeros(3), sharp, r, cap, math.pi, (True,) + (False,) * 4)[0]
 
 
+def test_a_waypoint_higher_than_the_leg_in_can_climb_to_is_flown_over():
+    r, cap, gamma = 404.6, 0.5, math.radians(5.0)
+    # 90 deg turns that fit fly-by; the second waypoint is 1000 m up after a 1000 m leg
+    # (87 m at 5 deg): its fly-by switch came 359 m below it (the switch distance is 3D)
+    climb = np.array([[2000.0, 0, 0], [2000.0, 1000, 1000], [4000.0, 1000, 1000],
+                      [4000.0, 3000, 1000]])
+    assert fly_over_flags(np.zeros(3), climb, r, cap, math.radians(120)) == (False,) * 4
+    assert fly_over_flags(np.zeros(3), climb, r, cap, math.radians(120), climb=gamma) == (
+        False, True, False, False)
+    # a climb the leg in can make (80 m over 1000 m at 5 deg: 87 m) stays fly-by
+    gentle = climb.copy()
+    gentle[1:, 2] = 80.0
+    assert fly_over_flags(np.zeros(3), gentle, r, cap, math.radians(120),
+                          climb=gamma) == (False,) * 4
+
+
 def _reversal_geometry():
     wps = np.array([[5000.0, 0, 0], [0.0, 0, 0], [0.0, 3000, 0]])
     # The 90 deg turn at C is flown by: the plan joins the leg before C's anticipation.

@@ -61,7 +61,7 @@ from liepc_guidance.core.types import (
     Target,
     as_floats,
 )
-from liepc_guidance.core.waypoint_reference import WaypointReference
+from liepc_guidance.core.waypoint_reference import WaypointReference, spirals
 
 APPROACH_RADII = 3.0
 """A fly-over waypoint is approached on a planned path from this many plan radii
@@ -194,7 +194,7 @@ class Guidance:
             if self._plans_turns(leg):
                 fly_over = fly_over_flags(pos, leg.waypoints, self._ground_turn_radius(),
                                           sp.max_switch_fraction, self._fly.max_fly_by_turn,
-                                          leg.fly_over)
+                                          leg.fly_over, self.params.gamma_max)
             # The mission's own fly-over waypoints are strict (reached within acceptance).
             self._switcher = WaypointSwitcher(leg.waypoints, pos, rmin, sp, fly_over,
                                               strict=tuple(leg.fly_over) or None)
@@ -354,7 +354,7 @@ class Guidance:
                 or not sw.fly_over[i] or i + 1 >= len(sw.waypoints)):
             return
         target = self._target
-        if isinstance(target, PlannedTurn) and not target.finished:
+        if isinstance(target, PlannedTurn) and not target.finished or spirals(target, state):
             return
         rho = self._turn_radius()
         if math.hypot(*(sw.active[:2] - state.position[:2])) > APPROACH_RADII * rho:

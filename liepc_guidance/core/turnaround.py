@@ -91,13 +91,16 @@ def _course(a: np.ndarray, b: np.ndarray) -> float:
 
 def fly_over_flags(origin: np.ndarray, waypoints: np.ndarray, radius: float,
                    cap_fraction: float, max_turn: float,
-                   required: tuple[bool, ...] = ()) -> tuple[bool, ...]:
+                   required: tuple[bool, ...] = (), climb: float = 0.0) -> tuple[bool, ...]:
     """Which waypoints must be flown over (see the module docstring).
 
     ``origin`` is where the leg starts (the first leg's A), ``radius`` the ground turn
     radius (m), ``cap_fraction`` the switcher's cap on R_din as a fraction of the leg in,
     ``max_turn`` the largest fly-by course change (rad), ``required`` the mission's own
-    fly-over flags (kept). The last waypoint is never changed (it has no turn).
+    fly-over flags (kept). The last waypoint is never changed (it has no turn). With
+    ``climb`` > 0 (the steepest flight-path angle, rad) a waypoint higher or lower than
+    the leg in can climb to is flown over too: the switch distance is 3D, so a fly-by
+    switch left it from below (a climb waypoint 359 m below, R_din ~500 m).
     """
     wps = np.asarray(waypoints, dtype=float)
     flags = list(required) if required else [False] * len(wps)
@@ -107,6 +110,9 @@ def fly_over_flags(origin: np.ndarray, waypoints: np.ndarray, radius: float,
         leg_in = math.hypot(*(b[:2] - a[:2]))
         leg_out = math.hypot(*(c[:2] - b[:2]))
         if flags[i] or leg_in == 0.0 or leg_out == 0.0:
+            continue
+        if climb > 0.0 and abs(b[2] - a[2]) > leg_in * math.tan(climb):
+            flags[i] = True
             continue
         turn = abs(wrap_angle(_course(b, c) - _course(a, b)))
         if turn > max_turn or turn >= math.radians(179.0):

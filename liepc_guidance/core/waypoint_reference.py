@@ -203,3 +203,23 @@ class WaypointReference:
             return float(np.hypot(*(np.asarray(position[:2]) - self.waypoint[:2])))
         rx, ry = position[0] - self.origin[0], position[1] - self.origin[1]
         return abs(-math.sin(self.course) * rx + math.cos(self.course) * ry)
+
+
+def spirals(target: object, state: object) -> bool:
+    """Is ``target`` a waypoint flown to by a climb spiral from the aircraft's ``state``?
+
+    Its helix is planned, or the waypoint is higher or lower than a straight climb at
+    gamma_max reaches. The guidance plans no approach (a Dubins path arriving with the
+    best heading for the turn after, core.turnaround) to such a waypoint: it is passed
+    out of reach anyway, and the plan took the spiral's place.
+    """
+    if not isinstance(target, WaypointReference) or target.arrival is None:
+        return False
+    helix = target.arrival.helix
+    if helix is not None and helix.circle is not None:
+        return True
+    position = [float(v) for v in state.position[:3]]
+    wx, wy, wz = target.waypoint.tolist()[:3]
+    reach = abs(wz - position[2]) - target.arrival.reach
+    return reach > math.hypot(wx - position[0], wy - position[1]) * math.tan(target.gamma_max)
+
