@@ -47,11 +47,12 @@ def test_whole_loops_of_the_tightest_allowed_circle_end_just_after_the_climb(win
     radius = helix_radius(climb, SPEED, R_MIN, wind)
     gust = (SPEED + math.hypot(*wind)) / SPEED
     smallest = HELIX_MARGIN * R_MIN * gust * gust
+    if smallest * loop_time_per_m(SPEED, wind) > climb + TIMING_MARGIN:
+        # shorter than one loop of the smallest circle: no helix (the teardrop timing)
+        assert radius is None
+        return
     assert radius >= smallest - 1e-9
     loop = radius * loop_time_per_m(SPEED, wind)
-    if loop > climb + TIMING_MARGIN:  # shorter than one loop of the smallest circle
-        assert radius == pytest.approx(smallest)
-        return
     loops = (climb + TIMING_MARGIN) / loop
     assert loops == pytest.approx(round(loops), abs=1e-9)  # whole loops, ending on time
     # one more loop would need a circle tighter than allowed
@@ -92,6 +93,21 @@ def test_a_pass_below_the_waypoint_plans_the_circle_through_it_and_a_level_one_d
     # going on along the circle keeps it (no second plan until the next pass)
     assert helix.update([300.0, 200.0, 650.0], 1.0, waypoint, 25.0, SPEED, R_MIN, (0, 0))
     assert helix.passes == 1
+
+
+def test_a_pass_with_less_than_a_loop_of_climb_left_hands_over_to_the_teardrops():
+    arrival = ClimbArrival.for_waypoint(ModelParams(), 0.9, 50.0)
+    arrival.turn_radius = R_MIN
+    waypoint = (0.0, 0.0, 1000.0)
+    helix = arrival.helix
+    helix.circle = (0.0, 500.0, 500.0, 1.0)  # on the helix, 60 m low: 1.7 s of climb left
+    assert arrival.on_helix([-10.0, 0.0, 940.0], 0.0, waypoint)
+    assert not arrival.on_helix([10.0, 0.0, 940.0], 0.0, waypoint)  # the pass
+    assert helix.circle is None and helix.passes == 1
+    assert not arrival.on_helix([300.0, 0.0, 950.0], 0.0, waypoint)  # and stays done
+    # the teardrop timing sees the pass afresh: it decides at it, not on stale state
+    assert not arrival.hold(0.0, [20.0, 0.0, 940.0], 0.0, waypoint)
+    assert arrival._turned is not None  # turning back now: the way back is timed
 
 
 def test_a_pass_far_off_the_waypoint_is_not_a_pass():

@@ -161,9 +161,12 @@ class ClimbArrival:
         """
         if self.helix is None:
             return False
-        return self.helix.update(position, heading, waypoint,
-                                 self.climb_time(position[2], waypoint[2]), self.speed,
-                                 self.turn_radius, self.wind)
+        active = self.helix.update(position, heading, waypoint,
+                                   self.climb_time(position[2], waypoint[2]), self.speed,
+                                   self.turn_radius, self.wind)
+        if active:  # the teardrop timing starts afresh when the helix hands over
+            self._behind, self._keep, self._turned, self._correction = False, None, None, 0.0
+        return active
 
     def climb_time(self, z: float, waypoint_z: float) -> float:
         """Time until the altitude is in reach, s (0 when it is)."""

@@ -63,17 +63,20 @@ def loop_time_per_m(speed: float, wind: tuple[float, float],
 
 
 def helix_radius(climb_time: float, speed: float, turn_radius: float,
-                 wind: tuple[float, float]) -> float:
+                 wind: tuple[float, float]) -> float | None:
     """Radius of the circle whose whole loops end ``TIMING_MARGIN`` after ``climb_time``, m.
 
-    ``turn_radius``: R_min in still air, m. The tightest circle allowed (module doc) when
-    the climb is shorter than one loop of it.
+    ``turn_radius``: R_min in still air, m. None when the climb is shorter than one loop
+    of the tightest circle allowed (module doc): on such a loop the altitude would come
+    in reach half way round, receding from the waypoint, where the switcher's pass-by
+    rule gives the waypoint up (``passed``); the arrival's stretched teardrop
+    (:class:`~liepc_guidance.core.altitude.ClimbArrival`) times that last loop instead.
     """
-    smallest = smallest_radius(speed, turn_radius, wind)
     per_m = loop_time_per_m(speed, wind)
-    loops = math.floor((climb_time + TIMING_MARGIN) / (smallest * per_m))
+    loops = math.floor((climb_time + TIMING_MARGIN)
+                       / (smallest_radius(speed, turn_radius, wind) * per_m))
     if loops < 1:
-        return smallest
+        return None
     return (climb_time + TIMING_MARGIN) / (loops * per_m)
 
 
@@ -89,12 +92,13 @@ def entry_circle(x: float, y: float, heading: float, waypoint: tuple[float, ...]
     """The circle from the aircraft (tangent to its heading) through the waypoint, or None.
 
     Flown once the aircraft would come over the waypoint out of reach in altitude anyway
-    (the climb takes longer than the arc), is within ``ENTRY_RADII`` helix radii of it
-    and the circle is not tighter than the helix's (asked every update until then: the
-    turn towards the waypoint widens it): the climb's first loop then starts in the
-    turn the aircraft is in, instead of a turn to the waypoint, a straight to it and the
-    roll into the helix (two reversals). ``x``, ``y``, ``waypoint`` in m, ``heading``
-    rad, ``climb_time`` s, ``speed`` m/s, ``turn_radius`` R_min (m), ``wind`` m/s.
+    (the climb takes longer than the arc and one helix loop after it), is within
+    ``ENTRY_RADII`` helix radii of it and the circle is not tighter than the helix's
+    (asked every update until then: the turn towards the waypoint widens it): the
+    climb's first loop then starts in the turn the aircraft is in, instead of a turn to
+    the waypoint, a straight to it and the roll into the helix (two reversals). ``x``,
+    ``y``, ``waypoint`` in m, ``heading`` rad, ``climb_time`` s, ``speed`` m/s,
+    ``turn_radius`` R_min (m), ``wind`` m/s.
     """
     dx, dy = waypoint[0] - x, waypoint[1] - y
     chord = math.hypot(dx, dy)
@@ -103,8 +107,9 @@ def entry_circle(x: float, y: float, heading: float, waypoint: tuple[float, ...]
     if chord == 0.0 or chord > ENTRY_RADII * smallest or abs(math.sin(alpha)) < 1e-9:
         return None
     radius = chord / (2.0 * abs(math.sin(alpha)))
-    arc_time = 2.0 * abs(alpha) * radius / (speed + math.hypot(*wind))  # a lower bound
-    if radius < smallest or climb_time <= arc_time:
+    # The climb must outlast the arc (an upper bound of its time) and a loop after it.
+    arc_time = 2.0 * abs(alpha) * radius / max(speed - math.hypot(*wind), 0.5 * speed)
+    if radius < smallest or climb_time < arc_time + smallest * loop_time_per_m(speed, wind):
         return None
     sense = math.copysign(1.0, alpha)
     return (x - sense * radius * math.sin(heading), y + sense * radius * math.cos(heading),
@@ -133,6 +138,9 @@ class ClimbHelix:
                wind: tuple[float, float]) -> bool:
         """Plan at a pass out of reach; True while the helix is the reference.
 
+        After a pass that leaves less than one loop of climb the helix is done (False
+        from then on: the arrival's teardrop timing flies the rest).
+
         ``position`` and ``waypoint`` (x, y, z) in m, ``heading`` rad, ``climb_time`` s
         until the altitude is in reach, ``speed`` the airspeed (m/s), ``turn_radius``
         R_min (m), ``wind`` the estimate (m/s).
@@ -159,9 +167,14 @@ class ClimbHelix:
     @staticmethod
     def plan(waypoint: tuple[float, ...], heading: float, climb_time: float, speed: float,
              turn_radius: float, wind: tuple[float, float],
-             sense: float) -> tuple[float, float, float, float]:
-        """The circle through ``waypoint`` tangent to ``heading`` there (module doc)."""
+             sense: float) -> tuple[float, float, float, float] | None:
+        """The circle through ``waypoint`` tangent to ``heading`` there (module doc).
+
+        None for a climb shorter than one loop (:func:`helix_radius`).
+        """
         radius = helix_radius(climb_time, speed, turn_radius, wind)
+        if radius is None:
+            return None
         cx = waypoint[0] - sense * radius * math.sin(heading)
         cy = waypoint[1] + sense * radius * math.cos(heading)
         return cx, cy, radius, sense
