@@ -15,6 +15,7 @@ import numpy as np
 
 from liepc_guidance.core.altitude import ClimbArrival
 from liepc_guidance.core.references import LineTrack, RefSample, wind_track, wrap_angle
+from liepc_guidance.core.types import AircraftState
 
 
 def carrot(position: np.ndarray, origin: np.ndarray, waypoint: np.ndarray,
@@ -205,7 +206,7 @@ class WaypointReference:
         return abs(-math.sin(self.course) * rx + math.cos(self.course) * ry)
 
 
-def spirals(target: object, state: object) -> bool:
+def spirals(target: object, state: AircraftState) -> bool:
     """Is ``target`` a waypoint flown to by a climb spiral from the aircraft's ``state``?
 
     Its helix is planned, or the waypoint is higher or lower than a straight climb at
@@ -222,4 +223,3 @@ def spirals(target: object, state: object) -> bool:
     wx, wy, wz = target.waypoint.tolist()[:3]
     reach = abs(wz - position[2]) - target.arrival.reach
     return reach > math.hypot(wx - position[0], wy - position[1]) * math.tan(target.gamma_max)
-
