@@ -108,8 +108,10 @@ def entry_circle(x: float, y: float, heading: float, waypoint: tuple[float, ...]
         return None
     radius = chord / (2.0 * abs(math.sin(alpha)))
     # The climb must outlast the arc (an upper bound of its time) and a loop after it.
+    if radius < smallest:  # asked every update: the cheap test first
+        return None
     arc_time = 2.0 * abs(alpha) * radius / max(speed - math.hypot(*wind), 0.5 * speed)
-    if radius < smallest or climb_time < arc_time + smallest * loop_time_per_m(speed, wind):
+    if climb_time < arc_time + smallest * loop_time_per_m(speed, wind):
         return None
     sense = math.copysign(1.0, alpha)
     return (x - sense * radius * math.sin(heading), y + sense * radius * math.cos(heading),
