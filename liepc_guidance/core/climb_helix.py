@@ -111,7 +111,9 @@ def entry_circle(x: float, y: float, heading: float, waypoint: tuple[float, ...]
     if radius < smallest:  # asked every update: the cheap test first
         return None
     arc_time = 2.0 * abs(alpha) * radius / max(speed - math.hypot(*wind), 0.5 * speed)
-    if climb_time < arc_time + smallest * loop_time_per_m(speed, wind):
+    shortest_loop = 2.0 * math.pi * smallest / (speed + math.hypot(*wind))  # a lower bound
+    if (climb_time < arc_time + shortest_loop
+            or climb_time < arc_time + smallest * loop_time_per_m(speed, wind)):
         return None
     sense = math.copysign(1.0, alpha)
     return (x - sense * radius * math.sin(heading), y + sense * radius * math.cos(heading),
