@@ -15,6 +15,7 @@ import numpy as np
 
 from liepc_guidance.core.altitude import ClimbArrival
 from liepc_guidance.core.references import LineTrack, RefSample, wind_track, wrap_angle
+from liepc_guidance.core.types import AircraftState
 
 
 def carrot(position: np.ndarray, origin: np.ndarray, waypoint: np.ndarray,
@@ -69,7 +70,9 @@ class WaypointReference:
     ahead until it lies outside, then turned to: a teardrop loop back to it. With an
     ``arrival`` (:class:`~liepc_guidance.core.altitude.ClimbArrival`, set by the guidance)
     a waypoint passed below (or above) its altitude is flown past straight on until the
-    way back takes as long as the climb needs (the last loop of a climb spiral).
+    way back takes as long as the climb needs (the last loop of a climb spiral), or
+    from its first such pass on flown on the arrival's helix
+    (:class:`~liepc_guidance.core.climb_helix.ClimbHelix`).
 
     Wind: with an airspeed ``speed``, a known wind (:meth:`set_wind`, the guidance's
     estimate) and the law's ``horizon`` h (s) and ``heading`` (set by the guidance), the
@@ -149,6 +152,9 @@ class WaypointReference:
         dz = wz - position[2]
         gamma = math.atan2(dz, math.hypot(dx, dy))
         gamma = min(max(gamma, -self.gamma_max), self.gamma_max)
+        if (self.arrival is not None and self.turn_radius > 0.0  # the heading is set
+                and self.arrival.on_helix(position, self.heading, (wx, wy, wz))):
+            return self.arrival.helix.sample(position, wz, gamma, self.speed, self.wind)
         px, py = wx, wy
         if self.lookahead > 0.0:
             dh = math.hypot(dx, dy)
@@ -198,3 +204,22 @@ class WaypointReference:
             return float(np.hypot(*(np.asarray(position[:2]) - self.waypoint[:2])))
         rx, ry = position[0] - self.origin[0], position[1] - self.origin[1]
         return abs(-math.sin(self.course) * rx + math.cos(self.course) * ry)
+
+
+def spirals(target: object, state: AircraftState) -> bool:
+    """Is ``target`` a waypoint flown to by a climb spiral from the aircraft's ``state``?
+
+    Its helix is planned, or the waypoint is higher or lower than a straight climb at
+    gamma_max reaches. The guidance plans no approach (a Dubins path arriving with the
+    best heading for the turn after, core.turnaround) to such a waypoint: it is passed
+    out of reach anyway, and the plan took the spiral's place.
+    """
+    if not isinstance(target, WaypointReference) or target.arrival is None:
+        return False
+    helix = target.arrival.helix
+    if helix is not None and helix.circle is not None:
+        return True
+    position = [float(v) for v in state.position[:3]]
+    wx, wy, wz = target.waypoint.tolist()[:3]
+    reach = abs(wz - position[2]) - target.arrival.reach
+    return reach > math.hypot(wx - position[0], wy - position[1]) * math.tan(target.gamma_max)
