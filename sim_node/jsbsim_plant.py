@@ -199,22 +199,37 @@ class EnuFrame:
     """Geodetic -> local ENU about a fixed origin: ``pymap3d.geodetic2enu``, origin kept.
 
     ``geodetic2enu`` converts the origin to ECEF, builds the WGS-84 ellipsoid twice and
-    takes the origin's sines and cosines again on every call; here they are computed once
-    with the same pymap3d/numpy functions and the rest is the same arithmetic in the same
-    order, so the result is the same floats (``test_the_enu_frame_is_geodetic2enu_bit_for_bit``).
+    takes the origin's sines and cosines again on every call, all as numpy scalars (~1 us
+    per operation). Here the origin's part is computed once with pymap3d and the point's
+    part is pymap3d's ``geodetic2ecef`` + ``uvw2enu`` written out in plain floats, term by
+    term in the same order: ``math.radians``/``cos``/``sin`` are the same C functions as
+    numpy's float64 ones (libm; ``x * (pi / 180)``), only ``hypot`` is taken from numpy
+    (libm's; ``math.hypot`` rounds differently in ~0.2 % of the cases), so the result is
+    the same floats (``test_the_enu_frame_is_geodetic2enu_bit_for_bit``).
     """
 
     def __init__(self, pymap3d: Any, lat0: float, lon0: float, h0: float) -> None:
-        self._ell = pymap3d.Ellipsoid.from_name("wgs84")
-        self._ecef = pymap3d.ecef.geodetic2ecef
-        self._x0, self._y0, self._z0 = self._ecef(lat0, lon0, h0, self._ell)
+        ell = pymap3d.Ellipsoid.from_name("wgs84")
+        x0, y0, z0 = pymap3d.ecef.geodetic2ecef(lat0, lon0, h0, ell)
+        self._x0, self._y0, self._z0 = float(x0), float(y0), float(z0)
         lat, lon = np.radians(lat0), np.radians(lon0)
-        self._clat, self._slat = np.cos(lat), np.sin(lat)
-        self._clon, self._slon = np.cos(lon), np.sin(lon)
+        self._clat, self._slat = float(np.cos(lat)), float(np.sin(lat))
+        self._clon, self._slon = float(np.cos(lon)), float(np.sin(lon))
+        # geodetic2ecef's ellipsoid terms, the same expressions on the same floats
+        self._a, self._b = ell.semimajor_axis, ell.semiminor_axis
+        self._a2 = ell.semimajor_axis**2
+        self._b2_a2 = (ell.semiminor_axis / ell.semimajor_axis) ** 2
+        self._hypot = np.hypot
 
     def from_geodetic(self, lat: float, lon: float, h: float) -> tuple[float, float, float]:
         """(east, north, up) of ``lat``/``lon`` (deg) and ``h`` (m above the ellipsoid), m."""
-        x, y, z = self._ecef(lat, lon, h, self._ell)
+        lat, lon = math.radians(lat), math.radians(lon)
+        clat, slat = math.cos(lat), math.sin(lat)
+        # pymap3d.ecef.geodetic2ecef: prime-vertical radius of curvature, then ECEF
+        n_ = self._a2 / float(self._hypot(self._a * clat, self._b * slat))
+        x = (n_ + h) * clat * math.cos(lon)
+        y = (n_ + h) * clat * math.sin(lon)
+        z = (n_ * self._b2_a2 + h) * slat
         u, v, w = x - self._x0, y - self._y0, z - self._z0
         # pymap3d.ecef.uvw2enu, term by term
         t = self._clon * u + self._slon * v
@@ -242,6 +257,18 @@ class _Props:
         pm = fdm.get_property_manager()
         self.get = {k: pm.get_node(v, True).get_double_value for k, v in self.READ.items()}
         self.set = {k: pm.get_node(v, True).set_double_value for k, v in self.WRITE.items()}
+
+
+def _load_factor_rate(phi: float, theta: float, gamma: float, cphi: float, p: float,
+                      q: float, r: float) -> float:
+    """d/dt of the level-turn load factor cos(gamma)/cos(phi) from the Euler roll rate, 1/s.
+
+    The angle of attack a load factor needs is built by pitching faster than the flight
+    path turns; this is that extra pitch rate per rad-per-g (gain ``k_n``). ``p``, ``q``,
+    ``r``: body rates, rad/s.
+    """
+    phi_dot = p + math.tan(theta) * (q * math.sin(phi) + r * math.cos(phi))
+    return math.cos(gamma) * math.sin(phi) / (cphi * cphi) * phi_dot
 
 
 class JSBSimPlant:
@@ -347,68 +374,93 @@ class JSBSimPlant:
         self._gamma_c = float(gamma0)
 
     # -- the inner loop -----------------------------------------------------------------------
-    def _frame(self, phi_c: float, gamma_rate_c: float) -> None:
-        """One JSBSim frame of the inner loop with setpoints phi_c (JSBSim sign), gamma rate.
+    def _frames(self, n: int, phi_c: float, gamma_rate_c: float) -> None:
+        """``n`` JSBSim frames of the inner loop with setpoints phi_c (JSBSim sign), gamma rate.
 
-        The hot loop of the plant (three frames per 50 Hz step): gains, trims and property
-        getters are bound to locals once per call; the arithmetic is the documented loop's,
-        term for term in the same order (the same floats).
+        The hot loop of the plant (three frames per 50 Hz step; issue 17): gains, trims,
+        limits and property nodes are bound to locals once per step, the integrators live
+        in locals across the frames, and ``min(max(x, lo), hi)`` is written as the
+        comparisons the builtins make (``max(x, lo)`` is ``lo if x < lo else x``,
+        ``min(y, hi)`` is ``hi if y > hi else y``: the same result for every float, NaN and
+        signed zeros included). The arithmetic is the documented loop's, term for term in
+        the same order: the same floats as one call per frame (the values read between
+        two ``run()`` do not depend on the order they are read in).
         """
         g, k, a, h = GRAVITY, self.model.gains, self.airframe, self._frame_dt
-        get, trim = self._props.get, self.trim
-        phi, theta = get["phi"](), get["theta"]()
-        v = max(get["vt"]() * FT, 1.0)
-        vn, ve, vd = get["vn"](), get["ve"](), get["vd"]()
-        gamma = math.atan2(-vd, math.hypot(vn, ve))
-        cphi = max(math.cos(phi), 0.2)  # the loops are for |phi| < ~78 deg
+        get, put, trim = self._props.get, self._props.set, self.trim
+        phi_of, theta_of, vt_of = get["phi"], get["theta"], get["vt"]
+        vn_of, ve_of, vd_of = get["vn"], get["ve"], get["vd"]
+        p_of, q_of, r_of, beta_of = get["p"], get["q"], get["r"], get["beta"]
+        ail_to, rud_to, elev_to, thr_to = put["ail"], put["rud"], put["elev"], put["thr"]
+        ail_0, rud_0, elev_0, thr_0 = trim["ail"], trim["rud"], trim["elev"], trim["thr"]
+        k_phi, ki_phi, k_p, k_beta, k_r = k.k_phi, k.ki_phi, k.k_p, k.k_beta, k.k_r
+        k_gamma, k_q, ki_q, k_ff, k_n = k.k_gamma, k.k_q, k.ki_q, k.k_ff, k.k_n
+        k_v, ki_v, k_climb, k_turn = k.k_v, k.ki_v, k.k_climb, k.k_turn
+        q_max, neg_q_max = k.q_max, -k.q_max
         lim = self.model.integral_limit
-        # roll: bank hold
-        e_phi = phi_c - phi
-        ail = trim["ail"] + k.k_phi * e_phi + k.ki_phi * self._i_phi - k.k_p * get["p"]()
-        if abs(ail) < 1.0:
-            self._i_phi = min(max(self._i_phi + e_phi * h, -lim), lim)
-        # yaw: damper about the coordinated-turn yaw rate, and sideslip
-        rud = (trim["rud"] + k.k_beta * get["beta"]()
-               - k.k_r * (get["r"]() - g * math.sin(phi) / v))
-        # pitch: flight-path-angle rate at the current bank, gamma bound on the command
+        neg_lim, v_lim, neg_v_lim = -lim, 100.0 * lim, -100.0 * lim
         gamma_max = a.gamma_max
-        gamma_c = min(max(self._gamma_c + gamma_rate_c * h, -gamma_max), gamma_max)
-        self._gamma_c = gamma_c
-        rate_ff = gamma_rate_c if abs(gamma_c) < gamma_max else 0.0
-        rate_des = rate_ff + k.k_gamma * (gamma_c - gamma)
-        q_des = (g / v * (math.cos(gamma) / cphi - math.cos(theta) * cphi) + rate_des / cphi
-                 + (k.k_n * self._load_factor_rate(phi, theta, gamma, cphi) if k.k_n else 0.0))
-        q_des = min(max(q_des, -k.q_max), k.q_max)
-        e_q = q_des - get["q"]()
-        elev = trim["elev"] - (k.k_q * e_q + k.ki_q * self._i_q + k.k_ff * q_des)
-        if abs(elev) < 1.0:
-            self._i_q = min(max(self._i_q + e_q * h, -lim), lim)
-        # autothrottle with climb and turn feed-forward
-        e_v = a.cruise_speed - v
-        thr = (trim["thr"] + k.k_v * e_v + k.ki_v * self._i_v
-               + k.k_climb * math.sin(gamma_c) + k.k_turn * (1.0 / cphi - 1.0))
-        if 0.0 < thr < 1.0:
-            self._i_v = min(max(self._i_v + e_v * h, -100.0 * lim), 100.0 * lim)
-        out = self._props.set
-        out["ail"](min(max(ail, -1.0), 1.0))
-        out["rud"](min(max(rud, -1.0), 1.0))
-        out["elev"](min(max(elev, -1.0), 1.0))
-        out["thr"](min(max(thr, 0.0), 1.0))
-        if not self._fdm.run():
-            raise PlantError(f"airframe {a.name}: JSBSim stopped at t={self.t:.3f} s")
-
-    def _load_factor_rate(self, phi: float, theta: float, gamma: float, cphi: float) -> float:
-        """d/dt of the level-turn load factor cos(gamma)/cos(phi) from the Euler roll rate, 1/s.
-
-        The angle of attack a load factor needs is built by pitching faster than the flight
-        path turns; this is that extra pitch rate per rad-per-g (gain ``k_n``).
-        """
-        if self.model.gains.k_n == 0.0:
-            return 0.0
-        get = self._props.get
-        phi_dot = get["p"]() + math.tan(theta) * (get["q"]() * math.sin(phi)
-                                                   + get["r"]() * math.cos(phi))
-        return math.cos(gamma) * math.sin(phi) / (cphi * cphi) * phi_dot
+        neg_gamma_max, cruise = -gamma_max, a.cruise_speed
+        cos, sin, atan2, hypot = math.cos, math.sin, math.atan2, math.hypot
+        run = self._fdm.run
+        gamma_step = gamma_rate_c * h
+        i_phi, i_q, i_v, gamma_c = self._i_phi, self._i_q, self._i_v, self._gamma_c
+        try:
+            for _ in range(n):
+                phi, theta = phi_of(), theta_of()
+                v = vt_of() * FT
+                v = 1.0 if v < 1.0 else v
+                vn, ve, vd = vn_of(), ve_of(), vd_of()
+                gamma = atan2(-vd, hypot(vn, ve))
+                cphi = cos(phi)
+                cphi = 0.2 if cphi < 0.2 else cphi  # the loops are for |phi| < ~78 deg
+                p, q, r = p_of(), q_of(), r_of()
+                # roll: bank hold
+                e_phi = phi_c - phi
+                ail = ail_0 + k_phi * e_phi + ki_phi * i_phi - k_p * p
+                if -1.0 < ail < 1.0:
+                    x = i_phi + e_phi * h
+                    x = neg_lim if x < neg_lim else x
+                    i_phi = lim if x > lim else x
+                # yaw: damper about the coordinated-turn yaw rate, and sideslip
+                rud = rud_0 + k_beta * beta_of() - k_r * (r - g * sin(phi) / v)
+                # pitch: flight-path-angle rate at the current bank, gamma bound on the command
+                x = gamma_c + gamma_step
+                x = neg_gamma_max if x < neg_gamma_max else x
+                gamma_c = gamma_max if x > gamma_max else x
+                rate_ff = gamma_rate_c if -gamma_max < gamma_c < gamma_max else 0.0
+                rate_des = rate_ff + k_gamma * (gamma_c - gamma)
+                q_des = (g / v * (cos(gamma) / cphi - cos(theta) * cphi) + rate_des / cphi
+                         + (k_n * _load_factor_rate(phi, theta, gamma, cphi, p, q, r)
+                            if k_n else 0.0))
+                q_des = neg_q_max if q_des < neg_q_max else q_des
+                q_des = q_max if q_des > q_max else q_des
+                e_q = q_des - q
+                elev = elev_0 - (k_q * e_q + ki_q * i_q + k_ff * q_des)
+                if -1.0 < elev < 1.0:
+                    x = i_q + e_q * h
+                    x = neg_lim if x < neg_lim else x
+                    i_q = lim if x > lim else x
+                # autothrottle with climb and turn feed-forward
+                e_v = cruise - v
+                thr = (thr_0 + k_v * e_v + ki_v * i_v + k_climb * sin(gamma_c)
+                       + k_turn * (1.0 / cphi - 1.0))
+                if 0.0 < thr < 1.0:
+                    x = i_v + e_v * h
+                    x = neg_v_lim if x < neg_v_lim else x
+                    i_v = v_lim if x > v_lim else x
+                x = -1.0 if ail < -1.0 else ail
+                ail_to(1.0 if x > 1.0 else x)
+                x = -1.0 if rud < -1.0 else rud
+                rud_to(1.0 if x > 1.0 else x)
+                x = -1.0 if elev < -1.0 else elev
+                elev_to(1.0 if x > 1.0 else x)
+                x = 0.0 if thr < 0.0 else thr
+                thr_to(1.0 if x > 1.0 else x)
+                if not run():
+                    raise PlantError(f"airframe {a.name}: JSBSim stopped at t={self.t:.3f} s")
+        finally:
+            self._i_phi, self._i_q, self._i_v, self._gamma_c = i_phi, i_q, i_v, gamma_c
 
     def step(self, dt: float, bank_cmd: float, gamma_rate_cmd: float) -> np.ndarray:
         """Hold the setpoints for ``dt`` s (whole JSBSim frames); return the true 5-state."""
@@ -422,8 +474,7 @@ class JSBSimPlant:
         bank = min(max(bank_cmd, -a.bank_max), a.bank_max) if math.isfinite(bank_cmd) else 0.0
         rate = gamma_rate_cmd if math.isfinite(gamma_rate_cmd) else 0.0
         rate = min(max(rate, -a.gamma_rate_max), a.gamma_rate_max)
-        for _ in range(n):
-            self._frame(-bank, rate)  # paper sign (left turn +) -> JSBSim phi (right wing down +)
+        self._frames(n, -bank, rate)  # paper sign (left turn +) -> JSBSim phi (right wing down +)
         self.t += dt
         self._update_state()
         return self.state[:5].copy()
@@ -432,9 +483,10 @@ class JSBSimPlant:
     def _update_state(self) -> None:
         get = self._props.get
         e, n, u = self._enu.from_geodetic(get["lat"](), get["lon"](), get["alt"]() * FT)
-        self._velocity = vel = np.array([get["ve"](), get["vn"](), -get["vd"]()]) * FT
-        self.state[:] = (float(e), float(n), float(u), math.atan2(vel[1], vel[0]),
-                         math.atan2(vel[2], math.hypot(vel[0], vel[1])), -get["phi"]())
+        # the ground velocity as floats (ENU = east, north, -down), read once per step
+        self._velocity = ve, vn, vu = get["ve"]() * FT, get["vn"]() * FT, -get["vd"]() * FT
+        self.state[:] = (e, n, u, math.atan2(vn, ve), math.atan2(vu, math.hypot(ve, vn)),
+                         -get["phi"]())
 
     @property
     def bank(self) -> float:
@@ -448,7 +500,7 @@ class JSBSimPlant:
 
     def ground_velocity(self) -> np.ndarray:
         """True earth-relative velocity (east, north, up), m/s (of the last frame run)."""
-        return self._velocity.copy()
+        return np.array(self._velocity)
 
     def attitude(self) -> tuple[float, float, float]:
         """True (roll, pitch, yaw) of base_link (FLU) in map (ENU), REP-103, rad."""
@@ -462,6 +514,10 @@ class JSBSimPlant:
     def measurement(self) -> Measurement:
         """Measured position, velocity (course and flight-path angle noisy) and attitude."""
         p = self.params
+        if not (p.noise_position > 0 or p.noise_angle > 0):
+            # the truth: state[3:5] are the course and flight-path angle of the velocity
+            return Measurement(state=self.state[:5].copy(), attitude=self.attitude(),
+                               velocity=np.array(self._velocity))
         pos = self.state[:3].copy()
         vel = self.ground_velocity()
         roll, pitch, yaw = self.attitude()
