@@ -102,10 +102,12 @@ def odometry_pose_fields(position: np.ndarray, attitude: tuple[float, float, flo
     base_link, as REP-103 wants, + angular xyz (zero). The order of
     :class:`liepc_guidance.cdr.OdometryEncoder`.
     """
-    roll, pitch, yaw = (float(a) for a in attitude)
-    # R^T v in plain floats (the plant's loop: 3x3 arrays cost more to build than to use).
+    roll, pitch, yaw = attitude
+    roll, pitch, yaw = float(roll), float(pitch), float(yaw)
+    # R^T v in plain floats (the plant's loop: 3x3 arrays cost more to build than to use;
+    # no generators either: ~1 us of the plant node's step).
     r0, r1, r2 = rotation_rows(roll, pitch, yaw)
-    vx, vy, vz = (float(v) for v in ground_velocity[:3])
+    vx, vy, vz = float(ground_velocity[0]), float(ground_velocity[1]), float(ground_velocity[2])
     pose = (float(position[0]), float(position[1]), float(position[2]),
             *quaternion_from_euler(roll, pitch, yaw))
     return pose, (r0[0] * vx + r1[0] * vy + r2[0] * vz, r0[1] * vx + r1[1] * vy + r2[1] * vz,
