@@ -118,6 +118,11 @@ SIM_PARAMETERS: tuple[ParamSpec, ...] = (
 
 OFFER_PERIOD = 0.5
 """Wall seconds between offers of the initial state while a lockstep plant waits to start."""
+WATCHDOG_PERIODS = (0.05, 0.25)
+"""Wall seconds between two lockstep watchdog checks (at most; a quarter of
+``lockstep_timeout`` if shorter) before the first answer (the first offer goes out as soon
+as a reader appears) and after it (only the timeout is watched then: a SingleThreadedExecutor
+wake-up of the node costs ~0.1-0.3 ms, 5 us per step at 20 Hz and 25x, issue 17)."""
 COUNTERS = ("steps", "odom_published", "commands_received", "commands_nonfinite",
             "commands_unmatched", "commands_undecodable", "lockstep_timeouts",
             "command_timeouts")
@@ -231,8 +236,9 @@ class SimNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if not self.lockstep or self.rtf > 0:
             io.create_timer(self.dt / (self.rtf or 1.0), self._on_tick, clock=steady)
-        if self.lockstep:
-            self.create_timer(min(0.05, self.timeout / 4), self._on_watchdog, clock=steady)
+        self._watchdog_timer = (self.create_timer(min(WATCHDOG_PERIODS[0], self.timeout / 4),
+                                                  self._on_watchdog, clock=steady)
+                                if self.lockstep else None)
         self.get_logger().info(
             f"{v['plant']} plant"
             f"{' ' + v['aircraft'] if v['plant'] == 'jsbsim' else ''} at {v['rate']} Hz, "
@@ -347,6 +353,10 @@ class SimNode(Node):
         """Lockstep: re-offer the initial state until answered; step on a timeout."""
         with self.lock:
             self._watchdog()
+            started = self._started
+        slow = round(min(WATCHDOG_PERIODS[1], self.timeout / 4) * NS_PER_S)
+        if started and self._watchdog_timer.timer_period_ns != slow:
+            self._watchdog_timer.timer_period_ns = slow   # answered: only the timeout left
 
     def _watchdog(self) -> None:
         if self._stopped:
