@@ -22,7 +22,7 @@ from liepc_guidance.tools.simulator import simulate
 from sim_node import step_response
 from sim_node.backend import make_plant
 from sim_node.jsbsim_plant import JSBSimParams, PlantError
-from sim_node.plant import Plant, PlantParams
+from sim_node.plant import GRAVITY, Plant, PlantParams
 
 pytest.importorskip("jsbsim")
 ROOT = Path(__file__).resolve().parent.parent
@@ -495,3 +495,59 @@ def test_the_enu_frame_is_geodetic2enu_bit_for_bit():
             want = pymap3d.geodetic2enu(lat, lon, h, lat0, lon0, h0)
             got = frame.from_geodetic(lat, lon, h)
             assert [float(v) for v in got] == [float(v) for v in want]
+
+
+def _reference_frame(p, phi_c, gamma_rate_c):
+    """One frame of the inner loop as docs/PLANT.md writes it (builtins, property by name)."""
+    g, k, a, h, fdm = GRAVITY, p.model.gains, p.airframe, p._frame_dt, p._fdm
+    phi, theta = fdm["attitude/phi-rad"], fdm["attitude/theta-rad"]
+    v = max(fdm["velocities/vtrue-fps"] * 0.3048, 1.0)
+    vn, ve, vd = (fdm[f"velocities/v-{c}-fps"] for c in ("north", "east", "down"))
+    rates = [fdm[f"velocities/{c}-rad_sec"] for c in "pqr"]
+    gamma = math.atan2(-vd, math.hypot(vn, ve))
+    cphi, lim = max(math.cos(phi), 0.2), p.model.integral_limit
+    e_phi = phi_c - phi
+    ail = p.trim["ail"] + k.k_phi * e_phi + k.ki_phi * p._i_phi - k.k_p * rates[0]
+    if abs(ail) < 1.0:
+        p._i_phi = min(max(p._i_phi + e_phi * h, -lim), lim)
+    rud = (p.trim["rud"] + k.k_beta * fdm["aero/beta-rad"]
+           - k.k_r * (rates[2] - g * math.sin(phi) / v))
+    p._gamma_c = min(max(p._gamma_c + gamma_rate_c * h, -a.gamma_max), a.gamma_max)
+    rate_des = ((gamma_rate_c if abs(p._gamma_c) < a.gamma_max else 0.0)
+                + k.k_gamma * (p._gamma_c - gamma))
+    phi_dot = rates[0] + math.tan(theta) * (rates[1] * math.sin(phi) + rates[2] * math.cos(phi))
+    q_des = (g / v * (math.cos(gamma) / cphi - math.cos(theta) * cphi) + rate_des / cphi
+             + (k.k_n * (math.cos(gamma) * math.sin(phi) / (cphi * cphi) * phi_dot)
+                if k.k_n else 0.0))
+    q_des = min(max(q_des, -k.q_max), k.q_max)
+    e_q = q_des - rates[1]
+    elev = p.trim["elev"] - (k.k_q * e_q + k.ki_q * p._i_q + k.k_ff * q_des)
+    if abs(elev) < 1.0:
+        p._i_q = min(max(p._i_q + e_q * h, -lim), lim)
+    e_v = a.cruise_speed - v
+    thr = (p.trim["thr"] + k.k_v * e_v + k.ki_v * p._i_v + k.k_climb * math.sin(p._gamma_c)
+           + k.k_turn * (1.0 / cphi - 1.0))
+    if 0.0 < thr < 1.0:
+        p._i_v = min(max(p._i_v + e_v * h, -100.0 * lim), 100.0 * lim)
+    for name, value, low in (("aileron", ail, -1.0), ("rudder", rud, -1.0),
+                             ("elevator", elev, -1.0), ("throttle", thr, 0.0)):
+        fdm[f"fcs/{name}-cmd-norm"] = min(max(value, low), 1.0)
+    assert fdm.run()
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_the_fast_inner_loop_is_the_documented_one_bit_for_bit(name):
+    """The plant's frames (locals, comparisons for min/max, issue 17) fly the same floats."""
+    options = {"wind": (4.0, -3.0), "turbulence_severity": 3, "turbulence_seed": 5}
+    fast, slow = plant(name, **options), plant(name, **options)
+    slow._frames = lambda n, phi_c, rate: [_reference_frame(slow, phi_c, rate)
+                                           for _ in range(n)]
+    for k in range(400):   # gentle, then saturating commands; a NaN, another dt
+        bank = (0.3 if k < 250 else 1.5) * math.sin(0.05 * k)
+        rate = (0.02 if k < 250 else 0.3) * (1.0 if k % 100 < 50 else -1.0)
+        dt = 0.013 if k % 150 == 149 else 0.02
+        rate = float("nan") if k == 77 else rate
+        assert fast.step(dt, bank, rate).tolist() == slow.step(dt, bank, rate).tolist(), k
+        assert (fast._i_phi, fast._i_q, fast._i_v, fast._gamma_c) == (
+            slow._i_phi, slow._i_q, slow._i_v, slow._gamma_c)
+    assert fast.state.tolist() == slow.state.tolist()
