@@ -290,11 +290,14 @@ def test_h_stays_within_its_bounds():
 
 def test_the_control_step_command_is_compute_s_control():
     # command() (the guidance step's) skips J and the result object, nothing else: the
-    # same u, bit for bit, fixed or adaptive h, feed-forward or not, saturated or not.
+    # same u, bit for bit, fixed or adaptive h, feed-forward or not, saturated or not,
+    # with an altitude interval of its own or not (the one-pass two-control path too).
     rng = np.random.default_rng(21)
-    for model in (PlanarModel(), Model3D()):
-        for adaptive, ff in ((False, False), (True, True), (False, True)):
-            kw = {"h": 0.6, "adaptive": AdaptiveStep(enabled=adaptive), "feedforward": ff}
+    for model in (PlanarModel(), Model3D(), Model3D(ModelParams(wind=(4.0, -3.0)))):
+        for adaptive, ff, alt in ((False, False, 0.0), (True, True, 0.0), (False, True, 0.0),
+                                  (False, True, 0.4)):
+            kw = {"h": 0.6, "adaptive": AdaptiveStep(enabled=adaptive), "feedforward": ff,
+                  "altitude_h": alt}
             a = LiePredictiveController(model, paper_weights(model.name), **kw)
             b = LiePredictiveController(model, paper_weights(model.name), **kw)
             for k in range(30):

@@ -50,9 +50,9 @@ def climb_band(fraction: float, altitude_h: float, params: ModelParams) -> float
 
 def clip_climb(ref: RefSample, z: float, band: float) -> RefSample:
     """``ref`` with its altitude at most ``band`` m from the aircraft's ``z`` (in place)."""
-    dz = float(ref.derivs[0, 2]) - z
+    dz = ref.q_values()[2] - z
     if abs(dz) > band:
-        ref.derivs[0, 2] = z + math.copysign(band, dz)
+        ref.set_value(0, 2, z + math.copysign(band, dz))
     return ref
 
 

@@ -403,8 +403,64 @@ class LiePredictiveController:
         """The saturated control of :meth:`compute` alone (model units), for the control step.
 
         ``x`` as plain floats; no :class:`ControlResult`, no cost J (a third of the work).
+        Two controls and a fixed h (the 3D law's every step): :meth:`_command_two`.
         """
+        if self._m == 2 and not self.adaptive.enabled:
+            return self._command_two(x, ref.rows(), dt)
         return self._solve(t, x, ref, dt, False)[0]
+
+    def _command_two(self, x: list[float], derivs: list[list[float]],
+                     dt: float) -> list[float]:
+        """:meth:`command` for two controls at a fixed h, in one pass over the rows.
+
+        The same floating-point operations in the same order as :meth:`_solve`
+        (``_error``, ``_prepare``, ``_free_response``, ``_evaluate_two``, ``_saturate``;
+        ``test_the_control_step_command_is_compute_s_control``), without the lists
+        built between them: per row the error, the free response, its weight and its
+        terms of the normal equations.
+        """
+        index = self._ref_index
+        qd = derivs if index is None else [[row[i] for i in index] for row in derivs]
+        q0 = qd[0]
+        drift = self.model.lie_drift(x)
+        w = self.model.w_rows(x)
+        rows_h, lam = self._powers(self.h)
+        orders = range(1, len(self._inv_fact))
+        eps = self.weights.eps
+        a00 = a01 = a10 = a11 = b0 = b1 = 0.0
+        for i, (r, angle, c, s, qp) in enumerate(zip(self._r, self._angle, self._qc, self._qs,
+                                                     self._qp, strict=True)):
+            ei = x[i] - q0[i]
+            if angle:
+                ei = (ei + math.pi) % (2.0 * math.pi) - math.pi
+            hi = rows_h[i]
+            fi = ei
+            for k in orders:
+                fi += hi[k] * ((drift[k - 1][i] - qd[k][i]) if k <= r else 0.0)
+            qb = c / (abs(ei) + eps) ** s if s else c
+            qi = qb * hi[1] ** qp if qp else qb
+            li = lam[i]
+            lq = li * qi
+            w0, w1 = w[i]
+            if w0:
+                b0 += lq * fi * w0
+                llq = li * lq * w0
+                a00 += llq * w0
+                a01 += llq * w1
+            if w1:
+                b1 += lq * fi * w1
+                llq = li * lq * w1
+                a10 += llq * w0
+                a11 += llq * w1
+        u_ff = self._feedforward(drift[0], qd)
+        rd = self._rd
+        a00 += rd[0]
+        b0 -= rd[0] * u_ff[0]
+        a11 += rd[1]
+        b1 -= rd[1] * u_ff[1]
+        det = a00 * a11 - a01 * a10
+        u = [-(a11 * b0 - a01 * b1) / det, -(a00 * b1 - a10 * b0) / det]
+        return self._saturate(x, u, dt, (None, w, None, None, drift[0]))
 
     def _solve(self, t: float, x: list[float], ref: RefSample, dt: float,
                with_cost: bool) -> tuple[list[float], list[float], list[float], float]:
@@ -421,18 +477,21 @@ class LiePredictiveController:
 
     def _saturate(self, x: list[float], u: list[float], dt: float,
                   prep: tuple) -> list[float]:
+        """u clipped to the control bounds and to the state bounds' (``prep``: W, L_f x)."""
+        if not (self._bounded and dt > 0):
+            return [min(max(uj, lj), hj) if math.isfinite(uj) else 0.0
+                    for uj, lj, hj in zip(u, self._lo, self._hi, strict=True)]
         lo, hi = list(self._lo), list(self._hi)
-        if self._bounded and dt > 0:
-            w, drift = prep[1], prep[4]
-            for i, j, bound in self._bounded:
-                gain = w[i][j] * dt
-                xi = x[i]
-                a = (-bound - xi - dt * drift[i]) / gain
-                b = (bound - xi - dt * drift[i]) / gain
-                a, b = min(a, b), max(a, b)
-                # Already outside the bound: drive back as hard as allowed.
-                lo[j] = min(max(lo[j], a), hi[j])
-                hi[j] = max(min(hi[j], b), lo[j])
+        w, drift = prep[1], prep[4]
+        for i, j, bound in self._bounded:
+            gain = w[i][j] * dt
+            xi = x[i]
+            a = (-bound - xi - dt * drift[i]) / gain
+            b = (bound - xi - dt * drift[i]) / gain
+            a, b = min(a, b), max(a, b)
+            # Already outside the bound: drive back as hard as allowed.
+            lo[j] = min(max(lo[j], a), hi[j])
+            hi[j] = max(min(hi[j], b), lo[j])
         return [min(max(uj, lj), hj) if math.isfinite(uj) else 0.0
                 for uj, lj, hj in zip(u, lo, hi, strict=True)]
 

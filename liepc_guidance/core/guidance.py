@@ -606,9 +606,9 @@ class Guidance:
         if isinstance(leg, WaypointLeg):
             point_error = math.dist(self._switcher.active[:3].tolist(), pos.tolist())
         else:
-            point_error = math.dist(ref.q[:3].tolist(), law_state.position.tolist())
+            point_error = math.dist(ref.q_values()[:3], law_state.position.tolist())
         return self._send(GuidanceOutput(
             bank=math.atan(float(u[0])), gamma_rate=float(u[1]), h=self.law.h,
-            reference=ref.q.copy(), point_error=point_error,
+            reference=np.array(ref.q_values()), point_error=point_error,
             cross_track=target.cross_track(pos), leg_index=self.leg_index,
             waypoint_index=self.waypoint_index, events=events, done=False, hold=False), dt)

@@ -63,19 +63,56 @@ def wind_track(speed: float, c: float, s: float, wind: tuple[float, float]) -> t
     return max(speed * math.cos(crab) + along, 0.1 * speed), crab
 
 
-@dataclass
 class RefSample:
     """Reference state and derivatives in full coordinates [x, y, z, psi, gamma].
 
-    ``derivs[k]`` is the k-th time derivative (k = 0, 1, 2).
+    ``derivs[k]`` is the k-th time derivative (k = 0, 1, 2). Built from an array, or from
+    plain nested lists (``rows=``, what the control step's references make): the array is
+    then made only if someone asks for it, and :meth:`rows` gives the lists.
     """
 
-    derivs: np.ndarray
+    __slots__ = ("_derivs", "_rows")
+
+    def __init__(self, derivs: np.ndarray | None = None, *,
+                 rows: list[list[float]] | None = None) -> None:
+        """From ``derivs`` (3 x 5 array) or ``rows`` (3 lists of 5 floats)."""
+        if (derivs is None) == (rows is None):
+            raise ValueError("RefSample needs derivs or rows, not both")
+        self._derivs, self._rows = derivs, rows
+
+    @property
+    def derivs(self) -> np.ndarray:
+        """The derivatives as a 3 x 5 array (may be written to: :meth:`rows` follows)."""
+        if self._derivs is None:
+            self._derivs = np.array(self._rows)
+        self._rows = None   # the caller may write into the array
+        return self._derivs
+
+    def rows(self) -> list[list[float]]:
+        """The derivatives as nested lists of floats (not to be written to)."""
+        if self._rows is None:
+            self._rows = self._derivs.tolist()
+        return self._rows
+
+    def set_value(self, k: int, i: int, value: float) -> None:
+        """Entry ``i`` of the ``k``-th derivative := ``value``."""
+        if self._derivs is not None:
+            self._derivs[k, i] = value
+        if self._rows is not None:
+            self._rows[k][i] = value
 
     @property
     def q(self) -> np.ndarray:
         """Reference state [x, y, z, psi, gamma] (m, m, m, rad, rad)."""
         return self.derivs[0]
+
+    def q_values(self) -> list[float]:
+        """:attr:`q` as plain floats (not to be written to)."""
+        return self.rows()[0]
+
+    def __repr__(self) -> str:
+        """As the dataclass it was."""
+        return f"RefSample(derivs={self.derivs!r})"
 
 
 @dataclass(frozen=True)
@@ -489,12 +526,11 @@ class LoiterReference:
         c, s = math.cos(p.psi), math.sin(p.psi)
         v, crab = (wind_track(self.speed, c, s, self.wind) if self.phase == "path"
                    else (self.speed, 0.0))
-        derivs = np.array([
+        return RefSample(rows=[
             [p.x - self.offset * s, p.y + self.offset * c, self.altitude, p.psi + crab, 0.0],
             [v * c, v * s, 0.0, v * p.kappa, 0.0],
             [-v * v * p.kappa * s, v * v * p.kappa * c, 0.0, 0.0, 0.0],
         ])
-        return RefSample(derivs)
 
     def track(self) -> Track:
         """The pattern (a circle or a general path); the Dubins join is not part of it."""

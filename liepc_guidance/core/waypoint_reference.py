@@ -170,8 +170,7 @@ class WaypointReference:
         psi = math.atan2(py - position[1], px - position[0])
         if self.horizon > 0.0 and (self.wind[0] or self.wind[1]):
             px, py, psi = self._air_aimed(position, px, py, psi)
-        zero = [0.0] * 5
-        return RefSample(np.array([[px, py, wz, psi, gamma], zero, zero]))
+        return RefSample(rows=[[px, py, wz, psi, gamma], [0.0] * 5, [0.0] * 5])
 
     def _air_aimed(self, position: list[float], px: float, py: float,
                    bearing: float) -> tuple[float, float, float]:
