@@ -93,17 +93,23 @@ def lead_state(full: np.ndarray, params: ModelParams, bank: float, tau: float) -
     tangent would put it ``(V tau)^2 / 2R`` outside: 3 m for a c172x on R = 400 m,
     30 m for an f16 on R = 1500 m, a standing error).
     """
-    x, y, z, psi, gamma = (float(v) for v in full[:5])
+    return np.array(lead_values(as_floats(full, 5), params, bank, tau))
+
+
+def lead_values(full: list[float], params: ModelParams, bank: float,
+                tau: float) -> list[float]:
+    """:func:`lead_state` of plain floats, as plain floats."""
+    x, y, z, psi, gamma = full[:5]
     v = params.speed
     turn = tau * params.gravity / v * math.tan(bank)  # heading change over tau, rad
     # Mean direction of the arc and its chord factor sin(d/2)/(d/2) (1 for a straight).
     chord = 1.0 if abs(turn) < 1e-9 else math.sin(turn / 2.0) / (turn / 2.0)
     mean = psi + turn / 2.0
-    return np.array([x + tau * (v * chord * math.cos(mean) + params.wind[0]),
-                     y + tau * (v * chord * math.sin(mean) + params.wind[1]),
-                     z + tau * v * gamma,
-                     psi + turn,
-                     gamma])
+    return [x + tau * (v * chord * math.cos(mean) + params.wind[0]),
+            y + tau * (v * chord * math.sin(mean) + params.wind[1]),
+            z + tau * v * gamma,
+            psi + turn,
+            gamma]
 
 
 ROLL_LAG_CANDIDATES = tuple(round(0.25 * 1.15 ** k, 3) for k in range(20))
@@ -209,15 +215,21 @@ class StateFilter:
         ``mean_bank`` is the estimated mean bank and ``gamma_rate`` the commanded
         flight-path-angle rate since the previous update.
         """
-        # Plain floats: a handful of scalars costs less than tiny numpy arrays.
-        meas = as_floats(full, 5)
         vel = None if ground_velocity is None else as_floats(ground_velocity, 3)
+        return np.array(self.update_values(t, as_floats(full, 5), vel, params, mean_bank,
+                                           gamma_rate))
+
+    def update_values(self, t: float, meas: list[float], vel: list[float] | None,
+                      params: ModelParams, mean_bank: float,
+                      gamma_rate: float) -> list[float]:
+        """:meth:`update` of plain floats (5 and 3 or None), as a new list of floats."""
+        # Plain floats: a handful of scalars costs less than tiny numpy arrays.
         dt = None if self._t is None else t - self._t
         x = self._x
         if (x is None or dt is None or not 0.0 <= dt <= self.reset_gap
                 or math.dist(meas[:3], x[:3]) > self.reset_distance):
-            self._x, self._v, self._t = list(meas), vel, t
-            return np.array(meas)
+            self._x, self._v, self._t = list(meas[:5]), vel, t
+            return list(meas[:5])
         if vel is not None and self._v is not None:
             for i in range(3):  # trapezoid: exact for constant acceleration
                 x[i] += dt * 0.5 * (vel[i] + self._v[i])
@@ -235,4 +247,4 @@ class StateFilter:
             # psi stays continuous (unwrapped), like the measurement
             x[i] += (k_gamma if i == 4 else k) * innovation
         self._v, self._t = vel, t
-        return np.array(x)
+        return list(x)

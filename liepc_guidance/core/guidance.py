@@ -31,6 +31,7 @@ from liepc_guidance.core.estimation import (
     RollLagEstimator,
     StateFilter,
     lead_state,
+    lead_values,
 )
 from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.laws import LiePCLaw, make_law
@@ -59,7 +60,6 @@ from liepc_guidance.core.types import (
     GuidanceConfig,
     GuidanceOutput,
     Target,
-    as_floats,
 )
 from liepc_guidance.core.waypoint_reference import WaypointReference
 
@@ -429,7 +429,7 @@ class Guidance:
     def _advance(self, t: float, state: AircraftState, events: list[Event]) -> None:
         leg = self.mission.legs[self.leg_index]
         if isinstance(leg, WaypointLeg):
-            kind = self._switcher.update(state.position, float(state.full[3]))
+            kind = self._switcher.update(state.position, state.values()[3])
             if kind is not None:
                 events.append(Event(kind, self.leg_index, self._switcher.index - 1,
                                     self._switcher.closest_left))
@@ -453,12 +453,12 @@ class Guidance:
     def _update_wind(self, t: float, state: AircraftState) -> None:
         if not self.config.wind_estimation or state.ground_velocity is None:
             return
-        psi = float(state.full[3])
+        psi = state.values()[3]
         # The model's own air velocity (small-angle: no cos gamma), so the estimate also
         # absorbs the model's horizontal-speed error when the real kinematics are exact.
         # Plain floats (the same arithmetic as on 2-element arrays, a fifth of the time).
         speed = self.params.speed
-        vx, vy = as_floats(state.ground_velocity, 2)
+        vx, vy = state.velocity_values()[:2]
         mx, my = vx - speed * math.cos(psi), vy - speed * math.sin(psi)
         dt = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
         k = 1.0 if self._last_t is None else 1.0 - math.exp(-dt / self.config.wind_filter_time)
@@ -475,7 +475,7 @@ class Guidance:
         """Horizontal ground speed, m/s (the airspeed when no ground velocity is given)."""
         if state.ground_velocity is None:
             return self.params.speed
-        return float(math.hypot(state.ground_velocity[0], state.ground_velocity[1]))
+        return math.hypot(*state.velocity_values()[:2])
 
     def _update_switcher(self, state: AircraftState) -> None:
         """Turn radius over the ground (wind), lag lead distance and the law's switch rule."""
@@ -523,9 +523,8 @@ class Guidance:
         mean_bank = self._bank.advance(elapsed)
         if self._filter is None:
             return state
-        full = self._filter.update(t, state.full, state.ground_velocity, self.params,
-                                   mean_bank, self._gamma_rate)
-        return AircraftState(full, state.ground_velocity)
+        return state.with_values(self._filter.update_values(
+            t, state.values(), state.velocity_values(), self.params, mean_bank, self._gamma_rate))
 
     def _send(self, out: GuidanceOutput, dt: float) -> GuidanceOutput:
         """Send the bank as the airframe can roll it (core.bank_command); remember it."""
@@ -539,8 +538,8 @@ class Guidance:
         """Time and state the law is evaluated at: led by the roll lag when enabled."""
         if self._lead <= 0.0:
             return t, state
-        full = lead_state(state.full, self.params, self._bank.bank, self._lead)
-        return t + self._lead, AircraftState(full, state.ground_velocity)
+        led = lead_values(state.values(), self.params, self._bank.bank, self._lead)
+        return t + self._lead, state.with_values(led)
 
     def _condition(self, ref: RefSample, state: AircraftState) -> RefSample:
         """Clip the altitude error the law sees (FlyableParams.climb_fraction)."""
@@ -548,7 +547,7 @@ class Guidance:
         if fraction <= 0.0 or self.config.model != "3d":
             return ref
         band = climb_band(fraction, self.law.altitude_h, self.params)
-        return clip_climb(ref, float(state.full[2]), band)
+        return clip_climb(ref, state.values()[2], band)
 
     def _teardrop(self, target: WaypointReference, law_state: AircraftState) -> None:
         """The teardrop rule's circle and heading, and the climb arrival's turn radius."""
@@ -561,7 +560,7 @@ class Guidance:
         last = self._switcher.index == len(self._switcher.waypoints) - 1
         margin = TEARDROP_MARGIN if not self._fly.turn_planning or last else 1.0
         target.turn_radius = margin * self._switcher.turn_radius
-        target.heading = float(law_state.full[3])
+        target.heading = law_state.values()[3]
         if target.arrival is not None:
             target.arrival.turn_radius = self.params.min_turn_radius
             target.arrival.wind = self.params.wind
@@ -594,7 +593,7 @@ class Guidance:
         t_law, law_state = self._law_view(t, state)
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
             leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping)
-            leg_ref.heading, leg_ref.horizon = float(law_state.full[3]), self.law.h  # wind
+            leg_ref.heading, leg_ref.horizon = law_state.values()[3], self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
             self._teardrop(target, law_state)
         ref = self._condition(target.sample(t_law, law_state.position), law_state)
@@ -604,9 +603,9 @@ class Guidance:
         # law's (led) state, so its error is that state's (else a lagging airframe's loiter
         # shows a standing V*tau "error", 50 m on the c172x, and is never "captured").
         if isinstance(leg, WaypointLeg):
-            point_error = math.dist(self._switcher.active[:3].tolist(), pos.tolist())
+            point_error = math.dist(self._switcher.active[:3].tolist(), state.values()[:3])
         else:
-            point_error = math.dist(ref.q_values()[:3], law_state.position.tolist())
+            point_error = math.dist(ref.q_values()[:3], law_state.values()[:3])
         return self._send(GuidanceOutput(
             bank=math.atan(float(u[0])), gamma_rate=float(u[1]), h=self.law.h,
             reference=np.array(ref.q_values()), point_error=point_error,

@@ -74,7 +74,7 @@ class LiePCLaw:
                 dt: float, adaptive: bool) -> list[float]:
         """u = [tan phi, gamma rate] from the predictive law."""
         self.controller.adaptive.enabled = adaptive
-        full = state.full.tolist()
+        full = state.values()
         x = full if self._index is None else [full[i] for i in self._index]
         u = self.controller.command(t, x, ref, dt)
         if self.model.m == 2:

@@ -106,7 +106,7 @@ def follow_loiter(ref: LoiterReference, trim: LoiterTrim | None, state: Aircraft
     ``bank``: the estimated bank, rad; ``lead``: the law's lag lead, s;
     ``ground_turn_radius``: R_min in the estimated wind, m (as :func:`start_loiter`).
     """
-    x, y = float(state.position[0]), float(state.position[1])
+    x, y = state.values()[:2]
     if ref.join is not None:
         if ref.replan_due((x, y), dt, JOIN_REPLAN_LAGS * lead, JOIN_REPLAN_OFF_M):
             kappa = params.gravity * math.tan(bank) / (params.speed * params.speed)

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liepc_guidance.core.references import wrap_angle
-from liepc_guidance.core.types import AircraftState, as_floats
+from liepc_guidance.core.types import AircraftState
 
 GRAVITY = 9.80665
 
@@ -249,7 +249,7 @@ class OdometryGate:
         """
         p = self.params
         dt = (b.stamp_ns - a.stamp_ns) * 1e-9
-        pa, pb = a.state.full.tolist(), b.state.full.tolist()
+        pa, pb = a.state.values(), b.state.values()
         dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
         jump = math.sqrt(dx * dx + dy * dy + dz * dz)
         reach = self._reach_speed * dt + p.position_margin
@@ -267,14 +267,14 @@ class OdometryGate:
                                f"{math.degrees(dgamma):.1f} deg in {dt:.3f} s")
         if a.state.ground_velocity is None or b.state.ground_velocity is None:
             return None
-        return self._velocity_check(a.state.ground_velocity, b.state.ground_velocity,
+        return self._velocity_check(a.state.velocity_values(), b.state.velocity_values(),
                                     (dx, dy, dz), dt)
 
     def _velocity_check(self, va, vb, moved: tuple[float, float, float],
                         dt: float) -> Verdict | None:
         p = self.params
-        ax, ay, az = as_floats(va, 3)
-        bx, by, bz = as_floats(vb, 3)
+        ax, ay, az = va
+        bx, by, bz = vb
         top = self._reach_speed
         speed = math.sqrt(bx * bx + by * by + bz * bz)
         if speed > top:

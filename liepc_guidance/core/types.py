@@ -32,6 +32,45 @@ class AircraftState:
 
     full: np.ndarray
     ground_velocity: np.ndarray | None = None
+    # The same as plain floats, made once (the control step reads them a dozen times):
+    # (array they were taken from, floats); the arrays are never written to in place.
+    _floats: tuple | None = field(default=None, init=False, repr=False, compare=False)
+    _velocity_floats: tuple | None = field(default=None, init=False, repr=False,
+                                           compare=False)
+
+    @classmethod
+    def of_floats(cls, values: list[float],
+                  velocity: list[float] | None = None) -> AircraftState:
+        """The state of ``values`` = [x, y, z, psi, gamma] and ``velocity`` (plain floats)."""
+        state = cls(np.array(values), None if velocity is None else np.array(velocity))
+        state._floats = (state.full, values)
+        if velocity is not None:
+            state._velocity_floats = (state.ground_velocity, velocity)
+        return state
+
+    def with_values(self, values: list[float]) -> AircraftState:
+        """This state's velocity with the pose ``values`` (plain floats, now its own)."""
+        state = AircraftState(np.array(values), self.ground_velocity)
+        state._floats = (state.full, values)
+        state._velocity_floats = self._velocity_floats
+        return state
+
+    def values(self) -> list[float]:
+        """``full`` as plain floats (not to be written to)."""
+        cached = self._floats
+        if cached is None or cached[0] is not self.full:
+            cached = self._floats = (self.full, as_floats(self.full, len(self.full)))
+        return cached[1]
+
+    def velocity_values(self) -> list[float] | None:
+        """``ground_velocity`` as plain floats (not to be written to), or None."""
+        if self.ground_velocity is None:
+            return None
+        cached = self._velocity_floats
+        if cached is None or cached[0] is not self.ground_velocity:
+            cached = self._velocity_floats = (self.ground_velocity,
+                                              as_floats(self.ground_velocity, 3))
+        return cached[1]
 
     @property
     def position(self) -> np.ndarray:

@@ -175,8 +175,7 @@ def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "
     velocity = [r0 * vx + r1 * vy + r2 * vz for r0, r1, r2 in rotation_rows(roll, pitch, yaw)]
     angles = velocity_angles(*velocity) if angles_from_velocity else None
     psi, gamma = (yaw, -pitch) if angles is None else angles
-    return AircraftState(full=np.array([px, py, pz, psi, gamma]),
-                         ground_velocity=np.array(velocity))
+    return AircraftState.of_floats([px, py, pz, psi, gamma], velocity)
 
 
 # -- missions ----------------------------------------------------------------------------------
