@@ -31,6 +31,8 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -115,9 +117,11 @@ class RefSample:
         return f"RefSample(derivs={self.derivs!r})"
 
 
-@dataclass(frozen=True)
-class Pose:
-    """Planar pose on a path: position (m), heading (rad), signed curvature (1/m)."""
+class Pose(NamedTuple):
+    """Planar pose on a path: position (m), heading (rad), signed curvature (1/m).
+
+    A named tuple: the reference makes several per step (half a frozen dataclass's cost).
+    """
 
     x: float
     y: float
@@ -135,27 +139,37 @@ class Segment:
     length: float
     kappa: float
 
+    @cached_property
+    def _trig(self) -> tuple[float, float]:
+        """(cos psi0, sin psi0), once: poses and projections ask every step."""
+        return math.cos(self.psi0), math.sin(self.psi0)
+
+    @cached_property
+    def _circle(self) -> tuple[float, float, float, float]:
+        """An arc's signed radius, centre and start angle about it (once)."""
+        r = 1.0 / self.kappa
+        cx, cy = self.x0 - r * math.sin(self.psi0), self.y0 + r * math.cos(self.psi0)
+        return r, cx, cy, math.atan2(self.y0 - cy, self.x0 - cx)
+
     def pose(self, s: float) -> Pose:
         """Pose at arc length ``s`` in [0, length] from the segment start."""
         k = self.kappa
+        c, sn = self._trig
         if k == 0.0:
-            c, sn = math.cos(self.psi0), math.sin(self.psi0)
             return Pose(self.x0 + s * c, self.y0 + s * sn, self.psi0, 0.0)
         psi = self.psi0 + k * s
-        x = self.x0 + (math.sin(psi) - math.sin(self.psi0)) / k
-        y = self.y0 - (math.cos(psi) - math.cos(self.psi0)) / k
+        x = self.x0 + (math.sin(psi) - sn) / k
+        y = self.y0 - (math.cos(psi) - c) / k
         return Pose(x, y, psi, k)
 
     def nearest(self, px: float, py: float) -> tuple[float, float]:
         """(arc length from the start, distance) of the segment point nearest to (px, py)."""
         if self.kappa == 0.0:
-            c, sn = math.cos(self.psi0), math.sin(self.psi0)
+            c, sn = self._trig
             s = min(max((px - self.x0) * c + (py - self.y0) * sn, 0.0), self.length)
             return s, math.hypot(px - self.x0 - s * c, py - self.y0 - s * sn)
-        r = 1.0 / self.kappa
-        cx, cy = self.x0 - r * math.sin(self.psi0), self.y0 + r * math.cos(self.psi0)
         # Angle swept from the start point to the projection, in the direction of travel.
-        a0 = math.atan2(self.y0 - cy, self.x0 - cx)
+        r, cx, cy, a0 = self._circle
         a = math.atan2(py - cy, px - cx)
         sweep = ((a - a0) if self.kappa > 0 else (a0 - a)) % TWO_PI
         s = sweep * abs(r)
