@@ -458,3 +458,46 @@ def test_weights_q_diag_formula():
                 q_error_power=(0.0, 0.0, 1.0), eps=1e-3)
     np.testing.assert_allclose(w.q_diag(0.5, np.array([9.0, 9.0, -2.0])),
                                [1.0, 1.0, 3.0 * 0.25 / 2.001])
+
+
+def _saturate_with_min_max(ctrl, x, u, dt, w, drift):
+    """The saturation as min()/max() calls (its form before the comparisons)."""
+    lo, hi = list(ctrl._lo), list(ctrl._hi)
+    if ctrl._bounded and dt > 0:
+        for i, j, bound in ctrl._bounded:
+            gain = w[i][j] * dt
+            a = (-bound - x[i] - dt * drift[i]) / gain
+            b = (bound - x[i] - dt * drift[i]) / gain
+            a, b = min(a, b), max(a, b)
+            lo[j] = min(max(lo[j], a), hi[j])
+            hi[j] = max(min(hi[j], b), lo[j])
+    return [min(max(uj, lj), hj) if math.isfinite(uj) else 0.0
+            for uj, lj, hj in zip(u, lo, hi, strict=True)]
+
+
+def test_the_saturation_is_min_and_max_exactly():
+    # Comparisons instead of min()/max() calls: the same float, signed zeros, infinities
+    # and NaN included (repr tells -0.0 from 0.0), or the same exception.
+    rng = np.random.default_rng(5)
+    ctrl = LiePredictiveController(Model3D(), paper_weights("3d"))
+    gmax = Model3D().params.gamma_max
+    special = [0.0, -0.0, math.inf, -math.inf, math.nan, 1e300, -1e300, gmax, -gmax, 5.67]
+
+    def pick(lo, hi):
+        return float(rng.choice(special)) if rng.random() < 0.3 else float(rng.uniform(lo, hi))
+
+    def outcome(fn):
+        try:
+            return repr(fn())
+        except ArithmeticError as exc:
+            return type(exc).__name__
+
+    for _ in range(20000):
+        x = [0.0, 0.0, 0.0, 0.0, pick(-0.2, 0.2)]
+        u = [pick(-10.0, 10.0), pick(-1.0, 1.0)]
+        w = [[0.0, 0.0], [0.0, 0.0], [0.0, 150.0], [0.06, 0.0],
+             [0.0, float(rng.choice([1.0, -1.0, 0.0, 1e-300]))]]
+        drift = [0.0, 0.0, 0.0, 0.0, pick(-1.0, 1.0)]
+        dt = float(rng.choice([0.02, 0.0, -0.02, 1e-9]))
+        assert outcome(lambda: ctrl._saturate(x, u, dt, (None, w, None, None, drift))) == \
+            outcome(lambda: _saturate_with_min_max(ctrl, x, u, dt, w, drift))

@@ -162,6 +162,8 @@ class LiePredictiveController:
         self._qp = [float(p) for p in self.weights.q_h_power]
         self._qs = [float(v) for v in self.weights.q_error_power]
         self._rd = [float(v) for v in self.weights.r_diag]
+        # Per row: relative degree, angle, Q coefficient and powers (_command_two's loop).
+        self._rows = list(zip(self._r, self._angle, self._qc, self._qs, self._qp, strict=True))
         lo, hi = model.control_bounds()
         self._lo, self._hi = lo.tolist(), hi.tolist()
         self._bounded = self._bound_channels()
@@ -421,22 +423,26 @@ class LiePredictiveController:
         """
         index = self._ref_index
         qd = derivs if index is None else [[row[i] for i in index] for row in derivs]
-        q0 = qd[0]
         drift = self.model.lie_drift(x)
         w = self.model.w_rows(x)
         rows_h, lam = self._powers(self.h)
-        orders = range(1, len(self._inv_fact))
+        second = len(self._inv_fact) == 3   # relative degrees up to 2 (both models)
+        if second:
+            (q0, q1, q2), (f1, f2) = qd, drift
         eps = self.weights.eps
         a00 = a01 = a10 = a11 = b0 = b1 = 0.0
-        for i, (r, angle, c, s, qp) in enumerate(zip(self._r, self._angle, self._qc, self._qs,
-                                                     self._qp, strict=True)):
-            ei = x[i] - q0[i]
+        for i, (r, angle, c, s, qp) in enumerate(self._rows):
+            ei = x[i] - q0[i] if second else x[i] - qd[0][i]
             if angle:
                 ei = (ei + math.pi) % (2.0 * math.pi) - math.pi
             hi = rows_h[i]
-            fi = ei
-            for k in orders:
-                fi += hi[k] * ((drift[k - 1][i] - qd[k][i]) if k <= r else 0.0)
+            if second:   # fi = e + h d1 + h^2/2 d2, summed in _free_response's order
+                fi = (ei + hi[1] * ((f1[i] - q1[i]) if r >= 1 else 0.0)
+                      + hi[2] * ((f2[i] - q2[i]) if r >= 2 else 0.0))
+            else:
+                fi = ei
+                for k in range(1, len(self._inv_fact)):
+                    fi += hi[k] * ((drift[k - 1][i] - qd[k][i]) if k <= r else 0.0)
             qb = c / (abs(ei) + eps) ** s if s else c
             qi = qb * hi[1] ** qp if qp else qb
             li = lam[i]
@@ -477,23 +483,35 @@ class LiePredictiveController:
 
     def _saturate(self, x: list[float], u: list[float], dt: float,
                   prep: tuple) -> list[float]:
-        """u clipped to the control bounds and to the state bounds' (``prep``: W, L_f x)."""
-        if not (self._bounded and dt > 0):
-            return [min(max(uj, lj), hj) if math.isfinite(uj) else 0.0
-                    for uj, lj, hj in zip(u, self._lo, self._hi, strict=True)]
-        lo, hi = list(self._lo), list(self._hi)
-        w, drift = prep[1], prep[4]
-        for i, j, bound in self._bounded:
-            gain = w[i][j] * dt
-            xi = x[i]
-            a = (-bound - xi - dt * drift[i]) / gain
-            b = (bound - xi - dt * drift[i]) / gain
-            a, b = min(a, b), max(a, b)
-            # Already outside the bound: drive back as hard as allowed.
-            lo[j] = min(max(lo[j], a), hi[j])
-            hi[j] = max(min(hi[j], b), lo[j])
-        return [min(max(uj, lj), hj) if math.isfinite(uj) else 0.0
-                for uj, lj, hj in zip(u, lo, hi, strict=True)]
+        """u clipped to the control bounds and to the state bounds' (``prep``: W, L_f x).
+
+        Written with comparisons, not min()/max() calls: ``b if b < a else a`` is
+        ``min(a, b)`` and ``b if b > a else a`` is ``max(a, b)`` exactly (NaN and signed
+        zeros included: both keep the first argument unless the second compares).
+        """
+        lo, hi = self._lo[:], self._hi[:]
+        if self._bounded and dt > 0:
+            w, drift = prep[1], prep[4]
+            for i, j, bound in self._bounded:
+                gain = w[i][j] * dt
+                xi = x[i]
+                a = (-bound - xi - dt * drift[i]) / gain
+                b = (bound - xi - dt * drift[i]) / gain
+                a, b = (b if b < a else a), (b if b > a else a)
+                # Already outside the bound: drive back as hard as allowed.
+                lj, hj = lo[j], hi[j]
+                lj = a if a > lj else lj
+                lo[j] = lj = hj if hj < lj else lj
+                hj = b if b < hj else hj
+                hi[j] = lj if lj > hj else hj
+        out = []
+        for uj, lj, hj in zip(u, lo, hi, strict=True):
+            if math.isfinite(uj):
+                uj = lj if lj > uj else uj
+                out.append(hj if hj < uj else uj)
+            else:
+                out.append(0.0)
+        return out
 
 
 def _solve_small(a: list[list[float]], b: list[float]) -> list[float]:
