@@ -67,7 +67,7 @@ def fence_violation(settings: SupervisorSettings, state: AircraftState) -> str:
     fence = settings.fence
     if fence is None:
         return ""
-    x, y, z = (float(v) for v in state.full[:3])
+    x, y, z = state.values()[:3]
     return (fence.horizontal_violation(x, y) if settings.config.model == "planar"
             else fence.violation(x, y, z))
 

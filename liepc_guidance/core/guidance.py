@@ -583,7 +583,7 @@ class Guidance:
         if isinstance(leg, WaypointLeg):
             self._plan_approach(leg, state)
         target = self._target
-        pos = state.position
+        pos = state.values()[:3]   # the targets take any (x, y, z) sequence: plain floats
         target.set_wind(self._ref_wind or self.params.wind)
         if isinstance(target, LoiterReference):
             follow_loiter(target, self._trim, state, dt, self._fly, self.params,
@@ -596,14 +596,14 @@ class Guidance:
             leg_ref.heading, leg_ref.horizon = law_state.values()[3], self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
             self._teardrop(target, law_state)
-        ref = self._condition(target.sample(t_law, law_state.position), law_state)
+        ref = self._condition(target.sample(t_law, law_state.values()[:3]), law_state)
         adaptive = self.config.adaptive.enabled if leg.adaptive is None else leg.adaptive
         u = self.law.control(t_law, law_state, target, ref, dt, adaptive)
         # A waypoint's distance is the aircraft's; a reference point was sampled for the
         # law's (led) state, so its error is that state's (else a lagging airframe's loiter
         # shows a standing V*tau "error", 50 m on the c172x, and is never "captured").
         if isinstance(leg, WaypointLeg):
-            point_error = math.dist(self._switcher.active[:3].tolist(), state.values()[:3])
+            point_error = math.dist(self._switcher.active[:3].tolist(), pos)
         else:
             point_error = math.dist(ref.q_values()[:3], law_state.values()[:3])
         return self._send(GuidanceOutput(

@@ -47,6 +47,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -137,9 +138,8 @@ class GateParams:
             raise ValueError("odometry gate: confirmations must be >= 1")
 
 
-@dataclass(frozen=True)
-class Sample:
-    """One odometry sample as the gate sees it."""
+class Sample(NamedTuple):
+    """One odometry sample as the gate sees it (a named tuple: one per odometry message)."""
 
     stamp_ns: int
     state: AircraftState

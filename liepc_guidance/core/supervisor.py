@@ -139,8 +139,9 @@ class MissionSupervisor:
 
     def _take(self) -> Outputs:
         out, self._out = self._out, Outputs()   # statuses stamped with their (last) update:
-        out.statuses = [replace(s, stamp_ns=self._last_ns or 0) for s in out.statuses]
-        if not self.deferred_writes:
+        if out.statuses:
+            out.statuses = [replace(s, stamp_ns=self._last_ns or 0) for s in out.statuses]
+        if not self.deferred_writes and out.saves is not None:
             self.write(out.saves)
         return out
 
@@ -193,7 +194,7 @@ class MissionSupervisor:
         """
         self.counters["odom_received"] += 1
         verdict = self.gate.check(Sample(stamp_ns, state, wall, publisher), clock_ns)
-        if not verdict.accepted:
+        if verdict.rejection is not None:   # (not verdict.accepted)
             if (verdict.rejection is Rejection.DUPLICATE and not self._answered
                     and stamp_ns == self._last_ns):
                 return self._take()  # a lockstep plant offering its waiting sample again
