@@ -207,6 +207,19 @@ class StateFilter:
         self._x: list[float] | None = None
         self._v: list[float] | None = None
         self._t: float | None = None
+        self._gains_dt, self._gains_value = math.nan, (math.nan, math.nan)
+
+    def _gains(self, dt: float) -> tuple[float, float]:
+        """Correction gains of the position and heading, and of gamma, for a step ``dt``.
+
+        Kept for the last dt (the control period: the same every step).
+        """
+        if dt != self._gains_dt:
+            k = 1.0 - math.exp(-dt / self.time_constant)
+            k_gamma = (1.0 if self.gamma_factor == 0.0
+                       else 1.0 - math.exp(-dt / (self.gamma_factor * self.time_constant)))
+            self._gains_dt, self._gains_value = dt, (k, k_gamma)
+        return self._gains_value
 
     def update(self, t: float, full: np.ndarray, ground_velocity: np.ndarray | None,
                params: ModelParams, mean_bank: float, gamma_rate: float) -> np.ndarray:
@@ -231,20 +244,22 @@ class StateFilter:
             self._x, self._v, self._t = list(meas[:5]), vel, t
             return list(meas[:5])
         if vel is not None and self._v is not None:
-            for i in range(3):  # trapezoid: exact for constant acceleration
-                x[i] += dt * 0.5 * (vel[i] + self._v[i])
+            v = self._v  # trapezoid: exact for constant acceleration
+            x[0] += dt * 0.5 * (vel[0] + v[0])
+            x[1] += dt * 0.5 * (vel[1] + v[1])
+            x[2] += dt * 0.5 * (vel[2] + v[2])
         else:
             x[0] += dt * (params.speed * math.cos(x[3]) + params.wind[0])
             x[1] += dt * (params.speed * math.sin(x[3]) + params.wind[1])
             x[2] += dt * params.speed * x[4]
         x[3] += dt * params.gravity / params.speed * math.tan(mean_bank)
         x[4] += dt * gamma_rate
-        k = 1.0 - math.exp(-dt / self.time_constant)
-        k_gamma = (1.0 if self.gamma_factor == 0.0
-                   else 1.0 - math.exp(-dt / (self.gamma_factor * self.time_constant)))
-        for i in range(5):
-            innovation = wrap_angle(meas[i] - x[i]) if i == 3 else meas[i] - x[i]
-            # psi stays continuous (unwrapped), like the measurement
-            x[i] += (k_gamma if i == 4 else k) * innovation
+        k, k_gamma = self._gains(dt)
+        # psi stays continuous (unwrapped), like the measurement
+        x[0] += k * (meas[0] - x[0])
+        x[1] += k * (meas[1] - x[1])
+        x[2] += k * (meas[2] - x[2])
+        x[3] += k * wrap_angle(meas[3] - x[3])
+        x[4] += k_gamma * (meas[4] - x[4])
         self._v, self._t = vel, t
         return list(x)
