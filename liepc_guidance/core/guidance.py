@@ -429,7 +429,7 @@ class Guidance:
     def _advance(self, t: float, state: AircraftState, events: list[Event]) -> None:
         leg = self.mission.legs[self.leg_index]
         if isinstance(leg, WaypointLeg):
-            kind = self._switcher.update(state.position, state.values()[3])
+            kind = self._switcher.update(state.values()[:3], state.values()[3])
             if kind is not None:
                 events.append(Event(kind, self.leg_index, self._switcher.index - 1,
                                     self._switcher.closest_left))

@@ -165,11 +165,14 @@ class WaypointSwitcher:
         self._closest = math.inf
         self._winding = 0.0
         self._last_bearing: float | None = None
-        self._next: np.ndarray | None = None
+        self._next: list[float] | None = None
         if self.done:
             return
         nxt = self.waypoints[self.index + 1] if self.index + 1 < len(self.waypoints) else None
-        self._next = nxt
+        # The leg's points as plain floats, once per waypoint (the rules run every step;
+        # the same numbers as the arrays' entries).
+        self._a, self._b = self.previous.tolist(), self.active.tolist()
+        self._next = None if nxt is None else nxt.tolist()
         self._fly_over = self.fly_over[self.index]
         self._strict = self.strict[self.index]
         self.radius = (self.params.acceptance_radius if self._fly_over else
@@ -207,7 +210,7 @@ class WaypointSwitcher:
         if self.done:
             return None
         # Plain floats: numpy scalars make each operation of the rules several times dearer.
-        b = self.active.tolist()
+        b = self._b
         position = [float(v) for v in position[:3]]
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
         dist3 = math.dist(b, position)
@@ -243,7 +246,7 @@ class WaypointSwitcher:
             bearing = math.atan2(b[1] - position[1], b[0] - position[0])
             if abs(wrap_angle(heading - bearing)) <= self.params.approach_tolerance:
                 approach = bearing
-        self.radius = switch_distance(self.previous, b, self._next, self.turn_radius,
+        self.radius = switch_distance(self._a, b, self._next, self.turn_radius,
                                       self.params, approach, self.lead_distance)
 
     def _reach_distance(self, b: np.ndarray, position: np.ndarray, hdist: float,
@@ -256,7 +259,7 @@ class WaypointSwitcher:
         return math.inf  # not at the waypoint's altitude yet
 
     def _passed_by(self, position: list[float], hdist: float) -> bool:
-        (bx, by, bz), (ax, ay) = self.active.tolist(), self.previous.tolist()[:2]
+        (bx, by, bz), (ax, ay) = self._b, self._a[:2]
         pass_radius = self.params.pass_radius or 2.0 * self.min_turn_radius
         receding = hdist > self._prev_hdist and self._prev_hdist <= pass_radius
         level = abs(bz - position[2]) <= self.params.pass_vertical_tolerance
@@ -266,7 +269,7 @@ class WaypointSwitcher:
         return receding and level and beyond
 
     def _orbiting(self, position: list[float], dist: float) -> bool:
-        b = self.active.tolist()
+        b = self._b
         bearing = math.atan2(b[1] - position[1], b[0] - position[0])
         if self._last_bearing is not None:
             self._winding += wrap_angle(bearing - self._last_bearing)
