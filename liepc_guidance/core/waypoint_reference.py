@@ -91,6 +91,8 @@ class WaypointReference:
         """Waypoint and leg origin are 3D points (m); ``speed`` the airspeed, m/s."""
         self.waypoint = np.asarray(waypoint, dtype=float)
         self.origin = np.asarray(origin, dtype=float)
+        # Their floats, once (sampled every step; the same numbers as the entries).
+        self._wp, self._org = self.waypoint.tolist(), self.origin.tolist()
         self.gamma_max = gamma_max
         self.speed = speed
         self.wind = (0.0, 0.0)
@@ -112,7 +114,7 @@ class WaypointReference:
         10 % wider circle, turn back to it and do not start another teardrop until the
         heading is within 45 deg of the bearing to the waypoint.
         """
-        bearing = math.atan2(self.waypoint[1] - position[1], self.waypoint[0] - position[0])
+        bearing = math.atan2(self._wp[1] - position[1], self._wp[0] - position[0])
         if self._committed and abs(wrap_angle(bearing - self.heading)) < math.radians(45.0):
             self._committed = False
         if self._teardrop:
@@ -129,11 +131,12 @@ class WaypointReference:
     def _inside_turn(self, position: np.ndarray, scale: float = 1.0) -> bool:
         """True if the waypoint is inside the turn circle on its side of the aircraft."""
         c, sn = math.cos(self.heading), math.sin(self.heading)
-        dx, dy = self.waypoint[0] - position[0], self.waypoint[1] - position[1]
+        wx, wy = self._wp[:2]
+        dx, dy = wx - position[0], wy - position[1]
         side = 1.0 if c * dy - sn * dx >= 0.0 else -1.0
         r = side * self.turn_radius
         cx, cy = position[0] - r * sn, position[1] + r * c
-        return math.hypot(self.waypoint[0] - cx, self.waypoint[1] - cy) < scale * self.turn_radius
+        return math.hypot(wx - cx, wy - cy) < scale * self.turn_radius
 
     def track(self) -> LineTrack:
         """The leg line from the origin to the waypoint."""
@@ -143,7 +146,7 @@ class WaypointReference:
         """Reference at the aircraft ``position`` (the bearing depends on it)."""
         # Plain floats: numpy scalars make every operation below several times dearer.
         position = [float(v) for v in position[:3]]
-        wx, wy, wz = self.waypoint.tolist()[:3]
+        wx, wy, wz = self._wp[:3]
         dx = wx - position[0]
         dy = wy - position[1]
         dz = wz - position[2]
@@ -159,7 +162,7 @@ class WaypointReference:
                 px = position[0] + self.lookahead * dx / dh
                 py = position[1] + self.lookahead * dy / dh
             else:
-                px, py = carrot(position, self.origin, self.waypoint, self.lookahead)
+                px, py = carrot(position, self._org, self._wp, self.lookahead)
         if self.turn_radius > 0.0 and self._teardrop_phase(position):
             px = position[0] + self.lookahead * math.cos(self.heading)
             py = position[1] + self.lookahead * math.sin(self.heading)
@@ -195,5 +198,5 @@ class WaypointReference:
         """Horizontal distance from ``position`` to the leg line (infinite line), m."""
         if self.leg_length == 0.0:
             return float(np.hypot(*(np.asarray(position[:2]) - self.waypoint[:2])))
-        rx, ry = position[0] - self.origin[0], position[1] - self.origin[1]
+        rx, ry = position[0] - self._org[0], position[1] - self._org[1]
         return abs(-math.sin(self.course) * rx + math.cos(self.course) * ry)
