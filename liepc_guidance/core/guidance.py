@@ -451,7 +451,7 @@ class Guidance:
 
     # -- guidance step ------------------------------------------------------------------
     def _update_wind(self, t: float, state: AircraftState) -> None:
-        if not self.config.wind_estimation or state.ground_velocity is None:
+        if not self.config.wind_estimation or state.velocity_values() is None:
             return
         psi = state.values()[3]
         # The model's own air velocity (small-angle: no cos gamma), so the estimate also
@@ -473,7 +473,7 @@ class Guidance:
 
     def _ground_speed(self, state: AircraftState) -> float:
         """Horizontal ground speed, m/s (the airspeed when no ground velocity is given)."""
-        if state.ground_velocity is None:
+        if state.velocity_values() is None:
             return self.params.speed
         return math.hypot(*state.velocity_values()[:2])
 

@@ -265,9 +265,10 @@ class OdometryGate:
             if dgamma > p.gamma_rate_max * dt + p.angle_margin:
                 return Verdict(Rejection.CLIMB_RATE, f"gamma changed "
                                f"{math.degrees(dgamma):.1f} deg in {dt:.3f} s")
-        if a.state.ground_velocity is None or b.state.ground_velocity is None:
+        va, vb = a.state.velocity_values(), b.state.velocity_values()
+        if va is None or vb is None:
             return None
-        return self._velocity_check(a.state.velocity_values(), b.state.velocity_values(),
+        return self._velocity_check(va, vb,
                                     (dx, dy, dz), dt)
 
     def _velocity_check(self, va, vb, moved: tuple[float, float, float],

@@ -22,55 +22,77 @@ from liepc_guidance.core.references import RefSample, Track
 from liepc_guidance.core.switching import SwitchParams
 
 
-@dataclass
 class AircraftState:
     """Measured aircraft state (ENU, SI).
 
     ``full = [x, y, z, psi, gamma]``; ``ground_velocity`` (vx, vy, vz) in the map frame
-    is optional and used for wind estimation.
+    is optional and used for wind estimation. The control step reads them as plain
+    floats (:meth:`values`, :meth:`velocity_values`); a state made of floats
+    (:meth:`of_floats`, :meth:`with_values`) builds its arrays only when asked. The
+    arrays are never written to in place (assign new ones).
     """
 
-    full: np.ndarray
-    ground_velocity: np.ndarray | None = None
-    # The same as plain floats, made once (the control step reads them a dozen times):
-    # (array they were taken from, floats); the arrays are never written to in place.
-    _floats: tuple | None = field(default=None, init=False, repr=False, compare=False)
-    _velocity_floats: tuple | None = field(default=None, init=False, repr=False,
-                                           compare=False)
+    __slots__ = ("_full", "_velocity", "_values", "_velocity_values")
+
+    def __init__(self, full: np.ndarray, ground_velocity: np.ndarray | None = None) -> None:
+        """A state of ``full`` and the optional ``ground_velocity`` (arrays)."""
+        self._full, self._velocity = full, ground_velocity
+        self._values: list[float] | None = None
+        self._velocity_values: list[float] | None = None
 
     @classmethod
     def of_floats(cls, values: list[float],
                   velocity: list[float] | None = None) -> AircraftState:
         """The state of ``values`` = [x, y, z, psi, gamma] and ``velocity`` (plain floats)."""
-        state = cls(np.array(values), None if velocity is None else np.array(velocity))
-        state._floats = (state.full, values)
-        if velocity is not None:
-            state._velocity_floats = (state.ground_velocity, velocity)
+        state = cls.__new__(cls)
+        state._full = state._velocity = None
+        state._values, state._velocity_values = values, velocity
         return state
 
     def with_values(self, values: list[float]) -> AircraftState:
         """This state's velocity with the pose ``values`` (plain floats, now its own)."""
-        state = AircraftState(np.array(values), self.ground_velocity)
-        state._floats = (state.full, values)
-        state._velocity_floats = self._velocity_floats
+        state = AircraftState.__new__(AircraftState)
+        state._full, state._values = None, values
+        state._velocity, state._velocity_values = self._velocity, self._velocity_values
         return state
+
+    @property
+    def full(self) -> np.ndarray:
+        """[x, y, z, psi, gamma] (m, m, m, rad, rad)."""
+        if self._full is None:
+            self._full = np.array(self._values)
+        return self._full
+
+    @full.setter
+    def full(self, value: np.ndarray) -> None:
+        self._full, self._values = value, None
+
+    @property
+    def ground_velocity(self) -> np.ndarray | None:
+        """(vx, vy, vz) in the map frame, m/s, or None."""
+        if self._velocity is None and self._velocity_values is not None:
+            self._velocity = np.array(self._velocity_values)
+        return self._velocity
+
+    @ground_velocity.setter
+    def ground_velocity(self, value: np.ndarray | None) -> None:
+        self._velocity, self._velocity_values = value, None
 
     def values(self) -> list[float]:
         """``full`` as plain floats (not to be written to)."""
-        cached = self._floats
-        if cached is None or cached[0] is not self.full:
-            cached = self._floats = (self.full, as_floats(self.full, len(self.full)))
-        return cached[1]
+        if self._values is None:
+            self._values = as_floats(self._full, len(self._full))
+        return self._values
 
     def velocity_values(self) -> list[float] | None:
         """``ground_velocity`` as plain floats (not to be written to), or None."""
-        if self.ground_velocity is None:
-            return None
-        cached = self._velocity_floats
-        if cached is None or cached[0] is not self.ground_velocity:
-            cached = self._velocity_floats = (self.ground_velocity,
-                                              as_floats(self.ground_velocity, 3))
-        return cached[1]
+        if self._velocity_values is None and self._velocity is not None:
+            self._velocity_values = as_floats(self._velocity, 3)
+        return self._velocity_values
+
+    def __repr__(self) -> str:
+        """As the dataclass it was."""
+        return f"AircraftState(full={self.full!r}, ground_velocity={self.ground_velocity!r})"
 
     @property
     def position(self) -> np.ndarray:
