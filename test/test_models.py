@@ -252,3 +252,12 @@ def test_make_model():
     assert isinstance(make_model("3d"), Model3D)
     with pytest.raises(ValueError, match="unknown model 'helicopter'"):
         make_model("helicopter")
+
+
+def test_lie_terms_are_lie_drift_and_w_rows_exactly():
+    # The control step's one call (one cos and sin of psi) gives the same floats.
+    rng = np.random.default_rng(8)
+    for model in (PlanarModel(ModelParams(wind=(2.0, -1.0))), Model3D(ModelParams(wind=(4.0, 3.0)))):
+        for _ in range(500):
+            x = rng.uniform(-10.0, 10.0, model.n).tolist()
+            assert model.lie_terms(x) == (model.lie_drift(x), model.w_rows(x))

@@ -423,8 +423,7 @@ class LiePredictiveController:
         """
         index = self._ref_index
         qd = derivs if index is None else [[row[i] for i in index] for row in derivs]
-        drift = self.model.lie_drift(x)
-        w = self.model.w_rows(x)
+        drift, w = self.model.lie_terms(x)
         rows_h, lam = self._powers(self.h)
         second = len(self._inv_fact) == 3   # relative degrees up to 2 (both models)
         if second:

@@ -130,6 +130,10 @@ class Model:
         """W(x) as plain nested lists, row i = L_G L_f^(r_i - 1) x_i (the controller's)."""
         raise NotImplementedError
 
+    def lie_terms(self, x: list[float]) -> tuple[list[list[float]], list[list[float]]]:
+        """(:meth:`lie_drift`, :meth:`w_rows`) of ``x`` in one call (the control step's)."""
+        return self.lie_drift(x), self.w_rows(x)
+
     def Lambda(self, h: float) -> np.ndarray:  # noqa: N802 - the paper's symbol
         """Diagonal of Lambda(h) = diag(h^r_i / r_i!), as a vector."""
         r = self.relative_degree
@@ -257,6 +261,15 @@ class Model3D(Model):
         psi = x[3]
         return [[-p.gravity * math.sin(psi), 0.0], [p.gravity * math.cos(psi), 0.0],
                 [0.0, p.speed], [p.gravity / p.speed, 0.0], [0.0, 1.0]]
+
+    def lie_terms(self, x: list[float]) -> tuple[list[list[float]], list[list[float]]]:
+        """:meth:`lie_drift` and :meth:`w_rows` with one cos and one sin of psi (the same floats)."""
+        p = self.params
+        c, s = math.cos(x[3]), math.sin(x[3])
+        return ([[p.speed * c + p.wind[0], p.speed * s + p.wind[1], p.speed * x[4], 0.0, 0.0],
+                 [0.0, 0.0, 0.0, 0.0, 0.0]],
+                [[-p.gravity * s, 0.0], [p.gravity * c, 0.0], [0.0, p.speed],
+                 [p.gravity / p.speed, 0.0], [0.0, 1.0]])
 
     def control_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """|tan phi| <= tan phi_max, |u2| <= gamma_rate_max."""
