@@ -162,8 +162,9 @@ class LiePredictiveController:
         self._qp = [float(p) for p in self.weights.q_h_power]
         self._qs = [float(v) for v in self.weights.q_error_power]
         self._rd = [float(v) for v in self.weights.r_diag]
-        # Per row: relative degree, angle, Q coefficient and powers (_command_two's loop).
-        self._rows = list(zip(self._r, self._angle, self._qc, self._qs, self._qp, strict=True))
+        # Per row: index, relative degree, angle, Q coefficient and powers (_command_two).
+        self._rows = [(i, *row) for i, row in enumerate(
+            zip(self._r, self._angle, self._qc, self._qs, self._qp, strict=True))]
         lo, hi = model.control_bounds()
         self._lo, self._hi = lo.tolist(), hi.tolist()
         self._bounded = self._bound_channels()
@@ -424,13 +425,14 @@ class LiePredictiveController:
         index = self._ref_index
         qd = derivs if index is None else [[row[i] for i in index] for row in derivs]
         drift, w = self.model.lie_terms(x)
-        rows_h, lam = self._powers(self.h)
+        rows_h, lam = (self._powers_value if self.h == self._powers_h
+                       else self._powers(self.h))
+        eps = self.weights.eps
+        a00 = a01 = a10 = a11 = b0 = b1 = 0.0
         second = len(self._inv_fact) == 3   # relative degrees up to 2 (both models)
         if second:
             (q0, q1, q2), (f1, f2) = qd, drift
-        eps = self.weights.eps
-        a00 = a01 = a10 = a11 = b0 = b1 = 0.0
-        for i, (r, angle, c, s, qp) in enumerate(self._rows):
+        for i, r, angle, c, s, qp in self._rows:
             ei = x[i] - q0[i] if second else x[i] - qd[0][i]
             if angle:
                 ei = (ei + math.pi) % (2.0 * math.pi) - math.pi
@@ -442,8 +444,9 @@ class LiePredictiveController:
                 fi = ei
                 for k in range(1, len(self._inv_fact)):
                     fi += hi[k] * ((drift[k - 1][i] - qd[k][i]) if k <= r else 0.0)
-            qb = c / (abs(ei) + eps) ** s if s else c
-            qi = qb * hi[1] ** qp if qp else qb
+            qi = c / (abs(ei) + eps) ** s if s else c
+            if qp:
+                qi = qi * hi[1] ** qp
             li = lam[i]
             lq = li * qi
             w0, w1 = w[i]

@@ -40,6 +40,7 @@ class LiePCLaw:
         self._lookahead_key: tuple | None = None
         self._lookahead = 0.0
         self._adaptive_enabled = config.adaptive.enabled
+        self._two_controls = self.model.m == 2
         self.level_time = config.level_time
 
     @property
@@ -77,7 +78,7 @@ class LiePCLaw:
         full = state.values()
         x = full if self._index is None else [full[i] for i in self._index]
         u = self.controller.command(t, x, ref, dt)
-        if self.model.m == 2:
+        if self._two_controls:
             return u
         return [u[0], level_rate(full[4], self.model.params, self.level_time)]
 
