@@ -486,9 +486,9 @@ def test_the_saturation_is_min_and_max_exactly():
     def pick(lo, hi):
         return float(rng.choice(special)) if rng.random() < 0.3 else float(rng.uniform(lo, hi))
 
-    def outcome(fn):
+    def outcome(fn, *args):
         try:
-            return repr(fn())
+            return repr(fn(*args))
         except ArithmeticError as exc:
             return type(exc).__name__
 
@@ -499,5 +499,5 @@ def test_the_saturation_is_min_and_max_exactly():
              [0.0, float(rng.choice([1.0, -1.0, 0.0, 1e-300]))]]
         drift = [0.0, 0.0, 0.0, 0.0, pick(-1.0, 1.0)]
         dt = float(rng.choice([0.02, 0.0, -0.02, 1e-9]))
-        assert outcome(lambda: ctrl._saturate(x, u, dt, (None, w, None, None, drift))) == \
-            outcome(lambda: _saturate_with_min_max(ctrl, x, u, dt, w, drift))
+        assert outcome(ctrl._saturate, x, u, dt, (None, w, None, None, drift)) == \
+            outcome(_saturate_with_min_max, ctrl, x, u, dt, w, drift)
