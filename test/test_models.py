@@ -257,7 +257,8 @@ def test_make_model():
 def test_lie_terms_are_lie_drift_and_w_rows_exactly():
     # The control step's one call (one cos and sin of psi) gives the same floats.
     rng = np.random.default_rng(8)
-    for model in (PlanarModel(ModelParams(wind=(2.0, -1.0))), Model3D(ModelParams(wind=(4.0, 3.0)))):
+    for model in (PlanarModel(ModelParams(wind=(2.0, -1.0))),
+                  Model3D(ModelParams(wind=(4.0, 3.0)))):
         for _ in range(500):
             x = rng.uniform(-10.0, 10.0, model.n).tolist()
             assert model.lie_terms(x) == (model.lie_drift(x), model.w_rows(x))

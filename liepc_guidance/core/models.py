@@ -263,7 +263,7 @@ class Model3D(Model):
                 [0.0, p.speed], [p.gravity / p.speed, 0.0], [0.0, 1.0]]
 
     def lie_terms(self, x: list[float]) -> tuple[list[list[float]], list[list[float]]]:
-        """:meth:`lie_drift` and :meth:`w_rows` with one cos and one sin of psi (the same floats)."""
+        """:meth:`lie_drift` and :meth:`w_rows` from one cos and sin of psi (the same floats)."""
         p = self.params
         c, s = math.cos(x[3]), math.sin(x[3])
         return ([[p.speed * c + p.wind[0], p.speed * s + p.wind[1], p.speed * x[4], 0.0, 0.0],
