@@ -53,6 +53,13 @@ class BankEstimate:
         self.bank = 0.0
         self.command = 0.0
         self._to, self._from = (math.tan, math.atan) if tan_space else (_same, _same)
+        self._decay_key, self._decay_value = (math.nan, math.nan), math.nan
+
+    def _decay(self, dt: float) -> float:
+        """exp(-dt / tau), kept for the last dt and tau (the same every step)."""
+        if dt != self._decay_key[0] or self.tau != self._decay_key[1]:
+            self._decay_key, self._decay_value = (dt, self.tau), math.exp(-dt / self.tau)
+        return self._decay_value
 
     def advance(self, dt: float) -> float:
         """Bank after holding the last command for ``dt`` s; returns the mean bank over it."""
@@ -62,7 +69,7 @@ class BankEstimate:
             self.bank = self.command
             return self.bank
         start, command = self._to(self.bank), self._to(self.command)
-        decay = math.exp(-dt / self.tau)
+        decay = self._decay(dt)
         self.bank = self._from(command + (start - command) * decay)
         # Mean of the exponential approach over the interval (for the heading prediction).
         return self._from(command + (start - command) * self.tau * (1.0 - decay) / dt)
@@ -72,7 +79,7 @@ class BankEstimate:
         if dt <= 0.0 or self.tau == 0.0:
             return self.command
         start, command = self._to(self.bank), self._to(self.command)
-        decay = math.exp(-dt / self.tau)
+        decay = self._decay(dt)
         return self._from(command + (start - command) * self.tau * (1.0 - decay) / dt)
 
     def set_command(self, bank: float) -> None:
