@@ -216,6 +216,7 @@ class SegmentPath:
         last = self.segments[-1] if self.segments else None
         self._heading_gain = (last.pose(last.length).psi - self.segments[0].psi0
                               if last is not None else 0.0)
+        self._one = last if len(self.segments) == 1 else None   # a circle: no search
 
     def pose(self, s: float) -> Pose:
         """Pose at arc length ``s`` (wrapped for a closed path, clamped otherwise).
@@ -227,7 +228,8 @@ class SegmentPath:
             turns, s = divmod(s, self.length)
         else:
             s = min(max(s, 0.0), self.length)
-        i = min(bisect.bisect_right(self._starts, s) - 1, len(self.segments) - 1)
+        i = 0 if self._one is not None else min(bisect.bisect_right(self._starts, s) - 1,
+                                                len(self.segments) - 1)
         p = self.segments[i].pose(s - self._starts[i])
         if turns and self.closed:
             return Pose(p.x, p.y, p.psi + turns * self._heading_gain, p.kappa)
@@ -235,6 +237,9 @@ class SegmentPath:
 
     def nearest(self, px: float, py: float) -> tuple[float, float]:
         """(arc length, distance) of the path point nearest to (px, py)."""
+        if self._one is not None:   # the loop below for one segment
+            s, d = self._one.nearest(px, py)
+            return (0.0 + s, d) if d < math.inf else (0.0, math.inf)
         best_s, best_d = 0.0, math.inf
         for start, seg in zip(self._starts, self.segments, strict=False):
             s, d = seg.nearest(px, py)
