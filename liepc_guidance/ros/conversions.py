@@ -172,7 +172,9 @@ def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "
         raise OdometryError("bad_quaternion", f"quaternion norm {norm:.3g}")
     roll, pitch, yaw = euler_from_quaternion(qx / norm, qy / norm, qz / norm, qw / norm)
     # Plain floats: a 3x3 numpy product and its arrays cost more than the sums.
-    velocity = [r0 * vx + r1 * vy + r2 * vz for r0, r1, r2 in rotation_rows(roll, pitch, yaw)]
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = rotation_rows(roll, pitch, yaw)
+    velocity = [a0 * vx + a1 * vy + a2 * vz, b0 * vx + b1 * vy + b2 * vz,
+                c0 * vx + c1 * vy + c2 * vz]
     angles = velocity_angles(*velocity) if angles_from_velocity else None
     psi, gamma = (yaw, -pitch) if angles is None else angles
     return AircraftState.of_floats([px, py, pz, psi, gamma], velocity)
