@@ -606,8 +606,7 @@ class Guidance:
             point_error = math.dist(self._switcher.active[:3].tolist(), pos)
         else:
             point_error = math.dist(ref.q_values()[:3], law_state.values()[:3])
-        return self._send(GuidanceOutput(
-            bank=math.atan(float(u[0])), gamma_rate=float(u[1]), h=self.law.h,
-            reference=np.array(ref.q_values()), point_error=point_error,
-            cross_track=target.cross_track(pos), leg_index=self.leg_index,
-            waypoint_index=self.waypoint_index, events=events, done=False, hold=False), dt)
+        return self._send(GuidanceOutput(  # positional (a third of the keywords' cost): bank,
+            math.atan(float(u[0])), float(u[1]), self.law.h, np.array(ref.q_values()),
+            point_error, target.cross_track(pos), self.leg_index,  # ... cross-track, leg,
+            self.waypoint_index, events, False, False), dt)  # waypoint, events, done, hold
