@@ -211,7 +211,8 @@ class WaypointSwitcher:
             return None
         # Plain floats: numpy scalars make each operation of the rules several times dearer.
         b = self._b
-        position = [float(v) for v in position[:3]]
+        position = (position[:3] if type(position) is list
+                    else [float(v) for v in position[:3]])
         hdist = math.hypot(b[0] - position[0], b[1] - position[1])
         dist3 = math.dist(b, position)
         self._closest = min(self._closest, dist3)

@@ -145,7 +145,8 @@ class WaypointReference:
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at the aircraft ``position`` (the bearing depends on it)."""
         # Plain floats: numpy scalars make every operation below several times dearer.
-        position = [float(v) for v in position[:3]]
+        position = (position[:3] if type(position) is list
+                    else [float(v) for v in position[:3]])
         wx, wy, wz = self._wp[:3]
         dx = wx - position[0]
         dy = wy - position[1]
