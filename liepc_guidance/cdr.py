@@ -91,6 +91,22 @@ def decode_odometry(data: bytes | memoryview) -> tuple[int, str, str, tuple[floa
             + _TWIST[e].unpack_from(data, first + ODOM_TWIST_OFFSET))
 
 
+def decode_odometry_pose(data: bytes | memoryview) -> tuple[int, str, tuple[float, ...]]:
+    """(stamp ns, frame_id, 13 floats) of a serialized Odometry.
+
+    :func:`decode_odometry` without the child frame's text (the control path does not read
+    it; checked the same).
+    """
+    e = endianness(data)
+    frame_end = string_end(data, 8, e)
+    first = 4 + ((string_end(data, frame_end, e) + 7) & ~7)
+    if first + _ODOM_FLOATS_SIZE > len(data):
+        raise CdrError(f"Odometry truncated at {len(data)} bytes")
+    return (stamp_ns(data, e), _string(data, 8, frame_end),
+            _POSE[e].unpack_from(data, first)
+            + _TWIST[e].unpack_from(data, first + ODOM_TWIST_OFFSET))
+
+
 def decode_vector3_stamped(data: bytes | memoryview) -> tuple[int, str, tuple[float, ...]]:
     """(stamp ns, frame_id, (x, y, z)) of a serialized Vector3Stamped."""
     e = endianness(data)

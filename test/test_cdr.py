@@ -50,6 +50,10 @@ def test_odometry_decoder_matches_rclpy(stamp, frame, child, values, cov):
     assert ns == stamp[0] * 1_000_000_000 + stamp[1]
     assert (got_frame, got_child) == (frame, child)
     assert all(_same(a, b) for a, b in zip(got, values, strict=True))
+    # The control path's decoder: the same, without the child frame.
+    pose_ns, pose_frame, pose_values = cdr.decode_odometry_pose(raw)
+    assert (pose_ns, pose_frame) == (ns, frame)
+    assert all(_same(a, b) for a, b in zip(pose_values, values, strict=True))
 
 
 def _odometry_values(msg: Odometry) -> tuple[float, ...]:
@@ -126,6 +130,8 @@ def test_garbage_is_a_cdr_error(raw):
     with pytest.raises(cdr.CdrError):
         cdr.decode_odometry(raw)
     with pytest.raises(cdr.CdrError):
+        cdr.decode_odometry_pose(raw)
+    with pytest.raises(cdr.CdrError):
         cdr.decode_vector3_stamped(raw)
 
 
@@ -133,3 +139,5 @@ def test_truncated_odometry_is_a_cdr_error():
     raw = cdr.OdometryEncoder("map", "base_link").encode(1, (0.0,) * 7, (0.0,) * 6)
     with pytest.raises(cdr.CdrError, match="truncated"):
         cdr.decode_odometry(raw[:-1])
+    with pytest.raises(cdr.CdrError, match="truncated"):
+        cdr.decode_odometry_pose(raw[:-1])

@@ -34,7 +34,7 @@ from rclpy.clock import Clock
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from liepc_guidance import interfaces
-from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry
+from liepc_guidance.cdr import CdrError, Vector3StampedEncoder, decode_odometry_pose
 from liepc_guidance.core.supervisor import MissionSupervisor
 from liepc_guidance.core.supervisor_io import Command, Outputs
 from liepc_guidance.ros.conversions import (
@@ -149,7 +149,7 @@ class ControlPath(LeanNode):
                                           " s old (source timestamp)")
             return None
         try:
-            stamp, frame, _, values = decode_odometry(raw)
+            stamp, frame, values = decode_odometry_pose(raw)
             state = state_from_odometry(frame, values, settings.odom_frame,
                                         settings.angles_from_velocity)
         except OdometryError as exc:

@@ -1,7 +1,7 @@
 """Micro-benchmark of the guidance node's control step without DDS (issue 17).
 
 What ``ros/control_path.py`` does per odometry message, outside rclpy: decode the raw CDR
-(``cdr.decode_odometry``), the state (``ros.conversions.state_from_odometry``),
+(``cdr.decode_odometry_pose``), the state (``ros.conversions.state_from_odometry``),
 ``MissionSupervisor.on_odometry`` (gate, supervisor, ``Guidance.step``) and the command
 encode (``cdr.Vector3StampedEncoder``). The guidance node's settings are its parameter
 defaults with ``config/guidance.yaml`` over them (what ``liepc-bench --ros`` starts).
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from liepc_guidance.cdr import OdometryEncoder, Vector3StampedEncoder, decode_odometry
+from liepc_guidance.cdr import OdometryEncoder, Vector3StampedEncoder, decode_odometry_pose
 from liepc_guidance.core.supervisor import MissionSupervisor
 from liepc_guidance.core.supervisor_io import Command, SupervisorSettings
 from liepc_guidance.ros.conversions import odometry_fields, state_from_odometry
@@ -83,7 +83,7 @@ class ControlStep:
 
     def __call__(self, raw: bytes) -> tuple[bytes | None, Command | None]:
         """The command bytes and the command answering odometry bytes ``raw`` (or None)."""
-        stamp, frame, _, values = decode_odometry(raw)
+        stamp, frame, values = decode_odometry_pose(raw)
         s = self.settings
         state = state_from_odometry(frame, values, s.odom_frame, s.angles_from_velocity)
         out = self.sup.on_odometry(stamp, state, time.monotonic())
