@@ -476,8 +476,9 @@ def _saturate_with_min_max(ctrl, x, u, dt, w, drift):
 
 
 def test_the_saturation_is_min_and_max_exactly():
-    # Comparisons instead of min()/max() calls: the same float, signed zeros, infinities
-    # and NaN included (repr tells -0.0 from 0.0), or the same exception.
+    # Comparisons instead of min()/max() calls (and unrolled for two controls): the same
+    # float, signed zeros, infinities and NaN included (repr tells -0.0 from 0.0), or the
+    # same exception.
     rng = np.random.default_rng(5)
     ctrl = LiePredictiveController(Model3D(), paper_weights("3d"))
     gmax = Model3D().params.gamma_max
@@ -499,5 +500,6 @@ def test_the_saturation_is_min_and_max_exactly():
              [0.0, float(rng.choice([1.0, -1.0, 0.0, 1e-300]))]]
         drift = [0.0, 0.0, 0.0, 0.0, pick(-1.0, 1.0)]
         dt = float(rng.choice([0.02, 0.0, -0.02, 1e-9]))
-        assert outcome(ctrl._saturate, x, u, dt, (None, w, None, None, drift)) == \
-            outcome(_saturate_with_min_max, ctrl, x, u, dt, w, drift)
+        expected = outcome(_saturate_with_min_max, ctrl, x, u, dt, w, drift)
+        assert outcome(ctrl._saturate, x, u, dt, (None, w, None, None, drift)) == expected
+        assert outcome(ctrl._saturate_two, x, *u, dt, w, drift) == expected

@@ -467,8 +467,24 @@ class LiePredictiveController:
         a11 += rd[1]
         b1 -= rd[1] * u_ff[1]
         det = a00 * a11 - a01 * a10
-        u = [-(a11 * b0 - a01 * b1) / det, -(a00 * b1 - a10 * b0) / det]
-        return self._saturate(x, u, dt, (None, w, None, None, drift[0]))
+        return self._saturate_two(x, -(a11 * b0 - a01 * b1) / det,
+                                  -(a00 * b1 - a10 * b0) / det, dt, w, drift[0])
+
+    def _saturate_two(self, x: list[float], u0: float, u1: float, dt: float,
+                      w: list[list[float]], drift: list[float]) -> list[float]:
+        """:meth:`_saturate` of two controls, unrolled (the same comparisons)."""
+        (lo0, lo1), (hi0, hi1) = self._bounds(x, dt, w, drift)
+        if math.isfinite(u0):
+            u0 = lo0 if lo0 > u0 else u0
+            u0 = hi0 if hi0 < u0 else u0
+        else:
+            u0 = 0.0
+        if math.isfinite(u1):
+            u1 = lo1 if lo1 > u1 else u1
+            u1 = hi1 if hi1 < u1 else u1
+        else:
+            u1 = 0.0
+        return [u0, u1]
 
     def _solve(self, t: float, x: list[float], ref: RefSample, dt: float,
                with_cost: bool) -> tuple[list[float], list[float], list[float], float]:
@@ -491,21 +507,7 @@ class LiePredictiveController:
         ``min(a, b)`` and ``b if b > a else a`` is ``max(a, b)`` exactly (NaN and signed
         zeros included: both keep the first argument unless the second compares).
         """
-        lo, hi = self._lo[:], self._hi[:]
-        if self._bounded and dt > 0:
-            w, drift = prep[1], prep[4]
-            for i, j, bound in self._bounded:
-                gain = w[i][j] * dt
-                xi = x[i]
-                a = (-bound - xi - dt * drift[i]) / gain
-                b = (bound - xi - dt * drift[i]) / gain
-                a, b = (b if b < a else a), (b if b > a else a)
-                # Already outside the bound: drive back as hard as allowed.
-                lj, hj = lo[j], hi[j]
-                lj = a if a > lj else lj
-                lo[j] = lj = hj if hj < lj else lj
-                hj = b if b < hj else hj
-                hi[j] = lj if lj > hj else hj
+        lo, hi = self._bounds(x, dt, prep[1], prep[4])
         out = []
         for uj, lj, hj in zip(u, lo, hi, strict=True):
             if math.isfinite(uj):
@@ -514,6 +516,29 @@ class LiePredictiveController:
             else:
                 out.append(0.0)
         return out
+
+    def _bounds(self, x: list[float], dt: float, w: list[list[float]],
+                drift: list[float]) -> tuple[list[float], list[float]]:
+        """(lower, upper) control bounds with the state bounds' over ``dt``.
+
+        Not to be written to: the controller's own lists when no state bound applies.
+        """
+        if not (self._bounded and dt > 0):
+            return self._lo, self._hi
+        lo, hi = self._lo[:], self._hi[:]
+        for i, j, bound in self._bounded:
+            gain = w[i][j] * dt
+            xi = x[i]
+            a = (-bound - xi - dt * drift[i]) / gain
+            b = (bound - xi - dt * drift[i]) / gain
+            a, b = (b if b < a else a), (b if b > a else a)
+            # Already outside the bound: drive back as hard as allowed.
+            lj, hj = lo[j], hi[j]
+            lj = a if a > lj else lj
+            lo[j] = lj = hj if hj < lj else lj
+            hj = b if b < hj else hj
+            hi[j] = lj if lj > hj else hj
+        return lo, hi
 
 
 def _solve_small(a: list[list[float]], b: list[float]) -> list[float]:
