@@ -91,13 +91,32 @@ def switch_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray | None,
     """
     if c is None or not (params.variable_range or params.angle_scaled):
         return params.acceptance_radius
-    if math.hypot(c[0] - b[0], c[1] - b[1]) == 0.0 or math.hypot(b[0] - a[0], b[1] - a[1]) == 0:
+    return switch_distance_of(leg_shape(a, b, c), min_turn_radius, params, approach, lead)
+
+
+def leg_shape(a, b, c) -> tuple[float, float, float, float]:
+    """What :func:`switch_distance` needs of the legs a -> b -> c.
+
+    (|bc|, |ab|, m; course a -> b, course b -> c, rad); a switcher keeps it per waypoint.
+    """
+    return (math.hypot(c[0] - b[0], c[1] - b[1]), math.hypot(b[0] - a[0], b[1] - a[1]),
+            course(a, b), course(b, c))
+
+
+def switch_distance_of(shape: tuple[float, float, float, float], min_turn_radius: float,
+                       params: SwitchParams, approach: float | None = None,
+                       lead: float = 0.0) -> float:
+    """:func:`switch_distance` from the :func:`leg_shape` of a -> b -> c (c given), m."""
+    if not (params.variable_range or params.angle_scaled):
         return params.acceptance_radius
-    dpsi = wrap_angle(course(b, c) - (course(a, b) if approach is None else approach))
+    bc, ab, course_ab, course_bc = shape
+    if bc == 0.0 or ab == 0:
+        return params.acceptance_radius
+    dpsi = wrap_angle(course_bc - (course_ab if approach is None else approach))
     if not params.variable_range:  # angle-scaled (ArduPlane's turn_distance)
         return params.acceptance_radius * min(abs(dpsi), math.pi / 2) / (math.pi / 2)
     r_din = min_turn_radius * math.tan(min(abs(dpsi), math.radians(179.0)) / 2.0)
-    cap = params.max_switch_fraction * math.hypot(b[0] - a[0], b[1] - a[1])
+    cap = params.max_switch_fraction * ab
     # The cap guards against R_din -> infinity at a reversal; the lead is finite.
     return max(min(r_din, cap) + (lead if r_din > 0.0 else 0.0), params.acceptance_radius)
 
@@ -173,6 +192,7 @@ class WaypointSwitcher:
         # the same numbers as the arrays' entries).
         self._a, self._b = self.previous.tolist(), self.active.tolist()
         self._next = None if nxt is None else nxt.tolist()
+        self._shape = None if nxt is None else leg_shape(self._a, self._b, self._next)
         self._fly_over = self.fly_over[self.index]
         self._strict = self.strict[self.index]
         self.radius = (self.params.acceptance_radius if self._fly_over else
@@ -247,8 +267,8 @@ class WaypointSwitcher:
             bearing = math.atan2(b[1] - position[1], b[0] - position[0])
             if abs(wrap_angle(heading - bearing)) <= self.params.approach_tolerance:
                 approach = bearing
-        self.radius = switch_distance(self._a, b, self._next, self.turn_radius,
-                                      self.params, approach, self.lead_distance)
+        self.radius = switch_distance_of(self._shape, self.turn_radius, self.params, approach,
+                                         self.lead_distance)
 
     def _reach_distance(self, b: np.ndarray, position: np.ndarray, hdist: float,
                         dist3: float) -> float:
