@@ -162,6 +162,9 @@ class LiePredictiveController:
         self._qp = [float(p) for p in self.weights.q_h_power]
         self._qs = [float(v) for v in self.weights.q_error_power]
         self._rd = [float(v) for v in self.weights.r_diag]
+        # Per row: index, relative degree, angle, Q coefficient and powers (_command_two).
+        self._rows = [(i, *row) for i, row in enumerate(
+            zip(self._r, self._angle, self._qc, self._qs, self._qp, strict=True))]
         lo, hi = model.control_bounds()
         self._lo, self._hi = lo.tolist(), hi.tolist()
         self._bounded = self._bound_channels()
@@ -403,8 +406,85 @@ class LiePredictiveController:
         """The saturated control of :meth:`compute` alone (model units), for the control step.
 
         ``x`` as plain floats; no :class:`ControlResult`, no cost J (a third of the work).
+        Two controls and a fixed h (the 3D law's every step): :meth:`_command_two`.
         """
+        if self._m == 2 and not self.adaptive.enabled:
+            return self._command_two(x, ref.rows(), dt)
         return self._solve(t, x, ref, dt, False)[0]
+
+    def _command_two(self, x: list[float], derivs: list[list[float]],
+                     dt: float) -> list[float]:
+        """:meth:`command` for two controls at a fixed h, in one pass over the rows.
+
+        The same floating-point operations in the same order as :meth:`_solve`
+        (``_error``, ``_prepare``, ``_free_response``, ``_evaluate_two``, ``_saturate``;
+        ``test_the_control_step_command_is_compute_s_control``), without the lists
+        built between them: per row the error, the free response, its weight and its
+        terms of the normal equations.
+        """
+        index = self._ref_index
+        qd = derivs if index is None else [[row[i] for i in index] for row in derivs]
+        drift, w = self.model.lie_terms(x)
+        rows_h, lam = (self._powers_value if self.h == self._powers_h
+                       else self._powers(self.h))
+        eps = self.weights.eps
+        a00 = a01 = a10 = a11 = b0 = b1 = 0.0
+        second = len(self._inv_fact) == 3   # relative degrees up to 2 (both models)
+        if second:
+            (q0, q1, q2), (f1, f2) = qd, drift
+        for i, r, angle, c, s, qp in self._rows:
+            ei = x[i] - q0[i] if second else x[i] - qd[0][i]
+            if angle:
+                ei = (ei + math.pi) % (2.0 * math.pi) - math.pi
+            hi = rows_h[i]
+            if second:   # fi = e + h d1 + h^2/2 d2, summed in _free_response's order
+                fi = (ei + hi[1] * ((f1[i] - q1[i]) if r >= 1 else 0.0)
+                      + hi[2] * ((f2[i] - q2[i]) if r >= 2 else 0.0))
+            else:
+                fi = ei
+                for k in range(1, len(self._inv_fact)):
+                    fi += hi[k] * ((drift[k - 1][i] - qd[k][i]) if k <= r else 0.0)
+            qi = c / (abs(ei) + eps) ** s if s else c
+            if qp:
+                qi = qi * hi[1] ** qp
+            li = lam[i]
+            lq = li * qi
+            w0, w1 = w[i]
+            if w0:
+                b0 += lq * fi * w0
+                llq = li * lq * w0
+                a00 += llq * w0
+                a01 += llq * w1
+            if w1:
+                b1 += lq * fi * w1
+                llq = li * lq * w1
+                a10 += llq * w0
+                a11 += llq * w1
+        u_ff = self._feedforward(drift[0], qd)
+        rd = self._rd
+        a00 += rd[0]
+        b0 -= rd[0] * u_ff[0]
+        a11 += rd[1]
+        b1 -= rd[1] * u_ff[1]
+        det = a00 * a11 - a01 * a10
+        return self._saturate_two(x, -(a11 * b0 - a01 * b1) / det,
+                                  -(a00 * b1 - a10 * b0) / det, dt, w, drift[0])
+
+    def _saturate_two(self, x: list[float], u0: float, u1: float, dt: float,
+                      w: list[list[float]], drift: list[float]) -> list[float]:
+        """:meth:`_saturate` of two controls, unrolled (the same comparisons)."""
+        (lo0, lo1), (hi0, hi1) = self._bounds(x, dt, w, drift)
+        if math.isfinite(u0):
+            u0 = lo0 if lo0 > u0 else u0
+            u0 = hi0 if hi0 < u0 else u0
+        else:
+            u0 = 0.0
+        if math.isfinite(u1):
+            u1 = lo1 if lo1 > u1 else u1
+            u1 = hi1 if hi1 < u1 else u1
+        else:
+            u1 = 0.0
+        return [u0, u1]
 
     def _solve(self, t: float, x: list[float], ref: RefSample, dt: float,
                with_cost: bool) -> tuple[list[float], list[float], list[float], float]:
@@ -421,20 +501,44 @@ class LiePredictiveController:
 
     def _saturate(self, x: list[float], u: list[float], dt: float,
                   prep: tuple) -> list[float]:
-        lo, hi = list(self._lo), list(self._hi)
-        if self._bounded and dt > 0:
-            w, drift = prep[1], prep[4]
-            for i, j, bound in self._bounded:
-                gain = w[i][j] * dt
-                xi = x[i]
-                a = (-bound - xi - dt * drift[i]) / gain
-                b = (bound - xi - dt * drift[i]) / gain
-                a, b = min(a, b), max(a, b)
-                # Already outside the bound: drive back as hard as allowed.
-                lo[j] = min(max(lo[j], a), hi[j])
-                hi[j] = max(min(hi[j], b), lo[j])
-        return [min(max(uj, lj), hj) if math.isfinite(uj) else 0.0
-                for uj, lj, hj in zip(u, lo, hi, strict=True)]
+        """u clipped to the control bounds and to the state bounds' (``prep``: W, L_f x).
+
+        Written with comparisons, not min()/max() calls: ``b if b < a else a`` is
+        ``min(a, b)`` and ``b if b > a else a`` is ``max(a, b)`` exactly (NaN and signed
+        zeros included: both keep the first argument unless the second compares).
+        """
+        lo, hi = self._bounds(x, dt, prep[1], prep[4])
+        out = []
+        for uj, lj, hj in zip(u, lo, hi, strict=True):
+            if math.isfinite(uj):
+                uj = lj if lj > uj else uj
+                out.append(hj if hj < uj else uj)
+            else:
+                out.append(0.0)
+        return out
+
+    def _bounds(self, x: list[float], dt: float, w: list[list[float]],
+                drift: list[float]) -> tuple[list[float], list[float]]:
+        """(lower, upper) control bounds with the state bounds' over ``dt``.
+
+        Not to be written to: the controller's own lists when no state bound applies.
+        """
+        if not (self._bounded and dt > 0):
+            return self._lo, self._hi
+        lo, hi = self._lo[:], self._hi[:]
+        for i, j, bound in self._bounded:
+            gain = w[i][j] * dt
+            xi = x[i]
+            a = (-bound - xi - dt * drift[i]) / gain
+            b = (bound - xi - dt * drift[i]) / gain
+            a, b = (b if b < a else a), (b if b > a else a)
+            # Already outside the bound: drive back as hard as allowed.
+            lj, hj = lo[j], hi[j]
+            lj = a if a > lj else lj
+            lo[j] = lj = hj if hj < lj else lj
+            hj = b if b < hj else hj
+            hi[j] = lj if lj > hj else hj
+        return lo, hi
 
 
 def _solve_small(a: list[list[float]], b: list[float]) -> list[float]:

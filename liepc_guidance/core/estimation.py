@@ -53,6 +53,13 @@ class BankEstimate:
         self.bank = 0.0
         self.command = 0.0
         self._to, self._from = (math.tan, math.atan) if tan_space else (_same, _same)
+        self._decay_key, self._decay_value = (math.nan, math.nan), math.nan
+
+    def _decay(self, dt: float) -> float:
+        """exp(-dt / tau), kept for the last dt and tau (the same every step)."""
+        if dt != self._decay_key[0] or self.tau != self._decay_key[1]:
+            self._decay_key, self._decay_value = (dt, self.tau), math.exp(-dt / self.tau)
+        return self._decay_value
 
     def advance(self, dt: float) -> float:
         """Bank after holding the last command for ``dt`` s; returns the mean bank over it."""
@@ -62,7 +69,7 @@ class BankEstimate:
             self.bank = self.command
             return self.bank
         start, command = self._to(self.bank), self._to(self.command)
-        decay = math.exp(-dt / self.tau)
+        decay = self._decay(dt)
         self.bank = self._from(command + (start - command) * decay)
         # Mean of the exponential approach over the interval (for the heading prediction).
         return self._from(command + (start - command) * self.tau * (1.0 - decay) / dt)
@@ -72,7 +79,7 @@ class BankEstimate:
         if dt <= 0.0 or self.tau == 0.0:
             return self.command
         start, command = self._to(self.bank), self._to(self.command)
-        decay = math.exp(-dt / self.tau)
+        decay = self._decay(dt)
         return self._from(command + (start - command) * self.tau * (1.0 - decay) / dt)
 
     def set_command(self, bank: float) -> None:
@@ -93,17 +100,23 @@ def lead_state(full: np.ndarray, params: ModelParams, bank: float, tau: float) -
     tangent would put it ``(V tau)^2 / 2R`` outside: 3 m for a c172x on R = 400 m,
     30 m for an f16 on R = 1500 m, a standing error).
     """
-    x, y, z, psi, gamma = (float(v) for v in full[:5])
+    return np.array(lead_values(as_floats(full, 5), params, bank, tau))
+
+
+def lead_values(full: list[float], params: ModelParams, bank: float,
+                tau: float) -> list[float]:
+    """:func:`lead_state` of plain floats, as plain floats."""
+    x, y, z, psi, gamma = full[:5]
     v = params.speed
     turn = tau * params.gravity / v * math.tan(bank)  # heading change over tau, rad
     # Mean direction of the arc and its chord factor sin(d/2)/(d/2) (1 for a straight).
     chord = 1.0 if abs(turn) < 1e-9 else math.sin(turn / 2.0) / (turn / 2.0)
     mean = psi + turn / 2.0
-    return np.array([x + tau * (v * chord * math.cos(mean) + params.wind[0]),
-                     y + tau * (v * chord * math.sin(mean) + params.wind[1]),
-                     z + tau * v * gamma,
-                     psi + turn,
-                     gamma])
+    return [x + tau * (v * chord * math.cos(mean) + params.wind[0]),
+            y + tau * (v * chord * math.sin(mean) + params.wind[1]),
+            z + tau * v * gamma,
+            psi + turn,
+            gamma]
 
 
 ROLL_LAG_CANDIDATES = tuple(round(0.25 * 1.15 ** k, 3) for k in range(20))
@@ -201,6 +214,19 @@ class StateFilter:
         self._x: list[float] | None = None
         self._v: list[float] | None = None
         self._t: float | None = None
+        self._gains_dt, self._gains_value = math.nan, (math.nan, math.nan)
+
+    def _gains(self, dt: float) -> tuple[float, float]:
+        """Correction gains of the position and heading, and of gamma, for a step ``dt``.
+
+        Kept for the last dt (the control period: the same every step).
+        """
+        if dt != self._gains_dt:
+            k = 1.0 - math.exp(-dt / self.time_constant)
+            k_gamma = (1.0 if self.gamma_factor == 0.0
+                       else 1.0 - math.exp(-dt / (self.gamma_factor * self.time_constant)))
+            self._gains_dt, self._gains_value = dt, (k, k_gamma)
+        return self._gains_value
 
     def update(self, t: float, full: np.ndarray, ground_velocity: np.ndarray | None,
                params: ModelParams, mean_bank: float, gamma_rate: float) -> np.ndarray:
@@ -209,30 +235,38 @@ class StateFilter:
         ``mean_bank`` is the estimated mean bank and ``gamma_rate`` the commanded
         flight-path-angle rate since the previous update.
         """
-        # Plain floats: a handful of scalars costs less than tiny numpy arrays.
-        meas = as_floats(full, 5)
         vel = None if ground_velocity is None else as_floats(ground_velocity, 3)
+        return np.array(self.update_values(t, as_floats(full, 5), vel, params, mean_bank,
+                                           gamma_rate))
+
+    def update_values(self, t: float, meas: list[float], vel: list[float] | None,
+                      params: ModelParams, mean_bank: float,
+                      gamma_rate: float) -> list[float]:
+        """:meth:`update` of plain floats (5 and 3 or None), as a new list of floats."""
+        # Plain floats: a handful of scalars costs less than tiny numpy arrays.
         dt = None if self._t is None else t - self._t
         x = self._x
         if (x is None or dt is None or not 0.0 <= dt <= self.reset_gap
                 or math.dist(meas[:3], x[:3]) > self.reset_distance):
-            self._x, self._v, self._t = list(meas), vel, t
-            return np.array(meas)
+            self._x, self._v, self._t = list(meas[:5]), vel, t
+            return list(meas[:5])
         if vel is not None and self._v is not None:
-            for i in range(3):  # trapezoid: exact for constant acceleration
-                x[i] += dt * 0.5 * (vel[i] + self._v[i])
+            v = self._v  # trapezoid: exact for constant acceleration
+            x[0] += dt * 0.5 * (vel[0] + v[0])
+            x[1] += dt * 0.5 * (vel[1] + v[1])
+            x[2] += dt * 0.5 * (vel[2] + v[2])
         else:
             x[0] += dt * (params.speed * math.cos(x[3]) + params.wind[0])
             x[1] += dt * (params.speed * math.sin(x[3]) + params.wind[1])
             x[2] += dt * params.speed * x[4]
         x[3] += dt * params.gravity / params.speed * math.tan(mean_bank)
         x[4] += dt * gamma_rate
-        k = 1.0 - math.exp(-dt / self.time_constant)
-        k_gamma = (1.0 if self.gamma_factor == 0.0
-                   else 1.0 - math.exp(-dt / (self.gamma_factor * self.time_constant)))
-        for i in range(5):
-            innovation = wrap_angle(meas[i] - x[i]) if i == 3 else meas[i] - x[i]
-            # psi stays continuous (unwrapped), like the measurement
-            x[i] += (k_gamma if i == 4 else k) * innovation
+        k, k_gamma = self._gains(dt)
+        # psi stays continuous (unwrapped), like the measurement
+        x[0] += k * (meas[0] - x[0])
+        x[1] += k * (meas[1] - x[1])
+        x[2] += k * (meas[2] - x[2])
+        x[3] += k * wrap_angle(meas[3] - x[3])
+        x[4] += k_gamma * (meas[4] - x[4])
         self._v, self._t = vel, t
-        return np.array(x)
+        return list(x)

@@ -47,11 +47,12 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from liepc_guidance.core.references import wrap_angle
-from liepc_guidance.core.types import AircraftState, as_floats
+from liepc_guidance.core.types import AircraftState
 
 GRAVITY = 9.80665
 
@@ -137,9 +138,8 @@ class GateParams:
             raise ValueError("odometry gate: confirmations must be >= 1")
 
 
-@dataclass(frozen=True)
-class Sample:
-    """One odometry sample as the gate sees it."""
+class Sample(NamedTuple):
+    """One odometry sample as the gate sees it (a named tuple: one per odometry message)."""
 
     stamp_ns: int
     state: AircraftState
@@ -249,7 +249,7 @@ class OdometryGate:
         """
         p = self.params
         dt = (b.stamp_ns - a.stamp_ns) * 1e-9
-        pa, pb = a.state.full.tolist(), b.state.full.tolist()
+        pa, pb = a.state.values(), b.state.values()
         dx, dy, dz = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
         jump = math.sqrt(dx * dx + dy * dy + dz * dz)
         reach = self._reach_speed * dt + p.position_margin
@@ -265,16 +265,17 @@ class OdometryGate:
             if dgamma > p.gamma_rate_max * dt + p.angle_margin:
                 return Verdict(Rejection.CLIMB_RATE, f"gamma changed "
                                f"{math.degrees(dgamma):.1f} deg in {dt:.3f} s")
-        if a.state.ground_velocity is None or b.state.ground_velocity is None:
+        va, vb = a.state.velocity_values(), b.state.velocity_values()
+        if va is None or vb is None:
             return None
-        return self._velocity_check(a.state.ground_velocity, b.state.ground_velocity,
+        return self._velocity_check(va, vb,
                                     (dx, dy, dz), dt)
 
     def _velocity_check(self, va, vb, moved: tuple[float, float, float],
                         dt: float) -> Verdict | None:
         p = self.params
-        ax, ay, az = as_floats(va, 3)
-        bx, by, bz = as_floats(vb, 3)
+        ax, ay, az = va
+        bx, by, bz = vb
         top = self._reach_speed
         speed = math.sqrt(bx * bx + by * by + bz * bz)
         if speed > top:

@@ -31,6 +31,8 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -63,24 +65,63 @@ def wind_track(speed: float, c: float, s: float, wind: tuple[float, float]) -> t
     return max(speed * math.cos(crab) + along, 0.1 * speed), crab
 
 
-@dataclass
 class RefSample:
     """Reference state and derivatives in full coordinates [x, y, z, psi, gamma].
 
-    ``derivs[k]`` is the k-th time derivative (k = 0, 1, 2).
+    ``derivs[k]`` is the k-th time derivative (k = 0, 1, 2). Built from an array, or from
+    plain nested lists (``rows=``, what the control step's references make): the array is
+    then made only if someone asks for it, and :meth:`rows` gives the lists.
     """
 
-    derivs: np.ndarray
+    __slots__ = ("_derivs", "_rows")
+
+    def __init__(self, derivs: np.ndarray | None = None, *,
+                 rows: list[list[float]] | None = None) -> None:
+        """From ``derivs`` (3 x 5 array) or ``rows`` (3 lists of 5 floats)."""
+        if (derivs is None) == (rows is None):
+            raise ValueError("RefSample needs derivs or rows, not both")
+        self._derivs, self._rows = derivs, rows
+
+    @property
+    def derivs(self) -> np.ndarray:
+        """The derivatives as a 3 x 5 array (may be written to: :meth:`rows` follows)."""
+        if self._derivs is None:
+            self._derivs = np.array(self._rows)
+        self._rows = None   # the caller may write into the array
+        return self._derivs
+
+    def rows(self) -> list[list[float]]:
+        """The derivatives as nested lists of floats (not to be written to)."""
+        if self._rows is None:
+            self._rows = self._derivs.tolist()
+        return self._rows
+
+    def set_value(self, k: int, i: int, value: float) -> None:
+        """Entry ``i`` of the ``k``-th derivative := ``value``."""
+        if self._derivs is not None:
+            self._derivs[k, i] = value
+        if self._rows is not None:
+            self._rows[k][i] = value
 
     @property
     def q(self) -> np.ndarray:
         """Reference state [x, y, z, psi, gamma] (m, m, m, rad, rad)."""
         return self.derivs[0]
 
+    def q_values(self) -> list[float]:
+        """:attr:`q` as plain floats (not to be written to)."""
+        return self.rows()[0]
 
-@dataclass(frozen=True)
-class Pose:
-    """Planar pose on a path: position (m), heading (rad), signed curvature (1/m)."""
+    def __repr__(self) -> str:
+        """As the dataclass it was."""
+        return f"RefSample(derivs={self.derivs!r})"
+
+
+class Pose(NamedTuple):
+    """Planar pose on a path: position (m), heading (rad), signed curvature (1/m).
+
+    A named tuple: the reference makes several per step (half a frozen dataclass's cost).
+    """
 
     x: float
     y: float
@@ -98,27 +139,37 @@ class Segment:
     length: float
     kappa: float
 
+    @cached_property
+    def _trig(self) -> tuple[float, float]:
+        """(cos psi0, sin psi0), once: poses and projections ask every step."""
+        return math.cos(self.psi0), math.sin(self.psi0)
+
+    @cached_property
+    def _circle(self) -> tuple[float, float, float, float]:
+        """An arc's signed radius, centre and start angle about it (once)."""
+        r = 1.0 / self.kappa
+        cx, cy = self.x0 - r * math.sin(self.psi0), self.y0 + r * math.cos(self.psi0)
+        return r, cx, cy, math.atan2(self.y0 - cy, self.x0 - cx)
+
     def pose(self, s: float) -> Pose:
         """Pose at arc length ``s`` in [0, length] from the segment start."""
         k = self.kappa
+        c, sn = self._trig
         if k == 0.0:
-            c, sn = math.cos(self.psi0), math.sin(self.psi0)
             return Pose(self.x0 + s * c, self.y0 + s * sn, self.psi0, 0.0)
         psi = self.psi0 + k * s
-        x = self.x0 + (math.sin(psi) - math.sin(self.psi0)) / k
-        y = self.y0 - (math.cos(psi) - math.cos(self.psi0)) / k
+        x = self.x0 + (math.sin(psi) - sn) / k
+        y = self.y0 - (math.cos(psi) - c) / k
         return Pose(x, y, psi, k)
 
     def nearest(self, px: float, py: float) -> tuple[float, float]:
         """(arc length from the start, distance) of the segment point nearest to (px, py)."""
         if self.kappa == 0.0:
-            c, sn = math.cos(self.psi0), math.sin(self.psi0)
+            c, sn = self._trig
             s = min(max((px - self.x0) * c + (py - self.y0) * sn, 0.0), self.length)
             return s, math.hypot(px - self.x0 - s * c, py - self.y0 - s * sn)
-        r = 1.0 / self.kappa
-        cx, cy = self.x0 - r * math.sin(self.psi0), self.y0 + r * math.cos(self.psi0)
         # Angle swept from the start point to the projection, in the direction of travel.
-        a0 = math.atan2(self.y0 - cy, self.x0 - cx)
+        r, cx, cy, a0 = self._circle
         a = math.atan2(py - cy, px - cx)
         sweep = ((a - a0) if self.kappa > 0 else (a0 - a)) % TWO_PI
         s = sweep * abs(r)
@@ -165,6 +216,7 @@ class SegmentPath:
         last = self.segments[-1] if self.segments else None
         self._heading_gain = (last.pose(last.length).psi - self.segments[0].psi0
                               if last is not None else 0.0)
+        self._one = last if len(self.segments) == 1 else None   # a circle: no search
 
     def pose(self, s: float) -> Pose:
         """Pose at arc length ``s`` (wrapped for a closed path, clamped otherwise).
@@ -176,7 +228,8 @@ class SegmentPath:
             turns, s = divmod(s, self.length)
         else:
             s = min(max(s, 0.0), self.length)
-        i = min(bisect.bisect_right(self._starts, s) - 1, len(self.segments) - 1)
+        i = 0 if self._one is not None else min(bisect.bisect_right(self._starts, s) - 1,
+                                                len(self.segments) - 1)
         p = self.segments[i].pose(s - self._starts[i])
         if turns and self.closed:
             return Pose(p.x, p.y, p.psi + turns * self._heading_gain, p.kappa)
@@ -184,6 +237,9 @@ class SegmentPath:
 
     def nearest(self, px: float, py: float) -> tuple[float, float]:
         """(arc length, distance) of the path point nearest to (px, py)."""
+        if self._one is not None:   # the loop below for one segment
+            s, d = self._one.nearest(px, py)
+            return (0.0 + s, d) if d < math.inf else (0.0, math.inf)
         best_s, best_d = 0.0, math.inf
         for start, seg in zip(self._starts, self.segments, strict=False):
             s, d = seg.nearest(px, py)
@@ -489,12 +545,11 @@ class LoiterReference:
         c, s = math.cos(p.psi), math.sin(p.psi)
         v, crab = (wind_track(self.speed, c, s, self.wind) if self.phase == "path"
                    else (self.speed, 0.0))
-        derivs = np.array([
+        return RefSample(rows=[
             [p.x - self.offset * s, p.y + self.offset * c, self.altitude, p.psi + crab, 0.0],
             [v * c, v * s, 0.0, v * p.kappa, 0.0],
             [-v * v * p.kappa * s, v * v * p.kappa * c, 0.0, 0.0, 0.0],
         ])
-        return RefSample(derivs)
 
     def track(self) -> Track:
         """The pattern (a circle or a general path); the Dubins join is not part of it."""

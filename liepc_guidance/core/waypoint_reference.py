@@ -94,6 +94,8 @@ class WaypointReference:
         """Waypoint and leg origin are 3D points (m); ``speed`` the airspeed, m/s."""
         self.waypoint = np.asarray(waypoint, dtype=float)
         self.origin = np.asarray(origin, dtype=float)
+        # Their floats, once (sampled every step; the same numbers as the entries).
+        self._wp, self._org = self.waypoint.tolist(), self.origin.tolist()
         self.gamma_max = gamma_max
         self.speed = speed
         self.wind = (0.0, 0.0)
@@ -115,7 +117,7 @@ class WaypointReference:
         10 % wider circle, turn back to it and do not start another teardrop until the
         heading is within 45 deg of the bearing to the waypoint.
         """
-        bearing = math.atan2(self.waypoint[1] - position[1], self.waypoint[0] - position[0])
+        bearing = math.atan2(self._wp[1] - position[1], self._wp[0] - position[0])
         if self._committed and abs(wrap_angle(bearing - self.heading)) < math.radians(45.0):
             self._committed = False
         if self._teardrop:
@@ -132,11 +134,12 @@ class WaypointReference:
     def _inside_turn(self, position: np.ndarray, scale: float = 1.0) -> bool:
         """True if the waypoint is inside the turn circle on its side of the aircraft."""
         c, sn = math.cos(self.heading), math.sin(self.heading)
-        dx, dy = self.waypoint[0] - position[0], self.waypoint[1] - position[1]
+        wx, wy = self._wp[:2]
+        dx, dy = wx - position[0], wy - position[1]
         side = 1.0 if c * dy - sn * dx >= 0.0 else -1.0
         r = side * self.turn_radius
         cx, cy = position[0] - r * sn, position[1] + r * c
-        return math.hypot(self.waypoint[0] - cx, self.waypoint[1] - cy) < scale * self.turn_radius
+        return math.hypot(wx - cx, wy - cy) < scale * self.turn_radius
 
     def track(self) -> LineTrack:
         """The leg line from the origin to the waypoint."""
@@ -145,8 +148,9 @@ class WaypointReference:
     def sample(self, t: float, position: np.ndarray) -> RefSample:
         """Reference at the aircraft ``position`` (the bearing depends on it)."""
         # Plain floats: numpy scalars make every operation below several times dearer.
-        position = [float(v) for v in position[:3]]
-        wx, wy, wz = self.waypoint.tolist()[:3]
+        position = (position[:3] if type(position) is list
+                    else [float(v) for v in position[:3]])
+        wx, wy, wz = self._wp[:3]
         dx = wx - position[0]
         dy = wy - position[1]
         dz = wz - position[2]
@@ -165,7 +169,7 @@ class WaypointReference:
                 px = position[0] + self.lookahead * dx / dh
                 py = position[1] + self.lookahead * dy / dh
             else:
-                px, py = carrot(position, self.origin, self.waypoint, self.lookahead)
+                px, py = carrot(position, self._org, self._wp, self.lookahead)
         if self.turn_radius > 0.0 and self._teardrop_phase(position):
             px = position[0] + self.lookahead * math.cos(self.heading)
             py = position[1] + self.lookahead * math.sin(self.heading)
@@ -176,8 +180,7 @@ class WaypointReference:
         psi = math.atan2(py - position[1], px - position[0])
         if self.horizon > 0.0 and (self.wind[0] or self.wind[1]):
             px, py, psi = self._air_aimed(position, px, py, psi)
-        zero = [0.0] * 5
-        return RefSample(np.array([[px, py, wz, psi, gamma], zero, zero]))
+        return RefSample(rows=[[px, py, wz, psi, gamma], [0.0] * 5, [0.0] * 5])
 
     def _air_aimed(self, position: list[float], px: float, py: float,
                    bearing: float) -> tuple[float, float, float]:
@@ -202,7 +205,7 @@ class WaypointReference:
         """Horizontal distance from ``position`` to the leg line (infinite line), m."""
         if self.leg_length == 0.0:
             return float(np.hypot(*(np.asarray(position[:2]) - self.waypoint[:2])))
-        rx, ry = position[0] - self.origin[0], position[1] - self.origin[1]
+        rx, ry = position[0] - self._org[0], position[1] - self._org[1]
         return abs(-math.sin(self.course) * rx + math.cos(self.course) * ry)
 
 
