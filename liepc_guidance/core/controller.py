@@ -335,6 +335,15 @@ class LiePredictiveController:
         Python loops: the 3D law's step evaluates this every control period.
         """
         free, qv = self._free_response(e, d, qbase, rows_h)
+        return list(self._normal_two(free, qv, lam, w, u_ff)), free, qv
+
+    def _normal_two(self, free: list[float], qv: list[float], lam: list[float],
+                    w: list[list[float]], u_ff: list[float]) -> tuple[float, float]:
+        """The two controls of the normal equations of rows (free response, Q, lambda, W).
+
+        The one home of the unrolled 2 x 2 sums and solve (``_evaluate_two`` and
+        ``_command_two``): the products and sums in :meth:`_evaluate_any`'s order.
+        """
         a00 = a01 = a10 = a11 = b0 = b1 = 0.0
         for fi, qi, li, wi in zip(free, qv, lam, w, strict=True):
             lq = li * qi
@@ -355,7 +364,7 @@ class LiePredictiveController:
         a11 += rd[1]
         b1 -= rd[1] * u_ff[1]
         det = a00 * a11 - a01 * a10
-        return [-(a11 * b0 - a01 * b1) / det, -(a00 * b1 - a10 * b0) / det], free, qv
+        return -(a11 * b0 - a01 * b1) / det, -(a00 * b1 - a10 * b0) / det
 
     def _cost(self, free: list[float], lam: list[float], qv: list[float],
               w: list[list[float]], u: list[float], u_ff: list[float]) -> float:
@@ -418,9 +427,9 @@ class LiePredictiveController:
 
         The same floating-point operations in the same order as :meth:`_solve`
         (``_error``, ``_prepare``, ``_free_response``, ``_evaluate_two``, ``_saturate``;
-        ``test_the_control_step_command_is_compute_s_control``), without the lists
-        built between them: per row the error, the free response, its weight and its
-        terms of the normal equations.
+        ``test_the_control_step_command_is_compute_s_control``), without most of the
+        lists built between them: per row the error, the free response and its weight,
+        then the normal equations (:meth:`_normal_two`, shared with ``_evaluate_two``).
         """
         index = self._ref_index
         qd = derivs if index is None else [[row[i] for i in index] for row in derivs]
@@ -428,7 +437,8 @@ class LiePredictiveController:
         rows_h, lam = (self._powers_value if self.h == self._powers_h
                        else self._powers(self.h))
         eps = self.weights.eps
-        a00 = a01 = a10 = a11 = b0 = b1 = 0.0
+        free: list[float] = []
+        qv: list[float] = []
         second = len(self._inv_fact) == 3   # relative degrees up to 2 (both models)
         if second:
             (q0, q1, q2), (f1, f2) = qd, drift
@@ -447,28 +457,10 @@ class LiePredictiveController:
             qi = c / (abs(ei) + eps) ** s if s else c
             if qp:
                 qi = qi * hi[1] ** qp
-            li = lam[i]
-            lq = li * qi
-            w0, w1 = w[i]
-            if w0:
-                b0 += lq * fi * w0
-                llq = li * lq * w0
-                a00 += llq * w0
-                a01 += llq * w1
-            if w1:
-                b1 += lq * fi * w1
-                llq = li * lq * w1
-                a10 += llq * w0
-                a11 += llq * w1
-        u_ff = self._feedforward(drift[0], qd)
-        rd = self._rd
-        a00 += rd[0]
-        b0 -= rd[0] * u_ff[0]
-        a11 += rd[1]
-        b1 -= rd[1] * u_ff[1]
-        det = a00 * a11 - a01 * a10
-        return self._saturate_two(x, -(a11 * b0 - a01 * b1) / det,
-                                  -(a00 * b1 - a10 * b0) / det, dt, w, drift[0])
+            free.append(fi)
+            qv.append(qi)
+        u0, u1 = self._normal_two(free, qv, lam, w, self._feedforward(drift[0], qd))
+        return self._saturate_two(x, u0, u1, dt, w, drift[0])
 
     def _saturate_two(self, x: list[float], u0: float, u1: float, dt: float,
                       w: list[list[float]], drift: list[float]) -> list[float]:
