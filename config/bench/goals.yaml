@@ -87,10 +87,11 @@ flights:
            unit: deg/s}
     # -- issue 13, per airframe on JSBSim (liepc-bench --plants jsbsim:c172x jsbsim:f16
     #    --scenarios c172x_loiter c172x_loiter_turb c172x_route c172x_straight c172x_climb
-    #    f16_loiter f16_loiter_outside f16_loiter_away f16_route f16_climb); each also
-    #    against NPFG and L1
-    #    on the same plant
-    - scenarios: [c172x_loiter]
+    #    f16_loiter f16_loiter_outside f16_loiter_away f16_route f16_climb
+    #    c172x_loiter_cw f16_loiter_cw f16_loiter_outside_cw); each also against NPFG and
+    #    L1 on the same plant. The *_cw loiters are the clockwise mirrors with their
+    #    mirrors' goals (the stock f16 flies right turns differently).
+    - scenarios: [c172x_loiter, c172x_loiter_cw]
       plant: jsbsim:c172x
       controllers: [liepc_best]
       requires: loiter
@@ -160,7 +161,8 @@ flights:
            sense: ">=", unit: wp}
         - {goal: "airspeed drop in the climb (10 % of V)", value: airspeed_drop_mps,
            target: 5.0, sense: "<=", unit: m/s}
-    - scenarios: [c172x_loiter, c172x_loiter_turb, c172x_route, c172x_straight, c172x_climb]
+    - scenarios: [c172x_loiter, c172x_loiter_turb, c172x_route, c172x_straight, c172x_climb,
+                  c172x_loiter_cw]
       plant: jsbsim:c172x
       controllers: [liepc_best]
       checks:
@@ -168,7 +170,8 @@ flights:
            sense: "<=", unit: deg}
         - {goal: command bound violations, value: command_violations, target: 0.0,
            sense: "<=", unit: updates}
-    - scenarios: [f16_loiter, f16_loiter_outside, f16_loiter_away]
+    - scenarios: [f16_loiter, f16_loiter_outside, f16_loiter_away, f16_loiter_cw,
+                  f16_loiter_outside_cw]
       plant: jsbsim:f16
       controllers: [liepc_best]
       requires: loiter
@@ -203,7 +206,8 @@ flights:
            sense: ">=", unit: wp}
         - {goal: "airspeed drop in the climb (10 % of V)", value: airspeed_drop_mps,
            target: 15.0, sense: "<=", unit: m/s}
-    - scenarios: [f16_loiter, f16_loiter_outside, f16_loiter_away, f16_route, f16_climb]
+    - scenarios: [f16_loiter, f16_loiter_outside, f16_loiter_away, f16_route, f16_climb,
+                  f16_loiter_cw, f16_loiter_outside_cw]
       plant: jsbsim:f16
       controllers: [liepc_best]
       checks:

@@ -281,11 +281,11 @@ def load_doc(name: str) -> dict:
 
 
 def _loiter(pattern: str, radius: float, duration: float, length: float = 0.0,
-            altitude: float = 0.0, heading_deg: float = 0.0) -> dict:
+            altitude: float = 0.0, heading_deg: float = 0.0, direction: str = "ccw") -> dict:
     return {"name": f"{pattern}_{radius:g}", "legs": [{
         "type": "loiter", "pattern": pattern, "center": [0, 0], "radius": radius,
         "length": length, "heading_deg": heading_deg, "altitude": altitude,
-        "direction": "ccw", "duration": duration}]}
+        "direction": direction, "duration": duration}]}
 
 
 SHARP_ROUTE = [[3000, 0, 0], [3000, 3000, 0], [0, 1500, 0], [4000, 1200, 0],
@@ -423,6 +423,18 @@ def _airframe_goals() -> list[Scenario]:
         Scenario("f16_climb", "f16, climb 400 m over 8 km, then down again over 8 km",
                  _route("f16_climb", [[8000, 0, 400], [16000, 0, 0]]), "3d", zero, 130.0,
                  "climb", airframe="f16"),
+        # Clockwise mirrors (about the x axis) of the ccw loiters: the stock JSBSim f16's
+        # flaperons add lift when the aileron rolls it left and lose it rolling right,
+        # so its right turns fly differently (docs/GUIDANCE.md, "Right-hand circles").
+        Scenario("c172x_loiter_cw", "c172x, clockwise circle R = 400 m from its centre",
+                 _loiter("circle", 400, 200, direction="cw"), "3d", zero, 200.0, "loiter",
+                 airframe="c172x"),
+        Scenario("f16_loiter_cw", "f16, clockwise circle R = 1500 m from its centre",
+                 _loiter("circle", 1500, 240, direction="cw"), "3d", zero, 240.0, "loiter",
+                 airframe="f16"),
+        Scenario("f16_loiter_outside_cw", "f16, clockwise circle R = 1500 m from 1000 m "
+                 "outside, heading along it", _loiter("circle", 1500, 240, direction="cw"),
+                 "3d", (2500, 0, 0, -math.pi / 2, 0), 240.0, "loiter", airframe="f16"),
     ]
 
 
@@ -498,7 +510,8 @@ FLYABLE = tuple(s.name for s in _flyable())
 
 AIRFRAME_GOALS = ("c172x_loiter", "c172x_loiter_turb", "c172x_route", "c172x_straight",
                   "c172x_climb", "f16_loiter", "f16_loiter_outside", "f16_loiter_away",
-                  "f16_route", "f16_climb")
+                  "f16_route", "f16_climb", "c172x_loiter_cw", "f16_loiter_cw",
+                  "f16_loiter_outside_cw")
 """Issue 13's JSBSim goal scenarios (``liepc-bench --plants jsbsim:c172x jsbsim:f16
 --scenarios ...``; config/bench/goals.yaml judges them per plant)."""
 
