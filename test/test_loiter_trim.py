@@ -33,7 +33,7 @@ def test_signed_cross_track_is_positive_left_of_the_path():
 
 
 def test_trim_integrates_within_its_band_and_stays_bounded():
-    trim = LoiterTrim(time=20.0, band=5.0, limit=4.0)
+    trim = LoiterTrim(time=20.0, band=5.0, limit=4.0, integral_limit=4.0)
     for _ in range(100):                      # 1 s at 1 m left of the path
         trim.update(0.01, 1.0)
     assert trim.offset == pytest.approx(-1.0 / 20.0, rel=1e-9)
@@ -44,6 +44,24 @@ def test_trim_integrates_within_its_band_and_stays_bounded():
     assert trim.offset == pytest.approx(4.0)  # the limit
     trim.reset()
     assert trim.offset == 0.0
+
+
+def test_integral_may_exceed_the_shift_limit_up_to_its_own():
+    # A standing error beyond what `limit` of shift removes (the f16's right circle needs
+    # ~25 m): the integral goes on to `integral_limit`, and the proportional share cannot
+    # push the shift beyond the integral's size; below `limit` the bound is `limit`.
+    trim = LoiterTrim(time=10.0, band=20.0, limit=10.0, integral_limit=25.0, gain=3.0)
+    for _ in range(5000):                     # 100 s at 4 m right: integral +40 m -> 25
+        trim.update(0.02, -4.0)
+    assert trim.integral == pytest.approx(25.0) and trim.offset == pytest.approx(25.0)
+    trim.update(0.02, 5.0)                    # the share pulls back from the bound
+    assert trim.offset < 25.0
+    small = LoiterTrim(time=10.0, band=20.0, limit=10.0, gain=3.0)
+    for _ in range(100):                      # 2 s at 4 m right: integral 0.8 m, share 12 m
+        small.update(0.02, -4.0)
+    assert small.integral == pytest.approx(0.8) and small.offset == pytest.approx(10.0)
+    with pytest.raises(ValueError, match="integral_limit"):
+        LoiterTrim(time=1.0, integral_limit=-1.0)
 
 
 def test_trim_starts_once_the_error_came_within_its_arm():

@@ -10,6 +10,11 @@ aircraft's mean error goes to zero. A proportional share ``-gain * e`` (0.2 s lo
 stiffens the cross-track loop at the 20-50 s periods where turbulence left most of the
 c172x's error (docs/GUIDANCE.md). The reference's curvature and feed-forward bank are
 unchanged (the shift is a few metres on a circle of hundreds).
+
+The integral may reach ``integral_limit`` (beyond the shift's ``limit``): the stock JSBSim
+f16 flies its right turns 1.3 deg of bank short of the command (its flaperons), which
+needs a standing shift of about 22 m; with the integral capped at 10 m it held a 12 m
+error (docs/GUIDANCE.md, "Right-hand circles").
 """
 
 from __future__ import annotations
@@ -41,13 +46,16 @@ class LoiterTrim:
         arm: the trim starts once the error has first come within this, m: an arrival
             from 20 m out is not pushed on by the proportional share (the f16 from
             outside: 10 m of shift towards the centre, 21 m of undershoot).
-        limit: largest shift, m.
+        limit: largest shift, m, unless the integral alone is larger (then the shift is
+            bounded by the integral's size: the proportional share cannot push beyond it).
+        integral_limit: largest integral, m (the standing part of the shift).
         offset: the current shift of the reference to the left of the path, m.
     """
 
     time: float
     band: float = 20.0
     limit: float = 10.0
+    integral_limit: float = 40.0
     gain: float = 0.0
     lowpass: float = 0.2
     arm: float = 5.0
@@ -58,7 +66,7 @@ class LoiterTrim:
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
-        for name in ("time", "band", "limit", "gain", "arm"):
+        for name in ("time", "band", "limit", "integral_limit", "gain", "arm"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"loiter trim {name}={value!r} must be >= 0")
@@ -73,17 +81,19 @@ class LoiterTrim:
     def update(self, dt: float, error: float) -> float:
         """The new shift after ``dt`` s at lateral ``error`` (m, left positive).
 
-        ``-(1/T) integral e dt - gain * e_lowpassed``, each bounded by ``limit``; 0
-        until the error has come within ``arm``.
+        ``-(1/T) integral e dt`` (bounded by ``integral_limit``) ``- gain *
+        e_lowpassed``, the sum bounded by the larger of ``limit`` and the integral's size;
+        0 until the error has come within ``arm``.
         """
         self.armed = self.armed or abs(error) < self.arm
         if not self.armed:
             return self.offset
         if self.time > 0.0 and dt > 0.0 and abs(error) <= self.band:
-            self.integral = min(max(self.integral - error * dt / self.time, -self.limit),
-                                self.limit)
+            self.integral = min(max(self.integral - error * dt / self.time,
+                                    -self.integral_limit), self.integral_limit)
             k = 1.0 - math.exp(-dt / self.lowpass)
             self.filtered += k * (error - self.filtered)
             offset = self.integral - self.gain * self.filtered
-            self.offset = min(max(offset, -self.limit), self.limit)
+            bound = max(self.limit, abs(self.integral))
+            self.offset = min(max(offset, -bound), bound)
         return self.offset
