@@ -127,3 +127,21 @@ def test_f16_loiter_is_captured_within_the_goal_and_held():
     npfg = _fly("f16_loiter", NPFG)["loiter"]
     assert npfg["capture_s"] is not None and npfg["capture_s"] <= 1.5 * bound
     assert math.isfinite(loiter["xt_rms_second_half_m"])
+
+
+@pytest.mark.slow
+def test_f16_right_circle_loses_its_standing_error_to_the_trim():
+    """The f16's right circle is held without a standing error (docs/GUIDANCE.md).
+
+    The stock f16 flies right turns ~1.3 deg of bank short (its flaperons): the loiter
+    trim's integral must reach the ~25 m of shift that removes the standing error
+    (capped at 10 m it held 12.4 m in the second half; NPFG 14.6, L1 8.3 m).
+    """
+    m = _fly("f16_loiter_cw")
+    bound = scenario_bound(scenarios.select(["f16_loiter_cw"])[0])["bound_s"]
+    loiter = m["loiter"]
+    assert loiter["capture_s"] <= 1.5 * bound
+    assert loiter["xt_rms_second_half_m"] <= 1.0
+    l1 = _fly("f16_loiter_cw", L1)["loiter"]
+    assert loiter["xt_rms_m"] < l1["xt_rms_m"]
+    _within_bounds(m)
