@@ -14,7 +14,9 @@ unchanged (the shift is a few metres on a circle of hundreds).
 The integral may reach ``integral_limit`` (beyond the shift's ``limit``): the stock JSBSim
 f16 flies its right turns 1.3 deg of bank short of the command (its flaperons), which
 needs a standing shift of about 22 m; with the integral capped at 10 m it held a 12 m
-error (docs/GUIDANCE.md, "Right-hand circles").
+error (docs/GUIDANCE.md, "Right-hand circles"). The shift's limit is 15 m: with 10 m the
+proportional share saturated on that circle and the error went back past the 20 m
+capture band after the f16 first came within 5 m of it from outside.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ class LoiterTrim:
 
     time: float
     band: float = 20.0
-    limit: float = 10.0
+    limit: float = 15.0
     integral_limit: float = 40.0
     gain: float = 0.0
     lowpass: float = 0.2
