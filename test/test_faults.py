@@ -72,6 +72,7 @@ class Link(NodeClient):
         self.ref_stamps: list[int] = []
         self.odom_stamps: list[int] = []
         self.diagnostics: dict[str, dict[str, str]] = {}
+        self.diagnostics_stamps: dict[str, int] = {}   # node -> header stamp, ns
         def sub(kind, spec, callback, depth=None):
             return node.create_subscription(kind, spec.resolved(ns), callback,
                                             subscription_qos(spec, depth))
@@ -107,8 +108,10 @@ class Link(NodeClient):
     def _on_diag(self, msg) -> None:
         for status in msg.status:
             if status.name.startswith(f"/{self.ns}/"):
-                self.diagnostics[status.name.split("/")[-1].split(":")[0]] = {
-                    kv.key: kv.value for kv in status.values}
+                node = status.name.split("/")[-1].split(":")[0]
+                self.diagnostics[node] = {kv.key: kv.value for kv in status.values}
+                self.diagnostics_stamps[node] = (msg.header.stamp.sec * 10**9
+                                                 + msg.header.stamp.nanosec)
 
     def odometry_publisher(self):
         pub = self.publisher(Odometry, topics.ODOM)
@@ -124,9 +127,17 @@ class Link(NodeClient):
         return int(self.diagnostics.get(node, {}).get(key, "-1"))
 
     def fresh_counters(self, node: str, timeout: float = 10.0) -> dict[str, int]:
-        """Counters from a diagnostics message published after this call."""
+        """Counters from a diagnostics message published after this call.
+
+        Judged by the message's header stamp (the node takes it before its counters, on
+        this machine's clock), not by its arrival: a message the node built before the
+        call can still be taken here after it (it waited in this reader's queue while a
+        later ``cmd`` was taken; seen on a loaded machine as a bad sample not counted).
+        """
+        since = time.time_ns()
         self.diagnostics.pop(node, None)
-        self.spin_until(lambda: node in self.diagnostics, timeout, f"{node} diagnostics")
+        self.spin_until(lambda: self.diagnostics_stamps.get(node, 0) >= since, timeout,
+                        f"{node} diagnostics")
         return {k: int(v) for k, v in self.diagnostics[node].items() if v.lstrip("-").isdigit()}
 
     def send(self, document: str) -> str:

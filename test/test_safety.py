@@ -51,6 +51,7 @@ class Station(NodeClient):
         self.node, self.executor, self.ns = node, executor, ns
         self.cmds: list[tuple[int, int, float, float]] = []   # (source ns, stamp, x, y)
         self.odom: list[tuple[int, int, float, tuple]] = []   # (source ns, stamp, roll, xyz)
+        self.odom_taken: list[tuple[int, int]] = []          # (source ns, taken here ns)
         self.statuses: list[MissionStatus] = []
         self.status_wall: list[int] = []                      # receipt time, ns
         self.diagnostics: dict[str, dict[str, str]] = {}
@@ -80,6 +81,7 @@ class Station(NodeClient):
         roll = euler_from_quaternion(q.x, q.y, q.z, q.w)[0]
         self.odom.append((info["source_timestamp"], stamp_to_ns(msg.header.stamp), roll,
                           (p.x, p.y, p.z)))
+        self.odom_taken.append((info["source_timestamp"], time.time_ns()))
 
     def _on_diag(self, msg) -> None:
         for status in msg.status:
@@ -226,8 +228,8 @@ def big_path(n: int):
 
 
 def measure_gaps(station, attack, seconds: float,
-                 until=None) -> tuple[float, float, float]:
-    """Worst command gap, worst odometry gap and worst answer latency around ``attack``, ms.
+                 until=None) -> tuple[float, float, float, float]:
+    """Worst command gap, odometry gap, answer latency and reference delay around ``attack``, ms.
 
     All from DDS source timestamps: a command's latency is its source time minus that of
     the odometry it answers (same stamp), the guidance node's own delay; the odometry gap
@@ -236,10 +238,17 @@ def measure_gaps(station, attack, seconds: float,
     route built in the worker) on until it holds (at most ``UNTIL_TIMEOUT_S``) and one
     second more, so that the moment the work lands in the loop is measured too, however
     slow the machine.
+
+    The reference delay is the worst delay from an odometry's source time to this test
+    process taking it, over the same window from the moment ``attack()`` returned (before,
+    this process was busy sending it): the scheduling delay a DDS reader on this machine
+    had in that minute, without any guidance work (the node's answer latency is such a
+    delay plus its step, ~1 ms).
     """
     station.spin_for(0.5)
     t0 = time.time_ns() - 200_000_000
     attack()
+    sent_at = time.time_ns()
     station.spin_for(seconds)
     if until is not None:
         station.spin_until(until, UNTIL_TIMEOUT_S, "the attack's work to be done")
@@ -249,7 +258,10 @@ def measure_gaps(station, attack, seconds: float,
     odom = [o for o in station.odom if t0 <= o[0] <= t1]
     sent = {o[1]: o[0] for o in station.odom}
     latency = max((c[0] - sent[c[1]]) * 1e-6 for c in cmds if c[1] in sent)
-    return worst_gap_ms([c[0] for c in cmds]), worst_gap_ms([o[0] for o in odom]), latency
+    reference = max(((taken - source) * 1e-6 for source, taken in station.odom_taken
+                     if sent_at <= source <= t1), default=0.0)
+    return (worst_gap_ms([c[0] for c in cmds]), worst_gap_ms([o[0] for o in odom]), latency,
+            reference)
 
 
 def path_attack(n: int):
@@ -342,13 +354,21 @@ def run_gap_attack(procs, station, name, factory, seconds, bound=50.0, until=Non
     flying(procs, station)
     station.spin_for(3.0)   # the parse worker process has started (imports take seconds)
     go = factory(station)
-    cmd_gap, odom_gap, latency = measure_gaps(
+    cmd_gap, odom_gap, latency, reference = measure_gaps(
         station, go, seconds, None if until is None else lambda: until(station))
     print(f"GAP {name}: worst command gap {cmd_gap:.1f} ms, worst odometry gap {odom_gap:.1f} ms"
-          f", worst answer latency {latency:.1f} ms (load {os.getloadavg()[0]:.1f})")
-    # A stall of the machine itself shows as an odometry gap too.
-    assert latency <= max(bound, odom_gap), (cmd_gap, odom_gap, latency)
-    assert cmd_gap <= max(bound, odom_gap + 50.0), (cmd_gap, odom_gap, latency)
+          f", worst answer latency {latency:.1f} ms, worst delay to this test's reader"
+          f" {reference:.1f} ms (load {os.getloadavg()[0]:.1f})")
+    # A stall of the machine itself shows as an odometry gap too (the plant descheduled),
+    # or as a delay of this process's own reader (the readers descheduled: 179 ms answer
+    # latency at load 6.7 once). The node is judged on what it adds to the latter: a
+    # node that waits on input adds its wait (220 ms to 1.4 s per attack, old node),
+    # while this process, waiting on nothing, takes odometry late only when the machine
+    # holds it (a few ms on a quiet machine, so the bound stays as it was there).
+    allowed = max(bound, odom_gap, bound + reference)
+    assert latency <= allowed, (cmd_gap, odom_gap, latency, reference)
+    assert cmd_gap <= max(bound, odom_gap + 50.0, bound + reference), \
+        (cmd_gap, odom_gap, latency, reference)
 
 
 @pytest.mark.parametrize("name", list(ATTACKS))
