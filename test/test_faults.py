@@ -12,7 +12,6 @@ namespace; the session has its own ROS_DOMAIN_ID (conftest.py). Timeouts are gen
 and no assertion is on timing beyond "within seconds".
 """
 
-import contextlib
 import math
 import os
 import signal
@@ -225,26 +224,38 @@ class Flight:
 # -- odometry ------------------------------------------------------------------------------------
 
 
-def runqueue_waits_ns(pid: int) -> dict[int, int]:
-    """Per thread of ``pid``: ns it waited runnable for a CPU (/proc/<pid>/task/*/schedstat)."""
-    out = {}
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        with contextlib.suppress(OSError, IndexError, ValueError):   # the thread ended
-            out[int(task.name)] = int((task / "schedstat").read_text().split()[1])
-    return out
+@pytest.fixture
+def echo(link, tmp_path):
+    """The bench's echo (odom -> ``echo_cmd``, same stamp, nothing else) in ``link.ns``.
+
+    Yields the stamps it answered: a reference taken side by side with the guidance node,
+    same reader QoS (reliable, keep last 50), same machine, same minute. Message objects,
+    not ``--raw``: per step it costs about what the guidance's step does (274 against
+    384 us, docs "session 7" bench), so it loses about as much to a loaded machine.
+    """
+    import sys
+    stamps: list[int] = []
+    argv = [sys.executable, "-m", "liepc_guidance.tools.bench.echo_node",
+            "--ros-args", "-r", f"__ns:=/{link.ns}", "-r", "cmd:=echo_cmd"]
+    proc = Proc(argv, tmp_path / "echo.log")
+    sub = link.node.create_subscription(
+        Vector3Stamped, f"/{link.ns}/echo_cmd",
+        lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+        subscription_qos(topics.CMD, DEEP))
+    link._subs.append(sub)
+    link.spin_until(lambda: sub.get_publisher_count() > 0, 30, "the echo")
+    yield stamps
+    proc.stop()
+    assert "Traceback" not in proc.output(), proc.output()[-3000:]
 
 
-def own_runqueue_wait_ns() -> int:
-    """ns this thread waited runnable for a CPU."""
-    return int(Path("/proc/thread-self/schedstat").read_text().split()[1])
-
-
-def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
-    node = start_guidance(procs, link, stale_odometry_timeout=5.0)
+def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link, echo):
+    start_guidance(procs, link, stale_odometry_timeout=5.0)
     pub = link.odometry_publisher()
     accept(link, pub, FAR_DOC, 10**9)
+    link.spin_until(lambda: pub.get_subscription_count() >= 3, 20, "the echo's odom reader")
     before = link.fresh_counters("guidance_node")
-    waits_before, own_before = runqueue_waits_ns(node.p.pid), own_runqueue_wait_ns()
+    e0 = len(echo)
     sent, n0 = [], len(link.cmds)
     t = 10**9
     start = time.monotonic()
@@ -254,28 +265,23 @@ def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
         sent.append(t)
         while time.monotonic() < start + (k + 1) * 1e-3:
             link.executor.spin_once(timeout_sec=0.0)
-    burst_s = time.monotonic() - start
-    waits_after, own_after = runqueue_waits_ns(node.p.pid), own_runqueue_wait_ns()
     link.spin_for(1.0)
     after = link.fresh_counters("guidance_node")
     cmds = link.cmds[n0:]
     stamps = [c[1] for c in cmds]
     received = after["odom_received"] - before["odom_received"]
     published = after["commands_published"] - before["commands_published"]
-    # The longest any one of the node's threads waited runnable for a CPU during the burst
-    # (the kernel's run-queue time), plus this publishing thread's own wait (after it, it
-    # sends the missed milliseconds back to back): the machine's share, not the node's.
-    # Messages that come while the node's control thread cannot run overflow its reader's
-    # history (keep last 50) whatever the node does, so the throughput floor (half the
-    # burst; measured 2000 of 2000 quiet, 1950 at load 4.7) is asked of the time left.
-    starved_s = (max((waits_after[k] - waits_before.get(k, 0) for k in waits_after),
-                     default=0) + own_after - own_before) * 1e-9
-    floor = 0.5 * len(sent) * max(0.0, 1.0 - starved_s / burst_s)
-    print(f"burst: {len(sent)} sent in {burst_s:.2f} s, {received} received by the node, "
-          f"{published} answered, {len(cmds)} commands seen here; node + sender waited"
-          f" {starved_s:.2f} s for a CPU (load {os.getloadavg()[0]:.1f})")
+    reference = len(echo) - e0
+    print(f"burst: {len(sent)} sent, {received} received by the node, {published} answered, "
+          f"{len(cmds)} commands seen here; the echo answered {reference} "
+          f"(load {os.getloadavg()[0]:.1f})")
     # Every message it took was answered (a backlog older than odom_max_age is not taken).
     late = after["odom_dropped_late"] - before["odom_dropped_late"]
+    # Throughput: half of what the echo beside it answered (2000 of 2000 quiet). On a
+    # loaded machine a reader that cannot run loses what overflows its history (keep last
+    # 50) whatever it does; the echo, with the same reader and nothing to do, measures how
+    # much of the burst this machine let a node take in this minute.
+    floor = 0.5 * min(len(sent), reference)
     assert published == received - late >= floor - late
     assert len(cmds) >= floor
     assert stamps == sorted(set(stamps)) and set(stamps) <= set(sent)
