@@ -162,10 +162,15 @@ def test_bridge_odometry_setpoints_rates_and_link_loss(rig):
     # (the lower bound is the requirement, not the 20 Hz asked: the count is taken by this
     # process, which a loaded machine deschedules as much as the bridge)
     assert 10.0 <= rate <= 25.0, rate
-    # gaps include this test process's own scheduling (it timestamps on receipt)
-    assert max(np.diff(stamps)) < 0.5, max(np.diff(stamps))
     boot = [m.time_boot_ms for t, m in fake.targets if t > start]
     assert boot == sorted(boot)
+    # The gap is judged on the bridge's own send clock (time_boot_ms, its monotonic ms),
+    # not on this process's receipt stamps: those add the fake's reader thread's own
+    # scheduling (a 0.57 s receipt gap at load 6-8 once, with the bridge not in question).
+    # A bridge that stalls (or a timer that skips) still shows here.
+    print(f"worst gap: {max(np.diff(boot))} ms sent, {max(np.diff(stamps)) * 1e3:.0f} ms "
+          f"received (load {os.getloadavg()[0]:.1f})")
+    assert max(np.diff(boot)) < 500, max(np.diff(boot))
 
     # the gamma rate is integrated: 0.05 rad/s for 1 s raises the pitch by 0.05 rad
     before = euler_from_wxyz(*fake.targets[-1][1].q)[1]
