@@ -425,14 +425,19 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                 executor.spin_once(timeout_sec=0.05)
             if snaps:
                 snaps.append(snapshot(p.pid for p in procs))
+            # The run's processes go first, the probe after: then no /clock arrives while
+            # the EventsExecutor shuts down and the subscription is destroyed. With the
+            # plant still publishing (at hundreds of Hz in lockstep), destroy_node() once
+            # spun at 100 % CPU for 7 minutes (not reproduced; a teardown that receives
+            # nothing cannot race with a sample being delivered).
+            _stop_all(procs)
             executor.shutdown()
             node.destroy_node()
         except ExternalShutdownException:
             raise KeyboardInterrupt from None
         finally:
             rclpy.try_shutdown()
-            for proc in procs:
-                proc.stop()
+            _stop_all(procs)   # (again: after an error above; a stopped one returns at once)
         wall_total = time.perf_counter() - t_start
         code = procs[0].returncode
         tail = _log_tail(log)
@@ -444,6 +449,11 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
         out["stopped_early"] = tail
     return out
+
+
+def _stop_all(procs: list[ProcessGroup]) -> None:
+    for proc in procs:
+        proc.stop()
 
 
 def _clock_probe(ns: str, on_clock):
