@@ -337,6 +337,8 @@ SLOW_ATTACKS = {
 # it asserts the bound that separates "never waits on input" from the old node (220 ms to
 # 1.4 s per attack) with room for scheduling noise; the printed numbers are the result.
 DEFAULT_RUN_BOUND_MS = 150.0
+REFERENCE_CAP_MS = 200.0
+"""Most a loaded machine's reader delay may lift the bound to: below the old node's 220 ms."""
 
 
 UNTIL_TIMEOUT_S = 120.0
@@ -364,10 +366,12 @@ def run_gap_attack(procs, station, name, factory, seconds, bound=50.0, until=Non
     # latency at load 6.7 once). The node is judged on what it adds to the latter: a
     # node that waits on input adds its wait (220 ms to 1.4 s per attack, old node),
     # while this process, waiting on nothing, takes odometry late only when the machine
-    # holds it (a few ms on a quiet machine, so the bound stays as it was there).
-    allowed = max(bound, odom_gap, bound + reference)
+    # holds it (a few ms on a quiet machine, so the bound stays as it was there). The
+    # allowance is capped below the old node's shortest stall (REFERENCE_CAP_MS): this
+    # process's delay reached 1.6 s once at load 8.3 (path_20k_poses), no base for a bound.
+    allowed = max(bound, odom_gap, min(bound + reference, REFERENCE_CAP_MS))
     assert latency <= allowed, (cmd_gap, odom_gap, latency, reference)
-    assert cmd_gap <= max(bound, odom_gap + 50.0, bound + reference), \
+    assert cmd_gap <= max(bound, odom_gap + 50.0, min(bound + reference, REFERENCE_CAP_MS)), \
         (cmd_gap, odom_gap, latency, reference)
 
 
