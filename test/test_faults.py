@@ -13,6 +13,7 @@ and no assertion is on timing beyond "within seconds".
 """
 
 import math
+import os
 import signal
 import time
 import uuid
@@ -72,6 +73,7 @@ class Link(NodeClient):
         self.ref_stamps: list[int] = []
         self.odom_stamps: list[int] = []
         self.diagnostics: dict[str, dict[str, str]] = {}
+        self.diagnostics_stamps: dict[str, int] = {}   # node -> header stamp, ns
         def sub(kind, spec, callback, depth=None):
             return node.create_subscription(kind, spec.resolved(ns), callback,
                                             subscription_qos(spec, depth))
@@ -107,8 +109,10 @@ class Link(NodeClient):
     def _on_diag(self, msg) -> None:
         for status in msg.status:
             if status.name.startswith(f"/{self.ns}/"):
-                self.diagnostics[status.name.split("/")[-1].split(":")[0]] = {
-                    kv.key: kv.value for kv in status.values}
+                node = status.name.split("/")[-1].split(":")[0]
+                self.diagnostics[node] = {kv.key: kv.value for kv in status.values}
+                self.diagnostics_stamps[node] = (msg.header.stamp.sec * 10**9
+                                                 + msg.header.stamp.nanosec)
 
     def odometry_publisher(self):
         pub = self.publisher(Odometry, topics.ODOM)
@@ -124,9 +128,17 @@ class Link(NodeClient):
         return int(self.diagnostics.get(node, {}).get(key, "-1"))
 
     def fresh_counters(self, node: str, timeout: float = 10.0) -> dict[str, int]:
-        """Counters from a diagnostics message published after this call."""
+        """Counters from a diagnostics message published after this call.
+
+        Judged by the message's header stamp (the node takes it before its counters, on
+        this machine's clock), not by its arrival: a message the node built before the
+        call can still be taken here after it (it waited in this reader's queue while a
+        later ``cmd`` was taken; seen on a loaded machine as a bad sample not counted).
+        """
+        since = time.time_ns()
         self.diagnostics.pop(node, None)
-        self.spin_until(lambda: node in self.diagnostics, timeout, f"{node} diagnostics")
+        self.spin_until(lambda: self.diagnostics_stamps.get(node, 0) >= since, timeout,
+                        f"{node} diagnostics")
         return {k: int(v) for k, v in self.diagnostics[node].items() if v.lstrip("-").isdigit()}
 
     def send(self, document: str) -> str:
@@ -212,11 +224,38 @@ class Flight:
 # -- odometry ------------------------------------------------------------------------------------
 
 
-def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
+@pytest.fixture
+def echo(link, tmp_path):
+    """The bench's echo (odom -> ``echo_cmd``, same stamp, nothing else) in ``link.ns``.
+
+    Yields the stamps it answered: a reference taken side by side with the guidance node,
+    same reader QoS (reliable, keep last 50), same machine, same minute. Message objects,
+    not ``--raw``: per step it costs about what the guidance's step does (274 against
+    384 us, docs "session 7" bench), so it loses about as much to a loaded machine.
+    """
+    import sys
+    stamps: list[int] = []
+    argv = [sys.executable, "-m", "liepc_guidance.tools.bench.echo_node",
+            "--ros-args", "-r", f"__ns:=/{link.ns}", "-r", "cmd:=echo_cmd"]
+    proc = Proc(argv, tmp_path / "echo.log")
+    sub = link.node.create_subscription(
+        Vector3Stamped, f"/{link.ns}/echo_cmd",
+        lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+        subscription_qos(topics.CMD, DEEP))
+    link._subs.append(sub)
+    link.spin_until(lambda: sub.get_publisher_count() > 0, 30, "the echo")
+    yield stamps
+    proc.stop()
+    assert "Traceback" not in proc.output(), proc.output()[-3000:]
+
+
+def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link, echo):
     start_guidance(procs, link, stale_odometry_timeout=5.0)
     pub = link.odometry_publisher()
     accept(link, pub, FAR_DOC, 10**9)
+    link.spin_until(lambda: pub.get_subscription_count() >= 3, 20, "the echo's odom reader")
     before = link.fresh_counters("guidance_node")
+    e0 = len(echo)
     sent, n0 = [], len(link.cmds)
     t = 10**9
     start = time.monotonic()
@@ -232,12 +271,19 @@ def test_odometry_burst_at_1khz_is_answered_in_order_and_bounded(procs, link):
     stamps = [c[1] for c in cmds]
     received = after["odom_received"] - before["odom_received"]
     published = after["commands_published"] - before["commands_published"]
+    reference = len(echo) - e0
     print(f"burst: {len(sent)} sent, {received} received by the node, {published} answered, "
-          f"{len(cmds)} commands seen here")
+          f"{len(cmds)} commands seen here; the echo answered {reference} "
+          f"(load {os.getloadavg()[0]:.1f})")
     # Every message it took was answered (a backlog older than odom_max_age is not taken).
     late = after["odom_dropped_late"] - before["odom_dropped_late"]
-    assert published == received - late >= 0.5 * len(sent) - late
-    assert len(cmds) >= 0.5 * len(sent)
+    # Throughput: half of what the echo beside it answered (2000 of 2000 quiet). On a
+    # loaded machine a reader that cannot run loses what overflows its history (keep last
+    # 50) whatever it does; the echo, with the same reader and nothing to do, measures how
+    # much of the burst this machine let a node take in this minute.
+    floor = 0.5 * min(len(sent), reference)
+    assert published == received - late >= floor - late
+    assert len(cmds) >= floor
     assert stamps == sorted(set(stamps)) and set(stamps) <= set(sent)
     assert_bounded(cmds)
     # No backlog afterwards: a new odometry is answered at once.
