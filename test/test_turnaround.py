@@ -11,21 +11,19 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from turn_cases import exhaustive_next_cost, random_geometries
 
 from liepc_guidance.core.dubins import dubins_length, dubins_paths, dubins_words, word_moves
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.references import SegmentPath
 from liepc_guidance.core.turnaround import (
-    JOIN_STATIONS,
     OFF_LEG_WEIGHT,
     OVERSHOOT_WEIGHT,
     TurnGeometry,
     _beyond,
     _ends,
     _forbidden_lines,
-    _length,
     _overshoot,
-    _side,
     _walk,
     fly_over_flags,
     plan_turn,
@@ -168,27 +166,11 @@ def test_a_reversal_is_planned_as_a_turn_around_that_joins_the_leg_from_the_insi
 
 
 def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
-    """_next_cost with every candidate measured (no bound, no order)."""
-    if geo.after is None:
-        return 0.0
-    w, n = geo.target, geo.after
-    pose = (float(w[0]), float(w[1]), heading)
-    side = _side(geo.origin, w, n)
-    moves = turn_toward(pose, n, rho)
-    arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
-    costs = [OFF_LEG_WEIGHT * arc + (_length(moves) - arc)
-             + OVERSHOOT_WEIGHT * _beyond(_walk(pose, moves)[0], w, n, side)]
-    leg = math.hypot(*(n[:2] - w[:2]))
-    course = math.atan2(n[1] - w[1], n[0] - w[0])
-    for station in JOIN_STATIONS:
-        s = station * rho
-        if s > leg - rho:
-            break
-        j = w[:2] + (n[:2] - w[:2]) * (s / leg)
-        for _, length, path in dubins_paths(pose, (float(j[0]), float(j[1]), course), rho):
-            costs.append(OFF_LEG_WEIGHT * length + leg - s
-                         + OVERSHOOT_WEIGHT * _beyond(_walk(pose, path)[0], w, n, side))
-    return min(costs)
+    """_next_cost with every candidate measured: ``turn_toward`` and ``dubins_paths``."""
+    return exhaustive_next_cost(
+        geo, heading, rho, lambda pose, n: turn_toward(pose, n, rho),
+        lambda pose, goal: ((length, path) for _, length, path
+                            in dubins_paths(pose, goal, rho)))
 
 
 def _exhaustive_plan(pose, geo: TurnGeometry, rho: float) -> list[tuple] | None:
@@ -209,28 +191,10 @@ def _exhaustive_plan(pose, geo: TurnGeometry, rho: float) -> list[tuple] | None:
     return None if best is None else best[1]
 
 
-def _random_geometries(count: int, seed: int):
-    rng = np.random.default_rng(seed)
-    for _ in range(count):
-        wps = rng.uniform(-3000.0, 3000.0, (4, 3)) * [1, 1, 0]
-        previous, target, after = wps[0], wps[1], wps[2]
-        kind = rng.integers(3)
-        if kind == 0:    # turn-around after a fly-over waypoint, target flown by
-            geo = TurnGeometry(target, previous, wps[3], after, previous, False,
-                               anticipation=float(rng.uniform(0.0, 600.0)))
-        elif kind == 1:  # ... target flown over too (short legs)
-            geo = TurnGeometry(target, previous, wps[3], after, previous, True)
-        else:            # the approach to a fly-over waypoint
-            geo = TurnGeometry(target, previous, wps[3], after, previous, True, join=False)
-        heading = float(rng.uniform(-math.pi, math.pi))
-        start = previous[:2] + rng.uniform(-300.0, 300.0, 2)
-        yield (float(start[0]), float(start[1]), heading), geo
-
-
 def test_pruned_planner_is_the_exhaustive_search():
     # The planner takes candidates cheapest first and measures the cost after W and the
     # overshoot only where they can still win: the same plan as measuring them all.
-    for pose, geo in _random_geometries(25, seed=3):
+    for pose, geo in random_geometries(25, seed=3):
         plan = plan_turn(pose, geo, RHO)
         moves = _exhaustive_plan(pose, geo, RHO)
         assert (plan is None) == (moves is None)

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from turn_cases import exhaustive_next_cost, random_geometries
 
 from liepc_guidance.core.clothoid import TRANSITION_STEPS, transition_offsets
 from liepc_guidance.core.dubins import dubins_words
@@ -111,57 +112,21 @@ def test_ramped_turn_toward_ends_on_the_target():
 def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float,
                           ramps: Ramps) -> float:
     """_next_cost with ramps, every candidate measured (the same candidates)."""
-    from liepc_guidance.core.turnaround import (
-        JOIN_STATIONS,
-        _course,
-        _path_moves,
-        _side,
-        _words,
-    )
-    w, n = geo.target, geo.after
-    if n is None:
-        return 0.0
-    pose = (float(w[0]), float(w[1]), heading)
-    side = _side(geo.origin, w, n)
-    moves = _toward(pose, n, rho, ramps)
-    arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
-    costs = [OFF_LEG_WEIGHT * arc + (_length(moves) - arc)
-             + OVERSHOOT_WEIGHT * _beyond(_walk(pose, moves)[0], w, n, side)]
-    leg = math.hypot(*(n[:2] - w[:2]))
-    for station in JOIN_STATIONS:
-        s = station * rho
-        if s > leg - rho:
-            break
-        j = w[:2] + (n[:2] - w[:2]) * (s / leg)
-        for length, word in _words(pose, (float(j[0]), float(j[1]), _course(w, n)), rho,
-                                   ramps):
+    from liepc_guidance.core.turnaround import _path_moves, _words
+
+    def candidates(pose, goal):
+        for length, word in _words(pose, goal, rho, ramps):
             path = _path_moves(word, rho, ramps)
             assert length == pytest.approx(_length(path), rel=1e-9)
-            costs.append(OFF_LEG_WEIGHT * length + leg - s
-                         + OVERSHOOT_WEIGHT * _beyond(_walk(pose, path)[0], w, n, side))
-    return min(costs)
+            yield length, path
 
-
-def _random_geometries(count: int, seed: int):
-    rng = np.random.default_rng(seed)
-    for _ in range(count):
-        wps = rng.uniform(-3000.0, 3000.0, (4, 3)) * [1, 1, 0]
-        previous, target, after = wps[0], wps[1], wps[2]
-        kind = rng.integers(3)
-        if kind == 0:
-            geo = TurnGeometry(target, previous, wps[3], after, previous, False,
-                               anticipation=float(rng.uniform(0.0, 600.0)))
-        elif kind == 1:
-            geo = TurnGeometry(target, previous, wps[3], after, previous, True)
-        else:
-            geo = TurnGeometry(target, previous, wps[3], after, previous, True, join=False)
-        start = previous[:2] + rng.uniform(-300.0, 300.0, 2)
-        yield (float(start[0]), float(start[1]), float(rng.uniform(-math.pi, math.pi))), geo
+    return exhaustive_next_cost(geo, heading, rho,
+                                lambda pose, n: _toward(pose, n, rho, ramps), candidates)
 
 
 def test_ramped_next_cost_is_its_exhaustive_search():
     ramps = Ramps(RHO, RAMP)
-    for _, geo in _random_geometries(6, seed=4):
+    for _, geo in random_geometries(6, seed=4):
         for heading in (0.0, 1.0, -2.0):
             assert _next_cost(geo, heading, RHO, ramps) == pytest.approx(
                 _exhaustive_next_cost(geo, heading, RHO, ramps), rel=1e-12)
@@ -172,7 +137,7 @@ def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
     from liepc_guidance.core.turnaround import _path_moves, _words
     ramps = Ramps(RHO, RAMP, side)
     tail = Ramps(RHO, RAMP)
-    for pose, geo in _random_geometries(8, seed=9):
+    for pose, geo in random_geometries(8, seed=9):
         planned, plan = scored_plan(pose, geo, RHO, ramps)
         path = plan_turn(pose, geo, RHO, ramps)
         assert (path is None) == (plan is None)
@@ -201,7 +166,7 @@ def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
 
 def test_a_limit_keeps_only_plans_that_cost_at_most_it():
     ramps = Ramps(RHO, RAMP)
-    for pose, geo in _random_geometries(6, seed=2):
+    for pose, geo in random_geometries(6, seed=2):
         cost, plan = scored_plan(pose, geo, RHO, ramps)
         if plan is None:
             continue

@@ -1,0 +1,79 @@
+"""Brute force for the turn planner's tests (test_turnaround, test_turnaround_ramps).
+
+The random turn geometries both files check the planner on, and ``_next_cost`` with every
+candidate measured. Each test names its own candidates: the plain planner is checked
+against ``turn_toward`` and ``dubins_paths`` (not the planner's own word list), the ramped
+one against the ramped words, which have no other source.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Iterator
+
+import numpy as np
+
+from liepc_guidance.core.turnaround import (
+    JOIN_STATIONS,
+    OFF_LEG_WEIGHT,
+    OVERSHOOT_WEIGHT,
+    TurnGeometry,
+    _beyond,
+    _length,
+    _side,
+    _walk,
+)
+
+Pose = tuple[float, float, float]
+Toward = Callable[[Pose, np.ndarray], list[tuple]]
+"""The moves that head from a pose at a point and reach it."""
+Candidates = Callable[[Pose, Pose], Iterable[tuple[float, list[tuple]]]]
+"""Every (length m, moves) from a pose to another."""
+
+
+def exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float, toward: Toward,
+                         candidates: Candidates) -> float:
+    """``_next_cost`` with every candidate measured (no bound, no order).
+
+    Leaving the target at ``heading``: the turn toward the waypoint after it (``toward``),
+    or a path (``candidates``) to a join on the next leg at each of ``JOIN_STATIONS``.
+    """
+    if geo.after is None:
+        return 0.0
+    w, n = geo.target, geo.after
+    pose = (float(w[0]), float(w[1]), heading)
+    side = _side(geo.origin, w, n)
+    moves = toward(pose, n)
+    arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
+    costs = [OFF_LEG_WEIGHT * arc + (_length(moves) - arc)
+             + OVERSHOOT_WEIGHT * _beyond(_walk(pose, moves)[0], w, n, side)]
+    leg = math.hypot(*(n[:2] - w[:2]))
+    course = math.atan2(n[1] - w[1], n[0] - w[0])
+    for station in JOIN_STATIONS:
+        s = station * rho
+        if s > leg - rho:
+            break
+        j = w[:2] + (n[:2] - w[:2]) * (s / leg)
+        for length, path in candidates(pose, (float(j[0]), float(j[1]), course)):
+            costs.append(OFF_LEG_WEIGHT * length + leg - s
+                         + OVERSHOOT_WEIGHT * _beyond(_walk(pose, path)[0], w, n, side))
+    return min(costs)
+
+
+def random_geometries(count: int, seed: int) -> Iterator[tuple[Pose, TurnGeometry]]:
+    """``count`` random (start pose, turn geometry) of the three kinds the planner plans."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        wps = rng.uniform(-3000.0, 3000.0, (4, 3)) * [1, 1, 0]
+        previous, target, after = wps[0], wps[1], wps[2]
+        kind = rng.integers(3)
+        if kind == 0:    # turn-around after a fly-over waypoint, target flown by
+            geo = TurnGeometry(target, previous, wps[3], after, previous, False,
+                               anticipation=float(rng.uniform(0.0, 600.0)))
+        elif kind == 1:  # ... target flown over too (short legs)
+            geo = TurnGeometry(target, previous, wps[3], after, previous, True)
+        else:            # the approach to a fly-over waypoint
+            geo = TurnGeometry(target, previous, wps[3], after, previous, True, join=False)
+        heading = float(rng.uniform(-math.pi, math.pi))
+        start = previous[:2] + rng.uniform(-300.0, 300.0, 2)
+        yield (float(start[0]), float(start[1]), heading), geo
