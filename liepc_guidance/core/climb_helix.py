@@ -28,8 +28,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from liepc_guidance.core.references import RefSample, wind_track, wrap_angle
 
 HELIX_MARGIN = 1.15
@@ -197,11 +195,11 @@ class ClimbHelix:
         c, s = math.cos(psi), math.sin(psi)
         v, crab = wind_track(speed, c, s, wind)
         kappa = sense / radius
-        return RefSample(np.array([
+        return RefSample(rows=[   # plain rows: the control step reads them (no array)
             [x, y, altitude, psi + crab, gamma],
             [v * c, v * s, 0.0, v * kappa, 0.0],
             [-v * v * kappa * s, v * v * kappa * c, 0.0, 0.0, 0.0],
-        ]))
+        ])
 
     def cross_track(self, position: list[float]) -> float:
         """Horizontal distance from ``position`` to the circle, m (inf before a plan)."""

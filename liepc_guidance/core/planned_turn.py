@@ -65,12 +65,12 @@ class PlannedTurn:
         p = self.plan.pose(s)
         c, sn = math.cos(p.psi), math.sin(p.psi)
         v, crab = wind_track(self.speed, c, sn, self.wind)
-        z, gamma = float(ref.derivs[0, 2]), float(ref.derivs[0, 4])
-        return RefSample(np.array([
-            [p.x, p.y, z, p.psi + crab, gamma],
+        q = ref.q_values()
+        return RefSample(rows=[   # plain rows: the control step reads them (no array)
+            [p.x, p.y, q[2], p.psi + crab, q[4]],
             [v * c, v * sn, 0.0, v * p.kappa, 0.0],
             [-v * v * p.kappa * sn, v * v * p.kappa * c, 0.0, 0.0, 0.0],
-        ]))
+        ])
 
     def track(self) -> PathTrack | LineTrack:
         """The plan while it is flown, then the leg."""
