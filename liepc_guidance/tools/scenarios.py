@@ -191,6 +191,10 @@ class Scenario:
         turbulence: MIL-F-8785C turbulence severity of a JSBSim plant (0 = calm; seeded
             with ``noise_seed``). A scenario with turbulence is flown on JSBSim plants
             only (the kinematic plant has none).
+        mirror_of: the scenario this one mirrors (clockwise for counter-clockwise), or
+            None. A mirror is flown on JSBSim plants only: the kinematic plant is
+            symmetric, so there it would fly its twin's flight reflected and count every
+            comparison twice (``test_bench_mirrors``).
     """
 
     name: str
@@ -207,6 +211,7 @@ class Scenario:
     airframe: str | None = None
     lag_factor: float = 1.0
     turbulence: int = 0
+    mirror_of: str | None = None
 
     @property
     def nominal_lag(self) -> float:
@@ -428,13 +433,14 @@ def _airframe_goals() -> list[Scenario]:
         # so its right turns fly differently (docs/GUIDANCE.md, "Right-hand circles").
         Scenario("c172x_loiter_cw", "c172x, clockwise circle R = 400 m from its centre",
                  _loiter("circle", 400, 200, direction="cw"), "3d", zero, 200.0, "loiter",
-                 airframe="c172x"),
+                 airframe="c172x", mirror_of="c172x_loiter"),
         Scenario("f16_loiter_cw", "f16, clockwise circle R = 1500 m from its centre",
                  _loiter("circle", 1500, 240, direction="cw"), "3d", zero, 240.0, "loiter",
-                 airframe="f16"),
+                 airframe="f16", mirror_of="f16_loiter"),
         Scenario("f16_loiter_outside_cw", "f16, clockwise circle R = 1500 m from 1000 m "
                  "outside, heading along it", _loiter("circle", 1500, 240, direction="cw"),
-                 "3d", (2500, 0, 0, -math.pi / 2, 0), 240.0, "loiter", airframe="f16"),
+                 "3d", (2500, 0, 0, -math.pi / 2, 0), 240.0, "loiter", airframe="f16",
+                 mirror_of="f16_loiter_outside"),
     ]
 
 

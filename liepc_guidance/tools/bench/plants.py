@@ -66,10 +66,12 @@ def flies(name: str, scenario: Scenario) -> bool:
 
     A scenario of an airframe (``Scenario.airframe``) is flown on the kinematic plant (as
     the airframe's kinematic stand-in) and on that airframe's JSBSim plant, not on another
-    airframe's; a scenario of the paper's aircraft on every plant.
+    airframe's; a scenario of the paper's aircraft on every plant. Turbulence and mirrors
+    (:attr:`Scenario.mirror_of`) are JSBSim's only: the kinematic plant has no turbulence,
+    and it is symmetric, so a mirror would repeat its twin's flight reflected.
     """
     if name == "kinematic":
-        return scenario.turbulence == 0  # no turbulence on the kinematic plant
+        return scenario.turbulence == 0 and scenario.mirror_of is None
     return scenario.airframe is None or name == f"{JSBSIM_PREFIX}{scenario.airframe}"
 
 
