@@ -361,7 +361,7 @@ class Guidance:
         self._approach_planned = i
         side_ref = None if i == 0 else sw.origin if i == 1 else sw.waypoints[i - 2]
         geo = TurnGeometry(sw.active, sw.previous.copy(), side_ref, sw.waypoints[i + 1],
-                           sw.previous.copy(), True, join=False)
+                           sw.previous.copy(), True, join=False, reach=sw.reach_radius())
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         self._target = self._planned(leg_ref, state, geo)
 

@@ -199,6 +199,17 @@ class WaypointSwitcher:
                        switch_distance(self.previous, self.active, nxt, self.min_turn_radius,
                                        self.params))
 
+    def reach_radius(self) -> float:
+        """Distance within which the active waypoint counts as reached, m.
+
+        The acceptance radius; for a fly-over waypoint that is not strict, at least
+        ``fly_by_tolerance``.
+        """
+        reach = self.params.acceptance_radius
+        if self._fly_over and not self._strict:
+            reach = max(reach, self.fly_by_tolerance)
+        return reach
+
     def adopt_fly_over(self, flags: tuple[bool, ...] | list[bool]) -> None:
         """Fly over the last ``len(flags)`` waypoints where ``flags`` says so.
 
@@ -239,9 +250,7 @@ class WaypointSwitcher:
         if self._next is not None and not self._fly_over:
             self._update_radius(b, position, heading)
         dist = self._reach_distance(b, position, hdist, dist3)
-        reach = self.params.acceptance_radius
-        if self._fly_over and not self._strict:
-            reach = max(reach, self.fly_by_tolerance)
+        reach = self.reach_radius()
         if self.params.angle_scaled and not self.params.variable_range:
             reach = min(reach, self.radius)  # the scaled distance is the whole rule
         event = None

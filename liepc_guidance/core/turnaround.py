@@ -49,6 +49,7 @@ import numpy as np
 
 from liepc_guidance.core.dubins import dubins_words, word_moves
 from liepc_guidance.core.references import SegmentPath, wrap_angle
+from liepc_guidance.core.turn_reach import REACH_OVERSHOOT_WEIGHT, reach_overshoot
 from liepc_guidance.core.turnaround_ramps import Ramps
 
 TWO_PI = 2.0 * math.pi
@@ -293,6 +294,8 @@ class TurnGeometry:
         anticipation: W's turn anticipation when it is flown by, m.
         join: the plan may end on the leg P->W (after leaving P); False = only at W
             (the approach to W), and the path must not cross the leg after W either.
+        reach: with ``join`` False, W's reach radius (m): the leg after W is then judged
+            only from where the path comes within it (core.turn_reach); 0 = all of it.
     """
 
     target: np.ndarray
@@ -303,6 +306,7 @@ class TurnGeometry:
     target_fly_over: bool
     anticipation: float = 0.0
     join: bool = True
+    reach: float = 0.0
 
 
 def turn_anticipation(previous: np.ndarray, target: np.ndarray, after: np.ndarray,
@@ -447,7 +451,7 @@ def _forbidden_lines(geo: TurnGeometry) -> list[tuple]:
     lines = []
     if geo.previous is not None and geo.side_ref is not None:
         lines.append((geo.previous, geo.target, _side(geo.side_ref, geo.previous, geo.target)))
-    if geo.after is not None and not geo.join:
+    if geo.after is not None and not geo.join and geo.reach <= 0.0:
         lines.append((geo.target, geo.after, _side(geo.origin, geo.target, geo.after)))
     return lines
 
@@ -539,6 +543,10 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None =
         if lines:
             stop = math.nextafter(best_cost, math.inf)  # a tie may still win on order
             cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, stop)
+        if geo.reach > 0.0 and geo.after is not None and not geo.join:
+            side = _side(geo.origin, geo.target, geo.after)
+            cost += REACH_OVERSHOOT_WEIGHT * reach_overshoot(pose, moves, geo.target,
+                                                             geo.after, side, geo.reach)
         if (cost, (i, k)) < (best_cost, best_key):
             best_cost, best_key, best_moves = cost, (i, k), moves
     if best_moves is None:
