@@ -83,7 +83,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     with open(args.report, encoding="utf-8") as f:
         report = json.load(f)
-    table = report["quality"][args.plant] if "quality" in report else report
+    plants = report.get("plants") or {}
+    if args.plant not in plants:
+        print(f"no plant {args.plant!r} in {args.report} (has {sorted(plants)})", file=sys.stderr)
+        return 2
+    table = plants[args.plant]
     by_name = {s.name: s for s in scenarios.scenarios()}
     names = args.scenarios or [n for n in table if n in by_name]
     for name in names:
