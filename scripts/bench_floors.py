@@ -12,7 +12,13 @@ its lockstep runs (``ros_harness._lockstep_speed``: from the first ``/clock`` af
 * ``pingpong_best_effort``: the same pair with odom and cmd best effort;
 * ``sim_pong``: sim_node (kinematic) answered by the pong (its cost above the ping's);
 * ``sim_echo``: sim_node answered by the raw echo node (``liepc-bench``'s floor);
-* ``bringup``: ``liepc-bringup --lockstep`` on the paper mission.
+* ``bringup``: ``liepc-bringup --lockstep`` on the paper mission;
+* ``composed``: the same with ``--compose`` (plant and guidance in one process, the lean
+  parts on one thread); ``composed_threads``: the same with ``LIEPC_COMPOSE_THREADS=separate``
+  (a thread per rclpy node);
+* ``jsbsim``, ``jsbsim_composed``: ``bringup`` and ``composed`` on JSBSim c172x.
+
+A name may repeat (``bringup,composed,bringup,composed``: alternated rounds).
 
 One line per run (speed, load, CPU per simulated second), then one per process.
 """
@@ -22,13 +28,14 @@ from __future__ import annotations
 import os
 import sys
 
+from liepc_guidance.ros.composed import THREADS_ENV
 from liepc_guidance.tools import scenarios
 from liepc_guidance.tools.bench import ros_harness
 from liepc_guidance.tools.bench.pingpong import EXPERIMENT_QOS_ENV
 
 
-def runs(sim_s: float) -> dict[str, tuple[list[list[str]], bool]]:
-    """Run name -> (commands, best effort)."""
+def runs(sim_s: float) -> dict[str, tuple[list[list[str]], dict[str, str]]]:
+    """Run name -> (commands, environment variables set for it)."""
     py = sys.executable
     ns = ["--ros-args", "-r", "__ns:=/{ns}"]
     pp = [py, "-m", "liepc_guidance.tools.bench.pingpong"]
@@ -38,17 +45,24 @@ def runs(sim_s: float) -> dict[str, tuple[list[list[str]], bool]]:
            ros_harness._config_file("sim.yaml"), "-r", "__ns:=/{ns}", "-p", "lockstep:=true",
            "-p", "realtime_factor:=0.0", "-p", f"max_sim_time:={sim_s}", "-p",
            "clock_period:=0.1"]
+    bringup = [py, "-m", "liepc_guidance.ros.bringup", "--mission",
+               str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
+               "--realtime-factor", "0", "--duration", f"{sim_s:g}", "--namespace",
+               "{ns}", "--startup-timeout", "60"]
+    jsbsim = [*bringup, "--plant", "jsbsim", "--aircraft", "c172x"]
+    best_effort = {EXPERIMENT_QOS_ENV: "1"}
     return {
-        "pingpong": ([ping, pong], False),
+        "pingpong": ([ping, pong], {}),
         "pingpong_wait_set": ([[*pp, "ping", "--wait-set", *ping[4:]],
-                               [*pp, "pong", "--wait-set", *pong[4:]]], False),
-        "pingpong_best_effort": ([ping, pong], True),
-        "sim_pong": ([sim, pong], False),
-        "sim_echo": ([sim, [py, *ros_harness.LATENCY_NODES["echo_raw"], *ns]], False),
-        "bringup": ([[py, "-m", "liepc_guidance.ros.bringup", "--mission",
-                      str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
-                      "--realtime-factor", "0", "--duration", f"{sim_s:g}", "--namespace",
-                      "{ns}", "--startup-timeout", "60"]], False),
+                               [*pp, "pong", "--wait-set", *pong[4:]]], {}),
+        "pingpong_best_effort": ([ping, pong], best_effort),
+        "sim_pong": ([sim, pong], {}),
+        "sim_echo": ([sim, [py, *ros_harness.LATENCY_NODES["echo_raw"], *ns]], {}),
+        "bringup": ([bringup], {}),
+        "composed": ([[*bringup, "--compose"]], {}),
+        "composed_threads": ([[*bringup, "--compose"]], {THREADS_ENV: "separate"}),
+        "jsbsim": ([jsbsim], {}),
+        "jsbsim_composed": ([[*jsbsim, "--compose"]], {}),
     }
 
 
@@ -65,10 +79,10 @@ def main(argv: list[str]) -> int:
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     with ros_harness._state_dir():
         for name in names:
-            commands, best_effort = table[name]
-            os.environ.pop(EXPERIMENT_QOS_ENV, None)
-            if best_effort:
-                os.environ[EXPERIMENT_QOS_ENV] = "1"
+            commands, env = table[name]
+            for key in (EXPERIMENT_QOS_ENV, THREADS_ENV):
+                os.environ.pop(key, None)
+            os.environ.update(env)
             r = ros_harness._lockstep_speed(commands, sim_s, 60.0)
             print(f"{name}: {r['x_real_time']:.1f}x real time, load "
                   f"{r['load_average_1min']:.2f}, {r.get('cpu_ms_per_sim_s', 0):.0f} ms CPU "

@@ -47,6 +47,7 @@ from liepc_guidance.ros.runtime import (
     NO_PUBLISHER_EVENTS,
     NO_SUBSCRIPTION_EVENTS,
     LeanNode,
+    part_options,
     run_node,
 )
 from liepc_guidance.ros.visualization import transform_from_pose
@@ -215,7 +216,7 @@ class SimNode(Node):
         # condition, no services); this node keeps parameters, diagnostics and
         # the watchdog. Plant state is shared: every callback holds the lock.
         self.lock = threading.RLock()
-        self.io = LeanNode(self.get_name() + "_io", context=self.context)
+        self.io = LeanNode(self.get_name() + "_io", **part_options(self, kwargs))
         io, pub = self.io, NO_PUBLISHER_EVENTS
         t = interfaces
         self._odom_pub = io.create_publisher(Odometry, t.ODOM.name, publisher_qos(t.ODOM), **pub)
@@ -244,6 +245,10 @@ class SimNode(Node):
             f"{' ' + v['aircraft'] if v['plant'] == 'jsbsim' else ''} at {v['rate']} Hz, "
             f"{'lockstep' if self.lockstep else 'free-running'}, "
             f"realtime factor {self.rtf or 'max'}, initial state {v['initial_state']}")
+
+    def parts(self) -> list[Node]:
+        """The rclpy nodes of this plant: this one (destroyed last), then its loop ``io``."""
+        return [self, self.io]
 
     @property
     def sim_time(self) -> float:
@@ -396,7 +401,7 @@ class SimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``sim_node`` (accepts ``--ros-args``)."""
-    return run_node(SimNode, "sim_node", args, parts=lambda n: [n, n.io])
+    return run_node(SimNode, "sim_node", args, parts=SimNode.parts)
 
 
 if __name__ == "__main__":

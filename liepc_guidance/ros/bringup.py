@@ -4,7 +4,8 @@ The entry script that stands in for a launch file. It
 
 1. validates the mission file locally (exit 2 on a bad file, nothing started);
 2. starts ``sim_node``, ``guidance_node`` and, with ``--record``, ``recorder`` as separate
-   processes (``python -m``, each in its own process group), with their parameter files,
+   processes (``python -m``, each in its own process group; ``--compose``: the plant and
+   the guidance node in one, :mod:`liepc_guidance.ros.composed`), with their parameter files,
    ``use_sim_time`` and an optional namespace; their output is echoed line by line,
    prefixed with the node name; the guidance node's resume file is in ``--state-dir``
    (default: a temporary folder of this run: a run is a new flight, it never resumes what
@@ -59,6 +60,7 @@ exit codes:
 
 examples:
   liepc-bringup --mission config/missions/paper_mission.yaml --lockstep
+  liepc-bringup --mission config/missions/paper_mission.yaml --lockstep --compose
   liepc-bringup --mission config/missions/loiter_circle.yaml --realtime-factor 5 \\
       --record runs/loiter/bag --report runs/loiter/report
   liepc-bringup --mission m.yaml --controller l1 --namespace uav1 --duration 120
@@ -69,6 +71,10 @@ examples:
     p.add_argument("--pin", action="store_true",
                    help="with --lockstep: the plant and the guidance on a CPU each (when "
                         "there are two; default: the scheduler places them)")
+    p.add_argument("--compose", action="store_true",
+                   help="the plant and the guidance node in one process (ros/composed.py: "
+                        "messages between them intraprocess; same names, parameters and "
+                        "topics); default: a process each")
     p.add_argument("--realtime-factor", type=float, default=None,
                    help="sim seconds per wall second (default 1; with --lockstep: as fast "
                         "as possible)")
@@ -185,6 +191,8 @@ request. The monitor is a full node on the machine's CPUs: at 0.05 s its idle sp
 ~10 us per lockstep step of CPU next to the loop (liepc-bench --ros, issue 17)."""
 RESUME_FILE = "guidance_node.json"
 """The guidance node's resume file in ``--state-dir``."""
+COMPOSED = "composed"
+"""The child of ``--compose``: sim_node and guidance_node in one process."""
 LOCKSTEP_CLOCK_PERIOD = 0.1
 """Simulated seconds between /clock messages of a lockstep plant (bag receive times, timers)."""
 
@@ -222,15 +230,25 @@ def _guidance_overrides(args: argparse.Namespace) -> list[str]:
     return out
 
 
-def _validate(args: argparse.Namespace) -> str | None:
+def _option_problem(args: argparse.Namespace) -> str | None:
+    """What is wrong with the combination of the run options, or None."""
     if args.realtime_factor is not None and not args.realtime_factor >= 0:
         return "--realtime-factor must be >= 0"
     if args.realtime_factor == 0 and not args.lockstep:
         return "--realtime-factor 0 (as fast as possible) needs --lockstep"
+    if args.pin and args.compose:
+        return "--pin needs a process per node: not with --compose"
     if args.duration is not None and not args.duration > 0:
         return "--duration must be positive"
     if args.report and not args.record:
         return "--report needs --record BAGDIR (the report is made from the bag)"
+    return None
+
+
+def _validate(args: argparse.Namespace) -> str | None:
+    problem = _option_problem(args)
+    if problem:
+        return problem
     try:
         plant_from_args(args)
     except ValueError as exc:
@@ -272,10 +290,12 @@ class Bringup:
         py = [sys.executable, "-m"]
         sim_params = a.sim_params or str(cfg / "sim.yaml")
         guidance_params = a.guidance_params or str(cfg / "guidance.yaml")
-        plan = [("sim_node", py + ["sim_node.sim_node"]
-                 + ros_args(sim_params, a.namespace, _sim_overrides(a), sim_time=False)),
-                ("guidance_node", py + ["liepc_guidance.ros.guidance_node"]
-                 + ros_args(guidance_params, a.namespace, _guidance_overrides(a)))]
+        sim = ros_args(sim_params, a.namespace, _sim_overrides(a), sim_time=False)
+        guidance = ros_args(guidance_params, a.namespace, _guidance_overrides(a))
+        plan = ([(COMPOSED, py + ["liepc_guidance.ros.composed", "--node", "sim_node", *sim,
+                                  "--node", "guidance_node", *guidance])] if a.compose else
+                [("sim_node", py + ["sim_node.sim_node", *sim]),
+                 ("guidance_node", py + ["liepc_guidance.ros.guidance_node", *guidance])])
         if a.record:
             if importlib.util.find_spec("liepc_guidance.ros.recorder") is None:
                 self.log("error: --record needs liepc_guidance.ros.recorder, which is not "

@@ -69,7 +69,7 @@ from liepc_guidance.ros.parse_jobs import ParseJob, ParseResult, RouteResult
 from liepc_guidance.ros.parse_worker import ParseWorker
 from liepc_guidance.ros.qos import ODOM_QOS, publisher_qos, subscription_qos
 from liepc_guidance.ros.qos_watch import QosWatch
-from liepc_guidance.ros.runtime import NO_PUBLISHER_EVENTS, run_node
+from liepc_guidance.ros.runtime import NO_PUBLISHER_EVENTS, part_options, run_node
 from liepc_guidance.ros.visualization import MissionVisualizer
 
 
@@ -80,6 +80,7 @@ class GuidanceNode(Node):
         # No type-description service: one entity less in the wait set of every spin.
         super().__init__("guidance_node", parameter_overrides=[
             Parameter("start_type_description_service", value=False)], **kwargs)
+        self._options = kwargs   # its control path's arguments are the same (part_options)
         self._throttled: dict[str, float] = {}
         values = node_params.declare(self)
         if values["resume_file"] == "auto":
@@ -160,7 +161,7 @@ class GuidanceNode(Node):
             self.get_name(), self.sup, self.lock,
             clock=self.get_clock() if self._sim_clock else None,
             on_position=self._viz.on_position, hand_off=self._hand_off, log=self._log,
-            on_clock=on_clock, context=self.context)
+            on_clock=on_clock, **part_options(self, self._options))
         # mission and mission/path: subscribed by the parse worker (_intake_spec).
         self._qos_watch = QosWatch(self, [(t.ODOM.name, odom_qos),
                                           (t.MISSION.name, subscription_qos(t.MISSION))])
@@ -374,6 +375,10 @@ class GuidanceNode(Node):
         self._visuals = (result.mid, result.visuals)
         return self.sup.on_parsed(result.document, result.source, self.settings, outcome)
 
+    def parts(self) -> list[Node]:
+        """The rclpy nodes of this node: this one (destroyed last), then its control path."""
+        return [self, self.control]
+
     def destroy_node(self) -> None:
         """Stop the parse worker, then destroy the node."""
         self._parser.close()
@@ -398,7 +403,7 @@ class GuidanceNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``guidance_node`` (accepts ``--ros-args``)."""
-    return run_node(GuidanceNode, "guidance_node", args, parts=lambda n: [n, n.control])
+    return run_node(GuidanceNode, "guidance_node", args, parts=GuidanceNode.parts)
 
 
 if __name__ == "__main__":

@@ -136,20 +136,34 @@ def single(node: Node) -> list[Node]:
     return [node]
 
 
-class _Spinner(threading.Thread):
-    """One part's SingleThreadedExecutor in its own thread, until :meth:`stop`."""
+def part_options(owner: Node, kwargs: dict) -> dict:
+    """The options a node's own lean part is built with: the owner's context and arguments.
 
-    def __init__(self, node: Node, done: threading.Event) -> None:
-        super().__init__(name=f"spin {node.get_name()}", daemon=True)
-        self.executor = self._executor(node)
-        self.executor.add_node(node)
+    ``kwargs``: what the owner was built with. A node composed with others in one process
+    (:mod:`liepc_guidance.ros.composed`) has arguments of its own (``cli_args``, no global
+    ones); its parts get the same, so their namespace and remaps are the owner's, as they
+    are in a process of its own through the global arguments.
+    """
+    out = {"context": owner.context}
+    out.update({k: kwargs[k] for k in ("cli_args", "use_global_arguments") if k in kwargs})
+    return out
+
+
+class _Spinner(threading.Thread):
+    """One SingleThreadedExecutor spinning ``nodes`` in its own thread, until :meth:`stop`."""
+
+    def __init__(self, nodes: list[Node], done: threading.Event) -> None:
+        super().__init__(name="spin " + "+".join(n.get_name() for n in nodes), daemon=True)
+        self.executor = self._executor(nodes)
+        for node in nodes:
+            self.executor.add_node(node)
         self.done = done
         self.error: BaseException | None = None
         self._stopping = False
-        self._wake = self._waker(node)
+        self._wake = self._waker(nodes[0])
 
-    def _executor(self, node: Node):
-        return SingleThreadedExecutor(context=node.context)
+    def _executor(self, nodes: list[Node]):
+        return SingleThreadedExecutor(context=nodes[0].context)
 
     def _waker(self, node: Node) -> Callable[[], None]:
         # One guard condition to end a blocking spin_once (a spin_once with a timeout
@@ -178,18 +192,19 @@ class _Spinner(threading.Thread):
 
 
 class _EventsSpinner(_Spinner):
-    """One lean part's EventsExecutor in its own thread, until :meth:`stop`.
+    """One EventsExecutor spinning lean ``nodes`` in its own thread, until :meth:`stop`.
 
     The EventsExecutor takes no guard condition ("Guard conditions not supported"): the
     spin is ended by a future instead, completed by :meth:`stop` (its done callback stops
     the executor's event queue from the calling thread).
     """
 
-    def _executor(self, node: Node):
-        if list(node.guards):
-            raise ValueError(f"node {node.get_name()!r} has guard conditions: the "
-                             f"EventsExecutor cannot spin it ({LEAN_EXECUTOR_ENV}=single)")
-        return EventsExecutor(context=node.context)
+    def _executor(self, nodes: list[Node]):
+        for node in nodes:
+            if list(node.guards):
+                raise ValueError(f"node {node.get_name()!r} has guard conditions: the "
+                                 f"EventsExecutor cannot spin it ({LEAN_EXECUTOR_ENV}=single)")
+        return EventsExecutor(context=nodes[0].context)
 
     def _waker(self, node: Node) -> Callable[[], None]:
         self._stopped = Future()
@@ -199,10 +214,32 @@ class _EventsSpinner(_Spinner):
         self.executor.spin_until_future_complete(self._stopped, EVENTS_SPIN_PERIOD)
 
 
-def _spinner(node: Node, done: threading.Event) -> _Spinner:
-    """The spin thread of ``node``: a lean part on its ``spin_kind``, the others single."""
-    events = isinstance(node, LeanNode) and node.spin_kind is LeanExecutor.EVENTS
-    return (_EventsSpinner if events else _Spinner)(node, done)
+def _on_events(node: Node) -> bool:
+    """Whether ``node`` is spun by an EventsExecutor (a lean part on its default)."""
+    return isinstance(node, LeanNode) and node.spin_kind is LeanExecutor.EVENTS
+
+
+def _spinner(nodes: list[Node], done: threading.Event) -> _Spinner:
+    """The spin thread of ``nodes`` (all of one executor kind: :func:`_on_events`)."""
+    return (_EventsSpinner if _on_events(nodes[0]) else _Spinner)(nodes, done)
+
+
+def spin_groups(nodes: list[Node], shared: bool) -> list[list[Node]]:
+    """Which nodes one executor thread spins together: each alone, or one per kind.
+
+    ``shared``: every lean part on the EventsExecutor in one thread, every other node in
+    another (composed nodes whose messages to each other then never change threads);
+    else one thread per node, as a node process of its own runs them.
+    """
+    if not shared:
+        return [[n] for n in nodes]
+    kinds = ([n for n in nodes if not _on_events(n)], [n for n in nodes if _on_events(n)])
+    return [group for group in kinds if group]
+
+
+NodeFactory = tuple[Callable[[], Node], Callable[[Node], list[Node]]]
+"""One node of a process: ``factory()`` builds it, ``parts(node)`` lists its rclpy nodes,
+the owner first (destroyed last: it holds what the others need)."""
 
 
 def run_node(factory, name: str, args: list[str] | None = None,
@@ -221,6 +258,17 @@ def run_node(factory, name: str, args: list[str] | None = None,
     process first (a bad value: exit 2). The objects of the start-up are frozen out of the
     garbage collector's scans before spinning (:func:`freeze_startup_objects`).
     """
+    return run_nodes([(factory, parts)], name, args)
+
+
+def run_nodes(nodes: list[NodeFactory], name: str, args: list[str] | None = None,
+              shared: bool = False) -> int:
+    """:func:`run_node` of several nodes in one process, built in order, destroyed in reverse.
+
+    ``args``: the process's (global) arguments. ``shared``: the threads of
+    :func:`spin_groups` (one per executor kind), else one per rclpy node. A node that
+    cannot be built: the ones built before it are destroyed, exit 2.
+    """
     ensure_localhost_discovery()
     try:
         lean_executor()     # a bad choice is an invalid parameter, before anything starts
@@ -234,14 +282,18 @@ def run_node(factory, name: str, args: list[str] | None = None,
     wake = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: wake.set())
                 for sig in (signal.SIGINT, signal.SIGTERM)}
+    built: list[Node] = []
     try:
         try:
-            node = factory()
+            for factory, parts in nodes:
+                built += parts(factory())
         except (ValueError, ImportError, ParameterException) as exc:
             print(f"{name}: invalid parameters: {exc}", file=sys.stderr)
+            for node in reversed(built):
+                node.destroy_node()
             return 2
         freeze_startup_objects()
-        _spin(parts(node), wake)
+        _spin(built, spin_groups(built, shared), wake)
         return 0
     finally:
         rclpy.try_shutdown()
@@ -267,9 +319,12 @@ def freeze_startup_objects() -> None:
     gc.freeze()
 
 
-def _spin(nodes: list[Node], wake: threading.Event) -> None:
-    """Spin ``nodes`` in threads until ``wake`` (a signal, a failed thread); clean up."""
-    spinners = [_spinner(n, wake) for n in nodes]
+def _spin(nodes: list[Node], groups: list[list[Node]], wake: threading.Event) -> None:
+    """Spin ``groups`` in threads until ``wake`` (a signal, a failed thread); clean up.
+
+    ``nodes``: all of them, destroyed in reverse order once every thread has stopped.
+    """
+    spinners = [_spinner(g, wake) for g in groups]
     try:
         for s in spinners:
             s.start()

@@ -317,7 +317,10 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     pair here. ``pinned_x_real_time`` (two CPUs or more): bringup again with ``--pin``,
     the plant and the guidance on a CPU each, right after the unpinned run (``of_pinned``
     = unpinned / pinned; a bringup without the option reports ``pinned_error``).
-    ``plant``: kinematic or jsbsim (then ``aircraft``), for the first three.
+    ``composed_x_real_time``: bringup again with ``--compose`` (the plant and the guidance
+    in one process, :mod:`liepc_guidance.ros.composed`), right after the separate
+    processes (``of_composed`` = separate / composed; its process: ``composed``).
+    ``plant``: kinematic or jsbsim (then ``aircraft``), for bringup and the floor.
     Per process and step: ``<run>_<process>_cpu_us``, ``_wakeups``, ``_preempted``.
     """
     plant_opts = [] if plant == "kinematic" else ["--plant", plant, "--aircraft", aircraft]
@@ -331,7 +334,11 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     sim_args = ["--ros-args", "--params-file", _config_file("sim.yaml"), "-r", "__ns:=/{ns}",
                 "-p", "lockstep:=true", "-p", "realtime_factor:=0.0", "-p",
                 f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1", *plant_params]
-    runs = {"pinned": [[*bringup, "--pin"]]} if lockstep_cpus() is not None else {}
+    # The composed lockstep right after the separate processes (the same load, as near as
+    # it gets); "composed_error" from a tree whose bringup has no --compose (an A/B).
+    runs = {"composed": [[*bringup, "--compose"]]}
+    if lockstep_cpus() is not None:
+        runs["pinned"] = [[*bringup, "--pin"]]
     runs["floor"] = [[sys.executable, "-m", "sim_node.sim_node", *sim_args],
                      [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
                       "__ns:=/{ns}"]]
@@ -345,9 +352,9 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
         try:
             floor = _lockstep_speed(commands, sim_seconds, startup_timeout)
         except RuntimeError as exc:
-            if name != "pinned":
+            if name not in OPTIONAL_RUNS:
                 raise
-            out["pinned_error"] = str(exc)   # a tree whose bringup has no --pin (A/B)
+            out[f"{name}_error"] = str(exc)   # a tree whose bringup lacks the option (A/B)
             continue
         out.update({f"{name}_{k}": v for k, v in _flat(floor).items()
                     if k in PER_RUN or k.startswith("per_step_")})
@@ -355,6 +362,8 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     return out
 
 
+OPTIONAL_RUNS = ("composed", "pinned")
+"""Runs of bringup with an option an older tree may not have (its error is reported)."""
 PER_RUN = ("x_real_time", "load_average_1min", "cpu_ms_per_sim_s")
 """What :func:`ros_lockstep` reports of each floor run besides its processes."""
 
