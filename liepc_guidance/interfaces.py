@@ -73,7 +73,11 @@ ODOM = TopicSpec("odom", "nav_msgs/msg/Odometry",
                  # reliable reader that falls behind for a moment (the recorder on a loaded
                  # machine) recovers what the writer still holds. Readers keep 50.
                  publisher=QosSpec(depth=1000))
-CMD = TopicSpec("cmd", "geometry_msgs/msg/Vector3Stamped")
+CMD = TopicSpec("cmd", "geometry_msgs/msg/Vector3Stamped",
+                # As deep as odom's: a composed lockstep (liepc-bringup --compose) runs at
+                # ~2.5-5 kHz; a reader in another process (recorder, test observer) that
+                # fell 50 commands behind lost them for good.
+                publisher=QosSpec(depth=1000))
 MISSION = TopicSpec("mission", "std_msgs/msg/String", transient_local=True, depth=1)
 MISSION_PATH = TopicSpec("mission/path", "nav_msgs/msg/Path", transient_local=True, depth=1)
 MISSION_STATUS = TopicSpec("mission/status", "diagnostic_msgs/msg/DiagnosticStatus",

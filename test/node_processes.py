@@ -49,6 +49,17 @@ def node_argv(module: str, ns: str, params_file: Path, **params) -> list[str]:
     return argv
 
 
+def composed_argv(nodes: dict[str, list[str]]) -> list[str]:
+    """``python -m liepc_guidance.ros.composed`` running ``nodes`` (name -> its ``node_argv``).
+
+    Each node keeps the ``--ros-args`` of its own process (``node_argv(...)[3:]``).
+    """
+    argv = [sys.executable, "-m", "liepc_guidance.ros.composed"]
+    for name, node in nodes.items():
+        argv += ["--node", name, *node[3:]]
+    return argv
+
+
 class NodeClient:
     """The test process's endpoints on its shared node: spin helpers and clean-up.
 

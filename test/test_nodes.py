@@ -27,10 +27,10 @@ rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Vector3Stamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from node_processes import NodeClient, Proc, node_argv, own_node  # noqa: E402
+from node_processes import NodeClient, Proc, composed_argv, node_argv, own_node  # noqa: E402
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from liepc_guidance import interfaces as topics  # noqa: E402
@@ -49,13 +49,15 @@ WAYPOINT_DOC = ("name: wp\nlegs:\n  - type: waypoints\n"
 def procs(tmp_path):
     started: list[Proc] = []
 
-    def start(module: str, ns: str, params_file: Path, **params) -> Proc:
-        name = module.rsplit(".", 1)[-1]
-        proc = Proc(node_argv(module, ns, params_file, **params),
-                    tmp_path / f"{name}-{len(started)}.log")
+    def launch(argv: list[str], name: str) -> Proc:
+        proc = Proc(argv, tmp_path / f"{name}-{len(started)}.log")
         started.append(proc)
         return proc
 
+    def start(module: str, ns: str, params_file: Path, **params) -> Proc:
+        return launch(node_argv(module, ns, params_file, **params), module.rsplit(".", 1)[-1])
+
+    start.launch = launch   # any command line (a composed process)
     yield start
     for proc in started:
         proc.stop()
@@ -136,13 +138,25 @@ def odom_msg(t: float, state, bank=0.0) -> Odometry:
     return msg
 
 
-def start_guidance(procs, harness, **params) -> Proc:
-    """Start a guidance node and wait for its first status (idle, or a resumed mission)."""
+def start_guidance(procs, harness, composed_with: dict | None = None, **params) -> Proc:
+    """Start a guidance node and wait for its first status (idle, or a resumed mission).
+
+    ``composed_with``: the parameters of a sim_node to run in the same process with it
+    (``liepc_guidance.ros.composed``), else the guidance node runs alone.
+    """
     n = len(harness.statuses)
     # This harness plays a reliable plant (and lockstep): the node's best-effort default is
     # tested in test_guidance_interfaces.py.
     params.setdefault("odom_qos", "reliable")
-    proc = procs("liepc_guidance.ros.guidance_node", harness.ns, CONFIG / "guidance.yaml", **params)
+    module = "liepc_guidance.ros.guidance_node"
+    if composed_with is None:
+        proc = procs(module, harness.ns, CONFIG / "guidance.yaml", **params)
+    else:
+        proc = procs.launch(composed_argv({
+            "sim_node": node_argv("sim_node.sim_node", harness.ns, CONFIG / "sim.yaml",
+                                  **composed_with),
+            "guidance_node": node_argv(module, harness.ns, CONFIG / "guidance.yaml",
+                                       **params)}), "composed")
     harness.spin_until(lambda: len(harness.statuses) > n, 20, "the guidance node's status")
     return proc
 
@@ -153,7 +167,8 @@ def send(harness, document: str) -> str:
 
 
 # -- tests -------------------------------------------------------------------------------------
-def test_lockstep_run_equals_the_offline_simulator(procs, harness):
+@pytest.mark.parametrize("composed", [False, True], ids=["processes", "composed"])
+def test_lockstep_run_equals_the_offline_simulator(procs, harness, composed):
     doc = ("name: short\nlegs:\n  - type: waypoints\n    waypoints: [[1000, 0, 0], "
            "[1000, 1000, 200]]\n  - type: loiter\n    pattern: circle\n    center: [0, 0]\n"
            "    radius: 1000\n    altitude: 200\n    duration: 10\n")
@@ -165,9 +180,12 @@ def test_lockstep_run_equals_the_offline_simulator(procs, harness):
     assert offline.completed
     # A long lockstep timeout: a timeout (a stall of the loaded test machine) would step
     # the plant with a stale command and break the equality; it is checked below.
-    procs("sim_node.sim_node", harness.ns, CONFIG / "sim.yaml", lockstep=True,
-          realtime_factor=0.0, lockstep_timeout=30.0)
-    start_guidance(procs, harness)
+    sim = {"lockstep": True, "realtime_factor": 0.0, "lockstep_timeout": 30.0}
+    if composed:   # one process (liepc-bringup --compose): odom and cmd intraprocess
+        start_guidance(procs, harness, composed_with=sim)
+    else:
+        procs("sim_node.sim_node", harness.ns, CONFIG / "sim.yaml", **sim)
+        start_guidance(procs, harness)
     # The plant re-offers t = 0 until answered: once this observer has it, it is matched.
     harness.spin_until(lambda: harness.odoms, 10, "the plant's initial state")
     mid = send(harness, doc)
@@ -226,6 +244,23 @@ def test_bringup_flies_a_mission_and_leaves_no_process(tmp_path, mission):
     assert "Traceback" not in out.stdout + out.stderr
     assert "sim_node exited with 0" in out.stdout
     assert "guidance_node exited with 0" in out.stdout
+    assert _processes_mentioning(ns) == []
+
+
+def test_bringup_compose_flies_a_mission_in_one_process_and_leaves_none(tmp_path):
+    ns = f"c{uuid.uuid4().hex[:8]}"
+    env = {**os.environ, STATE_DIR_ENV: str(tmp_path / "state")}
+    out = subprocess.run(
+        [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
+         str(CONFIG / "missions" / "waypoints_three.yaml"), "--lockstep", "--compose",
+         "--namespace", ns, "--wall-timeout", "150"],
+        capture_output=True, text=True, timeout=200, env=env)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert "mission completed" in out.stdout
+    assert "starting composed" in out.stdout and "starting sim_node" not in out.stdout
+    assert f"[{ns}.sim_node]" in out.stdout and f"[{ns}.guidance_node]" in out.stdout
+    assert "composed exited with 0" in out.stdout
+    assert "Traceback" not in out.stdout + out.stderr
     assert _processes_mentioning(ns) == []
 
 
@@ -327,6 +362,44 @@ def test_nodes_shut_down_cleanly_on_signals(procs, harness, sig):
         assert proc.stop(sig) == 0
         assert "Traceback" not in proc.output()
         assert not Path(f"/proc/{proc.p.pid}").exists()
+
+
+def _get_parameter(harness, node: str, name: str):
+    client = harness.node.create_client(GetParameters, f"/{harness.ns}/{node}/get_parameters")
+    try:
+        assert client.wait_for_service(timeout_sec=10.0), f"{node}'s parameter services"
+        future = client.call_async(GetParameters.Request(names=[name]))
+        harness.spin_until(future.done, 10, "get_parameters")
+        return future.result().values[0]
+    finally:
+        harness.node.destroy_client(client)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_composed_nodes_keep_their_names_parameters_and_topics_and_stop_cleanly(
+        procs, harness, sig):
+    # The plant free-running from x = 500 m (its parameter), the guidance on sim time (its
+    # own, not the plant's use_sim_time false), both in the harness's namespace.
+    proc = start_guidance(procs, harness, composed_with={
+        "initial_state": "[500.0, 0.0, 0.0, 0.0, 0.0]", "use_sim_time": False},
+        use_sim_time=True)
+    harness.spin_until(lambda: len(harness.odoms) > 5, 10, "odometry from the composed plant")
+    first = harness.odoms[0]   # at 150 m/s from (500, 0): within 150 m/s x t of it
+    p = first.pose.pose.position
+    assert math.hypot(p.x - 500.0, p.y) <= 150.0 * _ns(first) * 1e-9 + 1e-6
+    names = set(harness.node.get_node_names_and_namespaces())
+    expected = {"sim_node", "sim_node_io", "guidance_node", "guidance_node_control",
+                "guidance_node_intake"}   # the last: the parse worker's, another process
+    harness.spin_until(lambda: {(n, f"/{harness.ns}") for n in expected}
+                       <= set(harness.node.get_node_names_and_namespaces()), 10,
+                       f"the nodes in /{harness.ns} (saw {sorted(names)})")
+    assert _get_parameter(harness, "guidance_node", "use_sim_time").bool_value is True
+    assert _set_parameters(harness, control_rate=10.0).successful is False   # read-only
+    for spec in (topics.ODOM, topics.CMD):
+        assert harness.node.count_publishers(spec.resolved(harness.ns)) == 1, spec.name
+    assert proc.stop(sig) == 0
+    assert "Traceback" not in proc.output()
+    assert _processes_mentioning(harness.ns) == []   # the parse worker too
 
 
 def test_timer_control_mode_answers_the_latest_odometry_at_its_rate(procs, harness):
