@@ -154,12 +154,12 @@ def test_the_plant_loop_waits_on_commands_only(lockstep_context):
 
 
 # -- the spin loop ----------------------------------------------------------------------------
-def _run_spin(nodes, wake) -> threading.Thread:
+def _run_spin(nodes, wake, shared: bool = False) -> threading.Thread:
     errors: list[BaseException] = []
 
     def target():
         try:
-            runtime._spin(nodes, wake)
+            runtime._spin(nodes, runtime.spin_groups(nodes, shared), wake)
         except BaseException as exc:  # noqa: BLE001 - the test reads it
             errors.append(exc)
 
@@ -187,6 +187,30 @@ def test_each_part_is_served_by_its_own_thread_and_all_stop_together(context):
     assert context.ok()    # rclpy's shutdown is run_node's, after the loop
 
 
+def test_shared_threads_spin_every_lean_part_on_one_and_the_nodes_proper_on_another(
+        context, monkeypatch):
+    # A composed process (ros/composed.py): the lean parts' messages never change threads.
+    monkeypatch.delenv(runtime.LEAN_EXECUTOR_ENV, raising=False)
+    nodes = [Node("proper_a", context=context), LeanNode("lean_a", context=context),
+             Node("proper_b", context=context), LeanNode("lean_b", context=context)]
+    seen: dict[str, set[str]] = {n.get_name(): set() for n in nodes}
+    for n in nodes:
+        n.create_timer(0.01, lambda n=n: seen[n.get_name()].add(
+            threading.current_thread().name), clock=STEADY)
+    assert [[n.get_name() for n in g] for g in runtime.spin_groups(nodes, True)] == [
+        ["proper_a", "proper_b"], ["lean_a", "lean_b"]]
+    wake = threading.Event()
+    thread = _run_spin(nodes, wake, shared=True)
+    deadline = time.monotonic() + 10.0
+    while not all(seen.values()) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    wake.set()
+    thread.join(10.0)
+    assert not thread.is_alive() and not thread.errors
+    assert seen["lean_a"] == seen["lean_b"] and seen["proper_a"] == seen["proper_b"]
+    assert len(seen["lean_a"]) == 1 and seen["lean_a"].isdisjoint(seen["proper_a"])
+
+
 def test_an_exception_that_escapes_a_part_stops_the_process_and_is_raised(context):
     a, b = Node("part_ok", context=context), Node("part_bad", context=context)
 
@@ -203,7 +227,7 @@ def test_an_exception_that_escapes_a_part_stops_the_process_and_is_raised(contex
 def test_a_blocking_spin_builds_no_timer_per_call(context):
     # spin_once() without a timeout: no rcl timer per call (spin_once(0.1) made one each).
     node = Node("blocking", context=context)
-    spinner = runtime._Spinner(node, threading.Event())
+    spinner = runtime._Spinner([node], threading.Event())
     calls: list[float] = []
     original = spinner.executor.spin_once
     spinner.executor.spin_once = lambda *a, **k: (calls.append(a[0] if a else
@@ -226,12 +250,12 @@ def test_lean_parts_get_the_events_executor_unless_single_is_chosen(context, mon
     monkeypatch.delenv(runtime.LEAN_EXECUTOR_ENV, raising=False)
     lean, proper = LeanNode("lean_ev", context=context), Node("proper_ev", context=context)
     events_type = rclpy_implementation.EventsExecutor   # what rclpy.experimental returns
-    spinners = [runtime._spinner(n, threading.Event()) for n in (lean, proper)]
+    spinners = [runtime._spinner([n], threading.Event()) for n in (lean, proper)]
     assert isinstance(spinners[0].executor, events_type)
     assert isinstance(spinners[1].executor, SingleThreadedExecutor)   # guard conditions etc.
     monkeypatch.setenv(runtime.LEAN_EXECUTOR_ENV, "single")
     single = LeanNode("lean_single", context=context)
-    spinners.append(runtime._spinner(single, threading.Event()))
+    spinners.append(runtime._spinner([single], threading.Event()))
     assert single.spin_kind is runtime.LeanExecutor.SINGLE
     assert isinstance(spinners[2].executor, SingleThreadedExecutor)
     for s, n in zip(spinners, (lean, proper, single), strict=True):
@@ -267,7 +291,8 @@ def test_the_start_up_objects_are_frozen_out_of_the_collections_before_spinning(
     del garbage
     frozen_when_spun = []
     monkeypatch.setattr(runtime, "_spin",
-                        lambda nodes, wake: frozen_when_spun.append(gc.get_freeze_count()))
+                        lambda nodes, groups, wake: frozen_when_spun.append(
+                            gc.get_freeze_count()))
     try:
         assert runtime.run_node(lambda: object(), "x", []) == 0
         assert frozen_when_spun and frozen_when_spun[0] >= len(made)
@@ -285,7 +310,7 @@ def test_the_events_executor_refuses_a_lean_node_with_a_guard_condition(context,
     node = LeanNode("lean_gc", context=context)
     node.create_guard_condition(lambda: None)
     with pytest.raises(ValueError, match="guard conditions.*LIEPC_LEAN_EXECUTOR=single"):
-        runtime._spinner(node, threading.Event())
+        runtime._spinner([node], threading.Event())
     node.destroy_node()
 
 
@@ -302,7 +327,7 @@ def test_a_lean_part_gets_messages_with_their_info_and_stops_at_once(context, mo
     ticks: list[float] = []
     node.create_timer(0.02, lambda: ticks.append(time.monotonic()), clock=STEADY)
     pub = talker.create_publisher(Int32, "info_t", 10)
-    spinner = runtime._spinner(node, threading.Event())
+    spinner = runtime._spinner([node], threading.Event())
     spinner.start()
     deadline = time.monotonic() + 10.0
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
@@ -334,7 +359,7 @@ def test_a_lean_part_ends_on_an_external_shutdown(monkeypatch, kind):
     ctx = _context()
     node = LeanNode("lean_shutdown", context=ctx)
     done = threading.Event()
-    spinner = runtime._spinner(node, done)
+    spinner = runtime._spinner([node], done)
     spinner.start()
     time.sleep(0.2)
     rclpy.shutdown(context=ctx)       # ExternalShutdownException in the spin: a clean end
