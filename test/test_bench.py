@@ -177,13 +177,17 @@ def test_ros_section_measures_the_real_nodes():
     if len(os.sched_getaffinity(0)) >= 2:   # bringup --pin next to it (a CPU each)
         assert v["lockstep_pinned_x_real_time"] > 0 and "lockstep_pinned_error" not in v
         assert v["lockstep_pinned_per_step_sim_node_cpu_us"] > 0
+    # the composed lockstep (one process) next to the separate processes, for both plants
+    assert v["lockstep_composed_x_real_time"] > 0 and "lockstep_composed_error" not in v
     for key in ("lockstep_per_step_sim_node_cpu_us", "lockstep_per_step_guidance_node_cpu_us",
+                "lockstep_composed_per_step_composed_cpu_us",
                 "lockstep_pingpong_per_step_pingpong_ping_cpu_us"):
         assert v[key] > 0, key
     import importlib.util
     if importlib.util.find_spec("jsbsim") is not None:   # both plants in one run
         assert v["lockstep_jsbsim_plant"] == "jsbsim c172x"
         assert v["lockstep_jsbsim_x_real_time"] > 0 and v["lockstep_jsbsim_floor_x_real_time"] > 0
+        assert v["lockstep_jsbsim_composed_per_step_composed_cpu_us"] > 0
     # this machine only: LOCALHOST, or (the default since the loopback UDP transport)
     # SYSTEM_DEFAULT with the package's loopback profile (ros/environment.py)
     assert r["discovery_range"] == "LOCALHOST" or (

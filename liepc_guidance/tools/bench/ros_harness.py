@@ -404,6 +404,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     end_ns = round(sim_seconds * 1e9) - 1
     procs: list[ProcessGroup] = []
     snaps: list[dict] = []  # the run's processes at the first and last /clock (proc_stats)
+    lags: list[float] = []  # of the /clock samples past t=0 (said if none could start)
     with tempfile.TemporaryFile() as log:
         t_start = time.perf_counter()
         rclpy.init()
@@ -414,6 +415,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                 # this probe took it: on a loaded machine the probe lags by seconds.
                 lag = max(0.0, (time.time_ns() - info["source_timestamp"]) * 1e-9)
                 sample = (time.perf_counter() - lag, stamp_ns(raw))
+                if sample[1] > 0:
+                    lags.append(lag)
                 if procs and _clock_sample(sample, first, last, lag):
                     snaps.append(snapshot(p.pid for p in procs))
 
@@ -451,8 +454,10 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         code = procs[0].returncode
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
-        raise RuntimeError(f"no /clock past t=0 seen from {commands[0][2]} (exit {code}): "
-                           f"{tail}")
+        seen = (f"{len(lags)} past t=0, none within {MAX_FIRST_LAG_S * 1e3:g} ms of its "
+                f"publish (least {min(lags) * 1e3:.0f} ms)" if lags else "none past t=0")
+        raise RuntimeError(f"no /clock to start from seen from {commands[0][2]} ({seen}; "
+                           f"exit {code}): {tail}")
     out = _speed(first[0], last[0], snaps)
     out.update({"wall_total_s": wall_total, "exit": code})
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
