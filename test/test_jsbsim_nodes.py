@@ -81,11 +81,12 @@ def _stall(proc: subprocess.Popen, bag: Path, stop_s: float, period_s: float) ->
 
 
 def _fly(tmp_path: Path, aircraft: str, doc: dict, wall_timeout: float,
-         stall: tuple[float, float] | None = None):
+         stall: tuple[float, float] | None = None, compose: bool = False):
     """Fly ``doc`` with liepc-bringup in lockstep, recorded; return (flight, offline).
 
     ``stall`` = (stop, period) s: the recorder is stopped (SIGSTOP) that long that often
     for the whole run, a recorder descheduled on a loaded machine made repeatable.
+    ``compose``: the plant and the guidance in one process (``--compose``).
     """
     mission_file = tmp_path / "mission.yaml"
     mission_file.write_text(yaml.safe_dump(doc))
@@ -94,7 +95,7 @@ def _fly(tmp_path: Path, aircraft: str, doc: dict, wall_timeout: float,
         [sys.executable, "-m", "liepc_guidance.ros.bringup", "--plant", "jsbsim",
          "--aircraft", aircraft, "--mission", str(mission_file), "--lockstep",
          "--record", str(bag), "--namespace", f"j{uuid.uuid4().hex[:8]}",
-         "--wall-timeout", str(wall_timeout)],
+         "--wall-timeout", str(wall_timeout), *(["--compose"] if compose else [])],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         if stall:
@@ -170,11 +171,13 @@ def _assert_same_flight(flight, offline, exact_until: float = math.inf) -> None:
     assert np.max(np.abs(s.gamma_rate[rows] - offline.gamma_rate[steps])) < 1e-9
 
 
-def test_c172x_loiter_over_dds_recorded_and_equal_to_offline(tmp_path):
+@pytest.mark.parametrize("compose", [False, True], ids=["processes", "composed"])
+def test_c172x_loiter_over_dds_recorded_and_equal_to_offline(tmp_path, compose):
+    # composed: the recorder, in a process of its own, keeps up with the faster loop too
     doc = {"name": "c172x loiter", "legs": [{"type": "loiter", "pattern": "circle",
                                              "center": [0, 0], "radius": 600, "altitude": 0,
                                              "duration": 40}]}
-    flight, offline = _fly(tmp_path, "c172x", doc, 120.0)
+    flight, offline = _fly(tmp_path, "c172x", doc, 120.0, compose=compose)
     assert flight.topic_counts and not flight.warnings
     # The recorder counts what it lost (publication sequence gaps) into the bag: nothing,
     # and the bag itself must agree (every command of the flight is in it).
