@@ -36,6 +36,7 @@ from std_msgs.msg import String  # noqa: E402
 from liepc_guidance import interfaces as topics  # noqa: E402
 from liepc_guidance.ros.params import STATE_DIR_ENV  # noqa: E402
 from liepc_guidance.ros.qos import publisher_qos, subscription_qos  # noqa: E402
+from liepc_guidance.tools.bench.proc_stats import descendants  # noqa: E402
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parent.parent
@@ -397,9 +398,27 @@ def test_composed_nodes_keep_their_names_parameters_and_topics_and_stop_cleanly(
     assert _set_parameters(harness, control_rate=10.0).successful is False   # read-only
     for spec in (topics.ODOM, topics.CMD):
         assert harness.node.count_publishers(spec.resolved(harness.ns)) == 1, spec.name
+    tree = descendants([proc.p.pid])   # the process and the guidance's parse worker
+    assert len(tree) >= 2
     assert proc.stop(sig) == 0
     assert "Traceback" not in proc.output()
-    assert _processes_mentioning(harness.ns) == []   # the parse worker too
+    deadline = time.monotonic() + 5.0   # the worker's resource tracker ends on its own
+    while [pid for pid in tree if _running(pid)] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [pid for pid in tree if _running(pid)]
+
+
+def _running(pid: int) -> bool:
+    """Whether ``pid`` runs (is not a zombie).
+
+    The parse worker's resource tracker, once ended, is reparented to init, which may reap
+    it later: the same for a guidance node in a process of its own.
+    """
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rindex(")") + 2] != "Z"
 
 
 def test_timer_control_mode_answers_the_latest_odometry_at_its_rate(procs, harness):
