@@ -415,7 +415,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                 # this probe took it: on a loaded machine the probe lags by seconds.
                 lag = max(0.0, (time.time_ns() - info["source_timestamp"]) * 1e-9)
                 sample = (time.perf_counter() - lag, stamp_ns(raw))
-                if sample[1] > 0:
+                if procs and sample[1] > 0:
                     lags.append(lag)
                 if procs and _clock_sample(sample, first, last, lag):
                     snaps.append(snapshot(p.pid for p in procs))
@@ -454,8 +454,9 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         code = procs[0].returncode
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
-        seen = (f"{len(lags)} past t=0, none within {MAX_FIRST_LAG_S * 1e3:g} ms of its "
-                f"publish (least {min(lags) * 1e3:.0f} ms)" if lags else "none past t=0")
+        seen = ("one only" if first else "none past t=0" if not lags else
+                f"{len(lags)} past t=0, none within {MAX_FIRST_LAG_S * 1e3:g} ms of its "
+                f"publish (least {min(lags) * 1e3:.0f} ms)")
         raise RuntimeError(f"no /clock to start from seen from {commands[0][2]} ({seen}; "
                            f"exit {code}): {tail}")
     out = _speed(first[0], last[0], snaps)
