@@ -317,7 +317,10 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     pair here. ``pinned_x_real_time`` (two CPUs or more): bringup again with ``--pin``,
     the plant and the guidance on a CPU each, right after the unpinned run (``of_pinned``
     = unpinned / pinned; a bringup without the option reports ``pinned_error``).
-    ``plant``: kinematic or jsbsim (then ``aircraft``), for the first three.
+    ``composed_x_real_time``: bringup again with ``--compose`` (the plant and the guidance
+    in one process, :mod:`liepc_guidance.ros.composed`), right after the separate
+    processes (``of_composed`` = separate / composed; its process: ``composed``).
+    ``plant``: kinematic or jsbsim (then ``aircraft``), for bringup and the floor.
     Per process and step: ``<run>_<process>_cpu_us``, ``_wakeups``, ``_preempted``.
     """
     plant_opts = [] if plant == "kinematic" else ["--plant", plant, "--aircraft", aircraft]
@@ -331,7 +334,11 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     sim_args = ["--ros-args", "--params-file", _config_file("sim.yaml"), "-r", "__ns:=/{ns}",
                 "-p", "lockstep:=true", "-p", "realtime_factor:=0.0", "-p",
                 f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1", *plant_params]
-    runs = {"pinned": [[*bringup, "--pin"]]} if lockstep_cpus() is not None else {}
+    # The composed lockstep right after the separate processes (the same load, as near as
+    # it gets); "composed_error" from a tree whose bringup has no --compose (an A/B).
+    runs = {"composed": [[*bringup, "--compose"]]}
+    if lockstep_cpus() is not None:
+        runs["pinned"] = [[*bringup, "--pin"]]
     runs["floor"] = [[sys.executable, "-m", "sim_node.sim_node", *sim_args],
                      [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
                       "__ns:=/{ns}"]]
@@ -345,9 +352,9 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
         try:
             floor = _lockstep_speed(commands, sim_seconds, startup_timeout)
         except RuntimeError as exc:
-            if name != "pinned":
+            if name not in OPTIONAL_RUNS:
                 raise
-            out["pinned_error"] = str(exc)   # a tree whose bringup has no --pin (A/B)
+            out[f"{name}_error"] = str(exc)   # a tree whose bringup lacks the option (A/B)
             continue
         out.update({f"{name}_{k}": v for k, v in _flat(floor).items()
                     if k in PER_RUN or k.startswith("per_step_")})
@@ -355,6 +362,8 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     return out
 
 
+OPTIONAL_RUNS = ("composed", "pinned")
+"""Runs of bringup with an option an older tree may not have (its error is reported)."""
 PER_RUN = ("x_real_time", "load_average_1min", "cpu_ms_per_sim_s")
 """What :func:`ros_lockstep` reports of each floor run besides its processes."""
 
@@ -395,6 +404,7 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
     end_ns = round(sim_seconds * 1e9) - 1
     procs: list[ProcessGroup] = []
     snaps: list[dict] = []  # the run's processes at the first and last /clock (proc_stats)
+    lags: list[float] = []  # of the /clock samples past t=0 (said if none could start)
     with tempfile.TemporaryFile() as log:
         t_start = time.perf_counter()
         rclpy.init()
@@ -405,6 +415,8 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
                 # this probe took it: on a loaded machine the probe lags by seconds.
                 lag = max(0.0, (time.time_ns() - info["source_timestamp"]) * 1e-9)
                 sample = (time.perf_counter() - lag, stamp_ns(raw))
+                if procs and sample[1] > 0:
+                    lags.append(lag)
                 if procs and _clock_sample(sample, first, last, lag):
                     snaps.append(snapshot(p.pid for p in procs))
 
@@ -442,8 +454,11 @@ def _lockstep_speed(commands: list[list[str]], sim_seconds: float,
         code = procs[0].returncode
         tail = _log_tail(log)
     if not first or last[0][0] <= first[0][0]:
-        raise RuntimeError(f"no /clock past t=0 seen from {commands[0][2]} (exit {code}): "
-                           f"{tail}")
+        seen = ("one only" if first else "none past t=0" if not lags else
+                f"{len(lags)} past t=0, none within {MAX_FIRST_LAG_S * 1e3:g} ms of its "
+                f"publish (least {min(lags) * 1e3:.0f} ms)")
+        raise RuntimeError(f"no /clock to start from seen from {commands[0][2]} ({seen}; "
+                           f"exit {code}): {tail}")
     out = _speed(first[0], last[0], snaps)
     out.update({"wall_total_s": wall_total, "exit": code})
     if last[0][1] < end_ns:   # stopped early: say why (the speed is still over what ran)
