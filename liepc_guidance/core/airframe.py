@@ -81,6 +81,8 @@ class Airframe:
         loiter_trim_time: integral time of the loiter's cross-track trim, s
             (``FlyableParams.loiter_trim_time``; None = the guidance default, none).
         loiter_trim_gain: the trim's proportional share (``FlyableParams.loiter_trim_gain``).
+        bank_trim_time: time constant of the loiter's bank trim, s
+            (``FlyableParams.bank_trim_time``, core/bank_trim.py; None = none).
     """
 
     name: str
@@ -106,6 +108,7 @@ class Airframe:
     altitude_h: float | None = None
     loiter_trim_time: float | None = None
     loiter_trim_gain: float | None = None
+    bank_trim_time: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -131,7 +134,8 @@ class Airframe:
                  "join_lead_factor": self.join_lead_factor,
                  "gamma_filter_factor": self.gamma_filter_factor,
                  "altitude_h": self.altitude_h, "loiter_trim_time": self.loiter_trim_time,
-                 "loiter_trim_gain": self.loiter_trim_gain}
+                 "loiter_trim_gain": self.loiter_trim_gain,
+                 "bank_trim_time": self.bank_trim_time}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -178,6 +182,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "altitude_h": (float, lambda v: 0.0 <= v <= 10.0, "s in [0, 10], 0 = the law's h", None),
     "loiter_trim_time": (float, lambda v: 0.0 <= v <= 600.0, "s in [0, 600], 0 = none", None),
     "loiter_trim_gain": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
+    "bank_trim_time": (float, lambda v: 0.0 <= v <= 600.0, "s in [0, 600], 0 = none", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -266,7 +271,8 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     wind_filter_time=values["wind_filter_time"],
                     altitude_h=values["altitude_h"],
                     loiter_trim_time=values["loiter_trim_time"],
-                    loiter_trim_gain=values["loiter_trim_gain"])
+                    loiter_trim_gain=values["loiter_trim_gain"],
+                    bank_trim_time=values["bank_trim_time"])
 
 
 def load_airframe(path: str | Path) -> Airframe:

@@ -10,14 +10,18 @@ passes a first-order lag of tan(bank), the mean of the lag over the update is se
 known roll lag (its lead cancels it exactly in the heading), so the bank steps at the
 curvature steps of planned paths are sent as a smooth roll. The bank estimate is always
 fed what was sent (the prediction's lead starts from the bank the airframe was asked
-for). Angles in rad, times in s.
+for). On loiters the bank trim (``FlyableParams.bank_trim_time``, core/bank_trim.py)
+scales what is sent by the airframe's estimated bank deficit; the estimate still gets the
+law's bank (what the airframe is meant to fly). Angles in rad, times in s.
 """
 
 from __future__ import annotations
 
 import math
 
+from liepc_guidance.core.bank_trim import BankTrim
 from liepc_guidance.core.estimation import BankEstimate
+from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.types import FlyableParams
 
 
@@ -40,6 +44,8 @@ class BankCommand:
         self.shaped_rate_max = fly.command_rate_max
         self.lag_rate = 0.0 if shaping else fly.lag_rate_factor * bank_max  # rad
         self.sent = False  # no command yet: the first one is not rate-limited (bank unknown)
+        self.bank_max = bank_max
+        self.trim = BankTrim(fly.bank_trim_time) if fly.bank_trim_time > 0.0 else None
         self._last = 0.0   # the virtual lag's last bank sent
 
     @property
@@ -65,7 +71,18 @@ class BankCommand:
                 bank = last + min(max(bank - last, -rate * dt), rate * dt)
             self.estimate.set_command(bank)
         self.sent = True
-        return bank
+        return bank if self.trim is None else self.trim.apply(bank, self.bank_max)
+
+    def update_trim(self, dt: float, psi: float, params: ModelParams) -> None:
+        """The bank trim's step on a loiter (``core.bank_trim``): heading ``psi``, rad."""
+        if self.trim is not None:
+            est = self.estimate
+            self.trim.update(dt, psi, est.bank, est.command, params, self.bank_max)
+
+    def new_leg(self) -> None:
+        """A leg starts: the bank trim (a loiter's own) starts again from none."""
+        if self.trim is not None:
+            self.trim.reset()
 
     def _shape(self, bank: float, dt: float) -> float:
         """The virtual lag's mean over ``dt`` s for the law's ``bank``.

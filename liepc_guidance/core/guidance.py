@@ -180,6 +180,7 @@ class Guidance:
         self._awaiting = None
         leg = self.mission.legs[index]
         self.law.reset(t, self.leg_h(leg))
+        self._command.new_leg()
         pos = state.position.copy()
         rmin = self.params.min_turn_radius
         if isinstance(leg, WaypointLeg):
@@ -585,8 +586,8 @@ class Guidance:
         pos = state.values()[:3]   # the targets take any (x, y, z) sequence: plain floats
         target.set_wind(self._ref_wind or self.params.wind)
         if isinstance(target, LoiterReference):
-            follow_loiter(target, self._trim, state, dt, self._fly, self.params,
-                          self._bank.bank, self._lead, self._ground_turn_radius())
+            follow_loiter(target, (self._trim, self._command), state, dt, self._fly,
+                          self.params, self._bank.bank, self._lead, self._ground_turn_radius())
         gain = self._fly.carrot_gain
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         t_law, law_state = self._law_view(t, state)

@@ -17,13 +17,15 @@ plans the rest of the join again from the led pose (the airframe leaves the plan
 its roll-in and its turn at the bank limit are not what the plan assumed; the f16 was
 80 m outside its join after the first arc), then every roll time constant while enough
 of the join is left (``JOIN_REPLAN_LAGS``: its roll-out is not what the plan assumed
-either), and after the join it trims the cross-track (``core.loiter_trim``).
+either), and after the join it trims the cross-track (``core.loiter_trim``) and, where the airframe
+file asks, the bank sent (``core.bank_trim``).
 """
 
 from __future__ import annotations
 
 import math
 
+from liepc_guidance.core.bank_command import BankCommand
 from liepc_guidance.core.dubins import RollLimits
 from liepc_guidance.core.estimation import lead_state
 from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
@@ -98,11 +100,14 @@ def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
     return ref
 
 
-def follow_loiter(ref: LoiterReference, trim: LoiterTrim | None, state: AircraftState,
-                  dt: float, fly: FlyableParams, params: ModelParams, bank: float,
-                  lead: float, ground_turn_radius: float) -> None:
-    """One step of a loiter leg: the join replanned, then the trim (module doc).
+def follow_loiter(ref: LoiterReference, trims: tuple[LoiterTrim | None, BankCommand],
+                  state: AircraftState, dt: float, fly: FlyableParams, params: ModelParams,
+                  bank: float, lead: float, ground_turn_radius: float) -> None:
+    """One step of a loiter leg: the join replanned, then the trims (module doc).
 
+    ``trims``: the cross-track trim (or None) and the bank command, whose bank trim
+    (``core.bank_trim``, if any) scales the bank sent from the step it is first updated,
+    once the cross-track trim has armed.
     ``bank``: the estimated bank, rad; ``lead``: the law's lag lead, s;
     ``ground_turn_radius``: R_min in the estimated wind, m (as :func:`start_loiter`).
     """
@@ -113,5 +118,8 @@ def follow_loiter(ref: LoiterReference, trim: LoiterTrim | None, state: Aircraft
             radius = ground_turn_radius if fly.turn_planning else params.min_turn_radius
             ref.replan_join(join_pose(state, fly, params, bank, lead), radius, kappa)
         return
+    trim, command = trims
     if trim is not None:
         ref.offset = trim.update(dt, signed_cross_track(ref.path, x, y))
+    if trim is None or trim.armed:
+        command.update_trim(dt, state.values()[3], params)
