@@ -58,6 +58,7 @@
     altitude_h: 0.0              # s, the altitude channel's own prediction interval (0 = h)
     loiter_trim_time: 0.0        # s, loiter cross-track trim's integral time (0 = none)
     loiter_trim_gain: 0.0        # its proportional share (m per m)
+    loiter_trim_limit: 15.0      # m, its largest shift (unless its integral is larger)
     bank_trim_time: 0.0          # s, loiter bank trim's time constant (0 = none)
     feedforward: true            # cost on u - u_ff instead of u
     climb_fraction: 0.9          # steady climb at this fraction of gamma_max (0 = off)

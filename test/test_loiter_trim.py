@@ -121,3 +121,19 @@ def test_the_airframe_files_turn_the_trim_on():
         assert config.flyable.loiter_trim_time == 20.0
         assert config.flyable.loiter_trim_gain == 3.0
     assert scenarios.best_config("3d").flyable.loiter_trim_time == 0.0   # off by default
+
+
+def test_shift_limit_per_airframe():
+    # The trim's own default is the guidance default; the c172x file narrows it to 10 m
+    # (one fewer bank reversal from outside), the f16 keeps 15 m (its right circles).
+    from liepc_guidance.core.types import FlyableParams
+    assert FlyableParams().loiter_trim_limit == LoiterTrim(time=1.0).limit == 15.0
+    assert airframe("c172x").flyable(FlyableParams()).loiter_trim_limit == 10.0
+    assert airframe("f16").flyable(FlyableParams()).loiter_trim_limit == 15.0
+    with pytest.raises(ValueError, match="loiter_trim_limit"):
+        FlyableParams(loiter_trim_limit=-1.0)
+    config = scenarios.best_config("3d")
+    from liepc_guidance.core.guidance import Guidance
+    narrow = Guidance(replace(config, flyable=replace(config.flyable, loiter_trim_time=20.0,
+                                                      loiter_trim_limit=10.0)))
+    assert narrow._trim.limit == 10.0

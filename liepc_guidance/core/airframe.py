@@ -81,6 +81,7 @@ class Airframe:
         loiter_trim_time: integral time of the loiter's cross-track trim, s
             (``FlyableParams.loiter_trim_time``; None = the guidance default, none).
         loiter_trim_gain: the trim's proportional share (``FlyableParams.loiter_trim_gain``).
+        loiter_trim_limit: the trim's largest shift, m (``FlyableParams.loiter_trim_limit``).
         bank_trim_time: time constant of the loiter's bank trim, s
             (``FlyableParams.bank_trim_time``, core/bank_trim.py; None = none).
     """
@@ -108,6 +109,7 @@ class Airframe:
     altitude_h: float | None = None
     loiter_trim_time: float | None = None
     loiter_trim_gain: float | None = None
+    loiter_trim_limit: float | None = None
     bank_trim_time: float | None = None
 
     @property
@@ -135,6 +137,7 @@ class Airframe:
                  "gamma_filter_factor": self.gamma_filter_factor,
                  "altitude_h": self.altitude_h, "loiter_trim_time": self.loiter_trim_time,
                  "loiter_trim_gain": self.loiter_trim_gain,
+                 "loiter_trim_limit": self.loiter_trim_limit,
                  "bank_trim_time": self.bank_trim_time}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
@@ -182,6 +185,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "altitude_h": (float, lambda v: 0.0 <= v <= 10.0, "s in [0, 10], 0 = the law's h", None),
     "loiter_trim_time": (float, lambda v: 0.0 <= v <= 600.0, "s in [0, 600], 0 = none", None),
     "loiter_trim_gain": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
+    "loiter_trim_limit": (float, lambda v: 0.0 <= v <= 100.0, "m in [0, 100]", None),
     "bank_trim_time": (float, lambda v: 0.0 <= v <= 600.0, "s in [0, 600], 0 = none", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
@@ -272,6 +276,7 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     altitude_h=values["altitude_h"],
                     loiter_trim_time=values["loiter_trim_time"],
                     loiter_trim_gain=values["loiter_trim_gain"],
+                    loiter_trim_limit=values["loiter_trim_limit"],
                     bank_trim_time=values["bank_trim_time"])
 
 

@@ -138,8 +138,8 @@ class Guidance:
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
                         if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
-        self._trim = (LoiterTrim(fly.loiter_trim_time, gain=fly.loiter_trim_gain)
-                      if fly.loiter_trim_time > 0 else None)
+        self._trim = (LoiterTrim(fly.loiter_trim_time, gain=fly.loiter_trim_gain,
+                                 limit=fly.loiter_trim_limit) if fly.loiter_trim_time else None)
         # Routes built elsewhere (issue 16): set by the guidance node's supervisor.
         self.route_builder: Callable[[RouteRequest], None] | None = None
         self._route_token = 0

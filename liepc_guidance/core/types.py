@@ -207,6 +207,9 @@ class FlyableParams:
             (``core.loiter_trim``; 0 = none, the paper's law has no integral).
         loiter_trim_gain: and the trim's proportional share, m of reference shift per m
             of (0.2 s low-passed) error (``core.loiter_trim``; needs a trim time > 0).
+        loiter_trim_limit: and the largest shift it makes, m, unless its integral alone is
+            larger (``LoiterTrim.limit``; the f16 needs 15 m, the c172x's arrival from
+            outside swung one more bank reversal with 15 m than with 10).
         bank_trim_time: on loiters after the join, the bank sent is the law's scaled by
             the airframe's bank deficit estimated from the course rate, integrated with
             this time constant, s (``core.bank_trim``; 0 = none: the paper's law sends
@@ -261,6 +264,7 @@ class FlyableParams:
     altitude_h: float = 0.0
     loiter_trim_time: float = 0.0
     loiter_trim_gain: float = 0.0
+    loiter_trim_limit: float = 15.0
     bank_trim_time: float = 0.0
     lag_radius_factor: float = 1.2
     command_lag: float = 0.15
@@ -272,7 +276,8 @@ class FlyableParams:
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
                      "gamma_filter_factor", "altitude_h", "loiter_trim_time",
-                     "loiter_trim_gain", "bank_trim_time", "join_lead_factor", "command_lag",
+                     "loiter_trim_gain", "loiter_trim_limit", "bank_trim_time", "join_lead_factor",
+                     "command_lag",
                      "command_rate_max", "lag_rate_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):

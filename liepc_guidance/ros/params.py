@@ -146,6 +146,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "(0 = none)", (0.0, 600.0)),
     ParamSpec("loiter_trim_gain", 0.0, "the loiter trim's proportional share, m of reference "
               "shift per m of cross-track", (0.0, 10.0)),
+    ParamSpec("loiter_trim_limit", 15.0, "the loiter trim's largest shift, m (unless its "
+              "integral alone is larger)", (0.0, 100.0)),
     ParamSpec("bank_trim_time", 0.0, "time constant of the loiter's bank trim (the bank "
               "deficit seen in the course rate), s (0 = none)", (0.0, 600.0)),
     ParamSpec("feedforward", True, "control cost on u - u_ff (the reference's own bank and "
@@ -441,6 +443,7 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             altitude_h=float(values["altitude_h"]),
             loiter_trim_time=float(values["loiter_trim_time"]),
             loiter_trim_gain=float(values["loiter_trim_gain"]),
+            loiter_trim_limit=float(values["loiter_trim_limit"]),
             bank_trim_time=float(values["bank_trim_time"]),
             climb_fraction=float(values["climb_fraction"]),
             join_radius_factor=float(values["join_radius_factor"]),
