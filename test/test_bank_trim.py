@@ -105,11 +105,8 @@ def test_apply_only_while_active_and_within_the_bank_limit():
     assert trim.apply(0.5, 1.2) == 0.5          # not updated on this leg yet: as is
     trim.update(DT, 0.0, 0.5, 0.5, PARAMS, PARAMS.bank_max)
     assert trim.apply(0.5, 1.2) == pytest.approx(0.55)
-    assert trim.apply(0.5, 1.2) == 0.5          # not updated since (a hold, a waypoint leg)
-    for bank, sent in ((-0.5, -0.55), (1.15, 1.2)):
-        trim.update(DT, 0.0, 0.5, 0.5, PARAMS, PARAMS.bank_max)
-        assert trim.apply(bank, 1.2) == pytest.approx(sent)
-    trim.update(DT, 0.0, 0.5, 0.5, PARAMS, PARAMS.bank_max)
+    assert trim.apply(-0.5, 1.2) == pytest.approx(-0.55)
+    assert trim.apply(1.15, 1.2) == pytest.approx(1.2)
     trim.reset()
     assert trim.ratio == 0.0 and not trim.active and trim.apply(0.5, 1.2) == 0.5
 
@@ -121,10 +118,8 @@ def test_bank_command_sends_the_trimmed_bank_and_the_estimate_gets_the_laws():
     command.trim.ratio = 0.02
     assert command.send(0.9, DT) == pytest.approx(0.9 * 1.02)
     assert estimate.command == pytest.approx(0.9)   # what the airframe is meant to fly
-    assert command.send(0.9, DT) == pytest.approx(0.9)   # no update since: as is
-    command.update_trim(DT, 0.0, PARAMS)
     command.new_leg()
-    assert command.trim.ratio == 0.0 and command.send(0.9, DT) == pytest.approx(0.9)
+    assert command.send(0.9, DT) == pytest.approx(0.9)
     plain = BankCommand(BankEstimate(TAU), FlyableParams(), False, 1.2)
     assert plain.trim is None and plain.send(0.9, DT) == 0.9
 

@@ -48,8 +48,7 @@ class BankTrim:
         settle: and once all that has held for this long, s (the airframe's roll is
             not the model's first-order lag: the f16 rolled 10 deg onto its left circle
             faster, and the turn rate 4 s after showed 1.6 deg more bank than the lag).
-        ratio: the current ratio; ``active``: it applies to the next command (set by
-            :meth:`update`, cleared by :meth:`apply`).
+        ratio: the current ratio; ``active`` says it applies to the next command.
     """
 
     time: float
@@ -108,12 +107,7 @@ class BankTrim:
         return self.ratio
 
     def apply(self, bank: float, bank_max: float) -> float:
-        """The bank to send for the law's ``bank`` (rad): scaled, bounded, if updated.
-
-        Only the command right after an :meth:`update` is scaled: a hold or a waypoint
-        leg, where the loiter no longer updates it, gets the law's bank as is.
-        """
-        active, self.active = self.active, False
-        if not active:
+        """The bank to send for the law's ``bank`` (rad): scaled while active, bounded."""
+        if not self.active:
             return bank
         return min(max(bank * (1.0 + self.ratio), -bank_max), bank_max)
