@@ -48,7 +48,11 @@ class BankTrim:
         settle: and once all that has held for this long, s (the airframe's roll is
             not the model's first-order lag: the f16 rolled 10 deg onto its left circle
             faster, and the turn rate 4 s after showed 1.6 deg more bank than the lag).
-        ratio: the current ratio; ``active`` says it applies to the next command.
+        ratio: the current ratio; ``active``: it applies to the commands sent, from its
+            first update on the leg until the next leg starts (also to a hold after the
+            mission's last loiter: the hold's command stays continuous; scaling only the
+            command right after an update, tried, stepped it by 1.5 deg at the
+            f16_loiter_cw mission end, bank-rate RMS 3.12 -> 3.24 deg/s).
     """
 
     time: float
