@@ -491,3 +491,55 @@ def test_jsbsim_f16_from_outside_stays_in_the_band_once_there(start, monkeypatch
     # drift not costed 144 / 261 m (65.82 / 79.08 s; NPFG 49.40 / 70.82 s).
     assert _f16_away_swing("jsbsim:f16", True, monkeypatch, start) < 25.0
     assert _f16_away_swing("jsbsim:f16", False, monkeypatch, start) > 100.0
+
+
+def test_drift_share_scales_the_arrival_drift_and_its_cost():
+    # RollLimits.drift_share (an airframe's FlyableParams.join_drift_share): the drift is
+    # the default's times ARRIVAL_DRIFT_SHARE / share; 0 is the default share.
+    rho, kappa_end = 988.0, 1.0 / 1500.0
+    for kappa in (0.0, 1.0 / 7600.0, -1.0 / rho):
+        default = F16.arrival_drift(kappa, kappa_end)
+        assert RollLimits(150.0, G, math.radians(25.0), 0.0).arrival_drift(
+            kappa, kappa_end) == default
+        for share in (1.75, 3.0, 12.0):
+            limits = RollLimits(150.0, G, math.radians(25.0), share)
+            drift = limits.arrival_drift(kappa, kappa_end)
+            assert drift == pytest.approx(default * ARRIVAL_DRIFT_SHARE / share)
+            moves = [("line", 1000.0)] if kappa == 0.0 else [
+                ("arc", 1.0 / abs(kappa), math.copysign(0.5, kappa))]
+            rolls = F16.roll_time(moves, 0.0, kappa_end, rho) - F16.come_back_time(
+                default, rho)
+            assert limits.roll_time(moves, 0.0, kappa_end, rho) == pytest.approx(
+                rolls + limits.come_back_time(drift, rho))
+    # a straight onto the circle: in the band by the default share, beyond it by 1.75
+    # (the f16's: its roll-ups drifted 21-22 m where /6 said 4-10 m)
+    f16 = RollLimits(150.0, G, math.radians(25.0), 1.75)
+    assert F16.arrival_drift(0.0, kappa_end) < ARRIVAL_BAND < f16.arrival_drift(0.0, kappa_end)
+
+
+def test_f16_share_heading_away_turns_towards_the_circle_and_arrives_on_a_wide_arc():
+    # 1000 m outside a left circle heading away (and the led pose the guidance plans from):
+    # by the default share the cheapest join turns right through 255-269 deg and arrives
+    # on a right arc or a straight; the f16 flew that in 60.3 s (first within 20 m at
+    # 48.3 s). With the f16's share the join turns left first and arrives on a wide left
+    # arc, whose roll onto the circle stays in the band (JSBSim: 45.8 s).
+    path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
+    kappa_end = 1.0 / 1500.0
+    f16 = RollLimits(150.0, G, math.radians(25.0), 1.75)
+    for pose in ((2500.0, 0.0, 0.0), (2795.0, 0.0, 0.0)):
+        default = banks_of(flyable_join(pose, path, 988.0, F16), 988.0)
+        assert default[0] < 0.0 and default[-1] <= 0.0
+        join = flyable_join(pose, path, 988.0, f16)
+        kappas = banks_of(join, 988.0)
+        assert kappas[0] == pytest.approx(1.0 / 988.0)          # left at R_min first
+        assert 0.0 < kappas[-1] < kappa_end                      # a wider left arc last
+        assert f16.arrival_drift(kappas[-1], kappa_end) <= ARRIVAL_BAND
+        end, length = end_pose(pose, join)
+        assert math.hypot(end.x, end.y) == pytest.approx(1500.0, abs=1e-6 * length)
+        # the cheapest by the f16's own costing among every sampled join
+        cost = f16.roll_time(join, 0.0, kappa_end, 988.0) + length / 150.0
+        for i in range(0, 360, 10):
+            p = path.pose(path.length * i / 360)
+            for _, other_length, moves in dubins_paths(pose, (p.x, p.y, p.psi), 988.0):
+                other = other_length / 150.0 + f16.roll_time(moves, 0.0, p.kappa, 988.0)
+                assert cost <= other + 1e-6

@@ -153,6 +153,7 @@ class RollLimits:
     speed: float          # m/s, the airspeed the bank is computed at
     gravity: float        # m/s^2, the model's g (turn-rate factor included)
     bank_rate_max: float  # rad/s, 0 = none
+    drift_share: float = 0.0  # the arrival drift's share (0 = ARRIVAL_DRIFT_SHARE)
 
     def roll_time(self, moves: list[tuple], start_kappa: float, end_kappa: float,
                   rho: float) -> float:
@@ -192,14 +193,17 @@ class RollLimits:
         ``kappa``: the join's last curvature, ``end_kappa``: the pattern's there (1/m).
         The law leads the roll lag, so the flown curvature ramps over the roll at the
         rate limit, T = |bank change| / ``bank_rate_max``, from about where the join
-        ends: ``|end_kappa - kappa| V^2 T^2 / ARRIVAL_DRIFT_SHARE``. Arriving on a turn
-        against the pattern's (a right arc onto a left circle) drifts far (the f16:
-        173 m); from a straight or a wide arc the same way a few metres.
+        ends: ``|end_kappa - kappa| V^2 T^2 / share`` (``drift_share``, by default
+        ``ARRIVAL_DRIFT_SHARE``). Arriving on a turn against the pattern's (a right arc
+        onto a left circle) drifts far (the f16: 173 m); from a straight or a wide arc the
+        same way a few metres by the default share (an airframe whose roll-in disturbs
+        its turn sets a smaller share: ``FlyableParams.join_drift_share``).
         """
         if self.bank_rate_max <= 0:
             return 0.0
         roll = abs(self._bank(end_kappa) - self._bank(kappa)) / self.bank_rate_max
-        return abs(end_kappa - kappa) * (self.speed * roll) ** 2 / ARRIVAL_DRIFT_SHARE
+        share = self.drift_share or ARRIVAL_DRIFT_SHARE
+        return abs(end_kappa - kappa) * (self.speed * roll) ** 2 / share
 
     def come_back_time(self, drift: float, rho: float) -> float:
         """Seconds lost bringing back a ``drift`` (m) beyond ``ARRIVAL_BAND``, 0 within.

@@ -64,7 +64,7 @@ def join_roll_limits(fly: FlyableParams, params: ModelParams) -> RollLimits | No
     """The airframe's roll limits for the loiter join (turn planning and a rate limit)."""
     if not fly.turn_planning or fly.bank_rate_max <= 0:
         return None
-    return RollLimits(params.speed, params.gravity, fly.bank_rate_max)
+    return RollLimits(params.speed, params.gravity, fly.bank_rate_max, fly.join_drift_share)
 
 
 def join_pose(state: AircraftState, fly: FlyableParams, params: ModelParams, bank: float,

@@ -198,6 +198,13 @@ class FlyableParams:
         join_lead_factor: with a lag lead, the loiter join is planned from the pose
             ``join_lead_factor * tau`` ahead on the estimated bank (the law's led state at
             the leg start) instead of the aircraft's (0; ``core.loiter_entry``).
+        join_drift_share: how far the join's costing expects the aircraft to drift off the
+            pattern while it rolls onto it, as the share ``s`` of ``|d kappa| V^2 T^2 / s``
+            (``dubins.RollLimits.arrival_drift``; 0 = the planner's
+            ``dubins.ARRIVAL_DRIFT_SHARE``). An airframe property: the stock JSBSim f16
+            drifts 2.4-4.9x the default's estimate when it rolls up onto its left circle
+            from a wide arc or a straight (its flaperons' roll-in kick unloads the wing;
+            docs/GUIDANCE.md, "f16left12").
         altitude_h: the altitude channel (z, gamma) is predicted over this fixed interval,
             s, the lateral one over h (``LiePredictiveController.altitude_h``; 0 = h for
             both, the paper's law). An airframe property: how fast its pitch loop follows
@@ -253,6 +260,7 @@ class FlyableParams:
     ramp_lag_factor: float = 4.0
     join_radius_factor: float = 1.1
     join_lead_factor: float = 0.0
+    join_drift_share: float = 0.0
     online_lag: bool = False
     altitude_h: float = 0.0
     loiter_trim_time: float = 0.0
@@ -267,7 +275,7 @@ class FlyableParams:
         for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
                      "gamma_filter_factor", "altitude_h", "loiter_trim_time",
-                     "loiter_trim_gain", "join_lead_factor", "command_lag",
+                     "loiter_trim_gain", "join_lead_factor", "join_drift_share", "command_lag",
                      "command_rate_max", "lag_rate_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
