@@ -543,3 +543,24 @@ def test_f16_share_heading_away_turns_towards_the_circle_and_arrives_on_a_wide_a
             for _, other_length, moves in dubins_paths(pose, (p.x, p.y, p.psi), 988.0):
                 other = other_length / 150.0 + f16.roll_time(moves, 0.0, p.kappa, 988.0)
                 assert cost <= other + 1e-6
+
+
+def test_arrival_drift_is_from_the_last_curvature_flown():
+    # A right arc at R_min, then a left arc shorter than the roll over into it (140 deg at
+    # 25 deg/s: 5.6 s, 840 m at 150 m/s): the aircraft cuts that arc and arrives from the
+    # right turn, so the drift is the right arc's (the f16 500 m outside against its
+    # left circle: a 2-3 deg left arc after 277 deg of right hid that arrival).
+    rho, kappa_end = 988.0, 1.0 / 1500.0
+    b = math.atan(150.0**2 / (G * rho))
+    over = 2.0 * b / math.radians(25.0)                       # s, right -> left at R_min
+    assert 150.0 * over > 0.05 * rho > NEGLIGIBLE_MOVE * rho
+    short = [("arc", rho, -1.0), ("arc", rho, 0.05)]
+    rolls = (b + 2.0 * b + abs(b - math.atan(150.0**2 * kappa_end / G))) / math.radians(25.0)
+    cut = over - 0.05 * rho / 150.0                           # the short arc's shortfall
+    expected = rolls + cut + F16.come_back_time(F16.arrival_drift(-1.0 / rho, kappa_end), rho)
+    assert F16.roll_time(short, 0.0, kappa_end, rho) == pytest.approx(expected)
+    assert F16.come_back_time(F16.arrival_drift(-1.0 / rho, kappa_end), rho) > 10.0
+    # long enough to be flown at its curvature: the drift is that arc's (70 -> 61 deg)
+    long = [("arc", rho, -1.0), ("arc", rho, 1.0)]
+    assert 1.0 * rho > 150.0 * over
+    assert F16.roll_time(long, 0.0, kappa_end, rho) == pytest.approx(rolls)

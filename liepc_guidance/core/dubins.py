@@ -168,7 +168,10 @@ class RollLimits:
         coming back from its drift (:meth:`arrival_drift`) where that leaves the
         ``ARRIVAL_BAND`` (:meth:`come_back_time`): costed as roll time only, the f16's
         cheapest joins from outside heading away arrived on a right arc onto its left
-        circle and left it by 150-190 m while rolling over.
+        circle and left it by 150-190 m while rolling over. The drift is the roll from the
+        last curvature the aircraft flies: a last move shorter than the roll into it is
+        cut, not flown (the f16 500 m outside against its left circle: a 2 deg left arc
+        after a right one at R_min hid that right arrival).
         """
         per_rad = 1.0 / self.bank_rate_max if self.bank_rate_max > 0 else 0.0
         last, bank, cost = start_kappa, self._bank(start_kappa), 0.0
@@ -183,7 +186,9 @@ class RollLimits:
             # A move flown in less than the roll into it is never flown at its curvature:
             # the aircraft cuts it and must be brought back (counted once more).
             cost += roll + max(0.0, roll - length / self.speed)
-            last, bank = kappa, self._bank(kappa)
+            if length >= roll * self.speed:
+                last = kappa   # flown at its curvature
+            bank = self._bank(kappa)
         cost += per_rad * abs(self._bank(end_kappa) - bank)
         return cost + self.come_back_time(self.arrival_drift(last, end_kappa), rho)
 
