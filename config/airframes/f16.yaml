@@ -13,7 +13,8 @@ guidance:
   join_radius_factor: 1.0     # loiter join at R_min: capture 47.0 -> 44.4 s with k_n (docs/PLANT.md)
   join_lead_factor: 1.0       # planned from the led pose: 44.4 -> 41.7 s, with the trim (docs/GUIDANCE.md)
   join_drift_share: 1.75      # its roll-ups onto the circle drift 2.4-4.9x the default /6: heading
-                              #   away 60.26 -> 45.76 s (docs/GUIDANCE.md, "f16left12")
+                              #   away 60.26 -> 45.76 s; 500 m out against the circle 51.0 ->
+                              #   70.3 s (docs/GUIDANCE.md, "f16left12")
   loiter_trim_time: 20.0      # s, loiter cross-track trim (core/loiter_trim.py): with the led
   loiter_trim_gain: 3.0       #   join XT after capture 3.11 -> 2.50 m, 2nd half 1.51 -> 0.33 m
   lag_h_factor: 2.5           # h >= 2.5 tau = 4.9 s (2.0: the loiter oscillates, docs/PLANT.md)
