@@ -153,6 +153,7 @@ class RollLimits:
     speed: float          # m/s, the airspeed the bank is computed at
     gravity: float        # m/s^2, the model's g (turn-rate factor included)
     bank_rate_max: float  # rad/s, 0 = none
+    drift_share: float = 0.0  # the arrival drift's share (0 = ARRIVAL_DRIFT_SHARE)
 
     def roll_time(self, moves: list[tuple], start_kappa: float, end_kappa: float,
                   rho: float) -> float:
@@ -167,7 +168,10 @@ class RollLimits:
         coming back from its drift (:meth:`arrival_drift`) where that leaves the
         ``ARRIVAL_BAND`` (:meth:`come_back_time`): costed as roll time only, the f16's
         cheapest joins from outside heading away arrived on a right arc onto its left
-        circle and left it by 150-190 m while rolling over.
+        circle and left it by 150-190 m while rolling over. The drift is the roll from the
+        last curvature the aircraft flies: a last move shorter than the roll into it is
+        cut, not flown (the f16 500 m outside against its left circle: a 2 deg left arc
+        after a right one at R_min hid that right arrival).
         """
         per_rad = 1.0 / self.bank_rate_max if self.bank_rate_max > 0 else 0.0
         last, bank, cost = start_kappa, self._bank(start_kappa), 0.0
@@ -182,7 +186,9 @@ class RollLimits:
             # A move flown in less than the roll into it is never flown at its curvature:
             # the aircraft cuts it and must be brought back (counted once more).
             cost += roll + max(0.0, roll - length / self.speed)
-            last, bank = kappa, self._bank(kappa)
+            if length >= roll * self.speed:
+                last = kappa   # flown at its curvature
+            bank = self._bank(kappa)
         cost += per_rad * abs(self._bank(end_kappa) - bank)
         return cost + self.come_back_time(self.arrival_drift(last, end_kappa), rho)
 
@@ -192,14 +198,17 @@ class RollLimits:
         ``kappa``: the join's last curvature, ``end_kappa``: the pattern's there (1/m).
         The law leads the roll lag, so the flown curvature ramps over the roll at the
         rate limit, T = |bank change| / ``bank_rate_max``, from about where the join
-        ends: ``|end_kappa - kappa| V^2 T^2 / ARRIVAL_DRIFT_SHARE``. Arriving on a turn
-        against the pattern's (a right arc onto a left circle) drifts far (the f16:
-        173 m); from a straight or a wide arc the same way a few metres.
+        ends: ``|end_kappa - kappa| V^2 T^2 / share`` (``drift_share``, by default
+        ``ARRIVAL_DRIFT_SHARE``). Arriving on a turn against the pattern's (a right arc
+        onto a left circle) drifts far (the f16: 173 m); from a straight or a wide arc the
+        same way a few metres by the default share (an airframe whose roll-in disturbs
+        its turn sets a smaller share: ``FlyableParams.join_drift_share``).
         """
         if self.bank_rate_max <= 0:
             return 0.0
         roll = abs(self._bank(end_kappa) - self._bank(kappa)) / self.bank_rate_max
-        return abs(end_kappa - kappa) * (self.speed * roll) ** 2 / ARRIVAL_DRIFT_SHARE
+        share = self.drift_share or ARRIVAL_DRIFT_SHARE
+        return abs(end_kappa - kappa) * (self.speed * roll) ** 2 / share
 
     def come_back_time(self, drift: float, rho: float) -> float:
         """Seconds lost bringing back a ``drift`` (m) beyond ``ARRIVAL_BAND``, 0 within.
