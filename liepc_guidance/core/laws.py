@@ -16,7 +16,7 @@ from liepc_guidance.core.controller import (
     paper_weights,
 )
 from liepc_guidance.core.l1 import L1Law
-from liepc_guidance.core.lookahead import lookahead_distance
+from liepc_guidance.core.lookahead import carrot_lookahead
 from liepc_guidance.core.models import make_model
 from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import RefSample
@@ -57,14 +57,18 @@ class LiePCLaw:
         """Restart the adaptive-step schedule with prediction interval ``h``."""
         self.controller.reset(t, h)
 
-    def lookahead(self, dt: float, gain: float, damping: float) -> float:
-        """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``)."""
+    def lookahead(self, dt: float, gain: float, damping: float, h_factor: float = 0.0) -> float:
+        """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``).
+
+        ``h_factor``: the law's h is that many times the leg's (``carrot_lookahead``).
+        """
         p = self.model.params
-        key = (self.h, dt, gain, damping, p.speed, p.gravity)
+        key = (self.h, dt, gain, damping, h_factor, p.speed, p.gravity)
         if key != self._lookahead_key:  # the same every step unless h adapts
             self._lookahead_key = key
-            self._lookahead = lookahead_distance(self.controller.weights, self._psi_index,
-                                                 self.h, p.speed, p.gravity, dt, gain, damping)
+            self._lookahead = carrot_lookahead(self.controller.weights, self._psi_index,
+                                               self.h, h_factor, p.speed, p.gravity, dt,
+                                               gain, damping)
         return self._lookahead
 
     def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:

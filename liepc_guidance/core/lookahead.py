@@ -37,6 +37,17 @@ gives the damping ``zeta`` asked for (:func:`lookahead_distance`, ``damping``): 
 poles sit at ``sqrt(g a / (a^2 + 1))`` for the position-dominated weights, a bandwidth
 set by h alone (2.2 rad/s at h = 0.5 s, 0.8 rad/s at 1.75 s), and K = 2 zeta dt times
 that -- far inside the discrete bound.
+
+A slower heading pole. The turns want a long carrot (damping 2: a fly-by turn rolls out
+onto a point far along the new leg; at damping 1 route_sharp's turns overshot 126 m
+instead of 3 m), but at a given L the law's gain is ``k ~ L / a``, so the heading pole
+``g k / V`` is fast: 4.2 rad/s for the paper aircraft at h = 1.35 s (L = 576 m), a 66 deg
+bank for a 2 deg heading error, gone within a second. For position-dominated weights
+``L = sqrt(2) zeta V h`` and ``g k / V = 2 sqrt(2) zeta / h``: the same carrot with the law
+predicting over ``f h`` instead (:func:`carrot_lookahead`, the carrot chosen at h, the law
+at f h) has damping ``zeta / f`` and a heading pole ``f^2`` slower (f = 2: damping 1, both
+poles at 0.52 rad/s, a 22 deg bank for the 2 deg). The step-gain bound holds at the law's
+own interval.
 """
 
 from __future__ import annotations
@@ -46,6 +57,8 @@ import math
 import numpy as np
 
 from liepc_guidance.core.controller import Weights
+from liepc_guidance.core.mission import LoiterLeg, WaypointLeg
+from liepc_guidance.core.types import FlyableParams
 
 
 def heading_gain(weights: Weights, psi_index: int, h: float, speed: float, gravity: float,
@@ -91,6 +104,34 @@ def lookahead_distance(weights: Weights, psi_index: int, h: float, speed: float,
         root = math.sqrt((gravity * beta) ** 2 + 16.0 * gravity * alpha * (damping * speed) ** 2)
         distance = min(distance, (root - gravity * beta) / (2.0 * gravity * alpha))
     return max(distance, minimum)
+
+
+def carrot_h_factor(flyable: FlyableParams, leg: WaypointLeg | LoiterLeg) -> float:
+    """How many times its h a ``leg`` is predicted over (``FlyableParams.carrot_h_factor``).
+
+    The factor on a waypoint leg flown to the carrot (``reference: waypoint``, a carrot
+    gain), else 1.
+    """
+    carrot = (isinstance(leg, WaypointLeg) and leg.reference == "waypoint"
+              and flyable.carrot_gain > 0.0)
+    return max(1.0, flyable.carrot_h_factor) if carrot else 1.0
+
+
+def carrot_lookahead(weights: Weights, psi_index: int, h: float, h_factor: float,
+                     speed: float, gravity: float, dt: float, gain: float,
+                     damping: float) -> float:
+    """Carrot distance (m) for a law predicting over ``h`` (s), ``h_factor`` times the leg's.
+
+    The damping bound at the leg's interval ``h / h_factor``, the step-gain bound at ``h``
+    (module docstring, "A slower heading pole"); ``h_factor`` <= 1: :func:`lookahead_distance`.
+    """
+    if h_factor <= 1.0:
+        return lookahead_distance(weights, psi_index, h, speed, gravity, dt, gain, damping)
+    stable = lookahead_distance(weights, psi_index, h, speed, gravity, dt, gain)
+    if not damping > 0.0:
+        return stable
+    return min(stable, lookahead_distance(weights, psi_index, h / h_factor, speed, gravity,
+                                          dt, gain, damping))
 
 
 def cross_track_loop(weights: Weights, psi_index: int, h: float, speed: float,

@@ -158,6 +158,12 @@ class FlyableParams:
             is chatter-free, < 2 stable); 0 = the paper's waypoint point.
         carrot_damping: and no longer than the distance giving the linearised
             cross-track loop this damping ratio (0 = the step-gain bound only).
+        carrot_h_factor: on waypoint legs flown to the carrot the law predicts over this
+            many times the leg's h, the carrot as long as at the leg's h (``core.lookahead``
+            "A slower heading pole"): its heading pole is this factor squared slower, its
+            damping this factor lower (2: 4.2 -> 1.05 rad/s and 2 -> 1 at the paper
+            aircraft's 1.35 s; far_waypoint_5km's first bank 66 -> 22 deg for its 2 deg
+            heading error); 0 or 1 = the leg's h.
         lag_lead: with a known roll time constant (``GuidanceConfig.bank_lag``) evaluate
             the law at the led state ``x + tau x'`` (``core.estimation``).
         lag_h_factor: with a known roll time constant tau, legs start with
@@ -240,6 +246,7 @@ class FlyableParams:
 
     carrot_gain: float = 0.5
     carrot_damping: float = 2.0
+    carrot_h_factor: float = 2.0
     lag_lead: bool = True
     lag_h_factor: float = 2.0
     turn_h_factor: float = 0.5
@@ -272,6 +279,9 @@ class FlyableParams:
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
+        if not (self.carrot_h_factor == 0.0 or 1.0 <= self.carrot_h_factor <= 10.0):
+            raise ValueError(f"carrot_h_factor must be 0 or in [1, 10], got "
+                             f"{self.carrot_h_factor}")
         if self.carrot_gain >= 2.0:
             raise ValueError(f"carrot_gain {self.carrot_gain} >= 2 makes the heading loop "
                              "unstable at the control rate")
@@ -289,9 +299,9 @@ class FlyableParams:
     @classmethod
     def off(cls) -> FlyableParams:
         """All features off: the paper's law."""
-        return cls(carrot_gain=0.0, carrot_damping=0.0, lag_lead=False, lag_h_factor=0.0,
-                   turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0, feedforward=False,
-                   climb_fraction=0.0, turn_planning=False,
+        return cls(carrot_gain=0.0, carrot_damping=0.0, carrot_h_factor=0.0, lag_lead=False,
+                   lag_h_factor=0.0, turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0,
+                   feedforward=False, climb_fraction=0.0, turn_planning=False,
                    ramp_lag_factor=0.0, lag_radius_factor=0.0, command_lag=0.0,
                    command_rate_max=0.0, lag_rate_factor=0.0)
 

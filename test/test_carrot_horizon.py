@@ -1,0 +1,129 @@
+"""The carrot's slower heading pole (``FlyableParams.carrot_h_factor``, core.lookahead).
+
+* The math: the carrot chosen at the leg's h keeps its length while the law predicts
+  over f h; the linearised loop's damping drops by about f and its heading pole (the
+  sum of its poles, g k / V) by about f^2 (closed forms of core.lookahead, which
+  test_flyable checks against the controller); the step-gain bound holds at the law's
+  own interval.
+* Which legs: waypoint legs flown to the carrot only (not route legs, not loiters, not
+  without a carrot), a leg's own h included.
+* Closed loop: a far waypoint 2 deg off the nose asks for a bank of about 30 deg, not
+  the 66 deg of the leg's own h, and its bank-rate RMS is a quarter of it.
+"""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from liepc_guidance.core.controller import paper_weights
+from liepc_guidance.core.guidance import Guidance
+from liepc_guidance.core.lookahead import (
+    carrot_h_factor,
+    carrot_lookahead,
+    cross_track_loop,
+    heading_gain,
+    lookahead_distance,
+    step_gain,
+)
+from liepc_guidance.core.metrics import bank_rate_rms
+from liepc_guidance.core.mission import parse_mission
+from liepc_guidance.core.models import GRAVITY
+from liepc_guidance.core.types import FlyableParams, GuidanceConfig
+from liepc_guidance.tools.simulator import simulate
+
+DT = 0.02
+
+
+def _pole_sum(w, h: float, speed: float, distance: float) -> float:
+    """Sum of the linearised carrot loop's poles, g k / V (the heading pole), rad/s."""
+    omega, zeta = cross_track_loop(w, 3, h, speed, GRAVITY, distance)
+    return 2.0 * zeta * omega
+
+
+@pytest.mark.parametrize("speed, h", [(150.0, 1.35), (50.0, 1.98), (25.0, 1.0)])
+def test_the_carrot_keeps_its_length_and_the_heading_pole_slows_by_f_squared(speed, h):
+    w = paper_weights("3d")
+    base = lookahead_distance(w, 3, h, speed, GRAVITY, DT, 0.5, 2.0)
+    slow = carrot_lookahead(w, 3, 2.0 * h, 2.0, speed, GRAVITY, DT, 0.5, 2.0)
+    assert slow == pytest.approx(base, rel=1e-12)   # the damping bound binds here
+    zeta_base = cross_track_loop(w, 3, h, speed, GRAVITY, base)[1]
+    zeta_slow = cross_track_loop(w, 3, 2.0 * h, speed, GRAVITY, slow)[1]
+    assert zeta_base == pytest.approx(2.0, rel=1e-9)
+    assert zeta_slow == pytest.approx(1.0, rel=0.1)
+    ratio = _pole_sum(w, h, speed, base) / _pole_sum(w, 2.0 * h, speed, slow)
+    assert 3.5 < ratio < 4.5
+    # The bank asked for a small heading error (u = k beta) shrinks as much.
+    k_base = heading_gain(w, 3, h, speed, GRAVITY, base)
+    k_slow = heading_gain(w, 3, 2.0 * h, speed, GRAVITY, slow)
+    assert 3.5 < k_base / k_slow < 4.5
+
+
+def test_factor_one_or_less_is_the_plain_lookahead():
+    w = paper_weights("3d")
+    for factor in (0.0, 1.0):
+        assert carrot_lookahead(w, 3, 1.35, factor, 150.0, GRAVITY, DT, 0.5, 2.0) == \
+            lookahead_distance(w, 3, 1.35, 150.0, GRAVITY, DT, 0.5, 2.0)
+
+
+@pytest.mark.parametrize("speed, h", [(250.0, 0.3), (150.0, 0.5), (20.0, 0.2)])
+def test_the_step_gain_bound_holds_at_the_laws_own_interval(speed, h):
+    w = paper_weights("3d")
+    for gain in (0.2, 0.5, 1.0):
+        for damping in (0.0, 2.0, 10.0):
+            distance = carrot_lookahead(w, 3, h, 2.0, speed, GRAVITY, DT, gain, damping)
+            assert step_gain(w, 3, h, speed, GRAVITY, distance, DT) <= gain * (1 + 1e-9)
+
+
+def _mission(reference: str = "waypoint", h: float | None = None):
+    leg = {"type": "waypoints", "waypoints": [[5000.0, 175.0, 0.0]], "reference": reference}
+    if h is not None:
+        leg["h"] = h
+    return parse_mission({"name": "far", "legs": [leg]}, 404.0)
+
+
+def test_only_waypoint_legs_flown_to_the_carrot_get_the_factor():
+    fly = FlyableParams()
+    assert fly.carrot_h_factor == 2.0
+    assert carrot_h_factor(fly, _mission().legs[0]) == 2.0
+    assert carrot_h_factor(fly, _mission("route").legs[0]) == 1.0
+    assert carrot_h_factor(replace(fly, carrot_gain=0.0), _mission().legs[0]) == 1.0
+    assert carrot_h_factor(FlyableParams.off(), _mission().legs[0]) == 1.0
+    loiter_leg = {"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 1000,
+                  "altitude": 0.0, "duration": 10}
+    loiter = parse_mission({"name": "l", "legs": [loiter_leg]}, 404.0).legs[0]
+    assert carrot_h_factor(fly, loiter) == 1.0
+    guidance = Guidance(GuidanceConfig(model="3d"))
+    plain = Guidance(GuidanceConfig(model="3d", flyable=replace(fly, carrot_h_factor=0.0)))
+    assert guidance.leg_h(_mission().legs[0]) == pytest.approx(
+        2.0 * plain.leg_h(_mission().legs[0]))
+    assert guidance.leg_h(_mission(h=0.8).legs[0]) == pytest.approx(1.6)
+    assert guidance.leg_h(loiter) == plain.leg_h(loiter)
+
+
+def test_flyable_params_reject_a_factor_below_one():
+    with pytest.raises(ValueError, match="carrot_h_factor"):
+        FlyableParams(carrot_h_factor=0.5)
+    with pytest.raises(ValueError, match="carrot_h_factor"):
+        FlyableParams(carrot_h_factor=11.0)
+
+
+def _far_flight(factor: float) -> tuple[float, float]:
+    """(largest bank deg, bank-rate RMS deg/s) of 20 s towards a waypoint 2 deg off."""
+    config = GuidanceConfig(model="3d", flyable=replace(FlyableParams(),
+                                                        carrot_h_factor=factor))
+    off = math.radians(2.0)
+    mission = parse_mission({"name": "far", "legs": [{"type": "waypoints", "waypoints": [
+        [5000.0 * math.cos(off), 5000.0 * math.sin(off), 0.0]]}]}, 404.0)
+    result = simulate(mission, config, np.zeros(5), 20.0, 1.0 / DT)
+    return (math.degrees(float(np.max(np.abs(result.bank)))),
+            bank_rate_rms(result.t, result.bank))
+
+
+def test_a_small_heading_error_asks_for_a_small_bank():
+    slow_bank, slow_rate = _far_flight(2.0)
+    stiff_bank, stiff_rate = _far_flight(1.0)
+    assert stiff_bank > 60.0          # the leg's own h: 66 deg for 2 deg of heading
+    assert slow_bank < 35.0
+    assert slow_rate < 0.35 * stiff_rate
