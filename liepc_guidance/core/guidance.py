@@ -37,7 +37,7 @@ from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.laws import LiePCLaw, make_law
 from liepc_guidance.core.loiter_entry import follow_loiter, join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim
-from liepc_guidance.core.lookahead import carrot_h_factor
+from liepc_guidance.core.lookahead import carrot_h_scale
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.planned_turn import PlannedTurn
 from liepc_guidance.core.references import (
@@ -217,13 +217,9 @@ class Guidance:
                                   else None)
 
     def leg_h(self, leg: WaypointLeg | LoiterLeg) -> float:
-        """Prediction interval a leg starts with (a carrot leg's: ``carrot_h_factor`` times).
-
-        Its own, else the configured default (core.lookahead: a slower heading pole).
-        """
-        factor = carrot_h_factor(self._fly, leg)
+        """Prediction interval a leg starts with: its own, else the configured default."""
         if leg.h is not None:
-            return leg.h * factor
+            return leg.h
         h = self.config.h
         if isinstance(leg, LoiterLeg) and self.config.loiter_h is not None:
             h = self.config.loiter_h
@@ -231,8 +227,8 @@ class Guidance:
         # and from its largest turn rate.
         fly, p = self._fly, self.params
         turn_rate_max = p.gravity * math.tan(p.bank_max) / p.speed
-        return factor * max(h, fly.lag_h_factor * self.config.bank_lag,
-                            fly.turn_h_factor / turn_rate_max)
+        return max(h, fly.lag_h_factor * self.config.bank_lag,
+                   fly.turn_h_factor / turn_rate_max)
 
     def _plans_turns(self, leg: WaypointLeg) -> bool:
         """Fly-over and turn-around planning on this leg (FlyableParams.turn_planning)."""
@@ -596,8 +592,8 @@ class Guidance:
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         t_law, law_state = self._law_view(t, state)
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
-            leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping,
-                                                   carrot_h_factor(self._fly, leg))
+            scale = carrot_h_scale(self._fly, leg, self._switcher, pos, target is not leg_ref)
+            leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping, scale)
             leg_ref.heading, leg_ref.horizon = law_state.values()[3], self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
             self._teardrop(target, law_state)

@@ -39,6 +39,7 @@ class LiePCLaw:
         self._index = None if index == list(range(5)) else index  # None: all of full
         self._lookahead_key: tuple | None = None
         self._lookahead = 0.0
+        self._leg_h = config.h
         self._adaptive_enabled = config.adaptive.enabled
         self._two_controls = self.model.m == 2
         self.level_time = config.level_time
@@ -56,18 +57,24 @@ class LiePCLaw:
     def reset(self, t: float, h: float) -> None:
         """Restart the adaptive-step schedule with prediction interval ``h``."""
         self.controller.reset(t, h)
+        self._leg_h = h
 
-    def lookahead(self, dt: float, gain: float, damping: float, h_factor: float = 0.0) -> float:
+    def lookahead(self, dt: float, gain: float, damping: float, scale: float = 1.0) -> float:
         """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``).
 
-        ``h_factor``: the law's h is that many times the leg's (``carrot_lookahead``).
+        ``scale``: the law predicts over that many times the leg's h, the carrot chosen at
+        the leg's (``carrot_lookahead``; not with an adaptive h, which is the rule's own).
         """
+        if self.controller.adaptive.enabled:
+            scale = 1.0
+        else:
+            self.controller.h = self._leg_h * scale
         p = self.model.params
-        key = (self.h, dt, gain, damping, h_factor, p.speed, p.gravity)
+        key = (self.h, dt, gain, damping, scale, p.speed, p.gravity)
         if key != self._lookahead_key:  # the same every step unless h adapts
             self._lookahead_key = key
             self._lookahead = carrot_lookahead(self.controller.weights, self._psi_index,
-                                               self.h, h_factor, p.speed, p.gravity, dt,
+                                               self.h, scale, p.speed, p.gravity, dt,
                                                gain, damping)
         return self._lookahead
 

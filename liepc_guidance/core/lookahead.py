@@ -58,6 +58,8 @@ import numpy as np
 
 from liepc_guidance.core.controller import Weights
 from liepc_guidance.core.mission import LoiterLeg, WaypointLeg
+from liepc_guidance.core.switching import WaypointSwitcher
+from liepc_guidance.core.turnaround import turn_anticipation
 from liepc_guidance.core.types import FlyableParams
 
 
@@ -106,15 +108,41 @@ def lookahead_distance(weights: Weights, psi_index: int, h: float, speed: float,
     return max(distance, minimum)
 
 
-def carrot_h_factor(flyable: FlyableParams, leg: WaypointLeg | LoiterLeg) -> float:
-    """How many times its h a ``leg`` is predicted over (``FlyableParams.carrot_h_factor``).
+CARROT_BLEND = 3.0
+"""The law's h is the leg's own at a turn (the switch before the active waypoint, the
+waypoint just left) and ``carrot_h_factor`` times it from this many R_min away, linear in
+between (:func:`carrot_h_scale`; 1.2 km for the paper aircraft, about two carrots)."""
 
-    The factor on a waypoint leg flown to the carrot (``reference: waypoint``, a carrot
-    gain), else 1.
+
+def carrot_h_scale(flyable: FlyableParams, leg: WaypointLeg | LoiterLeg,
+                   switcher: WaypointSwitcher | None, position: list[float],
+                   on_plan: bool) -> float:
+    """How many times its h the law predicts over on a carrot leg (module docstring).
+
+    ``carrot_h_factor`` on a waypoint leg flown to the carrot (``reference: waypoint``, a
+    carrot gain) away from its turns: the fly-by turns roll out with the leg's h (at the
+    factor 2 everywhere route_sharp_wind overshot 24.7 m instead of 3.8 m, f16_route
+    80 m instead of 0); 1 on a planned turn (``on_plan``) and elsewhere. The blend
+    distance is :data:`CARROT_BLEND` R_min.
     """
-    carrot = (isinstance(leg, WaypointLeg) and leg.reference == "waypoint"
-              and flyable.carrot_gain > 0.0)
-    return max(1.0, flyable.carrot_h_factor) if carrot else 1.0
+    factor = flyable.carrot_h_factor
+    if (factor <= 1.0 or on_plan or switcher is None or switcher.done
+            or not isinstance(leg, WaypointLeg) or leg.reference != "waypoint"
+            or not flyable.carrot_gain > 0.0):
+        return 1.0
+    x, y = position[0], position[1]
+    wp = switcher.active
+    near = math.hypot(float(wp[0]) - x, float(wp[1]) - y) - switcher.radius
+    i = switcher.index
+    if i > 0:
+        last = switcher.previous
+        # A fly-by turn rolls out as far after its waypoint as it began before it.
+        out = 0.0 if switcher.fly_over[i - 1] else switcher.lead_distance + turn_anticipation(
+            switcher.origin if i == 1 else switcher.waypoints[i - 2], last, wp,
+            switcher.turn_radius)
+        near = min(near, math.hypot(float(last[0]) - x, float(last[1]) - y) - out)
+    blend = CARROT_BLEND * switcher.min_turn_radius
+    return 1.0 + (factor - 1.0) * min(max(near / blend, 0.0), 1.0)
 
 
 def carrot_lookahead(weights: Weights, psi_index: int, h: float, h_factor: float,
