@@ -46,6 +46,7 @@
     flyable: true                # false = the paper's law (the extras below are ignored)
     carrot_gain: 0.5             # waypoint legs: carrot step gain (<= 1 chatter-free, < 2)
     carrot_damping: 2.0          # ... and cross-track damping ratio bound (0 = off)
+    carrot_h_factor: 2.0         # ... away from turns the law predicts over 2x the leg's h
     lag_lead: true               # roll lag (bank_lag) in the prediction
     lag_h_factor: 2.0            # h >= lag_h_factor * bank_lag
     turn_h_factor: 0.5           # h >= turn_h_factor / (g tan(bank_max) / V)

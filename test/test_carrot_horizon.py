@@ -5,8 +5,9 @@
   sum of its poles, g k / V) by about f^2 (closed forms of core.lookahead, which
   test_flyable checks against the controller); the step-gain bound holds at the law's
   own interval.
-* Which legs: waypoint legs flown to the carrot only (not route legs, not loiters, not
-  without a carrot), a leg's own h included.
+* Where: on waypoint legs flown to the carrot (not route legs, not planned turns, not
+  without a carrot), the leg's h at a switch and through a fly-by turn's roll-out, the
+  factor CARROT_BLEND R_min away, linear between.
 * Closed loop: a far waypoint 2 deg off the nose asks for a bank of about 30 deg, not
   the 66 deg of the leg's own h, and its bank-rate RMS is a quarter of it.
 """
@@ -20,7 +21,8 @@ import pytest
 from liepc_guidance.core.controller import paper_weights
 from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.lookahead import (
-    carrot_h_factor,
+    CARROT_BLEND,
+    carrot_h_scale,
     carrot_lookahead,
     cross_track_loop,
     heading_gain,
@@ -30,6 +32,8 @@ from liepc_guidance.core.lookahead import (
 from liepc_guidance.core.metrics import bank_rate_rms
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import GRAVITY
+from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
+from liepc_guidance.core.turnaround import turn_anticipation
 from liepc_guidance.core.types import FlyableParams, GuidanceConfig
 from liepc_guidance.tools.simulator import simulate
 
@@ -76,30 +80,54 @@ def test_the_step_gain_bound_holds_at_the_laws_own_interval(speed, h):
             assert step_gain(w, 3, h, speed, GRAVITY, distance, DT) <= gain * (1 + 1e-9)
 
 
-def _mission(reference: str = "waypoint", h: float | None = None):
-    leg = {"type": "waypoints", "waypoints": [[5000.0, 175.0, 0.0]], "reference": reference}
-    if h is not None:
-        leg["h"] = h
-    return parse_mission({"name": "far", "legs": [leg]}, 404.0)
+def _mission(reference: str = "waypoint"):
+    leg = {"type": "waypoints", "waypoints": [[3000.0, 0.0, 0.0], [3000.0, 3000.0, 0.0]],
+           "reference": reference}
+    return parse_mission({"name": "l", "legs": [leg]}, R_MIN)
 
 
-def test_only_waypoint_legs_flown_to_the_carrot_get_the_factor():
-    fly = FlyableParams()
+R_MIN = 404.0
+
+
+def _switcher(index: int = 0) -> WaypointSwitcher:
+    sw = WaypointSwitcher(np.array([[3000.0, 0.0, 0.0], [3000.0, 3000.0, 0.0]]),
+                          np.zeros(3), R_MIN, SwitchParams())
+    sw.index = index
+    sw.radius = 50.0 if index else 600.0
+    return sw
+
+
+def test_the_factor_applies_away_from_the_turns_of_carrot_legs_only():
+    fly, leg = FlyableParams(), _mission().legs[0]
     assert fly.carrot_h_factor == 2.0
-    assert carrot_h_factor(fly, _mission().legs[0]) == 2.0
-    assert carrot_h_factor(fly, _mission("route").legs[0]) == 1.0
-    assert carrot_h_factor(replace(fly, carrot_gain=0.0), _mission().legs[0]) == 1.0
-    assert carrot_h_factor(FlyableParams.off(), _mission().legs[0]) == 1.0
-    loiter_leg = {"type": "loiter", "pattern": "circle", "center": [0, 0], "radius": 1000,
-                  "altitude": 0.0, "duration": 10}
-    loiter = parse_mission({"name": "l", "legs": [loiter_leg]}, 404.0).legs[0]
-    assert carrot_h_factor(fly, loiter) == 1.0
-    guidance = Guidance(GuidanceConfig(model="3d"))
-    plain = Guidance(GuidanceConfig(model="3d", flyable=replace(fly, carrot_h_factor=0.0)))
-    assert guidance.leg_h(_mission().legs[0]) == pytest.approx(
-        2.0 * plain.leg_h(_mission().legs[0]))
-    assert guidance.leg_h(_mission(h=0.8).legs[0]) == pytest.approx(1.6)
-    assert guidance.leg_h(loiter) == plain.leg_h(loiter)
+    sw = _switcher()
+    # 3000 m from the first waypoint, whose switch is 600 m before it: 2400 m away.
+    assert carrot_h_scale(fly, leg, sw, [0.0, 0.0, 0.0], False) == 2.0
+    # At the switch the leg's h, and linear over CARROT_BLEND R_min before it.
+    assert carrot_h_scale(fly, leg, sw, [2400.0, 0.0, 0.0], False) == pytest.approx(1.0)
+    half = 2400.0 - 0.5 * CARROT_BLEND * R_MIN
+    assert carrot_h_scale(fly, leg, sw, [half, 0.0, 0.0], False) == pytest.approx(1.5)
+    # Not on a planned turn, a route leg, without a carrot or with the paper's law.
+    assert carrot_h_scale(fly, leg, sw, [0.0, 0.0, 0.0], True) == 1.0
+    assert carrot_h_scale(fly, _mission("route").legs[0], sw, [0.0, 0.0, 0.0], False) == 1.0
+    assert carrot_h_scale(replace(fly, carrot_gain=0.0), leg, sw, [0.0, 0.0, 0.0],
+                          False) == 1.0
+    assert carrot_h_scale(FlyableParams.off(), leg, sw, [0.0, 0.0, 0.0], False) == 1.0
+    assert carrot_h_scale(fly, leg, None, [0.0, 0.0, 0.0], False) == 1.0
+
+
+def test_after_a_fly_by_turn_the_factor_waits_for_its_roll_out():
+    fly, leg, sw = FlyableParams(), _mission().legs[0], _switcher(1)
+    # The 90 deg turn at (3000, 0) began R tan(45 deg) = R before it and rolls out as far
+    # after it: the leg's h up to there, then the blend.
+    out = turn_anticipation(np.zeros(3), sw.waypoints[0], sw.waypoints[1], sw.turn_radius)
+    assert out == pytest.approx(R_MIN)
+    assert carrot_h_scale(fly, leg, sw, [3000.0, out, 0.0], False) == pytest.approx(1.0)
+    mid = out + 0.5 * CARROT_BLEND * R_MIN
+    assert carrot_h_scale(fly, leg, sw, [3000.0, mid, 0.0], False) == pytest.approx(1.5)
+    sw.lead_distance = 100.0   # a lagging roll: the switch and the roll-out come later
+    assert carrot_h_scale(fly, leg, sw, [3000.0, mid, 0.0], False) == pytest.approx(
+        1.0 + (0.5 * CARROT_BLEND * R_MIN - 100.0) / (CARROT_BLEND * R_MIN))
 
 
 def test_flyable_params_reject_a_factor_below_one():
@@ -117,6 +145,9 @@ def _far_flight(factor: float) -> tuple[float, float]:
     mission = parse_mission({"name": "far", "legs": [{"type": "waypoints", "waypoints": [
         [5000.0 * math.cos(off), 5000.0 * math.sin(off), 0.0]]}]}, 404.0)
     result = simulate(mission, config, np.zeros(5), 20.0, 1.0 / DT)
+    # 4.8 km from the waypoint: the law predicts over the factor times the leg's h.
+    assert result.h[0] == pytest.approx(max(factor, 1.0) * Guidance(config).leg_h(
+        mission.legs[0]))
     return (math.degrees(float(np.max(np.abs(result.bank)))),
             bank_rate_rms(result.t, result.bank))
 

@@ -122,6 +122,9 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               (0.0, 1.99)),
     ParamSpec("carrot_damping", 2.0, "waypoint legs: carrot no farther than gives the "
               "cross-track loop this damping ratio (0 = step-gain bound only)", (0.0, 10.0)),
+    ParamSpec("carrot_h_factor", 2.0, "waypoint legs away from their turns: the law predicts "
+              "over this many times the leg's h, the carrot as at the leg's h (0 or 1 = off)",
+              (0.0, 10.0)),
     ParamSpec("lag_lead", True, "evaluate the law at the state led by bank_lag (roll lag in "
               "the prediction)"),
     ParamSpec("lag_h_factor", 2.0, "legs start with h >= lag_h_factor * bank_lag", (0.0, 10.0)),
@@ -428,6 +431,7 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
         return FlyableParams(
             carrot_gain=float(values["carrot_gain"]),
             carrot_damping=float(values["carrot_damping"]), lag_lead=bool(values["lag_lead"]),
+            carrot_h_factor=float(values["carrot_h_factor"]),
             lag_h_factor=float(values["lag_h_factor"]),
             turn_h_factor=float(values["turn_h_factor"]),
             bank_rate_max=math.radians(values["bank_rate_max_deg"]),
