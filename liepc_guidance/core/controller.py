@@ -222,6 +222,25 @@ class LiePredictiveController:
             channels.append((i, int(nz[0]), float(bound)))
         return channels
 
+    def hold_altitude(self, h: float | None) -> None:
+        """Predict the altitude channel over ``h`` (s) whatever the law's h (None: release).
+
+        For a law whose h is scaled for its lateral loop (core.lookahead's carrot factor):
+        the altitude loop keeps the leg's. ``altitude_h`` > 0 wins.
+        """
+        hold = self.altitude_h if self.altitude_h > 0.0 else h
+        rows = [hold if hold is not None and name in ALTITUDE_STATES else None
+                for name in self.model.state_names]
+        if rows != self._row_h:
+            self._row_h, self._own_h = rows, hold is not None
+            self._powers_h = math.nan   # the cached powers were the other rows'
+
+    @property
+    def altitude_interval(self) -> float:
+        """Interval the altitude channel is predicted over now, s."""
+        held = next((v for v in self._row_h if v is not None), None)
+        return self.h if held is None else held
+
     def reset(self, t: float, h: float | None = None) -> None:
         """Start a new leg at time ``t`` (restarts the alpha schedule; optionally set h)."""
         self.leg_start = t

@@ -52,11 +52,12 @@ class LiePCLaw:
     @property
     def altitude_h(self) -> float:
         """Prediction interval of the altitude channel, s (``FlyableParams.altitude_h``)."""
-        return self.controller.altitude_h or self.controller.h
+        return self.controller.altitude_interval
 
     def reset(self, t: float, h: float) -> None:
         """Restart the adaptive-step schedule with prediction interval ``h``."""
         self.controller.reset(t, h)
+        self.controller.hold_altitude(None)
         self._leg_h = h
 
     def lookahead(self, dt: float, gain: float, damping: float, scale: float = 1.0) -> float:
@@ -67,8 +68,9 @@ class LiePCLaw:
         """
         if self.controller.adaptive.enabled:
             scale = 1.0
-        else:
+        else:   # the lateral loop's h; the altitude loop keeps the leg's
             self.controller.h = self._leg_h * scale
+            self.controller.hold_altitude(None if scale == 1.0 else self._leg_h)
         p = self.model.params
         key = (self.h, dt, gain, damping, scale, p.speed, p.gravity)
         if key != self._lookahead_key:  # the same every step unless h adapts
