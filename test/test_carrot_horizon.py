@@ -4,7 +4,8 @@
   over f h; the linearised loop's damping drops by about f and its heading pole (the
   sum of its poles, g k / V) by about f^2 (closed forms of core.lookahead, which
   test_flyable checks against the controller); the step-gain bound holds at the law's
-  own interval.
+  own interval. The altitude channel keeps the leg's h (``hold_altitude``: the same
+  commands as a controller built with that ``altitude_h``).
 * Where: on waypoint legs flown to the carrot (not route legs, not planned turns, not
   without a carrot), the leg's h at a switch and through a fly-by turn's roll-out, the
   factor CARROT_BLEND R_min away, linear between.
@@ -18,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from liepc_guidance.core.controller import paper_weights
+from liepc_guidance.core.controller import LiePredictiveController, paper_weights
 from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.lookahead import (
     CARROT_BLEND,
@@ -31,7 +32,8 @@ from liepc_guidance.core.lookahead import (
 )
 from liepc_guidance.core.metrics import bank_rate_rms
 from liepc_guidance.core.mission import parse_mission
-from liepc_guidance.core.models import GRAVITY
+from liepc_guidance.core.models import GRAVITY, ModelParams, make_model
+from liepc_guidance.core.references import RefSample
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.turnaround import turn_anticipation
 from liepc_guidance.core.types import FlyableParams, GuidanceConfig
@@ -158,3 +160,28 @@ def test_a_small_heading_error_asks_for_a_small_bank():
     assert stiff_bank > 60.0          # the leg's own h: 66 deg for 2 deg of heading
     assert slow_bank < 35.0
     assert slow_rate < 0.35 * stiff_rate
+
+
+def test_the_held_altitude_channel_is_the_controller_with_its_own_altitude_h():
+    model = make_model("3d", ModelParams())
+    weights = paper_weights("3d")
+    held = LiePredictiveController(model, weights, h=2.7)
+    own = LiePredictiveController(model, weights, h=2.7, altitude_h=1.35)
+    plain = LiePredictiveController(model, weights, h=2.7)
+    derivs = np.zeros((3, 5))
+    derivs[0] = (800.0, 150.0, 120.0, 0.2, 0.05)     # off to the left and above
+    x = model.from_full(np.array([0.0, 0.0, 0.0, 0.0, 0.0]))
+
+    def u(ctrl: LiePredictiveController) -> np.ndarray:
+        return ctrl.compute(0.0, x, RefSample(derivs), 0.0).u_unsaturated
+
+    before = u(held)
+    np.testing.assert_array_equal(before, u(plain))
+    held.hold_altitude(1.35)
+    assert held.altitude_interval == 1.35 and plain.altitude_interval == 2.7
+    np.testing.assert_allclose(u(held), u(own), rtol=1e-12, atol=1e-12)
+    assert abs(u(held)[1] - before[1]) > 1e-3      # the gamma rate is another one
+    held.hold_altitude(None)
+    np.testing.assert_array_equal(u(held), before)
+    own.hold_altitude(0.5)                           # its own altitude_h wins
+    assert own.altitude_interval == 1.35
