@@ -41,13 +41,15 @@ that -- far inside the discrete bound.
 A slower heading pole. The turns want a long carrot (damping 2: a fly-by turn rolls out
 onto a point far along the new leg; at damping 1 route_sharp's turns overshot 126 m
 instead of 3 m), but at a given L the law's gain is ``k ~ L / a``, so the heading pole
-``g k / V`` is fast: 4.2 rad/s for the paper aircraft at h = 1.35 s (L = 576 m), a 66 deg
-bank for a 2 deg heading error, gone within a second. For position-dominated weights
-``L = sqrt(2) zeta V h`` and ``g k / V = 2 sqrt(2) zeta / h``: the same carrot with the law
-predicting over ``f h`` instead (:func:`carrot_lookahead`, the carrot chosen at h, the law
-at f h) has damping ``zeta / f`` and a heading pole ``f^2`` slower (f = 2: damping 1, both
-poles at 0.52 rad/s, a 22 deg bank for the 2 deg). The step-gain bound holds at the law's
-own interval.
+``g k / V`` is fast: 4.2 rad/s for the paper aircraft at h = 1.35 s (L = 576 m; poles
+-0.28 and -3.89 rad/s), a 66 deg bank for a 2 deg heading error, gone within a second.
+For position-dominated weights ``L = sqrt(2) zeta V h`` and
+``g k / V = 2 sqrt(2) zeta / h``: the same carrot with the law predicting over ``f h``
+instead (:func:`carrot_lookahead`: the carrot chosen at h, the law at f h) has damping
+``zeta / f`` and a heading pole ``f^2`` slower (f = 2: damping 1.01, poles -0.47 and
+-0.58 rad/s, a 29 deg bank for the 2 deg). The step-gain bound holds at the law's own
+interval. The fly-by turns still roll out with the leg's h: the factor is blended in
+away from them (:func:`carrot_h_scale`).
 """
 
 from __future__ import annotations

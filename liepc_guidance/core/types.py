@@ -158,12 +158,14 @@ class FlyableParams:
             is chatter-free, < 2 stable); 0 = the paper's waypoint point.
         carrot_damping: and no longer than the distance giving the linearised
             cross-track loop this damping ratio (0 = the step-gain bound only).
-        carrot_h_factor: on waypoint legs flown to the carrot the law predicts over this
-            many times the leg's h, the carrot as long as at the leg's h (``core.lookahead``
-            "A slower heading pole"): its heading pole is this factor squared slower, its
-            damping this factor lower (2: 4.2 -> 1.05 rad/s and 2 -> 1 at the paper
-            aircraft's 1.35 s; far_waypoint_5km's first bank 66 -> 22 deg for its 2 deg
-            heading error); 0 or 1 = the leg's h.
+        carrot_h_factor: on waypoint legs flown to the carrot, away from their turns
+            (``core.lookahead.carrot_h_scale``: from 3 R_min beyond a switch or a fly-by
+            roll-out), the law's lateral loop predicts over this many times the leg's h,
+            the carrot as long as at the leg's h (``core.lookahead`` "A slower heading
+            pole"): its heading pole is this factor squared slower, its damping this
+            factor lower (2: 4.2 -> 1.05 rad/s and 2 -> 1 at the paper aircraft's 1.35 s;
+            far_waypoint_5km's first bank 66 -> 30 deg for its 2 deg heading error);
+            0 or 1 = the leg's h everywhere.
         lag_lead: with a known roll time constant (``GuidanceConfig.bank_lag``) evaluate
             the law at the led state ``x + tau x'`` (``core.estimation``).
         lag_h_factor: with a known roll time constant tau, legs start with
