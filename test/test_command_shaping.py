@@ -122,3 +122,22 @@ def test_command_lag_parameters_are_checked():
         FlyableParams(command_lag=-0.1)
     with pytest.raises(ValueError, match="command_rate_max"):
         FlyableParams(command_rate_max=math.nan)
+
+
+def test_below_its_limit_the_rate_limit_changes_nothing_to_the_last_bit():
+    # The shaped command with command_rate_max 8 rad/s against the same filter without a
+    # limit, for a law's bank that never asks for more than 2 rad/s: the same floats
+    # (the limit once restarted the filter where ``last + (sent - last) != sent`` in
+    # rounding, a bank step from the last bit).
+    from liepc_guidance.core.bank_command import BankCommand
+    rng = np.random.default_rng(5)
+    limited = BankCommand(BankEstimate(0.15, tan_space=True), FlyableParams(), True, 1.4)
+    free = BankCommand(BankEstimate(0.15, tan_space=True),
+                       replace(FlyableParams(), command_rate_max=0.0), True, 1.4)
+    bank, sent = 0.0, []
+    for _ in range(20000):
+        bank = min(max(bank + rng.uniform(-0.04, 0.04), -1.3), 1.3)
+        a, b = limited.send(bank, 0.02), free.send(bank, 0.02)
+        sent.append(a)
+        assert a == b
+    assert np.max(np.abs(np.diff(sent))) / 0.02 < 8.0    # never at the limit

@@ -80,10 +80,11 @@ class BankCommand:
             self._last = bank
         sent = est.mean(dt)
         rate = self.shaped_rate_max
-        if rate > 0.0 and dt > 0.0:
-            step = min(max(sent - self._last, -rate * dt), rate * dt)
-            if self._last + step != sent:
-                sent = self._last + step
-                est.bank = sent
+        # Clipped only beyond the limit: ``_last + (sent - _last)`` is not ``sent`` in
+        # every rounding, and a restart there (the filter set to its mean) was a bank
+        # step from the last bit: 2.3e-3 rad for 1e-10 rad of heading (branch reversals12).
+        if rate > 0.0 and dt > 0.0 and abs(sent - self._last) > rate * dt:
+            sent = self._last + math.copysign(rate * dt, sent - self._last)
+            est.bank = sent
         self._last = sent
         return sent
