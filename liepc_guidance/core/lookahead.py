@@ -116,6 +116,36 @@ waypoint just left) and ``carrot_h_factor`` times it from this many R_min away, 
 between (:func:`carrot_h_scale`; 1.2 km for the paper aircraft, about two carrots)."""
 
 
+_TURN_MEMO: list = [None]
+"""[(switcher, key, value)] of :func:`_turn_points`' last answer (every step asks again;
+one entry read and written at once, so threads of several guidances cannot mix two)."""
+
+
+def _turn_points(switcher: WaypointSwitcher) -> tuple[float, float, tuple | None, float]:
+    """(active x, y; the waypoint just left (x, y) or None; its fly-by roll-out, m).
+
+    A fly-by turn rolls out as far after its waypoint as it began before it (its
+    anticipation and the switch lead); a fly-over one was flown on a plan (0). Plain
+    floats, remembered while the switcher's waypoint, radius and lead stay the same.
+    """
+    key = (switcher.index, switcher.turn_radius, switcher.lead_distance, switcher.fly_over)
+    entry = _TURN_MEMO[0]
+    if entry is not None and entry[0] is switcher and entry[1] == key:
+        return entry[2]
+    i, wp = switcher.index, switcher.active
+    last, out = None, 0.0
+    if i > 0:
+        prev = switcher.previous
+        last = (float(prev[0]), float(prev[1]))
+        if not switcher.fly_over[i - 1]:
+            out = switcher.lead_distance + turn_anticipation(
+                switcher.origin if i == 1 else switcher.waypoints[i - 2], prev, wp,
+                switcher.turn_radius)
+    value = (float(wp[0]), float(wp[1]), last, out)
+    _TURN_MEMO[0] = (switcher, key, value)
+    return value
+
+
 def carrot_h_scale(flyable: FlyableParams, leg: WaypointLeg | LoiterLeg,
                    switcher: WaypointSwitcher | None, position: list[float],
                    on_plan: bool) -> float:
@@ -132,17 +162,11 @@ def carrot_h_scale(flyable: FlyableParams, leg: WaypointLeg | LoiterLeg,
             or not isinstance(leg, WaypointLeg) or leg.reference != "waypoint"
             or not flyable.carrot_gain > 0.0):
         return 1.0
+    wx, wy, last, out = _turn_points(switcher)
     x, y = position[0], position[1]
-    wp = switcher.active
-    near = math.hypot(float(wp[0]) - x, float(wp[1]) - y) - switcher.radius
-    i = switcher.index
-    if i > 0:
-        last = switcher.previous
-        # A fly-by turn rolls out as far after its waypoint as it began before it.
-        out = 0.0 if switcher.fly_over[i - 1] else switcher.lead_distance + turn_anticipation(
-            switcher.origin if i == 1 else switcher.waypoints[i - 2], last, wp,
-            switcher.turn_radius)
-        near = min(near, math.hypot(float(last[0]) - x, float(last[1]) - y) - out)
+    near = math.hypot(wx - x, wy - y) - switcher.radius
+    if last is not None:
+        near = min(near, math.hypot(last[0] - x, last[1] - y) - out)
     blend = CARROT_BLEND * switcher.min_turn_radius
     return 1.0 + (factor - 1.0) * min(max(near / blend, 0.0), 1.0)
 
