@@ -16,7 +16,7 @@ from liepc_guidance.core.controller import (
     paper_weights,
 )
 from liepc_guidance.core.l1 import L1Law
-from liepc_guidance.core.lookahead import lookahead_distance
+from liepc_guidance.core.lookahead import carrot_lookahead
 from liepc_guidance.core.models import make_model
 from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import RefSample
@@ -39,6 +39,7 @@ class LiePCLaw:
         self._index = None if index == list(range(5)) else index  # None: all of full
         self._lookahead_key: tuple | None = None
         self._lookahead = 0.0
+        self._leg_h = config.h
         self._adaptive_enabled = config.adaptive.enabled
         self._two_controls = self.model.m == 2
         self.level_time = config.level_time
@@ -51,20 +52,32 @@ class LiePCLaw:
     @property
     def altitude_h(self) -> float:
         """Prediction interval of the altitude channel, s (``FlyableParams.altitude_h``)."""
-        return self.controller.altitude_h or self.controller.h
+        return self.controller.altitude_interval
 
     def reset(self, t: float, h: float) -> None:
         """Restart the adaptive-step schedule with prediction interval ``h``."""
         self.controller.reset(t, h)
+        self.controller.hold_altitude(None)
+        self._leg_h = h
 
-    def lookahead(self, dt: float, gain: float, damping: float) -> float:
-        """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``)."""
+    def lookahead(self, dt: float, gain: float, damping: float, scale: float = 1.0) -> float:
+        """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``).
+
+        ``scale``: the law predicts over that many times the leg's h, the carrot chosen at
+        the leg's (``carrot_lookahead``; not with an adaptive h, which is the rule's own).
+        """
+        if self.controller.adaptive.enabled:
+            scale = 1.0
+        else:   # the lateral loop's h; the altitude loop keeps the leg's
+            self.controller.h = self._leg_h * scale
+            self.controller.hold_altitude(None if scale == 1.0 else self._leg_h)
         p = self.model.params
-        key = (self.h, dt, gain, damping, p.speed, p.gravity)
+        key = (self.h, dt, gain, damping, scale, p.speed, p.gravity)
         if key != self._lookahead_key:  # the same every step unless h adapts
             self._lookahead_key = key
-            self._lookahead = lookahead_distance(self.controller.weights, self._psi_index,
-                                                 self.h, p.speed, p.gravity, dt, gain, damping)
+            self._lookahead = carrot_lookahead(self.controller.weights, self._psi_index,
+                                               self.h, scale, p.speed, p.gravity, dt,
+                                               gain, damping)
         return self._lookahead
 
     def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:

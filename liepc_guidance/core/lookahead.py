@@ -37,6 +37,19 @@ gives the damping ``zeta`` asked for (:func:`lookahead_distance`, ``damping``): 
 poles sit at ``sqrt(g a / (a^2 + 1))`` for the position-dominated weights, a bandwidth
 set by h alone (2.2 rad/s at h = 0.5 s, 0.8 rad/s at 1.75 s), and K = 2 zeta dt times
 that -- far inside the discrete bound.
+
+A slower heading pole. The turns want a long carrot (damping 2: a fly-by turn rolls out
+onto a point far along the new leg; at damping 1 route_sharp's turns overshot 126 m
+instead of 3 m), but at a given L the law's gain is ``k ~ L / a``, so the heading pole
+``g k / V`` is fast: 4.2 rad/s for the paper aircraft at h = 1.35 s (L = 576 m; poles
+-0.28 and -3.89 rad/s), a 66 deg bank for a 2 deg heading error, gone within a second.
+For position-dominated weights ``L = sqrt(2) zeta V h`` and
+``g k / V = 2 sqrt(2) zeta / h``: the same carrot with the law predicting over ``f h``
+instead (:func:`carrot_lookahead`: the carrot chosen at h, the law at f h) has damping
+``zeta / f`` and a heading pole ``f^2`` slower (f = 2: damping 1.01, poles -0.47 and
+-0.58 rad/s, a 29 deg bank for the 2 deg). The step-gain bound holds at the law's own
+interval. The fly-by turns still roll out with the leg's h: the factor is blended in
+away from them (:func:`carrot_h_scale`).
 """
 
 from __future__ import annotations
@@ -46,6 +59,10 @@ import math
 import numpy as np
 
 from liepc_guidance.core.controller import Weights
+from liepc_guidance.core.mission import LoiterLeg, WaypointLeg
+from liepc_guidance.core.switching import WaypointSwitcher
+from liepc_guidance.core.turnaround import turn_anticipation
+from liepc_guidance.core.types import FlyableParams
 
 
 def heading_gain(weights: Weights, psi_index: int, h: float, speed: float, gravity: float,
@@ -91,6 +108,84 @@ def lookahead_distance(weights: Weights, psi_index: int, h: float, speed: float,
         root = math.sqrt((gravity * beta) ** 2 + 16.0 * gravity * alpha * (damping * speed) ** 2)
         distance = min(distance, (root - gravity * beta) / (2.0 * gravity * alpha))
     return max(distance, minimum)
+
+
+CARROT_BLEND = 3.0
+"""The law's h is the leg's own at a turn (the switch before the active waypoint, the
+waypoint just left) and ``carrot_h_factor`` times it from this many R_min away, linear in
+between (:func:`carrot_h_scale`; 1.2 km for the paper aircraft, about two carrots)."""
+
+
+_TURN_MEMO: list = [None]
+"""[(switcher, key, value)] of :func:`_turn_points`' last answer (every step asks again;
+one entry read and written at once, so threads of several guidances cannot mix two)."""
+
+
+def _turn_points(switcher: WaypointSwitcher) -> tuple[float, float, tuple | None, float]:
+    """(active x, y; the waypoint just left (x, y) or None; its fly-by roll-out, m).
+
+    A fly-by turn rolls out as far after its waypoint as it began before it (its
+    anticipation and the switch lead); a fly-over one was flown on a plan (0). Plain
+    floats, remembered while the switcher's waypoint, radius and lead stay the same.
+    """
+    key = (switcher.index, switcher.turn_radius, switcher.lead_distance, switcher.fly_over)
+    entry = _TURN_MEMO[0]
+    if entry is not None and entry[0] is switcher and entry[1] == key:
+        return entry[2]
+    i, wp = switcher.index, switcher.active
+    last, out = None, 0.0
+    if i > 0:
+        prev = switcher.previous
+        last = (float(prev[0]), float(prev[1]))
+        if not switcher.fly_over[i - 1]:
+            out = switcher.lead_distance + turn_anticipation(
+                switcher.origin if i == 1 else switcher.waypoints[i - 2], prev, wp,
+                switcher.turn_radius)
+    value = (float(wp[0]), float(wp[1]), last, out)
+    _TURN_MEMO[0] = (switcher, key, value)
+    return value
+
+
+def carrot_h_scale(flyable: FlyableParams, leg: WaypointLeg | LoiterLeg,
+                   switcher: WaypointSwitcher | None, position: list[float],
+                   on_plan: bool) -> float:
+    """How many times its h the law predicts over on a carrot leg (module docstring).
+
+    ``carrot_h_factor`` on a waypoint leg flown to the carrot (``reference: waypoint``, a
+    carrot gain) away from its turns: the fly-by turns roll out with the leg's h (at the
+    factor 2 everywhere route_sharp_wind overshot 24.7 m instead of 3.8 m, f16_route
+    80 m instead of 0); 1 on a planned turn (``on_plan``) and elsewhere. The blend
+    distance is :data:`CARROT_BLEND` R_min.
+    """
+    factor = flyable.carrot_h_factor
+    if (factor <= 1.0 or on_plan or switcher is None or switcher.done
+            or not isinstance(leg, WaypointLeg) or leg.reference != "waypoint"
+            or not flyable.carrot_gain > 0.0):
+        return 1.0
+    wx, wy, last, out = _turn_points(switcher)
+    x, y = position[0], position[1]
+    near = math.hypot(wx - x, wy - y) - switcher.radius
+    if last is not None:
+        near = min(near, math.hypot(last[0] - x, last[1] - y) - out)
+    blend = CARROT_BLEND * switcher.min_turn_radius
+    return 1.0 + (factor - 1.0) * min(max(near / blend, 0.0), 1.0)
+
+
+def carrot_lookahead(weights: Weights, psi_index: int, h: float, h_factor: float,
+                     speed: float, gravity: float, dt: float, gain: float,
+                     damping: float) -> float:
+    """Carrot distance (m) for a law predicting over ``h`` (s), ``h_factor`` times the leg's.
+
+    The damping bound at the leg's interval ``h / h_factor``, the step-gain bound at ``h``
+    (module docstring, "A slower heading pole"); ``h_factor`` <= 1: :func:`lookahead_distance`.
+    """
+    if h_factor <= 1.0:
+        return lookahead_distance(weights, psi_index, h, speed, gravity, dt, gain, damping)
+    stable = lookahead_distance(weights, psi_index, h, speed, gravity, dt, gain)
+    if not damping > 0.0:
+        return stable
+    return min(stable, lookahead_distance(weights, psi_index, h / h_factor, speed, gravity,
+                                          dt, gain, damping))
 
 
 def cross_track_loop(weights: Weights, psi_index: int, h: float, speed: float,
