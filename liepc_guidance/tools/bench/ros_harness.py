@@ -326,31 +326,38 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     plant_opts = [] if plant == "kinematic" else ["--plant", plant, "--aircraft", aircraft]
     plant_params = [] if plant == "kinematic" else ["-p", f"plant:={plant}", "-p",
                                                     f"aircraft:={aircraft}"]
-    bringup = [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
-               str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
-               "--realtime-factor", "0", "--duration", f"{sim_seconds:g}", "--namespace",
-               "{ns}", "--startup-timeout", f"{startup_timeout:g}", *plant_opts]
+
+    def bringup_for(seconds: float) -> list[str]:
+        return [sys.executable, "-m", "liepc_guidance.ros.bringup", "--mission",
+                str(scenarios.missions_dir() / "paper_mission.yaml"), "--lockstep",
+                "--realtime-factor", "0", "--duration", f"{seconds:g}", "--namespace",
+                "{ns}", "--startup-timeout", f"{startup_timeout:g}", *plant_opts]
+
+    bringup = bringup_for(sim_seconds)
     real = _lockstep_speed([bringup], sim_seconds, startup_timeout)
     sim_args = ["--ros-args", "--params-file", _config_file("sim.yaml"), "-r", "__ns:=/{ns}",
                 "-p", "lockstep:=true", "-p", "realtime_factor:=0.0", "-p",
                 f"max_sim_time:={float(sim_seconds)}", "-p", "clock_period:=0.1", *plant_params]
     # The composed lockstep right after the separate processes (the same load, as near as
     # it gets); "composed_error" from a tree whose bringup has no --compose (an A/B).
-    runs = {"composed": [[*bringup, "--compose"]]}
+    # It flies COMPOSED_SPAN times as long: at 50-100x, sim_seconds are 1-2.5 s of wall
+    # time, shorter than the 3 s after which a missed discovery announcement is repeated.
+    composed_s = COMPOSED_SPAN * sim_seconds
+    runs = {"composed": ([[*bringup_for(composed_s), "--compose"]], composed_s)}
     if lockstep_cpus() is not None:
-        runs["pinned"] = [[*bringup, "--pin"]]
-    runs["floor"] = [[sys.executable, "-m", "sim_node.sim_node", *sim_args],
-                     [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
-                      "__ns:=/{ns}"]]
+        runs["pinned"] = ([[*bringup, "--pin"]], sim_seconds)
+    runs["floor"] = ([[sys.executable, "-m", "sim_node.sim_node", *sim_args],
+                      [sys.executable, *LATENCY_NODES["echo_raw"], "--ros-args", "-r",
+                       "__ns:=/{ns}"]], sim_seconds)
     if pingpong:
         ping = [sys.executable, "-m", "liepc_guidance.tools.bench.pingpong"]
-        runs["pingpong"] = [[*ping, "ping", "--ros-args", "-r", "__ns:=/{ns}", "-p",
-                             f"max_sim_time:={float(sim_seconds)}"],
-                            [*ping, "pong", "--ros-args", "-r", "__ns:=/{ns}"]]
+        runs["pingpong"] = ([[*ping, "ping", "--ros-args", "-r", "__ns:=/{ns}", "-p",
+                              f"max_sim_time:={float(sim_seconds)}"],
+                             [*ping, "pong", "--ros-args", "-r", "__ns:=/{ns}"]], sim_seconds)
     out = {**_flat(real), "plant": plant if plant == "kinematic" else f"{plant} {aircraft}"}
-    for name, commands in runs.items():
+    for name, (commands, seconds) in runs.items():
         try:
-            floor = _lockstep_speed(commands, sim_seconds, startup_timeout)
+            floor = _lockstep_speed(commands, seconds, startup_timeout)
         except RuntimeError as exc:
             if name not in OPTIONAL_RUNS:
                 raise
@@ -362,6 +369,12 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     return out
 
 
+COMPOSED_SPAN = 3.0
+"""The composed lockstep flies this many times ``sim_seconds``. The probe (this process)
+sometimes does not match a new process's ``/clock`` writer until Fast DDS repeats its
+discovery announcement, about 3 s later (measured with the probe against bringup
+``--compose``: no sample at all in 1 of 4 runs, matched after 0.7-0.9 s in the others);
+a 120 s composed run was over before that, and reported no ``/clock`` to start from."""
 OPTIONAL_RUNS = ("composed", "pinned")
 """Runs of bringup with an option an older tree may not have (its error is reported)."""
 PER_RUN = ("x_real_time", "load_average_1min", "cpu_ms_per_sim_s")
