@@ -10,7 +10,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
-from turn_cases import exhaustive_next_cost, random_geometries
+from turn_cases import exhaustive_next_cost, exhaustive_plan, random_geometries
 
 from liepc_guidance.core.dubins import dubins_paths
 from liepc_guidance.core.references import SegmentPath
@@ -21,12 +21,8 @@ from liepc_guidance.core.turn_reach import (
     reach_overshoot,
 )
 from liepc_guidance.core.turnaround import (
-    OFF_LEG_WEIGHT,
-    OVERSHOOT_WEIGHT,
     TurnGeometry,
     _beyond,
-    _ends,
-    _forbidden_lines,
     _side,
     _walk,
     plan_turn,
@@ -105,27 +101,15 @@ def test_a_path_beyond_the_line_only_before_the_reach_has_none():
 
 def _exhaustive_plan(pose, geo: TurnGeometry, rho: float) -> list[tuple] | None:
     """Every candidate measured in full, the after-line judged from the reach on."""
-    lines = _forbidden_lines(geo)
     toward = lambda p, t: turn_toward(p, t, rho)  # noqa: E731
     candidates = lambda a, b: [(length, m) for _, length, m in dubins_paths(a, b, rho)  # noqa: E731
                                if m]
     side = _side(geo.origin, geo.target, geo.after)
-    best = None
-    for end, straight, heading in _ends(geo, rho):
-        tail = 0.0 if heading is None else exhaustive_next_cost(geo, heading, rho, toward,
-                                                                candidates)
-        for _, length, moves in dubins_paths(pose, end, rho):
-            if not moves:
-                continue
-            cost = OFF_LEG_WEIGHT * length + straight + tail
-            if lines:
-                points, _ = _walk(pose, moves)
-                cost += OVERSHOOT_WEIGHT * sum(_beyond(points, *line) for line in lines)
-            cost += REACH_OVERSHOOT_WEIGHT * reach_overshoot(pose, moves, geo.target,
-                                                             geo.after, side, geo.reach)
-            if best is None or cost < best[0]:
-                best = (cost, moves)
-    return None if best is None else best[1]
+    return exhaustive_plan(
+        pose, geo, rho,
+        lambda heading: exhaustive_next_cost(geo, heading, rho, toward, candidates),
+        lambda p, moves: REACH_OVERSHOOT_WEIGHT * reach_overshoot(p, moves, geo.target,
+                                                                  geo.after, side, geo.reach))
 
 
 def test_planner_with_a_reach_is_the_exhaustive_search():

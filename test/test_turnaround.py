@@ -11,18 +11,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from turn_cases import exhaustive_next_cost, random_geometries
+from turn_cases import exhaustive_next_cost, exhaustive_plan, random_geometries
 
 from liepc_guidance.core.dubins import dubins_length, dubins_paths, dubins_words, word_moves
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.references import SegmentPath
 from liepc_guidance.core.turnaround import (
-    OFF_LEG_WEIGHT,
     OVERSHOOT_WEIGHT,
     TurnGeometry,
     _beyond,
-    _ends,
-    _forbidden_lines,
     _overshoot,
     _walk,
     fly_over_flags,
@@ -175,20 +172,8 @@ def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float) -> floa
 
 def _exhaustive_plan(pose, geo: TurnGeometry, rho: float) -> list[tuple] | None:
     """The first least-cost candidate, every candidate's cost measured in full."""
-    lines = _forbidden_lines(geo)
-    best = None
-    for end, straight, heading in _ends(geo, rho):
-        tail = 0.0 if heading is None else _exhaustive_next_cost(geo, heading, rho)
-        for _, length, moves in dubins_paths(pose, end, rho):
-            if not moves:
-                continue
-            cost = OFF_LEG_WEIGHT * length + straight + tail
-            if lines:
-                points, _ = _walk(pose, moves)
-                cost += OVERSHOOT_WEIGHT * sum(_beyond(points, *line) for line in lines)
-            if best is None or cost < best[0]:
-                best = (cost, moves)
-    return None if best is None else best[1]
+    return exhaustive_plan(pose, geo, rho, lambda heading: _exhaustive_next_cost(geo, heading,
+                                                                                 rho))
 
 
 def test_pruned_planner_is_the_exhaustive_search():

@@ -13,12 +13,15 @@ from collections.abc import Callable, Iterable, Iterator
 
 import numpy as np
 
+from liepc_guidance.core.dubins import dubins_paths
 from liepc_guidance.core.turnaround import (
     JOIN_STATIONS,
     OFF_LEG_WEIGHT,
     OVERSHOOT_WEIGHT,
     TurnGeometry,
     _beyond,
+    _ends,
+    _forbidden_lines,
     _length,
     _side,
     _walk,
@@ -29,6 +32,36 @@ Toward = Callable[[Pose, np.ndarray], list[tuple]]
 """The moves that head from a pose at a point and reach it."""
 Candidates = Callable[[Pose, Pose], Iterable[tuple[float, list[tuple]]]]
 """Every (length m, moves) from a pose to another."""
+NextCost = Callable[[float], float]
+"""The cost after the target when it is left at a heading (rad)."""
+ExtraCost = Callable[[Pose, list[tuple]], float]
+"""A cost a planner adds to a candidate's (from the pose, its moves)."""
+
+
+def exhaustive_plan(pose: Pose, geo: TurnGeometry, rho: float, next_cost: NextCost,
+                    extra: ExtraCost | None = None) -> list[tuple] | None:
+    """The planner's first least-cost candidate, every candidate's cost measured in full.
+
+    Each end of ``_ends`` by every ``dubins_paths`` word: its length off the leg, the
+    straight after it, ``next_cost`` of its heading, the overshoot over the forbidden
+    lines, and ``extra`` (e.g. the reach rule's overshoot).
+    """
+    lines = _forbidden_lines(geo)
+    best = None
+    for end, straight, heading in _ends(geo, rho):
+        tail = 0.0 if heading is None else next_cost(heading)
+        for _, length, moves in dubins_paths(pose, end, rho):
+            if not moves:
+                continue
+            cost = OFF_LEG_WEIGHT * length + straight + tail
+            if lines:
+                points, _ = _walk(pose, moves)
+                cost += OVERSHOOT_WEIGHT * sum(_beyond(points, *line) for line in lines)
+            if extra is not None:
+                cost += extra(pose, moves)
+            if best is None or cost < best[0]:
+                best = (cost, moves)
+    return None if best is None else best[1]
 
 
 def exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float, toward: Toward,

@@ -38,6 +38,19 @@
         <transport_id>liepc_udp_loopback</transport_id>
       </userTransports>
       <builtin>
+        <!-- Discovery announced every 0.5 s (Fast DDS: 3 s) after 10 initial ones 0.1 s
+             apart (5): a participant whose first announcements were missed (a probe
+             against a new bringup: 3 of 8 runs saw no /clock for 2.8 s) is found within
+             0.5 s instead of 3 s (0 of 8 missed; the lockstep bench's probe, docs/
+             RELIABILITY.md "DDS transport"). On 127.0.0.1 with 32 peer ports that is
+             64 small datagrams a second per participant. -->
+        <discovery_config>
+          <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
+          <initialAnnouncements>
+            <count>10</count>
+            <period><sec>0</sec><nanosec>100000000</nanosec></period>
+          </initialAnnouncements>
+        </discovery_config>
         <!-- A unicast metatraffic locator and no multicast one: no multicast discovery. -->
         <metatrafficUnicastLocatorList>
           <locator>

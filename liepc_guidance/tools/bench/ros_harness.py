@@ -370,11 +370,11 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
 
 
 COMPOSED_SPAN = 3.0
-"""The composed lockstep flies this many times ``sim_seconds``. The probe (this process)
-sometimes does not match a new process's ``/clock`` writer until Fast DDS repeats its
-discovery announcement, about 3 s later (measured with the probe against bringup
-``--compose``: no sample at all in 1 of 4 runs, matched after 0.7-0.9 s in the others);
-a 120 s composed run was over before that, and reported no ``/clock`` to start from."""
+"""The composed lockstep flies this many times ``sim_seconds``: at 50-100x a 120 s run is
+1-2.5 s of wall time, a short window for its first and last ``/clock`` (single runs spread
+49-126x), and the probe (this process) may match a new process's ``/clock`` writer only at
+a repeated discovery announcement (0.5 s apart in config/dds/fastdds_udp_loopback.xml; at
+Fast DDS's 3 s, 3 of 8 composed runs were over unseen, "no /clock to start from")."""
 OPTIONAL_RUNS = ("composed", "pinned")
 """Runs of bringup with an option an older tree may not have (its error is reported)."""
 PER_RUN = ("x_real_time", "load_average_1min", "cpu_ms_per_sim_s")
