@@ -10,7 +10,12 @@ import math
 from dataclasses import replace
 
 import numpy as np
-from turn_cases import exhaustive_next_cost, exhaustive_plan, random_geometries
+from turn_cases import (
+    assert_plans_agree,
+    exhaustive_next_cost,
+    exhaustive_plan,
+    random_geometries,
+)
 
 from liepc_guidance.core.dubins import dubins_paths
 from liepc_guidance.core.references import SegmentPath
@@ -118,11 +123,6 @@ def test_planner_with_a_reach_is_the_exhaustive_search():
         if geo.join:
             continue
         geo = replace(geo, reach=50.0)
-        plan = plan_turn(pose, geo, RHO)
-        moves = _exhaustive_plan(pose, geo, RHO)
-        assert (plan is None) == (moves is None)
-        if plan is not None:
-            reference = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
-            assert [vars(s) for s in plan.segments] == [vars(s) for s in reference.segments]
-            checked += 1
+        checked += assert_plans_agree(plan_turn(pose, geo, RHO), pose,
+                                      _exhaustive_plan(pose, geo, RHO))
     assert checked >= 5

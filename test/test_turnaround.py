@@ -11,7 +11,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from turn_cases import exhaustive_next_cost, exhaustive_plan, random_geometries
+from turn_cases import (
+    assert_plans_agree,
+    exhaustive_next_cost,
+    exhaustive_plan,
+    random_geometries,
+)
 
 from liepc_guidance.core.dubins import dubins_length, dubins_paths, dubins_words, word_moves
 from liepc_guidance.core.events import EventKind
@@ -180,12 +185,7 @@ def test_pruned_planner_is_the_exhaustive_search():
     # The planner takes candidates cheapest first and measures the cost after W and the
     # overshoot only where they can still win: the same plan as measuring them all.
     for pose, geo in random_geometries(25, seed=3):
-        plan = plan_turn(pose, geo, RHO)
-        moves = _exhaustive_plan(pose, geo, RHO)
-        assert (plan is None) == (moves is None)
-        if plan is not None:
-            reference = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
-            assert [vars(s) for s in plan.segments] == [vars(s) for s in reference.segments]
+        assert_plans_agree(plan_turn(pose, geo, RHO), pose, _exhaustive_plan(pose, geo, RHO))
 
 
 def test_overshoot_walk_is_the_sampled_overshoot_and_stops_at_its_limit():

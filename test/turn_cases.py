@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterable, Iterator
 import numpy as np
 
 from liepc_guidance.core.dubins import dubins_paths
+from liepc_guidance.core.references import SegmentPath
 from liepc_guidance.core.turnaround import (
     JOIN_STATIONS,
     OFF_LEG_WEIGHT,
@@ -36,6 +37,19 @@ NextCost = Callable[[float], float]
 """The cost after the target when it is left at a heading (rad)."""
 ExtraCost = Callable[[Pose, list[tuple]], float]
 """A cost a planner adds to a candidate's (from the pose, its moves)."""
+
+
+def assert_plans_agree(plan, pose: Pose, moves: list[tuple] | None) -> bool:
+    """The planner's ``plan`` (a SegmentPath or None) is the brute force's ``moves``.
+
+    True when both planned (segments equal field by field), False when neither did.
+    """
+    assert (plan is None) == (moves is None)
+    if plan is None:
+        return False
+    reference = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
+    assert [vars(s) for s in plan.segments] == [vars(s) for s in reference.segments]
+    return True
 
 
 def exhaustive_plan(pose: Pose, geo: TurnGeometry, rho: float, next_cost: NextCost,
