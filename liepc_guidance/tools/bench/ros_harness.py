@@ -369,12 +369,14 @@ def ros_lockstep(sim_seconds: float, startup_timeout: float = 60.0,
     return out
 
 
-COMPOSED_SPAN = 3.0
+COMPOSED_SPAN = 2.0
 """The composed lockstep flies this many times ``sim_seconds``: at 50-100x a 120 s run is
 1-2.5 s of wall time, a short window for its first and last ``/clock`` (single runs spread
 49-126x), and the probe (this process) may match a new process's ``/clock`` writer only at
 a repeated discovery announcement (0.5 s apart in config/dds/fastdds_udp_loopback.xml; at
-Fast DDS's 3 s, 3 of 8 composed runs were over unseen, "no /clock to start from")."""
+Fast DDS's 3 s, 3 of 8 composed runs were over unseen, "no /clock to start from"). Not 3:
+the kinematic paper mission ends at 288 s, its processes exit before the run's last
+snapshot, and their CPU per step read negative (-5 ms per simulated s)."""
 OPTIONAL_RUNS = ("composed", "pinned")
 """Runs of bringup with an option an older tree may not have (its error is reported)."""
 PER_RUN = ("x_real_time", "load_average_1min", "cpu_ms_per_sim_s")
