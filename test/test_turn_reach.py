@@ -12,8 +12,8 @@ from dataclasses import replace
 import numpy as np
 from turn_cases import (
     assert_plans_agree,
-    exhaustive_next_cost,
     exhaustive_plan,
+    plain_next_cost,
     random_geometries,
 )
 
@@ -31,7 +31,6 @@ from liepc_guidance.core.turnaround import (
     _side,
     _walk,
     plan_turn,
-    turn_toward,
 )
 
 RHO = 486.0
@@ -106,13 +105,9 @@ def test_a_path_beyond_the_line_only_before_the_reach_has_none():
 
 def _exhaustive_plan(pose, geo: TurnGeometry, rho: float) -> list[tuple] | None:
     """Every candidate measured in full, the after-line judged from the reach on."""
-    toward = lambda p, t: turn_toward(p, t, rho)  # noqa: E731
-    candidates = lambda a, b: [(length, m) for _, length, m in dubins_paths(a, b, rho)  # noqa: E731
-                               if m]
     side = _side(geo.origin, geo.target, geo.after)
     return exhaustive_plan(
-        pose, geo, rho,
-        lambda heading: exhaustive_next_cost(geo, heading, rho, toward, candidates),
+        pose, geo, rho, lambda heading: plain_next_cost(geo, heading, rho),
         lambda p, moves: REACH_OVERSHOOT_WEIGHT * reach_overshoot(p, moves, geo.target,
                                                                   geo.after, side, geo.reach))
 

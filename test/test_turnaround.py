@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from turn_cases import (
     assert_plans_agree,
-    exhaustive_next_cost,
     exhaustive_plan,
+    plain_next_cost,
     random_geometries,
 )
 
@@ -167,18 +167,9 @@ def test_a_reversal_is_planned_as_a_turn_around_that_joins_the_leg_from_the_insi
     assert plan.length + end.x <= best * 1.15
 
 
-def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
-    """_next_cost with every candidate measured: ``turn_toward`` and ``dubins_paths``."""
-    return exhaustive_next_cost(
-        geo, heading, rho, lambda pose, n: turn_toward(pose, n, rho),
-        lambda pose, goal: ((length, path) for _, length, path
-                            in dubins_paths(pose, goal, rho)))
-
-
 def _exhaustive_plan(pose, geo: TurnGeometry, rho: float) -> list[tuple] | None:
     """The first least-cost candidate, every candidate's cost measured in full."""
-    return exhaustive_plan(pose, geo, rho, lambda heading: _exhaustive_next_cost(geo, heading,
-                                                                                 rho))
+    return exhaustive_plan(pose, geo, rho, lambda heading: plain_next_cost(geo, heading, rho))
 
 
 def test_pruned_planner_is_the_exhaustive_search():

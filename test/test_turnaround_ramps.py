@@ -11,18 +11,13 @@ import math
 
 import numpy as np
 import pytest
-from turn_cases import exhaustive_next_cost, random_geometries
+from turn_cases import exhaustive_best, exhaustive_next_cost, random_geometries
 
 from liepc_guidance.core.clothoid import TRANSITION_STEPS, transition_offsets
 from liepc_guidance.core.dubins import dubins_words
 from liepc_guidance.core.references import SegmentPath
 from liepc_guidance.core.turnaround import (
-    OFF_LEG_WEIGHT,
-    OVERSHOOT_WEIGHT,
     TurnGeometry,
-    _beyond,
-    _ends,
-    _forbidden_lines,
     _length,
     _next_cost,
     _toward,
@@ -109,9 +104,8 @@ def test_ramped_turn_toward_ends_on_the_target():
         assert math.hypot(end[0] - target[0], end[1] - target[1]) < 1e-6
 
 
-def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float,
-                          ramps: Ramps) -> float:
-    """_next_cost with ramps, every candidate measured (the same candidates)."""
+def _ramped_candidates(rho: float, ramps: Ramps):
+    """Every ramped word from a pose to another as (length, moves), its length checked."""
     from liepc_guidance.core.turnaround import _path_moves, _words
 
     def candidates(pose, goal):
@@ -120,8 +114,15 @@ def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float,
             assert length == pytest.approx(_length(path), rel=1e-9)
             yield length, path
 
+    return candidates
+
+
+def _exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float,
+                          ramps: Ramps) -> float:
+    """_next_cost with ramps, every candidate measured (the same candidates)."""
     return exhaustive_next_cost(geo, heading, rho,
-                                lambda pose, n: _toward(pose, n, rho, ramps), candidates)
+                                lambda pose, n: _toward(pose, n, rho, ramps),
+                                _ramped_candidates(rho, ramps))
 
 
 def test_ramped_next_cost_is_its_exhaustive_search():
@@ -134,7 +135,6 @@ def test_ramped_next_cost_is_its_exhaustive_search():
 
 @pytest.mark.parametrize("side", [0.0, -1.0])
 def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
-    from liepc_guidance.core.turnaround import _path_moves, _words
     ramps = Ramps(RHO, RAMP, side)
     tail = Ramps(RHO, RAMP)
     for pose, geo in random_geometries(8, seed=9):
@@ -142,19 +142,9 @@ def test_ramped_planner_is_the_exhaustive_search_of_the_ramped_candidates(side):
         path = plan_turn(pose, geo, RHO, ramps)
         assert (path is None) == (plan is None)
         assert path is None or path.length == plan.length
-        lines = _forbidden_lines(geo)
-        best = None
-        for end, straight, heading in _ends(geo, RHO):
-            after = 0.0 if heading is None else _exhaustive_next_cost(geo, heading, RHO, tail)
-            for length, word in _words(pose, end, RHO, ramps):
-                moves = _path_moves(word, RHO, ramps)
-                assert length == pytest.approx(_length(moves), rel=1e-9)
-                cost = OFF_LEG_WEIGHT * length + straight + after
-                if lines:
-                    points, _ = _walk(pose, moves)
-                    cost += OVERSHOOT_WEIGHT * sum(_beyond(points, *line) for line in lines)
-                if best is None or cost < best[0]:
-                    best = (cost, moves)
+        best = exhaustive_best(
+            pose, geo, RHO, lambda heading, geo=geo: _exhaustive_next_cost(geo, heading, RHO, tail),
+            _ramped_candidates(RHO, ramps))
         assert (plan is None) == (best is None)
         if plan is not None:
             assert planned == pytest.approx(best[0], rel=1e-9)

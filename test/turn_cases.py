@@ -1,9 +1,9 @@
-"""Brute force for the turn planner's tests (test_turnaround, test_turnaround_ramps).
+"""Brute force for the turn planner's tests (turnaround, turnaround_ramps, turn_reach).
 
-The random turn geometries both files check the planner on, and ``_next_cost`` with every
-candidate measured. Each test names its own candidates: the plain planner is checked
-against ``turn_toward`` and ``dubins_paths`` (not the planner's own word list), the ramped
-one against the ramped words, which have no other source.
+The random turn geometries the files check the planner on, and the plan and
+``_next_cost`` with every candidate measured. The plain planner is checked against
+``turn_toward`` and ``dubins_paths`` (:func:`plain_next_cost`, not the planner's own word
+list); the ramped test names the ramped words, which have no other source.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from liepc_guidance.core.turnaround import (
     _length,
     _side,
     _walk,
+    turn_toward,
 )
 
 Pose = tuple[float, float, float]
@@ -52,21 +53,27 @@ def assert_plans_agree(plan, pose: Pose, moves: list[tuple] | None) -> bool:
     return True
 
 
-def exhaustive_plan(pose: Pose, geo: TurnGeometry, rho: float, next_cost: NextCost,
-                    extra: ExtraCost | None = None) -> list[tuple] | None:
-    """The planner's first least-cost candidate, every candidate's cost measured in full.
+def dubins_candidates(rho: float) -> Candidates:
+    """Every non-empty Dubins path at ``rho`` from a pose to another, as (length, moves)."""
+    return lambda a, b: [(length, m) for _, length, m in dubins_paths(a, b, rho) if m]
 
-    Each end of ``_ends`` by every ``dubins_paths`` word: its length off the leg, the
-    straight after it, ``next_cost`` of its heading, the overshoot over the forbidden
-    lines, and ``extra`` (e.g. the reach rule's overshoot).
+
+def exhaustive_best(pose: Pose, geo: TurnGeometry, rho: float, next_cost: NextCost,
+                    candidates: Candidates | None = None,
+                    extra: ExtraCost | None = None) -> tuple[float, list[tuple]] | None:
+    """(cost, moves) of the planner's first least-cost candidate, every cost in full.
+
+    Each end of ``_ends`` by every candidate path to it (``candidates``, by default
+    :func:`dubins_candidates`): its length off the leg, the straight after it,
+    ``next_cost`` of its heading, the overshoot over the forbidden lines, and ``extra``
+    (e.g. the reach rule's overshoot).
     """
+    candidates = candidates or dubins_candidates(rho)
     lines = _forbidden_lines(geo)
     best = None
     for end, straight, heading in _ends(geo, rho):
         tail = 0.0 if heading is None else next_cost(heading)
-        for _, length, moves in dubins_paths(pose, end, rho):
-            if not moves:
-                continue
+        for length, moves in candidates(pose, end):
             cost = OFF_LEG_WEIGHT * length + straight + tail
             if lines:
                 points, _ = _walk(pose, moves)
@@ -75,7 +82,23 @@ def exhaustive_plan(pose: Pose, geo: TurnGeometry, rho: float, next_cost: NextCo
                 cost += extra(pose, moves)
             if best is None or cost < best[0]:
                 best = (cost, moves)
+    return best
+
+
+def exhaustive_plan(pose: Pose, geo: TurnGeometry, rho: float, next_cost: NextCost,
+                    extra: ExtraCost | None = None) -> list[tuple] | None:
+    """The moves of :func:`exhaustive_best` over the Dubins candidates (None: no plan)."""
+    best = exhaustive_best(pose, geo, rho, next_cost, extra=extra)
     return None if best is None else best[1]
+
+
+def plain_next_cost(geo: TurnGeometry, heading: float, rho: float) -> float:
+    """``_next_cost`` of the plain planner, every candidate measured.
+
+    The candidates are ``turn_toward`` and ``dubins_paths``, not the planner's word list.
+    """
+    return exhaustive_next_cost(geo, heading, rho, lambda pose, n: turn_toward(pose, n, rho),
+                                dubins_candidates(rho))
 
 
 def exhaustive_next_cost(geo: TurnGeometry, heading: float, rho: float, toward: Toward,
