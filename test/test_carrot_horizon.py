@@ -23,7 +23,7 @@ from liepc_guidance.core.controller import LiePredictiveController, paper_weight
 from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.lookahead import (
     CARROT_BLEND,
-    carrot_h_scale,
+    CarrotHorizon,
     carrot_lookahead,
     cross_track_loop,
     heading_gain,
@@ -104,31 +104,32 @@ def test_the_factor_applies_away_from_the_turns_of_carrot_legs_only():
     assert fly.carrot_h_factor == 2.0
     sw = _switcher()
     # 3000 m from the first waypoint, whose switch is 600 m before it: 2400 m away.
-    assert carrot_h_scale(fly, leg, sw, [0.0, 0.0, 0.0], False) == 2.0
+    assert CarrotHorizon().scale(fly, leg, sw, [0.0, 0.0, 0.0], False) == 2.0
     # At the switch the leg's h, and linear over CARROT_BLEND R_min before it.
-    assert carrot_h_scale(fly, leg, sw, [2400.0, 0.0, 0.0], False) == pytest.approx(1.0)
+    assert CarrotHorizon().scale(fly, leg, sw, [2400.0, 0.0, 0.0], False) == pytest.approx(1.0)
     half = 2400.0 - 0.5 * CARROT_BLEND * R_MIN
-    assert carrot_h_scale(fly, leg, sw, [half, 0.0, 0.0], False) == pytest.approx(1.5)
+    assert CarrotHorizon().scale(fly, leg, sw, [half, 0.0, 0.0], False) == pytest.approx(1.5)
     # Not on a planned turn, a route leg, without a carrot or with the paper's law.
-    assert carrot_h_scale(fly, leg, sw, [0.0, 0.0, 0.0], True) == 1.0
-    assert carrot_h_scale(fly, _mission("route").legs[0], sw, [0.0, 0.0, 0.0], False) == 1.0
-    assert carrot_h_scale(replace(fly, carrot_gain=0.0), leg, sw, [0.0, 0.0, 0.0],
+    assert CarrotHorizon().scale(fly, leg, sw, [0.0, 0.0, 0.0], True) == 1.0
+    assert CarrotHorizon().scale(fly, _mission("route").legs[0], sw, [0.0, 0.0, 0.0], False) == 1.0
+    assert CarrotHorizon().scale(replace(fly, carrot_gain=0.0), leg, sw, [0.0, 0.0, 0.0],
                           False) == 1.0
-    assert carrot_h_scale(FlyableParams.off(), leg, sw, [0.0, 0.0, 0.0], False) == 1.0
-    assert carrot_h_scale(fly, leg, None, [0.0, 0.0, 0.0], False) == 1.0
+    assert CarrotHorizon().scale(FlyableParams.off(), leg, sw, [0.0, 0.0, 0.0], False) == 1.0
+    assert CarrotHorizon().scale(fly, leg, None, [0.0, 0.0, 0.0], False) == 1.0
 
 
 def test_after_a_fly_by_turn_the_factor_waits_for_its_roll_out():
     fly, leg, sw = FlyableParams(), _mission().legs[0], _switcher(1)
+    horizon = CarrotHorizon()   # one, as a guidance keeps it: its memo must see the lead
     # The 90 deg turn at (3000, 0) began R tan(45 deg) = R before it and rolls out as far
     # after it: the leg's h up to there, then the blend.
     out = turn_anticipation(np.zeros(3), sw.waypoints[0], sw.waypoints[1], sw.turn_radius)
     assert out == pytest.approx(R_MIN)
-    assert carrot_h_scale(fly, leg, sw, [3000.0, out, 0.0], False) == pytest.approx(1.0)
+    assert horizon.scale(fly, leg, sw, [3000.0, out, 0.0], False) == pytest.approx(1.0)
     mid = out + 0.5 * CARROT_BLEND * R_MIN
-    assert carrot_h_scale(fly, leg, sw, [3000.0, mid, 0.0], False) == pytest.approx(1.5)
+    assert horizon.scale(fly, leg, sw, [3000.0, mid, 0.0], False) == pytest.approx(1.5)
     sw.lead_distance = 100.0   # a lagging roll: the switch and the roll-out come later
-    assert carrot_h_scale(fly, leg, sw, [3000.0, mid, 0.0], False) == pytest.approx(
+    assert horizon.scale(fly, leg, sw, [3000.0, mid, 0.0], False) == pytest.approx(
         1.0 + (0.5 * CARROT_BLEND * R_MIN - 100.0) / (CARROT_BLEND * R_MIN))
 
 

@@ -37,7 +37,7 @@ from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.laws import LiePCLaw, make_law
 from liepc_guidance.core.loiter_entry import follow_loiter, join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim
-from liepc_guidance.core.lookahead import carrot_h_scale
+from liepc_guidance.core.lookahead import CarrotHorizon
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.planned_turn import PlannedTurn
 from liepc_guidance.core.references import (
@@ -133,6 +133,7 @@ class Guidance:
         # The flyable features are the predictive law's (a baseline stays the baseline).
         fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
         self._fly = fly
+        self._carrot = CarrotHorizon()  # the carrot legs' h factor, its turn points kept
         self._bank = BankEstimate(config.bank_lag, tan_space=self._shaping)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
         self._command = BankCommand(self._bank, fly, self._shaping, self.params.bank_max)
@@ -593,7 +594,8 @@ class Guidance:
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         t_law, law_state = self._law_view(t, state)
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
-            scale = carrot_h_scale(self._fly, leg, self._switcher, pos, target is not leg_ref)
+            scale = self._carrot.scale(self._fly, leg, self._switcher, pos,
+                                       target is not leg_ref)
             leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping, scale)
             leg_ref.heading, leg_ref.horizon = law_state.values()[3], self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:

@@ -49,7 +49,7 @@ instead (:func:`carrot_lookahead`: the carrot chosen at h, the law at f h) has d
 ``zeta / f`` and a heading pole ``f^2`` slower (f = 2: damping 1.01, poles -0.47 and
 -0.58 rad/s, a 29 deg bank for the 2 deg). The step-gain bound holds at the law's own
 interval. The fly-by turns still roll out with the leg's h: the factor is blended in
-away from them (:func:`carrot_h_scale`).
+away from them (:class:`CarrotHorizon`).
 """
 
 from __future__ import annotations
@@ -113,62 +113,68 @@ def lookahead_distance(weights: Weights, psi_index: int, h: float, speed: float,
 CARROT_BLEND = 3.0
 """The law's h is the leg's own at a turn (the switch before the active waypoint, the
 waypoint just left) and ``carrot_h_factor`` times it from this many R_min away, linear in
-between (:func:`carrot_h_scale`; 1.2 km for the paper aircraft, about two carrots)."""
+between (:meth:`CarrotHorizon.scale`; 1.2 km for the paper aircraft, about two carrots)."""
 
 
-_TURN_MEMO: list = [None]
-"""[(switcher, key, value)] of :func:`_turn_points`' last answer (every step asks again;
-one entry read and written at once, so threads of several guidances cannot mix two)."""
-
-
-def _turn_points(switcher: WaypointSwitcher) -> tuple[float, float, tuple | None, float]:
-    """(active x, y; the waypoint just left (x, y) or None; its fly-by roll-out, m).
-
-    A fly-by turn rolls out as far after its waypoint as it began before it (its
-    anticipation and the switch lead); a fly-over one was flown on a plan (0). Plain
-    floats, remembered while the switcher's waypoint, radius and lead stay the same.
-    """
-    key = (switcher.index, switcher.turn_radius, switcher.lead_distance, switcher.fly_over)
-    entry = _TURN_MEMO[0]
-    if entry is not None and entry[0] is switcher and entry[1] == key:
-        return entry[2]
-    i, wp = switcher.index, switcher.active
-    last, out = None, 0.0
-    if i > 0:
-        prev = switcher.previous
-        last = (float(prev[0]), float(prev[1]))
-        if not switcher.fly_over[i - 1]:
-            out = switcher.lead_distance + turn_anticipation(
-                switcher.origin if i == 1 else switcher.waypoints[i - 2], prev, wp,
-                switcher.turn_radius)
-    value = (float(wp[0]), float(wp[1]), last, out)
-    _TURN_MEMO[0] = (switcher, key, value)
-    return value
-
-
-def carrot_h_scale(flyable: FlyableParams, leg: WaypointLeg | LoiterLeg,
-                   switcher: WaypointSwitcher | None, position: list[float],
-                   on_plan: bool) -> float:
+class CarrotHorizon:
     """How many times its h the law predicts over on a carrot leg (module docstring).
 
-    ``carrot_h_factor`` on a waypoint leg flown to the carrot (``reference: waypoint``, a
-    carrot gain) away from its turns: the fly-by turns roll out with the leg's h (at the
-    factor 2 everywhere route_sharp_wind overshot 24.7 m instead of 3.8 m, f16_route
-    80 m instead of 0); 1 on a planned turn (``on_plan``) and elsewhere. The blend
-    distance is :data:`CARROT_BLEND` R_min.
+    One per guidance: it remembers the last switcher's turn points (every step asks
+    again; they change only with the switcher's waypoint, radius, lead and flags).
     """
-    factor = flyable.carrot_h_factor
-    if (factor <= 1.0 or on_plan or switcher is None or switcher.done
-            or not isinstance(leg, WaypointLeg) or leg.reference != "waypoint"
-            or not flyable.carrot_gain > 0.0):
-        return 1.0
-    wx, wy, last, out = _turn_points(switcher)
-    x, y = position[0], position[1]
-    near = math.hypot(wx - x, wy - y) - switcher.radius
-    if last is not None:
-        near = min(near, math.hypot(last[0] - x, last[1] - y) - out)
-    blend = CARROT_BLEND * switcher.min_turn_radius
-    return 1.0 + (factor - 1.0) * min(max(near / blend, 0.0), 1.0)
+
+    def __init__(self) -> None:
+        self._memo: tuple | None = None   # (switcher, key, turn points)
+
+    def scale(self, flyable: FlyableParams, leg: WaypointLeg | LoiterLeg,
+              switcher: WaypointSwitcher | None, position: list[float],
+              on_plan: bool) -> float:
+        """The factor on the leg's h at ``position`` (x, y, ...), m.
+
+        ``carrot_h_factor`` on a waypoint leg flown to the carrot (``reference:
+        waypoint``, a carrot gain) away from its turns: the fly-by turns roll out with the
+        leg's h (at the factor 2 everywhere route_sharp_wind overshot 24.7 m instead of
+        3.8 m, f16_route 80 m instead of 0); 1 on a planned turn (``on_plan``) and
+        elsewhere. The blend distance is :data:`CARROT_BLEND` R_min.
+        """
+        factor = flyable.carrot_h_factor
+        if (factor <= 1.0 or on_plan or switcher is None or switcher.done
+                or not isinstance(leg, WaypointLeg) or leg.reference != "waypoint"
+                or not flyable.carrot_gain > 0.0):
+            return 1.0
+        wx, wy, last, out = self._turn_points(switcher)
+        x, y = position[0], position[1]
+        near = math.hypot(wx - x, wy - y) - switcher.radius
+        if last is not None:
+            near = min(near, math.hypot(last[0] - x, last[1] - y) - out)
+        blend = CARROT_BLEND * switcher.min_turn_radius
+        return 1.0 + (factor - 1.0) * min(max(near / blend, 0.0), 1.0)
+
+    def _turn_points(self, switcher: WaypointSwitcher) -> tuple[float, float, tuple | None,
+                                                                 float]:
+        """(active x, y; the waypoint just left (x, y) or None; its fly-by roll-out, m).
+
+        A fly-by turn rolls out as far after its waypoint as it began before it (its
+        anticipation and the switch lead); a fly-over one was flown on a plan (0). Plain
+        floats, remembered while the switcher's waypoint, radius and lead stay the same.
+        """
+        key = (switcher.index, switcher.turn_radius, switcher.lead_distance,
+               switcher.fly_over)
+        memo = self._memo
+        if memo is not None and memo[0] is switcher and memo[1] == key:
+            return memo[2]
+        i, wp = switcher.index, switcher.active
+        last, out = None, 0.0
+        if i > 0:
+            prev = switcher.previous
+            last = (float(prev[0]), float(prev[1]))
+            if not switcher.fly_over[i - 1]:
+                out = switcher.lead_distance + turn_anticipation(
+                    switcher.origin if i == 1 else switcher.waypoints[i - 2], prev, wp,
+                    switcher.turn_radius)
+        value = (float(wp[0]), float(wp[1]), last, out)
+        self._memo = (switcher, key, value)
+        return value
 
 
 def carrot_lookahead(weights: Weights, psi_index: int, h: float, h_factor: float,

@@ -159,7 +159,7 @@ class FlyableParams:
         carrot_damping: and no longer than the distance giving the linearised
             cross-track loop this damping ratio (0 = the step-gain bound only).
         carrot_h_factor: on waypoint legs flown to the carrot, away from their turns
-            (``core.lookahead.carrot_h_scale``: from 3 R_min beyond a switch or a fly-by
+            (``core.lookahead.CarrotHorizon``: from 3 R_min beyond a switch or a fly-by
             roll-out), the law's lateral loop predicts over this many times the leg's h,
             the carrot as long as at the leg's h (``core.lookahead`` "A slower heading
             pole"): its heading pole is this factor squared slower, its damping this
