@@ -186,7 +186,8 @@ def test_c172x_loiter_over_dds_recorded_and_equal_to_offline(tmp_path, compose):
     _assert_same_flight(flight, offline)
     # the guidance holds the loiter on the 6-DOF plant (ENU about the airframe's origin)
     s = flight.series
-    last = s.t > offline.t[-1] - 15.0
+    # (up to the offline end: the bringup flies on, wings level, until it sees completion)
+    last = (s.t > offline.t[-1] - 15.0) & (s.t <= offline.t[-1] + 1e-9)
     radial = np.hypot(s.state[last, 0], s.state[last, 1]) - 600.0
     assert np.sqrt(np.mean(radial**2)) < 5.0
     assert np.max(np.abs(s.state[last, 2])) < 5.0

@@ -360,7 +360,7 @@ def test_nodes_shut_down_cleanly_on_signals(procs, harness, sig):
     guidance = start_guidance(procs, harness)
     harness.spin_until(lambda: len(harness.odoms) > 5, 10, "odometry from the free-running plant")
     for proc in (sim, guidance):
-        assert proc.stop(sig) == 0
+        assert proc.stop(sig) == 0, proc.output()[-3000:]
         assert "Traceback" not in proc.output()
         assert not Path(f"/proc/{proc.p.pid}").exists()
 
