@@ -6,7 +6,11 @@ same loop while nothing parses (the machine's own jitter) and with the parse on 
 (what the node did before, through the GIL).
 """
 
+import contextlib
+import multiprocessing
+import os
 import queue
+import signal
 import threading
 import time
 
@@ -14,6 +18,7 @@ import pytest
 
 from liepc_guidance.core.mission import mission_id
 from liepc_guidance.core.supervisor_io import SupervisorSettings
+from liepc_guidance.ros import parse_worker
 from liepc_guidance.ros.parse_jobs import ParseJob, run_job
 from liepc_guidance.ros.parse_worker import ParseWorker
 
@@ -70,6 +75,55 @@ def test_close_stops_the_reader_before_it_closes_the_pipe(monkeypatch):
         # joined, not left in recv() on a pipe closed under it (a TypeError in its thread)
         assert not w._reader.is_alive()
     assert failures == []
+
+
+def test_a_stop_signal_to_the_group_leaves_the_worker_to_the_node(worker):
+    """SIGINT/SIGTERM to the process group: the node stops, then kills its worker.
+
+    The worker used to die of a SIGTERM at once; the reader then restarted it while the
+    node was closing (the race of the next test).
+    """
+    w, results = worker
+    w.submit(job(1, GOOD))
+    assert results.get(timeout=60).error == ""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        os.kill(w._proc.pid, sig)
+    time.sleep(0.5)
+    assert w._proc.is_alive() and w.restarts == 0
+    w.submit(job(2, GOOD))
+    assert results.get(timeout=60).error == ""
+
+
+def test_close_during_a_restart_leaves_no_worker_and_raises_nothing(monkeypatch):
+    """The reader restarts a dead worker while ``close`` runs (a SIGTERM to the group).
+
+    The restart's spawn is held for 0.5 s (a loaded machine); ``close`` comes in the middle.
+    Before the fix ``close`` could meet the new process unstarted (its ``kill`` raises
+    AttributeError: the likely exit 1 after a SIGTERM in CI once) or miss it.
+    """
+    failures = []
+    monkeypatch.setattr(threading, "excepthook", failures.append)
+    w = ParseWorker(queue.SimpleQueue().put, timeout=30.0)
+    w.start()
+    started = threading.Event()
+    real_guard = getattr(parse_worker, "_stop_signals_ignored", contextlib.nullcontext)
+
+    @contextlib.contextmanager
+    def slow_spawn():   # wraps the worker's Process.start()
+        if threading.current_thread() is not threading.main_thread():   # the restart
+            started.set()
+            time.sleep(0.5)
+        with real_guard():
+            yield
+
+    monkeypatch.setattr(parse_worker, "_stop_signals_ignored", slow_spawn)
+    os.kill(w._proc.pid, signal.SIGKILL)
+    assert started.wait(30), "the reader did not restart the dead worker"
+    w.close()
+    assert not w._proc.is_alive() and not w._reader.is_alive()
+    assert failures == []
+    children = multiprocessing.active_children()
+    assert not any(c.name == "liepc-parse" for c in children), children
 
 
 def test_the_heavy_document_is_a_valid_mission():

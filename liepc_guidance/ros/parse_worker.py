@@ -63,6 +63,8 @@ and the node answered it after its senders' 5-15 s timeouts, while it helped the
 gaps only above load 11 (docs/RELIABILITY.md)."""
 STARTUP_TIMEOUT = 60.0
 """Wall seconds a starting worker may take to import its modules."""
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""Signals a worker ignores: the node stops it (SIGKILL) when the node itself stops."""
 READY = "ready"
 """The worker's first message: imports done, the timeout of a job starts at its send."""
 
@@ -71,8 +73,14 @@ Message = (ParseResult | RouteResult | IntakeResult | IntakeRejected | IntakeBus
 """What ``on_result`` receives."""
 
 
+def _ignore_stop_signals() -> None:
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+
+
 def _serve(conn, intake: IntakeSpec | None = None) -> None:
     """The worker process: answer jobs until the pipe closes (then exit at once)."""
+    _ignore_stop_signals()   # also when restarted from the node's reader thread
     send_lock = threading.Lock()
 
     def send(message: object) -> None:
@@ -107,6 +115,27 @@ def _serve(conn, intake: IntakeSpec | None = None) -> None:
         pass
 
 
+@contextlib.contextmanager
+def _stop_signals_ignored():
+    """SIGINT and SIGTERM ignored while a worker is spawned (from the main thread only).
+
+    The child shares the node's process group: a signal to the group (Ctrl-C, a
+    launcher's stop) must stop the node, which then kills the child; it must not end the
+    child first (a traceback in its imports, and the reader would restart it while the
+    node closes). An ignored signal stays ignored across exec; :func:`_serve` ignores them
+    again for a worker restarted from the reader thread.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 class ParseWorker:
     """A persistent parse process with a latest-wins queue of depth 1.
 
@@ -124,6 +153,7 @@ class ParseWorker:
         self._intake_update: IntakeSettings | None = None
         self._ctx = multiprocessing.get_context("spawn")
         self._lock = threading.Lock()
+        self._proc_lock = threading.Lock()   # process replacement vs close
         self._busy: ParseJob | RouteRequest | None = None
         self._busy_since = 0.0
         self._busy_cpu = 0.0
@@ -152,26 +182,30 @@ class ParseWorker:
                                             daemon=True)
             self._reader.start()
 
-    def _start_process(self) -> None:
-        self._conn, child = self._ctx.Pipe()
-        self._intake_busy = None
-        self._proc = self._ctx.Process(target=_serve, args=(child, self._intake),
-                                       name="liepc-parse", daemon=True)
-        # The child shares the node's process group: a SIGINT to the group (Ctrl-C, a
-        # launcher) must stop the node, which then kills the child, not interrupt the
-        # child's imports with a traceback. An ignored signal stays ignored across exec.
-        main = threading.current_thread() is threading.main_thread()
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-        try:
-            self._proc.start()
-        finally:
-            if main:
-                signal.signal(signal.SIGINT, previous)
+    def _start_process(self) -> bool:
+        """Start a worker process (and its pipe) unless :meth:`close` has begun.
+
+        Under ``_proc_lock``, and the new process is published only once started: the
+        reader restarts a dead worker while the node may be closing (a SIGTERM to the
+        process group reaches both), and ``close`` must never see a process that is not
+        started (``kill`` of one raises AttributeError: the likely cause of an exit 1
+        after a SIGTERM, CI once, not reproduced) nor miss one started after it.
+        """
+        with self._proc_lock:
+            if self._closed:
+                return False
+            conn, child = self._ctx.Pipe()
+            proc = self._ctx.Process(target=_serve, args=(child, self._intake),
+                                     name="liepc-parse", daemon=True)
+            with _stop_signals_ignored():
+                proc.start()
+            self._conn, self._proc, self._intake_busy = conn, proc, None
         # At once, not only in _serve: the child's imports (a second or more of CPU) must
         # not compete with the node either; its DDS threads inherit it.
-        self.priority = WorkerPriority(self._proc.pid, self._idle)
+        self.priority = WorkerPriority(proc.pid, self._idle)
         self._started_at = time.monotonic()
         child.close()
+        return True
 
     def submit(self, job: ParseJob | RouteRequest) -> ParseJob | RouteRequest | None:
         """Queue ``job``; returns the waiting job of its kind it superseded, if any.
@@ -366,15 +400,13 @@ class ParseWorker:
         under a reader blocked in ``recv`` raised a TypeError in its thread
         (multiprocessing sets the handle to None; test_faults, once in a clean CI run).
         """
-        self._closed = True
+        with self._proc_lock:   # no worker starts after this
+            self._closed = True
         if self._reader is None:
             return
         self._proc.kill()
         self._proc.join(5)
         if self._reader is not threading.current_thread():
             self._reader.join(5)
-        if self._proc.is_alive():   # restarted by the reader in the meantime
-            self._proc.kill()
-            self._proc.join(5)
         with contextlib.suppress(OSError):
             self._conn.close()
