@@ -28,6 +28,7 @@ import math
 from liepc_guidance.core.bank_command import BankCommand
 from liepc_guidance.core.dubins import RollLimits
 from liepc_guidance.core.estimation import lead_state
+from liepc_guidance.core.join_lag import JOIN_LAG_FACTORS, lagged_join
 from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
 from liepc_guidance.core.mission import LoiterLeg
 from liepc_guidance.core.models import ModelParams
@@ -97,6 +98,11 @@ def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
                           roll=join_roll_limits(fly, params))
     join = ground_turn_radius if fly.turn_planning else params.min_turn_radius
     ref.start(t, pose, join)
+    if ref.join is not None and ref.roll is None and bank_lag > 0.0:
+        rho = fly.join_radius_factor * join
+        candidates = [ref.plain_join(pose, f * rho) for f in JOIN_LAG_FACTORS]
+        ref.use_join(pose, lagged_join(candidates, params.speed, params.bank_max, join,
+                                       bank_lag))
     return ref
 
 

@@ -443,15 +443,26 @@ class LoiterReference:
         self.s0, self.join_length = self.dubins_entry(pose, min_turn_radius)
         if self.phase == "path":
             rho = self.join_radius_factor * min_turn_radius
-            if self.roll is not None:
-                moves = flyable_join(pose, self.path, rho, self.roll)
-            else:
-                s0_join, join_length = self.dubins_entry(pose, rho)
-                goal = self.path.pose(s0_join + join_length)
-                moves = dubins_path(pose, (goal.x, goal.y, goal.psi), rho)
-            if moves:
-                self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
-                self.join_length = self.join.length
+            moves = (flyable_join(pose, self.path, rho, self.roll) if self.roll is not None
+                     else self.plain_join(pose, rho)[0])
+            self.use_join(pose, moves)
+
+    def plain_join(self, pose: tuple[float, float, float],
+                   rho: float) -> tuple[list[tuple], float]:
+        """The shortest Dubins join at radius ``rho`` (m): (moves, curvature at its goal).
+
+        The goal's curvature is the pattern's, 1/m (``core.join_lag`` costs the bank
+        change onto it).
+        """
+        s0_join, join_length = self.dubins_entry(pose, rho)
+        goal = self.path.pose(s0_join + join_length)
+        return dubins_path(pose, (goal.x, goal.y, goal.psi), rho), goal.kappa
+
+    def use_join(self, pose: tuple[float, float, float], moves: list[tuple]) -> None:
+        """Fly ``moves`` (turtle moves from ``pose``) as the join; none if empty."""
+        if moves:
+            self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
+            self.join_length = self.join.length
 
     def first_turn_flown(self, position: tuple[float, float]) -> bool:
         """Whether the aircraft at ``position`` (x, y) is past the join's first move."""
