@@ -96,3 +96,22 @@ def test_loiter_outside_wind_captures_no_later_than_npfg():
     ours = quality(scenario, by_key["liepc_best"], "kinematic")["loiter"]["capture_s"]
     npfg = quality(scenario, by_key["npfg"], "kinematic")["loiter"]["capture_s"]
     assert ours <= npfg
+
+
+def test_start_loiter_costs_a_real_lag_not_the_virtual_one():
+    from liepc_guidance.core import loiter_entry
+    from liepc_guidance.core.mission import LoiterLeg
+    from liepc_guidance.core.models import ModelParams
+    from liepc_guidance.core.types import FlyableParams
+
+    leg = LoiterLeg("circle", (0.0, 0.0), 1000.0, 0.0)
+    params, fly = ModelParams(), FlyableParams()
+    pose = (-4000.0, -1500.0, 0.0)
+
+    def arc_radii(**kw):
+        ref = loiter_entry.start_loiter(leg, 0.0, pose, fly, params, 0.5, R_MIN, **kw)
+        return {round(1.0 / abs(s.kappa)) for s in ref.join.segments if s.kappa != 0.0}
+
+    configured = round(fly.join_radius_factor * R_MIN)
+    assert arc_radii(virtual_lag=True) == {configured}
+    assert min(arc_radii()) > configured

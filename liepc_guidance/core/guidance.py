@@ -208,7 +208,7 @@ class Guidance:
             self._switcher = None
             pose = join_pose(state, self._fly, self.params, self._bank.bank, self._lead)
             ref = start_loiter(leg, t, pose, self._fly, self.params, self.config.bank_lag,
-                               self._ground_turn_radius())
+                               self._ground_turn_radius(), virtual_lag=self._shaping)
             self._target = ref
             if self._trim is not None:
                 self._trim.reset()

@@ -10,7 +10,8 @@ flight on the estimated bank (``estimation.lead_state``), where the law's led st
 the leg starts. The law flies that led state, so a join planned from the aircraft's own
 pose has its first curvature step ``V tau`` behind the led state, which then starts off the
 join (the c172x on JSBSim: 25.3 s to capture its loiter from the centre at R_min, 24.2 s
-from the led pose; docs/GUIDANCE.md).
+from the led pose; docs/GUIDANCE.md). With a real roll lag and no roll-rate limit the
+join's radius is chosen per join by what the lag costs it (``core.join_lag``).
 
 :func:`follow_loiter` runs every step of the leg: once the join's first turn is flown it
 plans the rest of the join again from the led pose (the airframe leaves the plan there:
@@ -85,12 +86,14 @@ def join_pose(state: AircraftState, fly: FlyableParams, params: ModelParams, ban
 
 def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
                  fly: FlyableParams, params: ModelParams, bank_lag: float,
-                 ground_turn_radius: float) -> LoiterReference:
+                 ground_turn_radius: float, virtual_lag: bool = False) -> LoiterReference:
     """The leg's reference, its entry planned at ``t`` from ``pose`` (:func:`join_pose`).
 
     ``ground_turn_radius``: R_min in the estimated wind, m (the join's radius with turn
     planning; at 1.1 R_min a 10 m/s wind, 1.14 R_min, made the plain R_min join
-    unflyable).
+    unflyable). A real ``bank_lag`` without a roll-rate limit chooses the join's radius
+    per join (``core.join_lag``); not ``virtual_lag`` (``FlyableParams.command_lag``: its
+    lead is exact; costed, calm loiter_outside and figure8 captured 0.2 s later).
     """
     ref = LoiterReference(loiter_pattern(leg, fly, bank_lag, params.speed), leg.altitude,
                           params.speed, entry=leg.entry, phase=leg.phase,
@@ -98,7 +101,7 @@ def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
                           roll=join_roll_limits(fly, params))
     join = ground_turn_radius if fly.turn_planning else params.min_turn_radius
     ref.start(t, pose, join)
-    if ref.join is not None and ref.roll is None and bank_lag > 0.0:
+    if ref.join is not None and ref.roll is None and bank_lag > 0.0 and not virtual_lag:
         rho = fly.join_radius_factor * join
         candidates = [ref.plain_join(pose, f * rho) for f in JOIN_LAG_FACTORS]
         ref.use_join(pose, lagged_join(candidates, params.speed, params.bank_max, join,
