@@ -13,7 +13,7 @@ import math
 import pytest
 
 from liepc_guidance.core import join_lag
-from liepc_guidance.core.join_lag import arc_bank, lag_cost, lagged_join, roll_time
+from liepc_guidance.core.join_lag import arc_bank, lag_cost, lagged_join, pieces, roll_time
 from liepc_guidance.core.references import LoiterReference, pattern_path
 
 BANK_MAX = math.radians(80.0)
@@ -62,29 +62,32 @@ def test_lag_cost_leaves_slivers_out_and_counts_the_roll_onto_the_pattern():
     arc = ("arc", rho, -1.2)
     sliver = ("arc", rho, 0.001)
     end = 1.0 / 1000.0
-    plain = lag_cost([("line", 2000.0), arc], end, BANK_MAX, R_MIN, 0.5)
-    assert lag_cost([sliver, ("line", 2000.0), arc], end, BANK_MAX, R_MIN, 0.5) == plain
+    plain = lag_cost(pieces([("line", 2000.0), arc]), end, BANK_MAX, R_MIN, 0.5)
+    assert lag_cost(pieces([sliver, ("line", 2000.0), arc]), end, BANK_MAX, R_MIN,
+                    0.5) == plain
     bank = arc_bank(-1.0 / rho, math.tan(BANK_MAX), R_MIN, BANK_MAX)
     onto = arc_bank(end, math.tan(BANK_MAX), R_MIN, BANK_MAX)
     assert plain == pytest.approx(roll_time(0.0, bank, BANK_MAX, 0.5)
                                   + roll_time(bank, onto, BANK_MAX, 0.5))
+    assert pieces([arc]) == [(pytest.approx(-1.0 / rho), pytest.approx(1.2 * rho))]
 
 
 def candidates(pose, radius):
     path = pattern_path("circle", (0.0, 0.0), radius, 0.0, 0.0, False)
     ref = LoiterReference(path, 0.0, V)
     rho = 1.1 * R_MIN
-    return [ref.plain_join(pose, f * rho) for f in join_lag.JOIN_LAG_FACTORS]
+    return [(pieces(m), k) for m, k in (ref.plain_join(pose, f * rho)
+                                        for f in join_lag.JOIN_LAG_FACTORS)]
 
 
 def test_from_the_centre_the_shortest_join_wins_from_outside_a_wider_one():
+    assert join_lag.JOIN_LAG_FACTORS[0] == 1.0   # the planned join comes first
     centre = candidates((0.0, 0.0, 0.0), 1000.0)
-    assert lagged_join(centre, V, BANK_MAX, R_MIN, 0.5) is centre[0][0]
+    assert lagged_join(centre, V, BANK_MAX, R_MIN, 0.5) == 0
     outside = candidates((-4000.0, -1500.0, 0.0), 1000.0)
-    chosen = lagged_join(outside, V, BANK_MAX, R_MIN, 0.5)
-    assert chosen is not outside[0][0]
+    assert lagged_join(outside, V, BANK_MAX, R_MIN, 0.5) > 0
     # Without a lag it is the configured radius's join.
-    assert lagged_join(outside, V, BANK_MAX, R_MIN, 0.0) is outside[0][0]
+    assert lagged_join(outside, V, BANK_MAX, R_MIN, 0.0) == 0
 
 
 def test_loiter_outside_wind_captures_no_later_than_npfg():

@@ -21,10 +21,15 @@ from __future__ import annotations
 import math
 
 JOIN_LAG_FACTORS = (1.0, 1.1, 1.2, 1.3)
-"""Candidate join radii as multiples of ``join_radius_factor``."""
+"""Candidate join radii as multiples of ``join_radius_factor``; the first (1.0) is the
+join ``LoiterReference.start`` planned. 1.05-apart candidates gave racetrack_wind 22.36
+instead of 22.58 s, the rest the same; up to 1.5: loiter_outside_wind 21.66 instead of
+21.46 s, figure8_wind 19.96 instead of 20.28 (docs/GUIDANCE.md)."""
 
 JOIN_LAG_WEIGHT = 1.0
-"""Weight of the lagged roll time in a candidate's cost (its flight time's is 1)."""
+"""Weight of the lagged roll time in a candidate's cost (its flight time's is 1). 0.5:
+racetrack_wind 26.26 and racetrack_tight_lag 26.18 s (the planned join); 0.75: 23.64 /
+26.18 s; 1.5: 22.84 / 24.46 s; 1.0: 22.58 / 24.20 s."""
 
 SLIVER_SHARE = 0.02
 """A move shorter than this many of its join's radii is no bank change (as
@@ -57,47 +62,45 @@ def arc_bank(kappa: float, tan_max: float, ground_radius: float, bank_max: float
     return math.copysign(min(bank, BANK_NEAR_LIMIT * bank_max), kappa)
 
 
-def move_kappa(move: tuple) -> float:
-    """Signed curvature of a turtle move (``("arc", rho, sweep)`` or ``("line", L)``), 1/m."""
-    if move[0] == "arc":
-        return math.copysign(1.0 / move[1], move[2])
-    return 0.0
+def pieces(moves: list[tuple]) -> list[tuple[float, float]]:
+    """(signed curvature 1/m, length m) of turtle moves.
+
+    ``("arc", rho, signed sweep)`` or ``("line", length)``, as ``dubins.dubins_path``'s.
+    """
+    return [(math.copysign(1.0 / m[1], m[2]), abs(m[1] * m[2])) if m[0] == "arc"
+            else (0.0, float(m[1])) for m in moves]
 
 
-def move_length(move: tuple) -> float:
-    """Length of a turtle move, m."""
-    return abs(move[1] * move[2]) if move[0] == "arc" else float(move[1])
-
-
-def lag_cost(moves: list[tuple], end_kappa: float, bank_max: float, ground_radius: float,
-             tau: float, start_bank: float = 0.0) -> float:
+def lag_cost(join: list[tuple[float, float]], end_kappa: float, bank_max: float,
+             ground_radius: float, tau: float, start_bank: float = 0.0) -> float:
     """Sum of :func:`roll_time` over a join's bank changes, s.
 
-    From ``start_bank`` (rad) onto the first move, between the moves (slivers left out,
-    ``SLIVER_SHARE``) and from the last onto the pattern's curvature ``end_kappa`` (1/m)
-    at the join's goal.
+    ``join``: its (curvature, length) pieces (:func:`pieces`). From ``start_bank`` (rad)
+    onto the first, between them (slivers left out, ``SLIVER_SHARE``) and from the last
+    onto the pattern's curvature ``end_kappa`` (1/m) at the join's goal.
     """
     tan_max = math.tan(bank_max)
-    radius = max((m[1] for m in moves if m[0] == "arc"), default=0.0)
-    banks = [start_bank] + [arc_bank(move_kappa(m), tan_max, ground_radius, bank_max)
-                            for m in moves if move_length(m) >= SLIVER_SHARE * radius]
+    radius = max((1.0 / abs(k) for k, _ in join if k != 0.0), default=0.0)
+    banks = [start_bank] + [arc_bank(k, tan_max, ground_radius, bank_max)
+                            for k, length in join if length >= SLIVER_SHARE * radius]
     banks.append(arc_bank(end_kappa, tan_max, ground_radius, bank_max))
-    return sum(roll_time(a, b, bank_max, tau) for a, b in zip(banks[:-1], banks[1:], strict=True))
+    return sum(roll_time(a, b, bank_max, tau)
+               for a, b in zip(banks[:-1], banks[1:], strict=True))
 
 
-def join_cost(moves: list[tuple], end_kappa: float, speed: float, bank_max: float,
-              ground_radius: float, tau: float) -> float:
+def join_cost(join: list[tuple[float, float]], end_kappa: float, speed: float,
+              bank_max: float, ground_radius: float, tau: float) -> float:
     """A candidate join's cost, s: its flight time at ``speed`` plus its weighted lag cost."""
-    length = sum(move_length(m) for m in moves)
-    return length / speed + JOIN_LAG_WEIGHT * lag_cost(moves, end_kappa, bank_max,
+    length = sum(piece[1] for piece in join)
+    return length / speed + JOIN_LAG_WEIGHT * lag_cost(join, end_kappa, bank_max,
                                                          ground_radius, tau)
 
 
-def lagged_join(candidates: list[tuple[list[tuple], float]], speed: float, bank_max: float,
-                ground_radius: float, tau: float) -> list[tuple]:
-    """The candidate join with the least :func:`join_cost`: its moves.
+def lagged_join(candidates: list[tuple[list[tuple[float, float]], float]], speed: float,
+                bank_max: float, ground_radius: float, tau: float) -> int:
+    """Index of the candidate join with the least :func:`join_cost` (the first if tied).
 
-    ``candidates``: (moves, the pattern's curvature at that join's goal) per radius.
+    ``candidates``: (pieces, the pattern's curvature at that join's goal) per radius.
     """
-    return min(candidates, key=lambda c: join_cost(c[0], c[1], speed, bank_max,
-                                                    ground_radius, tau))[0]
+    costs = [join_cost(j, k, speed, bank_max, ground_radius, tau) for j, k in candidates]
+    return costs.index(min(costs))

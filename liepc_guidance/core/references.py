@@ -437,14 +437,16 @@ class LoiterReference:
         self.replanned = False
         self.since_replan = 0.0
         self.join_length = 0.0  # m flown before the pattern itself (Dubins entry)
+        self.join_end_kappa = 0.0  # 1/m, the pattern's at the plain join's goal
         if self.entry == "paper":
             self.s0 = 0.0
             return
         self.s0, self.join_length = self.dubins_entry(pose, min_turn_radius)
         if self.phase == "path":
             rho = self.join_radius_factor * min_turn_radius
-            moves = (flyable_join(pose, self.path, rho, self.roll) if self.roll is not None
-                     else self.plain_join(pose, rho)[0])
+            moves, self.join_end_kappa = ((flyable_join(pose, self.path, rho, self.roll), 0.0)
+                                          if self.roll is not None
+                                          else self.plain_join(pose, rho))
             self.use_join(pose, moves)
 
     def plain_join(self, pose: tuple[float, float, float],
