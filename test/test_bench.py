@@ -12,7 +12,7 @@ from liepc_guidance.core.models import ModelParams
 from liepc_guidance.tools import bench, scenarios
 from liepc_guidance.tools.bench import goals as bench_goals
 from liepc_guidance.tools.bench.l1_sweep import SWEEP_METRICS, sweep_rank_sums
-from liepc_guidance.tools.bench.quality import turn_overshoots
+from liepc_guidance.tools.bench.quality import true_bank_beyond, turn_overshoots
 from liepc_guidance.tools.bench.report import markdown
 from liepc_guidance.tools.bench.ros_harness import ros_section
 from liepc_guidance.tools.simulator import SimResult
@@ -344,6 +344,34 @@ def test_plant_names_are_checked_before_any_flight(capsys):
             choice_of(bad)
     assert bench.main(["--no-compute", "--plants", "jsbsim:no_such_airframe"]) == 2
     assert "no_such_airframe" in capsys.readouterr().err
+
+
+def test_true_bank_beyond_the_bound_counts_the_roll_not_the_command():
+    k = 200
+    result = _result(np.zeros((k, 2)), np.zeros(k, int))
+    bank_max = math.radians(45.0)
+    assert true_bank_beyond(result, bank_max) == {}        # no true bank recorded
+    roll = np.full(k, 44.0)
+    roll[50:100] = 45.4       # within the 0.5 deg tolerance: not beyond
+    roll[120:150] = -46.0     # 30 updates of 0.02 s beyond, right turn (paper sign < 0)
+    roll[160] = 47.5
+    result.bank_true = np.radians(roll)
+    out = true_bank_beyond(result, bank_max)
+    assert out["true_bank_over_s"] == pytest.approx(31 * 0.02)
+    assert out["true_bank_max_deg"] == pytest.approx(47.5)
+
+
+def test_the_simulator_records_the_plants_true_bank():
+    # the kinematic plant with a 0.5 s roll lag: its bank follows the command late (first
+    # order: the step from 0 towards the first command), never beyond the bound
+    lagged, = scenarios.select(["racetrack_tight_lag"])
+    best = next(c for c in scenarios.CONTROLLERS if c.key == "liepc_best")
+    mission, result, flown = bench.quality.fly(lagged, best)
+    assert flown.bank_lag == 0.5 and result.bank_true.shape == result.bank.shape
+    assert result.bank_true[0] == 0.0
+    assert result.bank_true[1] == pytest.approx(result.bank[0] * (1 - math.exp(-0.02 / 0.5)),
+                                                rel=1e-6)
+    assert np.max(np.abs(result.bank_true)) <= flown.params.bank_max + 1e-9
 
 
 def test_jsbsim_plant_flies_the_airframe_and_skips_what_it_cannot_fly():

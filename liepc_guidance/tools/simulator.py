@@ -31,12 +31,14 @@ class SimResult(FlightSeries):
     A :class:`FlightSeries` (one row per control update: the state the guidance saw and
     what it commanded) plus ``completed``, True if the mission finished before ``t_max``,
     and the plant's true ``airspeed`` (m/s) at each update (JSBSim: it drops in a climb;
-    the kinematic plant's is V).
+    the kinematic plant's is V) and its true bank ``bank_true`` (rad, paper sign: the
+    airframe's roll, which may pass a command saturated at the bank limit).
     """
 
     name: str = "simulation"
     completed: bool = False
     airspeed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    bank_true: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def waypoints_reached(self) -> int:
         """Number of waypoints reached (:func:`liepc_guidance.core.events.waypoints_reached`)."""
@@ -83,7 +85,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
     steps = int(round(t_max * control_rate))
     rows: dict[str, list] = {k: [] for k in ("t", "state", "reference", "bank", "gamma_rate",
                                                "h", "point_error", "cross_track", "leg",
-                                               "waypoint", "airspeed")}
+                                               "waypoint", "airspeed", "bank_true")}
     events: list[tuple[float, Event]] = []
     guidance.start(mission, 0.0, observe())
     completed = False
@@ -102,6 +104,7 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
         rows["leg"].append(out.leg_index)
         rows["waypoint"].append(out.waypoint_index)
         rows["airspeed"].append(sim.airspeed)
+        rows["bank_true"].append(sim.state[5])
         if out.done:
             completed = True
             if stop_when_done:

@@ -65,6 +65,7 @@ METRICS = (
     Metric("reversals > 20 deg", "", 0.5, _smooth("bank_reversals")),
     Metric("bank-rate RMS", "deg/s", 5.0, _smooth("bank_rate_rms_deg_s")),
     Metric("violations", "", 0.5, lambda row: row.get("violations")),
+    Metric("true bank beyond bound", "s", 0.5, lambda row: row.get("true_bank_over_s")),
 )
 """The compared metrics and their tie bands."""
 

@@ -21,6 +21,11 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
   (:func:`liepc_guidance.core.metrics.count_violations`); *command violations* only the
   commands (bank, gamma rate): on JSBSim the real flight-path angle is judged by its peak
   (``max_gamma_deg``) against the bound + 0.5 deg instead.
+* *true bank beyond the bound*: seconds in which the plant's true bank (the airframe's
+  roll; the kinematic plant's lagged bank) exceeds the bank bound by more than
+  :data:`TRUE_BANK_TOLERANCE_DEG`, and its peak (``true_bank_max_deg``). A command
+  saturated at the bound is no violation, but an inner loop that overshoots it flies
+  beyond it (JSBSim c172x_loiter_cw: NPFG's roll 46.9 deg against its 45 deg command).
 * *altitude error* (loiters): the largest ``|z - leg altitude|`` after capture.
 * *altitude error at reach*: ``|z - z_wp|`` when each waypoint is left (reached,
   switched, passed or abandoned), and its largest value. A controller whose switch
@@ -80,6 +85,10 @@ STRAIGHT_MARGIN = 3.0
 
 STRAIGHT_SETTLE = 20.0
 """Straight-leg rows start this long after the flight start, s (the initial turn-in)."""
+
+TRUE_BANK_TOLERANCE_DEG = 0.5
+"""How far the true bank may pass the bank bound before it counts as beyond it, deg (the
+issue's rule for the real flight-path angle: its bound + 0.5 deg)."""
 
 
 def fly(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLANT,
@@ -242,6 +251,7 @@ def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLA
         "wall_s": wall,
         "straight_bank_rms_deg": straight_bank_rms(mission, result, params.min_turn_radius),
     }
+    out.update(true_bank_beyond(result, params.bank_max))
     if result.airspeed.size:
         out["airspeed_min_mps"] = float(result.airspeed.min())
         out["airspeed_drop_mps"] = float(max(0.0, params.speed - result.airspeed.min()))
@@ -254,6 +264,20 @@ def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLA
         out["overshoot_max_m"] = max(overshoots)
         out["overshoots_m"] = overshoots
     return out
+
+
+def true_bank_beyond(result: SimResult, bank_max: float) -> dict:
+    """``true_bank_max_deg`` and ``true_bank_over_s`` of a flight (see the module docstring).
+
+    Empty for a series without the plant's true bank. ``bank_max`` in rad.
+    """
+    if result.bank_true.size < 2:
+        return {}
+    true = np.degrees(np.abs(result.bank_true))
+    over = true > math.degrees(bank_max) + TRUE_BANK_TOLERANCE_DEG
+    dt = float(np.median(np.diff(result.t)))
+    return {"true_bank_max_deg": float(true.max()),
+            "true_bank_over_s": float(np.count_nonzero(over)) * dt}
 
 
 def quality_job(args: tuple) -> tuple[str, str, dict]:
