@@ -594,8 +594,8 @@ class Guidance:
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         t_law, law_state = self._law_view(t, state)
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
-            scale = self._carrot.scale(self._fly, leg, self._switcher, pos,
-                                       target is not leg_ref)
+            scale = self.law.predict_over(self._carrot.scale(self._fly, leg, self._switcher,
+                                                             pos, target is not leg_ref))
             leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping, scale)
             leg_ref.heading, leg_ref.horizon = law_state.values()[3], self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:

@@ -60,17 +60,26 @@ class LiePCLaw:
         self.controller.hold_altitude(None)
         self._leg_h = h
 
+    def predict_over(self, scale: float) -> float:
+        """Predict the lateral loop over ``scale`` times the leg's h; the scale in effect.
+
+        The altitude loop keeps the leg's h (held while ``scale`` is not 1). With an
+        adaptive h, which is the rule's own, nothing changes and the scale is 1 (the carrot
+        legs' h factor, ``core.lookahead.CarrotHorizon``).
+        """
+        if self.controller.adaptive.enabled:
+            return 1.0
+        self.controller.h = self._leg_h * scale
+        self.controller.hold_altitude(None if scale == 1.0 else self._leg_h)
+        return scale
+
     def lookahead(self, dt: float, gain: float, damping: float, scale: float = 1.0) -> float:
         """Carrot distance (m) for a step gain ``gain`` and a damping (``core.lookahead``).
 
-        ``scale``: the law predicts over that many times the leg's h, the carrot chosen at
-        the leg's (``carrot_lookahead``; not with an adaptive h, which is the rule's own).
+        ``scale``: the law predicts over that many times the leg's h (as set by
+        :meth:`predict_over`, whose answer it is), the carrot chosen at the leg's
+        (``carrot_lookahead``). A query: the controller is left as it is.
         """
-        if self.controller.adaptive.enabled:
-            scale = 1.0
-        else:   # the lateral loop's h; the altitude loop keeps the leg's
-            self.controller.h = self._leg_h * scale
-            self.controller.hold_altitude(None if scale == 1.0 else self._leg_h)
         p = self.model.params
         key = (self.h, dt, gain, damping, scale, p.speed, p.gravity)
         if key != self._lookahead_key:  # the same every step unless h adapts
