@@ -19,15 +19,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from liepc_guidance.core.controller import LiePredictiveController, paper_weights
+from liepc_guidance.core.controller import LiePredictiveController, Weights, paper_weights
 from liepc_guidance.core.guidance import Guidance
 from liepc_guidance.core.lookahead import (
     CARROT_BLEND,
+    CarrotDistance,
     CarrotHorizon,
     carrot_lookahead,
     cross_track_loop,
     heading_gain,
     lookahead_distance,
+    step_bound_floor,
     step_gain,
 )
 from liepc_guidance.core.metrics import bank_rate_rms
@@ -80,6 +82,48 @@ def test_the_step_gain_bound_holds_at_the_laws_own_interval(speed, h):
         for damping in (0.0, 2.0, 10.0):
             distance = carrot_lookahead(w, 3, h, 2.0, speed, GRAVITY, DT, gain, damping)
             assert step_gain(w, 3, h, speed, GRAVITY, distance, DT) <= gain * (1 + 1e-9)
+
+
+WEIGHTS = [(paper_weights("3d"), 3), (paper_weights("planar"), 2),
+           (Weights(q_coeff=(1.0, 0.5, 0.1, 100.0, 1.0), q_h_power=(1.0, 0.0, 0.0, 0.0, 2.0),
+                    r_diag=(50.0, 1.0), q_error_power=(0.0, 0.0, 1.0, 1.0, 0.0)), 3)]
+
+
+@pytest.mark.parametrize("weights, psi", WEIGHTS)
+def test_the_step_bound_floor_is_below_the_step_gain_bound(weights, psi):
+    rng = np.random.default_rng(3)
+    for h, speed, gain in zip(rng.uniform(0.05, 4.0, 300), rng.uniform(15.0, 250.0, 300),
+                              rng.uniform(0.05, 1.5, 300), strict=True):
+        exact = lookahead_distance(weights, psi, h, speed, GRAVITY, DT, gain,
+                                   minimum=-math.inf)
+        assert step_bound_floor(weights, psi, h, speed, GRAVITY, DT, gain) <= exact
+
+
+@pytest.mark.parametrize("speed, leg_h", [(150.0, 1.35), (25.0, 1.0), (250.0, 0.3),
+                                          (20.0, 0.2)])
+@pytest.mark.parametrize("damping", [2.0, 0.0])
+@pytest.mark.parametrize("weights, psi", WEIGHTS)
+def test_the_remembered_carrot_is_carrot_lookahead_through_a_blend(weights, psi, damping,
+                                                                    speed, leg_h, monkeypatch):
+    from liepc_guidance.core import lookahead
+
+    scales = [float(s) for s in np.concatenate([np.linspace(1.0, 2.0, 400),
+                                                np.linspace(2.0, 1.0, 400)])]
+    hs = [leg_h * scale for scale in scales]   # as LiePCLaw.predict_over sets it
+    expected = [carrot_lookahead(weights, psi, h, scale, speed, GRAVITY, DT, 0.5, damping)
+                for h, scale in zip(hs, scales, strict=True)]
+    calls = []
+    plain = lookahead.lookahead_distance
+    monkeypatch.setattr(lookahead, "lookahead_distance",
+                        lambda *a, **k: calls.append(a[2]) or plain(*a, **k))
+    memo = CarrotDistance(weights, psi)
+    got = [memo.distance(h, scale, speed, GRAVITY, DT, 0.5, damping)
+           for h, scale in zip(hs, scales, strict=True)]
+    assert got == expected   # bit for bit
+    if weights is WEIGHTS[0][0] and speed == 150.0 and damping:
+        # the paper aircraft: only the leg's damping bound is computed (for a few ulps of
+        # h / scale), and the step-gain bound (6x longer) only at the blend's ends
+        assert len(set(calls)) <= 8 and len(calls) < 12
 
 
 def _mission(reference: str = "waypoint"):

@@ -16,7 +16,7 @@ from liepc_guidance.core.controller import (
     paper_weights,
 )
 from liepc_guidance.core.l1 import L1Law
-from liepc_guidance.core.lookahead import carrot_lookahead
+from liepc_guidance.core.lookahead import CarrotDistance
 from liepc_guidance.core.models import make_model
 from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import RefSample
@@ -37,8 +37,7 @@ class LiePCLaw:
         self._psi_index = list(self.model.state_names).index("psi")
         index = [int(i) for i in self.model.reference_index]
         self._index = None if index == list(range(5)) else index  # None: all of full
-        self._lookahead_key: tuple | None = None
-        self._lookahead = 0.0
+        self._carrot = CarrotDistance(self.controller.weights, self._psi_index)
         self._leg_h = config.h
         self._adaptive_enabled = config.adaptive.enabled
         self._two_controls = self.model.m == 2
@@ -81,13 +80,7 @@ class LiePCLaw:
         (``carrot_lookahead``). A query: the controller is left as it is.
         """
         p = self.model.params
-        key = (self.h, dt, gain, damping, scale, p.speed, p.gravity)
-        if key != self._lookahead_key:  # the same every step unless h adapts
-            self._lookahead_key = key
-            self._lookahead = carrot_lookahead(self.controller.weights, self._psi_index,
-                                               self.h, scale, p.speed, p.gravity, dt,
-                                               gain, damping)
-        return self._lookahead
+        return self._carrot.distance(self.h, scale, p.speed, p.gravity, dt, gain, damping)
 
     def switch_params(self, params: SwitchParams, ground_speed: float) -> SwitchParams:
         """The mission's switching, unchanged."""

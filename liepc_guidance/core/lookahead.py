@@ -194,6 +194,84 @@ def carrot_lookahead(weights: Weights, psi_index: int, h: float, h_factor: float
                                           dt, gain, damping))
 
 
+STEP_BOUND_MARGIN = 1e-9
+"""Relative error allowed for each term of :func:`step_bound_floor` and for the damping
+bound it is compared with: far above the few ulps by which the floats of either bound can
+differ from their exact values, so a floor above the damping bound means ``min`` of the
+floats picks the damping bound's."""
+
+
+def step_bound_floor(weights: Weights, psi_index: int, h: float, speed: float,
+                     gravity: float, dt: float, gain: float) -> float:
+    """A lower bound (m) of the step-gain bound ``lookahead_distance(h, damping=0)``.
+
+    That bound's distance ``(k_max den - q_psi b) / (q_p a)`` is
+    ``k_max a + k_max (q_psi b^2 + r) / (q_p a) - q_psi b / (q_p a)``; the middle term is
+    >= 0 and left out, the others are closed forms in h (``k_max a = gain V h^2 / (2 dt)``;
+    Q at zero error, as :func:`lookahead_distance` takes it), each moved against the bound
+    by :data:`STEP_BOUND_MARGIN`. -inf without a position weight.
+    """
+    c_p, c_psi = _zero_error_weight(weights, 0), _zero_error_weight(weights, psi_index)
+    if not c_p > 0.0:
+        return -math.inf
+    power = float(weights.q_h_power[psi_index]) - float(weights.q_h_power[0]) - 1.0
+    reach = gain * speed * h * h / (2.0 * dt)            # k_max a
+    heading = 2.0 * c_psi / (c_p * speed) * h ** power   # q_psi b / (q_p a)
+    return reach * (1.0 - STEP_BOUND_MARGIN) - heading * (1.0 + STEP_BOUND_MARGIN)
+
+
+def _zero_error_weight(weights: Weights, i: int) -> float:
+    """Q_ii's coefficient at zero error (its h power aside): ``q_coeff_i / eps^s_i``."""
+    return float(weights.q_coeff[i]) / weights.eps ** float(weights.q_error_power[i])
+
+
+class CarrotDistance:
+    """:func:`carrot_lookahead` remembered, computed again only when an input that matters changes.
+
+    The same floats; one per law.
+    Away from the turns and at them h and ``h_factor`` stay the same from step to step.
+    In the blend between (:data:`CARROT_BLEND`) they change every step (h is the leg's
+    times the factor), but the carrot is the damping bound at the leg's interval
+    ``h / h_factor`` unless the step-gain bound at h is smaller; when
+    :func:`step_bound_floor` shows it is not (it is several times larger for the paper
+    aircraft), only the damping bound is needed, and it is kept by its own inputs.
+    """
+
+    def __init__(self, weights: Weights, psi_index: int) -> None:
+        """The law's weights and the heading's index in its state."""
+        self._weights, self._psi = weights, psi_index
+        self._key: tuple | None = None
+        self._value = 0.0
+        self._damped: dict[tuple, float] = {}   # the damping bound by (leg h, ...)
+
+    def distance(self, h: float, h_factor: float, speed: float, gravity: float, dt: float,
+                 gain: float, damping: float) -> float:
+        """``carrot_lookahead(weights, psi_index, h, h_factor, ...)``, m."""
+        key = (h, h_factor, speed, gravity, dt, gain, damping)
+        if key != self._key:
+            self._key = key
+            self._value = self._compute(*key)
+        return self._value
+
+    def _compute(self, h: float, h_factor: float, speed: float, gravity: float, dt: float,
+                 gain: float, damping: float) -> float:
+        w, psi = self._weights, self._psi
+        if h_factor <= 1.0 or not damping > 0.0:
+            return carrot_lookahead(w, psi, h, h_factor, speed, gravity, dt, gain, damping)
+        leg_h = h / h_factor
+        key = (leg_h, speed, gravity, dt, gain, damping)
+        damped = self._damped.get(key)
+        if damped is None:
+            if len(self._damped) >= 8:   # a few leg h's (and their ulps) at a time
+                self._damped.clear()
+            damped = lookahead_distance(w, psi, leg_h, speed, gravity, dt, gain, damping)
+            self._damped[key] = damped
+        floor = step_bound_floor(w, psi, h, speed, gravity, dt, gain)
+        if floor > damped * (1.0 + STEP_BOUND_MARGIN):
+            return damped   # min(stable, damped) of carrot_lookahead: damped
+        return min(lookahead_distance(w, psi, h, speed, gravity, dt, gain), damped)
+
+
 def cross_track_loop(weights: Weights, psi_index: int, h: float, speed: float,
                      gravity: float, distance: float) -> tuple[float, float]:
     """(natural frequency rad/s, damping ratio) of the linearised carrot loop at L."""
