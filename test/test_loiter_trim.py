@@ -136,4 +136,4 @@ def test_shift_limit_per_airframe():
     from liepc_guidance.core.guidance import Guidance
     narrow = Guidance(replace(config, flyable=replace(config.flyable, loiter_trim_time=20.0,
                                                       loiter_trim_limit=10.0)))
-    assert narrow._trim.limit == 10.0
+    assert narrow._trims.cross_track.limit == 10.0

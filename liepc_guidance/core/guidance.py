@@ -35,7 +35,7 @@ from liepc_guidance.core.estimation import (
 )
 from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.laws import LiePCLaw, make_law
-from liepc_guidance.core.loiter_entry import follow_loiter, join_pose, start_loiter
+from liepc_guidance.core.loiter_entry import LoiterTrims, follow_loiter, join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim
 from liepc_guidance.core.lookahead import CarrotHorizon
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
@@ -140,8 +140,9 @@ class Guidance:
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
                         if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
-        self._trim = (LoiterTrim(fly.loiter_trim_time, gain=fly.loiter_trim_gain,
-                                 limit=fly.loiter_trim_limit) if fly.loiter_trim_time else None)
+        self._trims = LoiterTrims(LoiterTrim(fly.loiter_trim_time, gain=fly.loiter_trim_gain,
+                                             limit=fly.loiter_trim_limit)
+                                  if fly.loiter_trim_time else None, self._command)
         # Routes built elsewhere (issue 16): set by the guidance node's supervisor.
         self.route_builder: Callable[[RouteRequest], None] | None = None
         self._route_token = 0
@@ -210,8 +211,8 @@ class Guidance:
             ref = start_loiter(leg, t, pose, self._fly, self.params, self.config.bank_lag,
                                self._ground_turn_radius())
             self._target = ref
-            if self._trim is not None:
-                self._trim.reset()
+            if self._trims.cross_track is not None:
+                self._trims.cross_track.reset()
             lap = ref.path.length / self.params.speed
             join = ref.join_length / self.params.speed  # 'turns' count laps on the pattern
             self._leg_duration = (leg.duration if leg.duration is not None
@@ -588,8 +589,8 @@ class Guidance:
         pos = state.values()[:3]   # the targets take any (x, y, z) sequence: plain floats
         target.set_wind(self._ref_wind or self.params.wind)
         if isinstance(target, LoiterReference):
-            follow_loiter(target, (self._trim, self._command), state, dt, self._fly,
-                          self.params, self._bank.bank, self._lead, self._ground_turn_radius())
+            follow_loiter(target, self._trims, state, dt, self._fly, self.params,
+                          self._bank.bank, self._lead, self._ground_turn_radius())
         gain = self._fly.carrot_gain
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         t_law, law_state = self._law_view(t, state)

@@ -24,6 +24,7 @@ file asks, the bank sent (``core.bank_trim``).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from liepc_guidance.core.bank_command import BankCommand
 from liepc_guidance.core.dubins import RollLimits
@@ -100,14 +101,24 @@ def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
     return ref
 
 
-def follow_loiter(ref: LoiterReference, trims: tuple[LoiterTrim | None, BankCommand],
-                  state: AircraftState, dt: float, fly: FlyableParams, params: ModelParams,
-                  bank: float, lead: float, ground_turn_radius: float) -> None:
+@dataclass(frozen=True)
+class LoiterTrims:
+    """The trims :func:`follow_loiter` runs after the join (one per guidance).
+
+    ``cross_track``: the integral trim of the standing cross-track error (None: off);
+    ``command``: the bank command, whose bank trim (``core.bank_trim``, if any) scales the
+    bank sent from the step it is first updated, once the cross-track trim has armed.
+    """
+
+    cross_track: LoiterTrim | None
+    command: BankCommand
+
+
+def follow_loiter(ref: LoiterReference, trims: LoiterTrims, state: AircraftState, dt: float,
+                  fly: FlyableParams, params: ModelParams, bank: float, lead: float,
+                  ground_turn_radius: float) -> None:
     """One step of a loiter leg: the join replanned, then the trims (module doc).
 
-    ``trims``: the cross-track trim (or None) and the bank command, whose bank trim
-    (``core.bank_trim``, if any) scales the bank sent from the step it is first updated,
-    once the cross-track trim has armed.
     ``bank``: the estimated bank, rad; ``lead``: the law's lag lead, s;
     ``ground_turn_radius``: R_min in the estimated wind, m (as :func:`start_loiter`).
     """
@@ -118,8 +129,8 @@ def follow_loiter(ref: LoiterReference, trims: tuple[LoiterTrim | None, BankComm
             radius = ground_turn_radius if fly.turn_planning else params.min_turn_radius
             ref.replan_join(join_pose(state, fly, params, bank, lead), radius, kappa)
         return
-    trim, command = trims
+    trim = trims.cross_track
     if trim is not None:
         ref.offset = trim.update(dt, signed_cross_track(ref.path, x, y))
     if trim is None or trim.armed:
-        command.update_trim(dt, state.values()[3], params)
+        trims.command.update_trim(dt, state.values()[3], params)
