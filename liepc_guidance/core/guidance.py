@@ -45,10 +45,9 @@ from liepc_guidance.core.references import (
     RefSample,
 )
 from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
-from liepc_guidance.core.route_geometry import RouteParams
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
+from liepc_guidance.core.turn_sizes import SWITCH_LEAD_TAUS, TurnSizes
 from liepc_guidance.core.turnaround import (
-    TURN_RADIUS_FACTOR,
     TurnGeometry,
     fly_over_flags,
     scored_plan,
@@ -80,11 +79,6 @@ RAMP_COST_ALLOWANCE = 4.0
 """A ramped planned turn is flown if it costs at most this many ramp lengths more than the
 plain one (core.turnaround costs; route_sharp_wind's teardrop: 2.9, its approach 1.9; where
 the ramps do not fit, short_legs with a 0.5 s lag: 5-19, and 247 m loops instead of 34 m)."""
-
-SWITCH_LEAD_TAUS = 3.0
-"""The switcher's lag lead, in roll time constants of ground speed (the bank reaches 95 %
-of a step in 3 tau; measured: 1 or 2 tau overshoot more); the route check's too."""
-
 
 def _inside_turn(state: AircraftState, point: np.ndarray, radius: float) -> bool:
     """True if ``point`` is inside the aircraft's turn circle (``radius``) on its side."""
@@ -133,6 +127,7 @@ class Guidance:
         # The flyable features are the predictive law's (a baseline stays the baseline).
         fly = config.flyable if isinstance(self.law, LiePCLaw) else FlyableParams.off()
         self._fly = fly
+        self._sizes = TurnSizes(self.params, fly, config.bank_lag, self._shaping)
         self._carrot = CarrotHorizon()  # the carrot legs' h factor, its turn points kept
         self._bank = BankEstimate(config.bank_lag, tan_space=self._shaping)
         self._gamma_rate = 0.0  # last flight-path-angle rate command, rad/s
@@ -195,7 +190,8 @@ class Guidance:
             sp = self.law.switch_params(self._leg_switch, self._ground_speed(state))
             fly_over = leg.fly_over
             if self._plans_turns(leg):
-                fly_over = fly_over_flags(pos, leg.waypoints, self._ground_turn_radius(),
+                fly_over = fly_over_flags(pos, leg.waypoints,
+                                          self._sizes.ground_turn_radius(),
                                           sp.max_switch_fraction, self._fly.max_fly_by_turn,
                                           leg.fly_over, self.params.gamma_max)
             # The mission's own fly-over waypoints are strict (reached within acceptance).
@@ -209,7 +205,7 @@ class Guidance:
             self._switcher = None
             pose = join_pose(state, self._fly, self.params, self._bank.bank, self._lead)
             ref = start_loiter(leg, t, pose, self._fly, self.params, self.config.bank_lag,
-                               self._ground_turn_radius())
+                               self._sizes.ground_turn_radius())
             self._target = ref
             if self._trims.cross_track is not None:
                 self._trims.cross_track.reset()
@@ -237,64 +233,6 @@ class Guidance:
         """Fly-over and turn-around planning on this leg (FlyableParams.turn_planning)."""
         return self._fly.turn_planning and leg.reference == "waypoint"
 
-    def _ground_turn_radius(self) -> float:
-        """R_min over the ground in the estimated wind (downwind, the widest), m."""
-        p = self.params
-        return p.min_turn_radius * ((p.speed + math.hypot(*p.wind)) / p.speed) ** 2
-
-    def _turn_radius(self) -> float:
-        """Radius of planned turns (turn-arounds, approach arcs), m.
-
-        With a roll lag ``TURN_RADIUS_FACTOR`` ground turn radii widened by the route
-        fillets' lag margin (``lag_radius_factor`` against the route's own 1.1): the
-        lagging bank needs that turn-rate margin to follow the arc (issue 13).
-        """
-        factor = TURN_RADIUS_FACTOR
-        if self._lag_widens_turns():
-            factor *= self._fly.lag_radius_factor / RouteParams.radius_factor
-        return factor * self._ground_turn_radius()
-
-    def _lag_widens_turns(self) -> bool:
-        """True if a roll lag widens route fillets and planned turns (lag_radius_factor).
-
-        Not the virtual lag (``command_lag``): its lead is exact, and the bank it sends
-        reaches the bank limit (wider turns only finished 1-20 s later).
-        """
-        return (self.config.bank_lag > 0.0 and not self._shaping
-                and self._fly.lag_radius_factor > 0.0)
-
-    def _switch_lead_taus(self) -> float:
-        """Roll time constants of the route's switch lead: none for the virtual lag.
-
-        (``command_lag``: its lead cancels it exactly.) With it RETURN_CLIMB's route
-        (test_route) was switched 623 m from waypoint 2, as it is with a real lag of
-        0.15 or 0.5 s: a route-geometry matter, left to it.
-        """
-        return 0.0 if self._shaping else SWITCH_LEAD_TAUS
-
-    def _ramp_length(self) -> float:
-        """Curvature ramp of route fillets and planned turns with a roll lag, m (0: none).
-
-        Not for the virtual lag: its fillets' ramps made a 1000-waypoint route build 2.7x
-        slower (21 s; test_safety's mid-flight build), and its commands are shaped anyway.
-        """
-        if self._shaping:
-            return 0.0
-        return self._fly.ramp_lag_factor * self.config.bank_lag * self.params.speed
-
-    def _route(self) -> RouteParams:
-        """Route legs' parameters: with a roll lag, wider ramped fillets (issue 13)."""
-        p, lag = self.params, self.config.bank_lag
-        ramp = self._ramp_length()
-        slowest = max(p.speed - math.hypot(*p.wind), 0.0)   # the lead at the lowest ground speed
-        # The route climbs as steeply as the law does (the airframe's climb fraction).
-        fraction = self._fly.climb_fraction or RouteParams.climb_fraction
-        wide = self._lag_widens_turns()
-        return RouteParams(radius_factor=self._fly.lag_radius_factor if wide else
-                           RouteParams.radius_factor, transition=ramp,
-                           switch_lead=self._switch_lead_taus() * lag * slowest,
-                           climb_fraction=fraction)
-
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
                          start: bool = False) -> Target | None:
         sw = self._switcher
@@ -302,11 +240,12 @@ class Guidance:
             # Seconds for 1000 waypoints: built elsewhere, None (the hold) until then.
             self._route_token += 1
             self._awaiting = RouteReference.request_for_leg(sw, state, self.params,
-                                                            self._route(), self._route_token)
+                                                            self._sizes.route(),
+                                                            self._route_token)
             self.route_builder(self._awaiting)
             return None
         if leg.reference == "route":
-            return RouteReference.for_leg(leg, sw, state, self.params, self._route())
+            return RouteReference.for_leg(leg, sw, state, self.params, self._sizes.route())
         ref = WaypointReference(sw.active, sw.previous, self.params.gamma_max, self.params.speed)
         if self.config.model == "3d":
             ref.arrival = ClimbArrival.for_waypoint(self.params, self._fly.climb_fraction,
@@ -327,7 +266,7 @@ class Guidance:
         i = sw.index
         wps = sw.waypoints
         after = wps[i + 1] if i + 1 < len(wps) else None
-        radius = self._ground_turn_radius()
+        radius = self._sizes.ground_turn_radius()
         if start:
             if not _inside_turn(state, sw.active, radius):
                 return None
@@ -359,7 +298,7 @@ class Guidance:
         target = self._target
         if isinstance(target, PlannedTurn) and not target.finished or spirals(target, state):
             return
-        rho = self._turn_radius()
+        rho = self._sizes.turn_radius()
         if math.hypot(*(sw.active[:2] - state.position[:2])) > APPROACH_RADII * rho:
             return
         self._approach_planned = i
@@ -381,7 +320,7 @@ class Guidance:
         course = math.atan2(p.speed * math.sin(full[3]) + p.wind[1],
                             p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
         pose = (float(full[0]), float(full[1]), course)
-        rho = self._turn_radius()
+        rho = self._sizes.turn_radius()
         cost, plan = scored_plan(pose, geo, rho)
         ramps = self._plan_ramps(rho)
         if ramps is not None and plan is not None:
@@ -397,7 +336,7 @@ class Guidance:
         The plan starts in a turn (its entry ramp counted as flown) when the bank estimate
         asks for at least half the plan's curvature, else wings level.
         """
-        p, ramp = self.params, self._ramp_length()
+        p, ramp = self.params, self._sizes.ramp_length()
         if ramp <= 0.0:
             return None
         share = p.gravity * math.tan(self._bank.bank) * rho / (p.speed * p.speed)
@@ -488,8 +427,8 @@ class Guidance:
         # fillet counted as overshoot while the switcher waited at R_min tan).
         leg = self.mission.legs[self.leg_index]
         route = isinstance(leg, WaypointLeg) and leg.reference == "route"
-        self._switcher.turn_radius = self._ground_turn_radius() * (
-            self._route().radius_factor if route else 1.0)
+        self._switcher.turn_radius = self._sizes.ground_turn_radius() * (
+            self._sizes.route().radius_factor if route else 1.0)
         if self.config.bank_lag > 0.0:
             self._switcher.lead_distance = SWITCH_LEAD_TAUS * self.config.bank_lag * v
             # A fly-by waypoint flown over counts within one roll time constant of flight.
@@ -590,7 +529,7 @@ class Guidance:
         target.set_wind(self._ref_wind or self.params.wind)
         if isinstance(target, LoiterReference):
             follow_loiter(target, self._trims, state, dt, self._fly, self.params,
-                          self._bank.bank, self._lead, self._ground_turn_radius())
+                          self._bank.bank, self._lead, self._sizes.ground_turn_radius())
         gain = self._fly.carrot_gain
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         t_law, law_state = self._law_view(t, state)
