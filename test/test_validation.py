@@ -16,9 +16,9 @@ from liepc_guidance.core.mission import (
     MAX_HEADING_DEG,
     MAX_TURNS,
     MissionError,
-    load_yaml12,
     parse_mission,
 )
+from liepc_guidance.core.mission_document import load_yaml12
 from liepc_guidance.core.models import ModelParams
 
 RMIN = ModelParams().min_turn_radius

@@ -12,14 +12,8 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from liepc_guidance.core.geodetic import Origin
-from liepc_guidance.core.mission import (
-    Geofence,
-    Limits,
-    Mission,
-    MissionError,
-    load_document,
-    parse_mission,
-)
+from liepc_guidance.core.mission import Geofence, Mission, parse_mission
+from liepc_guidance.core.mission_document import Limits, MissionError, load_document
 from liepc_guidance.core.odometry_gate import GateParams
 from liepc_guidance.core.resume import ResumeWrite
 from liepc_guidance.core.status import MissionStatus

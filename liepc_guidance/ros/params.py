@@ -20,7 +20,8 @@ from rclpy.parameter import Parameter
 
 from liepc_guidance.core.controller import AdaptiveStep, Weights
 from liepc_guidance.core.geodetic import GeodeticError, Origin
-from liepc_guidance.core.mission import MAX_ACCEPTANCE_RADIUS, Geofence, Limits
+from liepc_guidance.core.mission import MAX_ACCEPTANCE_RADIUS, Geofence
+from liepc_guidance.core.mission_document import Limits
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.odometry_gate import GateParams
 from liepc_guidance.core.supervisor_io import SupervisorSettings
