@@ -525,9 +525,9 @@ def test_guidance_restarted_without_resume_file_resumes_from_relayed_progress(pr
     # The reference of that same step (its own topic: it may arrive after the command).
     link.spin_until(lambda: t in link.ref_stamps, 10, "the reference of that step")
     # Flying to waypoint 1: the reference is the carrot on the leg (3000, 0) -> (3000, 3000)
-    # (ahead of the aircraft, not back towards waypoint 0). Within 0.5 m of the leg's line:
-    # when the resume came between two odometry samples this is its first step, whose
-    # point lies along the odometry's heading (1.57, not pi/2: 2 cm off at 25 m; CI once).
+    # (ahead of the aircraft, not back towards waypoint 0), within 0.5 m of the leg's line:
+    # once (a suite run under load) it was 2 cm off (x = 2999.98), not reproduced in three
+    # reruns; the odometry's heading is 1.57, not pi/2 (2 cm at 25 m), a likely reading.
     x, y = link.refs[link.ref_stamps.index(t)][:2]
     assert x == pytest.approx(3000.0, abs=0.5) and 200.0 < y <= 3000.0
     assert link.statuses[-1].waypoint == 1
