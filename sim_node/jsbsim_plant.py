@@ -6,7 +6,11 @@ flight-path-angle rate for ``dt`` seconds while the inner loop below runs at the
 rate (the airframe's ``rate_hz``, rounded up to a whole number of JSBSim frames per
 step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (docs/PLANT.md):
 
-* bank hold: ``ail = trim + k_phi e_phi + ki_phi integral(e_phi) - k_p p``;
+* bank hold: ``ail = trim + k_phi e_phi + ki_phi integral(e_phi - tau_i phi_dot) - k_p p``,
+  the integral bounded to ``roll_integral_max`` of aileron (PX4's ``FW_RR_IMAX``) and
+  driven by the error the airframe's designed first-order roll (``tau_i`` =
+  ``roll_integral_lead``, Euler roll rate ``phi_dot``) does not explain, so a bank step's
+  rise does not wind it up (docs/PLANT.md "Roll integrator");
 * yaw damper / turn coordination: ``rud = trim + k_beta beta - k_r (r - g sin(phi) / V)``;
 * flight path: ``gamma_c = integral(gamma_rate_c)`` clamped to the gamma bound;
   ``gamma_rate_des = gamma_rate_c + k_gamma (gamma_c - gamma)``; the pitch rate that
@@ -18,10 +22,11 @@ step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (do
 * autothrottle: ``thr = trim + k_v e_V + ki_v integral(e_V) + k_climb sin(gamma_c)
   + k_turn (1/cos(phi) - 1)``.
 
-Integrators stop while their surface is saturated (no wind-up). JSBSim's own steady wind
-(``atmosphere/wind-*``, switched on at t = 0 on the still-air trim) and MIL-F-8785C
-Dryden turbulence (``atmosphere/turb-type`` 3, ``turbulence/milspec/severity``, seeded
-through ``atmosphere/randomseed``) are options.
+Integrators stop while their surface is saturated (no wind-up; the roll integrator only
+in the direction that would saturate the aileron further, as PX4's rate loops). JSBSim's
+own steady wind (``atmosphere/wind-*``, switched on at t = 0 on the still-air trim) and
+MIL-F-8785C Dryden turbulence (``atmosphere/turb-type`` 3,
+``turbulence/milspec/severity``, seeded through ``atmosphere/randomseed``) are options.
 
 Frames: JSBSim flies on the WGS-84 ellipsoid; positions are converted to local ENU about
 the airframe's origin (``origin`` lat/lon at ``trim_altitude``) with ``pymap3d``
@@ -80,6 +85,18 @@ class InnerLoopGains:
     """Load-factor feed-forward, rad of pitch per g (about the angle of attack one more g
     needs): ``q_des += k_n d(cos(gamma)/cos(phi))/dt``, so a roll-in builds its load factor
     with the roll instead of after the flight path has sagged. Optional (0 = off)."""
+    roll_integral_max: float = 0.2
+    """Largest aileron (normalized) the roll integral adds, PX4's ``FW_RR_IMAX`` default.
+    Optional (0.2)."""
+    roll_integral_lead: float = 0.0
+    """tau_i, s: the roll integral integrates ``e_phi - tau_i phi_dot``, the bank error a
+    first-order roll of time constant tau_i would not have. Optional (0 = the plain
+    error)."""
+
+    @property
+    def roll_integral_limit(self) -> float:
+        """Bound of the roll integrator's state (rad s): ``roll_integral_max / ki_phi``."""
+        return self.roll_integral_max / self.ki_phi if self.ki_phi > 0.0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -92,7 +109,8 @@ class JSBSimModel:
         rate_hz: lowest inner-loop / JSBSim rate, Hz.
         piston: piston engine (needs mixture and magnetos set at start-up).
         gains: the inner-loop gains.
-        integral_limit: bound of each integrator state (rad s, rad, m), anti-wind-up.
+        integral_limit: bound of the pitch and speed integrators' states (rad; m, x 100),
+            anti-wind-up; the roll integrator's is ``InnerLoopGains.roll_integral_limit``.
     """
 
     model: str
@@ -129,7 +147,7 @@ class JSBSimModel:
                    gains=_gains(raw.get("gains"), f"{where}.gains"))
 
 
-_OPTIONAL_GAINS = {"k_n": 0.0}
+_OPTIONAL_GAINS = {"k_n": 0.0, "roll_integral_max": 0.2, "roll_integral_lead": 0.0}
 """Gains an airframe file may leave out, with their defaults."""
 
 
@@ -152,6 +170,12 @@ def _gains(raw: Any, where: str) -> InnerLoopGains:
         values[n] = float(v)
     if values["q_max"] <= 0:
         raise AirframeError(f"{where}.q_max: must be > 0")
+    if not 0.0 <= values["roll_integral_max"] <= 1.0:
+        raise AirframeError(f"{where}.roll_integral_max: needs an aileron share in [0, 1], "
+                            f"got {values['roll_integral_max']!r}")
+    if not 0.0 <= values["roll_integral_lead"] <= 5.0:
+        raise AirframeError(f"{where}.roll_integral_lead: needs a time in [0, 5] s, got "
+                            f"{values['roll_integral_lead']!r}")
     return InnerLoopGains(**values)
 
 
@@ -399,6 +423,8 @@ class JSBSimPlant:
         q_max, neg_q_max = k.q_max, -k.q_max
         lim = self.model.integral_limit
         neg_lim, v_lim, neg_v_lim = -lim, 100.0 * lim, -100.0 * lim
+        r_lim, tau_i = k.roll_integral_limit, k.roll_integral_lead
+        neg_r_lim, tan = -r_lim, math.tan
         gamma_max = a.gamma_max
         neg_gamma_max, cruise = -gamma_max, a.cruise_speed
         cos, sin, atan2, hypot = math.cos, math.sin, math.atan2, math.hypot
@@ -418,10 +444,14 @@ class JSBSimPlant:
                 # roll: bank hold
                 e_phi = phi_c - phi
                 ail = ail_0 + k_phi * e_phi + ki_phi * i_phi - k_p * p
-                if -1.0 < ail < 1.0:
-                    x = i_phi + e_phi * h
-                    x = neg_lim if x < neg_lim else x
-                    i_phi = lim if x > lim else x
+                # the error a first-order roll of tau_i would not have (none in its rise)
+                drive = (e_phi - tau_i * (p + tan(theta) * (q * sin(phi) + r * cos(phi)))
+                         if tau_i else e_phi)
+                # integrate unless it drives a saturated aileron further (PX4's rate loops)
+                if (ail < 1.0 or drive < 0.0) and (ail > -1.0 or drive > 0.0):
+                    x = i_phi + drive * h
+                    x = neg_r_lim if x < neg_r_lim else x
+                    i_phi = r_lim if x > r_lim else x
                 # yaw: damper about the coordinated-turn yaw rate, and sideslip
                 rud = rud_0 + k_beta * beta_of() - k_r * (r - g * sin(phi) / v)
                 # pitch: flight-path-angle rate at the current bank, gamma bound on the command

@@ -1,17 +1,22 @@
 """Step responses of the JSBSim plant's inner loop (bank, flight-path angle, turn rate).
 
     python -m sim_node.step_response --output DIR [--aircraft c172x f16]
-    liepc-step-response --output DIR
+    liepc-step-response --output DIR [--gain ki_phi=0.8 ...] [--hold-bank 62.5]
 
 flies, for each airframe, from trimmed level flight at its cruise speed (50 Hz commands,
 as the guidance gives them):
 
 * a bank step of ``bank_step_deg`` (default 2/3 of the airframe's bank limit) at t = 1 s:
-  t63 / t90 (from the step) and overshoot of the bank, and the t63 of the turn rate
+  t63 / t90 (from the step), overshoot and largest error after 6 s of the bank, and the
+  t63 of the turn rate
   (course rate), which is the bank-command-to-turn-rate lag the guidance sees;
 * a flight-path-angle step of ``gamma_step_deg`` (default 4.75 deg) at t = 1 s, commanded
-  as the fastest gamma-rate ramp the airframe allows: t90 and overshoot of gamma.
+  as the fastest gamma-rate ramp the airframe allows: t90 and overshoot of gamma;
+* with ``--hold-bank DEG``: that bank held left and right, rolled in at the airframe's
+  bank-rate limit (as the guidance commands it), and the mean bank error over the second
+  before 10 / 20 / 40 s (the roll integrator's trim, docs/PLANT.md).
 
+``--gain NAME=VALUE`` replaces an inner-loop gain of the airframe files (a retune's trial).
 Writes ``DIR/step_<airframe>.png`` and ``DIR/step_responses.json`` and prints a markdown
 table (the one in docs/PLANT.md). Exit 2 on a bad airframe, 1 if a plant cannot be built.
 """
@@ -22,7 +27,7 @@ import argparse
 import json
 import math
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +41,8 @@ RATE = 50.0
 """Command rate, Hz (the guidance's)."""
 T_STEP = 1.0
 """Time of the step, s."""
+SETTLED_AFTER = 6.0
+"""The bank step's settled error is its largest after this time from the step, s."""
 
 
 @dataclass
@@ -111,6 +118,43 @@ def responses(frame: Airframe, bank_step_deg: float | None = None,
     return {"bank": bank, "turn_rate": turn, "gamma": gamma_step(frame, gamma_step_deg)}
 
 
+HOLD_TIMES = (10.0, 20.0, 40.0)
+"""Times at which :func:`bank_hold` reports the bank error, s."""
+
+
+def bank_hold(frame: Airframe, bank_deg: float, at: tuple[float, ...] = HOLD_TIMES,
+              plant_params: JSBSimParams | None = None) -> list[float]:
+    """Mean |flown - commanded| bank over the second before each time in ``at``, deg.
+
+    The bank (paper sign: positive = left) is rolled in from trimmed level flight at the
+    airframe's ``bank_rate_max`` (at once if it has none) and then held.
+    """
+    plant = (plant_params or JSBSimParams(airframe=frame)).build(np.zeros(5))
+    target = math.radians(bank_deg)
+    step = frame.bank_rate_max / RATE if frame.bank_rate_max > 0 else abs(target)
+    command, errors = 0.0, []
+    for _ in range(int(round(max(at) * RATE))):
+        command = math.copysign(min(abs(command) + step, abs(target)), target)
+        plant.step(1.0 / RATE, command, 0.0)
+        errors.append(abs(plant.bank - target))
+    n = int(RATE)
+    return [math.degrees(float(np.mean(errors[int(round(t * RATE)) - n:int(round(t * RATE))])))
+            for t in at]
+
+
+def hold_table(frames: dict[str, Airframe], bank_deg: float) -> str:
+    """Markdown table of :func:`bank_hold` right and left for each airframe."""
+    times = " / ".join(f"{t:g}" for t in HOLD_TIMES)
+    lines = [f"| airframe | bank held | error right, at {times} s | error left |",
+             "|---|---|---|---|"]
+    for name, frame in frames.items():
+        right, left = (bank_hold(frame, sign * bank_deg) for sign in (-1.0, 1.0))
+        lines.append(f"| {name} | {bank_deg:g} deg | "
+                     f"{' / '.join(f'{e:.3f}' for e in right)} deg | "
+                     f"{' / '.join(f'{e:.3f}' for e in left)} deg |")
+    return "\n".join(lines) + "\n"
+
+
 def plot(name: str, res: dict[str, StepResult], path: Path) -> None:
     """Two panels: bank (and normalized turn rate) step, gamma step."""
     import matplotlib
@@ -133,15 +177,43 @@ def plot(name: str, res: dict[str, StepResult], path: Path) -> None:
     plt.close(fig)
 
 
+def settled_error(res: StepResult) -> float:
+    """Largest |response - step| after :data:`SETTLED_AFTER` s, deg."""
+    t, y = np.array(res.t), np.array(res.response)
+    return float(np.max(np.abs(y[t > SETTLED_AFTER] - res.step)))
+
+
+def with_gains(frame: Airframe, gains: dict[str, float]) -> Airframe:
+    """``frame`` with these inner-loop gains replaced (checked when a plant is built)."""
+    if not gains:
+        return frame
+    raw = dict(frame.jsbsim)
+    raw["gains"] = {**raw.get("gains", {}), **gains}
+    return replace(frame, jsbsim=raw)
+
+
+def _gain(text: str) -> tuple[str, float]:
+    """``NAME=VALUE`` of ``--gain`` as (name, value); the plant checks name and value."""
+    name, sep, value = text.partition("=")
+    try:
+        if sep and name.strip():
+            return name.strip(), float(value)
+    except ValueError:
+        pass
+    raise argparse.ArgumentTypeError(f"{text!r}: needs NAME=NUMBER")
+
+
 def table(all_res: dict[str, dict[str, StepResult]]) -> str:
     """Markdown table of the figures."""
-    lines = ["| airframe | bank step | bank t63 / t90 | bank overshoot | turn-rate t63 "
-             "(flown lag) | gamma step | gamma t63 / t90 | gamma overshoot |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| airframe | bank step | bank t63 / t90 | bank overshoot | bank error after "
+             f"{SETTLED_AFTER:g} s | turn-rate t63 (flown lag) | gamma step | gamma t63 / t90 "
+             "| gamma overshoot |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, r in all_res.items():
         b, tr, g = r["bank"], r["turn_rate"], r["gamma"]
         lines.append(f"| {name} | {b.step:g} deg | {b.t63:.2f} / {b.t90:.2f} s | "
-                     f"{b.overshoot:.2f} deg | {tr.t63:.2f} s | {g.step:g} deg | "
+                     f"{b.overshoot:.2f} deg | {settled_error(b):.2f} deg | {tr.t63:.2f} s | "
+                     f"{g.step:g} deg | "
                      f"{g.t63:.2f} / {g.t90:.2f} s | {g.overshoot:.2f} deg |")
     return "\n".join(lines) + "\n"
 
@@ -152,10 +224,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--aircraft", nargs="+", default=None,
                    help="airframe names or files (default: every shipped airframe)")
     p.add_argument("--output", required=True, type=Path, help="folder for the PNGs and JSON")
+    p.add_argument("--gain", type=_gain, action="append", default=[], metavar="NAME=VALUE",
+                   help="replace an inner-loop gain of the airframe files (repeatable)")
+    p.add_argument("--hold-bank", type=float, default=None, metavar="DEG",
+                   help="also hold this bank left and right and print its error table")
     args = p.parse_args(argv)
     names = args.aircraft or sorted(f.stem for f in airframes_dir().glob("*.yaml"))
     try:
-        frames = {n: load_airframe(n) for n in names}
+        frames = {n: with_gains(load_airframe(n), dict(args.gain)) for n in names}
     except AirframeError as exc:
         print(f"liepc-step-response: error: {exc}", file=sys.stderr)
         return 2
@@ -165,6 +241,7 @@ def main(argv: list[str] | None = None) -> int:
         for frame in frames.values():
             all_res[frame.name] = res = responses(frame)
             plot(frame.name, res, args.output / f"step_{frame.name}.png")
+        holds = "" if args.hold_bank is None else "\n" + hold_table(frames, args.hold_bank)
     except (PlantError, AirframeError) as exc:
         print(f"liepc-step-response: error: {exc}", file=sys.stderr)
         return 1
@@ -172,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
                                                                         "response")}
                    for k, s in r.items()} for n, r in all_res.items()}
     (args.output / "step_responses.json").write_text(json.dumps(summary, indent=2))
-    sys.stdout.write(table(all_res))
+    sys.stdout.write(table(all_res) + holds)
     return 0
 
 

@@ -297,6 +297,10 @@ def test_bad_airframe_file_names_the_field(tmp_path, edit, message):
     (lambda s: s.replace("    k_q: 4.0", ""), r"jsbsim.gains: missing \['k_q'\]"),
     (lambda s: s.replace("k_phi: 3.0", "k_phi: .nan"), "jsbsim.gains.k_phi"),
     (lambda s: s.replace("rate_hz: 120.0", "rate_hz: 1.0"), "jsbsim.rate_hz"),
+    (lambda s: s.replace("    k_q: 4.0", "    k_q: 4.0\n    roll_integral_max: 1.5"),
+     "jsbsim.gains.roll_integral_max"),
+    (lambda s: s.replace("    k_q: 4.0", "    k_q: 4.0\n    roll_integral_lead: -0.1"),
+     "jsbsim.gains.roll_integral_lead"),
 ])
 def test_bad_jsbsim_section_names_the_field(tmp_path, edit, message):
     text = (ROOT / "config" / "airframes" / "c172x.yaml").read_text()
@@ -513,14 +517,16 @@ def _reference_frame(p, phi_c, gamma_rate_c):
     cphi, lim = max(math.cos(phi), 0.2), p.model.integral_limit
     e_phi = phi_c - phi
     ail = p.trim["ail"] + k.k_phi * e_phi + k.ki_phi * p._i_phi - k.k_p * rates[0]
-    if abs(ail) < 1.0:
-        p._i_phi = min(max(p._i_phi + e_phi * h, -lim), lim)
+    phi_dot = rates[0] + math.tan(theta) * (rates[1] * math.sin(phi) + rates[2] * math.cos(phi))
+    drive = e_phi - k.roll_integral_lead * phi_dot if k.roll_integral_lead else e_phi
+    if not (ail >= 1.0 and drive >= 0.0 or ail <= -1.0 and drive <= 0.0):
+        roll_lim = k.roll_integral_max / k.ki_phi
+        p._i_phi = min(max(p._i_phi + drive * h, -roll_lim), roll_lim)
     rud = (p.trim["rud"] + k.k_beta * fdm["aero/beta-rad"]
            - k.k_r * (rates[2] - g * math.sin(phi) / v))
     p._gamma_c = min(max(p._gamma_c + gamma_rate_c * h, -a.gamma_max), a.gamma_max)
     rate_des = ((gamma_rate_c if abs(p._gamma_c) < a.gamma_max else 0.0)
                 + k.k_gamma * (p._gamma_c - gamma))
-    phi_dot = rates[0] + math.tan(theta) * (rates[1] * math.sin(phi) + rates[2] * math.cos(phi))
     q_des = (g / v * (math.cos(gamma) / cphi - math.cos(theta) * cphi) + rate_des / cphi
              + (k.k_n * (math.cos(gamma) * math.sin(phi) / (cphi * cphi) * phi_dot)
                 if k.k_n else 0.0))
@@ -556,3 +562,48 @@ def test_the_fast_inner_loop_is_the_documented_one_bit_for_bit(name):
         assert (fast._i_phi, fast._i_q, fast._i_v, fast._gamma_c) == (
             slow._i_phi, slow._i_q, slow._i_v, slow._gamma_c)
     assert fast.state.tolist() == slow.state.tolist()
+
+
+
+
+def test_the_f16_holds_its_loiter_bank_both_ways():
+    """The stock f16 needs ~0.079 aileron of trim in a 62.5 deg right turn (0.049 left).
+
+    Its roll integral (ki_phi 0.8, at most 0.2 aileron, driven by the error beyond a 0.7 s
+    first-order roll) trims both ways within 20 s. The roll loop before (ki_phi 0.1, plain
+    error, bounded at 0.05 aileron) flew the right turn 1.3 deg short for good.
+    """
+    frame = airframe("f16")
+    for bank in (-62.5, 62.5):
+        errors = step_response.bank_hold(frame, bank)
+        assert errors[0] < 1.0 and errors[1] < 0.1 and errors[2] < 0.05, (bank, errors)
+    before = step_response.with_gains(frame, {"ki_phi": 0.1, "roll_integral_max": 0.05,
+                                              "roll_integral_lead": 0.0})
+    assert min(step_response.bank_hold(before, -62.5)) > 1.0
+
+
+def test_the_roll_integral_does_not_wind_up_in_a_bank_step():
+    """The f16's 47 deg bank step, with and without the integral's lead.
+
+    With the plain error integrated at its ki_phi the rise winds the integral up and the
+    bank overshoots several degrees; with the 0.7 s lead it does not overshoot.
+    """
+    frame = airframe("f16")
+    plain = step_response.bank_step(step_response.with_gains(frame, {"roll_integral_lead": 0.0}),
+                                    47.0)[0]
+    lead = step_response.bank_step(frame, 47.0)[0]
+    assert lead.overshoot < 0.5 and plain.overshoot > 3.0
+    assert step_response.settled_error(lead) < 0.3
+
+
+def test_step_response_cli_replaces_gains_and_names_a_bad_one(tmp_path, capsys):
+    assert step_response.main(["--aircraft", "f16", "--output", str(tmp_path),
+                               "--gain", "ki_phi=0.1", "--gain", "roll_integral_max=0.05",
+                               "--gain", "roll_integral_lead=0"]) == 0
+    row = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| f16")]
+    assert "0.84 / 1.44 s" in row[0]  # the f16's step before the retune (docs/PLANT.md)
+    assert step_response.main(["--aircraft", "f16", "--output", str(tmp_path),
+                               "--gain", "ki_psi=1"]) == 1
+    assert "ki_psi" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        step_response.main(["--aircraft", "f16", "--output", str(tmp_path), "--gain", "ki_phi"])

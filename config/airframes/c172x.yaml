@@ -35,6 +35,8 @@ jsbsim:
   gains:
     k_phi: 3.0                # aileron per rad of bank error
     ki_phi: 0.1               # aileron per rad s
+    roll_integral_max: 0.05   # aileron the roll integral adds at most (its 45 deg right turn
+                              #   needs 0.043; the loop of every flight so far, docs/PLANT.md)
     k_p: 0.6                  # aileron per rad/s of roll rate
     k_beta: -4.0              # rudder per rad of sideslip
     k_r: -0.5                 # rudder per rad/s of yaw rate off the coordinated one
