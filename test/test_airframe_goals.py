@@ -114,9 +114,9 @@ def test_f16_route_every_waypoint_small_overshoot():
 def test_f16_loiter_is_captured_within_the_goal_and_held():
     """Captured within the issue's 1.5x the Dubins bound, held <= 3 m (docs/GUIDANCE.md).
 
-    Since the plant's load-factor feed-forward (f16 ``k_n``) NPFG captures too (1.21x,
-    37.82 s; ours 37.78 s with the join replanned every tau, 38.52 s replanned once);
-    without it NPFG never did.
+    Since the plant's load-factor feed-forward (f16 ``k_n``) NPFG captures too (1.18x,
+    36.88 s; ours 36.26 s with the join replanned every tau, since the roll loop's retune,
+    docs/PLANT.md "Roll integrator"); without it NPFG never did.
     """
     m = _fly("f16_loiter")
     bound = scenario_bound(scenarios.select(["f16_loiter"])[0])["bound_s"]
@@ -130,18 +130,19 @@ def test_f16_loiter_is_captured_within_the_goal_and_held():
 
 
 @pytest.mark.slow
-def test_f16_right_circle_loses_its_standing_error_to_the_trim():
-    """The f16's right circle is held without a standing error (docs/GUIDANCE.md).
+def test_f16_right_circle_is_held_without_a_standing_error():
+    """The f16's right circle is held without a standing error, by every law.
 
-    The stock f16 flies right turns ~1.3 deg of bank short (its flaperons): the loiter
-    trim's integral must reach the ~25 m of shift that removes the standing error
-    (capped at 10 m it held 12.4 m in the second half; NPFG 14.6, L1 8.3 m).
+    The stock f16 needs ~0.08 aileron of trim in its right turns (its flaperons); its
+    roll integrator had 0.05 and flew them ~1.3 deg of bank short: 2nd-half XT ours
+    0.15 m (the loiter trim's shift), NPFG 14.6, L1 8.3 m. With the roll loop's retune
+    (docs/PLANT.md "Roll integrator") the plant holds the bank: ours 0.29, L1 1.02 m.
     """
     m = _fly("f16_loiter_cw")
     bound = scenario_bound(scenarios.select(["f16_loiter_cw"])[0])["bound_s"]
     loiter = m["loiter"]
     assert loiter["capture_s"] <= 1.5 * bound
-    assert loiter["xt_rms_second_half_m"] <= 1.0
+    assert loiter["xt_rms_second_half_m"] <= 1.0 and loiter["xt_rms_m"] <= 3.0
     l1 = _fly("f16_loiter_cw", L1)["loiter"]
-    assert loiter["xt_rms_m"] < l1["xt_rms_m"]
+    assert l1["xt_rms_second_half_m"] <= 1.5  # 8.3 m when the plant flew short
     _within_bounds(m)
