@@ -126,11 +126,12 @@ def bank_hold(frame: Airframe, bank_deg: float, at: tuple[float, ...] = HOLD_TIM
               plant_params: JSBSimParams | None = None) -> list[float]:
     """Mean |flown - commanded| bank over the second before each time in ``at``, deg.
 
-    The bank (paper sign: positive = left) is rolled in from trimmed level flight at the
-    airframe's ``bank_rate_max`` (at once if it has none) and then held.
+    The bank (paper sign: positive = left; clamped to the airframe's ``bank_max`` as the
+    plant clamps it) is rolled in from trimmed level flight at the airframe's
+    ``bank_rate_max`` (at once if it has none) and then held.
     """
     plant = (plant_params or JSBSimParams(airframe=frame)).build(np.zeros(5))
-    target = math.radians(bank_deg)
+    target = math.copysign(min(math.radians(abs(bank_deg)), frame.bank_max), bank_deg)
     step = frame.bank_rate_max / RATE if frame.bank_rate_max > 0 else abs(target)
     command, errors = 0.0, []
     for _ in range(int(round(max(at) * RATE))):
@@ -149,7 +150,8 @@ def hold_table(frames: dict[str, Airframe], bank_deg: float) -> str:
              "|---|---|---|---|"]
     for name, frame in frames.items():
         right, left = (bank_hold(frame, sign * bank_deg) for sign in (-1.0, 1.0))
-        lines.append(f"| {name} | {bank_deg:g} deg | "
+        held = min(bank_deg, math.degrees(frame.bank_max))
+        lines.append(f"| {name} | {held:g} deg | "
                      f"{' / '.join(f'{e:.3f}' for e in right)} deg | "
                      f"{' / '.join(f'{e:.3f}' for e in left)} deg |")
     return "\n".join(lines) + "\n"
