@@ -17,8 +17,9 @@ guidance:
                               #   70.3 s (docs/GUIDANCE.md, "f16left12")
   loiter_trim_time: 20.0      # s, loiter cross-track trim (core/loiter_trim.py): with the led
   loiter_trim_gain: 3.0       #   join XT after capture 3.11 -> 2.50 m, 2nd half 1.51 -> 0.33 m
-  bank_trim_time: 5.0         # s, loiter bank trim (core/bank_trim.py): the right circles fly
-                              #   1.3 deg short; XT after capture 5.94 -> 4.17 m (GUIDANCE.md)
+  bank_trim_time: 5.0         # s, loiter bank trim (core/bank_trim.py): the right circles flew
+                              #   1.3 deg short; XT after capture 5.94 -> 4.17 m (GUIDANCE.md);
+                              #   with the roll13 roll loop 2.71 -> 2.64 m (docs/PLANT.md)
   lag_h_factor: 2.5           # h >= 2.5 tau = 4.9 s (2.0: the loiter oscillates, docs/PLANT.md)
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
@@ -28,7 +29,10 @@ jsbsim:
   piston: false
   gains:
     k_phi: 1.0
-    ki_phi: 0.1
+    ki_phi: 0.8               # aileron per rad s: trims a turn in ~1.3 s (0.1: ~10 s, docs/PLANT.md)
+    roll_integral_max: 0.2    # aileron (PX4's FW_RR_IMAX): a 70 deg right turn needs 0.12
+    roll_integral_lead: 0.7   # s: integrates e_phi - 0.7 phi_dot, so a bank step's rise does
+                              #   not wind it up (0.6: 1.1 deg overshoot, 0.8: t90 1.48 s)
     k_p: 0.3
     k_beta: 0.0
     k_r: 0.0
