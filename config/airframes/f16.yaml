@@ -7,9 +7,13 @@ guidance:
   bank_max_deg: 70.0          # holds 70 deg at 150 m/s (80 deg needs 5.8 g; the elevator saturates)
   gamma_max_deg: 5.0          # flight-path-angle bound
   gamma_rate_max_deg: 10.0    # deg/s, about 2.7 g of pull at 150 m/s
-  roll_time_constant: 1.97    # s, bank command -> turn rate as flown (docs/PLANT.md)
+  roll_time_constant: 1.8     # s, the design lag bank command -> turn rate: 1.97 fitted to
+                              #   flights on the old roll loop; the roll13 loop's lag measures
+                              #   the same (turn-rate t63 1.72 -> 1.74 s), 1.8 tuned on its
+                              #   loiters: goals 33 -> 36 of 40 (docs/PLANT.md, f16tune13)
   bank_rate_max_deg: 25.0     # deg/s: faster rolls at high bank lose the flight path (docs/PLANT.md)
-  turn_rate_factor: 0.845     # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md)
+  turn_rate_factor: 0.845     # steady turn rate / (g tan(bank) / V), measured (docs/PLANT.md;
+                              #   0.844 on the roll13 loop, 0.845 before)
   join_radius_factor: 1.0     # loiter join at R_min: capture 47.0 -> 44.4 s with k_n (docs/PLANT.md)
   join_lead_factor: 1.0       # planned from the led pose: 44.4 -> 41.7 s, with the trim (docs/GUIDANCE.md)
   join_drift_share: 1.75      # its roll-ups onto the circle drift 2.4-4.9x the default /6: heading
@@ -20,7 +24,7 @@ guidance:
   bank_trim_time: 5.0         # s, loiter bank trim (core/bank_trim.py): the right circles flew
                               #   1.3 deg short; XT after capture 5.94 -> 4.17 m (GUIDANCE.md);
                               #   with the roll13 roll loop 2.71 -> 2.64 m (docs/PLANT.md)
-  lag_h_factor: 2.5           # h >= 2.5 tau = 4.9 s (2.0: the loiter oscillates, docs/PLANT.md)
+  lag_h_factor: 2.5           # h >= 2.5 tau = 4.5 s (2.0: the loiter oscillates, docs/PLANT.md)
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:
