@@ -311,7 +311,7 @@ def test_follow_loiter_replans_on_the_f16_stand_in():
             "liepc_best"], "kinematic")
     finally:
         LoiterReference.replan_join = plain
-    # once after the first turn, then every roll time constant (1.97 s) while as much
+    # once after the first turn, then every roll time constant (1.8 s) while as much
     # of the join is left and the aircraft is off it
     assert len(replans) >= 2 and not replans[0][0]
     tau = flown.bank_lag * loiter_entry.JOIN_REPLAN_LAGS

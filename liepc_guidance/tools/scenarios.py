@@ -386,7 +386,7 @@ def _flyable() -> list[Scenario]:
                                         [2000 - 2000 * math.cos(math.radians(30)),
                                          2000 - 2000 * math.sin(math.radians(30)), 0]]),
                  "3d", zero, 200.0, "route", airframe="c172x"),
-        Scenario("f16_route", "f16 (150 m/s, 70 deg, 1.97 s roll lag), 90 / 150 deg turns",
+        Scenario("f16_route", "f16 (150 m/s, 70 deg, 1.8 s roll lag), 90 / 150 deg turns",
                  _route("f16_route", [[5000, 0, 0], [5000, 5000, 0],
                                       [5000 - 5000 * math.cos(math.radians(30)),
                                        5000 - 5000 * math.sin(math.radians(30)), 0],
