@@ -13,8 +13,8 @@ import math
 import pytest
 
 from liepc_guidance.core import join_lag
-from liepc_guidance.core.join_lag import arc_bank, lag_cost, lagged_join, pieces, roll_time
-from liepc_guidance.core.references import LoiterReference, pattern_path
+from liepc_guidance.core.join_lag import arc_bank, lag_cost, lagged_join, path_pieces, roll_time
+from liepc_guidance.core.references import LoiterReference, open_path, pattern_path
 
 BANK_MAX = math.radians(80.0)
 V, G = 150.0, 9.81
@@ -57,6 +57,11 @@ def test_a_join_at_1_1_r_min_asks_for_a_bank_a_degree_below_the_limit():
     assert roll_time(0.0, bank, BANK_MAX, 0.5) - roll_time(0.0, wide, BANK_MAX, 0.5) > 0.5
 
 
+def pieces(moves: list[tuple]) -> list[tuple[float, float]]:
+    """The (curvature, length) pieces of turtle ``moves`` from the origin."""
+    return path_pieces(open_path((0.0, 0.0, 0.0), moves))
+
+
 def test_lag_cost_leaves_slivers_out_and_counts_the_roll_onto_the_pattern():
     rho = 1.1 * R_MIN
     arc = ("arc", rho, -1.2)
@@ -76,8 +81,8 @@ def candidates(pose, radius):
     path = pattern_path("circle", (0.0, 0.0), radius, 0.0, 0.0, False)
     ref = LoiterReference(path, 0.0, V)
     rho = 1.1 * R_MIN
-    return [(pieces(m), k) for m, k in (ref.plain_join(pose, f * rho)
-                                        for f in join_lag.JOIN_LAG_FACTORS)]
+    return [(path_pieces(path), k) for path, k in (ref.plain_join(pose, f * rho)
+                                                   for f in join_lag.JOIN_LAG_FACTORS)]
 
 
 def test_from_the_centre_the_shortest_join_wins_from_outside_a_wider_one():

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 
+from liepc_guidance.core.references import SegmentPath
+
 JOIN_LAG_FACTORS = (1.0, 1.1, 1.2, 1.3)
 """Candidate join radii as multiples of ``join_radius_factor``; the first (1.0) is the
 join ``LoiterReference.start`` planned. 1.05-apart candidates gave racetrack_wind 22.36
@@ -62,20 +64,16 @@ def arc_bank(kappa: float, tan_max: float, ground_radius: float, bank_max: float
     return math.copysign(min(bank, BANK_NEAR_LIMIT * bank_max), kappa)
 
 
-def pieces(moves: list[tuple]) -> list[tuple[float, float]]:
-    """(signed curvature 1/m, length m) of turtle moves.
-
-    ``("arc", rho, signed sweep)`` or ``("line", length)``, as ``dubins.dubins_path``'s.
-    """
-    return [(math.copysign(1.0 / m[1], m[2]), abs(m[1] * m[2])) if m[0] == "arc"
-            else (0.0, float(m[1])) for m in moves]
+def path_pieces(path: SegmentPath | None) -> list[tuple[float, float]]:
+    """(signed curvature 1/m, length m) of ``path``'s segments; none for no path."""
+    return [(seg.kappa, seg.length) for seg in path.segments] if path is not None else []
 
 
 def lag_cost(join: list[tuple[float, float]], end_kappa: float, bank_max: float,
              ground_radius: float, tau: float, start_bank: float = 0.0) -> float:
     """Sum of :func:`roll_time` over a join's bank changes, s.
 
-    ``join``: its (curvature, length) pieces (:func:`pieces`). From ``start_bank`` (rad)
+    ``join``: its (curvature, length) pieces (:func:`path_pieces`). From ``start_bank`` (rad)
     onto the first, between them (slivers left out, ``SLIVER_SHARE``) and from the last
     onto the pattern's curvature ``end_kappa`` (1/m) at the join's goal.
     """

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from liepc_guidance.core.bank_command import BankCommand
 from liepc_guidance.core.dubins import RollLimits
 from liepc_guidance.core.estimation import lead_state
-from liepc_guidance.core.join_lag import JOIN_LAG_FACTORS, lagged_join, pieces
+from liepc_guidance.core.join_lag import JOIN_LAG_FACTORS, lagged_join, path_pieces
 from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
 from liepc_guidance.core.mission import LoiterLeg
 from liepc_guidance.core.models import ModelParams
@@ -104,12 +104,11 @@ def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
     ref.start(t, pose, join)
     if ref.join is not None and ref.roll is None and bank_lag > 0.0 and not virtual_lag:
         rho = fly.join_radius_factor * join
-        wider = [ref.plain_join(pose, f * rho) for f in JOIN_LAG_FACTORS[1:]]
-        planned = ([(s.kappa, s.length) for s in ref.join.segments], ref.join_end_kappa)
-        best = lagged_join([planned] + [(pieces(m), k) for m, k in wider], params.speed,
+        joins = [(ref.join, ref.join_end_kappa)] + [ref.plain_join(pose, f * rho)
+                                                    for f in JOIN_LAG_FACTORS[1:]]
+        best = lagged_join([(path_pieces(path), k) for path, k in joins], params.speed,
                            params.bank_max, join, bank_lag)
-        if best > 0:
-            ref.use_join(pose, wider[best - 1][0])
+        ref.use_join(joins[best][0])
     return ref
 
 

@@ -391,6 +391,11 @@ def pattern_path(pattern: str, center: tuple[float, float], radius: float, lengt
     return SegmentPath(x0, y0, local[2] + heading, moves, closed=True)
 
 
+def open_path(pose: tuple[float, float, float], moves: list[tuple]) -> SegmentPath | None:
+    """The open path of turtle ``moves`` from ``pose`` (x, y m, psi rad); None if no moves."""
+    return SegmentPath(pose[0], pose[1], pose[2], moves, closed=False) if moves else None
+
+
 class LoiterReference:
     """A loiter pattern flown at speed ``V`` at constant altitude.
 
@@ -444,27 +449,28 @@ class LoiterReference:
         self.s0, self.join_length = self.dubins_entry(pose, min_turn_radius)
         if self.phase == "path":
             rho = self.join_radius_factor * min_turn_radius
-            moves, self.join_end_kappa = ((flyable_join(pose, self.path, rho, self.roll), 0.0)
-                                          if self.roll is not None
-                                          else self.plain_join(pose, rho))
-            self.use_join(pose, moves)
+            if self.roll is not None:
+                self.use_join(open_path(pose, flyable_join(pose, self.path, rho, self.roll)))
+            else:
+                join, self.join_end_kappa = self.plain_join(pose, rho)
+                self.use_join(join)
 
     def plain_join(self, pose: tuple[float, float, float],
-                   rho: float) -> tuple[list[tuple], float]:
-        """The shortest Dubins join at radius ``rho`` (m): (moves, curvature at its goal).
+                   rho: float) -> tuple[SegmentPath | None, float]:
+        """The shortest Dubins join at radius ``rho`` (m): (path or None, goal's curvature).
 
         The goal's curvature is the pattern's, 1/m (``core.join_lag`` costs the bank
         change onto it).
         """
         s0_join, join_length = self.dubins_entry(pose, rho)
         goal = self.path.pose(s0_join + join_length)
-        return dubins_path(pose, (goal.x, goal.y, goal.psi), rho), goal.kappa
+        return open_path(pose, dubins_path(pose, (goal.x, goal.y, goal.psi), rho)), goal.kappa
 
-    def use_join(self, pose: tuple[float, float, float], moves: list[tuple]) -> None:
-        """Fly ``moves`` (turtle moves from ``pose``) as the join; none if empty."""
-        if moves:
-            self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False)
-            self.join_length = self.join.length
+    def use_join(self, join: SegmentPath | None) -> None:
+        """Fly ``join`` as the join; none if None."""
+        if join is not None:
+            self.join = join
+            self.join_length = join.length
 
     def first_turn_flown(self, position: tuple[float, float]) -> bool:
         """Whether the aircraft at ``position`` (x, y) is past the join's first move."""
@@ -502,9 +508,8 @@ class LoiterReference:
         if self.join is None or self.roll is None or self.phase != "path":
             return
         rho = self.join_radius_factor * min_turn_radius
-        moves = flyable_join(pose, self.path, rho, self.roll, start_kappa=start_kappa)
-        self.join = SegmentPath(pose[0], pose[1], pose[2], moves, closed=False) if moves \
-            else None
+        self.join = open_path(pose, flyable_join(pose, self.path, rho, self.roll,
+                                                 start_kappa=start_kappa))
         self.replanned = True
         self.since_replan = 0.0
 
