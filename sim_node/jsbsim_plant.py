@@ -283,15 +283,13 @@ class _Props:
         self.set = {k: pm.get_node(v, True).set_double_value for k, v in self.WRITE.items()}
 
 
-def _load_factor_rate(phi: float, theta: float, gamma: float, cphi: float, p: float,
-                      q: float, r: float) -> float:
+def _load_factor_rate(phi: float, gamma: float, cphi: float, phi_dot: float) -> float:
     """d/dt of the level-turn load factor cos(gamma)/cos(phi) from the Euler roll rate, 1/s.
 
     The angle of attack a load factor needs is built by pitching faster than the flight
-    path turns; this is that extra pitch rate per rad-per-g (gain ``k_n``). ``p``, ``q``,
-    ``r``: body rates, rad/s.
+    path turns; this is that extra pitch rate per rad-per-g (gain ``k_n``). ``phi_dot``:
+    the Euler roll rate ``p + tan(theta) (q sin(phi) + r cos(phi))``, rad/s.
     """
-    phi_dot = p + math.tan(theta) * (q * math.sin(phi) + r * math.cos(phi))
     return math.cos(gamma) * math.sin(phi) / (cphi * cphi) * phi_dot
 
 
@@ -444,9 +442,11 @@ class JSBSimPlant:
                 # roll: bank hold
                 e_phi = phi_c - phi
                 ail = ail_0 + k_phi * e_phi + ki_phi * i_phi - k_p * p
+                # Euler roll rate, for the roll integral's lead and the load-factor rate
+                phi_dot = (p + tan(theta) * (q * sin(phi) + r * cos(phi))
+                           if tau_i or k_n else 0.0)
                 # the error a first-order roll of tau_i would not have (none in its rise)
-                drive = (e_phi - tau_i * (p + tan(theta) * (q * sin(phi) + r * cos(phi)))
-                         if tau_i else e_phi)
+                drive = e_phi - tau_i * phi_dot if tau_i else e_phi
                 # integrate unless it drives a saturated aileron further (PX4's rate loops)
                 if (ail < 1.0 or drive < 0.0) and (ail > -1.0 or drive > 0.0):
                     x = i_phi + drive * h
@@ -461,7 +461,7 @@ class JSBSimPlant:
                 rate_ff = gamma_rate_c if -gamma_max < gamma_c < gamma_max else 0.0
                 rate_des = rate_ff + k_gamma * (gamma_c - gamma)
                 q_des = (g / v * (cos(gamma) / cphi - cos(theta) * cphi) + rate_des / cphi
-                         + (k_n * _load_factor_rate(phi, theta, gamma, cphi, p, q, r)
+                         + (k_n * _load_factor_rate(phi, gamma, cphi, phi_dot)
                             if k_n else 0.0))
                 q_des = neg_q_max if q_des < neg_q_max else q_des
                 q_des = q_max if q_des > q_max else q_des
