@@ -91,6 +91,38 @@ def test_proportional_share_follows_the_low_passed_error():
         LoiterTrim(time=1.0, gain=-1.0)
 
 
+def test_no_wind_up_on_the_side_the_bank_is_at_its_limit():
+    # 1 m right of a left circle (e = -1): the trim shifts the reference left, asking for
+    # more left bank. With the bank sent at its left limit (+1) neither the integral
+    # grows nor the proportional share pushes; the other side (-1) or none (0) as before.
+    free, left, right = (LoiterTrim(time=20.0, gain=3.0, arm=5.0) for _ in range(3))
+    for _ in range(100):
+        free.update(0.01, -1.0)
+        left.update(0.01, -1.0, saturated=1.0)
+        right.update(0.01, -1.0, saturated=-1.0)
+    assert free.offset > 2.0 and right.offset == pytest.approx(free.offset, rel=1e-12)
+    assert left.integral == 0.0 and left.offset == 0.0
+    # Back inside (e = +1) the limit does not hold the shift back towards the right.
+    for _ in range(100):
+        left.update(0.01, 1.0, saturated=1.0)
+    assert left.integral == pytest.approx(-1.0 / 20.0, rel=1e-9) and left.offset < -2.0
+
+
+def test_bank_command_says_which_side_is_at_the_limit():
+    from liepc_guidance.core.bank_command import BankCommand
+    from liepc_guidance.core.estimation import BankEstimate
+    from liepc_guidance.core.types import FlyableParams
+    limit = math.radians(70.0)
+    command = BankCommand(BankEstimate(1.8), FlyableParams(lag_rate_factor=0.0), False, limit)
+    assert command.saturated() == 0.0
+    command.send(limit, 0.02)
+    assert command.saturated() == 1.0
+    command.send(-limit, 0.02)
+    assert command.saturated() == -1.0
+    command.send(limit - math.radians(1.0), 0.02)
+    assert command.saturated() == 0.0
+
+
 def _loiter(flyable, seconds=150.0):
     # The aircraft turns 4 % faster than the model's g tan(bank) / V (the c172x in
     # turbulence turned 3.9 % faster): the law alone needs a standing error for it.

@@ -25,6 +25,11 @@ from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.types import FlyableParams
 
 
+SATURATION_BAND = math.radians(0.1)
+"""A bank sent within this of the bank limit counts as at the limit, rad (the law's clip
+sends the limit itself; the rate limit may leave it a hair below)."""
+
+
 class BankCommand:
     """The bank sent, rad, and the bank estimate it keeps in step with what was sent."""
 
@@ -72,6 +77,18 @@ class BankCommand:
             self.estimate.set_command(bank)
         self.sent = True
         return bank if self.trim is None else self.trim.apply(bank, self.bank_max)
+
+    def saturated(self) -> float:
+        """+1 / -1 when the last bank sent is at the bank limit to the left / right (paper
+        sign; the bank trim's scaling included), else 0: no bank left on that side."""
+        sent = self.estimate.command
+        if not math.isfinite(sent):
+            return 0.0
+        if self.trim is not None:
+            sent = self.trim.apply(sent, self.bank_max)
+        if abs(sent) < self.bank_max - SATURATION_BAND:
+            return 0.0
+        return math.copysign(1.0, sent)
 
     def update_trim(self, dt: float, psi: float, params: ModelParams) -> None:
         """The bank trim's step on a loiter (``core.bank_trim``): heading ``psi``, rad."""

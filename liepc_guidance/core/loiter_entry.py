@@ -142,6 +142,7 @@ def follow_loiter(ref: LoiterReference, trims: LoiterTrims, state: AircraftState
         return
     trim = trims.cross_track
     if trim is not None:
-        ref.offset = trim.update(dt, signed_cross_track(ref.path, x, y))
+        ref.offset = trim.update(dt, signed_cross_track(ref.path, x, y),
+                                 trims.command.saturated())
     if trim is None or trim.armed:
         trims.command.update_trim(dt, state.values()[3], params)

@@ -80,22 +80,32 @@ class LoiterTrim:
         self.offset = self.integral = self.filtered = 0.0
         self.armed = False
 
-    def update(self, dt: float, error: float) -> float:
+    def update(self, dt: float, error: float, saturated: float = 0.0) -> float:
         """The new shift after ``dt`` s at lateral ``error`` (m, left positive).
 
         ``-(1/T) integral e dt`` (bounded by ``integral_limit``) ``- gain *
         e_lowpassed``, the sum bounded by the larger of ``limit`` and the integral's size;
-        0 until the error has come within ``arm``.
+        0 until the error has come within ``arm``. ``saturated``: +1 / -1 while the bank
+        sent is at the limit to the left / right (``BankCommand.saturated``), 0 else; a
+        shift to the left asks for more left bank, so on a saturated side neither the
+        integral grows nor the proportional share pushes beyond it (anti-windup: on a
+        circle flown at the limit, the f16's R = 1000 m against R_min 988 m, the wound-up
+        shift held the bank at the limit through the aircraft's overshoots).
         """
         self.armed = self.armed or abs(error) < self.arm
         if not self.armed:
             return self.offset
         if self.time > 0.0 and dt > 0.0 and abs(error) <= self.band:
-            self.integral = min(max(self.integral - error * dt / self.time,
+            step = -error * dt / self.time
+            if step * saturated > 0.0:
+                step = 0.0   # no bank left that way: no wind-up
+            self.integral = min(max(self.integral + step,
                                     -self.integral_limit), self.integral_limit)
             k = 1.0 - math.exp(-dt / self.lowpass)
             self.filtered += k * (error - self.filtered)
             offset = self.integral - self.gain * self.filtered
+            if (offset - self.integral) * saturated > 0.0:
+                offset = self.integral   # nor a proportional push the bank cannot follow
             bound = max(self.limit, abs(self.integral))
             self.offset = min(max(offset, -bound), bound)
         return self.offset
