@@ -24,7 +24,6 @@ from liepc_guidance.core.estimation import BankEstimate
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.types import FlyableParams
 
-
 SATURATION_BAND = math.radians(0.1)
 """A bank sent within this of the bank limit counts as at the limit, rad (the law's clip
 sends the limit itself; the rate limit may leave it a hair below)."""
@@ -79,8 +78,10 @@ class BankCommand:
         return bank if self.trim is None else self.trim.apply(bank, self.bank_max)
 
     def saturated(self) -> float:
-        """+1 / -1 when the last bank sent is at the bank limit to the left / right (paper
-        sign; the bank trim's scaling included), else 0: no bank left on that side."""
+        """+1 / -1 when the last bank sent is at the limit to the left / right, else 0.
+
+        Paper sign; the bank trim's scaling included: no bank is left on that side.
+        """
         sent = self.estimate.command
         if not math.isfinite(sent):
             return 0.0
