@@ -582,6 +582,24 @@ def test_the_f16_holds_its_loiter_bank_both_ways():
     assert min(step_response.bank_hold(before, -62.5)) > 1.0
 
 
+def test_the_c172x_holds_its_bank_bound_without_passing_it():
+    """The c172x rolled to its 45 deg bound at its 60 deg/s limit, right and left.
+
+    Its roll integral (ki_phi 0.8, at most 0.2 aileron, driven by the error beyond a 0.6 s
+    first-order roll) does not wind up in the roll-in. The loop before (ki_phi 0.1, plain
+    error, 0.05 aileron: a 30 s trim) wound up to right aileron in the roll-in while the
+    right turn needs left (the model overbanks) and held the right turn 1.4 deg beyond the
+    bound at 10 s, 0.8 deg at 20 s: beyond the bench's 0.5 deg for every guidance law.
+    """
+    frame = airframe("c172x")
+    for bank in (-45.0, 45.0):
+        errors = step_response.bank_hold(frame, bank)
+        assert max(errors) < 0.3, (bank, errors)
+    before = step_response.with_gains(frame, {"ki_phi": 0.1, "roll_integral_max": 0.05,
+                                              "roll_integral_lead": 0.0})
+    assert step_response.bank_hold(before, -45.0)[0] > 1.0
+
+
 def test_the_roll_integral_does_not_wind_up_in_a_bank_step():
     """The f16's 47 deg bank step, with and without the integral's lead.
 

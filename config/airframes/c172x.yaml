@@ -34,9 +34,10 @@ jsbsim:
   piston: true                # set mixture and magnetos at start-up
   gains:
     k_phi: 3.0                # aileron per rad of bank error
-    ki_phi: 0.1               # aileron per rad s
-    roll_integral_max: 0.05   # aileron the roll integral adds at most (its 45 deg right turn
-                              #   needs 0.043; the loop of every flight so far, docs/PLANT.md)
+    ki_phi: 0.8               # aileron per rad s (0.1 before: a 30 s trim, docs/PLANT.md)
+    roll_integral_max: 0.2    # aileron the roll integral adds at most (PX4's FW_RR_IMAX)
+    roll_integral_lead: 0.6   # s, tau_i: a roll-in does not wind the integral up (without it
+                              #   a 45 deg right turn was held 1.4 deg beyond for 10 s)
     k_p: 0.6                  # aileron per rad/s of roll rate
     k_beta: -4.0              # rudder per rad of sideslip
     k_r: -0.5                 # rudder per rad/s of yaw rate off the coordinated one
