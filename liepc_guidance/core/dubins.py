@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from liepc_guidance.core import dubins_scan
+
 TWO_PI = 2.0 * math.pi
 
 
@@ -289,6 +291,21 @@ def without_slivers(moves: list[tuple], rho: float, start_kappa: float = 0.0) ->
     return [("line", length), *rest]
 
 
+def _sample_joins(start: tuple[float, float, float], goal, rho: float, roll: RollLimits,
+                  start_kappa: float) -> list[tuple[float, list[tuple]]]:
+    """(cost s, moves) of every :func:`flyable_join` candidate to one pattern pose.
+
+    ``goal``: a ``Pose``; the scan's order: the Dubins words, then both two-arc arrivals.
+    """
+    target = (goal.x, goal.y, goal.psi)
+    candidates = [(length, moves) for _, length, moves in dubins_paths(start, target, rho)]
+    if roll.bank_rate_max > 0:
+        candidates += [j for j in (two_arc_join(start, target, rho, side)
+                                   for side in (1.0, -1.0)) if j is not None]
+    return [(length / roll.speed + roll.roll_time(moves, start_kappa, goal.kappa, rho), moves)
+            for length, moves in candidates]
+
+
 def flyable_join(start: tuple[float, float, float], path, rho: float, roll: RollLimits,
                  samples: int = 360, start_kappa: float = 0.0) -> list[tuple]:
     """The join onto ``path`` (a closed ``SegmentPath``) the airframe flies soonest.
@@ -296,20 +313,27 @@ def flyable_join(start: tuple[float, float, float], path, rho: float, roll: Roll
     Every Dubins word and both :func:`two_arc_join` arrivals to every sampled pattern
     pose (``samples`` along its length) are costed as their flight time at ``roll.speed``
     plus :meth:`RollLimits.roll_time` from ``start_kappa`` (1/m, 0 = wings level) to the
-    pattern's curvature there; the cheapest one's moves. Without a bank-rate limit this
-    is the shortest join (the plain Dubins entry; the two-arc joins are left out).
+    pattern's curvature there; the cheapest one's moves (the first of equals). Without a
+    bank-rate limit this is the shortest join (the plain Dubins entry; the two-arc joins
+    are left out). Only the poses whose lower bound (``core.dubins_scan``, numpy) is not
+    above the cheapest pose's exact cost are planned exactly: the same choice and floats
+    as planning every pose, in a tenth of the time (docs/GUIDANCE.md "Control step time").
     """
+    goals = dubins_scan.pattern_samples(path, samples)
+    if roll.bank_rate_max > 0:
+        bound = dubins_scan.RollBound(roll.speed, roll.gravity, 1.0 / roll.bank_rate_max,
+                                      NEGLIGIBLE_MOVE, roll.drift_share or ARRIVAL_DRIFT_SHARE,
+                                      ARRIVAL_BAND)
+        low = dubins_scan.join_cost_bounds(start, goals, rho, bound, start_kappa)
+    else:   # the cost is the length: the shortest join
+        low = dubins_scan.entry_bounds(start, goals, rho) / roll.speed
+    planned = dubins_scan.candidates(
+        low, lambda i: _sample_joins(start, goals.poses[i], rho, roll, start_kappa),
+        lambda joins: min(cost for cost, _ in joins))
     best: list[tuple] = []
     best_cost = math.inf
-    for i in range(samples):
-        p = path.pose(path.length * i / samples)
-        goal = (p.x, p.y, p.psi)
-        candidates = [(length, moves) for _, length, moves in dubins_paths(start, goal, rho)]
-        if roll.bank_rate_max > 0:
-            candidates += [j for j in (two_arc_join(start, goal, rho, side)
-                                       for side in (1.0, -1.0)) if j is not None]
-        for length, moves in candidates:
-            cost = length / roll.speed + roll.roll_time(moves, start_kappa, p.kappa, rho)
+    for _, joins in planned:
+        for cost, moves in joins:
             if cost < best_cost:
                 best, best_cost = moves, cost
     return without_slivers(best, rho, start_kappa)

@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from liepc_guidance.core import dubins_scan
 from liepc_guidance.core.clothoid import transition_offsets, turn_moves
 from liepc_guidance.core.dubins import RollLimits, dubins_length, dubins_path, flyable_join
 
@@ -522,13 +523,16 @@ class LoiterReference:
         the shortest wins; ``s0 = s_join - L`` places the reference ``L`` metres
         behind the join point, so both arrive together.
         """
+        goals = dubins_scan.pattern_samples(self.path, samples)
+        # Only the samples whose lower bound is not above a length reached are planned
+        # exactly: the exact scan's choice and floats (core.dubins_scan).
+        planned = dubins_scan.candidates(
+            dubins_scan.entry_bounds(pose, goals, min_turn_radius),
+            lambda i: dubins_length(pose, goals.poses[i][:3], min_turn_radius), float)
         best_s, best_len = 0.0, math.inf
-        for i in range(samples):
-            s = self.path.length * i / samples
-            p = self.path.pose(s)
-            length = dubins_length(pose, (p.x, p.y, p.psi), min_turn_radius)
+        for i, length in planned:
             if length < best_len:
-                best_s, best_len = s, length
+                best_s, best_len = self.path.length * i / samples, length
         return best_s - best_len, best_len
 
     def arc_length(self, t: float, position: tuple[float, float] | None = None) -> float:
