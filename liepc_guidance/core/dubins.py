@@ -322,8 +322,7 @@ def flyable_join(start: tuple[float, float, float], path, rho: float, roll: Roll
     goals = dubins_scan.pattern_samples(path, samples)
     if roll.bank_rate_max > 0:
         bound = dubins_scan.RollBound(roll.speed, roll.gravity, 1.0 / roll.bank_rate_max,
-                                      NEGLIGIBLE_MOVE, roll.drift_share or ARRIVAL_DRIFT_SHARE,
-                                      ARRIVAL_BAND)
+                                      NEGLIGIBLE_MOVE)
         low = dubins_scan.join_cost_bounds(start, goals, rho, bound, start_kappa)
     else:   # the cost is the length: the shortest join
         low = dubins_scan.entry_bounds(start, goals, rho) / roll.speed

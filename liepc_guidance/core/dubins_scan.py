@@ -160,16 +160,13 @@ class RollBound:
 
     ``per_rad``: seconds per radian of bank change (``1 / bank_rate_max``, > 0);
     ``negligible``: a move shorter than this many join radii is no bank change
-    (``NEGLIGIBLE_MOVE``); ``drift_share``, ``band``: the arrival drift's share and the
-    band it may drift in, m (``ARRIVAL_DRIFT_SHARE``, ``ARRIVAL_BAND``).
+    (``NEGLIGIBLE_MOVE``).
     """
 
     speed: float
     gravity: float
     per_rad: float
     negligible: float
-    drift_share: float
-    band: float
 
     def bank_of(self, kappa):
         """Bank for curvature ``kappa`` (1/m, scalar or array), rad (``RollLimits._bank``)."""
@@ -179,33 +176,27 @@ class RollBound:
 def roll_times(b: RollBound, rho: float, lengths: np.ndarray, kappas: np.ndarray,
                start_kappa: float, end_kappa: np.ndarray,
                unsure: np.ndarray) -> np.ndarray:
-    """``RollLimits.roll_time`` of many candidate joins at once, s.
+    """``RollLimits.roll_time`` of many candidate joins at once without the come-back, s.
 
     ``lengths``, ``kappas``: (k, 3, n) each candidate's moves (m, 1/m; a move of length 0
     is none); ``end_kappa``: (n,) the pattern's curvature at each goal. ``unsure`` (k, n)
-    is or-ed with where a length is within ``UNSURE`` radii of one of roll_time's
-    thresholds (the negligible share, the roll into a move, the arrival band).
+    is or-ed with where a length is within ``UNSURE`` radii of the negligible share. The
+    come-back from the arrival drift (``RollLimits.come_back_time``, >= 0) is left out:
+    the bound holds for any come-back model (random poses about an f16 loiter: 10 of the
+    360 poses planned exactly on average, 48 at most, instead of 1 with it).
     """
     banks = b.bank_of(kappas)
-    threshold, near = b.negligible * rho, UNSURE * rho
+    threshold = b.negligible * rho
     cost = np.zeros(unsure.shape)
     bank = np.full(unsure.shape, float(b.bank_of(start_kappa)))
-    last = np.full(unsure.shape, start_kappa)
     for i in range(lengths.shape[1]):
         length = lengths[:, i]
         included = length >= threshold
         roll = b.per_rad * np.abs(banks[:, i] - bank)
         cost += np.where(included, roll + np.maximum(0.0, roll - length / b.speed), 0.0)
-        flown_gap = length - roll * b.speed
-        unsure |= (np.abs(length - threshold) < near) | (included & (np.abs(flown_gap) < near))
-        last = np.where(included & (flown_gap >= 0.0), kappas[:, i], last)
+        unsure |= np.abs(length - threshold) < UNSURE * rho
         bank = np.where(included, banks[:, i], bank)
-    end_bank = b.bank_of(end_kappa)
-    cost += b.per_rad * np.abs(end_bank - bank)
-    arrival = np.abs(end_bank - b.bank_of(last)) * b.per_rad
-    excess = np.abs(end_kappa - last) * (b.speed * arrival) ** 2 / b.drift_share - b.band
-    unsure |= np.abs(excess) < near
-    return cost + 4.0 * np.sqrt(rho * np.maximum(excess, 0.0)) / b.speed
+    return cost + b.per_rad * np.abs(b.bank_of(end_kappa) - bank)
 
 
 def join_cost_bounds(start: tuple[float, float, float], goals: PatternSamples, rho: float,
@@ -213,8 +204,8 @@ def join_cost_bounds(start: tuple[float, float, float], goals: PatternSamples, r
     """Per goal, a lower bound of the cheapest ``dubins.flyable_join`` candidate's cost, s.
 
     The candidates (the six words and both :func:`two_arc` arrivals) are costed as the
-    exact code does, their length / V plus ``RollLimits.roll_time`` (:func:`roll_times`),
-    lowered by ``MARGIN``; 0 where unsure.
+    exact code does, their length / V plus ``RollLimits.roll_time`` but its come-back
+    (:func:`roll_times`), lowered by ``MARGIN``; 0 where unsure.
     """
     w = words(start, goals.x, goals.y, goals.psi, rho)
     n = goals.x.shape[0]
