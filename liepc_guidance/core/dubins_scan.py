@@ -272,6 +272,7 @@ def candidates(bounds: np.ndarray, plan: Callable[[int], T],
     exact cost can equal the least is among them, so the exact scan's rule over these (in
     index order, the first least wins) makes the exact scan's choice.
     """
+    bounds = np.where(np.isnan(bounds), -np.inf, bounds)   # no bound: planned first
     best, planned = math.inf, []
     for i in np.argsort(bounds, kind="stable"):
         if bounds[i] > best + 1e-9 * (1.0 + abs(best)):
