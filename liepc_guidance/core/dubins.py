@@ -317,7 +317,8 @@ def flyable_join(start: tuple[float, float, float], path, rho: float, roll: Roll
     bank-rate limit this is the shortest join (the plain Dubins entry; the two-arc joins
     are left out). Only the poses whose lower bound (``core.dubins_scan``, numpy) is not
     above the cheapest pose's exact cost are planned exactly: the same choice and floats
-    as planning every pose, in a tenth of the time (docs/GUIDANCE.md "Control step time").
+    as planning every pose, a replan 1.3 instead of 16 ms (docs/GUIDANCE.md "Control step
+    time").
     """
     goals = dubins_scan.pattern_samples(path, samples)
     if roll.bank_rate_max > 0:
