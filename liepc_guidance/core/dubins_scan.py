@@ -1,13 +1,14 @@
 """Lower bounds of Dubins joins to many goals at once: the loiter scans' prefilter.
 
 The loiter entry scans (``LoiterReference.dubins_entry``, ``dubins.flyable_join``) try a
-join from one pose to each of 360 pattern poses and keep the cheapest. One pose's words
-in plain Python cost about 10 us (its roll-limited costs 40 us), so a scan took 4-15 ms
-of a 20 ms control step, and the lag-aware join (``core.join_lag``) runs five of them at a
-leg's start (docs/GUIDANCE.md "Control step time"). Here the same words are evaluated for
-all the goals at once with numpy, as *lower bounds*: a goal whose bound is above a cost
-the exact code has already reached cannot win, and only the remaining goals (a few) are
-planned exactly, in their order. The choice and its floats are the exact scan's: numpy's
+join from one pose to each of 360 pattern poses and keep the cheapest: in plain Python
+a plain entry scan took about 2.5 ms CPU, a roll-limited one (``flyable_join``: every word
+and two-arc join costed with ``RollLimits.roll_time``) 13-17 ms of the 20 ms control step,
+and the lag-aware join (``core.join_lag``) runs five plain scans at a leg's start
+(docs/GUIDANCE.md "Control step time"). Here the same words are evaluated for all the
+goals at once with numpy, as *lower bounds*: a goal whose bound is above a cost the exact
+code has already reached cannot win, and only the remaining goals (usually one) are
+planned exactly (:func:`candidates`). The choice and its floats are the exact scan's: numpy's
 rounding differs from ``math``'s by an ulp, which the bounds absorb (``MARGIN``), and
 where an ulp can move a segment by a whole turn (an angle at 0 / 2 pi, a square root or
 arc cosine at 0) the bound is 0 (``UNSURE``): that goal is planned exactly.
