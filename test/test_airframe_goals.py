@@ -97,11 +97,12 @@ TURBULENCE_SEEDS = (1, 2, 3, 4, 5)
 def test_c172x_loiter_in_moderate_turbulence_beats_l1_over_five_seeds():
     """Ours below L1's second-half XT on the mean over five turbulence seeds.
 
-    Over seeds, not on one: on the c172x's roll loop of branch c172bank14 ours is below L1
-    on 4 of these 5 (0.390 m against 0.364 m on the bench's seed; means 0.418 against
-    0.485 m, docs/PLANT.md "The c172x's roll integrator"). The loiter trim (airframe
-    loiter_trim_time / _gain) is what beats L1 here (without it 0.79 m against L1's 0.42 m
-    on the old roll loop).
+    Over seeds, not on one: on the c172x's roll loop of branch c172bank14 ours was below L1
+    on 4 of these 5 (0.390 m against 0.364 m on the bench's seed, docs/PLANT.md "The c172x's
+    roll integrator"); with tight14's trim anti-wind-up on 5 of 5 (ours 0.357 / 0.402 /
+    0.425 / 0.385 / 0.452 m, mean 0.404; L1 0.364 / 0.468 / 0.539 / 0.515 / 0.541 m, mean
+    0.485). The loiter trim (airframe loiter_trim_time / _gain) is what beats L1 here
+    (without it 0.79 m against L1's 0.42 m on the old roll loop).
     """
     scenario = scenarios.select(["c172x_loiter_turb"])[0]
 
