@@ -256,3 +256,29 @@ def test_turns_with_lag_and_wind_overshoot_at_most_50_m(name, changes):
     assert result.completed
     assert all(e.kind.counts_as_reached for e in left), [str(e) for e in left]
     assert max(turn_overshoots(mission, result, config.params.gamma_max)) <= 50.0
+
+
+def test_a_plan_is_not_dropped_when_the_aircraft_trails_the_led_state():
+    """The law samples the plan at its led state, the cross-track is the aircraft's.
+
+    On the f16 the aircraft trails the led state by ~170 m; with one progress tracker for
+    both, the aircraft's projection fell behind the 100 m back window and the search
+    jumped to a far segment (route_sharp: the plan after waypoint 1 dropped at once).
+    """
+    from liepc_guidance.core.planned_turn import PlannedTurn
+    from liepc_guidance.core.waypoint_reference import WaypointReference
+
+    moves = [("arc", 1300.0, -4.0), ("line", 3000.0), ("arc", 1300.0, -2.0)]
+    plan = SegmentPath(0.0, 0.0, 0.0, moves, closed=False)
+    ref = WaypointReference(np.array([0.0, 5000.0, 0.0]), np.array([0.0, 0.0, 0.0]),
+                            math.radians(5.0), 150.0)
+    target = PlannedTurn(plan, ref, 150.0)
+    for s in np.arange(0.0, 1500.0, 3.0):
+        led = plan.pose(s)
+        trail = plan.pose(max(0.0, s - 170.0))
+        behind = np.array([trail.x, trail.y, 0.0]) if s >= 170.0 else \
+            np.array([s - 170.0, 0.0, 0.0])   # behind the plan's start, on its tangent
+        sample = target.sample(0.0, np.array([led.x, led.y, 0.0]))
+        assert not target.finished
+        assert math.dist(sample.q_values()[:2], (led.x, led.y)) < 1.0
+        assert target.cross_track(behind) < 1.0 + max(0.0, 170.0 - s)

@@ -37,16 +37,13 @@ class PlannedTurn:
         self.speed = speed
         self.wind = (0.0, 0.0)
         self.finished = False
-        self._progress = PathProgress(back=100.0, ahead=2.0 * plan.length)
-        self._near = (0.0, 0.0)
-        self._near_key: tuple[float, float] | None = None
-
-    def _nearest(self, position: np.ndarray) -> tuple[float, float]:
-        key = (float(position[0]), float(position[1]))
-        if key != self._near_key:
-            self._near_key = key
-            self._near = self._progress.nearest(self.plan, position)
-        return self._near
+        # Two progress trackers: the law samples the plan at its led state (up to V times
+        # the roll lag ahead, ~170 m on the f16) and the cross-track is the aircraft's. One
+        # tracker fed both jumped: the aircraft's projection fell more than its 100 m back
+        # window behind the led one's and the search took a far segment's start instead
+        # (f16 route_sharp: the plan after waypoint 1 dropped at once, 2198 m beyond it).
+        self._law = _Nearest(plan)
+        self._aircraft = _Nearest(plan)
 
     def set_wind(self, wind: tuple[float, float]) -> None:
         """The guidance's wind estimate (wx, wy), m/s."""
@@ -58,7 +55,7 @@ class PlannedTurn:
         ref = self.waypoint.sample(t, position)
         if self.finished:
             return ref
-        s, _ = self._nearest(position)
+        s, _ = self._law.nearest(position)
         if s >= self.plan.length - 1e-3:
             self.finished = True
             return ref
@@ -80,4 +77,22 @@ class PlannedTurn:
         """Distance to the plan while it is flown, then to the leg line, m."""
         if self.finished:
             return self.waypoint.cross_track(position)
-        return self._nearest(position)[1]
+        return self._aircraft.nearest(position)[1]
+
+
+class _Nearest:
+    """The nearest point of a plan to one stream of positions (its own progress)."""
+
+    def __init__(self, plan: SegmentPath) -> None:
+        self.plan = plan
+        self._progress = PathProgress(back=100.0, ahead=2.0 * plan.length)
+        self._near = (0.0, 0.0)
+        self._key: tuple[float, float] | None = None
+
+    def nearest(self, position: np.ndarray) -> tuple[float, float]:
+        """(arc length, distance) of the plan point nearest to ``position`` (x, y), m."""
+        key = (float(position[0]), float(position[1]))
+        if key != self._key:
+            self._key = key
+            self._near = self._progress.nearest(self.plan, position)
+        return self._near
