@@ -282,3 +282,17 @@ def test_a_plan_is_not_dropped_when_the_aircraft_trails_the_led_state():
         assert not target.finished
         assert math.dist(sample.q_values()[:2], (led.x, led.y)) < 1.0
         assert target.cross_track(behind) < 1.0 + max(0.0, 170.0 - s)
+
+
+def test_a_short_last_leg_is_not_joined_by_a_full_loop():
+    """A last leg shorter than 1.5 plan radii: the plan may end at its waypoint.
+
+    Its only join station is the leg's start, just flown over; the plan used to be a full
+    loop back to it (kinematic short_legs: 3088 m to a waypoint 600 m away).
+    """
+    geo = TurnGeometry(np.array([600.0, 0.0]), np.array([0.0, 0.0]), np.array([0.0, -600.0]),
+                       None, np.array([0.0, 0.0]), False)
+    plan = plan_turn((0.0, 10.0, math.radians(20.0)), geo, 580.0)   # turning onto it
+    end = plan.pose(plan.length)
+    assert math.dist((end.x, end.y), (600.0, 0.0)) < 1e-6
+    assert plan.length < 2.0 * 600.0

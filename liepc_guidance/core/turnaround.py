@@ -412,7 +412,11 @@ def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float | None
                 break
             j = p[:2] + (w[:2] - p[:2]) * (s / leg)
             ends.append(((float(j[0]), float(j[1]), course), leg - s, tail))
-    if geo.target_fly_over or geo.previous is None or not geo.join:
+    # The last waypoint (nothing after it) may be arrived at with any heading: on a last
+    # leg shorter than 1.5 rho the only join station is the leg's start, which the
+    # aircraft has just flown over, and the plan was a full loop (kinematic short_legs:
+    # 3088 m, 20 s, to a waypoint 600 m away).
+    if geo.target_fly_over or geo.previous is None or not geo.join or geo.after is None:
         for heading in _headings(geo):
             ends.append(((float(w[0]), float(w[1]), heading), 0.0, heading))
     return ends
