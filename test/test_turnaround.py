@@ -291,7 +291,7 @@ def test_a_short_last_leg_is_not_joined_by_a_full_loop():
     loop back to it (kinematic short_legs: 3088 m to a waypoint 600 m away).
     """
     geo = TurnGeometry(np.array([600.0, 0.0]), np.array([0.0, 0.0]), np.array([0.0, -600.0]),
-                       None, np.array([0.0, 0.0]), False)
+                       None, np.array([0.0, 0.0]), False, free_last=True)
     plan = plan_turn((0.0, 10.0, math.radians(20.0)), geo, 580.0)   # turning onto it
     end = plan.pose(plan.length)
     assert math.dist((end.x, end.y), (600.0, 0.0)) < 1e-6

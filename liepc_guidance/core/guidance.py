@@ -280,7 +280,7 @@ class Guidance:
         if after is not None and not sw.fly_over[i]:
             anticipation = turn_anticipation(previous, sw.active, after, radius)
         return TurnGeometry(sw.active, previous, side_ref, after, previous, sw.fly_over[i],
-                            anticipation)
+                            anticipation, free_last=True)
 
     def _plan_approach(self, leg: WaypointLeg, state: AircraftState) -> None:
         """Plan the arrival at a near fly-over waypoint (once per waypoint).

@@ -296,6 +296,9 @@ class TurnGeometry:
             (the approach to W), and the path must not cross the leg after W either.
         reach: with ``join`` False, W's reach radius (m): the leg after W is then judged
             only from where the path comes within it (core.turn_reach); 0 = all of it.
+        free_last: W is the last waypoint (``after`` None) and the plan may also end at
+            it with any heading (the waypoint legs' plans; the route builder's
+            turn-arounds keep their joins, test_route_identity).
     """
 
     target: np.ndarray
@@ -307,6 +310,7 @@ class TurnGeometry:
     anticipation: float = 0.0
     join: bool = True
     reach: float = 0.0
+    free_last: bool = False
 
 
 def turn_anticipation(previous: np.ndarray, target: np.ndarray, after: np.ndarray,
@@ -416,7 +420,8 @@ def _ends(geo: TurnGeometry, rho: float) -> list[tuple[Pose, float, float | None
     # leg shorter than 1.5 rho the only join station is the leg's start, which the
     # aircraft has just flown over, and the plan was a full loop (kinematic short_legs:
     # 3088 m, 20 s, to a waypoint 600 m away).
-    if geo.target_fly_over or geo.previous is None or not geo.join or geo.after is None:
+    if (geo.target_fly_over or geo.previous is None or not geo.join
+            or (geo.free_last and geo.after is None)):
         for heading in _headings(geo):
             ends.append(((float(w[0]), float(w[1]), heading), 0.0, heading))
     return ends
