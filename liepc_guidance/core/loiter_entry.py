@@ -99,7 +99,8 @@ def start_loiter(leg: LoiterLeg, t: float, pose: tuple[float, float, float],
     ref = LoiterReference(loiter_pattern(leg, fly, bank_lag, params.speed), leg.altitude,
                           params.speed, entry=leg.entry, phase=leg.phase,
                           join_radius_factor=fly.join_radius_factor,
-                          roll=join_roll_limits(fly, params))
+                          roll=join_roll_limits(fly, params),
+                          ramp_lag=0.0 if virtual_lag else bank_lag)
     join = ground_turn_radius if fly.turn_planning else params.min_turn_radius
     ref.start(t, pose, join)
     if ref.join is not None and ref.roll is None and bank_lag > 0.0 and not virtual_lag:

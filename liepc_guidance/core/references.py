@@ -38,6 +38,7 @@ import numpy as np
 
 from liepc_guidance.core.clothoid import transition_offsets, turn_moves
 from liepc_guidance.core.dubins import RollLimits, dubins_length, dubins_path, flyable_join
+from liepc_guidance.core.join_ramp import ramped_join
 
 TWO_PI = 2.0 * math.pi
 
@@ -406,11 +407,14 @@ class LoiterReference:
 
     def __init__(self, path: SegmentPath, altitude: float, speed: float,
                  entry: str = "dubins", phase: str = "time", lead: float = 0.0,
-                 join_radius_factor: float = 1.1, roll: RollLimits | None = None) -> None:
+                 join_radius_factor: float = 1.1, roll: RollLimits | None = None,
+                 ramp_lag: float = 0.0) -> None:
         """Create the reference; call :meth:`start` when the leg begins.
 
         ``roll``: the airframe's roll limits; the path-phase join is then the one it flies
-        soonest (``dubins.flyable_join``), not the shortest.
+        soonest (``dubins.flyable_join``), not the shortest. ``ramp_lag``: the roll time
+        constant, s; > 0 with ``roll`` lets the join arrive on a curvature ramp
+        (``core.join_ramp``).
         """
         if entry not in ("dubins", "paper"):
             raise ValueError(f"unknown loiter entry rule {entry!r}")
@@ -425,6 +429,7 @@ class LoiterReference:
         self.lead = lead
         self.join_radius_factor = join_radius_factor
         self.roll = roll
+        self.ramp_lag = ramp_lag
         self.join: SegmentPath | None = None  # Dubins join path (path phase only)
         self.replanned = False  # the join was planned again once its first turn was flown
         self.since_replan = 0.0  # s flown since the join was last planned again
@@ -450,7 +455,7 @@ class LoiterReference:
         if self.phase == "path":
             rho = self.join_radius_factor * min_turn_radius
             if self.roll is not None:
-                self.use_join(open_path(pose, flyable_join(pose, self.path, rho, self.roll)))
+                self.use_join(open_path(pose, self._flyable_join(pose, rho, 0.0)))
             else:
                 join, self.join_end_kappa = self.plain_join(pose, rho)
                 self.use_join(join)
@@ -508,10 +513,18 @@ class LoiterReference:
         if self.join is None or self.roll is None or self.phase != "path":
             return
         rho = self.join_radius_factor * min_turn_radius
-        self.join = open_path(pose, flyable_join(pose, self.path, rho, self.roll,
-                                                 start_kappa=start_kappa))
+        self.join = open_path(pose, self._flyable_join(pose, rho, start_kappa))
         self.replanned = True
         self.since_replan = 0.0
+
+    def _flyable_join(self, pose: tuple[float, float, float], rho: float,
+                      start_kappa: float) -> list[tuple]:
+        """The join's moves the airframe flies soonest (with roll limits), ramped or not."""
+        assert self.roll is not None
+        if self.ramp_lag > 0.0:
+            return ramped_join(pose, self.path, rho, self.roll, self.ramp_lag,
+                               start_kappa=start_kappa)
+        return flyable_join(pose, self.path, rho, self.roll, start_kappa=start_kappa)
 
     def dubins_entry(self, pose: tuple[float, float, float],
                      min_turn_radius: float, samples: int = 360) -> tuple[float, float]:
