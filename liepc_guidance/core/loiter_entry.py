@@ -4,7 +4,8 @@
 and plans its entry (``LoiterReference.start``): the pattern with its curvature ramps for a
 lagging bank, the Dubins join at ``join_radius_factor`` ground turn radii (R_min widened by
 the estimated wind, with turn planning), costed with the airframe's roll rate
-(``dubins.flyable_join``), and planned from where the aircraft is or, with
+(``dubins.flyable_join``; with a real roll lag too it may end on a curvature ramp onto
+the pattern, ``core.join_ramp``), and planned from where the aircraft is or, with
 ``join_lead_factor`` > 0, from its led pose: the pose after ``join_lead_factor * tau`` of
 flight on the estimated bank (``estimation.lead_state``), where the law's led state is when
 the leg starts. The law flies that led state, so a join planned from the aircraft's own
