@@ -482,12 +482,11 @@ def test_f16_stand_in_heading_away_stays_near_the_circle_once_there(monkeypatch)
     assert _f16_away_swing("kinematic", False, monkeypatch) > 300.0
 
 
-AGAINST_500 = pytest.param(
-    (2000.0, 0.0, -math.pi / 2), marks=pytest.mark.xfail(strict=True, reason=(
-        "f16left12: by the f16's join_drift_share (1.75) the straight arrival of "
-        "L255 + 2.9 km pays its come-back, the join is L46 R282 L49 and the f16 "
-        "crosses the circle still on its right turn: 87.7 m outside after first "
-        "within 20 m, capture 51.00 -> 70.34 s (NPFG 70.82); docs/GUIDANCE.md")))
+# 500 m out against the circle: by the f16's join_drift_share (1.75, f16left12) the join
+# was L46 R282 L49 and the f16 crossed the circle still on its right turn, 87.7 m outside
+# after first within 20 m (xfail until joinramp14); with the arrival ramp (core.join_ramp)
+# 20.6 m, last out of the band at 68.4 s (70.34 before, NPFG 70.82; docs/GUIDANCE.md).
+AGAINST_500 = (2000.0, 0.0, -math.pi / 2)
 
 
 @pytest.mark.slow
