@@ -17,8 +17,12 @@ airframe follows). :func:`ramped_join` flies it when it is cheaper than
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 
+import numpy as np
+
+from liepc_guidance.core import dubins_scan
 from liepc_guidance.core.clothoid import transition_moves
 from liepc_guidance.core.dubins import (
     NEGLIGIBLE_MOVE,
@@ -67,31 +71,87 @@ def ramped_join(start: tuple[float, float, float], path, rho: float, roll: RollL
     ``lag``: the roll time constant, s (the ramp's length, :func:`ramp_length`). The ramped
     candidates are every Dubins word and two-arc join to every sampled pattern pose's
     :func:`ramp_start`, costed as their flight time plus ``RollLimits.roll_time`` onto
-    the ramp's straight start, plus the ramp's flight time.
+    the ramp's straight start, plus the ramp's flight time; the first cheapest of those
+    cheaper than the plain join wins. Only the ramp starts whose lower bound
+    (``core.dubins_scan``) is below the plain join's cost and not above the cheapest
+    exact cost reached are planned exactly: the exhaustive scan's choice and floats
+    (test_join_ramp.py), at a fraction of its 360 exact plans.
     """
     plain = flyable_join(start, path, rho, roll, samples, start_kappa)
     if roll.bank_rate_max <= 0.0 or not plain:
         return plain
     end = open_end(start, plain)
     goal_kappa = path.pose(path.nearest(end[0], end[1])[0]).kappa
-    best, best_cost = plain, _join_cost(plain, start_kappa, goal_kappa, rho, roll)
-    for i in range(samples):
-        p = path.pose(path.length * i / samples)
+    plain_cost = _join_cost(plain, start_kappa, goal_kappa, rho, roll)
+    ramps = _ramp_starts(dubins_scan.pattern_samples(path, samples), roll, lag)
+    if ramps is None:
+        return plain
+    bound = dubins_scan.RollBound(roll.speed, roll.gravity, 1.0 / roll.bank_rate_max,
+                                  NEGLIGIBLE_MOVE)
+    low = (dubins_scan.join_cost_bounds(start, ramps.starts, rho, bound, start_kappa)
+           + ramps.seconds)
+    # Only a ramped join cheaper than the plain one is flown: the others need no plan.
+    competing = np.flatnonzero(low < plain_cost)
+    planned = dubins_scan.candidates(
+        low[competing], lambda k: _ramped(start, ramps, int(competing[k]), rho, roll,
+                                          start_kappa),
+        lambda joins: min((cost for cost, _ in joins), default=math.inf))
+    best, best_cost = plain, plain_cost
+    for _, joins in planned:
+        for cost, moves in joins:
+            if cost < best_cost:
+                best, best_cost = moves, cost
+    return best
+
+
+@dataclass(frozen=True)
+class RampStarts:
+    """The arrival ramps onto a pattern's sampled poses (those banked enough for one).
+
+    ``starts``: the ramps' start poses as scan goals (curvature 0: a ramp starts wings
+    level); ``ramps``: each one's moves; ``kappas``: the pattern's curvature it ends on,
+    1/m; ``lengths``: m; ``seconds``: its flight time, s (arrays over the goals).
+    """
+
+    starts: dubins_scan.PatternSamples
+    ramps: tuple
+    kappas: tuple
+    lengths: np.ndarray
+    seconds: np.ndarray
+
+
+def _ramp_starts(goals: dubins_scan.PatternSamples, roll: RollLimits,
+                 lag: float) -> RampStarts | None:
+    """:class:`RampStarts` of the sampled ``goals`` banked beyond ``RAMP_MIN_BANK``."""
+    poses, ramps, kappas, lengths = [], [], [], []
+    for p in goals.poses:
         if abs(math.atan(roll.speed ** 2 * p.kappa / roll.gravity)) < RAMP_MIN_BANK:
             continue
         length = ramp_length(p.kappa, roll, lag)
         ramp, shape_end = ramp_shape(p.kappa, length)
-        pre = ramp_start((p.x, p.y, p.psi), shape_end)
-        candidates = [(n, m) for _, n, m in dubins_paths(start, pre, rho)]
-        candidates += [j for j in (two_arc_join(start, pre, rho, side) for side in (1.0, -1.0))
-                       if j is not None]
-        for n, moves in candidates:
-            if against(moves, p.kappa, rho):
-                continue
-            cost = (n + length) / roll.speed + roll.roll_time(moves, start_kappa, 0.0, rho)
-            if cost < best_cost:
-                best, best_cost = without_slivers(moves, rho, start_kappa) + list(ramp), cost
-    return best
+        poses.append(ramp_start((p.x, p.y, p.psi), shape_end))
+        ramps.append(ramp)
+        kappas.append(p.kappa)
+        lengths.append(length)
+    if not poses:
+        return None
+    cols = np.array(poses, dtype=float).T
+    starts = dubins_scan.PatternSamples(tuple(poses), cols[0], cols[1], cols[2],
+                                        np.zeros(len(poses)))
+    lengths_m = np.array(lengths)
+    return RampStarts(starts, tuple(ramps), tuple(kappas), lengths_m, lengths_m / roll.speed)
+
+
+def _ramped(start: tuple[float, float, float], ramps: RampStarts, i: int, rho: float,
+            roll: RollLimits, start_kappa: float) -> list[tuple[float, list[tuple]]]:
+    """(cost s, moves with the ramp) of every ramped join to ramp start ``i``."""
+    pre, kappa, length = ramps.starts.poses[i], ramps.kappas[i], float(ramps.lengths[i])
+    candidates = [(n, m) for _, n, m in dubins_paths(start, pre, rho)]
+    candidates += [j for j in (two_arc_join(start, pre, rho, side) for side in (1.0, -1.0))
+                   if j is not None]
+    return [((n + length) / roll.speed + roll.roll_time(moves, start_kappa, 0.0, rho),
+             without_slivers(moves, rho, start_kappa) + list(ramps.ramps[i]))
+            for n, moves in candidates if not against(moves, kappa, rho)]
 
 
 def against(moves: list[tuple], kappa: float, rho: float) -> bool:
