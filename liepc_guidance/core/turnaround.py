@@ -42,6 +42,7 @@ to the waypoint, arriving with the heading best for the next leg.
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass, replace
 
@@ -354,13 +355,16 @@ def _toward(pose: Pose, target: np.ndarray, rho: float, ramps: Ramps | None) -> 
 
 
 def _next_cost(geo: TurnGeometry, heading: float, rho: float,
-               ramps: Ramps | None = None) -> float:
+               ramps: Ramps | None = None, limit: float = math.inf) -> float:
     """Cost of going on from a flown-over target W with ``heading`` to the waypoint after.
 
     The cheaper of the plain turn (turn towards it, then straight: what the carrot does)
     and a turn-around that joins the leg beyond W at one of the join stations (what the
     next plan can do), each with its overshoot beyond that leg; with ``ramps`` both
     ramped (a small correction ramped flies farther on before it turns).
+
+    Exact when below ``limit``; otherwise some value >= ``limit`` (the joins that cannot
+    come below it are not planned: the caller drops a candidate costing that much).
     """
     if geo.after is None:
         return 0.0
@@ -374,25 +378,33 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float,
         + OVERSHOOT_WEIGHT * _beyond(points, w, n, side)
     leg = math.hypot(*(n[:2] - w[:2]))
     course = _course(w, n)
-    joins = []
-    for station in JOIN_STATIONS:
+    # Best first: a join station's lower bound, then its words' costs without the
+    # overshoot (which only adds); the first entry costing at least the best so far (or
+    # ``limit``) ends the search (the result is a minimum: the order does not change it).
+    # A path onto the leg turns by the heading change at least, at radius rho at least.
+    turn = abs(wrap_angle(course - heading)) * rho * (1.0 - 1e-9)
+    queue: list[tuple] = []
+    for order, station in enumerate(JOIN_STATIONS):
         s = station * rho
         if s > leg - rho:
             break
-        j = w[:2] + (n[:2] - w[:2]) * (s / leg)
-        if OFF_LEG_WEIGHT * s + leg - s >= best:
-            continue  # no path to j is shorter than the straight line (s from W)
-        for length, path in _words(pose, (float(j[0]), float(j[1]), course), rho, ramps):
-            joins.append((OFF_LEG_WEIGHT * length + leg - s, path))
-    # Cheapest first: the overshoot only adds, so the first join costing at least the
-    # best so far ends the search (the result is a minimum: the order does not change it).
-    joins.sort(key=lambda join: join[0])
-    for cost, path in joins:
-        if cost >= best:
+        queue.append((OFF_LEG_WEIGHT * max(s, turn) + leg - s, order, s, None))
+    heapq.heapify(queue)
+    order = len(queue)
+    while queue:
+        cost, _, s, path = heapq.heappop(queue)
+        cap = min(best, limit)
+        if cost >= cap:
             break
-        path = _path_moves(path, rho, ramps)
-        best = min(best, cost + OVERSHOOT_WEIGHT * _overshoot(pose, path, [(w, n, side)],
-                                                             cost, best))
+        if path is None:  # a station: its words
+            j = w[:2] + (n[:2] - w[:2]) * (s / leg)
+            for length, path in _words(pose, (float(j[0]), float(j[1]), course), rho, ramps):
+                order += 1
+                heapq.heappush(queue, (OFF_LEG_WEIGHT * length + leg - s, order, s, path))
+            continue
+        moves = _path_moves(path, rho, ramps)
+        best = min(best, cost + OVERSHOOT_WEIGHT * _overshoot(pose, moves, [(w, n, side)],
+                                                             cost, cap))
     return best
 
 
@@ -508,6 +520,35 @@ def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float,
     return out
 
 
+def _tail_limit(best_cost: float, base: float) -> float:
+    """The cost after W from which a candidate of cost ``base`` + it loses, surely, m.
+
+    ``base + tail > best_cost`` for every tail at least this (a relative 1e-9 above the
+    difference: far more than its rounding); inf while nothing is planned.
+    """
+    if math.isinf(best_cost):
+        return math.inf
+    return best_cost - base + 1e-9 * (abs(best_cost) + abs(base) + 1.0)
+
+
+def _tail(tails: dict, geo: TurnGeometry, heading: float | None, rho: float,
+          ramps: Ramps | None, need: float) -> float | None:
+    """The cost after W left at ``heading`` (m), or None when it is at least ``need``.
+
+    ``tails`` holds per heading (value, limit it was searched with): the value is exact
+    when below that limit (or the limit is inf), else only known to be at least it
+    (:func:`_next_cost`); searched again only when a candidate needs more than that.
+    """
+    tail, searched = tails.get(heading, (math.inf, -math.inf))
+    known = tail < searched or searched == math.inf
+    if not known and need > searched:
+        tail, searched = tails[heading] = (_next_cost(geo, heading, rho, ramps, need), need)
+        known = tail < searched or searched == math.inf
+    if not known or (tail >= need and not math.isinf(need)):
+        return None
+    return tail
+
+
 def plan_turn(pose: Pose, geo: TurnGeometry, rho: float,
               ramps: Ramps | None = None) -> SegmentPath | None:
     """:func:`scored_plan`'s path."""
@@ -535,7 +576,8 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None =
     """
     lines = _forbidden_lines(geo)
     ends = _ends(geo, rho)
-    tails: dict[float | None, float] = {None: 0.0}  # the cost after W, per heading at W
+    # The cost after W per heading at W: (value, limit searched with; see _tail).
+    tails: dict[float | None, tuple[float, float]] = {None: (0.0, math.inf)}
     # The plan after W starts there wings level (this one's last ramp ends at W).
     tail_ramps = None if ramps is None else replace(ramps, start_side=0.0)
     best_cost, best_key, best_moves = limit, (math.inf, math.inf), None
@@ -543,9 +585,11 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None =
         if (bound, (i, k)) >= (best_cost, best_key):
             break  # every later candidate costs at least as much
         _, straight, heading = ends[i]
-        if heading not in tails:
-            tails[heading] = _next_cost(geo, heading, rho, tail_ramps)
-        cost = OFF_LEG_WEIGHT * length + straight + tails[heading]
+        base = OFF_LEG_WEIGHT * length + straight
+        tail = _tail(tails, geo, heading, rho, tail_ramps, _tail_limit(best_cost, base))
+        if tail is None:
+            continue  # base + tail > best_cost: dropped as with the exact tail
+        cost = base + tail
         if (cost, (i, k)) >= (best_cost, best_key):
             continue  # the overshoot only adds: no need to measure it
         moves = _path_moves(path, rho, ramps)
@@ -553,6 +597,8 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None =
             stop = math.nextafter(best_cost, math.inf)  # a tie may still win on order
             cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, stop)
         if geo.reach > 0.0 and geo.after is not None and not geo.join:
+            if (cost, (i, k)) >= (best_cost, best_key):
+                continue  # the reach's overshoot only adds too
             side = _side(geo.origin, geo.target, geo.after)
             cost += REACH_OVERSHOOT_WEIGHT * reach_overshoot(pose, moves, geo.target,
                                                              geo.after, side, geo.reach)
