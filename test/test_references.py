@@ -17,6 +17,7 @@ from liepc_guidance.core.dubins import dubins_length
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import (
     LoiterReference,
+    PathProgress,
     SegmentPath,
     pattern_path,
     wrap_angle,
@@ -366,3 +367,57 @@ def test_wrap_angle():
     assert wrap_angle(math.pi) == pytest.approx(math.pi)
     assert wrap_angle(-math.pi) == pytest.approx(math.pi)
     assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+
+
+def _window_minimum(path, pos, last, back, ahead, step=0.5):
+    """Brute force: (arc length, distance) of the nearest sampled point in the window."""
+    lo, hi = last - back, last + ahead
+    if path.closed:
+        hi = min(hi, lo + path.length)
+    else:
+        lo, hi = max(lo, 0.0), min(hi, path.length)
+    best = (math.inf, math.inf)
+    for s in np.arange(lo, hi + step, step):
+        p = path.pose(min(s, hi))
+        d = math.hypot(pos[0] - p.x, pos[1] - p.y)
+        if d < best[1]:
+            best = (min(s, hi) % path.length if path.closed else min(s, hi), d)
+    return best
+
+
+def test_path_progress_clamps_a_segment_to_the_window():
+    """A segment whose own nearest point lies outside the window offers its window part.
+
+    Hairpin: 1000 m east, a 180 deg left turn of 100 m radius, 1000 m west. The tracker
+    is at s = 500 m when the position's projection on the first leg is 200 m behind it
+    (more than the 100 m back window). The old tracker threw the first leg out and
+    jumped to the turn's end (s = 1314 m, 702 m away); the window's nearest point is the
+    first leg at its back end, s = 400 m.
+    """
+    path = SegmentPath(0.0, 0.0, 0.0, [("line", 1000.0), ("arc", 100.0, math.pi),
+                                       ("line", 1000.0)], closed=False)
+    tracker = PathProgress(back=100.0, ahead=1000.0)
+    assert tracker.nearest(path, np.array([500.0, 0.0]))[0] == pytest.approx(500.0)
+    s, d = tracker.nearest(path, np.array([300.0, 150.0]))
+    assert s == pytest.approx(400.0)
+    assert d == pytest.approx(math.hypot(100.0, 150.0))
+
+
+@pytest.mark.parametrize("pattern", ["racetrack", "figure8"])
+def test_path_progress_is_the_window_minimum(pattern):
+    """Random jumps around a closed pattern: the tracker returns the window's nearest point."""
+    path = pattern_path(pattern, CENTRE, RADIUS, LENGTHS[pattern], 0.4, False)
+    rng = np.random.default_rng(7)
+    back, ahead = 100.0, 1500.0
+    tracker = PathProgress(back=back, ahead=ahead)
+    last = tracker.nearest(path, np.array(CENTRE) + 3000.0)[0]
+    for _ in range(60):
+        p = path.pose(last + rng.uniform(-600.0, 2500.0))
+        pos = np.array([p.x, p.y]) + rng.normal(0.0, 400.0, 2)
+        want = _window_minimum(path, pos, last, back, ahead)
+        s, d = tracker.nearest(path, pos)
+        # Sampled every 0.5 m: the exact minimum is at most a sampling error below.
+        assert want[1] - 0.3 <= d <= want[1] + 1e-9
+        p = path.pose(s)
+        assert math.hypot(pos[0] - p.x, pos[1] - p.y) == pytest.approx(d, abs=1e-6)
+        last = s

@@ -181,6 +181,28 @@ class Segment:
         d_start = math.hypot(px - self.x0, py - self.y0)
         return (self.length, d_end) if d_end <= d_start else (0.0, d_start)
 
+    def nearest_within(self, px: float, py: float, a: float, b: float) -> tuple[float, float]:
+        """(arc length, distance) of the point of the piece [a, b] nearest to (px, py).
+
+        ``0 <= a <= b <= length``, arc lengths from the segment start, m.
+        """
+        if self.kappa == 0.0:
+            c, sn = self._trig
+            s = min(max((px - self.x0) * c + (py - self.y0) * sn, a), b)
+            return s, math.hypot(px - self.x0 - s * c, py - self.y0 - s * sn)
+        r, cx, cy, a0 = self._circle
+        ang = math.atan2(py - cy, px - cx)
+        lap = TWO_PI * abs(r)
+        s = ((ang - a0) if self.kappa > 0 else (a0 - ang)) % TWO_PI * abs(r)
+        s += math.ceil((a - s) / lap) * lap   # the first projection at or after a
+        if s <= b:
+            return s, abs(math.hypot(px - cx, py - cy) - abs(r))
+        # Along a circle the distance has one minimum (the projection): off it, the
+        # nearest point of an arc piece is one of its ends.
+        pa, pb = self.pose(a), self.pose(b)
+        da, db = math.hypot(px - pa.x, py - pa.y), math.hypot(px - pb.x, py - pb.y)
+        return (a, da) if da <= db else (b, db)
+
 
 class SegmentPath:
     """A planar path of straight and arc segments, optionally closed (a loop).
@@ -320,21 +342,49 @@ class PathProgress:
         return s, d
 
     def _local(self, path: SegmentPath, pos: np.ndarray, last: float) -> tuple[float, float]:
-        best_s, best_d = last, math.inf
+        """The nearest point of the window [last - back, last + ahead] (unwrapped, m).
+
+        Each segment's part inside the window is searched, clamped to the window, as
+        ``RouteReference.project`` does: a segment whose own nearest point lies outside
+        the window still offers its nearest point inside it. Discarding such a segment
+        instead let the tracker fall to a farther segment or to the global nearest
+        point, a jump of thousands of metres (docs/GUIDANCE.md, "Path progress").
+        """
+        px, py = float(pos[0]), float(pos[1])
         length = path.length
+        lo = last - self.back
+        hi = last + self.ahead
+        if path.closed:
+            hi = min(hi, lo + length)  # one lap at most: each path point once
+        best_s, best_d = last, math.inf
         for start, seg in zip(path._starts, path.segments, strict=False):
-            s, d = seg.nearest(float(pos[0]), float(pos[1]))
-            cand = start + s
-            delta = (cand - last) % length if path.closed else cand - last
-            if path.closed and delta > length - self.back:
-                delta -= length
-            if -self.back <= delta <= self.ahead and d < best_d:
-                best_s, best_d = last + delta, d
-        if math.isinf(best_d):
-            return path.nearest(float(pos[0]), float(pos[1]))
+            for shift in _lap_shifts(path, start, seg.length, lo, hi):
+                a = max(lo - shift - start, 0.0)
+                b = min(hi - shift - start, seg.length)
+                if a > b:
+                    continue
+                s, d = seg.nearest_within(px, py, a, b)
+                if d < best_d:
+                    best_s, best_d = shift + start + s, d
+        if math.isinf(best_d):  # an empty window (no segments)
+            return path.nearest(px, py)
         if path.closed:
             best_s %= length
         return best_s, best_d
+
+
+def _lap_shifts(path: SegmentPath, start: float, seg_length: float, lo: float,
+                hi: float) -> list[float]:
+    """Lap offsets (m) at which a segment [start, start + length] meets [lo, hi].
+
+    A closed path's segment recurs every lap; an open path's only at offset 0.
+    """
+    if not path.closed:
+        return [0.0]
+    lap = path.length
+    first = math.floor((lo - start - seg_length) / lap)
+    last = math.ceil((hi - start) / lap)
+    return [k * lap for k in range(first, last + 1)]
 
 
 def pattern_path(pattern: str, center: tuple[float, float], radius: float, length: float,
