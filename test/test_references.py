@@ -15,9 +15,9 @@ import pytest
 
 from liepc_guidance.core.dubins import dubins_length
 from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.path_progress import PathProgress
 from liepc_guidance.core.references import (
     LoiterReference,
-    PathProgress,
     SegmentPath,
     pattern_path,
     wrap_angle,

@@ -88,10 +88,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.path_progress import PathProgress
 from liepc_guidance.core.references import (
     CircleTrack,
     LineTrack,
-    PathProgress,
     PathTrack,
     RefSample,
     SegmentPath,

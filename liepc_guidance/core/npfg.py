@@ -76,10 +76,10 @@ from liepc_guidance.core.l1 import (
     ground_velocity,
 )
 from liepc_guidance.core.models import ModelParams
+from liepc_guidance.core.path_progress import PathProgress
 from liepc_guidance.core.references import (
     CircleTrack,
     LineTrack,
-    PathProgress,
     PathTrack,
     RefSample,
     Track,

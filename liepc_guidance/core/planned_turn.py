@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 
+from liepc_guidance.core.path_progress import PathProgress
 from liepc_guidance.core.references import (
     LineTrack,
-    PathProgress,
     PathTrack,
     RefSample,
     SegmentPath,
