@@ -182,6 +182,28 @@ class Segment:
         d_start = math.hypot(px - self.x0, py - self.y0)
         return (self.length, d_end) if d_end <= d_start else (0.0, d_start)
 
+    def nearest_within(self, px: float, py: float, a: float, b: float) -> tuple[float, float]:
+        """(arc length, distance) of the point of the piece [a, b] nearest to (px, py).
+
+        ``0 <= a <= b <= length``, arc lengths from the segment start, m.
+        """
+        if self.kappa == 0.0:
+            c, sn = self._trig
+            s = min(max((px - self.x0) * c + (py - self.y0) * sn, a), b)
+            return s, math.hypot(px - self.x0 - s * c, py - self.y0 - s * sn)
+        r, cx, cy, a0 = self._circle
+        ang = math.atan2(py - cy, px - cx)
+        lap = TWO_PI * abs(r)
+        s = ((ang - a0) if self.kappa > 0 else (a0 - ang)) % TWO_PI * abs(r)
+        s += math.ceil((a - s) / lap) * lap   # the first projection at or after a
+        if s <= b:
+            return s, abs(math.hypot(px - cx, py - cy) - abs(r))
+        # Along a circle the distance has one minimum (the projection): off it, the
+        # nearest point of an arc piece is one of its ends.
+        pa, pb = self.pose(a), self.pose(b)
+        da, db = math.hypot(px - pa.x, py - pa.y), math.hypot(px - pb.x, py - pb.y)
+        return (a, da) if da <= db else (b, db)
+
 
 class SegmentPath:
     """A planar path of straight and arc segments, optionally closed (a loop).
@@ -291,51 +313,6 @@ def circle_of(path: SegmentPath) -> CircleTrack | None:
 def track_of(path: SegmentPath) -> Track:
     """The typed track of a closed pattern or an open path."""
     return circle_of(path) or PathTrack(path)
-
-
-class PathProgress:
-    """Nearest point of a path, searched near the last one once the path is known.
-
-    Progress along the path is kept so that a figure-8's crossing (or a route's stacked
-    climb circles) cannot make the nearest point jump to the other branch.
-    """
-
-    def __init__(self, back: float = 100.0, ahead: float = 2000.0) -> None:
-        """Search window around the last nearest point: ``back`` and ``ahead`` m."""
-        self.back, self.ahead = back, ahead
-        self._path: SegmentPath | None = None
-        self._s: float | None = None
-
-    def reset(self) -> None:
-        """Forget the progress (a new leg)."""
-        self._path, self._s = None, None
-
-    def nearest(self, path: SegmentPath, pos: np.ndarray) -> tuple[float, float]:
-        """(arc length, distance) of the nearest path point to ``pos`` (x, y)."""
-        if self._path is not path or self._s is None:
-            self._path = path
-            s, d = path.nearest(float(pos[0]), float(pos[1]))
-        else:
-            s, d = self._local(path, pos, self._s)
-        self._s = s
-        return s, d
-
-    def _local(self, path: SegmentPath, pos: np.ndarray, last: float) -> tuple[float, float]:
-        best_s, best_d = last, math.inf
-        length = path.length
-        for start, seg in zip(path._starts, path.segments, strict=False):
-            s, d = seg.nearest(float(pos[0]), float(pos[1]))
-            cand = start + s
-            delta = (cand - last) % length if path.closed else cand - last
-            if path.closed and delta > length - self.back:
-                delta -= length
-            if -self.back <= delta <= self.ahead and d < best_d:
-                best_s, best_d = last + delta, d
-        if math.isinf(best_d):
-            return path.nearest(float(pos[0]), float(pos[1]))
-        if path.closed:
-            best_s %= length
-        return best_s, best_d
 
 
 def pattern_path(pattern: str, center: tuple[float, float], radius: float, length: float,
