@@ -90,8 +90,9 @@ def ramped_join(start: tuple[float, float, float], path, rho: float, roll: RollL
                                   NEGLIGIBLE_MOVE)
     low = (dubins_scan.join_cost_bounds(start, ramps.starts, rho, bound, start_kappa)
            + ramps.seconds)
-    # Only a ramped join cheaper than the plain one is flown: the others need no plan.
-    competing = np.flatnonzero(low < plain_cost)
+    # Only a ramped join cheaper than the plain one is flown: the others need no plan
+    # (a NaN bound, none, is kept: ``candidates`` plans it first).
+    competing = np.flatnonzero(~(low >= plain_cost))
     planned = dubins_scan.candidates(
         low[competing], lambda k: _ramped(start, ramps, int(competing[k]), rho, roll,
                                           start_kappa),
