@@ -17,6 +17,7 @@ airframe follows). :func:`ramped_join` flies it when it is cheaper than
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -83,7 +84,7 @@ def ramped_join(start: tuple[float, float, float], path, rho: float, roll: RollL
     end = open_end(start, plain)
     goal_kappa = path.pose(path.nearest(end[0], end[1])[0]).kappa
     plain_cost = _join_cost(plain, start_kappa, goal_kappa, rho, roll)
-    ramps = _ramp_starts(dubins_scan.pattern_samples(path, samples), roll, lag)
+    ramps = _cached_ramp_starts(path, samples, roll, lag)
     if ramps is None:
         return plain
     bound = dubins_scan.RollBound(roll.speed, roll.gravity, 1.0 / roll.bank_rate_max,
@@ -119,6 +120,23 @@ class RampStarts:
     kappas: tuple
     lengths: np.ndarray
     seconds: np.ndarray
+
+
+_RAMPS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _cached_ramp_starts(path, samples: int, roll: RollLimits,
+                        lag: float) -> RampStarts | None:
+    """:func:`_ramp_starts` of ``path``'s samples, once per path, count, airframe and lag.
+
+    A pattern does not change during its leg: its start and every join replan ask for the
+    same ramps (as ``dubins_scan.pattern_samples`` keeps the same poses).
+    """
+    per_path = _RAMPS.setdefault(path, {})
+    key = (samples, roll.speed, roll.gravity, roll.bank_rate_max, lag)
+    if key not in per_path:
+        per_path[key] = _ramp_starts(dubins_scan.pattern_samples(path, samples), roll, lag)
+    return per_path[key]
 
 
 def _ramp_starts(goals: dubins_scan.PatternSamples, roll: RollLimits,

@@ -59,7 +59,7 @@ class PathProgress:
         if path.closed:
             hi = min(hi, lo + length)  # one lap at most: each path point once
         best_s, best_d = last, math.inf
-        for start, seg in zip(path._starts, path.segments, strict=False):
+        for start, seg in zip(path.starts, path.segments, strict=False):
             for shift in _lap_shifts(path, start, seg.length, lo, hi):
                 a = max(lo - shift - start, 0.0)
                 b = min(hi - shift - start, seg.length)

@@ -242,6 +242,11 @@ class SegmentPath:
                               if last is not None else 0.0)
         self._one = last if len(self.segments) == 1 else None   # a circle: no search
 
+    @property
+    def starts(self) -> list[float]:
+        """Arc length at which each segment starts, m (the last entry is the length)."""
+        return self._starts
+
     def pose(self, s: float) -> Pose:
         """Pose at arc length ``s`` (wrapped for a closed path, clamped otherwise).
 
