@@ -396,6 +396,18 @@ def test_jsbsim_plant_flies_the_airframe_and_skips_what_it_cannot_fly():
     assert all("minimum turn radius" in why for why in skipped.values()) and skipped
 
 
+def test_scenarios_are_checked_against_their_own_wind():
+    """A circle the bank limit cannot hold downwind is refused for the airframe, not flown."""
+    from liepc_guidance.core.mission import MissionError
+
+    windy, calm = scenarios.select(["loiter_outside_wind", "loiter_outside"])
+    f16 = scenarios.airframe_of("f16").model_params()
+    with pytest.raises(MissionError, match=r"10\.0 m/s wind.* below 1124\.4 m"):
+        windy.mission(f16)  # R = 1000 m; downwind at 160 m/s the f16 needs 1124 m
+    assert calm.mission(f16).legs  # the same circle in calm air: R_min 988 m
+    assert windy.mission(ModelParams()).legs  # the paper aircraft: 460 m in that wind
+
+
 def test_render_prints_the_markdown_of_a_saved_report(quick_report, tmp_path, capsys):
     saved = tmp_path / "bench.json"
     saved.write_text(json.dumps(quick_report))

@@ -242,7 +242,11 @@ class Scenario:
                 waypoints: dict | None = None) -> Mission:
         """The parsed mission, with ``loiter`` / ``waypoints`` fields set on those legs.
 
-        Validated against this scenario's airframe (its R_min), whatever ``params`` say.
+        Validated against this scenario's airframe (its R_min), whatever ``params`` say,
+        and against its wind, as a user who configures the forecast wind would have it
+        checked (``parse_mission``'s ``wind_speed``): a circle the bank limit cannot hold
+        downwind is refused (the f16's 1000 m circles in 10 m/s, ground-track radius
+        1124 m), not flown 120 m outside by every law.
         """
         if self.airframe is not None:
             params = airframe_of(self.airframe).model_params()
@@ -252,7 +256,8 @@ class Scenario:
                 leg.update(loiter or {})
             elif leg.get("type") == "waypoints":
                 leg.update(waypoints or {})
-        return parse_mission(doc, params.min_turn_radius)
+        return parse_mission(doc, params.min_turn_radius, airspeed=params.speed,
+                             wind_speed=math.hypot(*self.wind))
 
     def plant(self, params: ModelParams) -> PlantParams:
         """Plant parameters: the aircraft's bounds plus this scenario's wind and lag."""
