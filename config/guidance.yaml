@@ -97,6 +97,7 @@
     resume_from_status_history: false  # true: resume hints from a relaying ground station
     idle_hold: true              # no mission, aircraft flying: loiter about it
     hold_radius: 0.0             # m, 0 = 2 R_min
+    mission_wind: 0.0            # m/s: loiter radii checked against this wind (the forecast)
     # Geofence (off by default): radius about home and/or polygon, altitude band.
     fence_home: [0.0, 0.0]
     fence_radius: 0.0            # m, 0 = off

@@ -148,6 +148,32 @@ def test_a_rejected_document_leaves_the_running_mission():
     assert f.sup.counters["missions_rejected"] == 2
 
 
+def test_a_circle_the_wind_makes_unflyable_is_refused_forecast_or_estimated():
+    rmin = SupervisorSettings().config.params.min_turn_radius
+    # 1.1 R_min: downwind in 15 m/s the ground speed is 1.1 V, so the bank limit holds no
+    # ground-track radius below 1.21 R_min.
+    circle = (f"legs: [{{type: loiter, pattern: circle, center: [0, 0], "
+              f"radius: {1.1 * rmin:.1f}, altitude: 0}}]").encode()
+    forecast = Flight(SupervisorSettings(mission_wind=15.0))
+    rejected = forecast.send(circle).statuses[0]
+    assert rejected.state == "rejected" and "in the 15.0 m/s wind" in rejected.reason
+    assert "estimated" not in rejected.reason
+
+    calm, windy = Flight(), Flight()
+    for f, wind in ((calm, 0.0), (windy, 15.0)):
+        f.send(DOC)
+        for _ in range(5):
+            s = state()
+            f.odom(AircraftState(full=s.full, ground_velocity=s.ground_velocity
+                                 + np.array([wind, 0.0, 0.0])))
+    rejected, back = windy.send(circle).statuses
+    assert rejected.state == "rejected" and "in the 15.0 m/s wind" in rejected.reason
+    assert rejected.reason.endswith("(the wind estimated from odometry)")
+    assert (back.mission_id, back.state) == (MID, "active")   # the running mission flies on
+    assert windy.sup.mission.name == "wp"
+    assert calm.send(circle).statuses[0].state == "accepted"  # the same circle in calm air
+
+
 def test_a_new_mission_replaces_the_running_one_at_once():
     f = Flight()
     f.send(DOC)

@@ -321,6 +321,18 @@ class TurnLimit:
                 f"ground-track radius below {self.ground_radius:.1f} m")
 
 
+def check_wind(mission: Mission, turn: TurnLimit) -> None:
+    """MissionError naming the first loiter leg whose radius ``turn`` cannot hold.
+
+    The parse checks each radius against the wind known then (:func:`parse_mission`'s
+    ``wind_speed``); this is the same check of an already parsed mission against a wind
+    learned later (the node's estimate when the mission arrives).
+    """
+    for i, leg in enumerate(mission.legs):
+        if isinstance(leg, LoiterLeg):
+            turn.check(leg.radius, f"leg {i}")
+
+
 def _parse_loiter(leg: dict, where: str, turn: TurnLimit) -> LoiterLeg:
     pattern = _choice(leg, "pattern", where, "circle") if "pattern" in leg else None
     if pattern is None:

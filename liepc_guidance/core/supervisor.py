@@ -28,7 +28,7 @@ from liepc_guidance.core.failsafe import (
     safe_command,
 )
 from liepc_guidance.core.guidance import Guidance
-from liepc_guidance.core.mission import Mission, MissionError, mission_id
+from liepc_guidance.core.mission import Mission, MissionError, TurnLimit, check_wind, mission_id
 from liepc_guidance.core.odometry_gate import OdometryGate, Rejection, Sample
 from liepc_guidance.core.progress import Mode, progress_status, reports_progress, stale_reason
 from liepc_guidance.core.resume import (
@@ -112,6 +112,8 @@ class MissionSupervisor:
         self._restart_leg = False
         self._hold_reason = ""         # why the law's output was replaced by the hold
         self._last_rejection = ""      # the gate's latest refusal (for the stale reason)
+        # The wind the last guidance step estimated (wx, wy), m/s; None before any step.
+        self._wind: tuple[float, float] | None = None
         self._computed_wall = -math.inf
         # Hold (loiter about where the aircraft was) with no mission, or while a route is
         # being built elsewhere (the guidance awaits it; _starting: the mission's start).
@@ -263,6 +265,7 @@ class MissionSupervisor:
         why = ""
         try:
             out = guidance.step(t, state, self.dt)
+            self._wind = guidance.params.wind
             if not (math.isfinite(out.bank) and math.isfinite(out.gamma_rate)):
                 self.counters["nonfinite_commands"] += 1
                 why = "the guidance law returned a non-finite command"
@@ -454,6 +457,10 @@ class MissionSupervisor:
         if isinstance(mission, MissionError):
             self._reject(mid, str(mission))
             return
+        why = self._wind_refusal(mission)
+        if why:
+            self._reject(mid, why)
+            return
         self.counters["missions_accepted"] += 1
         hint = self._hints.get(mid)
         self._resume = resume or (resume_of(hint) if hint else (0, 0, False))
@@ -476,6 +483,22 @@ class MissionSupervisor:
             self._start(self._last_ns / 1e9, self._state)
             if not self._answered:
                 self._control()
+
+    def _wind_refusal(self, mission: Mission) -> str:
+        """Why the wind estimated in flight makes a loiter of ``mission`` unflyable, or ''.
+
+        The parse checked the radii against the forecast (``mission_wind``); a stronger
+        wind measured since would leave a circle the bank limit cannot hold downwind.
+        """
+        if self._wind is None:
+            return ""
+        params = self.settings.config.params
+        try:
+            check_wind(mission, TurnLimit(params.min_turn_radius, params.speed,
+                                          math.hypot(*self._wind)))
+        except MissionError as exc:
+            return f"{exc} (the wind estimated from odometry)"
+        return ""
 
     # -- status history -----------------------------------------------------------------------
     def on_status(self, st: MissionStatus) -> Outputs:

@@ -65,6 +65,8 @@ class SupervisorSettings:
         idle_hold: with no mission but odometry of a flying aircraft, loiter about the
             position where it was first seen (state ``hold``).
         hold_radius: radius of that loiter, m (never below 2 R_min; 0 = 2 R_min).
+        mission_wind: the wind loiter radii are checked against at least (the forecast),
+            m/s; the node's estimate is checked too once it has one (the supervisor).
         values: the parameter values these were built from.
     """
 
@@ -87,6 +89,7 @@ class SupervisorSettings:
     resume_from_status: bool = False
     idle_hold: bool = True
     hold_radius: float = 0.0
+    mission_wind: float = 0.0
     values: dict[str, Any] = field(default_factory=dict)
 
 
@@ -140,13 +143,14 @@ def parse_document(document: bytes, settings: SupervisorSettings,
         raise MissionError(f"document is {len(document)} bytes, limit "
                            f"{settings.limits.max_bytes}")
     # Legs without their own acceptance radius get the guidance's (the node parameter);
-    # loiter radii are checked against the configured wind (ModelParams.wind).
+    # loiter radii are checked against the forecast (mission_wind) or the model's wind.
     params = settings.config.params
+    wind = max(settings.mission_wind, math.hypot(*params.wind))
     return parse_mission(load_document(document, settings.limits) if tree is None else tree,
                          params.min_turn_radius, settings.limits,
                          settings.fence, origin=settings.origin,
                          acceptance_radius=settings.config.switch.acceptance_radius,
-                         airspeed=params.speed, wind_speed=math.hypot(*params.wind))
+                         airspeed=params.speed, wind_speed=wind)
 
 
 def parse_result(document: bytes, settings: SupervisorSettings) -> Mission | MissionError:

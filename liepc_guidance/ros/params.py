@@ -222,6 +222,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("idle_hold", True, "no mission but a flying aircraft: loiter about it (hold)"),
     ParamSpec("hold_radius", 0.0, "radius of that loiter, m (0 = 2 R_min; never below)",
               (0.0, 1e5)),
+    ParamSpec("mission_wind", 0.0, "wind loiter radii are checked against at least (the "
+              "forecast), m/s; the wind estimated in flight is checked too", (0.0, 50.0)),
     ParamSpec("fence_home", [0.0, 0.0], "home point (x, y) of the fence and of the return, m"),
     ParamSpec("fence_radius", 0.0, "horizontal fence radius about home, m (0 = off)",
               (0.0, 1e7)),
@@ -428,7 +430,7 @@ def settings_from(values: dict[str, Any]) -> SupervisorSettings:
         angles_from_velocity=bool(values["angles_from_velocity"]),
         resume_from_status=bool(values["resume_from_status_history"]),
         idle_hold=bool(values["idle_hold"]), hold_radius=float(values["hold_radius"]),
-        values=dict(values))
+        mission_wind=float(values["mission_wind"]), values=dict(values))
 
 
 def _flyable(values: dict[str, Any]) -> FlyableParams:
