@@ -66,7 +66,6 @@
     join_radius_factor: 1.1      # loiter entry: Dubins join at this many R_min
     join_lead_factor: 0.0        # loiter join planned this many bank_lag ahead (0 = from the pose)
     join_drift_share: 0.0        # loiter join: arrival drift |dkappa| V^2 T^2 / this (0 = planner's)
-    turn_coupling: 0.0           # 3D law: psi' = (g/V + share * gamma rate sent) tan(bank) (0 = paper's)
     turn_planning: true          # fly-over where fly-by cannot be flown, Dubins turn-arounds
     max_fly_by_turn_deg: 120.0   # larger course changes are flown over (turn_planning)
     ramp_lag_factor: 4.0         # pattern junctions and route fillets as curvature ramps over this many bank_lag

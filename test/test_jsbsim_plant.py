@@ -224,10 +224,6 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
     assert airframe("f16").configure(GuidanceConfig()).flyable.join_drift_share == 1.75
     assert fly.join_drift_share == FlyableParams().join_drift_share == 0.0
     assert frame.join_drift_share is None
-    # the f16's law models the turn its gamma-rate command adds (0: the paper's model)
-    assert airframe("f16").configure(GuidanceConfig()).flyable.turn_coupling == 1.0
-    assert fly.turn_coupling == FlyableParams().turn_coupling == 0.0
-    assert frame.turn_coupling is None
     assert config.wind_filter_time == frame.wind_filter_time == 0.05
     # the c172x takes the measured flight-path angle (its pitch loop follows late)
     assert fly.gamma_filter_factor == frame.gamma_filter_factor == 0.0
@@ -250,8 +246,7 @@ def test_airframe_guidance_defaults_are_validated_and_applied(tmp_path):
                        ("join_lead_factor: 1.0", "join_lead_factor: 6.0"),
                        ("gamma_filter_factor: 0.0", "gamma_filter_factor: -1.0"),
                        ("altitude_h: 0.4", "altitude_h: 11.0"),
-                       ("join_lead_factor: 1.0", "join_drift_share: 0.2\n  join_lead_factor: 1.0"),
-                       ("join_lead_factor: 1.0", "turn_coupling: 1.5\n  join_lead_factor: 1.0")):
+                       ("join_lead_factor: 1.0", "join_drift_share: 0.2\n  join_lead_factor: 1.0")):
         broken = (ROOT / "config" / "airframes" / "c172x.yaml").read_text().replace(bad, field)
         with pytest.raises(AirframeError, match=f"guidance.{field.split(':')[0]}"):
             load_airframe(_write(tmp_path, broken))

@@ -262,23 +262,3 @@ def test_lie_terms_are_lie_drift_and_w_rows_exactly():
         for _ in range(500):
             x = rng.uniform(-10.0, 10.0, model.n).tolist()
             assert model.lie_terms(x) == (model.lie_drift(x), model.w_rows(x))
-
-
-def test_turn_coupling_moves_the_turn_gain_by_the_gamma_rate_sent():
-    # psi' = (g/V + c gamma'_sent) tan(phi): the psi row's gain and the positions' (their
-    # second derivative is -V sin(psi) psi'), nothing else; c = 0 is the paper's model.
-    p = ModelParams(speed=150.0, wind=(3.0, -2.0))
-    plain, coupled = Model3D(p), Model3D(p)
-    coupled.turn_coupling, coupled.gamma_rate_sent = 0.5, math.radians(-2.0)
-    x = [10.0, -20.0, 5.0, 0.7, 0.02]
-    gain = p.gravity / p.speed + 0.5 * math.radians(-2.0)
-    w = coupled.w_rows(x)
-    assert w[3][0] == pytest.approx(gain, rel=1e-12)
-    assert w[0][0] == pytest.approx(-p.speed * math.sin(x[3]) * gain, rel=1e-12)
-    assert w[1][0] == pytest.approx(p.speed * math.cos(x[3]) * gain, rel=1e-12)
-    assert [row[1] for row in w] == [row[1] for row in plain.w_rows(x)]
-    assert coupled.lie_drift(x) == plain.lie_drift(x)
-    assert coupled.lie_terms(x) == (coupled.lie_drift(x), coupled.w_rows(x))
-    off = Model3D(p)
-    off.gamma_rate_sent = 0.3   # no share: the rate sent does not enter
-    assert off.lie_terms(x) == plain.lie_terms(x)

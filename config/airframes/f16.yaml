@@ -19,9 +19,6 @@ guidance:
   join_drift_share: 1.75      # its roll-ups onto the circle drift 2.4-4.9x the default /6: heading
                               #   away 60.26 -> 45.76 s; 500 m out against the circle 51.0 ->
                               #   70.3 s (docs/GUIDANCE.md, "f16left12")
-  turn_coupling: 1.0          # the law's turn model psi' = (g/V + gamma'_sent) tan(bank): XT after
-                              #   capture on its five loiters 1.50-2.83 m (was 1.68-3.00;
-                              #   docs/GUIDANCE.md, "outjoin15")
   loiter_trim_time: 20.0      # s, loiter cross-track trim (core/loiter_trim.py): with the led
   loiter_trim_gain: 3.0       #   join XT after capture 3.11 -> 2.50 m, 2nd half 1.51 -> 0.33 m
   bank_trim_time: 5.0         # s, loiter bank trim (core/bank_trim.py): the right circles flew

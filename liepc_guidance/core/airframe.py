@@ -70,8 +70,6 @@ class Airframe:
             default, the aircraft's own pose).
         join_drift_share: the loiter join's arrival-drift share
             (``FlyableParams.join_drift_share``; None = the guidance default, the planner's).
-        turn_coupling: share of the gamma-rate command in the 3D law's turn model
-            (``FlyableParams.turn_coupling``; None = the guidance default, none).
         gamma_filter_factor: the state filter's flight-path-angle time constant as a
             fraction of its own (``FlyableParams.gamma_filter_factor``; None = the guidance
             default): an airframe whose pitch loop follows the gamma-rate command late.
@@ -109,7 +107,6 @@ class Airframe:
     join_radius_factor: float | None = None
     join_lead_factor: float | None = None
     join_drift_share: float | None = None
-    turn_coupling: float | None = None
     gamma_filter_factor: float | None = None
     wind_filter_time: float | None = None
     altitude_h: float | None = None
@@ -141,7 +138,6 @@ class Airframe:
                  "join_radius_factor": self.join_radius_factor,
                  "join_lead_factor": self.join_lead_factor,
                  "join_drift_share": self.join_drift_share,
-                 "turn_coupling": self.turn_coupling,
                  "gamma_filter_factor": self.gamma_filter_factor,
                  "altitude_h": self.altitude_h, "loiter_trim_time": self.loiter_trim_time,
                  "loiter_trim_gain": self.loiter_trim_gain,
@@ -189,7 +185,6 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "join_radius_factor": (float, lambda v: 1.0 <= v <= 10.0, "in [1, 10]", None),
     "join_lead_factor": (float, lambda v: 0.0 <= v <= 5.0, "in [0, 5]", None),
     "join_drift_share": (float, lambda v: 0.5 <= v <= 50.0, "in [0.5, 50]", None),
-    "turn_coupling": (float, lambda v: 0.0 <= v <= 1.0, "in [0, 1]", None),
     "gamma_filter_factor": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
     "wind_filter_time": (float, lambda v: 0.05 <= v <= 60.0, "s in [0.05, 60]", None),
     "altitude_h": (float, lambda v: 0.0 <= v <= 10.0, "s in [0, 10], 0 = the law's h", None),
@@ -282,7 +277,6 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     join_radius_factor=values["join_radius_factor"],
                     join_lead_factor=values["join_lead_factor"],
                     join_drift_share=values["join_drift_share"],
-                    turn_coupling=values["turn_coupling"],
                     gamma_filter_factor=values["gamma_filter_factor"],
                     wind_filter_time=values["wind_filter_time"],
                     altitude_h=values["altitude_h"],

@@ -17,7 +17,7 @@ from liepc_guidance.core.controller import (
 )
 from liepc_guidance.core.l1 import L1Law
 from liepc_guidance.core.lookahead import CarrotDistance
-from liepc_guidance.core.models import Model3D, make_model
+from liepc_guidance.core.models import make_model
 from liepc_guidance.core.npfg import NPFGLaw
 from liepc_guidance.core.references import RefSample
 from liepc_guidance.core.switching import SwitchParams
@@ -42,10 +42,6 @@ class LiePCLaw:
         self._adaptive_enabled = config.adaptive.enabled
         self._two_controls = self.model.m == 2
         self.level_time = config.level_time
-        # The turn model's gamma-rate share (FlyableParams.turn_coupling; 3D law only).
-        self._coupled = isinstance(self.model, Model3D) and config.flyable.turn_coupling > 0.0
-        if self._coupled:
-            self.model.turn_coupling = config.flyable.turn_coupling
 
     @property
     def h(self) -> float:
@@ -97,8 +93,6 @@ class LiePCLaw:
         full = state.values()
         x = full if self._index is None else [full[i] for i in self._index]
         u = self.controller.command(t, x, ref, dt)
-        if self._coupled:
-            self.model.gamma_rate_sent = float(u[1])   # the next step's turn gain
         if self._two_controls:
             return u
         return [u[0], level_rate(full[4], self.model.params, self.level_time)]

@@ -218,17 +218,7 @@ class Model3D(Model):
     ``x' = V cos psi + wx, y' = V sin psi + wy, z' = V gamma, psi' = (g/V) u1,
     gamma' = u2`` with ``u1 = tan phi`` and ``u2`` the flight-path-angle rate;
     r = (2, 2, 2, 1, 1). ``gamma`` is kept inside ``|gamma| <= gamma_max`` through u2.
-
-    Beyond the paper, ``turn_coupling`` = c > 0: ``psi' = (g/V + c a) u1`` with ``a`` =
-    ``gamma_rate_sent``, the gamma rate the law commanded last (rad/s). At bank phi a
-    flight-path-angle rate gamma' changes the load factor by ``V gamma' / (g cos phi)``,
-    so the turn is ``(g/V + gamma') tan phi``; taking gamma' as the known last command
-    keeps the model affine in u (the gain of u1 moves, no u1 u2 product). 0 (the default)
-    is the paper's model, the same floats.
     """
-
-    turn_coupling: float = 0.0
-    gamma_rate_sent: float = 0.0
 
     def __init__(self, params: ModelParams | None = None) -> None:
         """Build the 3D model with ``params`` (defaults: the paper's)."""
@@ -266,32 +256,20 @@ class Model3D(Model):
                 [0.0, 0.0, 0.0, 0.0, 0.0]]
 
     def w_rows(self, x: np.ndarray | list[float]) -> list[list[float]]:
-        """W rows: [-g sin psi, 0], [g cos psi, 0], [0, V], [g/V, 0], [0, 1].
-
-        With ``turn_coupling`` g is ``g + c V gamma_rate_sent`` (the turn's gain).
-        """
+        """W rows: [-g sin psi, 0], [g cos psi, 0], [0, V], [g/V, 0], [0, 1]."""
         p = self.params
         psi = x[3]
-        g = self._turn_gravity()
-        return [[-g * math.sin(psi), 0.0], [g * math.cos(psi), 0.0],
-                [0.0, p.speed], [g / p.speed, 0.0], [0.0, 1.0]]
-
-    def _turn_gravity(self) -> float:
-        """``g + c V gamma_rate_sent``, m/s^2: psi' = this / V * tan(phi) (g when c = 0)."""
-        p = self.params
-        if self.turn_coupling == 0.0:
-            return p.gravity
-        return p.gravity + self.turn_coupling * p.speed * self.gamma_rate_sent
+        return [[-p.gravity * math.sin(psi), 0.0], [p.gravity * math.cos(psi), 0.0],
+                [0.0, p.speed], [p.gravity / p.speed, 0.0], [0.0, 1.0]]
 
     def lie_terms(self, x: list[float]) -> tuple[list[list[float]], list[list[float]]]:
         """:meth:`lie_drift` and :meth:`w_rows` from one cos and sin of psi (the same floats)."""
         p = self.params
         c, s = math.cos(x[3]), math.sin(x[3])
-        g = self._turn_gravity()
         return ([[p.speed * c + p.wind[0], p.speed * s + p.wind[1], p.speed * x[4], 0.0, 0.0],
                  [0.0, 0.0, 0.0, 0.0, 0.0]],
-                [[-g * s, 0.0], [g * c, 0.0], [0.0, p.speed],
-                 [g / p.speed, 0.0], [0.0, 1.0]])
+                [[-p.gravity * s, 0.0], [p.gravity * c, 0.0], [0.0, p.speed],
+                 [p.gravity / p.speed, 0.0], [0.0, 1.0]])
 
     def control_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """|tan phi| <= tan phi_max, |u2| <= gamma_rate_max."""

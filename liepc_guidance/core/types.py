@@ -213,14 +213,6 @@ class FlyableParams:
             drifts 2.4-4.9x the default's estimate when it rolls up onto its left circle
             from a wide arc or a straight (its flaperons' roll-in kick unloads the wing;
             docs/GUIDANCE.md, "f16left12").
-        turn_coupling: share ``c`` of the flight-path-angle rate in the 3D law's turn
-            model, ``psi' = (g / V + c gamma'_sent) tan(phi)`` with ``gamma'_sent`` the
-            law's last gamma-rate command (``models.Model3D.turn_coupling``; 0 = the
-            paper's ``psi' = g tan(phi) / V``). The lift that bends the path up also turns
-            it: at bank phi a gamma rate moves the load factor by ``V gamma' / (g cos
-            phi)``, so at 69 deg each deg/s of gamma' is 2.6 deg/s of turn. An airframe
-            property: the kinematic plant has no such term, a 6-DOF one has
-            (docs/GUIDANCE.md, "outjoin15").
         altitude_h: the altitude channel (z, gamma) is predicted over this fixed interval,
             s, the lateral one over h (``LiePredictiveController.altitude_h``; 0 = h for
             both, the paper's law). An airframe property: how fast its pitch loop follows
@@ -285,7 +277,6 @@ class FlyableParams:
     join_radius_factor: float = 1.1
     join_lead_factor: float = 0.0
     join_drift_share: float = 0.0
-    turn_coupling: float = 0.0
     online_lag: bool = False
     altitude_h: float = 0.0
     loiter_trim_time: float = 0.0
@@ -303,7 +294,7 @@ class FlyableParams:
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
                      "gamma_filter_factor", "altitude_h", "loiter_trim_time",
                      "loiter_trim_gain", "loiter_trim_limit", "bank_trim_time", "join_lead_factor",
-                     "join_drift_share", "turn_coupling", "command_lag",
+                     "join_drift_share", "command_lag",
                      "command_rate_max", "lag_rate_factor"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):

@@ -165,8 +165,6 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("join_drift_share", 0.0, "loiter entry: the join's costing expects the drift "
               "off the pattern while rolling onto it to be |d kappa| V^2 T^2 / this (0 = the "
               "planner's default)", (0.0, 50.0)),
-    ParamSpec("turn_coupling", 0.0, "3D law: share of the gamma-rate command in its turn "
-              "model, psi' = (g/V + share * gamma_rate) tan(bank) (0 = the paper's)", (0.0, 1.0)),
     ParamSpec("turn_planning", True, "waypoint legs: fly over waypoints whose turn cannot be "
               "flown by and fly planned Dubins turn-arounds after fly-over waypoints"),
     ParamSpec("max_fly_by_turn_deg", 120.0, "largest course change flown by, deg (larger: "
@@ -459,7 +457,6 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             join_radius_factor=float(values["join_radius_factor"]),
             join_lead_factor=float(values["join_lead_factor"]),
             join_drift_share=float(values["join_drift_share"]),
-            turn_coupling=float(values["turn_coupling"]),
             turn_planning=bool(values["turn_planning"]),
             max_fly_by_turn=math.radians(values["max_fly_by_turn_deg"]),
             ramp_lag_factor=float(values["ramp_lag_factor"]),
