@@ -45,6 +45,7 @@ from liepc_guidance.core.references import (
     RefSample,
 )
 from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
+from liepc_guidance.core.staged_turn import RampCheck, plain_first, ramped_check
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.turn_sizes import SWITCH_LEAD_TAUS, TurnSizes
 from liepc_guidance.core.turnaround import (
@@ -75,10 +76,6 @@ gust rejection: the c172x's 0.05 s drift with a 0.05 s carrot aim shook its stra
 TEARDROP_MARGIN = 1.3
 """Turn circle of the teardrop rule, in ground turn radii (WaypointReference.turn_radius)."""
 
-RAMP_COST_ALLOWANCE = 4.0
-"""A ramped planned turn is flown if it costs at most this many ramp lengths more than the
-plain one (core.turnaround costs; route_sharp_wind's teardrop: 2.9, its approach 1.9; where
-the ramps do not fit, short_legs with a 0.5 s lag: 5-19, and 247 m loops instead of 34 m)."""
 
 def _inside_turn(state: AircraftState, point: np.ndarray, radius: float) -> bool:
     """True if ``point`` is inside the aircraft's turn circle (``radius``) on its side."""
@@ -120,6 +117,10 @@ class Guidance:
         self._switcher: WaypointSwitcher | None = None
         self._leg_switch: SwitchParams | None = None  # the leg's own (mission) switching
         self._approach_planned = -1  # waypoint whose approach was planned (this leg)
+        # One turn search per control step (core.staged_turn): done this step, and the
+        # ramped search owed to the plain plan flown.
+        self._planned_now = False
+        self._ramp_check: RampCheck | None = None
         self._leg_duration: float | None = None
         self._wind = (0.0, 0.0)   # the wind estimate (wx, wy), m/s
         self._ref_wind: tuple[float, float] | None = None  # the references' (None: _wind)
@@ -153,6 +154,7 @@ class Guidance:
             raise ValueError(f"leg index {leg_index} out of range")
         self.mission = mission
         self.done = False
+        self._planned_now = False
         if self._last_t is None:
             # The first sample sets the wind estimate (as the first step would), so the
             # first leg's turns are planned for the wind.
@@ -321,14 +323,30 @@ class Guidance:
                             p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
         pose = (float(full[0]), float(full[1]), course)
         rho = self._sizes.turn_radius()
-        cost, plan = scored_plan(pose, geo, rho)
+        self._planned_now = True
         ramps = self._plan_ramps(rho)
-        if ramps is not None and plan is not None:
-            # Ramped unless the ramps do not fit (short legs: loops, thousands of metres).
-            limit = cost + RAMP_COST_ALLOWANCE * ramps.transition
-            ramped = scored_plan(pose, geo, rho, ramps, limit)[1]
-            plan = plan if ramped is None else ramped
-        return ref if plan is None else PlannedTurn(plan, ref, p.speed)
+        if ramps is None:
+            plan = scored_plan(pose, geo, rho)[1]
+            return ref if plan is None else PlannedTurn(plan, ref, p.speed)
+        # Ramped unless the ramps do not fit (short legs: loops, thousands of metres): the
+        # plain plan now, the ramped one (limited by the plain cost) in the next step.
+        target, self._ramp_check = plain_first(pose, geo, ramps, ref, p.speed)
+        return target
+
+    def _plan_stage(self, leg: WaypointLeg, state: AircraftState) -> None:
+        """This step's turn search, if none ran yet: the ramped search owed, else the approach.
+
+        A control step searches one plan at most (core.staged_turn; a switch's turn-around
+        is searched in :meth:`_advance`): an approach due meanwhile waits a step.
+        """
+        if self._planned_now:
+            return
+        check, self._ramp_check = self._ramp_check, None
+        if check is not None and check.flown is self._target:
+            self._planned_now = True
+            self._target = ramped_check(check) or self._target
+            return
+        self._plan_approach(leg, state)
 
     def _plan_ramps(self, rho: float) -> Ramps | None:
         """Curvature ramps of planned turns with a roll lag (as the route fillets'), or None.
@@ -512,6 +530,7 @@ class Guidance:
         state = self._estimate(t, state)
         self._update_wind(t, state)
         self._last_t = t
+        self._planned_now = False
         events: list[Event] = []
         if self.mission is None or self.done:
             return self._send(self.hold_output(state), dt)
@@ -523,7 +542,7 @@ class Guidance:
             return self._send(self.hold_output(state, events), dt)
         leg = self.mission.legs[self.leg_index]
         if isinstance(leg, WaypointLeg):
-            self._plan_approach(leg, state)
+            self._plan_stage(leg, state)
         target = self._target
         pos = state.values()[:3]   # the targets take any (x, y, z) sequence: plain floats
         target.set_wind(self._ref_wind or self.params.wind)
