@@ -85,12 +85,13 @@ def test_the_staged_searches_choose_as_both_searches_in_one_step():
         limit = cost + staged_turn.RAMP_COST_ALLOWANCE * ramps.transition
         ramped = scored_plan(pose, geo, rho, ramps, limit)[1] if plain is not None else None
         expected = ramped or plain
-        flown, check = staged_turn.plain_first(pose, geo, ramps, ref, 60.0)
+        check = staged_turn.plain_first(pose, geo, ramps, ref, 60.0)
         if plain is None:
-            assert flown is ref and check is None
+            assert check is None
             continue
-        swapped = staged_turn.ramped_check(check)
-        final = swapped if swapped is not None else flown
-        assert isinstance(final, PlannedTurn) and _shape(final.plan) == _shape(expected)
+        assert check.flown is ref
+        final = staged_turn.ramped_check(check)
+        assert isinstance(final, PlannedTurn) and final.waypoint is ref
+        assert _shape(final.plan) == _shape(expected)
         checked += 1
     assert checked >= 6

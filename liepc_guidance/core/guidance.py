@@ -118,7 +118,7 @@ class Guidance:
         self._leg_switch: SwitchParams | None = None  # the leg's own (mission) switching
         self._approach_planned = -1  # waypoint whose approach was planned (this leg)
         # One turn search per control step (core.staged_turn): done this step, and the
-        # ramped search owed to the plain plan flown.
+        # ramped search owed to the plain one of the step before.
         self._planned_now = False
         self._ramp_check: RampCheck | None = None
         self._leg_duration: float | None = None
@@ -312,7 +312,10 @@ class Guidance:
 
     def _planned(self, ref: WaypointReference, state: AircraftState,
                  geo: TurnGeometry) -> Target:
-        """``ref`` after the plan for ``geo`` from the aircraft's (led) pose, if any."""
+        """``ref`` after the plan for ``geo`` from the aircraft's (led) pose, if any.
+
+        With ramps the plan is flown from the next step (core.staged_turn): ``ref`` now.
+        """
         full = state.full
         if self._lead > 0.0:
             # From where the aircraft will be once a new bank takes effect (the law flies
@@ -329,9 +332,10 @@ class Guidance:
             plan = scored_plan(pose, geo, rho)[1]
             return ref if plan is None else PlannedTurn(plan, ref, p.speed)
         # Ramped unless the ramps do not fit (short legs: loops, thousands of metres): the
-        # plain plan now, the ramped one (limited by the plain cost) in the next step.
-        target, self._ramp_check = plain_first(pose, geo, ramps, ref, p.speed)
-        return target
+        # plain search now, the ramped one (limited by the plain cost) in the next step,
+        # which flies the plan; the leg's reference meanwhile.
+        self._ramp_check = plain_first(pose, geo, ramps, ref, p.speed)
+        return ref
 
     def _plan_stage(self, leg: WaypointLeg, state: AircraftState) -> None:
         """This step's turn search, if none ran yet: the ramped search owed, else the approach.
@@ -344,7 +348,7 @@ class Guidance:
         check, self._ramp_check = self._ramp_check, None
         if check is not None and check.flown is self._target:
             self._planned_now = True
-            self._target = ramped_check(check) or self._target
+            self._target = ramped_check(check)
             return
         self._plan_approach(leg, state)
 

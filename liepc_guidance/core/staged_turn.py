@@ -5,13 +5,18 @@ fit: the ramped plan is flown when it costs at most ``RAMP_COST_ALLOWANCE`` ramp
 more than the plain one. Both are ``scored_plan`` searches of 7-16 ms CPU each (the
 approach to a fly-over waypoint: 33 arrival headings, each with its cost after the
 waypoint; docs/GUIDANCE.md, "Control step time"), and the step that did both ran over the
-20 ms period. So the step that needs the plan searches the plain one and flies it
-(:func:`plain_first`); the next step searches the ramped one from the same pose, with the
-same ramps and limit, and swaps it in when it fits (:func:`ramped_check`). The plans are
-the ones of both searches in one step; the ramped one is flown one step late (the path
-tracker takes the aircraft one step, 0.4-5 m, along it). The ramped search goes second
-because the plain cost is its limit: searched without one (first), route_sharp_wind's
-turn-around took 34 ms instead of 10 (the cost after W searched in full).
+20 ms period. So the step that needs the plan searches the plain one
+(:func:`plain_first`) and flies the leg's reference one step more; the next step searches
+the ramped one from the same pose, with the same ramps and limit, and flies it, or the
+plain one when the ramps do not fit (:func:`ramped_check`). The plans are the ones of both
+searches in one step, flown one step (20 ms, 0.4-5 m) late: the path tracker takes the
+aircraft from its nearest point on the plan.
+
+Not flown meanwhile: the plain plan (the ramped one replacing it a step later jerked the
+bank: route_sharp_wind's bank rate RMS 47.7 -> 50.0 deg/s, one step late 48.1). Not
+searched first: the ramped plan, because the plain cost is its limit (without one,
+route_sharp_wind's turn-around search took 34 ms instead of 10: the cost after W searched
+in full).
 """
 
 from __future__ import annotations
@@ -31,43 +36,41 @@ the ramps do not fit, short_legs with a 0.5 s lag: 5-19, and 247 m loops instead
 
 @dataclass(frozen=True)
 class RampCheck:
-    """The ramped search still owed to a plain plan flown since the step before.
+    """The ramped search still owed to a plain plan searched in the step before.
 
     Attributes:
-        pose: the plan's start (x m, y m, ground course rad), the plain plan's.
+        pose: the plans' start (x m, y m, ground course rad).
         geo: the turn planned.
-        ramps: the ramps (and plan radius) of the step that planned the plain plan.
+        ramps: the ramps (and plan radius) of the step that searched the plain plan.
         limit: the most the ramped plan may cost (the plain cost plus the allowance), m.
-        ref: the leg's waypoint reference (flown after the plan).
-        speed: airspeed, m/s.
-        flown: the plain plan; a step that replaces it drops the check.
+        plain: the plain plan (flown when no ramped one fits the limit).
+        flown: the leg's reference, flown meanwhile; a step that replaces it drops the
+            check.
     """
 
     pose: Pose
     geo: TurnGeometry
     ramps: Ramps
     limit: float
-    ref: WaypointReference
-    speed: float
-    flown: PlannedTurn
+    plain: PlannedTurn
+    flown: WaypointReference
 
 
-def plain_first(pose: Pose, geo: TurnGeometry, ramps: Ramps, ref: WaypointReference,
-                speed: float) -> tuple[PlannedTurn | WaypointReference, RampCheck | None]:
-    """(the target to fly now, the ramped search owed) of ``geo`` from ``pose``.
+def plain_first(pose: Pose, geo: TurnGeometry, ramps: Ramps,
+                ref: WaypointReference, speed: float) -> RampCheck | None:
+    """The plain search of ``geo`` from ``pose`` (radius ``ramps.rho``) and the ramped owed.
 
-    The target is the plain plan (radius ``ramps.rho``), or ``ref`` when there is nothing
-    to plan (then no ramped plan either, and no check).
+    None when there is nothing to plan (no ramped plan either): ``ref`` is flown.
     """
     cost, plan = scored_plan(pose, geo, ramps.rho)
     if plan is None:
-        return ref, None
-    flown = PlannedTurn(plan, ref, speed)
+        return None
     limit = cost + RAMP_COST_ALLOWANCE * ramps.transition
-    return flown, RampCheck(pose, geo, ramps, limit, ref, speed, flown)
+    return RampCheck(pose, geo, ramps, limit, PlannedTurn(plan, ref, speed), ref)
 
 
-def ramped_check(check: RampCheck) -> PlannedTurn | None:
-    """The ramped plan if it fits the check's limit (to fly instead), else None."""
+def ramped_check(check: RampCheck) -> PlannedTurn:
+    """The plan to fly: the ramped one if it fits the check's limit, else the plain one."""
     plan = scored_plan(check.pose, check.geo, check.ramps.rho, check.ramps, check.limit)[1]
-    return None if plan is None else PlannedTurn(plan, check.ref, check.speed)
+    plain = check.plain
+    return plain if plan is None else PlannedTurn(plan, plain.waypoint, plain.speed)
