@@ -569,7 +569,7 @@ def test_the_fast_inner_loop_is_the_documented_one_bit_for_bit(name):
 def test_the_f16_holds_its_loiter_bank_both_ways():
     """The stock f16 needs ~0.079 aileron of trim in a 62.5 deg right turn (0.049 left).
 
-    Its roll integral (ki_phi 0.8, at most 0.2 aileron, driven by the error beyond a 0.7 s
+    Its roll integral (ki_phi 2.0, at most 0.15 aileron, driven by the error beyond a 0.7 s
     first-order roll) trims both ways within 20 s. The roll loop before (ki_phi 0.1, plain
     error, bounded at 0.05 aileron) flew the right turn 1.3 deg short for good.
     """
@@ -598,6 +598,41 @@ def test_the_c172x_holds_its_bank_bound_without_passing_it():
     before = step_response.with_gains(frame, {"ki_phi": 0.1, "roll_integral_max": 0.05,
                                               "roll_integral_lead": 0.0})
     assert step_response.bank_hold(before, -45.0)[0] > 1.0
+
+
+def _bank_limit_overshoot(frame, sign, rate_deg_s, seconds=20.0):
+    """(s beyond the bank bound + 0.5 deg, largest |bank| - bound in deg) of a roll-in.
+
+    From level to ``sign`` x the bound, at ``rate_deg_s`` (at once if None), then held.
+    """
+    bound = frame.bank_max
+    p = JSBSimParams(airframe=frame).build(np.zeros(5))
+    step = math.radians(rate_deg_s) / 50.0 if rate_deg_s else bound
+    command, bank = 0.0, []
+    for _ in range(int(seconds * 50)):
+        command = math.copysign(min(abs(command) + step, bound), sign)
+        p.step(0.02, command, 0.0)
+        bank.append(abs(p.bank))
+    bank = np.degrees(np.array(bank)) - math.degrees(bound)
+    return float(np.count_nonzero(bank > 0.5)) / 50.0, float(bank.max())
+
+
+def test_the_f16_holds_its_bank_bound_without_passing_it():
+    """The f16 rolled to its 70 deg bound, at once and at its 25 deg/s limit, both ways.
+
+    Its right roll-in needs far more aileron than the right turn's steady 0.12 (the FCS's
+    roll surface is saturated from 51 to 65 deg), so the integral builds it and then has to
+    unwind it past the bound. With ki_phi 2.0 and at most 0.15 aileron it does not pass the
+    bench's 0.5 deg; the loop before (0.8, 0.2) held the right turn 1.3 deg beyond, 4.4 s
+    beyond the 0.5 deg, for every guidance law at its bound (docs/PLANT.md).
+    """
+    frame = airframe("f16")
+    for sign in (-1.0, 1.0):
+        for rate in (None, 25.0):
+            beyond, peak = _bank_limit_overshoot(frame, sign, rate)
+            assert beyond == 0.0 and peak < 0.5, (sign, rate, peak)
+    before = step_response.with_gains(frame, {"ki_phi": 0.8, "roll_integral_max": 0.2})
+    assert _bank_limit_overshoot(before, -1.0, None)[0] > 3.0
 
 
 def test_the_roll_integral_does_not_wind_up_in_a_bank_step():

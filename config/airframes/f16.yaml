@@ -33,8 +33,11 @@ jsbsim:
   piston: false
   gains:
     k_phi: 1.0
-    ki_phi: 0.8               # aileron per rad s: trims a turn in ~1.3 s (0.1: ~10 s, docs/PLANT.md)
-    roll_integral_max: 0.2    # aileron (PX4's FW_RR_IMAX): a 70 deg right turn needs 0.12
+    ki_phi: 2.0               # aileron per rad s (0.8 before bankcw15; 0.1: a ~10 s trim,
+                              #   docs/PLANT.md "The f16's right roll-in to its bound")
+    roll_integral_max: 0.15   # aileron (PX4's FW_RR_IMAX): a 70 deg right turn needs 0.12;
+                              #   with 0.2 (and ki_phi 0.8) its right roll-in wound the
+                              #   integral up and held 70 deg 1.3 deg beyond for 4.4 s
     roll_integral_lead: 0.7   # s: integrates e_phi - 0.7 phi_dot, so a bank step's rise does
                               #   not wind it up (0.6: 1.1 deg overshoot, 0.8: t90 1.48 s)
     k_p: 0.3
