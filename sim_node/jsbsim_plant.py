@@ -12,7 +12,9 @@ step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (do
   ``roll_integral_lead``, Euler roll rate ``phi_dot``) does not explain, so a bank step's
   rise does not wind it up (docs/PLANT.md "Roll integrator");
 * yaw damper / turn coordination: ``rud = trim + k_beta beta - k_r (r - g sin(phi) / V)``;
-* flight path: ``gamma_c = integral(gamma_rate_c)`` clamped to the gamma bound;
+* flight path: ``gamma_c = integral(gamma_rate_c)`` clamped to the gamma bound and held
+  (with its rate feed-forward) while the last elevator command is on the stop the change
+  would push it further onto (ArduPilot TECS's height-demand hold; docs/PLANT.md);
   ``gamma_rate_des = gamma_rate_c + k_gamma (gamma_c - gamma)``; the pitch rate that
   gives it at the current bank
   ``q_des = g/V (cos(gamma)/cos(phi) - cos(theta) cos(phi)) + gamma_rate_des / cos(phi)
@@ -22,8 +24,9 @@ step: 150 Hz for the 50 Hz guidance with ``rate_hz: 120``). Per JSBSim frame (do
 * autothrottle: ``thr = trim + k_v e_V + ki_v integral(e_V) + k_climb sin(gamma_c)
   + k_turn (1/cos(phi) - 1)``.
 
-Integrators stop while their surface is saturated (no wind-up; the roll integrator only
-in the direction that would saturate the aileron further, as PX4's rate loops). JSBSim's
+Integrators stop while their surface is saturated (no wind-up; the roll integrator and the
+flight-path setpoint only in the direction that would saturate the surface further, as
+PX4's rate loops). JSBSim's
 own steady wind (``atmosphere/wind-*``, switched on at t = 0 on the still-air trim) and
 MIL-F-8785C Dryden turbulence (``atmosphere/turb-type`` 3,
 ``turbulence/milspec/severity``, seeded through ``atmosphere/randomseed``) are options.
@@ -394,6 +397,7 @@ class JSBSimPlant:
     def _reset_loop(self, gamma0: float) -> None:
         self._i_phi = self._i_q = self._i_v = 0.0
         self._gamma_c = float(gamma0)
+        self._elev = 0.0  # the last elevator command (unclamped): off its stops at trim
 
     # -- the inner loop -----------------------------------------------------------------------
     def _frames(self, n: int, phi_c: float, gamma_rate_c: float) -> None:
@@ -429,6 +433,7 @@ class JSBSimPlant:
         run = self._fdm.run
         gamma_step = gamma_rate_c * h
         i_phi, i_q, i_v, gamma_c = self._i_phi, self._i_q, self._i_v, self._gamma_c
+        elev = self._elev
         try:
             for _ in range(n):
                 phi, theta = phi_of(), theta_of()
@@ -454,11 +459,16 @@ class JSBSimPlant:
                     i_phi = r_lim if x > r_lim else x
                 # yaw: damper about the coordinated-turn yaw rate, and sideslip
                 rud = rud_0 + k_beta * beta_of() - k_r * (r - g * sin(phi) / v)
-                # pitch: flight-path-angle rate at the current bank, gamma bound on the command
-                x = gamma_c + gamma_step
-                x = neg_gamma_max if x < neg_gamma_max else x
-                gamma_c = gamma_max if x > gamma_max else x
-                rate_ff = gamma_rate_c if -gamma_max < gamma_c < gamma_max else 0.0
+                # pitch: flight-path-angle rate at the current bank, gamma bound on the command;
+                # the setpoint is held while the elevator (last frame) is on the stop its
+                # change would push it further onto (no wind-up of gamma_c, as i_phi)
+                if (elev > -1.0 or gamma_step <= 0.0) and (elev < 1.0 or gamma_step >= 0.0):
+                    x = gamma_c + gamma_step
+                    x = neg_gamma_max if x < neg_gamma_max else x
+                    gamma_c = gamma_max if x > gamma_max else x
+                    rate_ff = gamma_rate_c if -gamma_max < gamma_c < gamma_max else 0.0
+                else:
+                    rate_ff = 0.0
                 rate_des = rate_ff + k_gamma * (gamma_c - gamma)
                 q_des = (g / v * (cos(gamma) / cphi - cos(theta) * cphi) + rate_des / cphi
                          + (k_n * _load_factor_rate(phi, gamma, cphi, phi_dot)
@@ -491,6 +501,7 @@ class JSBSimPlant:
                     raise PlantError(f"airframe {a.name}: JSBSim stopped at t={self.t:.3f} s")
         finally:
             self._i_phi, self._i_q, self._i_v, self._gamma_c = i_phi, i_q, i_v, gamma_c
+            self._elev = elev
 
     def step(self, dt: float, bank_cmd: float, gamma_rate_cmd: float) -> np.ndarray:
         """Hold the setpoints for ``dt`` s (whole JSBSim frames); return the true 5-state."""

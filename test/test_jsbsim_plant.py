@@ -524,8 +524,12 @@ def _reference_frame(p, phi_c, gamma_rate_c):
         p._i_phi = min(max(p._i_phi + drive * h, -roll_lim), roll_lim)
     rud = (p.trim["rud"] + k.k_beta * fdm["aero/beta-rad"]
            - k.k_r * (rates[2] - g * math.sin(phi) / v))
-    p._gamma_c = min(max(p._gamma_c + gamma_rate_c * h, -a.gamma_max), a.gamma_max)
-    rate_des = ((gamma_rate_c if abs(p._gamma_c) < a.gamma_max else 0.0)
+    # the setpoint holds while the last elevator command is on the stop it would push
+    held = (p._elev <= -1.0 and gamma_rate_c * h > 0.0
+            or p._elev >= 1.0 and gamma_rate_c * h < 0.0)
+    if not held:
+        p._gamma_c = min(max(p._gamma_c + gamma_rate_c * h, -a.gamma_max), a.gamma_max)
+    rate_des = ((gamma_rate_c if abs(p._gamma_c) < a.gamma_max and not held else 0.0)
                 + k.k_gamma * (p._gamma_c - gamma))
     q_des = (g / v * (math.cos(gamma) / cphi - math.cos(theta) * cphi) + rate_des / cphi
              + (k.k_n * (math.cos(gamma) * math.sin(phi) / (cphi * cphi) * phi_dot)
@@ -535,6 +539,7 @@ def _reference_frame(p, phi_c, gamma_rate_c):
     elev = p.trim["elev"] - (k.k_q * e_q + k.ki_q * p._i_q + k.k_ff * q_des)
     if abs(elev) < 1.0:
         p._i_q = min(max(p._i_q + e_q * h, -lim), lim)
+    p._elev = elev
     e_v = a.cruise_speed - v
     thr = (p.trim["thr"] + k.k_v * e_v + k.ki_v * p._i_v + k.k_climb * math.sin(p._gamma_c)
            + k.k_turn * (1.0 / cphi - 1.0))
@@ -559,8 +564,8 @@ def test_the_fast_inner_loop_is_the_documented_one_bit_for_bit(name):
         dt = 0.013 if k % 150 == 149 else 0.02
         rate = float("nan") if k == 77 else rate
         assert fast.step(dt, bank, rate).tolist() == slow.step(dt, bank, rate).tolist(), k
-        assert (fast._i_phi, fast._i_q, fast._i_v, fast._gamma_c) == (
-            slow._i_phi, slow._i_q, slow._i_v, slow._gamma_c)
+        assert (fast._i_phi, fast._i_q, fast._i_v, fast._gamma_c, fast._elev) == (
+            slow._i_phi, slow._i_q, slow._i_v, slow._gamma_c, slow._elev)
     assert fast.state.tolist() == slow.state.tolist()
 
 
@@ -612,6 +617,26 @@ def test_the_roll_integral_does_not_wind_up_in_a_bank_step():
     lead = step_response.bank_step(frame, 47.0)[0]
     assert lead.overshoot < 0.5 and plain.overshoot > 3.0
     assert step_response.settled_error(lead) < 0.3
+
+
+def test_the_flight_path_setpoint_does_not_wind_up_against_the_elevator_stop():
+    """A 70 deg right bank step of the f16 with a climb command held against full pull.
+
+    The roll-in's load factor puts the elevator on its pull stop; the commanded
+    +2 deg/s for 3 s must not wind the setpoint ``gamma_c`` up meanwhile (ArduPilot's
+    TECS holds its height demand the same way). The old loop integrated it to the 5 deg
+    bound by 3 s and the elevator stayed at full pull to the end (525 of 600 steps);
+    held, gamma_c is 1.59 deg at 3 s and the elevator is off the stop from 4 s.
+    """
+    p, on_stop = plant("f16"), []
+    for k in range(600):
+        t = k * 0.02
+        p.step(0.02, math.radians(-70.0), math.radians(2.0) if t < 3.0 else 0.0)
+        on_stop.append(p._fdm["fcs/elevator-cmd-norm"] <= -1.0)
+        if k == 149:
+            assert on_stop[-1] and math.degrees(p._gamma_c) < 2.0
+    assert not any(on_stop[300:]) and sum(on_stop) < 200
+    assert abs(math.degrees(p._gamma_c - p.state[4])) < 1.0
 
 
 def test_step_response_cli_replaces_gains_and_names_a_bad_one(tmp_path, capsys):
