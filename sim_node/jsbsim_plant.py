@@ -95,6 +95,11 @@ class InnerLoopGains:
     """tau_i, s: the roll integral integrates ``e_phi - tau_i phi_dot``, the bank error a
     first-order roll of time constant tau_i would not have. Optional (0 = the plain
     error)."""
+    gamma_lead_max: float = 0.026
+    """rad: the lead of the flight-path setpoint ``gamma_c`` over the flown gamma that
+    may build while the elevator is on the stop the lead pushes it onto; beyond it
+    ``gamma_c`` holds (anti-wind-up). The margin lets a gamma step's own pitch-rate
+    kick through (f16: 0.08 s at the stop, 0.94 deg of lead). Optional (0.026 rad, 1.5 deg)."""
 
     @property
     def roll_integral_limit(self) -> float:
@@ -150,7 +155,8 @@ class JSBSimModel:
                    gains=_gains(raw.get("gains"), f"{where}.gains"))
 
 
-_OPTIONAL_GAINS = {"k_n": 0.0, "roll_integral_max": 0.2, "roll_integral_lead": 0.0}
+_OPTIONAL_GAINS = {"k_n": 0.0, "roll_integral_max": 0.2, "roll_integral_lead": 0.0,
+                   "gamma_lead_max": 0.026}
 """Gains an airframe file may leave out, with their defaults."""
 
 
@@ -179,6 +185,9 @@ def _gains(raw: Any, where: str) -> InnerLoopGains:
     if not 0.0 <= values["roll_integral_lead"] <= 5.0:
         raise AirframeError(f"{where}.roll_integral_lead: needs a time in [0, 5] s, got "
                             f"{values['roll_integral_lead']!r}")
+    if values["gamma_lead_max"] < 0.0:
+        raise AirframeError(f"{where}.gamma_lead_max: needs an angle >= 0 rad, got "
+                            f"{values['gamma_lead_max']!r}")
     return InnerLoopGains(**values)
 
 
@@ -427,7 +436,7 @@ class JSBSimPlant:
         neg_lim, v_lim, neg_v_lim = -lim, 100.0 * lim, -100.0 * lim
         r_lim, tau_i = k.roll_integral_limit, k.roll_integral_lead
         neg_r_lim, tan = -r_lim, math.tan
-        gamma_max = a.gamma_max
+        gamma_max, lead_max = a.gamma_max, k.gamma_lead_max
         neg_gamma_max, cruise = -gamma_max, a.cruise_speed
         cos, sin, atan2, hypot = math.cos, math.sin, math.atan2, math.hypot
         run = self._fdm.run
@@ -460,9 +469,11 @@ class JSBSimPlant:
                 # yaw: damper about the coordinated-turn yaw rate, and sideslip
                 rud = rud_0 + k_beta * beta_of() - k_r * (r - g * sin(phi) / v)
                 # pitch: flight-path-angle rate at the current bank, gamma bound on the command;
-                # the setpoint is held while the elevator (last frame) is on the stop its
-                # change would push it further onto (no wind-up of gamma_c, as i_phi)
-                if (elev > -1.0 or gamma_step <= 0.0) and (elev < 1.0 or gamma_step >= 0.0):
+                # the setpoint holds once it leads the flown gamma by lead_max while the
+                # elevator (last frame) is on the stop its change pushes it onto (no wind-up)
+                lead = gamma_c - gamma
+                if ((elev > -1.0 or gamma_step <= 0.0 or lead < lead_max)
+                        and (elev < 1.0 or gamma_step >= 0.0 or -lead < lead_max)):
                     x = gamma_c + gamma_step
                     x = neg_gamma_max if x < neg_gamma_max else x
                     gamma_c = gamma_max if x > gamma_max else x

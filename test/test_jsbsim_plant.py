@@ -524,9 +524,11 @@ def _reference_frame(p, phi_c, gamma_rate_c):
         p._i_phi = min(max(p._i_phi + drive * h, -roll_lim), roll_lim)
     rud = (p.trim["rud"] + k.k_beta * fdm["aero/beta-rad"]
            - k.k_r * (rates[2] - g * math.sin(phi) / v))
-    # the setpoint holds while the last elevator command is on the stop it would push
-    held = (p._elev <= -1.0 and gamma_rate_c * h > 0.0
-            or p._elev >= 1.0 and gamma_rate_c * h < 0.0)
+    # the setpoint holds once it leads gamma by gamma_lead_max while the last elevator
+    # command is on the stop it would push further
+    lead, lead_max = p._gamma_c - gamma, k.gamma_lead_max
+    held = (p._elev <= -1.0 and gamma_rate_c * h > 0.0 and lead >= lead_max
+            or p._elev >= 1.0 and gamma_rate_c * h < 0.0 and -lead >= lead_max)
     if not held:
         p._gamma_c = min(max(p._gamma_c + gamma_rate_c * h, -a.gamma_max), a.gamma_max)
     rate_des = ((gamma_rate_c if abs(p._gamma_c) < a.gamma_max and not held else 0.0)
@@ -624,9 +626,10 @@ def test_the_flight_path_setpoint_does_not_wind_up_against_the_elevator_stop():
 
     The roll-in's load factor puts the elevator on its pull stop; the commanded
     +2 deg/s for 3 s must not wind the setpoint ``gamma_c`` up meanwhile (ArduPilot's
-    TECS holds its height demand the same way). The old loop integrated it to the 5 deg
-    bound by 3 s and the elevator stayed at full pull to the end (525 of 600 steps);
-    held, gamma_c is 1.59 deg at 3 s and the elevator is off the stop from 4 s.
+    TECS holds its height demand the same way) beyond ``gamma_lead_max`` (1.5 deg) over
+    the flown gamma. The old loop integrated it to the 5 deg bound by 3 s and the
+    elevator stayed at full pull to the end (537 of 600 steps, z +54 m at 12 s); now
+    gamma_c is 1.87 deg at 3 s and the elevator at full pull for 195 steps (z +34 m).
     """
     p, on_stop = plant("f16"), []
     for k in range(600):
@@ -634,8 +637,8 @@ def test_the_flight_path_setpoint_does_not_wind_up_against_the_elevator_stop():
         p.step(0.02, math.radians(-70.0), math.radians(2.0) if t < 3.0 else 0.0)
         on_stop.append(p._fdm["fcs/elevator-cmd-norm"] <= -1.0)
         if k == 149:
-            assert on_stop[-1] and math.degrees(p._gamma_c) < 2.0
-    assert not any(on_stop[300:]) and sum(on_stop) < 200
+            assert on_stop[-1] and math.degrees(p._gamma_c) < 2.5
+    assert not any(on_stop[400:]) and sum(on_stop) < 300
     assert abs(math.degrees(p._gamma_c - p.state[4])) < 1.0
 
 
