@@ -89,7 +89,7 @@ def test_the_staged_searches_choose_as_both_searches_in_one_step():
         if plain is None:
             assert check is None
             continue
-        assert check.flown is ref
+        assert check.plain.waypoint is ref   # the leg's reference, flown meanwhile
         final = staged_turn.ramped_check(check)
         assert isinstance(final, PlannedTurn) and final.waypoint is ref
         assert _shape(final.plan) == _shape(expected)

@@ -346,7 +346,7 @@ class Guidance:
         if self._planned_now:
             return
         check, self._ramp_check = self._ramp_check, None
-        if check is not None and check.flown is self._target:
+        if check is not None and check.plain.waypoint is self._target:
             self._planned_now = True
             self._target = ramped_check(check)
             return

@@ -43,9 +43,9 @@ class RampCheck:
         geo: the turn planned.
         ramps: the ramps (and plan radius) of the step that searched the plain plan.
         limit: the most the ramped plan may cost (the plain cost plus the allowance), m.
-        plain: the plain plan (flown when no ramped one fits the limit).
-        flown: the leg's reference, flown meanwhile; a step that replaces it drops the
-            check.
+        plain: the plain plan (flown when no ramped one fits the limit); its
+            ``waypoint`` is the leg's reference, flown meanwhile (a step that replaces it
+            drops the check).
     """
 
     pose: Pose
@@ -53,7 +53,6 @@ class RampCheck:
     ramps: Ramps
     limit: float
     plain: PlannedTurn
-    flown: WaypointReference
 
 
 def plain_first(pose: Pose, geo: TurnGeometry, ramps: Ramps,
@@ -66,7 +65,7 @@ def plain_first(pose: Pose, geo: TurnGeometry, ramps: Ramps,
     if plan is None:
         return None
     limit = cost + RAMP_COST_ALLOWANCE * ramps.transition
-    return RampCheck(pose, geo, ramps, limit, PlannedTurn(plan, ref, speed), ref)
+    return RampCheck(pose, geo, ramps, limit, PlannedTurn(plan, ref, speed))
 
 
 def ramped_check(check: RampCheck) -> PlannedTurn:
