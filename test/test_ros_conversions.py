@@ -165,6 +165,9 @@ def test_status_message_round_trip_and_levels():
     assert levels == {"active": DiagnosticStatus.OK, "rejected": DiagnosticStatus.ERROR,
                       "stale_odometry": DiagnosticStatus.WARN,
                       "outside_fence": DiagnosticStatus.WARN, "hold": DiagnosticStatus.OK}
+    warned = status_to_msg(MissionStatus(state="active", warning="leg 1: wind"))
+    assert warned.level == DiagnosticStatus.WARN
+    assert status_from_msg(warned).warning == "leg 1: wind"
 
 
 def _defaults(**changes):

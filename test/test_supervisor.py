@@ -174,6 +174,37 @@ def test_a_circle_the_wind_makes_unflyable_is_refused_forecast_or_estimated():
     assert calm.send(circle).statuses[0].state == "accepted"  # the same circle in calm air
 
 
+def test_a_wind_rising_over_a_running_loiter_is_warned_and_the_loiter_flies_on():
+    rmin = SupervisorSettings().config.params.min_turn_radius
+    radius = 1.1 * rmin   # flyable downwind up to V (sqrt(1.1) - 1) = 7.3 m/s
+    circle = (f"legs: [{{type: loiter, pattern: circle, center: [0, 0], "
+              f"radius: {radius:.1f}, altitude: 0}}]").encode()
+    f = Flight()
+    f.send(circle)
+    plant = Plant(PlantParams(), np.array([radius, 0.0, 0.0, math.pi / 2, 0.0]))  # on it, ccw
+
+    def fly(wind: float, seconds: float) -> None:
+        plant.params = replace(plant.params, wind=(wind, 0.0))
+        for _ in range(round(seconds * 50)):
+            out = f.odom(AircraftState(full=plant.measure(),
+                                       ground_velocity=plant.ground_velocity()))
+            plant.step(0.02, out.command.bank, out.command.gamma_rate)
+
+    fly(0.0, 3.0)
+    assert f.last.state == "active" and f.last.warning == "" and int(f.last.level) == 0
+    fly(15.0, 8.0)
+    raised = [s for s in f.statuses if s.event == "wind warning raised"]
+    assert len(raised) == 1 and f.sup.counters["wind_warnings"] == 1
+    assert raised[0].warning.startswith("leg 0: field 'radius'")
+    assert "cannot be flown in the 1" in raised[0].warning
+    assert (f.last.state, f.last.mission_id) == ("active", mission_id(circle))
+    assert f.last.warning == raised[0].warning and int(f.last.level) == 1   # WARN
+    fly(0.0, 15.0)
+    assert [s.event for s in f.statuses].count("wind warning cleared") == 1
+    assert f.last.warning == "" and int(f.last.level) == 0
+    assert any(text.startswith("wind ") and "flyable again" in text for _, text in f.log)
+
+
 def test_a_new_mission_replaces_the_running_one_at_once():
     f = Flight()
     f.send(DOC)

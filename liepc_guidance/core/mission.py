@@ -321,14 +321,15 @@ class TurnLimit:
                 f"ground-track radius below {self.ground_radius:.1f} m")
 
 
-def check_wind(mission: Mission, turn: TurnLimit) -> None:
-    """MissionError naming the first loiter leg whose radius ``turn`` cannot hold.
+def check_wind(mission: Mission, turn: TurnLimit, first: int = 0) -> None:
+    """MissionError naming the first loiter leg (from leg ``first`` on) ``turn`` cannot hold.
 
     The parse checks each radius against the wind known then (:func:`parse_mission`'s
     ``wind_speed``); this is the same check of an already parsed mission against a wind
-    learned later (the node's estimate when the mission arrives).
+    learned later (the node's estimate when the mission arrives, and in flight:
+    :mod:`~liepc_guidance.core.wind_watch`).
     """
-    for i, leg in enumerate(mission.legs):
+    for i, leg in enumerate(mission.legs[first:], start=first):
         if isinstance(leg, LoiterLeg):
             turn.check(leg.radius, f"leg {i}")
 

@@ -40,6 +40,9 @@ class MissionStatus:
         name: the mission's name.
         event: the text of what happened (an :class:`Event` or a note), for people.
         mission_event: the typed event, when the status reports one.
+        warning: a condition the mission flies on with, for people (e.g. a loiter the
+            estimated wind makes unflyable, :mod:`~liepc_guidance.core.wind_watch`); '' =
+            none. The level is WARN while it is set.
         stamp_ns: odometry stamp (ns, the plant's clock) of the last control update before
             the status, i.e. of the command it goes with (0 = none yet). DiagnosticStatus
             has no header, and the status may reach a recorder before or after its
@@ -57,14 +60,15 @@ class MissionStatus:
     name: str = ""
     event: str = ""
     mission_event: Event | None = None
+    warning: str = ""
     stamp_ns: int = 0
 
     @property
     def level(self) -> Level:
-        """OK, WARN (safe modes) or ERROR (rejected)."""
+        """OK, WARN (safe modes, a warning) or ERROR (rejected)."""
         if self.state == "rejected":
             return Level.ERROR
-        if self.state in ("stale_odometry", "outside_fence"):
+        if self.state in ("stale_odometry", "outside_fence") or self.warning:
             return Level.WARN
         return Level.OK
 

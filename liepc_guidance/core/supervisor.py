@@ -28,7 +28,7 @@ from liepc_guidance.core.failsafe import (
     safe_command,
 )
 from liepc_guidance.core.guidance import Guidance
-from liepc_guidance.core.mission import Mission, MissionError, TurnLimit, check_wind, mission_id
+from liepc_guidance.core.mission import Mission, MissionError, TurnLimit, mission_id
 from liepc_guidance.core.odometry_gate import OdometryGate, Rejection, Sample
 from liepc_guidance.core.progress import Mode, progress_status, reports_progress, stale_reason
 from liepc_guidance.core.resume import (
@@ -54,6 +54,7 @@ from liepc_guidance.core.supervisor_io import (
     parse_result,
 )
 from liepc_guidance.core.types import AircraftState, GuidanceConfig, GuidanceOutput
+from liepc_guidance.core.wind_watch import WindAlert, WindWatch, arrival_refusal
 
 
 class MissionSupervisor:
@@ -114,6 +115,7 @@ class MissionSupervisor:
         self._last_rejection = ""      # the gate's latest refusal (for the stale reason)
         # The wind the last guidance step estimated (wx, wy), m/s; None before any step.
         self._wind: tuple[float, float] | None = None
+        self._wind_watch = WindWatch()   # the loaded mission's loiters in that wind
         self._computed_wall = -math.inf
         # Hold (loiter about where the aircraft was) with no mission, or while a route is
         # being built elsewhere (the guidance awaits it; _starting: the mission's start).
@@ -260,6 +262,27 @@ class MissionSupervisor:
         self.counters["commands_published"] += 1
         if not self.fence.outside:
             self._track_progress(out)
+        self._watch_wind(t)
+
+    def _watch_wind(self, t: float) -> None:
+        """Warn (log, ``mission/status``) while the wind makes a loiter left unflyable."""
+        if self._wind is None or self.guidance.mission is None or not self._wind_watch.due(t):
+            return
+        change = self._wind_watch.update(t, self._mission, self.guidance.leg_index,
+                                         self._turn_limit())
+        if change is None:
+            return
+        raised = change.alert is WindAlert.RAISED
+        if raised:
+            self.counters["wind_warnings"] += 1
+        self.log(logging.WARNING if raised else logging.INFO, change.text)
+        self.status = replace(self.status, warning=self._wind_watch.warning)
+        self._emit(self._progress_status(f"wind warning {change.alert.value}"))
+
+    def _turn_limit(self) -> TurnLimit:
+        """The airframe's loiter limit in the wind the guidance last estimated."""
+        params = self.settings.config.params
+        return TurnLimit(params.min_turn_radius, params.speed, math.hypot(*self._wind))
 
     def _step(self, guidance: Guidance, t: float, state: AircraftState) -> GuidanceOutput:
         why = ""
@@ -457,7 +480,7 @@ class MissionSupervisor:
         if isinstance(mission, MissionError):
             self._reject(mid, str(mission))
             return
-        why = self._wind_refusal(mission)
+        why = "" if self._wind is None else arrival_refusal(mission, self._turn_limit())
         if why:
             self._reject(mid, why)
             return
@@ -469,6 +492,7 @@ class MissionSupervisor:
         self._restart_leg = False
         self._hold, self._starting, self._hold_reason = None, False, ""
         self.guidance = self._new_guidance(self.settings.config)
+        self._wind_watch.reset()
         self.status = MissionStatus(mission_id=mid, name=mission.name)
         self.log(logging.INFO, f"mission {mid} ({mission.name or 'unnamed'}, "
                                f"{len(mission.legs)} legs) accepted from {source}")
@@ -483,22 +507,6 @@ class MissionSupervisor:
             self._start(self._last_ns / 1e9, self._state)
             if not self._answered:
                 self._control()
-
-    def _wind_refusal(self, mission: Mission) -> str:
-        """Why the wind estimated in flight makes a loiter of ``mission`` unflyable, or ''.
-
-        The parse checked the radii against the forecast (``mission_wind``); a stronger
-        wind measured since would leave a circle the bank limit cannot hold downwind.
-        """
-        if self._wind is None:
-            return ""
-        params = self.settings.config.params
-        try:
-            check_wind(mission, TurnLimit(params.min_turn_radius, params.speed,
-                                          math.hypot(*self._wind)))
-        except MissionError as exc:
-            return f"{exc} (the wind estimated from odometry)"
-        return ""
 
     # -- status history -----------------------------------------------------------------------
     def on_status(self, st: MissionStatus) -> Outputs:

@@ -30,7 +30,7 @@ COUNTERS = ("odom_received", "odom_dropped_not_finite", "odom_dropped_wrong_fram
             "clock_resets", "commands_published", "safe_commands_published",
             "missions_accepted", "missions_rejected", "missions_duplicate", "law_errors",
             "nonfinite_commands", "stale_events", "fence_exits", "parameter_changes_applied",
-            "parameter_changes_refused", "resume_file_errors")
+            "parameter_changes_refused", "resume_file_errors", "wind_warnings")
 """The diagnostics counters, in the order they are published."""
 
 

@@ -215,7 +215,7 @@ def path_to_document(path: Path, frame_id: str = "map") -> bytes:
 
 # -- status ------------------------------------------------------------------------------------
 _STATUS_KEYS = ("mission_id", "state", "reason", "leg", "waypoint", "legs_completed",
-                "waypoints_completed", "name", "event", "stamp_ns")
+                "waypoints_completed", "name", "event", "warning", "stamp_ns")
 
 
 def status_to_msg(status: MissionStatus) -> DiagnosticStatus:
