@@ -266,10 +266,10 @@ class MissionSupervisor:
 
     def _watch_wind(self, t: float) -> None:
         """Warn (log, ``mission/status``) while the wind makes a loiter left unflyable."""
-        if self._wind is None or self.guidance.mission is None or not self._wind_watch.due(t):
+        g = self.guidance
+        if self._wind is None or g.mission is None or g.done or not self._wind_watch.due(t):
             return
-        change = self._wind_watch.update(t, self._mission, self.guidance.leg_index,
-                                         self._turn_limit())
+        change = self._wind_watch.update(t, self._mission, g.leg_index, self._turn_limit())
         if change is None:
             return
         raised = change.alert is WindAlert.RAISED
