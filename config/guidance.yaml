@@ -70,6 +70,7 @@
     max_fly_by_turn_deg: 120.0   # larger course changes are flown over (turn_planning)
     ramp_lag_factor: 4.0         # pattern junctions and route fillets as curvature ramps over this many bank_lag
     lag_radius_factor: 1.2       # route legs with a bank_lag: fillet radius in ground turn radii (0 = 1.1)
+    bank_measurement_time: -1.0  # s, bank estimate pulled towards the odometry's roll (0 = replaced, -1 = not read)
     online_lag: false            # roll time constant estimated online (prior: bank_lag)
     level_time: 2.0              # s, hold/safe command return to level flight
     control_mode: odom           # odom (one command per odometry) | timer (at control_rate)

@@ -11,7 +11,8 @@ reproducible. Options (all off by default):
 * ``bank_tau > 0``: first-order bank response ``phi' = (phi_c - phi) / tau``;
 * ``wind``: constant wind (wx, wy) added to the ground velocity, m/s;
 * ``noise_position``, ``noise_angle``, ``noise_seed``: Gaussian measurement noise on
-  the *measured* state (the true state is never perturbed).
+  the *measured* state (the true state is never perturbed); the measured attitude's roll
+  gets ``noise_angle`` too, from its own stream (the pose's noise stays what it was).
 
 The bank and gamma bounds are enforced physically: ``|phi| <= bank_max`` and
 ``|gamma| <= gamma_max`` (the airframe cannot exceed them whatever is commanded).
@@ -73,6 +74,9 @@ class Plant:
         self._s = [float(v) for v in np.asarray(initial, dtype=float)[:5]] + [0.0]
         self.t = 0.0
         self._rng = np.random.default_rng(params.noise_seed)
+        # The roll's noise from a stream of its own: the pose's draws (and so the flights
+        # of a guidance that does not read the attitude) are the same as without it.
+        self._roll_rng = np.random.default_rng([params.noise_seed, 1])
 
     @property
     def state(self) -> np.ndarray:
@@ -150,8 +154,14 @@ class Plant:
         return out
 
     def measurement(self) -> Measurement:
-        """Measured state; the attitude (-bank, -gamma, psi) of it, and the true velocity."""
+        """Measured state; the attitude (-bank, -gamma, psi) of it, and the true velocity.
+
+        The bank is measured with the angle noise (``noise_angle``) as psi and gamma are.
+        """
         state = self.measure()
-        return Measurement(state=state, attitude=(-self.bank, -float(state[4]),
+        roll = -self.bank
+        if self.params.noise_angle > 0:
+            roll += float(self._roll_rng.normal(0.0, self.params.noise_angle))
+        return Measurement(state=state, attitude=(roll, -float(state[4]),
                                                   float(state[3])),
                            velocity=self.ground_velocity())

@@ -34,7 +34,10 @@ def _within_bounds(m: dict) -> None:
 def test_c172x_route_turns_without_overshoot_and_flies_quiet_straight_legs():
     m = _fly("c172x_route")
     assert m["waypoints_reached"] == m["waypoints_total"] == 3
-    assert m["overshoot_max_m"] <= 10.0  # 90 and 150 deg turns
+    # 90 and 150 deg turns. 0.19 m with the bank estimate corrected by the odometry's roll
+    # (airframe file, bank_measurement_time 1 s), 4.5 m with the commands' roll model alone
+    # (docs/GUIDANCE.md "Measured bank").
+    assert m["overshoot_max_m"] <= 1.0
     assert m["straight_bank_rms_deg"] <= 2.0
     _within_bounds(m)
 

@@ -132,6 +132,55 @@ def test_bank_estimate_matches_a_lagging_plant():
         assert est.bank == pytest.approx(plant.bank, abs=1e-9)
 
 
+def test_bank_estimate_correction_pulls_towards_the_measurement_and_keeps_the_model():
+    # A plant rolling slower than the model (tau 1.5 s against 0.5 s), measured exactly:
+    # the corrected estimate follows the plant's bank within the correction's lag, the
+    # commands' model (for the bank trim) stays the uncorrected first-order one.
+    plant = Plant(PlantParams(bank_tau=1.5), np.zeros(5))
+    est, model, replaced = BankEstimate(0.5), BankEstimate(0.5), BankEstimate(0.5)
+    errors, model_errors = [], []
+    for k in range(int(6.0 / DT)):
+        cmd = 0.8 if k * DT < 3.0 else -0.4
+        for e in (est, model, replaced):
+            e.set_command(cmd)
+            e.advance(DT)
+        plant.step(DT, cmd, 0.0)
+        est.correct(plant.bank, DT, 0.2)
+        replaced.correct(plant.bank, DT, 0.0)
+        assert replaced.bank == plant.bank
+        assert est.modelled == pytest.approx(model.bank, abs=1e-12)
+        errors.append(est.bank - plant.bank)
+        model_errors.append(model.bank - plant.bank)
+    # The complementary filter leaves a lag of its 0.2 s on the model error (0.08 rad RMS
+    # against the model's 0.26).
+    assert np.sqrt(np.mean(np.square(errors))) < 0.4 * np.sqrt(np.mean(np.square(model_errors)))
+    # Uncorrected, the model is the estimate.
+    assert model.modelled == model.bank
+    # Steady (a held command, the plant settled): the correction leaves the measurement.
+    for _ in range(int(10.0 / DT)):
+        est.advance(DT)
+        plant.step(DT, -0.4, 0.0)
+        est.correct(plant.bank, DT, 0.2)
+    assert est.bank == pytest.approx(plant.bank, abs=1e-4)
+
+
+@pytest.mark.parametrize("lag, time, expected", [
+    (1.0, 0.0, 0.4),     # a real lag, the measurement taken as it is
+    (1.0, None, 0.0),    # not read: the commands' model (wings level held)
+    (0.0, 0.0, 0.0),     # an instant roll: the virtual lag's filter is what is sent
+])
+def test_guidance_reads_the_measured_bank_when_asked_with_a_real_lag(lag, time, expected):
+    from liepc_guidance.core.guidance import Guidance
+    from liepc_guidance.core.types import AircraftState
+    guidance = Guidance(GuidanceConfig(bank_lag=lag,
+                                       flyable=FlyableParams(bank_measurement_time=time)))
+    for k in range(3):
+        state = AircraftState(np.array([25.0 * k * DT, 0.0, 100.0, 0.0, 0.0]),
+                              np.array([25.0, 0.0, 0.0]), bank=0.4)
+        guidance.step(k * DT, state, DT)
+    assert guidance._bank.bank == pytest.approx(expected, abs=1e-12)
+
+
 def test_lead_state_is_the_state_tau_ahead_on_a_steady_turn_and_x_plus_tau_xdot_straight():
     tau, v = 0.8, 150.0
     params = ModelParams(speed=v)

@@ -96,6 +96,10 @@ def test_orientation_signs_follow_the_interface():
     roll, pitch, yaw = euler_from_quaternion(q.x, q.y, q.z, q.w)
     assert (roll, pitch, yaw) == pytest.approx((-0.3, -0.05, 0.7), abs=1e-12)
     assert stamp_to_ns(msg.header.stamp) == 1_500_000_000
+    # The measured bank is -roll: the paper's sign again (FlyableParams.bank_measurement_time).
+    assert odometry_to_state(msg).bank == pytest.approx(0.3, abs=1e-12)
+    assert odometry_to_state(_odom([0, 0, 0, 2.0, -0.04], bank=-0.6),
+                             angles_from_velocity=True).bank == pytest.approx(-0.6, abs=1e-12)
     # The twist is in base_link: flying along the body x axis.
     body = _odom([0, 0, 0, 0.7, 0.0], velocity=(150 * math.cos(0.7), 150 * math.sin(0.7), 0))
     assert body.twist.twist.linear.x == pytest.approx(150.0)

@@ -95,7 +95,7 @@ class BankCommand:
         """The bank trim's step on a loiter (``core.bank_trim``): heading ``psi``, rad."""
         if self.trim is not None:
             est = self.estimate
-            self.trim.update(dt, psi, est.bank, est.command, params, self.bank_max)
+            self.trim.update(dt, psi, est.modelled, est.command, params, self.bank_max)
 
     def new_leg(self) -> None:
         """A leg starts: the bank trim (a loiter's own) starts again from none."""

@@ -4,7 +4,10 @@ Beyond the paper (issue 13), all optional (:class:`~liepc_guidance.core.types.Fl
 
 * :class:`BankEstimate` -- the airframe's bank is not in the odometry; with a known
   first-order roll time constant ``tau`` it follows from the commands sent:
-  ``phi' = (phi_c - phi) / tau``, integrated exactly over each held command.
+  ``phi' = (phi_c - phi) / tau``, integrated exactly over each held command. When the
+  odometry measures the bank (its attitude), :meth:`BankEstimate.correct` pulls the
+  estimate towards it with a time constant (``FlyableParams.bank_measurement_time``), a
+  complementary filter: the commands' model between samples, the measurement's level.
 * :func:`lead_state` -- the *equivalent lead* for that lag. For a linear plant
   ``x' = A x + B phi`` with ``phi' = (u - phi) / tau``, the led state
   ``z = x + tau x'`` obeys ``z' = A z + B u`` exactly: the lag disappears from the
@@ -43,6 +46,11 @@ class BankEstimate:
     ``tan_space``: the lag acts on tan(bank), the turn rate's own variable (the virtual
     lag of :attr:`FlyableParams.command_lag`: then the heading the model predicts with
     :func:`lead_state` follows the led law exactly, whatever the bank).
+
+    ``bank`` is the estimate (corrected by a measured bank, :meth:`correct`), ``modelled``
+    the commands' first-order model alone (the same until a measurement corrects it): the
+    bank trim (core.bank_trim) compares the bank the law believes it asked for with the
+    one flown, which a measurement must not fold in.
     """
 
     def __init__(self, tau: float, tan_space: bool = False) -> None:
@@ -54,6 +62,28 @@ class BankEstimate:
         self.command = 0.0
         self._to, self._from = (math.tan, math.atan) if tan_space else (_same, _same)
         self._decay_key, self._decay_value = (math.nan, math.nan), math.nan
+        self._modelled: float | None = None  # the commands' model, once corrected
+        self._gain_key, self._gain_value = (math.nan, math.nan), math.nan
+
+    @property
+    def modelled(self) -> float:
+        """The bank of the commands' first-order model alone, rad (no measurement)."""
+        return self.bank if self._modelled is None else self._modelled
+
+    def correct(self, measured: float, dt: float, time: float) -> None:
+        """Pull the estimate towards the ``measured`` bank (rad) over ``dt`` s.
+
+        First order with time constant ``time`` s (0 = take the measurement); the
+        gain ``1 - exp(-dt / time)`` is kept for the last dt (the control period).
+        """
+        if self._modelled is None:
+            self._modelled = self.bank
+        if time == 0.0:
+            self.bank = measured
+            return
+        if dt != self._gain_key[0] or time != self._gain_key[1]:
+            self._gain_key, self._gain_value = (dt, time), 1.0 - math.exp(-dt / time)
+        self.bank += self._gain_value * (measured - self.bank)
 
     def _decay(self, dt: float) -> float:
         """exp(-dt / tau), kept for the last dt and tau (the same every step)."""
@@ -67,10 +97,14 @@ class BankEstimate:
             return self.bank
         if self.tau == 0.0:
             self.bank = self.command
+            if self._modelled is not None:
+                self._modelled = self.command
             return self.bank
         start, command = self._to(self.bank), self._to(self.command)
         decay = self._decay(dt)
         self.bank = self._from(command + (start - command) * decay)
+        if self._modelled is not None:
+            self._modelled = self._from(command + (self._to(self._modelled) - command) * decay)
         # Mean of the exponential approach over the interval (for the heading prediction).
         return self._from(command + (start - command) * self.tau * (1.0 - decay) / dt)
 

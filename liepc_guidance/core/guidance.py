@@ -145,6 +145,10 @@ class Guidance:
         self._awaiting: RouteRequest | None = None   # the active leg's route, being built
         self._replanning = 0                         # token of the replan being built
         self._lag_estimator = RollLagEstimator(config.bank_lag) if fly.online_lag else None
+        # The measured bank corrects the estimate of a real roll lag (not the virtual
+        # lag's filter, which is what is sent, nor an instant roll, whose bank is the command).
+        self._bank_time = (fly.bank_measurement_time
+                           if not self._shaping and config.bank_lag > 0.0 else None)
 
     # -- mission sequencing -------------------------------------------------------------
     def start(self, mission: Mission, t: float, state: AircraftState, leg_index: int = 0,
@@ -157,8 +161,10 @@ class Guidance:
         self._planned_now = False
         if self._last_t is None:
             # The first sample sets the wind estimate (as the first step would), so the
-            # first leg's turns are planned for the wind.
+            # first leg's turns are planned for the wind; and the bank estimate, when
+            # measured (a loiter's join is planned from it now).
             self._update_wind(t, state)
+            self._correct_bank(state, 0.0)
         self._begin_leg(leg_index, t, state, waypoint_index)
 
     @property
@@ -485,10 +491,22 @@ class Guidance:
             self._estimate_lag(t, state)
         elapsed = 0.0 if self._last_t is None else max(0.0, t - self._last_t)
         mean_bank = self._bank.advance(elapsed)
+        self._correct_bank(state, elapsed)
         if self._filter is None:
             return state
         return state.with_values(self._filter.update_values(
             t, state.values(), state.velocity_values(), self.params, mean_bank, self._gamma_rate))
+
+    def _correct_bank(self, state: AircraftState, dt: float) -> None:
+        """The bank estimate towards the measured bank (FlyableParams.bank_measurement_time).
+
+        The first sample (``dt`` 0 before any step) is taken as it is: the bank is unknown.
+        """
+        measured = state.bank
+        if self._bank_time is None or measured is None or not math.isfinite(measured):
+            return
+        first = self._last_t is None
+        self._bank.correct(measured, dt, 0.0 if first else self._bank_time)
 
     def _send(self, out: GuidanceOutput, dt: float) -> GuidanceOutput:
         """Send the bank as the airframe can roll it (core.bank_command); remember it."""

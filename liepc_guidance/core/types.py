@@ -26,34 +26,40 @@ class AircraftState:
     """Measured aircraft state (ENU, SI).
 
     ``full = [x, y, z, psi, gamma]``; ``ground_velocity`` (vx, vy, vz) in the map frame
-    is optional and used for wind estimation. The control step reads them as plain
-    floats (:meth:`values`, :meth:`velocity_values`); a state made of floats
+    is optional and used for wind estimation; ``bank`` is the measured bank (paper sign:
+    positive = left wing down, rad; the odometry's roll negated), None when the source
+    does not measure it (``FlyableParams.bank_measurement_time``). The control step
+    reads them as plain floats (:meth:`values`, :meth:`velocity_values`); a state made of floats
     (:meth:`of_floats`, :meth:`with_values`) builds its arrays only when asked. The
     arrays are never written to in place (assign new ones).
     """
 
-    __slots__ = ("_full", "_velocity", "_values", "_velocity_values")
+    __slots__ = ("_full", "_velocity", "_values", "_velocity_values", "bank")
 
-    def __init__(self, full: np.ndarray, ground_velocity: np.ndarray | None = None) -> None:
-        """A state of ``full`` and the optional ``ground_velocity`` (arrays)."""
+    def __init__(self, full: np.ndarray, ground_velocity: np.ndarray | None = None,
+                 bank: float | None = None) -> None:
+        """A state of ``full``, the optional ``ground_velocity`` (arrays) and ``bank`` (rad)."""
         self._full, self._velocity = full, ground_velocity
         self._values: list[float] | None = None
         self._velocity_values: list[float] | None = None
+        self.bank = bank
 
     @classmethod
-    def of_floats(cls, values: list[float],
-                  velocity: list[float] | None = None) -> AircraftState:
-        """The state of ``values`` = [x, y, z, psi, gamma] and ``velocity`` (plain floats)."""
+    def of_floats(cls, values: list[float], velocity: list[float] | None = None,
+                  bank: float | None = None) -> AircraftState:
+        """The state of ``values`` = [x, y, z, psi, gamma], ``velocity`` (floats), ``bank``."""
         state = cls.__new__(cls)
         state._full = state._velocity = None
         state._values, state._velocity_values = values, velocity
+        state.bank = bank
         return state
 
     def with_values(self, values: list[float]) -> AircraftState:
-        """This state's velocity with the pose ``values`` (plain floats, now its own)."""
+        """This state's velocity and bank with the pose ``values`` (plain floats, now its own)."""
         state = AircraftState.__new__(AircraftState)
         state._full, state._values = None, values
         state._velocity, state._velocity_values = self._velocity, self._velocity_values
+        state.bank = self.bank
         return state
 
     @property
@@ -91,8 +97,10 @@ class AircraftState:
         return self._velocity_values
 
     def __repr__(self) -> str:
-        """As the dataclass it was."""
-        return f"AircraftState(full={self.full!r}, ground_velocity={self.ground_velocity!r})"
+        """As the dataclass it was (the bank when measured)."""
+        bank = "" if self.bank is None else f", bank={self.bank!r}"
+        return (f"AircraftState(full={self.full!r}, ground_velocity={self.ground_velocity!r}"
+                f"{bank})")
 
     @property
     def position(self) -> np.ndarray:
@@ -113,7 +121,7 @@ class AircraftState:
             return self
         x, y, z = self.full.tolist()[:3]
         return AircraftState(full=np.array([x, y, z, *angles]),
-                             ground_velocity=self.ground_velocity)
+                             ground_velocity=self.ground_velocity, bank=self.bank)
 
 
 def as_floats(v, n: int) -> list[float]:
@@ -238,6 +246,14 @@ class FlyableParams:
             1.1 without a lag): the turn-rate margin a lagging bank needs to catch up
             (near an 80 deg bank limit 1.1 leaves 1 deg of bank; route_sharp_wind's first
             turn swung 5.2 m beyond the next leg, 4.8 m at 1.2); 0 = the route's own.
+        bank_measurement_time: the bank estimate (the roll lag of the commands sent,
+            ``core.estimation.BankEstimate``: the lag lead, the loiter join pose, the turn
+            plans' starting bank, the state filter's heading) is pulled towards the
+            measured bank of the odometry's attitude (``AircraftState.bank``) with this
+            time constant, s (0 = the measurement replaces it; None = not read: the
+            commands' model alone, as on a source without attitude). With a real roll lag
+            only (``GuidanceConfig.bank_lag`` > 0; the virtual lag of ``command_lag`` is the
+            guidance's own filter). docs/GUIDANCE.md "Measured bank".
         command_lag: an instant-roll aircraft (``GuidanceConfig.bank_lag`` 0, the paper's)
             gets a virtual roll lag of this time constant, s: the law's tan(bank) passes a
             first-order lag before it is sent, and the guidance flies that lag as the
@@ -284,6 +300,7 @@ class FlyableParams:
     loiter_trim_limit: float = 15.0
     bank_trim_time: float = 0.0
     lag_radius_factor: float = 1.2
+    bank_measurement_time: float | None = None
     command_lag: float = 0.15
     command_rate_max: float = 8.0
     lag_rate_factor: float = 3.0
@@ -309,6 +326,9 @@ class FlyableParams:
             raise ValueError(f"climb_fraction must be in [0, 1], got {self.climb_fraction}")
         if not 0.0 < self.max_fly_by_turn <= math.pi:
             raise ValueError(f"max_fly_by_turn must be in (0, pi] rad, got {self.max_fly_by_turn}")
+        time = self.bank_measurement_time
+        if time is not None and not (time >= 0.0 and math.isfinite(time)):
+            raise ValueError(f"bank_measurement_time must be None or >= 0 s, got {time!r}")
         if not (self.lag_radius_factor == 0.0 or 1.0 <= self.lag_radius_factor <= 10.0):
             raise ValueError(f"lag_radius_factor must be 0 or in [1, 10], got "
                              f"{self.lag_radius_factor}")

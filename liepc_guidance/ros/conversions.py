@@ -162,7 +162,8 @@ def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "
     Checked: frame, finite position/orientation/velocity, non-zero quaternion norm.
     psi and gamma are yaw and -pitch of the pose, or with ``angles_from_velocity`` the
     course and flight-path angle of the twist's earth-relative velocity (when it is not
-    near zero; :func:`liepc_guidance.core.types.velocity_angles`).
+    near zero; :func:`liepc_guidance.core.types.velocity_angles`). The measured bank is
+    -roll of the pose (the paper's sign; ``AircraftState.bank``).
     """
     if frame != frame_id:
         raise OdometryError("wrong_frame", f"frame_id {frame!r}, expected {frame_id!r}")
@@ -179,7 +180,7 @@ def state_from_odometry(frame: str, values: tuple[float, ...], frame_id: str = "
                 c0 * vx + c1 * vy + c2 * vz]
     angles = velocity_angles(*velocity) if angles_from_velocity else None
     psi, gamma = (yaw, -pitch) if angles is None else angles
-    return AircraftState.of_floats([px, py, pz, psi, gamma], velocity)
+    return AircraftState.of_floats([px, py, pz, psi, gamma], velocity, -roll)
 
 
 # -- missions ----------------------------------------------------------------------------------

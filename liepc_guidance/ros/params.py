@@ -173,6 +173,9 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "curvature ramps flown in this many bank_lag (0 = curvature steps)", (0.0, 100.0)),
     ParamSpec("lag_radius_factor", 1.2, "route legs with a bank_lag: fillet and turn radius in "
               "ground turn radii (0 = the route's own 1.1)", (0.0, 10.0)),
+    ParamSpec("bank_measurement_time", -1.0, "the bank estimate pulled towards the odometry's "
+              "roll (the measured bank) with this time constant, s (0 = the measurement; "
+              "-1 = not read: the commands' roll model alone)", (-1.0, 60.0)),
     ParamSpec("online_lag", False, "estimate the roll time constant online from the odometry "
               "(prior: bank_lag) for the bank estimate and the lag lead"),
     ParamSpec("level_time", 2.0, "hold/safe command: time constant of the return to gamma=0, s",
@@ -463,9 +466,15 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             max_fly_by_turn=math.radians(values["max_fly_by_turn_deg"]),
             ramp_lag_factor=float(values["ramp_lag_factor"]),
             lag_radius_factor=float(values["lag_radius_factor"]),
+            bank_measurement_time=_measurement_time(values["bank_measurement_time"]),
             online_lag=bool(values["online_lag"]))
     except ValueError as exc:
         raise ValueError(f"parameters: {exc}") from None
+
+
+def _measurement_time(value: float) -> float | None:
+    """``bank_measurement_time``: a negative value (the default -1) is None, not read."""
+    return None if value < 0.0 else float(value)
 
 
 def _gate(values: dict[str, Any], params: ModelParams) -> GateParams:

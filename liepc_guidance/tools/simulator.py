@@ -77,7 +77,8 @@ def simulate(mission: Mission, config: GuidanceConfig, initial: np.ndarray,
 
     def observe() -> AircraftState:
         m = sim.measurement()
-        state = AircraftState(m.state, m.velocity)
+        # The bank as the odometry's attitude carries it (roll, ROS sign; noisy with noise).
+        state = AircraftState(m.state, m.velocity, -m.attitude[0])
         return state.with_velocity_angles() if angles_from_velocity else state
 
     guidance = Guidance(config)
