@@ -26,8 +26,9 @@ guidance:
   loiter_trim_gain: 3.0       #   its proportional share, turbulence XT 0.89 -> 0.43 m (4 seeds)
   loiter_trim_limit: 10.0     # m: with 15 (the f16's) the arrival from outside swings one more
                               #   bank reversal > 20 deg (loiter_outside 5 -> 4, L1 4; GUIDANCE.md)
-  bank_measurement_time: 1.0 # s, the bank estimate pulled towards the odometry's roll (GUIDANCE.md
-                              #   "Measured bank")
+  bank_measurement_time: 1.0  # s, bank estimate pulled towards the odometry's roll: route
+                              #   overshoot 4.50 -> 0.19 m, straight bank RMS 0.28 -> 0.14 deg
+                              #   (GUIDANCE.md "Measured bank")
   trim_altitude: 1000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

@@ -24,8 +24,9 @@ guidance:
   bank_trim_time: 5.0         # s, loiter bank trim (core/bank_trim.py): the right circles flew
                               #   1.3 deg short; XT after capture 5.94 -> 4.17 m (GUIDANCE.md);
                               #   with the roll13 roll loop 2.71 -> 2.64 m (docs/PLANT.md)
-  bank_measurement_time: 1.0 # s, the bank estimate pulled towards the odometry's roll (GUIDANCE.md
-                              #   "Measured bank")
+  # bank_measurement_time not set (the commands' roll model alone): with the odometry's roll
+  # (1.0 s) the loiter captures gain 0.2-0.7 s, but f16_loiter_away's XT after capture goes
+  # 2.76 -> 3.91 m, beyond its 3 m goal (docs/GUIDANCE.md "Measured bank")
   lag_h_factor: 2.5           # h >= 2.5 tau = 4.5 s (2.0: the loiter oscillates, docs/PLANT.md)
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}

@@ -2,7 +2,7 @@
 
 Beyond the paper (issue 13), all optional (:class:`~liepc_guidance.core.types.FlyableParams`):
 
-* :class:`BankEstimate` -- the airframe's bank is not in the odometry; with a known
+* :class:`BankEstimate` -- the airframe's bank; with a known
   first-order roll time constant ``tau`` it follows from the commands sent:
   ``phi' = (phi_c - phi) / tau``, integrated exactly over each held command. When the
   odometry measures the bank (its attitude), :meth:`BankEstimate.correct` pulls the
