@@ -182,7 +182,10 @@ def test_kinematic_plant_measurement_is_its_measure():
     b.step(0.02, 0.3, 0.01)
     m = a.measurement()
     assert np.array_equal(m.state, b.measure())
-    assert m.attitude == (-a.bank, -m.state[4], m.state[3])
+    # The roll is measured with the angle noise too, from a stream of its own (the pose's
+    # draws are those of measure()): sensor-noise flights of a guidance reading the bank.
+    roll_noise = float(np.random.default_rng([3, 1]).normal(0.0, 0.01))
+    assert m.attitude == (-a.bank + roll_noise, -m.state[4], m.state[3])
     assert np.array_equal(m.velocity, a.ground_velocity())
 
 
