@@ -12,7 +12,7 @@ from liepc_guidance.core.models import ModelParams
 from liepc_guidance.tools import bench, scenarios
 from liepc_guidance.tools.bench import goals as bench_goals
 from liepc_guidance.tools.bench.l1_sweep import SWEEP_METRICS, sweep_rank_sums
-from liepc_guidance.tools.bench.quality import true_bank_beyond, turn_overshoots
+from liepc_guidance.tools.bench.quality import line_quality, true_bank_beyond, turn_overshoots
 from liepc_guidance.tools.bench.report import markdown
 from liepc_guidance.tools.bench.ros_harness import ros_section
 from liepc_guidance.tools.simulator import SimResult
@@ -103,6 +103,29 @@ def _result(xy: np.ndarray, waypoint: np.ndarray) -> SimResult:
     return SimResult(t=np.arange(k) * 0.02, state=state, reference=np.zeros((k, 5)),
                      bank=np.zeros(k), gamma_rate=np.zeros(k), h=nan, point_error=nan,
                      cross_track=nan, leg=np.zeros(k, int), waypoint=waypoint)
+
+
+def test_line_capture_is_timed_from_the_flight_start_on_the_measured_leg():
+    mission = parse_mission({"legs": [{"type": "waypoints",
+                                       "waypoints": [[500, 0, 0], [9000, 0, 0]]}]}, 0.0)
+    k = 1000                                    # 20 s at 50 Hz
+    t = np.arange(k) * 0.02
+    x = 100.0 * t
+    y = -100.0 * np.exp(-t / 2.0)               # 100 m off, closing with a 2 s time constant
+    y[800:] += 0.5                              # a standing 0.5 m offset from 16 s
+    wp = (t >= 2.0).astype(int)                 # the long leg from 2 s
+    out = line_quality(mission, _result(np.column_stack([x, y]), wp), 1)
+    assert out["leg_start_s"] == pytest.approx(2.0)
+    assert out["start_offset_m"] == pytest.approx(100.0 * math.exp(-1.0), rel=1e-6)
+    # |y| < 20 m for good from t = 2 ln 5 = 3.22 s (the flight's clock, not the leg's)
+    assert out["capture_s"] == pytest.approx(2.0 * math.log(5.0), abs=0.03)
+    assert out["xt_max_m"] == pytest.approx(20.0, abs=0.2)
+    # 11-20 s: the last 0.4 m of the approach, then the standing 0.5 m for 4 of 9 s
+    assert 0.3 < out["xt_rms_second_half_m"] < 0.4
+    # a pass through the band that leaves it again is no capture; never within: None
+    wobble = np.column_stack([x, 30.0 * np.sin(t)])
+    assert line_quality(mission, _result(wobble, wp), 1)["capture_s"] is None
+    assert line_quality(mission, _result(wobble, np.zeros(k, int)), 1) == {"capture_s": None}
 
 
 def test_overshoot_is_the_swing_beyond_the_outgoing_leg():

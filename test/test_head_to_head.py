@@ -62,3 +62,20 @@ def test_a_finish_lost_to_a_peer_that_left_the_climb_waypoint_below_is_named():
     _, l1_losses = h2h.tally(table, "l1")
     assert h2h.finish_notes(table, l1_losses, "l1") == []
     assert "l1 left" not in text
+
+
+def test_a_line_never_captured_loses_and_its_xt_rms_is_compared():
+    def line(capture, xt):
+        return {"waypoints_reached": 1, "waypoints_total": 2, "finish_s": None,
+                "violations": 0, "line": {"capture_s": capture, "xt_rms_m": xt}}
+
+    table = {"late": {"liepc_best": line(30.0, 4.0), "npfg": line(20.0, 1.0)},
+             "never": {"liepc_best": line(None, None), "l1": line(40.0, 3.0)},
+             "tie": {"liepc_best": line(20.5, 1.05), "npfg": line(20.0, 1.0)}}
+    wins, losses = h2h.tally(table, "npfg")
+    assert not wins
+    assert {(o.scenario, o.metric.name) for o in losses} == {
+        ("late", "line capture"), ("late", "line XT RMS after capture")}
+    _, losses = h2h.tally(table, "l1")
+    assert [(o.scenario, o.metric.name, o.margin) for o in losses] == [
+        ("never", "line capture", h2h.FAILED)]

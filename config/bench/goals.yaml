@@ -215,6 +215,29 @@ flights:
            sense: "<=", unit: deg}
         - {goal: command bound violations, value: command_violations, target: 0.0,
            sense: "<=", unit: updates}
+    # -- straight-leg capture from an offset (scenarios._lines, quality.line_quality):
+    #    capture = XT to the long leg < 20 m for good, s from the flight's start; on the
+    #    kinematic plant (the paper aircraft and both stand-ins) and on each JSBSim airframe
+    - scenarios: [line_capture, f16_line_capture, c172x_line_capture]
+      controllers: [liepc_best]
+      checks: &line_checks
+        - {goal: "line capture no later than NPFG ({target:.1f} s)", value: line.capture_s,
+           target: {controller: npfg, value: line.capture_s}, sense: "<=", unit: s,
+           optional: true}
+        - {goal: "line capture no later than L1 ({target:.1f} s)", value: line.capture_s,
+           target: {controller: l1, value: line.capture_s}, sense: "<=", unit: s,
+           optional: true}
+        - {goal: "line XT RMS after capture below NPFG's ({target:.2f} m)",
+           value: line.xt_rms_m, target: {controller: npfg, value: line.xt_rms_m},
+           sense: "<=", unit: m, optional: true}
+    - scenarios: [c172x_line_capture]
+      plant: jsbsim:c172x
+      controllers: [liepc_best]
+      checks: *line_checks
+    - scenarios: [f16_line_capture]
+      plant: jsbsim:f16
+      controllers: [liepc_best]
+      checks: *line_checks
 compute:
   - {goal: 3D controller step, controller: liepc, value: steps.liepc_3d.median_us,
      target: 25.0, sense: "<=", unit: us}

@@ -195,6 +195,8 @@ class Scenario:
             None. A mirror is flown on JSBSim plants only: the kinematic plant is
             symmetric, so there it would fly its twin's flight reflected and count every
             comparison twice (``test_bench_mirrors``).
+        line_waypoint: the index of the waypoint whose leg (from the waypoint before it)
+            is measured as a straight-line capture (``quality.line_quality``), or None.
     """
 
     name: str
@@ -212,6 +214,7 @@ class Scenario:
     lag_factor: float = 1.0
     turbulence: int = 0
     mirror_of: str | None = None
+    line_waypoint: int | None = None
 
     @property
     def nominal_lag(self) -> float:
@@ -510,6 +513,42 @@ def _turns() -> list[Scenario]:
     ]
 
 
+def _line(name: str, airframe_name: str | None, offset: float, first: float,
+          t_max: float) -> Scenario:
+    """A capture of a straight leg from ``offset`` m beside it (the aircraft's V scales it).
+
+    The aircraft starts at (0, -offset) heading +x; the route is (``first``, 0) and then a
+    leg down +x long enough to last the flight. The first waypoint is too close to close
+    the offset before it (its fly-by switch comes early), so the long leg begins with the
+    aircraft beside it, heading nearly along it: the straight-leg capture and then the
+    steady tracking (the drift of a standing trim) are measured on that leg.
+    """
+    speed = airframe_of(airframe_name).model_params().speed if airframe_name else 150.0
+    end = first + speed * t_max + 2000.0
+    who = f"{airframe_name}, " if airframe_name else ""
+    return Scenario(name, f"{who}straight leg captured from {offset:g} m beside it",
+                    _route(name, [[first, 0.0, 0.0], [end, 0.0, 0.0]]), "3d",
+                    (0.0, -offset, 0.0, 0.0, 0.0), t_max, "route", airframe=airframe_name,
+                    line_waypoint=1)
+
+
+def _lines() -> list[Scenario]:
+    """Straight-leg captures from an offset: the paper aircraft, the f16 and the c172x.
+
+    300 m beside the leg at 150 m/s and 100 m at 50 m/s (two seconds of flight); the first
+    waypoint close enough that every law's fly-by switch leaves most of the offset to the
+    long leg (kinematic plant, ours / NPFG / L1 at the switch: paper aircraft 600 m ahead,
+    100 / 192 / 108 m; f16 2000 m ahead, 192 / 38 / 37 m; c172x 300 m ahead,
+    90 / 53 / 29 m; farther ahead the paper aircraft closes the offset on the first leg).
+    """
+    return [_line("line_capture", None, 300.0, 600.0, 150.0),
+            _line("f16_line_capture", "f16", 300.0, 2000.0, 150.0),
+            _line("c172x_line_capture", "c172x", 100.0, 300.0, 150.0)]
+
+
+LINES = tuple(s.name for s in _lines())
+"""Names of the straight-leg capture scenarios (``quality.line_quality``)."""
+
 TURNS = tuple(s.name for s in _turns())
 """Names of the turn-geometry scenarios (issue 13, turn planning)."""
 
@@ -522,7 +561,7 @@ FLYABLE = tuple(s.name for s in _flyable())
 AIRFRAME_GOALS = ("c172x_loiter", "c172x_loiter_turb", "c172x_route", "c172x_straight",
                   "c172x_climb", "f16_loiter", "f16_loiter_outside", "f16_loiter_away",
                   "f16_route", "f16_climb", "c172x_loiter_cw", "f16_loiter_cw",
-                  "f16_loiter_outside_cw")
+                  "f16_loiter_outside_cw", "c172x_line_capture", "f16_line_capture")
 """Issue 13's JSBSim goal scenarios (``liepc-bench --plants jsbsim:c172x jsbsim:f16
 --scenarios ...``; config/bench/goals.yaml judges them per plant)."""
 
@@ -543,7 +582,7 @@ def scenarios() -> list[Scenario]:
     """The full benchmark set: the calm scenarios, then the disturbed repeats."""
     calm = _calm()
     return (calm + [s.disturbed() for s in calm if s.name in DISTURBED] + _flyable()
-            + _hidden() + _turns())
+            + _hidden() + _turns() + _lines())
 
 
 def select(names: list[str] | tuple[str, ...]) -> list[Scenario]:

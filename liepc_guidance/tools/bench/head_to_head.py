@@ -33,11 +33,18 @@ class Metric:
     tie: float
     get: Callable[[dict], float | None]
     missing_is_failure: bool = False
-    """No value on a flown loiter means never reached (a capture that never came)."""
+    """No value on a flown row with a ``section`` means never reached (a capture that never
+    came)."""
+    section: str = "loiter"
+    """The quality entry's section the metric belongs to (``loiter``, ``line``)."""
 
 
 def _loiter(key: str) -> Callable[[dict], float | None]:
     return lambda row: (row.get("loiter") or {}).get(key)
+
+
+def _line(key: str) -> Callable[[dict], float | None]:
+    return lambda row: (row.get("line") or {}).get(key)
 
 
 def _smooth(key: str) -> Callable[[dict], float | None]:
@@ -57,6 +64,9 @@ def _finish(row: dict) -> float | None:
 METRICS = (
     Metric("loiter capture", "s", 1.0, _loiter("capture_s"), missing_is_failure=True),
     Metric("loiter XT RMS 2nd half", "m", 0.05, _loiter("xt_rms_second_half_m")),
+    Metric("line capture", "s", 1.0, _line("capture_s"), missing_is_failure=True,
+           section="line"),
+    Metric("line XT RMS after capture", "m", 0.1, _line("xt_rms_m"), section="line"),
     Metric("route overshoot max", "m", 2.0, lambda row: row.get("overshoot_max_m")),
     Metric("waypoints missed", "", 0.5, _missed),
     Metric("finish", "s", 1.0, _finish),
@@ -93,10 +103,11 @@ class Outcome:
 
 
 def _value(metric: Metric, row: dict) -> float | None:
-    """The metric of a flown row; a loiter never captured counts as failed."""
+    """The metric of a flown row; a loiter or a line never captured counts as failed."""
     value = metric.get(row)
     if value is None:
-        return FAILED if metric.missing_is_failure and row.get("loiter") is not None else None
+        return (FAILED if metric.missing_is_failure and row.get(metric.section) is not None
+                else None)
     return float(value)
 
 

@@ -36,6 +36,13 @@ Metric definitions (all distances horizontal, m; times s from the leg start):
 * *straight-leg bank RMS*: RMS of the bank command on waypoint legs where the aircraft is
   farther than :data:`STRAIGHT_MARGIN` R_min from both ends of its leg (the start position
   for the first), after the first :data:`STRAIGHT_SETTLE` s of the flight.
+* *line capture* (scenarios with a ``line_waypoint``: a straight leg joined from beside
+  it, :func:`line_quality`): the time from the flight's start (the same instant for every
+  law) until the cross-track distance to that leg's line drops below 20 m for good, the
+  leg being active (a law whose fly-by switch comes later starts the leg nearer the line,
+  so a clock started at its own switch would favour it); the XT RMS and max after that
+  capture (the tail of the approach and any standing drift), the XT RMS over the second
+  half of the leg, and the switch time and offset the leg began with.
 * *airspeed*: the plant's true airspeed, lowest value and largest drop below V (JSBSim:
   what a climb costs; the kinematic plant's is V).
 * *smoothness*: bank-command total variation per second, reversals > 20 deg, fraction of
@@ -223,6 +230,34 @@ def loiter_quality(mission: Mission, result: SimResult,
     return out
 
 
+def line_quality(mission: Mission, result: SimResult, waypoint: int) -> dict:
+    """Capture of the straight leg ending at ``waypoint`` of the first waypoint leg (module doc).
+
+    The leg runs from waypoint ``waypoint - 1`` to ``waypoint`` (>= 1); distances are to
+    its infinite line, horizontal, m; times s from the flight's start.
+    """
+    index = next(i for i, leg in enumerate(mission.legs) if isinstance(leg, WaypointLeg))
+    rows = np.flatnonzero((result.leg == index) & (result.waypoint == waypoint))
+    if rows.size == 0:
+        return {"capture_s": None}
+    pts = np.asarray(mission.legs[index].waypoints, dtype=float)[:, :2]
+    a, b = pts[waypoint - 1], pts[waypoint]
+    u = (b - a) / np.linalg.norm(b - a)
+    p = result.state[rows, :2] - a
+    xt = np.abs(u[0] * p[:, 1] - u[1] * p[:, 0])
+    t = result.t[rows]
+    start = float(t[0] - result.t[0])
+    out: dict = {"leg_start_s": start, "start_offset_m": float(xt[0])}
+    capture = time_to_capture(t, xt, CAPTURE_THRESHOLD)
+    out["capture_s"] = None if capture is None else start + capture
+    if capture is not None:
+        after = xt[t >= t[0] + capture]
+        out.update(xt_rms_m=float(np.sqrt(np.mean(after ** 2))), xt_max_m=float(after.max()))
+    half = xt[t >= 0.5 * (t[0] + t[-1])]
+    out["xt_rms_second_half_m"] = float(np.sqrt(np.mean(half ** 2)))
+    return out
+
+
 def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLANT,
             turbulence: tuple[int, int] = (0, 0)) -> dict:
     """All quality metrics of one flight on ``plant`` (JSON-ready)."""
@@ -259,6 +294,8 @@ def quality(scenario: Scenario, controller: Controller, plant: str = DEFAULT_PLA
     out["reach_altitude_error_max_m"] = max(out["reach_altitude_error_m"], default=None)
     if any(isinstance(leg, LoiterLeg) for leg in mission.legs):
         out["loiter"] = loiter_quality(mission, result, params)
+    if scenario.line_waypoint is not None:
+        out["line"] = line_quality(mission, result, scenario.line_waypoint)
     overshoots = turn_overshoots(mission, result, params.gamma_max)
     if overshoots:
         out["overshoot_max_m"] = max(overshoots)

@@ -97,6 +97,29 @@ def _loiter_table(table: dict) -> list[str]:
     return [*lines, ""]
 
 
+def _line_cell(key: str) -> Callable[[dict], object]:
+    return lambda m: (m.get("line") or {}).get(key)
+
+
+def _line_table(table: dict) -> list[str]:
+    lines_flown = [n for n in table if any("line" in m for m in table[n].values())]
+    if not lines_flown:
+        return []
+    lines = ["Straight-leg captures (`quality.line_quality`: the leg after the first "
+             "waypoint; capture = XT < 20 m for good, s from the flight's start):\n",
+             "| scenario | leg start s | offset at leg start m | capture s | "
+             "XT RMS after capture m | XT max after capture m | XT RMS 2nd half m |",
+             "|---|---|---|---|---|---|---|"]
+    for n in lines_flown:
+        lines.append(f"| {n} | {_side(table, n, _line_cell('leg_start_s'))} | "
+                     f"{_side(table, n, _line_cell('start_offset_m'), 0)} | "
+                     f"{_side(table, n, _line_cell('capture_s'))} | "
+                     f"{_side(table, n, _line_cell('xt_rms_m'), 2)} | "
+                     f"{_side(table, n, _line_cell('xt_max_m'))} | "
+                     f"{_side(table, n, _line_cell('xt_rms_second_half_m'), 2)} |")
+    return [*lines, ""]
+
+
 def _route_table(table: dict) -> list[str]:
     routes = [n for n in table if any("overshoot_max_m" in m or m["waypoints_total"]
                                       for m in table[n].values())]
@@ -139,7 +162,8 @@ def _smoothness_table(table: dict) -> list[str]:
 def _quality_section(table: dict, labels: str, plant: str = "kinematic",
                      skipped: dict | None = None) -> list[str]:
     lines = [f"## 2. Guidance quality, plant `{plant}`\n", f"Cells: {labels}.\n",
-             *_loiter_table(table), *_route_table(table), *_smoothness_table(table)]
+             *_loiter_table(table), *_line_table(table), *_route_table(table),
+             *_smoothness_table(table)]
     if skipped:
         by_scenario: dict[str, list[str]] = {}
         reasons: dict[str, str] = {}
