@@ -177,6 +177,28 @@ def test_after_a_fly_by_turn_the_factor_waits_for_its_roll_out():
         1.0 + (0.5 * CARROT_BLEND * R_MIN - 100.0) / (CARROT_BLEND * R_MIN))
 
 
+def test_the_line_damping_applies_while_heading_along_the_leg():
+    fly, leg = FlyableParams(), _mission().legs[0]
+    assert (fly.carrot_damping, fly.carrot_line_damping) == (2.0, 1.0)
+    band = fly.carrot_line_heading
+    horizon = CarrotHorizon()
+    first, second = _switcher(), _switcher(1)   # legs east (course 0), then north
+    assert horizon.damping(fly, leg, first, 0.0, False) == 1.0
+    assert horizon.damping(fly, leg, first, -0.9 * band, False) == 1.0
+    assert horizon.damping(fly, leg, first, 1.5 * band, False) == pytest.approx(1.5)
+    assert horizon.damping(fly, leg, first, 2.0 * band, False) == 2.0
+    assert horizon.damping(fly, leg, first, math.pi, False) == 2.0          # a turn
+    assert horizon.damping(fly, leg, second, math.pi / 2 + 2 * math.pi, False) == 1.0
+    assert horizon.damping(fly, leg, second, 0.0, False) == 2.0             # 90 deg off
+    # The turn's damping on a planned turn, a route leg, off, without a switcher.
+    assert horizon.damping(fly, leg, first, 0.0, True) == 2.0
+    assert horizon.damping(fly, _mission("route").legs[0], first, 0.0, False) == 2.0
+    assert horizon.damping(replace(fly, carrot_line_damping=0.0), leg, first, 0.0,
+                           False) == 2.0
+    assert horizon.damping(FlyableParams.off(), leg, first, 0.0, False) == 0.0
+    assert horizon.damping(fly, leg, None, 0.0, False) == 2.0
+
+
 def test_flyable_params_reject_a_factor_below_one():
     with pytest.raises(ValueError, match="carrot_h_factor"):
         FlyableParams(carrot_h_factor=0.5)
@@ -186,8 +208,10 @@ def test_flyable_params_reject_a_factor_below_one():
 
 def _far_flight(factor: float) -> tuple[float, float]:
     """(largest bank deg, bank-rate RMS deg/s) of 20 s towards a waypoint 2 deg off."""
-    config = GuidanceConfig(model="3d", flyable=replace(FlyableParams(),
-                                                        carrot_h_factor=factor))
+    # the h factor alone: the line damping (a shorter carrot within 10 deg of the leg's
+    # course) would also soften the stiff flight (66 -> 50 deg)
+    config = GuidanceConfig(model="3d", flyable=replace(FlyableParams(), carrot_h_factor=factor,
+                                                        carrot_line_damping=0.0))
     off = math.radians(2.0)
     mission = parse_mission({"name": "far", "legs": [{"type": "waypoints", "waypoints": [
         [5000.0 * math.cos(off), 5000.0 * math.sin(off), 0.0]]}]}, 404.0)

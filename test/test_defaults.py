@@ -83,7 +83,8 @@ def test_flyable_parameters_are_the_flyable_defaults_and_reach_the_config():
     defaults = _spec_defaults(node_params.GUIDANCE_PARAMETERS)
     # every FlyableParams field is a node parameter (angles in degrees)
     degrees = {"bank_rate_max": "bank_rate_max_deg", "max_fly_by_turn": "max_fly_by_turn_deg",
-               "command_rate_max": "command_rate_max_deg"}
+               "command_rate_max": "command_rate_max_deg",
+               "carrot_line_heading": "carrot_line_heading_deg"}
     names = {degrees.get(f.name, f.name) for f in fields(FlyableParams)}
     assert names <= set(defaults), names - set(defaults)
     assert node_params.settings_from(defaults).config.flyable == FlyableParams()

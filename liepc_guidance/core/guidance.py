@@ -557,9 +557,12 @@ class Guidance:
         leg_ref = target.waypoint if isinstance(target, PlannedTurn) else target
         t_law, law_state = self._law_view(t, state)
         if isinstance(leg_ref, WaypointReference) and isinstance(self.law, LiePCLaw) and gain:
+            on_plan = target is not leg_ref
             scale = self.law.predict_over(self._carrot.scale(self._fly, leg, self._switcher,
-                                                             pos, target is not leg_ref))
-            leg_ref.lookahead = self.law.lookahead(dt, gain, self._fly.carrot_damping, scale)
+                                                             pos, on_plan))
+            damping = self._carrot.damping(self._fly, leg, self._switcher,
+                                           law_state.values()[3], on_plan)
+            leg_ref.lookahead = self.law.lookahead(dt, gain, damping, scale)
             leg_ref.heading, leg_ref.horizon = law_state.values()[3], self.law.h  # wind
         if isinstance(target, WaypointReference) and target.lookahead > 0.0:
             self._teardrop(target, law_state)

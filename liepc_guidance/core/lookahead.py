@@ -50,6 +50,18 @@ instead (:func:`carrot_lookahead`: the carrot chosen at h, the law at f h) has d
 -0.58 rad/s, a 29 deg bank for the 2 deg). The step-gain bound holds at the law's own
 interval. The fly-by turns still roll out with the leg's h: the factor is blended in
 away from them (:class:`CarrotHorizon`).
+
+Capturing the line. Near the turns (the factor 1) the damping 2 places the cross-track
+pole at ``omega (zeta - sqrt(zeta^2 - 1))`` = 0.27 omega, ``omega = sqrt(2) / h``: for the
+f16 (h = 4.5 s) 0.084 rad/s, a 12 s time constant, with no overshoot; a turn rolls out
+onto its leg slowly and never crosses it. An aircraft that is *beside* its leg and heads
+along it (a fly-by switch that came early, a start off the line) closes the offset at
+that pace too: the JSBSim f16 took 36 s from 199 m beside its leg to within 20 m, NPFG
+13 s. Once the heading is within ``carrot_line_heading`` of the leg's course the damping
+bound is ``carrot_line_damping`` instead (blended back to ``carrot_damping`` at twice the
+heading; :meth:`CarrotHorizon.damping`): at 1 a critically damped pair at omega near the
+turns (and 0.5 at the factor 2 away from them), a carrot half as long, the capture 18.8 s.
+The heading gate keeps the turns themselves (large heading errors) on the long carrot.
 """
 
 from __future__ import annotations
@@ -149,6 +161,26 @@ class CarrotHorizon:
             near = min(near, math.hypot(last[0] - x, last[1] - y) - out)
         blend = CARROT_BLEND * switcher.min_turn_radius
         return 1.0 + (factor - 1.0) * min(max(near / blend, 0.0), 1.0)
+
+    def damping(self, flyable: FlyableParams, leg: WaypointLeg | LoiterLeg,
+                switcher: WaypointSwitcher | None, heading: float, on_plan: bool) -> float:
+        """The carrot's damping bound at ``heading`` (rad, ENU yaw) on ``leg``.
+
+        ``carrot_damping`` in a turn; ``carrot_line_damping`` (when > 0) on a waypoint leg
+        flown to the carrot whose course the heading is within ``carrot_line_heading`` of,
+        linear back to ``carrot_damping`` at twice that (module docstring, "Capturing the
+        line"). A planned turn (``on_plan``) keeps ``carrot_damping``.
+        """
+        turn, line = flyable.carrot_damping, flyable.carrot_line_damping
+        if (not line > 0.0 or on_plan or switcher is None or switcher.done
+                or not isinstance(leg, WaypointLeg) or leg.reference != "waypoint"):
+            return turn
+        band = flyable.carrot_line_heading
+        start, end = switcher.previous, switcher.active
+        course = math.atan2(float(end[1] - start[1]), float(end[0] - start[0]))
+        error = abs(math.remainder(heading - course, math.tau))
+        share = min(max(2.0 - error / band, 0.0), 1.0) if band > 0.0 else 0.0
+        return turn + (line - turn) * share
 
     def _turn_points(self, switcher: WaypointSwitcher) -> tuple[float, float, tuple | None,
                                                                  float]:

@@ -166,6 +166,14 @@ class FlyableParams:
             factor lower (2: 4.2 -> 1.05 rad/s and 2 -> 1 at the paper aircraft's 1.35 s;
             far_waypoint_5km's first bank 66 -> 30 deg for its 2 deg heading error);
             0 or 1 = the leg's h everywhere.
+        carrot_line_damping: once the aircraft heads along its waypoint leg (within
+            ``carrot_line_heading`` of the leg's course, blended out to twice that), the
+            carrot's damping bound is this instead of ``carrot_damping``
+            (``core.lookahead.CarrotHorizon.damping``): the turns roll out onto a far
+            carrot, a capture of the line from beside it closes on a nearer one (JSBSim
+            f16 from 199 m beside its leg: XT < 20 m at 36.2 s with 2, 18.8 s with 1;
+            docs/GUIDANCE.md "Capturing a straight leg"); 0 = ``carrot_damping`` always.
+        carrot_line_heading: that heading band, rad.
         lag_lead: with a known roll time constant (``GuidanceConfig.bank_lag``) evaluate
             the law at the led state ``x + tau x'`` (``core.estimation``).
         lag_h_factor: with a known roll time constant tau, legs start with
@@ -263,6 +271,8 @@ class FlyableParams:
     carrot_gain: float = 0.5
     carrot_damping: float = 2.0
     carrot_h_factor: float = 2.0
+    carrot_line_damping: float = 1.0
+    carrot_line_heading: float = math.radians(10.0)
     lag_lead: bool = True
     lag_h_factor: float = 2.0
     turn_h_factor: float = 0.5
@@ -290,7 +300,8 @@ class FlyableParams:
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
-        for name in ("carrot_gain", "carrot_damping", "lag_h_factor", "turn_h_factor",
+        for name in ("carrot_gain", "carrot_damping", "carrot_line_damping",
+                     "carrot_line_heading", "lag_h_factor", "turn_h_factor",
                      "bank_rate_max", "filter_time", "ramp_lag_factor",
                      "gamma_filter_factor", "altitude_h", "loiter_trim_time",
                      "loiter_trim_gain", "loiter_trim_limit", "bank_trim_time", "join_lead_factor",
@@ -319,7 +330,8 @@ class FlyableParams:
     @classmethod
     def off(cls) -> FlyableParams:
         """All features off: the paper's law."""
-        return cls(carrot_gain=0.0, carrot_damping=0.0, carrot_h_factor=0.0, lag_lead=False,
+        return cls(carrot_gain=0.0, carrot_damping=0.0, carrot_h_factor=0.0,
+                   carrot_line_damping=0.0, lag_lead=False,
                    lag_h_factor=0.0, turn_h_factor=0.0, bank_rate_max=0.0, filter_time=0.0,
                    feedforward=False, climb_fraction=0.0, turn_planning=False,
                    ramp_lag_factor=0.0, lag_radius_factor=0.0, command_lag=0.0,

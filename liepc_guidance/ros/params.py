@@ -126,6 +126,12 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("carrot_h_factor", 2.0, "waypoint legs away from their turns: the law predicts "
               "over this many times the leg's h, the carrot as at the leg's h (0 or 1 = off)",
               (0.0, 10.0)),
+    ParamSpec("carrot_line_damping", 1.0, "waypoint legs, heading along the leg: the "
+              "carrot's damping bound instead of carrot_damping (0 = carrot_damping always)",
+              (0.0, 10.0)),
+    ParamSpec("carrot_line_heading_deg", 10.0, "waypoint legs: within this heading of the "
+              "leg's course (blended out to twice it) carrot_line_damping applies, deg",
+              (0.0, 90.0)),
     ParamSpec("lag_lead", True, "evaluate the law at the state led by bank_lag (roll lag in "
               "the prediction)"),
     ParamSpec("lag_h_factor", 2.0, "legs start with h >= lag_h_factor * bank_lag", (0.0, 10.0)),
@@ -442,6 +448,8 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             carrot_gain=float(values["carrot_gain"]),
             carrot_damping=float(values["carrot_damping"]), lag_lead=bool(values["lag_lead"]),
             carrot_h_factor=float(values["carrot_h_factor"]),
+            carrot_line_damping=float(values["carrot_line_damping"]),
+            carrot_line_heading=math.radians(values["carrot_line_heading_deg"]),
             lag_h_factor=float(values["lag_h_factor"]),
             turn_h_factor=float(values["turn_h_factor"]),
             bank_rate_max=math.radians(values["bank_rate_max_deg"]),
