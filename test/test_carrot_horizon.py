@@ -178,8 +178,9 @@ def test_after_a_fly_by_turn_the_factor_waits_for_its_roll_out():
 
 
 def test_the_line_damping_applies_while_heading_along_the_leg():
-    fly, leg = FlyableParams(), _mission().legs[0]
-    assert (fly.carrot_damping, fly.carrot_line_damping) == (2.0, 1.0)
+    fly, leg = replace(FlyableParams(), carrot_line_damping=1.0), _mission().legs[0]
+    assert FlyableParams().carrot_line_damping == 0.0   # off by default (the f16 sets 1)
+    assert fly.carrot_damping == 2.0
     band = fly.carrot_line_heading
     horizon = CarrotHorizon()
     first, second = _switcher(), _switcher(1)   # legs east (course 0), then north
@@ -193,8 +194,7 @@ def test_the_line_damping_applies_while_heading_along_the_leg():
     # The turn's damping on a planned turn, a route leg, off, without a switcher.
     assert horizon.damping(fly, leg, first, 0.0, True) == 2.0
     assert horizon.damping(fly, _mission("route").legs[0], first, 0.0, False) == 2.0
-    assert horizon.damping(replace(fly, carrot_line_damping=0.0), leg, first, 0.0,
-                           False) == 2.0
+    assert horizon.damping(FlyableParams(), leg, first, 0.0, False) == 2.0
     assert horizon.damping(FlyableParams.off(), leg, first, 0.0, False) == 0.0
     assert horizon.damping(fly, leg, None, 0.0, False) == 2.0
 

@@ -25,6 +25,9 @@ guidance:
                               #   1.3 deg short; XT after capture 5.94 -> 4.17 m (GUIDANCE.md);
                               #   with the roll13 roll loop 2.71 -> 2.64 m (docs/PLANT.md)
   lag_h_factor: 2.5           # h >= 2.5 tau = 4.5 s (2.0: the loiter oscillates, docs/PLANT.md)
+  carrot_line_damping: 1.0    # heading along a leg, a carrot at damping 1, not the turns' 2: from
+                              #   199 m beside the leg XT < 20 m at 18.8 s, not 36.2 s (JSBSim;
+                              #   docs/GUIDANCE.md "Capturing a straight leg")
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

@@ -86,6 +86,10 @@ class Airframe:
         loiter_trim_limit: the trim's largest shift, m (``FlyableParams.loiter_trim_limit``).
         bank_trim_time: time constant of the loiter's bank trim, s
             (``FlyableParams.bank_trim_time``, core/bank_trim.py; None = none).
+        carrot_line_damping: the carrot's damping bound while the aircraft heads along
+            its waypoint leg (``FlyableParams.carrot_line_damping``; None = the guidance
+            default, none): an airframe whose long h makes the turns' carrot close an
+            offset slowly (the f16, docs/GUIDANCE.md "Capturing a straight leg").
     """
 
     name: str
@@ -114,6 +118,7 @@ class Airframe:
     loiter_trim_gain: float | None = None
     loiter_trim_limit: float | None = None
     bank_trim_time: float | None = None
+    carrot_line_damping: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -142,7 +147,8 @@ class Airframe:
                  "altitude_h": self.altitude_h, "loiter_trim_time": self.loiter_trim_time,
                  "loiter_trim_gain": self.loiter_trim_gain,
                  "loiter_trim_limit": self.loiter_trim_limit,
-                 "bank_trim_time": self.bank_trim_time}
+                 "bank_trim_time": self.bank_trim_time,
+                 "carrot_line_damping": self.carrot_line_damping}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -192,6 +198,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "loiter_trim_gain": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
     "loiter_trim_limit": (float, lambda v: 0.0 <= v <= 100.0, "m in [0, 100]", None),
     "bank_trim_time": (float, lambda v: 0.0 <= v <= 600.0, "s in [0, 600], 0 = none", None),
+    "carrot_line_damping": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10], 0 = none", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -283,7 +290,8 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     loiter_trim_time=values["loiter_trim_time"],
                     loiter_trim_gain=values["loiter_trim_gain"],
                     loiter_trim_limit=values["loiter_trim_limit"],
-                    bank_trim_time=values["bank_trim_time"])
+                    bank_trim_time=values["bank_trim_time"],
+                    carrot_line_damping=values["carrot_line_damping"])
 
 
 def load_airframe(path: str | Path) -> Airframe:

@@ -172,7 +172,9 @@ class FlyableParams:
             (``core.lookahead.CarrotHorizon.damping``): the turns roll out onto a far
             carrot, a capture of the line from beside it closes on a nearer one (JSBSim
             f16 from 199 m beside its leg: XT < 20 m at 36.2 s with 2, 18.8 s with 1;
-            docs/GUIDANCE.md "Capturing a straight leg"); 0 = ``carrot_damping`` always.
+            docs/GUIDANCE.md "Capturing a straight leg"); 0 = ``carrot_damping`` always
+            (the default: on the paper aircraft and the c172x, 1 cost route_sharp_wind's
+            5 m overshoot goal and bank reversals; the f16's airframe file sets 1).
         carrot_line_heading: that heading band, rad.
         lag_lead: with a known roll time constant (``GuidanceConfig.bank_lag``) evaluate
             the law at the led state ``x + tau x'`` (``core.estimation``).
@@ -271,7 +273,7 @@ class FlyableParams:
     carrot_gain: float = 0.5
     carrot_damping: float = 2.0
     carrot_h_factor: float = 2.0
-    carrot_line_damping: float = 1.0
+    carrot_line_damping: float = 0.0
     carrot_line_heading: float = math.radians(10.0)
     lag_lead: bool = True
     lag_h_factor: float = 2.0

@@ -126,7 +126,7 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("carrot_h_factor", 2.0, "waypoint legs away from their turns: the law predicts "
               "over this many times the leg's h, the carrot as at the leg's h (0 or 1 = off)",
               (0.0, 10.0)),
-    ParamSpec("carrot_line_damping", 1.0, "waypoint legs, heading along the leg: the "
+    ParamSpec("carrot_line_damping", 0.0, "waypoint legs, heading along the leg: the "
               "carrot's damping bound instead of carrot_damping (0 = carrot_damping always)",
               (0.0, 10.0)),
     ParamSpec("carrot_line_heading_deg", 10.0, "waypoint legs: within this heading of the "
