@@ -57,8 +57,9 @@ f16 (h = 4.5 s) 0.084 rad/s, a 12 s time constant, with no overshoot; a turn rol
 onto its leg slowly and never crosses it. An aircraft that is *beside* its leg and heads
 along it (a fly-by switch that came early, a start off the line) closes the offset at
 that pace too: the JSBSim f16 took 36 s from 199 m beside its leg to within 20 m, NPFG
-13 s. Once the heading is within ``carrot_line_heading`` of the leg's course the damping
-bound is ``carrot_line_damping`` instead (blended back to ``carrot_damping`` at twice the
+13 s. With ``carrot_line_damping`` (off by default; the f16's airframe file sets 1), once
+the heading is within ``carrot_line_heading`` of the leg's course the damping bound is
+that instead (blended back to ``carrot_damping`` at twice the
 heading; :meth:`CarrotHorizon.damping`): at 1 a critically damped pair at omega near the
 turns (and 0.5 at the factor 2 away from them), a carrot half as long, the capture 18.8 s.
 The heading gate keeps the turns themselves (large heading errors) on the long carrot.
