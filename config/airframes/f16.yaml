@@ -28,6 +28,9 @@ guidance:
   # (1.0 s) the loiter captures gain 0.2-0.7 s, but f16_loiter_away's XT after capture goes
   # 2.76 -> 3.91 m, beyond its 3 m goal (docs/GUIDANCE.md "Measured bank")
   lag_h_factor: 2.5           # h >= 2.5 tau = 4.5 s (2.0: the loiter oscillates, docs/PLANT.md)
+  carrot_line_damping: 1.0    # heading along a leg, a carrot at damping 1, not the turns' 2: from
+                              #   199 m beside the leg XT < 20 m at 18.8 s, not 36.2 s (JSBSim;
+                              #   docs/GUIDANCE.md "Capturing a straight leg")
   trim_altitude: 3000.0       # m above sea level at ENU z = 0
   origin: {lat_deg: 37.6189, lon_deg: -122.3750}
 jsbsim:

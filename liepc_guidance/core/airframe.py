@@ -88,6 +88,10 @@ class Airframe:
             (``FlyableParams.bank_trim_time``, core/bank_trim.py; None = none).
         bank_measurement_time: the bank estimate's correction towards the measured bank,
             s (``FlyableParams.bank_measurement_time``; None = the guidance default).
+        carrot_line_damping: the carrot's damping bound while the aircraft heads along
+            its waypoint leg (``FlyableParams.carrot_line_damping``; None = the guidance
+            default, none): an airframe whose long h makes the turns' carrot close an
+            offset slowly (the f16, docs/GUIDANCE.md "Capturing a straight leg").
     """
 
     name: str
@@ -117,6 +121,7 @@ class Airframe:
     loiter_trim_limit: float | None = None
     bank_trim_time: float | None = None
     bank_measurement_time: float | None = None
+    carrot_line_damping: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -146,7 +151,8 @@ class Airframe:
                  "loiter_trim_gain": self.loiter_trim_gain,
                  "loiter_trim_limit": self.loiter_trim_limit,
                  "bank_trim_time": self.bank_trim_time,
-                 "bank_measurement_time": self.bank_measurement_time}
+                 "bank_measurement_time": self.bank_measurement_time,
+                 "carrot_line_damping": self.carrot_line_damping}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -198,6 +204,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "bank_trim_time": (float, lambda v: 0.0 <= v <= 600.0, "s in [0, 600], 0 = none", None),
     "bank_measurement_time": (float, lambda v: 0.0 <= v <= 60.0,
                               "s in [0, 60], 0 = the measurement", None),
+    "carrot_line_damping": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10], 0 = none", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -290,7 +297,8 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     loiter_trim_gain=values["loiter_trim_gain"],
                     loiter_trim_limit=values["loiter_trim_limit"],
                     bank_trim_time=values["bank_trim_time"],
-                    bank_measurement_time=values["bank_measurement_time"])
+                    bank_measurement_time=values["bank_measurement_time"],
+                    carrot_line_damping=values["carrot_line_damping"])
 
 
 def load_airframe(path: str | Path) -> Airframe:
