@@ -45,13 +45,12 @@ from liepc_guidance.core.references import (
     RefSample,
 )
 from liepc_guidance.core.route import RouteGeometry, RouteReference, RouteRequest
-from liepc_guidance.core.staged_turn import RampCheck, plain_first, ramped_check
+from liepc_guidance.core.staged_turn import STEP_EVALUATIONS, TurnSearch
 from liepc_guidance.core.switching import SwitchParams, WaypointSwitcher
 from liepc_guidance.core.turn_sizes import SWITCH_LEAD_TAUS, TurnSizes
 from liepc_guidance.core.turnaround import (
     TurnGeometry,
     fly_over_flags,
-    scored_plan,
     turn_anticipation,
 )
 from liepc_guidance.core.turnaround_ramps import Ramps
@@ -117,10 +116,12 @@ class Guidance:
         self._switcher: WaypointSwitcher | None = None
         self._leg_switch: SwitchParams | None = None  # the leg's own (mission) switching
         self._approach_planned = -1  # waypoint whose approach was planned (this leg)
-        # One turn search per control step (core.staged_turn): done this step, and the
-        # ramped search owed to the plain one of the step before.
+        # A turn search runs a bounded number of evaluations per control step
+        # (core.staged_turn): the search being run, whether one ran this step, and the
+        # evaluations this step may still run.
+        self._search: TurnSearch | None = None
         self._planned_now = False
-        self._ramp_check: RampCheck | None = None
+        self._budget = STEP_EVALUATIONS
         self._leg_duration: float | None = None
         self._wind = (0.0, 0.0)   # the wind estimate (wx, wy), m/s
         self._ref_wind: tuple[float, float] | None = None  # the references' (None: _wind)
@@ -155,6 +156,7 @@ class Guidance:
         self.mission = mission
         self.done = False
         self._planned_now = False
+        self._budget = STEP_EVALUATIONS   # the caller's control step
         if self._last_t is None:
             # The first sample sets the wind estimate (as the first step would), so the
             # first leg's turns are planned for the wind.
@@ -178,6 +180,7 @@ class Guidance:
         self.leg_index = index
         self.leg_start = t
         self._awaiting = None
+        self._search = None
         leg = self.mission.legs[index]
         self.law.reset(t, self.leg_h(leg))
         self._command.new_leg()
@@ -238,6 +241,7 @@ class Guidance:
     def _waypoint_target(self, leg: WaypointLeg, state: AircraftState,
                          start: bool = False) -> Target | None:
         sw = self._switcher
+        self._search = None   # a new target: a search for the one before is dropped
         if leg.reference == "route" and self.route_builder is not None:
             # Seconds for 1000 waypoints: built elsewhere, None (the hold) until then.
             self._route_token += 1
@@ -314,7 +318,8 @@ class Guidance:
                  geo: TurnGeometry) -> Target:
         """``ref`` after the plan for ``geo`` from the aircraft's (led) pose, if any.
 
-        With ramps the plan is flown from the next step (core.staged_turn): ``ref`` now.
+        The search starts now and runs on in the next steps, ``ref`` flown until it is
+        complete (core.staged_turn).
         """
         full = state.full
         if self._lead > 0.0:
@@ -326,29 +331,29 @@ class Guidance:
                             p.speed * math.cos(full[3]) + p.wind[0])  # a ground track
         pose = (float(full[0]), float(full[1]), course)
         rho = self._sizes.turn_radius()
+        # Ramped unless the ramps do not fit (short legs: loops, thousands of metres).
+        self._search = TurnSearch(pose, geo, rho, self._plan_ramps(rho), ref, p.speed)
+        return self._run_search()
+
+    def _run_search(self) -> Target:
+        """This step's share of the turn search: its plan once complete, else the leg's."""
         self._planned_now = True
-        ramps = self._plan_ramps(rho)
-        if ramps is None:
-            plan = scored_plan(pose, geo, rho)[1]
-            return ref if plan is None else PlannedTurn(plan, ref, p.speed)
-        # Ramped unless the ramps do not fit (short legs: loops, thousands of metres): the
-        # plain search now, the ramped one (limited by the plain cost) in the next step,
-        # which flies the plan; the leg's reference meanwhile.
-        self._ramp_check = plain_first(pose, geo, ramps, ref, p.speed)
-        return ref
+        done, target, used = self._search.run(self._budget)
+        self._budget -= used
+        if done:
+            self._search = None
+        return target
 
     def _plan_stage(self, leg: WaypointLeg, state: AircraftState) -> None:
-        """This step's turn search, if none ran yet: the ramped search owed, else the approach.
+        """This step's turn search, if none ran yet: the search being run, else the approach.
 
-        A control step searches one plan at most (core.staged_turn; a switch's turn-around
-        is searched in :meth:`_advance`): an approach due meanwhile waits a step.
+        A control step runs one search, at most ``STEP_EVALUATIONS`` of it (core.staged_turn;
+        a switch's turn-around starts in :meth:`_advance`): an approach due meanwhile waits.
         """
         if self._planned_now:
             return
-        check, self._ramp_check = self._ramp_check, None
-        if check is not None and check.plain.waypoint is self._target:
-            self._planned_now = True
-            self._target = ramped_check(check)
+        if self._search is not None:
+            self._target = self._run_search()
             return
         self._plan_approach(leg, state)
 
@@ -535,6 +540,7 @@ class Guidance:
         self._update_wind(t, state)
         self._last_t = t
         self._planned_now = False
+        self._budget = STEP_EVALUATIONS
         events: list[Event] = []
         if self.mission is None or self.done:
             return self._send(self.hold_output(state), dt)

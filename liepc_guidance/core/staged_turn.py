@@ -1,16 +1,18 @@
-"""A planned turn's two searches, plain then ramped, in two control steps (issue 13).
+"""A planned turn's search spread over control steps, a bounded amount per step (issue 13).
 
-With a roll lag a planned turn (core.turnaround) is flown ramped unless the ramps do not
-fit: the ramped plan is flown when it costs at most ``RAMP_COST_ALLOWANCE`` ramp lengths
-more than the plain one. Both are ``scored_plan`` searches of 7-16 ms CPU each (the
-approach to a fly-over waypoint: 33 arrival headings, each with its cost after the
-waypoint; docs/GUIDANCE.md, "Control step time"), and the step that did both ran over the
-20 ms period. So the step that needs the plan searches the plain one
-(:func:`plain_first`) and flies the leg's reference one step more; the next step searches
-the ramped one from the same pose, with the same ramps and limit, and flies it, or the
-plain one when the ramps do not fit (:func:`ramped_check`). The plans are the ones of both
-searches in one step, flown one step (20 ms, 0.4-5 m) late: the path tracker takes the
-aircraft from its nearest point on the plan.
+A planned turn (core.turnaround) is a ``scored_plan`` search; with a roll lag two (plain,
+then ramped, limited by the plain cost plus ``RAMP_COST_ALLOWANCE`` ramp lengths: the
+ramped plan is flown when it fits, else the plain one). One search costs 5-30 ms CPU on
+the loaded 2-core machine (the approach to a fly-over waypoint: 33 arrival headings, each
+with its cost after the waypoint; docs/GUIDANCE.md, "Control step time"), over the 20 ms
+period. So the search is a generator (``turnaround.plan_search``) that counts its
+evaluations (a batch of Dubins words, a path walked for its overshoot), and a
+:class:`TurnSearch` runs it ``STEP_EVALUATIONS`` at most per control step: the step that
+needs the plan starts it, every step after runs it on, from the same pose with the same
+radius and ramps, and the step that completes it flies the plan. Meanwhile the leg's
+reference is flown. The plan is the one of the whole search in one step, flown the steps
+it took later (deterministic: the budget is a count, not a time); the path tracker takes
+the aircraft from its nearest point on the plan.
 
 Not flown meanwhile: the plain plan (the ramped one replacing it a step later jerked the
 bank: route_sharp_wind's bank rate RMS 47.7 -> 50.0 deg/s, one step late 48.1). Not
@@ -21,10 +23,10 @@ in full).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from liepc_guidance.core.planned_turn import PlannedTurn
-from liepc_guidance.core.turnaround import Pose, TurnGeometry, scored_plan
+from liepc_guidance.core.references import SegmentPath
+from liepc_guidance.core.search_steps import Steps
+from liepc_guidance.core.turnaround import Pose, TurnGeometry, plan_search
 from liepc_guidance.core.turnaround_ramps import Ramps
 from liepc_guidance.core.waypoint_reference import WaypointReference
 
@@ -33,43 +35,53 @@ RAMP_COST_ALLOWANCE = 4.0
 plain one (core.turnaround costs; route_sharp_wind's teardrop: 2.9, its approach 1.9; where
 the ramps do not fit, short_legs with a 0.5 s lag: 5-19, and 247 m loops instead of 34 m)."""
 
+STEP_EVALUATIONS = 60
+"""Search evaluations (``turnaround.plan_search``'s count) a control step runs at most, and
+then the one it is in: about 2.5 ms CPU on this machine (a plain evaluation 0.03-0.05 ms;
+the largest single one, a ramped plan's reach overshoot, 1.4 ms)."""
 
-@dataclass(frozen=True)
-class RampCheck:
-    """The ramped search still owed to a plain plan searched in the step before.
 
-    Attributes:
-        pose: the plans' start (x m, y m, ground course rad).
-        geo: the turn planned.
-        ramps: the ramps (and plan radius) of the step that searched the plain plan.
-        limit: the most the ramped plan may cost (the plain cost plus the allowance), m.
-        plain: the plain plan (flown when no ramped one fits the limit); its
-            ``waypoint`` is the leg's reference, flown meanwhile (a step that replaces it
-            drops the check).
+def turn_search(pose: Pose, geo: TurnGeometry, rho: float,
+                ramps: Ramps | None) -> Steps[SegmentPath | None]:
+    """The plan to fly for ``geo`` from ``pose`` at radius ``rho`` (m), in steps.
+
+    With ``ramps`` (their ``rho`` the same) the ramped plan if it costs at most the plain
+    one plus ``RAMP_COST_ALLOWANCE`` ramp lengths, else the plain one; None: nothing to
+    plan (the leg's reference is flown).
     """
-
-    pose: Pose
-    geo: TurnGeometry
-    ramps: Ramps
-    limit: float
-    plain: PlannedTurn
-
-
-def plain_first(pose: Pose, geo: TurnGeometry, ramps: Ramps,
-                ref: WaypointReference, speed: float) -> RampCheck | None:
-    """The plain search of ``geo`` from ``pose`` (radius ``ramps.rho``) and the ramped owed.
-
-    None when there is nothing to plan (no ramped plan either): ``ref`` is flown.
-    """
-    cost, plan = scored_plan(pose, geo, ramps.rho)
-    if plan is None:
-        return None
+    cost, plain = yield from plan_search(pose, geo, rho)
+    if ramps is None or plain is None:
+        return plain
     limit = cost + RAMP_COST_ALLOWANCE * ramps.transition
-    return RampCheck(pose, geo, ramps, limit, PlannedTurn(plan, ref, speed))
+    ramped = (yield from plan_search(pose, geo, rho, ramps, limit))[1]
+    return plain if ramped is None else ramped
 
 
-def ramped_check(check: RampCheck) -> PlannedTurn:
-    """The plan to fly: the ramped one if it fits the check's limit, else the plain one."""
-    plan = scored_plan(check.pose, check.geo, check.ramps.rho, check.ramps, check.limit)[1]
-    plain = check.plain
-    return plain if plan is None else PlannedTurn(plan, plain.waypoint, plain.speed)
+class TurnSearch:
+    """A planned turn being searched for the leg reference ``waypoint`` (module doc)."""
+
+    def __init__(self, pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None,
+                 waypoint: WaypointReference, speed: float) -> None:
+        """Search from ``pose`` (x m, y m, ground course rad); ``speed``: airspeed, m/s."""
+        self.waypoint = waypoint
+        self.speed = speed
+        self.evaluations = 0   # run so far
+        self._search = turn_search(pose, geo, rho, ramps)
+
+    def run(self, budget: int) -> tuple[bool, PlannedTurn | WaypointReference, int]:
+        """Run at most ``budget`` evaluations (and the one it is in); >= 1 is run.
+
+        Returns (done, the target to fly: the plan once done, else ``waypoint``; the
+        evaluations run now).
+        """
+        used = 0
+        try:
+            while used < budget:
+                used += next(self._search)
+        except StopIteration as done:
+            self.evaluations += used
+            plan = done.value
+            return True, (self.waypoint if plan is None
+                          else PlannedTurn(plan, self.waypoint, self.speed)), used
+        self.evaluations += used
+        return False, self.waypoint, used

@@ -50,6 +50,8 @@ import numpy as np
 
 from liepc_guidance.core.dubins import dubins_words, word_moves
 from liepc_guidance.core.references import SegmentPath, wrap_angle
+from liepc_guidance.core.search_steps import REACH_EVALUATIONS, Steps, finish, walk_evaluations
+from liepc_guidance.core.turn_overshoot import beyond, overshoot, walk
 from liepc_guidance.core.turn_reach import REACH_OVERSHOOT_WEIGHT, reach_overshoot
 from liepc_guidance.core.turnaround_ramps import Ramps
 
@@ -78,9 +80,6 @@ next leg within the acceptance radius; 170 deg costs less and stays 1.9 m beyond
 
 JOIN_STATIONS = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
 """Where a plan may join the next leg: distances from its start, in plan radii."""
-
-_ARC_STEP = math.radians(10.0)
-"""Sampling of arcs when measuring how far a path goes (rad)."""
 
 
 Pose = tuple[float, float, float]
@@ -123,119 +122,6 @@ def fly_over_flags(origin: np.ndarray, waypoints: np.ndarray, radius: float,
         anticipation = radius * math.tan(turn / 2.0)
         flags[i] = anticipation > cap_fraction * leg_in or anticipation > 0.5 * leg_out
     return tuple(flags)
-
-
-# -- geometry of candidate paths --------------------------------------------------------
-def _walk(pose: Pose, moves: list[tuple]) -> tuple[list[tuple[float, float]], Pose]:
-    """Points where a path can go farthest from a line (line ends, arc samples); end pose."""
-    x, y, psi = pose
-    points = [(x, y)]
-    for move in moves:
-        if move[0] == "line":
-            x += move[1] * math.cos(psi)
-            y += move[1] * math.sin(psi)
-            points.append((x, y))
-            continue
-        rho, sweep = move[1], move[2]
-        side = 1.0 if sweep > 0 else -1.0
-        cx, cy = x - side * rho * math.sin(psi), y + side * rho * math.cos(psi)
-        n = max(1, math.ceil(abs(sweep) / _ARC_STEP))
-        for k in range(1, n + 1):
-            h = psi + sweep * k / n
-            points.append((cx + side * rho * math.sin(h), cy - side * rho * math.cos(h)))
-        psi += sweep
-        x, y = points[-1]
-    return points, (x, y, psi)
-
-
-def _beyond(points: list[tuple[float, float]], b: np.ndarray, c: np.ndarray,
-            side: float) -> float:
-    """Largest distance of ``points`` beyond the line b->c on the side ``-side``, m."""
-    ux, uy = float(c[0] - b[0]), float(c[1] - b[1])
-    norm = math.hypot(ux, uy)
-    if norm == 0.0:
-        return 0.0
-    ux, uy = ux / norm, uy / norm
-    bx, by = float(b[0]), float(b[1])
-    worst = max(-side * (ux * (py - by) - uy * (px - bx)) for px, py in points)
-    return max(0.0, worst)
-
-
-def _overshoot(pose: Pose, moves: list[tuple], lines: list[tuple], base: float = 0.0,
-               limit: float = math.inf) -> float:
-    """``sum(_beyond(_walk(pose, moves)[0], *line) for line in lines)``, the same floats.
-
-    Walked move by move; ``math.inf`` as soon as ``base + OVERSHOOT_WEIGHT * partial``
-    (partial: the overshoot of the moves walked so far, a lower bound of the total)
-    reaches ``limit``: the caller drops a candidate costing that much anyway.
-    """
-    units = []
-    for b, c, side in lines:
-        ux, uy = float(c[0] - b[0]), float(c[1] - b[1])
-        norm = math.hypot(ux, uy)
-        units.append(None if norm == 0.0 else
-                     (ux / norm, uy / norm, float(b[0]), float(b[1]), side))
-    worst = [-math.inf] * len(units)
-    x, y, psi = pose
-    points = [(x, y)]
-    for move in (*moves, None):
-        for i, u in enumerate(units):
-            if u is not None:
-                ux, uy, bx, by, side = u
-                far = max(-side * (ux * (py - by) - uy * (px - bx)) for px, py in points)
-                worst[i] = max(worst[i], far)
-        total = sum(0.0 if u is None else max(0.0, w) for u, w in zip(units, worst, strict=True))
-        if base + OVERSHOOT_WEIGHT * total >= limit:
-            return math.inf
-        if move is None:
-            return total
-        if move[0] == "arc" and _arc_below(x, y, psi, move, units, worst):
-            points, (x, y, psi) = _arc_end(x, y, psi, move)
-            continue
-        points, (x, y, psi) = _walk((x, y, psi), [move])
-        points = points[1:]
-
-
-_ARC_MARGIN = 1e-6
-"""m (and rad): the margins of :func:`_arc_below` against rounding."""
-
-
-def _arc_below(x: float, y: float, psi: float, move: tuple, units: list,
-               worst: list[float]) -> bool:
-    """True if only the last sample of the arc ``move`` from (x, y, psi) can matter.
-
-    A point of the arc at heading h is ``d(centre) + side_line side_arc rho cos(h -
-    course of the line)`` beyond a line. Where that peaks outside the arc (by more than a
-    margin), the arc's samples lie below its ends by far more than rounding: the start is
-    counted already and the last sample is taken. Where it peaks inside, the samples are
-    needed unless even the peak, ``d(centre) + rho``, is below ``max(0, worst)``.
-    """
-    rho, sweep = move[1], move[2]
-    side = 1.0 if sweep > 0 else -1.0
-    cx, cy = x - side * rho * math.sin(psi), y + side * rho * math.cos(psi)
-    for u, w in zip(units, worst, strict=True):
-        if u is None:
-            continue
-        ux, uy, bx, by, line_side = u
-        peak = math.atan2(uy, ux) + (0.0 if line_side * side > 0 else math.pi)
-        along = ((peak - psi) * side) % TWO_PI  # from the start, in the arc's direction
-        inside = along <= abs(sweep) + _ARC_MARGIN or along >= TWO_PI - _ARC_MARGIN
-        far = -line_side * (ux * (cy - by) - uy * (cx - bx)) + rho
-        if inside and far >= max(0.0, w) - _ARC_MARGIN:
-            return False
-    return True
-
-
-def _arc_end(x: float, y: float, psi: float,
-             move: tuple) -> tuple[list[tuple[float, float]], Pose]:
-    """The last sample of the arc ``move`` and the pose there, as :func:`_walk` makes them."""
-    rho, sweep = move[1], move[2]
-    side = 1.0 if sweep > 0 else -1.0
-    cx, cy = x - side * rho * math.sin(psi), y + side * rho * math.cos(psi)
-    n = max(1, math.ceil(abs(sweep) / _ARC_STEP))
-    h = psi + sweep * n / n
-    end = (cx + side * rho * math.sin(h), cy - side * rho * math.cos(h))
-    return [end], (end[0], end[1], psi + sweep)
 
 
 def _side(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
@@ -356,6 +242,12 @@ def _toward(pose: Pose, target: np.ndarray, rho: float, ramps: Ramps | None) -> 
 
 def _next_cost(geo: TurnGeometry, heading: float, rho: float,
                ramps: Ramps | None = None, limit: float = math.inf) -> float:
+    """:func:`_next_cost_steps` run at once."""
+    return finish(_next_cost_steps(geo, heading, rho, ramps, limit))
+
+
+def _next_cost_steps(geo: TurnGeometry, heading: float, rho: float,
+                     ramps: Ramps | None = None, limit: float = math.inf) -> Steps[float]:
     """Cost of going on from a flown-over target W with ``heading`` to the waypoint after.
 
     The cheaper of the plain turn (turn towards it, then straight: what the carrot does)
@@ -372,10 +264,11 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float,
     pose = (float(w[0]), float(w[1]), heading)
     side = _side(geo.origin, w, n)
     moves = _toward(pose, n, rho, ramps)
-    points, _ = _walk(pose, moves)
+    points, _ = walk(pose, moves)
     arc = sum(m[1] * abs(m[2]) for m in moves if m[0] == "arc")
     best = OFF_LEG_WEIGHT * arc + (_length(moves) - arc) \
-        + OVERSHOOT_WEIGHT * _beyond(points, w, n, side)
+        + OVERSHOOT_WEIGHT * beyond(points, w, n, side)
+    yield walk_evaluations(moves)
     leg = math.hypot(*(n[:2] - w[:2]))
     course = _course(w, n)
     # Best first: a join station's lower bound, then its words' costs without the
@@ -401,10 +294,12 @@ def _next_cost(geo: TurnGeometry, heading: float, rho: float,
             for length, path in _words(pose, (float(j[0]), float(j[1]), course), rho, ramps):
                 order += 1
                 heapq.heappush(queue, (OFF_LEG_WEIGHT * length + leg - s, order, s, path))
+            yield 1
             continue
         moves = _path_moves(path, rho, ramps)
-        best = min(best, cost + OVERSHOOT_WEIGHT * _overshoot(pose, moves, [(w, n, side)],
-                                                             cost, cap))
+        best = min(best, cost + OVERSHOOT_WEIGHT * overshoot(pose, moves, [(w, n, side)],
+                                                            OVERSHOOT_WEIGHT, cost, cap))
+        yield walk_evaluations(moves)
     return best
 
 
@@ -502,8 +397,8 @@ def _path_moves(path: tuple, rho: float, ramps: Ramps | None) -> list[tuple]:
 
 
 def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float,
-                ramps: Ramps | None = None) -> list[tuple]:
-    """Every (bound, end index, word index, length, path), by bound then order.
+                ramps: Ramps | None = None) -> Steps[list[tuple]]:
+    """Every (bound, end index, word index, length, path), by bound then order (in steps).
 
     The bound is the candidate's cost without its overshoot, with
     :func:`_next_cost_floor` for the cost after W; ``path`` as :func:`_words` makes it.
@@ -516,6 +411,7 @@ def _candidates(pose: Pose, geo: TurnGeometry, ends: list, rho: float,
         tail_floor = 0.0 if heading is None else floors[heading]
         for k, (length, path) in enumerate(_words(pose, end, rho, ramps)):
             out.append((OFF_LEG_WEIGHT * length + straight + tail_floor, i, k, length, path))
+        yield 1
     out.sort(key=lambda c: c[:3])
     return out
 
@@ -532,17 +428,19 @@ def _tail_limit(best_cost: float, base: float) -> float:
 
 
 def _tail(tails: dict, geo: TurnGeometry, heading: float | None, rho: float,
-          ramps: Ramps | None, need: float) -> float | None:
+          ramps: Ramps | None, need: float) -> Steps[float | None]:
     """The cost after W left at ``heading`` (m), or None when it is at least ``need``.
 
     ``tails`` holds per heading (value, limit it was searched with): the value is exact
     when below that limit (or the limit is inf), else only known to be at least it
     (:func:`_next_cost`); searched again only when a candidate needs more than that.
+    In steps (:func:`_next_cost_steps`).
     """
     tail, searched = tails.get(heading, (math.inf, -math.inf))
     known = tail < searched or searched == math.inf
     if not known and need > searched:
-        tail, searched = tails[heading] = (_next_cost(geo, heading, rho, ramps, need), need)
+        tail = yield from _next_cost_steps(geo, heading, rho, ramps, need)
+        tail, searched = tails[heading] = (tail, need)
         known = tail < searched or searched == math.inf
     if not known or (tail >= need and not math.isinf(need)):
         return None
@@ -557,6 +455,12 @@ def plan_turn(pose: Pose, geo: TurnGeometry, rho: float,
 
 def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None = None,
                 limit: float = math.inf) -> tuple[float, SegmentPath | None]:
+    """:func:`plan_search` run at once."""
+    return finish(plan_search(pose, geo, rho, ramps, limit))
+
+
+def plan_search(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None = None,
+                limit: float = math.inf) -> Steps[tuple[float, SegmentPath | None]]:
     """(cost m, the least-cost Dubins path (radius ``rho``, m) from ``pose``) (module doc).
 
     With ``ramps`` (their ``rho`` the same) every turn ramps its curvature in and out
@@ -573,6 +477,10 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None =
     the overshoot (sampling the path, stopped once it costs too much) are computed only
     for candidates that can still win. The result is that of measuring every candidate
     in full (``test_turnaround.py`` checks it against that exhaustive search).
+
+    A generator (:data:`Steps`): it yields after every evaluation (a batch of Dubins
+    words, a path walked for its overshoot) so that a caller can spread the search over
+    control steps (core.staged_turn); the result is the same however it is stepped.
     """
     lines = _forbidden_lines(geo)
     ends = _ends(geo, rho)
@@ -581,12 +489,13 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None =
     # The plan after W starts there wings level (this one's last ramp ends at W).
     tail_ramps = None if ramps is None else replace(ramps, start_side=0.0)
     best_cost, best_key, best_moves = limit, (math.inf, math.inf), None
-    for bound, i, k, length, path in _candidates(pose, geo, ends, rho, ramps):
+    for bound, i, k, length, path in (yield from _candidates(pose, geo, ends, rho, ramps)):
         if (bound, (i, k)) >= (best_cost, best_key):
             break  # every later candidate costs at least as much
         _, straight, heading = ends[i]
         base = OFF_LEG_WEIGHT * length + straight
-        tail = _tail(tails, geo, heading, rho, tail_ramps, _tail_limit(best_cost, base))
+        tail = yield from _tail(tails, geo, heading, rho, tail_ramps,
+                                _tail_limit(best_cost, base))
         if tail is None:
             continue  # base + tail > best_cost: dropped as with the exact tail
         cost = base + tail
@@ -595,13 +504,15 @@ def scored_plan(pose: Pose, geo: TurnGeometry, rho: float, ramps: Ramps | None =
         moves = _path_moves(path, rho, ramps)
         if lines:
             stop = math.nextafter(best_cost, math.inf)  # a tie may still win on order
-            cost += OVERSHOOT_WEIGHT * _overshoot(pose, moves, lines, cost, stop)
+            cost += OVERSHOOT_WEIGHT * overshoot(pose, moves, lines, OVERSHOOT_WEIGHT, cost, stop)
+            yield walk_evaluations(moves)
         if geo.reach > 0.0 and geo.after is not None and not geo.join:
             if (cost, (i, k)) >= (best_cost, best_key):
                 continue  # the reach's overshoot only adds too
             side = _side(geo.origin, geo.target, geo.after)
             cost += REACH_OVERSHOOT_WEIGHT * reach_overshoot(pose, moves, geo.target,
                                                              geo.after, side, geo.reach)
+            yield REACH_EVALUATIONS * walk_evaluations(moves)
         if (cost, (i, k)) < (best_cost, best_key):
             best_cost, best_key, best_moves = cost, (i, k), moves
     if best_moves is None:
