@@ -298,19 +298,19 @@ def test_follow_loiter_replans_on_the_f16_stand_in():
     from liepc_guidance.tools.bench.quality import fly
 
     replans = []
-    plain = LoiterReference.replan_join
+    plain = LoiterReference.start_replan   # the replans' searches (run over steps)
 
     def counted(self, *args):
         replans.append((self.replanned, self.since_replan))
         plain(self, *args)
 
-    LoiterReference.replan_join = counted
+    LoiterReference.start_replan = counted
     try:
         scenario = scenarios.select(["f16_loiter"])[0]
         mission, result, flown = fly(scenario, {c.key: c for c in scenarios.CONTROLLERS}[
             "liepc_best"], "kinematic")
     finally:
-        LoiterReference.replan_join = plain
+        LoiterReference.start_replan = plain
     # once after the first turn, then every roll time constant (1.8 s) while as much
     # of the join is left and the aircraft is off it
     assert len(replans) >= 2 and not replans[0][0]
@@ -572,3 +572,60 @@ def test_arrival_drift_is_from_the_last_curvature_flown():
     long = [("arc", rho, -1.0), ("arc", rho, 1.0)]
     assert 1.0 * rho > 150.0 * over
     assert F16.roll_time(long, 0.0, kappa_end, rho) == pytest.approx(rolls)
+
+
+@pytest.mark.parametrize("lag", [0.0, 1.8])
+def test_a_replan_run_over_steps_is_the_replan_at_once(lag):
+    """The join replan's scans run over control steps (``follow_loiter``): the same join."""
+    rng = np.random.default_rng(5)
+    path = pattern_path("circle", (0.0, 0.0), 1500.0, 0.0, 0.0, False)
+    for _ in range(6):
+        ref = LoiterReference(path, 0.0, 150.0, phase="path", join_radius_factor=1.0,
+                              roll=F16, ramp_lag=lag)
+        ref.start(0.0, (0.0, 0.0, 0.0), F16_RHO)
+        pose = (float(rng.uniform(-3000, 3000)), float(rng.uniform(-3000, 3000)),
+                float(rng.uniform(-math.pi, math.pi)))
+        kappa = float(rng.choice([0.0, 1.0 / F16_RHO, -1.0 / F16_RHO]))
+        whole = LoiterReference(path, 0.0, 150.0, phase="path", join_radius_factor=1.0,
+                                roll=F16, ramp_lag=lag)
+        whole.start(0.0, (0.0, 0.0, 0.0), F16_RHO)
+        whole.replan_join(pose, F16_RHO, kappa)
+        ref.start_replan(pose, F16_RHO, kappa)
+        old, runs = ref.join, 0
+        while ref.replanning:
+            assert ref.join is old   # the join flown until the replan is complete
+            ref.run_replan(0.02, loiter_entry.JOIN_STEP_EVALUATIONS)
+            runs += 1
+        assert runs >= 2
+        assert [(s.length, s.kappa) for s in ref.join.segments] == \
+            [(s.length, s.kappa) for s in whole.join.segments]
+
+
+def test_no_loiter_step_runs_more_than_one_scan_bound():
+    """A join replan's scans (a numpy bound over 360 poses each, 1-2.5 ms CPU) run one bound
+    per control step: main 82a0643 ran the plain and the ramped scan's in one step."""
+    from liepc_guidance.core import dubins_scan
+    from liepc_guidance.core.guidance import Guidance
+    from liepc_guidance.tools import scenarios
+    from liepc_guidance.tools.bench.quality import fly
+
+    steps, current = [], [0]
+    bounds, step = dubins_scan.join_cost_bounds, Guidance.step
+
+    def bound(*args, **kwargs):
+        current[0] += 1
+        return bounds(*args, **kwargs)
+
+    def counted(self, *args, **kwargs):
+        current[0] = 0
+        out = step(self, *args, **kwargs)
+        steps.append(current[0])
+        return out
+
+    dubins_scan.join_cost_bounds, Guidance.step = bound, counted
+    try:
+        fly(scenarios.select(["f16_loiter"])[0],
+            {c.key: c for c in scenarios.CONTROLLERS}["liepc_best"], "kinematic")
+    finally:
+        dubins_scan.join_cost_bounds, Guidance.step = bounds, step
+    assert max(steps) == 1 and sum(steps) >= 4   # replans ran, one bound per step

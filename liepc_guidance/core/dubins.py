@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from liepc_guidance.core import dubins_scan
+from liepc_guidance.core.search_steps import Steps, finish
 
 TWO_PI = 2.0 * math.pi
 
@@ -308,6 +309,13 @@ def _sample_joins(start: tuple[float, float, float], goal, rho: float, roll: Rol
 
 def flyable_join(start: tuple[float, float, float], path, rho: float, roll: RollLimits,
                  samples: int = 360, start_kappa: float = 0.0) -> list[tuple]:
+    """:func:`flyable_join_steps` run at once."""
+    return finish(flyable_join_steps(start, path, rho, roll, samples, start_kappa))
+
+
+def flyable_join_steps(start: tuple[float, float, float], path, rho: float,
+                       roll: RollLimits, samples: int = 360,
+                       start_kappa: float = 0.0) -> Steps[list[tuple]]:
     """The join onto ``path`` (a closed ``SegmentPath``) the airframe flies soonest.
 
     Every Dubins word and both :func:`two_arc_join` arrivals to every sampled pattern
@@ -318,7 +326,7 @@ def flyable_join(start: tuple[float, float, float], path, rho: float, roll: Roll
     are left out). Only the poses whose lower bound (``core.dubins_scan``, numpy) is not
     above the cheapest pose's exact cost are planned exactly: the same choice and floats
     as planning every pose, a replan 1.3 instead of 16 ms (docs/GUIDANCE.md "Control step
-    time").
+    time"). In steps (core.search_steps): the bounds, then each pose planned.
     """
     goals = dubins_scan.pattern_samples(path, samples)
     if roll.bank_rate_max > 0:
@@ -327,7 +335,8 @@ def flyable_join(start: tuple[float, float, float], path, rho: float, roll: Roll
         low = dubins_scan.join_cost_bounds(start, goals, rho, bound, start_kappa)
     else:   # the cost is the length: the shortest join
         low = dubins_scan.entry_bounds(start, goals, rho) / roll.speed
-    planned = dubins_scan.candidates(
+    yield dubins_scan.bound_evaluations(goals)
+    planned = yield from dubins_scan.candidate_steps(
         low, lambda i: _sample_joins(start, goals.poses[i], rho, roll, start_kappa),
         lambda joins: min(cost for cost, _ in joins))
     best: list[tuple] = []

@@ -27,6 +27,8 @@ from typing import TypeVar
 
 import numpy as np
 
+from liepc_guidance.core.search_steps import Steps, finish
+
 TWO_PI = 2.0 * math.pi
 
 MARGIN = 1e-6
@@ -263,15 +265,33 @@ def two_arc(start: tuple[float, float, float], goals: PatternSamples, rho: float
     return TwoArcs(s1, s2, r2, exists, unsure)
 
 
+SCAN_GOALS_PER_EVALUATION = 30
+"""A bound over this many goals counts one evaluation in a stepped scan
+(core.search_steps): 360 pattern poses' bounds (about 1-1.5 ms CPU) count 12, one goal
+planned exactly (its 6-8 joins costed, about 0.1 ms) one."""
+
+
+def bound_evaluations(goals: PatternSamples) -> int:
+    """Evaluations a bound over ``goals`` counts for (``SCAN_GOALS_PER_EVALUATION``)."""
+    return 1 + goals.x.shape[0] // SCAN_GOALS_PER_EVALUATION
+
+
 def candidates(bounds: np.ndarray, plan: Callable[[int], T],
                cost: Callable[[T], float]) -> list[tuple[int, T]]:
+    """:func:`candidate_steps` run at once."""
+    return finish(candidate_steps(bounds, plan, cost))
+
+
+def candidate_steps(bounds: np.ndarray, plan: Callable[[int], T],
+                    cost: Callable[[T], float]) -> Steps[list[tuple[int, T]]]:
     """The goals that may hold the cheapest join, planned exactly: (index, plan), in order.
 
     ``bounds``: per goal a lower bound of its cheapest cost; ``plan(i)``: goal i's exact
     planning, ``cost`` its cheapest cost. Goals are planned from the lowest bound up until
     the next bound is above the cheapest cost reached (relative 1e-9): every goal whose
     exact cost can equal the least is among them, so the exact scan's rule over these (in
-    index order, the first least wins) makes the exact scan's choice.
+    index order, the first least wins) makes the exact scan's choice. In steps: one
+    evaluation per goal planned.
     """
     bounds = np.where(np.isnan(bounds), -np.inf, bounds)   # no bound: planned first
     best, planned = math.inf, []
@@ -281,4 +301,5 @@ def candidates(bounds: np.ndarray, plan: Callable[[int], T],
         result = plan(int(i))
         best = min(best, cost(result))
         planned.append((int(i), result))
+        yield 1
     return sorted(planned, key=lambda item: item[0])

@@ -29,10 +29,11 @@ from liepc_guidance.core.dubins import (
     NEGLIGIBLE_MOVE,
     RollLimits,
     dubins_paths,
-    flyable_join,
+    flyable_join_steps,
     two_arc_join,
     without_slivers,
 )
+from liepc_guidance.core.search_steps import Steps, finish
 
 RAMP_MIN_BANK = math.radians(5.0)
 """rad: a pattern flown at less bank than this gets no arrival ramp (its step is small)."""
@@ -67,6 +68,13 @@ def _join_cost(moves: list[tuple], start_kappa: float, end_kappa: float, rho: fl
 
 def ramped_join(start: tuple[float, float, float], path, rho: float, roll: RollLimits,
                 lag: float, samples: int = 360, start_kappa: float = 0.0) -> list[tuple]:
+    """:func:`ramped_join_steps` run at once."""
+    return finish(ramped_join_steps(start, path, rho, roll, lag, samples, start_kappa))
+
+
+def ramped_join_steps(start: tuple[float, float, float], path, rho: float,
+                      roll: RollLimits, lag: float, samples: int = 360,
+                      start_kappa: float = 0.0) -> Steps[list[tuple]]:
     """``dubins.flyable_join``'s join, or one ending with an arrival ramp if cheaper.
 
     ``lag``: the roll time constant, s (the ramp's length, :func:`ramp_length`). The ramped
@@ -76,9 +84,10 @@ def ramped_join(start: tuple[float, float, float], path, rho: float, roll: RollL
     cheaper than the plain join wins. Only the ramp starts whose lower bound
     (``core.dubins_scan``) is below the plain join's cost and not above the cheapest
     exact cost reached are planned exactly: the exhaustive scan's choice and floats
-    (test_join_ramp.py), at a fraction of its 360 exact plans.
+    (test_join_ramp.py), at a fraction of its 360 exact plans. In steps
+    (core.search_steps): the plain scan's, then the ramp starts' bounds and each planned.
     """
-    plain = flyable_join(start, path, rho, roll, samples, start_kappa)
+    plain = yield from flyable_join_steps(start, path, rho, roll, samples, start_kappa)
     if roll.bank_rate_max <= 0.0 or not plain:
         return plain
     end = open_end(start, plain)
@@ -91,10 +100,11 @@ def ramped_join(start: tuple[float, float, float], path, rho: float, roll: RollL
                                   NEGLIGIBLE_MOVE)
     low = (dubins_scan.join_cost_bounds(start, ramps.starts, rho, bound, start_kappa)
            + ramps.seconds)
+    yield dubins_scan.bound_evaluations(ramps.starts)
     # Only a ramped join cheaper than the plain one is flown: the others need no plan
     # (a NaN bound, none, is kept: ``candidates`` plans it first).
     competing = np.flatnonzero(~(low >= plain_cost))
-    planned = dubins_scan.candidates(
+    planned = yield from dubins_scan.candidate_steps(
         low[competing], lambda k: _ramped(start, ramps, int(competing[k]), rho, roll,
                                           start_kappa),
         lambda joins: min((cost for cost, _ in joins), default=math.inf))

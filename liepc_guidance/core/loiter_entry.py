@@ -54,6 +54,13 @@ steady XT went 0.380 -> 0.446 m (L1: 0.420); at 10 m it keeps 0.380 m and the f1
 37.78 s (JSBSim goals at 0 / 2 / 5 / 8 / 10 / 15 m: docs/GUIDANCE.md)."""
 
 
+JOIN_STEP_EVALUATIONS = 12
+"""Evaluations of a join replan's scans a control step runs at most, and then the one it is
+in (core.search_steps; ``dubins_scan.bound_evaluations``: a 360-pose bound counts 13, a
+pose planned exactly 1): a replan (two scans, 2.7-5 ms CPU in one step) takes 2-3 steps,
+about 2 ms each; the join is flown meanwhile."""
+
+
 def loiter_pattern(leg: LoiterLeg, fly: FlyableParams, bank_lag: float,
                    speed: float) -> SegmentPath:
     """The loiter pattern flown: with curvature ramps for a lagging bank (if on)."""
@@ -137,10 +144,14 @@ def follow_loiter(ref: LoiterReference, trims: LoiterTrims, state: AircraftState
     """
     x, y = state.values()[:2]
     if ref.join is not None:
-        if ref.replan_due((x, y), dt, JOIN_REPLAN_LAGS * lead, JOIN_REPLAN_OFF_M):
+        if ref.replanning:
+            ref.run_replan(dt, JOIN_STEP_EVALUATIONS)
+        elif ref.replan_due((x, y), dt, JOIN_REPLAN_LAGS * lead, JOIN_REPLAN_OFF_M):
             kappa = params.gravity * math.tan(bank) / (params.speed * params.speed)
             radius = ground_turn_radius if fly.turn_planning else params.min_turn_radius
-            ref.replan_join(join_pose(state, fly, params, bank, lead), radius, kappa)
+            ref.start_replan(join_pose(state, fly, params, bank, lead), radius, kappa)
+            if ref.replanning:
+                ref.run_replan(0.0, JOIN_STEP_EVALUATIONS)
         return
     trim = trims.cross_track
     if trim is not None:

@@ -38,8 +38,9 @@ import numpy as np
 
 from liepc_guidance.core import dubins_scan
 from liepc_guidance.core.clothoid import transition_offsets, turn_moves
-from liepc_guidance.core.dubins import RollLimits, dubins_length, dubins_path, flyable_join
-from liepc_guidance.core.join_ramp import ramped_join
+from liepc_guidance.core.dubins import RollLimits, dubins_length, dubins_path, flyable_join_steps
+from liepc_guidance.core.join_ramp import ramped_join_steps
+from liepc_guidance.core.search_steps import Steps, finish
 
 TWO_PI = 2.0 * math.pi
 
@@ -416,6 +417,8 @@ class LoiterReference:
         self.join: SegmentPath | None = None  # Dubins join path (path phase only)
         self.replanned = False  # the join was planned again once its first turn was flown
         self.since_replan = 0.0  # s flown since the join was last planned again
+        # A replan being searched (core.search_steps): its start pose and its search.
+        self._replan: tuple[tuple[float, float, float], Steps[list[tuple]]] | None = None
         self.t0 = 0.0
         self.s0 = 0.0
         self.wind = (0.0, 0.0)  # estimated (wx, wy), m/s; set by the guidance
@@ -427,6 +430,7 @@ class LoiterReference:
         """Fix the entry phase for a leg starting at ``t0`` from ``pose`` (x, y, psi)."""
         self.t0 = t0
         self.join = None
+        self._replan = None
         self.replanned = False
         self.since_replan = 0.0
         self.join_length = 0.0  # m flown before the pattern itself (Dubins entry)
@@ -438,7 +442,7 @@ class LoiterReference:
         if self.phase == "path":
             rho = self.join_radius_factor * min_turn_radius
             if self.roll is not None:
-                self.use_join(open_path(pose, self._flyable_join(pose, rho, 0.0)))
+                self.use_join(open_path(pose, finish(self._join_steps(pose, rho, 0.0))))
             else:
                 join, self.join_end_kappa = self.plain_join(pose, rho)
                 self.use_join(join)
@@ -493,21 +497,45 @@ class LoiterReference:
         ``start_kappa``: the curvature the aircraft turns at now, 1/m (the cost of the
         first bank change starts there). No join left when the new one is empty.
         """
+        self.start_replan(pose, min_turn_radius, start_kappa)
+        if self._replan is not None:
+            self.run_replan(0.0, math.inf)
+
+    @property
+    def replanning(self) -> bool:
+        """Whether a replan of the join is being searched (:meth:`run_replan`)."""
+        return self._replan is not None
+
+    def start_replan(self, pose: tuple[float, float, float], min_turn_radius: float,
+                     start_kappa: float) -> None:
+        """Start :meth:`replan_join`'s search (:meth:`run_replan`; the join flown meanwhile)."""
         if self.join is None or self.roll is None or self.phase != "path":
             return
         rho = self.join_radius_factor * min_turn_radius
-        self.join = open_path(pose, self._flyable_join(pose, rho, start_kappa))
+        self._replan = (pose, self._join_steps(pose, rho, start_kappa))
         self.replanned = True
         self.since_replan = 0.0
 
-    def _flyable_join(self, pose: tuple[float, float, float], rho: float,
-                      start_kappa: float) -> list[tuple]:
+    def run_replan(self, dt: float, budget: float) -> None:
+        """Run the replan ``budget`` evaluations on (``dt``: s since the last ask); then fly it."""
+        pose, search = self._replan
+        self.since_replan += dt
+        used = 0
+        try:
+            while used < budget:
+                used += next(search)
+        except StopIteration as done:
+            self._replan = None
+            self.join = open_path(pose, done.value)
+
+    def _join_steps(self, pose: tuple[float, float, float], rho: float,
+                    start_kappa: float) -> Steps[list[tuple]]:
         """The join's moves the airframe flies soonest (with roll limits), ramped or not."""
         assert self.roll is not None
         if self.ramp_lag > 0.0:
-            return ramped_join(pose, self.path, rho, self.roll, self.ramp_lag,
-                               start_kappa=start_kappa)
-        return flyable_join(pose, self.path, rho, self.roll, start_kappa=start_kappa)
+            return ramped_join_steps(pose, self.path, rho, self.roll, self.ramp_lag,
+                                     start_kappa=start_kappa)
+        return flyable_join_steps(pose, self.path, rho, self.roll, start_kappa=start_kappa)
 
     def dubins_entry(self, pose: tuple[float, float, float],
                      min_turn_radius: float, samples: int = 360) -> tuple[float, float]:
@@ -543,6 +571,7 @@ class LoiterReference:
         s, _ = self.join.nearest(position[0], position[1])
         if s >= self.join.length - 1e-6:
             self.join = None  # joined: from now on the pattern itself
+            self._replan = None
             return None
         return self.join.pose(s)
 
