@@ -602,8 +602,10 @@ def test_a_replan_run_over_steps_is_the_replan_at_once(lag):
 
 
 def test_no_loiter_step_runs_more_than_one_scan_bound():
-    """A join replan's scans (a numpy bound over 360 poses each, 1-2.5 ms CPU) run one bound
-    per control step: main 82a0643 ran the plain and the ramped scan's in one step."""
+    """A replan's scans (a 360-pose numpy bound each, 1-2.5 ms CPU): one bound per step.
+
+    Main 82a0643 ran the plain and the ramped scan's bounds in one step.
+    """
     from liepc_guidance.core import dubins_scan
     from liepc_guidance.core.guidance import Guidance
     from liepc_guidance.tools import scenarios
