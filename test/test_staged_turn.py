@@ -3,7 +3,7 @@
 A planned turn's search (plain, and with a roll lag ramped: 5-30 ms CPU each) ran whole in
 one control step, over the 20 ms period. Pinned here, by counting the search's evaluations
 (Dubins word batches and path walks, not time): no ``Guidance.start`` or ``Guidance.step``
-runs more than ``STEP_EVALUATIONS`` of them (main 82a0643 ran up to 900 in one step), and
+runs more than ``STEP_EVALUATIONS`` of them (main 82a0643 ran up to 491 in one step), and
 the stepped search chooses as the whole search at once (main's plain, then ramped).
 """
 

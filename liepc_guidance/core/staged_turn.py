@@ -37,8 +37,10 @@ the ramps do not fit, short_legs with a 0.5 s lag: 5-19, and 247 m loops instead
 
 STEP_EVALUATIONS = 60
 """Search evaluations (``turnaround.plan_search``'s count) a control step runs at most, and
-then the one it is in: about 2.5 ms CPU on this machine (a plain evaluation 0.03-0.05 ms;
-the largest single one, a ramped plan's reach overshoot, 1.4 ms)."""
+then the one it is in: a step of 5-6 ms CPU at most on this machine under load 4-9 (an
+evaluation 0.03-0.15 ms; the largest single one, a ramped plan's reach overshoot, 1.4 ms).
+A larger budget flies the plan sooner: route_sharp_wind's bank-rate RMS 52.5 deg/s at 60,
+50.5 at 100, 47.7 with the whole search in one step (docs/GUIDANCE.md, session 14)."""
 
 
 def turn_search(pose: Pose, geo: TurnGeometry, rho: float,
@@ -69,7 +71,7 @@ class TurnSearch:
         self._search = turn_search(pose, geo, rho, ramps)
 
     def run(self, budget: int) -> tuple[bool, PlannedTurn | WaypointReference, int]:
-        """Run at most ``budget`` evaluations (and the one it is in); >= 1 is run.
+        """Run evaluations until ``budget`` are reached (the last may go beyond it).
 
         Returns (done, the target to fly: the plan once done, else ``waypoint``; the
         evaluations run now).
