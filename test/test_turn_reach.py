@@ -19,6 +19,8 @@ from turn_cases import (
 
 from liepc_guidance.core.dubins import dubins_paths
 from liepc_guidance.core.references import SegmentPath
+from liepc_guidance.core.turn_overshoot import beyond as _beyond
+from liepc_guidance.core.turn_overshoot import walk as _walk
 from liepc_guidance.core.turn_reach import (
     REACH_OVERSHOOT_WEIGHT,
     REACH_STEP,
@@ -27,9 +29,7 @@ from liepc_guidance.core.turn_reach import (
 )
 from liepc_guidance.core.turnaround import (
     TurnGeometry,
-    _beyond,
     _side,
-    _walk,
     plan_turn,
 )
 

@@ -21,12 +21,12 @@ from turn_cases import (
 from liepc_guidance.core.dubins import dubins_length, dubins_paths, dubins_words, word_moves
 from liepc_guidance.core.events import EventKind
 from liepc_guidance.core.references import SegmentPath
+from liepc_guidance.core.turn_overshoot import beyond as _beyond
+from liepc_guidance.core.turn_overshoot import overshoot as _overshoot
+from liepc_guidance.core.turn_overshoot import walk as _walk
 from liepc_guidance.core.turnaround import (
     OVERSHOOT_WEIGHT,
     TurnGeometry,
-    _beyond,
-    _overshoot,
-    _walk,
     fly_over_flags,
     plan_turn,
     turn_toward,
@@ -189,11 +189,12 @@ def test_overshoot_walk_is_the_sampled_overshoot_and_stops_at_its_limit():
         for _, _, moves in dubins_paths(pose, goal, RHO):
             points, _ = _walk(pose, moves)
             full = sum(_beyond(points, *line) for line in lines)
-            assert _overshoot(pose, moves, lines) == full  # the same floats
+            assert _overshoot(pose, moves, lines, OVERSHOOT_WEIGHT) == full  # the same floats
             if full > 0.0:
-                assert _overshoot(pose, moves, lines, 10.0, 10.0 + OVERSHOOT_WEIGHT * full) \
+                assert _overshoot(pose, moves, lines, OVERSHOOT_WEIGHT, 10.0,
+                                  10.0 + OVERSHOOT_WEIGHT * full) \
                     == math.inf
-                assert _overshoot(pose, moves, lines, 10.0,
+                assert _overshoot(pose, moves, lines, OVERSHOOT_WEIGHT, 10.0,
                                   math.nextafter(10.0 + OVERSHOOT_WEIGHT * full, math.inf)) \
                     == full
 

@@ -16,12 +16,12 @@ from turn_cases import exhaustive_best, exhaustive_next_cost, random_geometries
 from liepc_guidance.core.clothoid import TRANSITION_STEPS, transition_offsets
 from liepc_guidance.core.dubins import dubins_words
 from liepc_guidance.core.references import SegmentPath
+from liepc_guidance.core.turn_overshoot import walk as _walk
 from liepc_guidance.core.turnaround import (
     TurnGeometry,
     _length,
     _next_cost,
     _toward,
-    _walk,
     plan_turn,
     scored_plan,
 )

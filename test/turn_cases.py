@@ -15,17 +15,17 @@ import numpy as np
 
 from liepc_guidance.core.dubins import dubins_paths
 from liepc_guidance.core.references import SegmentPath
+from liepc_guidance.core.turn_overshoot import beyond as _beyond
+from liepc_guidance.core.turn_overshoot import walk as _walk
 from liepc_guidance.core.turnaround import (
     JOIN_STATIONS,
     OFF_LEG_WEIGHT,
     OVERSHOOT_WEIGHT,
     TurnGeometry,
-    _beyond,
     _ends,
     _forbidden_lines,
     _length,
     _side,
-    _walk,
     turn_toward,
 )
 
