@@ -24,6 +24,8 @@ guidance:
                               #   loop swung at 3 s with it: loiter XT 0.18 m, 0.4 s: 0.065 m)
   loiter_trim_time: 20.0      # s, loiter cross-track integral (core/loiter_trim.py); with
   loiter_trim_gain: 3.0       #   its proportional share, turbulence XT 0.89 -> 0.43 m (4 seeds)
+  loiter_lead_factor: 1.5     # the law's lead on the pattern (core/pattern_lead.py): the trim
+                              #   share's 4-5 s swing (GUIDANCE.md, c172trim16)
   loiter_trim_limit: 10.0     # m: with 15 (the f16's) the arrival from outside swings one more
                               #   bank reversal > 20 deg (loiter_outside 5 -> 4, L1 4; GUIDANCE.md)
   trim_altitude: 1000.0       # m above sea level at ENU z = 0

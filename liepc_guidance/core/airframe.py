@@ -84,6 +84,8 @@ class Airframe:
             (``FlyableParams.loiter_trim_time``; None = the guidance default, none).
         loiter_trim_gain: the trim's proportional share (``FlyableParams.loiter_trim_gain``).
         loiter_trim_limit: the trim's largest shift, m (``FlyableParams.loiter_trim_limit``).
+        loiter_lead_factor: the law's lag lead on a loiter's pattern, in its own
+            (``FlyableParams.loiter_lead_factor``, core/pattern_lead.py; None = 1).
         bank_trim_time: time constant of the loiter's bank trim, s
             (``FlyableParams.bank_trim_time``, core/bank_trim.py; None = none).
     """
@@ -114,6 +116,7 @@ class Airframe:
     loiter_trim_gain: float | None = None
     loiter_trim_limit: float | None = None
     bank_trim_time: float | None = None
+    loiter_lead_factor: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -142,7 +145,8 @@ class Airframe:
                  "altitude_h": self.altitude_h, "loiter_trim_time": self.loiter_trim_time,
                  "loiter_trim_gain": self.loiter_trim_gain,
                  "loiter_trim_limit": self.loiter_trim_limit,
-                 "bank_trim_time": self.bank_trim_time}
+                 "bank_trim_time": self.bank_trim_time,
+                 "loiter_lead_factor": self.loiter_lead_factor}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -192,6 +196,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "loiter_trim_gain": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10]", None),
     "loiter_trim_limit": (float, lambda v: 0.0 <= v <= 100.0, "m in [0, 100]", None),
     "bank_trim_time": (float, lambda v: 0.0 <= v <= 600.0, "s in [0, 600], 0 = none", None),
+    "loiter_lead_factor": (float, lambda v: 0.5 <= v <= 3.0, "in [0.5, 3]", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -283,7 +288,8 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     loiter_trim_time=values["loiter_trim_time"],
                     loiter_trim_gain=values["loiter_trim_gain"],
                     loiter_trim_limit=values["loiter_trim_limit"],
-                    bank_trim_time=values["bank_trim_time"])
+                    bank_trim_time=values["bank_trim_time"],
+                    loiter_lead_factor=values["loiter_lead_factor"])
 
 
 def load_airframe(path: str | Path) -> Airframe:

@@ -37,6 +37,7 @@ from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.laws import LiePCLaw, make_law
 from liepc_guidance.core.loiter_entry import LoiterTrims, follow_loiter, join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim
+from liepc_guidance.core.pattern_lead import PatternLead
 from liepc_guidance.core.lookahead import CarrotHorizon
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
 from liepc_guidance.core.planned_turn import PlannedTurn
@@ -136,6 +137,7 @@ class Guidance:
         self._filter = (StateFilter(fly.filter_time, gamma_factor=fly.gamma_filter_factor)
                         if fly.filter_time > 0 else None)
         self._lead = config.bank_lag if fly.lag_lead else 0.0
+        self._pattern_lead = PatternLead(fly.loiter_lead_factor)
         self._trims = LoiterTrims(LoiterTrim(fly.loiter_trim_time, gain=fly.loiter_trim_gain,
                                              limit=fly.loiter_trim_limit)
                                   if fly.loiter_trim_time else None, self._command)
@@ -181,6 +183,7 @@ class Guidance:
         leg = self.mission.legs[index]
         self.law.reset(t, self.leg_h(leg))
         self._command.new_leg()
+        self._pattern_lead.reset()
         pos = state.position.copy()
         rmin = self.params.min_turn_radius
         if isinstance(leg, WaypointLeg):
@@ -502,8 +505,11 @@ class Guidance:
         """Time and state the law is evaluated at: led by the roll lag when enabled."""
         if self._lead <= 0.0:
             return t, state
-        led = lead_values(state.values(), self.params, self._bank.bank, self._lead)
-        return t + self._lead, state.with_values(led)
+        target = self._target
+        lead = self._pattern_lead.lead(self._lead, t, isinstance(target, LoiterReference)
+                                       and target.join is None)
+        led = lead_values(state.values(), self.params, self._bank.bank, lead)
+        return t + lead, state.with_values(led)
 
     def _condition(self, ref: RefSample, state: AircraftState) -> RefSample:
         """Clip the altitude error the law sees (FlyableParams.climb_fraction)."""

@@ -32,7 +32,7 @@ from liepc_guidance.core.bank_command import BankCommand
 from liepc_guidance.core.dubins import RollLimits
 from liepc_guidance.core.estimation import lead_state
 from liepc_guidance.core.join_lag import JOIN_LAG_FACTORS, lagged_join, path_pieces
-from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
+from liepc_guidance.core.loiter_trim import LoiterTrim, pattern_error
 from liepc_guidance.core.mission import LoiterLeg
 from liepc_guidance.core.models import ModelParams
 from liepc_guidance.core.references import LoiterReference, SegmentPath
@@ -144,7 +144,8 @@ def follow_loiter(ref: LoiterReference, trims: LoiterTrims, state: AircraftState
         return
     trim = trims.cross_track
     if trim is not None:
-        ref.offset = trim.update(dt, signed_cross_track(ref.path, x, y),
-                                 trims.command.saturated())
+        error, feed_forward = pattern_error(ref.path, x, y, params.speed, params.gravity)
+        ref.offset = trim.update(dt, error, trims.command.saturated(),
+                                 trim.steady_turn(bank, feed_forward))
     if trim is None or trim.armed:
         trims.command.update_trim(dt, state.values()[3], params)

@@ -17,6 +17,14 @@ needs a standing shift of about 22 m; with the integral capped at 10 m it held a
 error (docs/GUIDANCE.md, "Right-hand circles"). The shift's limit is 15 m: with 10 m the
 proportional share saturated on that circle and the error went back past the 20 m
 capture band after the f16 first came within 5 m of it from outside.
+
+The integral steps only in the steady turn: while the estimated bank is within
+``steady_bank`` of the pattern's feed-forward bank ``atan(V^2 kappa / g)`` at the nearest
+point (:func:`pattern_error`). A join's arrival is not a standing error: the c172x's
+loiter_outside join ends crossing its circle at -45 deg of bank (an S entry onto a 15 deg
+circle), overshoots 15 m, and the integral wound to -2.2 m in it, where the law's own
+standing error was -0.06 m; with the proportional share the integral closes at
+``1 / (T (1 + gain))``, so that unwound over ~80 s (docs/GUIDANCE.md, branch c172trim16).
 """
 
 from __future__ import annotations
@@ -29,9 +37,21 @@ from liepc_guidance.core.references import SegmentPath
 
 def signed_cross_track(path: SegmentPath, x: float, y: float) -> float:
     """Lateral distance of (x, y) from ``path``, m, positive to the left of its direction."""
+    return pattern_error(path, x, y, 1.0, 1.0)[0]
+
+
+def pattern_error(path: SegmentPath, x: float, y: float, speed: float,
+                  gravity: float) -> tuple[float, float]:
+    """(signed lateral error, m, left positive; feed-forward bank, rad) at the nearest point.
+
+    The bank is the no-wind one, ``atan(speed^2 kappa / gravity)`` (speed m/s, gravity
+    m/s^2): the ground speed in it (tried, the raw or the references' 1 s wind) follows the
+    gusts and held the c172x's turbulence integral off half the time (docs/GUIDANCE.md).
+    """
     s, _ = path.nearest(x, y)
     p = path.pose(s)
-    return (y - p.y) * math.cos(p.psi) - (x - p.x) * math.sin(p.psi)
+    error = (y - p.y) * math.cos(p.psi) - (x - p.x) * math.sin(p.psi)
+    return error, math.atan(speed * speed * p.kappa / gravity)
 
 
 @dataclass
@@ -51,6 +71,8 @@ class LoiterTrim:
         limit: largest shift, m, unless the integral alone is larger (then the shift is
             bounded by the integral's size: the proportional share cannot push beyond it).
         integral_limit: largest integral, m (the standing part of the shift).
+        steady_bank: the integral steps only while the estimated bank is within this of
+            the pattern's feed-forward bank, rad (``update``'s ``steady``; module doc).
         offset: the current shift of the reference to the left of the path, m.
     """
 
@@ -61,6 +83,7 @@ class LoiterTrim:
     gain: float = 0.0
     lowpass: float = 0.2
     arm: float = 5.0
+    steady_bank: float = math.radians(3.0)
     offset: float = 0.0
     integral: float = 0.0
     filtered: float = 0.0
@@ -68,7 +91,7 @@ class LoiterTrim:
 
     def __post_init__(self) -> None:
         """Reject values without meaning."""
-        for name in ("time", "band", "limit", "integral_limit", "gain", "arm"):
+        for name in ("time", "band", "limit", "integral_limit", "gain", "arm", "steady_bank"):
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"loiter trim {name}={value!r} must be >= 0")
@@ -80,7 +103,8 @@ class LoiterTrim:
         self.offset = self.integral = self.filtered = 0.0
         self.armed = False
 
-    def update(self, dt: float, error: float, saturated: float = 0.0) -> float:
+    def update(self, dt: float, error: float, saturated: float = 0.0,
+               steady: bool = True) -> float:
         """The new shift after ``dt`` s at lateral ``error`` (m, left positive).
 
         ``-(1/T) integral e dt`` (bounded by ``integral_limit``) ``- gain *
@@ -90,15 +114,17 @@ class LoiterTrim:
         shift to the left asks for more left bank, so on a saturated side neither the
         integral grows nor the proportional share pushes beyond it (anti-windup: on a
         circle flown at the limit, the f16's R = 1000 m against R_min 988 m, the wound-up
-        shift held the bank at the limit through the aircraft's overshoots).
+        shift held the bank at the limit through the aircraft's overshoots). ``steady``:
+        the aircraft is in the pattern's steady turn (``steady_turn``); else the integral
+        holds (the proportional share still acts).
         """
         self.armed = self.armed or abs(error) < self.arm
         if not self.armed:
             return self.offset
         if self.time > 0.0 and dt > 0.0 and abs(error) <= self.band:
             step = -error * dt / self.time
-            if step * saturated > 0.0:
-                step = 0.0   # no bank left that way: no wind-up
+            if step * saturated > 0.0 or not steady:
+                step = 0.0   # no bank left that way, or a transient: no wind-up
             self.integral = min(max(self.integral + step,
                                     -self.integral_limit), self.integral_limit)
             k = 1.0 - math.exp(-dt / self.lowpass)
@@ -109,3 +135,7 @@ class LoiterTrim:
             bound = max(self.limit, abs(self.integral))
             self.offset = min(max(offset, -bound), bound)
         return self.offset
+
+    def steady_turn(self, bank: float, feed_forward: float) -> bool:
+        """Whether the estimated ``bank`` is within ``steady_bank`` of ``feed_forward`` (rad)."""
+        return abs(bank - feed_forward) <= self.steady_bank

@@ -225,6 +225,9 @@ class FlyableParams:
         loiter_trim_limit: and the largest shift it makes, m, unless its integral alone is
             larger (``LoiterTrim.limit``; the f16 needs 15 m, the c172x's arrival from
             outside swung one more bank reversal with 15 m than with 10).
+        loiter_lead_factor: on a loiter's pattern after the join, the law's lag lead is
+            this many times its own, ramped in over 15 s (``core.pattern_lead``; 1 = the
+            same: the c172x's trim share swings at 4-5 s without more).
         bank_trim_time: on loiters after the join, the bank sent is the law's scaled by
             the airframe's bank deficit estimated from the course rate, integrated with
             this time constant, s (``core.bank_trim``; 0 = none: the paper's law sends
@@ -283,6 +286,7 @@ class FlyableParams:
     loiter_trim_gain: float = 0.0
     loiter_trim_limit: float = 15.0
     bank_trim_time: float = 0.0
+    loiter_lead_factor: float = 1.0
     lag_radius_factor: float = 1.2
     command_lag: float = 0.15
     command_rate_max: float = 8.0
@@ -312,6 +316,9 @@ class FlyableParams:
         if not (self.lag_radius_factor == 0.0 or 1.0 <= self.lag_radius_factor <= 10.0):
             raise ValueError(f"lag_radius_factor must be 0 or in [1, 10], got "
                              f"{self.lag_radius_factor}")
+        if not 0.5 <= self.loiter_lead_factor <= 3.0:
+            raise ValueError(f"loiter_lead_factor must be in [0.5, 3], got "
+                             f"{self.loiter_lead_factor}")
         if not 1.0 <= self.join_radius_factor <= 10.0:
             raise ValueError(f"join_radius_factor must be in [1, 10], got "
                              f"{self.join_radius_factor}")

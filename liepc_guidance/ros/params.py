@@ -154,6 +154,8 @@ GUIDANCE_PARAMETERS: tuple[ParamSpec, ...] = (
               "integral alone is larger)", (0.0, 100.0)),
     ParamSpec("bank_trim_time", 0.0, "time constant of the loiter's bank trim (the bank "
               "deficit seen in the course rate), s (0 = none)", (0.0, 600.0)),
+    ParamSpec("loiter_lead_factor", 1.0, "the law's lag lead on a loiter's pattern after the "
+              "join, in its own (ramped in over 15 s; 1 = the same)", (0.5, 3.0)),
     ParamSpec("feedforward", True, "control cost on u - u_ff (the reference's own bank and "
               "gamma rate) instead of u"),
     ParamSpec("climb_fraction", 0.9, "altitude error clipped to climb_fraction h V gamma_max: a "
@@ -455,6 +457,7 @@ def _flyable(values: dict[str, Any]) -> FlyableParams:
             loiter_trim_gain=float(values["loiter_trim_gain"]),
             loiter_trim_limit=float(values["loiter_trim_limit"]),
             bank_trim_time=float(values["bank_trim_time"]),
+            loiter_lead_factor=float(values["loiter_lead_factor"]),
             climb_fraction=float(values["climb_fraction"]),
             join_radius_factor=float(values["join_radius_factor"]),
             join_lead_factor=float(values["join_lead_factor"]),
