@@ -37,9 +37,9 @@ from liepc_guidance.core.events import Event, EventKind
 from liepc_guidance.core.laws import LiePCLaw, make_law
 from liepc_guidance.core.loiter_entry import LoiterTrims, follow_loiter, join_pose, start_loiter
 from liepc_guidance.core.loiter_trim import LoiterTrim
-from liepc_guidance.core.pattern_lead import PatternLead
 from liepc_guidance.core.lookahead import CarrotHorizon
 from liepc_guidance.core.mission import LoiterLeg, Mission, WaypointLeg
+from liepc_guidance.core.pattern_lead import PatternLead
 from liepc_guidance.core.planned_turn import PlannedTurn
 from liepc_guidance.core.references import (
     LoiterReference,
