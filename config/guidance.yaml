@@ -61,6 +61,7 @@
     loiter_trim_gain: 0.0        # its proportional share (m per m)
     loiter_trim_limit: 15.0      # m, its largest shift (unless its integral is larger)
     bank_trim_time: 0.0          # s, loiter bank trim's time constant (0 = none)
+    loiter_lead_factor: 1.0      # the law's lag lead on a loiter's pattern, in its own (1 = same)
     feedforward: true            # cost on u - u_ff instead of u
     climb_fraction: 0.9          # steady climb at this fraction of gamma_max (0 = off)
     join_radius_factor: 1.1      # loiter entry: Dubins join at this many R_min
