@@ -8,9 +8,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from liepc_guidance.core.loiter_trim import LoiterTrim, signed_cross_track
+from liepc_guidance.core.loiter_trim import LoiterTrim, pattern_error, signed_cross_track
 from liepc_guidance.core.mission import parse_mission
 from liepc_guidance.core.models import GRAVITY
+from liepc_guidance.core.pattern_lead import PatternLead
 from liepc_guidance.core.references import SegmentPath
 from liepc_guidance.share import airframe
 from liepc_guidance.tools import scenarios
@@ -169,3 +170,37 @@ def test_shift_limit_per_airframe():
     narrow = Guidance(replace(config, flyable=replace(config.flyable, loiter_trim_time=20.0,
                                                       loiter_trim_limit=10.0)))
     assert narrow._trims.cross_track.limit == 10.0
+
+
+def test_the_integral_holds_outside_the_steady_turn():
+    """A join's arrival is not a standing error (c172trim16): only the share acts then."""
+    trim = LoiterTrim(time=20.0, gain=3.0)
+    trim.update(0.02, 1.0)           # arms (within 5 m)
+    before = trim.integral
+    offset = trim.update(0.02, 4.0, steady=False)
+    assert trim.integral == before
+    assert offset < before           # the proportional share still pushes
+    trim.update(0.02, 4.0, steady=True)
+    assert trim.integral < before
+    assert trim.steady_turn(math.radians(16.0), math.radians(14.0))
+    assert not trim.steady_turn(math.radians(37.0), math.radians(15.0))
+
+
+def test_pattern_error_gives_the_circles_feed_forward_bank():
+    circle = SegmentPath(0.0, -1000.0, 0.0, [("arc", 1000.0, 2.0 * math.pi)], closed=True)
+    error, bank = pattern_error(circle, 0.0, -998.0, 50.0, 9.81)
+    assert error == pytest.approx(2.0)
+    assert bank == pytest.approx(math.atan(2500.0 / 9810.0))
+
+
+def test_the_pattern_lead_ramps_in_after_the_join_only():
+    lead = PatternLead(factor=1.5, ramp=10.0)
+    assert lead.lead(1.0, 5.0, on_pattern=False) == 1.0
+    assert lead.lead(1.0, 20.0, on_pattern=True) == pytest.approx(1.0)
+    assert lead.lead(1.0, 25.0, on_pattern=True) == pytest.approx(1.25)
+    assert lead.lead(1.0, 40.0, on_pattern=True) == pytest.approx(1.5)
+    lead.reset()
+    assert lead.lead(1.0, 50.0, on_pattern=True) == pytest.approx(1.0)
+    assert PatternLead().lead(0.99, 100.0, on_pattern=True) == 0.99
+    with pytest.raises(ValueError):
+        PatternLead(factor=0.0)
