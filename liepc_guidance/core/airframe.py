@@ -84,6 +84,8 @@ class Airframe:
             (``FlyableParams.loiter_trim_time``; None = the guidance default, none).
         loiter_trim_gain: the trim's proportional share (``FlyableParams.loiter_trim_gain``).
         loiter_trim_limit: the trim's largest shift, m (``FlyableParams.loiter_trim_limit``).
+        loiter_lead_factor: the law's lag lead on a loiter's pattern, in its own
+            (``FlyableParams.loiter_lead_factor``, core/pattern_lead.py; None = 1).
         bank_trim_time: time constant of the loiter's bank trim, s
             (``FlyableParams.bank_trim_time``, core/bank_trim.py; None = none).
         bank_measurement_time: the bank estimate's correction towards the measured bank,
@@ -122,6 +124,7 @@ class Airframe:
     bank_trim_time: float | None = None
     bank_measurement_time: float | None = None
     carrot_line_damping: float | None = None
+    loiter_lead_factor: float | None = None
 
     @property
     def min_turn_radius(self) -> float:
@@ -152,7 +155,8 @@ class Airframe:
                  "loiter_trim_limit": self.loiter_trim_limit,
                  "bank_trim_time": self.bank_trim_time,
                  "bank_measurement_time": self.bank_measurement_time,
-                 "carrot_line_damping": self.carrot_line_damping}
+                 "carrot_line_damping": self.carrot_line_damping,
+                 "loiter_lead_factor": self.loiter_lead_factor}
         return replace(flyable, bank_rate_max=self.bank_rate_max,
                        **{k: v for k, v in given.items() if v is not None})
 
@@ -205,6 +209,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Any, Any, str, float | None]] = {
     "bank_measurement_time": (float, lambda v: 0.0 <= v <= 60.0,
                               "s in [0, 60], 0 = the measurement", None),
     "carrot_line_damping": (float, lambda v: 0.0 <= v <= 10.0, "in [0, 10], 0 = none", None),
+    "loiter_lead_factor": (float, lambda v: 0.5 <= v <= 3.0, "in [0.5, 3]", None),
 }
 _ORIGIN_FIELDS = {"lat_deg": (-90.0, 90.0), "lon_deg": (-180.0, 180.0)}
 
@@ -298,7 +303,8 @@ def parse_airframe(doc: Any, source: str = "<airframe>") -> Airframe:
                     loiter_trim_limit=values["loiter_trim_limit"],
                     bank_trim_time=values["bank_trim_time"],
                     bank_measurement_time=values["bank_measurement_time"],
-                    carrot_line_damping=values["carrot_line_damping"])
+                    carrot_line_damping=values["carrot_line_damping"],
+                    loiter_lead_factor=values["loiter_lead_factor"])
 
 
 def load_airframe(path: str | Path) -> Airframe:

@@ -154,6 +154,21 @@ L1_SWITCHING = ("px4", "arduplane", "mission")
 """L1 waypoint switch rules (``GuidanceConfig.l1_switching``)."""
 
 
+_FLYABLE_RANGES = {"carrot_h_factor": (1.0, 10.0, True), "lag_radius_factor": (1.0, 10.0, True),
+                   "loiter_lead_factor": (0.5, 3.0, False),
+                   "join_radius_factor": (1.0, 10.0, False)}
+"""FlyableParams fields with a range: (low, high, whether 0 = off is allowed too)."""
+
+
+def _check_range(name: str, value: float, low: float, high: float, zero_ok: bool) -> None:
+    """ValueError naming ``name`` unless ``low <= value <= high`` (or 0 when ``zero_ok``)."""
+    if zero_ok and value == 0.0:
+        return
+    if not low <= value <= high:
+        either = "0 or " if zero_ok else ""
+        raise ValueError(f"{name} must be {either}in [{low:g}, {high:g}], got {value}")
+
+
 @dataclass
 class FlyableParams:
     """What makes the law's commands flyable by a real airframe (issue 13; beyond the paper).
@@ -243,6 +258,9 @@ class FlyableParams:
         loiter_trim_limit: and the largest shift it makes, m, unless its integral alone is
             larger (``LoiterTrim.limit``; the f16 needs 15 m, the c172x's arrival from
             outside swung one more bank reversal with 15 m than with 10).
+        loiter_lead_factor: on a loiter's pattern after the join, the law's lag lead is
+            this many times its own, ramped in over 15 s (``core.pattern_lead``; 1 = the
+            same: the c172x's trim share swings at 4-5 s without more).
         bank_trim_time: on loiters after the join, the bank sent is the law's scaled by
             the airframe's bank deficit estimated from the course rate, integrated with
             this time constant, s (``core.bank_trim``; 0 = none: the paper's law sends
@@ -311,6 +329,7 @@ class FlyableParams:
     loiter_trim_gain: float = 0.0
     loiter_trim_limit: float = 15.0
     bank_trim_time: float = 0.0
+    loiter_lead_factor: float = 1.0
     lag_radius_factor: float = 1.2
     bank_measurement_time: float | None = None
     command_lag: float = 0.15
@@ -329,9 +348,8 @@ class FlyableParams:
             value = getattr(self, name)
             if not (value >= 0.0 and math.isfinite(value)):
                 raise ValueError(f"flyable parameter {name}={value!r} must be >= 0")
-        if not (self.carrot_h_factor == 0.0 or 1.0 <= self.carrot_h_factor <= 10.0):
-            raise ValueError(f"carrot_h_factor must be 0 or in [1, 10], got "
-                             f"{self.carrot_h_factor}")
+        for name, (low, high, zero_ok) in _FLYABLE_RANGES.items():
+            _check_range(name, getattr(self, name), low, high, zero_ok)
         if self.carrot_gain >= 2.0:
             raise ValueError(f"carrot_gain {self.carrot_gain} >= 2 makes the heading loop "
                              "unstable at the control rate")
@@ -342,12 +360,6 @@ class FlyableParams:
         time = self.bank_measurement_time
         if time is not None and not (time >= 0.0 and math.isfinite(time)):
             raise ValueError(f"bank_measurement_time must be None or >= 0 s, got {time!r}")
-        if not (self.lag_radius_factor == 0.0 or 1.0 <= self.lag_radius_factor <= 10.0):
-            raise ValueError(f"lag_radius_factor must be 0 or in [1, 10], got "
-                             f"{self.lag_radius_factor}")
-        if not 1.0 <= self.join_radius_factor <= 10.0:
-            raise ValueError(f"join_radius_factor must be in [1, 10], got "
-                             f"{self.join_radius_factor}")
 
     @classmethod
     def off(cls) -> FlyableParams:
