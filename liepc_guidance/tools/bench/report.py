@@ -74,50 +74,57 @@ def _sweep_lines(sw: dict) -> list[str]:
             f"{sw['fixed_cpu_s']:+.3f} s; {par}.\n"]
 
 
+def _section_cell(section: str, key: str) -> Callable[[dict], object]:
+    """A row's ``section`` (``loiter``, ``line``) value ``key``, or None."""
+    return lambda m: (m.get(section) or {}).get(key)
+
+
 def _loiter_cell(key: str) -> Callable[[dict], object]:
-    return lambda m: (m.get("loiter") or {}).get(key)
+    return _section_cell("loiter", key)
+
+
+def _section_table(table: dict, section: str, intro: str,
+                   columns: tuple[tuple[str, str, int], ...],
+                   violations: bool = False) -> list[str]:
+    """The rows flown with a ``section`` result; ``columns``: (title, key, digits).
+
+    ``violations``: a last column with the flight's bound violations.
+    """
+    names = [n for n in table if any(section in m for m in table[n].values())]
+    if not names:
+        return []
+    getters = [(title, _section_cell(section, key), digits) for title, key, digits in columns]
+    if violations:
+        getters.append(("violations", lambda m: m["violations"], 1))
+    lines = [intro, "| scenario | " + " | ".join(title for title, _, _ in getters) + " |",
+             "|---" * (len(getters) + 1) + "|"]
+    for n in names:
+        cells = (_side(table, n, get, digits) for _, get, digits in getters)
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def _loiter_table(table: dict) -> list[str]:
-    loiters = [n for n in table if any("loiter" in m for m in table[n].values())]
-    if not loiters:
-        return []
-    lines = ["Loiters (the first loiter leg; times from its start; XT max after capture is "
-             "below 20 m by definition, so the steady state is shown as the second half):\n",
-             "| scenario | capture s | XT RMS after capture m | XT RMS 2nd half m | "
-             "XT max 2nd half m | point err max after capture m | violations |",
-             "|---|---|---|---|---|---|---|"]
-    for n in loiters:
-        lines.append(f"| {n} | {_side(table, n, _loiter_cell('capture_s'))} | "
-                     f"{_side(table, n, _loiter_cell('xt_rms_m'), 2)} | "
-                     f"{_side(table, n, _loiter_cell('xt_rms_second_half_m'), 2)} | "
-                     f"{_side(table, n, _loiter_cell('xt_max_second_half_m'))} | "
-                     f"{_side(table, n, _loiter_cell('point_error_max_m'))} | "
-                     f"{_side(table, n, lambda m: m['violations'])} |")
-    return [*lines, ""]
-
-
-def _line_cell(key: str) -> Callable[[dict], object]:
-    return lambda m: (m.get("line") or {}).get(key)
+    return _section_table(
+        table, "loiter",
+        "Loiters (the first loiter leg; times from its start; XT max after capture is "
+        "below 20 m by definition, so the steady state is shown as the second half):\n",
+        (("capture s", "capture_s", 1), ("XT RMS after capture m", "xt_rms_m", 2),
+         ("XT RMS 2nd half m", "xt_rms_second_half_m", 2),
+         ("XT max 2nd half m", "xt_max_second_half_m", 1),
+         ("point err max after capture m", "point_error_max_m", 1)),
+        violations=True)
 
 
 def _line_table(table: dict) -> list[str]:
-    lines_flown = [n for n in table if any("line" in m for m in table[n].values())]
-    if not lines_flown:
-        return []
-    lines = ["Straight-leg captures (`quality.line_quality`: the leg after the first "
-             "waypoint; capture = XT < 20 m for good, s from the flight's start):\n",
-             "| scenario | leg start s | offset at leg start m | capture s | "
-             "XT RMS after capture m | XT max after capture m | XT RMS 2nd half m |",
-             "|---|---|---|---|---|---|---|"]
-    for n in lines_flown:
-        lines.append(f"| {n} | {_side(table, n, _line_cell('leg_start_s'))} | "
-                     f"{_side(table, n, _line_cell('start_offset_m'), 0)} | "
-                     f"{_side(table, n, _line_cell('capture_s'))} | "
-                     f"{_side(table, n, _line_cell('xt_rms_m'), 2)} | "
-                     f"{_side(table, n, _line_cell('xt_max_m'))} | "
-                     f"{_side(table, n, _line_cell('xt_rms_second_half_m'), 2)} |")
-    return [*lines, ""]
+    return _section_table(
+        table, "line",
+        "Straight-leg captures (`quality.line_quality`: the leg after the first "
+        "waypoint; capture = XT < 20 m for good, s from the flight's start):\n",
+        (("leg start s", "leg_start_s", 1), ("offset at leg start m", "start_offset_m", 0),
+         ("capture s", "capture_s", 1), ("XT RMS after capture m", "xt_rms_m", 2),
+         ("XT max after capture m", "xt_max_m", 1),
+         ("XT RMS 2nd half m", "xt_rms_second_half_m", 2)))
 
 
 def _route_table(table: dict) -> list[str]:
