@@ -40,7 +40,7 @@ from liepc_guidance.core import dubins_scan
 from liepc_guidance.core.clothoid import transition_offsets, turn_moves
 from liepc_guidance.core.dubins import RollLimits, dubins_length, dubins_path, flyable_join_steps
 from liepc_guidance.core.join_ramp import ramped_join_steps
-from liepc_guidance.core.search_steps import Steps, finish
+from liepc_guidance.core.search_steps import Steps, advance, finish
 
 TWO_PI = 2.0 * math.pi
 
@@ -520,13 +520,10 @@ class LoiterReference:
         """Run the replan ``budget`` evaluations on (``dt``: s since the last ask); then fly it."""
         pose, search = self._replan
         self.since_replan += dt
-        used = 0
-        try:
-            while used < budget:
-                used += next(search)
-        except StopIteration as done:
+        done, moves, _ = advance(search, budget)
+        if done:
             self._replan = None
-            self.join = open_path(pose, done.value)
+            self.join = open_path(pose, moves)
 
     def _join_steps(self, pose: tuple[float, float, float], rho: float,
                     start_kappa: float) -> Steps[list[tuple]]:

@@ -4,12 +4,13 @@ A planned turn's search (core.turnaround ``plan_search``) costs 5-30 ms CPU on t
 2-core machine, over the 20 ms control period. Written as a generator it yields, after
 every evaluation, how many evaluations it did (a batch of Dubins words, a path walked for
 its overshoot), and returns its result: a caller runs it whole (:func:`finish`) or a few
-evaluations per control step (core.staged_turn). The count is of work, not of time, so a
+evaluations per control step (:func:`advance`; core.staged_turn, the loiter join replans). The count is of work, not of time, so a
 stepped search is deterministic: the same result, in the same step, on any computer.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Generator
 from typing import TypeVar
 
@@ -33,10 +34,20 @@ def walk_evaluations(moves: list[tuple]) -> int:
     return 1 + len(moves) // MOVES_PER_EVALUATION
 
 
+def advance(search: Steps[T], budget: float) -> tuple[bool, T | None, int]:
+    """Run ``search`` until ``budget`` evaluations are reached (the last may go beyond it).
+
+    Returns (done, its result once done else None, the evaluations run now).
+    """
+    used = 0
+    try:
+        while used < budget:
+            used += next(search)
+    except StopIteration as done:
+        return True, done.value, used
+    return False, None, used
+
+
 def finish(search: Steps[T]) -> T:
     """The result of ``search`` run to its end at once."""
-    while True:
-        try:
-            next(search)
-        except StopIteration as done:
-            return done.value
+    return advance(search, math.inf)[1]

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from liepc_guidance.core.planned_turn import PlannedTurn
 from liepc_guidance.core.references import SegmentPath
-from liepc_guidance.core.search_steps import Steps
+from liepc_guidance.core.search_steps import Steps, advance
 from liepc_guidance.core.turnaround import Pose, TurnGeometry, plan_search
 from liepc_guidance.core.turnaround_ramps import Ramps
 from liepc_guidance.core.waypoint_reference import WaypointReference
@@ -76,14 +76,8 @@ class TurnSearch:
         Returns (done, the target to fly: the plan once done, else ``waypoint``; the
         evaluations run now).
         """
-        used = 0
-        try:
-            while used < budget:
-                used += next(self._search)
-        except StopIteration as done:
-            self.evaluations += used
-            plan = done.value
-            return True, (self.waypoint if plan is None
-                          else PlannedTurn(plan, self.waypoint, self.speed)), used
+        done, plan, used = advance(self._search, budget)
         self.evaluations += used
-        return False, self.waypoint, used
+        if plan is None:
+            return done, self.waypoint, used
+        return done, PlannedTurn(plan, self.waypoint, self.speed), used
