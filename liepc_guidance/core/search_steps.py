@@ -4,8 +4,9 @@ A planned turn's search (core.turnaround ``plan_search``) costs 5-30 ms CPU on t
 2-core machine, over the 20 ms control period. Written as a generator it yields, after
 every evaluation, how many evaluations it did (a batch of Dubins words, a path walked for
 its overshoot), and returns its result: a caller runs it whole (:func:`finish`) or a few
-evaluations per control step (:func:`advance`; core.staged_turn, the loiter join replans). The count is of work, not of time, so a
-stepped search is deterministic: the same result, in the same step, on any computer.
+evaluations per control step (:func:`advance`; core.staged_turn, the loiter join
+replans). The count is of work, not of time, so a stepped search is deterministic: the
+same result, in the same step, on any computer.
 """
 
 from __future__ import annotations
